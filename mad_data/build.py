@@ -1,0 +1,251 @@
+"""The build: a small DAG of stages with a manifest, committed atomically.
+
+Each stage declares its raw inputs, the outputs of earlier stages it reads, the config sections
+it depends on and the files it writes. Its fingerprint is a sha256 over all of those (and the
+toolkit version); a stage whose fingerprint matches the last build's manifest, and whose outputs
+are still there unchanged, is skipped and its outputs carried over.
+
+Commit: the new output tree is assembled in a sibling folder (``.processed.building-<pid>``):
+carried-over outputs are hard-linked from the old tree, each stage that runs writes into a
+temporary folder of its own and is moved in only when it succeeded. At the end the old tree is
+renamed aside and the new one into place. A failed or killed build therefore leaves the previous
+output folder as it was; a rename interrupted half-way is put back by the next build. A lock
+file beside the output folder keeps two builds from interleaving.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import json
+import os
+import shutil
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mad_data import __version__
+from mad_data.config import Config, load_config
+from mad_data.errors import BuildLockedError, InputError
+from mad_data.executor import run_all
+from mad_data.models import Manifest, StageRecord
+
+MANIFEST = "manifest.json"
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: str
+    function: Callable  # module-level: function(raw_dir, work_dir, tmp_dir, *params) -> None
+    params: tuple = ()
+    inputs: tuple[str, ...] = ()  # raw files, relative to the raw folder
+    upstream: tuple[str, ...] = ()  # outputs of earlier stages, relative to the output folder
+    outputs: tuple[str, ...] = ()
+    config_sha256: str = ""
+    revision: str = "1"  # bump when the stage's code changes what it writes
+
+
+@dataclass
+class BuildResult:
+    out_dir: Path
+    ran: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+    changed: bool = False
+
+
+def sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def tool_versions() -> dict[str, str]:
+    from importlib import metadata
+
+    versions = {"mad-data": __version__, "python": sys.version.split()[0]}
+    for package in ("numpy", "pandas", "pyarrow", "python-can", "cantools", "pydantic"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "absent"
+    return versions
+
+
+def _fingerprint(stage: Stage, inputs: dict[str, str], upstream: dict[str, str]) -> str:
+    payload = {
+        "stage": stage.name,
+        "revision": stage.revision,
+        "toolkit": __version__,
+        "config": stage.config_sha256,
+        "params": repr(stage.params),
+        "inputs": inputs,
+        "upstream": upstream,
+        "outputs": list(stage.outputs),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def _read_manifest(out: Path) -> Manifest | None:
+    path = out / MANIFEST
+    if not path.is_file():
+        return None
+    try:
+        return Manifest.model_validate_json(path.read_text(encoding="utf-8"))
+    except Exception:  # an unreadable manifest only means nothing can be skipped
+        return None
+
+
+def _link_or_copy(source: Path, target: Path) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.link(source, target)
+    except OSError:
+        shutil.copy2(source, target)
+
+
+def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> None:
+    Path(tmp_dir).mkdir(parents=True, exist_ok=True)
+    stage.function(raw_dir, work_dir, tmp_dir, *stage.params)
+
+
+class _Lock:
+    def __init__(self, path: Path):
+        self.path = path
+        self.handle = None
+
+    def __enter__(self):
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.handle = open(self.path, "a+")
+        try:
+            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.handle.close()
+            raise BuildLockedError(f"another build is writing {self.path.parent}; lock file {self.path}") from None
+        return self
+
+    def __exit__(self, *exc):
+        fcntl.flock(self.handle, fcntl.LOCK_UN)
+        self.handle.close()
+
+
+def _recover(out: Path, backup: Path) -> None:
+    """Undo a commit that was interrupted between its two renames."""
+    if backup.exists():
+        if out.exists():
+            shutil.rmtree(backup)
+        else:
+            backup.rename(out)
+    for stale in out.parent.glob(f".{out.name}.building-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def run_build(
+    raw_dir: str | Path,
+    out_dir: str | Path,
+    plan: Callable[[Path, Config], list[list[Stage]]],
+    jobs: int = 1,
+    progress: Callable[[str, int], Callable[[], None]] | None = None,
+) -> BuildResult:
+    """Build ``out_dir`` from ``raw_dir``. ``plan`` returns the stages level by level; stages
+    within a level are independent and run through the executor."""
+    raw = Path(raw_dir)
+    out = Path(out_dir)
+    config = load_config(raw)
+    levels = plan(raw, config)
+    result = BuildResult(out)
+    with _Lock(out.parent / f".{out.name}.lock"):
+        backup = out.parent / f".{out.name}.previous"
+        _recover(out, backup)
+        old = _read_manifest(out)
+        staging = out.parent / f".{out.name}.building-{os.getpid()}"
+        staging.mkdir(parents=True)
+        try:
+            records = _run_levels(raw, out, staging, levels, old, jobs, progress, result)
+            manifest = Manifest(tool_versions=tool_versions(), config_sha256=config.section_digest(
+                "study", "can", "resample", "driver_stats", "mdsi", "interviews"), stages=records)
+            text = manifest.model_dump_json(indent=2) + "\n"
+            (staging / MANIFEST).write_text(text, encoding="utf-8")
+            old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None
+            if not result.ran and old_text == text and _same_tree(out, staging):
+                shutil.rmtree(staging)
+                return result
+            if out.exists():
+                out.rename(backup)
+            staging.rename(out)
+            shutil.rmtree(backup, ignore_errors=True)
+            result.changed = True
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return result
+
+
+def _same_tree(a: Path, b: Path) -> bool:
+    def files(root: Path) -> set[str]:
+        return {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()}
+
+    return a.is_dir() and files(a) == files(b)
+
+
+def _run_levels(raw, out, staging, levels, old, jobs, progress, result) -> dict[str, StageRecord]:
+    records: dict[str, StageRecord] = {}
+    input_cache: dict[str, str] = {}
+    output_hashes: dict[str, str] = {}
+    for level in levels:
+        to_run: list[tuple[Stage, str, dict, dict]] = []
+        for stage in level:
+            inputs = {}
+            for rel in stage.inputs:
+                if rel not in input_cache:
+                    path = raw / rel
+                    if not path.is_file():
+                        raise InputError(path, f"input of stage {stage.name} is missing")
+                    input_cache[rel] = sha256_file(path)
+                inputs[rel] = input_cache[rel]
+            upstream = {rel: output_hashes[rel] for rel in stage.upstream}
+            fingerprint = _fingerprint(stage, inputs, upstream)
+            previous = old.stages.get(stage.name) if old else None
+            if previous and previous.fingerprint == fingerprint and _outputs_intact(out, previous):
+                for rel in stage.outputs:
+                    _link_or_copy(out / rel, staging / rel)
+                records[stage.name] = previous
+                output_hashes.update(previous.outputs)
+                result.skipped.append(stage.name)
+            else:
+                to_run.append((stage, fingerprint, inputs, upstream))
+        if to_run:
+            tick = progress(level[0].name.split("/")[0], len(to_run)) if progress else None
+            tmp_root = staging / ".tmp"
+            run_all(_run_stage, [(stage, str(raw), str(staging), str(tmp_root / _safe(stage.name)))
+                                 for stage, *_ in to_run], jobs=jobs, progress=tick)
+            for stage, fingerprint, inputs, upstream in to_run:
+                tmp = tmp_root / _safe(stage.name)
+                hashes = {}
+                for rel in stage.outputs:
+                    produced = tmp / rel
+                    if not produced.is_file():
+                        raise RuntimeError(f"stage {stage.name} did not write its output {rel}")
+                    (staging / rel).parent.mkdir(parents=True, exist_ok=True)
+                    produced.replace(staging / rel)
+                    hashes[rel] = sha256_file(staging / rel)
+                records[stage.name] = StageRecord(fingerprint=fingerprint, config_sha256=stage.config_sha256,
+                                                  inputs=inputs, upstream=upstream, outputs=hashes)
+                output_hashes.update(hashes)
+                result.ran.append(stage.name)
+            shutil.rmtree(tmp_root)
+    return dict(sorted(records.items()))
+
+
+def _outputs_intact(out: Path, record: StageRecord) -> bool:
+    for rel, digest in record.outputs.items():
+        path = out / rel
+        if not path.is_file() or sha256_file(path) != digest:
+            return False
+    return True
+
+
+def _safe(name: str) -> str:
+    return name.replace("/", "__")

@@ -1,0 +1,191 @@
+"""Reading CAN logs into frame arrays through python-can's ``LogReader``.
+
+Text logs (ASC, candump) are also checked line by line first: python-can's ASC reader skips a
+line it cannot parse without a word, and its candump reader fails without saying where, so the
+check is what lets an error name the line.
+"""
+
+from __future__ import annotations
+
+import gzip
+import io
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mad_data.errors import InputError
+
+#: suffix (without .gz) → python-can reader format name
+LOG_FORMATS = {".blf": "blf", ".asc": "asc", ".log": "log", ".csv": "csv", ".trc": "trc",
+               ".mf4": "mf4", ".db": "db"}
+
+
+def log_format(path: Path) -> str:
+    suffixes = [s.lower() for s in path.suffixes]
+    if suffixes and suffixes[-1] == ".gz":
+        suffixes = suffixes[:-1]
+    if not suffixes or suffixes[-1] not in LOG_FORMATS:
+        raise InputError(path, f"unknown CAN log format {''.join(path.suffixes) or '(no suffix)'!r}; "
+                         f"expected one of {', '.join(sorted(LOG_FORMATS))} (optionally .gz)")
+    return LOG_FORMATS[suffixes[-1]]
+
+
+@dataclass
+class Frames:
+    """Frames of one log as parallel arrays (data as a list of bytes)."""
+
+    timestamp: np.ndarray  # float64, seconds since 1970 (as the log states them)
+    arbitration_id: np.ndarray  # uint32
+    is_extended: np.ndarray  # bool
+    data: list[bytes]
+    bad_frames: int = 0
+
+    def __len__(self) -> int:
+        return int(self.timestamp.size)
+
+
+def _open_text(path: Path):
+    if path.suffix.lower() == ".gz":
+        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8", errors="replace")
+    return open(path, encoding="utf-8", errors="replace")
+
+
+_CANDUMP = re.compile(
+    r"^\(\d+(?:\.\d+)?\)\s+\S+\s+(?:[0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#"
+    r"(?:R\d?|[0-9A-Fa-f]{0,16}|#[0-9A-Fa-f][0-9A-Fa-f]{0,128})(?:\s+[RT])?$"
+)
+_ASC_HEADER = re.compile(
+    r"^(date\s|base\s|internal events|no internal events|begin triggerblock|end triggerblock|//|"
+    r"\s*\d+(?:\.\d+)?\s+(start of measurement|statistic|errorframe|j1939|can\s|chip\s|\d+\s+statistic))",
+    re.IGNORECASE,
+)
+_ASC_FRAME = re.compile(
+    r"^\s*\d+(?:\.\d+)?\s+\d+\s+[0-9A-Fa-f]{1,8}x?\s+(?:Rx|Tx)\s+(?:d\s+[0-9A-Fa-f]{1,2}(?:\s+[0-9A-Fa-f]{2})*|r(?:\s+[0-9A-Fa-f]+)?)(?:\s.*)?$",
+    re.IGNORECASE,
+)
+_ASC_FD = re.compile(r"^\s*\d+(?:\.\d+)?\s+CANFD\s", re.IGNORECASE)
+
+
+def check_text_log(path: Path, fmt: str) -> list[InputError]:
+    """Malformed lines of a candump or ASC log, each as an :class:`InputError` with its line."""
+    problems: list[InputError] = []
+    if fmt not in ("log", "asc"):
+        return problems
+    with _open_text(path) as handle:
+        for number, line in enumerate(handle, 1):
+            text = line.rstrip("\r\n")
+            if not text.strip():
+                continue
+            if fmt == "log":
+                if not _CANDUMP.match(text.strip()):
+                    problems.append(InputError(path, f"not a candump frame `(time) iface id#data`: {text[:60]!r}", line=number))
+            elif not (_ASC_HEADER.match(text) or _ASC_FRAME.match(text) or _ASC_FD.match(text)):
+                problems.append(InputError(path, f"not an ASC header, event or CAN frame line: {text[:60]!r}", line=number))
+            elif _ASC_FRAME.match(text):
+                problem = _asc_dlc_problem(text)
+                if problem:
+                    problems.append(InputError(path, problem, line=number))
+    return problems
+
+
+def _asc_dlc_problem(text: str) -> str | None:
+    parts = text.split()
+    if len(parts) < 6 or parts[4].lower() != "d":
+        return None
+    try:
+        dlc = int(parts[5], 16)
+    except ValueError:
+        return f"DLC {parts[5]!r} is not a number"
+    payload = [p for p in parts[6:6 + dlc]]
+    if len(payload) < min(dlc, 8) or not all(re.fullmatch(r"[0-9A-Fa-f]{2}", p) for p in payload):
+        return f"DLC {dlc} but the data bytes do not follow"
+    return None
+
+
+def read_frames(path: Path, on_bad_frame: str = "error") -> Frames:
+    """All frames of a log via python-can's ``LogReader``; error frames and remote frames dropped."""
+    import can
+
+    fmt = log_format(path)
+    bad = check_text_log(path, fmt)
+    if bad and on_bad_frame == "error":
+        raise bad[0]
+    timestamps: list[float] = []
+    ids: list[int] = []
+    extended: list[bool] = []
+    data: list[bytes] = []
+    try:
+        reader = can.LogReader(str(path))
+    except Exception as exc:  # python-can raises many kinds on a bad header
+        raise InputError(path, f"cannot open as a {fmt} log: {exc}") from None
+    try:
+        for message in _guarded(reader, path, fmt, on_bad_frame == "skip"):
+            if message.is_error_frame or message.is_remote_frame:
+                continue
+            timestamps.append(message.timestamp)
+            ids.append(message.arbitration_id)
+            extended.append(message.is_extended_id)
+            data.append(bytes(message.data))
+    finally:
+        reader.stop()
+    offset = asc_start(path) if fmt == "asc" else 0.0
+    frames = Frames(np.asarray(timestamps, dtype=np.float64) + offset, np.asarray(ids, dtype=np.uint32),
+                    np.asarray(extended, dtype=bool), data, bad_frames=len(bad))
+    if len(frames) == 0:
+        raise InputError(path, f"no CAN frames in this {fmt} log")
+    return frames
+
+
+_ASC_MONTHS = {name: number for number, name in enumerate(
+    ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"), 1)}
+_ASC_DATE = re.compile(
+    r"^(?:date|begin triggerblock)\s+\w{3}\s+(?P<month>\w{3})\s+(?P<day>\d{1,2})\s+(?P<h>\d{1,2}):(?P<m>\d{2}):(?P<s>\d{2})"
+    r"(?:\.(?P<ms>\d{1,3}))?\s*(?P<ampm>am|pm)?\s+(?P<year>\d{4})", re.IGNORECASE)
+
+
+def asc_start(path: Path) -> float:
+    """Start of an ASC log from its ``Begin Triggerblock`` (or ``date``) line, read as UTC.
+
+    python-can reads ASC times relative to this start and converts the date in the local time
+    zone; the toolkit takes it as UTC so that a build does not depend on the machine's zone.
+    ASC writes milliseconds as three digits; python-can's writer has been seen to drop the
+    zero padding, so a shorter field is read as written (``.5`` = 5 ms), not as a fraction."""
+    from datetime import datetime, timezone
+
+    found = 0.0
+    with _open_text(path) as handle:
+        for number, line in enumerate(handle, 1):
+            match = _ASC_DATE.match(line.strip())
+            if match:
+                hour = int(match["h"]) % 12 + (12 if (match["ampm"] or "").lower() == "pm" else 0) if match["ampm"] else int(match["h"])
+                month = _ASC_MONTHS.get(match["month"].title())
+                if month is None:
+                    raise InputError(path, f"unknown month {match['month']!r} in the ASC date", line=number)
+                stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]), int(match["s"]),
+                                 tzinfo=timezone.utc).timestamp()
+                found = stamp + int(match["ms"] or 0) / 1000.0
+                if line.lower().startswith("begin"):
+                    return found
+            if number > 50:
+                break
+    return found
+
+
+def _guarded(reader, path: Path, fmt: str, skip: bool):
+    iterator = iter(reader)
+    while True:
+        try:
+            message = next(iterator)
+        except StopIteration:
+            return
+        except Exception as exc:  # a truncated or corrupt binary log
+            if skip:
+                return
+            raise InputError(path, f"cannot read {fmt} log past frame {_count(reader)}: {type(exc).__name__}: {exc}") from None
+        yield message
+
+
+def _count(reader) -> str:
+    return "?" if not hasattr(reader, "object_count") else str(reader.object_count)

@@ -1,0 +1,134 @@
+"""``mad-data``: a thin shell over the library; each command is one library call."""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from mad_data import __version__
+from mad_data.errors import BuildLockedError, InputError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Dataset and benchmark toolkit for human-style-aligned driver agents.")
+
+RAW_DEFAULT = Path("raw")
+OUT_DEFAULT = Path("processed")
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(2)
+
+
+@contextmanager
+def _progress(quiet: bool):
+    """A rich progress bar on a terminal; nothing under --quiet or when stderr is not a TTY."""
+    if quiet or not sys.stderr.isatty():
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  transient=True) as bar:
+        def start(label: str, total: int):
+            task = bar.add_task(label, total=total)
+            return lambda: bar.advance(task)
+
+        yield start
+
+
+def _jobs(jobs: Optional[int]) -> int:
+    from mad_data.executor import default_jobs
+
+    return default_jobs() if jobs is None else max(1, jobs)
+
+
+@app.command()
+def build(
+    raw: Path = typer.Option(RAW_DEFAULT, "--raw", help="raw study folder (holds mad-data.toml)"),
+    out: Path = typer.Option(OUT_DEFAULT, "--out", help="output folder, replaced atomically"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="local worker processes (default: cores, at most 8)"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress, no summary"),
+) -> None:
+    """Regenerate everything in the output folder from the raw folder."""
+    from mad_data.build import run_build
+    from mad_data.pipeline import plan
+
+    try:
+        with _progress(quiet) as progress:
+            result = run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress)
+    except (InputError, BuildLockedError) as exc:
+        _fail(str(exc))
+    if not quiet:
+        state = "updated" if result.changed else "unchanged"
+        typer.echo(f"{out}: {state}; {len(result.ran)} stage(s) ran, {len(result.skipped)} skipped")
+
+
+@app.command()
+def validate(
+    raw: Path = typer.Argument(RAW_DEFAULT, help="raw study folder"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+) -> None:
+    """Check every input of a raw folder; list all problems, exit 2 if there are any."""
+    from mad_data.validate import validate as run_validate
+
+    with _progress(quiet) as progress:
+        problems = run_validate(raw, jobs=_jobs(jobs), progress=progress)
+    for problem in problems:
+        typer.echo(f"error: {problem}", err=True)
+    if problems:
+        raise typer.Exit(2)
+    if not quiet:
+        typer.echo(f"{raw}: no problems found")
+
+
+@app.command()
+def sample(
+    out: Path = typer.Option(RAW_DEFAULT, "--out", help="folder to write the sample study into (replaced)"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+) -> None:
+    """Write the deterministic synthetic sample study."""
+    from mad_data.sample import write_sample
+
+    with _progress(quiet) as progress:
+        files = write_sample(out, jobs=_jobs(jobs), progress=progress)
+    if not quiet:
+        typer.echo(f"{out}: {len(files)} files of the synthetic sample study")
+
+
+@app.command()
+def schemas(out: Path = typer.Option(Path("schemas"), "--out")) -> None:
+    """Write the JSON Schema of every public record."""
+    from mad_data.schemas import write_schemas
+
+    for path in write_schemas(out):
+        typer.echo(str(path))
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"mad-data {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True)) -> None:
+    pass
+
+
+def main() -> None:
+    try:
+        app()
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

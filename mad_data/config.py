@@ -1,0 +1,175 @@
+"""``mad-data.toml``: where each input of a study is, how CAN signals map to channels, and the
+options of every stage. Loaded once, validated early, passed on as data.
+
+Every path in the file is relative to the raw folder that holds it and may not leave it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from mad_data.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+CONFIG_NAME = "mad-data.toml"
+
+#: The canonical channels every driver's telemetry has, in this column order.
+CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class StudySection(_Section):
+    name: str = "unnamed study"
+    #: CSV with columns driver_id, group, can_log (and optional mdsi/interview columns).
+    drivers: str = "drivers.csv"
+
+
+class ChannelMap(_Section):
+    """Where one canonical channel comes from: ``MESSAGE.SIGNAL`` in the database."""
+
+    signal: str = Field(pattern=r"^[A-Za-z_][\w]*\.[A-Za-z_][\w]*$")
+    #: Unit of the raw signal; when absent the database's unit string is used.
+    unit: str | None = None
+    #: For pressures: the value that counts as 100 % (in the signal's unit).
+    full_scale: float | None = Field(default=None, gt=0)
+
+    @property
+    def message(self) -> str:
+        return self.signal.split(".", 1)[0]
+
+    @property
+    def signal_name(self) -> str:
+        return self.signal.split(".", 1)[1]
+
+
+class CanSection(_Section):
+    #: The signal database (DBC, KCD, SYM, ARXML) shared by the study's logs.
+    database: str = "can/vehicle.dbc"
+    channels: dict[str, ChannelMap]
+    #: ``error``: a malformed frame or line stops the build; ``skip``: it is counted and skipped.
+    on_bad_frame: Literal["error", "skip"] = "error"
+
+    @field_validator("channels")
+    @classmethod
+    def _known_channels(cls, value: dict[str, ChannelMap]) -> dict[str, ChannelMap]:
+        unknown = sorted(set(value) - set(CHANNELS))
+        if unknown:
+            raise ValueError(f"unknown channel(s) {unknown}; expected some of {list(CHANNELS)}")
+        missing = [c for c in ("speed_mps", "throttle_pct") if c not in value]
+        if missing:
+            raise ValueError(f"channel(s) {missing} must be mapped")
+        return value
+
+
+class ResampleSection(_Section):
+    """The tidy time base. Each grid point takes the last value received at or before it; no
+    value is held across a gap between frames longer than ``max_gap_s`` (nor for longer than
+    ``max_gap_s`` after a channel's last frame)."""
+
+    rate_hz: float = Field(default=10.0, gt=0, le=1000)
+    max_gap_s: float = Field(default=1.0, gt=0)
+
+
+class DriverStatsSection(_Section):
+    """How per-driver means treat a stopped car.
+
+    ``include`` (default): every sample counts, stops at lights included; the study reports the
+    human drivers' average speed over the drive (6.40 m/s over a 5.7 km urban route is about
+    15 minutes, stops included). ``exclude``: samples below ``stationary_speed_mps`` are dropped,
+    as the paper does for the agents' metrics."""
+
+    stationary: Literal["include", "exclude"] = "include"
+    stationary_speed_mps: float = Field(default=0.1, ge=0)
+
+
+class MdsiSection(_Section):
+    answers: str = "mdsi/answers.csv"
+    key: str = "mdsi/key.csv"
+
+
+class InterviewsSection(_Section):
+    folder: str = "interviews"
+
+
+class Config(_Section):
+    study: StudySection = StudySection()
+    can: CanSection
+    resample: ResampleSection = ResampleSection()
+    driver_stats: DriverStatsSection = DriverStatsSection()
+    mdsi: MdsiSection = MdsiSection()
+    interviews: InterviewsSection = InterviewsSection()
+
+    def section_digest(self, *names: str) -> str:
+        """sha256 of the named sections, so a stage reruns only when its own options change."""
+        data = {name: getattr(self, name).model_dump(mode="json") for name in names}
+        return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def _line_of(text: str, loc: tuple) -> int | None:
+    """Best-effort line of a dotted key in the TOML text (tomllib does not keep positions)."""
+    keys = [str(k) for k in loc if not isinstance(k, int)]
+    lines = text.splitlines()
+    # walk the keys from the most specific: a `key =` line or a `[table.key]` header
+    for key in reversed(keys):
+        pattern = re.compile(rf"^\s*(\[+[^\]]*\b{re.escape(key)}\]+|{re.escape(key)}\s*=|\"{re.escape(key)}\"\s*=)")
+        for number, line in enumerate(lines, 1):
+            if pattern.search(line):
+                return number
+    return None
+
+
+def load_config(raw_dir: str | Path) -> Config:
+    """Read and validate ``<raw_dir>/mad-data.toml``."""
+    path = Path(raw_dir) / CONFIG_NAME
+    if not path.is_file():
+        raise ConfigError(path, f"no {CONFIG_NAME} here; `mad-data sample --out DIR` writes an example")
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    try:
+        config = Config.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = tuple(first["loc"])
+        field = ".".join(str(part) for part in loc)
+        raise ConfigError(path, first["msg"], line=_line_of(text, loc), field=field) from None
+    for field, rel in _paths_of(config):
+        resolve_in(raw_dir, rel, path, field)
+    return config
+
+
+def _paths_of(config: Config):
+    yield "study.drivers", config.study.drivers
+    yield "can.database", config.can.database
+    yield "mdsi.answers", config.mdsi.answers
+    yield "mdsi.key", config.mdsi.key
+    yield "interviews.folder", config.interviews.folder
+
+
+def resolve_in(raw_dir: str | Path, rel: str, source: str | Path, field: str | None = None, line: int | None = None) -> Path:
+    """Resolve a path named by an input file, refusing anything outside the raw folder."""
+    root = Path(raw_dir).resolve()
+    candidate = Path(rel)
+    if candidate.is_absolute():
+        raise ConfigError(source, f"{rel!r} is absolute; paths are relative to the raw folder", field=field, line=line)
+    full = (root / candidate).resolve()
+    if full != root and root not in full.parents:
+        raise ConfigError(source, f"{rel!r} leaves the raw folder", field=field, line=line)
+    return full

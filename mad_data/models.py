@@ -1,0 +1,126 @@
+"""Records that cross module boundaries. ``schemas/`` holds their JSON Schema (see
+:func:`json_schemas`); a test fails when the two drift."""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+DRIVER_ID = r"^[A-Za-z][A-Za-z0-9_-]*$"
+
+
+class Record(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Provenance(Record):
+    """Where a derived record came from."""
+
+    source: str = Field(description="file, relative to the raw folder")
+    line: int | None = Field(default=None, description="1-based line, where the source has lines")
+    offset: int | None = Field(default=None, description="byte or character offset, where known")
+    sheet: str | None = None
+    cell: str | None = None
+
+
+class Driver(Record):
+    """One row of the study's ``drivers.csv``."""
+
+    driver_id: str = Field(pattern=DRIVER_ID, description="string id such as D01")
+    group: Literal["ordinary", "professional"]
+    can_log: str = Field(description="CAN log of the drive, relative to the raw folder")
+
+
+class IngestReport(Record):
+    """What ingesting one CAN log found."""
+
+    driver_id: str = Field(pattern=DRIVER_ID)
+    log: str = Field(description="the log, relative to the raw folder")
+    log_format: str = Field(description="reader used, by suffix: blf, asc, log, csv, trc, mf4, db")
+    reader: str = Field(description="the code path that read the frames")
+    start_unix_s: float | None = Field(description="timestamp of the first frame (seconds since 1970)")
+    duration_s: float = Field(ge=0)
+    frames_read: int = Field(ge=0)
+    frames_decoded: dict[str, int] = Field(description="mapped messages: frames decoded per message")
+    unknown_ids: dict[str, int] = Field(description="ids the channel map does not use: frames per id (hex)")
+    bad_frames: int = Field(ge=0, description="frames or lines skipped as malformed")
+    gaps: dict[str, int] = Field(description="per channel: frame gaps longer than resample.max_gap_s")
+    samples: int = Field(ge=0, description="rows of the resampled telemetry")
+    rate_hz: float = Field(gt=0)
+    max_gap_s: float = Field(gt=0)
+
+
+class DriverStats(Record):
+    """One row of ``processed/drivers.csv``: the drive of one driver, summarised."""
+
+    driver_id: str = Field(pattern=DRIVER_ID)
+    group: Literal["ordinary", "professional"]
+    samples: int = Field(ge=0, description="resampled telemetry rows")
+    samples_used: int = Field(ge=0, description="rows with a speed value that the means count")
+    duration_s: float = Field(ge=0)
+    mean_speed_mps: float | None
+    mean_throttle_pct: float | None
+    mean_brake_pct: float | None
+    stationary: Literal["include", "exclude"] = Field(description="driver_stats.stationary used")
+    source: str = Field(description="the driver's CAN log, relative to the raw folder")
+
+
+class Action(str, Enum):
+    """The alignment framework's atomic actions."""
+
+    stop = "stop"
+    lane_changing_left = "lane_changing_left"
+    lane_changing_right = "lane_changing_right"
+    normal_behavior = "normal_behavior"
+    maintain_speed = "maintain_speed"
+    speed_up = "speed_up"
+    speed_down = "speed_down"
+
+
+class MemoryUnit(Record):
+    """A decision process as the Driver Agent's memory holds it."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+    situation: str = Field(alias="Situation", min_length=1)
+    reasoning: str = Field(alias="Reasoning", min_length=1)
+    action: Action = Field(alias="Action")
+
+
+class StageRecord(Record):
+    """One stage's entry in ``processed/manifest.json``."""
+
+    fingerprint: str = Field(description="sha256 over inputs, upstream outputs, config and code version")
+    config_sha256: str
+    inputs: dict[str, str] = Field(description="raw input (relative to the raw folder) → sha256")
+    upstream: dict[str, str] = Field(description="output of an earlier stage → sha256")
+    outputs: dict[str, str] = Field(description="output (relative to processed/) → sha256")
+
+
+class Manifest(Record):
+    format: Literal[1] = 1
+    tool_versions: dict[str, str]
+    config_sha256: str
+    stages: dict[str, StageRecord]
+
+
+#: Records whose JSON Schema is published in ``schemas/``.
+PUBLIC_RECORDS: dict[str, type[BaseModel]] = {
+    "driver": Driver,
+    "driver_stats": DriverStats,
+    "ingest_report": IngestReport,
+    "memory_unit": MemoryUnit,
+    "manifest": Manifest,
+    "provenance": Provenance,
+}
+
+
+def json_schemas() -> dict[str, dict]:
+    """The JSON Schema of every public record, keyed by file stem."""
+    from mad_data.config import Config
+
+    schemas = {name: model.model_json_schema(by_alias=True) for name, model in PUBLIC_RECORDS.items()}
+    schemas["config"] = Config.model_json_schema()
+    return schemas

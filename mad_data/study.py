@@ -1,0 +1,73 @@
+"""The study's roster: ``drivers.csv`` (driver_id, group, can_log)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from mad_data.config import Config, resolve_in
+from mad_data.errors import InputError
+from mad_data.models import Driver
+
+REQUIRED = ("driver_id", "group", "can_log")
+
+
+def read_drivers(raw_dir: Path, config: Config) -> list[Driver]:
+    """Read and check the roster; every problem names its line and column."""
+    problems = check_drivers(raw_dir, config)
+    if problems:
+        raise problems[0]
+    return _rows(raw_dir, config)[0]
+
+
+def check_drivers(raw_dir: Path, config: Config) -> list[InputError]:
+    return _rows(raw_dir, config)[1]
+
+
+def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
+    """The roster rows that pass their checks (for reporting on everything else)."""
+    return _rows(raw_dir, config)[0]
+
+
+def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]]:
+    path = resolve_in(raw_dir, config.study.drivers, Path(raw_dir) / "mad-data.toml", "study.drivers")
+    rel = Path(raw_dir) / config.study.drivers  # as the user would open it
+    if not path.is_file():
+        return [], [InputError(rel, "roster not found (study.drivers in mad-data.toml)")]
+    drivers: list[Driver] = []
+    problems: list[InputError] = []
+    seen: dict[str, int] = {}
+    with open(path, newline="", encoding="utf-8-sig") as handle:
+        reader = csv.DictReader(handle)
+        missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
+        if missing:
+            return [], [InputError(rel, f"missing column(s) {missing}; expected {list(REQUIRED)}", line=1)]
+        for row in reader:
+            line = reader.line_num
+            values = {c: (row.get(c) or "").strip() for c in REQUIRED}
+            try:
+                driver = Driver(**values)
+            except ValidationError as exc:
+                first = exc.errors()[0]
+                problems.append(InputError(rel, f"{first['msg']} (got {values.get(str(first['loc'][0]))!r})",
+                                           line=line, field=str(first["loc"][0])))
+                continue
+            if driver.driver_id in seen:
+                problems.append(InputError(rel, f"driver {driver.driver_id} already on line {seen[driver.driver_id]}",
+                                           line=line, field="driver_id"))
+                continue
+            seen[driver.driver_id] = line
+            try:
+                log = resolve_in(raw_dir, driver.can_log, rel, "can_log", line)
+            except InputError as exc:
+                problems.append(exc)
+                continue
+            if not log.is_file():
+                problems.append(InputError(rel, f"CAN log {driver.can_log!r} not found", line=line, field="can_log"))
+                continue
+            drivers.append(driver)
+    if not drivers and not problems:
+        problems.append(InputError(rel, "no drivers listed", line=1))
+    return drivers, problems

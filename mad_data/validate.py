@@ -1,0 +1,58 @@
+"""``mad-data validate``: every problem of a raw folder at once."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mad_data.config import load_config
+from mad_data.errors import InputError
+from mad_data.executor import run_all
+from mad_data.study import check_drivers, valid_drivers
+
+
+def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
+    from mad_data.can.ingest import ingest_log, load_database, map_channels
+    from mad_data.can.logs import check_text_log, log_format
+
+    raw = Path(raw_dir)
+    config = load_config(raw)
+    path = raw / can_log
+    try:
+        problems = check_text_log(path, log_format(path))
+        if problems:
+            return problems
+        database = load_database(raw / config.can.database)
+        mapped = map_channels(database, config.can, raw / config.can.database)
+        ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
+    except InputError as exc:
+        return [exc]
+    return []
+
+
+def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputError]:
+    """Check config, roster, signal database and every CAN log; return all problems found.
+
+    ``progress(label, total)``, when given, returns a function called once per log checked."""
+    from mad_data.can.ingest import load_database, map_channels
+
+    raw = Path(raw_dir)
+    try:
+        config = load_config(raw)
+    except InputError as exc:
+        return [exc]
+    problems = check_drivers(raw, config)
+    database_path = raw / config.can.database
+    try:
+        map_channels(load_database(database_path), config.can, database_path)
+    except InputError as exc:
+        return problems + [exc]
+    drivers = valid_drivers(raw, config)  # the rows that are fine still get their logs checked
+    for rel, what in ((config.mdsi.answers, "mdsi.answers"), (config.mdsi.key, "mdsi.key")):
+        if not (raw / rel).is_file():
+            problems.append(InputError(raw / rel, f"file named by {what} in mad-data.toml not found"))
+    if not (raw / config.interviews.folder).is_dir():
+        problems.append(InputError(raw / config.interviews.folder, "folder named by interviews.folder not found"))
+    tick = progress("checking CAN logs", len(drivers)) if progress else None
+    for found in run_all(_check_log, [(str(raw), d.driver_id, d.can_log) for d in drivers], jobs=jobs, progress=tick):
+        problems.extend(found)
+    return problems
