@@ -76,9 +76,9 @@ class CanSection(_Section):
 
 
 class ResampleSection(_Section):
-    """The tidy time base. Each grid point takes the last value received at or before it; no
-    value is held across a gap between frames longer than ``max_gap_s`` (nor for longer than
-    ``max_gap_s`` after a channel's last frame)."""
+    """The tidy time base: a grid at ``rate_hz`` from the log's first frame. Each grid point
+    takes the last value received at or before it, if it is at most ``max_gap_s`` old, else
+    none (NaN): a value is never carried across a longer gap between frames."""
 
     rate_hz: float = Field(default=10.0, gt=0, le=1000)
     max_gap_s: float = Field(default=1.0, gt=0)

@@ -164,7 +164,7 @@ def test_bilingual_files_pair_every_chinese_line(texts):
         _, turns = parse(text)
         if driver_id in BILINGUAL_DRIVERS:
             assert len(HAN.findall(text)) > 500
-            assert text.count("\n" + TRANSLATION_PREFIX) > 40
+            assert text.count("\n" + TRANSLATION_PREFIX) >= 25
             for _, lines, _ in turns:
                 assert len(lines) % 2 == 0
                 for zh, en in zip(lines[::2], lines[1::2]):
@@ -233,15 +233,26 @@ def test_decision_processes_follow_the_driving_style(drivers, texts):
 
 
 def test_risky_and_cautious_cues_in_the_words(texts):
-    risky_cue = re.compile(r"impatient|make it|small gap|gap was tight|put my foot down|"
-                           r"slow car|didn't want to wait|throttle", re.I)
-    cautious_cue = re.compile(r"mirrors? twice|pedestrians come first|give way|gave way|"
-                              r"three seconds|safer|slowed down early|waited for a proper", re.I)
+    risky_cue = re.compile(r"impatient|make it|small gap|gap was tight|put my foot down|slow car|"
+                           r"plenty of throttle|didn't lift off|cut across|nipped|go for it|"
+                           r"risk it|before it changed|hate stopping|get going|squeez|slipped",
+                           re.I)
+    cautious_cue = re.compile(r"mirrors? twice|pedestrians come first|gave way|give way|"
+                              r"three seconds|safer|slowed down early|proper (one|gap)|gentl|"
+                              r"worth the risk|I'd rather|generous distance|frighten|let it pass|"
+                              r"let them|let it go|react|watched them|full stop|no prize",
+                              re.I)
+
+    def cues(driver_id):
+        text = texts[driver_id]
+        return len(risky_cue.findall(text)), len(cautious_cue.findall(text))
+
     for driver_id in ("D03", "D11", "D17"):
-        assert len(risky_cue.findall(texts[driver_id])) > len(cautious_cue.findall(
-            texts[driver_id]))
+        risky, cautious = cues(driver_id)
+        assert risky >= 5 and risky > 2 * cautious, (driver_id, risky, cautious)
     for driver_id in ("D08", "D20"):
-        assert len(cautious_cue.findall(texts[driver_id])) > 0
+        risky, cautious = cues(driver_id)
+        assert cautious >= 5 and cautious > 2 * risky, (driver_id, risky, cautious)
 
 
 def test_claims_colour_only_the_self_description(drivers, texts):

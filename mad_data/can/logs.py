@@ -120,6 +120,10 @@ def read_frames(path: Path, on_bad_frame: str = "error") -> Frames:
         reader = can.LogReader(str(path))
     except Exception as exc:  # python-can raises many kinds on a bad header
         raise InputError(path, f"cannot open as a {fmt} log: {exc}") from None
+    truncated = _blf_truncation(reader, path) if fmt == "blf" else None
+    if truncated and on_bad_frame == "error":
+        reader.stop()
+        raise InputError(path, truncated)
     try:
         for message in _guarded(reader, path, fmt, on_bad_frame == "skip"):
             if message.is_error_frame or message.is_remote_frame:
@@ -185,6 +189,15 @@ def _guarded(reader, path: Path, fmt: str, skip: bool):
                 return
             raise InputError(path, f"cannot read {fmt} log past frame {_count(reader)}: {type(exc).__name__}: {exc}") from None
         yield message
+
+
+def _blf_truncation(reader, path: Path) -> str | None:
+    """python-can stops quietly at the end of a cut-off BLF; its header says how long it was."""
+    expected = getattr(reader, "file_size", None)
+    actual = path.stat().st_size
+    if expected and actual < expected:
+        return f"truncated BLF: the header says {expected} bytes, the file ends at byte {actual}"
+    return None
 
 
 def _count(reader) -> str:

@@ -13,18 +13,14 @@ def make_grid(duration_s: float, rate_hz: float) -> np.ndarray:
 
 def hold(times: np.ndarray, values: np.ndarray, grid: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, int]:
     """Sample ``values`` (at sorted ``times``) on ``grid``: each grid point takes the last value
-    at or before it, unless the gap between that frame and the next one is longer than
-    ``max_gap_s`` (after the last frame: unless the grid point is more than ``max_gap_s`` past it).
-    Returns the resampled values (NaN where there is none) and the number of long gaps."""
+    received at or before it, if that value is at most ``max_gap_s`` old; otherwise NaN. So a
+    value is never carried across a gap between frames longer than ``max_gap_s``.
+    Returns the resampled values and the number of gaps between frames longer than ``max_gap_s``."""
     out = np.full(grid.shape, np.nan)
     if times.size == 0:
         return out, 0
     index = np.searchsorted(times, grid, side="right") - 1
-    has = index >= 0
-    safe = np.where(has, index, 0)
-    following = np.append(times[1:], np.inf)
-    gap = following - times
-    ok = has & ((gap[safe] <= max_gap_s) | ((following[safe] == np.inf) & (grid - times[safe] <= max_gap_s)))
+    safe = np.maximum(index, 0)
+    ok = (index >= 0) & (grid - times[safe] <= max_gap_s)
     out[ok] = values[safe[ok]]
-    long_gaps = int(np.count_nonzero(gap[:-1] > max_gap_s))
-    return out, long_gaps
+    return out, int(np.count_nonzero(np.diff(times) > max_gap_s))

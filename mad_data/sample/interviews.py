@@ -14,7 +14,7 @@ File format (one UTF-8 file ``<driver_id>.txt`` per driver, ``\\n`` line ends, f
 Header, blocks separated by one blank line::
 
     **<title>:**                                  e.g. **Interview Transcript:**
-    **<Month> <d>, 2024, <h>:<mm> AM|PM | 1 hour <m> minutes <s> seconds**
+    **<Month> <d>, 2024, <h>:<mm> AM|PM | 1 hour <m> minutes <s> second(s)**
     **Keywords:**
     <keyword>, <keyword>, ...                     (English, on the next line)
     **Transcript:**
@@ -696,10 +696,10 @@ _MONTHS = ("January", "February", "March", "April", "May", "June", "July", "Augu
 _SEPARATORS_EN = ("slashes", "dot", "paren", "lines")
 _SEPARATORS_ZH = _SEPARATORS_EN + ("fullwidth", "heading")
 
-#: driven style → weights of (own style, neutral, risky, cautious) scenario pools
+#: driven style → (scenario pool, weight); the first pool is the style's own
 _STYLE_POOLS = {
-    "risky": (("risky", 0.7), ("neutral", 0.3)),
-    "cautious": (("cautious", 0.7), ("neutral", 0.3)),
+    "risky": (("risky", 0.75), ("neutral", 0.25)),
+    "cautious": (("cautious", 0.75), ("neutral", 0.25)),
     "none": (("neutral", 0.55), ("risky", 0.225), ("cautious", 0.225)),
 }
 
@@ -780,8 +780,9 @@ def _draw(condition: str, drives: str, count: int, rng: random.Random) -> list[_
     allowed = {style for style, _ in pools}
     unused = [sc for sc in _SCENARIOS[condition] if sc.style in allowed]
     units = []
-    for _ in range(count):
-        style = _weighted(rng, pools)
+    for n in range(count):
+        # a labelled driver's first decision process at each condition shows their style
+        style = pools[0][0] if n == 0 and drives != "none" else _weighted(rng, pools)
         choices = [sc for sc in unused if sc.style == style] or unused
         sc = rng.choice(choices)
         unused.remove(sc)

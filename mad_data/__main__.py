@@ -1,0 +1,3 @@
+from mad_data.cli import main
+
+main()

@@ -1,0 +1,55 @@
+"""Are two output folders the same build? Text and JSON byte for byte, Parquet by content.
+
+Parquet bytes carry the writer's version, and the manifest records tool versions and (through
+the Parquet hashes) fingerprints that follow from them; so the manifest is compared on what does
+not depend on the machine: stage names, raw input hashes, config hashes, and the hashes of every
+output that is not Parquet.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+from mad_data.build import MANIFEST
+
+
+def _files(root: Path) -> set[str]:
+    return {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
+
+
+def _manifest_essentials(path: Path) -> dict:
+    data = json.loads(path.read_text(encoding="utf-8"))
+    return {
+        "config_sha256": data["config_sha256"],
+        "stages": {
+            name: {
+                "config_sha256": stage["config_sha256"],
+                "inputs": stage["inputs"],
+                "outputs": {k: v for k, v in stage["outputs"].items() if not k.endswith(".parquet")},
+                "parquet": sorted(k for k in stage["outputs"] if k.endswith(".parquet")),
+            }
+            for name, stage in data["stages"].items()
+        },
+    }
+
+
+def diff_outputs(a: str | Path, b: str | Path) -> list[str]:
+    """Human-readable differences between output folders ``a`` and ``b`` (empty: the same)."""
+    a, b = Path(a), Path(b)
+    left, right = _files(a), _files(b)
+    problems = [f"only in {a}: {name}" for name in sorted(left - right)]
+    problems += [f"only in {b}: {name}" for name in sorted(right - left)]
+    for name in sorted(left & right):
+        if name == MANIFEST:
+            if _manifest_essentials(a / name) != _manifest_essentials(b / name):
+                problems.append(f"{name}: stages, inputs, config or text outputs differ")
+        elif name.endswith(".parquet"):
+            x, y = pd.read_parquet(a / name), pd.read_parquet(b / name)
+            if list(x.columns) != list(y.columns) or list(x.dtypes) != list(y.dtypes) or not x.equals(y):
+                problems.append(f"{name}: table content differs")
+        elif (a / name).read_bytes() != (b / name).read_bytes():
+            problems.append(f"{name}: bytes differ")
+    return problems

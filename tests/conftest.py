@@ -1,0 +1,37 @@
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+RAW = REPO / "raw"
+PROCESSED = REPO / "processed"
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def built(tmp_path_factory) -> Path:
+    """A fresh build of the committed sample study (shared by the tests that only read it)."""
+    from mad_data.build import run_build
+    from mad_data.pipeline import plan
+
+    out = tmp_path_factory.mktemp("build") / "processed"
+    run_build(RAW, out, plan, jobs=2)
+    return out
+
+
+@pytest.fixture()
+def raw_copy(tmp_path) -> Path:
+    """A private copy of the sample's raw folder, to break."""
+    target = tmp_path / "raw"
+    shutil.copytree(RAW, target)
+    return target
+
+
+def shared(*parts: str) -> Path:
+    path = SHARED_DATA.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"real-data fixture {path} is not here (../shared/data is absent)")
+    return path
