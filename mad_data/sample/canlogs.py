@@ -28,13 +28,15 @@ IDLE_AFTER_S = 2.0
 SPEED_LSB_MPS = 0.01 / 3.6
 THROTTLE_LSB_PCT = 0.1
 
-#: (name, id, period s, phase s, extended) of every message on the sample bus
+#: (name, id, period s, phase s, extended) of every message on the sample bus. The build's grid
+#: starts at the log's first frame; the phases keep every mapped frame at least half a millisecond
+#: away from a grid point, so that no value depends on how a reader rounds its timestamps.
 SCHEDULE = (
     ("STEERING", 0x025, 0.04, 0.001, False),
     ("VEHICLE_SPEED", 0x0B4, 0.1, 0.003, False),
     ("PEDALS", 0x2C1, 0.1, 0.006, False),
     ("ENGINE", 0x1A0, 0.1, 0.008, False),
-    ("BODY_STATUS", 0x3F1, 0.2, 0.012, False),  # not in the DBC
+    ("BODY_STATUS", 0x3F1, 0.2, 0.0, False),  # not in the DBC; opens the log
     ("CLUSTER_INFO", 0x3E1, 1.0, 0.05, False),  # multiplexed: odometer, fuel, temperature
     ("TRAILER", 0x18FEF100, 1.0, 0.5, True),  # an extended id the map does not use
 )
@@ -244,7 +246,7 @@ def _hex_bytes(data: np.ndarray) -> list[str]:
 
 
 def _asc_text(log: BusLog) -> str:
-    start = float(log.timestamp[0])
+    start = np.floor(float(log.timestamp[0]) * 1000) / 1000  # the header holds milliseconds
     stamp = datetime.fromtimestamp(start, tz=timezone.utc)
     header_date = stamp.strftime("%a %b %d %I:%M:%S") + f".{stamp.microsecond // 1000:03d} " + stamp.strftime("%p %Y").lower()
     out = io.StringIO()
