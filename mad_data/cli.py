@@ -92,12 +92,16 @@ def sample(
     out: Path = typer.Option(RAW_DEFAULT, "--out", help="folder to write the sample study into (replaced)"),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
+    force: bool = typer.Option(False, "--force", help="replace --out even if it is not a sample study"),
 ) -> None:
     """Write the deterministic synthetic sample study."""
     from mad_data.sample import write_sample
 
-    with _progress(quiet) as progress:
-        files = write_sample(out, jobs=_jobs(jobs), progress=progress)
+    try:
+        with _progress(quiet) as progress:
+            files = write_sample(out, jobs=_jobs(jobs), progress=progress, force=force)
+    except InputError as exc:
+        _fail(str(exc))
     if not quiet:
         typer.echo(f"{out}: {len(files)} files of the synthetic sample study")
 

@@ -41,11 +41,18 @@ class StudySection(_Section):
 class ChannelMap(_Section):
     """Where one canonical channel comes from: ``MESSAGE.SIGNAL`` in the database."""
 
-    signal: str = Field(pattern=r"^[A-Za-z_][\w]*\.[A-Za-z_][\w]*$")
+    signal: str
     #: Unit of the raw signal; when absent the database's unit string is used.
     unit: str | None = None
     #: For pressures: the value that counts as 100 % (in the signal's unit).
     full_scale: float | None = Field(default=None, gt=0)
+
+    @field_validator("signal")
+    @classmethod
+    def _message_dot_signal(cls, value: str) -> str:
+        if not re.fullmatch(r"[A-Za-z_]\w*\.[A-Za-z_]\w*", value):
+            raise ValueError(f"expected MESSAGE.SIGNAL as the database names them, got {value!r}")
+        return value
 
     @property
     def message(self) -> str:
@@ -119,17 +126,30 @@ class Config(_Section):
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
+_TABLE = re.compile(r"^\s*\[+\s*([^\]]+?)\s*\]+")
+_KEY = re.compile(r"^\s*(\"[^\"]+\"|[A-Za-z0-9_.-]+)\s*=")
+
+
 def _line_of(text: str, loc: tuple) -> int | None:
-    """Best-effort line of a dotted key in the TOML text (tomllib does not keep positions)."""
-    keys = [str(k) for k in loc if not isinstance(k, int)]
-    lines = text.splitlines()
-    # walk the keys from the most specific: a `key =` line or a `[table.key]` header
-    for key in reversed(keys):
-        pattern = re.compile(rf"^\s*(\[+[^\]]*\b{re.escape(key)}\]+|{re.escape(key)}\s*=|\"{re.escape(key)}\"\s*=)")
-        for number, line in enumerate(lines, 1):
-            if pattern.search(line):
-                return number
-    return None
+    """Line of a dotted key in the TOML text (tomllib keeps no positions): the ``key =`` line
+    of the exact key if there is one, else the line of its nearest enclosing table or key."""
+    wanted = [str(k) for k in loc if not isinstance(k, int)]
+    best, best_depth = None, 0
+    table: list[str] = []
+    for number, line in enumerate(text.splitlines(), 1):
+        header = _TABLE.match(line)
+        if header:
+            table = [part.strip().strip('"') for part in header.group(1).split(".")]
+            path = table
+        else:
+            key = _KEY.match(line)
+            if not key:
+                continue
+            path = table + [part.strip('"') for part in key.group(1).split(".")]
+        depth = len(path)
+        if path == wanted[:depth] and depth > best_depth:
+            best, best_depth = number, depth
+    return best
 
 
 def load_config(raw_dir: str | Path) -> Config:

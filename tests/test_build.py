@@ -117,3 +117,41 @@ def test_interrupted_commit_is_put_back(tmp_path):
     result = run_build(RAW, out, plan, jobs=1)
     assert result.ran == [] and diff_outputs(PROCESSED, out) == []
     assert not (tmp_path / ".processed.previous").exists()
+
+
+def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "processed"
+    shutil.copytree(PROCESSED, out)
+    before = snapshot(out)
+    toml = raw_copy / "mad-data.toml"
+    toml.write_text(toml.read_text().replace("rate_hz = 10.0", "rate_hz = 20.0"))  # every stage reruns
+    process = subprocess.Popen([sys.executable, "-m", "mad_data", "build", "--raw", str(raw_copy), "--out", str(out),
+                                "-j", "1", "--quiet"])
+    deadline = time.time() + 60
+    while not list(tmp_path.glob(".processed.building-*/telemetry")) and time.time() < deadline:
+        time.sleep(0.05)  # wait until the build is mid-way: a stage has been committed to staging
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert process.returncode == -signal.SIGKILL
+    assert snapshot(out) == before
+    # the next build cleans up after the killed one and then commits
+    result = run_build(raw_copy, out, plan, jobs=2)
+    assert len(result.ran) == 25
+    assert list(tmp_path.glob(".processed.building-*")) == []
+    assert len(pd.read_parquet(out / "telemetry" / "driver=D01" / "part-0.parquet")) > 17000  # 20 Hz now
+
+
+def test_second_build_while_one_runs_fails_clearly(tmp_path):
+    from mad_data.build import _Lock
+    from mad_data.errors import BuildLockedError
+
+    out = tmp_path / "processed"
+    with _Lock(tmp_path / ".processed.lock"):
+        with pytest.raises(BuildLockedError, match="another build is writing"):
+            run_build(RAW, out, plan, jobs=1)
+    assert not out.exists()

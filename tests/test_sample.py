@@ -52,3 +52,14 @@ def test_mdsi_answers_are_integers_on_the_scale_and_the_key_covers_44_items():
     assert key.groupby("factor").size().to_dict() == {
         "angry": 4, "anxious": 8, "careful": 5, "dissociative": 8, "distress-reduction": 4,
         "high-velocity": 6, "patient": 4, "risky": 5}
+
+
+def test_sample_refuses_to_replace_a_folder_that_is_not_a_sample(tmp_path):
+    from mad_data.errors import InputError
+
+    study = tmp_path / "raw"
+    study.mkdir()
+    (study / "precious.blf").write_bytes(b"real data")
+    with pytest.raises(InputError, match="is not a mad-data sample study"):
+        write_sample(study)
+    assert (study / "precious.blf").read_bytes() == b"real data"

@@ -9,6 +9,7 @@ import shutil
 from importlib import resources
 from pathlib import Path
 
+from mad_data.errors import InputError
 from mad_data.executor import run_all
 from mad_data.sample.roster import SampleDriver, roster
 
@@ -59,7 +60,15 @@ def _write_driver_log(driver: SampleDriver, index: int, folder: str, seed: int) 
     return driver.can_log
 
 
-def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None) -> list[str]:
+SAMPLE_MARK = "# The mad-data sample study (synthetic)"
+
+
+def _is_sample(folder: Path) -> bool:
+    readme = folder / "README.md"
+    return readme.is_file() and readme.read_text(encoding="utf-8").startswith(SAMPLE_MARK)
+
+
+def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None, force: bool = False) -> list[str]:
     """Write the sample study into ``out`` (replacing it whole) and return the files written.
 
     ``progress(label, total)``, when given, returns a function called once per log written.
@@ -68,6 +77,8 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
     from mad_data.sample import interviews, mdsi
 
     out = Path(out)
+    if out.exists() and any(out.iterdir()) and not _is_sample(out) and not force:
+        raise InputError(out, "exists and is not a mad-data sample study; choose another --out or pass --force")
     staging = out.parent / f".{out.name}.sample-tmp"
     if staging.exists():
         shutil.rmtree(staging)
