@@ -178,7 +178,10 @@ def asc_start(path: Path) -> float:
 
 
 def _guarded(reader, path: Path, fmt: str, skip: bool):
+    """The reader's messages; a reader that fails mid-file becomes an InputError that says
+    after how many frames (under ``skip``: the frames read so far are kept)."""
     iterator = iter(reader)
+    count = 0
     while True:
         try:
             message = next(iterator)
@@ -187,7 +190,8 @@ def _guarded(reader, path: Path, fmt: str, skip: bool):
         except Exception as exc:  # a truncated or corrupt binary log
             if skip:
                 return
-            raise InputError(path, f"cannot read {fmt} log past frame {_count(reader)}: {type(exc).__name__}: {exc}") from None
+            raise InputError(path, f"cannot read {fmt} log after frame {count}: {type(exc).__name__}: {exc}") from None
+        count += 1
         yield message
 
 
@@ -198,7 +202,3 @@ def _blf_truncation(reader, path: Path) -> str | None:
     if expected and actual < expected:
         return f"truncated BLF: the header says {expected} bytes, the file ends at byte {actual}"
     return None
-
-
-def _count(reader) -> str:
-    return "?" if not hasattr(reader, "object_count") else str(reader.object_count)
