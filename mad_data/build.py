@@ -165,7 +165,7 @@ def run_build(
         try:
             records = _run_levels(raw, out, staging, levels, old, jobs, progress, result)
             manifest = Manifest(tool_versions=tool_versions(), config_sha256=config.section_digest(
-                "study", "can", "resample", "driver_stats", "mdsi", "interviews"), stages=records)
+                *type(config).model_fields), stages=records)
             text = manifest.model_dump_json(indent=2) + "\n"
             (staging / MANIFEST).write_text(text, encoding="utf-8")
             old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None

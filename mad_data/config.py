@@ -104,8 +104,35 @@ class DriverStatsSection(_Section):
 
 
 class MdsiSection(_Section):
+    """MDSI answers, the scoring key, and how a self-reported style is read from the scores."""
+
     answers: str = "mdsi/answers.csv"
     key: str = "mdsi/key.csv"
+    #: a factor with fewer than this fraction of its items answered is missing
+    min_answered: float = Field(default=0.75, gt=0, le=1)
+    #: ``threshold``: the risky (cautious) group mean is at least ``style_threshold`` and above the
+    #: other group's; ``dominant``: the style of the driver's single highest factor
+    style_rule: Literal["threshold", "dominant"] = "threshold"
+    style_threshold: float = Field(default=4.0, ge=1, le=6)
+
+
+class StyleSection(_Section):
+    """The driving side of a label: which outlier test decides, and its parameters.
+
+    All three tests are computed and reported; ``speed_test`` is the one the label uses. The
+    default, the generalised ESD (Grubbs' test iterated), suits a cohort of a few dozen drivers
+    with several outliers on both sides, where one extreme driver inflates the standard
+    deviation enough to hide the next (masking) under a plain z-score."""
+
+    speed_test: Literal["esd", "z", "iqr"] = "esd"
+    alpha: float = Field(default=0.05, gt=0, lt=1)
+    #: upper bound on outliers for the generalised ESD; default: a quarter of the cohort
+    max_outliers: int | None = Field(default=None, ge=1)
+    z_threshold: float = Field(default=2.0, gt=0)
+    iqr_k: float = Field(default=1.5, gt=0)
+    #: ``above_mean``: a risky label also needs throttle above the cohort mean (cautious: below);
+    #: ``outlier``: throttle must be an outlier too; ``ignore``: speed alone decides
+    throttle_rule: Literal["above_mean", "outlier", "ignore"] = "above_mean"
 
 
 class InterviewsSection(_Section):
@@ -118,6 +145,7 @@ class Config(_Section):
     resample: ResampleSection = ResampleSection()
     driver_stats: DriverStatsSection = DriverStatsSection()
     mdsi: MdsiSection = MdsiSection()
+    style: StyleSection = StyleSection()
     interviews: InterviewsSection = InterviewsSection()
 
     def section_digest(self, *names: str) -> str:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from enum import Enum
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 DRIVER_ID = r"^[A-Za-z][A-Za-z0-9_-]*$"
 
@@ -67,6 +67,59 @@ class DriverStats(Record):
     source: str = Field(description="the driver's CAN log, relative to the raw folder")
 
 
+def _test_fields(channel: str) -> dict:
+    fields = {}
+    for test, what in (("esd", "generalised ESD"), ("z", "z-score"), ("iqr", "IQR fences")):
+        fields[f"{channel}_{test}_stat"] = (float | None, Field(description=f"{what}: the driver's statistic"))
+        fields[f"{channel}_{test}_crit"] = (float | None, Field(description=f"{what}: critical value"))
+        fields[f"{channel}_{test}_p"] = (float | None, Field(description=f"{what}: p-value (none for IQR)"))
+        fields[f"{channel}_{test}_outlier"] = (bool | None, Field(description=f"{what}: outlier at the configured level"))
+    return fields
+
+
+MDSI_COLUMNS = {
+    "dissociative": "mdsi_dissociative", "anxious": "mdsi_anxious", "risky": "mdsi_risky", "angry": "mdsi_angry",
+    "high-velocity": "mdsi_high_velocity", "distress-reduction": "mdsi_distress_reduction",
+    "patient": "mdsi_patient", "careful": "mdsi_careful", "reckless-careless": "mdsi_reckless_careless",
+    "angry-hostile": "mdsi_angry_hostile", "patient-careful": "mdsi_patient_careful",
+}
+
+
+class DriverRow(Record):
+    """One row of ``processed/drivers.csv``: the drive, its place in the cohort, the
+    questionnaire, and the label. Columns of MDSI factors the key does not use are left out."""
+
+    driver_id: str = Field(pattern=DRIVER_ID)
+    group: Literal["ordinary", "professional"]
+    samples: int = Field(ge=0)
+    samples_used: int = Field(ge=0)
+    duration_s: float = Field(ge=0)
+    mean_speed_mps: float | None
+    mean_throttle_pct: float | None
+    mean_brake_pct: float | None
+    speed_dev_pct: float | None = Field(description="deviation from the cohort mean, %")
+    throttle_dev_pct: float | None = Field(description="deviation from the cohort mean, %")
+    speed_z: float | None
+    throttle_z: float | None
+    outlier_test: Literal["esd", "z", "iqr"] = Field(description="style.speed_test: the test the label uses")
+    mdsi_answered: int = Field(ge=0, description="items answered")
+    mdsi_risky_score: float | None = Field(description="mean of the risky-style factors")
+    mdsi_cautious_score: float | None = Field(description="mean of the cautious-style factors")
+    mdsi_style: Literal["risky", "cautious", "none"] | None = Field(description="self-reported; none: neither")
+    label: Literal["risky", "cautious", "unlabelled"]
+    label_reason: str
+    stationary: Literal["include", "exclude"]
+    source: str
+
+
+DriverRow = create_model(  # the outlier-test and MDSI columns, spelled out once
+    "DriverRow", __base__=DriverRow,
+    **_test_fields("speed"), **_test_fields("throttle"),
+    **{column: (float | None, Field(default=None, description=f"MDSI factor score: {factor}"))
+       for factor, column in MDSI_COLUMNS.items()},
+)
+
+
 class Action(str, Enum):
     """The alignment framework's atomic actions."""
 
@@ -110,6 +163,7 @@ class Manifest(Record):
 PUBLIC_RECORDS: dict[str, type[BaseModel]] = {
     "driver": Driver,
     "driver_stats": DriverStats,
+    "driver_row": DriverRow,
     "ingest_report": IngestReport,
     "memory_unit": MemoryUnit,
     "manifest": Manifest,

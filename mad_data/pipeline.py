@@ -1,7 +1,7 @@
 """The stages of ``mad-data build`` and the plan that wires them.
 
 ingest/<driver>  CAN log → ``telemetry/driver=<id>/part-0.parquet`` + ``ingest/<id>.json``
-drivers          roster + telemetry → ``drivers.parquet`` + ``drivers.csv``
+drivers          roster + telemetry + MDSI → ``drivers.parquet``, ``drivers.csv``, ``cohort.json``
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pandas as pd
 
 from mad_data.build import Stage
 from mad_data.config import Config, load_config
-from mad_data.models import DriverStats
+from mad_data.models import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.outputs import write_csv, write_json, write_parquet
 from mad_data.study import read_drivers
 
@@ -45,10 +45,10 @@ def plan(raw: Path, config: Config) -> list[list[Stage]]:
     table = Stage(
         name="drivers",
         function=stage_drivers,
-        inputs=(config.study.drivers,),
+        inputs=(config.study.drivers, config.mdsi.answers, config.mdsi.key),
         upstream=upstream,
-        outputs=("drivers.parquet", "drivers.csv"),
-        config_sha256=config.section_digest("study", "driver_stats"),
+        outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
+        config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
     )
     return [ingest, [table]]
 
@@ -88,15 +88,60 @@ def driver_stats(driver_id: str, group: str, source: str, telemetry: pd.DataFram
     )
 
 
+def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
+    """Column order of ``drivers.csv``: the drive, the cohort, the questionnaire, the label."""
+    tests = [f"{channel}_{test}_{part}" for channel in ("speed", "throttle") for test in ("esd", "z", "iqr")
+             for part in ("stat", "crit", "p", "outlier")]
+    return [
+        "driver_id", "group", "samples", "samples_used", "duration_s",
+        "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct",
+        "speed_dev_pct", "throttle_dev_pct", "speed_z", "throttle_z", *tests,
+        *[MDSI_COLUMNS[f] for f in key_factors], "mdsi_answered", "mdsi_risky_score", "mdsi_cautious_score",
+        "mdsi_style", "label", "label_reason", "outlier_test", "stationary", "source",
+    ]
+
+
 def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str) -> None:
+    from mad_data.style import assess_cohort
+    from mad_data.survey import study_mdsi
+
     raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
     config = load_config(raw)
+    drivers = sorted(read_drivers(raw, config), key=lambda d: d.driver_id)
+    key, scores = study_mdsi(raw, config, {d.driver_id for d in drivers})
+    options = config.mdsi
     rows = []
-    for driver in sorted(read_drivers(raw, config), key=lambda d: d.driver_id):
+    for driver in drivers:
         telemetry = pd.read_parquet(work / telemetry_path(driver.driver_id))
         report = json.loads((work / ingest_report_path(driver.driver_id)).read_text(encoding="utf-8"))
-        stats = driver_stats(driver.driver_id, driver.group, report["log"], telemetry, config)
-        rows.append(stats.model_dump(mode="json"))
-    frame = pd.DataFrame(rows, columns=list(DriverStats.model_fields))
+        rows.append(driver_stats(driver.driver_id, driver.group, report["log"], telemetry, config).model_dump())
+    assessed, cohort = assess_cohort(rows, scores, config.style)
+    warnings = []
+    for row in assessed:
+        found = scores.get(row["driver_id"])
+        row["outlier_test"] = config.style.speed_test
+        row["mdsi_answered"] = sum(found.answered.values()) if found else 0
+        row["mdsi_risky_score"] = found.risky if found else None
+        row["mdsi_cautious_score"] = found.cautious if found else None
+        row["mdsi_style"] = found.style if found else None
+        for factor in key.factors():
+            row[MDSI_COLUMNS[factor]] = found.factors[factor] if found else None
+        if found:
+            warnings.extend(found.warnings)
+        else:
+            warnings.append(f"driver {row['driver_id']}: no MDSI answers in {config.mdsi.answers}")
+        DriverRow.model_validate(row)  # the published record, checked before it is written
+    columns = driver_columns(key.factors())
+    frame = pd.DataFrame(assessed, columns=columns)
+    for column in columns:  # keep numeric columns numeric when some drivers have no value
+        if frame[column].dtype == object and column.endswith(("_stat", "_crit", "_p", "_pct", "_z", "_score")):
+            frame[column] = frame[column].astype("float64")
     write_parquet(frame, tmp / "drivers.parquet")
     write_csv(frame, tmp / "drivers.csv")
+    cohort.update({"mdsi": {"key": config.mdsi.key, "structure": key.structure, "rule": options.style_rule,
+                            "threshold": options.style_threshold, "min_answered": options.min_answered},
+                   "stationary": config.driver_stats.stationary,
+                   "labels": {label: sorted(r["driver_id"] for r in assessed if r["label"] == label)
+                              for label in ("risky", "cautious", "unlabelled")},
+                   "warnings": warnings})
+    write_json(cohort, tmp / "cohort.json")

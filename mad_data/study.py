@@ -26,6 +26,15 @@ def check_drivers(raw_dir: Path, config: Config) -> list[InputError]:
     return _rows(raw_dir, config)[1]
 
 
+def roster_ids(raw_dir: Path, config: Config) -> set[str]:
+    """Every driver id the roster names, on valid rows or not (so one bad row is one problem)."""
+    path = Path(raw_dir) / config.study.drivers
+    if not path.is_file():
+        return set()
+    with open(path, newline="", encoding="utf-8-sig") as handle:
+        return {(row.get("driver_id") or "").strip() for row in csv.DictReader(handle)}
+
+
 def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
     """The roster rows that pass their checks (for reporting on everything else)."""
     return _rows(raw_dir, config)[0]

@@ -7,7 +7,7 @@ from pathlib import Path
 from mad_data.config import load_config
 from mad_data.errors import InputError
 from mad_data.executor import run_all
-from mad_data.study import check_drivers, valid_drivers
+from mad_data.study import check_drivers, roster_ids, valid_drivers
 
 
 def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
@@ -47,9 +47,12 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
     except InputError as exc:
         return problems + [exc]
     drivers = valid_drivers(raw, config)  # the rows that are fine still get their logs checked
-    for rel, what in ((config.mdsi.answers, "mdsi.answers"), (config.mdsi.key, "mdsi.key")):
-        if not (raw / rel).is_file():
-            problems.append(InputError(raw / rel, f"file named by {what} in mad-data.toml not found"))
+    try:
+        from mad_data.survey import study_mdsi
+
+        study_mdsi(raw, config, roster_ids(raw, config))
+    except InputError as exc:
+        problems.append(exc)
     if not (raw / config.interviews.folder).is_dir():
         problems.append(InputError(raw / config.interviews.folder, "folder named by interviews.folder not found"))
     tick = progress("checking CAN logs", len(drivers)) if progress else None

@@ -46,6 +46,17 @@ stationary_speed_mps = 0.1
 [mdsi]
 answers = "mdsi/answers.csv"
 key = "mdsi/key.csv"
+min_answered = 0.75       # a factor with fewer of its items answered is missing
+style_rule = "threshold"  # or "dominant": the style of the highest factor
+style_threshold = 4.0     # risky: mean(risky, high-velocity) >= this and above mean(patient, careful)
+
+[style]
+speed_test = "esd"        # generalised ESD; or "z", "iqr" (all three are reported)
+alpha = 0.05
+# max_outliers = 6        # ESD upper bound; default a quarter of the cohort
+z_threshold = 2.0
+iqr_k = 1.5
+throttle_rule = "above_mean"   # or "outlier", "ignore"
 
 [interviews]
 folder = "interviews"

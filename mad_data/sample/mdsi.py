@@ -29,7 +29,7 @@ ITEMS = tuple(f"M{n:02d}" for n in range(1, 45))
 LEVELS = {
     "risky": {"risky": 5.0, "high-velocity": 5.1, "patient": 2.3, "careful": 2.5, "angry": 3.8},
     "cautious": {"risky": 1.7, "high-velocity": 1.8, "patient": 5.0, "careful": 5.2, "anxious": 3.6},
-    "none": {"risky": 2.8, "high-velocity": 3.0, "patient": 3.6, "careful": 3.8},
+    "none": {"risky": 2.9, "high-velocity": 3.0, "patient": 3.1, "careful": 3.2},
 }
 
 
