@@ -37,7 +37,7 @@ MANIFEST = "manifest.json"
 @dataclass(frozen=True)
 class Stage:
     name: str
-    function: Callable  # module-level: function(raw_dir, work_dir, tmp_dir, *params) -> None
+    function: Callable  # module-level: function(raw_dir, work_dir, tmp_dir, *params) -> warnings or None
     params: tuple = ()
     inputs: tuple[str, ...] = ()  # raw files, relative to the raw folder
     upstream: tuple[str, ...] = ()  # outputs of earlier stages, relative to the output folder
@@ -52,6 +52,7 @@ class BuildResult:
     ran: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     changed: bool = False
+    warnings: list[str] = field(default_factory=list)  # from the stages that ran
 
 
 def sha256_file(path: Path) -> str:
@@ -106,9 +107,9 @@ def _link_or_copy(source: Path, target: Path) -> None:
         shutil.copy2(source, target)
 
 
-def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> None:
+def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> list[str]:
     Path(tmp_dir).mkdir(parents=True, exist_ok=True)
-    stage.function(raw_dir, work_dir, tmp_dir, *stage.params)
+    return list(stage.function(raw_dir, work_dir, tmp_dir, *stage.params) or [])
 
 
 class _Lock:
@@ -219,8 +220,9 @@ def _run_levels(raw, out, staging, levels, old, jobs, progress, result) -> dict[
         if to_run:
             tick = progress(level[0].name.split("/")[0], len(to_run)) if progress else None
             tmp_root = staging / ".tmp"
-            run_all(_run_stage, [(stage, str(raw), str(staging), str(tmp_root / _safe(stage.name)))
-                                 for stage, *_ in to_run], jobs=jobs, progress=tick)
+            warnings = run_all(_run_stage, [(stage, str(raw), str(staging), str(tmp_root / _safe(stage.name)))
+                                            for stage, *_ in to_run], jobs=jobs, progress=tick)
+            result.warnings.extend(w for found in warnings for w in found)
             for stage, fingerprint, inputs, upstream in to_run:
                 tmp = tmp_root / _safe(stage.name)
                 hashes = {}

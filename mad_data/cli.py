@@ -64,6 +64,8 @@ def build(
     except (InputError, BuildLockedError) as exc:
         _fail(str(exc))
     if not quiet:
+        for warning in result.warnings:
+            typer.echo(f"warning: {warning}", err=True)
         state = "updated" if result.changed else "unchanged"
         typer.echo(f"{out}: {state}; {len(result.ran)} stage(s) ran, {len(result.skipped)} skipped")
 

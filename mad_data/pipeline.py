@@ -101,7 +101,7 @@ def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
     ]
 
 
-def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str) -> None:
+def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str) -> list[str]:
     from mad_data.style import assess_cohort
     from mad_data.survey import study_mdsi
 
@@ -145,3 +145,4 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str) -> None:
                               for label in ("risky", "cautious", "unlabelled")},
                    "warnings": warnings})
     write_json(cohort, tmp / "cohort.json")
+    return warnings

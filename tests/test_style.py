@@ -123,4 +123,5 @@ def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy
     assert pd.isna(drivers.loc["D03", "mdsi_style"]) and drivers.loc["D03", "mdsi_answered"] == 0
     cohort = json.loads((out / "cohort.json").read_text())
     assert cohort["warnings"] == ["driver D03: no MDSI answers in mdsi/answers.csv"]
+    assert result.warnings == cohort["warnings"]
     assert cohort["labels"]["risky"] == ["D11", "D17"]
