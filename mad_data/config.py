@@ -63,23 +63,59 @@ class ChannelMap(_Section):
         return self.signal.split(".", 1)[1]
 
 
+def _check_channels(value: dict[str, ChannelMap], required: bool) -> dict[str, ChannelMap]:
+    unknown = sorted(set(value) - set(CHANNELS))
+    if unknown:
+        raise ValueError(f"unknown channel(s) {unknown}; expected some of {list(CHANNELS)}")
+    missing = [c for c in ("speed_mps", "throttle_pct") if c not in value]
+    if required and missing:
+        raise ValueError(f"channel(s) {missing} must be mapped")
+    return value
+
+
+class DriverCan(_Section):
+    """Per-driver exceptions: another channel map (merged over the study's) or another bus."""
+
+    channels: dict[str, ChannelMap] = {}
+    bus: int | None = None
+
+    @field_validator("channels")
+    @classmethod
+    def _known_channels(cls, value: dict[str, ChannelMap]) -> dict[str, ChannelMap]:
+        return _check_channels(value, required=False)
+
+
 class CanSection(_Section):
     #: The signal database (DBC, KCD, SYM, ARXML) shared by the study's logs.
     database: str = "can/vehicle.dbc"
     channels: dict[str, ChannelMap]
     #: ``error``: a malformed frame or line stops the build; ``skip``: it is counted and skipped.
     on_bad_frame: Literal["error", "skip"] = "error"
+    #: ``fast``: the toolkit's array readers and decoder; ``python-can``: LogReader + cantools
+    #: frame by frame (the reference; slow).
+    reader: Literal["fast", "python-can"] = "fast"
+    #: how log ids find database messages: ``exact`` id and id type; ``j1939``: 29-bit ids by
+    #: parameter group number (priority and source address ignored); ``auto``: ``j1939`` for the
+    #: messages the database marks as J1939, ``exact`` for the rest.
+    id_match: Literal["auto", "exact", "j1939"] = "auto"
+    #: only frames of this bus/channel, numbered as the log writes it (BLF, ASC and MF4 count
+    #: from 1; candump's ``can0`` and the panda CSV ``Bus`` column from 0); none: every bus.
+    bus: int | None = None
+    #: per-driver exceptions, keyed by driver id
+    drivers: dict[str, DriverCan] = {}
 
     @field_validator("channels")
     @classmethod
     def _known_channels(cls, value: dict[str, ChannelMap]) -> dict[str, ChannelMap]:
-        unknown = sorted(set(value) - set(CHANNELS))
-        if unknown:
-            raise ValueError(f"unknown channel(s) {unknown}; expected some of {list(CHANNELS)}")
-        missing = [c for c in ("speed_mps", "throttle_pct") if c not in value]
-        if missing:
-            raise ValueError(f"channel(s) {missing} must be mapped")
-        return value
+        return _check_channels(value, required=True)
+
+    def channels_for(self, driver_id: str) -> dict[str, ChannelMap]:
+        override = self.drivers.get(driver_id)
+        return {**self.channels, **override.channels} if override else dict(self.channels)
+
+    def bus_for(self, driver_id: str) -> int | None:
+        override = self.drivers.get(driver_id)
+        return override.bus if override and override.bus is not None else self.bus
 
 
 class ResampleSection(_Section):

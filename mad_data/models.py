@@ -45,11 +45,16 @@ class IngestReport(Record):
     frames_read: int = Field(ge=0)
     frames_decoded: dict[str, int] = Field(description="mapped messages: frames decoded per message")
     unknown_ids: dict[str, int] = Field(description="ids the channel map does not use: frames per id (hex)")
+    frames_longer_than_database: dict[str, int] = Field(
+        description="mapped messages: frames with more data bytes than the database defines (decoded; the rest ignored)")
     bad_frames: int = Field(ge=0, description="frames or lines skipped as malformed")
     gaps: dict[str, int] = Field(description="per channel: frame gaps longer than resample.max_gap_s")
     samples: int = Field(ge=0, description="rows of the resampled telemetry")
     rate_hz: float = Field(gt=0)
     max_gap_s: float = Field(gt=0)
+    bus: int | None = Field(description="the bus kept (can.bus), none for all")
+    id_match: str = Field(description="how ids found database messages (can.id_match)")
+    warnings: list[str] = Field(default=[], description="forgiven defects of the signal database")
 
 
 class DriverStats(Record):

@@ -53,18 +53,22 @@ def plan(raw: Path, config: Config) -> list[list[Stage]]:
     return [ingest, [table]]
 
 
-def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str) -> None:
-    from mad_data.can.ingest import ingest_log, load_database, map_channels
+def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str) -> list[str]:
+    from mad_data.can.database import load_database
+    from mad_data.can.ingest import ingest_log, map_channels
 
     raw = Path(raw_dir)
     config = load_config(raw)
     database_path = raw / config.can.database
-    database = load_database(database_path)
-    mapped = map_channels(database, config.can, database_path)
+    database, warnings = load_database(database_path)
+    warnings = [w.replace(str(raw) + "/", "", 1) for w in warnings]  # paths relative to the raw folder
+    mapped = map_channels(database, config.can.channels_for(driver_id), database_path)
     table, report = ingest_log(driver_id, raw / can_log, can_log, database, mapped, config.can, config.resample)
+    report = report.model_copy(update={"warnings": warnings})
     tmp = Path(tmp_dir)
     write_parquet(table, tmp / telemetry_path(driver_id))
     write_json(report.model_dump(mode="json"), tmp / ingest_report_path(driver_id))
+    return [f"{driver_id}: {w}" for w in warnings]
 
 
 def driver_stats(driver_id: str, group: str, source: str, telemetry: pd.DataFrame, config: Config) -> DriverStats:

@@ -77,8 +77,9 @@ def test_unknown_log_format_is_an_input_error(tmp_path):
         read_frames(path)
 
 
-def test_refused_database_names_the_file():
-    dbc = shared("can", "verifiedcan_rav4_2019", "toyota_rav4_2019.dbc")
+def test_broken_database_names_the_file(tmp_path):
+    dbc = tmp_path / "broken.dbc"
+    dbc.write_text('VERSION ""\nBO_ 100 M: 8 X\n SG_ S : 0|8@1+ (1,0) [0|255] "" X\nBO_ oops\n')
     with pytest.raises(InputError) as caught:
         load_database(dbc)
     assert caught.value.path == str(dbc)

@@ -1,7 +1,12 @@
 """One CAN log → the driver's tidy telemetry and an ingest report.
 
-This is the reference path: python-can's ``LogReader`` and cantools ``decode_message`` frame by
-frame, for the ids the channel map uses.
+Two paths give the same values:
+
+- ``fast`` (default): the format's array reader (:mod:`mad_data.can.readers`) in chunks, only
+  the ids the channel map uses kept, every mapped signal of a message decoded at once
+  (:mod:`mad_data.can.decode`). Memory is bounded by the chunk plus the decoded samples.
+- ``python-can``: python-can's ``LogReader`` and cantools ``decode`` frame by frame, the obvious
+  way; kept as the reference the fast path is tested and benchmarked against.
 """
 
 from __future__ import annotations
@@ -13,10 +18,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mad_data.can.database import j1939_pgn, load_database as _load_database
+from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.logs import log_format, read_frames
 from mad_data.can.resample import hold, make_grid
 from mad_data.can.units import converter
-from mad_data.config import CHANNELS, CanSection, ResampleSection
+from mad_data.config import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.errors import InputError
 from mad_data.models import IngestReport
 
@@ -26,15 +33,9 @@ def telemetry_columns() -> list[str]:
 
 
 def load_database(path: Path):
-    """A cantools database from any format cantools knows."""
-    import cantools
-
-    try:
-        return cantools.database.load_file(str(path))
-    except FileNotFoundError:
-        raise InputError(path, "signal database not found") from None
-    except Exception as exc:
-        raise InputError(path, f"cannot load signal database: {exc}") from None
+    """A cantools database (the warnings of a forgiven defect are dropped; see
+    :func:`mad_data.can.database.load_database` to keep them)."""
+    return _load_database(path)[0]
 
 
 @dataclass(frozen=True)
@@ -46,11 +47,12 @@ class MappedSignal:
     convert: object
 
 
-def map_channels(database, can: CanSection, database_path: Path) -> list[MappedSignal]:
-    """Resolve the config's ``MESSAGE.SIGNAL`` names against the database."""
+def map_channels(database, can: CanSection | dict[str, ChannelMap], database_path: Path) -> list[MappedSignal]:
+    """Resolve ``MESSAGE.SIGNAL`` names of a channel map against the database."""
+    channels = can.channels if isinstance(can, CanSection) else can
     mapped = []
     for channel in CHANNELS:
-        spec = can.channels.get(channel)
+        spec = channels.get(channel)
         if spec is None:
             continue
         field = f"can.channels.{channel}.signal"
@@ -68,6 +70,71 @@ def map_channels(database, can: CanSection, database_path: Path) -> list[MappedS
     return mapped
 
 
+@dataclass
+class _Samples:
+    """Decoded samples of one mapped signal, gathered chunk by chunk."""
+
+    times: list
+    values: list
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        times = np.concatenate(self.times) if self.times else np.zeros(0)
+        values = np.concatenate(self.values) if self.values else np.zeros(0)
+        order = np.argsort(times, kind="stable")
+        return times[order], values[order]
+
+
+def _matcher(database, mapped: list[MappedSignal], id_match: str):
+    """A function from a chunk to the index (into ``messages``) of each frame's mapped message,
+    -1 for frames the map does not use."""
+    messages = []
+    for signal in mapped:
+        message = database.get_message_by_frame_id(signal.frame_id)
+        if message not in messages:
+            messages.append(message)
+    exact_keys, exact_index, pgn_keys, pgn_index = [], [], [], []
+    for index, message in enumerate(messages):
+        j1939 = id_match == "j1939" or (id_match == "auto" and getattr(message, "protocol", None) == "j1939")
+        if j1939 and message.is_extended_frame:
+            pgn_keys.append(j1939_pgn(message.frame_id))
+            pgn_index.append(index)
+        else:
+            exact_keys.append(message.frame_id | (int(message.is_extended_frame) << 31))
+            exact_index.append(index)
+
+    def lookup(keys: np.ndarray, table: list[int], index: list[int]) -> np.ndarray:
+        out = np.full(keys.size, -1, np.int64)
+        if not table:
+            return out
+        order = np.argsort(table)
+        sorted_table = np.asarray(table, np.int64)[order]
+        position = np.clip(np.searchsorted(sorted_table, keys), 0, len(table) - 1)
+        hit = sorted_table[position] == keys
+        out[hit] = np.asarray(index, np.int64)[order][position[hit]]
+        return out
+
+    def match(chunk) -> np.ndarray:
+        keys = chunk.can_id.astype(np.int64) | (chunk.extended.astype(np.int64) << 31)
+        found = lookup(keys, exact_keys, exact_index)
+        if pgn_keys:
+            ids = chunk.can_id.astype(np.int64)
+            pgn = (ids >> 8) & 0x3FFFF
+            pgn = np.where(((pgn >> 8) & 0xFF) < 240, pgn & 0x3FF00, pgn)
+            by_pgn = lookup(np.where(chunk.extended, pgn, -1), pgn_keys, pgn_index)
+            found = np.where(found >= 0, found, by_pgn)
+        return found
+
+    return messages, match
+
+
+def _bad_frame(log_path: Path, chunk, row: int, message, reason: str) -> InputError:
+    where = int(chunk.where[row])
+    frame = f"0x{int(chunk.can_id[row]):X} ({message.name})"
+    if chunk.where_kind == "line":
+        return InputError(log_path, f"frame {frame} does not decode: {reason}", line=where)
+    return InputError(log_path, f"frame {where} of the log, id {frame}, does not decode: {reason}")
+
+
 def ingest_log(
     driver_id: str,
     log_path: Path,
@@ -77,9 +144,87 @@ def ingest_log(
     can: CanSection,
     resample: ResampleSection,
 ) -> tuple[pd.DataFrame, IngestReport]:
-    """Decode ``log_path`` and resample the mapped channels.
+    """Decode ``log_path`` and resample the mapped channels (``log_name``: the log's path
+    relative to the raw folder, for provenance)."""
+    if can.reader == "python-can":
+        return _ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample)
+    from mad_data.can.readers import iter_chunks, reader_name
 
-    ``log_name`` is the log's path relative to the raw folder (for provenance)."""
+    bus = can.bus_for(driver_id)
+    messages, match = _matcher(database, mapped, can.id_match)
+    plans = {(m.message, m.signal): plan_signal(database.get_message_by_name(m.message), m.signal) for m in mapped}
+    samples = {m.channel: _Samples([], []) for m in mapped}
+    decoded: Counter[str] = Counter()
+    longer: Counter[str] = Counter()
+    unknown: Counter[int] = Counter()
+    frames_read = bad = 0
+    first = last = None
+    for chunk in iter_chunks(log_path):
+        if chunk.bad:
+            if can.on_bad_frame == "error":
+                raise chunk.bad[0]
+            bad += len(chunk.bad)
+        if bus is not None:
+            chunk = chunk.take(chunk.channel == bus)
+        if len(chunk) == 0:
+            continue
+        frames_read += len(chunk)
+        low, high = float(chunk.t.min()), float(chunk.t.max())
+        first = low if first is None else min(first, low)
+        last = high if last is None else max(last, high)
+        index = match(chunk)
+        other = index < 0
+        if other.any():
+            keys, counts = np.unique(chunk.can_id[other].astype(np.int64), return_counts=True)
+            unknown.update(dict(zip(keys.tolist(), counts.tolist())))
+        for number, message in enumerate(messages):
+            rows = np.flatnonzero(index == number)
+            if rows.size == 0:
+                continue
+            data, length = chunk.data[rows], chunk.length[rows]
+            refused = undecodable(data, length, message)
+            if refused.any():
+                if can.on_bad_frame == "error":
+                    row = int(rows[np.argmax(refused)])
+                    short = chunk.length[row] < message.length
+                    reason = (f"{int(chunk.length[row])} data bytes, the database defines {message.length}" if short
+                              else "multiplexer value not defined in the database")
+                    raise _bad_frame(log_path, chunk, row, message, reason)
+                bad += int(refused.sum())
+                rows, data, length = rows[~refused], data[~refused], length[~refused]
+            decoded[message.name] += int(rows.size)
+            longer[message.name] += int(np.count_nonzero(length > message.length))
+            times = chunk.t[rows]
+            for signal in mapped:
+                if signal.message != message.name:
+                    continue
+                values, carried = decode(data, plans[(signal.message, signal.signal)])
+                samples[signal.channel].times.append(times[carried])
+                samples[signal.channel].values.append(signal.convert(values[carried]))
+    if first is None:
+        raise InputError(log_path, "no CAN frames in this log" + (f" on bus {bus}" if bus is not None else ""))
+    grid = make_grid(last - first, resample.rate_hz)
+    columns: dict[str, np.ndarray] = {"t_s": grid}
+    gaps: dict[str, int] = {}
+    for channel in CHANNELS:
+        columns[channel] = np.full(grid.shape, np.nan)
+    for channel, found in samples.items():
+        times, values = found.arrays()
+        columns[channel], gaps[channel] = hold(times - first, values, grid, resample.max_gap_s)
+    report = IngestReport(
+        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader=reader_name(log_path),
+        start_unix_s=first, duration_s=last - first, frames_read=frames_read,
+        frames_decoded={m.name: decoded[m.name] for m in sorted(messages, key=lambda m: m.name)},
+        frames_longer_than_database={k: v for k, v in sorted(longer.items()) if v},
+        unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())},
+        bad_frames=bad, gaps=dict(sorted(gaps.items())), samples=int(grid.size),
+        rate_hz=resample.rate_hz, max_gap_s=resample.max_gap_s, bus=bus, id_match=can.id_match,
+    )
+    return pd.DataFrame(columns, columns=telemetry_columns()), report
+
+
+def _ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample):
+    """python-can ``LogReader`` and cantools ``decode`` frame by frame, exact ids, every bus."""
     frames = read_frames(log_path, can.on_bad_frame)
     order = np.argsort(frames.timestamp, kind="stable")
     start = float(frames.timestamp[order[0]])
@@ -98,12 +243,11 @@ def ingest_log(
     decoded_counts: dict[str, int] = {}
     gaps: dict[str, int] = {}
     bad = frames.bad_frames
-    decoded_cache: dict[int, tuple[np.ndarray, list[dict]]] = {}
+    decoded: dict[int, tuple[np.ndarray, list[dict]]] = {}
     for frame_id in sorted(wanted):
-        positions = by_message.get(frame_id, [])
         message = database.get_message_by_frame_id(frame_id)
         times, rows = [], []
-        for position in positions:
+        for position in by_message.get(frame_id, []):
             try:
                 rows.append(message.decode(frames.data[position], decode_choices=False))
             except Exception as exc:
@@ -112,30 +256,21 @@ def ingest_log(
                 bad += 1
                 continue
             times.append(frames.timestamp[position] - start)
-        decoded_cache[frame_id] = (np.asarray(times, dtype=np.float64), rows)
+        decoded[frame_id] = (np.asarray(times, dtype=np.float64), rows)
         decoded_counts[message.name] = len(rows)
     for channel in CHANNELS:
         columns[channel] = np.full(grid.shape, np.nan)
     for signal in mapped:
-        times, rows = decoded_cache[signal.frame_id]
+        times, rows = decoded[signal.frame_id]
         present = [i for i, row in enumerate(rows) if signal.signal in row]  # multiplexed signals
         values = signal.convert(np.asarray([float(rows[i][signal.signal]) for i in present], dtype=np.float64))
         columns[signal.channel], gaps[signal.channel] = hold(times[present], values, grid, resample.max_gap_s)
-    table = pd.DataFrame(columns, columns=telemetry_columns())
     report = IngestReport(
-        driver_id=driver_id,
-        log=log_name,
-        log_format=log_format(log_path),
-        reader="python-can LogReader + cantools",
-        start_unix_s=start,
-        duration_s=duration,
-        frames_read=len(frames),
-        frames_decoded=dict(sorted(decoded_counts.items())),
-        unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())},
-        bad_frames=bad,
-        gaps=dict(sorted(gaps.items())),
-        samples=int(grid.size),
-        rate_hz=resample.rate_hz,
-        max_gap_s=resample.max_gap_s,
+        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader="python-can LogReader + cantools",
+        start_unix_s=start, duration_s=duration, frames_read=len(frames),
+        frames_decoded=dict(sorted(decoded_counts.items())), frames_longer_than_database={},
+        unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())}, bad_frames=bad,
+        gaps=dict(sorted(gaps.items())), samples=int(grid.size), rate_hz=resample.rate_hz,
+        max_gap_s=resample.max_gap_s, bus=None, id_match="exact",
     )
-    return table, report
+    return pd.DataFrame(columns, columns=telemetry_columns()), report

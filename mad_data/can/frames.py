@@ -1,0 +1,204 @@
+"""Frames as arrays, in chunks: what every CAN log reader yields.
+
+A chunk holds up to a few hundred thousand frames: timestamps, ids, extended flags, bus channel,
+data length and the payload as a zero-padded ``(n, width)`` byte matrix (width 8 for classic CAN,
+up to 64 for CAN FD). ``where`` locates each frame in its file — a 1-based line for text logs, a
+byte offset or record index for binary ones — so that a bad frame can be named.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mad_data.errors import InputError
+
+
+@dataclass
+class FrameChunk:
+    t: np.ndarray  # float64, seconds (absolute where the log says so)
+    can_id: np.ndarray  # uint32, 11 or 29 bits
+    extended: np.ndarray  # bool
+    channel: np.ndarray  # int32, -1 where the log does not say
+    length: np.ndarray  # int32, payload bytes
+    data: np.ndarray  # uint8 (n, width)
+    where: np.ndarray  # int64: 1-based line (text logs) or 0-based frame number (binary logs)
+    bad: list[InputError] = field(default_factory=list)  # malformed lines or records in this chunk
+    where_kind: str = "line"  # "line" or "frame"
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def take(self, mask: np.ndarray) -> FrameChunk:
+        return FrameChunk(self.t[mask], self.can_id[mask], self.extended[mask], self.channel[mask],
+                          self.length[mask], self.data[mask], self.where[mask], self.bad, self.where_kind)
+
+
+def empty_chunk(width: int = 8) -> FrameChunk:
+    return FrameChunk(np.zeros(0), np.zeros(0, np.uint32), np.zeros(0, bool), np.zeros(0, np.int32),
+                      np.zeros(0, np.int32), np.zeros((0, width), np.uint8), np.zeros(0, np.int64))
+
+
+def from_messages(messages, first_where: int = 0) -> FrameChunk:
+    """A chunk from python-can ``Message`` objects (the reference path and formats without a
+    fast reader); error and remote frames are dropped."""
+    kept = [m for m in messages if not m.is_error_frame and not m.is_remote_frame]
+    width = max([8] + [len(m.data) for m in kept])
+    data = np.zeros((len(kept), width), np.uint8)
+    for row, message in enumerate(kept):
+        data[row, : len(message.data)] = np.frombuffer(bytes(message.data), np.uint8)
+    channel = [m.channel if isinstance(m.channel, int) else _channel_number(m.channel) for m in kept]
+    return FrameChunk(
+        np.array([m.timestamp for m in kept], np.float64),
+        np.array([m.arbitration_id for m in kept], np.uint32),
+        np.array([m.is_extended_id for m in kept], bool),
+        np.array(channel, np.int32),
+        np.array([len(m.data) for m in kept], np.int32),
+        data,
+        np.arange(first_where, first_where + len(kept), dtype=np.int64),
+        where_kind="frame",
+    )
+
+
+def _channel_number(channel) -> int:
+    """``can0`` → 0, ``vcan1`` → 1, ``None`` → -1."""
+    if channel is None:
+        return -1
+    digits = "".join(ch for ch in str(channel) if ch.isdigit())
+    return int(digits) if digits else -1
+
+
+# --- vectorised text parsing ---------------------------------------------------------------------
+
+_HEX = np.full(256, 255, np.uint8)
+for _i, _c in enumerate(b"0123456789abcdef"):
+    _HEX[_c] = _i
+for _i, _c in enumerate(b"ABCDEF"):
+    _HEX[_c] = 10 + _i
+_DIGIT = np.full(256, 255, np.uint8)
+for _i, _c in enumerate(b"0123456789"):
+    _DIGIT[_c] = _i
+
+
+def gather(buf: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
+    """``(n, width)`` bytes of ``buf`` from each start (zero past the end of ``buf``)."""
+    index = starts[:, None] + np.arange(width)
+    inside = index < buf.size
+    out = np.zeros(index.shape, np.uint8)
+    out[inside] = buf[index[inside]]
+    return out
+
+
+def parse_hex(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_digits: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """Hex tokens → (uint64 values, ok mask). A token longer than ``max_digits`` is not ok."""
+    lengths = ends - starts
+    chars = gather(buf, starts, max_digits)
+    digits = _HEX[chars]
+    position = np.arange(max_digits)
+    used = position[None, :] < lengths[:, None]
+    ok = (lengths > 0) & (lengths <= max_digits) & ~np.any(used & (digits == 255), axis=1)
+    value = np.zeros(starts.size, np.uint64)
+    for k in range(max_digits):
+        take = used[:, k]
+        value = np.where(take, (value << np.uint64(4)) | digits[:, k].astype(np.uint64), value)
+    return value, ok
+
+
+def parse_decimal(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_chars: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unsigned decimal tokens ``123.456789`` → (whole seconds int64, fraction float64, ok).
+
+    Whole and fractional parts are kept apart so that an absolute Unix time keeps its
+    microseconds; the caller adds them after subtracting a common origin."""
+    lengths = ends - starts
+    chars = gather(buf, starts, max_chars)
+    position = np.arange(max_chars)
+    used = position[None, :] < lengths[:, None]
+    is_dot = used & (chars == ord("."))
+    dots = is_dot.sum(axis=1)
+    digit = _DIGIT[chars]
+    ok = (lengths > 0) & (lengths <= max_chars) & (dots <= 1) & ~np.any(used & ~is_dot & (digit == 255), axis=1)
+    dot_at = np.where(dots == 1, np.argmax(is_dot, axis=1), lengths)
+    whole = np.zeros(starts.size, np.int64)
+    fraction = np.zeros(starts.size, np.int64)
+    scale = np.ones(starts.size, np.int64)
+    for k in range(max_chars):
+        take = used[:, k] & ~is_dot[:, k]
+        value = digit[:, k].astype(np.int64)
+        before = take & (k < dot_at)
+        after = take & (k > dot_at)
+        whole = np.where(before, whole * 10 + value, whole)
+        fraction = np.where(after, fraction * 10 + value, fraction)
+        scale = np.where(after, scale * 10, scale)
+    ok &= (dot_at - 0 > 0) & (dot_at <= 18)
+    return whole, fraction / scale, ok
+
+
+@dataclass
+class Tokens:
+    """Whitespace-separated tokens of a block of text lines."""
+
+    buf: np.ndarray
+    line_start: np.ndarray  # byte offset where each line starts
+    start: np.ndarray  # (lines, k) token start offsets, -1 where a line has fewer tokens
+    end: np.ndarray
+    count: np.ndarray  # tokens per line
+
+
+def tokenize(block: bytes, max_tokens: int) -> Tokens:
+    """Split a block of complete lines into up to ``max_tokens`` tokens per line."""
+    buf = np.frombuffer(block, np.uint8)
+    space = (buf == 32) | (buf == 9) | (buf == 13) | (buf == 10)
+    newline = np.flatnonzero(buf == 10)
+    lines = newline.size + (0 if buf.size and buf[-1] == 10 else 1) if buf.size else 0
+    line_start = np.concatenate(([0], newline + 1))[:lines]
+    before = np.concatenate(([True], space[:-1])) if buf.size else np.zeros(0, bool)
+    after = np.concatenate((space[1:], [True])) if buf.size else np.zeros(0, bool)
+    starts = np.flatnonzero(~space & before)
+    ends = np.flatnonzero(~space & after) + 1
+    line_of = np.searchsorted(newline, starts)  # lines end at their newline
+    first = np.searchsorted(line_of, np.arange(lines))
+    rank = np.arange(starts.size) - first[line_of]
+    count = np.bincount(line_of, minlength=lines)
+    keep = rank < max_tokens
+    start = np.full((lines, max_tokens), -1, np.int64)
+    end = np.full((lines, max_tokens), -1, np.int64)
+    start[line_of[keep], rank[keep]] = starts[keep]
+    end[line_of[keep], rank[keep]] = ends[keep]
+    return Tokens(buf, line_start, start, end, count)
+
+
+def token_equals(tokens: Tokens, column: int, words: tuple[bytes, ...], rows: np.ndarray | None = None) -> np.ndarray:
+    """Whether token ``column`` of each line is one of ``words`` (ASCII, case-insensitive)."""
+    start = tokens.start[:, column] if rows is None else tokens.start[rows, column]
+    end = tokens.end[:, column] if rows is None else tokens.end[rows, column]
+    width = max(len(w) for w in words)
+    chars = gather(tokens.buf, np.maximum(start, 0), width)
+    lower = np.where((chars >= 65) & (chars <= 90), chars + 32, chars)
+    result = np.zeros(start.size, bool)
+    for word in words:
+        target = np.frombuffer(word.lower().ljust(width, b"\0"), np.uint8)
+        same = (end - start == len(word)) & np.all(lower[:, : len(word)] == target[: len(word)], axis=1)
+        result |= same
+    return result & (start >= 0)
+
+
+def read_blocks(handle, block_size: int = 8 << 20):
+    """Blocks of complete lines from a binary file object, with the 1-based number of each
+    block's first line."""
+    line = 1
+    rest = b""
+    while True:
+        data = handle.read(block_size)
+        if not data:
+            if rest:
+                yield rest, line
+            return
+        data = rest + data
+        cut = data.rfind(b"\n")
+        if cut < 0:
+            rest = data
+            continue
+        block, rest = data[: cut + 1], data[cut + 1:]
+        yield block, line
+        line += block.count(b"\n")

@@ -1,0 +1,15 @@
+"""What every reader shares: opening (gzip or not) and the chunk size."""
+
+from __future__ import annotations
+
+import gzip
+from pathlib import Path
+
+#: frames per chunk for the binary readers; text readers cut blocks of bytes instead
+CHUNK_FRAMES = 262_144
+
+
+def open_binary(path: Path):
+    if path.suffix.lower() == ".gz":
+        return gzip.open(path, "rb")
+    return open(path, "rb")

@@ -1,0 +1,125 @@
+"""candump ``-l`` logs (``(1700000000.123456) can0 123#DEADBEEF``), parsed straight into arrays.
+
+Classic frames go through numpy in bulk; CAN FD frames (``id##<flags><data>``), remote frames
+(``id#R``) and anything unusual are handled line by line.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from mad_data.can.frames import FrameChunk, parse_decimal, parse_hex, read_blocks, tokenize
+from mad_data.can.readers.base import open_binary
+from mad_data.errors import InputError
+
+_LINE = re.compile(r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$")
+
+
+def iter_chunks(path: Path, block_size: int = 8 << 20):
+    with open_binary(path) as handle:
+        for block, first_line in read_blocks(handle, block_size):
+            yield _parse_block(path, block, first_line)
+
+
+def _parse_block(path: Path, block: bytes, first_line: int) -> FrameChunk:
+    tokens = tokenize(block, 4)
+    buf = tokens.buf
+    lines = tokens.count.size
+    numbers = np.arange(first_line, first_line + lines, dtype=np.int64)
+    rows = np.flatnonzero((tokens.count == 3) | (tokens.count == 4))
+    t0, t1 = tokens.start[rows, 0], tokens.end[rows, 0]
+    ok = (buf[t0] == ord("(")) & (buf[t1 - 1] == ord(")"))
+    whole, fraction, ok_t = parse_decimal(buf, t0 + 1, t1 - 1)
+    ok &= ok_t
+    frame_start, frame_end = tokens.start[rows, 2], tokens.end[rows, 2]
+    hashes = np.flatnonzero(buf == ord("#"))
+    at = np.searchsorted(hashes, frame_start)
+    hash_pos = hashes[np.minimum(at, max(hashes.size - 1, 0))] if hashes.size else np.full(rows.size, -1)
+    ok &= (hash_pos > frame_start) & (hash_pos < frame_end)
+    id_digits = hash_pos - frame_start
+    ok &= (id_digits == 3) | (id_digits == 8)
+    can_id, ok_i = parse_hex(buf, frame_start, hash_pos, 8)
+    ok &= ok_i
+    payload_digits = frame_end - hash_pos - 1
+    ok &= (payload_digits % 2 == 0) & (payload_digits <= 16)
+    first_payload = buf[np.minimum(hash_pos + 1, buf.size - 1)]
+    ok &= ~((first_payload == ord("#")) | (first_payload == ord("R")))  # FD and remote: slow path
+    length = np.where(ok, payload_digits // 2, 0)
+    data = np.zeros((rows.size, 8), np.uint8)
+    for k in range(8):
+        byte, ok_b = parse_hex(buf, hash_pos + 1 + 2 * k, hash_pos + 3 + 2 * k, 2)
+        needed = ok & (length > k)
+        ok &= ~needed | ok_b
+        data[:, k] = np.where(needed, byte, 0).astype(np.uint8)
+    channel = _channels(buf, tokens.start[rows, 1], tokens.end[rows, 1])
+    good = rows[ok]
+    chunk = FrameChunk(whole[ok] + fraction[ok], can_id[ok].astype(np.uint32), id_digits[ok] == 8, channel[ok],
+                       length[ok].astype(np.int32), data[ok], numbers[good])
+    rest = np.setdiff1d(np.flatnonzero(tokens.count > 0), good)
+    if rest.size:
+        chunk = _slow_lines(path, block, tokens, rest, numbers, chunk)
+    return chunk
+
+
+def _channels(buf, starts, ends) -> np.ndarray:
+    """Trailing digits of the interface name (``can0`` → 0, ``vcan12`` → 12); -1 without digits."""
+    value = np.zeros(starts.size, np.int64)
+    scale = np.ones(starts.size, np.int64)
+    seen = np.zeros(starts.size, bool)
+    running = np.ones(starts.size, bool)
+    for k in range(1, 6):
+        position = ends - k
+        inside = position >= starts
+        char = buf[np.maximum(position, 0)]
+        digit = inside & running & (char >= 48) & (char <= 57)
+        value = np.where(digit, value + (char.astype(np.int64) - 48) * scale, value)
+        scale = np.where(digit, scale * 10, scale)
+        seen |= digit
+        running &= digit
+    return np.where(seen, value, -1).astype(np.int32)
+
+
+def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameChunk:
+    from mad_data.can.readers.asc import _merge
+
+    starts = tokens.line_start
+    frames, bad = [], []
+    for row in rows.tolist():
+        end = starts[row + 1] if row + 1 < starts.size else len(block)
+        text = block[starts[row]:end].decode("utf-8", "replace").strip()
+        line = int(numbers[row])
+        match = _LINE.match(text)
+        if not match:
+            bad.append(InputError(path, f"not a candump frame `(time) iface id#data`: {text[:60]!r}", line=line))
+            continue
+        stamp, iface, ident, fd, payload = match.groups()
+        if payload.startswith("R"):
+            continue  # remote frame
+        if fd:
+            payload = payload[1:]  # the flags nibble
+        if len(payload) % 2 or len(payload) > 128:
+            bad.append(InputError(path, f"odd or overlong payload {payload[:20]!r}", line=line))
+            continue
+        frames.append((float(stamp), int(ident, 16), len(ident) == 8, _channel_of(iface), bytes.fromhex(payload), line))
+    extra = FrameChunk(np.zeros(0), np.zeros(0, np.uint32), np.zeros(0, bool), np.zeros(0, np.int32),
+                       np.zeros(0, np.int32), np.zeros((0, 8), np.uint8), np.zeros(0, np.int64), bad)
+    if frames:
+        width = max(8, max(len(f[4]) for f in frames))
+        data = np.zeros((len(frames), width), np.uint8)
+        for i, f in enumerate(frames):
+            data[i, : len(f[4])] = np.frombuffer(f[4], np.uint8)
+        extra = FrameChunk(np.array([f[0] for f in frames]), np.array([f[1] for f in frames], np.uint32),
+                           np.array([f[2] for f in frames], bool), np.array([f[3] for f in frames], np.int32),
+                           np.array([len(f[4]) for f in frames], np.int32), data,
+                           np.array([f[5] for f in frames], np.int64), bad)
+    merged = _merge(chunk, extra)
+    merged.bad = chunk.bad + bad
+    return merged
+
+
+def _channel_of(iface: str) -> int:
+    match = re.search(r"(\d+)$", iface)
+    return int(match.group(1)) if match else -1

@@ -1,0 +1,88 @@
+"""CSV logs, sniffed by their header.
+
+- panda / strym layout ``Time,Bus,MessageID,Message,MessageLength`` (decimal id, hex payload),
+  common in research logs: parsed with pyarrow in blocks;
+- python-can's own layout ``timestamp,arbitration_id,extended,remote,error,dlc,data``: read
+  through python-can.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mad_data.can.frames import FrameChunk, _HEX
+from mad_data.can.readers.base import open_binary
+from mad_data.errors import InputError
+
+PANDA = ("Time", "Bus", "MessageID", "Message", "MessageLength")
+PYTHON_CAN = ("timestamp", "arbitration_id", "extended", "remote", "error", "dlc", "data")
+
+
+def header_of(path: Path) -> tuple[str, ...]:
+    with open_binary(path) as handle:
+        first = handle.readline(4096).decode("utf-8-sig", "replace").strip()
+    return tuple(part.strip() for part in first.split(","))
+
+
+def sniff(path: Path) -> str | None:
+    header = header_of(path)
+    if header[: len(PANDA)] == PANDA:
+        return "panda"
+    if header[: len(PYTHON_CAN)] == PYTHON_CAN:
+        return "python-can"
+    return None
+
+
+def iter_panda_chunks(path: Path, block_size: int = 8 << 20):
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    types = {"Time": pa.float64(), "Bus": pa.int32(), "MessageID": pa.int64(), "Message": pa.string(),
+             "MessageLength": pa.int32()}
+    with open_binary(path) as handle:
+        try:
+            reader = pacsv.open_csv(handle, read_options=pacsv.ReadOptions(block_size=block_size),
+                                    convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(PANDA)))
+        except pa.ArrowInvalid as exc:
+            raise InputError(path, f"not a panda CAN CSV: {exc}", line=1) from None
+        line = 2
+        while True:
+            try:
+                batch = reader.read_next_batch()
+            except StopIteration:
+                return
+            except pa.ArrowInvalid as exc:
+                raise InputError(path, f"unreadable CSV row after line {line - 1}: {exc}") from None
+            yield _panda_batch(path, batch, line)
+            line += batch.num_rows
+
+
+def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
+    n = batch.num_rows
+    where = np.arange(first_line, first_line + n, dtype=np.int64)
+    columns = {name: batch.column(name) for name in PANDA}
+    for name in ("Time", "MessageID", "Message"):
+        if columns[name].null_count:
+            row = int(np.flatnonzero(columns[name].is_null().to_numpy(zero_copy_only=False))[0])
+            raise InputError(path, f"empty {name}", line=int(where[row]), field=name)
+    t = columns["Time"].to_numpy()
+    ids = columns["MessageID"].to_numpy()
+    hex_text = columns["Message"].to_numpy(zero_copy_only=False).astype("S128")
+    chars = hex_text.view(np.uint8).reshape(n, 128)
+    digits = _HEX[chars]
+    lengths = np.char.str_len(hex_text)
+    bad = (lengths % 2 == 1) | np.any((digits == 255) & (np.arange(128)[None, :] < lengths[:, None]), axis=1)
+    bad |= (ids < 0) | (ids > 0x1FFFFFFF)
+    if np.any(bad):
+        row = int(np.flatnonzero(bad)[0])
+        raise InputError(path, f"bad frame: id {ids[row]}, payload {hex_text[row][:40]!r}", line=int(where[row]),
+                         field="Message" if lengths[row] % 2 or (ids[row] >= 0 and ids[row] <= 0x1FFFFFFF) else "MessageID")
+    width = 8 if lengths.max(initial=0) <= 16 else 64
+    pairs = digits[:, : 2 * width].reshape(n, width, 2).astype(np.uint16)
+    data = np.where(np.arange(width)[None, :] < (lengths[:, None] // 2), pairs[:, :, 0] * 16 + pairs[:, :, 1], 0).astype(np.uint8)
+    bus = columns["Bus"].to_numpy(zero_copy_only=False)
+    bus = np.where(np.isnan(bus.astype(np.float64)), -1, bus).astype(np.int32) if bus.dtype.kind == "f" else bus.astype(np.int32)
+    return FrameChunk(t.astype(np.float64), ids.astype(np.uint32), ids > 0x7FF, bus, (lengths // 2).astype(np.int32),
+                      data, where)

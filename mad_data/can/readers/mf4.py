@@ -1,0 +1,51 @@
+"""ASAM MDF 4 bus logs (CANedge and similar) through asammdf: the raw ``CAN_DataFrame`` records
+of every channel group, read as arrays, decoded by the toolkit like any other log."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mad_data.can.frames import FrameChunk
+from mad_data.errors import InputError
+
+
+def iter_chunks(path: Path):
+    try:
+        from asammdf import MDF
+    except ImportError:  # pragma: no cover - asammdf is a dependency
+        raise InputError(path, "reading MF4 needs asammdf (pip install asammdf)") from None
+    try:
+        mdf = MDF(str(path))
+    except Exception as exc:
+        raise InputError(path, f"cannot open as MDF: {exc}") from None
+    try:
+        origin = mdf.header.start_time.timestamp()
+        seen = 0
+        for index, group in enumerate(mdf.groups):
+            names = {str(channel.name) for channel in group.channels}
+            if "CAN_DataFrame.ID" not in names or not group.channel_group.cycles_nr:
+                continue
+            frames = mdf.get("CAN_DataFrame", index, raw=False)
+            records = frames.samples
+            fields = records.dtype.names
+            count = records.shape[0]
+            ident = records["CAN_DataFrame.ID"].astype(np.uint64)
+            raw = np.asarray(records["CAN_DataFrame.DataBytes"], np.uint8).reshape(count, -1)
+            length = records["CAN_DataFrame.DataLength"].astype(np.int32) if "CAN_DataFrame.DataLength" in fields \
+                else np.full(count, raw.shape[1], np.int32)
+            extended = records["CAN_DataFrame.IDE"].astype(bool) if "CAN_DataFrame.IDE" in fields \
+                else (ident & 0x80000000) != 0
+            bus = records["CAN_DataFrame.BusChannel"].astype(np.int32) if "CAN_DataFrame.BusChannel" in fields \
+                else np.full(count, -1, np.int32)
+            width = max(8, raw.shape[1])
+            payload = np.zeros((count, width), np.uint8)
+            payload[:, : raw.shape[1]] = raw
+            payload[np.arange(width)[None, :] >= length[:, None]] = 0
+            yield FrameChunk(origin + frames.timestamps.astype(np.float64), (ident & 0x1FFFFFFF).astype(np.uint32),
+                             extended, bus, length, payload, np.arange(seen, seen + count, dtype=np.int64),
+                             where_kind="frame")
+            seen += count
+    finally:
+        mdf.close()
