@@ -81,10 +81,30 @@ for _i, _c in enumerate(b"0123456789"):
     _DIGIT[_c] = _i
 
 
+def hex_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """ASCII hex digits → (values, valid), by arithmetic (a lookup table is 40x slower here)."""
+    decimal = chars - np.uint8(48)
+    letter = (chars | np.uint8(0x20)) - np.uint8(97)
+    is_decimal = decimal < 10
+    valid = is_decimal | (letter < 6)
+    return np.where(is_decimal, decimal, letter + np.uint8(10)), valid
+
+
+def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    values = chars - np.uint8(48)
+    return values, values < 10
+
+
+PAD = 64  # bytes of zeros the text parsers keep after a block, so fixed-width reads never run off
+
+
 def gather(buf: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
     """``(n, width)`` bytes of ``buf`` from each start (zero past the end of ``buf``)."""
+    starts = np.asarray(starts, np.int64)
+    if buf.size >= width and (starts.size == 0 or (starts.min() >= 0 and starts.max() + width <= buf.size)):
+        return np.lib.stride_tricks.sliding_window_view(buf, width)[starts]
     index = starts[:, None] + np.arange(width)
-    inside = index < buf.size
+    inside = (index < buf.size) & (index >= 0)
     out = np.zeros(index.shape, np.uint8)
     out[inside] = buf[index[inside]]
     return out
@@ -94,10 +114,10 @@ def parse_hex(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_digits:
     """Hex tokens → (uint64 values, ok mask). A token longer than ``max_digits`` is not ok."""
     lengths = ends - starts
     chars = gather(buf, starts, max_digits)
-    digits = _HEX[chars]
+    digits, valid = hex_digits(chars)
     position = np.arange(max_digits)
     used = position[None, :] < lengths[:, None]
-    ok = (lengths > 0) & (lengths <= max_digits) & ~np.any(used & (digits == 255), axis=1)
+    ok = (lengths > 0) & (lengths <= max_digits) & ~np.any(used & ~valid, axis=1)
     value = np.zeros(starts.size, np.uint64)
     for k in range(max_digits):
         take = used[:, k]
@@ -202,3 +222,57 @@ def read_blocks(handle, block_size: int = 8 << 20):
         block, rest = data[: cut + 1], data[cut + 1:]
         yield block, line
         line += block.count(b"\n")
+
+
+@dataclass
+class LineTokens:
+    """The first few tokens of every line of a block, found without a per-line loop.
+
+    ``start[k]``/``end[k]`` are the byte offsets of token ``k`` of each line (meaningless where
+    ``count <= k``)."""
+
+    buf: np.ndarray
+    line_start: np.ndarray
+    line_end: np.ndarray  # offset of the line's newline (or the block's end)
+    count: np.ndarray
+    start: list[np.ndarray]
+    end: list[np.ndarray]
+
+
+def line_tokens(block: bytes, first_k: int) -> LineTokens:
+    """``buf`` is the block followed by :data:`PAD` zero bytes."""
+    n = len(block)
+    buf = np.frombuffer(block + bytes(PAD), np.uint8)
+    text = buf[:n]
+    newline = np.flatnonzero(text == 10)
+    line_end = newline if (n and text[-1] == 10) else np.append(newline, n)
+    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
+    solid = text > 32
+    edges = np.flatnonzero(solid[1:] != solid[:-1]) + 1  # token starts and ends alternate
+    if n and solid[0]:
+        edges = np.concatenate(([0], edges))
+    if n and solid[-1]:
+        edges = np.append(edges, n)
+    starts, ends = edges[0::2], edges[1::2]
+    first = np.searchsorted(starts, line_start)
+    following = np.searchsorted(starts, line_end)
+    count = following - first
+    last = max(starts.size - 1, 0)
+    start, end = [], []
+    for k in range(first_k):
+        at = np.minimum(first + k, last)
+        start.append(starts[at] if starts.size else np.zeros(line_start.size, np.int64))
+        end.append(ends[at] if ends.size else np.zeros(line_start.size, np.int64))
+    return LineTokens(buf, line_start, line_end, count, start, end)
+
+
+def parse_floats(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, width: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """Decimal tokens → (float64, ok), converted by numpy's C string parser."""
+    lengths = ends - starts
+    chars = gather(buf, starts, width).copy()
+    chars[np.arange(width)[None, :] >= lengths[:, None]] = 0
+    digit_or_dot = (chars == 46) | ((chars >= 48) & (chars <= 57)) | (chars == 0)
+    ok = (lengths > 0) & (lengths < width) & digit_or_dot.all(axis=1) & ((chars == 46).sum(axis=1) <= 1)
+    chars[~ok] = 48  # "000…": converts, and is dropped by ok
+    return chars.view(f"S{width}").reshape(-1).astype(np.float64), ok
+

@@ -113,17 +113,20 @@ def _matcher(database, mapped: list[MappedSignal], id_match: str):
         out[hit] = np.asarray(index, np.int64)[order][position[hit]]
         return out
 
-    def match(chunk) -> np.ndarray:
-        keys = chunk.can_id.astype(np.int64) | (chunk.extended.astype(np.int64) << 31)
-        found = lookup(keys, exact_keys, exact_index)
+    def match_ids(can_id: np.ndarray, extended: np.ndarray) -> np.ndarray:
+        ids = can_id.astype(np.int64)
+        found = lookup(ids | (extended.astype(np.int64) << 31), exact_keys, exact_index)
         if pgn_keys:
-            ids = chunk.can_id.astype(np.int64)
             pgn = (ids >> 8) & 0x3FFFF
             pgn = np.where(((pgn >> 8) & 0xFF) < 240, pgn & 0x3FF00, pgn)
-            by_pgn = lookup(np.where(chunk.extended, pgn, -1), pgn_keys, pgn_index)
+            by_pgn = lookup(np.where(extended, pgn, -1), pgn_keys, pgn_index)
             found = np.where(found >= 0, found, by_pgn)
         return found
 
+    def match(chunk) -> np.ndarray:
+        return match_ids(chunk.can_id, chunk.extended)
+
+    match.ids = match_ids
     return messages, match
 
 
@@ -159,7 +162,7 @@ def ingest_log(
     unknown: Counter[int] = Counter()
     frames_read = bad = 0
     first = last = None
-    for chunk in iter_chunks(log_path):
+    for chunk in iter_chunks(log_path, keep=lambda ids, extended: match.ids(ids, extended) >= 0):
         if chunk.bad:
             if can.on_bad_frame == "error":
                 raise chunk.bad[0]

@@ -46,9 +46,18 @@ READERS: dict[str, Callable[[Path], Iterator[FrameChunk]]] = {
 }
 
 
-def iter_chunks(path: Path) -> Iterator[FrameChunk]:
-    """Frame chunks of any supported log."""
-    return READERS[log_format(path)](path)
+#: readers that can skip the payloads of frames nobody wants
+_KEEPING = {"asc": asc.iter_chunks}
+
+
+def iter_chunks(path: Path, keep=None) -> Iterator[FrameChunk]:
+    """Frame chunks of any supported log. ``keep(ids, extended) -> mask``, when given, lets a
+    text reader skip parsing and checking the payloads of other frames (their time, id and
+    length are still read)."""
+    fmt = log_format(path)
+    if keep is not None and fmt in _KEEPING:
+        return _KEEPING[fmt](path, keep=keep)
+    return READERS[fmt](path)
 
 
 def reader_name(path: Path) -> str:

@@ -9,71 +9,262 @@ the ``Begin Triggerblock`` date, read as UTC (see :func:`mad_data.can.logs.asc_s
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import FrameChunk, parse_decimal, parse_hex, read_blocks, token_equals, tokenize
+from mad_data.can.frames import (_HEX, PAD, FrameChunk, decimal_digits, gather, hex_digits, line_tokens, parse_floats,
+                                 parse_hex, read_blocks)
 from mad_data.can.logs import _ASC_FD, _ASC_FRAME, _ASC_HEADER, _asc_dlc_problem, asc_start
 from mad_data.can.readers.base import open_binary
 from mad_data.errors import InputError
 
-MAX_TOKENS = 14  # time, channel, id, direction, d, dlc, 8 bytes
 _FD_DLC = {9: 12, 10: 16, 11: 20, 12: 24, 13: 32, 14: 48, 15: 64}
 
 
-def iter_chunks(path: Path, block_size: int = 8 << 20):
+def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None):
+    """Frame chunks of an ASC log; ``keep(ids, extended)``: see :func:`_by_layout`."""
     start = asc_start(path)
+    layouts: list[Layout] = []  # learnt from the first frame lines, kept for the whole file
     with open_binary(path) as handle:
         for block, first_line in read_blocks(handle, block_size):
-            yield _parse_block(path, block, first_line, start)
+            yield _parse_block(path, block, first_line, start, layouts, keep)
 
 
-def _parse_block(path: Path, block: bytes, first_line: int, origin: float) -> FrameChunk:
-    tokens = tokenize(block, MAX_TOKENS)
-    count = tokens.count
-    lines = count.size
-    numbers = np.arange(first_line, first_line + lines, dtype=np.int64)
-    frame = (count >= 6) & token_equals(tokens, 3, (b"Rx", b"Tx")) & token_equals(tokens, 4, (b"d",))
-    rows = np.flatnonzero(frame)
-    buf = tokens.buf
-    whole, fraction, ok_t = parse_decimal(buf, tokens.start[rows, 0], tokens.end[rows, 0])
-    channel, _, ok_c = parse_decimal(buf, tokens.start[rows, 1], tokens.end[rows, 1], 3)
-    id_end = tokens.end[rows, 2]
-    last = buf[np.maximum(id_end - 1, 0)]
-    extended = (last == ord("x")) | (last == ord("X"))
-    can_id, ok_i = parse_hex(buf, tokens.start[rows, 2], id_end - extended, 8)
-    dlc, ok_d = parse_hex(buf, tokens.start[rows, 5], tokens.end[rows, 5], 1)
-    dlc = dlc.astype(np.int64)
-    ok = ok_t & ok_c & ok_i & ok_d & (dlc <= 8) & (count[rows] >= 6 + dlc)
-    data = np.zeros((rows.size, 8), np.uint8)
-    for k in range(8):
-        needed = ok & (dlc > k)
-        byte, ok_b = parse_hex(buf, np.maximum(tokens.start[rows, 6 + k], 0), tokens.end[rows, 6 + k], 2)
-        two = (tokens.end[rows, 6 + k] - tokens.start[rows, 6 + k]) == 2
-        ok &= ~needed | (ok_b & two)
-        data[:, k] = np.where(needed, byte, 0).astype(np.uint8)
-    # channel is decimal in ASC: reject hex letters
-    chan_text_ok = _decimal_only(buf, tokens.start[rows, 1], tokens.end[rows, 1])
-    ok &= chan_text_ok
-    good = rows[ok]
-    bad_rows = np.setdiff1d(np.flatnonzero(count > 0), good)
-    t = (whole[ok] + fraction[ok]) + origin
-    chunk = FrameChunk(t, can_id[ok].astype(np.uint32), extended[ok], channel[ok].astype(np.int32),
-                       dlc[ok].astype(np.int32), data[ok], numbers[good])
-    extra = _other_lines(path, block, tokens, bad_rows, numbers, origin)
-    if extra is not None:
-        chunk = _merge(chunk, extra)
+@dataclass(frozen=True)
+class Layout:
+    """Where the fields of a classic frame line sit, column by column, in a file whose writer
+    pads them to fixed widths (python-can, CANoe and most loggers do). Lines that fit are parsed
+    by column arithmetic; the others by the general tokenizer."""
+
+    first: int  # first column of the time
+    dot: int  # column of its decimal point
+    decimals: int
+    channel: tuple[int, int]
+    id_start: int
+    direction: int
+    d: int
+    dlc: int
+
+    @property
+    def width(self) -> int:
+        return self.dlc + 2 + 24
+
+
+def _layout_of(text: bytes) -> Layout | None:
+    """The layout of one well-formed classic frame line, if its fields are where padding puts them."""
+    match = re.match(rb"^( *)(\d+)\.(\d+) +(\d+) +([0-9A-Fa-f]+x?) +(Rx|Tx) +(d) +([0-8]) ", text)
+    if not match or len(match.group(3)) > 9:
+        return None
+    return Layout(first=match.start(2), dot=match.end(2), decimals=len(match.group(3)),
+                  channel=(match.start(4), match.end(4)), id_start=match.start(5), direction=match.start(6),
+                  d=match.start(7), dlc=match.start(8))
+
+
+def _digits_value(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Decimal value of digit rows (most significant first); invalid cells count as 0."""
+    weights = 10 ** np.arange(values.shape[0] - 1, -1, -1, dtype=np.int64)
+    return (np.where(valid, values, 0).astype(np.int64) * weights[:, None]).sum(axis=0)
+
+
+def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, layout: Layout, keep=None):
+    """(ok, time, channel, id, extended, dlc, data) for every line, ok where the line fits.
+
+    ``keep(ids, extended)``, when given, says which frames' payloads are wanted; the others are
+    returned with their id, time and length but a zero payload that was not checked.
+
+    Works on the transposed window (one contiguous row per text column), which is several times
+    faster than row-wise 2-D operations."""
+    col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
+    n = line_start.size
+    length = line_end - line_start
+    space = np.uint8(32)
+    ok = (col[layout.dot] == 46) & (length >= layout.dlc + 1)
+    # time: digits, possibly grown leftwards into the leading spaces
+    integer = col[: layout.dot]
+    value, is_digit = decimal_digits(integer)
+    started = np.maximum.accumulate(is_digit, axis=0)
+    ok &= np.all(is_digit | (~started & (integer == space)), axis=0) & is_digit[layout.first:].all(axis=0)
+    whole = _digits_value(value, is_digit)
+    value, is_digit = decimal_digits(col[layout.dot + 1: layout.dot + 1 + layout.decimals])
+    ok &= is_digit.all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
+    fraction = _digits_value(value, is_digit)
+    value, is_digit = decimal_digits(col[layout.channel[0]: layout.channel[1]])
+    ok &= is_digit.all(axis=0) & (col[layout.channel[1]] == space)
+    channel = _digits_value(value, is_digit)
+    # id: hex digits, an optional x, then spaces up to the direction
+    field = col[layout.id_start: layout.direction]
+    width = field.shape[0]
+    value, is_hex = hex_digits(field)
+    count = np.where(is_hex.all(axis=0), width, np.argmin(is_hex, axis=0))
+    ident = np.zeros(n, np.uint64)
+    for k in range(min(8, width)):
+        ident = np.where(k < count, (ident << np.uint64(4)) | value[k].astype(np.uint64), ident)
+    after_id = field[np.minimum(count, width - 1), np.arange(n)]
+    extended = (count < width) & ((after_id == 120) | (after_id == 88))
+    tail = np.arange(width)[:, None] >= (count + extended)[None, :]
+    ok &= (count >= 1) & (count <= 8) & ~np.any(tail & (field != space), axis=0)
+    ok &= ((col[layout.direction] == 82) | (col[layout.direction] == 84)) & (col[layout.direction + 1] == 120)
+    ok &= (col[layout.d] == 100) & (col[layout.d - 1] == space) & (col[layout.d + 1] == space)
+    dlc_value, dlc_ok = decimal_digits(col[layout.dlc])
+    dlc = dlc_value.astype(np.int64)
+    ok &= dlc_ok & (dlc <= 8) & (col[layout.dlc + 1] <= space)
+    first = layout.dlc + 2
+    wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
+    part = col[first: first + 24][:, wanted] if wanted.size < n else col[first: first + 24]
+    part_dlc = dlc[wanted]
+    high, high_ok = hex_digits(part[0::3])
+    low, low_ok = hex_digits(part[1::3])
+    byte = np.arange(8)[:, None]
+    used = byte < part_dlc[None, :]
+    fine = ~np.any(used & ~(high_ok & low_ok), axis=0)
+    fine &= ~np.any((byte[:7] < (part_dlc - 1)[None, :]) & (part[2::3][:7] != space), axis=0)
+    end_column = first + 3 * part_dlc - 1
+    last = col[np.minimum(end_column, layout.width - 1), wanted]
+    part_length = length[wanted]
+    fine &= (part_dlc == 0) | (part_length == end_column) | ((part_length > end_column) & (last <= space))
+    ok[wanted] = fine
+    data = np.zeros((n, 8), np.uint8)
+    data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
+    seconds = whole + fraction / (10.0 ** layout.decimals)
+    return ok, seconds, channel, ident, extended, dlc, data
+
+
+def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layouts: list[Layout] | None = None,
+                 keep=None) -> FrameChunk:
+    layouts = [] if layouts is None else layouts
+    n = len(block)
+    buf = np.frombuffer(block + bytes(PAD), np.uint8)
+    newline = np.flatnonzero(buf[:n] == 10)
+    line_end = newline if (n and block[-1] == 10) else np.append(newline, n)
+    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
+    numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
+    pieces, rest = [], np.arange(line_start.size)
+    for attempt in range(4):
+        if not layouts or attempt == len(layouts):
+            # learn a layout from the first line that fits one
+            found = None
+            for row in rest[:50].tolist():
+                found = _layout_of(block[line_start[row]:line_end[row]])
+                if found:
+                    break
+            if found is None or found in layouts:
+                break
+            layouts.append(found)
+        layout = layouts[attempt] if attempt < len(layouts) else layouts[-1]
+        ok, seconds, channel, ident, extended, dlc, data = _by_layout(buf, line_start[rest], line_end[rest], layout, keep)
+        rows = rest[ok]
+        pieces.append(FrameChunk(seconds[ok] + origin, ident[ok].astype(np.uint32), extended[ok],
+                                 channel[ok].astype(np.int32), dlc[ok].astype(np.int32), data[ok], numbers[rows]))
+        rest = rest[~ok]
+        if rest.size == 0:
+            break
+    chunk = _merge_all(pieces) if pieces else None
+    if rest.size:
+        if rest.size <= 256:  # headers, events, the odd line: one by one
+            general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
+        else:
+            general = _parse_general(path, block, first_line, origin, rest)
+        chunk = general if chunk is None else _merge(chunk, general)
     return chunk
 
 
-def _decimal_only(buf, starts, ends) -> np.ndarray:
-    ok = np.ones(starts.size, bool)
-    for k in range(3):
-        inside = starts + k < ends
-        char = buf[np.minimum(starts + k, buf.size - 1)]
-        ok &= ~inside | ((char >= 48) & (char <= 57))
-    return ok
+_CLASSIC = re.compile(r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
+                      re.IGNORECASE)
+
+
+def _lines_one_by_one(path, block, line_start, line_end, rows, numbers, origin) -> FrameChunk:
+    frames = []
+    other = []
+    for row in rows.tolist():
+        text = block[line_start[row]:line_end[row]].decode("utf-8", "replace").rstrip("\r")
+        match = _CLASSIC.match(text)
+        if match and len(match.group(6).split()) >= int(match.group(5)):
+            stamp, channel, ident, ext, dlc, payload = match.groups()
+            data = bytes(int(b, 16) for b in payload.split()[: int(dlc)])
+            frames.append((float(stamp) + origin, int(ident, 16), bool(ext), int(channel), data, int(numbers[row])))
+        else:
+            other.append(row)
+    chunk = _rows_to_chunk(frames)
+    if other:
+        tokens = _FakeTokens(np.asarray(line_start))
+        extra = _other_lines(path, block, tokens, np.asarray(other), numbers, origin)
+        if extra is not None:
+            chunk = _merge(chunk, extra)
+    return chunk
+
+
+@dataclass
+class _FakeTokens:
+    line_start: np.ndarray
+
+
+def _rows_to_chunk(frames: list[tuple]) -> FrameChunk:
+    width = max([8] + [len(f[4]) for f in frames])
+    data = np.zeros((len(frames), width), np.uint8)
+    for i, f in enumerate(frames):
+        data[i, : len(f[4])] = np.frombuffer(f[4], np.uint8)
+    return FrameChunk(np.array([f[0] for f in frames], np.float64), np.array([f[1] for f in frames], np.uint32),
+                      np.array([f[2] for f in frames], bool), np.array([f[3] for f in frames], np.int32),
+                      np.array([len(f[4]) for f in frames], np.int32), data, np.array([f[5] for f in frames], np.int64))
+
+
+def _merge_all(pieces: list[FrameChunk]) -> FrameChunk:
+    chunk = pieces[0]
+    for piece in pieces[1:]:
+        chunk = _merge(chunk, piece)
+    return chunk
+
+
+def _parse_general(path: Path, block: bytes, first_line: int, origin: float, only: np.ndarray) -> FrameChunk:
+    """The general tokenizer, for the lines (``only``) no layout fits."""
+    tokens = line_tokens(block, 6)
+    buf, count = tokens.buf, tokens.count
+    s, e = tokens.start, tokens.end
+    lines = count.size
+    numbers = np.arange(first_line, first_line + lines, dtype=np.int64)
+    # classic frame lines: <time> <channel> <id>[x] Rx|Tx d <dlc> <bytes…>
+    direction = gather(buf, s[3], 2)
+    frame = ((count >= 6) & (e[3] - s[3] == 2) & ((direction[:, 0] == 82) | (direction[:, 0] == 84))
+             & (direction[:, 1] == 120) & (e[4] - s[4] == 1) & (buf[np.minimum(s[4], buf.size - 1)] == 100))
+    selected = np.zeros(lines, bool)
+    selected[only] = True
+    rows = np.flatnonzero(frame & selected)
+    t, ok = parse_floats(buf, s[0][rows], e[0][rows])
+    channel, ok_c = parse_floats(buf, s[1][rows], e[1][rows], 8)
+    ok &= ok_c & (channel == np.floor(channel))
+    id_end = e[2][rows]
+    last = buf[np.maximum(id_end - 1, 0)]
+    extended = (last == 120) | (last == 88)
+    can_id, ok_i = parse_hex(buf, s[2][rows], id_end - extended, 8)
+    dlc, ok_d = parse_hex(buf, s[5][rows], e[5][rows], 1)
+    dlc = dlc.astype(np.int64)
+    ok &= ok_i & ok_d & (dlc <= 8) & (count[rows] >= 6 + dlc)
+    # data bytes: "HH HH …" after the dlc, one space apart, then whitespace
+    first = e[5][rows] + 1
+    chars = gather(buf, first, 24)
+    digits = _HEX[chars]
+    column = np.arange(24)
+    in_bytes = column[None, :] < (3 * dlc - 1)[:, None]
+    separator = (column % 3 == 2)[None, :]
+    ok &= ~np.any(in_bytes & separator & (chars != 32), axis=1)
+    ok &= ~np.any(in_bytes & ~separator & (digits == 255), axis=1)
+    after = chars[np.arange(rows.size), np.minimum(3 * dlc - 1, 23)]
+    ok &= (dlc == 0) | (after <= 32) | (3 * dlc - 1 >= 24)
+    pairs = digits[:, [3 * k + j for k in range(8) for j in (0, 1)]].reshape(rows.size, 8, 2).astype(np.uint16)
+    data = (pairs[:, :, 0] * 16 + pairs[:, :, 1]).astype(np.uint8)
+    data[np.arange(8)[None, :] >= dlc[:, None]] = 0
+    good = rows[ok]
+    leftover = selected.copy()
+    leftover[good] = False
+    leftover &= count > 0
+    chunk = FrameChunk(t[ok] + origin, can_id[ok].astype(np.uint32), extended[ok], channel[ok].astype(np.int32),
+                       dlc[ok].astype(np.int32), data[ok], numbers[good])
+    extra = _other_lines(path, block, tokens, np.flatnonzero(leftover), numbers, origin)
+    if extra is not None:
+        chunk = _merge(chunk, extra)
+    return chunk
 
 
 def _other_lines(path, block, tokens, rows, numbers, origin):
@@ -81,12 +272,11 @@ def _other_lines(path, block, tokens, rows, numbers, origin):
     one by one, anything else reported as a bad line."""
     if rows.size == 0:
         return None
-    starts = tokens.line_start
+    starts = np.append(tokens.line_start, len(block))
     bad: list[InputError] = []
     fd: list[tuple] = []
     for row in rows.tolist():
-        end = starts[row + 1] if row + 1 < starts.size else len(block)
-        text = block[starts[row]:end].decode("utf-8", "replace").rstrip("\r\n")
+        text = block[starts[row]:starts[row + 1]].decode("utf-8", "replace").rstrip("\r\n")
         line = int(numbers[row])
         if _ASC_FD.match(text):
             parsed = _parse_fd(text)

@@ -17,6 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+try:  # Intel ISA-L inflates about 1.7x faster than zlib, to the same bytes
+    from isal import isal_zlib as _inflater
+except ImportError:  # pragma: no cover
+    _inflater = zlib
+
 from mad_data.can.frames import FrameChunk
 from mad_data.errors import InputError
 
@@ -25,7 +30,7 @@ OBJECT_BASE = struct.Struct("<4sHHLL")
 LOG_CONTAINER = 10
 CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64 = 1, 86, 100, 101
 FD_LENGTHS = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64], np.int32)
-BUFFER_BYTES = 32 << 20  # inflate about this much before parsing
+BUFFER_BYTES = 8 << 20  # inflate about this much before parsing (measured best of 2, 8, 32 MiB)
 
 
 def start_of(path: Path, header: tuple) -> float:
@@ -36,8 +41,28 @@ def start_of(path: Path, header: tuple) -> float:
         return 0.0
 
 
-def iter_chunks(path: Path):
-    with open(path, "rb") as handle:
+def _inflate(path: Path, containers: list[tuple[int, int, bytes]], pool) -> bytes:
+    """Inflate a batch of containers (``(offset, method, payload)``); zlib releases the GIL, so
+    a thread pool inflates them side by side."""
+    def one(item):
+        offset, method, payload = item
+        if method == 0:
+            return payload
+        if method != 2:
+            raise InputError(path, f"BLF container at byte {offset}: unknown compression method {method}")
+        try:
+            return _inflater.decompress(payload)
+        except (zlib.error, getattr(_inflater, "error", zlib.error)) as exc:
+            raise InputError(path, f"corrupt BLF container at byte {offset}: {exc}") from None
+
+    pieces = list(pool.map(one, containers)) if pool is not None and len(containers) > 4 else [one(c) for c in containers]
+    return b"".join(pieces)
+
+
+def iter_chunks(path: Path, threads: int = 2):
+    from concurrent.futures import ThreadPoolExecutor
+
+    with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=threads) if threads > 1 else _NoPool() as pool:
         raw = handle.read(FILE_HEADER.size)
         if len(raw) < FILE_HEADER.size or raw[:4] != b"LOGG":
             raise InputError(path, "not a BLF file (no LOGG header)", field="offset 0")
@@ -48,45 +73,51 @@ def iter_chunks(path: Path):
             raise InputError(path, f"truncated BLF: the header says {file_size} bytes, the file ends at byte {actual}")
         start = start_of(path, header)
         handle.seek(header_size)
-        pending = bytearray()
+        pending = b""  # inflated stream not parsed yet
         consumed = 0  # stream offset of pending[0]
         frames = 0  # frames yielded so far
-        while True:
+        batch: list[tuple[int, int, bytes]] = []
+        batch_bytes = 0
+        finished = False
+        while not finished:
             offset = handle.tell()
             base = handle.read(OBJECT_BASE.size)
             if len(base) < OBJECT_BASE.size:
                 if base.strip(b"\0"):
                     raise InputError(path, f"truncated BLF object at byte {offset}")
-                break
-            signature, _, _, size, kind = OBJECT_BASE.unpack(base)
-            if signature != b"LOBJ" or size < OBJECT_BASE.size:
-                raise InputError(path, f"corrupt BLF: no object signature at byte {offset}")
-            body = handle.read(size - OBJECT_BASE.size)
-            if len(body) < size - OBJECT_BASE.size:
-                raise InputError(path, f"truncated BLF object at byte {offset}")
-            handle.read(size % 4)
-            if kind != LOG_CONTAINER:
-                continue
-            method = struct.unpack_from("<H", body, 0)[0]
-            payload = body[16:]
-            if method == 0:
-                pending += payload
-            elif method == 2:
-                try:
-                    pending += zlib.decompress(payload)
-                except zlib.error as exc:
-                    raise InputError(path, f"corrupt BLF container at byte {offset}: {exc}") from None
+                finished = True
             else:
-                raise InputError(path, f"BLF container at byte {offset}: unknown compression method {method}")
-            if len(pending) >= BUFFER_BYTES:
-                chunk, used = _parse_stream(path, bytes(pending), start, consumed, frames, final=False)
-                del pending[:used]
+                signature, _, _, size, kind = OBJECT_BASE.unpack(base)
+                if signature != b"LOBJ" or size < OBJECT_BASE.size:
+                    raise InputError(path, f"corrupt BLF: no object signature at byte {offset}")
+                body = handle.read(size - OBJECT_BASE.size)
+                if len(body) < size - OBJECT_BASE.size:
+                    raise InputError(path, f"truncated BLF object at byte {offset}")
+                handle.read(size % 4)
+                if kind != LOG_CONTAINER:
+                    continue
+                method, inflated_size = struct.unpack_from("<H6xL", body, 0)
+                batch.append((offset, method, body[16:]))
+                batch_bytes += inflated_size
+                if batch_bytes < BUFFER_BYTES:
+                    continue
+            if batch:
+                pending = pending + _inflate(path, batch, pool) if pending else _inflate(path, batch, pool)
+                batch, batch_bytes = [], 0
+            if pending:
+                chunk, used = _parse_stream(path, pending, start, consumed, frames, final=finished)
+                pending = pending[used:]
                 consumed += used
                 frames += len(chunk)
                 yield chunk
-        if pending:
-            chunk, used = _parse_stream(path, bytes(pending), start, consumed, frames, final=True)
-            yield chunk
+
+
+class _NoPool:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
 
 
 def _u16(buf, at):
@@ -164,10 +195,126 @@ def _walk(path: Path, buf: np.ndarray, base: int) -> np.ndarray:
     return np.asarray(positions, np.int64)
 
 
+_MAGIC = np.frombuffer(b"LOBJ", "<u4")[0]
+
+
+def _aligned_positions(words: np.ndarray, n: int) -> np.ndarray | None:
+    """Object starts when every object sits on a 4-byte boundary (what writers do in practice):
+    the ``LOBJ`` words that chain, each object's size (rounded up to 4) leading to the next."""
+    hits = np.flatnonzero(words == _MAGIC).astype(np.int64)
+    hits = hits[hits * 4 + OBJECT_BASE.size <= n]
+    if hits.size == 0 or hits[0] != 0:
+        return None
+    size = words[hits + 2].astype(np.int64)
+    step = (size + 3) // 4
+    if np.all(hits[1:] == hits[:-1] + step[:-1]):
+        return hits * 4
+    # a stray LOBJ inside a payload: keep the chain from the first object
+    pointed = np.isin(hits, hits + step)
+    pointed[0] = True
+    keep = hits[pointed]
+    keep_step = (words[keep + 2].astype(np.int64) + 3) // 4
+    if np.all(keep[1:] == keep[:-1] + keep_step[:-1]):
+        return keep * 4
+    return None
+
+
 def _parse_stream(path: Path, stream: bytes, start: float, base: int, frames: int,
                   final: bool) -> tuple[FrameChunk, int]:
-    buf = np.frombuffer(stream, np.uint8)
-    at, used = _positions(path, buf, base, final)
+    n = len(stream)
+    padded = stream if n % 4 == 0 else stream + b"\0" * (-n % 4)
+    words = np.frombuffer(padded, "<u4")
+    at = _aligned_positions(words, n)
+    if at is None:
+        buf = np.frombuffer(stream, np.uint8)
+        at, used = _positions(path, buf, base, final)
+    else:
+        ends = at + words[at // 4 + 2].astype(np.int64)
+        whole = ends <= n
+        at = at[whole]
+        used = int(ends[whole][-1] + (-ends[whole][-1] % 4)) if at.size else 0
+        if final:
+            if used < n and np.any(np.frombuffer(stream[used:], np.uint8) != 0):
+                raise InputError(path, f"truncated BLF: an object at stream offset {base + used} is cut off")
+            used = n
+    if at.size > 1 and at[0] == 0:
+        stride = int(at[1] - at[0])
+        if stride % 4 == 0 and np.all(np.diff(at) == stride):  # one kind of object throughout
+            return _gather_uniform(path, words, padded, at, stride // 4, start, frames), used
+    if at.size and np.all(at % 4 == 0):
+        return _gather_aligned(path, words, padded, at, start, frames), used
+    return _gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames), used
+
+
+def _gather_uniform(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, stride: int, start: float,
+                    frames: int) -> FrameChunk:
+    """Objects of one size one after the other: the stream is a table, read column by column."""
+    n = at.size
+    table = words[: n * stride].reshape(n, stride)
+    header_size = int(table[0, 1] & 0xFFFF)
+    kinds = table[:, 3]
+    versions = table[:, 1] >> 16
+    if not (np.all(kinds == kinds[0]) and kinds[0] in (CAN_MESSAGE, CAN_MESSAGE2) and np.all(versions == versions[0])
+            and versions[0] in (1, 2) and np.all((table[:, 1] & 0xFFFF) == header_size)):
+        return _gather_aligned(path, words, padded, at, start, frames)
+    flags = table[:, 4]
+    stamp = (table[:, 6].astype(np.uint64) | (table[:, 7].astype(np.uint64) << np.uint64(32))).astype(np.float64)
+    t = start + (stamp * 1e-5 if np.all(flags == 1) else np.where(flags == 1, stamp * 1e-5, stamp * 1e-9))
+    body = header_size // 4
+    first = table[:, body]
+    channel = (first & 0xFFFF).astype(np.int32)
+    length = np.minimum((first >> 24).astype(np.int32), 8)
+    raw_id = table[:, body + 1]
+    data = np.ascontiguousarray(table[:, body + 2: body + 4]).view(np.uint8).reshape(n, 8)
+    if not np.all(length == 8):
+        data = data.copy()
+        data[np.arange(8)[None, :] >= length[:, None]] = 0
+    remote = (first & 0x800000) != 0
+    chunk = FrameChunk(t, raw_id & 0x1FFFFFFF, (raw_id & 0x80000000) != 0, channel, length, data,
+                       np.arange(frames, frames + n, dtype=np.int64), where_kind="frame")
+    if remote.any():
+        chunk = chunk.take(~remote)
+        chunk.where = np.arange(frames, frames + len(chunk), dtype=np.int64)
+    return chunk
+
+
+def _gather_aligned(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, start: float,
+                    frames: int) -> FrameChunk:
+    """Fields of objects on 4-byte boundaries, read as 32-bit words."""
+    w = at // 4
+    head = words[w + 1]
+    header_size = (head & 0xFFFF).astype(np.int64)
+    version = head >> 16
+    kind = words[w + 3]
+    wanted = np.isin(kind, (CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64)) & np.isin(version, (1, 2))
+    if not wanted.all():
+        w, header_size, kind, at = w[wanted], header_size[wanted], kind[wanted], at[wanted]
+    flags = words[w + 4]
+    stamp = (words[w + 6].astype(np.uint64) | (words[w + 7].astype(np.uint64) << np.uint64(32))).astype(np.float64)
+    t = start + np.where(flags == 1, stamp * 1e-5, stamp * 1e-9)
+    body = w + header_size // 4
+    classic = (kind == CAN_MESSAGE) | (kind == CAN_MESSAGE2)
+    if classic.all():
+        first = words[body]
+        channel = (first & 0xFFFF).astype(np.int32)
+        remote = (first & 0x800000) != 0
+        length = np.minimum((first >> 24).astype(np.int32), 8)
+        raw_id = words[body + 1]
+        payload = np.empty((at.size, 2), "<u4")
+        payload[:, 0] = words[body + 2]
+        payload[:, 1] = words[body + 3]
+        data = payload.view(np.uint8).reshape(at.size, 8).copy()
+        data[np.arange(8)[None, :] >= length[:, None]] = 0
+        keep = ~remote
+        count = int(keep.sum())
+        return FrameChunk(t[keep], (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
+                          ((raw_id & 0x80000000) != 0)[keep], channel[keep], length[keep], data[keep],
+                          np.arange(frames, frames + count, dtype=np.int64), where_kind="frame")
+    return _gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames)
+
+
+def _gather_bytes(path: Path, buf: np.ndarray, at: np.ndarray, start: float, frames: int) -> FrameChunk:
+    """Fields of objects anywhere in the stream, byte by byte (CAN FD, unaligned writers)."""
     header_size = _u16(buf, at + 4).astype(np.int64)
     version = _u16(buf, at + 6)
     kind = _u32(buf, at + 12)
@@ -197,7 +344,6 @@ def _parse_stream(path: Path, stream: bytes, start: float, base: int, frames: in
     data[inside] = buf[index[inside]]
     keep = ~remote
     count = int(keep.sum())
-    chunk = FrameChunk(t[keep], (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32), ((raw_id & 0x80000000) != 0)[keep],
-                       channel[keep], length[keep].astype(np.int32), data[keep],
-                       np.arange(frames, frames + count, dtype=np.int64), where_kind="frame")
-    return chunk, used
+    return FrameChunk(t[keep], (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32), ((raw_id & 0x80000000) != 0)[keep],
+                      channel[keep], length[keep].astype(np.int32), data[keep],
+                      np.arange(frames, frames + count, dtype=np.int64), where_kind="frame")
