@@ -90,6 +90,38 @@ def hex_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(is_decimal, decimal, letter + np.uint8(10)), valid
 
 
+def horner(digits: np.ndarray) -> np.ndarray:
+    """The decimal value of digit rows, most significant row first."""
+    value = np.zeros(digits.shape[1], np.int64)
+    for row in digits:
+        value = value * 10 + row
+    return value
+
+
+class Assembly:
+    """Frames of a block's lines filled in by several passes (one per line layout), kept in
+    line order without a sort."""
+
+    def __init__(self, lines: int):
+        self.found = np.zeros(lines, bool)
+        self.t = np.zeros(lines)
+        self.can_id = np.zeros(lines, np.uint32)
+        self.extended = np.zeros(lines, bool)
+        self.channel = np.zeros(lines, np.int32)
+        self.length = np.zeros(lines, np.int32)
+        self.data = np.zeros((lines, 8), np.uint8)
+
+    def put(self, rows, t, can_id, extended, channel, length, data) -> None:
+        self.found[rows] = True
+        self.t[rows], self.can_id[rows], self.extended[rows] = t, can_id, extended
+        self.channel[rows], self.length[rows], self.data[rows] = channel, length, data
+
+    def chunk(self, numbers: np.ndarray) -> FrameChunk:
+        rows = np.flatnonzero(self.found)
+        return FrameChunk(self.t[rows], self.can_id[rows], self.extended[rows], self.channel[rows],
+                          self.length[rows], self.data[rows], numbers[rows])
+
+
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     values = chars - np.uint8(48)
     return values, values < 10

@@ -47,7 +47,7 @@ READERS: dict[str, Callable[[Path], Iterator[FrameChunk]]] = {
 
 
 #: readers that can skip the payloads of frames nobody wants
-_KEEPING = {"asc": asc.iter_chunks}
+_KEEPING = {"asc": asc.iter_chunks, "log": candump.iter_chunks}
 
 
 def iter_chunks(path: Path, keep=None) -> Iterator[FrameChunk]:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import (_HEX, PAD, FrameChunk, decimal_digits, gather, hex_digits, line_tokens, parse_floats,
+from mad_data.can.frames import (_HEX, PAD, Assembly, FrameChunk, decimal_digits, gather, hex_digits, line_tokens, parse_floats,
                                  parse_hex, read_blocks)
 from mad_data.can.logs import _ASC_FD, _ASC_FRAME, _ASC_HEADER, _asc_dlc_problem, asc_start
 from mad_data.can.readers.base import open_binary
@@ -63,7 +63,8 @@ def _layout_of(text: bytes) -> Layout | None:
 
 
 def _digits_value(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Decimal value of digit rows (most significant first); invalid cells count as 0."""
+    """Decimal value of digit rows (most significant first); invalid cells (leading spaces)
+    count as 0."""
     weights = 10 ** np.arange(values.shape[0] - 1, -1, -1, dtype=np.int64)
     return (np.where(valid, values, 0).astype(np.int64) * weights[:, None]).sum(axis=0)
 
@@ -140,7 +141,7 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
     line_end = newline if (n and block[-1] == 10) else np.append(newline, n)
     line_start = np.concatenate(([0], newline + 1))[: line_end.size]
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    pieces, rest = [], np.arange(line_start.size)
+    out, rest = Assembly(line_start.size), np.arange(line_start.size)
     for attempt in range(4):
         if not layouts or attempt == len(layouts):
             # learn a layout from the first line that fits one
@@ -154,19 +155,17 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
             layouts.append(found)
         layout = layouts[attempt] if attempt < len(layouts) else layouts[-1]
         ok, seconds, channel, ident, extended, dlc, data = _by_layout(buf, line_start[rest], line_end[rest], layout, keep)
-        rows = rest[ok]
-        pieces.append(FrameChunk(seconds[ok] + origin, ident[ok].astype(np.uint32), extended[ok],
-                                 channel[ok].astype(np.int32), dlc[ok].astype(np.int32), data[ok], numbers[rows]))
+        out.put(rest[ok], seconds[ok] + origin, ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
         rest = rest[~ok]
         if rest.size == 0:
             break
-    chunk = _merge_all(pieces) if pieces else None
+    chunk = out.chunk(numbers)
     if rest.size:
         if rest.size <= 256:  # headers, events, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
         else:
             general = _parse_general(path, block, first_line, origin, rest)
-        chunk = general if chunk is None else _merge(chunk, general)
+        chunk = _merge(chunk, general)
     return chunk
 
 
@@ -208,13 +207,6 @@ def _rows_to_chunk(frames: list[tuple]) -> FrameChunk:
     return FrameChunk(np.array([f[0] for f in frames], np.float64), np.array([f[1] for f in frames], np.uint32),
                       np.array([f[2] for f in frames], bool), np.array([f[3] for f in frames], np.int32),
                       np.array([len(f[4]) for f in frames], np.int32), data, np.array([f[5] for f in frames], np.int64))
-
-
-def _merge_all(pieces: list[FrameChunk]) -> FrameChunk:
-    chunk = pieces[0]
-    for piece in pieces[1:]:
-        chunk = _merge(chunk, piece)
-    return chunk
 
 
 def _parse_general(path: Path, block: bytes, first_line: int, origin: float, only: np.ndarray) -> FrameChunk:

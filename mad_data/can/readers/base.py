@@ -11,5 +11,10 @@ CHUNK_FRAMES = 262_144
 
 def open_binary(path: Path):
     if path.suffix.lower() == ".gz":
-        return gzip.open(path, "rb")
+        try:  # ISA-L's gzip reader is about twice as fast as the standard library's
+            from isal import igzip
+
+            return igzip.open(path, "rb")
+        except ImportError:  # pragma: no cover
+            return gzip.open(path, "rb")
     return open(path, "rb")

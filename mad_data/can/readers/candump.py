@@ -7,6 +7,7 @@ Classic frames go through numpy in bulk; CAN FD frames (``id##<flags><data>``), 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,18 +19,134 @@ from mad_data.errors import InputError
 _LINE = re.compile(r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$")
 
 
-def iter_chunks(path: Path, block_size: int = 8 << 20):
+def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None):
+    """Frame chunks of a candump log; ``keep(ids, extended)``: only those frames' payloads are
+    parsed and checked (the others keep their time, id and length)."""
+    layouts: list[Layout] = []
     with open_binary(path) as handle:
         for block, first_line in read_blocks(handle, block_size):
-            yield _parse_block(path, block, first_line)
+            yield _parse_block(path, block, first_line, layouts, keep)
 
 
-def _parse_block(path: Path, block: bytes, first_line: int) -> FrameChunk:
+@dataclass(frozen=True)
+class Layout:
+    """Columns of ``(<time>) <iface> <id>#<data>`` lines in a file written with fixed widths
+    (candump writes the time as %.6f and ids as 3 or 8 digits): one layout per id width."""
+
+    dot: int
+    decimals: int
+    iface: tuple[int, int]
+    id_length: int
+
+    @property
+    def hash(self) -> int:
+        return self.iface[1] + 1 + self.id_length
+
+    @property
+    def width(self) -> int:
+        return self.hash + 1 + 16 + 1
+
+
+def _layout_of(text: bytes) -> Layout | None:
+    match = re.match(rb"^\((\d+)\.(\d+)\) (\S+) ([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#[0-9A-Fa-f]*$", text.rstrip(b"\r"))
+    if not match or len(match.group(2)) > 9 or len(match.group(1)) > 12:
+        return None
+    return Layout(dot=match.end(1), decimals=len(match.group(2)), iface=(match.start(3), match.end(3)),
+                  id_length=len(match.group(4)))
+
+
+def _by_layout(buf, line_start, line_end, layout: Layout, keep):
+    from mad_data.can.frames import decimal_digits, gather, hex_digits, horner
+
+    col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
+    n = line_start.size
+    length = line_end - line_start
+    ok = (col[0] == 40) & (col[layout.dot] == 46) & (col[layout.dot + 1 + layout.decimals] == 41)
+    ok &= (col[layout.iface[0] - 1] == 32) & (col[layout.iface[1]] == 32) & (col[layout.hash] == 35)
+    value, is_digit = decimal_digits(col[1: layout.dot])
+    ok &= is_digit.all(axis=0)
+    whole = horner(value)
+    value, is_digit = decimal_digits(col[layout.dot + 1: layout.dot + 1 + layout.decimals])
+    ok &= is_digit.all(axis=0)
+    fraction = horner(value)
+    # interface: any non-space characters; its trailing digits are the channel
+    iface = col[layout.iface[0]: layout.iface[1]]
+    ok &= np.all(iface > 32, axis=0)
+    channel = np.zeros(n, np.int64)
+    scale = np.ones(n, np.int64)
+    running = np.ones(n, bool)
+    seen = np.zeros(n, bool)
+    for row in range(iface.shape[0] - 1, -1, -1):
+        digit, is_digit = decimal_digits(iface[row])
+        take = running & is_digit
+        channel += np.where(take, digit.astype(np.int64) * scale, 0)
+        scale = np.where(take, scale * 10, scale)
+        seen |= take
+        running &= is_digit
+    channel = np.where(seen, channel, -1)
+    value, is_hex = hex_digits(col[layout.iface[1] + 1: layout.hash])
+    ok &= is_hex.all(axis=0)
+    ident = np.zeros(n, np.uint64)
+    for row in range(layout.id_length):
+        ident = (ident << np.uint64(4)) | value[row].astype(np.uint64)
+    extended = np.full(n, layout.id_length == 8)
+    digits = length - layout.hash - 1
+    ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
+    dlc = np.clip(digits // 2, 0, 8)
+    wanted = np.flatnonzero(ok if keep is None else ok & keep(ident.astype(np.uint32), extended))
+    part = col[layout.hash + 1: layout.hash + 17][:, wanted]
+    high, high_ok = hex_digits(part[0::2])
+    low, low_ok = hex_digits(part[1::2])
+    used = np.arange(8)[:, None] < dlc[wanted][None, :]
+    ok[wanted] = ~np.any(used & ~(high_ok & low_ok), axis=0)
+    data = np.zeros((n, 8), np.uint8)
+    data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
+    return ok, whole + fraction / (10.0 ** layout.decimals), channel, ident, extended, dlc, data
+
+
+def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout] | None = None, keep=None) -> FrameChunk:
+    from mad_data.can.frames import PAD, Assembly
+    from mad_data.can.readers.asc import _merge
+
+    layouts = [] if layouts is None else layouts
+    n = len(block)
+    buf = np.frombuffer(block + bytes(PAD), np.uint8)
+    newline = np.flatnonzero(buf[:n] == 10)
+    line_end = newline if (n and block[-1] == 10) else np.append(newline, n)
+    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
+    numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
+    rest = np.arange(line_start.size)
+    out = Assembly(line_start.size)
+    for attempt in range(4):
+        if attempt >= len(layouts):
+            found = None
+            for row in rest[:50].tolist():
+                found = _layout_of(block[line_start[row]:line_end[row]])
+                if found:
+                    break
+            if found is None or found in layouts:
+                break
+            layouts.append(found)
+        ok, t, channel, ident, extended, dlc, data = _by_layout(buf, line_start[rest], line_end[rest], layouts[attempt], keep)
+        out.put(rest[ok], t[ok], ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
+        rest = rest[~ok]
+        if rest.size == 0:
+            break
+    chunk = out.chunk(numbers)
+    if rest.size:
+        chunk = _merge(chunk, _parse_general(path, block, first_line, rest))
+    return chunk
+
+
+def _parse_general(path: Path, block: bytes, first_line: int, only: np.ndarray) -> FrameChunk:
+    """The general tokenizer, for the lines (``only``) no layout fits."""
     tokens = tokenize(block, 4)
     buf = tokens.buf
     lines = tokens.count.size
     numbers = np.arange(first_line, first_line + lines, dtype=np.int64)
-    rows = np.flatnonzero((tokens.count == 3) | (tokens.count == 4))
+    selected = np.zeros(lines, bool)
+    selected[only] = True
+    rows = np.flatnonzero(((tokens.count == 3) | (tokens.count == 4)) & selected)
     t0, t1 = tokens.start[rows, 0], tokens.end[rows, 0]
     ok = (buf[t0] == ord("(")) & (buf[t1 - 1] == ord(")"))
     whole, fraction, ok_t = parse_decimal(buf, t0 + 1, t1 - 1)
@@ -58,7 +175,9 @@ def _parse_block(path: Path, block: bytes, first_line: int) -> FrameChunk:
     good = rows[ok]
     chunk = FrameChunk(whole[ok] + fraction[ok], can_id[ok].astype(np.uint32), id_digits[ok] == 8, channel[ok],
                        length[ok].astype(np.int32), data[ok], numbers[good])
-    rest = np.setdiff1d(np.flatnonzero(tokens.count > 0), good)
+    leftover = selected & (tokens.count > 0)
+    leftover[good] = False
+    rest = np.flatnonzero(leftover)
     if rest.size:
         chunk = _slow_lines(path, block, tokens, rest, numbers, chunk)
     return chunk
