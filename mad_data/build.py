@@ -149,13 +149,16 @@ def run_build(
     plan: Callable[[Path, Config], list[list[Stage]]],
     jobs: int = 1,
     progress: Callable[[str, int], Callable[[], None]] | None = None,
+    overrides: dict | None = None,
 ) -> BuildResult:
     """Build ``out_dir`` from ``raw_dir``. ``plan`` returns the stages level by level; stages
-    within a level are independent and run through the executor."""
+    within a level are independent and run through the executor. ``overrides``: dotted config
+    keys set from the command line (``{"can.on_bad_frame": "skip"}``)."""
     raw = Path(raw_dir)
     out = Path(out_dir)
-    config = load_config(raw)
-    levels = plan(raw, config)
+    pairs = tuple(sorted((overrides or {}).items()))
+    config = load_config(raw, pairs)
+    levels = plan(raw, config, pairs) if pairs else plan(raw, config)
     result = BuildResult(out)
     with _Lock(out.parent / f".{out.name}.lock"):
         backup = out.parent / f".{out.name}.previous"

@@ -53,14 +53,21 @@ def build(
     out: Path = typer.Option(OUT_DEFAULT, "--out", help="output folder, replaced atomically"),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="local worker processes (default: cores, at most 8)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress, no summary"),
+    on_bad_frame: Optional[str] = typer.Option(None, "--on-bad-frame",
+                                               help="error (stop at a malformed frame) or skip (count it); overrides can.on_bad_frame"),
 ) -> None:
     """Regenerate everything in the output folder from the raw folder."""
     from mad_data.build import run_build
     from mad_data.pipeline import plan
 
+    overrides = {}
+    if on_bad_frame is not None:
+        if on_bad_frame not in ("error", "skip"):
+            _fail(f"--on-bad-frame: expected error or skip, got {on_bad_frame!r}")
+        overrides["can.on_bad_frame"] = on_bad_frame
     try:
         with _progress(quiet) as progress:
-            result = run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress)
+            result = run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides)
     except (InputError, BuildLockedError) as exc:
         _fail(str(exc))
     if not quiet:

@@ -216,8 +216,9 @@ def _line_of(text: str, loc: tuple) -> int | None:
     return best
 
 
-def load_config(raw_dir: str | Path) -> Config:
-    """Read and validate ``<raw_dir>/mad-data.toml``."""
+def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
+    """Read and validate ``<raw_dir>/mad-data.toml``; ``overrides`` maps dotted keys
+    (``can.on_bad_frame``) to values that replace the file's (the command line's options)."""
     path = Path(raw_dir) / CONFIG_NAME
     if not path.is_file():
         raise ConfigError(path, f"no {CONFIG_NAME} here; `mad-data sample --out DIR` writes an example")
@@ -227,6 +228,12 @@ def load_config(raw_dir: str | Path) -> Config:
     except tomllib.TOMLDecodeError as exc:
         match = re.search(r"line (\d+)", str(exc))
         raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    for dotted, value in dict(overrides).items():
+        table = data
+        *parents, leaf = dotted.split(".")
+        for key in parents:
+            table = table.setdefault(key, {})
+        table[leaf] = value
     try:
         config = Config.model_validate(data)
     except ValidationError as exc:

@@ -27,14 +27,16 @@ def ingest_report_path(driver_id: str) -> str:
     return f"ingest/{driver_id}.json"
 
 
-def plan(raw: Path, config: Config) -> list[list[Stage]]:
+def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
+    """The build's stages; ``overrides`` (``(dotted key, value)`` pairs from the command line)
+    reach every stage, and are part of its fingerprint."""
     drivers = read_drivers(raw, config)
     can_sha = config.section_digest("can", "resample")
     ingest = [
         Stage(
             name=f"ingest/{d.driver_id}",
             function=stage_ingest,
-            params=(d.driver_id, d.can_log),
+            params=(d.driver_id, d.can_log, overrides),
             inputs=(d.can_log, config.can.database),
             outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
             config_sha256=can_sha,
@@ -45,6 +47,7 @@ def plan(raw: Path, config: Config) -> list[list[Stage]]:
     table = Stage(
         name="drivers",
         function=stage_drivers,
+        params=(overrides,),
         inputs=(config.study.drivers, config.mdsi.answers, config.mdsi.key),
         upstream=upstream,
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
@@ -53,12 +56,13 @@ def plan(raw: Path, config: Config) -> list[list[Stage]]:
     return [ingest, [table]]
 
 
-def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str) -> list[str]:
+def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str,
+                 overrides: tuple = ()) -> list[str]:
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
 
     raw = Path(raw_dir)
-    config = load_config(raw)
+    config = load_config(raw, overrides)
     database_path = raw / config.can.database
     database, warnings = load_database(database_path)
     warnings = [w.replace(str(raw) + "/", "", 1) for w in warnings]  # paths relative to the raw folder
@@ -105,12 +109,12 @@ def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
     ]
 
 
-def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str) -> list[str]:
+def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
     from mad_data.style import assess_cohort
     from mad_data.survey import study_mdsi
 
     raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
-    config = load_config(raw)
+    config = load_config(raw, overrides)
     drivers = sorted(read_drivers(raw, config), key=lambda d: d.driver_id)
     key, scores = study_mdsi(raw, config, {d.driver_id for d in drivers})
     options = config.mdsi

@@ -81,3 +81,19 @@ def test_build_and_second_build_from_the_command_line(tmp_path):
 def test_version():
     done = run("--version")
     assert done.returncode == 0 and done.stdout.startswith("mad-data 0.")
+
+
+def test_on_bad_frame_skip_counts_the_frame_and_builds(tmp_path, raw_copy):
+    import json
+
+    log = raw_copy / "can" / "D03.log.gz"
+    lines = gzip.decompress(log.read_bytes()).decode().splitlines(keepends=True)
+    lines[41] = "this is not a frame\n"
+    log.write_bytes(gzip.compress("".join(lines).encode(), mtime=0))
+    out = tmp_path / "processed"
+    failed = run("build", "--raw", raw_copy, "--out", out, "-q", "-j", "2")
+    assert failed.returncode == 2 and failed.stderr.startswith(f"error: {log}:42: not a candump frame")
+    done = run("build", "--raw", raw_copy, "--out", out, "-q", "-j", "2", "--on-bad-frame", "skip")
+    assert done.returncode == 0, done.stderr
+    report = json.loads((out / "ingest" / "D03.json").read_text())
+    assert report["bad_frames"] == 1 and report["frames_read"] == 45718
