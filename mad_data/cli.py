@@ -116,6 +116,21 @@ def sample(
 
 
 @app.command()
+def evaluate(
+    runs: Path = typer.Argument(..., help="agent runs: RUNS/<condition>/<run>/ or a folder with runs.toml"),
+    out: Path = typer.Option(Path("results"), "--out", help="results folder, replaced atomically"),
+    config: Optional[Path] = typer.Option(None, "--config", help="a mad-data.toml with [evaluate] options "
+                                          "(default: RUNS/mad-data.toml if there is one)"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+) -> None:
+    """Score agent telemetry on the study's metrics, per run and per condition, with comparisons."""
+    from mad_data.evaluate.cli import evaluate_cli
+
+    raise typer.Exit(evaluate_cli(runs, out, config, _jobs(jobs), quiet))
+
+
+@app.command()
 def schemas(out: Path = typer.Option(Path("schemas"), "--out")) -> None:
     """Write the JSON Schema of every public record."""
     from mad_data.schemas import write_schemas

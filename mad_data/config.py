@@ -16,6 +16,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from mad_data.errors import ConfigError
+from mad_data.evaluate.options import EvaluateSection
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -182,6 +183,7 @@ class Config(_Section):
     driver_stats: DriverStatsSection = DriverStatsSection()
     mdsi: MdsiSection = MdsiSection()
     style: StyleSection = StyleSection()
+    evaluate: EvaluateSection = EvaluateSection()
     interviews: InterviewsSection = InterviewsSection()
 
     def section_digest(self, *names: str) -> str:

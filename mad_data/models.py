@@ -176,10 +176,17 @@ PUBLIC_RECORDS: dict[str, type[BaseModel]] = {
 }
 
 
+def _evaluate_records() -> None:
+    from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
+
+    PUBLIC_RECORDS.update(EVALUATE_RECORDS)
+
+
 def json_schemas() -> dict[str, dict]:
     """The JSON Schema of every public record, keyed by file stem."""
     from mad_data.config import Config
 
+    _evaluate_records()
     schemas = {name: model.model_json_schema(by_alias=True) for name, model in PUBLIC_RECORDS.items()}
     schemas["config"] = Config.model_json_schema()
     return schemas

@@ -107,6 +107,9 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
     (staging / "mdsi" / "key.csv").write_text(mdsi.key_csv(seed), encoding="utf-8")
     (staging / "mdsi" / "answers.csv").write_text(mdsi.answers_csv(drivers, seed), encoding="utf-8")
     interviews.write_interviews(staging / "interviews", drivers, seed)
+    from mad_data.sample.runs import write_runs
+
+    write_runs(staging / "runs", seed)  # agent runs of the eight conditions, for `mad-data evaluate`
     tick = progress("writing CAN logs", len(drivers)) if progress else None
     run_all(_write_driver_log, [(d, i, str(staging), seed) for i, d in enumerate(drivers)], jobs=jobs, progress=tick)
     if out.exists():

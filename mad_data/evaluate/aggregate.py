@@ -1,0 +1,119 @@
+"""Per condition: its runs pooled, and mean ± sd across runs, with counts of every status.
+
+Pooled means weigh every moving sample the same (Σ values / Σ moving samples over the runs);
+the pooled collision rate is Σ collisions / Σ rate denominators over the runs that have a rate;
+``across_runs`` gives the mean and the sample sd (n − 1) of the per-run values. Failed runs count
+in ``n_runs`` and ``n_failed`` and contribute nothing else.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from mad_data.evaluate.conditions import CONDITIONS, condition_order, method_of, style_of
+from mad_data.evaluate.gptstats import gpt_stats
+from mad_data.evaluate.options import EvaluateSection
+
+SPREAD = ("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct", "collisions_per_km", "distance_m", "duration_s")
+
+
+def _spread(values: list[float | None]) -> dict:
+    present = np.array([v for v in values if v is not None], dtype=np.float64)
+    return {"mean": float(present.mean()) if present.size else None,
+            "sd": float(present.std(ddof=1)) if present.size > 1 else None, "n": int(present.size)}
+
+
+def _pooled(runs: list[dict], column: str, weight: str) -> float | None:
+    total = weight_sum = 0.0
+    for run in runs:
+        if run[column] is not None and run[weight]:
+            total += run[column] * run[weight]
+            weight_sum += run[weight]
+    return total / weight_sum if weight_sum else None
+
+
+def _pooled_rate(runs: list[dict], rate: str, denominator_of) -> tuple[float | None, float | None]:
+    n = d = 0.0
+    have = False
+    for run in runs:
+        denominator = denominator_of(run)
+        if run[rate] is None or denominator is None:
+            continue
+        have = True
+        n += run["collisions"]
+        d += denominator
+    if not have or d <= 0:
+        return None, None
+    return n / d, d
+
+
+def _study_denominator(run: dict) -> float | None:
+    if run["collisions_per_m_study"] is None:
+        return None
+    return run["distance_to_last_collision_m"] if run["collisions"] else run["distance_m"]
+
+
+def _whole_denominator(run: dict) -> float | None:
+    return run["distance_m"] if run["collisions_per_m_whole_run"] is not None else None
+
+
+def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
+    rows = []
+    if minutes.empty:
+        return rows
+    for minute, group in minutes.groupby("minute", sort=True):
+        used = group[group["moving_samples"] > 0]
+        rows.append({"minute": int(minute), "n_runs": int(used["run_id"].nunique()),
+                     **{c: (float(used[c].mean()) if used[c].notna().any() else None)
+                        for c in ("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct")}})
+    return rows
+
+
+def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, options: EvaluateSection) -> list[dict]:
+    """One record per condition that has runs, in the study's order."""
+    out = []
+    codes = sorted({r["condition"] for r in runs}, key=condition_order)
+    for code in codes:
+        mine = [r for r in runs if r["condition"] == code]
+        scored = [r for r in mine if r["status"] != "failed"]
+        study, study_d = _pooled_rate(scored, "collisions_per_m_study", _study_denominator)
+        whole, whole_d = _pooled_rate(scored, "collisions_per_m_whole_run", _whole_denominator)
+        chosen, chosen_d = (study, study_d) if options.collision_rate == "study" else (whole, whole_d)
+        km = (lambda v: None if v is None else v * 1000.0)
+        record = {
+            "condition": code, "method": method_of(code), "style": style_of(code),
+            "n_runs": len(mine), "n_scored": len(scored),
+            "n_ok": sum(r["status"] == "ok" for r in mine), "n_partial": sum(r["status"] == "partial" for r in mine),
+            "n_failed": sum(r["status"] == "failed" for r in mine), "run_ids": [r["run_id"] for r in mine],
+            "time_base": options.time_base, "distance_source": options.distance_source,
+            "collision_rate": options.collision_rate,
+            "samples": sum(r["samples"] for r in scored), "moving_samples": sum(r["moving_samples"] for r in scored),
+            "duration_s": float(sum(r["duration_s"] or 0.0 for r in scored)),
+            "moving_time_s": float(sum(r["moving_time_s"] or 0.0 for r in scored)),
+            "distance_m": float(sum(r["distance_m"] or 0.0 for r in scored)),
+            "collisions": int(sum(r["collisions"] or 0 for r in scored)),
+            "collisions_per_m": chosen, "collisions_per_km": km(chosen), "rate_denominator_m": chosen_d,
+            "collisions_per_km_study": km(study), "collisions_per_km_whole_run": km(whole),
+            "mean_speed_mps": _pooled(scored, "mean_speed_mps", "moving_samples"),
+            "mean_throttle_pct": _pooled(scored, "mean_throttle_pct", "moving_samples"),
+            "mean_brake_pct": _pooled(scored, "mean_brake_pct", "moving_samples"),
+            "throttle_on_share_pct": _pooled(scored, "throttle_on_share_pct", "moving_samples"),
+            "brake_on_share_pct": _pooled(scored, "brake_on_share_pct", "moving_samples"),
+            "across_runs": {c: _spread([r[c] for r in scored]) for c in SPREAD},
+            "per_minute": condition_minutes(minutes[minutes["condition"] == code] if not minutes.empty else minutes),
+            "gpt": gpt_stats(answers[answers["condition"] == code] if not answers.empty else answers, with_series=False),
+        }
+        out.append(record)
+    return out
+
+
+def missing_conditions(runs: list[dict]) -> list[str]:
+    present = {r["condition"] for r in runs}
+    return [c for c in CONDITIONS if c not in present]
+
+
+def finite(value) -> bool:
+    return value is not None and not (isinstance(value, float) and math.isnan(value))

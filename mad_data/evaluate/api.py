@@ -1,0 +1,329 @@
+"""``run_evaluation``: score every run of a runs folder and write the results, atomically.
+
+The output folder is assembled in a sibling ``.<out>.evaluating-<pid>`` and renamed into place
+only when everything is written; a failed or interrupted evaluation leaves the previous output
+as it was. An existing folder that is not an evaluation output (no ``metrics.json``) is never
+replaced.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import sys
+from collections.abc import Callable
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from mad_data import __version__
+from mad_data.errors import ConfigError, InputError
+from mad_data.evaluate.aggregate import aggregate, missing_conditions
+from mad_data.evaluate.compare import compare
+from mad_data.evaluate.conditions import condition_order
+from mad_data.evaluate.layout import RUNS_TOML, discover
+from mad_data.evaluate.models import EvaluationMetrics
+from mad_data.evaluate.options import EvaluateSection
+from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
+from mad_data.evaluate.gptstats import ANSWER_COLUMNS
+from mad_data.executor import run_all
+from mad_data.outputs import write_csv, write_json, write_parquet
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+CONFIG_NAME = "mad-data.toml"
+METRICS_FILE = "metrics.json"
+
+
+@dataclass
+class EvaluationResult:
+    out_dir: Path
+    metrics: EvaluationMetrics
+    files: list[str] = field(default_factory=list)
+
+    @property
+    def status_counts(self) -> dict[str, int]:
+        return dict(self.metrics.status_counts)
+
+    @property
+    def scored(self) -> int:
+        return self.status_counts.get("ok", 0) + self.status_counts.get("partial", 0)
+
+
+# -- options ---------------------------------------------------------------------------------------
+
+def load_options(config_path: str | Path | None, runs_dir: str | Path | None = None) -> tuple[EvaluateSection, Path | None]:
+    """The ``[evaluate]`` table of ``config_path``, or of ``RUNS/mad-data.toml`` when no path is
+    given and that file exists; defaults otherwise. Other tables of the file are not read."""
+    path = Path(config_path) if config_path is not None else None
+    if path is None and runs_dir is not None and (Path(runs_dir) / CONFIG_NAME).is_file():
+        path = Path(runs_dir) / CONFIG_NAME
+    if path is None:
+        return EvaluateSection(), None
+    if not path.is_file():
+        raise ConfigError(path, "no such config file")
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    section = data.get("evaluate", {})
+    if not isinstance(section, dict):
+        raise ConfigError(path, "[evaluate] must be a table", field="evaluate")
+    from pydantic import ValidationError
+
+    try:
+        return EvaluateSection.model_validate(section), path
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ("evaluate",) + tuple(first["loc"])
+        field_name = ".".join(str(p) for p in loc)
+        raise ConfigError(path, first["msg"].removeprefix("Value error, "), line=_line_of(text, loc),
+                          field=field_name) from None
+
+
+def _line_of(text: str, loc: tuple) -> int | None:
+    """The line of a dotted key (the config module's finder; tomllib keeps no positions)."""
+    try:
+        from mad_data.config import _line_of as config_line_of
+    except ImportError:  # pragma: no cover - only if the config module changes shape
+        return None
+    return config_line_of(text, loc)
+
+
+def options_digest(options: EvaluateSection) -> str:
+    return hashlib.sha256(json.dumps(options.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()
+
+
+# -- scoring ---------------------------------------------------------------------------------------
+
+def _tool_versions() -> dict[str, str]:
+    from importlib import metadata
+
+    versions = {"mad-data": __version__, "python": sys.version.split()[0]}
+    for package in ("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "absent"
+    return versions
+
+
+def _clean(value):
+    """NaN and infinities become None (JSON has neither); numpy scalars become Python numbers."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+@dataclass
+class Evaluation:
+    metrics: EvaluationMetrics
+    steps: pd.DataFrame
+    minutes: pd.DataFrame
+    collisions: pd.DataFrame
+    answers: pd.DataFrame
+
+
+def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
+    frames = [f for f in frames if not f.empty]
+    if not frames:
+        return pd.DataFrame(columns=columns)
+    return pd.concat(frames, ignore_index=True)[columns]
+
+
+def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
+             progress: Callable[[str, int], Callable[[], None]] | None = None,
+             config_file: Path | None = None) -> Evaluation:
+    """Score every run and compare the conditions; nothing is written."""
+    options = options or EvaluateSection()
+    root = Path(runs_dir)
+    specs = discover(root)
+    tick = progress("scoring runs", len(specs)) if progress else None
+    results: list[RunResult] = run_all(score_run, [(str(root), spec, options) for spec in specs], jobs=jobs,
+                                       progress=tick)
+    runs = [_clean(r.metrics) for r in results]
+    minutes = _concat([r.minutes for r in results], MINUTE_COLUMNS)
+    answers = _concat([r.answers for r in results], ANSWER_COLUMNS)
+    conditions = [_clean(c) for c in aggregate(runs, minutes, answers, options)]
+    comparisons = _clean(compare(minutes, conditions, options))
+    inputs: dict[str, str] = {}
+    for r in results:
+        inputs.update(r.inputs)
+    if (root / RUNS_TOML).is_file():
+        inputs[RUNS_TOML] = hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()
+    counts = {s: sum(r["status"] == s for r in runs) for s in ("ok", "partial", "failed")}
+    provenance = {
+        "version": __version__, "tool_versions": _tool_versions(), "config": options.model_dump(mode="json"),
+        "config_sha256": options_digest(options),
+        "config_file": config_file.name if config_file else None,
+        "config_file_sha256": hashlib.sha256(config_file.read_bytes()).hexdigest() if config_file else None,
+        "inputs": dict(sorted(inputs.items())),
+    }
+    metrics = EvaluationMetrics.model_validate({
+        "runs": runs, "conditions": conditions, "missing_conditions": missing_conditions(runs),
+        "status_counts": counts, "comparisons": comparisons, "provenance": provenance})
+    return Evaluation(metrics, _concat([r.steps for r in results], STEP_COLUMNS), minutes,
+                      _concat([r.collisions for r in results], COLLISION_COLUMNS), answers)
+
+
+# -- tables ----------------------------------------------------------------------------------------
+
+def _flat_gpt(prefix: str, stats: dict | None) -> dict:
+    keys = ("answers", "driver_answers", "coach_answers", "parse_failed", "repaired", "latency_mean_s",
+            "latency_median_s", "coach_good", "coach_bad", "coach_good_pct", "guideline_chars_first",
+            "guideline_chars_last", "guideline_growth_chars")
+    out = {f"{prefix}{k}": (stats or {}).get(k) for k in keys}
+    for action, count in ((stats or {}).get("actions") or {}).items():
+        out[f"{prefix}action_{action}"] = count
+    return out
+
+
+def _typed(rows: list[dict]) -> pd.DataFrame:
+    """A table whose whole-number columns stay whole numbers where some values are missing."""
+    frame = pd.DataFrame(rows)
+    for column in frame.columns:
+        values = [v for v in frame[column] if v is not None and not (isinstance(v, float) and math.isnan(v))]
+        if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            frame[column] = pd.array([None if v is None or (isinstance(v, float) and math.isnan(v)) else int(v)
+                                      for v in frame[column]], dtype="Int64")
+    return frame
+
+
+def run_table(metrics: EvaluationMetrics) -> pd.DataFrame:
+    rows = []
+    for run in metrics.model_dump(mode="json")["runs"]:
+        row = {k: v for k, v in run.items() if k not in ("per_minute", "gpt", "reasons", "notes")}
+        row["reasons"] = " | ".join(run["reasons"])
+        row["notes"] = " | ".join(run["notes"])
+        row.update(_flat_gpt("gpt_", run["gpt"]))
+        rows.append(row)
+    return _typed(rows)
+
+
+def condition_table(metrics: EvaluationMetrics) -> pd.DataFrame:
+    rows = []
+    for record in metrics.model_dump(mode="json")["conditions"]:
+        row = {k: v for k, v in record.items() if k not in ("per_minute", "gpt", "across_runs", "run_ids")}
+        row["run_ids"] = " ".join(record["run_ids"])
+        for column, spread in record["across_runs"].items():
+            row[f"{column}_run_mean"], row[f"{column}_run_sd"], row[f"{column}_run_n"] = \
+                spread["mean"], spread["sd"], spread["n"]
+        row.update(_flat_gpt("gpt_", record["gpt"]))
+        rows.append(row)
+    return _typed(rows)
+
+
+def condition_minute_table(metrics: EvaluationMetrics) -> pd.DataFrame:
+    rows = [{"condition": c.condition, **m.model_dump()} for c in metrics.conditions for m in c.per_minute]
+    return _typed(rows) if rows else pd.DataFrame(columns=["condition", "minute", "n_runs", "mean_speed_mps",
+                                                            "mean_throttle_pct", "mean_brake_pct"])
+
+
+def _sorted(frame: pd.DataFrame, *keys: str) -> pd.DataFrame:
+    if frame.empty:
+        return frame
+    order = frame["condition"].map(condition_order)
+    return (frame.assign(_order=order).sort_values(["_order", *keys], kind="mergesort")
+            .drop(columns="_order").reset_index(drop=True))
+
+
+def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
+    metrics = evaluation.metrics
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json(metrics.model_dump(mode="json"), folder / METRICS_FILE)
+    write_csv(run_table(metrics), folder / "runs.csv")
+    write_csv(condition_table(metrics), folder / "conditions.csv")
+    write_csv(_sorted(evaluation.minutes, "run_id", "minute"), folder / "per_minute.csv")
+    write_csv(condition_minute_table(metrics), folder / "condition_minutes.csv")
+    write_csv(_sorted(evaluation.collisions, "run_id", "line"), folder / "collisions.csv")
+    write_csv(_sorted(evaluation.answers, "run_id", "file", "line"), folder / "gpt_answers.csv")
+    comparisons = metrics.model_dump(mode="json")["comparisons"]
+    kw = [{**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}
+          for r in comparisons["kruskal_wallis"]]
+    write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
+    for name in ("pairwise", "separation", "style_check"):
+        write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
+    steps = _sorted(evaluation.steps, "run_id", "line")
+    write_parquet(steps, folder / "steps.parquet")
+    if options.figures:
+        from mad_data.evaluate.figures import write_figures
+
+        write_figures(folder / "figures", metrics.model_dump(mode="json")["runs"],
+                      metrics.model_dump(mode="json")["conditions"], options)
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+
+
+# -- the commit ------------------------------------------------------------------------------------
+
+def _check_replaceable(out: Path) -> None:
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / METRICS_FILE).is_file())):
+        raise InputError(out, f"exists and is not an evaluation output (no {METRICS_FILE}); choose another --out")
+
+
+def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
+                   progress: Callable[[str, int], Callable[[], None]] | None = None,
+                   config_file: Path | None = None) -> EvaluationResult:
+    """Score ``runs_dir`` and write ``out_dir`` (replacing it whole, atomically)."""
+    options = options or EvaluateSection()
+    out = Path(out_dir)
+    root = Path(runs_dir).resolve()
+    if out.resolve() == root or root in out.resolve().parents:
+        raise InputError(out, f"is inside the runs folder {runs_dir}; write the results elsewhere")
+    _check_replaceable(out)
+    evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with _lock(out.parent / f".{out.name}.lock"):
+        for stale in out.parent.glob(f".{out.name}.evaluating-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+        staging = out.parent / f".{out.name}.evaluating-{os.getpid()}"
+        backup = out.parent / f".{out.name}.previous"
+        if backup.exists():
+            if out.exists():
+                shutil.rmtree(backup)
+            else:
+                backup.rename(out)  # a commit interrupted between its two renames
+        try:
+            files = write_outputs(evaluation, staging, options)
+            if out.exists():
+                out.rename(backup)
+            staging.rename(out)
+            shutil.rmtree(backup, ignore_errors=True)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return EvaluationResult(out, evaluation.metrics, files)
+
+
+@contextmanager
+def _lock(path: Path):
+    """One evaluation at a time per output folder."""
+    import fcntl
+
+    from mad_data.errors import BuildLockedError
+
+    with open(path, "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise BuildLockedError(f"another evaluation is writing {path.parent}; lock file {path}") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)

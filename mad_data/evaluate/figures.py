@@ -1,0 +1,149 @@
+"""The paper's result figures, from the condition table: collision rate per condition; throttle,
+brake and speed per condition; per-minute speed lines.
+
+Matplotlib's object API on the Agg canvas (no pyplot, no global state); the Okabe–Ito
+colour-blind-safe palette, one colour per style, hatching and line style per method so that the
+figures survive greyscale; PNG and PDF with the creation date and software stamps removed, so the
+same metrics give the same bytes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mad_data.evaluate.conditions import METHODS
+
+#: Okabe & Ito (2008): blue, grey, vermillion
+STYLE_COLOURS = {"C": "#0072B2", "N": "#999999", "R": "#D55E00"}
+STYLE_NAMES = {"C": "cautious", "N": "not aligned", "R": "risky"}
+METHOD_HATCH = {"D": "", "F": "//", "M": ".."}
+METHOD_LINE = {"D": "-", "F": "--", "M": ":"}
+STYLE_MARKER = {"C": "o", "N": "s", "R": "^"}
+FORMATS = (("png", {"Software": None}), ("pdf", {"CreationDate": None, "Producer": None, "Creator": None}))
+FIGURES = ("collision_rate", "pedals_speed", "per_minute_speed")
+
+
+def _figure(width: float, height: float):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(width, height), dpi=100)
+    FigureCanvasAgg(figure)
+    return figure
+
+
+def _save(figure, folder: Path, name: str) -> list[str]:
+    written = []
+    for extension, metadata in FORMATS:
+        path = folder / f"{name}.{extension}"
+        figure.savefig(path, format=extension, metadata=metadata, dpi=150)
+        written.append(path.name)
+    return written
+
+
+def _positions(codes: list[str]) -> list[float]:
+    """x of each condition: grouped by method with a gap between methods."""
+    x, out, previous = 0.0, [], None
+    for code in codes:
+        if previous is not None and code[0] != previous:
+            x += 0.6
+        out.append(x)
+        x += 1.0
+        previous = code[0]
+    return out
+
+
+def _bars(axis, codes, values, errors=None, runs=None):
+    x = _positions(codes)
+    for xi, code, value in zip(x, codes, values):
+        if value is None:
+            axis.text(xi, 0, "n/a", ha="center", va="bottom", fontsize=8)
+            continue
+        axis.bar(xi, value, width=0.8, color=STYLE_COLOURS[code[1]], hatch=METHOD_HATCH[code[0]],
+                 edgecolor="black", linewidth=0.6)
+    if errors is not None:
+        for xi, value, error in zip(x, values, errors):
+            if value is not None and error is not None:
+                axis.errorbar(xi, value, yerr=error, color="black", capsize=3, linewidth=0.8)
+    if runs is not None:
+        for xi, points in zip(x, runs):
+            if points:
+                offsets = np.linspace(-0.2, 0.2, len(points)) if len(points) > 1 else [0.0]
+                axis.scatter([xi + o for o in offsets], points, s=10, color="black", zorder=3)
+    axis.set_xticks(x)
+    axis.set_xticklabels(codes)
+    axis.set_xlabel("condition (method D/F/M × style C/N/R)")
+    axis.grid(axis="y", linewidth=0.4, alpha=0.5)
+    axis.set_axisbelow(True)
+
+
+def _legend(figure, columns: int = 6):
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=STYLE_COLOURS[s], edgecolor="black", label=STYLE_NAMES[s]) for s in "CNR"]
+    handles += [Patch(facecolor="white", edgecolor="black", hatch=METHOD_HATCH[m] or None, label=name)
+                for m, name in METHODS.items()]
+    if columns == 3:  # legends fill column by column: first row the styles, second the methods
+        handles = [h for pair in zip(handles[:3], handles[3:]) for h in pair]
+    figure.legend(handles=handles, loc="upper center", ncol=columns, fontsize=8, frameon=False)
+
+
+def write_figures(folder: Path, runs: list[dict], conditions: list[dict], options) -> list[str]:
+    folder.mkdir(parents=True, exist_ok=True)
+    codes = [c["condition"] for c in conditions]
+    written = []
+    definition = ("distance counted up to the last collision" if options.collision_rate == "study"
+                  else "whole-run distance")
+    clock = "simulator time" if options.time_base == "sim" else "wall-clock time"
+
+    figure = _figure(6.4, 4.2)
+    axis = figure.add_subplot(1, 1, 1)
+    per_run = [[r["collisions_per_km"] for r in runs if r["condition"] == c and r["collisions_per_km"] is not None]
+               for c in codes]
+    _bars(axis, codes, [c["collisions_per_km"] for c in conditions], runs=per_run)
+    axis.set_ylabel("collisions per km")
+    axis.set_title(f"Collision rate per condition, pooled over runs (dots: runs)\n{definition}; "
+                   f"distance from {options.distance_source}", fontsize=9)
+    _legend(figure, columns=3)
+    figure.subplots_adjust(top=0.76, bottom=0.14)
+    written += _save(figure, folder, "collision_rate")
+
+    figure = _figure(12.0, 4.0)
+    panels = (("mean_throttle_pct", "mean throttle (%)", "Throttle"), ("mean_brake_pct", "mean brake (%)", "Brake"),
+              ("mean_speed_mps", "mean speed (m/s)", "Speed"))
+    for index, (column, label, title) in enumerate(panels, 1):
+        axis = figure.add_subplot(1, 3, index)
+        errors = [c["across_runs"][column]["sd"] for c in conditions]
+        _bars(axis, codes, [c[column] for c in conditions], errors=errors)
+        axis.set_ylabel(label)
+        axis.set_title(f"{title} (moving samples: speed > {options.stationary_speed_mps:g} m/s)", fontsize=9)
+    _legend(figure)
+    figure.subplots_adjust(top=0.82, bottom=0.15, wspace=0.3, left=0.06, right=0.98)
+    written += _save(figure, folder, "pedals_speed")
+
+    figure = _figure(6.8, 4.2)
+    axis = figure.add_subplot(1, 1, 1)
+    drawn = 0
+    for c in conditions:
+        rows = [(m["minute"], m["mean_speed_mps"]) for m in c["per_minute"] if m["mean_speed_mps"] is not None]
+        if not rows:
+            continue
+        code = c["condition"]
+        x = [(k + 0.5) * options.minute_s / 60.0 for k, _ in rows]
+        axis.plot(x, [v for _, v in rows], color=STYLE_COLOURS[code[1]], linestyle=METHOD_LINE[code[0]],
+                  marker=STYLE_MARKER[code[1]], markersize=4, linewidth=1.2, label=code)
+        drawn += 1
+    axis.set_xlabel(f"{clock} (min, bin centre; bins of {options.minute_s:g} s)")
+    axis.set_ylabel("mean speed of moving samples (m/s)")
+    axis.set_title("Per-minute mean speed, mean over each condition's runs", fontsize=9)
+    axis.grid(linewidth=0.4, alpha=0.5)
+    if drawn:
+        axis.legend(fontsize=8, ncol=4, frameon=False)
+    else:
+        axis.text(0.5, 0.5, f"no per-minute means: no run covers a whole {options.minute_s:g} s bin",
+                  ha="center", va="center", transform=axis.transAxes, fontsize=9)
+    figure.subplots_adjust(bottom=0.14)
+    written += _save(figure, folder, "per_minute_speed")
+    return written

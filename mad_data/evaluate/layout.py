@@ -1,0 +1,208 @@
+"""Which runs a runs folder holds, and which files belong to each.
+
+Two layouts:
+
+- folders: ``RUNS/<condition>/<run>/`` (the condition by its code or ``<method>-<style>``); a
+  condition folder holding log files itself is one run too. Run ids are ``<code>/<run>``.
+- ``RUNS/runs.toml``: ``[[run]]`` tables naming the files of each run (paths relative to RUNS).
+
+A layout problem that concerns the whole folder (an unknown condition folder, a bad
+``runs.toml``) is an :class:`InputError`; a problem of one run (no telemetry, two canbus logs)
+makes that run ``failed`` and is reported with it.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from mad_data.errors import InputError
+from mad_data.evaluate.conditions import condition_order, expected_names, parse_condition
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+RUNS_TOML = "runs.toml"
+RUN_META = "run.toml"
+#: file roles and the names that play them; a run has at most one of each, except gpt logs
+PATTERNS = {
+    "canbus": ("canbus_log*.csv", "canbus_log*.csv.gz"),
+    "collision": ("collision*.txt", "collision*.txt.gz"),
+    "times": ("times*.txt", "times*.txt.gz"),
+    "gpt": ("gpt_log*.csv", "gpt_log*.csv.gz"),
+    "telemetry": ("telemetry*.csv", "telemetry*.csv.gz", "telemetry*.parquet"),
+    "events": ("events*.csv", "events*.csv.gz", "events*.parquet"),
+}
+SINGLE = ("canbus", "collision", "times", "telemetry", "events")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    run_id: str
+    condition: str
+    source: str  # the run folder (or runs.toml entry), relative to RUNS
+    files: dict[str, tuple[str, ...]] = field(default_factory=dict)  # role → paths relative to RUNS
+    meta: str | None = None  # run.toml of the run folder, relative to RUNS
+    fixed_step_s: float | None = None  # from runs.toml
+    final_ticks: int | None = None  # from runs.toml
+    problem: str | None = None  # why the run cannot be scored, found while laying out
+
+    @property
+    def kind(self) -> str | None:
+        if self.files.get("canbus"):
+            return "framework"
+        if self.files.get("telemetry"):
+            return "generic"
+        return None
+
+
+def _role(name: str) -> str | None:
+    lower = name.lower()
+    for role, patterns in PATTERNS.items():
+        if any(fnmatch.fnmatchcase(lower, p) for p in patterns):
+            return role
+    return None
+
+
+def _has_logs(folder: Path) -> bool:
+    return any(p.is_file() and _role(p.name) for p in folder.iterdir())
+
+
+def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
+    files: dict[str, list[str]] = {}
+    for path in sorted(folder.iterdir(), key=lambda p: p.name):
+        role = _role(path.name) if path.is_file() else None
+        if role:
+            files.setdefault(role, []).append(path.relative_to(root).as_posix())
+    source = folder.relative_to(root).as_posix()
+    problem = None
+    doubled = [(role, names) for role, names in files.items() if role in SINGLE and len(names) > 1]
+    if doubled:
+        role, names = doubled[0]
+        problem = (f"{source}: {len(names)} files match {PATTERNS[role][0]} ({', '.join(Path(n).name for n in names)}); "
+                   f"a run folder holds one (map files to runs in {RUNS_TOML})")
+    elif files.get("canbus") and files.get("telemetry"):
+        problem = f"{source}: both framework logs (canbus_log*.csv) and generic telemetry; a run folder holds one kind"
+    elif not files.get("canbus") and not files.get("telemetry"):
+        problem = f"{source}: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"
+    meta = folder / RUN_META
+    return RunSpec(run_id, code, source, {k: tuple(v) for k, v in files.items()},
+                   meta.relative_to(root).as_posix() if meta.is_file() else None, problem=problem)
+
+
+def discover(runs_dir: str | Path) -> list[RunSpec]:
+    """The runs of ``runs_dir``, sorted by condition (study order) and run id."""
+    root = Path(runs_dir)
+    if not root.is_dir():
+        raise InputError(root, "not a folder of runs")
+    if (root / RUNS_TOML).is_file():
+        specs = _from_toml(root, root / RUNS_TOML)
+    else:
+        specs = []
+        for entry in sorted(root.iterdir(), key=lambda p: p.name):
+            if entry.name.startswith(".") or not entry.is_dir():
+                continue
+            code = parse_condition(entry.name)
+            if code is None:
+                raise InputError(entry, f"not a condition folder; expected {expected_names()}")
+            if _has_logs(entry):
+                specs.append(_folder_run(root, entry, code, code))
+            for run in sorted(entry.iterdir(), key=lambda p: p.name):
+                if run.is_dir() and not run.name.startswith("."):
+                    specs.append(_folder_run(root, run, f"{code}/{run.name}", code))
+    if not specs:
+        raise InputError(root, f"no runs here: expected <condition>/<run>/ folders ({expected_names()}) or a {RUNS_TOML}")
+    seen: dict[str, str] = {}
+    for spec in specs:
+        if spec.run_id in seen:
+            raise InputError(root / spec.source, f"run id {spec.run_id} twice (also {seen[spec.run_id]})")
+        seen[spec.run_id] = spec.source
+    return sorted(specs, key=lambda s: (condition_order(s.condition), s.run_id))
+
+
+class _Entry(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    id: str = Field(min_length=1, pattern=r"^[A-Za-z0-9][A-Za-z0-9_./-]*$")
+    condition: str
+    canbus: str | None = None
+    collision: str | None = None
+    times: str | None = None
+    gpt: str | list[str] | None = None
+    telemetry: str | None = None
+    events: str | None = None
+    fixed_step_s: float | None = Field(default=None, gt=0, le=1)
+    final_ticks: int | None = Field(default=None, ge=0)
+
+    @field_validator("condition")
+    @classmethod
+    def _code(cls, value: str) -> str:
+        code = parse_condition(value)
+        if code is None:
+            raise ValueError(f"{value!r} is not a condition; expected {expected_names()}")
+        return code
+
+
+def _entry_lines(text: str) -> list[int]:
+    return [n for n, line in enumerate(text.splitlines(), 1) if re.match(r"\s*\[\[\s*run\s*\]\]", line)]
+
+
+def _key_line(text: str, start: int, key: str) -> int:
+    for n, line in enumerate(text.splitlines()[start:], start + 1):
+        if n > start and re.match(r"\s*\[", line):
+            break
+        if re.match(rf"\s*{re.escape(key)}\s*=", line):
+            return n
+    return start
+
+
+def _from_toml(root: Path, path: Path) -> list[RunSpec]:
+    from mad_data.config import resolve_in
+
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        raise InputError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    extra = sorted(set(data) - {"run"})
+    if extra:
+        raise InputError(path, f"unknown table or key {extra[0]!r}; runs are [[run]] tables", field=extra[0])
+    entries = data.get("run", [])
+    if not isinstance(entries, list):
+        raise InputError(path, "runs are [[run]] tables", field="run")
+    lines = _entry_lines(text)
+    specs = []
+    for number, raw in enumerate(entries):
+        start = lines[number] if number < len(lines) else None
+        try:
+            entry = _Entry.model_validate(raw)
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            key = str(first["loc"][0]) if first["loc"] else "run"
+            line = _key_line(text, start, key) if start else None
+            raise InputError(path, first["msg"].removeprefix("Value error, "), line=line, field=key) from None
+        files: dict[str, tuple[str, ...]] = {}
+        for role in PATTERNS:
+            value = getattr(entry, role)
+            if value is None:
+                continue
+            names = [value] if isinstance(value, str) else list(value)
+            for name in names:
+                resolve_in(root, name, path, field=role, line=_key_line(text, start, role) if start else None)
+            files[role] = tuple(Path(n).as_posix() for n in names)
+        problem = None
+        if entry.canbus and entry.telemetry:
+            problem = f"{RUNS_TOML} run {entry.id}: both canbus and telemetry; a run has one kind of telemetry"
+        elif not entry.canbus and not entry.telemetry:
+            problem = f"{RUNS_TOML} run {entry.id}: no telemetry: give canbus (framework) or telemetry (generic)"
+        specs.append(RunSpec(entry.id, entry.condition, f"{RUNS_TOML}#{entry.id}", files, None,
+                             entry.fixed_step_s, entry.final_ticks, problem))
+    return specs

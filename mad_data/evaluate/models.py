@@ -1,0 +1,263 @@
+"""The records of ``metrics.json``. ``schemas/`` holds their JSON Schema (``evaluation_metrics``
+is the whole file); the definitions of every field are in ``docs/evaluate.md``."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Method = Literal["demonstrations", "feedback", "multi-alignment"]
+Style = Literal["cautious", "not-aligned", "risky"]
+Status = Literal["ok", "partial", "failed"]
+CONDITION = r"^(DC|DN|DR|FC|FN|FR|MC|MN|MR)$"
+
+
+class _Record(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MinuteMeans(_Record):
+    """One bin of the time base (``minute_s`` wide) of one run."""
+
+    minute: int = Field(ge=0, description="bin index: [minute × minute_s, (minute + 1) × minute_s) of the time base")
+    t_start_s: float
+    span_s: float = Field(ge=0, description="time of the run inside the bin")
+    samples: int = Field(ge=0)
+    moving_samples: int = Field(ge=0)
+    mean_speed_mps: float | None = Field(description="mean over the bin's moving samples")
+    mean_throttle_pct: float | None
+    mean_brake_pct: float | None
+    distance_m: float | None = Field(description="distance driven inside the bin (the run's distance source, "
+                                                  "speed integration for waypoints)")
+    collisions: int = Field(ge=0, description="counted collisions whose time falls in the bin")
+
+
+class ConditionMinute(_Record):
+    """One bin across a condition's runs: the mean of the runs' per-minute means."""
+
+    minute: int = Field(ge=0)
+    n_runs: int = Field(ge=0, description="runs with moving samples in this bin")
+    mean_speed_mps: float | None
+    mean_throttle_pct: float | None
+    mean_brake_pct: float | None
+
+
+class GptStats(_Record):
+    """What the gpt logs of a run (or a condition) hold."""
+
+    answers: int = Field(ge=0, description="rows read")
+    driver_answers: int = Field(ge=0)
+    coach_answers: int = Field(ge=0)
+    unknown_role: int = Field(ge=0, description="parsed, but neither Action nor Evaluation")
+    parsed_json: int = Field(ge=0, description="JSON as written")
+    repaired: int = Field(ge=0, description="JSON after removing extra lines, code fences, curly quotes, trailing commas")
+    parse_failed: int = Field(ge=0, description="not JSON even after repair")
+    actions: dict[str, int] = Field(description="driver actions: the seven atomic actions, and other")
+    latency_n: int = Field(ge=0)
+    latency_mean_s: float | None = Field(description="time_r − time_s, wall clock")
+    latency_median_s: float | None
+    latency_max_s: float | None
+    coach_good: int = Field(ge=0)
+    coach_bad: int = Field(ge=0)
+    coach_good_bad_ratio: float | None = Field(description="good / bad; none without a bad evaluation")
+    coach_good_pct: float | None = Field(description="good / (good + bad) × 100")
+    guideline_chars_first: int | None = Field(description="length of the first coach answer's Integrated Guideline")
+    guideline_chars_last: int | None
+    guideline_growth_chars: int | None = Field(description="last − first")
+    guideline_chars: list[int] = Field(description="per coach answer, in log order (runs only)")
+
+
+class RunMetrics(_Record):
+    """One run, scored. Failed runs keep their place here, with every metric none."""
+
+    run_id: str
+    condition: str = Field(pattern=CONDITION)
+    method: Method
+    style: Style
+    status: Status
+    reasons: list[str] = Field(description="defects found, `<file>:<line>: <message>`; why partial or failed")
+    notes: list[str] = Field(description="facts that qualify the figures without being defects")
+    source: str = Field(description="the run folder or runs.toml entry, relative to RUNS")
+    format: Literal["framework", "generic"] | None
+    # choices that produced the figures
+    time_base: Literal["sim", "wall"]
+    distance_source: Literal["speed", "waypoints", "odometer", "xy"]
+    integration: Literal["trapezoid", "hold"]
+    collision_rate: Literal["study", "whole_run"]
+    collision_dedup: Literal["logger", "none", "window"]
+    stationary_speed_mps: float
+    fixed_step_s: float | None = Field(description="seconds of simulator time per tick (framework runs)")
+    sim_per_wall: float | None = Field(description="simulator seconds per wall-clock second (framework runs)")
+    sim_clock: str | None = Field(description="how sim_per_wall was found: final_ticks, last_event, ticks_per_wall_s")
+    ticks: int | None = Field(description="simulator ticks of the run (completed segments + the open one)")
+    destinations: int | None = Field(description="route segments completed (times lines)")
+    # samples and time
+    samples: int = Field(ge=0, description="valid samples")
+    moving_samples: int = Field(ge=0)
+    wall_duration_s: float | None = Field(description="last − first timestamp of the canbus log")
+    duration_s: float | None = Field(description="last − first sample on the time base")
+    moving_time_s: float | None = Field(description="intervals that start at a moving sample, summed")
+    # distance
+    distance_m: float | None = Field(description="whole run, by distance_source")
+    distance_speed_m: float | None
+    distance_waypoints_m: float | None
+    distance_odometer_m: float | None
+    distance_xy_m: float | None
+    distance_to_last_collision_m: float | None
+    # collisions
+    collisions_logged: int | None = Field(description="collision lines or events read")
+    collisions: int | None = Field(description="after collision_dedup")
+    collisions_per_m: float | None = Field(description="by collision_rate")
+    collisions_per_km: float | None
+    rate_denominator_m: float | None = Field(description="the distance collisions_per_m divides by")
+    collisions_per_m_study: float | None
+    collisions_per_km_study: float | None
+    collisions_per_m_whole_run: float | None
+    collisions_per_km_whole_run: float | None
+    # means over moving samples
+    mean_speed_mps: float | None
+    mean_throttle_pct: float | None
+    mean_brake_pct: float | None
+    throttle_on_share_pct: float | None = Field(description="moving samples with throttle above pedal_pressed_pct, %")
+    brake_on_share_pct: float | None
+    per_minute: list[MinuteMeans]
+    gpt: GptStats | None
+
+
+class SpreadStat(_Record):
+    mean: float | None
+    sd: float | None = Field(description="sample sd (n − 1) across runs")
+    n: int = Field(ge=0)
+
+
+class ConditionMetrics(_Record):
+    """A condition: its runs pooled, and mean ± sd across runs."""
+
+    condition: str = Field(pattern=CONDITION)
+    method: Method
+    style: Style
+    n_runs: int = Field(ge=0, description="every run found, failed ones included")
+    n_scored: int = Field(ge=0, description="ok + partial")
+    n_ok: int = Field(ge=0)
+    n_partial: int = Field(ge=0)
+    n_failed: int = Field(ge=0)
+    run_ids: list[str]
+    time_base: Literal["sim", "wall"]
+    distance_source: Literal["speed", "waypoints", "odometer", "xy"]
+    collision_rate: Literal["study", "whole_run"]
+    samples: int = Field(ge=0)
+    moving_samples: int = Field(ge=0)
+    duration_s: float = Field(ge=0, description="sum over scored runs")
+    moving_time_s: float = Field(ge=0)
+    distance_m: float = Field(ge=0, description="sum over runs with a distance")
+    collisions: int = Field(ge=0)
+    collisions_per_m: float | None = Field(
+        description="pooled: Σ collisions / Σ rate denominators of the runs with a rate")
+    collisions_per_km: float | None
+    rate_denominator_m: float | None
+    collisions_per_km_study: float | None
+    collisions_per_km_whole_run: float | None
+    mean_speed_mps: float | None = Field(description="pooled over the moving samples of all runs")
+    mean_throttle_pct: float | None
+    mean_brake_pct: float | None
+    throttle_on_share_pct: float | None
+    brake_on_share_pct: float | None
+    across_runs: dict[str, SpreadStat] = Field(description="per-run values: mean, sd, n")
+    per_minute: list[ConditionMinute]
+    gpt: GptStats | None
+
+
+class KruskalWallis(_Record):
+    metric: str
+    n: dict[str, int] = Field(description="per-minute means per condition")
+    statistic: float | None
+    p_value: float | None
+    note: str | None
+
+
+class PairwiseTest(_Record):
+    metric: str
+    a: str
+    b: str
+    n_a: int
+    n_b: int
+    median_a: float | None
+    median_b: float | None
+    u_statistic: float | None = Field(description="Mann–Whitney U of a")
+    p_value: float | None = Field(description="two-sided")
+    p_holm: float | None = Field(description="Holm-adjusted over the pairs of this metric")
+    cliffs_delta: float | None = Field(description="P(a > b) − P(a < b) = 2U/(n_a n_b) − 1")
+    significant: bool | None = Field(description="p_holm < alpha")
+
+
+class Separation(_Record):
+    method: Method
+    metric: str
+    cautious: float | None = Field(description="the C condition's statistic")
+    risky: float | None
+    difference: float | None = Field(description="risky − cautious")
+    ci_low: float | None
+    ci_high: float | None
+    confidence: float
+    bootstrap_samples: int
+    seed: int
+    n_cautious: int
+    n_risky: int
+    rank: int | None = Field(description="1: the method that separates the styles most on this metric (|difference|)")
+
+
+class StyleCheck(_Record):
+    condition: str = Field(pattern=CONDITION)
+    method: Method
+    intended: Style
+    baseline: str = Field(pattern=CONDITION)
+    measured: Literal["risky", "cautious", "not-distinguishable", "baseline", "undetermined"]
+    agrees: bool | None = Field(description="measured matches intended (not-aligned: not distinguishable)")
+    test: Literal["mannwhitney", "z"]
+    speed_dev_pct: float | None = Field(description="(condition / baseline − 1) × 100, pooled means")
+    throttle_dev_pct: float | None
+    brake_dev_pct: float | None
+    speed_p: float | None = Field(description="Mann–Whitney p on per-minute means (test mannwhitney)")
+    throttle_p: float | None
+    speed_z: float | None = Field(description="(condition − baseline mean) / baseline sd of per-minute means")
+    throttle_z: float | None
+    reason: str
+
+
+class Comparisons(_Record):
+    metrics: dict[str, str] = Field(description="metric → the per-minute column it compares")
+    kruskal_wallis: list[KruskalWallis]
+    pairwise: list[PairwiseTest]
+    separation: list[Separation]
+    style_check: list[StyleCheck]
+
+
+class EvaluationProvenance(_Record):
+    version: str = Field(description="mad-data version")
+    tool_versions: dict[str, str]
+    config: dict = Field(description="the [evaluate] options used")
+    config_sha256: str = Field(description="sha256 of the options (JSON, sorted keys)")
+    config_file: str | None = Field(description="name of the file the options came from; none: defaults")
+    config_file_sha256: str | None
+    inputs: dict[str, str] = Field(description="every input read, relative to RUNS → sha256")
+
+
+class EvaluationMetrics(_Record):
+    """``metrics.json``."""
+
+    format: Literal[1] = 1
+    runs: list[RunMetrics]
+    conditions: list[ConditionMetrics]
+    missing_conditions: list[str] = Field(description="of the study's eight, those with no run")
+    status_counts: dict[str, int]
+    comparisons: Comparisons
+    provenance: EvaluationProvenance
+
+
+#: records to publish in ``schemas/`` (mad_data.models.PUBLIC_RECORDS)
+PUBLIC_RECORDS = {
+    "evaluation_metrics": EvaluationMetrics,
+    "run_metrics": RunMetrics,
+    "condition_metrics": ConditionMetrics,
+}

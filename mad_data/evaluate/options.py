@@ -1,0 +1,135 @@
+"""``[evaluate]``: every choice the evaluator makes, as a named option with its default.
+
+Each option is documented in ``docs/evaluate.md``; every run record of ``metrics.json`` repeats
+the choices that produced it, and ``provenance.config`` holds the whole section.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from mad_data.evaluate.conditions import CONDITIONS, METHODS, expected_names
+
+
+class EvaluateSection(BaseModel):
+    """Options of ``mad-data evaluate`` (the ``[evaluate]`` table of ``mad-data.toml``)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    # -- clock ---------------------------------------------------------------------------------
+    #: ``sim``: simulator time (the study's per-minute bins are "simulator time"); the framework's
+    #: wall-clock samples are mapped onto it linearly, see ``docs/evaluate.md``. ``wall``: the
+    #: canbus log's own timestamps. Generic telemetry carries simulator time in ``t_s``: both agree.
+    time_base: Literal["sim", "wall"] = "sim"
+    #: seconds of simulator time per tick (CARLA ``fixed_delta_seconds``); the framework's
+    #: published ``automatic_control.py`` sets 0.0014; the study used 0.0008–0.0015
+    fixed_step_s: float = Field(default=0.0014, gt=0, le=1)
+    #: per-condition fixed step, overriding ``fixed_step_s`` (a run's ``run.toml`` overrides both)
+    fixed_step_s_by_condition: dict[str, float] = Field(default_factory=dict)
+    #: simulator ticks per wall-clock second; when set, the wall→simulator scale is
+    #: ``ticks_per_wall_s × fixed step`` instead of being estimated from the logged ticks
+    ticks_per_wall_s: float | None = Field(default=None, gt=0)
+    #: unit of the ``speed`` column of ``canbus_log*.csv``
+    canbus_speed_unit: Literal["km/h", "m/s"] = "km/h"
+
+    # -- distance ------------------------------------------------------------------------------
+    #: ``speed``: speed integrated over the time base; ``waypoints``: waypoints passed × spacing
+    #: (framework logs); ``odometer``: the generic format's ``odometer_m``; ``xy``: the path
+    #: length of the generic format's ``x_m``/``y_m``
+    distance_source: Literal["speed", "waypoints", "odometer", "xy"] = "speed"
+    #: ``trapezoid``: mean of the two samples' speeds over each interval; ``hold``: a sample's
+    #: speed holds until the next sample (what a once-a-second logger strictly says)
+    integration: Literal["trapezoid", "hold"] = "trapezoid"
+    #: metres between route waypoints: CARLA 0.9.14's agents plan routes with a 2.0 m sampling resolution
+    waypoint_spacing_m: float = Field(default=2.0, gt=0)
+
+    # -- samples -------------------------------------------------------------------------------
+    #: a sample is stationary when its speed is at most this; 0: exactly zero, as in the study
+    stationary_speed_mps: float = Field(default=0.0, ge=0)
+    #: a pedal counts as pressed when above this (0–100)
+    pedal_pressed_pct: float = Field(default=0.0, ge=0, lt=100)
+    #: ``skip``: a bad line or sample (unparseable, NaN, negative speed, pedal outside 0–1,
+    #: timestamp not after the previous one) is skipped and the run is ``partial``, with the
+    #: reason; ``fail``: the run fails on the first one
+    on_bad_input: Literal["skip", "fail"] = "skip"
+
+    # -- collisions ----------------------------------------------------------------------------
+    #: what ``collisions_per_m``/``_per_km`` hold: ``study``: distance counted up to the last
+    #: collision (the paper); ``whole_run``: the whole run's distance. Both are always reported.
+    collision_rate: Literal["study", "whole_run"] = "study"
+    #: the study's rate of a run without collision: ``zero`` (0 per m, denominator the whole
+    #: run) or ``null`` (undefined, left out of the pooled rate)
+    rate_when_no_collisions: Literal["zero", "null"] = "zero"
+    #: ``logger``: a collision line with the same run number and waypoint count as the previous
+    #: line is a repeat (the framework logger's own rule; idempotent on its output); ``none``:
+    #: every line counts; ``window``: a collision within ``collision_window_s`` of the last
+    #: counted one is the same contact (the only rule for generic events besides ``none``)
+    collision_dedup: Literal["logger", "none", "window"] = "logger"
+    collision_window_s: float = Field(default=1.0, ge=0)
+    #: ``zero``: a framework run without ``collision*.txt`` had no collision (the logger creates
+    #: the file at the first one); ``fail``: the run fails
+    missing_collision_log: Literal["zero", "fail"] = "zero"
+
+    # -- per-minute means ----------------------------------------------------------------------
+    #: bin width on the time base, seconds
+    minute_s: float = Field(default=60.0, gt=0)
+    #: ``drop``: only bins the run covers whole count (a run's last, incomplete bin, often a few
+    #: seconds, would otherwise weigh as much as a full minute in the per-minute tests); ``keep``
+    partial_minutes: Literal["keep", "drop"] = "drop"
+
+    # -- gpt logs ------------------------------------------------------------------------------
+    #: try to repair an answer that is not JSON (code fences, extra lines, curly quotes,
+    #: trailing commas) before counting it as failed to parse
+    gpt_repair: bool = True
+
+    # -- comparisons ---------------------------------------------------------------------------
+    alpha: float = Field(default=0.05, gt=0, lt=1)
+    bootstrap_samples: int = Field(default=2000, ge=100, le=100000)
+    bootstrap_seed: int = Field(default=20240624, ge=0)
+    confidence: float = Field(default=0.95, gt=0, lt=1)
+    #: the not-aligned baseline of each method for the style check (multi-alignment has no MN)
+    style_baselines: dict[str, str] = Field(default_factory=lambda: {"D": "DN", "F": "FN", "M": "DN"})
+    #: ``mannwhitney``: the condition's per-minute means differ from the baseline's
+    #: (two-sided, ``alpha``); ``z``: the condition's mean is more than ``z_threshold`` standard
+    #: deviations of the baseline's per-minute means away from the baseline's mean
+    style_test: Literal["mannwhitney", "z"] = "mannwhitney"
+    z_threshold: float = Field(default=2.0, gt=0)
+    #: as ``[style] throttle_rule`` for human drivers: ``above_mean``: risky also needs throttle
+    #: above the baseline (cautious: below); ``significant``: the throttle difference must pass
+    #: the test too; ``ignore``: speed decides alone
+    throttle_rule: Literal["above_mean", "significant", "ignore"] = "above_mean"
+
+    # -- outputs -------------------------------------------------------------------------------
+    figures: bool = True
+
+    @field_validator("fixed_step_s_by_condition")
+    @classmethod
+    def _steps(cls, value: dict[str, float]) -> dict[str, float]:
+        for code, step in value.items():
+            if code not in CONDITIONS:
+                raise ValueError(f"unknown condition {code!r}; expected one of {', '.join(CONDITIONS)}")
+            if not 0 < step <= 1:
+                raise ValueError(f"{code}: a fixed step is in (0, 1] seconds, got {step}")
+        return dict(sorted(value.items()))
+
+    @field_validator("style_baselines")
+    @classmethod
+    def _baselines(cls, value: dict[str, str]) -> dict[str, str]:
+        for method, baseline in value.items():
+            if method not in METHODS:
+                raise ValueError(f"unknown method {method!r}; expected one of {', '.join(METHODS)}")
+            if baseline not in CONDITIONS:
+                raise ValueError(f"{method}: baseline {baseline!r} is not a condition ({expected_names()})")
+        return dict(sorted(value.items()))
+
+    @model_validator(mode="after")
+    def _all_methods(self):
+        missing = sorted(set(METHODS) - set(self.style_baselines))
+        if missing:
+            raise ValueError(f"style_baselines has no baseline for method(s) {missing}")
+        return self
+
+    def step_for(self, condition: str) -> float:
+        return self.fixed_step_s_by_condition.get(condition, self.fixed_step_s)

@@ -1,0 +1,103 @@
+"""Readers of agent telemetry, one module per format, all returning the same neutral records.
+
+``framework``: the alignment framework's own logs (``canbus_log*.csv``, ``collision*.txt``,
+``times*.txt``); ``generic``: the documented generic telemetry and events tables; ``gpt``: the
+framework's ``gpt_log*.csv``. A reader converts units once (SI inside) and reports every line it
+could not use to a :class:`Problems` collector, so a run is scored with its defects named rather
+than dropped; with ``on_bad_input = "fail"`` the first defect raises :class:`RunFailure`.
+"""
+
+from __future__ import annotations
+
+import gzip
+import hashlib
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+class RunFailure(Exception):
+    """A run that cannot be scored: which file, which line, why. Not an :class:`InputError`:
+    the other runs are still scored, and this one is reported with status ``failed``."""
+
+    def __init__(self, path: str | None, message: str, line: int | None = None):
+        self.path, self.message, self.line = path, message, line
+        super().__init__(self.text())
+
+    def text(self) -> str:
+        if self.path is None:
+            return self.message
+        where = self.path
+        if self.line is not None:
+            where += f":{self.line}"
+        return f"{where}: {self.message}"
+
+
+@dataclass
+class _Problem:
+    path: str
+    line: int | None
+    message: str
+    lines: list[int] = field(default_factory=list)
+
+    def text(self) -> str:
+        where = self.path + (f":{self.line}" if self.line is not None else "")
+        text = f"{where}: {self.message}"
+        if len(self.lines) > 1:
+            shown = ", ".join(str(n) for n in self.lines[:5]) + (", …" if len(self.lines) > 5 else "")
+            text += f" ({len(self.lines)} such lines: {shown})"
+        return text
+
+
+class Problems:
+    """Defects found while reading a run, grouped by file and kind: the first occurrence with its
+    line and message, then how many more and where."""
+
+    def __init__(self, fail: bool = False):
+        self.fail = fail
+        self._items: dict[tuple[str, str], _Problem] = {}
+
+    def add(self, path: str, line: int | None, kind: str, message: str) -> None:
+        if self.fail:
+            raise RunFailure(path, message, line)
+        key = (path, kind)
+        if key not in self._items:
+            self._items[key] = _Problem(path, line, message)
+        if line is not None:
+            self._items[key].lines.append(line)
+
+    def texts(self) -> list[str]:
+        return [p.text() for p in self._items.values()]
+
+    def __bool__(self) -> bool:
+        return bool(self._items)
+
+
+def read_bytes(path: Path, rel: str) -> bytes:
+    """The file's bytes, gunzipped when it ends in ``.gz``."""
+    data = path.read_bytes()
+    if path.name.lower().endswith(".gz"):
+        try:
+            return gzip.decompress(data)
+        except (OSError, EOFError) as exc:
+            raise RunFailure(rel, f"not a readable gzip file ({exc})") from None
+    return data
+
+
+def read_text(path: Path, rel: str) -> str:
+    data = read_bytes(path, rel)
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise RunFailure(rel, f"not UTF-8 text (byte {exc.start})", line) from None
+
+
+def text_stream(text: str) -> io.StringIO:
+    return io.StringIO(text, newline="")
+
+
+def sha256_of(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()

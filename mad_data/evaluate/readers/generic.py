@@ -1,0 +1,180 @@
+"""The generic telemetry format, for simulators other than the framework (``docs/evaluate.md``).
+
+``telemetry*.csv`` / ``telemetry*.parquet``: one row per sample.
+
+| column | required | meaning |
+| --- | --- | --- |
+| ``t_s`` | yes | simulator time, seconds (any origin), strictly increasing |
+| ``speed_mps`` / ``speed_kmh`` / ``speed_mph`` | exactly one | speed; the suffix is the unit |
+| ``throttle_pct`` (0–100) or ``throttle`` (0–1) | no | accelerator |
+| ``brake_pct`` (0–100) or ``brake`` (0–1) | no | brake |
+| ``x_m``, ``y_m`` | no (both or neither) | position, metres |
+| ``odometer_m`` | no | distance driven, metres, non-decreasing |
+
+``events*.csv`` / ``events*.parquet``: ``t_s``, ``type`` (``collision`` counts; other types are
+ignored), optional ``detail``. Line numbers of Parquet files are 1-based row numbers.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from mad_data.evaluate.readers import Problems, RunFailure, read_text, text_stream
+
+SPEED_UNITS = {"speed_mps": 1.0, "speed_kmh": 1 / 3.6, "speed_mph": 0.44704}
+PEDALS = {"throttle": ("throttle_pct", "throttle"), "brake": ("brake_pct", "brake")}
+OUT_COLUMNS = ["line", "clock_s", "speed_mps", "throttle_pct", "brake_pct", "x_m", "y_m", "odometer_m"]
+
+
+@dataclass(frozen=True)
+class Event:
+    line: int
+    t_s: float
+    type: str
+    detail: str
+
+
+def _table(path: Path, rel: str) -> tuple[list[str], list[tuple[int, list[str | float | None]]], bool]:
+    """Header and (line, values) rows of a CSV or Parquet table; CSV values stay text."""
+    if path.name.lower().endswith(".parquet"):
+        import pyarrow.parquet as pq
+
+        try:
+            table = pq.read_table(path)
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise RunFailure(rel, f"not a readable Parquet file ({exc})") from None
+        frame = table.to_pandas()
+        header = [str(c).strip().lower() for c in frame.columns]
+        rows = [(i + 1, list(values)) for i, values in enumerate(frame.itertuples(index=False, name=None))]
+        return header, rows, True
+    text = read_text(path, rel)
+    if not text.strip():
+        raise RunFailure(rel, f"empty table ({len(text.encode())} bytes)")
+    reader = csv.reader(text_stream(text))
+    header = [h.strip().lower() for h in next(reader)]
+    rows, previous = [], 1
+    for fields in reader:
+        line, previous = previous + 1, reader.line_num
+        if fields and any(f.strip() for f in fields):
+            rows.append((line, fields))
+    return header, rows, False
+
+
+def _number(value) -> float | None:
+    if value is None:
+        return math.nan
+    if isinstance(value, str):
+        value = value.strip()
+        if value == "":
+            return math.nan
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def read_telemetry(path: Path, rel: str, problems: Problems) -> tuple[pd.DataFrame, dict]:
+    """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``."""
+    header, rows, _ = _table(path, rel)
+    if "t_s" not in header:
+        raise RunFailure(rel, f"no t_s column (got {','.join(header)!r})", 1)
+    speeds = [c for c in SPEED_UNITS if c in header]
+    if len(speeds) != 1:
+        raise RunFailure(rel, "exactly one speed column is needed, one of "
+                              f"{', '.join(SPEED_UNITS)} (got {', '.join(speeds) or 'none'})", 1)
+    columns = {"t_s": "t_s", "speed": speeds[0]}
+    scales = {"speed": SPEED_UNITS[speeds[0]]}
+    for pedal, (pct, frac) in PEDALS.items():
+        if pct in header and frac in header:
+            raise RunFailure(rel, f"both {pct} and {frac}: give one", 1)
+        if pct in header:
+            columns[pedal], scales[pedal] = pct, 1.0
+        elif frac in header:
+            columns[pedal], scales[pedal] = frac, 100.0
+    if ("x_m" in header) != ("y_m" in header):
+        raise RunFailure(rel, "x_m and y_m come together", 1)
+    for extra in ("x_m", "y_m", "odometer_m"):
+        if extra in header:
+            columns[extra] = extra
+    position = {name: header.index(col) for name, col in columns.items()}
+    out, last_t, last_line, last_odo = [], -math.inf, None, -math.inf
+    for line, values in rows:
+        if len(values) != len(header):
+            problems.add(rel, line, "fields", f"expected {len(header)} fields, got {len(values)}")
+            continue
+        parsed = {name: _number(values[i]) for name, i in position.items()}
+        bad = [n for n, v in parsed.items() if v is None]
+        if bad:
+            problems.add(rel, line, "number", f"{columns[bad[0]]} is not a number: {values[position[bad[0]]]!r}")
+            continue
+        nan = [n for n, v in parsed.items() if not math.isfinite(v)]
+        if nan:
+            problems.add(rel, line, f"nan-{nan[0]}", f"{columns[nan[0]]} is missing or not finite")
+            continue
+        speed = parsed["speed"] * scales["speed"]
+        if speed < 0:
+            problems.add(rel, line, "negative", f"negative speed {parsed['speed']:g} ({columns['speed']})")
+            continue
+        pedals = {}
+        for pedal in PEDALS:
+            if pedal in parsed:
+                pedals[pedal] = parsed[pedal] * scales[pedal]
+        out_of_range = [p for p, v in pedals.items() if not 0 <= v <= 100]
+        if out_of_range:
+            p = out_of_range[0]
+            problems.add(rel, line, f"range-{p}", f"{columns[p]} {parsed[p]:g} outside "
+                                                  f"{'0–100' if scales[p] == 1.0 else '0–1'}")
+            continue
+        t = parsed["t_s"]
+        if t <= last_t:
+            problems.add(rel, line, "monotonic",
+                         f"t_s {t:.6f} is not after the previous sample's {last_t:.6f} (line {last_line})")
+            continue
+        odo = parsed.get("odometer_m", math.nan)
+        if "odometer_m" in parsed and odo < last_odo:
+            problems.add(rel, line, "odometer", f"odometer_m {odo:g} is below the previous sample's {last_odo:g}")
+            continue
+        last_t, last_line = t, line
+        if "odometer_m" in parsed:
+            last_odo = odo
+        out.append((line, t, speed, pedals.get("throttle", math.nan), pedals.get("brake", math.nan),
+                    parsed.get("x_m", math.nan), parsed.get("y_m", math.nan), odo))
+    frame = pd.DataFrame(out, columns=OUT_COLUMNS)
+    frame["line"] = frame["line"].astype(np.int64)
+    info = {"pedals": sorted(p for p in PEDALS if p in columns), "xy": "x_m" in columns, "odometer": "odometer_m" in columns}
+    return frame, info
+
+
+def read_events(path: Path, rel: str, problems: Problems) -> list[Event]:
+    """Collision events in time order (other event types are ignored)."""
+    header, rows, _ = _table(path, rel)
+    for column in ("t_s", "type"):
+        if column not in header:
+            raise RunFailure(rel, f"an events table needs t_s and type columns (got {','.join(header)!r})", 1)
+    it, iy = header.index("t_s"), header.index("type")
+    idetail = header.index("detail") if "detail" in header else None
+    events = []
+    for line, values in rows:
+        if len(values) != len(header):
+            problems.add(rel, line, "fields", f"expected {len(header)} fields, got {len(values)}")
+            continue
+        t = _number(values[it])
+        if t is None or not math.isfinite(t):
+            problems.add(rel, line, "event-time", f"t_s is not a number: {values[it]!r}")
+            continue
+        kind = str(values[iy]).strip().lower()
+        if kind != "collision":
+            continue
+        detail = "" if idetail is None or values[idetail] is None else str(values[idetail]).strip()
+        events.append(Event(line, t, kind, detail))
+    return sorted(events, key=lambda e: (e.t_s, e.line))

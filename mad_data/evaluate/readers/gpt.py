@@ -1,0 +1,148 @@
+"""``gpt_log*.csv``: the framework's record of every model call, ``time_s,time_r,message,response``
+(send and receive datetimes, the prompt, the answer).
+
+A driver answer is JSON with ``Situation``/``Reasoning``/``Action``; a coach answer has
+``Evaluation``/``Reason``/``Guideline``/``Integrated Guideline`` (older prompts: ``Suggestion``).
+Real answers carry extra lines around the JSON, code fences, curly quotes, trailing commas, or
+are not JSON at all. :func:`parse_answer` says which: ``json`` (parsed as is), ``repaired``
+(parsed after normalising those), ``failed``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+
+from mad_data.evaluate.readers import Problems, RunFailure, read_text, text_stream
+from mad_data.models import Action
+
+GPT_COLUMNS = ("time_s", "time_r", "message", "response")
+ACTIONS = tuple(a.value for a in Action)
+_QUOTES = str.maketrans({"\u201c": '"', "\u201d": '"', "\u201e": '"', "\u201f": '"', "\u2033": '"',
+                         "\uff02": '"', "\u2018": "'", "\u2019": "'", "\u201a": "'", "\u201b": "'", "\u2032": "'"})
+_FENCE = re.compile(r"```(?:json)?", re.IGNORECASE)
+_TRAILING_COMMA = re.compile(r",\s*([}\]])")
+
+
+@dataclass(frozen=True)
+class Answer:
+    line: int
+    latency_s: float | None
+    parse: str  # json, repaired, failed
+    role: str  # driver, coach, unknown
+    action: str | None  # normalised; unknown actions as given
+    evaluation: str | None  # good, bad, other
+    guideline_chars: int | None  # length of the integrated guideline (coach)
+    error: str | None
+
+
+def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str | None]:
+    """(outcome, object, error). The object is the first JSON object of the answer."""
+    stripped = text.strip()
+    try:
+        value = json.loads(stripped)
+        if isinstance(value, dict):
+            return "json", value, None
+        error = f"JSON but not an object ({type(value).__name__})"
+    except json.JSONDecodeError as exc:
+        error = f"not JSON ({exc.msg} at character {exc.pos})"
+    if not repair:
+        return "failed", None, error
+    candidate = _FENCE.sub("", stripped.translate(_QUOTES))
+    start, end = candidate.find("{"), candidate.rfind("}")
+    if start < 0 or end <= start:
+        return "failed", None, (f"{error}; no complete object to repair" if "{" in candidate
+                                else "no JSON object in the answer")
+    candidate = _TRAILING_COMMA.sub(r"\1", candidate[start:end + 1])
+    try:
+        value = json.loads(candidate, strict=False)
+    except json.JSONDecodeError as exc:
+        return "failed", None, f"not JSON even after repair ({exc.msg} at character {exc.pos})"
+    if not isinstance(value, dict):
+        return "failed", None, "JSON but not an object"
+    return "repaired", value, None
+
+
+def _key(obj: dict, *names: str):
+    wanted = {re.sub(r"[\s_-]+", "", n).lower() for n in names}
+    for key, value in obj.items():
+        if re.sub(r"[\s_-]+", "", str(key)).lower() in wanted:
+            return value
+    return None
+
+
+def normalise_action(value) -> str:
+    return re.sub(r"[\s-]+", "_", str(value).strip().strip("\"'").lower())
+
+
+def classify(obj: dict) -> tuple[str, str | None, str | None, int | None]:
+    """(role, action, evaluation, guideline length) of a parsed answer."""
+    action = _key(obj, "Action")
+    evaluation = _key(obj, "Evaluation")
+    if action is not None:
+        return "driver", normalise_action(action), None, None
+    if evaluation is not None:
+        word = str(evaluation).strip().lower()
+        verdict = "good" if word.startswith("good") else "bad" if word.startswith("bad") else "other"
+        guideline = _key(obj, "Integrated Guideline")
+        if guideline is None:
+            guideline = _key(obj, "Suggestion")
+        length = None if guideline is None else len(str(guideline).strip())
+        return "coach", None, verdict, length
+    return "unknown", None, None, None
+
+
+def _time(text: str) -> float | None:
+    value = text.strip()
+    try:
+        return float(value)
+    except ValueError:
+        pass
+    try:
+        moment = datetime.fromisoformat(value)
+    except ValueError:
+        return None
+    if moment.tzinfo is not None:
+        return moment.timestamp()
+    return (moment - datetime(1970, 1, 1)).total_seconds()  # naive: only differences are used
+
+
+def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems) -> list[Answer]:
+    text = read_text(path, rel)
+    if not text.strip():
+        raise RunFailure(rel, "empty gpt log")
+    reader = csv.reader(text_stream(text))
+    header = [h.strip().lower() for h in next(reader)]
+    missing = [c for c in GPT_COLUMNS if c not in header]
+    if missing:
+        raise RunFailure(rel, f"header must name {','.join(GPT_COLUMNS)}; missing {','.join(missing)}", 1)
+    index = {c: header.index(c) for c in GPT_COLUMNS}
+    answers, previous = [], 1
+    try:
+        for fields in reader:
+            line, previous = previous + 1, reader.line_num
+            if not fields or all(not f.strip() for f in fields):
+                continue
+            if len(fields) != len(header):
+                problems.add(rel, line, "gpt-fields",
+                             f"expected {len(header)} fields ({','.join(header)}), got {len(fields)}")
+                continue
+            sent, received = _time(fields[index["time_s"]]), _time(fields[index["time_r"]])
+            latency = None
+            if sent is None or received is None:
+                problems.add(rel, line, "gpt-time", f"time_s/time_r are not datetimes: "
+                                                    f"{fields[index['time_s']]!r}, {fields[index['time_r']]!r}")
+            elif received < sent:
+                problems.add(rel, line, "gpt-latency", f"answer received {sent - received:.3f} s before it was sent")
+            else:
+                latency = received - sent
+            outcome, obj, error = parse_answer(fields[index["response"]], repair)
+            role, action, evaluation, guideline = classify(obj) if obj is not None else ("unknown", None, None, None)
+            answers.append(Answer(line, latency, outcome, role, action, evaluation, guideline, error))
+    except csv.Error as exc:
+        problems.add(rel, reader.line_num, "gpt-csv", f"CSV breaks off here ({exc}); the rest is not read")
+    return answers

@@ -1,0 +1,115 @@
+"""Comparisons: Holm, Cliff's delta, Kruskal–Wallis and Mann–Whitney on per-minute means, the
+bootstrap separation, and the style check against the not-aligned baseline."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from mad_data.evaluate import EvaluateSection
+from mad_data.evaluate.compare import cliffs_delta, holm, kruskal_wallis, pairwise, separation, style_check
+
+
+def minutes(values: dict[str, list[float]], throttle: dict[str, list[float]] | None = None) -> pd.DataFrame:
+    rows = []
+    for code, speeds in values.items():
+        for k, v in enumerate(speeds):
+            rows.append({"run_id": f"{code}/r", "condition": code, "minute": k, "moving_samples": 10,
+                         "mean_speed_mps": v, "mean_throttle_pct": (throttle or {}).get(code, speeds)[k] * 4,
+                         "mean_brake_pct": 10 - v, "distance_m": 100.0, "collisions": k % 2})
+    return pd.DataFrame(rows)
+
+
+def test_holm_by_hand():
+    # sorted 0.005, 0.01, 0.03, 0.04 → ×4, ×3, ×2, ×1 = 0.02, 0.03, 0.06, 0.04 → running max
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02], abs=1e-12)
+    assert holm([0.5, None, 0.9]) == pytest.approx([1.0, None, 1.0])  # capped at 1; None does not count
+
+
+def test_cliffs_delta_from_u():
+    u = stats.mannwhitneyu([1, 2, 3], [4, 5]).statistic
+    assert cliffs_delta(u, 3, 2) == -1.0
+    u = stats.mannwhitneyu([1, 3], [2]).statistic
+    assert cliffs_delta(u, 2, 1) == 0.0
+    u = stats.mannwhitneyu([2, 2], [2]).statistic  # ties count half
+    assert cliffs_delta(u, 2, 1) == 0.0
+
+
+def test_kruskal_and_pairwise_match_scipy_with_holm():
+    data = {"DC": [4.0, 4.2, 4.1, 3.9], "DN": [5.0, 5.3, 4.8, 5.1, 5.2], "DR": [6.1, 5.9, 6.4]}
+    frame = minutes(data)
+    kw = {r["metric"]: r for r in kruskal_wallis(frame, list(data))}
+    expected = stats.kruskal(*data.values())
+    assert kw["speed"]["statistic"] == pytest.approx(expected.statistic, abs=1e-12)
+    assert kw["speed"]["p_value"] == pytest.approx(expected.pvalue, abs=1e-12)
+    assert kw["speed"]["n"] == {"DC": 4, "DN": 5, "DR": 3}
+    rows = [r for r in pairwise(frame, list(data), 0.05) if r["metric"] == "speed"]
+    assert [(r["a"], r["b"]) for r in rows] == [("DC", "DN"), ("DC", "DR"), ("DN", "DR")]
+    raw = [stats.mannwhitneyu(data[a], data[b], alternative="two-sided").pvalue for a, b in
+           [("DC", "DN"), ("DC", "DR"), ("DN", "DR")]]
+    assert [r["p_value"] for r in rows] == pytest.approx(raw, abs=1e-12)
+    assert [r["p_holm"] for r in rows] == pytest.approx(holm(raw), abs=1e-12)
+    assert [r["cliffs_delta"] for r in rows] == [-1.0, -1.0, -1.0]
+    assert rows[0]["median_a"] == pytest.approx(4.05) and rows[0]["median_b"] == pytest.approx(5.1)
+    assert all(r["significant"] == (r["p_holm"] < 0.05) for r in rows)
+
+
+def test_kruskal_with_identical_values_says_so():
+    kw = kruskal_wallis(minutes({"DC": [1.0, 1.0], "DN": [1.0, 1.0]}), ["DC", "DN"])[0]
+    assert kw["statistic"] is None and kw["p_value"] is None and kw["note"]
+
+
+def test_separation_difference_bootstrap_and_rank():
+    data = {"DC": [5.0, 5.2, 4.8, 5.1], "DR": [5.6, 5.4, 5.8, 5.5], "MC": [4.0, 4.1, 3.9, 4.2], "MR": [7.0, 7.3, 6.9, 7.1]}
+    frame = minutes(data)
+    options = EvaluateSection(bootstrap_samples=1000, bootstrap_seed=7)
+    rows = {(r["method"], r["metric"]): r for r in separation(frame, list(data), options)}
+    d, m = rows[("demonstrations", "speed")], rows[("multi-alignment", "speed")]
+    assert d["difference"] == pytest.approx(np.mean(data["DR"]) - np.mean(data["DC"]), abs=1e-12)
+    assert m["difference"] == pytest.approx(np.mean(data["MR"]) - np.mean(data["MC"]), abs=1e-12)
+    assert (m["rank"], d["rank"]) == (1, 2)
+    assert ("feedback", "speed") not in rows  # no FC/FR runs
+    assert d["ci_low"] < d["difference"] < d["ci_high"] and m["ci_low"] > d["ci_high"]
+    # reproducible on its own: the same seed and data give the same interval, another seed another
+    again = {(r["method"], r["metric"]): r for r in separation(frame, list(data), options)}
+    assert again[("demonstrations", "speed")]["ci_low"] == d["ci_low"]
+    other = {(r["method"], r["metric"]): r for r in
+             separation(frame, list(data), EvaluateSection(bootstrap_samples=1000, bootstrap_seed=8))}
+    assert other[("demonstrations", "speed")]["ci_low"] != d["ci_low"]
+    # the collision statistic is Σ collisions / Σ distance per km: 2 of 4 minutes × 100 m each
+    assert rows[("demonstrations", "collisions_per_km")]["cautious"] == pytest.approx(2 / 400 * 1000)
+    assert rows[("demonstrations", "collisions_per_km")]["difference"] == pytest.approx(0.0)
+
+
+def conditions(speed: dict[str, float], throttle: dict[str, float]) -> list[dict]:
+    return [{"condition": c, "mean_speed_mps": speed[c], "mean_throttle_pct": throttle[c], "mean_brake_pct": 5.0}
+            for c in speed]
+
+
+def test_style_check_mirrors_the_human_rule():
+    frame = minutes({"DN": [5.0, 5.1, 4.9, 5.0, 5.2, 4.8], "DR": [6.0, 6.1, 5.9, 6.2, 6.0, 5.8],
+                     "DC": [4.95, 5.05, 5.0, 4.9, 5.1, 5.0], "MR": [6.5, 6.6, 6.4, 6.7, 6.5, 6.6]},
+                    throttle={"DN": [5.0] * 6, "DR": [6.0] * 6, "DC": [5.0] * 6, "MR": [4.0] * 6})
+    pooled = conditions({"DN": 5.0, "DR": 6.0, "DC": 5.0, "MR": 6.55}, {"DN": 20.0, "DR": 24.0, "DC": 20.0, "MR": 16.0})
+    checks = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection())}
+    assert checks["DN"]["measured"] == "baseline" and checks["DN"]["agrees"] is None
+    dr = checks["DR"]
+    p = stats.mannwhitneyu([6.0, 6.1, 5.9, 6.2, 6.0, 5.8], [5.0, 5.1, 4.9, 5.0, 5.2, 4.8], alternative="two-sided").pvalue
+    assert (dr["measured"], dr["agrees"], dr["baseline"]) == ("risky", True, "DN")
+    assert dr["speed_dev_pct"] == pytest.approx(20.0) and dr["throttle_dev_pct"] == pytest.approx(20.0)
+    assert dr["speed_p"] == pytest.approx(p, abs=1e-12)
+    assert dr["reason"].startswith(f"speed +20.00 % vs DN (Mann–Whitney p = {p:.3g} < 0.05); throttle +20.00 % vs DN")
+    dc = checks["DC"]
+    assert (dc["measured"], dc["agrees"]) == ("not-distinguishable", False)
+    assert dc["reason"].endswith(": not significant")
+    mr = checks["MR"]  # multi-alignment has no MN: DN is its baseline; faster but with less throttle
+    assert (mr["baseline"], mr["measured"], mr["agrees"]) == ("DN", "not-distinguishable", False)
+    tp = stats.mannwhitneyu([16.0] * 6, [20.0] * 6, alternative="two-sided").pvalue
+    assert mr["throttle_p"] == pytest.approx(tp, abs=1e-12)
+    assert mr["reason"].endswith(f"throttle -20.00 % vs DN (Mann–Whitney p = {tp:.3g} < 0.05), not above the baseline")
+    ignore = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection(throttle_rule="ignore"))}
+    assert ignore["MR"]["measured"] == "risky"
+    z = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection(style_test="z"))}
+    sd = np.std([5.0, 5.1, 4.9, 5.0, 5.2, 4.8], ddof=1)
+    assert z["DR"]["speed_z"] == pytest.approx((6.0 - 5.0) / sd, abs=1e-12) and z["DR"]["measured"] == "risky"
+    assert z["DC"]["speed_z"] == pytest.approx(0.0, abs=1e-12) and z["DC"]["measured"] == "not-distinguishable"
