@@ -31,7 +31,6 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
     """The build's stages; ``overrides`` (``(dotted key, value)`` pairs from the command line)
     reach every stage, and are part of its fingerprint."""
     drivers = read_drivers(raw, config)
-    can_sha = config.section_digest("can", "resample")
     ingest = [
         Stage(
             name=f"ingest/{d.driver_id}",
@@ -39,7 +38,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             params=(d.driver_id, d.can_log, overrides),
             inputs=(d.can_log, config.can.database),
             outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
-            config_sha256=can_sha,
+            config_sha256=ingest_digest(config, d.driver_id),
         )
         for d in drivers
     ]
@@ -54,6 +53,19 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
     )
     return [ingest, [table]]
+
+
+def ingest_digest(config: Config, driver_id: str) -> str:
+    """sha256 of the options one driver's ingest depends on: the study's CAN options with that
+    driver's own channel map and bus, and the resampling (another driver's exception is not
+    among them)."""
+    import hashlib
+
+    can = config.can.model_dump(mode="json", exclude={"drivers", "channels", "bus"})
+    can["channels"] = {k: v.model_dump(mode="json") for k, v in sorted(config.can.channels_for(driver_id).items())}
+    can["bus"] = config.can.bus_for(driver_id)
+    data = {"can": can, "resample": config.resample.model_dump(mode="json")}
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str,

@@ -155,3 +155,18 @@ def test_second_build_while_one_runs_fails_clearly(tmp_path):
         with pytest.raises(BuildLockedError, match="another build is writing"):
             run_build(RAW, out, plan, jobs=1)
     assert not out.exists()
+
+
+def test_per_driver_channel_map_reruns_only_that_driver(tmp_path, raw_copy):
+    out = tmp_path / "processed"
+    shutil.copytree(PROCESSED, out)
+    toml = raw_copy / "mad-data.toml"
+    toml.write_text(toml.read_text() + '\n[can.drivers.D07.channels.speed_mps]\nsignal = "VEHICLE_SPEED.WHEEL_SPEED_FL"\n')
+    result = run_build(raw_copy, out, plan, jobs=1)
+    assert result.ran == ["ingest/D07", "drivers"]
+    changed = [p for p in diff_outputs(PROCESSED, out) if p.endswith(".parquet: table content differs")]
+    assert changed == ["drivers.parquet: table content differs",
+                       "telemetry/driver=D07/part-0.parquet: table content differs"]
+    wheel = pd.read_parquet(out / "telemetry" / "driver=D07" / "part-0.parquet")["speed_mps"]
+    body = pd.read_parquet(PROCESSED / "telemetry" / "driver=D07" / "part-0.parquet")["speed_mps"]
+    assert (wheel - body).abs().max() <= 3 * 0.01 / 3.6 + 1e-12  # the wheel sensor is within 3 LSB
