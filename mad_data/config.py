@@ -126,6 +126,8 @@ class ResampleSection(_Section):
 
     rate_hz: float = Field(default=10.0, gt=0, le=1000)
     max_gap_s: float = Field(default=1.0, gt=0)
+    #: a log spanning longer than this is refused: a corrupt timestamp, not a drive
+    max_duration_s: float = Field(default=86400.0, gt=0)
 
 
 class DriverStatsSection(_Section):

@@ -35,3 +35,10 @@ def shared(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"real-data fixture {path} is not here (../shared/data is absent)")
     return path
+
+
+# `HYPOTHESIS_PROFILE=long pytest tests/test_fuzz_can.py` for a longer fuzzing campaign
+from hypothesis import settings as _settings  # noqa: E402
+
+_settings.register_profile("long", max_examples=1500, deadline=None)
+_settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "default"))

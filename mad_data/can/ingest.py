@@ -130,6 +130,15 @@ def _matcher(database, mapped: list[MappedSignal], id_match: str):
     return messages, match
 
 
+def _where(chunk, where: int) -> dict:
+    return {"line": where} if chunk.where_kind == "line" else {"field": f"frame {where}"}
+
+
+def _describe(at: tuple[str, int]) -> str:
+    kind, where = at
+    return f"line {where}" if kind == "line" else f"frame {where}"
+
+
 def _bad_frame(log_path: Path, chunk, row: int, message, reason: str) -> InputError:
     where = int(chunk.where[row])
     frame = f"0x{int(chunk.can_id[row]):X} ({message.name})"
@@ -172,9 +181,21 @@ def ingest_log(
         if len(chunk) == 0:
             continue
         frames_read += len(chunk)
-        low, high = float(chunk.t.min()), float(chunk.t.max())
-        first = low if first is None else min(first, low)
-        last = high if last is None else max(last, high)
+        finite = np.isfinite(chunk.t)
+        if not finite.all():
+            row = int(np.argmin(finite))
+            where = int(chunk.where[row])
+            raise InputError(log_path, "timestamp is not a number", **_where(chunk, where))
+        low_row, high_row = int(np.argmin(chunk.t)), int(np.argmax(chunk.t))
+        low, high = float(chunk.t[low_row]), float(chunk.t[high_row])
+        if first is None or low < first:
+            first, first_at = low, (chunk.where_kind, int(chunk.where[low_row]))
+        if last is None or high > last:
+            last, last_at = high, (chunk.where_kind, int(chunk.where[high_row]))
+        if last - first > resample.max_duration_s:
+            raise InputError(log_path, f"frames span {last - first:.0f} s (earliest at {_describe(first_at)}, latest at "
+                             f"{_describe(last_at)}), more than resample.max_duration_s = {resample.max_duration_s:g}; "
+                             "a corrupt timestamp?")
         index = match(chunk)
         other = index < 0
         if other.any():

@@ -167,8 +167,11 @@ def asc_start(path: Path) -> float:
                 month = _ASC_MONTHS.get(match["month"].title())
                 if month is None:
                     raise InputError(path, f"unknown month {match['month']!r} in the ASC date", line=number)
-                stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]), int(match["s"]),
-                                 tzinfo=timezone.utc).timestamp()
+                try:
+                    stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]),
+                                     int(match["s"]), tzinfo=timezone.utc).timestamp()
+                except ValueError as exc:
+                    raise InputError(path, f"not a valid ASC date: {exc}", line=number) from None
                 found = stamp + int(match["ms"] or 0) / 1000.0
                 if line.lower().startswith("begin"):
                     return found

@@ -45,7 +45,7 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20):
         try:
             reader = pacsv.open_csv(handle, read_options=pacsv.ReadOptions(block_size=block_size),
                                     convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(PANDA)))
-        except pa.ArrowInvalid as exc:
+        except (pa.ArrowException, ValueError) as exc:
             raise InputError(path, f"not a panda CAN CSV: {exc}", line=1) from None
         line = 2
         while True:
@@ -53,7 +53,7 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20):
                 batch = reader.read_next_batch()
             except StopIteration:
                 return
-            except pa.ArrowInvalid as exc:
+            except (pa.ArrowException, ValueError) as exc:
                 raise InputError(path, f"unreadable CSV row after line {line - 1}: {exc}") from None
             yield _panda_batch(path, batch, line)
             line += batch.num_rows
@@ -69,7 +69,12 @@ def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
             raise InputError(path, f"empty {name}", line=int(where[row]), field=name)
     t = columns["Time"].to_numpy()
     ids = columns["MessageID"].to_numpy()
-    hex_text = columns["Message"].to_numpy(zero_copy_only=False).astype("S128")
+    strings = columns["Message"].to_numpy(zero_copy_only=False)
+    try:
+        hex_text = strings.astype("S128")
+    except (UnicodeEncodeError, ValueError):
+        row = next(i for i, text in enumerate(strings) if not (text.isascii() and len(text) <= 128))
+        raise InputError(path, f"payload is not hex: {strings[row][:40]!r}", line=int(where[row]), field="Message") from None
     chars = hex_text.view(np.uint8).reshape(n, 128)
     digits = _HEX[chars]
     lengths = np.char.str_len(hex_text)
