@@ -131,6 +131,20 @@ def evaluate(
 
 
 @app.command()
+def prompts(
+    template: Path = typer.Option(..., "--template", help="a framework prompt file to inject into or extract from"),
+    style: Optional[str] = typer.Option(None, "--style", help="cautious, risky or not-aligned"),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="demonstrations JSONL (default: processed/demonstrations/<style>.jsonl)"),
+    out: Optional[Path] = typer.Option(None, "--out", help="write here instead of standard output"),
+    extract: bool = typer.Option(False, "--extract", help="print the demonstrations already in the file (and what was repaired)"),
+) -> None:
+    """Inject demonstrations into a framework prompt file, replacing only its demonstration block."""
+    from mad_data.prompts import prompts_cli
+
+    raise typer.Exit(prompts_cli(template, style, demos, out, extract))
+
+
+@app.command()
 def schemas(out: Path = typer.Option(Path("schemas"), "--out")) -> None:
     """Write the JSON Schema of every public record."""
     from mad_data.schemas import write_schemas

@@ -17,6 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from mad_data.errors import ConfigError
 from mad_data.evaluate.options import EvaluateSection
+from mad_data.interviews.options import InterviewOptions
+from mad_data.demos import DemosSection
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -174,10 +176,6 @@ class StyleSection(_Section):
     throttle_rule: Literal["above_mean", "outlier", "ignore"] = "above_mean"
 
 
-class InterviewsSection(_Section):
-    folder: str = "interviews"
-
-
 class Config(_Section):
     study: StudySection = StudySection()
     can: CanSection
@@ -186,7 +184,8 @@ class Config(_Section):
     mdsi: MdsiSection = MdsiSection()
     style: StyleSection = StyleSection()
     evaluate: EvaluateSection = EvaluateSection()
-    interviews: InterviewsSection = InterviewsSection()
+    interviews: InterviewOptions = InterviewOptions()
+    demos: DemosSection = DemosSection()
 
     def section_digest(self, *names: str) -> str:
         """sha256 of the named sections, so a stage reruns only when its own options change."""

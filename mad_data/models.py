@@ -176,17 +176,21 @@ PUBLIC_RECORDS: dict[str, type[BaseModel]] = {
 }
 
 
-def _evaluate_records() -> None:
+def _other_records() -> None:
+    """Records defined beside the code that makes them (imported late: they import this module)."""
+    from mad_data import demos, interviews
     from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
 
     PUBLIC_RECORDS.update(EVALUATE_RECORDS)
+    PUBLIC_RECORDS.update({"demonstration": demos.Demonstration, "interview_unit": interviews.InterviewUnit,
+                           "curation_entry": demos.CurationEntry})
 
 
 def json_schemas() -> dict[str, dict]:
     """The JSON Schema of every public record, keyed by file stem."""
     from mad_data.config import Config
 
-    _evaluate_records()
+    _other_records()
     schemas = {name: model.model_json_schema(by_alias=True) for name, model in PUBLIC_RECORDS.items()}
     schemas["config"] = Config.model_json_schema()
     return schemas

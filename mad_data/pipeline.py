@@ -2,6 +2,7 @@
 
 ingest/<driver>  CAN log → ``telemetry/driver=<id>/part-0.parquet`` + ``ingest/<id>.json``
 drivers          roster + telemetry + MDSI → ``drivers.parquet``, ``drivers.csv``, ``cohort.json``
+demonstrations   interviews + labels → ``demonstrations/*.jsonl``, ``units.parquet``, ``prompts/*.txt``
 """
 
 from __future__ import annotations
@@ -52,7 +53,18 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
     )
-    return [ingest, [table]]
+    from mad_data.demos_stage import OUTPUTS, demonstration_inputs, stage_demonstrations
+
+    demonstrations = Stage(
+        name="demonstrations",
+        function=stage_demonstrations,
+        params=(overrides,) if overrides else (),
+        inputs=demonstration_inputs(raw, config),
+        upstream=("drivers.parquet",),
+        outputs=OUTPUTS,
+        config_sha256=config.section_digest("interviews", "demos"),
+    )
+    return [ingest, [table], [demonstrations]]
 
 
 def ingest_digest(config: Config, driver_id: str) -> str:

@@ -100,7 +100,8 @@ def physical(raw: np.ndarray, plan: SignalPlan) -> np.ndarray:
     """Raw bits → scaled float64 values."""
     if plan.is_float:
         if plan.length == 32:
-            value = raw.astype(np.uint32).view(np.float32).astype(np.float64)
+            with np.errstate(invalid="ignore"):  # signalling NaNs stay NaN, as in cantools
+                value = raw.astype(np.uint32).view(np.float32).astype(np.float64)
         elif plan.length == 64:
             value = raw.view(np.float64).copy()
         else:

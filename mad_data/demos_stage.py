@@ -1,0 +1,149 @@
+"""The ``demonstrations`` stage of ``mad-data build``: interviews + driver labels → the
+demonstrations the framework loads and its prompt files.
+
+Reads ``drivers.parquet`` (an upstream output: ``driver_id``, ``label``) and every interview file
+of ``interviews.folder``; writes, into the stage's temporary folder:
+
+``demonstrations/cautious.jsonl``, ``demonstrations/risky.jsonl``
+    the chosen demonstrations, one :class:`~mad_data.demos.Demonstration` per line, in prompt order
+``demonstrations/units.parquet``
+    every unit read, structured and scored, with why it was or was not chosen
+``prompts/demonstration_{cautious,risky,not-aligned}.txt``, ``prompts/feedback_{…}.txt``
+    driver and coach prompts rendered from the templates with those demonstrations
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from mad_data.config import load_config, resolve_in
+from mad_data.demos import (
+    UNIT_COLUMNS,
+    DemosSection,
+    Selection,
+    demos_options,
+    read_curation,
+    select_demonstrations,
+    units_rows,
+)
+from mad_data.errors import InputError
+from mad_data.interviews import interview_files, interview_options, read_interviews
+from mad_data.outputs import write_parquet
+from mad_data.prompts import prompts_cli, render
+
+__all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "prompts_cli", "stage_demonstrations", "write_outputs"]
+
+PROMPT_STYLES = ("cautious", "risky", "not-aligned")
+OUTPUTS: tuple[str, ...] = (
+    "demonstrations/cautious.jsonl",
+    "demonstrations/risky.jsonl",
+    "demonstrations/units.parquet",
+    *(f"prompts/demonstration_{s}.txt" for s in PROMPT_STYLES),
+    *(f"prompts/feedback_{s}.txt" for s in PROMPT_STYLES),
+)
+_INT_COLUMNS = ("line", "span_start", "span_end", "zh_line", "zh_span_start", "zh_span_end", "index")
+_FLOAT_COLUMNS = ("action_confidence", "style_score", "risky_cues", "cautious_cues")
+
+
+def _config_file(raw: Path) -> Path:
+    return raw / "mad-data.toml"
+
+
+def demonstration_inputs(raw_dir: str | Path, config) -> tuple[str, ...]:
+    """The raw inputs the stage reads, relative to the raw folder (for the build plan): every
+    interview file, the curation file and any template of one's own."""
+    raw = Path(raw_dir)
+    options = interview_options(config)
+    demos = demos_options(config)
+    folder = resolve_in(raw, options.folder, _config_file(raw), "interviews.folder")
+    extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
+    skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
+    files, _ = interview_files(folder, skip) if folder.is_dir() else ([], [])
+    found = [str(Path(options.folder) / f.name).replace("\\", "/") for f in files]
+    return tuple(sorted(found) + extra)
+
+
+def _labels(work: Path) -> dict[str, str]:
+    path = work / "drivers.parquet"
+    if not path.is_file():
+        raise InputError(path, "driver table not found (the drivers stage writes it)")
+    table = pd.read_parquet(path, columns=["driver_id", "label"])
+    return {str(d): str(label) for d, label in zip(table["driver_id"], table["label"])}
+
+
+def _template(raw: Path, rel: str | None, field: str) -> str | None:
+    if rel is None:
+        return None
+    resolve_in(raw, rel, _config_file(raw), field)
+    path = raw / rel
+    if not path.is_file():
+        raise InputError(_config_file(raw), f"template {rel!r} not found", field=field)
+    try:
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise InputError(path, "not UTF-8 text") from None
+
+
+def units_frame(selection: Selection) -> pd.DataFrame:
+    frame = pd.DataFrame(units_rows(selection), columns=list(UNIT_COLUMNS))
+    for column in _INT_COLUMNS:
+        frame[column] = frame[column].astype("Int64")
+    for column in _FLOAT_COLUMNS:
+        frame[column] = frame[column].astype("float64")
+    for column in frame.columns:
+        if column not in _INT_COLUMNS and column not in _FLOAT_COLUMNS:
+            frame[column] = frame[column].astype("string")
+    return frame
+
+
+def write_outputs(selection: Selection, out_dir: str | Path, driver_template: str | None = None,
+                  coach_template: str | None = None, template_names: tuple[str, str] = ("<driver>", "<coach>")) -> list[Path]:
+    """Write the stage's outputs for a selection into ``out_dir``; return the paths."""
+    out = Path(out_dir)
+    written = []
+    for style in ("cautious", "risky"):
+        path = out / "demonstrations" / f"{style}.jsonl"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("".join(d.to_jsonl() + "\n" for d in selection.demonstrations[style]), encoding="utf-8",
+                        newline="\n")
+        written.append(path)
+    path = out / "demonstrations" / "units.parquet"
+    write_parquet(units_frame(selection), path)
+    written.append(path)
+    (out / "prompts").mkdir(parents=True, exist_ok=True)
+    for style in PROMPT_STYLES:
+        units = selection.demonstrations.get(style, [])
+        for kind, stem, template, name in (("driver", "demonstration", driver_template, template_names[0]),
+                                           ("coach", "feedback", coach_template, template_names[1])):
+            path = out / "prompts" / f"{stem}_{style}.txt"
+            path.write_text(render(kind, style, units, template, name), encoding="utf-8", newline="")
+            written.append(path)
+    return written
+
+
+def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
+    """Build stage: see the module docstring. Returns the warnings."""
+    raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
+    config = load_config(raw, overrides)
+    options = interview_options(config)
+    demos = demos_options(config)
+    labels = _labels(work)
+    resolve_in(raw, options.folder, _config_file(raw), "interviews.folder")
+    folder = raw / options.folder  # as the user would open it: errors name this path
+    extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
+    skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
+    units, warnings = read_interviews(folder, options, prefix=options.folder.rstrip("/"), skip=skip)
+    unknown = sorted({u.driver_id for u in units} - set(labels))
+    if unknown:
+        warnings.append(f"interviews of driver(s) not in the driver table, never chosen: {', '.join(unknown)}")
+    curation = None
+    if demos.curation:
+        resolve_in(raw, demos.curation, _config_file(raw), "demos.curation")
+        curation = read_curation(raw / demos.curation, {u.unit_id for u in units}, source=demos.curation)
+    selection = select_demonstrations(units, labels, demos, curation)
+    write_outputs(selection, tmp, _template(raw, demos.driver_template, "demos.driver_template"),
+                  _template(raw, demos.coach_template, "demos.coach_template"),
+                  (demos.driver_template or "<driver>", demos.coach_template or "<coach>"))
+    return warnings + selection.warnings

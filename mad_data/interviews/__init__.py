@@ -1,0 +1,84 @@
+"""Post-driving interviews → decision processes with provenance.
+
+One reader per format, registered by suffix (the shape of python-can's ``can/io``):
+
+=========  ==========================================================================
+``.xlsx``  the interview dataset's spreadsheet layout (:mod:`.xlsx`)
+``.txt``   speaker-turn transcripts, the sample study's and real ones (:mod:`.transcript`)
+``.jsonl`` units a study already holds in a table (:mod:`.jsonl`)
+=========  ==========================================================================
+
+Every reader returns ``(units, warnings)``: :class:`InterviewUnit` records, each with its
+source file, sheet and cell or line, and character span, and warnings in words.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from mad_data.errors import InputError
+from mad_data.interviews.conditions import CONDITIONS, KEYS, Condition
+from mad_data.interviews.jsonl import read_jsonl
+from mad_data.interviews.model import InterviewUnit
+from mad_data.interviews.options import InterviewOptions, SegmentationOptions, interview_options
+from mad_data.interviews.segment import Segment, segment
+from mad_data.interviews.transcript import read_transcript
+from mad_data.interviews.xlsx import read_xlsx
+
+Reader = Callable[..., tuple[list[InterviewUnit], list[str]]]
+
+#: suffix → reader
+READERS: dict[str, Reader] = {".xlsx": read_xlsx, ".txt": read_transcript, ".jsonl": read_jsonl}
+
+__all__ = [
+    "CONDITIONS", "KEYS", "Condition", "InterviewOptions", "InterviewUnit", "READERS", "Segment",
+    "SegmentationOptions", "interview_files", "interview_options", "read_interview_file", "read_interviews",
+    "read_jsonl", "read_transcript", "read_xlsx", "segment",
+]
+
+
+def read_interview_file(path: str | Path, options: InterviewOptions | None = None, source: str | None = None,
+                        ) -> tuple[list[InterviewUnit], list[str]]:
+    """Read one interview file with the reader its suffix names."""
+    path = Path(path)
+    reader = READERS.get(path.suffix.lower())
+    if reader is None:
+        raise InputError(path, f"not an interview format; expected one of {sorted(READERS)}")
+    if not path.is_file():
+        raise InputError(path, "interview file not found")
+    return reader(path, options or InterviewOptions(), source=source)
+
+
+def interview_files(folder: str | Path, skip: Iterable[str | Path] = ()) -> tuple[list[Path], list[str]]:
+    """The interview files of a folder (not recursive), sorted by name, and warnings for the
+    files no reader takes."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "interview folder not found (interviews.folder)")
+    skipped = {Path(p).resolve() for p in skip}
+    files, warnings = [], []
+    for path in sorted(folder.iterdir(), key=lambda p: p.name):
+        if not path.is_file() or path.resolve() in skipped or path.name.startswith("."):
+            continue
+        if path.suffix.lower() in READERS:
+            files.append(path)
+        else:
+            warnings.append(f"{path}: not an interview format ({', '.join(sorted(READERS))}); skipped")
+    return files, warnings
+
+
+def read_interviews(folder: str | Path, options: InterviewOptions | None = None, *, prefix: str | None = None,
+                    skip: Iterable[str | Path] = ()) -> tuple[list[InterviewUnit], list[str]]:
+    """Every unit of every interview file in ``folder``, in file order. Sources are named
+    ``<prefix>/<file name>`` (``prefix`` defaults to the folder's name)."""
+    folder = Path(folder)
+    prefix = folder.name if prefix is None else prefix
+    files, warnings = interview_files(folder, skip)
+    units: list[InterviewUnit] = []
+    for path in files:
+        source = f"{prefix}/{path.name}" if prefix else path.name
+        found, notes = read_interview_file(path, options, source=source)
+        units.extend(found)
+        warnings.extend(notes)
+    return units, warnings

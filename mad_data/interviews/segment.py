@@ -1,0 +1,170 @@
+"""Cutting a passage of interview text into decision processes, each with its character span.
+
+A passage is one spreadsheet cell or one interviewee turn. Units are delimited by ``//``,
+item numbers at the start of a line (``1.``, ``1)``, ``1）``, ``1、``, ``(1)``, ``-``),
+``【…】`` headings and line breaks (see :class:`~mad_data.interviews.options.SegmentationOptions`).
+A unit's text is exactly ``source[start:end]``: markers and surrounding white space are outside
+the span, nothing inside it is changed.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from mad_data.interviews.options import SegmentationOptions
+
+_NUMBER = re.compile(
+    r"(?:[(（]\s*\d{1,2}\s*[)）]|\d{1,2}\s*(?:[.．](?!\d)|、|[)）])|[-•·●▪](?=\s|\S))[ \t\u3000]*"
+)
+_INLINE_NUMBER = re.compile(r"(?<=[\s，,；;。.、])\s*(?:\d{1,2}\s*[)）]|[(（]\s*\d{1,2}\s*[)）])[ \t\u3000]*")
+_CONTINUES = ("，", ",", "、")
+_SPACE = " \t\r\u3000\xa0"
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One decision process inside a passage."""
+
+    text: str
+    start: int  # offset of the first character in the source text
+    end: int  # offset after the last character
+    line: int  # 1-based line of ``start`` in the source text
+    index: int  # 1-based position in the passage
+    marker: str  # what opened it: "start", "//", "number", "heading", "line"
+    number: str | None = None  # the item number as written ("1.", "2）")
+    heading: str | None = None  # the 【heading】 it is under or starts with
+
+
+def content_bounds(text: str, start: int, end: int, strip_quotes: bool) -> tuple[int, int]:
+    """The passage without surrounding white space and, optionally, one wrapping pair of quotes."""
+    while start < end and text[start] in _SPACE + "\n":
+        start += 1
+    while end > start and text[end - 1] in _SPACE + "\n":
+        end -= 1
+    if strip_quotes and end - start >= 2 and text[start] == '"':
+        inner = text[start + 1:end]
+        if text[end - 1] == '"' or inner.count('"') % 2 == 0:
+            start += 1
+            if text[end - 1] == '"':
+                end -= 1
+            return content_bounds(text, start, end, False)
+    return start, end
+
+
+def _strip(text: str, start: int, end: int) -> tuple[int, int]:
+    while start < end and text[start] in _SPACE:
+        start += 1
+    while end > start and text[end - 1] in _SPACE:
+        end -= 1
+    return start, end
+
+
+def _lines(text: str, start: int, end: int):
+    position = start
+    while position <= end:
+        stop = text.find("\n", position, end)
+        if stop == -1:
+            stop = end
+        yield position, stop
+        position = stop + 1
+
+
+def segment(text: str, options: SegmentationOptions | None = None, *, start: int = 0, end: int | None = None,
+            first_line: int = 1) -> list[Segment]:
+    """The decision processes of ``text[start:end]``. ``first_line`` is the line number of
+    ``text[0]`` (offsets and lines always refer to the whole ``text``)."""
+    options = options or SegmentationOptions()
+    end = len(text) if end is None else end
+    lo, hi = content_bounds(text, start, end, options.strip_wrapping_quotes)
+    # pieces: [start, end, marker, number, heading, continuable]
+    pieces: list[list] = []
+    heading: str | None = None
+    fresh = True  # nothing since the last hard boundary (blank line, heading)
+    for line_start, line_end in _lines(text, lo, hi):
+        s, e = _strip(text, line_start, line_end)
+        if s >= e:
+            fresh = True
+            continue
+        opened_by_heading = False
+        if options.headings and text[s] == "【":
+            close = text.find("】", s, e)
+            if close != -1:
+                heading = text[s + 1:close].strip() or None
+                s, e = _strip(text, close + 1, e)
+                opened_by_heading = True
+                fresh = True
+                if s >= e:
+                    continue
+        parts = _split_slashes(text, s, e) if options.slashes else [(s, e, False)]
+        for part_index, (ps, pe, after_slash) in enumerate(parts):
+            ps, pe = _strip(text, ps, pe)
+            number = None
+            if options.numbered_items:
+                match = _NUMBER.match(text, ps, pe)
+                if match and match.end() < pe:
+                    number = text[ps:match.end()].strip()
+                    ps = match.end()
+            if ps >= pe:
+                continue
+            if opened_by_heading and part_index == 0:
+                marker = "heading"
+            elif after_slash:
+                marker = "//"
+            elif number:
+                marker = "number"
+            elif part_index == 0 and not pieces:
+                marker = "start"
+            else:
+                marker = "line"
+            joins = (
+                marker == "line" and pieces and not fresh and part_index == 0
+                and (not options.line_breaks
+                     or (options.join_continuations and _continues(text, pieces[-1][1], ps)))
+            )
+            if joins:
+                pieces[-1][1] = pe
+            else:
+                pieces.append([ps, pe, marker, number, heading])
+            fresh = False
+    if options.inline_numbers:
+        pieces = _split_inline(text, pieces)
+    segments = []
+    for index, (s, e, marker, number, under) in enumerate(pieces, 1):
+        line = first_line + text.count("\n", 0, s)
+        segments.append(Segment(text[s:e], s, e, line, index, marker, number, under))
+    return segments
+
+
+def _split_slashes(text: str, s: int, e: int) -> list[tuple[int, int, bool]]:
+    parts, position, after = [], s, False
+    while True:
+        found = text.find("//", position, e)
+        if found == -1:
+            parts.append((position, e, after))
+            return parts
+        if found > position or not after:
+            parts.append((position, found, after))
+        position, after = found + 2, True
+
+
+def _continues(text: str, previous_end: int, next_start: int) -> bool:
+    last = text[previous_end - 1] if previous_end else ""
+    first = text[next_start] if next_start < len(text) else ""
+    return last in _CONTINUES or ("a" <= first <= "z")
+
+
+def _split_inline(text: str, pieces: list[list]) -> list[list]:
+    out = []
+    for s, e, marker, number, heading in pieces:
+        cuts = [m for m in _INLINE_NUMBER.finditer(text, s, e) if m.start() > s]
+        position, current = s, (marker, number)
+        for match in cuts:
+            a, b = _strip(text, position, match.start())
+            if a < b:
+                out.append([a, b, *current, heading])
+            position, current = match.end(), ("number", text[match.start():match.end()].strip())
+        a, b = _strip(text, position, e)
+        if a < b:
+            out.append([a, b, *current, heading])
+    return out

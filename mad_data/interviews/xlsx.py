@@ -1,0 +1,203 @@
+"""The interview dataset's spreadsheet layout (``driving-thinking.xlsx``).
+
+One workbook, any number of sheets, each laid out the same way:
+
+* the first non-empty row heads the columns: a corner cell (``司机编号/工况类别``), then one
+  driving condition per column (``转弯``, ``进入主路`` ... or bilingual ``转弯 Turning``);
+* on a bilingual sheet each condition heads two columns and the next row says which is which
+  (``Chinese``, ``English Translation``);
+* then one row per driver: the id and type in the first column (``D01（普通司机 ordinary
+  driver）``; the type in Chinese, sometimes English, with typos such as ``oridinary``), the
+  driver's answer for each condition in its column; many cells are empty.
+
+The workbook is opened read-only (openpyxl, with defusedxml guarding the XML) after checking its
+size and the uncompressed size of its parts; sheets with more cells than ``max_cells`` are refused.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+import zipfile
+from pathlib import Path
+
+from mad_data.errors import InputError
+from mad_data.interviews.align import Side, pair
+from mad_data.interviews.conditions import KEYS, condition_of_header
+from mad_data.interviews.model import InterviewUnit
+from mad_data.interviews.options import InterviewOptions
+
+_DRIVER = re.compile(r"^\s*([A-Za-z]\d+)")
+_CJK = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff]")
+_GROUPS_ZH = (("普通", "ordinary"), ("专家", "professional"), ("职业", "professional"), ("专业", "professional"))
+_GROUPS_EN = ("ordinary", "professional")
+_LANGUAGE_LABELS = {"chinese": "zh", "中文": "zh", "english translation": "en", "english": "en", "英文": "en"}
+
+
+def _letter(column: int) -> str:
+    from openpyxl.utils import get_column_letter
+
+    return get_column_letter(column)
+
+
+def _check_size(path: Path, options: InterviewOptions) -> None:
+    size = path.stat().st_size
+    if size > options.max_file_bytes:
+        raise InputError(path, f"{size} bytes is more than interviews.max_file_bytes ({options.max_file_bytes})")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            unpacked = sum(info.file_size for info in archive.infolist())
+    except zipfile.BadZipFile:
+        raise InputError(path, "not an xlsx workbook (not a zip archive)") from None
+    if unpacked > options.max_file_bytes:
+        raise InputError(path, f"its parts unpack to {unpacked} bytes, more than interviews.max_file_bytes "
+                               f"({options.max_file_bytes})")
+
+
+def parse_group(text: str, where: str) -> tuple[str | None, list[str]]:
+    """Driver type from the id cell: Chinese first, else English matched loosely (typos)."""
+    warnings = []
+    zh = next((group for word, group in _GROUPS_ZH if word in text), None)
+    en = None
+    for word in re.findall(r"[A-Za-z]{4,}", text):
+        close = difflib.get_close_matches(word.lower(), _GROUPS_EN, n=1, cutoff=0.75)
+        if close:
+            en = close[0]
+            if word.lower() != en:
+                warnings.append(f"{where}: read {word!r} as {en!r}")
+            break
+    if zh and en and zh != en:
+        warnings.append(f"{where}: Chinese says {zh}, English says {en}; kept {zh}")
+    return zh or en, warnings
+
+
+def read_xlsx(path: str | Path, options: InterviewOptions | None = None, source: str | None = None,
+              ) -> tuple[list[InterviewUnit], list[str]]:
+    """Every decision process of every sheet, with sheet, cell and span; and warnings."""
+    options = options or InterviewOptions()
+    path = Path(path)
+    source = source or path.name
+    _check_size(path, options)
+    try:
+        import openpyxl
+    except ImportError:  # pragma: no cover - openpyxl is a dependency
+        raise InputError(path, "reading .xlsx needs openpyxl (pip install openpyxl defusedxml)") from None
+    try:
+        workbook = openpyxl.load_workbook(path, read_only=True, data_only=True)
+    except Exception as exc:  # openpyxl raises many types for a damaged workbook
+        raise InputError(path, f"cannot open the workbook: {exc}") from None
+    units: list[InterviewUnit] = []
+    warnings: list[str] = []
+    try:
+        for sheet in workbook.worksheets:
+            rows = _rows(path, sheet, options)
+            sheet_units, sheet_warnings = _read_sheet(path, source, sheet.title, rows, options)
+            units.extend(sheet_units)
+            warnings.extend(sheet_warnings)
+    finally:
+        workbook.close()
+    return units, warnings
+
+
+def _rows(path: Path, sheet, options: InterviewOptions) -> list[tuple]:
+    rows, cells = [], 0
+    for row in sheet.iter_rows(values_only=True):
+        cells += len(row)
+        if cells > options.max_cells:
+            raise InputError(path, f"sheet {sheet.title!r} has more than interviews.max_cells "
+                                   f"({options.max_cells}) cells")
+        rows.append(row)
+    while rows and all(_text(v) == "" for v in rows[-1]):
+        rows.pop()
+    return rows
+
+
+def _text(value) -> str:
+    if value is None:
+        return ""
+    return value if isinstance(value, str) else str(value)
+
+
+def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options: InterviewOptions):
+    units: list[InterviewUnit] = []
+    warnings: list[str] = []
+    top = next((r for r, row in enumerate(rows) if any(_text(v).strip() for v in row)), None)
+    if top is None:
+        return units, [f"{source}: sheet {title!r} is empty"]
+    header = rows[top]
+    columns: dict[int, str] = {}  # 0-based column -> condition key
+    current = None
+    for c, value in enumerate(header):
+        if c == 0:
+            continue
+        label = _text(value).strip()
+        if label:
+            current = condition_of_header(label)
+            if current is None:
+                raise InputError(path, f"unknown driving condition {label!r}; expected one of {list(KEYS)}",
+                                 field=f"{title}!{_letter(c + 1)}{top + 1}")
+        if current is not None:
+            columns[c] = current
+    languages: dict[int, str] = {}
+    first_data = top + 1
+    if first_data < len(rows):
+        sub = rows[first_data]
+        labels = {c: _LANGUAGE_LABELS.get(_text(v).strip().lower()) for c, v in enumerate(sub) if c in columns}
+        if not _text(sub[0]).strip() and any(labels.values()):
+            languages = {c: lang for c, lang in labels.items() if lang}
+            first_data += 1
+    bilingual = bool(languages)
+    seen: dict[str, int] = {}
+    for r in range(first_data, len(rows)):
+        row = rows[r]
+        excel_row = r + 1
+        head = _text(row[0] if row else None).strip()
+        filled = [c for c in columns if c < len(row) and _text(row[c]).strip()]
+        if not head:
+            if filled:
+                warnings.append(f"{source}: {title}!A{excel_row}: answers without a driver id; row skipped")
+            continue
+        match = _DRIVER.match(head)
+        if not match:
+            raise InputError(path, f"expected a driver id such as D01, got {head!r}", field=f"{title}!A{excel_row}")
+        driver = match.group(1).upper()
+        if driver in seen:
+            raise InputError(path, f"driver {driver} again (first in row {seen[driver]})", field=f"{title}!A{excel_row}")
+        seen[driver] = excel_row
+        group, notes = parse_group(head, f"{source}: {title}!A{excel_row}")
+        warnings.extend(notes)
+        by_condition: dict[str, dict[str, int]] = {}
+        for c in columns:
+            if bilingual and c not in languages:
+                continue
+            value = _text(row[c]) if c < len(row) else ""
+            if not value.strip():
+                continue
+            language = languages.get(c) or ("zh" if _CJK.search(value) else "en")
+            slot = by_condition.setdefault(columns[c], {})
+            if language in slot:
+                raise InputError(path, f"two {language} answers for {columns[c]} in one row",
+                                 field=f"{title}!{_letter(c + 1)}{excel_row}")
+            slot[language] = c
+        for condition in (k for k in KEYS if k in by_condition):
+            slot = by_condition[condition]
+            texts = {lang: _text(row[c]) for lang, c in slot.items()}
+            sides = {lang: Side(text) for lang, text in texts.items()}
+            cells = {lang: f"{_letter(c + 1)}{excel_row}" for lang, c in slot.items()}
+            for p in pair(sides.get("zh"), sides.get("en"), options):
+                main, language = (p.en, "en") if p.en is not None else (p.zh, "zh")
+                zh = p.zh
+                units.append(InterviewUnit(
+                    unit_id=f"{source}#{title}!{cells[language]}.{main.index}",
+                    driver_id=driver, group=group, condition=condition, language=language,
+                    text=main.text,
+                    text_en=p.en.text if p.en is not None else None,
+                    text_zh=zh.text if zh is not None else None,
+                    alignment=p.alignment, source=source, sheet=title, cell=cells[language],
+                    span_start=main.start, span_end=main.end,
+                    zh_cell=cells["zh"] if zh is not None and language == "en" else None,
+                    zh_span_start=zh.start if zh is not None and language == "en" else None,
+                    zh_span_end=zh.end if zh is not None and language == "en" else None,
+                    index=main.index, marker=main.marker, heading=main.heading or (zh.heading if zh else None),
+                ))
+    return units, warnings

@@ -1,0 +1,253 @@
+"""``build_report``: read the given inputs, build the sections, write the report folder atomically.
+
+The folder is assembled in a sibling ``.<out>.report-<pid>`` and renamed into place only when
+every file is written; a failed report leaves the previous one as it was. An existing folder that
+is not a report (no ``report.json``) is never replaced.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import re
+import shutil
+import sys
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from mad_data import __version__
+from mad_data.errors import BuildLockedError, ConfigError, InputError
+from mad_data.outputs import write_json
+from mad_data.report.document import Formats, Section, render_html, render_markdown, table_latex
+from mad_data.report.inputs import Inputs
+from mad_data.survey.humaneval import HumanEvalSection
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+REPORT_FILE = "report.json"
+
+
+class ReportSection(BaseModel):
+    """``[report]``: how the report shows numbers and draws figures."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    title: str = Field(default="mad-data report", description="the heading of index.md and index.html")
+    decimals: int = Field(default=2, ge=0, le=10,
+                          description="decimals of measured values: speeds, percentages, deviations, means")
+    stat_decimals: int = Field(default=3, ge=0, le=10,
+                               description="decimals of test statistics, correlations and effect sizes")
+    p_decimals: int = Field(default=3, ge=1, le=10,
+                            description="decimals of p-values; smaller p-values are shown as `< 0.001` (for 3)")
+    figures: bool = Field(default=True, description="draw the figures (PNG and PDF)")
+    dpi: int = Field(default=150, ge=50, le=600, description="resolution of the PNG figures (and raster parts of PDFs)")
+    latex_float: bool = Field(default=True, description="wrap each LaTeX tabular in a table float with caption and "
+                                                        "label tab:<name>; false: the bare tabular")
+
+    def formats(self) -> Formats:
+        return Formats(self.decimals, self.stat_decimals, self.p_decimals)
+
+
+@dataclass
+class ReportResult:
+    out_dir: Path
+    sections: list[str]
+    tables: list[str]
+    figures: list[str]
+    files: list[str] = field(default_factory=list)
+    report: dict = field(default_factory=dict)
+
+
+def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, HumanEvalSection]:
+    """The ``[report]`` and ``[humaneval]`` tables of a TOML file (other tables are not read);
+    defaults without a file."""
+    if config_path is None:
+        return ReportSection(), HumanEvalSection()
+    path = Path(config_path)
+    if not path.is_file():
+        raise ConfigError(path, "no such config file")
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    out = []
+    for name, model in (("report", ReportSection), ("humaneval", HumanEvalSection)):
+        section = data.get(name, {})
+        if not isinstance(section, dict):
+            raise ConfigError(path, f"[{name}] must be a table", field=name)
+        try:
+            out.append(model.model_validate(section))
+        except ValidationError as exc:
+            from mad_data.config import _line_of
+
+            first = exc.errors()[0]
+            loc = (name,) + tuple(first["loc"])
+            raise ConfigError(path, first["msg"].removeprefix("Value error, "), line=_line_of(text, loc),
+                              field=".".join(str(p) for p in loc)) from None
+    return out[0], out[1]
+
+
+def _tool_versions() -> dict[str, str]:
+    from importlib import metadata
+
+    versions = {"mad-data": __version__}
+    for package in ("matplotlib", "numpy", "scipy"):
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "absent"
+    return versions
+
+
+def _check_folder(path: Path | None, role: str) -> Path | None:
+    if path is None:
+        return None
+    path = Path(path)
+    if not path.is_dir():
+        raise InputError(path, f"--{role}: not a folder")
+    return path
+
+
+def assemble(processed: Path | None, results: Path | None, humaneval: Path | None, staging: Path,
+             options: ReportSection, humaneval_options: HumanEvalSection) -> tuple[list[Section], dict]:
+    """Build every section into ``staging`` (figures) and return the sections and report.json."""
+    from mad_data.report.cohort import cohort_section
+    from mad_data.report.demonstrations import demonstrations_section, has_demonstrations
+    from mad_data.report.evaluation import evaluation_section
+    from mad_data.report.humaneval import humaneval_section
+
+    formats = options.formats()
+    figures_dir = staging / "figures" if options.figures else None
+    inputs = Inputs()
+    sections: list[Section] = []
+    if processed is not None:
+        sections.append(cohort_section(processed, inputs, formats, figures_dir, options.dpi))
+        if has_demonstrations(processed):
+            sections.append(demonstrations_section(processed, inputs, formats, figures_dir, options.dpi))
+    if results is not None:
+        sections.append(evaluation_section(results, inputs, formats, figures_dir, options.dpi))
+    if humaneval is not None:
+        sections.append(humaneval_section(humaneval, inputs, formats, figures_dir, options.dpi, humaneval_options))
+    report = {
+        "format": 1,
+        "tool_versions": _tool_versions(),
+        "options": {"report": options.model_dump(mode="json"),
+                    **({"humaneval": humaneval_options.model_dump(mode="json")} if humaneval is not None else {})},
+        "inputs": dict(sorted(inputs.files.items())),
+        "sections": {s.key: {"title": s.title, "numbers": s.numbers,
+                             "tables": {t.name: t.json() for t in s.tables()},
+                             "figures": {f.name: {"caption": f.caption, "files": [f"figures/{f.name}.png",
+                                                                                  f"figures/{f.name}.pdf"]}
+                                         for f in s.figures()}} for s in sections},
+    }
+    return sections, report
+
+
+def write_report(sections: list[Section], report: dict, staging: Path, options: ReportSection) -> list[str]:
+    formats = options.formats()
+    tables = staging / "tables"
+    tables.mkdir(parents=True, exist_ok=True)
+    for section in sections:
+        for table in section.tables():
+            (tables / f"{table.name}.tex").write_text(table_latex(table, formats, options.latex_float),
+                                                      encoding="utf-8")
+    roles = ", ".join(sorted({name.split("/", 1)[0] for name in report["inputs"]}))
+    preamble = [f"Generated by mad-data {__version__} from: {roles}. Every number shown here is in "
+                f"`report.json`, unrounded; tables are also in `tables/*.tex` (booktabs).",
+                f"Numbers: {options.decimals} decimals for measured values, {options.stat_decimals} for statistics; "
+                f"p-values with {options.p_decimals} decimals, smaller ones as `< {10.0 ** -options.p_decimals:.{options.p_decimals}f}`."]
+    (staging / "index.md").write_text(render_markdown(options.title, preamble, sections, formats), encoding="utf-8")
+    images = {}
+    for section in sections:
+        for figure in section.figures():
+            png = staging / "figures" / f"{figure.name}.png"
+            if png.is_file():
+                images[figure.name] = base64.b64encode(png.read_bytes()).decode("ascii")
+    (staging / "index.html").write_text(render_html(options.title, preamble, sections, formats, images),
+                                        encoding="utf-8")
+    write_json(report, staging / REPORT_FILE)
+    return sorted(p.relative_to(staging).as_posix() for p in staging.rglob("*") if p.is_file())
+
+
+def build_report(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path,
+                 options: ReportSection | None = None,
+                 humaneval_options: HumanEvalSection | None = None) -> ReportResult:
+    """Write the report of the inputs given into ``out`` (replacing it whole, atomically)."""
+    options = options or ReportSection()
+    humaneval_options = humaneval_options or HumanEvalSection()
+    processed, results, humaneval = (_check_folder(processed, "processed"), _check_folder(results, "results"),
+                                     _check_folder(humaneval, "humaneval"))
+    if processed is None and results is None and humaneval is None:
+        raise InputError(None, "nothing to report: give --processed, --results or --humaneval")
+    out = Path(out)
+    for source in (processed, results, humaneval):
+        if source is not None and out.resolve() == source.resolve():
+            raise InputError(out, f"is the input folder {source}; write the report elsewhere")
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_FILE).is_file())):
+        raise InputError(out, f"exists and is not a report (no {REPORT_FILE}); choose another --out")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with _lock(out.parent / f".{out.name}.report.lock"):
+        for stale in out.parent.glob(f".{out.name}.report-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+        staging = out.parent / f".{out.name}.report-{os.getpid()}"
+        backup = out.parent / f".{out.name}.report.previous"
+        if backup.exists():
+            if out.exists():
+                shutil.rmtree(backup)
+            else:
+                backup.rename(out)  # a commit interrupted between its two renames
+        try:
+            staging.mkdir()
+            sections, report = assemble(processed, results, humaneval, staging, options, humaneval_options)
+            files = write_report(sections, report, staging, options)
+            if out.exists():
+                out.rename(backup)
+            staging.rename(out)
+            shutil.rmtree(backup, ignore_errors=True)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    return ReportResult(out, [s.key for s in sections], [t.name for s in sections for t in s.tables()],
+                        [f.name for s in sections for f in s.figures()], files, report)
+
+
+@contextmanager
+def _lock(path: Path):
+    import fcntl
+
+    with open(path, "a+") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise BuildLockedError(f"another report is writing {path.parent}; lock file {path}") from None
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def report_cli(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path, quiet: bool = False,
+               *, config: Path | None = None) -> int:
+    """The command: 0 when written; 2 on bad input (``error: <path>:<line>: <message>``, no traceback);
+    1 when another report holds the output folder."""
+    try:
+        options, humaneval_options = load_report_options(config)
+        result = build_report(processed, results, humaneval, out, options, humaneval_options)
+    except InputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except BuildLockedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    if not quiet:
+        print(f"{result.out_dir}: report with {', '.join(result.sections)}: {len(result.tables)} table(s), "
+              f"{len(result.figures)} figure(s)")
+    return 0

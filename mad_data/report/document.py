@@ -1,0 +1,252 @@
+"""The report as data: sections of paragraphs, tables and figures, rendered to Markdown, HTML
+and LaTeX from one model so that every format shows the same numbers, formatted the same way.
+
+A :class:`Table` holds raw values (``report.json`` keeps them unrounded) and, per column, how
+to show them. Numbers are written as plain ASCII (``-1.03``, ``< 0.001``), so a LaTeX table also
+works with siunitx ``S`` columns.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Literal
+
+Kind = Literal["text", "int", "float", "stat", "p", "bool"]
+MISSING = {"md": "–", "tex": "--", "html": "–"}
+
+
+@dataclass(frozen=True)
+class Formats:
+    """How numbers are shown (from the ``[report]`` options)."""
+
+    decimals: int = 2
+    stat_decimals: int = 3
+    p_decimals: int = 3
+
+
+def format_value(value, kind: Kind, formats: Formats, decimals: int | None = None) -> str | None:
+    """The shown text of one value; None for a missing value (each renderer has its own dash)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    if kind == "text":
+        return str(value)
+    if kind == "bool":
+        return "yes" if value else "no"
+    if kind == "int":
+        return str(int(value))
+    if kind == "p":
+        floor = 10.0 ** -formats.p_decimals
+        if value < floor:
+            return f"< {floor:.{formats.p_decimals}f}"
+        return f"{value:.{formats.p_decimals}f}"
+    places = decimals if decimals is not None else (formats.stat_decimals if kind == "stat" else formats.decimals)
+    text = f"{float(value):.{places}f}"
+    if re.fullmatch(r"-0\.?0*", text):  # no negative zero after rounding
+        text = text[1:]
+    return text
+
+
+@dataclass(frozen=True)
+class Column:
+    name: str  # key in report.json
+    label: str  # header shown
+    kind: Kind = "float"
+    unit: str | None = None  # shown in the header: "speed (m/s)"
+    decimals: int | None = None  # overrides the kind's default
+    latex: str | None = None  # column type in LaTeX (default: l for text, r for numbers)
+
+    def header(self) -> str:
+        return f"{self.label} ({self.unit})" if self.unit else self.label
+
+    def json(self) -> dict:
+        return {"name": self.name, "label": self.label, "kind": self.kind, "unit": self.unit,
+                "decimals": self.decimals}
+
+
+@dataclass
+class Table:
+    name: str  # file stem: tables/<name>.tex
+    caption: str
+    columns: list[Column]
+    rows: list[list]
+    notes: list[str] = field(default_factory=list)
+
+    def cells(self, formats: Formats, target: str) -> list[list[str]]:
+        out = []
+        for row in self.rows:
+            line = []
+            for column, value in zip(self.columns, row):
+                text = format_value(value, column.kind, formats, column.decimals)
+                line.append(MISSING[target] if text is None else text)
+            out.append(line)
+        return out
+
+    def json(self) -> dict:
+        return {"caption": self.caption, "columns": [c.json() for c in self.columns],
+                "rows": [dict(zip((c.name for c in self.columns), row)) for row in self.rows], "notes": self.notes}
+
+
+@dataclass
+class Figure:
+    name: str  # figures/<name>.png and .pdf
+    caption: str
+    files: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Paragraph:
+    text: str
+
+
+@dataclass
+class Section:
+    key: str  # cohort, evaluation, demonstrations, humaneval
+    title: str
+    blocks: list = field(default_factory=list)  # Paragraph | Table | Figure | (level, heading) tuples
+    numbers: dict = field(default_factory=dict)  # every number the prose shows
+
+    def add(self, block) -> None:
+        self.blocks.append(block)
+
+    def heading(self, text: str) -> None:
+        self.blocks.append(("heading", text))
+
+    def tables(self) -> list[Table]:
+        return [b for b in self.blocks if isinstance(b, Table)]
+
+    def figures(self) -> list[Figure]:
+        return [b for b in self.blocks if isinstance(b, Figure)]
+
+
+# -- Markdown ----------------------------------------------------------------------------------
+
+def _md_cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def table_markdown(table: Table, formats: Formats) -> str:
+    header = [_md_cell(c.header()) for c in table.columns]
+    align = ["---" if c.kind in ("text", "bool") else "---:" for c in table.columns]
+    lines = ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"]
+    lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in table.cells(formats, "md")]
+    return "\n".join(lines)
+
+
+def render_markdown(title: str, preamble: list[str], sections: list[Section], formats: Formats) -> str:
+    out = [f"# {title}", ""]
+    for line in preamble:
+        out += [line, ""]
+    for section in sections:
+        out += [f"## {section.title}", ""]
+        for block in section.blocks:
+            if isinstance(block, tuple):
+                out += [f"### {block[1]}", ""]
+            elif isinstance(block, Paragraph):
+                out += [block.text, ""]
+            elif isinstance(block, Table):
+                out += [f"**Table {block.name}.** {block.caption}", "", table_markdown(block, formats), ""]
+                out += [f"*{note}*" for note in block.notes] + ([""] if block.notes else [])
+                out += [f"LaTeX: [`tables/{block.name}.tex`](tables/{block.name}.tex)", ""]
+            elif isinstance(block, Figure):
+                png = f"figures/{block.name}.png"
+                out += [f"![{block.caption}]({png})", "",
+                        f"*Figure {block.name}.* {block.caption} ([PNG]({png}), [PDF](figures/{block.name}.pdf))", ""]
+    return "\n".join(out).rstrip("\n") + "\n"
+
+
+# -- LaTeX -------------------------------------------------------------------------------------
+
+_LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#", "_": r"\_",
+                  "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
+                  "<": "$<$", ">": "$>$"}
+_LATEX_TEXT = {"–": "--", "—": "---", "−": "-", "±": r"$\pm$", "×": r"$\times$", "Σ": r"$\Sigma$",
+               "χ²": r"$\chi^2$", "χ": r"$\chi$", "²": r"$^2$", "≥": r"$\geq$", "≤": r"$\leq$", "…": r"\dots{}",
+               "’": "'", "‘": "`", "“": "``", "”": "''", "δ": r"$\delta$", "λ": r"$\lambda$"}
+
+
+def latex_escape(text: str) -> str:
+    out = "".join(_LATEX_SPECIAL.get(ch, ch) for ch in text)
+    for plain, latex in sorted(_LATEX_TEXT.items(), key=lambda kv: -len(kv[0])):
+        out = out.replace(plain, latex)
+    return out
+
+
+def table_latex(table: Table, formats: Formats, float_env: bool = True) -> str:
+    """A booktabs table; ``float_env`` wraps the tabular in a ``table`` float with caption and
+    label ``tab:<name>``."""
+    spec = "".join(c.latex or ("l" if c.kind in ("text", "bool") else "r") for c in table.columns)
+    body = [f"\\begin{{tabular}}{{{spec}}}", "\\toprule",
+            " & ".join(latex_escape(c.header()) for c in table.columns) + " \\\\", "\\midrule"]
+    for row in table.cells(formats, "tex"):
+        body.append(" & ".join(c if c == MISSING["tex"] else latex_escape(c) for c in row) + " \\\\")
+    body += ["\\bottomrule", "\\end{tabular}"]
+    lines = [f"% {table.name}: generated by mad-data report; requires \\usepackage{{booktabs}}"]
+    if not float_env:
+        return "\n".join(lines + body) + "\n"
+    lines += ["\\begin{table}[htbp]", "\\centering", "\\small", f"\\caption{{{latex_escape(table.caption)}}}",
+              f"\\label{{tab:{table.name}}}", *body]
+    for note in table.notes:
+        lines.append(f"\\par\\smallskip{{\\footnotesize {latex_escape(note)}}}")
+    lines.append("\\end{table}")
+    return "\n".join(lines) + "\n"
+
+
+# -- HTML --------------------------------------------------------------------------------------
+
+_CSS = """body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:72rem;margin:2rem auto;
+padding:0 1rem;color:#222;line-height:1.45}table{border-collapse:collapse;margin:.5rem 0 1.5rem;font-size:.88rem}
+th,td{padding:.2rem .6rem;border-bottom:1px solid #ddd;vertical-align:top}th{border-bottom:2px solid #444;
+text-align:left}td.n{text-align:right;font-variant-numeric:tabular-nums}caption{caption-side:top;text-align:left;
+font-weight:600;padding-bottom:.3rem}figure{margin:1rem 0 2rem}img{max-width:100%}figcaption{font-size:.9rem}
+.note{font-size:.85rem;color:#555}"""
+
+
+def table_html(table: Table, formats: Formats) -> str:
+    numeric = [c.kind not in ("text", "bool") for c in table.columns]
+    lines = [f'<table id="tab-{html.escape(table.name)}">',
+             f"<caption>Table {html.escape(table.name)}. {html.escape(table.caption)}</caption>",
+             "<thead><tr>" + "".join(f"<th>{html.escape(c.header())}</th>" for c in table.columns) + "</tr></thead>",
+             "<tbody>"]
+    for row in table.cells(formats, "html"):
+        cells = "".join(f'<td class="n">{html.escape(v)}</td>' if n else f"<td>{html.escape(v)}</td>"
+                        for v, n in zip(row, numeric))
+        lines.append(f"<tr>{cells}</tr>")
+    lines.append("</tbody></table>")
+    lines += [f'<p class="note">{html.escape(note)}</p>' for note in table.notes]
+    return "\n".join(lines)
+
+
+def render_html(title: str, preamble: list[str], sections: list[Section], formats: Formats,
+                images: dict[str, str]) -> str:
+    """A self-contained page: ``images`` maps a figure name to its PNG as base64."""
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           f"<title>{html.escape(title)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
+           f"<h1>{html.escape(title)}</h1>"]
+    out += [f"<p>{_inline(line)}</p>" for line in preamble]
+    for section in sections:
+        out.append(f'<h2 id="{section.key}">{html.escape(section.title)}</h2>')
+        for block in section.blocks:
+            if isinstance(block, tuple):
+                out.append(f"<h3>{html.escape(block[1])}</h3>")
+            elif isinstance(block, Paragraph):
+                out.append(f"<p>{_inline(block.text)}</p>")
+            elif isinstance(block, Table):
+                out.append(table_html(block, formats))
+            elif isinstance(block, Figure):
+                data = images.get(block.name)
+                image = (f'<img alt="{html.escape(block.caption)}" src="data:image/png;base64,{data}">' if data
+                         else "<p>(figure not drawn)</p>")
+                out.append(f'<figure id="fig-{html.escape(block.name)}">{image}<figcaption>Figure '
+                           f"{html.escape(block.name)}. {html.escape(block.caption)}</figcaption></figure>")
+    out += ["</body>", "</html>"]
+    return "\n".join(out) + "\n"
+
+
+def _inline(text: str) -> str:
+    """Escape, then the little Markdown the prose uses: `code` and **bold**."""
+    escaped = html.escape(text)
+    escaped = re.sub(r"`([^`]+)`", r"<code>\1</code>", escaped)
+    return re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", escaped)
