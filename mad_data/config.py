@@ -15,7 +15,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from mad_data.errors import ConfigError
+from mad_data.errors import ConfigError, read_text
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.interviews.options import InterviewOptions
 from mad_data.demos import DemosSection
@@ -225,7 +225,7 @@ def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     path = Path(raw_dir) / CONFIG_NAME
     if not path.is_file():
         raise ConfigError(path, f"no {CONFIG_NAME} here; `mad-data sample --out DIR` writes an example")
-    text = path.read_text(encoding="utf-8")
+    text = read_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -260,6 +260,8 @@ def _paths_of(config: Config):
 def resolve_in(raw_dir: str | Path, rel: str, source: str | Path, field: str | None = None, line: int | None = None) -> Path:
     """Resolve a path named by an input file, refusing anything outside the raw folder."""
     root = Path(raw_dir).resolve()
+    if "\0" in rel:
+        raise ConfigError(source, f"{rel!r} contains a NUL byte", field=field, line=line)
     candidate = Path(rel)
     if candidate.is_absolute():
         raise ConfigError(source, f"{rel!r} is absolute; paths are relative to the raw folder", field=field, line=line)

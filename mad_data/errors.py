@@ -54,3 +54,14 @@ class ConfigError(InputError):
 
 class BuildLockedError(Exception):
     """Another build holds the lock on the output folder."""
+
+
+def read_text(path: str | Path, encoding: str = "utf-8-sig") -> str:
+    """A text file's contents, or an InputError naming the line of the first undecodable byte."""
+    data = Path(path).read_bytes()
+    try:
+        return data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise InputError(path, f"not {encoding.replace('-sig', '')} text (byte 0x{data[exc.start]:02x} at offset "
+                         f"{exc.start})", line=line) from None

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 from pydantic import ValidationError
 
 from mad_data.config import Config, resolve_in
-from mad_data.errors import InputError
+from mad_data.errors import InputError, read_text
 from mad_data.models import Driver
 
 REQUIRED = ("driver_id", "group", "can_log")
@@ -31,8 +32,11 @@ def roster_ids(raw_dir: Path, config: Config) -> set[str]:
     path = Path(raw_dir) / config.study.drivers
     if not path.is_file():
         return set()
-    with open(path, newline="", encoding="utf-8-sig") as handle:
-        return {(row.get("driver_id") or "").strip() for row in csv.DictReader(handle)}
+    try:
+        text = read_text(path)
+    except InputError:
+        return set()
+    return {(row.get("driver_id") or "").strip() for row in csv.DictReader(io.StringIO(text, newline=""))}
 
 
 def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
@@ -48,7 +52,11 @@ def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]
     drivers: list[Driver] = []
     problems: list[InputError] = []
     seen: dict[str, int] = {}
-    with open(path, newline="", encoding="utf-8-sig") as handle:
+    try:
+        text = read_text(path)
+    except InputError as exc:
+        return [], [exc]
+    with io.StringIO(text, newline="") as handle:
         reader = csv.DictReader(handle)
         missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
         if missing:

@@ -90,7 +90,12 @@ def read_xlsx(path: str | Path, options: InterviewOptions | None = None, source:
     warnings: list[str] = []
     try:
         for sheet in workbook.worksheets:
-            rows = _rows(path, sheet, options)
+            try:
+                rows = _rows(path, sheet, options)
+            except InputError:
+                raise
+            except Exception as exc:  # a damaged sheet part: XML, zip or value errors from openpyxl
+                raise InputError(path, f"sheet {sheet.title!r} is damaged: {type(exc).__name__}: {exc}") from None
             sheet_units, sheet_warnings = _read_sheet(path, source, sheet.title, rows, options)
             units.extend(sheet_units)
             warnings.extend(sheet_warnings)

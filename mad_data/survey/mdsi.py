@@ -14,12 +14,13 @@ careless, anxious, angry and hostile, patient and careful). A key uses one of th
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mad_data.errors import InputError
+from mad_data.errors import InputError, read_text
 
 FACTORS_8 = ("dissociative", "anxious", "risky", "angry", "high-velocity", "distress-reduction", "patient", "careful")
 FACTORS_4 = ("reckless-careless", "anxious", "angry-hostile", "patient-careful")
@@ -75,7 +76,7 @@ def read_key(path: str | Path) -> MdsiKey:
         raise InputError(path, "MDSI key not found")
     items: dict[str, tuple[str, bool]] = {}
     lines: dict[str, int] = {}
-    with open(path, newline="", encoding="utf-8-sig") as handle:
+    with io.StringIO(read_text(path), newline="") as handle:
         reader = csv.DictReader(handle)
         header = [h.strip().lower() for h in (reader.fieldnames or [])]
         if header[:2] != ["item", "factor"] or (len(header) > 2 and header[2] != "reverse"):
@@ -129,7 +130,7 @@ def read_answers(path: str | Path, key: MdsiKey) -> Answers:
         raise InputError(path, "MDSI answers not found")
     rows: dict[str, dict[str, int | None]] = {}
     lines: dict[str, int] = {}
-    with open(path, newline="", encoding="utf-8-sig") as handle:
+    with io.StringIO(read_text(path), newline="") as handle:
         reader = csv.reader(handle)
         try:
             header = [h.strip() for h in next(reader)]
