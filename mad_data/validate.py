@@ -29,6 +29,20 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
     return []
 
 
+def _check_interviews(raw: Path, config) -> list[InputError]:
+    """Every interview file read as the build reads it, each file's first problem reported."""
+    from mad_data.interviews import interview_files, read_interview_file
+
+    found = []
+    files, _ = interview_files(raw / config.interviews.folder)
+    for path in files:
+        try:
+            read_interview_file(path, config.interviews)
+        except InputError as exc:
+            found.append(exc)
+    return found
+
+
 def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputError]:
     """Check config, roster, signal database and every CAN log; return all problems found.
 
@@ -55,6 +69,8 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
         problems.append(exc)
     if not (raw / config.interviews.folder).is_dir():
         problems.append(InputError(raw / config.interviews.folder, "folder named by interviews.folder not found"))
+    else:
+        problems.extend(_check_interviews(raw, config))
     tick = progress("checking CAN logs", len(drivers)) if progress else None
     for found in run_all(_check_log, [(str(raw), d.driver_id, d.can_log) for d in drivers], jobs=jobs, progress=tick):
         problems.extend(found)

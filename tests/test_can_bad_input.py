@@ -123,3 +123,16 @@ def test_bus_choice_and_empty_bus(tmp_path):
     assert report.bus == 0 and report.frames_read == 45719
     with pytest.raises(InputError, match="no CAN frames in this log on bus 3"):
         ingest(RAW / "can" / "D03.log.gz", bus=3)
+
+
+def test_xml_databases_with_entity_expansion_are_refused(tmp_path):
+    bomb = tmp_path / "bomb.kcd"
+    bomb.write_text('<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>\n'
+                    '<NetworkDefinition xmlns="http://kayak.2codeornot2code.org/1.0">&b;</NetworkDefinition>\n')
+    with pytest.raises(InputError, match="refused: the XML uses"):
+        load_database(bomb)
+    broken = tmp_path / "broken.arxml"
+    broken.write_text("<AUTOSAR>\n<unclosed>\n")
+    with pytest.raises(InputError, match="not well-formed XML") as caught:
+        load_database(broken)
+    assert caught.value.line == 3

@@ -97,3 +97,10 @@ def test_on_bad_frame_skip_counts_the_frame_and_builds(tmp_path, raw_copy):
     assert done.returncode == 0, done.stderr
     report = json.loads((out / "ingest" / "D03.json").read_text())
     assert report["bad_frames"] == 1 and report["frames_read"] == 45718
+
+
+def test_validate_reads_every_interview_file(raw_copy):
+    (raw_copy / "interviews" / "D09.txt").write_bytes(b"\x80\x81 not text")
+    done = run("validate", raw_copy, "-q")
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [f"error: {raw_copy}/interviews/D09.txt:1: not UTF-8 text"]

@@ -21,6 +21,8 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "signal database not found")
+    if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
+        _refuse_dangerous_xml(path)
     try:
         return cantools.database.load_file(str(path)), []
     except Exception as first:
@@ -49,6 +51,20 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
                 warnings.append(f"{path}: loaded without cantools' strict checks ({first_line(message)})")
             return database, warnings
     raise InputError(path, f"cannot load signal database: {first_line(message)}")
+
+
+def _refuse_dangerous_xml(path: Path) -> None:
+    """cantools parses KCD and ARXML with the standard library; parse them first with defusedxml,
+    which refuses entity expansion and external references (billion laughs, XXE)."""
+    from defusedxml import DefusedXmlException
+    from defusedxml.ElementTree import ParseError, parse
+
+    try:
+        parse(str(path))
+    except DefusedXmlException as exc:
+        raise InputError(path, f"refused: the XML uses {type(exc).__name__} (entities or external references)") from None
+    except ParseError as exc:
+        raise InputError(path, f"not well-formed XML: {exc}", line=getattr(exc, "position", (None,))[0]) from None
 
 
 def first_line(text: str) -> str:
