@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import gzip
-import resource
 import shutil
 import struct
 import subprocess
@@ -207,12 +206,15 @@ def reference_table(path: Path):
     return ingest_log("BENCH", path, path.name, database, map_channels(database, can, DBC), can, ResampleSection())[0]
 
 
-def peak_memory(path: Path) -> float:
-    """Max RSS (MiB) of a fresh process that ingests ``path``."""
-    code = ("import resource, sys; sys.path.insert(0, %r); from can_ingest import ours; from pathlib import Path; "
-            "seconds, table, report = ours(Path(%r)); "
-            "print(seconds, report.frames_read, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)") % (
-        str(Path(__file__).parent), str(path))
+def peak_memory(path: Path, database: Path) -> float:
+    """Peak resident memory (MiB) of a fresh process that ingests ``path``.
+
+    Read from ``VmHWM`` in /proc/self/status, which starts afresh with the new program; the
+    process's ``ru_maxrss`` would still count the pages of the (large) parent it was forked from."""
+    code = ("import sys; sys.path.insert(0, %r); import can_ingest; from pathlib import Path; "
+            "can_ingest.DBC = Path(%r); seconds, table, report = can_ingest.ours(Path(%r)); "
+            "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
+            "print(seconds, report.frames_read, hwm)") % (str(Path(__file__).parent), str(database), str(path))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), int(out[1]), int(out[2]) / 1024
 
@@ -249,7 +251,7 @@ def main() -> None:
         t, ident, extended, data = frames(args.big_frames, seed=2)
         write_blf(big, t, ident, extended, data)
         del t, ident, extended, data
-        seconds, count, rss = peak_memory(big)
+        seconds, count, rss = peak_memory(big, DBC)
         print(f"{count:,}-frame BLF ({big.stat().st_size / 2**20:,.0f} MiB): {count / seconds:,.0f} fps, "
               f"peak memory {rss:,.0f} MiB (target < 1024)")
     if not args.keep:
