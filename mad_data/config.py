@@ -19,6 +19,9 @@ from mad_data.errors import ConfigError, read_text
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.interviews.options import InterviewOptions
 from mad_data.demos import DemosSection
+from mad_data.dataset import DatasetSection
+from mad_data.report.build import ReportSection
+from mad_data.survey.humaneval import HumanEvalSection
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -186,6 +189,9 @@ class Config(_Section):
     evaluate: EvaluateSection = EvaluateSection()
     interviews: InterviewOptions = InterviewOptions()
     demos: DemosSection = DemosSection()
+    report: ReportSection = ReportSection()
+    humaneval: HumanEvalSection = HumanEvalSection()
+    dataset: DatasetSection = DatasetSection()
 
     def section_digest(self, *names: str) -> str:
         """sha256 of the named sections, so a stage reruns only when its own options change."""

@@ -9,6 +9,12 @@ print(result.sections, result.tables)
 ```
 """
 
-from mad_data.report.build import ReportResult, ReportSection, build_report, load_report_options, report_cli
+from mad_data.report.build import (
+    ReportResult,
+    ReportSection,
+    build_report,
+    load_report_options,
+    report_cli,
+)
 
 __all__ = ["ReportResult", "ReportSection", "build_report", "load_report_options", "report_cli"]

@@ -21,7 +21,13 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from mad_data import __version__
 from mad_data.errors import BuildLockedError, ConfigError, InputError
 from mad_data.outputs import write_json
-from mad_data.report.document import Formats, Section, render_html, render_markdown, table_latex
+from mad_data.report.document import (
+    Formats,
+    Section,
+    render_html,
+    render_markdown,
+    table_latex,
+)
 from mad_data.report.inputs import Inputs
 from mad_data.survey.humaneval import HumanEvalSection
 
@@ -120,7 +126,10 @@ def assemble(processed: Path | None, results: Path | None, humaneval: Path | Non
              options: ReportSection, humaneval_options: HumanEvalSection) -> tuple[list[Section], dict]:
     """Build every section into ``staging`` (figures) and return the sections and report.json."""
     from mad_data.report.cohort import cohort_section
-    from mad_data.report.demonstrations import demonstrations_section, has_demonstrations
+    from mad_data.report.demonstrations import (
+        demonstrations_section,
+        has_demonstrations,
+    )
     from mad_data.report.evaluation import evaluation_section
     from mad_data.report.humaneval import humaneval_section
 
@@ -232,6 +241,7 @@ def _lock(path: Path):
             yield
         finally:
             fcntl.flock(handle, fcntl.LOCK_UN)
+            path.unlink(missing_ok=True)  # no lock file left beside the report (it may sit in processed/)
 
 
 def report_cli(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path, quiet: bool = False,

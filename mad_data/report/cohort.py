@@ -8,7 +8,15 @@ from pathlib import Path
 
 from mad_data.models import MDSI_COLUMNS
 from mad_data.report import figures as fig
-from mad_data.report.document import Column, Figure, Formats, Paragraph, Section, Table, format_value
+from mad_data.report.document import (
+    Column,
+    Figure,
+    Formats,
+    Paragraph,
+    Section,
+    Table,
+    format_value,
+)
 from mad_data.report.inputs import Inputs, flag, get, number, read_csv, read_json
 
 REQUIRED = ("driver_id", "mean_speed_mps", "mean_throttle_pct", "speed_dev_pct", "throttle_dev_pct", "label",
@@ -21,7 +29,6 @@ def read_drivers(processed: Path, inputs: Inputs) -> tuple[list[dict], dict, lis
     """The driver rows (typed), the cohort figures, and the MDSI factor columns present."""
     path = processed / "drivers.csv"
     rows = read_csv(path, REQUIRED)
-    factors = []
     drivers = []
     header = set(rows[0][1]) if rows else set()
     factors = [c for c in MDSI_COLUMNS.values() if c in header]
@@ -74,7 +81,7 @@ def _dev(value: float, formats: Formats) -> str:
 
 def summary_sentence(drivers: list[dict], speed: float | None, throttle: float | None, formats: Formats) -> str:
     """The study's sentence, with the numbers computed from the data."""
-    f = lambda v: format_value(v, "float", formats)  # noqa: E731
+    f = lambda v: format_value(v, "float", formats)
     if speed is None or throttle is None:
         return "The cohort has no speed or throttle means."
     parts = [f"Across the {len(drivers)} drivers, the average speed of all drivers was {f(speed)} m/s and the "

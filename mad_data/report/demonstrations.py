@@ -67,7 +67,7 @@ def _units(processed: Path, inputs: Inputs) -> dict | None:
     inputs.note("processed", processed, path)
     label = "driver_label" if "driver_label" in table.columns else None
     action = "action" if "action" in table.columns else None
-    out: dict = {"units": int(len(table)), "by_label_action": {}}
+    out: dict = {"units": len(table), "by_label_action": {}}
     if action:
         labels = table[label].fillna("unknown").astype(str) if label else pd.Series(["all"] * len(table))
         actions = table[action].fillna("unmapped").astype(str)

@@ -9,7 +9,15 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.errors import InputError
-from mad_data.report.document import Column, Figure, Formats, Paragraph, Section, Table, format_value
+from mad_data.report.document import (
+    Column,
+    Figure,
+    Formats,
+    Paragraph,
+    Section,
+    Table,
+    format_value,
+)
 from mad_data.report.inputs import Inputs, read_json
 
 METRIC_UNITS = {"speed": "m/s", "throttle": "%", "brake": "%", "collisions_per_km": "1/km"}

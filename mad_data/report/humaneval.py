@@ -6,7 +6,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from mad_data.report import figures as fig
-from mad_data.report.document import Column, Figure, Formats, Paragraph, Section, Table, format_value
+from mad_data.report.document import (
+    Column,
+    Figure,
+    Formats,
+    Paragraph,
+    Section,
+    Table,
+    format_value,
+)
 from mad_data.report.inputs import Inputs
 from mad_data.survey.humaneval import HumanEvalSection, analyse, read_humaneval
 
@@ -20,15 +28,16 @@ def humaneval_section(folder: Path, inputs: Inputs, formats: Formats, figures_di
         inputs.note("humaneval", folder, path)
     result = analyse(data, options)
     section = Section("humaneval", "Human evaluation")
-    f = lambda v, kind="float": format_value(v, kind, formats) or "–"  # noqa: E731
+    f = lambda v, kind="float": format_value(v, kind, formats) or "–"
     validity = result["validity"]
     total, q1, q2 = validity["total"], validity["questionnaire_1"], validity["questionnaire_2"]
     scores = result["style_score"]["all"]
     text = (f"{total['after']} valid responses of {total['before']} after screening: {q1['after']} of {q1['before']} "
             f"for questionnaire 1 and {q2['after']} of {q2['before']} for questionnaire 2 (minimum answering time "
-            f"{f(options.min_answer_time_q1_s, 'int')} s / {f(options.min_answer_time_q2_s, 'int')} s, at most "
-            f"{options.max_trap_failures} failed trap question(s)"
-            f"{', a driving licence' if options.require_licence else ''}).")
+            f"{f(options.min_answer_time_q1_s, 'int')} s / {f(options.min_answer_time_q2_s, 'int')} s, "
+            + ("every trap question answered as required" if options.max_trap_failures == 0 else
+               f"at most {options.max_trap_failures} failed trap question(s)")
+            + f"{', a driving licence' if options.require_licence else ''}).")
     if scores["n"]:
         text += (f" The participants' style scores averaged {f(scores['mean'])}; {scores['cautious']} scored below "
                  f"{options.cautious_below:g} (cautious) and {scores['risky']} above {options.risky_above:g} (risky).")

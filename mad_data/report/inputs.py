@@ -87,9 +87,7 @@ def get(data, path: Path, *keys, required: bool = True, kind=None):
     """``data[k1][k2]…`` of a JSON document, or an InputError naming the dotted field."""
     value = data
     for i, key in enumerate(keys):
-        if isinstance(value, dict) and key in value:
-            value = value[key]
-        elif isinstance(value, list) and isinstance(key, int) and 0 <= key < len(value):
+        if isinstance(value, dict) and key in value or isinstance(value, list) and isinstance(key, int) and 0 <= key < len(value):
             value = value[key]
         else:
             if not required:

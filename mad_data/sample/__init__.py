@@ -60,6 +60,9 @@ throttle_rule = "above_mean"   # or "outlier", "ignore"
 
 [interviews]
 folder = "interviews"
+
+[dataset]
+synthetic = true   # the dataset card says so
 """
 
 
@@ -110,6 +113,9 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
     from mad_data.sample.runs import write_runs
 
     write_runs(staging / "runs", seed)  # agent runs of the eight conditions, for `mad-data evaluate`
+    from mad_data.sample.humaneval import write_humaneval
+
+    write_humaneval(staging / "humaneval", seed)  # questionnaires, for `mad-data report --humaneval`
     tick = progress("writing CAN logs", len(drivers)) if progress else None
     run_all(_write_driver_log, [(d, i, str(staging), seed) for i, d in enumerate(drivers)], jobs=jobs, progress=tick)
     if out.exists():

@@ -254,7 +254,7 @@ def read_key(path: str | Path) -> dict[str, KeyItem]:
 
 def read_participants(path: str | Path, key: dict[str, KeyItem], options: HumanEvalSection) -> dict[str, Participant]:
     path = Path(path)
-    header, rows = _rows(path, PARTICIPANT_COLUMNS + tuple(key), extra_ok=False)
+    _, rows = _rows(path, PARTICIPANT_COLUMNS + tuple(key), extra_ok=False)
     participants: dict[str, Participant] = {}
     for line, row in rows:
         pid = row["participant_id"]
@@ -547,7 +547,7 @@ def _style_scores(data: HumanEvalData, valid: set[str], options: HumanEvalSectio
                 **{c: sum(r["category"] == c for r in members) for c in ("cautious", "intermediate", "risky")}}
 
     values = [r["score"] for r in scored]
-    edges = list(range(int(math.floor(min(values))) if values else 0, int(math.ceil(max(values))) + 2 if values else 1))
+    edges = list(range(math.floor(min(values)) if values else 0, math.ceil(max(values)) + 2 if values else 1))
     return {"participants": rows, "incomplete": len(rows) - len(scored), "all": summary(scored),
             **{f"questionnaire_{q}": summary([r for r in scored if r["questionnaire"] == q]) for q in (1, 2)},
             "histogram": {"edges": edges, "counts": np.histogram(values, bins=edges)[0].tolist() if values else []}}
