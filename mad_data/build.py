@@ -28,7 +28,7 @@ from pathlib import Path
 from mad_data import __version__
 from mad_data.config import Config, load_config
 from mad_data.errors import BuildLockedError, InputError
-from mad_data.executor import run_all
+from mad_data.executor import Executor, LocalExecutor, run_all
 from mad_data.models import Manifest, StageRecord
 
 MANIFEST = "manifest.json"
@@ -42,6 +42,9 @@ class Stage:
     inputs: tuple[str, ...] = ()  # raw files, relative to the raw folder
     upstream: tuple[str, ...] = ()  # outputs of earlier stages, relative to the output folder
     outputs: tuple[str, ...] = ()
+    #: folders whose every file is an output, for stages whose file list follows from their
+    #: input (a report's tables and figures)
+    output_dirs: tuple[str, ...] = ()
     config_sha256: str = ""
     revision: str = "1"  # bump when the stage's code changes what it writes
 
@@ -85,6 +88,7 @@ def _fingerprint(stage: Stage, inputs: dict[str, str], upstream: dict[str, str])
         "inputs": inputs,
         "upstream": upstream,
         "outputs": list(stage.outputs),
+        "output_dirs": list(stage.output_dirs),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
@@ -150,30 +154,40 @@ def run_build(
     jobs: int = 1,
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     overrides: dict | None = None,
+    executor: Executor | None = None,
+    finalize: Callable[[Path, Config], list[str]] | None = None,
 ) -> BuildResult:
-    """Build ``out_dir`` from ``raw_dir``. ``plan`` returns the stages level by level; stages
-    within a level are independent and run through the executor. ``overrides``: dotted config
-    keys set from the command line (``{"can.on_bad_frame": "skip"}``)."""
+    """Build ``out_dir`` from ``raw_dir``. ``finalize(staging, config)``, when given, writes
+    files about the whole new tree after the manifest (the dataset card and checksums). ``plan`` returns the stages level by level; stages
+    within a level are independent and run through ``executor`` (default: ``jobs`` local
+    processes; see :mod:`mad_data.executor`). ``overrides``: dotted config keys set from the
+    command line (``{"can.on_bad_frame": "skip"}``). The executor only runs stage functions:
+    outputs are moved into place and committed here, in this process."""
     raw = Path(raw_dir)
     out = Path(out_dir)
+    finalize = finalize or getattr(plan, "finalize", None)  # a plan may bring its own last step
     pairs = tuple(sorted((overrides or {}).items()))
     config = load_config(raw, pairs)
     levels = plan(raw, config, pairs) if pairs else plan(raw, config)
     result = BuildResult(out)
-    with _Lock(out.parent / f".{out.name}.lock"):
+    executor = executor or LocalExecutor(jobs)
+    with _Lock(out.parent / f".{out.name}.lock"), executor:  # a Dask cluster lives for the whole build
         backup = out.parent / f".{out.name}.previous"
         _recover(out, backup)
         old = _read_manifest(out)
         staging = out.parent / f".{out.name}.building-{os.getpid()}"
         staging.mkdir(parents=True)
         try:
-            records = _run_levels(raw, out, staging, levels, old, jobs, progress, result)
+            records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
             manifest = Manifest(tool_versions=tool_versions(), config_sha256=config.section_digest(
                 *type(config).model_fields), stages=records)
             text = manifest.model_dump_json(indent=2) + "\n"
             (staging / MANIFEST).write_text(text, encoding="utf-8")
+            extra = finalize(staging, config) if finalize else []  # files about the whole tree, written last
             old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None
-            if not result.ran and old_text == text and _same_tree(out, staging):
+            same_extra = all((out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes()
+                             for rel in extra)
+            if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
                 shutil.rmtree(staging)
                 return result
             if out.exists():
@@ -194,7 +208,7 @@ def _same_tree(a: Path, b: Path) -> bool:
     return a.is_dir() and files(a) == files(b)
 
 
-def _run_levels(raw, out, staging, levels, old, jobs, progress, result) -> dict[str, StageRecord]:
+def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> dict[str, StageRecord]:
     records: dict[str, StageRecord] = {}
     input_cache: dict[str, str] = {}
     output_hashes: dict[str, str] = {}
@@ -213,7 +227,7 @@ def _run_levels(raw, out, staging, levels, old, jobs, progress, result) -> dict[
             fingerprint = _fingerprint(stage, inputs, upstream)
             previous = old.stages.get(stage.name) if old else None
             if previous and previous.fingerprint == fingerprint and _outputs_intact(out, previous):
-                for rel in stage.outputs:
+                for rel in previous.outputs:
                     _link_or_copy(out / rel, staging / rel)
                 records[stage.name] = previous
                 output_hashes.update(previous.outputs)
@@ -224,12 +238,15 @@ def _run_levels(raw, out, staging, levels, old, jobs, progress, result) -> dict[
             tick = progress(level[0].name.split("/")[0], len(to_run)) if progress else None
             tmp_root = staging / ".tmp"
             warnings = run_all(_run_stage, [(stage, str(raw), str(staging), str(tmp_root / _safe(stage.name)))
-                                            for stage, *_ in to_run], jobs=jobs, progress=tick)
+                                            for stage, *_ in to_run], progress=tick, executor=executor)
             result.warnings.extend(w for found in warnings for w in found)
             for stage, fingerprint, inputs, upstream in to_run:
                 tmp = tmp_root / _safe(stage.name)
                 hashes = {}
-                for rel in stage.outputs:
+                declared = list(stage.outputs) + sorted(
+                    p.relative_to(tmp).as_posix() for folder in stage.output_dirs
+                    for p in (tmp / folder).rglob("*") if p.is_file())
+                for rel in declared:
                     produced = tmp / rel
                     if not produced.is_file():
                         raise RuntimeError(f"stage {stage.name} did not write its output {rel}")

@@ -47,6 +47,22 @@ def _jobs(jobs: Optional[int]) -> int:
     return default_jobs() if jobs is None else max(1, jobs)
 
 
+EXECUTOR_HELP = "local (processes on this machine, --jobs of them) or dask (needs pip install 'mad-data[dask]')"
+SCHEDULER_HELP = "with --executor dask: the scheduler's address (tcp://host:8786); default: a local cluster of --jobs workers"
+
+
+def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
+    """The executor the options ask for, started (a Dask problem is an error before any work)."""
+    from mad_data.executor import ExecutorError, make_executor
+
+    try:
+        executor = make_executor(name, _jobs(jobs), scheduler)
+        executor.start()
+    except ExecutorError as exc:
+        _fail(str(exc))
+    return executor
+
+
 @app.command()
 def build(
     raw: Path = typer.Option(RAW_DEFAULT, "--raw", help="raw study folder (holds mad-data.toml)"),
@@ -55,6 +71,8 @@ def build(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress, no summary"),
     on_bad_frame: Optional[str] = typer.Option(None, "--on-bad-frame",
                                                help="error (stop at a malformed frame) or skip (count it); overrides can.on_bad_frame"),
+    executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Regenerate everything in the output folder from the raw folder."""
     from mad_data.build import run_build
@@ -65,9 +83,11 @@ def build(
         if on_bad_frame not in ("error", "skip"):
             _fail(f"--on-bad-frame: expected error or skip, got {on_bad_frame!r}")
         overrides["can.on_bad_frame"] = on_bad_frame
+    runner = _executor(executor, scheduler, jobs)
     try:
-        with _progress(quiet) as progress:
-            result = run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides)
+        with runner, _progress(quiet) as progress:
+            result = run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides,
+                               executor=runner)
     except (InputError, BuildLockedError) as exc:
         _fail(str(exc))
     if not quiet:
@@ -123,11 +143,16 @@ def evaluate(
                                           "(default: RUNS/mad-data.toml if there is one)"),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
+    executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Score agent telemetry on the study's metrics, per run and per condition, with comparisons."""
     from mad_data.evaluate.cli import evaluate_cli
 
-    raise typer.Exit(evaluate_cli(runs, out, config, _jobs(jobs), quiet))
+    runner = _executor(executor, scheduler, jobs)
+    with runner:
+        status = evaluate_cli(runs, out, config, _jobs(jobs), quiet, executor=runner)
+    raise typer.Exit(status)
 
 
 @app.command()
@@ -142,6 +167,21 @@ def prompts(
     from mad_data.prompts import prompts_cli
 
     raise typer.Exit(prompts_cli(template, style, demos, out, extract))
+
+
+@app.command()
+def report(
+    processed: Optional[Path] = typer.Option(None, "--processed", help="a build (drivers, cohort, demonstrations)"),
+    results: Optional[Path] = typer.Option(None, "--results", help="an evaluation (mad-data evaluate)"),
+    humaneval: Optional[Path] = typer.Option(None, "--humaneval", help="human-evaluation questionnaires"),
+    out: Path = typer.Option(Path("report"), "--out", help="report folder, replaced atomically"),
+    config: Optional[Path] = typer.Option(None, "--config", help="a mad-data.toml with [report] and [humaneval] options"),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+) -> None:
+    """Tables (Markdown, LaTeX), figures (PNG, PDF), index.md/html and report.json for the paper."""
+    from mad_data.report import report_cli
+
+    raise typer.Exit(report_cli(processed, results, humaneval, out, quiet, config=config))
 
 
 @app.command()

@@ -1,4 +1,6 @@
-"""Are two output folders the same build? Text and JSON byte for byte, Parquet by content.
+"""Are two output folders the same build? Text and JSON byte for byte, Parquet by content,
+figures by presence (their numbers are in report.json), checksums and Croissant metadata on the
+files whose bytes do not depend on library versions.
 
 Parquet bytes carry the writer's version, and the manifest records tool versions and (through
 the Parquet hashes) fingerprints that follow from them; so the manifest is compared on what does
@@ -36,6 +38,29 @@ def _manifest_essentials(path: Path) -> dict:
     }
 
 
+#: files whose bytes depend on library versions (Parquet writer, matplotlib), not on the inputs
+_VERSIONED = (".parquet", ".png", ".pdf")
+
+
+def _versioned(name: str) -> bool:
+    return name.endswith(_VERSIONED) or name in (MANIFEST, "croissant.json", "SHA256SUMS")
+
+
+def _checksums(path: Path) -> dict[str, str]:
+    """SHA256SUMS without the lines of version-dependent files."""
+    lines = [line.split(None, 1) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    return {name.strip(): digest for digest, name in lines if not _versioned(name.strip())}
+
+
+def _croissant(path: Path) -> dict:
+    """croissant.json without the sha256 of version-dependent files."""
+    data = json.loads(path.read_text(encoding="utf-8"))
+    for item in data.get("distribution", []):
+        if _versioned(str(item.get("contentUrl", ""))):
+            item.pop("sha256", None)
+    return data
+
+
 def diff_outputs(a: str | Path, b: str | Path) -> list[str]:
     """Human-readable differences between output folders ``a`` and ``b`` (empty: the same)."""
     a, b = Path(a), Path(b)
@@ -50,6 +75,14 @@ def diff_outputs(a: str | Path, b: str | Path) -> list[str]:
             x, y = pd.read_parquet(a / name), pd.read_parquet(b / name)
             if list(x.columns) != list(y.columns) or list(x.dtypes) != list(y.dtypes) or not x.equals(y):
                 problems.append(f"{name}: table content differs")
+        elif name.endswith((".png", ".pdf")):
+            continue  # drawn by matplotlib: same figure, bytes of its version; report.json holds the numbers
+        elif name.endswith("SHA256SUMS"):
+            if _checksums(a / name) != _checksums(b / name):
+                problems.append(f"{name}: checksums of the version-independent files differ")
+        elif name.endswith("croissant.json"):
+            if _croissant(a / name) != _croissant(b / name):
+                problems.append(f"{name}: metadata differs")
         elif (a / name).read_bytes() != (b / name).read_bytes():
             problems.append(f"{name}: bytes differ")
     return problems

@@ -1,20 +1,240 @@
 """The one way independent work is run: per log, per driver, per run.
 
 Stage code hands a module-level function and its argument tuples to :func:`run_all`; which
-executor runs them is the caller's choice. Results come back in the order of the arguments,
-whatever order the work finished in, so outputs do not depend on scheduling.
+executor runs them is the caller's choice, and the stage code never knows:
+
+- :class:`LocalExecutor` (the default): ``jobs`` local processes, or the calling process itself
+  for one job or one call;
+- :class:`DaskExecutor`: a Dask cluster, at a scheduler address or a ``LocalCluster`` of ``jobs``
+  single-threaded worker processes that the executor starts and closes. Dask is an optional
+  extra (``pip install 'mad-data[dask]'``) and is imported only when this executor starts.
+
+Results come back in the order of the arguments, whatever order the work finished in, so
+outputs do not depend on scheduling. An :class:`~mad_data.errors.InputError` raised by a call is
+re-raised here unchanged (same type, path, line, field), whichever process raised it. When
+:func:`run_all` returns or raises, none of the calls it started is still running (so a caller can
+remove the folder the calls write into).
 """
 
 from __future__ import annotations
 
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
+from mad_data.errors import InputError
+
+EXECUTORS = ("local", "dask")
+
 
 def default_jobs() -> int:
     return max(1, min(os.cpu_count() or 1, 8))
+
+
+class ExecutorError(Exception):
+    """The executor cannot run anything: Dask is not installed, or no scheduler answers."""
+
+
+class LocalExecutor:
+    """``jobs`` local processes (``concurrent.futures``); one job runs in the calling process."""
+
+    name = "local"
+
+    def __init__(self, jobs: int = 1):
+        self.jobs = max(1, int(jobs))
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    def start(self) -> None:
+        return None
+
+    def describe(self) -> str:
+        return f"local, {self.jobs} process(es)"
+
+    def map(self, function: Callable[..., Any], arguments: Sequence[tuple],
+            progress: Callable[[], None] | None = None) -> list[Any]:
+        if self.jobs <= 1 or len(arguments) <= 1:
+            results = []
+            for args in arguments:
+                results.append(function(*args))
+                if progress:
+                    progress()
+            return results
+        results: list[Any] = [None] * len(arguments)
+        with ProcessPoolExecutor(max_workers=min(self.jobs, len(arguments))) as pool:
+            futures = {pool.submit(function, *args): index for index, args in enumerate(arguments)}
+            try:
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    if progress:
+                        progress()
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+        return results
+
+
+class _Raised:
+    """An InputError carried back as a value, so that Dask does not retry a bad input."""
+
+    def __init__(self, error: InputError):
+        self.error = error
+
+
+def _executing_keys(dask_worker=None) -> list[str]:
+    """The keys a Dask worker is executing right now (run on every worker by ``client.run``)."""
+    return [str(task.key) for task in dask_worker.state.executing]
+
+
+def _call(function: Callable[..., Any], args: tuple) -> Any:
+    try:
+        return function(*args)
+    except InputError as error:  # deterministic: retrying would only read the bad file again
+        return _Raised(error)
+
+
+class DaskExecutor:
+    """Work on a Dask cluster: ``scheduler`` (an address such as ``tcp://host:8786``), or, when it
+    is None, a ``LocalCluster`` of ``jobs`` worker processes with one thread each.
+
+    A task whose worker dies is rescheduled by Dask (up to the scheduler's
+    ``distributed.scheduler.allowed-failures``, 3 by default); a task that raises anything but an
+    InputError is retried ``retries`` times. Workers must see the same files at the same paths
+    as the caller (a shared filesystem for a remote cluster).
+
+    Used as a context manager the cluster lives for the whole ``with`` block (every level of a
+    build); otherwise each :meth:`map` connects and closes again. Nesting is allowed."""
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None = None, jobs: int | None = None, retries: int = 2):
+        self.scheduler = scheduler
+        self.jobs = max(1, int(jobs)) if jobs else default_jobs()
+        self.retries = retries
+        self._client = None
+        self._cluster = None
+        self._depth = 0
+
+    def describe(self) -> str:
+        return f"dask, scheduler {self.scheduler}" if self.scheduler else f"dask, local cluster of {self.jobs} worker(s)"
+
+    def __enter__(self) -> DaskExecutor:
+        self._depth += 1
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._depth -= 1
+        if self._depth <= 0:
+            self._depth = 0
+            self.close()
+
+    @property
+    def client(self):
+        """The ``distributed.Client`` (started on first use)."""
+        self.start()
+        return self._client
+
+    def start(self) -> None:
+        if self._client is not None:
+            return
+        try:
+            import logging
+
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise ExecutorError("--executor dask needs Dask: pip install 'mad-data[dask]'") from None
+        try:
+            if self.scheduler:
+                self._client = Client(self.scheduler, timeout="20s")
+            else:
+                import dask
+
+                # Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which makes glibc
+                # unmap every large numpy temporary at once: ingestion then spends ~40 % more CPU
+                # (benchmarks/fleet.py). The executor's own workers keep glibc's default.
+                environ = {key: value for key, value in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+                           if key != "MALLOC_TRIM_THRESHOLD_"}
+                with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+                    self._cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
+                                                 dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
+                self._client = Client(self._cluster)
+        except (OSError, TimeoutError) as exc:
+            self.close()
+            where = self.scheduler or "a local cluster"
+            raise ExecutorError(f"cannot start Dask on {where}: {exc}") from None
+
+    def close(self) -> None:
+        client, cluster = self._client, self._cluster
+        self._client = self._cluster = None
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+
+    @staticmethod
+    def _wait_stopped(client, keys: set[str]) -> None:
+        """Wait until no worker executes any of ``keys`` any more: a cancelled task that is
+        already running runs to its end (Dask cannot interrupt it), and may still be writing."""
+        while True:
+            try:
+                running = client.run(_executing_keys)
+            except Exception:  # no workers to ask (the cluster is going away): nothing runs
+                return
+            if not keys.intersection(key for found in running.values() for key in found):
+                return
+            time.sleep(0.1)
+
+    def map(self, function: Callable[..., Any], arguments: Sequence[tuple],
+            progress: Callable[[], None] | None = None) -> list[Any]:
+        if not arguments:
+            return []
+        from distributed import as_completed as completed
+
+        client = self.client
+        futures = []
+        try:
+            futures = [client.submit(_call, function, tuple(args), pure=False, retries=self.retries)
+                       for args in arguments]
+            position = {future.key: index for index, future in enumerate(futures)}
+            results: list[Any] = [None] * len(futures)
+            for future in completed(futures):
+                outcome = future.result()  # re-raises what the task raised after its retries
+                if isinstance(outcome, _Raised):
+                    raise outcome.error
+                results[position[future.key]] = outcome
+                if progress:
+                    progress()
+            return results
+        except BaseException:
+            if futures and self._client is not None:
+                client.cancel(futures)
+                self._wait_stopped(client, {str(future.key) for future in futures})
+            raise
+        finally:
+            del futures
+            if self._depth == 0:
+                self.close()
+
+
+Executor = LocalExecutor | DaskExecutor
+
+
+def make_executor(name: str = "local", jobs: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor called ``name`` (``local`` or ``dask``)."""
+    if name == "local":
+        if scheduler:
+            raise ExecutorError("--scheduler needs --executor dask")
+        return LocalExecutor(jobs or default_jobs())
+    if name == "dask":
+        return DaskExecutor(scheduler, jobs)
+    raise ExecutorError(f"--executor: expected one of {', '.join(EXECUTORS)}, got {name!r}")
 
 
 def run_all(
@@ -22,29 +242,10 @@ def run_all(
     arguments: Sequence[tuple],
     jobs: int = 1,
     progress: Callable[[], None] | None = None,
+    executor: Executor | None = None,
 ) -> list[Any]:
-    """``[function(*a) for a in arguments]``, on ``jobs`` local processes when ``jobs > 1``.
+    """``[function(*a) for a in arguments]`` on ``executor`` (default: ``jobs`` local processes,
+    inline when ``jobs <= 1``), in the order of ``arguments``.
 
     The first exception raised by any call is re-raised here (the rest are cancelled)."""
-    if jobs <= 1 or len(arguments) <= 1:
-        results = []
-        for args in arguments:
-            results.append(function(*args))
-            if progress:
-                progress()
-        return results
-    results: list[Any] = [None] * len(arguments)
-    with ProcessPoolExecutor(max_workers=min(jobs, len(arguments))) as pool:
-        futures = {pool.submit(function, *args): index for index, args in enumerate(arguments)}
-        try:
-            for future in as_completed(futures):
-                results[futures[future]] = future.result()
-                if progress:
-                    progress()
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
-    return results
-
-
+    return (executor or LocalExecutor(jobs)).map(function, arguments, progress)

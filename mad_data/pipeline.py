@@ -3,6 +3,8 @@
 ingest/<driver>  CAN log → ``telemetry/driver=<id>/part-0.parquet`` + ``ingest/<id>.json``
 drivers          roster + telemetry + MDSI → ``drivers.parquet``, ``drivers.csv``, ``cohort.json``
 demonstrations   interviews + labels → ``demonstrations/*.jsonl``, ``units.parquet``, ``prompts/*.txt``
+report           the cohort and demonstrations part of the report → ``report/``
+(then)           the dataset card: ``README.md``, ``croissant.json``, ``SHA256SUMS``
 """
 
 from __future__ import annotations
@@ -64,7 +66,32 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         outputs=OUTPUTS,
         config_sha256=config.section_digest("interviews", "demos"),
     )
-    return [ingest, [table], [demonstrations]]
+    report = Stage(
+        name="report",
+        function=stage_report,
+        params=(overrides,) if overrides else (),
+        upstream=("drivers.csv", "cohort.json", *OUTPUTS),
+        output_dirs=("report",),
+        config_sha256=config.section_digest("report"),
+    )
+    return [ingest, [table], [demonstrations], [report]]
+
+
+def stage_report(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
+    """The cohort and demonstrations part of the report, into ``report/``."""
+    from mad_data.report import build_report
+
+    config = load_config(Path(raw_dir), overrides)
+    build_report(Path(work_dir), None, None, Path(tmp_dir) / "report", config.report)
+    return []
+
+
+def finalize(staging: Path, config: Config) -> list[str]:
+    """After every stage and the manifest: the dataset card, Croissant metadata and the
+    checksums of every file (which is why this comes last)."""
+    from mad_data.dataset import write_dataset_card
+
+    return write_dataset_card(staging, config.dataset)
 
 
 def ingest_digest(config: Config, driver_id: str) -> str:
@@ -178,3 +205,6 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
                    "warnings": warnings})
     write_json(cohort, tmp / "cohort.json")
     return warnings
+
+
+plan.finalize = finalize  # run_build calls it after the manifest

@@ -34,7 +34,7 @@ def test_build_writes_telemetry_driver_table_and_manifest(built):
     assert list(telemetry.columns) == ["t_s", "speed_mps", "throttle_pct", "brake_pct", "steering_deg"]
     assert telemetry["t_s"].diff().dropna().round(9).unique().tolist() == [0.1]
     manifest = json.loads((built / "manifest.json").read_text())
-    assert sorted(manifest["stages"]) == ["demonstrations", "drivers"] + [f"ingest/D{n:02d}" for n in range(1, 25)]
+    assert sorted(manifest["stages"]) == ["demonstrations", "drivers"] + [f"ingest/D{n:02d}" for n in range(1, 25)] + ["report"]
     stage = manifest["stages"]["ingest/D03"]
     assert stage["inputs"] == {
         "can/D03.log.gz": sha256_file(RAW / "can" / "D03.log.gz"),
@@ -65,7 +65,7 @@ def test_second_build_skips_every_stage_and_touches_no_file(tmp_path):
     shutil.copytree(PROCESSED, out)
     before = snapshot(out)
     result = run_build(RAW, out, plan, jobs=1)
-    assert result.ran == [] and len(result.skipped) == 26 and result.changed is False
+    assert result.ran == [] and len(result.skipped) == 27 and result.changed is False
     assert snapshot(out) == before
 
 
@@ -80,7 +80,7 @@ def test_changed_log_reruns_only_that_driver(tmp_path, raw_copy):
     path.write_bytes(gzip.compress(text, compresslevel=1, mtime=0))
     result = run_build(raw_copy, out, plan, jobs=1)
     assert result.ran == ["ingest/D05"]
-    assert len(result.skipped) == 25
+    assert len(result.skipped) == 26
     assert diff_outputs(PROCESSED, out) == ["manifest.json: stages, inputs, config or text outputs differ"]
 
 
@@ -90,7 +90,7 @@ def test_config_change_reruns_only_dependent_stages(tmp_path, raw_copy):
     toml = raw_copy / "mad-data.toml"
     toml.write_text(toml.read_text().replace('stationary = "include"', 'stationary = "exclude"'))
     result = run_build(raw_copy, out, plan, jobs=1)
-    assert result.ran == ["drivers", "demonstrations"]  # the table changed, so what reads it reruns
+    assert result.ran == ["drivers", "demonstrations", "report"]  # the table changed, so what reads it reruns
     table = pd.read_csv(out / "drivers.csv")
     assert set(table.stationary) == {"exclude"}
     committed = pd.read_csv(PROCESSED / "drivers.csv")
@@ -141,7 +141,7 @@ def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
     assert snapshot(out) == before
     # the next build cleans up after the killed one and then commits
     result = run_build(raw_copy, out, plan, jobs=2)
-    assert len(result.ran) == 26
+    assert len(result.ran) == 27
     assert list(tmp_path.glob(".processed.building-*")) == []
     assert len(pd.read_parquet(out / "telemetry" / "driver=D01" / "part-0.parquet")) > 17000  # 20 Hz now
 
@@ -163,7 +163,7 @@ def test_per_driver_channel_map_reruns_only_that_driver(tmp_path, raw_copy):
     toml = raw_copy / "mad-data.toml"
     toml.write_text(toml.read_text() + '\n[can.drivers.D07.channels.speed_mps]\nsignal = "VEHICLE_SPEED.WHEEL_SPEED_FL"\n')
     result = run_build(raw_copy, out, plan, jobs=1)
-    assert result.ran == ["ingest/D07", "drivers", "demonstrations"]
+    assert result.ran == ["ingest/D07", "drivers", "demonstrations", "report"]
     changed = [p for p in diff_outputs(PROCESSED, out) if p.endswith(".parquet: table content differs")]
     assert changed == ["drivers.parquet: table content differs",
                        "telemetry/driver=D07/part-0.parquet: table content differs"]

@@ -73,9 +73,9 @@ def test_build_and_second_build_from_the_command_line(tmp_path):
     out = tmp_path / "processed"
     first = run("build", "--raw", RAW, "--out", out, "-j", "2")
     assert first.returncode == 0, first.stderr
-    assert first.stdout.strip() == f"{out}: updated; 26 stage(s) ran, 0 skipped"
+    assert first.stdout.strip() == f"{out}: updated; 27 stage(s) ran, 0 skipped"
     second = run("build", "--raw", RAW, "--out", out)
-    assert second.stdout.strip() == f"{out}: unchanged; 0 stage(s) ran, 26 skipped"
+    assert second.stdout.strip() == f"{out}: unchanged; 0 stage(s) ran, 27 skipped"
 
 
 def test_version():

@@ -144,10 +144,14 @@ def test_outputs_are_complete_and_the_same_bytes_every_time(scored, runs, tmp_pa
         "comparisons/style_check.csv", "condition_minutes.csv", "conditions.csv", "figures/collision_rate.pdf",
         "figures/collision_rate.png", "figures/pedals_speed.pdf", "figures/pedals_speed.png",
         "figures/per_minute_speed.pdf", "figures/per_minute_speed.png", "gpt_answers.csv", "metrics.json",
-        "per_minute.csv", "runs.csv", "steps.parquet"]
-    steps = pd.read_parquet(out / "steps.parquet")
-    assert list(steps.columns) == ["run_id", "condition", "line", "wall_s", "t_s", "speed_mps", "throttle_pct",
-                                   "brake_pct", "moving", "distance_m", "minute"]
+        "per_minute.csv", "runs.csv"] + sorted(
+        f"steps/condition={r.condition}/run={r.run_id.split('/')[1]}/part-0.parquet"
+        for r in scored.metrics.runs if r.samples)
+    import pyarrow.dataset as ds
+
+    steps = ds.dataset(out / "steps", partitioning="hive").to_table().to_pandas()
+    assert list(steps.columns) == ["run_id", "line", "wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct",
+                                   "moving", "distance_m", "minute", "condition", "run"]
     assert len(steps) == sum(r.samples for r in scored.metrics.runs)
     assert list(pd.read_csv(out / "runs.csv")["run_id"]) == [r.run_id for r in scored.metrics.runs]
     assert (out / "figures/collision_rate.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

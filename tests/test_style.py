@@ -115,7 +115,7 @@ def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy
     out = tmp_path / "processed"
     shutil.copytree(PROCESSED, out)
     result = run_build(raw_copy, out, plan, jobs=1)
-    assert result.ran == ["drivers", "demonstrations"]
+    assert result.ran == ["drivers", "demonstrations", "report"]
     drivers = pd.read_csv(out / "drivers.csv").set_index("driver_id")
     assert drivers.loc["D03", "label"] == "unlabelled"
     assert drivers.loc["D03", "label_reason"] == (

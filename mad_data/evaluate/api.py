@@ -32,7 +32,7 @@ from mad_data.evaluate.models import EvaluationMetrics
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
-from mad_data.executor import run_all
+from mad_data.executor import Executor, run_all
 from mad_data.outputs import write_csv, write_json, write_parquet
 
 if sys.version_info >= (3, 11):
@@ -42,6 +42,11 @@ else:  # pragma: no cover
 
 CONFIG_NAME = "mad-data.toml"
 METRICS_FILE = "metrics.json"
+#: the per-step table, a hive-partitioned Parquet dataset: steps/condition=MC/run=run-01/part-0.parquet
+STEPS_DIR = "steps"
+#: columns of a steps part file (``condition`` is in the path, as hive partitioning has it)
+STEP_PART_COLUMNS = [c for c in STEP_COLUMNS if c != "condition"]
+_STEP_FLOATS = ("wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct", "distance_m")
 
 
 @dataclass
@@ -150,14 +155,15 @@ def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
 
 def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
              progress: Callable[[str, int], Callable[[], None]] | None = None,
-             config_file: Path | None = None) -> Evaluation:
-    """Score every run and compare the conditions; nothing is written."""
+             config_file: Path | None = None, executor: Executor | None = None) -> Evaluation:
+    """Score every run and compare the conditions; nothing is written. Runs are scored through
+    ``executor`` (default: ``jobs`` local processes); the rest runs here, on the gathered results."""
     options = options or EvaluateSection()
     root = Path(runs_dir)
     specs = discover(root)
     tick = progress("scoring runs", len(specs)) if progress else None
     results: list[RunResult] = run_all(score_run, [(str(root), spec, options) for spec in specs], jobs=jobs,
-                                       progress=tick)
+                                       progress=tick, executor=executor)
     runs = [_clean(r.metrics) for r in results]
     minutes = _concat([r.minutes for r in results], MINUTE_COLUMNS)
     answers = _concat([r.answers for r in results], ANSWER_COLUMNS)
@@ -260,14 +266,36 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
     for name in ("pairwise", "separation", "style_check"):
         write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
-    steps = _sorted(evaluation.steps, "run_id", "line")
-    write_parquet(steps, folder / "steps.parquet")
+    write_steps(_sorted(evaluation.steps, "run_id", "line"), folder)
     if options.figures:
         from mad_data.evaluate.figures import write_figures
 
         write_figures(folder / "figures", metrics.model_dump(mode="json")["runs"],
                       metrics.model_dump(mode="json")["conditions"], options)
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+
+
+def step_partition(condition: str, run_id: str) -> str:
+    """The part file of one run in the per-step dataset, relative to the output folder: the run
+    id without its ``<condition>/`` prefix, URI-encoded as pyarrow's hive partitioning reads it."""
+    from urllib.parse import quote
+
+    run = run_id[len(condition) + 1:] if run_id.startswith(condition + "/") else run_id
+    return f"{STEPS_DIR}/condition={quote(condition, safe='')}/run={quote(run, safe='')}/part-0.parquet"
+
+
+def write_steps(steps: pd.DataFrame, folder: Path) -> list[str]:
+    """One Parquet file per run that has samples, rows in line order, the same columns and types
+    in every file (so a reader can take the first file's schema for all)."""
+    written = []
+    if steps.empty:
+        return written
+    steps = steps.astype({c: "float64" for c in _STEP_FLOATS})
+    for (condition, run_id), part in steps.groupby(["condition", "run_id"], sort=False):
+        rel = step_partition(str(condition), str(run_id))
+        write_parquet(part[STEP_PART_COLUMNS].reset_index(drop=True), folder / rel)
+        written.append(rel)
+    return written
 
 
 # -- the commit ------------------------------------------------------------------------------------
@@ -279,15 +307,17 @@ def _check_replaceable(out: Path) -> None:
 
 def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
                    progress: Callable[[str, int], Callable[[], None]] | None = None,
-                   config_file: Path | None = None) -> EvaluationResult:
-    """Score ``runs_dir`` and write ``out_dir`` (replacing it whole, atomically)."""
+                   config_file: Path | None = None, executor: Executor | None = None) -> EvaluationResult:
+    """Score ``runs_dir`` and write ``out_dir`` (replacing it whole, atomically); runs are
+    scored through ``executor`` (default: ``jobs`` local processes), outputs written here."""
     options = options or EvaluateSection()
     out = Path(out_dir)
     root = Path(runs_dir).resolve()
     if out.resolve() == root or root in out.resolve().parents:
         raise InputError(out, f"is inside the runs folder {runs_dir}; write the results elsewhere")
     _check_replaceable(out)
-    evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file)
+    evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file,
+                          executor=executor)
     out.parent.mkdir(parents=True, exist_ok=True)
     with _lock(out.parent / f".{out.name}.lock"):
         for stale in out.parent.glob(f".{out.name}.evaluating-*"):

@@ -28,15 +28,17 @@ def _progress(quiet: bool):
         yield start
 
 
-def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool) -> int:
-    """Evaluate ``runs`` into ``out``; print a summary; return the exit status."""
+def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool, executor=None) -> int:
+    """Evaluate ``runs`` into ``out``; print a summary; return the exit status. ``executor``: see
+    :mod:`mad_data.executor` (default: ``jobs`` local processes)."""
     from mad_data.errors import BuildLockedError, InputError
     from mad_data.evaluate.api import load_options, run_evaluation
 
     try:
         options, config_file = load_options(config_path, runs)
         with _progress(quiet) as progress:
-            result = run_evaluation(runs, out, options, jobs=max(1, jobs), progress=progress, config_file=config_file)
+            result = run_evaluation(runs, out, options, jobs=max(1, jobs), progress=progress, config_file=config_file,
+                                    executor=executor)
     except (InputError, BuildLockedError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
