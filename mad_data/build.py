@@ -66,11 +66,13 @@ def sha256_file(path: Path) -> str:
     return digest.hexdigest()
 
 
-def tool_versions() -> dict[str, str]:
+def tool_versions(packages: tuple[str, ...] = ("numpy", "pandas", "pyarrow", "python-can", "cantools", "pydantic"),
+                  ) -> dict[str, str]:
+    """Versions of Python, mad-data and ``packages``, for manifests and provenance."""
     from importlib import metadata
 
     versions = {"mad-data": __version__, "python": sys.version.split()[0]}
-    for package in ("numpy", "pandas", "pyarrow", "python-can", "cantools", "pydantic"):
+    for package in packages:
         try:
             versions[package] = metadata.version(package)
         except metadata.PackageNotFoundError:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
@@ -24,21 +23,7 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
-@contextmanager
-def _progress(quiet: bool):
-    """A rich progress bar on a terminal; nothing under --quiet or when stderr is not a TTY."""
-    if quiet or not sys.stderr.isatty():
-        yield None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  transient=True) as bar:
-        def start(label: str, total: int):
-            task = bar.add_task(label, total=total)
-            return lambda: bar.advance(task)
-
-        yield start
+from mad_data.progress import progress as _progress  # noqa: E402
 
 
 def _jobs(jobs: Optional[int]) -> int:

@@ -113,15 +113,9 @@ def options_digest(options: EvaluateSection) -> str:
 # -- scoring ---------------------------------------------------------------------------------------
 
 def _tool_versions() -> dict[str, str]:
-    from importlib import metadata
+    from mad_data.build import tool_versions
 
-    versions = {"mad-data": __version__, "python": sys.version.split()[0]}
-    for package in ("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"):
-        try:
-            versions[package] = metadata.version(package)
-        except metadata.PackageNotFoundError:
-            versions[package] = "absent"
-    return versions
+    return tool_versions(("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"))
 
 
 def _clean(value):

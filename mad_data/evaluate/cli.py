@@ -8,24 +8,10 @@ nothing could be scored (the report is still written, with every run's reason); 
 from __future__ import annotations
 
 import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 
-@contextmanager
-def _progress(quiet: bool):
-    if quiet or not sys.stderr.isatty():
-        yield None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  transient=True) as bar:
-        def start(label: str, total: int):
-            task = bar.add_task(label, total=total)
-            return lambda: bar.advance(task)
-
-        yield start
+from mad_data.progress import progress as _progress  # noqa: E402
 
 
 def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool, executor=None) -> int:
