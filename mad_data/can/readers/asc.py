@@ -77,7 +77,8 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
 
     Works on the transposed window (one contiguous row per text column), which is several times
     faster than row-wise 2-D operations."""
-    col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
+    head = layout.dlc + 2  # every column up to the space after the dlc; the payload only where wanted
+    col = np.ascontiguousarray(gather(buf, line_start, head).T)
     n = line_start.size
     length = line_end - line_start
     space = np.uint8(32)
@@ -113,16 +114,16 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     ok &= dlc_ok & (dlc <= 8) & (col[layout.dlc + 1] <= space)
     first = layout.dlc + 2
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
-    part = col[first: first + 24][:, wanted] if wanted.size < n else col[first: first + 24]
+    part = np.ascontiguousarray(gather(buf, line_start[wanted] + first, 25).T)
     part_dlc = dlc[wanted]
-    high, high_ok = hex_digits(part[0::3])
-    low, low_ok = hex_digits(part[1::3])
+    high, high_ok = hex_digits(part[0:24:3])
+    low, low_ok = hex_digits(part[1:24:3])
     byte = np.arange(8)[:, None]
     used = byte < part_dlc[None, :]
     fine = ~np.any(used & ~(high_ok & low_ok), axis=0)
-    fine &= ~np.any((byte[:7] < (part_dlc - 1)[None, :]) & (part[2::3][:7] != space), axis=0)
+    fine &= ~np.any((byte[:7] < (part_dlc - 1)[None, :]) & (part[2:24:3][:7] != space), axis=0)
     end_column = first + 3 * part_dlc - 1
-    last = col[np.minimum(end_column, layout.width - 1), wanted]
+    last = part[np.minimum(3 * part_dlc - 1, 24), np.arange(wanted.size)]
     part_length = length[wanted]
     fine &= (part_dlc == 0) | (part_length == end_column) | ((part_length > end_column) & (last <= space))
     ok[wanted] = fine

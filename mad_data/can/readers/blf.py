@@ -198,6 +198,24 @@ def _walk(path: Path, buf: np.ndarray, base: int) -> np.ndarray:
 _MAGIC = np.frombuffer(b"LOBJ", "<u4")[0]
 
 
+def _as_table(words: np.ndarray, n: int) -> np.ndarray | None:
+    """The stream as a (objects, words) table when every whole object in it has the first one's
+    size (a multiple of 4) and sits right after the previous one; ``None`` otherwise."""
+    if n < OBJECT_BASE.size or words[0] != _MAGIC:
+        return None
+    size = int(words[2])
+    if size < OBJECT_BASE.size or size % 4:
+        return None
+    stride = size // 4
+    count = n // size
+    if count == 0:
+        return None
+    table = words[: count * stride].reshape(count, stride)
+    if not (np.all(table[:, 0] == _MAGIC) and np.all(table[:, 2] == size)):
+        return None
+    return table
+
+
 def _aligned_positions(words: np.ndarray, n: int) -> np.ndarray | None:
     """Object starts when every object sits on a 4-byte boundary (what writers do in practice):
     the ``LOBJ`` words that chain, each object's size (rounded up to 4) leading to the next."""
@@ -224,6 +242,15 @@ def _parse_stream(path: Path, stream: bytes, start: float, base: int, frames: in
     n = len(stream)
     padded = stream if n % 4 == 0 else stream + b"\0" * (-n % 4)
     words = np.frombuffer(padded, "<u4")
+    table = _as_table(words, n)
+    if table is not None:  # objects of one size back to back: no search needed
+        at = np.arange(table.shape[0], dtype=np.int64) * table.shape[1] * 4
+        used = at.size * table.shape[1] * 4
+        if final:
+            if used < n and np.any(np.frombuffer(stream[used:], np.uint8) != 0):
+                raise InputError(path, f"truncated BLF: an object at stream offset {base + used} is cut off")
+            used = n
+        return _gather_uniform(path, words, padded, at, table.shape[1], start, frames), used
     at = _aligned_positions(words, n)
     if at is None:
         buf = np.frombuffer(stream, np.uint8)
@@ -259,7 +286,13 @@ def _gather_uniform(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray
         return _gather_aligned(path, words, padded, at, start, frames)
     flags = table[:, 4]
     stamp = (table[:, 6].astype(np.uint64) | (table[:, 7].astype(np.uint64) << np.uint64(32))).astype(np.float64)
-    t = start + (stamp * 1e-5 if np.all(flags == 1) else np.where(flags == 1, stamp * 1e-5, stamp * 1e-9))
+    ten_microseconds = flags == 1
+    if not ten_microseconds.any():
+        t = stamp * 1e-9 + start
+    elif ten_microseconds.all():
+        t = stamp * 1e-5 + start
+    else:
+        t = start + np.where(ten_microseconds, stamp * 1e-5, stamp * 1e-9)
     body = header_size // 4
     first = table[:, body]
     channel = (first & 0xFFFF).astype(np.int32)
