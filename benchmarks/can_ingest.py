@@ -7,7 +7,7 @@ Then, per format, times
 - baseline: python-can ``LogReader`` + cantools ``decode_message`` for every frame;
 - mad-data: ``ingest_log`` (read, decode the mapped signals, resample to 10 Hz);
 
-and prints frames per second and the ratio. Finally it writes a 10,000,000-frame BLF and reports
+and prints frames per second and the ratio (each side timed ``--repeat`` times, best kept). Finally it writes a 10,000,000-frame BLF and reports
 the peak memory (max RSS) of a fresh process that ingests it.
 
     python benchmarks/can_ingest.py [--frames 1000000] [--big-frames 10000000] [--keep DIR]
@@ -225,6 +225,8 @@ def main() -> None:
     parser.add_argument("--big-frames", type=int, default=10_000_000)
     parser.add_argument("--keep", type=Path, help="keep the generated logs here")
     parser.add_argument("--check", action="store_true", help="also check both paths give the same telemetry")
+    parser.add_argument("--repeat", type=int, default=2,
+                        help="time each side this many times and keep the best (the machine is shared; default 2)")
     args = parser.parse_args()
     folder = args.keep or Path(tempfile.mkdtemp(prefix="mad-data-bench-"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -235,11 +237,14 @@ def main() -> None:
     write_blf(logs["blf"], t, ident, extended, data)
     write_asc(logs["asc"], t, ident, extended, data)
     write_candump(logs["candump"], t, ident, extended, data)
-    print(f"{args.frames:,} frames, {len(TRAFFIC)} ids (3 mapped messages, 4 channels); python {sys.version.split()[0]}")
+    print(f"{args.frames:,} frames, {len(TRAFFIC)} ids (3 mapped messages, 4 channels); python {sys.version.split()[0]}; "
+          f"best of {args.repeat} for both sides")
     print(f"{'format':<8} {'baseline fps':>14} {'mad-data fps':>14} {'ratio':>7}")
     for name, path in logs.items():
-        base_s, _ = baseline(path)
-        our_s, table, report = ours(path)
+        base_s = min(baseline(path)[0] for _ in range(args.repeat))
+        runs = [ours(path) for _ in range(args.repeat)]
+        our_s = min(r[0] for r in runs)
+        _, table, report = runs[0]
         assert report.frames_read == args.frames, (report.frames_read, args.frames)
         line = f"{name:<8} {args.frames / base_s:>14,.0f} {args.frames / our_s:>14,.0f} {base_s / our_s:>6.1f}x"
         if args.check:

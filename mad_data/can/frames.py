@@ -237,7 +237,8 @@ def token_equals(tokens: Tokens, column: int, words: tuple[bytes, ...], rows: np
 
 def read_blocks(handle, block_size: int = 8 << 20):
     """Blocks of complete lines from a binary file object, with the 1-based number of each
-    block's first line."""
+    block's first line. A caller that counts the lines itself can ``send`` the count back and
+    spare the generator counting them again."""
     line = 1
     rest = b""
     while True:
@@ -252,8 +253,8 @@ def read_blocks(handle, block_size: int = 8 << 20):
             rest = data
             continue
         block, rest = data[: cut + 1], data[cut + 1:]
-        yield block, line
-        line += block.count(b"\n")
+        counted = yield block, line  # a caller that has counted the block's lines may send the count
+        line += counted if counted is not None else block.count(b"\n")
 
 
 @dataclass

@@ -28,8 +28,16 @@ def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None):
     start = asc_start(path)
     layouts: list[Layout] = []  # learnt from the first frame lines, kept for the whole file
     with open_binary(path) as handle:
-        for block, first_line in read_blocks(handle, block_size):
-            yield _parse_block(path, block, first_line, start, layouts, keep)
+        blocks = read_blocks(handle, block_size)
+        item = next(blocks, None)
+        while item is not None:
+            block, first_line = item
+            chunk, lines = _parse_block(path, block, first_line, start, layouts, keep, count_lines=True)
+            yield chunk
+            try:
+                item = blocks.send(lines)
+            except StopIteration:
+                item = None
 
 
 @dataclass(frozen=True)
@@ -134,7 +142,8 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
 
 
 def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layouts: list[Layout] | None = None,
-                 keep=None) -> FrameChunk:
+                 keep=None, count_lines: bool = False):
+    """The frames of a block of lines (and, with ``count_lines``, the number of lines)."""
     layouts = [] if layouts is None else layouts
     n = len(block)
     buf = np.frombuffer(block + bytes(PAD), np.uint8)
@@ -143,6 +152,7 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
     line_start = np.concatenate(([0], newline + 1))[: line_end.size]
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
     out, rest = Assembly(line_start.size), np.arange(line_start.size)
+    direct = None  # the first layout's frames, when it fits every line (the usual case)
     for attempt in range(4):
         if not layouts or attempt == len(layouts):
             # learn a layout from the first line that fits one
@@ -156,18 +166,23 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
             layouts.append(found)
         layout = layouts[attempt] if attempt < len(layouts) else layouts[-1]
         ok, seconds, channel, ident, extended, dlc, data = _by_layout(buf, line_start[rest], line_end[rest], layout, keep)
+        if attempt == 0 and ok.all():
+            direct = FrameChunk(seconds + origin, ident.astype(np.uint32), extended, channel.astype(np.int32),
+                                dlc.astype(np.int32), data, numbers[rest])
+            rest = rest[:0]
+            break
         out.put(rest[ok], seconds[ok] + origin, ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
         rest = rest[~ok]
         if rest.size == 0:
             break
-    chunk = out.chunk(numbers)
+    chunk = direct if direct is not None else out.chunk(numbers)
     if rest.size:
         if rest.size <= 256:  # headers, events, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
         else:
             general = _parse_general(path, block, first_line, origin, rest)
         chunk = _merge(chunk, general)
-    return chunk
+    return (chunk, line_start.size) if count_lines else chunk
 
 
 _CLASSIC = re.compile(r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
