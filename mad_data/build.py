@@ -30,6 +30,7 @@ from mad_data.config import Config, load_config
 from mad_data.errors import BuildLockedError, InputError
 from mad_data.executor import Executor, LocalExecutor, run_all
 from mad_data.models import Manifest, StageRecord
+from mad_data.outputs import replace_folder, restore_interrupted
 
 MANIFEST = "manifest.json"
 
@@ -139,12 +140,8 @@ class _Lock:
 
 
 def _recover(out: Path, backup: Path) -> None:
-    """Undo a commit that was interrupted between its two renames."""
-    if backup.exists():
-        if out.exists():
-            shutil.rmtree(backup)
-        else:
-            backup.rename(out)
+    """Undo a commit that was interrupted between its two renames; drop killed builds' trees."""
+    restore_interrupted(out, backup)
     for stale in out.parent.glob(f".{out.name}.building-*"):
         shutil.rmtree(stale, ignore_errors=True)
 
@@ -192,10 +189,7 @@ def run_build(
             if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
                 shutil.rmtree(staging)
                 return result
-            if out.exists():
-                out.rename(backup)
-            staging.rename(out)
-            shutil.rmtree(backup, ignore_errors=True)
+            replace_folder(staging, out, backup)
             result.changed = True
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)

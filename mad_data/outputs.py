@@ -28,3 +28,25 @@ def write_csv(frame: pd.DataFrame, path: Path) -> None:
 def write_json(data, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def restore_interrupted(out: Path, backup: Path) -> None:
+    """Undo a :func:`replace_folder` interrupted between its two renames."""
+    import shutil
+
+    if backup.exists():
+        if out.exists():
+            shutil.rmtree(backup)
+        else:
+            backup.rename(out)
+
+
+def replace_folder(staging: Path, out: Path, backup: Path) -> None:
+    """Put the finished ``staging`` tree in place of ``out``: two renames, the old tree kept at
+    ``backup`` in between (see :func:`restore_interrupted`), then removed."""
+    import shutil
+
+    if out.exists():
+        out.rename(backup)
+    staging.rename(out)
+    shutil.rmtree(backup, ignore_errors=True)

@@ -272,14 +272,22 @@ class LineTokens:
     end: list[np.ndarray]
 
 
+def block_lines(block: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(buf, line_start, line_end)``: the block followed by :data:`PAD` zero bytes, and where
+    each line starts and ends (the offset of its newline, or the block's end)."""
+    n = len(block)
+    buf = np.frombuffer(block + bytes(PAD), np.uint8)
+    newline = np.flatnonzero(buf[:n] == 10)
+    line_end = newline if (n and block[-1] == 10) else np.append(newline, n)
+    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
+    return buf, line_start, line_end
+
+
 def line_tokens(block: bytes, first_k: int) -> LineTokens:
     """``buf`` is the block followed by :data:`PAD` zero bytes."""
     n = len(block)
-    buf = np.frombuffer(block + bytes(PAD), np.uint8)
+    buf, line_start, line_end = block_lines(block)
     text = buf[:n]
-    newline = np.flatnonzero(text == 10)
-    line_end = newline if (n and text[-1] == 10) else np.append(newline, n)
-    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
     solid = text > 32
     edges = np.flatnonzero(solid[1:] != solid[:-1]) + 1  # token starts and ends alternate
     if n and solid[0]:

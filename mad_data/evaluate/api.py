@@ -33,7 +33,7 @@ from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.executor import Executor, run_all
-from mad_data.outputs import write_csv, write_json, write_parquet
+from mad_data.outputs import replace_folder, restore_interrupted, write_csv, write_json, write_parquet
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -318,17 +318,10 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
             shutil.rmtree(stale, ignore_errors=True)
         staging = out.parent / f".{out.name}.evaluating-{os.getpid()}"
         backup = out.parent / f".{out.name}.previous"
-        if backup.exists():
-            if out.exists():
-                shutil.rmtree(backup)
-            else:
-                backup.rename(out)  # a commit interrupted between its two renames
+        restore_interrupted(out, backup)
         try:
             files = write_outputs(evaluation, staging, options)
-            if out.exists():
-                out.rename(backup)
-            staging.rename(out)
-            shutil.rmtree(backup, ignore_errors=True)
+            replace_folder(staging, out, backup)
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise

@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mad_data import __version__
 from mad_data.errors import BuildLockedError, ConfigError, InputError
-from mad_data.outputs import write_json
+from mad_data.outputs import replace_folder, restore_interrupted, write_json
 from mad_data.report.document import (
     Formats,
     Section,
@@ -208,19 +208,12 @@ def build_report(processed: Path | None, results: Path | None, humaneval: Path |
             shutil.rmtree(stale, ignore_errors=True)
         staging = out.parent / f".{out.name}.report-{os.getpid()}"
         backup = out.parent / f".{out.name}.report.previous"
-        if backup.exists():
-            if out.exists():
-                shutil.rmtree(backup)
-            else:
-                backup.rename(out)  # a commit interrupted between its two renames
+        restore_interrupted(out, backup)
         try:
             staging.mkdir()
             sections, report = assemble(processed, results, humaneval, staging, options, humaneval_options)
             files = write_report(sections, report, staging, options)
-            if out.exists():
-                out.rename(backup)
-            staging.rename(out)
-            shutil.rmtree(backup, ignore_errors=True)
+            replace_folder(staging, out, backup)
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise

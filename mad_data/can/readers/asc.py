@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import (_HEX, PAD, Assembly, FrameChunk, decimal_digits, gather, hex_digits, line_tokens, parse_floats,
+from mad_data.can.frames import (_HEX, Assembly, FrameChunk, block_lines, decimal_digits, gather, hex_digits, line_tokens, parse_floats,
                                  parse_hex, read_blocks)
 from mad_data.can.logs import _ASC_FD, _ASC_FRAME, _ASC_HEADER, _asc_dlc_problem, asc_start
 from mad_data.can.readers.base import open_binary
@@ -145,11 +145,7 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
                  keep=None, count_lines: bool = False):
     """The frames of a block of lines (and, with ``count_lines``, the number of lines)."""
     layouts = [] if layouts is None else layouts
-    n = len(block)
-    buf = np.frombuffer(block + bytes(PAD), np.uint8)
-    newline = np.flatnonzero(buf[:n] == 10)
-    line_end = newline if (n and block[-1] == 10) else np.append(newline, n)
-    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
+    buf, line_start, line_end = block_lines(block)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
     out, rest = Assembly(line_start.size), np.arange(line_start.size)
     direct = None  # the first layout's frames, when it fits every line (the usual case)

@@ -105,15 +105,11 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
 
 
 def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout] | None = None, keep=None) -> FrameChunk:
-    from mad_data.can.frames import PAD, Assembly
+    from mad_data.can.frames import Assembly, block_lines
     from mad_data.can.readers.asc import _merge
 
     layouts = [] if layouts is None else layouts
-    n = len(block)
-    buf = np.frombuffer(block + bytes(PAD), np.uint8)
-    newline = np.flatnonzero(buf[:n] == 10)
-    line_end = newline if (n and block[-1] == 10) else np.append(newline, n)
-    line_start = np.concatenate(([0], newline + 1))[: line_end.size]
+    buf, line_start, line_end = block_lines(block)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
     rest = np.arange(line_start.size)
     out = Assembly(line_start.size)
