@@ -82,6 +82,10 @@ def load_options(config_path: str | Path | None, runs_dir: str | Path | None = N
     except tomllib.TOMLDecodeError as exc:
         match = re.search(r"line (\d+)", str(exc))
         raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    except RecursionError:
+        from mad_data.evaluate.readers import TOML_TOO_DEEP
+
+        raise ConfigError(path, TOML_TOO_DEEP) from None
     section = data.get("evaluate", {})
     if not isinstance(section, dict):
         raise ConfigError(path, "[evaluate] must be a table", field="evaluate")

@@ -75,16 +75,38 @@ def _has_logs(folder: Path) -> bool:
     return any(p.is_file() and _role(p.name) for p in folder.iterdir())
 
 
+def _outside(root: Path, path: Path) -> Path | None:
+    """Where ``path`` really is when that is outside ``root`` (a symbolic link out of the runs
+    folder, at any level), else None."""
+    real = path.resolve()
+    base = root.resolve()
+    return None if real == base or base in real.parents else real
+
+
+def _escape(root: Path, path: Path) -> str:
+    return (f"{path.relative_to(root).as_posix()}: a symbolic link to {_outside(root, path)}, outside the runs folder; "
+            "files found by listing a folder must be inside it")
+
+
 def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
     files: dict[str, list[str]] = {}
+    escapes: list[str] = []
+    source = folder.relative_to(root).as_posix()
+    if _outside(root, folder):
+        return RunSpec(run_id, code, source, {}, None, problem=_escape(root, folder))
     for path in sorted(folder.iterdir(), key=lambda p: p.name):
         role = _role(path.name) if path.is_file() else None
+        if role or path.name == RUN_META:
+            if _outside(root, path):
+                escapes.append(_escape(root, path))
+                continue
         if role:
             files.setdefault(role, []).append(path.relative_to(root).as_posix())
-    source = folder.relative_to(root).as_posix()
-    problem = None
+    problem = escapes[0] if escapes else None
     doubled = [(role, names) for role, names in files.items() if role in SINGLE and len(names) > 1]
-    if doubled:
+    if problem:
+        pass
+    elif doubled:
         role, names = doubled[0]
         problem = (f"{source}: {len(names)} files match {PATTERNS[role][0]} ({', '.join(Path(n).name for n in names)}); "
                    f"a run folder holds one (map files to runs in {RUNS_TOML})")
@@ -93,8 +115,9 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
     elif not files.get("canbus") and not files.get("telemetry"):
         problem = f"{source}: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"
     meta = folder / RUN_META
+    keep_meta = meta.is_file() and not _outside(root, meta)
     return RunSpec(run_id, code, source, {k: tuple(v) for k, v in files.items()},
-                   meta.relative_to(root).as_posix() if meta.is_file() else None, problem=problem)
+                   meta.relative_to(root).as_posix() if keep_meta else None, problem=problem)
 
 
 def discover(runs_dir: str | Path) -> list[RunSpec]:
@@ -112,6 +135,9 @@ def discover(runs_dir: str | Path) -> list[RunSpec]:
             code = parse_condition(entry.name)
             if code is None:
                 raise InputError(entry, f"not a condition folder; expected {expected_names()}")
+            if _outside(root, entry):
+                raise InputError(entry, f"a symbolic link to {_outside(root, entry)}, outside the runs folder; "
+                                        "a condition folder must be inside it")
             if _has_logs(entry):
                 specs.append(_folder_run(root, entry, code, code))
             for run in sorted(entry.iterdir(), key=lambda p: p.name):
@@ -172,6 +198,10 @@ def _from_toml(root: Path, path: Path) -> list[RunSpec]:
     except tomllib.TOMLDecodeError as exc:
         match = re.search(r"line (\d+)", str(exc))
         raise InputError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    except RecursionError:
+        from mad_data.evaluate.readers import TOML_TOO_DEEP
+
+        raise InputError(path, TOML_TOO_DEEP) from None
     extra = sorted(set(data) - {"run"})
     if extra:
         raise InputError(path, f"unknown table or key {extra[0]!r}; runs are [[run]] tables", field=extra[0])

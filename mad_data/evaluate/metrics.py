@@ -73,14 +73,20 @@ def minute_bins(t: np.ndarray, speed: np.ndarray, throttle: np.ndarray, brake: n
         return []
     end = float(t[-1])
     index = np.floor(t / minute_s).astype(np.int64)
+    ordered = bool(np.all(index[1:] >= index[:-1]))  # t increases: each bin is one slice of the samples
     rows = []
     for k in range(int(math.floor(end / minute_s)) + 1):
         start, stop = k * minute_s, (k + 1) * minute_s
         span = min(end, stop) - start
         if span <= 0 or (partial == "drop" and stop > end):
             continue
-        inside = index == k
-        used = inside & is_moving
+        if ordered:
+            inside = slice(int(np.searchsorted(index, k, "left")), int(np.searchsorted(index, k, "right")))
+        else:
+            inside = index == k
+        used = is_moving[inside]
+        count = int(used.size)
+        bin_speed, bin_throttle, bin_brake = speed[inside][used], throttle[inside][used], brake[inside][used]
         distance = None
         if cumulative is not None:
             low, high = distance_at([start, min(stop, end)], t, cumulative)
@@ -88,9 +94,9 @@ def minute_bins(t: np.ndarray, speed: np.ndarray, throttle: np.ndarray, brake: n
         hits = int(np.sum((collision_times >= start) & (collision_times < stop) & (collision_times <= end)))
         rows.append({
             "minute": k, "t_start_s": float(start), "span_s": float(span),
-            "samples": int(inside.sum()), "moving_samples": int(used.sum()),
-            "mean_speed_mps": mean_or_none(speed[used]), "mean_throttle_pct": mean_or_none(throttle[used]),
-            "mean_brake_pct": mean_or_none(brake[used]), "distance_m": distance, "collisions": hits,
+            "samples": count, "moving_samples": int(used.sum()),
+            "mean_speed_mps": mean_or_none(bin_speed), "mean_throttle_pct": mean_or_none(bin_throttle),
+            "mean_brake_pct": mean_or_none(bin_brake), "distance_m": distance, "collisions": hits,
         })
     return rows
 

@@ -55,6 +55,21 @@ class EvaluateSection(BaseModel):
     #: reason; ``fail``: the run fails on the first one
     on_bad_input: Literal["skip", "fail"] = "skip"
 
+    # -- bounds (what one run may claim; see "Limits" in docs/evaluate.md) ----------------------
+    #: the longest run on the time base, seconds: a run claiming more (its ticks × fixed step,
+    #: ``final_ticks``, a collision's ticks, or its samples' span) is ``failed`` with the reason,
+    #: before any per-minute bin is allocated
+    max_run_duration_s: float = Field(default=86400.0, gt=0)
+    #: the highest plausible speed, m/s (360 km/h); a sample above it is a bad sample (left out
+    #: and named, like a negative speed)
+    max_speed_mps: float = Field(default=100.0, gt=0)
+    #: the longest wall-clock gap between two consecutive canbus samples, seconds (the logger
+    #: writes about one a second); a longer jump makes the run ``failed``: its wall clock cannot
+    #: be mapped onto simulator time
+    max_sample_gap_s: float = Field(default=3600.0, gt=0)
+    #: the most a gzipped log may inflate to, bytes; a larger one is refused (the run ``failed``)
+    max_inflated_bytes: int = Field(default=512 * 1024 * 1024, gt=0)
+
     # -- collisions ----------------------------------------------------------------------------
     #: what ``collisions_per_m``/``_per_km`` hold: ``study``: distance counted up to the last
     #: collision (the paper); ``whole_run``: the whole run's distance. Both are always reported.

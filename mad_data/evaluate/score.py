@@ -15,6 +15,8 @@ collision's simulator time is ``(ticks of the segments before it + its ticks) ×
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +39,8 @@ COLLISION_COLUMNS = ["run_id", "condition", "file", "line", "segment", "ticks", 
 MINUTE_COLUMNS = ["run_id", "condition", "minute", "t_start_s", "span_s", "samples", "moving_samples",
                   "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct", "distance_m", "collisions"]
 TIME_TOLERANCE_S = 1e-6
+#: the most per-minute bins one run may have (``max_run_duration_s`` / ``minute_s``)
+MAX_MINUTE_BINS = 100_000
 
 
 @dataclass
@@ -137,7 +141,7 @@ def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems:
             problems.add(rel, None, "gpt-missing", "no such file")
             continue
         try:
-            answers = gpt.read_gpt_log(root / rel, rel, options.gpt_repair, problems)
+            answers = gpt.read_gpt_log(root / rel, rel, options.gpt_repair, problems, options.max_inflated_bytes)
         except RunFailure as failure:
             problems.add(rel, failure.line, "gpt-file", failure.message)
             continue
@@ -163,7 +167,9 @@ class _Data:
 def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     canbus = spec.files["canbus"][0]
     _missing(root, canbus)
-    samples = framework.read_canbus(root / canbus, canbus, options.canbus_speed_unit, problems)
+    samples = framework.read_canbus(root / canbus, canbus, options.canbus_speed_unit, problems,
+                                    max_speed_mps=options.max_speed_mps, max_gap_s=options.max_sample_gap_s,
+                                    limit=options.max_inflated_bytes)
     meta = {}
     if spec.meta:
         meta = framework.read_run_meta(root / spec.meta)
@@ -176,7 +182,7 @@ def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     if times:
         try:
             _missing(root, times[0])
-            segments = framework.read_times(root / times[0], times[0], problems)
+            segments = framework.read_times(root / times[0], times[0], problems, options.max_inflated_bytes)
         except RunFailure as failure:
             problems.add(times[0], failure.line, "times-file", failure.message + "; no destination counted")
     else:
@@ -188,7 +194,7 @@ def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     if coll:
         try:
             _missing(root, coll[0])
-            lines = framework.read_collisions(root / coll[0], coll[0], problems)
+            lines = framework.read_collisions(root / coll[0], coll[0], problems, options.max_inflated_bytes)
         except RunFailure as failure:
             problems.add(coll[0], failure.line, "collision-file", failure.message + "; collisions unknown")
             lines = None
@@ -205,8 +211,11 @@ def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     ticks_by = {s.number: s.ticks for s in segments}
     wps_by = {s.number: s.waypoints for s in segments}
     open_number = segments[-1].number + 1 if segments else 0
-    start_ticks = lambda k: sum(v for n, v in ticks_by.items() if n < k)  # noqa: E731
-    start_wps = lambda k: sum(v for n, v in wps_by.items() if n < k)  # noqa: E731
+    numbers = sorted(ticks_by)  # prefix sums: the ticks and waypoints of the segments before k
+    ticks_before = [0, *itertools.accumulate(ticks_by[n] for n in numbers)]
+    wps_before = [0, *itertools.accumulate(wps_by[n] for n in numbers)]
+    start_ticks = lambda k: ticks_before[bisect.bisect_left(numbers, k)]  # noqa: E731
+    start_wps = lambda k: wps_before[bisect.bisect_left(numbers, k)]  # noqa: E731
     collisions = None
     if lines is not None:
         collisions = []
@@ -229,6 +238,7 @@ def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     else:
         open_ticks, source = open_event_ticks, "last_event"
     total_ticks = sum(ticks_by.values()) + open_ticks
+    _check_claim(spec, options, step, final_ticks, lines or [], coll, times, ticks_by, start_ticks, total_ticks)
     out["ticks"] = total_ticks
     waypoints_whole = sum(wps_by.values()) + max((c.waypoints for c in open_events), default=0)
 
@@ -262,10 +272,32 @@ def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     return _Data(samples, t, wall, collisions, waypoints_whole)
 
 
+def _check_claim(spec, options, step, final_ticks, lines, coll, times, ticks_by, start_ticks, total_ticks) -> None:
+    """Refuse a run whose ticks claim more simulator time than ``max_run_duration_s``, naming what
+    claims it (``final_ticks``, a collision line, the times file), before anything is allocated."""
+    limit = options.max_run_duration_s
+
+    def refuse(where: str | None, line: int | None, what: str, ticks: int) -> None:
+        raise RunFailure(where, f"{what} claims {ticks} ticks × {step:g} s = {ticks * step:.6g} s of simulator time, "
+                                f"more than max_run_duration_s = {limit:g} s", line)
+
+    if final_ticks is not None and final_ticks * step > limit:
+        refuse(spec.meta or spec.source, None, "final_ticks", final_ticks)
+    for c in lines:
+        ticks = start_ticks(c.segment) + c.ticks
+        if ticks * step > limit:
+            refuse(coll[0], c.line, "the collision", ticks)
+    if times and sum(ticks_by.values()) * step > limit:
+        refuse(times[0], None, "the completed segments", sum(ticks_by.values()))
+    if total_ticks * step > limit:
+        refuse(spec.source, None, "the run", total_ticks)
+
+
 def _read_generic(root, spec, options, problems, notes, out) -> _Data:
     rel = spec.files["telemetry"][0]
     _missing(root, rel)
-    samples, info = generic.read_telemetry(root / rel, rel, problems)
+    samples, info = generic.read_telemetry(root / rel, rel, problems, max_speed_mps=options.max_speed_mps,
+                                           limit=options.max_inflated_bytes)
     for pedal in ("throttle", "brake"):
         if pedal not in info["pedals"]:
             notes.append(f"{rel}: no {pedal} column")
@@ -274,7 +306,7 @@ def _read_generic(root, spec, options, problems, notes, out) -> _Data:
     if events:
         try:
             _missing(root, events[0])
-            for e in generic.read_events(root / events[0], events[0], problems):
+            for e in generic.read_events(root / events[0], events[0], problems, options.max_inflated_bytes):
                 collisions.append(_Collision(events[0], e.line, None, None, None, None, e.t_s, e.detail))
         except RunFailure as failure:
             problems.add(events[0], failure.line, "events-file", failure.message + "; collisions unknown")
@@ -329,6 +361,14 @@ def _score(spec, options, data: _Data, problems, notes, out) -> RunResult:
     out["brake_on_share_pct"] = m.share_pct(brake[is_moving], options.pedal_pressed_pct)
 
     t = data.t
+    if t is not None and float(t[-1]) > options.max_run_duration_s:
+        first, last = int(samples["line"].iloc[0]), int(samples["line"].iloc[-1])
+        rel = spec.files.get("canbus", spec.files.get("telemetry", (spec.source,)))[0]
+        raise RunFailure(rel, f"the samples span {float(t[-1]):.6g} s on the {options.time_base} time base (lines "
+                              f"{first}–{last}), more than max_run_duration_s = {options.max_run_duration_s:g} s", last)
+    if t is not None and float(t[-1]) / options.minute_s > MAX_MINUTE_BINS:
+        raise RunFailure(spec.source, f"{float(t[-1]):.6g} s in bins of minute_s = {options.minute_s:g} s would be "
+                                      f"more than {MAX_MINUTE_BINS} per-minute bins")
     collisions = data.collisions
     if collisions is not None:
         _dedup(collisions, options, spec.kind == "generic", notes)

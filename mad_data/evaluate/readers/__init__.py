@@ -9,9 +9,12 @@ than dropped; with ``on_bad_input = "fail"`` the first defect raises :class:`Run
 
 from __future__ import annotations
 
+import csv
 import gzip
 import hashlib
 import io
+import re
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -73,19 +76,28 @@ class Problems:
         return bool(self._items)
 
 
-def read_bytes(path: Path, rel: str) -> bytes:
-    """The file's bytes, gunzipped when it ends in ``.gz``."""
-    data = path.read_bytes()
+#: the default bound of a gzipped file's inflated size (option ``max_inflated_bytes``)
+DEFAULT_INFLATED_BYTES = 512 * 1024 * 1024
+
+
+def read_bytes(path: Path, rel: str, limit: int | None = None) -> bytes:
+    """The file's bytes, gunzipped when it ends in ``.gz`` (at most ``limit`` bytes inflated:
+    a larger one is refused, never inflated whole)."""
     if path.name.lower().endswith(".gz"):
+        limit = DEFAULT_INFLATED_BYTES if limit is None else limit
         try:
-            return gzip.decompress(data)
-        except (OSError, EOFError) as exc:
+            with gzip.open(path, "rb") as handle:
+                data = handle.read(limit + 1)
+        except (OSError, EOFError, zlib.error) as exc:
             raise RunFailure(rel, f"not a readable gzip file ({exc})") from None
-    return data
+        if len(data) > limit:
+            raise RunFailure(rel, f"inflates to more than {limit} bytes (max_inflated_bytes)")
+        return data
+    return path.read_bytes()
 
 
-def read_text(path: Path, rel: str) -> str:
-    data = read_bytes(path, rel)
+def read_text(path: Path, rel: str, limit: int | None = None) -> str:
+    data = read_bytes(path, rel, limit)
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
@@ -93,6 +105,23 @@ def read_text(path: Path, rel: str) -> str:
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise RunFailure(rel, f"not UTF-8 text (byte {exc.start})", line) from None
+
+
+_LINE = re.compile(r".*?(?:\r\n|\r|\n)|.+", re.S)
+
+
+def iter_lines(text: str):
+    """The lines of ``text`` with their endings, one at a time (as ``io.StringIO(text,
+    newline="")`` gives them, without a copy of the whole text)."""
+    return (match.group() for match in _LINE.finditer(text))
+
+
+#: the message for a TOML file nested too deeply for the parser (RecursionError)
+TOML_TOO_DEEP = "not valid TOML: nested too deeply (tables or arrays inside each other hundreds of levels deep)"
+
+
+def csv_limit_message(exc: Exception) -> str:
+    return f"not readable as CSV ({exc}); a field over {csv.field_size_limit()} characters is refused"
 
 
 def text_stream(text: str) -> io.StringIO:

@@ -19,6 +19,7 @@ import csv
 import math
 import re
 import sys
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from mad_data.errors import InputError
-from mad_data.evaluate.readers import Problems, RunFailure, read_text, text_stream
+from mad_data.evaluate.readers import TOML_TOO_DEEP, Problems, RunFailure, csv_limit_message, iter_lines, read_text
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -65,24 +66,37 @@ def _float(text: str) -> float | None:
         return None
 
 
-def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems) -> pd.DataFrame:
+def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, max_speed_mps: float = math.inf,
+                max_gap_s: float = math.inf, limit: int | None = None) -> pd.DataFrame:
     """Samples in file order, bad ones left out and reported: columns ``line``, ``clock_s``
-    (Unix seconds), ``speed_mps``, ``throttle_pct``, ``brake_pct``."""
-    text = read_text(path, rel)
+    (Unix seconds), ``speed_mps``, ``throttle_pct``, ``brake_pct``. A speed above
+    ``max_speed_mps`` is a bad sample; a timestamp more than ``max_gap_s`` after the previous
+    kept sample's makes the run fail (its wall clock jumps). Kept samples are held in compact
+    arrays (memory proportional to the samples, not one object per cell)."""
+    text = read_text(path, rel, limit)
     if not text.strip():
         raise RunFailure(rel, f"empty log ({len(text.encode())} bytes)")
-    reader = csv.reader(text_stream(text))
-    header = [h.strip().lower() for h in next(reader)]
+    reader = csv.reader(iter_lines(text))
+    try:
+        header = [h.strip().lower() for h in next(reader)]
+    except csv.Error as exc:
+        raise RunFailure(rel, csv_limit_message(exc), 1) from None
     missing = [c for c in CANBUS_COLUMNS if c not in header]
     if missing:
         raise RunFailure(rel, f"header must name {','.join(CANBUS_COLUMNS)}; missing {','.join(missing)} "
                               f"(got {','.join(header)!r})", 1)
     index = [header.index(c) for c in CANBUS_COLUMNS]
     scale = 1 / 3.6 if speed_unit == "km/h" else 1.0
-    rows: list[tuple] = []
+    lines, values_out = array("q"), array("d")
     previous_line = 1
     last_time, last_time_line = -math.inf, None
-    for fields in reader:
+    while True:
+        try:
+            fields = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            raise RunFailure(rel, csv_limit_message(exc), previous_line + 1) from None
         line = previous_line + 1
         previous_line = reader.line_num
         if not fields or all(not f.strip() for f in fields):
@@ -94,15 +108,19 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems) -> pd
         values = [_float(fields[i]) for i in index]
         bad = [c for c, v in zip(CANBUS_COLUMNS, values) if v is None]
         if bad:
-            problems.add(rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]]!r}")
+            problems.add(rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]][:60]!r}")
             continue
         stamp, speed, throttle, brake = values
         nan = [c for c, v in zip(CANBUS_COLUMNS, values) if not math.isfinite(v)]
         if nan:
-            problems.add(rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()}")
+            problems.add(rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()[:60]}")
             continue
         if speed < 0:
             problems.add(rel, line, "negative", f"negative speed {speed:g} {speed_unit}")
+            continue
+        if speed * scale > max_speed_mps:
+            problems.add(rel, line, "too-fast", f"speed {speed:g} {speed_unit} is above max_speed_mps = "
+                                                f"{max_speed_mps:g} m/s, not a plausible speed")
             continue
         out = [c for c, v in (("throttle", throttle), ("brake", brake)) if not 0 <= v <= 1]
         if out:
@@ -113,54 +131,86 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems) -> pd
             problems.add(rel, line, "monotonic", f"timestamp {stamp:.6f} is not after the previous sample's "
                                                  f"{last_time:.6f} (line {last_time_line})")
             continue
+        if last_time_line is not None and stamp - last_time > max_gap_s:
+            raise RunFailure(rel, f"timestamp {stamp:.6f} is {stamp - last_time:.6g} s after the previous sample's "
+                                  f"(line {last_time_line}), more than max_sample_gap_s = {max_gap_s:g} s: the wall "
+                                  "clock jumps, so the samples have no consistent time base", line)
         last_time, last_time_line = stamp, line
-        rows.append((line, stamp, speed * scale, throttle * 100.0, brake * 100.0))
-    frame = pd.DataFrame(rows, columns=SAMPLE_COLUMNS)
+        lines.append(line)
+        values_out.extend((stamp, speed * scale, throttle * 100.0, brake * 100.0))
+    del text
+    table = np.frombuffer(values_out, dtype=np.float64).reshape(-1, 4) if len(values_out) else np.zeros((0, 4))
+    frame = pd.DataFrame({"line": np.frombuffer(lines, dtype=np.int64) if len(lines) else np.zeros(0, np.int64),
+                          "clock_s": table[:, 0].copy(), "speed_mps": table[:, 1].copy(),
+                          "throttle_pct": table[:, 2].copy(), "brake_pct": table[:, 3].copy()},
+                         columns=SAMPLE_COLUMNS)
     frame["line"] = frame["line"].astype(np.int64)
     return frame
 
 
-def read_collisions(path: Path, rel: str, problems: Problems) -> list[CollisionLine]:
+#: the largest count a collision or times line may give (ticks, run number, waypoints): exact in
+#: a float64 and an int64; a larger number is not a count (the line is bad)
+MAX_COUNT = 2 ** 53
+
+
+def _counts(match: re.Match | None, problems: Problems, rel: str, number: int, kind: str, expected: str,
+            line: str) -> list[int] | None:
+    """The three whole numbers of a collision or times line, or None after reporting the line
+    (not such a line, a negative number, or a number too large to be a count)."""
+    if match is None or any(match.group(g).startswith("-") for g in (1, 2, 3)):
+        problems.add(rel, number, kind, f"{expected}: {line[:60]!r}")
+        return None
+    if any(len(match.group(g)) > 16 or int(match.group(g)) > MAX_COUNT for g in (1, 2, 3)):
+        problems.add(rel, number, f"{kind}-count",
+                     f"a count above {MAX_COUNT} (2**53) is not a tick, run or waypoint count: {line[:60]!r}")
+        return None
+    return [int(match.group(g)) for g in (1, 2, 3)]
+
+
+def read_collisions(path: Path, rel: str, problems: Problems, limit: int | None = None) -> list[CollisionLine]:
     out = []
-    for number, raw in enumerate(read_text(path, rel).splitlines(), 1):
+    for number, raw in enumerate(read_text(path, rel, limit).splitlines(), 1):
         line = raw.strip()
         if not line:
             continue
         match = _COLLISION.match(line)
-        if not match or any(int(match.group(g)) < 0 for g in (1, 2, 3)):
-            problems.add(rel, number, "collision",
-                         "not a collision line (expected `collision time ticks: <int> run_time_number: <int> "
-                         f"waypoints: <int> last_action: <text>`): {line[:60]!r}")
+        counts = _counts(match, problems, rel, number, "collision", "not a collision line (expected `collision time "
+                         "ticks: <int> run_time_number: <int> waypoints: <int> last_action: <text>`)", line)
+        if counts is None:
             continue
-        out.append(CollisionLine(number, int(match.group(1)), int(match.group(2)), int(match.group(3)),
-                                 match.group(4).strip()))
+        out.append(CollisionLine(number, *counts, match.group(4).strip()))
     return out
 
 
-def read_times(path: Path, rel: str, problems: Problems) -> list[Segment]:
+def read_times(path: Path, rel: str, problems: Problems, limit: int | None = None) -> list[Segment]:
     """Completed route segments, by run number; a repeated number is reported and the first kept,
     a missing number is reported (its ticks and waypoints count as 0)."""
     seen: dict[int, Segment] = {}
-    for number, raw in enumerate(read_text(path, rel).splitlines(), 1):
+    for number, raw in enumerate(read_text(path, rel, limit).splitlines(), 1):
         line = raw.strip()
         if not line:
             continue
-        match = _TIMES.match(line)
-        if not match or any(int(match.group(g)) < 0 for g in (1, 2, 3)):
-            problems.add(rel, number, "times", "not a times line (expected `run_time_number: <int> time ticks: <int> "
-                                               f"waypoints: <int>`): {line[:60]!r}")
+        counts = _counts(_TIMES.match(line), problems, rel, number, "times", "not a times line (expected "
+                         "`run_time_number: <int> time ticks: <int> waypoints: <int>`)", line)
+        if counts is None:
             continue
-        segment = Segment(number, int(match.group(1)), int(match.group(2)), int(match.group(3)))
+        segment = Segment(number, *counts)
         if segment.number in seen:
             problems.add(rel, number, "times-repeat", f"run_time_number {segment.number} again "
                                                       f"(first at line {seen[segment.number].line}); first kept")
             continue
         seen[segment.number] = segment
     segments = [seen[k] for k in sorted(seen)]
-    expected = set(range(len(segments) and segments[-1].number + 1))
-    gaps = sorted(expected - set(seen))
-    if gaps:
-        problems.add(rel, None, "times-gap", f"no line for run_time_number {', '.join(map(str, gaps))}: "
+    missing = (segments[-1].number + 1 - len(segments)) if segments else 0
+    if missing:
+        gaps, expected = [], 0  # the first few numbers without a line, found without listing them all
+        for segment in segments:
+            gaps.extend(range(expected, min(segment.number, expected + 10 - len(gaps))))
+            expected = segment.number + 1
+            if len(gaps) >= 10:
+                break
+        shown = ", ".join(map(str, gaps[:10])) + (f", … ({missing} in all)" if missing > 10 else "")
+        problems.add(rel, None, "times-gap", f"no line for run_time_number {shown}: "
                                              "those segments count 0 ticks and 0 waypoints")
     return segments
 
@@ -178,6 +228,8 @@ def read_run_meta(path: Path) -> dict:
     except tomllib.TOMLDecodeError as exc:
         match = re.search(r"line (\d+)", str(exc))
         raise InputError(rel, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    except RecursionError:
+        raise InputError(rel, TOML_TOO_DEEP) from None
     out = {}
     for key, value in data.items():
         line = next((n for n, t in enumerate(text.splitlines(), 1) if re.match(rf"\s*{re.escape(key)}\s*=", t)), None)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mad_data.evaluate.readers import Problems, RunFailure, read_text, text_stream
+from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
 
 SPEED_UNITS = {"speed_mps": 1.0, "speed_kmh": 1 / 3.6, "speed_mph": 0.44704}
 PEDALS = {"throttle": ("throttle_pct", "throttle"), "brake": ("brake_pct", "brake")}
@@ -40,7 +40,7 @@ class Event:
     detail: str
 
 
-def _table(path: Path, rel: str) -> tuple[list[str], list[tuple[int, list[str | float | None]]], bool]:
+def _table(path: Path, rel: str, limit: int | None = None) -> tuple[list[str], list[tuple[int, list[str | float | None]]], bool]:
     """Header and (line, values) rows of a CSV or Parquet table; CSV values stay text."""
     if path.name.lower().endswith(".parquet"):
         import pyarrow.parquet as pq
@@ -53,16 +53,22 @@ def _table(path: Path, rel: str) -> tuple[list[str], list[tuple[int, list[str | 
         header = [str(c).strip().lower() for c in frame.columns]
         rows = [(i + 1, list(values)) for i, values in enumerate(frame.itertuples(index=False, name=None))]
         return header, rows, True
-    text = read_text(path, rel)
+    text = read_text(path, rel, limit)
     if not text.strip():
         raise RunFailure(rel, f"empty table ({len(text.encode())} bytes)")
-    reader = csv.reader(text_stream(text))
-    header = [h.strip().lower() for h in next(reader)]
+    reader = csv.reader(iter_lines(text))
     rows, previous = [], 1
-    for fields in reader:
-        line, previous = previous + 1, reader.line_num
-        if fields and any(f.strip() for f in fields):
-            rows.append((line, fields))
+    try:
+        header = [h.strip().lower() for h in next(reader)]
+    except csv.Error as exc:
+        raise RunFailure(rel, csv_limit_message(exc), 1) from None
+    try:
+        for fields in reader:
+            line, previous = previous + 1, reader.line_num
+            if fields and any(f.strip() for f in fields):
+                rows.append((line, fields))
+    except csv.Error as exc:
+        raise RunFailure(rel, csv_limit_message(exc), previous + 1) from None
     return header, rows, False
 
 
@@ -83,9 +89,11 @@ def _number(value) -> float | None:
         return None
 
 
-def read_telemetry(path: Path, rel: str, problems: Problems) -> tuple[pd.DataFrame, dict]:
-    """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``."""
-    header, rows, _ = _table(path, rel)
+def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: float = math.inf,
+                   limit: int | None = None) -> tuple[pd.DataFrame, dict]:
+    """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``.
+    A speed above ``max_speed_mps`` is a bad sample."""
+    header, rows, _ = _table(path, rel, limit)
     if "t_s" not in header:
         raise RunFailure(rel, f"no t_s column (got {','.join(header)!r})", 1)
     speeds = [c for c in SPEED_UNITS if c in header]
@@ -125,6 +133,10 @@ def read_telemetry(path: Path, rel: str, problems: Problems) -> tuple[pd.DataFra
         if speed < 0:
             problems.add(rel, line, "negative", f"negative speed {parsed['speed']:g} ({columns['speed']})")
             continue
+        if speed > max_speed_mps:
+            problems.add(rel, line, "too-fast", f"speed {parsed['speed']:g} ({columns['speed']}) is above "
+                                                f"max_speed_mps = {max_speed_mps:g} m/s, not a plausible speed")
+            continue
         pedals = {}
         for pedal in PEDALS:
             if pedal in parsed:
@@ -155,9 +167,9 @@ def read_telemetry(path: Path, rel: str, problems: Problems) -> tuple[pd.DataFra
     return frame, info
 
 
-def read_events(path: Path, rel: str, problems: Problems) -> list[Event]:
+def read_events(path: Path, rel: str, problems: Problems, limit: int | None = None) -> list[Event]:
     """Collision events in time order (other event types are ignored)."""
-    header, rows, _ = _table(path, rel)
+    header, rows, _ = _table(path, rel, limit)
     for column in ("t_s", "type"):
         if column not in header:
             raise RunFailure(rel, f"an events table needs t_s and type columns (got {','.join(header)!r})", 1)

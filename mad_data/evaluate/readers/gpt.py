@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from mad_data.evaluate.readers import Problems, RunFailure, read_text, text_stream
+from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
 from mad_data.models import Action
 
 GPT_COLUMNS = ("time_s", "time_r", "message", "response")
@@ -111,12 +111,15 @@ def _time(text: str) -> float | None:
     return (moment - datetime(1970, 1, 1)).total_seconds()  # naive: only differences are used
 
 
-def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems) -> list[Answer]:
-    text = read_text(path, rel)
+def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: int | None = None) -> list[Answer]:
+    text = read_text(path, rel, limit)
     if not text.strip():
         raise RunFailure(rel, "empty gpt log")
-    reader = csv.reader(text_stream(text))
-    header = [h.strip().lower() for h in next(reader)]
+    reader = csv.reader(iter_lines(text))
+    try:
+        header = [h.strip().lower() for h in next(reader)]
+    except csv.Error as exc:
+        raise RunFailure(rel, csv_limit_message(exc), 1) from None
     missing = [c for c in GPT_COLUMNS if c not in header]
     if missing:
         raise RunFailure(rel, f"header must name {','.join(GPT_COLUMNS)}; missing {','.join(missing)}", 1)
