@@ -15,7 +15,6 @@ file beside the output folder keeps two builds from interleaving.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import os
@@ -27,10 +26,11 @@ from pathlib import Path
 
 from mad_data import __version__
 from mad_data.config import Config, load_config
-from mad_data.errors import BuildLockedError, InputError
+from mad_data.errors import InputError
 from mad_data.executor import Executor, LocalExecutor, run_all
 from mad_data.models import Manifest, StageRecord
-from mad_data.outputs import replace_folder, restore_interrupted
+from mad_data.output_folder import OutputLock, check_build_out
+from mad_data.outputs import remove_stale, replace_folder, restore_interrupted
 
 MANIFEST = "manifest.json"
 
@@ -119,31 +119,28 @@ def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> list[
     return list(stage.function(raw_dir, work_dir, tmp_dir, *stage.params) or [])
 
 
-class _Lock:
-    def __init__(self, path: Path):
-        self.path = path
-        self.handle = None
-
-    def __enter__(self):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = open(self.path, "a+")
-        try:
-            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self.handle.close()
-            raise BuildLockedError(f"another build is writing {self.path.parent}; lock file {self.path}") from None
-        return self
-
-    def __exit__(self, *exc):
-        fcntl.flock(self.handle, fcntl.LOCK_UN)
-        self.handle.close()
+_Lock = OutputLock  # the build's lock (kept under its old name)
 
 
-def _recover(out: Path, backup: Path) -> None:
-    """Undo a commit that was interrupted between its two renames; drop killed builds' trees."""
-    restore_interrupted(out, backup)
-    for stale in out.parent.glob(f".{out.name}.building-*"):
-        shutil.rmtree(stale, ignore_errors=True)
+def _recover(out: Path, backup: Path) -> list[str]:
+    """Undo a commit that was interrupted between its two renames; drop killed builds' trees
+    (``.<out>.building-<pid>``, nothing else)."""
+    warnings = restore_interrupted(out, backup)
+    stale = [p for p in out.parent.glob(f".{out.name}.building-*") if p.name.rsplit("-", 1)[-1].isdigit()]
+    return warnings + remove_stale(stale)
+
+
+def _known_files(finalize) -> Callable[[Path], set[str] | None]:
+    """The files an earlier build wrote into a folder, by its manifest (None: no manifest)."""
+    extra = set(getattr(finalize, "outputs", ()))
+
+    def known(folder: Path) -> set[str] | None:
+        manifest = _read_manifest(folder)
+        if manifest is None:
+            return None
+        return {MANIFEST, *extra, *(rel for record in manifest.stages.values() for rel in record.outputs)}
+
+    return known
 
 
 def run_build(
@@ -163,16 +160,16 @@ def run_build(
     command line (``{"can.on_bad_frame": "skip"}``). The executor only runs stage functions:
     outputs are moved into place and committed here, in this process."""
     raw = Path(raw_dir)
-    out = Path(out_dir)
     finalize = finalize or getattr(plan, "finalize", None)  # a plan may bring its own last step
+    out = check_build_out(raw, Path(out_dir), MANIFEST, _known_files(finalize))
     pairs = tuple(sorted((overrides or {}).items()))
     config = load_config(raw, pairs)
     levels = plan(raw, config, pairs) if pairs else plan(raw, config)
-    result = BuildResult(out)
+    result = BuildResult(Path(out_dir))
     executor = executor or LocalExecutor(jobs)
-    with _Lock(out.parent / f".{out.name}.lock"), executor:  # a Dask cluster lives for the whole build
+    with OutputLock(out.parent / f".{out.name}.lock"), executor:  # a Dask cluster lives for the whole build
         backup = out.parent / f".{out.name}.previous"
-        _recover(out, backup)
+        result.warnings.extend(_recover(out, backup))
         old = _read_manifest(out)
         staging = out.parent / f".{out.name}.building-{os.getpid()}"
         staging.mkdir(parents=True)
@@ -189,7 +186,7 @@ def run_build(
             if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
                 shutil.rmtree(staging)
                 return result
-            replace_folder(staging, out, backup)
+            result.warnings.extend(replace_folder(staging, out, backup))
             result.changed = True
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)

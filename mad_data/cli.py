@@ -189,12 +189,50 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
     pass
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled as Ctrl-C is: the work stops, nothing half-written stays."""
+
+
+_TERMINATED: list[int] = []  # set by the handler: typer turns every KeyboardInterrupt into exit 130
+
+
+def _on_sigterm(signum, frame) -> None:
+    _TERMINATED.append(signum)
+    raise _Terminated()
+
+
+def _os_error(exc: OSError) -> str:
+    where = exc.filename if exc.filename is not None else "<output>"
+    return f"{where}: {exc.strerror or exc}"
+
+
 def main() -> None:
+    """The console script: every failure ends in one ``error:`` line and an exit code
+    (2 for bad input, a locked or unwritable output; 130 after Ctrl-C, 143 after SIGTERM)."""
+    import signal
+
+    import click
+
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        app()
+        code = app(standalone_mode=False)
     except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
-        sys.exit(130)
+        code = 130
+    except click.exceptions.Abort as exc:  # an EOFError inside a command (a truncated input)
+        typer.echo(f"error: unexpected end of input ({exc.__cause__ or 'EOF'})", err=True)
+        code = 2
+    except click.ClickException as exc:  # usage errors
+        exc.show()
+        code = exc.exit_code
+    except OSError as exc:  # disk full, a read-only folder, a vanished file
+        typer.echo(f"error: {_os_error(exc)}", err=True)
+        code = 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if code == 130 or _TERMINATED:
+        typer.echo("terminated" if _TERMINATED else "interrupted", err=True)
+        code = 143 if _TERMINATED else 130
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ remove the folder the calls write into).
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -35,6 +36,46 @@ def default_jobs() -> int:
 
 class ExecutorError(Exception):
     """The executor cannot run anything: Dask is not installed, or no scheduler answers."""
+
+
+def _die_with_parent(parent: int) -> None:
+    """Initializer of every local worker process: hold none of the parent's output locks, leave
+    Ctrl-C to the parent (which stops the workers itself), and die when the parent dies, so a
+    killed build leaves no process behind (Linux: the parent-death signal; elsewhere the
+    workers end when their task queue closes)."""
+    import signal
+
+    from mad_data.output_folder import close_inherited_locks
+
+    close_inherited_locks()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the parent died before the signal was armed
+        os._exit(1)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Kill the pool's worker processes and reap them (on an interrupt: their work is discarded)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        try:
+            process.kill()
+        except (OSError, ValueError):
+            pass
+    for process in processes:
+        try:
+            process.join(5)
+        except (OSError, ValueError, AssertionError):
+            pass
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 class LocalExecutor:
@@ -67,17 +108,24 @@ class LocalExecutor:
                     progress()
             return results
         results: list[Any] = [None] * len(arguments)
-        with ProcessPoolExecutor(max_workers=min(self.jobs, len(arguments))) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(arguments)), initializer=_die_with_parent,
+                                   initargs=(os.getpid(),))
+        futures: dict = {}
+        try:
             futures = {pool.submit(function, *args): index for index, args in enumerate(arguments)}
-            try:
-                for future in as_completed(futures):
-                    results[futures[future]] = future.result()
-                    if progress:
-                        progress()
-            except BaseException:
-                for future in futures:
-                    future.cancel()
-                raise
+            for future in as_completed(futures):
+                results[futures[future]] = future.result()
+                if progress:
+                    progress()
+        except Exception:  # a call failed: let the running ones finish (they may be writing)
+            for future in futures:
+                future.cancel()
+            pool.shutdown(wait=True)
+            raise
+        except BaseException:  # interrupted (Ctrl-C, SIGTERM): stop the workers now
+            _stop_workers(pool)
+            raise
+        pool.shutdown(wait=True)
         return results
 
 
@@ -165,7 +213,7 @@ class DaskExecutor:
                     self._cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
                                                  dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
                 self._client = Client(self._cluster)
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:  # ValueError: an address that is no URL
             self.close()
             where = self.scheduler or "a local cluster"
             raise ExecutorError(f"cannot start Dask on {where}: {exc}") from None

@@ -207,4 +207,6 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
     return warnings
 
 
+#: the files finalize writes (the build counts them as its own when it replaces the folder)
+finalize.outputs = ("README.md", "croissant.json", "SHA256SUMS")
 plan.finalize = finalize  # run_build calls it after the manifest

@@ -1,0 +1,125 @@
+"""What an output folder may be, and the lock that keeps two writers out of it.
+
+A command that replaces a whole folder (``build --out``, ``evaluate --out``, ``report --out``)
+must never remove anything that is not its own earlier output. :func:`check_build_out` refuses,
+before any work, an ``--out`` that is the raw folder, lies inside it or above it, is an existing
+file, or is a non-empty folder that holds no earlier build's manifest, and a previous build
+whose folder has gained files the build did not write. A symbolic link given as ``--out`` is
+followed on purpose: the build replaces the folder it points to and the link stays.
+
+The lock is an ``flock`` on a file beside the output folder. Its descriptor is registered here so
+that a worker process forked while the lock is held closes its copy at once
+(:func:`close_inherited_locks`): a worker left running after its parent was killed then holds no
+lock, and the next build is not blocked.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+from pathlib import Path
+
+from mad_data.errors import BuildLockedError, InputError
+
+#: descriptors of the locks this process holds (a forked child closes its copies)
+_HELD: set[int] = set()
+
+
+def close_inherited_locks() -> None:
+    """In a forked worker: close the copies of the parent's lock descriptors."""
+    for fd in list(_HELD):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _HELD.clear()
+
+
+class OutputLock:
+    """An exclusive, non-blocking lock on ``path``; ``what`` names the writer in the error
+    (``build``, ``evaluation``, ``report``)."""
+
+    def __init__(self, path: Path, what: str = "build"):
+        self.path = Path(path)
+        self.what = what
+        self.handle = None
+
+    def __enter__(self) -> OutputLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.handle = open(self.path, "a+")
+        try:
+            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.handle.close()
+            raise BuildLockedError(f"another {self.what} is writing {self.path.parent}; lock file {self.path}") from None
+        _HELD.add(self.handle.fileno())
+        return self
+
+    def __exit__(self, *exc) -> None:
+        _HELD.discard(self.handle.fileno())
+        fcntl.flock(self.handle, fcntl.LOCK_UN)
+        self.handle.close()
+
+
+def resolve_out(out: Path) -> Path:
+    """The folder to write: ``out`` made absolute, a symlink followed to its target."""
+    out = Path(os.path.abspath(out))
+    if out.is_symlink():
+        target = out.resolve()
+        if not target.is_dir():
+            raise InputError(out, f"is a symbolic link to {target}, which is not a folder; "
+                             "point it at a folder or choose another --out")
+        return target
+    return out.parent.resolve() / out.name
+
+
+def _relation(a: Path, b: Path) -> str | None:
+    if a == b:
+        return "is"
+    if b in a.parents:
+        return "inside"
+    if a in b.parents:
+        return "above"
+    return None
+
+
+def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Path:
+    """Refuse an ``out`` the build must not replace; return the folder it will write.
+
+    ``known_files(out)`` returns the set of files (relative paths) an earlier build wrote into
+    ``out`` according to its manifest, or None when ``out`` holds no readable manifest."""
+    target = resolve_out(out)
+    raw_resolved = Path(raw).resolve()
+    relation = _relation(target, raw_resolved)
+    if relation == "is":
+        raise InputError(out, f"is the raw folder {raw}; the build would replace the study with its output. "
+                         "Choose another --out")
+    if relation == "inside":
+        raise InputError(out, f"is inside the raw folder {raw}; write the build elsewhere")
+    if relation == "above":
+        raise InputError(out, f"holds the raw folder {raw}; the build would replace the study with its output. "
+                         "Choose another --out")
+    if target.parent == target:
+        raise InputError(out, "is the file system's root; choose another --out")
+    if target.exists() and not target.is_dir():
+        raise InputError(out, "exists and is a file, not a folder; choose another --out")
+    if target.is_dir() and any(target.iterdir()):
+        known = known_files(target)
+        if known is None:
+            raise InputError(out, f"is a folder that holds no earlier build (no readable {manifest_name}); "
+                             "the build replaces its --out whole, so it writes only into an empty or a new "
+                             "folder or an earlier build's. Choose another --out")
+        foreign = sorted(rel for rel in _files(target) if rel not in known)
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
+            raise InputError(out, f"holds files the last build did not write ({shown}); the build replaces "
+                             "the folder whole, so move them away or choose another --out")
+    return target
+
+
+def _files(root: Path) -> list[str]:
+    found = []
+    for folder, dirs, names in os.walk(root):
+        for name in names:
+            found.append(Path(folder, name).relative_to(root).as_posix())
+    return found
