@@ -15,6 +15,8 @@ import os
 import re
 import shutil
 import sys
+import tempfile
+import weakref
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -137,11 +139,42 @@ def _clean(value):
 
 @dataclass
 class Evaluation:
+    """Everything computed. The per-step table is not held in memory: each run's part file is
+    written as its run is scored (into ``step_dir``: the output's staging folder, or a temporary
+    folder removed with this object), so memory stays proportional to one run; ``steps`` reads
+    the parts back as one table."""
     metrics: EvaluationMetrics
-    steps: pd.DataFrame
+    step_dir: Path
+    step_files: list[str]
     minutes: pd.DataFrame
     collisions: pd.DataFrame
     answers: pd.DataFrame
+
+    @property
+    def steps(self) -> pd.DataFrame:
+        frames = []
+        for rel in self.step_files:
+            part = pd.read_parquet(self.step_dir / rel)
+            part.insert(1, "condition", _partition_condition(rel))
+            frames.append(part)
+        return _concat(frames, STEP_COLUMNS)
+
+
+#: runs scored per call of the executor: results are reduced to compact records between calls
+CHUNK_RUNS = 64
+
+
+def _partition_condition(rel: str) -> str:
+    from urllib.parse import unquote
+
+    return unquote(rel.split("/")[1].removeprefix("condition="))
+
+
+def _spill_steps(result: RunResult, folder: Path) -> str | None:
+    """Write one run's per-step part file and drop the table from the result."""
+    steps, result.steps = result.steps, None
+    written = write_steps(steps, folder) if steps is not None and not steps.empty else []
+    return written[0] if written else None
 
 
 def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
@@ -153,15 +186,33 @@ def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
 
 def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
              progress: Callable[[str, int], Callable[[], None]] | None = None,
-             config_file: Path | None = None, executor: Executor | None = None) -> Evaluation:
-    """Score every run and compare the conditions; nothing is written. Runs are scored through
-    ``executor`` (default: ``jobs`` local processes); the rest runs here, on the gathered results."""
+             config_file: Path | None = None, executor: Executor | None = None,
+             step_dir: Path | None = None) -> Evaluation:
+    """Score every run and compare the conditions; nothing is written but the per-step part
+    files, into ``step_dir`` (default: a temporary folder that goes with the result). Runs are
+    scored through ``executor`` (default: ``jobs`` local processes), :data:`CHUNK_RUNS` at a
+    time; the rest runs here, on the gathered compact results."""
     options = options or EvaluateSection()
     root = Path(runs_dir)
     specs = discover(root)
+    temporary = step_dir is None
+    if temporary:
+        step_dir = Path(tempfile.mkdtemp(prefix="mad-data-steps-"))
     tick = progress("scoring runs", len(specs)) if progress else None
-    results: list[RunResult] = run_all(score_run, [(str(root), spec, options) for spec in specs], jobs=jobs,
-                                       progress=tick, executor=executor)
+    results: list[RunResult] = []
+    step_files: list[str] = []
+    try:
+        for start in range(0, len(specs), CHUNK_RUNS):
+            chunk = [(str(root), spec, options) for spec in specs[start:start + CHUNK_RUNS]]
+            for result in run_all(score_run, chunk, jobs=jobs, progress=tick, executor=executor):
+                rel = _spill_steps(result, step_dir)
+                if rel:
+                    step_files.append(rel)
+                results.append(result)
+    except BaseException:
+        if temporary:
+            shutil.rmtree(step_dir, ignore_errors=True)
+        raise
     runs = [_clean(r.metrics) for r in results]
     minutes = _concat([r.minutes for r in results], MINUTE_COLUMNS)
     answers = _concat([r.answers for r in results], ANSWER_COLUMNS)
@@ -183,8 +234,11 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
     metrics = EvaluationMetrics.model_validate({
         "runs": runs, "conditions": conditions, "missing_conditions": missing_conditions(runs),
         "status_counts": counts, "comparisons": comparisons, "provenance": provenance})
-    return Evaluation(metrics, _concat([r.steps for r in results], STEP_COLUMNS), minutes,
-                      _concat([r.collisions for r in results], COLLISION_COLUMNS), answers)
+    evaluation = Evaluation(metrics, step_dir, step_files, minutes,
+                            _concat([r.collisions for r in results], COLLISION_COLUMNS), answers)
+    if temporary:
+        weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
+    return evaluation
 
 
 # -- tables ----------------------------------------------------------------------------------------
@@ -243,7 +297,7 @@ def condition_minute_table(metrics: EvaluationMetrics) -> pd.DataFrame:
 def _sorted(frame: pd.DataFrame, *keys: str) -> pd.DataFrame:
     if frame.empty:
         return frame
-    order = frame["condition"].map(condition_order)
+    order = frame["condition"].map({c: condition_order(c) for c in frame["condition"].unique()})
     return (frame.assign(_order=order).sort_values(["_order", *keys], kind="mergesort")
             .drop(columns="_order").reset_index(drop=True))
 
@@ -264,7 +318,10 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
     for name in ("pairwise", "separation", "style_check"):
         write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
-    write_steps(_sorted(evaluation.steps, "run_id", "line"), folder)
+    if evaluation.step_dir.resolve() != folder.resolve():
+        for rel in evaluation.step_files:
+            (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(evaluation.step_dir / rel, folder / rel)
     if options.figures:
         from mad_data.evaluate.figures import write_figures
 
@@ -314,8 +371,6 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
     if out.resolve() == root or root in out.resolve().parents:
         raise InputError(out, f"is inside the runs folder {runs_dir}; write the results elsewhere")
     _check_replaceable(out)
-    evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file,
-                          executor=executor)
     out.parent.mkdir(parents=True, exist_ok=True)
     with _lock(out.parent / f".{out.name}.lock"):
         for stale in out.parent.glob(f".{out.name}.evaluating-*"):
@@ -324,6 +379,10 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
         backup = out.parent / f".{out.name}.previous"
         restore_interrupted(out, backup)
         try:
+            staging.mkdir()
+            # each run's per-step part goes into the staging folder as it is scored
+            evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file,
+                                  executor=executor, step_dir=staging)
             files = write_outputs(evaluation, staging, options)
             replace_folder(staging, out, backup)
         except BaseException:

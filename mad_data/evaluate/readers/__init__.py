@@ -97,7 +97,10 @@ def read_bytes(path: Path, rel: str, limit: int | None = None) -> bytes:
 
 
 def read_text(path: Path, rel: str, limit: int | None = None) -> str:
-    data = read_bytes(path, rel, limit)
+    return decode_text(read_bytes(path, rel, limit), rel)
+
+
+def decode_text(data: bytes, rel: str) -> str:
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:
@@ -129,4 +132,8 @@ def text_stream(text: str) -> io.StringIO:
 
 
 def sha256_of(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

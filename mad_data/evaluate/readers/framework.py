@@ -27,7 +27,8 @@ import numpy as np
 import pandas as pd
 
 from mad_data.errors import InputError
-from mad_data.evaluate.readers import TOML_TOO_DEEP, Problems, RunFailure, csv_limit_message, iter_lines, read_text
+from mad_data.evaluate.readers import (TOML_TOO_DEEP, Problems, RunFailure, csv_limit_message, decode_text, iter_lines,
+                                      read_bytes, read_text)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -73,7 +74,12 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
     ``max_speed_mps`` is a bad sample; a timestamp more than ``max_gap_s`` after the previous
     kept sample's makes the run fail (its wall clock jumps). Kept samples are held in compact
     arrays (memory proportional to the samples, not one object per cell)."""
-    text = read_text(path, rel, limit)
+    data = read_bytes(path, rel, limit)
+    fast = _canbus_fast(data, speed_unit, max_speed_mps, max_gap_s)
+    if fast is not None:
+        return fast
+    text = decode_text(data, rel)
+    del data
     if not text.strip():
         raise RunFailure(rel, f"empty log ({len(text.encode())} bytes)")
     reader = csv.reader(iter_lines(text))
@@ -146,6 +152,52 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
                          columns=SAMPLE_COLUMNS)
     frame["line"] = frame["line"].astype(np.int64)
     return frame
+
+
+def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: float) -> pd.DataFrame | None:
+    """The samples of a clean log, parsed by pyarrow into float columns; None when the log is not
+    plainly clean (quotes, carriage returns, non-ASCII bytes, blank or short lines, a value that is
+    not a plain number or fails a check), so that the line-by-line reader names each defect. Both
+    give the same numbers: pyarrow's and Python's float parsing are both correctly rounded."""
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    if not data.isascii() or b'"' in data or b"\r" in data or not data.strip():
+        return None
+    first_end = data.find(b"\n")
+    if first_end < 0:
+        return None
+    raw_header = data[:first_end].decode("ascii").split(",")
+    header = [h.strip().lower() for h in raw_header]
+    if any(c not in header for c in CANBUS_COLUMNS) or len(set(header)) != len(header):
+        return None
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    names = [f"c{i}" for i in range(len(header))]
+    wanted = [names[header.index(c)] for c in CANBUS_COLUMNS]
+    try:
+        table = pacsv.read_csv(pa.py_buffer(data), read_options=pacsv.ReadOptions(skip_rows=1, column_names=names),
+                               parse_options=pacsv.ParseOptions(quote_char=False),
+                               convert_options=pacsv.ConvertOptions(column_types={n: pa.float64() for n in wanted},
+                                                                    include_columns=wanted))
+    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError):
+        return None
+    lines_in_file = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
+    if table.num_rows != lines_in_file - 1 or table.num_rows == 0 or any(table.column(n).null_count for n in wanted):
+        return None
+    stamp, speed, throttle, brake = (table.column(n).to_numpy() for n in wanted)
+    del table
+    scale = 1 / 3.6 if speed_unit == "km/h" else 1.0
+    speed_mps = speed * scale
+    gaps = np.diff(stamp)
+    if not (np.isfinite(stamp).all() and np.isfinite(speed).all() and np.isfinite(throttle).all()
+            and np.isfinite(brake).all() and (speed >= 0).all() and (speed_mps <= max_speed_mps).all()
+            and ((throttle >= 0) & (throttle <= 1)).all() and ((brake >= 0) & (brake <= 1)).all()
+            and (gaps > 0).all() and (gaps <= max_gap_s).all()):
+        return None
+    return pd.DataFrame({"line": np.arange(2, stamp.size + 2, dtype=np.int64), "clock_s": stamp,
+                         "speed_mps": speed_mps, "throttle_pct": throttle * 100.0, "brake_pct": brake * 100.0},
+                        columns=SAMPLE_COLUMNS)
 
 
 #: the largest count a collision or times line may give (ticks, run number, waypoints): exact in
