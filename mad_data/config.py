@@ -11,9 +11,9 @@ import json
 import re
 import sys
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer
 
 from mad_data.errors import ConfigError, read_text
 from mad_data.evaluate.options import EvaluateSection
@@ -91,7 +91,24 @@ class DriverCan(_Section):
         return _check_channels(value, required=False)
 
 
-class CanSection(_Section):
+class _Bounded(_Section):
+    """A section with limits: a limit only refuses an input, it never changes what a build writes,
+    so at its default it is left out of the section's dump (and so of the stage digests)."""
+
+    limit_fields: ClassVar[tuple[str, ...]] = ()
+
+    @model_serializer(mode="wrap")
+    def _without_default_limits(self, handler):
+        data = handler(self)
+        for name in self.limit_fields:
+            if isinstance(data, dict) and getattr(self, name) == type(self).model_fields[name].default:
+                data.pop(name, None)
+        return data
+
+
+class CanSection(_Bounded):
+    limit_fields: ClassVar[tuple[str, ...]] = ("max_line_bytes", "max_inflate_ratio", "max_inflated_bytes")
+
     #: The signal database (DBC, KCD, SYM, ARXML) shared by the study's logs.
     database: str = "can/vehicle.dbc"
     channels: dict[str, ChannelMap]
@@ -109,6 +126,14 @@ class CanSection(_Section):
     bus: int | None = None
     #: per-driver exceptions, keyed by driver id
     drivers: dict[str, DriverCan] = {}
+    #: a text log line (ASC, candump, CSV) longer than this many bytes is refused: real lines are
+    #: under 300 characters
+    max_line_bytes: int = Field(default=64 << 10, ge=256)
+    #: a compressed log (``.gz``, BLF containers) may inflate to at most ``max_inflate_ratio``
+    #: times its size on disk (real logs: 5-10x), never less than 64 MiB, never more than
+    #: ``max_inflated_bytes``; past that it is refused as a decompression bomb
+    max_inflate_ratio: float = Field(default=100.0, gt=0)
+    max_inflated_bytes: int = Field(default=16 << 30, gt=0)
 
     @field_validator("channels")
     @classmethod
@@ -124,15 +149,24 @@ class CanSection(_Section):
         return override.bus if override and override.bus is not None else self.bus
 
 
-class ResampleSection(_Section):
+class ResampleSection(_Bounded):
     """The tidy time base: a grid at ``rate_hz`` from the log's first frame. Each grid point
     takes the last value received at or before it, if it is at most ``max_gap_s`` old, else
     none (NaN): a value is never carried across a longer gap between frames."""
+
+    limit_fields: ClassVar[tuple[str, ...]] = ("max_samples", "max_jump_s")
 
     rate_hz: float = Field(default=10.0, gt=0, le=1000)
     max_gap_s: float = Field(default=1.0, gt=0)
     #: a log spanning longer than this is refused: a corrupt timestamp, not a drive
     max_duration_s: float = Field(default=86400.0, gt=0)
+    #: a grid of more samples than this is refused (duration x rate_hz; 10 M samples are 11.6
+    #: days at 10 Hz, 2.8 hours at 1 kHz), so that memory stays bounded whatever the timestamps say
+    max_samples: int = Field(default=10_000_000, gt=0)
+    #: two frames one after the other in the log more than this far apart in time (forwards or
+    #: backwards) are refused: a corrupt timestamp, not a pause (raise it for a log that really
+    #: pauses that long)
+    max_jump_s: float = Field(default=3600.0, gt=0)
 
 
 class DriverStatsSection(_Section):

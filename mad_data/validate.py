@@ -10,15 +10,28 @@ from mad_data.executor import run_all
 from mad_data.study import check_drivers, roster_ids, valid_drivers
 
 
+#: malformed lines listed per log; past that, one line says how many more there are
+MAX_PROBLEMS_PER_FILE = 3
+
+
 def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
     from mad_data.can.ingest import ingest_log, load_database, map_channels
-    from mad_data.can.logs import check_text_log, log_format
+    from mad_data.can.logs import log_format, scan_text_log
+    from mad_data.can.readers import disguised
+    from mad_data.can.readers.base import Limits
 
     raw = Path(raw_dir)
     config = load_config(raw)
     path = raw / can_log
     try:
-        problems = check_text_log(path, log_format(path))
+        fmt = log_format(path)
+        problem = disguised(path, fmt)
+        if problem:
+            return [InputError(path, problem, field="offset 0")]
+        problems, count = scan_text_log(path, fmt, Limits.of(config.can), keep_first=MAX_PROBLEMS_PER_FILE)
+        if count > len(problems):
+            problems.append(InputError(path, f"{count} malformed lines in all, {count - len(problems)} more not listed "
+                                       f"(the first {len(problems)} are above)"))
         if problems:
             return problems
         database = load_database(raw / config.can.database)

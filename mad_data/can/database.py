@@ -8,19 +8,41 @@ any other problem is an :class:`InputError`.
 
 from __future__ import annotations
 
+import hashlib
 import re
 from pathlib import Path
 
 from mad_data.errors import InputError
 
+#: databases loaded by this process, by (path, sha256 of the file): a build's stages (each
+#: driver's ingest, in whichever worker process) load the study's database once per process
+_CACHE: dict[tuple[str, str], tuple[object, list[str]]] = {}
+_CACHE_SIZE = 4
+
 
 def load_database(path: str | Path) -> tuple[object, list[str]]:
-    """``(cantools database, warnings)`` for a DBC, KCD, SYM or ARXML file."""
-    import cantools
-
+    """``(cantools database, warnings)`` for a DBC, KCD, SYM or ARXML file, loaded once per
+    process for a given path and content (the database is shared: do not change it)."""
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "signal database not found")
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise InputError(path, f"cannot read the signal database: {exc.strerror or exc}") from None
+    key = (str(path.resolve()), digest)
+    if key not in _CACHE:
+        loaded = _load(path)
+        while len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = loaded
+    database, warnings = _CACHE[key]
+    return database, list(warnings)
+
+
+def _load(path: Path) -> tuple[object, list[str]]:
+    import cantools
+
     if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
         _refuse_dangerous_xml(path)
     try:
@@ -30,17 +52,8 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     if path.suffix.lower() == ".dbc":
         text = path.read_text(encoding="utf-8", errors="replace")
         warnings: list[str] = []
-        unused = re.findall(r"VAL_ (\d+) (\w+)", message) if "unused VAL_" in message else []
-        if unused:
-            lines = text.splitlines(keepends=True)
-            for frame_id, signal in unused:
-                pattern = re.compile(rf"^\s*VAL_\s+{frame_id}\s+{re.escape(signal)}\b")
-                for number, line in enumerate(lines, 1):
-                    if pattern.match(line):
-                        lines[number - 1] = "\n" if line.endswith("\n") else ""
-                        warnings.append(f"{path}:{number}: value table for {signal} in message {frame_id}, "
-                                        "which has no such signal; ignored")
-            text = "".join(lines)
+        if "unused VAL_" in message:
+            text, warnings = _drop_unused_value_tables(path, text, message)
         for strict in (True, False):
             try:
                 database = cantools.database.load_string(text, database_format="dbc", strict=strict)
@@ -51,6 +64,24 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
                 warnings.append(f"{path}: loaded without cantools' strict checks ({first_line(message)})")
             return database, warnings
     raise InputError(path, f"cannot load signal database: {first_line(message)}")
+
+
+_VAL = re.compile(r"^\s*VAL_\s+(\d+)\s+(\w+)\b")
+
+
+def _drop_unused_value_tables(path: Path, text: str, message: str) -> tuple[str, list[str]]:
+    """The DBC text without the ``VAL_`` lines cantools' error names (value tables for signals
+    their message does not have), and a warning for each, in one pass over the lines."""
+    lines = text.splitlines(keepends=True)
+    named = set(re.findall(r"VAL_ (\d+) (\w+)", message))
+    warnings = []
+    for number, line in enumerate(lines, 1):
+        found = _VAL.match(line)
+        if found and (found.group(1), found.group(2)) in named:
+            lines[number - 1] = "\n" if line.endswith("\n") else ""
+            warnings.append(f"{path}:{number}: value table for {found.group(2)} in message {found.group(1)}, "
+                            "which has no such signal; ignored")
+    return "".join(lines), warnings
 
 
 def _refuse_dangerous_xml(path: Path) -> None:

@@ -235,26 +235,51 @@ def token_equals(tokens: Tokens, column: int, words: tuple[bytes, ...], rows: np
     return result & (start >= 0)
 
 
-def read_blocks(handle, block_size: int = 8 << 20):
+def read_blocks(handle, block_size: int = 8 << 20, max_line_bytes: int | None = None, path=None):
     """Blocks of complete lines from a binary file object, with the 1-based number of each
     block's first line. A caller that counts the lines itself can ``send`` the count back and
-    spare the generator counting them again."""
+    spare the generator counting them again.
+
+    A line still unfinished after ``max_line_bytes`` is an :class:`InputError` (the limit is
+    ``can.max_line_bytes``); blocks of nothing but whitespace are counted and not yielded. The
+    unfinished tail is kept as a list of pieces, so a file without newlines costs linear time."""
     line = 1
-    rest = b""
+    pieces: list[bytes] = []  # the unfinished last line, as read
+    pending = 0
     while True:
         data = handle.read(block_size)
         if not data:
-            if rest:
-                yield rest, line
+            if pending:
+                yield b"".join(pieces), line
             return
-        data = rest + data
         cut = data.rfind(b"\n")
         if cut < 0:
-            rest = data
+            pieces.append(data)
+            pending += len(data)
+            if max_line_bytes is not None and pending > max_line_bytes:
+                raise InputError(path, f"line longer than can.max_line_bytes = {max_line_bytes} bytes "
+                                 "(no newline within that many bytes)", line=line)
             continue
-        block, rest = data[: cut + 1], data[cut + 1:]
+        head = data[: cut + 1]
+        block = b"".join(pieces) + head if pieces else head
+        pieces = [data[cut + 1:]] if cut + 1 < len(data) else []
+        pending = len(data) - cut - 1
+        if block.isspace():  # blank lines only: nothing to parse
+            line += block.count(b"\n")
+            continue
         counted = yield block, line  # a caller that has counted the block's lines may send the count
         line += counted if counted is not None else block.count(b"\n")
+
+
+def check_line_lengths(path, line_start: np.ndarray, line_end: np.ndarray, first_line: int,
+                       max_line_bytes: int | None) -> None:
+    """An :class:`InputError` for the first line of a block longer than ``max_line_bytes``."""
+    if max_line_bytes is None or line_start.size == 0 or int(line_end[-1]) - int(line_start[0]) <= max_line_bytes:
+        return
+    long = np.flatnonzero(line_end - line_start > max_line_bytes)
+    if long.size:
+        raise InputError(path, f"line longer than can.max_line_bytes = {max_line_bytes} bytes",
+                         line=first_line + int(long[0]))
 
 
 @dataclass

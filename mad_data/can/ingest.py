@@ -21,7 +21,7 @@ import pandas as pd
 from mad_data.can.database import j1939_pgn, load_database as _load_database
 from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.logs import log_format, read_frames
-from mad_data.can.resample import hold, make_grid
+from mad_data.can.resample import check_grid, hold, make_grid
 from mad_data.can.units import converter
 from mad_data.config import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.errors import InputError
@@ -64,10 +64,41 @@ def map_channels(database, can: CanSection | dict[str, ChannelMap], database_pat
             signal = message.get_signal_by_name(spec.signal_name)
         except KeyError:
             raise InputError(database_path, f"message {spec.message} has no signal {spec.signal_name!r} (from {field})") from None
+        _check_fits(database_path, message, signal)
         unit = spec.unit if spec.unit is not None else signal.unit
         convert = converter(channel, unit, spec.full_scale, f"can.channels.{channel}.unit")
         mapped.append(MappedSignal(channel, message.frame_id, message.name, signal.name, convert))
     return mapped
+
+
+def _check_fits(database_path: Path, message, signal) -> None:
+    """An InputError (with the ``SG_`` line of a DBC) for a mapped signal that does not fit in
+    its message: cantools' lenient load lets ``3|64@0+`` in an 8-byte message through."""
+    bits = 8 * int(message.length)
+    length, start = int(signal.length), int(signal.start)
+    if signal.byte_order == "big_endian":
+        last = (start // 8) * 8 + (7 - start % 8) + length - 1  # bits counted from the first byte's MSB
+    else:
+        last = start + length - 1
+    if 1 <= length <= 64 and last < bits:
+        return
+    line = None
+    if Path(database_path).suffix.lower() == ".dbc":
+        import re
+
+        pattern = re.compile(rf"^\s*SG_\s+{re.escape(signal.name)}\b")
+        with open(database_path, encoding="utf-8", errors="replace") as handle:
+            current = None
+            for number, text in enumerate(handle, 1):
+                found = re.match(r"^\s*BO_\s+\d+\s+(\w+)", text)
+                if found:
+                    current = found.group(1)
+                elif current == message.name and pattern.match(text):
+                    line = number
+                    break
+    order = "big-endian" if signal.byte_order == "big_endian" else "little-endian"
+    raise InputError(database_path, f"signal {message.name}.{signal.name} ({order}, start bit {start}, {length} bits) "
+                     f"does not fit in the message's {message.length} bytes", line=line, field=f"SG_ {signal.name}")
 
 
 @dataclass
@@ -147,6 +178,29 @@ def _bad_frame(log_path: Path, chunk, row: int, message, reason: str) -> InputEr
     return InputError(log_path, f"frame {where} of the log, id {frame}, does not decode: {reason}")
 
 
+def _check_jumps(log_path: Path, chunk, previous, max_jump_s: float):
+    """An :class:`InputError` when two frames one after the other in the file are more than
+    ``resample.max_jump_s`` apart in time (one corrupt timestamp stretches the grid by its
+    whole jump); returns the chunk's last frame for the next call."""
+    t = chunk.t
+    steps = np.abs(np.diff(t))
+    far = np.flatnonzero(steps > max_jump_s)
+    before = after = None
+    if previous is not None and abs(float(t[0]) - previous[0]) > max_jump_s:
+        before, after = previous, (float(t[0]), chunk.where_kind, int(chunk.where[0]))
+    elif far.size:
+        row = int(far[0])
+        before = (float(t[row]), chunk.where_kind, int(chunk.where[row]))
+        after = (float(t[row + 1]), chunk.where_kind, int(chunk.where[row + 1]))
+    if before is not None and np.isfinite(before[0]) and np.isfinite(after[0]):
+        jump = after[0] - before[0]
+        where = {"line": after[2]} if after[1] == "line" else {"field": f"frame {after[2]}"}
+        raise InputError(log_path, f"timestamp jumps {jump:+.6g} s from the frame before ({_describe(before[1:])}), "
+                         f"more than resample.max_jump_s = {max_jump_s:g}; a corrupt timestamp? (raise the limit "
+                         "for a log that really pauses this long)", **where)
+    return float(t[-1]), chunk.where_kind, int(chunk.where[-1])
+
+
 def ingest_log(
     driver_id: str,
     log_path: Path,
@@ -161,6 +215,7 @@ def ingest_log(
     if can.reader == "python-can":
         return _ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample)
     from mad_data.can.readers import iter_chunks, reader_name
+    from mad_data.can.readers.base import Limits
 
     bus = can.bus_for(driver_id)
     messages, match = _matcher(database, mapped, can.id_match)
@@ -171,11 +226,15 @@ def ingest_log(
     unknown: Counter[int] = Counter()
     frames_read = bad = 0
     first = last = None
-    for chunk in iter_chunks(log_path, keep=lambda ids, extended: match.ids(ids, extended) >= 0):
+    previous = None  # (time, kind, where) of the last frame of the chunk before
+    keep = lambda ids, extended: match.ids(ids, extended) >= 0  # noqa: E731
+    for chunk in iter_chunks(log_path, keep=keep, limits=Limits.of(can)):
         if chunk.bad:
             if can.on_bad_frame == "error":
                 raise chunk.bad[0]
             bad += len(chunk.bad)
+        if len(chunk):
+            previous = _check_jumps(log_path, chunk, previous, resample.max_jump_s)
         if bus is not None:
             chunk = chunk.take(chunk.channel == bus)
         if len(chunk) == 0:
@@ -227,6 +286,7 @@ def ingest_log(
                 samples[signal.channel].values.append(signal.convert(values[carried]))
     if first is None:
         raise InputError(log_path, "no CAN frames in this log" + (f" on bus {bus}" if bus is not None else ""))
+    check_grid(log_path, last - first, resample)
     grid = make_grid(last - first, resample.rate_hz)
     columns: dict[str, np.ndarray] = {"t_s": grid}
     gaps: dict[str, int] = {}
@@ -262,6 +322,7 @@ def _ingest_reference(driver_id, log_path, log_name, database, mapped, can, resa
             by_message.setdefault(frame_id, []).append(int(position))
         else:
             unknown[frame_id] += 1
+    check_grid(log_path, duration, resample)
     grid = make_grid(duration, resample.rate_hz)
     columns: dict[str, np.ndarray] = {"t_s": grid}
     decoded_counts: dict[str, int] = {}

@@ -7,8 +7,6 @@ check is what lets an error name the line.
 
 from __future__ import annotations
 
-import gzip
-import io
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,10 +44,23 @@ class Frames:
         return int(self.timestamp.size)
 
 
-def _open_text(path: Path):
-    if path.suffix.lower() == ".gz":
-        return io.TextIOWrapper(gzip.open(path, "rb"), encoding="utf-8", errors="replace")
-    return open(path, encoding="utf-8", errors="replace")
+def _text_lines(path: Path, limits=None):
+    """``(number, text)`` of every line of a text log (gzip or not), read in bounded blocks:
+    a line longer than ``can.max_line_bytes`` or a gzip past its inflated cap is an InputError."""
+    from mad_data.can.frames import read_blocks
+    from mad_data.can.readers.base import DEFAULT_LIMITS, open_binary
+
+    limits = limits or DEFAULT_LIMITS
+    with open_binary(path, limits) as handle:
+        for block, first in read_blocks(handle, 1 << 20, limits.max_line_bytes, path):
+            lines = block.split(b"\n")
+            if lines and not lines[-1]:
+                lines.pop()
+            for offset, raw in enumerate(lines):
+                if len(raw) > limits.max_line_bytes:
+                    raise InputError(path, f"line longer than can.max_line_bytes = {limits.max_line_bytes} bytes",
+                                     line=first + offset)
+                yield first + offset, raw.decode("utf-8", "replace")
 
 
 _CANDUMP = re.compile(
@@ -68,26 +79,35 @@ _ASC_FRAME = re.compile(
 _ASC_FD = re.compile(r"^\s*\d+(?:\.\d+)?\s+CANFD\s", re.IGNORECASE)
 
 
-def check_text_log(path: Path, fmt: str) -> list[InputError]:
+def check_text_log(path: Path, fmt: str, limits=None) -> list[InputError]:
     """Malformed lines of a candump or ASC log, each as an :class:`InputError` with its line."""
+    return scan_text_log(path, fmt, limits)[0]
+
+
+def scan_text_log(path: Path, fmt: str, limits=None, keep_first: int | None = None) -> tuple[list[InputError], int]:
+    """``(problems, count)``: the malformed lines of a candump or ASC log (only the first
+    ``keep_first`` of them kept, when given) and how many there are."""
     problems: list[InputError] = []
+    count = 0
     if fmt not in ("log", "asc"):
-        return problems
-    with _open_text(path) as handle:
-        for number, line in enumerate(handle, 1):
-            text = line.rstrip("\r\n")
-            if not text.strip():
-                continue
-            if fmt == "log":
-                if not _CANDUMP.match(text.strip()):
-                    problems.append(InputError(path, f"not a candump frame `(time) iface id#data`: {text[:60]!r}", line=number))
-            elif not (_ASC_HEADER.match(text) or _ASC_FRAME.match(text) or _ASC_FD.match(text)):
-                problems.append(InputError(path, f"not an ASC header, event or CAN frame line: {text[:60]!r}", line=number))
-            elif _ASC_FRAME.match(text):
-                problem = _asc_dlc_problem(text)
-                if problem:
-                    problems.append(InputError(path, problem, line=number))
-    return problems
+        return problems, count
+    for number, line in _text_lines(path, limits):
+        text = line.rstrip("\r")
+        if not text.strip():
+            continue
+        problem = None
+        if fmt == "log":
+            if not _CANDUMP.match(text.strip()):
+                problem = f"not a candump frame `(time) iface id#data`: {text[:60]!r}"
+        elif not (_ASC_HEADER.match(text) or _ASC_FRAME.match(text) or _ASC_FD.match(text)):
+            problem = f"not an ASC header, event or CAN frame line: {text[:60]!r}"
+        elif _ASC_FRAME.match(text):
+            problem = _asc_dlc_problem(text)
+        if problem:
+            count += 1
+            if keep_first is None or len(problems) < keep_first:
+                problems.append(InputError(path, problem, line=number))
+    return problems, count
 
 
 def _asc_dlc_problem(text: str) -> str | None:
@@ -149,7 +169,7 @@ _ASC_DATE = re.compile(
     r"(?:\.(?P<ms>\d{1,3}))?\s*(?P<ampm>am|pm)?\s+(?P<year>\d{4})", re.IGNORECASE)
 
 
-def asc_start(path: Path) -> float:
+def asc_start(path: Path, limits=None) -> float:
     """Start of an ASC log from its ``Begin Triggerblock`` (or ``date``) line, read as UTC.
 
     python-can reads ASC times relative to this start and converts the date in the local time
@@ -158,25 +178,27 @@ def asc_start(path: Path) -> float:
     zero padding, so a shorter field is read as written (``.5`` = 5 ms), not as a fraction."""
     from datetime import datetime, timezone
 
+    from mad_data.can.readers.base import DEFAULT_LIMITS, open_binary
+
     found = 0.0
-    with _open_text(path) as handle:
-        for number, line in enumerate(handle, 1):
-            match = _ASC_DATE.match(line.strip())
-            if match:
-                hour = int(match["h"]) % 12 + (12 if (match["ampm"] or "").lower() == "pm" else 0) if match["ampm"] else int(match["h"])
-                month = _ASC_MONTHS.get(match["month"].title())
-                if month is None:
-                    raise InputError(path, f"unknown month {match['month']!r} in the ASC date", line=number)
-                try:
-                    stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]),
-                                     int(match["s"]), tzinfo=timezone.utc).timestamp()
-                except ValueError as exc:
-                    raise InputError(path, f"not a valid ASC date: {exc}", line=number) from None
-                found = stamp + int(match["ms"] or 0) / 1000.0
-                if line.lower().startswith("begin"):
-                    return found
-            if number > 50:
-                break
+    with open_binary(path, limits or DEFAULT_LIMITS) as handle:
+        head = handle.read(256 << 10)  # the header: a few short lines at the top
+    for number, raw in enumerate(head.split(b"\n")[:51], 1):
+        line = raw.decode("utf-8", "replace")
+        match = _ASC_DATE.match(line.strip())
+        if match:
+            hour = int(match["h"]) % 12 + (12 if (match["ampm"] or "").lower() == "pm" else 0) if match["ampm"] else int(match["h"])
+            month = _ASC_MONTHS.get(match["month"].title())
+            if month is None:
+                raise InputError(path, f"unknown month {match['month']!r} in the ASC date", line=number)
+            try:
+                stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]),
+                                 int(match["s"]), tzinfo=timezone.utc).timestamp()
+            except ValueError as exc:
+                raise InputError(path, f"not a valid ASC date: {exc}", line=number) from None
+            found = stamp + int(match["ms"] or 0) / 1000.0
+            if line.lower().startswith("begin"):
+                return found
     return found
 
 

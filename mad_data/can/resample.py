@@ -4,6 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from mad_data.errors import InputError
+
+
+def check_grid(path, duration_s: float, resample) -> int:
+    """The number of grid samples a log of ``duration_s`` needs; an :class:`InputError` naming
+    ``resample.max_samples`` when that is more than the limit (checked before any allocation)."""
+    count = float(np.floor(duration_s * resample.rate_hz + 1e-9)) + 1
+    if not np.isfinite(count) or count > resample.max_samples:
+        raise InputError(path, f"the log spans {duration_s:.6g} s, {count:.6g} samples at resample.rate_hz = "
+                         f"{resample.rate_hz:g}, more than resample.max_samples = {resample.max_samples}; "
+                         "a corrupt timestamp? (raise the limit for a log that is really this long)")
+    return int(count)
+
 
 def make_grid(duration_s: float, rate_hz: float) -> np.ndarray:
     """Grid times ``k / rate_hz`` (seconds from the first frame) covering ``[0, duration_s]``."""

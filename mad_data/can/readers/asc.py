@@ -14,25 +14,26 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import (_HEX, Assembly, FrameChunk, block_lines, decimal_digits, gather, hex_digits, line_tokens, parse_floats,
-                                 parse_hex, read_blocks)
+from mad_data.can.frames import (_HEX, Assembly, FrameChunk, block_lines, check_line_lengths, decimal_digits, gather, hex_digits,
+                                 line_tokens, parse_floats, parse_hex, read_blocks)
 from mad_data.can.logs import _ASC_FD, _ASC_FRAME, _ASC_HEADER, _asc_dlc_problem, asc_start
-from mad_data.can.readers.base import open_binary
+from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.errors import InputError
 
 _FD_DLC = {9: 12, 10: 16, 11: 20, 12: 24, 13: 32, 14: 48, 15: 64}
 
 
-def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None):
+def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None, limits: Limits = DEFAULT_LIMITS):
     """Frame chunks of an ASC log; ``keep(ids, extended)``: see :func:`_by_layout`."""
-    start = asc_start(path)
+    start = asc_start(path, limits)
     layouts: list[Layout] = []  # learnt from the first frame lines, kept for the whole file
-    with open_binary(path) as handle:
-        blocks = read_blocks(handle, block_size)
+    with open_binary(path, limits) as handle:
+        blocks = read_blocks(handle, block_size, limits.max_line_bytes, path)
         item = next(blocks, None)
         while item is not None:
             block, first_line = item
-            chunk, lines = _parse_block(path, block, first_line, start, layouts, keep, count_lines=True)
+            chunk, lines = _parse_block(path, block, first_line, start, layouts, keep, count_lines=True,
+                                        max_line_bytes=limits.max_line_bytes)
             yield chunk
             try:
                 item = blocks.send(lines)
@@ -142,12 +143,13 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
 
 
 def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layouts: list[Layout] | None = None,
-                 keep=None, count_lines: bool = False):
+                 keep=None, count_lines: bool = False, max_line_bytes: int | None = None):
     """The frames of a block of lines (and, with ``count_lines``, the number of lines)."""
     layouts = [] if layouts is None else layouts
     buf, line_start, line_end = block_lines(block)
+    check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    out, rest = Assembly(line_start.size), np.arange(line_start.size)
+    out, rest = Assembly(line_start.size), _not_blank(buf, line_start, line_end)
     direct = None  # the first layout's frames, when it fits every line (the usual case)
     for attempt in range(4):
         if not layouts or attempt == len(layouts):
@@ -179,6 +181,15 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
             general = _parse_general(path, block, first_line, origin, rest)
         chunk = _merge(chunk, general)
     return (chunk, line_start.size) if count_lines else chunk
+
+
+def _not_blank(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray) -> np.ndarray:
+    """Rows of the lines that are not empty (nor a lone carriage return): blank lines cost one
+    comparison each, not a parse."""
+    length = line_end - line_start
+    if line_start.size == 0 or length.min() > 1:
+        return np.arange(line_start.size)
+    return np.flatnonzero((length > 1) | ((length == 1) & (buf[line_start] != 13)))
 
 
 _CLASSIC = re.compile(r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",

@@ -23,6 +23,7 @@ except ImportError:  # pragma: no cover
     _inflater = zlib
 
 from mad_data.can.frames import FrameChunk
+from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
 from mad_data.errors import InputError
 
 FILE_HEADER = struct.Struct("<4sLBBBBBBBBQQLL8H8H")
@@ -41,27 +42,43 @@ def start_of(path: Path, header: tuple) -> float:
         return 0.0
 
 
-def _inflate(path: Path, containers: list[tuple[int, int, bytes]], pool) -> bytes:
-    """Inflate a batch of containers (``(offset, method, payload)``); zlib releases the GIL, so
-    a thread pool inflates them side by side."""
+#: the most one LOG_CONTAINER may say it inflates to (writers use 128 KiB)
+MAX_CONTAINER_BYTES = 64 << 20
+#: the most inflated stream that may pass without one whole object ending in it
+MAX_PENDING_BYTES = 64 << 20
+
+
+def _inflate(path: Path, containers: list[tuple[int, int, bytes, int]], pool) -> bytes:
+    """Inflate a batch of containers (``(offset, method, payload, inflated size)``); zlib
+    releases the GIL, so a thread pool inflates them side by side. A container never inflates
+    past the size its header states: one that would is refused (a decompression bomb)."""
     def one(item):
-        offset, method, payload = item
+        offset, method, payload, claimed = item
         if method == 0:
             return payload
         if method != 2:
             raise InputError(path, f"BLF container at byte {offset}: unknown compression method {method}")
         try:
-            return _inflater.decompress(payload)
+            inflater = _inflater.decompressobj()
+            out = inflater.decompress(payload, claimed + 1)
+            if len(out) > claimed:
+                raise InputError(path, f"BLF container at byte {offset} inflates to more than the {claimed} "
+                                 "bytes its header states; a decompression bomb?")
+            if not inflater.eof:
+                raise InputError(path, f"corrupt BLF container at byte {offset}: incomplete or truncated stream")
         except (zlib.error, getattr(_inflater, "error", zlib.error)) as exc:
             raise InputError(path, f"corrupt BLF container at byte {offset}: {exc}") from None
+        return out
 
     pieces = list(pool.map(one, containers)) if pool is not None and len(containers) > 4 else [one(c) for c in containers]
     return b"".join(pieces)
 
 
-def iter_chunks(path: Path, threads: int = 2):
+def iter_chunks(path: Path, threads: int = 2, limits: Limits = DEFAULT_LIMITS):
     from concurrent.futures import ThreadPoolExecutor
 
+    cap = limits.inflated_cap(path.stat().st_size)
+    inflated = 0  # bytes the containers say they inflate to, so far
     with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=threads) if threads > 1 else _NoPool() as pool:
         raw = handle.read(FILE_HEADER.size)
         if len(raw) < FILE_HEADER.size or raw[:4] != b"LOGG":
@@ -97,7 +114,15 @@ def iter_chunks(path: Path, threads: int = 2):
                 if kind != LOG_CONTAINER:
                     continue
                 method, inflated_size = struct.unpack_from("<H6xL", body, 0)
-                batch.append((offset, method, body[16:]))
+                if inflated_size > MAX_CONTAINER_BYTES:
+                    raise InputError(path, f"BLF container at byte {offset} says it inflates to {inflated_size} bytes, "
+                                     f"more than any writer's ({MAX_CONTAINER_BYTES})")
+                inflated += inflated_size if method else len(body) - 16
+                if inflated > cap:
+                    raise InputError(path, f"BLF containers up to byte {offset} inflate to more than "
+                                     f"{limits.describe_cap(path.stat().st_size)}; a decompression bomb? "
+                                     "(raise the limit in the [can] section if the log is real)")
+                batch.append((offset, method, body[16:], inflated_size))
                 batch_bytes += inflated_size
                 if batch_bytes < BUFFER_BYTES:
                     continue
@@ -108,6 +133,9 @@ def iter_chunks(path: Path, threads: int = 2):
                 chunk, used = _parse_stream(path, pending, start, consumed, frames, final=finished)
                 pending = pending[used:]
                 consumed += used
+                if len(pending) > MAX_PENDING_BYTES:
+                    raise InputError(path, f"corrupt BLF: no object ends in the {len(pending)} bytes of stream from "
+                                     f"offset {consumed} (containers up to byte {offset})")
                 frames += len(chunk)
                 yield chunk
 

@@ -13,19 +13,19 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, parse_decimal, parse_hex, read_blocks, tokenize
-from mad_data.can.readers.base import open_binary
+from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.errors import InputError
 
 _LINE = re.compile(r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$")
 
 
-def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None):
+def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None, limits: Limits = DEFAULT_LIMITS):
     """Frame chunks of a candump log; ``keep(ids, extended)``: only those frames' payloads are
     parsed and checked (the others keep their time, id and length)."""
     layouts: list[Layout] = []
-    with open_binary(path) as handle:
-        for block, first_line in read_blocks(handle, block_size):
-            yield _parse_block(path, block, first_line, layouts, keep)
+    with open_binary(path, limits) as handle:
+        for block, first_line in read_blocks(handle, block_size, limits.max_line_bytes, path):
+            yield _parse_block(path, block, first_line, layouts, keep, limits.max_line_bytes)
 
 
 @dataclass(frozen=True)
@@ -104,14 +104,16 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     return ok, whole + fraction / (10.0 ** layout.decimals), channel, ident, extended, dlc, data
 
 
-def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout] | None = None, keep=None) -> FrameChunk:
-    from mad_data.can.frames import Assembly, block_lines
-    from mad_data.can.readers.asc import _merge
+def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout] | None = None, keep=None,
+                 max_line_bytes: int | None = None) -> FrameChunk:
+    from mad_data.can.frames import Assembly, block_lines, check_line_lengths
+    from mad_data.can.readers.asc import _merge, _not_blank
 
     layouts = [] if layouts is None else layouts
     buf, line_start, line_end = block_lines(block)
+    check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    rest = np.arange(line_start.size)
+    rest = _not_blank(buf, line_start, line_end)
     out = Assembly(line_start.size)
     for attempt in range(4):
         if attempt >= len(layouts):

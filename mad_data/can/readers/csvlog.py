@@ -13,21 +13,21 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, _HEX
-from mad_data.can.readers.base import open_binary
+from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.errors import InputError
 
 PANDA = ("Time", "Bus", "MessageID", "Message", "MessageLength")
 PYTHON_CAN = ("timestamp", "arbitration_id", "extended", "remote", "error", "dlc", "data")
 
 
-def header_of(path: Path) -> tuple[str, ...]:
-    with open_binary(path) as handle:
+def header_of(path: Path, limits: Limits = DEFAULT_LIMITS) -> tuple[str, ...]:
+    with open_binary(path, limits) as handle:
         first = handle.readline(4096).decode("utf-8-sig", "replace").strip()
     return tuple(part.strip() for part in first.split(","))
 
 
-def sniff(path: Path) -> str | None:
-    header = header_of(path)
+def sniff(path: Path, limits: Limits = DEFAULT_LIMITS) -> str | None:
+    header = header_of(path, limits)
     if header[: len(PANDA)] == PANDA:
         return "panda"
     if header[: len(PYTHON_CAN)] == PYTHON_CAN:
@@ -35,18 +35,18 @@ def sniff(path: Path) -> str | None:
     return None
 
 
-def iter_panda_chunks(path: Path, block_size: int = 8 << 20):
+def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DEFAULT_LIMITS):
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
     types = {"Time": pa.float64(), "Bus": pa.int32(), "MessageID": pa.int64(), "Message": pa.string(),
              "MessageLength": pa.int32()}
-    with open_binary(path) as handle:
+    with open_binary(path, limits) as handle:
         try:
             reader = pacsv.open_csv(handle, read_options=pacsv.ReadOptions(block_size=block_size),
                                     convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(PANDA)))
         except (pa.ArrowException, ValueError) as exc:
-            raise InputError(path, f"not a panda CAN CSV: {exc}", line=1) from None
+            raise _located(path, exc, 2, limits) or InputError(path, f"not a panda CAN CSV: {exc}", line=1) from None
         line = 2
         while True:
             try:
@@ -54,9 +54,31 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20):
             except StopIteration:
                 return
             except (pa.ArrowException, ValueError) as exc:
-                raise InputError(path, f"unreadable CSV row after line {line - 1}: {exc}") from None
+                raise _located(path, exc, line, limits) or InputError(
+                    path, f"unreadable CSV row after line {line - 1}: {exc}") from None
             yield _panda_batch(path, batch, line)
             line += batch.num_rows
+
+
+def _located(path: Path, exc: Exception, from_line: int, limits: Limits) -> InputError | None:
+    """pyarrow says which column and value failed to convert, not where: find the first line at
+    or after ``from_line`` holding that value in that column (a second, plain read of the file)."""
+    import re
+
+    match = re.search(r"column #(\d+): CSV conversion error to (\w+): invalid value '(.*)'", str(exc))
+    if not match:
+        return None
+    column, kind, value = int(match.group(1)), match.group(2), match.group(3)
+    header = header_of(path, limits)
+    name = header[column] if column < len(header) else f"column {column + 1}"
+    with open_binary(path, limits) as handle:
+        for number, raw in enumerate(handle, 1):
+            if number < from_line:
+                continue
+            fields = raw.decode("utf-8", "replace").rstrip("\r\n").split(",")
+            if column < len(fields) and fields[column].strip() == value.strip():
+                return InputError(path, f"{value[:40]!r} is not a {kind} value", line=number, field=name)
+    return None
 
 
 def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:

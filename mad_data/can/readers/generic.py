@@ -6,13 +6,40 @@ from __future__ import annotations
 from pathlib import Path
 
 from mad_data.can.frames import from_messages
-from mad_data.can.readers.base import CHUNK_FRAMES
+from mad_data.can.readers.base import CHUNK_FRAMES, DEFAULT_LIMITS, Limits, open_binary
 from mad_data.errors import InputError
 
 
-def iter_chunks(path: Path, chunk_frames: int = CHUNK_FRAMES, **options):
+def _scan_gzip(path: Path, limits: Limits) -> None:
+    """python-can inflates a ``.gz`` itself, unbounded: read it once through the bounded reader
+    first, so a bomb, a truncated or corrupt stream or an endless line is refused by name."""
+    from mad_data.can.frames import read_blocks
+
+    with open_binary(path, limits) as handle:
+        for _ in read_blocks(handle, 1 << 20, limits.max_line_bytes, path):
+            pass
+
+
+def _chunk(path: Path, batch: list, first: int):
+    """A chunk of python-can messages; a field python-can passed through unconverted (a text
+    timestamp in a SQLite log, say) is an InputError naming the frame."""
+    try:
+        return from_messages(batch, first)
+    except (TypeError, ValueError, OverflowError) as exc:
+        for number, message in enumerate(batch, first):
+            for name in ("timestamp", "arbitration_id"):
+                value = getattr(message, name, None)
+                if isinstance(value, bool) or not isinstance(value, (int, float)):
+                    raise InputError(path, f"{name} {str(value)[:40]!r} is not a number",
+                                     field=f"frame {number}") from None
+        raise InputError(path, f"cannot read frames {first}-{first + len(batch) - 1}: {type(exc).__name__}: {exc}") from None
+
+
+def iter_chunks(path: Path, chunk_frames: int = CHUNK_FRAMES, limits: Limits = DEFAULT_LIMITS, **options):
     import can
 
+    if path.suffix.lower() == ".gz":
+        _scan_gzip(path, limits)
     try:
         reader = can.LogReader(str(path), **options)
     except Exception as exc:
@@ -31,9 +58,9 @@ def iter_chunks(path: Path, chunk_frames: int = CHUNK_FRAMES, **options):
             batch.append(message)
             count += 1
             if len(batch) == chunk_frames:
-                yield from_messages(batch, count - len(batch))
+                yield _chunk(path, batch, count - len(batch))
                 batch = []
         if batch:
-            yield from_messages(batch, count - len(batch))
+            yield _chunk(path, batch, count - len(batch))
     finally:
         reader.stop()

@@ -11,15 +11,41 @@ from mad_data.can.frames import FrameChunk
 from mad_data.errors import InputError
 
 
-def iter_chunks(path: Path):
+def _open(MDF, path: Path):
+    """``(mdf, None)`` or ``(None, why)``. asammdf leaves a half-built object behind when a file
+    is not MDF, whose ``__del__`` fails later with a traceback on stderr: it is collected here,
+    its complaint silenced."""
+    import gc
+    import re
+    import sys
+
+    try:
+        return MDF(str(path)), None
+    except Exception as exc:  # asammdf raises many kinds on a bad file
+        problem = re.sub(r"'<mmap\.mmap [^>]*>'", "the file", str(exc)) or type(exc).__name__
+    previous = sys.unraisablehook
+
+    def quiet(info):
+        if getattr(info.object, "__qualname__", "").endswith("__del__") and "asammdf" in getattr(info.object, "__module__", ""):
+            return
+        previous(info)
+
+    sys.unraisablehook = quiet
+    try:
+        gc.collect()
+    finally:
+        sys.unraisablehook = previous
+    return None, problem
+
+
+def iter_chunks(path: Path, limits=None):
     try:
         from asammdf import MDF
     except ImportError:  # pragma: no cover - asammdf is a dependency
         raise InputError(path, "reading MF4 needs asammdf (pip install asammdf)") from None
-    try:
-        mdf = MDF(str(path))
-    except Exception as exc:
-        raise InputError(path, f"cannot open as MDF: {exc}") from None
+    mdf, problem = _open(MDF, path)
+    if mdf is None:
+        raise InputError(path, f"cannot open as MDF: {problem}", field="offset 0")
     try:
         origin = mdf.header.start_time.timestamp()
         seen = 0

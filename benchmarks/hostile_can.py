@@ -1,0 +1,282 @@
+"""Hostile CAN inputs (issue 12), each run at full size in a fresh process: wall time, peak
+memory (VmHWM of the child) and the outcome (the error line, or "ok").
+
+    python benchmarks/hostile_can.py [--only NAME] [--keep DIR]
+
+The generators are also used, at small sizes, by tests/test_safety_can.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+import shutil
+import sqlite3
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+import zlib
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+RAW = REPO / "raw"
+
+
+# --- generators --------------------------------------------------------------------------------
+
+def blf_header(file_size: int = 0) -> bytes:
+    fields = [b"LOGG", 144, 0, 0, 0, 0, 0, 0, 0, 0, file_size, 0, 0, 0] + [2024, 6, 1, 3, 9, 0, 0, 0] * 2
+    raw = struct.pack("<4sLBBBBBBBBQQLL8H8H", *fields)
+    return raw + bytes(144 - len(raw))
+
+
+def blf_container(payload: bytes, claimed: int, method: int = 2) -> bytes:
+    body = struct.pack("<H6xL4x", method, claimed) + payload
+    size = 16 + len(body)
+    return struct.pack("<4sHHLL", b"LOBJ", 16, 1, size, 10) + body + bytes(size % 4)
+
+
+def blf_bomb(path: Path, inflated: int, claimed: int = 131072, containers: int = 1) -> Path:
+    """``containers`` LOG_CONTAINERs, each saying it holds ``claimed`` bytes and holding a zlib
+    stream of ``inflated`` zero bytes."""
+    payload = _zlib_zeros(inflated)
+    body = b"".join(blf_container(payload, claimed) for _ in range(containers))
+    path.write_bytes(blf_header() + body)
+    return path
+
+
+def _zlib_zeros(n: int) -> bytes:
+    packer = zlib.compressobj(9)
+    block = bytes(1 << 20)
+    out = [packer.compress(block) for _ in range(n >> 20)]
+    out.append(packer.compress(bytes(n & ((1 << 20) - 1))))
+    out.append(packer.flush())
+    return b"".join(out)
+
+
+def gz_repeated(path: Path, unit: bytes, total: int, tail: bytes = b"") -> Path:
+    """A gzip file inflating to ``unit`` repeated up to ``total`` bytes (then ``tail``): one
+    member of up to 64 MiB compressed once and written again and again (multi-member gzip)."""
+    piece = (unit * ((64 << 20) // len(unit) + 1))[: min(total, 64 << 20)]
+    member = gzip.compress(piece, 9)
+    with open(path, "wb") as handle:
+        for _ in range(total // len(piece)):
+            handle.write(member)
+        rest = total % len(piece)
+        if rest:
+            handle.write(gzip.compress(piece[:rest], 9))
+        if tail:
+            handle.write(gzip.compress(tail))
+    return path
+
+
+def unused_val_dbc(path: Path, count: int) -> Path:
+    text = (RAW / "can" / "vehicle.dbc").read_text()
+    path.write_text(text + "\n" + "".join(f'VAL_ 180 NOSIG{i} 0 "a" 1 "b" ;\n' for i in range(count)))
+    return path
+
+
+def many_messages_dbc(path: Path, count: int) -> Path:
+    text = (RAW / "can" / "vehicle.dbc").read_text()
+    extra = "".join(f'BO_ {0x80000000 + 4096 + i} M{i}: 8 X\n SG_ S{i} : 0|8@1+ (1,0) [0|255] "" X\n\n' for i in range(count))
+    path.write_text(text + "\n" + extra)
+    return path
+
+
+def candump_lines() -> list[str]:
+    return gzip.decompress((RAW / "can" / "D03.log.gz").read_bytes()).decode().splitlines(keepends=True)
+
+
+def candump_moved(path: Path, seconds: float, line: int = 2000) -> Path:
+    """The sample's D03 candump log with the timestamp of one line moved by ``seconds``."""
+    lines = candump_lines()
+    stamp = lines[line - 1].split(")")[0][1:]
+    lines[line - 1] = lines[line - 1].replace(stamp, f"{float(stamp) + seconds:.6f}", 1)
+    path.write_text("".join(lines))
+    return path
+
+
+def asc_lines() -> list[str]:
+    return gzip.decompress((RAW / "can" / "D02.asc.gz").read_bytes()).decode().splitlines(keepends=True)
+
+
+def asc_long_token(path: Path, size: int) -> Path:
+    lines = asc_lines()
+    row = next(i for i in range(30, len(lines)) if " B4 " in lines[i])
+    lines[row] = lines[row].rstrip("\n") + " " + "F" * size + "\n"
+    path.write_text("".join(lines))
+    return path
+
+
+def sqlite_text_timestamp(path: Path) -> Path:
+    with sqlite3.connect(path) as db:
+        db.execute("CREATE TABLE messages (ts REAL, arbitration_id INTEGER, extended INTEGER, remote INTEGER, "
+                   "error INTEGER, dlc INTEGER, data BLOB)")
+        rows = [(1717405200.0 + i * 0.01, 0xB4, 0, 0, 0, 8, bytes(8)) for i in range(50)]
+        rows[10] = ("yesterday", 0xB4, 0, 0, 0, 8, bytes(8))
+        db.executemany("INSERT INTO messages VALUES (?, ?, ?, ?, ?, ?, ?)", rows)
+    return path
+
+
+def mf4_garbage(path: Path) -> Path:
+    path.write_bytes(b"MDF     4.10    " + bytes(range(256)) * 64)
+    return path
+
+
+def panda_csv_bad(path: Path, bad_line: int = 100, rows: int = 300) -> Path:
+    lines = ["Time,Bus,MessageID,Message,MessageLength"]
+    lines += [f"{1717405200 + i * 0.01:.2f},0,180,0020002300000400,8" for i in range(rows)]
+    lines[bad_line - 1] = "1717405201.00,0,abc,0020002300000400,8"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def study(tmp: Path, log: Path, toml_extra: dict[str, str] | None = None, database: Path | None = None) -> Path:
+    """A copy of the sample study whose first driver's log is ``log`` (and, if given, whose
+    database is ``database``); ``toml_extra``: lines added under ``[section]`` headers."""
+    raw = tmp / "raw"
+    shutil.copytree(RAW, raw)
+    target = raw / "can" / log.name
+    if log.resolve() != target.resolve():
+        shutil.copy(log, target)
+    drivers = (raw / "drivers.csv").read_text().splitlines(keepends=True)
+    first = drivers[1].split(",")
+    first[2] = f"can/{log.name}"
+    drivers[1] = ",".join(first) + ("" if first[2].endswith("\n") else "\n")
+    (raw / "drivers.csv").write_text("".join(drivers))
+    toml = (raw / "mad-data.toml").read_text()
+    if database is not None:
+        shutil.copy(database, raw / "can" / "vehicle.dbc")
+    for section, lines in (toml_extra or {}).items():
+        keys = {line.split("=")[0].strip() for line in lines.splitlines()}
+        toml = "".join(line for line in toml.splitlines(keepends=True) if line.split("=")[0].strip() not in keys)
+        toml = toml.replace(f"[{section}]\n", f"[{section}]\n{lines}\n", 1)
+    (raw / "mad-data.toml").write_text(toml)
+    return raw
+
+
+# --- the benchmark ------------------------------------------------------------------------------
+
+CHILD = r"""
+import json, sys, time
+from pathlib import Path
+start = time.perf_counter()
+from mad_data.build import run_build
+from mad_data.pipeline import plan
+from mad_data.validate import validate
+from mad_data.errors import InputError
+raw, out, mode = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
+try:
+    if mode == "validate":
+        problems = validate(raw, jobs=1)
+        outcome = f"{len(problems)} line(s): " + " | ".join(str(p) for p in problems)[:300] if problems else "ok"
+    else:
+        run_build(raw, out, plan, jobs=1)
+        outcome = "ok"
+except InputError as exc:
+    outcome = "error: " + str(exc)
+except BaseException as exc:
+    outcome = f"CRASH {type(exc).__name__}: {exc}"[:300]
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM"))
+print(json.dumps({"s": time.perf_counter() - start, "mb": hwm / 1024, "outcome": outcome}))
+"""
+
+
+def cases(tmp: Path):
+    """(name, input size note, raw folder builder, mode)."""
+    def one(name, make, extra=None, database=None, mode="build"):
+        def build():
+            folder = tmp / name
+            folder.mkdir()
+            log = make(folder)
+            db = database(folder) if database else None
+            return study(folder, log, extra, db), log
+        return name, build, mode
+
+    yield one("blf-bomb-1.6MB", lambda d: blf_bomb(d / "bomb.blf", 1_600 << 20))
+    yield one("blf-bomb-3.7MB-x16", lambda d: blf_bomb(d / "bomb.blf", 230 << 20, claimed=64 << 20, containers=16))
+    yield one("gz-10GB-no-newline", lambda d: gz_repeated(d / "bomb.asc.gz", b"A", 10 << 30))
+    yield one("gz-10GB-blank-lines", lambda d: gz_repeated(d / "bomb.log.gz", b"\n", 10 << 30))
+    yield one("gz-1GB-one-line", lambda d: gz_repeated(d / "line.asc.gz", b"0.1 1 B4 Rx d 8 ", 1 << 30, b"\n"))
+    yield one("dbc-5000-unused-VAL", _sample_blf,
+              database=lambda d: unused_val_dbc(d / "v.dbc", 5000))
+    yield one("dbc-100k-messages", _sample_blf,
+              database=lambda d: many_messages_dbc(d / "v.dbc", 100_000))
+    yield one("rate-1000-jump-80000s", lambda d: candump_moved(d / "moved.log", 80_000),
+              {"resample": "max_jump_s = 1e9\nrate_hz = 1000"})
+    yield one("duration-1e10-jump-100y", lambda d: candump_moved(d / "moved.log", 100 * 365.25 * 86400),
+              {"resample": "max_jump_s = 1e12\nmax_duration_s = 1e10"})
+    yield one("candump-jump-80000s", lambda d: candump_moved(d / "moved.log", 80_000))
+    yield one("dbc-signal-3|64@0+", _sample_blf,
+              database=lambda d: _long_signal_dbc(d / "v.dbc"))
+    yield one("gz-truncated", lambda d: _truncated_gz(d / "cut.asc.gz"))
+    yield one("gz-bad-crc", lambda d: _bad_crc_gz(d / "crc.log.gz"))
+    yield one("gz-not-gzip", lambda d: _write(d / "plain.asc.gz", b"date Mon Jun 3 09:00:00 2024\n" * 100))
+    yield one("sqlite-text-timestamp", lambda d: sqlite_text_timestamp(d / "log.db"))
+    yield one("mf4-garbage", lambda d: mf4_garbage(d / "junk.mf4"))
+    yield one("asc-100MB-token", lambda d: asc_long_token(d / "token.asc", 100 << 20))
+    yield one("panda-csv-bad-line-100", lambda d: panda_csv_bad(d / "bad.csv"))
+    yield one("validate-binary-as-asc", lambda d: _write(d / "random.asc", bytes(range(1, 256)) * 40000), mode="validate")
+    yield one("validate-blf-as-asc", lambda d: _write(d / "D01.asc", (RAW / "can" / "D01.blf").read_bytes()), mode="validate")
+
+
+def _write(path: Path, data: bytes) -> Path:
+    path.write_bytes(data)
+    return path
+
+
+def _long_signal_dbc(path: Path) -> Path:
+    path.write_text((RAW / "can" / "vehicle.dbc").read_text().replace("SG_ SPEED : 7|16@0+", "SG_ SPEED : 3|64@0+", 1))
+    return path
+
+
+def _sample_blf(folder: Path) -> Path:
+    return _write(folder / "D01.blf", (RAW / "can" / "D01.blf").read_bytes())
+
+
+def _truncated_gz(path: Path) -> Path:
+    data = (RAW / "can" / "D02.asc.gz").read_bytes()
+    return _write(path, data[: len(data) // 2])
+
+
+def _bad_crc_gz(path: Path) -> Path:
+    data = bytearray((RAW / "can" / "D03.log.gz").read_bytes())
+    data[-8] ^= 0xFF
+    return _write(path, bytes(data))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", help="run only the cases whose name contains this")
+    parser.add_argument("--keep", type=Path, help="keep the inputs in this folder")
+    args = parser.parse_args()
+    tmp = args.keep or Path(tempfile.mkdtemp(prefix="hostile-can-"))
+    tmp.mkdir(parents=True, exist_ok=True)
+    print(f"{'case':26} {'input':>10} {'wall s':>8} {'peak MB':>8}  outcome")
+    try:
+        for name, build, mode in cases(tmp):
+            if args.only and args.only not in name:
+                continue
+            raw, log = build()
+            size = (raw / "can" / log.name).stat().st_size
+            started = time.perf_counter()
+            try:
+                run = subprocess.run([sys.executable, "-c", CHILD, str(raw), str(tmp / name / "out"), mode],
+                                     capture_output=True, text=True, timeout=600)
+                result = json.loads(run.stdout.strip().splitlines()[-1]) if run.stdout.strip() else \
+                    {"s": time.perf_counter() - started, "mb": float("nan"), "outcome": "CRASH " + run.stderr[-300:]}
+            except subprocess.TimeoutExpired:
+                result = {"s": 600.0, "mb": float("nan"), "outcome": "TIMEOUT (600 s)"}
+            outcome = result["outcome"].replace(str(raw) + "/", "")
+            print(f"{name:26} {size / 1e6:>8.1f}MB {result['s']:>8.1f} {result['mb']:>8.0f}  {outcome[:230]}", flush=True)
+            shutil.rmtree(tmp / name, ignore_errors=True)
+    finally:
+        if not args.keep:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
