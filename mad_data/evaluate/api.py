@@ -199,28 +199,32 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
     if temporary:
         step_dir = Path(tempfile.mkdtemp(prefix="mad-data-steps-"))
     tick = progress("scoring runs", len(specs)) if progress else None
-    results: list[RunResult] = []
+    runs: list[dict] = []
     step_files: list[str] = []
+    inputs: dict[str, str] = {}
+    parts: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": [], "answers": []}
+    columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS, "answers": ANSWER_COLUMNS}
     try:
         for start in range(0, len(specs), CHUNK_RUNS):
             chunk = [(str(root), spec, options) for spec in specs[start:start + CHUNK_RUNS]]
-            for result in run_all(score_run, chunk, jobs=jobs, progress=tick, executor=executor):
+            results: list[RunResult] = run_all(score_run, chunk, jobs=jobs, progress=tick, executor=executor)
+            for result in results:  # reduced to compact records before the next chunk is scored
                 rel = _spill_steps(result, step_dir)
                 if rel:
                     step_files.append(rel)
-                results.append(result)
+                runs.append(_clean(result.metrics))
+                inputs.update(result.inputs)
+            for name, frames in parts.items():
+                frames.append(_concat([getattr(r, name) for r in results], columns[name]))
+            del results
     except BaseException:
         if temporary:
             shutil.rmtree(step_dir, ignore_errors=True)
         raise
-    runs = [_clean(r.metrics) for r in results]
-    minutes = _concat([r.minutes for r in results], MINUTE_COLUMNS)
-    answers = _concat([r.answers for r in results], ANSWER_COLUMNS)
+    minutes, collisions, answers = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions", "answers"))
+    del parts
     conditions = [_clean(c) for c in aggregate(runs, minutes, answers, options)]
     comparisons = _clean(compare(minutes, conditions, options))
-    inputs: dict[str, str] = {}
-    for r in results:
-        inputs.update(r.inputs)
     if (root / RUNS_TOML).is_file():
         inputs[RUNS_TOML] = hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()
     counts = {s: sum(r["status"] == s for r in runs) for s in ("ok", "partial", "failed")}
@@ -234,8 +238,7 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
     metrics = EvaluationMetrics.model_validate({
         "runs": runs, "conditions": conditions, "missing_conditions": missing_conditions(runs),
         "status_counts": counts, "comparisons": comparisons, "provenance": provenance})
-    evaluation = Evaluation(metrics, step_dir, step_files, minutes,
-                            _concat([r.collisions for r in results], COLLISION_COLUMNS), answers)
+    evaluation = Evaluation(metrics, step_dir, step_files, minutes, collisions, answers)
     if temporary:
         weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
     return evaluation
