@@ -60,7 +60,7 @@ def demonstration_inputs(raw_dir: str | Path, config) -> tuple[str, ...]:
     folder = resolve_in(raw, options.folder, _config_file(raw), "interviews.folder")
     extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
     skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
-    files, _ = interview_files(folder, skip) if folder.is_dir() else ([], [])
+    files, _ = interview_files(folder, skip, raw) if folder.is_dir() else ([], [])
     found = [str(Path(options.folder) / f.name).replace("\\", "/") for f in files]
     return tuple(sorted(found) + extra)
 
@@ -134,7 +134,8 @@ def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: t
     folder = raw / options.folder  # as the user would open it: errors name this path
     extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
     skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
-    units, warnings = read_interviews(folder, options, prefix=options.folder.rstrip("/"), skip=skip)
+    units, warnings = read_interviews(folder, options, prefix=options.folder.rstrip("/"), skip=skip,
+                                      root=raw)
     unknown = sorted({u.driver_id for u in units} - set(labels))
     if unknown:
         warnings.append(f"interviews of driver(s) not in the driver table, never chosen: {', '.join(unknown)}")

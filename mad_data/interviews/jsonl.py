@@ -16,7 +16,7 @@ from pathlib import Path
 from mad_data.errors import InputError
 from mad_data.interviews.conditions import KEYS, parse_condition
 from mad_data.interviews.model import InterviewUnit
-from mad_data.interviews.options import InterviewOptions
+from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
 
 _KNOWN = {"driver_id", "text", "condition", "text_zh", "question", "group", "id"}
 _CJK = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff]")
@@ -34,7 +34,7 @@ def read_jsonl(path: str | Path, options: InterviewOptions | None = None, source
         lines = path.read_bytes().decode("utf-8-sig").split("\n")
     except UnicodeDecodeError:
         raise InputError(path, "not UTF-8 text") from None
-    fallback = re.search(options.driver_id_pattern, path.stem)
+    fallback = re.search(options.driver_id_pattern, path.stem[:MAX_STEM_CHARS])
     units: list[InterviewUnit] = []
     warnings: list[str] = []
     ids: set[str] = set()

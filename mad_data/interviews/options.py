@@ -7,9 +7,61 @@ default), so it can take that section's place in ``mad-data.toml``; every key ha
 
 from __future__ import annotations
 
-from typing import Literal
+import re
+from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serializer
+
+try:  # Python 3.11+
+    import re._parser as _sre_parse
+except ImportError:  # pragma: no cover - 3.10
+    import sre_parse as _sre_parse  # type: ignore[no-redef]
+
+#: a file name stem longer than this is cut before the driver id pattern is searched in it
+MAX_STEM_CHARS = 255
+
+
+def _nested_repeat(items, inside: bool = False) -> str | None:
+    """The first repeat (``+``, ``*``, ``{m,n}``) or alternation inside a repeated group, which can
+    backtrack exponentially (``(a+)+b``, ``(a*)*``, ``(a|a)*``); None if there is none."""
+    for op, arg in items:
+        name = str(op)
+        if name in ("MAX_REPEAT", "MIN_REPEAT", "POSSESSIVE_REPEAT"):
+            low, high, body = arg
+            if inside and high != low:
+                return "a repeat inside a repeated group"
+            found = _nested_repeat(body, inside or high > 1)
+            if found:
+                return found
+        elif name == "BRANCH":
+            if inside:
+                return "an alternation inside a repeated group"
+            for branch in arg[1]:
+                found = _nested_repeat(branch, inside)
+                if found:
+                    return found
+        elif name == "SUBPATTERN":
+            found = _nested_repeat(arg[-1], inside)
+            if found:
+                return found
+        elif name in ("ASSERT", "ASSERT_NOT"):
+            found = _nested_repeat(arg[1], inside)
+            if found:
+                return found
+    return None
+
+
+def check_pattern(pattern: str) -> str:
+    """``pattern`` if it compiles and cannot backtrack exponentially, else a ValueError saying why."""
+    try:
+        re.compile(pattern)
+    except re.error as exc:
+        raise ValueError(f"not a valid regular expression: {exc}") from None
+    nested = _nested_repeat(_sre_parse.parse(pattern))
+    if nested:
+        raise ValueError(f"{pattern!r} has {nested} (such as (a+)+ or (a|b)*), which can take exponential time; "
+                         "write it without nesting, e.g. [A-Za-z]\\d+")
+    return pattern
 
 
 class _Options(BaseModel):
@@ -42,6 +94,18 @@ class SegmentationOptions(_Options):
 class InterviewOptions(_Options):
     """How the interview folder is read (``[interviews]``)."""
 
+    #: limits added after the first release: a limit only refuses an input, it never changes what
+    #: is read, so at its default it is left out of the dump (and of the stage digests)
+    limit_fields: ClassVar[tuple[str, ...]] = ("max_cell_chars", "max_units")
+
+    @model_serializer(mode="wrap")
+    def _without_default_limits(self, handler):
+        data = handler(self)
+        for name in self.limit_fields:
+            if isinstance(data, dict) and getattr(self, name) == type(self).model_fields[name].default:
+                data.pop(name, None)
+        return data
+
     #: post-driving interviews: transcripts (``.txt``), the dataset's spreadsheet (``.xlsx``),
     #: units already in a table (``.jsonl``); other files are skipped with a warning
     folder: str = "interviews"
@@ -61,9 +125,19 @@ class InterviewOptions(_Options):
     unaligned: Literal["keep_units", "whole_cell"] = "keep_units"
     #: readers refuse larger files (bytes; for an xlsx, also the uncompressed size of its parts)
     max_file_bytes: int = Field(default=50_000_000, gt=0)
-    #: and spreadsheets with more cells than this
+    #: and spreadsheet sheets with more cells than this (an empty row counts as one cell)
     max_cells: int = Field(default=200_000, gt=0)
+    #: and spreadsheet cells longer than this (characters; Excel's own limit is 32,767)
+    max_cell_chars: int = Field(default=32_767, gt=0)
+    #: and a file or folder that cuts into more decision processes than this (each one costs a
+    #: few kilobytes in memory, more in the later stages)
+    max_units: int = Field(default=100_000, gt=0)
     segmentation: SegmentationOptions = SegmentationOptions()
+
+    @field_validator("driver_id_pattern")
+    @classmethod
+    def _safe_pattern(cls, value: str) -> str:
+        return check_pattern(value)
 
 
 def interview_options(config) -> InterviewOptions:

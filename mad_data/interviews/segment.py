@@ -130,8 +130,10 @@ def segment(text: str, options: SegmentationOptions | None = None, *, start: int
     if options.inline_numbers:
         pieces = _split_inline(text, pieces)
     segments = []
+    line, counted = first_line, 0  # pieces are in text order: count line breaks once
     for index, (s, e, marker, number, under) in enumerate(pieces, 1):
-        line = first_line + text.count("\n", 0, s)
+        line += text.count("\n", counted, s)
+        counted = s
         segments.append(Segment(text[s:e], s, e, line, index, marker, number, under))
     return segments
 

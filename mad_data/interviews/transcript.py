@@ -34,7 +34,7 @@ from mad_data.errors import InputError
 from mad_data.interviews.align import Side, pair
 from mad_data.interviews.conditions import condition_named
 from mad_data.interviews.model import InterviewUnit
-from mad_data.interviews.options import InterviewOptions
+from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
 from mad_data.interviews.segment import segment
 
 MARKER = re.compile(
@@ -267,7 +267,7 @@ def read_transcript(path: str | Path, options: InterviewOptions | None = None, s
         line = path.read_bytes()[:exc.start].count(b"\n") + 1
         raise InputError(path, "not UTF-8 text", line=line) from None
     if driver_id is None:
-        found = re.search(options.driver_id_pattern, path.stem)
+        found = re.search(options.driver_id_pattern, path.stem[:MAX_STEM_CHARS])
         if not found:
             raise InputError(path, f"no driver id in the file name (interviews.driver_id_pattern = "
                                    f"{options.driver_id_pattern!r})")

@@ -11,7 +11,9 @@ One workbook, any number of sheets, each laid out the same way:
   driver's answer for each condition in its column; many cells are empty.
 
 The workbook is opened read-only (openpyxl, with defusedxml guarding the XML) after checking its
-size and the uncompressed size of its parts; sheets with more cells than ``max_cells`` are refused.
+size and the uncompressed size of its parts; sheets with more cells than ``max_cells`` (an empty
+row counts as one), cells longer than ``max_cell_chars`` and workbooks that cut into more than
+``max_units`` decision processes are refused, so memory and time stay proportional to what is kept.
 """
 
 from __future__ import annotations
@@ -96,7 +98,7 @@ def read_xlsx(path: str | Path, options: InterviewOptions | None = None, source:
                 raise
             except Exception as exc:  # a damaged sheet part: XML, zip or value errors from openpyxl
                 raise InputError(path, f"sheet {sheet.title!r} is damaged: {type(exc).__name__}: {exc}") from None
-            sheet_units, sheet_warnings = _read_sheet(path, source, sheet.title, rows, options)
+            sheet_units, sheet_warnings = _read_sheet(path, source, sheet.title, rows, options, len(units))
             units.extend(sheet_units)
             warnings.extend(sheet_warnings)
     finally:
@@ -107,10 +109,16 @@ def read_xlsx(path: str | Path, options: InterviewOptions | None = None, source:
 def _rows(path: Path, sheet, options: InterviewOptions) -> list[tuple]:
     rows, cells = [], 0
     for row in sheet.iter_rows(values_only=True):
-        cells += len(row)
+        # an empty row counts too: openpyxl yields one for every row number skipped (r="900000000")
+        cells += max(len(row), 1)
         if cells > options.max_cells:
             raise InputError(path, f"sheet {sheet.title!r} has more than interviews.max_cells "
-                                   f"({options.max_cells}) cells")
+                                   f"({options.max_cells}) cells (an empty row counts as one)",
+                             field=f"{sheet.title}!A{len(rows) + 1}")
+        for c, value in enumerate(row):
+            if isinstance(value, str) and len(value) > options.max_cell_chars:
+                raise InputError(path, f"{len(value)} characters, more than interviews.max_cell_chars "
+                                       f"({options.max_cell_chars})", field=f"{sheet.title}!{_letter(c + 1)}{len(rows) + 1}")
         rows.append(row)
     while rows and all(_text(v) == "" for v in rows[-1]):
         rows.pop()
@@ -123,7 +131,7 @@ def _text(value) -> str:
     return value if isinstance(value, str) else str(value)
 
 
-def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options: InterviewOptions):
+def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options: InterviewOptions, before: int = 0):
     units: list[InterviewUnit] = []
     warnings: list[str] = []
     top = next((r for r, row in enumerate(rows) if any(_text(v).strip() for v in row)), None)
@@ -205,4 +213,7 @@ def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options:
                     zh_span_end=zh.end if zh is not None and language == "en" else None,
                     index=main.index, marker=main.marker, heading=main.heading or (zh.heading if zh else None),
                 ))
+            if before + len(units) > options.max_units:
+                raise InputError(path, f"more than interviews.max_units ({options.max_units}) decision processes",
+                                 field=f"{title}!{next(iter(cells.values()))}")
     return units, warnings
