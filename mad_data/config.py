@@ -259,6 +259,47 @@ def _line_of(text: str, loc: tuple) -> int | None:
     return best
 
 
+#: arrays and inline tables nested deeper than this are refused (tomllib recurses once per level
+#: and runs out of stack near 500)
+MAX_TOML_DEPTH = 100
+
+
+def parse_toml(text: str, path: str | Path) -> dict:
+    """The TOML document ``text`` of ``path``, or a ConfigError naming the line at fault."""
+    depth, line = _nesting(text)
+    if depth > MAX_TOML_DEPTH:
+        raise ConfigError(path, f"arrays or inline tables nested more than {MAX_TOML_DEPTH} deep", line=line)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    except RecursionError:  # pragma: no cover - the depth check comes first
+        raise ConfigError(path, f"arrays or inline tables nested too deep (more than {MAX_TOML_DEPTH})",
+                          line=line) from None
+
+
+def _nesting(text: str) -> tuple[int, int | None]:
+    """The deepest ``[``/``{`` nesting of values (outside strings and comments) and the first line
+    that passes MAX_TOML_DEPTH; table headers (``[a]``, ``[[a]]`` at a line start) do not nest."""
+    depth = deepest = 0
+    where = None
+    for number, raw in enumerate(text.splitlines(), 1):
+        line = re.sub(r"'[^']*'|\"(?:[^\"\\]|\\.)*\"|#.*", "", raw)  # drop one-line strings and comments
+        if depth == 0 and re.match(r"\s*\[", line) and "=" not in line:
+            continue  # a table header
+        for char in line:
+            if char in "[{":
+                depth += 1
+                if depth > deepest:
+                    deepest = depth
+                    if depth > MAX_TOML_DEPTH and where is None:
+                        where = number
+            elif char in "]}":
+                depth = max(depth - 1, 0)
+    return deepest, where
+
+
 def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     """Read and validate ``<raw_dir>/mad-data.toml``; ``overrides`` maps dotted keys
     (``can.on_bad_frame``) to values that replace the file's (the command line's options)."""
@@ -266,11 +307,7 @@ def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     if not path.is_file():
         raise ConfigError(path, f"no {CONFIG_NAME} here; `mad-data sample --out DIR` writes an example")
     text = read_text(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
-        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    data = parse_toml(text, path)
     for dotted, value in dict(overrides).items():
         table = data
         *parents, leaf = dotted.split(".")

@@ -121,6 +121,11 @@ def _block(prompt: PromptFile) -> tuple[int, int] | None:
             end = start
             while end < len(prompt.lines) and GOOD.match(prompt.lines[end]):
                 end += 1
+            later = [i for i in indexes if i >= end]
+            if later:
+                raise InputError(prompt.path, f"a second block of Good example lines (the first is lines {start + 1}–"
+                                              f"{end}): only one can be replaced; join them or remove one",
+                                 line=later[0] + 1)
             return start, end
         section = prompt.find("CRITERIA")
         if section is None:
@@ -132,6 +137,10 @@ def _block(prompt: PromptFile) -> tuple[int, int] | None:
     section = prompt.find("EXAMPLE")
     if section is None:
         return None
+    again = [s for s in prompt.sections if s.line > section.line and s.title.upper().startswith("EXAMPLE")]
+    if again:
+        raise InputError(prompt.path, f"a second EXAMPLE section (the first is on line {section.line + 1}): only "
+                                      "one can hold the demonstrations; join them or remove one", line=again[0].line + 1)
     start = end = section.line + 1
     while end < len(prompt.lines) and prompt.body(end).lstrip().startswith("{"):
         end += 1

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 from mad_data.config import Config, resolve_in
 from mad_data.errors import InputError, read_text
 from mad_data.models import Driver
+from mad_data.survey import csv_reader
 
 REQUIRED = ("driver_id", "group", "can_log")
 
@@ -36,7 +37,10 @@ def roster_ids(raw_dir: Path, config: Config) -> set[str]:
         text = read_text(path)
     except InputError:
         return set()
-    return {(row.get("driver_id") or "").strip() for row in csv.DictReader(io.StringIO(text, newline=""))}
+    try:
+        return {(row.get("driver_id") or "").strip() for row in csv.DictReader(io.StringIO(text, newline=""))}
+    except csv.Error:  # reported with its line by _rows
+        return set()
 
 
 def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
@@ -52,15 +56,28 @@ def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]
     drivers: list[Driver] = []
     problems: list[InputError] = []
     seen: dict[str, int] = {}
+    folded: dict[str, tuple[str, int]] = {}  # casefolded id -> (id, line)
     try:
         text = read_text(path)
     except InputError as exc:
         return [], [exc]
+    try:
+        _read_rows(raw_dir, rel, text, drivers, problems, seen, folded)
+    except InputError as exc:  # the CSV itself is unreadable (a field over the csv module's limit)
+        return drivers, problems + [exc]
+    if not drivers and not problems:
+        problems.append(InputError(rel, "no drivers listed", line=1))
+    return drivers, problems
+
+
+def _read_rows(raw_dir: Path, rel: Path, text: str, drivers: list[Driver], problems: list[InputError],
+               seen: dict[str, int], folded: dict[str, tuple[str, int]]) -> None:
     with io.StringIO(text, newline="") as handle:
-        reader = csv.DictReader(handle)
+        reader = csv_reader(handle, rel, dict_rows=True)
         missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
         if missing:
-            return [], [InputError(rel, f"missing column(s) {missing}; expected {list(REQUIRED)}", line=1)]
+            problems.append(InputError(rel, f"missing column(s) {missing}; expected {list(REQUIRED)}", line=1))
+            return
         for row in reader:
             line = reader.line_num
             values = {c: (row.get(c) or "").strip() for c in REQUIRED}
@@ -75,7 +92,14 @@ def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]
                 problems.append(InputError(rel, f"driver {driver.driver_id} already on line {seen[driver.driver_id]}",
                                            line=line, field="driver_id"))
                 continue
+            other = folded.get(driver.driver_id.casefold())
+            if other is not None:
+                problems.append(InputError(rel, f"driver {driver.driver_id} differs from driver {other[0]} on line "
+                                                f"{other[1]} only in case; ids must differ in more than case",
+                                           line=line, field="driver_id"))
+                continue
             seen[driver.driver_id] = line
+            folded[driver.driver_id.casefold()] = (driver.driver_id, line)
             try:
                 log = resolve_in(raw_dir, driver.can_log, rel, "can_log", line)
             except InputError as exc:
@@ -85,6 +109,3 @@ def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]
                 problems.append(InputError(rel, f"CAN log {driver.can_log!r} not found", line=line, field="can_log"))
                 continue
             drivers.append(driver)
-    if not drivers and not problems:
-        problems.append(InputError(rel, "no drivers listed", line=1))
-    return drivers, problems

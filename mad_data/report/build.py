@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import base64
 import os
-import re
 import shutil
 import sys
 from contextlib import contextmanager
@@ -19,7 +18,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mad_data import __version__
-from mad_data.errors import BuildLockedError, ConfigError, InputError
+from mad_data.errors import BuildLockedError, ConfigError, InputError, read_text
 from mad_data.outputs import replace_folder, restore_interrupted, write_json
 from mad_data.report.document import (
     Formats,
@@ -30,11 +29,6 @@ from mad_data.report.document import (
 )
 from mad_data.report.inputs import Inputs
 from mad_data.survey.humaneval import HumanEvalSection
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 REPORT_FILE = "report.json"
 
@@ -78,12 +72,10 @@ def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, 
     path = Path(config_path)
     if not path.is_file():
         raise ConfigError(path, "no such config file")
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
-        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    from mad_data.config import parse_toml  # config imports this module's ReportSection
+
+    text = read_text(path)
+    data = parse_toml(text, path)
     out = []
     for name, model in (("report", ReportSection), ("humaneval", HumanEvalSection)):
         section = data.get(name, {})

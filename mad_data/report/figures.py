@@ -5,6 +5,8 @@ creation date or software stamp, so that the same numbers give the same bytes.
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +26,28 @@ _RC = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsiz
        "hatch.linewidth": 0.6}
 
 
+def private_matplotlib_config() -> str:
+    """Point ``MPLCONFIGDIR`` (matplotlib's font cache and config) at a folder of this user under
+    the temporary folder, unless the user has set it, so that drawing writes nothing under the
+    home folder. Call before matplotlib is first imported; returns the folder in use."""
+    current = os.environ.get("MPLCONFIGDIR")
+    if current:
+        return current
+    folder = Path(tempfile.gettempdir()) / f"mad-data-matplotlib-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
+    try:
+        folder.mkdir(mode=0o700, exist_ok=True)
+        info = folder.lstat()
+        private = folder.is_dir() and not folder.is_symlink() and (not hasattr(os, "getuid") or info.st_uid == os.getuid())
+    except OSError:
+        private = False
+    if not private:  # someone else's or a link: a fresh folder of our own
+        folder = Path(tempfile.mkdtemp(prefix="mad-data-matplotlib-"))
+    os.environ["MPLCONFIGDIR"] = str(folder)
+    return str(folder)
+
+
 def new_figure(width: float, height: float):
+    private_matplotlib_config()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -45,6 +68,7 @@ def save(figure, folder: Path, name: str, dpi: int) -> list[str]:
 
 def style():
     """Fixed settings, whatever the user's matplotlibrc says."""
+    private_matplotlib_config()
     import matplotlib
 
     defaults = {k: v for k, v in matplotlib.rcParamsDefault.items() if k != "backend"}

@@ -3,13 +3,13 @@ where the report relies on them, every problem an :class:`InputError` with file,
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 import math
 from pathlib import Path
 
 from mad_data.errors import InputError
+from mad_data.survey import csv_reader
 
 
 class Inputs:
@@ -39,7 +39,7 @@ def read_csv(path: Path, required: tuple[str, ...]) -> list[tuple[int, dict[str,
         raise InputError(path, "not found")
     try:
         with open(path, newline="", encoding="utf-8-sig") as handle:
-            reader = csv.reader(handle)
+            reader = csv_reader(handle, path)
             try:
                 header = [h.strip() for h in next(reader)]
             except StopIteration:

@@ -2,9 +2,51 @@
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 from mad_data.errors import InputError
+
+
+class CheckedReader:
+    """A ``csv.reader`` / ``csv.DictReader`` whose ``csv.Error`` (a field over the csv module's
+    limit of 131,072 characters, a NUL byte) is an InputError naming the file and line."""
+
+    def __init__(self, reader, path: str | Path) -> None:
+        self._reader, self._path = reader, path
+
+    def _refuse(self, exc: csv.Error, start: int) -> InputError:
+        return InputError(self._path, f"not readable as CSV: {exc}", line=start)  # the record's first line
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        start = self._reader.line_num + 1
+        try:
+            return next(self._reader)
+        except csv.Error as exc:
+            raise self._refuse(exc, start) from None
+
+    @property
+    def line_num(self) -> int:
+        return self._reader.line_num
+
+    @property
+    def fieldnames(self):
+        try:
+            return self._reader.fieldnames
+        except csv.Error as exc:
+            raise self._refuse(exc, 1) from None
+
+    @fieldnames.setter
+    def fieldnames(self, value) -> None:
+        self._reader.fieldnames = value
+
+
+def csv_reader(handle, path: str | Path, *, dict_rows: bool = False) -> CheckedReader:
+    """``csv.reader(handle)`` (or ``csv.DictReader``) with errors that name ``path`` and the line."""
+    return CheckedReader(csv.DictReader(handle) if dict_rows else csv.reader(handle), path)
 
 
 def study_mdsi(raw: Path, config, driver_ids: set[str]):

@@ -26,7 +26,6 @@ hand-computed and published values in ``tests/test_humaneval_stats.py``.
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from scipy import stats
 
 from mad_data.errors import InputError
+from mad_data.survey import csv_reader
 
 #: the study's eight conditions, in study order
 CLIPS = ("DC", "DN", "DR", "FC", "FN", "FR", "MC", "MR")
@@ -165,7 +165,7 @@ def _rows(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
     if not path.is_file():
         raise InputError(path, "not found")
     with open(path, newline="", encoding="utf-8-sig") as handle:
-        reader = csv.reader(handle)
+        reader = csv_reader(handle, path)
         try:
             header = [h.strip() for h in next(reader)]
         except StopIteration:
@@ -364,6 +364,12 @@ def read_humaneval(folder: str | Path, options: HumanEvalSection | None = None) 
     if not folder.is_dir():
         raise InputError(folder, "human-evaluation folder not found")
     files = {"key": folder / options.key, "participants": folder / options.participants}
+    inside = folder.resolve()
+    for name in (options.key, options.participants, options.rankings, options.scores):
+        target = folder / name
+        if (target.exists() or target.is_symlink()) and inside not in target.resolve().parents:
+            raise InputError(target, "leaves the human-evaluation folder (a link or a path out of it); "
+                                     "its files must be inside it")
     key = read_key(files["key"])
     participants = read_participants(files["participants"], key, options)
     rankings, scores = {}, {}

@@ -13,7 +13,6 @@ careless, anxious, angry and hostile, patient and careful). A key uses one of th
 
 from __future__ import annotations
 
-import csv
 import io
 import math
 import re
@@ -21,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data.errors import InputError, read_text
+from mad_data.survey import csv_reader
 
 FACTORS_8 = ("dissociative", "anxious", "risky", "angry", "high-velocity", "distress-reduction", "patient", "careful")
 FACTORS_4 = ("reckless-careless", "anxious", "angry-hostile", "patient-careful")
@@ -77,7 +77,7 @@ def read_key(path: str | Path) -> MdsiKey:
     items: dict[str, tuple[str, bool]] = {}
     lines: dict[str, int] = {}
     with io.StringIO(read_text(path), newline="") as handle:
-        reader = csv.DictReader(handle)
+        reader = csv_reader(handle, path, dict_rows=True)
         header = [h.strip().lower() for h in (reader.fieldnames or [])]
         if header[:2] != ["item", "factor"] or (len(header) > 2 and header[2] != "reverse"):
             raise InputError(path, f"header must be item,factor,reverse; got {','.join(reader.fieldnames or [])}", line=1)
@@ -131,7 +131,7 @@ def read_answers(path: str | Path, key: MdsiKey) -> Answers:
     rows: dict[str, dict[str, int | None]] = {}
     lines: dict[str, int] = {}
     with io.StringIO(read_text(path), newline="") as handle:
-        reader = csv.reader(handle)
+        reader = csv_reader(handle, path)
         try:
             header = [h.strip() for h in next(reader)]
         except StopIteration:
