@@ -9,7 +9,6 @@ from mad_data.errors import InputError
 from mad_data.executor import run_all
 from mad_data.study import check_drivers, roster_ids, valid_drivers
 
-
 #: malformed lines listed per log; past that, one line says how many more there are
 MAX_PROBLEMS_PER_FILE = 3
 

@@ -10,21 +10,19 @@ import gzip
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
-
 from conftest import RAW, REPO
 
 sys.path.insert(0, str(REPO / "benchmarks"))
-import hostile_can as hostile  # noqa: E402
+import hostile_can as hostile
 
-from mad_data.can.database import load_database  # noqa: E402
-from mad_data.can.ingest import ingest_log, map_channels  # noqa: E402
-from mad_data.can.readers import iter_chunks  # noqa: E402
-from mad_data.can.readers.base import MIN_INFLATED_BYTES, Limits  # noqa: E402
-from mad_data.config import CanSection, ResampleSection  # noqa: E402
-from mad_data.errors import InputError  # noqa: E402
+from mad_data.can.database import load_database
+from mad_data.can.ingest import ingest_log, map_channels
+from mad_data.can.readers import iter_chunks
+from mad_data.can.readers.base import MIN_INFLATED_BYTES, Limits
+from mad_data.config import CanSection, ResampleSection
+from mad_data.errors import InputError
 
 CHANNELS = {"speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"}}
 

@@ -82,7 +82,7 @@ def looks_like(path: Path) -> str | None:
     for magic, name in MAGIC:
         if head.startswith(magic):
             return name
-    control = sum(head.count(bytes([c])) for c in (*range(0, 9), *range(14, 32), 127))
+    control = sum(head.count(bytes([c])) for c in (*range(9), *range(14, 32), 127))
     return "binary" if b"\0" in head or control > len(head) // 100 else None
 
 
