@@ -171,10 +171,15 @@ def _partition_condition(rel: str) -> str:
 
 
 def _spill_steps(result: RunResult, folder: Path) -> str | None:
-    """Write one run's per-step part file and drop the table from the result."""
+    """Write one run's per-step part file (the part :func:`write_steps` writes for it) and drop
+    the table from the result."""
     steps, result.steps = result.steps, None
-    written = write_steps(steps, folder) if steps is not None and not steps.empty else []
-    return written[0] if written else None
+    if steps is None or steps.empty:
+        return None
+    rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
+    write_parquet(steps[STEP_PART_COLUMNS].astype({c: "float64" for c in _STEP_FLOATS}).reset_index(drop=True),
+                  folder / rel)
+    return rel
 
 
 def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
@@ -269,7 +274,7 @@ def _typed(rows: list[dict]) -> pd.DataFrame:
 
 def run_table(metrics: EvaluationMetrics) -> pd.DataFrame:
     rows = []
-    for run in metrics.model_dump(mode="json")["runs"]:
+    for run in metrics.model_dump(mode="json", include={"runs"})["runs"]:
         row = {k: v for k, v in run.items() if k not in ("per_minute", "gpt", "reasons", "notes")}
         row["reasons"] = " | ".join(run["reasons"])
         row["notes"] = " | ".join(run["notes"])
@@ -280,7 +285,7 @@ def run_table(metrics: EvaluationMetrics) -> pd.DataFrame:
 
 def condition_table(metrics: EvaluationMetrics) -> pd.DataFrame:
     rows = []
-    for record in metrics.model_dump(mode="json")["conditions"]:
+    for record in metrics.model_dump(mode="json", include={"conditions"})["conditions"]:
         row = {k: v for k, v in record.items() if k not in ("per_minute", "gpt", "across_runs", "run_ids")}
         row["run_ids"] = " ".join(record["run_ids"])
         for column, spread in record["across_runs"].items():
@@ -308,14 +313,15 @@ def _sorted(frame: pd.DataFrame, *keys: str) -> pd.DataFrame:
 def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
     metrics = evaluation.metrics
     folder.mkdir(parents=True, exist_ok=True)
-    write_json(metrics.model_dump(mode="json"), folder / METRICS_FILE)
+    dumped = metrics.model_dump(mode="json")  # once: for many runs it is the largest thing held here
+    write_json(dumped, folder / METRICS_FILE)
     write_csv(run_table(metrics), folder / "runs.csv")
     write_csv(condition_table(metrics), folder / "conditions.csv")
     write_csv(_sorted(evaluation.minutes, "run_id", "minute"), folder / "per_minute.csv")
     write_csv(condition_minute_table(metrics), folder / "condition_minutes.csv")
     write_csv(_sorted(evaluation.collisions, "run_id", "line"), folder / "collisions.csv")
     write_csv(_sorted(evaluation.answers, "run_id", "file", "line"), folder / "gpt_answers.csv")
-    comparisons = metrics.model_dump(mode="json")["comparisons"]
+    comparisons = dumped["comparisons"]
     kw = [{**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}
           for r in comparisons["kruskal_wallis"]]
     write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
@@ -328,8 +334,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     if options.figures:
         from mad_data.evaluate.figures import write_figures
 
-        write_figures(folder / "figures", metrics.model_dump(mode="json")["runs"],
-                      metrics.model_dump(mode="json")["conditions"], options)
+        write_figures(folder / "figures", dumped["runs"], dumped["conditions"], options)
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
 
