@@ -85,6 +85,15 @@ def test_a_huge_times_run_number_is_reported_without_listing_every_gap(tmp_path)
                             "(9000000000000 in all): those segments count 0 ticks and 0 waypoints")
 
 
+def test_segments_adding_up_beyond_64_bit_counts_fail_the_run(tmp_path):
+    times = "".join(f"run_time_number: {k} time ticks: {2**53} waypoints: 1\n" for k in range(513))
+    hand_run(tmp_path, times=times, collisions=None, meta="fixed_step_s = 1e-300\n")
+    r = run_of(evaluate(tmp_path), "DC/hand")
+    assert r.status == "failed"
+    assert r.reasons == ["DC/hand/times_1.txt: the segments add up to more than 4611686018427387904 (2**62) ticks or "
+                         "waypoints: not counts of one run"]
+
+
 def test_samples_spanning_more_than_the_limit_fail_the_run(tmp_path):
     hand_run(tmp_path, canbus=canbus(301), meta=None, times=None, collisions=None)
     options = EvaluateSection(time_base="wall", max_run_duration_s=120)

@@ -41,6 +41,8 @@ MINUTE_COLUMNS = ["run_id", "condition", "minute", "t_start_s", "span_s", "sampl
 TIME_TOLERANCE_S = 1e-6
 #: the most per-minute bins one run may have (``max_run_duration_s`` / ``minute_s``)
 MAX_MINUTE_BINS = 100_000
+#: the most ticks or waypoints one run may add up to (they are 64-bit integers in the outputs)
+MAX_TOTAL_COUNT = 2 ** 62
 
 
 @dataclass
@@ -238,6 +240,9 @@ def _read_framework(root, spec, options, problems, notes, out) -> _Data:
     else:
         open_ticks, source = open_event_ticks, "last_event"
     total_ticks = sum(ticks_by.values()) + open_ticks
+    if sum(ticks_by.values()) > MAX_TOTAL_COUNT or sum(wps_by.values()) > MAX_TOTAL_COUNT:
+        raise RunFailure(times[0] if times else spec.source, f"the segments add up to more than {MAX_TOTAL_COUNT} "
+                                                             "(2**62) ticks or waypoints: not counts of one run")
     _check_claim(spec, options, step, final_ticks, lines or [], coll, times, ticks_by, start_ticks, total_ticks)
     out["ticks"] = total_ticks
     waypoints_whole = sum(wps_by.values()) + max((c.waypoints for c in open_events), default=0)
@@ -445,7 +450,7 @@ def _score(spec, options, data: _Data, problems, notes, out) -> RunResult:
         "brake_pct": brake, "moving": is_moving,
         "distance_m": cumulative if cumulative is not None and t is not None else np.full(n, np.nan),
         "minute": (np.floor(t / options.minute_s).astype(np.int64) if t is not None else np.full(n, -1, dtype=np.int64)),
-    }, columns=STEP_COLUMNS)
+    }, columns=STEP_COLUMNS, copy=False)  # the arrays as they are: no second copy of a long run's samples
     minute_frame = _frame([{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes], MINUTE_COLUMNS)
     collision_rows = []
     for c in collisions or []:

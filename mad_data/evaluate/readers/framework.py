@@ -197,7 +197,7 @@ def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: 
         return None
     return pd.DataFrame({"line": np.arange(2, stamp.size + 2, dtype=np.int64), "clock_s": stamp,
                          "speed_mps": speed_mps, "throttle_pct": throttle * 100.0, "brake_pct": brake * 100.0},
-                        columns=SAMPLE_COLUMNS)
+                        columns=SAMPLE_COLUMNS, copy=False)
 
 
 #: the largest count a collision or times line may give (ticks, run number, waypoints): exact in
