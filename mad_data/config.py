@@ -13,8 +13,9 @@ import sys
 from pathlib import Path
 from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from mad_data.bounded import BoundedModel
 from mad_data.errors import ConfigError, read_text
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.interviews.options import InterviewOptions
@@ -91,19 +92,8 @@ class DriverCan(_Section):
         return _check_channels(value, required=False)
 
 
-class _Bounded(_Section):
-    """A section with limits: a limit only refuses an input, it never changes what a build writes,
-    so at its default it is left out of the section's dump (and so of the stage digests)."""
-
-    limit_fields: ClassVar[tuple[str, ...]] = ()
-
-    @model_serializer(mode="wrap")
-    def _without_default_limits(self, handler):
-        data = handler(self)
-        for name in self.limit_fields:
-            if isinstance(data, dict) and getattr(self, name) == type(self).model_fields[name].default:
-                data.pop(name, None)
-        return data
+class _Bounded(_Section, BoundedModel):
+    """A section with limits, left out of its dump at their defaults (see :mod:`mad_data.bounded`)."""
 
 
 class CanSection(_Bounded):

@@ -10,7 +10,9 @@ from __future__ import annotations
 import re
 from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_serializer
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from mad_data.bounded import BoundedModel
 
 try:  # Python 3.11+
     import re._parser as _sre_parse
@@ -91,20 +93,12 @@ class SegmentationOptions(_Options):
     strip_wrapping_quotes: bool = True
 
 
-class InterviewOptions(_Options):
+class InterviewOptions(_Options, BoundedModel):
     """How the interview folder is read (``[interviews]``)."""
 
     #: limits added after the first release: a limit only refuses an input, it never changes what
     #: is read, so at its default it is left out of the dump (and of the stage digests)
     limit_fields: ClassVar[tuple[str, ...]] = ("max_cell_chars", "max_units")
-
-    @model_serializer(mode="wrap")
-    def _without_default_limits(self, handler):
-        data = handler(self)
-        for name in self.limit_fields:
-            if isinstance(data, dict) and getattr(self, name) == type(self).model_fields[name].default:
-                data.pop(name, None)
-        return data
 
     #: post-driving interviews: transcripts (``.txt``), the dataset's spreadsheet (``.xlsx``),
     #: units already in a table (``.jsonl``); other files are skipped with a warning
