@@ -306,10 +306,13 @@ def test_a_csv_field_over_the_limit_in_generic_and_gpt_logs(tmp_path):
     assert r.status == "partial" and r.reasons[0].startswith("DC/hand/gpt_log_1.csv:2: CSV breaks off here")
 
 
-def test_limits_are_options_with_their_defaults_in_provenance(tmp_path):
+def test_limits_stay_out_of_provenance_at_their_defaults_and_are_named_when_set(tmp_path):
     hand_run(tmp_path / "runs")
+    limits = ("max_run_duration_s", "max_speed_mps", "max_sample_gap_s", "max_inflated_bytes")
     api.run_evaluation(tmp_path / "runs", tmp_path / "out", EvaluateSection(figures=False))
     config = json.loads((tmp_path / "out" / "metrics.json").read_text())["provenance"]["config"]
-    assert {k: config[k] for k in ("max_run_duration_s", "max_speed_mps", "max_sample_gap_s", "max_inflated_bytes")} == {
-        "max_run_duration_s": 86400.0, "max_speed_mps": 100.0, "max_sample_gap_s": 3600.0,
-        "max_inflated_bytes": 536870912}
+    assert not set(limits) & set(config)  # a limit only refuses input: the digest of valid runs stays
+    options = EvaluateSection(figures=False, max_speed_mps=50.0)
+    api.run_evaluation(tmp_path / "runs", tmp_path / "out", options)
+    config = json.loads((tmp_path / "out" / "metrics.json").read_text())["provenance"]["config"]
+    assert config["max_speed_mps"] == 50.0 and options.max_run_duration_s == 86400.0

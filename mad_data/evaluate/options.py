@@ -6,17 +6,22 @@ the choices that produced it, and ``provenance.config`` holds the whole section.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import ConfigDict, Field, field_validator, model_validator
 
+from mad_data.bounded import BoundedModel
 from mad_data.evaluate.conditions import CONDITIONS, METHODS, expected_names
 
 
-class EvaluateSection(BaseModel):
+class EvaluateSection(BoundedModel):
     """Options of ``mad-data evaluate`` (the ``[evaluate]`` table of ``mad-data.toml``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+    #: the limits only refuse input: at their defaults they stay out of the dump, so out of
+    #: ``provenance.config``, its sha256 and the build's digests (:mod:`mad_data.bounded`)
+    limit_fields: ClassVar[tuple[str, ...]] = ("max_run_duration_s", "max_speed_mps", "max_sample_gap_s",
+                                               "max_inflated_bytes")
 
     # -- clock ---------------------------------------------------------------------------------
     #: ``sim``: simulator time (the study's per-minute bins are "simulator time"); the framework's
