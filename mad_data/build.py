@@ -29,7 +29,7 @@ from mad_data.config import Config, load_config
 from mad_data.errors import InputError
 from mad_data.executor import Executor, LocalExecutor, run_all
 from mad_data.models import Manifest, StageRecord
-from mad_data.output_folder import OutputLock, check_build_out
+from mad_data.output_folder import OutputLock, check_build_out, own_leftovers
 from mad_data.outputs import remove_stale, replace_folder, restore_interrupted
 
 MANIFEST = "manifest.json"
@@ -126,8 +126,7 @@ def _recover(out: Path, backup: Path) -> list[str]:
     """Undo a commit that was interrupted between its two renames; drop killed builds' trees
     (``.<out>.building-<pid>``, nothing else)."""
     warnings = restore_interrupted(out, backup)
-    stale = [p for p in out.parent.glob(f".{out.name}.building-*") if p.name.rsplit("-", 1)[-1].isdigit()]
-    return warnings + remove_stale(stale)
+    return warnings + remove_stale(own_leftovers(out.parent, f".{out.name}.building-"))
 
 
 def _known_files(finalize) -> Callable[[Path], set[str] | None]:

@@ -39,9 +39,10 @@ class OutputLock:
     """An exclusive, non-blocking lock on ``path``; ``what`` names the writer in the error
     (``build``, ``evaluation``, ``report``)."""
 
-    def __init__(self, path: Path, what: str = "build"):
+    def __init__(self, path: Path, what: str = "build", remove: bool = False):
         self.path = Path(path)
         self.what = what
+        self.remove = remove  # unlink the lock file when done (a report's may sit in a build's folder)
         self.handle = None
 
     def __enter__(self) -> OutputLock:
@@ -57,6 +58,8 @@ class OutputLock:
 
     def __exit__(self, *exc) -> None:
         _HELD.discard(self.handle.fileno())
+        if self.remove:
+            self.path.unlink(missing_ok=True)
         fcntl.flock(self.handle, fcntl.LOCK_UN)
         self.handle.close()
 
@@ -123,3 +126,8 @@ def _files(root: Path) -> list[str]:
         for name in names:
             found.append(Path(folder, name).relative_to(root).as_posix())
     return found
+
+
+def own_leftovers(parent: Path, prefix: str) -> list[Path]:
+    """Folders ``<prefix><pid>`` in ``parent``: a killed writer's staging trees (nothing else)."""
+    return [p for p in parent.glob(f"{prefix}*") if p.name[len(prefix):].isdigit()]

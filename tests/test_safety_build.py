@@ -277,6 +277,11 @@ def test_killed_evaluation_leaves_no_worker(tmp_path):
         workers = {pid for pid in children(process.pid) if alive(pid)}
         time.sleep(0.02)
     assert len(workers) >= 2
+    lock = tmp_path / ".results.lock"
+    assert holders(lock) == [process.pid]  # the evaluation holds its lock while it scores; its workers do not
     process.send_signal(signal.SIGKILL)
     process.wait()
     assert wait_gone(workers) == set()
+    assert holders(lock) == []
+    done = cli("evaluate", str(runs), "--out", str(tmp_path / "results"), "-j", "2", "--quiet")
+    assert done.returncode == 0, done.stderr  # the next evaluation is not locked out

@@ -18,7 +18,6 @@ import sys
 import tempfile
 import weakref
 from collections.abc import Callable
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +34,8 @@ from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.executor import Executor, run_all
-from mad_data.outputs import replace_folder, restore_interrupted, write_csv, write_json, write_parquet
+from mad_data.output_folder import OutputLock, own_leftovers
+from mad_data.outputs import remove_stale, replace_folder, restore_interrupted, write_csv, write_json, write_parquet
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -380,9 +380,8 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
         raise InputError(out, f"is inside the runs folder {runs_dir}; write the results elsewhere")
     _check_replaceable(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with _lock(out.parent / f".{out.name}.lock"):
-        for stale in out.parent.glob(f".{out.name}.evaluating-*"):
-            shutil.rmtree(stale, ignore_errors=True)
+    with OutputLock(out.parent / f".{out.name}.lock", "evaluation"):
+        remove_stale(own_leftovers(out.parent, f".{out.name}.evaluating-"))
         staging = out.parent / f".{out.name}.evaluating-{os.getpid()}"
         backup = out.parent / f".{out.name}.previous"
         restore_interrupted(out, backup)
@@ -399,19 +398,3 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
     return EvaluationResult(out, evaluation.metrics, files)
 
 
-@contextmanager
-def _lock(path: Path):
-    """One evaluation at a time per output folder."""
-    import fcntl
-
-    from mad_data.errors import BuildLockedError
-
-    with open(path, "a+") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise BuildLockedError(f"another evaluation is writing {path.parent}; lock file {path}") from None
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)

@@ -11,7 +11,6 @@ import base64
 import os
 import shutil
 import sys
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,7 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from mad_data import __version__
 from mad_data.errors import BuildLockedError, ConfigError, InputError, read_text
-from mad_data.outputs import replace_folder, restore_interrupted, write_json
+from mad_data.output_folder import OutputLock, own_leftovers
+from mad_data.outputs import remove_stale, replace_folder, restore_interrupted, write_json
 from mad_data.report.document import (
     Formats,
     Section,
@@ -195,9 +195,8 @@ def build_report(processed: Path | None, results: Path | None, humaneval: Path |
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_FILE).is_file())):
         raise InputError(out, f"exists and is not a report (no {REPORT_FILE}); choose another --out")
     out.parent.mkdir(parents=True, exist_ok=True)
-    with _lock(out.parent / f".{out.name}.report.lock"):
-        for stale in out.parent.glob(f".{out.name}.report-*"):
-            shutil.rmtree(stale, ignore_errors=True)
+    with OutputLock(out.parent / f".{out.name}.report.lock", "report", remove=True):
+        remove_stale(own_leftovers(out.parent, f".{out.name}.report-"))
         staging = out.parent / f".{out.name}.report-{os.getpid()}"
         backup = out.parent / f".{out.name}.report.previous"
         restore_interrupted(out, backup)
@@ -213,20 +212,6 @@ def build_report(processed: Path | None, results: Path | None, humaneval: Path |
                         [f.name for s in sections for f in s.figures()], files, report)
 
 
-@contextmanager
-def _lock(path: Path):
-    import fcntl
-
-    with open(path, "a+") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise BuildLockedError(f"another report is writing {path.parent}; lock file {path}") from None
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            path.unlink(missing_ok=True)  # no lock file left beside the report (it may sit in processed/)
 
 
 def report_cli(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path, quiet: bool = False,
