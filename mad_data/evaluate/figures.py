@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.evaluate.conditions import METHODS
+from mad_data.plotting import new_figure, save_figure
 
 #: Okabe & Ito (2008): blue, grey, vermillion
 STYLE_COLOURS = {"C": "#0072B2", "N": "#999999", "R": "#D55E00"}
@@ -21,26 +22,11 @@ STYLE_NAMES = {"C": "cautious", "N": "not aligned", "R": "risky"}
 METHOD_HATCH = {"D": "", "F": "//", "M": ".."}
 METHOD_LINE = {"D": "-", "F": "--", "M": ":"}
 STYLE_MARKER = {"C": "o", "N": "s", "R": "^"}
-FORMATS = (("png", {"Software": None}), ("pdf", {"CreationDate": None, "Producer": None, "Creator": None}))
 FIGURES = ("collision_rate", "pedals_speed", "per_minute_speed")
 
 
-def _figure(width: float, height: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(width, height), dpi=100)
-    FigureCanvasAgg(figure)
-    return figure
-
-
 def _save(figure, folder: Path, name: str) -> list[str]:
-    written = []
-    for extension, metadata in FORMATS:
-        path = folder / f"{name}.{extension}"
-        figure.savefig(path, format=extension, metadata=metadata, dpi=150)
-        written.append(path.name)
-    return written
+    return [path.name for path in save_figure(figure, folder, name, dpi=150)]
 
 
 def _positions(codes: list[str]) -> list[float]:
@@ -98,7 +84,7 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
                   else "whole-run distance")
     clock = "simulator time" if options.time_base == "sim" else "wall-clock time"
 
-    figure = _figure(6.4, 4.2)
+    figure = new_figure(6.4, 4.2)
     axis = figure.add_subplot(1, 1, 1)
     per_run = [[r["collisions_per_km"] for r in runs if r["condition"] == c and r["collisions_per_km"] is not None]
                for c in codes]
@@ -110,7 +96,7 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     figure.subplots_adjust(top=0.76, bottom=0.14)
     written += _save(figure, folder, "collision_rate")
 
-    figure = _figure(12.0, 4.0)
+    figure = new_figure(12.0, 4.0)
     panels = (("mean_throttle_pct", "mean throttle (%)", "Throttle"), ("mean_brake_pct", "mean brake (%)", "Brake"),
               ("mean_speed_mps", "mean speed (m/s)", "Speed"))
     for index, (column, label, title) in enumerate(panels, 1):
@@ -123,7 +109,7 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     figure.subplots_adjust(top=0.82, bottom=0.15, wspace=0.3, left=0.06, right=0.98)
     written += _save(figure, folder, "pedals_speed")
 
-    figure = _figure(6.8, 4.2)
+    figure = new_figure(6.8, 4.2)
     axis = figure.add_subplot(1, 1, 1)
     drawn = 0
     for c in conditions:

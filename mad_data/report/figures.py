@@ -5,11 +5,11 @@ creation date or software stamp, so that the same numbers give the same bytes.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from mad_data.plotting import new_figure, private_matplotlib_config, save_figure  # noqa: F401 (re-exported)
 
 #: Okabe & Ito (2008)
 OKABE_ITO = {"orange": "#E69F00", "sky_blue": "#56B4E9", "green": "#009E73", "yellow": "#F0E442",
@@ -20,50 +20,13 @@ LABEL_MARKERS = {"risky": "^", "cautious": "o", "unlabelled": "."}
 RANK_COLOURS = [OKABE_ITO["vermillion"], OKABE_ITO["orange"], OKABE_ITO["sky_blue"], OKABE_ITO["blue"],
                 OKABE_ITO["green"], OKABE_ITO["purple"]]
 RANK_HATCHES = ["", "//", "..", "xx", "\\\\", "++"]
-FORMATS = (("png", {"Software": None}), ("pdf", {"CreationDate": None, "Producer": None, "Creator": None}))
 _RC = {"font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9, "legend.fontsize": 8, "xtick.labelsize": 8,
        "ytick.labelsize": 8, "font.family": "DejaVu Sans", "pdf.fonttype": 42, "svg.hashsalt": "mad-data",
        "hatch.linewidth": 0.6}
 
 
-def private_matplotlib_config() -> str:
-    """Point ``MPLCONFIGDIR`` (matplotlib's font cache and config) at a folder of this user under
-    the temporary folder, unless the user has set it, so that drawing writes nothing under the
-    home folder. Call before matplotlib is first imported; returns the folder in use."""
-    current = os.environ.get("MPLCONFIGDIR")
-    if current:
-        return current
-    folder = Path(tempfile.gettempdir()) / f"mad-data-matplotlib-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
-    try:
-        folder.mkdir(mode=0o700, exist_ok=True)
-        info = folder.lstat()
-        private = folder.is_dir() and not folder.is_symlink() and (not hasattr(os, "getuid") or info.st_uid == os.getuid())
-    except OSError:
-        private = False
-    if not private:  # someone else's or a link: a fresh folder of our own
-        folder = Path(tempfile.mkdtemp(prefix="mad-data-matplotlib-"))
-    os.environ["MPLCONFIGDIR"] = str(folder)
-    return str(folder)
-
-
-def new_figure(width: float, height: float):
-    private_matplotlib_config()
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(width, height), dpi=100)
-    FigureCanvasAgg(figure)
-    return figure
-
-
 def save(figure, folder: Path, name: str, dpi: int) -> list[str]:
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for extension, metadata in FORMATS:
-        path = folder / f"{name}.{extension}"
-        figure.savefig(path, format=extension, metadata=metadata, dpi=dpi)
-        written.append(f"{folder.name}/{path.name}")
-    return written
+    return [f"{folder.name}/{path.name}" for path in save_figure(figure, folder, name, dpi)]
 
 
 def style():
