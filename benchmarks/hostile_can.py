@@ -203,7 +203,7 @@ def cases(tmp: Path):
     yield one("gz-1GB-one-line", lambda d: gz_repeated(d / "line.asc.gz", b"0.1 1 B4 Rx d 8 ", 1 << 30, b"\n"))
     yield one("dbc-5000-unused-VAL", _sample_blf,
               database=lambda d: unused_val_dbc(d / "v.dbc", 5000))
-    yield one("dbc-100k-messages", _sample_blf,
+    yield one("dbc-100k-messages (refused)", _sample_blf,
               database=lambda d: many_messages_dbc(d / "v.dbc", 100_000))
     yield one("rate-1000-jump-80000s", lambda d: candump_moved(d / "moved.log", 80_000),
               {"resample": "max_jump_s = 1e9\nrate_hz = 1000"})

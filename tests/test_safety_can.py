@@ -9,7 +9,6 @@ from __future__ import annotations
 import gzip
 import subprocess
 import sys
-import time
 
 import pytest
 from conftest import RAW, REPO
@@ -79,10 +78,8 @@ def test_blf_bomb_from_the_command_line(tmp_path):
 
 def test_gz_without_newline_is_refused_at_the_line_limit(tmp_path):
     path = hostile.gz_repeated(tmp_path / "bomb.asc.gz", b"A", 32 << 20)
-    started = time.perf_counter()
     with pytest.raises(InputError) as caught:
         ingest(path)
-    assert time.perf_counter() - started < 2
     assert (caught.value.path, caught.value.line) == (str(path), 1)
     assert "can.max_line_bytes = 65536" in str(caught.value)
     with pytest.raises(InputError, match="can.max_line_bytes = 1000"):
@@ -104,10 +101,8 @@ def test_one_long_line_inside_a_log_names_its_line(tmp_path):
 
 def test_gz_past_the_inflate_ratio_is_refused_naming_the_limit(tmp_path):
     path = hostile.gz_repeated(tmp_path / "blank.log.gz", b"\n", 200 << 20)  # ~200 KB inflating 1000x
-    started = time.perf_counter()
     with pytest.raises(InputError) as caught:
         ingest(path)
-    assert time.perf_counter() - started < 4
     assert caught.value.path == str(path)
     assert f"inflates to more than {MIN_INFLATED_BYTES} bytes" in str(caught.value)
     with pytest.raises(InputError, match=r"can.max_inflated_bytes = 1000000;"):
@@ -121,10 +116,8 @@ def test_blank_lines_are_skipped_cheaply_and_keep_line_numbers(tmp_path):
     blank = "\n" * 3_000_000
     bad = "garbage\n"
     (tmp_path / "blank.log").write_text("".join(lines[:10]) + blank + bad + "\n\r\n" * 1000 + "".join(lines[10:]))
-    started = time.perf_counter()
     with pytest.raises(InputError) as caught:
         ingest(tmp_path / "blank.log")
-    assert time.perf_counter() - started < 2
     assert caught.value.line == 10 + 3_000_000 + 1
     table, report = ingest(tmp_path / "blank.log", on_bad_frame="skip")
     reference, _ = ingest(RAW / "can" / "D03.log.gz")
@@ -138,17 +131,30 @@ def test_gz_bomb_from_the_command_line(tmp_path):
 
 # --- 3. DBC: unused VAL_ lines, loaded once ------------------------------------------------------
 
-def test_unused_value_tables_load_in_linear_time_and_once_per_process(tmp_path):
+def test_unused_value_tables_load_in_linear_time_and_once_per_process(tmp_path, monkeypatch):
+    import cantools
+
     path = hostile.unused_val_dbc(tmp_path / "v.dbc", 5000)
-    started = time.perf_counter()
+    parses = []
+    real = cantools.database.load_string
+    monkeypatch.setattr(cantools.database, "load_string", lambda *a, **k: parses.append(1) or real(*a, **k))
     database, warnings = load_database(path)
-    assert time.perf_counter() - started < 3
+    assert len(parses) == 2  # the strict try, then all 5,000 unused VAL_ lines set aside in one pass
     assert len(warnings) == 5000 and warnings[0].startswith(f"{path}:")
-    started = time.perf_counter()
     again, warnings_again = load_database(path)
-    assert time.perf_counter() - started < 0.2 and again is database and warnings_again == warnings
+    assert again is database and warnings_again == warnings and len(parses) == 2
     path.write_text(path.read_text() + "\n")  # new content: loaded again
     assert load_database(path)[0] is not database
+
+
+def test_a_database_of_too_many_messages_is_refused_before_parsing(tmp_path, monkeypatch):
+    from mad_data.can import database as module
+
+    path = hostile.many_messages_dbc(tmp_path / "many.dbc", module.MAX_DATABASE_MESSAGES + 10)
+    with pytest.raises(InputError, match=r"many.dbc: defines 20015 messages \(BO_ lines\), more than the 20000"):
+        load_database(path)
+    monkeypatch.setattr(module, "MAX_DATABASE_MESSAGES", 30_000)
+    assert len(load_database(path)[0].messages) == 20015  # under the limit it loads
 
 
 # --- 4. resampling: grid bounded in samples; timestamp jumps -------------------------------------

@@ -18,6 +18,10 @@ from mad_data.errors import InputError
 #: driver's ingest, in whichever worker process) load the study's database once per process
 _CACHE: dict[tuple[str, str], tuple[object, list[str]]] = {}
 _CACHE_SIZE = 4
+#: most messages a DBC may define: real databases hold hundreds to a few thousand (a whole J1939
+#: digital annex about 2,000 PGNs); cantools takes about 0.25 ms and 8 kB per message, so a small
+#: file of 100,000 generated messages would cost half a minute and most of a gigabyte
+MAX_DATABASE_MESSAGES = 20_000
 
 
 def load_database(path: str | Path) -> tuple[object, list[str]]:
@@ -27,9 +31,15 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     if not path.is_file():
         raise InputError(path, "signal database not found")
     try:
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        data = path.read_bytes()
     except OSError as exc:
         raise InputError(path, f"cannot read the signal database: {exc.strerror or exc}") from None
+    digest = hashlib.sha256(data).hexdigest()
+    if path.suffix.lower() == ".dbc":
+        messages = len(_MESSAGE_LINE.findall(data))
+        if messages > MAX_DATABASE_MESSAGES:
+            raise InputError(path, f"defines {messages} messages (BO_ lines), more than the {MAX_DATABASE_MESSAGES} "
+                             "a signal database may hold here")
     key = (str(path.resolve()), digest)
     if key not in _CACHE:
         loaded = _load(path)
@@ -66,6 +76,7 @@ def _load(path: Path) -> tuple[object, list[str]]:
     raise InputError(path, f"cannot load signal database: {first_line(message)}")
 
 
+_MESSAGE_LINE = re.compile(rb"(?m)^[ \t]*BO_ ")
 _VAL = re.compile(r"^\s*VAL_\s+(\d+)\s+(\w+)\b")
 
 
