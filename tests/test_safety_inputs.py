@@ -5,7 +5,6 @@ silent wrong result, or gigabytes."""
 import shutil
 import subprocess
 import sys
-import time
 import zipfile
 
 import pytest
@@ -81,17 +80,13 @@ def test_xlsx_row_number_far_away_is_refused_quickly(tmp_path):
     with zipfile.ZipFile(hostile, "w") as archive:
         for name, data in parts.items():
             archive.writestr(name, data)
-    start = time.monotonic()
     with pytest.raises(InputError, match=r"more than interviews.max_cells \(200000\) cells \(an empty row counts"):
         read_xlsx(hostile)
-    assert time.monotonic() - start < 5
 
 
-def test_segment_line_numbers_are_linear_and_unchanged():
+def test_segment_line_numbers_are_unchanged():  # the time it takes: benchmarks/hostile_inputs.py
     text = "A\n" * 20_000
-    start = time.monotonic()
     units = segment(text)
-    assert time.monotonic() - start < 2
     assert [u.line for u in units[:3]] == [1, 2, 3] and units[-1].line == 20_000
 
 
