@@ -182,7 +182,7 @@ def baseline(path: Path) -> tuple[float, int]:
 def ours(path: Path):
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
-    from mad_data.config import CanSection, ResampleSection
+    from mad_data.core.config import CanSection, ResampleSection
 
     can = CanSection(database="x", channels={
         "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"},
@@ -197,7 +197,7 @@ def ours(path: Path):
 def reference_table(path: Path):
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
-    from mad_data.config import CanSection, ResampleSection
+    from mad_data.core.config import CanSection, ResampleSection
 
     can = CanSection(database="x", reader="python-can", channels={
         "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"},

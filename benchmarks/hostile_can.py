@@ -164,10 +164,10 @@ CHILD = r"""
 import json, sys, time
 from pathlib import Path
 start = time.perf_counter()
-from mad_data.build import run_build
-from mad_data.pipeline import plan
-from mad_data.validate import validate
-from mad_data.errors import InputError
+from mad_data.build.runner import run_build
+from mad_data.build.plan import plan
+from mad_data.build.validate import validate
+from mad_data.core.errors import InputError
 raw, out, mode = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
 try:
     if mode == "validate":

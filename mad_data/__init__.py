@@ -3,7 +3,15 @@ and score what those agents do on the study's own metrics."""
 
 __version__ = "0.1.0"
 
-from mad_data.errors import ConfigError, InputError  # noqa: E402
-from mad_data.memory import load_demonstrations  # noqa: E402
+from mad_data.core.lazy import lazy_exports  # noqa: E402
 
-__all__ = ["__version__", "InputError", "ConfigError", "load_demonstrations"]
+_EXPORTS = {
+    **dict.fromkeys(("InputError", "ConfigError"), "mad_data.core.errors"),
+    "load_demonstrations": "mad_data.demos.loader",
+    "load_config": "mad_data.core.config",
+    "run_build": "mad_data.build.runner",
+    "run_evaluation": "mad_data.evaluate.api",
+    "build_report": "mad_data.report.build",
+}
+__all__ = ["__version__", *sorted(_EXPORTS)]
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -9,7 +9,7 @@ from typing import Optional
 import typer
 
 from mad_data import __version__
-from mad_data.errors import BuildLockedError, InputError
+from mad_data.core.errors import BuildLockedError, InputError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Dataset and benchmark toolkit for human-style-aligned driver agents.")
@@ -23,11 +23,11 @@ def _fail(message: str) -> None:
     raise typer.Exit(2)
 
 
-from mad_data.progress import progress as _progress  # noqa: E402
+from mad_data.core.progress import progress as _progress  # noqa: E402
 
 
 def _jobs(jobs: Optional[int]) -> int:
-    from mad_data.executor import default_jobs
+    from mad_data.build.executor import default_jobs
 
     return default_jobs() if jobs is None else max(1, jobs)
 
@@ -38,7 +38,7 @@ SCHEDULER_HELP = "with --executor dask: the scheduler's address (tcp://host:8786
 
 def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
     """The executor the options ask for, started (a Dask problem is an error before any work)."""
-    from mad_data.executor import ExecutorError, make_executor
+    from mad_data.build.executor import ExecutorError, make_executor
 
     try:
         executor = make_executor(name, _jobs(jobs), scheduler)
@@ -60,8 +60,8 @@ def build(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Regenerate everything in the output folder from the raw folder."""
-    from mad_data.build import run_build
-    from mad_data.pipeline import plan
+    from mad_data.build.runner import run_build
+    from mad_data.build.plan import plan
 
     overrides = {}
     if on_bad_frame is not None:
@@ -89,7 +89,7 @@ def validate(
     quiet: bool = typer.Option(False, "--quiet", "-q"),
 ) -> None:
     """Check every input of a raw folder; list all problems, exit 2 if there are any."""
-    from mad_data.validate import validate as run_validate
+    from mad_data.build.validate import validate as run_validate
 
     with _progress(quiet) as progress:
         problems = run_validate(raw, jobs=_jobs(jobs), progress=progress)
@@ -149,7 +149,7 @@ def prompts(
     extract: bool = typer.Option(False, "--extract", help="print the demonstrations already in the file (and what was repaired)"),
 ) -> None:
     """Inject demonstrations into a framework prompt file, replacing only its demonstration block."""
-    from mad_data.prompts import prompts_cli
+    from mad_data.demos.prompts import prompts_cli
 
     raise typer.Exit(prompts_cli(template, style, demos, out, extract))
 

@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build import run_build, sha256_file
-from mad_data.compare import diff_outputs
-from mad_data.errors import InputError
-from mad_data.pipeline import plan
+from mad_data.build.runner import run_build, sha256_file
+from mad_data.build.diff import diff_outputs
+from mad_data.core.errors import InputError
+from mad_data.build.plan import plan
 
 
 def snapshot(folder):
@@ -147,8 +147,8 @@ def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
 
 
 def test_second_build_while_one_runs_fails_clearly(tmp_path):
-    from mad_data.build import _Lock
-    from mad_data.errors import BuildLockedError
+    from mad_data.build.runner import _Lock
+    from mad_data.core.errors import BuildLockedError
 
     out = tmp_path / "processed"
     with _Lock(tmp_path / ".processed.lock"):

@@ -10,8 +10,8 @@ from conftest import RAW
 from mad_data.can.database import load_database
 from mad_data.can.ingest import ingest_log, map_channels
 from mad_data.can.readers import iter_chunks
-from mad_data.config import CanSection, ResampleSection
-from mad_data.errors import InputError
+from mad_data.core.config import CanSection, ResampleSection
+from mad_data.core.errors import InputError
 
 CHANNELS = {"speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"}}
 

@@ -3,8 +3,8 @@
 import pytest
 
 from mad_data.can.units import converter
-from mad_data.config import load_config
-from mad_data.errors import ConfigError, InputError
+from mad_data.core.config import load_config
+from mad_data.core.errors import ConfigError, InputError
 
 
 def write(tmp_path, text):

@@ -16,12 +16,12 @@ import pytest
 pytest.importorskip("distributed")
 
 from conftest import RAW  # noqa: E402
-from mad_data.build import run_build  # noqa: E402
-from mad_data.compare import diff_outputs  # noqa: E402
-from mad_data.errors import InputError  # noqa: E402
+from mad_data.build.runner import run_build  # noqa: E402
+from mad_data.build.diff import diff_outputs  # noqa: E402
+from mad_data.core.errors import InputError  # noqa: E402
 from mad_data.evaluate import load_options, run_evaluation  # noqa: E402
-from mad_data.executor import DaskExecutor, run_all  # noqa: E402
-from mad_data.pipeline import plan, stage_ingest  # noqa: E402
+from mad_data.build.executor import DaskExecutor, run_all  # noqa: E402
+from mad_data.build.plan import plan, stage_ingest  # noqa: E402
 
 RUNS = RAW / "runs"
 

@@ -12,7 +12,7 @@ import pytest
 from conftest import RAW
 from mad_data.evaluate import load_options, run_evaluation
 from mad_data.evaluate.api import STEP_PART_COLUMNS, step_partition, write_steps
-from mad_data.executor import DaskExecutor, ExecutorError, LocalExecutor, make_executor
+from mad_data.build.executor import DaskExecutor, ExecutorError, LocalExecutor, make_executor
 
 RUNS = RAW / "runs"
 DRIVERS = [f"D{n:02d}" for n in range(1, 25)]
@@ -116,10 +116,10 @@ def test_the_local_path_never_imports_dask(tmp_path):
     code = f"""
 import sys
 from mad_data.cli import app
-from mad_data.build import run_build
-from mad_data.pipeline import plan
+from mad_data.build.runner import run_build
+from mad_data.build.plan import plan
 from mad_data.evaluate.api import run_evaluation
-from mad_data.executor import make_executor, run_all
+from mad_data.build.executor import make_executor, run_all
 run_build({str(RAW)!r}, {str(tmp_path / 'processed')!r}, plan, jobs=2)
 assert run_all(abs, [(-1,), (-2,)], executor=make_executor("local", 2)) == [1, 2]
 loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("dask", "distributed"))

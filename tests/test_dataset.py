@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from conftest import PROCESSED
 
-from mad_data.dataset import DatasetSection, size_category, write_dataset_card
-from mad_data.errors import InputError
+from mad_data.dataset.card import DatasetSection, size_category, write_dataset_card
+from mad_data.core.errors import InputError
 
 DEMOS = [
     {"Situation": "Turning at a junction: poor view into the side street.", "Reasoning": "Something could come out.",

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from conftest import PROCESSED, RAW, shared
-from mad_data.demos import (
+from mad_data.demos.mapping import (
     Demonstration,
     DemosSection,
     map_action,
@@ -22,10 +22,10 @@ from mad_data.demos import (
     structure,
     style_score,
 )
-from mad_data.demos_stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
-from mad_data.errors import InputError
+from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
+from mad_data.core.errors import InputError
 from mad_data.interviews import read_interviews, read_xlsx
-from mad_data.prompts import extract
+from mad_data.demos.prompts import extract
 
 #: hand labels of real units: unit id, sheet, cell, span and sha256 of the text (the dataset itself
 #: stays in ../shared/data), the action, and a note on the decision

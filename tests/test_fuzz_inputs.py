@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from conftest import RAW, SHARED_DATA
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from test_fuzz_can import mutate
 
 FUZZ = settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -28,7 +28,7 @@ def only_input_errors(call, *args, **kwargs):
 @FUZZ
 @given(data=st.data())
 def test_config(tmp_path, data):
-    from mad_data.config import load_config
+    from mad_data.core.config import load_config
 
     (tmp_path / "mad-data.toml").write_bytes(mutate((RAW / "mad-data.toml").read_bytes(), data.draw))
     only_input_errors(load_config, tmp_path)
@@ -37,8 +37,8 @@ def test_config(tmp_path, data):
 @FUZZ
 @given(data=st.data())
 def test_roster(tmp_path, data):
-    from mad_data.config import load_config
-    from mad_data.study import check_drivers
+    from mad_data.core.config import load_config
+    from mad_data.core.roster import check_drivers
 
     for name in ("mad-data.toml", "drivers.csv"):
         shutil.copy(RAW / name, tmp_path / name)
@@ -104,7 +104,7 @@ def prompt_seeds():
 @FUZZ
 @given(data=st.data(), index=st.integers(0, 5))
 def test_prompt_files(data, index):
-    from mad_data.prompts import extract, inject, parse_unit
+    from mad_data.demos.prompts import extract, inject, parse_unit
 
     seeds = prompt_seeds()
     text = mutate(seeds[index % len(seeds)].read_bytes(), data.draw).decode("utf-8", "replace")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.sample.humaneval import write_humaneval
 from mad_data.survey.humaneval import HumanEvalSection, analyse, read_humaneval
 

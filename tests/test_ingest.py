@@ -8,10 +8,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import RAW, shared
+from conftest import RAW
 from mad_data.can.ingest import load_database
 from mad_data.can.logs import asc_start, read_frames
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 CHANNELS = {"speed_mps": ("VEHICLE_SPEED", "SPEED", 1 / 3.6), "throttle_pct": ("PEDALS", "THROTTLE", 1.0),
             "brake_pct": ("PEDALS", "BRAKE", 1.0), "steering_deg": ("STEERING", "STEER_ANGLE", 1.0)}

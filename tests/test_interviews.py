@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from conftest import RAW, shared
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.interviews import (
     InterviewOptions,
     SegmentationOptions,
@@ -341,8 +341,8 @@ def test_folder_reader_skips_other_files(tmp_path):
 
 
 def test_options_from_the_study_config():
-    from mad_data.config import load_config
-    from mad_data.demos import DemosSection, demos_options
+    from mad_data.core.config import load_config
+    from mad_data.demos.mapping import DemosSection, demos_options
     from mad_data.interviews import interview_options
 
     config = load_config(RAW)

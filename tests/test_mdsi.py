@@ -3,7 +3,7 @@
 import pytest
 
 from conftest import RAW
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.survey.mdsi import canonical_factor, read_answers, read_key, score_driver
 
 

@@ -12,17 +12,17 @@ import pytest
 
 import mad_data
 from conftest import RAW, REPO, shared
-from mad_data.demos_stage import stage_demonstrations
-from mad_data.errors import InputError
-from mad_data.memory import (
+from mad_data.demos.stage import stage_demonstrations
+from mad_data.core.errors import InputError
+from mad_data.demos.loader import (
     Demonstrations,
     ShortTermMemory,
     coach_examples,
     few_shot,
     load_demonstrations,
 )
-from mad_data.models import MemoryUnit
-from mad_data.prompts import extract
+from mad_data.core.records import MemoryUnit
+from mad_data.demos.prompts import extract
 
 LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
@@ -55,7 +55,7 @@ def test_load_from_a_folder_or_a_file(processed):
 def test_to_prompt_json_is_the_framework_line(processed):
     text = shared("peer-prompts", "demonstration_cautious.txt").read_text(encoding="utf-8")
     for item in extract(text):
-        assert item.raw == mad_data.memory.prompt_json(item.unit) + ","
+        assert item.raw == mad_data.demos.loader.prompt_json(item.unit) + ","
     risky = load_demonstrations("risky", processed)
     line = risky[0].to_prompt_json()
     assert list(json.loads(line)) == ["Situation", "Reasoning", "Action"]
@@ -63,7 +63,7 @@ def test_to_prompt_json_is_the_framework_line(processed):
                     'still a few metres away.", "Reasoning": "They were far enough away that I could get round before '
                     'they reached my side. I held the same speed and didn\'t touch the brake.", "Action": "maintain_speed"}')
     zh = MemoryUnit(Situation="转弯：路口有行人", Reasoning="所以我停下来等着。", Action="stop")
-    assert mad_data.memory.prompt_json(zh) == '{"Situation": "转弯：路口有行人", "Reasoning": "所以我停下来等着。", "Action": "stop"}'
+    assert mad_data.demos.loader.prompt_json(zh) == '{"Situation": "转弯：路口有行人", "Reasoning": "所以我停下来等着。", "Action": "stop"}'
 
 
 def test_few_shot_and_coach_examples(processed):

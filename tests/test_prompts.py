@@ -8,9 +8,9 @@ import json
 import pytest
 
 from conftest import shared
-from mad_data.errors import InputError
-from mad_data.models import MemoryUnit
-from mad_data.prompts import (
+from mad_data.core.errors import InputError
+from mad_data.core.records import MemoryUnit
+from mad_data.demos.prompts import (
     builtin_template,
     extract,
     inject,

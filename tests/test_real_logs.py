@@ -3,7 +3,6 @@ cantools in the test itself."""
 
 import csv
 import math
-from pathlib import Path
 
 import cantools
 import numpy as np
@@ -14,7 +13,7 @@ from mad_data.can.database import j1939_pgn, load_database
 from mad_data.can.ingest import MappedSignal, _matcher, ingest_log
 from mad_data.can.readers import iter_chunks
 from mad_data.can.decode import decode, plan_signal
-from mad_data.config import CanSection, ResampleSection
+from mad_data.core.config import CanSection, ResampleSection
 
 
 def rav4():

@@ -14,10 +14,10 @@ from pathlib import Path
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build import run_build, sha256_file
-from mad_data.compare import diff_outputs
-from mad_data.errors import InputError
-from mad_data.pipeline import plan
+from mad_data.build.runner import run_build, sha256_file
+from mad_data.build.diff import diff_outputs
+from mad_data.core.errors import InputError
+from mad_data.build.plan import plan
 
 
 def tree(folder: Path) -> dict[str, str]:
@@ -147,11 +147,11 @@ def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path):
     before = tree(out)
     script = (
         "import errno, sys\n"
-        "import mad_data.outputs as o\n"
+        "import mad_data.core.writers as o\n"
         "def full(data, path):\n"
         "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
         "o.write_json = full\n"
-        "import mad_data.pipeline as p\n"
+        "import mad_data.build.plan as p\n"
         "p.write_json = full\n"
         "from mad_data.cli import main\n"
         f"sys.argv = ['mad-data', 'build', '--raw', {str(RAW)!r}, '--out', {str(out)!r}, '-j', '1', '--quiet']\n"

@@ -20,8 +20,8 @@ from mad_data.can.database import load_database
 from mad_data.can.ingest import ingest_log, map_channels
 from mad_data.can.readers import iter_chunks
 from mad_data.can.readers.base import MIN_INFLATED_BYTES, Limits
-from mad_data.config import CanSection, ResampleSection
-from mad_data.errors import InputError
+from mad_data.core.config import CanSection, ResampleSection
+from mad_data.core.errors import InputError
 
 CHANNELS = {"speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"}}
 
@@ -232,7 +232,7 @@ def test_sqlite_log_with_a_text_timestamp(tmp_path):
 def test_mf4_with_garbage_after_its_magic_gives_one_line(tmp_path):
     path = hostile.mf4_garbage(tmp_path / "junk.mf4")
     code = ("import sys; from pathlib import Path; from mad_data.can.readers import iter_chunks\n"
-            "from mad_data.errors import InputError\n"
+            "from mad_data.core.errors import InputError\n"
             f"try:\n    list(iter_chunks(Path({str(path)!r})))\nexcept InputError as e:\n    print(e)\n")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert "cannot open as MDF" in run.stdout and str(path) in run.stdout
@@ -300,7 +300,7 @@ def test_limit_defaults_agree_and_stay_out_of_the_digests():
 
 
 def test_validate_lists_a_few_malformed_lines_then_one_summary(tmp_path):
-    from mad_data.validate import MAX_PROBLEMS_PER_FILE, _check_log
+    from mad_data.build.validate import MAX_PROBLEMS_PER_FILE, _check_log
 
     raw = hostile.study(tmp_path, hostile._write(tmp_path / "garbage.asc", b"garbage that is no frame\n" * 1500))
     problems = _check_log(str(raw), "D01", "can/garbage.asc")

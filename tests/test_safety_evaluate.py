@@ -8,7 +8,7 @@ import tracemalloc
 
 import pytest
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.evaluate import EvaluateSection, evaluate
 from mad_data.evaluate import api
 from mad_data.evaluate.cli import evaluate_cli

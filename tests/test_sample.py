@@ -55,7 +55,7 @@ def test_mdsi_answers_are_integers_on_the_scale_and_the_key_covers_44_items():
 
 
 def test_sample_refuses_to_replace_a_folder_that_is_not_a_sample(tmp_path):
-    from mad_data.errors import InputError
+    from mad_data.core.errors import InputError
 
     study = tmp_path / "raw"
     study.mkdir()

@@ -3,7 +3,7 @@ import json
 import jsonschema
 
 from conftest import PROCESSED, REPO
-from mad_data.models import DriverStats, IngestReport, Manifest, MemoryUnit
+from mad_data.core.records import DriverStats, IngestReport, Manifest, MemoryUnit
 from mad_data.schemas import schema_texts
 
 
@@ -13,7 +13,7 @@ def test_committed_schemas_match_the_models():
     committed = {p.name: p.read_text(encoding="utf-8") for p in folder.glob("*.schema.json")}
     assert sorted(committed) == sorted(expected), "run `mad-data schemas` to regenerate schemas/"
     for name, text in expected.items():
-        assert committed[name] == text, f"schemas/{name} drifted from mad_data.models; run `mad-data schemas`"
+        assert committed[name] == text, f"schemas/{name} drifted from mad_data.core.records; run `mad-data schemas`"
 
 
 def test_committed_outputs_validate_against_the_schemas():

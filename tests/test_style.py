@@ -4,8 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mad_data.config import StyleSection
-from mad_data.style import esd_test, grubbs_critical, iqr_test, label_driver, z_test
+from mad_data.core.config import StyleSection
+from mad_data.labels import esd_test, grubbs_critical, iqr_test, label_driver, z_test
 
 # Rosner's (1983) example as the NIST/SEMATECH e-Handbook works it (section 1.3.5.17.3)
 ROSNER = np.array([
@@ -87,9 +87,9 @@ def test_style_options_validate():
 
 
 def test_answers_from_a_driver_not_in_the_roster_stop_the_build(tmp_path, raw_copy):
-    from mad_data.build import run_build
-    from mad_data.errors import InputError
-    from mad_data.pipeline import plan
+    from mad_data.build.runner import run_build
+    from mad_data.core.errors import InputError
+    from mad_data.build.plan import plan
 
     answers = raw_copy / "mdsi" / "answers.csv"
     lines = answers.read_text().splitlines()
@@ -107,8 +107,8 @@ def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy
     import shutil
 
     from conftest import PROCESSED
-    from mad_data.build import run_build
-    from mad_data.pipeline import plan
+    from mad_data.build.runner import run_build
+    from mad_data.build.plan import plan
 
     answers = raw_copy / "mdsi" / "answers.csv"
     answers.write_text("".join(l for l in answers.read_text().splitlines(keepends=True) if not l.startswith("D03,")))

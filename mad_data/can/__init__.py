@@ -1,5 +1,7 @@
-"""CAN-Bus ingestion: read a log, decode the mapped signals, resample to a tidy time base."""
+"""CAN-Bus logs: one reader per format, the signal database, decoding and resampling."""
 
-from mad_data.can.ingest import ingest_log, telemetry_columns
+from mad_data.core.lazy import lazy_exports
 
-__all__ = ["ingest_log", "telemetry_columns"]
+_EXPORTS = {"ingest_log": "mad_data.can.ingest", "telemetry_columns": "mad_data.can.ingest"}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

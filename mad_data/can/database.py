@@ -12,7 +12,7 @@ import hashlib
 import re
 from pathlib import Path
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 #: databases loaded by this process, by (path, sha256 of the file): a build's stages (each
 #: driver's ingest, in whichever worker process) load the study's database once per process

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 
 @dataclass

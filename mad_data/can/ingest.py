@@ -23,9 +23,9 @@ from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.logs import log_format, read_frames
 from mad_data.can.resample import check_grid, hold, make_grid
 from mad_data.can.units import converter
-from mad_data.config import CHANNELS, CanSection, ChannelMap, ResampleSection
-from mad_data.errors import InputError
-from mad_data.models import IngestReport
+from mad_data.core.config import CHANNELS, CanSection, ChannelMap, ResampleSection
+from mad_data.core.errors import InputError
+from mad_data.core.records import IngestReport
 
 
 def telemetry_columns() -> list[str]:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 #: suffix (without .gz) → python-can reader format name
 LOG_FORMATS = {".blf": "blf", ".asc": "asc", ".log": "log", ".csv": "csv", ".trc": "trc",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 
 def check_grid(path, duration_s: float, resample) -> int:

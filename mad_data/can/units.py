@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from mad_data.errors import ConfigError
+from mad_data.core.errors import ConfigError
 
 _SPEED = {"km/h": 1 / 3.6, "kph": 1 / 3.6, "kmh": 1 / 3.6, "km/hr": 1 / 3.6, "mph": 0.44704,
           "m/s": 1.0, "mps": 1.0}

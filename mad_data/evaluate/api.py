@@ -24,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from mad_data import __version__
-from mad_data.errors import ConfigError, InputError
+from mad_data.core.errors import ConfigError, InputError
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.conditions import condition_order
@@ -33,9 +33,11 @@ from mad_data.evaluate.models import EvaluationMetrics
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
-from mad_data.executor import Executor, run_all
-from mad_data.output_folder import OutputLock, own_leftovers
-from mad_data.outputs import remove_stale, replace_folder, restore_interrupted, write_csv, write_json, write_parquet
+from mad_data.build.executor import Executor, run_all
+from mad_data.build.commit import OutputLock, own_leftovers
+from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
+from mad_data.core.files import toml_validation_error
+from mad_data.core.writers import write_csv, write_json, write_parquet
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -96,20 +98,7 @@ def load_options(config_path: str | Path | None, runs_dir: str | Path | None = N
     try:
         return EvaluateSection.model_validate(section), path
     except ValidationError as exc:
-        first = exc.errors()[0]
-        loc = ("evaluate",) + tuple(first["loc"])
-        field_name = ".".join(str(p) for p in loc)
-        raise ConfigError(path, first["msg"].removeprefix("Value error, "), line=_line_of(text, loc),
-                          field=field_name) from None
-
-
-def _line_of(text: str, loc: tuple) -> int | None:
-    """The line of a dotted key (the config module's finder; tomllib keeps no positions)."""
-    try:
-        from mad_data.config import _line_of as config_line_of
-    except ImportError:  # pragma: no cover - only if the config module changes shape
-        return None
-    return config_line_of(text, loc)
+        raise toml_validation_error(path, text, exc, ("evaluate",)) from None
 
 
 def options_digest(options: EvaluateSection) -> str:
@@ -119,7 +108,7 @@ def options_digest(options: EvaluateSection) -> str:
 # -- scoring ---------------------------------------------------------------------------------------
 
 def _tool_versions() -> dict[str, str]:
-    from mad_data.build import tool_versions
+    from mad_data.build.runner import tool_versions
 
     return tool_versions(("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"))
 

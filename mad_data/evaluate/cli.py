@@ -11,13 +11,13 @@ import sys
 from pathlib import Path
 
 
-from mad_data.progress import progress as _progress  # noqa: E402
+from mad_data.core.progress import progress as _progress  # noqa: E402
 
 
 def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool, executor=None) -> int:
     """Evaluate ``runs`` into ``out``; print a summary; return the exit status. ``executor``: see
-    :mod:`mad_data.executor` (default: ``jobs`` local processes)."""
-    from mad_data.errors import BuildLockedError, InputError
+    :mod:`mad_data.build.executor` (default: ``jobs`` local processes)."""
+    from mad_data.core.errors import BuildLockedError, InputError
     from mad_data.evaluate.api import load_options, run_evaluation
 
     try:

@@ -7,7 +7,7 @@
   resampling per-minute rows within each condition (``numpy.random.default_rng`` seeded with
   ``[bootstrap_seed, method, metric]``, so each interval is reproducible on its own);
 - the style check: each condition against its method's not-aligned baseline, mirroring the rule
-  for human drivers in :mod:`mad_data.style` (deviation %, a significance decision, the throttle
+  for human drivers in :mod:`mad_data.labels` (deviation %, a significance decision, the throttle
   rule), so that "MR drives risky" is a measured statement with its reason.
 """
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.evaluate.conditions import condition_order, expected_names, parse_condition
 
 if sys.version_info >= (3, 11):
@@ -190,7 +190,7 @@ def _key_line(text: str, start: int, key: str) -> int:
 
 
 def _from_toml(root: Path, path: Path) -> list[RunSpec]:
-    from mad_data.config import resolve_in
+    from mad_data.core.config import resolve_in
 
     text = path.read_text(encoding="utf-8")
     try:

@@ -255,7 +255,7 @@ class EvaluationMetrics(_Record):
     provenance: EvaluationProvenance
 
 
-#: records to publish in ``schemas/`` (mad_data.models.PUBLIC_RECORDS)
+#: records to publish in ``schemas/`` (mad_data.core.records.PUBLIC_RECORDS)
 PUBLIC_RECORDS = {
     "evaluation_metrics": EvaluationMetrics,
     "run_metrics": RunMetrics,

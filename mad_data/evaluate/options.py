@@ -10,7 +10,7 @@ from typing import ClassVar, Literal
 
 from pydantic import ConfigDict, Field, field_validator, model_validator
 
-from mad_data.bounded import BoundedModel
+from mad_data.core.bounded import BoundedModel
 from mad_data.evaluate.conditions import CONDITIONS, METHODS, expected_names
 
 
@@ -19,7 +19,7 @@ class EvaluateSection(BoundedModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
     #: the limits only refuse input: at their defaults they stay out of the dump, so out of
-    #: ``provenance.config``, its sha256 and the build's digests (:mod:`mad_data.bounded`)
+    #: ``provenance.config``, its sha256 and the build's digests (:mod:`mad_data.core.bounded`)
     limit_fields: ClassVar[tuple[str, ...]] = ("max_run_duration_s", "max_speed_mps", "max_sample_gap_s",
                                                "max_inflated_bytes")
 

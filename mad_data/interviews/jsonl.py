@@ -13,7 +13,7 @@ import json
 import re
 from pathlib import Path
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.interviews.conditions import KEYS, parse_condition
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions

@@ -12,7 +12,7 @@ from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from mad_data.bounded import BoundedModel
+from mad_data.core.bounded import BoundedModel
 
 try:  # Python 3.11+
     import re._parser as _sre_parse

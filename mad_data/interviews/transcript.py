@@ -30,7 +30,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.interviews.align import Side, pair
 from mad_data.interviews.conditions import condition_named
 from mad_data.interviews.model import InterviewUnit

@@ -23,7 +23,7 @@ import re
 import zipfile
 from pathlib import Path
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.interviews.align import Side, pair
 from mad_data.interviews.conditions import KEYS, condition_of_header
 from mad_data.interviews.model import InterviewUnit

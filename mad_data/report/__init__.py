@@ -9,12 +9,11 @@ print(result.sections, result.tables)
 ```
 """
 
-from mad_data.report.build import (
-    ReportResult,
-    ReportSection,
-    build_report,
-    load_report_options,
-    report_cli,
-)
+from mad_data.core.lazy import lazy_exports
 
-__all__ = ["ReportResult", "ReportSection", "build_report", "load_report_options", "report_cli"]
+_EXPORTS = {
+    "ReportSection": "mad_data.report.options",
+    **dict.fromkeys(("ReportResult", "build_report", "load_report_options", "report_cli"), "mad_data.report.build"),
+}
+__all__ = sorted(_EXPORTS)
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

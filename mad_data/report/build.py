@@ -14,44 +14,25 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.errors import BuildLockedError, ConfigError, InputError, read_text
-from mad_data.output_folder import OutputLock, own_leftovers
-from mad_data.outputs import remove_stale, replace_folder, restore_interrupted, write_json
+from mad_data.core.errors import BuildLockedError, ConfigError, InputError, read_text
+from mad_data.build.commit import OutputLock, own_leftovers
+from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
+from mad_data.core.files import toml_validation_error
+from mad_data.core.writers import write_json
+from mad_data.report.options import ReportSection  # noqa: F401 (re-exported)
 from mad_data.report.document import (
-    Formats,
     Section,
     render_html,
     render_markdown,
     table_latex,
 )
 from mad_data.report.inputs import Inputs
-from mad_data.survey.humaneval import HumanEvalSection
+from mad_data.survey.options import HumanEvalSection
 
 REPORT_FILE = "report.json"
-
-
-class ReportSection(BaseModel):
-    """``[report]``: how the report shows numbers and draws figures."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    title: str = Field(default="mad-data report", description="the heading of index.md and index.html")
-    decimals: int = Field(default=2, ge=0, le=10,
-                          description="decimals of measured values: speeds, percentages, deviations, means")
-    stat_decimals: int = Field(default=3, ge=0, le=10,
-                               description="decimals of test statistics, correlations and effect sizes")
-    p_decimals: int = Field(default=3, ge=1, le=10,
-                            description="decimals of p-values; smaller p-values are shown as `< 0.001` (for 3)")
-    figures: bool = Field(default=True, description="draw the figures (PNG and PDF)")
-    dpi: int = Field(default=150, ge=50, le=600, description="resolution of the PNG figures (and raster parts of PDFs)")
-    latex_float: bool = Field(default=True, description="wrap each LaTeX tabular in a table float with caption and "
-                                                        "label tab:<name>; false: the bare tabular")
-
-    def formats(self) -> Formats:
-        return Formats(self.decimals, self.stat_decimals, self.p_decimals)
 
 
 @dataclass
@@ -72,7 +53,7 @@ def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, 
     path = Path(config_path)
     if not path.is_file():
         raise ConfigError(path, "no such config file")
-    from mad_data.config import parse_toml  # config imports this module's ReportSection
+    from mad_data.core.config import parse_toml  # config imports this module's ReportSection
 
     text = read_text(path)
     data = parse_toml(text, path)
@@ -84,12 +65,7 @@ def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, 
         try:
             out.append(model.model_validate(section))
         except ValidationError as exc:
-            from mad_data.config import _line_of
-
-            first = exc.errors()[0]
-            loc = (name,) + tuple(first["loc"])
-            raise ConfigError(path, first["msg"].removeprefix("Value error, "), line=_line_of(text, loc),
-                              field=".".join(str(p) for p in loc)) from None
+            raise toml_validation_error(path, text, exc, (name,)) from None
     return out[0], out[1]
 
 

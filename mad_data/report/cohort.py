@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mad_data.models import MDSI_COLUMNS
+from mad_data.core.records import MDSI_COLUMNS
 from mad_data.report import figures as fig
 from mad_data.report.document import (
     Column,
@@ -61,7 +61,7 @@ def read_drivers(processed: Path, inputs: Inputs) -> tuple[list[dict], dict, lis
 
 
 def raise_input(path, line, field, message):
-    from mad_data.errors import InputError
+    from mad_data.core.errors import InputError
 
     raise InputError(path, message, line=line, field=field)
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mad_data.errors import InputError
-from mad_data.models import Action
+from mad_data.core.errors import InputError
+from mad_data.core.records import Action
 from mad_data.report import figures as fig
 from mad_data.report.document import Column, Figure, Formats, Paragraph, Section, Table
 from mad_data.report.inputs import Inputs

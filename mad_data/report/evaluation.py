@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.report.document import (
     Column,
     Figure,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.plotting import new_figure, private_matplotlib_config, save_figure  # noqa: F401 (re-exported)
+from mad_data.core.figures import new_figure, private_matplotlib_config, save_figure  # noqa: F401 (re-exported)
 
 #: Okabe & Ito (2008)
 OKABE_ITO = {"orange": "#E69F00", "sky_blue": "#56B4E9", "green": "#009E73", "yellow": "#F0E442",

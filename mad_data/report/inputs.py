@@ -8,8 +8,8 @@ import json
 import math
 from pathlib import Path
 
-from mad_data.errors import InputError
-from mad_data.survey import csv_reader
+from mad_data.core.errors import InputError
+from mad_data.core.files import csv_reader
 
 
 class Inputs:

@@ -19,8 +19,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mad_data.errors import InputError, read_text
-from mad_data.survey import csv_reader
+from mad_data.core.errors import InputError, read_text
+from mad_data.core.files import csv_reader
 
 FACTORS_8 = ("dissociative", "anxious", "risky", "angry", "high-velocity", "distress-reduction", "patient", "careful")
 FACTORS_4 = ("reckless-careless", "anxious", "angry-hostile", "patient-careful")
@@ -229,3 +229,18 @@ def score_driver(driver: str, row: dict[str, int | None], key: MdsiKey, min_answ
     else:
         raise ValueError(f"unknown MDSI style rule {rule!r}")
     return DriverScores(factors, answered, risky, cautious, style, warnings)
+
+
+def study_mdsi(raw: Path, config, driver_ids: set[str]):
+    """The study's MDSI key and every answering driver's scores, checked against the roster:
+    answers from a driver the roster does not list are an error (naming the line)."""
+    key = read_key(raw / config.mdsi.key)
+    answers = read_answers(raw / config.mdsi.answers, key)
+    for driver, line in sorted(answers.lines.items(), key=lambda x: x[1]):
+        if driver not in driver_ids:
+            raise InputError(raw / config.mdsi.answers, f"driver {driver} answered the MDSI but is not in "
+                             f"{config.study.drivers}", line=line, field="driver_id")
+    options = config.mdsi
+    scores = {d: score_driver(d, row, key, options.min_answered, options.style_rule, options.style_threshold)
+              for d, row in answers.rows.items()}
+    return key, scores

@@ -22,7 +22,7 @@ from mad_data.can.frames import FrameChunk
 from mad_data.can.logs import log_format
 from mad_data.can.readers import asc, blf, candump, csvlog, generic, mf4
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 
 def _csv(path: Path, limits: Limits = DEFAULT_LIMITS) -> Iterator[FrameChunk]:

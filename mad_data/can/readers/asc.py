@@ -18,7 +18,7 @@ from mad_data.can.frames import (_HEX, Assembly, FrameChunk, block_lines, check_
                                  line_tokens, parse_floats, parse_hex, read_blocks)
 from mad_data.can.logs import _ASC_FD, _ASC_FRAME, _ASC_HEADER, _asc_dlc_problem, asc_start
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 _FD_DLC = {9: 12, 10: 16, 11: 20, 12: 24, 13: 32, 14: 48, 15: 64}
 

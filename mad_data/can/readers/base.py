@@ -9,7 +9,7 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 #: frames per chunk for the binary readers; text readers cut blocks of bytes instead
 CHUNK_FRAMES = 262_144
@@ -21,7 +21,7 @@ MIN_INFLATED_BYTES = 64 << 20
 @dataclass(frozen=True)
 class Limits:
     """Bounds on what one log may cost (``can.max_line_bytes``, ``can.max_inflated_bytes``,
-    ``can.max_inflate_ratio``; the defaults are :class:`mad_data.config.CanSection`'s)."""
+    ``can.max_inflate_ratio``; the defaults are :class:`mad_data.core.config.CanSection`'s)."""
 
     max_line_bytes: int = 64 << 10
     max_inflated_bytes: int = 16 << 30

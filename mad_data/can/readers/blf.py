@@ -24,7 +24,7 @@ except ImportError:  # pragma: no cover
 
 from mad_data.can.frames import FrameChunk
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 FILE_HEADER = struct.Struct("<4sLBBBBBBBBQQLL8H8H")
 OBJECT_BASE = struct.Struct("<4sHHLL")

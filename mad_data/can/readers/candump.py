@@ -14,7 +14,7 @@ import numpy as np
 
 from mad_data.can.frames import FrameChunk, parse_decimal, parse_hex, read_blocks, tokenize
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 _LINE = re.compile(r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$")
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from mad_data.can.frames import FrameChunk, _HEX
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 PANDA = ("Time", "Bus", "MessageID", "Message", "MessageLength")
 PYTHON_CAN = ("timestamp", "arbitration_id", "extended", "remote", "error", "dlc", "data")

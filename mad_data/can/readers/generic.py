@@ -7,7 +7,7 @@ from pathlib import Path
 
 from mad_data.can.frames import from_messages
 from mad_data.can.readers.base import CHUNK_FRAMES, DEFAULT_LIMITS, Limits, open_binary
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 
 def _scan_gzip(path: Path, limits: Limits) -> None:

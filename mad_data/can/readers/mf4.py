@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 
 def _open(MDF, path: Path):

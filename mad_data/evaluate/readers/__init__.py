@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import csv
 import gzip
-import hashlib
 import io
 import re
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from mad_data.core.files import sha256_file
 
 
 class RunFailure(Exception):
@@ -131,9 +132,4 @@ def text_stream(text: str) -> io.StringIO:
     return io.StringIO(text, newline="")
 
 
-def sha256_of(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+sha256_of = sha256_file

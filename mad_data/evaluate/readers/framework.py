@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.evaluate.readers import (TOML_TOO_DEEP, Problems, RunFailure, csv_limit_message, decode_text, iter_lines,
                                       read_bytes, read_text)
 

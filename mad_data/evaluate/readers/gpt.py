@@ -18,7 +18,7 @@ from datetime import datetime
 from pathlib import Path
 
 from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
-from mad_data.models import Action
+from mad_data.core.records import Action
 
 GPT_COLUMNS = ("time_s", "time_r", "message", "response")
 ACTIONS = tuple(a.value for a in Action)

@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mad_data.build import Stage
-from mad_data.config import Config, load_config
-from mad_data.models import MDSI_COLUMNS, DriverRow, DriverStats
-from mad_data.outputs import write_csv, write_json, write_parquet
-from mad_data.study import read_drivers
+from mad_data.build.runner import Stage
+from mad_data.core.config import Config, load_config
+from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
+from mad_data.core.writers import write_csv, write_json, write_parquet
+from mad_data.core.roster import read_drivers
 
 
 def telemetry_path(driver_id: str) -> str:
@@ -55,7 +55,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
     )
-    from mad_data.demos_stage import OUTPUTS, demonstration_inputs, stage_demonstrations
+    from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations
 
     demonstrations = Stage(
         name="demonstrations",
@@ -89,7 +89,7 @@ def stage_report(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = (
 def finalize(staging: Path, config: Config) -> list[str]:
     """After every stage and the manifest: the dataset card, Croissant metadata and the
     checksums of every file (which is why this comes last)."""
-    from mad_data.dataset import write_dataset_card
+    from mad_data.dataset.card import write_dataset_card
 
     return write_dataset_card(staging, config.dataset)
 
@@ -161,8 +161,8 @@ def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
 
 
 def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
-    from mad_data.style import assess_cohort
-    from mad_data.survey import study_mdsi
+    from mad_data.labels import assess_cohort
+    from mad_data.survey.mdsi import study_mdsi
 
     raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
     config = load_config(raw, overrides)

@@ -25,12 +25,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data import __version__
-from mad_data.config import Config, load_config
-from mad_data.errors import InputError
-from mad_data.executor import Executor, LocalExecutor, run_all
-from mad_data.models import Manifest, StageRecord
-from mad_data.output_folder import OutputLock, check_build_out, own_leftovers
-from mad_data.outputs import remove_stale, replace_folder, restore_interrupted
+from mad_data.core.config import Config, load_config
+from mad_data.core.errors import InputError
+from mad_data.core.files import sha256_file
+from mad_data.build.executor import Executor, LocalExecutor, run_all
+from mad_data.core.records import Manifest, StageRecord
+from mad_data.build.commit import OutputLock, check_build_out, own_leftovers
+from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
+
 
 MANIFEST = "manifest.json"
 
@@ -59,12 +61,6 @@ class BuildResult:
     warnings: list[str] = field(default_factory=list)  # from the stages that ran
 
 
-def sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def tool_versions(packages: tuple[str, ...] = ("numpy", "pandas", "pyarrow", "python-can", "cantools", "pydantic"),
@@ -155,7 +151,7 @@ def run_build(
     """Build ``out_dir`` from ``raw_dir``. ``finalize(staging, config)``, when given, writes
     files about the whole new tree after the manifest (the dataset card and checksums). ``plan`` returns the stages level by level; stages
     within a level are independent and run through ``executor`` (default: ``jobs`` local
-    processes; see :mod:`mad_data.executor`). ``overrides``: dotted config keys set from the
+    processes; see :mod:`mad_data.build.executor`). ``overrides``: dotted config keys set from the
     command line (``{"can.on_bad_frame": "skip"}``). The executor only runs stage functions:
     outputs are moved into place and committed here, in this process."""
     raw = Path(raw_dir)

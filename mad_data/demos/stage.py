@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from mad_data.config import load_config, resolve_in
-from mad_data.demos import (
+from mad_data.core.config import load_config, resolve_in
+from mad_data.demos.mapping import (
     UNIT_COLUMNS,
     DemosSection,
     Selection,
@@ -28,10 +28,10 @@ from mad_data.demos import (
     select_demonstrations,
     units_rows,
 )
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 from mad_data.interviews import interview_files, interview_options, read_interviews
-from mad_data.outputs import write_parquet
-from mad_data.prompts import prompts_cli, render
+from mad_data.core.writers import write_parquet
+from mad_data.demos.prompts import prompts_cli, render
 
 __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "prompts_cli", "stage_demonstrations", "write_outputs"]
 

@@ -17,9 +17,12 @@ from __future__ import annotations
 
 import fcntl
 import os
+import re
+import shutil
+import time
 from pathlib import Path
 
-from mad_data.errors import BuildLockedError, InputError
+from mad_data.core.errors import BuildLockedError, InputError
 
 #: descriptors of the locks this process holds (a forked child closes its copies)
 _HELD: set[int] = set()
@@ -131,3 +134,48 @@ def _files(root: Path) -> list[str]:
 def own_leftovers(parent: Path, prefix: str) -> list[Path]:
     """Folders ``<prefix><pid>`` in ``parent``: a killed writer's staging trees (nothing else)."""
     return [p for p in parent.glob(f"{prefix}*") if p.name[len(prefix):].isdigit()]
+
+
+# -- the commit: two renames, and the recovery of an interrupted one --------------------------------
+
+def restore_interrupted(out: Path, backup: Path) -> list[str]:
+    """Undo a :func:`replace_folder` interrupted between its two renames (warnings returned)."""
+    if backup.exists():
+        if out.exists():
+            return remove_stale([backup])
+        backup.rename(out)
+    return remove_stale(sorted(out.parent.glob(f".{out.name}.stale-*")))
+
+
+def replace_folder(staging: Path, out: Path, backup: Path) -> list[str]:
+    """Put the finished ``staging`` tree in place of ``out``: two renames, the old tree kept at
+    ``backup`` in between (see :func:`restore_interrupted`), then removed. An old tree that cannot
+    be removed is renamed aside (``.<out>.stale-…``) with a warning, so it never blocks the next
+    commit; the next commit tries again to remove it."""
+    if out.exists():
+        out.rename(backup)
+    staging.rename(out)
+    return remove_stale([backup])
+
+
+def remove_stale(paths) -> list[str]:
+    """Remove old trees of this writer; one that will not go is moved aside and named in a warning."""
+    warnings = []
+    for path in paths:
+        if not path.exists() and not path.is_symlink():
+            continue
+        try:
+            shutil.rmtree(path)
+        except OSError as exc:
+            where = path
+            if ".stale-" not in path.name:
+                base = re.sub(r"\.(previous|[a-z]+-\d+)$", "", path.name)  # .<out>.previous, .<out>.building-<pid>
+                aside = path.with_name(f"{base}.stale-{os.getpid()}-{time.time_ns()}")
+                try:
+                    path.rename(aside)
+                    where = aside
+                except OSError:
+                    pass
+            warnings.append(f"could not remove the old output tree {where} ({exc.strerror or exc}); "
+                            "it no longer blocks a build: remove it by hand")
+    return warnings

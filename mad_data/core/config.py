@@ -9,25 +9,20 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-import sys
 from pathlib import Path
 from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from mad_data.bounded import BoundedModel
-from mad_data.errors import ConfigError, read_text
+from mad_data.core.bounded import BoundedModel
+from mad_data.core.errors import ConfigError, read_text
+from mad_data.core.files import MAX_TOML_DEPTH, parse_toml, toml_line_of, toml_validation_error  # noqa: F401
+from mad_data.dataset.options import DatasetSection
+from mad_data.demos.options import DemosSection
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.interviews.options import InterviewOptions
-from mad_data.demos import DemosSection
-from mad_data.dataset import DatasetSection
-from mad_data.report.build import ReportSection
-from mad_data.survey.humaneval import HumanEvalSection
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
+from mad_data.report.options import ReportSection
+from mad_data.survey.options import HumanEvalSection
 
 CONFIG_NAME = "mad-data.toml"
 
@@ -93,7 +88,7 @@ class DriverCan(_Section):
 
 
 class _Bounded(_Section, BoundedModel):
-    """A section with limits, left out of its dump at their defaults (see :mod:`mad_data.bounded`)."""
+    """A section with limits, left out of its dump at their defaults (see :mod:`mad_data.core.bounded`)."""
 
 
 class CanSection(_Bounded):
@@ -223,73 +218,6 @@ class Config(_Section):
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-_TABLE = re.compile(r"^\s*\[+\s*([^\]]+?)\s*\]+")
-_KEY = re.compile(r"^\s*(\"[^\"]+\"|[A-Za-z0-9_.-]+)\s*=")
-
-
-def _line_of(text: str, loc: tuple) -> int | None:
-    """Line of a dotted key in the TOML text (tomllib keeps no positions): the ``key =`` line
-    of the exact key if there is one, else the line of its nearest enclosing table or key."""
-    wanted = [str(k) for k in loc if not isinstance(k, int)]
-    best, best_depth = None, 0
-    table: list[str] = []
-    for number, line in enumerate(text.splitlines(), 1):
-        header = _TABLE.match(line)
-        if header:
-            table = [part.strip().strip('"') for part in header.group(1).split(".")]
-            path = table
-        else:
-            key = _KEY.match(line)
-            if not key:
-                continue
-            path = table + [part.strip('"') for part in key.group(1).split(".")]
-        depth = len(path)
-        if path == wanted[:depth] and depth > best_depth:
-            best, best_depth = number, depth
-    return best
-
-
-#: arrays and inline tables nested deeper than this are refused (tomllib recurses once per level
-#: and runs out of stack near 500)
-MAX_TOML_DEPTH = 100
-
-
-def parse_toml(text: str, path: str | Path) -> dict:
-    """The TOML document ``text`` of ``path``, or a ConfigError naming the line at fault."""
-    depth, line = _nesting(text)
-    if depth > MAX_TOML_DEPTH:
-        raise ConfigError(path, f"arrays or inline tables nested more than {MAX_TOML_DEPTH} deep", line=line)
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
-        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
-    except RecursionError:  # pragma: no cover - the depth check comes first
-        raise ConfigError(path, f"arrays or inline tables nested too deep (more than {MAX_TOML_DEPTH})",
-                          line=line) from None
-
-
-def _nesting(text: str) -> tuple[int, int | None]:
-    """The deepest ``[``/``{`` nesting of values (outside strings and comments) and the first line
-    that passes MAX_TOML_DEPTH; table headers (``[a]``, ``[[a]]`` at a line start) do not nest."""
-    depth = deepest = 0
-    where = None
-    for number, raw in enumerate(text.splitlines(), 1):
-        line = re.sub(r"'[^']*'|\"(?:[^\"\\]|\\.)*\"|#.*", "", raw)  # drop one-line strings and comments
-        if depth == 0 and re.match(r"\s*\[", line) and "=" not in line:
-            continue  # a table header
-        for char in line:
-            if char in "[{":
-                depth += 1
-                if depth > deepest:
-                    deepest = depth
-                    if depth > MAX_TOML_DEPTH and where is None:
-                        where = number
-            elif char in "]}":
-                depth = max(depth - 1, 0)
-    return deepest, where
-
-
 def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     """Read and validate ``<raw_dir>/mad-data.toml``; ``overrides`` maps dotted keys
     (``can.on_bad_frame``) to values that replace the file's (the command line's options)."""
@@ -307,10 +235,7 @@ def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     try:
         config = Config.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        loc = tuple(first["loc"])
-        field = ".".join(str(part) for part in loc)
-        raise ConfigError(path, first["msg"], line=_line_of(text, loc), field=field) from None
+        raise toml_validation_error(path, text, exc) from None
     for field, rel in _paths_of(config):
         resolve_in(raw_dir, rel, path, field)
     return config

@@ -32,8 +32,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from mad_data.errors import InputError
-from mad_data.models import Action, MemoryUnit
+from mad_data.core.errors import InputError
+from mad_data.core.records import Action, MemoryUnit
 
 STYLES = ("cautious", "risky", "not-aligned")
 KINDS = ("driver", "coach")
@@ -343,7 +343,7 @@ def inject(text: str, units: list[MemoryUnit], style: str = "cautious", path: st
 def builtin_template(kind: str) -> str:
     if kind not in KINDS:
         raise ValueError(f"unknown prompt kind {kind!r}")
-    return resources.files("mad_data").joinpath("prompt_templates", f"{kind}.txt").read_text(encoding="utf-8")
+    return resources.files("mad_data.demos").joinpath("templates", f"{kind}.txt").read_text(encoding="utf-8")
 
 
 def render(kind: str, style: str, units: list[MemoryUnit], template: str | None = None,
@@ -405,7 +405,7 @@ def prompts_cli(template: Path, style: str | None, demos: Path | None = None, ou
     ``extract``, write the demonstrations ``template`` holds as JSONL instead (``style`` is not
     needed then), and report each repair on standard error. Bad input:
     ``error: <path>:<line>: <message>`` on standard error and 2; success 0."""
-    from mad_data.memory import load_demonstrations
+    from mad_data.demos.loader import load_demonstrations
 
     try:
         template = Path(template)

@@ -9,15 +9,15 @@ included; ``croissant.json`` describes the data files with their sha256.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
 import pyarrow.parquet as pq
-from pydantic import BaseModel, ConfigDict, Field
 
 from mad_data import __version__
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
+from mad_data.core.files import sha256_file
+from mad_data.dataset.options import DatasetSection  # noqa: F401 (re-exported)
 
 CARD, CROISSANT, SUMS = "README.md", "croissant.json", "SHA256SUMS"
 OWN_FILES = (CARD, CROISSANT, SUMS)
@@ -35,30 +35,7 @@ ENCODINGS = {".csv": "text/csv", ".parquet": "application/x-parquet", ".json": "
              ".tex": "application/x-tex", ".png": "image/png", ".pdf": "application/pdf", ".html": "text/html"}
 
 
-class DatasetSection(BaseModel):
-    """``[dataset]``: what the dataset card says that the data cannot."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str = Field(default="mad-data-driving-styles", description="dataset name (card title, Croissant name)")
-    license: str = Field(default="cc-by-4.0", description="licence id in the card header (Hugging Face style)")
-    license_url: str | None = Field(default=None, description="licence URL for Croissant; default: known ids' URL")
-    synthetic: bool = Field(default=False, description="the data is the toolkit's synthetic sample (the card says so "
-                                                       "at the top); the sample's mad-data.toml sets it")
-    url: str | None = Field(default=None, description="where the dataset is published, if anywhere")
-    citation: str | None = Field(default=None, description="how to cite the dataset (BibTeX or text)")
-    task_categories: list[str] = Field(default_factory=lambda: ["tabular-classification", "text-generation"],
-                                       description="Hugging Face task categories of the card header")
-    tags: list[str] = Field(default_factory=lambda: ["driving-style", "can-bus", "llm-agents", "autonomous-driving",
-                                                     "human-alignment"], description="card header tags")
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+_sha256 = sha256_file
 
 
 def data_files(processed: Path) -> list[str]:
@@ -97,7 +74,7 @@ def _data_type(arrow_type) -> str:
 
 
 def _descriptions() -> dict[str, str]:
-    from mad_data.models import DriverRow
+    from mad_data.core.records import DriverRow
 
     return {name: f.description for name, f in DriverRow.model_fields.items() if f.description}
 

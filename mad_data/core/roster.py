@@ -8,10 +8,10 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from mad_data.config import Config, resolve_in
-from mad_data.errors import InputError, read_text
-from mad_data.models import Driver
-from mad_data.survey import csv_reader
+from mad_data.core.config import Config, resolve_in
+from mad_data.core.errors import InputError, read_text
+from mad_data.core.records import Driver
+from mad_data.core.files import csv_reader
 
 REQUIRED = ("driver_id", "group", "can_log")
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from mad_data.build import MANIFEST
+from mad_data.build.runner import MANIFEST
 
 
 def _files(root: Path) -> set[str]:

@@ -1,5 +1,5 @@
 """Records that cross module boundaries. ``schemas/`` holds their JSON Schema (see
-:func:`json_schemas`); a test fails when the two drift."""
+:func:`mad_data.schemas.json_schemas`); a test fails when the two drift."""
 
 from __future__ import annotations
 
@@ -174,23 +174,3 @@ PUBLIC_RECORDS: dict[str, type[BaseModel]] = {
     "manifest": Manifest,
     "provenance": Provenance,
 }
-
-
-def _other_records() -> None:
-    """Records defined beside the code that makes them (imported late: they import this module)."""
-    from mad_data import demos, interviews
-    from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
-
-    PUBLIC_RECORDS.update(EVALUATE_RECORDS)
-    PUBLIC_RECORDS.update({"demonstration": demos.Demonstration, "interview_unit": interviews.InterviewUnit,
-                           "curation_entry": demos.CurationEntry})
-
-
-def json_schemas() -> dict[str, dict]:
-    """The JSON Schema of every public record, keyed by file stem."""
-    from mad_data.config import Config
-
-    _other_records()
-    schemas = {name: model.model_json_schema(by_alias=True) for name, model in PUBLIC_RECORDS.items()}
-    schemas["config"] = Config.model_json_schema()
-    return schemas

@@ -10,7 +10,7 @@ executor runs them is the caller's choice, and the stage code never knows:
   extra (``pip install 'mad-data[dask]'``) and is imported only when this executor starts.
 
 Results come back in the order of the arguments, whatever order the work finished in, so
-outputs do not depend on scheduling. An :class:`~mad_data.errors.InputError` raised by a call is
+outputs do not depend on scheduling. An :class:`~mad_data.core.errors.InputError` raised by a call is
 re-raised here unchanged (same type, path, line, field), whichever process raised it. When
 :func:`run_all` returns or raises, none of the calls it started is still running (so a caller can
 remove the folder the calls write into).
@@ -25,7 +25,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
-from mad_data.errors import InputError
+from mad_data.core.errors import InputError
 
 EXECUTORS = ("local", "dask")
 
@@ -45,7 +45,7 @@ def _die_with_parent(parent: int) -> None:
     workers end when their task queue closes)."""
     import signal
 
-    from mad_data.output_folder import close_inherited_locks
+    from mad_data.build.commit import close_inherited_locks
 
     close_inherited_locks()
     signal.signal(signal.SIGINT, signal.SIG_IGN)

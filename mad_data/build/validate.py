@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mad_data.config import load_config
-from mad_data.errors import InputError
-from mad_data.executor import run_all
-from mad_data.study import check_drivers, roster_ids, valid_drivers
+from mad_data.core.config import load_config
+from mad_data.core.errors import InputError
+from mad_data.build.executor import run_all
+from mad_data.core.roster import check_drivers, roster_ids, valid_drivers
 
 #: malformed lines listed per log; past that, one line says how many more there are
 MAX_PROBLEMS_PER_FILE = 3
@@ -74,7 +74,7 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
         return problems + [exc]
     drivers = valid_drivers(raw, config)  # the rows that are fine still get their logs checked
     try:
-        from mad_data.survey import study_mdsi
+        from mad_data.survey.mdsi import study_mdsi
 
         study_mdsi(raw, config, roster_ids(raw, config))
     except InputError as exc:

@@ -1,0 +1,181 @@
+"""Reading the project's plain-text inputs with the line numbers an error must name: CSV tables,
+TOML files, JSONL records; and the sha256 of a file.
+
+Every reader here raises :class:`~mad_data.core.errors.InputError` with the file, the line and,
+where there is one, the field; nothing here imports a stage.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import re
+import sys
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+from mad_data.core.errors import ConfigError, InputError, read_text
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+def sha256_file(path: str | Path) -> str:
+    """The sha256 of a file's bytes, read in blocks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+# -- CSV ------------------------------------------------------------------------------------------
+
+class CheckedReader:
+    """A ``csv.reader`` / ``csv.DictReader`` whose ``csv.Error`` (a field over the csv module's
+    limit of 131,072 characters, a NUL byte) is an InputError naming the file and line."""
+
+    def __init__(self, reader, path: str | Path) -> None:
+        self._reader, self._path = reader, path
+
+    def _refuse(self, exc: csv.Error, start: int) -> InputError:
+        return InputError(self._path, f"not readable as CSV: {exc}", line=start)  # the record's first line
+
+    def __iter__(self):
+        return self
+
+    def __next__(self):
+        start = self._reader.line_num + 1
+        try:
+            return next(self._reader)
+        except csv.Error as exc:
+            raise self._refuse(exc, start) from None
+
+    @property
+    def line_num(self) -> int:
+        return self._reader.line_num
+
+    @property
+    def fieldnames(self):
+        try:
+            return self._reader.fieldnames
+        except csv.Error as exc:
+            raise self._refuse(exc, 1) from None
+
+    @fieldnames.setter
+    def fieldnames(self, value) -> None:
+        self._reader.fieldnames = value
+
+
+def csv_reader(handle, path: str | Path, *, dict_rows: bool = False) -> CheckedReader:
+    """``csv.reader(handle)`` (or ``csv.DictReader``) with errors that name ``path`` and the line."""
+    return CheckedReader(csv.DictReader(handle) if dict_rows else csv.reader(handle), path)
+
+
+# -- TOML -----------------------------------------------------------------------------------------
+
+_TABLE = re.compile(r"^\s*\[+\s*([^\]]+?)\s*\]+")
+_KEY = re.compile(r"^\s*(\"[^\"]+\"|[A-Za-z0-9_.-]+)\s*=")
+
+
+def toml_line_of(text: str, loc: tuple) -> int | None:
+    """Line of a dotted key in the TOML text (tomllib keeps no positions): the ``key =`` line
+    of the exact key if there is one, else the line of its nearest enclosing table or key."""
+    wanted = [str(k) for k in loc if not isinstance(k, int)]
+    best, best_depth = None, 0
+    table: list[str] = []
+    for number, line in enumerate(text.splitlines(), 1):
+        header = _TABLE.match(line)
+        if header:
+            table = [part.strip().strip('"') for part in header.group(1).split(".")]
+            path = table
+        else:
+            key = _KEY.match(line)
+            if not key:
+                continue
+            path = table + [part.strip('"') for part in key.group(1).split(".")]
+        depth = len(path)
+        if path == wanted[:depth] and depth > best_depth:
+            best, best_depth = number, depth
+    return best
+
+
+#: arrays and inline tables nested deeper than this are refused (tomllib recurses once per level
+#: and runs out of stack near 500)
+MAX_TOML_DEPTH = 100
+
+
+def parse_toml(text: str, path: str | Path, error: type[InputError] = ConfigError) -> dict:
+    """The TOML document ``text`` of ``path``, or ``error`` (a ConfigError by default) naming the
+    line at fault."""
+    depth, line = _nesting(text)
+    if depth > MAX_TOML_DEPTH:
+        raise error(path, f"arrays or inline tables nested more than {MAX_TOML_DEPTH} deep", line=line)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"line (\d+)", str(exc))
+        raise error(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
+    except RecursionError:  # pragma: no cover - the depth check comes first
+        raise error(path, f"arrays or inline tables nested too deep (more than {MAX_TOML_DEPTH})",
+                          line=line) from None
+
+
+def _nesting(text: str) -> tuple[int, int | None]:
+    """The deepest ``[``/``{`` nesting of values (outside strings and comments) and the first line
+    that passes MAX_TOML_DEPTH; table headers (``[a]``, ``[[a]]`` at a line start) do not nest."""
+    depth = deepest = 0
+    where = None
+    for number, raw in enumerate(text.splitlines(), 1):
+        line = re.sub(r"'[^']*'|\"(?:[^\"\\]|\\.)*\"|#.*", "", raw)  # drop one-line strings and comments
+        if depth == 0 and re.match(r"\s*\[", line) and "=" not in line:
+            continue  # a table header
+        for char in line:
+            if char in "[{":
+                depth += 1
+                if depth > deepest:
+                    deepest = depth
+                    if depth > MAX_TOML_DEPTH and where is None:
+                        where = number
+            elif char in "]}":
+                depth = max(depth - 1, 0)
+    return deepest, where
+
+
+def load_toml(path: str | Path, error: type[InputError] = ConfigError) -> tuple[dict, str]:
+    """``(document, text)`` of a TOML file: undecodable bytes, bad TOML and too deep a nesting are
+    ``error`` naming the file and line (the text is kept to find the line of a bad value later,
+    :func:`toml_line_of`)."""
+    text = read_text(path)
+    return parse_toml(text, path, error), text
+
+
+def toml_validation_error(path: str | Path, text: str, exc, prefix: tuple = ()) -> ConfigError:
+    """The first error of a pydantic ``ValidationError`` raised by a model validated from the TOML
+    ``text`` (the table at ``prefix``), as ``path:line: dotted.field: message``."""
+    first = exc.errors()[0]
+    loc = tuple(prefix) + tuple(first["loc"])
+    return ConfigError(path, first["msg"].removeprefix("Value error, "), line=toml_line_of(text, loc),
+                       field=".".join(str(part) for part in loc))
+
+
+# -- JSONL ----------------------------------------------------------------------------------------
+
+def jsonl_objects(path: str | Path, lines: Iterable[str], *, comments: bool = True) -> Iterator[tuple[int, dict]]:
+    """``(line number, object)`` for each record of a JSONL text; blank lines (and, with
+    ``comments``, lines starting with ``#``) are skipped; anything but a JSON object is an
+    InputError naming the line."""
+    for number, line in enumerate(lines, 1):
+        stripped = line.strip()
+        if not stripped or (comments and stripped.startswith("#")):
+            continue
+        try:
+            record = json.loads(stripped)
+        except json.JSONDecodeError as exc:
+            raise InputError(path, f"not valid JSON: {exc.msg} (column {exc.colno})", line=number) from None
+        if not isinstance(record, dict):
+            raise InputError(path, "expected a JSON object", line=number)
+        yield number, record

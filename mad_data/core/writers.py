@@ -1,0 +1,30 @@
+"""Deterministic writers: same table, same bytes (for a given pyarrow version)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+#: fixed decimals for floats in CSV outputs
+CSV_FLOAT_FORMAT = "%.6f"
+
+
+def write_parquet(frame, path: Path) -> None:
+    """A pandas frame as zstd Parquet without pandas metadata (the same table, the same bytes)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    table = pa.Table.from_pandas(frame, preserve_index=False).replace_schema_metadata(None)
+    pq.write_table(table, path, compression="zstd", write_statistics=True, use_dictionary=False)
+
+
+def write_csv(frame, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = frame.to_csv(index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
+    path.write_text(text, encoding="utf-8")
+
+
+def write_json(data, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
