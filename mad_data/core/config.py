@@ -8,15 +8,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import re
 from pathlib import Path
-from typing import ClassVar, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from mad_data.core.bounded import BoundedModel
 from mad_data.core.errors import ConfigError, read_text
 from mad_data.core.files import MAX_TOML_DEPTH, parse_toml, toml_line_of, toml_validation_error  # noqa: F401
+from mad_data.can.options import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
 from mad_data.dataset.options import DatasetSection
 from mad_data.demos.options import DemosSection
 from mad_data.evaluate.options import EvaluateSection
@@ -26,10 +25,6 @@ from mad_data.survey.options import HumanEvalSection
 
 CONFIG_NAME = "mad-data.toml"
 
-#: The canonical channels every driver's telemetry has, in this column order.
-CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
-
-
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -38,120 +33,6 @@ class StudySection(_Section):
     name: str = "unnamed study"
     #: CSV with columns driver_id, group, can_log (and optional mdsi/interview columns).
     drivers: str = "drivers.csv"
-
-
-class ChannelMap(_Section):
-    """Where one canonical channel comes from: ``MESSAGE.SIGNAL`` in the database."""
-
-    signal: str
-    #: Unit of the raw signal; when absent the database's unit string is used.
-    unit: str | None = None
-    #: For pressures: the value that counts as 100 % (in the signal's unit).
-    full_scale: float | None = Field(default=None, gt=0)
-
-    @field_validator("signal")
-    @classmethod
-    def _message_dot_signal(cls, value: str) -> str:
-        if not re.fullmatch(r"[A-Za-z_]\w*\.[A-Za-z_]\w*", value):
-            raise ValueError(f"expected MESSAGE.SIGNAL as the database names them, got {value!r}")
-        return value
-
-    @property
-    def message(self) -> str:
-        return self.signal.split(".", 1)[0]
-
-    @property
-    def signal_name(self) -> str:
-        return self.signal.split(".", 1)[1]
-
-
-def _check_channels(value: dict[str, ChannelMap], required: bool) -> dict[str, ChannelMap]:
-    unknown = sorted(set(value) - set(CHANNELS))
-    if unknown:
-        raise ValueError(f"unknown channel(s) {unknown}; expected some of {list(CHANNELS)}")
-    missing = [c for c in ("speed_mps", "throttle_pct") if c not in value]
-    if required and missing:
-        raise ValueError(f"channel(s) {missing} must be mapped")
-    return value
-
-
-class DriverCan(_Section):
-    """Per-driver exceptions: another channel map (merged over the study's) or another bus."""
-
-    channels: dict[str, ChannelMap] = {}
-    bus: int | None = None
-
-    @field_validator("channels")
-    @classmethod
-    def _known_channels(cls, value: dict[str, ChannelMap]) -> dict[str, ChannelMap]:
-        return _check_channels(value, required=False)
-
-
-class _Bounded(_Section, BoundedModel):
-    """A section with limits, left out of its dump at their defaults (see :mod:`mad_data.core.bounded`)."""
-
-
-class CanSection(_Bounded):
-    limit_fields: ClassVar[tuple[str, ...]] = ("max_line_bytes", "max_inflate_ratio", "max_inflated_bytes")
-
-    #: The signal database (DBC, KCD, SYM, ARXML) shared by the study's logs.
-    database: str = "can/vehicle.dbc"
-    channels: dict[str, ChannelMap]
-    #: ``error``: a malformed frame or line stops the build; ``skip``: it is counted and skipped.
-    on_bad_frame: Literal["error", "skip"] = "error"
-    #: ``fast``: the toolkit's array readers and decoder; ``python-can``: LogReader + cantools
-    #: frame by frame (the reference; slow).
-    reader: Literal["fast", "python-can"] = "fast"
-    #: how log ids find database messages: ``exact`` id and id type; ``j1939``: 29-bit ids by
-    #: parameter group number (priority and source address ignored); ``auto``: ``j1939`` for the
-    #: messages the database marks as J1939, ``exact`` for the rest.
-    id_match: Literal["auto", "exact", "j1939"] = "auto"
-    #: only frames of this bus/channel, numbered as the log writes it (BLF, ASC and MF4 count
-    #: from 1; candump's ``can0`` and the panda CSV ``Bus`` column from 0); none: every bus.
-    bus: int | None = None
-    #: per-driver exceptions, keyed by driver id
-    drivers: dict[str, DriverCan] = {}
-    #: a text log line (ASC, candump, CSV) longer than this many bytes is refused: real lines are
-    #: under 300 characters
-    max_line_bytes: int = Field(default=64 << 10, ge=256)
-    #: a compressed log (``.gz``, BLF containers) may inflate to at most ``max_inflate_ratio``
-    #: times its size on disk (real logs: 5-10x), never less than 64 MiB, never more than
-    #: ``max_inflated_bytes``; past that it is refused as a decompression bomb
-    max_inflate_ratio: float = Field(default=100.0, gt=0)
-    max_inflated_bytes: int = Field(default=16 << 30, gt=0)
-
-    @field_validator("channels")
-    @classmethod
-    def _known_channels(cls, value: dict[str, ChannelMap]) -> dict[str, ChannelMap]:
-        return _check_channels(value, required=True)
-
-    def channels_for(self, driver_id: str) -> dict[str, ChannelMap]:
-        override = self.drivers.get(driver_id)
-        return {**self.channels, **override.channels} if override else dict(self.channels)
-
-    def bus_for(self, driver_id: str) -> int | None:
-        override = self.drivers.get(driver_id)
-        return override.bus if override and override.bus is not None else self.bus
-
-
-class ResampleSection(_Bounded):
-    """The tidy time base: a grid at ``rate_hz`` from the log's first frame. Each grid point
-    takes the last value received at or before it, if it is at most ``max_gap_s`` old, else
-    none (NaN): a value is never carried across a longer gap between frames."""
-
-    limit_fields: ClassVar[tuple[str, ...]] = ("max_samples", "max_jump_s")
-
-    rate_hz: float = Field(default=10.0, gt=0, le=1000)
-    max_gap_s: float = Field(default=1.0, gt=0)
-    #: a log spanning longer than this is refused: a corrupt timestamp, not a drive
-    max_duration_s: float = Field(default=86400.0, gt=0)
-    #: a grid of more samples than this is refused (duration x rate_hz; 10 M samples are 11.6
-    #: days at 10 Hz, 2.8 hours at 1 kHz), so that memory stays bounded whatever the timestamps say
-    max_samples: int = Field(default=10_000_000, gt=0)
-    #: two frames one after the other in the log more than this far apart in time (forwards or
-    #: backwards) are refused: a corrupt timestamp, not a pause (raise it for a log that really
-    #: pauses that long)
-    max_jump_s: float = Field(default=3600.0, gt=0)
 
 
 class DriverStatsSection(_Section):
