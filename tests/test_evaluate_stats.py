@@ -7,7 +7,8 @@ import pytest
 from scipy import stats
 
 from mad_data.evaluate import EvaluateSection
-from mad_data.evaluate.compare import cliffs_delta, holm, kruskal_wallis, pairwise, separation, style_check
+from mad_data.evaluate.compare import kruskal_wallis, pairwise, separation, style_check
+from mad_data.stats import cliffs_delta, holm
 
 
 def minutes(values: dict[str, list[float]], throttle: dict[str, list[float]] | None = None) -> pd.DataFrame:

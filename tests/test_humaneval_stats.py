@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from mad_data.stats import holm, kendalls_w, rank_biserial, rmcorr
 from mad_data.survey.humaneval import (
     HumanEvalData,
     HumanEvalSection,
@@ -14,10 +15,6 @@ from mad_data.survey.humaneval import (
     Participant,
     analyse,
     analyse_group,
-    holm,
-    kendalls_w,
-    rank_biserial,
-    rmcorr,
     style_category,
     style_score,
 )

@@ -5,7 +5,8 @@ import pandas as pd
 import pytest
 
 from mad_data.core.config import StyleSection
-from mad_data.labels import esd_test, grubbs_critical, iqr_test, label_driver, z_test
+from mad_data.labels import label_driver
+from mad_data.stats import esd_test, grubbs_critical, iqr_test, z_test
 
 # Rosner's (1983) example as the NIST/SEMATECH e-Handbook works it (section 1.3.5.17.3)
 ROSNER = np.array([

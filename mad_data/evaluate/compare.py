@@ -21,28 +21,12 @@ from scipy import stats
 
 from mad_data.evaluate.conditions import METHODS, condition_order, method_of, style_of
 from mad_data.evaluate.options import EvaluateSection
+from mad_data.stats import bootstrap_means, bootstrap_ratio, cliffs_delta, holm, percentile_interval
 
 #: metric → per-minute column compared
 METRICS = {"speed": "mean_speed_mps", "throttle": "mean_throttle_pct", "brake": "mean_brake_pct"}
 #: separation metrics: the three above and the collision rate (Σ collisions / Σ distance of the minutes, per km)
 SEPARATION_METRICS = ("speed", "throttle", "brake", "collisions_per_km")
-
-
-def holm(p_values: list[float | None]) -> list[float | None]:
-    """Holm step-down adjusted p-values (None stays None and does not count in m)."""
-    present = [(p, i) for i, p in enumerate(p_values) if p is not None]
-    m = len(present)
-    adjusted: list[float | None] = [None] * len(p_values)
-    running = 0.0
-    for rank, (p, i) in enumerate(sorted(present)):
-        running = max(running, min(1.0, (m - rank) * p))
-        adjusted[i] = running
-    return adjusted
-
-
-def cliffs_delta(u: float, n_a: int, n_b: int) -> float:
-    """From Mann–Whitney's U of sample a (pairs a > b, ties ½): P(a > b) − P(a < b)."""
-    return 2.0 * u / (n_a * n_b) - 1.0
 
 
 def _values(minutes: pd.DataFrame, code: str, column: str) -> np.ndarray:
@@ -110,15 +94,9 @@ def _bootstrap(c: pd.DataFrame, r: pd.DataFrame, metric: str, samples: int, rng)
     """Bootstrap distribution of statistic(R) − statistic(C), resampling rows within each."""
     def draws(rows: pd.DataFrame) -> np.ndarray:
         if metric == "collisions_per_km":
-            hits = rows["collisions"].to_numpy(dtype=np.float64)
-            dist = rows["distance_m"].to_numpy(dtype=np.float64)
-            pick = rng.integers(0, len(rows), size=(samples, len(rows)))
-            total = dist[pick].sum(axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                return np.where(total > 0, hits[pick].sum(axis=1) / total * 1000.0, np.nan)
-        values = rows[METRICS[metric]].to_numpy(dtype=np.float64)
-        pick = rng.integers(0, len(values), size=(samples, len(values)))
-        return values[pick].mean(axis=1)
+            return bootstrap_ratio(rows["collisions"].to_numpy(dtype=np.float64),
+                                   rows["distance_m"].to_numpy(dtype=np.float64), samples, rng, scale=1000.0)
+        return bootstrap_means(rows[METRICS[metric]].to_numpy(dtype=np.float64), samples, rng)
 
     return draws(r) - draws(c)
 
@@ -150,12 +128,9 @@ def separation(minutes: pd.DataFrame, codes: list[str], options: EvaluateSection
                 if record["cautious"] is not None and record["risky"] is not None:
                     record["difference"] = record["risky"] - record["cautious"]
                     rng = np.random.default_rng([options.bootstrap_seed, mi, ki])
-                    diffs = _bootstrap(c, r, metric, options.bootstrap_samples, rng)
-                    diffs = diffs[~np.isnan(diffs)]
-                    if diffs.size:
-                        tail = (1 - level) / 2 * 100
-                        low, high = np.percentile(diffs, [tail, 100 - tail])
-                        record["ci_low"], record["ci_high"] = float(low), float(high)
+                    interval = percentile_interval(_bootstrap(c, r, metric, options.bootstrap_samples, rng), level)
+                    if interval is not None:
+                        record["ci_low"], record["ci_high"] = interval
             out.append(record)
     for metric in SEPARATION_METRICS:
         ranked = sorted((r for r in out if r["metric"] == metric and r["difference"] is not None),

@@ -36,6 +36,7 @@ from scipy import stats
 
 from mad_data.core.errors import InputError
 from mad_data.core.files import csv_reader
+from mad_data.stats import holm, kendalls_w, rank_biserial, rmcorr
 from mad_data.survey.options import CLIPS, GROUPS, HumanEvalSection  # noqa: F401 (re-exported)
 
 SCORES = ("intelligence", "riskiness", "human_likeness")
@@ -307,78 +308,6 @@ def read_humaneval(folder: str | Path, options: HumanEvalSection | None = None) 
     if not rankings and not scores:
         raise InputError(folder, f"neither {options.rankings} nor {options.scores} is here: nothing to analyse")
     return HumanEvalData(key, participants, rankings, scores, files)
-
-
-# -- statistics --------------------------------------------------------------------------------
-
-def holm(p_values: list[float | None]) -> list[float | None]:
-    """Holm's step-down adjustment; None stays None and does not count in m."""
-    present = sorted((p, i) for i, p in enumerate(p_values) if p is not None)
-    adjusted: list[float | None] = [None] * len(p_values)
-    running = 0.0
-    for rank, (p, i) in enumerate(present):
-        running = max(running, min(1.0, (len(present) - rank) * p))
-        adjusted[i] = running
-    return adjusted
-
-
-def kendalls_w(chi2: float, n: int, k: int) -> float:
-    """Kendall's coefficient of concordance from Friedman's statistic: W = χ² / (n (k − 1))."""
-    return chi2 / (n * (k - 1))
-
-
-def rank_biserial(differences: np.ndarray) -> float | None:
-    """Matched-pairs rank-biserial correlation (Kerby 2014): (W+ − W−) / (W+ + W−) over the
-    non-zero differences, ranked by absolute value (average ranks for ties)."""
-    d = differences[differences != 0]
-    if d.size == 0:
-        return None
-    ranks = stats.rankdata(np.abs(d))
-    plus, minus = ranks[d > 0].sum(), ranks[d < 0].sum()
-    return float((plus - minus) / (plus + minus))
-
-
-@dataclass(frozen=True)
-class RmCorr:
-    r: float | None
-    df: int
-    p_value: float | None
-    ci_low: float | None
-    ci_high: float | None
-    n_observations: int
-    n_participants: int
-
-
-def rmcorr(subjects, x, y, confidence: float = 0.95) -> RmCorr:
-    """Repeated-measures correlation (Bakdash & Marusich 2017): the ANCOVA with a common slope
-    and one intercept per subject, i.e. the correlation of the within-subject deviations.
-    df = N − k − 1; the p-value from t = r √(df / (1 − r²)); the interval by Fisher's z with
-    standard error 1 / √(df − 1), as the rmcorr package reports it."""
-    subjects = np.asarray(subjects)
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    keep = np.zeros(subjects.shape, dtype=bool)
-    xd, yd = np.zeros_like(x), np.zeros_like(y)
-    for s in np.unique(subjects):
-        member = subjects == s
-        if member.sum() < 2:  # one observation carries no within-subject information
-            continue
-        keep |= member
-        xd[member], yd[member] = x[member] - x[member].mean(), y[member] - y[member].mean()
-    n, k = int(keep.sum()), len(np.unique(subjects[keep]))
-    df = n - k - 1
-    sxx, syy, sxy = float((xd ** 2).sum()), float((yd ** 2).sum()), float((xd * yd).sum())
-    if df < 1 or sxx == 0 or syy == 0:
-        return RmCorr(None, df, None, None, None, n, k)
-    r = max(-1.0, min(1.0, sxy / math.sqrt(sxx * syy)))
-    if abs(r) == 1.0:
-        return RmCorr(r, df, 0.0, r, r, n, k)
-    t = r * math.sqrt(df / (1 - r * r))
-    p = float(2 * stats.t.sf(abs(t), df))
-    low = high = None
-    if df > 1:
-        z, half = math.atanh(r), float(stats.norm.ppf(0.5 + confidence / 2)) / math.sqrt(df - 1)
-        low, high = math.tanh(z - half), math.tanh(z + half)
-    return RmCorr(r, df, p, low, high, n, k)
 
 
 # -- analysis ----------------------------------------------------------------------------------

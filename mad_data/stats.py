@@ -1,0 +1,220 @@
+"""The shared statistics: multiple-comparison adjustment, effect sizes, repeated-measures
+correlation, bootstrap resampling and outlier tests.
+
+One home for what the labelling rule (:mod:`mad_data.labels`), the agents' comparisons
+(:mod:`mad_data.evaluate.compare`) and the human evaluation (:mod:`mad_data.survey.humaneval`)
+compute, so that the three report the same figure for the same data.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats as scipy_stats
+
+# -- multiple comparisons ----------------------------------------------------------------------
+
+def holm(p_values: list[float | None]) -> list[float | None]:
+    """Holm's step-down adjusted p-values; None stays None and does not count in m."""
+    present = sorted((p, i) for i, p in enumerate(p_values) if p is not None)
+    adjusted: list[float | None] = [None] * len(p_values)
+    running = 0.0
+    for rank, (p, i) in enumerate(present):
+        running = max(running, min(1.0, (len(present) - rank) * p))
+        adjusted[i] = running
+    return adjusted
+
+
+# -- effect sizes ------------------------------------------------------------------------------
+
+def kendalls_w(chi2: float, n: int, k: int) -> float:
+    """Kendall's coefficient of concordance from Friedman's statistic: W = χ² / (n (k − 1))."""
+    return chi2 / (n * (k - 1))
+
+
+def rank_biserial(differences: np.ndarray) -> float | None:
+    """Matched-pairs rank-biserial correlation (Kerby 2014): (W+ − W−) / (W+ + W−) over the
+    non-zero differences, ranked by absolute value (average ranks for ties)."""
+    d = differences[differences != 0]
+    if d.size == 0:
+        return None
+    ranks = scipy_stats.rankdata(np.abs(d))
+    plus, minus = ranks[d > 0].sum(), ranks[d < 0].sum()
+    return float((plus - minus) / (plus + minus))
+
+
+def cliffs_delta(u: float, n_a: int, n_b: int) -> float:
+    """From Mann–Whitney's U of sample a (pairs a > b, ties ½): P(a > b) − P(a < b); the
+    rank-biserial correlation of two independent samples."""
+    return 2.0 * u / (n_a * n_b) - 1.0
+
+
+# -- repeated-measures correlation -------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RmCorr:
+    r: float | None
+    df: int
+    p_value: float | None
+    ci_low: float | None
+    ci_high: float | None
+    n_observations: int
+    n_participants: int
+
+
+def rmcorr(subjects, x, y, confidence: float = 0.95) -> RmCorr:
+    """Repeated-measures correlation (Bakdash & Marusich 2017): the ANCOVA with a common slope
+    and one intercept per subject, i.e. the correlation of the within-subject deviations.
+    df = N − k − 1; the p-value from t = r √(df / (1 − r²)); the interval by Fisher's z with
+    standard error 1 / √(df − 1), as the rmcorr package reports it."""
+    subjects = np.asarray(subjects)
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    keep = np.zeros(subjects.shape, dtype=bool)
+    xd, yd = np.zeros_like(x), np.zeros_like(y)
+    for s in np.unique(subjects):
+        member = subjects == s
+        if member.sum() < 2:  # one observation carries no within-subject information
+            continue
+        keep |= member
+        xd[member], yd[member] = x[member] - x[member].mean(), y[member] - y[member].mean()
+    n, k = int(keep.sum()), len(np.unique(subjects[keep]))
+    df = n - k - 1
+    sxx, syy, sxy = float((xd ** 2).sum()), float((yd ** 2).sum()), float((xd * yd).sum())
+    if df < 1 or sxx == 0 or syy == 0:
+        return RmCorr(None, df, None, None, None, n, k)
+    r = max(-1.0, min(1.0, sxy / math.sqrt(sxx * syy)))
+    if abs(r) == 1.0:
+        return RmCorr(r, df, 0.0, r, r, n, k)
+    t = r * math.sqrt(df / (1 - r * r))
+    p = float(2 * scipy_stats.t.sf(abs(t), df))
+    low = high = None
+    if df > 1:
+        z, half = math.atanh(r), float(scipy_stats.norm.ppf(0.5 + confidence / 2)) / math.sqrt(df - 1)
+        low, high = math.tanh(z - half), math.tanh(z + half)
+    return RmCorr(r, df, p, low, high, n, k)
+
+
+# -- bootstrap ---------------------------------------------------------------------------------
+
+def bootstrap_means(values: np.ndarray, samples: int, rng: np.random.Generator) -> np.ndarray:
+    """``samples`` means of ``values`` resampled with replacement (one draw of the generator)."""
+    pick = rng.integers(0, len(values), size=(samples, len(values)))
+    return values[pick].mean(axis=1)
+
+
+def bootstrap_ratio(numerator: np.ndarray, denominator: np.ndarray, samples: int, rng: np.random.Generator,
+                    scale: float = 1.0) -> np.ndarray:
+    """``samples`` ratios Σ numerator / Σ denominator × ``scale`` over rows resampled together;
+    NaN where a resample's denominator is not positive."""
+    pick = rng.integers(0, len(numerator), size=(samples, len(numerator)))
+    total = denominator[pick].sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(total > 0, numerator[pick].sum(axis=1) / total * scale, np.nan)
+
+
+def percentile_interval(draws: np.ndarray, confidence: float) -> tuple[float, float] | None:
+    """The percentile bootstrap interval of the non-NaN ``draws``; None when there are none."""
+    draws = draws[~np.isnan(draws)]
+    if not draws.size:
+        return None
+    tail = (1 - confidence) / 2 * 100
+    low, high = np.percentile(draws, [tail, 100 - tail])
+    return float(low), float(high)
+
+
+# -- outlier tests -----------------------------------------------------------------------------
+
+OUTLIER_TESTS = ("esd", "z", "iqr")
+OUTLIER_TEST_NAMES = {"esd": "generalised ESD", "z": "z-score", "iqr": "IQR fences"}
+
+
+@dataclass(frozen=True)
+class OutlierResult:
+    """Per value (aligned with the input values): statistic, critical value, p-value, flag."""
+
+    statistic: np.ndarray
+    critical: np.ndarray
+    p_value: np.ndarray
+    outlier: np.ndarray
+    detail: dict  # sample-level figures of the test (fences, critical values, ...)
+
+
+def z_test(values: np.ndarray, threshold: float) -> OutlierResult:
+    mean, sd = float(np.mean(values)), float(np.std(values, ddof=1))
+    z = (values - mean) / sd if sd > 0 else np.zeros_like(values)
+    p = 2 * scipy_stats.norm.sf(np.abs(z))
+    return OutlierResult(z, np.full(values.shape, threshold), p, np.abs(z) > threshold,
+                         {"mean": mean, "sd": sd, "threshold": threshold})
+
+
+def iqr_test(values: np.ndarray, k: float) -> OutlierResult:
+    q1, q3 = (float(q) for q in np.percentile(values, [25, 75]))
+    low, high = q1 - k * (q3 - q1), q3 + k * (q3 - q1)
+    # statistic: distance beyond the nearer fence in IQRs (negative inside the fences)
+    iqr = q3 - q1
+    beyond = np.where(values > q3, values - high, low - values)
+    statistic = beyond / iqr if iqr > 0 else np.zeros_like(values)
+    return OutlierResult(statistic, np.zeros(values.shape), np.full(values.shape, np.nan),
+                         (values < low) | (values > high),
+                         {"q1": q1, "q3": q3, "iqr": iqr, "k": k, "lower_fence": low, "upper_fence": high})
+
+
+def grubbs_critical(n: int, alpha: float) -> float:
+    """Two-sided Grubbs critical value for a sample of ``n``."""
+    t = scipy_stats.t.ppf(1 - alpha / (2 * n), n - 2)
+    return (n - 1) / math.sqrt(n) * math.sqrt(t * t / (n - 2 + t * t))
+
+
+def grubbs_p(g: float, n: int) -> float:
+    """Two-sided p-value of the Grubbs statistic ``g`` for a sample of ``n`` (Bonferroni bound)."""
+    denominator = (n - 1) ** 2 - n * g * g
+    if denominator <= 0:
+        return 0.0
+    t = math.sqrt(n * (n - 2) * g * g / denominator)
+    return min(1.0, 2 * n * float(scipy_stats.t.sf(t, n - 2)))
+
+
+def esd_test(values: np.ndarray, alpha: float, max_outliers: int) -> OutlierResult:
+    """Generalised ESD (Rosner 1983): Grubbs' test iterated up to ``max_outliers`` times; the
+    number of outliers is the largest step whose statistic exceeds its critical value.
+
+    Per value: the statistic, critical value and p-value of the step that removed it (NaN for
+    values never removed)."""
+    n = values.size
+    statistic, critical, p_value = (np.full(n, np.nan) for _ in range(3))
+    remaining = list(range(n))
+    steps = []
+    for step in range(1, min(max_outliers, n - 2) + 1):
+        sample = values[remaining]
+        mean, sd = sample.mean(), sample.std(ddof=1)
+        if sd == 0:
+            break
+        position = int(np.argmax(np.abs(sample - mean)))
+        index = remaining.pop(position)
+        size = sample.size
+        r = float(abs(values[index] - mean) / sd)
+        lam = grubbs_critical(size, alpha)
+        statistic[index], critical[index], p_value[index] = r, lam, grubbs_p(r, size)
+        steps.append({"step": step, "index": index, "n": size, "statistic": r, "critical": lam,
+                      "p_value": p_value[index]})
+    count = max((s["step"] for s in steps if s["statistic"] > s["critical"]), default=0)
+    outlier = np.zeros(n, dtype=bool)
+    for s in steps[:count]:
+        outlier[s["index"]] = True
+    return OutlierResult(statistic, critical, p_value, outlier,
+                         {"alpha": alpha, "max_outliers": max_outliers, "outliers": count,
+                          "steps": [{k: v for k, v in s.items() if k != "index"} for s in steps]})
+
+
+def outlier_test(name: str, values: np.ndarray, alpha: float, max_outliers: int, z_threshold: float,
+                 iqr_k: float) -> OutlierResult:
+    """The outlier test named ``name`` (one of :data:`OUTLIER_TESTS`) with its parameters."""
+    if name == "esd":
+        return esd_test(values, alpha, max_outliers)
+    if name == "z":
+        return z_test(values, z_threshold)
+    if name == "iqr":
+        return iqr_test(values, iqr_k)
+    raise ValueError(f"unknown outlier test {name!r}; expected one of {OUTLIER_TESTS}")
