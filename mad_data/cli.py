@@ -1,4 +1,9 @@
-"""``mad-data``: a thin shell over the library; each command is one library call."""
+"""``mad-data``: a thin shell over the library; each command is one library call.
+
+This is the one place that prints and chooses exit codes: the library raises. Every command maps
+errors the same way (:func:`_guarded`): bad input, a locked or unwritable output, an executor that
+cannot start → one ``error: <path>:<line>: <message>`` line and exit 2.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +26,25 @@ OUT_DEFAULT = Path("processed")
 def _fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(2)
+
+
+def _os_error(exc: OSError) -> str:
+    where = exc.filename if exc.filename is not None else "<output>"
+    return f"{where}: {exc.strerror or exc}"
+
+
+def _guarded(call):
+    """``call()``; an InputError, a locked output, an executor error or an OSError becomes one
+    ``error:`` line on standard error and exit status 2 (returned); otherwise ``call``'s value."""
+    from mad_data.build.executor import ExecutorError
+
+    try:
+        return call()
+    except (InputError, BuildLockedError, ExecutorError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+    except OSError as exc:
+        print(f"error: {_os_error(exc)}", file=sys.stderr)
+    return 2
 
 
 from mad_data.core.progress import progress as _progress  # noqa: E402
@@ -69,12 +93,15 @@ def build(
             _fail(f"--on-bad-frame: expected error or skip, got {on_bad_frame!r}")
         overrides["can.on_bad_frame"] = on_bad_frame
     runner = _executor(executor, scheduler, jobs)
-    try:
+
+    def run():
         with runner, _progress(quiet) as progress:
-            result = run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides,
-                               executor=runner)
-    except (InputError, BuildLockedError) as exc:
-        _fail(str(exc))
+            return run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides,
+                             executor=runner)
+
+    result = _guarded(run)
+    if result == 2:
+        raise typer.Exit(2)
     if not quiet:
         for warning in result.warnings:
             typer.echo(f"warning: {warning}", err=True)
@@ -111,11 +138,13 @@ def sample(
     """Write the deterministic synthetic sample study."""
     from mad_data.sample import write_sample
 
-    try:
+    def write():
         with _progress(quiet) as progress:
-            files = write_sample(out, jobs=_jobs(jobs), progress=progress, force=force)
-    except InputError as exc:
-        _fail(str(exc))
+            return write_sample(out, jobs=_jobs(jobs), progress=progress, force=force)
+
+    files = _guarded(write)
+    if files == 2:
+        raise typer.Exit(2)
     if not quiet:
         typer.echo(f"{out}: {len(files)} files of the synthetic sample study")
 
@@ -132,12 +161,40 @@ def evaluate(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Score agent telemetry on the study's metrics, per run and per condition, with comparisons."""
-    from mad_data.evaluate.cli import evaluate_cli
-
     runner = _executor(executor, scheduler, jobs)
     with runner:
         status = evaluate_cli(runs, out, config, _jobs(jobs), quiet, executor=runner)
     raise typer.Exit(status)
+
+
+def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool, executor=None) -> int:
+    """``mad-data evaluate``: score ``runs`` into ``out`` and print a summary. Exit status 0 when at
+    least one run was scored (failed runs are reported, not fatal); 1 when nothing could be scored
+    (the results are still written, with every run's reason); 2 on bad input, nothing written."""
+    from mad_data.evaluate.api import load_options, run_evaluation
+
+    def score():
+        options, config_file = load_options(config_path, runs)
+        with _progress(quiet) as progress:
+            return run_evaluation(runs, out, options, jobs=max(1, jobs), progress=progress,
+                                  config_file=config_file, executor=executor), config_file
+
+    outcome = _guarded(score)
+    if outcome == 2:
+        return 2
+    result, config_file = outcome
+    counts = result.status_counts
+    if not quiet:
+        for run in result.metrics.runs:
+            if run.status != "ok":
+                print(f"{run.status}: {run.run_id}: {run.reasons[0] if run.reasons else ''}", file=sys.stderr)
+        print(f"{out}: {len(result.metrics.runs)} run(s) in {len(result.metrics.conditions)} condition(s): "
+              f"{counts['ok']} ok, {counts['partial']} partial, {counts['failed']} failed"
+              + (f" (from {config_file})" if config_file else " (default options)"))
+    if result.scored == 0:
+        print(f"error: {runs}: no run could be scored; see {out}/metrics.json for each run's reason", file=sys.stderr)
+        return 1
+    return 0
 
 
 @app.command()
@@ -199,11 +256,6 @@ _TERMINATED: list[int] = []  # set by the handler: typer turns every KeyboardInt
 def _on_sigterm(signum, frame) -> None:
     _TERMINATED.append(signum)
     raise _Terminated()
-
-
-def _os_error(exc: OSError) -> str:
-    where = exc.filename if exc.filename is not None else "<output>"
-    return f"{where}: {exc.strerror or exc}"
 
 
 def main() -> None:

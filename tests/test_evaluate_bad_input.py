@@ -6,7 +6,7 @@ import json
 import pytest
 
 from mad_data.evaluate import EvaluateSection, evaluate
-from mad_data.evaluate.cli import evaluate_cli
+from mad_data.cli import evaluate_cli
 from test_evaluate_support import HAND_CANBUS, hand_run, write
 
 
