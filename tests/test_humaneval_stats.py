@@ -8,16 +8,8 @@ import numpy as np
 import pytest
 
 from mad_data.stats import holm, kendalls_w, rank_biserial, rmcorr
-from mad_data.survey.humaneval import (
-    HumanEvalData,
-    HumanEvalSection,
-    KeyItem,
-    Participant,
-    analyse,
-    analyse_group,
-    style_category,
-    style_score,
-)
+from mad_data.survey.humaneval import HumanEvalSection, analyse, analyse_group, style_category, style_score
+from mad_data.survey.questionnaires import HumanEvalData, KeyItem, Participant
 
 # Bland & Altman (1995), BMJ 310:446: intramural pH and PaCO2, 8 subjects, 47 observations
 # (the data set of the rmcorr package's `bland1995`)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.survey.humaneval import CLIPS, GROUPS
+from mad_data.survey.options import CLIPS, GROUPS
 
 SEED = 20240624
 

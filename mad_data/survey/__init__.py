@@ -1,2 +1,3 @@
 """Questionnaires: the drivers' MDSI (:mod:`mad_data.survey.mdsi`) and the human-evaluation
-questionnaires (:mod:`mad_data.survey.humaneval`); their options in :mod:`mad_data.survey.options`."""
+questionnaires (readers and validity in :mod:`mad_data.survey.questionnaires`, analyses in
+:mod:`mad_data.survey.humaneval`); their options in :mod:`mad_data.survey.options`."""
