@@ -12,14 +12,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
-
 from mad_data.build.runner import Stage
 from mad_data.core.config import Config, load_config
 from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
-from mad_data.core.writers import write_csv, write_json, write_parquet
 from mad_data.core.roster import read_drivers
+from mad_data.core.writers import write_csv, write_json, write_parquet
 
 
 def telemetry_path(driver_id: str) -> str:
@@ -126,8 +123,10 @@ def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_
     return [f"{driver_id}: {w}" for w in warnings]
 
 
-def driver_stats(driver_id: str, group: str, source: str, telemetry: pd.DataFrame, config: Config) -> DriverStats:
+def driver_stats(driver_id: str, group: str, source: str, telemetry, config: Config) -> DriverStats:
     """Means of one drive under ``config.driver_stats``."""
+    import numpy as np  # numpy and pandas load when a stage runs, not when the plan is made
+
     options = config.driver_stats
     speed = telemetry["speed_mps"].to_numpy()
     used = ~np.isnan(speed)
@@ -161,6 +160,8 @@ def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
 
 
 def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
+    import pandas as pd
+
     from mad_data.labels import assess_cohort
     from mad_data.survey.mdsi import study_mdsi
 
