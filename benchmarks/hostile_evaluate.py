@@ -144,7 +144,7 @@ def main() -> int:
                   f"{proc.stderr.strip().splitlines()[-1:] }")
             continue
         report = json.loads(proc.stdout.strip().splitlines()[-1])
-        err = [l for l in proc.stderr.splitlines() if l.startswith("error:")]
+        err = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
         statuses: dict[str, int] = {}
         for _, status, _ in report["runs"]:
             statuses[status] = statuses.get(status, 0) + 1

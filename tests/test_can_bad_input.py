@@ -69,7 +69,7 @@ def test_garbage_lines_in_an_asc_name_their_line(tmp_path):
 
 def test_frame_shorter_than_its_signals(tmp_path):
     def edit(lines):
-        number = next(i for i, l in enumerate(lines) if "0B4#" in l)
+        number = next(i for i, line in enumerate(lines) if "0B4#" in line)
         lines[number] = lines[number].split("#")[0] + "#0102\n"  # VEHICLE_SPEED with 2 of 8 bytes
 
     path = edited_text(RAW / "can" / "D03.log.gz", tmp_path / "short.log", edit)

@@ -58,8 +58,8 @@ def test_decode_matches_cantools(data, payload_bytes):
 @given(st.data())
 def test_multiplexed_signals_match_cantools(data):
     selector = Signal(name="MUX", start=0, length=3, byte_order="little_endian", is_multiplexer=True)
-    layout_a = data.draw(signal_layout(8).filter(lambda l: l["byte_order"] == "little_endian" and l["start"] >= 8
-                                                 and l["start"] + l["length"] <= 64 and not l["is_float"]))
+    layout_a = data.draw(signal_layout(8).filter(lambda layout: layout["byte_order"] == "little_endian" and layout["start"] >= 8
+                                                 and layout["start"] + layout["length"] <= 64 and not layout["is_float"]))
     layout_b = dict(layout_a, start=8, length=16, is_signed=False, is_float=False)
     ids_a = sorted(set(data.draw(st.lists(st.integers(0, 7), min_size=1, max_size=3))))
     signals = [selector, make_signal("A", layout_a, multiplexer_ids=ids_a, multiplexer_signal="MUX"),

@@ -112,7 +112,7 @@ def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy
     from mad_data.build.plan import plan
 
     answers = raw_copy / "mdsi" / "answers.csv"
-    answers.write_text("".join(l for l in answers.read_text().splitlines(keepends=True) if not l.startswith("D03,")))
+    answers.write_text("".join(line for line in answers.read_text().splitlines(keepends=True) if not line.startswith("D03,")))
     out = tmp_path / "processed"
     shutil.copytree(PROCESSED, out)
     result = run_build(raw_copy, out, plan, jobs=1)

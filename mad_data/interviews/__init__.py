@@ -24,7 +24,7 @@ _EXPORTS = {
     **dict.fromkeys(("READERS", "interview_files", "read_interview_file", "read_interviews"), "mad_data.interviews.folder"),
 }
 # ``segment`` is a function and a submodule: imported here (both are light) so the name is the function
-from mad_data.interviews.segment import Segment, segment  # noqa: E402
+from mad_data.interviews.segment import Segment, segment  # noqa: E402, F401
 
 __all__ = sorted([*_EXPORTS, "Segment", "segment"])
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
