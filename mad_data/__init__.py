@@ -14,4 +14,8 @@ _EXPORTS = {
     "build_report": "mad_data.report.build",
 }
 __all__ = ["__version__", *sorted(_EXPORTS)]
+
+from mad_data.core import moved as _moved  # noqa: E402
+
+_moved.install()  # the old import paths of moved modules still work
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -111,3 +111,19 @@ def test_every_data_file_is_listed_as_package_data():
     assert data, "no package data found"
     unlisted = [rel for rel in data if not any(fnmatch.fnmatch(rel, pattern) for pattern in patterns)]
     assert unlisted == []
+
+
+def test_old_import_paths_still_work_and_say_where_the_module_went():
+    import importlib
+
+    from mad_data.core.moved import MOVED
+
+    for old, new in MOVED.items():
+        sys.modules.pop(old, None)
+        with pytest.warns(DeprecationWarning, match=f"{old} moved to {new}"):
+            module = importlib.import_module(old)
+        assert module is importlib.import_module(new)
+    from mad_data.build import run_build
+    from mad_data.build.runner import run_build as runner_run_build
+
+    assert run_build is runner_run_build

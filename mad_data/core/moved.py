@@ -1,0 +1,57 @@
+"""Modules that moved when the package took one folder per phase: the old import paths keep
+working (with a DeprecationWarning naming the new one), so notebooks written against an earlier
+release still run."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.abc
+import importlib.util
+import sys
+import warnings
+
+#: old module → its new home
+MOVED = {
+    "mad_data.errors": "mad_data.core.errors",
+    "mad_data.config": "mad_data.core.config",
+    "mad_data.models": "mad_data.core.records",
+    "mad_data.outputs": "mad_data.core.writers",
+    "mad_data.progress": "mad_data.core.progress",
+    "mad_data.study": "mad_data.core.roster",
+    "mad_data.pipeline": "mad_data.build.plan",
+    "mad_data.executor": "mad_data.build.executor",
+    "mad_data.compare": "mad_data.build.diff",
+    "mad_data.validate": "mad_data.build.validate",
+    "mad_data.style": "mad_data.labels",
+    "mad_data.memory": "mad_data.demos.loader",
+    "mad_data.prompts": "mad_data.demos.prompts",
+    "mad_data.demos_stage": "mad_data.demos.stage",
+    "mad_data.evaluate.cli": "mad_data.cli",
+}
+
+
+class _Alias(importlib.abc.Loader):
+    def __init__(self, new: str):
+        self.new = new
+
+    def create_module(self, spec):
+        warnings.warn(f"{spec.name} moved to {self.new}; import it from there", DeprecationWarning, stacklevel=3)
+        return importlib.import_module(self.new)
+
+    def exec_module(self, module) -> None:
+        return None
+
+
+class MovedFinder(importlib.abc.MetaPathFinder):
+    """Finds the old names of moved modules and hands out the new modules under them."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        new = MOVED.get(fullname)
+        if new is None:
+            return None
+        return importlib.util.spec_from_loader(fullname, _Alias(new))
+
+
+def install() -> None:
+    if not any(isinstance(finder, MovedFinder) for finder in sys.meta_path):
+        sys.meta_path.append(MovedFinder())
