@@ -42,3 +42,20 @@ from hypothesis import settings as _settings  # noqa: E402
 
 _settings.register_profile("long", max_examples=1500, deadline=None)
 _settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "default"))
+
+
+#: tests that take seconds each (whole builds in subprocesses, kills, fuzzing campaigns, the real
+#: recordings): `pytest -m "not slow and not dask"` is the quick suite
+_SLOW_FILES = {"test_fuzz_can.py", "test_fuzz_inputs.py", "test_real_logs.py"}
+_SLOW_NAMES = ("killed", "sigterm", "kill", "fresh_build", "second_build", "disk_full")
+
+
+def pytest_collection_modifyitems(config, items):
+    import pytest
+
+    for item in items:
+        name = item.path.name
+        if name.startswith("test_dask_"):
+            item.add_marker(pytest.mark.dask)
+        if name in _SLOW_FILES or any(part in item.name for part in _SLOW_NAMES):
+            item.add_marker(pytest.mark.slow)
