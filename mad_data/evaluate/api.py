@@ -12,37 +12,33 @@ import hashlib
 import json
 import math
 import os
-import re
 import shutil
-import sys
 import tempfile
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from urllib.parse import quote, unquote
 
 import pandas as pd
+from pydantic import ValidationError
 
 from mad_data import __version__
+from mad_data.build.commit import OutputLock, own_leftovers, remove_stale, replace_folder, restore_interrupted
+from mad_data.build.executor import Executor, run_all
+from mad_data.build.runner import tool_versions
 from mad_data.core.errors import ConfigError, InputError
+from mad_data.core.files import toml_validation_error
+from mad_data.core.writers import write_csv, write_json, write_parquet
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.conditions import condition_order
+from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
 from mad_data.evaluate.models import EvaluationMetrics
 from mad_data.evaluate.options import EvaluateSection
+from mad_data.evaluate.readers import load_toml
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
-from mad_data.evaluate.gptstats import ANSWER_COLUMNS
-from mad_data.build.executor import Executor, run_all
-from mad_data.build.commit import OutputLock, own_leftovers
-from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
-from mad_data.core.files import toml_validation_error
-from mad_data.core.writers import write_csv, write_json, write_parquet
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 CONFIG_NAME = "mad-data.toml"
 METRICS_FILE = "metrics.json"
@@ -80,21 +76,10 @@ def load_options(config_path: str | Path | None, runs_dir: str | Path | None = N
         return EvaluateSection(), None
     if not path.is_file():
         raise ConfigError(path, "no such config file")
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
-        raise ConfigError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
-    except RecursionError:
-        from mad_data.evaluate.readers import TOML_TOO_DEEP
-
-        raise ConfigError(path, TOML_TOO_DEEP) from None
+    data, text = load_toml(path, ConfigError)
     section = data.get("evaluate", {})
     if not isinstance(section, dict):
         raise ConfigError(path, "[evaluate] must be a table", field="evaluate")
-    from pydantic import ValidationError
-
     try:
         return EvaluateSection.model_validate(section), path
     except ValidationError as exc:
@@ -108,8 +93,6 @@ def options_digest(options: EvaluateSection) -> str:
 # -- scoring ---------------------------------------------------------------------------------------
 
 def _tool_versions() -> dict[str, str]:
-    from mad_data.build.runner import tool_versions
-
     return tool_versions(("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"))
 
 
@@ -154,8 +137,6 @@ CHUNK_RUNS = 64
 
 
 def _partition_condition(rel: str) -> str:
-    from urllib.parse import unquote
-
     return unquote(rel.split("/")[1].removeprefix("condition="))
 
 
@@ -330,8 +311,6 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
 def step_partition(condition: str, run_id: str) -> str:
     """The part file of one run in the per-step dataset, relative to the output folder: the run
     id without its ``<condition>/`` prefix, URI-encoded as pyarrow's hive partitioning reads it."""
-    from urllib.parse import quote
-
     run = run_id[len(condition) + 1:] if run_id.startswith(condition + "/") else run_id
     return f"{STEPS_DIR}/condition={quote(condition, safe='')}/run={quote(run, safe='')}/part-0.parquet"
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.evaluate.conditions import METHODS
 from mad_data.core.figures import new_figure, save_figure
+from mad_data.evaluate.conditions import METHODS
 
 #: Okabe & Ito (2008): blue, grey, vermillion
 STYLE_COLOURS = {"C": "#0072B2", "N": "#999999", "R": "#D55E00"}

@@ -15,19 +15,15 @@ from __future__ import annotations
 
 import fnmatch
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from mad_data.core.config import resolve_in
 from mad_data.core.errors import InputError
 from mad_data.evaluate.conditions import condition_order, expected_names, parse_condition
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from mad_data.evaluate.readers import load_toml
 
 RUNS_TOML = "runs.toml"
 RUN_META = "run.toml"
@@ -190,18 +186,7 @@ def _key_line(text: str, start: int, key: str) -> int:
 
 
 def _from_toml(root: Path, path: Path) -> list[RunSpec]:
-    from mad_data.core.config import resolve_in
-
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
-        raise InputError(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
-    except RecursionError:
-        from mad_data.evaluate.readers import TOML_TOO_DEEP
-
-        raise InputError(path, TOML_TOO_DEEP) from None
+    data, text = load_toml(path)
     extra = sorted(set(data) - {"run"})
     if extra:
         raise InputError(path, f"unknown table or key {extra[0]!r}; runs are [[run]] tables", field=extra[0])

@@ -14,9 +14,12 @@ import gzip
 import io
 import re
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mad_data.core import files
+from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
 
 
@@ -120,12 +123,51 @@ def iter_lines(text: str):
     return (match.group() for match in _LINE.finditer(text))
 
 
-#: the message for a TOML file nested too deeply for the parser (RecursionError)
+#: the evaluator's message for a TOML file nested too deeply (users and tests know it; the shared
+#: loader's own message names the depth)
 TOML_TOO_DEEP = "not valid TOML: nested too deeply (tables or arrays inside each other hundreds of levels deep)"
+_SHARED_TOO_DEEP = "arrays or inline tables nested"
+
+
+def load_toml(path: Path, error: type[InputError] = InputError) -> tuple[dict, str]:
+    """``(document, text)`` of a TOML file of the runs folder or the evaluator's config, read by the
+    one TOML loader (:func:`mad_data.core.files.load_toml`), as ``error``."""
+    try:
+        return files.load_toml(path, error)
+    except error as exc:
+        if exc.message.startswith(_SHARED_TOO_DEEP):
+            raise error(path, TOML_TOO_DEEP) from None
+        raise
 
 
 def csv_limit_message(exc: Exception) -> str:
     return f"not readable as CSV ({exc}); a field over {csv.field_size_limit()} characters is refused"
+
+
+def csv_log(text: str, rel: str) -> tuple[list[str], Iterator[tuple[int, list[str]]]]:
+    """The header (stripped, lower case) of a CSV log and its records after it, as ``(line,
+    fields)`` with blank records left out. A record the csv module cannot read (a field over its
+    limit) fails the run, naming the record's first line: the run is scored or not as a whole."""
+    reader = csv.reader(iter_lines(text))
+    try:
+        header = [h.strip().lower() for h in next(reader)]
+    except csv.Error as exc:
+        raise RunFailure(rel, csv_limit_message(exc), 1) from None
+    return header, _records(reader, rel)
+
+
+def _records(reader, rel: str) -> Iterator[tuple[int, list[str]]]:
+    previous = 1  # the header's line
+    while True:
+        try:
+            fields = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as exc:
+            raise RunFailure(rel, csv_limit_message(exc), previous + 1) from None
+        line, previous = previous + 1, reader.line_num
+        if fields and any(f.strip() for f in fields):
+            yield line, fields
 
 
 def text_stream(text: str) -> io.StringIO:

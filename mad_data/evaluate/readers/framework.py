@@ -15,10 +15,8 @@
 
 from __future__ import annotations
 
-import csv
 import math
 import re
-import sys
 from array import array
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,13 +25,7 @@ import numpy as np
 import pandas as pd
 
 from mad_data.core.errors import InputError
-from mad_data.evaluate.readers import (TOML_TOO_DEEP, Problems, RunFailure, csv_limit_message, decode_text, iter_lines,
-                                      read_bytes, read_text)
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from mad_data.evaluate.readers import Problems, RunFailure, csv_log, decode_text, load_toml, read_bytes, read_text
 
 CANBUS_COLUMNS = ("timestamp", "speed", "throttle", "brake")
 SAMPLE_COLUMNS = ["line", "clock_s", "speed_mps", "throttle_pct", "brake_pct"]
@@ -82,57 +74,19 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
     del data
     if not text.strip():
         raise RunFailure(rel, f"empty log ({len(text.encode())} bytes)")
-    reader = csv.reader(iter_lines(text))
-    try:
-        header = [h.strip().lower() for h in next(reader)]
-    except csv.Error as exc:
-        raise RunFailure(rel, csv_limit_message(exc), 1) from None
+    header, records = csv_log(text, rel)
     missing = [c for c in CANBUS_COLUMNS if c not in header]
     if missing:
         raise RunFailure(rel, f"header must name {','.join(CANBUS_COLUMNS)}; missing {','.join(missing)} "
                               f"(got {','.join(header)!r})", 1)
-    index = [header.index(c) for c in CANBUS_COLUMNS]
-    scale = 1 / 3.6 if speed_unit == "km/h" else 1.0
+    check = _SampleCheck(rel, header, speed_unit, max_speed_mps, problems)
     lines, values_out = array("q"), array("d")
-    previous_line = 1
     last_time, last_time_line = -math.inf, None
-    while True:
-        try:
-            fields = next(reader)
-        except StopIteration:
-            break
-        except csv.Error as exc:
-            raise RunFailure(rel, csv_limit_message(exc), previous_line + 1) from None
-        line = previous_line + 1
-        previous_line = reader.line_num
-        if not fields or all(not f.strip() for f in fields):
-            continue
-        if len(fields) != len(header):
-            problems.add(rel, line, "fields", f"expected {len(header)} comma-separated fields "
-                                              f"({','.join(header)}), got {len(fields)}: {','.join(fields)[:60]!r}")
-            continue
-        values = [_float(fields[i]) for i in index]
-        bad = [c for c, v in zip(CANBUS_COLUMNS, values) if v is None]
-        if bad:
-            problems.add(rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]][:60]!r}")
+    for line, fields in records:
+        values = check(line, fields)
+        if values is None:
             continue
         stamp, speed, throttle, brake = values
-        nan = [c for c, v in zip(CANBUS_COLUMNS, values) if not math.isfinite(v)]
-        if nan:
-            problems.add(rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()[:60]}")
-            continue
-        if speed < 0:
-            problems.add(rel, line, "negative", f"negative speed {speed:g} {speed_unit}")
-            continue
-        if speed * scale > max_speed_mps:
-            problems.add(rel, line, "too-fast", f"speed {speed:g} {speed_unit} is above max_speed_mps = "
-                                                f"{max_speed_mps:g} m/s, not a plausible speed")
-            continue
-        out = [c for c, v in (("throttle", throttle), ("brake", brake)) if not 0 <= v <= 1]
-        if out:
-            value = throttle if out[0] == "throttle" else brake
-            problems.add(rel, line, f"range-{out[0]}", f"{out[0]} {value:g} outside 0–1")
-            continue
         if stamp <= last_time:
             problems.add(rel, line, "monotonic", f"timestamp {stamp:.6f} is not after the previous sample's "
                                                  f"{last_time:.6f} (line {last_time_line})")
@@ -143,7 +97,7 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
                                   "clock jumps, so the samples have no consistent time base", line)
         last_time, last_time_line = stamp, line
         lines.append(line)
-        values_out.extend((stamp, speed * scale, throttle * 100.0, brake * 100.0))
+        values_out.extend((stamp, speed * check.scale, throttle * 100.0, brake * 100.0))
     del text
     table = np.frombuffer(values_out, dtype=np.float64).reshape(-1, 4) if len(values_out) else np.zeros((0, 4))
     frame = pd.DataFrame({"line": np.frombuffer(lines, dtype=np.int64) if len(lines) else np.zeros(0, np.int64),
@@ -152,6 +106,51 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
                          columns=SAMPLE_COLUMNS)
     frame["line"] = frame["line"].astype(np.int64)
     return frame
+
+
+class _SampleCheck:
+    """The four numbers of one canbus record in the log's units, or None after reporting why the
+    record is not a sample (its field count, a value that is not a finite number, a negative or
+    implausible speed, a pedal outside 0–1)."""
+
+    def __init__(self, rel: str, header: list[str], speed_unit: str, max_speed_mps: float, problems: Problems):
+        self.rel, self.header, self.speed_unit, self.problems = rel, header, speed_unit, problems
+        self.index = [header.index(c) for c in CANBUS_COLUMNS]
+        self.scale = 1 / 3.6 if speed_unit == "km/h" else 1.0
+        self.max_speed_mps = max_speed_mps
+
+    def __call__(self, line: int, fields: list[str]) -> list[float] | None:
+        rel, header, index, problems = self.rel, self.header, self.index, self.problems
+        if len(fields) != len(header):
+            problems.add(rel, line, "fields", f"expected {len(header)} comma-separated fields "
+                                              f"({','.join(header)}), got {len(fields)}: {','.join(fields)[:60]!r}")
+            return None
+        values = [_float(fields[i]) for i in index]
+        bad = [c for c, v in zip(CANBUS_COLUMNS, values) if v is None]
+        if bad:
+            problems.add(rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]][:60]!r}")
+            return None
+        nan = [c for c, v in zip(CANBUS_COLUMNS, values) if not math.isfinite(v)]
+        if nan:
+            problems.add(rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()[:60]}")
+            return None
+        return values if self._plausible(line, *values[1:]) else None
+
+    def _plausible(self, line: int, speed: float, throttle: float, brake: float) -> bool:
+        rel, unit = self.rel, self.speed_unit
+        if speed < 0:
+            self.problems.add(rel, line, "negative", f"negative speed {speed:g} {unit}")
+            return False
+        if speed * self.scale > self.max_speed_mps:
+            self.problems.add(rel, line, "too-fast", f"speed {speed:g} {unit} is above max_speed_mps = "
+                                                     f"{self.max_speed_mps:g} m/s, not a plausible speed")
+            return False
+        out = [c for c, v in (("throttle", throttle), ("brake", brake)) if not 0 <= v <= 1]
+        if out:
+            value = throttle if out[0] == "throttle" else brake
+            self.problems.add(rel, line, f"range-{out[0]}", f"{out[0]} {value:g} outside 0–1")
+            return False
+        return True
 
 
 def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: float) -> pd.DataFrame | None:
@@ -273,24 +272,17 @@ RUN_META_KEYS = {"fixed_step_s": float, "final_ticks": int}
 def read_run_meta(path: Path) -> dict:
     """``run.toml``: ``fixed_step_s`` (seconds per tick) and ``final_ticks`` (ticks of the open
     segment when the run was stopped). Bad content is an :class:`InputError`, like any config."""
-    rel = path
-    text = path.read_text(encoding="utf-8")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        match = re.search(r"line (\d+)", str(exc))
-        raise InputError(rel, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
-    except RecursionError:
-        raise InputError(rel, TOML_TOO_DEEP) from None
-    out = {}
-    for key, value in data.items():
-        line = next((n for n, t in enumerate(text.splitlines(), 1) if re.match(rf"\s*{re.escape(key)}\s*=", t)), None)
-        if key not in RUN_META_KEYS:
-            raise InputError(rel, f"unknown key; expected {', '.join(RUN_META_KEYS)}", line=line, field=key)
-        kind = RUN_META_KEYS[key]
-        if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
-            raise InputError(rel, f"expected a whole number of ticks ≥ 0, got {value!r}", line=line, field=key)
-        if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1):
-            raise InputError(rel, f"expected seconds per tick in (0, 1], got {value!r}", line=line, field=key)
-        out[key] = kind(value)
-    return out
+    data, text = load_toml(path, InputError)
+    return {key: _run_meta_value(path, text, key, value) for key, value in data.items()}
+
+
+def _run_meta_value(path: Path, text: str, key: str, value) -> float | int:
+    line = next((n for n, t in enumerate(text.splitlines(), 1) if re.match(rf"\s*{re.escape(key)}\s*=", t)), None)
+    if key not in RUN_META_KEYS:
+        raise InputError(path, f"unknown key; expected {', '.join(RUN_META_KEYS)}", line=line, field=key)
+    kind = RUN_META_KEYS[key]
+    if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
+        raise InputError(path, f"expected a whole number of ticks ≥ 0, got {value!r}", line=line, field=key)
+    if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1):
+        raise InputError(path, f"expected seconds per tick in (0, 1], got {value!r}", line=line, field=key)
+    return kind(value)

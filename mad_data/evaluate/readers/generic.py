@@ -17,7 +17,6 @@ ignored), optional ``detail``. Line numbers of Parquet files are 1-based row num
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
+from mad_data.evaluate.readers import Problems, RunFailure, csv_log, read_text
 
 SPEED_UNITS = {"speed_mps": 1.0, "speed_kmh": 1 / 3.6, "speed_mph": 0.44704}
 PEDALS = {"throttle": ("throttle_pct", "throttle"), "brake": ("brake_pct", "brake")}
@@ -56,20 +55,8 @@ def _table(path: Path, rel: str, limit: int | None = None) -> tuple[list[str], l
     text = read_text(path, rel, limit)
     if not text.strip():
         raise RunFailure(rel, f"empty table ({len(text.encode())} bytes)")
-    reader = csv.reader(iter_lines(text))
-    rows, previous = [], 1
-    try:
-        header = [h.strip().lower() for h in next(reader)]
-    except csv.Error as exc:
-        raise RunFailure(rel, csv_limit_message(exc), 1) from None
-    try:
-        for fields in reader:
-            line, previous = previous + 1, reader.line_num
-            if fields and any(f.strip() for f in fields):
-                rows.append((line, fields))
-    except csv.Error as exc:
-        raise RunFailure(rel, csv_limit_message(exc), previous + 1) from None
-    return header, rows, False
+    header, records = csv_log(text, rel)
+    return header, list(records), False
 
 
 def _number(value) -> float | None:
@@ -89,11 +76,9 @@ def _number(value) -> float | None:
         return None
 
 
-def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: float = math.inf,
-                   limit: int | None = None) -> tuple[pd.DataFrame, dict]:
-    """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``.
-    A speed above ``max_speed_mps`` is a bad sample."""
-    header, rows, _ = _table(path, rel, limit)
+def _telemetry_columns(header: list[str], rel: str) -> tuple[dict[str, str], dict[str, float]]:
+    """The column of each quantity the table holds (``t_s``, ``speed``, the pedals, ``x_m``/``y_m``,
+    ``odometer_m``) and the factor to SI units / 0–100 % of the speed and pedals."""
     if "t_s" not in header:
         raise RunFailure(rel, f"no t_s column (got {','.join(header)!r})", 1)
     speeds = [c for c in SPEED_UNITS if c in header]
@@ -114,55 +99,83 @@ def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: f
     for extra in ("x_m", "y_m", "odometer_m"):
         if extra in header:
             columns[extra] = extra
-    position = {name: header.index(col) for name, col in columns.items()}
-    out, last_t, last_line, last_odo = [], -math.inf, None, -math.inf
-    for line, values in rows:
-        if len(values) != len(header):
-            problems.add(rel, line, "fields", f"expected {len(header)} fields, got {len(values)}")
-            continue
-        parsed = {name: _number(values[i]) for name, i in position.items()}
+    return columns, scales
+
+
+class _SampleCheck:
+    """One telemetry row's quantities (speed and pedals scaled), or None after reporting why the
+    row is not a sample (its field count, a value that is not a finite number, a negative or
+    implausible speed, a pedal out of range). Order in time is checked by the caller."""
+
+    def __init__(self, rel: str, header: list[str], problems: Problems, max_speed_mps: float) -> None:
+        self.rel, self.width, self.problems, self.max_speed_mps = rel, len(header), problems, max_speed_mps
+        self.columns, self.scales = _telemetry_columns(header, rel)
+        self.position = {name: header.index(col) for name, col in self.columns.items()}
+
+    def __call__(self, line: int, values: list) -> dict[str, float] | None:
+        rel, columns, problems = self.rel, self.columns, self.problems
+        if len(values) != self.width:
+            problems.add(rel, line, "fields", f"expected {self.width} fields, got {len(values)}")
+            return None
+        parsed = {name: _number(values[i]) for name, i in self.position.items()}
         bad = [n for n, v in parsed.items() if v is None]
         if bad:
-            problems.add(rel, line, "number", f"{columns[bad[0]]} is not a number: {values[position[bad[0]]]!r}")
-            continue
+            problems.add(rel, line, "number", f"{columns[bad[0]]} is not a number: {values[self.position[bad[0]]]!r}")
+            return None
         nan = [n for n, v in parsed.items() if not math.isfinite(v)]
         if nan:
             problems.add(rel, line, f"nan-{nan[0]}", f"{columns[nan[0]]} is missing or not finite")
-            continue
+            return None
+        return self._scaled(line, parsed)
+
+    def _scaled(self, line: int, parsed: dict[str, float]) -> dict[str, float] | None:
+        rel, columns, scales, problems = self.rel, self.columns, self.scales, self.problems
         speed = parsed["speed"] * scales["speed"]
         if speed < 0:
             problems.add(rel, line, "negative", f"negative speed {parsed['speed']:g} ({columns['speed']})")
-            continue
-        if speed > max_speed_mps:
+            return None
+        if speed > self.max_speed_mps:
             problems.add(rel, line, "too-fast", f"speed {parsed['speed']:g} ({columns['speed']}) is above "
-                                                f"max_speed_mps = {max_speed_mps:g} m/s, not a plausible speed")
-            continue
-        pedals = {}
-        for pedal in PEDALS:
-            if pedal in parsed:
-                pedals[pedal] = parsed[pedal] * scales[pedal]
+                                                f"max_speed_mps = {self.max_speed_mps:g} m/s, not a plausible speed")
+            return None
+        pedals = {pedal: parsed[pedal] * scales[pedal] for pedal in PEDALS if pedal in parsed}
         out_of_range = [p for p, v in pedals.items() if not 0 <= v <= 100]
         if out_of_range:
             p = out_of_range[0]
             problems.add(rel, line, f"range-{p}", f"{columns[p]} {parsed[p]:g} outside "
                                                   f"{'0–100' if scales[p] == 1.0 else '0–1'}")
+            return None
+        return {**parsed, "speed": speed, **pedals}
+
+
+def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: float = math.inf,
+                   limit: int | None = None) -> tuple[pd.DataFrame, dict]:
+    """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``.
+    A speed above ``max_speed_mps`` is a bad sample."""
+    header, rows, _ = _table(path, rel, limit)
+    check = _SampleCheck(rel, header, problems, max_speed_mps)
+    out, last_t, last_line, last_odo = [], -math.inf, None, -math.inf
+    for line, values in rows:
+        sample = check(line, values)
+        if sample is None:
             continue
-        t = parsed["t_s"]
+        t = sample["t_s"]
         if t <= last_t:
             problems.add(rel, line, "monotonic",
                          f"t_s {t:.6f} is not after the previous sample's {last_t:.6f} (line {last_line})")
             continue
-        odo = parsed.get("odometer_m", math.nan)
-        if "odometer_m" in parsed and odo < last_odo:
+        odo = sample.get("odometer_m", math.nan)
+        if "odometer_m" in sample and odo < last_odo:
             problems.add(rel, line, "odometer", f"odometer_m {odo:g} is below the previous sample's {last_odo:g}")
             continue
         last_t, last_line = t, line
-        if "odometer_m" in parsed:
+        if "odometer_m" in sample:
             last_odo = odo
-        out.append((line, t, speed, pedals.get("throttle", math.nan), pedals.get("brake", math.nan),
-                    parsed.get("x_m", math.nan), parsed.get("y_m", math.nan), odo))
+        out.append((line, t, sample["speed"], sample.get("throttle", math.nan), sample.get("brake", math.nan),
+                    sample.get("x_m", math.nan), sample.get("y_m", math.nan), odo))
     frame = pd.DataFrame(out, columns=OUT_COLUMNS)
     frame["line"] = frame["line"].astype(np.int64)
+    columns = check.columns
     info = {"pedals": sorted(p for p in PEDALS if p in columns), "xy": "x_m" in columns, "odometer": "odometer_m" in columns}
     return frame, info
 

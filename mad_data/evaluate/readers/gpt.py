@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
 
-from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
 from mad_data.core.records import Action
+from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
 
 GPT_COLUMNS = ("time_s", "time_r", "message", "response")
 ACTIONS = tuple(a.value for a in Action)
