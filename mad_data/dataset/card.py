@@ -1,5 +1,6 @@
 """The publishable dataset: a dataset card (``README.md`` with a YAML header), a Croissant 1.1
-description (``croissant.json``) and ``SHA256SUMS`` for a built ``processed/`` folder.
+description (``croissant.json``, :mod:`mad_data.dataset.croissant`) and ``SHA256SUMS``
+(:mod:`mad_data.dataset.checksums`) for a built ``processed/`` folder.
 
 Everything is derived from the folder's files and the options (:class:`DatasetSection`): no dates,
 no absolute paths, rows sorted, so the same folder gives the same bytes. ``SHA256SUMS`` is written
@@ -14,38 +15,13 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
-from mad_data import __version__
 from mad_data.core.errors import InputError
-from mad_data.core.files import sha256_file
-from mad_data.dataset.options import DatasetSection  # noqa: F401 (re-exported)
+from mad_data.dataset.checksums import SUMS, data_files, write_checksums
+from mad_data.dataset.croissant import CROISSANT, LICENSE_URLS, write_croissant
+from mad_data.dataset.options import DatasetSection
 
-CARD, CROISSANT, SUMS = "README.md", "croissant.json", "SHA256SUMS"
+CARD = "README.md"
 OWN_FILES = (CARD, CROISSANT, SUMS)
-CROISSANT_VERSION = "http://mlcommons.org/croissant/1.1"
-LICENSE_URLS = {
-    "cc-by-4.0": "https://creativecommons.org/licenses/by/4.0/",
-    "cc-by-sa-4.0": "https://creativecommons.org/licenses/by-sa/4.0/",
-    "cc-by-nc-4.0": "https://creativecommons.org/licenses/by-nc/4.0/",
-    "cc0-1.0": "https://creativecommons.org/publicdomain/zero/1.0/",
-    "mit": "https://opensource.org/licenses/MIT",
-    "odc-by": "https://opendatacommons.org/licenses/by/1-0/",
-}
-ENCODINGS = {".csv": "text/csv", ".parquet": "application/x-parquet", ".json": "application/json",
-             ".jsonl": "application/jsonlines", ".txt": "text/plain", ".md": "text/markdown",
-             ".tex": "application/x-tex", ".png": "image/png", ".pdf": "application/pdf", ".html": "text/html"}
-
-
-_sha256 = sha256_file
-
-
-def data_files(processed: Path) -> list[str]:
-    """Every file of the folder, relative, sorted; hidden files and folders are left out."""
-    out = []
-    for path in processed.rglob("*"):
-        rel = path.relative_to(processed)
-        if path.is_file() and not any(part.startswith(".") for part in rel.parts):
-            out.append(rel.as_posix())
-    return sorted(out)
 
 
 def size_category(n: int) -> str:
@@ -59,180 +35,6 @@ def size_category(n: int) -> str:
 
 def _parquet_rows(path: Path) -> int:
     return pq.ParquetFile(path).metadata.num_rows
-
-
-def _data_type(arrow_type) -> str:
-    import pyarrow as pa
-
-    if pa.types.is_boolean(arrow_type):
-        return "sc:Boolean"
-    if pa.types.is_integer(arrow_type):
-        return "sc:Integer"
-    if pa.types.is_floating(arrow_type):
-        return "sc:Float"
-    return "sc:Text"
-
-
-def _descriptions() -> dict[str, str]:
-    from mad_data.core.records import DriverRow
-
-    return {name: f.description for name, f in DriverRow.model_fields.items() if f.description}
-
-
-TELEMETRY_FIELDS = {
-    "t_s": ("sc:Float", "time since the log's first frame, on the resampling grid (s)"),
-    "speed_mps": ("sc:Float", "vehicle speed (m/s)"),
-    "throttle_pct": ("sc:Float", "accelerator pedal (%, 0–100)"),
-    "brake_pct": ("sc:Float", "brake pedal (%, 0–100)"),
-    "steering_deg": ("sc:Float", "steering wheel angle (deg)"),
-}
-DEMONSTRATION_FIELDS = {
-    "Situation": ("sc:Text", "the circumstances before the driver acts"),
-    "Reasoning": ("sc:Text", "the decision process, in the driver's words"),
-    "Action": ("sc:Text", "one of the framework's atomic actions"),
-    "style": ("sc:Text", "cautious or risky"),
-    "rank": ("sc:Integer", "order in the prompt"),
-    "driver_id": ("sc:Text", "the interviewed driver"),
-    "condition": ("sc:Text", "the driving condition the unit is about"),
-}
-
-
-def _field(record: str, name: str, data_type: str, description: str | None, source: dict) -> dict:
-    out = {"@type": "cr:Field", "@id": f"{record}/{name}", "name": name, "dataType": data_type,
-           "source": source}
-    if description:
-        out["description"] = description
-    return out
-
-
-def croissant(processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int]) -> dict:
-    """The Croissant 1.1 JSON-LD of the folder."""
-    distribution, record_sets = [], []
-    described: set[str] = set()
-
-    def file_object(rel: str, description: str) -> None:
-        distribution.append({"@type": "cr:FileObject", "@id": rel, "name": rel, "description": description,
-                             "contentUrl": rel, "encodingFormat": ENCODINGS.get(Path(rel).suffix, "application/octet-stream"),
-                             "sha256": _sha256(processed / rel)})
-        described.add(rel)
-
-    def file_set(identifier: str, pattern: str, encoding: str, description: str, members: list[str]) -> None:
-        distribution.append({"@type": "cr:FileSet", "@id": identifier, "name": identifier, "description": description,
-                             "encodingFormat": encoding, "includes": pattern})
-        described.update(members)
-
-    table = "drivers.parquet" if "drivers.parquet" in files else None
-    if "drivers.csv" in files:
-        file_object("drivers.csv", "one row per driver: means, deviations, outlier tests, MDSI scores, label, reason")
-    if table:
-        file_object(table, "the driver table in Parquet (same rows and columns as drivers.csv)")
-        schema = pq.read_schema(processed / table)
-        descriptions = _descriptions()
-        fields = [_field("drivers", f.name, _data_type(f.type), descriptions.get(f.name),
-                         {"fileObject": {"@id": table}, "extract": {"column": f.name}}) for f in schema
-                  if not f.name.startswith("__")]
-        record_sets.append({"@type": "cr:RecordSet", "@id": "drivers", "name": "drivers",
-                            "description": "the drivers of the study, their driving and questionnaire statistics "
-                                           "and the style label", "key": {"@id": "drivers/driver_id"},
-                            "field": fields})
-    for rel, text in (("cohort.json", "cohort figures behind the driver table: means, sd, every outlier test"),
-                      ("manifest.json", "the build: sha256 of every input, option and output; tool versions")):
-        if rel in files:
-            file_object(rel, text)
-    telemetry = [f for f in files if f.startswith("telemetry/") and f.endswith(".parquet")]
-    if telemetry:
-        file_set("telemetry-files", "telemetry/driver=*/part-0.parquet", "application/x-parquet",
-                 "tidy telemetry per driver, hive-partitioned by driver", telemetry)
-        schema = pq.read_schema(processed / telemetry[0])
-        fields = [_field("telemetry", "driver_id", "sc:Text", "the driver, from the partition folder driver=<id>",
-                         {"fileSet": {"@id": "telemetry-files"}, "extract": {"fileProperty": "fullpath"},
-                          "transform": {"regex": "^.*driver=([^/]+)/part-0\\.parquet$"}})]
-        fields += [_field("telemetry", f.name, TELEMETRY_FIELDS.get(f.name, (_data_type(f.type), None))[0],
-                          TELEMETRY_FIELDS.get(f.name, (None, None))[1],
-                          {"fileSet": {"@id": "telemetry-files"}, "extract": {"column": f.name}})
-                   for f in schema if not f.name.startswith("__")]
-        record_sets.append({"@type": "cr:RecordSet", "@id": "telemetry", "name": "telemetry",
-                            "description": "the drives as time series on the resampling grid", "field": fields})
-    ingest = [f for f in files if f.startswith("ingest/") and f.endswith(".json")]
-    if ingest:
-        file_set("ingest-reports", "ingest/*.json", "application/json",
-                 "per CAN log: frames read and decoded, unknown ids, gaps, bad frames", ingest)
-    demos = [f for f in files if f.startswith("demonstrations/") and f.endswith(".jsonl")]
-    if demos:
-        file_set("demonstration-files", "demonstrations/*.jsonl", "application/jsonlines",
-                 "the chosen demonstrations, one memory unit per line, in prompt order", demos)
-        present = _demonstration_keys(processed, demos)
-        fields = [_field("demonstrations", name, kind, text,
-                         {"fileSet": {"@id": "demonstration-files"}, "extract": {"column": name}})
-                  for name, (kind, text) in DEMONSTRATION_FIELDS.items() if name in present]
-        record_sets.append({"@type": "cr:RecordSet", "@id": "demonstrations", "name": "demonstrations",
-                            "description": "memory units {Situation, Reasoning, Action} with their style and "
-                                           "provenance", "field": fields})
-    if "demonstrations/units.parquet" in files:
-        file_object("demonstrations/units.parquet", "every decision unit read from the interviews, structured and "
-                                                    "scored, with why it was or was not chosen")
-    prompts = [f for f in files if f.startswith("prompts/") and f.endswith(".txt")]
-    if prompts:
-        file_set("prompt-files", "prompts/*.txt", "text/plain", "driver and coach prompt files with the demonstrations",
-                 prompts)
-    for rel in files:
-        if rel not in described and rel not in OWN_FILES:
-            file_object(rel, "a file of the build")
-    license_url = options.license_url or LICENSE_URLS.get(options.license.lower(), options.license)
-    document = {
-        "@context": _context(),
-        "@type": "sc:Dataset",
-        "conformsTo": CROISSANT_VERSION,
-        "name": options.name,
-        "description": _summary(options, counts),
-        "license": license_url,
-        "version": __version__,
-        "keywords": options.tags,
-        "isLiveDataset": False,
-        "distribution": distribution,
-        "recordSet": record_sets,
-    }
-    if options.url:
-        document["url"] = options.url
-    if options.citation:
-        document["citeAs"] = options.citation
-    return document
-
-
-def _demonstration_keys(processed: Path, files: list[str]) -> set[str]:
-    """Keys that every demonstration record has (a field must exist in all of them)."""
-    common: set[str] | None = None
-    for rel in files:
-        for number, line in enumerate((processed / rel).read_text(encoding="utf-8").splitlines(), 1):
-            if not line.strip():
-                continue
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise InputError(processed / rel, f"not a JSON object: {exc.msg}", line=number) from None
-            keys = set(record) if isinstance(record, dict) else set()
-            common = keys if common is None else common & keys
-    return common or set()
-
-
-def _context() -> dict:
-    """The Croissant 1.1 JSON-LD context."""
-    return {
-        "@language": "en", "@vocab": "https://schema.org/", "arrayShape": "cr:arrayShape", "citeAs": "cr:citeAs",
-        "column": "cr:column", "conformsTo": "dct:conformsTo", "containedIn": "cr:containedIn",
-        "cr": "http://mlcommons.org/croissant/", "rai": "http://mlcommons.org/croissant/RAI/",
-        "data": {"@id": "cr:data", "@type": "@json"}, "dataType": {"@id": "cr:dataType", "@type": "@vocab"},
-        "dct": "http://purl.org/dc/terms/", "description": {"@container": "@language"},
-        "equivalentProperty": "cr:equivalentProperty",
-        "examples": {"@id": "cr:examples", "@type": "@json"}, "extract": "cr:extract", "field": "cr:field",
-        "fileProperty": "cr:fileProperty", "fileObject": "cr:fileObject", "fileSet": "cr:fileSet",
-        "format": "cr:format", "includes": "cr:includes", "isArray": "cr:isArray",
-        "isLiveDataset": "cr:isLiveDataset", "jsonPath": "cr:jsonPath", "key": "cr:key", "md5": "cr:md5", "name": {"@container": "@language"},
-        "parentField": "cr:parentField", "path": "cr:path", "recordSet": "cr:recordSet",
-        "references": "cr:references", "regex": "cr:regex", "repeated": "cr:repeated", "replace": "cr:replace",
-        "samplingRate": "cr:samplingRate", "sc": "https://schema.org/", "separator": "cr:separator",
-        "source": "cr:source", "subField": "cr:subField", "transform": "cr:transform",
-    }
 
 
 def _counts(processed: Path, files: list[str]) -> dict[str, int]:
@@ -249,15 +51,6 @@ def _counts(processed: Path, files: list[str]) -> dict[str, int]:
     if "demonstrations/units.parquet" in files:
         counts["units"] = _parquet_rows(processed / "demonstrations/units.parquet")
     return counts
-
-
-def _summary(options: DatasetSection, counts: dict[str, int]) -> str:
-    text = (f"Naturalistic driving data turned into driving-style labels and demonstrations for LLM driver agents: "
-            f"{counts['drivers']} drivers, {counts['telemetry_rows']} telemetry rows, "
-            f"{counts['demonstrations']} demonstrations. Built by mad-data {__version__}.")
-    if options.synthetic:
-        text = "SYNTHETIC SAMPLE: no real driver is in it. " + text
-    return text
 
 
 def _cohort_facts(processed: Path) -> dict:
@@ -378,8 +171,6 @@ def write_dataset_card(processed: Path, options: DatasetSection | None = None) -
         raise InputError(processed / "drivers.csv", "not found: the dataset card describes a built processed/ folder")
     counts = _counts(processed, files)
     (processed / CARD).write_text(card(processed, files, options, counts), encoding="utf-8")
-    document = croissant(processed, files, options, counts)
-    (processed / CROISSANT).write_text(json.dumps(document, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
-    listed = [f for f in data_files(processed) if f != SUMS]
-    (processed / SUMS).write_text("".join(f"{_sha256(processed / f)}  {f}\n" for f in listed), encoding="utf-8")
+    write_croissant(processed, files, options, counts, OWN_FILES)
+    write_checksums(processed)
     return [CARD, CROISSANT, SUMS]
