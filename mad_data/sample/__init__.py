@@ -9,8 +9,8 @@ import shutil
 from importlib import resources
 from pathlib import Path
 
-from mad_data.core.errors import InputError
 from mad_data.build.executor import run_all
+from mad_data.core.errors import InputError
 from mad_data.sample.roster import SampleDriver, roster
 
 SEED = 20240624

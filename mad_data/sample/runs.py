@@ -195,11 +195,95 @@ def _csv(rows: list[list[str]]) -> str:
     return buffer.getvalue()
 
 
+def _destinations(drive: dict, end_distance: float, end_sim: float, ends_at_destination: bool,
+                  rng: np.random.Generator) -> tuple[list[float], list[float]]:
+    """Distances of the destinations reached, every 150–320 m of route, and the simulator times
+    they are reached at."""
+    boundaries = []
+    total = 0.0
+    while True:
+        total += rng.uniform(150.0, 320.0)
+        if total >= end_distance:
+            break
+        boundaries.append(total)
+    if ends_at_destination:
+        boundaries.append(end_distance)
+    reach = [float(np.interp(b, drive["d"], drive["t"])) for b in boundaries]
+    if ends_at_destination:
+        reach[-1] = end_sim
+    return boundaries, reach
+
+
+def _collisions(profile: dict, style: str, drive: dict, end_distance: float, boundaries: list[float],
+                reach: list[float], rng: np.random.Generator) -> list[str]:
+    """Collision lines, stratified along the run's distance so that their count follows the rate."""
+    step = profile["step"]
+    expected = profile["per_km"] * end_distance / 1000.0
+    count = int(math.floor(expected + rng.uniform(0.15, 0.85)))
+    collision_lines, seen = [], set()
+    for i in range(count):
+        d = end_distance * (i + rng.uniform(0.55, 0.98)) / count
+        tc = float(np.interp(d, drive["d"], drive["t"]))
+        segment = sum(1 for tb in reach if tb <= tc)
+        seg_t = reach[segment - 1] if segment else 0.0
+        seg_d = boundaries[segment - 1] if segment else 0.0
+        waypoints = int((d - seg_d) // SPACING_M)
+        if (segment, waypoints) in seen:
+            continue
+        seen.add((segment, waypoints))
+        action = ACTIONS[int(rng.choice(7, p=ACTION_WEIGHTS[style]))]
+        collision_lines.append(f"collision time ticks: {round((tc - seg_t) / step)} run_time_number: {segment} "
+                               f"waypoints: {waypoints} last_action: {action}")
+    return collision_lines
+
+
+def _coach_turn(code: str, guideline: list[str], rng: np.random.Generator) -> tuple[dict, list[str]]:
+    """The coach's evaluation of a driving turn (feedback and multi-alignment runs) and the
+    guideline list after it."""
+    good = rng.random() < (0.72 if code[0] == "M" else 0.62)
+    if not good and len(guideline) < len(GUIDELINES):
+        guideline.append(GUIDELINES[int(rng.integers(len(GUIDELINES)))])
+        guideline = list(dict.fromkeys(guideline))
+    integrated = " ".join(f"{i}. {g}" for i, g in enumerate(guideline, 1))
+    coach = {"Evaluation": "Good" if good else "Bad",
+             "Reason": "The behaviour fits the situation." if good else "The behaviour leaves too little margin.",
+             "Guideline": "" if good else guideline[-1], "Integrated Guideline": integrated}
+    return coach, guideline
+
+
+def _gpt_log(code: str, drive: dict, start: float, walls: np.ndarray, at: np.ndarray,
+             rng: np.random.Generator) -> list[list[str]]:
+    """Rows of the GPT log: the driver agent's turns and, every third turn of feedback and
+    multi-alignment runs, the coach's."""
+    style = code[1]
+    gpt_rows = [["time_s", "time_r", "message", "response"]]
+    guideline: list[str] = []
+    w, calls = rng.uniform(2.0, 6.0), 0
+    span = float(walls[-1])
+    while w < span - 8.0:
+        k = at[min(int(np.searchsorted(walls, w)), at.size - 1)]
+        action = ACTIONS[int(rng.choice(7, p=ACTION_WEIGHTS[style]))]
+        situation, reasoning = SITUATIONS[action]
+        message = (f"[PART 5] INFORMATION:\nCar_Speed: {drive['v'][k] * 3.6:.1f} km/h\nCar_Direction: LANEFOLLOW\n"
+                   f"Front_Vehicle_Distance: {rng.uniform(4.0, 60.0):.1f} m")
+        answer = json.dumps({"Situation": situation, "Reasoning": reasoning, "Action": action}, ensure_ascii=False)
+        latency = rng.uniform(1.6, 5.8)
+        gpt_rows.append([_datetime(start + w), _datetime(start + w + latency), message, answer])
+        calls += 1
+        w += latency + rng.uniform(6.0, 12.0)
+        if code[0] in "FM" and calls % 3 == 0:
+            coach, guideline = _coach_turn(code, guideline, rng)
+            latency = rng.uniform(2.2, 6.5)
+            gpt_rows.append([_datetime(start + w), _datetime(start + w + latency),
+                             f"[PART 4] DRIVING BEHAVIORS: {answer}", json.dumps(coach, ensure_ascii=False)])
+            w += latency + rng.uniform(1.0, 3.0)
+    return gpt_rows
+
+
 def _run(code: str, index: int, number: int, seed: int) -> dict:
     """The files of one run, as text, keyed by name."""
     profile = PROFILES[code]
     rng = np.random.default_rng([seed, number])
-    style = code[1]
     step = profile["step"]
     ticks_per_wall = rng.uniform(132.0, 148.0)
     ratio = ticks_per_wall * step  # simulator seconds per wall second
@@ -222,72 +306,15 @@ def _run(code: str, index: int, number: int, seed: int) -> dict:
         kmh = drive["v"][k] * 3.6
         lines.append(f"{start + w:.6f},{'0.0' if kmh == 0 else f'{kmh:.3f}'},{drive['thr'][k]:.3f},{drive['brk'][k]:.3f}")
 
-    # destinations every 150–320 m of route
-    boundaries = []
-    total = 0.0
-    while True:
-        total += rng.uniform(150.0, 320.0)
-        if total >= end_distance:
-            break
-        boundaries.append(total)
-    if ends_at_destination:
-        boundaries.append(end_distance)
-    reach = [float(np.interp(b, drive["d"], drive["t"])) for b in boundaries]
-    if ends_at_destination:
-        reach[-1] = end_sim
+    boundaries, reach = _destinations(drive, end_distance, end_sim, ends_at_destination, rng)
     times_lines, prev_t, prev_d = [], 0.0, 0.0
     for number_, (b, tb) in enumerate(zip(boundaries, reach)):
         times_lines.append(f"run_time_number: {number_} time ticks: {round((tb - prev_t) / step)} "
                            f"waypoints: {int((b - prev_d) // SPACING_M)}")
         prev_t, prev_d = tb, b
     final_ticks = round((end_sim - prev_t) / step)
-
-    # collisions: stratified along the run's distance, so that their count follows the rate
-    expected = profile["per_km"] * end_distance / 1000.0
-    count = int(math.floor(expected + rng.uniform(0.15, 0.85)))
-    collision_lines, seen = [], set()
-    for i in range(count):
-        d = end_distance * (i + rng.uniform(0.55, 0.98)) / count
-        tc = float(np.interp(d, drive["d"], drive["t"]))
-        segment = sum(1 for tb in reach if tb <= tc)
-        seg_t = reach[segment - 1] if segment else 0.0
-        seg_d = boundaries[segment - 1] if segment else 0.0
-        waypoints = int((d - seg_d) // SPACING_M)
-        if (segment, waypoints) in seen:
-            continue
-        seen.add((segment, waypoints))
-        action = ACTIONS[int(rng.choice(7, p=ACTION_WEIGHTS[style]))]
-        collision_lines.append(f"collision time ticks: {round((tc - seg_t) / step)} run_time_number: {segment} "
-                               f"waypoints: {waypoints} last_action: {action}")
-
-    gpt_rows = [["time_s", "time_r", "message", "response"]]
-    guideline: list[str] = []
-    w, calls = rng.uniform(2.0, 6.0), 0
-    span = float(walls[-1])
-    while w < span - 8.0:
-        k = at[min(int(np.searchsorted(walls, w)), at.size - 1)]
-        action = ACTIONS[int(rng.choice(7, p=ACTION_WEIGHTS[style]))]
-        situation, reasoning = SITUATIONS[action]
-        message = (f"[PART 5] INFORMATION:\nCar_Speed: {drive['v'][k] * 3.6:.1f} km/h\nCar_Direction: LANEFOLLOW\n"
-                   f"Front_Vehicle_Distance: {rng.uniform(4.0, 60.0):.1f} m")
-        answer = json.dumps({"Situation": situation, "Reasoning": reasoning, "Action": action}, ensure_ascii=False)
-        latency = rng.uniform(1.6, 5.8)
-        gpt_rows.append([_datetime(start + w), _datetime(start + w + latency), message, answer])
-        calls += 1
-        w += latency + rng.uniform(6.0, 12.0)
-        if code[0] in "FM" and calls % 3 == 0:
-            good = rng.random() < (0.72 if code[0] == "M" else 0.62)
-            if not good and len(guideline) < len(GUIDELINES):
-                guideline.append(GUIDELINES[int(rng.integers(len(GUIDELINES)))])
-                guideline = list(dict.fromkeys(guideline))
-            integrated = " ".join(f"{i}. {g}" for i, g in enumerate(guideline, 1))
-            coach = {"Evaluation": "Good" if good else "Bad",
-                     "Reason": "The behaviour fits the situation." if good else "The behaviour leaves too little margin.",
-                     "Guideline": "" if good else guideline[-1], "Integrated Guideline": integrated}
-            latency = rng.uniform(2.2, 6.5)
-            gpt_rows.append([_datetime(start + w), _datetime(start + w + latency),
-                             f"[PART 4] DRIVING BEHAVIORS: {answer}", json.dumps(coach, ensure_ascii=False)])
-            w += latency + rng.uniform(1.0, 3.0)
+    collision_lines = _collisions(profile, code[1], drive, end_distance, boundaries, reach, rng)
+    gpt_rows = _gpt_log(code, drive, start, walls, at, rng)
 
     stamp = _stamp(start)
     files = {
