@@ -9,8 +9,9 @@ import pandas as pd
 import pytest
 
 from conftest import RAW
-from mad_data.can.ingest import load_database
-from mad_data.can.logs import asc_start, read_frames
+from mad_data.can.database import load_database
+from mad_data.can.readers.asc import asc_start
+from mad_data.can.reference import read_frames
 from mad_data.core.errors import InputError
 
 CHANNELS = {"speed_mps": ("VEHICLE_SPEED", "SPEED", 1 / 3.6), "throttle_pct": ("PEDALS", "THROTTLE", 1.0),
@@ -66,7 +67,7 @@ def test_asc_start_is_read_as_utc_with_milliseconds():
     assert asc_start(RAW / "can" / "D02.asc.gz") == 1717408200.25
     frames = read_frames(RAW / "can" / "D02.asc.gz")
     first = [f.timestamp for f in can.LogReader(str(RAW / "can" / "D02.asc.gz"))][0]  # relative to the header
-    assert frames.timestamp[0] == pytest.approx(1717408200.25 + first, abs=1e-6)
+    assert frames.t[0] == pytest.approx(1717408200.25 + first, abs=1e-6)
     assert 0 <= first < 0.001
 
 

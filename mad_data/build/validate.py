@@ -14,9 +14,9 @@ MAX_PROBLEMS_PER_FILE = 3
 
 
 def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
-    from mad_data.can.ingest import ingest_log, load_database, map_channels
-    from mad_data.can.logs import log_format, scan_text_log
-    from mad_data.can.readers import disguised
+    from mad_data.can.database import database_alone as load_database
+    from mad_data.can.ingest import ingest_log, map_channels
+    from mad_data.can.readers import disguised, log_format, scan_text_log
     from mad_data.can.readers.base import Limits
 
     raw = Path(raw_dir)
@@ -59,7 +59,8 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
     """Check config, roster, signal database and every CAN log; return all problems found.
 
     ``progress(label, total)``, when given, returns a function called once per log checked."""
-    from mad_data.can.ingest import load_database, map_channels
+    from mad_data.can.database import database_alone as load_database
+    from mad_data.can.ingest import map_channels
 
     raw = Path(raw_dir)
     try:

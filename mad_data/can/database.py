@@ -50,6 +50,12 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     return database, list(warnings)
 
 
+def database_alone(path: str | Path) -> object:
+    """The database of :func:`load_database` without its warnings, for a caller that reports
+    only what keeps a database from loading (``mad-data validate``)."""
+    return load_database(path)[0]
+
+
 def _load(path: Path) -> tuple[object, list[str]]:
     import cantools
 

@@ -6,36 +6,33 @@ Two paths give the same values:
   the ids the channel map uses kept, every mapped signal of a message decoded at once
   (:mod:`mad_data.can.decode`). Memory is bounded by the chunk plus the decoded samples.
 - ``python-can``: python-can's ``LogReader`` and cantools ``decode`` frame by frame, the obvious
-  way; kept as the reference the fast path is tested and benchmarked against.
+  way (:mod:`mad_data.can.reference`); kept as the reference the fast path is tested and
+  benchmarked against.
 """
 
 from __future__ import annotations
 
+import re
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
-from mad_data.can.database import j1939_pgn, load_database as _load_database
+from mad_data.can.database import j1939_pgn
 from mad_data.can.decode import decode, plan_signal, undecodable
-from mad_data.can.logs import log_format, read_frames
-from mad_data.can.resample import check_grid, hold, make_grid
+from mad_data.can.frames import FrameChunk
+from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
+from mad_data.can.readers import iter_chunks, log_format, reader_name
+from mad_data.can.readers.base import Limits
+from mad_data.can.reference import ingest_reference
+from mad_data.can.resample import check_grid
+from mad_data.can.telemetry import telemetry_columns, telemetry_table
 from mad_data.can.units import converter
-from mad_data.core.config import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.core.errors import InputError
 from mad_data.core.records import IngestReport
 
-
-def telemetry_columns() -> list[str]:
-    return ["t_s", *CHANNELS]
-
-
-def load_database(path: Path):
-    """A cantools database (the warnings of a forgiven defect are dropped; see
-    :func:`mad_data.can.database.load_database` to keep them)."""
-    return _load_database(path)[0]
+__all__ = ["MappedSignal", "ingest_log", "map_channels", "telemetry_columns"]
 
 
 @dataclass(frozen=True)
@@ -84,8 +81,6 @@ def _check_fits(database_path: Path, message, signal) -> None:
         return
     line = None
     if Path(database_path).suffix.lower() == ".dbc":
-        import re
-
         pattern = re.compile(rf"^\s*SG_\s+{re.escape(signal.name)}\b")
         with open(database_path, encoding="utf-8", errors="replace") as handle:
             current = None
@@ -209,153 +204,135 @@ def ingest_log(
     mapped: list[MappedSignal],
     can: CanSection,
     resample: ResampleSection,
-) -> tuple[pd.DataFrame, IngestReport]:
-    """Decode ``log_path`` and resample the mapped channels (``log_name``: the log's path
-    relative to the raw folder, for provenance)."""
+):
+    """``(telemetry table, IngestReport)``: decode ``log_path`` and resample the mapped
+    channels (``log_name``: the log's path relative to the raw folder, for provenance)."""
     if can.reader == "python-can":
-        return _ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample)
-    from mad_data.can.readers import iter_chunks, reader_name
-    from mad_data.can.readers.base import Limits
-
+        return ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample)
     bus = can.bus_for(driver_id)
     messages, match = _matcher(database, mapped, can.id_match)
-    plans = {(m.message, m.signal): plan_signal(database.get_message_by_name(m.message), m.signal) for m in mapped}
-    samples = {m.channel: _Samples([], []) for m in mapped}
-    decoded: Counter[str] = Counter()
-    longer: Counter[str] = Counter()
-    unknown: Counter[int] = Counter()
-    frames_read = bad = 0
-    first = last = None
+    decoder = _Decoder(log_path, database, messages, mapped, can.on_bad_frame)
+    span = _Span()
     previous = None  # (time, kind, where) of the last frame of the chunk before
     keep = lambda ids, extended: match.ids(ids, extended) >= 0  # noqa: E731
     for chunk in iter_chunks(log_path, keep=keep, limits=Limits.of(can)):
-        if chunk.bad:
-            if can.on_bad_frame == "error":
-                raise chunk.bad[0]
-            bad += len(chunk.bad)
+        decoder.count_bad(chunk)
         if len(chunk):
             previous = _check_jumps(log_path, chunk, previous, resample.max_jump_s)
         if bus is not None:
             chunk = chunk.take(chunk.channel == bus)
         if len(chunk) == 0:
             continue
-        frames_read += len(chunk)
+        span.add(log_path, chunk, resample.max_duration_s)
+        decoder.add(chunk, match(chunk))
+    if span.first is None:
+        raise InputError(log_path, "no CAN frames in this log" + (f" on bus {bus}" if bus is not None else ""))
+    first, duration = span.first, span.last - span.first
+    check_grid(log_path, duration, resample)
+    series = {}
+    for channel, found in decoder.samples.items():
+        times, values = found.arrays()
+        series[channel] = (times - first, values)
+    table, gaps, samples = telemetry_table(duration, series, resample)
+    report = IngestReport(
+        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader=reader_name(log_path),
+        start_unix_s=first, duration_s=duration, frames_read=decoder.frames_read,
+        frames_decoded={m.name: decoder.decoded[m.name] for m in sorted(messages, key=lambda m: m.name)},
+        frames_longer_than_database={k: v for k, v in sorted(decoder.longer.items()) if v},
+        unknown_ids={f"0x{k:X}": v for k, v in sorted(decoder.unknown.items())},
+        bad_frames=decoder.bad, gaps=dict(sorted(gaps.items())), samples=samples,
+        rate_hz=resample.rate_hz, max_gap_s=resample.max_gap_s, bus=bus, id_match=can.id_match,
+    )
+    return table, report
+
+
+@dataclass
+class _Span:
+    """The earliest and latest frame time so far, and where in the log each was."""
+
+    first: float | None = None
+    last: float | None = None
+    first_at: tuple[str, int] = ("line", 0)
+    last_at: tuple[str, int] = ("line", 0)
+
+    def add(self, log_path: Path, chunk: FrameChunk, max_duration_s: float) -> None:
+        """Take in a chunk's times: a time that is not a number, or a span past
+        ``resample.max_duration_s``, is an :class:`InputError` naming where."""
         finite = np.isfinite(chunk.t)
         if not finite.all():
-            row = int(np.argmin(finite))
-            where = int(chunk.where[row])
+            where = int(chunk.where[int(np.argmin(finite))])
             raise InputError(log_path, "timestamp is not a number", **_where(chunk, where))
         low_row, high_row = int(np.argmin(chunk.t)), int(np.argmax(chunk.t))
         low, high = float(chunk.t[low_row]), float(chunk.t[high_row])
-        if first is None or low < first:
-            first, first_at = low, (chunk.where_kind, int(chunk.where[low_row]))
-        if last is None or high > last:
-            last, last_at = high, (chunk.where_kind, int(chunk.where[high_row]))
-        if last - first > resample.max_duration_s:
-            raise InputError(log_path, f"frames span {last - first:.0f} s (earliest at {_describe(first_at)}, latest at "
-                             f"{_describe(last_at)}), more than resample.max_duration_s = {resample.max_duration_s:g}; "
-                             "a corrupt timestamp?")
-        index = match(chunk)
+        if self.first is None or low < self.first:
+            self.first, self.first_at = low, (chunk.where_kind, int(chunk.where[low_row]))
+        if self.last is None or high > self.last:
+            self.last, self.last_at = high, (chunk.where_kind, int(chunk.where[high_row]))
+        if self.last - self.first > max_duration_s:
+            raise InputError(log_path, f"frames span {self.last - self.first:.0f} s (earliest at "
+                             f"{_describe(self.first_at)}, latest at {_describe(self.last_at)}), more than "
+                             f"resample.max_duration_s = {max_duration_s:g}; a corrupt timestamp?")
+
+
+@dataclass
+class _Decoder:
+    """The mapped signals' samples decoded chunk by chunk, and the counts the report gives."""
+
+    log_path: Path
+    database: object
+    messages: list
+    mapped: list[MappedSignal]
+    on_bad_frame: str
+    frames_read: int = 0
+    bad: int = 0
+    decoded: Counter[str] = field(default_factory=Counter)
+    longer: Counter[str] = field(default_factory=Counter)
+    unknown: Counter[int] = field(default_factory=Counter)
+    samples: dict[str, _Samples] = field(default_factory=dict)
+    plans: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.plans = {(m.message, m.signal): plan_signal(self.database.get_message_by_name(m.message), m.signal)
+                      for m in self.mapped}
+        self.samples = {m.channel: _Samples([], []) for m in self.mapped}
+
+    def count_bad(self, chunk: FrameChunk) -> None:
+        """Count the chunk's malformed lines or records (the first raised, under ``error``)."""
+        if chunk.bad:
+            if self.on_bad_frame == "error":
+                raise chunk.bad[0]
+            self.bad += len(chunk.bad)
+
+    def add(self, chunk: FrameChunk, index: np.ndarray) -> None:
+        """Decode a chunk whose frames are matched (``index`` into the messages, -1: unmapped)."""
+        self.frames_read += len(chunk)
         other = index < 0
         if other.any():
             keys, counts = np.unique(chunk.can_id[other].astype(np.int64), return_counts=True)
-            unknown.update(dict(zip(keys.tolist(), counts.tolist())))
-        for number, message in enumerate(messages):
+            self.unknown.update(dict(zip(keys.tolist(), counts.tolist())))
+        for number, message in enumerate(self.messages):
             rows = np.flatnonzero(index == number)
-            if rows.size == 0:
-                continue
-            data, length = chunk.data[rows], chunk.length[rows]
-            refused = undecodable(data, length, message)
-            if refused.any():
-                if can.on_bad_frame == "error":
-                    row = int(rows[np.argmax(refused)])
-                    short = chunk.length[row] < message.length
-                    reason = (f"{int(chunk.length[row])} data bytes, the database defines {message.length}" if short
-                              else "multiplexer value not defined in the database")
-                    raise _bad_frame(log_path, chunk, row, message, reason)
-                bad += int(refused.sum())
-                rows, data, length = rows[~refused], data[~refused], length[~refused]
-            decoded[message.name] += int(rows.size)
-            longer[message.name] += int(np.count_nonzero(length > message.length))
-            times = chunk.t[rows]
-            for signal in mapped:
-                if signal.message != message.name:
-                    continue
-                values, carried = decode(data, plans[(signal.message, signal.signal)])
-                samples[signal.channel].times.append(times[carried])
-                samples[signal.channel].values.append(signal.convert(values[carried]))
-    if first is None:
-        raise InputError(log_path, "no CAN frames in this log" + (f" on bus {bus}" if bus is not None else ""))
-    check_grid(log_path, last - first, resample)
-    grid = make_grid(last - first, resample.rate_hz)
-    columns: dict[str, np.ndarray] = {"t_s": grid}
-    gaps: dict[str, int] = {}
-    for channel in CHANNELS:
-        columns[channel] = np.full(grid.shape, np.nan)
-    for channel, found in samples.items():
-        times, values = found.arrays()
-        columns[channel], gaps[channel] = hold(times - first, values, grid, resample.max_gap_s)
-    report = IngestReport(
-        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader=reader_name(log_path),
-        start_unix_s=first, duration_s=last - first, frames_read=frames_read,
-        frames_decoded={m.name: decoded[m.name] for m in sorted(messages, key=lambda m: m.name)},
-        frames_longer_than_database={k: v for k, v in sorted(longer.items()) if v},
-        unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())},
-        bad_frames=bad, gaps=dict(sorted(gaps.items())), samples=int(grid.size),
-        rate_hz=resample.rate_hz, max_gap_s=resample.max_gap_s, bus=bus, id_match=can.id_match,
-    )
-    return pd.DataFrame(columns, columns=telemetry_columns()), report
+            if rows.size:
+                self._decode(chunk, rows, message)
 
-
-def _ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample):
-    """python-can ``LogReader`` and cantools ``decode`` frame by frame, exact ids, every bus."""
-    frames = read_frames(log_path, can.on_bad_frame)
-    order = np.argsort(frames.timestamp, kind="stable")
-    start = float(frames.timestamp[order[0]])
-    duration = float(frames.timestamp[order[-1]]) - start
-    wanted = {m.frame_id for m in mapped}
-    by_message: dict[int, list[int]] = {}
-    unknown: Counter[int] = Counter()
-    for position in order:
-        frame_id = int(frames.arbitration_id[position])
-        if frame_id in wanted:
-            by_message.setdefault(frame_id, []).append(int(position))
-        else:
-            unknown[frame_id] += 1
-    check_grid(log_path, duration, resample)
-    grid = make_grid(duration, resample.rate_hz)
-    columns: dict[str, np.ndarray] = {"t_s": grid}
-    decoded_counts: dict[str, int] = {}
-    gaps: dict[str, int] = {}
-    bad = frames.bad_frames
-    decoded: dict[int, tuple[np.ndarray, list[dict]]] = {}
-    for frame_id in sorted(wanted):
-        message = database.get_message_by_frame_id(frame_id)
-        times, rows = [], []
-        for position in by_message.get(frame_id, []):
-            try:
-                rows.append(message.decode(frames.data[position], decode_choices=False))
-            except Exception as exc:
-                if can.on_bad_frame == "error":
-                    raise InputError(log_path, f"frame {position} (id 0x{frame_id:X}, {message.name}) does not decode: {exc}") from None
-                bad += 1
+    def _decode(self, chunk: FrameChunk, rows: np.ndarray, message) -> None:
+        data, length = chunk.data[rows], chunk.length[rows]
+        refused = undecodable(data, length, message)
+        if refused.any():
+            if self.on_bad_frame == "error":
+                row = int(rows[np.argmax(refused)])
+                short = chunk.length[row] < message.length
+                reason = (f"{int(chunk.length[row])} data bytes, the database defines {message.length}" if short
+                          else "multiplexer value not defined in the database")
+                raise _bad_frame(self.log_path, chunk, row, message, reason)
+            self.bad += int(refused.sum())
+            rows, data, length = rows[~refused], data[~refused], length[~refused]
+        self.decoded[message.name] += int(rows.size)
+        self.longer[message.name] += int(np.count_nonzero(length > message.length))
+        times = chunk.t[rows]
+        for signal in self.mapped:
+            if signal.message != message.name:
                 continue
-            times.append(frames.timestamp[position] - start)
-        decoded[frame_id] = (np.asarray(times, dtype=np.float64), rows)
-        decoded_counts[message.name] = len(rows)
-    for channel in CHANNELS:
-        columns[channel] = np.full(grid.shape, np.nan)
-    for signal in mapped:
-        times, rows = decoded[signal.frame_id]
-        present = [i for i, row in enumerate(rows) if signal.signal in row]  # multiplexed signals
-        values = signal.convert(np.asarray([float(rows[i][signal.signal]) for i in present], dtype=np.float64))
-        columns[signal.channel], gaps[signal.channel] = hold(times[present], values, grid, resample.max_gap_s)
-    report = IngestReport(
-        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader="python-can LogReader + cantools",
-        start_unix_s=start, duration_s=duration, frames_read=len(frames),
-        frames_decoded=dict(sorted(decoded_counts.items())), frames_longer_than_database={},
-        unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())}, bad_frames=bad,
-        gaps=dict(sorted(gaps.items())), samples=int(grid.size), rate_hz=resample.rate_hz,
-        max_gap_s=resample.max_gap_s, bus=None, id_match="exact",
-    )
-    return pd.DataFrame(columns, columns=telemetry_columns()), report
+            values, carried = decode(data, self.plans[(signal.message, signal.signal)])
+            self.samples[signal.channel].times.append(times[carried])
+            self.samples[signal.channel].values.append(signal.convert(values[carried]))

@@ -3,32 +3,124 @@
 Classic CAN frame lines (``<time> <channel> <id>[x] Rx|Tx d <dlc> <bytes…>``) are parsed in
 bulk with numpy; CAN FD lines one by one (they are rare and their columns vary); header, comment
 and event lines are recognised and skipped; anything else is a bad line. Times are relative to
-the ``Begin Triggerblock`` date, read as UTC (see :func:`mad_data.can.logs.asc_start`).
+the ``Begin Triggerblock`` date, read as UTC (see :func:`asc_start`).
+
+The line patterns here also serve the line-by-line check (:func:`line_problem`), which is what
+lets an error on the python-can reference path name the line.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import (_HEX, Assembly, FrameChunk, block_lines, check_line_lengths, decimal_digits, gather, hex_digits,
-                                 line_tokens, parse_floats, parse_hex, read_blocks)
-from mad_data.can.logs import _ASC_FD, _ASC_FRAME, _ASC_HEADER, _asc_dlc_problem, asc_start
+from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.text import (
+    HEX,
+    Assembly,
+    block_lines,
+    check_line_lengths,
+    decimal_digits,
+    gather,
+    hex_digits,
+    line_tokens,
+    not_blank,
+    parse_floats,
+    parse_hex,
+    read_blocks,
+)
 from mad_data.core.errors import InputError
 
 _FD_DLC = {9: 12, 10: 16, 11: 20, 12: 24, 13: 32, 14: 48, 15: 64}
+#: bytes of text parsed at a time
+BLOCK_BYTES = 1 << 20
+
+HEADER = re.compile(
+    r"^(date\s|base\s|internal events|no internal events|begin triggerblock|end triggerblock|//|"
+    r"\s*\d+(?:\.\d+)?\s+(start of measurement|statistic|errorframe|j1939|can\s|chip\s|\d+\s+statistic))",
+    re.IGNORECASE,
+)
+FRAME = re.compile(
+    r"^\s*\d+(?:\.\d+)?\s+\d+\s+[0-9A-Fa-f]{1,8}x?\s+(?:Rx|Tx)\s+(?:d\s+[0-9A-Fa-f]{1,2}(?:\s+[0-9A-Fa-f]{2})*|r(?:\s+[0-9A-Fa-f]+)?)(?:\s.*)?$",
+    re.IGNORECASE,
+)
+FD = re.compile(r"^\s*\d+(?:\.\d+)?\s+CANFD\s", re.IGNORECASE)
 
 
-def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None, limits: Limits = DEFAULT_LIMITS):
+def line_problem(text: str) -> str | None:
+    """What is wrong with one (non-blank) line of an ASC log, or ``None``."""
+    if not (HEADER.match(text) or FRAME.match(text) or FD.match(text)):
+        return f"not an ASC header, event or CAN frame line: {text[:60]!r}"
+    if FRAME.match(text):
+        return dlc_problem(text)
+    return None
+
+
+def dlc_problem(text: str) -> str | None:
+    parts = text.split()
+    if len(parts) < 6 or parts[4].lower() != "d":
+        return None
+    try:
+        dlc = int(parts[5], 16)
+    except ValueError:
+        return f"DLC {parts[5]!r} is not a number"
+    payload = [p for p in parts[6:6 + dlc]]
+    if len(payload) < min(dlc, 8) or not all(re.fullmatch(r"[0-9A-Fa-f]{2}", p) for p in payload):
+        return f"DLC {dlc} but the data bytes do not follow"
+    return None
+
+
+_MONTHS = {name: number for number, name in enumerate(
+    ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"), 1)}
+_DATE = re.compile(
+    r"^(?:date|begin triggerblock)\s+\w{3}\s+(?P<month>\w{3})\s+(?P<day>\d{1,2})\s+(?P<h>\d{1,2}):(?P<m>\d{2}):(?P<s>\d{2})"
+    r"(?:\.(?P<ms>\d{1,3}))?\s*(?P<ampm>am|pm)?\s+(?P<year>\d{4})", re.IGNORECASE)
+
+
+def asc_start(path: Path, limits: Limits | None = None) -> float:
+    """Start of an ASC log from its ``Begin Triggerblock`` (or ``date``) line, read as UTC.
+
+    python-can reads ASC times relative to this start and converts the date in the local time
+    zone; the toolkit takes it as UTC so that a build does not depend on the machine's zone.
+    ASC writes milliseconds as three digits; python-can's writer has been seen to drop the
+    zero padding, so a shorter field is read as written (``.5`` = 5 ms), not as a fraction."""
+    found = 0.0
+    with open_binary(path, limits or DEFAULT_LIMITS) as handle:
+        head = handle.read(256 << 10)  # the header: a few short lines at the top
+    for number, raw in enumerate(head.split(b"\n")[:51], 1):
+        line = raw.decode("utf-8", "replace")
+        match = _DATE.match(line.strip())
+        if match:
+            found = _date_of(path, match, number)
+            if line.lower().startswith("begin"):
+                return found
+    return found
+
+
+def _date_of(path: Path, match: re.Match, number: int) -> float:
+    hour = int(match["h"]) % 12 + (12 if (match["ampm"] or "").lower() == "pm" else 0) if match["ampm"] else int(match["h"])
+    month = _MONTHS.get(match["month"].title())
+    if month is None:
+        raise InputError(path, f"unknown month {match['month']!r} in the ASC date", line=number)
+    try:
+        stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]),
+                         int(match["s"]), tzinfo=timezone.utc).timestamp()
+    except ValueError as exc:
+        raise InputError(path, f"not a valid ASC date: {exc}", line=number) from None
+    return stamp + int(match["ms"] or 0) / 1000.0
+
+
+def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
     """Frame chunks of an ASC log; ``keep(ids, extended)``: see :func:`_by_layout`."""
     start = asc_start(path, limits)
     layouts: list[Layout] = []  # learnt from the first frame lines, kept for the whole file
     with open_binary(path, limits) as handle:
-        blocks = read_blocks(handle, block_size, limits.max_line_bytes, path)
+        blocks = read_blocks(handle, BLOCK_BYTES, limits.max_line_bytes, path)
         item = next(blocks, None)
         while item is not None:
             block, first_line = item
@@ -149,7 +241,7 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
     buf, line_start, line_end = block_lines(block)
     check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    out, rest = Assembly(line_start.size), _not_blank(buf, line_start, line_end)
+    out, rest = Assembly(line_start.size), not_blank(buf, line_start, line_end)
     direct = None  # the first layout's frames, when it fits every line (the usual case)
     for attempt in range(4):
         if not layouts or attempt == len(layouts):
@@ -179,17 +271,8 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
         else:
             general = _parse_general(path, block, first_line, origin, rest)
-        chunk = _merge(chunk, general)
+        chunk = merge(chunk, general)
     return (chunk, line_start.size) if count_lines else chunk
-
-
-def _not_blank(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray) -> np.ndarray:
-    """Rows of the lines that are not empty (nor a lone carriage return): blank lines cost one
-    comparison each, not a parse."""
-    length = line_end - line_start
-    if line_start.size == 0 or length.min() > 1:
-        return np.arange(line_start.size)
-    return np.flatnonzero((length > 1) | ((length == 1) & (buf[line_start] != 13)))
 
 
 _CLASSIC = re.compile(r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
@@ -208,28 +291,12 @@ def _lines_one_by_one(path, block, line_start, line_end, rows, numbers, origin) 
             frames.append((float(stamp) + origin, int(ident, 16), bool(ext), int(channel), data, int(numbers[row])))
         else:
             other.append(row)
-    chunk = _rows_to_chunk(frames)
+    chunk = from_rows(frames)
     if other:
-        tokens = _FakeTokens(np.asarray(line_start))
-        extra = _other_lines(path, block, tokens, np.asarray(other), numbers, origin)
+        extra = _other_lines(path, block, np.asarray(line_start), np.asarray(other), numbers, origin)
         if extra is not None:
-            chunk = _merge(chunk, extra)
+            chunk = merge(chunk, extra)
     return chunk
-
-
-@dataclass
-class _FakeTokens:
-    line_start: np.ndarray
-
-
-def _rows_to_chunk(frames: list[tuple]) -> FrameChunk:
-    width = max([8] + [len(f[4]) for f in frames])
-    data = np.zeros((len(frames), width), np.uint8)
-    for i, f in enumerate(frames):
-        data[i, : len(f[4])] = np.frombuffer(f[4], np.uint8)
-    return FrameChunk(np.array([f[0] for f in frames], np.float64), np.array([f[1] for f in frames], np.uint32),
-                      np.array([f[2] for f in frames], bool), np.array([f[3] for f in frames], np.int32),
-                      np.array([len(f[4]) for f in frames], np.int32), data, np.array([f[5] for f in frames], np.int64))
 
 
 def _parse_general(path: Path, block: bytes, first_line: int, origin: float, only: np.ndarray) -> FrameChunk:
@@ -259,7 +326,7 @@ def _parse_general(path: Path, block: bytes, first_line: int, origin: float, onl
     # data bytes: "HH HH …" after the dlc, one space apart, then whitespace
     first = e[5][rows] + 1
     chars = gather(buf, first, 24)
-    digits = _HEX[chars]
+    digits = HEX[chars]
     column = np.arange(24)
     in_bytes = column[None, :] < (3 * dlc - 1)[:, None]
     separator = (column % 3 == 2)[None, :]
@@ -276,47 +343,38 @@ def _parse_general(path: Path, block: bytes, first_line: int, origin: float, onl
     leftover &= count > 0
     chunk = FrameChunk(t[ok] + origin, can_id[ok].astype(np.uint32), extended[ok], channel[ok].astype(np.int32),
                        dlc[ok].astype(np.int32), data[ok], numbers[good])
-    extra = _other_lines(path, block, tokens, np.flatnonzero(leftover), numbers, origin)
+    extra = _other_lines(path, block, tokens.line_start, np.flatnonzero(leftover), numbers, origin)
     if extra is not None:
-        chunk = _merge(chunk, extra)
+        chunk = merge(chunk, extra)
     return chunk
 
 
-def _other_lines(path, block, tokens, rows, numbers, origin):
+def _other_lines(path, block, line_start, rows, numbers, origin):
     """Lines the bulk parser did not take: headers and events are skipped, CAN FD frames parsed
     one by one, anything else reported as a bad line."""
     if rows.size == 0:
         return None
-    starts = np.append(tokens.line_start, len(block))
+    starts = np.append(line_start, len(block))
     bad: list[InputError] = []
     fd: list[tuple] = []
     for row in rows.tolist():
         text = block[starts[row]:starts[row + 1]].decode("utf-8", "replace").rstrip("\r\n")
         line = int(numbers[row])
-        if _ASC_FD.match(text):
+        if FD.match(text):
             parsed = _parse_fd(text)
             if parsed is None:
                 bad.append(InputError(path, f"not a CAN FD frame line: {text[:60]!r}", line=line))
             else:
-                fd.append((*parsed, line))
+                fd.append((parsed[0] + origin, *parsed[1:], line))
             continue
-        if _ASC_HEADER.match(text) or not text.strip():
+        if HEADER.match(text) or not text.strip():
             continue
         parts = text.split()
-        if len(parts) >= 5 and parts[4].lower() == "r" and _ASC_FRAME.match(text):
+        if len(parts) >= 5 and parts[4].lower() == "r" and FRAME.match(text):
             continue  # a remote frame: no data to decode
-        problem = _asc_dlc_problem(text) if re.match(r"^\s*\d", text) else None
+        problem = dlc_problem(text) if re.match(r"^\s*\d", text) else None
         bad.append(InputError(path, problem or f"not an ASC header, event or CAN frame line: {text[:60]!r}", line=line))
-    if not fd:
-        return FrameChunk(np.zeros(0), np.zeros(0, np.uint32), np.zeros(0, bool), np.zeros(0, np.int32),
-                          np.zeros(0, np.int32), np.zeros((0, 8), np.uint8), np.zeros(0, np.int64), bad)
-    width = max(8, max(len(f[4]) for f in fd))
-    data = np.zeros((len(fd), width), np.uint8)
-    for i, f in enumerate(fd):
-        data[i, : len(f[4])] = np.frombuffer(f[4], np.uint8)
-    return FrameChunk(np.array([f[0] + origin for f in fd]), np.array([f[1] for f in fd], np.uint32),
-                      np.array([f[2] for f in fd], bool), np.array([f[3] for f in fd], np.int32),
-                      np.array([len(f[4]) for f in fd], np.int32), data, np.array([f[5] for f in fd], np.int64), bad)
+    return from_rows(fd, bad)
 
 
 def _parse_fd(text: str):
@@ -339,17 +397,3 @@ def _parse_fd(text: str):
     if len(payload) != length or _FD_DLC.get(dlc, dlc) != length:
         return None
     return t, can_id, extended, channel, payload
-
-
-def _merge(a: FrameChunk, b: FrameChunk) -> FrameChunk:
-    width = max(a.data.shape[1], b.data.shape[1])
-
-    def pad(data):
-        return np.pad(data, ((0, 0), (0, width - data.shape[1])))
-
-    order = np.argsort(np.concatenate((a.where, b.where)), kind="stable")
-    return FrameChunk(
-        np.concatenate((a.t, b.t))[order], np.concatenate((a.can_id, b.can_id))[order],
-        np.concatenate((a.extended, b.extended))[order], np.concatenate((a.channel, b.channel))[order],
-        np.concatenate((a.length, b.length))[order], np.concatenate((pad(a.data), pad(b.data)))[order],
-        np.concatenate((a.where, b.where))[order], a.bad + b.bad)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -32,6 +33,8 @@ LOG_CONTAINER = 10
 CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64 = 1, 86, 100, 101
 FD_LENGTHS = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64], np.int32)
 BUFFER_BYTES = 8 << 20  # inflate about this much before parsing (measured best of 2, 8, 32 MiB)
+#: threads inflating containers side by side (zlib releases the GIL)
+THREADS = 2
 
 
 def start_of(path: Path, header: tuple) -> float:
@@ -74,12 +77,11 @@ def _inflate(path: Path, containers: list[tuple[int, int, bytes, int]], pool) ->
     return b"".join(pieces)
 
 
-def iter_chunks(path: Path, threads: int = 2, limits: Limits = DEFAULT_LIMITS):
-    from concurrent.futures import ThreadPoolExecutor
-
+def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+    """Frame chunks of a BLF log (every frame: skipping payloads would not save the inflating)."""
     cap = limits.inflated_cap(path.stat().st_size)
     inflated = 0  # bytes the containers say they inflate to, so far
-    with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=threads) if threads > 1 else _NoPool() as pool:
+    with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=THREADS) if THREADS > 1 else _NoPool() as pool:
         raw = handle.read(FILE_HEADER.size)
         if len(raw) < FILE_HEADER.size or raw[:4] != b"LOGG":
             raise InputError(path, "not a BLF file (no LOGG header)", field="offset 0")

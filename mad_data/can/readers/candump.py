@@ -12,19 +12,48 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import FrameChunk, parse_decimal, parse_hex, read_blocks, tokenize
+from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.text import (
+    Assembly,
+    block_lines,
+    check_line_lengths,
+    decimal_digits,
+    gather,
+    hex_digits,
+    horner,
+    not_blank,
+    parse_decimal,
+    parse_hex,
+    read_blocks,
+    tokenize,
+)
 from mad_data.core.errors import InputError
 
+#: a line the slow path can take apart (FD and remote frames too; payload checked after)
 _LINE = re.compile(r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$")
+#: a well-formed frame line, payload included: what the line-by-line check accepts
+FRAME = re.compile(
+    r"^\(\d+(?:\.\d+)?\)\s+\S+\s+(?:[0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#"
+    r"(?:R\d?|[0-9A-Fa-f]{0,16}|#[0-9A-Fa-f][0-9A-Fa-f]{0,128})(?:\s+[RT])?$"
+)
+#: bytes of text parsed at a time
+BLOCK_BYTES = 1 << 20
 
 
-def iter_chunks(path: Path, block_size: int = 1 << 20, keep=None, limits: Limits = DEFAULT_LIMITS):
+def line_problem(text: str) -> str | None:
+    """What is wrong with one (non-blank) line of a candump log, or ``None``."""
+    if not FRAME.match(text.strip()):
+        return f"not a candump frame `(time) iface id#data`: {text[:60]!r}"
+    return None
+
+
+def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
     """Frame chunks of a candump log; ``keep(ids, extended)``: only those frames' payloads are
     parsed and checked (the others keep their time, id and length)."""
     layouts: list[Layout] = []
     with open_binary(path, limits) as handle:
-        for block, first_line in read_blocks(handle, block_size, limits.max_line_bytes, path):
+        for block, first_line in read_blocks(handle, BLOCK_BYTES, limits.max_line_bytes, path):
             yield _parse_block(path, block, first_line, layouts, keep, limits.max_line_bytes)
 
 
@@ -56,8 +85,6 @@ def _layout_of(text: bytes) -> Layout | None:
 
 
 def _by_layout(buf, line_start, line_end, layout: Layout, keep):
-    from mad_data.can.frames import decimal_digits, gather, hex_digits, horner
-
     col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
     n = line_start.size
     length = line_end - line_start
@@ -106,14 +133,11 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
 
 def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout] | None = None, keep=None,
                  max_line_bytes: int | None = None) -> FrameChunk:
-    from mad_data.can.frames import Assembly, block_lines, check_line_lengths
-    from mad_data.can.readers.asc import _merge, _not_blank
-
     layouts = [] if layouts is None else layouts
     buf, line_start, line_end = block_lines(block)
     check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    rest = _not_blank(buf, line_start, line_end)
+    rest = not_blank(buf, line_start, line_end)
     out = Assembly(line_start.size)
     for attempt in range(4):
         if attempt >= len(layouts):
@@ -132,7 +156,7 @@ def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout
             break
     chunk = out.chunk(numbers)
     if rest.size:
-        chunk = _merge(chunk, _parse_general(path, block, first_line, rest))
+        chunk = merge(chunk, _parse_general(path, block, first_line, rest))
     return chunk
 
 
@@ -200,8 +224,6 @@ def _channels(buf, starts, ends) -> np.ndarray:
 
 
 def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameChunk:
-    from mad_data.can.readers.asc import _merge
-
     starts = tokens.line_start
     frames, bad = [], []
     for row in rows.tolist():
@@ -221,18 +243,7 @@ def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameC
             bad.append(InputError(path, f"odd or overlong payload {payload[:20]!r}", line=line))
             continue
         frames.append((float(stamp), int(ident, 16), len(ident) == 8, _channel_of(iface), bytes.fromhex(payload), line))
-    extra = FrameChunk(np.zeros(0), np.zeros(0, np.uint32), np.zeros(0, bool), np.zeros(0, np.int32),
-                       np.zeros(0, np.int32), np.zeros((0, 8), np.uint8), np.zeros(0, np.int64), bad)
-    if frames:
-        width = max(8, max(len(f[4]) for f in frames))
-        data = np.zeros((len(frames), width), np.uint8)
-        for i, f in enumerate(frames):
-            data[i, : len(f[4])] = np.frombuffer(f[4], np.uint8)
-        extra = FrameChunk(np.array([f[0] for f in frames]), np.array([f[1] for f in frames], np.uint32),
-                           np.array([f[2] for f in frames], bool), np.array([f[3] for f in frames], np.int32),
-                           np.array([len(f[4]) for f in frames], np.int32), data,
-                           np.array([f[5] for f in frames], np.int64), bad)
-    merged = _merge(chunk, extra)
+    merged = merge(chunk, from_rows(frames, bad))
     merged.bad = chunk.bad + bad
     return merged
 

@@ -8,16 +8,37 @@
 
 from __future__ import annotations
 
+import re
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import FrameChunk, _HEX
+from mad_data.can.frames import FrameChunk
+from mad_data.can.readers import generic
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.text import HEX
 from mad_data.core.errors import InputError
 
 PANDA = ("Time", "Bus", "MessageID", "Message", "MessageLength")
 PYTHON_CAN = ("timestamp", "arbitration_id", "extended", "remote", "error", "dlc", "data")
+
+
+def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None) -> Iterator[FrameChunk]:
+    """Frame chunks of a CSV log of either layout, told apart by the header (read now, so an
+    unknown layout is refused before any chunk is asked for)."""
+    layout = sniff(path, limits)
+    if layout == "panda":
+        return iter_panda_chunks(path, limits=limits)
+    if layout == "python-can":
+        return generic.iter_chunks(path, limits=limits)
+    header = ",".join(header_of(path))[:80]
+    raise InputError(path, f"unknown CSV layout (header {header!r}); expected "
+                     f"{','.join(PANDA)} or {','.join(PYTHON_CAN)}", line=1)
+
+
+def reader_name(path: Path) -> str:
+    return f"mad-data csv ({sniff(path) or 'unknown'})"
 
 
 def header_of(path: Path, limits: Limits = DEFAULT_LIMITS) -> tuple[str, ...]:
@@ -63,8 +84,6 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DE
 def _located(path: Path, exc: Exception, from_line: int, limits: Limits) -> InputError | None:
     """pyarrow says which column and value failed to convert, not where: find the first line at
     or after ``from_line`` holding that value in that column (a second, plain read of the file)."""
-    import re
-
     match = re.search(r"column #(\d+): CSV conversion error to (\w+): invalid value '(.*)'", str(exc))
     if not match:
         return None
@@ -98,7 +117,7 @@ def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
         row = next(i for i, text in enumerate(strings) if not (text.isascii() and len(text) <= 128))
         raise InputError(path, f"payload is not hex: {strings[row][:40]!r}", line=int(where[row]), field="Message") from None
     chars = hex_text.view(np.uint8).reshape(n, 128)
-    digits = _HEX[chars]
+    digits = HEX[chars]
     lengths = np.char.str_len(hex_text)
     bad = (lengths % 2 == 1) | np.any((digits == 255) & (np.arange(128)[None, :] < lengths[:, None]), axis=1)
     bad |= (ids < 0) | (ids > 0x1FFFFFFF)

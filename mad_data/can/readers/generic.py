@@ -7,14 +7,16 @@ from pathlib import Path
 
 from mad_data.can.frames import from_messages
 from mad_data.can.readers.base import CHUNK_FRAMES, DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.text import read_blocks
 from mad_data.core.errors import InputError
+
+#: the reader's name in the ingest report
+NAME = "python-can LogReader"
 
 
 def _scan_gzip(path: Path, limits: Limits) -> None:
     """python-can inflates a ``.gz`` itself, unbounded: read it once through the bounded reader
     first, so a bomb, a truncated or corrupt stream or an endless line is refused by name."""
-    from mad_data.can.frames import read_blocks
-
     with open_binary(path, limits) as handle:
         for _ in read_blocks(handle, 1 << 20, limits.max_line_bytes, path):
             pass
@@ -35,13 +37,13 @@ def _chunk(path: Path, batch: list, first: int):
         raise InputError(path, f"cannot read frames {first}-{first + len(batch) - 1}: {type(exc).__name__}: {exc}") from None
 
 
-def iter_chunks(path: Path, chunk_frames: int = CHUNK_FRAMES, limits: Limits = DEFAULT_LIMITS, **options):
-    import can
+def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+    import can  # python-can: only the formats without a reader of their own need it
 
     if path.suffix.lower() == ".gz":
         _scan_gzip(path, limits)
     try:
-        reader = can.LogReader(str(path), **options)
+        reader = can.LogReader(str(path))
     except Exception as exc:
         raise InputError(path, f"python-can cannot open this log: {exc}") from None
     count = 0
@@ -57,7 +59,7 @@ def iter_chunks(path: Path, chunk_frames: int = CHUNK_FRAMES, limits: Limits = D
                 raise InputError(path, f"cannot read past frame {count}: {type(exc).__name__}: {exc}") from None
             batch.append(message)
             count += 1
-            if len(batch) == chunk_frames:
+            if len(batch) == CHUNK_FRAMES:
                 yield _chunk(path, batch, count - len(batch))
                 batch = []
         if batch:

@@ -3,11 +3,15 @@ of every channel group, read as arrays, decoded by the toolkit like any other lo
 
 from __future__ import annotations
 
+import gc
+import re
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from mad_data.can.frames import FrameChunk
+from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
 from mad_data.core.errors import InputError
 
 
@@ -15,10 +19,6 @@ def _open(MDF, path: Path):
     """``(mdf, None)`` or ``(None, why)``. asammdf leaves a half-built object behind when a file
     is not MDF, whose ``__del__`` fails later with a traceback on stderr: it is collected here,
     its complaint silenced."""
-    import gc
-    import re
-    import sys
-
     try:
         return MDF(str(path)), None
     except Exception as exc:  # asammdf raises many kinds on a bad file
@@ -38,7 +38,7 @@ def _open(MDF, path: Path):
     return None, problem
 
 
-def iter_chunks(path: Path, limits=None):
+def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
     try:
         from asammdf import MDF
     except ImportError:  # pragma: no cover - asammdf is a dependency

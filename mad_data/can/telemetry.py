@@ -1,0 +1,31 @@
+"""The tidy telemetry of one log: the canonical channels held on the resampling grid, the same
+table whichever path (fast readers or the python-can reference) decoded the samples."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mad_data.can.options import CHANNELS, ResampleSection
+from mad_data.can.resample import hold, make_grid
+
+
+def telemetry_columns() -> list[str]:
+    return ["t_s", *CHANNELS]
+
+
+def telemetry_table(duration_s: float, series: dict[str, tuple[np.ndarray, np.ndarray]], resample: ResampleSection):
+    """``(table, gaps, samples)``: each channel's ``(times from the first frame, values)`` held
+    on the grid, channels without samples all NaN; the gaps longer than ``resample.max_gap_s``
+    per channel; the number of grid samples. The caller has checked the grid's size
+    (:func:`mad_data.can.resample.check_grid`) where its path wants that error to come."""
+    # pandas only here, where the table is made: importing the ingest modules stays light
+    import pandas as pd
+
+    grid = make_grid(duration_s, resample.rate_hz)
+    columns: dict[str, np.ndarray] = {"t_s": grid}
+    for channel in CHANNELS:
+        columns[channel] = np.full(grid.shape, np.nan)
+    gaps: dict[str, int] = {}
+    for channel, (times, values) in series.items():
+        columns[channel], gaps[channel] = hold(times, values, grid, resample.max_gap_s)
+    return pd.DataFrame(columns, columns=telemetry_columns()), gaps, int(grid.size)
