@@ -9,11 +9,11 @@ with ``#`` are skipped. Each record is one unit; its span is the whole ``text`` 
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 
 from mad_data.core.errors import InputError
+from mad_data.core.files import jsonl_objects
 from mad_data.interviews.conditions import KEYS, parse_condition
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
@@ -38,16 +38,7 @@ def read_jsonl(path: str | Path, options: InterviewOptions | None = None, source
     units: list[InterviewUnit] = []
     warnings: list[str] = []
     ids: set[str] = set()
-    for number, line in enumerate(lines, 1):
-        stripped = line.strip()
-        if not stripped or stripped.startswith("#"):
-            continue
-        try:
-            record = json.loads(stripped)
-        except json.JSONDecodeError as exc:
-            raise InputError(path, f"not valid JSON: {exc.msg} (column {exc.colno})", line=number) from None
-        if not isinstance(record, dict):
-            raise InputError(path, "expected a JSON object", line=number)
+    for number, record in jsonl_objects(path, lines):
         unknown = sorted(set(record) - _KNOWN)
         if unknown:
             raise InputError(path, f"unknown field(s) {unknown}; expected some of {sorted(_KNOWN)}", line=number)

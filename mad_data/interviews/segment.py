@@ -99,30 +99,11 @@ def segment(text: str, options: SegmentationOptions | None = None, *, start: int
         parts = _split_slashes(text, s, e) if options.slashes else [(s, e, False)]
         for part_index, (ps, pe, after_slash) in enumerate(parts):
             ps, pe = _strip(text, ps, pe)
-            number = None
-            if options.numbered_items:
-                match = _NUMBER.match(text, ps, pe)
-                if match and match.end() < pe:
-                    number = text[ps:match.end()].strip()
-                    ps = match.end()
+            number, ps = _item_number(text, ps, pe, options)
             if ps >= pe:
                 continue
-            if opened_by_heading and part_index == 0:
-                marker = "heading"
-            elif after_slash:
-                marker = "//"
-            elif number:
-                marker = "number"
-            elif part_index == 0 and not pieces:
-                marker = "start"
-            else:
-                marker = "line"
-            joins = (
-                marker == "line" and pieces and not fresh and part_index == 0
-                and (not options.line_breaks
-                     or (options.join_continuations and _continues(text, pieces[-1][1], ps)))
-            )
-            if joins:
+            marker = _marker(opened_by_heading and part_index == 0, after_slash, number, part_index == 0 and not pieces)
+            if marker == "line" and pieces and not fresh and part_index == 0 and _joins(text, pieces[-1][1], ps, options):
                 pieces[-1][1] = pe
             else:
                 pieces.append([ps, pe, marker, number, heading])
@@ -136,6 +117,33 @@ def segment(text: str, options: SegmentationOptions | None = None, *, start: int
         counted = s
         segments.append(Segment(text[s:e], s, e, line, index, marker, number, under))
     return segments
+
+
+def _item_number(text: str, ps: int, pe: int, options: SegmentationOptions) -> tuple[str | None, int]:
+    """The item number opening ``text[ps:pe]`` (``1.``, ``(2)``), if numbered items are on and
+    text follows it, and where the item's text starts."""
+    if options.numbered_items:
+        match = _NUMBER.match(text, ps, pe)
+        if match and match.end() < pe:
+            return text[ps:match.end()].strip(), match.end()
+    return None, ps
+
+
+def _marker(after_heading: bool, after_slash: bool, number: str | None, first: bool) -> str:
+    """What opens a piece: a heading, ``//``, an item number, the start of the text, or a line."""
+    if after_heading:
+        return "heading"
+    if after_slash:
+        return "//"
+    if number:
+        return "number"
+    return "start" if first else "line"
+
+
+def _joins(text: str, previous_end: int, next_start: int, options: SegmentationOptions) -> bool:
+    """Whether a plain line continues the piece before it (line breaks are not boundaries, or
+    the line reads as the continuation of a broken sentence)."""
+    return not options.line_breaks or (options.join_continuations and _continues(text, previous_end, next_start))
 
 
 def _split_slashes(text: str, s: int, e: int) -> list[tuple[int, int, bool]]:

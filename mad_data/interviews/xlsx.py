@@ -131,14 +131,10 @@ def _text(value) -> str:
     return value if isinstance(value, str) else str(value)
 
 
-def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options: InterviewOptions, before: int = 0):
-    units: list[InterviewUnit] = []
-    warnings: list[str] = []
-    top = next((r for r, row in enumerate(rows) if any(_text(v).strip() for v in row)), None)
-    if top is None:
-        return units, [f"{source}: sheet {title!r} is empty"]
-    header = rows[top]
-    columns: dict[int, str] = {}  # 0-based column -> condition key
+def _condition_columns(path: Path, title: str, header: tuple, top: int) -> dict[int, str]:
+    """0-based column -> condition key, from the header row (a condition's label spans the columns
+    after it up to the next label: its translations)."""
+    columns: dict[int, str] = {}
     current = None
     for c, value in enumerate(header):
         if c == 0:
@@ -151,69 +147,105 @@ def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options:
                                  field=f"{title}!{_letter(c + 1)}{top + 1}")
         if current is not None:
             columns[c] = current
-    languages: dict[int, str] = {}
-    first_data = top + 1
+    return columns
+
+
+def _languages(rows: list[tuple], first_data: int, columns: dict[int, str]) -> tuple[dict[int, str], int]:
+    """The language of each answer column, when the row under the header labels them (then the
+    answers start a row later), and the first answer row."""
     if first_data < len(rows):
         sub = rows[first_data]
         labels = {c: _LANGUAGE_LABELS.get(_text(v).strip().lower()) for c, v in enumerate(sub) if c in columns}
         if not _text(sub[0]).strip() and any(labels.values()):
-            languages = {c: lang for c, lang in labels.items() if lang}
-            first_data += 1
-    bilingual = bool(languages)
+            return {c: lang for c, lang in labels.items() if lang}, first_data + 1
+    return {}, first_data
+
+
+def _answer_cells(path: Path, title: str, row: tuple, excel_row: int, columns: dict[int, str],
+                  languages: dict[int, str]) -> dict[str, dict[str, int]]:
+    """condition -> language -> column of the row's answers (a bilingual sheet reads only the
+    labelled columns; otherwise the language is told by the script)."""
+    by_condition: dict[str, dict[str, int]] = {}
+    for c in columns:
+        if languages and c not in languages:
+            continue
+        value = _text(row[c]) if c < len(row) else ""
+        if not value.strip():
+            continue
+        language = languages.get(c) or ("zh" if _CJK.search(value) else "en")
+        slot = by_condition.setdefault(columns[c], {})
+        if language in slot:
+            raise InputError(path, f"two {language} answers for {columns[c]} in one row",
+                             field=f"{title}!{_letter(c + 1)}{excel_row}")
+        slot[language] = c
+    return by_condition
+
+
+def _units(source: str, title: str, row: tuple, excel_row: int, driver: str, group, condition: str,
+           slot: dict[str, int], options: InterviewOptions) -> tuple[list[InterviewUnit], dict[str, str]]:
+    """The decision processes of one driver's answer to one condition, paired across languages,
+    and the cell of each language."""
+    sides = {lang: Side(_text(row[c])) for lang, c in slot.items()}
+    cells = {lang: f"{_letter(c + 1)}{excel_row}" for lang, c in slot.items()}
+    units = []
+    for p in pair(sides.get("zh"), sides.get("en"), options):
+        main, language = (p.en, "en") if p.en is not None else (p.zh, "zh")
+        zh = p.zh
+        beside = zh is not None and language == "en"  # the Chinese original of an English unit
+        units.append(InterviewUnit(
+            unit_id=f"{source}#{title}!{cells[language]}.{main.index}",
+            driver_id=driver, group=group, condition=condition, language=language,
+            text=main.text,
+            text_en=p.en.text if p.en is not None else None,
+            text_zh=zh.text if zh is not None else None,
+            alignment=p.alignment, source=source, sheet=title, cell=cells[language],
+            span_start=main.start, span_end=main.end,
+            zh_cell=cells["zh"] if beside else None,
+            zh_span_start=zh.start if beside else None,
+            zh_span_end=zh.end if beside else None,
+            index=main.index, marker=main.marker, heading=main.heading or (zh.heading if zh else None),
+        ))
+    return units, cells
+
+
+def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options: InterviewOptions, before: int = 0):
+    units: list[InterviewUnit] = []
+    warnings: list[str] = []
+    top = next((r for r, row in enumerate(rows) if any(_text(v).strip() for v in row)), None)
+    if top is None:
+        return units, [f"{source}: sheet {title!r} is empty"]
+    columns = _condition_columns(path, title, rows[top], top)
+    languages, first_data = _languages(rows, top + 1, columns)
     seen: dict[str, int] = {}
     for r in range(first_data, len(rows)):
         row = rows[r]
         excel_row = r + 1
         head = _text(row[0] if row else None).strip()
-        filled = [c for c in columns if c < len(row) and _text(row[c]).strip()]
         if not head:
-            if filled:
+            if any(c < len(row) and _text(row[c]).strip() for c in columns):
                 warnings.append(f"{source}: {title}!A{excel_row}: answers without a driver id; row skipped")
             continue
-        match = _DRIVER.match(head)
-        if not match:
-            raise InputError(path, f"expected a driver id such as D01, got {head!r}", field=f"{title}!A{excel_row}")
-        driver = match.group(1).upper()
-        if driver in seen:
-            raise InputError(path, f"driver {driver} again (first in row {seen[driver]})", field=f"{title}!A{excel_row}")
-        seen[driver] = excel_row
+        driver = _driver_of(path, title, head, excel_row, seen)
         group, notes = parse_group(head, f"{source}: {title}!A{excel_row}")
         warnings.extend(notes)
-        by_condition: dict[str, dict[str, int]] = {}
-        for c in columns:
-            if bilingual and c not in languages:
-                continue
-            value = _text(row[c]) if c < len(row) else ""
-            if not value.strip():
-                continue
-            language = languages.get(c) or ("zh" if _CJK.search(value) else "en")
-            slot = by_condition.setdefault(columns[c], {})
-            if language in slot:
-                raise InputError(path, f"two {language} answers for {columns[c]} in one row",
-                                 field=f"{title}!{_letter(c + 1)}{excel_row}")
-            slot[language] = c
+        by_condition = _answer_cells(path, title, row, excel_row, columns, languages)
         for condition in (k for k in KEYS if k in by_condition):
-            slot = by_condition[condition]
-            texts = {lang: _text(row[c]) for lang, c in slot.items()}
-            sides = {lang: Side(text) for lang, text in texts.items()}
-            cells = {lang: f"{_letter(c + 1)}{excel_row}" for lang, c in slot.items()}
-            for p in pair(sides.get("zh"), sides.get("en"), options):
-                main, language = (p.en, "en") if p.en is not None else (p.zh, "zh")
-                zh = p.zh
-                units.append(InterviewUnit(
-                    unit_id=f"{source}#{title}!{cells[language]}.{main.index}",
-                    driver_id=driver, group=group, condition=condition, language=language,
-                    text=main.text,
-                    text_en=p.en.text if p.en is not None else None,
-                    text_zh=zh.text if zh is not None else None,
-                    alignment=p.alignment, source=source, sheet=title, cell=cells[language],
-                    span_start=main.start, span_end=main.end,
-                    zh_cell=cells["zh"] if zh is not None and language == "en" else None,
-                    zh_span_start=zh.start if zh is not None and language == "en" else None,
-                    zh_span_end=zh.end if zh is not None and language == "en" else None,
-                    index=main.index, marker=main.marker, heading=main.heading or (zh.heading if zh else None),
-                ))
+            found, cells = _units(source, title, row, excel_row, driver, group, condition, by_condition[condition],
+                                  options)
+            units.extend(found)
             if before + len(units) > options.max_units:
                 raise InputError(path, f"more than interviews.max_units ({options.max_units}) decision processes",
                                  field=f"{title}!{next(iter(cells.values()))}")
     return units, warnings
+
+
+def _driver_of(path: Path, title: str, head: str, excel_row: int, seen: dict[str, int]) -> str:
+    """The driver id opening a row (``D01``), once per sheet."""
+    match = _DRIVER.match(head)
+    if not match:
+        raise InputError(path, f"expected a driver id such as D01, got {head!r}", field=f"{title}!A{excel_row}")
+    driver = match.group(1).upper()
+    if driver in seen:
+        raise InputError(path, f"driver {driver} again (first in row {seen[driver]})", field=f"{title}!A{excel_row}")
+    seen[driver] = excel_row
+    return driver
