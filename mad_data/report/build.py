@@ -17,10 +17,10 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.core.errors import BuildLockedError, ConfigError, InputError, read_text
+from mad_data.core.errors import BuildLockedError, ConfigError, InputError
 from mad_data.build.commit import OutputLock, own_leftovers
 from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
-from mad_data.core.files import toml_validation_error
+from mad_data.core.files import load_toml, toml_validation_error
 from mad_data.core.writers import write_json
 from mad_data.report.options import ReportSection  # noqa: F401 (re-exported)
 from mad_data.report.document import (
@@ -53,10 +53,7 @@ def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, 
     path = Path(config_path)
     if not path.is_file():
         raise ConfigError(path, "no such config file")
-    from mad_data.core.config import parse_toml  # config imports this module's ReportSection
-
-    text = read_text(path)
-    data = parse_toml(text, path)
+    data, text = load_toml(path)
     out = []
     for name, model in (("report", ReportSection), ("humaneval", HumanEvalSection)):
         section = data.get(name, {})

@@ -3,13 +3,12 @@ where the report relies on them, every problem an :class:`InputError` with file,
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 from pathlib import Path
 
 from mad_data.core.errors import InputError
-from mad_data.core.files import csv_reader
+from mad_data.core.files import csv_reader, sha256_file
 
 
 class Inputs:
@@ -19,7 +18,7 @@ class Inputs:
         self.files: dict[str, str] = {}
 
     def note(self, role: str, root: Path, path: Path) -> None:
-        self.files[f"{role}/{path.relative_to(root).as_posix()}"] = hashlib.sha256(path.read_bytes()).hexdigest()
+        self.files[f"{role}/{path.relative_to(root).as_posix()}"] = sha256_file(path)
 
 
 def read_json(path: Path):
