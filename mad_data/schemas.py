@@ -9,7 +9,7 @@ from pathlib import Path
 
 from mad_data.core.config import Config
 from mad_data.core.records import PUBLIC_RECORDS
-from mad_data.demos.mapping import CurationEntry, Demonstration
+from mad_data.demos.records import CurationEntry, Demonstration
 from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
 from mad_data.interviews.model import InterviewUnit
 

@@ -13,19 +13,16 @@ import pandas as pd
 import pytest
 
 from conftest import PROCESSED, RAW, shared
-from mad_data.demos.mapping import (
-    Demonstration,
-    DemosSection,
-    map_action,
-    read_curation,
-    select_demonstrations,
-    structure,
-    style_score,
-)
-from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
 from mad_data.core.errors import InputError
-from mad_data.interviews import read_interviews, read_xlsx
+from mad_data.demos.cues import map_action, style_score
+from mad_data.demos.curation import read_curation
+from mad_data.demos.options import DemosSection
 from mad_data.demos.prompts import extract
+from mad_data.demos.records import Demonstration
+from mad_data.demos.selection import select_demonstrations
+from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
+from mad_data.demos.structure import structure
+from mad_data.interviews import read_interviews, read_xlsx
 
 #: hand labels of real units: unit id, sheet, cell, span and sha256 of the text (the dataset itself
 #: stays in ../shared/data), the action, and a note on the decision

@@ -342,7 +342,7 @@ def test_folder_reader_skips_other_files(tmp_path):
 
 def test_options_from_the_study_config():
     from mad_data.core.config import load_config
-    from mad_data.demos.mapping import DemosSection, demos_options
+    from mad_data.demos.options import DemosSection, demos_options
     from mad_data.interviews import interview_options
 
     config = load_config(RAW)

@@ -21,9 +21,9 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from mad_data.demos.mapping import Demonstration, PromptUnit, prompt_json
 from mad_data.core.errors import InputError
 from mad_data.core.records import MemoryUnit
+from mad_data.demos.records import Demonstration, PromptUnit, prompt_json
 
 __all__ = ["Demonstrations", "ShortTermMemory", "coach_examples", "few_shot", "load_demonstrations", "prompt_json"]
 

@@ -19,19 +19,13 @@ from pathlib import Path
 import pandas as pd
 
 from mad_data.core.config import load_config, resolve_in
-from mad_data.demos.mapping import (
-    UNIT_COLUMNS,
-    DemosSection,
-    Selection,
-    demos_options,
-    read_curation,
-    select_demonstrations,
-    units_rows,
-)
 from mad_data.core.errors import InputError
-from mad_data.interviews import interview_files, interview_options, read_interviews
 from mad_data.core.writers import write_parquet
+from mad_data.demos.curation import read_curation
+from mad_data.demos.options import DemosSection, demos_options
 from mad_data.demos.prompts import prompts_cli, render
+from mad_data.demos.selection import UNIT_COLUMNS, Selection, select_demonstrations, units_rows
+from mad_data.interviews import interview_files, interview_options, read_interviews
 
 __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "prompts_cli", "stage_demonstrations", "write_outputs"]
 

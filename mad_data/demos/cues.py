@@ -1,0 +1,231 @@
+"""Finding the lexicon's cues in a decision process, and what they add up to.
+
+All matches are collected; where two overlap, negated and specific cues win over generic ones
+(``didn't touch the brake`` is one maintain-speed cue, not a brake cue). A cue's weight is then
+scaled down when its clause is conditional (``if``, ``如果``: ``conditional_weight``), states a
+motive that was not acted on (``didn't want to``, ``不想``: ``motive_weight``), or has another
+road user as its subject (``the car ahead kept braking``, ``前车减速``: ``other_subject_weight``).
+An action's score is the sum of its cues' weights over the English text and, when there is one,
+the Chinese original. The action is the highest score; ``confidence = top / total × min(1, top)``
+(the share of the evidence, damped when the best evidence is a single weak cue). Below
+``min_action_score`` the unit is ``unmapped``, and the reason says whether it only observes
+(mirrors, looking), only positions the car (edging right before a U-turn) or names no action.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
+from mad_data.demos.options import DemosSection
+
+#: labels whose cue, in a clause about the steering wheel, is not what the driver did with the pedals
+_SPEED_LABELS = {"speed_down", "speed_up", "maintain_speed", "lane_changing_right", "lane_changing_left"}
+
+
+@dataclass(frozen=True)
+class Hit:
+    label: str
+    start: int
+    end: int
+    text: str
+    weight: float  # after clause modifiers
+    language: str
+    note: str = ""  # which modifier applied
+
+
+def _pattern(name: str, language: str) -> re.Pattern:
+    return lexicon().patterns[name][language]
+
+
+def _clause_start(text: str, position: int, language: str) -> int:
+    start = 0
+    for match in _pattern("clause", language).finditer(text, 0, position):
+        start = match.end()
+    return start
+
+
+def _object_in_english(clause: str, last: re.Match) -> bool:
+    """Whether the road user ``last`` follows a preposition (``check for cars``, ``wait for the
+    slow bus``), skipping determiners, ``-ing`` words and ``x and``/``x or``."""
+    words_of = lexicon()
+    noun = last.group(0).split()[-1]
+    words = clause[:last.end() - len(noun)].split()
+    skipped = False
+    while words:
+        if words[-1] in words_of.determiners or words[-1].endswith("ing"):
+            words.pop()
+            skipped = True
+        elif words[-1] in ("and", "or") and len(words) >= 2:
+            words = words[:-2]
+        else:
+            break
+    return bool(words) and (words[-1] in words_of.prepositions or (words[-1] == "to" and skipped))
+
+
+def _other_subject(clause: str, language: str) -> bool:
+    """Whether the nearest subject before the cue is another road user (``the car ahead kept
+    braking``), not the driver; a road user after a preposition (``check for cars``) is an object."""
+    others = list(_pattern("other", language).finditer(clause))
+    if not others:
+        return False
+    last = others[-1]
+    selves = [m.start() for m in _pattern("self", language).finditer(clause)]
+    if selves and selves[-1] > last.start():
+        return False
+    after = clause[last.end():]
+    if language == "en":
+        return not _object_in_english(clause, last) and len(after.split()) <= 6
+    if clause[:last.start()].endswith(lexicon().objects_zh):
+        return False
+    return len(after) <= 3
+
+
+def _counterfactual(text: str, position: int, language: str) -> re.Match | None:
+    """A counterfactual phrase in the sentence around ``position`` (``I'd never get anywhere``)."""
+    sentence_end = _pattern("sentence_end", language)
+    start = 0
+    for match in sentence_end.finditer(text, 0, position):
+        start = match.end()
+    end = sentence_end.search(text, position)
+    return _pattern("counterfactual", language).search(text, start, end.start() if end else len(text))
+
+
+def _modifier(text: str, start: int, language: str, options: DemosSection, label: str = "") -> tuple[float, str]:
+    clause = text[_clause_start(text, start, language):start]
+    counterfactual = _counterfactual(text, start, language)
+    if label in STYLES:  # a motive or a condition shows a style as much as an act does
+        if _other_subject(clause, language):
+            return options.other_subject_weight, "other road user"
+        if counterfactual and not counterfactual.start() <= start < counterfactual.end():
+            return options.motive_weight, "counterfactual"
+        return 1.0, ""
+    if _pattern("motive", language).search(clause) or counterfactual:
+        return options.motive_weight, "motive"
+    if _other_subject(clause, language):
+        return options.other_subject_weight, "other road user"
+    if label in _SPEED_LABELS and _pattern("steering", language).search(clause):
+        return options.other_subject_weight, "about the steering"
+    factor, notes = 1.0, []
+    if _pattern("conditional", language).search(clause):
+        factor, notes = factor * options.conditional_weight, notes + ["conditional"]
+    if _pattern("hedge", language).search(clause):
+        factor, notes = factor * options.hedge_weight, notes + ["hedged"]
+    if _pattern("conclusion", language).search(clause):
+        factor, notes = factor * options.conclusion_weight, notes + ["conclusion"]
+    return factor, ", ".join(notes)
+
+
+def find_cues(text: str | None, language: str, table: CueTable, options: DemosSection | None = None) -> list[Hit]:
+    """The cues of ``table`` in ``text``, overlaps resolved (priority, then longer, then earlier),
+    each weighted by its clause."""
+    if not text:
+        return []
+    options = options or DemosSection()
+    lowered = text.lower() if language == "en" else text
+    if len(lowered) != len(text):  # a character whose lower case is longer: keep offsets exact
+        lowered = text
+    found = []
+    for cue, pattern in table:
+        if cue.language != language:
+            continue
+        for match in pattern.finditer(lowered):
+            if match.end() > match.start():
+                found.append((cue.priority, -(match.end() - match.start()), match.start(), match.end(), cue))
+    found.sort(key=lambda item: item[:3])
+    taken: list[tuple[int, int]] = []
+    hits = []
+    for _, _, start, end, cue in found:
+        if any(start < e and s < end for s, e in taken):
+            continue
+        taken.append((start, end))
+        factor, note = _modifier(lowered, start, language, options, cue.label)
+        hits.append(Hit(cue.label, start, end, text[start:end], cue.weight * factor, language, note))
+    hits.sort(key=lambda h: h.start)
+    return hits
+
+
+@dataclass(frozen=True)
+class ActionMapping:
+    action: str  # an Action value or "unmapped"
+    confidence: float
+    scores: dict[str, float]
+    cues: tuple[str, ...]  # "speed_down: slow down", ...
+    reason: str | None = None  # why unmapped
+
+
+def _drop_manner_adverbs(hits: list[Hit]) -> list[Hit]:
+    """"Built up speed slowly", "慢慢加速": the adverb says how the driver sped up, it is not a
+    second action."""
+    ups = [h for h in hits if h.label == "speed_up"]
+    kept = []
+    for hit in hits:
+        if hit.label == "speed_down" and _pattern("manner", hit.language).match(hit.text.lower()):
+            reach = 25 if hit.language == "en" else 4
+            if any(u.language == hit.language and (0 <= u.start - hit.end <= reach or 0 <= hit.start - u.end <= reach)
+                   for u in ups):
+                continue
+        kept.append(hit)
+    return kept
+
+
+def _unmapped_reason(scores: dict[str, float], actions: dict[str, float], options: DemosSection) -> str:
+    strongest = max(actions.items(), key=lambda item: item[1]) if actions else None
+    if scores.get("position", 0) > 0 and (not strongest or strongest[1] < options.min_action_score):
+        reason = "only positions or steers the car (no atomic action)"
+    elif scores.get("observe", 0) > 0:
+        reason = "only observes (looking, mirrors); no atomic action"
+    else:
+        reason = "names no driving action"
+    if strongest:
+        reason += f"; strongest cue {strongest[0]} {strongest[1]:.2f} < min_action_score {options.min_action_score}"
+    return reason
+
+
+def map_action(text_en: str | None, text_zh: str | None = None, options: DemosSection | None = None,
+               condition: str | None = None) -> ActionMapping:
+    """The atomic action a decision process names, by the bilingual lexicon."""
+    options = options or DemosSection()
+    table = lexicon().action_table
+    hits = _drop_manner_adverbs(find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options))
+    scores: dict[str, float] = {}
+    first: dict[str, tuple[int, int]] = {}
+    for hit in hits:
+        scores[hit.label] = scores.get(hit.label, 0.0) + hit.weight
+        first.setdefault(hit.label, (0 if hit.language == "en" else 1, hit.start))
+    cues = tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
+    prior = lexicon().condition_priors.get(condition or "")
+    if prior and options.condition_prior and any(a in ACTIONS for a in scores):
+        scores[prior] = scores.get(prior, 0.0) + options.condition_prior
+        first.setdefault(prior, (2, 0))
+        cues += (f"{prior}: condition prior {options.condition_prior}",)
+    actions = {a: round(s, 6) for a, s in scores.items() if a in ACTIONS}
+    if not actions or max(actions.values()) < options.min_action_score:
+        return ActionMapping(UNMAPPED, 0.0, actions, cues, _unmapped_reason(scores, actions, options))
+    ranked = sorted(actions.items(), key=lambda item: (-item[1], first[item[0]], ACTIONS.index(item[0])))
+    top, score = ranked[0]
+    total = sum(actions.values())
+    confidence = round(score / total * min(1.0, score), 3)
+    return ActionMapping(top, confidence, actions, cues)
+
+
+@dataclass(frozen=True)
+class StyleScore:
+    score: float  # (risky - cautious) / (risky + cautious), 0 without cues
+    risky: float
+    cautious: float
+    cues: tuple[str, ...]
+
+
+def style_score(text_en: str | None, text_zh: str | None = None, options: DemosSection | None = None) -> StyleScore:
+    """Cautious against risky cues: -1 all cautious, +1 all risky, 0 none or balanced."""
+    options = options or DemosSection()
+    table = lexicon().style_table
+    hits = find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options)
+    risky = round(sum(h.weight for h in hits if h.label == "risky"), 6)
+    cautious = round(sum(h.weight for h in hits if h.label == "cautious"), 6)
+    total = risky + cautious
+    score = round((risky - cautious) / total, 3) if total else 0.0
+    return StyleScore(score, risky, cautious, tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "")
+                                                    for h in hits))
