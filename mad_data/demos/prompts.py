@@ -168,6 +168,23 @@ def _unescape(value: str) -> str:
         return value.replace('\\"', '"').replace("\\\\", "\\")
 
 
+def _unquote(value: str, name: str, repairs: list[str]) -> str:
+    """The value of key ``name`` without its quotes; a curly or missing quote is noted in ``repairs``."""
+    if value[:1] in _QUOTES:
+        if value[0] != '"':
+            repairs.append(f"curly opening quote of {name}")
+        value = value[1:]
+    else:
+        repairs.append(f"missing opening quote of {name}")
+    if value[-1:] in _QUOTES and not value.endswith('\\"'):
+        if value[-1] != '"':
+            repairs.append(f"curly closing quote of {name}")
+        value = value[:-1]
+    else:
+        repairs.append(f"missing closing quote of {name}")
+    return value
+
+
 def parse_unit(text: str, path: str = "<prompt>", line: int | None = None) -> tuple[MemoryUnit, tuple[str, ...]]:
     """One ``{"Situation": …, "Reasoning": …, "Action": …}``, strict JSON if it is, else read key by
     key; the repairs it needed, in words."""
@@ -201,20 +218,7 @@ def parse_unit(text: str, path: str = "<prompt>", line: int | None = None) -> tu
                 value = value[:-1].rstrip()
             else:
                 repairs.append(f"missing comma after {key.group(1)}")
-        name = key.group(1)
-        if value[:1] in _QUOTES:
-            if value[0] != '"':
-                repairs.append(f"curly opening quote of {name}")
-            value = value[1:]
-        else:
-            repairs.append(f"missing opening quote of {name}")
-        if value[-1:] in _QUOTES and not value.endswith('\\"'):
-            if value[-1] != '"':
-                repairs.append(f"curly closing quote of {name}")
-            value = value[:-1]
-        else:
-            repairs.append(f"missing closing quote of {name}")
-        data[name] = _unescape(value)
+        data[key.group(1)] = _unescape(_unquote(value, key.group(1), repairs))
     if not repairs:
         repairs.append("not strict JSON (spacing)")
     return _unit(data, path, line, repairs), tuple(repairs)
