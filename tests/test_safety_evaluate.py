@@ -11,7 +11,7 @@ import pytest
 from mad_data.core.errors import InputError
 from mad_data.evaluate import EvaluateSection, evaluate
 from mad_data.evaluate import api
-from mad_data.evaluate.cli import evaluate_cli
+from mad_data.cli import evaluate_cli
 from mad_data.evaluate.readers import Problems, framework
 from test_evaluate_support import HAND_CANBUS, generic_run, hand_run, write
 
