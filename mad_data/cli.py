@@ -206,9 +206,27 @@ def prompts(
     extract: bool = typer.Option(False, "--extract", help="print the demonstrations already in the file (and what was repaired)"),
 ) -> None:
     """Inject demonstrations into a framework prompt file, replacing only its demonstration block."""
-    from mad_data.demos.prompts import prompts_cli
-
     raise typer.Exit(prompts_cli(template, style, demos, out, extract))
+
+
+def prompts_cli(template: Path, style: str | None, demos: Path | None = None, out: Path | None = None,
+                extract: bool = False, processed: Path = Path("processed")) -> int:
+    """``mad-data prompts``: the injected (or, with ``extract``, the extracted) prompt file to
+    ``out`` (default: standard output); warnings on standard error; 0, or 2 on bad input."""
+    from mad_data.demos.prompts import prompt_file_bytes, write_atomic
+
+    def run() -> int:
+        data, warnings = prompt_file_bytes(template, style, demos, extract, processed)
+        for warning in warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+        if out is None:
+            sys.stdout.buffer.write(data)
+            sys.stdout.flush()
+        else:
+            write_atomic(Path(out), data)
+        return 0
+
+    return _guarded(run)
 
 
 @app.command()

@@ -8,6 +8,7 @@ import json
 import pytest
 
 from conftest import shared
+from mad_data.cli import prompts_cli
 from mad_data.core.errors import InputError
 from mad_data.core.records import MemoryUnit
 from mad_data.demos.prompts import (
@@ -16,7 +17,6 @@ from mad_data.demos.prompts import (
     inject,
     parse_prompt,
     parse_unit,
-    prompts_cli,
     render,
     unit_json,
 )

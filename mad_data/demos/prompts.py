@@ -26,7 +26,6 @@ from __future__ import annotations
 import json
 import os
 import re
-import sys
 import tempfile
 from dataclasses import dataclass
 from importlib import resources
@@ -400,43 +399,29 @@ def _read_text(path: Path) -> str:
         raise InputError(path, f"not UTF-8 text (byte {exc.start})") from None
 
 
-def prompts_cli(template: Path, style: str | None, demos: Path | None = None, out: Path | None = None,
-                extract: bool = False, processed: Path = Path("processed")) -> int:
-    """``mad-data prompts --template FILE --style S [--demos FILE] [--out FILE] [--extract]``.
+def prompt_file_bytes(template: Path, style: str | None, demos: Path | None = None, extract: bool = False,
+                     processed: Path = Path("processed")) -> tuple[bytes, list[str]]:
+    """What ``mad-data prompts`` writes, and its warnings.
 
     Inject the demonstrations of ``demos`` (default ``processed/demonstrations/<style>.jsonl``) into
-    the prompt file ``template`` and write the result to ``out`` (default: standard output); with
-    ``extract``, write the demonstrations ``template`` holds as JSONL instead (``style`` is not
-    needed then), and report each repair on standard error. Bad input:
-    ``error: <path>:<line>: <message>`` on standard error and 2; success 0."""
+    the prompt file ``template``; with ``extract``, the demonstrations ``template`` holds, as JSONL
+    (``style`` is not needed then), with a warning per repair (``<file>:<line>: repaired: …``).
+    Bad input raises InputError."""
     from mad_data.demos.loader import load_demonstrations
 
-    try:
-        template = Path(template)
-        text = _read_text(template)
-        if extract:
-            found = extract_demonstrations(text, str(template))
-            for item in found:
-                for repair in item.repairs:
-                    print(f"warning: {template}:{item.line}: repaired: {repair}", file=sys.stderr)
-            data = "".join(unit_json(item.unit) + "\n" for item in found).encode("utf-8")
-        else:
-            if style is None:
-                raise InputError(None, f"--style is required to inject; one of {list(STYLES)}", field="--style")
-            if style not in STYLES:
-                raise InputError(None, f"unknown style {style!r}; expected one of {list(STYLES)}", field="--style")
-            units = [] if style == "not-aligned" else list(load_demonstrations(
-                style, demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"))
-            data = inject(text, units, style, str(template)).encode("utf-8")
-        if out is None:
-            sys.stdout.buffer.write(data)
-            sys.stdout.flush()
-        else:
-            _write_atomic(Path(out), data)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {exc.filename or out}: {exc.strerror}", file=sys.stderr)
-        return 2
-    return 0
+    template = Path(template)
+    text = _read_text(template)
+    if extract:
+        found = extract_demonstrations(text, str(template))
+        warnings = [f"{template}:{item.line}: repaired: {repair}" for item in found for repair in item.repairs]
+        return "".join(unit_json(item.unit) + "\n" for item in found).encode("utf-8"), warnings
+    if style is None:
+        raise InputError(None, f"--style is required to inject; one of {list(STYLES)}", field="--style")
+    if style not in STYLES:
+        raise InputError(None, f"unknown style {style!r}; expected one of {list(STYLES)}", field="--style")
+    units = [] if style == "not-aligned" else list(load_demonstrations(
+        style, demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"))
+    return inject(text, units, style, str(template)).encode("utf-8"), []
+
+
+write_atomic = _write_atomic
