@@ -16,18 +16,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pandas as pd
-
 from mad_data.core.config import load_config, resolve_in
 from mad_data.core.errors import InputError
 from mad_data.core.writers import write_parquet
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection, demos_options
-from mad_data.demos.prompts import prompts_cli, render
+from mad_data.demos.prompts import render
 from mad_data.demos.selection import UNIT_COLUMNS, Selection, select_demonstrations, units_rows
 from mad_data.interviews import interview_files, interview_options, read_interviews
 
-__all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "prompts_cli", "stage_demonstrations", "write_outputs"]
+__all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
 
 PROMPT_STYLES = ("cautious", "risky", "not-aligned")
 OUTPUTS: tuple[str, ...] = (
@@ -63,6 +61,8 @@ def _labels(work: Path) -> dict[str, str]:
     path = work / "drivers.parquet"
     if not path.is_file():
         raise InputError(path, "driver table not found (the drivers stage writes it)")
+    import pandas as pd  # loaded when the stage runs: the plan imports this module for its OUTPUTS
+
     table = pd.read_parquet(path, columns=["driver_id", "label"])
     return {str(d): str(label) for d, label in zip(table["driver_id"], table["label"])}
 
@@ -80,7 +80,10 @@ def _template(raw: Path, rel: str | None, field: str) -> str | None:
         raise InputError(path, "not UTF-8 text") from None
 
 
-def units_frame(selection: Selection) -> pd.DataFrame:
+def units_frame(selection: Selection):
+    """The units table (``units.parquet``) of a selection, one row per interview unit read."""
+    import pandas as pd
+
     frame = pd.DataFrame(units_rows(selection), columns=list(UNIT_COLUMNS))
     for column in _INT_COLUMNS:
         frame[column] = frame[column].astype("Int64")
