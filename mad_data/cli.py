@@ -84,8 +84,8 @@ def build(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Regenerate everything in the output folder from the raw folder."""
-    from mad_data.build.runner import run_build
     from mad_data.build.plan import plan
+    from mad_data.build.runner import run_build
 
     overrides = {}
     if on_bad_frame is not None:
@@ -239,9 +239,26 @@ def report(
     quiet: bool = typer.Option(False, "--quiet", "-q"),
 ) -> None:
     """Tables (Markdown, LaTeX), figures (PNG, PDF), index.md/html and report.json for the paper."""
-    from mad_data.report import report_cli
-
     raise typer.Exit(report_cli(processed, results, humaneval, out, quiet, config=config))
+
+
+def report_cli(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path, quiet: bool = False,
+               *, config: Path | None = None) -> int:
+    """``mad-data report``: 0 when written; 2 on bad input or when another report holds the output
+    folder (one ``error:`` line, nothing written)."""
+    from mad_data.report.build import build_report, load_report_options
+
+    def run():
+        options, humaneval_options = load_report_options(config)
+        return build_report(processed, results, humaneval, out, options, humaneval_options)
+
+    result = _guarded(run)
+    if result == 2:
+        return 2
+    if not quiet:
+        print(f"{result.out_dir}: report with {', '.join(result.sections)}: {len(result.tables)} table(s), "
+              f"{len(result.figures)} figure(s)")
+    return 0
 
 
 @app.command()

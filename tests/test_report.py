@@ -7,9 +7,10 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import PROCESSED, RAW
 
-from mad_data.report import ReportSection, build_report, report_cli
+from conftest import PROCESSED, RAW
+from mad_data.cli import report_cli
+from mad_data.report import ReportSection, build_report
 from mad_data.report.document import (
     Column,
     Formats,

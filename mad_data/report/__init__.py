@@ -13,7 +13,7 @@ from mad_data.core.lazy import lazy_exports
 
 _EXPORTS = {
     "ReportSection": "mad_data.report.options",
-    **dict.fromkeys(("ReportResult", "build_report", "load_report_options", "report_cli"), "mad_data.report.build"),
+    **dict.fromkeys(("ReportResult", "build_report", "load_report_options"), "mad_data.report.build"),
 }
 __all__ = sorted(_EXPORTS)
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

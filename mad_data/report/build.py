@@ -10,19 +10,16 @@ from __future__ import annotations
 import base64
 import os
 import shutil
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.core.errors import BuildLockedError, ConfigError, InputError
-from mad_data.build.commit import OutputLock, own_leftovers
-from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
+from mad_data.build.commit import OutputLock, own_leftovers, remove_stale, replace_folder, restore_interrupted
+from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import load_toml, toml_validation_error
 from mad_data.core.writers import write_json
-from mad_data.report.options import ReportSection  # noqa: F401 (re-exported)
 from mad_data.report.document import (
     Section,
     render_html,
@@ -30,6 +27,7 @@ from mad_data.report.document import (
     table_latex,
 )
 from mad_data.report.inputs import Inputs
+from mad_data.report.options import ReportSection  # noqa: F401 (re-exported)
 from mad_data.survey.options import HumanEvalSection
 
 REPORT_FILE = "report.json"
@@ -183,24 +181,3 @@ def build_report(processed: Path | None, results: Path | None, humaneval: Path |
             raise
     return ReportResult(out, [s.key for s in sections], [t.name for s in sections for t in s.tables()],
                         [f.name for s in sections for f in s.figures()], files, report)
-
-
-
-
-def report_cli(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path, quiet: bool = False,
-               *, config: Path | None = None) -> int:
-    """The command: 0 when written; 2 on bad input (``error: <path>:<line>: <message>``, no traceback);
-    1 when another report holds the output folder."""
-    try:
-        options, humaneval_options = load_report_options(config)
-        result = build_report(processed, results, humaneval, out, options, humaneval_options)
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except BuildLockedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    if not quiet:
-        print(f"{result.out_dir}: report with {', '.join(result.sections)}: {len(result.tables)} table(s), "
-              f"{len(result.figures)} figure(s)")
-    return 0
