@@ -4,20 +4,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mad_data.build.executor import run_all
+from mad_data.can.database import database_alone
+from mad_data.can.ingest import ingest_log, map_channels
+from mad_data.can.readers import disguised, log_format, scan_text_log
+from mad_data.can.readers.base import Limits
 from mad_data.core.config import load_config
 from mad_data.core.errors import InputError
-from mad_data.build.executor import run_all
 from mad_data.core.roster import check_drivers, roster_ids, valid_drivers
+from mad_data.interviews import interview_files, read_interview_file
+from mad_data.survey.mdsi import study_mdsi
 
 #: malformed lines listed per log; past that, one line says how many more there are
 MAX_PROBLEMS_PER_FILE = 3
 
 
 def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
-    from mad_data.can.database import database_alone as load_database
-    from mad_data.can.ingest import ingest_log, map_channels
-    from mad_data.can.readers import disguised, log_format, scan_text_log
-    from mad_data.can.readers.base import Limits
 
     raw = Path(raw_dir)
     config = load_config(raw)
@@ -33,7 +35,7 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
                                        f"(the first {len(problems)} are above)"))
         if problems:
             return problems
-        database = load_database(raw / config.can.database)
+        database = database_alone(raw / config.can.database)
         mapped = map_channels(database, config.can, raw / config.can.database)
         ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
     except InputError as exc:
@@ -43,7 +45,6 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
 
 def _check_interviews(raw: Path, config) -> list[InputError]:
     """Every interview file read as the build reads it, each file's first problem reported."""
-    from mad_data.interviews import interview_files, read_interview_file
 
     found = []
     files, _ = interview_files(raw / config.interviews.folder)
@@ -59,8 +60,6 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
     """Check config, roster, signal database and every CAN log; return all problems found.
 
     ``progress(label, total)``, when given, returns a function called once per log checked."""
-    from mad_data.can.database import database_alone as load_database
-    from mad_data.can.ingest import map_channels
 
     raw = Path(raw_dir)
     try:
@@ -70,13 +69,11 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
     problems = check_drivers(raw, config)
     database_path = raw / config.can.database
     try:
-        map_channels(load_database(database_path), config.can, database_path)
+        map_channels(database_alone(database_path), config.can, database_path)
     except InputError as exc:
         return problems + [exc]
     drivers = valid_drivers(raw, config)  # the rows that are fine still get their logs checked
     try:
-        from mad_data.survey.mdsi import study_mdsi
-
         study_mdsi(raw, config, roster_ids(raw, config))
     except InputError as exc:
         problems.append(exc)
