@@ -232,7 +232,7 @@ def _write_gz(text: str, path: Path) -> None:
 
 
 def _write_blf(log: BusLog, path: Path) -> None:
-    import can
+    import can  # python-can takes about 0.5 s to import and only the BLF writer needs it (not a cycle)
 
     with can.BLFWriter(str(path), channel=1) as writer:
         for t, frame_id, extended, data in zip(log.timestamp.tolist(), log.arbitration_id.tolist(),
