@@ -179,3 +179,56 @@ def remove_stale(paths) -> list[str]:
             warnings.append(f"could not remove the old output tree {where} ({exc.strerror or exc}); "
                             "it no longer blocks a build: remove it by hand")
     return warnings
+
+
+class StagedOutput:
+    """One writer's whole-folder commit of ``out``: the lock, the clean-up of a killed writer's
+    staging trees and of an interrupted commit, a fresh staging folder to write into, and on
+    leaving the ``with`` block the two-rename commit (or, after an exception or :meth:`discard`,
+    the staging folder removed and ``out`` untouched). Warnings about old trees that would not go
+    are collected in ``warnings``.
+
+    ``kind`` names the files beside ``out``: ``.<out>.<lock>``, ``.<out>.<kind>-<pid>``,
+    ``.<out>.<backup>``."""
+
+    def __init__(self, out: Path, what: str, kind: str, lock: str = "lock", backup: str = "previous",
+                 remove_lock: bool = False):
+        self.out = Path(out)
+        parent, name = self.out.parent, self.out.name
+        self.lock = OutputLock(parent / f".{name}.{lock}", what, remove=remove_lock)
+        self.prefix = f".{name}.{kind}-"
+        self.backup = parent / f".{name}.{backup}"
+        self.staging = parent / f"{self.prefix}{os.getpid()}"
+        self.warnings: list[str] = []
+        self.committed = False
+        self._discarded = False
+
+    def __enter__(self) -> StagedOutput:
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        self.lock.__enter__()
+        try:
+            self.warnings += restore_interrupted(self.out, self.backup)
+            self.warnings += remove_stale(own_leftovers(self.out.parent, self.prefix))
+            self.staging.mkdir(parents=True)
+        except BaseException:
+            self.lock.__exit__(None, None, None)
+            raise
+        return self
+
+    def discard(self) -> None:
+        """Leave ``out`` as it is (nothing changed) and remove the staging folder."""
+        self._discarded = True
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        try:
+            if exc_type is None and not self._discarded:
+                try:
+                    self.warnings += replace_folder(self.staging, self.out, self.backup)
+                    self.committed = True
+                except BaseException:
+                    shutil.rmtree(self.staging, ignore_errors=True)
+                    raise
+            else:
+                shutil.rmtree(self.staging, ignore_errors=True)
+        finally:
+            self.lock.__exit__(None, None, None)

@@ -30,8 +30,7 @@ from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
 from mad_data.build.executor import Executor, LocalExecutor, run_all
 from mad_data.core.records import Manifest, StageRecord
-from mad_data.build.commit import OutputLock, check_build_out, own_leftovers
-from mad_data.build.commit import remove_stale, replace_folder, restore_interrupted
+from mad_data.build.commit import OutputLock, StagedOutput, check_build_out
 
 
 MANIFEST = "manifest.json"
@@ -118,13 +117,6 @@ def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> list[
 _Lock = OutputLock  # the build's lock (kept under its old name)
 
 
-def _recover(out: Path, backup: Path) -> list[str]:
-    """Undo a commit that was interrupted between its two renames; drop killed builds' trees
-    (``.<out>.building-<pid>``, nothing else)."""
-    warnings = restore_interrupted(out, backup)
-    return warnings + remove_stale(own_leftovers(out.parent, f".{out.name}.building-"))
-
-
 def _known_files(finalize) -> Callable[[Path], set[str] | None]:
     """The files an earlier build wrote into a folder, by its manifest (None: no manifest)."""
     extra = set(getattr(finalize, "outputs", ()))
@@ -162,30 +154,23 @@ def run_build(
     levels = plan(raw, config, pairs) if pairs else plan(raw, config)
     result = BuildResult(Path(out_dir))
     executor = executor or LocalExecutor(jobs)
-    with OutputLock(out.parent / f".{out.name}.lock"), executor:  # a Dask cluster lives for the whole build
-        backup = out.parent / f".{out.name}.previous"
-        result.warnings.extend(_recover(out, backup))
+    with StagedOutput(out, "build", "building") as commit, executor:  # a Dask cluster lives for the whole build
+        result.warnings.extend(commit.warnings)
         old = _read_manifest(out)
-        staging = out.parent / f".{out.name}.building-{os.getpid()}"
-        staging.mkdir(parents=True)
-        try:
-            records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
-            manifest = Manifest(tool_versions=tool_versions(), config_sha256=config.section_digest(
-                *type(config).model_fields), stages=records)
-            text = manifest.model_dump_json(indent=2) + "\n"
-            (staging / MANIFEST).write_text(text, encoding="utf-8")
-            extra = finalize(staging, config) if finalize else []  # files about the whole tree, written last
-            old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None
-            same_extra = all((out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes()
-                             for rel in extra)
-            if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
-                shutil.rmtree(staging)
-                return result
-            result.warnings.extend(replace_folder(staging, out, backup))
-            result.changed = True
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
+        staging = commit.staging
+        records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
+        manifest = Manifest(tool_versions=tool_versions(), config_sha256=config.section_digest(
+            *type(config).model_fields), stages=records)
+        text = manifest.model_dump_json(indent=2) + "\n"
+        (staging / MANIFEST).write_text(text, encoding="utf-8")
+        extra = finalize(staging, config) if finalize else []  # files about the whole tree, written last
+        old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None
+        same_extra = all((out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes()
+                         for rel in extra)
+        if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
+            commit.discard()
+    result.changed = commit.committed
+    result.warnings.extend(w for w in commit.warnings if w not in result.warnings)
     return result
 
 

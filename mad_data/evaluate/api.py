@@ -11,7 +11,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import shutil
 import tempfile
 import weakref
@@ -24,7 +23,7 @@ import pandas as pd
 from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.build.commit import OutputLock, own_leftovers, remove_stale, replace_folder, restore_interrupted
+from mad_data.build.commit import StagedOutput
 from mad_data.build.executor import Executor, run_all
 from mad_data.build.runner import tool_versions
 from mad_data.core.errors import ConfigError, InputError
@@ -347,22 +346,11 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
     if out.resolve() == root or root in out.resolve().parents:
         raise InputError(out, f"is inside the runs folder {runs_dir}; write the results elsewhere")
     _check_replaceable(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with OutputLock(out.parent / f".{out.name}.lock", "evaluation"):
-        remove_stale(own_leftovers(out.parent, f".{out.name}.evaluating-"))
-        staging = out.parent / f".{out.name}.evaluating-{os.getpid()}"
-        backup = out.parent / f".{out.name}.previous"
-        restore_interrupted(out, backup)
-        try:
-            staging.mkdir()
-            # each run's per-step part goes into the staging folder as it is scored
-            evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file,
-                                  executor=executor, step_dir=staging)
-            files = write_outputs(evaluation, staging, options)
-            replace_folder(staging, out, backup)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
+    with StagedOutput(out, "evaluation", "evaluating") as commit:
+        # each run's per-step part goes into the staging folder as it is scored
+        evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file,
+                              executor=executor, step_dir=commit.staging)
+        files = write_outputs(evaluation, commit.staging, options)
     return EvaluationResult(out, evaluation.metrics, files)
 
 

@@ -8,15 +8,13 @@ is not a report (no ``report.json``) is never replaced.
 from __future__ import annotations
 
 import base64
-import os
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.build.commit import OutputLock, own_leftovers, remove_stale, replace_folder, restore_interrupted
+from mad_data.build.commit import StagedOutput
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import load_toml, toml_validation_error
 from mad_data.core.writers import write_json
@@ -165,19 +163,8 @@ def build_report(processed: Path | None, results: Path | None, humaneval: Path |
             raise InputError(out, f"is the input folder {source}; write the report elsewhere")
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_FILE).is_file())):
         raise InputError(out, f"exists and is not a report (no {REPORT_FILE}); choose another --out")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with OutputLock(out.parent / f".{out.name}.report.lock", "report", remove=True):
-        remove_stale(own_leftovers(out.parent, f".{out.name}.report-"))
-        staging = out.parent / f".{out.name}.report-{os.getpid()}"
-        backup = out.parent / f".{out.name}.report.previous"
-        restore_interrupted(out, backup)
-        try:
-            staging.mkdir()
-            sections, report = assemble(processed, results, humaneval, staging, options, humaneval_options)
-            files = write_report(sections, report, staging, options)
-            replace_folder(staging, out, backup)
-        except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
-            raise
+    with StagedOutput(out, "report", "report", lock="report.lock", backup="report.previous", remove_lock=True) as commit:
+        sections, report = assemble(processed, results, humaneval, commit.staging, options, humaneval_options)
+        files = write_report(sections, report, commit.staging, options)
     return ReportResult(out, [s.key for s in sections], [t.name for s in sections for t in s.tables()],
                         [f.name for s in sections for f in s.figures()], files, report)
