@@ -22,6 +22,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.core.errors import InputError
+from mad_data.core.files import jsonl_objects
 from mad_data.core.records import MemoryUnit
 from mad_data.demos.records import Demonstration, PromptUnit, prompt_json
 
@@ -92,15 +93,7 @@ def load_demonstrations(style: str, path: str | Path | None = None) -> Demonstra
     except UnicodeDecodeError:
         raise InputError(file, "not UTF-8 text") from None
     found = Demonstrations()
-    for number, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            data = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise InputError(file, f"not valid JSON: {exc.msg} (column {exc.colno})", line=number) from None
-        if not isinstance(data, dict):
-            raise InputError(file, "expected a JSON object", line=number)
+    for number, data in jsonl_objects(file, lines, comments=False):
         try:
             unit = PromptUnit.model_validate(data) if set(data) == _TRIPLE else Demonstration.model_validate(data)
         except ValidationError as exc:

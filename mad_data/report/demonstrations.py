@@ -5,10 +5,10 @@ whatever provenance fields are present (``style``, ``rank``, ``driver_id``, ``co
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from mad_data.core.errors import InputError
+from mad_data.core.files import jsonl_objects
 from mad_data.core.records import Action
 from mad_data.report import figures as fig
 from mad_data.report.document import Column, Figure, Formats, Paragraph, Section, Table
@@ -25,15 +25,7 @@ def has_demonstrations(processed: Path) -> bool:
 def read_demonstrations(processed: Path, inputs: Inputs) -> list[dict]:
     records = []
     for path in sorted((processed / "demonstrations").glob("*.jsonl")):
-        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-            if not line.strip() or line.lstrip().startswith("#"):
-                continue
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError as exc:
-                raise InputError(path, f"not a JSON object: {exc.msg}", line=number) from None
-            if not isinstance(record, dict):
-                raise InputError(path, "not a JSON object", line=number)
+        for number, record in jsonl_objects(path, path.read_text(encoding="utf-8").splitlines()):
             provenance = record.get("provenance") if isinstance(record.get("provenance"), dict) else {}
             action = record.get("Action", record.get("action"))
             where = provenance.get("source") or record.get("source") or ""
