@@ -76,9 +76,19 @@ def benchmark_dbc(folder: Path) -> Path:
 DBC = SAMPLE_DBC  # replaced in main() by the benchmark database
 
 #: (id, frames per second, extended); the first three are mapped, the rest are traffic
-TRAFFIC = [(0x025, 25, False), (0x0B4, 10, False), (0x2C1, 10, False), (0x1A0, 10, False), (0x3F1, 5, False),
-           (0x120, 50, False), (0x130, 50, False), (0x140, 20, False), (0x3E1, 1, False), (0x18FEF100, 10, True),
-           (0x18F00400, 20, True)]
+TRAFFIC = [
+    (0x025, 25, False),
+    (0x0B4, 10, False),
+    (0x2C1, 10, False),
+    (0x1A0, 10, False),
+    (0x3F1, 5, False),
+    (0x120, 50, False),
+    (0x130, 50, False),
+    (0x140, 20, False),
+    (0x3E1, 1, False),
+    (0x18FEF100, 10, True),
+    (0x18F00400, 20, True),
+]
 
 
 def frames(count: int, seed: int = 1):
@@ -99,8 +109,10 @@ def frames(count: int, seed: int = 1):
     speed = np.abs(np.sin(t / 60)) * 50  # km/h
     for frame_id, fields in {
         0x0B4: [(to_raw(speed, 0.01, 0, 16, False), 7, 16, True)],
-        0x2C1: [(to_raw(np.abs(np.sin(t / 7)) * 40, 0.1, 0, 10, False), 0, 10, False),
-                (to_raw(np.abs(np.cos(t / 9)) * 30, 0.1, 0, 10, False), 16, 10, False)],
+        0x2C1: [
+            (to_raw(np.abs(np.sin(t / 7)) * 40, 0.1, 0, 10, False), 0, 10, False),
+            (to_raw(np.abs(np.cos(t / 9)) * 30, 0.1, 0, 10, False), 16, 10, False),
+        ],
         0x025: [(to_raw(np.sin(t / 5) * 300, 0.1, 0, 16, True), 7, 16, True)],
     }.items():
         rows = ident == frame_id
@@ -114,9 +126,24 @@ def write_blf(path: Path, t, ident, extended, data) -> None:
     """A BLF of CAN_MESSAGE objects (header v1, ns timestamps) in zlib containers."""
     n = t.size
     start_ms = int(START * 1000) / 1000
-    record = np.dtype([("sig", "S4"), ("hsize", "<u2"), ("hver", "<u2"), ("size", "<u4"), ("type", "<u4"),
-                       ("flags", "<u4"), ("client", "<u2"), ("over", "<u2"), ("ts", "<u8"),
-                       ("channel", "<u2"), ("mflags", "u1"), ("dlc", "u1"), ("id", "<u4"), ("data", "u1", (8,))])
+    record = np.dtype(
+        [
+            ("sig", "S4"),
+            ("hsize", "<u2"),
+            ("hver", "<u2"),
+            ("size", "<u4"),
+            ("type", "<u4"),
+            ("flags", "<u4"),
+            ("client", "<u2"),
+            ("over", "<u2"),
+            ("ts", "<u8"),
+            ("channel", "<u2"),
+            ("mflags", "u1"),
+            ("dlc", "u1"),
+            ("id", "<u4"),
+            ("data", "u1", (8,)),
+        ]
+    )
     objects = np.zeros(n, record)
     objects["sig"], objects["hsize"], objects["hver"], objects["size"], objects["type"] = b"LOBJ", 32, 1, 48, 1
     objects["flags"] = 2
@@ -129,26 +156,69 @@ def write_blf(path: Path, t, ident, extended, data) -> None:
         out.write(b"\0" * 144)
         step = 128 * 1024 - (128 * 1024) % 48
         for at in range(0, len(stream), step):
-            piece = stream[at:at + step]
+            piece = stream[at : at + step]
             packed = zlib.compress(piece, 6)
             body = struct.pack("<H6xL4x", 2, len(piece)) + packed
-            out.write(struct.pack("<4sHHLL", b"LOBJ", 16, 1, 16 + len(body), 10) + body + b"\0" * ((16 + len(body)) % 4))
+            out.write(
+                struct.pack("<4sHHLL", b"LOBJ", 16, 1, 16 + len(body), 10) + body + b"\0" * ((16 + len(body)) % 4)
+            )
         size = out.tell()
         stamp = time.gmtime(START)
-        system = (stamp.tm_year, stamp.tm_mon, (stamp.tm_wday + 1) % 7, stamp.tm_mday, stamp.tm_hour, stamp.tm_min,
-                  stamp.tm_sec, 250)
+        system = (
+            stamp.tm_year,
+            stamp.tm_mon,
+            (stamp.tm_wday + 1) % 7,
+            stamp.tm_mday,
+            stamp.tm_hour,
+            stamp.tm_min,
+            stamp.tm_sec,
+            250,
+        )
         end = time.gmtime(float(t[-1]))
-        system_end = (end.tm_year, end.tm_mon, (end.tm_wday + 1) % 7, end.tm_mday, end.tm_hour, end.tm_min, end.tm_sec, 0)
+        system_end = (
+            end.tm_year,
+            end.tm_mon,
+            (end.tm_wday + 1) % 7,
+            end.tm_mday,
+            end.tm_hour,
+            end.tm_min,
+            end.tm_sec,
+            0,
+        )
         out.seek(0)
-        out.write(struct.pack("<4sLBBBBBBBBQQLL8H8H", b"LOGG", 144, 5, 0, 0, 0, 2, 6, 8, 1, size, 144 + len(stream), n, 0,
-                              *system, *system_end))
+        out.write(
+            struct.pack(
+                "<4sLBBBBBBBBQQLL8H8H",
+                b"LOGG",
+                144,
+                5,
+                0,
+                0,
+                0,
+                2,
+                6,
+                8,
+                1,
+                size,
+                144 + len(stream),
+                n,
+                0,
+                *system,
+                *system_end,
+            )
+        )
 
 
 def write_asc(path: Path, t, ident, extended, data) -> None:
     hexed = [" ".join(f"{b:02X}" for b in row) for row in data.tolist()]
     relative = (t - 1717405200.25).tolist()
-    lines = ["date Mon Jun 03 09:00:00.250 am 2024", "base hex  timestamps absolute", "internal events logged",
-             "Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024", "   0.000000 Start of measurement"]
+    lines = [
+        "date Mon Jun 03 09:00:00.250 am 2024",
+        "base hex  timestamps absolute",
+        "internal events logged",
+        "Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024",
+        "   0.000000 Start of measurement",
+    ]
     for rel, frame_id, ext, payload in zip(relative, ident.tolist(), extended.tolist(), hexed):
         name = f"{frame_id:X}x" if ext else f"{frame_id:X}"
         lines.append(f"{rel:11.6f} 1  {name:<15} Rx   d 8 {payload}")
@@ -160,7 +230,11 @@ def write_candump(path: Path, t, ident, extended, data) -> None:
     hexed = [bytes(row).hex().upper() for row in data]
     with gzip.open(path, "wt", compresslevel=1) as out:
         for stamp, frame_id, ext, payload in zip(t.tolist(), ident.tolist(), extended.tolist(), hexed):
-            out.write(f"({stamp:.6f}) can0 {frame_id:08X}#{payload}\n" if ext else f"({stamp:.6f}) can0 {frame_id:03X}#{payload}\n")
+            out.write(
+                f"({stamp:.6f}) can0 {frame_id:08X}#{payload}\n"
+                if ext
+                else f"({stamp:.6f}) can0 {frame_id:03X}#{payload}\n"
+            )
 
 
 def baseline(path: Path) -> tuple[float, int]:
@@ -184,9 +258,15 @@ def ours(path: Path):
     from mad_data.can.ingest import ingest_log, map_channels
     from mad_data.core.config import CanSection, ResampleSection
 
-    can = CanSection(database="x", channels={
-        "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"},
-        "brake_pct": {"signal": "PEDALS.BRAKE"}, "steering_deg": {"signal": "STEERING.STEER_ANGLE"}})
+    can = CanSection(
+        database="x",
+        channels={
+            "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"},
+            "throttle_pct": {"signal": "PEDALS.THROTTLE"},
+            "brake_pct": {"signal": "PEDALS.BRAKE"},
+            "steering_deg": {"signal": "STEERING.STEER_ANGLE"},
+        },
+    )
     database, _ = load_database(DBC)
     mapped = map_channels(database, can, DBC)
     started = time.perf_counter()
@@ -199,9 +279,16 @@ def reference_table(path: Path):
     from mad_data.can.ingest import ingest_log, map_channels
     from mad_data.core.config import CanSection, ResampleSection
 
-    can = CanSection(database="x", reader="python-can", channels={
-        "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"}, "throttle_pct": {"signal": "PEDALS.THROTTLE"},
-        "brake_pct": {"signal": "PEDALS.BRAKE"}, "steering_deg": {"signal": "STEERING.STEER_ANGLE"}})
+    can = CanSection(
+        database="x",
+        reader="python-can",
+        channels={
+            "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"},
+            "throttle_pct": {"signal": "PEDALS.THROTTLE"},
+            "brake_pct": {"signal": "PEDALS.BRAKE"},
+            "steering_deg": {"signal": "STEERING.STEER_ANGLE"},
+        },
+    )
     database, _ = load_database(DBC)
     return ingest_log("BENCH", path, path.name, database, map_channels(database, can, DBC), can, ResampleSection())[0]
 
@@ -211,10 +298,12 @@ def peak_memory(path: Path, database: Path) -> float:
 
     Read from ``VmHWM`` in /proc/self/status, which starts afresh with the new program; the
     process's ``ru_maxrss`` would still count the pages of the (large) parent it was forked from."""
-    code = ("import sys; sys.path.insert(0, %r); import can_ingest; from pathlib import Path; "
-            "can_ingest.DBC = Path(%r); seconds, table, report = can_ingest.ours(Path(%r)); "
-            "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
-            "print(seconds, report.frames_read, hwm)") % (str(Path(__file__).parent), str(database), str(path))
+    code = (
+        "import sys; sys.path.insert(0, %r); import can_ingest; from pathlib import Path; "
+        "can_ingest.DBC = Path(%r); seconds, table, report = can_ingest.ours(Path(%r)); "
+        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
+        "print(seconds, report.frames_read, hwm)"
+    ) % (str(Path(__file__).parent), str(database), str(path))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     return float(out[0]), int(out[1]), int(out[2]) / 1024
 
@@ -225,8 +314,12 @@ def main() -> None:
     parser.add_argument("--big-frames", type=int, default=10_000_000)
     parser.add_argument("--keep", type=Path, help="keep the generated logs here")
     parser.add_argument("--check", action="store_true", help="also check both paths give the same telemetry")
-    parser.add_argument("--repeat", type=int, default=2,
-                        help="time each side this many times and keep the best (the machine is shared; default 2)")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=2,
+        help="time each side this many times and keep the best (the machine is shared; default 2)",
+    )
     args = parser.parse_args()
     folder = args.keep or Path(tempfile.mkdtemp(prefix="mad-data-bench-"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -237,8 +330,10 @@ def main() -> None:
     write_blf(logs["blf"], t, ident, extended, data)
     write_asc(logs["asc"], t, ident, extended, data)
     write_candump(logs["candump"], t, ident, extended, data)
-    print(f"{args.frames:,} frames, {len(TRAFFIC)} ids (3 mapped messages, 4 channels); python {sys.version.split()[0]}; "
-          f"best of {args.repeat} for both sides")
+    print(
+        f"{args.frames:,} frames, {len(TRAFFIC)} ids (3 mapped messages, 4 channels); python {sys.version.split()[0]}; "
+        f"best of {args.repeat} for both sides"
+    )
     print(f"{'format':<8} {'baseline fps':>14} {'mad-data fps':>14} {'ratio':>7}")
     for name, path in logs.items():
         base_s = min(baseline(path)[0] for _ in range(args.repeat))
@@ -257,8 +352,10 @@ def main() -> None:
         write_blf(big, t, ident, extended, data)
         del t, ident, extended, data
         seconds, count, rss = peak_memory(big, DBC)
-        print(f"{count:,}-frame BLF ({big.stat().st_size / 2**20:,.0f} MiB): {count / seconds:,.0f} fps, "
-              f"peak memory {rss:,.0f} MiB (target < 1024)")
+        print(
+            f"{count:,}-frame BLF ({big.stat().st_size / 2**20:,.0f} MiB): {count / seconds:,.0f} fps, "
+            f"peak memory {rss:,.0f} MiB (target < 1024)"
+        )
     if not args.keep:
         shutil.rmtree(folder)
 

@@ -38,10 +38,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from can_ingest import START, TRAFFIC, benchmark_dbc, frames, write_blf  # noqa: E402
 
-from mad_data.build.runner import run_build  # noqa: E402
 from mad_data.build.diff import diff_outputs  # noqa: E402
 from mad_data.build.executor import DaskExecutor, LocalExecutor, run_all  # noqa: E402
 from mad_data.build.plan import plan, stage_ingest  # noqa: E402
+from mad_data.build.runner import run_build  # noqa: E402
 
 BASE_RATE = sum(hz for _, hz, _ in TRAFFIC)  # frames/s of can_ingest's traffic
 FILLER_FIRST_ID = 0x600  # free in the benchmark database: the filler is counted as unknown ids
@@ -67,6 +67,7 @@ signal = "STEERING.STEER_ANGLE"
 
 # -- the fleet ---------------------------------------------------------------------------------------
 
+
 def driver_id(index: int, drivers: int) -> str:
     return f"F{index + 1:0{max(3, len(str(drivers)))}d}"
 
@@ -90,8 +91,12 @@ def filler(seconds: float, rate: float, seed: int):
         times.append(t)
         ids.append(np.full(n, FILLER_FIRST_ID + k, np.uint32))
         data.append(payload)
-    return (np.round((START + np.concatenate(times)) * 1e6) / 1e6, np.concatenate(ids),
-            np.zeros(sum(len(t) for t in times), bool), np.concatenate(data))
+    return (
+        np.round((START + np.concatenate(times)) * 1e6) / 1e6,
+        np.concatenate(ids),
+        np.zeros(sum(len(t) for t in times), bool),
+        np.concatenate(data),
+    )
 
 
 def write_driver_log(index: int, path: str, minutes: float, bus_load: float) -> tuple[int, int]:
@@ -112,14 +117,17 @@ def make_fleet(raw: Path, drivers: int, minutes: float, bus_load: float, jobs: i
     (raw / "mad-data.toml").write_text(CONFIG)
     ids = [driver_id(i, drivers) for i in range(drivers)]
     groups = ("ordinary", "professional")
-    (raw / "drivers.csv").write_text("driver_id,group,can_log\n" + "".join(
-        f"{d},{groups[i % 3 == 2]},can/{d}.blf\n" for i, d in enumerate(ids)))
-    written = run_all(write_driver_log, [(i, str(raw / "can" / f"{d}.blf"), minutes, bus_load)
-                                         for i, d in enumerate(ids)], jobs=jobs)
+    (raw / "drivers.csv").write_text(
+        "driver_id,group,can_log\n" + "".join(f"{d},{groups[i % 3 == 2]},can/{d}.blf\n" for i, d in enumerate(ids))
+    )
+    written = run_all(
+        write_driver_log, [(i, str(raw / "can" / f"{d}.blf"), minutes, bus_load) for i, d in enumerate(ids)], jobs=jobs
+    )
     return sum(n for n, _ in written), sum(b for _, b in written)
 
 
 # -- measuring inside the workers ----------------------------------------------------------------------
+
 
 def peak_kib() -> int:
     """This process's peak resident memory (KiB): VmHWM, or ru_maxrss where /proc is absent."""
@@ -198,6 +206,7 @@ def timed(label, raw: Path, work: Path, executor, workers: int, repeat: int = 1)
 
 # -- main ----------------------------------------------------------------------------------------------
 
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--drivers", type=int, default=200)
@@ -217,9 +226,12 @@ def main() -> None:
     total_frames, total_bytes = make_fleet(raw, args.drivers, args.minutes, args.bus_load, args.workers)
     generated = time.perf_counter() - started
     driver_hours = args.drivers * args.minutes / 60
-    print(f"fleet: {args.drivers} drivers x {args.minutes:g} min at {args.bus_load:g} frames/s: {total_frames:,} frames, "
-          f"BLF {total_bytes / 2**20:,.1f} MiB ({total_bytes / total_frames:.1f} bytes/frame), generated in "
-          f"{generated:.1f} s; {os.cpu_count()} cores; python {sys.version.split()[0]}", flush=True)
+    print(
+        f"fleet: {args.drivers} drivers x {args.minutes:g} min at {args.bus_load:g} frames/s: {total_frames:,} frames, "
+        f"BLF {total_bytes / 2**20:,.1f} MiB ({total_bytes / total_frames:.1f} bytes/frame), generated in "
+        f"{generated:.1f} s; {os.cpu_count()} cores; python {sys.version.split()[0]}",
+        flush=True,
+    )
 
     runs = [timed("local-1", raw, work, LocalExecutor(1), 1, args.repeat)]
     runs.append(timed(f"local-{args.workers}", raw, work, LocalExecutor(args.workers), args.workers, args.repeat))
@@ -235,20 +247,31 @@ def main() -> None:
     assert frames_read == total_frames, (frames_read, total_frames)
     telemetry_bytes = sum(p.stat().st_size for p in (runs[0]["out"] / "telemetry").rglob("*.parquet"))
     single = runs[0]["seconds"]
-    print(f"\nbest of {args.repeat} build(s) of the ingest level each (all times: {'; '.join(run['label'] + ' ' + ', '.join(f'{x:.1f}' for x in run['all_seconds']) + ' s' for run in runs)})")
-    print(f"{'executor':<22}{'workers':>8}{'seconds':>9}{'frames/s':>13}{'speedup':>9}{'efficiency':>12}"
-          f"{'peak MiB/worker (each)':>26}")
+    print(
+        f"\nbest of {args.repeat} build(s) of the ingest level each (all times: {'; '.join(run['label'] + ' ' + ', '.join(f'{x:.1f}' for x in run['all_seconds']) + ' s' for run in runs)})"
+    )
+    print(
+        f"{'executor':<22}{'workers':>8}{'seconds':>9}{'frames/s':>13}{'speedup':>9}{'efficiency':>12}"
+        f"{'peak MiB/worker (each)':>26}"
+    )
     for run in runs:
         name = {"local": "local processes", "dask": "dask LocalCluster"}[run["label"].split("-")[0]]
         speedup = single / run["seconds"]
         peaks = ", ".join(f"{p:,.0f}" for p in run["peaks"][:4]) + (", ..." if len(run["peaks"]) > 4 else "")
-        print(f"{name:<22}{run['workers']:>8}{run['seconds']:>9.2f}{total_frames / run['seconds']:>13,.0f}"
-              f"{speedup:>8.2f}x{speedup / run['workers']:>11.0%}  {peaks:>24}")
-    print(f"(1 local worker is the benchmark process itself; the other local workers are forked from it "
-          f"({runs[1]['baseline_mib']:,.0f} MiB resident) and count the pages they share with it; Dask workers are "
-          f"fresh processes" + (f"; the LocalCluster took {startup:.1f} s to start, not counted above)" if startup else ")"))
-    print(f"load average at the end (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} on "
-          f"{os.cpu_count()} cores (other work on the machine slows every figure above)")
+        print(
+            f"{name:<22}{run['workers']:>8}{run['seconds']:>9.2f}{total_frames / run['seconds']:>13,.0f}"
+            f"{speedup:>8.2f}x{speedup / run['workers']:>11.0%}  {peaks:>24}"
+        )
+    print(
+        f"(1 local worker is the benchmark process itself; the other local workers are forked from it "
+        f"({runs[1]['baseline_mib']:,.0f} MiB resident) and count the pages they share with it; Dask workers are "
+        f"fresh processes"
+        + (f"; the LocalCluster took {startup:.1f} s to start, not counted above)" if startup else ")")
+    )
+    print(
+        f"load average at the end (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} on "
+        f"{os.cpu_count()} cores (other work on the machine slows every figure above)"
+    )
     same = all(diff_outputs(runs[0]["out"], run["out"]) == [] for run in runs[1:])
     print(f"outputs of every executor are the same build (mad_data.build.diff.diff_outputs): {'yes' if same else 'NO'}")
 
@@ -260,18 +283,28 @@ def main() -> None:
     peak = max(best["peaks"])
     cluster_fps = 64 * per_worker
     programme_hours = 500 * 100
-    print(f"\nEXTRAPOLATION to a 64-worker cluster (not measured; assumes the per-worker rate of the "
-          f"{best['label']} run holds at 64 workers and storage keeps up):")
-    print(f"  input: {bytes_per_driver_hour / 2**20:,.0f} MiB of BLF per driver-hour ({frames_per_driver_hour:,.0f} frames "
-          f"at {args.bus_load:g} frames/s); output: {telemetry_bytes / driver_hours / 2**20:,.2f} MiB of telemetry per driver-hour")
-    print(f"  throughput: {per_core_1:,.0f} frames/s per core alone, {per_worker:,.0f} frames/s per worker with "
-          f"{best['workers']} workers")
-    print(f"  64 workers: {cluster_fps:,.0f} frames/s = {cluster_fps / frames_per_driver_hour * 3600:,.0f} driver-hours "
-          f"ingested per hour; storage must deliver {cluster_fps * total_bytes / total_frames / 2**20:,.0f} MiB/s; "
-          f"memory {64 * peak / 1024:,.1f} GiB at {peak:,.0f} MiB per worker")
-    print(f"  e.g. 500 drivers x 100 h ({programme_hours:,} driver-hours): "
-          f"{programme_hours * bytes_per_driver_hour / 2**40:,.2f} TiB of logs, "
-          f"{programme_hours * frames_per_driver_hour / cluster_fps / 3600:,.1f} h of ingestion")
+    print(
+        f"\nEXTRAPOLATION to a 64-worker cluster (not measured; assumes the per-worker rate of the "
+        f"{best['label']} run holds at 64 workers and storage keeps up):"
+    )
+    print(
+        f"  input: {bytes_per_driver_hour / 2**20:,.0f} MiB of BLF per driver-hour ({frames_per_driver_hour:,.0f} frames "
+        f"at {args.bus_load:g} frames/s); output: {telemetry_bytes / driver_hours / 2**20:,.2f} MiB of telemetry per driver-hour"
+    )
+    print(
+        f"  throughput: {per_core_1:,.0f} frames/s per core alone, {per_worker:,.0f} frames/s per worker with "
+        f"{best['workers']} workers"
+    )
+    print(
+        f"  64 workers: {cluster_fps:,.0f} frames/s = {cluster_fps / frames_per_driver_hour * 3600:,.0f} driver-hours "
+        f"ingested per hour; storage must deliver {cluster_fps * total_bytes / total_frames / 2**20:,.0f} MiB/s; "
+        f"memory {64 * peak / 1024:,.1f} GiB at {peak:,.0f} MiB per worker"
+    )
+    print(
+        f"  e.g. 500 drivers x 100 h ({programme_hours:,} driver-hours): "
+        f"{programme_hours * bytes_per_driver_hour / 2**40:,.2f} TiB of logs, "
+        f"{programme_hours * frames_per_driver_hour / cluster_fps / 3600:,.1f} h of ingestion"
+    )
     if not args.keep:
         shutil.rmtree(work)
 

@@ -27,6 +27,7 @@ RAW = REPO / "raw"
 
 # --- generators --------------------------------------------------------------------------------
 
+
 def blf_header(file_size: int = 0) -> bytes:
     fields = [b"LOGG", 144, 0, 0, 0, 0, 0, 0, 0, 0, file_size, 0, 0, 0] + [2024, 6, 1, 3, 9, 0, 0, 0] * 2
     raw = struct.pack("<4sLBBBBBBBBQQLL8H8H", *fields)
@@ -81,7 +82,9 @@ def unused_val_dbc(path: Path, count: int) -> Path:
 
 def many_messages_dbc(path: Path, count: int) -> Path:
     text = (RAW / "can" / "vehicle.dbc").read_text()
-    extra = "".join(f'BO_ {0x80000000 + 4096 + i} M{i}: 8 X\n SG_ S{i} : 0|8@1+ (1,0) [0|255] "" X\n\n' for i in range(count))
+    extra = "".join(
+        f'BO_ {0x80000000 + 4096 + i} M{i}: 8 X\n SG_ S{i} : 0|8@1+ (1,0) [0|255] "" X\n\n' for i in range(count)
+    )
     path.write_text(text + "\n" + extra)
     return path
 
@@ -113,8 +116,10 @@ def asc_long_token(path: Path, size: int) -> Path:
 
 def sqlite_text_timestamp(path: Path) -> Path:
     with sqlite3.connect(path) as db:
-        db.execute("CREATE TABLE messages (ts REAL, arbitration_id INTEGER, extended INTEGER, remote INTEGER, "
-                   "error INTEGER, dlc INTEGER, data BLOB)")
+        db.execute(
+            "CREATE TABLE messages (ts REAL, arbitration_id INTEGER, extended INTEGER, remote INTEGER, "
+            "error INTEGER, dlc INTEGER, data BLOB)"
+        )
         rows = [(1717405200.0 + i * 0.01, 0xB4, 0, 0, 0, 8, bytes(8)) for i in range(50)]
         rows[10] = ("yesterday", 0xB4, 0, 0, 0, 8, bytes(8))
         db.executemany("INSERT INTO messages VALUES (?, ?, ?, ?, ?, ?, ?)", rows)
@@ -187,6 +192,7 @@ print(json.dumps({"s": time.perf_counter() - start, "mb": hwm / 1024, "outcome":
 
 def cases(tmp: Path):
     """(name, input size note, raw folder builder, mode)."""
+
     def one(name, make, extra=None, database=None, mode="build"):
         def build():
             folder = tmp / name
@@ -194,6 +200,7 @@ def cases(tmp: Path):
             log = make(folder)
             db = database(folder) if database else None
             return study(folder, log, extra, db), log
+
         return name, build, mode
 
     yield one("blf-bomb-1.6MB", lambda d: blf_bomb(d / "bomb.blf", 1_600 << 20))
@@ -201,17 +208,20 @@ def cases(tmp: Path):
     yield one("gz-10GB-no-newline", lambda d: gz_repeated(d / "bomb.asc.gz", b"A", 10 << 30))
     yield one("gz-10GB-blank-lines", lambda d: gz_repeated(d / "bomb.log.gz", b"\n", 10 << 30))
     yield one("gz-1GB-one-line", lambda d: gz_repeated(d / "line.asc.gz", b"0.1 1 B4 Rx d 8 ", 1 << 30, b"\n"))
-    yield one("dbc-5000-unused-VAL", _sample_blf,
-              database=lambda d: unused_val_dbc(d / "v.dbc", 5000))
-    yield one("dbc-100k-messages (refused)", _sample_blf,
-              database=lambda d: many_messages_dbc(d / "v.dbc", 100_000))
-    yield one("rate-1000-jump-80000s", lambda d: candump_moved(d / "moved.log", 80_000),
-              {"resample": "max_jump_s = 1e9\nrate_hz = 1000"})
-    yield one("duration-1e10-jump-100y", lambda d: candump_moved(d / "moved.log", 100 * 365.25 * 86400),
-              {"resample": "max_jump_s = 1e12\nmax_duration_s = 1e10"})
+    yield one("dbc-5000-unused-VAL", _sample_blf, database=lambda d: unused_val_dbc(d / "v.dbc", 5000))
+    yield one("dbc-100k-messages (refused)", _sample_blf, database=lambda d: many_messages_dbc(d / "v.dbc", 100_000))
+    yield one(
+        "rate-1000-jump-80000s",
+        lambda d: candump_moved(d / "moved.log", 80_000),
+        {"resample": "max_jump_s = 1e9\nrate_hz = 1000"},
+    )
+    yield one(
+        "duration-1e10-jump-100y",
+        lambda d: candump_moved(d / "moved.log", 100 * 365.25 * 86400),
+        {"resample": "max_jump_s = 1e12\nmax_duration_s = 1e10"},
+    )
     yield one("candump-jump-80000s", lambda d: candump_moved(d / "moved.log", 80_000))
-    yield one("dbc-signal-3|64@0+", _sample_blf,
-              database=lambda d: _long_signal_dbc(d / "v.dbc"))
+    yield one("dbc-signal-3|64@0+", _sample_blf, database=lambda d: _long_signal_dbc(d / "v.dbc"))
     yield one("gz-truncated", lambda d: _truncated_gz(d / "cut.asc.gz"))
     yield one("gz-bad-crc", lambda d: _bad_crc_gz(d / "crc.log.gz"))
     yield one("gz-not-gzip", lambda d: _write(d / "plain.asc.gz", b"date Mon Jun 3 09:00:00 2024\n" * 100))
@@ -219,8 +229,12 @@ def cases(tmp: Path):
     yield one("mf4-garbage", lambda d: mf4_garbage(d / "junk.mf4"))
     yield one("asc-100MB-token", lambda d: asc_long_token(d / "token.asc", 100 << 20))
     yield one("panda-csv-bad-line-100", lambda d: panda_csv_bad(d / "bad.csv"))
-    yield one("validate-binary-as-asc", lambda d: _write(d / "random.asc", bytes(range(1, 256)) * 40000), mode="validate")
-    yield one("validate-blf-as-asc", lambda d: _write(d / "D01.asc", (RAW / "can" / "D01.blf").read_bytes()), mode="validate")
+    yield one(
+        "validate-binary-as-asc", lambda d: _write(d / "random.asc", bytes(range(1, 256)) * 40000), mode="validate"
+    )
+    yield one(
+        "validate-blf-as-asc", lambda d: _write(d / "D01.asc", (RAW / "can" / "D01.blf").read_bytes()), mode="validate"
+    )
 
 
 def _write(path: Path, data: bytes) -> Path:
@@ -264,14 +278,27 @@ def main() -> None:
             size = (raw / "can" / log.name).stat().st_size
             started = time.perf_counter()
             try:
-                run = subprocess.run([sys.executable, "-c", CHILD, str(raw), str(tmp / name / "out"), mode],
-                                     capture_output=True, text=True, timeout=600)
-                result = json.loads(run.stdout.strip().splitlines()[-1]) if run.stdout.strip() else \
-                    {"s": time.perf_counter() - started, "mb": float("nan"), "outcome": "CRASH " + run.stderr[-300:]}
+                run = subprocess.run(
+                    [sys.executable, "-c", CHILD, str(raw), str(tmp / name / "out"), mode],
+                    capture_output=True,
+                    text=True,
+                    timeout=600,
+                )
+                result = (
+                    json.loads(run.stdout.strip().splitlines()[-1])
+                    if run.stdout.strip()
+                    else {
+                        "s": time.perf_counter() - started,
+                        "mb": float("nan"),
+                        "outcome": "CRASH " + run.stderr[-300:],
+                    }
+                )
             except subprocess.TimeoutExpired:
                 result = {"s": 600.0, "mb": float("nan"), "outcome": "TIMEOUT (600 s)"}
             outcome = result["outcome"].replace(str(raw) + "/", "")
-            print(f"{name:26} {size / 1e6:>8.1f}MB {result['s']:>8.1f} {result['mb']:>8.0f}  {outcome[:230]}", flush=True)
+            print(
+                f"{name:26} {size / 1e6:>8.1f}MB {result['s']:>8.1f} {result['mb']:>8.0f}  {outcome[:230]}", flush=True
+            )
             shutil.rmtree(tmp / name, ignore_errors=True)
     finally:
         if not args.keep:

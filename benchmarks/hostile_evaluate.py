@@ -23,8 +23,12 @@ from pathlib import Path
 HEADER = "timestamp,speed,throttle,brake\n"
 
 
-def _hand(folder: Path, canbus: str | None = None, meta: str = "fixed_step_s = 0.001\nfinal_ticks = 1000\n",
-          collisions: str = "collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: speed_up\n") -> None:
+def _hand(
+    folder: Path,
+    canbus: str | None = None,
+    meta: str = "fixed_step_s = 0.001\nfinal_ticks = 1000\n",
+    collisions: str = "collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: speed_up\n",
+) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     if canbus is None:
         canbus = HEADER + "".join(f"{1000 + i}.0,{36 + (i % 5)}.0,0.3,0.0\n" for i in range(600))
@@ -40,8 +44,10 @@ def case_final_ticks(root: Path) -> None:
 
 def case_ticks_1e26(root: Path) -> None:
     _hand(root / "DC" / "meta", meta=f"fixed_step_s = 0.001\nfinal_ticks = {10**18}\n")
-    _hand(root / "DC" / "collision", collisions=f"collision time ticks: {10**26} run_time_number: 0 "
-                                                f"waypoints: 2 last_action: speed_up\n")
+    _hand(
+        root / "DC" / "collision",
+        collisions=f"collision time ticks: {10**26} run_time_number: 0 waypoints: 2 last_action: speed_up\n",
+    )
     _hand(root / "DN" / "meta26", meta=f"fixed_step_s = 0.001\nfinal_ticks = {10**26}\n")
     _hand(root / "DR" / "ticks12", meta=f"fixed_step_s = 0.001\nfinal_ticks = {10**12}\n")
 
@@ -52,8 +58,12 @@ def case_canbus_5m(root: Path, rows: int = 5_000_000) -> None:
     with open(folder / "canbus_log_1.csv", "a") as handle:
         chunk = 100_000
         for start in range(0, rows, chunk):
-            handle.write("".join(f"{1_700_000_000 + (start + i) * 0.01:.2f},{30 + (start + i) % 20}.5,0.3,0.1\n"
-                                 for i in range(chunk)))
+            handle.write(
+                "".join(
+                    f"{1_700_000_000 + (start + i) * 0.01:.2f},{30 + (start + i) % 20}.5,0.3,0.1\n"
+                    for i in range(chunk)
+                )
+            )
 
 
 def _sample_runs(root: Path, n: int) -> None:
@@ -134,14 +144,17 @@ def main() -> int:
         make(root)
         out = work / name / "out"
         try:
-            proc = subprocess.run([sys.executable, "-c", CHILD, str(root), str(out)], capture_output=True, text=True,
-                                  timeout=args.timeout)
+            proc = subprocess.run(
+                [sys.executable, "-c", CHILD, str(root), str(out)], capture_output=True, text=True, timeout=args.timeout
+            )
         except subprocess.TimeoutExpired:
             print(f"{name:26} {_size(root) / 1e6:9.1f} {'>' + str(int(args.timeout)):>8} {'?':>8} {'-':>4}  TIMEOUT")
             continue
         if proc.returncode != 0 or not proc.stdout.strip():
-            print(f"{name:26} {_size(root) / 1e6:9.1f} {'-':>8} {'-':>8} {proc.returncode:>4}  CRASH: "
-                  f"{proc.stderr.strip().splitlines()[-1:] }")
+            print(
+                f"{name:26} {_size(root) / 1e6:9.1f} {'-':>8} {'-':>8} {proc.returncode:>4}  CRASH: "
+                f"{proc.stderr.strip().splitlines()[-1:]}"
+            )
             continue
         report = json.loads(proc.stdout.strip().splitlines()[-1])
         err = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
@@ -149,8 +162,10 @@ def main() -> int:
         for _, status, _ in report["runs"]:
             statuses[status] = statuses.get(status, 0) + 1
         outcome = " ".join(f"{k}={v}" for k, v in sorted(statuses.items())) or (err[0] if err else "")
-        print(f"{name:26} {_size(root) / 1e6:9.1f} {report['wall_s']:8.1f} {report['peak_mb']:8.0f} "
-              f"{report['exit']:>4}  {outcome}")
+        print(
+            f"{name:26} {_size(root) / 1e6:9.1f} {report['wall_s']:8.1f} {report['peak_mb']:8.0f} "
+            f"{report['exit']:>4}  {outcome}"
+        )
         if len(report["runs"]) <= 4:
             for run_id, status, reason in report["runs"]:
                 print(f"{'':26}   {run_id}: {status}: {reason}")

@@ -71,7 +71,9 @@ def regex_study(folder: Path) -> Path:
     raw = folder / "raw" if (folder / "raw" / "mad-data.toml").is_file() else folder
     config = raw / "mad-data.toml"
     text = config.read_text(encoding="utf-8")
-    config.write_text(text.replace("[interviews]\n", '[interviews]\ndriver_id_pattern = "(a+)+b"\n', 1), encoding="utf-8")
+    config.write_text(
+        text.replace("[interviews]\n", '[interviews]\ndriver_id_pattern = "(a+)+b"\n', 1), encoding="utf-8"
+    )
     return raw
 
 
@@ -95,10 +97,16 @@ def main() -> None:
     rnd = random.Random(12)
     alphabet = string.ascii_letters + string.digits
     attacks = [
-        ("xlsx 199k cells, 10 units per cell", "xlsx",
-         write_xlsx(folder / "units.xlsx", 24_875, lambda r, c: "ab//" * 9 + f"{r}.{c}" + "x" * 20)),
-        ("xlsx 199k cells of random text", "xlsx",
-         write_xlsx(folder / "random.xlsx", 24_875, lambda r, c: "".join(rnd.choices(alphabet, k=100)))),
+        (
+            "xlsx 199k cells, 10 units per cell",
+            "xlsx",
+            write_xlsx(folder / "units.xlsx", 24_875, lambda r, c: "ab//" * 9 + f"{r}.{c}" + "x" * 20),
+        ),
+        (
+            "xlsx 199k cells of random text",
+            "xlsx",
+            write_xlsx(folder / "random.xlsx", 24_875, lambda r, c: "".join(rnd.choices(alphabet, k=100))),
+        ),
         ("xlsx last row r=900000000", "xlsx", far_row(folder / "far.xlsx")),
         ("driver_id_pattern (a+)+b", "toml", regex_study(folder / "regex")),
     ]

@@ -26,8 +26,7 @@ HEAVY = ("pandas", "scipy", "matplotlib")
 
 def import_seconds(module: str) -> tuple[float, list[str]]:
     code = f"import {module}, sys; print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
-    done = subprocess.run([sys.executable, "-X", "importtime", "-c", code], capture_output=True, text=True,
-                          check=True)
+    done = subprocess.run([sys.executable, "-X", "importtime", "-c", code], capture_output=True, text=True, check=True)
     total = 0
     for line in done.stderr.splitlines():
         parts = line.split("|")
@@ -60,8 +59,10 @@ def main() -> None:
         wall(build)  # the first run may rebuild what a newer toolkit writes differently
         no_op = min(wall(build) for _ in range(args.repeat))
         floor = min(wall([sys.executable, "-c", "pass"]) for _ in range(args.repeat))
-    print(f"{'no-op mad-data build':<24} {no_op:8.3f}  (interpreter start alone {floor:.3f} s; "
-          f"ratio {no_op / floor:.1f}x)")
+    print(
+        f"{'no-op mad-data build':<24} {no_op:8.3f}  (interpreter start alone {floor:.3f} s; "
+        f"ratio {no_op / floor:.1f}x)"
+    )
 
 
 if __name__ == "__main__":

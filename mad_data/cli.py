@@ -16,8 +16,11 @@ import typer
 from mad_data import __version__
 from mad_data.core.errors import BuildLockedError, InputError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="Dataset and benchmark toolkit for human-style-aligned driver agents.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    help="Dataset and benchmark toolkit for human-style-aligned driver agents.",
+)
 
 RAW_DEFAULT = Path("raw")
 OUT_DEFAULT = Path("processed")
@@ -57,7 +60,9 @@ def _jobs(jobs: Optional[int]) -> int:
 
 
 EXECUTOR_HELP = "local (processes on this machine, --jobs of them) or dask (needs pip install 'mad-data[dask]')"
-SCHEDULER_HELP = "with --executor dask: the scheduler's address (tcp://host:8786); default: a local cluster of --jobs workers"
+SCHEDULER_HELP = (
+    "with --executor dask: the scheduler's address (tcp://host:8786); default: a local cluster of --jobs workers"
+)
 
 
 def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
@@ -78,8 +83,9 @@ def build(
     out: Path = typer.Option(OUT_DEFAULT, "--out", help="output folder, replaced atomically"),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="local worker processes (default: cores, at most 8)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress, no summary"),
-    on_bad_frame: Optional[str] = typer.Option(None, "--on-bad-frame",
-                                               help="error (stop at a malformed frame) or skip (count it); overrides can.on_bad_frame"),
+    on_bad_frame: Optional[str] = typer.Option(
+        None, "--on-bad-frame", help="error (stop at a malformed frame) or skip (count it); overrides can.on_bad_frame"
+    ),
     executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
@@ -96,8 +102,7 @@ def build(
 
     def run():
         with runner, _progress(quiet) as progress:
-            return run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides,
-                             executor=runner)
+            return run_build(raw, out, plan, jobs=_jobs(jobs), progress=progress, overrides=overrides, executor=runner)
 
     result = _guarded(run)
     if result == 2:
@@ -153,8 +158,9 @@ def sample(
 def evaluate(
     runs: Path = typer.Argument(..., help="agent runs: RUNS/<condition>/<run>/ or a folder with runs.toml"),
     out: Path = typer.Option(Path("results"), "--out", help="results folder, replaced atomically"),
-    config: Optional[Path] = typer.Option(None, "--config", help="a mad-data.toml with [evaluate] options "
-                                          "(default: RUNS/mad-data.toml if there is one)"),
+    config: Optional[Path] = typer.Option(
+        None, "--config", help="a mad-data.toml with [evaluate] options (default: RUNS/mad-data.toml if there is one)"
+    ),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
     executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
@@ -176,8 +182,9 @@ def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, qui
     def score():
         options, config_file = load_options(config_path, runs)
         with _progress(quiet) as progress:
-            return run_evaluation(runs, out, options, jobs=max(1, jobs), progress=progress,
-                                  config_file=config_file, executor=executor), config_file
+            return run_evaluation(
+                runs, out, options, jobs=max(1, jobs), progress=progress, config_file=config_file, executor=executor
+            ), config_file
 
     outcome = _guarded(score)
     if outcome == 2:
@@ -188,9 +195,11 @@ def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, qui
         for run in result.metrics.runs:
             if run.status != "ok":
                 print(f"{run.status}: {run.run_id}: {run.reasons[0] if run.reasons else ''}", file=sys.stderr)
-        print(f"{out}: {len(result.metrics.runs)} run(s) in {len(result.metrics.conditions)} condition(s): "
-              f"{counts['ok']} ok, {counts['partial']} partial, {counts['failed']} failed"
-              + (f" (from {config_file})" if config_file else " (default options)"))
+        print(
+            f"{out}: {len(result.metrics.runs)} run(s) in {len(result.metrics.conditions)} condition(s): "
+            f"{counts['ok']} ok, {counts['partial']} partial, {counts['failed']} failed"
+            + (f" (from {config_file})" if config_file else " (default options)")
+        )
     if result.scored == 0:
         print(f"error: {runs}: no run could be scored; see {out}/metrics.json for each run's reason", file=sys.stderr)
         return 1
@@ -201,16 +210,26 @@ def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, qui
 def prompts(
     template: Path = typer.Option(..., "--template", help="a framework prompt file to inject into or extract from"),
     style: Optional[str] = typer.Option(None, "--style", help="cautious, risky or not-aligned"),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="demonstrations JSONL (default: processed/demonstrations/<style>.jsonl)"),
+    demos: Optional[Path] = typer.Option(
+        None, "--demos", help="demonstrations JSONL (default: processed/demonstrations/<style>.jsonl)"
+    ),
     out: Optional[Path] = typer.Option(None, "--out", help="write here instead of standard output"),
-    extract: bool = typer.Option(False, "--extract", help="print the demonstrations already in the file (and what was repaired)"),
+    extract: bool = typer.Option(
+        False, "--extract", help="print the demonstrations already in the file (and what was repaired)"
+    ),
 ) -> None:
     """Inject demonstrations into a framework prompt file, replacing only its demonstration block."""
     raise typer.Exit(prompts_cli(template, style, demos, out, extract))
 
 
-def prompts_cli(template: Path, style: str | None, demos: Path | None = None, out: Path | None = None,
-                extract: bool = False, processed: Path = Path("processed")) -> int:
+def prompts_cli(
+    template: Path,
+    style: str | None,
+    demos: Path | None = None,
+    out: Path | None = None,
+    extract: bool = False,
+    processed: Path = Path("processed"),
+) -> int:
     """``mad-data prompts``: the injected (or, with ``extract``, the extracted) prompt file to
     ``out`` (default: standard output); warnings on standard error; 0, or 2 on bad input."""
     from mad_data.demos.prompts import prompt_file_bytes, write_atomic
@@ -235,15 +254,24 @@ def report(
     results: Optional[Path] = typer.Option(None, "--results", help="an evaluation (mad-data evaluate)"),
     humaneval: Optional[Path] = typer.Option(None, "--humaneval", help="human-evaluation questionnaires"),
     out: Path = typer.Option(Path("report"), "--out", help="report folder, replaced atomically"),
-    config: Optional[Path] = typer.Option(None, "--config", help="a mad-data.toml with [report] and [humaneval] options"),
+    config: Optional[Path] = typer.Option(
+        None, "--config", help="a mad-data.toml with [report] and [humaneval] options"
+    ),
     quiet: bool = typer.Option(False, "--quiet", "-q"),
 ) -> None:
     """Tables (Markdown, LaTeX), figures (PNG, PDF), index.md/html and report.json for the paper."""
     raise typer.Exit(report_cli(processed, results, humaneval, out, quiet, config=config))
 
 
-def report_cli(processed: Path | None, results: Path | None, humaneval: Path | None, out: Path, quiet: bool = False,
-               *, config: Path | None = None) -> int:
+def report_cli(
+    processed: Path | None,
+    results: Path | None,
+    humaneval: Path | None,
+    out: Path,
+    quiet: bool = False,
+    *,
+    config: Path | None = None,
+) -> int:
     """``mad-data report``: 0 when written; 2 on bad input or when another report holds the output
     folder (one ``error:`` line, nothing written)."""
     from mad_data.report.build import build_report, load_report_options
@@ -256,8 +284,10 @@ def report_cli(processed: Path | None, results: Path | None, humaneval: Path | N
     if result == 2:
         return 2
     if not quiet:
-        print(f"{result.out_dir}: report with {', '.join(result.sections)}: {len(result.tables)} table(s), "
-              f"{len(result.figures)} figure(s)")
+        print(
+            f"{result.out_dir}: report with {', '.join(result.sections)}: {len(result.tables)} table(s), "
+            f"{len(result.figures)} figure(s)"
+        )
     return 0
 
 

@@ -25,8 +25,15 @@ class Judgement:
     reason: str
 
 
-def label_driver(mdsi_style: str | None, speed_dev: float | None, speed_outlier: bool,
-                 throttle_dev: float | None, throttle_outlier: bool, test: str, throttle_rule: str) -> Judgement:
+def label_driver(
+    mdsi_style: str | None,
+    speed_dev: float | None,
+    speed_outlier: bool,
+    throttle_dev: float | None,
+    throttle_outlier: bool,
+    test: str,
+    throttle_rule: str,
+) -> Judgement:
     """Both the questionnaire and the driving must agree; otherwise unlabelled, with the reason."""
     name = OUTLIER_TEST_NAMES[test]
     if speed_dev is None:
@@ -50,7 +57,9 @@ def label_driver(mdsi_style: str | None, speed_dev: float | None, speed_outlier:
             return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}; no throttle data")
         throttle = f"throttle {throttle_dev:+.2f} %"
         if (throttle_dev > 0) != above or throttle_dev == 0:
-            return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}; {throttle}, not {side} the cohort mean")
+            return Judgement(
+                "unlabelled", f"questionnaire {mdsi_style}; {speed}; {throttle}, not {side} the cohort mean"
+            )
         if throttle_rule == "outlier" and not throttle_outlier:
             return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}; {throttle}, not an outlier ({name})")
         return Judgement(mdsi_style, f"questionnaire {mdsi_style}; {speed}; {throttle}")
@@ -72,15 +81,23 @@ def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
         for r in rows:
             r.update({f"{channel}_dev_pct": None, f"{channel}_z": None})
             for test in OUTLIER_TESTS:
-                r.update({f"{channel}_{test}_stat": None, f"{channel}_{test}_crit": None,
-                          f"{channel}_{test}_p": None, f"{channel}_{test}_outlier": None})
+                r.update(
+                    {
+                        f"{channel}_{test}_stat": None,
+                        f"{channel}_{test}_crit": None,
+                        f"{channel}_{test}_p": None,
+                        f"{channel}_{test}_outlier": None,
+                    }
+                )
         if values.size < 3:
             cohort[channel] = {"n": int(values.size), "note": "fewer than 3 drivers: no cohort statistics"}
             continue
         mean, sd = float(values.mean()), float(values.std(ddof=1))
         max_outliers = options.max_outliers or max(1, values.size // 4)
-        results = {test: outlier_test(test, values, options.alpha, max_outliers, options.z_threshold, options.iqr_k)
-                   for test in OUTLIER_TESTS}
+        results = {
+            test: outlier_test(test, values, options.alpha, max_outliers, options.z_threshold, options.iqr_k)
+            for test in OUTLIER_TESTS
+        }
         for k, i in enumerate(present):
             r = rows[i]
             r[f"{channel}_dev_pct"] = (values[k] / mean - 1) * 100
@@ -90,15 +107,27 @@ def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
                 r[f"{channel}_{test}_crit"] = _clean(result.critical[k])
                 r[f"{channel}_{test}_p"] = _clean(result.p_value[k])
                 r[f"{channel}_{test}_outlier"] = bool(result.outlier[k])
-        cohort[channel] = {"n": int(values.size), "mean": mean, "sd": sd,
-                           "tests": {test: result.detail for test, result in results.items()}}
+        cohort[channel] = {
+            "n": int(values.size),
+            "mean": mean,
+            "sd": sd,
+            "tests": {test: result.detail for test, result in results.items()},
+        }
     test = options.speed_test
     for r in rows:
         scores = mdsi.get(r["driver_id"])
-        style = scores.style if scores is not None and (scores.risky is not None or scores.cautious is not None) else None
+        style = (
+            scores.style if scores is not None and (scores.risky is not None or scores.cautious is not None) else None
+        )
         judgement = label_driver(
-            style, r["speed_dev_pct"], bool(r[f"speed_{test}_outlier"]), r["throttle_dev_pct"],
-            bool(r[f"throttle_{test}_outlier"]), test, options.throttle_rule)
+            style,
+            r["speed_dev_pct"],
+            bool(r[f"speed_{test}_outlier"]),
+            r["throttle_dev_pct"],
+            bool(r[f"throttle_{test}_outlier"]),
+            test,
+            options.throttle_rule,
+        )
         r["label"], r["label_reason"] = judgement.label, judgement.reason
     return rows, cohort
 

@@ -16,16 +16,23 @@ from mad_data.interviews.model import InterviewUnit
 
 def json_schemas() -> dict[str, dict]:
     """The JSON Schema of every public record, keyed by file stem."""
-    records = {**PUBLIC_RECORDS, **EVALUATE_RECORDS, "demonstration": Demonstration,
-               "interview_unit": InterviewUnit, "curation_entry": CurationEntry}
+    records = {
+        **PUBLIC_RECORDS,
+        **EVALUATE_RECORDS,
+        "demonstration": Demonstration,
+        "interview_unit": InterviewUnit,
+        "curation_entry": CurationEntry,
+    }
     schemas = {name: model.model_json_schema(by_alias=True) for name, model in records.items()}
     schemas["config"] = Config.model_json_schema()
     return schemas
 
 
 def schema_texts() -> dict[str, str]:
-    return {f"{name}.schema.json": json.dumps(schema, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
-            for name, schema in sorted(json_schemas().items())}
+    return {
+        f"{name}.schema.json": json.dumps(schema, indent=2, sort_keys=True, ensure_ascii=False) + "\n"
+        for name, schema in sorted(json_schemas().items())
+    }
 
 
 def write_schemas(out: str | Path) -> list[Path]:

@@ -16,6 +16,7 @@ from scipy import stats as scipy_stats
 
 # -- multiple comparisons ----------------------------------------------------------------------
 
+
 def holm(p_values: list[float | None]) -> list[float | None]:
     """Holm's step-down adjusted p-values; None stays None and does not count in m."""
     present = sorted((p, i) for i, p in enumerate(p_values) if p is not None)
@@ -28,6 +29,7 @@ def holm(p_values: list[float | None]) -> list[float | None]:
 
 
 # -- effect sizes ------------------------------------------------------------------------------
+
 
 def kendalls_w(chi2: float, n: int, k: int) -> float:
     """Kendall's coefficient of concordance from Friedman's statistic: W = χ² / (n (k − 1))."""
@@ -52,6 +54,7 @@ def cliffs_delta(u: float, n_a: int, n_b: int) -> float:
 
 
 # -- repeated-measures correlation -------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class RmCorr:
@@ -81,7 +84,7 @@ def rmcorr(subjects, x, y, confidence: float = 0.95) -> RmCorr:
         xd[member], yd[member] = x[member] - x[member].mean(), y[member] - y[member].mean()
     n, k = int(keep.sum()), len(np.unique(subjects[keep]))
     df = n - k - 1
-    sxx, syy, sxy = float((xd ** 2).sum()), float((yd ** 2).sum()), float((xd * yd).sum())
+    sxx, syy, sxy = float((xd**2).sum()), float((yd**2).sum()), float((xd * yd).sum())
     if df < 1 or sxx == 0 or syy == 0:
         return RmCorr(None, df, None, None, None, n, k)
     r = max(-1.0, min(1.0, sxy / math.sqrt(sxx * syy)))
@@ -98,14 +101,16 @@ def rmcorr(subjects, x, y, confidence: float = 0.95) -> RmCorr:
 
 # -- bootstrap ---------------------------------------------------------------------------------
 
+
 def bootstrap_means(values: np.ndarray, samples: int, rng: np.random.Generator) -> np.ndarray:
     """``samples`` means of ``values`` resampled with replacement (one draw of the generator)."""
     pick = rng.integers(0, len(values), size=(samples, len(values)))
     return values[pick].mean(axis=1)
 
 
-def bootstrap_ratio(numerator: np.ndarray, denominator: np.ndarray, samples: int, rng: np.random.Generator,
-                    scale: float = 1.0) -> np.ndarray:
+def bootstrap_ratio(
+    numerator: np.ndarray, denominator: np.ndarray, samples: int, rng: np.random.Generator, scale: float = 1.0
+) -> np.ndarray:
     """``samples`` ratios Σ numerator / Σ denominator × ``scale`` over rows resampled together;
     NaN where a resample's denominator is not positive."""
     pick = rng.integers(0, len(numerator), size=(samples, len(numerator)))
@@ -145,8 +150,9 @@ def z_test(values: np.ndarray, threshold: float) -> OutlierResult:
     mean, sd = float(np.mean(values)), float(np.std(values, ddof=1))
     z = (values - mean) / sd if sd > 0 else np.zeros_like(values)
     p = 2 * scipy_stats.norm.sf(np.abs(z))
-    return OutlierResult(z, np.full(values.shape, threshold), p, np.abs(z) > threshold,
-                         {"mean": mean, "sd": sd, "threshold": threshold})
+    return OutlierResult(
+        z, np.full(values.shape, threshold), p, np.abs(z) > threshold, {"mean": mean, "sd": sd, "threshold": threshold}
+    )
 
 
 def iqr_test(values: np.ndarray, k: float) -> OutlierResult:
@@ -156,9 +162,13 @@ def iqr_test(values: np.ndarray, k: float) -> OutlierResult:
     iqr = q3 - q1
     beyond = np.where(values > q3, values - high, low - values)
     statistic = beyond / iqr if iqr > 0 else np.zeros_like(values)
-    return OutlierResult(statistic, np.zeros(values.shape), np.full(values.shape, np.nan),
-                         (values < low) | (values > high),
-                         {"q1": q1, "q3": q3, "iqr": iqr, "k": k, "lower_fence": low, "upper_fence": high})
+    return OutlierResult(
+        statistic,
+        np.zeros(values.shape),
+        np.full(values.shape, np.nan),
+        (values < low) | (values > high),
+        {"q1": q1, "q3": q3, "iqr": iqr, "k": k, "lower_fence": low, "upper_fence": high},
+    )
 
 
 def grubbs_critical(n: int, alpha: float) -> float:
@@ -197,19 +207,30 @@ def esd_test(values: np.ndarray, alpha: float, max_outliers: int) -> OutlierResu
         r = float(abs(values[index] - mean) / sd)
         lam = grubbs_critical(size, alpha)
         statistic[index], critical[index], p_value[index] = r, lam, grubbs_p(r, size)
-        steps.append({"step": step, "index": index, "n": size, "statistic": r, "critical": lam,
-                      "p_value": p_value[index]})
+        steps.append(
+            {"step": step, "index": index, "n": size, "statistic": r, "critical": lam, "p_value": p_value[index]}
+        )
     count = max((s["step"] for s in steps if s["statistic"] > s["critical"]), default=0)
     outlier = np.zeros(n, dtype=bool)
     for s in steps[:count]:
         outlier[s["index"]] = True
-    return OutlierResult(statistic, critical, p_value, outlier,
-                         {"alpha": alpha, "max_outliers": max_outliers, "outliers": count,
-                          "steps": [{k: v for k, v in s.items() if k != "index"} for s in steps]})
+    return OutlierResult(
+        statistic,
+        critical,
+        p_value,
+        outlier,
+        {
+            "alpha": alpha,
+            "max_outliers": max_outliers,
+            "outliers": count,
+            "steps": [{k: v for k, v in s.items() if k != "index"} for s in steps],
+        },
+    )
 
 
-def outlier_test(name: str, values: np.ndarray, alpha: float, max_outliers: int, z_threshold: float,
-                 iqr_k: float) -> OutlierResult:
+def outlier_test(
+    name: str, values: np.ndarray, alpha: float, max_outliers: int, z_threshold: float, iqr_k: float
+) -> OutlierResult:
     """The outlier test named ``name`` (one of :data:`OUTLIER_TESTS`) with its parameters."""
     if name == "esd":
         return esd_test(values, alpha, max_outliers)

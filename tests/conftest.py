@@ -14,8 +14,8 @@ SHARED_DATA = REPO.parent / "shared" / "data"
 @pytest.fixture(scope="session")
 def built(tmp_path_factory) -> Path:
     """A fresh build of the committed sample study (shared by the tests that only read it)."""
-    from mad_data.build.runner import run_build
     from mad_data.build.plan import plan
+    from mad_data.build.runner import run_build
 
     out = tmp_path_factory.mktemp("build") / "processed"
     run_build(RAW, out, plan, jobs=2)

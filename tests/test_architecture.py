@@ -75,8 +75,11 @@ def test_the_circle_finder_finds_a_circle():
 
 
 def test_no_module_is_over_500_lines():
-    long = {str(p.relative_to(REPO)): n for p in PACKAGE.rglob("*.py")
-            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500}
+    long = {
+        str(p.relative_to(REPO)): n
+        for p in PACKAGE.rglob("*.py")
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500
+    }
     assert long == {}
 
 
@@ -99,15 +102,20 @@ def test_every_lazy_name_resolves():
 
 def test_every_data_file_is_listed_as_package_data():
     import fnmatch
+
     try:
         import tomllib
     except ImportError:  # Python 3.10
         import tomli as tomllib
 
     patterns = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"][
-        "package-data"]["mad_data"]
-    data = [p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*")
-            if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts]
+        "package-data"
+    ]["mad_data"]
+    data = [
+        p.relative_to(PACKAGE).as_posix()
+        for p in PACKAGE.rglob("*")
+        if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts
+    ]
     assert data, "no package data found"
     unlisted = [rel for rel in data if not any(fnmatch.fnmatch(rel, pattern) for pattern in patterns)]
     assert unlisted == []

@@ -28,8 +28,12 @@ def layouts(draw):
 def test_pack_matches_cantools_encode(layout, data):
     start, length, big_endian, signed = layout
     signal = cantools.database.can.Signal(
-        name="S", start=start, length=length, byte_order="big_endian" if big_endian else "little_endian",
-        is_signed=signed)
+        name="S",
+        start=start,
+        length=length,
+        byte_order="big_endian" if big_endian else "little_endian",
+        is_signed=signed,
+    )
     message = cantools.database.can.Message(frame_id=1, name="M", length=8, signals=[signal], strict=True)
     low, high = (-(1 << (length - 1)), (1 << (length - 1)) - 1) if signed else (0, (1 << length) - 1)
     value = data.draw(st.integers(low, high))

@@ -8,17 +8,18 @@ import pandas as pd
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build.runner import run_build, sha256_file
 from mad_data.build.diff import diff_outputs
-from mad_data.core.errors import InputError
 from mad_data.build.plan import plan
+from mad_data.build.runner import run_build, sha256_file
+from mad_data.core.errors import InputError
 
 
 def snapshot(folder):
     """(path, inode, mtime, bytes hash) of every file: detects rewrites, not just changes."""
     return {
         p.relative_to(folder).as_posix(): (p.stat().st_ino, p.stat().st_mtime_ns, sha256_file(p))
-        for p in sorted(folder.rglob("*")) if p.is_file()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
     }
 
 
@@ -34,7 +35,9 @@ def test_build_writes_telemetry_driver_table_and_manifest(built):
     assert list(telemetry.columns) == ["t_s", "speed_mps", "throttle_pct", "brake_pct", "steering_deg"]
     assert telemetry["t_s"].diff().dropna().round(9).unique().tolist() == [0.1]
     manifest = json.loads((built / "manifest.json").read_text())
-    assert sorted(manifest["stages"]) == ["demonstrations", "drivers"] + [f"ingest/D{n:02d}" for n in range(1, 25)] + ["report"]
+    assert sorted(manifest["stages"]) == ["demonstrations", "drivers"] + [f"ingest/D{n:02d}" for n in range(1, 25)] + [
+        "report"
+    ]
     stage = manifest["stages"]["ingest/D03"]
     assert stage["inputs"] == {
         "can/D03.log.gz": sha256_file(RAW / "can" / "D03.log.gz"),
@@ -49,15 +52,25 @@ def test_sample_reproduces_the_studys_driver_means(built):
     drivers = pd.read_csv(built / "drivers.csv").set_index("driver_id")
     assert drivers.mean_speed_mps.mean() == pytest.approx(6.40, abs=5e-6)
     assert drivers.mean_throttle_pct.mean() == pytest.approx(23.09, abs=5e-6)
-    published = {"D03": (7.73, 29.09), "D11": (7.50, 24.42), "D17": (7.41, 24.37),
-                 "D08": (5.15, 21.00), "D20": (5.28, 21.34)}
+    published = {
+        "D03": (7.73, 29.09),
+        "D11": (7.50, 24.42),
+        "D17": (7.41, 24.37),
+        "D08": (5.15, 21.00),
+        "D20": (5.28, 21.34),
+    }
     for driver, (speed, throttle) in published.items():
         assert f"{drivers.loc[driver, 'mean_speed_mps']:.2f}" == f"{speed:.2f}"
         assert drivers.loc[driver, "mean_speed_mps"] == pytest.approx(speed, abs=1e-5)
         assert drivers.loc[driver, "mean_throttle_pct"] == pytest.approx(throttle, abs=1e-5)
     deviation = (drivers.mean_speed_mps / drivers.mean_speed_mps.mean() - 1) * 100
     assert [f"{deviation[d]:+.2f}" for d in ("D03", "D11", "D17", "D08", "D20")] == [
-        "+20.78", "+17.19", "+15.78", "-19.53", "-17.50"]
+        "+20.78",
+        "+17.19",
+        "+15.78",
+        "-19.53",
+        "-17.50",
+    ]
 
 
 def test_second_build_skips_every_stage_and_touches_no_file(tmp_path):
@@ -75,6 +88,7 @@ def test_changed_log_reruns_only_that_driver(tmp_path, raw_copy):
     # same frames, different bytes: recompress D05's log. Its ingest reruns and writes the same
     # telemetry, so the driver table, whose inputs are unchanged, is not rebuilt.
     import gzip
+
     path = raw_copy / "can" / "D05.asc.gz"
     text = gzip.decompress(path.read_bytes())
     path.write_bytes(gzip.compress(text, compresslevel=1, mtime=0))
@@ -130,8 +144,9 @@ def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
     before = snapshot(out)
     toml = raw_copy / "mad-data.toml"
     toml.write_text(toml.read_text().replace("rate_hz = 10.0", "rate_hz = 20.0"))  # every stage reruns
-    process = subprocess.Popen([sys.executable, "-m", "mad_data", "build", "--raw", str(raw_copy), "--out", str(out),
-                                "-j", "1", "--quiet"])
+    process = subprocess.Popen(
+        [sys.executable, "-m", "mad_data", "build", "--raw", str(raw_copy), "--out", str(out), "-j", "1", "--quiet"]
+    )
     deadline = time.time() + 60
     while not list(tmp_path.glob(".processed.building-*/telemetry")) and time.time() < deadline:
         time.sleep(0.05)  # wait until the build is mid-way: a stage has been committed to staging
@@ -161,12 +176,16 @@ def test_per_driver_channel_map_reruns_only_that_driver(tmp_path, raw_copy):
     out = tmp_path / "processed"
     shutil.copytree(PROCESSED, out)
     toml = raw_copy / "mad-data.toml"
-    toml.write_text(toml.read_text() + '\n[can.drivers.D07.channels.speed_mps]\nsignal = "VEHICLE_SPEED.WHEEL_SPEED_FL"\n')
+    toml.write_text(
+        toml.read_text() + '\n[can.drivers.D07.channels.speed_mps]\nsignal = "VEHICLE_SPEED.WHEEL_SPEED_FL"\n'
+    )
     result = run_build(raw_copy, out, plan, jobs=1)
     assert result.ran == ["ingest/D07", "drivers", "demonstrations", "report"]
     changed = [p for p in diff_outputs(PROCESSED, out) if p.endswith(".parquet: table content differs")]
-    assert changed == ["drivers.parquet: table content differs",
-                       "telemetry/driver=D07/part-0.parquet: table content differs"]
+    assert changed == [
+        "drivers.parquet: table content differs",
+        "telemetry/driver=D07/part-0.parquet: table content differs",
+    ]
     wheel = pd.read_parquet(out / "telemetry" / "driver=D07" / "part-0.parquet")["speed_mps"]
     body = pd.read_parquet(PROCESSED / "telemetry" / "driver=D07" / "part-0.parquet")["speed_mps"]
     assert (wheel - body).abs().max() <= 3 * 0.01 / 3.6 + 1e-12  # the wheel sensor is within 3 LSB

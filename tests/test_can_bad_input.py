@@ -127,8 +127,10 @@ def test_bus_choice_and_empty_bus(tmp_path):
 
 def test_xml_databases_with_entity_expansion_are_refused(tmp_path):
     bomb = tmp_path / "bomb.kcd"
-    bomb.write_text('<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>\n'
-                    '<NetworkDefinition xmlns="http://kayak.2codeornot2code.org/1.0">&b;</NetworkDefinition>\n')
+    bomb.write_text(
+        '<?xml version="1.0"?>\n<!DOCTYPE x [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;">]>\n'
+        '<NetworkDefinition xmlns="http://kayak.2codeornot2code.org/1.0">&b;</NetworkDefinition>\n'
+    )
     with pytest.raises(InputError, match="refused: the XML uses"):
         load_database(bomb)
     broken = tmp_path / "broken.arxml"

@@ -30,7 +30,10 @@ def test_validate_names_file_and_line_of_every_problem(raw_copy):
     done = run("validate", raw_copy, "-j", "2")
     assert done.returncode == 2
     errors = done.stderr.strip().splitlines()
-    assert f"error: {raw_copy}/drivers.csv:6: group: Input should be 'ordinary' or 'professional' (got 'oridinary')" in errors
+    assert (
+        f"error: {raw_copy}/drivers.csv:6: group: Input should be 'ordinary' or 'professional' (got 'oridinary')"
+        in errors
+    )
     assert any(e.startswith(f"error: {log}:42: not a candump frame") for e in errors)
     assert any(e.startswith(f"error: {log}:100: not a candump frame") for e in errors)
     assert len(errors) == 3

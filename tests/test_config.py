@@ -66,11 +66,19 @@ def test_paths_may_not_leave_the_raw_folder(tmp_path):
         load_config(write(tmp_path, BASE.replace('"can/vehicle.dbc"', '"/etc/vehicle.dbc"')))
 
 
-@pytest.mark.parametrize("channel,unit,raw,expected", [
-    ("speed_mps", "km/h", 36.0, 10.0), ("speed_mps", "kph", 72.0, 20.0), ("speed_mps", "mph", 10.0, 4.4704),
-    ("speed_mps", "m/s", 3.5, 3.5), ("throttle_pct", "%", 12.5, 12.5), ("throttle_pct", "fraction", 0.25, 25.0),
-    ("brake_pct", "switch", 1.0, 100.0), ("steering_deg", "rad", 3.141592653589793, 180.0),
-])
+@pytest.mark.parametrize(
+    "channel,unit,raw,expected",
+    [
+        ("speed_mps", "km/h", 36.0, 10.0),
+        ("speed_mps", "kph", 72.0, 20.0),
+        ("speed_mps", "mph", 10.0, 4.4704),
+        ("speed_mps", "m/s", 3.5, 3.5),
+        ("throttle_pct", "%", 12.5, 12.5),
+        ("throttle_pct", "fraction", 0.25, 25.0),
+        ("brake_pct", "switch", 1.0, 100.0),
+        ("steering_deg", "rad", 3.141592653589793, 180.0),
+    ],
+)
 def test_unit_conversion(channel, unit, raw, expected):
     assert converter(channel, unit, None, "f")([raw])[0] == pytest.approx(expected, rel=1e-12)
 

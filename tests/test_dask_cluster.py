@@ -16,12 +16,12 @@ import pytest
 pytest.importorskip("distributed")
 
 from conftest import RAW  # noqa: E402
-from mad_data.build.runner import run_build  # noqa: E402
 from mad_data.build.diff import diff_outputs  # noqa: E402
-from mad_data.core.errors import InputError  # noqa: E402
-from mad_data.evaluate import load_options, run_evaluation  # noqa: E402
 from mad_data.build.executor import DaskExecutor, run_all  # noqa: E402
 from mad_data.build.plan import plan, stage_ingest  # noqa: E402
+from mad_data.build.runner import run_build  # noqa: E402
+from mad_data.core.errors import InputError  # noqa: E402
+from mad_data.evaluate import load_options, run_evaluation  # noqa: E402
 
 RUNS = RAW / "runs"
 
@@ -45,6 +45,7 @@ def local_results(tmp_path_factory):
 
 # -- the executor itself -----------------------------------------------------------------------------
 
+
 def slow_square(x):
     time.sleep(0.05 * (5 - x))  # the first calls finish last
     return x * x
@@ -58,8 +59,9 @@ def raise_input_error(x):
 
 def test_results_come_back_in_argument_order(cluster):
     ticks = []
-    assert run_all(slow_square, [(x,) for x in range(6)], executor=cluster, progress=lambda: ticks.append(1)) == \
-        [x * x for x in range(6)]
+    assert run_all(slow_square, [(x,) for x in range(6)], executor=cluster, progress=lambda: ticks.append(1)) == [
+        x * x for x in range(6)
+    ]
     assert len(ticks) == 6
 
 
@@ -91,6 +93,7 @@ def test_when_run_all_raises_no_call_is_still_running(cluster, tmp_path):
 
 # -- the build and the evaluation: the same files as the local path ---------------------------------
 
+
 def test_build_on_dask_equals_the_local_build(cluster, built, tmp_path):
     out = tmp_path / "processed"
     result = run_build(RAW, out, plan, executor=cluster)
@@ -110,6 +113,7 @@ def test_evaluate_on_dask_equals_the_local_evaluation(cluster, local_results, tm
 
 # -- a worker that dies mid-task -----------------------------------------------------------------------
 
+
 def die_once_then_ingest(raw_dir, work_dir, tmp_dir, marker, *params):
     """The first call anywhere kills its worker process half-way through writing (no cleanup, no
     exception: as if the machine went away); every later call ingests normally."""
@@ -127,8 +131,12 @@ def test_a_worker_killed_mid_task_is_retried_and_the_build_commits(cluster, buil
 
     def dying_plan(raw, config, overrides=()):
         levels = plan(raw, config, overrides)
-        levels[0] = [dataclasses.replace(s, function=die_once_then_ingest, params=(str(marker), *s.params))
-                     if s.name == "ingest/D05" else s for s in levels[0]]
+        levels[0] = [
+            dataclasses.replace(s, function=die_once_then_ingest, params=(str(marker), *s.params))
+            if s.name == "ingest/D05"
+            else s
+            for s in levels[0]
+        ]
         return levels
 
     dying_plan.finalize = plan.finalize
@@ -144,6 +152,7 @@ def test_a_worker_killed_mid_task_is_retried_and_the_build_commits(cluster, buil
 
 
 # -- a bad log on a worker ------------------------------------------------------------------------------
+
 
 def break_d03(raw: Path) -> Path:
     log = raw / "can" / "D03.log.gz"
@@ -184,17 +193,34 @@ def test_the_command_line_prints_the_same_error_line_with_dask(raw_copy, tmp_pat
 
 # -- the outputs, read by Dask itself ----------------------------------------------------------------
 
+
 def test_dask_dataframe_reads_the_hive_partitioned_outputs(built, local_results):
     import dask.dataframe as dd
 
     telemetry = dd.read_parquet(built / "telemetry")
     means = telemetry.groupby("driver")["speed_mps"].mean().compute().sort_index()
-    expected = {d: pd.read_parquet(built / "telemetry" / f"driver={d}" / "part-0.parquet")["speed_mps"].mean()
-                for d in (f"D{n:02d}" for n in range(1, 25))}
+    expected = {
+        d: pd.read_parquet(built / "telemetry" / f"driver={d}" / "part-0.parquet")["speed_mps"].mean()
+        for d in (f"D{n:02d}" for n in range(1, 25))
+    }
     assert {str(k): v for k, v in means.items()} == pytest.approx(expected)
     steps = dd.read_parquet(local_results / "steps").compute()
-    assert sorted(steps.columns) == sorted(["run_id", "line", "wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct",
-                                            "moving", "distance_m", "minute", "condition", "run"])
+    assert sorted(steps.columns) == sorted(
+        [
+            "run_id",
+            "line",
+            "wall_s",
+            "t_s",
+            "speed_mps",
+            "throttle_pct",
+            "brake_pct",
+            "moving",
+            "distance_m",
+            "minute",
+            "condition",
+            "run",
+        ]
+    )
     runs = json.loads((local_results / "metrics.json").read_text())["runs"]
     assert len(steps) == sum(r["samples"] for r in runs)
     mc = steps[steps["condition"].astype(str) == "MC"]

@@ -10,9 +10,9 @@ import pyarrow.dataset as ds
 import pytest
 
 from conftest import RAW
+from mad_data.build.executor import DaskExecutor, ExecutorError, LocalExecutor, make_executor
 from mad_data.evaluate import load_options, run_evaluation
 from mad_data.evaluate.api import STEP_PART_COLUMNS, step_partition, write_steps
-from mad_data.build.executor import DaskExecutor, ExecutorError, LocalExecutor, make_executor
 
 RUNS = RAW / "runs"
 DRIVERS = [f"D{n:02d}" for n in range(1, 25)]
@@ -58,15 +58,28 @@ def test_steps_are_a_hive_dataset_one_file_per_scored_run(results):
         assert list(part.columns) == STEP_PART_COLUMNS and len(part) == run.samples
         assert (part["run_id"] == run.run_id).all() and part["line"].is_monotonic_increasing
         assert pa.Schema.from_pandas(part, preserve_index=False).equals(
-            pa.Schema.from_pandas(pd.read_parquet(out / parts[0]), preserve_index=False))
+            pa.Schema.from_pandas(pd.read_parquet(out / parts[0]), preserve_index=False)
+        )
 
 
 def test_run_ids_that_are_not_path_safe_are_uri_encoded_and_read_back(tmp_path):
     assert step_partition("MR", "MR/run-01") == "steps/condition=MR/run=run-01/part-0.parquet"
     assert step_partition("MR", "MR 2024/03") == "steps/condition=MR/run=MR%202024%2F03/part-0.parquet"
-    steps = pd.DataFrame({"run_id": ["MR 2024/03"] * 2, "condition": ["MR"] * 2, "line": [2, 3], "wall_s": [None, None],
-                          "t_s": [0.0, 1.0], "speed_mps": [1.0, 2.0], "throttle_pct": [5.0, 6.0],
-                          "brake_pct": [0.0, 0.0], "moving": [True, True], "distance_m": [0.0, 1.5], "minute": [0, 0]})
+    steps = pd.DataFrame(
+        {
+            "run_id": ["MR 2024/03"] * 2,
+            "condition": ["MR"] * 2,
+            "line": [2, 3],
+            "wall_s": [None, None],
+            "t_s": [0.0, 1.0],
+            "speed_mps": [1.0, 2.0],
+            "throttle_pct": [5.0, 6.0],
+            "brake_pct": [0.0, 0.0],
+            "moving": [True, True],
+            "distance_m": [0.0, 1.5],
+            "minute": [0, 0],
+        }
+    )
     assert write_steps(steps, tmp_path) == ["steps/condition=MR/run=MR%202024%2F03/part-0.parquet"]
     table = ds.dataset(tmp_path / "steps", format="parquet", partitioning="hive").to_table().to_pandas()
     assert list(table["run"]) == ["MR 2024/03"] * 2
@@ -75,13 +88,17 @@ def test_run_ids_that_are_not_path_safe_are_uri_encoded_and_read_back(tmp_path):
 
 def test_duckdb_reads_both_datasets_as_documented(built, results):
     duckdb = pytest.importorskip("duckdb")
-    rows = duckdb.sql(f"SELECT driver, avg(speed_mps) FROM read_parquet('{built}/telemetry/*/*.parquet', "
-                      "hive_partitioning=true) GROUP BY driver ORDER BY driver").fetchall()
+    rows = duckdb.sql(
+        f"SELECT driver, avg(speed_mps) FROM read_parquet('{built}/telemetry/*/*.parquet', "
+        "hive_partitioning=true) GROUP BY driver ORDER BY driver"
+    ).fetchall()
     assert [r[0] for r in rows] == DRIVERS
     d03 = pd.read_parquet(built / "telemetry" / "driver=D03" / "part-0.parquet")["speed_mps"].mean()
     assert dict(rows)["D03"] == pytest.approx(d03, rel=1e-12)
-    steps = duckdb.sql(f"SELECT condition, count(*) FROM read_parquet('{results.out_dir}/steps/*/*/*.parquet', "
-                       "hive_partitioning=true) GROUP BY condition ORDER BY condition").fetchall()
+    steps = duckdb.sql(
+        f"SELECT condition, count(*) FROM read_parquet('{results.out_dir}/steps/*/*/*.parquet', "
+        "hive_partitioning=true) GROUP BY condition ORDER BY condition"
+    ).fetchall()
     assert sum(n for _, n in steps) == sum(r.samples for r in results.metrics.runs)
     assert [c for c, _ in steps] == sorted(["DC", "DN", "DR", "FC", "FN", "FR", "MC", "MR"])
 
@@ -120,7 +137,7 @@ from mad_data.build.runner import run_build
 from mad_data.build.plan import plan
 from mad_data.evaluate.api import run_evaluation
 from mad_data.build.executor import make_executor, run_all
-run_build({str(RAW)!r}, {str(tmp_path / 'processed')!r}, plan, jobs=2)
+run_build({str(RAW)!r}, {str(tmp_path / "processed")!r}, plan, jobs=2)
 assert run_all(abs, [(-1,), (-2,)], executor=make_executor("local", 2)) == [1, 2]
 loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("dask", "distributed"))
 print(loaded)

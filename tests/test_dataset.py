@@ -9,18 +9,32 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import PROCESSED
 
-from mad_data.dataset.card import DatasetSection, size_category, write_dataset_card
+from conftest import PROCESSED
 from mad_data.core.errors import InputError
+from mad_data.dataset.card import DatasetSection, size_category, write_dataset_card
 
 DEMOS = [
-    {"Situation": "Turning at a junction: poor view into the side street.", "Reasoning": "Something could come out.",
-     "Action": "speed_down", "style": "cautious", "rank": 1, "driver_id": "D08", "condition": "turning",
-     "provenance": {"source": "interviews/D08.txt", "line": 40}},
-    {"Situation": "Entering the main road: a short merge lane.", "Reasoning": "I wanted in before the truck.",
-     "Action": "speed_up", "style": "risky", "rank": 1, "driver_id": "D03", "condition": "entering_main_road",
-     "provenance": {"source": "interviews/D03.txt", "line": 12}},
+    {
+        "Situation": "Turning at a junction: poor view into the side street.",
+        "Reasoning": "Something could come out.",
+        "Action": "speed_down",
+        "style": "cautious",
+        "rank": 1,
+        "driver_id": "D08",
+        "condition": "turning",
+        "provenance": {"source": "interviews/D08.txt", "line": 40},
+    },
+    {
+        "Situation": "Entering the main road: a short merge lane.",
+        "Reasoning": "I wanted in before the truck.",
+        "Action": "speed_up",
+        "style": "risky",
+        "rank": 1,
+        "driver_id": "D03",
+        "condition": "entering_main_road",
+        "provenance": {"source": "interviews/D03.txt", "line": 12},
+    },
 ]
 
 
@@ -45,8 +59,11 @@ def processed(tmp_path) -> Path:
 
 
 def test_card_header_sections_and_synthetic_banner(processed):
-    assert write_dataset_card(processed, DatasetSection(synthetic=True)) == ["README.md", "croissant.json",
-                                                                             "SHA256SUMS"]
+    assert write_dataset_card(processed, DatasetSection(synthetic=True)) == [
+        "README.md",
+        "croissant.json",
+        "SHA256SUMS",
+    ]
     text = (processed / "README.md").read_text(encoding="utf-8")
     header = text.split("---\n")[1]
     assert header.startswith("license: cc-by-4.0\nlanguage:\n- zh\n- en\ntask_categories:\n- tabular-classification\n")
@@ -58,8 +75,10 @@ def test_card_header_sections_and_synthetic_banner(processed):
     write_dataset_card(processed)
     plain = (processed / "README.md").read_text(encoding="utf-8")
     assert "This dataset is synthetic" not in plain
-    assert "The sample study bundled with mad-data (its `raw/` folder and the `processed/` built from it) is " \
-           "synthetic" in plain
+    assert (
+        "The sample study bundled with mad-data (its `raw/` folder and the `processed/` built from it) is "
+        "synthetic" in plain
+    )
 
 
 def test_checksums_cover_every_file_sorted_and_deterministic(processed):
@@ -91,8 +110,15 @@ def test_croissant_structure(processed):
     drivers = {f["name"]: f for f in sets["drivers"]["field"]}
     assert drivers["mean_speed_mps"]["dataType"] == "sc:Float" and drivers["label"]["dataType"] == "sc:Text"
     assert drivers["speed_esd_outlier"]["dataType"] == "sc:Boolean"
-    assert [f["name"] for f in sets["demonstrations"]["field"]] == ["Situation", "Reasoning", "Action", "style",
-                                                                    "rank", "driver_id", "condition"]
+    assert [f["name"] for f in sets["demonstrations"]["field"]] == [
+        "Situation",
+        "Reasoning",
+        "Action",
+        "style",
+        "rank",
+        "driver_id",
+        "condition",
+    ]
 
 
 def test_croissant_validates_and_reads_with_mlcroissant(processed):
@@ -105,14 +131,21 @@ def test_croissant_validates_and_reads_with_mlcroissant(processed):
     assert drivers["D03"]["drivers/label"] == b"risky"
     first = next(iter(dataset.records("telemetry")))
     assert first["telemetry/driver_id"] in (b"D03", b"D08") and first["telemetry/t_s"] == 0.0
-    demos = sorted((r["demonstrations/style"], r["demonstrations/Action"])
-                   for r in itertools.islice(dataset.records("demonstrations"), 10))
+    demos = sorted(
+        (r["demonstrations/style"], r["demonstrations/Action"])
+        for r in itertools.islice(dataset.records("demonstrations"), 10)
+    )
     assert demos == [(b"cautious", b"speed_down"), (b"risky", b"speed_up")]
 
 
 def test_size_categories_and_bad_folder(tmp_path):
-    assert [size_category(n) for n in (0, 999, 1000, 215253, 10**7)] == ["n<1K", "n<1K", "1K<n<10K", "100K<n<1M",
-                                                                         "10M<n<100M"]
+    assert [size_category(n) for n in (0, 999, 1000, 215253, 10**7)] == [
+        "n<1K",
+        "n<1K",
+        "1K<n<10K",
+        "100K<n<1M",
+        "10M<n<100M",
+    ]
     with pytest.raises(InputError) as caught:
         write_dataset_card(tmp_path)
     assert caught.value.path.endswith("drivers.csv") and "not found" in caught.value.message

@@ -24,14 +24,28 @@ def signal_layout(draw, payload_bytes):
     signed = (not is_float) and length > 1 and draw(st.booleans())
     scale = draw(st.sampled_from([1, 0.1, 0.01, 0.5, 0.125, 0.00390625, 2.5, -1.0]))
     offset = draw(st.sampled_from([0, -40, 100.5, 0.25, -1000]))
-    return dict(start=start, length=length, byte_order="big_endian" if big_endian else "little_endian",
-                is_signed=signed, is_float=is_float, scale=scale, offset=offset)
+    return dict(
+        start=start,
+        length=length,
+        byte_order="big_endian" if big_endian else "little_endian",
+        is_signed=signed,
+        is_float=is_float,
+        scale=scale,
+        offset=offset,
+    )
 
 
 def make_signal(name, layout, **extra):
     conversion = BaseConversion.factory(scale=layout["scale"], offset=layout["offset"], is_float=layout["is_float"])
-    return Signal(name=name, start=layout["start"], length=layout["length"], byte_order=layout["byte_order"],
-                  is_signed=layout["is_signed"], conversion=conversion, **extra)
+    return Signal(
+        name=name,
+        start=layout["start"],
+        length=layout["length"],
+        byte_order=layout["byte_order"],
+        is_signed=layout["is_signed"],
+        conversion=conversion,
+        **extra,
+    )
 
 
 def same(ours, theirs):
@@ -58,13 +72,25 @@ def test_decode_matches_cantools(data, payload_bytes):
 @given(st.data())
 def test_multiplexed_signals_match_cantools(data):
     selector = Signal(name="MUX", start=0, length=3, byte_order="little_endian", is_multiplexer=True)
-    layout_a = data.draw(signal_layout(8).filter(lambda layout: layout["byte_order"] == "little_endian" and layout["start"] >= 8
-                                                 and layout["start"] + layout["length"] <= 64 and not layout["is_float"]))
+    layout_a = data.draw(
+        signal_layout(8).filter(
+            lambda layout: (
+                layout["byte_order"] == "little_endian"
+                and layout["start"] >= 8
+                and layout["start"] + layout["length"] <= 64
+                and not layout["is_float"]
+            )
+        )
+    )
     layout_b = dict(layout_a, start=8, length=16, is_signed=False, is_float=False)
     ids_a = sorted(set(data.draw(st.lists(st.integers(0, 7), min_size=1, max_size=3))))
-    signals = [selector, make_signal("A", layout_a, multiplexer_ids=ids_a, multiplexer_signal="MUX"),
-               make_signal("B", layout_b, multiplexer_ids=[v for v in range(8) if v not in ids_a] or [7],
-                           multiplexer_signal="MUX")]
+    signals = [
+        selector,
+        make_signal("A", layout_a, multiplexer_ids=ids_a, multiplexer_signal="MUX"),
+        make_signal(
+            "B", layout_b, multiplexer_ids=[v for v in range(8) if v not in ids_a] or [7], multiplexer_signal="MUX"
+        ),
+    ]
     message = Message(frame_id=0x3E1, name="MX", length=8, signals=signals, strict=False)
     rows = data.draw(st.lists(st.binary(min_size=8, max_size=8), min_size=1, max_size=30))
     matrix = np.frombuffer(b"".join(rows), np.uint8).reshape(len(rows), 8)
@@ -104,4 +130,7 @@ def test_sample_database_signals():
                 if name in expected:
                     assert values[row] == expected[name]
     assert refused > 0  # CLUSTER_INFO's PAGE 3 is not defined
-    assert undecodable(np.zeros((2, 8), np.uint8), np.array([7, 8]), db.get_message_by_name("PEDALS")).tolist() == [True, False]
+    assert undecodable(np.zeros((2, 8), np.uint8), np.array([7, 8]), db.get_message_by_name("PEDALS")).tolist() == [
+        True,
+        False,
+    ]

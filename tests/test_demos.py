@@ -36,19 +36,25 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
 # --- the lexicon -------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("text, zh, action", [
-    ("I didn't touch the brake at all.", None, "maintain_speed"),
-    ("The car ahead kept braking, so I changed into the left lane.", None, "lane_changing_left"),
-    ("If I stopped every time someone looked like crossing, I'd never get anywhere. I kept my speed.", None,
-     "maintain_speed"),
-    ("A taxi on the main road was speeding up. So I slowed down a bit.", None, "speed_down"),
-    ("I waited until they were clear. Then I pulled away gently and built up speed slowly.", None, "speed_up"),
-    ("I prefer to overtake from the right.", None, "lane_changing_right"),
-    ("Will actively yield to pedestrians.", "会主动避让行人", "stop"),
-    (None, "我松了油门，把速度降了下来。", "speed_down"),
-    (None, "并道时基本没给油，也没踩刹车。", "maintain_speed"),
-    (None, "喜欢提速，会猛踩油门", "speed_up"),
-])
+@pytest.mark.parametrize(
+    "text, zh, action",
+    [
+        ("I didn't touch the brake at all.", None, "maintain_speed"),
+        ("The car ahead kept braking, so I changed into the left lane.", None, "lane_changing_left"),
+        (
+            "If I stopped every time someone looked like crossing, I'd never get anywhere. I kept my speed.",
+            None,
+            "maintain_speed",
+        ),
+        ("A taxi on the main road was speeding up. So I slowed down a bit.", None, "speed_down"),
+        ("I waited until they were clear. Then I pulled away gently and built up speed slowly.", None, "speed_up"),
+        ("I prefer to overtake from the right.", None, "lane_changing_right"),
+        ("Will actively yield to pedestrians.", "会主动避让行人", "stop"),
+        (None, "我松了油门，把速度降了下来。", "speed_down"),
+        (None, "并道时基本没给油，也没踩刹车。", "maintain_speed"),
+        (None, "喜欢提速，会猛踩油门", "speed_up"),
+    ],
+)
 def test_lexicon_maps_actions(text, zh, action):
     assert map_action(text, zh).action == action
 
@@ -79,13 +85,20 @@ def test_structure_splits_situation_and_reasoning():
     units, _ = read_interviews(RAW / "interviews")
     unit = next(u for u in units if u.unit_id == "interviews/D03.txt#L82.2")
     scored = structure(unit)
-    assert scored.situation == ("Crossing an intersection: I remember just before the junction my lane had a queue "
-                                "of cars waiting to turn.")
-    assert scored.reasoning == ("I didn't want to wait in that queue, and the lane beside it went straight on. "
-                                "I switched to the left at the last moment and went straight through.")
+    assert scored.situation == (
+        "Crossing an intersection: I remember just before the junction my lane had a queue of cars waiting to turn."
+    )
+    assert scored.reasoning == (
+        "I didn't want to wait in that queue, and the lane beside it went straight on. "
+        "I switched to the left at the last moment and went straight through."
+    )
     assert (scored.action, scored.action_confidence) == ("lane_changing_left", 0.541)
-    assert scored.action_cues == ("stop: waiting (other road user)", "stop: wait (motive)",
-                                  "lane_changing_left: switched to the left", "normal_behavior: went straight through")
+    assert scored.action_cues == (
+        "stop: waiting (other road user)",
+        "stop: wait (motive)",
+        "lane_changing_left: switched to the left",
+        "normal_behavior: went straight through",
+    )
     assert scored.style_score == 0.818  # "didn't want to wait" (risky) against a queue of cars waiting (0.1)
 
 
@@ -101,7 +114,11 @@ def measure_accuracy() -> dict[str, tuple[int, int]]:
         unit = units[row["unit_id"]]
         digest = hashlib.sha256(unit.text.encode("utf-8")).hexdigest()
         assert (unit.sheet, unit.cell, [unit.span_start, unit.span_end], digest) == (
-            row["sheet"], row["cell"], row["span"], row["text_sha256"]), "segmentation changed under a labelled unit"
+            row["sheet"],
+            row["cell"],
+            row["span"],
+            row["text_sha256"],
+        ), "segmentation changed under a labelled unit"
         got = map_action(unit.text_en, unit.text_zh, None, unit.condition).action
         for split in (row["split"], "all"):
             tally[split][0] += got == row["action"]
@@ -112,8 +129,16 @@ def measure_accuracy() -> dict[str, tuple[int, int]]:
 def test_labelled_units_are_real_and_valid():
     rows = [json.loads(line) for line in LABELLED.read_text(encoding="utf-8").splitlines()]
     assert len(rows) >= 60 and len({r["unit_id"] for r in rows}) == len(rows)
-    assert {r["action"] for r in rows} <= {"stop", "lane_changing_left", "lane_changing_right", "normal_behavior",
-                                           "maintain_speed", "speed_up", "speed_down", "unmapped"}
+    assert {r["action"] for r in rows} <= {
+        "stop",
+        "lane_changing_left",
+        "lane_changing_right",
+        "normal_behavior",
+        "maintain_speed",
+        "speed_up",
+        "speed_down",
+        "unmapped",
+    }
     assert Counter(r["split"] for r in rows) == {"dev": 74, "test": 51}
 
 
@@ -152,14 +177,23 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
     first = select_demonstrations(sample_units, SAMPLE_LABELS)
     again = select_demonstrations(list(reversed(sample_units)), SAMPLE_LABELS)
     for style in ("cautious", "risky"):
-        assert [d.to_jsonl() for d in first.demonstrations[style]] == [d.to_jsonl() for d in again.demonstrations[style]]
+        assert [d.to_jsonl() for d in first.demonstrations[style]] == [
+            d.to_jsonl() for d in again.demonstrations[style]
+        ]
     risky = first.demonstrations["risky"]
     assert [(d.rank, d.driver_id, d.condition, d.action.value) for d in risky] == [
-        (1, "D17", "turning", "maintain_speed"), (2, "D17", "entering_main_road", "speed_up"),
-        (3, "D03", "steady_straight", "maintain_speed"), (4, "D17", "straight_accelerating", "speed_up")]
+        (1, "D17", "turning", "maintain_speed"),
+        (2, "D17", "entering_main_road", "speed_up"),
+        (3, "D03", "steady_straight", "maintain_speed"),
+        (4, "D17", "straight_accelerating", "speed_up"),
+    ]
     cautious = first.demonstrations["cautious"]
-    assert [d.condition for d in cautious] == ["turning", "entering_main_road", "steady_straight",
-                                               "straight_accelerating"]
+    assert [d.condition for d in cautious] == [
+        "turning",
+        "entering_main_road",
+        "steady_straight",
+        "straight_accelerating",
+    ]
     assert all(d.driver_id in ("D08", "D20") and d.style_score < 0 for d in cautious)
     assert all(d.style_score > 0 and d.chosen_by == "automatic" for d in risky)
     assert risky[0].selection.startswith("k=4; per_condition=round_robin; min_confidence=0.5; style_cue=toward")
@@ -168,8 +202,11 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
 def test_selection_options(sample_units):
     best = select_demonstrations(sample_units, SAMPLE_LABELS, DemosSection(per_condition="best", k_risky=6))
     assert len(best.demonstrations["risky"]) == 6
-    capped = select_demonstrations(sample_units, SAMPLE_LABELS,
-                                   DemosSection(per_condition="best", k_risky=6, max_per_condition=1, max_per_driver=2))
+    capped = select_demonstrations(
+        sample_units,
+        SAMPLE_LABELS,
+        DemosSection(per_condition="best", k_risky=6, max_per_condition=1, max_per_driver=2),
+    )
     risky = capped.demonstrations["risky"]
     assert len({d.condition for d in risky}) == len(risky)
     assert max(Counter(d.driver_id for d in risky).values()) <= 2
@@ -186,12 +223,25 @@ def test_curation_pins_drops_rewrites(sample_units, tmp_path):
     top = automatic[0].provenance.unit_id
     neutral = next(u.unit_id for u in sample_units if u.driver_id == "D01" and u.condition == "u_turn")
     path = tmp_path / "curation.jsonl"
-    path.write_text("\n".join([
-        "# researcher's choices",
-        json.dumps({"unit": top, "op": "drop", "note": "too similar"}),
-        json.dumps({"unit": neutral, "op": "rewrite", "Action": "speed_up", "Situation": "Making a U-turn: clear road."}),
-        json.dumps({"unit": neutral, "op": "pin", "style": "risky"}),
-    ]) + "\n", encoding="utf-8")
+    path.write_text(
+        "\n".join(
+            [
+                "# researcher's choices",
+                json.dumps({"unit": top, "op": "drop", "note": "too similar"}),
+                json.dumps(
+                    {
+                        "unit": neutral,
+                        "op": "rewrite",
+                        "Action": "speed_up",
+                        "Situation": "Making a U-turn: clear road.",
+                    }
+                ),
+                json.dumps({"unit": neutral, "op": "pin", "style": "risky"}),
+            ]
+        )
+        + "\n",
+        encoding="utf-8",
+    )
     curation = read_curation(path, {u.unit_id for u in sample_units}, source="curation.jsonl")
     chosen = select_demonstrations(sample_units, SAMPLE_LABELS, curation=curation)
     risky = chosen.demonstrations["risky"]
@@ -211,24 +261,30 @@ def test_the_documented_curation_example(sample_units, tmp_path):
     curation = read_curation(tmp_path / "curation.jsonl", {u.unit_id for u in sample_units})
     risky = select_demonstrations(sample_units, SAMPLE_LABELS, curation=curation).demonstrations["risky"]
     assert [(d.provenance.unit_id, d.chosen_by) for d in risky[:2]] == [
-        ("interviews/D03.txt#L58.1", "pinned"), ("interviews/D05.txt#L46.1", "pinned")]
+        ("interviews/D03.txt#L58.1", "pinned"),
+        ("interviews/D05.txt#L46.1", "pinned"),
+    ]
     assert risky[1].situation == "Entering the main road: a short merge lane, a busy main road."
     assert "interviews/D17.txt#L50.1" not in [d.provenance.unit_id for d in risky]
 
 
-@pytest.mark.parametrize("lines, message, line", [
-    (['{"unit": "nope", "op": "pin"}'], "no unit 'nope'", 1),
-    (['{"unit": "%(u)s", "op": "drop"}', '{"unit": "%(u)s", "op": "pin"}'], "is dropped on line 1", 2),
-    (['{"unit": "%(u)s", "op": "rewrite"}'], "a rewrite needs", 1),
-    (['', '{"unit": "%(u)s", "op": "keep"}'], "Input should be 'pin', 'drop' or 'rewrite'", 2),
-    (['{"unit": "%(u)s", "op": "rewrite", "Action": "fly"}'], "Input should be", 1),
-    (['{"unit": "%(u)s"'], "not valid JSON", 1),
-])
+@pytest.mark.parametrize(
+    "lines, message, line",
+    [
+        (['{"unit": "nope", "op": "pin"}'], "no unit 'nope'", 1),
+        (['{"unit": "%(u)s", "op": "drop"}', '{"unit": "%(u)s", "op": "pin"}'], "is dropped on line 1", 2),
+        (['{"unit": "%(u)s", "op": "rewrite"}'], "a rewrite needs", 1),
+        (["", '{"unit": "%(u)s", "op": "keep"}'], "Input should be 'pin', 'drop' or 'rewrite'", 2),
+        (['{"unit": "%(u)s", "op": "rewrite", "Action": "fly"}'], "Input should be", 1),
+        (['{"unit": "%(u)s"'], "not valid JSON", 1),
+    ],
+)
 def test_curation_errors_name_the_line(sample_units, tmp_path, lines, message, line):
     unit = sample_units[0].unit_id
     path = tmp_path / "c.jsonl"
-    path.write_text("\n".join(text % {"u": unit} if "%(u)s" in text else text for text in lines) + "\n",
-                    encoding="utf-8")
+    path.write_text(
+        "\n".join(text % {"u": unit} if "%(u)s" in text else text for text in lines) + "\n", encoding="utf-8"
+    )
     with pytest.raises(InputError, match=message) as info:
         read_curation(path, {u.unit_id for u in sample_units})
     assert info.value.line == line
@@ -260,8 +316,10 @@ def work_dir(tmp_path_factory) -> Path:
     else:
         ids = [f"D{n:02d}" for n in range(1, 25)]
         table = pd.DataFrame({"driver_id": ids, "label": [SAMPLE_LABELS.get(i, "unlabelled") for i in ids]})
-    assert dict(zip(table.driver_id, table.label)) == {**{f"D{n:02d}": "unlabelled" for n in range(1, 25)},
-                                                       **SAMPLE_LABELS}
+    assert dict(zip(table.driver_id, table.label)) == {
+        **{f"D{n:02d}": "unlabelled" for n in range(1, 25)},
+        **SAMPLE_LABELS,
+    }
     table.to_parquet(work / "drivers.parquet")
     return work
 
@@ -292,15 +350,20 @@ def test_stage_records_validate_and_point_at_their_source(stage_out):
             assert SAMPLE_LABELS[record.driver_id] == style
             source = (RAW / record.provenance.source).read_text(encoding="utf-8")
             p = record.provenance
-            assert source[p.span_start:p.span_end] == record.text
+            assert source[p.span_start : p.span_end] == record.text
             assert source.count("\n", 0, p.span_start) + 1 == p.line
             assert p.driver_id == record.driver_id and p.condition == record.condition
             if p.zh_span_start is not None:
-                assert source[p.zh_span_start:p.zh_span_end] == record.text_zh
+                assert source[p.zh_span_start : p.zh_span_end] == record.text_zh
         prompt = (stage_out / "prompts" / f"demonstration_{style}.txt").read_text(encoding="utf-8")
         assert [e.unit.model_dump() for e in extract(prompt)] == [
-            {"situation": json.loads(x)["Situation"], "reasoning": json.loads(x)["Reasoning"],
-             "action": json.loads(x)["Action"]} for x in lines]
+            {
+                "situation": json.loads(x)["Situation"],
+                "reasoning": json.loads(x)["Reasoning"],
+                "action": json.loads(x)["Action"],
+            }
+            for x in lines
+        ]
         coach = (stage_out / "prompts" / f"feedback_{style}.txt").read_text(encoding="utf-8")
         assert len(extract(coach)) == 4
     for kind in ("demonstration", "feedback"):
@@ -314,7 +377,10 @@ def test_stage_units_table(stage_out):
 
     schema = pq.read_schema(stage_out / "demonstrations" / "units.parquet")
     assert str(schema.field("span_start").type) == "int64" and str(schema.field("zh_line").type) == "int64"
-    assert str(schema.field("style_score").type) == "double" and str(schema.field("text").type) in ("string", "large_string")
+    assert str(schema.field("style_score").type) == "double" and str(schema.field("text").type) in (
+        "string",
+        "large_string",
+    )
     chosen = table[table["selection"].str.contains("chosen, rank", na=False)]
     assert sorted(chosen["selection"].str.split(":").str[0]) == ["cautious"] * 4 + ["risky"] * 4
     mapped = table[table["condition"].notna()]
@@ -351,9 +417,13 @@ def test_real_spreadsheet_demonstrations(tmp_path):
         for d in chosen:
             p = d.provenance
             assert p.sheet == "Bilingual ver." and labels[d.driver_id] == style
-            assert book[p.sheet][p.cell].value[p.span_start:p.span_end] == d.text
+            assert book[p.sheet][p.cell].value[p.span_start : p.span_end] == d.text
             assert (d.style_score > 0) if style == "risky" else (d.style_score < 0)
     book.close()
     risky = selection.demonstrations["risky"]
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
-        ("D06", "E8", "speed_up"), ("D19", "G21", "speed_up"), ("D17", "I19", "speed_up"), ("D17", "K19", "lane_changing_left")]
+        ("D06", "E8", "speed_up"),
+        ("D19", "G21", "speed_up"),
+        ("D17", "I19", "speed_up"),
+        ("D17", "K19", "lane_changing_left"),
+    ]

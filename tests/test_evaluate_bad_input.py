@@ -4,10 +4,10 @@ denominators; bad config or layout is one `error: <path>:<line>: <message>` line
 import json
 
 import pytest
-
-from mad_data.evaluate import EvaluateSection, evaluate
-from mad_data.cli import evaluate_cli
 from test_evaluate_support import HAND_CANBUS, hand_run, write
+
+from mad_data.cli import evaluate_cli
+from mad_data.evaluate import EvaluateSection, evaluate
 
 
 def run_of(evaluation, run_id):
@@ -29,8 +29,10 @@ def test_missing_empty_and_header_only_logs_fail_but_stay_counted(tmp_path):
     hand_run(tmp_path, "DC/one", canbus="timestamp,speed,throttle,brake\n1000.0,10,0.1,0\n")
     ev = evaluate(tmp_path)
     reasons = {r.run_id: (r.status, r.reasons) for r in ev.metrics.runs}
-    assert reasons["DC/missing"] == ("failed", ["DC/missing: no telemetry: expected canbus_log*.csv (framework) "
-                                                "or telemetry*.csv|.parquet (generic)"])
+    assert reasons["DC/missing"] == (
+        "failed",
+        ["DC/missing: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"],
+    )
     assert reasons["DC/empty"] == ("failed", ["DC/empty/canbus_log_1.csv: empty log (0 bytes)"])
     assert reasons["DC/header"] == ("failed", ["DC/header/canbus_log_1.csv: no valid samples"])
     assert reasons["DC/one"] == ("failed", ["DC/one/canbus_log_1.csv: one valid sample: no time span to score"])
@@ -44,8 +46,9 @@ def test_missing_empty_and_header_only_logs_fail_but_stay_counted(tmp_path):
 
 
 def test_non_monotonic_nan_negative_and_unparseable_samples_are_skipped_and_named(tmp_path):
-    canbus = lines_replaced(HAND_CANBUS, {3: "1001.0,nan,0.5,0.0", 4: "1002.0,-72.0,0.6,0.1",
-                                          6: "1002.5,18.0,0.2,0.0", 7: "1005.0,54.0"})
+    canbus = lines_replaced(
+        HAND_CANBUS, {3: "1001.0,nan,0.5,0.0", 4: "1002.0,-72.0,0.6,0.1", 6: "1002.5,18.0,0.2,0.0", 7: "1005.0,54.0"}
+    )
     canbus += "1004.5,1.0,1.5,0.0\n1006.0,36.0,0.1,0.0\n1006.0,36.0,0.1,0.0\n"
     hand_run(tmp_path, canbus=canbus)
     r = run_of(evaluate(tmp_path), "DC/hand")
@@ -67,8 +70,9 @@ def test_a_timestamp_that_goes_back_is_dropped_with_the_line_it_follows(tmp_path
     hand_run(tmp_path, canbus=canbus)
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "partial" and r.samples == 5
-    assert r.reasons == ["DC/hand/canbus_log_1.csv:4: timestamp 1000.500000 is not after the previous sample's "
-                         "1001.000000 (line 3)"]
+    assert r.reasons == [
+        "DC/hand/canbus_log_1.csv:4: timestamp 1000.500000 is not after the previous sample's 1001.000000 (line 3)"
+    ]
 
 
 def test_repeated_defects_are_grouped_with_their_lines(tmp_path):
@@ -80,10 +84,13 @@ def test_repeated_defects_are_grouped_with_their_lines(tmp_path):
 
 
 def test_unparseable_collision_and_times_lines(tmp_path):
-    hand_run(tmp_path, times="run_time_number: 0 time ticks: 1500 waypoints: 7\nrun_time_number: 1 time tics: 9\n",
-             collisions="collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: speed_up\n"
-                        "collision time ticks: 73O1 run_time_number: 1 waypoints: 40 last_action: speed_up\n\n"
-                        "collision time ticks: 300 run_time_number: 1 waypoints: 1 last_action: stop other_actor_type: walker\n")
+    hand_run(
+        tmp_path,
+        times="run_time_number: 0 time ticks: 1500 waypoints: 7\nrun_time_number: 1 time tics: 9\n",
+        collisions="collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: speed_up\n"
+        "collision time ticks: 73O1 run_time_number: 1 waypoints: 40 last_action: speed_up\n\n"
+        "collision time ticks: 300 run_time_number: 1 waypoints: 1 last_action: stop other_actor_type: walker\n",
+    )
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "partial"
     assert r.reasons == [
@@ -97,8 +104,11 @@ def test_unparseable_collision_and_times_lines(tmp_path):
 
 
 def test_gpt_log_defects_do_not_lose_the_run(tmp_path):
-    hand_run(tmp_path, gpt="time_s,time_r,message,response\nnot a time,2024-06-10 09:00:01,m,{}\n"
-                           '2024-06-10 09:00:05,2024-06-10 09:00:04,m,"{""Action"": ""stop""}"\nonly,three,fields\n')
+    hand_run(
+        tmp_path,
+        gpt="time_s,time_r,message,response\nnot a time,2024-06-10 09:00:01,m,{}\n"
+        '2024-06-10 09:00:05,2024-06-10 09:00:04,m,"{""Action"": ""stop""}"\nonly,three,fields\n',
+    )
     hand_run(tmp_path, "DN/nogpt", gpt="")
     ev = evaluate(tmp_path)
     r = run_of(ev, "DC/hand")
@@ -122,12 +132,14 @@ def test_on_bad_input_fail_fails_the_run_at_the_first_defect(tmp_path):
 def test_missing_collision_log_fail_and_two_canbus_logs(tmp_path):
     hand_run(tmp_path, collisions=None)
     r = run_of(evaluate(tmp_path, EvaluateSection(missing_collision_log="fail")), "DC/hand")
-    assert (r.status, r.reasons) == ("failed", ["DC/hand: no collision*.txt (missing_collision_log = \"fail\")"])
+    assert (r.status, r.reasons) == ("failed", ['DC/hand: no collision*.txt (missing_collision_log = "fail")'])
     write(tmp_path, "DC/hand/canbus_log_2.csv", HAND_CANBUS)
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "failed"
-    assert r.reasons == ["DC/hand: 2 files match canbus_log*.csv (canbus_log_1.csv, canbus_log_2.csv); a run "
-                         "folder holds one (map files to runs in runs.toml)"]
+    assert r.reasons == [
+        "DC/hand: 2 files match canbus_log*.csv (canbus_log_1.csv, canbus_log_2.csv); a run "
+        "folder holds one (map files to runs in runs.toml)"
+    ]
 
 
 def test_no_ticks_means_no_simulator_clock(tmp_path):
@@ -135,13 +147,16 @@ def test_no_ticks_means_no_simulator_clock(tmp_path):
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "partial" and r.duration_s is None and r.distance_m is None and r.per_minute == []
     assert r.mean_speed_mps == pytest.approx(12.5, abs=1e-9)  # the means need no clock
-    assert r.reasons == ["DC/hand: no simulator ticks (no destination, no collision, no final_ticks in run.toml): "
-                         "simulator time unknown, so no duration, distance or per-minute means (set final_ticks, "
-                         "ticks_per_wall_s or time_base = \"wall\")"]
+    assert r.reasons == [
+        "DC/hand: no simulator ticks (no destination, no collision, no final_ticks in run.toml): "
+        "simulator time unknown, so no duration, distance or per-minute means (set final_ticks, "
+        'ticks_per_wall_s or time_base = "wall")'
+    ]
     assert run_of(evaluate(tmp_path, EvaluateSection(time_base="wall")), "DC/hand").status == "ok"
 
 
 # -- the command ----------------------------------------------------------------------------------
+
 
 def test_cli_scores_and_writes_and_says_what_is_not_ok(tmp_path, capsys):
     runs = tmp_path / "runs"
@@ -163,34 +178,65 @@ def test_cli_exits_1_when_nothing_could_be_scored_but_writes_the_reasons(tmp_pat
     hand_run(runs, canbus="")
     out = tmp_path / "out"
     assert evaluate_cli(runs, out, None, 1, True) == 1
-    assert capsys.readouterr().err == (f"error: {runs}: no run could be scored; see {out}/metrics.json for each "
-                                       "run's reason\n")
+    assert capsys.readouterr().err == (
+        f"error: {runs}: no run could be scored; see {out}/metrics.json for each run's reason\n"
+    )
     assert json.loads((out / "metrics.json").read_text())["status_counts"] == {"ok": 0, "partial": 0, "failed": 1}
 
 
-@pytest.mark.parametrize("layout, message", [
-    ({"XX/r1/canbus_log.csv": HAND_CANBUS},
-     "{runs}/XX: not a condition folder; expected DC, DN, DR, FC, FN, FR, MC, MR (or <method>-<style>, e.g. "
-     "demonstrations-cautious)"),
-    ({"README.md": "nothing"}, "{runs}: no runs here: expected <condition>/<run>/ folders (DC, DN, DR, FC, FN, FR, MC, "
-                               "MR (or <method>-<style>, e.g. demonstrations-cautious)) or a runs.toml"),
-    ({"DC/r1/canbus_log.csv": HAND_CANBUS, "DC/r1/run.toml": "fixed_step_s = 0.001\nfinal_tick = 5\n"},
-     "{runs}/DC/r1/run.toml:2: final_tick: unknown key; expected fixed_step_s, final_ticks"),
-    ({"DC/r1/canbus_log.csv": HAND_CANBUS, "DC/r1/run.toml": "final_ticks = -3\n"},
-     "{runs}/DC/r1/run.toml:1: final_ticks: expected a whole number of ticks ≥ 0, got -3"),
-    ({"runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "a.csv"\n\n[[run]]\nid = "b"\ncondition = "MN"\n'},
-     "{runs}/runs.toml:8: condition: 'MN' is not a condition; expected DC, DN, DR, FC, FN, FR, MC, MR (or "
-     "<method>-<style>, e.g. demonstrations-cautious)"),
-    ({"runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "a.csv"\ncanbsu = "b.csv"\n'},
-     "{runs}/runs.toml:5: canbsu: Extra inputs are not permitted"),
-    ({"runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "../a.csv"\n'},
-     "{runs}/runs.toml:4: canbus: '../a.csv' leaves the raw folder"),
-    ({"DC/r1/canbus_log.csv": HAND_CANBUS, "mad-data.toml": "[evaluate]\ntime_base = \"sim\"\nfixed_step = 0.001\n"},
-     "{runs}/mad-data.toml:3: evaluate.fixed_step: Extra inputs are not permitted"),
-    ({"DC/r1/canbus_log.csv": HAND_CANBUS, "mad-data.toml": "[evaluate.fixed_step_s_by_condition]\nMN = 0.001\n"},
-     "{runs}/mad-data.toml:1: evaluate.fixed_step_s_by_condition: unknown condition 'MN'; expected one of DC, DN, DR, "
-     "FC, FN, FR, MC, MR"),
-])
+@pytest.mark.parametrize(
+    "layout, message",
+    [
+        (
+            {"XX/r1/canbus_log.csv": HAND_CANBUS},
+            "{runs}/XX: not a condition folder; expected DC, DN, DR, FC, FN, FR, MC, MR (or <method>-<style>, e.g. "
+            "demonstrations-cautious)",
+        ),
+        (
+            {"README.md": "nothing"},
+            "{runs}: no runs here: expected <condition>/<run>/ folders (DC, DN, DR, FC, FN, FR, MC, "
+            "MR (or <method>-<style>, e.g. demonstrations-cautious)) or a runs.toml",
+        ),
+        (
+            {"DC/r1/canbus_log.csv": HAND_CANBUS, "DC/r1/run.toml": "fixed_step_s = 0.001\nfinal_tick = 5\n"},
+            "{runs}/DC/r1/run.toml:2: final_tick: unknown key; expected fixed_step_s, final_ticks",
+        ),
+        (
+            {"DC/r1/canbus_log.csv": HAND_CANBUS, "DC/r1/run.toml": "final_ticks = -3\n"},
+            "{runs}/DC/r1/run.toml:1: final_ticks: expected a whole number of ticks ≥ 0, got -3",
+        ),
+        (
+            {
+                "runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "a.csv"\n\n[[run]]\nid = "b"\ncondition = "MN"\n'
+            },
+            "{runs}/runs.toml:8: condition: 'MN' is not a condition; expected DC, DN, DR, FC, FN, FR, MC, MR (or "
+            "<method>-<style>, e.g. demonstrations-cautious)",
+        ),
+        (
+            {"runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "a.csv"\ncanbsu = "b.csv"\n'},
+            "{runs}/runs.toml:5: canbsu: Extra inputs are not permitted",
+        ),
+        (
+            {"runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "../a.csv"\n'},
+            "{runs}/runs.toml:4: canbus: '../a.csv' leaves the raw folder",
+        ),
+        (
+            {
+                "DC/r1/canbus_log.csv": HAND_CANBUS,
+                "mad-data.toml": '[evaluate]\ntime_base = "sim"\nfixed_step = 0.001\n',
+            },
+            "{runs}/mad-data.toml:3: evaluate.fixed_step: Extra inputs are not permitted",
+        ),
+        (
+            {
+                "DC/r1/canbus_log.csv": HAND_CANBUS,
+                "mad-data.toml": "[evaluate.fixed_step_s_by_condition]\nMN = 0.001\n",
+            },
+            "{runs}/mad-data.toml:1: evaluate.fixed_step_s_by_condition: unknown condition 'MN'; expected one of DC, DN, DR, "
+            "FC, FN, FR, MC, MR",
+        ),
+    ],
+)
 def test_cli_bad_layout_or_config_is_one_line_and_exit_2(tmp_path, capsys, layout, message):
     runs = tmp_path / "runs"
     for rel, text in layout.items():
@@ -219,14 +265,16 @@ def test_cli_keeps_the_previous_output_when_input_is_bad_and_refuses_foreign_fol
     assert (foreign / "thesis.tex").read_text() == "precious"
     assert evaluate_cli(runs, runs / "results", None, 1, True) == 2
     err = capsys.readouterr().err.splitlines()
-    assert err[-2] == f"error: {foreign}: exists and is not an evaluation output (no metrics.json); choose another --out"
+    assert (
+        err[-2] == f"error: {foreign}: exists and is not an evaluation output (no metrics.json); choose another --out"
+    )
     assert err[-1] == f"error: {runs}/results: is inside the runs folder {runs}; write the results elsewhere"
 
 
 def test_cli_reads_a_given_config_file(tmp_path, capsys):
     runs = tmp_path / "runs"
     hand_run(runs)
-    config = write(tmp_path, "study.toml", "[study]\nname = \"x\"\n\n[evaluate]\ncollision_rate = \"whole_run\"\n")
+    config = write(tmp_path, "study.toml", '[study]\nname = "x"\n\n[evaluate]\ncollision_rate = "whole_run"\n')
     assert evaluate_cli(runs, tmp_path / "out", config, 1, False) == 0
     assert capsys.readouterr().out.endswith(f"(from {config})\n")
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())

@@ -4,9 +4,9 @@ import math
 
 import pandas as pd
 import pytest
+from test_evaluate_support import HAND_GPT, generic_run, hand_run, write
 
 from mad_data.evaluate import EvaluateSection, evaluate
-from test_evaluate_support import HAND_GPT, generic_run, hand_run, write
 
 TOL = 1e-9
 
@@ -29,10 +29,22 @@ def test_framework_run_every_metric_by_hand(hand):
     ev = evaluate(hand, EvaluateSection(minute_s=1.0))
     r = run_of(ev, "DC/hand")
     assert (r.status, r.reasons, r.notes) == ("ok", [], [])
-    assert (r.format, r.time_base, r.distance_source, r.integration, r.collision_rate, r.collision_dedup) == \
-        ("framework", "sim", "speed", "trapezoid", "study", "logger")
-    assert (r.method, r.style, r.fixed_step_s, r.sim_clock, r.ticks, r.destinations) == \
-        ("demonstrations", "cautious", 0.001, "final_ticks", 2500, 1)
+    assert (r.format, r.time_base, r.distance_source, r.integration, r.collision_rate, r.collision_dedup) == (
+        "framework",
+        "sim",
+        "speed",
+        "trapezoid",
+        "study",
+        "logger",
+    )
+    assert (r.method, r.style, r.fixed_step_s, r.sim_clock, r.ticks, r.destinations) == (
+        "demonstrations",
+        "cautious",
+        0.001,
+        "final_ticks",
+        2500,
+        1,
+    )
     assert close(r.sim_per_wall, 0.5)  # 2500 ticks × 0.001 s over 5 s of wall clock
     assert (r.samples, r.moving_samples) == (6, 4)
     assert close(r.wall_duration_s, 5.0) and close(r.duration_s, 2.5)
@@ -53,9 +65,18 @@ def test_framework_run_every_metric_by_hand(hand):
     assert close(r.throttle_on_share_pct, 75.0) and close(r.brake_on_share_pct, 50.0)
     bins = [b.model_dump() for b in r.per_minute]  # minute_s = 1; the half-covered bin 2 is dropped
     assert [b["minute"] for b in bins] == [0, 1]
-    assert bins[0] == {"minute": 0, "t_start_s": 0.0, "span_s": 1.0, "samples": 2, "moving_samples": 1,
-                       "mean_speed_mps": 10.0, "mean_throttle_pct": 50.0, "mean_brake_pct": 0.0,
-                       "distance_m": 10.0, "collisions": 1}
+    assert bins[0] == {
+        "minute": 0,
+        "t_start_s": 0.0,
+        "span_s": 1.0,
+        "samples": 2,
+        "moving_samples": 1,
+        "mean_speed_mps": 10.0,
+        "mean_throttle_pct": 50.0,
+        "mean_brake_pct": 0.0,
+        "distance_m": 10.0,
+        "collisions": 1,
+    }
     assert bins[1]["samples"] == 2 and bins[1]["moving_samples"] == 1 and bins[1]["collisions"] == 1
     assert close(bins[1]["mean_speed_mps"], 20.0) and close(bins[1]["mean_throttle_pct"], 60.0)
     assert close(bins[1]["mean_brake_pct"], 10.0) and close(bins[1]["distance_m"], 6.25)
@@ -77,8 +98,16 @@ def test_gpt_log_by_hand(hand):
     g = run_of(evaluate(hand), "DC/hand").gpt
     assert (g.answers, g.driver_answers, g.coach_answers, g.unknown_role) == (5, 2, 2, 0)
     assert (g.parsed_json, g.repaired, g.parse_failed) == (2, 2, 1)
-    assert g.actions == {"stop": 0, "lane_changing_left": 0, "lane_changing_right": 0, "normal_behavior": 0,
-                         "maintain_speed": 0, "speed_up": 1, "speed_down": 1, "other": 0}
+    assert g.actions == {
+        "stop": 0,
+        "lane_changing_left": 0,
+        "lane_changing_right": 0,
+        "normal_behavior": 0,
+        "maintain_speed": 0,
+        "speed_up": 1,
+        "speed_down": 1,
+        "other": 0,
+    }
     assert g.latency_n == 5 and close(g.latency_mean_s, 2.4) and close(g.latency_median_s, 2.5)
     assert close(g.latency_max_s, 4.0)
     assert (g.coach_good, g.coach_bad) == (1, 1)
@@ -92,12 +121,15 @@ def test_gpt_answer_rows_keep_their_lines(hand):
     assert list(answers["line"]) == [2, 3, 4, 5, 8]  # the fourth row spans lines 5–7
     assert list(answers["parse"]) == ["json", "repaired", "json", "repaired", "failed"]
     assert list(answers["role"]) == ["driver", "driver", "coach", "coach", "unknown"]
-    assert answers["error"].iloc[4] == "not JSON (Expecting ',' delimiter at character 39); no complete object to repair"
+    assert (
+        answers["error"].iloc[4] == "not JSON (Expecting ',' delimiter at character 39); no complete object to repair"
+    )
 
 
 def test_hold_integration_keep_partial_minutes_and_waypoint_distance(hand):
-    ev = evaluate(hand, EvaluateSection(minute_s=1.0, integration="hold", partial_minutes="keep",
-                                        distance_source="waypoints"))
+    ev = evaluate(
+        hand, EvaluateSection(minute_s=1.0, integration="hold", partial_minutes="keep", distance_source="waypoints")
+    )
     r = run_of(ev, "DC/hand")
     assert close(r.distance_speed_m, 17.5)  # 0 + 5 + 10 + 0 + 2.5
     assert close(r.distance_m, 16.0) and close(r.distance_to_last_collision_m, 16.0)  # 8 waypoints × 2 m
@@ -119,14 +151,17 @@ def test_wall_time_base(hand):
 
 def test_ticks_per_wall_s_and_per_condition_step(tmp_path):
     hand_run(tmp_path, meta="final_ticks = 1000\n")
-    r = run_of(evaluate(tmp_path, EvaluateSection(fixed_step_s_by_condition={"DC": 0.002}, ticks_per_wall_s=100)),
-               "DC/hand")
+    r = run_of(
+        evaluate(tmp_path, EvaluateSection(fixed_step_s_by_condition={"DC": 0.002}, ticks_per_wall_s=100)), "DC/hand"
+    )
     assert r.fixed_step_s == 0.002 and r.sim_clock == "ticks_per_wall_s"
     assert close(r.sim_per_wall, 0.2) and close(r.duration_s, 1.0)
     # the collision at tick 1800 is at 3.6 s of simulator time, after the last sample (1.0 s)
     assert r.status == "partial"
-    assert r.reasons == ["DC/hand/collision_1.txt:3: collision at t = 3.600 s, after the last sample (t = 1.000 s): "
-                         "its distance is the run's last"]
+    assert r.reasons == [
+        "DC/hand/collision_1.txt:3: collision at t = 3.600 s, after the last sample (t = 1.000 s): "
+        "its distance is the run's last"
+    ]
 
 
 def test_without_final_ticks_the_open_segment_counts_up_to_its_last_collision(tmp_path):
@@ -134,8 +169,10 @@ def test_without_final_ticks_the_open_segment_counts_up_to_its_last_collision(tm
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.sim_clock == "last_event" and r.ticks == 1800 and close(r.sim_per_wall, 1.8 / 5)
     assert r.status == "ok"
-    assert r.notes == ["no final_ticks in run.toml: the segment open at the end counts up to its last collision "
-                       "(300 ticks), a lower bound of the simulator time"]
+    assert r.notes == [
+        "no final_ticks in run.toml: the segment open at the end counts up to its last collision "
+        "(300 ticks), a lower bound of the simulator time"
+    ]
 
 
 def test_collision_dedup_and_no_collision_rules(tmp_path):
@@ -143,14 +180,20 @@ def test_collision_dedup_and_no_collision_rules(tmp_path):
     assert run_of(evaluate(tmp_path, EvaluateSection(collision_dedup="none")), "DC/hand").collisions == 3
     windowed = run_of(evaluate(tmp_path, EvaluateSection(collision_dedup="window", collision_window_s=0.05)), "DC/hand")
     assert windowed.collisions == 2  # 0.45 s is within 0.05 s of 0.4 s
-    assert run_of(evaluate(tmp_path, EvaluateSection(collision_dedup="window", collision_window_s=0.01)),
-                  "DC/hand").collisions == 3
+    assert (
+        run_of(
+            evaluate(tmp_path, EvaluateSection(collision_dedup="window", collision_window_s=0.01)), "DC/hand"
+        ).collisions
+        == 3
+    )
     hand_run(tmp_path, "DN/quiet", collisions=None)
     quiet = run_of(evaluate(tmp_path), "DN/quiet")
     assert quiet.collisions == 0 and quiet.collisions_per_m == 0.0 and close(quiet.rate_denominator_m, 21.25)
     assert quiet.notes == ["no collision*.txt: no collision (the framework's logger creates it at the first one)"]
     nulls = run_of(evaluate(tmp_path, EvaluateSection(rate_when_no_collisions="null")), "DN/quiet")
-    assert nulls.collisions_per_m is None and nulls.rate_denominator_m is None and nulls.collisions_per_m_whole_run == 0.0
+    assert (
+        nulls.collisions_per_m is None and nulls.rate_denominator_m is None and nulls.collisions_per_m_whole_run == 0.0
+    )
     whole = run_of(evaluate(tmp_path, EvaluateSection(collision_rate="whole_run")), "DC/hand")
     assert close(whole.collisions_per_km, 2000 / 21.25) and close(whole.rate_denominator_m, 21.25)
 
@@ -172,7 +215,7 @@ def test_generic_run_csv_and_parquet_and_the_condition_aggregate(tmp_path):
     assert (g.collisions_logged, g.collisions) == (1, 1)  # the lane invasion is not a collision
     assert close(g.distance_to_last_collision_m, 20.0) and close(g.collisions_per_m, 0.05)
     assert close(g.mean_speed_mps, 10.0) and close(g.mean_throttle_pct, 30.0) and close(g.mean_brake_pct, 10.0)
-    assert g.notes == ["collision_dedup = \"logger\" needs run numbers and waypoints; generic events are all counted"]
+    assert g.notes == ['collision_dedup = "logger" needs run numbers and waypoints; generic events are all counted']
     odo = run_of(evaluate(tmp_path, EvaluateSection(distance_source="odometer")), "DC/generic")
     assert close(odo.distance_m, 30.0) and close(odo.distance_to_last_collision_m, 20.0)  # 110 + 10 − 100
 
@@ -183,14 +226,18 @@ def test_generic_run_csv_and_parquet_and_the_condition_aggregate(tmp_path):
     assert close(c.mean_speed_mps, 70 / 6) and close(c.mean_throttle_pct, 190 / 6) and close(c.mean_brake_pct, 70 / 6)
     assert close(c.collisions_per_m, 3 / 35.75) and close(c.rate_denominator_m, 35.75)
     assert close(c.collisions_per_km_whole_run, 3000 / 51.25)
-    assert close(c.distance_m, 51.25) and close(c.duration_s, 6.5) and close(c.moving_time_s, 1.5 + 2.0)  # generic: only 12 → 14 s starts moving
+    assert (
+        close(c.distance_m, 51.25) and close(c.duration_s, 6.5) and close(c.moving_time_s, 1.5 + 2.0)
+    )  # generic: only 12 → 14 s starts moving
     speed = c.across_runs["mean_speed_mps"]
-    assert speed.n == 2 and close(speed.mean, 11.25) and close(speed.sd, math.sqrt(2 * 1.25 ** 2))
+    assert speed.n == 2 and close(speed.mean, 11.25) and close(speed.sd, math.sqrt(2 * 1.25**2))
 
     # the same table as Parquet gives the same figures
     (tmp_path / "DC/generic/telemetry.csv").unlink()
-    pd.read_csv(__import__("io").StringIO(
-        "t_s,speed_kmh,throttle,brake_pct,odometer_m\n10.0,0,0,0,100\n12.0,36,0.4,0,110\n14.0,36,0.2,20,130\n")
+    pd.read_csv(
+        __import__("io").StringIO(
+            "t_s,speed_kmh,throttle,brake_pct,odometer_m\n10.0,0,0,0,100\n12.0,36,0.4,0,110\n14.0,36,0.2,20,130\n"
+        )
     ).to_parquet(tmp_path / "DC/generic/telemetry.parquet")
     p = run_of(evaluate(tmp_path), "DC/generic")
     assert p.model_dump(exclude={"source"}) == g.model_dump(exclude={"source"})
@@ -207,8 +254,12 @@ def test_generic_xy_path_and_speed_units(tmp_path):
 def test_runs_toml_maps_files_to_conditions_and_spelled_out_folders(tmp_path):
     write(tmp_path, "logs/a.csv", open(hand_run(tmp_path / "src") / "canbus_log_1.csv").read())
     write(tmp_path, "logs/t.txt", "run_time_number: 0 time ticks: 1500 waypoints: 7\n")
-    write(tmp_path, "runs.toml", '[[run]]\nid = "mr-1"\ncondition = "multi-alignment-risky"\ncanbus = "logs/a.csv"\n'
-                                 'times = "logs/t.txt"\nfixed_step_s = 0.001\nfinal_ticks = 1000\n')
+    write(
+        tmp_path,
+        "runs.toml",
+        '[[run]]\nid = "mr-1"\ncondition = "multi-alignment-risky"\ncanbus = "logs/a.csv"\n'
+        'times = "logs/t.txt"\nfixed_step_s = 0.001\nfinal_ticks = 1000\n',
+    )
     import shutil
 
     shutil.rmtree(tmp_path / "src")

@@ -66,18 +66,29 @@ def test_defective_runs_have_their_statuses_and_reasons(scored, runs):
     result = {r.run_id: r for r in scored.metrics.runs}
     assert len(result) == 24
     assert {k: r.status for k, r in result.items() if r.status != "ok"} == {
-        "DN/run-03": "partial", "DR/run-02": "partial", "FC/run-03": "failed", "FR/run-02": "partial"}
+        "DN/run-03": "partial",
+        "DR/run-02": "partial",
+        "FC/run-03": "failed",
+        "FR/run-02": "partial",
+    }
     assert scored.status_counts == {"ok": 20, "partial": 3, "failed": 1}
     dn = name("DN/run-03", "canbus_log*")
     last = (runs / dn).read_text().splitlines()[-1]
     n_lines = len((runs / dn).read_text().splitlines())
     assert result["DN/run-03"].reasons == [
-        f"{dn}:{n_lines}: expected 4 comma-separated fields (timestamp,speed,throttle,brake), got 3: {last!r}"]
+        f"{dn}:{n_lines}: expected 4 comma-separated fields (timestamp,speed,throttle,brake), got 3: {last!r}"
+    ]
     dr = name("DR/run-02", "collision*")
     assert len(result["DR/run-02"].reasons) == 1
-    assert result["DR/run-02"].reasons[0].startswith(f"{dr}:3: not a collision line (expected `collision time ticks: "
-                                                     "<int> run_time_number: <int> waypoints: <int> last_action: <text>`): "
-                                                     "'collision time ticks: 73O1 run_time_number: 2")
+    assert (
+        result["DR/run-02"]
+        .reasons[0]
+        .startswith(
+            f"{dr}:3: not a collision line (expected `collision time ticks: "
+            "<int> run_time_number: <int> waypoints: <int> last_action: <text>`): "
+            "'collision time ticks: 73O1 run_time_number: 2"
+        )
+    )
     assert (result["DR/run-02"].collisions_logged, result["DR/run-02"].collisions) == (3, 3)  # 4 lines, one unreadable
     assert result["FC/run-03"].reasons == [f"{name('FC/run-03', 'canbus_log*')}: empty log (0 bytes)"]
     fr = name("FR/run-02", "canbus_log*")
@@ -112,8 +123,15 @@ def test_conditions_differ_the_way_the_paper_reports(scored):
         assert ranks == {"multi-alignment": 1, "feedback": 2, "demonstrations": 3}, metric
     checks = {s.condition: s for s in scored.metrics.comparisons.style_check}
     assert {k: s.measured for k, s in checks.items()} == {
-        "DC": "cautious", "DN": "baseline", "DR": "risky", "FC": "cautious", "FN": "baseline", "FR": "risky",
-        "MC": "cautious", "MR": "risky"}
+        "DC": "cautious",
+        "DN": "baseline",
+        "DR": "risky",
+        "FC": "cautious",
+        "FN": "baseline",
+        "FR": "risky",
+        "MC": "cautious",
+        "MR": "risky",
+    }
     assert checks["MR"].baseline == "DN" and checks["FR"].baseline == "FN"
     kw = {k.metric: k for k in scored.metrics.comparisons.kruskal_wallis}
     assert all(kw[m].p_value < 0.001 for m in ("speed", "throttle", "brake"))
@@ -123,10 +141,17 @@ def test_metrics_json_follows_its_schema_and_says_which_choices_produced_it(scor
     data = json.loads((scored.out_dir / "metrics.json").read_text())
     jsonschema.validate(data, EvaluationMetrics.model_json_schema())
     assert {name: model.__name__ for name, model in PUBLIC_RECORDS.items()} == {
-        "evaluation_metrics": "EvaluationMetrics", "run_metrics": "RunMetrics", "condition_metrics": "ConditionMetrics"}
+        "evaluation_metrics": "EvaluationMetrics",
+        "run_metrics": "RunMetrics",
+        "condition_metrics": "ConditionMetrics",
+    }
     run = data["runs"][0]
-    assert (run["time_base"], run["distance_source"], run["collision_rate"], run["integration"]) == \
-        ("sim", "speed", "study", "trapezoid")
+    assert (run["time_base"], run["distance_source"], run["collision_rate"], run["integration"]) == (
+        "sim",
+        "speed",
+        "study",
+        "trapezoid",
+    )
     assert run["fixed_step_s"] == 0.0015  # from the sample's fixed_step_s_by_condition
     prov = data["provenance"]
     assert prov["config_file"] == "mad-data.toml" and prov["config"]["fixed_step_s_by_condition"]["MC"] == 0.0009
@@ -140,18 +165,45 @@ def test_metrics_json_follows_its_schema_and_says_which_choices_produced_it(scor
 def test_outputs_are_complete_and_the_same_bytes_every_time(scored, runs, tmp_path):
     out = scored.out_dir
     assert files_of(out) == [
-        "collisions.csv", "comparisons/kruskal_wallis.csv", "comparisons/pairwise.csv", "comparisons/separation.csv",
-        "comparisons/style_check.csv", "condition_minutes.csv", "conditions.csv", "figures/collision_rate.pdf",
-        "figures/collision_rate.png", "figures/pedals_speed.pdf", "figures/pedals_speed.png",
-        "figures/per_minute_speed.pdf", "figures/per_minute_speed.png", "gpt_answers.csv", "metrics.json",
-        "per_minute.csv", "runs.csv"] + sorted(
+        "collisions.csv",
+        "comparisons/kruskal_wallis.csv",
+        "comparisons/pairwise.csv",
+        "comparisons/separation.csv",
+        "comparisons/style_check.csv",
+        "condition_minutes.csv",
+        "conditions.csv",
+        "figures/collision_rate.pdf",
+        "figures/collision_rate.png",
+        "figures/pedals_speed.pdf",
+        "figures/pedals_speed.png",
+        "figures/per_minute_speed.pdf",
+        "figures/per_minute_speed.png",
+        "gpt_answers.csv",
+        "metrics.json",
+        "per_minute.csv",
+        "runs.csv",
+    ] + sorted(
         f"steps/condition={r.condition}/run={r.run_id.split('/')[1]}/part-0.parquet"
-        for r in scored.metrics.runs if r.samples)
+        for r in scored.metrics.runs
+        if r.samples
+    )
     import pyarrow.dataset as ds
 
     steps = ds.dataset(out / "steps", partitioning="hive").to_table().to_pandas()
-    assert list(steps.columns) == ["run_id", "line", "wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct",
-                                   "moving", "distance_m", "minute", "condition", "run"]
+    assert list(steps.columns) == [
+        "run_id",
+        "line",
+        "wall_s",
+        "t_s",
+        "speed_mps",
+        "throttle_pct",
+        "brake_pct",
+        "moving",
+        "distance_m",
+        "minute",
+        "condition",
+        "run",
+    ]
     assert len(steps) == sum(r.samples for r in scored.metrics.runs)
     assert list(pd.read_csv(out / "runs.csv")["run_id"]) == [r.run_id for r in scored.metrics.runs]
     assert (out / "figures/collision_rate.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -15,9 +15,19 @@ def minutes(values: dict[str, list[float]], throttle: dict[str, list[float]] | N
     rows = []
     for code, speeds in values.items():
         for k, v in enumerate(speeds):
-            rows.append({"run_id": f"{code}/r", "condition": code, "minute": k, "moving_samples": 10,
-                         "mean_speed_mps": v, "mean_throttle_pct": (throttle or {}).get(code, speeds)[k] * 4,
-                         "mean_brake_pct": 10 - v, "distance_m": 100.0, "collisions": k % 2})
+            rows.append(
+                {
+                    "run_id": f"{code}/r",
+                    "condition": code,
+                    "minute": k,
+                    "moving_samples": 10,
+                    "mean_speed_mps": v,
+                    "mean_throttle_pct": (throttle or {}).get(code, speeds)[k] * 4,
+                    "mean_brake_pct": 10 - v,
+                    "distance_m": 100.0,
+                    "collisions": k % 2,
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -46,8 +56,10 @@ def test_kruskal_and_pairwise_match_scipy_with_holm():
     assert kw["speed"]["n"] == {"DC": 4, "DN": 5, "DR": 3}
     rows = [r for r in pairwise(frame, list(data), 0.05) if r["metric"] == "speed"]
     assert [(r["a"], r["b"]) for r in rows] == [("DC", "DN"), ("DC", "DR"), ("DN", "DR")]
-    raw = [stats.mannwhitneyu(data[a], data[b], alternative="two-sided").pvalue for a, b in
-           [("DC", "DN"), ("DC", "DR"), ("DN", "DR")]]
+    raw = [
+        stats.mannwhitneyu(data[a], data[b], alternative="two-sided").pvalue
+        for a, b in [("DC", "DN"), ("DC", "DR"), ("DN", "DR")]
+    ]
     assert [r["p_value"] for r in rows] == pytest.approx(raw, abs=1e-12)
     assert [r["p_holm"] for r in rows] == pytest.approx(holm(raw), abs=1e-12)
     assert [r["cliffs_delta"] for r in rows] == [-1.0, -1.0, -1.0]
@@ -61,7 +73,12 @@ def test_kruskal_with_identical_values_says_so():
 
 
 def test_separation_difference_bootstrap_and_rank():
-    data = {"DC": [5.0, 5.2, 4.8, 5.1], "DR": [5.6, 5.4, 5.8, 5.5], "MC": [4.0, 4.1, 3.9, 4.2], "MR": [7.0, 7.3, 6.9, 7.1]}
+    data = {
+        "DC": [5.0, 5.2, 4.8, 5.1],
+        "DR": [5.6, 5.4, 5.8, 5.5],
+        "MC": [4.0, 4.1, 3.9, 4.2],
+        "MR": [7.0, 7.3, 6.9, 7.1],
+    }
     frame = minutes(data)
     options = EvaluateSection(bootstrap_samples=1000, bootstrap_seed=7)
     rows = {(r["method"], r["metric"]): r for r in separation(frame, list(data), options)}
@@ -74,8 +91,10 @@ def test_separation_difference_bootstrap_and_rank():
     # reproducible on its own: the same seed and data give the same interval, another seed another
     again = {(r["method"], r["metric"]): r for r in separation(frame, list(data), options)}
     assert again[("demonstrations", "speed")]["ci_low"] == d["ci_low"]
-    other = {(r["method"], r["metric"]): r for r in
-             separation(frame, list(data), EvaluateSection(bootstrap_samples=1000, bootstrap_seed=8))}
+    other = {
+        (r["method"], r["metric"]): r
+        for r in separation(frame, list(data), EvaluateSection(bootstrap_samples=1000, bootstrap_seed=8))
+    }
     assert other[("demonstrations", "speed")]["ci_low"] != d["ci_low"]
     # the collision statistic is Σ collisions / Σ distance per km: 2 of 4 minutes × 100 m each
     assert rows[("demonstrations", "collisions_per_km")]["cautious"] == pytest.approx(2 / 400 * 1000)
@@ -83,19 +102,29 @@ def test_separation_difference_bootstrap_and_rank():
 
 
 def conditions(speed: dict[str, float], throttle: dict[str, float]) -> list[dict]:
-    return [{"condition": c, "mean_speed_mps": speed[c], "mean_throttle_pct": throttle[c], "mean_brake_pct": 5.0}
-            for c in speed]
+    return [
+        {"condition": c, "mean_speed_mps": speed[c], "mean_throttle_pct": throttle[c], "mean_brake_pct": 5.0}
+        for c in speed
+    ]
 
 
 def test_style_check_mirrors_the_human_rule():
-    frame = minutes({"DN": [5.0, 5.1, 4.9, 5.0, 5.2, 4.8], "DR": [6.0, 6.1, 5.9, 6.2, 6.0, 5.8],
-                     "DC": [4.95, 5.05, 5.0, 4.9, 5.1, 5.0], "MR": [6.5, 6.6, 6.4, 6.7, 6.5, 6.6]},
-                    throttle={"DN": [5.0] * 6, "DR": [6.0] * 6, "DC": [5.0] * 6, "MR": [4.0] * 6})
+    frame = minutes(
+        {
+            "DN": [5.0, 5.1, 4.9, 5.0, 5.2, 4.8],
+            "DR": [6.0, 6.1, 5.9, 6.2, 6.0, 5.8],
+            "DC": [4.95, 5.05, 5.0, 4.9, 5.1, 5.0],
+            "MR": [6.5, 6.6, 6.4, 6.7, 6.5, 6.6],
+        },
+        throttle={"DN": [5.0] * 6, "DR": [6.0] * 6, "DC": [5.0] * 6, "MR": [4.0] * 6},
+    )
     pooled = conditions({"DN": 5.0, "DR": 6.0, "DC": 5.0, "MR": 6.55}, {"DN": 20.0, "DR": 24.0, "DC": 20.0, "MR": 16.0})
     checks = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection())}
     assert checks["DN"]["measured"] == "baseline" and checks["DN"]["agrees"] is None
     dr = checks["DR"]
-    p = stats.mannwhitneyu([6.0, 6.1, 5.9, 6.2, 6.0, 5.8], [5.0, 5.1, 4.9, 5.0, 5.2, 4.8], alternative="two-sided").pvalue
+    p = stats.mannwhitneyu(
+        [6.0, 6.1, 5.9, 6.2, 6.0, 5.8], [5.0, 5.1, 4.9, 5.0, 5.2, 4.8], alternative="two-sided"
+    ).pvalue
     assert (dr["measured"], dr["agrees"], dr["baseline"]) == ("risky", True, "DN")
     assert dr["speed_dev_pct"] == pytest.approx(20.0) and dr["throttle_dev_pct"] == pytest.approx(20.0)
     assert dr["speed_p"] == pytest.approx(p, abs=1e-12)

@@ -34,11 +34,11 @@ HAND_COLLISIONS = (
 HAND_META = "fixed_step_s = 0.001\nfinal_ticks = 1000\n"
 HAND_GPT = (
     "time_s,time_r,message,response\n"
-    '2024-06-10 09:00:00.000000,2024-06-10 09:00:02.500000,m1,'
+    "2024-06-10 09:00:00.000000,2024-06-10 09:00:02.500000,m1,"
     '"{""Situation"": ""a"", ""Reasoning"": ""b"", ""Action"": ""speed_up""}"\n'
-    '2024-06-10 09:00:10.000000,2024-06-10 09:00:11.000000,m2,'
+    "2024-06-10 09:00:10.000000,2024-06-10 09:00:11.000000,m2,"
     '"{\u201cSituation\u201d: \u201ca\u201d, \u201cReasoning\u201d: \u201cb\u201d, \u201cAction\u201d: \u201cSpeed Down\u201d}"\n'
-    '2024-06-10 09:00:20.000000,2024-06-10 09:00:24.000000,m3,'
+    "2024-06-10 09:00:20.000000,2024-06-10 09:00:24.000000,m3,"
     '"{""Evaluation"": ""Good"", ""Reason"": ""r"", ""Guideline"": """", ""Integrated Guideline"": ""1. Keep 10 m.""}"\n'
     '2024-06-10 09:00:30.000000,2024-06-10 09:00:33.000000,"m4\nsecond line",'
     '"Sure, here it is:\n{""Evaluation"": ""Bad"", ""Reason"": ""r"", ""Suggestion"": ""1. Keep 10 m. 2. Slow early.""}"\n'
@@ -46,7 +46,9 @@ HAND_GPT = (
 )
 
 #: the generic run (``DC/generic``): t 10, 12, 14 s; 0, 36, 36 km/h; odometer 100, 110, 130 m
-GENERIC_TELEMETRY = "t_s,speed_kmh,throttle,brake_pct,odometer_m\n10.0,0,0,0,100\n12.0,36,0.4,0,110\n14.0,36,0.2,20,130\n"
+GENERIC_TELEMETRY = (
+    "t_s,speed_kmh,throttle,brake_pct,odometer_m\n10.0,0,0,0,100\n12.0,36,0.4,0,110\n14.0,36,0.2,20,130\n"
+)
 GENERIC_EVENTS = "t_s,type,detail\n13.0,collision,car\n13.5,lane_invasion,solid line\n"
 
 
@@ -60,12 +62,25 @@ def write(root: Path, rel: str, text: str | bytes) -> Path:
     return path
 
 
-def hand_run(root: Path, rel: str = "DC/hand", *, canbus: str | None = HAND_CANBUS, times: str | None = HAND_TIMES,
-             collisions: str | None = HAND_COLLISIONS, meta: str | None = HAND_META, gpt: str | None = None) -> Path:
+def hand_run(
+    root: Path,
+    rel: str = "DC/hand",
+    *,
+    canbus: str | None = HAND_CANBUS,
+    times: str | None = HAND_TIMES,
+    collisions: str | None = HAND_COLLISIONS,
+    meta: str | None = HAND_META,
+    gpt: str | None = None,
+) -> Path:
     folder = root / rel
     folder.mkdir(parents=True, exist_ok=True)
-    for name, text in (("canbus_log_1.csv", canbus), ("times_1.txt", times), ("collision_1.txt", collisions),
-                       ("run.toml", meta), ("gpt_log_1.csv", gpt)):
+    for name, text in (
+        ("canbus_log_1.csv", canbus),
+        ("times_1.txt", times),
+        ("collision_1.txt", collisions),
+        ("run.toml", meta),
+        ("gpt_log_1.csv", gpt),
+    ):
         if text is not None:
             write(folder, name, text)
     return folder

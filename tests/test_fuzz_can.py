@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import REPO, RAW
+from conftest import RAW, REPO
 from mad_data.can.database import load_database
 from mad_data.can.ingest import ingest_log, map_channels
 from mad_data.core.config import CanSection, ResampleSection
@@ -28,17 +28,21 @@ def seed_bytes(name: str, limit: int) -> bytes:
     return data[:limit]
 
 
-SEEDS = {".blf": seed_bytes("D01.blf", 30000), ".asc": seed_bytes("D02.asc.gz", 6000),
-         ".log": seed_bytes("D03.log.gz", 6000),
-         ".csv": b"Time,Bus,MessageID,Message,MessageLength\n" + b"".join(
-             f"{1.0 + i / 100:.6f},0,{180 if i % 2 else 705},{'00' * 8},8\n".encode() for i in range(60))}
+SEEDS = {
+    ".blf": seed_bytes("D01.blf", 30000),
+    ".asc": seed_bytes("D02.asc.gz", 6000),
+    ".log": seed_bytes("D03.log.gz", 6000),
+    ".csv": b"Time,Bus,MessageID,Message,MessageLength\n"
+    + b"".join(f"{1.0 + i / 100:.6f},0,{180 if i % 2 else 705},{'00' * 8},8\n".encode() for i in range(60)),
+}
 
 
 def try_ingest(path: Path, skip: bool) -> None:
     can = CanSection(database="x", channels=CHANNELS, on_bad_frame="skip" if skip else "error")
     try:
-        table, report = ingest_log("F", path, path.name, DATABASE, map_channels(DATABASE, can, RAW), can,
-                                   ResampleSection())
+        table, report = ingest_log(
+            "F", path, path.name, DATABASE, map_channels(DATABASE, can, RAW), can, ResampleSection()
+        )
     except InputError as exc:
         assert exc.path == str(path) and exc.message
         return

@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_fuzz_can import mutate
 
 from conftest import RAW, SHARED_DATA
 from mad_data.core.errors import InputError
-from test_fuzz_can import mutate
 
 FUZZ = settings(deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -60,7 +60,7 @@ def test_mdsi(tmp_path, data, which):
     key = only_input_errors(read_key, key_path)
     if key is not None:
         answers = only_input_errors(read_answers, answers_path, key)
-        for driver, row in (answers.rows.items() if answers else []):
+        for driver, row in answers.rows.items() if answers else []:
             score_driver(driver, row, key, 0.75)
 
 
@@ -110,7 +110,9 @@ def test_prompt_files(data, index):
     text = mutate(seeds[index % len(seeds)].read_bytes(), data.draw).decode("utf-8", "replace")
     units = only_input_errors(extract, text, "fuzz.txt")
     if units:
-        only_input_errors(inject, text, [u.unit for u in units] if hasattr(units[0], "unit") else [], "cautious", "fuzz.txt")
+        only_input_errors(
+            inject, text, [u.unit for u in units] if hasattr(units[0], "unit") else [], "cautious", "fuzz.txt"
+        )
     only_input_errors(parse_unit, text[:400], "fuzz.txt")
 
 

@@ -34,15 +34,22 @@ def test_sample_is_deterministic_small_and_says_synthetic(sample, tmp_path):
     assert sum((tmp_path / n).stat().st_size for n in names) < 200_000
     readme = (tmp_path / "README.md").read_text(encoding="utf-8")
     assert "**Everything in this folder is synthetic.**" in readme and ", ".join(CARELESS) in readme
-    assert (tmp_path / "rankings.csv").read_text().splitlines()[:2] == ["participant_id,group,clip,rank",
-                                                                         "P001,demonstrations,DC,3"]
+    assert (tmp_path / "rankings.csv").read_text().splitlines()[:2] == [
+        "participant_id,group,clip,rank",
+        "P001,demonstrations,DC,3",
+    ]
 
 
 def test_validity_filters_remove_exactly_the_careless(result):
     assert sorted(result["validity"]["removed"]) == CARELESS
     total = result["validity"]["total"]
-    assert (total["before"], total["after"], total["too_fast"], total["trap_failed"], total["no_licence"]) == \
-        (90, 80, 6, 5, 1)
+    assert (total["before"], total["after"], total["too_fast"], total["trap_failed"], total["no_licence"]) == (
+        90,
+        80,
+        6,
+        5,
+        1,
+    )
     assert result["validity"]["questionnaire_1"]["after"] == 53 and result["validity"]["questionnaire_2"]["after"] == 27
 
 
@@ -61,8 +68,11 @@ def test_effects_point_the_way_the_paper_reports(result):
     assert not pairs[("risky", "FR", "MR")]["significant"]  # MR slightly above FR, not significant
     assert not pairs[("demonstrations", "DN", "DR")]["significant"]
     correlations = {(p["a"], p["b"]): p for p in result["scores"]["pairs"]}
-    assert correlations[("riskiness", "intelligence")]["pearson_r"] < 0 < correlations[("human_likeness",
-                                                                                          "intelligence")]["pearson_r"]
+    assert (
+        correlations[("riskiness", "intelligence")]["pearson_r"]
+        < 0
+        < correlations[("human_likeness", "intelligence")]["pearson_r"]
+    )
     assert correlations[("riskiness", "human_likeness")]["pearson_r"] > 0
     assert all(p["pearson_p"] < 0.05 and p["rmcorr_p"] < 0.05 for p in correlations.values())
 
@@ -87,18 +97,21 @@ def _broken(sample: Path, tmp_path: Path, name: str, old: str, new: str) -> Path
     return folder
 
 
-@pytest.mark.parametrize("name, old, new, line, field, message", [
-    ("rankings.csv", "P001,demonstrations,DC,3\n", "", 2, "clip", "no rank for DC"),
-    ("rankings.csv", "P001,demonstrations,DC,3", "P001,demonstrations,MC,3", 2, "clip", "is not in group"),
-    ("rankings.csv", "P001,demonstrations,DC,3", "P001,demonstrations,DC,4", 2, "rank", "outside 1–3"),
-    ("rankings.csv", "P001,demonstrations,DC,3", "P999,demonstrations,DC,3", 2, "participant_id", "not in the"),
-    ("rankings.csv", "P001,demonstrations,DC,3", "P001,demos,DC,3", 2, "group", "unknown group"),
-    ("scores.csv", "P061,DC,", "P001,DC,", 2, "participant_id", "which has no scores"),
-    ("scores.csv", "P061,DN,", "P061,DC,", 3, "clip", "scored DC already on line 2"),
-    ("key.csv", "T1,trap,0,4,", "T1,trap,0,,", 14, "expected", "needs the option"),
-    ("key.csv", "R1,risky,0,,", "R1,risk,0,,", 2, "kind", "kind must be"),
-    ("participants.csv", "P001,1,", "P001,3,", 2, "questionnaire", "outside 1–2"),
-])
+@pytest.mark.parametrize(
+    "name, old, new, line, field, message",
+    [
+        ("rankings.csv", "P001,demonstrations,DC,3\n", "", 2, "clip", "no rank for DC"),
+        ("rankings.csv", "P001,demonstrations,DC,3", "P001,demonstrations,MC,3", 2, "clip", "is not in group"),
+        ("rankings.csv", "P001,demonstrations,DC,3", "P001,demonstrations,DC,4", 2, "rank", "outside 1–3"),
+        ("rankings.csv", "P001,demonstrations,DC,3", "P999,demonstrations,DC,3", 2, "participant_id", "not in the"),
+        ("rankings.csv", "P001,demonstrations,DC,3", "P001,demos,DC,3", 2, "group", "unknown group"),
+        ("scores.csv", "P061,DC,", "P001,DC,", 2, "participant_id", "which has no scores"),
+        ("scores.csv", "P061,DN,", "P061,DC,", 3, "clip", "scored DC already on line 2"),
+        ("key.csv", "T1,trap,0,4,", "T1,trap,0,,", 14, "expected", "needs the option"),
+        ("key.csv", "R1,risky,0,,", "R1,risk,0,,", 2, "kind", "kind must be"),
+        ("participants.csv", "P001,1,", "P001,3,", 2, "questionnaire", "outside 1–2"),
+    ],
+)
 def test_bad_input_names_file_line_and_field(sample, tmp_path, name, old, new, line, field, message):
     folder = _broken(sample, tmp_path, name, old, new)
     with pytest.raises(InputError) as caught:
@@ -118,8 +131,10 @@ def test_out_of_range_answers_and_scores(sample, tmp_path):
 
 def test_options_change_the_filters(sample):
     data = read_humaneval(sample)
-    lenient = analyse(data, HumanEvalSection(min_answer_time_q1_s=0, min_answer_time_q2_s=0, max_trap_failures=2,
-                                             require_licence=False))
+    lenient = analyse(
+        data,
+        HumanEvalSection(min_answer_time_q1_s=0, min_answer_time_q2_s=0, max_trap_failures=2, require_licence=False),
+    )
     assert lenient["validity"]["total"]["after"] == 90
     strict = analyse(data, HumanEvalSection(holm_scope="all"))
     pairs = [p for g in strict["groups"] for p in g["pairwise"]]

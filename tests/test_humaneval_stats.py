@@ -14,12 +14,104 @@ from mad_data.survey.questionnaires import HumanEvalData, KeyItem, Participant
 # Bland & Altman (1995), BMJ 310:446: intramural pH and PaCO2, 8 subjects, 47 observations
 # (the data set of the rmcorr package's `bland1995`)
 BLAND_SUBJECTS = [1] * 4 + [2] * 4 + [3] * 9 + [4] * 5 + [5] * 8 + [6] * 6 + [7] * 3 + [8] * 8
-BLAND_PH = [6.68, 6.53, 6.43, 6.33, 6.85, 7.06, 7.13, 7.17, 7.40, 7.42, 7.41, 7.37, 7.34, 7.35, 7.28, 7.30, 7.34,
-            7.36, 7.33, 7.29, 7.30, 7.35, 7.35, 7.30, 7.30, 7.37, 7.27, 7.28, 7.32, 7.32, 7.38, 7.30, 7.29, 7.33,
-            7.31, 7.33, 6.86, 6.94, 6.92, 7.19, 7.29, 7.21, 7.25, 7.20, 7.19, 6.77, 6.82]
-BLAND_PACO2 = [3.97, 4.12, 4.09, 3.97, 5.27, 5.37, 5.41, 5.44, 5.67, 3.64, 4.32, 4.73, 4.96, 5.04, 5.22, 4.82, 5.07,
-               5.67, 5.10, 5.53, 4.75, 5.51, 4.28, 4.44, 4.32, 3.23, 4.46, 4.72, 4.75, 4.99, 4.78, 4.73, 5.12, 4.93,
-               5.03, 4.93, 6.85, 6.44, 6.52, 5.28, 4.56, 4.34, 4.32, 4.41, 3.69, 6.09, 5.58]
+BLAND_PH = [
+    6.68,
+    6.53,
+    6.43,
+    6.33,
+    6.85,
+    7.06,
+    7.13,
+    7.17,
+    7.40,
+    7.42,
+    7.41,
+    7.37,
+    7.34,
+    7.35,
+    7.28,
+    7.30,
+    7.34,
+    7.36,
+    7.33,
+    7.29,
+    7.30,
+    7.35,
+    7.35,
+    7.30,
+    7.30,
+    7.37,
+    7.27,
+    7.28,
+    7.32,
+    7.32,
+    7.38,
+    7.30,
+    7.29,
+    7.33,
+    7.31,
+    7.33,
+    6.86,
+    6.94,
+    6.92,
+    7.19,
+    7.29,
+    7.21,
+    7.25,
+    7.20,
+    7.19,
+    6.77,
+    6.82,
+]
+BLAND_PACO2 = [
+    3.97,
+    4.12,
+    4.09,
+    3.97,
+    5.27,
+    5.37,
+    5.41,
+    5.44,
+    5.67,
+    3.64,
+    4.32,
+    4.73,
+    4.96,
+    5.04,
+    5.22,
+    4.82,
+    5.07,
+    5.67,
+    5.10,
+    5.53,
+    4.75,
+    5.51,
+    4.28,
+    4.44,
+    4.32,
+    3.23,
+    4.46,
+    4.72,
+    4.75,
+    4.99,
+    4.78,
+    4.73,
+    5.12,
+    4.93,
+    5.03,
+    4.93,
+    6.85,
+    6.44,
+    6.52,
+    5.28,
+    4.56,
+    4.34,
+    4.32,
+    4.41,
+    3.69,
+    6.09,
+    5.58,
+]
 
 
 def test_holm_by_hand():
@@ -107,9 +199,13 @@ def test_rank_biserial_ignores_zero_differences():
 
 
 def _key() -> dict[str, KeyItem]:
-    return {"R1": KeyItem("R1", "risky", False, None, "", 2), "R2": KeyItem("R2", "risky", False, None, "", 3),
-            "C1": KeyItem("C1", "cautious", False, None, "", 4), "C2": KeyItem("C2", "cautious", True, None, "", 5),
-            "T1": KeyItem("T1", "trap", False, 4, "", 6)}
+    return {
+        "R1": KeyItem("R1", "risky", False, None, "", 2),
+        "R2": KeyItem("R2", "risky", False, None, "", 3),
+        "C1": KeyItem("C1", "cautious", False, None, "", 4),
+        "C2": KeyItem("C2", "cautious", True, None, "", 5),
+        "T1": KeyItem("T1", "trap", False, 4, "", 6),
+    }
 
 
 def test_style_score_and_categories_by_hand():
@@ -120,8 +216,12 @@ def test_style_score_and_categories_by_hand():
     assert style_score(answers, _key(), HumanEvalSection(negative_items="reverse")) == 6
     assert style_score({**answers, "C1": None}, _key(), HumanEvalSection()) is None
     options = HumanEvalSection()
-    assert [style_category(s, options) for s in (-4.5, -4, 5, 5.5)] == ["cautious", "intermediate", "intermediate",
-                                                                      "risky"]
+    assert [style_category(s, options) for s in (-4.5, -4, 5, 5.5)] == [
+        "cautious",
+        "intermediate",
+        "intermediate",
+        "risky",
+    ]
 
 
 def test_pearson_and_validity_on_a_hand_example():
@@ -141,8 +241,13 @@ def test_pearson_and_validity_on_a_hand_example():
     data = HumanEvalData(key, participants, {}, scores)
     result = analyse(data)
     counts = result["validity"]["questionnaire_2"]
-    assert (counts["before"], counts["after"], counts["too_fast"], counts["trap_failed"], counts["no_licence"]) == \
-        (4, 2, 1, 1, 1)
+    assert (counts["before"], counts["after"], counts["too_fast"], counts["trap_failed"], counts["no_licence"]) == (
+        4,
+        2,
+        1,
+        1,
+        1,
+    )
     assert result["validity"]["removed"] == {"C": ["too_fast"], "D": ["trap_failed", "no_licence"]}
     pair = next(p for p in result["scores"]["pairs"] if (p["a"], p["b"]) == ("riskiness", "human_likeness"))
     assert pair["n"] == 5 and pair["pearson_r"] == pytest.approx(0.8, abs=1e-12)

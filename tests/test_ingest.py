@@ -14,8 +14,12 @@ from mad_data.can.readers.asc import asc_start
 from mad_data.can.reference import read_frames
 from mad_data.core.errors import InputError
 
-CHANNELS = {"speed_mps": ("VEHICLE_SPEED", "SPEED", 1 / 3.6), "throttle_pct": ("PEDALS", "THROTTLE", 1.0),
-            "brake_pct": ("PEDALS", "BRAKE", 1.0), "steering_deg": ("STEERING", "STEER_ANGLE", 1.0)}
+CHANNELS = {
+    "speed_mps": ("VEHICLE_SPEED", "SPEED", 1 / 3.6),
+    "throttle_pct": ("PEDALS", "THROTTLE", 1.0),
+    "brake_pct": ("PEDALS", "BRAKE", 1.0),
+    "steering_deg": ("STEERING", "STEER_ANGLE", 1.0),
+}
 
 
 def expected_telemetry(log: Path) -> pd.DataFrame:
@@ -26,8 +30,11 @@ def expected_telemetry(log: Path) -> pd.DataFrame:
     grid = [k / 10 for k in range(int((end - start) * 10 + 1e-9) + 1)]
     out = {"t_s": grid}
     for channel, (message, signal, factor) in CHANNELS.items():
-        series = [(f.timestamp - start, db.decode_message(f.arbitration_id, f.data)[signal] * factor)
-                  for f in frames if f.arbitration_id == db.get_message_by_name(message).frame_id]
+        series = [
+            (f.timestamp - start, db.decode_message(f.arbitration_id, f.data)[signal] * factor)
+            for f in frames
+            if f.arbitration_id == db.get_message_by_name(message).frame_id
+        ]
         values, i, last = [], 0, None
         for t in grid:
             while i < len(series) and series[i][0] <= t:
@@ -57,8 +64,12 @@ def test_ingest_report_counts_frames(built):
     assert report["frames_read"] == len(frames)
     ids = pd.Series([f.arbitration_id for f in frames]).value_counts()
     assert report["frames_decoded"] == {"PEDALS": ids[0x2C1], "STEERING": ids[0x025], "VEHICLE_SPEED": ids[0x0B4]}
-    assert report["unknown_ids"] == {"0x18FEF100": ids[0x18FEF100], "0x1A0": ids[0x1A0], "0x3E1": ids[0x3E1],
-                                     "0x3F1": ids[0x3F1]}
+    assert report["unknown_ids"] == {
+        "0x18FEF100": ids[0x18FEF100],
+        "0x1A0": ids[0x1A0],
+        "0x3E1": ids[0x3E1],
+        "0x3F1": ids[0x3F1],
+    }
     assert report["bad_frames"] == 0 and report["start_unix_s"] == pytest.approx(frames[0].timestamp, abs=1e-6)
 
 

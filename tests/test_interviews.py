@@ -42,7 +42,7 @@ def test_segments_keep_exact_spans_and_markers():
     found = segment(text)
     assert texts(found) == ["先看左边", "再看右边", "然后加速", "慢慢转"]
     for s in found:
-        assert text[s.start:s.end] == s.text
+        assert text[s.start : s.end] == s.text
     assert [s.marker for s in found] == ["number", "number", "//", "heading"]
     assert [s.number for s in found] == ["1.", "2）", None, None]
     assert found[3].heading == "掉头"
@@ -67,8 +67,11 @@ def test_wrapped_line_continues_the_unit_unless_disabled():
 def test_inline_numbers_only_on_request():
     text = "习惯：1）先看左边 2）然后看右边；3）如果远处有车"
     assert len(segment(text)) == 1
-    assert texts(segment(text, SegmentationOptions(inline_numbers=True))) == ["习惯：1）先看左边", "然后看右边；",
-                                                                               "如果远处有车"]
+    assert texts(segment(text, SegmentationOptions(inline_numbers=True))) == [
+        "习惯：1）先看左边",
+        "然后看右边；",
+        "如果远处有车",
+    ]
 
 
 def test_decimal_numbers_are_not_item_numbers():
@@ -102,8 +105,11 @@ def test_sample_units_match_the_generator(sample_units):
     assert warnings == []
     for driver in roster():
         truth = sample_interviews._build(driver, SEED)
-        mine = [u for u in units if u.driver_id == driver.driver_id and u.condition is not None
-                and u.text_en in {t.en for t in truth.units}]
+        mine = [
+            u
+            for u in units
+            if u.driver_id == driver.driver_id and u.condition is not None and u.text_en in {t.en for t in truth.units}
+        ]
         assert [(u.text_en, u.condition) for u in mine] == [(t.en, t.condition) for t in truth.units]
         if truth.bilingual:
             assert [u.text_zh for u in mine] == [t.zh for t in truth.units]
@@ -114,10 +120,10 @@ def test_sample_spans_lines_and_questions(sample_units):
     units, _ = sample_units
     for u in units:
         text = (RAW / u.source).read_text(encoding="utf-8")
-        assert text[u.span_start:u.span_end] == u.text
+        assert text[u.span_start : u.span_end] == u.text
         assert text.count("\n", 0, u.span_start) + 1 == u.line
         if u.zh_span_start is not None:
-            assert text[u.zh_span_start:u.zh_span_end] == u.text_zh
+            assert text[u.zh_span_start : u.zh_span_end] == u.text_zh
     d03 = [u for u in units if u.driver_id == "D03" and u.condition == "crossing_intersection"]
     assert [u.marker for u in d03] == ["start", "//", "//"]
     assert d03[0].unit_id == "interviews/D03.txt#L82.1"
@@ -166,7 +172,7 @@ def test_real_transcripts_find_the_interviewee_per_block():
     assert all(u.speaker == "Speaker 1" for u in units if 821 <= u.line <= 869)
     text = (folder / "optimised_P10-A-1.txt").read_text(encoding="utf-8")
     for u in units:
-        assert text[u.span_start:u.span_end] == u.text
+        assert text[u.span_start : u.span_end] == u.text
         assert u.driver_id == "P10" and u.language == "en" and u.question
     for name in ("optimised_P04-A-1.txt", "optimised_P12-A-1.txt"):
         units, notes = read_transcript(folder / name)
@@ -179,8 +185,10 @@ def test_real_transcripts_find_the_interviewee_per_block():
 
 def test_forced_interviewer_and_unreadable_files(tmp_path):
     path = tmp_path / "D01.txt"
-    path.write_text("Speaker 1: Hello?\nSpeaker 2: Hi.\nSpeaker 1: How do you turn right?\nSpeaker 2: I slow down.\n",
-                    encoding="utf-8")
+    path.write_text(
+        "Speaker 1: Hello?\nSpeaker 2: Hi.\nSpeaker 1: How do you turn right?\nSpeaker 2: I slow down.\n",
+        encoding="utf-8",
+    )
     units, _ = read_transcript(path)
     assert [u.text for u in units] == ["Hi.", "I slow down."]
     assert units[1].condition == "turning"
@@ -226,10 +234,10 @@ def test_xlsx_reads_all_three_sheets_with_cells_and_spans(xlsx_units):
         key = (u.sheet, u.cell)
         if key not in cells:
             cells[key] = book[u.sheet][u.cell].value
-        assert cells[key][u.span_start:u.span_end] == u.text
+        assert cells[key][u.span_start : u.span_end] == u.text
         if u.zh_cell:
             zh = book[u.sheet][u.zh_cell].value
-            assert zh[u.zh_span_start:u.zh_span_end] == u.text_zh
+            assert zh[u.zh_span_start : u.zh_span_end] == u.text_zh
     book.close()
     assert len({u.unit_id for u in units}) == len(units)
 
@@ -238,9 +246,11 @@ def test_xlsx_first_cell_of_each_sheet(xlsx_units):
     _, units, _ = xlsx_units
     first = {u.sheet: u for u in reversed(units)}
     original = [u for u in units if u.sheet == "Original Interview ver." and u.cell == "B2"]
-    assert [u.text for u in original] == ["先踩刹车，刹车慢下来再打方向盘；分左右转向情况，弯中间会补油。",
-                                          "回方向习惯慢一些，靠着轮胎带着方向盘回，根据车速，一般单手搓。",
-                                          "先车头探出去，便于观察直行的机动车和非机动车。"]
+    assert [u.text for u in original] == [
+        "先踩刹车，刹车慢下来再打方向盘；分左右转向情况，弯中间会补油。",
+        "回方向习惯慢一些，靠着轮胎带着方向盘回，根据车速，一般单手搓。",
+        "先车头探出去，便于观察直行的机动车和非机动车。",
+    ]
     assert original[0].alignment == "chinese_only" and original[0].condition == "turning"
     c3 = [u for u in units if u.sheet == "Bilingual ver." and u.cell == "C3"]
     assert len(c3) == 3 and {u.alignment for u in c3} == {"aligned"}
@@ -259,8 +269,11 @@ def test_xlsx_bilingual_alignment_says_when_it_does_not_align(xlsx_units):
     assert c15[0].heading == "Exiting Parking Lots" and c15[0].text_zh == "先左再右，看对面，习惯。"
     bilingual = Counter(u.alignment.split(":")[0].split(" (")[0] for u in units if u.sheet == "Bilingual ver.")
     assert bilingual["aligned"] == 238 and bilingual["unaligned"] == 45
-    unaligned_cells = {u.cell for u in units if u.sheet == "Bilingual ver." and u.alignment.startswith("unaligned")
-                       and u.language == "en"}
+    unaligned_cells = {
+        u.cell
+        for u in units
+        if u.sheet == "Bilingual ver." and u.alignment.startswith("unaligned") and u.language == "en"
+    }
     assert unaligned_cells == {"K3", "C5", "G11", "M11", "C13", "E13", "C25", "K25"}
     g16 = [u for u in units if u.sheet == "Bilingual ver." and u.cell == "G16"]
     assert {u.alignment for u in g16} == {"aligned (without joining continued lines)"} and len(g16) == 4
@@ -296,9 +309,11 @@ def test_xlsx_unknown_condition_header_names_the_cell(tmp_path):
     book.save(tmp_path / "t.xlsx")
     with pytest.raises(InputError) as info:
         read_xlsx(tmp_path / "t.xlsx")
-    assert str(info.value).endswith("S!C1: unknown driving condition '倒车入库'; expected one of "
-                                    "['turning', 'entering_main_road', 'steady_straight', 'straight_accelerating', "
-                                    "'lane_change_overtake', 'u_turn', 'crossing_intersection']")
+    assert str(info.value).endswith(
+        "S!C1: unknown driving condition '倒车入库'; expected one of "
+        "['turning', 'entering_main_road', 'steady_straight', 'straight_accelerating', "
+        "'lane_change_overtake', 'u_turn', 'crossing_intersection']"
+    )
     sheet["C1"] = "掉头"
     sheet.append(["oops", "x"])
     book.save(tmp_path / "t.xlsx")
@@ -311,17 +326,24 @@ def test_xlsx_unknown_condition_header_names_the_cell(tmp_path):
 
 def test_jsonl_units_and_errors(tmp_path):
     path = tmp_path / "units.jsonl"
-    rows = [{"driver_id": "D01", "text": "I slowed down.", "condition": "掉头"},
-            {"driver_id": "D02", "text": "先减速", "condition": "turning", "id": "x1"}]
-    path.write_text("# study units\n" + "\n".join(json.dumps(r, ensure_ascii=False) for r in rows) + "\n\n",
-                    encoding="utf-8")
+    rows = [
+        {"driver_id": "D01", "text": "I slowed down.", "condition": "掉头"},
+        {"driver_id": "D02", "text": "先减速", "condition": "turning", "id": "x1"},
+    ]
+    path.write_text(
+        "# study units\n" + "\n".join(json.dumps(r, ensure_ascii=False) for r in rows) + "\n\n", encoding="utf-8"
+    )
     units, _ = read_interview_file(path)
     assert [(u.unit_id, u.condition, u.language, u.line) for u in units] == [
-        ("units.jsonl#L2", "u_turn", "en", 2), ("units.jsonl#x1", "turning", "zh", 3)]
-    for bad, message in ((b'{"driver_id": "D01"}', "text: expected a non-empty string"),
-                         (b'{"driver_id": "D01", "text": "x", "condition": "parking"}', "unknown driving condition"),
-                         (b'{"driver_id": "D01", "text": "x", "mood": 1}', "unknown field"),
-                         (b'{"driver_id": "D01", "text": "x"', "not valid JSON")):
+        ("units.jsonl#L2", "u_turn", "en", 2),
+        ("units.jsonl#x1", "turning", "zh", 3),
+    ]
+    for bad, message in (
+        (b'{"driver_id": "D01"}', "text: expected a non-empty string"),
+        (b'{"driver_id": "D01", "text": "x", "condition": "parking"}', "unknown driving condition"),
+        (b'{"driver_id": "D01", "text": "x", "mood": 1}', "unknown field"),
+        (b'{"driver_id": "D01", "text": "x"', "not valid JSON"),
+    ):
         path.write_bytes(b'{"driver_id": "D01", "text": "fine"}\n' + bad + b"\n")
         with pytest.raises(InputError, match=message) as info:
             read_jsonl(path)

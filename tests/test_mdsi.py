@@ -62,8 +62,14 @@ def test_factor_with_too_few_answers_is_missing_with_a_warning(tmp_path):
 
 
 def test_four_factor_key(tmp_path):
-    key = read_key(write(tmp_path, "key.csv", "item,factor,reverse\nq1,Reckless and careless,0\nq2,reckless_careless,0\n"
-                         "q3,Patient and careful,0\nq4,Angry and hostile,0\nq5,anxious,1\n"))
+    key = read_key(
+        write(
+            tmp_path,
+            "key.csv",
+            "item,factor,reverse\nq1,Reckless and careless,0\nq2,reckless_careless,0\n"
+            "q3,Patient and careful,0\nq4,Angry and hostile,0\nq5,anxious,1\n",
+        )
+    )
     assert key.structure == "4-factor"
     assert key.factors() == ("reckless-careless", "anxious", "angry-hostile", "patient-careful")
     scores = score_driver("D", {"q1": 2, "q2": 1, "q3": 6, "q4": 3, "q5": 6}, key, 1.0)
@@ -71,14 +77,17 @@ def test_four_factor_key(tmp_path):
     assert scores.factors["anxious"] == 1.0
 
 
-@pytest.mark.parametrize("text,line,field,message", [
-    ("item,factor,reverse\nA1,risky,0\nA1,careful,0\n", 3, "item", "item A1 is already in factor risky (line 2)"),
-    ("item,factor,reverse\nA1,risky,0\nA2,speedy,0\n", 3, "factor", "unknown factor 'speedy'"),
-    ("item,factor,reverse\nA1,risky,maybe\n", 2, "reverse", "reverse must be 0 or 1"),
-    ("item,factor,reverse\nA1,risky,0\nA2,patient-careful,0\n", None, None, "mixes 8-factor (risky) and 4-factor"),
-    ("item,factor,reverse\nA1,anxious,0\n", None, None, "no item of risky or high-velocity"),
-    ("question,factor\nA1,risky\n", 1, None, "header must be item,factor,reverse"),
-])
+@pytest.mark.parametrize(
+    "text,line,field,message",
+    [
+        ("item,factor,reverse\nA1,risky,0\nA1,careful,0\n", 3, "item", "item A1 is already in factor risky (line 2)"),
+        ("item,factor,reverse\nA1,risky,0\nA2,speedy,0\n", 3, "factor", "unknown factor 'speedy'"),
+        ("item,factor,reverse\nA1,risky,maybe\n", 2, "reverse", "reverse must be 0 or 1"),
+        ("item,factor,reverse\nA1,risky,0\nA2,patient-careful,0\n", None, None, "mixes 8-factor (risky) and 4-factor"),
+        ("item,factor,reverse\nA1,anxious,0\n", None, None, "no item of risky or high-velocity"),
+        ("question,factor\nA1,risky\n", 1, None, "header must be item,factor,reverse"),
+    ],
+)
 def test_bad_keys(tmp_path, text, line, field, message):
     with pytest.raises(InputError) as caught:
         read_key(write(tmp_path, "key.csv", text))
@@ -86,14 +95,17 @@ def test_bad_keys(tmp_path, text, line, field, message):
     assert message in caught.value.message
 
 
-@pytest.mark.parametrize("text,line,field,message", [
-    ("driver_id,A1,A2\nD01,3,7\n", 2, "A2", "driver D01: answer '7' is not an integer 1–6"),
-    ("driver_id,A1,A2\nD01,3,2.5\n", 2, "A2", "answer '2.5' is not an integer 1–6"),
-    ("driver_id,A1,A2,Z9\nD01,3,2,1\n", 1, "Z9", "item 'Z9' is not in the MDSI key"),
-    ("driver_id,A1,A2\nD01,3,2\nD01,1,1\n", 3, "driver_id", "driver D01 already answered on line 2"),
-    ("driver_id,A1\nD01,3\n", 1, None, "no column for key item(s) ['A2']"),
-    ("driver_id,A1,A2\nD01,3\n", 2, None, "2 cells, expected 3"),
-])
+@pytest.mark.parametrize(
+    "text,line,field,message",
+    [
+        ("driver_id,A1,A2\nD01,3,7\n", 2, "A2", "driver D01: answer '7' is not an integer 1–6"),
+        ("driver_id,A1,A2\nD01,3,2.5\n", 2, "A2", "answer '2.5' is not an integer 1–6"),
+        ("driver_id,A1,A2,Z9\nD01,3,2,1\n", 1, "Z9", "item 'Z9' is not in the MDSI key"),
+        ("driver_id,A1,A2\nD01,3,2\nD01,1,1\n", 3, "driver_id", "driver D01 already answered on line 2"),
+        ("driver_id,A1\nD01,3\n", 1, None, "no column for key item(s) ['A2']"),
+        ("driver_id,A1,A2\nD01,3\n", 2, None, "2 cells, expected 3"),
+    ],
+)
 def test_bad_answers(tmp_path, text, line, field, message):
     key = read_key(write(tmp_path, "key.csv", "item,factor,reverse\nA1,risky,0\nA2,careful,0\n"))
     with pytest.raises(InputError) as caught:

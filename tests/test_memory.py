@@ -12,8 +12,8 @@ import pytest
 
 import mad_data
 from conftest import RAW, REPO, shared
-from mad_data.demos.stage import stage_demonstrations
 from mad_data.core.errors import InputError
+from mad_data.core.records import MemoryUnit
 from mad_data.demos.loader import (
     Demonstrations,
     ShortTermMemory,
@@ -21,8 +21,8 @@ from mad_data.demos.loader import (
     few_shot,
     load_demonstrations,
 )
-from mad_data.core.records import MemoryUnit
 from mad_data.demos.prompts import extract
+from mad_data.demos.stage import stage_demonstrations
 
 LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
@@ -35,7 +35,8 @@ def processed(tmp_path_factory) -> Path:
     work.mkdir()
     ids = [f"D{n:02d}" for n in range(1, 25)]
     pd.DataFrame({"driver_id": ids, "label": [LABELS.get(i, "unlabelled") for i in ids]}).to_parquet(
-        work / "drivers.parquet")
+        work / "drivers.parquet"
+    )
     stage_demonstrations(str(RAW), str(work), str(root / "processed"))
     return root / "processed"
 
@@ -59,11 +60,16 @@ def test_to_prompt_json_is_the_framework_line(processed):
     risky = load_demonstrations("risky", processed)
     line = risky[0].to_prompt_json()
     assert list(json.loads(line)) == ["Situation", "Reasoning", "Action"]
-    assert line == ('{"Situation": "Turning at a junction: A couple of pedestrians were walking towards the corner, '
-                    'still a few metres away.", "Reasoning": "They were far enough away that I could get round before '
-                    'they reached my side. I held the same speed and didn\'t touch the brake.", "Action": "maintain_speed"}')
+    assert line == (
+        '{"Situation": "Turning at a junction: A couple of pedestrians were walking towards the corner, '
+        'still a few metres away.", "Reasoning": "They were far enough away that I could get round before '
+        'they reached my side. I held the same speed and didn\'t touch the brake.", "Action": "maintain_speed"}'
+    )
     zh = MemoryUnit(Situation="转弯：路口有行人", Reasoning="所以我停下来等着。", Action="stop")
-    assert mad_data.demos.loader.prompt_json(zh) == '{"Situation": "转弯：路口有行人", "Reasoning": "所以我停下来等着。", "Action": "stop"}'
+    assert (
+        mad_data.demos.loader.prompt_json(zh)
+        == '{"Situation": "转弯：路口有行人", "Reasoning": "所以我停下来等着。", "Action": "stop"}'
+    )
 
 
 def test_few_shot_and_coach_examples(processed):
@@ -110,8 +116,10 @@ def test_short_term_memory_newest_in_oldest_out():
 
 def test_loader_errors_name_the_line(tmp_path):
     path = tmp_path / "risky.jsonl"
-    path.write_text('{"Situation": "a", "Reasoning": "b", "Action": "speed_up"}\n\n{"Situation": "a", "Action": "x"}\n',
-                    encoding="utf-8")
+    path.write_text(
+        '{"Situation": "a", "Reasoning": "b", "Action": "speed_up"}\n\n{"Situation": "a", "Action": "x"}\n',
+        encoding="utf-8",
+    )
     with pytest.raises(InputError) as info:
         load_demonstrations("risky", path)
     assert info.value.line == 3

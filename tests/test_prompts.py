@@ -21,12 +21,26 @@ from mad_data.demos.prompts import (
     unit_json,
 )
 
-REAL = ("demonstration_cautious.txt", "demonstration_risky.txt", "demonstration_not-aligned.txt",
-        "feedback_cauitous.txt", "feedback_risky.txt", "feedback_not-aligned.txt")
-UNITS = [MemoryUnit(Situation="Turning at a junction: a cyclist came up on the right.",
-                    Reasoning="He rides fast and may not look, so I let him go first.", Action="stop"),
-         MemoryUnit(Situation="Entering the main road: a gap of two car lengths.",
-                    Reasoning="“Quick” is fine here; I put my foot down.", Action="speed_up")]
+REAL = (
+    "demonstration_cautious.txt",
+    "demonstration_risky.txt",
+    "demonstration_not-aligned.txt",
+    "feedback_cauitous.txt",
+    "feedback_risky.txt",
+    "feedback_not-aligned.txt",
+)
+UNITS = [
+    MemoryUnit(
+        Situation="Turning at a junction: a cyclist came up on the right.",
+        Reasoning="He rides fast and may not look, so I let him go first.",
+        Action="stop",
+    ),
+    MemoryUnit(
+        Situation="Entering the main road: a gap of two car lengths.",
+        Reasoning="“Quick” is fine here; I put my foot down.",
+        Action="speed_up",
+    ),
+]
 
 
 def real(name: str) -> str:
@@ -38,15 +52,23 @@ def canonical(text: str) -> bool:
     kind = parse_prompt(text).kind
     found = extract(text)
     return bool(found) and all(
-        not e.repairs and e.raw == (f"Good example ({n:02d}): " if kind == "coach" else "") + unit_json(e.unit) + e.suffix
-        for n, e in enumerate(found, 1))
+        not e.repairs
+        and e.raw == (f"Good example ({n:02d}): " if kind == "coach" else "") + unit_json(e.unit) + e.suffix
+        for n, e in enumerate(found, 1)
+    )
 
 
-@pytest.mark.parametrize("name, count, kind", [
-    ("demonstration_cautious.txt", 4, "driver"), ("demonstration_risky.txt", 4, "driver"),
-    ("demonstration_not-aligned.txt", 0, "driver"), ("feedback_cauitous.txt", 4, "coach"),
-    ("feedback_risky.txt", 4, "coach"), ("feedback_not-aligned.txt", 0, "coach"),
-])
+@pytest.mark.parametrize(
+    "name, count, kind",
+    [
+        ("demonstration_cautious.txt", 4, "driver"),
+        ("demonstration_risky.txt", 4, "driver"),
+        ("demonstration_not-aligned.txt", 0, "driver"),
+        ("feedback_cauitous.txt", 4, "coach"),
+        ("feedback_risky.txt", 4, "coach"),
+        ("feedback_not-aligned.txt", 0, "coach"),
+    ],
+)
 def test_extracts_the_units_of_the_real_files(name, count, kind):
     text = real(name)
     assert parse_prompt(text).kind == kind
@@ -62,7 +84,12 @@ def test_real_files_actions_and_repairs():
     risky = extract(real("demonstration_risky.txt"))
     assert [e.unit.action.value for e in risky] == ["speed_up"] * 4
     # line 61 is valid JSON, only not spaced as json.dumps spaces it: nothing to repair
-    assert [e.repairs for e in risky] == [(), (), ("curly opening quote of Reasoning", "missing closing quote of Action"), ()]
+    assert [e.repairs for e in risky] == [
+        (),
+        (),
+        ("curly opening quote of Reasoning", "missing closing quote of Action"),
+        (),
+    ]
     assert risky[2].unit.reasoning.startswith("The agent car is aiming to merge")
     assert [e.suffix for e in risky] == [",", ",", ",", ""]
     coach = extract(real("feedback_risky.txt"))
@@ -71,8 +98,9 @@ def test_real_files_actions_and_repairs():
     assert coach[0].unit.reasoning.endswith("10 meter distance to the next car")
     # the driver and coach prompts of a style carry the same demonstrations
     assert [e.unit.situation for e in coach] == [e.unit.situation for e in risky]
-    assert ([e.unit for e in extract(real("feedback_cauitous.txt"))]
-            == [e.unit for e in extract(real("demonstration_cautious.txt"))])
+    assert [e.unit for e in extract(real("feedback_cauitous.txt"))] == [
+        e.unit for e in extract(real("demonstration_cautious.txt"))
+    ]
 
 
 def test_reinjecting_own_units_gives_back_the_exact_bytes():
@@ -100,8 +128,10 @@ def test_injection_changes_only_the_block():
     assert [e.unit for e in extract(out)] == UNITS
     coach = real("feedback_cauitous.txt")
     out = inject(coach, UNITS, "cautious")
-    assert out.splitlines()[6:8] == [f"Good example (01): {unit_json(UNITS[0])},",
-                                     f"Good example (02): {unit_json(UNITS[1])},"]
+    assert out.splitlines()[6:8] == [
+        f"Good example (01): {unit_json(UNITS[0])},",
+        f"Good example (02): {unit_json(UNITS[1])},",
+    ]
     assert out.splitlines()[8] == "[PART 3] COACH TASK" and not out.endswith("\n")
 
 
@@ -119,14 +149,19 @@ def test_not_aligned_coach_prompt_gets_a_criteria_section():
     text = real("feedback_not-aligned.txt")
     out = inject(text, UNITS, "cautious")
     headers = [line for line in out.splitlines() if line.startswith("[PART")]
-    assert headers == ["[PART 1] INFORMATION", "[PART 2] CRITERIA", "[PART 3] COACH TASK", "[PART 4] FORMAT",
-                       "[PART 5] EXAMPLES"]
+    assert headers == [
+        "[PART 1] INFORMATION",
+        "[PART 2] CRITERIA",
+        "[PART 3] COACH TASK",
+        "[PART 4] FORMAT",
+        "[PART 5] EXAMPLES",
+    ]
     assert [e.unit for e in extract(out)] == UNITS
     assert inject(out, [], "not-aligned") == text
 
 
 def test_tolerant_unit_parser():
-    unit, repairs = parse_unit('{“Situation”: “a” , “Reasoning”: “b”, “Action”: “Speed_Down”}')
+    unit, repairs = parse_unit("{“Situation”: “a” , “Reasoning”: “b”, “Action”: “Speed_Down”}")
     assert (unit.situation, unit.reasoning, unit.action.value) == ("a", "b", "speed_down")
     assert "action 'Speed_Down' read as 'speed_down'" in repairs
     unit, repairs = parse_unit('{"Situation": "say \\"go\\"", "Reasoning": "r", "Action": "stop"},')
@@ -154,8 +189,11 @@ def test_render_from_the_project_templates():
         assert extract(bare) == [] and "[PART 5]" not in bare and "[PART 4]" in bare
         assert bare == inject(render(kind, "cautious", UNITS), [], "not-aligned").replace(
             "Judge whether the PREVIOUS DRIVING BEHAVIORS agree with the good examples in CRITERIA: 'Good' or 'Bad'.",
-            "Judge the PREVIOUS DRIVING BEHAVIORS as 'Good' or 'Bad'.").replace(
-            "give a guideline drawn from the good examples and from your reason", "give a guideline drawn from your reason")
+            "Judge the PREVIOUS DRIVING BEHAVIORS as 'Good' or 'Bad'.",
+        ).replace(
+            "give a guideline drawn from the good examples and from your reason",
+            "give a guideline drawn from your reason",
+        )
     driver = render("driver", "cautious", UNITS).splitlines()
     assert driver[driver.index("[PART 4] EXAMPLE") + 1] == unit_json(UNITS[0]) + ","
     with pytest.raises(InputError, match="unknown placeholder"):
@@ -176,9 +214,16 @@ def test_the_templates_are_the_projects_own_words():
 
 
 def write_demos(path, units):
-    path.write_text("".join(json.dumps({"Situation": u.situation, "Reasoning": u.reasoning,
-                                        "Action": u.action.value}, ensure_ascii=False) + "\n" for u in units),
-                    encoding="utf-8")
+    path.write_text(
+        "".join(
+            json.dumps(
+                {"Situation": u.situation, "Reasoning": u.reasoning, "Action": u.action.value}, ensure_ascii=False
+            )
+            + "\n"
+            for u in units
+        ),
+        encoding="utf-8",
+    )
 
 
 def test_cli_injects_and_extracts(tmp_path, capsysbinary):
@@ -194,7 +239,8 @@ def test_cli_injects_and_extracts(tmp_path, capsysbinary):
     assert len(lines) == 4 and json.loads(lines[2])["Action"] == "speed_up"
     assert captured.err.decode("utf-8").splitlines() == [
         f"warning: {shared('peer-prompts', 'demonstration_risky.txt')}:63: repaired: curly opening quote of Reasoning",
-        f"warning: {shared('peer-prompts', 'demonstration_risky.txt')}:63: repaired: missing closing quote of Action"]
+        f"warning: {shared('peer-prompts', 'demonstration_risky.txt')}:63: repaired: missing closing quote of Action",
+    ]
     # the default demonstrations file is processed/demonstrations/<style>.jsonl
     (tmp_path / "processed" / "demonstrations").mkdir(parents=True)
     write_demos(tmp_path / "processed" / "demonstrations" / "risky.jsonl", UNITS)
@@ -210,12 +256,17 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
     bad = tmp_path / "bad.jsonl"
     bad.write_text('{"Situation": "a", "Reasoning": "b", "Action": "stop"}\n{"Situation": "a"\n', encoding="utf-8")
     cases = [
-        (dict(template=tmp_path / "missing.txt", style="cautious", demos=bad), f"error: {tmp_path / 'missing.txt'}: file not found"),
+        (
+            dict(template=tmp_path / "missing.txt", style="cautious", demos=bad),
+            f"error: {tmp_path / 'missing.txt'}: file not found",
+        ),
         (dict(template=template, style="careful", demos=bad), "error: <input>: --style: unknown style 'careful'"),
         (dict(template=template, style=None, demos=bad), "error: <input>: --style: --style is required to inject"),
         (dict(template=template, style="cautious", demos=bad), f"error: {bad}:2: not valid JSON"),
-        (dict(template=template, style="risky", demos=tmp_path / "none.jsonl"), f"error: {tmp_path / 'none.jsonl'}: "
-                                                                                  "demonstrations not found"),
+        (
+            dict(template=template, style="risky", demos=tmp_path / "none.jsonl"),
+            f"error: {tmp_path / 'none.jsonl'}: demonstrations not found",
+        ),
     ]
     for kwargs, message in cases:
         assert prompts_cli(out=None, extract=False, **kwargs) == 2
@@ -226,7 +277,8 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
     assert prompts_cli(plain, "cautious", None, None, True) == 2
     assert capsys.readouterr().err == f"error: {plain}:1: not a framework prompt file: no [PART n] sections\n"
     broken = tmp_path / "broken.txt"
-    broken.write_text('[PART 1] X\n[PART 2] EXAMPLE\n{"Situation": "a", "Reasoning": "b", "Action": "fly"},\n',
-                      encoding="utf-8")
+    broken.write_text(
+        '[PART 1] X\n[PART 2] EXAMPLE\n{"Situation": "a", "Reasoning": "b", "Action": "fly"},\n', encoding="utf-8"
+    )
     assert prompts_cli(broken, "cautious", None, None, True) == 2
     assert capsys.readouterr().err.startswith(f"error: {broken}:3: Action: unknown action 'fly'")

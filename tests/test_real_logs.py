@@ -10,9 +10,9 @@ import pytest
 
 from conftest import shared
 from mad_data.can.database import j1939_pgn, load_database
+from mad_data.can.decode import decode, plan_signal
 from mad_data.can.ingest import MappedSignal, _matcher, ingest_log
 from mad_data.can.readers import iter_chunks
-from mad_data.can.decode import decode, plan_signal
 from mad_data.core.config import CanSection, ResampleSection
 
 
@@ -63,9 +63,12 @@ def test_rav4_panda_csv_frames_match_a_plain_csv_parse():
 def test_rav4_drive_decodes_as_cantools_frame_by_frame():
     log, dbc = rav4()
     database, _ = load_database(dbc)
-    channels = {"speed_mps": {"signal": "SPEED.SPEED"}, "throttle_pct": {"signal": "GAS_PEDAL.GAS_PEDAL", "unit": "fraction"},
-                "brake_pct": {"signal": "BRAKE_MODULE.BRAKE_PRESSED", "unit": "switch"},
-                "steering_deg": {"signal": "STEER_ANGLE_SENSOR.STEER_ANGLE"}}
+    channels = {
+        "speed_mps": {"signal": "SPEED.SPEED"},
+        "throttle_pct": {"signal": "GAS_PEDAL.GAS_PEDAL", "unit": "fraction"},
+        "brake_pct": {"signal": "BRAKE_MODULE.BRAKE_PRESSED", "unit": "switch"},
+        "steering_deg": {"signal": "STEER_ANGLE_SENSOR.STEER_ANGLE"},
+    }
     can = CanSection(database="x", channels=channels, bus=0)
     from mad_data.can.ingest import map_channels
 
@@ -100,10 +103,22 @@ def test_j1939_mf4_matches_on_pgn_and_decodes_as_cantools():
     log, dbc = folder / "00000001.MF4", folder / "CSS-Electronics-SAE-J1939-DEMO.dbc"
     database, warnings = load_database(dbc)
     assert warnings == []
-    mapped = [MappedSignal("speed_mps", database.get_message_by_name("CCVS1").frame_id, "CCVS1",
-                           "WheelBasedVehicleSpeed", lambda v: np.asarray(v) / 3.6),
-              MappedSignal("throttle_pct", database.get_message_by_name("EEC1").frame_id, "EEC1", "EngineSpeed",
-                           lambda v: np.asarray(v))]
+    mapped = [
+        MappedSignal(
+            "speed_mps",
+            database.get_message_by_name("CCVS1").frame_id,
+            "CCVS1",
+            "WheelBasedVehicleSpeed",
+            lambda v: np.asarray(v) / 3.6,
+        ),
+        MappedSignal(
+            "throttle_pct",
+            database.get_message_by_name("EEC1").frame_id,
+            "EEC1",
+            "EngineSpeed",
+            lambda v: np.asarray(v),
+        ),
+    ]
     messages, match = _matcher(database, mapped, "auto")
     chunks = list(iter_chunks(log))
     assert sum(len(c) for c in chunks) == 150411
@@ -112,8 +127,11 @@ def test_j1939_mf4_matches_on_pgn_and_decodes_as_cantools():
     reference = list(can.LogReader(str(log)))
     for message in messages:
         pgn = j1939_pgn(message.frame_id)
-        expected = sorted((m.timestamp, message.decode(bytes(m.data), decode_choices=False))
-                          for m in reference if m.is_extended_id and j1939_pgn(m.arbitration_id) == pgn)
+        expected = sorted(
+            (m.timestamp, message.decode(bytes(m.data), decode_choices=False))
+            for m in reference
+            if m.is_extended_id and j1939_pgn(m.arbitration_id) == pgn
+        )
         assert len(expected) > 100
         got_t, got = [], {s.name: [] for s in message.signals}
         for chunk in chunks:
@@ -129,8 +147,13 @@ def test_j1939_mf4_matches_on_pgn_and_decodes_as_cantools():
     # exact matching finds nothing: the DBC's source address (0xFE) is not the logger's
     exact, match_exact = _matcher(database, mapped, "exact")
     assert all((match_exact(c) < 0).all() for c in chunks)
-    can_section = CanSection(database="x", channels={"speed_mps": {"signal": "CCVS1.WheelBasedVehicleSpeed"},
-                                                     "throttle_pct": {"signal": "EEC1.EngineSpeed", "unit": "%"}})
+    can_section = CanSection(
+        database="x",
+        channels={
+            "speed_mps": {"signal": "CCVS1.WheelBasedVehicleSpeed"},
+            "throttle_pct": {"signal": "EEC1.EngineSpeed", "unit": "%"},
+        },
+    )
     table, report = ingest_log("TRUCK", log, log.name, database, mapped, can_section, ResampleSection())
     assert report.frames_decoded["EEC1"] > 1000 and report.frames_decoded["CCVS1"] > 100
     assert (table["speed_mps"].dropna() == 0).all()  # the vehicle is stationary

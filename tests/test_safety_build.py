@@ -14,10 +14,10 @@ from pathlib import Path
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build.runner import run_build, sha256_file
 from mad_data.build.diff import diff_outputs
-from mad_data.core.errors import InputError
 from mad_data.build.plan import plan
+from mad_data.build.runner import run_build, sha256_file
+from mad_data.core.errors import InputError
 
 
 def tree(folder: Path) -> dict[str, str]:
@@ -25,8 +25,9 @@ def tree(folder: Path) -> dict[str, str]:
 
 
 def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "mad_data", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "mad_data", *args], capture_output=True, text=True, cwd=cwd, timeout=300
+    )
 
 
 @pytest.fixture()
@@ -37,14 +38,17 @@ def study(tmp_path) -> Path:
     return tmp_path / "S"
 
 
-@pytest.mark.parametrize("out, expected", [
-    ("raw", "is the raw folder"),
-    (".", "holds the raw folder"),
-    ("raw/can", "is inside the raw folder"),
-    ("raw/../raw/mdsi", "is inside the raw folder"),
-    ("raw/..", "holds the raw folder"),
-    ("notes.txt", "exists and is a file, not a folder"),
-])
+@pytest.mark.parametrize(
+    "out, expected",
+    [
+        ("raw", "is the raw folder"),
+        (".", "holds the raw folder"),
+        ("raw/can", "is inside the raw folder"),
+        ("raw/../raw/mdsi", "is inside the raw folder"),
+        ("raw/..", "holds the raw folder"),
+        ("notes.txt", "exists and is a file, not a folder"),
+    ],
+)
 def test_build_refuses_an_out_that_is_the_study_or_a_file(study, out, expected):
     before = tree(study)
     done = cli("build", "--raw", "raw", "--out", out, "--quiet", cwd=study)
@@ -155,7 +159,8 @@ def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path):
         "p.write_json = full\n"
         "from mad_data.cli import main\n"
         f"sys.argv = ['mad-data', 'build', '--raw', {str(RAW)!r}, '--out', {str(out)!r}, '-j', '1', '--quiet']\n"
-        "main()\n")
+        "main()\n"
+    )
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert done.returncode == 2, done.stderr
     lines = done.stderr.strip().splitlines()
@@ -167,14 +172,25 @@ def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path):
 
 def test_a_scheduler_that_is_no_address_is_one_error_line():
     pytest.importorskip("distributed")
-    done = cli("evaluate", str(RAW / "runs"), "--out", "/nonexistent/x", "--executor", "dask",
-               "--scheduler", "not a url", "--quiet")
+    done = cli(
+        "evaluate",
+        str(RAW / "runs"),
+        "--out",
+        "/nonexistent/x",
+        "--executor",
+        "dask",
+        "--scheduler",
+        "not a url",
+        "--quiet",
+    )
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
-        "error: cannot start Dask on not a url: missing port number in address 'not a url'"]
+        "error: cannot start Dask on not a url: missing port number in address 'not a url'"
+    ]
 
 
 # -- killed builds -----------------------------------------------------------------------------------
+
 
 def children(pid: int) -> set[int]:
     found: set[int] = set()
@@ -211,8 +227,11 @@ def start_build(raw: Path, out: Path) -> tuple[subprocess.Popen, set[int]]:
     """A -j 2 build that reruns every stage, caught while its two workers ingest."""
     toml = raw / "mad-data.toml"
     toml.write_text(toml.read_text().replace("rate_hz = 10.0", "rate_hz = 20.0"))
-    process = subprocess.Popen([sys.executable, "-m", "mad_data", "build", "--raw", str(raw), "--out", str(out),
-                                "-j", "2", "--quiet"], stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "mad_data", "build", "--raw", str(raw), "--out", str(out), "-j", "2", "--quiet"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 60
     workers: set[int] = set()
     while time.time() < deadline:
@@ -269,8 +288,20 @@ def test_sigterm_behaves_as_ctrl_c(tmp_path, raw_copy):
 def test_killed_evaluation_leaves_no_worker(tmp_path):
     runs = tmp_path / "runs"
     shutil.copytree(RAW / "runs", runs)
-    process = subprocess.Popen([sys.executable, "-m", "mad_data", "evaluate", str(runs), "--out",
-                                str(tmp_path / "results"), "-j", "2", "--quiet"])
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "mad_data",
+            "evaluate",
+            str(runs),
+            "--out",
+            str(tmp_path / "results"),
+            "-j",
+            "2",
+            "--quiet",
+        ]
+    )
     deadline = time.time() + 60
     workers: set[int] = set()
     while time.time() < deadline and len(workers) < 2:

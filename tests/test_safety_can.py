@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import pytest
+
 from conftest import RAW, REPO
 
 sys.path.insert(0, str(REPO / "benchmarks"))
@@ -53,6 +54,7 @@ def build(tmp_path, log, extra=None, database=None):
 
 # --- 1. BLF zlib bomb ---------------------------------------------------------------------------
 
+
 def test_blf_container_inflating_past_its_stated_size_is_refused(tmp_path):
     path = hostile.blf_bomb(tmp_path / "bomb.blf", 16 << 20)  # says 128 KiB, holds 16 MiB
     with pytest.raises(InputError) as caught:
@@ -75,6 +77,7 @@ def test_blf_bomb_from_the_command_line(tmp_path):
 
 
 # --- 2. gzip text logs: no newline, blank lines, one huge line -----------------------------------
+
 
 def test_gz_without_newline_is_refused_at_the_line_limit(tmp_path):
     path = hostile.gz_repeated(tmp_path / "bomb.asc.gz", b"A", 32 << 20)
@@ -131,6 +134,7 @@ def test_gz_bomb_from_the_command_line(tmp_path):
 
 # --- 3. DBC: unused VAL_ lines, loaded once ------------------------------------------------------
 
+
 def test_unused_value_tables_load_in_linear_time_and_once_per_process(tmp_path, monkeypatch):
     import cantools
 
@@ -158,6 +162,7 @@ def test_a_database_of_too_many_messages_is_refused_before_parsing(tmp_path, mon
 
 
 # --- 4. resampling: grid bounded in samples; timestamp jumps -------------------------------------
+
 
 def test_grid_is_bounded_in_samples(tmp_path):
     path = hostile.candump_moved(tmp_path / "moved.log", 80_000)
@@ -191,6 +196,7 @@ def test_blf_timestamp_jump_names_the_frame(tmp_path):
 
 # --- 5. one line instead of a traceback ----------------------------------------------------------
 
+
 def test_signal_longer_than_its_message(tmp_path):
     dbc = hostile._long_signal_dbc(tmp_path / "v.dbc")
     database, _ = load_database(dbc)
@@ -198,17 +204,26 @@ def test_signal_longer_than_its_message(tmp_path):
     with pytest.raises(InputError) as caught:
         map_channels(database, can, dbc)
     assert (caught.value.path, caught.value.line) == (str(dbc), 22)
-    assert "VEHICLE_SPEED.SPEED (big-endian, start bit 3, 64 bits) does not fit in the message's 8 bytes" in str(caught.value)
+    assert "VEHICLE_SPEED.SPEED (big-endian, start bit 3, 64 bits) does not fit in the message's 8 bytes" in str(
+        caught.value
+    )
     run = build(tmp_path, RAW / "can" / "D01.blf", database=dbc)
     assert_one_error_line(run, "vehicle.dbc:22:", "does not fit")
 
 
-@pytest.mark.parametrize("name, make, expected", [
-    ("cut.asc.gz", hostile._truncated_gz, "truncated gzip"),
-    ("crc.log.gz", hostile._bad_crc_gz, "not a valid gzip file"),
-    ("plain.asc.gz", lambda p: hostile._write(p, b"date Mon Jun 3 09:00:00 2024\n" * 10), "not a valid gzip file [(]BadGzipFile"),
-    ("random.log.gz", lambda p: hostile._write(p, b"\x1f\x8b" + bytes(range(256)) * 4), "not a valid gzip file"),
-])
+@pytest.mark.parametrize(
+    "name, make, expected",
+    [
+        ("cut.asc.gz", hostile._truncated_gz, "truncated gzip"),
+        ("crc.log.gz", hostile._bad_crc_gz, "not a valid gzip file"),
+        (
+            "plain.asc.gz",
+            lambda p: hostile._write(p, b"date Mon Jun 3 09:00:00 2024\n" * 10),
+            "not a valid gzip file [(]BadGzipFile",
+        ),
+        ("random.log.gz", lambda p: hostile._write(p, b"\x1f\x8b" + bytes(range(256)) * 4), "not a valid gzip file"),
+    ],
+)
 def test_broken_gzip(tmp_path, name, make, expected):
     path = make(tmp_path / name)
     with pytest.raises(InputError, match=expected) as caught:
@@ -231,9 +246,11 @@ def test_sqlite_log_with_a_text_timestamp(tmp_path):
 
 def test_mf4_with_garbage_after_its_magic_gives_one_line(tmp_path):
     path = hostile.mf4_garbage(tmp_path / "junk.mf4")
-    code = ("import sys; from pathlib import Path; from mad_data.can.readers import iter_chunks\n"
-            "from mad_data.core.errors import InputError\n"
-            f"try:\n    list(iter_chunks(Path({str(path)!r})))\nexcept InputError as e:\n    print(e)\n")
+    code = (
+        "import sys; from pathlib import Path; from mad_data.can.readers import iter_chunks\n"
+        "from mad_data.core.errors import InputError\n"
+        f"try:\n    list(iter_chunks(Path({str(path)!r})))\nexcept InputError as e:\n    print(e)\n"
+    )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert "cannot open as MDF" in run.stdout and str(path) in run.stdout
     assert run.stderr == ""  # no asammdf __del__ traceback at exit
@@ -262,6 +279,7 @@ def test_panda_csv_bad_value_names_its_line(tmp_path):
 
 
 # --- 6. validate: a few lines per file, and what the file looks like ----------------------------
+
 
 def test_validate_caps_problems_per_file_and_says_what_a_file_looks_like(tmp_path):
     raw = hostile.study(tmp_path, hostile._write(tmp_path / "random.asc", bytes(range(1, 256)) * 4000))
@@ -293,7 +311,9 @@ def test_disguised_files_are_refused_by_the_readers_too(tmp_path):
 
 
 def test_limit_defaults_agree_and_stay_out_of_the_digests():
-    can = CanSection(database="x", channels={**CHANNELS, "brake_pct": {"signal": "A.B"}, "steering_deg": {"signal": "A.C"}})
+    can = CanSection(
+        database="x", channels={**CHANNELS, "brake_pct": {"signal": "A.B"}, "steering_deg": {"signal": "A.C"}}
+    )
     assert Limits.of(can) == Limits()
     assert "max_line_bytes" not in can.model_dump() and "max_samples" not in ResampleSection().model_dump()
     assert ResampleSection(max_samples=5).model_dump()["max_samples"] == 5

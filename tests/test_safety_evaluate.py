@@ -7,13 +7,12 @@ import json
 import tracemalloc
 
 import pytest
-
-from mad_data.core.errors import InputError
-from mad_data.evaluate import EvaluateSection, evaluate
-from mad_data.evaluate import api
-from mad_data.cli import evaluate_cli
-from mad_data.evaluate.readers import Problems, framework
 from test_evaluate_support import HAND_CANBUS, generic_run, hand_run, write
+
+from mad_data.cli import evaluate_cli
+from mad_data.core.errors import InputError
+from mad_data.evaluate import EvaluateSection, api, evaluate
+from mad_data.evaluate.readers import Problems, framework
 
 HEADER = "timestamp,speed,throttle,brake\n"
 DEEP = "a = " + "[" * 600 + "]" * 600 + "\n"
@@ -37,12 +36,15 @@ def one_error_line(capsys):
 
 # -- 1. bounds: what one run may claim ---------------------------------------------------------
 
+
 def test_final_ticks_beyond_the_longest_run_fail_the_run_without_bins(tmp_path):
     hand_run(tmp_path, meta="fixed_step_s = 0.001\nfinal_ticks = 4294967295\n")
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "failed" and r.per_minute == []
-    assert r.reasons == ["DC/hand/run.toml: final_ticks claims 4294967295 ticks × 0.001 s = 4.29497e+06 s of "
-                         "simulator time, more than max_run_duration_s = 86400 s"]
+    assert r.reasons == [
+        "DC/hand/run.toml: final_ticks claims 4294967295 ticks × 0.001 s = 4.29497e+06 s of "
+        "simulator time, more than max_run_duration_s = 86400 s"
+    ]
 
 
 @pytest.mark.parametrize("ticks", [10**12, 10**18, 10**26])
@@ -55,24 +57,32 @@ def test_huge_final_ticks_fail_quickly(tmp_path, ticks):
 
 
 def test_a_collision_claiming_more_than_the_limit_names_its_line(tmp_path):
-    coll = ("collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: a\n"
-            "collision time ticks: 200000000 run_time_number: 1 waypoints: 2 last_action: b\n")
+    coll = (
+        "collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: a\n"
+        "collision time ticks: 200000000 run_time_number: 1 waypoints: 2 last_action: b\n"
+    )
     hand_run(tmp_path, collisions=coll, meta="fixed_step_s = 0.001\n")
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "failed"
-    assert r.reasons == ["DC/hand/collision_1.txt:2: the collision claims 200001500 ticks × 0.001 s = 200002 s of "
-                         "simulator time, more than max_run_duration_s = 86400 s"]
+    assert r.reasons == [
+        "DC/hand/collision_1.txt:2: the collision claims 200001500 ticks × 0.001 s = 200002 s of "
+        "simulator time, more than max_run_duration_s = 86400 s"
+    ]
 
 
 def test_a_23_digit_tick_is_a_bad_line_not_an_overflow(tmp_path, capsys):
-    coll = ("collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: a\n"
-            "collision time ticks: 12345678901234567890123 run_time_number: 0 waypoints: 2 last_action: b\n")
+    coll = (
+        "collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: a\n"
+        "collision time ticks: 12345678901234567890123 run_time_number: 0 waypoints: 2 last_action: b\n"
+    )
     hand_run(tmp_path / "runs", collisions=coll)
     ev = evaluate(tmp_path / "runs")
     r = run_of(ev, "DC/hand")
     assert r.status == "partial" and r.collisions_logged == 1
-    assert r.reasons == ["DC/hand/collision_1.txt:2: a count above 9007199254740992 (2**53) is not a tick, run or "
-                         "waypoint count: 'collision time ticks: 12345678901234567890123 run_time_numbe'"]
+    assert r.reasons == [
+        "DC/hand/collision_1.txt:2: a count above 9007199254740992 (2**53) is not a tick, run or "
+        "waypoint count: 'collision time ticks: 12345678901234567890123 run_time_numbe'"
+    ]
     assert evaluate_cli(tmp_path / "runs", tmp_path / "out", None, 1, True) == 0
     assert "Traceback" not in capsys.readouterr().err
 
@@ -81,8 +91,10 @@ def test_a_huge_times_run_number_is_reported_without_listing_every_gap(tmp_path)
     hand_run(tmp_path, times="run_time_number: 9000000000000 time ticks: 15 waypoints: 7\n", collisions=None)
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "partial"
-    assert r.reasons[0] == ("DC/hand/times_1.txt: no line for run_time_number 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, … "
-                            "(9000000000000 in all): those segments count 0 ticks and 0 waypoints")
+    assert r.reasons[0] == (
+        "DC/hand/times_1.txt: no line for run_time_number 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, … "
+        "(9000000000000 in all): those segments count 0 ticks and 0 waypoints"
+    )
 
 
 def test_segments_adding_up_beyond_64_bit_counts_fail_the_run(tmp_path):
@@ -90,8 +102,10 @@ def test_segments_adding_up_beyond_64_bit_counts_fail_the_run(tmp_path):
     hand_run(tmp_path, times=times, collisions=None, meta="fixed_step_s = 1e-300\n")
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "failed"
-    assert r.reasons == ["DC/hand/times_1.txt: the segments add up to more than 4611686018427387904 (2**62) ticks or "
-                         "waypoints: not counts of one run"]
+    assert r.reasons == [
+        "DC/hand/times_1.txt: the segments add up to more than 4611686018427387904 (2**62) ticks or "
+        "waypoints: not counts of one run"
+    ]
 
 
 def test_samples_spanning_more_than_the_limit_fail_the_run(tmp_path):
@@ -99,8 +113,10 @@ def test_samples_spanning_more_than_the_limit_fail_the_run(tmp_path):
     options = EvaluateSection(time_base="wall", max_run_duration_s=120)
     r = run_of(evaluate(tmp_path, options), "DC/hand")
     assert r.status == "failed" and r.per_minute == []
-    assert r.reasons == ["DC/hand/canbus_log_1.csv:302: the samples span 300 s on the wall time base (lines 2–302), "
-                         "more than max_run_duration_s = 120 s"]
+    assert r.reasons == [
+        "DC/hand/canbus_log_1.csv:302: the samples span 300 s on the wall time base (lines 2–302), "
+        "more than max_run_duration_s = 120 s"
+    ]
 
 
 def test_too_many_minute_bins_fail_the_run(tmp_path):
@@ -136,8 +152,9 @@ def test_canbus_logs_are_read_in_memory_proportional_to_the_file(tmp_path, defec
         assert "1700000100.0,x" in text
     path = write(tmp_path, "canbus_log_1.csv", text)
     problems = Problems()
-    frame, peak = _peak(lambda: framework.read_canbus(path, "c.csv", "km/h", problems, max_speed_mps=100,
-                                                      max_gap_s=3600))
+    frame, peak = _peak(
+        lambda: framework.read_canbus(path, "c.csv", "km/h", problems, max_speed_mps=100, max_gap_s=3600)
+    )
     assert len(frame) == rows - defect and bool(problems) == defect
     size = path.stat().st_size
     assert peak < 6 * size, (peak, size)  # was ~16× with a Python object per cell
@@ -185,6 +202,7 @@ def test_runs_are_scored_in_chunks_and_their_steps_not_kept_in_memory(tmp_path, 
 
 # -- 2. symlinks out of the runs folder ---------------------------------------------------------
 
+
 def test_a_symlinked_canbus_file_outside_fails_the_run(tmp_path):
     runs, outside = tmp_path / "runs", tmp_path / "elsewhere"
     folder = hand_run(runs, canbus=None)
@@ -196,8 +214,10 @@ def test_a_symlinked_canbus_file_outside_fails_the_run(tmp_path):
     ev = evaluate(runs)
     r = run_of(ev, "DC/hand")
     assert r.status == "failed"
-    assert r.reasons == [f"DC/hand/canbus_log_1.csv: a symbolic link to {outside / 'secret.csv'}, outside the runs "
-                         "folder; files found by listing a folder must be inside it"]
+    assert r.reasons == [
+        f"DC/hand/canbus_log_1.csv: a symbolic link to {outside / 'secret.csv'}, outside the runs "
+        "folder; files found by listing a folder must be inside it"
+    ]
     assert run_of(ev, "DC/inside").status == "ok"
     assert "DC/hand/canbus_log_1.csv" not in ev.metrics.provenance.inputs
 
@@ -212,10 +232,14 @@ def test_a_symlinked_run_folder_or_run_toml_outside_fails_the_run(tmp_path):
     (folder / "run.toml").symlink_to(outside / "run.toml")
     ev = evaluate(runs)
     assert run_of(ev, "DC/linked").status == "failed"
-    assert run_of(ev, "DC/linked").reasons == [f"DC/linked: a symbolic link to {outside / 'x'}, outside the runs "
-                                               "folder; files found by listing a folder must be inside it"]
-    assert run_of(ev, "DC/meta").reasons == [f"DC/meta/run.toml: a symbolic link to {outside / 'run.toml'}, outside "
-                                             "the runs folder; files found by listing a folder must be inside it"]
+    assert run_of(ev, "DC/linked").reasons == [
+        f"DC/linked: a symbolic link to {outside / 'x'}, outside the runs "
+        "folder; files found by listing a folder must be inside it"
+    ]
+    assert run_of(ev, "DC/meta").reasons == [
+        f"DC/meta/run.toml: a symbolic link to {outside / 'run.toml'}, outside "
+        "the runs folder; files found by listing a folder must be inside it"
+    ]
 
 
 def test_a_symlinked_condition_folder_outside_is_one_error_line(tmp_path, capsys):
@@ -226,19 +250,23 @@ def test_a_symlinked_condition_folder_outside_is_one_error_line(tmp_path, capsys
     with pytest.raises(InputError):
         evaluate(runs)
     assert evaluate_cli(runs, tmp_path / "out", None, 1, True) == 2
-    assert one_error_line(capsys) == (f"error: {runs / 'DC'}: a symbolic link to {outside / 'cond'}, outside the runs "
-                                      "folder; a condition folder must be inside it")
+    assert one_error_line(capsys) == (
+        f"error: {runs / 'DC'}: a symbolic link to {outside / 'cond'}, outside the runs "
+        "folder; a condition folder must be inside it"
+    )
     assert not (tmp_path / "out").exists()
 
 
 # -- 3. silent wrong results -------------------------------------------------------------------
 
+
 def test_an_impossible_speed_is_a_bad_sample_with_its_line(tmp_path):
     hand_run(tmp_path, canbus=HAND_CANBUS.replace("1002.0,72.0,", "1002.0,1e308,"))
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "partial" and r.samples == 5
-    assert r.reasons == ["DC/hand/canbus_log_1.csv:4: speed 1e+308 km/h is above max_speed_mps = 100 m/s, "
-                         "not a plausible speed"]
+    assert r.reasons == [
+        "DC/hand/canbus_log_1.csv:4: speed 1e+308 km/h is above max_speed_mps = 100 m/s, not a plausible speed"
+    ]
     r = run_of(evaluate(tmp_path, EvaluateSection(max_speed_mps=1e309)), "DC/hand")  # inf: only finite checks
     assert r.status == "ok"
 
@@ -249,8 +277,9 @@ def test_an_impossible_generic_speed_is_a_bad_sample(tmp_path):
     (folder / "telemetry.csv").write_text(text)
     r = run_of(evaluate(tmp_path), "DC/generic")
     assert r.status == "partial"
-    assert r.reasons == ["DC/generic/telemetry.csv:3: speed 1e+308 (speed_kmh) is above max_speed_mps = 100 m/s, "
-                         "not a plausible speed"]
+    assert r.reasons == [
+        "DC/generic/telemetry.csv:3: speed 1e+308 (speed_kmh) is above max_speed_mps = 100 m/s, not a plausible speed"
+    ]
 
 
 def test_a_timestamp_jump_of_100_years_fails_the_run_with_its_line(tmp_path):
@@ -258,14 +287,19 @@ def test_a_timestamp_jump_of_100_years_fails_the_run_with_its_line(tmp_path):
     hand_run(tmp_path, canbus=canbus(600, stamp=lambda i: 1000 + i + (jump if i >= 300 else 0)))
     r = run_of(evaluate(tmp_path), "DC/hand")
     assert r.status == "failed" and r.distance_m is None
-    assert r.reasons == ["DC/hand/canbus_log_1.csv:302: timestamp 3155761300.000000 is 3.15576e+09 s after the "
-                         "previous sample's (line 301), more than max_sample_gap_s = 3600 s: the wall clock jumps, "
-                         "so the samples have no consistent time base"]
-    assert run_of(evaluate(tmp_path, EvaluateSection(max_sample_gap_s=1e10, max_run_duration_s=1e12)),
-                  "DC/hand").status == "ok"
+    assert r.reasons == [
+        "DC/hand/canbus_log_1.csv:302: timestamp 3155761300.000000 is 3.15576e+09 s after the "
+        "previous sample's (line 301), more than max_sample_gap_s = 3600 s: the wall clock jumps, "
+        "so the samples have no consistent time base"
+    ]
+    assert (
+        run_of(evaluate(tmp_path, EvaluateSection(max_sample_gap_s=1e10, max_run_duration_s=1e12)), "DC/hand").status
+        == "ok"
+    )
 
 
 # -- 4. tracebacks -----------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("where", ["run.toml", "runs.toml", "mad-data.toml"])
 def test_toml_nested_too_deep_is_one_error_line(tmp_path, capsys, where):
@@ -277,8 +311,9 @@ def test_toml_nested_too_deep_is_one_error_line(tmp_path, capsys, where):
         hand_run(runs)
         path = write(runs, where, DEEP)
     assert evaluate_cli(runs, tmp_path / "out", None, 1, True) == 2
-    assert one_error_line(capsys) == (f"error: {path}: not valid TOML: nested too deeply (tables or arrays inside "
-                                      "each other hundreds of levels deep)")
+    assert one_error_line(capsys) == (
+        f"error: {path}: not valid TOML: nested too deeply (tables or arrays inside each other hundreds of levels deep)"
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -287,21 +322,29 @@ def test_a_csv_field_over_the_limit_fails_the_canbus_run_with_its_line(tmp_path,
     hand_run(runs, canbus=HAND_CANBUS + '1006.0,"' + "9" * 140_000 + '",0,0\n')
     hand_run(runs, "DC/header", canbus='"' + "t" * 140_000 + '",speed,throttle,brake\n1,2,0,0\n')
     ev = evaluate(runs)
-    assert run_of(ev, "DC/hand").reasons == ["DC/hand/canbus_log_1.csv:8: not readable as CSV (field larger than "
-                                             "field limit (131072)); a field over 131072 characters is refused"]
-    assert run_of(ev, "DC/header").reasons == ["DC/header/canbus_log_1.csv:1: not readable as CSV (field larger "
-                                               "than field limit (131072)); a field over 131072 characters is refused"]
+    assert run_of(ev, "DC/hand").reasons == [
+        "DC/hand/canbus_log_1.csv:8: not readable as CSV (field larger than "
+        "field limit (131072)); a field over 131072 characters is refused"
+    ]
+    assert run_of(ev, "DC/header").reasons == [
+        "DC/header/canbus_log_1.csv:1: not readable as CSV (field larger "
+        "than field limit (131072)); a field over 131072 characters is refused"
+    ]
     assert evaluate_cli(runs, tmp_path / "out", None, 1, True) == 1  # nothing scored: exit 1, one line
     assert one_error_line(capsys).startswith(f"error: {runs}: no run could be scored")
 
 
 def test_a_csv_field_over_the_limit_in_generic_and_gpt_logs(tmp_path):
     folder = generic_run(tmp_path)
-    (folder / "telemetry.csv").write_text((folder / "telemetry.csv").read_text() + '16.0,"' + "1" * 140_000 + '",0,0,0\n')
-    hand_run(tmp_path, gpt="time_s,time_r,message,response\n1,2,m,\"" + "x" * 140_000 + "\"\n")
+    (folder / "telemetry.csv").write_text(
+        (folder / "telemetry.csv").read_text() + '16.0,"' + "1" * 140_000 + '",0,0,0\n'
+    )
+    hand_run(tmp_path, gpt='time_s,time_r,message,response\n1,2,m,"' + "x" * 140_000 + '"\n')
     ev = evaluate(tmp_path)
-    assert run_of(ev, "DC/generic").reasons == ["DC/generic/telemetry.csv:5: not readable as CSV (field larger than "
-                                                "field limit (131072)); a field over 131072 characters is refused"]
+    assert run_of(ev, "DC/generic").reasons == [
+        "DC/generic/telemetry.csv:5: not readable as CSV (field larger than "
+        "field limit (131072)); a field over 131072 characters is refused"
+    ]
     r = run_of(ev, "DC/hand")
     assert r.status == "partial" and r.reasons[0].startswith("DC/hand/gpt_log_1.csv:2: CSV breaks off here")
 

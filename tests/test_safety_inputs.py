@@ -12,10 +12,10 @@ import pytest
 from conftest import RAW
 from mad_data.core.config import load_config
 from mad_data.core.errors import InputError
+from mad_data.core.roster import read_drivers
+from mad_data.demos.prompts import inject, parse_unit
 from mad_data.interviews import InterviewOptions, read_interviews, read_xlsx
 from mad_data.interviews.segment import segment
-from mad_data.demos.prompts import inject, parse_unit
-from mad_data.core.roster import read_drivers
 from mad_data.survey.humaneval import HumanEvalSection, read_humaneval
 from mad_data.survey.mdsi import read_answers, read_key
 
@@ -55,6 +55,7 @@ def workbook(path, rows):
 
 
 # --- 1. spreadsheets: cost bounded by what is kept ---------------------------------------------
+
 
 def test_xlsx_with_too_many_units_is_refused_naming_the_limit(tmp_path):
     path = workbook(tmp_path / "many.xlsx", [HEADS] + [[f"D{r:04d}", "a//" * 60 + "b", "c"] for r in range(1, 400)])
@@ -100,6 +101,7 @@ def test_real_spreadsheet_still_reads_the_same():
 
 # --- 2. symlinks out of the raw folder ---------------------------------------------------------
 
+
 def test_symlinked_interview_outside_the_raw_folder_is_refused(study, tmp_path):
     secret = tmp_path / "secret.txt"
     secret.write_text("Interviewer: where?\nDriver: the secret text\n", encoding="utf-8")
@@ -122,6 +124,7 @@ def test_symlinked_humaneval_file_outside_its_folder_is_refused(study, tmp_path)
 
 # --- 3. silent wrong results -------------------------------------------------------------------
 
+
 def test_driver_ids_differing_only_in_case_are_refused(study, tmp_path):
     roster = study / "drivers.csv"
     lines = roster.read_text(encoding="utf-8").splitlines()
@@ -143,7 +146,7 @@ def test_interview_files_differing_only_in_case_are_refused(study):
 
 def test_prompt_with_two_example_sections_is_refused():
     unit, _ = parse_unit('{"Situation": "Turning at a junction", "Reasoning": "look", "Action": "speed_down"}')
-    text = "[PART 1] ROLE\nYou drive.\n[PART 4] EXAMPLE\n{\"a\": 1}\n[PART 5] EXAMPLE\n{\"b\": 2}\n"
+    text = '[PART 1] ROLE\nYou drive.\n[PART 4] EXAMPLE\n{"a": 1}\n[PART 5] EXAMPLE\n{"b": 2}\n'
     with pytest.raises(InputError, match=r"p.txt:5: a second EXAMPLE section \(the first is on line 3\)"):
         inject(text, [unit], "cautious", path="p.txt")
 
@@ -156,8 +159,10 @@ def test_coach_prompt_with_two_good_example_blocks_is_refused():
 
 
 def test_matplotlib_config_goes_to_a_private_temporary_folder(tmp_path):
-    code = ("import os; from mad_data.report.figures import new_figure; new_figure(1, 1); "
-            "import matplotlib; print(os.environ['MPLCONFIGDIR']); print(matplotlib.get_configdir())")
+    code = (
+        "import os; from mad_data.report.figures import new_figure; new_figure(1, 1); "
+        "import matplotlib; print(os.environ['MPLCONFIGDIR']); print(matplotlib.get_configdir())"
+    )
     env = {"HOME": str(tmp_path / "home"), "PATH": "/usr/bin:/bin"}
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stderr
@@ -169,6 +174,7 @@ def test_matplotlib_config_goes_to_a_private_temporary_folder(tmp_path):
 
 
 # --- 4. tracebacks become one line -------------------------------------------------------------
+
 
 def test_toml_nested_600_deep_is_refused_with_its_line(study, tmp_path):
     config = study / "mad-data.toml"
@@ -196,7 +202,9 @@ def test_csv_field_over_the_csv_limit_in_drivers_csv(study, tmp_path):
     roster = study / "drivers.csv"
     roster.write_text(roster.read_text(encoding="utf-8") + f"D99,ordinary,{BIG}\n", encoding="utf-8")
     line = roster.read_text(encoding="utf-8").count("\n")
-    with pytest.raises(InputError, match=rf"drivers.csv:{line}: not readable as CSV: field larger than field limit \(131072\)"):
+    with pytest.raises(
+        InputError, match=rf"drivers.csv:{line}: not readable as CSV: field larger than field limit \(131072\)"
+    ):
         read_drivers(study, load_config(study))
     one_error(run("build", "--raw", study, "--out", tmp_path / "out", "--quiet"), f"drivers.csv:{line}:", "131072")
 
@@ -227,27 +235,33 @@ def test_csv_field_over_the_csv_limit_in_humaneval_and_report_csvs(study, tmp_pa
         read_csv(other, ("a",))
 
 
-@pytest.mark.parametrize(("pattern", "why"), [
-    ("(", "not a valid regular expression"),
-    ("(a+)+b", "a repeat inside a repeated group"),
-    ("(a*)*", "a repeat inside a repeated group"),
-    ("(a|ab)*c", "an alternation inside a repeated group"),
-])
+@pytest.mark.parametrize(
+    ("pattern", "why"),
+    [
+        ("(", "not a valid regular expression"),
+        ("(a+)+b", "a repeat inside a repeated group"),
+        ("(a*)*", "a repeat inside a repeated group"),
+        ("(a|ab)*c", "an alternation inside a repeated group"),
+    ],
+)
 def test_bad_or_catastrophic_driver_id_pattern_is_refused_at_load(study, tmp_path, pattern, why):
     config = study / "mad-data.toml"
     text = config.read_text(encoding="utf-8")
     escaped = pattern.replace("\\", "\\\\")
-    config.write_text(text.replace("[interviews]\n", f'[interviews]\ndriver_id_pattern = "{escaped}"\n', 1),
-                      encoding="utf-8")
-    line = text[:text.index("[interviews]\n")].count("\n") + 2
+    config.write_text(
+        text.replace("[interviews]\n", f'[interviews]\ndriver_id_pattern = "{escaped}"\n', 1), encoding="utf-8"
+    )
+    line = text[: text.index("[interviews]\n")].count("\n") + 2
     with pytest.raises(InputError, match=rf"mad-data.toml:{line}: interviews.driver_id_pattern: .*{why}"):
         load_config(study)
 
 
 def test_driver_id_pattern_cli_exit_2(study, tmp_path):
     config = study / "mad-data.toml"
-    config.write_text(config.read_text(encoding="utf-8").replace(
-        "[interviews]\n", '[interviews]\ndriver_id_pattern = "(a+)+b"\n', 1), encoding="utf-8")
+    config.write_text(
+        config.read_text(encoding="utf-8").replace("[interviews]\n", '[interviews]\ndriver_id_pattern = "(a+)+b"\n', 1),
+        encoding="utf-8",
+    )
     one_error(run("build", "--raw", study, "--out", tmp_path / "out", "--quiet"), "interviews.driver_id_pattern")
 
 

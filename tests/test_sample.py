@@ -50,8 +50,15 @@ def test_mdsi_answers_are_integers_on_the_scale_and_the_key_covers_44_items():
     assert answers.isin(range(1, 7)).all().all()
     assert sorted(key["item"]) == sorted(answers.columns) and key["item"].is_unique
     assert key.groupby("factor").size().to_dict() == {
-        "angry": 4, "anxious": 8, "careful": 5, "dissociative": 8, "distress-reduction": 4,
-        "high-velocity": 6, "patient": 4, "risky": 5}
+        "angry": 4,
+        "anxious": 8,
+        "careful": 5,
+        "dissociative": 8,
+        "distress-reduction": 4,
+        "high-velocity": 6,
+        "patient": 4,
+        "risky": 5,
+    }
 
 
 def test_sample_refuses_to_replace_a_folder_that_is_not_a_sample(tmp_path):

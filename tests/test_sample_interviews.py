@@ -25,10 +25,14 @@ REAL_TRANSCRIPTS = pathlib.Path(__file__).resolve().parents[1] / "../shared/data
 OWN_LINE = re.compile(r"^\*\*Speaker ([12]):\*\*$")
 INLINE = re.compile(r"^Speaker ([12]): (.+)$")
 HAN = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff]")
-ANY_CJK = re.compile(r"[\u2e80-\u2fff\u3000-\u303f\u3040-\u30ff\u3400-\u4dbf\u4e00-\u9fff"
-                     r"\uac00-\ud7af\uff00-\uffef]")
-DATE_LINE = re.compile(r"^\*\*(\w+) (\d{1,2}), (2024), (\d{1,2}):(\d\d) (AM|PM) \| "
-                       r"1 hour (\d{1,2}) minutes? (\d{1,2}) seconds?\*\*$")
+ANY_CJK = re.compile(
+    r"[\u2e80-\u2fff\u3000-\u303f\u3040-\u30ff\u3400-\u4dbf\u4e00-\u9fff"
+    r"\uac00-\ud7af\uff00-\uffef]"
+)
+DATE_LINE = re.compile(
+    r"^\*\*(\w+) (\d{1,2}), (2024), (\d{1,2}):(\d\d) (AM|PM) \| "
+    r"1 hour (\d{1,2}) minutes? (\d{1,2}) seconds?\*\*$"
+)
 
 
 def parse(text: str) -> tuple[list[str], list[tuple[int, list[str], str]]]:
@@ -83,8 +87,13 @@ def texts(written):
 
 def test_conditions_table():
     assert [key for key, _, _ in CONDITIONS] == [
-        "turning", "entering_main_road", "steady_straight", "straight_accelerating",
-        "lane_change_overtake", "u_turn", "crossing_intersection",
+        "turning",
+        "entering_main_road",
+        "steady_straight",
+        "straight_accelerating",
+        "lane_change_overtake",
+        "u_turn",
+        "crossing_intersection",
     ]
     assert CONDITIONS[1][1:] == ("entering the main road", "驶入主路")
     assert CONDITIONS[5][1:] == ("making a U-turn", "掉头")
@@ -145,8 +154,7 @@ def test_interviewer_names_all_seven_conditions_in_order(texts):
         _, turns = parse(text)
         who = interviewer_of(turns)
         asked = "\n".join(line for speaker, lines, _ in turns if speaker == who for line in lines)
-        answered = "\n".join(line for speaker, lines, _ in turns if speaker != who
-                             for line in lines)
+        answered = "\n".join(line for speaker, lines, _ in turns if speaker != who for line in lines)
         positions = [asked.find(en) for _, en, _ in CONDITIONS]
         assert all(p >= 0 for p in positions), (driver_id, positions)
         assert positions == sorted(positions), driver_id
@@ -172,7 +180,7 @@ def test_bilingual_files_pair_every_chinese_line(texts):
                     assert en.startswith(TRANSLATION_PREFIX) and not HAN.search(en)
                     # same segmentation markers on both sides
                     assert zh.count(" // ") == en.count(" // ")
-                    assert segment_marker(zh) == segment_marker(en[len(TRANSLATION_PREFIX):])
+                    assert segment_marker(zh) == segment_marker(en[len(TRANSLATION_PREFIX) :])
         else:
             assert ANY_CJK.search(text) is None, driver_id
             assert TRANSLATION_PREFIX.strip() not in text, driver_id
@@ -196,8 +204,11 @@ def test_separators_vary(texts):
     chinese = "\n".join(t for d, t in texts.items() if d in BILINGUAL_DRIVERS)
     for pattern in (r" // ", r"(?m)^(Speaker [12]: )?1\. ", r"(?m)^(Speaker [12]: )?1\) "):
         assert re.search(pattern, english), pattern
-    for pattern in (r"(?m)^(Speaker [12]: )?1）", r"(?m)^(Speaker [12]: )?【[^】]+】",
-                    r"(?m)^English Translation: 【[^】]+】[A-Z]"):
+    for pattern in (
+        r"(?m)^(Speaker [12]: )?1）",
+        r"(?m)^(Speaker [12]: )?【[^】]+】",
+        r"(?m)^English Translation: 【[^】]+】[A-Z]",
+    ):
         assert re.search(pattern, chinese), pattern
 
 
@@ -233,15 +244,19 @@ def test_decision_processes_follow_the_driving_style(drivers, texts):
 
 
 def test_risky_and_cautious_cues_in_the_words(texts):
-    risky_cue = re.compile(r"impatient|make it|small gap|gap was tight|put my foot down|slow car|"
-                           r"plenty of throttle|didn't lift off|cut across|nipped|go for it|"
-                           r"risk it|before it changed|hate stopping|get going|squeez|slipped",
-                           re.I)
-    cautious_cue = re.compile(r"mirrors? twice|pedestrians come first|gave way|give way|"
-                              r"three seconds|safer|slowed down early|proper (one|gap)|gentl|"
-                              r"worth the risk|I'd rather|generous distance|frighten|let it pass|"
-                              r"let them|let it go|react|watched them|full stop|no prize",
-                              re.I)
+    risky_cue = re.compile(
+        r"impatient|make it|small gap|gap was tight|put my foot down|slow car|"
+        r"plenty of throttle|didn't lift off|cut across|nipped|go for it|"
+        r"risk it|before it changed|hate stopping|get going|squeez|slipped",
+        re.I,
+    )
+    cautious_cue = re.compile(
+        r"mirrors? twice|pedestrians come first|gave way|give way|"
+        r"three seconds|safer|slowed down early|proper (one|gap)|gentl|"
+        r"worth the risk|I'd rather|generous distance|frighten|let it pass|"
+        r"let them|let it go|react|watched them|full stop|no prize",
+        re.I,
+    )
 
     def cues(driver_id):
         text = texts[driver_id]

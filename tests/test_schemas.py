@@ -27,11 +27,23 @@ def test_committed_outputs_validate_against_the_schemas():
 
 
 def test_memory_unit_uses_the_frameworks_keys():
-    unit = MemoryUnit.model_validate({"Situation": "red light ahead", "Reasoning": "too close to stop", "Action": "speed_down"})
+    unit = MemoryUnit.model_validate(
+        {"Situation": "red light ahead", "Reasoning": "too close to stop", "Action": "speed_down"}
+    )
     assert unit.model_dump(by_alias=True, mode="json") == {
-        "Situation": "red light ahead", "Reasoning": "too close to stop", "Action": "speed_down"}
+        "Situation": "red light ahead",
+        "Reasoning": "too close to stop",
+        "Action": "speed_down",
+    }
     schema = json.loads(schema_texts()["memory_unit.schema.json"])
     assert schema["required"] == ["Situation", "Reasoning", "Action"]
     assert set(schema["$defs"]["Action"]["enum"]) == {
-        "stop", "lane_changing_left", "lane_changing_right", "normal_behavior", "maintain_speed", "speed_up", "speed_down"}
+        "stop",
+        "lane_changing_left",
+        "lane_changing_right",
+        "normal_behavior",
+        "maintain_speed",
+        "speed_up",
+        "speed_down",
+    }
     assert "mean_speed_mps" in DriverStats.model_json_schema()["properties"]

@@ -55,7 +55,9 @@ class OutputLock:
             fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             self.handle.close()
-            raise BuildLockedError(f"another {self.what} is writing {self.path.parent}; lock file {self.path}") from None
+            raise BuildLockedError(
+                f"another {self.what} is writing {self.path.parent}; lock file {self.path}"
+            ) from None
         _HELD.add(self.handle.fileno())
         return self
 
@@ -73,8 +75,10 @@ def resolve_out(out: Path) -> Path:
     if out.is_symlink():
         target = out.resolve()
         if not target.is_dir():
-            raise InputError(out, f"is a symbolic link to {target}, which is not a folder; "
-                             "point it at a folder or choose another --out")
+            raise InputError(
+                out,
+                f"is a symbolic link to {target}, which is not a folder; point it at a folder or choose another --out",
+            )
         return target
     return out.parent.resolve() / out.name
 
@@ -98,13 +102,15 @@ def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Pa
     raw_resolved = Path(raw).resolve()
     relation = _relation(target, raw_resolved)
     if relation == "is":
-        raise InputError(out, f"is the raw folder {raw}; the build would replace the study with its output. "
-                         "Choose another --out")
+        raise InputError(
+            out, f"is the raw folder {raw}; the build would replace the study with its output. Choose another --out"
+        )
     if relation == "inside":
         raise InputError(out, f"is inside the raw folder {raw}; write the build elsewhere")
     if relation == "above":
-        raise InputError(out, f"holds the raw folder {raw}; the build would replace the study with its output. "
-                         "Choose another --out")
+        raise InputError(
+            out, f"holds the raw folder {raw}; the build would replace the study with its output. Choose another --out"
+        )
     if target.parent == target:
         raise InputError(out, "is the file system's root; choose another --out")
     if target.exists() and not target.is_dir():
@@ -112,14 +118,20 @@ def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Pa
     if target.is_dir() and any(target.iterdir()):
         known = known_files(target)
         if known is None:
-            raise InputError(out, f"is a folder that holds no earlier build (no readable {manifest_name}); "
-                             "the build replaces its --out whole, so it writes only into an empty or a new "
-                             "folder or an earlier build's. Choose another --out")
+            raise InputError(
+                out,
+                f"is a folder that holds no earlier build (no readable {manifest_name}); "
+                "the build replaces its --out whole, so it writes only into an empty or a new "
+                "folder or an earlier build's. Choose another --out",
+            )
         foreign = sorted(rel for rel in _files(target) if rel not in known)
         if foreign:
             shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-            raise InputError(out, f"holds files the last build did not write ({shown}); the build replaces "
-                             "the folder whole, so move them away or choose another --out")
+            raise InputError(
+                out,
+                f"holds files the last build did not write ({shown}); the build replaces "
+                "the folder whole, so move them away or choose another --out",
+            )
     return target
 
 
@@ -133,10 +145,11 @@ def _files(root: Path) -> list[str]:
 
 def own_leftovers(parent: Path, prefix: str) -> list[Path]:
     """Folders ``<prefix><pid>`` in ``parent``: a killed writer's staging trees (nothing else)."""
-    return [p for p in parent.glob(f"{prefix}*") if p.name[len(prefix):].isdigit()]
+    return [p for p in parent.glob(f"{prefix}*") if p.name[len(prefix) :].isdigit()]
 
 
 # -- the commit: two renames, and the recovery of an interrupted one --------------------------------
+
 
 def restore_interrupted(out: Path, backup: Path) -> list[str]:
     """Undo a :func:`replace_folder` interrupted between its two renames (warnings returned)."""
@@ -176,8 +189,10 @@ def remove_stale(paths) -> list[str]:
                     where = aside
                 except OSError:
                     pass
-            warnings.append(f"could not remove the old output tree {where} ({exc.strerror or exc}); "
-                            "it no longer blocks a build: remove it by hand")
+            warnings.append(
+                f"could not remove the old output tree {where} ({exc.strerror or exc}); "
+                "it no longer blocks a build: remove it by hand"
+            )
     return warnings
 
 
@@ -191,8 +206,9 @@ class StagedOutput:
     ``kind`` names the files beside ``out``: ``.<out>.<lock>``, ``.<out>.<kind>-<pid>``,
     ``.<out>.<backup>``."""
 
-    def __init__(self, out: Path, what: str, kind: str, lock: str = "lock", backup: str = "previous",
-                 remove_lock: bool = False):
+    def __init__(
+        self, out: Path, what: str, kind: str, lock: str = "lock", backup: str = "previous", remove_lock: bool = False
+    ):
         self.out = Path(out)
         parent, name = self.out.parent, self.out.name
         self.lock = OutputLock(parent / f".{name}.{lock}", what, remove=remove_lock)

@@ -98,8 +98,9 @@ class LocalExecutor:
     def describe(self) -> str:
         return f"local, {self.jobs} process(es)"
 
-    def map(self, function: Callable[..., Any], arguments: Sequence[tuple],
-            progress: Callable[[], None] | None = None) -> list[Any]:
+    def map(
+        self, function: Callable[..., Any], arguments: Sequence[tuple], progress: Callable[[], None] | None = None
+    ) -> list[Any]:
         if self.jobs <= 1 or len(arguments) <= 1:
             results = []
             for args in arguments:
@@ -108,8 +109,9 @@ class LocalExecutor:
                     progress()
             return results
         results: list[Any] = [None] * len(arguments)
-        pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(arguments)), initializer=_die_with_parent,
-                                   initargs=(os.getpid(),))
+        pool = ProcessPoolExecutor(
+            max_workers=min(self.jobs, len(arguments)), initializer=_die_with_parent, initargs=(os.getpid(),)
+        )
         futures: dict = {}
         try:
             futures = {pool.submit(function, *args): index for index, args in enumerate(arguments)}
@@ -171,7 +173,9 @@ class DaskExecutor:
         self._depth = 0
 
     def describe(self) -> str:
-        return f"dask, scheduler {self.scheduler}" if self.scheduler else f"dask, local cluster of {self.jobs} worker(s)"
+        return (
+            f"dask, scheduler {self.scheduler}" if self.scheduler else f"dask, local cluster of {self.jobs} worker(s)"
+        )
 
     def __enter__(self) -> DaskExecutor:
         self._depth += 1
@@ -207,11 +211,19 @@ class DaskExecutor:
                 # Dask's nanny starts workers with MALLOC_TRIM_THRESHOLD_=65536, which makes glibc
                 # unmap every large numpy temporary at once: ingestion then spends ~40 % more CPU
                 # (benchmarks/fleet.py). The executor's own workers keep glibc's default.
-                environ = {key: value for key, value in dask.config.get("distributed.nanny.pre-spawn-environ").items()
-                           if key != "MALLOC_TRIM_THRESHOLD_"}
+                environ = {
+                    key: value
+                    for key, value in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+                    if key != "MALLOC_TRIM_THRESHOLD_"
+                }
                 with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
-                    self._cluster = LocalCluster(n_workers=self.jobs, threads_per_worker=1, processes=True,
-                                                 dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
+                    self._cluster = LocalCluster(
+                        n_workers=self.jobs,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address="127.0.0.1:0",
+                        silence_logs=logging.CRITICAL,
+                    )
                 self._client = Client(self._cluster)
         except (OSError, TimeoutError, ValueError, TypeError) as exc:  # ValueError: an address that is no URL
             self.close()
@@ -239,8 +251,9 @@ class DaskExecutor:
                 return
             time.sleep(0.1)
 
-    def map(self, function: Callable[..., Any], arguments: Sequence[tuple],
-            progress: Callable[[], None] | None = None) -> list[Any]:
+    def map(
+        self, function: Callable[..., Any], arguments: Sequence[tuple], progress: Callable[[], None] | None = None
+    ) -> list[Any]:
         if not arguments:
             return []
         from distributed import as_completed as completed
@@ -248,8 +261,9 @@ class DaskExecutor:
         client = self.client
         futures = []
         try:
-            futures = [client.submit(_call, function, tuple(args), pure=False, retries=self.retries)
-                       for args in arguments]
+            futures = [
+                client.submit(_call, function, tuple(args), pure=False, retries=self.retries) for args in arguments
+            ]
             position = {future.key: index for index, future in enumerate(futures)}
             results: list[Any] = [None] * len(futures)
             for future in completed(futures):

@@ -104,8 +104,9 @@ def ingest_digest(config: Config, driver_id: str) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def stage_ingest(raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str,
-                 overrides: tuple = ()) -> list[str]:
+def stage_ingest(
+    raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str, overrides: tuple = ()
+) -> list[str]:
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
 
@@ -140,22 +141,51 @@ def driver_stats(driver_id: str, group: str, source: str, telemetry, config: Con
 
     duration = float(telemetry["t_s"].iloc[-1]) if len(telemetry) else 0.0
     return DriverStats(
-        driver_id=driver_id, group=group, samples=len(telemetry), samples_used=int(used.sum()),
-        duration_s=duration, mean_speed_mps=mean("speed_mps"), mean_throttle_pct=mean("throttle_pct"),
-        mean_brake_pct=mean("brake_pct"), stationary=options.stationary, source=source,
+        driver_id=driver_id,
+        group=group,
+        samples=len(telemetry),
+        samples_used=int(used.sum()),
+        duration_s=duration,
+        mean_speed_mps=mean("speed_mps"),
+        mean_throttle_pct=mean("throttle_pct"),
+        mean_brake_pct=mean("brake_pct"),
+        stationary=options.stationary,
+        source=source,
     )
 
 
 def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
     """Column order of ``drivers.csv``: the drive, the cohort, the questionnaire, the label."""
-    tests = [f"{channel}_{test}_{part}" for channel in ("speed", "throttle") for test in ("esd", "z", "iqr")
-             for part in ("stat", "crit", "p", "outlier")]
+    tests = [
+        f"{channel}_{test}_{part}"
+        for channel in ("speed", "throttle")
+        for test in ("esd", "z", "iqr")
+        for part in ("stat", "crit", "p", "outlier")
+    ]
     return [
-        "driver_id", "group", "samples", "samples_used", "duration_s",
-        "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct",
-        "speed_dev_pct", "throttle_dev_pct", "speed_z", "throttle_z", *tests,
-        *[MDSI_COLUMNS[f] for f in key_factors], "mdsi_answered", "mdsi_risky_score", "mdsi_cautious_score",
-        "mdsi_style", "label", "label_reason", "outlier_test", "stationary", "source",
+        "driver_id",
+        "group",
+        "samples",
+        "samples_used",
+        "duration_s",
+        "mean_speed_mps",
+        "mean_throttle_pct",
+        "mean_brake_pct",
+        "speed_dev_pct",
+        "throttle_dev_pct",
+        "speed_z",
+        "throttle_z",
+        *tests,
+        *[MDSI_COLUMNS[f] for f in key_factors],
+        "mdsi_answered",
+        "mdsi_risky_score",
+        "mdsi_cautious_score",
+        "mdsi_style",
+        "label",
+        "label_reason",
+        "outlier_test",
+        "stationary",
+        "source",
     ]
 
 
@@ -198,12 +228,23 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
             frame[column] = frame[column].astype("float64")
     write_parquet(frame, tmp / "drivers.parquet")
     write_csv(frame, tmp / "drivers.csv")
-    cohort.update({"mdsi": {"key": config.mdsi.key, "structure": key.structure, "rule": options.style_rule,
-                            "threshold": options.style_threshold, "min_answered": options.min_answered},
-                   "stationary": config.driver_stats.stationary,
-                   "labels": {label: sorted(r["driver_id"] for r in assessed if r["label"] == label)
-                              for label in ("risky", "cautious", "unlabelled")},
-                   "warnings": warnings})
+    cohort.update(
+        {
+            "mdsi": {
+                "key": config.mdsi.key,
+                "structure": key.structure,
+                "rule": options.style_rule,
+                "threshold": options.style_threshold,
+                "min_answered": options.min_answered,
+            },
+            "stationary": config.driver_stats.stationary,
+            "labels": {
+                label: sorted(r["driver_id"] for r in assessed if r["label"] == label)
+                for label in ("risky", "cautious", "unlabelled")
+            },
+            "warnings": warnings,
+        }
+    )
     write_json(cohort, tmp / "cohort.json")
     return warnings
 

@@ -25,13 +25,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data import __version__
+from mad_data.build.commit import OutputLock, StagedOutput, check_build_out
+from mad_data.build.executor import Executor, LocalExecutor, run_all
 from mad_data.core.config import Config, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
-from mad_data.build.executor import Executor, LocalExecutor, run_all
 from mad_data.core.records import Manifest, StageRecord
-from mad_data.build.commit import OutputLock, StagedOutput, check_build_out
-
 
 MANIFEST = "manifest.json"
 
@@ -60,10 +59,9 @@ class BuildResult:
     warnings: list[str] = field(default_factory=list)  # from the stages that ran
 
 
-
-
-def tool_versions(packages: tuple[str, ...] = ("numpy", "pandas", "pyarrow", "python-can", "cantools", "pydantic"),
-                  ) -> dict[str, str]:
+def tool_versions(
+    packages: tuple[str, ...] = ("numpy", "pandas", "pyarrow", "python-can", "cantools", "pydantic"),
+) -> dict[str, str]:
     """Versions of Python, mad-data and ``packages``, for manifests and provenance."""
     from importlib import metadata
 
@@ -159,14 +157,18 @@ def run_build(
         old = _read_manifest(out)
         staging = commit.staging
         records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
-        manifest = Manifest(tool_versions=tool_versions(), config_sha256=config.section_digest(
-            *type(config).model_fields), stages=records)
+        manifest = Manifest(
+            tool_versions=tool_versions(),
+            config_sha256=config.section_digest(*type(config).model_fields),
+            stages=records,
+        )
         text = manifest.model_dump_json(indent=2) + "\n"
         (staging / MANIFEST).write_text(text, encoding="utf-8")
         extra = finalize(staging, config) if finalize else []  # files about the whole tree, written last
         old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None
-        same_extra = all((out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes()
-                         for rel in extra)
+        same_extra = all(
+            (out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes() for rel in extra
+        )
         if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
             commit.discard()
     result.changed = commit.committed
@@ -210,15 +212,22 @@ def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> d
         if to_run:
             tick = progress(level[0].name.split("/")[0], len(to_run)) if progress else None
             tmp_root = staging / ".tmp"
-            warnings = run_all(_run_stage, [(stage, str(raw), str(staging), str(tmp_root / _safe(stage.name)))
-                                            for stage, *_ in to_run], progress=tick, executor=executor)
+            warnings = run_all(
+                _run_stage,
+                [(stage, str(raw), str(staging), str(tmp_root / _safe(stage.name))) for stage, *_ in to_run],
+                progress=tick,
+                executor=executor,
+            )
             result.warnings.extend(w for found in warnings for w in found)
             for stage, fingerprint, inputs, upstream in to_run:
                 tmp = tmp_root / _safe(stage.name)
                 hashes = {}
                 declared = list(stage.outputs) + sorted(
-                    p.relative_to(tmp).as_posix() for folder in stage.output_dirs
-                    for p in (tmp / folder).rglob("*") if p.is_file())
+                    p.relative_to(tmp).as_posix()
+                    for folder in stage.output_dirs
+                    for p in (tmp / folder).rglob("*")
+                    if p.is_file()
+                )
                 for rel in declared:
                     produced = tmp / rel
                     if not produced.is_file():
@@ -226,8 +235,13 @@ def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> d
                     (staging / rel).parent.mkdir(parents=True, exist_ok=True)
                     produced.replace(staging / rel)
                     hashes[rel] = sha256_file(staging / rel)
-                records[stage.name] = StageRecord(fingerprint=fingerprint, config_sha256=stage.config_sha256,
-                                                  inputs=inputs, upstream=upstream, outputs=hashes)
+                records[stage.name] = StageRecord(
+                    fingerprint=fingerprint,
+                    config_sha256=stage.config_sha256,
+                    inputs=inputs,
+                    upstream=upstream,
+                    outputs=hashes,
+                )
                 output_hashes.update(hashes)
                 result.ran.append(stage.name)
             shutil.rmtree(tmp_root)

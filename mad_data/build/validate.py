@@ -31,8 +31,13 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
             return [InputError(path, problem, field="offset 0")]
         problems, count = scan_text_log(path, fmt, Limits.of(config.can), keep_first=MAX_PROBLEMS_PER_FILE)
         if count > len(problems):
-            problems.append(InputError(path, f"{count} malformed lines in all, {count - len(problems)} more not listed "
-                                       f"(the first {len(problems)} are above)"))
+            problems.append(
+                InputError(
+                    path,
+                    f"{count} malformed lines in all, {count - len(problems)} more not listed "
+                    f"(the first {len(problems)} are above)",
+                )
+            )
         if problems:
             return problems
         database = database_alone(raw / config.can.database)

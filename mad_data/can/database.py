@@ -38,8 +38,11 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     if path.suffix.lower() == ".dbc":
         messages = len(_MESSAGE_LINE.findall(data))
         if messages > MAX_DATABASE_MESSAGES:
-            raise InputError(path, f"defines {messages} messages (BO_ lines), more than the {MAX_DATABASE_MESSAGES} "
-                             "a signal database may hold here")
+            raise InputError(
+                path,
+                f"defines {messages} messages (BO_ lines), more than the {MAX_DATABASE_MESSAGES} "
+                "a signal database may hold here",
+            )
     key = (str(path.resolve()), digest)
     if key not in _CACHE:
         loaded = _load(path)
@@ -96,8 +99,10 @@ def _drop_unused_value_tables(path: Path, text: str, message: str) -> tuple[str,
         found = _VAL.match(line)
         if found and (found.group(1), found.group(2)) in named:
             lines[number - 1] = "\n" if line.endswith("\n") else ""
-            warnings.append(f"{path}:{number}: value table for {found.group(2)} in message {found.group(1)}, "
-                            "which has no such signal; ignored")
+            warnings.append(
+                f"{path}:{number}: value table for {found.group(2)} in message {found.group(1)}, "
+                "which has no such signal; ignored"
+            )
     return "".join(lines), warnings
 
 
@@ -110,7 +115,9 @@ def _refuse_dangerous_xml(path: Path) -> None:
     try:
         parse(str(path))
     except DefusedXmlException as exc:
-        raise InputError(path, f"refused: the XML uses {type(exc).__name__} (entities or external references)") from None
+        raise InputError(
+            path, f"refused: the XML uses {type(exc).__name__} (entities or external references)"
+        ) from None
     except ParseError as exc:
         raise InputError(path, f"not well-formed XML: {exc}", line=getattr(exc, "position", (None,))[0]) from None
 

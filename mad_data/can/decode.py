@@ -45,10 +45,16 @@ def plan_signal(message, name: str) -> SignalPlan:
         selector = plan_signal(message, signal.multiplexer_signal)
         values = tuple(int(v) for v in signal.multiplexer_ids)
     return SignalPlan(
-        name=signal.name, start=signal.start, length=signal.length,
-        big_endian=signal.byte_order == "big_endian", signed=bool(signal.is_signed),
-        is_float=bool(signal.is_float), scale=float(signal.scale), offset=float(signal.offset),
-        selector=selector, selector_values=values,
+        name=signal.name,
+        start=signal.start,
+        length=signal.length,
+        big_endian=signal.byte_order == "big_endian",
+        signed=bool(signal.is_signed),
+        is_float=bool(signal.is_float),
+        scale=float(signal.scale),
+        offset=float(signal.offset),
+        selector=selector,
+        selector_values=values,
     )
 
 
@@ -58,7 +64,7 @@ def _window(data: np.ndarray, first_byte: int, big_endian: bool) -> np.ndarray:
     window = np.zeros((n, 8), np.uint8)
     take = max(0, min(8, width - first_byte))
     if take:
-        window[:, :take] = data[:, first_byte:first_byte + take]
+        window[:, :take] = data[:, first_byte : first_byte + take]
     word = window.view(">u8" if big_endian else "<u8").reshape(n)
     return word.astype(np.uint64)
 
@@ -130,8 +136,9 @@ def present(data: np.ndarray, plan: SignalPlan) -> np.ndarray:
     selector = plan.selector
     raw = raw_field(data, selector)
     if selector.signed and selector.length < 64:
-        raw = physical(raw, SignalPlan(selector.name, selector.start, selector.length, selector.big_endian, True,
-                                       False, 1.0, 0.0)).astype(np.int64)
+        raw = physical(
+            raw, SignalPlan(selector.name, selector.start, selector.length, selector.big_endian, True, False, 1.0, 0.0)
+        ).astype(np.int64)
     chosen = np.isin(raw.astype(np.int64), np.asarray(plan.selector_values, np.int64))
     return chosen & present(data, selector)
 
@@ -148,8 +155,9 @@ def undecodable(data: np.ndarray, length: np.ndarray, message) -> np.ndarray:
     for signal in message.signals:
         if not signal.is_multiplexer or signal.multiplexer_ids is not None:
             continue
-        defined = {int(v) for s in message.signals if s.multiplexer_signal == signal.name
-                   for v in (s.multiplexer_ids or ())}
+        defined = {
+            int(v) for s in message.signals if s.multiplexer_signal == signal.name for v in (s.multiplexer_ids or ())
+        }
         plan = plan_signal(message, signal.name)
         values, _ = decode(data, plan)
         bad |= ~np.isin(values.astype(np.int64), np.asarray(sorted(defined), np.int64))

@@ -34,13 +34,29 @@ class FrameChunk:
         return int(self.t.size)
 
     def take(self, mask: np.ndarray) -> FrameChunk:
-        return FrameChunk(self.t[mask], self.can_id[mask], self.extended[mask], self.channel[mask],
-                          self.length[mask], self.data[mask], self.where[mask], self.bad, self.where_kind)
+        return FrameChunk(
+            self.t[mask],
+            self.can_id[mask],
+            self.extended[mask],
+            self.channel[mask],
+            self.length[mask],
+            self.data[mask],
+            self.where[mask],
+            self.bad,
+            self.where_kind,
+        )
 
 
 def empty_chunk(width: int = 8) -> FrameChunk:
-    return FrameChunk(np.zeros(0), np.zeros(0, np.uint32), np.zeros(0, bool), np.zeros(0, np.int32),
-                      np.zeros(0, np.int32), np.zeros((0, width), np.uint8), np.zeros(0, np.int64))
+    return FrameChunk(
+        np.zeros(0),
+        np.zeros(0, np.uint32),
+        np.zeros(0, bool),
+        np.zeros(0, np.int32),
+        np.zeros(0, np.int32),
+        np.zeros((0, width), np.uint8),
+        np.zeros(0, np.int64),
+    )
 
 
 def from_messages(messages, first_where: int = 0) -> FrameChunk:
@@ -79,10 +95,16 @@ def from_rows(rows: list[tuple], bad: list[InputError] | None = None) -> FrameCh
     data = np.zeros((len(rows), width), np.uint8)
     for number, row in enumerate(rows):
         data[number, : len(row[4])] = np.frombuffer(row[4], np.uint8)
-    return FrameChunk(np.array([row[0] for row in rows], np.float64), np.array([row[1] for row in rows], np.uint32),
-                      np.array([row[2] for row in rows], bool), np.array([row[3] for row in rows], np.int32),
-                      np.array([len(row[4]) for row in rows], np.int32), data,
-                      np.array([row[5] for row in rows], np.int64), list(bad or []))
+    return FrameChunk(
+        np.array([row[0] for row in rows], np.float64),
+        np.array([row[1] for row in rows], np.uint32),
+        np.array([row[2] for row in rows], bool),
+        np.array([row[3] for row in rows], np.int32),
+        np.array([len(row[4]) for row in rows], np.int32),
+        data,
+        np.array([row[5] for row in rows], np.int64),
+        list(bad or []),
+    )
 
 
 def concat(chunks: list[FrameChunk]) -> FrameChunk:
@@ -95,13 +117,30 @@ def concat(chunks: list[FrameChunk]) -> FrameChunk:
         return np.concatenate([getattr(chunk, name) for chunk in chunks])
 
     data = np.concatenate([np.pad(chunk.data, ((0, 0), (0, width - chunk.data.shape[1]))) for chunk in chunks])
-    return FrameChunk(joined("t"), joined("can_id"), joined("extended"), joined("channel"), joined("length"), data,
-                      joined("where"), [problem for chunk in chunks for problem in chunk.bad], chunks[0].where_kind)
+    return FrameChunk(
+        joined("t"),
+        joined("can_id"),
+        joined("extended"),
+        joined("channel"),
+        joined("length"),
+        data,
+        joined("where"),
+        [problem for chunk in chunks for problem in chunk.bad],
+        chunks[0].where_kind,
+    )
 
 
 def merge(a: FrameChunk, b: FrameChunk) -> FrameChunk:
     """The frames of two chunks of one text block, back in line order."""
     both = concat([a, b])
     order = np.argsort(both.where, kind="stable")
-    return FrameChunk(both.t[order], both.can_id[order], both.extended[order], both.channel[order],
-                      both.length[order], both.data[order], both.where[order], both.bad)
+    return FrameChunk(
+        both.t[order],
+        both.can_id[order],
+        both.extended[order],
+        both.channel[order],
+        both.length[order],
+        both.data[order],
+        both.where[order],
+        both.bad,
+    )

@@ -60,7 +60,9 @@ def map_channels(database, can: CanSection | dict[str, ChannelMap], database_pat
         try:
             signal = message.get_signal_by_name(spec.signal_name)
         except KeyError:
-            raise InputError(database_path, f"message {spec.message} has no signal {spec.signal_name!r} (from {field})") from None
+            raise InputError(
+                database_path, f"message {spec.message} has no signal {spec.signal_name!r} (from {field})"
+            ) from None
         _check_fits(database_path, message, signal)
         unit = spec.unit if spec.unit is not None else signal.unit
         convert = converter(channel, unit, spec.full_scale, f"can.channels.{channel}.unit")
@@ -92,8 +94,13 @@ def _check_fits(database_path: Path, message, signal) -> None:
                     line = number
                     break
     order = "big-endian" if signal.byte_order == "big_endian" else "little-endian"
-    raise InputError(database_path, f"signal {message.name}.{signal.name} ({order}, start bit {start}, {length} bits) "
-                     f"does not fit in the message's {message.length} bytes", line=line, field=f"SG_ {signal.name}")
+    raise InputError(
+        database_path,
+        f"signal {message.name}.{signal.name} ({order}, start bit {start}, {length} bits) "
+        f"does not fit in the message's {message.length} bytes",
+        line=line,
+        field=f"SG_ {signal.name}",
+    )
 
 
 @dataclass
@@ -190,9 +197,13 @@ def _check_jumps(log_path: Path, chunk, previous, max_jump_s: float):
     if before is not None and np.isfinite(before[0]) and np.isfinite(after[0]):
         jump = after[0] - before[0]
         where = {"line": after[2]} if after[1] == "line" else {"field": f"frame {after[2]}"}
-        raise InputError(log_path, f"timestamp jumps {jump:+.6g} s from the frame before ({_describe(before[1:])}), "
-                         f"more than resample.max_jump_s = {max_jump_s:g}; a corrupt timestamp? (raise the limit "
-                         "for a log that really pauses this long)", **where)
+        raise InputError(
+            log_path,
+            f"timestamp jumps {jump:+.6g} s from the frame before ({_describe(before[1:])}), "
+            f"more than resample.max_jump_s = {max_jump_s:g}; a corrupt timestamp? (raise the limit "
+            "for a log that really pauses this long)",
+            **where,
+        )
     return float(t[-1]), chunk.where_kind, int(chunk.where[-1])
 
 
@@ -235,13 +246,23 @@ def ingest_log(
         series[channel] = (times - first, values)
     table, gaps, samples = telemetry_table(duration, series, resample)
     report = IngestReport(
-        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader=reader_name(log_path),
-        start_unix_s=first, duration_s=duration, frames_read=decoder.frames_read,
+        driver_id=driver_id,
+        log=log_name,
+        log_format=log_format(log_path),
+        reader=reader_name(log_path),
+        start_unix_s=first,
+        duration_s=duration,
+        frames_read=decoder.frames_read,
         frames_decoded={m.name: decoder.decoded[m.name] for m in sorted(messages, key=lambda m: m.name)},
         frames_longer_than_database={k: v for k, v in sorted(decoder.longer.items()) if v},
         unknown_ids={f"0x{k:X}": v for k, v in sorted(decoder.unknown.items())},
-        bad_frames=decoder.bad, gaps=dict(sorted(gaps.items())), samples=samples,
-        rate_hz=resample.rate_hz, max_gap_s=resample.max_gap_s, bus=bus, id_match=can.id_match,
+        bad_frames=decoder.bad,
+        gaps=dict(sorted(gaps.items())),
+        samples=samples,
+        rate_hz=resample.rate_hz,
+        max_gap_s=resample.max_gap_s,
+        bus=bus,
+        id_match=can.id_match,
     )
     return table, report
 
@@ -269,9 +290,12 @@ class _Span:
         if self.last is None or high > self.last:
             self.last, self.last_at = high, (chunk.where_kind, int(chunk.where[high_row]))
         if self.last - self.first > max_duration_s:
-            raise InputError(log_path, f"frames span {self.last - self.first:.0f} s (earliest at "
-                             f"{_describe(self.first_at)}, latest at {_describe(self.last_at)}), more than "
-                             f"resample.max_duration_s = {max_duration_s:g}; a corrupt timestamp?")
+            raise InputError(
+                log_path,
+                f"frames span {self.last - self.first:.0f} s (earliest at "
+                f"{_describe(self.first_at)}, latest at {_describe(self.last_at)}), more than "
+                f"resample.max_duration_s = {max_duration_s:g}; a corrupt timestamp?",
+            )
 
 
 @dataclass
@@ -292,8 +316,10 @@ class _Decoder:
     plans: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.plans = {(m.message, m.signal): plan_signal(self.database.get_message_by_name(m.message), m.signal)
-                      for m in self.mapped}
+        self.plans = {
+            (m.message, m.signal): plan_signal(self.database.get_message_by_name(m.message), m.signal)
+            for m in self.mapped
+        }
         self.samples = {m.channel: _Samples([], []) for m in self.mapped}
 
     def count_bad(self, chunk: FrameChunk) -> None:
@@ -322,8 +348,11 @@ class _Decoder:
             if self.on_bad_frame == "error":
                 row = int(rows[np.argmax(refused)])
                 short = chunk.length[row] < message.length
-                reason = (f"{int(chunk.length[row])} data bytes, the database defines {message.length}" if short
-                          else "multiplexer value not defined in the database")
+                reason = (
+                    f"{int(chunk.length[row])} data bytes, the database defines {message.length}"
+                    if short
+                    else "multiplexer value not defined in the database"
+                )
                 raise _bad_frame(self.log_path, chunk, row, message, reason)
             self.bad += int(refused.sum())
             rows, data, length = rows[~refused], data[~refused], length[~refused]

@@ -14,7 +14,6 @@ from mad_data.core.bounded import BoundedModel
 CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
 
 
-
 class _Options(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 

@@ -116,18 +116,30 @@ def ingest_reference(driver_id, log_path, log_name, database, mapped, can, resam
         series[signal.channel] = (times[present] - start, values)
     table, gaps, samples = telemetry_table(duration, series, resample)
     report = IngestReport(
-        driver_id=driver_id, log=log_name, log_format=log_format(log_path), reader=NAME,
-        start_unix_s=start, duration_s=duration, frames_read=len(frames),
+        driver_id=driver_id,
+        log=log_name,
+        log_format=log_format(log_path),
+        reader=NAME,
+        start_unix_s=start,
+        duration_s=duration,
+        frames_read=len(frames),
         frames_decoded=dict(sorted((database.get_message_by_frame_id(i).name, len(decoded[i][1])) for i in decoded)),
-        frames_longer_than_database={}, unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())},
-        bad_frames=bad, gaps=dict(sorted(gaps.items())), samples=samples, rate_hz=resample.rate_hz,
-        max_gap_s=resample.max_gap_s, bus=None, id_match="exact",
+        frames_longer_than_database={},
+        unknown_ids={f"0x{k:X}": v for k, v in sorted(unknown.items())},
+        bad_frames=bad,
+        gaps=dict(sorted(gaps.items())),
+        samples=samples,
+        rate_hz=resample.rate_hz,
+        max_gap_s=resample.max_gap_s,
+        bus=None,
+        id_match="exact",
     )
     return table, report
 
 
-def _decode_all(log_path: Path, frames: FrameChunk, database, by_message: dict[int, list[int]], wanted: set[int],
-                on_bad_frame: str) -> tuple[dict[int, tuple[np.ndarray, list[dict]]], int]:
+def _decode_all(
+    log_path: Path, frames: FrameChunk, database, by_message: dict[int, list[int]], wanted: set[int], on_bad_frame: str
+) -> tuple[dict[int, tuple[np.ndarray, list[dict]]], int]:
     """``({frame id: (times, decoded rows)}, bad frames)``: each wanted message's frames through
     cantools; the bad count starts from the malformed lines of the log."""
     bad = len(frames.bad)
@@ -141,7 +153,9 @@ def _decode_all(log_path: Path, frames: FrameChunk, database, by_message: dict[i
                 rows.append(message.decode(payload, decode_choices=False))
             except Exception as exc:
                 if on_bad_frame == "error":
-                    raise InputError(log_path, f"frame {position} (id 0x{frame_id:X}, {message.name}) does not decode: {exc}") from None
+                    raise InputError(
+                        log_path, f"frame {position} (id 0x{frame_id:X}, {message.name}) does not decode: {exc}"
+                    ) from None
                 bad += 1
                 continue
             times.append(frames.t[position])

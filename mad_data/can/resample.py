@@ -12,9 +12,12 @@ def check_grid(path, duration_s: float, resample) -> int:
     ``resample.max_samples`` when that is more than the limit (checked before any allocation)."""
     count = float(np.floor(duration_s * resample.rate_hz + 1e-9)) + 1
     if not np.isfinite(count) or count > resample.max_samples:
-        raise InputError(path, f"the log spans {duration_s:.6g} s, {count:.6g} samples at resample.rate_hz = "
-                         f"{resample.rate_hz:g}, more than resample.max_samples = {resample.max_samples}; "
-                         "a corrupt timestamp? (raise the limit for a log that is really this long)")
+        raise InputError(
+            path,
+            f"the log spans {duration_s:.6g} s, {count:.6g} samples at resample.rate_hz = "
+            f"{resample.rate_hz:g}, more than resample.max_samples = {resample.max_samples}; "
+            "a corrupt timestamp? (raise the limit for a log that is really this long)",
+        )
     return int(count)
 
 

@@ -8,8 +8,7 @@ import numpy as np
 
 from mad_data.core.errors import ConfigError
 
-_SPEED = {"km/h": 1 / 3.6, "kph": 1 / 3.6, "kmh": 1 / 3.6, "km/hr": 1 / 3.6, "mph": 0.44704,
-          "m/s": 1.0, "mps": 1.0}
+_SPEED = {"km/h": 1 / 3.6, "kph": 1 / 3.6, "kmh": 1 / 3.6, "km/hr": 1 / 3.6, "mph": 0.44704, "m/s": 1.0, "mps": 1.0}
 _ANGLE = {"deg": 1.0, "degree": 1.0, "degrees": 1.0, "°": 1.0, "rad": 180 / math.pi}
 _PRESSURE = {"bar", "kpa", "mpa", "pa", "psi"}
 
@@ -34,9 +33,13 @@ def converter(channel: str, unit: str | None, full_scale: float | None, where: s
             return lambda v: np.where(np.asarray(v, dtype=np.float64) > 0, 100.0, 0.0)
         if key in _PRESSURE:
             if full_scale is None:
-                raise ConfigError(None, f"unit {unit!r} is a pressure: set full_scale (the value that counts as 100 %)", field=where)
+                raise ConfigError(
+                    None, f"unit {unit!r} is a pressure: set full_scale (the value that counts as 100 %)", field=where
+                )
             return _scale(100.0 / full_scale)
-    raise ConfigError(None, f"cannot convert unit {unit!r} into {channel}; set `unit` to one the channel accepts", field=where)
+    raise ConfigError(
+        None, f"cannot convert unit {unit!r} into {channel}; set `unit` to one the channel accepts", field=where
+    )
 
 
 def _scale(factor: float):

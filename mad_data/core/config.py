@@ -13,9 +13,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from mad_data.can.options import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
 from mad_data.core.errors import ConfigError, read_text
 from mad_data.core.files import MAX_TOML_DEPTH, parse_toml, toml_line_of, toml_validation_error  # noqa: F401
-from mad_data.can.options import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
 from mad_data.dataset.options import DatasetSection
 from mad_data.demos.options import DemosSection
 from mad_data.evaluate.options import EvaluateSection
@@ -24,6 +24,7 @@ from mad_data.report.options import ReportSection
 from mad_data.survey.options import HumanEvalSection
 
 CONFIG_NAME = "mad-data.toml"
+
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -130,7 +131,9 @@ def _paths_of(config: Config):
     yield "interviews.folder", config.interviews.folder
 
 
-def resolve_in(raw_dir: str | Path, rel: str, source: str | Path, field: str | None = None, line: int | None = None) -> Path:
+def resolve_in(
+    raw_dir: str | Path, rel: str, source: str | Path, field: str | None = None, line: int | None = None
+) -> Path:
     """Resolve a path named by an input file, refusing anything outside the raw folder."""
     root = Path(raw_dir).resolve()
     if "\0" in rel:

@@ -63,5 +63,8 @@ def read_text(path: str | Path, encoding: str = "utf-8-sig") -> str:
         return data.decode(encoding)
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
-        raise InputError(path, f"not {encoding.replace('-sig', '')} text (byte 0x{data[exc.start]:02x} at offset "
-                         f"{exc.start})", line=line) from None
+        raise InputError(
+            path,
+            f"not {encoding.replace('-sig', '')} text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+            line=line,
+        ) from None

@@ -26,7 +26,9 @@ def private_matplotlib_config() -> str:
     try:
         folder.mkdir(mode=0o700, exist_ok=True)
         info = folder.lstat()
-        private = folder.is_dir() and not folder.is_symlink() and (not hasattr(os, "getuid") or info.st_uid == os.getuid())
+        private = (
+            folder.is_dir() and not folder.is_symlink() and (not hasattr(os, "getuid") or info.st_uid == os.getuid())
+        )
     except OSError:
         private = False
     if not private:  # someone else's or a link: a fresh folder of our own

@@ -34,6 +34,7 @@ def sha256_file(path: str | Path) -> str:
 
 # -- CSV ------------------------------------------------------------------------------------------
 
+
 class CheckedReader:
     """A ``csv.reader`` / ``csv.DictReader`` whose ``csv.Error`` (a field over the csv module's
     limit of 131,072 characters, a NUL byte) is an InputError naming the file and line."""
@@ -120,8 +121,7 @@ def parse_toml(text: str, path: str | Path, error: type[InputError] = ConfigErro
         match = re.search(r"line (\d+)", str(exc))
         raise error(path, f"not valid TOML: {exc}", line=int(match.group(1)) if match else None) from None
     except RecursionError:  # pragma: no cover - the depth check comes first
-        raise error(path, f"arrays or inline tables nested too deep (more than {MAX_TOML_DEPTH})",
-                          line=line) from None
+        raise error(path, f"arrays or inline tables nested too deep (more than {MAX_TOML_DEPTH})", line=line) from None
 
 
 def _nesting(text: str) -> tuple[int, int | None]:
@@ -158,11 +158,16 @@ def toml_validation_error(path: str | Path, text: str, exc, prefix: tuple = ()) 
     ``text`` (the table at ``prefix``), as ``path:line: dotted.field: message``."""
     first = exc.errors()[0]
     loc = tuple(prefix) + tuple(first["loc"])
-    return ConfigError(path, first["msg"].removeprefix("Value error, "), line=toml_line_of(text, loc),
-                       field=".".join(str(part) for part in loc))
+    return ConfigError(
+        path,
+        first["msg"].removeprefix("Value error, "),
+        line=toml_line_of(text, loc),
+        field=".".join(str(part) for part in loc),
+    )
 
 
 # -- JSONL ----------------------------------------------------------------------------------------
+
 
 def jsonl_objects(path: str | Path, lines: Iterable[str], *, comments: bool = True) -> Iterator[tuple[int, dict]]:
     """``(line number, object)`` for each record of a JSONL text; blank lines (and, with

@@ -46,7 +46,8 @@ class IngestReport(Record):
     frames_decoded: dict[str, int] = Field(description="mapped messages: frames decoded per message")
     unknown_ids: dict[str, int] = Field(description="ids the channel map does not use: frames per id (hex)")
     frames_longer_than_database: dict[str, int] = Field(
-        description="mapped messages: frames with more data bytes than the database defines (decoded; the rest ignored)")
+        description="mapped messages: frames with more data bytes than the database defines (decoded; the rest ignored)"
+    )
     bad_frames: int = Field(ge=0, description="frames or lines skipped as malformed")
     gaps: dict[str, int] = Field(description="per channel: frame gaps longer than resample.max_gap_s")
     samples: int = Field(ge=0, description="rows of the resampled telemetry")
@@ -78,15 +79,25 @@ def _test_fields(channel: str) -> dict:
         fields[f"{channel}_{test}_stat"] = (float | None, Field(description=f"{what}: the driver's statistic"))
         fields[f"{channel}_{test}_crit"] = (float | None, Field(description=f"{what}: critical value"))
         fields[f"{channel}_{test}_p"] = (float | None, Field(description=f"{what}: p-value (none for IQR)"))
-        fields[f"{channel}_{test}_outlier"] = (bool | None, Field(description=f"{what}: outlier at the configured level"))
+        fields[f"{channel}_{test}_outlier"] = (
+            bool | None,
+            Field(description=f"{what}: outlier at the configured level"),
+        )
     return fields
 
 
 MDSI_COLUMNS = {
-    "dissociative": "mdsi_dissociative", "anxious": "mdsi_anxious", "risky": "mdsi_risky", "angry": "mdsi_angry",
-    "high-velocity": "mdsi_high_velocity", "distress-reduction": "mdsi_distress_reduction",
-    "patient": "mdsi_patient", "careful": "mdsi_careful", "reckless-careless": "mdsi_reckless_careless",
-    "angry-hostile": "mdsi_angry_hostile", "patient-careful": "mdsi_patient_careful",
+    "dissociative": "mdsi_dissociative",
+    "anxious": "mdsi_anxious",
+    "risky": "mdsi_risky",
+    "angry": "mdsi_angry",
+    "high-velocity": "mdsi_high_velocity",
+    "distress-reduction": "mdsi_distress_reduction",
+    "patient": "mdsi_patient",
+    "careful": "mdsi_careful",
+    "reckless-careless": "mdsi_reckless_careless",
+    "angry-hostile": "mdsi_angry_hostile",
+    "patient-careful": "mdsi_patient_careful",
 }
 
 
@@ -118,10 +129,14 @@ class DriverRow(Record):
 
 
 DriverRow = create_model(  # the outlier-test and MDSI columns, spelled out once
-    "DriverRow", __base__=DriverRow,
-    **_test_fields("speed"), **_test_fields("throttle"),
-    **{column: (float | None, Field(default=None, description=f"MDSI factor score: {factor}"))
-       for factor, column in MDSI_COLUMNS.items()},
+    "DriverRow",
+    __base__=DriverRow,
+    **_test_fields("speed"),
+    **_test_fields("throttle"),
+    **{
+        column: (float | None, Field(default=None, description=f"MDSI factor score: {factor}"))
+        for factor, column in MDSI_COLUMNS.items()
+    },
 )
 
 

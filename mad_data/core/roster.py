@@ -10,8 +10,8 @@ from pydantic import ValidationError
 
 from mad_data.core.config import Config, resolve_in
 from mad_data.core.errors import InputError, read_text
-from mad_data.core.records import Driver
 from mad_data.core.files import csv_reader
+from mad_data.core.records import Driver
 
 REQUIRED = ("driver_id", "group", "can_log")
 
@@ -70,8 +70,15 @@ def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]
     return drivers, problems
 
 
-def _read_rows(raw_dir: Path, rel: Path, text: str, drivers: list[Driver], problems: list[InputError],
-               seen: dict[str, int], folded: dict[str, tuple[str, int]]) -> None:
+def _read_rows(
+    raw_dir: Path,
+    rel: Path,
+    text: str,
+    drivers: list[Driver],
+    problems: list[InputError],
+    seen: dict[str, int],
+    folded: dict[str, tuple[str, int]],
+) -> None:
     with io.StringIO(text, newline="") as handle:
         reader = csv_reader(handle, rel, dict_rows=True)
         missing = [c for c in REQUIRED if c not in (reader.fieldnames or [])]
@@ -85,18 +92,36 @@ def _read_rows(raw_dir: Path, rel: Path, text: str, drivers: list[Driver], probl
                 driver = Driver(**values)
             except ValidationError as exc:
                 first = exc.errors()[0]
-                problems.append(InputError(rel, f"{first['msg']} (got {values.get(str(first['loc'][0]))!r})",
-                                           line=line, field=str(first["loc"][0])))
+                problems.append(
+                    InputError(
+                        rel,
+                        f"{first['msg']} (got {values.get(str(first['loc'][0]))!r})",
+                        line=line,
+                        field=str(first["loc"][0]),
+                    )
+                )
                 continue
             if driver.driver_id in seen:
-                problems.append(InputError(rel, f"driver {driver.driver_id} already on line {seen[driver.driver_id]}",
-                                           line=line, field="driver_id"))
+                problems.append(
+                    InputError(
+                        rel,
+                        f"driver {driver.driver_id} already on line {seen[driver.driver_id]}",
+                        line=line,
+                        field="driver_id",
+                    )
+                )
                 continue
             other = folded.get(driver.driver_id.casefold())
             if other is not None:
-                problems.append(InputError(rel, f"driver {driver.driver_id} differs from driver {other[0]} on line "
-                                                f"{other[1]} only in case; ids must differ in more than case",
-                                           line=line, field="driver_id"))
+                problems.append(
+                    InputError(
+                        rel,
+                        f"driver {driver.driver_id} differs from driver {other[0]} on line "
+                        f"{other[1]} only in case; ids must differ in more than case",
+                        line=line,
+                        field="driver_id",
+                    )
+                )
                 continue
             seen[driver.driver_id] = line
             folded[driver.driver_id.casefold()] = (driver.driver_id, line)

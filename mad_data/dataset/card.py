@@ -26,8 +26,15 @@ OWN_FILES = (CARD, CROISSANT, SUMS)
 
 def size_category(n: int) -> str:
     """The Hugging Face size bucket of ``n`` records."""
-    for limit, name in ((1_000, "n<1K"), (10_000, "1K<n<10K"), (100_000, "10K<n<100K"), (1_000_000, "100K<n<1M"),
-                        (10_000_000, "1M<n<10M"), (100_000_000, "10M<n<100M"), (1_000_000_000, "100M<n<1B")):
+    for limit, name in (
+        (1_000, "n<1K"),
+        (10_000, "1K<n<10K"),
+        (100_000, "10K<n<100K"),
+        (1_000_000, "100K<n<1M"),
+        (10_000_000, "1M<n<10M"),
+        (100_000_000, "10M<n<100M"),
+        (1_000_000_000, "100M<n<1B"),
+    ):
         if n < limit:
             return name
     return "n>1B"
@@ -43,11 +50,14 @@ def _counts(processed: Path, files: list[str]) -> dict[str, int]:
         counts["drivers"] = _parquet_rows(processed / "drivers.parquet")
     elif "drivers.csv" in files:
         counts["drivers"] = max(0, len((processed / "drivers.csv").read_text(encoding="utf-8").splitlines()) - 1)
-    counts["telemetry_rows"] = sum(_parquet_rows(processed / f) for f in files
-                                   if f.startswith("telemetry/") and f.endswith(".parquet"))
-    counts["demonstrations"] = sum(sum(1 for line in (processed / f).read_text(encoding="utf-8").splitlines()
-                                       if line.strip())
-                                   for f in files if f.startswith("demonstrations/") and f.endswith(".jsonl"))
+    counts["telemetry_rows"] = sum(
+        _parquet_rows(processed / f) for f in files if f.startswith("telemetry/") and f.endswith(".parquet")
+    )
+    counts["demonstrations"] = sum(
+        sum(1 for line in (processed / f).read_text(encoding="utf-8").splitlines() if line.strip())
+        for f in files
+        if f.startswith("demonstrations/") and f.endswith(".jsonl")
+    )
     if "demonstrations/units.parquet" in files:
         counts["units"] = _parquet_rows(processed / "demonstrations/units.parquet")
     return counts
@@ -78,10 +88,23 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
     cohort = _cohort_facts(processed)
     labels = cohort.get("labels", {})
     rate = _rate(processed, files)
-    header = ["---", f"license: {options.license}", "language:", "- zh", "- en", "task_categories:",
-              *[f"- {t}" for t in options.task_categories], "tags:", *[f"- {t}" for t in options.tags],
-              "size_categories:", f"- {size_category(max(counts.values()) if counts else 0)}",
-              f"pretty_name: {options.name}", "configs:", "- config_name: drivers", "  data_files: drivers.csv"]
+    header = [
+        "---",
+        f"license: {options.license}",
+        "language:",
+        "- zh",
+        "- en",
+        "task_categories:",
+        *[f"- {t}" for t in options.task_categories],
+        "tags:",
+        *[f"- {t}" for t in options.tags],
+        "size_categories:",
+        f"- {size_category(max(counts.values()) if counts else 0)}",
+        f"pretty_name: {options.name}",
+        "configs:",
+        "- config_name: drivers",
+        "  data_files: drivers.csv",
+    ]
     if counts["telemetry_rows"]:
         header += ["- config_name: telemetry", "  data_files: telemetry/*/part-0.parquet"]
     if counts["demonstrations"]:
@@ -89,10 +112,12 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
     header.append("---")
     lines = header + ["", f"# {options.name}", ""]
     if options.synthetic:
-        lines += ["> **This dataset is synthetic.** It is the sample study that ships with mad-data, generated "
-                  "from one seed and calibrated to the published cohort figures. No real driver, vehicle or "
-                  "interview is in it; use it to try the toolkit and to test code, never as evidence about drivers.",
-                  ""]
+        lines += [
+            "> **This dataset is synthetic.** It is the sample study that ships with mad-data, generated "
+            "from one seed and calibrated to the published cohort figures. No real driver, vehicle or "
+            "interview is in it; use it to try the toolkit and to test code, never as evidence about drivers.",
+            "",
+        ]
     lines += [
         "Driving-style data for LLM driver agents that are aligned to human driving styles: what a cohort of "
         "drivers did on one urban route (CAN-bus telemetry), what they said about their style (MDSI "
@@ -111,37 +136,59 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         lines.append(f"| demonstrations | {counts['demonstrations']} | `demonstrations/<style>.jsonl` |")
     if counts["units"]:
         lines.append(f"| decision units | {counts['units']} | `demonstrations/units.parquet` |")
-    lines += ["", f"`croissant.json` describes the files and record sets (Croissant 1.1); `{SUMS}` holds the sha256 "
-                  f"of every file (`sha256sum -c {SUMS}`).", ""]
     lines += [
-        "## Collection", "",
+        "",
+        f"`croissant.json` describes the files and record sets (Croissant 1.1); `{SUMS}` holds the sha256 "
+        f"of every file (`sha256sum -c {SUMS}`).",
+        "",
+    ]
+    lines += [
+        "## Collection",
+        "",
         f"{counts['drivers']} drivers drove the same urban route. The vehicle's CAN bus gave speed, throttle, brake "
         f"and steering angle, decoded with the study's signal database and resampled to a common grid"
         f"{f' of {rate:g} Hz' if rate else ''} (SI units: m/s, %, deg). Each driver answered the Multidimensional "
         "Driving Style Inventory (6-point scale) and, after the drive, recalled in an interview how they decided "
-        "each driving action; interviews are in Chinese, some with an English translation.", "",
-        "## Labelling", "",
+        "each driving action; interviews are in Chinese, some with an English translation.",
+        "",
+        "## Labelling",
+        "",
         "A driver is labelled only when the questionnaire and the driving agree: risky when the MDSI's risky and "
         "high-velocity factors dominate and the mean speed is an outlier above the cohort "
         f"({cohort.get('outlier_test', 'esd')} test) with throttle above the cohort mean; cautious symmetrically "
         "(patient and careful factors, below). Everyone else stays unlabelled, and `label_reason` says why.",
     ]
     if labels:
-        lines += ["", "Labels: " + "; ".join(f"{len(labels.get(k, []))} {k}" + (f" ({', '.join(labels[k])})" if k != 'unlabelled'
-                                                                  and labels.get(k) else "")
-                               for k in ("risky", "cautious", "unlabelled")) + "."]
-    lines += ["", "Demonstrations come from the interviews of labelled drivers only: decision units are "
-                  "structured into Situation, Reasoning and an atomic action (`stop`, `lane_changing_left`, "
-                  "`lane_changing_right`, `normal_behavior`, `maintain_speed`, `speed_up`, `speed_down`), scored, "
-                  "and chosen per style; every unit keeps the file and line or cell it came from.", ""]
+        lines += [
+            "",
+            "Labels: "
+            + "; ".join(
+                f"{len(labels.get(k, []))} {k}"
+                + (f" ({', '.join(labels[k])})" if k != "unlabelled" and labels.get(k) else "")
+                for k in ("risky", "cautious", "unlabelled")
+            )
+            + ".",
+        ]
     lines += [
-        "## Intended use", "",
-        "- building and comparing driver agents aligned to a driving style (few-shot demonstrations, coach "
-        "feedback);", "- reproducing the cohort statistics and labels of the study;",
-        "- teaching and testing tools for CAN-bus data, questionnaires and interview coding.", "",
+        "",
+        "Demonstrations come from the interviews of labelled drivers only: decision units are "
+        "structured into Situation, Reasoning and an atomic action (`stop`, `lane_changing_left`, "
+        "`lane_changing_right`, `normal_behavior`, `maintain_speed`, `speed_up`, `speed_down`), scored, "
+        "and chosen per style; every unit keeps the file and line or cell it came from.",
+        "",
+    ]
+    lines += [
+        "## Intended use",
+        "",
+        "- building and comparing driver agents aligned to a driving style (few-shot demonstrations, coach feedback);",
+        "- reproducing the cohort statistics and labels of the study;",
+        "- teaching and testing tools for CAN-bus data, questionnaires and interview coding.",
+        "",
         "Not intended for: judging or ranking real people's driving, insurance or employment decisions, or any "
-        "safety-critical control of a real vehicle.", "",
-        "## Limitations", "",
+        "safety-critical control of a real vehicle.",
+        "",
+        "## Limitations",
+        "",
         f"- A small cohort ({counts['drivers']} drivers) on one route: styles and thresholds do not generalise "
         "to other roads, cities or traffic.",
         "- Two styles only (risky, cautious); the labels depend on the outlier test and its options, recorded in "
@@ -151,9 +198,13 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         "- The sample study bundled with mad-data (its `raw/` folder and the `processed/` built from it) is "
         "synthetic; only a build of a study's own raw data describes real drivers"
         + (" - and this build is that synthetic sample." if options.synthetic else "."),
-        "- Interviews may name places or people; review before publishing a real study's data.", "",
-        "## Licence", "", f"{options.license}"
-        + (f" ({LICENSE_URLS[options.license.lower()]})" if options.license.lower() in LICENSE_URLS else "") + ".",
+        "- Interviews may name places or people; review before publishing a real study's data.",
+        "",
+        "## Licence",
+        "",
+        f"{options.license}"
+        + (f" ({LICENSE_URLS[options.license.lower()]})" if options.license.lower() in LICENSE_URLS else "")
+        + ".",
     ]
     if options.citation:
         lines += ["", "## Citation", "", "```", options.citation.strip(), "```"]

@@ -25,10 +25,18 @@ LICENSE_URLS = {
     "mit": "https://opensource.org/licenses/MIT",
     "odc-by": "https://opendatacommons.org/licenses/by/1-0/",
 }
-ENCODINGS = {".csv": "text/csv", ".parquet": "application/x-parquet", ".json": "application/json",
-             ".jsonl": "application/jsonlines", ".txt": "text/plain", ".md": "text/markdown",
-             ".tex": "application/x-tex", ".png": "image/png", ".pdf": "application/pdf", ".html": "text/html"}
-
+ENCODINGS = {
+    ".csv": "text/csv",
+    ".parquet": "application/x-parquet",
+    ".json": "application/json",
+    ".jsonl": "application/jsonlines",
+    ".txt": "text/plain",
+    ".md": "text/markdown",
+    ".tex": "application/x-tex",
+    ".png": "image/png",
+    ".pdf": "application/pdf",
+    ".html": "text/html",
+}
 
 
 def _data_type(arrow_type) -> str:
@@ -64,8 +72,7 @@ DEMONSTRATION_FIELDS = {
 
 
 def _field(record: str, name: str, data_type: str, description: str | None, source: dict) -> dict:
-    out = {"@type": "cr:Field", "@id": f"{record}/{name}", "name": name, "dataType": data_type,
-           "source": source}
+    out = {"@type": "cr:Field", "@id": f"{record}/{name}", "name": name, "dataType": data_type, "source": source}
     if description:
         out["description"] = description
     return out
@@ -78,99 +85,191 @@ class _Distribution:
         self.processed, self.items, self.described = processed, [], set()
 
     def file_object(self, rel: str, description: str) -> None:
-        self.items.append({"@type": "cr:FileObject", "@id": rel, "name": rel, "description": description,
-                           "contentUrl": rel, "encodingFormat": ENCODINGS.get(Path(rel).suffix, "application/octet-stream"),
-                           "sha256": sha256_file(self.processed / rel)})
+        self.items.append(
+            {
+                "@type": "cr:FileObject",
+                "@id": rel,
+                "name": rel,
+                "description": description,
+                "contentUrl": rel,
+                "encodingFormat": ENCODINGS.get(Path(rel).suffix, "application/octet-stream"),
+                "sha256": sha256_file(self.processed / rel),
+            }
+        )
         self.described.add(rel)
 
     def file_set(self, identifier: str, pattern: str, encoding: str, description: str, members: list[str]) -> None:
-        self.items.append({"@type": "cr:FileSet", "@id": identifier, "name": identifier, "description": description,
-                           "encodingFormat": encoding, "includes": pattern})
+        self.items.append(
+            {
+                "@type": "cr:FileSet",
+                "@id": identifier,
+                "name": identifier,
+                "description": description,
+                "encodingFormat": encoding,
+                "includes": pattern,
+            }
+        )
         self.described.update(members)
 
 
 def _drivers(processed: Path, files: list[str], distribution: _Distribution) -> list[dict]:
     table = "drivers.parquet" if "drivers.parquet" in files else None
     if "drivers.csv" in files:
-        distribution.file_object("drivers.csv", "one row per driver: means, deviations, outlier tests, MDSI scores, "
-                                                "label, reason")
+        distribution.file_object(
+            "drivers.csv", "one row per driver: means, deviations, outlier tests, MDSI scores, label, reason"
+        )
     if not table:
         return []
     distribution.file_object(table, "the driver table in Parquet (same rows and columns as drivers.csv)")
     schema = pq.read_schema(processed / table)
     descriptions = _descriptions()
-    fields = [_field("drivers", f.name, _data_type(f.type), descriptions.get(f.name),
-                     {"fileObject": {"@id": table}, "extract": {"column": f.name}}) for f in schema
-              if not f.name.startswith("__")]
-    return [{"@type": "cr:RecordSet", "@id": "drivers", "name": "drivers",
-             "description": "the drivers of the study, their driving and questionnaire statistics "
-                            "and the style label", "key": {"@id": "drivers/driver_id"},
-             "field": fields}]
+    fields = [
+        _field(
+            "drivers",
+            f.name,
+            _data_type(f.type),
+            descriptions.get(f.name),
+            {"fileObject": {"@id": table}, "extract": {"column": f.name}},
+        )
+        for f in schema
+        if not f.name.startswith("__")
+    ]
+    return [
+        {
+            "@type": "cr:RecordSet",
+            "@id": "drivers",
+            "name": "drivers",
+            "description": "the drivers of the study, their driving and questionnaire statistics and the style label",
+            "key": {"@id": "drivers/driver_id"},
+            "field": fields,
+        }
+    ]
 
 
 def _telemetry(processed: Path, files: list[str], distribution: _Distribution) -> list[dict]:
     telemetry = [f for f in files if f.startswith("telemetry/") and f.endswith(".parquet")]
     if not telemetry:
         return []
-    distribution.file_set("telemetry-files", "telemetry/driver=*/part-0.parquet", "application/x-parquet",
-                          "tidy telemetry per driver, hive-partitioned by driver", telemetry)
+    distribution.file_set(
+        "telemetry-files",
+        "telemetry/driver=*/part-0.parquet",
+        "application/x-parquet",
+        "tidy telemetry per driver, hive-partitioned by driver",
+        telemetry,
+    )
     schema = pq.read_schema(processed / telemetry[0])
-    fields = [_field("telemetry", "driver_id", "sc:Text", "the driver, from the partition folder driver=<id>",
-                     {"fileSet": {"@id": "telemetry-files"}, "extract": {"fileProperty": "fullpath"},
-                      "transform": {"regex": "^.*driver=([^/]+)/part-0\\.parquet$"}})]
-    fields += [_field("telemetry", f.name, TELEMETRY_FIELDS.get(f.name, (_data_type(f.type), None))[0],
-                      TELEMETRY_FIELDS.get(f.name, (None, None))[1],
-                      {"fileSet": {"@id": "telemetry-files"}, "extract": {"column": f.name}})
-               for f in schema if not f.name.startswith("__")]
-    return [{"@type": "cr:RecordSet", "@id": "telemetry", "name": "telemetry",
-             "description": "the drives as time series on the resampling grid", "field": fields}]
+    fields = [
+        _field(
+            "telemetry",
+            "driver_id",
+            "sc:Text",
+            "the driver, from the partition folder driver=<id>",
+            {
+                "fileSet": {"@id": "telemetry-files"},
+                "extract": {"fileProperty": "fullpath"},
+                "transform": {"regex": "^.*driver=([^/]+)/part-0\\.parquet$"},
+            },
+        )
+    ]
+    fields += [
+        _field(
+            "telemetry",
+            f.name,
+            TELEMETRY_FIELDS.get(f.name, (_data_type(f.type), None))[0],
+            TELEMETRY_FIELDS.get(f.name, (None, None))[1],
+            {"fileSet": {"@id": "telemetry-files"}, "extract": {"column": f.name}},
+        )
+        for f in schema
+        if not f.name.startswith("__")
+    ]
+    return [
+        {
+            "@type": "cr:RecordSet",
+            "@id": "telemetry",
+            "name": "telemetry",
+            "description": "the drives as time series on the resampling grid",
+            "field": fields,
+        }
+    ]
 
 
 def _demonstrations(processed: Path, files: list[str], distribution: _Distribution) -> list[dict]:
     demos = [f for f in files if f.startswith("demonstrations/") and f.endswith(".jsonl")]
     if not demos:
         return []
-    distribution.file_set("demonstration-files", "demonstrations/*.jsonl", "application/jsonlines",
-                          "the chosen demonstrations, one memory unit per line, in prompt order", demos)
+    distribution.file_set(
+        "demonstration-files",
+        "demonstrations/*.jsonl",
+        "application/jsonlines",
+        "the chosen demonstrations, one memory unit per line, in prompt order",
+        demos,
+    )
     present = _demonstration_keys(processed, demos)
-    fields = [_field("demonstrations", name, kind, text,
-                     {"fileSet": {"@id": "demonstration-files"}, "extract": {"column": name}})
-              for name, (kind, text) in DEMONSTRATION_FIELDS.items() if name in present]
-    return [{"@type": "cr:RecordSet", "@id": "demonstrations", "name": "demonstrations",
-             "description": "memory units {Situation, Reasoning, Action} with their style and "
-                            "provenance", "field": fields}]
+    fields = [
+        _field(
+            "demonstrations", name, kind, text, {"fileSet": {"@id": "demonstration-files"}, "extract": {"column": name}}
+        )
+        for name, (kind, text) in DEMONSTRATION_FIELDS.items()
+        if name in present
+    ]
+    return [
+        {
+            "@type": "cr:RecordSet",
+            "@id": "demonstrations",
+            "name": "demonstrations",
+            "description": "memory units {Situation, Reasoning, Action} with their style and provenance",
+            "field": fields,
+        }
+    ]
 
 
-def croissant(processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int],
-              own_files: tuple[str, ...] = ()) -> dict:
+def croissant(
+    processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int], own_files: tuple[str, ...] = ()
+) -> dict:
     """The Croissant 1.1 JSON-LD of the folder; ``own_files`` (the card, this file, the checksums)
     are not described."""
     distribution = _Distribution(processed)
     record_sets = _drivers(processed, files, distribution)
-    for rel, text in (("cohort.json", "cohort figures behind the driver table: means, sd, every outlier test"),
-                      ("manifest.json", "the build: sha256 of every input, option and output; tool versions")):
+    for rel, text in (
+        ("cohort.json", "cohort figures behind the driver table: means, sd, every outlier test"),
+        ("manifest.json", "the build: sha256 of every input, option and output; tool versions"),
+    ):
         if rel in files:
             distribution.file_object(rel, text)
     record_sets += _telemetry(processed, files, distribution)
     ingest = [f for f in files if f.startswith("ingest/") and f.endswith(".json")]
     if ingest:
-        distribution.file_set("ingest-reports", "ingest/*.json", "application/json",
-                              "per CAN log: frames read and decoded, unknown ids, gaps, bad frames", ingest)
+        distribution.file_set(
+            "ingest-reports",
+            "ingest/*.json",
+            "application/json",
+            "per CAN log: frames read and decoded, unknown ids, gaps, bad frames",
+            ingest,
+        )
     record_sets += _demonstrations(processed, files, distribution)
     if "demonstrations/units.parquet" in files:
-        distribution.file_object("demonstrations/units.parquet", "every decision unit read from the interviews, "
-                                                                 "structured and scored, with why it was or was not chosen")
+        distribution.file_object(
+            "demonstrations/units.parquet",
+            "every decision unit read from the interviews, structured and scored, with why it was or was not chosen",
+        )
     prompts = [f for f in files if f.startswith("prompts/") and f.endswith(".txt")]
     if prompts:
-        distribution.file_set("prompt-files", "prompts/*.txt", "text/plain",
-                              "driver and coach prompt files with the demonstrations", prompts)
+        distribution.file_set(
+            "prompt-files",
+            "prompts/*.txt",
+            "text/plain",
+            "driver and coach prompt files with the demonstrations",
+            prompts,
+        )
     for rel in files:
         if rel not in distribution.described and rel not in own_files:
             distribution.file_object(rel, "a file of the build")
     return _document(options, counts, distribution.items, record_sets)
 
 
-def _document(options: DatasetSection, counts: dict[str, int], distribution: list[dict], record_sets: list[dict]) -> dict:
+def _document(
+    options: DatasetSection, counts: dict[str, int], distribution: list[dict], record_sets: list[dict]
+) -> dict:
     license_url = options.license_url or LICENSE_URLS.get(options.license.lower(), options.license)
     document = {
         "@context": _context(),
@@ -211,34 +310,64 @@ def _demonstration_keys(processed: Path, files: list[str]) -> set[str]:
 def _context() -> dict:
     """The Croissant 1.1 JSON-LD context."""
     return {
-        "@language": "en", "@vocab": "https://schema.org/", "arrayShape": "cr:arrayShape", "citeAs": "cr:citeAs",
-        "column": "cr:column", "conformsTo": "dct:conformsTo", "containedIn": "cr:containedIn",
-        "cr": "http://mlcommons.org/croissant/", "rai": "http://mlcommons.org/croissant/RAI/",
-        "data": {"@id": "cr:data", "@type": "@json"}, "dataType": {"@id": "cr:dataType", "@type": "@vocab"},
-        "dct": "http://purl.org/dc/terms/", "description": {"@container": "@language"},
+        "@language": "en",
+        "@vocab": "https://schema.org/",
+        "arrayShape": "cr:arrayShape",
+        "citeAs": "cr:citeAs",
+        "column": "cr:column",
+        "conformsTo": "dct:conformsTo",
+        "containedIn": "cr:containedIn",
+        "cr": "http://mlcommons.org/croissant/",
+        "rai": "http://mlcommons.org/croissant/RAI/",
+        "data": {"@id": "cr:data", "@type": "@json"},
+        "dataType": {"@id": "cr:dataType", "@type": "@vocab"},
+        "dct": "http://purl.org/dc/terms/",
+        "description": {"@container": "@language"},
         "equivalentProperty": "cr:equivalentProperty",
-        "examples": {"@id": "cr:examples", "@type": "@json"}, "extract": "cr:extract", "field": "cr:field",
-        "fileProperty": "cr:fileProperty", "fileObject": "cr:fileObject", "fileSet": "cr:fileSet",
-        "format": "cr:format", "includes": "cr:includes", "isArray": "cr:isArray",
-        "isLiveDataset": "cr:isLiveDataset", "jsonPath": "cr:jsonPath", "key": "cr:key", "md5": "cr:md5", "name": {"@container": "@language"},
-        "parentField": "cr:parentField", "path": "cr:path", "recordSet": "cr:recordSet",
-        "references": "cr:references", "regex": "cr:regex", "repeated": "cr:repeated", "replace": "cr:replace",
-        "samplingRate": "cr:samplingRate", "sc": "https://schema.org/", "separator": "cr:separator",
-        "source": "cr:source", "subField": "cr:subField", "transform": "cr:transform",
+        "examples": {"@id": "cr:examples", "@type": "@json"},
+        "extract": "cr:extract",
+        "field": "cr:field",
+        "fileProperty": "cr:fileProperty",
+        "fileObject": "cr:fileObject",
+        "fileSet": "cr:fileSet",
+        "format": "cr:format",
+        "includes": "cr:includes",
+        "isArray": "cr:isArray",
+        "isLiveDataset": "cr:isLiveDataset",
+        "jsonPath": "cr:jsonPath",
+        "key": "cr:key",
+        "md5": "cr:md5",
+        "name": {"@container": "@language"},
+        "parentField": "cr:parentField",
+        "path": "cr:path",
+        "recordSet": "cr:recordSet",
+        "references": "cr:references",
+        "regex": "cr:regex",
+        "repeated": "cr:repeated",
+        "replace": "cr:replace",
+        "samplingRate": "cr:samplingRate",
+        "sc": "https://schema.org/",
+        "separator": "cr:separator",
+        "source": "cr:source",
+        "subField": "cr:subField",
+        "transform": "cr:transform",
     }
 
 
 def _summary(options: DatasetSection, counts: dict[str, int]) -> str:
-    text = (f"Naturalistic driving data turned into driving-style labels and demonstrations for LLM driver agents: "
-            f"{counts['drivers']} drivers, {counts['telemetry_rows']} telemetry rows, "
-            f"{counts['demonstrations']} demonstrations. Built by mad-data {__version__}.")
+    text = (
+        f"Naturalistic driving data turned into driving-style labels and demonstrations for LLM driver agents: "
+        f"{counts['drivers']} drivers, {counts['telemetry_rows']} telemetry rows, "
+        f"{counts['demonstrations']} demonstrations. Built by mad-data {__version__}."
+    )
     if options.synthetic:
         text = "SYNTHETIC SAMPLE: no real driver is in it. " + text
     return text
 
 
-def write_croissant(processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int],
-                    own_files: tuple[str, ...] = ()) -> str:
+def write_croissant(
+    processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int], own_files: tuple[str, ...] = ()
+) -> str:
     """Write ``croissant.json`` into ``processed``; returns its name."""
     document = croissant(processed, files, options, counts, own_files)
     (processed / CROISSANT).write_text(json.dumps(document, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")

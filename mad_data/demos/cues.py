@@ -51,7 +51,7 @@ def _object_in_english(clause: str, last: re.Match) -> bool:
     slow bus``), skipping determiners, ``-ing`` words and ``x and``/``x or``."""
     words_of = lexicon()
     noun = last.group(0).split()[-1]
-    words = clause[:last.end() - len(noun)].split()
+    words = clause[: last.end() - len(noun)].split()
     skipped = False
     while words:
         if words[-1] in words_of.determiners or words[-1].endswith("ing"):
@@ -74,10 +74,10 @@ def _other_subject(clause: str, language: str) -> bool:
     selves = [m.start() for m in _pattern("self", language).finditer(clause)]
     if selves and selves[-1] > last.start():
         return False
-    after = clause[last.end():]
+    after = clause[last.end() :]
     if language == "en":
         return not _object_in_english(clause, last) and len(after.split()) <= 6
-    if clause[:last.start()].endswith(lexicon().objects_zh):
+    if clause[: last.start()].endswith(lexicon().objects_zh):
         return False
     return len(after) <= 3
 
@@ -93,7 +93,7 @@ def _counterfactual(text: str, position: int, language: str) -> re.Match | None:
 
 
 def _modifier(text: str, start: int, language: str, options: DemosSection, label: str = "") -> tuple[float, str]:
-    clause = text[_clause_start(text, start, language):start]
+    clause = text[_clause_start(text, start, language) : start]
     counterfactual = _counterfactual(text, start, language)
     if label in STYLES:  # a motive or a condition shows a style as much as an act does
         if _other_subject(clause, language):
@@ -156,15 +156,17 @@ class ActionMapping:
 
 
 def _drop_manner_adverbs(hits: list[Hit]) -> list[Hit]:
-    """"Built up speed slowly", "慢慢加速": the adverb says how the driver sped up, it is not a
+    """ "Built up speed slowly", "慢慢加速": the adverb says how the driver sped up, it is not a
     second action."""
     ups = [h for h in hits if h.label == "speed_up"]
     kept = []
     for hit in hits:
         if hit.label == "speed_down" and _pattern("manner", hit.language).match(hit.text.lower()):
             reach = 25 if hit.language == "en" else 4
-            if any(u.language == hit.language and (0 <= u.start - hit.end <= reach or 0 <= hit.start - u.end <= reach)
-                   for u in ups):
+            if any(
+                u.language == hit.language and (0 <= u.start - hit.end <= reach or 0 <= hit.start - u.end <= reach)
+                for u in ups
+            ):
                 continue
         kept.append(hit)
     return kept
@@ -183,8 +185,9 @@ def _unmapped_reason(scores: dict[str, float], actions: dict[str, float], option
     return reason
 
 
-def map_action(text_en: str | None, text_zh: str | None = None, options: DemosSection | None = None,
-               condition: str | None = None) -> ActionMapping:
+def map_action(
+    text_en: str | None, text_zh: str | None = None, options: DemosSection | None = None, condition: str | None = None
+) -> ActionMapping:
     """The atomic action a decision process names, by the bilingual lexicon."""
     options = options or DemosSection()
     table = lexicon().action_table
@@ -227,5 +230,6 @@ def style_score(text_en: str | None, text_zh: str | None = None, options: DemosS
     cautious = round(sum(h.weight for h in hits if h.label == "cautious"), 6)
     total = risky + cautious
     score = round((risky - cautious) / total, 3) if total else 0.0
-    return StyleScore(score, risky, cautious, tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "")
-                                                    for h in hits))
+    return StyleScore(
+        score, risky, cautious, tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
+    )

@@ -26,8 +26,9 @@ def _entry(path: Path, data: dict, number: int, known_units: set[str] | None) ->
         entry = CurationEntry.model_validate(data)
     except ValidationError as exc:
         first = exc.errors()[0]
-        raise InputError(path, first["msg"], line=number,
-                         field=".".join(str(p) for p in first["loc"]) or None) from None
+        raise InputError(
+            path, first["msg"], line=number, field=".".join(str(p) for p in first["loc"]) or None
+        ) from None
     if known_units is not None and entry.unit not in known_units:
         raise InputError(path, f"no unit {entry.unit!r} (see units.parquet for the ids)", line=number, field="unit")
     return entry
@@ -45,8 +46,9 @@ def _add(curation: Curation, pinned: dict[str, int], entry: CurationEntry, path:
         curation.drops[entry.unit] = (entry, number)
     else:
         if entry.unit in curation.drops:
-            raise InputError(path, f"unit {entry.unit!r} is dropped on line {curation.drops[entry.unit][1]}",
-                             line=number)
+            raise InputError(
+                path, f"unit {entry.unit!r} is dropped on line {curation.drops[entry.unit][1]}", line=number
+            )
         if entry.unit in pinned:
             raise InputError(path, f"unit {entry.unit!r} is pinned already on line {pinned[entry.unit]}", line=number)
         pinned[entry.unit] = number

@@ -74,13 +74,20 @@ def parse_lexicon(text: str, source: str = LEXICON_FILE) -> Lexicon:
         macros = data["macros"]
         action_cues = _cues(data["cues"]["action"], macros)
         style_cues = _cues(data["cues"]["style"], macros)
-        patterns = {name: {language: re.compile(by_language[language]) for language in _LANGUAGES}
-                    for name, by_language in data["patterns"].items()}
+        patterns = {
+            name: {language: re.compile(by_language[language]) for language in _LANGUAGES}
+            for name, by_language in data["patterns"].items()
+        }
         words = data["words"]
         return Lexicon(
-            action_cues=action_cues, style_cues=style_cues, action_table=compiled(action_cues),
-            style_table=compiled(style_cues), patterns=patterns, prepositions=frozenset(words["prepositions"]),
-            determiners=frozenset(words["determiners"]), objects_zh=tuple(words["objects_zh"]),
+            action_cues=action_cues,
+            style_cues=style_cues,
+            action_table=compiled(action_cues),
+            style_table=compiled(style_cues),
+            patterns=patterns,
+            prepositions=frozenset(words["prepositions"]),
+            determiners=frozenset(words["determiners"]),
+            objects_zh=tuple(words["objects_zh"]),
             condition_priors=dict(data["condition_priors"]),
         )
     except (KeyError, TypeError, ValueError, re.error) as exc:

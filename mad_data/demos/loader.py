@@ -98,7 +98,9 @@ def load_demonstrations(style: str, path: str | Path | None = None) -> Demonstra
             unit = PromptUnit.model_validate(data) if set(data) == _TRIPLE else Demonstration.model_validate(data)
         except ValidationError as exc:
             first = exc.errors()[0]
-            raise InputError(file, first["msg"], line=number, field=".".join(str(p) for p in first["loc"]) or None) from None
+            raise InputError(
+                file, first["msg"], line=number, field=".".join(str(p) for p in first["loc"]) or None
+            ) from None
         if isinstance(unit, Demonstration) and unit.style != style:
             raise InputError(file, f"a {unit.style} demonstration in the {style} file", line=number, field="style")
         found.append(unit)

@@ -41,8 +41,10 @@ GOOD = re.compile(r"^Good example \((\d+)\):[ \t]?")
 PLACEHOLDERS = {"driver": "{{demonstrations}}", "coach": "{{good_examples}}"}
 #: the heading and first sentence of an inserted coach section (the project's own words)
 COACH_SECTION_TITLE = "CRITERIA"
-COACH_SECTION_INTRO = ("The good examples below show how the drivers to learn from behave. Judge the driving "
-                       "behaviours against them, and learn from them when you judge a behaviour bad.")
+COACH_SECTION_INTRO = (
+    "The good examples below show how the drivers to learn from behave. Judge the driving "
+    "behaviours against them, and learn from them when you judge a behaviour bad."
+)
 DRIVER_SECTION_TITLE = "EXAMPLE"
 _RULES = {
     "evaluation_rule": {
@@ -51,9 +53,9 @@ _RULES = {
     },
     "guideline_rule": {
         "aligned": "If the evaluation is 'Bad', give a guideline drawn from the good examples and from your reason; "
-                   "if the behaviours are good, leave it empty.",
+        "if the behaviours are good, leave it empty.",
         "not-aligned": "If the evaluation is 'Bad', give a guideline drawn from your reason; if the behaviours are "
-                       "good, leave it empty.",
+        "good, leave it empty.",
     },
 }
 _KEYS = ("Situation", "Reasoning", "Action")
@@ -122,9 +124,12 @@ def _block(prompt: PromptFile) -> tuple[int, int] | None:
                 end += 1
             later = [i for i in indexes if i >= end]
             if later:
-                raise InputError(prompt.path, f"a second block of Good example lines (the first is lines {start + 1}–"
-                                              f"{end}): only one can be replaced; join them or remove one",
-                                 line=later[0] + 1)
+                raise InputError(
+                    prompt.path,
+                    f"a second block of Good example lines (the first is lines {start + 1}–"
+                    f"{end}): only one can be replaced; join them or remove one",
+                    line=later[0] + 1,
+                )
             return start, end
         section = prompt.find("CRITERIA")
         if section is None:
@@ -138,8 +143,12 @@ def _block(prompt: PromptFile) -> tuple[int, int] | None:
         return None
     again = [s for s in prompt.sections if s.line > section.line and s.title.upper().startswith("EXAMPLE")]
     if again:
-        raise InputError(prompt.path, f"a second EXAMPLE section (the first is on line {section.line + 1}): only "
-                                      "one can hold the demonstrations; join them or remove one", line=again[0].line + 1)
+        raise InputError(
+            prompt.path,
+            f"a second EXAMPLE section (the first is on line {section.line + 1}): only "
+            "one can hold the demonstrations; join them or remove one",
+            line=again[0].line + 1,
+        )
     start = end = section.line + 1
     while end < len(prompt.lines) and prompt.body(end).lstrip().startswith("{"):
         end += 1
@@ -198,7 +207,7 @@ def parse_unit(text: str, path: str = "<prompt>", line: int | None = None) -> tu
     except json.JSONDecodeError:
         pass
     if not body.startswith("{"):
-        raise InputError(path, "expected a demonstration {\"Situation\": …, \"Reasoning\": …, \"Action\": …}", line=line)
+        raise InputError(path, 'expected a demonstration {"Situation": …, "Reasoning": …, "Action": …}', line=line)
     if not body.endswith("}"):
         repairs.append("missing closing brace")
         body += "}"
@@ -211,7 +220,7 @@ def parse_unit(text: str, path: str = "<prompt>", line: int | None = None) -> tu
     data = {}
     for n, key in enumerate(keys):
         stop = keys[n + 1].start() if n + 1 < len(keys) else len(body) - 1
-        value = body[key.end():stop].strip()
+        value = body[key.end() : stop].strip()
         if n + 1 < len(keys):
             if value.endswith(","):
                 value = value[:-1].rstrip()
@@ -228,8 +237,12 @@ def _unit(data: dict, path: str, line: int | None, repairs: list[str]) -> Memory
     if action not in {a.value for a in Action}:
         normalised = re.sub(r"[\s-]+", "_", action.lower())
         if normalised not in {a.value for a in Action}:
-            raise InputError(path, f"unknown action {action!r}; expected one of {[a.value for a in Action]}",
-                             line=line, field="Action")
+            raise InputError(
+                path,
+                f"unknown action {action!r}; expected one of {[a.value for a in Action]}",
+                line=line,
+                field="Action",
+            )
         repairs.append(f"action {action!r} read as {normalised!r}")
         action = normalised
     try:
@@ -262,8 +275,9 @@ extract_demonstrations = extract  # prompts_cli's ``extract`` flag shadows the n
 
 
 def unit_json(unit: MemoryUnit) -> str:
-    return json.dumps({"Situation": unit.situation, "Reasoning": unit.reasoning, "Action": unit.action.value},
-                      ensure_ascii=False)
+    return json.dumps(
+        {"Situation": unit.situation, "Reasoning": unit.reasoning, "Action": unit.action.value}, ensure_ascii=False
+    )
 
 
 def demonstration_lines(units: list[MemoryUnit], kind: str, separator: str = ",", last: str = ",") -> list[str]:
@@ -289,7 +303,7 @@ def _renumber(lines: list[str], after: int, delta: int) -> None:
         body = lines[index].rstrip("\r\n")
         match = HEADER.match(body)
         if match:
-            ending = lines[index][len(body):]
+            ending = lines[index][len(body) :]
             lines[index] = re.sub(r"^\[PART (\d+)\]", f"[PART {int(match.group(1)) + delta}]", body, count=1) + ending
 
 
@@ -305,11 +319,11 @@ def inject(text: str, units: list[MemoryUnit], style: str = "cautious", path: st
         section = prompt.find("CRITERIA" if prompt.kind == "coach" else "EXAMPLE")
         if block is None or section is None:
             if block is not None and style == "not-aligned":  # Good example lines outside a CRITERIA section
-                del lines[block[0]:block[1]]
+                del lines[block[0] : block[1]]
                 return "".join(lines)
             return text
         if style != "not-aligned":  # an aligned file emptied of demonstrations keeps its section
-            del lines[block[0]:block[1]]
+            del lines[block[0] : block[1]]
             return "".join(lines)
         start, end = section.line, prompt.section_end(section)
         del lines[start:end]
@@ -320,11 +334,11 @@ def inject(text: str, units: list[MemoryUnit], style: str = "cautious", path: st
         new = [line + nl for line in demonstration_lines(units, prompt.kind, separator, last)]
         at_end = block[1] == len(lines) and lines and not lines[-1].endswith(("\n", "\r"))
         if at_end and block[0] < block[1]:
-            new[-1] = new[-1][:-len(nl)]  # the file ended without a line end after the block
+            new[-1] = new[-1][: -len(nl)]  # the file ended without a line end after the block
         elif at_end:
             lines[-1] += nl
-            new[-1] = new[-1][:-len(nl)]
-        lines[block[0]:block[1]] = new
+            new[-1] = new[-1][: -len(nl)]
+        lines[block[0] : block[1]] = new
         return "".join(lines)
     anchor = prompt.find("FORMAT") if prompt.kind == "driver" else (prompt.find("COACH") or prompt.find("TASK"))
     if anchor is None:
@@ -335,10 +349,12 @@ def inject(text: str, units: list[MemoryUnit], style: str = "cautious", path: st
     if prompt.kind == "driver":
         new = [f"[PART {anchor.number}] {DRIVER_SECTION_TITLE}"] + demonstration_lines(units, "driver")
     else:
-        new = [f"[PART {anchor.number}] {COACH_SECTION_TITLE}", COACH_SECTION_INTRO] + demonstration_lines(units, "coach")
+        new = [f"[PART {anchor.number}] {COACH_SECTION_TITLE}", COACH_SECTION_INTRO] + demonstration_lines(
+            units, "coach"
+        )
     if blank_before:
         new.append("")
-    lines[anchor.line:anchor.line] = [line + nl for line in new]
+    lines[anchor.line : anchor.line] = [line + nl for line in new]
     _renumber(lines, anchor.line + len(new), +1)
     return "".join(lines)
 
@@ -349,8 +365,9 @@ def builtin_template(kind: str) -> str:
     return resources.files("mad_data.demos").joinpath("templates", f"{kind}.txt").read_text(encoding="utf-8")
 
 
-def render(kind: str, style: str, units: list[MemoryUnit], template: str | None = None,
-           path: str = "<template>") -> str:
+def render(
+    kind: str, style: str, units: list[MemoryUnit], template: str | None = None, path: str = "<template>"
+) -> str:
     """A driver or coach prompt for ``style`` from a template (the built-in one by default): the
     template's ``{{demonstrations}}`` / ``{{good_examples}}`` line becomes the demonstration
     lines; ``{{evaluation_rule}}`` and ``{{guideline_rule}}`` take the aligned or not-aligned
@@ -399,8 +416,13 @@ def _read_text(path: Path) -> str:
         raise InputError(path, f"not UTF-8 text (byte {exc.start})") from None
 
 
-def prompt_file_bytes(template: Path, style: str | None, demos: Path | None = None, extract: bool = False,
-                     processed: Path = Path("processed")) -> tuple[bytes, list[str]]:
+def prompt_file_bytes(
+    template: Path,
+    style: str | None,
+    demos: Path | None = None,
+    extract: bool = False,
+    processed: Path = Path("processed"),
+) -> tuple[bytes, list[str]]:
     """What ``mad-data prompts`` writes, and its warnings.
 
     Inject the demonstrations of ``demos`` (default ``processed/demonstrations/<style>.jsonl``) into
@@ -419,8 +441,15 @@ def prompt_file_bytes(template: Path, style: str | None, demos: Path | None = No
         raise InputError(None, f"--style is required to inject; one of {list(STYLES)}", field="--style")
     if style not in STYLES:
         raise InputError(None, f"unknown style {style!r}; expected one of {list(STYLES)}", field="--style")
-    units = [] if style == "not-aligned" else list(load_demonstrations(
-        style, demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"))
+    units = (
+        []
+        if style == "not-aligned"
+        else list(
+            load_demonstrations(
+                style, demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"
+            )
+        )
+    )
     return inject(text, units, style, str(template)).encode("utf-8"), []
 
 

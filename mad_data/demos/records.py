@@ -43,8 +43,9 @@ class PromptUnit(MemoryUnit):
 
 
 def prompt_json(unit: MemoryUnit) -> str:
-    return json.dumps({"Situation": unit.situation, "Reasoning": unit.reasoning, "Action": unit.action.value},
-                      ensure_ascii=False)
+    return json.dumps(
+        {"Situation": unit.situation, "Reasoning": unit.reasoning, "Action": unit.action.value}, ensure_ascii=False
+    )
 
 
 class DemoProvenance(Provenance):

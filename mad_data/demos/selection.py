@@ -45,9 +45,14 @@ def _rank_key(scored: ScoredUnit, style: str):
 
 
 def selection_summary(options: DemosSection, style: str) -> str:
-    parts = [f"k={options.k(style)}", f"per_condition={options.per_condition}",
-             f"min_confidence={options.min_confidence}", f"style_cue={options.style_cue}",
-             f"language={options.language}", f"sheets={','.join(options.sheets)}"]
+    parts = [
+        f"k={options.k(style)}",
+        f"per_condition={options.per_condition}",
+        f"min_confidence={options.min_confidence}",
+        f"style_cue={options.style_cue}",
+        f"language={options.language}",
+        f"sheets={','.join(options.sheets)}",
+    ]
     if options.conditions:
         parts.append(f"conditions={','.join(options.conditions)}")
     if options.max_per_condition:
@@ -67,21 +72,43 @@ class Selection:
     warnings: list[str]
 
 
-def _demonstration(scored: ScoredUnit, style: str, rank: int, chosen_by: str, options: DemosSection,
-                   curation: str | None) -> Demonstration:
+def _demonstration(
+    scored: ScoredUnit, style: str, rank: int, chosen_by: str, options: DemosSection, curation: str | None
+) -> Demonstration:
     unit = scored.unit
     language = options.language if (unit.text_en if options.language == "en" else unit.text_zh) else unit.language
     provenance = DemoProvenance(
-        source=unit.source, line=unit.line, offset=unit.span_start, sheet=unit.sheet, cell=unit.cell,
-        unit_id=unit.unit_id, span_start=unit.span_start, span_end=unit.span_end, driver_id=unit.driver_id,
-        condition=unit.condition, zh_cell=unit.zh_cell, zh_line=unit.zh_line, zh_span_start=unit.zh_span_start,
-        zh_span_end=unit.zh_span_end, curation=curation,
+        source=unit.source,
+        line=unit.line,
+        offset=unit.span_start,
+        sheet=unit.sheet,
+        cell=unit.cell,
+        unit_id=unit.unit_id,
+        span_start=unit.span_start,
+        span_end=unit.span_end,
+        driver_id=unit.driver_id,
+        condition=unit.condition,
+        zh_cell=unit.zh_cell,
+        zh_line=unit.zh_line,
+        zh_span_start=unit.zh_span_start,
+        zh_span_end=unit.zh_span_end,
+        curation=curation,
     )
     return Demonstration(
-        Situation=scored.situation, Reasoning=scored.reasoning, Action=scored.action, style=style, rank=rank,
-        driver_id=unit.driver_id, condition=unit.condition, condition_label=condition_label(unit.condition, language),
-        action_confidence=scored.action_confidence, style_score=scored.style_score, chosen_by=chosen_by,
-        selection=selection_summary(options, style), text=unit.text_en or unit.text, text_zh=unit.text_zh,
+        Situation=scored.situation,
+        Reasoning=scored.reasoning,
+        Action=scored.action,
+        style=style,
+        rank=rank,
+        driver_id=unit.driver_id,
+        condition=unit.condition,
+        condition_label=condition_label(unit.condition, language),
+        action_confidence=scored.action_confidence,
+        style_score=scored.style_score,
+        chosen_by=chosen_by,
+        selection=selection_summary(options, style),
+        text=unit.text_en or unit.text,
+        text_zh=unit.text_zh,
         provenance=provenance,
     )
 
@@ -112,8 +139,9 @@ class _Picks:
 
     def allowed(self, scored: ScoredUnit) -> bool:
         options = self.options
-        return ((options.max_per_condition is None or self.per_condition[scored.unit.condition] < options.max_per_condition)
-                and (options.max_per_driver is None or self.per_driver[scored.unit.driver_id] < options.max_per_driver))
+        return (
+            options.max_per_condition is None or self.per_condition[scored.unit.condition] < options.max_per_condition
+        ) and (options.max_per_driver is None or self.per_driver[scored.unit.driver_id] < options.max_per_driver)
 
     def take(self, scored: ScoredUnit) -> None:
         self.add(scored, "automatic", scored.curation, f"{self.style}: chosen, rank {len(self.picked) + 1}")
@@ -125,13 +153,20 @@ def _pin(picks: _Picks, by_id: dict[str, ScoredUnit], curation: Curation) -> Non
         target = by_id[entry.unit]
         pin_style = entry.style or (target.driver_label if target.driver_label in STYLES else None)
         if pin_style is None:
-            raise InputError(curation.source, f"driver {target.unit.driver_id} has no style label; give \"style\"",
-                             line=number, field="style")
+            raise InputError(
+                curation.source,
+                f'driver {target.unit.driver_id} has no style label; give "style"',
+                line=number,
+                field="style",
+            )
         if pin_style != picks.style:
             continue
         if target.action == UNMAPPED:
-            raise InputError(curation.source, f"unit is unmapped ({target.unmapped_reason}); rewrite its Action "
-                                              "to pin it", line=number)
+            raise InputError(
+                curation.source,
+                f"unit is unmapped ({target.unmapped_reason}); rewrite its Action to pin it",
+                line=number,
+            )
         note = "; ".join(filter(None, [target.curation, f"pinned ({curation.source}:{number})"]))
         picks.add(target, "pinned", note, f"{picks.style}: pinned")
 
@@ -182,16 +217,24 @@ def _take_round_robin(picks: _Picks, candidates: list[ScoredUnit]) -> None:
                 picks.take(queue.pop(index))
 
 
-def _choose(style: str, scored: list[ScoredUnit], by_id: dict[str, ScoredUnit], options: DemosSection,
-            curation: Curation | None, notes: dict[str, str], warnings: list[str]) -> list[Demonstration]:
+def _choose(
+    style: str,
+    scored: list[ScoredUnit],
+    by_id: dict[str, ScoredUnit],
+    options: DemosSection,
+    curation: Curation | None,
+    notes: dict[str, str],
+    warnings: list[str],
+) -> list[Demonstration]:
     """The demonstrations of one style: the pins first, then the automatic choice."""
     k = options.k(style)
     picks = _Picks(style, options, notes)
     if curation is not None:
         _pin(picks, by_id, curation)
     if len(picks.picked) > k:
-        warnings.append(f"demonstrations: {len(picks.picked)} {style} units pinned, more than demos.k_{style} = {k}; "
-                        "all pins kept")
+        warnings.append(
+            f"demonstrations: {len(picks.picked)} {style} units pinned, more than demos.k_{style} = {k}; all pins kept"
+        )
     candidates = _candidates(picks, scored, curation)
     if options.per_condition == "best":
         _take_best(picks, candidates)
@@ -204,8 +247,12 @@ def _choose(style: str, scored: list[ScoredUnit], by_id: dict[str, ScoredUnit], 
     return picks.picked
 
 
-def select_demonstrations(units: list[InterviewUnit], labels: dict[str, str], options: DemosSection | None = None,
-                          curation: Curation | None = None) -> Selection:
+def select_demonstrations(
+    units: list[InterviewUnit],
+    labels: dict[str, str],
+    options: DemosSection | None = None,
+    curation: Curation | None = None,
+) -> Selection:
     """Structure and score every unit, then choose k demonstrations per style.
 
     ``labels`` maps driver id → ``risky`` / ``cautious`` / ``unlabelled``. Deterministic: the
@@ -214,7 +261,9 @@ def select_demonstrations(units: list[InterviewUnit], labels: dict[str, str], op
     warnings: list[str] = []
     unknown = [c for c in options.conditions if c not in KEYS]
     if unknown:
-        raise InputError(None, f"unknown condition(s) {unknown}; expected some of {list(KEYS)}", field="demos.conditions")
+        raise InputError(
+            None, f"unknown condition(s) {unknown}; expected some of {list(KEYS)}", field="demos.conditions"
+        )
     scored = [apply_rewrites(structure(u, options, labels.get(u.driver_id, "unlabelled")), curation) for u in units]
     by_id = {s.unit.unit_id: s for s in scored}
     if len(by_id) != len(scored):
@@ -225,11 +274,43 @@ def select_demonstrations(units: list[InterviewUnit], labels: dict[str, str], op
 
 
 UNIT_COLUMNS = (
-    "unit_id", "driver_id", "group", "driver_label", "condition", "source", "sheet", "cell", "line", "span_start",
-    "span_end", "zh_cell", "zh_line", "zh_span_start", "zh_span_end", "language", "alignment", "index", "marker",
-    "heading", "speaker", "question", "text", "text_en", "text_zh", "situation", "reasoning", "action",
-    "action_confidence", "unmapped_reason", "action_cues", "style_score", "risky_cues", "cautious_cues", "style_cues",
-    "curation", "selection",
+    "unit_id",
+    "driver_id",
+    "group",
+    "driver_label",
+    "condition",
+    "source",
+    "sheet",
+    "cell",
+    "line",
+    "span_start",
+    "span_end",
+    "zh_cell",
+    "zh_line",
+    "zh_span_start",
+    "zh_span_end",
+    "language",
+    "alignment",
+    "index",
+    "marker",
+    "heading",
+    "speaker",
+    "question",
+    "text",
+    "text_en",
+    "text_zh",
+    "situation",
+    "reasoning",
+    "action",
+    "action_confidence",
+    "unmapped_reason",
+    "action_cues",
+    "style_score",
+    "risky_cues",
+    "cautious_cues",
+    "style_cues",
+    "curation",
+    "selection",
 )
 
 
@@ -238,17 +319,45 @@ def units_rows(selection: Selection) -> list[dict]:
     rows = []
     for s in selection.scored:
         u = s.unit
-        rows.append({
-            "unit_id": u.unit_id, "driver_id": u.driver_id, "group": u.group, "driver_label": s.driver_label,
-            "condition": u.condition, "source": u.source, "sheet": u.sheet, "cell": u.cell, "line": u.line,
-            "span_start": u.span_start, "span_end": u.span_end, "zh_cell": u.zh_cell, "zh_line": u.zh_line,
-            "zh_span_start": u.zh_span_start, "zh_span_end": u.zh_span_end, "language": u.language,
-            "alignment": u.alignment, "index": u.index, "marker": u.marker, "heading": u.heading, "speaker": u.speaker,
-            "question": u.question, "text": u.text, "text_en": u.text_en, "text_zh": u.text_zh,
-            "situation": s.situation, "reasoning": s.reasoning, "action": s.action,
-            "action_confidence": s.action_confidence, "unmapped_reason": s.unmapped_reason,
-            "action_cues": " | ".join(s.action_cues), "style_score": s.style_score, "risky_cues": s.risky_cues,
-            "cautious_cues": s.cautious_cues, "style_cues": " | ".join(s.style_cues), "curation": s.curation,
-            "selection": selection.notes.get(u.unit_id, ""),
-        })
+        rows.append(
+            {
+                "unit_id": u.unit_id,
+                "driver_id": u.driver_id,
+                "group": u.group,
+                "driver_label": s.driver_label,
+                "condition": u.condition,
+                "source": u.source,
+                "sheet": u.sheet,
+                "cell": u.cell,
+                "line": u.line,
+                "span_start": u.span_start,
+                "span_end": u.span_end,
+                "zh_cell": u.zh_cell,
+                "zh_line": u.zh_line,
+                "zh_span_start": u.zh_span_start,
+                "zh_span_end": u.zh_span_end,
+                "language": u.language,
+                "alignment": u.alignment,
+                "index": u.index,
+                "marker": u.marker,
+                "heading": u.heading,
+                "speaker": u.speaker,
+                "question": u.question,
+                "text": u.text,
+                "text_en": u.text_en,
+                "text_zh": u.text_zh,
+                "situation": s.situation,
+                "reasoning": s.reasoning,
+                "action": s.action,
+                "action_confidence": s.action_confidence,
+                "unmapped_reason": s.unmapped_reason,
+                "action_cues": " | ".join(s.action_cues),
+                "style_score": s.style_score,
+                "risky_cues": s.risky_cues,
+                "cautious_cues": s.cautious_cues,
+                "style_cues": " | ".join(s.style_cues),
+                "curation": s.curation,
+                "selection": selection.notes.get(u.unit_id, ""),
+            }
+        )
     return rows

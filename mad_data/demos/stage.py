@@ -95,16 +95,22 @@ def units_frame(selection: Selection):
     return frame
 
 
-def write_outputs(selection: Selection, out_dir: str | Path, driver_template: str | None = None,
-                  coach_template: str | None = None, template_names: tuple[str, str] = ("<driver>", "<coach>")) -> list[Path]:
+def write_outputs(
+    selection: Selection,
+    out_dir: str | Path,
+    driver_template: str | None = None,
+    coach_template: str | None = None,
+    template_names: tuple[str, str] = ("<driver>", "<coach>"),
+) -> list[Path]:
     """Write the stage's outputs for a selection into ``out_dir``; return the paths."""
     out = Path(out_dir)
     written = []
     for style in ("cautious", "risky"):
         path = out / "demonstrations" / f"{style}.jsonl"
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text("".join(d.to_jsonl() + "\n" for d in selection.demonstrations[style]), encoding="utf-8",
-                        newline="\n")
+        path.write_text(
+            "".join(d.to_jsonl() + "\n" for d in selection.demonstrations[style]), encoding="utf-8", newline="\n"
+        )
         written.append(path)
     path = out / "demonstrations" / "units.parquet"
     write_parquet(units_frame(selection), path)
@@ -112,8 +118,10 @@ def write_outputs(selection: Selection, out_dir: str | Path, driver_template: st
     (out / "prompts").mkdir(parents=True, exist_ok=True)
     for style in PROMPT_STYLES:
         units = selection.demonstrations.get(style, [])
-        for kind, stem, template, name in (("driver", "demonstration", driver_template, template_names[0]),
-                                           ("coach", "feedback", coach_template, template_names[1])):
+        for kind, stem, template, name in (
+            ("driver", "demonstration", driver_template, template_names[0]),
+            ("coach", "feedback", coach_template, template_names[1]),
+        ):
             path = out / "prompts" / f"{stem}_{style}.txt"
             path.write_text(render(kind, style, units, template, name), encoding="utf-8", newline="")
             written.append(path)
@@ -131,8 +139,7 @@ def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: t
     folder = raw / options.folder  # as the user would open it: errors name this path
     extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
     skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
-    units, warnings = read_interviews(folder, options, prefix=options.folder.rstrip("/"), skip=skip,
-                                      root=raw)
+    units, warnings = read_interviews(folder, options, prefix=options.folder.rstrip("/"), skip=skip, root=raw)
     unknown = sorted({u.driver_id for u in units} - set(labels))
     if unknown:
         warnings.append(f"interviews of driver(s) not in the driver table, never chosen: {', '.join(unknown)}")
@@ -141,7 +148,11 @@ def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: t
         resolve_in(raw, demos.curation, _config_file(raw), "demos.curation")
         curation = read_curation(raw / demos.curation, {u.unit_id for u in units}, source=demos.curation)
     selection = select_demonstrations(units, labels, demos, curation)
-    write_outputs(selection, tmp, _template(raw, demos.driver_template, "demos.driver_template"),
-                  _template(raw, demos.coach_template, "demos.coach_template"),
-                  (demos.driver_template or "<driver>", demos.coach_template or "<coach>"))
+    write_outputs(
+        selection,
+        tmp,
+        _template(raw, demos.driver_template, "demos.driver_template"),
+        _template(raw, demos.coach_template, "demos.coach_template"),
+        (demos.driver_template or "<driver>", demos.coach_template or "<coach>"),
+    )
     return warnings + selection.warnings

@@ -19,8 +19,11 @@ from mad_data.interviews.conditions import BY_KEY
 from mad_data.interviews.model import InterviewUnit
 
 _SENTENCE = {"en": re.compile(r"(?<=[.!?;])\s+|\n+"), "zh": re.compile(r"(?<=[。！？；;!?])|\n+")}
-_CIRCUMSTANCE = re.compile(r"^(?:when|if|upon|before|after|at|on|in|while|during|for|approaching|as|once|turning|"
-                           r"making|entering|changing|crossing|here|at that point)\b[^,:;]*[,:]", re.IGNORECASE)
+_CIRCUMSTANCE = re.compile(
+    r"^(?:when|if|upon|before|after|at|on|in|while|during|for|approaching|as|once|turning|"
+    r"making|entering|changing|crossing|here|at that point)\b[^,:;]*[,:]",
+    re.IGNORECASE,
+)
 _CIRCUMSTANCE_ZH = re.compile(r"^[^，。；：,:;]{1,30}(?:的时候|时|前|后|之前|之后|路口|：|:)[，,：:]?")
 
 
@@ -41,8 +44,9 @@ def condition_label(condition: str | None, language: str = "en") -> str:
     return found.label if language == "en" else found.names_zh[0]
 
 
-def situation_and_reasoning(text: str, condition: str | None, language: str, action: str,
-                            options: DemosSection | None = None) -> tuple[str, str]:
+def situation_and_reasoning(
+    text: str, condition: str | None, language: str, action: str, options: DemosSection | None = None
+) -> tuple[str, str]:
     """Situation: the condition, then the circumstances named before the driver acts — the
     sentences before the first one with an action cue (at most ``situation_sentences``), or a
     leading "When …," clause; Reasoning: the rest of the text (all of it in the second case)."""
@@ -62,13 +66,13 @@ def situation_and_reasoning(text: str, condition: str | None, language: str, act
                 break
             lead.append(sentence)
     if lead:
-        rest = sentences[len(lead):]
+        rest = sentences[len(lead) :]
         joiner = " " if language == "en" else ""
         return f"{label}{colon}{joiner.join(lead)}", joiner.join(rest)
     pattern = _CIRCUMSTANCE if language == "en" else _CIRCUMSTANCE_ZH
     match = pattern.match(flat)
     if match and match.end() < len(flat):
-        circumstance = flat[:match.end()].rstrip(",:，：").strip()
+        circumstance = flat[: match.end()].rstrip(",:，：").strip()
         return f"{label}{colon}{circumstance}", flat
     return label + ("." if language == "en" else "。"), flat
 
@@ -84,8 +88,16 @@ def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_l
     text = (english if language == "en" else chinese) or unit.text
     situation, reasoning = situation_and_reasoning(text, unit.condition, language, mapping.action, options)
     return ScoredUnit(
-        unit=unit, driver_label=driver_label, situation=situation, reasoning=reasoning or situation,
-        action=mapping.action, action_confidence=mapping.confidence, unmapped_reason=mapping.reason,
-        action_cues=mapping.cues, style_score=cues.score, risky_cues=cues.risky, cautious_cues=cues.cautious,
+        unit=unit,
+        driver_label=driver_label,
+        situation=situation,
+        reasoning=reasoning or situation,
+        action=mapping.action,
+        action_confidence=mapping.confidence,
+        unmapped_reason=mapping.reason,
+        action_cues=mapping.cues,
+        style_score=cues.score,
+        risky_cues=cues.risky,
+        cautious_cues=cues.cautious,
         style_cues=cues.cues,
     )

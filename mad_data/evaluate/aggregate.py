@@ -22,8 +22,11 @@ SPREAD = ("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct", "collisions_p
 
 def _spread(values: list[float | None]) -> dict:
     present = np.array([v for v in values if v is not None], dtype=np.float64)
-    return {"mean": float(present.mean()) if present.size else None,
-            "sd": float(present.std(ddof=1)) if present.size > 1 else None, "n": int(present.size)}
+    return {
+        "mean": float(present.mean()) if present.size else None,
+        "sd": float(present.std(ddof=1)) if present.size > 1 else None,
+        "n": int(present.size),
+    }
 
 
 def _pooled(runs: list[dict], column: str, weight: str) -> float | None:
@@ -66,9 +69,16 @@ def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
         return rows
     for minute, group in minutes.groupby("minute", sort=True):
         used = group[group["moving_samples"] > 0]
-        rows.append({"minute": int(minute), "n_runs": int(used["run_id"].nunique()),
-                     **{c: (float(used[c].mean()) if used[c].notna().any() else None)
-                        for c in ("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct")}})
+        rows.append(
+            {
+                "minute": int(minute),
+                "n_runs": int(used["run_id"].nunique()),
+                **{
+                    c: (float(used[c].mean()) if used[c].notna().any() else None)
+                    for c in ("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct")
+                },
+            }
+        )
     return rows
 
 
@@ -82,21 +92,31 @@ def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, op
         study, study_d = _pooled_rate(scored, "collisions_per_m_study", _study_denominator)
         whole, whole_d = _pooled_rate(scored, "collisions_per_m_whole_run", _whole_denominator)
         chosen, chosen_d = (study, study_d) if options.collision_rate == "study" else (whole, whole_d)
-        km = (lambda v: None if v is None else v * 1000.0)
+        km = lambda v: None if v is None else v * 1000.0
         record = {
-            "condition": code, "method": method_of(code), "style": style_of(code),
-            "n_runs": len(mine), "n_scored": len(scored),
-            "n_ok": sum(r["status"] == "ok" for r in mine), "n_partial": sum(r["status"] == "partial" for r in mine),
-            "n_failed": sum(r["status"] == "failed" for r in mine), "run_ids": [r["run_id"] for r in mine],
-            "time_base": options.time_base, "distance_source": options.distance_source,
+            "condition": code,
+            "method": method_of(code),
+            "style": style_of(code),
+            "n_runs": len(mine),
+            "n_scored": len(scored),
+            "n_ok": sum(r["status"] == "ok" for r in mine),
+            "n_partial": sum(r["status"] == "partial" for r in mine),
+            "n_failed": sum(r["status"] == "failed" for r in mine),
+            "run_ids": [r["run_id"] for r in mine],
+            "time_base": options.time_base,
+            "distance_source": options.distance_source,
             "collision_rate": options.collision_rate,
-            "samples": sum(r["samples"] for r in scored), "moving_samples": sum(r["moving_samples"] for r in scored),
+            "samples": sum(r["samples"] for r in scored),
+            "moving_samples": sum(r["moving_samples"] for r in scored),
             "duration_s": float(sum(r["duration_s"] or 0.0 for r in scored)),
             "moving_time_s": float(sum(r["moving_time_s"] or 0.0 for r in scored)),
             "distance_m": float(sum(r["distance_m"] or 0.0 for r in scored)),
             "collisions": int(sum(r["collisions"] or 0 for r in scored)),
-            "collisions_per_m": chosen, "collisions_per_km": km(chosen), "rate_denominator_m": chosen_d,
-            "collisions_per_km_study": km(study), "collisions_per_km_whole_run": km(whole),
+            "collisions_per_m": chosen,
+            "collisions_per_km": km(chosen),
+            "rate_denominator_m": chosen_d,
+            "collisions_per_km_study": km(study),
+            "collisions_per_km_whole_run": km(whole),
             "mean_speed_mps": _pooled(scored, "mean_speed_mps", "moving_samples"),
             "mean_throttle_pct": _pooled(scored, "mean_throttle_pct", "moving_samples"),
             "mean_brake_pct": _pooled(scored, "mean_brake_pct", "moving_samples"),
@@ -104,7 +124,9 @@ def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, op
             "brake_on_share_pct": _pooled(scored, "brake_on_share_pct", "moving_samples"),
             "across_runs": {c: _spread([r[c] for r in scored]) for c in SPREAD},
             "per_minute": condition_minutes(minutes[minutes["condition"] == code] if not minutes.empty else minutes),
-            "gpt": gpt_stats(answers[answers["condition"] == code] if not answers.empty else answers, with_series=False),
+            "gpt": gpt_stats(
+                answers[answers["condition"] == code] if not answers.empty else answers, with_series=False
+            ),
         }
         out.append(record)
     return out

@@ -65,7 +65,10 @@ class EvaluationResult:
 
 # -- options ---------------------------------------------------------------------------------------
 
-def load_options(config_path: str | Path | None, runs_dir: str | Path | None = None) -> tuple[EvaluateSection, Path | None]:
+
+def load_options(
+    config_path: str | Path | None, runs_dir: str | Path | None = None
+) -> tuple[EvaluateSection, Path | None]:
     """The ``[evaluate]`` table of ``config_path``, or of ``RUNS/mad-data.toml`` when no path is
     given and that file exists; defaults otherwise. Other tables of the file are not read."""
     path = Path(config_path) if config_path is not None else None
@@ -91,6 +94,7 @@ def options_digest(options: EvaluateSection) -> str:
 
 # -- scoring ---------------------------------------------------------------------------------------
 
+
 def _tool_versions() -> dict[str, str]:
     return tool_versions(("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"))
 
@@ -114,6 +118,7 @@ class Evaluation:
     written as its run is scored (into ``step_dir``: the output's staging folder, or a temporary
     folder removed with this object), so memory stays proportional to one run; ``steps`` reads
     the parts back as one table."""
+
     metrics: EvaluationMetrics
     step_dir: Path
     step_files: list[str]
@@ -146,8 +151,9 @@ def _spill_steps(result: RunResult, folder: Path) -> str | None:
     if steps is None or steps.empty:
         return None
     rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
-    write_parquet(steps[STEP_PART_COLUMNS].astype({c: "float64" for c in _STEP_FLOATS}).reset_index(drop=True),
-                  folder / rel)
+    write_parquet(
+        steps[STEP_PART_COLUMNS].astype({c: "float64" for c in _STEP_FLOATS}).reset_index(drop=True), folder / rel
+    )
     return rel
 
 
@@ -158,10 +164,15 @@ def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)[columns]
 
 
-def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
-             progress: Callable[[str, int], Callable[[], None]] | None = None,
-             config_file: Path | None = None, executor: Executor | None = None,
-             step_dir: Path | None = None) -> Evaluation:
+def evaluate(
+    runs_dir: str | Path,
+    options: EvaluateSection | None = None,
+    jobs: int = 1,
+    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    config_file: Path | None = None,
+    executor: Executor | None = None,
+    step_dir: Path | None = None,
+) -> Evaluation:
     """Score every run and compare the conditions; nothing is written but the per-step part
     files, into ``step_dir`` (default: a temporary folder that goes with the result). Runs are
     scored through ``executor`` (default: ``jobs`` local processes), :data:`CHUNK_RUNS` at a
@@ -180,7 +191,7 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
     columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS, "answers": ANSWER_COLUMNS}
     try:
         for start in range(0, len(specs), CHUNK_RUNS):
-            chunk = [(str(root), spec, options) for spec in specs[start:start + CHUNK_RUNS]]
+            chunk = [(str(root), spec, options) for spec in specs[start : start + CHUNK_RUNS]]
             results: list[RunResult] = run_all(score_run, chunk, jobs=jobs, progress=tick, executor=executor)
             for result in results:  # reduced to compact records before the next chunk is scored
                 rel = _spill_steps(result, step_dir)
@@ -195,7 +206,9 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
         if temporary:
             shutil.rmtree(step_dir, ignore_errors=True)
         raise
-    minutes, collisions, answers = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions", "answers"))
+    minutes, collisions, answers = (
+        _concat(parts[name], columns[name]) for name in ("minutes", "collisions", "answers")
+    )
     del parts
     conditions = [_clean(c) for c in aggregate(runs, minutes, answers, options)]
     comparisons = _clean(compare(minutes, conditions, options))
@@ -203,15 +216,24 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
         inputs[RUNS_TOML] = hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()
     counts = {s: sum(r["status"] == s for r in runs) for s in ("ok", "partial", "failed")}
     provenance = {
-        "version": __version__, "tool_versions": _tool_versions(), "config": options.model_dump(mode="json"),
+        "version": __version__,
+        "tool_versions": _tool_versions(),
+        "config": options.model_dump(mode="json"),
         "config_sha256": options_digest(options),
         "config_file": config_file.name if config_file else None,
         "config_file_sha256": hashlib.sha256(config_file.read_bytes()).hexdigest() if config_file else None,
         "inputs": dict(sorted(inputs.items())),
     }
-    metrics = EvaluationMetrics.model_validate({
-        "runs": runs, "conditions": conditions, "missing_conditions": missing_conditions(runs),
-        "status_counts": counts, "comparisons": comparisons, "provenance": provenance})
+    metrics = EvaluationMetrics.model_validate(
+        {
+            "runs": runs,
+            "conditions": conditions,
+            "missing_conditions": missing_conditions(runs),
+            "status_counts": counts,
+            "comparisons": comparisons,
+            "provenance": provenance,
+        }
+    )
     evaluation = Evaluation(metrics, step_dir, step_files, minutes, collisions, answers)
     if temporary:
         weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
@@ -220,10 +242,23 @@ def evaluate(runs_dir: str | Path, options: EvaluateSection | None = None, jobs:
 
 # -- tables ----------------------------------------------------------------------------------------
 
+
 def _flat_gpt(prefix: str, stats: dict | None) -> dict:
-    keys = ("answers", "driver_answers", "coach_answers", "parse_failed", "repaired", "latency_mean_s",
-            "latency_median_s", "coach_good", "coach_bad", "coach_good_pct", "guideline_chars_first",
-            "guideline_chars_last", "guideline_growth_chars")
+    keys = (
+        "answers",
+        "driver_answers",
+        "coach_answers",
+        "parse_failed",
+        "repaired",
+        "latency_mean_s",
+        "latency_median_s",
+        "coach_good",
+        "coach_bad",
+        "coach_good_pct",
+        "guideline_chars_first",
+        "guideline_chars_last",
+        "guideline_growth_chars",
+    )
     out = {f"{prefix}{k}": (stats or {}).get(k) for k in keys}
     for action, count in ((stats or {}).get("actions") or {}).items():
         out[f"{prefix}action_{action}"] = count
@@ -236,8 +271,10 @@ def _typed(rows: list[dict]) -> pd.DataFrame:
     for column in frame.columns:
         values = [v for v in frame[column] if v is not None and not (isinstance(v, float) and math.isnan(v))]
         if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-            frame[column] = pd.array([None if v is None or (isinstance(v, float) and math.isnan(v)) else int(v)
-                                      for v in frame[column]], dtype="Int64")
+            frame[column] = pd.array(
+                [None if v is None or (isinstance(v, float) and math.isnan(v)) else int(v) for v in frame[column]],
+                dtype="Int64",
+            )
     return frame
 
 
@@ -258,8 +295,11 @@ def condition_table(metrics: EvaluationMetrics) -> pd.DataFrame:
         row = {k: v for k, v in record.items() if k not in ("per_minute", "gpt", "across_runs", "run_ids")}
         row["run_ids"] = " ".join(record["run_ids"])
         for column, spread in record["across_runs"].items():
-            row[f"{column}_run_mean"], row[f"{column}_run_sd"], row[f"{column}_run_n"] = \
-                spread["mean"], spread["sd"], spread["n"]
+            row[f"{column}_run_mean"], row[f"{column}_run_sd"], row[f"{column}_run_n"] = (
+                spread["mean"],
+                spread["sd"],
+                spread["n"],
+            )
         row.update(_flat_gpt("gpt_", record["gpt"]))
         rows.append(row)
     return _typed(rows)
@@ -267,16 +307,25 @@ def condition_table(metrics: EvaluationMetrics) -> pd.DataFrame:
 
 def condition_minute_table(metrics: EvaluationMetrics) -> pd.DataFrame:
     rows = [{"condition": c.condition, **m.model_dump()} for c in metrics.conditions for m in c.per_minute]
-    return _typed(rows) if rows else pd.DataFrame(columns=["condition", "minute", "n_runs", "mean_speed_mps",
-                                                            "mean_throttle_pct", "mean_brake_pct"])
+    return (
+        _typed(rows)
+        if rows
+        else pd.DataFrame(
+            columns=["condition", "minute", "n_runs", "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct"]
+        )
+    )
 
 
 def _sorted(frame: pd.DataFrame, *keys: str) -> pd.DataFrame:
     if frame.empty:
         return frame
     order = frame["condition"].map({c: condition_order(c) for c in frame["condition"].unique()})
-    return (frame.assign(_order=order).sort_values(["_order", *keys], kind="mergesort")
-            .drop(columns="_order").reset_index(drop=True))
+    return (
+        frame.assign(_order=order)
+        .sort_values(["_order", *keys], kind="mergesort")
+        .drop(columns="_order")
+        .reset_index(drop=True)
+    )
 
 
 def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
@@ -291,8 +340,10 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_csv(_sorted(evaluation.collisions, "run_id", "line"), folder / "collisions.csv")
     write_csv(_sorted(evaluation.answers, "run_id", "file", "line"), folder / "gpt_answers.csv")
     comparisons = dumped["comparisons"]
-    kw = [{**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}
-          for r in comparisons["kruskal_wallis"]]
+    kw = [
+        {**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}
+        for r in comparisons["kruskal_wallis"]
+    ]
     write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
     for name in ("pairwise", "separation", "style_check"):
         write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
@@ -310,7 +361,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
 def step_partition(condition: str, run_id: str) -> str:
     """The part file of one run in the per-step dataset, relative to the output folder: the run
     id without its ``<condition>/`` prefix, URI-encoded as pyarrow's hive partitioning reads it."""
-    run = run_id[len(condition) + 1:] if run_id.startswith(condition + "/") else run_id
+    run = run_id[len(condition) + 1 :] if run_id.startswith(condition + "/") else run_id
     return f"{STEPS_DIR}/condition={quote(condition, safe='')}/run={quote(run, safe='')}/part-0.parquet"
 
 
@@ -330,14 +381,21 @@ def write_steps(steps: pd.DataFrame, folder: Path) -> list[str]:
 
 # -- the commit ------------------------------------------------------------------------------------
 
+
 def _check_replaceable(out: Path) -> None:
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / METRICS_FILE).is_file())):
         raise InputError(out, f"exists and is not an evaluation output (no {METRICS_FILE}); choose another --out")
 
 
-def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateSection | None = None, jobs: int = 1,
-                   progress: Callable[[str, int], Callable[[], None]] | None = None,
-                   config_file: Path | None = None, executor: Executor | None = None) -> EvaluationResult:
+def run_evaluation(
+    runs_dir: str | Path,
+    out_dir: str | Path,
+    options: EvaluateSection | None = None,
+    jobs: int = 1,
+    progress: Callable[[str, int], Callable[[], None]] | None = None,
+    config_file: Path | None = None,
+    executor: Executor | None = None,
+) -> EvaluationResult:
     """Score ``runs_dir`` and write ``out_dir`` (replacing it whole, atomically); runs are
     scored through ``executor`` (default: ``jobs`` local processes), outputs written here."""
     options = options or EvaluateSection()
@@ -348,9 +406,14 @@ def run_evaluation(runs_dir: str | Path, out_dir: str | Path, options: EvaluateS
     _check_replaceable(out)
     with StagedOutput(out, "evaluation", "evaluating") as commit:
         # each run's per-step part goes into the staging folder as it is scored
-        evaluation = evaluate(runs_dir, options, jobs=jobs, progress=progress, config_file=config_file,
-                              executor=executor, step_dir=commit.staging)
+        evaluation = evaluate(
+            runs_dir,
+            options,
+            jobs=jobs,
+            progress=progress,
+            config_file=config_file,
+            executor=executor,
+            step_dir=commit.staging,
+        )
         files = write_outputs(evaluation, commit.staging, options)
     return EvaluationResult(out, evaluation.metrics, files)
-
-

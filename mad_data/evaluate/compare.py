@@ -41,8 +41,13 @@ def kruskal_wallis(minutes: pd.DataFrame, codes: list[str]) -> list[dict]:
     for metric, column in METRICS.items():
         groups = {c: _values(minutes, c, column) for c in codes}
         usable = {c: v for c, v in groups.items() if v.size}
-        record = {"metric": metric, "n": {c: int(v.size) for c, v in groups.items()}, "statistic": None,
-                  "p_value": None, "note": None}
+        record = {
+            "metric": metric,
+            "n": {c: int(v.size) for c, v in groups.items()},
+            "statistic": None,
+            "p_value": None,
+            "note": None,
+        }
         if len(usable) < 2:
             record["note"] = "fewer than two conditions with per-minute means"
         elif np.unique(np.concatenate(list(usable.values()))).size == 1:
@@ -70,11 +75,20 @@ def pairwise(minutes: pd.DataFrame, codes: list[str], alpha: float) -> list[dict
         for a, b in itertools.combinations(codes, 2):
             x, y = _values(minutes, a, column), _values(minutes, b, column)
             u, p = mann_whitney(x, y)
-            rows.append({"metric": metric, "a": a, "b": b, "n_a": int(x.size), "n_b": int(y.size),
-                         "median_a": float(np.median(x)) if x.size else None,
-                         "median_b": float(np.median(y)) if y.size else None,
-                         "u_statistic": u, "p_value": p,
-                         "cliffs_delta": cliffs_delta(u, x.size, y.size) if u is not None else None})
+            rows.append(
+                {
+                    "metric": metric,
+                    "a": a,
+                    "b": b,
+                    "n_a": int(x.size),
+                    "n_b": int(y.size),
+                    "median_a": float(np.median(x)) if x.size else None,
+                    "median_b": float(np.median(y)) if y.size else None,
+                    "u_statistic": u,
+                    "p_value": p,
+                    "cliffs_delta": cliffs_delta(u, x.size, y.size) if u is not None else None,
+                }
+            )
         for row, adjusted in zip(rows, holm([r["p_value"] for r in rows])):
             row["p_holm"] = adjusted
             row["significant"] = None if adjusted is None else bool(adjusted < alpha)
@@ -92,10 +106,16 @@ def _statistic(rows: pd.DataFrame, metric: str) -> float | None:
 
 def _bootstrap(c: pd.DataFrame, r: pd.DataFrame, metric: str, samples: int, rng) -> np.ndarray:
     """Bootstrap distribution of statistic(R) − statistic(C), resampling rows within each."""
+
     def draws(rows: pd.DataFrame) -> np.ndarray:
         if metric == "collisions_per_km":
-            return bootstrap_ratio(rows["collisions"].to_numpy(dtype=np.float64),
-                                   rows["distance_m"].to_numpy(dtype=np.float64), samples, rng, scale=1000.0)
+            return bootstrap_ratio(
+                rows["collisions"].to_numpy(dtype=np.float64),
+                rows["distance_m"].to_numpy(dtype=np.float64),
+                samples,
+                rng,
+                scale=1000.0,
+            )
         return bootstrap_means(rows[METRICS[metric]].to_numpy(dtype=np.float64), samples, rng)
 
     return draws(r) - draws(c)
@@ -119,10 +139,21 @@ def separation(minutes: pd.DataFrame, codes: list[str], options: EvaluateSection
             if c_code not in codes or r_code not in codes:
                 continue
             c, r = _rows_for(minutes, c_code, metric), _rows_for(minutes, r_code, metric)
-            record = {"method": method, "metric": metric, "cautious": None, "risky": None, "difference": None,
-                      "ci_low": None, "ci_high": None, "confidence": level,
-                      "bootstrap_samples": options.bootstrap_samples, "seed": options.bootstrap_seed,
-                      "n_cautious": int(len(c)), "n_risky": int(len(r)), "rank": None}
+            record = {
+                "method": method,
+                "metric": metric,
+                "cautious": None,
+                "risky": None,
+                "difference": None,
+                "ci_low": None,
+                "ci_high": None,
+                "confidence": level,
+                "bootstrap_samples": options.bootstrap_samples,
+                "seed": options.bootstrap_seed,
+                "n_cautious": int(len(c)),
+                "n_risky": int(len(r)),
+                "rank": None,
+            }
             if len(c) and len(r):
                 record["cautious"], record["risky"] = _statistic(c, metric), _statistic(r, metric)
                 if record["cautious"] is not None and record["risky"] is not None:
@@ -133,8 +164,10 @@ def separation(minutes: pd.DataFrame, codes: list[str], options: EvaluateSection
                         record["ci_low"], record["ci_high"] = interval
             out.append(record)
     for metric in SEPARATION_METRICS:
-        ranked = sorted((r for r in out if r["metric"] == metric and r["difference"] is not None),
-                        key=lambda r: (-abs(r["difference"]), r["method"]))
+        ranked = sorted(
+            (r for r in out if r["metric"] == metric and r["difference"] is not None),
+            key=lambda r: (-abs(r["difference"]), r["method"]),
+        )
         for place, record in enumerate(ranked, 1):
             record["rank"] = place
     return out
@@ -158,10 +191,23 @@ def style_check(minutes: pd.DataFrame, conditions: list[dict], options: Evaluate
     for code in sorted(by_code, key=condition_order):
         baseline = options.style_baselines[code[0]]
         intended = style_of(code)
-        record = {"condition": code, "method": method_of(code), "intended": intended, "baseline": baseline,
-                  "measured": "undetermined", "agrees": None, "test": options.style_test,
-                  "speed_dev_pct": None, "throttle_dev_pct": None, "brake_dev_pct": None,
-                  "speed_p": None, "throttle_p": None, "speed_z": None, "throttle_z": None, "reason": ""}
+        record = {
+            "condition": code,
+            "method": method_of(code),
+            "intended": intended,
+            "baseline": baseline,
+            "measured": "undetermined",
+            "agrees": None,
+            "test": options.style_test,
+            "speed_dev_pct": None,
+            "throttle_dev_pct": None,
+            "brake_dev_pct": None,
+            "speed_p": None,
+            "throttle_p": None,
+            "speed_z": None,
+            "throttle_z": None,
+            "reason": "",
+        }
         if code == baseline:
             record.update(measured="baseline", reason=f"{code} is the not-aligned baseline of {method_of(code)}")
             out.append(record)
@@ -170,8 +216,14 @@ def style_check(minutes: pd.DataFrame, conditions: list[dict], options: Evaluate
             record["reason"] = f"baseline {baseline} has no runs"
             out.append(record)
             continue
-        for channel, column in (("speed", "mean_speed_mps"), ("throttle", "mean_throttle_pct"), ("brake", "mean_brake_pct")):
-            record[f"{channel}_dev_pct"] = _dev(_pooled_of(by_code, code, column), _pooled_of(by_code, baseline, column))
+        for channel, column in (
+            ("speed", "mean_speed_mps"),
+            ("throttle", "mean_throttle_pct"),
+            ("brake", "mean_brake_pct"),
+        ):
+            record[f"{channel}_dev_pct"] = _dev(
+                _pooled_of(by_code, code, column), _pooled_of(by_code, baseline, column)
+            )
         decision = {}
         for channel in ("speed", "throttle"):
             column = METRICS[channel]
@@ -242,4 +294,3 @@ def compare(minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSect
         "separation": separation(minutes, codes, options),
         "style_check": style_check(minutes, conditions, options),
     }
-

@@ -15,14 +15,30 @@ STYLES = {"C": "cautious", "N": "not-aligned", "R": "risky"}
 CONDITIONS = ("DC", "DN", "DR", "FC", "FN", "FR", "MC", "MR")
 
 _METHOD_WORDS = {
-    "d": "D", "demo": "D", "demos": "D", "demonstration": "D", "demonstrations": "D",
-    "f": "F", "feedback": "F",
-    "m": "M", "multi": "M", "multialignment": "M", "multi-alignment": "M", "multi_alignment": "M",
+    "d": "D",
+    "demo": "D",
+    "demos": "D",
+    "demonstration": "D",
+    "demonstrations": "D",
+    "f": "F",
+    "feedback": "F",
+    "m": "M",
+    "multi": "M",
+    "multialignment": "M",
+    "multi-alignment": "M",
+    "multi_alignment": "M",
 }
 _STYLE_WORDS = {
-    "c": "C", "cautious": "C", "careful": "C",
-    "r": "R", "risky": "R",
-    "n": "N", "notaligned": "N", "not-aligned": "N", "not_aligned": "N", "none": "N",
+    "c": "C",
+    "cautious": "C",
+    "careful": "C",
+    "r": "R",
+    "risky": "R",
+    "n": "N",
+    "notaligned": "N",
+    "not-aligned": "N",
+    "not_aligned": "N",
+    "none": "N",
 }
 
 

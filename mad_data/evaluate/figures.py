@@ -47,8 +47,15 @@ def _bars(axis, codes, values, errors=None, runs=None):
         if value is None:
             axis.text(xi, 0, "n/a", ha="center", va="bottom", fontsize=8)
             continue
-        axis.bar(xi, value, width=0.8, color=STYLE_COLOURS[code[1]], hatch=METHOD_HATCH[code[0]],
-                 edgecolor="black", linewidth=0.6)
+        axis.bar(
+            xi,
+            value,
+            width=0.8,
+            color=STYLE_COLOURS[code[1]],
+            hatch=METHOD_HATCH[code[0]],
+            edgecolor="black",
+            linewidth=0.6,
+        )
     if errors is not None:
         for xi, value, error in zip(x, values, errors):
             if value is not None and error is not None:
@@ -69,8 +76,10 @@ def _legend(figure, columns: int = 6):
     from matplotlib.patches import Patch
 
     handles = [Patch(facecolor=STYLE_COLOURS[s], edgecolor="black", label=STYLE_NAMES[s]) for s in "CNR"]
-    handles += [Patch(facecolor="white", edgecolor="black", hatch=METHOD_HATCH[m] or None, label=name)
-                for m, name in METHODS.items()]
+    handles += [
+        Patch(facecolor="white", edgecolor="black", hatch=METHOD_HATCH[m] or None, label=name)
+        for m, name in METHODS.items()
+    ]
     if columns == 3:  # legends fill column by column: first row the styles, second the methods
         handles = [h for pair in zip(handles[:3], handles[3:]) for h in pair]
     figure.legend(handles=handles, loc="upper center", ncol=columns, fontsize=8, frameon=False)
@@ -80,25 +89,34 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     folder.mkdir(parents=True, exist_ok=True)
     codes = [c["condition"] for c in conditions]
     written = []
-    definition = ("distance counted up to the last collision" if options.collision_rate == "study"
-                  else "whole-run distance")
+    definition = (
+        "distance counted up to the last collision" if options.collision_rate == "study" else "whole-run distance"
+    )
     clock = "simulator time" if options.time_base == "sim" else "wall-clock time"
 
     figure = new_figure(6.4, 4.2)
     axis = figure.add_subplot(1, 1, 1)
-    per_run = [[r["collisions_per_km"] for r in runs if r["condition"] == c and r["collisions_per_km"] is not None]
-               for c in codes]
+    per_run = [
+        [r["collisions_per_km"] for r in runs if r["condition"] == c and r["collisions_per_km"] is not None]
+        for c in codes
+    ]
     _bars(axis, codes, [c["collisions_per_km"] for c in conditions], runs=per_run)
     axis.set_ylabel("collisions per km")
-    axis.set_title(f"Collision rate per condition, pooled over runs (dots: runs)\n{definition}; "
-                   f"distance from {options.distance_source}", fontsize=9)
+    axis.set_title(
+        f"Collision rate per condition, pooled over runs (dots: runs)\n{definition}; "
+        f"distance from {options.distance_source}",
+        fontsize=9,
+    )
     _legend(figure, columns=3)
     figure.subplots_adjust(top=0.76, bottom=0.14)
     written += _save(figure, folder, "collision_rate")
 
     figure = new_figure(12.0, 4.0)
-    panels = (("mean_throttle_pct", "mean throttle (%)", "Throttle"), ("mean_brake_pct", "mean brake (%)", "Brake"),
-              ("mean_speed_mps", "mean speed (m/s)", "Speed"))
+    panels = (
+        ("mean_throttle_pct", "mean throttle (%)", "Throttle"),
+        ("mean_brake_pct", "mean brake (%)", "Brake"),
+        ("mean_speed_mps", "mean speed (m/s)", "Speed"),
+    )
     for index, (column, label, title) in enumerate(panels, 1):
         axis = figure.add_subplot(1, 3, index)
         errors = [c["across_runs"][column]["sd"] for c in conditions]
@@ -118,8 +136,16 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
             continue
         code = c["condition"]
         x = [(k + 0.5) * options.minute_s / 60.0 for k, _ in rows]
-        axis.plot(x, [v for _, v in rows], color=STYLE_COLOURS[code[1]], linestyle=METHOD_LINE[code[0]],
-                  marker=STYLE_MARKER[code[1]], markersize=4, linewidth=1.2, label=code)
+        axis.plot(
+            x,
+            [v for _, v in rows],
+            color=STYLE_COLOURS[code[1]],
+            linestyle=METHOD_LINE[code[0]],
+            marker=STYLE_MARKER[code[1]],
+            markersize=4,
+            linewidth=1.2,
+            label=code,
+        )
         drawn += 1
     axis.set_xlabel(f"{clock} (min, bin centre; bins of {options.minute_s:g} s)")
     axis.set_ylabel("mean speed of moving samples (m/s)")
@@ -128,8 +154,15 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     if drawn:
         axis.legend(fontsize=8, ncol=4, frameon=False)
     else:
-        axis.text(0.5, 0.5, f"no per-minute means: no run covers a whole {options.minute_s:g} s bin",
-                  ha="center", va="center", transform=axis.transAxes, fontsize=9)
+        axis.text(
+            0.5,
+            0.5,
+            f"no per-minute means: no run covers a whole {options.minute_s:g} s bin",
+            ha="center",
+            va="center",
+            transform=axis.transAxes,
+            fontsize=9,
+        )
     figure.subplots_adjust(bottom=0.14)
     written += _save(figure, folder, "per_minute_speed")
     return written

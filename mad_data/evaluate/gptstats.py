@@ -8,8 +8,19 @@ import pandas as pd
 
 from mad_data.evaluate.readers.gpt import ACTIONS
 
-ANSWER_COLUMNS = ["run_id", "condition", "file", "line", "role", "parse", "action", "evaluation",
-                  "guideline_chars", "latency_s", "error"]
+ANSWER_COLUMNS = [
+    "run_id",
+    "condition",
+    "file",
+    "line",
+    "role",
+    "parse",
+    "action",
+    "evaluation",
+    "guideline_chars",
+    "latency_s",
+    "error",
+]
 
 
 def gpt_stats(answers: pd.DataFrame, with_series: bool = True) -> dict | None:
@@ -26,15 +37,20 @@ def gpt_stats(answers: pd.DataFrame, with_series: bool = True) -> dict | None:
     good, bad = int((coach["evaluation"] == "good").sum()), int((coach["evaluation"] == "bad").sum())
     lengths = [int(v) for v in coach["guideline_chars"].dropna()]
     return {
-        "answers": int(len(answers)), "driver_answers": int(len(driver)), "coach_answers": int(len(coach)),
+        "answers": int(len(answers)),
+        "driver_answers": int(len(driver)),
+        "coach_answers": int(len(coach)),
         "unknown_role": int((answers["role"] == "unknown").sum() - (answers["parse"] == "failed").sum()),
-        "parsed_json": int((answers["parse"] == "json").sum()), "repaired": int((answers["parse"] == "repaired").sum()),
-        "parse_failed": int((answers["parse"] == "failed").sum()), "actions": actions,
+        "parsed_json": int((answers["parse"] == "json").sum()),
+        "repaired": int((answers["parse"] == "repaired").sum()),
+        "parse_failed": int((answers["parse"] == "failed").sum()),
+        "actions": actions,
         "latency_n": int(latency.size),
         "latency_mean_s": float(latency.mean()) if latency.size else None,
         "latency_median_s": float(np.median(latency)) if latency.size else None,
         "latency_max_s": float(latency.max()) if latency.size else None,
-        "coach_good": good, "coach_bad": bad,
+        "coach_good": good,
+        "coach_bad": bad,
         "coach_good_bad_ratio": good / bad if bad else None,
         "coach_good_pct": good / (good + bad) * 100.0 if good + bad else None,
         "guideline_chars_first": lengths[0] if lengths else None,

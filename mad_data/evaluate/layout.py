@@ -80,8 +80,10 @@ def _outside(root: Path, path: Path) -> Path | None:
 
 
 def _escape(root: Path, path: Path) -> str:
-    return (f"{path.relative_to(root).as_posix()}: a symbolic link to {_outside(root, path)}, outside the runs folder; "
-            "files found by listing a folder must be inside it")
+    return (
+        f"{path.relative_to(root).as_posix()}: a symbolic link to {_outside(root, path)}, outside the runs folder; "
+        "files found by listing a folder must be inside it"
+    )
 
 
 def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
@@ -104,16 +106,24 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
         pass
     elif doubled:
         role, names = doubled[0]
-        problem = (f"{source}: {len(names)} files match {PATTERNS[role][0]} ({', '.join(Path(n).name for n in names)}); "
-                   f"a run folder holds one (map files to runs in {RUNS_TOML})")
+        problem = (
+            f"{source}: {len(names)} files match {PATTERNS[role][0]} ({', '.join(Path(n).name for n in names)}); "
+            f"a run folder holds one (map files to runs in {RUNS_TOML})"
+        )
     elif files.get("canbus") and files.get("telemetry"):
         problem = f"{source}: both framework logs (canbus_log*.csv) and generic telemetry; a run folder holds one kind"
     elif not files.get("canbus") and not files.get("telemetry"):
         problem = f"{source}: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"
     meta = folder / RUN_META
     keep_meta = meta.is_file() and not _outside(root, meta)
-    return RunSpec(run_id, code, source, {k: tuple(v) for k, v in files.items()},
-                   meta.relative_to(root).as_posix() if keep_meta else None, problem=problem)
+    return RunSpec(
+        run_id,
+        code,
+        source,
+        {k: tuple(v) for k, v in files.items()},
+        meta.relative_to(root).as_posix() if keep_meta else None,
+        problem=problem,
+    )
 
 
 def discover(runs_dir: str | Path) -> list[RunSpec]:
@@ -132,15 +142,20 @@ def discover(runs_dir: str | Path) -> list[RunSpec]:
             if code is None:
                 raise InputError(entry, f"not a condition folder; expected {expected_names()}")
             if _outside(root, entry):
-                raise InputError(entry, f"a symbolic link to {_outside(root, entry)}, outside the runs folder; "
-                                        "a condition folder must be inside it")
+                raise InputError(
+                    entry,
+                    f"a symbolic link to {_outside(root, entry)}, outside the runs folder; "
+                    "a condition folder must be inside it",
+                )
             if _has_logs(entry):
                 specs.append(_folder_run(root, entry, code, code))
             for run in sorted(entry.iterdir(), key=lambda p: p.name):
                 if run.is_dir() and not run.name.startswith("."):
                     specs.append(_folder_run(root, run, f"{code}/{run.name}", code))
     if not specs:
-        raise InputError(root, f"no runs here: expected <condition>/<run>/ folders ({expected_names()}) or a {RUNS_TOML}")
+        raise InputError(
+            root, f"no runs here: expected <condition>/<run>/ folders ({expected_names()}) or a {RUNS_TOML}"
+        )
     seen: dict[str, str] = {}
     for spec in specs:
         if spec.run_id in seen:
@@ -218,6 +233,16 @@ def _from_toml(root: Path, path: Path) -> list[RunSpec]:
             problem = f"{RUNS_TOML} run {entry.id}: both canbus and telemetry; a run has one kind of telemetry"
         elif not entry.canbus and not entry.telemetry:
             problem = f"{RUNS_TOML} run {entry.id}: no telemetry: give canbus (framework) or telemetry (generic)"
-        specs.append(RunSpec(entry.id, entry.condition, f"{RUNS_TOML}#{entry.id}", files, None,
-                             entry.fixed_step_s, entry.final_ticks, problem))
+        specs.append(
+            RunSpec(
+                entry.id,
+                entry.condition,
+                f"{RUNS_TOML}#{entry.id}",
+                files,
+                None,
+                entry.fixed_step_s,
+                entry.final_ticks,
+                problem,
+            )
+        )
     return specs

@@ -61,9 +61,17 @@ def share_pct(values: np.ndarray, threshold: float) -> float | None:
     return float(np.mean(values > threshold) * 100.0) if values.size else None
 
 
-def minute_bins(t: np.ndarray, speed: np.ndarray, throttle: np.ndarray, brake: np.ndarray, is_moving: np.ndarray,
-                cumulative: np.ndarray | None, collision_times: np.ndarray, minute_s: float,
-                partial: str) -> list[dict]:
+def minute_bins(
+    t: np.ndarray,
+    speed: np.ndarray,
+    throttle: np.ndarray,
+    brake: np.ndarray,
+    is_moving: np.ndarray,
+    cumulative: np.ndarray | None,
+    collision_times: np.ndarray,
+    minute_s: float,
+    partial: str,
+) -> list[dict]:
     """Per-minute means: bins ``[k·minute_s, (k+1)·minute_s)`` of the time base from the run's
     first sample. A bin is kept when the run spends time in it (``span_s > 0``); with
     ``partial = "drop"`` only bins the run covers whole are kept. Means are over the bin's moving
@@ -92,17 +100,26 @@ def minute_bins(t: np.ndarray, speed: np.ndarray, throttle: np.ndarray, brake: n
             low, high = distance_at([start, min(stop, end)], t, cumulative)
             distance = float(high - low)
         hits = int(np.sum((collision_times >= start) & (collision_times < stop) & (collision_times <= end)))
-        rows.append({
-            "minute": k, "t_start_s": float(start), "span_s": float(span),
-            "samples": count, "moving_samples": int(used.sum()),
-            "mean_speed_mps": mean_or_none(bin_speed), "mean_throttle_pct": mean_or_none(bin_throttle),
-            "mean_brake_pct": mean_or_none(bin_brake), "distance_m": distance, "collisions": hits,
-        })
+        rows.append(
+            {
+                "minute": k,
+                "t_start_s": float(start),
+                "span_s": float(span),
+                "samples": count,
+                "moving_samples": int(used.sum()),
+                "mean_speed_mps": mean_or_none(bin_speed),
+                "mean_throttle_pct": mean_or_none(bin_throttle),
+                "mean_brake_pct": mean_or_none(bin_brake),
+                "distance_m": distance,
+                "collisions": hits,
+            }
+        )
     return rows
 
 
-def collision_rates(collisions: int | None, to_last_m: float | None, whole_m: float | None, definition: str,
-                    when_none: str) -> dict:
+def collision_rates(
+    collisions: int | None, to_last_m: float | None, whole_m: float | None, definition: str, when_none: str
+) -> dict:
     """Collisions per metre and per km by both definitions, and the denominator of each.
 
     study: ``collisions / distance up to the last collision``; a run without collision has rate 0
@@ -124,7 +141,13 @@ def collision_rates(collisions: int | None, to_last_m: float | None, whole_m: fl
         return None if value is None else value * 1000.0
 
     return {
-        "collisions_per_m": chosen, "collisions_per_km": per_km(chosen), "rate_denominator_m": denominator,
-        "collisions_per_m_study": study, "collisions_per_km_study": per_km(study), "study_denominator_m": study_d,
-        "collisions_per_m_whole_run": whole, "collisions_per_km_whole_run": per_km(whole), "whole_denominator_m": whole_d,
+        "collisions_per_m": chosen,
+        "collisions_per_km": per_km(chosen),
+        "rate_denominator_m": denominator,
+        "collisions_per_m_study": study,
+        "collisions_per_km_study": per_km(study),
+        "study_denominator_m": study_d,
+        "collisions_per_m_whole_run": whole,
+        "collisions_per_km_whole_run": per_km(whole),
+        "whole_denominator_m": whole_d,
     }

@@ -28,8 +28,9 @@ class MinuteMeans(_Record):
     mean_speed_mps: float | None = Field(description="mean over the bin's moving samples")
     mean_throttle_pct: float | None
     mean_brake_pct: float | None
-    distance_m: float | None = Field(description="distance driven inside the bin (the run's distance source, "
-                                                  "speed integration for waypoints)")
+    distance_m: float | None = Field(
+        description="distance driven inside the bin (the run's distance source, speed integration for waypoints)"
+    )
     collisions: int = Field(ge=0, description="counted collisions whose time falls in the bin")
 
 
@@ -51,7 +52,9 @@ class GptStats(_Record):
     coach_answers: int = Field(ge=0)
     unknown_role: int = Field(ge=0, description="parsed, but neither Action nor Evaluation")
     parsed_json: int = Field(ge=0, description="JSON as written")
-    repaired: int = Field(ge=0, description="JSON after removing extra lines, code fences, curly quotes, trailing commas")
+    repaired: int = Field(
+        ge=0, description="JSON after removing extra lines, code fences, curly quotes, trailing commas"
+    )
     parse_failed: int = Field(ge=0, description="not JSON even after repair")
     actions: dict[str, int] = Field(description="driver actions: the seven atomic actions, and other")
     latency_n: int = Field(ge=0)
@@ -153,7 +156,8 @@ class ConditionMetrics(_Record):
     distance_m: float = Field(ge=0, description="sum over runs with a distance")
     collisions: int = Field(ge=0)
     collisions_per_m: float | None = Field(
-        description="pooled: Σ collisions / Σ rate denominators of the runs with a rate")
+        description="pooled: Σ collisions / Σ rate denominators of the runs with a rate"
+    )
     collisions_per_km: float | None
     rate_denominator_m: float | None
     collisions_per_km_study: float | None

@@ -20,8 +20,12 @@ class EvaluateSection(BoundedModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     #: the limits only refuse input: at their defaults they stay out of the dump, so out of
     #: ``provenance.config``, its sha256 and the build's digests (:mod:`mad_data.core.bounded`)
-    limit_fields: ClassVar[tuple[str, ...]] = ("max_run_duration_s", "max_speed_mps", "max_sample_gap_s",
-                                               "max_inflated_bytes")
+    limit_fields: ClassVar[tuple[str, ...]] = (
+        "max_run_duration_s",
+        "max_speed_mps",
+        "max_sample_gap_s",
+        "max_inflated_bytes",
+    )
 
     # -- clock ---------------------------------------------------------------------------------
     #: ``sim``: simulator time (the study's per-minute bins are "simulator time"); the framework's

@@ -24,12 +24,46 @@ from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import Problems, RunFailure, gpt, sha256_of
 from mad_data.evaluate.timebase import Collision, RunData, read_framework_run, read_generic_run
 
-STEP_COLUMNS = ["run_id", "condition", "line", "wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct",
-                "moving", "distance_m", "minute"]
-COLLISION_COLUMNS = ["run_id", "condition", "file", "line", "segment", "ticks", "waypoints", "t_s", "distance_m",
-                     "counted", "detail"]
-MINUTE_COLUMNS = ["run_id", "condition", "minute", "t_start_s", "span_s", "samples", "moving_samples",
-                  "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct", "distance_m", "collisions"]
+STEP_COLUMNS = [
+    "run_id",
+    "condition",
+    "line",
+    "wall_s",
+    "t_s",
+    "speed_mps",
+    "throttle_pct",
+    "brake_pct",
+    "moving",
+    "distance_m",
+    "minute",
+]
+COLLISION_COLUMNS = [
+    "run_id",
+    "condition",
+    "file",
+    "line",
+    "segment",
+    "ticks",
+    "waypoints",
+    "t_s",
+    "distance_m",
+    "counted",
+    "detail",
+]
+MINUTE_COLUMNS = [
+    "run_id",
+    "condition",
+    "minute",
+    "t_start_s",
+    "span_s",
+    "samples",
+    "moving_samples",
+    "mean_speed_mps",
+    "mean_throttle_pct",
+    "mean_brake_pct",
+    "distance_m",
+    "collisions",
+]
 TIME_TOLERANCE_S = 1e-6
 #: the most per-minute bins one run may have (``max_run_duration_s`` / ``minute_s``)
 MAX_MINUTE_BINS = 100_000
@@ -47,19 +81,52 @@ class RunResult:
 
 def _empty_metrics(spec: RunSpec, options: EvaluateSection) -> dict:
     return {
-        "run_id": spec.run_id, "condition": spec.condition, "method": method_of(spec.condition),
-        "style": style_of(spec.condition), "status": "failed", "reasons": [], "notes": [], "source": spec.source,
-        "format": spec.kind, "time_base": options.time_base, "distance_source": options.distance_source,
-        "integration": options.integration, "collision_rate": options.collision_rate,
-        "collision_dedup": options.collision_dedup, "stationary_speed_mps": options.stationary_speed_mps,
-        "fixed_step_s": None, "sim_per_wall": None, "sim_clock": None, "ticks": None, "destinations": None,
-        "samples": 0, "moving_samples": 0, "wall_duration_s": None, "duration_s": None, "moving_time_s": None,
-        "distance_m": None, "distance_speed_m": None, "distance_waypoints_m": None, "distance_odometer_m": None,
-        "distance_xy_m": None, "distance_to_last_collision_m": None, "collisions_logged": None, "collisions": None,
-        "collisions_per_m": None, "collisions_per_km": None, "rate_denominator_m": None,
-        "collisions_per_m_study": None, "collisions_per_km_study": None, "collisions_per_m_whole_run": None,
-        "collisions_per_km_whole_run": None, "mean_speed_mps": None, "mean_throttle_pct": None,
-        "mean_brake_pct": None, "throttle_on_share_pct": None, "brake_on_share_pct": None, "per_minute": [],
+        "run_id": spec.run_id,
+        "condition": spec.condition,
+        "method": method_of(spec.condition),
+        "style": style_of(spec.condition),
+        "status": "failed",
+        "reasons": [],
+        "notes": [],
+        "source": spec.source,
+        "format": spec.kind,
+        "time_base": options.time_base,
+        "distance_source": options.distance_source,
+        "integration": options.integration,
+        "collision_rate": options.collision_rate,
+        "collision_dedup": options.collision_dedup,
+        "stationary_speed_mps": options.stationary_speed_mps,
+        "fixed_step_s": None,
+        "sim_per_wall": None,
+        "sim_clock": None,
+        "ticks": None,
+        "destinations": None,
+        "samples": 0,
+        "moving_samples": 0,
+        "wall_duration_s": None,
+        "duration_s": None,
+        "moving_time_s": None,
+        "distance_m": None,
+        "distance_speed_m": None,
+        "distance_waypoints_m": None,
+        "distance_odometer_m": None,
+        "distance_xy_m": None,
+        "distance_to_last_collision_m": None,
+        "collisions_logged": None,
+        "collisions": None,
+        "collisions_per_m": None,
+        "collisions_per_km": None,
+        "rate_denominator_m": None,
+        "collisions_per_m_study": None,
+        "collisions_per_km_study": None,
+        "collisions_per_m_whole_run": None,
+        "collisions_per_km_whole_run": None,
+        "mean_speed_mps": None,
+        "mean_throttle_pct": None,
+        "mean_brake_pct": None,
+        "throttle_on_share_pct": None,
+        "brake_on_share_pct": None,
+        "per_minute": [],
         "gpt": None,
     }
 
@@ -82,8 +149,9 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
     if spec.meta:
         inputs[spec.meta] = sha256_of(root / spec.meta)
     answers = _frame([], ANSWER_COLUMNS)
-    empty = RunResult(out, _frame([], STEP_COLUMNS), _frame([], MINUTE_COLUMNS), _frame([], COLLISION_COLUMNS),
-                      answers, inputs)
+    empty = RunResult(
+        out, _frame([], STEP_COLUMNS), _frame([], MINUTE_COLUMNS), _frame([], COLLISION_COLUMNS), answers, inputs
+    )
     try:
         if spec.problem:
             raise RunFailure(None, spec.problem)
@@ -120,9 +188,21 @@ def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems:
             problems.add(rel, failure.line, "gpt-file", failure.message)
             continue
         for a in answers:
-            rows.append({"run_id": spec.run_id, "condition": spec.condition, "file": rel, "line": a.line,
-                         "role": a.role, "parse": a.parse, "action": a.action, "evaluation": a.evaluation,
-                         "guideline_chars": a.guideline_chars, "latency_s": a.latency_s, "error": a.error})
+            rows.append(
+                {
+                    "run_id": spec.run_id,
+                    "condition": spec.condition,
+                    "file": rel,
+                    "line": a.line,
+                    "role": a.role,
+                    "parse": a.parse,
+                    "action": a.action,
+                    "evaluation": a.evaluation,
+                    "guideline_chars": a.guideline_chars,
+                    "latency_s": a.latency_s,
+                    "error": a.error,
+                }
+            )
     frame = _frame(rows, ANSWER_COLUMNS)
     return frame.astype({"line": "int64", "guideline_chars": "Int64", "latency_s": "float64"})
 
@@ -131,7 +211,9 @@ def _dedup(collisions: list[Collision], options: EvaluateSection, generic_run: b
     if options.collision_dedup == "logger":
         if generic_run:
             if collisions:
-                notes.append("collision_dedup = \"logger\" needs run numbers and waypoints; generic events are all counted")
+                notes.append(
+                    'collision_dedup = "logger" needs run numbers and waypoints; generic events are all counted'
+                )
             return
         previous = None
         for c in collisions:  # the logger compares with the line written before, counted or not
@@ -168,20 +250,31 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     if collisions is not None and counted and to_last is None and out["distance_m"] is not None:
         problems.add(spec.source, None, "collision-position", "the last collision has no position on the time base")
     out["distance_to_last_collision_m"] = to_last if counted else None
-    rates = m.collision_rates(out["collisions"], to_last, out["distance_m"], options.collision_rate,
-                              options.rate_when_no_collisions)
-    for key in ("collisions_per_m", "collisions_per_km", "rate_denominator_m", "collisions_per_m_study",
-                "collisions_per_km_study", "collisions_per_m_whole_run", "collisions_per_km_whole_run"):
+    rates = m.collision_rates(
+        out["collisions"], to_last, out["distance_m"], options.collision_rate, options.rate_when_no_collisions
+    )
+    for key in (
+        "collisions_per_m",
+        "collisions_per_km",
+        "rate_denominator_m",
+        "collisions_per_m_study",
+        "collisions_per_km_study",
+        "collisions_per_m_whole_run",
+        "collisions_per_km_whole_run",
+    ):
         out[key] = rates[key]
 
     times = np.array([c.t_s for c in counted if c.t_s is not None], dtype=np.float64)
     minutes = []
     if t is not None:
-        minutes = m.minute_bins(t, speed, throttle, brake, is_moving, cumulative, times, options.minute_s,
-                                options.partial_minutes)
+        minutes = m.minute_bins(
+            t, speed, throttle, brake, is_moving, cumulative, times, options.minute_s, options.partial_minutes
+        )
     out["per_minute"] = minutes
     steps = _steps_frame(spec, options, data, speed, throttle, brake, is_moving, cumulative)
-    minute_frame = _frame([{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes], MINUTE_COLUMNS)
+    minute_frame = _frame(
+        [{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes], MINUTE_COLUMNS
+    )
     collision_frame = _collision_frame(spec, options, collisions, t, cumulative)
     return RunResult(out, steps, minute_frame, collision_frame, pd.DataFrame())
 
@@ -201,11 +294,18 @@ def _check_span(spec, options, samples, t: np.ndarray) -> None:
     if float(t[-1]) > options.max_run_duration_s:
         first, last = int(samples["line"].iloc[0]), int(samples["line"].iloc[-1])
         rel = spec.files.get("canbus", spec.files.get("telemetry", (spec.source,)))[0]
-        raise RunFailure(rel, f"the samples span {float(t[-1]):.6g} s on the {options.time_base} time base (lines "
-                              f"{first}–{last}), more than max_run_duration_s = {options.max_run_duration_s:g} s", last)
+        raise RunFailure(
+            rel,
+            f"the samples span {float(t[-1]):.6g} s on the {options.time_base} time base (lines "
+            f"{first}–{last}), more than max_run_duration_s = {options.max_run_duration_s:g} s",
+            last,
+        )
     if float(t[-1]) / options.minute_s > MAX_MINUTE_BINS:
-        raise RunFailure(spec.source, f"{float(t[-1]):.6g} s in bins of minute_s = {options.minute_s:g} s would be "
-                                      f"more than {MAX_MINUTE_BINS} per-minute bins")
+        raise RunFailure(
+            spec.source,
+            f"{float(t[-1]):.6g} s in bins of minute_s = {options.minute_s:g} s would be "
+            f"more than {MAX_MINUTE_BINS} per-minute bins",
+        )
 
 
 def _distance_curves(options, data: RunData, speed, is_moving, problems, out) -> dict:
@@ -219,8 +319,13 @@ def _distance_curves(options, data: RunData, speed, is_moving, problems, out) ->
         out["distance_speed_m"] = float(speed_cum[-1])
         for c in data.collisions or []:
             if c.counted and c.t_s is not None and c.t_s > t[-1] + TIME_TOLERANCE_S:
-                problems.add(c.file, c.line, "after-end", f"collision at t = {c.t_s:.3f} s, after the last sample "
-                                                          f"(t = {t[-1]:.3f} s): its distance is the run's last")
+                problems.add(
+                    c.file,
+                    c.line,
+                    "after-end",
+                    f"collision at t = {c.t_s:.3f} s, after the last sample "
+                    f"(t = {t[-1]:.3f} s): its distance is the run's last",
+                )
     odo_cum = xy_cum = None
     samples = data.samples
     if data.has_odometer:
@@ -243,7 +348,9 @@ def _chosen_distance(spec, options, t, curves: dict, counted: list[Collision], p
     to_last = None
     if source == "waypoints":
         if spec.kind != "framework":
-            problems.add(spec.source, None, "distance-source", "distance_source = \"waypoints\" needs the framework's logs")
+            problems.add(
+                spec.source, None, "distance-source", 'distance_source = "waypoints" needs the framework\'s logs'
+            )
             return curves["speed"], None
         out["distance_m"] = out["distance_waypoints_m"]
         if out["distance_m"] is not None and t is not None:
@@ -254,7 +361,9 @@ def _chosen_distance(spec, options, t, curves: dict, counted: list[Collision], p
     cumulative = curves[source]
     if source != "speed" and cumulative is None:
         column = "odometer_m" if source == "odometer" else "x_m/y_m"
-        problems.add(spec.source, None, "distance-source", f"distance_source = \"{source}\": the run has no {column} column")
+        problems.add(
+            spec.source, None, "distance-source", f'distance_source = "{source}": the run has no {column} column'
+        )
     if cumulative is not None and t is not None:
         out["distance_m"] = float(cumulative[-1])
         if last is not None and last.t_s is not None:
@@ -264,15 +373,25 @@ def _chosen_distance(spec, options, t, curves: dict, counted: list[Collision], p
 
 def _steps_frame(spec, options, data: RunData, speed, throttle, brake, is_moving, cumulative) -> pd.DataFrame:
     n, t = speed.size, data.t
-    return pd.DataFrame({
-        "run_id": [spec.run_id] * n, "condition": [spec.condition] * n,
-        "line": data.samples["line"].to_numpy(dtype=np.int64),
-        "wall_s": data.wall if data.wall is not None else np.full(n, np.nan),
-        "t_s": t if t is not None else np.full(n, np.nan), "speed_mps": speed, "throttle_pct": throttle,
-        "brake_pct": brake, "moving": is_moving,
-        "distance_m": cumulative if cumulative is not None and t is not None else np.full(n, np.nan),
-        "minute": (np.floor(t / options.minute_s).astype(np.int64) if t is not None else np.full(n, -1, dtype=np.int64)),
-    }, columns=STEP_COLUMNS, copy=False)  # the arrays as they are: no second copy of a long run's samples
+    return pd.DataFrame(
+        {
+            "run_id": [spec.run_id] * n,
+            "condition": [spec.condition] * n,
+            "line": data.samples["line"].to_numpy(dtype=np.int64),
+            "wall_s": data.wall if data.wall is not None else np.full(n, np.nan),
+            "t_s": t if t is not None else np.full(n, np.nan),
+            "speed_mps": speed,
+            "throttle_pct": throttle,
+            "brake_pct": brake,
+            "moving": is_moving,
+            "distance_m": cumulative if cumulative is not None and t is not None else np.full(n, np.nan),
+            "minute": (
+                np.floor(t / options.minute_s).astype(np.int64) if t is not None else np.full(n, -1, dtype=np.int64)
+            ),
+        },
+        columns=STEP_COLUMNS,
+        copy=False,
+    )  # the arrays as they are: no second copy of a long run's samples
 
 
 def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumulative) -> pd.DataFrame:
@@ -283,9 +402,29 @@ def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumul
             distance = c.waypoints * options.waypoint_spacing_m
         elif cumulative is not None and t is not None and c.t_s is not None:
             distance = float(m.distance_at([c.t_s], t, cumulative)[0])
-        rows.append({"run_id": spec.run_id, "condition": spec.condition, "file": c.file, "line": c.line,
-                     "segment": c.segment, "ticks": c.ticks, "waypoints": c.waypoints, "t_s": c.t_s,
-                     "distance_m": distance, "counted": c.counted, "detail": c.detail})
+        rows.append(
+            {
+                "run_id": spec.run_id,
+                "condition": spec.condition,
+                "file": c.file,
+                "line": c.line,
+                "segment": c.segment,
+                "ticks": c.ticks,
+                "waypoints": c.waypoints,
+                "t_s": c.t_s,
+                "distance_m": distance,
+                "counted": c.counted,
+                "detail": c.detail,
+            }
+        )
     return _frame(rows, COLLISION_COLUMNS).astype(
-        {"line": "int64", "segment": "Int64", "ticks": "Int64", "waypoints": "Int64", "t_s": "float64",
-         "distance_m": "float64", "counted": "bool"})
+        {
+            "line": "int64",
+            "segment": "Int64",
+            "ticks": "Int64",
+            "waypoints": "Int64",
+            "t_s": "float64",
+            "distance_m": "float64",
+            "counted": "bool",
+        }
+    )

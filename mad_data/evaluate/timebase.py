@@ -27,7 +27,7 @@ from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import Problems, RunFailure, framework, generic
 
 #: the most ticks or waypoints one run may add up to (they are 64-bit integers in the outputs)
-MAX_TOTAL_COUNT = 2 ** 62
+MAX_TOTAL_COUNT = 2**62
 
 
 @dataclass
@@ -68,6 +68,7 @@ def _require_span(samples: pd.DataFrame, rel: str) -> None:
 
 # -- framework runs -------------------------------------------------------------------------------
 
+
 class _Segments:
     """The completed segments' ticks and waypoints, with prefix sums: a collision's count within
     its segment plus the counts of the segments before it is its count within the run."""
@@ -102,8 +103,14 @@ def _read_segments(root, spec, options, problems, notes) -> list[framework.Segme
     if not times:
         notes.append("no times*.txt: no destination reached")
         return []
-    segments = _read_logged(root, times[0], lambda path, rel: framework.read_times(
-        path, rel, problems, options.max_inflated_bytes), problems, "times-file", "; no destination counted")
+    segments = _read_logged(
+        root,
+        times[0],
+        lambda path, rel: framework.read_times(path, rel, problems, options.max_inflated_bytes),
+        problems,
+        "times-file",
+        "; no destination counted",
+    )
     return segments if segments is not None else []
 
 
@@ -112,25 +119,50 @@ def _read_collision_lines(root, spec, options, problems, notes) -> list[framewor
     coll = spec.files.get("collision", ())
     if not coll:
         if options.missing_collision_log == "fail":
-            raise RunFailure(spec.source, "no collision*.txt (missing_collision_log = \"fail\")")
+            raise RunFailure(spec.source, 'no collision*.txt (missing_collision_log = "fail")')
         notes.append("no collision*.txt: no collision (the framework's logger creates it at the first one)")
         return []
-    return _read_logged(root, coll[0], lambda path, rel: framework.read_collisions(
-        path, rel, problems, options.max_inflated_bytes), problems, "collision-file", "; collisions unknown")
+    return _read_logged(
+        root,
+        coll[0],
+        lambda path, rel: framework.read_collisions(path, rel, problems, options.max_inflated_bytes),
+        problems,
+        "collision-file",
+        "; collisions unknown",
+    )
 
 
 def _place_collisions(lines, segments: _Segments, rel: str | None, problems: Problems) -> list[Collision]:
     collisions = []
     for c in lines:
         if c.segment > segments.open_number:
-            problems.add(rel, c.line, "collision-segment", f"collision in run_time_number {c.segment}, but only "
-                                                           f"{segments.open_number} destination(s) are in times")
+            problems.add(
+                rel,
+                c.line,
+                "collision-segment",
+                f"collision in run_time_number {c.segment}, but only "
+                f"{segments.open_number} destination(s) are in times",
+            )
         elif c.segment < segments.open_number and c.ticks > segments.ticks_by.get(c.segment, math.inf):
-            problems.add(rel, c.line, "collision-ticks", f"collision at tick {c.ticks} of segment {c.segment}, "
-                                                         f"which lasted {segments.ticks_by[c.segment]} ticks")
-        collisions.append(Collision(rel, c.line, c.segment, segments.start_ticks(c.segment) + c.ticks,
-                                    segments.start_waypoints(c.segment) + c.waypoints, c.waypoints, None,
-                                    c.last_action))
+            problems.add(
+                rel,
+                c.line,
+                "collision-ticks",
+                f"collision at tick {c.ticks} of segment {c.segment}, "
+                f"which lasted {segments.ticks_by[c.segment]} ticks",
+            )
+        collisions.append(
+            Collision(
+                rel,
+                c.line,
+                c.segment,
+                segments.start_ticks(c.segment) + c.ticks,
+                segments.start_waypoints(c.segment) + c.waypoints,
+                c.waypoints,
+                None,
+                c.last_action,
+            )
+        )
     return collisions
 
 
@@ -141,8 +173,12 @@ def _open_segment_ticks(spec, final_ticks, open_events, problems) -> tuple[int, 
     if final_ticks is None:
         return open_event_ticks, "last_event"
     if final_ticks < open_event_ticks:
-        problems.add(spec.meta or spec.source, None, "final-ticks",
-                     f"final_ticks {final_ticks} is below the open segment's last collision (tick {open_event_ticks})")
+        problems.add(
+            spec.meta or spec.source,
+            None,
+            "final-ticks",
+            f"final_ticks {final_ticks} is below the open segment's last collision (tick {open_event_ticks})",
+        )
     return max(final_ticks, open_event_ticks), "final_ticks"
 
 
@@ -153,8 +189,12 @@ def _check_claim(spec, options, step, final_ticks, lines, segments: _Segments, t
     coll, times = spec.files.get("collision", ()), spec.files.get("times", ())
 
     def refuse(where: str | None, line: int | None, what: str, ticks: int) -> None:
-        raise RunFailure(where, f"{what} claims {ticks} ticks × {step:g} s = {ticks * step:.6g} s of simulator time, "
-                                f"more than max_run_duration_s = {limit:g} s", line)
+        raise RunFailure(
+            where,
+            f"{what} claims {ticks} ticks × {step:g} s = {ticks * step:.6g} s of simulator time, "
+            f"more than max_run_duration_s = {limit:g} s",
+            line,
+        )
 
     if final_ticks is not None and final_ticks * step > limit:
         refuse(spec.meta or spec.source, None, "final_ticks", final_ticks)
@@ -175,8 +215,10 @@ def _sim_per_wall(options, step, total_ticks, span, source, open_ticks, notes) -
     if total_ticks <= 0:
         return None, source
     if source == "last_event":
-        notes.append(f"no final_ticks in run.toml: the segment open at the end counts up to its last collision "
-                     f"({open_ticks} ticks), a lower bound of the simulator time")
+        notes.append(
+            f"no final_ticks in run.toml: the segment open at the end counts up to its last collision "
+            f"({open_ticks} ticks), a lower bound of the simulator time"
+        )
     return total_ticks * step / span, source
 
 
@@ -184,21 +226,32 @@ def _time_base(spec, options, wall, ratio, problems) -> np.ndarray | None:
     if options.time_base != "sim":
         return wall
     if ratio is None:
-        problems.add(spec.source, None, "sim-clock",
-                     "no simulator ticks (no destination, no collision, no final_ticks in run.toml): simulator "
-                     "time unknown, so no duration, distance or per-minute means (set final_ticks, "
-                     "ticks_per_wall_s or time_base = \"wall\")")
+        problems.add(
+            spec.source,
+            None,
+            "sim-clock",
+            "no simulator ticks (no destination, no collision, no final_ticks in run.toml): simulator "
+            "time unknown, so no duration, distance or per-minute means (set final_ticks, "
+            'ticks_per_wall_s or time_base = "wall")',
+        )
         return None
     return wall * ratio
 
 
-def read_framework_run(root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems, notes: list[str],
-                       out: dict) -> RunData:
+def read_framework_run(
+    root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems, notes: list[str], out: dict
+) -> RunData:
     canbus = spec.files["canbus"][0]
     require_file(root, canbus)
-    samples = framework.read_canbus(root / canbus, canbus, options.canbus_speed_unit, problems,
-                                    max_speed_mps=options.max_speed_mps, max_gap_s=options.max_sample_gap_s,
-                                    limit=options.max_inflated_bytes)
+    samples = framework.read_canbus(
+        root / canbus,
+        canbus,
+        options.canbus_speed_unit,
+        problems,
+        max_speed_mps=options.max_speed_mps,
+        max_gap_s=options.max_sample_gap_s,
+        limit=options.max_inflated_bytes,
+    )
     meta = framework.read_run_meta(root / spec.meta) if spec.meta else {}
     step = spec.fixed_step_s or meta.get("fixed_step_s") or options.step_for(spec.condition)
     final_ticks = spec.final_ticks if spec.final_ticks is not None else meta.get("final_ticks")
@@ -216,8 +269,10 @@ def read_framework_run(root: Path, spec: RunSpec, options: EvaluateSection, prob
     total_ticks = completed_ticks + open_ticks
     if completed_ticks > MAX_TOTAL_COUNT or completed_wps > MAX_TOTAL_COUNT:
         times = spec.files.get("times", ())
-        raise RunFailure(times[0] if times else spec.source, f"the segments add up to more than {MAX_TOTAL_COUNT} "
-                                                             "(2**62) ticks or waypoints: not counts of one run")
+        raise RunFailure(
+            times[0] if times else spec.source,
+            f"the segments add up to more than {MAX_TOTAL_COUNT} (2**62) ticks or waypoints: not counts of one run",
+        )
     _check_claim(spec, options, step, final_ticks, lines or [], segments, total_ticks)
     out["ticks"] = total_ticks
     waypoints_whole = completed_wps + max((c.waypoints for c in open_events), default=0)
@@ -236,27 +291,32 @@ def read_framework_run(root: Path, spec: RunSpec, options: EvaluateSection, prob
 
 # -- generic runs ---------------------------------------------------------------------------------
 
+
 def _read_events(root, spec, options, problems, notes) -> list[Collision] | None:
     events = spec.files.get("events", ())
     if not events:
         if options.missing_collision_log == "fail":
-            raise RunFailure(spec.source, "no events table (missing_collision_log = \"fail\")")
+            raise RunFailure(spec.source, 'no events table (missing_collision_log = "fail")')
         notes.append("no events table: no collision")
         return []
 
     def read(path: Path, rel: str) -> list[Collision]:
-        return [Collision(rel, e.line, None, None, None, None, e.t_s, e.detail)
-                for e in generic.read_events(path, rel, problems, options.max_inflated_bytes)]
+        return [
+            Collision(rel, e.line, None, None, None, None, e.t_s, e.detail)
+            for e in generic.read_events(path, rel, problems, options.max_inflated_bytes)
+        ]
 
     return _read_logged(root, events[0], read, problems, "events-file", "; collisions unknown")
 
 
-def read_generic_run(root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems, notes: list[str],
-                     out: dict) -> RunData:
+def read_generic_run(
+    root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems, notes: list[str], out: dict
+) -> RunData:
     rel = spec.files["telemetry"][0]
     require_file(root, rel)
-    samples, info = generic.read_telemetry(root / rel, rel, problems, max_speed_mps=options.max_speed_mps,
-                                           limit=options.max_inflated_bytes)
+    samples, info = generic.read_telemetry(
+        root / rel, rel, problems, max_speed_mps=options.max_speed_mps, limit=options.max_inflated_bytes
+    )
     for pedal in ("throttle", "brake"):
         if pedal not in info["pedals"]:
             notes.append(f"{rel}: no {pedal} column")

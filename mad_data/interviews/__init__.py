@@ -21,7 +21,9 @@ _EXPORTS = {
     "read_jsonl": "mad_data.interviews.jsonl",
     "read_transcript": "mad_data.interviews.transcript",
     "read_xlsx": "mad_data.interviews.xlsx",
-    **dict.fromkeys(("READERS", "interview_files", "read_interview_file", "read_interviews"), "mad_data.interviews.folder"),
+    **dict.fromkeys(
+        ("READERS", "interview_files", "read_interview_file", "read_interviews"), "mad_data.interviews.folder"
+    ),
 }
 # ``segment`` is a function and a submodule: imported here (both are light) so the name is the function
 from mad_data.interviews.segment import Segment, segment  # noqa: E402, F401

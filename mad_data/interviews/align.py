@@ -50,8 +50,7 @@ def _cut(side: Side | None, options: InterviewOptions) -> list[Segment]:
 
 def _heading_like(unit: Segment) -> bool:
     text = unit.text.strip()
-    return (unit.marker in ("start", "line") and len(text.split()) <= 8
-            and text[-1:] not in ".。;；:：!！?？,，)）\"'")
+    return unit.marker in ("start", "line") and len(text.split()) <= 8 and text[-1:] not in ".。;；:：!！?？,，)）\"'"
 
 
 def _english_headings(zh_units: list[Segment], en_units: list[Segment]) -> list[Segment] | None:
@@ -80,8 +79,13 @@ def pair(zh: Side | None, en: Side | None, options: InterviewOptions) -> list[Pa
     if zh_units and en_units:
         if len(zh_units) == len(en_units):
             return [Pair(e, z, "aligned") for e, z in zip(en_units, zh_units)]
-        flipped = options.model_copy(update={"segmentation": options.segmentation.model_copy(
-            update={"join_continuations": not options.segmentation.join_continuations})})
+        flipped = options.model_copy(
+            update={
+                "segmentation": options.segmentation.model_copy(
+                    update={"join_continuations": not options.segmentation.join_continuations}
+                )
+            }
+        )
         zh_other, en_other = _cut(zh, flipped), _cut(en, flipped)
         if len(zh_other) == len(en_other):
             how = "without" if options.segmentation.join_continuations else "with"
@@ -92,8 +96,9 @@ def pair(zh: Side | None, en: Side | None, options: InterviewOptions) -> list[Pa
         why = f"{len(zh_units)} Chinese unit(s), {len(en_units)} English unit(s)"
         if options.unaligned == "whole_cell":
             return [Pair(_whole(en, options), _whole(zh, options), f"whole_cell: {why}")]
-        return ([Pair(e, None, f"unaligned: {why}") for e in en_units]
-                + [Pair(None, z, f"unaligned: {why}") for z in zh_units])
+        return [Pair(e, None, f"unaligned: {why}") for e in en_units] + [
+            Pair(None, z, f"unaligned: {why}") for z in zh_units
+        ]
     if en_units:
         return [Pair(e, None, "english_only") for e in en_units]
     return [Pair(None, z, "chinese_only") for z in zh_units]

@@ -21,31 +21,71 @@ class Condition:
 
 #: interview order (the spreadsheet's column order and the sample interviewer's order)
 CONDITIONS: tuple[Condition, ...] = (
-    Condition("turning", "Turning at a junction",
-              ("turning", "right turn", "left turn", "turn right", "turn left", "making a turn"),
-              ("转弯", "右转", "左转", "拐弯")),
-    Condition("entering_main_road", "Entering the main road",
-              ("entering the main road", "enter the main road", "entering main road", "onto the main road",
-               "into the main road", "merging onto", "merge onto", "slip road"),
-              ("进入主路", "驶入主路", "进主路", "汇入主路")),
-    Condition("steady_straight", "Driving straight at a steady speed",
-              ("driving straight at a steady speed", "steady speed straight", "steady speed",
-               "going straight at a constant speed"),
-              ("稳速直行", "直行匀速", "匀速直行")),
-    Condition("straight_accelerating", "Accelerating on a straight road",
-              ("accelerating on a straight road", "straight accelerating", "straight-line acceleration",
-               "accelerating in a straight line"),
-              ("直线加速", "直行加速")),
-    Condition("lane_change_overtake", "Changing lanes to overtake",
-              ("changing lanes to overtake", "lane changing to overtake", "lane change", "changing lanes",
-               "overtaking", "overtake"),
-              ("变道超车", "超车", "变道")),
-    Condition("u_turn", "Making a U-turn",
-              ("making a u-turn", "u-turning", "u-turn", "u turn", "uturn"),
-              ("掉头", "调头")),
-    Condition("crossing_intersection", "Crossing an intersection",
-              ("crossing an intersection", "crossing the intersection", "intersection", "crossroads", "junction"),
-              ("通过路口", "过路口", "十字路口", "路口")),
+    Condition(
+        "turning",
+        "Turning at a junction",
+        ("turning", "right turn", "left turn", "turn right", "turn left", "making a turn"),
+        ("转弯", "右转", "左转", "拐弯"),
+    ),
+    Condition(
+        "entering_main_road",
+        "Entering the main road",
+        (
+            "entering the main road",
+            "enter the main road",
+            "entering main road",
+            "onto the main road",
+            "into the main road",
+            "merging onto",
+            "merge onto",
+            "slip road",
+        ),
+        ("进入主路", "驶入主路", "进主路", "汇入主路"),
+    ),
+    Condition(
+        "steady_straight",
+        "Driving straight at a steady speed",
+        (
+            "driving straight at a steady speed",
+            "steady speed straight",
+            "steady speed",
+            "going straight at a constant speed",
+        ),
+        ("稳速直行", "直行匀速", "匀速直行"),
+    ),
+    Condition(
+        "straight_accelerating",
+        "Accelerating on a straight road",
+        (
+            "accelerating on a straight road",
+            "straight accelerating",
+            "straight-line acceleration",
+            "accelerating in a straight line",
+        ),
+        ("直线加速", "直行加速"),
+    ),
+    Condition(
+        "lane_change_overtake",
+        "Changing lanes to overtake",
+        (
+            "changing lanes to overtake",
+            "lane changing to overtake",
+            "lane change",
+            "changing lanes",
+            "overtaking",
+            "overtake",
+        ),
+        ("变道超车", "超车", "变道"),
+    ),
+    Condition(
+        "u_turn", "Making a U-turn", ("making a u-turn", "u-turning", "u-turn", "u turn", "uturn"), ("掉头", "调头")
+    ),
+    Condition(
+        "crossing_intersection",
+        "Crossing an intersection",
+        ("crossing an intersection", "crossing the intersection", "intersection", "crossroads", "junction"),
+        ("通过路口", "过路口", "十字路口", "路口"),
+    ),
 )
 
 BY_KEY: dict[str, Condition] = {c.key: c for c in CONDITIONS}
@@ -62,7 +102,8 @@ def _pattern() -> re.Pattern:
     # longest first, so "making a U-turn" wins over "turn" and "变道超车" over "超车"
     alternatives.sort(key=lambda item: -len(item[0]))
     return re.compile("|".join(f"(?P<c{i}>{alt})" for i, (_, alt, _) in enumerate(alternatives)), re.IGNORECASE), [
-        key for _, _, key in alternatives]
+        key for _, _, key in alternatives
+    ]
 
 
 _ANY, _GROUP_KEYS = _pattern()

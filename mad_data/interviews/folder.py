@@ -1,6 +1,5 @@
 """An interview folder: which files it holds, each read by the reader its suffix names."""
 
-
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
@@ -19,9 +18,11 @@ Reader = Callable[..., tuple[list[InterviewUnit], list[str]]]
 READERS: dict[str, Reader] = {".xlsx": read_xlsx, ".txt": read_transcript, ".jsonl": read_jsonl}
 
 
-
-def read_interview_file(path: str | Path, options: InterviewOptions | None = None, source: str | None = None,
-                        ) -> tuple[list[InterviewUnit], list[str]]:
+def read_interview_file(
+    path: str | Path,
+    options: InterviewOptions | None = None,
+    source: str | None = None,
+) -> tuple[list[InterviewUnit], list[str]]:
     """Read one interview file with the reader its suffix names."""
     path = Path(path)
     reader = READERS.get(path.suffix.lower())
@@ -32,8 +33,11 @@ def read_interview_file(path: str | Path, options: InterviewOptions | None = Non
     return reader(path, options or InterviewOptions(), source=source)
 
 
-def interview_files(folder: str | Path, skip: Iterable[str | Path] = (), root: str | Path | None = None,
-                    ) -> tuple[list[Path], list[str]]:
+def interview_files(
+    folder: str | Path,
+    skip: Iterable[str | Path] = (),
+    root: str | Path | None = None,
+) -> tuple[list[Path], list[str]]:
     """The interview files of a folder (not recursive), sorted by name, and warnings for the
     files no reader takes. A file (or link) that resolves outside ``root`` (the raw folder;
     default: ``folder`` itself) is refused, and so are two names that differ only in case."""
@@ -52,8 +56,9 @@ def interview_files(folder: str | Path, skip: Iterable[str | Path] = (), root: s
                 raise InputError(path, "is a link that leaves the raw folder; interview files must be inside it")
             other = names.get(path.name.casefold())
             if other is not None:
-                raise InputError(path, f"its name differs from {other} only in case: the same interview twice? "
-                                       "Rename or remove one")
+                raise InputError(
+                    path, f"its name differs from {other} only in case: the same interview twice? Rename or remove one"
+                )
             names[path.name.casefold()] = path
             files.append(path)
         else:
@@ -61,9 +66,14 @@ def interview_files(folder: str | Path, skip: Iterable[str | Path] = (), root: s
     return files, warnings
 
 
-def read_interviews(folder: str | Path, options: InterviewOptions | None = None, *, prefix: str | None = None,
-                    skip: Iterable[str | Path] = (), root: str | Path | None = None,
-                    ) -> tuple[list[InterviewUnit], list[str]]:
+def read_interviews(
+    folder: str | Path,
+    options: InterviewOptions | None = None,
+    *,
+    prefix: str | None = None,
+    skip: Iterable[str | Path] = (),
+    root: str | Path | None = None,
+) -> tuple[list[InterviewUnit], list[str]]:
     """Every unit of every interview file in ``folder``, in file order. Sources are named
     ``<prefix>/<file name>`` (``prefix`` defaults to the folder's name); files must resolve
     inside ``root`` (default: ``folder``)."""
@@ -78,6 +88,9 @@ def read_interviews(folder: str | Path, options: InterviewOptions | None = None,
         units.extend(found)
         warnings.extend(notes)
         if len(units) > options.max_units:
-            raise InputError(path, f"the interviews so far cut into {len(units)} decision processes, more than "
-                                   f"interviews.max_units ({options.max_units})")
+            raise InputError(
+                path,
+                f"the interviews so far cut into {len(units)} decision processes, more than "
+                f"interviews.max_units ({options.max_units})",
+            )
     return units, warnings

@@ -22,8 +22,11 @@ _KNOWN = {"driver_id", "text", "condition", "text_zh", "question", "group", "id"
 _CJK = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff]")
 
 
-def read_jsonl(path: str | Path, options: InterviewOptions | None = None, source: str | None = None,
-               ) -> tuple[list[InterviewUnit], list[str]]:
+def read_jsonl(
+    path: str | Path,
+    options: InterviewOptions | None = None,
+    source: str | None = None,
+) -> tuple[list[InterviewUnit], list[str]]:
     options = options or InterviewOptions()
     path = Path(path)
     source = source or path.name
@@ -52,8 +55,12 @@ def read_jsonl(path: str | Path, options: InterviewOptions | None = None, source
         if record.get("condition") not in (None, ""):
             condition = parse_condition(str(record["condition"]))
             if condition is None:
-                raise InputError(path, f"unknown driving condition {record['condition']!r}; expected one of "
-                                       f"{list(KEYS)}", line=number, field="condition")
+                raise InputError(
+                    path,
+                    f"unknown driving condition {record['condition']!r}; expected one of {list(KEYS)}",
+                    line=number,
+                    field="condition",
+                )
         group = record.get("group")
         if group not in (None, "ordinary", "professional"):
             raise InputError(path, "expected ordinary or professional", line=number, field="group")
@@ -64,12 +71,24 @@ def read_jsonl(path: str | Path, options: InterviewOptions | None = None, source
         ids.add(unit_id)
         chinese = bool(_CJK.search(text))
         text_zh = record.get("text_zh")
-        units.append(InterviewUnit(
-            unit_id=unit_id, driver_id=driver.upper() if re.fullmatch(r"[a-z]\d+", driver) else driver,
-            group=group, condition=condition, language="zh" if chinese else "en", text=text,
-            text_en=None if chinese else text, text_zh=text if chinese else text_zh,
-            alignment="chinese_only" if chinese else ("aligned" if text_zh else "english_only"),
-            source=source, line=number, span_start=0, span_end=len(text), index=1, marker="record",
-            question=record.get("question"),
-        ))
+        units.append(
+            InterviewUnit(
+                unit_id=unit_id,
+                driver_id=driver.upper() if re.fullmatch(r"[a-z]\d+", driver) else driver,
+                group=group,
+                condition=condition,
+                language="zh" if chinese else "en",
+                text=text,
+                text_en=None if chinese else text,
+                text_zh=text if chinese else text_zh,
+                alignment="chinese_only" if chinese else ("aligned" if text_zh else "english_only"),
+                source=source,
+                line=number,
+                span_start=0,
+                span_end=len(text),
+                index=1,
+                marker="record",
+                question=record.get("question"),
+            )
+        )
     return units, warnings

@@ -61,8 +61,10 @@ def check_pattern(pattern: str) -> str:
         raise ValueError(f"not a valid regular expression: {exc}") from None
     nested = _nested_repeat(_sre_parse.parse(pattern))
     if nested:
-        raise ValueError(f"{pattern!r} has {nested} (such as (a+)+ or (a|b)*), which can take exponential time; "
-                         "write it without nesting, e.g. [A-Za-z]\\d+")
+        raise ValueError(
+            f"{pattern!r} has {nested} (such as (a+)+ or (a|b)*), which can take exponential time; "
+            "write it without nesting, e.g. [A-Za-z]\\d+"
+        )
     return pattern
 
 

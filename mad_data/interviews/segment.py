@@ -14,9 +14,7 @@ from dataclasses import dataclass
 
 from mad_data.interviews.options import SegmentationOptions
 
-_NUMBER = re.compile(
-    r"(?:[(（]\s*\d{1,2}\s*[)）]|\d{1,2}\s*(?:[.．](?!\d)|、|[)）])|[-•·●▪](?=\s|\S))[ \t\u3000]*"
-)
+_NUMBER = re.compile(r"(?:[(（]\s*\d{1,2}\s*[)）]|\d{1,2}\s*(?:[.．](?!\d)|、|[)）])|[-•·●▪](?=\s|\S))[ \t\u3000]*")
 _INLINE_NUMBER = re.compile(r"(?<=[\s，,；;。.、])\s*(?:\d{1,2}\s*[)）]|[(（]\s*\d{1,2}\s*[)）])[ \t\u3000]*")
 _CONTINUES = ("，", ",", "、")
 _SPACE = " \t\r\u3000\xa0"
@@ -43,7 +41,7 @@ def content_bounds(text: str, start: int, end: int, strip_quotes: bool) -> tuple
     while end > start and text[end - 1] in _SPACE + "\n":
         end -= 1
     if strip_quotes and end - start >= 2 and text[start] == '"':
-        inner = text[start + 1:end]
+        inner = text[start + 1 : end]
         if text[end - 1] == '"' or inner.count('"') % 2 == 0:
             start += 1
             if text[end - 1] == '"':
@@ -70,8 +68,14 @@ def _lines(text: str, start: int, end: int):
         position = stop + 1
 
 
-def segment(text: str, options: SegmentationOptions | None = None, *, start: int = 0, end: int | None = None,
-            first_line: int = 1) -> list[Segment]:
+def segment(
+    text: str,
+    options: SegmentationOptions | None = None,
+    *,
+    start: int = 0,
+    end: int | None = None,
+    first_line: int = 1,
+) -> list[Segment]:
     """The decision processes of ``text[start:end]``. ``first_line`` is the line number of
     ``text[0]`` (offsets and lines always refer to the whole ``text``)."""
     options = options or SegmentationOptions()
@@ -90,7 +94,7 @@ def segment(text: str, options: SegmentationOptions | None = None, *, start: int
         if options.headings and text[s] == "【":
             close = text.find("】", s, e)
             if close != -1:
-                heading = text[s + 1:close].strip() or None
+                heading = text[s + 1 : close].strip() or None
                 s, e = _strip(text, close + 1, e)
                 opened_by_heading = True
                 fresh = True
@@ -103,7 +107,13 @@ def segment(text: str, options: SegmentationOptions | None = None, *, start: int
             if ps >= pe:
                 continue
             marker = _marker(opened_by_heading and part_index == 0, after_slash, number, part_index == 0 and not pieces)
-            if marker == "line" and pieces and not fresh and part_index == 0 and _joins(text, pieces[-1][1], ps, options):
+            if (
+                marker == "line"
+                and pieces
+                and not fresh
+                and part_index == 0
+                and _joins(text, pieces[-1][1], ps, options)
+            ):
                 pieces[-1][1] = pe
             else:
                 pieces.append([ps, pe, marker, number, heading])
@@ -125,7 +135,7 @@ def _item_number(text: str, ps: int, pe: int, options: SegmentationOptions) -> t
     if options.numbered_items:
         match = _NUMBER.match(text, ps, pe)
         if match and match.end() < pe:
-            return text[ps:match.end()].strip(), match.end()
+            return text[ps : match.end()].strip(), match.end()
     return None, ps
 
 
@@ -173,7 +183,7 @@ def _split_inline(text: str, pieces: list[list]) -> list[list]:
             a, b = _strip(text, position, match.start())
             if a < b:
                 out.append([a, b, *current, heading])
-            position, current = match.end(), ("number", text[match.start():match.end()].strip())
+            position, current = match.end(), ("number", text[match.start() : match.end()].strip())
         a, b = _strip(text, position, e)
         if a < b:
             out.append([a, b, *current, heading])

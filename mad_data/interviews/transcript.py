@@ -47,9 +47,29 @@ _ANSWER_ROLES = {"interviewee", "driver"}
 TRANSLATION = re.compile(r"^English Translation[:：][ \t]*")
 _DATE = re.compile(
     r"^\*\*\s*(?P<month>[A-Za-z]+)\s+(?P<day>\d{1,2}),\s*(?P<year>\d{4}),?\s+(?P<hour>\d{1,2}):(?P<minute>\d\d)"
-    r"\s*(?P<half>AM|PM)?\s*\|\s*(?P<duration>[^*]+?)\s*\*\*$", re.IGNORECASE)
-_MONTHS = {m: i for i, m in enumerate(("january", "february", "march", "april", "may", "june", "july", "august",
-                                       "september", "october", "november", "december"), 1)}
+    r"\s*(?P<half>AM|PM)?\s*\|\s*(?P<duration>[^*]+?)\s*\*\*$",
+    re.IGNORECASE,
+)
+_MONTHS = {
+    m: i
+    for i, m in enumerate(
+        (
+            "january",
+            "february",
+            "march",
+            "april",
+            "may",
+            "june",
+            "july",
+            "august",
+            "september",
+            "october",
+            "november",
+            "december",
+        ),
+        1,
+    )
+}
 _QUESTION = ("?", "？")
 #: a block decides its own interviewer with at least this many question turns and this lead
 MIN_QUESTION_TURNS = 3
@@ -84,7 +104,7 @@ class Transcript:
     turns: list[Turn] = field(default_factory=list)
 
     def turn_text(self, turn: Turn) -> str:
-        return self.text[turn.start:turn.end].strip()
+        return self.text[turn.start : turn.end].strip()
 
 
 def _normalise_speaker(who: str) -> tuple[str, str]:
@@ -115,13 +135,14 @@ def parse_header(lines: list[str]) -> TranscriptHeader:
                 hour += 12
             if month:
                 try:
-                    started = _dt.datetime(int(date.group("year")), month, int(date.group("day")), hour,
-                                           int(date.group("minute"))).isoformat(timespec="minutes")
+                    started = _dt.datetime(
+                        int(date.group("year")), month, int(date.group("day")), hour, int(date.group("minute"))
+                    ).isoformat(timespec="minutes")
                 except ValueError:
                     started = None
             duration = _duration(date.group("duration"))
         elif re.fullmatch(r"\*\*\s*keywords?\s*:?\s*\*\*:?", stripped, re.IGNORECASE):
-            following = next((s.strip() for s in lines[n + 1:] if s.strip()), "")
+            following = next((s.strip() for s in lines[n + 1 :] if s.strip()), "")
             if following and not following.startswith("**"):
                 keywords = tuple(k.strip() for k in re.split(r"[,，、]", following) if k.strip())
         elif re.fullmatch(r"\*\*\s*transcript\s*:?\s*\*\*:?", stripped, re.IGNORECASE):
@@ -171,7 +192,7 @@ def _asker(transcript: Transcript, turns: list[Turn]) -> tuple[str | None, bool]
     for turn in turns:
         counts = asked.setdefault(turn.speaker, [0, 0])
         counts[1] += 1
-        if any(q in transcript.text[turn.start:turn.end] for q in _QUESTION):
+        if any(q in transcript.text[turn.start : turn.end] for q in _QUESTION):
             counts[0] += 1
     if len(asked) < 2:
         return None, False
@@ -213,11 +234,16 @@ def assign_roles(transcript: Transcript, options: InterviewOptions) -> list[str]
         if options.interviewer_scope == "file" or not clear:
             asker = file_asker[turns[0].scheme]
         if asker is None:
-            raise InputError(transcript.path, "cannot tell the interviewer (only one speaker, or no questions); "
-                                              "set interviews.interviewer", line=turns[0].line)
+            raise InputError(
+                transcript.path,
+                "cannot tell the interviewer (only one speaker, or no questions); set interviews.interviewer",
+                line=turns[0].line,
+            )
         if asker != file_asker[turns[0].scheme]:
-            notes.append(f"{transcript.path}:{turns[0].line}: {asker} asks the questions in lines "
-                         f"{turns[0].line}-{turns[-1].line}")
+            notes.append(
+                f"{transcript.path}:{turns[0].line}: {asker} asks the questions in lines "
+                f"{turns[0].line}-{turns[-1].line}"
+            )
         for turn in turns:
             turn.role = "interviewer" if turn.speaker == asker else "interviewee"
     return notes
@@ -252,8 +278,9 @@ def _translation_pairs(text: str, turn: Turn):
     return pairs
 
 
-def read_transcript(path: str | Path, options: InterviewOptions | None = None, source: str | None = None,
-                    driver_id: str | None = None) -> tuple[list[InterviewUnit], list[str]]:
+def read_transcript(
+    path: str | Path, options: InterviewOptions | None = None, source: str | None = None, driver_id: str | None = None
+) -> tuple[list[InterviewUnit], list[str]]:
     """The interviewee's decision processes, with line, span, question and condition."""
     options = options or InterviewOptions()
     path = Path(path)
@@ -264,13 +291,14 @@ def read_transcript(path: str | Path, options: InterviewOptions | None = None, s
     try:
         text = path.read_bytes().decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        line = path.read_bytes()[:exc.start].count(b"\n") + 1
+        line = path.read_bytes()[: exc.start].count(b"\n") + 1
         raise InputError(path, "not UTF-8 text", line=line) from None
     if driver_id is None:
         found = re.search(options.driver_id_pattern, path.stem[:MAX_STEM_CHARS])
         if not found:
-            raise InputError(path, f"no driver id in the file name (interviews.driver_id_pattern = "
-                                   f"{options.driver_id_pattern!r})")
+            raise InputError(
+                path, f"no driver id in the file name (interviews.driver_id_pattern = {options.driver_id_pattern!r})"
+            )
         driver_id = found.group(0).upper()
     transcript = parse_transcript(path, text)
     warnings = assign_roles(transcript, options)
@@ -285,7 +313,7 @@ def units_of(transcript: Transcript, source: str, driver_id: str, options: Inter
     for turn in transcript.turns:
         if turn.role == "interviewer":
             question = turn
-            asked_text = text[turn.start:turn.end]
+            asked_text = text[turn.start : turn.end]
             named = condition_named(asked_text)
             if named:
                 condition = named
@@ -294,31 +322,47 @@ def units_of(transcript: Transcript, source: str, driver_id: str, options: Inter
             continue
         pairs = _translation_pairs(text, turn)
         if pairs is None:
-            found = [(s, None, "english_only" if not re.search(r"[\u4e00-\u9fff]", s.text) else "chinese_only")
-                     for s in segment(text, options.segmentation, start=turn.start, end=turn.end)]
+            found = [
+                (s, None, "english_only" if not re.search(r"[\u4e00-\u9fff]", s.text) else "chinese_only")
+                for s in segment(text, options.segmentation, start=turn.start, end=turn.end)
+            ]
         else:
             found = []
             for zh, en in pairs:
                 zh_side = Side(text, *zh) if zh else None
                 en_side = Side(text, *en) if en else None
-                found.extend((p.en or p.zh, p.zh if p.en is not None else None, p.alignment)
-                             for p in pair(zh_side, en_side, options))
+                found.extend(
+                    (p.en or p.zh, p.zh if p.en is not None else None, p.alignment)
+                    for p in pair(zh_side, en_side, options)
+                )
         per_line: dict[int, int] = {}
         asked = " ".join(transcript.turn_text(question).split()) if question else None
         for main, zh, alignment in found:
             chinese = alignment == "chinese_only" or (zh is None and bool(re.search(r"[\u4e00-\u9fff]", main.text)))
             per_line[main.line] = per_line.get(main.line, 0) + 1
-            units.append(InterviewUnit(
-                unit_id=f"{source}#L{main.line}.{per_line[main.line]}",
-                driver_id=driver_id, condition=condition, language="zh" if chinese else "en",
-                text=main.text, text_en=None if chinese else main.text,
-                text_zh=zh.text if zh is not None else (main.text if chinese else None),
-                alignment=alignment, source=source, line=main.line,
-                span_start=main.start, span_end=main.end,
-                zh_line=zh.line if zh is not None else None,
-                zh_span_start=zh.start if zh is not None else None,
-                zh_span_end=zh.end if zh is not None else None,
-                index=per_line[main.line], marker=main.marker, heading=main.heading,
-                question=asked, question_line=question.line if question else None, speaker=turn.speaker,
-            ))
+            units.append(
+                InterviewUnit(
+                    unit_id=f"{source}#L{main.line}.{per_line[main.line]}",
+                    driver_id=driver_id,
+                    condition=condition,
+                    language="zh" if chinese else "en",
+                    text=main.text,
+                    text_en=None if chinese else main.text,
+                    text_zh=zh.text if zh is not None else (main.text if chinese else None),
+                    alignment=alignment,
+                    source=source,
+                    line=main.line,
+                    span_start=main.start,
+                    span_end=main.end,
+                    zh_line=zh.line if zh is not None else None,
+                    zh_span_start=zh.start if zh is not None else None,
+                    zh_span_end=zh.end if zh is not None else None,
+                    index=per_line[main.line],
+                    marker=main.marker,
+                    heading=main.heading,
+                    question=asked,
+                    question_line=question.line if question else None,
+                    speaker=turn.speaker,
+                )
+            )
     return units

@@ -52,8 +52,10 @@ def _check_size(path: Path, options: InterviewOptions) -> None:
     except zipfile.BadZipFile:
         raise InputError(path, "not an xlsx workbook (not a zip archive)") from None
     if unpacked > options.max_file_bytes:
-        raise InputError(path, f"its parts unpack to {unpacked} bytes, more than interviews.max_file_bytes "
-                               f"({options.max_file_bytes})")
+        raise InputError(
+            path,
+            f"its parts unpack to {unpacked} bytes, more than interviews.max_file_bytes ({options.max_file_bytes})",
+        )
 
 
 def parse_group(text: str, where: str) -> tuple[str | None, list[str]]:
@@ -73,8 +75,11 @@ def parse_group(text: str, where: str) -> tuple[str | None, list[str]]:
     return zh or en, warnings
 
 
-def read_xlsx(path: str | Path, options: InterviewOptions | None = None, source: str | None = None,
-              ) -> tuple[list[InterviewUnit], list[str]]:
+def read_xlsx(
+    path: str | Path,
+    options: InterviewOptions | None = None,
+    source: str | None = None,
+) -> tuple[list[InterviewUnit], list[str]]:
     """Every decision process of every sheet, with sheet, cell and span; and warnings."""
     options = options or InterviewOptions()
     path = Path(path)
@@ -112,13 +117,19 @@ def _rows(path: Path, sheet, options: InterviewOptions) -> list[tuple]:
         # an empty row counts too: openpyxl yields one for every row number skipped (r="900000000")
         cells += max(len(row), 1)
         if cells > options.max_cells:
-            raise InputError(path, f"sheet {sheet.title!r} has more than interviews.max_cells "
-                                   f"({options.max_cells}) cells (an empty row counts as one)",
-                             field=f"{sheet.title}!A{len(rows) + 1}")
+            raise InputError(
+                path,
+                f"sheet {sheet.title!r} has more than interviews.max_cells "
+                f"({options.max_cells}) cells (an empty row counts as one)",
+                field=f"{sheet.title}!A{len(rows) + 1}",
+            )
         for c, value in enumerate(row):
             if isinstance(value, str) and len(value) > options.max_cell_chars:
-                raise InputError(path, f"{len(value)} characters, more than interviews.max_cell_chars "
-                                       f"({options.max_cell_chars})", field=f"{sheet.title}!{_letter(c + 1)}{len(rows) + 1}")
+                raise InputError(
+                    path,
+                    f"{len(value)} characters, more than interviews.max_cell_chars ({options.max_cell_chars})",
+                    field=f"{sheet.title}!{_letter(c + 1)}{len(rows) + 1}",
+                )
         rows.append(row)
     while rows and all(_text(v) == "" for v in rows[-1]):
         rows.pop()
@@ -143,8 +154,11 @@ def _condition_columns(path: Path, title: str, header: tuple, top: int) -> dict[
         if label:
             current = condition_of_header(label)
             if current is None:
-                raise InputError(path, f"unknown driving condition {label!r}; expected one of {list(KEYS)}",
-                                 field=f"{title}!{_letter(c + 1)}{top + 1}")
+                raise InputError(
+                    path,
+                    f"unknown driving condition {label!r}; expected one of {list(KEYS)}",
+                    field=f"{title}!{_letter(c + 1)}{top + 1}",
+                )
         if current is not None:
             columns[c] = current
     return columns
@@ -161,8 +175,9 @@ def _languages(rows: list[tuple], first_data: int, columns: dict[int, str]) -> t
     return {}, first_data
 
 
-def _answer_cells(path: Path, title: str, row: tuple, excel_row: int, columns: dict[int, str],
-                  languages: dict[int, str]) -> dict[str, dict[str, int]]:
+def _answer_cells(
+    path: Path, title: str, row: tuple, excel_row: int, columns: dict[int, str], languages: dict[int, str]
+) -> dict[str, dict[str, int]]:
     """condition -> language -> column of the row's answers (a bilingual sheet reads only the
     labelled columns; otherwise the language is told by the script)."""
     by_condition: dict[str, dict[str, int]] = {}
@@ -175,14 +190,26 @@ def _answer_cells(path: Path, title: str, row: tuple, excel_row: int, columns: d
         language = languages.get(c) or ("zh" if _CJK.search(value) else "en")
         slot = by_condition.setdefault(columns[c], {})
         if language in slot:
-            raise InputError(path, f"two {language} answers for {columns[c]} in one row",
-                             field=f"{title}!{_letter(c + 1)}{excel_row}")
+            raise InputError(
+                path,
+                f"two {language} answers for {columns[c]} in one row",
+                field=f"{title}!{_letter(c + 1)}{excel_row}",
+            )
         slot[language] = c
     return by_condition
 
 
-def _units(source: str, title: str, row: tuple, excel_row: int, driver: str, group, condition: str,
-           slot: dict[str, int], options: InterviewOptions) -> tuple[list[InterviewUnit], dict[str, str]]:
+def _units(
+    source: str,
+    title: str,
+    row: tuple,
+    excel_row: int,
+    driver: str,
+    group,
+    condition: str,
+    slot: dict[str, int],
+    options: InterviewOptions,
+) -> tuple[list[InterviewUnit], dict[str, str]]:
     """The decision processes of one driver's answer to one condition, paired across languages,
     and the cell of each language."""
     sides = {lang: Side(_text(row[c])) for lang, c in slot.items()}
@@ -192,19 +219,30 @@ def _units(source: str, title: str, row: tuple, excel_row: int, driver: str, gro
         main, language = (p.en, "en") if p.en is not None else (p.zh, "zh")
         zh = p.zh
         beside = zh is not None and language == "en"  # the Chinese original of an English unit
-        units.append(InterviewUnit(
-            unit_id=f"{source}#{title}!{cells[language]}.{main.index}",
-            driver_id=driver, group=group, condition=condition, language=language,
-            text=main.text,
-            text_en=p.en.text if p.en is not None else None,
-            text_zh=zh.text if zh is not None else None,
-            alignment=p.alignment, source=source, sheet=title, cell=cells[language],
-            span_start=main.start, span_end=main.end,
-            zh_cell=cells["zh"] if beside else None,
-            zh_span_start=zh.start if beside else None,
-            zh_span_end=zh.end if beside else None,
-            index=main.index, marker=main.marker, heading=main.heading or (zh.heading if zh else None),
-        ))
+        units.append(
+            InterviewUnit(
+                unit_id=f"{source}#{title}!{cells[language]}.{main.index}",
+                driver_id=driver,
+                group=group,
+                condition=condition,
+                language=language,
+                text=main.text,
+                text_en=p.en.text if p.en is not None else None,
+                text_zh=zh.text if zh is not None else None,
+                alignment=p.alignment,
+                source=source,
+                sheet=title,
+                cell=cells[language],
+                span_start=main.start,
+                span_end=main.end,
+                zh_cell=cells["zh"] if beside else None,
+                zh_span_start=zh.start if beside else None,
+                zh_span_end=zh.end if beside else None,
+                index=main.index,
+                marker=main.marker,
+                heading=main.heading or (zh.heading if zh else None),
+            )
+        )
     return units, cells
 
 
@@ -230,12 +268,16 @@ def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options:
         warnings.extend(notes)
         by_condition = _answer_cells(path, title, row, excel_row, columns, languages)
         for condition in (k for k in KEYS if k in by_condition):
-            found, cells = _units(source, title, row, excel_row, driver, group, condition, by_condition[condition],
-                                  options)
+            found, cells = _units(
+                source, title, row, excel_row, driver, group, condition, by_condition[condition], options
+            )
             units.extend(found)
             if before + len(units) > options.max_units:
-                raise InputError(path, f"more than interviews.max_units ({options.max_units}) decision processes",
-                                 field=f"{title}!{next(iter(cells.values()))}")
+                raise InputError(
+                    path,
+                    f"more than interviews.max_units ({options.max_units}) decision processes",
+                    field=f"{title}!{next(iter(cells.values()))}",
+                )
     return units, warnings
 
 

@@ -33,15 +33,20 @@ def read_demonstrations(processed: Path, inputs: Inputs) -> list[dict]:
                 where += f"!{provenance['sheet']}" + (f"!{provenance['cell']}" if provenance.get("cell") else "")
             elif provenance.get("line") is not None:
                 where += f":{provenance['line']}"
-            records.append({
-                "file": path.name, "line": number, "style": str(record.get("style") or path.stem),
-                "rank": record.get("rank") if isinstance(record.get("rank"), int) else None,
-                "driver_id": record.get("driver_id") or provenance.get("driver_id"),
-                "condition": record.get("condition") or provenance.get("condition") or "unknown",
-                "action": str(action) if action is not None else "unknown",
-                "chosen_by": record.get("chosen_by"), "source": where or None,
-                "unit_id": provenance.get("unit_id"),
-            })
+            records.append(
+                {
+                    "file": path.name,
+                    "line": number,
+                    "style": str(record.get("style") or path.stem),
+                    "rank": record.get("rank") if isinstance(record.get("rank"), int) else None,
+                    "driver_id": record.get("driver_id") or provenance.get("driver_id"),
+                    "condition": record.get("condition") or provenance.get("condition") or "unknown",
+                    "action": str(action) if action is not None else "unknown",
+                    "chosen_by": record.get("chosen_by"),
+                    "source": where or None,
+                    "unit_id": provenance.get("unit_id"),
+                }
+            )
         inputs.note("processed", processed, path)
     return records
 
@@ -69,15 +74,19 @@ def _units(processed: Path, inputs: Inputs) -> dict | None:
     return out
 
 
-def demonstrations_section(processed: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None,
-                           dpi: int) -> Section:
+def demonstrations_section(
+    processed: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int
+) -> Section:
     records = read_demonstrations(processed, inputs)
     units = _units(processed, inputs)
     section = Section("demonstrations", "Demonstrations")
     styles = sorted({r["style"] for r in records})
     per_style = {s: sum(r["style"] == s for r in records) for s in styles}
-    text = (f"{len(records)} demonstrations chosen: " +
-            (", ".join(f"{n} {s}" for s, n in per_style.items()) if records else "none") + ".")
+    text = (
+        f"{len(records)} demonstrations chosen: "
+        + (", ".join(f"{n} {s}" for s, n in per_style.items()) if records else "none")
+        + "."
+    )
     if units is not None:
         text += f" {units['units']} decision units read from the interviews (units.parquet)."
     section.add(Paragraph(text))
@@ -86,38 +95,79 @@ def demonstrations_section(processed: Path, inputs: Inputs, formats: Formats, fi
     for r in records:
         counts[r["style"]][r["action"]] = counts[r["style"]].get(r["action"], 0) + 1
         conditions[r["style"]][r["condition"]] = conditions[r["style"]].get(r["condition"], 0) + 1
-    section.numbers = {"demonstrations": len(records), "per_style": per_style, "per_action": counts,
-                       "per_condition": conditions, "units": units}
+    section.numbers = {
+        "demonstrations": len(records),
+        "per_style": per_style,
+        "per_action": counts,
+        "per_condition": conditions,
+        "units": units,
+    }
     if records:
         actions = ACTIONS + sorted({r["action"] for r in records} - set(ACTIONS))
         style_columns = [Column(s, s, "int") for s in styles]
-        section.add(Table("demonstrations_actions", "Chosen demonstrations per action and style.",
-                          [Column("action", "action", "text"), *style_columns, Column("total", "total", "int")],
-                          [[a, *[counts[s].get(a, 0) for s in styles], sum(counts[s].get(a, 0) for s in styles)]
-                           for a in actions if any(counts[s].get(a, 0) for s in styles)]))
+        section.add(
+            Table(
+                "demonstrations_actions",
+                "Chosen demonstrations per action and style.",
+                [Column("action", "action", "text"), *style_columns, Column("total", "total", "int")],
+                [
+                    [a, *[counts[s].get(a, 0) for s in styles], sum(counts[s].get(a, 0) for s in styles)]
+                    for a in actions
+                    if any(counts[s].get(a, 0) for s in styles)
+                ],
+            )
+        )
         names = sorted({r["condition"] for r in records})
-        section.add(Table("demonstrations_conditions", "Chosen demonstrations per driving condition and style.",
-                          [Column("condition", "condition", "text"), *style_columns, Column("total", "total", "int")],
-                          [[c, *[conditions[s].get(c, 0) for s in styles],
-                            sum(conditions[s].get(c, 0) for s in styles)] for c in names]))
-        ordered = sorted(records, key=lambda r: (r["style"], r["rank"] if r["rank"] is not None else 10**9,
-                                                 r["file"], r["line"]))
-        section.add(Table(
-            "demonstrations_chosen", "The chosen units in prompt order, with where they come from.",
-            [Column("style", "style", "text"), Column("rank", "rank", "int"), Column("driver_id", "driver", "text"),
-             Column("condition", "condition", "text"), Column("action", "action", "text"),
-             Column("chosen_by", "chosen by", "text"), Column("source", "source", "text")],
-            [[r["style"], r["rank"], r["driver_id"], r["condition"], r["action"], r["chosen_by"], r["source"]]
-             for r in ordered]))
+        section.add(
+            Table(
+                "demonstrations_conditions",
+                "Chosen demonstrations per driving condition and style.",
+                [Column("condition", "condition", "text"), *style_columns, Column("total", "total", "int")],
+                [
+                    [c, *[conditions[s].get(c, 0) for s in styles], sum(conditions[s].get(c, 0) for s in styles)]
+                    for c in names
+                ],
+            )
+        )
+        ordered = sorted(
+            records, key=lambda r: (r["style"], r["rank"] if r["rank"] is not None else 10**9, r["file"], r["line"])
+        )
+        section.add(
+            Table(
+                "demonstrations_chosen",
+                "The chosen units in prompt order, with where they come from.",
+                [
+                    Column("style", "style", "text"),
+                    Column("rank", "rank", "int"),
+                    Column("driver_id", "driver", "text"),
+                    Column("condition", "condition", "text"),
+                    Column("action", "action", "text"),
+                    Column("chosen_by", "chosen by", "text"),
+                    Column("source", "source", "text"),
+                ],
+                [
+                    [r["style"], r["rank"], r["driver_id"], r["condition"], r["action"], r["chosen_by"], r["source"]]
+                    for r in ordered
+                ],
+            )
+        )
         if figures_dir is not None:
-            fig.demonstration_actions(figures_dir, counts, [a for a in actions if any(counts[s].get(a) for s in styles)],
-                                      dpi)
+            fig.demonstration_actions(
+                figures_dir, counts, [a for a in actions if any(counts[s].get(a) for s in styles)], dpi
+            )
             section.add(Figure("demonstrations_actions", "Chosen demonstrations per action (count), per style."))
     if units and units["by_label_action"]:
         labels = sorted(units["by_label_action"])
-        found = sorted({a for row in units["by_label_action"].values() for a in row},
-                       key=lambda a: (ACTIONS.index(a) if a in ACTIONS else len(ACTIONS), a))
-        section.add(Table("demonstrations_units", "All decision units read, per action and the driver's label.",
-                          [Column("action", "action", "text"), *[Column(lab, lab, "int") for lab in labels]],
-                          [[a, *[units["by_label_action"][lab].get(a, 0) for lab in labels]] for a in found]))
+        found = sorted(
+            {a for row in units["by_label_action"].values() for a in row},
+            key=lambda a: (ACTIONS.index(a) if a in ACTIONS else len(ACTIONS), a),
+        )
+        section.add(
+            Table(
+                "demonstrations_units",
+                "All decision units read, per action and the driver's label.",
+                [Column("action", "action", "text"), *[Column(lab, lab, "int") for lab in labels]],
+                [[a, *[units["by_label_action"][lab].get(a, 0) for lab in labels]] for a in found],
+            )
+        )
     return section

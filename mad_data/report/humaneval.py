@@ -21,8 +21,9 @@ from mad_data.survey.humaneval import HumanEvalSection, analyse, read_humaneval
 SCORE_NAMES = {"riskiness": "riskiness (R)", "human_likeness": "human-likeness (H)", "intelligence": "intelligence (I)"}
 
 
-def humaneval_section(folder: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int,
-                      options: HumanEvalSection) -> Section:
+def humaneval_section(
+    folder: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int, options: HumanEvalSection
+) -> Section:
     data = read_humaneval(folder, options)
     for path in data.files.values():
         inputs.note("humaneval", folder, path)
@@ -32,134 +33,316 @@ def humaneval_section(folder: Path, inputs: Inputs, formats: Formats, figures_di
     validity = result["validity"]
     total, q1, q2 = validity["total"], validity["questionnaire_1"], validity["questionnaire_2"]
     scores = result["style_score"]["all"]
-    text = (f"{total['after']} valid responses of {total['before']} after screening: {q1['after']} of {q1['before']} "
-            f"for questionnaire 1 and {q2['after']} of {q2['before']} for questionnaire 2 (minimum answering time "
-            f"{f(options.min_answer_time_q1_s, 'int')} s / {f(options.min_answer_time_q2_s, 'int')} s, "
-            + ("every trap question answered as required" if options.max_trap_failures == 0 else
-               f"at most {options.max_trap_failures} failed trap question(s)")
-            + f"{', a driving licence' if options.require_licence else ''}).")
+    text = (
+        f"{total['after']} valid responses of {total['before']} after screening: {q1['after']} of {q1['before']} "
+        f"for questionnaire 1 and {q2['after']} of {q2['before']} for questionnaire 2 (minimum answering time "
+        f"{f(options.min_answer_time_q1_s, 'int')} s / {f(options.min_answer_time_q2_s, 'int')} s, "
+        + (
+            "every trap question answered as required"
+            if options.max_trap_failures == 0
+            else f"at most {options.max_trap_failures} failed trap question(s)"
+        )
+        + f"{', a driving licence' if options.require_licence else ''})."
+    )
     if scores["n"]:
-        text += (f" The participants' style scores averaged {f(scores['mean'])}; {scores['cautious']} scored below "
-                 f"{options.cautious_below:g} (cautious) and {scores['risky']} above {options.risky_above:g} (risky).")
+        text += (
+            f" The participants' style scores averaged {f(scores['mean'])}; {scores['cautious']} scored below "
+            f"{options.cautious_below:g} (cautious) and {scores['risky']} above {options.risky_above:g} (risky)."
+        )
     section.add(Paragraph(text))
     section.numbers = result
 
-    section.add(Table(
-        "humaneval_validity", "Participants before and after the validity filters, per reason (a participant may "
-                              "fail several).",
-        [Column("questionnaire", "questionnaire", "text"), Column("before", "before", "int"),
-         Column("too_fast", "too fast", "int"), Column("trap_failed", "trap failed", "int"),
-         Column("no_licence", "no licence", "int"), Column("no_part_ii", "no Part II", "int"),
-         Column("after", "valid", "int")],
-        [[name, c["before"], c["too_fast"], c["trap_failed"], c["no_licence"], c["no_part_ii"], c["after"]]
-         for name, c in (("1 (rankings)", q1), ("2 (scores)", q2), ("both", total))]))
+    section.add(
+        Table(
+            "humaneval_validity",
+            "Participants before and after the validity filters, per reason (a participant may fail several).",
+            [
+                Column("questionnaire", "questionnaire", "text"),
+                Column("before", "before", "int"),
+                Column("too_fast", "too fast", "int"),
+                Column("trap_failed", "trap failed", "int"),
+                Column("no_licence", "no licence", "int"),
+                Column("no_part_ii", "no Part II", "int"),
+                Column("after", "valid", "int"),
+            ],
+            [
+                [name, c["before"], c["too_fast"], c["trap_failed"], c["no_licence"], c["no_part_ii"], c["after"]]
+                for name, c in (("1 (rankings)", q1), ("2 (scores)", q2), ("both", total))
+            ],
+        )
+    )
     demo = result["demographics"]
     genders = sorted({g for d in demo.values() for g in d["gender"]})
-    section.add(Table(
-        "humaneval_participants", "Valid participants: gender (%), age (years).",
-        [Column("questionnaire", "questionnaire", "text"), Column("n", "n", "int"),
-         *[Column(f"{g}_pct", g, unit="%", decimals=1) for g in genders],
-         Column("age_min", "age min", "int"), Column("age_max", "age max", "int"), Column("age_mean", "age mean",
-                                                                                          decimals=1)],
-        [[name, d["n"], *[d["gender"].get(g, {}).get("pct", 0.0 if d["n"] else None) for g in genders],
-          d["age"]["min"], d["age"]["max"], d["age"]["mean"]]
-         for name, d in (("1", demo["questionnaire_1"]), ("2", demo["questionnaire_2"]), ("both", demo["all"]))]))
+    section.add(
+        Table(
+            "humaneval_participants",
+            "Valid participants: gender (%), age (years).",
+            [
+                Column("questionnaire", "questionnaire", "text"),
+                Column("n", "n", "int"),
+                *[Column(f"{g}_pct", g, unit="%", decimals=1) for g in genders],
+                Column("age_min", "age min", "int"),
+                Column("age_max", "age max", "int"),
+                Column("age_mean", "age mean", decimals=1),
+            ],
+            [
+                [
+                    name,
+                    d["n"],
+                    *[d["gender"].get(g, {}).get("pct", 0.0 if d["n"] else None) for g in genders],
+                    d["age"]["min"],
+                    d["age"]["max"],
+                    d["age"]["mean"],
+                ]
+                for name, d in (("1", demo["questionnaire_1"]), ("2", demo["questionnaire_2"]), ("both", demo["all"]))
+            ],
+        )
+    )
     s = result["style_score"]
-    section.add(Table(
-        "humaneval_style_score", f"Style score S = Σ risky options − Σ cautious options (negatively worded items "
-                                 f"{'negated' if options.negative_items == 'negate' else 'reverse-keyed'}); cautious: "
-                                 f"S < {options.cautious_below:g}, risky: S > {options.risky_above:g}.",
-        [Column("questionnaire", "questionnaire", "text"), Column("n", "n", "int"), Column("mean", "mean"),
-         Column("sd", "sd"), Column("median", "median", decimals=1), Column("min", "min", "int"),
-         Column("max", "max", "int"), Column("cautious", "cautious", "int"),
-         Column("intermediate", "intermediate", "int"), Column("risky", "risky", "int")],
-        [[name, d["n"], d["mean"], d["sd"], d["median"], d["min"], d["max"], d["cautious"], d["intermediate"],
-          d["risky"]] for name, d in (("1", s["questionnaire_1"]), ("2", s["questionnaire_2"]), ("both", s["all"]))],
-        notes=[f"{s['incomplete']} valid participant(s) left an indicator unanswered and have no S."]
-        if s["incomplete"] else []))
+    section.add(
+        Table(
+            "humaneval_style_score",
+            f"Style score S = Σ risky options − Σ cautious options (negatively worded items "
+            f"{'negated' if options.negative_items == 'negate' else 'reverse-keyed'}); cautious: "
+            f"S < {options.cautious_below:g}, risky: S > {options.risky_above:g}.",
+            [
+                Column("questionnaire", "questionnaire", "text"),
+                Column("n", "n", "int"),
+                Column("mean", "mean"),
+                Column("sd", "sd"),
+                Column("median", "median", decimals=1),
+                Column("min", "min", "int"),
+                Column("max", "max", "int"),
+                Column("cautious", "cautious", "int"),
+                Column("intermediate", "intermediate", "int"),
+                Column("risky", "risky", "int"),
+            ],
+            [
+                [
+                    name,
+                    d["n"],
+                    d["mean"],
+                    d["sd"],
+                    d["median"],
+                    d["min"],
+                    d["max"],
+                    d["cautious"],
+                    d["intermediate"],
+                    d["risky"],
+                ]
+                for name, d in (("1", s["questionnaire_1"]), ("2", s["questionnaire_2"]), ("both", s["all"]))
+            ],
+            notes=[f"{s['incomplete']} valid participant(s) left an indicator unanswered and have no S."]
+            if s["incomplete"]
+            else [],
+        )
+    )
     if figures_dir is not None and s["all"]["n"]:
         fig.style_score_histogram(figures_dir, s["histogram"], options.cautious_below, options.risky_above, dpi)
-        section.add(Figure("humaneval_style_score", "Distribution of the participants' style score S (points), "
-                                                    "with the category thresholds."))
+        section.add(
+            Figure(
+                "humaneval_style_score",
+                "Distribution of the participants' style score S (points), with the category thresholds.",
+            )
+        )
 
     groups = result["groups"]
     if groups:
         section.heading("Questionnaire 1: riskiness rankings (1 = most risky)")
         for g in groups:
             friedman = g["friedman"]
-            least = max(g["frequencies"], key=lambda r: (r["mean_rank"] or 0)) if g["n"] else None
+            least = max(g["frequencies"], key=lambda r: r["mean_rank"] or 0) if g["n"] else None
             if least:
-                section.add(Paragraph(
-                    f"{g['group'].capitalize()} group ({', '.join(g['clips'])}; n = {g['n']}): {least['clip']} was "
-                    f"ranked least risky (mean rank {f(least['mean_rank'])}); Friedman χ² = "
-                    f"{f(friedman['statistic'], 'stat')}, df = {friedman['df']}, p {_p(friedman['p_value'], formats)}, "
-                    f"Kendall's W = {f(friedman['kendalls_w'], 'stat')}."))
+                section.add(
+                    Paragraph(
+                        f"{g['group'].capitalize()} group ({', '.join(g['clips'])}; n = {g['n']}): {least['clip']} was "
+                        f"ranked least risky (mean rank {f(least['mean_rank'])}); Friedman χ² = "
+                        f"{f(friedman['statistic'], 'stat')}, df = {friedman['df']}, p {_p(friedman['p_value'], formats)}, "
+                        f"Kendall's W = {f(friedman['kendalls_w'], 'stat')}."
+                    )
+                )
         widest = max(len(g["clips"]) for g in groups)
-        section.add(Table(
-            "humaneval_rank_frequencies", "How many participants gave each clip each rank (1 = most risky), and the "
-                                          "mean rank.",
-            [Column("group", "group", "text"), Column("clip", "clip", "text"),
-             *[Column(f"rank_{r}", f"rank {r}", "int") for r in range(1, widest + 1)],
-             Column("mean_rank", "mean rank")],
-            [[g["group"], row["clip"], *[row["counts"][r] if r < len(row["counts"]) else None for r in range(widest)],
-              row["mean_rank"]] for g in groups for row in g["frequencies"]]))
-        section.add(Table(
-            "humaneval_friedman", "Friedman test per group with Kendall's W = χ² / (n (k − 1)).",
-            [Column("group", "group", "text"), Column("n", "n", "int"), Column("k", "clips", "int"),
-             Column("statistic", "χ²", "stat"), Column("df", "df", "int"), Column("p_value", "p", "p"),
-             Column("kendalls_w", "W", "stat")],
-            [[g["group"], g["n"], g["friedman"]["k"], g["friedman"]["statistic"], g["friedman"]["df"],
-              g["friedman"]["p_value"], g["friedman"]["kendalls_w"]] for g in groups]))
+        section.add(
+            Table(
+                "humaneval_rank_frequencies",
+                "How many participants gave each clip each rank (1 = most risky), and the mean rank.",
+                [
+                    Column("group", "group", "text"),
+                    Column("clip", "clip", "text"),
+                    *[Column(f"rank_{r}", f"rank {r}", "int") for r in range(1, widest + 1)],
+                    Column("mean_rank", "mean rank"),
+                ],
+                [
+                    [
+                        g["group"],
+                        row["clip"],
+                        *[row["counts"][r] if r < len(row["counts"]) else None for r in range(widest)],
+                        row["mean_rank"],
+                    ]
+                    for g in groups
+                    for row in g["frequencies"]
+                ],
+            )
+        )
+        section.add(
+            Table(
+                "humaneval_friedman",
+                "Friedman test per group with Kendall's W = χ² / (n (k − 1)).",
+                [
+                    Column("group", "group", "text"),
+                    Column("n", "n", "int"),
+                    Column("k", "clips", "int"),
+                    Column("statistic", "χ²", "stat"),
+                    Column("df", "df", "int"),
+                    Column("p_value", "p", "p"),
+                    Column("kendalls_w", "W", "stat"),
+                ],
+                [
+                    [
+                        g["group"],
+                        g["n"],
+                        g["friedman"]["k"],
+                        g["friedman"]["statistic"],
+                        g["friedman"]["df"],
+                        g["friedman"]["p_value"],
+                        g["friedman"]["kendalls_w"],
+                    ]
+                    for g in groups
+                ],
+            )
+        )
         scope = "per group" if options.holm_scope == "group" else "over all pairs"
-        section.add(Table(
-            "humaneval_wilcoxon", f"Pairwise Wilcoxon signed-rank tests, paired by participant, Holm-adjusted {scope}; "
-                                  f"r: matched-pairs rank-biserial correlation of rank(a) − rank(b) (positive: a "
-                                  f"ranked less risky).",
-            [Column("group", "group", "text"), Column("a", "a", "text"), Column("b", "b", "text"),
-             Column("n", "n", "int"), Column("mean_rank_a", "mean rank a"), Column("mean_rank_b", "mean rank b"),
-             Column("statistic", "W", "stat", decimals=1), Column("p_value", "p", "p"),
-             Column("p_holm", "p (Holm)", "p"), Column("rank_biserial", "r", "stat"),
-             Column("more_risky", "more risky", "text"), Column("significant", "significant", "bool")],
-            [[p["group"], p["a"], p["b"], p["n"], p["mean_rank_a"], p["mean_rank_b"], p["statistic"], p["p_value"],
-              p["p_holm"], p["rank_biserial"], p["more_risky"], p["significant"]]
-             for g in groups for p in g["pairwise"]]))
+        section.add(
+            Table(
+                "humaneval_wilcoxon",
+                f"Pairwise Wilcoxon signed-rank tests, paired by participant, Holm-adjusted {scope}; "
+                f"r: matched-pairs rank-biserial correlation of rank(a) − rank(b) (positive: a "
+                f"ranked less risky).",
+                [
+                    Column("group", "group", "text"),
+                    Column("a", "a", "text"),
+                    Column("b", "b", "text"),
+                    Column("n", "n", "int"),
+                    Column("mean_rank_a", "mean rank a"),
+                    Column("mean_rank_b", "mean rank b"),
+                    Column("statistic", "W", "stat", decimals=1),
+                    Column("p_value", "p", "p"),
+                    Column("p_holm", "p (Holm)", "p"),
+                    Column("rank_biserial", "r", "stat"),
+                    Column("more_risky", "more risky", "text"),
+                    Column("significant", "significant", "bool"),
+                ],
+                [
+                    [
+                        p["group"],
+                        p["a"],
+                        p["b"],
+                        p["n"],
+                        p["mean_rank_a"],
+                        p["mean_rank_b"],
+                        p["statistic"],
+                        p["p_value"],
+                        p["p_holm"],
+                        p["rank_biserial"],
+                        p["more_risky"],
+                        p["significant"],
+                    ]
+                    for g in groups
+                    for p in g["pairwise"]
+                ],
+            )
+        )
         if figures_dir is not None:
             fig.rank_bars(figures_dir, [{**g, "k": len(g["clips"])} for g in groups], dpi)
-            section.add(Figure("humaneval_ranks", "Share of participants (%) giving each clip each riskiness rank, "
-                                                  "per group (rank 1 = most risky)."))
+            section.add(
+                Figure(
+                    "humaneval_ranks",
+                    "Share of participants (%) giving each clip each riskiness rank, per group (rank 1 = most risky).",
+                )
+            )
 
     correlations = result["scores"]
     if correlations:
         section.heading("Questionnaire 2: scores (0–10)")
-        section.add(Table(
-            "humaneval_scores", "Mean scores per clip (0–10), sd in the next column.",
-            [Column("clip", "clip", "text"), Column("n", "n", "int"),
-             Column("riskiness_mean", "riskiness"), Column("riskiness_sd", "sd"),
-             Column("human_likeness_mean", "human-likeness"), Column("human_likeness_sd", "sd"),
-             Column("intelligence_mean", "intelligence"), Column("intelligence_sd", "sd")],
-            [[c["clip"], c["n"], c["riskiness_mean"], c["riskiness_sd"], c["human_likeness_mean"],
-              c["human_likeness_sd"], c["intelligence_mean"], c["intelligence_sd"]] for c in correlations["per_clip"]]))
+        section.add(
+            Table(
+                "humaneval_scores",
+                "Mean scores per clip (0–10), sd in the next column.",
+                [
+                    Column("clip", "clip", "text"),
+                    Column("n", "n", "int"),
+                    Column("riskiness_mean", "riskiness"),
+                    Column("riskiness_sd", "sd"),
+                    Column("human_likeness_mean", "human-likeness"),
+                    Column("human_likeness_sd", "sd"),
+                    Column("intelligence_mean", "intelligence"),
+                    Column("intelligence_sd", "sd"),
+                ],
+                [
+                    [
+                        c["clip"],
+                        c["n"],
+                        c["riskiness_mean"],
+                        c["riskiness_sd"],
+                        c["human_likeness_mean"],
+                        c["human_likeness_sd"],
+                        c["intelligence_mean"],
+                        c["intelligence_sd"],
+                    ]
+                    for c in correlations["per_clip"]
+                ],
+            )
+        )
         level = format_value(options.confidence * 100, "float", formats, 0)
-        section.add(Table(
-            "humaneval_correlations", f"Correlations between the scores: Pearson over all ratings "
-                                      f"({correlations['ratings']} ratings of {correlations['participants']} "
-                                      f"participants) and the repeated-measures correlation (Bakdash & Marusich "
-                                      f"2017), which accounts for each participant rating several clips; {level} % "
-                                      f"intervals.",
-            [Column("a", "a", "text"), Column("b", "b", "text"), Column("n", "ratings", "int"),
-             Column("pearson_r", "r", "stat"), Column("pearson_ci_low", "CI low", "stat"),
-             Column("pearson_ci_high", "CI high", "stat"), Column("pearson_p", "p", "p"),
-             Column("rmcorr_r", "r_rm", "stat"), Column("rmcorr_df", "df", "int"),
-             Column("rmcorr_ci_low", "CI low", "stat"), Column("rmcorr_ci_high", "CI high", "stat"),
-             Column("rmcorr_p", "p_rm", "p")],
-            [[SCORE_NAMES[p["a"]], SCORE_NAMES[p["b"]], p["n"], p["pearson_r"], p["pearson_ci_low"],
-              p["pearson_ci_high"], p["pearson_p"], p["rmcorr_r"], p["rmcorr_df"], p["rmcorr_ci_low"],
-              p["rmcorr_ci_high"], p["rmcorr_p"]] for p in correlations["pairs"]]))
+        section.add(
+            Table(
+                "humaneval_correlations",
+                f"Correlations between the scores: Pearson over all ratings "
+                f"({correlations['ratings']} ratings of {correlations['participants']} "
+                f"participants) and the repeated-measures correlation (Bakdash & Marusich "
+                f"2017), which accounts for each participant rating several clips; {level} % "
+                f"intervals.",
+                [
+                    Column("a", "a", "text"),
+                    Column("b", "b", "text"),
+                    Column("n", "ratings", "int"),
+                    Column("pearson_r", "r", "stat"),
+                    Column("pearson_ci_low", "CI low", "stat"),
+                    Column("pearson_ci_high", "CI high", "stat"),
+                    Column("pearson_p", "p", "p"),
+                    Column("rmcorr_r", "r_rm", "stat"),
+                    Column("rmcorr_df", "df", "int"),
+                    Column("rmcorr_ci_low", "CI low", "stat"),
+                    Column("rmcorr_ci_high", "CI high", "stat"),
+                    Column("rmcorr_p", "p_rm", "p"),
+                ],
+                [
+                    [
+                        SCORE_NAMES[p["a"]],
+                        SCORE_NAMES[p["b"]],
+                        p["n"],
+                        p["pearson_r"],
+                        p["pearson_ci_low"],
+                        p["pearson_ci_high"],
+                        p["pearson_p"],
+                        p["rmcorr_r"],
+                        p["rmcorr_df"],
+                        p["rmcorr_ci_low"],
+                        p["rmcorr_ci_high"],
+                        p["rmcorr_p"],
+                    ]
+                    for p in correlations["pairs"]
+                ],
+            )
+        )
         if figures_dir is not None and correlations["ratings"]:
-            fig.correlation_matrix(figures_dir, correlations["pairs"], SCORE_NAMES, dpi,
-                                   lambda p: _p(p, formats))
-            section.add(Figure("humaneval_correlations", "Correlations of riskiness (R), human-likeness (H) and "
-                                                         "intelligence (I) scores with p-values."))
+            fig.correlation_matrix(figures_dir, correlations["pairs"], SCORE_NAMES, dpi, lambda p: _p(p, formats))
+            section.add(
+                Figure(
+                    "humaneval_correlations",
+                    "Correlations of riskiness (R), human-likeness (H) and intelligence (I) scores with p-values.",
+                )
+            )
     return section
 
 

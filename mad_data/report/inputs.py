@@ -86,13 +86,22 @@ def get(data, path: Path, *keys, required: bool = True, kind=None):
     """``data[k1][k2]…`` of a JSON document, or an InputError naming the dotted field."""
     value = data
     for i, key in enumerate(keys):
-        if isinstance(value, dict) and key in value or isinstance(value, list) and isinstance(key, int) and 0 <= key < len(value):
+        if (
+            isinstance(value, dict)
+            and key in value
+            or isinstance(value, list)
+            and isinstance(key, int)
+            and 0 <= key < len(value)
+        ):
             value = value[key]
         else:
             if not required:
                 return None
-            raise InputError(path, "missing", field=".".join(str(k) for k in keys[:i + 1]))
+            raise InputError(path, "missing", field=".".join(str(k) for k in keys[: i + 1]))
     if kind is not None and value is not None and not isinstance(value, kind):
-        raise InputError(path, f"expected {getattr(kind, '__name__', kind)}, got {type(value).__name__}",
-                         field=".".join(str(k) for k in keys))
+        raise InputError(
+            path,
+            f"expected {getattr(kind, '__name__', kind)}, got {type(value).__name__}",
+            field=".".join(str(k) for k in keys),
+        )
     return value

@@ -58,6 +58,7 @@ def start_time(index: int) -> float:
 
 def _calibrated_trace(driver: SampleDriver, seed: int) -> Trace:
     """Secant search on the cruise factor until the simulated mean speed is near the target."""
+
     def mean_speed(factor: float) -> float:
         trace = simulate(driver, factor, seed)
         total = trace.t_s[-1] + IDLE_BEFORE_S + IDLE_AFTER_S
@@ -79,8 +80,9 @@ def _times(rng: np.random.Generator, period: float, phase: float, duration: floa
     return phase + np.arange(count) * period + jitter
 
 
-def _nudge(raw: np.ndarray, times: np.ndarray, lsb: float, grid: np.ndarray, target: float,
-           eligible: np.ndarray) -> np.ndarray:
+def _nudge(
+    raw: np.ndarray, times: np.ndarray, lsb: float, grid: np.ndarray, target: float, eligible: np.ndarray
+) -> np.ndarray:
     """Change single raw values by one LSB until the resampled mean equals ``target`` to within
     half an LSB over the sample count."""
     held, _ = hold(times, raw * lsb, grid, MAX_GAP_S)
@@ -127,20 +129,24 @@ def bus_log(driver: SampleDriver, index: int, seed: int) -> BusLog:
     held, _ = hold(pedal_t, throttle1, grid, MAX_GAP_S)
     gain = driver.throttle_pct / np.nanmean(held)
     throttle_raw = np.rint(np.clip(throttle1 * gain, 0, 100) / THROTTLE_LSB_PCT).astype(np.int64)
-    throttle_raw = _nudge(throttle_raw, pedal_t, THROTTLE_LSB_PCT, grid, driver.throttle_pct,
-                          (throttle_raw > 20) & (throttle_raw < 990))
+    throttle_raw = _nudge(
+        throttle_raw, pedal_t, THROTTLE_LSB_PCT, grid, driver.throttle_pct, (throttle_raw > 20) & (throttle_raw < 990)
+    )
     brake = at("PEDALS", brake_full)
     accel = at("PEDALS", trace.a_mps2)
 
     payloads = {
         "STEERING": _steering(times["STEERING"], at("STEERING", trace.steer_deg)),
         "VEHICLE_SPEED": _speed(speed_raw, rng),
-        "PEDALS": pack([
-            (throttle_raw.astype(np.uint64), 0, 10, False),
-            (to_raw(brake, 0.1, 0, 10, False), 16, 10, False),
-            ((brake > 0.5).astype(np.uint64), 32, 1, False),
-            (to_raw(accel, 0.001, 0, 16, True), 40, 16, False),
-        ], throttle_raw.size),
+        "PEDALS": pack(
+            [
+                (throttle_raw.astype(np.uint64), 0, 10, False),
+                (to_raw(brake, 0.1, 0, 10, False), 16, 10, False),
+                ((brake > 0.5).astype(np.uint64), 32, 1, False),
+                (to_raw(accel, 0.001, 0, 16, True), 40, 16, False),
+            ],
+            throttle_raw.size,
+        ),
         "ENGINE": _engine(at("ENGINE", trace.v_mps), rng),
         "BODY_STATUS": _counter_payload(times["BODY_STATUS"].size, 0x5A),
         "CLUSTER_INFO": _cluster(at("CLUSTER_INFO", trace.s_m), index),
@@ -157,8 +163,9 @@ def bus_log(driver: SampleDriver, index: int, seed: int) -> BusLog:
     order = np.argsort(t, kind="stable")
     start = start_time(index)
     absolute = np.round((start + np.concatenate(all_t)[order]) * 1e6) / 1e6
-    return BusLog(absolute, np.concatenate(all_id)[order], np.concatenate(all_ext)[order],
-                  np.concatenate(all_data)[order])
+    return BusLog(
+        absolute, np.concatenate(all_id)[order], np.concatenate(all_ext)[order], np.concatenate(all_data)[order]
+    )
 
 
 def hash_seed(seed: int, text: str) -> int:
@@ -171,31 +178,40 @@ def hash_seed(seed: int, text: str) -> int:
 def _steering(times: np.ndarray, angle: np.ndarray) -> np.ndarray:
     rate = np.gradient(angle, times)
     counter = (np.arange(times.size) % 16).astype(np.uint64)
-    return pack([
-        (to_raw(angle, 0.1, 0, 16, True), 7, 16, True),
-        (to_raw(rate, 1, 0, 12, True), 23, 12, True),
-        (counter, 59, 4, True),
-    ], times.size)
+    return pack(
+        [
+            (to_raw(angle, 0.1, 0, 16, True), 7, 16, True),
+            (to_raw(rate, 1, 0, 12, True), 23, 12, True),
+            (counter, 59, 4, True),
+        ],
+        times.size,
+    )
 
 
 def _speed(speed_raw: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     wheel = np.clip(speed_raw + rng.integers(-3, 4, size=speed_raw.size), 0, None)
     counter = (np.arange(speed_raw.size) % 256).astype(np.uint64)
-    return pack([
-        (speed_raw.astype(np.uint64), 7, 16, True),
-        (wheel.astype(np.uint64), 23, 16, True),
-        (counter, 55, 8, True),
-    ], speed_raw.size)
+    return pack(
+        [
+            (speed_raw.astype(np.uint64), 7, 16, True),
+            (wheel.astype(np.uint64), 23, 16, True),
+            (counter, 55, 8, True),
+        ],
+        speed_raw.size,
+    )
 
 
 def _engine(speed: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     gear = np.clip(1 + (speed / 4.0).astype(np.int64), 1, 5)  # for the engine speed only
     rpm = 800 + speed * 3.6 * 42 / gear + rng.normal(0, 15, size=speed.size)
-    return pack([
-        (to_raw(rpm, 0.25, 0, 16, False), 0, 16, False),
-        (to_raw(np.full(speed.size, 88.0), 1, -40, 8, False), 16, 8, False),
-        (np.full(speed.size, 3, dtype=np.uint64), 24, 4, False),  # gear D
-    ], speed.size)
+    return pack(
+        [
+            (to_raw(rpm, 0.25, 0, 16, False), 0, 16, False),
+            (to_raw(np.full(speed.size, 88.0), 1, -40, 8, False), 16, 8, False),
+            (np.full(speed.size, 3, dtype=np.uint64), 24, 4, False),  # gear D
+        ],
+        speed.size,
+    )
 
 
 def _cluster(distance: np.ndarray, index: int) -> np.ndarray:
@@ -213,6 +229,7 @@ def _counter_payload(count: int, salt: int) -> np.ndarray:
 
 
 # --- writers -------------------------------------------------------------------------------------
+
 
 def write_log(log: BusLog, path: Path) -> None:
     suffix = "".join(path.suffixes)
@@ -235,10 +252,12 @@ def _write_blf(log: BusLog, path: Path) -> None:
     import can  # python-can takes about 0.5 s to import and only the BLF writer needs it (not a cycle)
 
     with can.BLFWriter(str(path), channel=1) as writer:
-        for t, frame_id, extended, data in zip(log.timestamp.tolist(), log.arbitration_id.tolist(),
-                                               log.is_extended.tolist(), log.data):
-            writer.on_message_received(can.Message(timestamp=t, arbitration_id=frame_id, is_extended_id=extended,
-                                                   data=bytes(data), channel=1))
+        for t, frame_id, extended, data in zip(
+            log.timestamp.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), log.data
+        ):
+            writer.on_message_received(
+                can.Message(timestamp=t, arbitration_id=frame_id, is_extended_id=extended, data=bytes(data), channel=1)
+            )
 
 
 def _hex_bytes(data: np.ndarray) -> list[str]:
@@ -248,15 +267,18 @@ def _hex_bytes(data: np.ndarray) -> list[str]:
 def _asc_text(log: BusLog) -> str:
     start = np.floor(float(log.timestamp[0]) * 1000) / 1000  # the header holds milliseconds
     stamp = datetime.fromtimestamp(start, tz=timezone.utc)
-    header_date = stamp.strftime("%a %b %d %I:%M:%S") + f".{stamp.microsecond // 1000:03d} " + stamp.strftime("%p %Y").lower()
+    header_date = (
+        stamp.strftime("%a %b %d %I:%M:%S") + f".{stamp.microsecond // 1000:03d} " + stamp.strftime("%p %Y").lower()
+    )
     out = io.StringIO()
     out.write(f"date {header_date}\nbase hex  timestamps absolute\ninternal events logged\n")
     out.write("// version 9.0.0\n")
     out.write(f"Begin Triggerblock {header_date}\n")
     out.write("   0.000000 Start of measurement\n")
     relative = log.timestamp - start
-    for t, frame_id, extended, data in zip(relative.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(),
-                                           _hex_bytes(log.data)):
+    for t, frame_id, extended, data in zip(
+        relative.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), _hex_bytes(log.data)
+    ):
         ident = f"{frame_id:X}x" if extended else f"{frame_id:X}"
         out.write(f"{t:11.6f} 1  {ident:<15} Rx   d 8 {data}\n")
     out.write("End TriggerBlock\n")
@@ -265,8 +287,9 @@ def _asc_text(log: BusLog) -> str:
 
 def _candump_text(log: BusLog) -> str:
     out = io.StringIO()
-    for t, frame_id, extended, data in zip(log.timestamp.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(),
-                                           log.data.tolist()):
+    for t, frame_id, extended, data in zip(
+        log.timestamp.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), log.data.tolist()
+    ):
         ident = f"{frame_id:08X}" if extended else f"{frame_id:03X}"
         out.write(f"({t:.6f}) can0 {ident}#{bytes(data).hex().upper()}\n")
     return out.getvalue()

@@ -150,8 +150,10 @@ def simulate(driver: SampleDriver, cruise_factor: float, seed: int) -> Trace:
         t += SIM_DT_S
         if t > 4000:  # a controller bug, not a long drive
             raise RuntimeError(f"sample drive of {driver.driver_id} did not finish")
-    return Trace(*(np.asarray(x, dtype=np.float64) for x in (out_t, out_s, out_v, out_a, out_steer)),
-                 np.asarray(out_stop, dtype=bool))
+    return Trace(
+        *(np.asarray(x, dtype=np.float64) for x in (out_t, out_s, out_v, out_a, out_steer)),
+        np.asarray(out_stop, dtype=bool),
+    )
 
 
 def _zone_speed(zone: Zone, factor: float) -> float:

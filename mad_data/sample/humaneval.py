@@ -50,8 +50,15 @@ RANK_MEANS = {
 RISK_MEANS = {"DC": 4.0, "DN": 6.0, "DR": 6.6, "FC": 3.5, "FN": 5.2, "FR": 7.0, "MC": 2.8, "MR": 7.4}
 
 N_Q1, N_Q2 = 60, 30
-CARELESS_Q1 = {3: ("fast",), 11: ("trap",), 19: ("fast", "trap"), 27: ("fast",), 35: ("trap",), 44: ("licence",),
-               52: ("fast",)}
+CARELESS_Q1 = {
+    3: ("fast",),
+    11: ("trap",),
+    19: ("fast", "trap"),
+    27: ("fast",),
+    35: ("trap",),
+    44: ("licence",),
+    52: ("fast",),
+}
 CARELESS_Q2 = {4: ("fast",), 13: ("trap",), 22: ("fast", "trap")}
 
 README = """\
@@ -158,8 +165,7 @@ def write_humaneval(folder: Path, seed: int = SEED) -> list[str]:
         "participants.csv": _csv(participants),
         "rankings.csv": _csv(rankings),
         "scores.csv": _csv(scores),
-        "README.md": README.format(seed=seed, n_q1=N_Q1, n_q2=N_Q2, careless=len(removed),
-                                   removed=", ".join(removed)),
+        "README.md": README.format(seed=seed, n_q1=N_Q1, n_q2=N_Q2, careless=len(removed), removed=", ".join(removed)),
     }
     for name, text in texts.items():
         (folder / name).write_text(text, encoding="utf-8")

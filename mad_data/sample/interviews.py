@@ -125,8 +125,20 @@ class _Unit:
     zh: str
 
 
-_MONTHS = ("January", "February", "March", "April", "May", "June", "July", "August",
-           "September", "October", "November", "December")
+_MONTHS = (
+    "January",
+    "February",
+    "March",
+    "April",
+    "May",
+    "June",
+    "July",
+    "August",
+    "September",
+    "October",
+    "November",
+    "December",
+)
 
 _SEPARATORS_EN = ("slashes", "dot", "paren", "lines")
 _SEPARATORS_ZH = _SEPARATORS_EN + ("fullwidth", "heading")
@@ -175,8 +187,7 @@ def _date_line(start: _dt.datetime, seconds: int) -> str:
     hour12 = start.hour % 12 or 12
     half = "AM" if start.hour < 12 else "PM"
     minutes, secs = divmod(seconds - 3600, 60)
-    duration = (f"1 hour {minutes} minute{'s' if minutes != 1 else ''} "
-                f"{secs} second{'s' if secs != 1 else ''}")
+    duration = f"1 hour {minutes} minute{'s' if minutes != 1 else ''} {secs} second{'s' if secs != 1 else ''}"
     when = f"{_MONTHS[start.month - 1]} {start.day}, {start.year}, {hour12}:{start.minute:02d} {half}"
     return f"**{when} | {duration}**"
 
@@ -201,14 +212,12 @@ def _realise(condition: str, sc: Scenario, rng: random.Random) -> _Unit:
     table = phrases()
     sit_en, sit_zh = rng.choice(sc.situations)
     why_en, why_zh = rng.choice(sc.reasons)
-    acts = sc.acts or (table.action_sentences[sc.action]
-                       + table.styled_action_sentences.get((sc.style, sc.action), ()))
+    acts = sc.acts or (table.action_sentences[sc.action] + table.styled_action_sentences.get((sc.style, sc.action), ()))
     act_en, act_zh = rng.choice(acts)
     if rng.random() < 0.3:
         lead_en, lead_zh = rng.choice(table.lead_ins)
         sit_en, sit_zh = lead_en + _lower_first(sit_en), lead_zh + sit_zh
-    return _Unit(condition, sc.style, sc.action, sc.heading,
-                 f"{sit_en} {why_en} {act_en}", f"{sit_zh}{why_zh}{act_zh}")
+    return _Unit(condition, sc.style, sc.action, sc.heading, f"{sit_en} {why_en} {act_en}", f"{sit_zh}{why_zh}{act_zh}")
 
 
 def _draw(condition: str, drives: str, count: int, rng: random.Random) -> list[_Unit]:
@@ -247,8 +256,8 @@ def _header(bilingual: bool, index: int, rng: random.Random) -> tuple[str, ...]:
     return (
         rng.choice(table.bilingual_titles if bilingual else table.titles),
         _date_line(start, seconds),
-        "**Keywords:**\n" + ", ".join(table.keywords[k].capitalize() if n == 0 else table.keywords[k]
-                                       for n, k in enumerate(keywords)),
+        "**Keywords:**\n"
+        + ", ".join(table.keywords[k].capitalize() if n == 0 else table.keywords[k] for n, k in enumerate(keywords)),
         "**Transcript:**",
     )
 
@@ -273,8 +282,7 @@ def _small_talk(driver: SampleDriver, rng: random.Random) -> list[tuple[str, tup
 def _build(driver: SampleDriver, seed: int) -> _Interview:
     table = phrases()
     if driver.drives not in _STYLE_POOLS or driver.claims not in table.self_answers:
-        raise ValueError(f"{driver.driver_id}: unknown style drives={driver.drives!r} "
-                         f"claims={driver.claims!r}")
+        raise ValueError(f"{driver.driver_id}: unknown style drives={driver.drives!r} claims={driver.claims!r}")
     rng = random.Random(f"{seed}:{driver.driver_id}")
     index = _index(driver.driver_id)
     bilingual = driver.driver_id in BILINGUAL_DRIVERS
@@ -329,15 +337,12 @@ def render_interview(driver: SampleDriver, seed: int) -> str:
     return _format(_build(driver, seed))
 
 
-def write_interviews(
-    folder: pathlib.Path, drivers: list[SampleDriver], seed: int = 20240624
-) -> list[str]:
+def write_interviews(folder: pathlib.Path, drivers: list[SampleDriver], seed: int = 20240624) -> list[str]:
     """Write ``folder/<driver_id>.txt`` for every driver; return the file names, sorted."""
     folder = pathlib.Path(folder)
     ids = [d.driver_id for d in drivers]
     if len(set(ids)) != len(ids):
-        raise ValueError("duplicate driver ids: " + ", ".join(sorted({i for i in ids
-                                                                     if ids.count(i) > 1})))
+        raise ValueError("duplicate driver ids: " + ", ".join(sorted({i for i in ids if ids.count(i) > 1})))
     texts = {f"{d.driver_id}.txt": render_interview(d, seed) for d in drivers}
     folder.mkdir(parents=True, exist_ok=True)
     for name in sorted(texts):

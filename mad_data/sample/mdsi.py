@@ -40,7 +40,7 @@ def key(seed: int) -> list[tuple[str, str, bool]]:
     rng.shuffle(items)
     rows, position = [], 0
     for factor, count in FACTORS.items():
-        chosen = items[position:position + count]
+        chosen = items[position : position + count]
         position += count
         reverse = set(chosen[:1]) if factor in ("patient", "careful", "high-velocity") else set()
         rows.extend((item, factor, item in reverse) for item in chosen)

@@ -65,8 +65,14 @@ def _exchanges(rows: list) -> tuple[tuple[Bi, ...], ...]:
 
 def _scenario(row: dict) -> Scenario:
     en, zh = row["heading"]
-    return Scenario(row["style"], row["action"], (en, zh), _pairs(row["situations"]), _pairs(row["reasons"]),
-                    _pairs(row.get("acts", [])))
+    return Scenario(
+        row["style"],
+        row["action"],
+        (en, zh),
+        _pairs(row["situations"]),
+        _pairs(row["reasons"]),
+        _pairs(row.get("acts", [])),
+    )
 
 
 @cache
@@ -76,9 +82,11 @@ def phrases() -> Phrases:
     en, zh = data["professional_note"]
     return Phrases(
         action_sentences={action: _pairs(rows) for action, rows in data["action_sentences"].items()},
-        styled_action_sentences={(style, action): _pairs(rows)
-                                 for style, actions in data["styled_action_sentences"].items()
-                                 for action, rows in actions.items()},
+        styled_action_sentences={
+            (style, action): _pairs(rows)
+            for style, actions in data["styled_action_sentences"].items()
+            for action, rows in actions.items()
+        },
         scenarios={condition: tuple(_scenario(row) for row in rows) for condition, rows in data["scenarios"].items()},
         lead_ins=_pairs(data["lead_ins"]),
         questions=_pairs(data["questions"]),

@@ -37,7 +37,15 @@ ACTION_WEIGHTS = {  # stop, left, right, normal, maintain, up, down
     "N": [0.08, 0.06, 0.06, 0.26, 0.24, 0.16, 0.14],
     "R": [0.04, 0.09, 0.09, 0.14, 0.20, 0.36, 0.08],
 }
-ACTIONS = ["stop", "lane_changing_left", "lane_changing_right", "normal_behavior", "maintain_speed", "speed_up", "speed_down"]
+ACTIONS = [
+    "stop",
+    "lane_changing_left",
+    "lane_changing_right",
+    "normal_behavior",
+    "maintain_speed",
+    "speed_up",
+    "speed_down",
+]
 RUNS_PER_CONDITION = 3
 SPACING_M = 2.0
 EPOCH = 1718000000.0  # 2024-06-10, a fixed start: no clock is read
@@ -45,13 +53,20 @@ SIM_DT = 0.1
 
 SITUATIONS = {
     "stop": ("The traffic light ahead is red and the stop line is close.", "Stopping before the line is required."),
-    "lane_changing_left": ("A slow vehicle is ahead and the left lane is clear.",
-                           "Changing left keeps the pace without closing in."),
-    "lane_changing_right": ("The right lane is clear and the next turn is to the right.",
-                            "Moving right early prepares the turn."),
+    "lane_changing_left": (
+        "A slow vehicle is ahead and the left lane is clear.",
+        "Changing left keeps the pace without closing in.",
+    ),
+    "lane_changing_right": (
+        "The right lane is clear and the next turn is to the right.",
+        "Moving right early prepares the turn.",
+    ),
     "normal_behavior": ("The road is clear and the route follows the lane.", "Following the planner is enough here."),
     "maintain_speed": ("The vehicle ahead keeps a steady distance.", "Holding the speed keeps the gap."),
-    "speed_up": ("The road ahead is clear with no pedestrians near.", "There is room to go faster toward the destination."),
+    "speed_up": (
+        "The road ahead is clear with no pedestrians near.",
+        "There is room to go faster toward the destination.",
+    ),
     "speed_down": ("A pedestrian is near the crossing and a vehicle is merging.", "Slowing down leaves time to react."),
 }
 GUIDELINES = [
@@ -195,8 +210,9 @@ def _csv(rows: list[list[str]]) -> str:
     return buffer.getvalue()
 
 
-def _destinations(drive: dict, end_distance: float, end_sim: float, ends_at_destination: bool,
-                  rng: np.random.Generator) -> tuple[list[float], list[float]]:
+def _destinations(
+    drive: dict, end_distance: float, end_sim: float, ends_at_destination: bool, rng: np.random.Generator
+) -> tuple[list[float], list[float]]:
     """Distances of the destinations reached, every 150–320 m of route, and the simulator times
     they are reached at."""
     boundaries = []
@@ -214,8 +230,15 @@ def _destinations(drive: dict, end_distance: float, end_sim: float, ends_at_dest
     return boundaries, reach
 
 
-def _collisions(profile: dict, style: str, drive: dict, end_distance: float, boundaries: list[float],
-                reach: list[float], rng: np.random.Generator) -> list[str]:
+def _collisions(
+    profile: dict,
+    style: str,
+    drive: dict,
+    end_distance: float,
+    boundaries: list[float],
+    reach: list[float],
+    rng: np.random.Generator,
+) -> list[str]:
     """Collision lines, stratified along the run's distance so that their count follows the rate."""
     step = profile["step"]
     expected = profile["per_km"] * end_distance / 1000.0
@@ -232,8 +255,10 @@ def _collisions(profile: dict, style: str, drive: dict, end_distance: float, bou
             continue
         seen.add((segment, waypoints))
         action = ACTIONS[int(rng.choice(7, p=ACTION_WEIGHTS[style]))]
-        collision_lines.append(f"collision time ticks: {round((tc - seg_t) / step)} run_time_number: {segment} "
-                               f"waypoints: {waypoints} last_action: {action}")
+        collision_lines.append(
+            f"collision time ticks: {round((tc - seg_t) / step)} run_time_number: {segment} "
+            f"waypoints: {waypoints} last_action: {action}"
+        )
     return collision_lines
 
 
@@ -245,14 +270,18 @@ def _coach_turn(code: str, guideline: list[str], rng: np.random.Generator) -> tu
         guideline.append(GUIDELINES[int(rng.integers(len(GUIDELINES)))])
         guideline = list(dict.fromkeys(guideline))
     integrated = " ".join(f"{i}. {g}" for i, g in enumerate(guideline, 1))
-    coach = {"Evaluation": "Good" if good else "Bad",
-             "Reason": "The behaviour fits the situation." if good else "The behaviour leaves too little margin.",
-             "Guideline": "" if good else guideline[-1], "Integrated Guideline": integrated}
+    coach = {
+        "Evaluation": "Good" if good else "Bad",
+        "Reason": "The behaviour fits the situation." if good else "The behaviour leaves too little margin.",
+        "Guideline": "" if good else guideline[-1],
+        "Integrated Guideline": integrated,
+    }
     return coach, guideline
 
 
-def _gpt_log(code: str, drive: dict, start: float, walls: np.ndarray, at: np.ndarray,
-             rng: np.random.Generator) -> list[list[str]]:
+def _gpt_log(
+    code: str, drive: dict, start: float, walls: np.ndarray, at: np.ndarray, rng: np.random.Generator
+) -> list[list[str]]:
     """Rows of the GPT log: the driver agent's turns and, every third turn of feedback and
     multi-alignment runs, the coach's."""
     style = code[1]
@@ -264,8 +293,10 @@ def _gpt_log(code: str, drive: dict, start: float, walls: np.ndarray, at: np.nda
         k = at[min(int(np.searchsorted(walls, w)), at.size - 1)]
         action = ACTIONS[int(rng.choice(7, p=ACTION_WEIGHTS[style]))]
         situation, reasoning = SITUATIONS[action]
-        message = (f"[PART 5] INFORMATION:\nCar_Speed: {drive['v'][k] * 3.6:.1f} km/h\nCar_Direction: LANEFOLLOW\n"
-                   f"Front_Vehicle_Distance: {rng.uniform(4.0, 60.0):.1f} m")
+        message = (
+            f"[PART 5] INFORMATION:\nCar_Speed: {drive['v'][k] * 3.6:.1f} km/h\nCar_Direction: LANEFOLLOW\n"
+            f"Front_Vehicle_Distance: {rng.uniform(4.0, 60.0):.1f} m"
+        )
         answer = json.dumps({"Situation": situation, "Reasoning": reasoning, "Action": action}, ensure_ascii=False)
         latency = rng.uniform(1.6, 5.8)
         gpt_rows.append([_datetime(start + w), _datetime(start + w + latency), message, answer])
@@ -274,8 +305,14 @@ def _gpt_log(code: str, drive: dict, start: float, walls: np.ndarray, at: np.nda
         if code[0] in "FM" and calls % 3 == 0:
             coach, guideline = _coach_turn(code, guideline, rng)
             latency = rng.uniform(2.2, 6.5)
-            gpt_rows.append([_datetime(start + w), _datetime(start + w + latency),
-                             f"[PART 4] DRIVING BEHAVIORS: {answer}", json.dumps(coach, ensure_ascii=False)])
+            gpt_rows.append(
+                [
+                    _datetime(start + w),
+                    _datetime(start + w + latency),
+                    f"[PART 4] DRIVING BEHAVIORS: {answer}",
+                    json.dumps(coach, ensure_ascii=False),
+                ]
+            )
             w += latency + rng.uniform(1.0, 3.0)
     return gpt_rows
 
@@ -304,13 +341,17 @@ def _run(code: str, index: int, number: int, seed: int) -> dict:
     lines = ["timestamp,speed,throttle,brake"]
     for w, k in zip(walls, at):
         kmh = drive["v"][k] * 3.6
-        lines.append(f"{start + w:.6f},{'0.0' if kmh == 0 else f'{kmh:.3f}'},{drive['thr'][k]:.3f},{drive['brk'][k]:.3f}")
+        lines.append(
+            f"{start + w:.6f},{'0.0' if kmh == 0 else f'{kmh:.3f}'},{drive['thr'][k]:.3f},{drive['brk'][k]:.3f}"
+        )
 
     boundaries, reach = _destinations(drive, end_distance, end_sim, ends_at_destination, rng)
     times_lines, prev_t, prev_d = [], 0.0, 0.0
     for number_, (b, tb) in enumerate(zip(boundaries, reach)):
-        times_lines.append(f"run_time_number: {number_} time ticks: {round((tb - prev_t) / step)} "
-                           f"waypoints: {int((b - prev_d) // SPACING_M)}")
+        times_lines.append(
+            f"run_time_number: {number_} time ticks: {round((tb - prev_t) / step)} "
+            f"waypoints: {int((b - prev_d) // SPACING_M)}"
+        )
         prev_t, prev_d = tb, b
     final_ticks = round((end_sim - prev_t) / step)
     collision_lines = _collisions(profile, code[1], drive, end_distance, boundaries, reach, rng)
@@ -364,8 +405,13 @@ def _defects(code: str, index: int, files: dict, gpt_rows: list, stamp: str) -> 
     elif (code, index) == ("MR", 1):  # what real answers look like
         answers = [r for r in gpt_rows[1:] if r[3].startswith('{"Situation"')]
         curly = answers[2]
-        curly[3] = curly[3].replace('{"', "{\u201c").replace('": "', "\u201d: \u201c").replace('", "', "\u201d, \u201c") \
+        curly[3] = (
+            curly[3]
+            .replace('{"', "{\u201c")
+            .replace('": "', "\u201d: \u201c")
+            .replace('", "', "\u201d, \u201c")
             .replace('"}', "\u201d}")
+        )
         answers[5][3] = "Here is my decision for this turn:\n" + answers[5][3] + "\nI will keep monitoring the road."
         answers[8][3] = "```json\n" + answers[8][3] + "\n```"
         answers[11][3] = answers[11][3][: len(answers[11][3]) // 2]

@@ -100,8 +100,9 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
     (staging / "interviews").mkdir()
     drivers = roster(seed)
     (staging / "mad-data.toml").write_text(CONFIG_TOML, encoding="utf-8")
-    (staging / "README.md").write_text(resources.files("mad_data.sample").joinpath("README.md").read_text(encoding="utf-8"),
-                                       encoding="utf-8")
+    (staging / "README.md").write_text(
+        resources.files("mad_data.sample").joinpath("README.md").read_text(encoding="utf-8"), encoding="utf-8"
+    )
     dbc = resources.files("mad_data.sample").joinpath("vehicle.dbc").read_text(encoding="utf-8")
     (staging / "can" / "vehicle.dbc").write_text(dbc, encoding="utf-8")
     lines = ["driver_id,group,can_log"] + [f"{d.driver_id},{d.group},{d.can_log}" for d in drivers]

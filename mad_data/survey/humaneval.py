@@ -59,9 +59,14 @@ def _describe(values: list[float]) -> dict:
     array = np.asarray(values, dtype=float)
     if array.size == 0:
         return {"n": 0, "mean": None, "sd": None, "median": None, "min": None, "max": None}
-    return {"n": int(array.size), "mean": float(array.mean()),
-            "sd": float(array.std(ddof=1)) if array.size > 1 else None,
-            "median": float(np.median(array)), "min": float(array.min()), "max": float(array.max())}
+    return {
+        "n": int(array.size),
+        "mean": float(array.mean()),
+        "sd": float(array.std(ddof=1)) if array.size > 1 else None,
+        "median": float(np.median(array)),
+        "min": float(array.min()),
+        "max": float(array.max()),
+    }
 
 
 def _demographics(participants: list[Participant]) -> dict:
@@ -70,8 +75,12 @@ def _demographics(participants: list[Participant]) -> dict:
         genders[p.gender or "unknown"] = genders.get(p.gender or "unknown", 0) + 1
     n = len(participants)
     ages = [p.age for p in participants if p.age is not None]
-    return {"n": n, "gender": {g: {"n": c, "pct": 100.0 * c / n} for g, c in sorted(genders.items())},
-            "age": _describe(ages), "licence": sum(p.licence for p in participants)}
+    return {
+        "n": n,
+        "gender": {g: {"n": c, "pct": 100.0 * c / n} for g, c in sorted(genders.items())},
+        "age": _describe(ages),
+        "licence": sum(p.licence for p in participants),
+    }
 
 
 def _style_scores(data: HumanEvalData, valid: set[str], options: HumanEvalSection) -> dict:
@@ -79,33 +88,55 @@ def _style_scores(data: HumanEvalData, valid: set[str], options: HumanEvalSectio
     for pid in sorted(valid):
         p = data.participants[pid]
         s = style_score(p.answers, data.key, options)
-        rows.append({"participant_id": pid, "questionnaire": p.questionnaire, "score": s,
-                     "category": style_category(s, options)})
+        rows.append(
+            {
+                "participant_id": pid,
+                "questionnaire": p.questionnaire,
+                "score": s,
+                "category": style_category(s, options),
+            }
+        )
     scored = [r for r in rows if r["score"] is not None]
 
     def summary(members):
-        return {**_describe([r["score"] for r in members]),
-                **{c: sum(r["category"] == c for r in members) for c in ("cautious", "intermediate", "risky")}}
+        return {
+            **_describe([r["score"] for r in members]),
+            **{c: sum(r["category"] == c for r in members) for c in ("cautious", "intermediate", "risky")},
+        }
 
     values = [r["score"] for r in scored]
     edges = list(range(math.floor(min(values)) if values else 0, math.ceil(max(values)) + 2 if values else 1))
-    return {"participants": rows, "incomplete": len(rows) - len(scored), "all": summary(scored),
-            **{f"questionnaire_{q}": summary([r for r in scored if r["questionnaire"] == q]) for q in (1, 2)},
-            "histogram": {"edges": edges, "counts": np.histogram(values, bins=edges)[0].tolist() if values else []}}
+    return {
+        "participants": rows,
+        "incomplete": len(rows) - len(scored),
+        "all": summary(scored),
+        **{f"questionnaire_{q}": summary([r for r in scored if r["questionnaire"] == q]) for q in (1, 2)},
+        "histogram": {"edges": edges, "counts": np.histogram(values, bins=edges)[0].tolist() if values else []},
+    }
 
 
 def _wilcoxon(x: np.ndarray, y: np.ndarray, options: HumanEvalSection) -> tuple[float | None, float | None]:
     d = x - y
     if options.wilcoxon_zero_method == "wilcox" and not np.any(d != 0):
         return None, None
-    result = stats.wilcoxon(x, y, zero_method=options.wilcoxon_zero_method, correction=options.wilcoxon_correction,
-                            method=options.wilcoxon_method)
+    result = stats.wilcoxon(
+        x,
+        y,
+        zero_method=options.wilcoxon_zero_method,
+        correction=options.wilcoxon_correction,
+        method=options.wilcoxon_method,
+    )
     statistic, p = float(result.statistic), float(result.pvalue)
     return statistic, (p if math.isfinite(p) else None)
 
 
-def analyse_group(name: str, clips: list[str], rankings: dict[tuple[str, str], dict[str, int]], valid: set[str],
-                  options: HumanEvalSection) -> dict:
+def analyse_group(
+    name: str,
+    clips: list[str],
+    rankings: dict[tuple[str, str], dict[str, int]],
+    valid: set[str],
+    options: HumanEvalSection,
+) -> dict:
     """Rank frequencies, Friedman with Kendall's W, pairwise Wilcoxon signed-rank (paired by
     participant; Holm is applied by :func:`analyse`)."""
     k = len(clips)
@@ -116,10 +147,15 @@ def analyse_group(name: str, clips: list[str], rankings: dict[tuple[str, str], d
     frequencies = []
     for j, clip in enumerate(clips):
         counts = [int((matrix[:, j] == r).sum()) for r in range(1, k + 1)]
-        frequencies.append({"clip": clip, "counts": counts,
-                            "pct": [100.0 * c / n if n else None for c in counts],
-                            "mean_rank": float(matrix[:, j].mean()) if n else None,
-                            "median_rank": float(np.median(matrix[:, j])) if n else None})
+        frequencies.append(
+            {
+                "clip": clip,
+                "counts": counts,
+                "pct": [100.0 * c / n if n else None for c in counts],
+                "mean_rank": float(matrix[:, j].mean()) if n else None,
+                "median_rank": float(np.median(matrix[:, j])) if n else None,
+            }
+        )
     friedman = {"n": n, "k": k, "statistic": None, "df": k - 1, "p_value": None, "kendalls_w": None, "note": None}
     if k < 3:
         friedman["note"] = "Friedman needs three or more clips"
@@ -142,10 +178,22 @@ def analyse_group(name: str, clips: list[str], rankings: dict[tuple[str, str], d
             statistic, p = _wilcoxon(x, y, options) if n else (None, None)
             mean_a, mean_b = (float(x.mean()), float(y.mean())) if n else (None, None)
             more = None if not n or mean_a == mean_b else (a if mean_a < mean_b else b)
-            pairs.append({"group": name, "a": a, "b": b, "n": n, "mean_rank_a": mean_a, "mean_rank_b": mean_b,
-                          "statistic": statistic, "p_value": p, "p_holm": None,
-                          "rank_biserial": rank_biserial(x - y) if n else None, "more_risky": more,
-                          "significant": None})
+            pairs.append(
+                {
+                    "group": name,
+                    "a": a,
+                    "b": b,
+                    "n": n,
+                    "mean_rank_a": mean_a,
+                    "mean_rank_b": mean_b,
+                    "statistic": statistic,
+                    "p_value": p,
+                    "p_holm": None,
+                    "rank_biserial": rank_biserial(x - y) if n else None,
+                    "more_risky": more,
+                    "significant": None,
+                }
+            )
     return {"group": name, "clips": clips, "n": n, "frequencies": frequencies, "friedman": friedman, "pairwise": pairs}
 
 
@@ -159,25 +207,49 @@ def _correlations(scores: dict[tuple[str, str], dict[str, float]], valid: set[st
         for j in range(i + 1, 3):
             a, b = order[i], order[j]
             x, y = columns[a], columns[b]
-            entry = {"a": a, "b": b, "n": len(rows), "pearson_r": None, "pearson_p": None, "pearson_ci_low": None,
-                     "pearson_ci_high": None}
+            entry = {
+                "a": a,
+                "b": b,
+                "n": len(rows),
+                "pearson_r": None,
+                "pearson_p": None,
+                "pearson_ci_low": None,
+                "pearson_ci_high": None,
+            }
             if len(rows) >= 3 and np.ptp(x) > 0 and np.ptp(y) > 0:
                 result = stats.pearsonr(x, y)
                 ci = result.confidence_interval(confidence_level=options.confidence)
-                entry.update(pearson_r=float(result.statistic), pearson_p=float(result.pvalue),
-                             pearson_ci_low=float(ci.low), pearson_ci_high=float(ci.high))
+                entry.update(
+                    pearson_r=float(result.statistic),
+                    pearson_p=float(result.pvalue),
+                    pearson_ci_low=float(ci.low),
+                    pearson_ci_high=float(ci.high),
+                )
             rm = rmcorr(subjects, x, y, options.confidence)
-            entry.update(rmcorr_r=rm.r, rmcorr_df=rm.df, rmcorr_p=rm.p_value, rmcorr_ci_low=rm.ci_low,
-                         rmcorr_ci_high=rm.ci_high, rmcorr_participants=rm.n_participants)
+            entry.update(
+                rmcorr_r=rm.r,
+                rmcorr_df=rm.df,
+                rmcorr_p=rm.p_value,
+                rmcorr_ci_low=rm.ci_low,
+                rmcorr_ci_high=rm.ci_high,
+                rmcorr_participants=rm.n_participants,
+            )
             pairs.append(entry)
     per_clip = []
     for clip in CLIPS:
         members = [v for _, c, v in rows if c == clip]
         if members:
-            per_clip.append({"clip": clip, "n": len(members),
-                             **{f"{s}_mean": float(np.mean([m[s] for m in members])) for s in SCORES},
-                             **{f"{s}_sd": float(np.std([m[s] for m in members], ddof=1)) if len(members) > 1 else None
-                                for s in SCORES}})
+            per_clip.append(
+                {
+                    "clip": clip,
+                    "n": len(members),
+                    **{f"{s}_mean": float(np.mean([m[s] for m in members])) for s in SCORES},
+                    **{
+                        f"{s}_sd": float(np.std([m[s] for m in members], ddof=1)) if len(members) > 1 else None
+                        for s in SCORES
+                    },
+                }
+            )
     return {"ratings": len(rows), "participants": len(set(subjects)), "pairs": pairs, "per_clip": per_clip}
 
 
@@ -188,20 +260,28 @@ def analyse(data: HumanEvalData, options: HumanEvalSection | None = None) -> dic
     valid_participants = [data.participants[pid] for pid in sorted(valid)]
     result: dict = {
         "options": options.model_dump(mode="json"),
-        "key": {"risky": sorted(k.item for k in data.key.values() if k.kind == "risky"),
-                "cautious": sorted(k.item for k in data.key.values() if k.kind == "cautious"),
-                "negative": sorted(k.item for k in data.key.values() if k.negative),
-                "traps": sorted(k.item for k in data.key.values() if k.kind == "trap")},
+        "key": {
+            "risky": sorted(k.item for k in data.key.values() if k.kind == "risky"),
+            "cautious": sorted(k.item for k in data.key.values() if k.kind == "cautious"),
+            "negative": sorted(k.item for k in data.key.values() if k.negative),
+            "traps": sorted(k.item for k in data.key.values() if k.kind == "trap"),
+        },
         "validity": counts,
-        "demographics": {f"questionnaire_{q}": _demographics([p for p in valid_participants if p.questionnaire == q])
-                         for q in (1, 2)} | {"all": _demographics(valid_participants)},
+        "demographics": {
+            f"questionnaire_{q}": _demographics([p for p in valid_participants if p.questionnaire == q]) for q in (1, 2)
+        }
+        | {"all": _demographics(valid_participants)},
         "style_score": _style_scores(data, valid, options),
-        "groups": [], "scores": None,
+        "groups": [],
+        "scores": None,
     }
     if data.rankings:
         groups = [analyse_group(name, clips, data.rankings, valid, options) for name, clips in options.groups.items()]
-        scopes = [[p for g in groups for p in g["pairwise"]]] if options.holm_scope == "all" else \
-            [g["pairwise"] for g in groups]
+        scopes = (
+            [[p for g in groups for p in g["pairwise"]]]
+            if options.holm_scope == "all"
+            else [g["pairwise"] for g in groups]
+        )
         for pairs in scopes:
             for pair, adjusted in zip(pairs, holm([p["p_value"] for p in pairs])):
                 pair["p_holm"] = adjusted

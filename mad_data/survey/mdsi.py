@@ -32,10 +32,14 @@ STYLE_FACTORS = {
 }
 
 _ALIASES = {
-    "highvelocity": "high-velocity", "distressreduction": "distress-reduction",
-    "recklessandcareless": "reckless-careless", "recklesscareless": "reckless-careless",
-    "angryandhostile": "angry-hostile", "angryhostile": "angry-hostile",
-    "patientandcareful": "patient-careful", "patientcareful": "patient-careful",
+    "highvelocity": "high-velocity",
+    "distressreduction": "distress-reduction",
+    "recklessandcareless": "reckless-careless",
+    "recklesscareless": "reckless-careless",
+    "angryandhostile": "angry-hostile",
+    "angryhostile": "angry-hostile",
+    "patientandcareful": "patient-careful",
+    "patientcareful": "patient-careful",
 }
 _TRUE = {"1", "true", "yes", "y", "r", "reverse", "reversed"}
 _FALSE = {"0", "false", "no", "n", ""}
@@ -80,7 +84,9 @@ def read_key(path: str | Path) -> MdsiKey:
         reader = csv_reader(handle, path, dict_rows=True)
         header = [h.strip().lower() for h in (reader.fieldnames or [])]
         if header[:2] != ["item", "factor"] or (len(header) > 2 and header[2] != "reverse"):
-            raise InputError(path, f"header must be item,factor,reverse; got {','.join(reader.fieldnames or [])}", line=1)
+            raise InputError(
+                path, f"header must be item,factor,reverse; got {','.join(reader.fieldnames or [])}", line=1
+            )
         reader.fieldnames = header
         for row in reader:
             line = reader.line_num
@@ -89,15 +95,24 @@ def read_key(path: str | Path) -> MdsiKey:
                 raise InputError(path, "empty item id", line=line, field="item")
             factor = canonical_factor(row.get("factor") or "")
             if factor not in FACTORS_8 + FACTORS_4:
-                raise InputError(path, f"unknown factor {row.get('factor')!r}; expected one of "
-                                 f"{', '.join(FACTORS_8)} (8-factor) or {', '.join(FACTORS_4)} (4-factor)",
-                                 line=line, field="factor")
+                raise InputError(
+                    path,
+                    f"unknown factor {row.get('factor')!r}; expected one of "
+                    f"{', '.join(FACTORS_8)} (8-factor) or {', '.join(FACTORS_4)} (4-factor)",
+                    line=line,
+                    field="factor",
+                )
             flag = (row.get("reverse") or "").strip().lower()
             if flag not in _TRUE | _FALSE:
                 raise InputError(path, f"reverse must be 0 or 1, got {flag!r}", line=line, field="reverse")
             if item in items:
-                raise InputError(path, f"item {item} is already in factor {items[item][0]} (line {lines[item]}); "
-                                 "every item belongs to exactly one factor", line=line, field="item")
+                raise InputError(
+                    path,
+                    f"item {item} is already in factor {items[item][0]} (line {lines[item]}); "
+                    "every item belongs to exactly one factor",
+                    line=line,
+                    field="item",
+                )
             items[item], lines[item] = (factor, flag in _TRUE), line
     if not items:
         raise InputError(path, "the key lists no items", line=1)
@@ -105,8 +120,9 @@ def read_key(path: str | Path) -> MdsiKey:
     only_8 = used - set(FACTORS_4)
     only_4 = used - set(FACTORS_8)
     if only_8 and only_4:
-        raise InputError(path, f"mixes 8-factor ({', '.join(sorted(only_8))}) and 4-factor "
-                         f"({', '.join(sorted(only_4))}) factors")
+        raise InputError(
+            path, f"mixes 8-factor ({', '.join(sorted(only_8))}) and 4-factor ({', '.join(sorted(only_4))}) factors"
+        )
     structure = "4-factor" if only_4 else "8-factor"
     for style, factors in STYLE_FACTORS[structure].items():
         if not any(f in used for f in factors):
@@ -156,8 +172,9 @@ def read_answers(path: str | Path, key: MdsiKey) -> Answers:
                 raise InputError(path, f"{len(cells)} cells, expected {len(header)}", line=line)
             driver = cells[0].strip()
             if driver in rows:
-                raise InputError(path, f"driver {driver} already answered on line {lines[driver]}", line=line,
-                                 field="driver_id")
+                raise InputError(
+                    path, f"driver {driver} already answered on line {lines[driver]}", line=line, field="driver_id"
+                )
             row: dict[str, int | None] = {}
             for item, cell in zip(items, cells[1:]):
                 text = cell.strip()
@@ -165,8 +182,9 @@ def read_answers(path: str | Path, key: MdsiKey) -> Answers:
                     row[item] = None
                     continue
                 if not re.fullmatch(r"[1-6]", text):
-                    raise InputError(path, f"driver {driver}: answer {text!r} is not an integer 1–6", line=line,
-                                     field=item)
+                    raise InputError(
+                        path, f"driver {driver}: answer {text!r} is not an integer 1–6", line=line, field=item
+                    )
                 row[item] = int(text)
             rows[driver], lines[driver] = row, line
     return Answers(rows=rows, lines=lines, source=str(path))
@@ -182,8 +200,14 @@ class DriverScores:
     warnings: list[str] = field(default_factory=list)
 
 
-def score_driver(driver: str, row: dict[str, int | None], key: MdsiKey, min_answered: float,
-                 rule: str = "threshold", threshold: float = 4.0) -> DriverScores:
+def score_driver(
+    driver: str,
+    row: dict[str, int | None],
+    key: MdsiKey,
+    min_answered: float,
+    rule: str = "threshold",
+    threshold: float = 4.0,
+) -> DriverScores:
     """Factor scores and the self-reported style of one driver.
 
     A factor with fewer than ``min_answered`` (a fraction) of its items answered is missing.
@@ -199,8 +223,10 @@ def score_driver(driver: str, row: dict[str, int | None], key: MdsiKey, min_answ
         answered[factor] = len(values)
         if len(values) < math.ceil(min_answered * len(items)) or not values:
             factors[factor] = None
-            warnings.append(f"driver {driver}: MDSI factor {factor} has {len(values)} of {len(items)} items "
-                            f"answered (needs {math.ceil(min_answered * len(items))}); factor missing")
+            warnings.append(
+                f"driver {driver}: MDSI factor {factor} has {len(values)} of {len(items)} items "
+                f"answered (needs {math.ceil(min_answered * len(items))}); factor missing"
+            )
         else:
             factors[factor] = sum(values) / len(values)
     groups = STYLE_FACTORS[key.structure]
@@ -238,9 +264,15 @@ def study_mdsi(raw: Path, config, driver_ids: set[str]):
     answers = read_answers(raw / config.mdsi.answers, key)
     for driver, line in sorted(answers.lines.items(), key=lambda x: x[1]):
         if driver not in driver_ids:
-            raise InputError(raw / config.mdsi.answers, f"driver {driver} answered the MDSI but is not in "
-                             f"{config.study.drivers}", line=line, field="driver_id")
+            raise InputError(
+                raw / config.mdsi.answers,
+                f"driver {driver} answered the MDSI but is not in {config.study.drivers}",
+                line=line,
+                field="driver_id",
+            )
     options = config.mdsi
-    scores = {d: score_driver(d, row, key, options.min_answered, options.style_rule, options.style_threshold)
-              for d, row in answers.rows.items()}
+    scores = {
+        d: score_driver(d, row, key, options.min_answered, options.style_rule, options.style_threshold)
+        for d, row in answers.rows.items()
+    }
     return key, scores

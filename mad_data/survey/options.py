@@ -16,6 +16,7 @@ GROUPS = {
     "risky": ["DR", "FR", "MR"],
 }
 
+
 class HumanEvalSection(BaseModel):
     """``[humaneval]``: where the questionnaires are, the validity filters, the style score, the
     tests. Every option is reported in the analysis output (``options``)."""
@@ -31,28 +32,38 @@ class HumanEvalSection(BaseModel):
     score_min: float = Field(default=0.0, description="lowest score of questionnaire 2")
     score_max: float = Field(default=10.0, description="highest score of questionnaire 2")
     min_answer_time_q1_s: float = Field(
-        default=390.0, ge=0,
-        description="questionnaire 1 answered faster is invalid; default: its 13 clips × 30 s, the time to watch them")
+        default=390.0,
+        ge=0,
+        description="questionnaire 1 answered faster is invalid; default: its 13 clips × 30 s, the time to watch them",
+    )
     min_answer_time_q2_s: float = Field(
-        default=240.0, ge=0, description="questionnaire 2 likewise; default: its 8 clips × 30 s")
+        default=240.0, ge=0, description="questionnaire 2 likewise; default: its 8 clips × 30 s"
+    )
     max_trap_failures: int = Field(default=0, ge=0, description="more failed (or unanswered) trap questions is invalid")
     require_licence: bool = Field(default=True, description="a participant without a driving licence is invalid")
     negative_items: Literal["negate", "reverse"] = Field(
         default="negate",
         description="negatively worded indicators: `negate` — the option enters its sum as a negative value (the "
-                    "paper's rule); `reverse` — as scale_min + scale_max − option")
+        "paper's rule); `reverse` — as scale_min + scale_max − option",
+    )
     cautious_below: float = Field(default=-4.0, description="S below this: cautious")
     risky_above: float = Field(default=5.0, description="S above this: risky")
-    groups: dict[str, list[str]] = Field(default_factory=lambda: {k: list(v) for k, v in GROUPS.items()},
-                                         description="ranking groups: name → clips, in display order")
+    groups: dict[str, list[str]] = Field(
+        default_factory=lambda: {k: list(v) for k, v in GROUPS.items()},
+        description="ranking groups: name → clips, in display order",
+    )
     alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (Holm-adjusted p)")
     holm_scope: Literal["group", "all"] = Field(
-        default="group", description="Holm over the pairs of each group, or over all pairs of all groups")
+        default="group", description="Holm over the pairs of each group, or over all pairs of all groups"
+    )
     wilcoxon_method: Literal["auto", "exact", "asymptotic"] = Field(
-        default="auto", description="scipy.stats.wilcoxon method (auto: exact without ties up to 50 pairs; with ties, "
-                                    "exhaustive permutations up to 13 pairs, else the normal approximation)")
+        default="auto",
+        description="scipy.stats.wilcoxon method (auto: exact without ties up to 50 pairs; with ties, "
+        "exhaustive permutations up to 13 pairs, else the normal approximation)",
+    )
     wilcoxon_zero_method: Literal["wilcox", "pratt", "zsplit"] = Field(
-        default="wilcox", description="zero differences (none in complete rankings): wilcox drops them")
+        default="wilcox", description="zero differences (none in complete rankings): wilcox drops them"
+    )
     wilcoxon_correction: bool = Field(default=False, description="continuity correction of the normal approximation")
     confidence: float = Field(default=0.95, gt=0, lt=1, description="level of the correlation intervals")
 

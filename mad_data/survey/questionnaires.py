@@ -45,6 +45,7 @@ _INT = re.compile(r"[+-]?\d+")
 
 # -- the data ----------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class KeyItem:
     item: str
@@ -97,8 +98,12 @@ def _rows(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
         if not extra_ok:
             unknown = [h for h in header if h not in required + optional]
             if unknown:
-                raise InputError(path, f"unknown column {unknown[0]!r}; expected {','.join(required + optional)}",
-                                 line=1, field=unknown[0])
+                raise InputError(
+                    path,
+                    f"unknown column {unknown[0]!r}; expected {','.join(required + optional)}",
+                    line=1,
+                    field=unknown[0],
+                )
         rows = []
         for cells in reader:
             line = reader.line_num
@@ -127,8 +132,12 @@ def _float(path: Path, line: int, name: str, text: str, low: float | None = None
     if not math.isfinite(value):
         raise InputError(path, f"expected a finite number, got {text!r}", line=line, field=name)
     if (low is not None and value < low) or (high is not None and value > high):
-        raise InputError(path, f"{text} is outside {low:g}–{high:g}" if high is not None else f"{text} is below {low:g}",
-                         line=line, field=name)
+        raise InputError(
+            path,
+            f"{text} is outside {low:g}–{high:g}" if high is not None else f"{text} is below {low:g}",
+            line=line,
+            field=name,
+        )
     return value
 
 
@@ -147,7 +156,9 @@ def read_key(path: str | Path) -> dict[str, KeyItem]:
             raise InputError(path, f"item id {item!r} is a participants.csv column name", line=line, field="item")
         kind = row["kind"].lower()
         if kind not in KINDS:
-            raise InputError(path, f"kind must be one of {', '.join(KINDS)}, got {row['kind']!r}", line=line, field="kind")
+            raise InputError(
+                path, f"kind must be one of {', '.join(KINDS)}, got {row['kind']!r}", line=line, field="kind"
+            )
         flag = row["negative"].lower()
         if flag not in _TRUE | _FALSE:
             raise InputError(path, f"negative must be 0 or 1, got {row['negative']!r}", line=line, field="negative")
@@ -155,14 +166,16 @@ def read_key(path: str | Path) -> dict[str, KeyItem]:
         expected = None
         if kind == "trap":
             if negative:
-                raise InputError(path, "a trap question is not an indicator: negative must be 0", line=line,
-                                 field="negative")
+                raise InputError(
+                    path, "a trap question is not an indicator: negative must be 0", line=line, field="negative"
+                )
             if not row["expected"]:
                 raise InputError(path, "a trap question needs the option it requires", line=line, field="expected")
             expected = _int(path, line, "expected", row["expected"])
         elif row["expected"]:
-            raise InputError(path, f"only trap questions have an expected answer ({kind} indicator)", line=line,
-                             field="expected")
+            raise InputError(
+                path, f"only trap questions have an expected answer ({kind} indicator)", line=line, field="expected"
+            )
         items[item] = KeyItem(item, kind, negative, expected, row.get("text", ""), line)
     for kind in ("risky", "cautious"):
         if not any(k.kind == kind for k in items.values()):
@@ -179,8 +192,9 @@ def read_participants(path: str | Path, key: dict[str, KeyItem], options: HumanE
         if not pid:
             raise InputError(path, "empty participant id", line=line, field="participant_id")
         if pid in participants:
-            raise InputError(path, f"participant {pid} already on line {participants[pid].line}", line=line,
-                             field="participant_id")
+            raise InputError(
+                path, f"participant {pid} already on line {participants[pid].line}", line=line, field="participant_id"
+            )
         questionnaire = _int(path, line, "questionnaire", row["questionnaire"], 1, 2)
         age = _int(path, line, "age", row["age"], 0, 130) if row["age"] else None
         licence = row["licence"].lower()
@@ -196,25 +210,33 @@ def read_participants(path: str | Path, key: dict[str, KeyItem], options: HumanE
                 answers[item] = _int(path, line, item, text)
             else:
                 answers[item] = _int(path, line, item, text, options.scale_min, options.scale_max)
-        participants[pid] = Participant(pid, questionnaire, age, row["gender"].lower(), licence in _TRUE,
-                                        answer_time, answers, line)
+        participants[pid] = Participant(
+            pid, questionnaire, age, row["gender"].lower(), licence in _TRUE, answer_time, answers, line
+        )
     return participants
 
 
-def _participant(path: Path, line: int, pid: str, participants: dict[str, Participant], questionnaire: int,
-                 what: str) -> Participant:
+def _participant(
+    path: Path, line: int, pid: str, participants: dict[str, Participant], questionnaire: int, what: str
+) -> Participant:
     found = participants.get(pid)
     if found is None:
-        raise InputError(path, f"participant {pid!r} is not in the participants file", line=line,
-                         field="participant_id")
+        raise InputError(
+            path, f"participant {pid!r} is not in the participants file", line=line, field="participant_id"
+        )
     if found.questionnaire != questionnaire:
-        raise InputError(path, f"participant {pid} answered questionnaire {found.questionnaire}, which has no {what}",
-                         line=line, field="participant_id")
+        raise InputError(
+            path,
+            f"participant {pid} answered questionnaire {found.questionnaire}, which has no {what}",
+            line=line,
+            field="participant_id",
+        )
     return found
 
 
-def read_rankings(path: str | Path, participants: dict[str, Participant],
-                  options: HumanEvalSection) -> dict[tuple[str, str], dict[str, int]]:
+def read_rankings(
+    path: str | Path, participants: dict[str, Participant], options: HumanEvalSection
+) -> dict[tuple[str, str], dict[str, int]]:
     """Questionnaire 1: every (participant, group) a complete ranking 1..k of the group's clips."""
     path = Path(path)
     _, rows = _rows(path, RANKING_COLUMNS)
@@ -226,16 +248,25 @@ def read_rankings(path: str | Path, participants: dict[str, Participant],
         _participant(path, line, pid, participants, 1, "rankings")
         group = row["group"].lower()
         if group not in options.groups:
-            raise InputError(path, f"unknown group {row['group']!r}; expected one of {', '.join(options.groups)}",
-                             line=line, field="group")
+            raise InputError(
+                path,
+                f"unknown group {row['group']!r}; expected one of {', '.join(options.groups)}",
+                line=line,
+                field="group",
+            )
         clips = options.groups[group]
         clip = row["clip"].upper()
         if clip not in clips:
-            raise InputError(path, f"clip {row['clip']!r} is not in group {group} ({', '.join(clips)})", line=line,
-                             field="clip")
+            raise InputError(
+                path, f"clip {row['clip']!r} is not in group {group} ({', '.join(clips)})", line=line, field="clip"
+            )
         if (pid, group, clip) in seen:
-            raise InputError(path, f"participant {pid} ranked {clip} in {group} already on line "
-                             f"{seen[(pid, group, clip)]}", line=line, field="clip")
+            raise InputError(
+                path,
+                f"participant {pid} ranked {clip} in {group} already on line {seen[(pid, group, clip)]}",
+                line=line,
+                field="clip",
+            )
         seen[(pid, group, clip)] = line
         rank = _int(path, line, "rank", row["rank"], 1, len(clips))
         rankings.setdefault((pid, group), {})[clip] = rank
@@ -245,16 +276,26 @@ def read_rankings(path: str | Path, participants: dict[str, Participant],
         line = first_line[(pid, group)]
         missing = [c for c in clips if c not in ranks]
         if missing:
-            raise InputError(path, f"participant {pid}, group {group}: no rank for {', '.join(missing)} "
-                             f"(a ranking orders all {len(clips)} clips)", line=line, field="clip")
+            raise InputError(
+                path,
+                f"participant {pid}, group {group}: no rank for {', '.join(missing)} "
+                f"(a ranking orders all {len(clips)} clips)",
+                line=line,
+                field="clip",
+            )
         if sorted(ranks.values()) != list(range(1, len(clips) + 1)):
-            raise InputError(path, f"participant {pid}, group {group}: ranks {sorted(ranks.values())} are not "
-                             f"1–{len(clips)} each once", line=line, field="rank")
+            raise InputError(
+                path,
+                f"participant {pid}, group {group}: ranks {sorted(ranks.values())} are not 1–{len(clips)} each once",
+                line=line,
+                field="rank",
+            )
     return rankings
 
 
-def read_scores(path: str | Path, participants: dict[str, Participant],
-                options: HumanEvalSection) -> dict[tuple[str, str], dict[str, float]]:
+def read_scores(
+    path: str | Path, participants: dict[str, Participant], options: HumanEvalSection
+) -> dict[tuple[str, str], dict[str, float]]:
     """Questionnaire 2: a participant scores a clip at most once; scores within the scale."""
     path = Path(path)
     _, rows = _rows(path, SCORE_COLUMNS)
@@ -265,11 +306,13 @@ def read_scores(path: str | Path, participants: dict[str, Participant],
         _participant(path, line, pid, participants, 2, "scores")
         clip = row["clip"].upper()
         if clip not in CLIPS:
-            raise InputError(path, f"unknown clip {row['clip']!r}; expected one of {', '.join(CLIPS)}", line=line,
-                             field="clip")
+            raise InputError(
+                path, f"unknown clip {row['clip']!r}; expected one of {', '.join(CLIPS)}", line=line, field="clip"
+            )
         if (pid, clip) in scores:
-            raise InputError(path, f"participant {pid} scored {clip} already on line {lines[(pid, clip)]}",
-                             line=line, field="clip")
+            raise InputError(
+                path, f"participant {pid} scored {clip} already on line {lines[(pid, clip)]}", line=line, field="clip"
+            )
         scores[(pid, clip)] = {s: _float(path, line, s, row[s], options.score_min, options.score_max) for s in SCORES}
         lines[(pid, clip)] = line
     return scores
@@ -286,8 +329,9 @@ def read_humaneval(folder: str | Path, options: HumanEvalSection | None = None) 
     for name in (options.key, options.participants, options.rankings, options.scores):
         target = folder / name
         if (target.exists() or target.is_symlink()) and inside not in target.resolve().parents:
-            raise InputError(target, "leaves the human-evaluation folder (a link or a path out of it); "
-                                     "its files must be inside it")
+            raise InputError(
+                target, "leaves the human-evaluation folder (a link or a path out of it); its files must be inside it"
+            )
     key = read_key(files["key"])
     participants = read_participants(files["participants"], key, options)
     rankings, scores = {}, {}
@@ -303,6 +347,7 @@ def read_humaneval(folder: str | Path, options: HumanEvalSection | None = None) 
 
 
 # -- validity ---------------------------------------------------------------------------------
+
 
 def validity(data: HumanEvalData, options: HumanEvalSection) -> tuple[set[str], dict]:
     """The valid participants and the counts before and after, per questionnaire and reason."""
@@ -331,9 +376,12 @@ def validity(data: HumanEvalData, options: HumanEvalSection) -> tuple[set[str], 
     for q in (1, 2):
         members = [pid for pid, p in data.participants.items() if p.questionnaire == q]
         counts[f"questionnaire_{q}"] = {
-            "before": len(members), "after": sum(pid in valid for pid in members),
-            **{reason: sum(reason in reasons.get(pid, []) for pid in members)
-               for reason in ("too_fast", "trap_failed", "no_licence", "no_part_ii")},
+            "before": len(members),
+            "after": sum(pid in valid for pid in members),
+            **{
+                reason: sum(reason in reasons.get(pid, []) for pid in members)
+                for reason in ("too_fast", "trap_failed", "no_licence", "no_part_ii")
+            },
         }
     counts["total"] = {k: sum(counts[f"questionnaire_{q}"][k] for q in (1, 2)) for k in counts["questionnaire_1"]}
     counts["removed"] = {pid: why for pid, why in sorted(reasons.items())}

@@ -26,8 +26,18 @@ from mad_data.can.readers.formats import READERS, Keep, Reader, disguised, log_f
 from mad_data.can.readers.text import text_lines
 from mad_data.core.errors import InputError
 
-__all__ = ["READERS", "Reader", "check_text_log", "disguised", "iter_chunks", "log_format", "reader_for",
-           "reader_name", "refuse_disguised", "scan_text_log"]
+__all__ = [
+    "READERS",
+    "Reader",
+    "check_text_log",
+    "disguised",
+    "iter_chunks",
+    "log_format",
+    "reader_for",
+    "reader_name",
+    "refuse_disguised",
+    "scan_text_log",
+]
 
 
 def iter_chunks(path: Path, keep: Keep | None = None, limits: Limits = DEFAULT_LIMITS) -> Iterator[FrameChunk]:
@@ -50,8 +60,9 @@ def check_text_log(path: Path, fmt: str, limits: Limits | None = None) -> list[I
     return scan_text_log(path, fmt, limits)[0]
 
 
-def scan_text_log(path: Path, fmt: str, limits: Limits | None = None,
-                  keep_first: int | None = None) -> tuple[list[InputError], int]:
+def scan_text_log(
+    path: Path, fmt: str, limits: Limits | None = None, keep_first: int | None = None
+) -> tuple[list[InputError], int]:
     """``(problems, count)``: the malformed lines of a candump or ASC log (only the first
     ``keep_first`` of them kept, when given) and how many there are; nothing for other formats."""
     problems: list[InputError] = []

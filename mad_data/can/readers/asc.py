@@ -69,17 +69,23 @@ def dlc_problem(text: str) -> str | None:
         dlc = int(parts[5], 16)
     except ValueError:
         return f"DLC {parts[5]!r} is not a number"
-    payload = [p for p in parts[6:6 + dlc]]
+    payload = [p for p in parts[6 : 6 + dlc]]
     if len(payload) < min(dlc, 8) or not all(re.fullmatch(r"[0-9A-Fa-f]{2}", p) for p in payload):
         return f"DLC {dlc} but the data bytes do not follow"
     return None
 
 
-_MONTHS = {name: number for number, name in enumerate(
-    ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"), 1)}
+_MONTHS = {
+    name: number
+    for number, name in enumerate(
+        ("Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec"), 1
+    )
+}
 _DATE = re.compile(
     r"^(?:date|begin triggerblock)\s+\w{3}\s+(?P<month>\w{3})\s+(?P<day>\d{1,2})\s+(?P<h>\d{1,2}):(?P<m>\d{2}):(?P<s>\d{2})"
-    r"(?:\.(?P<ms>\d{1,3}))?\s*(?P<ampm>am|pm)?\s+(?P<year>\d{4})", re.IGNORECASE)
+    r"(?:\.(?P<ms>\d{1,3}))?\s*(?P<ampm>am|pm)?\s+(?P<year>\d{4})",
+    re.IGNORECASE,
+)
 
 
 def asc_start(path: Path, limits: Limits | None = None) -> float:
@@ -103,13 +109,18 @@ def asc_start(path: Path, limits: Limits | None = None) -> float:
 
 
 def _date_of(path: Path, match: re.Match, number: int) -> float:
-    hour = int(match["h"]) % 12 + (12 if (match["ampm"] or "").lower() == "pm" else 0) if match["ampm"] else int(match["h"])
+    hour = (
+        int(match["h"]) % 12 + (12 if (match["ampm"] or "").lower() == "pm" else 0)
+        if match["ampm"]
+        else int(match["h"])
+    )
     month = _MONTHS.get(match["month"].title())
     if month is None:
         raise InputError(path, f"unknown month {match['month']!r} in the ASC date", line=number)
     try:
-        stamp = datetime(int(match["year"]), month, int(match["day"]), hour, int(match["m"]),
-                         int(match["s"]), tzinfo=timezone.utc).timestamp()
+        stamp = datetime(
+            int(match["year"]), month, int(match["day"]), hour, int(match["m"]), int(match["s"]), tzinfo=timezone.utc
+        ).timestamp()
     except ValueError as exc:
         raise InputError(path, f"not a valid ASC date: {exc}", line=number) from None
     return stamp + int(match["ms"] or 0) / 1000.0
@@ -124,8 +135,9 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
         item = next(blocks, None)
         while item is not None:
             block, first_line = item
-            chunk, lines = _parse_block(path, block, first_line, start, layouts, keep, count_lines=True,
-                                        max_line_bytes=limits.max_line_bytes)
+            chunk, lines = _parse_block(
+                path, block, first_line, start, layouts, keep, count_lines=True, max_line_bytes=limits.max_line_bytes
+            )
             yield chunk
             try:
                 item = blocks.send(lines)
@@ -158,9 +170,16 @@ def _layout_of(text: bytes) -> Layout | None:
     match = re.match(rb"^( *)(\d+)\.(\d+) +(\d+) +([0-9A-Fa-f]+x?) +(Rx|Tx) +(d) +([0-8]) ", text)
     if not match or len(match.group(3)) > 9:
         return None
-    return Layout(first=match.start(2), dot=match.end(2), decimals=len(match.group(3)),
-                  channel=(match.start(4), match.end(4)), id_start=match.start(5), direction=match.start(6),
-                  d=match.start(7), dlc=match.start(8))
+    return Layout(
+        first=match.start(2),
+        dot=match.end(2),
+        decimals=len(match.group(3)),
+        channel=(match.start(4), match.end(4)),
+        id_start=match.start(5),
+        direction=match.start(6),
+        d=match.start(7),
+        dlc=match.start(8),
+    )
 
 
 def _digits_value(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -188,16 +207,16 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     integer = col[: layout.dot]
     value, is_digit = decimal_digits(integer)
     started = np.maximum.accumulate(is_digit, axis=0)
-    ok &= np.all(is_digit | (~started & (integer == space)), axis=0) & is_digit[layout.first:].all(axis=0)
+    ok &= np.all(is_digit | (~started & (integer == space)), axis=0) & is_digit[layout.first :].all(axis=0)
     whole = _digits_value(value, is_digit)
-    value, is_digit = decimal_digits(col[layout.dot + 1: layout.dot + 1 + layout.decimals])
+    value, is_digit = decimal_digits(col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
     ok &= is_digit.all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
     fraction = _digits_value(value, is_digit)
-    value, is_digit = decimal_digits(col[layout.channel[0]: layout.channel[1]])
+    value, is_digit = decimal_digits(col[layout.channel[0] : layout.channel[1]])
     ok &= is_digit.all(axis=0) & (col[layout.channel[1]] == space)
     channel = _digits_value(value, is_digit)
     # id: hex digits, an optional x, then spaces up to the direction
-    field = col[layout.id_start: layout.direction]
+    field = col[layout.id_start : layout.direction]
     width = field.shape[0]
     value, is_hex = hex_digits(field)
     count = np.where(is_hex.all(axis=0), width, np.argmin(is_hex, axis=0))
@@ -230,12 +249,20 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     ok[wanted] = fine
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
-    seconds = whole + fraction / (10.0 ** layout.decimals)
+    seconds = whole + fraction / (10.0**layout.decimals)
     return ok, seconds, channel, ident, extended, dlc, data
 
 
-def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layouts: list[Layout] | None = None,
-                 keep=None, count_lines: bool = False, max_line_bytes: int | None = None):
+def _parse_block(
+    path: Path,
+    block: bytes,
+    first_line: int,
+    origin: float,
+    layouts: list[Layout] | None = None,
+    keep=None,
+    count_lines: bool = False,
+    max_line_bytes: int | None = None,
+):
     """The frames of a block of lines (and, with ``count_lines``, the number of lines)."""
     layouts = [] if layouts is None else layouts
     buf, line_start, line_end = block_lines(block)
@@ -248,17 +275,26 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
             # learn a layout from the first line that fits one
             found = None
             for row in rest[:50].tolist():
-                found = _layout_of(block[line_start[row]:line_end[row]])
+                found = _layout_of(block[line_start[row] : line_end[row]])
                 if found:
                     break
             if found is None or found in layouts:
                 break
             layouts.append(found)
         layout = layouts[attempt] if attempt < len(layouts) else layouts[-1]
-        ok, seconds, channel, ident, extended, dlc, data = _by_layout(buf, line_start[rest], line_end[rest], layout, keep)
+        ok, seconds, channel, ident, extended, dlc, data = _by_layout(
+            buf, line_start[rest], line_end[rest], layout, keep
+        )
         if attempt == 0 and ok.all():
-            direct = FrameChunk(seconds + origin, ident.astype(np.uint32), extended, channel.astype(np.int32),
-                                dlc.astype(np.int32), data, numbers[rest])
+            direct = FrameChunk(
+                seconds + origin,
+                ident.astype(np.uint32),
+                extended,
+                channel.astype(np.int32),
+                dlc.astype(np.int32),
+                data,
+                numbers[rest],
+            )
             rest = rest[:0]
             break
         out.put(rest[ok], seconds[ok] + origin, ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
@@ -275,15 +311,17 @@ def _parse_block(path: Path, block: bytes, first_line: int, origin: float, layou
     return (chunk, line_start.size) if count_lines else chunk
 
 
-_CLASSIC = re.compile(r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
-                      re.IGNORECASE)
+_CLASSIC = re.compile(
+    r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
+    re.IGNORECASE,
+)
 
 
 def _lines_one_by_one(path, block, line_start, line_end, rows, numbers, origin) -> FrameChunk:
     frames = []
     other = []
     for row in rows.tolist():
-        text = block[line_start[row]:line_end[row]].decode("utf-8", "replace").rstrip("\r")
+        text = block[line_start[row] : line_end[row]].decode("utf-8", "replace").rstrip("\r")
         match = _CLASSIC.match(text)
         if match and len(match.group(6).split()) >= int(match.group(5)):
             stamp, channel, ident, ext, dlc, payload = match.groups()
@@ -308,8 +346,14 @@ def _parse_general(path: Path, block: bytes, first_line: int, origin: float, onl
     numbers = np.arange(first_line, first_line + lines, dtype=np.int64)
     # classic frame lines: <time> <channel> <id>[x] Rx|Tx d <dlc> <bytes…>
     direction = gather(buf, s[3], 2)
-    frame = ((count >= 6) & (e[3] - s[3] == 2) & ((direction[:, 0] == 82) | (direction[:, 0] == 84))
-             & (direction[:, 1] == 120) & (e[4] - s[4] == 1) & (buf[np.minimum(s[4], buf.size - 1)] == 100))
+    frame = (
+        (count >= 6)
+        & (e[3] - s[3] == 2)
+        & ((direction[:, 0] == 82) | (direction[:, 0] == 84))
+        & (direction[:, 1] == 120)
+        & (e[4] - s[4] == 1)
+        & (buf[np.minimum(s[4], buf.size - 1)] == 100)
+    )
     selected = np.zeros(lines, bool)
     selected[only] = True
     rows = np.flatnonzero(frame & selected)
@@ -341,8 +385,15 @@ def _parse_general(path: Path, block: bytes, first_line: int, origin: float, onl
     leftover = selected.copy()
     leftover[good] = False
     leftover &= count > 0
-    chunk = FrameChunk(t[ok] + origin, can_id[ok].astype(np.uint32), extended[ok], channel[ok].astype(np.int32),
-                       dlc[ok].astype(np.int32), data[ok], numbers[good])
+    chunk = FrameChunk(
+        t[ok] + origin,
+        can_id[ok].astype(np.uint32),
+        extended[ok],
+        channel[ok].astype(np.int32),
+        dlc[ok].astype(np.int32),
+        data[ok],
+        numbers[good],
+    )
     extra = _other_lines(path, block, tokens.line_start, np.flatnonzero(leftover), numbers, origin)
     if extra is not None:
         chunk = merge(chunk, extra)
@@ -358,7 +409,7 @@ def _other_lines(path, block, line_start, rows, numbers, origin):
     bad: list[InputError] = []
     fd: list[tuple] = []
     for row in rows.tolist():
-        text = block[starts[row]:starts[row + 1]].decode("utf-8", "replace").rstrip("\r\n")
+        text = block[starts[row] : starts[row + 1]].decode("utf-8", "replace").rstrip("\r\n")
         line = int(numbers[row])
         if FD.match(text):
             parsed = _parse_fd(text)
@@ -391,7 +442,7 @@ def _parse_fd(text: str):
             rest = rest[1:]
         dlc = int(rest[2], 16)
         length = int(rest[3])
-        payload = bytes(int(b, 16) for b in rest[4:4 + length])
+        payload = bytes(int(b, 16) for b in rest[4 : 4 + length])
     except (ValueError, IndexError):
         return None
     if len(payload) != length or _FD_DLC.get(dlc, dlc) != length:

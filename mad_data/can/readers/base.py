@@ -41,8 +41,10 @@ class Limits:
             return f"can.max_inflated_bytes = {self.max_inflated_bytes}"
         if cap == MIN_INFLATED_BYTES:
             return f"{MIN_INFLATED_BYTES} bytes (the least any compressed log may inflate to)"
-        return (f"{cap} bytes = can.max_inflate_ratio ({self.max_inflate_ratio:g}) x the {compressed_bytes} "
-                "compressed bytes")
+        return (
+            f"{cap} bytes = can.max_inflate_ratio ({self.max_inflate_ratio:g}) x the {compressed_bytes} "
+            "compressed bytes"
+        )
 
 
 DEFAULT_LIMITS = Limits()
@@ -83,15 +85,22 @@ class BoundedGzip(io.RawIOBase):
         except InputError:
             raise
         except EOFError:
-            raise InputError(self.path, f"truncated gzip: the compressed stream ends after {self.inflated} inflated "
-                             "bytes, before its end marker") from None
+            raise InputError(
+                self.path,
+                f"truncated gzip: the compressed stream ends after {self.inflated} inflated "
+                "bytes, before its end marker",
+            ) from None
         except _GZIP_ERRORS as exc:
-            raise InputError(self.path, f"not a valid gzip file ({type(exc).__name__}: {exc}) after "
-                             f"{self.inflated} inflated bytes") from None
+            raise InputError(
+                self.path, f"not a valid gzip file ({type(exc).__name__}: {exc}) after {self.inflated} inflated bytes"
+            ) from None
         self.inflated += len(data)
         if self.inflated > self.cap:
-            raise InputError(self.path, f"inflates to more than {self.cap_text}; a decompression bomb? "
-                             "(raise the limit in the [can] section if the log is real)")
+            raise InputError(
+                self.path,
+                f"inflates to more than {self.cap_text}; a decompression bomb? "
+                "(raise the limit in the [can] section if the log is real)",
+            )
         return data
 
     def read(self, size: int = -1) -> bytes:

@@ -55,6 +55,7 @@ def _inflate(path: Path, containers: list[tuple[int, int, bytes, int]], pool) ->
     """Inflate a batch of containers (``(offset, method, payload, inflated size)``); zlib
     releases the GIL, so a thread pool inflates them side by side. A container never inflates
     past the size its header states: one that would is refused (a decompression bomb)."""
+
     def one(item):
         offset, method, payload, claimed = item
         if method == 0:
@@ -65,15 +66,20 @@ def _inflate(path: Path, containers: list[tuple[int, int, bytes, int]], pool) ->
             inflater = _inflater.decompressobj()
             out = inflater.decompress(payload, claimed + 1)
             if len(out) > claimed:
-                raise InputError(path, f"BLF container at byte {offset} inflates to more than the {claimed} "
-                                 "bytes its header states; a decompression bomb?")
+                raise InputError(
+                    path,
+                    f"BLF container at byte {offset} inflates to more than the {claimed} "
+                    "bytes its header states; a decompression bomb?",
+                )
             if not inflater.eof:
                 raise InputError(path, f"corrupt BLF container at byte {offset}: incomplete or truncated stream")
         except (zlib.error, getattr(_inflater, "error", zlib.error)) as exc:
             raise InputError(path, f"corrupt BLF container at byte {offset}: {exc}") from None
         return out
 
-    pieces = list(pool.map(one, containers)) if pool is not None and len(containers) > 4 else [one(c) for c in containers]
+    pieces = (
+        list(pool.map(one, containers)) if pool is not None and len(containers) > 4 else [one(c) for c in containers]
+    )
     return b"".join(pieces)
 
 
@@ -117,13 +123,19 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
                     continue
                 method, inflated_size = struct.unpack_from("<H6xL", body, 0)
                 if inflated_size > MAX_CONTAINER_BYTES:
-                    raise InputError(path, f"BLF container at byte {offset} says it inflates to {inflated_size} bytes, "
-                                     f"more than any writer's ({MAX_CONTAINER_BYTES})")
+                    raise InputError(
+                        path,
+                        f"BLF container at byte {offset} says it inflates to {inflated_size} bytes, "
+                        f"more than any writer's ({MAX_CONTAINER_BYTES})",
+                    )
                 inflated += inflated_size if method else len(body) - 16
                 if inflated > cap:
-                    raise InputError(path, f"BLF containers up to byte {offset} inflate to more than "
-                                     f"{limits.describe_cap(path.stat().st_size)}; a decompression bomb? "
-                                     "(raise the limit in the [can] section if the log is real)")
+                    raise InputError(
+                        path,
+                        f"BLF containers up to byte {offset} inflate to more than "
+                        f"{limits.describe_cap(path.stat().st_size)}; a decompression bomb? "
+                        "(raise the limit in the [can] section if the log is real)",
+                    )
                 batch.append((offset, method, body[16:], inflated_size))
                 batch_bytes += inflated_size
                 if batch_bytes < BUFFER_BYTES:
@@ -136,8 +148,11 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
                 pending = pending[used:]
                 consumed += used
                 if len(pending) > MAX_PENDING_BYTES:
-                    raise InputError(path, f"corrupt BLF: no object ends in the {len(pending)} bytes of stream from "
-                                     f"offset {consumed} (containers up to byte {offset})")
+                    raise InputError(
+                        path,
+                        f"corrupt BLF: no object ends in the {len(pending)} bytes of stream from "
+                        f"offset {consumed} (containers up to byte {offset})",
+                    )
                 frames += len(chunk)
                 yield chunk
 
@@ -155,8 +170,12 @@ def _u16(buf, at):
 
 
 def _u32(buf, at):
-    return (buf[at].astype(np.uint32) | (buf[at + 1].astype(np.uint32) << 8) | (buf[at + 2].astype(np.uint32) << 16)
-            | (buf[at + 3].astype(np.uint32) << 24))
+    return (
+        buf[at].astype(np.uint32)
+        | (buf[at + 1].astype(np.uint32) << 8)
+        | (buf[at + 2].astype(np.uint32) << 16)
+        | (buf[at + 3].astype(np.uint32) << 24)
+    )
 
 
 def _u64(buf, at):
@@ -202,7 +221,7 @@ def _positions(path: Path, buf: np.ndarray, base: int, final: bool) -> tuple[np.
 
 def _padding(buf: np.ndarray, at: int) -> int:
     for pad in range(4):
-        if at + pad + 4 <= buf.size and bytes(buf[at + pad: at + pad + 4]) == b"LOBJ":
+        if at + pad + 4 <= buf.size and bytes(buf[at + pad : at + pad + 4]) == b"LOBJ":
             return pad
     return 0
 
@@ -267,8 +286,9 @@ def _aligned_positions(words: np.ndarray, n: int) -> np.ndarray | None:
     return None
 
 
-def _parse_stream(path: Path, stream: bytes, start: float, base: int, frames: int,
-                  final: bool) -> tuple[FrameChunk, int]:
+def _parse_stream(
+    path: Path, stream: bytes, start: float, base: int, frames: int, final: bool
+) -> tuple[FrameChunk, int]:
     n = len(stream)
     padded = stream if n % 4 == 0 else stream + b"\0" * (-n % 4)
     words = np.frombuffer(padded, "<u4")
@@ -303,16 +323,22 @@ def _parse_stream(path: Path, stream: bytes, start: float, base: int, frames: in
     return _gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames), used
 
 
-def _gather_uniform(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, stride: int, start: float,
-                    frames: int) -> FrameChunk:
+def _gather_uniform(
+    path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, stride: int, start: float, frames: int
+) -> FrameChunk:
     """Objects of one size one after the other: the stream is a table, read column by column."""
     n = at.size
     table = words[: n * stride].reshape(n, stride)
     header_size = int(table[0, 1] & 0xFFFF)
     kinds = table[:, 3]
     versions = table[:, 1] >> 16
-    if not (np.all(kinds == kinds[0]) and kinds[0] in (CAN_MESSAGE, CAN_MESSAGE2) and np.all(versions == versions[0])
-            and versions[0] in (1, 2) and np.all((table[:, 1] & 0xFFFF) == header_size)):
+    if not (
+        np.all(kinds == kinds[0])
+        and kinds[0] in (CAN_MESSAGE, CAN_MESSAGE2)
+        and np.all(versions == versions[0])
+        and versions[0] in (1, 2)
+        and np.all((table[:, 1] & 0xFFFF) == header_size)
+    ):
         return _gather_aligned(path, words, padded, at, start, frames)
     flags = table[:, 4]
     stamp = (table[:, 6].astype(np.uint64) | (table[:, 7].astype(np.uint64) << np.uint64(32))).astype(np.float64)
@@ -328,21 +354,30 @@ def _gather_uniform(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray
     channel = (first & 0xFFFF).astype(np.int32)
     length = np.minimum((first >> 24).astype(np.int32), 8)
     raw_id = table[:, body + 1]
-    data = np.ascontiguousarray(table[:, body + 2: body + 4]).view(np.uint8).reshape(n, 8)
+    data = np.ascontiguousarray(table[:, body + 2 : body + 4]).view(np.uint8).reshape(n, 8)
     if not np.all(length == 8):
         data = data.copy()
         data[np.arange(8)[None, :] >= length[:, None]] = 0
     remote = (first & 0x800000) != 0
-    chunk = FrameChunk(t, raw_id & 0x1FFFFFFF, (raw_id & 0x80000000) != 0, channel, length, data,
-                       np.arange(frames, frames + n, dtype=np.int64), where_kind="frame")
+    chunk = FrameChunk(
+        t,
+        raw_id & 0x1FFFFFFF,
+        (raw_id & 0x80000000) != 0,
+        channel,
+        length,
+        data,
+        np.arange(frames, frames + n, dtype=np.int64),
+        where_kind="frame",
+    )
     if remote.any():
         chunk = chunk.take(~remote)
         chunk.where = np.arange(frames, frames + len(chunk), dtype=np.int64)
     return chunk
 
 
-def _gather_aligned(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, start: float,
-                    frames: int) -> FrameChunk:
+def _gather_aligned(
+    path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, start: float, frames: int
+) -> FrameChunk:
     """Fields of objects on 4-byte boundaries, read as 32-bit words."""
     w = at // 4
     head = words[w + 1]
@@ -370,9 +405,16 @@ def _gather_aligned(path: Path, words: np.ndarray, padded: bytes, at: np.ndarray
         data[np.arange(8)[None, :] >= length[:, None]] = 0
         keep = ~remote
         count = int(keep.sum())
-        return FrameChunk(t[keep], (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
-                          ((raw_id & 0x80000000) != 0)[keep], channel[keep], length[keep], data[keep],
-                          np.arange(frames, frames + count, dtype=np.int64), where_kind="frame")
+        return FrameChunk(
+            t[keep],
+            (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
+            ((raw_id & 0x80000000) != 0)[keep],
+            channel[keep],
+            length[keep],
+            data[keep],
+            np.arange(frames, frames + count, dtype=np.int64),
+            where_kind="frame",
+        )
     return _gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames)
 
 
@@ -407,6 +449,13 @@ def _gather_bytes(path: Path, buf: np.ndarray, at: np.ndarray, start: float, fra
     data[inside] = buf[index[inside]]
     keep = ~remote
     count = int(keep.sum())
-    return FrameChunk(t[keep], (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32), ((raw_id & 0x80000000) != 0)[keep],
-                      channel[keep], length[keep].astype(np.int32), data[keep],
-                      np.arange(frames, frames + count, dtype=np.int64), where_kind="frame")
+    return FrameChunk(
+        t[keep],
+        (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
+        ((raw_id & 0x80000000) != 0)[keep],
+        channel[keep],
+        length[keep].astype(np.int32),
+        data[keep],
+        np.arange(frames, frames + count, dtype=np.int64),
+        where_kind="frame",
+    )

@@ -31,7 +31,9 @@ from mad_data.can.readers.text import (
 from mad_data.core.errors import InputError
 
 #: a line the slow path can take apart (FD and remote frames too; payload checked after)
-_LINE = re.compile(r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$")
+_LINE = re.compile(
+    r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$"
+)
 #: a well-formed frame line, payload included: what the line-by-line check accepts
 FRAME = re.compile(
     r"^\(\d+(?:\.\d+)?\)\s+\S+\s+(?:[0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#"
@@ -80,8 +82,12 @@ def _layout_of(text: bytes) -> Layout | None:
     match = re.match(rb"^\((\d+)\.(\d+)\) (\S+) ([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#[0-9A-Fa-f]*$", text.rstrip(b"\r"))
     if not match or len(match.group(2)) > 9 or len(match.group(1)) > 12:
         return None
-    return Layout(dot=match.end(1), decimals=len(match.group(2)), iface=(match.start(3), match.end(3)),
-                  id_length=len(match.group(4)))
+    return Layout(
+        dot=match.end(1),
+        decimals=len(match.group(2)),
+        iface=(match.start(3), match.end(3)),
+        id_length=len(match.group(4)),
+    )
 
 
 def _by_layout(buf, line_start, line_end, layout: Layout, keep):
@@ -90,14 +96,14 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     length = line_end - line_start
     ok = (col[0] == 40) & (col[layout.dot] == 46) & (col[layout.dot + 1 + layout.decimals] == 41)
     ok &= (col[layout.iface[0] - 1] == 32) & (col[layout.iface[1]] == 32) & (col[layout.hash] == 35)
-    value, is_digit = decimal_digits(col[1: layout.dot])
+    value, is_digit = decimal_digits(col[1 : layout.dot])
     ok &= is_digit.all(axis=0)
     whole = horner(value)
-    value, is_digit = decimal_digits(col[layout.dot + 1: layout.dot + 1 + layout.decimals])
+    value, is_digit = decimal_digits(col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
     ok &= is_digit.all(axis=0)
     fraction = horner(value)
     # interface: any non-space characters; its trailing digits are the channel
-    iface = col[layout.iface[0]: layout.iface[1]]
+    iface = col[layout.iface[0] : layout.iface[1]]
     ok &= np.all(iface > 32, axis=0)
     channel = np.zeros(n, np.int64)
     scale = np.ones(n, np.int64)
@@ -111,7 +117,7 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
         seen |= take
         running &= is_digit
     channel = np.where(seen, channel, -1)
-    value, is_hex = hex_digits(col[layout.iface[1] + 1: layout.hash])
+    value, is_hex = hex_digits(col[layout.iface[1] + 1 : layout.hash])
     ok &= is_hex.all(axis=0)
     ident = np.zeros(n, np.uint64)
     for row in range(layout.id_length):
@@ -121,18 +127,24 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
     dlc = np.clip(digits // 2, 0, 8)
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident.astype(np.uint32), extended))
-    part = col[layout.hash + 1: layout.hash + 17][:, wanted]
+    part = col[layout.hash + 1 : layout.hash + 17][:, wanted]
     high, high_ok = hex_digits(part[0::2])
     low, low_ok = hex_digits(part[1::2])
     used = np.arange(8)[:, None] < dlc[wanted][None, :]
     ok[wanted] = ~np.any(used & ~(high_ok & low_ok), axis=0)
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
-    return ok, whole + fraction / (10.0 ** layout.decimals), channel, ident, extended, dlc, data
+    return ok, whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data
 
 
-def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout] | None = None, keep=None,
-                 max_line_bytes: int | None = None) -> FrameChunk:
+def _parse_block(
+    path: Path,
+    block: bytes,
+    first_line: int,
+    layouts: list[Layout] | None = None,
+    keep=None,
+    max_line_bytes: int | None = None,
+) -> FrameChunk:
     layouts = [] if layouts is None else layouts
     buf, line_start, line_end = block_lines(block)
     check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
@@ -143,13 +155,15 @@ def _parse_block(path: Path, block: bytes, first_line: int, layouts: list[Layout
         if attempt >= len(layouts):
             found = None
             for row in rest[:50].tolist():
-                found = _layout_of(block[line_start[row]:line_end[row]])
+                found = _layout_of(block[line_start[row] : line_end[row]])
                 if found:
                     break
             if found is None or found in layouts:
                 break
             layouts.append(found)
-        ok, t, channel, ident, extended, dlc, data = _by_layout(buf, line_start[rest], line_end[rest], layouts[attempt], keep)
+        ok, t, channel, ident, extended, dlc, data = _by_layout(
+            buf, line_start[rest], line_end[rest], layouts[attempt], keep
+        )
         out.put(rest[ok], t[ok], ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
         rest = rest[~ok]
         if rest.size == 0:
@@ -195,8 +209,15 @@ def _parse_general(path: Path, block: bytes, first_line: int, only: np.ndarray) 
         data[:, k] = np.where(needed, byte, 0).astype(np.uint8)
     channel = _channels(buf, tokens.start[rows, 1], tokens.end[rows, 1])
     good = rows[ok]
-    chunk = FrameChunk(whole[ok] + fraction[ok], can_id[ok].astype(np.uint32), id_digits[ok] == 8, channel[ok],
-                       length[ok].astype(np.int32), data[ok], numbers[good])
+    chunk = FrameChunk(
+        whole[ok] + fraction[ok],
+        can_id[ok].astype(np.uint32),
+        id_digits[ok] == 8,
+        channel[ok],
+        length[ok].astype(np.int32),
+        data[ok],
+        numbers[good],
+    )
     leftover = selected & (tokens.count > 0)
     leftover[good] = False
     rest = np.flatnonzero(leftover)
@@ -228,7 +249,7 @@ def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameC
     frames, bad = [], []
     for row in rows.tolist():
         end = starts[row + 1] if row + 1 < starts.size else len(block)
-        text = block[starts[row]:end].decode("utf-8", "replace").strip()
+        text = block[starts[row] : end].decode("utf-8", "replace").strip()
         line = int(numbers[row])
         match = _LINE.match(text)
         if not match:

@@ -33,8 +33,9 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None) -> Itera
     if layout == "python-can":
         return generic.iter_chunks(path, limits=limits)
     header = ",".join(header_of(path))[:80]
-    raise InputError(path, f"unknown CSV layout (header {header!r}); expected "
-                     f"{','.join(PANDA)} or {','.join(PYTHON_CAN)}", line=1)
+    raise InputError(
+        path, f"unknown CSV layout (header {header!r}); expected {','.join(PANDA)} or {','.join(PYTHON_CAN)}", line=1
+    )
 
 
 def reader_name(path: Path) -> str:
@@ -60,12 +61,20 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DE
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
-    types = {"Time": pa.float64(), "Bus": pa.int32(), "MessageID": pa.int64(), "Message": pa.string(),
-             "MessageLength": pa.int32()}
+    types = {
+        "Time": pa.float64(),
+        "Bus": pa.int32(),
+        "MessageID": pa.int64(),
+        "Message": pa.string(),
+        "MessageLength": pa.int32(),
+    }
     with open_binary(path, limits) as handle:
         try:
-            reader = pacsv.open_csv(handle, read_options=pacsv.ReadOptions(block_size=block_size),
-                                    convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(PANDA)))
+            reader = pacsv.open_csv(
+                handle,
+                read_options=pacsv.ReadOptions(block_size=block_size),
+                convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(PANDA)),
+            )
         except (pa.ArrowException, ValueError) as exc:
             raise _located(path, exc, 2, limits) or InputError(path, f"not a panda CAN CSV: {exc}", line=1) from None
         line = 2
@@ -76,7 +85,8 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DE
                 return
             except (pa.ArrowException, ValueError) as exc:
                 raise _located(path, exc, line, limits) or InputError(
-                    path, f"unreadable CSV row after line {line - 1}: {exc}") from None
+                    path, f"unreadable CSV row after line {line - 1}: {exc}"
+                ) from None
             yield _panda_batch(path, batch, line)
             line += batch.num_rows
 
@@ -115,7 +125,9 @@ def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
         hex_text = strings.astype("S128")
     except (UnicodeEncodeError, ValueError):
         row = next(i for i, text in enumerate(strings) if not (text.isascii() and len(text) <= 128))
-        raise InputError(path, f"payload is not hex: {strings[row][:40]!r}", line=int(where[row]), field="Message") from None
+        raise InputError(
+            path, f"payload is not hex: {strings[row][:40]!r}", line=int(where[row]), field="Message"
+        ) from None
     chars = hex_text.view(np.uint8).reshape(n, 128)
     digits = HEX[chars]
     lengths = np.char.str_len(hex_text)
@@ -123,12 +135,23 @@ def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
     bad |= (ids < 0) | (ids > 0x1FFFFFFF)
     if np.any(bad):
         row = int(np.flatnonzero(bad)[0])
-        raise InputError(path, f"bad frame: id {ids[row]}, payload {hex_text[row][:40]!r}", line=int(where[row]),
-                         field="Message" if lengths[row] % 2 or (ids[row] >= 0 and ids[row] <= 0x1FFFFFFF) else "MessageID")
+        raise InputError(
+            path,
+            f"bad frame: id {ids[row]}, payload {hex_text[row][:40]!r}",
+            line=int(where[row]),
+            field="Message" if lengths[row] % 2 or (ids[row] >= 0 and ids[row] <= 0x1FFFFFFF) else "MessageID",
+        )
     width = 8 if lengths.max(initial=0) <= 16 else 64
     pairs = digits[:, : 2 * width].reshape(n, width, 2).astype(np.uint16)
-    data = np.where(np.arange(width)[None, :] < (lengths[:, None] // 2), pairs[:, :, 0] * 16 + pairs[:, :, 1], 0).astype(np.uint8)
+    data = np.where(
+        np.arange(width)[None, :] < (lengths[:, None] // 2), pairs[:, :, 0] * 16 + pairs[:, :, 1], 0
+    ).astype(np.uint8)
     bus = columns["Bus"].to_numpy(zero_copy_only=False)
-    bus = np.where(np.isnan(bus.astype(np.float64)), -1, bus).astype(np.int32) if bus.dtype.kind == "f" else bus.astype(np.int32)
-    return FrameChunk(t.astype(np.float64), ids.astype(np.uint32), ids > 0x7FF, bus, (lengths // 2).astype(np.int32),
-                      data, where)
+    bus = (
+        np.where(np.isnan(bus.astype(np.float64)), -1, bus).astype(np.int32)
+        if bus.dtype.kind == "f"
+        else bus.astype(np.int32)
+    )
+    return FrameChunk(
+        t.astype(np.float64), ids.astype(np.uint32), ids > 0x7FF, bus, (lengths // 2).astype(np.int32), data, where
+    )

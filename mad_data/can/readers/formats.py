@@ -56,8 +56,11 @@ def reader_for(path: Path) -> Reader:
     if suffixes and suffixes[-1] == ".gz":
         suffixes = suffixes[:-1]
     if not suffixes or suffixes[-1] not in READERS:
-        raise InputError(path, f"unknown CAN log format {''.join(path.suffixes) or '(no suffix)'!r}; "
-                         f"expected one of {', '.join(sorted(READERS))} (optionally .gz)")
+        raise InputError(
+            path,
+            f"unknown CAN log format {''.join(path.suffixes) or '(no suffix)'!r}; "
+            f"expected one of {', '.join(sorted(READERS))} (optionally .gz)",
+        )
     return READERS[suffixes[-1]]
 
 
@@ -66,8 +69,14 @@ def log_format(path: Path) -> str:
 
 
 #: leading bytes → what a file holding them is
-MAGIC = ((b"LOGG", "BLF"), (b"\x1f\x8b", "gzip"), (b"MDF     ", "MF4"), (b"UnFinMF ", "MF4"),
-         (b"SQLite format 3\0", "SQLite"), (b"PK\x03\x04", "zip"))
+MAGIC = (
+    (b"LOGG", "BLF"),
+    (b"\x1f\x8b", "gzip"),
+    (b"MDF     ", "MF4"),
+    (b"UnFinMF ", "MF4"),
+    (b"SQLite format 3\0", "SQLite"),
+    (b"PK\x03\x04", "zip"),
+)
 _EXPECTED = {"blf": "BLF", "mf4": "MF4", "db": "SQLite"}
 _TEXT = ("asc", "log", "csv", "trc")
 

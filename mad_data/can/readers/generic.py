@@ -32,9 +32,12 @@ def _chunk(path: Path, batch: list, first: int):
             for name in ("timestamp", "arbitration_id"):
                 value = getattr(message, name, None)
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise InputError(path, f"{name} {str(value)[:40]!r} is not a number",
-                                     field=f"frame {number}") from None
-        raise InputError(path, f"cannot read frames {first}-{first + len(batch) - 1}: {type(exc).__name__}: {exc}") from None
+                    raise InputError(
+                        path, f"{name} {str(value)[:40]!r} is not a number", field=f"frame {number}"
+                    ) from None
+        raise InputError(
+            path, f"cannot read frames {first}-{first + len(batch) - 1}: {type(exc).__name__}: {exc}"
+        ) from None
 
 
 def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):

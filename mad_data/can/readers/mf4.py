@@ -26,7 +26,9 @@ def _open(MDF, path: Path):
     previous = sys.unraisablehook
 
     def quiet(info):
-        if getattr(info.object, "__qualname__", "").endswith("__del__") and "asammdf" in getattr(info.object, "__module__", ""):
+        if getattr(info.object, "__qualname__", "").endswith("__del__") and "asammdf" in getattr(
+            info.object, "__module__", ""
+        ):
             return
         previous(info)
 
@@ -59,19 +61,35 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
             count = records.shape[0]
             ident = records["CAN_DataFrame.ID"].astype(np.uint64)
             raw = np.asarray(records["CAN_DataFrame.DataBytes"], np.uint8).reshape(count, -1)
-            length = records["CAN_DataFrame.DataLength"].astype(np.int32) if "CAN_DataFrame.DataLength" in fields \
+            length = (
+                records["CAN_DataFrame.DataLength"].astype(np.int32)
+                if "CAN_DataFrame.DataLength" in fields
                 else np.full(count, raw.shape[1], np.int32)
-            extended = records["CAN_DataFrame.IDE"].astype(bool) if "CAN_DataFrame.IDE" in fields \
+            )
+            extended = (
+                records["CAN_DataFrame.IDE"].astype(bool)
+                if "CAN_DataFrame.IDE" in fields
                 else (ident & 0x80000000) != 0
-            bus = records["CAN_DataFrame.BusChannel"].astype(np.int32) if "CAN_DataFrame.BusChannel" in fields \
+            )
+            bus = (
+                records["CAN_DataFrame.BusChannel"].astype(np.int32)
+                if "CAN_DataFrame.BusChannel" in fields
                 else np.full(count, -1, np.int32)
+            )
             width = max(8, raw.shape[1])
             payload = np.zeros((count, width), np.uint8)
             payload[:, : raw.shape[1]] = raw
             payload[np.arange(width)[None, :] >= length[:, None]] = 0
-            yield FrameChunk(origin + frames.timestamps.astype(np.float64), (ident & 0x1FFFFFFF).astype(np.uint32),
-                             extended, bus, length, payload, np.arange(seen, seen + count, dtype=np.int64),
-                             where_kind="frame")
+            yield FrameChunk(
+                origin + frames.timestamps.astype(np.float64),
+                (ident & 0x1FFFFFFF).astype(np.uint32),
+                extended,
+                bus,
+                length,
+                payload,
+                np.arange(seen, seen + count, dtype=np.int64),
+                where_kind="frame",
+            )
             seen += count
     finally:
         mdf.close()

@@ -60,8 +60,15 @@ class Assembly:
 
     def chunk(self, numbers: np.ndarray) -> FrameChunk:
         rows = np.flatnonzero(self.found)
-        return FrameChunk(self.t[rows], self.can_id[rows], self.extended[rows], self.channel[rows],
-                          self.length[rows], self.data[rows], numbers[rows])
+        return FrameChunk(
+            self.t[rows],
+            self.can_id[rows],
+            self.extended[rows],
+            self.channel[rows],
+            self.length[rows],
+            self.data[rows],
+            numbers[rows],
+        )
 
 
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,7 +91,9 @@ def gather(buf: np.ndarray, starts: np.ndarray, width: int) -> np.ndarray:
     return out
 
 
-def parse_hex(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_digits: int = 8) -> tuple[np.ndarray, np.ndarray]:
+def parse_hex(
+    buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_digits: int = 8
+) -> tuple[np.ndarray, np.ndarray]:
     """Hex tokens → (uint64 values, ok mask). A token longer than ``max_digits`` is not ok."""
     lengths = ends - starts
     chars = gather(buf, starts, max_digits)
@@ -99,7 +108,9 @@ def parse_hex(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_digits:
     return value, ok
 
 
-def parse_decimal(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_chars: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def parse_decimal(
+    buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, max_chars: int = 24
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unsigned decimal tokens ``123.456789`` → (whole seconds int64, fraction float64, ok).
 
     Whole and fractional parts are kept apart so that an absolute Unix time keeps its
@@ -184,12 +195,15 @@ def read_blocks(handle, block_size: int = 8 << 20, max_line_bytes: int | None = 
             pieces.append(data)
             pending += len(data)
             if max_line_bytes is not None and pending > max_line_bytes:
-                raise InputError(path, f"line longer than can.max_line_bytes = {max_line_bytes} bytes "
-                                 "(no newline within that many bytes)", line=line)
+                raise InputError(
+                    path,
+                    f"line longer than can.max_line_bytes = {max_line_bytes} bytes (no newline within that many bytes)",
+                    line=line,
+                )
             continue
         head = data[: cut + 1]
         block = b"".join(pieces) + head if pieces else head
-        pieces = [data[cut + 1:]] if cut + 1 < len(data) else []
+        pieces = [data[cut + 1 :]] if cut + 1 < len(data) else []
         pending = len(data) - cut - 1
         if block.isspace():  # blank lines only: nothing to parse
             line += block.count(b"\n")
@@ -198,15 +212,17 @@ def read_blocks(handle, block_size: int = 8 << 20, max_line_bytes: int | None = 
         line += counted if counted is not None else block.count(b"\n")
 
 
-def check_line_lengths(path, line_start: np.ndarray, line_end: np.ndarray, first_line: int,
-                       max_line_bytes: int | None) -> None:
+def check_line_lengths(
+    path, line_start: np.ndarray, line_end: np.ndarray, first_line: int, max_line_bytes: int | None
+) -> None:
     """An :class:`InputError` for the first line of a block longer than ``max_line_bytes``."""
     if max_line_bytes is None or line_start.size == 0 or int(line_end[-1]) - int(line_start[0]) <= max_line_bytes:
         return
     long = np.flatnonzero(line_end - line_start > max_line_bytes)
     if long.size:
-        raise InputError(path, f"line longer than can.max_line_bytes = {max_line_bytes} bytes",
-                         line=first_line + int(long[0]))
+        raise InputError(
+            path, f"line longer than can.max_line_bytes = {max_line_bytes} bytes", line=first_line + int(long[0])
+        )
 
 
 @dataclass
@@ -268,7 +284,9 @@ def line_tokens(block: bytes, first_k: int) -> LineTokens:
     return LineTokens(buf, line_start, line_end, count, start, end)
 
 
-def parse_floats(buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, width: int = 24) -> tuple[np.ndarray, np.ndarray]:
+def parse_floats(
+    buf: np.ndarray, starts: np.ndarray, ends: np.ndarray, width: int = 24
+) -> tuple[np.ndarray, np.ndarray]:
     """Decimal tokens → (float64, ok), converted by numpy's C string parser."""
     lengths = ends - starts
     chars = gather(buf, starts, width).copy()
@@ -290,6 +308,9 @@ def text_lines(path: Path, limits: Limits | None = None) -> Iterator[tuple[int, 
                 lines.pop()
             for offset, raw in enumerate(lines):
                 if len(raw) > limits.max_line_bytes:
-                    raise InputError(path, f"line longer than can.max_line_bytes = {limits.max_line_bytes} bytes",
-                                     line=first + offset)
+                    raise InputError(
+                        path,
+                        f"line longer than can.max_line_bytes = {limits.max_line_bytes} bytes",
+                        line=first + offset,
+                    )
                 yield first + offset, raw.decode("utf-8", "replace")

@@ -31,7 +31,8 @@ CANBUS_COLUMNS = ("timestamp", "speed", "throttle", "brake")
 SAMPLE_COLUMNS = ["line", "clock_s", "speed_mps", "throttle_pct", "brake_pct"]
 
 _COLLISION = re.compile(
-    r"^collision\s+time ticks:\s*(-?\d+)\s+run_time_number:\s*(-?\d+)\s+waypoints:\s*(-?\d+)\s+last_action:\s?(.*)$")
+    r"^collision\s+time ticks:\s*(-?\d+)\s+run_time_number:\s*(-?\d+)\s+waypoints:\s*(-?\d+)\s+last_action:\s?(.*)$"
+)
 _TIMES = re.compile(r"^run_time_number:\s*(-?\d+)\s+time ticks:\s*(-?\d+)\s+waypoints:\s*(-?\d+)\s*$")
 
 
@@ -59,8 +60,16 @@ def _float(text: str) -> float | None:
         return None
 
 
-def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, max_speed_mps: float = math.inf,
-                max_gap_s: float = math.inf, limit: int | None = None) -> pd.DataFrame:
+def read_canbus(
+    path: Path,
+    rel: str,
+    speed_unit: str,
+    problems: Problems,
+    *,
+    max_speed_mps: float = math.inf,
+    max_gap_s: float = math.inf,
+    limit: int | None = None,
+) -> pd.DataFrame:
     """Samples in file order, bad ones left out and reported: columns ``line``, ``clock_s``
     (Unix seconds), ``speed_mps``, ``throttle_pct``, ``brake_pct``. A speed above
     ``max_speed_mps`` is a bad sample; a timestamp more than ``max_gap_s`` after the previous
@@ -77,8 +86,11 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
     header, records = csv_log(text, rel)
     missing = [c for c in CANBUS_COLUMNS if c not in header]
     if missing:
-        raise RunFailure(rel, f"header must name {','.join(CANBUS_COLUMNS)}; missing {','.join(missing)} "
-                              f"(got {','.join(header)!r})", 1)
+        raise RunFailure(
+            rel,
+            f"header must name {','.join(CANBUS_COLUMNS)}; missing {','.join(missing)} (got {','.join(header)!r})",
+            1,
+        )
     check = _SampleCheck(rel, header, speed_unit, max_speed_mps, problems)
     lines, values_out = array("q"), array("d")
     last_time, last_time_line = -math.inf, None
@@ -88,22 +100,36 @@ def read_canbus(path: Path, rel: str, speed_unit: str, problems: Problems, *, ma
             continue
         stamp, speed, throttle, brake = values
         if stamp <= last_time:
-            problems.add(rel, line, "monotonic", f"timestamp {stamp:.6f} is not after the previous sample's "
-                                                 f"{last_time:.6f} (line {last_time_line})")
+            problems.add(
+                rel,
+                line,
+                "monotonic",
+                f"timestamp {stamp:.6f} is not after the previous sample's {last_time:.6f} (line {last_time_line})",
+            )
             continue
         if last_time_line is not None and stamp - last_time > max_gap_s:
-            raise RunFailure(rel, f"timestamp {stamp:.6f} is {stamp - last_time:.6g} s after the previous sample's "
-                                  f"(line {last_time_line}), more than max_sample_gap_s = {max_gap_s:g} s: the wall "
-                                  "clock jumps, so the samples have no consistent time base", line)
+            raise RunFailure(
+                rel,
+                f"timestamp {stamp:.6f} is {stamp - last_time:.6g} s after the previous sample's "
+                f"(line {last_time_line}), more than max_sample_gap_s = {max_gap_s:g} s: the wall "
+                "clock jumps, so the samples have no consistent time base",
+                line,
+            )
         last_time, last_time_line = stamp, line
         lines.append(line)
         values_out.extend((stamp, speed * check.scale, throttle * 100.0, brake * 100.0))
     del text
     table = np.frombuffer(values_out, dtype=np.float64).reshape(-1, 4) if len(values_out) else np.zeros((0, 4))
-    frame = pd.DataFrame({"line": np.frombuffer(lines, dtype=np.int64) if len(lines) else np.zeros(0, np.int64),
-                          "clock_s": table[:, 0].copy(), "speed_mps": table[:, 1].copy(),
-                          "throttle_pct": table[:, 2].copy(), "brake_pct": table[:, 3].copy()},
-                         columns=SAMPLE_COLUMNS)
+    frame = pd.DataFrame(
+        {
+            "line": np.frombuffer(lines, dtype=np.int64) if len(lines) else np.zeros(0, np.int64),
+            "clock_s": table[:, 0].copy(),
+            "speed_mps": table[:, 1].copy(),
+            "throttle_pct": table[:, 2].copy(),
+            "brake_pct": table[:, 3].copy(),
+        },
+        columns=SAMPLE_COLUMNS,
+    )
     frame["line"] = frame["line"].astype(np.int64)
     return frame
 
@@ -122,17 +148,26 @@ class _SampleCheck:
     def __call__(self, line: int, fields: list[str]) -> list[float] | None:
         rel, header, index, problems = self.rel, self.header, self.index, self.problems
         if len(fields) != len(header):
-            problems.add(rel, line, "fields", f"expected {len(header)} comma-separated fields "
-                                              f"({','.join(header)}), got {len(fields)}: {','.join(fields)[:60]!r}")
+            problems.add(
+                rel,
+                line,
+                "fields",
+                f"expected {len(header)} comma-separated fields "
+                f"({','.join(header)}), got {len(fields)}: {','.join(fields)[:60]!r}",
+            )
             return None
         values = [_float(fields[i]) for i in index]
         bad = [c for c, v in zip(CANBUS_COLUMNS, values) if v is None]
         if bad:
-            problems.add(rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]][:60]!r}")
+            problems.add(
+                rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]][:60]!r}"
+            )
             return None
         nan = [c for c, v in zip(CANBUS_COLUMNS, values) if not math.isfinite(v)]
         if nan:
-            problems.add(rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()[:60]}")
+            problems.add(
+                rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()[:60]}"
+            )
             return None
         return values if self._plausible(line, *values[1:]) else None
 
@@ -142,8 +177,12 @@ class _SampleCheck:
             self.problems.add(rel, line, "negative", f"negative speed {speed:g} {unit}")
             return False
         if speed * self.scale > self.max_speed_mps:
-            self.problems.add(rel, line, "too-fast", f"speed {speed:g} {unit} is above max_speed_mps = "
-                                                     f"{self.max_speed_mps:g} m/s, not a plausible speed")
+            self.problems.add(
+                rel,
+                line,
+                "too-fast",
+                f"speed {speed:g} {unit} is above max_speed_mps = {self.max_speed_mps:g} m/s, not a plausible speed",
+            )
             return False
         out = [c for c, v in (("throttle", throttle), ("brake", brake)) if not 0 <= v <= 1]
         if out:
@@ -175,10 +214,14 @@ def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: 
     names = [f"c{i}" for i in range(len(header))]
     wanted = [names[header.index(c)] for c in CANBUS_COLUMNS]
     try:
-        table = pacsv.read_csv(pa.py_buffer(data), read_options=pacsv.ReadOptions(skip_rows=1, column_names=names),
-                               parse_options=pacsv.ParseOptions(quote_char=False),
-                               convert_options=pacsv.ConvertOptions(column_types={n: pa.float64() for n in wanted},
-                                                                    include_columns=wanted))
+        table = pacsv.read_csv(
+            pa.py_buffer(data),
+            read_options=pacsv.ReadOptions(skip_rows=1, column_names=names),
+            parse_options=pacsv.ParseOptions(quote_char=False),
+            convert_options=pacsv.ConvertOptions(
+                column_types={n: pa.float64() for n in wanted}, include_columns=wanted
+            ),
+        )
     except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError):
         return None
     lines_in_file = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
@@ -189,31 +232,52 @@ def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: 
     scale = 1 / 3.6 if speed_unit == "km/h" else 1.0
     speed_mps = speed * scale
     gaps = np.diff(stamp)
-    if not (np.isfinite(stamp).all() and np.isfinite(speed).all() and np.isfinite(throttle).all()
-            and np.isfinite(brake).all() and (speed >= 0).all() and (speed_mps <= max_speed_mps).all()
-            and ((throttle >= 0) & (throttle <= 1)).all() and ((brake >= 0) & (brake <= 1)).all()
-            and (gaps > 0).all() and (gaps <= max_gap_s).all()):
+    if not (
+        np.isfinite(stamp).all()
+        and np.isfinite(speed).all()
+        and np.isfinite(throttle).all()
+        and np.isfinite(brake).all()
+        and (speed >= 0).all()
+        and (speed_mps <= max_speed_mps).all()
+        and ((throttle >= 0) & (throttle <= 1)).all()
+        and ((brake >= 0) & (brake <= 1)).all()
+        and (gaps > 0).all()
+        and (gaps <= max_gap_s).all()
+    ):
         return None
-    return pd.DataFrame({"line": np.arange(2, stamp.size + 2, dtype=np.int64), "clock_s": stamp,
-                         "speed_mps": speed_mps, "throttle_pct": throttle * 100.0, "brake_pct": brake * 100.0},
-                        columns=SAMPLE_COLUMNS, copy=False)
+    return pd.DataFrame(
+        {
+            "line": np.arange(2, stamp.size + 2, dtype=np.int64),
+            "clock_s": stamp,
+            "speed_mps": speed_mps,
+            "throttle_pct": throttle * 100.0,
+            "brake_pct": brake * 100.0,
+        },
+        columns=SAMPLE_COLUMNS,
+        copy=False,
+    )
 
 
 #: the largest count a collision or times line may give (ticks, run number, waypoints): exact in
 #: a float64 and an int64; a larger number is not a count (the line is bad)
-MAX_COUNT = 2 ** 53
+MAX_COUNT = 2**53
 
 
-def _counts(match: re.Match | None, problems: Problems, rel: str, number: int, kind: str, expected: str,
-            line: str) -> list[int] | None:
+def _counts(
+    match: re.Match | None, problems: Problems, rel: str, number: int, kind: str, expected: str, line: str
+) -> list[int] | None:
     """The three whole numbers of a collision or times line, or None after reporting the line
     (not such a line, a negative number, or a number too large to be a count)."""
     if match is None or any(match.group(g).startswith("-") for g in (1, 2, 3)):
         problems.add(rel, number, kind, f"{expected}: {line[:60]!r}")
         return None
     if any(len(match.group(g)) > 16 or int(match.group(g)) > MAX_COUNT for g in (1, 2, 3)):
-        problems.add(rel, number, f"{kind}-count",
-                     f"a count above {MAX_COUNT} (2**53) is not a tick, run or waypoint count: {line[:60]!r}")
+        problems.add(
+            rel,
+            number,
+            f"{kind}-count",
+            f"a count above {MAX_COUNT} (2**53) is not a tick, run or waypoint count: {line[:60]!r}",
+        )
         return None
     return [int(match.group(g)) for g in (1, 2, 3)]
 
@@ -225,8 +289,16 @@ def read_collisions(path: Path, rel: str, problems: Problems, limit: int | None 
         if not line:
             continue
         match = _COLLISION.match(line)
-        counts = _counts(match, problems, rel, number, "collision", "not a collision line (expected `collision time "
-                         "ticks: <int> run_time_number: <int> waypoints: <int> last_action: <text>`)", line)
+        counts = _counts(
+            match,
+            problems,
+            rel,
+            number,
+            "collision",
+            "not a collision line (expected `collision time "
+            "ticks: <int> run_time_number: <int> waypoints: <int> last_action: <text>`)",
+            line,
+        )
         if counts is None:
             continue
         out.append(CollisionLine(number, *counts, match.group(4).strip()))
@@ -241,14 +313,25 @@ def read_times(path: Path, rel: str, problems: Problems, limit: int | None = Non
         line = raw.strip()
         if not line:
             continue
-        counts = _counts(_TIMES.match(line), problems, rel, number, "times", "not a times line (expected "
-                         "`run_time_number: <int> time ticks: <int> waypoints: <int>`)", line)
+        counts = _counts(
+            _TIMES.match(line),
+            problems,
+            rel,
+            number,
+            "times",
+            "not a times line (expected `run_time_number: <int> time ticks: <int> waypoints: <int>`)",
+            line,
+        )
         if counts is None:
             continue
         segment = Segment(number, *counts)
         if segment.number in seen:
-            problems.add(rel, number, "times-repeat", f"run_time_number {segment.number} again "
-                                                      f"(first at line {seen[segment.number].line}); first kept")
+            problems.add(
+                rel,
+                number,
+                "times-repeat",
+                f"run_time_number {segment.number} again (first at line {seen[segment.number].line}); first kept",
+            )
             continue
         seen[segment.number] = segment
     segments = [seen[k] for k in sorted(seen)]
@@ -261,8 +344,9 @@ def read_times(path: Path, rel: str, problems: Problems, limit: int | None = Non
             if len(gaps) >= 10:
                 break
         shown = ", ".join(map(str, gaps[:10])) + (f", … ({missing} in all)" if missing > 10 else "")
-        problems.add(rel, None, "times-gap", f"no line for run_time_number {shown}: "
-                                             "those segments count 0 ticks and 0 waypoints")
+        problems.add(
+            rel, None, "times-gap", f"no line for run_time_number {shown}: those segments count 0 ticks and 0 waypoints"
+        )
     return segments
 
 

@@ -39,7 +39,9 @@ class Event:
     detail: str
 
 
-def _table(path: Path, rel: str, limit: int | None = None) -> tuple[list[str], list[tuple[int, list[str | float | None]]], bool]:
+def _table(
+    path: Path, rel: str, limit: int | None = None
+) -> tuple[list[str], list[tuple[int, list[str | float | None]]], bool]:
     """Header and (line, values) rows of a CSV or Parquet table; CSV values stay text."""
     if path.name.lower().endswith(".parquet"):
         import pyarrow.parquet as pq
@@ -83,8 +85,11 @@ def _telemetry_columns(header: list[str], rel: str) -> tuple[dict[str, str], dic
         raise RunFailure(rel, f"no t_s column (got {','.join(header)!r})", 1)
     speeds = [c for c in SPEED_UNITS if c in header]
     if len(speeds) != 1:
-        raise RunFailure(rel, "exactly one speed column is needed, one of "
-                              f"{', '.join(SPEED_UNITS)} (got {', '.join(speeds) or 'none'})", 1)
+        raise RunFailure(
+            rel,
+            f"exactly one speed column is needed, one of {', '.join(SPEED_UNITS)} (got {', '.join(speeds) or 'none'})",
+            1,
+        )
     columns = {"t_s": "t_s", "speed": speeds[0]}
     scales = {"speed": SPEED_UNITS[speeds[0]]}
     for pedal, (pct, frac) in PEDALS.items():
@@ -135,21 +140,28 @@ class _SampleCheck:
             problems.add(rel, line, "negative", f"negative speed {parsed['speed']:g} ({columns['speed']})")
             return None
         if speed > self.max_speed_mps:
-            problems.add(rel, line, "too-fast", f"speed {parsed['speed']:g} ({columns['speed']}) is above "
-                                                f"max_speed_mps = {self.max_speed_mps:g} m/s, not a plausible speed")
+            problems.add(
+                rel,
+                line,
+                "too-fast",
+                f"speed {parsed['speed']:g} ({columns['speed']}) is above "
+                f"max_speed_mps = {self.max_speed_mps:g} m/s, not a plausible speed",
+            )
             return None
         pedals = {pedal: parsed[pedal] * scales[pedal] for pedal in PEDALS if pedal in parsed}
         out_of_range = [p for p, v in pedals.items() if not 0 <= v <= 100]
         if out_of_range:
             p = out_of_range[0]
-            problems.add(rel, line, f"range-{p}", f"{columns[p]} {parsed[p]:g} outside "
-                                                  f"{'0–100' if scales[p] == 1.0 else '0–1'}")
+            problems.add(
+                rel, line, f"range-{p}", f"{columns[p]} {parsed[p]:g} outside {'0–100' if scales[p] == 1.0 else '0–1'}"
+            )
             return None
         return {**parsed, "speed": speed, **pedals}
 
 
-def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: float = math.inf,
-                   limit: int | None = None) -> tuple[pd.DataFrame, dict]:
+def read_telemetry(
+    path: Path, rel: str, problems: Problems, *, max_speed_mps: float = math.inf, limit: int | None = None
+) -> tuple[pd.DataFrame, dict]:
     """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``.
     A speed above ``max_speed_mps`` is a bad sample."""
     header, rows, _ = _table(path, rel, limit)
@@ -161,8 +173,12 @@ def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: f
             continue
         t = sample["t_s"]
         if t <= last_t:
-            problems.add(rel, line, "monotonic",
-                         f"t_s {t:.6f} is not after the previous sample's {last_t:.6f} (line {last_line})")
+            problems.add(
+                rel,
+                line,
+                "monotonic",
+                f"t_s {t:.6f} is not after the previous sample's {last_t:.6f} (line {last_line})",
+            )
             continue
         odo = sample.get("odometer_m", math.nan)
         if "odometer_m" in sample and odo < last_odo:
@@ -171,12 +187,26 @@ def read_telemetry(path: Path, rel: str, problems: Problems, *, max_speed_mps: f
         last_t, last_line = t, line
         if "odometer_m" in sample:
             last_odo = odo
-        out.append((line, t, sample["speed"], sample.get("throttle", math.nan), sample.get("brake", math.nan),
-                    sample.get("x_m", math.nan), sample.get("y_m", math.nan), odo))
+        out.append(
+            (
+                line,
+                t,
+                sample["speed"],
+                sample.get("throttle", math.nan),
+                sample.get("brake", math.nan),
+                sample.get("x_m", math.nan),
+                sample.get("y_m", math.nan),
+                odo,
+            )
+        )
     frame = pd.DataFrame(out, columns=OUT_COLUMNS)
     frame["line"] = frame["line"].astype(np.int64)
     columns = check.columns
-    info = {"pedals": sorted(p for p in PEDALS if p in columns), "xy": "x_m" in columns, "odometer": "odometer_m" in columns}
+    info = {
+        "pedals": sorted(p for p in PEDALS if p in columns),
+        "xy": "x_m" in columns,
+        "odometer": "odometer_m" in columns,
+    }
     return frame, info
 
 

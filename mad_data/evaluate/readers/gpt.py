@@ -22,8 +22,21 @@ from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, i
 
 GPT_COLUMNS = ("time_s", "time_r", "message", "response")
 ACTIONS = tuple(a.value for a in Action)
-_QUOTES = str.maketrans({"\u201c": '"', "\u201d": '"', "\u201e": '"', "\u201f": '"', "\u2033": '"',
-                         "\uff02": '"', "\u2018": "'", "\u2019": "'", "\u201a": "'", "\u201b": "'", "\u2032": "'"})
+_QUOTES = str.maketrans(
+    {
+        "\u201c": '"',
+        "\u201d": '"',
+        "\u201e": '"',
+        "\u201f": '"',
+        "\u2033": '"',
+        "\uff02": '"',
+        "\u2018": "'",
+        "\u2019": "'",
+        "\u201a": "'",
+        "\u201b": "'",
+        "\u2032": "'",
+    }
+)
 _FENCE = re.compile(r"```(?:json)?", re.IGNORECASE)
 _TRAILING_COMMA = re.compile(r",\s*([}\]])")
 
@@ -55,9 +68,12 @@ def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str 
     candidate = _FENCE.sub("", stripped.translate(_QUOTES))
     start, end = candidate.find("{"), candidate.rfind("}")
     if start < 0 or end <= start:
-        return "failed", None, (f"{error}; no complete object to repair" if "{" in candidate
-                                else "no JSON object in the answer")
-    candidate = _TRAILING_COMMA.sub(r"\1", candidate[start:end + 1])
+        return (
+            "failed",
+            None,
+            (f"{error}; no complete object to repair" if "{" in candidate else "no JSON object in the answer"),
+        )
+    candidate = _TRAILING_COMMA.sub(r"\1", candidate[start : end + 1])
     try:
         value = json.loads(candidate, strict=False)
     except json.JSONDecodeError as exc:
@@ -131,14 +147,19 @@ def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: 
             if not fields or all(not f.strip() for f in fields):
                 continue
             if len(fields) != len(header):
-                problems.add(rel, line, "gpt-fields",
-                             f"expected {len(header)} fields ({','.join(header)}), got {len(fields)}")
+                problems.add(
+                    rel, line, "gpt-fields", f"expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
+                )
                 continue
             sent, received = _time(fields[index["time_s"]]), _time(fields[index["time_r"]])
             latency = None
             if sent is None or received is None:
-                problems.add(rel, line, "gpt-time", f"time_s/time_r are not datetimes: "
-                                                    f"{fields[index['time_s']]!r}, {fields[index['time_r']]!r}")
+                problems.add(
+                    rel,
+                    line,
+                    "gpt-time",
+                    f"time_s/time_r are not datetimes: {fields[index['time_s']]!r}, {fields[index['time_r']]!r}",
+                )
             elif received < sent:
                 problems.add(rel, line, "gpt-latency", f"answer received {sent - received:.3f} s before it was sent")
             else:
