@@ -75,6 +75,7 @@ import pathlib
 import random
 from dataclasses import dataclass
 
+from mad_data.core.records import Action
 from mad_data.sample.phrases import Bi, Scenario, phrases
 from mad_data.sample.roster import SampleDriver
 
@@ -102,15 +103,7 @@ BILINGUAL_DRIVERS = frozenset(f"D{n:02d}" for n in range(2, 25, 3))
 
 TRANSLATION_PREFIX = "English Translation: "
 
-ACTIONS = (
-    "stop",
-    "lane_changing_left",
-    "lane_changing_right",
-    "normal_behavior",
-    "maintain_speed",
-    "speed_up",
-    "speed_down",
-)
+ACTIONS = tuple(action.value for action in Action)  # the framework's order
 
 
 @dataclass(frozen=True)

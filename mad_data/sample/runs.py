@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mad_data.core.records import Action
+
 #: per condition: cruise speed (km/h), throttle while cruising and accelerating (0–1), brake when
 #: slowing (0–1), chance of a brake tap per cruising step, acceleration and deceleration (m/s²),
 #: collisions per km, and the fixed step (s per tick; the study used 0.0008–0.0015)
@@ -37,15 +39,7 @@ ACTION_WEIGHTS = {  # stop, left, right, normal, maintain, up, down
     "N": [0.08, 0.06, 0.06, 0.26, 0.24, 0.16, 0.14],
     "R": [0.04, 0.09, 0.09, 0.14, 0.20, 0.36, 0.08],
 }
-ACTIONS = [
-    "stop",
-    "lane_changing_left",
-    "lane_changing_right",
-    "normal_behavior",
-    "maintain_speed",
-    "speed_up",
-    "speed_down",
-]
+ACTIONS = [action.value for action in Action]  # the framework's order, as the weights above
 RUNS_PER_CONDITION = 3
 SPACING_M = 2.0
 EPOCH = 1718000000.0  # 2024-06-10, a fixed start: no clock is read
