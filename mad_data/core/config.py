@@ -32,7 +32,8 @@ class _Section(BaseModel):
 
 class StudySection(_Section):
     name: str = "unnamed study"
-    #: CSV with columns driver_id, group, can_log (and optional mdsi/interview columns).
+    #: CSV with columns driver_id, group and optional can_log, label (``risky``, ``cautious`` or
+    #: empty: a label given by hand) and mdsi/interview columns.
     drivers: str = "drivers.csv"
 
 
@@ -78,11 +79,15 @@ class StyleSection(_Section):
     #: ``above_mean``: a risky label also needs throttle above the cohort mean (cautious: below);
     #: ``outlier``: throttle must be an outlier too; ``ignore``: speed alone decides
     throttle_rule: Literal["above_mean", "outlier", "ignore"] = "above_mean"
+    #: ``true``: a label needs the MDSI self-report to agree with the driving; ``false``: the
+    #: outlier tests alone decide (for studies without MDSI answers)
+    require_questionnaire: bool = True
 
 
 class Config(_Section):
     study: StudySection = StudySection()
-    can: CanSection
+    #: absent: the study has no CAN logs (labels come from drivers.csv)
+    can: CanSection | None = None
     resample: ResampleSection = ResampleSection()
     driver_stats: DriverStatsSection = DriverStatsSection()
     mdsi: MdsiSection = MdsiSection()
@@ -96,8 +101,18 @@ class Config(_Section):
 
     def section_digest(self, *names: str) -> str:
         """sha256 of the named sections, so a stage reruns only when its own options change."""
-        data = {name: getattr(self, name).model_dump(mode="json") for name in names}
+        data = {name: _dump(getattr(self, name)) for name in names}
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def _dump(section: BaseModel | None):
+    return None if section is None else section.model_dump(mode="json")
+
+
+def declared(section: BaseModel | None, field: str) -> bool:
+    """Whether ``mad-data.toml`` set ``field`` of ``section`` itself (a path the user named must
+    exist; a default path that is missing only means the study lacks that input)."""
+    return section is not None and field in section.model_fields_set
 
 
 def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
@@ -125,7 +140,8 @@ def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
 
 def _paths_of(config: Config):
     yield "study.drivers", config.study.drivers
-    yield "can.database", config.can.database
+    if config.can is not None:
+        yield "can.database", config.can.database
     yield "mdsi.answers", config.mdsi.answers
     yield "mdsi.key", config.mdsi.key
     yield "interviews.folder", config.interviews.folder
