@@ -15,6 +15,7 @@ from __future__ import annotations
 import re
 from collections import Counter
 from dataclasses import dataclass, field
+from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
@@ -29,10 +30,11 @@ from mad_data.can.reference import ingest_reference
 from mad_data.can.resample import check_grid
 from mad_data.can.telemetry import telemetry_columns, telemetry_table
 from mad_data.can.units import converter
-from mad_data.core.errors import InputError
+from mad_data.core.errors import InputError, read_text
+from mad_data.core.files import toml_line_of
 from mad_data.core.records import IngestReport
 
-__all__ = ["MappedSignal", "ingest_log", "map_channels", "telemetry_columns"]
+__all__ = ["MappedSignal", "closest_signals", "ingest_log", "map_channels", "telemetry_columns"]
 
 
 @dataclass(frozen=True)
@@ -44,30 +46,70 @@ class MappedSignal:
     convert: object
 
 
-def map_channels(database, can: CanSection | dict[str, ChannelMap], database_path: Path) -> list[MappedSignal]:
-    """Resolve ``MESSAGE.SIGNAL`` names of a channel map against the database."""
+def map_channels(
+    database,
+    can: CanSection | dict[str, ChannelMap],
+    database_path: Path,
+    *,
+    config_file: Path | None = None,
+    config_prefix: tuple[str, ...] = ("can", "channels"),
+) -> list[MappedSignal]:
+    """Resolve ``MESSAGE.SIGNAL`` names of a channel map against the database. A name the
+    database lacks is an :class:`InputError` suggesting the closest names it has; it names the
+    ``config_file`` line of the channel (the table at ``config_prefix``) when one is given, else
+    the database."""
     channels = can.channels if isinstance(can, CanSection) else can
     mapped = []
     for channel in CHANNELS:
         spec = channels.get(channel)
         if spec is None:
             continue
-        field = f"can.channels.{channel}.signal"
+        loc = (*config_prefix, channel, "signal")
         try:
             message = database.get_message_by_name(spec.message)
-        except KeyError:
-            raise InputError(database_path, f"no message {spec.message!r} (from {field})") from None
-        try:
             signal = message.get_signal_by_name(spec.signal_name)
         except KeyError:
-            raise InputError(
-                database_path, f"message {spec.message} has no signal {spec.signal_name!r} (from {field})"
-            ) from None
+            raise _unknown_signal(database, spec, database_path, config_file, loc) from None
         _check_fits(database_path, message, signal)
         unit = spec.unit if spec.unit is not None else signal.unit
         convert = converter(channel, unit, spec.full_scale, f"can.channels.{channel}.unit")
         mapped.append(MappedSignal(channel, message.frame_id, message.name, signal.name, convert))
     return mapped
+
+
+def closest_signals(database, name: str, count: int = 3) -> list[str]:
+    """The ``MESSAGE.SIGNAL`` names of ``database`` closest to ``name`` (difflib), best first: the
+    message's own signals when the message exists, else every signal of the database."""
+    message_name, _, signal_name = name.partition(".")
+    names = {m.name: m for m in database.messages}
+    if message_name in names:
+        signals = [s.name for s in names[message_name].signals]
+        return [f"{message_name}.{s}" for s in get_close_matches(signal_name, signals, n=count, cutoff=0.4)]
+    every = [f"{m.name}.{s.name}" for m in database.messages for s in m.signals]
+    found = get_close_matches(name, every, n=count, cutoff=0.4)
+    by_message = [
+        f"{m}.{s.name}" for m in get_close_matches(message_name, list(names), n=count) for s in names[m].signals
+    ]
+    return list(dict.fromkeys(found + by_message))[:count]
+
+
+def _unknown_signal(database, spec: ChannelMap, database_path: Path, config_file: Path | None, loc) -> InputError:
+    field = ".".join(loc)
+    message = {m.name: m for m in database.messages}.get(spec.message)
+    if message is None:
+        problem = f"no message {spec.message!r} in {Path(database_path).name}"
+    else:
+        problem = f"message {spec.message} has no signal {spec.signal_name!r}"
+    close = closest_signals(database, spec.signal)
+    problem += f"; closest: {', '.join(close)}" if close else "; `mad-data inspect LOG --dbc DBC` lists its names"
+    if config_file is None:
+        return InputError(database_path, f"{problem} (from {field})")
+    line = None
+    try:
+        line = toml_line_of(read_text(config_file), loc)
+    except (OSError, InputError):
+        pass
+    return InputError(config_file, problem, line=line, field=field)
 
 
 def _check_fits(database_path: Path, message, signal) -> None:
