@@ -21,11 +21,13 @@ class _Options(BaseModel):
 class ChannelMap(_Options):
     """Where one canonical channel comes from: ``MESSAGE.SIGNAL`` in the database."""
 
-    signal: str
-    #: Unit of the raw signal; when absent the database's unit string is used.
-    unit: str | None = None
-    #: For pressures: the value that counts as 100 % (in the signal's unit).
-    full_scale: float | None = Field(default=None, gt=0)
+    signal: str = Field(description="``MESSAGE.SIGNAL`` as the database names them")
+    unit: str | None = Field(
+        default=None, description="Unit of the raw signal; when absent the database's unit string is used."
+    )
+    full_scale: float | None = Field(
+        default=None, gt=0, description="For pressures: the value that counts as 100 % (in the signal's unit)."
+    )
 
     @field_validator("signal")
     @classmethod
@@ -56,8 +58,11 @@ def _check_channels(value: dict[str, ChannelMap], required: bool) -> dict[str, C
 class DriverCan(_Options):
     """Per-driver exceptions: another channel map (merged over the study's) or another bus."""
 
-    channels: dict[str, ChannelMap] = {}
-    bus: int | None = None
+    channels: dict[str, ChannelMap] = Field(
+        default={},
+        description="this driver's channel tables, merged over the study's ``[can.channels]`` (a car of another model)",
+    )
+    bus: int | None = Field(default=None, description="this driver's bus/channel, replacing ``[can] bus``")
 
     @field_validator("channels")
     @classmethod
@@ -72,31 +77,60 @@ class _Bounded(_Options, BoundedModel):
 class CanSection(_Bounded):
     limit_fields: ClassVar[tuple[str, ...]] = ("max_line_bytes", "max_inflate_ratio", "max_inflated_bytes")
 
-    #: The signal database (DBC, KCD, SYM, ARXML) shared by the study's logs.
-    database: str = "can/vehicle.dbc"
-    channels: dict[str, ChannelMap]
-    #: ``error``: a malformed frame or line stops the build; ``skip``: it is counted and skipped.
-    on_bad_frame: Literal["error", "skip"] = "error"
-    #: ``fast``: the toolkit's array readers and decoder; ``python-can``: LogReader + cantools
-    #: frame by frame (the reference; slow).
-    reader: Literal["fast", "python-can"] = "fast"
-    #: how log ids find database messages: ``exact`` id and id type; ``j1939``: 29-bit ids by
-    #: parameter group number (priority and source address ignored); ``auto``: ``j1939`` for the
-    #: messages the database marks as J1939, ``exact`` for the rest.
-    id_match: Literal["auto", "exact", "j1939"] = "auto"
-    #: only frames of this bus/channel, numbered as the log writes it (BLF, ASC and MF4 count
-    #: from 1; candump's ``can0`` and the panda CSV ``Bus`` column from 0); none: every bus.
-    bus: int | None = None
-    #: per-driver exceptions, keyed by driver id
-    drivers: dict[str, DriverCan] = {}
-    #: a text log line (ASC, candump, CSV) longer than this many bytes is refused: real lines are
-    #: under 300 characters
-    max_line_bytes: int = Field(default=64 << 10, ge=256)
-    #: a compressed log (``.gz``, BLF containers) may inflate to at most ``max_inflate_ratio``
-    #: times its size on disk (real logs: 5-10x), never less than 64 MiB, never more than
-    #: ``max_inflated_bytes``; past that it is refused as a decompression bomb
-    max_inflate_ratio: float = Field(default=100.0, gt=0)
-    max_inflated_bytes: int = Field(default=16 << 30, gt=0)
+    database: str = Field(
+        default="can/vehicle.dbc", description="The signal database (DBC, KCD, SYM, ARXML) shared by the study's logs."
+    )
+    channels: dict[str, ChannelMap] = Field(
+        description="one table per canonical channel (``speed_mps``, ``throttle_pct``, ``brake_pct``, ``steering_deg``); "
+        "``speed_mps`` and ``throttle_pct`` are required, an unmapped optional channel is an all-NaN column"
+    )
+    on_bad_frame: Literal["error", "skip"] = Field(
+        default="error",
+        description="``error``: a malformed frame or line stops the build; ``skip``: it is counted and skipped.",
+    )
+    reader: Literal["fast", "python-can"] = Field(
+        default="fast",
+        description=(
+            "``fast``: the toolkit's array readers and decoder; ``python-can``: LogReader + cantools frame "
+            "by frame (the reference; slow)."
+        ),
+    )
+    id_match: Literal["auto", "exact", "j1939"] = Field(
+        default="auto",
+        description=(
+            "how log ids find database messages: ``exact`` id and id type; ``j1939``: 29-bit ids by "
+            "parameter group number (priority and source address ignored); ``auto``: ``j1939`` for the "
+            "messages the database marks as J1939, ``exact`` for the rest."
+        ),
+    )
+    bus: int | None = Field(
+        default=None,
+        description=(
+            "only frames of this bus/channel, numbered as the log writes it (BLF, ASC and MF4 count from 1; "
+            "candump's ``can0`` and the panda CSV ``Bus`` column from 0); none: every bus."
+        ),
+    )
+    drivers: dict[str, DriverCan] = Field(default={}, description="per-driver exceptions, keyed by driver id")
+    max_line_bytes: int = Field(
+        default=64 << 10,
+        ge=256,
+        description=(
+            "a text log line (ASC, candump, CSV) longer than this many bytes is refused: real lines are "
+            "under 300 characters"
+        ),
+    )
+    max_inflate_ratio: float = Field(
+        default=100.0,
+        gt=0,
+        description=(
+            "a compressed log (``.gz``, BLF containers) may inflate to at most ``max_inflate_ratio`` times "
+            "its size on disk (real logs: 5-10x), never less than 64 MiB, never more than "
+            "``max_inflated_bytes``; past that it is refused as a decompression bomb"
+        ),
+    )
+    max_inflated_bytes: int = Field(
+        default=16 << 30, gt=0, description="and never to more than this many bytes, whatever its size (16 GiB)"
+    )
 
     @field_validator("channels")
     @classmethod
@@ -119,14 +153,34 @@ class ResampleSection(_Bounded):
 
     limit_fields: ClassVar[tuple[str, ...]] = ("max_samples", "max_jump_s")
 
-    rate_hz: float = Field(default=10.0, gt=0, le=1000)
-    max_gap_s: float = Field(default=1.0, gt=0)
-    #: a log spanning longer than this is refused: a corrupt timestamp, not a drive
-    max_duration_s: float = Field(default=86400.0, gt=0)
-    #: a grid of more samples than this is refused (duration x rate_hz; 10 M samples are 11.6
-    #: days at 10 Hz, 2.8 hours at 1 kHz), so that memory stays bounded whatever the timestamps say
-    max_samples: int = Field(default=10_000_000, gt=0)
-    #: two frames one after the other in the log more than this far apart in time (forwards or
-    #: backwards) are refused: a corrupt timestamp, not a pause (raise it for a log that really
-    #: pauses that long)
-    max_jump_s: float = Field(default=3600.0, gt=0)
+    rate_hz: float = Field(
+        default=10.0, gt=0, le=1000, description="the tidy time base: a grid at this rate from the log's first frame"
+    )
+    max_gap_s: float = Field(
+        default=1.0,
+        gt=0,
+        description="a grid point takes the last value received at or before it if that value is at most this old "
+        "(seconds), else none (NaN); a value is never carried across a longer gap",
+    )
+    max_duration_s: float = Field(
+        default=86400.0,
+        gt=0,
+        description="a log spanning longer than this is refused: a corrupt timestamp, not a drive",
+    )
+    max_samples: int = Field(
+        default=10_000_000,
+        gt=0,
+        description=(
+            "a grid of more samples than this is refused (duration x rate_hz; 10 M samples are 11.6 days at "
+            "10 Hz, 2.8 hours at 1 kHz), so that memory stays bounded whatever the timestamps say"
+        ),
+    )
+    max_jump_s: float = Field(
+        default=3600.0,
+        gt=0,
+        description=(
+            "two frames one after the other in the log more than this far apart in time (forwards or "
+            "backwards) are refused: a corrupt timestamp, not a pause (raise it for a log that really pauses"
+            " that long)"
+        ),
+    )

@@ -28,105 +28,199 @@ class EvaluateSection(BoundedModel):
     )
 
     # -- clock ---------------------------------------------------------------------------------
-    #: ``sim``: simulator time (the study's per-minute bins are "simulator time"); the framework's
-    #: wall-clock samples are mapped onto it linearly, see ``docs/evaluate.md``. ``wall``: the
-    #: canbus log's own timestamps. Generic telemetry carries simulator time in ``t_s``: both agree.
-    time_base: Literal["sim", "wall"] = "sim"
-    #: seconds of simulator time per tick (CARLA ``fixed_delta_seconds``); the framework's
-    #: published ``automatic_control.py`` sets 0.0014; the study used 0.0008–0.0015
-    fixed_step_s: float = Field(default=0.0014, gt=0, le=1)
-    #: per-condition fixed step, overriding ``fixed_step_s`` (a run's ``run.toml`` overrides both)
-    fixed_step_s_by_condition: dict[str, float] = Field(default_factory=dict)
-    #: simulator ticks per wall-clock second; when set, the wall→simulator scale is
-    #: ``ticks_per_wall_s × fixed step`` instead of being estimated from the logged ticks
-    ticks_per_wall_s: float | None = Field(default=None, gt=0)
-    #: unit of the ``speed`` column of ``canbus_log*.csv``
-    canbus_speed_unit: Literal["km/h", "m/s"] = "km/h"
+    time_base: Literal["sim", "wall"] = Field(
+        default="sim",
+        description=(
+            "``sim``: simulator time (the study's per-minute bins are \"simulator time\"); the framework's "
+            "wall-clock samples are mapped onto it linearly, see ``docs/evaluate.md``. ``wall``: the canbus "
+            "log's own timestamps. Generic telemetry carries simulator time in ``t_s``: both agree."
+        ),
+    )
+    fixed_step_s: float = Field(
+        default=0.0014,
+        gt=0,
+        le=1,
+        description=(
+            "seconds of simulator time per tick (CARLA ``fixed_delta_seconds``); the framework's published "
+            "``automatic_control.py`` sets 0.0014; the study used 0.0008–0.0015"
+        ),
+    )
+    fixed_step_s_by_condition: dict[str, float] = Field(
+        default_factory=dict,
+        description="per-condition fixed step, overriding ``fixed_step_s`` (a run's ``run.toml`` overrides both)",
+    )
+    ticks_per_wall_s: float | None = Field(
+        default=None,
+        gt=0,
+        description=(
+            "simulator ticks per wall-clock second; when set, the wall→simulator scale is ``ticks_per_wall_s"
+            " × fixed step`` instead of being estimated from the logged ticks"
+        ),
+    )
+    canbus_speed_unit: Literal["km/h", "m/s"] = Field(
+        default="km/h", description="unit of the ``speed`` column of ``canbus_log*.csv``"
+    )
 
     # -- distance ------------------------------------------------------------------------------
-    #: ``speed``: speed integrated over the time base; ``waypoints``: waypoints passed × spacing
-    #: (framework logs); ``odometer``: the generic format's ``odometer_m``; ``xy``: the path
-    #: length of the generic format's ``x_m``/``y_m``
-    distance_source: Literal["speed", "waypoints", "odometer", "xy"] = "speed"
-    #: ``trapezoid``: mean of the two samples' speeds over each interval; ``hold``: a sample's
-    #: speed holds until the next sample (what a once-a-second logger strictly says)
-    integration: Literal["trapezoid", "hold"] = "trapezoid"
-    #: metres between route waypoints: CARLA 0.9.14's agents plan routes with a 2.0 m sampling resolution
-    waypoint_spacing_m: float = Field(default=2.0, gt=0)
+    distance_source: Literal["speed", "waypoints", "odometer", "xy"] = Field(
+        default="speed",
+        description=(
+            "``speed``: speed integrated over the time base; ``waypoints``: waypoints passed × spacing "
+            "(framework logs); ``odometer``: the generic format's ``odometer_m``; ``xy``: the path length of"
+            " the generic format's ``x_m``/``y_m``"
+        ),
+    )
+    integration: Literal["trapezoid", "hold"] = Field(
+        default="trapezoid",
+        description=(
+            "``trapezoid``: mean of the two samples' speeds over each interval; ``hold``: a sample's speed "
+            "holds until the next sample (what a once-a-second logger strictly says)"
+        ),
+    )
+    waypoint_spacing_m: float = Field(
+        default=2.0,
+        gt=0,
+        description=(
+            "metres between route waypoints: CARLA 0.9.14's agents plan routes with a 2.0 m sampling resolution"
+        ),
+    )
 
     # -- samples -------------------------------------------------------------------------------
-    #: a sample is stationary when its speed is at most this; 0: exactly zero, as in the study
-    stationary_speed_mps: float = Field(default=0.0, ge=0)
-    #: a pedal counts as pressed when above this (0–100)
-    pedal_pressed_pct: float = Field(default=0.0, ge=0, lt=100)
-    #: ``skip``: a bad line or sample (unparseable, NaN, negative speed, pedal outside 0–1,
-    #: timestamp not after the previous one) is skipped and the run is ``partial``, with the
-    #: reason; ``fail``: the run fails on the first one
-    on_bad_input: Literal["skip", "fail"] = "skip"
+    stationary_speed_mps: float = Field(
+        default=0.0,
+        ge=0,
+        description="a sample is stationary when its speed is at most this; 0: exactly zero, as in the study",
+    )
+    pedal_pressed_pct: float = Field(
+        default=0.0, ge=0, lt=100, description="a pedal counts as pressed when above this (0–100)"
+    )
+    on_bad_input: Literal["skip", "fail"] = Field(
+        default="skip",
+        description=(
+            "``skip``: a bad line or sample (unparseable, NaN, negative speed, pedal outside 0–1, timestamp "
+            "not after the previous one) is skipped and the run is ``partial``, with the reason; ``fail``: "
+            "the run fails on the first one"
+        ),
+    )
 
     # -- bounds (what one run may claim; see "Limits" in docs/evaluate.md) ----------------------
-    #: the longest run on the time base, seconds: a run claiming more (its ticks × fixed step,
-    #: ``final_ticks``, a collision's ticks, or its samples' span) is ``failed`` with the reason,
-    #: before any per-minute bin is allocated
-    max_run_duration_s: float = Field(default=86400.0, gt=0)
-    #: the highest plausible speed, m/s (360 km/h); a sample above it is a bad sample (left out
-    #: and named, like a negative speed)
-    max_speed_mps: float = Field(default=100.0, gt=0)
-    #: the longest wall-clock gap between two consecutive canbus samples, seconds (the logger
-    #: writes about one a second); a longer jump makes the run ``failed``: its wall clock cannot
-    #: be mapped onto simulator time
-    max_sample_gap_s: float = Field(default=3600.0, gt=0)
-    #: the most a gzipped log may inflate to, bytes; a larger one is refused (the run ``failed``)
-    max_inflated_bytes: int = Field(default=512 * 1024 * 1024, gt=0)
+    max_run_duration_s: float = Field(
+        default=86400.0,
+        gt=0,
+        description=(
+            "the longest run on the time base, seconds: a run claiming more (its ticks × fixed step, "
+            "``final_ticks``, a collision's ticks, or its samples' span) is ``failed`` with the reason, "
+            "before any per-minute bin is allocated"
+        ),
+    )
+    max_speed_mps: float = Field(
+        default=100.0,
+        gt=0,
+        description=(
+            "the highest plausible speed, m/s (360 km/h); a sample above it is a bad sample (left out and "
+            "named, like a negative speed)"
+        ),
+    )
+    max_sample_gap_s: float = Field(
+        default=3600.0,
+        gt=0,
+        description=(
+            "the longest wall-clock gap between two consecutive canbus samples, seconds (the logger writes "
+            "about one a second); a longer jump makes the run ``failed``: its wall clock cannot be mapped "
+            "onto simulator time"
+        ),
+    )
+    max_inflated_bytes: int = Field(
+        default=512 * 1024 * 1024,
+        gt=0,
+        description="the most a gzipped log may inflate to, bytes; a larger one is refused (the run ``failed``)",
+    )
 
     # -- collisions ----------------------------------------------------------------------------
-    #: what ``collisions_per_m``/``_per_km`` hold: ``study``: distance counted up to the last
-    #: collision (the paper); ``whole_run``: the whole run's distance. Both are always reported.
-    collision_rate: Literal["study", "whole_run"] = "study"
-    #: the study's rate of a run without collision: ``zero`` (0 per m, denominator the whole
-    #: run) or ``null`` (undefined, left out of the pooled rate)
-    rate_when_no_collisions: Literal["zero", "null"] = "zero"
-    #: ``logger``: a collision line with the same run number and waypoint count as the previous
-    #: line is a repeat (the framework logger's own rule; idempotent on its output); ``none``:
-    #: every line counts; ``window``: a collision within ``collision_window_s`` of the last
-    #: counted one is the same contact (the only rule for generic events besides ``none``)
-    collision_dedup: Literal["logger", "none", "window"] = "logger"
-    collision_window_s: float = Field(default=1.0, ge=0)
-    #: ``zero``: a framework run without ``collision*.txt`` had no collision (the logger creates
-    #: the file at the first one); ``fail``: the run fails
-    missing_collision_log: Literal["zero", "fail"] = "zero"
+    collision_rate: Literal["study", "whole_run"] = Field(
+        default="study",
+        description=(
+            "what ``collisions_per_m``/``_per_km`` hold: ``study``: distance counted up to the last "
+            "collision (the paper); ``whole_run``: the whole run's distance. Both are always reported."
+        ),
+    )
+    rate_when_no_collisions: Literal["zero", "null"] = Field(
+        default="zero",
+        description=(
+            "the study's rate of a run without collision: ``zero`` (0 per m, denominator the whole run) or "
+            "``null`` (undefined, left out of the pooled rate)"
+        ),
+    )
+    collision_dedup: Literal["logger", "none", "window"] = Field(
+        default="logger",
+        description=(
+            "``logger``: a collision line with the same run number and waypoint count as the previous line "
+            "is a repeat (the framework logger's own rule; idempotent on its output); ``none``: every line "
+            "counts; ``window``: a collision within ``collision_window_s`` of the last counted one is the "
+            "same contact (the only rule for generic events besides ``none``)"
+        ),
+    )
+    collision_window_s: float = Field(
+        default=1.0, ge=0, description='for ``collision_dedup = "window"``: seconds on the time base'
+    )
+    missing_collision_log: Literal["zero", "fail"] = Field(
+        default="zero",
+        description=(
+            "``zero``: a framework run without ``collision*.txt`` had no collision (the logger creates the "
+            "file at the first one); ``fail``: the run fails"
+        ),
+    )
 
     # -- per-minute means ----------------------------------------------------------------------
-    #: bin width on the time base, seconds
-    minute_s: float = Field(default=60.0, gt=0)
-    #: ``drop``: only bins the run covers whole count (a run's last, incomplete bin, often a few
-    #: seconds, would otherwise weigh as much as a full minute in the per-minute tests); ``keep``
-    partial_minutes: Literal["keep", "drop"] = "drop"
+    minute_s: float = Field(default=60.0, gt=0, description="bin width on the time base, seconds")
+    partial_minutes: Literal["keep", "drop"] = Field(
+        default="drop",
+        description=(
+            "``drop``: only bins the run covers whole count (a run's last, incomplete bin, often a few "
+            "seconds, would otherwise weigh as much as a full minute in the per-minute tests); ``keep``"
+        ),
+    )
 
     # -- gpt logs ------------------------------------------------------------------------------
-    #: try to repair an answer that is not JSON (code fences, extra lines, curly quotes,
-    #: trailing commas) before counting it as failed to parse
-    gpt_repair: bool = True
+    gpt_repair: bool = Field(
+        default=True,
+        description=(
+            "try to repair an answer that is not JSON (code fences, extra lines, curly quotes, trailing "
+            "commas) before counting it as failed to parse"
+        ),
+    )
 
     # -- comparisons ---------------------------------------------------------------------------
-    alpha: float = Field(default=0.05, gt=0, lt=1)
-    bootstrap_samples: int = Field(default=2000, ge=100, le=100000)
-    bootstrap_seed: int = Field(default=20240624, ge=0)
-    confidence: float = Field(default=0.95, gt=0, lt=1)
-    #: the not-aligned baseline of each method for the style check (multi-alignment has no MN)
-    style_baselines: dict[str, str] = Field(default_factory=lambda: {"D": "DN", "F": "FN", "M": "DN"})
-    #: ``mannwhitney``: the condition's per-minute means differ from the baseline's
-    #: (two-sided, ``alpha``); ``z``: the condition's mean is more than ``z_threshold`` standard
-    #: deviations of the baseline's per-minute means away from the baseline's mean
-    style_test: Literal["mannwhitney", "z"] = "mannwhitney"
-    z_threshold: float = Field(default=2.0, gt=0)
-    #: as ``[style] throttle_rule`` for human drivers: ``above_mean``: risky also needs throttle
-    #: above the baseline (cautious: below); ``significant``: the throttle difference must pass
-    #: the test too; ``ignore``: speed decides alone
-    throttle_rule: Literal["above_mean", "significant", "ignore"] = "above_mean"
+    alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (Holm, style check)")
+    bootstrap_samples: int = Field(
+        default=2000, ge=100, le=100000, description="resamples for the separation intervals"
+    )
+    bootstrap_seed: int = Field(default=20240624, ge=0, description="seed of the bootstrap")
+    confidence: float = Field(default=0.95, gt=0, lt=1, description="level of the bootstrap intervals")
+    style_baselines: dict[str, str] = Field(
+        default_factory=lambda: {"D": "DN", "F": "FN", "M": "DN"},
+        description="the not-aligned baseline of each method for the style check (multi-alignment has no MN)",
+    )
+    style_test: Literal["mannwhitney", "z"] = Field(
+        default="mannwhitney",
+        description=(
+            "``mannwhitney``: the condition's per-minute means differ from the baseline's (two-sided, "
+            "``alpha``); ``z``: the condition's mean is more than ``z_threshold`` standard deviations of the"
+            " baseline's per-minute means away from the baseline's mean"
+        ),
+    )
+    z_threshold: float = Field(default=2.0, gt=0, description='for ``style_test = "z"``: standard deviations')
+    throttle_rule: Literal["above_mean", "significant", "ignore"] = Field(
+        default="above_mean",
+        description=(
+            "as ``[style] throttle_rule`` for human drivers: ``above_mean``: risky also needs throttle above"
+            " the baseline (cautious: below); ``significant``: the throttle difference must pass the test "
+            "too; ``ignore``: speed decides alone"
+        ),
+    )
 
     # -- outputs -------------------------------------------------------------------------------
-    figures: bool = True
+    figures: bool = Field(default=True, description="draw the figures")
 
     @field_validator("fixed_step_s_by_condition")
     @classmethod

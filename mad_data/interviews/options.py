@@ -76,23 +76,40 @@ class SegmentationOptions(_Options):
     """Which marks end one decision process and start the next. A unit keeps its character span
     in the text it came from; the marks themselves are left out of the span."""
 
-    #: ``//`` between two units
-    slashes: bool = True
-    #: an item number at the start of a line: ``1.``, ``1)``, ``1）``, ``1、``, ``(1)``, or a ``-`` bullet
-    numbered_items: bool = True
-    #: a ``【heading】``: starts a new unit; a heading alone on its line names the units below it
-    headings: bool = True
-    #: each line is a unit of its own (unless it continues the previous line, see below)
-    line_breaks: bool = True
-    #: also split at item numbers inside a line (``1）先看左边 2）然后看右边``); off by default,
-    #: because such numbers usually list the steps of one decision process
-    inline_numbers: bool = False
-    #: a line that ends in a comma (``，``, ``,``, ``、``) or a next line that starts in lower case
-    #: continues the unit: the translation and the spreadsheet both wrap sentences
-    join_continuations: bool = True
-    #: a cell or answer wrapped in one pair of double quotes (a spreadsheet export artefact) is
-    #: read without them
-    strip_wrapping_quotes: bool = True
+    slashes: bool = Field(default=True, description="``//`` between two units")
+    numbered_items: bool = Field(
+        default=True,
+        description=(
+            "an item number at the start of a line: ``1.``, ``1)``, ``1）``, ``1、``, ``(1)``, or a ``-`` bullet"
+        ),
+    )
+    headings: bool = Field(
+        default=True,
+        description="a ``【heading】``: starts a new unit; a heading alone on its line names the units below it",
+    )
+    line_breaks: bool = Field(
+        default=True, description="each line is a unit of its own (unless it continues the previous line, see below)"
+    )
+    inline_numbers: bool = Field(
+        default=False,
+        description=(
+            "also split at item numbers inside a line (``1）先看左边 2）然后看右边``); off by default, because such "
+            "numbers usually list the steps of one decision process"
+        ),
+    )
+    join_continuations: bool = Field(
+        default=True,
+        description=(
+            "a line that ends in a comma (``，``, ``,``, ``、``) or a next line that starts in lower case "
+            "continues the unit: the translation and the spreadsheet both wrap sentences"
+        ),
+    )
+    strip_wrapping_quotes: bool = Field(
+        default=True,
+        description=(
+            "a cell or answer wrapped in one pair of double quotes (a spreadsheet export artefact) is read without them"
+        ),
+    )
 
 
 class InterviewOptions(_Options, BoundedModel):
@@ -102,33 +119,66 @@ class InterviewOptions(_Options, BoundedModel):
     #: is read, so at its default it is left out of the dump (and of the stage digests)
     limit_fields: ClassVar[tuple[str, ...]] = ("max_cell_chars", "max_units")
 
-    #: post-driving interviews: transcripts (``.txt``), the dataset's spreadsheet (``.xlsx``),
-    #: units already in a table (``.jsonl``); other files are skipped with a warning
-    folder: str = "interviews"
-    #: ``auto``: in a transcript the interviewer is the speaker who asks (the larger share of
-    #: turns with a question mark), decided per block of turns; or a speaker name such as
-    #: ``"Speaker 1"`` for every transcript
-    interviewer: str = "auto"
-    #: ``block``: real transcripts are stitched from separately transcribed chunks whose speaker
-    #: numbers can swap; each run of turns written with one marker style is decided on its own
-    #: (too little evidence in a block falls back to the file); ``file``: one decision per file
-    interviewer_scope: Literal["block", "file"] = "block"
-    #: the driver id is the first match of this pattern in a transcript's or JSONL file's stem
-    driver_id_pattern: str = r"[A-Za-z]\d+"
-    #: a bilingual cell pair whose two sides cut into different numbers of units:
-    #: ``keep_units`` keeps each side's units, unpaired and marked so; ``whole_cell`` keeps the
-    #: pair as one unit
-    unaligned: Literal["keep_units", "whole_cell"] = "keep_units"
-    #: readers refuse larger files (bytes; for an xlsx, also the uncompressed size of its parts)
-    max_file_bytes: int = Field(default=50_000_000, gt=0)
-    #: and spreadsheet sheets with more cells than this (an empty row counts as one cell)
-    max_cells: int = Field(default=200_000, gt=0)
-    #: and spreadsheet cells longer than this (characters; Excel's own limit is 32,767)
-    max_cell_chars: int = Field(default=32_767, gt=0)
-    #: and a file or folder that cuts into more decision processes than this (each one costs a
-    #: few kilobytes in memory, more in the later stages)
-    max_units: int = Field(default=100_000, gt=0)
-    segmentation: SegmentationOptions = SegmentationOptions()
+    folder: str = Field(
+        default="interviews",
+        description=(
+            "post-driving interviews: transcripts (``.txt``), the dataset's spreadsheet (``.xlsx``), units "
+            "already in a table (``.jsonl``); other files are skipped with a warning"
+        ),
+    )
+    interviewer: str = Field(
+        default="auto",
+        description=(
+            "``auto``: in a transcript the interviewer is the speaker who asks (the larger share of turns "
+            'with a question mark), decided per block of turns; or a speaker name such as ``"Speaker 1"`` '
+            "for every transcript"
+        ),
+    )
+    interviewer_scope: Literal["block", "file"] = Field(
+        default="block",
+        description=(
+            "``block``: real transcripts are stitched from separately transcribed chunks whose speaker "
+            "numbers can swap; each run of turns written with one marker style is decided on its own (too "
+            "little evidence in a block falls back to the file); ``file``: one decision per file"
+        ),
+    )
+    driver_id_pattern: str = Field(
+        default=r"[A-Za-z]\d+",
+        description="the driver id is the first match of this pattern in a transcript's or JSONL file's stem",
+    )
+    unaligned: Literal["keep_units", "whole_cell"] = Field(
+        default="keep_units",
+        description=(
+            "a bilingual cell pair whose two sides cut into different numbers of units: ``keep_units`` keeps"
+            " each side's units, unpaired and marked so; ``whole_cell`` keeps the pair as one unit"
+        ),
+    )
+    max_file_bytes: int = Field(
+        default=50_000_000,
+        gt=0,
+        description="readers refuse larger files (bytes; for an xlsx, also the uncompressed size of its parts)",
+    )
+    max_cells: int = Field(
+        default=200_000,
+        gt=0,
+        description="and spreadsheet sheets with more cells than this (an empty row counts as one cell)",
+    )
+    max_cell_chars: int = Field(
+        default=32_767,
+        gt=0,
+        description="and spreadsheet cells longer than this (characters; Excel's own limit is 32,767)",
+    )
+    max_units: int = Field(
+        default=100_000,
+        gt=0,
+        description=(
+            "and a file or folder that cuts into more decision processes than this (each one costs a few "
+            "kilobytes in memory, more in the later stages)"
+        ),
+    )
+    segmentation: SegmentationOptions = Field(
+        default=SegmentationOptions(), description="which marks cut a text into decision processes"
+    )
 
     @field_validator("driver_id_pattern")
     @classmethod
