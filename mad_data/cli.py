@@ -17,7 +17,8 @@ from mad_data import __version__
 from mad_data.core.errors import BuildLockedError, InputError
 
 app = typer.Typer(
-    add_completion=False,
+    add_completion=True,
+    rich_markup_mode=None,
     no_args_is_help=True,
     help="Dataset and benchmark toolkit for human-style-aligned driver agents.",
 )
@@ -59,6 +60,8 @@ def _jobs(jobs: Optional[int]) -> int:
     return default_jobs() if jobs is None else max(1, jobs)
 
 
+JOBS_HELP = "worker processes (default: the machine's cores, at most 8)"
+QUIET_HELP = "no progress bar and no summary (errors are still printed)"
 EXECUTOR_HELP = "local (processes on this machine, --jobs of them) or dask (needs pip install 'mad-data[dask]')"
 SCHEDULER_HELP = (
     "with --executor dask: the scheduler's address (tcp://host:8786); default: a local cluster of --jobs workers"
@@ -81,8 +84,8 @@ def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
 def build(
     raw: Path = typer.Option(RAW_DEFAULT, "--raw", help="raw study folder (holds mad-data.toml)"),
     out: Path = typer.Option(OUT_DEFAULT, "--out", help="output folder, replaced atomically"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="local worker processes (default: cores, at most 8)"),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress, no summary"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     on_bad_frame: Optional[str] = typer.Option(
         None, "--on-bad-frame", help="error (stop at a malformed frame) or skip (count it); overrides can.on_bad_frame"
     ),
@@ -117,8 +120,8 @@ def build(
 @app.command()
 def validate(
     raw: Path = typer.Argument(RAW_DEFAULT, help="raw study folder"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
-    quiet: bool = typer.Option(False, "--quiet", "-q"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Check every input of a raw folder; list all problems, exit 2 if there are any."""
     from mad_data.build.validate import validate as run_validate
@@ -136,8 +139,8 @@ def validate(
 @app.command()
 def sample(
     out: Path = typer.Option(RAW_DEFAULT, "--out", help="folder to write the sample study into (replaced)"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
-    quiet: bool = typer.Option(False, "--quiet", "-q"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     force: bool = typer.Option(False, "--force", help="replace --out even if it is not a sample study"),
 ) -> None:
     """Write the deterministic synthetic sample study."""
@@ -161,8 +164,8 @@ def evaluate(
     config: Optional[Path] = typer.Option(
         None, "--config", help="a mad-data.toml with [evaluate] options (default: RUNS/mad-data.toml if there is one)"
     ),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j"),
-    quiet: bool = typer.Option(False, "--quiet", "-q"),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
@@ -257,7 +260,7 @@ def report(
     config: Optional[Path] = typer.Option(
         None, "--config", help="a mad-data.toml with [report] and [humaneval] options"
     ),
-    quiet: bool = typer.Option(False, "--quiet", "-q"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Tables (Markdown, LaTeX), figures (PNG, PDF), index.md/html and report.json for the paper."""
     raise typer.Exit(report_cli(processed, results, humaneval, out, quiet, config=config))
@@ -292,7 +295,88 @@ def report_cli(
 
 
 @app.command()
-def schemas(out: Path = typer.Option(Path("schemas"), "--out")) -> None:
+def ingest(
+    log: Path = typer.Argument(..., metavar="LOG", help="one CAN log (BLF, ASC, candump, CSV, TRC, MF4, SQLite)"),
+    dbc: Path = typer.Option(..., "--dbc", help="the signal database (DBC, KCD, SYM, ARXML)"),
+    channel: list[str] = typer.Option(
+        ...,
+        "--channel",
+        metavar="CHANNEL=MESSAGE.SIGNAL",
+        help="CHANNEL=MESSAGE.SIGNAL, e.g. speed_mps=SPEED.SPEED; repeat for each channel",
+    ),
+    unit: list[str] = typer.Option(
+        [],
+        "--unit",
+        metavar="CHANNEL=UNIT",
+        help="CHANNEL=UNIT: the raw signal's unit when the database's is wrong or missing (kph, fraction)",
+    ),
+    rate: float = typer.Option(10.0, "--rate", help="resampling rate of the tidy telemetry, in Hz"),
+    bus: Optional[int] = typer.Option(None, "--bus", help="keep only frames of this bus, as the log numbers it"),
+    out: Path = typer.Option(..., "--out", help="the telemetry file to write: FILE.parquet or FILE.csv"),
+    json_output: bool = typer.Option(False, "--json", help="print the ingest report as JSON"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+) -> None:
+    """Decode one CAN log into tidy telemetry, as the build does, and print its ingest report."""
+    from mad_data.can.tools import ingest_one, parse_pairs, report_lines
+
+    def run():
+        channels, units = parse_pairs(channel, "--channel"), parse_pairs(unit, "--unit")
+        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus)
+
+    outcome = _guarded(run)
+    if outcome == 2:
+        raise typer.Exit(2)
+    if json_output:
+        import json
+
+        typer.echo(json.dumps(outcome.report.model_dump(mode="json"), indent=2, sort_keys=True))
+    elif not quiet:
+        for line in report_lines(outcome.report):
+            typer.echo(line)
+        typer.echo(f"{outcome.out}: {len(outcome.table)} row(s)")
+
+
+@app.command()
+def inspect(
+    log: Path = typer.Argument(..., metavar="LOG", help="one CAN log"),
+    dbc: Optional[Path] = typer.Option(None, "--dbc", help="a signal database to name the ids against"),
+    json_output: bool = typer.Option(False, "--json", help="print the inspection as JSON"),
+) -> None:
+    """What a CAN log holds: frames, duration, buses, ids with counts and rates, and which ids the
+    database defines: the way to find what to put in the channel map."""
+    from mad_data.can.tools import inspect_log, inspection_lines
+
+    found = _guarded(lambda: inspect_log(log, dbc))
+    if found == 2:
+        raise typer.Exit(2)
+    if json_output:
+        import json
+
+        typer.echo(json.dumps(found.as_dict(), indent=2))
+    else:
+        for line in inspection_lines(found):
+            typer.echo(line)
+
+
+@app.command()
+def init(
+    folder: Path = typer.Argument(..., metavar="DIR", help="the new study folder (must not exist or be empty)"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+) -> None:
+    """Start a study: a commented mad-data.toml, a drivers.csv header and empty input folders."""
+    from mad_data.can.tools import init_study
+
+    written = _guarded(lambda: init_study(folder))
+    if written == 2:
+        raise typer.Exit(2)
+    if not quiet:
+        typer.echo(f"{folder}: study started ({len(written)} files and folders); next: mad-data validate {folder}")
+
+
+@app.command()
+def schemas(
+    out: Path = typer.Option(Path("schemas"), "--out", help="folder to write the JSON Schema files into"),
+) -> None:
     """Write the JSON Schema of every public record."""
     from mad_data.schemas import write_schemas
 
@@ -307,7 +391,11 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True)) -> None:
+def _main(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="print the version and exit"
+    ),
+) -> None:
     pass
 
 

@@ -1,0 +1,349 @@
+"""Single-log tools, in the spirit of ``cantools decode`` and python-can's ``can.logconvert``:
+decode one log without writing a study (:func:`ingest_one`), look at what a log holds against a
+database (:func:`inspect_log`), start a study folder (:func:`init_study`). Functions return
+data; the CLI prints it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
+from mad_data.core.errors import InputError
+
+__all__ = ["IdCount", "LogInspection", "ingest_one", "init_study", "inspect_log", "parse_pairs", "report_lines"]
+
+#: the driver id of a log ingested on its own (the report and telemetry need one)
+SINGLE_LOG_DRIVER = "LOG"
+
+
+def parse_pairs(values: list[str], flag: str) -> dict[str, str]:
+    """``["speed_mps=SPEED.SPEED", ...]`` as a dict; a value without ``=`` or a channel named
+    twice is an :class:`InputError` naming the flag."""
+    pairs: dict[str, str] = {}
+    for value in values:
+        key, sep, rest = value.partition("=")
+        key, rest = key.strip(), rest.strip()
+        if not sep or not key or not rest:
+            raise InputError(None, f"expected CHANNEL=VALUE, got {value!r}", field=flag)
+        if key not in CHANNELS:
+            raise InputError(None, f"unknown channel {key!r}; expected one of {list(CHANNELS)}", field=flag)
+        if key in pairs:
+            raise InputError(None, f"channel {key} given twice", field=flag)
+        pairs[key] = rest
+    return pairs
+
+
+def single_log_options(
+    database: Path, channels: dict[str, str], units: dict[str, str], rate_hz: float, bus: int | None
+) -> tuple[CanSection, ResampleSection]:
+    """The ``[can]`` and ``[resample]`` sections the build would have for this channel map. Any
+    subset of the channels may be mapped (the rest are NaN columns); at least one must be."""
+    if not channels:
+        raise InputError(None, "map at least one channel, e.g. --channel speed_mps=MESSAGE.SIGNAL", field="--channel")
+    stray = sorted(set(units) - set(channels))
+    if stray:
+        raise InputError(None, f"unit for unmapped channel(s) {stray}", field="--unit")
+    maps = {}
+    for channel, signal in channels.items():
+        try:
+            maps[channel] = ChannelMap(signal=signal, unit=units.get(channel))
+        except ValidationError as exc:
+            message = exc.errors()[0]["msg"].removeprefix("Value error, ")
+            raise InputError(None, f"{channel}: {message}", field="--channel") from None
+    try:
+        resample = ResampleSection(rate_hz=rate_hz)
+    except ValidationError as exc:
+        raise InputError(None, exc.errors()[0]["msg"], field="--rate") from None
+    # model_construct: the study-wide rule that speed and throttle be mapped is not one log's
+    can = CanSection.model_construct(database=str(database), channels=maps, bus=bus)
+    return can, resample
+
+
+@dataclass(frozen=True)
+class IngestOutcome:
+    table: object  # the tidy telemetry (pandas)
+    report: object  # IngestReport
+    out: Path
+
+
+def ingest_one(
+    log: Path,
+    database_path: Path,
+    channels: dict[str, str],
+    out: Path,
+    *,
+    units: dict[str, str] | None = None,
+    rate_hz: float = 10.0,
+    bus: int | None = None,
+) -> IngestOutcome:
+    """Decode ``log`` through :func:`mad_data.can.ingest.ingest_log` (the build's path) and write
+    its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, replaced atomically)."""
+    from mad_data.can.database import load_database
+    from mad_data.can.ingest import ingest_log, map_channels
+    from mad_data.core.writers import write_csv, write_parquet
+
+    suffix = Path(out).suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise InputError(out, f"expected a .parquet or .csv output file, got {suffix or 'no suffix'!r}", field="--out")
+    if not Path(log).is_file():
+        raise InputError(log, "CAN log not found")
+    can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus)
+    database, warnings = load_database(database_path)
+    mapped = map_channels(database, can, database_path)
+    table, report = ingest_log(SINGLE_LOG_DRIVER, Path(log), Path(log).name, database, mapped, can, resample)
+    report = report.model_copy(update={"warnings": warnings})
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        (write_parquet if suffix == ".parquet" else write_csv)(table, tmp)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return IngestOutcome(table, report, out)
+
+
+def report_lines(report) -> list[str]:
+    """A short human summary of an :class:`~mad_data.core.records.IngestReport`."""
+    lines = [
+        f"{report.log}: {report.log_format} log read by {report.reader}, {report.duration_s:.3f} s, "
+        f"{report.frames_read} frame(s) read" + (f" on bus {report.bus}" if report.bus is not None else ""),
+        f"telemetry: {report.samples} sample(s) at {report.rate_hz:g} Hz (gaps over {report.max_gap_s:g} s left empty)",
+    ]
+    for name, count in report.frames_decoded.items():
+        lines.append(f"  {name}: {count} frame(s) decoded")
+    for channel, gaps in report.gaps.items():
+        if gaps:
+            lines.append(f"  {channel}: {gaps} gap(s) longer than {report.max_gap_s:g} s")
+    if report.bad_frames:
+        lines.append(f"  {report.bad_frames} malformed frame(s) skipped")
+    lines.extend(f"warning: {w}" for w in report.warnings)
+    return lines
+
+
+@dataclass(frozen=True)
+class IdCount:
+    """One CAN id of a log: frames, mean rate over the log, buses, and what the database calls it."""
+
+    can_id: int
+    extended: bool
+    frames: int
+    rate_hz: float
+    buses: tuple[int, ...]
+    message: str | None = None
+    signals: tuple[str, ...] = ()
+
+    @property
+    def hex(self) -> str:
+        return f"0x{self.can_id:X}"
+
+    def as_dict(self) -> dict:
+        return {
+            "id": self.hex,
+            "extended": self.extended,
+            "frames": self.frames,
+            "rate_hz": round(self.rate_hz, 6),
+            "buses": list(self.buses),
+            "message": self.message,
+            "signals": list(self.signals),
+        }
+
+
+@dataclass
+class LogInspection:
+    log: str
+    log_format: str
+    frames: int
+    duration_s: float
+    start_s: float | None
+    buses: dict[int, int]
+    ids: list[IdCount]
+    bad_frames: int
+    bad_examples: list[str] = field(default_factory=list)
+    database: str | None = None
+
+    @property
+    def known(self) -> list[IdCount]:
+        return [i for i in self.ids if i.message is not None]
+
+    @property
+    def unknown(self) -> list[IdCount]:
+        return [i for i in self.ids if i.message is None]
+
+    def as_dict(self) -> dict:
+        return {
+            "log": self.log,
+            "log_format": self.log_format,
+            "frames": self.frames,
+            "duration_s": round(self.duration_s, 6),
+            "start_s": self.start_s,
+            "buses": {str(k): v for k, v in sorted(self.buses.items())},
+            "bad_frames": self.bad_frames,
+            "bad_examples": self.bad_examples,
+            "database": self.database,
+            "ids": [i.as_dict() for i in self.ids],
+            "unknown_ids": [i.hex for i in self.unknown] if self.database else None,
+        }
+
+
+def _names(database, keys: list[tuple[int, bool]]) -> dict[tuple[int, bool], object]:
+    """The database message of each ``(id, extended)``, matched as the build does (``auto``)."""
+    import numpy as np
+
+    from mad_data.can.ingest import MappedSignal, _matcher
+
+    every = [MappedSignal("", m.frame_id, m.name, "", None) for m in database.messages]
+    if not every or not keys:
+        return {}
+    messages, match = _matcher(database, every, "auto")
+    ids = np.asarray([k[0] for k in keys], np.uint32)
+    extended = np.asarray([k[1] for k in keys], bool)
+    found = match.ids(ids, extended)
+    return {key: messages[int(index)] for key, index in zip(keys, found) if index >= 0}
+
+
+def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
+    """Frames, duration, buses, ids with counts and mean rates, and, with a database, which ids it
+    defines (message and signal names) and which it does not. Malformed frames are counted."""
+    import numpy as np
+
+    from mad_data.can.readers import iter_chunks, log_format
+
+    log = Path(log)
+    if not log.is_file():
+        raise InputError(log, "CAN log not found")
+    database = None
+    if database_path is not None:
+        from mad_data.can.database import load_database
+
+        database, _ = load_database(database_path)
+    counts: Counter[tuple[int, bool]] = Counter()
+    buses_of: dict[tuple[int, bool], set[int]] = {}
+    buses: Counter[int] = Counter()
+    frames = bad = 0
+    examples: list[str] = []
+    low = high = None
+    for chunk in iter_chunks(log):
+        bad += len(chunk.bad)
+        examples.extend(str(e) for e in chunk.bad[: max(0, 3 - len(examples))])
+        if not len(chunk):
+            continue
+        frames += len(chunk)
+        low = float(chunk.t.min()) if low is None else min(low, float(chunk.t.min()))
+        high = float(chunk.t.max()) if high is None else max(high, float(chunk.t.max()))
+        keys = chunk.can_id.astype(np.int64) | (chunk.extended.astype(np.int64) << 32)
+        pairs = np.unique(np.stack([keys, chunk.channel.astype(np.int64)]), axis=1, return_counts=True)
+        for (key, bus), count in zip(pairs[0].T.tolist(), pairs[1].tolist()):
+            ident = (key & 0xFFFFFFFF, bool(key >> 32))
+            counts[ident] += count
+            buses_of.setdefault(ident, set()).add(bus)
+            buses[bus] += count
+    duration = (high - low) if low is not None else 0.0
+    names = _names(database, sorted(counts)) if database is not None else {}
+    ids = []
+    for ident in sorted(counts):
+        message = names.get(ident)
+        ids.append(
+            IdCount(
+                can_id=ident[0],
+                extended=ident[1],
+                frames=counts[ident],
+                rate_hz=counts[ident] / duration if duration > 0 else 0.0,
+                buses=tuple(sorted(buses_of[ident])),
+                message=message.name if message is not None else None,
+                signals=tuple(s.name for s in message.signals) if message is not None else (),
+            )
+        )
+    return LogInspection(
+        log=str(log),
+        log_format=log_format(log),
+        frames=frames,
+        duration_s=duration,
+        start_s=low,
+        buses=dict(sorted(buses.items())),
+        ids=ids,
+        bad_frames=bad,
+        bad_examples=examples,
+        database=str(database_path) if database_path is not None else None,
+    )
+
+
+def inspection_lines(found: LogInspection) -> list[str]:
+    """The inspection as text: a summary, then one line per id."""
+    buses = ", ".join(f"{bus if bus >= 0 else '?'}: {n}" for bus, n in found.buses.items()) or "none"
+    lines = [
+        f"{found.log}: {found.log_format} log, {found.frames} frame(s) over {found.duration_s:.3f} s, "
+        f"{len(found.ids)} id(s); frames per bus: {buses}; {found.bad_frames} bad frame(s)"
+    ]
+    lines.extend(f"  bad: {e}" for e in found.bad_examples)
+    if found.database:
+        lines.append(f"{found.database}: defines {len(found.known)} of these ids; {len(found.unknown)} unknown to it")
+    for ident in found.ids:
+        name = (
+            f"  {ident.message}: {', '.join(ident.signals)}"
+            if ident.message
+            else ("  (unknown)" if found.database else "")
+        )
+        lines.append(
+            f"{ident.hex:>10}{' x' if ident.extended else '  '} {ident.frames:>8} frame(s) {ident.rate_hz:9.2f} Hz "
+            f"bus {','.join(str(b) for b in ident.buses)}{name}"
+        )
+    return lines
+
+
+INIT_TOML = """\
+# mad-data.toml: the study's inputs and options (paths relative to this folder).
+# `mad-data validate .` checks every input and says what is missing; docs/config.md lists every option.
+
+[study]
+name = "{name}"
+# one row per driver: driver_id,group[,can_log][,label] (group: ordinary or professional;
+# label: risky, cautious or empty, a label given by hand)
+drivers = "drivers.csv"
+
+# CAN logs: put the signal database and the logs in can/, then uncomment and map the channels.
+# `mad-data inspect can/LOG --dbc can/vehicle.dbc` lists the ids and signal names the log holds.
+# [can]
+# database = "can/vehicle.dbc"
+# [can.channels]
+# speed_mps = {{ signal = "MESSAGE.SIGNAL" }}
+# throttle_pct = {{ signal = "MESSAGE.SIGNAL", unit = "fraction" }}
+# brake_pct = {{ signal = "MESSAGE.SIGNAL" }}
+# steering_deg = {{ signal = "MESSAGE.SIGNAL" }}
+
+# MDSI questionnaire answers and the scoring key (optional).
+# [mdsi]
+# answers = "mdsi/answers.csv"
+# key = "mdsi/key.csv"
+
+# Post-drive interviews: transcripts or the interview spreadsheet (optional).
+# [interviews]
+# folder = "interviews"
+"""
+
+INIT_FOLDERS = ("can", "mdsi", "interviews")
+
+
+def init_study(folder: Path) -> list[Path]:
+    """A minimal study in ``folder`` (new or empty): a commented ``mad-data.toml``, a
+    ``drivers.csv`` with only its header, and empty input folders. Returns what it wrote."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(folder, "exists and is not a folder")
+    if folder.is_dir() and any(folder.iterdir()):
+        raise InputError(folder, "folder is not empty; mad-data init starts a study only in a new or empty folder")
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in INIT_FOLDERS:
+        (folder / name).mkdir()
+        written.append(folder / name)
+    name = folder.resolve().name.replace('"', "")
+    (folder / "mad-data.toml").write_text(INIT_TOML.format(name=name), encoding="utf-8")
+    (folder / "drivers.csv").write_text("driver_id,group,can_log,label\n", encoding="utf-8")
+    written += [folder / "mad-data.toml", folder / "drivers.csv"]
+    return sorted(written)
