@@ -31,10 +31,14 @@ class _Section(BaseModel):
 
 
 class StudySection(_Section):
-    name: str = "unnamed study"
-    #: CSV with columns driver_id, group and optional can_log, label (``risky``, ``cautious`` or
-    #: empty: a label given by hand) and mdsi/interview columns.
-    drivers: str = "drivers.csv"
+    name: str = Field(default="unnamed study", description="the study's name, shown in reports")
+    drivers: str = Field(
+        default="drivers.csv",
+        description=(
+            "CSV with columns driver_id, group and optional can_log, label (``risky``, ``cautious`` or "
+            "empty: a label given by hand) and mdsi/interview columns."
+        ),
+    )
 
 
 class DriverStatsSection(_Section):
@@ -45,21 +49,38 @@ class DriverStatsSection(_Section):
     15 minutes, stops included). ``exclude``: samples below ``stationary_speed_mps`` are dropped,
     as the paper does for the agents' metrics."""
 
-    stationary: Literal["include", "exclude"] = "include"
-    stationary_speed_mps: float = Field(default=0.1, ge=0)
+    stationary: Literal["include", "exclude"] = Field(
+        default="include",
+        description="``include``: every sample with a speed counts, stops at red lights included (the study's "
+        "human average speed); ``exclude``: samples below ``stationary_speed_mps`` are left out of all means",
+    )
+    stationary_speed_mps: float = Field(default=0.1, ge=0, description="threshold for ``exclude``, m/s")
 
 
 class MdsiSection(_Section):
     """MDSI answers, the scoring key, and how a self-reported style is read from the scores."""
 
-    answers: str = "mdsi/answers.csv"
-    key: str = "mdsi/key.csv"
-    #: a factor with fewer than this fraction of its items answered is missing
-    min_answered: float = Field(default=0.75, gt=0, le=1)
-    #: ``threshold``: the risky (cautious) group mean is at least ``style_threshold`` and above the
-    #: other group's; ``dominant``: the style of the driver's single highest factor
-    style_rule: Literal["threshold", "dominant"] = "threshold"
-    style_threshold: float = Field(default=4.0, ge=1, le=6)
+    answers: str = Field(
+        default="mdsi/answers.csv",
+        description="one row per driver: ``driver_id`` then one column per item, integers 1-6, empty for unanswered",
+    )
+    key: str = Field(default="mdsi/key.csv", description="the scoring key: ``item,factor,reverse``")
+    min_answered: float = Field(
+        default=0.75, gt=0, le=1, description="a factor with fewer than this fraction of its items answered is missing"
+    )
+    style_rule: Literal["threshold", "dominant"] = Field(
+        default="threshold",
+        description=(
+            "``threshold``: the risky (cautious) group mean is at least ``style_threshold`` and above the "
+            "other group's; ``dominant``: the style of the driver's single highest factor"
+        ),
+    )
+    style_threshold: float = Field(
+        default=4.0,
+        ge=1,
+        le=6,
+        description="for ``threshold``: the least risky (cautious) score, on the 1-6 scale, for that style",
+    )
 
 
 class StyleSection(_Section):
@@ -70,34 +91,61 @@ class StyleSection(_Section):
     with several outliers on both sides, where one extreme driver inflates the standard
     deviation enough to hide the next (masking) under a plain z-score."""
 
-    speed_test: Literal["esd", "z", "iqr"] = "esd"
-    alpha: float = Field(default=0.05, gt=0, lt=1)
-    #: upper bound on outliers for the generalised ESD; default: a quarter of the cohort
-    max_outliers: int | None = Field(default=None, ge=1)
-    z_threshold: float = Field(default=2.0, gt=0)
-    iqr_k: float = Field(default=1.5, gt=0)
-    #: ``above_mean``: a risky label also needs throttle above the cohort mean (cautious: below);
-    #: ``outlier``: throttle must be an outlier too; ``ignore``: speed alone decides
-    throttle_rule: Literal["above_mean", "outlier", "ignore"] = "above_mean"
-    #: ``true``: a label needs the MDSI self-report to agree with the driving; ``false``: the
-    #: outlier tests alone decide (for studies without MDSI answers)
-    require_questionnaire: bool = True
+    speed_test: Literal["esd", "z", "iqr"] = Field(
+        default="esd",
+        description="the outlier test the label uses: ``esd`` (generalised ESD), ``z``, ``iqr``; all three are reported",
+    )
+    alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level of the generalised ESD")
+    max_outliers: int | None = Field(
+        default=None,
+        ge=1,
+        description="upper bound on outliers for the generalised ESD; default: a quarter of the cohort",
+    )
+    z_threshold: float = Field(default=2.0, gt=0, description="for ``z``: standard deviations from the cohort mean")
+    iqr_k: float = Field(default=1.5, gt=0, description="for ``iqr``: interquartile ranges beyond the quartiles")
+    throttle_rule: Literal["above_mean", "outlier", "ignore"] = Field(
+        default="above_mean",
+        description=(
+            "``above_mean``: a risky label also needs throttle above the cohort mean (cautious: below); "
+            "``outlier``: throttle must be an outlier too; ``ignore``: speed alone decides"
+        ),
+    )
+    require_questionnaire: bool = Field(
+        default=True,
+        description=(
+            "``true``: a label needs the MDSI self-report to agree with the driving; ``false``: the outlier "
+            "tests alone decide (for studies without MDSI answers)"
+        ),
+    )
 
 
 class Config(_Section):
-    study: StudySection = StudySection()
-    #: absent: the study has no CAN logs (labels come from drivers.csv)
-    can: CanSection | None = None
-    resample: ResampleSection = ResampleSection()
-    driver_stats: DriverStatsSection = DriverStatsSection()
-    mdsi: MdsiSection = MdsiSection()
-    style: StyleSection = StyleSection()
-    evaluate: EvaluateSection = EvaluateSection()
-    interviews: InterviewOptions = InterviewOptions()
-    demos: DemosSection = DemosSection()
-    report: ReportSection = ReportSection()
-    humaneval: HumanEvalSection = HumanEvalSection()
-    dataset: DatasetSection = DatasetSection()
+    study: StudySection = Field(default=StudySection(), description="the study's name and roster")
+    can: CanSection | None = Field(
+        default=None, description="absent: the study has no CAN logs (labels come from drivers.csv)"
+    )
+    resample: ResampleSection = Field(default=ResampleSection(), description="the tidy time base and its limits")
+    driver_stats: DriverStatsSection = Field(
+        default=DriverStatsSection(), description="how per-driver means treat a stopped car"
+    )
+    mdsi: MdsiSection = Field(
+        default=MdsiSection(), description="MDSI answers, the scoring key, and how a self-reported style is read"
+    )
+    style: StyleSection = Field(
+        default=StyleSection(), description="the driving side of a label: which outlier test decides"
+    )
+    evaluate: EvaluateSection = Field(default=EvaluateSection(), description="every choice the evaluator makes")
+    interviews: InterviewOptions = Field(default=InterviewOptions(), description="how the interview folder is read")
+    demos: DemosSection = Field(
+        default=DemosSection(), description="how interview units become demonstrations and which are chosen"
+    )
+    report: ReportSection = Field(default=ReportSection(), description="how the report shows numbers and draws figures")
+    humaneval: HumanEvalSection = Field(
+        default=HumanEvalSection(), description="the human-evaluation questionnaires, validity filters and tests"
+    )
+    dataset: DatasetSection = Field(
+        default=DatasetSection(), description="what the dataset card says that the data cannot"
+    )
 
     def section_digest(self, *names: str) -> str:
         """sha256 of the named sections, so a stage reruns only when its own options change."""
