@@ -27,9 +27,11 @@ def results(tmp_path_factory):
 
 def test_telemetry_is_a_hive_dataset_that_pyarrow_opens(built):
     dataset = ds.dataset(built / "telemetry", format="parquet", partitioning="hive")
-    assert dataset.schema.names == ["t_s", "speed_mps", "throttle_pct", "brake_pct", "steering_deg", "driver"]
-    table = dataset.to_table(columns=["driver", "speed_mps"]).to_pandas()
-    means = table.groupby("driver")["speed_mps"].mean()
+    names = ["driver_id", "t_s", "speed_mps", "throttle_pct", "brake_pct", "steering_deg", "driver"]
+    assert dataset.schema.names == names
+    table = dataset.to_table(columns=["driver", "driver_id", "speed_mps"]).to_pandas()
+    assert (table["driver"].astype(str) == table["driver_id"]).all()  # the column agrees with the folder
+    means = table.groupby("driver_id")["speed_mps"].mean()
     assert sorted(means.index) == DRIVERS
     for driver in DRIVERS:
         alone = pd.read_parquet(built / "telemetry" / f"driver={driver}" / "part-0.parquet")
@@ -84,6 +86,14 @@ def test_run_ids_that_are_not_path_safe_are_uri_encoded_and_read_back(tmp_path):
     table = ds.dataset(tmp_path / "steps", format="parquet", partitioning="hive").to_table().to_pandas()
     assert list(table["run"]) == ["MR 2024/03"] * 2
     assert str(table["wall_s"].dtype) == "float64"  # all-missing stays a float column
+
+
+def test_pandas_reads_the_telemetry_folder_with_driver_ids(built):
+    whole = pd.read_parquet(built / "telemetry")
+    parts = {d: pd.read_parquet(built / "telemetry" / f"driver={d}" / "part-0.parquet") for d in DRIVERS}
+    assert len(whole) == sum(len(p) for p in parts.values())
+    assert sorted(whole["driver_id"].unique()) == DRIVERS
+    assert all((p["driver_id"] == d).all() for d, p in parts.items())
 
 
 def test_duckdb_reads_both_datasets_as_documented(built, results):

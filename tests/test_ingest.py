@@ -49,8 +49,9 @@ def expected_telemetry(log: Path) -> pd.DataFrame:
 def test_telemetry_equals_cantools_frame_by_frame(built, driver, log):
     ours = pd.read_parquet(built / "telemetry" / f"driver={driver}" / "part-0.parquet")
     expected = expected_telemetry(RAW / "can" / log)
-    assert list(ours.columns) == list(expected.columns)
+    assert list(ours.columns) == ["driver_id", *expected.columns]
     assert len(ours) == len(expected)
+    assert set(ours["driver_id"]) == {driver}
     np.testing.assert_allclose(ours["t_s"], expected["t_s"], rtol=0, atol=1e-12)
     for channel in CHANNELS:
         np.testing.assert_allclose(ours[channel], expected[channel], rtol=1e-12, atol=1e-12, equal_nan=True)

@@ -286,7 +286,7 @@ def ingest_log(
     for channel, found in decoder.samples.items():
         times, values = found.arrays()
         series[channel] = (times - first, values)
-    table, gaps, samples = telemetry_table(duration, series, resample)
+    table, gaps, samples = telemetry_table(duration, series, resample, driver_id)
     report = IngestReport(
         driver_id=driver_id,
         log=log_name,

@@ -114,7 +114,7 @@ def ingest_reference(driver_id, log_path, log_name, database, mapped, can, resam
         present = [i for i, row in enumerate(rows) if signal.signal in row]  # multiplexed signals
         values = signal.convert(np.asarray([float(rows[i][signal.signal]) for i in present], dtype=np.float64))
         series[signal.channel] = (times[present] - start, values)
-    table, gaps, samples = telemetry_table(duration, series, resample)
+    table, gaps, samples = telemetry_table(duration, series, resample, driver_id)
     report = IngestReport(
         driver_id=driver_id,
         log=log_name,

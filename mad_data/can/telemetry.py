@@ -10,11 +10,17 @@ from mad_data.can.resample import hold, make_grid
 
 
 def telemetry_columns() -> list[str]:
-    return ["t_s", *CHANNELS]
+    return ["driver_id", "t_s", *CHANNELS]
 
 
-def telemetry_table(duration_s: float, series: dict[str, tuple[np.ndarray, np.ndarray]], resample: ResampleSection):
-    """``(table, gaps, samples)``: each channel's ``(times from the first frame, values)`` held
+def telemetry_table(
+    duration_s: float,
+    series: dict[str, tuple[np.ndarray, np.ndarray]],
+    resample: ResampleSection,
+    driver_id: str = "",
+):
+    """``(table, gaps, samples)``: the driver's id on every row (so a file read alone, without
+    its ``driver=<id>`` folder, still names its driver), each channel's ``(times from the first frame, values)`` held
     on the grid, channels without samples all NaN; the gaps longer than ``resample.max_gap_s``
     per channel; the number of grid samples. The caller has checked the grid's size
     (:func:`mad_data.can.resample.check_grid`) where its path wants that error to come."""
@@ -22,7 +28,7 @@ def telemetry_table(duration_s: float, series: dict[str, tuple[np.ndarray, np.nd
     import pandas as pd
 
     grid = make_grid(duration_s, resample.rate_hz)
-    columns: dict[str, np.ndarray] = {"t_s": grid}
+    columns: dict[str, np.ndarray] = {"driver_id": np.full(grid.shape, driver_id, dtype=object), "t_s": grid}
     for channel in CHANNELS:
         columns[channel] = np.full(grid.shape, np.nan)
     gaps: dict[str, int] = {}
