@@ -8,11 +8,13 @@ import json
 import shutil
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from conftest import PROCESSED
 from mad_data.core.errors import InputError
-from mad_data.dataset.card import DatasetSection, size_category, write_dataset_card
+from mad_data.core.writers import write_parquet
+from mad_data.dataset.card import DatasetSection, size_category, unstated, write_dataset_card
 
 DEMOS = [
     {
@@ -48,7 +50,10 @@ def processed(tmp_path) -> Path:
     for driver in ("D03", "D08"):
         target = folder / "telemetry" / f"driver={driver}"
         target.mkdir(parents=True)
-        shutil.copy(PROCESSED / "telemetry" / f"driver={driver}" / "part-0.parquet", target / "part-0.parquet")
+        part = pd.read_parquet(PROCESSED / "telemetry" / f"driver={driver}" / "part-0.parquet")
+        if "driver_id" not in part:  # a processed/ built before telemetry rows named their driver
+            part.insert(0, "driver_id", driver)
+        write_parquet(part, target / "part-0.parquet")
         (folder / "ingest").mkdir(exist_ok=True)
         shutil.copy(PROCESSED / "ingest" / f"{driver}.json", folder / "ingest" / f"{driver}.json")
     (folder / "demonstrations").mkdir()
@@ -58,8 +63,29 @@ def processed(tmp_path) -> Path:
     return folder
 
 
+def test_card_states_only_what_the_study_states(processed):
+    write_dataset_card(processed, DatasetSection(), study_name="Lyon night drives")
+    text = (processed / "README.md").read_text(encoding="utf-8")
+    header = text.split("---\n")[1]
+    assert header.startswith("license: unknown\ntask_categories:\n")  # no language claimed
+    assert 'pretty_name: "Lyon night drives"' in header and "# Lyon night drives\n" in text
+    assert "cc-by-4.0" not in text and "urban route" not in text and "\n- zh" not in header
+    assert "Not stated: the study's `[dataset].license` is not set" in text
+    assert "(languages: not stated)" in text
+    document = json.loads((processed / "croissant.json").read_text(encoding="utf-8"))
+    assert document["name"] == "Lyon night drives" and "license" not in document
+    assert unstated(DatasetSection()) == [
+        "no licence stated ([dataset].license): the dataset card says `license: unknown`",
+        "no dataset name stated ([dataset].name or [study].name)",
+        "no language stated ([dataset].language)",
+    ]
+    assert unstated(DatasetSection(name="x", license="mit", language=["en"])) == []
+
+
 def test_card_header_sections_and_synthetic_banner(processed):
-    assert write_dataset_card(processed, DatasetSection(synthetic=True)) == [
+    stated = DatasetSection(synthetic=True, license="cc-by-4.0", language=["zh", "en"])
+    assert write_dataset_card(processed, stated) == [
+        "demonstrations.parquet",
         "README.md",
         "croissant.json",
         "SHA256SUMS",
@@ -97,7 +123,7 @@ def test_checksums_cover_every_file_sorted_and_deterministic(processed):
 
 
 def test_croissant_structure(processed):
-    write_dataset_card(processed)
+    write_dataset_card(processed, DatasetSection(license="cc-by-4.0"))
     document = json.loads((processed / "croissant.json").read_text(encoding="utf-8"))
     assert document["conformsTo"] == "http://mlcommons.org/croissant/1.1" and document["@type"] == "sc:Dataset"
     assert document["license"] == "https://creativecommons.org/licenses/by/4.0/"

@@ -88,7 +88,9 @@ def finalize(staging: Path, config: Config) -> list[str]:
     checksums of every file (which is why this comes last)."""
     from mad_data.dataset.card import write_dataset_card
 
-    return write_dataset_card(staging, config.dataset)
+    return write_dataset_card(
+        staging, config.dataset, config.study.name if "name" in config.study.model_fields_set else None
+    )
 
 
 def ingest_digest(config: Config, driver_id: str) -> str:
@@ -250,5 +252,5 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
 
 
 #: the files finalize writes (the build counts them as its own when it replaces the folder)
-finalize.outputs = ("README.md", "croissant.json", "SHA256SUMS")
+finalize.outputs = ("demonstrations.parquet", "README.md", "croissant.json", "SHA256SUMS")
 plan.finalize = finalize  # run_build calls it after the manifest

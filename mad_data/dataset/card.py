@@ -83,34 +83,112 @@ def _rate(processed: Path, files: list[str]) -> float | None:
     return None
 
 
-def card(processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int]) -> str:
-    """The dataset card, in the project's own words."""
-    cohort = _cohort_facts(processed)
-    labels = cohort.get("labels", {})
-    rate = _rate(processed, files)
-    header = [
-        "---",
-        f"license: {options.license}",
-        "language:",
-        "- zh",
-        "- en",
+NOT_STATED = "not stated"
+DEMONSTRATIONS_TABLE = "demonstrations.parquet"
+
+#: what the sample study says of itself when ``[dataset].description`` is not given
+GENERIC_DESCRIPTION = (
+    "Driving-style data for LLM driver agents: what a cohort of drivers did (CAN-bus telemetry), what they said "
+    "about their style (MDSI questionnaire), which of them the data labels risky or cautious, and the "
+    "demonstrations - decision processes from their post-drive interviews, as `{Situation, Reasoning, Action}` "
+    "memory units - that the agents load."
+)
+
+
+def unstated(options: DatasetSection) -> list[str]:
+    """What the dataset card cannot say because ``[dataset]`` (or ``[study].name``) does not."""
+    missing = []
+    if not options.license:
+        missing.append("no licence stated ([dataset].license): the dataset card says `license: unknown`")
+    if not options.name:
+        missing.append("no dataset name stated ([dataset].name or [study].name)")
+    if not options.language:
+        missing.append("no language stated ([dataset].language)")
+    return missing
+
+
+def _header(options: DatasetSection, counts: dict[str, int]) -> list[str]:
+    header = ["---", f"license: {options.license or 'unknown'}"]
+    if options.language:
+        header += ["language:", *[f"- {code}" for code in options.language]]
+    header += [
         "task_categories:",
         *[f"- {t}" for t in options.task_categories],
         "tags:",
         *[f"- {t}" for t in options.tags],
         "size_categories:",
         f"- {size_category(max(counts.values()) if counts else 0)}",
-        f"pretty_name: {options.name}",
-        "configs:",
-        "- config_name: drivers",
-        "  data_files: drivers.csv",
+    ]
+    if options.name:
+        header.append(f"pretty_name: {json.dumps(options.name, ensure_ascii=False)}")
+    # one format (Parquet) for every config: `datasets` picks one builder for all of them
+    header += ["configs:", "- config_name: drivers", "  data_files: drivers.parquet"]
+    if counts["telemetry_rows"]:
+        header += ["- config_name: telemetry", '  data_files: "telemetry/*/part-0.parquet"']
+    if counts["demonstrations"]:
+        header += ["- config_name: demonstrations", f"  data_files: {DEMONSTRATIONS_TABLE}"]
+    return header + ["---"]
+
+
+def _files_table(counts: dict[str, int]) -> list[str]:
+    lines = [
+        "| record set | records | files |",
+        "| --- | ---: | --- |",
+        f"| drivers | {counts['drivers']} | `drivers.csv`, `drivers.parquet` |",
     ]
     if counts["telemetry_rows"]:
-        header += ["- config_name: telemetry", "  data_files: telemetry/*/part-0.parquet"]
+        lines.append(f"| telemetry | {counts['telemetry_rows']} | `telemetry/driver=<id>/part-0.parquet` |")
     if counts["demonstrations"]:
-        header += ["- config_name: demonstrations", "  data_files: demonstrations/*.jsonl"]
-    header.append("---")
-    lines = header + ["", f"# {options.name}", ""]
+        lines.append(
+            f"| demonstrations | {counts['demonstrations']} | `demonstrations/<style>.jsonl`, "
+            f"`{DEMONSTRATIONS_TABLE}` |"
+        )
+    if counts["units"]:
+        lines.append(f"| decision units | {counts['units']} | `demonstrations/units.parquet` |")
+    return lines
+
+
+def _collection(options: DatasetSection, counts: dict[str, int], rate: float | None) -> list[str]:
+    parts = [f"{counts['drivers']} drivers."]
+    if counts["telemetry_rows"]:
+        parts.append(
+            "The vehicle's CAN bus gave speed, throttle, brake and steering angle, decoded with the study's signal "
+            f"database and resampled to a common grid{f' of {rate:g} Hz' if rate else ''} (SI units: m/s, %, deg); "
+            "every telemetry row carries its `driver_id`."
+        )
+    if counts["demonstrations"]:
+        languages = ", ".join(options.language) if options.language else NOT_STATED
+        parts.append(f"Demonstrations come from post-drive interviews (languages: {languages}).")
+    return ["## Collection", "", " ".join(parts)]
+
+
+def _labels_line(labels: dict) -> list[str]:
+    if not labels:
+        return []
+    return [
+        "",
+        "Labels: "
+        + "; ".join(
+            f"{len(labels.get(k, []))} {k}"
+            + (f" ({', '.join(labels[k])})" if k != "unlabelled" and labels.get(k) else "")
+            for k in ("risky", "cautious", "unlabelled")
+        )
+        + ".",
+    ]
+
+
+def _licence(options: DatasetSection) -> list[str]:
+    if not options.license:
+        return ["## Licence", "", "Not stated: the study's `[dataset].license` is not set; ask its authors."]
+    url = LICENSE_URLS.get(options.license.lower())
+    return ["## Licence", "", f"{options.license}" + (f" ({url})" if url else "") + "."]
+
+
+def card(processed: Path, files: list[str], options: DatasetSection, counts: dict[str, int]) -> str:
+    """The dataset card: what ``[dataset]`` states and what the files show, nothing assumed."""
+    cohort = _cohort_facts(processed)
+    rate = _rate(processed, files)
+    lines = _header(options, counts) + ["", f"# {options.name or 'Dataset (name not stated)'}", ""]
     if options.synthetic:
         lines += [
             "> **This dataset is synthetic.** It is the sample study that ships with mad-data, generated "
@@ -119,37 +197,15 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
             "",
         ]
     lines += [
-        "Driving-style data for LLM driver agents that are aligned to human driving styles: what a cohort of "
-        "drivers did on one urban route (CAN-bus telemetry), what they said about their style (MDSI "
-        "questionnaire), which of them the data labels risky or cautious, and the demonstrations - decision "
-        "processes from their post-drive interviews, as `{Situation, Reasoning, Action}` memory units - that "
-        "the agents load. Built by `mad-data build`; every number can be traced to its input through "
-        "`manifest.json`.",
+        (" ".join(options.description.split()) if options.description else GENERIC_DESCRIPTION)
+        + " Built by `mad-data build`; every number can be traced to its input through `manifest.json`.",
         "",
-        "| record set | records | files |",
-        "| --- | ---: | --- |",
-        f"| drivers | {counts['drivers']} | `drivers.csv`, `drivers.parquet` |",
-    ]
-    if counts["telemetry_rows"]:
-        lines.append(f"| telemetry | {counts['telemetry_rows']} | `telemetry/driver=<id>/part-0.parquet` |")
-    if counts["demonstrations"]:
-        lines.append(f"| demonstrations | {counts['demonstrations']} | `demonstrations/<style>.jsonl` |")
-    if counts["units"]:
-        lines.append(f"| decision units | {counts['units']} | `demonstrations/units.parquet` |")
-    lines += [
+        *_files_table(counts),
         "",
         f"`croissant.json` describes the files and record sets (Croissant 1.1); `{SUMS}` holds the sha256 "
         f"of every file (`sha256sum -c {SUMS}`).",
         "",
-    ]
-    lines += [
-        "## Collection",
-        "",
-        f"{counts['drivers']} drivers drove the same urban route. The vehicle's CAN bus gave speed, throttle, brake "
-        f"and steering angle, decoded with the study's signal database and resampled to a common grid"
-        f"{f' of {rate:g} Hz' if rate else ''} (SI units: m/s, %, deg). Each driver answered the Multidimensional "
-        "Driving Style Inventory (6-point scale) and, after the drive, recalled in an interview how they decided "
-        "each driving action; interviews are in Chinese, some with an English translation.",
+        *_collection(options, counts, rate),
         "",
         "## Labelling",
         "",
@@ -157,27 +213,13 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         "high-velocity factors dominate and the mean speed is an outlier above the cohort "
         f"({cohort.get('outlier_test', 'esd')} test) with throttle above the cohort mean; cautious symmetrically "
         "(patient and careful factors, below). Everyone else stays unlabelled, and `label_reason` says why.",
-    ]
-    if labels:
-        lines += [
-            "",
-            "Labels: "
-            + "; ".join(
-                f"{len(labels.get(k, []))} {k}"
-                + (f" ({', '.join(labels[k])})" if k != "unlabelled" and labels.get(k) else "")
-                for k in ("risky", "cautious", "unlabelled")
-            )
-            + ".",
-        ]
-    lines += [
+        *_labels_line(cohort.get("labels", {})),
         "",
         "Demonstrations come from the interviews of labelled drivers only: decision units are "
         "structured into Situation, Reasoning and an atomic action (`stop`, `lane_changing_left`, "
         "`lane_changing_right`, `normal_behavior`, `maintain_speed`, `speed_up`, `speed_down`), scored, "
         "and chosen per style; every unit keeps the file and line or cell it came from.",
         "",
-    ]
-    lines += [
         "## Intended use",
         "",
         "- building and comparing driver agents aligned to a driving style (few-shot demonstrations, coach feedback);",
@@ -189,8 +231,8 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         "",
         "## Limitations",
         "",
-        f"- A small cohort ({counts['drivers']} drivers) on one route: styles and thresholds do not generalise "
-        "to other roads, cities or traffic.",
+        f"- A small cohort ({counts['drivers']} drivers): styles and thresholds need not generalise to other "
+        "drivers, roads, cities or traffic.",
         "- Two styles only (risky, cautious); the labels depend on the outlier test and its options, recorded in "
         "`cohort.json`.",
         "- Self-reports and recalled decisions are subjective; the action of a demonstration is assigned by a "
@@ -200,28 +242,56 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         + (" - and this build is that synthetic sample." if options.synthetic else "."),
         "- Interviews may name places or people; review before publishing a real study's data.",
         "",
-        "## Licence",
-        "",
-        f"{options.license}"
-        + (f" ({LICENSE_URLS[options.license.lower()]})" if options.license.lower() in LICENSE_URLS else "")
-        + ".",
+        *_licence(options),
     ]
     if options.citation:
         lines += ["", "## Citation", "", "```", options.citation.strip(), "```"]
     return "\n".join(lines) + "\n"
 
 
-def write_dataset_card(processed: Path, options: DatasetSection | None = None) -> list[str]:
-    """Write ``README.md``, ``croissant.json`` and ``SHA256SUMS`` into ``processed``; returns them."""
+def write_demonstrations_table(processed: Path, files: list[str]) -> str | None:
+    """The demonstrations JSONL files as one Parquet table (sorted files, lines in order), so every
+    config of the card has the one format `datasets` reads them all with."""
+    import pyarrow as pa
+
+    from mad_data.core.files import jsonl_objects
+
+    rows = [
+        row
+        for rel in sorted(f for f in files if f.startswith("demonstrations/") and f.endswith(".jsonl"))
+        for _, row in jsonl_objects(processed / rel, (processed / rel).read_text(encoding="utf-8").splitlines())
+    ]
+    if not rows:
+        return None
+    names = list(dict.fromkeys(key for row in rows for key in row))
+    try:
+        table = pa.Table.from_pylist([{k: row.get(k) for k in names} for row in rows])
+    except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
+        raise InputError(processed / "demonstrations", f"records do not make one table: {exc}") from None
+    pq.write_table(table, processed / DEMONSTRATIONS_TABLE, compression="zstd", use_dictionary=False)
+    return DEMONSTRATIONS_TABLE
+
+
+def write_dataset_card(
+    processed: Path, options: DatasetSection | None = None, study_name: str | None = None
+) -> list[str]:
+    """Write ``README.md``, ``croissant.json``, ``SHA256SUMS`` (and ``demonstrations.parquet`` when
+    there are demonstrations) into ``processed``; returns them. ``study_name``: ``[study].name``
+    when the study states it, the dataset's name unless ``[dataset].name`` gives one."""
     options = options or DatasetSection()
+    if not options.name and study_name:
+        options = options.model_copy(update={"name": study_name})
     processed = Path(processed)
     if not processed.is_dir():
         raise InputError(processed, "not a folder")
-    files = [f for f in data_files(processed) if f not in OWN_FILES]
+    (processed / DEMONSTRATIONS_TABLE).unlink(missing_ok=True)
+    files = [f for f in data_files(processed) if f not in OWN_FILES and f != DEMONSTRATIONS_TABLE]
     if "drivers.csv" not in files and "drivers.parquet" not in files:
         raise InputError(processed / "drivers.csv", "not found: the dataset card describes a built processed/ folder")
     counts = _counts(processed, files)
+    table = write_demonstrations_table(processed, files)
+    files = sorted([*files, table]) if table else files
     (processed / CARD).write_text(card(processed, files, options, counts), encoding="utf-8")
     write_croissant(processed, files, options, counts, OWN_FILES)
     write_checksums(processed)
-    return [CARD, CROISSANT, SUMS]
+    return [*([table] if table else []), CARD, CROISSANT, SUMS]

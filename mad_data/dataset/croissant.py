@@ -54,6 +54,7 @@ def _descriptions() -> dict[str, str]:
 
 
 TELEMETRY_FIELDS = {
+    "driver_id": ("sc:Text", "the driver (also the partition folder driver=<id>)"),
     "t_s": ("sc:Float", "time since the log's first frame, on the resampling grid (s)"),
     "speed_mps": ("sc:Float", "vehicle speed (m/s)"),
     "throttle_pct": ("sc:Float", "accelerator pedal (%, 0–100)"),
@@ -158,19 +159,7 @@ def _telemetry(processed: Path, files: list[str], distribution: _Distribution) -
         telemetry,
     )
     schema = pq.read_schema(processed / telemetry[0])
-    fields = [
-        _field(
-            "telemetry",
-            "driver_id",
-            "sc:Text",
-            "the driver, from the partition folder driver=<id>",
-            {
-                "fileSet": {"@id": "telemetry-files"},
-                "extract": {"fileProperty": "fullpath"},
-                "transform": {"regex": "^.*driver=([^/]+)/part-0\\.parquet$"},
-            },
-        )
-    ]
+    fields = []
     fields += [
         _field(
             "telemetry",
@@ -270,20 +259,25 @@ def croissant(
 def _document(
     options: DatasetSection, counts: dict[str, int], distribution: list[dict], record_sets: list[dict]
 ) -> dict:
-    license_url = options.license_url or LICENSE_URLS.get(options.license.lower(), options.license)
+    license_url = options.license_url or (
+        LICENSE_URLS.get(options.license.lower(), options.license) if options.license else None
+    )
     document = {
         "@context": _context(),
         "@type": "sc:Dataset",
         "conformsTo": CROISSANT_VERSION,
-        "name": options.name,
+        "name": options.name or "dataset (name not stated)",
         "description": _summary(options, counts),
-        "license": license_url,
         "version": __version__,
         "keywords": options.tags,
         "isLiveDataset": False,
         "distribution": distribution,
         "recordSet": record_sets,
     }
+    if license_url:  # no licence stated: none claimed
+        document["license"] = license_url
+    if options.language:
+        document["inLanguage"] = options.language
     if options.url:
         document["url"] = options.url
     if options.citation:

@@ -10,8 +10,25 @@ class DatasetSection(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    name: str = Field(default="mad-data-driving-styles", description="dataset name (card title, Croissant name)")
-    license: str = Field(default="cc-by-4.0", description="licence id in the card header (Hugging Face style)")
+    name: str | None = Field(
+        default=None,
+        description="dataset name (card title, Croissant name); default: [study].name when the study states one, "
+        "else the card says the name is not stated",
+    )
+    license: str | None = Field(
+        default=None,
+        description="licence id in the card header (Hugging Face style, e.g. cc-by-4.0); unset: the card says "
+        "`license: unknown` and that no licence was stated",
+    )
+    language: list[str] = Field(
+        default_factory=list,
+        description="languages of the text (ISO 639-1, e.g. zh, en); empty: the card says they are not stated",
+    )
+    description: str | None = Field(
+        default=None,
+        description="what the data is (who drove where, how it was collected); unset: the card describes only "
+        "what the built files show",
+    )
     license_url: str | None = Field(default=None, description="licence URL for Croissant; default: known ids' URL")
     synthetic: bool = Field(
         default=False,

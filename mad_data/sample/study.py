@@ -66,6 +66,14 @@ folder = "interviews"
 
 [dataset]
 synthetic = true   # the dataset card says so
+name = "mad-data-driving-styles"
+license = "cc-by-4.0"
+language = ["zh", "en"]
+description = '''Driving-style data for LLM driver agents that are aligned to human driving styles: what a cohort
+of drivers did on one urban route (CAN-bus telemetry), what they said about their style (MDSI questionnaire),
+which of them the data labels risky or cautious, and the demonstrations - decision processes from their
+post-drive interviews, as `{Situation, Reasoning, Action}` memory units - that the agents load. Interviews
+are in Chinese, some with an English translation.'''
 """
 
 
