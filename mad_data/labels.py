@@ -2,7 +2,10 @@
 
 A driver is labelled risky when the questionnaire says risky *and* the driving agrees: speed an
 outlier above the cohort by the configured test, throttle above the cohort mean (by default).
-Cautious symmetrically. Everyone else stays unlabelled, with the reason in words.
+Cautious symmetrically. Everyone else stays unlabelled, with the reason in words. With
+``style.require_questionnaire = false`` the outlier tests alone decide (studies without MDSI);
+when no driver has throttle data (throttle unmapped) the throttle part of the rule does not
+apply, and the reason says so.
 
 All statistics are over the drivers that have a value; the cohort mean is the mean of the
 drivers' means (each driver weighs the same, however long their drive), the standard deviation
@@ -33,37 +36,65 @@ def label_driver(
     throttle_outlier: bool,
     test: str,
     throttle_rule: str,
+    require_questionnaire: bool = True,
 ) -> Judgement:
-    """Both the questionnaire and the driving must agree; otherwise unlabelled, with the reason."""
+    """Both the questionnaire and the driving must agree; otherwise unlabelled, with the reason.
+
+    ``require_questionnaire=False``: the questionnaire is not asked, the outlier tests alone
+    decide (the side of the cohort the driver is on gives the style). ``throttle_rule`` may be
+    ``unrecorded`` (no driver has throttle data): the throttle part does not apply."""
     name = OUTLIER_TEST_NAMES[test]
     if speed_dev is None:
         return Judgement("unlabelled", "no driving data (no speed samples)")
-    if mdsi_style is None:
-        return Judgement("unlabelled", f"no MDSI style (questionnaire missing or incomplete); speed {speed_dev:+.2f} %")
     speed = f"speed {speed_dev:+.2f} %"
+    if not require_questionnaire:
+        if speed_dev == 0 or not speed_outlier:
+            return Judgement("unlabelled", f"driving only; {speed}, not an outlier ({name})")
+        return _throttle_part(
+            "risky" if speed_dev > 0 else "cautious",
+            "driving only",
+            f"{speed} (outlier, {name})",
+            throttle_dev,
+            throttle_outlier,
+            name,
+            throttle_rule,
+        )
+    if mdsi_style is None:
+        return Judgement("unlabelled", f"no MDSI style (questionnaire missing or incomplete); {speed}")
     if mdsi_style == "none":
         if speed_outlier:
             return Judgement("unlabelled", f"questionnaire reports no style; {speed} (outlier, {name})")
         return Judgement("unlabelled", f"questionnaire reports no style; {speed}")
     above = mdsi_style == "risky"
     side = "above" if above else "below"
+    prefix = f"questionnaire {mdsi_style}"
     if (speed_dev > 0) != above or speed_dev == 0:
-        return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}, not {side} the cohort")
+        return Judgement("unlabelled", f"{prefix}; {speed}, not {side} the cohort")
     if not speed_outlier:
-        return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}, not an outlier ({name})")
-    speed = f"{speed} (outlier, {name})"
-    if throttle_rule != "ignore":
-        if throttle_dev is None:
-            return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}; no throttle data")
-        throttle = f"throttle {throttle_dev:+.2f} %"
-        if (throttle_dev > 0) != above or throttle_dev == 0:
-            return Judgement(
-                "unlabelled", f"questionnaire {mdsi_style}; {speed}; {throttle}, not {side} the cohort mean"
-            )
-        if throttle_rule == "outlier" and not throttle_outlier:
-            return Judgement("unlabelled", f"questionnaire {mdsi_style}; {speed}; {throttle}, not an outlier ({name})")
-        return Judgement(mdsi_style, f"questionnaire {mdsi_style}; {speed}; {throttle}")
-    return Judgement(mdsi_style, f"questionnaire {mdsi_style}; {speed}")
+        return Judgement("unlabelled", f"{prefix}; {speed}, not an outlier ({name})")
+    return _throttle_part(
+        mdsi_style, prefix, f"{speed} (outlier, {name})", throttle_dev, throttle_outlier, name, throttle_rule
+    )
+
+
+def _throttle_part(
+    style: str, prefix: str, speed: str, throttle_dev: float | None, throttle_outlier: bool, name: str, rule: str
+) -> Judgement:
+    """The throttle condition of a label whose speed condition holds."""
+    if rule == "ignore":
+        return Judgement(style, f"{prefix}; {speed}")
+    if rule == "unrecorded":
+        return Judgement(style, f"{prefix}; {speed}; throttle rule not applied (no throttle data in the study)")
+    if throttle_dev is None:
+        return Judgement("unlabelled", f"{prefix}; {speed}; no throttle data")
+    above = style == "risky"
+    side = "above" if above else "below"
+    throttle = f"throttle {throttle_dev:+.2f} %"
+    if (throttle_dev > 0) != above or throttle_dev == 0:
+        return Judgement("unlabelled", f"{prefix}; {speed}; {throttle}, not {side} the cohort mean")
+    if rule == "outlier" and not throttle_outlier:
+        return Judgement("unlabelled", f"{prefix}; {speed}; {throttle}, not an outlier ({name})")
+    return Judgement(style, f"{prefix}; {speed}; {throttle}")
 
 
 def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
@@ -114,6 +145,10 @@ def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
             "tests": {test: result.detail for test, result in results.items()},
         }
     test = options.speed_test
+    throttle_rule = options.throttle_rule
+    if throttle_rule != "ignore" and all(r["throttle_dev_pct"] is None for r in rows) and cohort["speed"]["n"] >= 3:
+        throttle_rule = "unrecorded"  # throttle unmapped or never sent: the speed test alone decides
+        cohort["throttle_rule_applied"] = False
     for r in rows:
         scores = mdsi.get(r["driver_id"])
         style = (
@@ -126,7 +161,8 @@ def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
             r["throttle_dev_pct"],
             bool(r[f"throttle_{test}_outlier"]),
             test,
-            options.throttle_rule,
+            throttle_rule,
+            getattr(options, "require_questionnaire", True),
         )
         r["label"], r["label_reason"] = judgement.label, judgement.reason
     return rows, cohort

@@ -13,7 +13,8 @@ import json
 from pathlib import Path
 
 from mad_data.build.runner import Stage
-from mad_data.core.config import Config, load_config
+from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
+from mad_data.core.errors import ConfigError
 from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
@@ -29,8 +30,16 @@ def ingest_report_path(driver_id: str) -> str:
 
 def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
     """The build's stages; ``overrides`` (``(dotted key, value)`` pairs from the command line)
-    reach every stage, and are part of its fingerprint."""
+    reach every stage, and are part of its fingerprint. A stage whose inputs the study does not
+    have is left out (the drivers stage says which, see :func:`skipped_inputs`)."""
     drivers = read_drivers(raw, config)
+    logged = [d for d in drivers if d.can_log]
+    if logged and config.can is None:
+        raise ConfigError(
+            raw / CONFIG_NAME,
+            f"{config.study.drivers} names CAN logs ({logged[0].can_log}, ...) but there is no [can] section",
+            field="can",
+        )
     ingest = [
         Stage(
             name=f"ingest/{d.driver_id}",
@@ -40,38 +49,88 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
             config_sha256=ingest_digest(config, d.driver_id),
         )
-        for d in drivers
+        for d in logged
     ]
     upstream = tuple(out for stage in ingest for out in stage.outputs)
+    mdsi = (config.mdsi.answers, config.mdsi.key) if has_mdsi(raw, config) else ()
     table = Stage(
         name="drivers",
         function=stage_drivers,
         params=(overrides,),
-        inputs=(config.study.drivers, config.mdsi.answers, config.mdsi.key),
+        inputs=(config.study.drivers, *mdsi),
         upstream=upstream,
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
     )
     from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations
 
-    demonstrations = Stage(
-        name="demonstrations",
-        function=stage_demonstrations,
-        params=(overrides,) if overrides else (),
-        inputs=demonstration_inputs(raw, config),
-        upstream=("drivers.parquet",),
-        outputs=OUTPUTS,
-        config_sha256=config.section_digest("interviews", "demos"),
-    )
+    levels = [ingest, [table]] if ingest else [[table]]
+    demos: tuple[str, ...] = ()
+    if has_interviews(raw, config):
+        demos = OUTPUTS
+        demonstrations = Stage(
+            name="demonstrations",
+            function=stage_demonstrations,
+            params=(overrides,) if overrides else (),
+            inputs=demonstration_inputs(raw, config),
+            upstream=("drivers.parquet",),
+            outputs=OUTPUTS,
+            config_sha256=config.section_digest("interviews", "demos"),
+        )
+        levels.append([demonstrations])
     report = Stage(
         name="report",
         function=stage_report,
         params=(overrides,) if overrides else (),
-        upstream=("drivers.csv", "cohort.json", *OUTPUTS),
+        upstream=("drivers.csv", "cohort.json", *demos),
         output_dirs=("report",),
         config_sha256=config.section_digest("report"),
     )
-    return [ingest, [table], [demonstrations], [report]]
+    return [*levels, [report]]
+
+
+def has_mdsi(raw: Path, config: Config) -> bool:
+    """Whether the study has MDSI answers and key; a file named in ``[mdsi]`` that is missing is
+    an error, a default path that is missing means the study has no questionnaire."""
+    for field in ("answers", "key"):
+        rel = getattr(config.mdsi, field)
+        if not (raw / rel).is_file():
+            if declared(config.mdsi, field):
+                raise ConfigError(raw / CONFIG_NAME, f"{rel!r} not found", field=f"mdsi.{field}")
+            return False
+    return True
+
+
+def has_interviews(raw: Path, config: Config) -> bool:
+    """Whether the study has an interview folder (declared in ``[interviews]`` and missing: an error)."""
+    folder = config.interviews.folder
+    if (raw / folder).is_dir():
+        return True
+    if declared(config.interviews, "folder"):
+        raise ConfigError(raw / CONFIG_NAME, f"interview folder {folder!r} not found", field="interviews.folder")
+    return False
+
+
+def skipped_inputs(raw: Path, config: Config, drivers) -> list[str]:
+    """One line per input the study lacks: which stages it skips and why."""
+    lines = []
+    if not any(d.can_log for d in drivers):
+        lines.append(
+            f"no CAN logs ({config.study.drivers} names none): ingest skipped; no driving statistics, "
+            "labels only as given in drivers.csv"
+        )
+    if not has_mdsi(raw, config):
+        lines.append(
+            f"no MDSI answers ({config.mdsi.answers} or {config.mdsi.key} not found): the label rule "
+            + (
+                "cannot label anyone (style.require_questionnaire = true)"
+                if config.style.require_questionnaire
+                else "uses the driving alone (style.require_questionnaire = false)"
+            )
+        )
+    if not has_interviews(raw, config):
+        lines.append(f"no interviews ({config.interviews.folder}/ not found): demonstrations and prompts skipped")
+    return lines
 
 
 def stage_report(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
@@ -185,10 +244,63 @@ def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
         "mdsi_style",
         "label",
         "label_reason",
+        "label_source",
+        "computed_label",
         "outlier_test",
         "stationary",
         "source",
     ]
+
+
+def _drive_row(driver, work: Path, config: Config) -> dict:
+    """The drive columns of one driver: from the telemetry, or empty without a CAN log."""
+    if not driver.can_log:
+        empty = dict.fromkeys(("samples", "samples_used", "duration_s", "source"))
+        means = dict.fromkeys(("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct"))
+        return {
+            "driver_id": driver.driver_id,
+            "group": driver.group,
+            **empty,
+            **means,
+            "stationary": config.driver_stats.stationary,
+        }
+    import pandas as pd
+
+    telemetry = pd.read_parquet(work / telemetry_path(driver.driver_id))
+    report = json.loads((work / ingest_report_path(driver.driver_id)).read_text(encoding="utf-8"))
+    return driver_stats(driver.driver_id, driver.group, report["log"], telemetry, config).model_dump()
+
+
+def _given_labels(rows: list[dict], drivers, driving: bool) -> list[str]:
+    """Apply the labels drivers.csv gives; keep the rule's as ``computed_label``. Returns the
+    warning listing disagreements."""
+    given = {d.driver_id: d.label for d in drivers}
+    disagree = []
+    for row in rows:
+        computed, reason = row["label"], row["label_reason"]
+        row["computed_label"] = computed if driving else None
+        label = given[row["driver_id"]]
+        if label is None:
+            row["label_source"] = "computed"
+            if not driving:
+                row["label_reason"] = "no label given in drivers.csv and no CAN data"
+            continue
+        row["label"], row["label_source"] = label, "given"
+        row["label_reason"] = "given in drivers.csv" + (f"; the rule: {computed} ({reason})" if driving else "")
+        if driving and computed != label:
+            disagree.append(f"{row['driver_id']} given {label}, computed {computed}")
+    if not disagree:
+        return []
+    return [f"given labels disagree with the label rule for {len(disagree)} driver(s): {'; '.join(disagree)}"]
+
+
+def _mdsi_columns(row: dict, found, key) -> None:
+    row["mdsi_answered"] = sum(found.answered.values()) if found else 0
+    row["mdsi_risky_score"] = found.risky if found else None
+    row["mdsi_cautious_score"] = found.cautious if found else None
+    row["mdsi_style"] = found.style if found else None
+    for factor in key.factors() if key else ():
+        row[MDSI_COLUMNS[factor]] = found.factors[factor] if found else None
 
 
 def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
@@ -200,36 +312,32 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
     raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
     config = load_config(raw, overrides)
     drivers = sorted(read_drivers(raw, config), key=lambda d: d.driver_id)
-    key, scores = study_mdsi(raw, config, {d.driver_id for d in drivers})
-    options = config.mdsi
-    rows = []
-    for driver in drivers:
-        telemetry = pd.read_parquet(work / telemetry_path(driver.driver_id))
-        report = json.loads((work / ingest_report_path(driver.driver_id)).read_text(encoding="utf-8"))
-        rows.append(driver_stats(driver.driver_id, driver.group, report["log"], telemetry, config).model_dump())
+    warnings = skipped_inputs(raw, config, drivers)
+    mdsi = has_mdsi(raw, config)
+    key, scores = study_mdsi(raw, config, {d.driver_id for d in drivers}) if mdsi else (None, {})
+    rows = [_drive_row(driver, work, config) for driver in drivers]
     assessed, cohort = assess_cohort(rows, scores, config.style)
-    warnings = []
+    warnings.extend(_given_labels(assessed, drivers, any(d.can_log for d in drivers)))
     for row in assessed:
         found = scores.get(row["driver_id"])
         row["outlier_test"] = config.style.speed_test
-        row["mdsi_answered"] = sum(found.answered.values()) if found else 0
-        row["mdsi_risky_score"] = found.risky if found else None
-        row["mdsi_cautious_score"] = found.cautious if found else None
-        row["mdsi_style"] = found.style if found else None
-        for factor in key.factors():
-            row[MDSI_COLUMNS[factor]] = found.factors[factor] if found else None
+        _mdsi_columns(row, found, key)
         if found:
             warnings.extend(found.warnings)
-        else:
+        elif mdsi:
             warnings.append(f"driver {row['driver_id']}: no MDSI answers in {config.mdsi.answers}")
         DriverRow.model_validate(row)  # the published record, checked before it is written
-    columns = driver_columns(key.factors())
+    columns = driver_columns(key.factors() if key else ())
     frame = pd.DataFrame(assessed, columns=columns)
     for column in columns:  # keep numeric columns numeric when some drivers have no value
-        if frame[column].dtype == object and column.endswith(("_stat", "_crit", "_p", "_pct", "_z", "_score")):
+        if frame[column].dtype == object and column.endswith(("_stat", "_crit", "_p", "_pct", "_z", "_score", "_s")):
             frame[column] = frame[column].astype("float64")
+    for column in ("samples", "samples_used"):
+        if frame[column].dtype == object:
+            frame[column] = frame[column].astype("Int64")
     write_parquet(frame, tmp / "drivers.parquet")
     write_csv(frame, tmp / "drivers.csv")
+    options = config.mdsi
     cohort.update(
         {
             "mdsi": {
@@ -238,7 +346,9 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
                 "rule": options.style_rule,
                 "threshold": options.style_threshold,
                 "min_answered": options.min_answered,
-            },
+            }
+            if key
+            else None,
             "stationary": config.driver_stats.stationary,
             "labels": {
                 label: sorted(r["driver_id"] for r in assessed if r["label"] == label)

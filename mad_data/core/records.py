@@ -30,7 +30,12 @@ class Driver(Record):
 
     driver_id: str = Field(pattern=DRIVER_ID, description="string id such as D01")
     group: Literal["ordinary", "professional"]
-    can_log: str = Field(description="CAN log of the drive, relative to the raw folder")
+    can_log: str | None = Field(
+        default=None, description="CAN log of the drive, relative to the raw folder; none: no CAN data"
+    )
+    label: Literal["risky", "cautious"] | None = Field(
+        default=None, description="a label given by hand, used as given; none: the label rule decides"
+    )
 
 
 class IngestReport(Record):
@@ -107,9 +112,9 @@ class DriverRow(Record):
 
     driver_id: str = Field(pattern=DRIVER_ID)
     group: Literal["ordinary", "professional"]
-    samples: int = Field(ge=0)
-    samples_used: int = Field(ge=0)
-    duration_s: float = Field(ge=0)
+    samples: int | None = Field(ge=0, description="none: the driver has no CAN log")
+    samples_used: int | None = Field(ge=0)
+    duration_s: float | None = Field(ge=0)
     mean_speed_mps: float | None
     mean_throttle_pct: float | None
     mean_brake_pct: float | None
@@ -124,8 +129,14 @@ class DriverRow(Record):
     mdsi_style: Literal["risky", "cautious", "none"] | None = Field(description="self-reported; none: neither")
     label: Literal["risky", "cautious", "unlabelled"]
     label_reason: str
+    label_source: Literal["given", "computed"] = Field(
+        description="given: the label column of the study's drivers.csv; computed: the label rule"
+    )
+    computed_label: Literal["risky", "cautious", "unlabelled"] | None = Field(
+        description="what the label rule gives (equal to label when computed); none: no CAN data in the study"
+    )
     stationary: Literal["include", "exclude"]
-    source: str
+    source: str | None = Field(description="the driver's CAN log; none: no CAN log")
 
 
 DriverRow = create_model(  # the outlier-test and MDSI columns, spelled out once

@@ -1,4 +1,7 @@
-"""The study's roster: ``drivers.csv`` (driver_id, group, can_log)."""
+"""The study's roster: ``drivers.csv`` (driver_id, group; optional can_log and label).
+
+``can_log`` absent or empty: the driver has no CAN data. ``label`` (``risky``, ``cautious`` or
+empty): a label given by hand, used as given. A ``can_log`` that is named must exist."""
 
 from __future__ import annotations
 
@@ -13,7 +16,8 @@ from mad_data.core.errors import InputError, read_text
 from mad_data.core.files import csv_reader
 from mad_data.core.records import Driver
 
-REQUIRED = ("driver_id", "group", "can_log")
+REQUIRED = ("driver_id", "group")
+OPTIONAL = ("can_log", "label")
 
 
 def read_drivers(raw_dir: Path, config: Config) -> list[Driver]:
@@ -88,6 +92,7 @@ def _read_rows(
         for row in reader:
             line = reader.line_num
             values = {c: (row.get(c) or "").strip() for c in REQUIRED}
+            values.update({c: (row.get(c) or "").strip() or None for c in OPTIONAL})
             try:
                 driver = Driver(**values)
             except ValidationError as exc:
@@ -125,6 +130,9 @@ def _read_rows(
                 continue
             seen[driver.driver_id] = line
             folded[driver.driver_id.casefold()] = (driver.driver_id, line)
+            if driver.can_log is None:
+                drivers.append(driver)
+                continue
             try:
                 log = resolve_in(raw_dir, driver.can_log, rel, "can_log", line)
             except InputError as exc:
