@@ -71,21 +71,30 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
         config = load_config(raw)
     except InputError as exc:
         return [exc]
+    from mad_data.build.plan import has_interviews, has_mdsi  # a missing optional input is no problem
+
     problems = check_drivers(raw, config)
-    database_path = raw / config.can.database
+    drivers = [d for d in valid_drivers(raw, config) if d.can_log]  # fine rows still get their logs checked
+    if config.can is not None:
+        database_path = raw / config.can.database
+        try:
+            map_channels(database_alone(database_path), config.can, database_path)
+        except InputError as exc:
+            return problems + [exc]
+    elif drivers:
+        return problems + [
+            InputError(raw / "mad-data.toml", "drivers.csv names CAN logs but there is no [can] section")
+        ]
     try:
-        map_channels(database_alone(database_path), config.can, database_path)
-    except InputError as exc:
-        return problems + [exc]
-    drivers = valid_drivers(raw, config)  # the rows that are fine still get their logs checked
-    try:
-        study_mdsi(raw, config, roster_ids(raw, config))
+        if has_mdsi(raw, config):
+            study_mdsi(raw, config, roster_ids(raw, config))
     except InputError as exc:
         problems.append(exc)
-    if not (raw / config.interviews.folder).is_dir():
-        problems.append(InputError(raw / config.interviews.folder, "folder named by interviews.folder not found"))
-    else:
-        problems.extend(_check_interviews(raw, config))
+    try:
+        if has_interviews(raw, config):
+            problems.extend(_check_interviews(raw, config))
+    except InputError as exc:
+        problems.append(exc)
     tick = progress("checking CAN logs", len(drivers)) if progress else None
     for found in run_all(_check_log, [(str(raw), d.driver_id, d.can_log) for d in drivers], jobs=jobs, progress=tick):
         problems.extend(found)
