@@ -133,7 +133,24 @@ def validate(
     if problems:
         raise typer.Exit(2)
     if not quiet:
+        for warning in _unstated(raw):
+            typer.echo(f"warning: {raw / CONFIG_FILE}: {warning}", err=True)
         typer.echo(f"{raw}: no problems found")
+
+
+CONFIG_FILE = "mad-data.toml"
+
+
+def _unstated(raw: Path) -> list[str]:
+    """What the study's dataset card will have to call unstated (a licence above all)."""
+    from mad_data.core.config import load_config
+    from mad_data.dataset.card import unstated
+
+    config = load_config(raw)
+    options = config.dataset
+    if not options.name and config.study.name != "unnamed study":
+        options = options.model_copy(update={"name": config.study.name})
+    return unstated(options)
 
 
 @app.command()

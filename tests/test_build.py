@@ -32,7 +32,8 @@ def test_build_writes_telemetry_driver_table_and_manifest(built):
     assert list(drivers.driver_id) == [f"D{n:02d}" for n in range(1, 25)]
     assert (drivers.groupby("group").size().to_dict()) == {"ordinary": 16, "professional": 8}
     telemetry = pd.read_parquet(built / "telemetry" / "driver=D03" / "part-0.parquet")
-    assert list(telemetry.columns) == ["t_s", "speed_mps", "throttle_pct", "brake_pct", "steering_deg"]
+    assert list(telemetry.columns) == ["driver_id", "t_s", "speed_mps", "throttle_pct", "brake_pct", "steering_deg"]
+    assert set(telemetry["driver_id"]) == {"D03"}
     assert telemetry["t_s"].diff().dropna().round(9).unique().tolist() == [0.1]
     manifest = json.loads((built / "manifest.json").read_text())
     assert sorted(manifest["stages"]) == ["demonstrations", "drivers"] + [f"ingest/D{n:02d}" for n in range(1, 25)] + [

@@ -149,3 +149,17 @@ def test_published_spreadsheet_with_labels_only_builds_demonstrations_of_the_lab
         assert (out / "prompts" / name).stat().st_size > 0
     assert any(w.startswith("no CAN logs") for w in result.warnings)
     assert any(w.startswith("no MDSI answers") for w in result.warnings)
+
+
+def test_unmapped_throttle_leaves_the_throttle_part_of_the_rule_out(can_only, tmp_path):
+    toml = can_only / "mad-data.toml"
+    text = toml.read_text(encoding="utf-8").replace("[style]\n", "[style]\nrequire_questionnaire = false\n")
+    start = text.index("[can.channels.throttle_pct]")
+    end = text.index("\n[", start + 1)
+    toml.write_text(text[:start] + text[end + 1 :], encoding="utf-8")
+    out = tmp_path / "processed"
+    run_build(can_only, out, plan)
+    drivers = pd.read_csv(out / "drivers.csv").set_index("driver_id")
+    assert drivers["mean_throttle_pct"].isna().all()
+    assert _labels(out)["risky"] == ["D03", "D11", "D17"] and _labels(out)["cautious"] == ["D08", "D20"]
+    assert "throttle" in drivers.loc["D03", "label_reason"]

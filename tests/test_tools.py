@@ -152,7 +152,6 @@ def test_init_writes_a_study_that_loads_and_refuses_a_non_empty_folder(tmp_path)
     )
 
 
-@pytest.mark.xfail(reason="build/validate.py must accept a study without [can] (issue 14 item 1, another part)")
 def test_validate_explains_a_fresh_study(tmp_path):
     study = tmp_path / "study"
     init_study(study)

@@ -48,6 +48,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             inputs=(d.can_log, config.can.database),
             outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
             config_sha256=ingest_digest(config, d.driver_id),
+            revision="2",  # 2: telemetry rows carry their driver_id
         )
         for d in logged
     ]
@@ -176,7 +177,7 @@ def stage_ingest(
     database_path = raw / config.can.database
     database, warnings = load_database(database_path)
     warnings = [w.replace(str(raw) + "/", "", 1) for w in warnings]  # paths relative to the raw folder
-    mapped = map_channels(database, config.can.channels_for(driver_id), database_path)
+    mapped = map_channels(database, config.can.channels_for(driver_id), database_path, config_file=raw / CONFIG_NAME)
     table, report = ingest_log(driver_id, raw / can_log, can_log, database, mapped, config.can, config.resample)
     report = report.model_copy(update={"warnings": warnings})
     tmp = Path(tmp_dir)

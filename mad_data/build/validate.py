@@ -9,7 +9,7 @@ from mad_data.can.database import database_alone
 from mad_data.can.ingest import ingest_log, map_channels
 from mad_data.can.readers import disguised, log_format, scan_text_log
 from mad_data.can.readers.base import Limits
-from mad_data.core.config import load_config
+from mad_data.core.config import CONFIG_NAME, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.roster import check_drivers, roster_ids, valid_drivers
 from mad_data.interviews import interview_files, read_interview_file
@@ -41,7 +41,7 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
         if problems:
             return problems
         database = database_alone(raw / config.can.database)
-        mapped = map_channels(database, config.can, raw / config.can.database)
+        mapped = map_channels(database, config.can, raw / config.can.database, config_file=raw / CONFIG_NAME)
         ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
     except InputError as exc:
         return [exc]
@@ -78,7 +78,7 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
     if config.can is not None:
         database_path = raw / config.can.database
         try:
-            map_channels(database_alone(database_path), config.can, database_path)
+            map_channels(database_alone(database_path), config.can, database_path, config_file=raw / CONFIG_NAME)
         except InputError as exc:
             return problems + [exc]
     elif drivers:

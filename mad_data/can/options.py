@@ -49,7 +49,7 @@ def _check_channels(value: dict[str, ChannelMap], required: bool) -> dict[str, C
     unknown = sorted(set(value) - set(CHANNELS))
     if unknown:
         raise ValueError(f"unknown channel(s) {unknown}; expected some of {list(CHANNELS)}")
-    missing = [c for c in ("speed_mps", "throttle_pct") if c not in value]
+    missing = [c for c in ("speed_mps",) if c not in value]  # without throttle the label rule says so
     if required and missing:
         raise ValueError(f"channel(s) {missing} must be mapped")
     return value
