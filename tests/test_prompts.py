@@ -282,3 +282,13 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
     )
     assert prompts_cli(broken, "cautious", None, None, True) == 2
     assert capsys.readouterr().err.startswith(f"error: {broken}:3: Action: unknown action 'fly'")
+
+
+@pytest.mark.parametrize(
+    "text", ['{"Situation": "a", "Reasoning": "b", "Action": ', '{"Situation": "a", "Reasoning": "b", "Action": "']
+)
+def test_an_empty_or_lone_quote_value_is_bad_input_not_a_crash(text):
+    from mad_data.demos.prompts import parse_unit
+
+    with pytest.raises(InputError, match="p.txt:7"):
+        parse_unit(text, "p.txt", 7)

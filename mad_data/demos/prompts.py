@@ -178,13 +178,13 @@ def _unescape(value: str) -> str:
 
 def _unquote(value: str, name: str, repairs: list[str]) -> str:
     """The value of key ``name`` without its quotes; a curly or missing quote is noted in ``repairs``."""
-    if value[:1] in _QUOTES:
+    if value and value[0] in _QUOTES:  # (``"" in _QUOTES`` is true: an empty value has no quote)
         if value[0] != '"':
             repairs.append(f"curly opening quote of {name}")
         value = value[1:]
     else:
         repairs.append(f"missing opening quote of {name}")
-    if value[-1:] in _QUOTES and not value.endswith('\\"'):
+    if value and value[-1] in _QUOTES and not value.endswith('\\"'):
         if value[-1] != '"':
             repairs.append(f"curly closing quote of {name}")
         value = value[:-1]
