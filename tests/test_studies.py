@@ -17,6 +17,7 @@ from mad_data.core.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "raw"
+PROCESSED = ROOT / "processed"
 SPREADSHEET = ROOT.parent / "shared" / "data" / "driving-thinking" / "driving-thinking.xlsx"
 
 
@@ -163,3 +164,15 @@ def test_unmapped_throttle_leaves_the_throttle_part_of_the_rule_out(can_only, tm
     assert drivers["mean_throttle_pct"].isna().all()
     assert _labels(out)["risky"] == ["D03", "D11", "D17"] and _labels(out)["cautious"] == ["D08", "D20"]
     assert "throttle" in drivers.loc["D03", "label_reason"]
+
+
+def test_can_and_mdsi_without_interviews_builds_the_driver_table_and_labels(tmp_path):
+    raw = tmp_path / "raw"
+    shutil.copytree(RAW, raw, ignore=shutil.ignore_patterns("interviews", "runs", "humaneval"))
+    _drop_section(raw / "mad-data.toml", "interviews")
+    out = tmp_path / "processed"
+    result = run_build(raw, out, plan)
+    assert _labels(out)["risky"] == ["D03", "D11", "D17"] and _labels(out)["cautious"] == ["D08", "D20"]
+    assert (out / "drivers.csv").read_bytes() == (PROCESSED / "drivers.csv").read_bytes()
+    assert not (out / "demonstrations").exists()
+    assert [w for w in result.warnings if w.startswith("no interviews")] != []
