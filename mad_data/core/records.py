@@ -33,7 +33,7 @@ class Driver(Record):
     can_log: str | None = Field(
         default=None, description="CAN log of the drive, relative to the raw folder; none: no CAN data"
     )
-    label: Literal["risky", "cautious"] | None = Field(
+    label: Literal["cautious", "risky"] | None = Field(  # the order demos.records uses: typing caches equal Literals
         default=None, description="a label given by hand, used as given; none: the label rule decides"
     )
 
