@@ -31,6 +31,33 @@ def hold_naive(series, grid, max_gap):
     return np.array(values)
 
 
+#: the RAV4 signals' conversion to the canonical units (None: a switch, 100 % when pressed)
+RAV4_FACTORS = {"speed_mps": 1 / 3.6, "throttle_pct": 100.0, "brake_pct": None, "steering_deg": 1.0}
+
+
+def rav4_expected(database, log, signals: dict[str, str]) -> tuple[int, dict[str, np.ndarray]]:
+    """The bus-0 frames of the RAV4 log and each channel on the 10 Hz grid, the obvious way:
+    csv rows, cantools decoding frame by frame, the last value held at most 1 s."""
+    with open(log, newline="") as handle:
+        rows = [r for r in csv.DictReader(handle) if r["Bus"] == "0"]
+    times = [float(r["Time"]) for r in rows]
+    start, end = min(times), max(times)
+    grid = [k / 10 for k in range(int((end - start) * 10 + 1e-9) + 1)]
+    expected = {}
+    for channel, name in signals.items():
+        message_name, signal_name = name.split(".")
+        message = database.get_message_by_name(message_name)
+        factor = RAV4_FACTORS[channel]
+        series = []
+        for r in rows:
+            if int(r["MessageID"]) == message.frame_id:
+                value = message.decode(bytes.fromhex(r["Message"]), decode_choices=False)[signal_name]
+                value = (100.0 if value > 0 else 0.0) if factor is None else value * factor
+                series.append((float(r["Time"]) - start, value))
+        expected[channel] = hold_naive(series, grid, 1.0)
+    return len(rows), expected
+
+
 def test_rav4_database_loads_with_a_warning_naming_the_line():
     _, dbc = rav4()
     with pytest.raises(cantools.database.UnsupportedDatabaseFormatError):
@@ -74,25 +101,11 @@ def test_rav4_drive_decodes_as_cantools_frame_by_frame():
 
     mapped = map_channels(database, can, dbc)
     table, report = ingest_log("RAV4", log, log.name, database, mapped, can, ResampleSection(max_gap_s=1.0))
-    # the expected values, the obvious way
-    with open(log, newline="") as handle:
-        rows = [r for r in csv.DictReader(handle) if r["Bus"] == "0"]
-    times = [float(r["Time"]) for r in rows]
-    start, end = min(times), max(times)
-    grid = [k / 10 for k in range(int((end - start) * 10 + 1e-9) + 1)]
-    factors = {"speed_mps": 1 / 3.6, "throttle_pct": 100.0, "brake_pct": None, "steering_deg": 1.0}
-    assert len(table) == len(grid) and report.frames_read == len(rows) == 39331
-    for channel, spec in channels.items():
-        message_name, signal_name = spec["signal"].split(".")
-        message = database.get_message_by_name(message_name)
-        series = []
-        for r in rows:
-            if int(r["MessageID"]) == message.frame_id:
-                value = message.decode(bytes.fromhex(r["Message"]), decode_choices=False)[signal_name]
-                value = (100.0 if value > 0 else 0.0) if factors[channel] is None else value * factors[channel]
-                series.append((float(r["Time"]) - start, value))
-        expected = hold_naive(series, grid, 1.0)
-        np.testing.assert_array_equal(table[channel].to_numpy(), expected)
+    frames, expected = rav4_expected(database, log, {c: spec["signal"] for c, spec in channels.items()})
+    assert report.frames_read == frames == 39331
+    for channel, values in expected.items():
+        assert len(table) == len(values)
+        np.testing.assert_array_equal(table[channel].to_numpy(), values)
     speed = table["speed_mps"]
     assert speed.max() * 3.6 == pytest.approx(46.74) and speed.min() == 0
     assert report.gaps["speed_mps"] >= 1  # the logger dropped frames: gaps up to 1.44 s

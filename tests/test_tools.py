@@ -1,16 +1,15 @@
 """The single-log tools: ``mad-data ingest``, ``inspect``, ``init``, and the suggestions of a
 wrong ``MESSAGE.SIGNAL``."""
 
-import csv
 import json
 import math
 
 import numpy as np
 import pandas as pd
 import pytest
+from test_real_logs import rav4, rav4_expected
 from typer.testing import CliRunner
 
-from conftest import shared
 from mad_data.can.database import load_database
 from mad_data.can.ingest import closest_signals, map_channels
 from mad_data.can.options import CanSection
@@ -161,21 +160,6 @@ def test_validate_explains_a_fresh_study(tmp_path):
     assert all(line.startswith(("error: ", "warning: ")) for line in result.stderr.splitlines())
 
 
-def rav4():
-    folder = shared("can", "verifiedcan_rav4_2019")
-    return folder / "2020-02-03-14-31-11-510096__CAN_Message_.csv", folder / "toyota_rav4_2019.dbc"
-
-
-def hold_naive(series, grid, max_gap):
-    values, i, last = [], 0, None
-    for t in grid:
-        while i < len(series) and series[i][0] <= t:
-            last = series[i]
-            i += 1
-        values.append(last[1] if last is not None and t - last[0] <= max_gap else math.nan)
-    return np.array(values)
-
-
 @pytest.mark.parametrize("suffix", [".parquet", ".csv"])
 def test_ingest_of_the_real_rav4_drive_matches_cantools_frame_by_frame(tmp_path, suffix):
     log, dbc = rav4()
@@ -194,26 +178,14 @@ def test_ingest_of_the_real_rav4_drive_matches_cantools_frame_by_frame(tmp_path,
     report = json.loads(result.stdout)
     table = pd.read_parquet(out) if suffix == ".parquet" else pd.read_csv(out)
     database, _ = load_database(dbc)
-    with open(log, newline="") as handle:
-        rows = [r for r in csv.DictReader(handle) if r["Bus"] == "0"]
-    start, end = min(float(r["Time"]) for r in rows), max(float(r["Time"]) for r in rows)
-    grid = [k / 10 for k in range(int((end - start) * 10 + 1e-9) + 1)]
-    assert report["frames_read"] == len(rows) == 39331 and len(table) == len(grid) == report["samples"]
-    factors = {"speed_mps": 1 / 3.6, "throttle_pct": 100.0, "brake_pct": None, "steering_deg": 1.0}
-    for channel, name in channels.items():
-        message_name, signal_name = name.split(".")
-        message = database.get_message_by_name(message_name)
-        series = []
-        for r in rows:
-            if int(r["MessageID"]) == message.frame_id:
-                value = message.decode(bytes.fromhex(r["Message"]), decode_choices=False)[signal_name]
-                value = (100.0 if value > 0 else 0.0) if factors[channel] is None else value * factors[channel]
-                series.append((float(r["Time"]) - start, value))
-        expected = hold_naive(series, grid, 1.0)
+    frames, expected = rav4_expected(database, log, channels)
+    assert report["frames_read"] == frames == 39331
+    for channel, values in expected.items():
+        assert len(table) == len(values) == report["samples"]
         if suffix == ".parquet":
-            np.testing.assert_array_equal(table[channel].to_numpy(), expected)
+            np.testing.assert_array_equal(table[channel].to_numpy(), values)
         else:  # the CSV writer's stable float format: six decimals
-            np.testing.assert_allclose(table[channel].to_numpy(), expected, rtol=0, atol=5e-7)
+            np.testing.assert_allclose(table[channel].to_numpy(), values, rtol=0, atol=5e-7)
 
 
 def test_inspect_of_the_real_rav4_drive_lists_its_ids_against_the_dbc():
