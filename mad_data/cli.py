@@ -133,24 +133,21 @@ def validate(
     if problems:
         raise typer.Exit(2)
     if not quiet:
+        from mad_data.core.config import CONFIG_NAME
+
         for warning in _unstated(raw):
-            typer.echo(f"warning: {raw / CONFIG_FILE}: {warning}", err=True)
+            typer.echo(f"warning: {raw / CONFIG_NAME}: {warning}", err=True)
         typer.echo(f"{raw}: no problems found")
-
-
-CONFIG_FILE = "mad-data.toml"
 
 
 def _unstated(raw: Path) -> list[str]:
     """What the study's dataset card will have to call unstated (a licence above all)."""
+    from mad_data.build.plan import stated_study_name
     from mad_data.core.config import load_config
-    from mad_data.dataset.card import unstated
+    from mad_data.dataset.card import card_options, unstated
 
     config = load_config(raw)
-    options = config.dataset
-    if not options.name and config.study.name != "unnamed study":
-        options = options.model_copy(update={"name": config.study.name})
-    return unstated(options)
+    return unstated(card_options(config.dataset, stated_study_name(config)))
 
 
 @app.command()
@@ -416,16 +413,13 @@ def _main(
     pass
 
 
-class _Terminated(KeyboardInterrupt):
-    """SIGTERM, handled as Ctrl-C is: the work stops, nothing half-written stays."""
-
-
 _TERMINATED: list[int] = []  # set by the handler: typer turns every KeyboardInterrupt into exit 130
 
 
 def _on_sigterm(signum, frame) -> None:
+    """SIGTERM is handled as Ctrl-C is: the work stops, nothing half-written stays."""
     _TERMINATED.append(signum)
-    raise _Terminated()
+    raise KeyboardInterrupt
 
 
 def main() -> None:

@@ -163,11 +163,11 @@ def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
 
 
 def test_second_build_while_one_runs_fails_clearly(tmp_path):
-    from mad_data.build.runner import _Lock
+    from mad_data.build.commit import OutputLock
     from mad_data.core.errors import BuildLockedError
 
     out = tmp_path / "processed"
-    with _Lock(tmp_path / ".processed.lock"):
+    with OutputLock(tmp_path / ".processed.lock"):
         with pytest.raises(BuildLockedError, match="another build is writing"):
             run_build(RAW, out, plan, jobs=1)
     assert not out.exists()

@@ -148,9 +148,12 @@ def finalize(staging: Path, config: Config) -> list[str]:
     checksums of every file (which is why this comes last)."""
     from mad_data.dataset.card import write_dataset_card
 
-    return write_dataset_card(
-        staging, config.dataset, config.study.name if "name" in config.study.model_fields_set else None
-    )
+    return write_dataset_card(staging, config.dataset, stated_study_name(config))
+
+
+def stated_study_name(config: Config) -> str | None:
+    """``[study].name`` when the study states it (the default name is no one's claim)."""
+    return config.study.name if "name" in config.study.model_fields_set else None
 
 
 def ingest_digest(config: Config, driver_id: str) -> str:

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data import __version__
-from mad_data.build.commit import OutputLock, StagedOutput, check_build_out
+from mad_data.build.commit import StagedOutput, check_build_out
 from mad_data.build.executor import Executor, LocalExecutor, run_all
 from mad_data.core.config import Config, load_config
 from mad_data.core.errors import InputError
@@ -112,9 +112,6 @@ def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> list[
     return list(stage.function(raw_dir, work_dir, tmp_dir, *stage.params) or [])
 
 
-_Lock = OutputLock  # the build's lock (kept under its old name)
-
-
 def _known_files(finalize) -> Callable[[Path], set[str] | None]:
     """The files an earlier build wrote into a folder, by its manifest (None: no manifest)."""
     extra = set(getattr(finalize, "outputs", ()))
@@ -153,7 +150,6 @@ def run_build(
     result = BuildResult(Path(out_dir))
     executor = executor or LocalExecutor(jobs)
     with StagedOutput(out, "build", "building") as commit, executor:  # a Dask cluster lives for the whole build
-        result.warnings.extend(commit.warnings)
         old = _read_manifest(out)
         staging = commit.staging
         records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
@@ -172,7 +168,7 @@ def run_build(
         if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
             commit.discard()
     result.changed = commit.committed
-    result.warnings.extend(w for w in commit.warnings if w not in result.warnings)
+    result.warnings[:0] = commit.warnings  # old trees that would not go: before the stages' warnings
     return result
 
 

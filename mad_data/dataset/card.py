@@ -95,6 +95,13 @@ GENERIC_DESCRIPTION = (
 )
 
 
+def card_options(options: DatasetSection | None, study_name: str | None = None) -> DatasetSection:
+    """``[dataset]`` with ``study_name`` (``[study].name`` when the study states it) as the name
+    unless ``[dataset].name`` gives one."""
+    options = options or DatasetSection()
+    return options.model_copy(update={"name": study_name}) if not options.name and study_name else options
+
+
 def unstated(options: DatasetSection) -> list[str]:
     """What the dataset card cannot say because ``[dataset]`` (or ``[study].name``) does not."""
     missing = []
@@ -278,9 +285,7 @@ def write_dataset_card(
     """Write ``README.md``, ``croissant.json``, ``SHA256SUMS`` (and ``demonstrations.parquet`` when
     there are demonstrations) into ``processed``; returns them. ``study_name``: ``[study].name``
     when the study states it, the dataset's name unless ``[dataset].name`` gives one."""
-    options = options or DatasetSection()
-    if not options.name and study_name:
-        options = options.model_copy(update={"name": study_name})
+    options = card_options(options, study_name)
     processed = Path(processed)
     if not processed.is_dir():
         raise InputError(processed, "not a folder")
