@@ -148,6 +148,8 @@ def _spill_steps(result: RunResult, folder: Path) -> str | None:
     """Write one run's per-step part file (the part :func:`write_steps` writes for it) and drop
     the table from the result."""
     steps, result.steps = result.steps, None
+    if isinstance(steps, str):  # already written by the worker
+        return steps
     if steps is None or steps.empty:
         return None
     rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
@@ -155,6 +157,14 @@ def _spill_steps(result: RunResult, folder: Path) -> str | None:
         steps[STEP_PART_COLUMNS].astype({c: "float64" for c in _STEP_FLOATS}).reset_index(drop=True), folder / rel
     )
     return rel
+
+
+def _score_and_spill(runs_dir: str, spec, options: EvaluateSection, step_dir: str) -> RunResult:
+    """:func:`score_run` with the run's per-step part written where it was scored: the table
+    never travels back to the calling process (``result.steps`` becomes the part's path)."""
+    result = score_run(runs_dir, spec, options)
+    result.steps = _spill_steps(result, Path(step_dir))
+    return result
 
 
 def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
@@ -191,8 +201,12 @@ def evaluate(
     columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS, "answers": ANSWER_COLUMNS}
     try:
         for start in range(0, len(specs), CHUNK_RUNS):
-            chunk = [(str(root), spec, options) for spec in specs[start : start + CHUNK_RUNS]]
-            results: list[RunResult] = run_all(score_run, chunk, jobs=jobs, progress=tick, executor=executor)
+            batch = specs[start : start + CHUNK_RUNS]
+            if temporary:  # a private folder of this process: the parts are written here
+                chunk, task = [(str(root), spec, options) for spec in batch], score_run
+            else:  # the output's staging folder, which workers see at the same path
+                chunk, task = [(str(root), spec, options, str(step_dir)) for spec in batch], _score_and_spill
+            results: list[RunResult] = run_all(task, chunk, jobs=jobs, progress=tick, executor=executor)
             for result in results:  # reduced to compact records before the next chunk is scored
                 rel = _spill_steps(result, step_dir)
                 if rel:

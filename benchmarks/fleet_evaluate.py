@@ -1,0 +1,226 @@
+"""Fleet benchmark of the evaluator: thousands of framework-format runs, against a pandas reference.
+
+Writes ``--runs`` agent runs in the alignment framework's own log formats (canbus CSV at about
+1 Hz, collision, times and gpt logs, run.toml) for the eight conditions, then
+
+1. times ``mad-data evaluate RUNS --out OUT --jobs J`` (a subprocess, as a user runs it) and reads
+   its peak memory (the largest process of the command, ``ru_maxrss`` of the waited children);
+2. times a straightforward pandas implementation of the same per-run metrics (``pd.read_csv``
+   per file, the simulator clock of docs/evaluate.md, means over moving samples, trapezoid
+   distance, study and whole-run collision rates, per-minute mean speed) in this process;
+3. checks that both agree on every run (relative 1e-9) and prints runs/s, canbus rows/s and the
+   ratio;
+4. with ``--dask-runs N``, evaluates N runs on a Dask ``LocalCluster`` of ``--jobs`` workers
+   (``--executor dask``) and prints the same figures.
+
+Distinct content is generated for ``--pool`` runs (each its own seed, through the sample
+generator's run writer with indices the sample never uses, so no defect is planted); the fleet
+hard-links them round-robin, so 100,000 runs cost the disk of the pool. The evaluator reads every
+run from its own folder as it would on a real fleet; the page cache serves repeated files, which
+favours both sides equally.
+
+    python benchmarks/fleet_evaluate.py                     # 10,000 runs, --jobs 2
+    python benchmarks/fleet_evaluate.py --runs 1000         # a quick run
+    python benchmarks/fleet_evaluate.py --runs 10000 --dask-runs 100000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from mad_data.sample.runs import CONFIG, PROFILES, _run
+
+CONDITIONS = list(PROFILES)
+COLLISION = re.compile(r"collision time ticks: (\d+) run_time_number: (\d+) waypoints: (\d+)")
+TIMES = re.compile(r"run_time_number: (\d+) time ticks: (\d+) waypoints: (\d+)")
+MINUTE_S = 60.0
+
+
+def write_fleet(root: Path, runs: int, pool: int, seed: int = 17) -> int:
+    """``runs`` run folders under ``root``, hard-linked round-robin from ``pool`` generated ones."""
+    pool_dir = root.parent / "pool"
+    sources: list[tuple[str, Path]] = []
+    for i in range(pool):
+        code = CONDITIONS[i % len(CONDITIONS)]
+        folder = pool_dir / code / f"p{i:05d}"
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, text in _run(code, 100 + i, 1000 + i, seed).items():
+            (folder / name).write_text(text, encoding="utf-8")
+        sources.append((code, folder))
+    for i in range(runs):
+        code, src = sources[i % len(sources)]
+        dest = root / code / f"run-{i:06d}"
+        dest.mkdir(parents=True)
+        for f in src.iterdir():
+            os.link(f, dest / f.name)
+    steps = "\n".join(f"{c} = {p['step']}" for c, p in PROFILES.items())
+    (root / "mad-data.toml").write_text(CONFIG.format(steps=steps), encoding="utf-8")
+    full, rest = divmod(runs, len(sources))
+    per_source = [_rows(src) for _, src in sources]
+    return full * sum(per_source) + sum(per_source[:rest])
+
+
+def _rows(folder: Path) -> int:
+    (canbus,) = folder.glob("canbus_log*.csv")
+    with canbus.open("rb") as handle:
+        return sum(1 for _ in handle) - 1
+
+
+# --- the pandas reference ----------------------------------------------------------------------
+
+
+def reference_run(folder: Path, step: float) -> dict:
+    """The run-level metrics of docs/evaluate.md for one clean framework run, with pandas."""
+    (canbus,) = folder.glob("canbus_log*.csv")
+    df = pd.read_csv(canbus)
+    times = [tuple(map(int, m.groups())) for m in TIMES.finditer(_text(folder, "times*.txt"))]
+    hits = [tuple(map(int, m.groups())) for m in COLLISION.finditer(_text(folder, "collision*.txt"))]
+    final = re.search(r"final_ticks\s*=\s*(\d+)", _text(folder, "run.toml"))
+    # the logger's dedup: a line equal to the previous one in run number and waypoints is dropped
+    counted = [h for k, h in enumerate(hits) if k == 0 or (h[1], h[2]) != (hits[k - 1][1], hits[k - 1][2])]
+    before = np.cumsum([0] + [t[1] for t in times])
+    open_ticks = int(final.group(1)) if final else max((h[0] for h in counted if h[1] == len(times)), default=0)
+    ticks = int(before[-1]) + open_ticks
+    wall = df["timestamp"].to_numpy()
+    sim_per_wall = ticks * step / (wall[-1] - wall[0])
+    t = (wall - wall[0]) * sim_per_wall
+    v = df["speed"].to_numpy() / 3.6
+    moving = v > 0
+    cumulative = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2 * np.diff(t))])
+    distance = float(cumulative[-1])
+    at = [(before[min(h[1], len(times))] + h[0]) * step for h in counted]
+    to_last = float(np.interp(max(at), t, cumulative)) if at else distance
+    frame = pd.DataFrame({"minute": np.floor(t / MINUTE_S), "v": v})[moving]
+    whole = frame[frame["minute"] < math.floor(t[-1] / MINUTE_S)]
+    return {
+        "samples": len(df),
+        "moving_samples": int(moving.sum()),
+        "ticks": ticks,
+        "duration_s": float(t[-1]),
+        "mean_speed_mps": float(v[moving].mean()),
+        "mean_throttle_pct": float(df["throttle"].to_numpy()[moving].mean() * 100),
+        "mean_brake_pct": float(df["brake"].to_numpy()[moving].mean() * 100),
+        "distance_speed_m": distance,
+        "collisions": len(counted),
+        "collisions_per_km_study": len(counted) / to_last * 1000 if to_last > 0 else None,
+        "collisions_per_km_whole_run": len(counted) / distance * 1000,
+        "minute_speed": whole.groupby("minute")["v"].mean().to_numpy(),
+    }
+
+
+def _text(folder: Path, pattern: str) -> str:
+    found = list(folder.glob(pattern))
+    return found[0].read_text(encoding="utf-8") if found else ""
+
+
+def reference(root: Path) -> dict[str, dict]:
+    steps = {c: p["step"] for c, p in PROFILES.items()}
+    return {
+        f"{code}/{run.name}": reference_run(run, steps[code])
+        for code in CONDITIONS
+        for run in sorted((root / code).iterdir())
+    }
+
+
+# --- the evaluator -----------------------------------------------------------------------------
+
+
+def evaluate(root: Path, out: Path, jobs: int, executor: str = "local") -> tuple[float, float]:
+    """Wall seconds and peak MB (largest process) of ``mad-data evaluate`` as a subprocess."""
+    command = [sys.executable, "-m", "mad_data.cli", "evaluate", str(root), "--out", str(out), "--jobs", str(jobs)]
+    if executor != "local":
+        command += ["--executor", executor]
+    start = time.perf_counter()
+    done = subprocess.run(command, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if done.returncode not in (0, 1):
+        raise SystemExit(f"mad-data evaluate failed ({done.returncode}): {done.stderr[-2000:]}")
+    return wall, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+
+
+def compare(out: Path, expected: dict[str, dict]) -> list[str]:
+    """Every reference figure against the run record in metrics.json (full precision)."""
+    runs = {r["run_id"]: r for r in json.loads((out / "metrics.json").read_text())["runs"]}
+    problems = []
+    for run_id, want in expected.items():
+        got = runs[run_id]
+        for key, value in want.items():
+            if key == "minute_speed":
+                have = np.array([m["mean_speed_mps"] for m in got["per_minute"] if m["mean_speed_mps"] is not None])
+                same = have.shape == value.shape and np.allclose(have, value, rtol=1e-9, atol=0)
+            elif value is None:
+                same = got[key] is None
+            else:
+                same = got[key] is not None and math.isclose(got[key], value, rel_tol=1e-9, abs_tol=1e-12)
+            if not same:
+                problems.append(f"{run_id} {key}: evaluator {got.get(key, '?')}, pandas {value}")
+    return problems
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=10_000)
+    parser.add_argument("--pool", type=int, default=400)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--dask-runs", type=int, default=0)
+    parser.add_argument("--keep", type=Path, default=None, help="work in DIR and keep it")
+    args = parser.parse_args()
+
+    work = args.keep or Path(tempfile.mkdtemp(prefix="mad-fleet-eval-"))
+    try:
+        root = work / "runs"
+        shutil.rmtree(work, ignore_errors=True)
+        start = time.perf_counter()
+        rows = write_fleet(root, args.runs, min(args.pool, args.runs))
+        print(f"fleet: {args.runs:,} runs, {rows:,} canbus rows, written in {time.perf_counter() - start:.1f} s")
+
+        wall, peak = evaluate(root, work / "out", args.jobs)
+        print(
+            f"mad-data evaluate --jobs {args.jobs}: {wall:.1f} s, {args.runs / wall:,.0f} runs/s, "
+            f"{rows / wall / 1e6:.2f} M rows/s, peak {peak:,.0f} MB (largest process)"
+        )
+        start = time.perf_counter()
+        expected = reference(root)
+        ref = time.perf_counter() - start
+        print(
+            f"pandas reference (1 process): {ref:.1f} s, {args.runs / ref:,.0f} runs/s, "
+            f"{rows / ref / 1e6:.2f} M rows/s; evaluator / reference speed: {ref / wall:.2f}x"
+        )
+        problems = compare(work / "out", expected)
+        print(f"agreement on {len(expected):,} runs x 11 metrics + per-minute speed: {len(problems)} differences")
+        for line in problems[:10]:
+            print("  ", line)
+        counts = json.loads((work / "out" / "metrics.json").read_text())["status_counts"]
+        print(f"run status: {counts}")
+
+        if args.dask_runs:
+            big = work / "dask-runs"
+            big_rows = write_fleet(big, args.dask_runs, min(args.pool, args.dask_runs))
+            shutil.rmtree(work / "out", ignore_errors=True)
+            wall, peak = evaluate(big, work / "dask-out", args.jobs, executor="dask")
+            print(
+                f"mad-data evaluate --executor dask --jobs {args.jobs}, {args.dask_runs:,} runs: {wall:.1f} s, "
+                f"{args.dask_runs / wall:,.0f} runs/s, {big_rows / wall / 1e6:.2f} M rows/s, peak {peak:,.0f} MB"
+            )
+        return 1 if problems else 0
+    finally:
+        if args.keep is None:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
