@@ -186,7 +186,8 @@ def test_runs_are_scored_in_chunks_and_their_steps_not_kept_in_memory(tmp_path, 
     monkeypatch.setattr(api, "_spill_steps", spy)
     chunked = tmp_path / "chunked"
     api.run_evaluation(tmp_path / "runs", chunked, EvaluateSection(figures=False))
-    assert len(kept) == 5 and all(r.steps is None for r in kept)
+    # each run's table is written where it is scored (here, in this process) and never travels back
+    assert len({id(r) for r in kept}) == 5 and all(r.steps is None for r in kept)
     files = sorted(p.relative_to(whole) for p in whole.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(chunked) for p in chunked.rglob("*") if p.is_file())
     assert all((whole / f).read_bytes() == (chunked / f).read_bytes() for f in files)

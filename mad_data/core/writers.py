@@ -25,6 +25,23 @@ def write_csv(frame, path: Path) -> None:
     path.write_text(text, encoding="utf-8")
 
 
+def write_csv_parts(frames, path: Path, columns: list[str]) -> None:
+    """The parts (pandas frames with ``columns``, in order) as one CSV, written part by part:
+    the same bytes as :func:`write_csv` of their concatenation, without holding it."""
+    import pandas as pd
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", encoding="utf-8", newline="") as handle:
+        header = True
+        for frame in frames:
+            if frame.empty:
+                continue
+            handle.write(frame.to_csv(index=False, header=header, float_format=CSV_FLOAT_FORMAT, lineterminator="\n"))
+            header = False
+        if header:  # no rows: the header alone, as write_csv writes an empty table
+            handle.write(pd.DataFrame(columns=columns).to_csv(index=False, lineterminator="\n"))
+
+
 def write_json(data, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")

@@ -9,6 +9,7 @@ in ``n_runs`` and ``n_failed`` and contribute nothing else.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -82,8 +83,11 @@ def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
     return rows
 
 
-def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, options: EvaluateSection) -> list[dict]:
-    """One record per condition that has runs, in the study's order."""
+def aggregate(
+    runs: list[dict], minutes: pd.DataFrame, answers_of: Callable[[str], pd.DataFrame], options: EvaluateSection
+) -> list[dict]:
+    """One record per condition that has runs, in the study's order; ``answers_of(code)`` gives a
+    condition's gpt answer rows (read one condition at a time)."""
     out = []
     codes = sorted({r["condition"] for r in runs}, key=condition_order)
     for code in codes:
@@ -124,9 +128,7 @@ def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, op
             "brake_on_share_pct": _pooled(scored, "brake_on_share_pct", "moving_samples"),
             "across_runs": {c: _spread([r[c] for r in scored]) for c in SPREAD},
             "per_minute": condition_minutes(minutes[minutes["condition"] == code] if not minutes.empty else minutes),
-            "gpt": gpt_stats(
-                answers[answers["condition"] == code] if not answers.empty else answers, with_series=False
-            ),
+            "gpt": gpt_stats(answers_of(code), with_series=False),
         }
         out.append(record)
     return out

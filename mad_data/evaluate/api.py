@@ -28,7 +28,7 @@ from mad_data.build.executor import Executor, run_all
 from mad_data.build.runner import tool_versions
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import toml_validation_error
-from mad_data.core.writers import write_csv, write_json, write_parquet
+from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.conditions import condition_order
@@ -112,6 +112,41 @@ def _clean(value):
     return value
 
 
+class SpilledTable:
+    """A table kept on disk as it grows: each added part (the rows of a chunk of runs, already in
+    output order) is an Arrow IPC file of a private temporary folder, read back on demand, whole
+    or for one condition (the parts list the conditions they hold). Memory stays that of a part;
+    ``close`` (or the owner's finalizer) removes the folder."""
+
+    def __init__(self, columns: list[str], prefix: str = "mad-data-table-"):
+        self.columns = columns
+        self.folder = Path(tempfile.mkdtemp(prefix=prefix))
+        self.parts: list[tuple[Path, frozenset[str]]] = []
+
+    def add(self, frame: pd.DataFrame) -> None:
+        if frame.empty:
+            return
+        from pyarrow import feather
+
+        path = self.folder / f"part-{len(self.parts):06d}.arrow"
+        feather.write_feather(frame.reset_index(drop=True), path, compression="uncompressed")
+        self.parts.append((path, frozenset(frame["condition"].unique())))
+
+    def frames(self, condition: str | None = None):
+        from pyarrow import feather
+
+        for path, conditions in self.parts:
+            if condition is None or condition in conditions:
+                frame = feather.read_feather(path)
+                yield frame if condition is None else frame[frame["condition"] == condition]
+
+    def frame(self, condition: str | None = None) -> pd.DataFrame:
+        return _concat(list(self.frames(condition)), self.columns).reset_index(drop=True)
+
+    def close(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
 @dataclass
 class Evaluation:
     """Everything computed. The per-step table is not held in memory: each run's part file is
@@ -124,7 +159,12 @@ class Evaluation:
     step_files: list[str]
     minutes: pd.DataFrame
     collisions: pd.DataFrame
-    answers: pd.DataFrame
+    answer_parts: SpilledTable
+
+    @property
+    def answers(self) -> pd.DataFrame:
+        """Every gpt answer row, in output order (read back from the spilled parts)."""
+        return self.answer_parts.frame()
 
     @property
     def steps(self) -> pd.DataFrame:
@@ -197,8 +237,12 @@ def evaluate(
     runs: list[dict] = []
     step_files: list[str] = []
     inputs: dict[str, str] = {}
-    parts: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": [], "answers": []}
-    columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS, "answers": ANSWER_COLUMNS}
+    parts: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": []}
+    columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS}
+    # the answers (tens of rows per run) go to disk chunk by chunk: runs are scored in output
+    # order (discover sorts by condition and run id, as the answers table is sorted), so the
+    # sorted parts, in order, are the sorted table
+    answers = SpilledTable(ANSWER_COLUMNS, prefix="mad-data-answers-")
     try:
         for start in range(0, len(specs), CHUNK_RUNS):
             batch = specs[start : start + CHUNK_RUNS]
@@ -215,16 +259,16 @@ def evaluate(
                 inputs.update(result.inputs)
             for name, frames in parts.items():
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))
+            answers.add(_sorted(_concat([r.answers for r in results], ANSWER_COLUMNS), "run_id", "file", "line"))
             del results
+        minutes, collisions = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions"))
+        del parts
+        conditions = [_clean(c) for c in aggregate(runs, minutes, answers.frame, options)]
     except BaseException:
+        answers.close()
         if temporary:
             shutil.rmtree(step_dir, ignore_errors=True)
         raise
-    minutes, collisions, answers = (
-        _concat(parts[name], columns[name]) for name in ("minutes", "collisions", "answers")
-    )
-    del parts
-    conditions = [_clean(c) for c in aggregate(runs, minutes, answers, options)]
     comparisons = _clean(compare(minutes, conditions, options))
     if (root / RUNS_TOML).is_file():
         inputs[RUNS_TOML] = hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()
@@ -249,6 +293,7 @@ def evaluate(
         }
     )
     evaluation = Evaluation(metrics, step_dir, step_files, minutes, collisions, answers)
+    weakref.finalize(evaluation, answers.close)
     if temporary:
         weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
     return evaluation
@@ -352,7 +397,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_csv(_sorted(evaluation.minutes, "run_id", "minute"), folder / "per_minute.csv")
     write_csv(condition_minute_table(metrics), folder / "condition_minutes.csv")
     write_csv(_sorted(evaluation.collisions, "run_id", "line"), folder / "collisions.csv")
-    write_csv(_sorted(evaluation.answers, "run_id", "file", "line"), folder / "gpt_answers.csv")
+    write_csv_parts(evaluation.answer_parts.frames(), folder / "gpt_answers.csv", ANSWER_COLUMNS)
     comparisons = dumped["comparisons"]
     kw = [
         {**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}

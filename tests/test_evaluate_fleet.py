@@ -1,0 +1,76 @@
+"""Fleet-scale evaluation: the gpt answers are spilled to disk chunk by chunk and written back
+part by part, with the same bytes as when the whole table was held; the per-step parts are
+written where the run is scored; the fleet benchmark's pandas reference agrees with the
+evaluator on every run."""
+
+import gc
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from mad_data.core.writers import write_csv, write_csv_parts
+from mad_data.evaluate import api, load_options, run_evaluation
+from mad_data.evaluate.gptstats import ANSWER_COLUMNS
+from mad_data.sample.runs import write_runs
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import fleet_evaluate  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("sample") / "runs"
+    write_runs(folder)
+    return folder
+
+
+def test_chunked_answers_give_the_same_bytes_and_the_spill_goes_with_the_evaluation(runs, tmp_path, monkeypatch):
+    options, config = load_options(None, runs)
+    options = options.model_copy(update={"figures": False})
+    whole = run_evaluation(runs, tmp_path / "whole", options, config_file=config)
+    monkeypatch.setattr(api, "CHUNK_RUNS", 5)  # 24 runs: five parts, conditions split across them
+    chunked = run_evaluation(runs, tmp_path / "chunked", options, jobs=2, config_file=config)
+    assert whole.files == chunked.files
+    for rel in whole.files:
+        assert (tmp_path / "whole" / rel).read_bytes() == (tmp_path / "chunked" / rel).read_bytes(), rel
+    answers = pd.read_csv(tmp_path / "chunked" / "gpt_answers.csv")
+    assert len(answers) > 1000 and answers["run_id"].is_monotonic_increasing
+
+    evaluation = api.evaluate(runs, options)
+    spill = evaluation.answer_parts.folder
+    assert len(evaluation.answer_parts.parts) == 5 and spill.is_dir()
+    assert evaluation.answers["run_id"].tolist() == answers["run_id"].tolist()
+    fc = evaluation.answer_parts.frame("FC")
+    assert set(fc["condition"]) == {"FC"} and len(fc) == (answers["condition"] == "FC").sum()
+    del evaluation
+    gc.collect()
+    assert not spill.exists()
+
+
+def test_write_csv_parts_is_write_csv_of_the_concatenation(tmp_path):
+    a = pd.DataFrame({"x": [1.5, 2.25], "n": pd.array([1, None], dtype="Int64"), "s": ["a", "b,c"]})
+    b = pd.DataFrame({"x": [3.0], "n": pd.array([None], dtype="Int64"), "s": ['q"uote']})
+    write_csv(pd.concat([a, b], ignore_index=True), tmp_path / "whole.csv")
+    write_csv_parts([a, pd.DataFrame(columns=a.columns), b], tmp_path / "parts.csv", list(a.columns))
+    assert (tmp_path / "parts.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()
+    write_csv_parts([], tmp_path / "empty.csv", ANSWER_COLUMNS)
+    assert (tmp_path / "empty.csv").read_text() == ",".join(ANSWER_COLUMNS) + "\n"
+
+
+def test_the_benchmarks_pandas_reference_agrees_with_the_evaluator(tmp_path):
+    root = tmp_path / "runs"
+    rows = fleet_evaluate.write_fleet(root, runs=24, pool=12)
+    assert rows > 24 * 800  # about 15 wall-clock minutes at 1 Hz per run
+    assert sum(1 for _ in root.glob("*/run-*")) == 24
+    out = tmp_path / "out"
+    options, config = load_options(None, root)
+    run_evaluation(root, out, options.model_copy(update={"figures": False}), config_file=config)
+    expected = fleet_evaluate.reference(root)
+    assert len(expected) == 24
+    assert fleet_evaluate.compare(out, expected) == []
+    # and the comparison can fail: a reference that is off by one part in a million is caught
+    first = next(iter(expected))
+    expected[first]["mean_speed_mps"] *= 1 + 1e-6
+    assert [p.split(":")[0] for p in fleet_evaluate.compare(out, expected)] == [f"{first} mean_speed_mps"]
