@@ -27,23 +27,29 @@ def gpt_stats(answers: pd.DataFrame, with_series: bool = True) -> dict | None:
     """``GptStats`` of these answer rows (in log order), or None when there are none."""
     if answers is None or answers.empty:
         return None
-    driver = answers[answers["role"] == "driver"]
-    coach = answers[answers["role"] == "coach"]
+    # plain arrays: a run has tens of rows, and pandas' per-operation cost would dominate
+    role = answers["role"].to_numpy(dtype=object)
+    parse = answers["parse"].to_numpy(dtype=object)
+    is_driver, is_coach = role == "driver", role == "coach"
+    driver = answers["action"].to_numpy(dtype=object)[is_driver]
+    evaluation = answers["evaluation"].to_numpy(dtype=object)[is_coach]
     actions = {a: 0 for a in ACTIONS}
     actions["other"] = 0
-    for action in driver["action"]:
+    for action in driver:
         actions[action if action in actions and action != "other" else "other"] += 1
-    latency = answers["latency_s"].dropna().to_numpy(dtype=np.float64)
-    good, bad = int((coach["evaluation"] == "good").sum()), int((coach["evaluation"] == "bad").sum())
-    lengths = [int(v) for v in coach["guideline_chars"].dropna()]
+    latency = answers["latency_s"].to_numpy(dtype=np.float64, na_value=np.nan)
+    latency = latency[~np.isnan(latency)]
+    good, bad = int((evaluation == "good").sum()), int((evaluation == "bad").sum())
+    lengths = [int(v) for v in answers["guideline_chars"][is_coach].dropna()]
+    failed = int((parse == "failed").sum())
     return {
         "answers": int(len(answers)),
-        "driver_answers": int(len(driver)),
-        "coach_answers": int(len(coach)),
-        "unknown_role": int((answers["role"] == "unknown").sum() - (answers["parse"] == "failed").sum()),
-        "parsed_json": int((answers["parse"] == "json").sum()),
-        "repaired": int((answers["parse"] == "repaired").sum()),
-        "parse_failed": int((answers["parse"] == "failed").sum()),
+        "driver_answers": int(is_driver.sum()),
+        "coach_answers": int(is_coach.sum()),
+        "unknown_role": int((role == "unknown").sum() - failed),
+        "parsed_json": int((parse == "json").sum()),
+        "repaired": int((parse == "repaired").sum()),
+        "parse_failed": failed,
         "actions": actions,
         "latency_n": int(latency.size),
         "latency_mean_s": float(latency.mean()) if latency.size else None,

@@ -149,9 +149,6 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
     if spec.meta:
         inputs[spec.meta] = sha256_of(root / spec.meta)
     answers = _frame([], ANSWER_COLUMNS)
-    empty = RunResult(
-        out, _frame([], STEP_COLUMNS), _frame([], MINUTE_COLUMNS), _frame([], COLLISION_COLUMNS), answers, inputs
-    )
     try:
         if spec.problem:
             raise RunFailure(None, spec.problem)
@@ -165,8 +162,9 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
         out["reasons"] = problems.texts() + [failure.text()]
         out["notes"] = notes
         out["gpt"] = gpt_stats(answers)
-        empty.answers = answers
-        return empty
+        return RunResult(
+            out, _frame([], STEP_COLUMNS), _frame([], MINUTE_COLUMNS), _frame([], COLLISION_COLUMNS), answers, inputs
+        )
     result.answers = answers
     result.inputs = inputs
     out["gpt"] = gpt_stats(answers)
@@ -177,34 +175,33 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
 
 
 def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems) -> pd.DataFrame:
-    rows = []
+    read: list[tuple[str, list]] = []
     for rel in spec.files.get("gpt", ()):
         if not (root / rel).is_file():
             problems.add(rel, None, "gpt-missing", "no such file")
             continue
         try:
-            answers = gpt.read_gpt_log(root / rel, rel, options.gpt_repair, problems, options.max_inflated_bytes)
+            read.append(
+                (rel, gpt.read_gpt_log(root / rel, rel, options.gpt_repair, problems, options.max_inflated_bytes))
+            )
         except RunFailure as failure:
             problems.add(rel, failure.line, "gpt-file", failure.message)
-            continue
-        for a in answers:
-            rows.append(
-                {
-                    "run_id": spec.run_id,
-                    "condition": spec.condition,
-                    "file": rel,
-                    "line": a.line,
-                    "role": a.role,
-                    "parse": a.parse,
-                    "action": a.action,
-                    "evaluation": a.evaluation,
-                    "guideline_chars": a.guideline_chars,
-                    "latency_s": a.latency_s,
-                    "error": a.error,
-                }
-            )
-    frame = _frame(rows, ANSWER_COLUMNS)
-    return frame.astype({"line": "int64", "guideline_chars": "Int64", "latency_s": "float64"})
+    answers = [a for _, found in read for a in found]
+    files = [rel for rel, found in read for _ in found]
+    columns = {
+        "run_id": [spec.run_id] * len(answers),
+        "condition": [spec.condition] * len(answers),
+        "file": files,
+        "line": np.array([a.line for a in answers], dtype=np.int64),
+        "role": [a.role for a in answers],
+        "parse": [a.parse for a in answers],
+        "action": [a.action for a in answers],
+        "evaluation": [a.evaluation for a in answers],
+        "guideline_chars": pd.array([a.guideline_chars for a in answers], dtype="Int64"),
+        "latency_s": np.array([np.nan if a.latency_s is None else a.latency_s for a in answers], dtype=np.float64),
+        "error": [a.error for a in answers],
+    }
+    return pd.DataFrame({c: columns[c] for c in ANSWER_COLUMNS})
 
 
 def _dedup(collisions: list[Collision], options: EvaluateSection, generic_run: bool, notes: list[str]) -> None:

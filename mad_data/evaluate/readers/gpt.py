@@ -11,6 +11,7 @@ are not JSON at all. :func:`parse_answer` says which: ``json`` (parsed as is), `
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import re
 from dataclasses import dataclass
@@ -83,10 +84,20 @@ def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str 
     return "repaired", value, None
 
 
+_SEPARATORS = re.compile(r"[\s_-]+")
+
+
+@functools.lru_cache(maxsize=4096)
+def _folded(name: str) -> str:
+    """A key as compared: without spaces, underscores and hyphens, lower case (cached: answers
+    repeat the same few keys)."""
+    return _SEPARATORS.sub("", name).lower()
+
+
 def _key(obj: dict, *names: str):
-    wanted = {re.sub(r"[\s_-]+", "", n).lower() for n in names}
+    wanted = {_folded(n) for n in names}
     for key, value in obj.items():
-        if re.sub(r"[\s_-]+", "", str(key)).lower() in wanted:
+        if _folded(str(key)) in wanted:
             return value
     return None
 
