@@ -12,11 +12,19 @@ CSV_FLOAT_FORMAT = "%.6f"
 def write_parquet(frame, path: Path) -> None:
     """A pandas frame as zstd Parquet without pandas metadata (the same table, the same bytes)."""
     import pyarrow as pa
+
+    write_table(pa.Table.from_pandas(frame, preserve_index=False), path)
+
+
+def write_table(table, path: Path) -> None:
+    """An Arrow table as :func:`write_parquet` writes a frame: zstd, statistics, no dictionary,
+    no schema metadata."""
     import pyarrow.parquet as pq
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    table = pa.Table.from_pandas(frame, preserve_index=False).replace_schema_metadata(None)
-    pq.write_table(table, path, compression="zstd", write_statistics=True, use_dictionary=False)
+    pq.write_table(
+        table.replace_schema_metadata(None), path, compression="zstd", write_statistics=True, use_dictionary=False
+    )
 
 
 def write_csv(frame, path: Path) -> None:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote, unquote
 
+import numpy as np
 import pandas as pd
 from pydantic import ValidationError
 
@@ -28,7 +29,7 @@ from mad_data.build.executor import Executor, run_all
 from mad_data.build.runner import tool_versions
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import toml_validation_error
-from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
+from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet, write_table
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.conditions import condition_order
@@ -193,10 +194,26 @@ def _spill_steps(result: RunResult, folder: Path) -> str | None:
     if steps is None or steps.empty:
         return None
     rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
-    write_parquet(
-        steps[STEP_PART_COLUMNS].astype({c: "float64" for c in _STEP_FLOATS}).reset_index(drop=True), folder / rel
-    )
+    write_table(_step_table(steps), folder / rel)
     return rel
+
+
+def _step_table(steps: pd.DataFrame):
+    """A run's per-step part as an Arrow table, column by column (the table ``write_parquet``
+    would make of it, without pandas' per-frame conversion cost, which dominates at a thousand
+    rows): floats as float64 with NaN as null, ``run_id`` as large_string."""
+    import pyarrow as pa
+
+    columns = {}
+    for name in STEP_PART_COLUMNS:
+        values = steps[name]
+        if name in _STEP_FLOATS:
+            columns[name] = pa.array(values.to_numpy(dtype=np.float64, na_value=np.nan), from_pandas=True)
+        elif name == "run_id":
+            columns[name] = pa.array(values.to_numpy(dtype=object), type=pa.large_string())
+        else:
+            columns[name] = pa.array(values.to_numpy())
+    return pa.table(columns)
 
 
 def _score_and_spill(runs_dir: str, spec, options: EvaluateSection, step_dir: str) -> RunResult:
