@@ -178,7 +178,9 @@ class Evaluation:
 
 
 #: runs scored per call of the executor: results are reduced to compact records between calls
-CHUNK_RUNS = 64
+CHUNK_RUNS = 256
+#: at most this many runs per executor task
+BATCH_RUNS = 16
 
 
 def _partition_condition(rel: str) -> str:
@@ -189,8 +191,10 @@ def _spill_steps(result: RunResult, folder: Path) -> str | None:
     """Write one run's per-step part file (the part :func:`write_steps` writes for it) and drop
     the table from the result."""
     steps, result.steps = result.steps, None
-    if isinstance(steps, str):  # already written by the worker
-        return steps
+    return _write_steps(steps, folder)
+
+
+def _write_steps(steps: pd.DataFrame | None, folder: Path) -> str | None:
     if steps is None or steps.empty:
         return None
     rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
@@ -216,12 +220,51 @@ def _step_table(steps: pd.DataFrame):
     return pa.table(columns)
 
 
-def _score_and_spill(runs_dir: str, spec, options: EvaluateSection, step_dir: str) -> RunResult:
-    """:func:`score_run` with the run's per-step part written where it was scored: the table
-    never travels back to the calling process (``result.steps`` becomes the part's path)."""
-    result = score_run(runs_dir, spec, options)
-    result.steps = _spill_steps(result, Path(step_dir))
-    return result
+@dataclass
+class _Batch:
+    """What a batch of runs scored on a worker sends back: compact records and small tables
+    (the per-step tables are written on the worker, or carried back when there is no shared
+    folder to write them into)."""
+
+    metrics: list[dict] = field(default_factory=list)
+    step_files: list[str] = field(default_factory=list)
+    steps: list[pd.DataFrame] = field(default_factory=list)
+    minutes: pd.DataFrame | None = None
+    collisions: pd.DataFrame | None = None
+    answers: pd.DataFrame | None = None
+    inputs: dict[str, str] = field(default_factory=dict)
+
+
+def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir: str | None) -> _Batch:
+    """Score ``specs`` in order (one executor task: at fleet scale a task per run costs more in
+    scheduling and pickling than the run's scoring); each run's per-step part goes into
+    ``step_dir`` where it is scored (the output's staging folder, which workers see at the same
+    path), or back to the caller when ``step_dir`` is None."""
+    batch = _Batch()
+    tables: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": [], "answers": []}
+    for spec in specs:
+        result = score_run(runs_dir, spec, options)
+        if step_dir is None:
+            batch.steps.append(result.steps)
+            result.steps = None
+        else:
+            rel = _spill_steps(result, Path(step_dir))
+            if rel:
+                batch.step_files.append(rel)
+        batch.metrics.append(_clean(result.metrics))
+        batch.inputs.update(result.inputs)
+        for name, frames in tables.items():
+            frames.append(getattr(result, name))
+    batch.minutes = _concat(tables["minutes"], MINUTE_COLUMNS)
+    batch.collisions = _concat(tables["collisions"], COLLISION_COLUMNS)
+    batch.answers = _concat(tables["answers"], ANSWER_COLUMNS)
+    return batch
+
+
+def _batch_size(runs: int, workers: int) -> int:
+    """Runs per task: up to :data:`BATCH_RUNS`, and at least four tasks per worker and chunk so
+    that the workers stay balanced."""
+    return max(1, min(BATCH_RUNS, math.ceil(runs / (4 * max(1, workers)))))
 
 
 def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
@@ -250,7 +293,13 @@ def evaluate(
     temporary = step_dir is None
     if temporary:
         step_dir = Path(tempfile.mkdtemp(prefix="mad-data-steps-"))
-    tick = progress("scoring runs", len(specs)) if progress else None
+    workers = getattr(executor, "jobs", None) or jobs
+    chunks = []
+    for start in range(0, len(specs), CHUNK_RUNS):
+        chunk = specs[start : start + CHUNK_RUNS]
+        size = _batch_size(len(chunk), workers)
+        chunks.append([chunk[i : i + size] for i in range(0, len(chunk), size)])
+    tick = progress("scoring runs (in batches)", sum(map(len, chunks))) if progress else None
     runs: list[dict] = []
     step_files: list[str] = []
     inputs: dict[str, str] = {}
@@ -260,19 +309,18 @@ def evaluate(
     # order (discover sorts by condition and run id, as the answers table is sorted), so the
     # sorted parts, in order, are the sorted table
     answers = SpilledTable(ANSWER_COLUMNS, prefix="mad-data-answers-")
+    shared = None if temporary else str(step_dir)  # a temporary folder is this process's own
     try:
-        for start in range(0, len(specs), CHUNK_RUNS):
-            batch = specs[start : start + CHUNK_RUNS]
-            if temporary:  # a private folder of this process: the parts are written here
-                chunk, task = [(str(root), spec, options) for spec in batch], score_run
-            else:  # the output's staging folder, which workers see at the same path
-                chunk, task = [(str(root), spec, options, str(step_dir)) for spec in batch], _score_and_spill
-            results: list[RunResult] = run_all(task, chunk, jobs=jobs, progress=tick, executor=executor)
+        for batches in chunks:
+            arguments = [(str(root), batch, options, shared) for batch in batches]
+            results: list[_Batch] = run_all(_score_batch, arguments, jobs=jobs, progress=tick, executor=executor)
             for result in results:  # reduced to compact records before the next chunk is scored
-                rel = _spill_steps(result, step_dir)
-                if rel:
-                    step_files.append(rel)
-                runs.append(_clean(result.metrics))
+                for steps in result.steps:
+                    rel = _write_steps(steps, step_dir)
+                    if rel:
+                        step_files.append(rel)
+                step_files.extend(result.step_files)
+                runs.extend(result.metrics)
                 inputs.update(result.inputs)
             for name, frames in parts.items():
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))
