@@ -7,7 +7,8 @@ Writes ``--runs`` agent runs in the alignment framework's own log formats (canbu
    its peak memory (the largest process of the command, ``ru_maxrss`` of the waited children);
 2. times a straightforward pandas implementation of the same per-run metrics (``pd.read_csv``
    per file, the simulator clock of docs/evaluate.md, means over moving samples, trapezoid
-   distance, study and whole-run collision rates, per-minute mean speed) in this process;
+   distance, study and whole-run collision rates, per-minute mean speed, gpt answers and their
+   mean latency) in this process;
 3. checks that both agree on every run (relative 1e-9) and prints runs/s, canbus rows/s and the
    ratio;
 4. with ``--dask-runs N``, evaluates N runs on a Dask ``LocalCluster`` of ``--jobs`` workers
@@ -105,6 +106,9 @@ def reference_run(folder: Path, step: float) -> dict:
     at = [(before[min(h[1], len(times))] + h[0]) * step for h in counted]
     to_last = float(np.interp(max(at), t, cumulative)) if at else distance
     frame = pd.DataFrame({"minute": np.floor(t / MINUTE_S), "v": v})[moving]
+    (log,) = folder.glob("gpt_log*.csv")
+    gpt = pd.read_csv(log)
+    latency = (pd.to_datetime(gpt["time_r"]) - pd.to_datetime(gpt["time_s"])).dt.total_seconds()
     whole = frame[frame["minute"] < math.floor(t[-1] / MINUTE_S)]
     return {
         "samples": len(df),
@@ -119,6 +123,8 @@ def reference_run(folder: Path, step: float) -> dict:
         "collisions_per_km_study": len(counted) / to_last * 1000 if to_last > 0 else None,
         "collisions_per_km_whole_run": len(counted) / distance * 1000,
         "minute_speed": whole.groupby("minute")["v"].mean().to_numpy(),
+        "gpt.answers": len(gpt),
+        "gpt.latency_mean_s": float(latency.mean()),
     }
 
 
@@ -162,6 +168,8 @@ def compare(out: Path, expected: dict[str, dict]) -> list[str]:
             if key == "minute_speed":
                 have = np.array([m["mean_speed_mps"] for m in got["per_minute"] if m["mean_speed_mps"] is not None])
                 same = have.shape == value.shape and np.allclose(have, value, rtol=1e-9, atol=0)
+            elif key.startswith("gpt."):
+                same = math.isclose(got["gpt"][key[4:]], value, rel_tol=1e-9)
             elif value is None:
                 same = got[key] is None
             else:
@@ -201,7 +209,7 @@ def main() -> int:
             f"{rows / ref / 1e6:.2f} M rows/s; evaluator / reference speed: {ref / wall:.2f}x"
         )
         problems = compare(work / "out", expected)
-        print(f"agreement on {len(expected):,} runs x 11 metrics + per-minute speed: {len(problems)} differences")
+        print(f"agreement on {len(expected):,} runs x 13 metrics + per-minute speed: {len(problems)} differences")
         for line in problems[:10]:
             print("  ", line)
         counts = json.loads((work / "out" / "metrics.json").read_text())["status_counts"]

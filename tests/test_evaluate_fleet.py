@@ -74,3 +74,20 @@ def test_the_benchmarks_pandas_reference_agrees_with_the_evaluator(tmp_path):
     first = next(iter(expected))
     expected[first]["mean_speed_mps"] *= 1 + 1e-6
     assert [p.split(":")[0] for p in fleet_evaluate.compare(out, expected)] == [f"{first} mean_speed_mps"]
+
+
+def test_a_latency_between_datetimes_is_exact_to_the_microsecond(tmp_path):
+    from mad_data.evaluate.readers import Problems
+    from mad_data.evaluate.readers.gpt import read_gpt_log
+
+    log = tmp_path / "gpt_log_1.csv"
+    log.write_text(
+        "time_s,time_r,message,response\n"
+        '2024-06-11 06:14:17.052490,2024-06-11 06:14:18.779817,m,"{""Action"": ""stop""}"\n'
+        '2024-06-11T06:14:17.000001+02:00,2024-06-11T04:14:17.500000+00:00,m,"{""Action"": ""stop""}"\n'
+        '1718086452.25,1718086453.75,m,"{""Action"": ""stop""}"\n',
+        encoding="utf-8",
+    )
+    answers = read_gpt_log(log, "gpt_log_1.csv", True, Problems())
+    # was 1.7273271083831787: seconds since 1970 as floats keep only about a quarter microsecond
+    assert [a.latency_s for a in answers] == [1.727327, 0.499999, 1.5]

@@ -15,7 +15,7 @@ import functools
 import json
 import re
 from dataclasses import dataclass
-from datetime import datetime
+from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 from mad_data.core.records import Action
@@ -123,10 +123,16 @@ def classify(obj: dict) -> tuple[str, str | None, str | None, int | None]:
     return "unknown", None, None, None
 
 
-def _time(text: str) -> float | None:
+_EPOCH = datetime(1970, 1, 1)
+
+
+def _time(text: str) -> float | int | None:
+    """A time stamp in microseconds: a number of seconds as written (float), or a datetime as an
+    exact whole number of microseconds (naive ones from 1970-01-01: only differences are used),
+    so that a latency between two datetimes carries no rounding of the epoch's magnitude."""
     value = text.strip()
     try:
-        return float(value)
+        return float(value) * 1e6
     except ValueError:
         pass
     try:
@@ -134,8 +140,8 @@ def _time(text: str) -> float | None:
     except ValueError:
         return None
     if moment.tzinfo is not None:
-        return moment.timestamp()
-    return (moment - datetime(1970, 1, 1)).total_seconds()  # naive: only differences are used
+        moment = moment.astimezone(timezone.utc).replace(tzinfo=None)
+    return (moment - _EPOCH) // timedelta(microseconds=1)
 
 
 def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: int | None = None) -> list[Answer]:
@@ -172,9 +178,11 @@ def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: 
                     f"time_s/time_r are not datetimes: {fields[index['time_s']]!r}, {fields[index['time_r']]!r}",
                 )
             elif received < sent:
-                problems.add(rel, line, "gpt-latency", f"answer received {sent - received:.3f} s before it was sent")
+                problems.add(
+                    rel, line, "gpt-latency", f"answer received {(sent - received) / 1e6:.3f} s before it was sent"
+                )
             else:
-                latency = received - sent
+                latency = (received - sent) / 1e6
             outcome, obj, error = parse_answer(fields[index["response"]], repair)
             role, action, evaluation, guideline = classify(obj) if obj is not None else ("unknown", None, None, None)
             answers.append(Answer(line, latency, outcome, role, action, evaluation, guideline, error))
