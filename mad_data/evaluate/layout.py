@@ -14,6 +14,7 @@ makes that run ``failed`` and is reported with it.
 from __future__ import annotations
 
 import fnmatch
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -92,14 +93,19 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
     source = folder.relative_to(root).as_posix()
     if _outside(root, folder):
         return RunSpec(run_id, code, source, {}, None, problem=_escape(root, folder))
-    for path in sorted(folder.iterdir(), key=lambda p: p.name):
-        role = _role(path.name) if path.is_file() else None
-        if role or path.name == RUN_META:
-            if _outside(root, path):
+    # the folder is inside the runs folder, so an entry of it can only leave by being a link
+    # itself: resolving is needed for links alone (os.scandir knows which, without a call)
+    with os.scandir(folder) as entries:
+        listed = sorted(entries, key=lambda e: e.name)
+    for entry in listed:
+        path = folder / entry.name
+        role = _role(entry.name) if entry.is_file() else None
+        if role or entry.name == RUN_META:
+            if entry.is_symlink() and _outside(root, path):
                 escapes.append(_escape(root, path))
                 continue
         if role:
-            files.setdefault(role, []).append(path.relative_to(root).as_posix())
+            files.setdefault(role, []).append(f"{source}/{entry.name}" if source != "." else entry.name)
     problem = escapes[0] if escapes else None
     doubled = [(role, names) for role, names in files.items() if role in SINGLE and len(names) > 1]
     if problem:
