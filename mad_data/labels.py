@@ -98,12 +98,23 @@ def _throttle_part(
 
 
 def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
-    """Deviations, z-scores, outlier tests and labels for a cohort.
+    """Deviations, z-scores, outlier tests and labels for a cohort, with the labels' sensitivity
+    to the outlier test and its parameters (``cohort["sensitivity"]``, see
+    :func:`label_sensitivity`) and the questionnaire's counts before and
+    after the label rule (``cohort["questionnaire"]``).
 
     ``table``: rows with ``driver_id``, ``mean_speed_mps``, ``mean_throttle_pct`` (None where a
     driver has no driving data); ``mdsi``: driver → :class:`~mad_data.survey.mdsi.DriverScores`
     (absent: no questionnaire); ``options``: the config's ``[style]`` section.
     Returns the per-driver columns (in table order) and the cohort figures."""
+    rows, cohort = label_cohort(table, mdsi, options)
+    cohort["sensitivity"] = label_sensitivity(table, mdsi, options, rows)
+    cohort["questionnaire"] = questionnaire_counts(rows, mdsi)
+    return rows, cohort
+
+
+def label_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
+    """:func:`assess_cohort` under one setting of the options, without the sensitivity grid."""
     rows = [dict(r) for r in table]
     cohort: dict = {"drivers": len(rows), "outlier_test": options.speed_test, "throttle_rule": options.throttle_rule}
     for channel, column in (("speed", "mean_speed_mps"), ("throttle", "mean_throttle_pct")):
@@ -171,3 +182,120 @@ def assess_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
 def _clean(value) -> float | None:
     value = float(value)
     return None if math.isnan(value) else value
+
+
+# -- how robust the labels are -----------------------------------------------------------------
+
+#: the settings the labels are recomputed under (the configured ones are always added)
+SENSITIVITY_ALPHAS = (0.01, 0.05, 0.10)
+SENSITIVITY_MAX_OUTLIERS = tuple(range(1, 9))
+SENSITIVITY_Z_THRESHOLDS = (2.0, 2.5, 3.0)
+SENSITIVITY_IQR_K = (1.0, 1.5, 3.0)
+#: Rosner (1983): the generalised ESD's approximate critical values are very accurate for n >= 25
+ESD_ACCURATE_N = 25
+_PARAMETER = {"esd": "max_outliers", "z": "z_threshold", "iqr": "iqr_k"}
+
+
+def sensitivity_grid(options, n: int) -> list[dict]:
+    """The settings of :func:`label_sensitivity`: the generalised ESD under every ``alpha`` ×
+    ``max_outliers`` of the grid, the z-score under every threshold, the IQR fences under every
+    k; the configured value of each is in its grid."""
+    default_max = options.max_outliers or max(1, n // 4)
+    cells = [
+        {"test": "esd", "alpha": alpha, "max_outliers": m}
+        for alpha in sorted({*SENSITIVITY_ALPHAS, options.alpha})
+        for m in sorted({*SENSITIVITY_MAX_OUTLIERS, default_max})
+    ]
+    cells += [{"test": "z", "z_threshold": t} for t in sorted({*SENSITIVITY_Z_THRESHOLDS, options.z_threshold})]
+    cells += [{"test": "iqr", "iqr_k": k} for k in sorted({*SENSITIVITY_IQR_K, options.iqr_k})]
+    for cell in cells:
+        cell["configured"] = cell["test"] == options.speed_test and all(
+            cell[key] == (default_max if key == "max_outliers" else getattr(options, key))
+            for key in cell
+            if key not in ("test", "configured")
+        )
+    return cells
+
+
+def label_sensitivity(table, mdsi: dict, options, rows: list[dict] | None = None) -> dict:
+    """The labels the rule gives under each setting of :func:`sensitivity_grid`, how many
+    drivers keep their configured label in every setting (overall and per test), and the
+    caveats (the ESD's critical values below n = 25). ``rows``: the configured labelling, when
+    already computed."""
+    rows = rows if rows is not None else label_cohort(table, mdsi, options)[0]
+    n = sum(r["speed_dev_pct"] is not None for r in rows)
+    if n < 3:
+        return {"note": "fewer than 3 drivers with speed data: no outlier tests, no sensitivity"}
+    configured = {r["driver_id"]: r["label"] for r in rows}
+    cells = sensitivity_grid(options, n)
+    seen: dict[str, list[str]] = {d: [] for d in configured}
+    for cell in cells:
+        update = {"speed_test": cell["test"], **{k: v for k, v in cell.items() if k not in ("test", "configured")}}
+        labelled, _ = label_cohort(table, mdsi, options.model_copy(update=update))
+        cell["speed_outliers"] = sum(bool(r[f"speed_{cell['test']}_outlier"]) for r in labelled)
+        cell["labels"] = {s: sorted(r["driver_id"] for r in labelled if r["label"] == s) for s in ("risky", "cautious")}
+        cell["changed"] = sorted(r["driver_id"] for r in labelled if r["label"] != configured[r["driver_id"]])
+        for r in labelled:
+            seen[r["driver_id"]].append(r["label"])
+    changing = {d: labels for d, labels in seen.items() if set(labels) != {configured[d]}}
+    by_test = {}
+    for test in OUTLIER_TESTS:
+        changed = {d for cell in cells if cell["test"] == test for d in cell["changed"]}
+        by_test[test] = {
+            "settings": sum(cell["test"] == test for cell in cells),
+            "parameter": _PARAMETER[test],
+            "stable": len(configured) - len(changed),
+        }
+    notes = []
+    if n < ESD_ACCURATE_N:
+        notes.append(
+            f"n = {n} drivers is below {ESD_ACCURATE_N}: the generalised ESD's critical values are "
+            f"approximations that Rosner (1983) found very accurate for n >= {ESD_ACCURATE_N} and "
+            "reasonably accurate for n >= 15"
+        )
+    return {
+        "n": n,
+        "settings": len(cells),
+        "grid": cells,
+        "drivers": len(configured),
+        "stable": len(configured) - len(changing),
+        "by_test": by_test,
+        "changing": [
+            {
+                "driver_id": d,
+                "label": configured[d],
+                "kept": labels.count(configured[d]),
+                **{s: labels.count(s) for s in ("risky", "cautious", "unlabelled")},
+            }
+            for d, labels in sorted(changing.items())
+        ],
+        "notes": notes,
+    }
+
+
+def questionnaire_counts(rows: list[dict], mdsi: dict) -> dict:
+    """The drivers' questionnaire before and after the label rule: per roster group and in all,
+    how many drivers answered the MDSI, the style each reported (``missing``: no answers or an
+    incomplete style score), and the labels the rule gave them (before any label given in
+    drivers.csv replaces it)."""
+    styles = ("risky", "cautious", "none", "missing")
+
+    def reported(driver_id: str) -> str:
+        scores = mdsi.get(driver_id)
+        if scores is None or (scores.risky is None and scores.cautious is None):
+            return "missing"
+        return scores.style
+
+    def count(members: list[dict]) -> dict:
+        return {
+            "drivers": len(members),
+            "mdsi_answered": sum(r["driver_id"] in mdsi for r in members),
+            "reported": {s: sum(reported(r["driver_id"]) == s for r in members) for s in styles},
+            "labelled_by_rule": {s: sum(r["label"] == s for r in members) for s in ("risky", "cautious", "unlabelled")},
+        }
+
+    groups = sorted({r.get("group") or "" for r in rows})
+    return {
+        "all": count(rows),
+        "groups": {g: count([r for r in rows if (r.get("group") or "") == g]) for g in groups},
+    }

@@ -62,6 +62,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         upstream=upstream,
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
+        revision="2",  # 2: cohort.json carries the label sensitivity and the questionnaire counts
     )
     from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations
 
@@ -86,6 +87,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         upstream=("drivers.csv", "cohort.json", *demos),
         output_dirs=("report",),
         config_sha256=config.section_digest("report"),
+        revision="2",  # 2: the cohort section shows the label sensitivity and the questionnaire counts
     )
     return [*levels, [report]]
 

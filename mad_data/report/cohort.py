@@ -8,6 +8,7 @@ from pathlib import Path
 
 from mad_data.core.records import MDSI_COLUMNS
 from mad_data.report import figures as fig
+from mad_data.report.cohort_robustness import questionnaire_blocks, sensitivity_blocks
 from mad_data.report.document import (
     Column,
     Figure,
@@ -259,6 +260,8 @@ def cohort_section(processed: Path, inputs: Inputs, formats: Formats, figures_di
             rows,
         )
     )
+    sensitivity_blocks(section, cohort, formats)
+    questionnaire_blocks(section, cohort)
     if factors:
         section.add(
             Table(
