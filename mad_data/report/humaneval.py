@@ -1,5 +1,6 @@
-"""The human-evaluation section: validity, the participants' style scores, rank frequencies with
-Friedman / Kendall's W and pairwise Wilcoxon tests per group, score correlations."""
+"""The human-evaluation section: validity, the participants before and after screening, their
+style scores, rank frequencies with Friedman / Kendall's W and the named post-hoc test per group,
+score correlations."""
 
 from __future__ import annotations
 
@@ -71,33 +72,7 @@ def humaneval_section(
             ],
         )
     )
-    demo = result["demographics"]
-    genders = sorted({g for d in demo.values() for g in d["gender"]})
-    section.add(
-        Table(
-            "humaneval_participants",
-            "Valid participants: gender (%), age (years).",
-            [
-                Column("questionnaire", "questionnaire", "text"),
-                Column("n", "n", "int"),
-                *[Column(f"{g}_pct", g, unit="%", decimals=1) for g in genders],
-                Column("age_min", "age min", "int"),
-                Column("age_max", "age max", "int"),
-                Column("age_mean", "age mean", decimals=1),
-            ],
-            [
-                [
-                    name,
-                    d["n"],
-                    *[d["gender"].get(g, {}).get("pct", 0.0 if d["n"] else None) for g in genders],
-                    d["age"]["min"],
-                    d["age"]["max"],
-                    d["age"]["mean"],
-                ]
-                for name, d in (("1", demo["questionnaire_1"]), ("2", demo["questionnaire_2"]), ("both", demo["all"]))
-            ],
-        )
-    )
+    section.add(_participants_table(result["demographics_before_screening"], result["demographics"]))
     s = result["style_score"]
     section.add(
         Table(
@@ -211,13 +186,13 @@ def humaneval_section(
                 ],
             )
         )
-        scope = "per group" if options.holm_scope == "group" else "over all pairs"
+        posthoc = result["posthoc"]
+        section.add(Paragraph(_posthoc_sentence(posthoc, options)))
         section.add(
             Table(
-                "humaneval_wilcoxon",
-                f"Pairwise Wilcoxon signed-rank tests, paired by participant, Holm-adjusted {scope}; "
-                f"r: matched-pairs rank-biserial correlation of rank(a) − rank(b) (positive: a "
-                f"ranked less risky).",
+                f"humaneval_{posthoc['test']}",
+                f"Post-hoc test: {_posthoc_caption(posthoc)}; r: matched-pairs rank-biserial correlation "
+                f"of rank(a) − rank(b) (positive: a ranked less risky).",
                 [
                     Column("group", "group", "text"),
                     Column("a", "a", "text"),
@@ -225,9 +200,11 @@ def humaneval_section(
                     Column("n", "n", "int"),
                     Column("mean_rank_a", "mean rank a"),
                     Column("mean_rank_b", "mean rank b"),
-                    Column("statistic", "W", "stat", decimals=1),
+                    Column(
+                        "statistic", posthoc["statistic"], "stat", decimals=1 if posthoc["test"] == "wilcoxon" else None
+                    ),
                     Column("p_value", "p", "p"),
-                    Column("p_holm", "p (Holm)", "p"),
+                    Column("p_adjusted", "p (Holm)" if posthoc["adjustment"] == "holm" else "p (adjusted)", "p"),
                     Column("rank_biserial", "r", "stat"),
                     Column("more_risky", "more risky", "text"),
                     Column("significant", "significant", "bool"),
@@ -242,7 +219,7 @@ def humaneval_section(
                         p["mean_rank_b"],
                         p["statistic"],
                         p["p_value"],
-                        p["p_holm"],
+                        p["p_adjusted"],
                         p["rank_biserial"],
                         p["more_risky"],
                         p["significant"],
@@ -351,3 +328,60 @@ def _p(value, formats: Formats) -> str:
     if text is None:
         return "= –"
     return text if text.startswith("<") else f"= {text}"
+
+
+def _posthoc_caption(posthoc: dict) -> str:
+    how = {
+        "wilcoxon": "paired by participant, one pair at a time",
+        "conover": "on the Friedman ranks of all the group's clips",
+        "nemenyi": "on the Friedman mean ranks of all the group's clips",
+    }[posthoc["test"]]
+    adjusted = (
+        f"Holm-adjusted {posthoc['adjustment_scope']}"
+        if posthoc["adjustment"] == "holm"
+        else "single-step, its p holds the family-wise error (no further adjustment)"
+    )
+    return f"{posthoc['name']} (`{posthoc['function']}`), {how}, {adjusted}"
+
+
+def _posthoc_sentence(posthoc: dict, options: HumanEvalSection) -> str:
+    others = ", ".join(t for t in posthoc["options"] if t != posthoc["test"])
+    return (
+        f'Post-hoc test (option `posthoc = "{posthoc["test"]}"`): {_posthoc_caption(posthoc)}; '
+        f"significant: adjusted p < {options.alpha:g}. The other choices are {others}."
+    )
+
+
+def _participants_table(before: dict, after: dict) -> Table:
+    """Gender (%), age and licences of all participants and of the valid ones, per questionnaire."""
+    genders = sorted({g for d in (*before.values(), *after.values()) for g in d["gender"]})
+    rows = []
+    for stage, demo in (("all", before), ("valid", after)):
+        for name, d in (("1", demo["questionnaire_1"]), ("2", demo["questionnaire_2"]), ("both", demo["all"])):
+            rows.append(
+                [
+                    stage,
+                    name,
+                    d["n"],
+                    *[d["gender"].get(g, {}).get("pct", 0.0 if d["n"] else None) for g in genders],
+                    d["age"]["min"],
+                    d["age"]["max"],
+                    d["age"]["mean"],
+                    d["licence"],
+                ]
+            )
+    return Table(
+        "humaneval_participants",
+        "Participants before (all) and after screening (valid): gender (%), age (years), driving licences.",
+        [
+            Column("screening", "participants", "text"),
+            Column("questionnaire", "questionnaire", "text"),
+            Column("n", "n", "int"),
+            *[Column(f"{g}_pct", g, unit="%", decimals=1) for g in genders],
+            Column("age_min", "age min", "int"),
+            Column("age_max", "age max", "int"),
+            Column("age_mean", "age mean", decimals=1),
+            Column("licence", "licence", "int"),
+        ],
+        rows,
+    )

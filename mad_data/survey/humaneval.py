@@ -1,5 +1,6 @@
 """The human-evaluation analyses: style scores, rank frequencies, Friedman with Kendall's W,
-pairwise Wilcoxon signed-rank with Holm, and the correlations of the clip scores.
+a named post-hoc test per group (pairwise Wilcoxon signed-rank with Holm by default; Conover or
+Nemenyi, see :mod:`mad_data.survey.posthoc`), and the correlations of the clip scores.
 
 The questionnaires, their readers and the validity filters are in
 :mod:`mad_data.survey.questionnaires` (``read_humaneval`` is offered here too, as documented).
@@ -19,6 +20,7 @@ from scipy import stats
 
 from mad_data.stats import holm, kendalls_w, rank_biserial, rmcorr
 from mad_data.survey.options import CLIPS, HumanEvalSection
+from mad_data.survey.posthoc import POSTHOC, POSTHOC_TESTS, friedman_posthoc
 from mad_data.survey.questionnaires import (  # noqa: F401 (read_humaneval: the documented import path)
     SCORES,
     HumanEvalData,
@@ -79,7 +81,26 @@ def _demographics(participants: list[Participant]) -> dict:
         "n": n,
         "gender": {g: {"n": c, "pct": 100.0 * c / n} for g, c in sorted(genders.items())},
         "age": _describe(ages),
+        "age_missing": n - len(ages),
         "licence": sum(p.licence for p in participants),
+    }
+
+
+def _demographics_by_questionnaire(participants: list[Participant]) -> dict:
+    return {f"questionnaire_{q}": _demographics([p for p in participants if p.questionnaire == q]) for q in (1, 2)} | {
+        "all": _demographics(participants)
+    }
+
+
+def _posthoc_choice(options: HumanEvalSection) -> dict:
+    """The post-hoc test as the output names it: the choice, its function, its adjustment."""
+    choice = POSTHOC[options.posthoc]
+    scope = {"group": "over each group's pairs", "all": "over every pair of every group"}[options.holm_scope]
+    return {
+        "test": options.posthoc,
+        **choice,
+        "adjustment_scope": scope if choice["adjustment"] == "holm" else None,
+        "options": list(POSTHOC_TESTS),
     }
 
 
@@ -169,13 +190,19 @@ def analyse_group(
         else:
             friedman["note"] = "every participant gave the same ranking"
     pairs = []
+    block = None
+    if options.posthoc != "wilcoxon" and n >= 2:
+        block = friedman_posthoc(matrix, options.posthoc)
     for i in range(k):
         for j in range(i + 1, k):
             a, b = clips[i], clips[j]
             # paired explicitly by participant id, never by row position
             x = np.array([by_participant[pid][a] for pid in participants], dtype=float)
             y = np.array([by_participant[pid][b] for pid in participants], dtype=float)
-            statistic, p = _wilcoxon(x, y, options) if n else (None, None)
+            if options.posthoc == "wilcoxon":
+                statistic, p = _wilcoxon(x, y, options) if n else (None, None)
+            else:
+                statistic, p = (_finite(block[0][i, j]), _finite(block[1][i, j])) if block else (None, None)
             mean_a, mean_b = (float(x.mean()), float(y.mean())) if n else (None, None)
             more = None if not n or mean_a == mean_b else (a if mean_a < mean_b else b)
             pairs.append(
@@ -186,8 +213,10 @@ def analyse_group(
                     "n": n,
                     "mean_rank_a": mean_a,
                     "mean_rank_b": mean_b,
+                    "test": options.posthoc,
                     "statistic": statistic,
                     "p_value": p,
+                    "p_adjusted": None,
                     "p_holm": None,
                     "rank_biserial": rank_biserial(x - y) if n else None,
                     "more_risky": more,
@@ -195,6 +224,11 @@ def analyse_group(
                 }
             )
     return {"group": name, "clips": clips, "n": n, "frequencies": frequencies, "friedman": friedman, "pairwise": pairs}
+
+
+def _finite(value) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
 
 
 def _correlations(scores: dict[tuple[str, str], dict[str, float]], valid: set[str], options: HumanEvalSection) -> dict:
@@ -266,11 +300,10 @@ def analyse(data: HumanEvalData, options: HumanEvalSection | None = None) -> dic
             "negative": sorted(k.item for k in data.key.values() if k.negative),
             "traps": sorted(k.item for k in data.key.values() if k.kind == "trap"),
         },
+        "posthoc": _posthoc_choice(options),
         "validity": counts,
-        "demographics": {
-            f"questionnaire_{q}": _demographics([p for p in valid_participants if p.questionnaire == q]) for q in (1, 2)
-        }
-        | {"all": _demographics(valid_participants)},
+        "demographics": _demographics_by_questionnaire(valid_participants),
+        "demographics_before_screening": _demographics_by_questionnaire(list(data.participants.values())),
         "style_score": _style_scores(data, valid, options),
         "groups": [],
         "scores": None,
@@ -283,9 +316,14 @@ def analyse(data: HumanEvalData, options: HumanEvalSection | None = None) -> dic
             else [g["pairwise"] for g in groups]
         )
         for pairs in scopes:
-            for pair, adjusted in zip(pairs, holm([p["p_value"] for p in pairs])):
-                pair["p_holm"] = adjusted
-                pair["significant"] = None if adjusted is None else adjusted < options.alpha
+            holm_adjusted = holm([p["p_value"] for p in pairs])
+            for pair, adjusted in zip(pairs, holm_adjusted):
+                if POSTHOC[options.posthoc]["adjustment"] == "holm":
+                    pair["p_holm"] = pair["p_adjusted"] = adjusted
+                else:  # Nemenyi's p holds the family-wise error itself
+                    pair["p_adjusted"] = pair["p_value"]
+                p = pair["p_adjusted"]
+                pair["significant"] = None if p is None else p < options.alpha
         result["groups"] = groups
     if data.scores:
         result["scores"] = _correlations(data.scores, valid, options)

@@ -52,9 +52,16 @@ class HumanEvalSection(BaseModel):
         default_factory=lambda: {k: list(v) for k, v in GROUPS.items()},
         description="ranking groups: name → clips, in display order",
     )
-    alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (Holm-adjusted p)")
+    alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (of the adjusted p)")
+    posthoc: Literal["wilcoxon", "conover", "nemenyi"] = Field(
+        default="wilcoxon",
+        description="pairwise test of a group's clips: `wilcoxon` — Wilcoxon signed-rank per pair (scipy), Holm; "
+        "`conover` — Conover's test on the Friedman ranks (scikit-posthocs), Holm; `nemenyi` — Nemenyi's "
+        "studentized-range test (scikit-posthocs), single-step, no further adjustment",
+    )
     holm_scope: Literal["group", "all"] = Field(
-        default="group", description="Holm over the pairs of each group, or over all pairs of all groups"
+        default="group",
+        description="Holm over the pairs of each group, or over all pairs of all groups (not used by `nemenyi`)",
     )
     wilcoxon_method: Literal["auto", "exact", "asymptotic"] = Field(
         default="auto",
