@@ -88,7 +88,7 @@ def test_unparseable_collision_and_times_lines(tmp_path):
         tmp_path,
         times="run_time_number: 0 time ticks: 1500 waypoints: 7\nrun_time_number: 1 time tics: 9\n",
         collisions="collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: speed_up\n"
-        "collision time ticks: 73O1 run_time_number: 1 waypoints: 40 last_action: speed_up\n\n"
+        "collision time ticks: 73O1 run_time_number: 1 waypoints: 4O last_action: speed_up\n\n"
         "collision time ticks: 300 run_time_number: 1 waypoints: 1 last_action: stop other_actor_type: walker\n",
     )
     r = run_of(evaluate(tmp_path), "DC/hand")
@@ -97,10 +97,34 @@ def test_unparseable_collision_and_times_lines(tmp_path):
         "DC/hand/times_1.txt:2: not a times line (expected `run_time_number: <int> time ticks: <int> waypoints: <int>`): "
         "'run_time_number: 1 time tics: 9'",
         "DC/hand/collision_1.txt:2: not a collision line (expected `collision time ticks: <int> run_time_number: <int> "
-        "waypoints: <int> last_action: <text>`): 'collision time ticks: 73O1 run_time_number: 1 waypoints: 40 '",
+        "waypoints: <int> last_action: <text>`): 'collision time ticks: 73O1 run_time_number: 1 waypoints: 4O '",
     ]
     assert (r.collisions_logged, r.collisions, r.destinations) == (2, 2, 1)
     assert r.distance_to_last_collision_m == pytest.approx(15.75, abs=1e-9)
+
+
+def test_a_collision_with_a_bad_tick_counts_placed_by_its_waypoints(tmp_path):
+    """Segment 0 lasted 1500 ticks over 7 waypoints, with a readable collision at (2 waypoints,
+    tick 400): the garbled line at 5 waypoints lies between (2, 400) and (7, 1500), so its tick is
+    400 + 3/5 × 1100 = 1060, t = 1.06 s on the hand run's clock (fixed step 0.001)."""
+    hand_run(
+        tmp_path,
+        collisions="collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: speed_up\n"
+        "collision time ticks: 1O6O run_time_number: 0 waypoints: 5 last_action: speed_down\n"
+        "collision time ticks: 300 run_time_number: 1 waypoints: 1 last_action: maintain_speed\n",
+    )
+    ev = evaluate(tmp_path)
+    r = run_of(ev, "DC/hand")
+    assert r.status == "partial"
+    assert r.reasons == [
+        "DC/hand/collision_1.txt:2: tick count '1O6O' is not a count; the collision counts, its time placed by "
+        "its waypoints (5 in run_time_number 0)"
+    ]
+    assert (r.collisions_logged, r.collisions) == (3, 3)
+    rows = ev.collisions.set_index("line")
+    assert rows.loc[2, "ticks"] == 1060 and rows.loc[2, "t_s"] == pytest.approx(1.06, abs=1e-12)
+    assert rows.loc[2, "waypoints"] == 5 and bool(rows.loc[2, "ticks_from_waypoints"])
+    assert not rows.loc[1, "ticks_from_waypoints"] and not rows.loc[3, "ticks_from_waypoints"]
 
 
 def test_gpt_log_defects_do_not_lose_the_run(tmp_path):

@@ -80,16 +80,12 @@ def test_defective_runs_have_their_statuses_and_reasons(scored, runs):
     ]
     dr = name("DR/run-02", "collision*")
     assert len(result["DR/run-02"].reasons) == 1
-    assert (
-        result["DR/run-02"]
-        .reasons[0]
-        .startswith(
-            f"{dr}:3: not a collision line (expected `collision time ticks: "
-            "<int> run_time_number: <int> waypoints: <int> last_action: <text>`): "
-            "'collision time ticks: 73O1 run_time_number: 2"
-        )
-    )
-    assert (result["DR/run-02"].collisions_logged, result["DR/run-02"].collisions) == (3, 3)  # 4 lines, one unreadable
+    assert result["DR/run-02"].reasons == [
+        f"{dr}:3: tick count '73O1' is not a count; the collision counts, its time placed by its waypoints "
+        "(119 in run_time_number 2)"
+    ]
+    # all four lines count: the one with the garbled tick is placed by its waypoints
+    assert (result["DR/run-02"].collisions_logged, result["DR/run-02"].collisions) == (4, 4)
     assert result["FC/run-03"].reasons == [f"{name('FC/run-03', 'canbus_log*')}: empty log (0 bytes)"]
     fr = name("FR/run-02", "canbus_log*")
     reasons = result["FR/run-02"].reasons

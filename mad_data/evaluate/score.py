@@ -48,6 +48,7 @@ COLLISION_COLUMNS = [
     "t_s",
     "distance_m",
     "counted",
+    "ticks_from_waypoints",
     "detail",
 ]
 MINUTE_COLUMNS = [
@@ -414,6 +415,7 @@ def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumul
                 "t_s": c.t_s,
                 "distance_m": distance,
                 "counted": c.counted,
+                "ticks_from_waypoints": c.ticks_from_waypoints,
                 "detail": c.detail,
             }
         )
@@ -426,5 +428,6 @@ def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumul
             "t_s": "float64",
             "distance_m": "float64",
             "counted": "bool",
+            "ticks_from_waypoints": "bool",
         }
     )

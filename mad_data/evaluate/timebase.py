@@ -14,6 +14,7 @@ A generic run's time base is its own clock, from the first sample.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import itertools
 import math
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ class Collision:
     t_s: float | None
     detail: str
     counted: bool = True
+    ticks_from_waypoints: bool = False  # the line's tick count was unreadable: ticks placed by waypoints
 
 
 @dataclass
@@ -132,9 +134,59 @@ def _read_collision_lines(root, spec, options, problems, notes) -> list[framewor
     )
 
 
-def _place_collisions(lines, segments: _Segments, rel: str | None, problems: Problems) -> list[Collision]:
+def ticks_by_waypoints(waypoints: int, points: list[tuple[int, int]], fallback_ratio: float | None) -> int | None:
+    """The tick within its segment of a collision known only by its waypoint count: linear in
+    waypoints between the segment's known ``(waypoints, ticks)`` points (its start, its other
+    collisions, its end when completed); beyond the last point, at the last point's ticks per
+    waypoint (or ``fallback_ratio``, the completed segments' ticks per waypoint)."""
+    known = sorted(set(points) | {(0, 0)})
+    wps = np.array([w for w, _ in known], dtype=np.float64)
+    ticks = np.array([t for _, t in known], dtype=np.float64)
+    if waypoints <= wps[-1]:
+        return int(round(float(np.interp(waypoints, wps, ticks))))
+    ratio = ticks[-1] / wps[-1] if wps[-1] > 0 else fallback_ratio
+    return None if ratio is None else int(round(waypoints * ratio))
+
+
+def _fill_unreadable_ticks(lines, segments: _Segments) -> tuple[list, set[int]]:
+    """Collision lines whose tick count was unreadable, with ticks placed by their waypoints
+    (:func:`ticks_by_waypoints`); the line numbers so placed."""
+    if all(c.ticks is not None for c in lines):
+        return lines, set()
+    total_wps = sum(segments.wps_by.values())
+    ratio = sum(segments.ticks_by.values()) / total_wps if total_wps else None
+    out, placed = [], set()
+    for c in lines:
+        if c.ticks is None:
+            points = [(o.waypoints, o.ticks) for o in lines if o.segment == c.segment and o.ticks is not None]
+            if c.segment in segments.ticks_by:
+                points.append((segments.wps_by[c.segment], segments.ticks_by[c.segment]))
+            c = dataclasses.replace(c, ticks=ticks_by_waypoints(c.waypoints, points, ratio))
+            placed.add(c.line)
+        out.append(c)
+    return out, placed
+
+
+def _place_collisions(
+    lines, segments: _Segments, rel: str | None, problems: Problems, placed: set[int]
+) -> list[Collision]:
     collisions = []
     for c in lines:
+        if c.ticks is None:  # unreadable, and nothing in its segment to place it by: counted, no time
+            collisions.append(
+                Collision(
+                    rel,
+                    c.line,
+                    c.segment,
+                    None,
+                    segments.start_waypoints(c.segment) + c.waypoints,
+                    c.waypoints,
+                    None,
+                    c.last_action,
+                    ticks_from_waypoints=True,
+                )
+            )
+            continue
         if c.segment > segments.open_number:
             problems.add(
                 rel,
@@ -161,6 +213,7 @@ def _place_collisions(lines, segments: _Segments, rel: str | None, problems: Pro
                 c.waypoints,
                 None,
                 c.last_action,
+                ticks_from_waypoints=c.line in placed,
             )
         )
     return collisions
@@ -169,7 +222,7 @@ def _place_collisions(lines, segments: _Segments, rel: str | None, problems: Pro
 def _open_segment_ticks(spec, final_ticks, open_events, problems) -> tuple[int, str]:
     """The ticks of the segment open at the end and where they come from (``final_ticks`` or
     ``last_event``)."""
-    open_event_ticks = max((c.ticks for c in open_events), default=0)
+    open_event_ticks = max((c.ticks for c in open_events if c.ticks is not None), default=0)
     if final_ticks is None:
         return open_event_ticks, "last_event"
     if final_ticks < open_event_ticks:
@@ -199,6 +252,8 @@ def _check_claim(spec, options, step, final_ticks, lines, segments: _Segments, t
     if final_ticks is not None and final_ticks * step > limit:
         refuse(spec.meta or spec.source, None, "final_ticks", final_ticks)
     for c in lines:
+        if c.ticks is None:
+            continue
         ticks = segments.start_ticks(c.segment) + c.ticks
         if ticks * step > limit:
             refuse(coll[0], c.line, "the collision", ticks)
@@ -259,10 +314,15 @@ def read_framework_run(
     segments = _Segments(_read_segments(root, spec, options, problems, notes))
     out["destinations"] = len(segments.ticks_by)
     lines = _read_collision_lines(root, spec, options, problems, notes)
+    placed: set[int] = set()
+    if lines is not None:
+        lines, placed = _fill_unreadable_ticks(lines, segments)
     _require_span(samples, canbus)
 
     coll = spec.files.get("collision", ())
-    collisions = None if lines is None else _place_collisions(lines, segments, coll[0] if coll else None, problems)
+    collisions = (
+        None if lines is None else _place_collisions(lines, segments, coll[0] if coll else None, problems, placed)
+    )
     open_events = [c for c in lines or [] if c.segment >= segments.open_number]
     open_ticks, source = _open_segment_ticks(spec, final_ticks, open_events, problems)
     completed_ticks, completed_wps = sum(segments.ticks_by.values()), sum(segments.wps_by.values())
@@ -284,6 +344,8 @@ def read_framework_run(
     out["sim_per_wall"], out["sim_clock"] = ratio, source if ratio is not None else None
     t = _time_base(spec, options, wall, ratio, problems)
     for c in collisions or []:
+        if c.ticks is None:
+            continue
         sim = c.ticks * step
         c.t_s = sim if options.time_base == "sim" else (sim / ratio if ratio else None)
     return RunData(samples, t, wall, collisions, waypoints_whole)

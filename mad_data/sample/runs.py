@@ -119,7 +119,7 @@ synthetic generator's, not the study's.
 | run | defect | what the evaluator reports |
 | --- | --- | --- |
 | `DN/run-03` | the canbus log's last line is cut off half-way | `partial`: the line, and why it was skipped |
-| `DR/run-02` | one collision line is unparseable (`73O1` ticks) | `partial`: the line; the collision is not counted |
+| `DR/run-02` | one collision line has an unparseable tick count (`73O1`) | `partial`: the line; the collision still counts, its time placed by its waypoints |
 | `FC/run-03` | the canbus log is empty (0 bytes) | `failed`: counted in the condition's runs, no metrics |
 | `FR/run-02` | two NaN speeds, a negative speed, a timestamp that goes back | `partial`: each kind with its lines |
 | `MC/run-02` | no `run.toml` (the run ended as it reached a destination) | `ok`, with a note on how the simulator clock was found |

@@ -33,13 +33,18 @@ SAMPLE_COLUMNS = ["line", "clock_s", "speed_mps", "throttle_pct", "brake_pct"]
 _COLLISION = re.compile(
     r"^collision\s+time ticks:\s*(-?\d+)\s+run_time_number:\s*(-?\d+)\s+waypoints:\s*(-?\d+)\s+last_action:\s?(.*)$"
 )
+#: a collision line whose tick count is garbled but whose run number and waypoints are whole
+#: numbers: the collision is real (the logger wrote it), so it counts, placed by its waypoints
+_COLLISION_BAD_TICKS = re.compile(
+    r"^collision\s+time ticks:\s*(\S*)\s+run_time_number:\s*(\d{1,16})\s+waypoints:\s*(\d{1,16})\s+last_action:\s?(.*)$"
+)
 _TIMES = re.compile(r"^run_time_number:\s*(-?\d+)\s+time ticks:\s*(-?\d+)\s+waypoints:\s*(-?\d+)\s*$")
 
 
 @dataclass(frozen=True)
 class CollisionLine:
     line: int
-    ticks: int
+    ticks: int | None  # None: the tick count was unreadable (the line counts, placed by its waypoints)
     segment: int
     waypoints: int
     last_action: str
@@ -289,6 +294,11 @@ def read_collisions(path: Path, rel: str, problems: Problems, limit: int | None 
         if not line:
             continue
         match = _COLLISION.match(line)
+        if match is None or _bad_count(match):
+            salvaged = _salvage_collision(line, number, rel, problems)
+            if salvaged is not None:
+                out.append(salvaged)
+                continue
         counts = _counts(
             match,
             problems,
@@ -303,6 +313,27 @@ def read_collisions(path: Path, rel: str, problems: Problems, limit: int | None 
             continue
         out.append(CollisionLine(number, *counts, match.group(4).strip()))
     return out
+
+
+def _bad_count(match: re.Match) -> bool:
+    return any(len(match.group(g)) > 16 or int(match.group(g)) > MAX_COUNT for g in (1, 2, 3))
+
+
+def _salvage_collision(line: str, number: int, rel: str, problems: Problems) -> CollisionLine | None:
+    """A collision line with a garbled tick count but a whole run number and waypoint count:
+    counted, with its ticks to be placed by its waypoints (:mod:`mad_data.evaluate.timebase`),
+    and reported so the run is ``partial`` and says why."""
+    match = _COLLISION_BAD_TICKS.match(line)
+    if match is None or int(match.group(2)) > MAX_COUNT or int(match.group(3)) > MAX_COUNT:
+        return None
+    problems.add(
+        rel,
+        number,
+        "collision-bad-ticks",
+        f"tick count {match.group(1)[:24]!r} is not a count; the collision counts, its time placed by its "
+        f"waypoints ({int(match.group(3))} in run_time_number {int(match.group(2))})",
+    )
+    return CollisionLine(number, None, int(match.group(2)), int(match.group(3)), match.group(4).strip())
 
 
 def read_times(path: Path, rel: str, problems: Problems, limit: int | None = None) -> list[Segment]:
