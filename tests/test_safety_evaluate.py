@@ -78,10 +78,12 @@ def test_a_23_digit_tick_is_a_bad_line_not_an_overflow(tmp_path, capsys):
     hand_run(tmp_path / "runs", collisions=coll)
     ev = evaluate(tmp_path / "runs")
     r = run_of(ev, "DC/hand")
-    assert r.status == "partial" and r.collisions_logged == 1
+    # a bad tick with an intact run number and waypoint count: read, placed by its waypoints, and
+    # here a repeat of line 1 (same run number and waypoints), so the logger rule drops it
+    assert r.status == "partial" and (r.collisions_logged, r.collisions) == (2, 1)
     assert r.reasons == [
-        "DC/hand/collision_1.txt:2: a count above 9007199254740992 (2**53) is not a tick, run or "
-        "waypoint count: 'collision time ticks: 12345678901234567890123 run_time_numbe'"
+        "DC/hand/collision_1.txt:2: tick count '12345678901234567890123' is not a count; the collision counts, "
+        "its time placed by its waypoints (2 in run_time_number 0)"
     ]
     assert evaluate_cli(tmp_path / "runs", tmp_path / "out", None, 1, True) == 0
     assert "Traceback" not in capsys.readouterr().err
