@@ -8,6 +8,7 @@ compute, so that the three report the same figure for the same data.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -239,3 +240,89 @@ def outlier_test(
     if name == "iqr":
         return iqr_test(values, iqr_k)
     raise ValueError(f"unknown outlier test {name!r}; expected one of {OUTLIER_TESTS}")
+
+
+# -- rank tests and the smallest p a design can reach ------------------------------------------
+
+
+@dataclass(frozen=True)
+class MannWhitney:
+    """A two-sided Mann–Whitney U test: U of the first sample, p, the method scipy used and the
+    smallest p this design (sample sizes, method) can reach at all."""
+
+    u: float | None
+    p_value: float | None
+    method: str | None  # "exact" or "asymptotic"
+    p_min: float | None
+
+
+def mann_whitney_min_p(n_a: int, n_b: int, method: str) -> float | None:
+    """The smallest two-sided p of a Mann–Whitney test of ``n_a`` against ``n_b`` values: exact,
+    2 / C(n_a + n_b, n_a) (the two complete separations); asymptotic, the normal approximation's p
+    at a complete separation (no ties)."""
+    if n_a == 0 or n_b == 0:
+        return None
+    if method == "exact":
+        return min(1.0, 2.0 / math.comb(n_a + n_b, n_a))
+    low, high = np.arange(n_a, dtype=np.float64), np.arange(n_a, n_a + n_b, dtype=np.float64)
+    return float(scipy_stats.mannwhitneyu(low, high, alternative="two-sided", method="asymptotic").pvalue)
+
+
+def mann_whitney(x, y, exact_max_n: int = 100) -> MannWhitney:
+    """Two-sided Mann–Whitney U of ``x`` against ``y``: ``method="exact"`` where scipy's exact
+    distribution holds (no ties) and the samples together have at most ``exact_max_n`` values,
+    ``"asymptotic"`` (tie-corrected normal approximation) otherwise."""
+    x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if x.size == 0 or y.size == 0:
+        return MannWhitney(None, None, None, None)
+    pooled = np.concatenate([x, y])
+    ties = np.unique(pooled).size < pooled.size
+    method = "exact" if not ties and pooled.size <= exact_max_n else "asymptotic"
+    p_min = mann_whitney_min_p(x.size, y.size, method)
+    if np.unique(pooled).size == 1:
+        return MannWhitney(float(x.size * y.size / 2), 1.0, method, p_min)
+    result = scipy_stats.mannwhitneyu(x, y, alternative="two-sided", method=method)
+    return MannWhitney(float(result.statistic), float(result.pvalue), method, p_min)
+
+
+def kruskal_min_p(sizes: list[int]) -> float | None:
+    """The smallest p of Kruskal–Wallis (χ² approximation, as scipy computes it) for groups of
+    these sizes: the largest H over the complete separations (every order of the groups)."""
+    sizes = [n for n in sizes if n > 0]
+    if len(sizes) < 2:
+        return None
+    total = sum(sizes)
+    best = 0.0
+    orders = set(itertools.permutations(sizes)) if len(sizes) <= 8 else {tuple(sorted(sizes))}
+    for order in orders:
+        start, sum_sq = 0, 0.0
+        for n in order:  # ranks start+1 … start+n
+            rank_sum = n * (2 * start + n + 1) / 2
+            sum_sq += rank_sum * rank_sum / n
+            start += n
+        best = max(best, 12.0 / (total * (total + 1)) * sum_sq - 3 * (total + 1))
+    return float(scipy_stats.chi2.sf(best, len(sizes) - 1))
+
+
+def holm_min_p(p_min: float | None, m: int) -> float | None:
+    """The smallest Holm-adjusted p among ``m`` tests whose smallest raw p is ``p_min``."""
+    return None if p_min is None or m == 0 else min(1.0, m * p_min)
+
+
+# -- cluster bootstrap -------------------------------------------------------------------------
+
+
+def cluster_bootstrap_means(cluster_values: np.ndarray, samples: int, rng: np.random.Generator) -> np.ndarray:
+    """``samples`` means of one value per cluster (e.g. a run's mean), clusters resampled with
+    replacement: the cluster bootstrap of a mean of cluster means."""
+    return bootstrap_means(np.asarray(cluster_values, dtype=np.float64), samples, rng)
+
+
+def cluster_bootstrap_ratio(
+    numerators: np.ndarray, denominators: np.ndarray, samples: int, rng: np.random.Generator, scale: float = 1.0
+) -> np.ndarray:
+    """``samples`` pooled ratios Σ numerator / Σ denominator × ``scale`` with whole clusters (one
+    numerator and denominator each, e.g. a run's collisions and distance) resampled together."""
+    return bootstrap_ratio(
+        np.asarray(numerators, dtype=np.float64), np.asarray(denominators, dtype=np.float64), samples, rng, scale
+    )

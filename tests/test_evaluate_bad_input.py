@@ -38,7 +38,7 @@ def test_missing_empty_and_header_only_logs_fail_but_stay_counted(tmp_path):
     assert reasons["DC/one"] == ("failed", ["DC/one/canbus_log_1.csv: one valid sample: no time span to score"])
     assert reasons["DC/good"] == ("ok", [])
     failed = run_of(ev, "DC/empty")
-    assert failed.mean_speed_mps is None and failed.distance_m is None and failed.collisions_per_m is None
+    assert failed.mean_speed_mps is None and failed.distance_m is None and failed.collisions_per_m_study is None
     c = ev.metrics.conditions[0]
     assert (c.n_runs, c.n_scored, c.n_ok, c.n_partial, c.n_failed) == (5, 1, 1, 0, 4)
     assert c.mean_speed_mps == pytest.approx(12.5, abs=1e-9)  # the failed runs add no samples
@@ -305,6 +305,6 @@ def test_cli_reads_a_given_config_file(tmp_path, capsys):
     assert metrics["provenance"]["config"]["collision_rate"] == "whole_run"
     assert metrics["provenance"]["config_file"] == "study.toml"
     assert metrics["runs"][0]["collision_rate"] == "whole_run"
-    assert metrics["runs"][0]["collisions_per_m"] == pytest.approx(2 / 21.25, abs=1e-12)
+    assert metrics["runs"][0]["collisions_per_m_whole_run"] == pytest.approx(2 / 21.25, abs=1e-12)
     assert evaluate_cli(runs, tmp_path / "out2", tmp_path / "nope.toml", 1, True) == 2
     assert capsys.readouterr().err == f"error: {tmp_path / 'nope.toml'}: no such config file\n"

@@ -56,8 +56,13 @@ def test_framework_run_every_metric_by_hand(hand):
     # collisions: tick 400 (t 0.4) and 1500 + 300 (t 1.8); the repeat at tick 450 is dropped
     assert (r.collisions_logged, r.collisions) == (3, 2)
     assert close(r.distance_to_last_collision_m, 15.75)  # 15 + 0.6 × (16.25 − 15)
-    assert close(r.collisions_per_m, 2 / 15.75) and close(r.collisions_per_km, 2000 / 15.75)
-    assert close(r.rate_denominator_m, 15.75)
+    assert close(r.study_rate_denominator_m, 15.75)
+    # the study rate under both distance sources: speed as above; waypoints 2 m × (7 + 1) to the last
+    assert close(r.distance_to_last_collision_speed_m, 15.75) and close(
+        r.collisions_per_km_study_by_speed, 2000 / 15.75
+    )
+    assert close(r.distance_to_last_collision_waypoints_m, 16.0)
+    assert close(r.collisions_per_km_study_by_waypoints, 2000 / 16.0)
     assert close(r.collisions_per_m_study, 2 / 15.75) and close(r.collisions_per_km_study, 2000 / 15.75)
     assert close(r.collisions_per_m_whole_run, 2 / 21.25) and close(r.collisions_per_km_whole_run, 2000 / 21.25)
     # moving samples: 10, 20, 5, 15 m/s; throttle 50, 60, 20, 0 %; brake 0, 10, 0, 40 %
@@ -133,7 +138,7 @@ def test_hold_integration_keep_partial_minutes_and_waypoint_distance(hand):
     r = run_of(ev, "DC/hand")
     assert close(r.distance_speed_m, 17.5)  # 0 + 5 + 10 + 0 + 2.5
     assert close(r.distance_m, 16.0) and close(r.distance_to_last_collision_m, 16.0)  # 8 waypoints × 2 m
-    assert close(r.collisions_per_m, 2 / 16.0)
+    assert close(r.collisions_per_m_study, 2 / 16.0)
     assert r.notes == ["waypoint distance counts the segment open at the end up to its last collision"]
     last = r.per_minute[-1]
     assert (last.minute, last.span_s, last.samples, last.moving_samples, last.collisions) == (2, 0.5, 2, 2, 0)
@@ -146,7 +151,7 @@ def test_wall_time_base(hand):
     assert r.time_base == "wall" and close(r.duration_s, 5.0)
     assert close(r.distance_m, 42.5)  # 5 + 15 + 10 + 2.5 + 10 over dt = 1
     # collisions at simulator 0.4 s and 1.8 s are wall 0.8 s and 3.6 s: 30 + 0.6 × 2.5
-    assert close(r.distance_to_last_collision_m, 31.5) and close(r.collisions_per_m, 2 / 31.5)
+    assert close(r.distance_to_last_collision_m, 31.5) and close(r.collisions_per_m_study, 2 / 31.5)
 
 
 def test_ticks_per_wall_s_and_per_condition_step(tmp_path):
@@ -188,14 +193,18 @@ def test_collision_dedup_and_no_collision_rules(tmp_path):
     )
     hand_run(tmp_path, "DN/quiet", collisions=None)
     quiet = run_of(evaluate(tmp_path), "DN/quiet")
-    assert quiet.collisions == 0 and quiet.collisions_per_m == 0.0 and close(quiet.rate_denominator_m, 21.25)
+    assert (
+        quiet.collisions == 0 and quiet.collisions_per_m_study == 0.0 and close(quiet.study_rate_denominator_m, 21.25)
+    )
     assert quiet.notes == ["no collision*.txt: no collision (the framework's logger creates it at the first one)"]
     nulls = run_of(evaluate(tmp_path, EvaluateSection(rate_when_no_collisions="null")), "DN/quiet")
     assert (
-        nulls.collisions_per_m is None and nulls.rate_denominator_m is None and nulls.collisions_per_m_whole_run == 0.0
+        nulls.collisions_per_m_study is None
+        and nulls.study_rate_denominator_m is None
+        and nulls.collisions_per_m_whole_run == 0.0
     )
     whole = run_of(evaluate(tmp_path, EvaluateSection(collision_rate="whole_run")), "DC/hand")
-    assert close(whole.collisions_per_km, 2000 / 21.25) and close(whole.rate_denominator_m, 21.25)
+    assert whole.collision_rate == "whole_run" and close(whole.collisions_per_km_whole_run, 2000 / 21.25)
 
 
 def test_stationary_threshold_and_pedal_threshold(hand):
@@ -213,7 +222,7 @@ def test_generic_run_csv_and_parquet_and_the_condition_aggregate(tmp_path):
     assert (g.status, g.format, g.fixed_step_s, g.sim_per_wall) == ("ok", "generic", None, None)
     assert close(g.duration_s, 4.0) and close(g.distance_m, 30.0) and close(g.distance_odometer_m, 30.0)
     assert (g.collisions_logged, g.collisions) == (1, 1)  # the lane invasion is not a collision
-    assert close(g.distance_to_last_collision_m, 20.0) and close(g.collisions_per_m, 0.05)
+    assert close(g.distance_to_last_collision_m, 20.0) and close(g.collisions_per_m_study, 0.05)
     assert close(g.mean_speed_mps, 10.0) and close(g.mean_throttle_pct, 30.0) and close(g.mean_brake_pct, 10.0)
     assert g.notes == ['collision_dedup = "logger" needs run numbers and waypoints; generic events are all counted']
     odo = run_of(evaluate(tmp_path, EvaluateSection(distance_source="odometer")), "DC/generic")
@@ -224,8 +233,12 @@ def test_generic_run_csv_and_parquet_and_the_condition_aggregate(tmp_path):
     assert c.run_ids == ["DC/generic", "DC/hand"]
     assert (c.samples, c.moving_samples, c.collisions) == (9, 6, 3)
     assert close(c.mean_speed_mps, 70 / 6) and close(c.mean_throttle_pct, 190 / 6) and close(c.mean_brake_pct, 70 / 6)
-    assert close(c.collisions_per_m, 3 / 35.75) and close(c.rate_denominator_m, 35.75)
+    assert close(c.collisions_per_km_study, 3000 / 35.75) and close(c.study_rate_denominator_m, 35.75)
     assert close(c.collisions_per_km_whole_run, 3000 / 51.25)
+    # under both distance sources: speed for both runs (15.75 + 20 m); waypoints only the framework run's
+    assert close(c.collisions_per_km_study_by_speed, 3000 / 35.75)
+    assert close(c.collisions_per_km_study_by_waypoints, 2000 / 16.0) and close(c.distance_waypoints_m, 16.0)
+    assert close(c.distance_speed_m, 51.25) and close(c.wall_duration_s, 5.0)  # generic runs have no wall clock
     assert (
         close(c.distance_m, 51.25) and close(c.duration_s, 6.5) and close(c.moving_time_s, 1.5 + 2.0)
     )  # generic: only 12 → 14 s starts moving

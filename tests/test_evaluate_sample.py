@@ -107,18 +107,42 @@ def test_conditions_differ_the_way_the_paper_reports(scored):
         assert cautious.mean_speed_mps < middle.mean_speed_mps < risky.mean_speed_mps
         assert cautious.mean_throttle_pct < middle.mean_throttle_pct < risky.mean_throttle_pct
         assert cautious.mean_brake_pct > middle.mean_brake_pct > risky.mean_brake_pct
-        assert cautious.collisions_per_km < risky.collisions_per_km
+        assert cautious.collisions_per_km_study < risky.collisions_per_km_study
     speed = {k: v.mean_speed_mps for k, v in c.items()}
     assert speed["DC"] > speed["FC"] > speed["MC"] and speed["DR"] < speed["FR"] < speed["MR"]
     assert speed["DN"] > speed["FN"] and c["DN"].mean_brake_pct < c["FN"].mean_brake_pct
-    rate = {k: v.collisions_per_km for k, v in c.items()}
+    rate = {k: v.collisions_per_km_study for k, v in c.items()}
     assert rate["MC"] < rate["FC"] < rate["DC"] and rate["MR"] > rate["FR"] > rate["DR"] and rate["DN"] > rate["FN"]
     separation = scored.metrics.comparisons.separation
-    for metric in ("speed", "throttle", "brake", "collisions_per_km"):
+    for metric in ("speed", "throttle", "brake", "collisions_per_km_study"):
         ranks = {s.method: s.rank for s in separation if s.metric == metric}
         assert ranks == {"multi-alignment": 1, "feedback": 2, "demonstrations": 3}, metric
+    # at run level (3 runs a condition, FC 2) no exact Mann–Whitney can go below p = 0.1: the
+    # style check cannot tell any condition from its baseline, and says why
     checks = {s.condition: s for s in scored.metrics.comparisons.style_check}
     assert {k: s.measured for k, s in checks.items()} == {
+        "DC": "not-distinguishable",
+        "DN": "baseline",
+        "DR": "not-distinguishable",
+        "FC": "not-distinguishable",
+        "FN": "baseline",
+        "FR": "not-distinguishable",
+        "MC": "not-distinguishable",
+        "MR": "not-distinguishable",
+    }
+    assert checks["MR"].baseline == "DN" and checks["FR"].baseline == "FN"
+    assert (checks["MR"].unit, checks["MR"].n, checks["MR"].n_baseline, checks["MR"].p_min) == ("run", 3, 3, 0.1)
+    assert "with 3 and 3 runs no p below 0.1 is possible" in checks["MR"].reason
+    kw = {k.metric: k for k in scored.metrics.comparisons.kruskal_wallis}
+    assert all(kw[m].p_value < 0.01 for m in ("speed", "throttle", "brake", "collisions_per_km_study"))
+    assert kw["speed"].n == {"DC": 3, "DN": 3, "DR": 3, "FC": 2, "FN": 3, "FR": 3, "MC": 3, "MR": 3}
+
+
+def test_minute_level_style_check_is_an_option_labelled_as_such(runs, tmp_path):
+    options = load_options(None, runs)[0].model_copy(update={"comparison_unit": "minute", "figures": False})
+    comparisons = run_evaluation(runs, tmp_path / "out", options).metrics.comparisons
+    assert comparisons.unit == "minute" and "independent" in comparisons.unit_note
+    assert {s.condition: s.measured for s in comparisons.style_check} == {
         "DC": "cautious",
         "DN": "baseline",
         "DR": "risky",
@@ -128,9 +152,13 @@ def test_conditions_differ_the_way_the_paper_reports(scored):
         "MC": "cautious",
         "MR": "risky",
     }
-    assert checks["MR"].baseline == "DN" and checks["FR"].baseline == "FN"
-    kw = {k.metric: k for k in scored.metrics.comparisons.kruskal_wallis}
-    assert all(kw[m].p_value < 0.001 for m in ("speed", "throttle", "brake"))
+    assert {p.unit for p in comparisons.pairwise} == {"minute"}
+    assert {s.metric for s in comparisons.separation} == {
+        "speed",
+        "throttle",
+        "brake",
+        "collisions_per_km_binned_minutes",
+    }
 
 
 def test_metrics_json_follows_its_schema_and_says_which_choices_produced_it(scored, runs):
@@ -163,17 +191,28 @@ def test_outputs_are_complete_and_the_same_bytes_every_time(scored, runs, tmp_pa
     assert files_of(out) == [
         "collisions.csv",
         "comparisons/kruskal_wallis.csv",
+        "comparisons/mixed_model.csv",
         "comparisons/pairwise.csv",
         "comparisons/separation.csv",
         "comparisons/style_check.csv",
         "condition_minutes.csv",
         "conditions.csv",
+        "figures/coach_judgements.pdf",
+        "figures/coach_judgements.png",
         "figures/collision_rate.pdf",
         "figures/collision_rate.png",
+        "figures/driver_actions.pdf",
+        "figures/driver_actions.png",
+        "figures/guideline_growth.pdf",
+        "figures/guideline_growth.png",
         "figures/pedals_speed.pdf",
         "figures/pedals_speed.png",
+        "figures/per_minute_brake.pdf",
+        "figures/per_minute_brake.png",
         "figures/per_minute_speed.pdf",
         "figures/per_minute_speed.png",
+        "figures/per_minute_throttle.pdf",
+        "figures/per_minute_throttle.png",
         "gpt_answers.csv",
         "metrics.json",
         "per_minute.csv",

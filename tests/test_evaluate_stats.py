@@ -1,5 +1,6 @@
-"""Comparisons: Holm, Cliff's delta, Kruskal–Wallis and Mann–Whitney on per-minute means, the
-bootstrap separation, and the style check against the not-aligned baseline."""
+"""Comparisons at minute level (the option that treats minutes as independent): Holm, Cliff's
+delta, Kruskal–Wallis and Mann–Whitney on per-minute means, the bootstrap separation, and the
+style check against the not-aligned baseline. Run level (the default): test_evaluate_runlevel.py."""
 
 import numpy as np
 import pandas as pd
@@ -8,6 +9,7 @@ from scipy import stats
 
 from mad_data.evaluate import EvaluateSection
 from mad_data.evaluate.compare import kruskal_wallis, pairwise, separation, style_check
+from mad_data.evaluate.units import units_of
 from mad_data.stats import cliffs_delta, holm
 
 
@@ -28,7 +30,7 @@ def minutes(values: dict[str, list[float]], throttle: dict[str, list[float]] | N
                     "collisions": k % 2,
                 }
             )
-    return pd.DataFrame(rows)
+    return units_of("minute", [], pd.DataFrame(rows))
 
 
 def test_holm_by_hand():
@@ -96,9 +98,10 @@ def test_separation_difference_bootstrap_and_rank():
         for r in separation(frame, list(data), EvaluateSection(bootstrap_samples=1000, bootstrap_seed=8))
     }
     assert other[("demonstrations", "speed")]["ci_low"] != d["ci_low"]
-    # the collision statistic is Σ collisions / Σ distance per km: 2 of 4 minutes × 100 m each
-    assert rows[("demonstrations", "collisions_per_km")]["cautious"] == pytest.approx(2 / 400 * 1000)
-    assert rows[("demonstrations", "collisions_per_km")]["difference"] == pytest.approx(0.0)
+    # the binned minutes' rate is Σ collisions / Σ distance per km: 2 of 4 minutes × 100 m each
+    binned = rows[("demonstrations", "collisions_per_km_binned_minutes")]
+    assert binned["cautious"] == pytest.approx(2 / 400 * 1000) and binned["difference"] == pytest.approx(0.0)
+    assert (binned["unit"], binned["resampled"]) == ("minute", "minutes")
 
 
 def conditions(speed: dict[str, float], throttle: dict[str, float]) -> list[dict]:

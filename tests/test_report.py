@@ -118,7 +118,7 @@ def test_report_json_holds_the_table_numbers(full, inputs):
     collisions = report["sections"]["evaluation"]["tables"]["evaluation_collisions"]["rows"]
     assert [r["condition"] for r in collisions] == ["DC", "DN", "DR", "FC", "FN", "FR", "MC", "MR"]
     for row, condition in zip(collisions, metrics["conditions"]):
-        assert row["collisions_per_km"] == condition["collisions_per_km"]
+        assert row["collisions_per_km_study"] == condition["collisions_per_km_study"]
         assert row["distance_km"] == pytest.approx(condition["distance_m"] / 1000, abs=1e-12)
     pairwise = report["sections"]["evaluation"]["tables"]["evaluation_pairwise"]["rows"]
     assert len(pairwise) == len(metrics["comparisons"]["pairwise"])

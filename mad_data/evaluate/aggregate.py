@@ -15,9 +15,19 @@ import pandas as pd
 
 from mad_data.evaluate.conditions import CONDITIONS, condition_order, method_of, style_of
 from mad_data.evaluate.gptstats import gpt_stats
+from mad_data.evaluate.metrics import per_km
 from mad_data.evaluate.options import EvaluateSection
+from mad_data.evaluate.units import study_denominator_m
 
-SPREAD = ("mean_speed_mps", "mean_throttle_pct", "mean_brake_pct", "collisions_per_km", "distance_m", "duration_s")
+SPREAD = (
+    "mean_speed_mps",
+    "mean_throttle_pct",
+    "mean_brake_pct",
+    "collisions_per_km_study",
+    "collisions_per_km_whole_run",
+    "distance_m",
+    "duration_s",
+)
 
 
 def _spread(values: list[float | None]) -> dict:
@@ -53,14 +63,24 @@ def _pooled_rate(runs: list[dict], rate: str, denominator_of) -> tuple[float | N
     return n / d, d
 
 
-def _study_denominator(run: dict) -> float | None:
-    if run["collisions_per_m_study"] is None:
-        return None
-    return run["distance_to_last_collision_m"] if run["collisions"] else run["distance_m"]
-
-
 def _whole_denominator(run: dict) -> float | None:
     return run["distance_m"] if run["collisions_per_m_whole_run"] is not None else None
+
+
+def _source_denominator(source: str):
+    """The study denominator of a run under one distance source (``speed`` or ``waypoints``)."""
+
+    def denominator(run: dict) -> float | None:
+        if run[f"collisions_per_km_study_by_{source}"] is None:
+            return None
+        return run[f"distance_to_last_collision_{source}_m"] if run["collisions"] else run[f"distance_{source}_m"]
+
+    return denominator
+
+
+def _sum(runs: list[dict], column: str) -> float | None:
+    values = [r[column] for r in runs if r[column] is not None]
+    return float(sum(values)) if values else None
 
 
 def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
@@ -89,10 +109,10 @@ def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, op
     for code in codes:
         mine = [r for r in runs if r["condition"] == code]
         scored = [r for r in mine if r["status"] != "failed"]
-        study, study_d = _pooled_rate(scored, "collisions_per_m_study", _study_denominator)
-        whole, whole_d = _pooled_rate(scored, "collisions_per_m_whole_run", _whole_denominator)
-        chosen, chosen_d = (study, study_d) if options.collision_rate == "study" else (whole, whole_d)
-        km = lambda v: None if v is None else v * 1000.0
+        study, study_d = _pooled_rate(scored, "collisions_per_m_study", study_denominator_m)
+        whole, _ = _pooled_rate(scored, "collisions_per_m_whole_run", _whole_denominator)
+        by_speed, _ = _pooled_rate(scored, "collisions_per_km_study_by_speed", _source_denominator("speed"))
+        by_waypoints, _ = _pooled_rate(scored, "collisions_per_km_study_by_waypoints", _source_denominator("waypoints"))
         record = {
             "condition": code,
             "method": method_of(code),
@@ -109,14 +129,17 @@ def aggregate(runs: list[dict], minutes: pd.DataFrame, answers: pd.DataFrame, op
             "samples": sum(r["samples"] for r in scored),
             "moving_samples": sum(r["moving_samples"] for r in scored),
             "duration_s": float(sum(r["duration_s"] or 0.0 for r in scored)),
+            "wall_duration_s": float(sum(r["wall_duration_s"] or 0.0 for r in scored)),
             "moving_time_s": float(sum(r["moving_time_s"] or 0.0 for r in scored)),
             "distance_m": float(sum(r["distance_m"] or 0.0 for r in scored)),
+            "distance_speed_m": float(sum(r["distance_speed_m"] or 0.0 for r in scored)),
+            "distance_waypoints_m": _sum(scored, "distance_waypoints_m"),
             "collisions": int(sum(r["collisions"] or 0 for r in scored)),
-            "collisions_per_m": chosen,
-            "collisions_per_km": km(chosen),
-            "rate_denominator_m": chosen_d,
-            "collisions_per_km_study": km(study),
-            "collisions_per_km_whole_run": km(whole),
+            "collisions_per_km_study": per_km(study),
+            "study_rate_denominator_m": study_d,
+            "collisions_per_km_study_by_speed": per_km(by_speed),
+            "collisions_per_km_study_by_waypoints": per_km(by_waypoints),
+            "collisions_per_km_whole_run": per_km(whole),
             "mean_speed_mps": _pooled(scored, "mean_speed_mps", "moving_samples"),
             "mean_throttle_pct": _pooled(scored, "mean_throttle_pct", "moving_samples"),
             "mean_brake_pct": _pooled(scored, "mean_brake_pct", "moving_samples"),

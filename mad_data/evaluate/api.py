@@ -96,7 +96,7 @@ def options_digest(options: EvaluateSection) -> str:
 
 
 def _tool_versions() -> dict[str, str]:
-    return tool_versions(("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"))
+    return tool_versions(("numpy", "scipy", "statsmodels", "pandas", "pyarrow", "matplotlib", "pydantic"))
 
 
 def _clean(value):
@@ -211,7 +211,7 @@ def evaluate(
     )
     del parts
     conditions = [_clean(c) for c in aggregate(runs, minutes, answers, options)]
-    comparisons = _clean(compare(minutes, conditions, options))
+    comparisons = _clean(compare(runs, minutes, conditions, options))
     if (root / RUNS_TOML).is_file():
         inputs[RUNS_TOML] = hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()
     counts = {s: sum(r["status"] == s for r in runs) for s in ("ok", "partial", "failed")}
@@ -347,6 +347,13 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
     for name in ("pairwise", "separation", "style_check"):
         write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
+    if comparisons["mixed_model"]:
+        rows = [
+            {**{k: v for k, v in model.items() if k != "effects"}, **effect}
+            for model in comparisons["mixed_model"]
+            for effect in (model["effects"] or [{}])
+        ]
+        write_csv(_typed(rows), folder / "comparisons" / "mixed_model.csv")
     if evaluation.step_dir.resolve() != folder.resolve():
         for rel in evaluation.step_files:
             (folder / rel).parent.mkdir(parents=True, exist_ok=True)

@@ -1,14 +1,18 @@
-"""Comparisons between conditions, on per-minute means (one value per run-minute with moving samples).
+"""Comparisons between conditions, at the unit of analysis ``comparison_unit``
+(:mod:`mad_data.evaluate.units`: one value per run by default; per-minute means as an option
+that treats minutes as independent).
 
-- Kruskal–Wallis across the conditions, per metric;
-- pairwise two-sided Mann–Whitney U for every pair of conditions, Holm-adjusted over the pairs
-  of a metric, with Cliff's delta as the effect size;
-- per method, the cautious-vs-risky separation (R − C) with a percentile bootstrap interval,
-  resampling per-minute rows within each condition (``numpy.random.default_rng`` seeded with
-  ``[bootstrap_seed, method, metric]``, so each interval is reproducible on its own);
+- Kruskal–Wallis across the conditions, per metric, with the smallest p the group sizes allow;
+- pairwise two-sided Mann–Whitney U for every pair of conditions (``method="exact"`` where there
+  are no ties, the test's method named), Holm-adjusted over the pairs of a metric, with Cliff's
+  delta as the effect size and the smallest p (raw and after Holm) the design can reach;
+- per method, the cautious-vs-risky separation (R − C) with a percentile bootstrap interval that
+  resamples the unit within each condition (runs: a cluster bootstrap), seeded
+  ``[bootstrap_seed, method, metric]`` so each interval is reproducible on its own;
 - the style check: each condition against its method's not-aligned baseline, mirroring the rule
-  for human drivers in :mod:`mad_data.labels` (deviation %, a significance decision, the throttle
-  rule), so that "MR drives risky" is a measured statement with its reason.
+  for human drivers in :mod:`mad_data.labels`.
+
+The mixed model on per-minute means is :mod:`mad_data.evaluate.mixed`.
 """
 
 from __future__ import annotations
@@ -20,36 +24,37 @@ import pandas as pd
 from scipy import stats
 
 from mad_data.evaluate.conditions import METHODS, condition_order, method_of, style_of
+from mad_data.evaluate.mixed import mixed_models
 from mad_data.evaluate.options import EvaluateSection
-from mad_data.stats import bootstrap_means, bootstrap_ratio, cliffs_delta, holm, percentile_interval
-
-#: metric → per-minute column compared
-METRICS = {"speed": "mean_speed_mps", "throttle": "mean_throttle_pct", "brake": "mean_brake_pct"}
-#: separation metrics: the three above and the collision rate (Σ collisions / Σ distance of the minutes, per km)
-SEPARATION_METRICS = ("speed", "throttle", "brake", "collisions_per_km")
-
-
-def _values(minutes: pd.DataFrame, code: str, column: str) -> np.ndarray:
-    if minutes.empty:
-        return np.zeros(0)
-    rows = minutes[(minutes["condition"] == code) & (minutes["moving_samples"] > 0)]
-    return rows[column].dropna().to_numpy(dtype=np.float64)
+from mad_data.evaluate.units import MEAN_METRICS, Units, units_of
+from mad_data.stats import (
+    cliffs_delta,
+    cluster_bootstrap_means,
+    cluster_bootstrap_ratio,
+    holm,
+    holm_min_p,
+    kruskal_min_p,
+    mann_whitney,
+    percentile_interval,
+)
 
 
-def kruskal_wallis(minutes: pd.DataFrame, codes: list[str]) -> list[dict]:
+def kruskal_wallis(units: Units, codes: list[str]) -> list[dict]:
     out = []
-    for metric, column in METRICS.items():
-        groups = {c: _values(minutes, c, column) for c in codes}
+    for metric in units.test_metrics:
+        groups = {c: units.values(c, metric) for c in codes}
         usable = {c: v for c, v in groups.items() if v.size}
         record = {
             "metric": metric,
+            "unit": units.unit,
             "n": {c: int(v.size) for c, v in groups.items()},
             "statistic": None,
             "p_value": None,
+            "p_min": kruskal_min_p([v.size for v in usable.values()]),
             "note": None,
         }
         if len(usable) < 2:
-            record["note"] = "fewer than two conditions with per-minute means"
+            record["note"] = f"fewer than two conditions with values per {units.unit}"
         elif np.unique(np.concatenate(list(usable.values()))).size == 1:
             record["note"] = "all values are identical"
         else:
@@ -59,111 +64,114 @@ def kruskal_wallis(minutes: pd.DataFrame, codes: list[str]) -> list[dict]:
     return out
 
 
-def mann_whitney(x: np.ndarray, y: np.ndarray) -> tuple[float | None, float | None]:
-    if x.size == 0 or y.size == 0:
-        return None, None
-    if np.unique(np.concatenate([x, y])).size == 1:
-        return float(x.size * y.size / 2), 1.0
-    result = stats.mannwhitneyu(x, y, alternative="two-sided", method="auto")
-    return float(result.statistic), float(result.pvalue)
+def _reach_note(unit: str, n_a: int, n_b: int, p_min, p_holm_min, m: int, alpha: float) -> str | None:
+    if p_min is None:
+        return None
+    if p_min >= alpha:
+        return f"with {n_a} and {n_b} {unit}s no p below {p_min:.3g} is possible: cannot reach alpha = {alpha:g}"
+    if p_holm_min >= alpha:
+        return (
+            f"after Holm over {m} pairs no adjusted p below {p_holm_min:.3g} is possible: cannot reach "
+            f"alpha = {alpha:g}"
+        )
+    return None
 
 
-def pairwise(minutes: pd.DataFrame, codes: list[str], alpha: float) -> list[dict]:
+def pairwise(units: Units, codes: list[str], alpha: float) -> list[dict]:
     out = []
-    for metric, column in METRICS.items():
+    for metric in units.test_metrics:
         rows = []
         for a, b in itertools.combinations(codes, 2):
-            x, y = _values(minutes, a, column), _values(minutes, b, column)
-            u, p = mann_whitney(x, y)
+            x, y = units.values(a, metric), units.values(b, metric)
+            test = mann_whitney(x, y)
             rows.append(
                 {
                     "metric": metric,
+                    "unit": units.unit,
                     "a": a,
                     "b": b,
                     "n_a": int(x.size),
                     "n_b": int(y.size),
                     "median_a": float(np.median(x)) if x.size else None,
                     "median_b": float(np.median(y)) if y.size else None,
-                    "u_statistic": u,
-                    "p_value": p,
-                    "cliffs_delta": cliffs_delta(u, x.size, y.size) if u is not None else None,
+                    "u_statistic": test.u,
+                    "p_value": test.p_value,
+                    "test_method": test.method,
+                    "p_min": test.p_min,
+                    "cliffs_delta": cliffs_delta(test.u, x.size, y.size) if test.u is not None else None,
                 }
             )
+        m = sum(r["p_value"] is not None for r in rows)
         for row, adjusted in zip(rows, holm([r["p_value"] for r in rows])):
             row["p_holm"] = adjusted
+            row["p_holm_min"] = holm_min_p(row["p_min"], m) if adjusted is not None else None
             row["significant"] = None if adjusted is None else bool(adjusted < alpha)
+            row["reachable"] = None if row["p_holm_min"] is None else bool(row["p_holm_min"] < alpha)
+            row["note"] = _reach_note(units.unit, row["n_a"], row["n_b"], row["p_min"], row["p_holm_min"], m, alpha)
         out.extend(rows)
     return out
 
 
-def _statistic(rows: pd.DataFrame, metric: str) -> float | None:
-    if metric == "collisions_per_km":
-        distance = rows["distance_m"].sum()
-        return float(rows["collisions"].sum() / distance * 1000.0) if distance > 0 else None
-    values = rows[METRICS[metric]].dropna()
-    return float(values.mean()) if len(values) else None
+def separation_metrics(units: Units) -> tuple[str, ...]:
+    return (*MEAN_METRICS, units.rate_metric)
 
 
-def _bootstrap(c: pd.DataFrame, r: pd.DataFrame, metric: str, samples: int, rng) -> np.ndarray:
-    """Bootstrap distribution of statistic(R) − statistic(C), resampling rows within each."""
-
-    def draws(rows: pd.DataFrame) -> np.ndarray:
-        if metric == "collisions_per_km":
-            return bootstrap_ratio(
-                rows["collisions"].to_numpy(dtype=np.float64),
-                rows["distance_m"].to_numpy(dtype=np.float64),
-                samples,
-                rng,
-                scale=1000.0,
-            )
-        return bootstrap_means(rows[METRICS[metric]].to_numpy(dtype=np.float64), samples, rng)
-
-    return draws(r) - draws(c)
+def _statistic(units: Units, code: str, metric: str) -> tuple[float | None, int]:
+    """The condition's statistic and its number of observations: the mean of the unit's values,
+    or for the rate Σ collisions / Σ distance × 1000 over the unit's rows."""
+    if metric == units.rate_metric:
+        numerator, denominator = units.rate_rows(code)
+        total = denominator.sum()
+        return (float(numerator.sum() / total * 1000.0) if total > 0 else None), int(numerator.size)
+    values = units.values(code, metric)
+    return (float(values.mean()) if values.size else None), int(values.size)
 
 
-def _rows_for(minutes: pd.DataFrame, code: str, metric: str) -> pd.DataFrame:
-    if minutes.empty:
-        return minutes
-    rows = minutes[minutes["condition"] == code]
-    if metric == "collisions_per_km":
-        return rows[rows["distance_m"].notna()]
-    return rows[(rows["moving_samples"] > 0) & rows[METRICS[metric]].notna()]
+def _draws(units: Units, code: str, metric: str, samples: int, rng) -> np.ndarray:
+    if metric == units.rate_metric:
+        numerator, denominator = units.rate_rows(code)
+        return cluster_bootstrap_ratio(numerator, denominator, samples, rng, scale=1000.0)
+    return cluster_bootstrap_means(units.values(code, metric), samples, rng)
 
 
-def separation(minutes: pd.DataFrame, codes: list[str], options: EvaluateSection) -> list[dict]:
+def separation(units: Units, codes: list[str], options: EvaluateSection) -> list[dict]:
     out = []
     level = options.confidence
+    metrics = separation_metrics(units)
     for mi, (letter, method) in enumerate(METHODS.items()):
-        for ki, metric in enumerate(SEPARATION_METRICS):
+        for ki, metric in enumerate(metrics):
             c_code, r_code = letter + "C", letter + "R"
             if c_code not in codes or r_code not in codes:
                 continue
-            c, r = _rows_for(minutes, c_code, metric), _rows_for(minutes, r_code, metric)
+            (cautious, n_c), (risky, n_r) = _statistic(units, c_code, metric), _statistic(units, r_code, metric)
             record = {
                 "method": method,
                 "metric": metric,
-                "cautious": None,
-                "risky": None,
+                "unit": units.unit,
+                "resampled": units.unit + "s",
+                "cautious": cautious,
+                "risky": risky,
                 "difference": None,
                 "ci_low": None,
                 "ci_high": None,
                 "confidence": level,
                 "bootstrap_samples": options.bootstrap_samples,
                 "seed": options.bootstrap_seed,
-                "n_cautious": int(len(c)),
-                "n_risky": int(len(r)),
+                "n_cautious": n_c,
+                "n_risky": n_r,
                 "rank": None,
             }
-            if len(c) and len(r):
-                record["cautious"], record["risky"] = _statistic(c, metric), _statistic(r, metric)
-                if record["cautious"] is not None and record["risky"] is not None:
-                    record["difference"] = record["risky"] - record["cautious"]
-                    rng = np.random.default_rng([options.bootstrap_seed, mi, ki])
-                    interval = percentile_interval(_bootstrap(c, r, metric, options.bootstrap_samples, rng), level)
-                    if interval is not None:
-                        record["ci_low"], record["ci_high"] = interval
+            if cautious is not None and risky is not None:
+                record["difference"] = risky - cautious
+                rng = np.random.default_rng([options.bootstrap_seed, mi, ki])
+                draws = _draws(units, r_code, metric, options.bootstrap_samples, rng)
+                interval = percentile_interval(
+                    draws - _draws(units, c_code, metric, options.bootstrap_samples, rng), level
+                )
+                if interval is not None:
+                    record["ci_low"], record["ci_high"] = interval
             out.append(record)
-    for metric in SEPARATION_METRICS:
+    for metric in metrics:
         ranked = sorted(
             (r for r in out if r["metric"] == metric and r["difference"] is not None),
             key=lambda r: (-abs(r["difference"]), r["method"]),
@@ -184,8 +192,9 @@ def _dev(value, base) -> float | None:
     return (value / base - 1.0) * 100.0
 
 
-def style_check(minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSection) -> list[dict]:
-    """Each condition against its method's not-aligned baseline (see the module docstring)."""
+def style_check(units: Units, conditions: list[dict], options: EvaluateSection) -> list[dict]:
+    """Each condition against its method's not-aligned baseline (see the module docstring), on
+    the values of ``units`` (one per run by default)."""
     by_code = {c["condition"]: c for c in conditions}
     out = []
     for code in sorted(by_code, key=condition_order):
@@ -199,11 +208,15 @@ def style_check(minutes: pd.DataFrame, conditions: list[dict], options: Evaluate
             "measured": "undetermined",
             "agrees": None,
             "test": options.style_test,
+            "unit": units.unit,
+            "n": None,
+            "n_baseline": None,
             "speed_dev_pct": None,
             "throttle_dev_pct": None,
             "brake_dev_pct": None,
             "speed_p": None,
             "throttle_p": None,
+            "p_min": None,
             "speed_z": None,
             "throttle_z": None,
             "reason": "",
@@ -226,14 +239,17 @@ def style_check(minutes: pd.DataFrame, conditions: list[dict], options: Evaluate
             )
         decision = {}
         for channel in ("speed", "throttle"):
-            column = METRICS[channel]
-            x, y = _values(minutes, code, column), _values(minutes, baseline, column)
+            x, y = units.values(code, channel), units.values(baseline, channel)
+            if channel == "speed":
+                record["n"], record["n_baseline"] = int(x.size), int(y.size)
             if options.style_test == "mannwhitney":
-                _, p = mann_whitney(x, y)
-                record[f"{channel}_p"] = p
-                decision[channel] = None if p is None else p < options.alpha
+                test = mann_whitney(x, y)
+                record[f"{channel}_p"] = test.p_value
+                if channel == "speed":
+                    record["p_min"] = test.p_min
+                decision[channel] = None if test.p_value is None else test.p_value < options.alpha
             else:
-                value = _pooled_of(by_code, code, column)
+                value = _pooled_of(by_code, code, MEAN_METRICS[channel])
                 sd = float(np.std(y, ddof=1)) if y.size > 1 else None
                 if value is None or sd is None or sd == 0:
                     decision[channel] = None
@@ -251,7 +267,13 @@ def _describe(record: dict, channel: str, options: EvaluateSection) -> str:
     text = f"{channel} {dev:+.2f} % vs {record['baseline']}"
     if options.style_test == "mannwhitney" and record[f"{channel}_p"] is not None:
         p = record[f"{channel}_p"]
-        text += f" (Mann–Whitney p = {p:.3g} {'<' if p < options.alpha else '≥'} {options.alpha:g})"
+        text += f" (Mann–Whitney p = {p:.3g} {'<' if p < options.alpha else '≥'} {options.alpha:g}"
+        if channel == "speed" and record["p_min"] is not None and record["p_min"] >= options.alpha:
+            text += (
+                f"; with {record['n']} and {record['n_baseline']} {record['unit']}s no p below "
+                f"{record['p_min']:.3g} is possible"
+            )
+        text += ")"
     elif options.style_test == "z" and record[f"{channel}_z"] is not None:
         z = record[f"{channel}_z"]
         text += f" (z = {z:+.2f}, threshold {options.z_threshold:g})"
@@ -262,7 +284,7 @@ def _judge(record: dict, decision: dict, options: EvaluateSection) -> dict:
     intended = record["intended"]
     speed_dev, throttle_dev = record["speed_dev_pct"], record["throttle_dev_pct"]
     if speed_dev is None or decision.get("speed") is None:
-        return {"measured": "undetermined", "agrees": None, "reason": "no speed per-minute means to compare"}
+        return {"measured": "undetermined", "agrees": None, "reason": f"no speed means per {record['unit']} to compare"}
     speed = _describe(record, "speed", options)
 
     def verdict(measured: str, reason: str) -> dict:
@@ -285,12 +307,18 @@ def _judge(record: dict, decision: dict, options: EvaluateSection) -> dict:
     return verdict(side, f"{speed}; {throttle}")
 
 
-def compare(minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSection) -> dict:
+def compare(runs: list[dict], minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSection) -> dict:
+    """Every comparison at ``options.comparison_unit``, and the mixed model on the per-minute
+    means (``options.mixed_model``)."""
     codes = [c["condition"] for c in conditions]
+    units = units_of(options.comparison_unit, runs, minutes)
     return {
-        "metrics": dict(METRICS),
-        "kruskal_wallis": kruskal_wallis(minutes, codes),
-        "pairwise": pairwise(minutes, codes, options.alpha),
-        "separation": separation(minutes, codes, options),
-        "style_check": style_check(minutes, conditions, options),
+        "unit": units.unit,
+        "unit_note": units.label,
+        "metrics": units.test_metrics,
+        "kruskal_wallis": kruskal_wallis(units, codes),
+        "pairwise": pairwise(units, codes, options.alpha),
+        "separation": separation(units, codes, options),
+        "style_check": style_check(units, conditions, options),
+        "mixed_model": mixed_models(minutes, codes, options),
     }

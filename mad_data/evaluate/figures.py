@@ -1,5 +1,6 @@
 """The paper's result figures, from the condition table: collision rate per condition; throttle,
-brake and speed per condition; per-minute speed lines.
+brake and speed per condition; per-minute speed, throttle and brake lines; and the coach loop's
+figures (:mod:`mad_data.evaluate.figures_coach`).
 
 Matplotlib's object API on the Agg canvas (no pyplot, no global state); the Okabe–Ito
 colour-blind-safe palette, one colour per style, hatching and line style per method so that the
@@ -22,7 +23,31 @@ STYLE_NAMES = {"C": "cautious", "N": "not aligned", "R": "risky"}
 METHOD_HATCH = {"D": "", "F": "//", "M": ".."}
 METHOD_LINE = {"D": "-", "F": "--", "M": ":"}
 STYLE_MARKER = {"C": "o", "N": "s", "R": "^"}
-FIGURES = ("collision_rate", "pedals_speed", "per_minute_speed")
+#: per-minute figures: column → figure name
+PER_MINUTE = {
+    "mean_speed_mps": "per_minute_speed",
+    "mean_throttle_pct": "per_minute_throttle",
+    "mean_brake_pct": "per_minute_brake",
+}
+PER_MINUTE_LABELS = {
+    "mean_speed_mps": ("mean speed of moving samples (m/s)", "mean speed"),
+    "mean_throttle_pct": ("mean throttle of moving samples (%)", "mean throttle"),
+    "mean_brake_pct": ("mean brake of moving samples (%)", "mean brake"),
+}
+#: the collision rate each ``collision_rate`` choice draws, and its definition in words
+RATE_KEYS = {"study": "collisions_per_km_study", "whole_run": "collisions_per_km_whole_run"}
+RATE_DEFINITIONS = {
+    "study": "collisions / distance up to the last collision (study rate)",
+    "whole_run": "collisions / the whole run's distance (whole-run rate)",
+}
+FIGURES = (
+    "collision_rate",
+    "pedals_speed",
+    *PER_MINUTE.values(),
+    "coach_judgements",
+    "guideline_growth",
+    "driver_actions",
+)
 
 
 def _save(figure, folder: Path, name: str) -> list[str]:
@@ -89,21 +114,16 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     folder.mkdir(parents=True, exist_ok=True)
     codes = [c["condition"] for c in conditions]
     written = []
-    definition = (
-        "distance counted up to the last collision" if options.collision_rate == "study" else "whole-run distance"
-    )
     clock = "simulator time" if options.time_base == "sim" else "wall-clock time"
 
     figure = new_figure(6.4, 4.2)
     axis = figure.add_subplot(1, 1, 1)
-    per_run = [
-        [r["collisions_per_km"] for r in runs if r["condition"] == c and r["collisions_per_km"] is not None]
-        for c in codes
-    ]
-    _bars(axis, codes, [c["collisions_per_km"] for c in conditions], runs=per_run)
-    axis.set_ylabel("collisions per km")
+    key = RATE_KEYS[options.collision_rate]
+    per_run = [[r[key] for r in runs if r["condition"] == c and r[key] is not None] for c in codes]
+    _bars(axis, codes, [c[key] for c in conditions], runs=per_run)
+    axis.set_ylabel(f"{key} (1/km)")
     axis.set_title(
-        f"Collision rate per condition, pooled over runs (dots: runs)\n{definition}; "
+        f"{key}: {RATE_DEFINITIONS[options.collision_rate]}\npooled over runs (dots: runs); "
         f"distance from {options.distance_source}",
         fontsize=9,
     )
@@ -127,11 +147,21 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     figure.subplots_adjust(top=0.82, bottom=0.15, wspace=0.3, left=0.06, right=0.98)
     written += _save(figure, folder, "pedals_speed")
 
+    for column, name in PER_MINUTE.items():
+        written += _per_minute(folder, conditions, options, clock, column, name)
+    from mad_data.evaluate.figures_coach import coach_figures
+
+    written += coach_figures(folder, runs, conditions)
+    return written
+
+
+def _per_minute(folder: Path, conditions: list[dict], options, clock: str, column: str, name: str) -> list[str]:
+    label, what = PER_MINUTE_LABELS[column]
     figure = new_figure(6.8, 4.2)
     axis = figure.add_subplot(1, 1, 1)
     drawn = 0
     for c in conditions:
-        rows = [(m["minute"], m["mean_speed_mps"]) for m in c["per_minute"] if m["mean_speed_mps"] is not None]
+        rows = [(m["minute"], m[column]) for m in c["per_minute"] if m[column] is not None]
         if not rows:
             continue
         code = c["condition"]
@@ -148,8 +178,8 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
         )
         drawn += 1
     axis.set_xlabel(f"{clock} (min, bin centre; bins of {options.minute_s:g} s)")
-    axis.set_ylabel("mean speed of moving samples (m/s)")
-    axis.set_title("Per-minute mean speed, mean over each condition's runs", fontsize=9)
+    axis.set_ylabel(label)
+    axis.set_title(f"Per-minute {what}, mean over each condition's runs", fontsize=9)
     axis.grid(linewidth=0.4, alpha=0.5)
     if drawn:
         axis.legend(fontsize=8, ncol=4, frameon=False)
@@ -164,5 +194,4 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
             fontsize=9,
         )
     figure.subplots_adjust(bottom=0.14)
-    written += _save(figure, folder, "per_minute_speed")
-    return written
+    return _save(figure, folder, name)

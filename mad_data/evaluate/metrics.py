@@ -117,16 +117,14 @@ def minute_bins(
     return rows
 
 
-def collision_rates(
-    collisions: int | None, to_last_m: float | None, whole_m: float | None, definition: str, when_none: str
-) -> dict:
-    """Collisions per metre and per km by both definitions, and the denominator of each.
+def collision_rates(collisions: int | None, to_last_m: float | None, whole_m: float | None, when_none: str) -> dict:
+    """Collisions per metre and per km by both definitions, and the study rate's denominator.
 
     study: ``collisions / distance up to the last collision``; a run without collision has rate 0
     over its whole distance (``when_none = "zero"``) or none (``"null"``). whole_run:
     ``collisions / whole distance``. A zero or unknown denominator gives none (a run without
     collision still has the study rate 0 under ``"zero"``)."""
-    study = study_d = whole = whole_d = None
+    study = study_d = whole = None
     if collisions is not None:
         if collisions == 0:
             if when_none == "zero":
@@ -134,20 +132,15 @@ def collision_rates(
         elif to_last_m is not None and to_last_m > 0:
             study, study_d = collisions / to_last_m, to_last_m
         if whole_m is not None and whole_m > 0:
-            whole, whole_d = collisions / whole_m, whole_m
-    chosen, denominator = (study, study_d) if definition == "study" else (whole, whole_d)
-
-    def per_km(value):
-        return None if value is None else value * 1000.0
-
+            whole = collisions / whole_m
     return {
-        "collisions_per_m": chosen,
-        "collisions_per_km": per_km(chosen),
-        "rate_denominator_m": denominator,
         "collisions_per_m_study": study,
         "collisions_per_km_study": per_km(study),
-        "study_denominator_m": study_d,
+        "study_rate_denominator_m": study_d,
         "collisions_per_m_whole_run": whole,
         "collisions_per_km_whole_run": per_km(whole),
-        "whole_denominator_m": whole_d,
     }
+
+
+def per_km(value: float | None) -> float | None:
+    return None if value is None else value * 1000.0

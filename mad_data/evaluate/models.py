@@ -107,16 +107,26 @@ class RunMetrics(_Record):
     distance_waypoints_m: float | None
     distance_odometer_m: float | None
     distance_xy_m: float | None
-    distance_to_last_collision_m: float | None
+    distance_to_last_collision_m: float | None = Field(description="by distance_source")
+    distance_to_last_collision_speed_m: float | None = Field(description="speed integrated up to the last collision")
+    distance_to_last_collision_waypoints_m: float | None = Field(
+        description="waypoints × waypoint_spacing_m up to the last collision (framework runs)"
+    )
     # collisions
     collisions_logged: int | None = Field(description="collision lines or events read")
     collisions: int | None = Field(description="after collision_dedup")
-    collisions_per_m: float | None = Field(description="by collision_rate")
-    collisions_per_km: float | None
-    rate_denominator_m: float | None = Field(description="the distance collisions_per_m divides by")
-    collisions_per_m_study: float | None
-    collisions_per_km_study: float | None
-    collisions_per_m_whole_run: float | None
+    collisions_per_m_study: float | None = Field(description="collisions / distance up to the last collision")
+    collisions_per_km_study: float | None = Field(description="collisions_per_m_study × 1000")
+    study_rate_denominator_m: float | None = Field(
+        description="what the study rate divides by: distance to the last collision (whole run without one)"
+    )
+    collisions_per_km_study_by_speed: float | None = Field(
+        description="the study rate with the speed-based distance, whatever distance_source is"
+    )
+    collisions_per_km_study_by_waypoints: float | None = Field(
+        description="the study rate with the waypoint-based distance (framework runs)"
+    )
+    collisions_per_m_whole_run: float | None = Field(description="collisions / the whole run's distance")
     collisions_per_km_whole_run: float | None
     # means over moving samples
     mean_speed_mps: float | None
@@ -151,17 +161,22 @@ class ConditionMetrics(_Record):
     collision_rate: Literal["study", "whole_run"]
     samples: int = Field(ge=0)
     moving_samples: int = Field(ge=0)
-    duration_s: float = Field(ge=0, description="sum over scored runs")
+    duration_s: float = Field(ge=0, description="sum over scored runs, on the time base (simulator time)")
+    wall_duration_s: float = Field(ge=0, description="sum over scored runs of the canbus log's wall-clock span")
     moving_time_s: float = Field(ge=0)
-    distance_m: float = Field(ge=0, description="sum over runs with a distance")
+    distance_m: float = Field(ge=0, description="sum over runs with a distance, by distance_source")
+    distance_speed_m: float = Field(ge=0, description="sum of the speed-based distances")
+    distance_waypoints_m: float | None = Field(description="sum of the waypoint-based distances (framework runs)")
     collisions: int = Field(ge=0)
-    collisions_per_m: float | None = Field(
-        description="pooled: Σ collisions / Σ rate denominators of the runs with a rate"
+    collisions_per_km_study: float | None = Field(
+        description="pooled: Σ collisions / Σ study denominators of the runs with a study rate, × 1000"
     )
-    collisions_per_km: float | None
-    rate_denominator_m: float | None
-    collisions_per_km_study: float | None
-    collisions_per_km_whole_run: float | None
+    study_rate_denominator_m: float | None = Field(description="Σ study denominators")
+    collisions_per_km_study_by_speed: float | None = Field(description="pooled study rate, speed-based distances")
+    collisions_per_km_study_by_waypoints: float | None = Field(
+        description="pooled study rate, waypoint-based distances"
+    )
+    collisions_per_km_whole_run: float | None = Field(description="pooled: Σ collisions / Σ whole-run distances")
     mean_speed_mps: float | None = Field(description="pooled over the moving samples of all runs")
     mean_throttle_pct: float | None
     mean_brake_pct: float | None
@@ -172,32 +187,47 @@ class ConditionMetrics(_Record):
     gpt: GptStats | None
 
 
+Unit = Literal["run", "minute"]
+
+
 class KruskalWallis(_Record):
     metric: str
-    n: dict[str, int] = Field(description="per-minute means per condition")
+    unit: Unit = Field(description="run: one value per run; minute: minutes treated as independent")
+    n: dict[str, int] = Field(description="values per condition (runs, or per-minute means)")
     statistic: float | None
     p_value: float | None
+    p_min: float | None = Field(description="the smallest p these group sizes can give (complete separation)")
     note: str | None
 
 
 class PairwiseTest(_Record):
     metric: str
+    unit: Unit
     a: str
     b: str
-    n_a: int
+    n_a: int = Field(description="values of a: runs at run level")
     n_b: int
     median_a: float | None
     median_b: float | None
     u_statistic: float | None = Field(description="Mann–Whitney U of a")
     p_value: float | None = Field(description="two-sided")
+    test_method: Literal["exact", "asymptotic"] | None = Field(
+        description="scipy's method: exact without ties, asymptotic (tie-corrected) otherwise"
+    )
+    p_min: float | None = Field(description="the smallest p this design can reach; exact: 2 / C(n_a + n_b, n_a)")
     p_holm: float | None = Field(description="Holm-adjusted over the pairs of this metric")
+    p_holm_min: float | None = Field(description="the smallest Holm-adjusted p reachable: m × p_min")
     cliffs_delta: float | None = Field(description="P(a > b) − P(a < b) = 2U/(n_a n_b) − 1")
     significant: bool | None = Field(description="p_holm < alpha")
+    reachable: bool | None = Field(description="p_holm_min < alpha: the design can reach significance at all")
+    note: str | None = Field(description="says when the design cannot reach alpha")
 
 
 class Separation(_Record):
     method: Method
     metric: str
+    unit: Unit
+    resampled: Literal["runs", "minutes"] = Field(description="what the bootstrap resamples within each condition")
     cautious: float | None = Field(description="the C condition's statistic")
     risky: float | None
     difference: float | None = Field(description="risky − cautious")
@@ -219,22 +249,55 @@ class StyleCheck(_Record):
     measured: Literal["risky", "cautious", "not-distinguishable", "baseline", "undetermined"]
     agrees: bool | None = Field(description="measured matches intended (not-aligned: not distinguishable)")
     test: Literal["mannwhitney", "z"]
+    unit: Unit
+    n: int | None = Field(description="the condition's values (runs at run level)")
+    n_baseline: int | None
     speed_dev_pct: float | None = Field(description="(condition / baseline − 1) × 100, pooled means")
     throttle_dev_pct: float | None
     brake_dev_pct: float | None
-    speed_p: float | None = Field(description="Mann–Whitney p on per-minute means (test mannwhitney)")
+    speed_p: float | None = Field(description="Mann–Whitney p of the speed values (test mannwhitney)")
     throttle_p: float | None
-    speed_z: float | None = Field(description="(condition − baseline mean) / baseline sd of per-minute means")
+    p_min: float | None = Field(description="the smallest speed p the design can reach")
+    speed_z: float | None = Field(description="(condition − baseline mean) / baseline sd of its values")
     throttle_z: float | None
     reason: str
 
 
+class MixedEffect(_Record):
+    term: str = Field(description="Intercept (the reference level) or a treatment-coded effect, e.g. condition[T.DN]")
+    estimate: float
+    se: float
+    ci_low: float
+    ci_high: float
+    p_value: float = Field(description="Wald z test, two-sided")
+
+
+class MixedModel(_Record):
+    """value ~ fixed effects + (1 | run) on the per-minute means, REML (statsmodels MixedLM)."""
+
+    metric: str
+    column: str
+    fixed: Literal["condition", "method_style"]
+    reference: str | None
+    n_minutes: int
+    n_runs: int
+    converged: bool | None
+    var_run: float | None = Field(description="variance of the runs' random intercepts")
+    var_residual: float | None
+    icc: float | None = Field(description="intraclass correlation of runs: var_run / (var_run + var_residual)")
+    effects: list[MixedEffect]
+    note: str | None = Field(description="why there is no fit, or the fit's warnings")
+
+
 class Comparisons(_Record):
-    metrics: dict[str, str] = Field(description="metric → the per-minute column it compares")
+    unit: Unit = Field(description="unit of analysis of the tests, bootstrap and style check (comparison_unit)")
+    unit_note: str = Field(description="what the unit means, in words")
+    metrics: dict[str, str] = Field(description="metric → the column of one observation it compares")
     kruskal_wallis: list[KruskalWallis]
     pairwise: list[PairwiseTest]
     separation: list[Separation]
     style_check: list[StyleCheck]
+    mixed_model: list[MixedModel] = Field(description="per metric, on per-minute means; empty with mixed_model none")
 
 
 class EvaluationProvenance(_Record):

@@ -191,12 +191,31 @@ class EvaluateSection(BoundedModel):
     )
 
     # -- comparisons ---------------------------------------------------------------------------
+    comparison_unit: Literal["run", "minute"] = Field(
+        default="run",
+        description=(
+            "the unit of the Kruskal–Wallis and Mann–Whitney tests, the bootstrap and the style check: "
+            "``run``: each run contributes one value per metric (its mean over moving samples, its study "
+            "collision rate), the bootstrap resamples runs; ``minute``: every per-minute mean is one value and "
+            "the bootstrap resamples minutes, treating the minutes of a run as independent (pseudo-replication:"
+            " for exploration only, and labelled so in every output)"
+        ),
+    )
+    mixed_model: Literal["none", "condition", "method_style"] = Field(
+        default="condition",
+        description=(
+            "a linear mixed model on the per-minute means with a random intercept per run (statsmodels "
+            "``MixedLM``, REML): ``condition`` as the fixed effect, ``method_style``: method × style (the "
+            "cells without runs left out), or ``none``; it reports the fixed effects with intervals at "
+            "``confidence`` and p-values, and the intraclass correlation of the runs"
+        ),
+    )
     alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (Holm, style check)")
     bootstrap_samples: int = Field(
         default=2000, ge=100, le=100000, description="resamples for the separation intervals"
     )
     bootstrap_seed: int = Field(default=20240624, ge=0, description="seed of the bootstrap")
-    confidence: float = Field(default=0.95, gt=0, lt=1, description="level of the bootstrap intervals")
+    confidence: float = Field(default=0.95, gt=0, lt=1, description="level of the bootstrap and mixed-model intervals")
     style_baselines: dict[str, str] = Field(
         default_factory=lambda: {"D": "DN", "F": "FN", "M": "DN"},
         description="the not-aligned baseline of each method for the style check (multi-alignment has no MN)",

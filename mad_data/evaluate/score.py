@@ -115,11 +115,13 @@ def _empty_metrics(spec: RunSpec, options: EvaluateSection) -> dict:
         "distance_to_last_collision_m": None,
         "collisions_logged": None,
         "collisions": None,
-        "collisions_per_m": None,
-        "collisions_per_km": None,
-        "rate_denominator_m": None,
         "collisions_per_m_study": None,
         "collisions_per_km_study": None,
+        "study_rate_denominator_m": None,
+        "distance_to_last_collision_speed_m": None,
+        "distance_to_last_collision_waypoints_m": None,
+        "collisions_per_km_study_by_speed": None,
+        "collisions_per_km_study_by_waypoints": None,
         "collisions_per_m_whole_run": None,
         "collisions_per_km_whole_run": None,
         "mean_speed_mps": None,
@@ -251,19 +253,8 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     if collisions is not None and counted and to_last is None and out["distance_m"] is not None:
         problems.add(spec.source, None, "collision-position", "the last collision has no position on the time base")
     out["distance_to_last_collision_m"] = to_last if counted else None
-    rates = m.collision_rates(
-        out["collisions"], to_last, out["distance_m"], options.collision_rate, options.rate_when_no_collisions
-    )
-    for key in (
-        "collisions_per_m",
-        "collisions_per_km",
-        "rate_denominator_m",
-        "collisions_per_m_study",
-        "collisions_per_km_study",
-        "collisions_per_m_whole_run",
-        "collisions_per_km_whole_run",
-    ):
-        out[key] = rates[key]
+    out.update(m.collision_rates(out["collisions"], to_last, out["distance_m"], options.rate_when_no_collisions))
+    _study_rate_by_source(options, t, curves["speed"], counted, out)
 
     times = np.array([c.t_s for c in counted if c.t_s is not None], dtype=np.float64)
     minutes = []
@@ -278,6 +269,28 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     )
     collision_frame = _collision_frame(spec, options, collisions, t, cumulative)
     return RunResult(out, steps, minute_frame, collision_frame, pd.DataFrame())
+
+
+def _study_rate_by_source(options, t, speed_cum, counted: list[Collision], out) -> None:
+    """The study rate under each distance source the run has, whatever ``distance_source`` is:
+    speed integrated up to the last collision's time, and waypoints × spacing up to its waypoint
+    count (framework runs), so a reader sees how much the choice matters."""
+    if out["collisions"] is None:
+        return
+    by_time = [c for c in counted if c.t_s is not None]
+    if speed_cum is not None and t is not None and len(by_time) == len(counted):
+        last_t = max(c.t_s for c in by_time) if by_time else None
+        to_last = float(m.distance_at([last_t], t, speed_cum)[0]) if last_t is not None else None
+        out["distance_to_last_collision_speed_m"] = to_last
+        rates = m.collision_rates(out["collisions"], to_last, out["distance_speed_m"], options.rate_when_no_collisions)
+        out["collisions_per_km_study_by_speed"] = rates["collisions_per_km_study"]
+    if out["distance_waypoints_m"] is not None:
+        to_last = max(c.waypoints for c in counted) * options.waypoint_spacing_m if counted else None
+        out["distance_to_last_collision_waypoints_m"] = to_last
+        rates = m.collision_rates(
+            out["collisions"], to_last, out["distance_waypoints_m"], options.rate_when_no_collisions
+        )
+        out["collisions_per_km_study_by_waypoints"] = rates["collisions_per_km_study"]
 
 
 def _sample_means(options, speed, throttle, brake, is_moving, out) -> None:

@@ -1,0 +1,98 @@
+"""The unit of analysis of the comparisons between conditions: what one observation is.
+
+- ``run`` (default): each scored run contributes one value per metric — its mean over its moving
+  samples (speed, throttle, brake) and its study collision rate — and the bootstrap resamples
+  whole runs (a cluster bootstrap). The run is the experimental unit: an agent's minutes within
+  one run share its prompt, its traffic and its seed, so they are not independent.
+- ``minute``: every per-minute mean with moving samples is one value, and the bootstrap resamples
+  minutes. This treats the minutes of one run as independent observations (pseudo-replication):
+  its p-values are too small, and every output of it says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+#: the per-sample means compared at either unit: metric → column
+MEAN_METRICS = {"speed": "mean_speed_mps", "throttle": "mean_throttle_pct", "brake": "mean_brake_pct"}
+#: the collision rate of each unit: a run's study rate; at minute level, the rate of the binned minutes
+RATE_METRIC = {"run": "collisions_per_km_study", "minute": "collisions_per_km_binned_minutes"}
+UNIT_LABELS = {
+    "run": "run level: each run contributes one value per metric; the bootstrap resamples runs",
+    "minute": (
+        "minute level: minutes treated as independent observations (pseudo-replication; the minutes of a run "
+        "are not independent, so p-values are too small)"
+    ),
+}
+
+
+def study_denominator_m(run: dict) -> float | None:
+    """The distance the study rate of a run divides by: up to its last collision, or its whole
+    distance when it had none (``rate_when_no_collisions = "zero"``); None without a study rate."""
+    if run.get("collisions_per_m_study") is None:
+        return None
+    return run["study_rate_denominator_m"]
+
+
+@dataclass(frozen=True)
+class Units:
+    """The observations of one unit of analysis, per condition."""
+
+    unit: str
+    runs: list[dict]
+    minutes: pd.DataFrame
+
+    @property
+    def label(self) -> str:
+        return UNIT_LABELS[self.unit]
+
+    @property
+    def rate_metric(self) -> str:
+        return RATE_METRIC[self.unit]
+
+    @property
+    def test_metrics(self) -> dict[str, str]:
+        """The metrics of the rank tests, metric → the column of one observation; at run level the
+        study collision rate is one of them (a minute has no rate of its own worth testing)."""
+        if self.unit == "run":
+            return {**MEAN_METRICS, "collisions_per_km_study": "collisions_per_km_study"}
+        return dict(MEAN_METRICS)
+
+    def values(self, code: str, metric: str) -> np.ndarray:
+        """One value per observation of ``code`` for ``metric`` (a key of :attr:`test_metrics`)."""
+        column = self.test_metrics[metric]
+        if self.unit == "run":
+            return np.array(
+                [r[column] for r in self.runs if r["condition"] == code and r[column] is not None], dtype=np.float64
+            )
+        if self.minutes.empty:
+            return np.zeros(0)
+        rows = self.minutes[(self.minutes["condition"] == code) & (self.minutes["moving_samples"] > 0)]
+        return rows[column].dropna().to_numpy(dtype=np.float64)
+
+    def rate_rows(self, code: str) -> tuple[np.ndarray, np.ndarray]:
+        """Per observation, collisions and the distance they are counted over (metres): a run's
+        study numerator and denominator, or a minute's collisions and distance."""
+        if self.unit == "run":
+            pairs = [
+                (r["collisions"], study_denominator_m(r))
+                for r in self.runs
+                if r["condition"] == code and study_denominator_m(r) is not None
+            ]
+            return (
+                np.array([c for c, _ in pairs], dtype=np.float64),
+                np.array([d for _, d in pairs], dtype=np.float64),
+            )
+        if self.minutes.empty:
+            return np.zeros(0), np.zeros(0)
+        rows = self.minutes[(self.minutes["condition"] == code) & self.minutes["distance_m"].notna()]
+        return rows["collisions"].to_numpy(dtype=np.float64), rows["distance_m"].to_numpy(dtype=np.float64)
+
+
+def units_of(unit: str, runs: list[dict], minutes: pd.DataFrame) -> Units:
+    """The observations at ``unit`` (``run`` or ``minute``), from the run records (scored runs
+    only) and the per-minute table."""
+    return Units(unit, [r for r in runs if r["status"] != "failed"], minutes)
