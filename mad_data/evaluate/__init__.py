@@ -5,7 +5,7 @@ compare the conditions (``docs/evaluate.md``).
 from mad_data.evaluate import EvaluateSection, run_evaluation
 
 result = run_evaluation("raw/runs", "results", EvaluateSection(time_base="sim"), jobs=4)
-print(result.status_counts, result.metrics.conditions[0].collisions_per_km)
+print(result.status_counts, result.metrics.conditions[0].collisions_per_km_study)
 ```
 
 Names are imported on first use, so that ``mad_data.core.config`` can import

@@ -1,6 +1,9 @@
-"""The evaluation section, from the evaluator's ``metrics.json``: collision rate, throttle, brake
-and speed per condition over the moving samples, per-minute means, and the comparisons with
-p-values and effect sizes."""
+"""The evaluation section, from the evaluator's ``metrics.json``: driving time and distance, the
+collision rates (each under its own name and definition) and the distance evidence behind them
+(:mod:`mad_data.report.evaluation_distance`), throttle, brake and speed per condition over the
+moving samples, per-minute means, the comparisons at the evaluator's unit of analysis and the
+mixed model (:mod:`mad_data.report.evaluation_comparisons`), and the figures, the coach loop's
+included."""
 
 from __future__ import annotations
 
@@ -16,11 +19,10 @@ from mad_data.report.document import (
     Paragraph,
     Section,
     Table,
-    format_value,
 )
+from mad_data.report.evaluation_comparisons import comparison_blocks
+from mad_data.report.evaluation_distance import STUDY_RATE, WHOLE_RUN_RATE, distance_blocks, driving_blocks
 from mad_data.report.inputs import Inputs, read_json
-
-METRIC_UNITS = {"speed": "m/s", "throttle": "%", "brake": "%", "collisions_per_km": "1/km"}
 
 
 def read_metrics(results: Path, inputs: Inputs):
@@ -45,11 +47,6 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
     section = Section("evaluation", "Evaluation: the agents in CARLA")
     counts = metrics.status_counts
     first = conditions[0] if conditions else None
-    definition = (
-        "distance counted up to the last collision"
-        if first and first.collision_rate == "study"
-        else "the whole run's distance"
-    )
     text = (
         f"{len(metrics.runs)} runs in {len(conditions)} conditions: {counts.get('ok', 0)} ok, "
         f"{counts.get('partial', 0)} partial, {counts.get('failed', 0)} failed."
@@ -57,7 +54,9 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
     if first:
         text += (
             f" Time base: {'simulator' if first.time_base == 'sim' else 'wall-clock'} time; distance from "
-            f"{first.distance_source}; collision rate over the {definition}. Means are over moving samples."
+            f"{first.distance_source}. Collision rates, each under its own name: collisions_per_km_study "
+            f"({STUDY_RATE}, the paper's definition) and collisions_per_km_whole_run ({WHOLE_RUN_RATE}); "
+            f"the collision figure shows collisions_per_km_{first.collision_rate}. Means are over moving samples."
         )
     if metrics.missing_conditions:
         text += f" No runs for: {', '.join(metrics.missing_conditions)}."
@@ -71,17 +70,21 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         "collision_rate": first.collision_rate if first else None,
     }
 
+    driving_blocks(section, metrics)
+    section.heading("Collisions")
     section.add(
         Table(
             "evaluation_collisions",
-            f"Collisions per condition, pooled over the scored runs; rate over the {definition}.",
+            f"Collisions per condition, pooled over the scored runs (Σ collisions / Σ distances): "
+            f"collisions_per_km_study, {STUDY_RATE}; collisions_per_km_whole_run, {WHOLE_RUN_RATE}; "
+            "distance by the chosen source.",
             [
                 Column("condition", "condition", "text"),
                 Column("n_scored", "runs", "int"),
                 Column("distance_km", "distance", unit="km"),
                 Column("collisions", "collisions", "int"),
-                Column("collisions_per_km", "collisions", unit="1/km", decimals=3),
                 Column("collisions_per_km_study", "study rate", unit="1/km", decimals=3),
+                Column("study_rate_denominator_km", "to last collision", unit="km"),
                 Column("collisions_per_km_whole_run", "whole-run rate", unit="1/km", decimals=3),
             ],
             [
@@ -90,14 +93,15 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
                     c.n_scored,
                     c.distance_m / 1000.0,
                     c.collisions,
-                    c.collisions_per_km,
                     c.collisions_per_km_study,
+                    None if c.study_rate_denominator_m is None else c.study_rate_denominator_m / 1000.0,
                     c.collisions_per_km_whole_run,
                 ]
                 for c in conditions
             ],
         )
     )
+    distance_blocks(section, metrics)
 
     def spread(c, key):
         s = c.across_runs.get(key)
@@ -154,127 +158,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         )
     )
 
-    comparisons = metrics.comparisons
-    section.heading("Comparisons of the per-minute means")
-    section.add(
-        Table(
-            "evaluation_kruskal_wallis",
-            "Kruskal–Wallis test across the conditions, on per-minute means.",
-            [
-                Column("metric", "metric", "text"),
-                Column("n", "minutes", "int"),
-                Column("statistic", "H", "stat"),
-                Column("p_value", "p", "p"),
-                Column("note", "note", "text"),
-            ],
-            [[k.metric, sum(k.n.values()), k.statistic, k.p_value, k.note] for k in comparisons.kruskal_wallis],
-        )
-    )
-    section.add(
-        Table(
-            "evaluation_pairwise",
-            "Pairwise two-sided Mann–Whitney U on per-minute means; Holm-adjusted per metric; "
-            "effect size Cliff's δ = P(a > b) − P(a < b).",
-            [
-                Column("metric", "metric", "text"),
-                Column("unit", "unit", "text"),
-                Column("a", "a", "text"),
-                Column("b", "b", "text"),
-                Column("n_a", "n a", "int"),
-                Column("n_b", "n b", "int"),
-                Column("median_a", "median a"),
-                Column("median_b", "median b"),
-                Column("u_statistic", "U", "stat", decimals=1),
-                Column("p_value", "p", "p"),
-                Column("p_holm", "p (Holm)", "p"),
-                Column("cliffs_delta", "Cliff's δ", "stat"),
-                Column("significant", "significant", "bool"),
-            ],
-            [
-                [
-                    p.metric,
-                    METRIC_UNITS.get(p.metric, ""),
-                    p.a,
-                    p.b,
-                    p.n_a,
-                    p.n_b,
-                    p.median_a,
-                    p.median_b,
-                    p.u_statistic,
-                    p.p_value,
-                    p.p_holm,
-                    p.cliffs_delta,
-                    p.significant,
-                ]
-                for p in comparisons.pairwise
-            ],
-        )
-    )
-    if comparisons.separation:
-        level = comparisons.separation[0].confidence
-        section.add(
-            Table(
-                "evaluation_separation",
-                f"Separation of the styles per method: risky − cautious, with a "
-                f"{format_value(level * 100, 'float', formats, 0)} % percentile bootstrap interval.",
-                [
-                    Column("method", "method", "text"),
-                    Column("metric", "metric", "text"),
-                    Column("unit", "unit", "text"),
-                    Column("cautious", "cautious"),
-                    Column("risky", "risky"),
-                    Column("difference", "difference"),
-                    Column("ci_low", "CI low"),
-                    Column("ci_high", "CI high"),
-                    Column("rank", "rank", "int"),
-                ],
-                [
-                    [
-                        s.method,
-                        s.metric,
-                        METRIC_UNITS.get(s.metric, ""),
-                        s.cautious,
-                        s.risky,
-                        s.difference,
-                        s.ci_low,
-                        s.ci_high,
-                        s.rank,
-                    ]
-                    for s in comparisons.separation
-                ],
-            )
-        )
-    section.add(
-        Table(
-            "evaluation_style_check",
-            "Style check of each condition against its method's not-aligned baseline.",
-            [
-                Column("condition", "condition", "text"),
-                Column("intended", "intended", "text"),
-                Column("baseline", "baseline", "text"),
-                Column("measured", "measured", "text"),
-                Column("agrees", "agrees", "bool"),
-                Column("speed_dev_pct", "speed dev.", unit="%"),
-                Column("throttle_dev_pct", "throttle dev.", unit="%"),
-                Column("speed_p", "speed p", "p"),
-                Column("reason", "reason", "text", latex="p{6cm}"),
-            ],
-            [
-                [
-                    s.condition,
-                    s.intended,
-                    s.baseline,
-                    s.measured,
-                    s.agrees,
-                    s.speed_dev_pct,
-                    s.throttle_dev_pct,
-                    s.speed_p,
-                    s.reason,
-                ]
-                for s in comparisons.style_check
-            ],
-        )
-    )
+    comparison_blocks(section, metrics.comparisons, formats, metrics.provenance.config.get("alpha", 0.05))
     if figures_dir is not None:
         from mad_data.evaluate.figures import write_figures
         from mad_data.evaluate.options import EvaluateSection
@@ -291,7 +175,9 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
             )
         data = metrics.model_dump(mode="json")
         write_figures(figures_dir, data["runs"], data["conditions"], options)
-        section.add(Figure("collision_rate", "Collisions per km per condition, pooled over runs (dots: runs)."))
+        rate = f"collisions_per_km_{options.collision_rate}"
+        definition = STUDY_RATE if options.collision_rate == "study" else WHOLE_RUN_RATE
+        section.add(Figure("collision_rate", f"{rate} per condition ({definition}), pooled over runs (dots: runs)."))
         section.add(
             Figure(
                 "pedals_speed",
@@ -299,5 +185,25 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
                 "samples; error bars ± sd across runs.",
             )
         )
-        section.add(Figure("per_minute_speed", "Per-minute mean speed (m/s) per condition, simulator minutes."))
+        for channel, unit in (("speed", "m/s"), ("throttle", "%"), ("brake", "%")):
+            section.add(
+                Figure(
+                    f"per_minute_{channel}",
+                    f"Per-minute mean {channel} ({unit}) per condition over moving samples, simulator minutes; "
+                    "mean of the runs' per-minute means.",
+                )
+            )
+        section.add(
+            Figure(
+                "coach_judgements",
+                "The coach's good/bad judgements per condition (feedback and multi-alignment), from the gpt logs.",
+            )
+        )
+        section.add(
+            Figure(
+                "guideline_growth",
+                "Length of the coach's integrated guideline over its answers, one line per run.",
+            )
+        )
+        section.add(Figure("driver_actions", "The driver's action distribution per condition (% of driver answers)."))
     return section
