@@ -14,15 +14,19 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.core.figures import new_figure, save_figure
+from mad_data.core.figures import new_figure
 from mad_data.evaluate.conditions import METHODS
+from mad_data.evaluate.figure_style import (
+    METHOD_HATCH,
+    METHOD_LINE,
+    STYLE_COLOURS,
+    STYLE_MARKER,
+    STYLE_NAMES,
+    positions,
+    save,
+)
+from mad_data.evaluate.figures_coach import coach_figures
 
-#: Okabe & Ito (2008): blue, grey, vermillion
-STYLE_COLOURS = {"C": "#0072B2", "N": "#999999", "R": "#D55E00"}
-STYLE_NAMES = {"C": "cautious", "N": "not aligned", "R": "risky"}
-METHOD_HATCH = {"D": "", "F": "//", "M": ".."}
-METHOD_LINE = {"D": "-", "F": "--", "M": ":"}
-STYLE_MARKER = {"C": "o", "N": "s", "R": "^"}
 #: per-minute figures: column → figure name
 PER_MINUTE = {
     "mean_speed_mps": "per_minute_speed",
@@ -50,24 +54,8 @@ FIGURES = (
 )
 
 
-def _save(figure, folder: Path, name: str) -> list[str]:
-    return [path.name for path in save_figure(figure, folder, name, dpi=150)]
-
-
-def _positions(codes: list[str]) -> list[float]:
-    """x of each condition: grouped by method with a gap between methods."""
-    x, out, previous = 0.0, [], None
-    for code in codes:
-        if previous is not None and code[0] != previous:
-            x += 0.6
-        out.append(x)
-        x += 1.0
-        previous = code[0]
-    return out
-
-
 def _bars(axis, codes, values, errors=None, runs=None):
-    x = _positions(codes)
+    x = positions(codes)
     for xi, code, value in zip(x, codes, values):
         if value is None:
             axis.text(xi, 0, "n/a", ha="center", va="bottom", fontsize=8)
@@ -129,7 +117,7 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     )
     _legend(figure, columns=3)
     figure.subplots_adjust(top=0.76, bottom=0.14)
-    written += _save(figure, folder, "collision_rate")
+    written += save(figure, folder, "collision_rate")
 
     figure = new_figure(12.0, 4.0)
     panels = (
@@ -145,12 +133,10 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
         axis.set_title(f"{title} (moving samples: speed > {options.stationary_speed_mps:g} m/s)", fontsize=9)
     _legend(figure)
     figure.subplots_adjust(top=0.82, bottom=0.15, wspace=0.3, left=0.06, right=0.98)
-    written += _save(figure, folder, "pedals_speed")
+    written += save(figure, folder, "pedals_speed")
 
     for column, name in PER_MINUTE.items():
         written += _per_minute(folder, conditions, options, clock, column, name)
-    from mad_data.evaluate.figures_coach import coach_figures
-
     written += coach_figures(folder, runs, conditions)
     return written
 
@@ -194,4 +180,4 @@ def _per_minute(folder: Path, conditions: list[dict], options, clock: str, colum
             fontsize=9,
         )
     figure.subplots_adjust(bottom=0.14)
-    return _save(figure, folder, name)
+    return save(figure, folder, name)

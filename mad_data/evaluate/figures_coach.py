@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.core.figures import new_figure
-from mad_data.evaluate.figures import METHOD_LINE, STYLE_COLOURS, _positions, _save
+from mad_data.evaluate.figure_style import METHOD_LINE, STYLE_COLOURS, positions, save
 
 COACH_FIGURES = ("coach_judgements", "guideline_growth", "driver_actions")
 #: Okabe–Ito colours for the seven atomic actions and "other"
@@ -31,7 +31,7 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
 
     figure = new_figure(6.4, 4.0)
     axis = figure.add_subplot(1, 1, 1)
-    x = _positions(codes)
+    x = positions(codes)
     good = [gpt[c].get("coach_good", 0) for c in codes]
     bad = [gpt[c].get("coach_bad", 0) for c in codes]
     axis.bar(x, good, width=0.8, color="#009E73", edgecolor="black", linewidth=0.6, label="good")
@@ -47,7 +47,7 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
     axis.legend(fontsize=8, frameon=False)
     if not any(good) and not any(bad):
         _empty(axis, "no coach answers in the gpt logs")
-    written += _save(figure, folder, "coach_judgements")
+    written += save(figure, folder, "coach_judgements")
 
     figure = new_figure(6.8, 4.2)
     axis = figure.add_subplot(1, 1, 1)
@@ -74,7 +74,7 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
         axis.legend(fontsize=8, ncol=4, frameon=False)
     else:
         _empty(axis, "no integrated guideline in the gpt logs")
-    written += _save(figure, folder, "guideline_growth")
+    written += save(figure, folder, "guideline_growth")
 
     figure = new_figure(7.2, 4.2)
     axis = figure.add_subplot(1, 1, 1)
@@ -97,5 +97,5 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
     figure.subplots_adjust(right=0.75)
     if not any(totals):
         _empty(axis, "no driver answers in the gpt logs")
-    written += _save(figure, folder, "driver_actions")
+    written += save(figure, folder, "driver_actions")
     return written

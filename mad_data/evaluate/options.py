@@ -140,8 +140,9 @@ class EvaluateSection(BoundedModel):
     collision_rate: Literal["study", "whole_run"] = Field(
         default="study",
         description=(
-            "what ``collisions_per_m``/``_per_km`` hold: ``study``: distance counted up to the last "
-            "collision (the paper); ``whole_run``: the whole run's distance. Both are always reported."
+            "which rate the collision figure draws: ``study``: ``collisions_per_km_study``, distance counted up "
+            "to the last collision (the paper); ``whole_run``: ``collisions_per_km_whole_run``, the whole run's "
+            "distance. Both are always reported, each under its own name."
         ),
     )
     rate_when_no_collisions: Literal["zero", "null"] = Field(
@@ -223,9 +224,9 @@ class EvaluateSection(BoundedModel):
     style_test: Literal["mannwhitney", "z"] = Field(
         default="mannwhitney",
         description=(
-            "``mannwhitney``: the condition's per-minute means differ from the baseline's (two-sided, "
-            "``alpha``); ``z``: the condition's mean is more than ``z_threshold`` standard deviations of the"
-            " baseline's per-minute means away from the baseline's mean"
+            "``mannwhitney``: the condition's values (per run, or per minute with ``comparison_unit = "
+            "\"minute\"``) differ from the baseline's (two-sided, ``alpha``); ``z``: the condition's mean is more "
+            "than ``z_threshold`` standard deviations of the baseline's values away from the baseline's mean"
         ),
     )
     z_threshold: float = Field(default=2.0, gt=0, description='for ``style_test = "z"``: standard deviations')

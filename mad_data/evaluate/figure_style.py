@@ -1,0 +1,32 @@
+"""The evaluator's figure style, shared by its figure modules: the Okabe–Ito colour-blind-safe
+palette (one colour per style), hatching and line style per method so the figures survive
+greyscale, conditions grouped by method on the x axis, stamp-free PNG and PDF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mad_data.core.figures import save_figure
+
+#: Okabe & Ito (2008): blue, grey, vermillion
+STYLE_COLOURS = {"C": "#0072B2", "N": "#999999", "R": "#D55E00"}
+STYLE_NAMES = {"C": "cautious", "N": "not aligned", "R": "risky"}
+METHOD_HATCH = {"D": "", "F": "//", "M": ".."}
+METHOD_LINE = {"D": "-", "F": "--", "M": ":"}
+STYLE_MARKER = {"C": "o", "N": "s", "R": "^"}
+
+
+def save(figure, folder: Path, name: str) -> list[str]:
+    return [path.name for path in save_figure(figure, folder, name, dpi=150)]
+
+
+def positions(codes: list[str]) -> list[float]:
+    """x of each condition: grouped by method with a gap between methods."""
+    x, out, previous = 0.0, [], None
+    for code in codes:
+        if previous is not None and code[0] != previous:
+            x += 0.6
+        out.append(x)
+        x += 1.0
+        previous = code[0]
+    return out
