@@ -107,6 +107,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         s = c.across_runs.get(key)
         return s.sd if s else None
 
+    section.heading("Throttle, brake, speed and the coach loop")
     section.add(
         Table(
             "evaluation_means",
@@ -158,6 +159,41 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         )
     )
 
+    coach = [c for c in conditions if c.gpt is not None]
+    if coach:
+        section.add(
+            Table(
+                "evaluation_coach",
+                "The coach loop per condition, from the gpt logs: the driver's and the coach's answers, the "
+                "coach's good/bad judgements, and the integrated guideline's length (characters) in the first "
+                "and last coach answer (runs' series in the guideline_growth figure).",
+                [
+                    Column("condition", "condition", "text"),
+                    Column("driver_answers", "driver answers", "int"),
+                    Column("coach_answers", "coach answers", "int"),
+                    Column("coach_good", "good", "int"),
+                    Column("coach_bad", "bad", "int"),
+                    Column("coach_good_pct", "good share", unit="%"),
+                    Column("guideline_chars_first", "guideline first", "int"),
+                    Column("guideline_chars_last", "guideline last", "int"),
+                    Column("parse_failed", "not JSON", "int"),
+                ],
+                [
+                    [
+                        c.condition,
+                        c.gpt.driver_answers,
+                        c.gpt.coach_answers,
+                        c.gpt.coach_good,
+                        c.gpt.coach_bad,
+                        c.gpt.coach_good_pct,
+                        c.gpt.guideline_chars_first,
+                        c.gpt.guideline_chars_last,
+                        c.gpt.parse_failed,
+                    ]
+                    for c in coach
+                ],
+            )
+        )
     comparison_blocks(section, metrics.comparisons, formats, metrics.provenance.config.get("alpha", 0.05))
     if figures_dir is not None:
         from mad_data.evaluate.figures import write_figures
