@@ -1,5 +1,6 @@
 """The paper's result figures, from the condition table: collision rate per condition; throttle,
-brake and speed per condition; per-minute speed lines.
+brake and speed per condition; per-minute speed, throttle and brake lines; and the coach loop's
+figures (:mod:`mad_data.evaluate.figures_coach`).
 
 Matplotlib's object API on the Agg canvas (no pyplot, no global state); the Okabe–Ito
 colour-blind-safe palette, one colour per style, hatching and line style per method so that the
@@ -13,36 +14,48 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.core.figures import new_figure, save_figure
+from mad_data.core.figures import new_figure
 from mad_data.evaluate.conditions import METHODS
+from mad_data.evaluate.figure_style import (
+    METHOD_HATCH,
+    METHOD_LINE,
+    STYLE_COLOURS,
+    STYLE_MARKER,
+    STYLE_NAMES,
+    positions,
+    save,
+)
+from mad_data.evaluate.figures_coach import coach_figures
 
-#: Okabe & Ito (2008): blue, grey, vermillion
-STYLE_COLOURS = {"C": "#0072B2", "N": "#999999", "R": "#D55E00"}
-STYLE_NAMES = {"C": "cautious", "N": "not aligned", "R": "risky"}
-METHOD_HATCH = {"D": "", "F": "//", "M": ".."}
-METHOD_LINE = {"D": "-", "F": "--", "M": ":"}
-STYLE_MARKER = {"C": "o", "N": "s", "R": "^"}
-FIGURES = ("collision_rate", "pedals_speed", "per_minute_speed")
-
-
-def _save(figure, folder: Path, name: str) -> list[str]:
-    return [path.name for path in save_figure(figure, folder, name, dpi=150)]
-
-
-def _positions(codes: list[str]) -> list[float]:
-    """x of each condition: grouped by method with a gap between methods."""
-    x, out, previous = 0.0, [], None
-    for code in codes:
-        if previous is not None and code[0] != previous:
-            x += 0.6
-        out.append(x)
-        x += 1.0
-        previous = code[0]
-    return out
+#: per-minute figures: column → figure name
+PER_MINUTE = {
+    "mean_speed_mps": "per_minute_speed",
+    "mean_throttle_pct": "per_minute_throttle",
+    "mean_brake_pct": "per_minute_brake",
+}
+PER_MINUTE_LABELS = {
+    "mean_speed_mps": ("mean speed of moving samples (m/s)", "mean speed"),
+    "mean_throttle_pct": ("mean throttle of moving samples (%)", "mean throttle"),
+    "mean_brake_pct": ("mean brake of moving samples (%)", "mean brake"),
+}
+#: the collision rate each ``collision_rate`` choice draws, and its definition in words
+RATE_KEYS = {"study": "collisions_per_km_study", "whole_run": "collisions_per_km_whole_run"}
+RATE_DEFINITIONS = {
+    "study": "collisions / distance up to the last collision (study rate)",
+    "whole_run": "collisions / the whole run's distance (whole-run rate)",
+}
+FIGURES = (
+    "collision_rate",
+    "pedals_speed",
+    *PER_MINUTE.values(),
+    "coach_judgements",
+    "guideline_growth",
+    "driver_actions",
+)
 
 
 def _bars(axis, codes, values, errors=None, runs=None):
-    x = _positions(codes)
+    x = positions(codes)
     for xi, code, value in zip(x, codes, values):
         if value is None:
             axis.text(xi, 0, "n/a", ha="center", va="bottom", fontsize=8)
@@ -89,27 +102,22 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
     folder.mkdir(parents=True, exist_ok=True)
     codes = [c["condition"] for c in conditions]
     written = []
-    definition = (
-        "distance counted up to the last collision" if options.collision_rate == "study" else "whole-run distance"
-    )
     clock = "simulator time" if options.time_base == "sim" else "wall-clock time"
 
     figure = new_figure(6.4, 4.2)
     axis = figure.add_subplot(1, 1, 1)
-    per_run = [
-        [r["collisions_per_km"] for r in runs if r["condition"] == c and r["collisions_per_km"] is not None]
-        for c in codes
-    ]
-    _bars(axis, codes, [c["collisions_per_km"] for c in conditions], runs=per_run)
-    axis.set_ylabel("collisions per km")
+    key = RATE_KEYS[options.collision_rate]
+    per_run = [[r[key] for r in runs if r["condition"] == c and r[key] is not None] for c in codes]
+    _bars(axis, codes, [c[key] for c in conditions], runs=per_run)
+    axis.set_ylabel(f"{key} (1/km)")
     axis.set_title(
-        f"Collision rate per condition, pooled over runs (dots: runs)\n{definition}; "
+        f"{key}: {RATE_DEFINITIONS[options.collision_rate]}\npooled over runs (dots: runs); "
         f"distance from {options.distance_source}",
         fontsize=9,
     )
     _legend(figure, columns=3)
     figure.subplots_adjust(top=0.76, bottom=0.14)
-    written += _save(figure, folder, "collision_rate")
+    written += save(figure, folder, "collision_rate")
 
     figure = new_figure(12.0, 4.0)
     panels = (
@@ -125,13 +133,21 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
         axis.set_title(f"{title} (moving samples: speed > {options.stationary_speed_mps:g} m/s)", fontsize=9)
     _legend(figure)
     figure.subplots_adjust(top=0.82, bottom=0.15, wspace=0.3, left=0.06, right=0.98)
-    written += _save(figure, folder, "pedals_speed")
+    written += save(figure, folder, "pedals_speed")
 
+    for column, name in PER_MINUTE.items():
+        written += _per_minute(folder, conditions, options, clock, column, name)
+    written += coach_figures(folder, runs, conditions)
+    return written
+
+
+def _per_minute(folder: Path, conditions: list[dict], options, clock: str, column: str, name: str) -> list[str]:
+    label, what = PER_MINUTE_LABELS[column]
     figure = new_figure(6.8, 4.2)
     axis = figure.add_subplot(1, 1, 1)
     drawn = 0
     for c in conditions:
-        rows = [(m["minute"], m["mean_speed_mps"]) for m in c["per_minute"] if m["mean_speed_mps"] is not None]
+        rows = [(m["minute"], m[column]) for m in c["per_minute"] if m[column] is not None]
         if not rows:
             continue
         code = c["condition"]
@@ -148,8 +164,8 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
         )
         drawn += 1
     axis.set_xlabel(f"{clock} (min, bin centre; bins of {options.minute_s:g} s)")
-    axis.set_ylabel("mean speed of moving samples (m/s)")
-    axis.set_title("Per-minute mean speed, mean over each condition's runs", fontsize=9)
+    axis.set_ylabel(label)
+    axis.set_title(f"Per-minute {what}, mean over each condition's runs", fontsize=9)
     axis.grid(linewidth=0.4, alpha=0.5)
     if drawn:
         axis.legend(fontsize=8, ncol=4, frameon=False)
@@ -164,5 +180,4 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
             fontsize=9,
         )
     figure.subplots_adjust(bottom=0.14)
-    written += _save(figure, folder, "per_minute_speed")
-    return written
+    return save(figure, folder, name)
