@@ -3,7 +3,6 @@ style cues, the deterministic selection, curation, and the build stage on the sa
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections import Counter
 from pathlib import Path
@@ -14,6 +13,7 @@ import pytest
 
 from conftest import PROCESSED, RAW, shared
 from mad_data.core.errors import InputError
+from mad_data.demos.accuracy import measure
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection
@@ -27,9 +27,10 @@ from mad_data.interviews import read_interviews, read_xlsx
 #: hand labels of real units: unit id, sheet, cell, span and sha256 of the text (the dataset itself
 #: stays in ../shared/data), the action, and a note on the decision
 LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
-#: action-mapping accuracy on the labelled real units, as measured when the lexicon was frozen;
-#: "dev" units were looked at while writing the lexicon, "test" units were not
-ACCURACY = {"dev": (71, 74), "test": (33, 51), "all": (104, 125)}
+#: action-mapping accuracy on the labelled real units (``python benchmarks/demos_accuracy.py``);
+#: "dev" units were looked at while writing the lexicon, "test" units were not, "fresh" units
+#: (drivers D11-D16, D23, D24) were labelled before the lexicon was changed and are never tuned on
+ACCURACY = {"dev": (71, 74), "test": (33, 51), "fresh": (97, 130), "all": (201, 255)}
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -106,24 +107,7 @@ def test_structure_splits_situation_and_reasoning():
 
 
 def measure_accuracy() -> dict[str, tuple[int, int]]:
-    path = shared("driving-thinking", "driving-thinking.xlsx")
-    units = {u.unit_id: u for u in read_xlsx(path)[0]}
-    tally = {"dev": [0, 0], "test": [0, 0], "all": [0, 0]}
-    for line in LABELLED.read_text(encoding="utf-8").splitlines():
-        row = json.loads(line)
-        unit = units[row["unit_id"]]
-        digest = hashlib.sha256(unit.text.encode("utf-8")).hexdigest()
-        assert (unit.sheet, unit.cell, [unit.span_start, unit.span_end], digest) == (
-            row["sheet"],
-            row["cell"],
-            row["span"],
-            row["text_sha256"],
-        ), "segmentation changed under a labelled unit"
-        got = map_action(unit.text_en, unit.text_zh, None, unit.condition).action
-        for split in (row["split"], "all"):
-            tally[split][0] += got == row["action"]
-            tally[split][1] += 1
-    return {k: tuple(v) for k, v in tally.items()}
+    return measure(shared("driving-thinking", "driving-thinking.xlsx"), LABELLED).figures()
 
 
 def test_labelled_units_are_real_and_valid():
@@ -139,7 +123,7 @@ def test_labelled_units_are_real_and_valid():
         "speed_down",
         "unmapped",
     }
-    assert Counter(r["split"] for r in rows) == {"dev": 74, "test": 51}
+    assert Counter(r["split"] for r in rows) == {"dev": 74, "test": 51, "fresh": 130}
 
 
 def test_action_mapping_accuracy_does_not_drop():
