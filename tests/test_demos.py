@@ -20,6 +20,7 @@ from mad_data.demos.options import DemosSection
 from mad_data.demos.prompts import extract
 from mad_data.demos.records import Demonstration
 from mad_data.demos.selection import select_demonstrations
+from mad_data.demos.situation import situation_problem
 from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews, read_xlsx
@@ -87,7 +88,7 @@ def test_structure_splits_situation_and_reasoning():
     unit = next(u for u in units if u.unit_id == "interviews/D03.txt#L82.2")
     scored = structure(unit)
     assert scored.situation == (
-        "Crossing an intersection: I remember just before the junction my lane had a queue of cars waiting to turn."
+        "Crossing an intersection: Just before the junction my lane had a queue of cars waiting to turn."
     )
     assert scored.reasoning == (
         "I didn't want to wait in that queue, and the lane beside it went straight on. "
@@ -397,17 +398,20 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     book = openpyxl.load_workbook(shared("driving-thinking", "driving-thinking.xlsx"), read_only=True)
     for style in ("cautious", "risky"):
         chosen = selection.demonstrations[style]
-        assert len(chosen) == 4 and [d.rank for d in chosen] == [1, 2, 3, 4]
+        # only units whose text states a situation are chosen: the risky drivers' habits give three
+        assert len(chosen) == {"cautious": 4, "risky": 3}[style]
+        assert [d.rank for d in chosen] == list(range(1, len(chosen) + 1))
         for d in chosen:
             p = d.provenance
             assert p.sheet == "Bilingual ver." and labels[d.driver_id] == style
             assert book[p.sheet][p.cell].value[p.span_start : p.span_end] == d.text
             assert (d.style_score > 0) if style == "risky" else (d.style_score < 0)
+            assert situation_problem(d.situation, d.reasoning, d.condition_label) is None
     book.close()
     risky = selection.demonstrations["risky"]
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
         ("D06", "E8", "speed_up"),
-        ("D19", "G21", "speed_up"),
-        ("D17", "I19", "speed_up"),
+        ("D17", "G19", "stop"),
         ("D17", "K19", "lane_changing_left"),
     ]
+    assert risky[0].situation == "Entering the main road: If the following vehicle is fast"

@@ -63,7 +63,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
     )
-    from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations
+    from mad_data.demos.stage import OUTPUTS, REVISION, demonstration_inputs, stage_demonstrations
 
     levels = [ingest, [table]] if ingest else [[table]]
     demos: tuple[str, ...] = ()
@@ -72,6 +72,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         demonstrations = Stage(
             name="demonstrations",
             function=stage_demonstrations,
+            revision=REVISION,
             params=(overrides,) if overrides else (),
             inputs=demonstration_inputs(raw, config),
             upstream=("drivers.parquet",),

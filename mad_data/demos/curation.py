@@ -11,6 +11,8 @@ from pydantic import ValidationError
 from mad_data.core.errors import InputError
 from mad_data.core.files import jsonl_objects
 from mad_data.demos.records import CurationEntry, ScoredUnit
+from mad_data.demos.situation import situation_problem
+from mad_data.demos.structure import condition_label
 
 
 @dataclass
@@ -81,7 +83,7 @@ def apply_rewrites(scored: ScoredUnit, curation: Curation | None) -> ScoredUnit:
     for entry, number in curation.rewrites[scored.unit.unit_id]:
         changed = []
         if entry.situation is not None:
-            update["situation"] = entry.situation
+            update.update(situation=entry.situation, situation_source="curation")
             changed.append("Situation")
         if entry.reasoning is not None:
             update["reasoning"] = entry.reasoning
@@ -91,4 +93,13 @@ def apply_rewrites(scored: ScoredUnit, curation: Curation | None) -> ScoredUnit:
             changed.append("Action")
         notes.append(f"rewritten {', '.join(changed)} ({curation.source}:{number})")
     update["curation"] = "; ".join(filter(None, [scored.curation, *notes]))
+    if "situation" in update or "reasoning" in update:
+        unit = scored.unit
+        language = "en" if unit.text_en else unit.language
+        update["situation_problem"] = situation_problem(
+            update.get("situation", scored.situation),
+            update.get("reasoning", scored.reasoning),
+            condition_label(unit.condition, language),
+            language,
+        )
     return scored.model_copy(update=update)

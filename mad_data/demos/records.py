@@ -22,6 +22,12 @@ class ScoredUnit(BaseModel):
     driver_label: Literal["cautious", "risky", "unlabelled"] = "unlabelled"
     situation: str
     reasoning: str
+    situation_source: Literal["heading", "clause", "sentences", "question", "none", "curation"] = Field(
+        default="sentences", description="where the Situation's circumstances came from"
+    )
+    situation_problem: str | None = Field(
+        default=None, description="why the Situation states no situation (such a unit is not chosen)"
+    )
     action: str = Field(description="an atomic action or 'unmapped'")
     action_confidence: float
     unmapped_reason: str | None = None

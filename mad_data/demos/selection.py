@@ -31,6 +31,8 @@ def _eligible(scored: ScoredUnit, style: str, options: DemosSection) -> str | No
         return f"no {options.language} text"
     if scored.action == UNMAPPED:
         return f"unmapped: {scored.unmapped_reason}"
+    if scored.situation_problem:
+        return f"no stated situation: {scored.situation_problem}"
     if scored.action_confidence < options.min_confidence:
         return f"confidence {scored.action_confidence:.3f} < demos.min_confidence {options.min_confidence}"
     toward = scored.style_score if style == "risky" else -scored.style_score
@@ -301,6 +303,8 @@ UNIT_COLUMNS = (
     "text_zh",
     "situation",
     "reasoning",
+    "situation_source",
+    "situation_problem",
     "action",
     "action_confidence",
     "unmapped_reason",
@@ -348,6 +352,8 @@ def units_rows(selection: Selection) -> list[dict]:
                 "text_zh": u.text_zh,
                 "situation": s.situation,
                 "reasoning": s.reasoning,
+                "situation_source": s.situation_source,
+                "situation_problem": s.situation_problem,
                 "action": s.action,
                 "action_confidence": s.action_confidence,
                 "unmapped_reason": s.unmapped_reason,

@@ -1,7 +1,8 @@
 """A unit read from an interview → a Situation / Reasoning / Action memory unit, scored.
 
-*Situation*: the driving condition and the circumstances the text names before the driver acts;
-*Reasoning*: the rest of the decision process, in the driver's words; *Action*: one of the
+*Situation*: the driving condition and the circumstances the text states
+(:mod:`mad_data.demos.situation`); *Reasoning*: the rest of the decision process, in the driver's
+words, never repeating the Situation; *Action*: one of the
 framework's atomic actions by the cue lexicon (:mod:`mad_data.demos.cues`), with a confidence,
 or ``unmapped`` with the reason; and a style-cue score in [-1, 1], cautious cues against risky
 ones.
@@ -11,30 +12,12 @@ from __future__ import annotations
 
 import re
 
-from mad_data.demos.cues import find_cues, map_action, style_score
-from mad_data.demos.lexicon import ACTIONS, UNMAPPED, lexicon
+from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.options import DemosSection
 from mad_data.demos.records import ScoredUnit
+from mad_data.demos.situation import situation_from_question, situation_problem, split_situation
 from mad_data.interviews.conditions import BY_KEY
 from mad_data.interviews.model import InterviewUnit
-
-_SENTENCE = {"en": re.compile(r"(?<=[.!?;])\s+|\n+"), "zh": re.compile(r"(?<=[。！？；;!?])|\n+")}
-_CIRCUMSTANCE = re.compile(
-    r"^(?:when|if|upon|before|after|at|on|in|while|during|for|approaching|as|once|turning|"
-    r"making|entering|changing|crossing|here|at that point)\b[^,:;]*[,:]",
-    re.IGNORECASE,
-)
-_CIRCUMSTANCE_ZH = re.compile(r"^[^，。；：,:;]{1,30}(?:的时候|时|前|后|之前|之后|路口|：|:)[，,：:]?")
-
-
-def _flat(text: str, language: str) -> str:
-    if language == "zh":
-        text = re.sub(r"\s*\n\s*", "", text)
-    return " ".join(text.split())
-
-
-def _sentences(text: str, language: str) -> list[str]:
-    return [s.strip() for s in _SENTENCE[language].split(text) if s and s.strip()]
 
 
 def condition_label(condition: str | None, language: str = "en") -> str:
@@ -44,37 +27,35 @@ def condition_label(condition: str | None, language: str = "en") -> str:
     return found.label if language == "en" else found.names_zh[0]
 
 
+def _flat(text: str, language: str) -> str:
+    if language == "zh":
+        text = re.sub(r"\s*\n\s*", "", text)
+    return " ".join(text.split())
+
+
 def situation_and_reasoning(
-    text: str, condition: str | None, language: str, action: str, options: DemosSection | None = None
-) -> tuple[str, str]:
-    """Situation: the condition, then the circumstances named before the driver acts — the
-    sentences before the first one with an action cue (at most ``situation_sentences``), or a
-    leading "When …," clause; Reasoning: the rest of the text (all of it in the second case)."""
+    text: str,
+    condition: str | None,
+    language: str,
+    options: DemosSection | None = None,
+    question: str | None = None,
+) -> tuple[str, str, str]:
+    """Situation (the condition label, then the circumstances), Reasoning (the rest of the text)
+    and where the circumstances came from (:func:`mad_data.demos.situation.split_situation`);
+    a unit whose text states none takes them from its question, if that describes the moment,
+    else its Situation is the condition label alone and the source ``none``."""
     options = options or DemosSection()
     flat = _flat(text, language)
     label = condition_label(condition, language)
     colon = ": " if language == "en" else "："
-    sentences = _sentences(flat, language)
-    lead: list[str] = []
-    if action != UNMAPPED and options.situation_sentences and len(sentences) > 1:
-        table = [(c, p) for c, p in lexicon().action_table if c.label in ACTIONS]
-        for sentence in sentences[:-1]:
-            if len(lead) >= options.situation_sentences:
-                break
-            hits = find_cues(sentence, language, table, options)
-            if any(h.weight >= 0.5 for h in hits):
-                break
-            lead.append(sentence)
-    if lead:
-        rest = sentences[len(lead) :]
-        joiner = " " if language == "en" else ""
-        return f"{label}{colon}{joiner.join(lead)}", joiner.join(rest)
-    pattern = _CIRCUMSTANCE if language == "en" else _CIRCUMSTANCE_ZH
-    match = pattern.match(flat)
-    if match and match.end() < len(flat):
-        circumstance = flat[: match.end()].rstrip(",:，：").strip()
-        return f"{label}{colon}{circumstance}", flat
-    return label + ("." if language == "en" else "。"), flat
+    split = split_situation(flat, language, options)
+    if split.source != "none":
+        return f"{label}{colon}{split.situation}", split.reasoning, split.source
+    names = BY_KEY[condition].names if condition in BY_KEY else ()
+    asked = situation_from_question(question, names) if language == "en" else ""
+    if asked:
+        return f"{label}{colon}{asked}", split.reasoning, "question"
+    return label + ("." if language == "en" else "。"), split.reasoning, "none"
 
 
 def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_label: str = "unlabelled") -> ScoredUnit:
@@ -86,12 +67,14 @@ def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_l
     cues = style_score(english, chinese, options)
     language = options.language if (english if options.language == "en" else chinese) else unit.language
     text = (english if language == "en" else chinese) or unit.text
-    situation, reasoning = situation_and_reasoning(text, unit.condition, language, mapping.action, options)
+    situation, reasoning, source = situation_and_reasoning(text, unit.condition, language, options, unit.question)
     return ScoredUnit(
         unit=unit,
         driver_label=driver_label,
         situation=situation,
-        reasoning=reasoning or situation,
+        reasoning=reasoning,
+        situation_source=source,
+        situation_problem=situation_problem(situation, reasoning, condition_label(unit.condition, language), language),
         action=mapping.action,
         action_confidence=mapping.confidence,
         unmapped_reason=mapping.reason,
