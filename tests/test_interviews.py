@@ -166,7 +166,11 @@ def test_real_transcripts_find_the_interviewee_per_block():
     folder = shared("interview-transcripts")
     units, notes = read_transcript(folder / "optimised_P10-A-1.txt")
     # lines 821-869 are a chunk in which the speaker numbers are swapped: Speaker 2 asks there
-    assert notes == [f"{folder / 'optimised_P10-A-1.txt'}:821: Speaker 2 asks the questions in lines 821-869"]
+    assert notes[0] == f"{folder / 'optimised_P10-A-1.txt'}:821: Speaker 2 asks the questions in lines 821-869"
+    # and two questions move on to moments the condition table does not name: their answers get none
+    assert [n.split(":")[1] for n in notes[1:]] == ["165", "1099"]
+    assert "names no driving condition the phrase table knows: optimised_P10-A-1.txt#L169.1 get none" in notes[1]
+    assert next(u for u in units if u.unit_id == "optimised_P10-A-1.txt#L169.1").condition is None
     speakers = Counter(u.speaker for u in units)
     assert speakers["Speaker 2"] > 150 and speakers["Driver"] == 9 and speakers["Person 2"] == 11
     assert all(u.speaker == "Speaker 1" for u in units if 821 <= u.line <= 869)
@@ -176,7 +180,7 @@ def test_real_transcripts_find_the_interviewee_per_block():
         assert u.driver_id == "P10" and u.language == "en" and u.question
     for name in ("optimised_P04-A-1.txt", "optimised_P12-A-1.txt"):
         units, notes = read_transcript(folder / name)
-        assert notes == [] and len(units) > 150
+        assert all("names no driving condition" in n for n in notes) and len(units) > 150
         assert {u.speaker for u in units} <= {"Speaker 2", "Driver"}
     # a question naming a condition sets it for the answers that follow
     turning = [u for u in units if u.condition == "turning"]

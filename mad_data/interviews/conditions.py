@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,10 @@ CONDITIONS: tuple[Condition, ...] = (
             "into the main road",
             "merging onto",
             "merge onto",
+            "merged onto",
+            "merges onto",
+            "joined the main road",
+            "joining the main road",
             "slip road",
         ),
         ("进入主路", "驶入主路", "进主路", "汇入主路"),
@@ -92,40 +97,70 @@ BY_KEY: dict[str, Condition] = {c.key: c for c in CONDITIONS}
 KEYS: tuple[str, ...] = tuple(BY_KEY)
 
 
-def _pattern() -> re.Pattern:
+Extra = tuple[tuple[str, tuple[str, ...]], ...]  # (key, phrases) pairs from interviews.condition_phrases
+
+
+def extra_phrases(mapping: dict[str, list[str]] | None) -> Extra:
+    """``interviews.condition_phrases`` as a hashable table (keys in interview order)."""
+    mapping = mapping or {}
+    return tuple((key, tuple(mapping[key])) for key in KEYS if mapping.get(key))
+
+
+@lru_cache(maxsize=16)
+def _matcher(extra: Extra = ()) -> tuple[re.Pattern, list[str]]:
     alternatives = []
+    added = dict(extra)
     for condition in CONDITIONS:
-        for name in condition.names:
-            alternatives.append((name, rf"(?<![\w-]){re.escape(name)}(?![\w-])", condition.key))
-        for name in condition.names_zh:
+        for name in (*condition.names, *(p for p in added.get(condition.key, ()) if not _is_chinese(p))):
+            alternatives.append((name, rf"(?<![\w-]){re.escape(name.lower())}(?![\w-])", condition.key))
+        for name in (*condition.names_zh, *(p for p in added.get(condition.key, ()) if _is_chinese(p))):
             alternatives.append((name, re.escape(name), condition.key))
     # longest first, so "making a U-turn" wins over "turn" and "变道超车" over "超车"
     alternatives.sort(key=lambda item: -len(item[0]))
-    return re.compile("|".join(f"(?P<c{i}>{alt})" for i, (_, alt, _) in enumerate(alternatives)), re.IGNORECASE), [
-        key for _, _, key in alternatives
-    ]
+    pattern = re.compile("|".join(f"(?P<c{i}>{alt})" for i, (_, alt, _) in enumerate(alternatives)), re.IGNORECASE)
+    return pattern, [key for _, _, key in alternatives]
 
 
-_ANY, _GROUP_KEYS = _pattern()
+def _is_chinese(text: str) -> bool:
+    return bool(re.search(r"[\u4e00-\u9fff]", text))
 
 
-def find_conditions(text: str) -> list[tuple[int, str]]:
+def find_conditions(text: str, extra: Extra = ()) -> list[tuple[int, str]]:
     """Every condition named in ``text``: (character offset, key), in text order, overlaps resolved
-    in favour of the longest name."""
+    in favour of the longest name; ``extra``: phrases added by ``interviews.condition_phrases``."""
+    pattern, keys = _matcher(extra)
     found = []
-    for match in _ANY.finditer(text or ""):
-        index = int(match.lastgroup[1:])
-        found.append((match.start(), _GROUP_KEYS[index]))
+    for match in pattern.finditer(text or ""):
+        found.append((match.start(), keys[int(match.lastgroup[1:])]))
     return found
 
 
-def condition_named(text: str) -> str | None:
+def condition_named(text: str, extra: Extra = ()) -> str | None:
     """The condition a question or heading names first, or None."""
-    found = find_conditions(text)
+    found = find_conditions(text, extra)
     return found[0][1] if found else None
 
 
-def condition_of_header(text: str) -> str | None:
+#: a question that moves the interview to a new moment of the drive (not a follow-up): when it
+#: names no condition the table knows, its answers get none rather than the previous question's
+NEW_MOMENT = re.compile(
+    r"(?:^|[.!?]\s+|,\s*)(?:next|now|moving on|and now),\s+(?:let'?s|when|where|while|on|in|at|we|this|here)\b|"
+    r"\blet'?s (?:look at|move on to|talk about|go to)\b|\bthe part where\b|\b(?:a|the) (?:scenario|moment|part|"
+    r"situation|section) (?:where|when)\b|\bthis is (?:you|where)\b|\bwe come to\b|\b(?:has|have) reached\b|"
+    r"\bwhat about the \w+ minute\b|\b(?:when|while) you (?:were |are )?\w+(?:ed|ing) (?:onto|into|round|around|"
+    r"through|across|past|out|off|over|behind)\b",
+    re.IGNORECASE,
+)
+NEW_MOMENT_ZH = re.compile(r"接下来|下面|现在|到了|这一段|这里是你|你在.{1,12}的时候")
+
+
+def names_a_new_moment(question: str) -> bool:
+    """Whether an interviewer turn moves on to another moment of the drive (``Next, when you
+    merged onto the highway …``) rather than following up (``Why?``)."""
+    return bool(NEW_MOMENT.search(question) or NEW_MOMENT_ZH.search(question))
+
+
+def condition_of_header(text: str, extra: Extra = ()) -> str | None:
     """The condition a spreadsheet column header names (``转弯 Turning``, ``掉头 U-turning``)."""
     value = re.sub(r"\s+", " ", str(text or "")).strip()
     if not value:
@@ -134,14 +169,19 @@ def condition_of_header(text: str) -> str | None:
         for name in condition.names_zh:
             if value.startswith(name):
                 return condition.key
+    added = dict(extra)
+    for condition in CONDITIONS:
+        if any(value.startswith(p) for p in added.get(condition.key, ()) if _is_chinese(p)):
+            return condition.key
     lowered = value.lower()
     for condition in CONDITIONS:
-        if any(lowered == n or lowered.endswith(" " + n) for n in condition.names):
+        names = (*condition.names, *(p.lower() for p in added.get(condition.key, ()) if not _is_chinese(p)))
+        if any(lowered == n or lowered.endswith(" " + n) for n in names):
             return condition.key
-    return condition_named(value)
+    return condition_named(value, extra)
 
 
-def parse_condition(value: str) -> str | None:
+def parse_condition(value: str, extra: Extra = ()) -> str | None:
     """A condition given by key or by name (JSONL, curation files); None if not recognised."""
     text = str(value or "").strip()
     if text in BY_KEY:
@@ -149,4 +189,4 @@ def parse_condition(value: str) -> str | None:
     lowered = text.lower().replace("-", "_").replace(" ", "_")
     if lowered in BY_KEY:
         return lowered
-    return condition_of_header(text)
+    return condition_of_header(text, extra)

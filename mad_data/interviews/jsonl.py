@@ -14,7 +14,7 @@ from pathlib import Path
 
 from mad_data.core.errors import InputError
 from mad_data.core.files import jsonl_objects
-from mad_data.interviews.conditions import KEYS, parse_condition
+from mad_data.interviews.conditions import KEYS, extra_phrases, parse_condition
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
 
@@ -53,7 +53,7 @@ def read_jsonl(
             raise InputError(path, "expected a driver id such as D01", line=number, field="driver_id")
         condition = None
         if record.get("condition") not in (None, ""):
-            condition = parse_condition(str(record["condition"]))
+            condition = parse_condition(str(record["condition"]), extra_phrases(options.condition_phrases))
             if condition is None:
                 raise InputError(
                     path,

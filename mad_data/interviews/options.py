@@ -179,6 +179,27 @@ class InterviewOptions(_Options, BoundedModel):
     segmentation: SegmentationOptions = Field(
         default=SegmentationOptions(), description="which marks cut a text into decision processes"
     )
+    condition_phrases: dict[str, tuple[str, ...]] = Field(
+        default_factory=dict,
+        description=(
+            "phrases that name a driving condition, added to the built-in table (docs/demonstrations.md), by "
+            'condition key: ``{entering_main_road = ["merged onto the highway"], u_turn = ["调个头"]}``; English '
+            "phrases match case-insensitively on word boundaries, Chinese ones anywhere"
+        ),
+    )
+
+    @field_validator("condition_phrases")
+    @classmethod
+    def _known_conditions(cls, value: dict[str, tuple[str, ...]]) -> dict[str, tuple[str, ...]]:
+        from mad_data.interviews.conditions import KEYS
+
+        for key, phrases in value.items():
+            if key not in KEYS:
+                raise ValueError(f"unknown driving condition {key!r}; expected one of {list(KEYS)}")
+            for phrase in phrases:
+                if not phrase.strip() or len(phrase) > 100:
+                    raise ValueError(f"{key}: a phrase must be 1-100 characters, got {phrase!r}")
+        return value
 
     @field_validator("driver_id_pattern")
     @classmethod

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from mad_data.core.errors import InputError
 from mad_data.interviews.align import Side, pair
-from mad_data.interviews.conditions import condition_named
+from mad_data.interviews.conditions import condition_named, extra_phrases, names_a_new_moment
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
 from mad_data.interviews.segment import segment
@@ -302,24 +302,39 @@ def read_transcript(
         driver_id = found.group(0).upper()
     transcript = parse_transcript(path, text)
     warnings = assign_roles(transcript, options)
-    return units_of(transcript, source, driver_id, options), warnings
+    units = units_of(transcript, source, driver_id, options, warnings)
+    return units, warnings
 
 
-def units_of(transcript: Transcript, source: str, driver_id: str, options: InterviewOptions) -> list[InterviewUnit]:
+def units_of(
+    transcript: Transcript,
+    source: str,
+    driver_id: str,
+    options: InterviewOptions,
+    warnings: list[str] | None = None,
+) -> list[InterviewUnit]:
+    """The interviewee's units; ``warnings`` gets one line per question that moves on to a moment
+    the condition table does not name (its units get no condition, never the previous one's)."""
     text = transcript.text
+    extra = extra_phrases(options.condition_phrases)
     units: list[InterviewUnit] = []
     question: Turn | None = None
     condition: str | None = None
+    unnamed: Turn | None = None  # a new moment whose condition the table does not know
     for turn in transcript.turns:
         if turn.role == "interviewer":
             question = turn
             asked_text = text[turn.start : turn.end]
-            named = condition_named(asked_text)
+            named = condition_named(asked_text, extra)
+            unnamed = None
             if named:
                 condition = named
             elif not any(q in asked_text for q in _QUESTION):
                 condition = None  # a closing remark, not a follow-up question
+            elif condition is not None and names_a_new_moment(asked_text):
+                condition, unnamed = None, turn
             continue
+        first_unit = len(units)
         pairs = _translation_pairs(text, turn)
         if pairs is None:
             found = [
@@ -365,4 +380,14 @@ def units_of(transcript: Transcript, source: str, driver_id: str, options: Inter
                     speaker=turn.speaker,
                 )
             )
+        if unnamed is not None and warnings is not None and len(units) > first_unit:
+            asked = " ".join(transcript.turn_text(unnamed).split())
+            snippet = asked if len(asked) <= 80 else asked[:77] + "..."
+            ids = ", ".join(u.unit_id for u in units[first_unit:])
+            warnings.append(
+                f"{source}:{unnamed.line}: the question {snippet!r} names no driving condition the phrase table "
+                f"knows: {ids} get none, not the previous question's (add the phrase to "
+                "interviews.condition_phrases)"
+            )
+            unnamed = None
     return units

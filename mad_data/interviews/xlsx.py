@@ -25,7 +25,7 @@ from pathlib import Path
 
 from mad_data.core.errors import InputError
 from mad_data.interviews.align import Side, pair
-from mad_data.interviews.conditions import KEYS, condition_of_header
+from mad_data.interviews.conditions import KEYS, Extra, condition_of_header, extra_phrases
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import InterviewOptions
 
@@ -142,7 +142,7 @@ def _text(value) -> str:
     return value if isinstance(value, str) else str(value)
 
 
-def _condition_columns(path: Path, title: str, header: tuple, top: int) -> dict[int, str]:
+def _condition_columns(path: Path, title: str, header: tuple, top: int, extra: Extra = ()) -> dict[int, str]:
     """0-based column -> condition key, from the header row (a condition's label spans the columns
     after it up to the next label: its translations)."""
     columns: dict[int, str] = {}
@@ -152,7 +152,7 @@ def _condition_columns(path: Path, title: str, header: tuple, top: int) -> dict[
             continue
         label = _text(value).strip()
         if label:
-            current = condition_of_header(label)
+            current = condition_of_header(label, extra)
             if current is None:
                 raise InputError(
                     path,
@@ -252,7 +252,7 @@ def _read_sheet(path: Path, source: str, title: str, rows: list[tuple], options:
     top = next((r for r, row in enumerate(rows) if any(_text(v).strip() for v in row)), None)
     if top is None:
         return units, [f"{source}: sheet {title!r} is empty"]
-    columns = _condition_columns(path, title, rows[top], top)
+    columns = _condition_columns(path, title, rows[top], top, extra_phrases(options.condition_phrases))
     languages, first_data = _languages(rows, top + 1, columns)
     seen: dict[str, int] = {}
     for r in range(first_data, len(rows)):
