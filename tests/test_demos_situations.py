@@ -129,7 +129,10 @@ def test_an_inner_condition_stays_a_branch_in_the_reasoning():
         "en",
     )
     assert split.situation == "If there are pedestrians crossing"
-    assert split.reasoning == "Continue moving while being ready to yield. In that case, it generally means coming to a stop."
+    assert (
+        split.reasoning
+        == "Continue moving while being ready to yield. In that case, it generally means coming to a stop."
+    )
 
 
 @pytest.mark.parametrize(
@@ -162,7 +165,9 @@ def test_problems_are_named():
         "the Situation opens with filler ('Here,')"
     )
     assert situation_problem(
-        f"{label}: The light was red and a van was waiting.", "The light was red and a van was waiting. I stopped.", label
+        f"{label}: The light was red and a van was waiting.",
+        "The light was red and a van was waiting. I stopped.",
+        label,
     ) == ("the Reasoning repeats the Situation")
     assert situation_problem(f"{label}: The light was red and a van was waiting.", "I stopped.", label) is None
 

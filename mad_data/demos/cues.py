@@ -82,6 +82,12 @@ def _other_subject(clause: str, language: str) -> bool:
     return len(after) <= 3
 
 
+def _whole_clause(text: str, position: int, language: str) -> str:
+    """The clause around ``position``: from its start to the next clause boundary."""
+    end = _pattern("clause", language).search(text, position)
+    return text[_clause_start(text, position, language) : end.start() if end else len(text)]
+
+
 def _counterfactual(text: str, position: int, language: str) -> re.Match | None:
     """A counterfactual phrase in the sentence around ``position`` (``I'd never get anywhere``)."""
     sentence_end = _pattern("sentence_end", language)
@@ -105,9 +111,13 @@ def _modifier(text: str, start: int, language: str, options: DemosSection, label
         return options.motive_weight, "motive"
     if _other_subject(clause, language):
         return options.other_subject_weight, "other road user"
+    if _pattern("state", language).search(clause):
+        return options.other_subject_weight, "the car's state"
     if label in _SPEED_LABELS and _pattern("steering", language).search(clause):
         return options.other_subject_weight, "about the steering"
     factor, notes = 1.0, []
+    if options.sequel_weight < 1 and _pattern("sequel", language).search(_whole_clause(text, start, language)):
+        return options.sequel_weight, "after the manoeuvre"
     if _pattern("conditional", language).search(clause):
         factor, notes = factor * options.conditional_weight, notes + ["conditional"]
     if _pattern("hedge", language).search(clause):

@@ -103,18 +103,35 @@ class DemosSection(BaseModel):
     hedge_weight: float = Field(
         default=0.6, ge=0, le=1, description="and by this in a hedged clause (``might``, ``可能``)"
     )
+    sequel_weight: float = Field(
+        default=0.5,
+        ge=0,
+        le=1,
+        description=(
+            "and by this in a clause about what follows the manoeuvre (``then accelerating after entering the "
+            "main road``, ``出弯后给油``), which gets no conclusion boost; 1: off"
+        ),
+    )
     conclusion_weight: float = Field(
         default=1.5,
         ge=1,
         description='a cue after "so", "then", "所以", "然后" states the decision: its weight is multiplied by this',
     )
     condition_prior: float = Field(
-        default=0.3,
+        default=0.5,
         ge=0,
         description=(
             "added to the action a condition usually asks for (driving straight at a steady speed → "
             "maintain_speed, accelerating on a straight road → speed_up, changing lanes to overtake → "
             "lane_changing_left), when the text has any action cue at all"
+        ),
+    )
+    frame: Literal["driver", "agent"] = Field(
+        default="driver",
+        description=(
+            "``driver``: Situation and Reasoning in the driver's words (first person); ``agent``: English ones "
+            'rewritten by rule into the framework\'s third-person frame ("the agent car slowed down"), the '
+            "driver's words kept as ``situation_as_said`` / ``reasoning_as_said`` (docs/demonstrations.md)"
         ),
     )
     situation_sentences: int = Field(

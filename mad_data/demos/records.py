@@ -28,6 +28,8 @@ class ScoredUnit(BaseModel):
     situation_problem: str | None = Field(
         default=None, description="why the Situation states no situation (such a unit is not chosen)"
     )
+    situation_as_said: str | None = Field(default=None, description="demos.frame = agent: the driver's own Situation")
+    reasoning_as_said: str | None = Field(default=None, description="demos.frame = agent: the driver's own Reasoning")
     action: str = Field(description="an atomic action or 'unmapped'")
     action_confidence: float
     unmapped_reason: str | None = None
@@ -84,6 +86,12 @@ class Demonstration(PromptUnit):
     selection: str = Field(description="the [demos] choice that produced it")
     text: str = Field(description="the decision process as the interview states it")
     text_zh: str | None = None
+    situation_as_said: str | None = Field(
+        default=None, description="demos.frame = agent: the Situation in the driver's words, before the rewrite"
+    )
+    reasoning_as_said: str | None = Field(
+        default=None, description="demos.frame = agent: the Reasoning in the driver's words, before the rewrite"
+    )
     provenance: DemoProvenance
 
     def to_jsonl(self) -> str:

@@ -111,6 +111,8 @@ def _demonstration(
         selection=selection_summary(options, style),
         text=unit.text_en or unit.text,
         text_zh=unit.text_zh,
+        situation_as_said=scored.situation_as_said,
+        reasoning_as_said=scored.reasoning_as_said,
         provenance=provenance,
     )
 
@@ -305,6 +307,8 @@ UNIT_COLUMNS = (
     "reasoning",
     "situation_source",
     "situation_problem",
+    "situation_as_said",
+    "reasoning_as_said",
     "action",
     "action_confidence",
     "unmapped_reason",
@@ -354,6 +358,8 @@ def units_rows(selection: Selection) -> list[dict]:
                 "reasoning": s.reasoning,
                 "situation_source": s.situation_source,
                 "situation_problem": s.situation_problem,
+                "situation_as_said": s.situation_as_said,
+                "reasoning_as_said": s.reasoning_as_said,
                 "action": s.action,
                 "action_confidence": s.action_confidence,
                 "unmapped_reason": s.unmapped_reason,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 
 from mad_data.demos.cues import map_action, style_score
+from mad_data.demos.frame import agent_frame, agent_situation
 from mad_data.demos.options import DemosSection
 from mad_data.demos.records import ScoredUnit
 from mad_data.demos.situation import situation_from_question, situation_problem, split_situation
@@ -68,13 +69,21 @@ def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_l
     language = options.language if (english if options.language == "en" else chinese) else unit.language
     text = (english if language == "en" else chinese) or unit.text
     situation, reasoning, source = situation_and_reasoning(text, unit.condition, language, options, unit.question)
+    label = condition_label(unit.condition, language)
+    problem = situation_problem(situation, reasoning, label, language)
+    said: tuple[str | None, str | None] = (None, None)
+    if options.frame == "agent" and language == "en":
+        said = (situation, reasoning)
+        situation, reasoning = agent_situation(situation, label), agent_frame(reasoning)
     return ScoredUnit(
         unit=unit,
         driver_label=driver_label,
         situation=situation,
         reasoning=reasoning,
         situation_source=source,
-        situation_problem=situation_problem(situation, reasoning, condition_label(unit.condition, language), language),
+        situation_problem=problem,
+        situation_as_said=said[0],
+        reasoning_as_said=said[1],
         action=mapping.action,
         action_confidence=mapping.confidence,
         unmapped_reason=mapping.reason,

@@ -1,0 +1,174 @@
+"""The framework's third-person frame: a driver's "I slowed down" as "the agent car slowed down".
+
+The alignment framework's own demonstrations speak of the car it drives in the third person
+("The agent car is preparing to turn right, …"). :func:`agent_frame` rewrites an English
+Situation or Reasoning from the driver's first person into that frame by rule:
+
+* the driver as subject (``I``, ``we``) becomes "the agent car" at its first mention in a
+  sentence and "it" after that; ``me`` / ``us`` → "it", ``my`` / ``our`` → "its", ``myself`` →
+  "itself", ``mine`` → "its own";
+* contractions are opened: ``I'm`` → "is", ``I've`` → "has", ``I'll`` → "will", ``I'd`` →
+  "would" (or "had" before a past participle);
+* a present-tense verb after the subject (past the adverbs in between: ``I usually look``) agrees
+  with it: ``am`` → "is", ``have`` → "has", ``do`` → "does", ``don't`` → "doesn't", ``go`` →
+  "goes", ``look`` → "looks", ``try`` → "tries"; past tenses, modals and ``was`` stay;
+* quoted speech ("You go first, I'll follow.") is left as it was said.
+
+Only the words the driver said about themselves change; everything else is kept byte for byte.
+"""
+
+from __future__ import annotations
+
+import re
+
+AGENT = "the agent car"
+
+_ADVERBS = frozenset(
+    "always usually often generally typically normally first then also just never only still mainly primarily "
+    "actively constantly continually habitually really simply immediately quickly slowly gently carefully "
+    "definitely probably sometimes rarely seldom basically actually even already again further directly "
+    "slightly certainly personally intentionally automatically".split()
+)
+_MODALS = frozenset("can could will would shall should may might must".split())
+_PAST_IRREGULAR = frozenset(
+    "was were had did went saw came took made got kept held let put felt thought knew left drove gave found "
+    "told began ran sat stood set cut hit brought bought caught taught fought chose rode spent lost meant met "
+    "paid sent built understood became broke spoke woke wrote threw drew grew flew swung stuck led read "
+    "heard slowed could would should might".split()
+)
+#: verbs a driver joins to the first with "and" / "then": "I signal and then stop"
+_VERBS = frozenset(
+    "stop slow brake look check signal turn wait accelerate go move change merge keep drive let yield pass press "
+    "ease release follow observe watch glance proceed continue overtake return start try make take use give stay "
+    "pull steer switch decide see lift put cover hold maintain adjust scan assess judge enter leave approach begin "
+    "reduce speed edge coast rely focus pay judge estimate determine confirm ensure glance".split()
+)
+#: the driver's body is not the car's: "my foot" → "the driver's foot"
+_BODY = frozenset("foot feet hand hands head eyes eye shoulder shoulders body leg legs arm arms neck".split())
+_SUBORDINATORS = frozenset("when if because that which who as while until unless since so whether where".split())
+_PRESENT_IRREGULAR = {"am": "is", "have": "has", "do": "does", "go": "goes", "are": "is", "don't": "doesn't"}
+_PRESENT_IRREGULAR |= {"don’t": "doesn’t"}
+_PARTICIPLE = re.compile(r"^(?:\w+ed|been|done|gone|seen|taken|made|got|kept|had|felt|left|driven|given)$")
+_TOKEN = re.compile(r"[A-Za-z]+(?:['’][A-Za-z]+)?|[^A-Za-z]+")
+_QUOTED = re.compile(r"\"[^\"]*\"|“[^”]*”")
+_SENTENCE_END = re.compile(r"[.!?;:]\s*$")
+
+
+def _third_person(verb: str) -> str:
+    lowered = verb.lower()
+    if lowered in _PRESENT_IRREGULAR:
+        return _keep_case(verb, _PRESENT_IRREGULAR[lowered])
+    if re.search(r"(?:s|sh|ch|x|z|o)$", lowered):
+        return verb + "es"
+    if re.search(r"[^aeiou]y$", lowered):
+        return verb[:-1] + "ies"
+    return verb + "s"
+
+
+def _keep_case(original: str, replacement: str) -> str:
+    return replacement[0].upper() + replacement[1:] if original[:1].isupper() else replacement
+
+
+def _is_present(word: str) -> bool:
+    lowered = word.lower()
+    if lowered in _PRESENT_IRREGULAR:
+        return True
+    if lowered in _MODALS or lowered in _PAST_IRREGULAR or lowered in _ADVERBS:
+        return False
+    if lowered.endswith(("ed", "ing", "ly")) or not lowered.isalpha():
+        return False
+    return True
+
+
+_SUBJECTS = {"i": "", "we": "", "i'm": " is", "we're": " is", "i've": " has", "we've": " has", "i'll": " will"}
+_SUBJECTS |= {"we'll": " will", "i'd": " \x00d", "we'd": " \x00d"}  # \x00d: would / had, by the next word
+_POSSESSIVES = {"me": "it", "us": "it", "myself": "itself", "ourselves": "itself", "mine": "its own", "ours": "its own"}
+
+
+class _Rewriter:
+    """One pass over a stretch of text outside quotes, token by token."""
+
+    def __init__(self, tokens: list[str], mentioned: bool, sentence_start: bool) -> None:
+        self.tokens = tokens
+        self.out: list[str] = []
+        self.mentioned = mentioned  # "the agent car" said in this sentence: "it" from now on
+        self.sentence_start = sentence_start
+        self.agree = False  # the next verb agrees with a third-person subject
+        self.coordinated = False  # a verb agreed: "… and then stop" agrees too
+
+    def run(self) -> str:
+        for index, token in enumerate(self.tokens):
+            if not token[0].isalpha():
+                self.out.append(token)
+                if _SENTENCE_END.search(token):
+                    self.mentioned, self.sentence_start, self.coordinated = False, True, False
+                continue
+            start, self.sentence_start = self.sentence_start, False
+            word = token.lower().replace("’", "'")
+            self._settle_would(word)
+            self.out.append(self._word(index, token, word, start))
+        return "".join(self.out).replace(" \x00d", " would")
+
+    def _settle_would(self, word: str) -> None:
+        last = next((i for i in range(len(self.out) - 1, -1, -1) if self.out[i].strip()), None)
+        if last is not None and self.out[last].endswith(" \x00d"):
+            self.out[last] = self.out[last][:-3] + (" had" if _PARTICIPLE.match(word) else " would")
+
+    def _word(self, index: int, token: str, word: str, start: bool) -> str:
+        if word in _SUBJECTS:
+            subject = "it" if self.mentioned else AGENT
+            self.mentioned, self.agree = True, word in ("i", "we")
+            return (subject[0].upper() + subject[1:] if start else subject) + _SUBJECTS[word]
+        if word in _POSSESSIVES:
+            return _keep_case(token, _POSSESSIVES[word])
+        if word in ("my", "our"):
+            following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
+            return _keep_case(token, "the driver's" if following in _BODY else "its")
+        if self.agree:
+            if word in _ADVERBS or (word.endswith("ly") and len(word) > 4):
+                return token
+            self.agree = False
+            if _is_present(token):
+                self.coordinated = True
+                return _third_person(token)
+        if self.coordinated and word in _VERBS and self._after_conjunction():
+            return _third_person(token)
+        if word in _SUBORDINATORS or word in ("he", "she", "they", "it", "you", "there"):
+            self.coordinated = False  # another clause, with a subject of its own
+        return token
+
+    def _after_conjunction(self) -> bool:
+        words = [t.strip().lower() for t in self.out if t.strip()]
+        while words and words[-1] in _ADVERBS:
+            words.pop()
+        return bool(words) and words[-1] in ("and", "or", "then", "but", ",")
+
+
+def _rewrite_plain(text: str, mentioned: bool) -> tuple[str, bool]:
+    rewriter = _Rewriter(_TOKEN.findall(text), mentioned, not mentioned and not text[:1].isspace())
+    return rewriter.run(), rewriter.mentioned
+
+
+def agent_frame(text: str) -> str:
+    """``text`` with the driver's first person rewritten into "the agent car" (see the module doc)."""
+    if not text:
+        return text
+    pieces: list[str] = []
+    position = 0
+    mentioned = False
+    for quote in _QUOTED.finditer(text):
+        plain, mentioned = _rewrite_plain(text[position : quote.start()], mentioned)
+        pieces.extend([plain, quote.group(0)])
+        position = quote.end()
+    plain, _ = _rewrite_plain(text[position:], mentioned)
+    pieces.append(plain)
+    return "".join(pieces)
+
+
+def agent_situation(situation: str, label: str) -> str:
+    """A Situation in the agent frame: the condition label kept, the circumstances rewritten."""
+    prefix = label + ": "
+    if situation.startswith(prefix):
+        body = agent_frame(situation[len(prefix) :])
+        return prefix + (body[:1].upper() + body[1:])
+    return agent_frame(situation)
