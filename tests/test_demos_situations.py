@@ -138,6 +138,7 @@ def test_an_inner_condition_stays_a_branch_in_the_reasoning():
 @pytest.mark.parametrize(
     "text",
     [
+        "And I was approaching the U-turn opening in the left lane. You have to be slow to get round in one go.",
         "Here, I was approaching the U-turn opening in the left lane. You have to be slow to get round in one go.",
         "At that point, I was approaching the U-turn opening in the left lane. You have to be slow to get round.",
         "I remember I was approaching the U-turn opening in the left lane. You have to be slow to get round.",
@@ -198,6 +199,14 @@ def test_a_unit_without_a_situation_takes_it_from_its_question():
     assert scored.situation == "Entering the main road: I merged onto the highway behind the truck"
     assert scored.reasoning == "I just put my foot down."
     assert (scored.situation_source, scored.situation_problem) == ("question", None)
+
+
+def test_the_question_s_verb_is_kept_in_the_first_person():
+    question = "And when you're at an intersection without traffic lights, what do you do?"
+    assert situation_from_question(question) == "I am at an intersection without traffic lights"
+    assert situation_from_question("When you were behind the bus at the light, what did you do?") == (
+        "I was behind the bus at the light"
+    )
 
 
 def test_a_question_that_only_names_the_condition_gives_no_situation():

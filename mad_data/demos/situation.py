@@ -34,7 +34,7 @@ MIN_CHARS_ZH = 6
 
 #: openings that are not a situation: single words only when a comma follows them, phrases always
 _FILLER_WORDS = (
-    r"(?:here|now|then|so|well|okay|ok|yes|yeah|um|uh|basically|honestly|actually|anyway|also),|"
+    r"(?:here|now|then|so|well|okay|ok|yes|yeah|um|uh|basically|honestly|actually|anyway|also),|(?:and|but) |"
     r"(?:at that point|at this point|at that moment|at the time|at that time|in that moment|this time|that time|"
     r"i remember(?: that)?|i recall(?: that)?|as i recall|i think(?: that)?|i guess|i mean|you know|"
     r"like i said|as i said|in this case|in that case|after that|after this|"
@@ -105,9 +105,11 @@ _SCENE_ZH = re.compile(
     r"车|路|道|灯|行人|红|绿|黄|米|公里|码|堵|空|拥|匝|辅路|主路|路口|弯|前方|后方|对向|旁边|停车场|斑马线"
 )
 _QUESTION_CLAUSE = re.compile(
-    r"\b(?:when|where|while|as|after|before) you(?:'re| are| were|'d| had)? (?P<rest>[^?.!;,]+)", re.IGNORECASE
+    r"\b(?:when|where|while|as|after|before) you(?P<aux>'re| are| were|'d| had)? (?P<rest>[^?.!;,]+)", re.IGNORECASE
 )
+_AUX = {"'re": " am", " are": " am", " were": " was", "'d": " had", " had": " had"}
 _YOU = (
+    (r"\byou (?=am\b|was\b|had\b)", "I "),
     (r"\byou were\b", "I was"),
     (r"\byou are\b|\byou're\b", "I am"),
     (r"\byour\b", "my"),
@@ -230,7 +232,8 @@ def _inner_clause(sentences: list[str], language: str, options: DemosSection) ->
                 continue
             # the clause still governs what follows it: say so, without repeating it
             rest = rest if rest.startswith(("I ", "I'")) else rest[0].lower() + rest[1:]
-            kept = sentence[:offset] + ("in that case, " if offset else "In that case, ") + rest
+            opening = "in that case, " if offset or (index and sentences[index - 1].endswith(";")) else "In that case, "
+            kept = sentence[:offset] + opening + rest
             reasoning = _joined([*sentences[:index], kept, *sentences[index + 1 :]], language)
             return Split(_capital(clause), reasoning, "clause")
     return None
@@ -273,7 +276,8 @@ def situation_from_question(question: str | None, names: tuple[str, ...] = ()) -
         return ""
     english = question.split("English Translation:")[-1]
     for match in _QUESTION_CLAUSE.finditer(english):
-        clause = "you " + match.group("rest").strip().rstrip(",")
+        aux = _AUX.get((match.group("aux") or "").lower(), "")
+        clause = "you" + aux + " " + match.group("rest").strip().rstrip(",")
         for pattern, replacement in _YOU:
             clause = re.sub(pattern, replacement, clause, flags=re.IGNORECASE)
         beyond = clause.lower()
