@@ -31,7 +31,7 @@ LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: action-mapping accuracy on the labelled real units (``python benchmarks/demos_accuracy.py``);
 #: "dev" units were looked at while writing the lexicon, "test" units were not, "fresh" units
 #: (drivers D11-D16, D23, D24) were labelled before the lexicon was changed and are never tuned on
-ACCURACY = {"dev": (71, 74), "test": (37, 51), "fresh": (98, 130), "all": (206, 255)}
+ACCURACY = {"dev": (71, 74), "test": (38, 51), "fresh": (100, 130), "all": (209, 255)}
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -398,8 +398,8 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     book = openpyxl.load_workbook(shared("driving-thinking", "driving-thinking.xlsx"), read_only=True)
     for style in ("cautious", "risky"):
         chosen = selection.demonstrations[style]
-        # only units whose text states a situation are chosen: these drivers' habits give five
-        assert len(chosen) == {"cautious": 3, "risky": 2}[style]
+        # only units whose text states a situation are chosen: these drivers' habits give six
+        assert len(chosen) == {"cautious": 3, "risky": 3}[style]
         assert [d.rank for d in chosen] == list(range(1, len(chosen) + 1))
         for d in chosen:
             p = d.provenance
@@ -411,6 +411,7 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     risky = selection.demonstrations["risky"]
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
         ("D06", "E8", "speed_up"),
+        ("D17", "G19", "maintain_speed"),
         ("D17", "K19", "lane_changing_left"),
     ]
     assert risky[0].situation == "Entering the main road: If the following vehicle is fast"

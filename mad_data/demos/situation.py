@@ -97,6 +97,8 @@ _DRIVER_DOES = re.compile(
 _NUMBER = re.compile(r"^(?:\(?\d+[).）、]\s*)+")
 _LEAD_PHRASE = re.compile(r"^[^,;:]{1,60},\s*")
 _SHORT_HEADING = re.compile(r"^[^:;.!?]{1,40}:\s+")
+#: cues that name a distance, not a decision ("when the following distance is considerable")
+_NOUN_CUE = re.compile(r"^(?:following distance|车距|跟车距离|\w+ (?:to \w+ )?car\b|个车身)", re.IGNORECASE)
 _SELF = re.compile(r"\b(?:i|i'm|i'd|i'll|i've|we)\b", re.IGNORECASE)
 #: a clause of the scene with a state verb ("… and the gap in the next lane was small")
 _SCENE_CLAUSE = re.compile(r"\band (?:the|a|an|there) [^,.;]*?\b(?:was|were|had|is|are)\b", re.IGNORECASE)
@@ -160,7 +162,7 @@ def _driver_acts(sentence: str, language: str, options: DemosSection) -> bool:
     lowered = sentence.lower()
     other_subject = language == "en" and bool(_OTHER_SUBJECT.match(sentence))
     for hit in find_cues(sentence, language, table, options):
-        if hit.weight < 0.5:
+        if hit.weight < 0.5 or _NOUN_CUE.match(hit.text):
             continue
         if other_subject and not _SELF.search(lowered[: hit.start]):
             continue  # "The slip road joined the main road": the scene, not the driver
