@@ -3,7 +3,6 @@ style cues, the deterministic selection, curation, and the build stage on the sa
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections import Counter
 from pathlib import Path
@@ -14,12 +13,14 @@ import pytest
 
 from conftest import PROCESSED, RAW, shared
 from mad_data.core.errors import InputError
+from mad_data.demos.accuracy import measure
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection
 from mad_data.demos.prompts import extract
 from mad_data.demos.records import Demonstration
 from mad_data.demos.selection import select_demonstrations
+from mad_data.demos.situation import situation_problem
 from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews, read_xlsx
@@ -27,9 +28,10 @@ from mad_data.interviews import read_interviews, read_xlsx
 #: hand labels of real units: unit id, sheet, cell, span and sha256 of the text (the dataset itself
 #: stays in ../shared/data), the action, and a note on the decision
 LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
-#: action-mapping accuracy on the labelled real units, as measured when the lexicon was frozen;
-#: "dev" units were looked at while writing the lexicon, "test" units were not
-ACCURACY = {"dev": (71, 74), "test": (33, 51), "all": (104, 125)}
+#: action-mapping accuracy on the labelled real units (``python benchmarks/demos_accuracy.py``);
+#: "dev" units were looked at while writing the lexicon, "test" units were not, "fresh" units
+#: (drivers D11-D16, D23, D24) were labelled before the lexicon was changed and are never tuned on
+ACCURACY = {"dev": (71, 74), "test": (38, 51), "fresh": (100, 130), "all": (209, 255)}
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -62,7 +64,7 @@ def test_lexicon_maps_actions(text, zh, action):
 def test_confidence_and_unmapped_reasons():
     clear = map_action("I slowed down.")
     assert (clear.action, clear.confidence, clear.scores) == ("speed_down", 1.0, {"speed_down": 1.0})
-    mixed = map_action("I slowed down and then accelerated hard.")
+    mixed = map_action("I slowed down. Then I accelerated hard.")
     assert mixed.action == "speed_up" and mixed.scores == {"speed_down": 1.0, "speed_up": 1.5}
     assert mixed.confidence == 0.6  # 1.5 / 2.5, the conclusion "then" weighing 1.5
     looking = map_action("First look left, then check the right mirror.", "先看左边，再看右后视镜。")
@@ -86,7 +88,7 @@ def test_structure_splits_situation_and_reasoning():
     unit = next(u for u in units if u.unit_id == "interviews/D03.txt#L82.2")
     scored = structure(unit)
     assert scored.situation == (
-        "Crossing an intersection: I remember just before the junction my lane had a queue of cars waiting to turn."
+        "Crossing an intersection: Just before the junction my lane had a queue of cars waiting to turn."
     )
     assert scored.reasoning == (
         "I didn't want to wait in that queue, and the lane beside it went straight on. "
@@ -106,24 +108,7 @@ def test_structure_splits_situation_and_reasoning():
 
 
 def measure_accuracy() -> dict[str, tuple[int, int]]:
-    path = shared("driving-thinking", "driving-thinking.xlsx")
-    units = {u.unit_id: u for u in read_xlsx(path)[0]}
-    tally = {"dev": [0, 0], "test": [0, 0], "all": [0, 0]}
-    for line in LABELLED.read_text(encoding="utf-8").splitlines():
-        row = json.loads(line)
-        unit = units[row["unit_id"]]
-        digest = hashlib.sha256(unit.text.encode("utf-8")).hexdigest()
-        assert (unit.sheet, unit.cell, [unit.span_start, unit.span_end], digest) == (
-            row["sheet"],
-            row["cell"],
-            row["span"],
-            row["text_sha256"],
-        ), "segmentation changed under a labelled unit"
-        got = map_action(unit.text_en, unit.text_zh, None, unit.condition).action
-        for split in (row["split"], "all"):
-            tally[split][0] += got == row["action"]
-            tally[split][1] += 1
-    return {k: tuple(v) for k, v in tally.items()}
+    return measure(shared("driving-thinking", "driving-thinking.xlsx"), LABELLED).figures()
 
 
 def test_labelled_units_are_real_and_valid():
@@ -139,7 +124,7 @@ def test_labelled_units_are_real_and_valid():
         "speed_down",
         "unmapped",
     }
-    assert Counter(r["split"] for r in rows) == {"dev": 74, "test": 51}
+    assert Counter(r["split"] for r in rows) == {"dev": 74, "test": 51, "fresh": 130}
 
 
 def test_action_mapping_accuracy_does_not_drop():
@@ -413,17 +398,20 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     book = openpyxl.load_workbook(shared("driving-thinking", "driving-thinking.xlsx"), read_only=True)
     for style in ("cautious", "risky"):
         chosen = selection.demonstrations[style]
-        assert len(chosen) == 4 and [d.rank for d in chosen] == [1, 2, 3, 4]
+        # only units whose text states a situation are chosen: these drivers' habits give six
+        assert len(chosen) == {"cautious": 3, "risky": 3}[style]
+        assert [d.rank for d in chosen] == list(range(1, len(chosen) + 1))
         for d in chosen:
             p = d.provenance
             assert p.sheet == "Bilingual ver." and labels[d.driver_id] == style
             assert book[p.sheet][p.cell].value[p.span_start : p.span_end] == d.text
             assert (d.style_score > 0) if style == "risky" else (d.style_score < 0)
+            assert situation_problem(d.situation, d.reasoning, d.condition_label) is None
     book.close()
     risky = selection.demonstrations["risky"]
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
         ("D06", "E8", "speed_up"),
-        ("D19", "G21", "speed_up"),
-        ("D17", "I19", "speed_up"),
+        ("D17", "G19", "maintain_speed"),
         ("D17", "K19", "lane_changing_left"),
     ]
+    assert risky[0].situation == "Entering the main road: If the following vehicle is fast"

@@ -64,7 +64,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
         revision="2",  # 2: cohort.json carries the label sensitivity and the questionnaire counts
     )
-    from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations
+    from mad_data.demos.stage import OUTPUTS, REVISION, demonstration_inputs, stage_demonstrations
 
     levels = [ingest, [table]] if ingest else [[table]]
     demos: tuple[str, ...] = ()
@@ -73,6 +73,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         demonstrations = Stage(
             name="demonstrations",
             function=stage_demonstrations,
+            revision=REVISION,
             params=(overrides,) if overrides else (),
             inputs=demonstration_inputs(raw, config),
             upstream=("drivers.parquet",),

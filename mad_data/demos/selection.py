@@ -31,6 +31,8 @@ def _eligible(scored: ScoredUnit, style: str, options: DemosSection) -> str | No
         return f"no {options.language} text"
     if scored.action == UNMAPPED:
         return f"unmapped: {scored.unmapped_reason}"
+    if scored.situation_problem:
+        return f"no stated situation: {scored.situation_problem}"
     if scored.action_confidence < options.min_confidence:
         return f"confidence {scored.action_confidence:.3f} < demos.min_confidence {options.min_confidence}"
     toward = scored.style_score if style == "risky" else -scored.style_score
@@ -109,6 +111,8 @@ def _demonstration(
         selection=selection_summary(options, style),
         text=unit.text_en or unit.text,
         text_zh=unit.text_zh,
+        situation_as_said=scored.situation_as_said,
+        reasoning_as_said=scored.reasoning_as_said,
         provenance=provenance,
     )
 
@@ -301,6 +305,10 @@ UNIT_COLUMNS = (
     "text_zh",
     "situation",
     "reasoning",
+    "situation_source",
+    "situation_problem",
+    "situation_as_said",
+    "reasoning_as_said",
     "action",
     "action_confidence",
     "unmapped_reason",
@@ -348,6 +356,10 @@ def units_rows(selection: Selection) -> list[dict]:
                 "text_zh": u.text_zh,
                 "situation": s.situation,
                 "reasoning": s.reasoning,
+                "situation_source": s.situation_source,
+                "situation_problem": s.situation_problem,
+                "situation_as_said": s.situation_as_said,
+                "reasoning_as_said": s.reasoning_as_said,
                 "action": s.action,
                 "action_confidence": s.action_confidence,
                 "unmapped_reason": s.unmapped_reason,
