@@ -11,7 +11,7 @@ from test_evaluate_support import HAND_CANBUS, generic_run, hand_run, write
 
 from mad_data.cli import evaluate_cli
 from mad_data.core.errors import InputError
-from mad_data.evaluate import EvaluateSection, api, evaluate
+from mad_data.evaluate import EvaluateSection, api, batches, evaluate
 from mad_data.evaluate.readers import Problems, framework
 
 HEADER = "timestamp,speed,throttle,brake\n"
@@ -177,7 +177,7 @@ def test_runs_are_scored_in_chunks_and_their_steps_not_kept_in_memory(tmp_path, 
     whole = tmp_path / "whole"
     api.run_evaluation(tmp_path / "runs", whole, EvaluateSection(figures=False))
     kept = []
-    real = api._spill_steps
+    real = batches._spill_steps
 
     def spy(result, folder):
         rel = real(result, folder)
@@ -185,7 +185,7 @@ def test_runs_are_scored_in_chunks_and_their_steps_not_kept_in_memory(tmp_path, 
         return rel
 
     monkeypatch.setattr(api, "CHUNK_RUNS", 2)
-    monkeypatch.setattr(api, "_spill_steps", spy)
+    monkeypatch.setattr(batches, "_spill_steps", spy)
     chunked = tmp_path / "chunked"
     api.run_evaluation(tmp_path / "runs", chunked, EvaluateSection(figures=False))
     # each run's table is written where it is scored (here, in this process) and never travels back

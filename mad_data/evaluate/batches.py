@@ -1,0 +1,185 @@
+"""Scoring runs in batches on the executor's workers, and the tables that grow with the fleet.
+
+A task scores a batch of runs (:func:`_score_batch`) and sends back compact records and small
+tables; each run's per-step part is written where it is scored. The gpt answers, tens of rows
+per run, are kept on disk as they come (:class:`SpilledTable`)."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import quote
+
+import numpy as np
+import pandas as pd
+
+from mad_data.core.writers import write_table
+from mad_data.evaluate.conditions import condition_order
+from mad_data.evaluate.gptstats import ANSWER_COLUMNS
+from mad_data.evaluate.options import EvaluateSection
+from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
+
+#: the per-step table, a hive-partitioned Parquet dataset: steps/condition=MC/run=run-01/part-0.parquet
+STEPS_DIR = "steps"
+#: columns of a steps part file (``condition`` is in the path, as hive partitioning has it)
+STEP_PART_COLUMNS = [c for c in STEP_COLUMNS if c != "condition"]
+_STEP_FLOATS = ("wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct", "distance_m")
+#: at most this many runs per executor task
+BATCH_RUNS = 16
+
+
+def _clean(value):
+    """NaN and infinities become None (JSON has neither); numpy scalars become Python numbers."""
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _concat(frames: list[pd.DataFrame], columns: list[str]) -> pd.DataFrame:
+    frames = [f for f in frames if not f.empty]
+    if not frames:
+        return pd.DataFrame(columns=columns)
+    return pd.concat(frames, ignore_index=True)[columns]
+
+
+def _sorted(frame: pd.DataFrame, *keys: str) -> pd.DataFrame:
+    if frame.empty:
+        return frame
+    order = frame["condition"].map({c: condition_order(c) for c in frame["condition"].unique()})
+    return (
+        frame.assign(_order=order)
+        .sort_values(["_order", *keys], kind="mergesort")
+        .drop(columns="_order")
+        .reset_index(drop=True)
+    )
+
+
+def step_partition(condition: str, run_id: str) -> str:
+    """The part file of one run in the per-step dataset, relative to the output folder: the run
+    id without its ``<condition>/`` prefix, URI-encoded as pyarrow's hive partitioning reads it."""
+    run = run_id[len(condition) + 1 :] if run_id.startswith(condition + "/") else run_id
+    return f"{STEPS_DIR}/condition={quote(condition, safe='')}/run={quote(run, safe='')}/part-0.parquet"
+
+
+class SpilledTable:
+    """A table kept on disk as it grows: each added part (the rows of a chunk of runs, already in
+    output order) is an Arrow IPC file of a private temporary folder, read back on demand, whole
+    or for one condition (the parts list the conditions they hold). Memory stays that of a part;
+    ``close`` (or the owner's finalizer) removes the folder."""
+
+    def __init__(self, columns: list[str], prefix: str = "mad-data-table-"):
+        self.columns = columns
+        self.folder = Path(tempfile.mkdtemp(prefix=prefix))
+        self.parts: list[tuple[Path, frozenset[str]]] = []
+
+    def add(self, frame: pd.DataFrame) -> None:
+        if frame.empty:
+            return
+        from pyarrow import feather
+
+        path = self.folder / f"part-{len(self.parts):06d}.arrow"
+        feather.write_feather(frame.reset_index(drop=True), path, compression="uncompressed")
+        self.parts.append((path, frozenset(frame["condition"].unique())))
+
+    def frames(self, condition: str | None = None):
+        from pyarrow import feather
+
+        for path, conditions in self.parts:
+            if condition is None or condition in conditions:
+                frame = feather.read_feather(path)
+                yield frame if condition is None else frame[frame["condition"] == condition]
+
+    def frame(self, condition: str | None = None) -> pd.DataFrame:
+        return _concat(list(self.frames(condition)), self.columns).reset_index(drop=True)
+
+    def close(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def _spill_steps(result: RunResult, folder: Path) -> str | None:
+    """Write one run's per-step part file (the part :func:`write_steps` writes for it) and drop
+    the table from the result."""
+    steps, result.steps = result.steps, None
+    return _write_steps(steps, folder)
+
+
+def _write_steps(steps: pd.DataFrame | None, folder: Path) -> str | None:
+    if steps is None or steps.empty:
+        return None
+    rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
+    write_table(_step_table(steps), folder / rel)
+    return rel
+
+
+def _step_table(steps: pd.DataFrame):
+    """A run's per-step part as an Arrow table, column by column (the table ``write_parquet``
+    would make of it, without pandas' per-frame conversion cost, which dominates at a thousand
+    rows): floats as float64 with NaN as null, ``run_id`` as large_string."""
+    import pyarrow as pa
+
+    columns = {}
+    for name in STEP_PART_COLUMNS:
+        values = steps[name]
+        if name in _STEP_FLOATS:
+            columns[name] = pa.array(values.to_numpy(dtype=np.float64, na_value=np.nan), from_pandas=True)
+        elif name == "run_id":
+            columns[name] = pa.array(values.to_numpy(dtype=object), type=pa.large_string())
+        else:
+            columns[name] = pa.array(values.to_numpy())
+    return pa.table(columns)
+
+
+@dataclass
+class _Batch:
+    """What a batch of runs scored on a worker sends back: compact records and small tables
+    (the per-step tables are written on the worker, or carried back when there is no shared
+    folder to write them into)."""
+
+    metrics: list[dict] = field(default_factory=list)
+    step_files: list[str] = field(default_factory=list)
+    steps: list[pd.DataFrame] = field(default_factory=list)
+    minutes: pd.DataFrame | None = None
+    collisions: pd.DataFrame | None = None
+    answers: pd.DataFrame | None = None
+    inputs: dict[str, str] = field(default_factory=dict)
+
+
+def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir: str | None) -> _Batch:
+    """Score ``specs`` in order (one executor task: at fleet scale a task per run costs more in
+    scheduling and pickling than the run's scoring); each run's per-step part goes into
+    ``step_dir`` where it is scored (the output's staging folder, which workers see at the same
+    path), or back to the caller when ``step_dir`` is None."""
+    batch = _Batch()
+    tables: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": [], "answers": []}
+    for spec in specs:
+        result = score_run(runs_dir, spec, options)
+        if step_dir is None:
+            batch.steps.append(result.steps)
+            result.steps = None
+        else:
+            rel = _spill_steps(result, Path(step_dir))
+            if rel:
+                batch.step_files.append(rel)
+        batch.metrics.append(_clean(result.metrics))
+        batch.inputs.update(result.inputs)
+        for name, frames in tables.items():
+            frames.append(getattr(result, name))
+    batch.minutes = _concat(tables["minutes"], MINUTE_COLUMNS)
+    batch.collisions = _concat(tables["collisions"], COLLISION_COLUMNS)
+    batch.answers = _concat(tables["answers"], ANSWER_COLUMNS)
+    return batch
+
+
+def _batch_size(runs: int, workers: int) -> int:
+    """Runs per task: up to :data:`BATCH_RUNS`, and at least four tasks per worker and chunk so
+    that the workers stay balanced."""
+    return max(1, min(BATCH_RUNS, math.ceil(runs / (4 * max(1, workers)))))
