@@ -170,7 +170,8 @@ def cohort_scatter(folder: Path, drivers: list[dict], means: dict[str, float], d
         axis.set_ylabel("mean throttle (%)")
         axis.set_title("Drivers' means; dashed: cohort means", fontsize=9)
         axis.grid(linewidth=0.4, alpha=0.5)
-        axis.legend(frameon=False, loc="best")
+        if axis.get_legend_handles_labels()[0]:  # a study without drivers' means has none to name
+            axis.legend(frameon=False, loc="best")
         figure.subplots_adjust(left=0.13, bottom=0.13, right=0.97)
         return save(figure, folder, "cohort_scatter", dpi)
 
