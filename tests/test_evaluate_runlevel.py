@@ -20,7 +20,7 @@ from test_evaluate_support import hand_run
 from conftest import PROCESSED, RAW
 from mad_data.evaluate import EvaluateSection, load_options, run_evaluation
 from mad_data.evaluate.compare import separation
-from mad_data.evaluate.mixed import FIT_METHODS, mixed_model
+from mad_data.evaluate.mixed import mixed_model
 from mad_data.evaluate.units import units_of
 from mad_data.report import build_report
 from mad_data.stats import (
@@ -211,7 +211,7 @@ def test_mixed_model_agrees_with_statsmodels_called_directly():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         direct = smf.mixedlm("mean_speed_mps ~ C(condition)", frame, groups=frame["run_id"]).fit(
-            reml=True, method=FIT_METHODS
+            reml=True, method=["powell", "lbfgs"]
         )
     names = ["Intercept", "C(condition)[T.DN]", "C(condition)[T.DR]"]
     effects = {e["term"]: e for e in ours["effects"]}
@@ -278,3 +278,54 @@ def test_report_names_every_rate_and_shows_driving_time_and_both_distances(sampl
     )
     assert len(tables["evaluation_distance_runs"]["rows"]) == 23
     assert {"per_minute_throttle", "per_minute_brake", "coach_judgements", "guideline_growth"} <= set(report.figures)
+
+
+def test_the_vectorised_reml_fit_is_statsmodels_optimum_or_better_on_unbalanced_runs():
+    from statsmodels.regression.mixed_linear_model import MixedLM, MixedLMParams
+
+    from mad_data.evaluate.mixed import design, fit_random_intercept
+
+    rng = np.random.default_rng(11)
+    rows = []
+    for code, level in (("DC", 5.0), ("DN", 6.0), ("DR", 7.5), ("FC", 5.5)):
+        for k in range(7):
+            offset = rng.normal(0, 0.4)
+            for minute in range(int(rng.integers(1, 9))):  # runs of 1 to 8 whole minutes
+                rows.append({"run_id": f"{code}/r{k}", "condition": code, "y": level + offset + rng.normal(0, 0.5)})
+    frame = pd.DataFrame(rows).sort_values("run_id", kind="mergesort").reset_index(drop=True)
+    exog, names, _ = design(frame, "condition")
+    ours = fit_random_intercept(frame["y"].to_numpy(), exog, frame["run_id"].to_numpy())
+    model = MixedLM(frame["y"].to_numpy(), pd.DataFrame(exog, columns=names), groups=frame["run_id"].to_numpy())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        direct = model.fit(reml=True, method=["powell", "lbfgs"])
+        at_ours = model.loglike(
+            MixedLMParams.from_components(fe_params=ours.fe_params, cov_re=np.array([[ours.var_run / ours.scale]])),
+            profile_fe=True,
+        )
+    assert at_ours >= direct.llf - 1e-9  # statsmodels' own likelihood: our optimum is no worse
+    assert ours.fe_params == pytest.approx(np.asarray(direct.fe_params), rel=1e-5)
+    assert ours.var_run == pytest.approx(float(direct.cov_re.iloc[0, 0]), rel=1e-3)
+    assert ours.scale == pytest.approx(float(direct.scale), rel=1e-4)
+    # standard errors from (Xᵀ V⁻¹ X)⁻¹ (lme4's and nlme's); statsmodels inverts the full Hessian
+    assert ours.bse_fe == pytest.approx(np.asarray(direct.bse_fe), rel=5e-3)
+
+
+def test_the_mixed_model_fits_a_fleet_of_runs():
+    rng = np.random.default_rng(3)
+    runs = 20_000
+    condition = np.repeat(np.array(["DC", "DN", "DR", "FC"]), runs // 4)
+    offset = rng.normal(0, 0.5, runs)
+    frame = pd.DataFrame(
+        {
+            "run_id": np.repeat([f"r{i:05d}" for i in range(runs)], 3),
+            "condition": np.repeat(condition, 3),
+            "minute": np.tile([0, 1, 2], runs),
+            "moving_samples": 50,
+            "mean_speed_mps": np.repeat(offset, 3) + rng.normal(0, 0.5, 3 * runs) + 6.0,
+        }
+    )
+    model = mixed_model(frame, "speed", "condition", 0.95)
+    assert model["n_runs"] == runs and model["converged"]
+    assert model["icc"] == pytest.approx(0.5, abs=0.02)  # equal run and minute variances
+    assert model["effects"][1]["estimate"] == pytest.approx(0.0, abs=0.05)

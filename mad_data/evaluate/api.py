@@ -103,7 +103,7 @@ def options_digest(options: EvaluateSection) -> str:
 
 
 def _tool_versions() -> dict[str, str]:
-    return tool_versions(("numpy", "scipy", "statsmodels", "pandas", "pyarrow", "matplotlib", "pydantic"))
+    return tool_versions(("numpy", "scipy", "pandas", "pyarrow", "matplotlib", "pydantic"))
 
 
 @dataclass

@@ -1,9 +1,9 @@
 """A linear mixed model on the per-minute means: the conditions' effects with the runs' clustering
 modelled rather than ignored.
 
-``value ~ fixed effects + (1 | run)``, fitted by REML with statsmodels ``MixedLM`` (optimiser:
-:data:`FIT_METHODS`): one random
-intercept per run, so the minutes of a run share its offset. The fixed effects are treatment-coded
+``value ~ fixed effects + (1 | run)``, fitted by REML (:func:`fit_random_intercept`, vectorised
+over the runs, so a fleet of 100,000 runs fits in a second; the tests compare it with statsmodels'
+``MixedLM``): one random intercept per run, so the minutes of a run share its offset. The fixed effects are treatment-coded
 against the first level present in the study's order: ``condition`` (``condition[T.DN]``: DN − DC)
 or ``method_style``, method × style (``method[T.feedback]``, ``style[T.risky]`` and their products;
 a cell without runs — there is no MN — leaves its product out). The intraclass correlation
@@ -14,7 +14,7 @@ however many minutes it has.
 
 from __future__ import annotations
 
-import warnings
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -22,10 +22,6 @@ import pandas as pd
 from mad_data.evaluate.conditions import METHODS, STYLES, condition_order, method_of, style_of
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS
-
-#: optimisers tried in turn: Powell first, as it converges where the gradient methods stop at a
-#: variance near zero (runs that barely differ: the boundary of the parameter space)
-FIT_METHODS = ["powell", "lbfgs"]
 
 
 def design(frame: pd.DataFrame, fixed: str) -> tuple[np.ndarray, list[str], str]:
@@ -56,15 +52,74 @@ def design(frame: pd.DataFrame, fixed: str) -> tuple[np.ndarray, list[str], str]
     return np.column_stack([v for _, v in kept]), [n for n, _ in kept], reference
 
 
-def fit_random_intercept(y: np.ndarray, exog: np.ndarray, names: list[str], groups: np.ndarray, confidence: float):
-    """REML fit of ``y ~ exog + (1 | groups)``: (result, warnings raised while fitting)."""
-    from statsmodels.regression.mixed_linear_model import MixedLM
+@dataclass
+class RandomInterceptFit:
+    """A REML fit of ``y ~ X + (1 | group)``."""
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        model = MixedLM(y, pd.DataFrame(exog, columns=names), groups=groups)
-        result = model.fit(reml=True, method=FIT_METHODS)
-    return result, sorted({str(w.message).splitlines()[0] for w in caught})
+    fe_params: np.ndarray  # the fixed effects
+    bse_fe: np.ndarray  # their standard errors (sqrt of the diagonal of var_residual · A⁻¹)
+    var_run: float  # the random intercept's variance
+    scale: float  # the residual variance
+    converged: bool
+    on_boundary: bool  # the runs' variance is 0 at the optimum
+
+    def pvalues(self) -> np.ndarray:
+        from scipy import stats
+
+        return 2 * stats.norm.sf(np.abs(self.fe_params / self.bse_fe))
+
+    def conf_int(self, confidence: float) -> np.ndarray:
+        from scipy import stats
+
+        z = stats.norm.ppf(0.5 + confidence / 2)
+        return np.column_stack([self.fe_params - z * self.bse_fe, self.fe_params + z * self.bse_fe])
+
+
+def fit_random_intercept(y: np.ndarray, exog: np.ndarray, groups: np.ndarray) -> RandomInterceptFit:
+    """REML fit of ``y ~ exog + (1 | groups)``, vectorised over the groups.
+
+    With λ = var_run / var_residual, a group of n rows has covariance var_residual · (I + λ·11ᵀ),
+    whose inverse is I − c·11ᵀ with c = λ / (1 + nλ) and whose log-determinant is log(1 + nλ);
+    so every quantity the restricted likelihood needs is a sum over groups of the rows' sums
+    (Xᵀ1, Σy) weighted by c, and each evaluation costs O(groups · p²) whatever the groups'
+    sizes. The profile over var_residual leaves one parameter, the intraclass correlation
+    λ / (1 + λ) ∈ [0, 1), maximised by bounded Brent; 0 (no clustering) is checked as well.
+    The fixed effects' covariance is var_residual · A⁻¹, A = Σ XᵢᵀWᵢ⁻¹Xᵢ, as in statsmodels'
+    ``MixedLM`` (which the tests compare against)."""
+    from scipy import optimize
+
+    _, index, sizes = np.unique(groups, return_inverse=True, return_counts=True)
+    n, p = exog.shape
+    sums_x = np.zeros((sizes.size, p))
+    np.add.at(sums_x, index, exog)
+    sums_y = np.bincount(index, weights=y, minlength=sizes.size)
+    xtx, xty, yty = exog.T @ exog, exog.T @ y, float(y @ y)
+    dof = n - p
+
+    def solve(icc: float):
+        lam = icc / (1.0 - icc)
+        c = lam / (1.0 + sizes * lam)
+        a = xtx - (sums_x * c[:, None]).T @ sums_x
+        b = xty - sums_x.T @ (c * sums_y)
+        beta = np.linalg.solve(a, b)
+        residual = yty - float(c @ sums_y**2) - float(b @ beta)
+        return lam, a, beta, residual
+
+    def objective(icc: float) -> float:  # −2 × the restricted log-likelihood, up to a constant
+        lam, a, _, residual = solve(icc)
+        if residual <= 0:
+            return np.inf
+        logdet_a = np.linalg.slogdet(a)[1]
+        return dof * np.log(residual / dof) + float(np.log1p(sizes * lam).sum()) + logdet_a
+
+    found = optimize.minimize_scalar(objective, bounds=(0.0, 1.0 - 1e-9), method="bounded", options={"xatol": 1e-12})
+    icc, converged = float(found.x), bool(found.success)
+    if objective(0.0) <= objective(icc):
+        icc = 0.0
+    lam, a, beta, residual = solve(icc)
+    scale = residual / dof
+    se = np.sqrt(np.diag(np.linalg.inv(a)) * scale)
+    return RandomInterceptFit(beta, se, lam * scale, scale, converged, icc == 0.0)
 
 
 def _empty(metric: str, fixed: str, n_minutes: int, n_runs: int, note: str) -> dict:
@@ -99,19 +154,16 @@ def mixed_model(minutes: pd.DataFrame, metric: str, fixed: str, confidence: floa
     rows = rows.sort_values(["run_id", "minute"], kind="mergesort").reset_index(drop=True)
     exog, names, reference = design(rows, fixed)
     try:
-        result, caught = fit_random_intercept(
-            rows[column].to_numpy(dtype=np.float64), exog, names, rows["run_id"].to_numpy(), confidence
-        )
+        result = fit_random_intercept(rows[column].to_numpy(dtype=np.float64), exog, rows["run_id"].to_numpy())
     except (np.linalg.LinAlgError, ValueError) as exc:
         return _empty(metric, fixed, n_minutes, n_runs, f"the model could not be fitted: {exc}")
-    var_run, var_residual = float(np.asarray(result.cov_re)[0, 0]), float(result.scale)
-    interval = np.asarray(result.conf_int(alpha=1 - confidence))
-    params, bse, pvalues = (np.asarray(v) for v in (result.fe_params, result.bse_fe, result.pvalues))
+    var_run, var_residual = result.var_run, result.scale
+    interval, pvalues = result.conf_int(confidence), result.pvalues()
     effects = [
         {
             "term": name,
-            "estimate": float(params[i]),
-            "se": float(bse[i]),
+            "estimate": float(result.fe_params[i]),
+            "se": float(result.bse_fe[i]),
             "ci_low": float(interval[i, 0]),
             "ci_high": float(interval[i, 1]),
             "p_value": float(pvalues[i]),
@@ -126,12 +178,16 @@ def mixed_model(minutes: pd.DataFrame, metric: str, fixed: str, confidence: floa
         "reference": reference,
         "n_minutes": n_minutes,
         "n_runs": n_runs,
-        "converged": bool(result.converged),
+        "converged": result.converged,
         "var_run": var_run,
         "var_residual": var_residual,
         "icc": var_run / total if total > 0 else None,
         "effects": effects,
-        "note": "; ".join(caught) or None,
+        "note": (
+            "the runs' variance is 0 at the optimum (its boundary): the minutes do not cluster by run"
+            if result.on_boundary
+            else None
+        ),
     }
 
 

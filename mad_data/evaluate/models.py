@@ -273,7 +273,7 @@ class MixedEffect(_Record):
 
 
 class MixedModel(_Record):
-    """value ~ fixed effects + (1 | run) on the per-minute means, REML (statsmodels MixedLM)."""
+    """value ~ fixed effects + (1 | run) on the per-minute means, REML (vectorised over the runs; see mad_data.evaluate.mixed)."""
 
     metric: str
     column: str

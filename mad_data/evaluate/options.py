@@ -205,8 +205,9 @@ class EvaluateSection(BoundedModel):
     mixed_model: Literal["none", "condition", "method_style"] = Field(
         default="condition",
         description=(
-            "a linear mixed model on the per-minute means with a random intercept per run (statsmodels "
-            "``MixedLM``, REML): ``condition`` as the fixed effect, ``method_style``: method × style (the "
+            "a linear mixed model on the per-minute means with a random intercept per run (REML, "
+            "vectorised over the runs; checked against statsmodels ``MixedLM``): ``condition`` as the fixed "
+            "effect, ``method_style``: method × style (the "
             "cells without runs left out), or ``none``; it reports the fixed effects with intervals at "
             "``confidence`` and p-values, and the intraclass correlation of the runs"
         ),

@@ -210,8 +210,8 @@ def mixed_blocks(section: Section, comparisons) -> None:
     iccs = ", ".join(f"{m.metric} {m.icc:.3f}" for m in models if m.icc is not None)
     section.add(
         Paragraph(
-            "A linear mixed model on the per-minute means with a random intercept per run (statsmodels MixedLM, "
-            "REML) uses every minute without treating the minutes of a run as independent. Intraclass "
+            "A linear mixed model on the per-minute means with a random intercept per run (REML; "
+            "the estimates agree with statsmodels MixedLM) uses every minute without treating the minutes of a run as independent. Intraclass "
             f"correlation of runs (share of the variance between runs): {iccs or 'none fitted'}. Near 0, a run's "
             "minutes vary about as much as minutes of different runs; near 1, a run counts as one observation "
             "however many minutes it has."
