@@ -91,3 +91,30 @@ def test_a_latency_between_datetimes_is_exact_to_the_microsecond(tmp_path):
     answers = read_gpt_log(log, "gpt_log_1.csv", True, Problems())
     # was 1.7273271083831787: seconds since 1970 as floats keep only about a quarter microsecond
     assert [a.latency_s for a in answers] == [1.727327, 0.499999, 1.5]
+
+
+def test_the_guideline_figure_of_a_fleet_draws_each_conditions_median_not_every_run(tmp_path, monkeypatch):
+    from mad_data.core import figures
+    from mad_data.evaluate import figures_coach
+
+    drawn = {}
+    real = figures.new_figure
+
+    def spy(*args, **kwargs):
+        figure = real(*args, **kwargs)
+        drawn[len(drawn)] = figure
+        return figure
+
+    monkeypatch.setattr(figures_coach, "new_figure", spy)
+    runs = [
+        {"condition": code, "gpt": {"guideline_chars": [10 * k + i for k in range(1, 6)]}}
+        for i in range(40)
+        for code in ("FC", "MR")
+    ]
+    conditions = [{"condition": c, "gpt": {"coach_good": 1, "coach_bad": 1, "actions": {}}} for c in ("FC", "MR")]
+    figures_coach.coach_figures(tmp_path, runs, conditions)
+    growth = drawn[1].axes[0]
+    assert [line.get_label() for line in growth.get_lines()] == ["FC", "MR"]  # 80 runs, two medians
+    assert list(growth.get_lines()[0].get_ydata()) == [29.5, 39.5, 49.5, 59.5, 69.5]  # median of i = 0..39
+    figures_coach.coach_figures(tmp_path, runs[:10], conditions)
+    assert len(drawn[4].axes[0].get_lines()) == 10  # a study: one line per run

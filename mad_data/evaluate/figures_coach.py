@@ -16,6 +16,9 @@ from mad_data.core.figures import new_figure
 from mad_data.evaluate.figure_style import METHOD_LINE, STYLE_COLOURS, positions, save
 
 COACH_FIGURES = ("coach_judgements", "guideline_growth", "driver_actions")
+#: above this many runs with a guideline, the growth figure draws each condition's median and
+#: quartiles instead of one line per run
+MAX_RUN_LINES = 60
 #: Okabe–Ito colours for the seven atomic actions and "other"
 ACTION_COLOURS = ("#0072B2", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#D55E00", "#CC79A7", "#999999")
 
@@ -51,24 +54,39 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
 
     figure = new_figure(6.8, 4.2)
     axis = figure.add_subplot(1, 1, 1)
-    drawn = 0
-    for run in runs:
-        series = (run.get("gpt") or {}).get("guideline_chars") or []
-        if not series:
-            continue
-        code = run["condition"]
-        axis.plot(
-            np.arange(1, len(series) + 1),
-            series,
-            color=STYLE_COLOURS[code[1]],
-            linestyle=METHOD_LINE[code[0]],
-            linewidth=1.0,
-            label=code if code not in axis.get_legend_handles_labels()[1] else None,
-        )
-        drawn += 1
+    series_of = [(run["condition"], s) for run in runs if (s := (run.get("gpt") or {}).get("guideline_chars") or [])]
+    drawn = len(series_of)
+    if drawn <= MAX_RUN_LINES:
+        labelled: set[str] = set()
+        for code, series in series_of:
+            axis.plot(
+                np.arange(1, len(series) + 1),
+                series,
+                color=STYLE_COLOURS[code[1]],
+                linestyle=METHOD_LINE[code[0]],
+                linewidth=1.0,
+                label=code if code not in labelled else None,
+            )
+            labelled.add(code)
+        title = "Guideline growth: length of the integrated guideline, one line per run"
+    else:  # a fleet: per condition the median over its runs at each coach answer, and the quartiles
+        for code in codes:
+            mine = [s for c, s in series_of if c == code]
+            if not mine:
+                continue
+            longest = max(map(len, mine))
+            table = np.full((len(mine), longest), np.nan)
+            for i, s in enumerate(mine):
+                table[i, : len(s)] = s
+            x_answers = np.arange(1, longest + 1)
+            low, mid, high = np.nanpercentile(table, [25, 50, 75], axis=0)
+            colour = STYLE_COLOURS[code[1]]
+            axis.plot(x_answers, mid, color=colour, linestyle=METHOD_LINE[code[0]], linewidth=1.2, label=code)
+            axis.fill_between(x_answers, low, high, color=colour, alpha=0.15, linewidth=0)
+        title = f"Guideline growth over {drawn:,} runs: median per condition, band: quartiles of the runs"
     axis.set_xlabel("coach answer (log order within the run)")
     axis.set_ylabel("integrated guideline (characters)")
-    axis.set_title("Guideline growth: length of the integrated guideline, one line per run", fontsize=9)
+    axis.set_title(title, fontsize=9)
     axis.grid(linewidth=0.4, alpha=0.5)
     if drawn:
         axis.legend(fontsize=8, ncol=4, frameon=False)
