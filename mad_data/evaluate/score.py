@@ -406,38 +406,32 @@ def _steps_frame(spec, options, data: RunData, speed, throttle, brake, is_moving
 
 
 def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumulative) -> pd.DataFrame:
-    rows = []
-    for c in collisions or []:
+    collisions = collisions or []
+    distances = []
+    for c in collisions:
         distance = None
         if options.distance_source == "waypoints" and c.waypoints is not None:
             distance = c.waypoints * options.waypoint_spacing_m
         elif cumulative is not None and t is not None and c.t_s is not None:
             distance = float(m.distance_at([c.t_s], t, cumulative)[0])
-        rows.append(
-            {
-                "run_id": spec.run_id,
-                "condition": spec.condition,
-                "file": c.file,
-                "line": c.line,
-                "segment": c.segment,
-                "ticks": c.ticks,
-                "waypoints": c.waypoints,
-                "t_s": c.t_s,
-                "distance_m": distance,
-                "counted": c.counted,
-                "ticks_from_waypoints": c.ticks_from_waypoints,
-                "detail": c.detail,
-            }
-        )
-    return _frame(rows, COLLISION_COLUMNS).astype(
-        {
-            "line": "int64",
-            "segment": "Int64",
-            "ticks": "Int64",
-            "waypoints": "Int64",
-            "t_s": "float64",
-            "distance_m": "float64",
-            "counted": "bool",
-            "ticks_from_waypoints": "bool",
-        }
-    )
+        distances.append(distance)
+
+    def floats(values) -> np.ndarray:
+        return np.array([np.nan if v is None else v for v in values], dtype=np.float64)
+
+    n = len(collisions)
+    columns = {  # column by column, typed as they are built (a run has a handful of collisions)
+        "run_id": [spec.run_id] * n,
+        "condition": [spec.condition] * n,
+        "file": [c.file for c in collisions],
+        "line": np.array([c.line for c in collisions], dtype=np.int64),
+        "segment": pd.array([c.segment for c in collisions], dtype="Int64"),
+        "ticks": pd.array([c.ticks for c in collisions], dtype="Int64"),
+        "waypoints": pd.array([c.waypoints for c in collisions], dtype="Int64"),
+        "t_s": floats(c.t_s for c in collisions),
+        "distance_m": floats(distances),
+        "counted": np.array([bool(c.counted) for c in collisions], dtype=bool),
+        "ticks_from_waypoints": np.array([bool(c.ticks_from_waypoints) for c in collisions], dtype=bool),
+        "detail": [c.detail for c in collisions],
+    }
+    return pd.DataFrame({c: columns[c] for c in COLLISION_COLUMNS})
