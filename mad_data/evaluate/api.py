@@ -41,6 +41,7 @@ from mad_data.evaluate.batches import (
     _score_batch,
     _sorted,
     _write_steps,
+    release_freed_memory,
     step_partition,
 )
 from mad_data.evaluate.compare import compare
@@ -195,6 +196,7 @@ def evaluate(
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))
             answers.add(_sorted(_concat([r.answers for r in results], ANSWER_COLUMNS), "run_id", "file", "line"))
             del results
+            release_freed_memory()
         minutes, collisions = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions"))
         del parts
         conditions = [_clean(c) for c in aggregate(runs, minutes, answers.frame, options)]

@@ -183,3 +183,23 @@ def _batch_size(runs: int, workers: int) -> int:
     """Runs per task: up to :data:`BATCH_RUNS`, and at least four tasks per worker and chunk so
     that the workers stay balanced."""
     return max(1, min(BATCH_RUNS, math.ceil(runs / (4 * max(1, workers)))))
+
+
+def release_freed_memory() -> None:
+    """Hand the heap that a chunk's tables freed back to the operating system (glibc keeps it
+    otherwise, and a fleet's evaluation would grow by the fragments of every chunk); a no-op
+    where the C library has no ``malloc_trim``."""
+    global _TRIM
+    if _TRIM is None:
+        import ctypes
+        import ctypes.util
+
+        try:
+            _TRIM = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+        except (OSError, AttributeError):
+            _TRIM = False
+    if _TRIM:
+        _TRIM(0)
+
+
+_TRIM = None
