@@ -21,13 +21,12 @@ import numpy as np
 from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
+    DIGIT,
     HEX,
-    Assembly,
     block_lines,
     check_line_lengths,
-    decimal_digits,
     gather,
-    hex_digits,
+    layout_frames,
     line_tokens,
     not_blank,
     parse_floats,
@@ -42,7 +41,7 @@ BLOCK_BYTES = 1 << 20
 
 HEADER = re.compile(
     r"^(date\s|base\s|internal events|no internal events|begin triggerblock|end triggerblock|//|"
-    r"\s*\d+(?:\.\d+)?\s+(start of measurement|statistic|errorframe|j1939|can\s|chip\s|\d+\s+statistic))",
+    r"\s*\d+(?:\.\d+)?\s+(start of measurement|statistic|errorframe|j1939|can\s|chip\s|\d+\s+(?:statistic|errorframe)))",
     re.IGNORECASE,
 )
 FRAME = re.compile(
@@ -182,65 +181,72 @@ def _layout_of(text: bytes) -> Layout | None:
     )
 
 
-def _digits_value(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Decimal value of digit rows (most significant first); invalid cells (leading spaces)
-    count as 0."""
-    weights = 10 ** np.arange(values.shape[0] - 1, -1, -1, dtype=np.int64)
-    return (np.where(valid, values, 0).astype(np.int64) * weights[:, None]).sum(axis=0)
+def _horner(digits: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """Decimal value of digit rows (most significant first); cells not ``valid`` (leading
+    spaces) count as 0."""
+    if valid is not None:
+        digits = np.where(valid, digits, np.uint8(0))
+    value = np.zeros(digits.shape[1], np.int64)
+    for row in digits:
+        value = value * 10 + row
+    return value
 
 
 def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, layout: Layout, keep=None):
-    """(ok, time, channel, id, extended, dlc, data) for every line, ok where the line fits.
+    """``(ok, (time, channel, id, extended, dlc, data))`` for every line, ok where the line fits.
 
     ``keep(ids, extended)``, when given, says which frames' payloads are wanted; the others are
     returned with their id, time and length but a zero payload that was not checked.
 
     Works on the transposed window (one contiguous row per text column), which is several times
-    faster than row-wise 2-D operations."""
+    faster than row-wise 2-D operations; characters are classified by table look-up (``np.take``
+    on a 256-entry table is faster than arithmetic on them)."""
     head = layout.dlc + 2  # every column up to the space after the dlc; the payload only where wanted
     col = np.ascontiguousarray(gather(buf, line_start, head).T)
     n = line_start.size
     length = line_end - line_start
     space = np.uint8(32)
     ok = (col[layout.dot] == 46) & (length >= layout.dlc + 1)
-    # time: digits, possibly grown leftwards into the leading spaces
-    integer = col[: layout.dot]
-    value, is_digit = decimal_digits(integer)
-    started = np.maximum.accumulate(is_digit, axis=0)
-    ok &= np.all(is_digit | (~started & (integer == space)), axis=0) & is_digit[layout.first :].all(axis=0)
-    whole = _digits_value(value, is_digit)
-    value, is_digit = decimal_digits(col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
-    ok &= is_digit.all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
-    fraction = _digits_value(value, is_digit)
-    value, is_digit = decimal_digits(col[layout.channel[0] : layout.channel[1]])
-    ok &= is_digit.all(axis=0) & (col[layout.channel[1]] == space)
-    channel = _digits_value(value, is_digit)
-    # id: hex digits, an optional x, then spaces up to the direction
+    # time: digits, possibly grown leftwards into the leading spaces (``  7.5`` in ``123.5``'s place)
+    value = np.take(DIGIT, col[: layout.dot])
+    is_digit = value < 10
+    ok &= np.all(is_digit | (col[: layout.dot] == space), axis=0) & is_digit[layout.first :].all(axis=0)
+    if layout.first > 1:  # no space between digits
+        ok &= ~np.any(is_digit[:-1] & ~is_digit[1:], axis=0)
+    whole = _horner(value, is_digit)
+    value = np.take(DIGIT, col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
+    ok &= (value < 10).all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
+    fraction = _horner(value)
+    value = np.take(DIGIT, col[layout.channel[0] : layout.channel[1]])
+    ok &= (value < 10).all(axis=0) & (col[layout.channel[1]] == space)
+    channel = _horner(value)
+    # id: 1-8 hex digits, an optional x, then spaces up to the direction
     field = col[layout.id_start : layout.direction]
     width = field.shape[0]
-    value, is_hex = hex_digits(field)
-    count = np.where(is_hex.all(axis=0), width, np.argmin(is_hex, axis=0))
-    ident = np.zeros(n, np.uint64)
-    for k in range(min(8, width)):
-        ident = np.where(k < count, (ident << np.uint64(4)) | value[k].astype(np.uint64), ident)
+    value = np.take(HEX, field[:8])
+    is_hex = value < 16
+    count = np.where(is_hex.all(axis=0), min(8, width), np.argmin(is_hex, axis=0))
+    value = np.where(is_hex, value, np.uint8(0)).astype(np.uint32)  # past the id: 0, shifted out below
+    ident = np.zeros(n, np.uint32)
+    for k in range(value.shape[0]):
+        ident |= value[k] << np.uint32(4 * (7 - k))
+    ident = (ident >> (4 * (8 - count)).astype(np.uint32)).astype(np.uint64)
     after_id = field[np.minimum(count, width - 1), np.arange(n)]
     extended = (count < width) & ((after_id == 120) | (after_id == 88))
     tail = np.arange(width)[:, None] >= (count + extended)[None, :]
-    ok &= (count >= 1) & (count <= 8) & ~np.any(tail & (field != space), axis=0)
+    ok &= (count >= 1) & ~np.any(tail & (field != space), axis=0)
     ok &= ((col[layout.direction] == 82) | (col[layout.direction] == 84)) & (col[layout.direction + 1] == 120)
     ok &= (col[layout.d] == 100) & (col[layout.d - 1] == space) & (col[layout.d + 1] == space)
-    dlc_value, dlc_ok = decimal_digits(col[layout.dlc])
-    dlc = dlc_value.astype(np.int64)
-    ok &= dlc_ok & (dlc <= 8) & (col[layout.dlc + 1] <= space)
+    dlc = np.take(DIGIT, col[layout.dlc]).astype(np.int64)
+    ok &= (dlc <= 8) & (col[layout.dlc + 1] <= space)
     first = layout.dlc + 2
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
     part = np.ascontiguousarray(gather(buf, line_start[wanted] + first, 25).T)
     part_dlc = dlc[wanted]
-    high, high_ok = hex_digits(part[0:24:3])
-    low, low_ok = hex_digits(part[1:24:3])
+    high, low = np.take(HEX, part[0:24:3]), np.take(HEX, part[1:24:3])
     byte = np.arange(8)[:, None]
     used = byte < part_dlc[None, :]
-    fine = ~np.any(used & ~(high_ok & low_ok), axis=0)
+    fine = ~np.any(used & ((high | low) > 15), axis=0)
     fine &= ~np.any((byte[:7] < (part_dlc - 1)[None, :]) & (part[2:24:3][:7] != space), axis=0)
     end_column = first + 3 * part_dlc - 1
     last = part[np.minimum(3 * part_dlc - 1, 24), np.arange(wanted.size)]
@@ -250,7 +256,7 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
     seconds = whole + fraction / (10.0**layout.decimals)
-    return ok, seconds, channel, ident, extended, dlc, data
+    return ok, (seconds, channel, ident, extended, dlc, data)
 
 
 def _parse_block(
@@ -268,40 +274,18 @@ def _parse_block(
     buf, line_start, line_end = block_lines(block)
     check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    out, rest = Assembly(line_start.size), not_blank(buf, line_start, line_end)
-    direct = None  # the first layout's frames, when it fits every line (the usual case)
-    for attempt in range(4):
-        if not layouts or attempt == len(layouts):
-            # learn a layout from the first line that fits one
-            found = None
-            for row in rest[:50].tolist():
-                found = _layout_of(block[line_start[row] : line_end[row]])
-                if found:
-                    break
-            if found is None or found in layouts:
-                break
-            layouts.append(found)
-        layout = layouts[attempt] if attempt < len(layouts) else layouts[-1]
-        ok, seconds, channel, ident, extended, dlc, data = _by_layout(
-            buf, line_start[rest], line_end[rest], layout, keep
-        )
-        if attempt == 0 and ok.all():
-            direct = FrameChunk(
-                seconds + origin,
-                ident.astype(np.uint32),
-                extended,
-                channel.astype(np.int32),
-                dlc.astype(np.int32),
-                data,
-                numbers[rest],
-            )
-            rest = rest[:0]
-            break
-        out.put(rest[ok], seconds[ok] + origin, ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
-        rest = rest[~ok]
-        if rest.size == 0:
-            break
-    chunk = direct if direct is not None else out.chunk(numbers)
+    chunk, rest = layout_frames(
+        block,
+        buf,
+        line_start,
+        line_end,
+        not_blank(buf, line_start, line_end),
+        numbers,
+        layouts,
+        _layout_of,
+        lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
+        origin,
+    )
     if rest.size:
         if rest.size <= 256:  # headers, events, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)

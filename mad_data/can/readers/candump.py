@@ -15,13 +15,13 @@ import numpy as np
 from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
-    Assembly,
+    DIGIT,
+    HEX,
     block_lines,
     check_line_lengths,
-    decimal_digits,
     gather,
-    hex_digits,
     horner,
+    layout_frames,
     not_blank,
     parse_decimal,
     parse_hex,
@@ -32,13 +32,15 @@ from mad_data.core.errors import InputError
 
 #: a line the slow path can take apart (FD and remote frames too; payload checked after)
 _LINE = re.compile(
-    r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|R\d?)(?:\s+[RT])?$"
+    r"^\((\d+(?:\.\d+)?)\)\s+(\S+)\s+([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#(#?)([0-9A-Fa-f]*|[Rr]\d?)(?:\s+[RT])?$"
 )
 #: a well-formed frame line, payload included: what the line-by-line check accepts
 FRAME = re.compile(
     r"^\(\d+(?:\.\d+)?\)\s+\S+\s+(?:[0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#"
     r"(?:R\d?|[0-9A-Fa-f]{0,16}|#[0-9A-Fa-f][0-9A-Fa-f]{0,128})(?:\s+[RT])?$"
 )
+#: SocketCAN's error-frame flag in the id and the bus-error class python-can tests with it
+_ERROR_FLAG, _BUS_ERROR = 0x20000000, 0x80
 #: bytes of text parsed at a time
 BLOCK_BYTES = 1 << 20
 
@@ -55,86 +57,101 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
     parsed and checked (the others keep their time, id and length)."""
     layouts: list[Layout] = []
     with open_binary(path, limits) as handle:
-        for block, first_line in read_blocks(handle, BLOCK_BYTES, limits.max_line_bytes, path):
-            yield _parse_block(path, block, first_line, layouts, keep, limits.max_line_bytes)
+        blocks = read_blocks(handle, BLOCK_BYTES, limits.max_line_bytes, path)
+        item = next(blocks, None)
+        while item is not None:
+            chunk, lines = _parse_block(path, item[0], item[1], layouts, keep, limits.max_line_bytes)
+            yield chunk
+            try:
+                item = blocks.send(lines)
+            except StopIteration:
+                item = None
 
 
 @dataclass(frozen=True)
 class Layout:
     """Columns of ``(<time>) <iface> <id>#<data>`` lines in a file written with fixed widths
-    (candump writes the time as %.6f and ids as 3 or 8 digits): one layout per id width."""
+    (candump writes the time as %.6f): the time and interface columns. Ids of 3 and 8 digits,
+    payloads of any length and python-can's trailing direction fit the same layout."""
 
     dot: int
     decimals: int
     iface: tuple[int, int]
-    id_length: int
-
-    @property
-    def hash(self) -> int:
-        return self.iface[1] + 1 + self.id_length
 
     @property
     def width(self) -> int:
-        return self.hash + 1 + 16 + 1
+        return self.iface[1] + 10  # up to the ``#`` after an 8-digit id
 
 
 def _layout_of(text: bytes) -> Layout | None:
-    match = re.match(rb"^\((\d+)\.(\d+)\) (\S+) ([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#[0-9A-Fa-f]*$", text.rstrip(b"\r"))
+    match = re.match(
+        rb"^\((\d+)\.(\d+)\) (\S+) ([0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#[0-9A-Fa-f]*(?: [RT])?$", text.rstrip(b"\r")
+    )
     if not match or len(match.group(2)) > 9 or len(match.group(1)) > 12:
         return None
-    return Layout(
-        dot=match.end(1),
-        decimals=len(match.group(2)),
-        iface=(match.start(3), match.end(3)),
-        id_length=len(match.group(4)),
-    )
+    return Layout(dot=match.end(1), decimals=len(match.group(2)), iface=(match.start(3), match.end(3)))
 
 
 def _by_layout(buf, line_start, line_end, layout: Layout, keep):
+    """``(ok, (time, channel, id, extended, length, data))`` of every line, ok where it fits:
+    one pass for every id width (see the ASC reader's for the method)."""
     col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
     n = line_start.size
-    length = line_end - line_start
+    end = layout.iface[1]
     ok = (col[0] == 40) & (col[layout.dot] == 46) & (col[layout.dot + 1 + layout.decimals] == 41)
-    ok &= (col[layout.iface[0] - 1] == 32) & (col[layout.iface[1]] == 32) & (col[layout.hash] == 35)
-    value, is_digit = decimal_digits(col[1 : layout.dot])
-    ok &= is_digit.all(axis=0)
+    ok &= (col[layout.iface[0] - 1] == 32) & (col[end] == 32)
+    value = np.take(DIGIT, col[1 : layout.dot])
+    ok &= (value < 10).all(axis=0)
     whole = horner(value)
-    value, is_digit = decimal_digits(col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
-    ok &= is_digit.all(axis=0)
+    value = np.take(DIGIT, col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
+    ok &= (value < 10).all(axis=0)
     fraction = horner(value)
     # interface: any non-space characters; its trailing digits are the channel
-    iface = col[layout.iface[0] : layout.iface[1]]
+    iface = col[layout.iface[0] : end]
     ok &= np.all(iface > 32, axis=0)
+    digits = np.take(DIGIT, iface)
     channel = np.zeros(n, np.int64)
     scale = np.ones(n, np.int64)
     running = np.ones(n, bool)
-    seen = np.zeros(n, bool)
     for row in range(iface.shape[0] - 1, -1, -1):
-        digit, is_digit = decimal_digits(iface[row])
-        take = running & is_digit
-        channel += np.where(take, digit.astype(np.int64) * scale, 0)
-        scale = np.where(take, scale * 10, scale)
-        seen |= take
-        running &= is_digit
-    channel = np.where(seen, channel, -1)
-    value, is_hex = hex_digits(col[layout.iface[1] + 1 : layout.hash])
-    ok &= is_hex.all(axis=0)
-    ident = np.zeros(n, np.uint64)
-    for row in range(layout.id_length):
-        ident = (ident << np.uint64(4)) | value[row].astype(np.uint64)
-    extended = np.full(n, layout.id_length == 8)
-    digits = length - layout.hash - 1
+        running &= digits[row] < 10
+        channel += np.where(running, digits[row] * scale, 0)
+        scale = np.where(running, scale * 10, scale)
+    channel = np.where(scale > 1, channel, -1)
+    # id: 3 or 8 hex digits, then ``#``
+    value = np.take(HEX, col[end + 1 : end + 9])
+    is_hex = value < 16
+    short = col[end + 4] == 35
+    ok &= is_hex[:3].all(axis=0) & (short | (is_hex[3:].all(axis=0) & (col[end + 9] == 35)))
+    value = np.where(is_hex, value, np.uint8(0)).astype(np.uint32)
+    ident = np.zeros(n, np.uint32)
+    for k in range(8):  # a short id's payload digits fall in the low bits, shifted out below
+        ident |= value[k] << np.uint32(4 * (7 - k))
+    ident = np.where(short, ident >> np.uint32(20), ident).astype(np.uint64)
+    extended = ~short
+    hash_at = np.where(short, end + 4, end + 9)
+    # python-can's writer ends a line with its direction (`` R`` or `` T``); Windows lines with CR
+    length = line_end - line_start
+    length = length - (buf[np.maximum(line_end - 1, 0)] == 13)
+    tail = buf[np.maximum(line_start + length - 1, 0)]
+    before = buf[np.maximum(line_start + length - 2, 0)]
+    length = length - 2 * ((before == 32) & ((tail == 82) | (tail == 84)))
+    digits = length - hash_at - 1
     ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
+    # a data frame, not ``#R`` (remote) nor ``##`` (CAN FD), and no error frame (``2000xxxx``): those
+    # go the slow way whatever their id
+    first_payload = buf[line_start + hash_at + 1]
+    ok &= (digits == 0) | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
+    ok &= ident <= np.uint64(0x1FFFFFFF)
     dlc = np.clip(digits // 2, 0, 8)
-    wanted = np.flatnonzero(ok if keep is None else ok & keep(ident.astype(np.uint32), extended))
-    part = col[layout.hash + 1 : layout.hash + 17][:, wanted]
-    high, high_ok = hex_digits(part[0::2])
-    low, low_ok = hex_digits(part[1::2])
+    wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
+    part = np.ascontiguousarray(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16).T)
+    high, low = np.take(HEX, part[0::2]), np.take(HEX, part[1::2])
     used = np.arange(8)[:, None] < dlc[wanted][None, :]
-    ok[wanted] = ~np.any(used & ~(high_ok & low_ok), axis=0)
+    ok[wanted] = ~np.any(used & ((high | low) > 15), axis=0)
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
-    return ok, whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data
+    return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data)
 
 
 def _parse_block(
@@ -144,34 +161,26 @@ def _parse_block(
     layouts: list[Layout] | None = None,
     keep=None,
     max_line_bytes: int | None = None,
-) -> FrameChunk:
+) -> tuple[FrameChunk, int]:
+    """The frames of a block of lines, and the number of lines."""
     layouts = [] if layouts is None else layouts
     buf, line_start, line_end = block_lines(block)
     check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    rest = not_blank(buf, line_start, line_end)
-    out = Assembly(line_start.size)
-    for attempt in range(4):
-        if attempt >= len(layouts):
-            found = None
-            for row in rest[:50].tolist():
-                found = _layout_of(block[line_start[row] : line_end[row]])
-                if found:
-                    break
-            if found is None or found in layouts:
-                break
-            layouts.append(found)
-        ok, t, channel, ident, extended, dlc, data = _by_layout(
-            buf, line_start[rest], line_end[rest], layouts[attempt], keep
-        )
-        out.put(rest[ok], t[ok], ident[ok], extended[ok], channel[ok], dlc[ok], data[ok])
-        rest = rest[~ok]
-        if rest.size == 0:
-            break
-    chunk = out.chunk(numbers)
+    chunk, rest = layout_frames(
+        block,
+        buf,
+        line_start,
+        line_end,
+        not_blank(buf, line_start, line_end),
+        numbers,
+        layouts,
+        _layout_of,
+        lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
+    )
     if rest.size:
         chunk = merge(chunk, _parse_general(path, block, first_line, rest))
-    return chunk
+    return chunk, line_start.size
 
 
 def _parse_general(path: Path, block: bytes, first_line: int, only: np.ndarray) -> FrameChunk:
@@ -195,7 +204,7 @@ def _parse_general(path: Path, block: bytes, first_line: int, only: np.ndarray) 
     id_digits = hash_pos - frame_start
     ok &= (id_digits == 3) | (id_digits == 8)
     can_id, ok_i = parse_hex(buf, frame_start, hash_pos, 8)
-    ok &= ok_i
+    ok &= ok_i & (can_id <= 0x1FFFFFFF)  # error frames (``2000xxxx``) the slow way
     payload_digits = frame_end - hash_pos - 1
     ok &= (payload_digits % 2 == 0) & (payload_digits <= 16)
     first_payload = buf[np.minimum(hash_pos + 1, buf.size - 1)]
@@ -256,14 +265,19 @@ def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameC
             bad.append(InputError(path, f"not a candump frame `(time) iface id#data`: {text[:60]!r}", line=line))
             continue
         stamp, iface, ident, fd, payload = match.groups()
-        if payload.startswith("R"):
+        if payload[:1] in ("R", "r"):
             continue  # remote frame
+        can_id = int(ident, 16)
+        if can_id & _ERROR_FLAG:
+            if can_id & _BUS_ERROR:
+                continue  # an error frame, as SocketCAN flags it (and python-can reads it)
+            can_id &= 0x1FFFFFFF
         if fd:
             payload = payload[1:]  # the flags nibble
         if len(payload) % 2 or len(payload) > 128:
             bad.append(InputError(path, f"odd or overlong payload {payload[:20]!r}", line=line))
             continue
-        frames.append((float(stamp), int(ident, 16), len(ident) == 8, _channel_of(iface), bytes.fromhex(payload), line))
+        frames.append((float(stamp), can_id, len(ident) == 8, _channel_of(iface), bytes.fromhex(payload), line))
     merged = merge(chunk, from_rows(frames, bad))
     merged.bad = chunk.bad + bad
     return merged

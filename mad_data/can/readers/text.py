@@ -71,6 +71,70 @@ class Assembly:
         )
 
 
+#: how many column layouts a text reader remembers, and tries on one block
+MAX_LAYOUTS = 8
+MAX_ATTEMPTS = 4
+
+
+def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: list, learn, apply):
+    """Fit the lines ``rest`` of a block to column layouts: ``apply(layout, rows)`` returns
+    ``(ok, fields)`` for those rows; ``learn(text)`` a layout from one line, or ``None``.
+
+    Known layouts are tried most recently useful first (a log's time column widens as it goes,
+    and the layout that fits this block is nearly always the one that fitted the last), new ones
+    learnt from the first lines no layout took. Yields ``(rows, ok, fields)`` for each pass;
+    the rows that are left over are returned by the generator (``StopIteration.value``)."""
+    tried: list = []
+    while rest.size and len(tried) < MAX_ATTEMPTS:
+        layout = next((known for known in layouts if known not in tried), None)
+        if layout is None:
+            for row in rest[:50].tolist():
+                layout = learn(block[line_start[row] : line_end[row]])
+                if layout is not None:
+                    break
+            if layout is None or layout in tried:
+                break
+            layouts.append(layout)
+            del layouts[:-MAX_LAYOUTS]
+        tried.append(layout)
+        ok, fields = apply(layout, rest)
+        if ok.any():
+            layouts.remove(layout)
+            layouts.insert(0, layout)
+        yield rest, ok, fields
+        rest = rest[~ok]
+    return rest
+
+
+def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, learn, apply, origin=0.0):
+    """``(chunk, leftover rows)``: the frames of the lines ``rest`` that column layouts fit
+    (see :func:`by_layouts`; ``apply`` returns ``(ok, (t, channel, id, extended, length, data))``),
+    in line order, times plus ``origin``. When the first layout fits every line (the usual case)
+    its arrays are the chunk as they are."""
+    passes = by_layouts(block, line_start, line_end, rest, layouts, learn, apply)
+    out = None
+    while True:
+        try:
+            rows, ok, (t, channel, ident, extended, length, data) = next(passes)
+        except StopIteration as done:
+            left = rest[:0] if done.value is None else done.value
+            break
+        if out is None and rows.size == rest.size and ok.all():
+            chunk = FrameChunk(
+                t + origin,
+                ident.astype(np.uint32),
+                extended,
+                channel.astype(np.int32),
+                length.astype(np.int32),
+                data,
+                numbers[rows],
+            )
+            return chunk, rest[:0]
+        out = out or Assembly(line_start.size)
+        out.put(rows[ok], t[ok] + origin, ident[ok], extended[ok], channel[ok], length[ok], data[ok])
+    return (out.chunk(numbers) if out is not None else Assembly(0).chunk(numbers[:0])), left
+
+
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     values = chars - np.uint8(48)
     return values, values < 10
