@@ -1,247 +1,109 @@
-"""CAN ingestion benchmark: the obvious loop against mad-data, on the same files, in one run.
+"""CAN ingestion benchmark: python-can ``LogReader`` + cantools against mad-data, same files, one run.
 
-Writes a log of N frames (default 1,000,000) in BLF, ASC and candump: the sample vehicle's four
-mapped messages (steering 25 Hz, speed and pedals 10 Hz) plus unrelated traffic on other ids.
-Then, per format, times
+Logs come from :mod:`can_logs` (python-can's own writers and plain f-string writers, none of
+them the toolkit's): ASC, candump and BLF in several layouts, 1,000,000 frames each by default,
+plus the two real recordings in ../shared/data/can/ (a panda CSV and an MF4). Per log, in this
+process, best of ``--repeat`` (imports and the DBC load excluded on both sides):
 
-- baseline: python-can ``LogReader`` + cantools ``decode_message`` for every frame;
+- baseline: python-can ``LogReader`` and cantools ``decode_message`` for every frame (the panda
+  CSV, which python-can cannot read, through ``csv.reader``);
 - mad-data: ``ingest_log`` (read, decode the mapped signals, resample to 10 Hz);
+- the hardware limit: the numpy newline scan of the (inflated) text, or inflating every BLF
+  container (ISA-L where installed, else zlib; one thread and two);
+- the peak memory (VmHWM) of a fresh process that ingests the log.
 
-and prints frames per second and the ratio (each side timed ``--repeat`` times, best kept). Finally it writes a 10,000,000-frame BLF and reports
-the peak memory (max RSS) of a fresh process that ingests it.
+``--check`` also ingests each log through the reference path (``can.reader = "python-can"``),
+compares telemetry and report counts, and exits 1 if they differ or a target is missed: on the
+``pycan`` layouts (issue 17's logs) ASC and candump >= 20x, BLF >= 25x and within 1.5x of the
+inflate time.
 
-    python benchmarks/can_ingest.py [--frames 1000000] [--big-frames 10000000] [--keep DIR]
+    python benchmarks/can_ingest.py [--frames 1000000] [--logs DIR] [--only asc,blf] [--check]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import gzip
-import shutil
 import struct
 import subprocess
 import sys
 import tempfile
 import time
 import zlib
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.bits import pack, to_raw
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import can_logs  # noqa: E402  (the benchmark's own generator, beside this file)
+from can_traffic import START, TRAFFIC, benchmark_dbc, frames, write_blf  # noqa: E402, F401  (fleet.py's)
 
 REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared" / "data" / "can"
 SAMPLE_DBC = REPO / "mad_data" / "sample" / "vehicle.dbc"
-START = 1717405200.25
-
-#: the rest of the bus, defined in the benchmark's database as a manufacturer's DBC defines
-#: (nearly) every id on the bus: the obvious loop decodes every frame, as it would on a real car
-EXTRA_MESSAGES = """
-BO_ 1009 BODY_STATUS: 8 BCM
- SG_ DOORS : 0|8@1+ (1,0) [0|255] "" CLUSTER
- SG_ LIGHTS : 8|8@1+ (1,0) [0|255] "" CLUSTER
- SG_ BODY_COUNTER : 16|16@1+ (1,0) [0|65535] "" CLUSTER
-
-BO_ 288 WHEEL_SPEEDS: 8 ABS
- SG_ WHEEL_FL : 7|16@0+ (0.01,0) [0|250] "km/h" CLUSTER
- SG_ WHEEL_FR : 23|16@0+ (0.01,0) [0|250] "km/h" CLUSTER
- SG_ WHEEL_RL : 39|16@0+ (0.01,0) [0|250] "km/h" CLUSTER
- SG_ WHEEL_RR : 55|16@0+ (0.01,0) [0|250] "km/h" CLUSTER
-
-BO_ 304 YAW_RATE: 8 ABS
- SG_ YAW : 0|16@1- (0.01,0) [-327|327] "deg/s" CLUSTER
- SG_ LAT_ACCEL : 16|16@1- (0.001,0) [-32|32] "m/s^2" CLUSTER
-
-BO_ 320 TRANSMISSION: 8 ECM
- SG_ TURBINE_RPM : 0|16@1+ (0.25,0) [0|16000] "rpm" CLUSTER
- SG_ OIL_TEMP : 16|8@1+ (1,-40) [-40|215] "degC" CLUSTER
-
-BO_ 2566844672 TRAILER: 8 BCM
- SG_ TRAILER_STATE : 0|16@1+ (1,0) [0|65535] "" CLUSTER
-
-BO_ 2565866496 ENGINE_J1939: 8 ECM
- SG_ ENGINE_TORQUE : 16|8@1+ (1,-125) [-125|125] "%" CLUSTER
- SG_ ENGINE_SPEED_J : 24|16@1+ (0.125,0) [0|8031] "rpm" CLUSTER
-"""
-
-
-def benchmark_dbc(folder: Path) -> Path:
-    text = SAMPLE_DBC.read_text()
-    cut = text.index("CM_ ")
-    path = folder / "bench.dbc"
-    path.write_text(text[:cut] + EXTRA_MESSAGES + "\n\n" + text[cut:])
-    return path
-
-
-DBC = SAMPLE_DBC  # replaced in main() by the benchmark database
-
-#: (id, frames per second, extended); the first three are mapped, the rest are traffic
-TRAFFIC = [
-    (0x025, 25, False),
-    (0x0B4, 10, False),
-    (0x2C1, 10, False),
-    (0x1A0, 10, False),
-    (0x3F1, 5, False),
-    (0x120, 50, False),
-    (0x130, 50, False),
-    (0x140, 20, False),
-    (0x3E1, 1, False),
-    (0x18FEF100, 10, True),
-    (0x18F00400, 20, True),
+SAMPLE_CHANNELS = {
+    "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"},
+    "throttle_pct": {"signal": "PEDALS.THROTTLE"},
+    "brake_pct": {"signal": "PEDALS.BRAKE"},
+    "steering_deg": {"signal": "STEERING.STEER_ANGLE"},
+}
+#: the real recordings: (format, name, log, database, channel map)
+REAL = [
+    (
+        "csv",
+        "rav4 (real)",
+        SHARED / "verifiedcan_rav4_2019" / "2020-02-03-14-31-11-510096__CAN_Message_.csv",
+        SHARED / "verifiedcan_rav4_2019" / "toyota_rav4_2019.dbc",
+        {
+            "speed_mps": {"signal": "SPEED.SPEED"},
+            "throttle_pct": {"signal": "GAS_PEDAL.GAS_PEDAL", "unit": "fraction"},
+            "brake_pct": {"signal": "BRAKE_MODULE.BRAKE_PRESSED", "unit": "switch"},
+            "steering_deg": {"signal": "STEER_ANGLE_SENSOR.STEER_ANGLE"},
+        },
+    ),
+    (
+        "mf4",
+        "j1939 (real)",
+        SHARED / "css_j1939_mf4" / "00000001.MF4",
+        SHARED / "css_j1939_mf4" / "CSS-Electronics-SAE-J1939-DEMO.dbc",
+        {
+            "speed_mps": {"signal": "CCVS1.WheelBasedVehicleSpeed"},
+            "throttle_pct": {"signal": "EEC1.EngineSpeed", "unit": "%"},
+        },
+    ),
 ]
+#: issue 17's targets, on the pycan layouts: minimum ratio over LogReader + cantools
+TARGETS = {"asc": 20.0, "candump": 20.0, "blf": 25.0}
+#: BLF ingest within this factor of inflating its containers
+BLF_LIMIT_FACTOR = 1.5
 
 
-def frames(count: int, seed: int = 1):
-    """``count`` frames, time-sorted, with realistic values in the mapped messages."""
-    rng = np.random.default_rng(seed)
-    rate = sum(r for _, r, _ in TRAFFIC)
-    duration = count / rate
-    ids, times, ext = [], [], []
-    for frame_id, hz, extended in TRAFFIC:
-        n = int(np.ceil(duration * hz)) + 1
-        times.append(rng.uniform(0, 1 / hz) + np.arange(n) / hz)
-        ids.append(np.full(n, frame_id, np.uint32))
-        ext.append(np.full(n, extended))
-    t = np.concatenate(times)
-    order = np.argsort(t, kind="stable")[:count]
-    t, ident, extended = t[order], np.concatenate(ids)[order], np.concatenate(ext)[order]
-    data = rng.integers(0, 256, size=(t.size, 8), dtype=np.uint8)
-    speed = np.abs(np.sin(t / 60)) * 50  # km/h
-    for frame_id, fields in {
-        0x0B4: [(to_raw(speed, 0.01, 0, 16, False), 7, 16, True)],
-        0x2C1: [
-            (to_raw(np.abs(np.sin(t / 7)) * 40, 0.1, 0, 10, False), 0, 10, False),
-            (to_raw(np.abs(np.cos(t / 9)) * 30, 0.1, 0, 10, False), 16, 10, False),
-        ],
-        0x025: [(to_raw(np.sin(t / 5) * 300, 0.1, 0, 16, True), 7, 16, True)],
-    }.items():
-        rows = ident == frame_id
-        data[rows] = pack([(raw[rows], start, length, big) for raw, start, length, big in fields], int(rows.sum()))
-    cluster = ident == 0x3E1  # multiplexed: only the pages the DBC defines
-    data[cluster, 0] = (data[cluster, 0] & 0xFC) | (np.arange(int(cluster.sum())) % 3).astype(np.uint8)
-    return np.round((START + t) * 1e6) / 1e6, ident, extended, data
+def best(repeat: int, run):
+    """``(seconds, result)``: the fastest of ``repeat`` calls of ``run() -> (seconds, result)``."""
+    runs = [run() for _ in range(repeat)]
+    return min(runs, key=lambda r: r[0])
 
 
-def write_blf(path: Path, t, ident, extended, data) -> None:
-    """A BLF of CAN_MESSAGE objects (header v1, ns timestamps) in zlib containers."""
-    n = t.size
-    start_ms = int(START * 1000) / 1000
-    record = np.dtype(
-        [
-            ("sig", "S4"),
-            ("hsize", "<u2"),
-            ("hver", "<u2"),
-            ("size", "<u4"),
-            ("type", "<u4"),
-            ("flags", "<u4"),
-            ("client", "<u2"),
-            ("over", "<u2"),
-            ("ts", "<u8"),
-            ("channel", "<u2"),
-            ("mflags", "u1"),
-            ("dlc", "u1"),
-            ("id", "<u4"),
-            ("data", "u1", (8,)),
-        ]
-    )
-    objects = np.zeros(n, record)
-    objects["sig"], objects["hsize"], objects["hver"], objects["size"], objects["type"] = b"LOBJ", 32, 1, 48, 1
-    objects["flags"] = 2
-    objects["ts"] = np.round((t - start_ms) * 1e9).astype(np.uint64)
-    objects["channel"], objects["dlc"] = 1, 8
-    objects["id"] = ident | np.where(extended, 0x80000000, 0).astype(np.uint32)
-    objects["data"] = data
-    stream = objects.tobytes()
-    with open(path, "wb") as out:
-        out.write(b"\0" * 144)
-        step = 128 * 1024 - (128 * 1024) % 48
-        for at in range(0, len(stream), step):
-            piece = stream[at : at + step]
-            packed = zlib.compress(piece, 6)
-            body = struct.pack("<H6xL4x", 2, len(piece)) + packed
-            out.write(
-                struct.pack("<4sHHLL", b"LOBJ", 16, 1, 16 + len(body), 10) + body + b"\0" * ((16 + len(body)) % 4)
-            )
-        size = out.tell()
-        stamp = time.gmtime(START)
-        system = (
-            stamp.tm_year,
-            stamp.tm_mon,
-            (stamp.tm_wday + 1) % 7,
-            stamp.tm_mday,
-            stamp.tm_hour,
-            stamp.tm_min,
-            stamp.tm_sec,
-            250,
-        )
-        end = time.gmtime(float(t[-1]))
-        system_end = (
-            end.tm_year,
-            end.tm_mon,
-            (end.tm_wday + 1) % 7,
-            end.tm_mday,
-            end.tm_hour,
-            end.tm_min,
-            end.tm_sec,
-            0,
-        )
-        out.seek(0)
-        out.write(
-            struct.pack(
-                "<4sLBBBBBBBBQQLL8H8H",
-                b"LOGG",
-                144,
-                5,
-                0,
-                0,
-                0,
-                2,
-                6,
-                8,
-                1,
-                size,
-                144 + len(stream),
-                n,
-                0,
-                *system,
-                *system_end,
-            )
-        )
-
-
-def write_asc(path: Path, t, ident, extended, data) -> None:
-    hexed = [" ".join(f"{b:02X}" for b in row) for row in data.tolist()]
-    relative = (t - 1717405200.25).tolist()
-    lines = [
-        "date Mon Jun 03 09:00:00.250 am 2024",
-        "base hex  timestamps absolute",
-        "internal events logged",
-        "Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024",
-        "   0.000000 Start of measurement",
-    ]
-    for rel, frame_id, ext, payload in zip(relative, ident.tolist(), extended.tolist(), hexed):
-        name = f"{frame_id:X}x" if ext else f"{frame_id:X}"
-        lines.append(f"{rel:11.6f} 1  {name:<15} Rx   d 8 {payload}")
-    lines.append("End TriggerBlock")
-    path.write_text("\n".join(lines) + "\n")
-
-
-def write_candump(path: Path, t, ident, extended, data) -> None:
-    hexed = [bytes(row).hex().upper() for row in data]
-    with gzip.open(path, "wt", compresslevel=1) as out:
-        for stamp, frame_id, ext, payload in zip(t.tolist(), ident.tolist(), extended.tolist(), hexed):
-            out.write(
-                f"({stamp:.6f}) can0 {frame_id:08X}#{payload}\n"
-                if ext
-                else f"({stamp:.6f}) can0 {frame_id:03X}#{payload}\n"
-            )
-
-
-def baseline(path: Path) -> tuple[float, int]:
+def baseline(path: Path, dbc: Path) -> tuple[float, int]:
+    """The obvious loop: every frame of ``LogReader`` through cantools ``decode_message``."""
     import can
-    import cantools
 
-    db = cantools.database.load_file(str(DBC))
+    from mad_data.can.database import load_database
+
+    db, _ = load_database(dbc)  # cantools, with the harmless defects of real DBCs set aside
+    if path.suffix.lower() == ".csv":  # the panda layout, which python-can has no reader for
+        started = time.perf_counter()
+        decoded = 0
+        with open(path, newline="") as handle:
+            for row in csv.DictReader(handle):
+                try:
+                    db.decode_message(int(row["MessageID"]), bytes.fromhex(row["Message"]))
+                except KeyError:
+                    continue
+                decoded += 1
+        return time.perf_counter() - started, decoded
     started = time.perf_counter()
     decoded = 0
     for message in can.LogReader(str(path)):
@@ -253,112 +115,188 @@ def baseline(path: Path) -> tuple[float, int]:
     return time.perf_counter() - started, decoded
 
 
-def ours(path: Path):
+def _section(channels: dict, reader: str = "fast"):
+    from mad_data.core.config import CanSection
+
+    return CanSection(database="x", reader=reader, channels=channels)
+
+
+def ingest(path: Path, dbc: Path, channels: dict, reader: str = "fast"):
+    """``(seconds, (table, report))`` of ``ingest_log`` (the database loaded before the clock)."""
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
-    from mad_data.core.config import CanSection, ResampleSection
+    from mad_data.core.config import ResampleSection
 
-    can = CanSection(
-        database="x",
-        channels={
-            "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"},
-            "throttle_pct": {"signal": "PEDALS.THROTTLE"},
-            "brake_pct": {"signal": "PEDALS.BRAKE"},
-            "steering_deg": {"signal": "STEERING.STEER_ANGLE"},
-        },
-    )
-    database, _ = load_database(DBC)
-    mapped = map_channels(database, can, DBC)
+    database, _ = load_database(dbc)
+    can = _section(channels, reader)
+    mapped = map_channels(database, can, dbc)
     started = time.perf_counter()
-    table, report = ingest_log("BENCH", path, path.name, database, mapped, can, ResampleSection())
-    return time.perf_counter() - started, table, report
+    result = ingest_log("BENCH", path, path.name, database, mapped, can, ResampleSection())
+    return time.perf_counter() - started, result
 
 
-def reference_table(path: Path):
-    from mad_data.can.database import load_database
-    from mad_data.can.ingest import ingest_log, map_channels
-    from mad_data.core.config import CanSection, ResampleSection
-
-    can = CanSection(
-        database="x",
-        reader="python-can",
-        channels={
-            "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"},
-            "throttle_pct": {"signal": "PEDALS.THROTTLE"},
-            "brake_pct": {"signal": "PEDALS.BRAKE"},
-            "steering_deg": {"signal": "STEERING.STEER_ANGLE"},
-        },
-    )
-    database, _ = load_database(DBC)
-    return ingest_log("BENCH", path, path.name, database, map_channels(database, can, DBC), can, ResampleSection())[0]
+def text_bytes(path: Path) -> tuple[bytes, float]:
+    """The text of a log and the time to inflate it (0 for a plain file)."""
+    raw = path.read_bytes()
+    if path.suffix != ".gz":
+        return raw, 0.0
+    started = time.perf_counter()
+    text = gzip.decompress(raw)
+    return text, time.perf_counter() - started
 
 
-def peak_memory(path: Path, database: Path) -> float:
-    """Peak resident memory (MiB) of a fresh process that ingests ``path``.
+def newline_scan(path: Path, repeat: int) -> float:
+    """What reading the text costs at the least: inflating it (``.gz``) and numpy finding its
+    newlines, the data already in memory."""
+    text, inflate = text_bytes(path)
 
-    Read from ``VmHWM`` in /proc/self/status, which starts afresh with the new program; the
-    process's ``ru_maxrss`` would still count the pages of the (large) parent it was forked from."""
+    def scan():
+        started = time.perf_counter()
+        np.flatnonzero(np.frombuffer(text, np.uint8) == 10)
+        return time.perf_counter() - started, None
+
+    return inflate + best(repeat, scan)[0]
+
+
+def blf_containers(path: Path) -> list[bytes]:
+    """The compressed payloads of a BLF's LOG_CONTAINER objects (walked with struct)."""
+    data = path.read_bytes()
+    at = struct.unpack_from("<L", data, 4)[0]
+    payloads = []
+    while at + 16 <= len(data):
+        signature, _, _, size, kind = struct.unpack_from("<4sHHLL", data, at)
+        if signature != b"LOBJ":
+            break
+        if kind == 10 and struct.unpack_from("<H", data, at + 16)[0] == 2:
+            payloads.append(data[at + 32 : at + size])
+        at += size + size % 4
+    return payloads
+
+
+def inflate_time(path: Path, repeat: int, threads: int = 1) -> tuple[str, float]:
+    """``(library, seconds)`` to inflate every container of a BLF, on ``threads`` threads."""
+    try:
+        from isal import isal_zlib as library
+    except ImportError:  # pragma: no cover
+        library = zlib
+    payloads = blf_containers(path)
+
+    def run():
+        started = time.perf_counter()
+        if threads == 1:
+            for payload in payloads:
+                library.decompress(payload)
+        else:
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(library.decompress, payloads, chunksize=16))
+        return time.perf_counter() - started, None
+
+    return library.__name__.split(".")[0], best(repeat, run)[0]
+
+
+def peak_memory(path: Path, dbc: Path, channels: dict) -> float:
+    """Peak resident memory (MiB) of a fresh process that ingests ``path`` (``VmHWM``, which
+    starts afresh with the new program)."""
     code = (
-        "import sys; sys.path.insert(0, %r); import can_ingest; from pathlib import Path; "
-        "can_ingest.DBC = Path(%r); seconds, table, report = can_ingest.ours(Path(%r)); "
-        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1]; "
-        "print(seconds, report.frames_read, hwm)"
-    ) % (str(Path(__file__).parent), str(database), str(path))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    return float(out[0]), int(out[1]), int(out[2]) / 1024
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import can_ingest; "
+        f"from pathlib import Path; can_ingest.ingest(Path({str(path)!r}), Path({str(dbc)!r}), {channels!r}); "
+        "print([l for l in open('/proc/self/status') if l.startswith('VmHWM')][0].split()[1])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    return int(out.split()[-1]) / 1024
 
 
-def main() -> None:
+def same_as_reference(path: Path, dbc: Path, channels: dict, table, report) -> str:
+    """``yes``, ``NO (…)`` or ``n/a (…)``: telemetry and report counts against the reference path."""
+    if path.suffix.lower() == ".csv":
+        return "n/a (python-can cannot read the panda CSV; tests/test_real_logs.py checks it)"
+    if path.suffix.lower() == ".mf4":
+        return "n/a (J1939 ids match by PGN, the reference path matches exact ids; tests/test_real_logs.py checks it)"
+    _, (expected, reference) = ingest(path, dbc, channels, reader="python-can")
+    if not expected.equals(table):
+        return "NO (telemetry differs)"
+    fields = ("frames_read", "frames_decoded", "unknown_ids", "samples", "start_unix_s", "duration_s")
+    differ = [name for name in fields if getattr(report, name) != getattr(reference, name)]
+    return f"NO ({', '.join(differ)} differ)" if differ else "yes"
+
+
+def logs(
+    folder: Path, count: int, only: set[str] | None, layouts: set[str] | None = None
+) -> list[tuple[str, str, Path, Path, dict]]:
+    """The generated logs (written once into ``folder``, reused when there) and the real ones."""
+    out = []
+    for fmt, table in can_logs.LAYOUTS.items():
+        if only and fmt not in only:
+            continue
+        chosen = {name: entry for name, entry in table.items() if not layouts or name in layouts}
+        missing = [name for name, (file_name, _, _) in chosen.items() if not (folder / file_name).exists()]
+        if missing:
+            can_logs.write_all(folder, count, formats={fmt}, layouts=set(missing))
+        for name, (file_name, _, _) in chosen.items():
+            out.append((fmt, name, folder / file_name, SAMPLE_DBC, SAMPLE_CHANNELS))
+    for fmt, name, log, dbc, channels in REAL:
+        if log.exists() and (not only or fmt in only) and (not layouts or "real" in layouts):
+            out.append((fmt, name, log, dbc, channels))
+    return out
+
+
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=1_000_000)
-    parser.add_argument("--big-frames", type=int, default=10_000_000)
-    parser.add_argument("--keep", type=Path, help="keep the generated logs here")
-    parser.add_argument("--check", action="store_true", help="also check both paths give the same telemetry")
-    parser.add_argument(
-        "--repeat",
-        type=int,
-        default=2,
-        help="time each side this many times and keep the best (the machine is shared; default 2)",
-    )
+    parser.add_argument("--logs", type=Path, help="write the logs here and reuse them on the next run")
+    parser.add_argument("--only", help="formats, comma-separated (asc, candump, blf, csv, mf4)")
+    parser.add_argument("--layouts", help="generated layouts, comma-separated (pycan, …; real: the recordings)")
+    parser.add_argument("--repeat", type=int, default=2, help="time each side this many times, keep the best")
+    parser.add_argument("--check", action="store_true", help="compare with the reference path; exit 1 on a miss")
+    parser.add_argument("--no-memory", action="store_true", help="skip the fresh-process peak memory")
     args = parser.parse_args()
-    folder = args.keep or Path(tempfile.mkdtemp(prefix="mad-data-bench-"))
-    folder.mkdir(parents=True, exist_ok=True)
-    global DBC
-    DBC = benchmark_dbc(folder)
-    t, ident, extended, data = frames(args.frames)
-    logs = {"blf": folder / "bench.blf", "asc": folder / "bench.asc", "candump": folder / "bench.log.gz"}
-    write_blf(logs["blf"], t, ident, extended, data)
-    write_asc(logs["asc"], t, ident, extended, data)
-    write_candump(logs["candump"], t, ident, extended, data)
+    folder = args.logs or Path(tempfile.mkdtemp(prefix="mad-data-bench-"))
+    only = set(args.only.split(",")) if args.only else None
+    entries = logs(folder, args.frames, only, set(args.layouts.split(",")) if args.layouts else None)
     print(
-        f"{args.frames:,} frames, {len(TRAFFIC)} ids (3 mapped messages, 4 channels); python {sys.version.split()[0]}; "
-        f"best of {args.repeat} for both sides"
+        f"python {sys.version.split()[0]}; best of {args.repeat}; in-process, imports and database load excluded; "
+        f"generated logs: {args.frames:,} frames in {folder}"
     )
-    print(f"{'format':<8} {'baseline fps':>14} {'mad-data fps':>14} {'ratio':>7}")
-    for name, path in logs.items():
-        base_s = min(baseline(path)[0] for _ in range(args.repeat))
-        runs = [ours(path) for _ in range(args.repeat)]
-        our_s = min(r[0] for r in runs)
-        _, table, report = runs[0]
-        assert report.frames_read == args.frames, (report.frames_read, args.frames)
-        line = f"{name:<8} {args.frames / base_s:>14,.0f} {args.frames / our_s:>14,.0f} {base_s / our_s:>6.1f}x"
-        if args.check:
-            same = reference_table(path).equals(table)
-            line += "  same telemetry as LogReader+cantools: " + ("yes" if same else "NO")
-        print(line, flush=True)
-    if args.big_frames:
-        big = folder / "big.blf"
-        t, ident, extended, data = frames(args.big_frames, seed=2)
-        write_blf(big, t, ident, extended, data)
-        del t, ident, extended, data
-        seconds, count, rss = peak_memory(big, DBC)
-        print(
-            f"{count:,}-frame BLF ({big.stat().st_size / 2**20:,.0f} MiB): {count / seconds:,.0f} fps, "
-            f"peak memory {rss:,.0f} MiB (target < 1024)"
+    header = (
+        f"{'format':<8} {'layout':<13} {'frames':>9} {'MiB':>6} {'LogReader':>9} {'mad-data':>8} {'ratio':>6} "
+        f"{'Mframes/s':>9} {'MB/s':>6} {'limit':>7} {'x limit':>7} {'peak MiB':>8}"
+    )
+    print(header + ("  same telemetry as the reference" if args.check else ""))
+    failures = []
+    for fmt, name, path, dbc, channels in entries:
+        base_s, _ = best(args.repeat, lambda: baseline(path, dbc))
+        ours_s, (table, report) = best(args.repeat, lambda: ingest(path, dbc, channels))
+        if fmt == "blf":
+            library, limit = inflate_time(path, args.repeat)
+            _, limit_2 = inflate_time(path, args.repeat, threads=2)
+            limit_text = f"{library} inflate {limit:.3f} s (2 threads {limit_2:.3f} s)"
+        elif fmt == "mf4":
+            limit, limit_text = float("nan"), "n/a (asammdf)"
+        else:
+            limit = newline_scan(path, args.repeat)
+            limit_text = f"newline scan {limit:.3f} s" + (" incl. gunzip" if path.suffix == ".gz" else "")
+        size = path.stat().st_size
+        rss = float("nan") if args.no_memory else peak_memory(path, dbc, channels)
+        ratio = base_s / ours_s
+        line = (
+            f"{fmt:<8} {name:<13} {report.frames_read:>9,} {size / 2**20:>6.1f} {base_s:>8.2f}s {ours_s:>7.3f}s "
+            f"{ratio:>5.1f}x {report.frames_read / ours_s / 1e6:>9.2f} {size / ours_s / 1e6:>6.0f} "
+            f"{limit:>6.3f}s {ours_s / limit:>6.1f}x {rss:>8.0f}"
         )
-    if not args.keep:
-        shutil.rmtree(folder)
+        if args.check:
+            same = same_as_reference(path, dbc, channels, table, report)
+            line += "  " + same
+            if same.startswith("NO"):
+                failures.append(f"{fmt} {name}: {same}")
+            if name == "pycan" and ratio < TARGETS[fmt]:
+                failures.append(f"{fmt} {name}: {ratio:.1f}x, target {TARGETS[fmt]:g}x")
+            if name == "pycan" and fmt == "blf" and ours_s > BLF_LIMIT_FACTOR * limit:
+                failures.append(f"blf {name}: {ours_s / limit:.2f}x the inflate time, target {BLF_LIMIT_FACTOR}x")
+        print(line + f"   [limit: {limit_text}]", flush=True)
+    if args.check:
+        print("check: " + ("all targets met, telemetry equal" if not failures else "; ".join(failures)))
+    return 1 if failures else 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -19,6 +19,9 @@ from __future__ import annotations
 
 import argparse
 import gzip
+import struct
+import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -258,6 +261,98 @@ def write_candump_native(path: Path, frames: dict, relative: bool = False) -> Pa
     return path
 
 
+def write_blf_plain(path: Path, frames: dict) -> Path:
+    """A BLF as struct and zlib write it: CAN_MESSAGE objects (header v1, ns timestamps) in
+    128 KiB zlib containers, data frames only, channel 1."""
+    keep = frames["kind"] == 0
+    t = frames["t"][keep] + START
+    ident, extended, data = frames["id"][keep], frames["ext"][keep], frames["data"][keep, :8]
+    n = t.size
+    start_ms = int(START * 1000) / 1000
+    record = np.dtype(
+        [
+            ("sig", "S4"),
+            ("hsize", "<u2"),
+            ("hver", "<u2"),
+            ("size", "<u4"),
+            ("type", "<u4"),
+            ("flags", "<u4"),
+            ("client", "<u2"),
+            ("over", "<u2"),
+            ("ts", "<u8"),
+            ("channel", "<u2"),
+            ("mflags", "u1"),
+            ("dlc", "u1"),
+            ("id", "<u4"),
+            ("data", "u1", (8,)),
+        ]
+    )
+    objects = np.zeros(n, record)
+    objects["sig"], objects["hsize"], objects["hver"], objects["size"], objects["type"] = b"LOBJ", 32, 1, 48, 1
+    objects["flags"] = 2
+    objects["ts"] = np.round((t - start_ms) * 1e9).astype(np.uint64)
+    objects["channel"], objects["dlc"] = 1, np.minimum(frames["dlc"][keep], 8)
+    objects["id"] = (ident | np.where(extended, 0x80000000, 0)).astype(np.uint32)
+    objects["data"] = data
+    stream = objects.tobytes()
+    with open(path, "wb") as out:
+        out.write(b"\0" * 144)
+        step = 128 * 1024 - (128 * 1024) % 48
+        for at in range(0, len(stream), step):
+            piece = stream[at : at + step]
+            packed = zlib.compress(piece, 6)
+            body = struct.pack("<H6xL4x", 2, len(piece)) + packed
+            out.write(
+                struct.pack("<4sHHLL", b"LOBJ", 16, 1, 16 + len(body), 10) + body + b"\0" * ((16 + len(body)) % 4)
+            )
+        size = out.tell()
+        stamp = time.gmtime(START)
+        system = (
+            stamp.tm_year,
+            stamp.tm_mon,
+            (stamp.tm_wday + 1) % 7,
+            stamp.tm_mday,
+            stamp.tm_hour,
+            stamp.tm_min,
+            stamp.tm_sec,
+            250,
+        )
+        end = time.gmtime(float(t[-1]))
+        system_end = (
+            end.tm_year,
+            end.tm_mon,
+            (end.tm_wday + 1) % 7,
+            end.tm_mday,
+            end.tm_hour,
+            end.tm_min,
+            end.tm_sec,
+            0,
+        )
+        out.seek(0)
+        out.write(
+            struct.pack(
+                "<4sLBBBBBBBBQQLL8H8H",
+                b"LOGG",
+                144,
+                5,
+                0,
+                0,
+                0,
+                2,
+                6,
+                8,
+                1,
+                size,
+                144 + len(stream),
+                n,
+                0,
+                *system,
+                *system_end,
+            )
+        )
+    return path
+
+
 #: every generated layout: name → (file name, writer, mixed traffic?)
 LAYOUTS = {
     "asc": {
@@ -275,6 +370,7 @@ LAYOUTS = {
     "blf": {
         "pycan": ("pycan.blf", write_pycan, False),
         "pycan-mixed": ("pycan-mixed.blf", write_pycan, True),
+        "plain": ("plain.blf", write_blf_plain, True),
     },
 }
 

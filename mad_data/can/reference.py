@@ -98,11 +98,13 @@ def ingest_reference(driver_id, log_path, log_name, database, mapped, can, resam
     start = float(frames.t[order[0]])
     duration = float(frames.t[order[-1]]) - start
     wanted = {m.frame_id for m in mapped}
+    # exact: the id and its type (an extended frame 0xB4 is not the standard message 0xB4)
+    kinds = {m.frame_id: database.get_message_by_frame_id(m.frame_id).is_extended_frame for m in mapped}
     by_message: dict[int, list[int]] = {}
     unknown: Counter[int] = Counter()
     for position in order:
         frame_id = int(frames.can_id[position])
-        if frame_id in wanted:
+        if frame_id in wanted and bool(frames.extended[position]) == kinds[frame_id]:
             by_message.setdefault(frame_id, []).append(int(position))
         else:
             unknown[frame_id] += 1

@@ -274,7 +274,7 @@ def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameC
             can_id &= 0x1FFFFFFF
         if fd:
             payload = payload[1:]  # the flags nibble
-        if len(payload) % 2 or len(payload) > 128:
+        if len(payload) % 2 or len(payload) > (128 if fd else 16):  # classic CAN: 8 bytes at most
             bad.append(InputError(path, f"odd or overlong payload {payload[:20]!r}", line=line))
             continue
         frames.append((float(stamp), can_id, len(ident) == 8, _channel_of(iface), bytes.fromhex(payload), line))

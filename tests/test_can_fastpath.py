@@ -1,0 +1,181 @@
+"""The column fast paths of the ASC and candump readers (and the BLF reader) against the python-can
++ cantools reference path, on logs in the layouts real loggers write: python-can's own writers,
+CANoe's, minimal padding, ``candump -l``, relative times, several channels, extended ids, mixed
+and CAN FD payloads, remote and error frames, comment and event lines among the frames.
+
+The logs come from ``benchmarks/can_logs.py``, which does not use the toolkit's readers."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mad_data.can.database import load_database
+from mad_data.can.frames import concat
+from mad_data.can.ingest import ingest_log, map_channels
+from mad_data.can.readers import asc, candump, iter_chunks
+from mad_data.can.reference import read_frames
+from mad_data.core.config import CanSection, ResampleSection
+from mad_data.core.errors import InputError
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "benchmarks"))
+import can_logs  # noqa: E402
+
+DBC = REPO / "mad_data" / "sample" / "vehicle.dbc"
+CHANNELS = {
+    "speed_mps": {"signal": "VEHICLE_SPEED.SPEED"},
+    "throttle_pct": {"signal": "PEDALS.THROTTLE"},
+    "brake_pct": {"signal": "PEDALS.BRAKE"},
+    "steering_deg": {"signal": "STEERING.STEER_ANGLE"},
+}
+REPORT_FIELDS = ("frames_read", "frames_decoded", "unknown_ids", "gaps", "samples", "start_unix_s", "duration_s")
+
+
+def ingest(path: Path, reader: str):
+    database, _ = load_database(DBC)
+    can = CanSection(database="x", reader=reader, channels=CHANNELS)
+    return ingest_log("T", path, path.name, database, map_channels(database, can, DBC), can, ResampleSection())
+
+
+def assert_same_as_reference(path: Path) -> None:
+    table, report = ingest(path, "fast")
+    expected, reference = ingest(path, "python-can")
+    assert len(table) > 10 and table["speed_mps"].notna().sum() > 10
+    assert table.equals(expected)
+    for name in REPORT_FIELDS:
+        assert getattr(report, name) == getattr(reference, name), name
+
+
+@pytest.fixture(scope="module")
+def small_logs(tmp_path_factory):
+    return can_logs.write_all(tmp_path_factory.mktemp("layouts"), 6000)
+
+
+@pytest.fixture()
+def small_blocks(monkeypatch):
+    """Blocks of 8 KiB, so that a few thousand frames cross many blocks and layout changes."""
+    monkeypatch.setattr(asc, "BLOCK_BYTES", 8 << 10)
+    monkeypatch.setattr(candump, "BLOCK_BYTES", 8 << 10)
+
+
+@pytest.mark.parametrize("key", [(fmt, name) for fmt, layouts in can_logs.LAYOUTS.items() for name in layouts])
+def test_every_layout_gives_the_reference_telemetry(small_logs, small_blocks, key):
+    assert_same_as_reference(small_logs[key])
+
+
+def test_mixed_logs_drop_remote_error_and_keep_fd_frames_as_python_can_does(small_logs):
+    path = small_logs["candump", "native"]
+    text = path.read_text()
+    frames = concat(list(iter_chunks(path)))
+    reference = read_frames(path)
+    assert "20000080#" in text and "#R" in text and "##1" in text
+    assert len(frames) == len(reference) == text.count("\n") - text.count("20000080#") - text.count("#R")
+    assert np.array_equal(frames.can_id, reference.can_id)
+    assert np.array_equal(frames.length, reference.length)
+    assert frames.data.shape[1] == 64 and np.array_equal(frames.data, reference.data)
+    assert np.array_equal(frames.extended, reference.extended)
+    assert np.array_equal(frames.t, reference.t)
+
+
+def write(tmp_path: Path, name: str, lines: list[str], newline: str = "\n") -> Path:
+    path = tmp_path / name
+    path.write_bytes((newline.join(lines) + newline).encode())
+    return path
+
+
+ASC_HEAD = ["date Mon Jun 03 09:00:00.250 am 2024", "base hex  timestamps absolute", "internal events logged"]
+
+
+def asc_frames(count: int, start: float, step: float, id_width: int, time_width: int) -> list[str]:
+    """Speed and pedal frames, the id padded to ``id_width``, times right-aligned in ``time_width``."""
+    lines = []
+    for k in range(count):
+        t = start + k * step
+        speed = f"{(k * 37) % 256:02X} {(k * 11) % 256:02X}"
+        lines.append(f"{t:{time_width}.6f} 1  {'B4':<{id_width}} Rx   d 8 {speed} 00 00 00 00 00 00")
+        lines.append(f"{t + step / 2:{time_width}.6f} 2  {'2C1':<{id_width}} Tx   d 8 {speed} 10 00 01 00 00 00")
+    return lines
+
+
+def test_asc_time_growing_in_width_and_id_padding_changing(tmp_path, small_blocks):
+    lines = ASC_HEAD + ["Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024", " 0.000000 Start of measurement"]
+    lines += asc_frames(300, 0.01, 0.03, 15, 9)  # 0.01 .. 9: one integer digit, python-can's padding
+    lines += asc_frames(300, 9.5, 0.3, 15, 9)  # 9.5 .. 99: the time widens into the leading space
+    lines += asc_frames(300, 100.0, 0.1, 8, 11)  # CANoe's right-aligned times, narrower id column
+    lines += ["// a comment", "  130.000000 1  Statistic: D 12 R 0 XD 0 XR 0 E 0 O 0 B 0.10%"]
+    lines += ["  130.100000 2  ErrorFrame", "  130.200000 1  123x            Rx   r 8"]
+    lines += asc_frames(100, 130.3, 0.1, 15, 11) + ["End TriggerBlock"]
+    path = write(tmp_path, "widths.asc", lines, "\r\n")
+    assert_same_as_reference(path)
+    table, report = ingest(path, "fast")
+    assert report.frames_read == 2000 and report.frames_decoded["VEHICLE_SPEED"] == 1000
+
+
+def test_asc_fd_lines_and_extended_ids_among_classic_frames(tmp_path):
+    lines = ASC_HEAD + ["Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024"] + asc_frames(50, 0.0, 0.1, 15, 11)
+    lines += [
+        "   5.100000 CANFD   1 Rx        2C1                                   1 0 9 12 "
+        "05 00 07 00 01 00 00 00 AA BB CC DD        0    0     3000        0        0        0        0        0",
+        "   5.200000 1  18FEF100x       Rx   d 8 00 00 00 00 00 00 00 00",
+        "   5.300000 1  B4x             Rx   d 8 FF FF 00 00 00 00 00 00",  # extended 0xB4: not the DBC's
+    ]
+    path = write(tmp_path, "fd.asc", lines + asc_frames(50, 5.4, 0.1, 15, 11))
+    assert_same_as_reference(path)
+    table, report = ingest(path, "fast")
+    assert report.frames_decoded["PEDALS"] == 101 and report.frames_longer_than_database == {"PEDALS": 1}
+    assert report.unknown_ids == {"0xB4": 1, "0x18FEF100": 1}
+
+
+def test_candump_trailers_channels_and_id_widths(tmp_path, small_blocks):
+    lines = []
+    for k in range(400):
+        t = 1717405200.0 + k * 0.01
+        lines.append(f"({t:.6f}) can0 0B4#{(k * 7) % 256:02X}{k % 256:02X}000000000000 R")
+        lines.append(f"({t + 0.001:.6f}) vcan12 18FEF100#0102 T")
+        lines.append(f"({t + 0.002:.6f}) can1 2C1#{k % 256:02X}00{k % 3:02X}0001000000 R")
+        lines.append(f"({t + 0.003:.6f}) can0 2C1#R8 R")
+        lines.append(f"({t + 0.004:.6f}) can0 20000080#0000000000000000 R")
+        lines.append(f"({t + 0.005:.6f}) can0 123# R")
+    path = write(tmp_path, "trailers.log", lines, "\r\n")
+    assert_same_as_reference(path)
+    frames = concat(list(iter_chunks(path)))
+    assert len(frames) == 1600 and set(frames.channel.tolist()) == {0, 1, 12}
+    assert frames.length[frames.can_id == 0x123].tolist() == [0] * 400
+
+
+def test_relative_candump_times_of_growing_width(tmp_path):
+    lines = [f"({k * 0.05:.6f}) can0 0B4#{k % 256:02x}{(k * 3) % 256:02x}000000000000" for k in range(3000)]
+    path = write(tmp_path, "relative.log", lines)
+    assert_same_as_reference(path)
+    table, report = ingest(path, "fast")
+    assert report.start_unix_s == 0.0 and report.duration_s == pytest.approx(149.95)
+
+
+@pytest.mark.parametrize(
+    ("name", "bad", "line"),
+    [
+        ("hex.asc", "   0.500000 1  B4              Rx   d 8 01 02 0G 00 00 00 00 00", 6),
+        ("gap.asc", "   0.500000 1  B 4             Rx   d 8 01 02 03 00 00 00 00 00", 6),
+        ("short.asc", "   0.500000 1  B4              Rx   d 8 01 02 03", 6),
+        ("hex.log", "(1717405200.500000) can0 0B4#01020G0000000000", 2),
+        ("odd.log", "(1717405200.500000) can0 0B4#010203000000000", 2),
+        ("width.log", "(1717405200.500000) can0 0B40#0102030000000000", 2),
+        ("long.log", "(1717405200.500000) can0 0B4#010203000000000000", 2),
+    ],
+)
+def test_a_line_that_only_looks_aligned_is_refused_by_name_not_decoded(tmp_path, name, bad, line):
+    if name.endswith(".asc"):
+        lines = ASC_HEAD + ["Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024"] + asc_frames(1, 0.0, 0.1, 15, 11)
+        lines[line - 1 : line - 1] = [bad]
+        lines += asc_frames(20, 1.0, 0.1, 15, 11)
+    else:
+        good = [f"(17174052{k:02d}.000000) can0 0B4#0102030000000000" for k in range(20)]
+        lines = good[:1] + [bad] + good[1:]
+    path = write(tmp_path, name, lines)
+    with pytest.raises(InputError) as caught:
+        ingest(path, "fast")
+    assert caught.value.line == line
