@@ -177,24 +177,39 @@ def _matcher(database, mapped: list[MappedSignal], id_match: str):
             exact_keys.append(message.frame_id | (int(message.is_extended_frame) << 31))
             exact_index.append(index)
 
-    def lookup(keys: np.ndarray, table: list[int], index: list[int]) -> np.ndarray:
+    def table_of(keys: list[int], index: list[int]):
+        order = np.argsort(keys)
+        return np.asarray(keys, np.int64)[order], np.asarray(index, np.int64)[order]
+
+    exact_table, pgn_table = table_of(exact_keys, exact_index), table_of(pgn_keys, pgn_index)
+    # standard ids straight from a table of all 2048 (the common case), the rest by search
+    standard = np.full(2048, -1, np.int64)
+    for key, at in zip(exact_keys, exact_index):
+        if key < 2048:
+            standard[key] = at
+
+    def lookup(keys: np.ndarray, table) -> np.ndarray:
+        sorted_keys, sorted_index = table
         out = np.full(keys.size, -1, np.int64)
-        if not table:
+        if not sorted_keys.size:
             return out
-        order = np.argsort(table)
-        sorted_table = np.asarray(table, np.int64)[order]
-        position = np.clip(np.searchsorted(sorted_table, keys), 0, len(table) - 1)
-        hit = sorted_table[position] == keys
-        out[hit] = np.asarray(index, np.int64)[order][position[hit]]
+        position = np.clip(np.searchsorted(sorted_keys, keys), 0, sorted_keys.size - 1)
+        hit = sorted_keys[position] == keys
+        out[hit] = sorted_index[position[hit]]
         return out
 
     def match_ids(can_id: np.ndarray, extended: np.ndarray) -> np.ndarray:
-        ids = can_id.astype(np.int64)
-        found = lookup(ids | (extended.astype(np.int64) << 31), exact_keys, exact_index)
+        short = ~extended & (can_id < 2048)
+        if short.all():
+            found = standard[can_id]
+        else:
+            ids = can_id.astype(np.int64)
+            found = lookup(ids | (extended.astype(np.int64) << 31), exact_table)
         if pgn_keys:
+            ids = can_id.astype(np.int64)
             pgn = (ids >> 8) & 0x3FFFF
             pgn = np.where(((pgn >> 8) & 0xFF) < 240, pgn & 0x3FF00, pgn)
-            by_pgn = lookup(np.where(extended, pgn, -1), pgn_keys, pgn_index)
+            by_pgn = lookup(np.where(extended, pgn, -1), pgn_table)
             found = np.where(found >= 0, found, by_pgn)
         return found
 
@@ -376,8 +391,14 @@ class _Decoder:
         self.frames_read += len(chunk)
         other = index < 0
         if other.any():
-            keys, counts = np.unique(chunk.can_id[other].astype(np.int64), return_counts=True)
-            self.unknown.update(dict(zip(keys.tolist(), counts.tolist())))
+            ids = chunk.can_id[other]
+            short = ids < 2048
+            counts = np.bincount(ids[short], minlength=2048)  # standard ids without a sort
+            keys = np.flatnonzero(counts)
+            self.unknown.update(dict(zip(keys.tolist(), counts[keys].tolist())))
+            if not short.all():
+                keys, counts = np.unique(ids[~short], return_counts=True)
+                self.unknown.update(dict(zip(keys.tolist(), counts.tolist())))
         for number, message in enumerate(self.messages):
             rows = np.flatnonzero(index == number)
             if rows.size:

@@ -21,11 +21,12 @@ import numpy as np
 from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
-    DIGIT,
     HEX,
     block_lines,
     check_line_lengths,
+    digits_value,
     gather,
+    hex_bytes,
     layout_frames,
     line_tokens,
     not_blank,
@@ -181,17 +182,6 @@ def _layout_of(text: bytes) -> Layout | None:
     )
 
 
-def _horner(digits: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
-    """Decimal value of digit rows (most significant first); cells not ``valid`` (leading
-    spaces) count as 0."""
-    if valid is not None:
-        digits = np.where(valid, digits, np.uint8(0))
-    value = np.zeros(digits.shape[1], np.int64)
-    for row in digits:
-        value = value * 10 + row
-    return value
-
-
 def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, layout: Layout, keep=None):
     """``(ok, (time, channel, id, extended, dlc, data))`` for every line, ok where the line fits.
 
@@ -208,18 +198,18 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     space = np.uint8(32)
     ok = (col[layout.dot] == 46) & (length >= layout.dlc + 1)
     # time: digits, possibly grown leftwards into the leading spaces (``  7.5`` in ``123.5``'s place)
-    value = np.take(DIGIT, col[: layout.dot])
+    value = col[: layout.dot] - np.uint8(48)
     is_digit = value < 10
     ok &= np.all(is_digit | (col[: layout.dot] == space), axis=0) & is_digit[layout.first :].all(axis=0)
     if layout.first > 1:  # no space between digits
         ok &= ~np.any(is_digit[:-1] & ~is_digit[1:], axis=0)
-    whole = _horner(value, is_digit)
-    value = np.take(DIGIT, col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
+    whole = digits_value(np.where(is_digit, value, np.uint8(0)))
+    value = col[layout.dot + 1 : layout.dot + 1 + layout.decimals] - np.uint8(48)
     ok &= (value < 10).all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
-    fraction = _horner(value)
-    value = np.take(DIGIT, col[layout.channel[0] : layout.channel[1]])
+    fraction = digits_value(value)
+    value = col[layout.channel[0] : layout.channel[1]] - np.uint8(48)
     ok &= (value < 10).all(axis=0) & (col[layout.channel[1]] == space)
-    channel = _horner(value)
+    channel = digits_value(value).astype(np.int64)
     # id: 1-8 hex digits, an optional x, then spaces up to the direction
     field = col[layout.id_start : layout.direction]
     width = field.shape[0]
@@ -237,24 +227,27 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     ok &= (count >= 1) & ~np.any(tail & (field != space), axis=0)
     ok &= ((col[layout.direction] == 82) | (col[layout.direction] == 84)) & (col[layout.direction + 1] == 120)
     ok &= (col[layout.d] == 100) & (col[layout.d - 1] == space) & (col[layout.d + 1] == space)
-    dlc = np.take(DIGIT, col[layout.dlc]).astype(np.int64)
+    dlc = (col[layout.dlc] - np.uint8(48)).astype(np.int64)
     ok &= (dlc <= 8) & (col[layout.dlc + 1] <= space)
     first = layout.dlc + 2
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
-    part = np.ascontiguousarray(gather(buf, line_start[wanted] + first, 25).T)
+    # the payload, where wanted: ``HH HH …``, one space between bytes, then the line's end or a space
+    part = gather(buf, line_start[wanted] + first, 24)
     part_dlc = dlc[wanted]
-    high, low = np.take(HEX, part[0:24:3]), np.take(HEX, part[1:24:3])
-    byte = np.arange(8)[:, None]
-    used = byte < part_dlc[None, :]
-    fine = ~np.any(used & ((high | low) > 15), axis=0)
-    fine &= ~np.any((byte[:7] < (part_dlc - 1)[None, :]) & (part[2:24:3][:7] != space), axis=0)
+    triples = part.reshape(-1, 8, 3)
+    payload = hex_bytes(triples[:, :, :2])
+    byte = np.arange(8)[None, :]
+    unused = byte >= part_dlc[:, None]
+    fine = np.all(unused | (payload < 256), axis=1)
+    fine &= np.all((byte[:, :7] >= (part_dlc - 1)[:, None]) | (triples[:, :7, 2] == space), axis=1)
     end_column = first + 3 * part_dlc - 1
-    last = part[np.minimum(3 * part_dlc - 1, 24), np.arange(wanted.size)]
+    last = buf[line_start[wanted] + end_column]
     part_length = length[wanted]
     fine &= (part_dlc == 0) | (part_length == end_column) | ((part_length > end_column) & (last <= space))
     ok[wanted] = fine
+    payload[unused] = 0
     data = np.zeros((n, 8), np.uint8)
-    data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
+    data[wanted] = payload
     seconds = whole + fraction / (10.0**layout.decimals)
     return ok, (seconds, channel, ident, extended, dlc, data)
 

@@ -19,8 +19,9 @@ from mad_data.can.readers.text import (
     HEX,
     block_lines,
     check_line_lengths,
+    digits_value,
     gather,
-    horner,
+    hex_bytes,
     layout_frames,
     not_blank,
     parse_decimal,
@@ -100,12 +101,12 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     end = layout.iface[1]
     ok = (col[0] == 40) & (col[layout.dot] == 46) & (col[layout.dot + 1 + layout.decimals] == 41)
     ok &= (col[layout.iface[0] - 1] == 32) & (col[end] == 32)
-    value = np.take(DIGIT, col[1 : layout.dot])
+    value = col[1 : layout.dot] - np.uint8(48)
     ok &= (value < 10).all(axis=0)
-    whole = horner(value)
-    value = np.take(DIGIT, col[layout.dot + 1 : layout.dot + 1 + layout.decimals])
+    whole = digits_value(value)
+    value = col[layout.dot + 1 : layout.dot + 1 + layout.decimals] - np.uint8(48)
     ok &= (value < 10).all(axis=0)
-    fraction = horner(value)
+    fraction = digits_value(value)
     # interface: any non-space characters; its trailing digits are the channel
     iface = col[layout.iface[0] : end]
     ok &= np.all(iface > 32, axis=0)
@@ -145,12 +146,12 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     ok &= ident <= np.uint64(0x1FFFFFFF)
     dlc = np.clip(digits // 2, 0, 8)
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
-    part = np.ascontiguousarray(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16).T)
-    high, low = np.take(HEX, part[0::2]), np.take(HEX, part[1::2])
-    used = np.arange(8)[:, None] < dlc[wanted][None, :]
-    ok[wanted] = ~np.any(used & ((high | low) > 15), axis=0)
+    payload = hex_bytes(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16))
+    unused = np.arange(8)[None, :] >= dlc[wanted][:, None]
+    ok[wanted] = np.all(unused | (payload < 256), axis=1)
+    payload[unused] = 0
     data = np.zeros((n, 8), np.uint8)
-    data[wanted] = np.where(used, (high << np.uint8(4)) | low, np.uint8(0)).T
+    data[wanted] = payload
     return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data)
 
 

@@ -23,6 +23,31 @@ for _i, _c in enumerate(b"0123456789"):
     DIGIT[_c] = _i
 
 
+def _pair_table() -> np.ndarray:
+    """Two ASCII hex digits read as one little-endian uint16 → their byte value; 0xFFFF where
+    either is no hex digit."""
+    pair = np.arange(1 << 16)
+    high, low = HEX[pair & 0xFF].astype(np.uint16), HEX[pair >> 8].astype(np.uint16)
+    return np.where((high < 16) & (low < 16), high * 16 + low, 0xFFFF).astype(np.uint16)
+
+
+PAIR = _pair_table()
+
+
+def hex_bytes(chars: np.ndarray) -> np.ndarray:
+    """``(n, 2k)`` (or ``(n, k, 2)``) ASCII hex digits → ``(n, k)`` byte values (uint16; above 255
+    where not hex), two digits at a time by one table look-up."""
+    pairs = int(np.prod(chars.shape[1:])) // 2
+    return PAIR[np.ascontiguousarray(chars).view("<u2").reshape(chars.shape[0], pairs)]
+
+
+def digits_value(digits: np.ndarray) -> np.ndarray:
+    """The decimal value of rows of digit values (most significant row first), as float64:
+    a matrix product, exact while the value is below 2**53."""
+    weights = 10.0 ** np.arange(digits.shape[0] - 1, -1, -1)
+    return weights @ digits.astype(np.float64)
+
+
 def hex_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """ASCII hex digits → (values, valid), by arithmetic (a lookup table is 40x slower here)."""
     decimal = chars - np.uint8(48)
