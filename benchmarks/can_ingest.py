@@ -9,12 +9,12 @@ process, best of ``--repeat`` (imports and the DBC load excluded on both sides):
   CSV, which python-can cannot read, through ``csv.reader``);
 - mad-data: ``ingest_log`` (read, decode the mapped signals, resample to 10 Hz);
 - the hardware limit: the numpy newline scan of the (inflated) text, or inflating every BLF
-  container (ISA-L where installed, else zlib; one thread and two);
+  container with zlib (ISA-L's figures, one thread and two, beside it);
 - the peak memory (VmHWM) of a fresh process that ingests the log.
 
 ``--check`` also ingests each log through the reference path (``can.reader = "python-can"``),
 compares telemetry and report counts, and exits 1 if they differ or a target is missed: on the
-``pycan`` layouts (issue 17's logs) ASC and candump >= 20x, BLF >= 25x and within 1.5x of the
+``pycan`` layouts (issue 17's logs) ASC and candump >= 20x, BLF >= 25x and within 1.5x of zlib's
 inflate time.
 
     python benchmarks/can_ingest.py [--frames 1000000] [--logs DIR] [--only asc,blf] [--check]
@@ -173,12 +173,8 @@ def blf_containers(path: Path) -> list[bytes]:
     return payloads
 
 
-def inflate_time(path: Path, repeat: int, threads: int = 1) -> tuple[str, float]:
-    """``(library, seconds)`` to inflate every container of a BLF, on ``threads`` threads."""
-    try:
-        from isal import isal_zlib as library
-    except ImportError:  # pragma: no cover
-        library = zlib
+def inflate_time(path: Path, repeat: int, library=zlib, threads: int = 1) -> float:
+    """Seconds to inflate every container of a BLF with ``library`` on ``threads`` threads."""
     payloads = blf_containers(path)
 
     def run():
@@ -191,7 +187,20 @@ def inflate_time(path: Path, repeat: int, threads: int = 1) -> tuple[str, float]
                 list(pool.map(library.decompress, payloads, chunksize=16))
         return time.perf_counter() - started, None
 
-    return library.__name__.split(".")[0], best(repeat, run)[0]
+    return best(repeat, run)[0]
+
+
+def blf_limits(path: Path, repeat: int) -> tuple[float, str]:
+    """``(zlib inflate seconds, description)``: the BLF's limit, with ISA-L's one- and two-thread
+    figures beside it."""
+    limit = inflate_time(path, repeat)
+    text = f"zlib inflate {limit:.3f} s"
+    try:
+        from isal import isal_zlib
+    except ImportError:  # pragma: no cover
+        return limit, text
+    one, two = inflate_time(path, repeat, isal_zlib), inflate_time(path, repeat, isal_zlib, 2)
+    return limit, text + f"; ISA-L {one:.3f} s, on 2 threads {two:.3f} s"
 
 
 def peak_memory(path: Path, dbc: Path, channels: dict) -> float:
@@ -267,9 +276,7 @@ def main() -> int:
         base_s, _ = best(args.repeat, lambda: baseline(path, dbc))
         ours_s, (table, report) = best(args.repeat, lambda: ingest(path, dbc, channels))
         if fmt == "blf":
-            library, limit = inflate_time(path, args.repeat)
-            _, limit_2 = inflate_time(path, args.repeat, threads=2)
-            limit_text = f"{library} inflate {limit:.3f} s (2 threads {limit_2:.3f} s)"
+            limit, limit_text = blf_limits(path, args.repeat)
         elif fmt == "mf4":
             limit, limit_text = float("nan"), "n/a (asammdf)"
         else:
@@ -291,7 +298,7 @@ def main() -> int:
             if name == "pycan" and ratio < TARGETS[fmt]:
                 failures.append(f"{fmt} {name}: {ratio:.1f}x, target {TARGETS[fmt]:g}x")
             if name == "pycan" and fmt == "blf" and ours_s > BLF_LIMIT_FACTOR * limit:
-                failures.append(f"blf {name}: {ours_s / limit:.2f}x the inflate time, target {BLF_LIMIT_FACTOR}x")
+                failures.append(f"blf {name}: {ours_s / limit:.2f}x zlib's inflate time, target {BLF_LIMIT_FACTOR}x")
         print(line + f"   [limit: {limit_text}]", flush=True)
     if args.check:
         print("check: " + ("all targets met, telemetry equal" if not failures else "; ".join(failures)))

@@ -200,11 +200,11 @@ def _matcher(database, mapped: list[MappedSignal], id_match: str):
 
     def match_ids(can_id: np.ndarray, extended: np.ndarray) -> np.ndarray:
         short = ~extended & (can_id < 2048)
-        if short.all():
-            found = standard[can_id]
-        else:
-            ids = can_id.astype(np.int64)
-            found = lookup(ids | (extended.astype(np.int64) << 31), exact_table)
+        found = np.where(short, standard[np.where(short, can_id, 0)], -1)
+        if not short.all():
+            long = np.flatnonzero(~short)
+            keys = can_id[long].astype(np.int64) | (extended[long].astype(np.int64) << 31)
+            found[long] = lookup(keys, exact_table)
         if pgn_keys:
             ids = can_id.astype(np.int64)
             pgn = (ids >> 8) & 0x3FFFF

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime, timezone
 from pathlib import Path
@@ -51,110 +52,147 @@ MAX_CONTAINER_BYTES = 64 << 20
 MAX_PENDING_BYTES = 64 << 20
 
 
-def _inflate(path: Path, containers: list[tuple[int, int, bytes, int]], pool) -> bytes:
-    """Inflate a batch of containers (``(offset, method, payload, inflated size)``); zlib
-    releases the GIL, so a thread pool inflates them side by side. A container never inflates
-    past the size its header states: one that would is refused (a decompression bomb)."""
+def _inflate_one(path: Path, item: tuple[int, int, bytes, int]) -> bytes:
+    """One container (``(offset, method, payload, inflated size)``) inflated; one that would
+    inflate past the size its header states is refused (a decompression bomb)."""
+    offset, method, payload, claimed = item
+    if method == 0:
+        return payload
+    if method != 2:
+        raise InputError(path, f"BLF container at byte {offset}: unknown compression method {method}")
+    try:
+        inflater = _inflater.decompressobj()
+        out = inflater.decompress(payload, claimed + 1)
+        if len(out) > claimed:
+            raise InputError(
+                path,
+                f"BLF container at byte {offset} inflates to more than the {claimed} "
+                "bytes its header states; a decompression bomb?",
+            )
+        if not inflater.eof:
+            raise InputError(path, f"corrupt BLF container at byte {offset}: incomplete or truncated stream")
+    except (zlib.error, getattr(_inflater, "error", zlib.error)) as exc:
+        raise InputError(path, f"corrupt BLF container at byte {offset}: {exc}") from None
+    return out
 
-    def one(item):
-        offset, method, payload, claimed = item
-        if method == 0:
-            return payload
-        if method != 2:
-            raise InputError(path, f"BLF container at byte {offset}: unknown compression method {method}")
-        try:
-            inflater = _inflater.decompressobj()
-            out = inflater.decompress(payload, claimed + 1)
-            if len(out) > claimed:
-                raise InputError(
-                    path,
-                    f"BLF container at byte {offset} inflates to more than the {claimed} "
-                    "bytes its header states; a decompression bomb?",
-                )
-            if not inflater.eof:
-                raise InputError(path, f"corrupt BLF container at byte {offset}: incomplete or truncated stream")
-        except (zlib.error, getattr(_inflater, "error", zlib.error)) as exc:
-            raise InputError(path, f"corrupt BLF container at byte {offset}: {exc}") from None
-        return out
 
-    pieces = (
-        list(pool.map(one, containers)) if pool is not None and len(containers) > 4 else [one(c) for c in containers]
-    )
-    return b"".join(pieces)
+def _start_inflating(path: Path, containers: list[tuple[int, int, bytes, int]], pool) -> list:
+    """A batch of containers handed to the thread pool (zlib and ISA-L release the GIL), so that
+    they inflate while the batch before is parsed; without a pool, inflated here."""
+    if pool is None or len(containers) <= 4:
+        return [_inflate_one(path, item) for item in containers]
+    return [pool.submit(_inflate_one, path, item) for item in containers]
+
+
+def _inflated(pieces: list) -> bytes:
+    return b"".join(piece if isinstance(piece, bytes) else piece.result() for piece in pieces)
 
 
 def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
-    """Frame chunks of a BLF log (every frame: skipping payloads would not save the inflating)."""
+    """Frame chunks of a BLF log (every frame: skipping payloads would not save the inflating).
+
+    Containers are read in batches of about :data:`BUFFER_BYTES`; a batch inflates on the pool
+    while the one before is parsed."""
+    with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=THREADS) if THREADS > 1 else _NoPool() as pool:
+        stream = _Stream(path, _read_header(path, handle))
+        inflating: deque = deque()  # (batch handed to the pool, offset of its last container), oldest first
+        for batch, offset in _container_batches(path, handle, limits):
+            inflating.append((_start_inflating(path, batch, pool), offset))
+            if len(inflating) > 1:
+                pieces, at = inflating.popleft()
+                yield stream.parse(_inflated(pieces), at, final=False)
+        while inflating:
+            pieces, at = inflating.popleft()
+            yield stream.parse(_inflated(pieces), at, final=not inflating)
+
+
+def _read_header(path: Path, handle) -> float:
+    """Check the file header, leave ``handle`` at the first object; the log's start time."""
+    raw = handle.read(FILE_HEADER.size)
+    if len(raw) < FILE_HEADER.size or raw[:4] != b"LOGG":
+        raise InputError(path, "not a BLF file (no LOGG header)", field="offset 0")
+    header = FILE_HEADER.unpack(raw)
+    header_size, file_size = header[1], header[10]
+    actual = path.stat().st_size
+    if file_size and actual < file_size:
+        raise InputError(path, f"truncated BLF: the header says {file_size} bytes, the file ends at byte {actual}")
+    handle.seek(header_size)
+    return start_of(path, header)
+
+
+def _container_batches(path: Path, handle, limits: Limits):
+    """``(containers, offset of the last)`` in batches inflating to about :data:`BUFFER_BYTES`,
+    each container ``(offset, method, payload, inflated size)``; objects outside containers
+    are skipped. Bombs (a container claiming more than any writer's, or the file past its
+    inflated cap) are refused before anything is inflated."""
     cap = limits.inflated_cap(path.stat().st_size)
     inflated = 0  # bytes the containers say they inflate to, so far
-    with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=THREADS) if THREADS > 1 else _NoPool() as pool:
-        raw = handle.read(FILE_HEADER.size)
-        if len(raw) < FILE_HEADER.size or raw[:4] != b"LOGG":
-            raise InputError(path, "not a BLF file (no LOGG header)", field="offset 0")
-        header = FILE_HEADER.unpack(raw)
-        header_size, file_size = header[1], header[10]
-        actual = path.stat().st_size
-        if file_size and actual < file_size:
-            raise InputError(path, f"truncated BLF: the header says {file_size} bytes, the file ends at byte {actual}")
-        start = start_of(path, header)
-        handle.seek(header_size)
-        pending = b""  # inflated stream not parsed yet
-        consumed = 0  # stream offset of pending[0]
-        frames = 0  # frames yielded so far
-        batch: list[tuple[int, int, bytes]] = []
-        batch_bytes = 0
-        finished = False
-        while not finished:
-            offset = handle.tell()
-            base = handle.read(OBJECT_BASE.size)
-            if len(base) < OBJECT_BASE.size:
-                if base.strip(b"\0"):
-                    raise InputError(path, f"truncated BLF object at byte {offset}")
-                finished = True
-            else:
-                signature, _, _, size, kind = OBJECT_BASE.unpack(base)
-                if signature != b"LOBJ" or size < OBJECT_BASE.size:
-                    raise InputError(path, f"corrupt BLF: no object signature at byte {offset}")
-                body = handle.read(size - OBJECT_BASE.size)
-                if len(body) < size - OBJECT_BASE.size:
-                    raise InputError(path, f"truncated BLF object at byte {offset}")
-                handle.read(size % 4)
-                if kind != LOG_CONTAINER:
-                    continue
-                method, inflated_size = struct.unpack_from("<H6xL", body, 0)
-                if inflated_size > MAX_CONTAINER_BYTES:
-                    raise InputError(
-                        path,
-                        f"BLF container at byte {offset} says it inflates to {inflated_size} bytes, "
-                        f"more than any writer's ({MAX_CONTAINER_BYTES})",
-                    )
-                inflated += inflated_size if method else len(body) - 16
-                if inflated > cap:
-                    raise InputError(
-                        path,
-                        f"BLF containers up to byte {offset} inflate to more than "
-                        f"{limits.describe_cap(path.stat().st_size)}; a decompression bomb? "
-                        "(raise the limit in the [can] section if the log is real)",
-                    )
-                batch.append((offset, method, body[16:], inflated_size))
-                batch_bytes += inflated_size
-                if batch_bytes < BUFFER_BYTES:
-                    continue
-            if batch:
-                pending = pending + _inflate(path, batch, pool) if pending else _inflate(path, batch, pool)
-                batch, batch_bytes = [], 0
-            if pending:
-                chunk, used = _parse_stream(path, pending, start, consumed, frames, final=finished)
-                pending = pending[used:]
-                consumed += used
-                if len(pending) > MAX_PENDING_BYTES:
-                    raise InputError(
-                        path,
-                        f"corrupt BLF: no object ends in the {len(pending)} bytes of stream from "
-                        f"offset {consumed} (containers up to byte {offset})",
-                    )
-                frames += len(chunk)
-                yield chunk
+    batch: list[tuple[int, int, bytes, int]] = []
+    batch_bytes = 0
+    offset = handle.tell()
+    while True:
+        offset = handle.tell()
+        base = handle.read(OBJECT_BASE.size)
+        if len(base) < OBJECT_BASE.size:
+            if base.strip(b"\0"):
+                raise InputError(path, f"truncated BLF object at byte {offset}")
+            break
+        signature, _, _, size, kind = OBJECT_BASE.unpack(base)
+        if signature != b"LOBJ" or size < OBJECT_BASE.size:
+            raise InputError(path, f"corrupt BLF: no object signature at byte {offset}")
+        body = handle.read(size - OBJECT_BASE.size)
+        if len(body) < size - OBJECT_BASE.size:
+            raise InputError(path, f"truncated BLF object at byte {offset}")
+        handle.read(size % 4)
+        if kind != LOG_CONTAINER:
+            continue
+        method, inflated_size = struct.unpack_from("<H6xL", body, 0)
+        if inflated_size > MAX_CONTAINER_BYTES:
+            raise InputError(
+                path,
+                f"BLF container at byte {offset} says it inflates to {inflated_size} bytes, "
+                f"more than any writer's ({MAX_CONTAINER_BYTES})",
+            )
+        inflated += inflated_size if method else len(body) - 16
+        if inflated > cap:
+            raise InputError(
+                path,
+                f"BLF containers up to byte {offset} inflate to more than "
+                f"{limits.describe_cap(path.stat().st_size)}; a decompression bomb? "
+                "(raise the limit in the [can] section if the log is real)",
+            )
+        batch.append((offset, method, body[16:], inflated_size))
+        batch_bytes += inflated_size
+        if batch_bytes >= BUFFER_BYTES:
+            yield batch, offset
+            batch, batch_bytes = [], 0
+    if batch:
+        yield batch, offset
+
+
+class _Stream:
+    """The inflated object stream, parsed as it comes: what is left of an object cut by a
+    batch's end waits for the next batch."""
+
+    def __init__(self, path: Path, start: float):
+        self.path, self.start = path, start
+        self.pending = b""  # inflated stream not parsed yet
+        self.consumed = 0  # stream offset of pending[0]
+        self.frames = 0  # frames parsed so far
+
+    def parse(self, data: bytes, offset: int, final: bool) -> FrameChunk:
+        self.pending = self.pending + data if self.pending else data
+        chunk, used = _parse_stream(self.path, self.pending, self.start, self.consumed, self.frames, final=final)
+        self.pending = self.pending[used:]
+        self.consumed += used
+        if len(self.pending) > MAX_PENDING_BYTES:
+            raise InputError(
+                self.path,
+                f"corrupt BLF: no object ends in the {len(self.pending)} bytes of stream from "
+                f"offset {self.consumed} (containers up to byte {offset})",
+            )
+        self.frames += len(chunk)
+        return chunk
 
 
 class _NoPool:
