@@ -249,7 +249,7 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = payload
     seconds = whole + fraction / (10.0**layout.decimals)
-    return ok, (seconds, channel, ident, extended, dlc, data)
+    return ok, (seconds, channel, ident, extended, dlc, data, np.ones(n, bool))
 
 
 def _parse_block(

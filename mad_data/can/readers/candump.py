@@ -138,12 +138,16 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     before = buf[np.maximum(line_start + length - 2, 0)]
     length = length - 2 * ((before == 32) & ((tail == 82) | (tail == 84)))
     digits = length - hash_at - 1
-    ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
-    # a data frame, not ``#R`` (remote) nor ``##`` (CAN FD), and no error frame (``2000xxxx``): those
-    # go the slow way whatever their id
+    # a remote frame, ``#R`` or ``#R<dlc>``: recognised, and dropped as python-can drops it
     first_payload = buf[line_start + hash_at + 1]
+    second = buf[line_start + hash_at + 2] - np.uint8(48)
+    remote = ok & (first_payload == 82) & ((digits == 1) | ((digits == 2) & (second < 10)))
+    ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
+    # a data frame, not ``##`` (CAN FD, the slow way); an error frame (SocketCAN's error flag and
+    # bus-error class in the id, ``20000080#…``) is checked as one and dropped
     ok &= (digits == 0) | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
-    ok &= ident <= np.uint64(0x1FFFFFFF)
+    error = (ident & np.uint64(_ERROR_FLAG | _BUS_ERROR)) == np.uint64(_ERROR_FLAG | _BUS_ERROR)
+    ok &= (ident <= np.uint64(0x1FFFFFFF)) | (error & (ident <= np.uint64(0x3FFFFFFF)))
     dlc = np.clip(digits // 2, 0, 8)
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
     payload = hex_bytes(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16))
@@ -152,7 +156,9 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     payload[unused] = 0
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = payload
-    return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data)
+    frame = ~error & ~remote
+    ok |= remote
+    return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data, frame)
 
 
 def _parse_block(

@@ -133,30 +133,33 @@ def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: li
 
 def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, learn, apply, origin=0.0):
     """``(chunk, leftover rows)``: the frames of the lines ``rest`` that column layouts fit
-    (see :func:`by_layouts`; ``apply`` returns ``(ok, (t, channel, id, extended, length, data))``),
-    in line order, times plus ``origin``. When the first layout fits every line (the usual case)
-    its arrays are the chunk as they are."""
+    (see :func:`by_layouts`; ``apply`` returns ``(ok, (t, channel, id, extended, length, data,
+    frame))``, ``frame`` false for lines it recognised as no frame to keep: remote and error
+    frames), in line order, times plus ``origin``. When the first layout fits every line (the
+    usual case) its arrays are the chunk as they are."""
     passes = by_layouts(block, line_start, line_end, rest, layouts, learn, apply)
     out = None
     while True:
         try:
-            rows, ok, (t, channel, ident, extended, length, data) = next(passes)
+            rows, ok, (t, channel, ident, extended, length, data, frame) = next(passes)
         except StopIteration as done:
             left = rest[:0] if done.value is None else done.value
             break
         if out is None and rows.size == rest.size and ok.all():
+            keep = slice(None) if frame.all() else np.flatnonzero(frame)
             chunk = FrameChunk(
-                t + origin,
-                ident.astype(np.uint32),
-                extended,
-                channel.astype(np.int32),
-                length.astype(np.int32),
-                data,
-                numbers[rows],
+                t[keep] + origin,
+                ident[keep].astype(np.uint32),
+                extended[keep],
+                channel[keep].astype(np.int32),
+                length[keep].astype(np.int32),
+                data[keep],
+                numbers[rows[keep]],
             )
             return chunk, rest[:0]
         out = out or Assembly(line_start.size)
-        out.put(rows[ok], t[ok] + origin, ident[ok], extended[ok], channel[ok], length[ok], data[ok])
+        take = ok & frame
+        out.put(rows[take], t[take] + origin, ident[take], extended[take], channel[take], length[take], data[take])
     return (out.chunk(numbers) if out is not None else Assembly(0).chunk(numbers[:0])), left
 
 
