@@ -37,6 +37,7 @@ from mad_data.can.readers.text import (
 from mad_data.core.errors import InputError
 
 _FD_DLC = {9: 12, 10: 16, 11: 20, 12: 24, 13: 32, 14: 48, 15: 64}
+_ERROR_FRAME = np.frombuffer(b"errorframe", np.uint8)[:, None]
 #: bytes of text parsed at a time
 BLOCK_BYTES = 1 << 20
 
@@ -210,6 +211,10 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     value = col[layout.channel[0] : layout.channel[1]] - np.uint8(48)
     ok &= (value < 10).all(axis=0) & (col[layout.channel[1]] == space)
     channel = digits_value(value).astype(np.int64)
+    # ``<time> <channel>  ErrorFrame``: recognised here, dropped as python-can drops it
+    error = np.zeros(n, bool)
+    if layout.id_start + 10 <= head:
+        error = ok & np.all((col[layout.id_start : layout.id_start + 10] | np.uint8(0x20)) == _ERROR_FRAME, axis=0)
     # id: 1-8 hex digits, an optional x, then spaces up to the direction
     field = col[layout.id_start : layout.direction]
     width = field.shape[0]
@@ -226,6 +231,9 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     tail = np.arange(width)[:, None] >= (count + extended)[None, :]
     ok &= (count >= 1) & ~np.any(tail & (field != space), axis=0)
     ok &= ((col[layout.direction] == 82) | (col[layout.direction] == 84)) & (col[layout.direction + 1] == 120)
+    # a remote frame, ``r`` where data frames have ``d``: recognised, dropped
+    remote = ok & ((col[layout.d] | np.uint8(0x20)) == 114) & (col[layout.d - 1] == space)
+    remote &= (col[layout.d + 1] <= space) & (length > layout.d)
     ok &= (col[layout.d] == 100) & (col[layout.d - 1] == space) & (col[layout.d + 1] == space)
     dlc = (col[layout.dlc] - np.uint8(48)).astype(np.int64)
     ok &= (dlc <= 8) & (col[layout.dlc + 1] <= space)
@@ -249,7 +257,7 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = payload
     seconds = whole + fraction / (10.0**layout.decimals)
-    return ok, (seconds, channel, ident, extended, dlc, data, np.ones(n, bool))
+    return ok | remote | error, (seconds, channel, ident, extended, dlc, data, ~(remote | error))
 
 
 def _parse_block(
