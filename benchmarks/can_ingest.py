@@ -10,7 +10,9 @@ process, best of ``--repeat`` (imports and the DBC load excluded on both sides):
 - mad-data: ``ingest_log`` (read, decode the mapped signals, resample to 10 Hz);
 - the hardware limit: the numpy newline scan of the (inflated) text, or inflating every BLF
   container with zlib (ISA-L's figures, one thread and two, beside it);
-- the peak memory (VmHWM) of a fresh process that ingests the log.
+- the peak memory (VmHWM) of a fresh process that ingests the log;
+- beside the wall times, the CPU time of mad-data and the ratio of CPU times (a shared machine's
+  load slows the numpy passes, bound by memory, more than the baseline's interpreter loop).
 
 ``--check`` also ingests each log through the reference path (``can.reader = "python-can"``),
 compares telemetry and report counts, and exits 1 if they differ or a target is missed: on the
@@ -83,6 +85,17 @@ BLF_LIMIT_FACTOR = 1.5
 def best(repeat: int, run):
     """``(seconds, result)``: the fastest of ``repeat`` calls of ``run() -> (seconds, result)``."""
     runs = [run() for _ in range(repeat)]
+    return min(runs, key=lambda r: r[0])
+
+
+def timed(repeat: int, run) -> tuple[float, float, object]:
+    """``(wall seconds, CPU seconds, result)`` of the fastest of ``repeat`` calls of ``run()``
+    (CPU time is this process's, all threads: what a shared machine's load changes least)."""
+    runs = []
+    for _ in range(repeat):
+        cpu = time.process_time()
+        wall, result = run()
+        runs.append((wall, time.process_time() - cpu, result))
     return min(runs, key=lambda r: r[0])
 
 
@@ -268,13 +281,13 @@ def main() -> int:
     )
     header = (
         f"{'format':<8} {'layout':<13} {'frames':>9} {'MiB':>6} {'LogReader':>9} {'mad-data':>8} {'ratio':>6} "
-        f"{'Mframes/s':>9} {'MB/s':>6} {'limit':>7} {'x limit':>7} {'peak MiB':>8}"
+        f"{'Mframes/s':>9} {'MB/s':>6} {'limit':>7} {'x limit':>7} {'peak MiB':>8} {'CPU':>7} {'CPU ratio':>7}"
     )
     print(header + ("  same telemetry as the reference" if args.check else ""))
     failures = []
     for fmt, name, path, dbc, channels in entries:
-        base_s, _ = best(args.repeat, lambda: baseline(path, dbc))
-        ours_s, (table, report) = best(args.repeat, lambda: ingest(path, dbc, channels))
+        base_s, base_cpu, _ = timed(args.repeat, lambda: baseline(path, dbc))
+        ours_s, ours_cpu, (table, report) = timed(args.repeat, lambda: ingest(path, dbc, channels))
         if fmt == "blf":
             limit, limit_text = blf_limits(path, args.repeat)
         elif fmt == "mf4":
@@ -288,7 +301,7 @@ def main() -> int:
         line = (
             f"{fmt:<8} {name:<13} {report.frames_read:>9,} {size / 2**20:>6.1f} {base_s:>8.2f}s {ours_s:>7.3f}s "
             f"{ratio:>5.1f}x {report.frames_read / ours_s / 1e6:>9.2f} {size / ours_s / 1e6:>6.0f} "
-            f"{limit:>6.3f}s {ours_s / limit:>6.1f}x {rss:>8.0f}"
+            f"{limit:>6.3f}s {ours_s / limit:>6.1f}x {rss:>8.0f} {ours_cpu:>6.3f}s {base_cpu / ours_cpu:>6.1f}x"
         )
         if args.check:
             same = same_as_reference(path, dbc, channels, table, report)

@@ -67,6 +67,17 @@ def test_every_layout_gives_the_reference_telemetry(small_logs, small_blocks, ke
     assert_same_as_reference(small_logs[key])
 
 
+@pytest.mark.parametrize(
+    "key", [("asc", "pycan-mixed"), ("asc", "narrow"), ("candump", "native"), ("candump", "relative-gz")]
+)
+def test_the_tokenizer_fallback_gives_the_reference_telemetry(small_logs, small_blocks, monkeypatch, key):
+    """Lines no layout fits, taken by the block tokenizer rather than one by one."""
+    monkeypatch.setattr(asc, "ONE_BY_ONE", 0)
+    monkeypatch.setattr(candump, "ONE_BY_ONE", 0)
+    monkeypatch.setattr(asc, "_lines_one_by_one", None)  # never reached
+    assert_same_as_reference(small_logs[key])
+
+
 def test_mixed_logs_drop_remote_error_and_keep_fd_frames_as_python_can_does(small_logs):
     path = small_logs["candump", "native"]
     text = path.read_text()

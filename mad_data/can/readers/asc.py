@@ -38,6 +38,9 @@ from mad_data.core.errors import InputError
 
 _FD_DLC = {9: 12, 10: 16, 11: 20, 12: 24, 13: 32, 14: 48, 15: 64}
 _ERROR_FRAME = np.frombuffer(b"errorframe", np.uint8)[:, None]
+#: leftover lines of a block parsed one by one; more go through the tokenizer (which costs about
+#: as much as 2,000 lines one by one, whatever their number)
+ONE_BY_ONE = 2000
 #: bytes of text parsed at a time
 BLOCK_BYTES = 1 << 20
 
@@ -288,7 +291,7 @@ def _parse_block(
         origin,
     )
     if rest.size:
-        if rest.size <= 256:  # headers, events, the odd line: one by one
+        if rest.size <= ONE_BY_ONE:  # headers, events, CAN FD, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
         else:
             general = _parse_general(path, block, first_line, origin, rest)

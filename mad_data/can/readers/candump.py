@@ -42,6 +42,9 @@ FRAME = re.compile(
 )
 #: SocketCAN's error-frame flag in the id and the bus-error class python-can tests with it
 _ERROR_FLAG, _BUS_ERROR = 0x20000000, 0x80
+#: leftover lines of a block parsed one by one; more go through the tokenizer (which costs about
+#: as much as 2,000 lines one by one, whatever their number)
+ONE_BY_ONE = 2000
 #: bytes of text parsed at a time
 BLOCK_BYTES = 1 << 20
 
@@ -185,8 +188,10 @@ def _parse_block(
         _layout_of,
         lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
     )
-    if rest.size:
+    if rest.size > ONE_BY_ONE:
         chunk = merge(chunk, _parse_general(path, block, first_line, rest))
+    elif rest.size:  # CAN FD frames, the odd line: cheaper one by one than tokenizing the block
+        chunk = _slow_lines(path, block, line_start, rest, numbers, chunk)
     return chunk, line_start.size
 
 
@@ -238,7 +243,7 @@ def _parse_general(path: Path, block: bytes, first_line: int, only: np.ndarray) 
     leftover[good] = False
     rest = np.flatnonzero(leftover)
     if rest.size:
-        chunk = _slow_lines(path, block, tokens, rest, numbers, chunk)
+        chunk = _slow_lines(path, block, tokens.line_start, rest, numbers, chunk)
     return chunk
 
 
@@ -260,8 +265,7 @@ def _channels(buf, starts, ends) -> np.ndarray:
     return np.where(seen, value, -1).astype(np.int32)
 
 
-def _slow_lines(path, block, tokens, rows, numbers, chunk: FrameChunk) -> FrameChunk:
-    starts = tokens.line_start
+def _slow_lines(path, block, starts, rows, numbers, chunk: FrameChunk) -> FrameChunk:
     frames, bad = [], []
     for row in rows.tolist():
         end = starts[row + 1] if row + 1 < starts.size else len(block)

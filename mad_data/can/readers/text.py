@@ -98,34 +98,35 @@ class Assembly:
 
 #: how many column layouts a text reader remembers, and tries on one block
 MAX_LAYOUTS = 8
-MAX_ATTEMPTS = 4
+MAX_ATTEMPTS = 6
 
 
 def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: list, learn, apply):
     """Fit the lines ``rest`` of a block to column layouts: ``apply(layout, rows)`` returns
     ``(ok, fields)`` for those rows; ``learn(text)`` a layout from one line, or ``None``.
 
-    Known layouts are tried most recently useful first (a log's time column widens as it goes,
-    and the layout that fits this block is nearly always the one that fitted the last), new ones
-    learnt from the first lines no layout took. Yields ``(rows, ok, fields)`` for each pass;
-    the rows that are left over are returned by the generator (``StopIteration.value``)."""
+    The layout that fitted last is tried first (the usual case: one pass per block); then,
+    while lines are left, a layout learnt from the first of them that gives a new one (a log's
+    time column widens as it goes, channels and ids change width). Yields ``(rows, ok, fields)``
+    for each pass; the rows left over are returned by the generator (``StopIteration.value``)."""
     tried: list = []
     while rest.size and len(tried) < MAX_ATTEMPTS:
-        layout = next((known for known in layouts if known not in tried), None)
+        layout = layouts[0] if layouts and not tried else None
         if layout is None:
             for row in rest[:50].tolist():
                 layout = learn(block[line_start[row] : line_end[row]])
-                if layout is not None:
+                if layout is not None and layout not in tried:
                     break
-            if layout is None or layout in tried:
+                layout = None
+            if layout is None:
                 break
-            layouts.append(layout)
-            del layouts[:-MAX_LAYOUTS]
         tried.append(layout)
         ok, fields = apply(layout, rest)
         if ok.any():
-            layouts.remove(layout)
+            if layout in layouts:
+                layouts.remove(layout)
             layouts.insert(0, layout)
+            del layouts[MAX_LAYOUTS:]
         yield rest, ok, fields
         rest = rest[~ok]
     return rest
