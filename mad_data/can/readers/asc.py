@@ -22,11 +22,11 @@ from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
     HEX,
+    PAIR,
     block_lines,
     check_line_lengths,
     digits_value,
     gather,
-    hex_bytes,
     layout_frames,
     line_tokens,
     not_blank,
@@ -231,8 +231,8 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     ident = (ident >> (4 * (8 - count)).astype(np.uint32)).astype(np.uint64)
     after_id = field[np.minimum(count, width - 1), np.arange(n)]
     extended = (count < width) & ((after_id == 120) | (after_id == 88))
-    tail = np.arange(width)[:, None] >= (count + extended)[None, :]
-    ok &= (count >= 1) & ~np.any(tail & (field != space), axis=0)
+    # the hex digits and the x are the field's only non-spaces: nothing but spaces follows them
+    ok &= (count >= 1) & (np.count_nonzero(field != space, axis=0) == count + extended)
     ok &= ((col[layout.direction] == 82) | (col[layout.direction] == 84)) & (col[layout.direction + 1] == 120)
     # a remote frame, ``r`` where data frames have ``d``: recognised, dropped
     remote = ok & ((col[layout.d] | np.uint8(0x20)) == 114) & (col[layout.d - 1] == space)
@@ -245,18 +245,26 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     # the payload, where wanted: ``HH HH …``, one space between bytes, then the line's end or a space
     part = gather(buf, line_start[wanted] + first, 24)
     part_dlc = dlc[wanted]
-    triples = part.reshape(-1, 8, 3)
-    payload = hex_bytes(triples[:, :, :2])
-    byte = np.arange(8)[None, :]
-    unused = byte >= part_dlc[:, None]
-    fine = np.all(unused | (payload < 256), axis=1)
-    fine &= np.all((byte[:, :7] >= (part_dlc - 1)[:, None]) | (triples[:, :7, 2] == space), axis=1)
+    part = np.ascontiguousarray(part)
+    # the two digits of each byte read in place as one (unaligned) uint16, three bytes apart
+    payload = PAIR[np.ndarray((part.shape[0], 8), "<u2", part, strides=(24, 3))]
+    separators = part.reshape(-1, 8, 3)[:, :7, 2] == space
+    full = bool(np.all(part_dlc == 8))
+    if full:  # every wanted frame 8 bytes long (the usual case)
+        unused = None
+        fine = np.all(payload < 256, axis=1) & np.all(separators, axis=1)
+    else:
+        byte = np.arange(8)[None, :]
+        unused = byte >= part_dlc[:, None]
+        fine = np.all(unused | (payload < 256), axis=1)
+        fine &= np.all((byte[:, :7] >= (part_dlc - 1)[:, None]) | separators, axis=1)
     end_column = first + 3 * part_dlc - 1
     last = buf[line_start[wanted] + end_column]
     part_length = length[wanted]
     fine &= (part_dlc == 0) | (part_length == end_column) | ((part_length > end_column) & (last <= space))
     ok[wanted] = fine
-    payload[unused] = 0
+    if unused is not None:
+        payload[unused] = 0
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = payload
     seconds = whole + fraction / (10.0**layout.decimals)

@@ -113,15 +113,7 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     # interface: any non-space characters; its trailing digits are the channel
     iface = col[layout.iface[0] : end]
     ok &= np.all(iface > 32, axis=0)
-    digits = np.take(DIGIT, iface)
-    channel = np.zeros(n, np.int64)
-    scale = np.ones(n, np.int64)
-    running = np.ones(n, bool)
-    for row in range(iface.shape[0] - 1, -1, -1):
-        running &= digits[row] < 10
-        channel += np.where(running, digits[row] * scale, 0)
-        scale = np.where(running, scale * 10, scale)
-    channel = np.where(scale > 1, channel, -1)
+    channel = _channels_of(iface)
     # id: 3 or 8 hex digits, then ``#``
     value = np.take(HEX, col[end + 1 : end + 9])
     is_hex = value < 16
@@ -154,14 +146,35 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     dlc = np.clip(digits // 2, 0, 8)
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
     payload = hex_bytes(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16))
-    unused = np.arange(8)[None, :] >= dlc[wanted][:, None]
-    ok[wanted] = np.all(unused | (payload < 256), axis=1)
-    payload[unused] = 0
+    if np.all(dlc[wanted] == 8):  # every wanted frame 8 bytes long (the usual case)
+        ok[wanted] = np.all(payload < 256, axis=1)
+    else:
+        unused = np.arange(8)[None, :] >= dlc[wanted][:, None]
+        ok[wanted] = np.all(unused | (payload < 256), axis=1)
+        payload[unused] = 0
     data = np.zeros((n, 8), np.uint8)
     data[wanted] = payload
     frame = ~error & ~remote
     ok |= remote
     return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data, frame)
+
+
+def _channels_of(iface: np.ndarray) -> np.ndarray:
+    """The channel of each interface column (``can0`` → 0, ``vcan12`` → 12, -1 without digits):
+    worked out once when every line names the same interface (the usual case)."""
+    n = iface.shape[1]
+    if n and np.all(iface == iface[:, :1]):
+        name = iface[:, 0].tobytes().decode("latin-1")
+        return np.full(n, _channel_of(name), np.int64)
+    digits = np.take(DIGIT, iface)
+    channel = np.zeros(n, np.int64)
+    scale = np.ones(n, np.int64)
+    running = np.ones(n, bool)
+    for row in range(iface.shape[0] - 1, -1, -1):
+        running &= digits[row] < 10
+        channel += np.where(running, digits[row] * scale, 0)
+        scale = np.where(running, scale * 10, scale)
+    return np.where(scale > 1, channel, -1)
 
 
 def _parse_block(
