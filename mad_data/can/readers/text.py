@@ -23,6 +23,31 @@ for _i, _c in enumerate(b"0123456789"):
     DIGIT[_c] = _i
 
 
+def _pair_table() -> np.ndarray:
+    """Two ASCII hex digits read as one little-endian uint16 → their byte value; 0xFFFF where
+    either is no hex digit."""
+    pair = np.arange(1 << 16)
+    high, low = HEX[pair & 0xFF].astype(np.uint16), HEX[pair >> 8].astype(np.uint16)
+    return np.where((high < 16) & (low < 16), high * 16 + low, 0xFFFF).astype(np.uint16)
+
+
+PAIR = _pair_table()
+
+
+def hex_bytes(chars: np.ndarray) -> np.ndarray:
+    """``(n, 2k)`` (or ``(n, k, 2)``) ASCII hex digits → ``(n, k)`` byte values (uint16; above 255
+    where not hex), two digits at a time by one table look-up."""
+    pairs = int(np.prod(chars.shape[1:])) // 2
+    return PAIR[np.ascontiguousarray(chars).view("<u2").reshape(chars.shape[0], pairs)]
+
+
+def digits_value(digits: np.ndarray) -> np.ndarray:
+    """The decimal value of rows of digit values (most significant row first), as float64:
+    a matrix product, exact while the value is below 2**53."""
+    weights = 10.0 ** np.arange(digits.shape[0] - 1, -1, -1)
+    return weights @ digits.astype(np.float64)
+
+
 def hex_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """ASCII hex digits → (values, valid), by arithmetic (a lookup table is 40x slower here)."""
     decimal = chars - np.uint8(48)
@@ -69,6 +94,74 @@ class Assembly:
             self.data[rows],
             numbers[rows],
         )
+
+
+#: how many column layouts a text reader remembers, and tries on one block
+MAX_LAYOUTS = 8
+MAX_ATTEMPTS = 6
+
+
+def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: list, learn, apply):
+    """Fit the lines ``rest`` of a block to column layouts: ``apply(layout, rows)`` returns
+    ``(ok, fields)`` for those rows; ``learn(text)`` a layout from one line, or ``None``.
+
+    The layout that fitted last is tried first (the usual case: one pass per block); then,
+    while lines are left, a layout learnt from the first of them that gives a new one (a log's
+    time column widens as it goes, channels and ids change width). Yields ``(rows, ok, fields)``
+    for each pass; the rows left over are returned by the generator (``StopIteration.value``)."""
+    tried: list = []
+    while rest.size and len(tried) < MAX_ATTEMPTS:
+        layout = layouts[0] if layouts and not tried else None
+        if layout is None:
+            for row in rest[:50].tolist():
+                layout = learn(block[line_start[row] : line_end[row]])
+                if layout is not None and layout not in tried:
+                    break
+                layout = None
+            if layout is None:
+                break
+        tried.append(layout)
+        ok, fields = apply(layout, rest)
+        if ok.any():
+            if layout in layouts:
+                layouts.remove(layout)
+            layouts.insert(0, layout)
+            del layouts[MAX_LAYOUTS:]
+        yield rest, ok, fields
+        rest = rest[~ok]
+    return rest
+
+
+def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, learn, apply, origin=0.0):
+    """``(chunk, leftover rows)``: the frames of the lines ``rest`` that column layouts fit
+    (see :func:`by_layouts`; ``apply`` returns ``(ok, (t, channel, id, extended, length, data,
+    frame))``, ``frame`` false for lines it recognised as no frame to keep: remote and error
+    frames), in line order, times plus ``origin``. When the first layout fits every line (the
+    usual case) its arrays are the chunk as they are."""
+    passes = by_layouts(block, line_start, line_end, rest, layouts, learn, apply)
+    out = None
+    while True:
+        try:
+            rows, ok, (t, channel, ident, extended, length, data, frame) = next(passes)
+        except StopIteration as done:
+            left = rest[:0] if done.value is None else done.value
+            break
+        if out is None and rows.size == rest.size and ok.all():
+            keep = slice(None) if frame.all() else np.flatnonzero(frame)
+            chunk = FrameChunk(
+                t[keep] + origin,
+                ident[keep].astype(np.uint32),
+                extended[keep],
+                channel[keep].astype(np.int32),
+                length[keep].astype(np.int32),
+                data[keep],
+                numbers[rows[keep]],
+            )
+            return chunk, rest[:0]
+        out = out or Assembly(line_start.size)
+        take = ok & frame
+        out.put(rows[take], t[take] + origin, ident[take], extended[take], channel[take], length[take], data[take])
+    return (out.chunk(numbers) if out is not None else Assembly(0).chunk(numbers[:0])), left
 
 
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
