@@ -51,5 +51,8 @@ def write_csv_parts(frames, path: Path, columns: list[str]) -> None:
 
 
 def write_json(data, path: Path) -> None:
+    """Indented, sorted JSON, streamed to the file (a fleet's metrics are never one string)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2, sort_keys=True, ensure_ascii=False) + "\n", encoding="utf-8")
+    with path.open("w", encoding="utf-8", newline="\n") as handle:
+        json.dump(data, handle, indent=2, sort_keys=True, ensure_ascii=False)
+        handle.write("\n")

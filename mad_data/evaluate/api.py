@@ -273,9 +273,10 @@ def _typed(rows: list[dict]) -> pd.DataFrame:
     return frame
 
 
-def run_table(metrics: EvaluationMetrics) -> pd.DataFrame:
+def run_table(metrics: EvaluationMetrics, dumped: dict | None = None) -> pd.DataFrame:
+    """One row per run; ``dumped``: the metrics' JSON dump when the caller has it (not made twice)."""
     rows = []
-    for run in metrics.model_dump(mode="json", include={"runs"})["runs"]:
+    for run in (dumped or metrics.model_dump(mode="json", include={"runs"}))["runs"]:
         row = {k: v for k, v in run.items() if k not in ("per_minute", "gpt", "reasons", "notes")}
         row["reasons"] = " | ".join(run["reasons"])
         row["notes"] = " | ".join(run["notes"])
@@ -316,7 +317,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     folder.mkdir(parents=True, exist_ok=True)
     dumped = metrics.model_dump(mode="json")  # once: for many runs it is the largest thing held here
     write_json(dumped, folder / METRICS_FILE)
-    write_csv(run_table(metrics), folder / "runs.csv")
+    write_csv(run_table(metrics, dumped), folder / "runs.csv")
     write_csv(condition_table(metrics), folder / "conditions.csv")
     write_csv(_sorted(evaluation.minutes, "run_id", "minute"), folder / "per_minute.csv")
     write_csv(condition_minute_table(metrics), folder / "condition_minutes.csv")
