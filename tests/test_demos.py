@@ -3,7 +3,9 @@ style cues, the deterministic selection, curation, and the build stage on the sa
 
 from __future__ import annotations
 
+import hashlib
 import json
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -13,7 +15,7 @@ import pytest
 
 from conftest import PROCESSED, RAW, shared
 from mad_data.core.errors import InputError
-from mad_data.demos.accuracy import measure
+from mad_data.demos.accuracy import measure, transcript_units
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection
@@ -32,6 +34,11 @@ LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: "dev" units were looked at while writing the lexicon, "test" units were not, "fresh" units
 #: (drivers D11-D16, D23, D24) were labelled before the lexicon was changed and are never tuned on
 ACCURACY = {"dev": (71, 74), "test": (38, 51), "fresh": (100, 130), "all": (209, 255)}
+#: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
+#: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
+LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"
+#: the mapping's score on them, never tuned on (as the lexicon was when they were labelled)
+TRANSCRIPT_ACCURACY = (173, 231)
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -132,6 +139,44 @@ def test_action_mapping_accuracy_does_not_drop():
     for split, (right, total) in ACCURACY.items():
         assert measured[split][1] == total
         assert measured[split][0] >= right, f"{split}: {measured[split][0]}/{total}, was {right}/{total}"
+
+
+def test_labelled_transcript_units_are_real_and_valid():
+    folder = shared("interview-transcripts")
+    rows = [json.loads(line) for line in LABELLED_TRANSCRIPTS.read_text(encoding="utf-8").splitlines()]
+    assert len({r["unit_id"] for r in rows}) == len(rows) == 231
+    assert Counter(r["driver_id"] for r in rows) == {"P10": 80, "P12": 79, "P04": 72}
+    assert {r["split"] for r in rows} == {"transcripts"} and all(r["note"] for r in rows)
+    units = transcript_units(folder)
+    for row in rows:  # each label names a unit the reader still makes, with the same text
+        unit = units[row["unit_id"]]
+        assert (unit.line, [unit.span_start, unit.span_end]) == (row["line"], row["span"])
+        assert hashlib.sha256(unit.text.encode("utf-8")).hexdigest() == row["text_sha256"]
+
+
+def test_action_mapping_accuracy_on_real_transcripts_does_not_drop():
+    folder = shared("interview-transcripts")
+    result = measure(
+        shared("driving-thinking", "driving-thinking.xlsx"),
+        LABELLED,
+        transcripts=folder,
+        transcript_labels=LABELLED_TRANSCRIPTS,
+    )
+    right, total = result.figures()["transcripts"]
+    assert total == TRANSCRIPT_ACCURACY[1]
+    assert right >= TRANSCRIPT_ACCURACY[0], f"transcripts: {right}/{total}, was {TRANSCRIPT_ACCURACY}"
+
+
+def test_a_moved_transcript_label_is_refused(tmp_path):
+    folder = shared("interview-transcripts")
+    row = json.loads(LABELLED_TRANSCRIPTS.read_text(encoding="utf-8").splitlines()[0])
+    row["span"] = [row["span"][0] + 1, row["span"][1]]
+    labels = tmp_path / "labels.jsonl"
+    labels.write_text(json.dumps(row) + "\n", encoding="utf-8")
+    with pytest.raises(InputError, match=f"unit {re.escape(row['unit_id'])} moved or changed"):
+        measure(
+            shared("driving-thinking", "driving-thinking.xlsx"), LABELLED, transcripts=folder, transcript_labels=labels
+        )
 
 
 def test_sample_mapping_matches_the_generator():

@@ -4,7 +4,10 @@ The labels name each unit of the interview spreadsheet by id, cell, span and the
 text (the dataset stays where it was published), with the action and a note on the decision.
 Splits: ``dev`` (drivers D01–D10, read while the lexicon was written), ``test`` (D17–D22, held
 out then) and ``fresh`` (D11–D16, D23, D24, labelled before the lexicon was changed for them and
-never used to tune it).
+never used to tune it). ``tests/data/labelled_transcript_units.jsonl`` holds the split
+``transcripts``: every unit of the three real interview transcripts (drivers P04, P10, P12, a
+related study) that describes a driving decision of the driver's own, located by file, line and
+span; it was labelled after the lexicon was last tuned and is never tuned on.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from mad_data.core.errors import InputError
 from mad_data.demos.cues import map_action
 from mad_data.demos.options import DemosSection
 
-SPLITS = ("dev", "test", "fresh")
+SPLITS = ("dev", "test", "fresh", "transcripts")
 
 
 @dataclass
@@ -45,17 +48,14 @@ def read_labels(path: str | Path) -> list[dict]:
     return rows
 
 
-def measure(xlsx: str | Path, labels: str | Path, options: DemosSection | None = None) -> Accuracy:
-    """Map every labelled unit's text and count the hand label's agreement, per split and overall."""
-    from mad_data.interviews import read_xlsx
-
-    units = {u.unit_id: u for u in read_xlsx(xlsx)[0]}
-    result = Accuracy()
+def _score(units: dict, labels: str | Path, where: str, options: DemosSection | None, result: Accuracy) -> Accuracy:
+    """Map every labelled unit's text and count the agreement with its hand label; ``where``
+    names the label field (``cell`` for the spreadsheet, ``line`` for transcripts)."""
     for number, row in enumerate(read_labels(labels), start=1):
         unit = units.get(row["unit_id"])
         digest = hashlib.sha256(unit.text.encode("utf-8")).hexdigest() if unit else None
-        if unit is None or (unit.cell, [unit.span_start, unit.span_end], digest) != (
-            row["cell"],
+        if unit is None or (getattr(unit, where), [unit.span_start, unit.span_end], digest) != (
+            row[where],
             row["span"],
             row["text_sha256"],
         ):
@@ -69,3 +69,27 @@ def measure(xlsx: str | Path, labels: str | Path, options: DemosSection | None =
         if got != row["action"]:
             result.misses.append((row["split"], row["unit_id"], row["action"], got))
     return result
+
+
+def measure(
+    xlsx: str | Path,
+    labels: str | Path,
+    options: DemosSection | None = None,
+    transcripts: str | Path | None = None,
+    transcript_labels: str | Path | None = None,
+) -> Accuracy:
+    """The hand labels' agreement per split and overall (``all``): the spreadsheet's units
+    (``labels``) and, given a folder of transcripts and their labels, the ``transcripts`` split."""
+    from mad_data.interviews import read_xlsx
+
+    result = _score({u.unit_id: u for u in read_xlsx(xlsx)[0]}, labels, "cell", options, Accuracy())
+    if transcripts is not None and transcript_labels is not None:
+        _score(transcript_units(transcripts), transcript_labels, "line", options, result)
+    return result
+
+
+def transcript_units(folder: str | Path) -> dict:
+    """Every unit of the ``.txt`` transcripts in ``folder``, by unit id."""
+    from mad_data.interviews.transcript import read_transcript
+
+    return {u.unit_id: u for path in sorted(Path(folder).glob("*.txt")) for u in read_transcript(path)[0]}
