@@ -4,11 +4,13 @@
                                         [--labels tests/data/labelled_units.jsonl]
                                         [--transcripts ../shared/data/interview-transcripts]
                                         [--transcript-labels tests/data/labelled_transcript_units.jsonl]
-                                        [--misses]
+                                        [--misses] [--cv]
 
 Prints right / total per split: ``dev`` (drivers read while the lexicon was written), ``test``
 (the first held-out drivers), ``fresh`` (the second held-out drivers), ``transcripts`` (the three
-real interview transcripts, where the folder is there), and ``all``; ``--misses`` also lists every unit the mapping gets wrong with the hand label and the mapped action.
+real interview transcripts, where the folder is there), and ``all``; ``--misses`` also lists every unit the mapping gets wrong with the hand label and the mapped action; ``--cv``
+also prints the leave-one-driver-out estimate over the spreadsheet's labelled units (dev + test +
+fresh), the weights chosen on the other drivers in each fold (``mad_data.demos.crossval``).
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mad_data.demos.accuracy import measure
+from mad_data.demos.accuracy import measure, spreadsheet_labelled
+from mad_data.demos.crossval import cross_validate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -28,6 +31,7 @@ def main() -> None:
     parser.add_argument("--transcripts", type=Path, default=ROOT.parent / "shared/data/interview-transcripts")
     parser.add_argument("--transcript-labels", type=Path, default=ROOT / "tests/data/labelled_transcript_units.jsonl")
     parser.add_argument("--misses", action="store_true")
+    parser.add_argument("--cv", action="store_true")
     args = parser.parse_args()
     folder = args.transcripts if args.transcripts.is_dir() else None
     result = measure(args.xlsx, args.labels, transcripts=folder, transcript_labels=args.transcript_labels)
@@ -36,6 +40,12 @@ def main() -> None:
     if args.misses:
         for split, unit_id, gold, got in result.misses:
             print(f"miss {split:5} {unit_id}: labelled {gold}, mapped {got}")
+    if args.cv:
+        cv = cross_validate(spreadsheet_labelled(args.xlsx, args.labels))
+        print(f"leave-one-driver-out {cv.right:4d} / {cv.total:<4d} {100 * cv.share:5.1f} %", end=" ")
+        print(f"(the defaults on all of them: {cv.defaults_right})")
+        for setting, folds in cv.chosen.most_common():
+            print(f"  chosen in {folds:2d} folds: {setting}")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,8 @@ import pytest
 
 from conftest import PROCESSED, RAW, shared
 from mad_data.core.errors import InputError
-from mad_data.demos.accuracy import measure, transcript_units
+from mad_data.demos.accuracy import measure, spreadsheet_labelled, transcript_units
+from mad_data.demos.crossval import cross_validate
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection
@@ -31,14 +32,15 @@ from mad_data.interviews import read_interviews, read_xlsx
 #: stays in ../shared/data), the action, and a note on the decision
 LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: action-mapping accuracy on the labelled real units (``python benchmarks/demos_accuracy.py``);
-#: "dev" units were looked at while writing the lexicon, "test" units were not, "fresh" units
-#: (drivers D11-D16, D23, D24) were labelled before the lexicon was changed and are never tuned on
-ACCURACY = {"dev": (71, 74), "test": (38, 51), "fresh": (100, 130), "all": (209, 255)}
+#: "dev" units were looked at while writing the lexicon, "test" units (D17-D22) and "fresh" units
+#: (D11-D16, D23, D24) were held out then; since the transcripts split was labelled, all 255 are
+#: development data (docs/demonstrations.md)
+ACCURACY = {"dev": (70, 74), "test": (38, 51), "fresh": (111, 130), "all": (219, 255)}
 #: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
 #: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
 LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"
-#: the mapping's score on them, never tuned on (as the lexicon was when they were labelled)
-TRANSCRIPT_ACCURACY = (173, 231)
+#: the mapping's score on them, never tuned on (173 with the lexicon as it was when they were labelled)
+TRANSCRIPT_ACCURACY = (176, 231)
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -177,6 +179,16 @@ def test_a_moved_transcript_label_is_refused(tmp_path):
         measure(
             shared("driving-thinking", "driving-thinking.xlsx"), LABELLED, transcripts=folder, transcript_labels=labels
         )
+
+
+def test_leave_one_driver_out_estimate_over_the_spreadsheet_labels():
+    pairs = spreadsheet_labelled(shared("driving-thinking", "driving-thinking.xlsx"), LABELLED)
+    cv = cross_validate(pairs, {"min_action_score": (0.5, 5.0), "condition_prior": (0.5, 0.3)})
+    assert cv.total == 255 and sum(t for _, t in cv.per_driver.values()) == 255 and len(cv.per_driver) == 24
+    assert cv.defaults_right == ACCURACY["all"][0]
+    # a min_action_score of 5 leaves nearly everything unmapped: no fold chooses it
+    assert all("min_action_score=0.5" in setting for setting in cv.chosen)
+    assert cv.right >= 217 and sum(r for r, _ in cv.per_driver.values()) == cv.right  # >= 85 %
 
 
 def test_sample_mapping_matches_the_generator():

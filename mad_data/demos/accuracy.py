@@ -48,9 +48,10 @@ def read_labels(path: str | Path) -> list[dict]:
     return rows
 
 
-def _score(units: dict, labels: str | Path, where: str, options: DemosSection | None, result: Accuracy) -> Accuracy:
-    """Map every labelled unit's text and count the agreement with its hand label; ``where``
-    names the label field (``cell`` for the spreadsheet, ``line`` for transcripts)."""
+def labelled(units: dict, labels: str | Path, where: str) -> list[tuple[dict, object]]:
+    """Each label row with the unit it names; ``where`` names the label's location field (``cell``
+    for the spreadsheet, ``line`` for transcripts). A unit gone, moved or changed raises InputError."""
+    pairs = []
     for number, row in enumerate(read_labels(labels), start=1):
         unit = units.get(row["unit_id"])
         digest = hashlib.sha256(unit.text.encode("utf-8")).hexdigest() if unit else None
@@ -62,6 +63,20 @@ def _score(units: dict, labels: str | Path, where: str, options: DemosSection | 
             raise InputError(
                 labels, f"unit {row['unit_id']} moved or changed: segmentation changed under it", line=number
             )
+        pairs.append((row, unit))
+    return pairs
+
+
+def spreadsheet_labelled(xlsx: str | Path, labels: str | Path) -> list[tuple[dict, object]]:
+    """The spreadsheet's labelled units, each with its label row."""
+    from mad_data.interviews import read_xlsx
+
+    return labelled({u.unit_id: u for u in read_xlsx(xlsx)[0]}, labels, "cell")
+
+
+def _score(pairs: list[tuple[dict, object]], options: DemosSection | None, result: Accuracy) -> Accuracy:
+    """Map every labelled unit's text and count the agreement with its hand label."""
+    for row, unit in pairs:
         got = map_action(unit.text_en, unit.text_zh, options, unit.condition).action
         for split in (row["split"], "all"):
             result.total[split] = result.total.get(split, 0) + 1
@@ -80,11 +95,9 @@ def measure(
 ) -> Accuracy:
     """The hand labels' agreement per split and overall (``all``): the spreadsheet's units
     (``labels``) and, given a folder of transcripts and their labels, the ``transcripts`` split."""
-    from mad_data.interviews import read_xlsx
-
-    result = _score({u.unit_id: u for u in read_xlsx(xlsx)[0]}, labels, "cell", options, Accuracy())
+    result = _score(spreadsheet_labelled(xlsx, labels), options, Accuracy())
     if transcripts is not None and transcript_labels is not None:
-        _score(transcript_units(transcripts), transcript_labels, "line", options, result)
+        _score(labelled(transcript_units(transcripts), transcript_labels, "line"), options, result)
     return result
 
 

@@ -115,6 +115,8 @@ def _modifier(text: str, start: int, language: str, options: DemosSection, label
         return options.other_subject_weight, "the car's state"
     if label in _SPEED_LABELS and _pattern("steering", language).search(clause):
         return options.other_subject_weight, "about the steering"
+    if label in ACTIONS and _pattern("observed", language).search(clause):
+        return options.other_subject_weight, "what is looked at"
     factor, notes = 1.0, []
     if options.sequel_weight < 1 and _pattern("sequel", language).search(_whole_clause(text, start, language)):
         return options.sequel_weight, "after the manoeuvre"
@@ -143,6 +145,9 @@ def find_cues(text: str | None, language: str, table: CueTable, options: DemosSe
         for match in pattern.finditer(lowered):
             if match.end() > match.start():
                 found.append((cue.priority, -(match.end() - match.start()), match.start(), match.end(), cue))
+    heading = _pattern("heading", language).match(lowered) if table is lexicon().action_table else None
+    if heading and len(heading.group(0).split()) <= 6:  # "Entering the main road: Normal;"
+        found = [item for item in found if item[2] >= heading.end()]
     found.sort(key=lambda item: item[:3])
     taken: list[tuple[int, int]] = []
     hits = []
@@ -182,12 +187,18 @@ def _drop_manner_adverbs(hits: list[Hit]) -> list[Hit]:
     return kept
 
 
+#: modifier notes that leave a cue's weight as it is (or raise it): the driver states the act
+_PLAIN_NOTES = ("", "conclusion")
+
+
 def _unmapped_reason(scores: dict[str, float], actions: dict[str, float], options: DemosSection) -> str:
     strongest = max(actions.items(), key=lambda item: item[1]) if actions else None
     if scores.get("position", 0) > 0 and (not strongest or strongest[1] < options.min_action_score):
         reason = "only positions or steers the car (no atomic action)"
     elif scores.get("observe", 0) > 0:
         reason = "only observes (looking, mirrors); no atomic action"
+    elif scores.get("signal", 0) > 0:
+        reason = "only signals (the indicator); no atomic action"
     else:
         reason = "names no driving action"
     if strongest:
