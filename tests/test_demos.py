@@ -70,6 +70,49 @@ def test_lexicon_maps_actions(text, zh, action):
     assert map_action(text, zh).action == action
 
 
+@pytest.mark.parametrize(
+    "text, zh, condition, action, cue",
+    [  # the rules chosen on dev + test + fresh, each on a labelled unit of the spreadsheet
+        (  # a cue right after an observation verb is what the driver looks at
+            "First, check the non-motorized vehicle lane on the right, then the pedestrian sidewalk, "
+            "yielding to both straight-going motorized and non-motorized traffic.",
+            None,
+            "turning",
+            "stop",
+            "lane_changing_right: lane on the right (what is looked at)",
+        ),
+        ("Entering the main road: Normal;", "进入主路：正常；", "entering_main_road", "normal_behavior", None),
+        ("Self-reminder: 1) Keep the left turn signal and warning lights on;", None, "turning", "unmapped", None),
+        ("I generally avoid overtaking.", "尽量都不超车。", "lane_change_overtake", "normal_behavior", None),
+        (
+            "It was a mistake not to complete the U-turn in one go, staying close to the right.",
+            "算是失误，没有一次性掉头，往右靠近尽量不压线；",
+            "u_turn",
+            "unmapped",
+            "position: 没有一次性掉头",
+        ),
+        (None, "判断能否一次性掉头。", "u_turn", "unmapped", "normal_behavior: 一次性掉头 (what is looked at)"),
+        (None, "能否一次性掉头？", "u_turn", "unmapped", "normal_behavior: 一次性掉头 (conditional)"),
+        (None, "可以将车身往右，确保可以一次性掉头；", "u_turn", "unmapped", "normal_behavior: 一次性掉头 (motive)"),
+        (
+            "Speed, following the driving speed of the vehicle ahead.",
+            "车速，跟着前车的驾驶速度。",
+            "steady_straight",
+            "maintain_speed",
+            "maintain_speed: 跟着前车的驾驶速度",
+        ),
+    ],
+)
+def test_lexicon_rules_from_the_labelling_rules(text, zh, condition, action, cue):
+    mapped = map_action(text, zh, None, condition)
+    assert mapped.action == action
+    assert cue is None or cue in mapped.cues
+
+
+def test_signalling_alone_is_no_action():
+    assert map_action("Signal in advance.").reason == "only signals (the indicator); no atomic action"
+
+
 def test_confidence_and_unmapped_reasons():
     clear = map_action("I slowed down.")
     assert (clear.action, clear.confidence, clear.scores) == ("speed_down", 1.0, {"speed_down": 1.0})

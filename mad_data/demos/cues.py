@@ -4,12 +4,14 @@ All matches are collected; where two overlap, negated and specific cues win over
 (``didn't touch the brake`` is one maintain-speed cue, not a brake cue). A cue's weight is then
 scaled down when its clause is conditional (``if``, ``如果``: ``conditional_weight``), states a
 motive that was not acted on (``didn't want to``, ``不想``: ``motive_weight``), or has another
-road user as its subject (``the car ahead kept braking``, ``前车减速``: ``other_subject_weight``).
-An action's score is the sum of its cues' weights over the English text and, when there is one,
+road user as its subject (``the car ahead kept braking``, ``前车减速``: ``other_subject_weight``)
+or names what the driver looks at (``check the lane on the right``: the same weight). The cues of
+a short leading heading (``Entering the main road: Normal``) do not count. An action's score is the sum of its cues' weights over the English text and, when there is one,
 the Chinese original. The action is the highest score; ``confidence = top / total × min(1, top)``
 (the share of the evidence, damped when the best evidence is a single weak cue). Below
 ``min_action_score`` the unit is ``unmapped``, and the reason says whether it only observes
-(mirrors, looking), only positions the car (edging right before a U-turn) or names no action.
+(mirrors, looking), only positions the car (edging right before a U-turn), only signals or names
+no action.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ _LANGUAGES = ("en", "zh")
 
 @dataclass(frozen=True)
 class Cue:
-    label: str  # an action, "observe" or "position" (action lexicon); "risky"/"cautious" (style)
+    label: str  # an action, "observe", "position" or "signal" (action lexicon); "risky"/"cautious" (style)
     pattern: str
     weight: float
     language: Literal["en", "zh"]
