@@ -3,7 +3,9 @@ style cues, the deterministic selection, curation, and the build stage on the sa
 
 from __future__ import annotations
 
+import hashlib
 import json
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -13,7 +15,8 @@ import pytest
 
 from conftest import PROCESSED, RAW, shared
 from mad_data.core.errors import InputError
-from mad_data.demos.accuracy import measure
+from mad_data.demos.accuracy import measure, spreadsheet_labelled, transcript_units
+from mad_data.demos.crossval import cross_validate
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection
@@ -29,9 +32,15 @@ from mad_data.interviews import read_interviews, read_xlsx
 #: stays in ../shared/data), the action, and a note on the decision
 LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: action-mapping accuracy on the labelled real units (``python benchmarks/demos_accuracy.py``);
-#: "dev" units were looked at while writing the lexicon, "test" units were not, "fresh" units
-#: (drivers D11-D16, D23, D24) were labelled before the lexicon was changed and are never tuned on
-ACCURACY = {"dev": (71, 74), "test": (38, 51), "fresh": (100, 130), "all": (209, 255)}
+#: "dev" units were looked at while writing the lexicon, "test" units (D17-D22) and "fresh" units
+#: (D11-D16, D23, D24) were held out then; since the transcripts split was labelled, all 255 are
+#: development data (docs/demonstrations.md)
+ACCURACY = {"dev": (70, 74), "test": (38, 51), "fresh": (111, 130), "all": (219, 255)}
+#: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
+#: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
+LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"
+#: the mapping's score on them, never tuned on (173 with the lexicon as it was when they were labelled)
+TRANSCRIPT_ACCURACY = (176, 231)
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -59,6 +68,49 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
 )
 def test_lexicon_maps_actions(text, zh, action):
     assert map_action(text, zh).action == action
+
+
+@pytest.mark.parametrize(
+    "text, zh, condition, action, cue",
+    [  # the rules chosen on dev + test + fresh, each on a labelled unit of the spreadsheet
+        (  # a cue right after an observation verb is what the driver looks at
+            "First, check the non-motorized vehicle lane on the right, then the pedestrian sidewalk, "
+            "yielding to both straight-going motorized and non-motorized traffic.",
+            None,
+            "turning",
+            "stop",
+            "lane_changing_right: lane on the right (what is looked at)",
+        ),
+        ("Entering the main road: Normal;", "进入主路：正常；", "entering_main_road", "normal_behavior", None),
+        ("Self-reminder: 1) Keep the left turn signal and warning lights on;", None, "turning", "unmapped", None),
+        ("I generally avoid overtaking.", "尽量都不超车。", "lane_change_overtake", "normal_behavior", None),
+        (
+            "It was a mistake not to complete the U-turn in one go, staying close to the right.",
+            "算是失误，没有一次性掉头，往右靠近尽量不压线；",
+            "u_turn",
+            "unmapped",
+            "position: 没有一次性掉头",
+        ),
+        (None, "判断能否一次性掉头。", "u_turn", "unmapped", "normal_behavior: 一次性掉头 (what is looked at)"),
+        (None, "能否一次性掉头？", "u_turn", "unmapped", "normal_behavior: 一次性掉头 (conditional)"),
+        (None, "可以将车身往右，确保可以一次性掉头；", "u_turn", "unmapped", "normal_behavior: 一次性掉头 (motive)"),
+        (
+            "Speed, following the driving speed of the vehicle ahead.",
+            "车速，跟着前车的驾驶速度。",
+            "steady_straight",
+            "maintain_speed",
+            "maintain_speed: 跟着前车的驾驶速度",
+        ),
+    ],
+)
+def test_lexicon_rules_from_the_labelling_rules(text, zh, condition, action, cue):
+    mapped = map_action(text, zh, None, condition)
+    assert mapped.action == action
+    assert cue is None or cue in mapped.cues
+
+
+def test_signalling_alone_is_no_action():
+    assert map_action("Signal in advance.").reason == "only signals (the indicator); no atomic action"
 
 
 def test_confidence_and_unmapped_reasons():
@@ -132,6 +184,54 @@ def test_action_mapping_accuracy_does_not_drop():
     for split, (right, total) in ACCURACY.items():
         assert measured[split][1] == total
         assert measured[split][0] >= right, f"{split}: {measured[split][0]}/{total}, was {right}/{total}"
+
+
+def test_labelled_transcript_units_are_real_and_valid():
+    folder = shared("interview-transcripts")
+    rows = [json.loads(line) for line in LABELLED_TRANSCRIPTS.read_text(encoding="utf-8").splitlines()]
+    assert len({r["unit_id"] for r in rows}) == len(rows) == 231
+    assert Counter(r["driver_id"] for r in rows) == {"P10": 80, "P12": 79, "P04": 72}
+    assert {r["split"] for r in rows} == {"transcripts"} and all(r["note"] for r in rows)
+    units = transcript_units(folder)
+    for row in rows:  # each label names a unit the reader still makes, with the same text
+        unit = units[row["unit_id"]]
+        assert (unit.line, [unit.span_start, unit.span_end]) == (row["line"], row["span"])
+        assert hashlib.sha256(unit.text.encode("utf-8")).hexdigest() == row["text_sha256"]
+
+
+def test_action_mapping_accuracy_on_real_transcripts_does_not_drop():
+    folder = shared("interview-transcripts")
+    result = measure(
+        shared("driving-thinking", "driving-thinking.xlsx"),
+        LABELLED,
+        transcripts=folder,
+        transcript_labels=LABELLED_TRANSCRIPTS,
+    )
+    right, total = result.figures()["transcripts"]
+    assert total == TRANSCRIPT_ACCURACY[1]
+    assert right >= TRANSCRIPT_ACCURACY[0], f"transcripts: {right}/{total}, was {TRANSCRIPT_ACCURACY}"
+
+
+def test_a_moved_transcript_label_is_refused(tmp_path):
+    folder = shared("interview-transcripts")
+    row = json.loads(LABELLED_TRANSCRIPTS.read_text(encoding="utf-8").splitlines()[0])
+    row["span"] = [row["span"][0] + 1, row["span"][1]]
+    labels = tmp_path / "labels.jsonl"
+    labels.write_text(json.dumps(row) + "\n", encoding="utf-8")
+    with pytest.raises(InputError, match=f"unit {re.escape(row['unit_id'])} moved or changed"):
+        measure(
+            shared("driving-thinking", "driving-thinking.xlsx"), LABELLED, transcripts=folder, transcript_labels=labels
+        )
+
+
+def test_leave_one_driver_out_estimate_over_the_spreadsheet_labels():
+    pairs = spreadsheet_labelled(shared("driving-thinking", "driving-thinking.xlsx"), LABELLED)
+    cv = cross_validate(pairs, {"min_action_score": (0.5, 5.0), "condition_prior": (0.5, 0.3)})
+    assert cv.total == 255 and sum(t for _, t in cv.per_driver.values()) == 255 and len(cv.per_driver) == 24
+    assert cv.defaults_right == ACCURACY["all"][0]
+    # a min_action_score of 5 leaves nearly everything unmapped: no fold chooses it
+    assert all("min_action_score=0.5" in setting for setting in cv.chosen)
+    assert cv.right >= 217 and sum(r for r, _ in cv.per_driver.values()) == cv.right  # >= 85 %
 
 
 def test_sample_mapping_matches_the_generator():
