@@ -19,6 +19,11 @@ extrapolates to a 64-worker cluster (stated as an extrapolation).
 
     python benchmarks/fleet.py [--drivers 200] [--minutes 20] [--bus-load 600] [--workers 2] [--keep DIR]
     python benchmarks/fleet.py --drivers 20 --minutes 5        # a quick run
+    python benchmarks/fleet.py --evaluate-runs 10000 --dask-runs 100000   # the evaluator instead
+
+With ``--evaluate-runs`` the benchmark is the evaluator's (``benchmarks/fleet_evaluate.py``):
+that many framework-format runs scored with ``mad-data evaluate --jobs --workers`` against a
+pandas reference of the same metrics, then ``--dask-runs`` of them on a Dask LocalCluster.
 """
 
 from __future__ import annotations
@@ -216,7 +221,15 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2, help="time each configuration this many times, keep the best")
     parser.add_argument("--no-dask", action="store_true", help="skip the Dask run")
     parser.add_argument("--keep", type=Path, help="keep the fleet and the outputs here")
+    parser.add_argument("--evaluate-runs", type=int, default=0, help="benchmark the evaluator on this many runs")
+    parser.add_argument("--dask-runs", type=int, default=0, help="with --evaluate-runs: this many runs on Dask")
     args = parser.parse_args()
+    if args.evaluate_runs:
+        import fleet_evaluate
+
+        sys.argv = [sys.argv[0], "--runs", str(args.evaluate_runs), "--jobs", str(args.workers)]
+        sys.argv += ["--dask-runs", str(args.dask_runs)] + (["--keep", str(args.keep)] if args.keep else [])
+        raise SystemExit(fleet_evaluate.main())
     if args.bus_load < BASE_RATE:
         parser.error(f"--bus-load must be at least {BASE_RATE} (the benchmark vehicle's own traffic)")
     work = args.keep or Path(tempfile.mkdtemp(prefix="mad-data-fleet-"))
