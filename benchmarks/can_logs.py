@@ -294,10 +294,14 @@ def write_blf_plain(path: Path, frames: dict) -> Path:
     objects["channel"], objects["dlc"] = 1, np.minimum(frames["dlc"][keep], 8)
     objects["id"] = (ident | np.where(extended, 0x80000000, 0)).astype(np.uint32)
     objects["data"] = data
-    stream = objects.tobytes()
+    return write_blf_stream(path, objects.tobytes(), n, float(t[-1]), 128 * 1024 - (128 * 1024) % 48)
+
+
+def write_blf_stream(path: Path, stream: bytes, objects: int, end_t: float, step: int = 128 * 1024) -> Path:
+    """A BLF file around an object stream: the stream cut into zlib LOG_CONTAINERs of ``step``
+    bytes (an object may continue in the next), and the LOGG header (start :data:`START`)."""
     with open(path, "wb") as out:
         out.write(b"\0" * 144)
-        step = 128 * 1024 - (128 * 1024) % 48
         for at in range(0, len(stream), step):
             piece = stream[at : at + step]
             packed = zlib.compress(piece, 6)
@@ -317,7 +321,7 @@ def write_blf_plain(path: Path, frames: dict) -> Path:
             stamp.tm_sec,
             250,
         )
-        end = time.gmtime(float(t[-1]))
+        end = time.gmtime(end_t)
         system_end = (
             end.tm_year,
             end.tm_mon,
@@ -344,7 +348,7 @@ def write_blf_plain(path: Path, frames: dict) -> Path:
                 1,
                 size,
                 144 + len(stream),
-                n,
+                objects,
                 0,
                 *system,
                 *system_end,

@@ -7,6 +7,7 @@ The logs come from ``benchmarks/can_logs.py``, which does not use the toolkit's 
 
 from __future__ import annotations
 
+import struct
 import sys
 from pathlib import Path
 
@@ -16,7 +17,7 @@ import pytest
 from mad_data.can.database import load_database
 from mad_data.can.frames import concat
 from mad_data.can.ingest import ingest_log, map_channels
-from mad_data.can.readers import asc, candump, iter_chunks
+from mad_data.can.readers import asc, blf, candump, iter_chunks
 from mad_data.can.reference import read_frames
 from mad_data.core.config import CanSection, ResampleSection
 from mad_data.core.errors import InputError
@@ -190,3 +191,76 @@ def test_a_line_that_only_looks_aligned_is_refused_by_name_not_decoded(tmp_path,
     with pytest.raises(InputError) as caught:
         ingest(path, "fast")
     assert caught.value.line == line
+
+
+def blf_object(kind: int, stamp: int, body: bytes, version: int = 1, flags: int = 2) -> bytes:
+    """One BLF object as Vector documents it: header v1 (32 bytes) or v2 (48), then ``body``."""
+    if version == 1:
+        header = struct.pack("<LHHQ", flags, 0, 0, stamp)
+    else:
+        header = struct.pack("<LBBHQ8x", flags, 0, 0, 0, stamp)
+    size = 16 + len(header) + len(body)
+    return struct.pack("<4sHHLL", b"LOBJ", 16 + len(header), version, size, kind) + header + body
+
+
+def mixed_blf_stream(count: int, fd_lengths, pad_fd64: bool) -> tuple[bytes, int, float]:
+    """Speed/pedal traffic in every frame object kind: CAN_MESSAGE (v1 and v2 headers, 10 µs
+    and ns stamps), CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64 of ``fd_lengths``, remote
+    frames of each kind and CAN_ERROR_EXT objects between them. ``pad_fd64``: FD_64 objects
+    padded to 4 bytes (python-can reads them unpadded, as their size says)."""
+    rng = np.random.default_rng(5)
+    out, t = [], 0.0
+    for k in range(count):
+        t = k * 0.004
+        ns, ident = int(round(t * 1e9)), (0xB4, 0x2C1, 0x25, 0x18FEF100 | 0x80000000)[k % 4]
+        payload = rng.integers(0, 256, 64, dtype=np.uint8).tobytes()
+        choice = k % 9
+        if choice == 0:
+            obj = blf_object(1, int(round(t * 1e5)), struct.pack("<HBBL8s", 1, 0, 8, ident, payload[:8]), flags=1)
+        elif choice == 1:
+            obj = blf_object(1, ns, struct.pack("<HBBL8s", 2, 0, 8, ident, payload[:8]), version=2)
+        elif choice == 2:
+            obj = blf_object(86, ns, struct.pack("<HBBL8sLBBxx", 1, 0, 8, ident, payload[:8], 111, 0, 0))
+        elif choice == 3:
+            obj = blf_object(1, ns, struct.pack("<HBBL8s", 1, 0x80, 8, ident, bytes(8)))  # remote
+        elif choice == 4:
+            valid = fd_lengths[k % len(fd_lengths)]
+            ident = ident if valid >= 8 else 0x98FEF100
+            obj = blf_object(100, ns, struct.pack("<HBBLLBBB5x64s", 1, 0, 15, ident, 0, 0, 1, valid, payload))
+        elif choice == 5:
+            obj = blf_object(100, ns, struct.pack("<HBBLLBBB5x64s", 1, 0x80, 8, ident, 0, 0, 0, 0, bytes(64)))
+        elif choice in (6, 7):
+            valid = fd_lengths[(k // 9) % len(fd_lengths)]
+            remote = 0x10 if choice == 7 and k % 2 else 0
+            ident = ident if valid >= 8 else 0x98FEF100  # short payloads on an id the database lacks
+            fixed = struct.pack("<BBBBLLLLLLLHBBL", 1, 15, valid, 0, ident, 0, 0x1000 | remote, 0, 0, 0, 0, 0, 0, 0, 0)
+            obj = blf_object(101, ns, fixed + payload[:valid])
+            if pad_fd64:
+                obj += b"\0" * (-len(obj) % 4)
+        else:
+            obj = blf_object(73, ns, bytes(64))  # CAN_ERROR_EXT: not a frame
+        out.append(obj + b"\0" * (len(obj) % 4 if obj[12] != 101 else 0))
+    return b"".join(out), count, t
+
+
+@pytest.mark.parametrize(
+    ("fd_lengths", "pad_fd64"),
+    [((12, 16, 20, 24, 32, 48, 64), True), ((0, 5, 8, 12, 33, 64), False)],
+    ids=["aligned", "unaligned"],
+)
+def test_blf_of_every_frame_object_kind_gives_the_reference_frames(tmp_path, monkeypatch, fd_lengths, pad_fd64):
+    """Objects of every kind and size in one stream, cut across containers and parse batches."""
+    monkeypatch.setattr(blf, "BUFFER_BYTES", 16 << 10)
+    stream, count, end = mixed_blf_stream(6000, fd_lengths, pad_fd64)
+    path = can_logs.write_blf_stream(tmp_path / "kinds.blf", stream, count, can_logs.START + end, step=5000)
+    frames = concat(list(iter_chunks(path)))
+    reference = read_frames(path)
+    dropped = sum(k % 9 in (3, 5, 8) or (k % 9 == 7 and k % 2 == 1) for k in range(6000))  # remote, error
+    assert len(frames) == len(reference) == 6000 - dropped
+    for name in ("t", "can_id", "extended", "length"):
+        assert np.array_equal(getattr(frames, name), getattr(reference, name)), name
+    width = max(frames.data.shape[1], reference.data.shape[1])
+    padded = [np.pad(f.data, ((0, 0), (0, width - f.data.shape[1]))) for f in (frames, reference)]
+    assert np.array_equal(*padded)
+    assert sorted(set(frames.length.tolist())) == sorted({8, *fd_lengths})
+    assert_same_as_reference(path)

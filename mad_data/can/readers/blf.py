@@ -26,13 +26,12 @@ except ImportError:  # pragma: no cover
 
 from mad_data.can.frames import FrameChunk
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
+from mad_data.can.readers.blf_objects import gather_aligned, gather_bytes, gather_uniform, u32
 from mad_data.core.errors import InputError
 
 FILE_HEADER = struct.Struct("<4sLBBBBBBBBQQLL8H8H")
 OBJECT_BASE = struct.Struct("<4sHHLL")
 LOG_CONTAINER = 10
-CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64 = 1, 86, 100, 101
-FD_LENGTHS = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64], np.int32)
 BUFFER_BYTES = 8 << 20  # inflate about this much before parsing (measured best of 2, 8, 32 MiB)
 #: threads inflating containers side by side (zlib releases the GIL)
 THREADS = 2
@@ -203,23 +202,6 @@ class _NoPool:
         return False
 
 
-def _u16(buf, at):
-    return buf[at].astype(np.uint32) | (buf[at + 1].astype(np.uint32) << 8)
-
-
-def _u32(buf, at):
-    return (
-        buf[at].astype(np.uint32)
-        | (buf[at + 1].astype(np.uint32) << 8)
-        | (buf[at + 2].astype(np.uint32) << 16)
-        | (buf[at + 3].astype(np.uint32) << 24)
-    )
-
-
-def _u64(buf, at):
-    return _u32(buf, at).astype(np.uint64) | (_u32(buf, at + 4).astype(np.uint64) << np.uint64(32))
-
-
 def _positions(path: Path, buf: np.ndarray, base: int, final: bool) -> tuple[np.ndarray, int]:
     """Start offsets of the whole objects in ``buf`` and the bytes they use up."""
     n = buf.size
@@ -229,7 +211,7 @@ def _positions(path: Path, buf: np.ndarray, base: int, final: bool) -> tuple[np.
     hits = hits[hits + OBJECT_BASE.size <= n]
     if hits.size == 0:
         return hits, 0
-    size = _u32(buf, hits + 8).astype(np.int64)
+    size = u32(buf, hits + 8).astype(np.int64)
     ends = hits + size
     following = np.searchsorted(hits, ends)  # first hit at or after each object's end
     nxt = np.where(following < hits.size, hits[np.minimum(following, hits.size - 1)], n)
@@ -240,10 +222,10 @@ def _positions(path: Path, buf: np.ndarray, base: int, final: bool) -> tuple[np.
     pointed[targets] = True
     keep = hits[pointed & chains]
     # verify: every kept object's successor is the next kept object
-    keep_ends = keep + _u32(buf, keep + 8).astype(np.int64)
+    keep_ends = keep + u32(buf, keep + 8).astype(np.int64)
     if keep.size and (keep[0] != 0 or np.any((keep[1:] - keep_ends[:-1] >= 4) | (keep[1:] < keep_ends[:-1]))):
         keep = _walk(path, buf, base)
-        keep_ends = keep + _u32(buf, keep + 8).astype(np.int64)
+        keep_ends = keep + u32(buf, keep + 8).astype(np.int64)
     whole = keep_ends <= n
     keep, keep_ends = keep[whole], keep_ends[whole]
     used = int(keep_ends[-1]) if keep.size else 0
@@ -338,7 +320,7 @@ def _parse_stream(
             if used < n and np.any(np.frombuffer(stream[used:], np.uint8) != 0):
                 raise InputError(path, f"truncated BLF: an object at stream offset {base + used} is cut off")
             used = n
-        return _gather_uniform(path, words, padded, at, table.shape[1], start, frames), used
+        return gather_uniform(path, words, padded, at, table.shape[1], start, frames), used
     at = _aligned_positions(words, n)
     if at is None:
         buf = np.frombuffer(stream, np.uint8)
@@ -355,145 +337,7 @@ def _parse_stream(
     if at.size > 1 and at[0] == 0:
         stride = int(at[1] - at[0])
         if stride % 4 == 0 and np.all(np.diff(at) == stride):  # one kind of object throughout
-            return _gather_uniform(path, words, padded, at, stride // 4, start, frames), used
+            return gather_uniform(path, words, padded, at, stride // 4, start, frames), used
     if at.size and np.all(at % 4 == 0):
-        return _gather_aligned(path, words, padded, at, start, frames), used
-    return _gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames), used
-
-
-def _gather_uniform(
-    path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, stride: int, start: float, frames: int
-) -> FrameChunk:
-    """Objects of one size one after the other: the stream is a table, read column by column."""
-    n = at.size
-    table = words[: n * stride].reshape(n, stride)
-    header_size = int(table[0, 1] & 0xFFFF)
-    kinds = table[:, 3]
-    versions = table[:, 1] >> 16
-    if not (
-        np.all(kinds == kinds[0])
-        and kinds[0] in (CAN_MESSAGE, CAN_MESSAGE2)
-        and np.all(versions == versions[0])
-        and versions[0] in (1, 2)
-        and np.all((table[:, 1] & 0xFFFF) == header_size)
-    ):
-        return _gather_aligned(path, words, padded, at, start, frames)
-    flags = table[:, 4]
-    stamp = (table[:, 6].astype(np.uint64) | (table[:, 7].astype(np.uint64) << np.uint64(32))).astype(np.float64)
-    ten_microseconds = flags == 1
-    if not ten_microseconds.any():
-        t = stamp * 1e-9 + start
-    elif ten_microseconds.all():
-        t = stamp * 1e-5 + start
-    else:
-        t = start + np.where(ten_microseconds, stamp * 1e-5, stamp * 1e-9)
-    body = header_size // 4
-    first = table[:, body]
-    channel = (first & 0xFFFF).astype(np.int32)
-    length = np.minimum((first >> 24).astype(np.int32), 8)
-    raw_id = table[:, body + 1]
-    data = np.ascontiguousarray(table[:, body + 2 : body + 4]).view(np.uint8).reshape(n, 8)
-    if not np.all(length == 8):
-        data = data.copy()
-        data[np.arange(8)[None, :] >= length[:, None]] = 0
-    remote = (first & 0x800000) != 0
-    chunk = FrameChunk(
-        t,
-        raw_id & 0x1FFFFFFF,
-        (raw_id & 0x80000000) != 0,
-        channel,
-        length,
-        data,
-        np.arange(frames, frames + n, dtype=np.int64),
-        where_kind="frame",
-    )
-    if remote.any():
-        chunk = chunk.take(~remote)
-        chunk.where = np.arange(frames, frames + len(chunk), dtype=np.int64)
-    return chunk
-
-
-def _gather_aligned(
-    path: Path, words: np.ndarray, padded: bytes, at: np.ndarray, start: float, frames: int
-) -> FrameChunk:
-    """Fields of objects on 4-byte boundaries, read as 32-bit words."""
-    w = at // 4
-    head = words[w + 1]
-    header_size = (head & 0xFFFF).astype(np.int64)
-    version = head >> 16
-    kind = words[w + 3]
-    wanted = np.isin(kind, (CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64)) & np.isin(version, (1, 2))
-    if not wanted.all():
-        w, header_size, kind, at = w[wanted], header_size[wanted], kind[wanted], at[wanted]
-    flags = words[w + 4]
-    stamp = (words[w + 6].astype(np.uint64) | (words[w + 7].astype(np.uint64) << np.uint64(32))).astype(np.float64)
-    t = start + np.where(flags == 1, stamp * 1e-5, stamp * 1e-9)
-    body = w + header_size // 4
-    classic = (kind == CAN_MESSAGE) | (kind == CAN_MESSAGE2)
-    if classic.all():
-        first = words[body]
-        channel = (first & 0xFFFF).astype(np.int32)
-        remote = (first & 0x800000) != 0
-        length = np.minimum((first >> 24).astype(np.int32), 8)
-        raw_id = words[body + 1]
-        payload = np.empty((at.size, 2), "<u4")
-        payload[:, 0] = words[body + 2]
-        payload[:, 1] = words[body + 3]
-        data = payload.view(np.uint8).reshape(at.size, 8).copy()
-        data[np.arange(8)[None, :] >= length[:, None]] = 0
-        keep = ~remote
-        count = int(keep.sum())
-        return FrameChunk(
-            t[keep],
-            (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
-            ((raw_id & 0x80000000) != 0)[keep],
-            channel[keep],
-            length[keep],
-            data[keep],
-            np.arange(frames, frames + count, dtype=np.int64),
-            where_kind="frame",
-        )
-    return _gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames)
-
-
-def _gather_bytes(path: Path, buf: np.ndarray, at: np.ndarray, start: float, frames: int) -> FrameChunk:
-    """Fields of objects anywhere in the stream, byte by byte (CAN FD, unaligned writers)."""
-    header_size = _u16(buf, at + 4).astype(np.int64)
-    version = _u16(buf, at + 6)
-    kind = _u32(buf, at + 12)
-    wanted = np.isin(kind, (CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE, CAN_FD_MESSAGE_64)) & np.isin(version, (1, 2))
-    at, header_size, kind = at[wanted], header_size[wanted], kind[wanted]
-    flags = _u32(buf, at + 16)
-    stamp = _u64(buf, at + 24).astype(np.float64)
-    t = start + np.where(flags == 1, stamp * 1e-5, stamp * 1e-9)
-    body = at + header_size
-    classic = (kind == CAN_MESSAGE) | (kind == CAN_MESSAGE2)
-    fd = kind == CAN_FD_MESSAGE
-    fd64 = kind == CAN_FD_MESSAGE_64
-    channel = np.where(fd64, buf[body].astype(np.uint32), _u16(buf, body)).astype(np.int32)
-    raw_id = _u32(buf, body + 4)
-    msg_flags = buf[body + 2]
-    dlc = np.where(fd64, buf[body + 1], buf[body + 3]).astype(np.int64)
-    remote = np.where(classic | fd, (msg_flags & 0x80) != 0, (_u32(buf, body + 12) & 0x10) != 0)
-    length = np.where(classic, np.minimum(dlc, 8), 0)
-    length = np.where(fd, buf[body + 14].astype(np.int64), length)  # valid data bytes
-    length = np.where(fd64, buf[body + 2].astype(np.int64), length)
-    width = 8 if not np.any(fd | fd64) else 64
-    data_at = np.where(classic, body + 8, np.where(fd, body + 20, body + 40))
-    object_end = at + _u32(buf, at + 8).astype(np.int64)
-    index = data_at[:, None] + np.arange(width)
-    inside = (np.arange(width)[None, :] < length[:, None]) & (index < object_end[:, None]) & (index < buf.size)
-    data = np.zeros(index.shape, np.uint8)
-    data[inside] = buf[index[inside]]
-    keep = ~remote
-    count = int(keep.sum())
-    return FrameChunk(
-        t[keep],
-        (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
-        ((raw_id & 0x80000000) != 0)[keep],
-        channel[keep],
-        length[keep].astype(np.int32),
-        data[keep],
-        np.arange(frames, frames + count, dtype=np.int64),
-        where_kind="frame",
-    )
+        return gather_aligned(path, words, padded, at, start, frames), used
+    return gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames), used
