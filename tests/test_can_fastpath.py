@@ -264,3 +264,40 @@ def test_blf_of_every_frame_object_kind_gives_the_reference_frames(tmp_path, mon
     assert np.array_equal(*padded)
     assert sorted(set(frames.length.tolist())) == sorted({8, *fd_lengths})
     assert_same_as_reference(path)
+
+
+def asc_fd_line(t: float, ident: str, dlc: int, payload: bytes, name: str = "", sep: str = " ") -> str:
+    data = sep.join(f"{b:02X}" for b in payload)
+    return (
+        f"{t:11.6f} CANFD   2 Rx {ident:>10}  {name:>32} 1 0 {dlc:x} {len(payload):2d} {data}"
+        "   102203  130   303000 b0000a80 46500250 460a0250 20011736 20010205"
+    )
+
+
+def test_asc_fd_lines_of_every_length_in_bulk_and_the_odd_ones_one_by_one(tmp_path, monkeypatch):
+    """CAN FD lines of every DLC (0-64 bytes) on defined and undefined ids are parsed in bulk;
+    a symbolic name or double spaces between bytes go line by line, with the same frames."""
+    lengths = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64]
+    lines = ASC_HEAD + ["Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024"]
+    rng = np.random.default_rng(3)
+    for k in range(400):
+        lines += asc_frames(1, k * 0.1, 0.01, 15, 11)
+        dlc = k % 16
+        payload = bytes(rng.integers(0, 256, lengths[dlc], dtype=np.uint8))
+        ident = ("2C1", "B4", "1AAx", "18FEF100x")[k % 4] if dlc >= 8 else "1AAx"
+        odd = {"name": {"name": "PedalsFD"}, "spaces": {"sep": "  "}}.get(("", "", "", "name", "spaces")[k % 5], {})
+        lines.append(asc_fd_line(k * 0.1 + 0.05, ident, dlc, payload, **odd))
+    path = write(tmp_path, "fd-lengths.asc", lines)
+    one_by_one = []
+    original = asc._parse_fd
+    monkeypatch.setattr(asc, "_parse_fd", lambda text: one_by_one.append(text) or original(text))
+    frames = concat(list(iter_chunks(path)))
+    reference = read_frames(path)
+    assert len(frames) == len(reference) == 1200 - 25  # an FD line without data is a remote frame
+    odd = sum(k % 5 == 3 or (k % 5 == 4 and lengths[k % 16] > 1) for k in range(400))
+    assert len(one_by_one) == odd == 150  # the named lines, and the double-spaced ones of 2+ bytes
+    for name in ("t", "can_id", "extended", "length"):
+        assert np.array_equal(getattr(frames, name), getattr(reference, name)), name
+    assert np.array_equal(frames.data, reference.data)
+    assert sorted(set(frames.length.tolist())) == lengths[1:]
+    assert_same_as_reference(path)

@@ -1,7 +1,8 @@
 """Vector ASC, parsed straight into arrays.
 
 Classic CAN frame lines (``<time> <channel> <id>[x] Rx|Tx d <dlc> <bytes…>``) are parsed in
-bulk with numpy; CAN FD lines one by one (they are rare and their columns vary); header, comment
+bulk with numpy, CAN FD lines in their usual form too (:mod:`mad_data.can.readers.asc_fd`), the
+others one by one; header, comment
 and event lines are recognised and skipped; anything else is a bad line. Times are relative to
 the ``Begin Triggerblock`` date, read as UTC (see :func:`asc_start`).
 
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, from_rows, merge
+from mad_data.can.readers.asc_fd import fd_lines
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
     HEX,
@@ -26,6 +28,7 @@ from mad_data.can.readers.text import (
     block_lines,
     check_line_lengths,
     digits_value,
+    frames_of,
     gather,
     layout_frames,
     line_tokens,
@@ -200,7 +203,7 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     n = line_start.size
     length = line_end - line_start
     space = np.uint8(32)
-    ok = (col[layout.dot] == 46) & (length >= layout.dlc + 1)
+    ok = col[layout.dot] == 46
     # time: digits, possibly grown leftwards into the leading spaces (``  7.5`` in ``123.5``'s place)
     value = col[: layout.dot] - np.uint8(48)
     is_digit = value < 10
@@ -216,8 +219,10 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     channel = digits_value(value).astype(np.int64)
     # ``<time> <channel>  ErrorFrame``: recognised here, dropped as python-can drops it
     error = np.zeros(n, bool)
-    if layout.id_start + 10 <= head:
-        error = ok & np.all((col[layout.id_start : layout.id_start + 10] | np.uint8(0x20)) == _ERROR_FRAME, axis=0)
+    if layout.id_start + 10 <= head:  # (a line shorter than a frame line's head)
+        error = ok & (length >= layout.id_start + 10)
+        error &= np.all((col[layout.id_start : layout.id_start + 10] | np.uint8(0x20)) == _ERROR_FRAME, axis=0)
+    ok &= length >= layout.dlc + 1
     # id: 1-8 hex digits, an optional x, then spaces up to the direction
     field = col[layout.id_start : layout.direction]
     width = field.shape[0]
@@ -298,6 +303,10 @@ def _parse_block(
         lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
         origin,
     )
+    if rest.size:  # CAN FD lines in the usual form, in bulk
+        fd, rest = fd_lines(buf, line_start, line_end, rest, numbers, origin)
+        if fd is not None and len(fd):
+            chunk = merge(chunk, fd)
     if rest.size:
         if rest.size <= ONE_BY_ONE:  # headers, events, CAN FD, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
@@ -381,15 +390,7 @@ def _parse_general(path: Path, block: bytes, first_line: int, origin: float, onl
     leftover = selected.copy()
     leftover[good] = False
     leftover &= count > 0
-    chunk = FrameChunk(
-        t[ok] + origin,
-        can_id[ok].astype(np.uint32),
-        extended[ok],
-        channel[ok].astype(np.int32),
-        dlc[ok].astype(np.int32),
-        data[ok],
-        numbers[good],
-    )
+    chunk = frames_of((t, channel, can_id, extended, dlc, data, None), ok, numbers[good], origin)
     extra = _other_lines(path, block, tokens.line_start, np.flatnonzero(leftover), numbers, origin)
     if extra is not None:
         chunk = merge(chunk, extra)
@@ -409,6 +410,8 @@ def _other_lines(path, block, line_start, rows, numbers, origin):
         line = int(numbers[row])
         if FD.match(text):
             parsed = _parse_fd(text)
+            if parsed == "remote":
+                continue
             if parsed is None:
                 bad.append(InputError(path, f"not a CAN FD frame line: {text[:60]!r}", line=line))
             else:
@@ -438,6 +441,8 @@ def _parse_fd(text: str):
             rest = rest[1:]
         dlc = int(rest[2], 16)
         length = int(rest[3])
+        if length == 0:
+            return "remote"  # as python-can reads a CAN FD line without data
         payload = bytes(int(b, 16) for b in rest[4 : 4 + length])
     except (ValueError, IndexError):
         return None

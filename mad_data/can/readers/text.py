@@ -113,7 +113,8 @@ def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: li
     while rest.size and len(tried) < MAX_ATTEMPTS:
         layout = layouts[0] if layouts and not tried else None
         if layout is None:
-            for row in rest[:50].tolist():
+            # the first lines left, and lines spread over the rest (the first may all be events)
+            for row in np.concatenate((rest[:50], rest[50 :: max(1, rest.size // 50)])).tolist():
                 layout = learn(block[line_start[row] : line_end[row]])
                 if layout is not None and layout not in tried:
                     break
@@ -139,29 +140,43 @@ def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, lear
     frames), in line order, times plus ``origin``. When the first layout fits every line (the
     usual case) its arrays are the chunk as they are."""
     passes = by_layouts(block, line_start, line_end, rest, layouts, learn, apply)
-    out = None
+    fitted = []  # (rows, ok, fields) of the passes that fitted lines
     while True:
         try:
-            rows, ok, (t, channel, ident, extended, length, data, frame) = next(passes)
+            rows, ok, fields = next(passes)
         except StopIteration as done:
             left = rest[:0] if done.value is None else done.value
             break
-        if out is None and rows.size == rest.size and ok.all():
+        if not fitted and rows.size == rest.size and ok.all():
+            frame = fields[6]
             keep = slice(None) if frame.all() else np.flatnonzero(frame)
-            chunk = FrameChunk(
-                t[keep] + origin,
-                ident[keep].astype(np.uint32),
-                extended[keep],
-                channel[keep].astype(np.int32),
-                length[keep].astype(np.int32),
-                data[keep],
-                numbers[rows[keep]],
-            )
-            return chunk, rest[:0]
-        out = out or Assembly(line_start.size)
+            return frames_of(fields, keep, numbers[rows[keep]], origin), rest[:0]
+        if ok.any():
+            fitted.append((rows, ok, fields))
+    if len(fitted) == 1:  # one layout, and lines it leaves (CAN FD, events): no assembly needed
+        rows, ok, fields = fitted[0]
+        keep = np.flatnonzero(ok & fields[6])
+        return frames_of(fields, keep, numbers[rows[keep]], origin), left
+    out = Assembly(line_start.size)
+    for rows, ok, (t, channel, ident, extended, length, data, frame) in fitted:
         take = ok & frame
         out.put(rows[take], t[take] + origin, ident[take], extended[take], channel[take], length[take], data[take])
-    return (out.chunk(numbers) if out is not None else Assembly(0).chunk(numbers[:0])), left
+    return out.chunk(numbers), left
+
+
+def frames_of(fields, keep, where: np.ndarray, origin: float) -> FrameChunk:
+    """The chunk of rows ``keep`` of ``(t, channel, id, extended, length, data, _)``, times plus
+    ``origin``."""
+    t, channel, ident, extended, length, data, _ = fields
+    return FrameChunk(
+        t[keep] + origin,
+        ident[keep].astype(np.uint32),
+        extended[keep],
+        channel[keep].astype(np.int32),
+        length[keep].astype(np.int32),
+        data[keep],
+        where,
+    )
 
 
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
