@@ -222,7 +222,6 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     if layout.id_start + 10 <= head:  # (a line shorter than a frame line's head)
         error = ok & (length >= layout.id_start + 10)
         error &= np.all((col[layout.id_start : layout.id_start + 10] | np.uint8(0x20)) == _ERROR_FRAME, axis=0)
-    ok &= length >= layout.dlc + 1
     # id: 1-8 hex digits, an optional x, then spaces up to the direction
     field = col[layout.id_start : layout.direction]
     width = field.shape[0]
@@ -242,6 +241,7 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     # a remote frame, ``r`` where data frames have ``d``: recognised, dropped
     remote = ok & ((col[layout.d] | np.uint8(0x20)) == 114) & (col[layout.d - 1] == space)
     remote &= (col[layout.d + 1] <= space) & (length > layout.d)
+    ok &= length >= layout.dlc + 1  # (remote and error lines are shorter)
     ok &= (col[layout.d] == 100) & (col[layout.d - 1] == space) & (col[layout.d + 1] == space)
     dlc = (col[layout.dlc] - np.uint8(48)).astype(np.int64)
     ok &= (dlc <= 8) & (col[layout.dlc + 1] <= space)
