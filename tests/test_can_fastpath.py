@@ -301,3 +301,30 @@ def test_asc_fd_lines_of_every_length_in_bulk_and_the_odd_ones_one_by_one(tmp_pa
     assert np.array_equal(frames.data, reference.data)
     assert sorted(set(frames.length.tolist())) == lengths[1:]
     assert_same_as_reference(path)
+
+
+def test_candump_fd_frames_of_every_length_in_bulk(tmp_path, small_blocks, monkeypatch):
+    """``id##<flags><data>`` of every CAN FD length among classic frames, remote and error frames:
+    parsed by the column layout, not line by line, and equal to python-can's reading."""
+    lengths = [1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64]
+    rng = np.random.default_rng(4)
+    lines = []
+    for k in range(600):
+        t = 1717405200.0 + k * 0.01
+        lines.append(f"({t:.6f}) can0 0B4#{(k * 7) % 256:02X}{k % 256:02X}000000000000")
+        size = lengths[k % len(lengths)]
+        ident = ("2C1", "0B4", "18FEF100")[k % 3] if size >= 8 else "1AA"
+        payload = bytes(rng.integers(0, 256, size, dtype=np.uint8)).hex().upper()
+        lines.append(f"({t + 0.001:.6f}) can1 {ident}##{k % 4}{payload}")
+        lines.append(f"({t + 0.002:.6f}) can0 2C1#R")
+        lines.append(f"({t + 0.003:.6f}) can0 20000080#0000000000000000")
+    path = write(tmp_path, "fd.log", lines)
+    monkeypatch.setattr(candump, "_slow_lines", None)  # never reached
+    frames = concat(list(iter_chunks(path)))
+    reference = read_frames(path)
+    assert len(frames) == len(reference) == 1200
+    for name in ("t", "can_id", "extended", "length"):
+        assert np.array_equal(getattr(frames, name), getattr(reference, name)), name
+    assert np.array_equal(frames.data, reference.data)
+    assert sorted(set(frames.length.tolist())) == lengths
+    assert_same_as_reference(path)

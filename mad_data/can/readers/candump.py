@@ -1,7 +1,8 @@
 """candump ``-l`` logs (``(1700000000.123456) can0 123#DEADBEEF``), parsed straight into arrays.
 
-Classic frames go through numpy in bulk; CAN FD frames (``id##<flags><data>``), remote frames
-(``id#R``) and anything unusual are handled line by line.
+Classic and CAN FD frames (``id##<flags><data>``) go through numpy in bulk, remote frames
+(``id#R``) and error frames are recognised there and dropped; anything unusual is handled line
+by line.
 """
 
 from __future__ import annotations
@@ -137,14 +138,19 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     first_payload = buf[line_start + hash_at + 1]
     second = buf[line_start + hash_at + 2] - np.uint8(48)
     remote = ok & (first_payload == 82) & ((digits == 1) | ((digits == 2) & (second < 10)))
-    ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
-    # a data frame, not ``##`` (CAN FD, the slow way); an error frame (SocketCAN's error flag and
+    # CAN FD, ``##<flags><data>``: up to 64 bytes (flags as python-can reads them, a decimal digit)
+    fd = (first_payload == 35) & (DIGIT[buf[line_start + hash_at + 2]] < 10) & (digits >= 2)
+    fd_digits = digits - 2
+    ok &= np.where(fd, (fd_digits <= 128) & (fd_digits % 2 == 0), (digits >= 0) & (digits <= 16) & (digits % 2 == 0))
+    # a data frame (``#R`` is remote, ``#r`` no frame); an error frame (SocketCAN's error flag and
     # bus-error class in the id, ``20000080#…``) is checked as one and dropped
-    ok &= (digits == 0) | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
+    ok &= (digits == 0) | fd | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
     error = (ident & np.uint64(_ERROR_FLAG | _BUS_ERROR)) == np.uint64(_ERROR_FLAG | _BUS_ERROR)
     ok &= (ident <= np.uint64(0x1FFFFFFF)) | (error & (ident <= np.uint64(0x3FFFFFFF)))
-    dlc = np.clip(digits // 2, 0, 8)
-    wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
+    dlc = np.where(fd, fd_digits // 2, np.clip(digits // 2, 0, 8))
+    wanted = ok if keep is None else ok & keep(ident, extended)
+    fd_rows = np.flatnonzero(wanted & fd)
+    wanted = np.flatnonzero(wanted & ~fd)
     payload = hex_bytes(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16))
     if np.all(dlc[wanted] == 8):  # every wanted frame 8 bytes long (the usual case)
         ok[wanted] = np.all(payload < 256, axis=1)
@@ -152,8 +158,15 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
         unused = np.arange(8)[None, :] >= dlc[wanted][:, None]
         ok[wanted] = np.all(unused | (payload < 256), axis=1)
         payload[unused] = 0
-    data = np.zeros((n, 8), np.uint8)
-    data[wanted] = payload
+    width = max(8, int(dlc[fd_rows].max()) if fd_rows.size else 0)
+    data = np.zeros((n, width), np.uint8)
+    data[wanted, :8] = payload
+    if fd_rows.size:  # the FD payloads, as wide as the longest
+        payload = hex_bytes(gather(buf, line_start[fd_rows] + hash_at[fd_rows] + 3, 2 * width))
+        unused = np.arange(width)[None, :] >= dlc[fd_rows][:, None]
+        ok[fd_rows] = np.all(unused | (payload < 256), axis=1)
+        payload[unused] = 0
+        data[fd_rows] = payload
     frame = ~error & ~remote
     ok |= remote
     return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data, frame)

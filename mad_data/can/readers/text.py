@@ -79,6 +79,10 @@ class Assembly:
         self.data = np.zeros((lines, 8), np.uint8)
 
     def put(self, rows, t, can_id, extended, channel, length, data) -> None:
+        if data.shape[1] > self.data.shape[1]:  # CAN FD payloads: widen
+            self.data = np.pad(self.data, ((0, 0), (0, data.shape[1] - self.data.shape[1])))
+        elif data.shape[1] < self.data.shape[1]:
+            data = np.pad(data, ((0, 0), (0, self.data.shape[1] - data.shape[1])))
         self.found[rows] = True
         self.t[rows], self.can_id[rows], self.extended[rows] = t, can_id, extended
         self.channel[rows], self.length[rows], self.data[rows] = channel, length, data
