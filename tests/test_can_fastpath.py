@@ -328,3 +328,19 @@ def test_candump_fd_frames_of_every_length_in_bulk(tmp_path, small_blocks, monke
     assert np.array_equal(frames.data, reference.data)
     assert sorted(set(frames.length.tolist())) == lengths
     assert_same_as_reference(path)
+
+
+def test_candump_interfaces_of_varying_width_in_one_layout_pass(tmp_path, monkeypatch):
+    ifaces = ["vcan0", "vcan5", "vcan10", "can123", "x", "slcan2"]
+    lines = [
+        f"({k * 0.01:.6f}) {ifaces[k % len(ifaces)]} {('0B4', '2C1', '18FEF100')[k % 3]}#{k % 256:02x}{(k * 5) % 256:02x}"
+        "000000000000"
+        for k in range(3000)
+    ]
+    path = write(tmp_path, "ifaces.log", lines)
+    monkeypatch.setattr(candump, "_slow_lines", None)  # never reached
+    monkeypatch.setattr(candump, "_parse_general", None)
+    frames = concat(list(iter_chunks(path)))
+    assert len(frames) == 3000
+    assert frames.channel[:6].tolist() == [0, 5, 10, 123, -1, 2]
+    assert_same_as_reference(path)

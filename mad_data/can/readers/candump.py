@@ -48,6 +48,8 @@ _ERROR_FLAG, _BUS_ERROR = 0x20000000, 0x80
 ONE_BY_ONE = 2000
 #: bytes of text parsed at a time
 BLOCK_BYTES = 1 << 20
+#: characters an interface name may be longer than the one its layout was learnt from
+IFACE_SLACK = 8
 
 
 def line_problem(text: str) -> str | None:
@@ -83,10 +85,6 @@ class Layout:
     decimals: int
     iface: tuple[int, int]
 
-    @property
-    def width(self) -> int:
-        return self.iface[1] + 10  # up to the ``#`` after an 8-digit id
-
 
 def _layout_of(text: bytes) -> Layout | None:
     match = re.match(
@@ -100,26 +98,34 @@ def _layout_of(text: bytes) -> Layout | None:
 def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     """``(ok, (time, channel, id, extended, length, data))`` of every line, ok where it fits:
     one pass for every id width (see the ASC reader's for the method)."""
-    col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
+    first, fixed = layout.iface
+    col = np.ascontiguousarray(gather(buf, line_start, fixed + 10).T)
     n = line_start.size
-    end = layout.iface[1]
     ok = (col[0] == 40) & (col[layout.dot] == 46) & (col[layout.dot + 1 + layout.decimals] == 41)
-    ok &= (col[layout.iface[0] - 1] == 32) & (col[end] == 32)
+    ok &= col[first - 1] == 32
     value = col[1 : layout.dot] - np.uint8(48)
     ok &= (value < 10).all(axis=0)
     whole = digits_value(value)
     value = col[layout.dot + 1 : layout.dot + 1 + layout.decimals] - np.uint8(48)
     ok &= (value < 10).all(axis=0)
     fraction = digits_value(value)
-    # interface: any non-space characters; its trailing digits are the channel
-    iface = col[layout.iface[0] : end]
-    ok &= np.all(iface > 32, axis=0)
-    channel = _channels_of(iface)
+    # interface: non-space characters up to the first space; its trailing digits are the channel
+    if np.all(col[fixed] == 32) and np.all(col[first:fixed] > 32):  # the layout's width throughout
+        end, rest = fixed, col[fixed : fixed + 10]
+        channel = _channels_of(col[first:fixed])
+    else:  # widths that differ from line to line (``vcan5``, ``vcan10``)
+        iface = np.ascontiguousarray(gather(buf, line_start + first, fixed - first + IFACE_SLACK + 1).T)
+        blank = iface <= 32
+        width = np.argmax(blank, axis=0)
+        ok &= blank.any(axis=0) & (width >= 1) & (iface[width, np.arange(n)] == 32)
+        end = first + width
+        rest = np.ascontiguousarray(gather(buf, line_start + end, 10).T)
+        channel = _channels_varying(iface, width)
     # id: 3 or 8 hex digits, then ``#``
-    value = np.take(HEX, col[end + 1 : end + 9])
+    value = np.take(HEX, rest[1:9])
     is_hex = value < 16
-    short = col[end + 4] == 35
-    ok &= is_hex[:3].all(axis=0) & (short | (is_hex[3:].all(axis=0) & (col[end + 9] == 35)))
+    short = rest[4] == 35
+    ok &= is_hex[:3].all(axis=0) & (short | (is_hex[3:].all(axis=0) & (rest[9] == 35)))
     value = np.where(is_hex, value, np.uint8(0)).astype(np.uint32)
     ident = np.zeros(n, np.uint32)
     for k in range(8):  # a short id's payload digits fall in the low bits, shifted out below
@@ -170,6 +176,17 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     frame = ~error & ~remote
     ok |= remote
     return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data, frame)
+
+
+def _channels_varying(iface: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """:func:`_channels_of` for interface columns of ``width`` characters each (the rest of a
+    column is not the interface's), one width at a time."""
+    channel = np.full(iface.shape[1], -1, np.int64)
+    for size in np.unique(width).tolist():
+        if size:
+            rows = np.flatnonzero(width == size)
+            channel[rows] = _channels_of(iface[:size, rows])
+    return channel
 
 
 def _channels_of(iface: np.ndarray) -> np.ndarray:
