@@ -131,16 +131,35 @@ def concat(chunks: list[FrameChunk]) -> FrameChunk:
 
 
 def merge(a: FrameChunk, b: FrameChunk) -> FrameChunk:
-    """The frames of two chunks of one text block, back in line order."""
-    both = concat([a, b])
-    order = np.argsort(both.where, kind="stable")
+    """The frames of two chunks of one text block, back in line order (each chunk in line
+    order already: ``b``'s frames are slotted in by a binary search, not a sort)."""
+    if not (np.all(a.where[1:] >= a.where[:-1]) and np.all(b.where[1:] >= b.where[:-1])):
+        both = concat([a, b])
+        return both.take(np.argsort(both.where, kind="stable"))
+    n = len(a) + len(b)
+    into = np.searchsorted(a.where, b.where, side="right") + np.arange(len(b))
+    from_b = np.zeros(n, bool)
+    from_b[into] = True
+    from_a = ~from_b
+    width = max(a.data.shape[1], b.data.shape[1])
+
+    def slotted(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        out = np.zeros((n, width) if x.ndim == 2 else n, np.result_type(x, y))
+        if x.ndim == 2:
+            out[from_a, : x.shape[1]] = x
+            out[into, : y.shape[1]] = y
+        else:
+            out[from_a] = x
+            out[into] = y
+        return out
+
     return FrameChunk(
-        both.t[order],
-        both.can_id[order],
-        both.extended[order],
-        both.channel[order],
-        both.length[order],
-        both.data[order],
-        both.where[order],
-        both.bad,
+        slotted(a.t, b.t),
+        slotted(a.can_id, b.can_id),
+        slotted(a.extended, b.extended),
+        slotted(a.channel, b.channel),
+        slotted(a.length, b.length),
+        slotted(a.data, b.data),
+        slotted(a.where, b.where),
+        a.bad + b.bad,
     )

@@ -303,16 +303,17 @@ def _parse_block(
         lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
         origin,
     )
-    if rest.size:  # CAN FD lines in the usual form, in bulk
-        fd, rest = fd_lines(buf, line_start, line_end, rest, numbers, origin)
-        if fd is not None and len(fd):
-            chunk = merge(chunk, fd)
+    if rest.size == 0:
+        return (chunk, line_start.size) if count_lines else chunk
+    fd, rest = fd_lines(buf, line_start, line_end, rest, numbers, origin)  # CAN FD lines, in bulk
     if rest.size:
-        if rest.size <= ONE_BY_ONE:  # headers, events, CAN FD, the odd line: one by one
+        if rest.size <= ONE_BY_ONE:  # headers, events, odd CAN FD lines, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
         else:
             general = _parse_general(path, block, first_line, origin, rest)
-        chunk = merge(chunk, general)
+        fd = general if fd is None else merge(fd, general)  # the few lines left first, then the block's
+    if fd is not None:
+        chunk = merge(chunk, fd)
     return (chunk, line_start.size) if count_lines else chunk
 
 

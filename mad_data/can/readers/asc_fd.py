@@ -28,9 +28,8 @@ def fd_lines(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, rows
     if rows.size == 0:
         return None, rows
     head = gather(buf, line_start[rows], 32)
-    candidate = np.zeros(rows.size, bool)
-    for at in range(32 - 5):
-        candidate |= np.all(head[:, at : at + 5] == _CANFD, axis=1)
+    candidate = (head[:, :-4] == 67) & (head[:, 1:-3] == 65) & (head[:, 2:-2] == 78)  # "CANFD" anywhere
+    candidate = np.any(candidate & (head[:, 3:-1] == 70) & (head[:, 4:] == 68), axis=1)
     if not candidate.all():
         chunk, left = (
             fd_lines(buf, line_start, line_end, rows[candidate], numbers, origin)

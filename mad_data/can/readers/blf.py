@@ -280,6 +280,9 @@ def _as_table(words: np.ndarray, n: int) -> np.ndarray | None:
     if count == 0:
         return None
     table = words[: count * stride].reshape(count, stride)
+    head = table[:256]  # a stream of mixed objects is told apart by its first few
+    if not (np.all(head[:, 0] == _MAGIC) and np.all(head[:, 2] == size)):
+        return None
     if not (np.all(table[:, 0] == _MAGIC) and np.all(table[:, 2] == size)):
         return None
     return table
