@@ -1,7 +1,8 @@
 """candump ``-l`` logs (``(1700000000.123456) can0 123#DEADBEEF``), parsed straight into arrays.
 
-Classic frames go through numpy in bulk; CAN FD frames (``id##<flags><data>``), remote frames
-(``id#R``) and anything unusual are handled line by line.
+Classic and CAN FD frames (``id##<flags><data>``) go through numpy in bulk, remote frames
+(``id#R``) and error frames are recognised there and dropped; anything unusual is handled line
+by line.
 """
 
 from __future__ import annotations
@@ -47,6 +48,8 @@ _ERROR_FLAG, _BUS_ERROR = 0x20000000, 0x80
 ONE_BY_ONE = 2000
 #: bytes of text parsed at a time
 BLOCK_BYTES = 1 << 20
+#: characters an interface name may be longer than the one its layout was learnt from
+IFACE_SLACK = 8
 
 
 def line_problem(text: str) -> str | None:
@@ -82,10 +85,6 @@ class Layout:
     decimals: int
     iface: tuple[int, int]
 
-    @property
-    def width(self) -> int:
-        return self.iface[1] + 10  # up to the ``#`` after an 8-digit id
-
 
 def _layout_of(text: bytes) -> Layout | None:
     match = re.match(
@@ -99,26 +98,34 @@ def _layout_of(text: bytes) -> Layout | None:
 def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     """``(ok, (time, channel, id, extended, length, data))`` of every line, ok where it fits:
     one pass for every id width (see the ASC reader's for the method)."""
-    col = np.ascontiguousarray(gather(buf, line_start, layout.width).T)
+    first, fixed = layout.iface
+    col = np.ascontiguousarray(gather(buf, line_start, fixed + 10).T)
     n = line_start.size
-    end = layout.iface[1]
     ok = (col[0] == 40) & (col[layout.dot] == 46) & (col[layout.dot + 1 + layout.decimals] == 41)
-    ok &= (col[layout.iface[0] - 1] == 32) & (col[end] == 32)
+    ok &= col[first - 1] == 32
     value = col[1 : layout.dot] - np.uint8(48)
     ok &= (value < 10).all(axis=0)
     whole = digits_value(value)
     value = col[layout.dot + 1 : layout.dot + 1 + layout.decimals] - np.uint8(48)
     ok &= (value < 10).all(axis=0)
     fraction = digits_value(value)
-    # interface: any non-space characters; its trailing digits are the channel
-    iface = col[layout.iface[0] : end]
-    ok &= np.all(iface > 32, axis=0)
-    channel = _channels_of(iface)
+    # interface: non-space characters up to the first space; its trailing digits are the channel
+    if np.all(col[fixed] == 32) and np.all(col[first:fixed] > 32):  # the layout's width throughout
+        end, rest = fixed, col[fixed : fixed + 10]
+        channel = _channels_of(col[first:fixed])
+    else:  # widths that differ from line to line (``vcan5``, ``vcan10``)
+        iface = np.ascontiguousarray(gather(buf, line_start + first, fixed - first + IFACE_SLACK + 1).T)
+        blank = iface <= 32
+        width = np.argmax(blank, axis=0)
+        ok &= blank.any(axis=0) & (width >= 1) & (iface[width, np.arange(n)] == 32)
+        end = first + width
+        rest = np.ascontiguousarray(gather(buf, line_start + end, 10).T)
+        channel = _channels_varying(iface, width)
     # id: 3 or 8 hex digits, then ``#``
-    value = np.take(HEX, col[end + 1 : end + 9])
+    value = np.take(HEX, rest[1:9])
     is_hex = value < 16
-    short = col[end + 4] == 35
-    ok &= is_hex[:3].all(axis=0) & (short | (is_hex[3:].all(axis=0) & (col[end + 9] == 35)))
+    short = rest[4] == 35
+    ok &= is_hex[:3].all(axis=0) & (short | (is_hex[3:].all(axis=0) & (rest[9] == 35)))
     value = np.where(is_hex, value, np.uint8(0)).astype(np.uint32)
     ident = np.zeros(n, np.uint32)
     for k in range(8):  # a short id's payload digits fall in the low bits, shifted out below
@@ -137,14 +144,19 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     first_payload = buf[line_start + hash_at + 1]
     second = buf[line_start + hash_at + 2] - np.uint8(48)
     remote = ok & (first_payload == 82) & ((digits == 1) | ((digits == 2) & (second < 10)))
-    ok &= (digits >= 0) & (digits <= 16) & (digits % 2 == 0)
-    # a data frame, not ``##`` (CAN FD, the slow way); an error frame (SocketCAN's error flag and
+    # CAN FD, ``##<flags><data>``: up to 64 bytes (flags as python-can reads them, a decimal digit)
+    fd = (first_payload == 35) & (DIGIT[buf[line_start + hash_at + 2]] < 10) & (digits >= 2)
+    fd_digits = digits - 2
+    ok &= np.where(fd, (fd_digits <= 128) & (fd_digits % 2 == 0), (digits >= 0) & (digits <= 16) & (digits % 2 == 0))
+    # a data frame (``#R`` is remote, ``#r`` no frame); an error frame (SocketCAN's error flag and
     # bus-error class in the id, ``20000080#…``) is checked as one and dropped
-    ok &= (digits == 0) | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
+    ok &= (digits == 0) | fd | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
     error = (ident & np.uint64(_ERROR_FLAG | _BUS_ERROR)) == np.uint64(_ERROR_FLAG | _BUS_ERROR)
     ok &= (ident <= np.uint64(0x1FFFFFFF)) | (error & (ident <= np.uint64(0x3FFFFFFF)))
-    dlc = np.clip(digits // 2, 0, 8)
-    wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
+    dlc = np.where(fd, fd_digits // 2, np.clip(digits // 2, 0, 8))
+    wanted = ok if keep is None else ok & keep(ident, extended)
+    fd_rows = np.flatnonzero(wanted & fd)
+    wanted = np.flatnonzero(wanted & ~fd)
     payload = hex_bytes(gather(buf, line_start[wanted] + hash_at[wanted] + 1, 16))
     if np.all(dlc[wanted] == 8):  # every wanted frame 8 bytes long (the usual case)
         ok[wanted] = np.all(payload < 256, axis=1)
@@ -152,11 +164,29 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
         unused = np.arange(8)[None, :] >= dlc[wanted][:, None]
         ok[wanted] = np.all(unused | (payload < 256), axis=1)
         payload[unused] = 0
-    data = np.zeros((n, 8), np.uint8)
-    data[wanted] = payload
+    width = max(8, int(dlc[fd_rows].max()) if fd_rows.size else 0)
+    data = np.zeros((n, width), np.uint8)
+    data[wanted, :8] = payload
+    if fd_rows.size:  # the FD payloads, as wide as the longest
+        payload = hex_bytes(gather(buf, line_start[fd_rows] + hash_at[fd_rows] + 3, 2 * width))
+        unused = np.arange(width)[None, :] >= dlc[fd_rows][:, None]
+        ok[fd_rows] = np.all(unused | (payload < 256), axis=1)
+        payload[unused] = 0
+        data[fd_rows] = payload
     frame = ~error & ~remote
     ok |= remote
     return ok, (whole + fraction / (10.0**layout.decimals), channel, ident, extended, dlc, data, frame)
+
+
+def _channels_varying(iface: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """:func:`_channels_of` for interface columns of ``width`` characters each (the rest of a
+    column is not the interface's), one width at a time."""
+    channel = np.full(iface.shape[1], -1, np.int64)
+    for size in np.unique(width).tolist():
+        if size:
+            rows = np.flatnonzero(width == size)
+            channel[rows] = _channels_of(iface[:size, rows])
+    return channel
 
 
 def _channels_of(iface: np.ndarray) -> np.ndarray:
