@@ -266,9 +266,15 @@ def write_blf_plain(path: Path, frames: dict) -> Path:
     128 KiB zlib containers, data frames only, channel 1."""
     keep = frames["kind"] == 0
     t = frames["t"][keep] + START
-    ident, extended, data = frames["id"][keep], frames["ext"][keep], frames["data"][keep, :8]
-    n = t.size
-    start_ms = int(START * 1000) / 1000
+    stream = can_message_objects(
+        t, frames["id"][keep], frames["ext"][keep], frames["data"][keep, :8], np.minimum(frames["dlc"][keep], 8)
+    )
+    return write_blf_stream(path, stream, t.size, float(t[-1]), 128 * 1024 - (128 * 1024) % 48)
+
+
+def can_message_objects(t, ident, extended, data, dlc) -> bytes:
+    """BLF CAN_MESSAGE objects (header v1, channel 1, timestamps in ns from :data:`START`'s
+    millisecond) of frames at Unix times ``t``, as one byte stream."""
     record = np.dtype(
         [
             ("sig", "S4"),
@@ -287,14 +293,14 @@ def write_blf_plain(path: Path, frames: dict) -> Path:
             ("data", "u1", (8,)),
         ]
     )
-    objects = np.zeros(n, record)
+    objects = np.zeros(t.size, record)
     objects["sig"], objects["hsize"], objects["hver"], objects["size"], objects["type"] = b"LOBJ", 32, 1, 48, 1
     objects["flags"] = 2
-    objects["ts"] = np.round((t - start_ms) * 1e9).astype(np.uint64)
-    objects["channel"], objects["dlc"] = 1, np.minimum(frames["dlc"][keep], 8)
+    objects["ts"] = np.round((t - int(START * 1000) / 1000) * 1e9).astype(np.uint64)
+    objects["channel"], objects["dlc"] = 1, dlc
     objects["id"] = (ident | np.where(extended, 0x80000000, 0)).astype(np.uint32)
     objects["data"] = data
-    return write_blf_stream(path, objects.tobytes(), n, float(t[-1]), 128 * 1024 - (128 * 1024) % 48)
+    return objects.tobytes()
 
 
 def write_blf_stream(path: Path, stream: bytes, objects: int, end_t: float, step: int = 128 * 1024) -> Path:

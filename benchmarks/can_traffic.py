@@ -5,18 +5,15 @@ uses :mod:`can_logs`."""
 
 from __future__ import annotations
 
-import struct
-import time
-import zlib
 from pathlib import Path
 
 import numpy as np
+from can_logs import START, can_message_objects, write_blf_stream  # beside this file
 
 from mad_data.can.bits import pack, to_raw
 
 REPO = Path(__file__).resolve().parents[1]
 SAMPLE_DBC = REPO / "mad_data" / "sample" / "vehicle.dbc"
-START = 1717405200.25
 
 #: the rest of the bus, defined in the benchmark's database as a manufacturer's DBC defines
 #: (nearly) every id on the bus: the obvious loop decodes every frame, as it would on a real car
@@ -108,86 +105,6 @@ def frames(count: int, seed: int = 1):
 
 def write_blf(path: Path, t, ident, extended, data) -> None:
     """A BLF of CAN_MESSAGE objects (header v1, ns timestamps) in zlib containers."""
-    n = t.size
-    start_ms = int(START * 1000) / 1000
-    record = np.dtype(
-        [
-            ("sig", "S4"),
-            ("hsize", "<u2"),
-            ("hver", "<u2"),
-            ("size", "<u4"),
-            ("type", "<u4"),
-            ("flags", "<u4"),
-            ("client", "<u2"),
-            ("over", "<u2"),
-            ("ts", "<u8"),
-            ("channel", "<u2"),
-            ("mflags", "u1"),
-            ("dlc", "u1"),
-            ("id", "<u4"),
-            ("data", "u1", (8,)),
-        ]
+    write_blf_stream(
+        path, can_message_objects(t, ident, extended, data, 8), t.size, float(t[-1]), 128 * 1024 - (128 * 1024) % 48
     )
-    objects = np.zeros(n, record)
-    objects["sig"], objects["hsize"], objects["hver"], objects["size"], objects["type"] = b"LOBJ", 32, 1, 48, 1
-    objects["flags"] = 2
-    objects["ts"] = np.round((t - start_ms) * 1e9).astype(np.uint64)
-    objects["channel"], objects["dlc"] = 1, 8
-    objects["id"] = ident | np.where(extended, 0x80000000, 0).astype(np.uint32)
-    objects["data"] = data
-    stream = objects.tobytes()
-    with open(path, "wb") as out:
-        out.write(b"\0" * 144)
-        step = 128 * 1024 - (128 * 1024) % 48
-        for at in range(0, len(stream), step):
-            piece = stream[at : at + step]
-            packed = zlib.compress(piece, 6)
-            body = struct.pack("<H6xL4x", 2, len(piece)) + packed
-            out.write(
-                struct.pack("<4sHHLL", b"LOBJ", 16, 1, 16 + len(body), 10) + body + b"\0" * ((16 + len(body)) % 4)
-            )
-        size = out.tell()
-        stamp = time.gmtime(START)
-        system = (
-            stamp.tm_year,
-            stamp.tm_mon,
-            (stamp.tm_wday + 1) % 7,
-            stamp.tm_mday,
-            stamp.tm_hour,
-            stamp.tm_min,
-            stamp.tm_sec,
-            250,
-        )
-        end = time.gmtime(float(t[-1]))
-        system_end = (
-            end.tm_year,
-            end.tm_mon,
-            (end.tm_wday + 1) % 7,
-            end.tm_mday,
-            end.tm_hour,
-            end.tm_min,
-            end.tm_sec,
-            0,
-        )
-        out.seek(0)
-        out.write(
-            struct.pack(
-                "<4sLBBBBBBBBQQLL8H8H",
-                b"LOGG",
-                144,
-                5,
-                0,
-                0,
-                0,
-                2,
-                6,
-                8,
-                1,
-                size,
-                144 + len(stream),
-                n,
-                0,
-                *system,
-                *system_end,
-            )
-        )
