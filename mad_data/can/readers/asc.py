@@ -25,14 +25,11 @@ from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
     HEX,
     PAIR,
-    block_lines,
-    check_line_lengths,
+    block_by_layouts,
     digits_value,
     frames_of,
     gather,
-    layout_frames,
     line_tokens,
-    not_blank,
     parse_floats,
     parse_hex,
     read_blocks,
@@ -288,20 +285,8 @@ def _parse_block(
 ):
     """The frames of a block of lines (and, with ``count_lines``, the number of lines)."""
     layouts = [] if layouts is None else layouts
-    buf, line_start, line_end = block_lines(block)
-    check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
-    numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    chunk, rest = layout_frames(
-        block,
-        buf,
-        line_start,
-        line_end,
-        not_blank(buf, line_start, line_end),
-        numbers,
-        layouts,
-        _layout_of,
-        lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
-        origin,
+    buf, line_start, line_end, numbers, chunk, rest = block_by_layouts(
+        path, block, first_line, max_line_bytes, layouts, _layout_of, _by_layout, keep, origin
     )
     if rest.size == 0:
         return (chunk, line_start.size) if count_lines else chunk

@@ -18,13 +18,10 @@ from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.can.readers.text import (
     DIGIT,
     HEX,
-    block_lines,
-    check_line_lengths,
+    block_by_layouts,
     digits_value,
     gather,
     hex_bytes,
-    layout_frames,
-    not_blank,
     parse_decimal,
     parse_hex,
     read_blocks,
@@ -217,19 +214,8 @@ def _parse_block(
 ) -> tuple[FrameChunk, int]:
     """The frames of a block of lines, and the number of lines."""
     layouts = [] if layouts is None else layouts
-    buf, line_start, line_end = block_lines(block)
-    check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
-    numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
-    chunk, rest = layout_frames(
-        block,
-        buf,
-        line_start,
-        line_end,
-        not_blank(buf, line_start, line_end),
-        numbers,
-        layouts,
-        _layout_of,
-        lambda layout, rows: _by_layout(buf, line_start[rows], line_end[rows], layout, keep),
+    _, line_start, _, numbers, chunk, rest = block_by_layouts(
+        path, block, first_line, max_line_bytes, layouts, _layout_of, _by_layout, keep
     )
     if rest.size > ONE_BY_ONE:
         chunk = merge(chunk, _parse_general(path, block, first_line, rest))

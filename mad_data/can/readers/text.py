@@ -372,6 +372,29 @@ def not_blank(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray) -> 
     return np.flatnonzero((length > 1) | ((length == 1) & (buf[line_start] != 13)))
 
 
+def block_by_layouts(path, block, first_line, max_line_bytes, layouts, learn, apply, keep=None, origin=0.0):
+    """A block's lines and what column layouts make of them, the common start of the text
+    readers: ``(buf, line_start, line_end, numbers, chunk, leftover rows)``. Lines over
+    ``max_line_bytes`` are refused first; ``apply(buf, starts, ends, layout, keep)`` reads the
+    rows a layout fits (see :func:`layout_frames`)."""
+    buf, line_start, line_end = block_lines(block)
+    check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
+    numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
+    chunk, rest = layout_frames(
+        block,
+        buf,
+        line_start,
+        line_end,
+        not_blank(buf, line_start, line_end),
+        numbers,
+        layouts,
+        learn,
+        lambda layout, rows: apply(buf, line_start[rows], line_end[rows], layout, keep),
+        origin,
+    )
+    return buf, line_start, line_end, numbers, chunk, rest
+
+
 def line_tokens(block: bytes, first_k: int) -> LineTokens:
     """``buf`` is the block followed by :data:`PAD` zero bytes."""
     n = len(block)
