@@ -59,6 +59,16 @@ class CheckedReader:
     def line_num(self) -> int:
         return self._reader.line_num
 
+    def records(self, width: int):
+        """``(line, cells)`` of each remaining row that is not blank; a row of other than
+        ``width`` cells is refused, naming its line."""
+        for cells in self:
+            if not any(c.strip() for c in cells):
+                continue
+            if len(cells) != width:
+                raise InputError(self._path, f"{len(cells)} cells, expected {width}", line=self.line_num)
+            yield self.line_num, cells
+
     @property
     def fieldnames(self):
         try:

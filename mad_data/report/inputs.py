@@ -47,12 +47,8 @@ def read_csv(path: Path, required: tuple[str, ...]) -> list[tuple[int, dict[str,
             if missing:
                 raise InputError(path, f"missing column(s) {', '.join(missing)}", line=1, field=missing[0])
             rows = []
-            for cells in reader:
-                if not any(c.strip() for c in cells):
-                    continue
-                if len(cells) != len(header):
-                    raise InputError(path, f"{len(cells)} cells, expected {len(header)}", line=reader.line_num)
-                rows.append((reader.line_num, dict(zip(header, (c.strip() for c in cells)))))
+            for line, cells in reader.records(len(header)):
+                rows.append((line, dict(zip(header, (c.strip() for c in cells)))))
     except UnicodeDecodeError:
         raise InputError(path, "not UTF-8 text") from None
     return rows

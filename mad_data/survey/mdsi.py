@@ -164,12 +164,7 @@ def read_answers(path: str | Path, key: MdsiKey) -> Answers:
         missing = sorted(set(key.items) - set(items))
         if missing:
             raise InputError(path, f"no column for key item(s) {missing}", line=1)
-        for cells in reader:
-            line = reader.line_num
-            if not any(c.strip() for c in cells):
-                continue
-            if len(cells) != len(header):
-                raise InputError(path, f"{len(cells)} cells, expected {len(header)}", line=line)
+        for line, cells in reader.records(len(header)):
             driver = cells[0].strip()
             if driver in rows:
                 raise InputError(

@@ -105,12 +105,7 @@ def _rows(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
                     field=unknown[0],
                 )
         rows = []
-        for cells in reader:
-            line = reader.line_num
-            if not any(c.strip() for c in cells):
-                continue
-            if len(cells) != len(header):
-                raise InputError(path, f"{len(cells)} cells, expected {len(header)}", line=line)
+        for line, cells in reader.records(len(header)):
             rows.append((line, {h: c.strip() for h, c in zip(header, cells)}))
     return header, rows
 
