@@ -422,24 +422,44 @@ def _on_sigterm(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-def main() -> None:
-    """The console script: every failure ends in one ``error:`` line and an exit code
-    (2 for bad input, a locked or unwritable output; 130 after Ctrl-C, 143 after SIGTERM)."""
-    import signal
-
+def _click_exceptions() -> tuple[tuple[type[BaseException], ...], tuple[type[BaseException], ...]]:
+    """``(usage errors, aborts)``: the exception classes of click and of the click that typer
+    vendors (typer 0.2x raises its own copies, which are not click's classes)."""
     import click
 
+    usage: list[type[BaseException]] = [click.ClickException]
+    abort: list[type[BaseException]] = [click.exceptions.Abort]
+    try:
+        from typer._click import exceptions as vendored  # typer >= 0.22: its own click
+    except ImportError:
+        pass
+    else:
+        usage.append(vendored.ClickException)
+    from typer import exceptions as typer_exceptions
+
+    if hasattr(typer_exceptions, "Abort"):
+        abort.append(typer_exceptions.Abort)
+    return tuple(dict.fromkeys(usage)), tuple(dict.fromkeys(abort))
+
+
+def main() -> None:
+    """The console script: every failure ends in one ``error:`` line and an exit code
+    (2 for bad input, a usage error, a locked or unwritable output; 130 after Ctrl-C, 143 after
+    SIGTERM). A usage error prints the usage hint and one ``Error:`` line, as click does."""
+    import signal
+
+    usage_errors, aborts = _click_exceptions()
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         code = app(standalone_mode=False)
     except KeyboardInterrupt:
         code = 130
-    except click.exceptions.Abort as exc:  # an EOFError inside a command (a truncated input)
+    except aborts as exc:  # an EOFError inside a command (a truncated input)
         typer.echo(f"error: unexpected end of input ({exc.__cause__ or 'EOF'})", err=True)
         code = 2
-    except click.ClickException as exc:  # usage errors
-        exc.show()
-        code = exc.exit_code
+    except usage_errors as exc:  # a misspelt command or option, a missing or ill-typed value
+        exc.show()  # type: ignore[attr-defined]
+        code = getattr(exc, "exit_code", 2)
     except OSError as exc:  # disk full, a read-only folder, a vanished file
         typer.echo(f"error: {_os_error(exc)}", err=True)
         code = 2

@@ -1,0 +1,71 @@
+"""Command-line mistakes as a newcomer makes them: the usage hint and one ``Error:`` line, exit 2,
+never a traceback, with whichever typer/click the bounds allow (typer >= 0.22 vendors its own click
+and raises its own exception classes)."""
+
+import subprocess
+import sys
+
+import pytest
+
+#: (arguments, what the one error line must say)
+MISTAKES = [
+    (["build", "--input", "study"], "No such option"),
+    (["biuld"], "No such command 'biuld'"),
+    (["build", "--jobs", "two"], "'--jobs'"),
+    (["build", "study"], "unexpected extra argument"),
+    (["build", "-j"], "requires an argument"),
+    (["build", "--quiet=yes"], "--quiet"),
+    (["validate", "a", "b"], "unexpected extra argument"),
+    (["evaluate"], "Missing argument"),
+    (["evaluate", "runs", "--jobs", "1.5"], "'--jobs'"),
+    (["evaluate", "runs", "--executor"], "requires an argument"),
+    (["ingest", "LOG"], "Missing option '--dbc'"),
+    (["ingest", "LOG", "--dbc", "x.dbc", "--out", "t.csv"], "Missing option '--channel'"),
+    (["ingest", "LOG", "--dbc", "x.dbc", "--channel", "a=B.C", "--out", "t.csv", "--rate", "fast"], "'--rate'"),
+    (["ingest", "LOG", "--dbc", "x.dbc", "--channel", "a=B.C", "--out", "t.csv", "--bus", "one"], "'--bus'"),
+    (["inspect"], "Missing argument"),
+    (["init"], "Missing argument"),
+    (["prompts"], "Missing option '--template'"),
+    (["report", "--bogus"], "No such option"),
+    (["schemas", "extra"], "unexpected extra argument"),
+    (["sample", "--jobs", "-x"], "'--jobs'"),
+]
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "mad_data", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("args,says", MISTAKES, ids=[" ".join(a) for a, _ in MISTAKES])
+def test_a_usage_error_is_the_usage_hint_and_one_error_line(args, says, tmp_path):
+    done = run(*args)
+    assert done.returncode == 2, done.stderr
+    assert "Traceback" not in done.stderr and "Traceback" not in done.stdout
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert lines[0].startswith(("Usage: ", "Error: ")), done.stderr  # click omits the usage for a few
+    errors = [line for line in lines if line.startswith("Error: ")]
+    assert len(errors) == 1, done.stderr
+    assert says.lower() in errors[0].lower(), errors[0]
+    assert len(lines) <= 4, done.stderr  # usage, the help hint, the error
+
+
+def test_bare_command_prints_the_commands_without_a_traceback():
+    done = run()
+    assert done.returncode in (0, 2)  # click 8.2+ exits 2 for a group called bare, older 0
+    out = done.stdout + done.stderr
+    assert "Commands:" in out and "build" in out
+    assert "Traceback" not in out
+
+
+def test_the_usage_error_classes_include_typers_own():
+    from mad_data.cli import _click_exceptions
+
+    usage, aborts = _click_exceptions()
+    import click
+
+    assert click.ClickException in usage and click.exceptions.Abort in aborts
+    try:
+        from typer._click import exceptions as vendored
+    except ImportError:
+        return
+    assert vendored.ClickException in usage
