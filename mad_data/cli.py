@@ -435,10 +435,12 @@ def _click_exceptions() -> tuple[tuple[type[BaseException], ...], tuple[type[Bas
         pass
     else:
         usage.append(vendored.ClickException)
-    from typer import exceptions as typer_exceptions
-
-    if hasattr(typer_exceptions, "Abort"):
-        abort.append(typer_exceptions.Abort)
+    try:
+        from typer.exceptions import Abort  # typer >= 0.22; older typers use click's
+    except ImportError:
+        pass
+    else:
+        abort.append(Abort)
     return tuple(dict.fromkeys(usage)), tuple(dict.fromkeys(abort))
 
 
