@@ -30,3 +30,17 @@ def positions(codes: list[str]) -> list[float]:
         x += 1.0
         previous = code[0]
     return out
+
+
+def integer_ticks(axis, which: str = "x") -> None:
+    """Ticks only at whole numbers (minutes, answer counts): a bin or an answer has no 1.25."""
+    from matplotlib.ticker import MaxNLocator
+
+    getattr(axis, f"{which}axis").set_major_locator(MaxNLocator(integer=True))
+
+
+def legend_right(axis, figure, **kwargs) -> None:
+    """One legend column right of the axes, so that no entry covers a line; the axes give up
+    the room it takes."""
+    axis.legend(fontsize=8, ncol=1, frameon=False, loc="center left", bbox_to_anchor=(1.01, 0.5), **kwargs)
+    figure.subplots_adjust(right=0.84)

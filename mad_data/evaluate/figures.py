@@ -22,6 +22,8 @@ from mad_data.evaluate.figure_style import (
     STYLE_COLOURS,
     STYLE_MARKER,
     STYLE_NAMES,
+    integer_ticks,
+    legend_right,
     positions,
     save,
 )
@@ -142,8 +144,14 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
 
 
 def _per_minute(folder: Path, conditions: list[dict], options, clock: str, column: str, name: str) -> list[str]:
+    return save(per_minute_figure(conditions, options, clock, column), folder, name)
+
+
+def per_minute_figure(conditions: list[dict], options, clock: str, column: str):
+    """One per-minute line per condition: x is the bin's number (1: the first ``minute_s``
+    seconds), on whole-number ticks; the legend sits right of the axes, clear of the lines."""
     label, what = PER_MINUTE_LABELS[column]
-    figure = new_figure(6.8, 4.2)
+    figure = new_figure(7.2, 4.2)
     axis = figure.add_subplot(1, 1, 1)
     drawn = 0
     for c in conditions:
@@ -151,9 +159,8 @@ def _per_minute(folder: Path, conditions: list[dict], options, clock: str, colum
         if not rows:
             continue
         code = c["condition"]
-        x = [(k + 0.5) * options.minute_s / 60.0 for k, _ in rows]
         axis.plot(
-            x,
+            [k + 1 for k, _ in rows],
             [v for _, v in rows],
             color=STYLE_COLOURS[code[1]],
             linestyle=METHOD_LINE[code[0]],
@@ -163,12 +170,14 @@ def _per_minute(folder: Path, conditions: list[dict], options, clock: str, colum
             label=code,
         )
         drawn += 1
-    axis.set_xlabel(f"{clock} (min, bin centre; bins of {options.minute_s:g} s)")
+    unit = "minute" if options.minute_s == 60 else f"bin of {options.minute_s:g} s"
+    axis.set_xlabel(f"{clock}: {unit} (1 = the first {options.minute_s:g} s)")
     axis.set_ylabel(label)
     axis.set_title(f"Per-minute {what}, mean over each condition's runs", fontsize=9)
     axis.grid(linewidth=0.4, alpha=0.5)
+    integer_ticks(axis)
     if drawn:
-        axis.legend(fontsize=8, ncol=4, frameon=False)
+        legend_right(axis, figure)
     else:
         axis.text(
             0.5,
@@ -180,4 +189,4 @@ def _per_minute(folder: Path, conditions: list[dict], options, clock: str, colum
             fontsize=9,
         )
     figure.subplots_adjust(bottom=0.14)
-    return save(figure, folder, name)
+    return figure

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.core.figures import new_figure
-from mad_data.evaluate.figure_style import METHOD_LINE, STYLE_COLOURS, positions, save
+from mad_data.evaluate.figure_style import METHOD_LINE, STYLE_COLOURS, integer_ticks, legend_right, positions, save
 
 COACH_FIGURES = ("coach_judgements", "guideline_growth", "driver_actions")
 #: above this many runs with a guideline, the growth figure draws each condition's median and
@@ -52,7 +52,7 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
         _empty(axis, "no coach answers in the gpt logs")
     written += save(figure, folder, "coach_judgements")
 
-    figure = new_figure(6.8, 4.2)
+    figure = new_figure(7.2, 4.2)
     axis = figure.add_subplot(1, 1, 1)
     series_of = [(run["condition"], s) for run in runs if (s := (run.get("gpt") or {}).get("guideline_chars") or [])]
     drawn = len(series_of)
@@ -88,8 +88,9 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
     axis.set_ylabel("integrated guideline (characters)")
     axis.set_title(title, fontsize=9)
     axis.grid(linewidth=0.4, alpha=0.5)
+    integer_ticks(axis)
     if drawn:
-        axis.legend(fontsize=8, ncol=4, frameon=False)
+        legend_right(axis, figure)
     else:
         _empty(axis, "no integrated guideline in the gpt logs")
     written += save(figure, folder, "guideline_growth")

@@ -139,10 +139,40 @@ def table_markdown(table: Table, formats: Formats) -> str:
     return "\n".join(lines)
 
 
+def slug(text: str) -> str:
+    """The anchor GitHub (and most Markdown viewers) give a heading: lower case, punctuation
+    dropped, spaces as hyphens."""
+    return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+
+
+def outline(sections: list[Section]) -> list[tuple[int, str, str]]:
+    """(level, heading, anchor) of every section and sub-heading, in page order; an anchor
+    repeated gets ``-1``, ``-2`` as GitHub numbers them (the HTML uses the same ids)."""
+    seen: dict[str, int] = {}
+    out = []
+    for section in sections:
+        headings = [(2, section.title)] + [(3, b[1]) for b in section.blocks if isinstance(b, tuple)]
+        for level, text in headings:
+            base = slug(text)
+            count = seen.get(base, 0)
+            seen[base] = count + 1
+            out.append((level, text, base if count == 0 else f"{base}-{count}"))
+    return out
+
+
+def _contents_markdown(sections: list[Section]) -> list[str]:
+    lines = ["## Contents", ""]
+    for level, text, anchor in outline(sections):
+        lines.append(f"{'  ' * (level - 2)}- [{_md_cell(text)}](#{anchor})")
+    return lines + [""]
+
+
 def render_markdown(title: str, preamble: list[str], sections: list[Section], formats: Formats) -> str:
     out = [f"# {title}", ""]
     for line in preamble:
         out += [line, ""]
+    if sections:
+        out += _contents_markdown(sections)
     for section in sections:
         out += [f"## {section.title}", ""]
         for block in section.blocks:
@@ -247,12 +277,16 @@ padding:0 1rem;color:#222;line-height:1.45}table{border-collapse:collapse;margin
 th,td{padding:.2rem .6rem;border-bottom:1px solid #ddd;vertical-align:top}th{border-bottom:2px solid #444;
 text-align:left}td.n{text-align:right;font-variant-numeric:tabular-nums}caption{caption-side:top;text-align:left;
 font-weight:600;padding-bottom:.3rem}figure{margin:1rem 0 2rem}img{max-width:100%}figcaption{font-size:.9rem}
-.note{font-size:.85rem;color:#555}"""
+.note{font-size:.85rem;color:#555}.wide{overflow-x:auto;max-width:100%}td.n,td.p{white-space:nowrap}
+nav.contents{border:1px solid #ddd;padding:.4rem 1rem;margin:1rem 0 2rem}nav.contents ol{margin:.2rem 0;padding-left:1.4rem}
+h2 a.top,h3 a.top{font-size:.75rem;font-weight:400;margin-left:.6rem;color:#777}
+@media (max-width:40rem){body{margin:1rem auto}table{font-size:.8rem}h1{font-size:1.5rem}h2{font-size:1.25rem}}"""
 
 
 def table_html(table: Table, formats: Formats) -> str:
-    numeric = [c.kind not in ("text", "bool") for c in table.columns]
+    classes = [("n p" if c.kind == "p" else "n") if c.kind not in ("text", "bool") else "" for c in table.columns]
     lines = [
+        '<div class="wide">',  # a table wider than a phone scrolls inside its box, not the page
         f'<table id="tab-{html.escape(table.name)}">',
         f"<caption>Table {html.escape(table.name)}. {html.escape(table.caption)}</caption>",
         "<thead><tr>" + "".join(f"<th>{html.escape(c.header())}</th>" for c in table.columns) + "</tr></thead>",
@@ -260,10 +294,11 @@ def table_html(table: Table, formats: Formats) -> str:
     ]
     for row in table.cells(formats, "html"):
         cells = "".join(
-            f'<td class="n">{html.escape(v)}</td>' if n else f"<td>{html.escape(v)}</td>" for v, n in zip(row, numeric)
+            f'<td class="{k}">{html.escape(v)}</td>' if k else f"<td>{html.escape(v)}</td>"
+            for v, k in zip(row, classes)
         )
         lines.append(f"<tr>{cells}</tr>")
-    lines.append("</tbody></table>")
+    lines.append("</tbody></table></div>")
     lines += [f'<p class="note">{html.escape(note)}</p>' for note in table.notes]
     return "\n".join(lines)
 
@@ -277,6 +312,7 @@ def render_html(
         '<html lang="en">',
         "<head>",
         '<meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{html.escape(title)}</title>",
         f"<style>{_CSS}</style>",
         "</head>",
@@ -284,11 +320,17 @@ def render_html(
         f"<h1>{html.escape(title)}</h1>",
     ]
     out += [f"<p>{_inline(line)}</p>" for line in preamble]
+    anchors = iter(outline(sections))
+    if sections:
+        out.append(_contents_html(sections))
+    top = '<a class="top" href="#contents">contents</a>'
     for section in sections:
-        out.append(f'<h2 id="{section.key}">{html.escape(section.title)}</h2>')
+        anchor = next(anchors)[2]
+        # the section's key stays an anchor too (links made before the contents existed)
+        out.append(f'<h2 id="{anchor}"><span id="{section.key}"></span>{html.escape(section.title)}{top}</h2>')
         for block in section.blocks:
             if isinstance(block, tuple):
-                out.append(f"<h3>{html.escape(block[1])}</h3>")
+                out.append(f'<h3 id="{next(anchors)[2]}">{html.escape(block[1])}{top}</h3>')
             elif isinstance(block, Paragraph):
                 out.append(f"<p>{_inline(block.text)}</p>")
             elif isinstance(block, Table):
@@ -306,6 +348,29 @@ def render_html(
                 )
     out += ["</body>", "</html>"]
     return "\n".join(out) + "\n"
+
+
+def _contents_html(sections: list[Section]) -> str:
+    """The page's table of contents: the sections, each with its sub-headings."""
+    lines = ['<nav class="contents" id="contents"><strong>Contents</strong>', "<ol>"]
+    open_sub = False
+    for level, text, anchor in outline(sections):
+        link = f'<a href="#{anchor}">{html.escape(text)}</a>'
+        if level == 2:
+            if open_sub:
+                lines.append("</ol></li>")
+                open_sub = False
+            elif len(lines) > 2:
+                lines.append("</li>")
+            lines.append(f"<li>{link}")
+        else:
+            if not open_sub:
+                lines.append("<ol>")
+                open_sub = True
+            lines.append(f"<li>{link}</li>")
+    lines.append("</ol></li>" if open_sub else "</li>")
+    lines += ["</ol>", "</nav>"]
+    return "\n".join(lines)
 
 
 def _inline(text: str) -> str:
