@@ -269,7 +269,8 @@ _MAGIC = np.frombuffer(b"LOBJ", "<u4")[0]
 
 def _as_table(words: np.ndarray, n: int) -> np.ndarray | None:
     """The stream as a (objects, words) table when every whole object in it has the first one's
-    size (a multiple of 4) and sits right after the previous one; ``None`` otherwise."""
+    size (a multiple of 4) and sits right after the previous one; ``None`` otherwise (the
+    general search then finds the objects)."""
     if n < OBJECT_BASE.size or words[0] != _MAGIC:
         return None
     size = int(words[2])
@@ -284,6 +285,11 @@ def _as_table(words: np.ndarray, n: int) -> np.ndarray | None:
     if not (np.all(head[:, 0] == _MAGIC) and np.all(head[:, 2] == size)):
         return None
     if not (np.all(table[:, 0] == _MAGIC) and np.all(table[:, 2] == size)):
+        return None
+    # what follows the table must be the start of an object cut by the batch's end, not a whole
+    # object of another size (a CAN FD stream ending in a classic frame)
+    rest = n - count * size
+    if rest >= OBJECT_BASE.size and words[count * stride] == _MAGIC and int(words[count * stride + 2]) <= rest:
         return None
     return table
 
@@ -339,7 +345,8 @@ def _parse_stream(
             used = n
     if at.size > 1 and at[0] == 0:
         stride = int(at[1] - at[0])
-        if stride % 4 == 0 and np.all(np.diff(at) == stride):  # one kind of object throughout
+        # one kind of object throughout (the last one's size too: it may be another kind's)
+        if stride % 4 == 0 and np.all(np.diff(at) == stride) and -(-int(words[at[-1] // 4 + 2]) // 4) * 4 == stride:
             return gather_uniform(path, words, padded, at, stride // 4, start, frames), used
     if at.size and np.all(at % 4 == 0):
         return gather_aligned(path, words, padded, at, start, frames), used

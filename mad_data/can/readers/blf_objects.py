@@ -76,6 +76,13 @@ def _payloads(
     return data
 
 
+def _data_end(size: np.ndarray, ext_offset: np.ndarray) -> np.ndarray:
+    """Where each object's data field ends, from its start: its size, or for a CAN_FD_MESSAGE_64
+    with an extended-data part (CANoe writes one) that part's offset. A frame whose valid-byte
+    count runs past it is padded with zeros, as CANoe, binlog.dll and python-can do."""
+    return np.where(ext_offset > 0, ext_offset, size).astype(np.int64)
+
+
 def _frames(t, raw_id, channel, length, data, remote, frames: int) -> FrameChunk:
     keep = ~remote
     if keep.all():
@@ -160,9 +167,10 @@ def gather_aligned(
         t, first, raw_id, fourth, classic, fd, fd64 = (a[keep] for a in (t, first, raw_id, fourth, classic, fd, fd64))
         w, body, remote = w[keep], body[keep], remote[keep]
     channel = np.where(fd64, first & 0xFF, first & 0xFFFF)
-    length = np.where(classic, np.minimum(first >> 24, 8), np.where(fd, (fourth >> 16) & 0xFF, (first >> 16) & 0xFF))
+    fd_valid = np.minimum((fourth >> 16) & 0xFF, MAX_PAYLOAD)  # python-can: at most the 64 bytes there are
+    length = np.where(classic, np.minimum(first >> 24, 8), np.where(fd, fd_valid, (first >> 16) & 0xFF))
     data_w = body + np.where(classic, 2, np.where(fd, 5, 10))
-    object_end = w * 4 + words[w + 2].astype(np.int64)
+    object_end = w * 4 + _data_end(words[w + 2], np.where(fd64, words[np.minimum(body + 8, words.size - 1)] >> 24, 0))
     data = _word_payloads(words, data_w, length.astype(np.int64), object_end, classic)
     return _frames(t, raw_id, channel, length, data, remote, frames)
 
@@ -211,9 +219,9 @@ def gather_bytes(path: Path, buf: np.ndarray, at: np.ndarray, start: float, fram
     dlc = np.where(fd64, buf[body + 1], buf[body + 3]).astype(np.int64)
     remote = np.where(classic | fd, (msg_flags & 0x80) != 0, (u32(buf, body + 12) & 0x10) != 0)
     length = np.where(classic, np.minimum(dlc, 8), 0)
-    length = np.where(fd, buf[body + 14].astype(np.int64), length)  # valid data bytes
+    length = np.where(fd, np.minimum(buf[body + 14], MAX_PAYLOAD).astype(np.int64), length)  # valid data bytes
     length = np.where(fd64, buf[body + 2].astype(np.int64), length)
     data_at = np.where(classic, body + 8, np.where(fd, body + 20, body + 40))
-    object_end = at + u32(buf, at + 8).astype(np.int64)
+    object_end = at + _data_end(u32(buf, at + 8), np.where(fd64, buf[np.minimum(body + 35, buf.size - 1)], 0))
     data = _payloads(buf, data_at, length, object_end, classic)
     return _frames(t, raw_id, channel, length, data, remote, frames)
