@@ -73,10 +73,20 @@ def dlc_problem(text: str) -> str | None:
         dlc = int(parts[5], 16)
     except ValueError:
         return f"DLC {parts[5]!r} is not a number"
-    payload = [p for p in parts[6 : 6 + dlc]]
-    if len(payload) < min(dlc, 8) or not all(re.fullmatch(r"[0-9A-Fa-f]{2}", p) for p in payload):
+    need = classic_length(dlc)
+    payload = parts[6 : 6 + need]
+    if len(payload) < need or not all(re.fullmatch(r"[0-9A-Fa-f]{2}", p) for p in payload):
+        if dlc > 8:
+            return f"DLC {parts[5]} but the 8 data bytes of a classic frame line do not follow"
         return f"DLC {dlc} but the data bytes do not follow"
     return None
+
+
+def classic_length(dlc):
+    """Data bytes of a classic frame line of ``dlc`` (an int or an array): a DLC of 9–15 means 8
+    bytes in CAN 2.0, and python-can reads a CAN FD length written in the classic form (``d 40``)
+    as 8 bytes too, ignoring any after them."""
+    return np.minimum(dlc, 8) if isinstance(dlc, np.ndarray) else min(dlc, 8)
 
 
 _MONTHS = {
@@ -171,7 +181,7 @@ class Layout:
 
 def _layout_of(text: bytes) -> Layout | None:
     """The layout of one well-formed classic frame line, if its fields are where padding puts them."""
-    match = re.match(rb"^( *)(\d+)\.(\d+) +(\d+) +([0-9A-Fa-f]+x?) +(Rx|Tx) +(d) +([0-8]) ", text)
+    match = re.match(rb"^( *)(\d+)\.(\d+) +(\d+) +([0-9A-Fa-f]+x?) +(Rx|Tx) +(d) +([0-9A-Fa-f]) ", text)
     if not match or len(match.group(3)) > 9:
         return None
     return Layout(
@@ -241,6 +251,9 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     ok &= length >= layout.dlc + 1  # (remote and error lines are shorter)
     ok &= (col[layout.d] == 100) & (col[layout.d - 1] == space) & (col[layout.d + 1] == space)
     dlc = (col[layout.dlc] - np.uint8(48)).astype(np.int64)
+    if np.any(ok & (dlc > 8)):  # DLC 9–F: 8 bytes (a two-digit DLC does not fit: the tokenizer takes it)
+        digit = np.take(HEX, col[layout.dlc]).astype(np.int64)
+        dlc = np.where(digit < 16, classic_length(digit), 99)  # 99: not a hex digit, not a frame
     ok &= (dlc <= 8) & (col[layout.dlc + 1] <= space)
     first = layout.dlc + 2
     wanted = np.flatnonzero(ok if keep is None else ok & keep(ident, extended))
@@ -303,7 +316,7 @@ def _parse_block(
 
 
 _CLASSIC = re.compile(
-    r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-8])((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
+    r"^\s*(\d+(?:\.\d+)?)\s+(\d+)\s+([0-9A-Fa-f]{1,8})(x?)\s+(?:Rx|Tx)\s+d\s+([0-9A-Fa-f]{1,2})((?:\s+[0-9A-Fa-f]{2})*)(?:\s.*)?$",
     re.IGNORECASE,
 )
 
@@ -314,9 +327,9 @@ def _lines_one_by_one(path, block, line_start, line_end, rows, numbers, origin) 
     for row in rows.tolist():
         text = block[line_start[row] : line_end[row]].decode("utf-8", "replace").rstrip("\r")
         match = _CLASSIC.match(text)
-        if match and len(match.group(6).split()) >= int(match.group(5)):
+        if match and len(match.group(6).split()) >= classic_length(int(match.group(5), 16)):
             stamp, channel, ident, ext, dlc, payload = match.groups()
-            data = bytes(int(b, 16) for b in payload.split()[: int(dlc)])
+            data = bytes(int(b, 16) for b in payload.split()[: classic_length(int(dlc, 16))])
             frames.append((float(stamp) + origin, int(ident, 16), bool(ext), int(channel), data, int(numbers[row])))
         else:
             other.append(row)
@@ -355,9 +368,9 @@ def _parse_general(path: Path, block: bytes, first_line: int, origin: float, onl
     last = buf[np.maximum(id_end - 1, 0)]
     extended = (last == 120) | (last == 88)
     can_id, ok_i = parse_hex(buf, s[2][rows], id_end - extended, 8)
-    dlc, ok_d = parse_hex(buf, s[5][rows], e[5][rows], 1)
-    dlc = dlc.astype(np.int64)
-    ok &= ok_i & ok_d & (dlc <= 8) & (count[rows] >= 6 + dlc)
+    dlc, ok_d = parse_hex(buf, s[5][rows], e[5][rows], 2)
+    dlc = classic_length(dlc.astype(np.int64))
+    ok &= ok_i & ok_d & (count[rows] >= 6 + dlc)
     # data bytes: "HH HH …" after the dlc, one space apart, then whitespace
     first = e[5][rows] + 1
     chars = gather(buf, first, 24)
