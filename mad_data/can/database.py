@@ -2,8 +2,10 @@
 
 cantools refuses some real files outright for defects that do not touch any signal a study uses
 — an unused ``VAL_`` entry (a value table for a signal the message does not have), overlapping
-signals. Those files are loaded anyway, with a warning that names the line that was set aside;
-any other problem is an :class:`InputError`.
+signals, a signal past its message's end. Those files (DBC, KCD, SYM, ARXML) are loaded anyway,
+with a warning that names the line set aside or cantools' complaint; a mapped signal that does
+not fit its message is refused when the channels are mapped. Any other problem is an
+:class:`InputError`.
 """
 
 from __future__ import annotations
@@ -68,21 +70,32 @@ def _load(path: Path) -> tuple[object, list[str]]:
         return cantools.database.load_file(str(path)), []
     except Exception as first:
         message = str(first)
-    if path.suffix.lower() == ".dbc":
-        text = path.read_text(encoding="utf-8", errors="replace")
-        warnings: list[str] = []
-        if "unused VAL_" in message:
-            text, warnings = _drop_unused_value_tables(path, text, message)
-        for strict in (True, False):
-            try:
-                database = cantools.database.load_string(text, database_format="dbc", strict=strict)
-            except Exception as exc:
-                message = str(exc)
-                continue
-            if not strict:
-                warnings.append(f"{path}: loaded without cantools' strict checks ({first_line(message)})")
-            return database, warnings
+    if path.suffix.lower() != ".dbc":  # KCD, SYM, ARXML: cantools' lenient load, or its error
+        try:
+            return cantools.database.load_file(str(path), strict=False), [_lenient(path, message)]
+        except Exception as exc:
+            raise InputError(path, f"cannot load signal database: {first_line(str(exc))}") from None
+    text = path.read_text(encoding="utf-8", errors="replace")
+    warnings: list[str] = []
+    if "unused VAL_" in message:
+        text, warnings = _drop_unused_value_tables(path, text, message)
+    for strict in (True, False):
+        try:
+            database = cantools.database.load_string(text, database_format="dbc", strict=strict)
+        except Exception as exc:
+            message = str(exc)
+            continue
+        if not strict:
+            warnings.append(_lenient(path, message))
+        return database, warnings
     raise InputError(path, f"cannot load signal database: {first_line(message)}")
+
+
+def _lenient(path: Path, message: str) -> str:
+    """The warning of a database loaded without cantools' strict checks (overlapping signals,
+    signals past their message's end): harmless unless a channel maps such a signal, which
+    :func:`mad_data.can.ingest.map_channels` refuses."""
+    return f"{path}: loaded without cantools' strict checks ({first_line(message)})"
 
 
 _MESSAGE_LINE = re.compile(rb"(?m)^[ \t]*BO_ ")
