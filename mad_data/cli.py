@@ -126,8 +126,12 @@ def validate(
     """Check every input of a raw folder; list all problems, exit 2 if there are any."""
     from mad_data.build.validate import validate as run_validate
 
+    found: list[str] = []
     with _progress(quiet) as progress:
-        problems = run_validate(raw, jobs=_jobs(jobs), progress=progress)
+        problems = run_validate(raw, jobs=_jobs(jobs), progress=progress, warnings=found)
+    if not quiet:
+        for warning in found:  # values outside their range: the build would warn the same
+            typer.echo(f"warning: {warning}", err=True)
     for problem in problems:
         typer.echo(f"error: {problem}", err=True)
     if problems:
@@ -324,6 +328,12 @@ def ingest(
         metavar="CHANNEL=UNIT",
         help="CHANNEL=UNIT: the raw signal's unit when the database's is wrong or missing (kph, fraction)",
     ),
+    full_scale: list[str] = typer.Option(
+        [],
+        "--full-scale",
+        metavar="CHANNEL=N",
+        help="CHANNEL=N: for throttle_pct or brake_pct, the raw value that counts as 100 %% (255 for a 0-255 count)",
+    ),
     rate: float = typer.Option(10.0, "--rate", help="resampling rate of the tidy telemetry, in Hz"),
     bus: Optional[int] = typer.Option(None, "--bus", help="keep only frames of this bus, as the log numbers it"),
     out: Path = typer.Option(..., "--out", help="the telemetry file to write: FILE.parquet or FILE.csv"),
@@ -331,11 +341,12 @@ def ingest(
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Decode one CAN log into tidy telemetry, as the build does, and print its ingest report."""
-    from mad_data.can.tools import ingest_one, parse_pairs, report_lines
+    from mad_data.can.tools import ingest_one, parse_full_scales, parse_pairs, report_lines
 
     def run():
         channels, units = parse_pairs(channel, "--channel"), parse_pairs(unit, "--unit")
-        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus)
+        scales = parse_full_scales(full_scale)
+        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus, full_scales=scales)
 
     outcome = _guarded(run)
     if outcome == 2:

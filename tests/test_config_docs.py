@@ -71,7 +71,7 @@ def test_rows_carry_type_default_and_description():
     assert "| `segmentation` | table | see `[interviews.segmentation]` |" in page
     # the hand-written prose stays: the intro and the units table under the channel map
     assert "Unknown keys are errors, so a typo does not" in page
-    assert "| `speed_mps` | `km/h`, `kph`, `kmh`, `mph`, `m/s` |" in page
+    assert "| `speed_mps` | `km/h`, `kph`, `kmh`, `km/hr`, `mph`, `m/s`, `mps` |" in page
     assert REGENERATE in page.splitlines()[2]
 
 

@@ -185,6 +185,7 @@ def stage_ingest(
     warnings = [w.replace(str(raw) + "/", "", 1) for w in warnings]  # paths relative to the raw folder
     mapped = map_channels(database, config.can.channels_for(driver_id), database_path, config_file=raw / CONFIG_NAME)
     table, report = ingest_log(driver_id, raw / can_log, can_log, database, mapped, config.can, config.resample)
+    warnings += report.warnings  # values outside their range
     report = report.model_copy(update={"warnings": warnings})
     tmp = Path(tmp_dir)
     write_parquet(table, tmp / telemetry_path(driver_id))

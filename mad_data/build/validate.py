@@ -19,7 +19,8 @@ from mad_data.survey.mdsi import study_mdsi
 MAX_PROBLEMS_PER_FILE = 3
 
 
-def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
+def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError | str]:
+    """The log's problems, or (when it ingests) its warnings as strings: values outside their range."""
 
     raw = Path(raw_dir)
     config = load_config(raw)
@@ -42,10 +43,10 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError]:
             return problems
         database = database_alone(raw / config.can.database)
         mapped = map_channels(database, config.can, raw / config.can.database, config_file=raw / CONFIG_NAME)
-        ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
+        _, report = ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
     except InputError as exc:
         return [exc]
-    return []
+    return [f"{driver_id}: {w}" for w in report.warnings]
 
 
 def _check_interviews(raw: Path, config) -> list[InputError]:
@@ -61,10 +62,11 @@ def _check_interviews(raw: Path, config) -> list[InputError]:
     return found
 
 
-def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputError]:
+def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[str] | None = None) -> list[InputError]:
     """Check config, roster, signal database and every CAN log; return all problems found.
 
-    ``progress(label, total)``, when given, returns a function called once per log checked."""
+    ``progress(label, total)``, when given, returns a function called once per log checked;
+    ``warnings``, when given, receives what the build would warn about (values outside their range)."""
 
     raw = Path(raw_dir)
     try:
@@ -97,5 +99,7 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
         problems.append(exc)
     tick = progress("checking CAN logs", len(drivers)) if progress else None
     for found in run_all(_check_log, [(str(raw), d.driver_id, d.can_log) for d in drivers], jobs=jobs, progress=tick):
-        problems.extend(found)
+        problems.extend(f for f in found if isinstance(f, InputError))
+        if warnings is not None:
+            warnings.extend(f for f in found if isinstance(f, str))
     return problems

@@ -12,10 +12,8 @@ Two paths give the same values:
 
 from __future__ import annotations
 
-import re
 from collections import Counter
 from dataclasses import dataclass, field
-from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
@@ -23,15 +21,16 @@ import numpy as np
 from mad_data.can.database import j1939_pgn
 from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.frames import FrameChunk
+from mad_data.can.locate import UnitSource, check_fits, closest_signals, unknown_signal
 from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
+from mad_data.can.ranges import Tallies
 from mad_data.can.readers import iter_chunks, log_format, reader_name
 from mad_data.can.readers.base import Limits
 from mad_data.can.reference import ingest_reference
 from mad_data.can.resample import check_grid
 from mad_data.can.telemetry import telemetry_columns, telemetry_table
 from mad_data.can.units import converter
-from mad_data.core.errors import InputError, read_text
-from mad_data.core.files import toml_line_of
+from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.records import IngestReport
 
 __all__ = ["MappedSignal", "closest_signals", "ingest_log", "map_channels", "telemetry_columns"]
@@ -44,6 +43,9 @@ class MappedSignal:
     message: str
     signal: str
     convert: object
+    minimum: float | None = None  # the range the database states for the signal (none: unstated)
+    maximum: float | None = None
+    unit: str | None = None  # the database's unit of the signal
 
 
 def map_channels(
@@ -53,11 +55,14 @@ def map_channels(
     *,
     config_file: Path | None = None,
     config_prefix: tuple[str, ...] = ("can", "channels"),
+    flags: dict[str, str] | None = None,
 ) -> list[MappedSignal]:
     """Resolve ``MESSAGE.SIGNAL`` names of a channel map against the database. A name the
     database lacks is an :class:`InputError` suggesting the closest names it has; it names the
     ``config_file`` line of the channel (the table at ``config_prefix``) when one is given, else
-    the database."""
+    the database. A unit that cannot be converted (or a ``full_scale`` where none applies) is an
+    :class:`InputError` at the ``unit`` (``full_scale``) key's line listing the accepted units;
+    ``flags`` (``{"unit": "--unit", ...}``) names command-line flags instead of config fields."""
     channels = can.channels if isinstance(can, CanSection) else can
     mapped = []
     for channel in CHANNELS:
@@ -69,80 +74,27 @@ def map_channels(
             message = database.get_message_by_name(spec.message)
             signal = message.get_signal_by_name(spec.signal_name)
         except KeyError:
-            raise _unknown_signal(database, spec, database_path, config_file, loc) from None
-        _check_fits(database_path, message, signal)
+            raise unknown_signal(database, spec, database_path, config_file, loc) from None
+        check_fits(database_path, message, signal)
         unit = spec.unit if spec.unit is not None else signal.unit
-        convert = converter(channel, unit, spec.full_scale, f"can.channels.{channel}.unit")
-        mapped.append(MappedSignal(channel, message.frame_id, message.name, signal.name, convert))
+        try:
+            convert = converter(channel, unit, spec.full_scale, f"{'.'.join(config_prefix)}.{channel}.unit")
+        except ConfigError as exc:
+            where = UnitSource(database_path, message, signal, config_file, config_prefix, flags)
+            raise where.error(exc, channel, spec) from None
+        mapped.append(
+            MappedSignal(
+                channel,
+                message.frame_id,
+                message.name,
+                signal.name,
+                convert,
+                signal.minimum,
+                signal.maximum,
+                signal.unit,
+            )
+        )
     return mapped
-
-
-def closest_signals(database, name: str, count: int = 3) -> list[str]:
-    """The ``MESSAGE.SIGNAL`` names of ``database`` closest to ``name`` (difflib), best first: the
-    message's own signals when the message exists, else every signal of the database."""
-    message_name, _, signal_name = name.partition(".")
-    names = {m.name: m for m in database.messages}
-    if message_name in names:
-        signals = [s.name for s in names[message_name].signals]
-        return [f"{message_name}.{s}" for s in get_close_matches(signal_name, signals, n=count, cutoff=0.4)]
-    every = [f"{m.name}.{s.name}" for m in database.messages for s in m.signals]
-    found = get_close_matches(name, every, n=count, cutoff=0.4)
-    by_message = [
-        f"{m}.{s.name}" for m in get_close_matches(message_name, list(names), n=count) for s in names[m].signals
-    ]
-    return list(dict.fromkeys(found + by_message))[:count]
-
-
-def _unknown_signal(database, spec: ChannelMap, database_path: Path, config_file: Path | None, loc) -> InputError:
-    field = ".".join(loc)
-    message = {m.name: m for m in database.messages}.get(spec.message)
-    if message is None:
-        problem = f"no message {spec.message!r} in {Path(database_path).name}"
-    else:
-        problem = f"message {spec.message} has no signal {spec.signal_name!r}"
-    close = closest_signals(database, spec.signal)
-    problem += f"; closest: {', '.join(close)}" if close else "; `mad-data inspect LOG --dbc DBC` lists its names"
-    if config_file is None:
-        return InputError(database_path, f"{problem} (from {field})")
-    line = None
-    try:
-        line = toml_line_of(read_text(config_file), loc)
-    except (OSError, InputError):
-        pass
-    return InputError(config_file, problem, line=line, field=field)
-
-
-def _check_fits(database_path: Path, message, signal) -> None:
-    """An InputError (with the ``SG_`` line of a DBC) for a mapped signal that does not fit in
-    its message: cantools' lenient load lets ``3|64@0+`` in an 8-byte message through."""
-    bits = 8 * int(message.length)
-    length, start = int(signal.length), int(signal.start)
-    if signal.byte_order == "big_endian":
-        last = (start // 8) * 8 + (7 - start % 8) + length - 1  # bits counted from the first byte's MSB
-    else:
-        last = start + length - 1
-    if 1 <= length <= 64 and last < bits:
-        return
-    line = None
-    if Path(database_path).suffix.lower() == ".dbc":
-        pattern = re.compile(rf"^\s*SG_\s+{re.escape(signal.name)}\b")
-        with open(database_path, encoding="utf-8", errors="replace") as handle:
-            current = None
-            for number, text in enumerate(handle, 1):
-                found = re.match(r"^\s*BO_\s+\d+\s+(\w+)", text)
-                if found:
-                    current = found.group(1)
-                elif current == message.name and pattern.match(text):
-                    line = number
-                    break
-    order = "big-endian" if signal.byte_order == "big_endian" else "little-endian"
-    raise InputError(
-        database_path,
-        f"signal {message.name}.{signal.name} ({order}, start bit {start}, {length} bits) "
-        f"does not fit in the message's {message.length} bytes",
-        line=line,
-        field=f"SG_ {signal.name}",
-    )
 
 
 @dataclass
@@ -274,12 +226,15 @@ def ingest_log(
     resample: ResampleSection,
 ):
     """``(telemetry table, IngestReport)``: decode ``log_path`` and resample the mapped
-    channels (``log_name``: the log's path relative to the raw folder, for provenance)."""
+    channels (``log_name``: the log's path relative to the raw folder, for provenance). Samples
+    outside their database range or ``can.bounds`` are counted and warned about in the report."""
     if can.reader == "python-can":
         return ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample)
     bus = can.bus_for(driver_id)
     messages, match = _matcher(database, mapped, can.id_match)
-    decoder = _Decoder(log_path, database, messages, mapped, can.on_bad_frame)
+    decoder = _Decoder(
+        log_path, database, messages, mapped, can.on_bad_frame, Tallies(mapped, can.bounds, can.database)
+    )
     span = _Span()
     previous = None  # (time, kind, where) of the last frame of the chunk before
     keep = lambda ids, extended: match.ids(ids, extended) >= 0  # noqa: E731
@@ -320,6 +275,7 @@ def ingest_log(
         max_gap_s=resample.max_gap_s,
         bus=bus,
         id_match=can.id_match,
+        **decoder.tallies.report_fields(log_name),
     )
     return table, report
 
@@ -364,6 +320,7 @@ class _Decoder:
     messages: list
     mapped: list[MappedSignal]
     on_bad_frame: str
+    tallies: Tallies
     frames_read: int = 0
     bad: int = 0
     decoded: Counter[str] = field(default_factory=Counter)
@@ -426,5 +383,8 @@ class _Decoder:
             if signal.message != message.name:
                 continue
             values, carried = decode(data, self.plans[(signal.message, signal.signal)])
+            raw = values[carried]
+            converted = signal.convert(raw)
+            self.tallies.add(signal, raw, converted)
             self.samples[signal.channel].times.append(times[carried])
-            self.samples[signal.channel].values.append(signal.convert(values[carried]))
+            self.samples[signal.channel].values.append(converted)

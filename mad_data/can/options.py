@@ -8,6 +8,7 @@ from typing import ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from mad_data.can.units import units_note
 from mad_data.core.bounded import BoundedModel
 
 #: The canonical channels every driver's telemetry has, in this column order.
@@ -21,12 +22,18 @@ class _Options(BaseModel):
 class ChannelMap(_Options):
     """Where one canonical channel comes from: ``MESSAGE.SIGNAL`` in the database."""
 
+    #: printed under the table in docs/config.md: the units the converter accepts
+    doc_note: ClassVar[str] = units_note()
+
     signal: str = Field(description="``MESSAGE.SIGNAL`` as the database names them")
     unit: str | None = Field(
         default=None, description="Unit of the raw signal; when absent the database's unit string is used."
     )
     full_scale: float | None = Field(
-        default=None, gt=0, description="For pressures: the value that counts as 100 % (in the signal's unit)."
+        default=None,
+        gt=0,
+        description="throttle and brake only: the raw value that counts as 100 % (a pressure, a 0-255 count); "
+        "the channel is then ``value / full_scale x 100`` whatever the unit says",
     )
 
     @field_validator("signal")
@@ -70,6 +77,35 @@ class DriverCan(_Options):
         return _check_channels(value, required=False)
 
 
+def _bound(low: float, high: float, what: str):
+    return Field(default=(low, high), description=f"[least, greatest] {what}")
+
+
+class ChannelBounds(_Options):
+    """The values each canonical channel can physically take. A log decoded with another car's
+    database, or a signal of the wrong byte order, gives values outside them.
+
+    Every decoded sample of a channel (converted, before resampling) is checked; those outside are
+    counted in the ingest report (``channel_ranges``) and warned about by ``ingest``, ``build`` and
+    ``validate``. They are kept: the bounds find a wrong database, they do not clean a drive. A
+    signal's decoded values are checked the same way against the range its database states
+    (``signal_ranges``)."""
+
+    speed_mps: tuple[float, float] = _bound(0.0, 100.0, "speed, m/s (100 m/s is 360 km/h)")
+    throttle_pct: tuple[float, float] = _bound(0.0, 100.0, "throttle, %")
+    brake_pct: tuple[float, float] = _bound(0.0, 100.0, "brake, %")
+    steering_deg: tuple[float, float] = _bound(
+        -1000.0, 1000.0, "steering wheel angle, degrees (lock to lock is at most about 2 x 600)"
+    )
+
+    @field_validator("*")
+    @classmethod
+    def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not value[0] <= value[1]:
+            raise ValueError(f"expected [least, greatest], got [{value[0]:g}, {value[1]:g}]")
+        return value
+
+
 class _Bounded(_Options, BoundedModel):
     """A section with limits, left out of its dump at their defaults (see :mod:`mad_data.core.bounded`)."""
 
@@ -111,6 +147,9 @@ class CanSection(_Bounded):
         ),
     )
     drivers: dict[str, DriverCan] = Field(default={}, description="per-driver exceptions, keyed by driver id")
+    bounds: ChannelBounds = Field(
+        default=ChannelBounds(), description="the physical bounds of the channels, checked on every decoded sample"
+    )
     max_line_bytes: int = Field(
         default=64 << 10,
         ge=256,

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, concat, from_messages
+from mad_data.can.ranges import Tallies
 from mad_data.can.readers import check_text_log, log_format
 from mad_data.can.readers.asc import asc_start
 from mad_data.can.readers.base import CHUNK_FRAMES
@@ -111,10 +112,13 @@ def ingest_reference(driver_id, log_path, log_name, database, mapped, can, resam
     check_grid(log_path, duration, resample)  # before decoding, so a corrupt timestamp is told first
     decoded, bad = _decode_all(log_path, frames, database, by_message, wanted, can.on_bad_frame)
     series = {}
+    tallies = Tallies(mapped, can.bounds, can.database)
     for signal in mapped:
         times, rows = decoded[signal.frame_id]
         present = [i for i, row in enumerate(rows) if signal.signal in row]  # multiplexed signals
-        values = signal.convert(np.asarray([float(rows[i][signal.signal]) for i in present], dtype=np.float64))
+        raw = np.asarray([float(rows[i][signal.signal]) for i in present], dtype=np.float64)
+        values = signal.convert(raw)
+        tallies.add(signal, raw, values)
         series[signal.channel] = (times[present] - start, values)
     table, gaps, samples = telemetry_table(duration, series, resample, driver_id)
     report = IngestReport(
@@ -135,6 +139,7 @@ def ingest_reference(driver_id, log_path, log_name, database, mapped, can, resam
         max_gap_s=resample.max_gap_s,
         bus=None,
         id_match="exact",
+        **tallies.report_fields(log_name),
     )
     return table, report
 

@@ -16,7 +16,16 @@ from pydantic import ValidationError
 from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.core.errors import InputError
 
-__all__ = ["IdCount", "LogInspection", "ingest_one", "init_study", "inspect_log", "parse_pairs", "report_lines"]
+__all__ = [
+    "IdCount",
+    "LogInspection",
+    "ingest_one",
+    "init_study",
+    "inspect_log",
+    "parse_full_scales",
+    "parse_pairs",
+    "report_lines",
+]
 
 #: the driver id of a log ingested on its own (the report and telemetry need one)
 SINGLE_LOG_DRIVER = "LOG"
@@ -39,20 +48,46 @@ def parse_pairs(values: list[str], flag: str) -> dict[str, str]:
     return pairs
 
 
+def parse_full_scales(values: list[str]) -> dict[str, float]:
+    """``["brake_pct=255", ...]`` as ``{"brake_pct": 255.0}``; a value that is not a number > 0
+    is an :class:`InputError` naming ``--full-scale``."""
+    scales = {}
+    for channel, text in parse_pairs(values, "--full-scale").items():
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not value > 0 or value == float("inf"):
+            raise InputError(None, f"{channel}: expected a number > 0, got {text!r}", field="--full-scale")
+        scales[channel] = value
+    return scales
+
+
+#: the ``ingest`` flags that set what ``[can.channels.<channel>]`` keys set in a study
+INGEST_FLAGS = {"unit": "--unit", "full_scale": "--full-scale", "signal": "--channel"}
+
+
 def single_log_options(
-    database: Path, channels: dict[str, str], units: dict[str, str], rate_hz: float, bus: int | None
+    database: Path,
+    channels: dict[str, str],
+    units: dict[str, str],
+    rate_hz: float,
+    bus: int | None,
+    full_scales: dict[str, float] | None = None,
 ) -> tuple[CanSection, ResampleSection]:
     """The ``[can]`` and ``[resample]`` sections the build would have for this channel map. Any
     subset of the channels may be mapped (the rest are NaN columns); at least one must be."""
+    full_scales = full_scales or {}
     if not channels:
         raise InputError(None, "map at least one channel, e.g. --channel speed_mps=MESSAGE.SIGNAL", field="--channel")
-    stray = sorted(set(units) - set(channels))
-    if stray:
-        raise InputError(None, f"unit for unmapped channel(s) {stray}", field="--unit")
+    for flag, given in (("--unit", units), ("--full-scale", full_scales)):
+        stray = sorted(set(given) - set(channels))
+        if stray:
+            raise InputError(None, f"{flag[2:].replace('-', ' ')} for unmapped channel(s) {stray}", field=flag)
     maps = {}
     for channel, signal in channels.items():
         try:
-            maps[channel] = ChannelMap(signal=signal, unit=units.get(channel))
+            maps[channel] = ChannelMap(signal=signal, unit=units.get(channel), full_scale=full_scales.get(channel))
         except ValidationError as exc:
             message = exc.errors()[0]["msg"].removeprefix("Value error, ")
             raise InputError(None, f"{channel}: {message}", field="--channel") from None
@@ -81,6 +116,7 @@ def ingest_one(
     units: dict[str, str] | None = None,
     rate_hz: float = 10.0,
     bus: int | None = None,
+    full_scales: dict[str, float] | None = None,
 ) -> IngestOutcome:
     """Decode ``log`` through :func:`mad_data.can.ingest.ingest_log` (the build's path) and write
     its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, replaced atomically)."""
@@ -93,11 +129,11 @@ def ingest_one(
         raise InputError(out, f"expected a .parquet or .csv output file, got {suffix or 'no suffix'!r}", field="--out")
     if not Path(log).is_file():
         raise InputError(log, "CAN log not found")
-    can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus)
+    can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus, full_scales)
     database, warnings = load_database(database_path)
-    mapped = map_channels(database, can, database_path)
+    mapped = map_channels(database, can, database_path, flags=INGEST_FLAGS)
     table, report = ingest_log(SINGLE_LOG_DRIVER, Path(log), Path(log).name, database, mapped, can, resample)
-    report = report.model_copy(update={"warnings": warnings})
+    report = report.model_copy(update={"warnings": warnings + report.warnings})
     out = Path(out)
     tmp = out.with_name(f".{out.name}.tmp")
     try:
@@ -127,6 +163,39 @@ def report_lines(report) -> list[str]:
 
 
 @dataclass(frozen=True)
+class SignalSummary:
+    """One signal of a message the log holds: what the database says of it (unit, range, scale,
+    offset) and what its frames decode to (samples, finite extremes, how many outside the range)."""
+
+    name: str
+    unit: str | None
+    minimum: float | None
+    maximum: float | None
+    scale: float
+    offset: float
+    samples: int
+    outside: int
+    observed_min: float | None
+    observed_max: float | None
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+    def line(self) -> str:
+        def number(value, digits: int = 6) -> str:
+            return "" if value is None else f"{value:.{digits}g}"
+
+        stated = f"[{number(self.minimum, 10)}, {number(self.maximum, 10)}]"
+        text = f"{self.name}: {self.unit or 'no unit'}, range {stated}"
+        text += f", scale {self.scale:.10g}, offset {self.offset:.10g}; {self.samples} sample(s)"
+        if self.observed_min is not None:
+            text += f", observed {number(self.observed_min)} to {number(self.observed_max)}"
+        if self.outside:
+            text += f", {self.outside} outside the range"
+        return text
+
+
+@dataclass(frozen=True)
 class IdCount:
     """One CAN id of a log: frames, mean rate over the log, buses, and what the database calls it."""
 
@@ -137,6 +206,7 @@ class IdCount:
     buses: tuple[int, ...]
     message: str | None = None
     signals: tuple[str, ...] = ()
+    details: tuple[SignalSummary, ...] = ()  # per signal, in the order of ``signals``
 
     @property
     def hex(self) -> str:
@@ -151,6 +221,7 @@ class IdCount:
             "buses": list(self.buses),
             "message": self.message,
             "signals": list(self.signals),
+            "signal_details": [d.as_dict() for d in self.details],
         }
 
 
@@ -207,9 +278,68 @@ def _names(database, keys: list[tuple[int, bool]]) -> dict[tuple[int, bool], obj
     return {key: messages[int(index)] for key, index in zip(keys, found) if index >= 0}
 
 
+class _SignalValues:
+    """Every signal of every database message in the log, decoded chunk by chunk and tallied
+    against the range the database states (frames shorter than their message are left out)."""
+
+    def __init__(self, database) -> None:
+        self.database = database
+        self.names: dict[tuple[int, bool], object] = {}
+        self.seen: set[tuple[int, bool]] = set()
+        self.plans: dict[tuple[str, str], object] = {}
+        self.tallies: dict[tuple[str, str], object] = {}
+
+    def add(self, chunk) -> None:
+        if self.database is None:
+            return
+        import numpy as np
+
+        from mad_data.can.decode import decode, plan_signal
+        from mad_data.can.ranges import RangeTally
+
+        keys = sorted({(int(i), bool(e)) for i, e in set(zip(chunk.can_id.tolist(), chunk.extended.tolist()))})
+        fresh = [k for k in keys if k not in self.seen]
+        self.names.update(_names(self.database, fresh))
+        self.seen.update(fresh)
+        for key in keys:
+            message = self.names.get(key)
+            if message is None:
+                continue
+            rows = (chunk.can_id == key[0]) & (chunk.extended == key[1]) & (chunk.length >= message.length)
+            data = chunk.data[np.flatnonzero(rows)]
+            for signal in message.signals:
+                ident = (message.name, signal.name)
+                if ident not in self.plans:
+                    self.plans[ident] = plan_signal(message, signal.name)
+                    self.tallies[ident] = RangeTally(signal.minimum, signal.maximum, signal.unit, "")
+                found, carried = decode(data, self.plans[ident])
+                self.tallies[ident].add(found[carried])
+
+    def summaries(self, message) -> tuple[SignalSummary, ...]:
+        out = []
+        for signal in message.signals:
+            tally = self.tallies.get((message.name, signal.name))
+            out.append(
+                SignalSummary(
+                    name=signal.name,
+                    unit=signal.unit,
+                    minimum=signal.minimum,
+                    maximum=signal.maximum,
+                    scale=float(signal.scale),
+                    offset=float(signal.offset),
+                    samples=tally.samples if tally else 0,
+                    outside=tally.outside if tally else 0,
+                    observed_min=tally.low if tally else None,
+                    observed_max=tally.high if tally else None,
+                )
+            )
+        return tuple(out)
+
+
 def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
     """Frames, duration, buses, ids with counts and mean rates, and, with a database, which ids it
-    defines (message and signal names) and which it does not. Malformed frames are counted."""
+    defines (message and signal names), each signal's unit, range, scale and offset and the least
+    and greatest value its frames decode to, and which ids it does not. Malformed frames are counted."""
     import numpy as np
 
     from mad_data.can.readers import iter_chunks, log_format
@@ -222,6 +352,7 @@ def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
         from mad_data.can.database import load_database
 
         database, _ = load_database(database_path)
+    values = _SignalValues(database)
     counts: Counter[tuple[int, bool]] = Counter()
     buses_of: dict[tuple[int, bool], set[int]] = {}
     buses: Counter[int] = Counter()
@@ -243,6 +374,7 @@ def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
             counts[ident] += count
             buses_of.setdefault(ident, set()).add(bus)
             buses[bus] += count
+        values.add(chunk)
     duration = (high - low) if low is not None else 0.0
     names = _names(database, sorted(counts)) if database is not None else {}
     ids = []
@@ -257,6 +389,7 @@ def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
                 buses=tuple(sorted(buses_of[ident])),
                 message=message.name if message is not None else None,
                 signals=tuple(s.name for s in message.signals) if message is not None else (),
+                details=values.summaries(message) if message is not None else (),
             )
         )
     return LogInspection(
@@ -293,6 +426,7 @@ def inspection_lines(found: LogInspection) -> list[str]:
             f"{ident.hex:>10}{' x' if ident.extended else '  '} {ident.frames:>8} frame(s) {ident.rate_hz:9.2f} Hz "
             f"bus {','.join(str(b) for b in ident.buses)}{name}"
         )
+        lines.extend(f"{'':>14}{detail.line()}" for detail in ident.details)
     return lines
 
 

@@ -38,18 +38,9 @@ The JSON Schema of the whole file is `schemas/config.schema.json`; it carries th
 descriptions. In the tables below, "none" is an absent key (TOML has no null) and a type
 `"a" | "b"` is one of those strings."""
 
-#: hand-written notes printed under a table, keyed by the table's dotted path
+#: hand-written notes printed under a table, keyed by the table's dotted path (a model's own
+#: ``doc_note`` class attribute is printed when it has none here)
 NOTES = {
-    "can.channels": """Units understood:
-
-| channel | units |
-| --- | --- |
-| `speed_mps` | `km/h`, `kph`, `kmh`, `mph`, `m/s` |
-| `throttle_pct`, `brake_pct` | `%`; `fraction` (0–1, times 100); `switch` (any value > 0 is 100 %, else 0); `bar`, `kPa`, `MPa`, `Pa`, `psi` with `full_scale` |
-| `steering_deg` | `deg`, `rad` |
-
-Any other unit is an error naming the field: no channel is ever taken in a unit it was not
-converted from. How log ids match database messages is in [can.md](can.md).""",
     "resample": """The limits (`can.max_*`, `resample.max_samples`, `resample.max_jump_s`) only ever refuse an input;
 at their defaults they are not part of the stage digests, so adding them changed no build.""",
     "driver_stats": "Every row of `drivers.csv` says which choice produced it (`stationary` column).",
@@ -175,7 +166,7 @@ def table_markdown(path: str, model, level: int) -> str:
         parts += [lead, ""]
     parts += ["| key | type | default | description |", "| --- | --- | --- | --- |"]
     parts += [_row(name, field, path) for name, field in model.model_fields.items()]
-    note = NOTES.get(re.sub(r"\.<[^>]+>", "", path))
+    note = NOTES.get(re.sub(r"\.<[^>]+>", "", path)) or getattr(model, "doc_note", None)
     if note:
         parts += ["", note]
     return "\n".join(parts)

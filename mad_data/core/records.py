@@ -38,6 +38,19 @@ class Driver(Record):
     )
 
 
+class ValueRange(Record):
+    """The decoded samples of one signal or channel against the range they can take."""
+
+    minimum: float | None = Field(description="the least value accepted; none: no lower bound")
+    maximum: float | None = Field(description="the greatest value accepted; none: no upper bound")
+    unit: str | None = Field(description="the unit of the bounds and values")
+    source: str = Field(description="where the range comes from: the database, or the can.bounds option")
+    samples: int = Field(ge=0, description="decoded samples (frames carrying the value, before resampling)")
+    outside: int = Field(ge=0, description="samples outside [minimum, maximum], not-a-number ones included")
+    observed_min: float | None = Field(description="the least finite sample; none: no finite sample")
+    observed_max: float | None = Field(description="the greatest finite sample; none: no finite sample")
+
+
 class IngestReport(Record):
     """What ingesting one CAN log found."""
 
@@ -60,7 +73,16 @@ class IngestReport(Record):
     max_gap_s: float = Field(gt=0)
     bus: int | None = Field(description="the bus kept (can.bus), none for all")
     id_match: str = Field(description="how ids found database messages (can.id_match)")
-    warnings: list[str] = Field(default=[], description="forgiven defects of the signal database")
+    signal_ranges: dict[str, ValueRange] = Field(
+        default={},
+        description="per mapped signal (MESSAGE.SIGNAL): its decoded values against the range the database states",
+    )
+    channel_ranges: dict[str, ValueRange] = Field(
+        default={}, description="per mapped channel: its values, converted, against the physical bounds (can.bounds)"
+    )
+    warnings: list[str] = Field(
+        default=[], description="forgiven defects of the signal database; values outside their range"
+    )
 
 
 class DriverStats(Record):
