@@ -48,7 +48,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             inputs=(d.can_log, config.can.database),
             outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
             config_sha256=ingest_digest(config, d.driver_id),
-            revision="2",  # 2: telemetry rows carry their driver_id
+            revision="3",  # 2: telemetry rows carry their driver_id; 3: the report counts values out of range
         )
         for d in logged
     ]
