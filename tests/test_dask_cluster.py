@@ -145,7 +145,7 @@ def test_a_worker_killed_mid_task_is_retried_and_the_build_commits(cluster, buil
     assert marker.exists()  # a worker did die
     assert len(result.ran) == 27 and result.changed
     assert diff_outputs(built, out) == []
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [".processed.lock"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []  # nothing beside the output
     deadline = time.time() + 30  # the nanny restarts the dead worker
     while len(cluster.client.scheduler_info()["workers"]) < 2 and time.time() < deadline:
         time.sleep(0.2)
@@ -171,7 +171,7 @@ def test_a_bad_log_on_a_worker_is_the_same_input_error_and_nothing_is_written(cl
             run_build(raw_copy, out, plan, jobs=2, executor=executor)
         errors.append((type(caught.value), caught.value.path, caught.value.line, str(caught.value)))
         assert not out.exists()
-        assert [p.name for p in out.parent.iterdir()] == [".processed.lock"]
+        assert [p.name for p in out.parent.iterdir()] == []
     assert errors[0] == errors[1]
     assert errors[1][1:3] == (str(log), 42) and errors[1][3].startswith(f"{log}:42: not a candump frame")
 

@@ -167,7 +167,7 @@ def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: ") and lines[0].endswith("No space left on device")
     assert "cohort.json" in lines[0]
     assert tree(out) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".processed.lock", "processed"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["processed"]
 
 
 def test_a_scheduler_that_is_no_address_is_one_error_line():
@@ -266,6 +266,7 @@ def test_killed_build_leaves_no_worker_and_no_lock(tmp_path, raw_copy, trial):
     assert tree(out) == before
     result = run_build(raw_copy, out, plan, jobs=2)  # not locked, and it cleans up the killed build
     assert len(result.ran) == 27 and not list(tmp_path.glob(".processed.building-*"))
+    assert not lock.exists()  # the killed build's lock file is taken over and removed
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -281,7 +282,7 @@ def test_sigterm_behaves_as_ctrl_c(tmp_path, raw_copy):
     assert wait_gone(workers) == set()
     assert tree(out) == before
     assert holders(tmp_path / ".processed.lock") == []
-    assert sorted(p.name for p in tmp_path.iterdir()) == [".processed.lock", "processed", "raw"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["processed", "raw"]
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")

@@ -190,9 +190,7 @@ def build_report(
             raise InputError(out, f"is the input folder {source}; write the report elsewhere")
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_FILE).is_file())):
         raise InputError(out, f"exists and is not a report (no {REPORT_FILE}); choose another --out")
-    with StagedOutput(
-        out, "report", "report", lock="report.lock", backup="report.previous", remove_lock=True
-    ) as commit:
+    with StagedOutput(out, "report", "report", lock="report.lock", backup="report.previous") as commit:
         sections, report = assemble(processed, results, humaneval, commit.staging, options, humaneval_options)
         files = write_report(sections, report, commit.staging, options)
     return ReportResult(

@@ -4,10 +4,10 @@ agent runs, human evaluation and the CAN logs, into a staging folder moved into 
 
 from __future__ import annotations
 
-import shutil
 from importlib import resources
 from pathlib import Path
 
+from mad_data.build.commit import StagedOutput
 from mad_data.build.executor import run_all
 from mad_data.core.errors import InputError
 from mad_data.sample import interviews, mdsi
@@ -96,13 +96,18 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
 
     ``progress(label, total)``, when given, returns a function called once per log written.
     The study is written into a temporary sibling folder first and moved into place at the end,
-    so an interrupted run leaves ``out`` as it was."""
+    so an interrupted run leaves ``out`` as it was; a second run on the same folder (under any
+    spelling of its path) is refused while the first holds the lock."""
     out = Path(out)
     if out.exists() and any(out.iterdir()) and not _is_sample(out) and not force:
         raise InputError(out, "exists and is not a mad-data sample study; choose another --out or pass --force")
-    staging = out.parent / f".{out.name}.sample-tmp"
-    if staging.exists():
-        shutil.rmtree(staging)
+    with StagedOutput(out, "sample", "sample") as commit:  # locked, staged, moved into place at the end
+        _write_study(commit.staging, seed, jobs, progress)
+    out = commit.out
+    return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+
+
+def _write_study(staging: Path, seed: int, jobs: int, progress) -> None:
     (staging / "can").mkdir(parents=True)
     (staging / "mdsi").mkdir()
     (staging / "interviews").mkdir()
@@ -122,13 +127,3 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
     write_humaneval(staging / "humaneval", seed)  # questionnaires, for `mad-data report --humaneval`
     tick = progress("writing CAN logs", len(drivers)) if progress else None
     run_all(_write_driver_log, [(d, i, str(staging), seed) for i, d in enumerate(drivers)], jobs=jobs, progress=tick)
-    if out.exists():
-        backup = out.parent / f".{out.name}.sample-old"
-        if backup.exists():
-            shutil.rmtree(backup)
-        out.rename(backup)
-        staging.rename(out)
-        shutil.rmtree(backup)
-    else:
-        staging.rename(out)
-    return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
