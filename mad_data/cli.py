@@ -133,10 +133,13 @@ def validate(
     if problems:
         raise typer.Exit(2)
     if not quiet:
+        from mad_data.build.validate import notes
         from mad_data.core.config import CONFIG_NAME
 
         for warning in _unstated(raw):
             typer.echo(f"warning: {raw / CONFIG_NAME}: {warning}", err=True)
+        for note in notes(raw):  # an absent input is no problem, but the build will skip its stages
+            typer.echo(f"warning: {note}", err=True)
         typer.echo(f"{raw}: no problems found")
 
 

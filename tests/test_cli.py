@@ -25,14 +25,15 @@ def test_validate_names_file_and_line_of_every_problem(raw_copy):
     log.write_bytes(gzip.compress("".join(lines).encode(), mtime=0))
     roster = raw_copy / "drivers.csv"
     rows = roster.read_text().splitlines()
-    rows[5] = rows[5].replace("ordinary", "oridinary")  # line 6: D05
+    rows[5] = rows[5].replace("ordinary", "(none)")  # line 6: D05; a group is the study's own word, not this
     roster.write_text("\n".join(rows) + "\n")
     done = run("validate", raw_copy, "-j", "2")
     assert done.returncode == 2
     errors = done.stderr.strip().splitlines()
     assert (
-        f"error: {raw_copy}/drivers.csv:6: group: Input should be 'ordinary' or 'professional' (got 'oridinary')"
-        in errors
+        f"error: {raw_copy}/drivers.csv:6: group: expected the name of the driver's group, the study's own word "
+        "(letters, digits, '-', '_' and inner spaces, at most 40 characters; the sample uses ordinary and "
+        "professional) (got '(none)')" in errors
     )
     assert any(e.startswith(f"error: {log}:42: not a candump frame") for e in errors)
     assert any(e.startswith(f"error: {log}:100: not a candump frame") for e in errors)

@@ -106,13 +106,22 @@ def has_mdsi(raw: Path, config: Config) -> bool:
 
 
 def has_interviews(raw: Path, config: Config) -> bool:
-    """Whether the study has an interview folder (declared in ``[interviews]`` and missing: an error)."""
-    folder = config.interviews.folder
-    if (raw / folder).is_dir():
-        return True
+    """Whether the study has interviews: a folder holding anything but hidden files. An empty
+    folder (``mad-data init`` makes one) is an absent input, not a stage that writes empty prompt
+    files; a folder declared in ``[interviews]`` and missing is an error."""
+    return _interview_folder(raw, config) == "present"
+
+
+def _interview_folder(raw: Path, config: Config) -> str:
+    """``present``, ``empty`` or ``missing`` (declared and missing: a ConfigError)."""
+    folder = raw / config.interviews.folder
+    if folder.is_dir():
+        return "present" if any(not p.name.startswith(".") for p in folder.iterdir()) else "empty"
     if declared(config.interviews, "folder"):
-        raise ConfigError(raw / CONFIG_NAME, f"interview folder {folder!r} not found", field="interviews.folder")
-    return False
+        raise ConfigError(
+            raw / CONFIG_NAME, f"interview folder {config.interviews.folder!r} not found", field="interviews.folder"
+        )
+    return "missing"
 
 
 def skipped_inputs(raw: Path, config: Config, drivers) -> list[str]:
@@ -124,16 +133,23 @@ def skipped_inputs(raw: Path, config: Config, drivers) -> list[str]:
             "labels only as given in drivers.csv"
         )
     if not has_mdsi(raw, config):
+        hint = (
+            "; set [style] require_questionnaire = false to label by the driving alone"
+            if any(d.can_log for d in drivers)
+            else ""
+        )
         lines.append(
             f"no MDSI answers ({config.mdsi.answers} or {config.mdsi.key} not found): the label rule "
             + (
-                "cannot label anyone (style.require_questionnaire = true)"
+                f"cannot label anyone (style.require_questionnaire = true{hint})"
                 if config.style.require_questionnaire
                 else "uses the driving alone (style.require_questionnaire = false)"
             )
         )
-    if not has_interviews(raw, config):
-        lines.append(f"no interviews ({config.interviews.folder}/ not found): demonstrations and prompts skipped")
+    state = _interview_folder(raw, config)
+    if state != "present":
+        why = "is empty" if state == "empty" else "not found"
+        lines.append(f"no interviews ({config.interviews.folder}/ {why}): demonstrations and prompts skipped")
     return lines
 
 

@@ -61,6 +61,32 @@ def _check_interviews(raw: Path, config) -> list[InputError]:
     return found
 
 
+def _check_channels(raw: Path, config) -> list[InputError]:
+    """The signal database, then every mapped channel on its own: three misspelt signals are three
+    problems, each with its line of mad-data.toml and the closest names."""
+    database_path = raw / config.can.database
+    try:
+        database = database_alone(database_path)
+    except InputError as exc:
+        return [exc]
+    found = []
+    for channel, spec in config.can.channels.items():
+        try:
+            map_channels(database, {channel: spec}, database_path, config_file=raw / CONFIG_NAME)
+        except InputError as exc:
+            found.append(exc)
+    return found
+
+
+def notes(raw_dir: str | Path) -> list[str]:
+    """One line per input the study lacks (what the build will skip), for a study without problems."""
+    from mad_data.build.plan import skipped_inputs
+
+    raw = Path(raw_dir)
+    config = load_config(raw)
+    return skipped_inputs(raw, config, valid_drivers(raw, config))
+
+
 def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputError]:
     """Check config, roster, signal database and every CAN log; return all problems found.
 
@@ -76,11 +102,9 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None) -> list[InputErr
     problems = check_drivers(raw, config)
     drivers = [d for d in valid_drivers(raw, config) if d.can_log]  # fine rows still get their logs checked
     if config.can is not None:
-        database_path = raw / config.can.database
-        try:
-            map_channels(database_alone(database_path), config.can, database_path, config_file=raw / CONFIG_NAME)
-        except InputError as exc:
-            return problems + [exc]
+        mapping = _check_channels(raw, config)
+        if mapping:
+            return problems + mapping
     elif drivers:
         return problems + [
             InputError(raw / "mad-data.toml", "drivers.csv names CAN logs but there is no [can] section")

@@ -72,7 +72,10 @@ def map_channels(
             raise _unknown_signal(database, spec, database_path, config_file, loc) from None
         _check_fits(database_path, message, signal)
         unit = spec.unit if spec.unit is not None else signal.unit
-        convert = converter(channel, unit, spec.full_scale, f"can.channels.{channel}.unit")
+        try:
+            convert = converter(channel, unit, spec.full_scale, ".".join((*config_prefix, channel, "unit")))
+        except InputError as exc:  # the converter knows no file: name the channel's line of the config
+            raise _unit_error(exc, spec, database_path, config_file, loc[:-1]) from None
         mapped.append(MappedSignal(channel, message.frame_id, message.name, signal.name, convert))
     return mapped
 
@@ -110,6 +113,22 @@ def _unknown_signal(database, spec: ChannelMap, database_path: Path, config_file
     except (OSError, InputError):
         pass
     return InputError(config_file, problem, line=line, field=field)
+
+
+def _unit_error(exc: InputError, spec: ChannelMap, database_path: Path, config_file: Path | None, loc):
+    """``exc`` placed: at the ``unit`` (or else the channel's) line of ``config_file``, or, without
+    one, at the database, which then gave the unit."""
+    message = exc.message
+    if spec.unit is None:
+        message += f" (the unit of {spec.signal} in {Path(database_path).name})"
+    if config_file is None:
+        return type(exc)(database_path, message, field=exc.field)
+    line = None
+    try:
+        line = toml_line_of(read_text(config_file), (*loc, "unit"))
+    except (OSError, InputError):
+        pass
+    return type(exc)(config_file, message, line=line, field=exc.field)
 
 
 def _check_fits(database_path: Path, message, signal) -> None:

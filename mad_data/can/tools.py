@@ -302,9 +302,15 @@ INIT_TOML = """\
 
 [study]
 name = "{name}"
-# one row per driver: driver_id,group[,can_log][,label] (group: ordinary or professional;
-# label: risky, cautious or empty, a label given by hand)
+# one row per driver: driver_id,group[,can_log][,label] (group: the study's own name of the
+# driver's group, e.g. ordinary, professional, novice; label: risky, cautious or empty, a label
+# given by hand, used as given)
 drivers = "drivers.csv"
+
+# The label rule needs the questionnaire (MDSI) and the driving to agree. A study without MDSI
+# answers labels nobody by rule unless it says to use the driving alone:
+# [style]
+# require_questionnaire = false
 
 # CAN logs: put the signal database and the logs in can/, then uncomment and map the channels.
 # `mad-data inspect can/LOG --dbc can/vehicle.dbc` lists the ids and signal names the log holds.
@@ -321,7 +327,8 @@ drivers = "drivers.csv"
 # answers = "mdsi/answers.csv"
 # key = "mdsi/key.csv"
 
-# Post-drive interviews: transcripts or the interview spreadsheet (optional).
+# Post-drive interviews: transcripts or the interview spreadsheet, in interviews/ (optional; while
+# the folder is empty the build skips demonstrations and prompts and says so).
 # [interviews]
 # folder = "interviews"
 """

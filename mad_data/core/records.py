@@ -9,6 +9,9 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 DRIVER_ID = r"^[A-Za-z][A-Za-z0-9_-]*$"
+#: a roster group is the study's own word (the sample's ordinary and professional, or novice,
+#: taxi, ...): one to 40 characters, letters, digits, ``_``, ``-`` and inner spaces
+GROUP = r"^[^\W_](?:[\w -]{0,38}[\w-])?$"
 
 
 class Record(BaseModel):
@@ -29,7 +32,7 @@ class Driver(Record):
     """One row of the study's ``drivers.csv``."""
 
     driver_id: str = Field(pattern=DRIVER_ID, description="string id such as D01")
-    group: Literal["ordinary", "professional"]
+    group: str = Field(pattern=GROUP)  # no description: croissant.json of processed/ stays as it was
     can_log: str | None = Field(
         default=None, description="CAN log of the drive, relative to the raw folder; none: no CAN data"
     )
@@ -67,7 +70,7 @@ class DriverStats(Record):
     """One row of ``processed/drivers.csv``: the drive of one driver, summarised."""
 
     driver_id: str = Field(pattern=DRIVER_ID)
-    group: Literal["ordinary", "professional"]
+    group: str = Field(pattern=GROUP)  # no description: croissant.json of processed/ stays as it was
     samples: int = Field(ge=0, description="resampled telemetry rows")
     samples_used: int = Field(ge=0, description="rows with a speed value that the means count")
     duration_s: float = Field(ge=0)
@@ -111,7 +114,7 @@ class DriverRow(Record):
     questionnaire, and the label. Columns of MDSI factors the key does not use are left out."""
 
     driver_id: str = Field(pattern=DRIVER_ID)
-    group: Literal["ordinary", "professional"]
+    group: str = Field(pattern=GROUP)  # no description: croissant.json of processed/ stays as it was
     samples: int | None = Field(ge=0, description="none: the driver has no CAN log")
     samples_used: int | None = Field(ge=0)
     duration_s: float | None = Field(ge=0)

@@ -1,5 +1,8 @@
 """The study's roster: ``drivers.csv`` (driver_id, group; optional can_log and label).
 
+``group`` is the study's own name of a driver's group (the sample: ``ordinary``, ``professional``);
+the cohort counts and the report show whatever groups the roster names.
+
 ``can_log`` absent or empty: the driver has no CAN data. ``label`` (``risky``, ``cautious`` or
 empty): a label given by hand, used as given. A ``can_log`` that is named must exist."""
 
@@ -17,6 +20,10 @@ from mad_data.core.files import csv_reader
 from mad_data.core.records import Driver
 
 REQUIRED = ("driver_id", "group")
+GROUP_EXPECTED = (
+    "expected the name of the driver's group, the study's own word (letters, digits, '-', '_' and "
+    "inner spaces, at most 40 characters; the sample uses ordinary and professional)"
+)
 OPTIONAL = ("can_log", "label")
 
 
@@ -97,10 +104,11 @@ def _read_rows(
                 driver = Driver(**values)
             except ValidationError as exc:
                 first = exc.errors()[0]
+                message = GROUP_EXPECTED if first["loc"][0] == "group" else first["msg"]
                 problems.append(
                     InputError(
                         rel,
-                        f"{first['msg']} (got {values.get(str(first['loc'][0]))!r})",
+                        f"{message} (got {values.get(str(first['loc'][0]))!r})",
                         line=line,
                         field=str(first["loc"][0]),
                     )

@@ -10,6 +10,7 @@ included; ``croissant.json`` describes the data files with their sha256.
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -83,16 +84,61 @@ def _rate(processed: Path, files: list[str]) -> float | None:
     return None
 
 
+def _label_sources(processed: Path, files: list[str]) -> dict[str, int]:
+    """Labelled drivers by where the label came from: ``given`` (drivers.csv) or ``computed``."""
+    found = {"given": 0, "computed": 0}
+    if "drivers.parquet" in files:
+        table = pq.read_table(processed / "drivers.parquet")
+        if not {"label", "label_source"} <= set(table.column_names):
+            return found
+        rows = zip(table.column("label").to_pylist(), table.column("label_source").to_pylist())
+    elif "drivers.csv" in files:
+        with open(processed / "drivers.csv", encoding="utf-8", newline="") as handle:
+            rows = [(r.get("label"), r.get("label_source")) for r in csv.DictReader(handle)]
+    else:
+        return found
+    for label, source in rows:
+        if label in ("risky", "cautious"):
+            found["given" if source == "given" else "computed"] += 1
+    return found
+
+
+def inputs_used(processed: Path, files: list[str], counts: dict[str, int]) -> dict[str, bool]:
+    """Which of the study's kinds of input the build used: the card names only those."""
+    cohort = _cohort_facts(processed)
+    return {
+        "can": counts["telemetry_rows"] > 0,
+        "mdsi": bool(cohort.get("mdsi")),
+        "interviews": counts["demonstrations"] > 0 or counts["units"] > 0,
+    }
+
+
 NOT_STATED = "not stated"
 DEMONSTRATIONS_TABLE = "demonstrations.parquet"
 
-#: what the sample study says of itself when ``[dataset].description`` is not given
-GENERIC_DESCRIPTION = (
-    "Driving-style data for LLM driver agents: what a cohort of drivers did (CAN-bus telemetry), what they said "
-    "about their style (MDSI questionnaire), which of them the data labels risky or cautious, and the "
-    "demonstrations - decision processes from their post-drive interviews, as `{Situation, Reasoning, Action}` "
-    "memory units - that the agents load."
-)
+
+def generic_description(used: dict[str, bool]) -> str:
+    """What the card says the data is when ``[dataset].description`` does not: the inputs used only."""
+    parts = []
+    if used["can"]:
+        parts.append("what a cohort of drivers did (CAN-bus telemetry)")
+    else:
+        parts.append("a roster of drivers")
+    if used["mdsi"]:
+        parts.append("what they said about their style (MDSI questionnaire)")
+    parts.append(
+        "which of them are labelled risky or cautious"
+        if not used["can"]
+        else "which of them the data labels risky or cautious"
+    )
+    if used["interviews"]:
+        parts.append(
+            "and the demonstrations - decision processes from their post-drive interviews, as "
+            "`{Situation, Reasoning, Action}` memory units - that the agents load"
+        )
+    else:
+        parts[-1] = "and " + parts[-1]
+    return "Driving-style data for LLM driver agents: " + ", ".join(parts) + "."
 
 
 def card_options(options: DatasetSection | None, study_name: str | None = None) -> DatasetSection:
@@ -114,7 +160,7 @@ def unstated(options: DatasetSection) -> list[str]:
     return missing
 
 
-def _header(options: DatasetSection, counts: dict[str, int]) -> list[str]:
+def _header(options: DatasetSection, counts: dict[str, int], used: dict[str, bool]) -> list[str]:
     header = ["---", f"license: {options.license or 'unknown'}"]
     if options.language:
         header += ["language:", *[f"- {code}" for code in options.language]]
@@ -122,7 +168,7 @@ def _header(options: DatasetSection, counts: dict[str, int]) -> list[str]:
         "task_categories:",
         *[f"- {t}" for t in options.task_categories],
         "tags:",
-        *[f"- {t}" for t in options.tags],
+        *[f"- {t}" for t in _tags(options, used)],
         "size_categories:",
         f"- {size_category(max(counts.values()) if counts else 0)}",
     ]
@@ -135,6 +181,80 @@ def _header(options: DatasetSection, counts: dict[str, int]) -> list[str]:
     if counts["demonstrations"]:
         header += ["- config_name: demonstrations", f"  data_files: {DEMONSTRATIONS_TABLE}"]
     return header + ["---"]
+
+
+def _tags(options: DatasetSection, used: dict[str, bool]) -> list[str]:
+    """The header tags; the default ``can-bus`` only when the build used CAN telemetry."""
+    if "tags" in options.model_fields_set or used["can"]:
+        return list(options.tags)
+    return [t for t in options.tags if t != "can-bus"]
+
+
+def _labelling(cohort: dict, used: dict[str, bool], sources: dict[str, int]) -> list[str]:
+    """Where the labels came from: the rule that ran on the inputs used, labels given by hand, or both."""
+    test = cohort.get("outlier_test", "esd")
+    if used["can"] and used["mdsi"]:
+        rule = (
+            f"A driver is labelled{' by the rule' if sources['given'] else ''} only when the questionnaire and "
+            "the driving agree: risky when the "
+            "MDSI's risky and high-velocity factors dominate and the mean speed is an outlier above the cohort "
+            f"({test} test) with throttle above the cohort mean; cautious symmetrically (patient and careful "
+            "factors, below)."
+        )
+    elif used["can"]:
+        rule = (
+            "There were no MDSI answers, so the rule used the driving alone where it labels at all "
+            "(style.require_questionnaire): risky when the mean speed is an outlier above the cohort "
+            f"({test} test) with throttle above the cohort mean; cautious symmetrically (below)."
+        )
+    else:
+        rule = (
+            "No CAN telemetry was used, so the label rule (which needs the driving) labelled no one"
+            + ("" if used["mdsi"] else " and no MDSI questionnaire either")
+            + "."
+        )
+    parts = [] if (sources["given"] and not used["can"]) else [rule]
+    if sources["given"]:
+        parts.append(
+            f"{sources['given']} label(s) were given by hand in the study's drivers.csv and used as given "
+            "(`label_source` = `given`)"
+            + (
+                f"; {sources['computed']} come from the rule (`label_source` = `computed`)."
+                if sources["computed"]
+                else "."
+            )
+        )
+        if not used["can"]:
+            parts.append(
+                "Neither CAN telemetry nor "
+                + ("" if not used["mdsi"] else "the driving for ")
+                + ("the MDSI questionnaire" if not used["mdsi"] else "the rule")
+                + " was used to label anyone."
+            )
+    parts.append("Everyone else stays unlabelled, and `label_reason` says why.")
+    return [" ".join(parts)]
+
+
+def _demonstrations(used: dict[str, bool]) -> list[str]:
+    if not used["interviews"]:
+        return ["No interviews were used: the build holds no demonstrations.", ""]
+    return [
+        "Demonstrations come from the interviews of labelled drivers only: decision units are "
+        "structured into Situation, Reasoning and an atomic action (`stop`, `lane_changing_left`, "
+        "`lane_changing_right`, `normal_behavior`, `maintain_speed`, `speed_up`, `speed_down`), scored, "
+        "and chosen per style; every unit keeps the file and line or cell it came from.",
+        "",
+    ]
+
+
+def _subjective(used: dict[str, bool]) -> list[str]:
+    said = [w for w, k in (("Self-reports", "mdsi"), ("recalled decisions", "interviews")) if used[k]]
+    if not said:
+        return []
+    line = f"- {' and '.join(said)} are subjective" if len(said) > 1 else f"- {said[0]} are subjective"
+    if used["interviews"]:
+        line += "; the action of a demonstration is assigned by a lexicon and should be curated"
+    return [line + "."]
 
 
 def _files_table(counts: dict[str, int]) -> list[str]:
@@ -195,7 +315,8 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
     """The dataset card: what ``[dataset]`` states and what the files show, nothing assumed."""
     cohort = _cohort_facts(processed)
     rate = _rate(processed, files)
-    lines = _header(options, counts) + ["", f"# {options.name or 'Dataset (name not stated)'}", ""]
+    used = inputs_used(processed, files, counts)
+    lines = _header(options, counts, used) + ["", f"# {options.name or 'Dataset (name not stated)'}", ""]
     if options.synthetic:
         lines += [
             "> **This dataset is synthetic.** It is the sample study that ships with mad-data, generated "
@@ -204,7 +325,7 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
             "",
         ]
     lines += [
-        (" ".join(options.description.split()) if options.description else GENERIC_DESCRIPTION)
+        (" ".join(options.description.split()) if options.description else generic_description(used))
         + " Built by `mad-data build`; every number can be traced to its input through `manifest.json`.",
         "",
         *_files_table(counts),
@@ -216,17 +337,10 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         "",
         "## Labelling",
         "",
-        "A driver is labelled only when the questionnaire and the driving agree: risky when the MDSI's risky and "
-        "high-velocity factors dominate and the mean speed is an outlier above the cohort "
-        f"({cohort.get('outlier_test', 'esd')} test) with throttle above the cohort mean; cautious symmetrically "
-        "(patient and careful factors, below). Everyone else stays unlabelled, and `label_reason` says why.",
+        *_labelling(cohort, used, _label_sources(processed, files)),
         *_labels_line(cohort.get("labels", {})),
         "",
-        "Demonstrations come from the interviews of labelled drivers only: decision units are "
-        "structured into Situation, Reasoning and an atomic action (`stop`, `lane_changing_left`, "
-        "`lane_changing_right`, `normal_behavior`, `maintain_speed`, `speed_up`, `speed_down`), scored, "
-        "and chosen per style; every unit keeps the file and line or cell it came from.",
-        "",
+        *_demonstrations(used),
         "## Intended use",
         "",
         "- building and comparing driver agents aligned to a driving style (few-shot demonstrations, coach feedback);",
@@ -240,14 +354,21 @@ def card(processed: Path, files: list[str], options: DatasetSection, counts: dic
         "",
         f"- A small cohort ({counts['drivers']} drivers): styles and thresholds need not generalise to other "
         "drivers, roads, cities or traffic.",
-        "- Two styles only (risky, cautious); the labels depend on the outlier test and its options, recorded in "
-        "`cohort.json`.",
-        "- Self-reports and recalled decisions are subjective; the action of a demonstration is assigned by a "
-        "lexicon and should be curated.",
+        "- Two styles only (risky, cautious)"
+        + (
+            "; the labels depend on the outlier test and its options, recorded in `cohort.json`."
+            if used["can"]
+            else "; the labels are the study's own, given by hand."
+        ),
+        *_subjective(used),
         "- The sample study bundled with mad-data (its `raw/` folder and the `processed/` built from it) is "
         "synthetic; only a build of a study's own raw data describes real drivers"
         + (" - and this build is that synthetic sample." if options.synthetic else "."),
-        "- Interviews may name places or people; review before publishing a real study's data.",
+        *(
+            ["- Interviews may name places or people; review before publishing a real study's data."]
+            if used["interviews"]
+            else []
+        ),
         "",
         *_licence(options),
     ]
