@@ -14,6 +14,7 @@ from typing import Optional
 import typer
 
 from mad_data import __version__
+from mad_data.cli_help import EXECUTOR_HELP, JOBS_HELP, QUIET_HELP, SCHEDULER_HELP, epilog
 from mad_data.core.errors import BuildLockedError, InputError
 
 app = typer.Typer(
@@ -29,34 +30,6 @@ OUT_DEFAULT = Path("processed")
 
 #: each command's ``Example:`` lines, shown at the end of its ``--help`` and in docs/cli.md; they run
 #: on the bundled sample from the repository's root (tests/test_cli_docs.py parses every one)
-EXAMPLES = {
-    "build": [
-        "mad-data build --raw raw --out processed --jobs 4",
-        "mad-data build --raw my-study --out my-processed --on-bad-frame skip",
-    ],
-    "validate": ["mad-data validate raw"],
-    "sample": ["mad-data sample --out /tmp/sample-study"],
-    "evaluate": ["mad-data evaluate raw/runs --out results"],
-    "prompts": [
-        "mad-data prompts --template processed/prompts/demonstration_risky.txt --style cautious --out driver.txt",
-        "mad-data prompts --template processed/prompts/demonstration_risky.txt --extract",
-    ],
-    "report": ["mad-data report --processed processed --results results --humaneval raw/humaneval --out report"],
-    "ingest": [
-        "mad-data ingest raw/can/D01.blf --dbc raw/can/vehicle.dbc --channel speed_mps=VEHICLE_SPEED.SPEED "
-        "--channel throttle_pct=PEDALS.THROTTLE --out d01.parquet"
-    ],
-    "inspect": ["mad-data inspect raw/can/D01.blf --dbc raw/can/vehicle.dbc"],
-    "init": ["mad-data init my-study"],
-    "schemas": ["mad-data schemas --out schemas"],
-}
-
-
-def _epilog(command: str) -> str:
-    """The ``Example:`` paragraph of ``command``'s help; ``\\b`` keeps click from rewrapping the lines."""
-    return "Example:\n\n\b\n" + "\n".join(f"  {line}" for line in EXAMPLES[command])
-
-
 def _fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(2)
@@ -90,16 +63,6 @@ def _jobs(jobs: Optional[int]) -> int:
     return default_jobs() if jobs is None else max(1, jobs)
 
 
-JOBS_HELP = "worker processes (default: the machine's cores, at most 8)"
-QUIET_HELP = "no progress bar and no summary (errors are still printed)"
-EXECUTOR_HELP = (
-    "local (processes on this machine, --jobs of them) or dask (needs the dask extra: pip install '.[dask]')"
-)
-SCHEDULER_HELP = (
-    "with --executor dask: the scheduler's address (tcp://host:8786); default: a local cluster of --jobs workers"
-)
-
-
 def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
     """The executor the options ask for, started (a Dask problem is an error before any work)."""
     from mad_data.build.executor import ExecutorError, make_executor
@@ -112,7 +75,7 @@ def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
     return executor
 
 
-@app.command(epilog=_epilog("build"))
+@app.command(epilog=epilog("build"))
 def build(
     raw: Path = typer.Option(RAW_DEFAULT, "--raw", help="raw study folder (holds mad-data.toml)"),
     out: Path = typer.Option(OUT_DEFAULT, "--out", help="output folder, replaced atomically"),
@@ -149,7 +112,7 @@ def build(
         typer.echo(f"{out}: {state}; {len(result.ran)} stage(s) ran, {len(result.skipped)} skipped")
 
 
-@app.command(epilog=_epilog("validate"))
+@app.command(epilog=epilog("validate"))
 def validate(
     raw: Path = typer.Argument(RAW_DEFAULT, help="raw study folder"),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
@@ -189,7 +152,7 @@ def _unstated(raw: Path) -> list[str]:
     return unstated(card_options(config.dataset, stated_study_name(config)))
 
 
-@app.command(epilog=_epilog("sample"))
+@app.command(epilog=epilog("sample"))
 def sample(
     out: Path = typer.Option(RAW_DEFAULT, "--out", help="folder to write the sample study into (replaced)"),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
@@ -210,7 +173,7 @@ def sample(
         typer.echo(f"{out}: {len(files)} files of the synthetic sample study")
 
 
-@app.command(epilog=_epilog("evaluate"))
+@app.command(epilog=epilog("evaluate"))
 def evaluate(
     runs: Path = typer.Argument(..., help="agent runs: RUNS/<condition>/<run>/ or a folder with runs.toml"),
     out: Path = typer.Option(Path("results"), "--out", help="results folder, replaced atomically"),
@@ -262,7 +225,7 @@ def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, qui
     return 0
 
 
-@app.command(epilog=_epilog("prompts"))
+@app.command(epilog=epilog("prompts"))
 def prompts(
     template: Path = typer.Option(..., "--template", help="a framework prompt file to inject into or extract from"),
     style: Optional[str] = typer.Option(None, "--style", help="cautious, risky or not-aligned"),
@@ -304,7 +267,7 @@ def prompts_cli(
     return _guarded(run)
 
 
-@app.command(epilog=_epilog("report"))
+@app.command(epilog=epilog("report"))
 def report(
     processed: Optional[Path] = typer.Option(None, "--processed", help="a build (drivers, cohort, demonstrations)"),
     results: Optional[Path] = typer.Option(None, "--results", help="an evaluation (mad-data evaluate)"),
@@ -347,7 +310,7 @@ def report_cli(
     return 0
 
 
-@app.command(epilog=_epilog("ingest"))
+@app.command(epilog=epilog("ingest"))
 def ingest(
     log: Path = typer.Argument(..., metavar="LOG", help="one CAN log (BLF, ASC, candump, CSV, TRC, MF4, SQLite)"),
     dbc: Path = typer.Option(..., "--dbc", help="the signal database (DBC, KCD, SYM, ARXML)"),
@@ -367,7 +330,7 @@ def ingest(
         [],
         "--full-scale",
         metavar="CHANNEL=N",
-        help="CHANNEL=N: for throttle_pct or brake_pct, the raw value that counts as 100 %% (255 for a 0-255 count)",
+        help="CHANNEL=N: for throttle_pct or brake_pct, the raw value that counts as 100 % (255 for a 0-255 count)",
     ),
     rate: float = typer.Option(10.0, "--rate", help="resampling rate of the tidy telemetry, in Hz"),
     bus: Optional[int] = typer.Option(None, "--bus", help="keep only frames of this bus, as the log numbers it"),
@@ -396,7 +359,7 @@ def ingest(
         typer.echo(f"{outcome.out}: {len(outcome.table)} row(s)")
 
 
-@app.command(epilog=_epilog("inspect"))
+@app.command(epilog=epilog("inspect"))
 def inspect(
     log: Path = typer.Argument(..., metavar="LOG", help="one CAN log"),
     dbc: Optional[Path] = typer.Option(None, "--dbc", help="a signal database to name the ids against"),
@@ -418,7 +381,7 @@ def inspect(
             typer.echo(line)
 
 
-@app.command(epilog=_epilog("init"))
+@app.command(epilog=epilog("init"))
 def init(
     folder: Path = typer.Argument(..., metavar="DIR", help="the new study folder (must not exist or be empty)"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
@@ -433,7 +396,7 @@ def init(
         typer.echo(f"{folder}: study started ({len(written)} files and folders); next: mad-data validate {folder}")
 
 
-@app.command(epilog=_epilog("schemas"))
+@app.command(epilog=epilog("schemas"))
 def schemas(
     out: Path = typer.Option(Path("schemas"), "--out", help="folder to write the JSON Schema files into"),
 ) -> None:

@@ -17,7 +17,8 @@ from pathlib import Path
 import typer
 import typer.main
 
-from mad_data.cli import EXAMPLES, app
+from mad_data.cli import app
+from mad_data.cli_help import EXAMPLES
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "cli.md"

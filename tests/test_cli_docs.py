@@ -17,8 +17,9 @@ import pytest
 import typer
 from typer.testing import CliRunner
 
-from mad_data.cli import EXAMPLES, app
+from mad_data.cli import app
 from mad_data.cli_docs import PAGE, README, REGENERATE, commands, context, readme_block, render, with_readme_block
+from mad_data.cli_help import EXAMPLES
 from mad_data.core.moved import MOVED
 
 ROOT = Path(__file__).resolve().parents[1]
