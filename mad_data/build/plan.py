@@ -88,7 +88,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         upstream=("drivers.csv", "cohort.json", *demos),
         output_dirs=("report",),
         config_sha256=config.section_digest("report"),
-        revision="2",  # 2: the cohort section shows the label sensitivity and the questionnaire counts
+        revision="3",  # 2: the cohort section shows the label sensitivity and the questionnaire counts; 3: contents
     )
     return [*levels, [report]]
 
