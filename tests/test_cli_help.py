@@ -46,7 +46,7 @@ def test_help_shows_every_option_with_text_and_no_bool_placeholder(name):
 @pytest.mark.parametrize("name", ["build", "evaluate"])
 def test_the_dask_install_hint_keeps_its_brackets(name):
     result = CliRunner().invoke(app, [name, "--help"], terminal_width=200)
-    assert "pip install 'mad-data[dask]'" in result.stdout
+    assert "pip install '.[dask]'" in result.stdout
 
 
 def test_flags_are_shown_as_flags():

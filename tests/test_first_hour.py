@@ -124,7 +124,7 @@ def test_a_unit_error_names_the_config_file_and_line(tmp_path):
     toml = _misspell(raw, ('signal = "PEDALS.BRAKE"', 'signal = "PEDALS.BRAKE"\nunit = "bar"'))
     line = toml.read_text(encoding="utf-8").splitlines().index('unit = "bar"') + 1
     assert [str(p) for p in validate(raw)] == [
-        f"{toml}:{line}: can.channels.brake_pct.unit: unit 'bar' is a pressure: set full_scale "
+        f"{toml}:{line}: can.channels.brake_pct.unit: unit 'bar' is a pressure or a count: set full_scale "
         "(the value that counts as 100 %)"
     ]
     assert "<input>" not in str(validate(raw)[0])

@@ -7,7 +7,7 @@ executor runs them is the caller's choice, and the stage code never knows:
   for one job or one call;
 - :class:`DaskExecutor`: a Dask cluster, at a scheduler address or a ``LocalCluster`` of ``jobs``
   single-threaded worker processes that the executor starts and closes. Dask is an optional
-  extra (``pip install 'mad-data[dask]'``) and is imported only when this executor starts.
+  extra (``pip install '.[dask]'``) and is imported only when this executor starts.
 
 Results come back in the order of the arguments, whatever order the work finished in, so
 outputs do not depend on scheduling. An :class:`~mad_data.core.errors.InputError` raised by a call is
@@ -201,7 +201,7 @@ class DaskExecutor:
 
             from distributed import Client, LocalCluster
         except ImportError:
-            raise ExecutorError("--executor dask needs Dask: pip install 'mad-data[dask]'") from None
+            raise ExecutorError("--executor dask needs Dask: pip install '.[dask]'") from None
         try:
             if self.scheduler:
                 self._client = Client(self.scheduler, timeout="20s")
