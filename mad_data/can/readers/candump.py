@@ -38,8 +38,14 @@ FRAME = re.compile(
     r"^\(\d+(?:\.\d+)?\)\s+\S+\s+(?:[0-9A-Fa-f]{3}|[0-9A-Fa-f]{8})#"
     r"(?:R\d?|[0-9A-Fa-f]{0,16}|#[0-9A-Fa-f][0-9A-Fa-f]{0,128})(?:\s+[RT])?$"
 )
-#: SocketCAN's error-frame flag in the id and the bus-error class python-can tests with it
-_ERROR_FLAG, _BUS_ERROR = 0x20000000, 0x80
+#: SocketCAN's error-frame flag in the id, and the error classes it defines (CAN_ERR_TX_TIMEOUT
+#: to CAN_ERR_CNT): an id with the flag and only those classes is an error frame, dropped; any
+#: other id above 29 bits (``3ABCDEF0``, ``FFFFFFFF``) is no frame at all
+_ERROR_FLAG, _ERROR_CLASSES = 0x20000000, 0x3FF
+#: the payload lengths a CAN FD frame can have
+FD_LENGTHS = (*range(9), 12, 16, 20, 24, 32, 48, 64)
+FD_LENGTH_OK = np.isin(np.arange(65), FD_LENGTHS)
+FD_TEXT = "CAN FD lengths: 0-8, 12, 16, 20, 24, 32, 48, 64"
 #: leftover lines of a block parsed one by one; more go through the tokenizer (which costs about
 #: as much as 2,000 lines one by one, whatever their number)
 ONE_BY_ONE = 2000
@@ -144,12 +150,15 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     # CAN FD, ``##<flags><data>``: up to 64 bytes (flags as python-can reads them, a decimal digit)
     fd = (first_payload == 35) & (DIGIT[buf[line_start + hash_at + 2]] < 10) & (digits >= 2)
     fd_digits = digits - 2
-    ok &= np.where(fd, (fd_digits <= 128) & (fd_digits % 2 == 0), (digits >= 0) & (digits <= 16) & (digits % 2 == 0))
+    fd_ok = (fd_digits <= 128) & (fd_digits % 2 == 0) & FD_LENGTH_OK[np.clip(fd_digits // 2, 0, 64)]
+    ok &= np.where(fd, fd_ok, (digits >= 0) & (digits <= 16) & (digits % 2 == 0))
     # a data frame (``#R`` is remote, ``#r`` no frame); an error frame (SocketCAN's error flag and
     # bus-error class in the id, ``20000080#…``) is checked as one and dropped
     ok &= (digits == 0) | fd | ((first_payload != 82) & (first_payload != 114) & (first_payload != 35))
-    error = (ident & np.uint64(_ERROR_FLAG | _BUS_ERROR)) == np.uint64(_ERROR_FLAG | _BUS_ERROR)
-    ok &= (ident <= np.uint64(0x1FFFFFFF)) | (error & (ident <= np.uint64(0x3FFFFFFF)))
+    error = (ident & ~np.uint64(_ERROR_CLASSES)) == np.uint64(_ERROR_FLAG)
+    # ids a frame cannot have (over 29 bits, a three-digit id over 11) are left to the slow
+    # path, which counts them as bad lines
+    ok &= ((ident <= np.uint64(0x1FFFFFFF)) | error) & (extended | (ident <= np.uint64(0x7FF)))
     dlc = np.where(fd, fd_digits // 2, np.clip(digits // 2, 0, 8))
     wanted = ok if keep is None else ok & keep(ident, extended)
     fd_rows = np.flatnonzero(wanted & fd)
@@ -245,7 +254,7 @@ def _parse_general(path: Path, block: bytes, first_line: int, only: np.ndarray) 
     id_digits = hash_pos - frame_start
     ok &= (id_digits == 3) | (id_digits == 8)
     can_id, ok_i = parse_hex(buf, frame_start, hash_pos, 8)
-    ok &= ok_i & (can_id <= 0x1FFFFFFF)  # error frames (``2000xxxx``) the slow way
+    ok &= ok_i & (can_id <= 0x1FFFFFFF) & ((id_digits == 8) | (can_id <= 0x7FF))  # the rest: the slow way
     payload_digits = frame_end - hash_pos - 1
     ok &= (payload_digits % 2 == 0) & (payload_digits <= 16)
     first_payload = buf[np.minimum(hash_pos + 1, buf.size - 1)]
@@ -308,14 +317,21 @@ def _slow_lines(path, block, starts, rows, numbers, chunk: FrameChunk) -> FrameC
         if payload[:1] in ("R", "r"):
             continue  # remote frame
         can_id = int(ident, 16)
-        if can_id & _ERROR_FLAG:
-            if can_id & _BUS_ERROR:
-                continue  # an error frame, as SocketCAN flags it (and python-can reads it)
-            can_id &= 0x1FFFFFFF
+        if can_id > 0x1FFFFFFF:
+            if can_id & ~_ERROR_CLASSES == _ERROR_FLAG:
+                continue  # an error frame, as SocketCAN flags it
+            bad.append(InputError(path, f"id {ident} has more than 29 bits and is no error frame", line=line))
+            continue
+        if len(ident) == 3 and can_id > 0x7FF:
+            bad.append(InputError(path, f"standard id {ident} is above 7FF (11 bits)", line=line))
+            continue
         if fd:
             payload = payload[1:]  # the flags nibble
         if len(payload) % 2 or len(payload) > (128 if fd else 16):  # classic CAN: 8 bytes at most
             bad.append(InputError(path, f"odd or overlong payload {payload[:20]!r}", line=line))
+            continue
+        if fd and len(payload) // 2 not in FD_LENGTHS:
+            bad.append(InputError(path, f"a CAN FD frame of {len(payload) // 2} bytes ({FD_TEXT})", line=line))
             continue
         frames.append((float(stamp), can_id, len(ident) == 8, _channel_of(iface), bytes.fromhex(payload), line))
     merged = merge(chunk, from_rows(frames, bad))

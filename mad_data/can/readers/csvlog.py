@@ -17,6 +17,7 @@ import numpy as np
 from mad_data.can.frames import FrameChunk
 from mad_data.can.readers import generic
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.candump import FD_LENGTH_OK, FD_TEXT
 from mad_data.can.readers.text import HEX
 from mad_data.core.errors import InputError
 
@@ -111,6 +112,9 @@ def _located(path: Path, exc: Exception, from_line: int, limits: Limits) -> Inpu
 
 
 def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
     n = batch.num_rows
     where = np.arange(first_line, first_line + n, dtype=np.int64)
     columns = {name: batch.column(name) for name in PANDA}
@@ -120,27 +124,43 @@ def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
             raise InputError(path, f"empty {name}", line=int(where[row]), field=name)
     t = columns["Time"].to_numpy()
     ids = columns["MessageID"].to_numpy()
-    strings = columns["Message"].to_numpy(zero_copy_only=False)
-    try:
-        hex_text = strings.astype("S128")
-    except (UnicodeEncodeError, ValueError):
-        row = next(i for i, text in enumerate(strings) if not (text.isascii() and len(text) <= 128))
-        raise InputError(
-            path, f"payload is not hex: {strings[row][:40]!r}", line=int(where[row]), field="Message"
-        ) from None
+    message = columns["Message"]
+    fits = pc.and_(pc.string_is_ascii(message), pc.less_equal(pc.binary_length(message), 128))
+    fits = fits.to_numpy(zero_copy_only=False)
+    if not fits.all():  # longer than 64 bytes or not ASCII: no payload (and a bad frame, below)
+        message = pc.if_else(pa.array(fits), message, "")
+    hex_text = message.to_numpy(zero_copy_only=False).astype("S128")
     chars = hex_text.view(np.uint8).reshape(n, 128)
     digits = HEX[chars]
     lengths = np.char.str_len(hex_text)
-    bad = (lengths % 2 == 1) | np.any((digits == 255) & (np.arange(128)[None, :] < lengths[:, None]), axis=1)
-    bad |= (ids < 0) | (ids > 0x1FFFFFFF)
-    if np.any(bad):
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(
-            path,
-            f"bad frame: id {ids[row]}, payload {hex_text[row][:40]!r}",
-            line=int(where[row]),
-            field="Message" if lengths[row] % 2 or (ids[row] >= 0 and ids[row] <= 0x1FFFFFFF) else "MessageID",
-        )
+    not_hex = (lengths % 2 == 1) | np.any((digits == 255) & (np.arange(128)[None, :] < lengths[:, None]), axis=1)
+    bad_id = (ids < 0) | (ids > 0x1FFFFFFF)
+    bad_length = ~FD_LENGTH_OK[np.minimum(lengths // 2, 64)]
+    stated = columns["MessageLength"]
+    said = stated.fill_null(-1).to_numpy(zero_copy_only=False) if stated.null_count else stated.to_numpy()
+    bad_said = (said >= 0) & (said != lengths // 2)
+    bad = ~fits | not_hex | bad_id | bad_length | bad_said
+    problems = []
+    if bad.any():  # frames that cannot exist: counted (or raised) by their line, as other readers do
+        strings = columns["Message"].to_numpy(zero_copy_only=False)
+        for row in np.flatnonzero(bad).tolist():
+            line = int(where[row])
+            if not fits[row] or not_hex[row]:
+                text = f"payload is not hex bytes (at most 64): {strings[row][:40]!r}"
+                problems.append(InputError(path, text, line=line, field="Message"))
+            elif bad_id[row]:
+                problems.append(InputError(path, f"id {ids[row]} is not 0 to 2^29-1", line=line, field="MessageID"))
+            elif bad_length[row]:
+                text = f"a payload of {lengths[row] // 2} bytes ({FD_TEXT})"
+                problems.append(InputError(path, text, line=line, field="Message"))
+            else:
+                text = f"says {said[row]} bytes, the payload holds {lengths[row] // 2}"
+                problems.append(InputError(path, text, line=line, field="MessageLength"))
+        keep = ~bad
+        t, ids, where, digits, lengths = t[keep], ids[keep], where[keep], digits[keep], lengths[keep]
+        n = int(keep.sum())
+        batch = batch.filter(pa.array(keep))
+        columns = {name: batch.column(name) for name in PANDA}
     width = 8 if lengths.max(initial=0) <= 16 else 64
     pairs = digits[:, : 2 * width].reshape(n, width, 2).astype(np.uint16)
     data = np.where(
@@ -152,6 +172,8 @@ def _panda_batch(path: Path, batch, first_line: int) -> FrameChunk:
         if bus.dtype.kind == "f"
         else bus.astype(np.int32)
     )
-    return FrameChunk(
+    chunk = FrameChunk(
         t.astype(np.float64), ids.astype(np.uint32), ids > 0x7FF, bus, (lengths // 2).astype(np.int32), data, where
     )
+    chunk.bad = problems
+    return chunk
