@@ -14,6 +14,7 @@ import hashlib
 import re
 from pathlib import Path
 
+from mad_data.can import database_checks as checks
 from mad_data.core.errors import InputError
 
 #: databases loaded by this process, by (path, sha256 of the file): a build's stages (each
@@ -33,6 +34,7 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     if not path.is_file():
         raise InputError(path, "signal database not found")
     try:
+        checks.check_size(path)
         data = path.read_bytes()
     except OSError as exc:
         raise InputError(path, f"cannot read the signal database: {exc.strerror or exc}") from None
@@ -47,7 +49,7 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
             )
     key = (str(path.resolve()), digest)
     if key not in _CACHE:
-        loaded = _load(path)
+        loaded = _load(path, data)
         while len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
         _CACHE[key] = loaded
@@ -61,11 +63,25 @@ def database_alone(path: str | Path) -> object:
     return load_database(path)[0]
 
 
-def _load(path: Path) -> tuple[object, list[str]]:
+def _load(path: Path, data: bytes) -> tuple[object, list[str]]:
+    """The database and its warnings: the text scanned for what would make cantools hang
+    (:mod:`mad_data.can.database_checks`), parsed under a deadline, then every signal checked
+    for a decoding plan."""
+    from mad_data.can.decode import plan_problem
+
+    tree = None
+    if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
+        tree = _refuse_dangerous_xml(path)
+    checks.scan(path, data, tree)
+    with checks.deadline(path):
+        database, warnings = _parse(path)
+    checks.check_signals(path, database, plan_problem)
+    return database, warnings
+
+
+def _parse(path: Path) -> tuple[object, list[str]]:
     import cantools
 
-    if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
-        _refuse_dangerous_xml(path)
     try:
         return cantools.database.load_file(str(path)), []
     except Exception as first:
@@ -119,14 +135,14 @@ def _drop_unused_value_tables(path: Path, text: str, message: str) -> tuple[str,
     return "".join(lines), warnings
 
 
-def _refuse_dangerous_xml(path: Path) -> None:
+def _refuse_dangerous_xml(path: Path):
     """cantools parses KCD and ARXML with the standard library; parse them first with defusedxml,
     which refuses entity expansion and external references (billion laughs, XXE)."""
     from defusedxml import DefusedXmlException
     from defusedxml.ElementTree import ParseError, parse
 
     try:
-        parse(str(path))
+        return parse(str(path))
     except DefusedXmlException as exc:
         raise InputError(
             path, f"refused: the XML uses {type(exc).__name__} (entities or external references)"

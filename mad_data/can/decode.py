@@ -9,6 +9,7 @@ Scaling is ``raw * scale + offset`` in float64, as cantools computes it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,9 +37,35 @@ class SignalPlan:
         return (self.start + self.length - 1) // 8 + 1
 
 
+def plan_problem(signal) -> str | None:
+    """Why a cantools signal cannot be decoded as planned here, or ``None``: a negative start
+    bit, a float neither 32 nor 64 bits long, a scale or offset that is not a finite float64 or
+    that overflows float64 over the field's raw range."""
+    if int(signal.start) < 0:
+        return f"start bit {signal.start} is negative"
+    length = int(signal.length)
+    if signal.is_float and length not in (32, 64):
+        return f"a float signal of {length} bits (IEEE floats are 32 or 64)"
+    try:
+        scale, offset = float(signal.scale), float(signal.offset)
+    except (OverflowError, TypeError, ValueError):
+        return f"scale {signal.scale!r} or offset {signal.offset!r} is not a float64"
+    if not (math.isfinite(scale) and math.isfinite(offset)):
+        return f"scale {scale!r} and offset {offset!r} must be finite"
+    if not signal.is_float and 1 <= length <= 64:
+        low, high = (-(2.0 ** (length - 1)), 2.0 ** (length - 1)) if signal.is_signed else (0.0, 2.0**length)
+        if not all(math.isfinite(raw * scale + offset) for raw in (low, high)):
+            return f"scale {scale!r} and offset {offset!r} overflow float64 over the {length}-bit raw range"
+    return None
+
+
 def plan_signal(message, name: str) -> SignalPlan:
-    """Compile ``message.name`` (a cantools Message) into a plan, multiplexers included."""
+    """Compile ``message.name`` (a cantools Message) into a plan, multiplexers included; a
+    ValueError for a signal :func:`plan_problem` refuses."""
     signal = message.get_signal_by_name(name)
+    problem = plan_problem(signal)
+    if problem:
+        raise ValueError(f"message {message.name}, signal {name}: {problem}")
     selector = None
     values: tuple[int, ...] = ()
     if signal.multiplexer_ids is not None and signal.multiplexer_signal is not None:
