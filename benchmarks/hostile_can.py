@@ -163,6 +163,97 @@ def study(tmp: Path, log: Path, toml_extra: dict[str, str] | None = None, databa
     return raw
 
 
+# issue 26, points 6 and 7: frames that cannot exist, databases that hang or crash
+
+
+def candump_line_replaced(path: Path, text: str, line: int = 100) -> Path:
+    """The sample's D03 candump log with line ``line`` replaced by ``(<its time>) can0 <text>``."""
+    lines = candump_lines()
+    stamp = lines[line - 1].split(")")[0] + ")"
+    lines[line - 1] = f"{stamp} can0 {text}\n"
+    path.write_text("".join(lines))
+    return path
+
+
+def candump_impossible(path: Path, kind: str, line: int = 100) -> Path:
+    """A frame that cannot exist at ``line``: ids of 30 or 32 bits, a standard id over 0x7FF,
+    a CAN FD frame of 13 bytes."""
+    text = {
+        "id30": "2ABCDEF0#0020002300000400",
+        "id32": "FFFFFFFF#0020002300000400",
+        "id800": "800#0020002300000400",
+        "fd13": "0B4##0" + "00" * 13,
+    }[kind]
+    return candump_line_replaced(path, text, line)
+
+
+def panda_csv_length_lie(path: Path, bad_line: int = 100, rows: int = 300) -> Path:
+    """A panda CSV whose line ``bad_line`` says MessageLength 64 and holds 8 bytes."""
+    panda_csv_bad(path, bad_line, rows)
+    lines = path.read_text().splitlines()
+    lines[bad_line - 1] = "1717405201.00,0,180,0020002300000400,64"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def dbc_with(path: Path, extra: str = "", replace: tuple[str, str] | None = None) -> Path:
+    """The sample's DBC with ``extra`` appended and one ``replace`` made."""
+    text = (RAW / "can" / "vehicle.dbc").read_text()
+    if replace:
+        assert replace[0] in text
+        text = text.replace(*replace, 1)
+    path.write_text(text + extra)
+    return path
+
+
+def dbc_long_message(path: Path, length: int = 99_999) -> Path:
+    return dbc_with(path, f'\nBO_ 2000 HUGE: {length} X\n SG_ A : 0|8@1+ (1,0) [0|255] "" X\n')
+
+
+def dbc_many_signals(path: Path, count: int = 400_000) -> Path:
+    signals = "".join(f' SG_ S{i} : {i % 64}|1@1+ (1,0) [0|1] "" X\n' for i in range(count))
+    return dbc_with(path, "\nBO_ 2001 MANY: 8 X\n" + signals)
+
+
+#: signal definitions no decoding plan can follow, as ``(old, new)`` edits of the sample DBC
+BAD_SIGNALS = {
+    "negative-start": ("SG_ THROTTLE : 0|10@1+", "SG_ THROTTLE : -4|10@1+"),
+    "scale-1e308": ("SG_ SPEED : 7|16@0+ (0.01,0)", "SG_ SPEED : 7|16@0+ (1e308,0)"),
+}
+
+
+def dbc_bad_signal(path: Path, kind: str) -> Path:
+    if kind == "float16":
+        return dbc_with(path, "\nSIG_VALTYPE_ 180 SPEED : 1;\n")
+    return dbc_with(path, replace=BAD_SIGNALS[kind])
+
+
+def kcd_long_message(path: Path, length: int = 99_999) -> Path:
+    path.write_text(
+        '<?xml version="1.0"?>\n<NetworkDefinition xmlns="http://kayak.2codeornot2code.org/1.0">'
+        '<Document/><Bus name="b">\n<Message id="0x7D0" name="HUGE" length="%d">'
+        '<Signal name="A" offset="0" length="8"/></Message>\n</Bus></NetworkDefinition>\n' % length
+    )
+    return path
+
+
+def sym_long_message(path: Path, length: int = 99_999) -> Path:
+    """A SYM of about 100 bytes: one message of ``length`` bytes, one signal."""
+    path.write_text(
+        f"FormatVersion=6.0 // Do not edit this line!\n{{SENDRECEIVE}}\n\n[HUGE]\nID=7D0h\nLen={length}\n"
+        "Var=A unsigned 0,8\n"
+    )
+    return path
+
+
+def sym_garbage(path: Path, size: int = 100_000, seed: int = 26) -> Path:
+    """Random bytes named ``.sym``."""
+    import random
+
+    path.write_bytes(random.Random(seed).randbytes(size))
+    return path
+
+
 # --- the benchmark ------------------------------------------------------------------------------
 
 CHILD = r"""
@@ -235,6 +326,13 @@ def cases(tmp: Path):
     yield one(
         "validate-blf-as-asc", lambda d: _write(d / "D01.asc", (RAW / "can" / "D01.blf").read_bytes()), mode="validate"
     )
+    for kind in ("id30", "id32", "id800", "fd13"):
+        yield one(f"candump-{kind}", lambda d, kind=kind: candump_impossible(d / f"{kind}.log", kind))
+    yield one("panda-csv-length-64-of-8", lambda d: panda_csv_length_lie(d / "lie.csv"))
+    yield one("dbc-message-99999-bytes", _sample_blf, database=lambda d: dbc_long_message(d / "v.dbc"))
+    yield one("dbc-400k-signals", _sample_blf, database=lambda d: dbc_many_signals(d / "v.dbc"))
+    for kind in ("negative-start", "scale-1e308", "float16"):
+        yield one(f"dbc-{kind}", _sample_blf, database=lambda d, kind=kind: dbc_bad_signal(d / "v.dbc", kind))
 
 
 def _write(path: Path, data: bytes) -> Path:
