@@ -163,6 +163,171 @@ def study(tmp: Path, log: Path, toml_extra: dict[str, str] | None = None, databa
     return raw
 
 
+# issue 26, points 4 and 5: MF4 through asammdf, and the formats read through python-can
+
+
+def sample_messages(limit: int | None = None) -> list:
+    """The sample's D01 frames as python-can messages (the first ``limit`` of them)."""
+    import can
+
+    with can.BLFReader(str(RAW / "can" / "D01.blf")) as reader:
+        messages = [m for m in reader if not m.is_error_frame and not m.is_remote_frame]
+    return messages[:limit]
+
+
+def mf4_can_log(path: Path, messages: list | None = None, compression: int = 2) -> Path:
+    """A CAN bus-logging MF4 (``CAN_DataFrame`` records) written by asammdf; ``compression``:
+    asammdf's (2: transposed deflate DZ blocks, 0: none)."""
+    from datetime import datetime, timezone
+
+    import numpy as np
+    from asammdf import MDF, Signal
+
+    messages = sample_messages() if messages is None else messages
+    fields = [("BusChannel", "u1"), ("ID", "<u4"), ("IDE", "u1"), ("DataLength", "u1"), ("DataBytes", "u1", (8,))]
+    records = np.zeros(len(messages), [(f"CAN_DataFrame.{f[0]}", *f[1:]) for f in fields])
+    records["CAN_DataFrame.BusChannel"] = [
+        max(0, m.channel or 0) if isinstance(m.channel, int) else 0 for m in messages
+    ]
+    records["CAN_DataFrame.ID"] = [m.arbitration_id for m in messages]
+    records["CAN_DataFrame.IDE"] = [m.is_extended_id for m in messages]
+    records["CAN_DataFrame.DataLength"] = [len(m.data) for m in messages]
+    payload = b"".join(bytes(m.data).ljust(8, b"\0")[:8] for m in messages)
+    records["CAN_DataFrame.DataBytes"] = np.frombuffer(payload, np.uint8).reshape(-1, 8)
+    start = messages[0].timestamp
+    mdf = MDF(version="4.11")
+    mdf.header.start_time = datetime.fromtimestamp(start, timezone.utc)
+    times = np.array([m.timestamp - start for m in messages])
+    mdf.append(Signal(records, times, name="CAN_DataFrame"), acq_name="CAN")
+    mdf.save(path, overwrite=True, compression=compression)
+    mdf.close()
+    return path
+
+
+def mf4_dz_offsets(data: bytes) -> list[int]:
+    """Where the DZ blocks of an MF4 are (blocks start at multiples of 8)."""
+    return [i for i in range(0, len(data) - 4, 8) if data[i : i + 4] == b"##DZ"]
+
+
+def mf4_dz_flipped(path: Path, at: float = 0.5) -> Path:
+    """The sample as an MF4 with one byte of its first DZ block's stream inverted."""
+    data = bytearray(mf4_can_log(path).read_bytes())
+    offset = mf4_dz_offsets(bytes(data))[0]
+    zipped = struct.unpack_from("<Q", data, offset + 40)[0]
+    data[offset + 48 + int(zipped * at)] ^= 0xFF
+    return _write(path, bytes(data))
+
+
+def mf4_dz_bomb(path: Path, inflated: int, claimed: int | None = None) -> Path:
+    """The sample as an MF4 whose first DZ block is replaced (at the end of the file, its link
+    moved there) by a plain deflate stream of ``inflated`` zero bytes stating ``claimed`` bytes
+    (default: the size it really inflates to)."""
+    data = bytearray(mf4_can_log(path).read_bytes())
+    offset = mf4_dz_offsets(bytes(data))[0]
+    stream = _zlib_zeros(inflated)
+    block = struct.pack(
+        "<4sIQQ2sBBIQQ", b"##DZ", 0, 48 + len(stream), 0, b"DT", 0, 0, 0, claimed or inflated, len(stream)
+    )
+    data += bytes(-len(data) % 8)
+    moved = len(data)
+    old = struct.pack("<Q", offset)
+    links = [i for i in range(0, len(data), 8) if data[i : i + 8] == old]
+    for i in links:
+        data[i : i + 8] = struct.pack("<Q", moved)
+    return _write(path, bytes(data + block + stream))
+
+
+def mf4_bit_flips(path: Path, seed: int, flips: int = 8, metadata_only: bool = False) -> Path:
+    """The sample as an MF4 with ``flips`` random bits inverted (``seed``), anywhere or only
+    outside its DZ blocks' streams (in the blocks that describe the data)."""
+    import random
+
+    data = bytearray(mf4_can_log(path).read_bytes())
+    streams = [(o + 48, o + 48 + struct.unpack_from("<Q", data, o + 40)[0]) for o in mf4_dz_offsets(bytes(data))]
+    rng = random.Random(seed)
+    done = 0
+    while done < flips:
+        at = rng.randrange(64, len(data))
+        if metadata_only and any(a <= at < b for a, b in streams):
+            continue
+        data[at] ^= 1 << rng.randrange(8)
+        done += 1
+    return _write(path, bytes(data))
+
+
+def pycan_log(path: Path, messages: list | None = None) -> Path:
+    """The sample's frames as a log python-can writes (by the suffix: .trc, .csv, .db)."""
+    import can
+
+    messages = sample_messages() if messages is None else messages
+    path.unlink(missing_ok=True)
+    writer = {".trc": can.TRCWriter, ".csv": can.CSVWriter, ".db": can.SqliteWriter}[path.suffix](str(path))
+    for message in messages:
+        writer.on_message_received(message)
+    writer.stop()
+    return path
+
+
+def pycan_csv_big_payload(path: Path, frames: int, payload: int = 1 << 20, at: int = 100) -> Path:
+    """A python-can CSV of ``frames`` frames, the ``at``-th with a ``payload``-byte payload."""
+    import base64
+
+    line = "{:.6f},0xb4,0,0,0,8,AAAAAAAAAAA=\n"
+    with open(path, "w") as handle:
+        handle.write("timestamp,arbitration_id,extended,remote,error,dlc,data\n")
+        for i in range(frames):
+            if i == at:
+                handle.write(f"{1717405200 + i * 0.01:.6f},0xb4,0,0,0,8,{base64.b64encode(bytes(payload)).decode()}\n")
+            else:
+                handle.write(line.format(1717405200 + i * 0.01))
+    return path
+
+
+def sqlite_big_payload(path: Path, frames: int, payload: int = 1 << 20, at: int = 100) -> Path:
+    with sqlite3.connect(path) as db:
+        db.execute(
+            "CREATE TABLE messages (ts REAL, arbitration_id INTEGER, extended INTEGER, remote INTEGER, "
+            "error INTEGER, dlc INTEGER, data BLOB)"
+        )
+        rows = ((1717405200.0 + i * 0.01, 0xB4, 0, 0, 0, 8, bytes(payload if i == at else 8)) for i in range(frames))
+        db.executemany("INSERT INTO messages VALUES (?, ?, ?, ?, ?, ?, ?)", rows)
+    return path
+
+
+def trc_lines(path: Path) -> list[str]:
+    return pycan_log(path.with_suffix(".trc")).read_text().splitlines(keepends=True)
+
+
+def trc_edited(path: Path, every: int = 0, at: int = 0, line: str = "garbage\n") -> Path:
+    """The sample as a TRC (python-can's 2.1) with ``line`` put at data line ``at`` (1-based
+    line of the file) or over every ``every``-th data line."""
+    lines = trc_lines(path)
+    first = next(i for i, text in enumerate(lines) if not text.startswith(";"))
+    if at:
+        lines[at - 1] = line
+    for i in range(first + every - 1, len(lines), every) if every else ():
+        lines[i] = line
+    path.write_text("".join(lines))
+    return path
+
+
+def trc_long_frame(path: Path, at: int = 100, size: int = 4096) -> Path:
+    """A TRC whose line ``at`` is a frame claiming (and holding) ``size`` data bytes."""
+    return trc_edited(
+        path, at=at, line=f"     99      1000.000 DT  1     00B4 Rx -  {size:<4} {' '.join(['01'] * size)}\n"
+    )
+
+
+def text_long_line(path: Path, source: Path, size: int, at: int = 100) -> Path:
+    """``source`` (a text log) with ``size`` bytes of ``A`` and no newline put at line ``at``."""
+    lines = source.read_text().splitlines(keepends=True)
+    with open(path, "w") as handle:
+        handle.write("".join(lines[: at - 1]))
+        handle.write("A" * size)
+        handle.write("\n" + "".join(lines[at:]))
+    return path
+
+
 # --- the benchmark ------------------------------------------------------------------------------
 
 CHILD = r"""
@@ -235,6 +400,18 @@ def cases(tmp: Path):
     yield one(
         "validate-blf-as-asc", lambda d: _write(d / "D01.asc", (RAW / "can" / "D01.blf").read_bytes()), mode="validate"
     )
+    yield one("mf4-dz-byte-inverted", lambda d: mf4_dz_flipped(d / "flip.mf4"))
+    yield one("mf4-dz-bomb-2GB", lambda d: mf4_dz_bomb(d / "bomb.mf4", 2 << 30))
+    yield one("mf4-dz-bomb-2GB-says-115KB", lambda d: mf4_dz_bomb(d / "bomb.mf4", 2 << 30, claimed=115_000))
+    yield one("mf4-dz-says-1TB", lambda d: mf4_dz_bomb(d / "bomb.mf4", 1 << 20, claimed=1 << 40))
+    yield one("mf4-8-bit-flips-seed-1", lambda d: mf4_bit_flips(d / "flips.mf4", 1))
+    yield one("mf4-metadata-flips-seed-3", lambda d: mf4_bit_flips(d / "flips.mf4", 3, metadata_only=True))
+    yield one("pycan-csv-1MiB-payload-270k", lambda d: pycan_csv_big_payload(d / "big.csv", 270_000))
+    yield one("sqlite-1MiB-payload-270k", lambda d: sqlite_big_payload(d / "big.db", 270_000))
+    yield one("trc-4096-data-bytes", lambda d: trc_long_frame(d / "long.trc"))
+    yield one("trc-garbage-line", lambda d: trc_edited(d / "junk.trc", at=100))
+    yield one("trc-every-other-line-garbage", lambda d: trc_edited(d / "junk.trc", every=2))
+    yield one("trc-300MiB-line", lambda d: text_long_line(d / "line.trc", pycan_log(d / "s.trc"), 300 << 20))
 
 
 def _write(path: Path, data: bytes) -> Path:
