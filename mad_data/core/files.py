@@ -10,7 +10,9 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import os
 import re
+import stat
 import sys
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -119,12 +121,46 @@ def toml_line_of(text: str, loc: tuple) -> int | None:
 MAX_TOML_DEPTH = 100
 
 
+#: dotted keys and table names of more parts than this are refused (tomllib's memory and time grow
+#: with the square of the parts: 10,000 take 400 MB, 50,000 exhaust the machine)
+MAX_TOML_KEY_PARTS = 100
+#: TOML files larger than this are refused before they are read (a config or a runs list is kB)
+MAX_TOML_BYTES = 16 * 2**20
+
+_KEY_PART = r"""(?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*')"""
+#: a dotted chain of key parts; linear: after a part only ``[ \t]*.`` can continue it, so a failed
+#: continuation ends the match without backtracking into the part
+_DOTTED = re.compile(rf"{_KEY_PART}(?:[ \t]*\.[ \t]*{_KEY_PART})*")
+_QUOTED = re.compile(r""""[^"\n]*"|'[^'\n]*'""")
+
+
+def _key_parts(text: str) -> tuple[int, int | None]:
+    """The most parts of a dotted chain (``a.b.c`` or ``[a.b.c]``) in ``text`` and the line of the
+    first chain over MAX_TOML_KEY_PARTS (a number like ``1.5`` is a chain of two: harmless)."""
+    if text.count(".") < MAX_TOML_KEY_PARTS:
+        return 0, None
+    most, where = 0, None
+    for match in _DOTTED.finditer(text):
+        chain = match.group()
+        if len(chain) < 2 * MAX_TOML_KEY_PARTS - 1:  # shorter cannot hold that many parts
+            continue
+        parts = _QUOTED.sub("q", chain).count(".") + 1  # dots inside quoted parts do not separate
+        if parts > most:
+            most = parts
+            if parts > MAX_TOML_KEY_PARTS and where is None:
+                where = text.count("\n", 0, match.start()) + 1
+    return most, where
+
+
 def parse_toml(text: str, path: str | Path, error: type[InputError] = ConfigError) -> dict:
     """The TOML document ``text`` of ``path``, or ``error`` (a ConfigError by default) naming the
     line at fault."""
     depth, line = _nesting(text)
     if depth > MAX_TOML_DEPTH:
         raise error(path, f"arrays or inline tables nested more than {MAX_TOML_DEPTH} deep", line=line)
+    parts, line = _key_parts(text)
+    if parts > MAX_TOML_KEY_PARTS:
+        raise error(path, f"a dotted key or table name of {parts} parts; at most {MAX_TOML_KEY_PARTS}", line=line)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -161,6 +197,23 @@ def load_toml(path: str | Path, error: type[InputError] = ConfigError) -> tuple[
     :func:`toml_line_of`)."""
     text = read_text(path)
     return parse_toml(text, path, error), text
+
+
+def load_toml_bounded(
+    path: str | Path, error: type[InputError] = ConfigError, *, max_bytes: int = MAX_TOML_BYTES
+) -> tuple[dict, str]:
+    """:func:`load_toml` for a file a user or a tool may have made hostile: a regular file only (not
+    a FIFO, a device like ``/dev/zero`` or a folder), at most ``max_bytes``, and dotted keys and
+    nesting bounded before tomllib parses (both checks of :func:`parse_toml`)."""
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise error(path, f"cannot be read: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise error(path, "not a regular file; a TOML file is expected")
+    if info.st_size > max_bytes:
+        raise error(path, f"{info.st_size} bytes, more than the {max_bytes} a TOML file may have")
+    return load_toml(path, error)
 
 
 def toml_validation_error(path: str | Path, text: str, exc, prefix: tuple = ()) -> ConfigError:

@@ -3,10 +3,52 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 #: fixed decimals for floats in CSV outputs
 CSV_FLOAT_FORMAT = "%.6f"
+
+#: a text cell starting with one of these is taken for a formula by spreadsheets (OWASP's CSV
+#: injection rule: ``=``, ``+``, ``-``, ``@``, tab, carriage return)
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+#: a number written as text ("-1.5", "+2e-3") is a number to a spreadsheet too, not a formula
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def csv_text_cell(value):
+    """``value`` as a spreadsheet reads it safely: a string a spreadsheet would run as a formula
+    gets a leading single quote (shown, never evaluated); numbers, numbers written as text and
+    every other value are returned unchanged."""
+    if isinstance(value, str) and value.startswith(FORMULA_STARTS) and not _NUMBER.fullmatch(value):
+        return "'" + value
+    return value
+
+
+def csv_rows_text(rows) -> str:
+    """The rows (lists of cells) as CSV text, ``\\n`` line ends, every text cell passed through
+    :func:`csv_text_cell`."""
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerows([csv_text_cell(cell) for cell in row] for row in rows)
+    return buffer.getvalue()
+
+
+def csv_safe_frame(frame):
+    """``frame`` with its text cells escaped as :func:`csv_text_cell` does; the frame itself when
+    no cell needs it (numeric columns are never touched: a negative number is not a formula)."""
+    changed = {}
+    for column in frame.columns:
+        series = frame[column]
+        if series.dtype.kind not in "OSU" and str(series.dtype) != "string":
+            continue
+        escaped = series.map(csv_text_cell)
+        if not escaped.equals(series):
+            changed[column] = escaped
+    return frame.assign(**changed) if changed else frame
 
 
 def write_parquet(frame, path: Path) -> None:
@@ -29,7 +71,7 @@ def write_table(table, path: Path) -> None:
 
 def write_csv(frame, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = frame.to_csv(index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
+    text = csv_safe_frame(frame).to_csv(index=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
     path.write_text(text, encoding="utf-8")
 
 
@@ -44,7 +86,11 @@ def write_csv_parts(frames, path: Path, columns: list[str]) -> None:
         for frame in frames:
             if frame.empty:
                 continue
-            handle.write(frame.to_csv(index=False, header=header, float_format=CSV_FLOAT_FORMAT, lineterminator="\n"))
+            handle.write(
+                csv_safe_frame(frame).to_csv(
+                    index=False, header=header, float_format=CSV_FLOAT_FORMAT, lineterminator="\n"
+                )
+            )
             header = False
         if header:  # no rows: the header alone, as write_csv writes an empty table
             handle.write(pd.DataFrame(columns=columns).to_csv(index=False, lineterminator="\n"))

@@ -13,9 +13,11 @@ makes that run ``failed`` and is reported with it.
 
 from __future__ import annotations
 
+import errno
 import fnmatch
 import os
 import re
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -68,6 +70,33 @@ def _role(name: str) -> str | None:
     return None
 
 
+LOOPS, NOWHERE = "a symbolic link that loops", "a symbolic link to nothing"
+_KINDS = (
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def irregular(path: Path) -> str | None:
+    """What ``path`` is when it is not a regular file (a device like ``/dev/zero`` behind a link, a
+    FIFO, a folder, a link that loops or leads nowhere); None for a regular file or a missing
+    path (a missing file is reported where it is read)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return LOOPS
+        if os.path.islink(path):
+            return NOWHERE
+        return None
+    if stat.S_ISREG(mode):
+        return None
+    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+
 def _has_logs(folder: Path) -> bool:
     return any(p.is_file() and _role(p.name) for p in folder.iterdir())
 
@@ -99,7 +128,12 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
         listed = sorted(entries, key=lambda e: e.name)
     for entry in listed:
         path = folder / entry.name
-        role = _role(entry.name) if entry.is_file() else None
+        named = _role(entry.name)
+        if (named or entry.name == RUN_META) and irregular(path):
+            # a log name on something that is no file must not be passed over in silence
+            escapes.append(f"{path.relative_to(root).as_posix()}: {irregular(path)}; a log must be a regular file")
+            continue
+        role = named if entry.is_file() else None
         if role or entry.name == RUN_META:
             if entry.is_symlink() and _outside(root, path):
                 escapes.append(_escape(root, path))
@@ -132,6 +166,22 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
     )
 
 
+def _condition_runs(root: Path, entry: Path, code: str) -> list[RunSpec]:
+    """The runs of one condition folder: itself when it holds logs, and each run folder in it."""
+    specs = [_folder_run(root, entry, code, code)] if _has_logs(entry) else []
+    for run in sorted(entry.iterdir(), key=lambda p: p.name):
+        if run.name.startswith("."):
+            continue
+        if run.is_symlink() and irregular(run) in (LOOPS, NOWHERE):
+            # a run folder that cannot be opened is a run that fails, not one left out
+            rel = run.relative_to(root).as_posix()
+            problem = f"{rel}: {irregular(run)}; a run folder must be a folder"
+            specs.append(RunSpec(f"{code}/{run.name}", code, rel, {}, None, problem=problem))
+        elif run.is_dir():
+            specs.append(_folder_run(root, run, f"{code}/{run.name}", code))
+    return specs
+
+
 def discover(runs_dir: str | Path) -> list[RunSpec]:
     """The runs of ``runs_dir``, sorted by condition (study order) and run id."""
     root = Path(runs_dir)
@@ -142,7 +192,11 @@ def discover(runs_dir: str | Path) -> list[RunSpec]:
     else:
         specs = []
         for entry in sorted(root.iterdir(), key=lambda p: p.name):
-            if entry.name.startswith(".") or not entry.is_dir():
+            if entry.name.startswith("."):
+                continue
+            if entry.is_symlink() and irregular(entry) in (LOOPS, NOWHERE) and parse_condition(entry.name):
+                raise InputError(entry, f"{irregular(entry)}; a condition folder must be a folder")
+            if not entry.is_dir():
                 continue
             code = parse_condition(entry.name)
             if code is None:
@@ -153,11 +207,7 @@ def discover(runs_dir: str | Path) -> list[RunSpec]:
                     f"a symbolic link to {_outside(root, entry)}, outside the runs folder; "
                     "a condition folder must be inside it",
                 )
-            if _has_logs(entry):
-                specs.append(_folder_run(root, entry, code, code))
-            for run in sorted(entry.iterdir(), key=lambda p: p.name):
-                if run.is_dir() and not run.name.startswith("."):
-                    specs.append(_folder_run(root, run, f"{code}/{run.name}", code))
+            specs += _condition_runs(root, entry, code)
     if not specs:
         raise InputError(
             root, f"no runs here: expected <condition>/<run>/ folders ({expected_names()}) or a {RUNS_TOML}"
@@ -234,8 +284,11 @@ def _from_toml(root: Path, path: Path) -> list[RunSpec]:
             for name in names:
                 resolve_in(root, name, path, field=role, line=_key_line(text, start, role) if start else None)
             files[role] = tuple(Path(n).as_posix() for n in names)
+        odd = [(n, irregular(root / n)) for names in files.values() for n in names if irregular(root / n)]
         problem = None
-        if entry.canbus and entry.telemetry:
+        if odd:
+            problem = f"{odd[0][0]}: {odd[0][1]}; a log must be a regular file"
+        elif entry.canbus and entry.telemetry:
             problem = f"{RUNS_TOML} run {entry.id}: both canbus and telemetry; a run has one kind of telemetry"
         elif not entry.canbus and not entry.telemetry:
             problem = f"{RUNS_TOML} run {entry.id}: no telemetry: give canbus (framework) or telemetry (generic)"

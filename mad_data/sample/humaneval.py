@@ -11,12 +11,11 @@ random and the validity filters remove them. The numbers are the generator's, no
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
+from mad_data.core.writers import csv_rows_text
 from mad_data.survey.options import CLIPS, GROUPS
 
 SEED = 20240624
@@ -88,10 +87,7 @@ human-likeness). Their sizes are the generator's, not the study's.
 
 
 def _csv(rows: list[list]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerows(rows)
-    return buffer.getvalue()
+    return csv_rows_text(rows)  # text cells escaped as every CSV the toolkit writes
 
 
 def _part_one(rng: np.random.Generator, careless: bool, flags: tuple[str, ...]) -> list[int]:

@@ -10,8 +10,6 @@ purpose (see the README this writes).
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from datetime import datetime, timedelta
@@ -20,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.core.records import Action
+from mad_data.core.writers import csv_rows_text
 
 #: per condition: cruise speed (km/h), throttle while cruising and accelerating (0–1), brake when
 #: slowing (0–1), chance of a brake tap per cruising step, acceleration and deceleration (m/s²),
@@ -197,11 +196,8 @@ def _drive(profile: dict, duration_s: float, rng: np.random.Generator) -> dict:
     return {"t": t, "v": v, "thr": thr, "brk": brk, "d": distance}
 
 
-def _csv(rows: list[list[str]]) -> str:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerows(rows)
-    return buffer.getvalue()
+def _csv(rows: list[list]) -> str:
+    return csv_rows_text(rows)  # text cells escaped as every CSV the toolkit writes
 
 
 def _destinations(

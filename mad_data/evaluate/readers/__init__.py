@@ -12,7 +12,9 @@ from __future__ import annotations
 import csv
 import gzip
 import io
+import os
 import re
+import stat
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -86,7 +88,14 @@ DEFAULT_INFLATED_BYTES = 512 * 1024 * 1024
 
 def read_bytes(path: Path, rel: str, limit: int | None = None) -> bytes:
     """The file's bytes, gunzipped when it ends in ``.gz`` (at most ``limit`` bytes inflated:
-    a larger one is refused, never inflated whole)."""
+    a larger one is refused, never inflated whole). Only a regular file is read: a link to
+    ``/dev/zero``, a FIFO or a folder fails the run, as does a file that cannot be opened."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError as exc:
+        raise RunFailure(rel, f"cannot be read ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(mode):
+        raise RunFailure(rel, "not a regular file; a log must be a regular file")
     if path.name.lower().endswith(".gz"):
         limit = DEFAULT_INFLATED_BYTES if limit is None else limit
         try:
@@ -97,7 +106,10 @@ def read_bytes(path: Path, rel: str, limit: int | None = None) -> bytes:
         if len(data) > limit:
             raise RunFailure(rel, f"inflates to more than {limit} bytes (max_inflated_bytes)")
         return data
-    return path.read_bytes()
+    try:
+        return path.read_bytes()
+    except OSError as exc:  # unreadable (permissions): this run fails, the others are scored
+        raise RunFailure(rel, f"cannot be read ({exc.strerror or exc})") from None
 
 
 def read_text(path: Path, rel: str, limit: int | None = None) -> str:
@@ -131,9 +143,9 @@ _SHARED_TOO_DEEP = "arrays or inline tables nested"
 
 def load_toml(path: Path, error: type[InputError] = InputError) -> tuple[dict, str]:
     """``(document, text)`` of a TOML file of the runs folder or the evaluator's config, read by the
-    one TOML loader (:func:`mad_data.core.files.load_toml`), as ``error``."""
+    one bounded TOML loader (:func:`mad_data.core.files.load_toml_bounded`), as ``error``."""
     try:
-        return files.load_toml(path, error)
+        return files.load_toml_bounded(path, error)
     except error as exc:
         if exc.message.startswith(_SHARED_TOO_DEEP):
             raise error(path, TOML_TOO_DEEP) from None
