@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from mad_data.interviews.options import InterviewOptions
-from mad_data.interviews.segment import Segment, content_bounds, segment
+from mad_data.interviews.segment import LineIndex, Segment, content_bounds, segment
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,7 @@ class Side:
     start: int = 0
     end: int | None = None
     first_line: int = 1
+    lines: LineIndex | None = None  # of ``text``: lines found by bisecting, not by counting
 
 
 @dataclass(frozen=True)
@@ -38,14 +39,16 @@ def _whole(side: Side, options: InterviewOptions) -> Segment | None:
     s, e = content_bounds(side.text, side.start, end, options.segmentation.strip_wrapping_quotes)
     if s >= e:
         return None
-    line = side.first_line + side.text.count("\n", 0, s)
+    line = side.first_line + (side.lines.line(s) - 1 if side.lines else side.text.count("\n", 0, s))
     return Segment(side.text[s:e], s, e, line, 1, "start")
 
 
 def _cut(side: Side | None, options: InterviewOptions) -> list[Segment]:
     if side is None:
         return []
-    return segment(side.text, options.segmentation, start=side.start, end=side.end, first_line=side.first_line)
+    return segment(
+        side.text, options.segmentation, start=side.start, end=side.end, first_line=side.first_line, lines=side.lines
+    )
 
 
 def _heading_like(unit: Segment) -> bool:

@@ -10,6 +10,7 @@ the span, nothing inside it is changed.
 from __future__ import annotations
 
 import re
+from bisect import bisect_right
 from dataclasses import dataclass
 
 from mad_data.interviews.options import SegmentationOptions
@@ -32,6 +33,20 @@ class Segment:
     marker: str  # what opened it: "start", "//", "number", "heading", "line"
     number: str | None = None  # the item number as written ("1.", "2）")
     heading: str | None = None  # the 【heading】 it is under or starts with
+
+
+class LineIndex:
+    """Line numbers of offsets in one text, found by bisecting its line starts: a reader cutting
+    many passages out of one long text counts its line breaks once, not once per passage (that
+    made an 8 MB transcript take minutes)."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
+
+    def line(self, offset: int) -> int:
+        """The 1-based line of ``text[offset]``."""
+        return bisect_right(self.starts, offset)
 
 
 def content_bounds(text: str, start: int, end: int, strip_quotes: bool) -> tuple[int, int]:
@@ -75,9 +90,12 @@ def segment(
     start: int = 0,
     end: int | None = None,
     first_line: int = 1,
+    lines: LineIndex | None = None,
 ) -> list[Segment]:
     """The decision processes of ``text[start:end]``. ``first_line`` is the line number of
-    ``text[0]`` (offsets and lines always refer to the whole ``text``)."""
+    ``text[0]`` (offsets and lines always refer to the whole ``text``); ``lines``, a
+    :class:`LineIndex` of ``text``, spares counting the line breaks before ``start`` (pass one when
+    cutting many passages of one text)."""
     options = options or SegmentationOptions()
     end = len(text) if end is None else end
     lo, hi = content_bounds(text, start, end, options.strip_wrapping_quotes)
@@ -122,6 +140,8 @@ def segment(
         pieces = _split_inline(text, pieces)
     segments = []
     line, counted = first_line, 0  # pieces are in text order: count line breaks once
+    if lines is not None and pieces:
+        line, counted = first_line - 1 + lines.line(pieces[0][0]), pieces[0][0]
     for index, (s, e, marker, number, under) in enumerate(pieces, 1):
         line += text.count("\n", counted, s)
         counted = s

@@ -35,7 +35,7 @@ from mad_data.interviews.align import Side, pair
 from mad_data.interviews.conditions import condition_named, extra_phrases, names_a_new_moment
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
-from mad_data.interviews.segment import segment
+from mad_data.interviews.segment import LineIndex, segment
 
 MARKER = re.compile(
     r"^(?P<open>\*\*)?\s*(?P<who>(?:Speaker|Person|Participant|Respondent)\s*\d+|Interviewer|Interviewee|"
@@ -316,6 +316,7 @@ def units_of(
     """The interviewee's units; ``warnings`` gets one line per question that moves on to a moment
     the condition table does not name (its units get no condition, never the previous one's)."""
     text = transcript.text
+    lines = LineIndex(text)  # one count of the line breaks for every passage of the transcript
     extra = extra_phrases(options.condition_phrases)
     units: list[InterviewUnit] = []
     question: Turn | None = None
@@ -339,13 +340,13 @@ def units_of(
         if pairs is None:
             found = [
                 (s, None, "english_only" if not re.search(r"[\u4e00-\u9fff]", s.text) else "chinese_only")
-                for s in segment(text, options.segmentation, start=turn.start, end=turn.end)
+                for s in segment(text, options.segmentation, start=turn.start, end=turn.end, lines=lines)
             ]
         else:
             found = []
             for zh, en in pairs:
-                zh_side = Side(text, *zh) if zh else None
-                en_side = Side(text, *en) if en else None
+                zh_side = Side(text, *zh, lines=lines) if zh else None
+                en_side = Side(text, *en, lines=lines) if en else None
                 found.extend(
                     (p.en or p.zh, p.zh if p.en is not None else None, p.alignment)
                     for p in pair(zh_side, en_side, options)
