@@ -4,8 +4,18 @@ case generates its input here; the full-size measurements are in ``benchmarks/``
 
 import time
 
+import pytest
+
+from conftest import shared
+from mad_data.cli import prompts_cli
+from mad_data.core.errors import InputError
+from mad_data.core.files import MAX_JSON_DEPTH, json_depth
+from mad_data.demos.prompts import parse_unit
+from mad_data.evaluate.readers.gpt import parse_answer
+from mad_data.interviews.jsonl import read_jsonl
 from mad_data.interviews.segment import LineIndex, segment
 from mad_data.interviews.transcript import read_transcript
+from mad_data.report.inputs import read_json
 
 
 def test_the_transcript_reader_counts_line_breaks_once(tmp_path):
@@ -31,3 +41,45 @@ def test_segments_get_the_same_lines_with_a_line_index():
     assert [(s.text, s.line) for s in indexed] == [(s.text, s.line) for s in plain]
     assert [s.line for s in plain] == [3, 4, 4, 6]
     assert [s.line for s in segment(text, start=7, first_line=10, lines=LineIndex(text))] == [12, 13, 13, 15]
+
+
+# -- JSON nested 1,000 deep: one InputError naming the file and line ------------------------------
+
+DEEP_JSON = '{"a": ' + "[" * 1000 + "]" * 1000 + "}"
+
+
+def test_an_interview_jsonl_record_nested_1000_deep_names_its_line(tmp_path):
+    path = tmp_path / "D01.jsonl"
+    path.write_text('{"driver_id": "D01", "text": "ok"}\n' + DEEP_JSON + "\n", encoding="utf-8")
+    with pytest.raises(InputError) as caught:
+        read_jsonl(path)
+    assert str(caught.value) == f"{path}:2: JSON nested 1001 deep; at most {MAX_JSON_DEPTH}"
+
+
+def test_brackets_inside_strings_do_not_count_as_nesting():
+    assert json_depth('{"a": "' + "[" * 5000 + '"}') == 1
+    assert json_depth('["' + "]" * 300 + '", ' + "[" * 150 + "]" * 150 + "]") == 151
+
+
+def test_a_metrics_json_nested_1000_deep_is_an_input_error(tmp_path):
+    path = tmp_path / "metrics.json"
+    path.write_text(DEEP_JSON, encoding="utf-8")
+    with pytest.raises(InputError, match=r"metrics.json: JSON nested 1001 deep; at most 100$"):
+        read_json(path)
+
+
+def test_prompts_demos_nested_1000_deep_is_one_error_line(tmp_path, capsys):
+    template = shared("peer-prompts", "demonstration_not-aligned.txt")
+    demos = tmp_path / "cautious.jsonl"
+    demos.write_text(DEEP_JSON + "\n", encoding="utf-8")
+    assert prompts_cli(template, "cautious", demos, tmp_path / "out.txt", False) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert err.splitlines() == [f"error: {demos}:1: JSON nested 1001 deep; at most {MAX_JSON_DEPTH}"]
+    assert not (tmp_path / "out.txt").exists()
+
+
+def test_a_demonstration_or_an_answer_nested_1000_deep_is_refused():
+    with pytest.raises(InputError, match=r"p.txt:7: a demonstration nested more than 100 deep"):
+        parse_unit(DEEP_JSON, "p.txt", 7)
+    assert parse_answer(DEEP_JSON) == ("failed", None, "JSON nested more than 100 deep")

@@ -229,7 +229,44 @@ def toml_validation_error(path: str | Path, text: str, exc, prefix: tuple = ()) 
     )
 
 
-# -- JSONL ----------------------------------------------------------------------------------------
+# -- JSON / JSONL ---------------------------------------------------------------------------------
+
+#: JSON arrays and objects nested deeper than this are refused before parsing (json recurses once
+#: per level: 1,000 levels are a RecursionError, and what reads the result recurses again)
+MAX_JSON_DEPTH = 100
+_JSON_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+
+
+def json_depth(text: str) -> int:
+    """The deepest nesting of arrays and objects in a JSON text (brackets in strings do not count);
+    quick when the text has few brackets."""
+    if text.count("[") + text.count("{") <= MAX_JSON_DEPTH:
+        return 0  # cannot be deeper than the bound: not worth scanning
+    depth = deepest = 0
+    for token in _JSON_TOKEN.finditer(text):
+        char = token.group()[0]
+        if char in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif char in "]}":
+            depth -= 1
+    return deepest
+
+
+def parse_json(text: str, path: str | Path, line: int | None = None, error: type[InputError] = InputError):
+    """The JSON value of ``text`` (the whole of ``path``, or its ``line``), or ``error`` naming the
+    file and line: not JSON, or nested more than MAX_JSON_DEPTH deep."""
+    depth = json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise error(path, f"JSON nested {depth} deep; at most {MAX_JSON_DEPTH}", line=line)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        if line is None:  # a whole file: its line says where
+            raise error(path, f"not valid JSON: {exc.msg}", line=exc.lineno) from None
+        raise error(path, f"not valid JSON: {exc.msg} (column {exc.colno})", line=line) from None
+    except RecursionError:  # pragma: no cover - the depth check comes first
+        raise error(path, f"JSON nested too deep; at most {MAX_JSON_DEPTH}", line=line) from None
 
 
 def jsonl_objects(path: str | Path, lines: Iterable[str], *, comments: bool = True) -> Iterator[tuple[int, dict]]:
@@ -240,10 +277,7 @@ def jsonl_objects(path: str | Path, lines: Iterable[str], *, comments: bool = Tr
         stripped = line.strip()
         if not stripped or (comments and stripped.startswith("#")):
             continue
-        try:
-            record = json.loads(stripped)
-        except json.JSONDecodeError as exc:
-            raise InputError(path, f"not valid JSON: {exc.msg} (column {exc.colno})", line=number) from None
+        record = parse_json(stripped, path, number)
         if not isinstance(record, dict):
             raise InputError(path, "expected a JSON object", line=number)
         yield number, record

@@ -32,6 +32,7 @@ from importlib import resources
 from pathlib import Path
 
 from mad_data.core.errors import InputError
+from mad_data.core.files import MAX_JSON_DEPTH, json_depth
 from mad_data.core.records import Action, MemoryUnit
 
 STYLES = ("cautious", "risky", "not-aligned")
@@ -200,6 +201,8 @@ def parse_unit(text: str, path: str = "<prompt>", line: int | None = None) -> tu
     repairs: list[str] = []
     if body.endswith(","):
         body = body[:-1].rstrip()
+    if json_depth(body) > MAX_JSON_DEPTH:  # json recurses per level: 1,000 was a RecursionError
+        raise InputError(path, f"a demonstration nested more than {MAX_JSON_DEPTH} deep", line=line)
     try:
         data = json.loads(body)
         if isinstance(data, dict) and set(data) == set(_KEYS):

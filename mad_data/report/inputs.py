@@ -3,12 +3,11 @@ where the report relies on them, every problem an :class:`InputError` with file,
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 from mad_data.core.errors import InputError
-from mad_data.core.files import csv_reader, sha256_file
+from mad_data.core.files import csv_reader, parse_json, sha256_file
 
 
 class Inputs:
@@ -25,11 +24,10 @@ def read_json(path: Path):
     if not path.is_file():
         raise InputError(path, "not found")
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise InputError(path, f"not valid JSON: {exc.msg}", line=exc.lineno) from None
+        text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise InputError(path, "not UTF-8 text") from None
+    return parse_json(text, path)  # nesting bounded: metrics.json 1,000 deep was a RecursionError
 
 
 def read_csv(path: Path, required: tuple[str, ...]) -> list[tuple[int, dict[str, str]]]:

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
+from mad_data.core.files import MAX_JSON_DEPTH, json_depth
 from mad_data.core.records import Action
 from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
 
@@ -57,6 +58,8 @@ class Answer:
 def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str | None]:
     """(outcome, object, error). The object is the first JSON object of the answer."""
     stripped = text.strip()
+    if json_depth(stripped) > MAX_JSON_DEPTH:  # json recurses per level: 1,000 was a RecursionError
+        return "failed", None, f"JSON nested more than {MAX_JSON_DEPTH} deep"
     try:
         value = json.loads(stripped)
         if isinstance(value, dict):
