@@ -15,6 +15,16 @@ from mad_data.evaluate.readers.gpt import parse_answer
 from mad_data.interviews.jsonl import read_jsonl
 from mad_data.interviews.segment import LineIndex, segment
 from mad_data.interviews.transcript import read_transcript
+from mad_data.report.document import (
+    Column,
+    Formats,
+    Paragraph,
+    Section,
+    Table,
+    md_text,
+    render_html,
+    render_markdown,
+)
 from mad_data.report.inputs import read_json
 
 
@@ -83,3 +93,24 @@ def test_a_demonstration_or_an_answer_nested_1000_deep_is_refused():
     with pytest.raises(InputError, match=r"p.txt:7: a demonstration nested more than 100 deep"):
         parse_unit(DEEP_JSON, "p.txt", 7)
     assert parse_answer(DEEP_JSON) == ("failed", None, "JSON nested more than 100 deep")
+
+
+# -- a run folder named like HTML is text in index.md and index.html ------------------------------
+
+EVIL = "DC/<img src=x onerror=alert(1)>"
+
+
+def test_a_run_named_like_an_html_tag_is_escaped_in_the_report():
+    table = Table("runs", f"Runs, with {EVIL}", [Column("run_id", "run", "text")], [[EVIL]], notes=[f"see {EVIL}"])
+    section = Section("evaluation", "Evaluation", [Paragraph(f"run {EVIL} failed; `{EVIL}` as code; n >= 25"), table])
+    md = render_markdown("Report", [], [section], Formats())
+    assert "<img" not in md.replace(f"`{EVIL}`", "")
+    assert "| DC/&lt;img src=x onerror=alert(1)> |" in md
+    assert f"run DC/&lt;img src=x onerror=alert(1)> failed; `{EVIL}` as code; n >= 25" in md
+    page = render_html("Report", [], [section], Formats(), {})
+    assert "<img" not in page and "DC/&lt;img src=x onerror=alert(1)&gt;" in page
+
+
+def test_markdown_escaping_leaves_plain_comparisons_and_code():
+    assert md_text("p `< 0.001`, n >= 25, a < b") == "p `< 0.001`, n >= 25, a < b"
+    assert md_text("</script><!-- x") == "&lt;/script>&lt;!-- x"

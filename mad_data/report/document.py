@@ -127,8 +127,22 @@ class Section:
 # -- Markdown ----------------------------------------------------------------------------------
 
 
+_CODE_SPAN = re.compile(r"(`[^`]*`)")
+_TAG_START = re.compile(r"<(?=[A-Za-z/!?])")
+
+
+def md_text(text: str) -> str:
+    """Text for a Markdown page with no HTML in it: a ``<`` that could open a tag (a run folder
+    named ``<img onerror=…>``) becomes ``&lt;``; code spans, shown literally anyway, and a plain
+    ``<`` or ``>`` (``n >= 25``) stay as they are."""
+    if "<" not in text:
+        return text
+    parts = _CODE_SPAN.split(text)
+    return "".join(part if i % 2 else _TAG_START.sub("&lt;", part) for i, part in enumerate(parts))
+
+
 def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("\n", " ")
+    return md_text(text).replace("|", "\\|").replace("\n", " ")
 
 
 def table_markdown(table: Table, formats: Formats) -> str:
@@ -168,28 +182,28 @@ def _contents_markdown(sections: list[Section]) -> list[str]:
 
 
 def render_markdown(title: str, preamble: list[str], sections: list[Section], formats: Formats) -> str:
-    out = [f"# {title}", ""]
+    out = [f"# {md_text(title)}", ""]
     for line in preamble:
-        out += [line, ""]
+        out += [md_text(line), ""]
     if sections:
         out += _contents_markdown(sections)
     for section in sections:
-        out += [f"## {section.title}", ""]
+        out += [f"## {md_text(section.title)}", ""]
         for block in section.blocks:
             if isinstance(block, tuple):
-                out += [f"### {block[1]}", ""]
+                out += [f"### {md_text(block[1])}", ""]
             elif isinstance(block, Paragraph):
-                out += [block.text, ""]
+                out += [md_text(block.text), ""]
             elif isinstance(block, Table):
-                out += [f"**Table {block.name}.** {block.caption}", "", table_markdown(block, formats), ""]
-                out += [f"*{note}*" for note in block.notes] + ([""] if block.notes else [])
+                out += [f"**Table {block.name}.** {md_text(block.caption)}", "", table_markdown(block, formats), ""]
+                out += [f"*{md_text(note)}*" for note in block.notes] + ([""] if block.notes else [])
                 out += [f"LaTeX: [`tables/{block.name}.tex`](tables/{block.name}.tex)", ""]
             elif isinstance(block, Figure):
                 png = f"figures/{block.name}.png"
                 out += [
-                    f"![{block.caption}]({png})",
+                    f"![{md_text(block.caption)}]({png})",
                     "",
-                    f"*Figure {block.name}.* {block.caption} ([PNG]({png}), [PDF](figures/{block.name}.pdf))",
+                    f"*Figure {block.name}.* {md_text(block.caption)} ([PNG]({png}), [PDF](figures/{block.name}.pdf))",
                     "",
                 ]
     return "\n".join(out).rstrip("\n") + "\n"
