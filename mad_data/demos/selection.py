@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from mad_data.core.errors import InputError
 from mad_data.demos.curation import Curation, apply_rewrites
+from mad_data.demos.injection import instruction_warnings
 from mad_data.demos.lexicon import STYLES, UNMAPPED
 from mad_data.demos.options import DemosSection
 from mad_data.demos.records import Demonstration, DemoProvenance, ScoredUnit
@@ -274,6 +275,7 @@ def select_demonstrations(
         raise InputError(None, "two interview units share an id; are two files named alike?")
     notes: dict[str, str] = {}
     chosen = {style: _choose(style, scored, by_id, options, curation, notes, warnings) for style in STYLES}
+    warnings += instruction_warnings(chosen)  # words an interview carries to the agent as orders
     return Selection(chosen, scored, notes, warnings)
 
 
