@@ -94,6 +94,37 @@ def case_jump_100y(root: Path) -> None:
     _hand(root / "DC" / "run", canbus=HEADER + "".join(lines))
 
 
+def case_formula_collision(root: Path) -> None:
+    _hand(
+        root / "DC" / "run",
+        collisions="collision time ticks: 400 run_time_number: 0 waypoints: 2 last_action: =cmd|' /C calc'!A0\n",
+    )
+
+
+def case_dotted_key_50000(root: Path) -> None:
+    _hand(root / "DC" / "run", meta=".".join(["a"] * 50_000) + " = 1\n")
+
+
+def case_run_folder_loop(root: Path) -> None:
+    _hand(root / "DC" / "run")
+    os.symlink("loop", root / "DC" / "loop")
+
+
+def case_gpt_dev_zero(root: Path) -> None:
+    _hand(root / "DC" / "run")
+    os.symlink("/dev/zero", root / "DC" / "run" / "gpt_log_1.csv")
+
+
+def case_runs_toml_both(root: Path) -> None:
+    _hand(root / "a")
+    (root / "b").mkdir()
+    (root / "b" / "telemetry.csv").write_text("t_s,speed_mps\n0,1\n1,1\n")
+    (root / "runs.toml").write_text(
+        '[[run]]\nid = "both"\ncondition = "DC"\ncanbus = "a/canbus_log_1.csv"\ntelemetry = "b/telemetry.csv"\n'
+        '[[run]]\nid = "good"\ncondition = "DC"\ncanbus = "a/canbus_log_1.csv"\n'
+    )
+
+
 CASES = {
     "final_ticks_4294967295": case_final_ticks,
     "ticks_1e12_1e18_1e26": case_ticks_1e26,
@@ -102,6 +133,12 @@ CASES = {
     "canbus_5M_rows": case_canbus_5m,
     "runs_1000": lambda root: _sample_runs(root, 1000),
     "runs_10000": lambda root: _sample_runs(root, 10000),
+    # issue 26, point 9
+    "collision_formula": case_formula_collision,
+    "run_toml_dotted_50000": case_dotted_key_50000,
+    "run_folder_symlink_loop": case_run_folder_loop,
+    "gpt_log_dev_zero": case_gpt_dev_zero,
+    "runs_toml_canbus_and_telemetry": case_runs_toml_both,
 }
 
 CHILD = r"""
@@ -171,7 +208,7 @@ def main() -> int:
                 print(f"{'':26}   {run_id}: {status}: {reason}")
         elif err:
             print(f"{'':26}   {err[0][:160]}")
-        shutil.rmtree(root.parent)
+        shutil.rmtree(root.parent, ignore_errors=True)
     return 0
 
 
