@@ -195,10 +195,27 @@ def test_garbage_sym_is_refused_by_its_header(tmp_path):
 )
 def test_signal_no_plan_can_decode_is_one_error(tmp_path, kind, line, problem):
     path = hostile.dbc_bad_signal(tmp_path / f"{kind}.dbc", kind)
-    assert one_error(ingest(tmp_path, RAW / "can" / "D03.log.gz", path)) == f"error: {path}:{line}: {problem}"
-    with pytest.raises(InputError) as caught:
-        load_database(path)
-    assert (caught.value.path, caught.value.line, caught.value.message) == (str(path), line, problem)
+    mapped = ("--channel", "throttle_pct=PEDALS.THROTTLE") if "THROTTLE" in problem else ()
+    assert one_error(ingest(tmp_path, RAW / "can" / "D03.log.gz", path, *mapped)) == f"error: {path}:{line}: {problem}"
+    database, warnings = load_database(path)  # the database loads; only the mapped signal is refused
+    assert warnings == [f"{path}:{line}: {problem} (not decoded)"]
+
+
+def test_a_signal_no_plan_can_decode_that_no_channel_maps_is_a_warning(tmp_path):
+    """ENGINE.ENGINE_RPM as a 16-bit float: no channel maps it, so the log is ingested, the
+    warning names it, and inspect lists the message without decoding that signal."""
+    path = hostile.dbc_with(tmp_path / "rpm16.dbc", "\nSIG_VALTYPE_ 416 ENGINE_RPM : 1;\n")
+    done = ingest(tmp_path, RAW / "can" / "D03.log.gz", path)
+    assert done.returncode == 0, done.stderr
+    problem = "message ENGINE, signal ENGINE_RPM: a float signal of 16 bits (IEEE floats are 32 or 64) (not decoded)"
+    assert f"warning: {path}:27: {problem}" in done.stdout.splitlines()
+    assert "Traceback" not in done.stderr
+    shown = subprocess.run(
+        [sys.executable, "-m", "mad_data", "inspect", str(RAW / "can" / "D03.log.gz"), "--dbc", str(path)],
+        capture_output=True,
+        text=True,
+    )
+    assert shown.returncode == 0 and "ENGINE" in shown.stdout and "Traceback" not in shown.stderr
 
 
 def test_plan_signal_refuses_what_it_cannot_decode(tmp_path):

@@ -75,8 +75,7 @@ def _load(path: Path, data: bytes) -> tuple[object, list[str]]:
     checks.scan(path, data, tree)
     with checks.deadline(path):
         database, warnings = _parse(path)
-    checks.check_signals(path, database, plan_problem)
-    return database, warnings
+    return database, warnings + checks.signal_problems(path, database, plan_problem)
 
 
 def _parse(path: Path) -> tuple[object, list[str]]:

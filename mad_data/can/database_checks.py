@@ -160,18 +160,20 @@ def deadline(path: Path, seconds: float | None = None):
         signal.signal(signal.SIGALRM, previous)
 
 
-def check_signals(path: Path, database, problem_of) -> None:
-    """The first signal whose decoding plan cannot be compiled (``problem_of(signal)`` says why):
-    an :class:`InputError` naming the message and signal (and its ``SG_`` line in a DBC)."""
+def signal_problems(path: Path, database, problem_of) -> list[str]:
+    """One warning per signal whose decoding plan cannot be compiled (``problem_of(signal)`` says
+    why), naming the message and signal (and its ``SG_`` line in a DBC). Such a signal is never
+    decoded; only a channel that maps it is refused (:func:`mad_data.can.locate.check_plan`), so
+    a database with a broken signal nobody uses still serves the ones that work."""
+    found = []
     for message in database.messages:
         for sig in message.signals:
             problem = problem_of(sig)
             if problem:
-                raise InputError(
-                    path,
-                    f"message {message.name}, signal {sig.name}: {problem}",
-                    line=signal_line(path, message.name, sig.name),
-                )
+                line = signal_line(path, message.name, sig.name)
+                where = f"{path}:{line}" if line else str(path)
+                found.append(f"{where}: message {message.name}, signal {sig.name}: {problem} (not decoded)")
+    return found
 
 
 def signal_line(path: Path, message: str, name: str) -> int | None:

@@ -21,7 +21,7 @@ import numpy as np
 from mad_data.can.database import j1939_pgn
 from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.frames import FrameChunk
-from mad_data.can.locate import UnitSource, check_fits, closest_signals, unknown_signal
+from mad_data.can.locate import UnitSource, check_fits, check_plan, closest_signals, unknown_signal
 from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.can.ranges import Tallies
 from mad_data.can.readers import iter_chunks, log_format, reader_name
@@ -76,6 +76,7 @@ def map_channels(
         except KeyError:
             raise unknown_signal(database, spec, database_path, config_file, loc) from None
         check_fits(database_path, message, signal)
+        check_plan(database_path, message, signal)
         unit = spec.unit if spec.unit is not None else signal.unit
         try:
             convert = converter(channel, unit, spec.full_scale, f"{'.'.join(config_prefix)}.{channel}.unit")

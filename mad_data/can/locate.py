@@ -4,7 +4,6 @@ closest names for one it lacks."""
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from difflib import get_close_matches
 from pathlib import Path
@@ -73,18 +72,24 @@ def check_fits(database_path: Path, message, signal) -> None:
 
 def _sg_line(database_path: Path, message, signal) -> int | None:
     """The line of ``signal``'s ``SG_`` in ``message`` of a DBC (none for other formats)."""
-    if Path(database_path).suffix.lower() != ".dbc":
-        return None
-    pattern = re.compile(rf"^\s*SG_\s+{re.escape(signal.name)}\b")
-    with open(database_path, encoding="utf-8", errors="replace") as handle:
-        current = None
-        for number, text in enumerate(handle, 1):
-            found = re.match(r"^\s*BO_\s+\d+\s+(\w+)", text)
-            if found:
-                current = found.group(1)
-            elif current == message.name and pattern.match(text):
-                return number
-    return None
+    from mad_data.can.database_checks import signal_line
+
+    return signal_line(Path(database_path), message.name, signal.name)
+
+
+def check_plan(database_path: Path, message, signal) -> None:
+    """An InputError (with the ``SG_`` line of a DBC) for a mapped signal no decoding plan can
+    serve (a negative start bit, a float of neither 32 nor 64 bits, a scale that overflows): the
+    database loaded with a warning about it, but a channel cannot come from it."""
+    from mad_data.can.decode import plan_problem
+
+    problem = plan_problem(signal)
+    if problem:
+        raise InputError(
+            database_path,
+            f"message {message.name}, signal {signal.name}: {problem}",
+            line=_sg_line(database_path, message, signal),
+        )
 
 
 @dataclass(frozen=True)

@@ -294,7 +294,7 @@ class _SignalValues:
             return
         import numpy as np
 
-        from mad_data.can.decode import decode, plan_signal
+        from mad_data.can.decode import decode, plan_problem, plan_signal
         from mad_data.can.ranges import RangeTally
 
         keys = sorted({(int(i), bool(e)) for i, e in set(zip(chunk.can_id.tolist(), chunk.extended.tolist()))})
@@ -309,6 +309,8 @@ class _SignalValues:
             data = chunk.data[np.flatnonzero(rows)]
             for signal in message.signals:
                 ident = (message.name, signal.name)
+                if plan_problem(signal):  # warned about when the database loaded; never decoded
+                    continue
                 if ident not in self.plans:
                     self.plans[ident] = plan_signal(message, signal.name)
                     self.tallies[ident] = RangeTally(signal.minimum, signal.maximum, signal.unit, "")
