@@ -124,7 +124,7 @@ def test_executor_choice_is_validated():
 
 def test_dask_missing_is_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if the extra were not installed
-    with pytest.raises(ExecutorError, match=r"pip install 'mad-data\[dask\]'"):
+    with pytest.raises(ExecutorError, match=r"pip install '\.\[dask\]'"):
         DaskExecutor(jobs=1).start()
 
 
