@@ -477,7 +477,14 @@ def main() -> None:
     finally:
         signal.signal(signal.SIGTERM, previous)
     if code == 130 or _TERMINATED:
-        typer.echo("terminated" if _TERMINATED else "interrupted", err=True)
+        from mad_data.build.commit import COMMITTED_UNDER_SIGNAL
+
+        stopped = "terminated" if _TERMINATED else "interrupted"
+        if COMMITTED_UNDER_SIGNAL:  # the signal came while the output was being committed: it was
+            done = ", ".join(str(p) for p in COMMITTED_UNDER_SIGNAL)
+            typer.echo(f"{stopped} after the commit: {done} holds the new output, complete", err=True)
+        else:
+            typer.echo(stopped, err=True)
         code = 143 if _TERMINATED else 130
     sys.exit(code if isinstance(code, int) else 0)
 

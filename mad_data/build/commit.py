@@ -31,7 +31,10 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from mad_data.core.errors import BuildLockedError, InputError
@@ -214,6 +217,43 @@ def own_leftovers(parent: Path, prefix: str) -> list[Path]:
 
 # -- the commit: two renames, and the recovery of an interrupted one --------------------------------
 
+#: outputs whose commit finished while a Ctrl-C or SIGTERM waited (the CLI says so when it stops)
+COMMITTED_UNDER_SIGNAL: list[Path] = []
+
+
+def _phase(name: str) -> None:
+    """Called at each step of the commit; a test replaces it to send a signal at that very step."""
+
+
+@contextmanager
+def deferred_signals():
+    """Hold Ctrl-C and SIGTERM until the block is done, then deliver them.
+
+    The commit (two renames, then removing the old tree) must run to its end once it starts: a
+    signal between the renames would leave no output, one while the old tree is removed a
+    committed output and an exit that says "stopped". Python runs signal handlers in the main
+    thread only, so swapping the handlers there defers the signal whichever thread the kernel
+    gave it to (``pthread_sigmask`` would block it only in this thread). Elsewhere (a library
+    caller's thread) nothing is deferred: there are no handlers to swap."""
+    if threading.current_thread() is not threading.main_thread():
+        yield []
+        return
+    caught: list[int] = []
+    previous = {}
+    for number in (signal.SIGINT, signal.SIGTERM):
+        previous[number] = signal.signal(number, lambda signum, frame: caught.append(signum))
+    try:
+        yield caught
+    finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
+        for number in dict.fromkeys(caught):
+            handler = previous[number]
+            if callable(handler):
+                handler(number, None)
+            elif handler == signal.SIG_DFL:
+                os.kill(os.getpid(), number)  # the default action, now that the handler is back
+
 
 def restore_interrupted(out: Path, backup: Path) -> list[str]:
     """Undo a :func:`replace_folder` interrupted between its two renames (warnings returned)."""
@@ -229,10 +269,15 @@ def replace_folder(staging: Path, out: Path, backup: Path) -> list[str]:
     ``backup`` in between (see :func:`restore_interrupted`), then removed. An old tree that cannot
     be removed is renamed aside (``.<out>.stale-…``) with a warning, so it never blocks the next
     commit; the next commit tries again to remove it."""
+    _phase("before-renames")
     if out.exists():
         out.rename(backup)
+    _phase("between-renames")
     staging.rename(out)
-    return remove_stale([backup])
+    _phase("after-renames")
+    warnings = remove_stale([backup])
+    _phase("after-removal")
+    return warnings
 
 
 def remove_stale(paths) -> list[str]:
@@ -299,15 +344,22 @@ class StagedOutput:
         self._discarded = True
 
     def __exit__(self, exc_type, exc, traceback) -> None:
-        try:
-            if exc_type is None and not self._discarded:
-                try:
-                    self.warnings += replace_folder(self.staging, self.out, self.backup)
-                    self.committed = True
-                except BaseException:
+        # the commit, or the removal of the staging tree, and the release of the lock run to their
+        # end: a signal meanwhile is delivered after them (see deferred_signals)
+        with deferred_signals() as caught:
+            try:
+                if exc_type is None and not self._discarded:
+                    try:
+                        self.warnings += replace_folder(self.staging, self.out, self.backup)
+                        self.committed = True
+                    except BaseException:
+                        if self.backup.exists() and not self.out.exists():  # failed between the renames
+                            self.backup.rename(self.out)
+                        shutil.rmtree(self.staging, ignore_errors=True)
+                        raise
+                else:
                     shutil.rmtree(self.staging, ignore_errors=True)
-                    raise
-            else:
-                shutil.rmtree(self.staging, ignore_errors=True)
-        finally:
-            self.lock.__exit__(None, None, None)
+            finally:
+                self.lock.__exit__(None, None, None)
+                if caught and self.committed:
+                    COMMITTED_UNDER_SIGNAL.append(self.out)
