@@ -184,15 +184,20 @@ def evaluate(
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    force: bool = typer.Option(
+        False, "--force", help="replace --out even if it holds files no earlier evaluation wrote"
+    ),
 ) -> None:
     """Score agent telemetry on the study's metrics, per run and per condition, with comparisons."""
     runner = _executor(executor, scheduler, jobs)
     with runner:
-        status = evaluate_cli(runs, out, config, _jobs(jobs), quiet, executor=runner)
+        status = evaluate_cli(runs, out, config, _jobs(jobs), quiet, executor=runner, force=force)
     raise typer.Exit(status)
 
 
-def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool, executor=None) -> int:
+def evaluate_cli(
+    runs: Path, out: Path, config_path: Path | None, jobs: int, quiet: bool, executor=None, force: bool = False
+) -> int:
     """``mad-data evaluate``: score ``runs`` into ``out`` and print a summary. Exit status 0 when at
     least one run was scored (failed runs are reported, not fatal); 1 when nothing could be scored
     (the results are still written, with every run's reason); 2 on bad input, nothing written."""
@@ -202,7 +207,14 @@ def evaluate_cli(runs: Path, out: Path, config_path: Path | None, jobs: int, qui
         options, config_file = load_options(config_path, runs)
         with _progress(quiet) as progress:
             return run_evaluation(
-                runs, out, options, jobs=max(1, jobs), progress=progress, config_file=config_file, executor=executor
+                runs,
+                out,
+                options,
+                jobs=max(1, jobs),
+                progress=progress,
+                config_file=config_file,
+                executor=executor,
+                force=force,
             ), config_file
 
     outcome = _guarded(score)
@@ -236,9 +248,10 @@ def prompts(
     extract: bool = typer.Option(
         False, "--extract", help="print the demonstrations already in the file (and what was repaired)"
     ),
+    force: bool = typer.Option(False, "--force", help="replace --out if it exists"),
 ) -> None:
     """Inject demonstrations into a framework prompt file, replacing only its demonstration block."""
-    raise typer.Exit(prompts_cli(template, style, demos, out, extract))
+    raise typer.Exit(prompts_cli(template, style, demos, out, extract, force=force))
 
 
 def prompts_cli(
@@ -248,12 +261,19 @@ def prompts_cli(
     out: Path | None = None,
     extract: bool = False,
     processed: Path = Path("processed"),
+    *,
+    force: bool = False,
 ) -> int:
     """``mad-data prompts``: the injected (or, with ``extract``, the extracted) prompt file to
     ``out`` (default: standard output); warnings on standard error; 0, or 2 on bad input."""
     from mad_data.demos.prompts import prompt_file_bytes, write_atomic
 
     def run() -> int:
+        if out is not None:  # before any work: never the template, the demonstrations or a file not asked for
+            from mad_data.build.guard import check_out_file
+
+            inputs = {"template": Path(template), "demonstrations file": Path(demos) if demos else None}
+            check_out_file(Path(out), inputs, force, "prompt file")
         data, warnings = prompt_file_bytes(template, style, demos, extract, processed)
         for warning in warnings:
             print(f"warning: {warning}", file=sys.stderr)
@@ -277,9 +297,10 @@ def report(
         None, "--config", help="a mad-data.toml with [report] and [humaneval] options"
     ),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    force: bool = typer.Option(False, "--force", help="replace --out even if it holds files no earlier report wrote"),
 ) -> None:
     """Tables (Markdown, LaTeX), figures (PNG, PDF), index.md/html and report.json for the paper."""
-    raise typer.Exit(report_cli(processed, results, humaneval, out, quiet, config=config))
+    raise typer.Exit(report_cli(processed, results, humaneval, out, quiet, config=config, force=force))
 
 
 def report_cli(
@@ -290,6 +311,7 @@ def report_cli(
     quiet: bool = False,
     *,
     config: Path | None = None,
+    force: bool = False,
 ) -> int:
     """``mad-data report``: 0 when written; 2 on bad input or when another report holds the output
     folder (one ``error:`` line, nothing written)."""
@@ -297,7 +319,7 @@ def report_cli(
 
     def run():
         options, humaneval_options = load_report_options(config)
-        return build_report(processed, results, humaneval, out, options, humaneval_options)
+        return build_report(processed, results, humaneval, out, options, humaneval_options, force=force)
 
     result = _guarded(run)
     if result == 2:
@@ -337,6 +359,7 @@ def ingest(
     out: Path = typer.Option(..., "--out", help="the telemetry file to write: FILE.parquet or FILE.csv"),
     json_output: bool = typer.Option(False, "--json", help="print the ingest report as JSON"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
+    force: bool = typer.Option(False, "--force", help="replace --out if it exists"),
 ) -> None:
     """Decode one CAN log into tidy telemetry, as the build does, and print its ingest report."""
     from mad_data.can.tools import ingest_one, parse_full_scales, parse_pairs, report_lines
@@ -344,7 +367,7 @@ def ingest(
     def run():
         channels, units = parse_pairs(channel, "--channel"), parse_pairs(unit, "--unit")
         scales = parse_full_scales(full_scale)
-        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus, full_scales=scales)
+        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus, full_scales=scales, force=force)
 
     outcome = _guarded(run)
     if outcome == 2:
@@ -399,11 +422,17 @@ def init(
 @app.command(epilog=epilog("schemas"))
 def schemas(
     out: Path = typer.Option(Path("schemas"), "--out", help="folder to write the JSON Schema files into"),
+    force: bool = typer.Option(
+        False, "--force", help="replace same-named files even if they are not earlier versions of the schemas"
+    ),
 ) -> None:
     """Write the JSON Schema of every public record."""
     from mad_data.schemas import write_schemas
 
-    for path in write_schemas(out):
+    written = _guarded(lambda: write_schemas(out, force=force))
+    if written == 2:
+        raise typer.Exit(2)
+    for path in written:
         typer.echo(str(path))
 
 

@@ -5,9 +5,12 @@ interview units, the evaluator's records), and the config."""
 from __future__ import annotations
 
 import json
+import os
+import shutil
 from pathlib import Path
 
 from mad_data.core.config import Config
+from mad_data.core.errors import InputError
 from mad_data.core.records import PUBLIC_RECORDS
 from mad_data.demos.records import CurationEntry, Demonstration
 from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
@@ -35,12 +38,50 @@ def schema_texts() -> dict[str, str]:
     }
 
 
-def write_schemas(out: str | Path) -> list[Path]:
+def _earlier_schema(path: Path, text: str) -> bool:
+    """Whether ``path`` is an earlier version of the schema ``text`` (the same title): the one
+    kind of existing file ``schemas`` replaces without ``--force``."""
+    try:
+        if path.stat().st_size > 16 << 20:
+            return False
+        found = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(found, dict) and found.get("title") == json.loads(text)["title"]
+
+
+def write_schemas(out: str | Path, force: bool = False) -> list[Path]:
+    """Write every schema file into ``out`` (made if its parent exists). A same-named file that is
+    not an earlier version of that schema is refused unless ``force``; every file is written to a
+    temporary name first and all are renamed at the end, so a failure (a full disk, Ctrl-C) leaves
+    the folder as it was, and no folder when this call made it."""
+    from mad_data.build.commit import resolve_out
+    from mad_data.build.guard import check_not_inside_output, check_out_file
+
     folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name, text in schema_texts().items():
-        path = folder / name
-        path.write_text(text, encoding="utf-8")
-        written.append(path)
-    return written
+    target = resolve_out(folder)
+    if not target.parent.is_dir():
+        raise InputError(folder, f"its folder {folder.parent} does not exist; create it first or choose another --out")
+    if target.exists() and not target.is_dir():
+        raise InputError(folder, "exists and is a file, not a folder; choose another --out")
+    check_not_inside_output(folder, target, "schemas")
+    texts = schema_texts()
+    for name, text in texts.items() if target.is_dir() else ():
+        check_out_file(folder / name, {}, force, "schema", replaceable=lambda path, t=text: _earlier_schema(path, t))
+    created = not target.exists()
+    temporaries: list[Path] = []
+    try:
+        target.mkdir(exist_ok=True)
+        for name, text in texts.items():
+            temporary = target / f".{name}.tmp-{os.getpid()}"
+            temporaries.append(temporary)
+            temporary.write_text(text, encoding="utf-8")
+        for name, temporary in zip(texts, temporaries):
+            os.replace(temporary, target / name)
+    except BaseException:
+        for temporary in temporaries:
+            temporary.unlink(missing_ok=True)
+        if created:
+            shutil.rmtree(target, ignore_errors=True)
+        raise
+    return [folder / name for name in texts]

@@ -290,7 +290,9 @@ def test_cli_keeps_the_previous_output_when_input_is_bad_and_refuses_foreign_fol
     assert evaluate_cli(runs, runs / "results", None, 1, True) == 2
     err = capsys.readouterr().err.splitlines()
     assert (
-        err[-2] == f"error: {foreign}: exists and is not an evaluation output (no metrics.json); choose another --out"
+        err[-2] == f"error: {foreign}: exists and is not an evaluation output (no .mad-data-output.json); evaluate "
+        "replaces its --out whole, so it writes only into an empty or a new folder or an earlier output of its "
+        "own. Choose another --out or pass --force"
     )
     assert err[-1] == f"error: {runs}/results: is inside the runs folder {runs}; write the results elsewhere"
 

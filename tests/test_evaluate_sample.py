@@ -189,6 +189,7 @@ def test_metrics_json_follows_its_schema_and_says_which_choices_produced_it(scor
 def test_outputs_are_complete_and_the_same_bytes_every_time(scored, runs, tmp_path):
     out = scored.out_dir
     assert files_of(out) == [
+        ".mad-data-output.json",  # the marker: evaluate wrote this folder, and these files
         "collisions.csv",
         "comparisons/kruskal_wallis.csv",
         "comparisons/mixed_model.csv",

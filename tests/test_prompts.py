@@ -231,6 +231,10 @@ def test_cli_injects_and_extracts(tmp_path, capsysbinary):
     demos = tmp_path / "cautious.jsonl"
     write_demos(demos, [e.unit for e in extract(real("demonstration_cautious.txt"))])
     out = tmp_path / "out" / "prompt.txt"
+    assert prompts_cli(template, "cautious", demos, out, False) == 2  # no folder out/: refused, not made
+    assert not out.parent.exists()
+    capsysbinary.readouterr()
+    out.parent.mkdir()
     assert prompts_cli(template, "cautious", demos, out, False) == 0
     assert out.read_text(encoding="utf-8") == real("demonstration_cautious.txt")
     assert prompts_cli(shared("peer-prompts", "demonstration_risky.txt"), None, None, None, True) == 0

@@ -182,6 +182,9 @@ def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Pa
         raise InputError(out, "is the file system's root; choose another --out")
     if target.exists() and not target.is_dir():
         raise InputError(out, "exists and is a file, not a folder; choose another --out")
+    from mad_data.build.guard import check_not_inside_output  # guard builds on this module
+
+    check_not_inside_output(out, target, "build")  # results/processed, report/x: replaced whole by another
     if target.is_dir() and any(target.iterdir()):
         known = known_files(target)
         if known is None:

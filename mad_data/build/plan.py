@@ -158,7 +158,7 @@ def stage_report(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = (
     from mad_data.report import build_report
 
     config = load_config(Path(raw_dir), overrides)
-    build_report(Path(work_dir), None, None, Path(tmp_dir) / "report", config.report)
+    build_report(Path(work_dir), None, None, Path(tmp_dir) / "report", config.report, guard=False)
     return []
 
 

@@ -6,7 +6,7 @@ data; the CLI prints it.
 
 from __future__ import annotations
 
-import os
+import shutil
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -117,9 +117,13 @@ def ingest_one(
     rate_hz: float = 10.0,
     bus: int | None = None,
     full_scales: dict[str, float] | None = None,
+    force: bool = False,
 ) -> IngestOutcome:
     """Decode ``log`` through :func:`mad_data.can.ingest.ingest_log` (the build's path) and write
-    its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, replaced atomically)."""
+    its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, written atomically). ``out`` is
+    refused before any work when it is the log or the database, lies inside a command's output
+    folder, has no folder, or exists (unless ``force``): see :func:`mad_data.build.guard.check_out_file`."""
+    from mad_data.build.guard import check_out_file, write_file_atomic
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
     from mad_data.core.writers import write_csv, write_parquet
@@ -129,18 +133,14 @@ def ingest_one(
         raise InputError(out, f"expected a .parquet or .csv output file, got {suffix or 'no suffix'!r}", field="--out")
     if not Path(log).is_file():
         raise InputError(log, "CAN log not found")
+    check_out_file(Path(out), {"CAN log": Path(log), "database": Path(database_path)}, force, "telemetry")
     can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus, full_scales)
     database, warnings = load_database(database_path)
     mapped = map_channels(database, can, database_path, flags=INGEST_FLAGS)
     table, report = ingest_log(SINGLE_LOG_DRIVER, Path(log), Path(log).name, database, mapped, can, resample)
     report = report.model_copy(update={"warnings": warnings + report.warnings})
     out = Path(out)
-    tmp = out.with_name(f".{out.name}.tmp")
-    try:
-        (write_parquet if suffix == ".parquet" else write_csv)(table, tmp)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_file_atomic(out, lambda tmp: (write_parquet if suffix == ".parquet" else write_csv)(table, tmp))
     return IngestOutcome(table, report, out)
 
 
@@ -478,13 +478,22 @@ def init_study(folder: Path) -> list[Path]:
         raise InputError(folder, "exists and is not a folder")
     if folder.is_dir() and any(folder.iterdir()):
         raise InputError(folder, "folder is not empty; mad-data init starts a study only in a new or empty folder")
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    for name in INIT_FOLDERS:
-        (folder / name).mkdir()
-        written.append(folder / name)
     name = folder.resolve().name.replace('"', "")
-    (folder / "mad-data.toml").write_text(INIT_TOML.format(name=name), encoding="utf-8")
-    (folder / "drivers.csv").write_text("driver_id,group,can_log,label\n", encoding="utf-8")
-    written += [folder / "mad-data.toml", folder / "drivers.csv"]
+    # the folder was new or empty: on any failure (a full disk, Ctrl-C) what was written goes
+    # again, and the folder too when init made it, so no half-started study stays
+    created = not folder.exists()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for sub in INIT_FOLDERS:
+            (folder / sub).mkdir()
+        (folder / "mad-data.toml").write_text(INIT_TOML.format(name=name), encoding="utf-8")
+        (folder / "drivers.csv").write_text("driver_id,group,can_log,label\n", encoding="utf-8")
+    except BaseException:
+        if created:
+            shutil.rmtree(folder, ignore_errors=True)
+        else:
+            for child in folder.iterdir():
+                (shutil.rmtree if child.is_dir() and not child.is_symlink() else Path.unlink)(child)
+        raise
+    written = [folder / sub for sub in INIT_FOLDERS] + [folder / "mad-data.toml", folder / "drivers.csv"]
     return sorted(written)

@@ -25,8 +25,9 @@ from pydantic import ValidationError
 from mad_data import __version__
 from mad_data.build.commit import StagedOutput
 from mad_data.build.executor import Executor, run_all
+from mad_data.build.guard import check_out_folder, write_marker
 from mad_data.build.runner import tool_versions
-from mad_data.core.errors import ConfigError, InputError
+from mad_data.core.errors import ConfigError
 from mad_data.core.files import toml_validation_error
 from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
@@ -366,11 +367,6 @@ def write_steps(steps: pd.DataFrame, folder: Path) -> list[str]:
 # -- the commit ------------------------------------------------------------------------------------
 
 
-def _check_replaceable(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / METRICS_FILE).is_file())):
-        raise InputError(out, f"exists and is not an evaluation output (no {METRICS_FILE}); choose another --out")
-
-
 def run_evaluation(
     runs_dir: str | Path,
     out_dir: str | Path,
@@ -379,15 +375,16 @@ def run_evaluation(
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     config_file: Path | None = None,
     executor: Executor | None = None,
+    force: bool = False,
 ) -> EvaluationResult:
     """Score ``runs_dir`` and write ``out_dir`` (replacing it whole, atomically); runs are
-    scored through ``executor`` (default: ``jobs`` local processes), outputs written here."""
+    scored through ``executor`` (default: ``jobs`` local processes), outputs written here.
+    ``out_dir`` is refused (:func:`mad_data.build.guard.check_out_folder`) when it is or holds
+    an input, lies inside another command's output, or holds files no earlier evaluation wrote
+    (those unless ``force``)."""
     options = options or EvaluateSection()
     out = Path(out_dir)
-    root = Path(runs_dir).resolve()
-    if out.resolve() == root or root in out.resolve().parents:
-        raise InputError(out, f"is inside the runs folder {runs_dir}; write the results elsewhere")
-    _check_replaceable(out)
+    check_out_folder(out, "evaluate", {"runs folder": Path(runs_dir), "config file": config_file}, force)
     with StagedOutput(out, "evaluation", "evaluating") as commit:
         # each run's per-step part goes into the staging folder as it is scored
         evaluation = evaluate(
@@ -400,4 +397,5 @@ def run_evaluation(
             step_dir=commit.staging,
         )
         files = write_outputs(evaluation, commit.staging, options)
+        write_marker(commit.staging, "evaluate")  # last: it lists every file of the results
     return EvaluationResult(out, evaluation.metrics, files)

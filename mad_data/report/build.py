@@ -15,6 +15,7 @@ from pydantic import ValidationError
 
 from mad_data import __version__
 from mad_data.build.commit import StagedOutput
+from mad_data.build.guard import check_out_folder, write_marker
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import load_toml, toml_validation_error
 from mad_data.core.writers import write_json
@@ -173,8 +174,16 @@ def build_report(
     out: Path,
     options: ReportSection | None = None,
     humaneval_options: HumanEvalSection | None = None,
+    *,
+    force: bool = False,
+    guard: bool = True,
 ) -> ReportResult:
-    """Write the report of the inputs given into ``out`` (replacing it whole, atomically)."""
+    """Write the report of the inputs given into ``out`` (replacing it whole, atomically).
+
+    ``out`` is refused (:func:`mad_data.build.guard.check_out_folder`) when it is, holds or lies
+    inside an input, lies inside another command's output (``processed/report`` is the build's),
+    or holds files no earlier report wrote (those unless ``force``). ``guard=False`` is for the
+    build's own report stage, which writes into its staging tree and lists the files itself."""
     options = options or ReportSection()
     humaneval_options = humaneval_options or HumanEvalSection()
     processed, results, humaneval = (
@@ -185,14 +194,14 @@ def build_report(
     if processed is None and results is None and humaneval is None:
         raise InputError(None, "nothing to report: give --processed, --results or --humaneval")
     out = Path(out)
-    for source in (processed, results, humaneval):
-        if source is not None and out.resolve() == source.resolve():
-            raise InputError(out, f"is the input folder {source}; write the report elsewhere")
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / REPORT_FILE).is_file())):
-        raise InputError(out, f"exists and is not a report (no {REPORT_FILE}); choose another --out")
+    if guard:
+        inputs = {"processed folder": processed, "results folder": results, "humaneval folder": humaneval}
+        check_out_folder(out, "report", inputs, force)
     with StagedOutput(out, "report", "report", lock="report.lock", backup="report.previous") as commit:
         sections, report = assemble(processed, results, humaneval, commit.staging, options, humaneval_options)
         files = write_report(sections, report, commit.staging, options)
+        if guard:
+            write_marker(commit.staging, "report")  # last: it lists every file of the report
     return ReportResult(
         out,
         [s.key for s in sections],

@@ -7,8 +7,9 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from mad_data.build.commit import StagedOutput
+from mad_data.build.commit import StagedOutput, resolve_out
 from mad_data.build.executor import run_all
+from mad_data.build.guard import check_not_inside_output, foreign_files
 from mad_data.core.errors import InputError
 from mad_data.sample import interviews, mdsi
 from mad_data.sample.canlogs import bus_log, write_log
@@ -99,10 +100,24 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
     so an interrupted run leaves ``out`` as it was; a second run on the same folder (under any
     spelling of its path) is refused while the first holds the lock."""
     out = Path(out)
-    if out.exists() and any(out.iterdir()) and not _is_sample(out) and not force:
+    target = resolve_out(out)
+    if target.exists() and not target.is_dir():
+        raise InputError(out, "exists and is a file, not a folder; choose another --out")
+    check_not_inside_output(out, target, "sample")  # e.g. processed/raw: the next build removes it
+    if target.is_dir() and any(target.iterdir()) and not _is_sample(target) and not force:
         raise InputError(out, "exists and is not a mad-data sample study; choose another --out or pass --force")
     with StagedOutput(out, "sample", "sample") as commit:  # locked, staged, moved into place at the end
         _write_study(commit.staging, seed, jobs, progress)
+        # the sample is deterministic: what an earlier sample wrote is what this one wrote, so any
+        # other file in the folder is the user's (checked before anything is replaced)
+        foreign = [] if force else foreign_files(commit.out, commit.staging)
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
+            raise InputError(
+                out,
+                f"holds files the sample does not write ({shown}); the sample replaces the folder whole, "
+                "so move them away, choose another --out or pass --force",
+            )
     out = commit.out
     return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
 
