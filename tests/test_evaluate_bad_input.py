@@ -242,7 +242,8 @@ def test_cli_exits_1_when_nothing_could_be_scored_but_writes_the_reasons(tmp_pat
         ),
         (
             {"runs.toml": '[[run]]\nid = "a"\ncondition = "DC"\ncanbus = "../a.csv"\n'},
-            "{runs}/runs.toml:4: canbus: '../a.csv' leaves the raw folder",
+            "{runs}/runs.toml:4: canbus: '../a.csv' leaves the raw folder; expected a path inside it (no '..' or link "
+            "out of it)",
         ),
         (
             {

@@ -10,6 +10,7 @@ report           the cohort and demonstrations part of the report → ``report/`
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from mad_data.build.runner import Stage
@@ -98,7 +99,7 @@ def has_mdsi(raw: Path, config: Config) -> bool:
     an error, a default path that is missing means the study has no questionnaire."""
     for field in ("answers", "key"):
         rel = getattr(config.mdsi, field)
-        if not (raw / rel).is_file():
+        if not os.path.lexists(raw / rel):  # present but a FIFO or a folder: refused when read
             if declared(config.mdsi, field):
                 raise ConfigError(raw / CONFIG_NAME, f"{rel!r} not found", field=f"mdsi.{field}")
             return False

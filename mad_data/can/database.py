@@ -15,7 +15,7 @@ import re
 from pathlib import Path
 
 from mad_data.can import database_checks as checks
-from mad_data.core.errors import InputError
+from mad_data.core.errors import InputError, input_file
 
 #: databases loaded by this process, by (path, sha256 of the file): a build's stages (each
 #: driver's ingest, in whichever worker process) load the study's database once per process
@@ -31,8 +31,7 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     """``(cantools database, warnings)`` for a DBC, KCD, SYM or ARXML file, loaded once per
     process for a given path and content (the database is shared: do not change it)."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "signal database not found")
+    input_file(path, "signal database not found", "a signal database file")
     try:
         checks.check_size(path)
         data = path.read_bytes()

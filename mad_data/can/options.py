@@ -6,17 +6,18 @@ from __future__ import annotations
 import re
 from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from mad_data.can.units import units_note
 from mad_data.core.bounded import BoundedModel
+from mad_data.core.options import OptionsModel
 
 #: The canonical channels every driver's telemetry has, in this column order.
 CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
 
 
-class _Options(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Options(OptionsModel):
+    pass
 
 
 class ChannelMap(_Options):
@@ -78,7 +79,7 @@ class DriverCan(_Options):
 
 
 def _bound(low: float, high: float, what: str):
-    return Field(default=(low, high), description=f"[least, greatest] {what}")
+    return Field(default=(low, high), strict=False, description=f"[least, greatest] {what}")  # a TOML array
 
 
 class ChannelBounds(_Options):

@@ -14,7 +14,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
-from mad_data.core.errors import InputError
+from mad_data.core.errors import InputError, input_file
 
 __all__ = [
     "IdCount",
@@ -127,8 +127,7 @@ def ingest_one(
     suffix = Path(out).suffix.lower()
     if suffix not in (".parquet", ".csv"):
         raise InputError(out, f"expected a .parquet or .csv output file, got {suffix or 'no suffix'!r}", field="--out")
-    if not Path(log).is_file():
-        raise InputError(log, "CAN log not found")
+    input_file(log, "CAN log not found", "a CAN log file")
     can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus, full_scales)
     database, warnings = load_database(database_path)
     mapped = map_channels(database, can, database_path, flags=INGEST_FLAGS)
@@ -345,8 +344,7 @@ def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
     from mad_data.can.readers import iter_chunks, log_format
 
     log = Path(log)
-    if not log.is_file():
-        raise InputError(log, "CAN log not found")
+    input_file(log, "CAN log not found", "a CAN log file")
     database = None
     if database_path is not None:
         from mad_data.can.database import load_database

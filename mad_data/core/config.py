@@ -8,14 +8,22 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, Field, ValidationError
 
 from mad_data.can.options import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
-from mad_data.core.errors import ConfigError, read_text
-from mad_data.core.files import MAX_TOML_DEPTH, parse_toml, toml_line_of, toml_validation_error  # noqa: F401
+from mad_data.core.errors import ConfigError
+from mad_data.core.files import (  # noqa: F401
+    MAX_TOML_DEPTH,
+    load_toml_bounded,
+    parse_toml,
+    toml_line_of,
+    toml_validation_error,
+)
+from mad_data.core.options import OptionsModel
 from mad_data.dataset.options import DatasetSection
 from mad_data.demos.options import DemosSection
 from mad_data.evaluate.options import EvaluateSection
@@ -26,8 +34,8 @@ from mad_data.survey.options import HumanEvalSection
 CONFIG_NAME = "mad-data.toml"
 
 
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Section(OptionsModel):
+    pass
 
 
 class StudySection(_Section):
@@ -167,10 +175,9 @@ def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     """Read and validate ``<raw_dir>/mad-data.toml``; ``overrides`` maps dotted keys
     (``can.on_bad_frame``) to values that replace the file's (the command line's options)."""
     path = Path(raw_dir) / CONFIG_NAME
-    if not path.is_file():
+    if not os.path.lexists(path):  # anything else by that name is refused by load_toml_bounded
         raise ConfigError(path, f"no {CONFIG_NAME} here; `mad-data sample --out DIR` writes an example")
-    text = read_text(path)
-    data = parse_toml(text, path)
+    data, text = load_toml_bounded(path)  # a regular file of at most MAX_TOML_BYTES, keys bounded
     for dotted, value in dict(overrides).items():
         table = data
         *parents, leaf = dotted.split(".")
@@ -193,6 +200,10 @@ def _paths_of(config: Config):
     yield "mdsi.answers", config.mdsi.answers
     yield "mdsi.key", config.mdsi.key
     yield "interviews.folder", config.interviews.folder
+    for name in ("curation", "driver_template", "coach_template"):  # optional files of [demos]
+        rel = getattr(config.demos, name)
+        if rel is not None:
+            yield f"demos.{name}", rel
 
 
 def resolve_in(
@@ -207,5 +218,10 @@ def resolve_in(
         raise ConfigError(source, f"{rel!r} is absolute; paths are relative to the raw folder", field=field, line=line)
     full = (root / candidate).resolve()
     if full != root and root not in full.parents:
-        raise ConfigError(source, f"{rel!r} leaves the raw folder", field=field, line=line)
+        raise ConfigError(
+            source,
+            f"{rel!r} leaves the raw folder; expected a path inside it (no '..' or link out of it)",
+            field=field,
+            line=line,
+        )
     return full

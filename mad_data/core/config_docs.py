@@ -15,12 +15,13 @@ from __future__ import annotations
 import re
 import sys
 import types
-from typing import Literal, Union, get_args, get_origin
+from typing import Annotated, Literal, Union, get_args, get_origin
 
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
 from mad_data.core.config import Config
+from mad_data.core.options import MAX_OPTION_CHARS
 
 HEADER = """# `mad-data.toml`
 
@@ -32,7 +33,11 @@ INTRO = """The file sits in the raw folder. Every path in it is relative to that
 (an absolute path or a `..` that escapes is refused). Unknown keys are errors, so a typo does not
 silently fall back to a default. Problems are reported as `error: <file>:<line>: <field>: <message>`.
 Tables and arrays nested more than 100 deep are refused (no study needs more, and a deeper file
-would exhaust Python's recursion).
+would exhaust Python's recursion), and so are dotted keys of more than 100 parts and a file over
+16 MiB. Values are taken as written: a number is a TOML integer or float, never a string
+(`rate_hz = "10"`) or a boolean; floats are finite (`inf` and `nan` are refused); a boolean is
+`true` or `false`; every string, table keys and array elements included, is at most
+{max_chars:,} characters.
 
 The JSON Schema of the whole file is `schemas/config.schema.json`; it carries the same
 descriptions. In the tables below, "none" is an absent key (TOML has no null) and a type
@@ -71,6 +76,8 @@ def _without_none(tp):
 def type_name(tp) -> str:
     """A field's type in TOML words: ``string``, ``"a" | "b"``, ``array of string``, ``table``."""
     origin = get_origin(tp)
+    if origin is Annotated:  # a constraint (``Strict(False)``): the type is the first argument
+        return type_name(get_args(tp)[0])
     if origin is Literal:
         return " | ".join(f'"{a}"' if isinstance(a, str) else _toml(a) for a in get_args(tp))
     if origin in (Union, types.UnionType):
@@ -174,7 +181,7 @@ def table_markdown(path: str, model, level: int) -> str:
 
 def render(config_model: type[BaseModel] = Config) -> str:
     """The whole page for ``config_model``'s sections, in their order."""
-    parts = [HEADER, INTRO]
+    parts = [HEADER, INTRO.format(max_chars=MAX_OPTION_CHARS)]
     seen: dict[type, str] = {}
     for name, field in config_model.model_fields.items():
         section = _without_none(field.annotation)

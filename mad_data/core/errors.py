@@ -6,6 +6,8 @@ that the CLI can print ``error: <path>:<line>: <message>`` and exit 2 without a 
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 
@@ -56,15 +58,62 @@ class BuildLockedError(Exception):
     """Another build holds the lock on the output folder."""
 
 
+def regular_file(path: str | Path, what: str = "a file") -> None:
+    """Refuse ``path`` unless it is a regular file (after links): a FIFO blocks a read forever, a
+    device like ``/dev/zero`` never ends, a folder cannot be read; an InputError says which."""
+    try:
+        info = os.stat(path)
+    except OSError as exc:
+        raise InputError(path, f"cannot be read: {exc.strerror or exc}; expected {what}") from None
+    if not stat.S_ISREG(info.st_mode):
+        kind = _KINDS.get(stat.S_IFMT(info.st_mode), "not a regular file")
+        raise InputError(path, f"{kind}, not a regular file; expected {what}")
+
+
+_KINDS = {
+    stat.S_IFDIR: "a folder",
+    stat.S_IFIFO: "a FIFO (named pipe)",
+    stat.S_IFCHR: "a character device",
+    stat.S_IFBLK: "a block device",
+    stat.S_IFSOCK: "a socket",
+}
+
+
+def input_file(path: str | Path, missing: str, what: str = "a file") -> Path:
+    """``path`` as an input to read: ``missing`` (an InputError) when there is nothing by that
+    name, refused when it is not a regular file (:func:`regular_file`) or cannot be opened for
+    reading (permissions), so that a reader never meets any of these half-way through."""
+    if not os.path.lexists(path):
+        raise InputError(path, missing)
+    regular_file(path, what)
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise InputError(path, f"cannot be read: {exc.strerror or exc}") from None
+    return Path(path)
+
+
+def read_bytes(path: str | Path, what: str = "a file") -> bytes:
+    """A regular file's bytes, or an InputError: not a regular file, or not readable (permissions)."""
+    regular_file(path, what)
+    try:
+        return Path(path).read_bytes()
+    except OSError as exc:
+        raise InputError(path, f"cannot be read: {exc.strerror or exc}") from None
+
+
 def read_text(path: str | Path, encoding: str = "utf-8-sig") -> str:
-    """A text file's contents, or an InputError naming the line of the first undecodable byte."""
-    data = Path(path).read_bytes()
+    """A text file's contents, or an InputError naming the line of the first undecodable byte
+    (or saying that it is not a regular file, or not readable)."""
+    data = read_bytes(path, f"a {encoding.replace('-sig', '').upper()} text file")
     try:
         return data.decode(encoding)
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         raise InputError(
             path,
-            f"not {encoding.replace('-sig', '')} text (byte 0x{data[exc.start]:02x} at offset {exc.start})",
+            f"not {encoding.replace('-sig', '').upper()} text (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+            f"expected {encoding.replace('-sig', '').upper()}",
             line=line,
         ) from None

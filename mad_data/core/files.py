@@ -216,14 +216,32 @@ def load_toml_bounded(
     return load_toml(path, error)
 
 
+_TYPE_ERRORS = {"float_type", "int_type", "bool_type", "string_type", "finite_number", "int_from_float"}
+
+
+def _toml_kind(value) -> str:
+    """A TOML value as its kind and a short spelling: ``the string '10'``, ``the boolean true``."""
+    if isinstance(value, bool):
+        return f"the boolean {str(value).lower()}"
+    if isinstance(value, str):
+        shown = value if len(value) <= 40 else value[:40] + "..."
+        return f"the string {shown!r}"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    return f"a {'table' if isinstance(value, dict) else 'array' if isinstance(value, list) else type(value).__name__}"
+
+
 def toml_validation_error(path: str | Path, text: str, exc, prefix: tuple = ()) -> ConfigError:
     """The first error of a pydantic ``ValidationError`` raised by a model validated from the TOML
     ``text`` (the table at ``prefix``), as ``path:line: dotted.field: message``."""
     first = exc.errors()[0]
     loc = tuple(prefix) + tuple(first["loc"])
+    message = first["msg"].removeprefix("Value error, ")
+    if first["type"] in _TYPE_ERRORS:  # strict options: say what was written instead
+        message += f", got {_toml_kind(first['input'])}"
     return ConfigError(
         path,
-        first["msg"].removeprefix("Value error, "),
+        message,
         line=toml_line_of(text, loc),
         field=".".join(str(part) for part in loc),
     )

@@ -15,7 +15,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.core.config import Config, resolve_in
-from mad_data.core.errors import InputError, read_text
+from mad_data.core.errors import InputError, input_file, read_text
 from mad_data.core.files import csv_reader
 from mad_data.core.records import Driver
 
@@ -39,15 +39,14 @@ def check_drivers(raw_dir: Path, config: Config) -> list[InputError]:
     return _rows(raw_dir, config)[1]
 
 
-def roster_ids(raw_dir: Path, config: Config) -> set[str]:
-    """Every driver id the roster names, on valid rows or not (so one bad row is one problem)."""
+def roster_ids(raw_dir: Path, config: Config) -> set[str] | None:
+    """Every driver id the roster names, on valid rows or not (so one bad row is one problem);
+    None when the roster cannot be read at all (that is its own problem)."""
     path = Path(raw_dir) / config.study.drivers
-    if not path.is_file():
-        return set()
     try:
-        text = read_text(path)
+        text = read_text(input_file(path, "roster not found", "a CSV file"))
     except InputError:
-        return set()
+        return None
     try:
         return {(row.get("driver_id") or "").strip() for row in csv.DictReader(io.StringIO(text, newline=""))}
     except csv.Error:  # reported with its line by _rows
@@ -62,8 +61,10 @@ def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
 def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]]:
     path = resolve_in(raw_dir, config.study.drivers, Path(raw_dir) / "mad-data.toml", "study.drivers")
     rel = Path(raw_dir) / config.study.drivers  # as the user would open it
-    if not path.is_file():
-        return [], [InputError(rel, "roster not found (study.drivers in mad-data.toml)")]
+    try:
+        input_file(path, "roster not found (study.drivers in mad-data.toml)", "a CSV file")
+    except InputError as exc:
+        return [], [InputError(rel, exc.message)]
     drivers: list[Driver] = []
     problems: list[InputError] = []
     seen: dict[str, int] = {}
@@ -96,8 +97,15 @@ def _read_rows(
         if missing:
             problems.append(InputError(rel, f"missing column(s) {missing}; expected {list(REQUIRED)}", line=1))
             return
+        header = list(reader.fieldnames or [])
         for row in reader:
             line = reader.line_num
+            width = len(header) + len(row.get(None) or []) - sum(1 for c in header if row.get(c) is None)
+            if width != len(header):  # a short row would silently lose its can_log, a long one shift
+                problems.append(
+                    InputError(rel, f"{width} cells, expected {len(header)}: {','.join(header)}", line=line)
+                )
+                continue
             values = {c: (row.get(c) or "").strip() for c in REQUIRED}
             values.update({c: (row.get(c) or "").strip() or None for c in OPTIONAL})
             try:
@@ -146,7 +154,10 @@ def _read_rows(
             except InputError as exc:
                 problems.append(exc)
                 continue
-            if not log.is_file():
-                problems.append(InputError(rel, f"CAN log {driver.can_log!r} not found", line=line, field="can_log"))
+            try:
+                input_file(log, "not found", "a CAN log file")
+            except InputError as exc:
+                what = exc.message if exc.message.startswith(("not found", "cannot")) else f"is {exc.message}"
+                problems.append(InputError(rel, f"CAN log {driver.can_log!r} {what}", line=line, field="can_log"))
                 continue
             drivers.append(driver)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from mad_data.core.options import OptionsModel
 
 
-class DatasetSection(BaseModel):
+class DatasetSection(OptionsModel):
     """``[dataset]``: what the dataset card says that the data cannot."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str | None = Field(
         default=None,

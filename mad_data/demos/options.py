@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from mad_data.core.options import OptionsModel
 
 
-class DemosSection(BaseModel):
+class DemosSection(OptionsModel):
     """``[demos]``: how units become demonstrations and which are chosen."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     k_cautious: int = Field(
         default=4,
@@ -30,7 +30,7 @@ class DemosSection(BaseModel):
         ),
     )
     conditions: tuple[str, ...] = Field(
-        default=(), description="conditions to choose from (keys such as ``u_turn``); empty: all seven"
+        default=(), strict=False, description="conditions to choose from (keys such as ``u_turn``); empty: all seven"
     )
     max_per_condition: int | None = Field(
         default=None, ge=1, description="at most this many demonstrations per condition and style; none: no limit"
@@ -51,6 +51,7 @@ class DemosSection(BaseModel):
     )
     sheets: tuple[str, ...] = Field(
         default=("Bilingual ver.",),
+        strict=False,
         description=(
             "spreadsheet sheets demonstrations are chosen from (all sheets are read and kept in "
             "units.parquet); the bilingual sheet is the one with English text"

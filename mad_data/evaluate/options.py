@@ -8,16 +8,16 @@ from __future__ import annotations
 
 from typing import ClassVar, Literal
 
-from pydantic import ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from mad_data.core.bounded import BoundedModel
+from mad_data.core.options import OptionsModel
 from mad_data.evaluate.conditions import CONDITIONS, METHODS, expected_names
 
 
-class EvaluateSection(BoundedModel):
+class EvaluateSection(OptionsModel, BoundedModel):
     """Options of ``mad-data evaluate`` (the ``[evaluate]`` table of ``mad-data.toml``)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
     #: the limits only refuse input: at their defaults they stay out of the dump, so out of
     #: ``provenance.config``, its sha256 and the build's digests (:mod:`mad_data.core.bounded`)
     limit_fields: ClassVar[tuple[str, ...]] = (

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from mad_data.core.errors import InputError
+from mad_data.core.errors import InputError, input_file, regular_file
 from mad_data.interviews.jsonl import read_jsonl
 from mad_data.interviews.model import InterviewUnit
 from mad_data.interviews.options import InterviewOptions
@@ -28,8 +28,7 @@ def read_interview_file(
     reader = READERS.get(path.suffix.lower())
     if reader is None:
         raise InputError(path, f"not an interview format; expected one of {sorted(READERS)}")
-    if not path.is_file():
-        raise InputError(path, "interview file not found")
+    input_file(path, "interview file not found", "an interview file (a regular file)")
     return reader(path, options or InterviewOptions(), source=source)
 
 
@@ -49,9 +48,11 @@ def interview_files(
     files, warnings = [], []
     names: dict[str, Path] = {}  # casefolded name -> file
     for path in sorted(folder.iterdir(), key=lambda p: p.name):
-        if not path.is_file() or path.resolve() in skipped or path.name.startswith("."):
+        if path.name.startswith(".") or path.resolve() in skipped:
             continue
         if path.suffix.lower() in READERS:
+            # a FIFO would block the read, a link to /dev/zero never end it, a folder cannot be read
+            regular_file(path, "an interview file (a regular file)")
             if inside not in path.resolve().parents:
                 raise InputError(path, "is a link that leaves the raw folder; interview files must be inside it")
             other = names.get(path.name.casefold())
@@ -61,7 +62,7 @@ def interview_files(
                 )
             names[path.name.casefold()] = path
             files.append(path)
-        else:
+        elif path.is_file():
             warnings.append(f"{path}: not an interview format ({', '.join(sorted(READERS))}); skipped")
     return files, warnings
 

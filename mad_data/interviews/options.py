@@ -8,11 +8,12 @@ default), so it can take that section's place in ``mad-data.toml``; every key ha
 from __future__ import annotations
 
 import re
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, Strict, field_validator
 
 from mad_data.core.bounded import BoundedModel
+from mad_data.core.options import OptionsModel
 
 try:  # Python 3.11+
     import re._parser as _sre_parse
@@ -68,8 +69,8 @@ def check_pattern(pattern: str) -> str:
     return pattern
 
 
-class _Options(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+class _Options(OptionsModel):
+    pass
 
 
 class SegmentationOptions(_Options):
@@ -179,7 +180,7 @@ class InterviewOptions(_Options, BoundedModel):
     segmentation: SegmentationOptions = Field(
         default=SegmentationOptions(), description="which marks cut a text into decision processes"
     )
-    condition_phrases: dict[str, tuple[str, ...]] = Field(
+    condition_phrases: dict[str, Annotated[tuple[str, ...], Strict(False)]] = Field(
         default_factory=dict,
         description=(
             "phrases that name a driving condition, added to the built-in table (docs/demonstrations.md), by "

@@ -8,6 +8,7 @@ is not a report (no ``report.json``) is never replaced.
 from __future__ import annotations
 
 import base64
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from pydantic import ValidationError
 from mad_data import __version__
 from mad_data.build.commit import StagedOutput
 from mad_data.core.errors import ConfigError, InputError
-from mad_data.core.files import load_toml, toml_validation_error
+from mad_data.core.files import load_toml_bounded, toml_validation_error
 from mad_data.core.writers import write_json
 from mad_data.report.document import (
     Section,
@@ -47,9 +48,9 @@ def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, 
     if config_path is None:
         return ReportSection(), HumanEvalSection()
     path = Path(config_path)
-    if not path.is_file():
+    if not os.path.lexists(path):
         raise ConfigError(path, "no such config file")
-    data, text = load_toml(path)
+    data, text = load_toml_bounded(path)  # a regular file, size and dotted keys bounded
     out = []
     for name, model in (("report", ReportSection), ("humaneval", HumanEvalSection)):
         section = data.get(name, {})

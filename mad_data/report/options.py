@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
+from mad_data.core.options import OptionsModel
 from mad_data.report.document import Formats
 
 
-class ReportSection(BaseModel):
+class ReportSection(OptionsModel):
     """``[report]``: how the report shows numbers and draws figures."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     title: str = Field(default="mad-data report", description="the heading of index.md and index.html")
     decimals: int = Field(

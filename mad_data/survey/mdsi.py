@@ -19,7 +19,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mad_data.core.errors import InputError, read_text
+from mad_data.core.errors import InputError, input_file, read_text
 from mad_data.core.files import csv_reader
 
 FACTORS_8 = ("dissociative", "anxious", "risky", "angry", "high-velocity", "distress-reduction", "patient", "careful")
@@ -76,8 +76,7 @@ class MdsiKey:
 def read_key(path: str | Path) -> MdsiKey:
     """Read and check a scoring key: every item in exactly one factor, known factor names."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "MDSI key not found")
+    input_file(path, "MDSI key not found", "a CSV file")
     items: dict[str, tuple[str, bool]] = {}
     lines: dict[str, int] = {}
     with io.StringIO(read_text(path), newline="") as handle:
@@ -142,8 +141,7 @@ class Answers:
 def read_answers(path: str | Path, key: MdsiKey) -> Answers:
     """Read answers, one row per driver: integers 1–6, empty for unanswered."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "MDSI answers not found")
+    input_file(path, "MDSI answers not found", "a CSV file")
     rows: dict[str, dict[str, int | None]] = {}
     lines: dict[str, int] = {}
     with io.StringIO(read_text(path), newline="") as handle:
@@ -252,13 +250,14 @@ def score_driver(
     return DriverScores(factors, answered, risky, cautious, style, warnings)
 
 
-def study_mdsi(raw: Path, config, driver_ids: set[str]):
+def study_mdsi(raw: Path, config, driver_ids: set[str] | None):
     """The study's MDSI key and every answering driver's scores, checked against the roster:
-    answers from a driver the roster does not list are an error (naming the line)."""
+    answers from a driver the roster does not list are an error (naming the line); ``None``: the
+    roster itself is unreadable (an error of its own), so nothing is checked against it."""
     key = read_key(raw / config.mdsi.key)
     answers = read_answers(raw / config.mdsi.answers, key)
     for driver, line in sorted(answers.lines.items(), key=lambda x: x[1]):
-        if driver not in driver_ids:
+        if driver_ids is not None and driver not in driver_ids:
             raise InputError(
                 raw / config.mdsi.answers,
                 f"driver {driver} answered the MDSI but is not in {config.study.drivers}",

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
+
+from mad_data.core.options import OptionsModel
 
 #: the study's eight conditions, in study order
 CLIPS = ("DC", "DN", "DR", "FC", "FN", "FR", "MC", "MR")
@@ -17,11 +19,9 @@ GROUPS = {
 }
 
 
-class HumanEvalSection(BaseModel):
+class HumanEvalSection(OptionsModel):
     """``[humaneval]``: where the questionnaires are, the validity filters, the style score, the
     tests. Every option is reported in the analysis output (``options``)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     participants: str = Field(default="participants.csv", description="participants and Part I answers, in the folder")
     key: str = Field(default="key.csv", description="the indicator key, in the folder")

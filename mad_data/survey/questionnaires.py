@@ -22,12 +22,14 @@ The analyses are in :mod:`mad_data.survey.humaneval`.
 
 from __future__ import annotations
 
+import io
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mad_data.core.errors import InputError
+from mad_data.core.errors import InputError, input_file, read_text
 from mad_data.core.files import csv_reader
 from mad_data.survey.options import CLIPS, HumanEvalSection
 
@@ -81,9 +83,9 @@ class HumanEvalData:
 
 def _rows(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (), extra_ok: bool = False):
     """(header, [(line, row dict)]) of a CSV, checking the header names."""
-    if not path.is_file():
-        raise InputError(path, "not found")
-    with open(path, newline="", encoding="utf-8-sig") as handle:
+    input_file(path, "not found", "a CSV file")
+    # decoded whole first: an undecodable byte is one error naming its offset and line
+    with io.StringIO(read_text(path), newline="") as handle:
         reader = csv_reader(handle, path)
         try:
             header = [h.strip() for h in next(reader)]
@@ -330,10 +332,10 @@ def read_humaneval(folder: str | Path, options: HumanEvalSection | None = None) 
     key = read_key(files["key"])
     participants = read_participants(files["participants"], key, options)
     rankings, scores = {}, {}
-    if (folder / options.rankings).is_file():
+    if os.path.lexists(folder / options.rankings):  # present but not a regular file: refused by _rows
         files["rankings"] = folder / options.rankings
         rankings = read_rankings(files["rankings"], participants, options)
-    if (folder / options.scores).is_file():
+    if os.path.lexists(folder / options.scores):
         files["scores"] = folder / options.scores
         scores = read_scores(files["scores"], participants, options)
     if not rankings and not scores:
