@@ -125,6 +125,28 @@ def case_runs_toml_both(root: Path) -> None:
     )
 
 
+def case_telemetry_parquet_5m(root: Path, rows: int = 5_000_000) -> None:
+    """A generic telemetry table of 5 M rows (about 40 MB): read in batches, scored."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    folder = root / "DC" / "big"
+    folder.mkdir(parents=True)
+    t = np.arange(rows, dtype=np.float64) * 0.01  # 100 Hz: 13.9 hours, within max_run_duration_s
+    speed = 8.0 + 2.0 * np.sin(t / 30.0)
+    table = pa.table({"t_s": t, "speed_mps": speed, "throttle": np.full(rows, 0.2), "brake": np.zeros(rows)})
+    pq.write_table(table, folder / "telemetry.parquet")
+    _hand(root / "DC" / "small")
+
+
+def case_canbus_unreadable(root: Path) -> None:
+    """One canbus log without read permission (as root, which reads it anyway, the run is scored)."""
+    _hand(root / "DC" / "locked")
+    os.chmod(root / "DC" / "locked" / "canbus_log_1.csv", 0)
+    _hand(root / "DC" / "good")
+
+
 CASES = {
     "final_ticks_4294967295": case_final_ticks,
     "ticks_1e12_1e18_1e26": case_ticks_1e26,
@@ -139,6 +161,9 @@ CASES = {
     "run_folder_symlink_loop": case_run_folder_loop,
     "gpt_log_dev_zero": case_gpt_dev_zero,
     "runs_toml_canbus_and_telemetry": case_runs_toml_both,
+    # issue 26, points 8 and 10
+    "telemetry_parquet_5M_rows": case_telemetry_parquet_5m,
+    "canbus_unreadable": case_canbus_unreadable,
 }
 
 CHILD = r"""

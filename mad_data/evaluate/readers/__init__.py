@@ -75,6 +75,10 @@ class Problems:
         if line is not None:
             self._items[key].lines.append(line)
 
+    def extend_lines(self, path: str, kind: str, lines: list[int]) -> None:
+        """More lines of a kind already added (a vectorised reader's remaining rejects)."""
+        self._items[(path, kind)].lines.extend(lines)
+
     def texts(self) -> list[str]:
         return [p.text() for p in self._items.values()]
 

@@ -18,6 +18,7 @@ ignored), optional ``detail``. Line numbers of Parquet files are 1-based row num
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +26,7 @@ import numpy as np
 import pandas as pd
 
 from mad_data.evaluate.readers import Problems, RunFailure, csv_log, read_text
+from mad_data.evaluate.readers.generic_parquet import BATCH_ROWS, header_of, open_parquet, read_parquet_telemetry
 
 SPEED_UNITS = {"speed_mps": 1.0, "speed_kmh": 1 / 3.6, "speed_mph": 0.44704}
 PEDALS = {"throttle": ("throttle_pct", "throttle"), "brake": ("brake_pct", "brake")}
@@ -41,24 +43,30 @@ class Event:
 
 def _table(
     path: Path, rel: str, limit: int | None = None
-) -> tuple[list[str], list[tuple[int, list[str | float | None]]], bool]:
+) -> tuple[list[str], Iterable[tuple[int, list[str | float | None]]], bool]:
     """Header and (line, values) rows of a CSV or Parquet table; CSV values stay text."""
     if path.name.lower().endswith(".parquet"):
-        import pyarrow.parquet as pq
-
-        try:
-            table = pq.read_table(path)
-        except Exception as exc:  # pyarrow raises several types for a damaged file
-            raise RunFailure(rel, f"not a readable Parquet file ({exc})") from None
-        frame = table.to_pandas()
-        header = [str(c).strip().lower() for c in frame.columns]
-        rows = [(i + 1, list(values)) for i, values in enumerate(frame.itertuples(index=False, name=None))]
-        return header, rows, True
+        handle = open_parquet(path, rel)
+        return header_of(handle), _parquet_rows(handle, rel), True
     text = read_text(path, rel, limit)
     if not text.strip():
         raise RunFailure(rel, f"empty table ({len(text.encode())} bytes)")
     header, records = csv_log(text, rel)
     return header, list(records), False
+
+
+def _parquet_rows(handle, rel: str) -> Iterator[tuple[int, list]]:
+    """(row number, values) of a Parquet table, a batch at a time (never the whole table in rows)."""
+    line = 0
+    try:
+        for batch in handle.iter_batches(batch_size=BATCH_ROWS):
+            for values in zip(*(column.to_pylist() for column in batch.columns)):
+                line += 1
+                yield line, list(values)
+    except RunFailure:
+        raise
+    except Exception as exc:  # a damaged page
+        raise RunFailure(rel, f"not a readable Parquet file ({exc})", line + 1) from None
 
 
 def _number(value) -> float | None:
@@ -164,8 +172,13 @@ def read_telemetry(
 ) -> tuple[pd.DataFrame, dict]:
     """Samples (SI units) and what the table holds: ``{"pedals": [...], "xy": bool, "odometer": bool}``.
     A speed above ``max_speed_mps`` is a bad sample."""
-    header, rows, _ = _table(path, rel, limit)
+    header, rows, parquet = _table(path, rel, limit)
     check = _SampleCheck(rel, header, problems, max_speed_mps)
+    if parquet:  # vectorised, in batches: a table of millions of rows in bounded memory
+        frame = read_parquet_telemetry(
+            open_parquet(path, rel), rel, problems, check.columns, check.scales, max_speed_mps
+        )
+        return frame, _info(check.columns)
     out, last_t, last_line, last_odo = [], -math.inf, None, -math.inf
     for line, values in rows:
         sample = check(line, values)
@@ -201,13 +214,15 @@ def read_telemetry(
         )
     frame = pd.DataFrame(out, columns=OUT_COLUMNS)
     frame["line"] = frame["line"].astype(np.int64)
-    columns = check.columns
-    info = {
+    return frame, _info(check.columns)
+
+
+def _info(columns: dict[str, str]) -> dict:
+    return {
         "pedals": sorted(p for p in PEDALS if p in columns),
         "xy": "x_m" in columns,
         "odometer": "odometer_m" in columns,
     }
-    return frame, info
 
 
 def read_events(path: Path, rel: str, problems: Problems, limit: int | None = None) -> list[Event]:
