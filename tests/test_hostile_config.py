@@ -302,3 +302,25 @@ def test_an_unreadable_log_fails_validate_on_its_roster_line(study, monkeypatch)
     assert [str(p) for p in problems] == [
         f"{study}/drivers.csv:5: can_log: CAN log 'can/D04.blf' cannot be read: Permission denied"
     ]
+
+
+def test_evaluate_with_one_unreadable_canbus_log_fails_that_run_only(tmp_path, monkeypatch):
+    import json
+
+    from mad_data.evaluate.cli import evaluate_cli
+
+    runs = tmp_path / "runs"
+    shutil.copytree(RAW / "runs", runs)
+    log = next((runs / "DC" / "run-01").glob("canbus_log_*.csv"))
+    before = log.read_bytes()
+    _unreadable(monkeypatch, log)
+    assert evaluate_cli(runs, tmp_path / "out", None, 1, True) == 0
+    records = json.loads((tmp_path / "out" / "metrics.json").read_text(encoding="utf-8"))["runs"]
+    failed = [r for r in records if r["status"] == "failed"]
+    assert [(r["run_id"], r["reasons"][0]) for r in failed] == [
+        ("DC/run-01", f"DC/run-01/{log.name}: cannot be read (Permission denied)"),
+        ("FC/run-03", "FC/run-03/canbus_log_2024-06-22_06-49-24.csv: empty log (0 bytes)"),  # the sample's own
+    ]
+    assert len(records) == 24
+    monkeypatch.undo()
+    assert log.read_bytes() == before

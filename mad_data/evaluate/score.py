@@ -138,19 +138,27 @@ def _frame(rows: list[dict], columns: list[str]) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=columns)
 
 
+def _input_digests(root: Path, spec: RunSpec) -> dict[str, str]:
+    """sha256 of each input file of the run; one that cannot be read (permissions) is left out
+    here, and its reader fails this run with the reason (the other runs are scored)."""
+    inputs = {}
+    names = [name for group in spec.files.values() for name in group] + ([spec.meta] if spec.meta else [])
+    for name in names:
+        if (root / name).is_file():
+            try:
+                inputs[name] = sha256_of(root / name)
+            except OSError:
+                continue
+    return inputs
+
+
 def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResult:
     """Read and score one run (module-level, so the executor can ship it to a process)."""
     root = Path(runs_dir)
     out = _empty_metrics(spec, options)
     problems = Problems(fail=options.on_bad_input == "fail")
     notes: list[str] = []
-    inputs = {}
-    for names in spec.files.values():
-        for name in names:
-            if (root / name).is_file():
-                inputs[name] = sha256_of(root / name)
-    if spec.meta:
-        inputs[spec.meta] = sha256_of(root / spec.meta)
+    inputs = _input_digests(root, spec)
     answers = _frame([], ANSWER_COLUMNS)
     try:
         if spec.problem:
