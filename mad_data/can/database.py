@@ -10,7 +10,9 @@ not fit its message is refused when the channels are mapped. Any other problem i
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import logging
 import re
 from pathlib import Path
 
@@ -72,10 +74,33 @@ def _load(path: Path, data: bytes) -> tuple[object, list[str]]:
     if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
         tree = _refuse_dangerous_xml(path)
     checks.scan(path, data, tree)
-    with checks.deadline(path):
+    with checks.deadline(path), _cantools_log() as said:
         database, warnings = _parse(path)
+    # what cantools logs (two messages sharing an id: the later one wins) becomes a warning of the
+    # database, not a stray stderr line; a mapped message that shares its id is an error later
+    warnings = list(warnings) + [f"{path}: {text}" for text in said]
     checks.check_signals(path, database, plan_problem)
     return database, warnings
+
+
+@contextlib.contextmanager
+def _cantools_log():
+    """The warnings cantools logs while a database loads, collected instead of printed."""
+    said: list[str] = []
+
+    class _Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            said.append(record.getMessage())
+
+    logger = logging.getLogger("cantools")
+    handler, propagate = _Collect(logging.WARNING), logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield said
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
 
 
 def _parse(path: Path) -> tuple[object, list[str]]:

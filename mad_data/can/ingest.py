@@ -48,6 +48,25 @@ class MappedSignal:
     unit: str | None = None  # the database's unit of the signal
 
 
+def _one_message_per_id(database, message, database_path: Path) -> None:
+    """A mapped message whose id another message of the database shares is refused: a frame of
+    that id would decode as either, and the channel would be empty or wrong for every driver."""
+    others = sorted(
+        m.name
+        for m in database.messages
+        if m is not message
+        and m.frame_id == message.frame_id
+        and bool(m.is_extended_frame) == bool(message.is_extended_frame)
+    )
+    if others:
+        raise InputError(
+            database_path,
+            f"messages {message.name} and {', '.join(others)} share the id 0x{message.frame_id:03X}; "
+            "expected one message per id",
+            field=message.name,
+        )
+
+
 def map_channels(
     database,
     can: CanSection | dict[str, ChannelMap],
@@ -76,6 +95,7 @@ def map_channels(
         except KeyError:
             raise unknown_signal(database, spec, database_path, config_file, loc) from None
         check_fits(database_path, message, signal)
+        _one_message_per_id(database, message, database_path)
         unit = spec.unit if spec.unit is not None else signal.unit
         try:
             convert = converter(channel, unit, spec.full_scale, f"{'.'.join(config_prefix)}.{channel}.unit")
@@ -275,9 +295,25 @@ def ingest_log(
         max_gap_s=resample.max_gap_s,
         bus=bus,
         id_match=can.id_match,
-        **decoder.tallies.report_fields(log_name),
+        **_with_absent(decoder.tallies.report_fields(log_name), log_name, messages, mapped, decoder.decoded),
     )
     return table, report
+
+
+def _with_absent(fields: dict, log_name: str, messages, mapped: list[MappedSignal], decoded: dict) -> dict:
+    """The report fields with a warning first for each mapped message no frame of the log carries:
+    its channels are all-NaN, which would otherwise pass as a drive without data (an id the
+    database gives another car, a log of another bus)."""
+    absent = []
+    for message in sorted(messages, key=lambda m: m.name):
+        if decoded.get(message.name, 0):
+            continue
+        channels = ", ".join(sorted({m.channel for m in mapped if m.message == message.name}))
+        absent.append(
+            f"no frame of {message.name} (0x{message.frame_id:03X}) in {log_name}: "
+            f"{channels} {'is' if ',' not in channels else 'are'} empty"
+        )
+    return {**fields, "warnings": absent + list(fields.get("warnings", []))}
 
 
 @dataclass
