@@ -10,12 +10,14 @@ not fit its message is refused when the channels are mapped. Any other problem i
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import logging
 import re
 from pathlib import Path
 
 from mad_data.can import database_checks as checks
-from mad_data.core.errors import InputError
+from mad_data.core.errors import InputError, input_file
 
 #: databases loaded by this process, by (path, sha256 of the file): a build's stages (each
 #: driver's ingest, in whichever worker process) load the study's database once per process
@@ -31,8 +33,7 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     """``(cantools database, warnings)`` for a DBC, KCD, SYM or ARXML file, loaded once per
     process for a given path and content (the database is shared: do not change it)."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "signal database not found")
+    input_file(path, "signal database not found", "a signal database file")
     try:
         checks.check_size(path)
         data = path.read_bytes()
@@ -73,9 +74,32 @@ def _load(path: Path, data: bytes) -> tuple[object, list[str]]:
     if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
         tree = _refuse_dangerous_xml(path)
     checks.scan(path, data, tree)
-    with checks.deadline(path):
+    with checks.deadline(path), _cantools_log() as said:
         database, warnings = _parse(path)
+    # what cantools logs (two messages sharing an id: the later one wins) becomes a warning of the
+    # database, not a stray stderr line; a mapped message that shares its id is an error later
+    warnings = list(warnings) + [f"{path}: {text}" for text in said]
     return database, warnings + checks.signal_problems(path, database, plan_problem)
+
+
+@contextlib.contextmanager
+def _cantools_log():
+    """The warnings cantools logs while a database loads, collected instead of printed."""
+    said: list[str] = []
+
+    class _Collect(logging.Handler):
+        def emit(self, record: logging.LogRecord) -> None:
+            said.append(record.getMessage())
+
+    logger = logging.getLogger("cantools")
+    handler, propagate = _Collect(logging.WARNING), logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield said
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
 
 
 def _parse(path: Path) -> tuple[object, list[str]]:
