@@ -10,8 +10,11 @@ the committed files and the CLI drift apart, as ``tests/test_config_docs.py`` do
 
 from __future__ import annotations
 
+import inspect
 import re
 import sys
+import types
+import typing
 from pathlib import Path
 
 import typer
@@ -70,9 +73,56 @@ def default_text(param) -> str:
     return f"`{value}`"
 
 
-def _param_row(param, ctx) -> str:
-    name, _ = param.get_help_record(ctx)
-    return f"| `{_cell(name)}` | {default_text(param)} | {_cell(param.help or '')} |"
+#: the placeholder of a value by the Python type of its parameter
+_KINDS = {Path: "path", int: "int", float: "float", str: "str"}
+
+
+def _kind(annotation) -> str:
+    """``<path>`` for ``Path``, ``Optional[Path]`` and ``list[Path]`` alike."""
+    while typing.get_origin(annotation) in (typing.Union, types.UnionType, list, tuple):
+        annotation = next(a for a in typing.get_args(annotation) if a is not type(None))
+    return f"<{_KINDS.get(annotation, getattr(annotation, '__name__', str(annotation)).lower())}>"
+
+
+def _hints(command) -> dict:
+    """The Python types of a command's parameters (by name), from the function typer wraps."""
+    return typing.get_type_hints(inspect.unwrap(command.callback))
+
+
+def _metavar(param, hints: dict) -> str:
+    """What stands for a parameter's value: its own ``metavar`` or, from its Python type,
+    ``<path>``, ``<int>``... Computed here, not by click, whose rendering changes between
+    releases (``PATH`` before 8.2, ``<path>`` after) while the page must not."""
+    return param.metavar or _kind(hints[param.name])
+
+
+def _opts(names) -> str:
+    """``-j, --jobs``: short names first, as ``--help`` lists them."""
+    return ", ".join(sorted(names, key=lambda opt: len(opt) - len(opt.lstrip("-"))))
+
+
+def param_name(param, hints: dict) -> str:
+    """The first column: ``--out <path>``, ``-q, --quiet``, ``LOG <path>``."""
+    if param.param_type_name == "argument":
+        return f"{(param.metavar or param.name).upper()} {_kind(hints[param.name])}"
+    names = _opts(param.opts) + (f" / {_opts(param.secondary_opts)}" if param.secondary_opts else "")
+    return names if param.is_flag else f"{names} {_metavar(param, hints)}"
+
+
+def usage(name: str, command) -> str:
+    """``Usage: mad-data NAME [OPTIONS] ARG [OPTIONAL]``, one word per argument."""
+    words = [f"Usage: mad-data {name}"]
+    if any(p.param_type_name == "option" and not getattr(p, "hidden", False) for p in command.params):
+        words.append("[OPTIONS]")
+    for param in command.params:
+        if param.param_type_name == "argument":
+            word = (param.metavar or param.name).upper() + ("..." if param.nargs != 1 else "")
+            words.append(word if param.required else f"[{word}]")
+    return " ".join(words)
+
+
+def _param_row(param, hints: dict) -> str:
+    return f"| `{_cell(param_name(param, hints))}` | {default_text(param)} | {_cell(param.help or '')} |"
 
 
 def summary(command) -> str:
@@ -86,7 +136,7 @@ def anchor(name: str) -> str:
 
 
 def command_markdown(name: str, command) -> str:
-    ctx = context(name, command)
+    hints = _hints(command)
     params = [p for p in command.params if not getattr(p, "hidden", False)]
     parts = [
         f"## `mad-data {name}`",
@@ -94,13 +144,13 @@ def command_markdown(name: str, command) -> str:
         " ".join((command.help or "").split()),
         "",
         "```",
-        command.get_usage(ctx),
+        usage(name, command),
         "```",
         "",
         "| argument or option | default | description |",
         "| --- | --- | --- |",
     ]
-    parts += [_param_row(p, ctx) for p in params]
+    parts += [_param_row(p, hints) for p in params]
     parts += ["", "Example:", "", "```sh", *EXAMPLES[name], "```"]
     return "\n".join(parts)
 

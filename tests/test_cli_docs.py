@@ -12,13 +12,24 @@ import shlex
 import subprocess
 import sys
 from pathlib import Path
+from typing import Optional
 
 import pytest
 import typer
-from typer.testing import CliRunner
 
+from conftest import cli_runner
 from mad_data.cli import app
-from mad_data.cli_docs import PAGE, README, REGENERATE, commands, context, readme_block, render, with_readme_block
+from mad_data.cli_docs import (
+    PAGE,
+    README,
+    REGENERATE,
+    _kind,
+    commands,
+    context,
+    readme_block,
+    render,
+    with_readme_block,
+)
 from mad_data.cli_help import EXAMPLES
 from mad_data.core.moved import MOVED
 
@@ -59,10 +70,26 @@ def test_every_option_of_every_command_is_on_the_page():
     assert "| `--rate <float>` | `10.0` | resampling rate of the tidy telemetry, in Hz |" in page
     assert "| `LOG <path>` | required | one CAN log (BLF, ASC, candump, CSV, TRC, MF4, SQLite) |" in page
     assert "| `-q, --quiet` | off |" in page
+    # the placeholders and usage lines are the page's own, whatever click renders (PATH before 8.2)
+    assert "| `RAW <path>` | `raw` | raw study folder |" in page
+    assert "| `--channel CHANNEL=MESSAGE.SIGNAL` | required |" in page
+    assert "| `-j, --jobs <int>` | none |" in page
+    assert "\nUsage: mad-data evaluate [OPTIONS] RUNS\n" in page
+    assert "\nUsage: mad-data validate [OPTIONS] [RAW]\n" in page
+
+
+def test_placeholders_come_from_the_python_types():
+    assert [_kind(t) for t in (Path, Optional[int], list[str], float, Optional[list[Path]])] == [
+        "<path>",
+        "<int>",
+        "<str>",
+        "<float>",
+        "<path>",
+    ]
 
 
 def test_every_help_ends_with_its_examples():
-    runner = CliRunner()
+    runner = cli_runner()
     for name in commands():
         done = runner.invoke(app, [name, "--help"])
         assert done.exit_code == 0, done.output
@@ -124,7 +151,10 @@ def test_every_command_line_in_the_docs_exists_with_its_flags():
 
 
 def test_the_parser_catches_wrong_commands_and_flags():
-    assert _parse("mad-data build study --out processed", partial=True).endswith("unexpected extra argument(s) (study)")
+    # click's own wording: "argument" before 8.2, "argument(s)" after
+    assert re.search(
+        r"unexpected extra argument(s|\(s\))? \(study\)$", _parse("mad-data build study --out processed", partial=True)
+    )
     assert "No such option: --frobnicate" in _parse("mad-data report --frobnicate", partial=True)
     assert _parse("mad-data evaluate --jobs 2", partial=True) is None
     assert _parse("mad-data evaluate --jobs 2", partial=False).endswith("a required argument is missing")
