@@ -30,6 +30,31 @@ def raw_copy(tmp_path) -> Path:
     return target
 
 
+def cli_runner():
+    """typer's ``CliRunner`` with standard error kept apart from standard output (``result.stderr``)
+    under every click the bounds allow: click 8.2 always keeps them apart (and removed
+    ``mix_stderr``); click 8.1 mixes them unless ``mix_stderr=False``, and then reads its standard
+    error without flushing it, losing a ``print(..., file=sys.stderr)``: that stream is made
+    write-through."""
+    import contextlib
+    import inspect
+    import sys
+
+    from typer.testing import CliRunner
+
+    if "mix_stderr" not in inspect.signature(CliRunner.__init__).parameters:
+        return CliRunner()
+
+    class Runner(CliRunner):
+        @contextlib.contextmanager
+        def isolation(self, *args, **kwargs):
+            with super().isolation(*args, **kwargs) as streams:
+                sys.stderr.reconfigure(write_through=True)
+                yield streams
+
+    return Runner(mix_stderr=False)
+
+
 def shared(*parts: str) -> Path:
     path = SHARED_DATA.joinpath(*parts)
     if not path.exists():

@@ -4,8 +4,8 @@ every option, shell completion offered."""
 import click
 import pytest
 import typer
-from typer.testing import CliRunner
 
+from conftest import cli_runner
 from mad_data.cli import app
 
 COMMAND = typer.main.get_command(app)
@@ -25,14 +25,14 @@ def test_every_command_is_listed_and_completion_is_available():
         "inspect",
         "init",
     } <= set(NAMES)
-    result = CliRunner().invoke(app, ["--help"])
+    result = cli_runner().invoke(app, ["--help"])
     assert result.exit_code == 0
     assert "--install-completion" in result.stdout and "--show-completion" in result.stdout
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_help_shows_every_option_with_text_and_no_bool_placeholder(name):
-    result = CliRunner().invoke(app, [name, "--help"], terminal_width=200)
+    result = cli_runner().invoke(app, [name, "--help"], terminal_width=200)
     assert result.exit_code == 0
     assert "<bool>" not in result.stdout
     for param in COMMAND.commands[name].params:
@@ -45,11 +45,11 @@ def test_help_shows_every_option_with_text_and_no_bool_placeholder(name):
 
 @pytest.mark.parametrize("name", ["build", "evaluate"])
 def test_the_dask_install_hint_keeps_its_brackets(name):
-    result = CliRunner().invoke(app, [name, "--help"], terminal_width=200)
-    assert "pip install 'mad-data[dask]'" in result.stdout
+    result = cli_runner().invoke(app, [name, "--help"], terminal_width=200)
+    assert "pip install '.[dask]'" in result.stdout
 
 
 def test_flags_are_shown_as_flags():
-    result = CliRunner().invoke(app, ["build", "--help"], terminal_width=200)
+    result = cli_runner().invoke(app, ["build", "--help"], terminal_width=200)
     line = next(line for line in result.stdout.splitlines() if "--quiet" in line)
     assert line.split()[:2] == ["-q,", "--quiet"] and "no progress bar" in line

@@ -7,9 +7,8 @@ import json
 import shutil
 
 import pytest
-from typer.testing import CliRunner
 
-from conftest import PROCESSED, RAW
+from conftest import PROCESSED, RAW, cli_runner
 from mad_data.build.plan import plan
 from mad_data.build.runner import run_build
 from mad_data.build.validate import validate
@@ -47,7 +46,7 @@ def test_an_empty_interview_folder_is_an_absent_input_with_one_line(tmp_path):
 
 def test_validate_of_a_fresh_study_says_what_the_build_will_skip(tmp_path):
     study = hand_labelled(tmp_path / "s")
-    done = CliRunner().invoke(app, ["validate", str(study)])
+    done = cli_runner().invoke(app, ["validate", str(study)])
     assert done.exit_code == 0
     warnings = [line for line in done.stderr.splitlines() if line.startswith("warning: no ")]
     assert warnings == [

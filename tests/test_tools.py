@@ -8,8 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 from test_real_logs import rav4, rav4_expected
-from typer.testing import CliRunner
 
+from conftest import cli_runner
 from mad_data.can.database import load_database
 from mad_data.can.ingest import closest_signals, map_channels
 from mad_data.can.options import CanSection
@@ -61,7 +61,7 @@ def test_inspect_counts_frames_buses_and_ids_of_a_small_log(tmp_path):
     ]
     assert found.ids[0].signals == ("SPEED", "ENCODER") and found.ids[0].rate_hz == pytest.approx(12.5)
     assert [i.hex for i in found.unknown] == ["0x7FF"]
-    result = CliRunner().invoke(app, ["inspect", str(log), "--dbc", str(dbc), "--json"])
+    result = cli_runner().invoke(app, ["inspect", str(log), "--dbc", str(dbc), "--json"])
     assert result.exit_code == 0
     data = json.loads(result.stdout)
     assert data["unknown_ids"] == ["0x7FF"] and data["ids"][1]["signals"] == ["GAS_PEDAL"]
@@ -69,7 +69,7 @@ def test_inspect_counts_frames_buses_and_ids_of_a_small_log(tmp_path):
 
 def test_inspect_without_a_database_lists_ids_only(tmp_path):
     log, _ = small_log(tmp_path)
-    result = CliRunner().invoke(app, ["inspect", str(log)])
+    result = cli_runner().invoke(app, ["inspect", str(log)])
     assert result.exit_code == 0
     assert "10 frame(s) over 0.400 s, 3 id(s); frames per bus: 0: 8, 1: 2; 1 bad frame(s)" in result.stdout
     assert "SPEED" not in result.stdout
@@ -79,7 +79,7 @@ def test_ingest_writes_the_tidy_telemetry_of_a_small_log(tmp_path):
     log, dbc = small_log(tmp_path, bad=False)
     out = tmp_path / "t.csv"
     args = ["ingest", str(log), "--dbc", str(dbc), "--channel", "speed_mps=SPEED.SPEED", "--out", str(out)]
-    result = CliRunner().invoke(
+    result = cli_runner().invoke(
         app, args + ["--channel", "throttle_pct=PEDALS.GAS_PEDAL", "--unit", "throttle_pct=fraction"]
     )
     assert result.exit_code == 0, result.output
@@ -88,7 +88,7 @@ def test_ingest_writes_the_tidy_telemetry_of_a_small_log(tmp_path):
     assert table["speed_mps"].tolist() == pytest.approx([10.0, 20.0, 30.0, 40.0, 50.0])
     assert table["throttle_pct"].tolist()[1:] == pytest.approx([100.0] * 4) and math.isnan(table["throttle_pct"][0])
     assert "SPEED: 5 frame(s) decoded" in result.stdout
-    result = CliRunner().invoke(app, args + ["--json", "--bus", "0"])
+    result = cli_runner().invoke(app, args + ["--json", "--bus", "0"])
     report = json.loads(result.stdout)
     assert report["frames_decoded"] == {"SPEED": 5} and report["bus"] == 0 and report["samples"] == 5
 
@@ -96,7 +96,7 @@ def test_ingest_writes_the_tidy_telemetry_of_a_small_log(tmp_path):
 def test_ingest_bad_input_is_one_error_line_and_nothing_written(tmp_path):
     log, dbc = small_log(tmp_path)
     out = tmp_path / "t.parquet"
-    result = CliRunner().invoke(
+    result = cli_runner().invoke(
         app, ["ingest", str(log), "--dbc", str(dbc), "--channel", "speed_mps=SPEED.SPED", "--out", str(out)]
     )
     assert result.exit_code == 2
@@ -104,11 +104,11 @@ def test_ingest_bad_input_is_one_error_line_and_nothing_written(tmp_path):
         f"error: {dbc}: message SPEED has no signal 'SPED'; closest: SPEED.SPEED (from can.channels.speed_mps.signal)"
     )
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["car.dbc", "drive.log"]
-    result = CliRunner().invoke(
+    result = cli_runner().invoke(
         app, ["ingest", str(log), "--dbc", str(dbc), "--channel", "speed=SPEED.SPEED", "--out", str(out)]
     )
     assert result.exit_code == 2 and result.stderr.startswith("error: <input>: --channel: unknown channel 'speed'")
-    result = CliRunner().invoke(
+    result = cli_runner().invoke(
         app,
         ["ingest", str(log), "--dbc", str(dbc), "--channel", "speed_mps=SPEED.SPEED", "--out", str(tmp_path / "t.txt")],
     )
@@ -143,7 +143,7 @@ def test_init_writes_a_study_that_loads_and_refuses_a_non_empty_folder(tmp_path)
     assert "# [can]" in text and "mad-data inspect" in text
     config = load_config(study)
     assert config.study.name == "study" and config.can is None
-    result = CliRunner().invoke(app, ["init", str(study)])
+    result = cli_runner().invoke(app, ["init", str(study)])
     assert result.exit_code == 2
     assert (
         result.stderr.strip()
@@ -154,7 +154,7 @@ def test_init_writes_a_study_that_loads_and_refuses_a_non_empty_folder(tmp_path)
 def test_validate_explains_a_fresh_study(tmp_path):
     study = tmp_path / "study"
     init_study(study)
-    result = CliRunner().invoke(app, ["validate", str(study)])
+    result = cli_runner().invoke(app, ["validate", str(study)])
     assert result.exception is None or isinstance(result.exception, SystemExit)
     assert result.exit_code in (0, 2)
     assert all(line.startswith(("error: ", "warning: ")) for line in result.stderr.splitlines())
@@ -173,7 +173,7 @@ def test_ingest_of_the_real_rav4_drive_matches_cantools_frame_by_frame(tmp_path,
     args = ["ingest", str(log), "--dbc", str(dbc), "--bus", "0", "--out", str(out), "--json"]
     args += [f"--channel={c}={s}" for c, s in channels.items()]
     args += ["--unit", "throttle_pct=fraction", "--unit", "brake_pct=switch"]
-    result = CliRunner().invoke(app, args)
+    result = cli_runner().invoke(app, args)
     assert result.exit_code == 0, result.output
     report = json.loads(result.stdout)
     table = pd.read_parquet(out) if suffix == ".parquet" else pd.read_csv(out)

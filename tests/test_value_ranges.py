@@ -18,9 +18,8 @@ import cantools
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
 
-from conftest import RAW
+from conftest import RAW, cli_runner
 from mad_data.can.database import load_database
 from mad_data.can.ingest import ingest_log, map_channels
 from mad_data.can.options import CanSection, ResampleSection
@@ -80,14 +79,14 @@ def test_a_wrong_byte_order_is_counted_and_warned_about_by_ingest(tmp_path, expe
     dbc = wrong_dbc(tmp_path)
     assert expected["outside_dbc"] > 1000 and expected["outside_bounds"] > 1000  # the layout really is wrong
     args = ["ingest", str(LOG), "--dbc", str(dbc), "--channel", "speed_mps=VEHICLE_SPEED.SPEED"]
-    result = CliRunner().invoke(app, args + ["--out", str(tmp_path / "t.csv")])
+    result = cli_runner().invoke(app, args + ["--out", str(tmp_path / "t.csv")])
     assert result.exit_code == 0, result.output
     warnings = [line for line in result.stdout.splitlines() if line.startswith("warning:")]
     assert warnings == [
         f"warning: {signal_line('D01.blf', dbc, expected)}",
         f"warning: {channel_line('D01.blf', expected)}",
     ]
-    report = json.loads(CliRunner().invoke(app, args + ["--out", str(tmp_path / "t.csv"), "--json"]).stdout)
+    report = json.loads(cli_runner().invoke(app, args + ["--out", str(tmp_path / "t.csv"), "--json"]).stdout)
     signal = report["signal_ranges"]["VEHICLE_SPEED.SPEED"]
     assert (signal["minimum"], signal["maximum"], signal["unit"]) == (0, 250, "km/h")
     assert (signal["samples"], signal["outside"]) == (expected["samples"], expected["outside_dbc"])
@@ -151,11 +150,11 @@ def test_build_and_validate_warn_and_the_report_counts(tmp_path, expected):
         f"warning: D01: {signal_line('can/D01.blf', 'can/vehicle.dbc', expected)}",
         f"warning: D01: {channel_line('can/D01.blf', expected)}",
     ]
-    result = CliRunner().invoke(app, ["validate", str(raw), "-j", "1"])
+    result = cli_runner().invoke(app, ["validate", str(raw), "-j", "1"])
     assert result.exit_code == 0, result.output
     assert [line for line in result.stderr.splitlines() if "D01:" in line] == lines
     out = tmp_path / "processed"
-    result = CliRunner().invoke(app, ["build", "--raw", str(raw), "--out", str(out), "-j", "1"])
+    result = cli_runner().invoke(app, ["build", "--raw", str(raw), "--out", str(out), "-j", "1"])
     assert result.exit_code == 0, result.output
     assert [line for line in result.stderr.splitlines() if "D01:" in line] == lines
     report = json.loads((out / "ingest" / "D01.json").read_text())
@@ -168,12 +167,12 @@ def test_the_bounds_are_options(tmp_path, expected):
     raw = wrong_study(tmp_path)
     with open(raw / "mad-data.toml", "a") as handle:
         handle.write("\n[can.bounds]\nspeed_mps = [0, 200]\n")
-    result = CliRunner().invoke(app, ["validate", str(raw), "-j", "1"])
+    result = cli_runner().invoke(app, ["validate", str(raw), "-j", "1"])
     assert result.exit_code == 0, result.output
     assert "speed_mps:" not in result.stderr and "VEHICLE_SPEED.SPEED:" in result.stderr  # 181 m/s is under 200
     with open(raw / "mad-data.toml", "a") as handle:
         handle.write("steering_deg = [10, -10]\n")
-    result = CliRunner().invoke(app, ["validate", str(raw), "-j", "1"])
+    result = cli_runner().invoke(app, ["validate", str(raw), "-j", "1"])
     assert result.exit_code == 2
     assert re.fullmatch(
         rf"error: {re.escape(str(raw / 'mad-data.toml'))}:\d+: can\.bounds\.steering_deg: .*expected \[least, greatest\], "
@@ -212,21 +211,21 @@ def test_full_scale_is_honoured_by_ingest_whatever_the_unit_says(tmp_path):
     log, dbc = pedal_log(tmp_path)
     out = tmp_path / "t.csv"
     args = ["ingest", str(log), "--dbc", str(dbc), "--channel", "brake_pct=PEDALS.BRAKE", "--out", str(out)]
-    result = CliRunner().invoke(app, args)
+    result = cli_runner().invoke(app, args)
     assert result.exit_code == 0, result.output
     assert pd.read_csv(out)["brake_pct"].max() == 255.0  # what the DBC's "%" says: impossible, and told
     assert [line for line in result.stdout.splitlines() if line.startswith("warning")] == [
         "warning: drive.log: brake_pct: 4 of 6 samples outside the physical bounds [0, 100] % "
         "(can.bounds.brake_pct; observed 0 to 255)"  # 102, 153, 204, 255
     ]
-    result = CliRunner().invoke(app, args + ["--full-scale", "brake_pct=255"])
+    result = cli_runner().invoke(app, args + ["--full-scale", "brake_pct=255"])
     assert result.exit_code == 0, result.output
     assert pd.read_csv(out)["brake_pct"].tolist() == pytest.approx([0.0, 20.0, 40.0, 60.0, 80.0, 100.0])
     assert "warning" not in result.stdout
-    result = CliRunner().invoke(app, args + ["--full-scale", "brake_pct=-3"])
+    result = cli_runner().invoke(app, args + ["--full-scale", "brake_pct=-3"])
     assert result.exit_code == 2
     assert result.stderr == "error: <input>: --full-scale: brake_pct: expected a number > 0, got '-3'\n"
-    result = CliRunner().invoke(app, args + ["--channel", "speed_mps=SPEED.SPEED", "--full-scale", "speed_mps=100"])
+    result = cli_runner().invoke(app, args + ["--channel", "speed_mps=SPEED.SPEED", "--full-scale", "speed_mps=100"])
     assert result.exit_code == 2
     assert result.stderr == (
         "error: <input>: --full-scale speed_mps: full_scale applies to throttle_pct and brake_pct only, "
@@ -243,7 +242,7 @@ ACCEPTED_PEDAL = (
 
 def test_a_unit_that_cannot_be_converted_names_the_file_and_line_and_lists_the_units(tmp_path):
     log, dbc = pedal_log(tmp_path)
-    result = CliRunner().invoke(
+    result = cli_runner().invoke(
         app,
         [
             "ingest",
@@ -262,7 +261,7 @@ def test_a_unit_that_cannot_be_converted_names_the_file_and_line_and_lists_the_u
         f"accepted: {ACCEPTED_PEDAL} (set --unit throttle_pct=UNIT to override the database's unit)\n"
     )
     raw = wrong_study(tmp_path, 'throttle_pct = { signal = "PEDALS.BRAKE_SWITCH" }\n')
-    result = CliRunner().invoke(app, ["validate", str(raw), "-j", "1"])
+    result = cli_runner().invoke(app, ["validate", str(raw), "-j", "1"])
     assert result.exit_code == 2
     assert result.stderr == (
         f"error: {raw / 'mad-data.toml'}:9: can.channels.throttle_pct.unit: cannot convert unit none (the "
@@ -287,7 +286,7 @@ def test_full_scale_in_a_study_is_honoured_or_refused_at_its_line(tmp_path):
     (raw / "mad-data.toml").write_text(
         text.replace('"VEHICLE_SPEED.SPEED" }', '"VEHICLE_SPEED.SPEED", full_scale = 250 }')
     )
-    result = CliRunner().invoke(app, ["validate", str(raw), "-j", "1"])
+    result = cli_runner().invoke(app, ["validate", str(raw), "-j", "1"])
     assert result.exit_code == 2
     assert result.stderr == (
         f"error: {raw / 'mad-data.toml'}:8: can.channels.speed_mps.full_scale: full_scale applies to throttle_pct "
@@ -308,12 +307,12 @@ def test_inspect_shows_each_signals_unit_range_scale_and_observed_values(tmp_pat
         0.0,
     )
     assert (brake.samples, brake.observed_min, brake.observed_max, brake.outside) == (6, 0.0, 255.0, 0)
-    result = CliRunner().invoke(app, ["inspect", str(log), "--dbc", str(dbc)])
+    result = cli_runner().invoke(app, ["inspect", str(log), "--dbc", str(dbc)])
     assert result.exit_code == 0
     lines = result.stdout.splitlines()
     assert "              SPEED: km/h, range [0, 250], scale 0.01, offset 0; 6 sample(s), observed 36 to 36" in lines
     assert "              GAS: no unit, range [0, 255], scale 1, offset 0; 6 sample(s), observed 0 to 255" in lines
-    data = json.loads(CliRunner().invoke(app, ["inspect", str(log), "--dbc", str(dbc), "--json"]).stdout)
+    data = json.loads(cli_runner().invoke(app, ["inspect", str(log), "--dbc", str(dbc), "--json"]).stdout)
     assert data["ids"][0]["signal_details"] == [
         {
             "name": "SPEED",
