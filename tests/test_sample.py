@@ -1,11 +1,17 @@
 """The bundled sample study: deterministic, small, what raw/README.md says it is."""
 
 import filecmp
+import struct
+import subprocess
+import sys
+import zlib
 
+import numpy as np
 import pytest
 
 from conftest import RAW
 from mad_data.sample import write_sample
+from mad_data.sample.blf import write_blf
 from mad_data.sample.roster import roster
 
 
@@ -22,6 +28,28 @@ def test_regenerating_the_sample_gives_identical_bytes(regenerated):
     assert fresh == committed
     match, mismatch, errors = filecmp.cmpfiles(RAW, regenerated, committed, shallow=False)
     assert mismatch == [] and errors == []
+
+
+def test_the_blf_writer_counts_from_the_headers_millisecond_without_python_can(tmp_path):
+    """python-can 4.3 wrote the first frame at 0 ns; 4.6, whose bytes raw/ holds, at its offset
+    from the header's millisecond: the sample's own writer must be 4.6's under any python-can."""
+    t = np.array([1717405200.250168, 1717405200.260668])  # D01's first frame, then 10.5 ms on
+    data = np.array([[1, 2, 3, 4, 5, 6, 7, 8], [0] * 8], dtype=np.uint8)
+    path = tmp_path / "t.blf"
+    write_blf(path, t, np.array([0x1A0, 0x123]), np.array([False, True]), data)
+    raw = path.read_bytes()
+    header = struct.unpack_from("<4sLBBBBBBBBQQLL8H8H", raw)
+    assert header[:14] == (b"LOGG", 144, 5, 0, 0, 0, 2, 6, 8, 1, len(raw), 144 + 32 + 96, 2, 0)
+    assert header[14:] == (2024, 6, 1, 3, 9, 0, 0, 250) + (2024, 6, 1, 3, 9, 0, 0, 261)
+    signature, header_size, version, size, kind, method, inflated = struct.unpack_from("<4sHHLLH6xL4x", raw, 144)
+    assert (signature, header_size, version, kind, method, inflated) == (b"LOBJ", 16, 1, 10, 2, 96)
+    assert 144 + size + size % 4 == len(raw)
+    stream = zlib.decompress(raw[176 : 144 + size])
+    first, second = struct.unpack_from("<4sHHLLLHHQHBBL8s", stream), struct.unpack_from("<4sHHLLLHHQHBBL8s", stream, 48)
+    assert first == (b"LOBJ", 32, 1, 48, 1, 2, 0, 0, 168085, 2, 0, 8, 0x1A0, bytes(range(1, 9)))
+    assert second[8] == 10668039 and second[12] == 0x80000123
+    code = "import sys, numpy as np; from mad_data.sample.canlogs import write_log; print('can' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "False\n"
 
 
 def test_sample_is_small_and_has_three_log_formats():

@@ -18,6 +18,7 @@ import numpy as np
 
 from mad_data.can.bits import pack, to_raw
 from mad_data.can.resample import hold, make_grid
+from mad_data.sample.blf import write_blf
 from mad_data.sample.drive import Trace, pedals, simulate
 from mad_data.sample.roster import SampleDriver
 
@@ -249,15 +250,8 @@ def _write_gz(text: str, path: Path) -> None:
 
 
 def _write_blf(log: BusLog, path: Path) -> None:
-    import can  # python-can takes about 0.5 s to import and only the BLF writer needs it (not a cycle)
-
-    with can.BLFWriter(str(path), channel=1) as writer:
-        for t, frame_id, extended, data in zip(
-            log.timestamp.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), log.data
-        ):
-            writer.on_message_received(
-                can.Message(timestamp=t, arbitration_id=frame_id, is_extended_id=extended, data=bytes(data), channel=1)
-            )
+    # our own writer, not python-can's: its bytes changed between releases (4.3's timestamps)
+    write_blf(path, log.timestamp, log.arbitration_id, log.is_extended, log.data)
 
 
 def _hex_bytes(data: np.ndarray) -> list[str]:
