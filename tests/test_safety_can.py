@@ -143,10 +143,13 @@ def test_unused_value_tables_load_in_linear_time_and_once_per_process(tmp_path, 
     real = cantools.database.load_string
     monkeypatch.setattr(cantools.database, "load_string", lambda *a, **k: parses.append(1) or real(*a, **k))
     database, warnings = load_database(path)
-    assert len(parses) == 2  # the strict try, then all 5,000 unused VAL_ lines set aside in one pass
+    # cantools 45.1+: the strict try fails, then all 5,000 unused VAL_ lines are set aside in one
+    # pass; earlier cantools load the file as it is (one parse) and the lines are found by a scan
+    assert len(parses) in (1, 2)
+    parsed = len(parses)
     assert len(warnings) == 5000 and warnings[0].startswith(f"{path}:")
     again, warnings_again = load_database(path)
-    assert again is database and warnings_again == warnings and len(parses) == 2
+    assert again is database and warnings_again == warnings and len(parses) == parsed
     path.write_text(path.read_text() + "\n")  # new content: loaded again
     assert load_database(path)[0] is not database
 

@@ -67,9 +67,11 @@ def _load(path: Path) -> tuple[object, list[str]]:
     if path.suffix.lower() in (".kcd", ".arxml", ".xml"):
         _refuse_dangerous_xml(path)
     try:
-        return cantools.database.load_file(str(path)), []
+        database = cantools.database.load_file(str(path))
     except Exception as first:
         message = str(first)
+    else:
+        return database, (_unused_value_tables(path, database) if path.suffix.lower() == ".dbc" else [])
     if path.suffix.lower() != ".dbc":  # KCD, SYM, ARXML: cantools' lenient load, or its error
         try:
             return cantools.database.load_file(str(path), strict=False), [_lenient(path, message)]
@@ -117,6 +119,24 @@ def _drop_unused_value_tables(path: Path, text: str, message: str) -> tuple[str,
                 "which has no such signal; ignored"
             )
     return "".join(lines), warnings
+
+
+def _unused_value_tables(path: Path, database) -> list[str]:
+    """The warnings of :func:`_drop_unused_value_tables` for a DBC that loaded as it is: cantools
+    before 45.1 accepts value tables for signals a message does not have, without a word."""
+    signals = {
+        str(m.frame_id | (0x80000000 if m.is_extended_frame else 0)): {s.name for s in m.signals}
+        for m in database.messages
+    }
+    warnings = []
+    for number, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+        found = _VAL.match(line)
+        if found and found.group(2) not in signals.get(found.group(1), ()):
+            warnings.append(
+                f"{path}:{number}: value table for {found.group(2)} in message {found.group(1)}, "
+                "which has no such signal; ignored"
+            )
+    return warnings
 
 
 def _refuse_dangerous_xml(path: Path) -> None:
