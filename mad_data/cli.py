@@ -14,6 +14,7 @@ from typing import Optional
 import typer
 
 from mad_data import __version__
+from mad_data.cli_compat import click_exceptions
 from mad_data.cli_help import EXECUTOR_HELP, JOBS_HELP, QUIET_HELP, SCHEDULER_HELP, epilog
 from mad_data.core.errors import BuildLockedError, InputError
 
@@ -132,24 +133,14 @@ def validate(
     if problems:
         raise typer.Exit(2)
     if not quiet:
-        from mad_data.build.validate import notes
+        from mad_data.build.validate import notes, unstated_card_fields
         from mad_data.core.config import CONFIG_NAME
 
-        for warning in _unstated(raw):
+        for warning in unstated_card_fields(raw):
             typer.echo(f"warning: {raw / CONFIG_NAME}: {warning}", err=True)
         for note in notes(raw):  # an absent input is no problem, but the build will skip its stages
             typer.echo(f"warning: {note}", err=True)
         typer.echo(f"{raw}: no problems found")
-
-
-def _unstated(raw: Path) -> list[str]:
-    """What the study's dataset card will have to call unstated (a licence above all)."""
-    from mad_data.build.plan import stated_study_name
-    from mad_data.core.config import load_config
-    from mad_data.dataset.card import card_options, unstated
-
-    config = load_config(raw)
-    return unstated(card_options(config.dataset, stated_study_name(config)))
 
 
 @app.command(epilog=epilog("sample"))
@@ -460,35 +451,13 @@ def _on_sigterm(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
-def _click_exceptions() -> tuple[tuple[type[BaseException], ...], tuple[type[BaseException], ...]]:
-    """``(usage errors, aborts)``: the exception classes of click and of the click that typer
-    vendors (typer 0.2x raises its own copies, which are not click's classes)."""
-    import click
-
-    usage: list[type[BaseException]] = [click.ClickException]
-    abort: list[type[BaseException]] = [click.exceptions.Abort]
-    try:
-        from typer._click import exceptions as vendored  # typer >= 0.22: its own click
-    except ImportError:
-        pass
-    else:
-        usage.append(vendored.ClickException)
-    try:
-        from typer.exceptions import Abort  # typer >= 0.22; older typers use click's
-    except ImportError:
-        pass
-    else:
-        abort.append(Abort)
-    return tuple(dict.fromkeys(usage)), tuple(dict.fromkeys(abort))
-
-
 def main() -> None:
     """The console script: every failure ends in one ``error:`` line and an exit code
     (2 for bad input, a usage error, a locked or unwritable output; 130 after Ctrl-C, 143 after
     SIGTERM). A usage error prints the usage hint and one ``Error:`` line, as click does."""
     import signal
 
-    usage_errors, aborts = _click_exceptions()
+    usage_errors, aborts = click_exceptions()
     previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         code = app(standalone_mode=False)

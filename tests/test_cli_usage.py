@@ -58,9 +58,9 @@ def test_bare_command_prints_the_commands_without_a_traceback():
 
 
 def test_the_usage_error_classes_include_typers_own():
-    from mad_data.cli import _click_exceptions
+    from mad_data.cli_compat import click_exceptions
 
-    usage, aborts = _click_exceptions()
+    usage, aborts = click_exceptions()
     import click
 
     assert click.ClickException in usage and click.exceptions.Abort in aborts

@@ -1,7 +1,7 @@
 """What an output folder may be, and the lock that keeps two writers out of it.
 
 A command that replaces a whole folder (``build --out``, ``evaluate --out``, ``report --out``)
-must never remove anything that is not its own earlier output. :func:`check_build_out` refuses,
+must never remove anything that is not its own earlier output. :func:`mad_data.build.guard.check_build_out` refuses,
 before any work, an ``--out`` that is the raw folder, lies inside it or above it, is an existing
 file, or is a non-empty folder that holds no earlier build's manifest, and a previous build
 whose folder has gained files the build did not write. A symbolic link given as ``--out`` is
@@ -158,51 +158,6 @@ def _relation(a: Path, b: Path) -> str | None:
     if a in b.parents:
         return "above"
     return None
-
-
-def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Path:
-    """Refuse an ``out`` the build must not replace; return the folder it will write.
-
-    ``known_files(out)`` returns the set of files (relative paths) an earlier build wrote into
-    ``out`` according to its manifest, or None when ``out`` holds no readable manifest."""
-    target = resolve_out(out)
-    raw_resolved = Path(raw).resolve()
-    relation = _relation(target, raw_resolved)
-    if relation == "is":
-        raise InputError(
-            out, f"is the raw folder {raw}; the build would replace the study with its output. Choose another --out"
-        )
-    if relation == "inside":
-        raise InputError(out, f"is inside the raw folder {raw}; write the build elsewhere")
-    if relation == "above":
-        raise InputError(
-            out, f"holds the raw folder {raw}; the build would replace the study with its output. Choose another --out"
-        )
-    if target.parent == target:
-        raise InputError(out, "is the file system's root; choose another --out")
-    if target.exists() and not target.is_dir():
-        raise InputError(out, "exists and is a file, not a folder; choose another --out")
-    from mad_data.build.guard import check_not_inside_output  # guard builds on this module
-
-    check_not_inside_output(out, target, "build")  # results/processed, report/x: replaced whole by another
-    if target.is_dir() and any(target.iterdir()):
-        known = known_files(target)
-        if known is None:
-            raise InputError(
-                out,
-                f"is a folder that holds no earlier build (no readable {manifest_name}); "
-                "the build replaces its --out whole, so it writes only into an empty or a new "
-                "folder or an earlier build's. Choose another --out",
-            )
-        foreign = sorted(rel for rel in _files(target) if rel not in known)
-        if foreign:
-            shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-            raise InputError(
-                out,
-                f"holds files the last build did not write ({shown}); the build replaces "
-                "the folder whole, so move them away or choose another --out",
-            )
-    return target
 
 
 def _files(root: Path) -> list[str]:

@@ -70,10 +70,6 @@ def enclosing_output(target: Path) -> tuple[str, Path] | None:
     return None
 
 
-def _shown(paths: list[str]) -> str:
-    return ", ".join(paths[:3]) + (f" and {len(paths) - 3} more" if len(paths) > 3 else "")
-
-
 def check_inputs(out: Path, target: Path, inputs: dict[str, Path | None], what: str) -> None:
     """Refuse a ``target`` that is, holds or lies inside one of the command's ``inputs``."""
     for name, path in inputs.items():
@@ -140,11 +136,7 @@ def check_out_folder(out: Path, command: str, inputs: dict[str, Path | None], fo
         )
     foreign = sorted(rel for rel in _files(target) if found[1] is not None and rel not in found[1])
     if foreign:
-        raise InputError(
-            out,
-            f"holds files the last {command} did not write ({_shown(foreign)}); {command} replaces the "
-            "folder whole, so move them away, choose another --out or pass --force",
-        )
+        raise foreign_error(out, foreign, f"the last {command}", command)
     return target
 
 
@@ -192,3 +184,58 @@ def write_file_atomic(path: Path, write) -> None:
         else:
             temporary.unlink(missing_ok=True)
         raise
+
+
+def _shown(paths: list[str]) -> str:
+    return ", ".join(paths[:3]) + (f" and {len(paths) - 3} more" if len(paths) > 3 else "")
+
+
+def foreign_error(
+    out: Path, foreign: list[str], who: str, replacer: str, force: bool = True, tense: str = "did not write"
+) -> InputError:
+    """The refusal of an ``out`` folder holding ``foreign`` files that ``who`` ("the last build")
+    did not write, since ``replacer`` ("the build") replaces the folder whole."""
+    advice = ", choose another --out or pass --force" if force else " or choose another --out"
+    return InputError(
+        out,
+        f"holds files {who} {tense} ({_shown(foreign)}); {replacer} replaces the folder whole, "
+        f"so move them away{advice}",
+    )
+
+
+def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Path:
+    """Refuse an ``out`` the build must not replace; return the folder it will write.
+
+    ``known_files(out)`` returns the set of files (relative paths) an earlier build wrote into
+    ``out`` according to its manifest, or None when ``out`` holds no readable manifest."""
+    target = resolve_out(out)
+    raw_resolved = Path(raw).resolve()
+    relation = _relation(target, raw_resolved)
+    if relation == "is":
+        raise InputError(
+            out, f"is the raw folder {raw}; the build would replace the study with its output. Choose another --out"
+        )
+    if relation == "inside":
+        raise InputError(out, f"is inside the raw folder {raw}; write the build elsewhere")
+    if relation == "above":
+        raise InputError(
+            out, f"holds the raw folder {raw}; the build would replace the study with its output. Choose another --out"
+        )
+    if target.parent == target:
+        raise InputError(out, "is the file system's root; choose another --out")
+    if target.exists() and not target.is_dir():
+        raise InputError(out, "exists and is a file, not a folder; choose another --out")
+    check_not_inside_output(out, target, "build")  # results/processed, report/x: replaced whole by another
+    if target.is_dir() and any(target.iterdir()):
+        known = known_files(target)
+        if known is None:
+            raise InputError(
+                out,
+                f"is a folder that holds no earlier build (no readable {manifest_name}); "
+                "the build replaces its --out whole, so it writes only into an empty or a new "
+                "folder or an earlier build's. Choose another --out",
+            )
+        foreign = sorted(rel for rel in _files(target) if rel not in known)
+        if foreign:
+            raise foreign_error(out, foreign, "the last build", "the build", force=False)
+    return target

@@ -127,3 +127,12 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
         if warnings is not None:
             warnings.extend(f for f in found if isinstance(f, str))
     return problems
+
+
+def unstated_card_fields(raw_dir: str | Path) -> list[str]:
+    """What the study's dataset card will have to call unstated (a licence above all)."""
+    from mad_data.build.plan import stated_study_name
+    from mad_data.dataset.card import card_options, unstated
+
+    config = load_config(Path(raw_dir))
+    return unstated(card_options(config.dataset, stated_study_name(config)))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from mad_data.build.commit import StagedOutput, resolve_out
 from mad_data.build.executor import run_all
-from mad_data.build.guard import check_not_inside_output, foreign_files
+from mad_data.build.guard import check_not_inside_output, foreign_error, foreign_files
 from mad_data.core.errors import InputError
 from mad_data.sample import interviews, mdsi
 from mad_data.sample.canlogs import bus_log, write_log
@@ -112,12 +112,7 @@ def write_sample(out: str | Path, seed: int = SEED, jobs: int = 1, progress=None
         # other file in the folder is the user's (checked before anything is replaced)
         foreign = [] if force else foreign_files(commit.out, commit.staging)
         if foreign:
-            shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
-            raise InputError(
-                out,
-                f"holds files the sample does not write ({shown}); the sample replaces the folder whole, "
-                "so move them away, choose another --out or pass --force",
-            )
+            raise foreign_error(out, foreign, "the sample", "the sample", tense="does not write")
     out = commit.out
     return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
 

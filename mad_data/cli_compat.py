@@ -1,0 +1,28 @@
+"""What differs between the typer and click releases the bounds allow, in one place: typer >= 0.22
+vendors its own click (``typer._click``) and raises its own copies of click's exceptions, which are
+not click's classes, so a CLI catching only ``click.ClickException`` lets every usage error through
+as a traceback."""
+
+from __future__ import annotations
+
+
+def click_exceptions() -> tuple[tuple[type[BaseException], ...], tuple[type[BaseException], ...]]:
+    """``(usage errors, aborts)``: the exception classes of click and of the click that typer
+    vendors (typer 0.2x raises its own copies, which are not click's classes)."""
+    import click
+
+    usage: list[type[BaseException]] = [click.ClickException]
+    abort: list[type[BaseException]] = [click.exceptions.Abort]
+    try:
+        from typer._click import exceptions as vendored  # typer >= 0.22: its own click
+    except ImportError:
+        pass
+    else:
+        usage.append(vendored.ClickException)
+    try:
+        from typer.exceptions import Abort  # typer >= 0.22; older typers use click's
+    except ImportError:
+        pass
+    else:
+        abort.append(Abort)
+    return tuple(dict.fromkeys(usage)), tuple(dict.fromkeys(abort))
