@@ -20,8 +20,6 @@ import typer
 from conftest import cli_runner
 from mad_data.cli import app
 from mad_data.cli_docs import (
-    PAGE,
-    README,
     REGENERATE,
     _kind,
     commands,
@@ -34,6 +32,8 @@ from mad_data.cli_help import EXAMPLES
 from mad_data.core.moved import MOVED
 
 ROOT = Path(__file__).resolve().parents[1]
+# the checkout's files, not the installed package's neighbours (CI installs the package, not editable)
+PAGE, README = ROOT / "docs" / "cli.md", ROOT / "README.md"
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 #: the exceptions of the click typer runs on (newer typers vendor their own)
 _errors = sys.modules[typer.BadParameter.__module__]

@@ -110,5 +110,7 @@ def test_a_5m_row_parquet_is_read_in_bounded_memory(tmp_path):
     report = json.loads(result.stdout)
     assert report["rows"] == rows
     assert report["mean"] == pytest.approx(8.0, abs=1e-3)
-    assert report["peak_mb"] < 700, report  # the row lists took gigabytes
+    assert report["peak_mb"] < 1536, (
+        report
+    )  # the row lists took gigabytes; issue 26 asks <= 2 GB (pyarrow's pools vary by release)
     assert report["wall_s"] < 30, report

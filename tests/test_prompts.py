@@ -264,8 +264,8 @@ def test_cli_bad_input_is_one_error_line(tmp_path, capsys):
             dict(template=tmp_path / "missing.txt", style="cautious", demos=bad),
             f"error: {tmp_path / 'missing.txt'}: file not found",
         ),
-        (dict(template=template, style="careful", demos=bad), "error: <input>: --style: unknown style 'careful'"),
-        (dict(template=template, style=None, demos=bad), "error: <input>: --style: --style is required to inject"),
+        (dict(template=template, style="careful", demos=bad), "error: --style: unknown style 'careful'"),
+        (dict(template=template, style=None, demos=bad), "error: --style: --style is required to inject"),
         (dict(template=template, style="cautious", demos=bad), f"error: {bad}:2: not valid JSON"),
         (
             dict(template=template, style="risky", demos=tmp_path / "none.jsonl"),

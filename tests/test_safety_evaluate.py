@@ -270,8 +270,10 @@ def test_an_impossible_speed_is_a_bad_sample_with_its_line(tmp_path):
     assert r.reasons == [
         "DC/hand/canbus_log_1.csv:4: speed 1e+308 km/h is above max_speed_mps = 100 m/s, not a plausible speed"
     ]
-    r = run_of(evaluate(tmp_path, EvaluateSection(max_speed_mps=1e309)), "DC/hand")  # inf: only finite checks
-    assert r.status == "ok"
+    r = run_of(evaluate(tmp_path, EvaluateSection(max_speed_mps=1e300)), "DC/hand")  # the bound raised past it
+    assert r.status == "partial" and r.reasons[0].startswith("DC/hand/canbus_log_1.csv:4: speed 1e+308 km/h is above")
+    with pytest.raises(ValueError, match="finite"):  # an infinite bound is refused: the options are finite
+        EvaluateSection(max_speed_mps=float("inf"))
 
 
 def test_an_impossible_generic_speed_is_a_bad_sample(tmp_path):

@@ -109,7 +109,7 @@ def test_ingest_bad_input_is_one_error_line_and_nothing_written(tmp_path):
     result = cli_runner().invoke(
         app, ["ingest", str(log), "--dbc", str(dbc), "--channel", "speed=SPEED.SPEED", "--out", str(out)]
     )
-    assert result.exit_code == 2 and result.stderr.startswith("error: <input>: --channel: unknown channel 'speed'")
+    assert result.exit_code == 2 and result.stderr.startswith("error: --channel: unknown channel 'speed'")
     result = cli_runner().invoke(
         app,
         ["ingest", str(log), "--dbc", str(dbc), "--channel", "speed_mps=SPEED.SPEED", "--out", str(tmp_path / "t.txt")],

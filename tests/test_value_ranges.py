@@ -86,7 +86,7 @@ def test_a_wrong_byte_order_is_counted_and_warned_about_by_ingest(tmp_path, expe
         f"warning: {signal_line('D01.blf', dbc, expected)}",
         f"warning: {channel_line('D01.blf', expected)}",
     ]
-    report = json.loads(cli_runner().invoke(app, args + ["--out", str(tmp_path / "t.csv"), "--json"]).stdout)
+    report = json.loads(cli_runner().invoke(app, args + ["--out", str(tmp_path / "t.csv"), "--json", "--force"]).stdout)
     signal = report["signal_ranges"]["VEHICLE_SPEED.SPEED"]
     assert (signal["minimum"], signal["maximum"], signal["unit"]) == (0, 250, "km/h")
     assert (signal["samples"], signal["outside"]) == (expected["samples"], expected["outside_dbc"])
@@ -218,17 +218,19 @@ def test_full_scale_is_honoured_by_ingest_whatever_the_unit_says(tmp_path):
         "warning: drive.log: brake_pct: 4 of 6 samples outside the physical bounds [0, 100] % "
         "(can.bounds.brake_pct; observed 0 to 255)"  # 102, 153, 204, 255
     ]
-    result = cli_runner().invoke(app, args + ["--full-scale", "brake_pct=255"])
+    result = cli_runner().invoke(app, args + ["--full-scale", "brake_pct=255", "--force"])
     assert result.exit_code == 0, result.output
     assert pd.read_csv(out)["brake_pct"].tolist() == pytest.approx([0.0, 20.0, 40.0, 60.0, 80.0, 100.0])
     assert "warning" not in result.stdout
-    result = cli_runner().invoke(app, args + ["--full-scale", "brake_pct=-3"])
+    result = cli_runner().invoke(app, args + ["--full-scale", "brake_pct=-3", "--force"])
     assert result.exit_code == 2
-    assert result.stderr == "error: <input>: --full-scale: brake_pct: expected a number > 0, got '-3'\n"
-    result = cli_runner().invoke(app, args + ["--channel", "speed_mps=SPEED.SPEED", "--full-scale", "speed_mps=100"])
+    assert result.stderr == "error: --full-scale: brake_pct: expected a number > 0, got '-3'\n"
+    result = cli_runner().invoke(
+        app, args + ["--channel", "speed_mps=SPEED.SPEED", "--full-scale", "speed_mps=100", "--force"]
+    )
     assert result.exit_code == 2
     assert result.stderr == (
-        "error: <input>: --full-scale speed_mps: full_scale applies to throttle_pct and brake_pct only, "
+        "error: --full-scale speed_mps: full_scale applies to throttle_pct and brake_pct only, "
         "not speed_mps (its unit: km/h)\n"
     )
 

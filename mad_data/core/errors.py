@@ -26,10 +26,11 @@ class InputError(Exception):
         self.message = message
         self.line = line
         self.field = field
-        super().__init__(self.location() + ": " + self.describe())
+        super().__init__(str(self))
 
     def location(self) -> str:
-        where = self.path or "<input>"
+        """``path[:line]``; empty for a problem of no file (a command-line flag names itself)."""
+        where = self.path or ("<input>" if self.line is not None else "")
         if self.line is not None:
             where += f":{self.line}"
         return where
@@ -40,7 +41,8 @@ class InputError(Exception):
         return self.message
 
     def __str__(self) -> str:  # the CLI prints exactly this after "error: "
-        return self.location() + ": " + self.describe()
+        where = self.location()
+        return f"{where}: {self.describe()}" if where else self.describe()
 
     def __reduce__(self):  # keep path/line/field when crossing a process boundary
         return (_rebuild, (type(self), self.path, self.message, self.line, self.field))
