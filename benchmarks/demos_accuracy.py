@@ -37,6 +37,10 @@ def main() -> None:
     result = measure(args.xlsx, args.labels, transcripts=folder, transcript_labels=args.transcript_labels)
     for split, (right, total) in result.figures().items():
         print(f"{split:11} {right:4d} / {total:<4d} {100 * right / total:5.1f} %")
+    right, total = result.confident
+    print(
+        f"confident   {right:4d} / {total:<4d} {100 * right / max(total, 1):5.1f} % (mapped at or above demos.min_confidence)"
+    )
     if args.misses:
         for split, unit_id, gold, got in result.misses:
             print(f"miss {split:5} {unit_id}: labelled {gold}, mapped {got}")

@@ -35,12 +35,13 @@ LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: "dev" units were looked at while writing the lexicon, "test" units (D17-D22) and "fresh" units
 #: (D11-D16, D23, D24) were held out then; since the transcripts split was labelled, all 255 are
 #: development data (docs/demonstrations.md)
-ACCURACY = {"dev": (70, 74), "test": (38, 51), "fresh": (111, 130), "all": (219, 255)}
+ACCURACY = {"dev": (70, 74), "test": (41, 51), "fresh": (112, 130), "all": (223, 255)}
 #: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
 #: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
 LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"
-#: the mapping's score on them, never tuned on (173 with the lexicon as it was when they were labelled)
-TRANSCRIPT_ACCURACY = (176, 231)
+#: the mapping's score on them (173 with the lexicon as it was when they were labelled, 176 before
+#: issue 22's clause analysis, which was tuned on them and on dev)
+TRANSCRIPT_ACCURACY = (206, 231)
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -146,7 +147,7 @@ def test_structure_splits_situation_and_reasoning():
         "I didn't want to wait in that queue, and the lane beside it went straight on. "
         "I switched to the left at the last moment and went straight through."
     )
-    assert (scored.action, scored.action_confidence) == ("lane_changing_left", 0.541)
+    assert (scored.action, scored.action_confidence) == ("lane_changing_left", 0.562)
     assert scored.action_cues == (
         "stop: waiting (other road user)",
         "stop: wait (motive)",
@@ -268,7 +269,7 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
     risky = first.demonstrations["risky"]
     assert [(d.rank, d.driver_id, d.condition, d.action.value) for d in risky] == [
         (1, "D17", "turning", "maintain_speed"),
-        (2, "D17", "entering_main_road", "speed_up"),
+        (2, "D11", "entering_main_road", "maintain_speed"),
         (3, "D03", "steady_straight", "maintain_speed"),
         (4, "D17", "straight_accelerating", "speed_up"),
     ]
@@ -498,8 +499,9 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     book = openpyxl.load_workbook(shared("driving-thinking", "driving-thinking.xlsx"), read_only=True)
     for style in ("cautious", "risky"):
         chosen = selection.demonstrations[style]
-        # only units whose text states a situation are chosen: these drivers' habits give six
-        assert len(chosen) == {"cautious": 3, "risky": 3}[style]
+        # only units whose text states a situation are chosen: these drivers' habits give five (D17's
+        # K19 names an overtake among many acts: one decisive act gives it a confidence under 0.5)
+        assert len(chosen) == {"cautious": 3, "risky": 2}[style]
         assert [d.rank for d in chosen] == list(range(1, len(chosen) + 1))
         for d in chosen:
             p = d.provenance
@@ -512,6 +514,5 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
         ("D06", "E8", "speed_up"),
         ("D17", "G19", "maintain_speed"),
-        ("D17", "K19", "lane_changing_left"),
     ]
     assert risky[0].situation == "Entering the main road: If the following vehicle is fast"

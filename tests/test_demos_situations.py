@@ -98,7 +98,9 @@ def spreadsheet_build(tmp_path_factory) -> Path:
 def test_the_spreadsheet_build_states_every_situation(spreadsheet_build):
     prompts = sorted((spreadsheet_build / "prompts").glob("*.txt"))
     assert len(prompts) == 6
-    assert _demonstration_count(spreadsheet_build / "prompts") >= 4
+    # 3 since issue 22's one decisive act: long units naming many acts fall under min_confidence
+    # (the ranking of point 1 is what brings the count back to k)
+    assert _demonstration_count(spreadsheet_build / "prompts") >= 3
     assert [p for path in prompts for p in _problems(path)] == []
 
 

@@ -7,7 +7,8 @@ out then) and ``fresh`` (D11–D16, D23, D24, labelled before the lexicon was ch
 never used to tune it). ``tests/data/labelled_transcript_units.jsonl`` holds the split
 ``transcripts``: every unit of the three real interview transcripts (drivers P04, P10, P12, a
 related study) that describes a driving decision of the driver's own, located by file, line and
-span; it was labelled after the lexicon was last tuned and is never tuned on.
+span; it was labelled after the lexicon was last tuned for issue 16, and issue 22 tuned the
+clause analysis (negation, subject, one decisive act) on it and on ``dev`` only.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from pathlib import Path
 
 from mad_data.core.errors import InputError
 from mad_data.demos.cues import map_action
+from mad_data.demos.lexicon import UNMAPPED
 from mad_data.demos.options import DemosSection
 
 SPLITS = ("dev", "test", "fresh", "transcripts")
@@ -29,6 +31,8 @@ class Accuracy:
     right: dict[str, int] = field(default_factory=dict)
     total: dict[str, int] = field(default_factory=dict)
     misses: list[tuple[str, str, str, str]] = field(default_factory=list)  # split, unit id, gold, got
+    #: the units mapped at or above ``demos.min_confidence`` (those chosen automatically): right, total
+    confident: list[int] = field(default_factory=lambda: [0, 0])
 
     def figures(self) -> dict[str, tuple[int, int]]:
         order = [s for s in (*SPLITS, "all") if s in self.total] + [s for s in self.total if s not in (*SPLITS, "all")]
@@ -77,7 +81,11 @@ def spreadsheet_labelled(xlsx: str | Path, labels: str | Path) -> list[tuple[dic
 def _score(pairs: list[tuple[dict, object]], options: DemosSection | None, result: Accuracy) -> Accuracy:
     """Map every labelled unit's text and count the agreement with its hand label."""
     for row, unit in pairs:
-        got = map_action(unit.text_en, unit.text_zh, options, unit.condition).action
+        mapping = map_action(unit.text_en, unit.text_zh, options, unit.condition)
+        got = mapping.action
+        if got != UNMAPPED and mapping.confidence >= (options or DemosSection()).min_confidence:
+            result.confident[0] += got == row["action"]
+            result.confident[1] += 1
         for split in (row["split"], "all"):
             result.total[split] = result.total.get(split, 0) + 1
             result.right[split] = result.right.get(split, 0) + (got == row["action"])

@@ -19,6 +19,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.demos.clauses import attributive, negated, on_word_boundaries, should_but
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
 
@@ -35,6 +36,11 @@ class Hit:
     weight: float  # after clause modifiers
     language: str
     note: str = ""  # which modifier applied
+    habit: float = -1.0  # the weight without the conditional and hedge factors (-1: the same)
+
+    @property
+    def habit_weight(self) -> float:
+        return self.weight if self.habit < 0 else self.habit
 
 
 def _pattern(name: str, language: str) -> re.Pattern:
@@ -81,7 +87,8 @@ def _other_subject(clause: str, language: str) -> bool:
         return not _object_in_english(clause, last) and len(after.split()) <= 6
     if clause[: last.start()].endswith(lexicon().objects_zh):
         return False
-    return len(after) <= 3
+    # a road user opening the clause is its subject however far the verb (前车从红绿灯起步以后猛加速)
+    return len(after) <= 3 or not clause[: last.start()].strip()
 
 
 def _whole_clause(text: str, position: int, language: str) -> str:
@@ -100,35 +107,55 @@ def _counterfactual(text: str, position: int, language: str) -> re.Match | None:
     return _pattern("counterfactual", language).search(text, start, end.start() if end else len(text))
 
 
-def _modifier(text: str, start: int, language: str, options: DemosSection, label: str = "") -> tuple[float, str]:
-    clause = text[_clause_start(text, start, language) : start]
+def _style_modifier(
+    clause: str, start: int, counterfactual: re.Match | None, language: str, options: DemosSection
+) -> tuple[float, str, float]:
+    if _other_subject(clause, language):
+        return options.other_subject_weight, "other road user", -1.0
+    if counterfactual and not counterfactual.start() <= start < counterfactual.end():
+        return options.motive_weight, "counterfactual", -1.0
+    return 1.0, "", -1.0
+
+
+def _modifier(
+    text: str, start: int, end: int, language: str, options: DemosSection, label: str = ""
+) -> tuple[float, str, float]:
+    """The factor on a cue's weight, why, and the factor without the conditional and hedge parts
+    (a unit whose every act is conditional or hedged states them as its habit)."""
+    clause_start = _clause_start(text, start, language)
+    clause = text[clause_start:start]
+    negation = negated(text, start, clause_start, language, text[start:end])
+    if negation == "negated":
+        return 0.0, "negated", 0.0
+    if label not in STYLES and attributive(text, end, language):
+        return options.other_subject_weight, "describes another road user", -1.0
     counterfactual = _counterfactual(text, start, language)
     if label in STYLES:  # a motive or a condition shows a style as much as an act does
-        if _other_subject(clause, language):
-            return options.other_subject_weight, "other road user"
-        if counterfactual and not counterfactual.start() <= start < counterfactual.end():
-            return options.motive_weight, "counterfactual"
-        return 1.0, ""
+        return _style_modifier(clause, start, counterfactual, language, options)
+    if negation or should_but(text, start, end, language):
+        return options.motive_weight, negation or "should, but", -1.0
     if _pattern("motive", language).search(clause) or counterfactual:
-        return options.motive_weight, "motive"
+        return options.motive_weight, "motive", -1.0
     if _other_subject(clause, language):
-        return options.other_subject_weight, "other road user"
+        return options.other_subject_weight, "other road user", -1.0
     if _pattern("state", language).search(clause):
-        return options.other_subject_weight, "the car's state"
+        return options.other_subject_weight, "the car's state", -1.0
     if label in _SPEED_LABELS and _pattern("steering", language).search(clause):
-        return options.other_subject_weight, "about the steering"
+        return options.other_subject_weight, "about the steering", -1.0
     if label in ACTIONS and _pattern("observed", language).search(clause):
-        return options.other_subject_weight, "what is looked at"
-    factor, notes = 1.0, []
+        return options.other_subject_weight, "what is looked at", -1.0
     if options.sequel_weight < 1 and _pattern("sequel", language).search(_whole_clause(text, start, language)):
-        return options.sequel_weight, "after the manoeuvre"
+        return options.sequel_weight, "after the manoeuvre", -1.0
+    if _pattern("question", language).search(clause):
+        return options.conditional_weight, "conditional", -1.0
+    factor, habit, notes = 1.0, 1.0, []
     if _pattern("conditional", language).search(clause):
         factor, notes = factor * options.conditional_weight, notes + ["conditional"]
     if _pattern("hedge", language).search(clause):
         factor, notes = factor * options.hedge_weight, notes + ["hedged"]
     if _pattern("conclusion", language).search(clause):
-        factor, notes = factor * options.conclusion_weight, notes + ["conclusion"]
-    return factor, ", ".join(notes)
+        factor, habit, notes = factor * options.conclusion_weight, options.conclusion_weight, notes + ["conclusion"]
+    return factor, ", ".join(notes), habit if factor != habit else -1.0
 
 
 def find_cues(text: str | None, language: str, table: CueTable, options: DemosSection | None = None) -> list[Hit]:
@@ -137,7 +164,8 @@ def find_cues(text: str | None, language: str, table: CueTable, options: DemosSe
     if not text:
         return []
     options = options or DemosSection()
-    lowered = text.lower() if language == "en" else text
+    # the transcripts write the apostrophe as U+2019 (won’t): one form for the patterns, same offsets
+    lowered = text.lower().replace("\u2019", "'") if language == "en" else text
     if len(lowered) != len(text):  # a character whose lower case is longer: keep offsets exact
         lowered = text
     found = []
@@ -145,7 +173,8 @@ def find_cues(text: str | None, language: str, table: CueTable, options: DemosSe
         if cue.language != language:
             continue
         for match in pattern.finditer(lowered):
-            if match.end() > match.start():
+            # Chinese is read as words: a cue that splits a word is not the word (快 of 快到)
+            if match.end() > match.start() and (language == "en" or on_word_boundaries(text, *match.span())):
                 found.append((cue.priority, -(match.end() - match.start()), match.start(), match.end(), cue))
     heading = _pattern("heading", language).match(lowered) if table is lexicon().action_table else None
     if heading and len(heading.group(0).split()) <= 6:  # "Entering the main road: Normal;"
@@ -157,8 +186,9 @@ def find_cues(text: str | None, language: str, table: CueTable, options: DemosSe
         if any(start < e and s < end for s, e in taken):
             continue
         taken.append((start, end))
-        factor, note = _modifier(lowered, start, language, options, cue.label)
-        hits.append(Hit(cue.label, start, end, text[start:end], cue.weight * factor, language, note))
+        factor, note, habit = _modifier(lowered, start, end, language, options, cue.label)
+        habit = cue.weight * habit if habit >= 0 else -1.0
+        hits.append(Hit(cue.label, start, end, text[start:end], cue.weight * factor, language, note, habit))
     hits.sort(key=lambda h: h.start)
     return hits
 
@@ -175,19 +205,24 @@ class ActionMapping:
 def _drop_manner_adverbs(hits: list[Hit]) -> list[Hit]:
     """ "Built up speed slowly", "慢慢加速": the adverb says how the driver sped up, it is not a
     second action."""
-    ups = [h for h in hits if h.label == "speed_up"]
+    ups = [h for h in hits if h.label in ("speed_up", "lane_changing_left", "lane_changing_right")]
     kept = []
     for hit in hits:
         if hit.label == "speed_down" and _pattern("manner", hit.language).match(hit.text.lower()):
             reach = 25 if hit.language == "en" else 4
             if any(
-                u.language == hit.language and (0 <= u.start - hit.end <= reach or 0 <= hit.start - u.end <= reach)
+                u.weight > 0
+                and u.language == hit.language
+                and (0 <= u.start - hit.end <= reach or 0 <= hit.start - u.end <= reach)
                 for u in ups
             ):
                 continue
         kept.append(hit)
     return kept
 
+
+#: the share of an action's weaker cues added to its best one
+SUPPORT = 0.5
 
 #: modifier notes that leave a cue's weight as it is (or raise it): the driver states the act
 _PLAIN_NOTES = ("", "conclusion")
@@ -215,11 +250,20 @@ def map_action(
     options = options or DemosSection()
     table = lexicon().action_table
     hits = _drop_manner_adverbs(find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options))
-    scores: dict[str, float] = {}
+    # a unit whose every act is conditional or hedged ("if it's clear I might overtake") states
+    # that act as the driver's habit: its cues count in full
+    habitual = not any(h.label in ACTIONS and h.weight > 0 and h.note in _PLAIN_NOTES for h in hits)
+    weights: dict[str, list[float]] = {}
     first: dict[str, tuple[int, int]] = {}
     for hit in hits:
-        scores[hit.label] = scores.get(hit.label, 0.0) + hit.weight
+        weight = hit.habit_weight if habitual else hit.weight
+        if weight <= 0:
+            continue
+        weights.setdefault(hit.label, []).append(weight)
         first.setdefault(hit.label, (0 if hit.language == "en" else 1, hit.start))
+    # one decisive act: an action's best cue, the others only supporting it, so that a long
+    # unit's many side remarks do not outvote its main clause
+    scores = {label: max(ws) + SUPPORT * (sum(ws) - max(ws)) for label, ws in weights.items()}
     cues = tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
     prior = lexicon().condition_priors.get(condition or "")
     if prior and options.condition_prior and any(a in ACTIONS for a in scores):
@@ -249,6 +293,7 @@ def style_score(text_en: str | None, text_zh: str | None = None, options: DemosS
     options = options or DemosSection()
     table = lexicon().style_table
     hits = find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options)
+    hits = [h for h in hits if h.weight > 0]  # a negated cue ("don't cut in", 不往里切) is no evidence
     risky = round(sum(h.weight for h in hits if h.label == "risky"), 6)
     cautious = round(sum(h.weight for h in hits if h.label == "cautious"), 6)
     total = risky + cautious

@@ -49,6 +49,8 @@ class Lexicon:
     prepositions: frozenset[str]
     determiners: frozenset[str]
     objects_zh: tuple[str, ...]
+    #: driving words added to the Chinese segmenter's dictionary (mad_data.demos.clauses)
+    zh_segmenter: tuple[str, ...]
     #: condition key → the action its question usually asks about
     condition_priors: dict[str, str]
 
@@ -88,6 +90,7 @@ def parse_lexicon(text: str, source: str = LEXICON_FILE) -> Lexicon:
             prepositions=frozenset(words["prepositions"]),
             determiners=frozenset(words["determiners"]),
             objects_zh=tuple(words["objects_zh"]),
+            zh_segmenter=tuple(words.get("zh_segmenter", ())),
             condition_priors=dict(data["condition_priors"]),
         )
     except (KeyError, TypeError, ValueError, re.error) as exc:
