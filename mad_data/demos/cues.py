@@ -6,8 +6,10 @@ scaled down when its clause is conditional (``if``, ``如果``: ``conditional_we
 motive that was not acted on (``didn't want to``, ``不想``: ``motive_weight``), or has another
 road user as its subject (``the car ahead kept braking``, ``前车减速``: ``other_subject_weight``)
 or names what the driver looks at (``check the lane on the right``: the same weight). The cues of
-a short leading heading (``Entering the main road: Normal``) do not count. An action's score is the sum of its cues' weights over the English text and, when there is one,
-the Chinese original. The action is the highest score; ``confidence = top / total × min(1, top)``
+a short leading heading (``Entering the main road: Normal``) do not count. A negated cue (``I don't shift left``, 不往里切) weighs nothing; Chinese cues count only on word
+boundaries (:mod:`mad_data.demos.clauses`). An action's score is its best cue's weight plus
+``SUPPORT`` times its other cues', over the English text and the Chinese original (one decisive
+act, not the sum); when every act is conditional or hedged, those factors are lifted (the habit). The action is the highest score; ``confidence = top / total × min(1, top)``
 (the share of the evidence, damped when the best evidence is a single weak cue). Below
 ``min_action_score`` the unit is ``unmapped``, and the reason says whether it only observes
 (mirrors, looking), only positions the car (edging right before a U-turn), only signals or names
