@@ -204,6 +204,8 @@ def _paths_of(config: Config):
         rel = getattr(config.demos, name)
         if rel is not None:
             yield f"demos.{name}", rel
+    if config.demos.llm.enabled:  # the answers' cache folder stays in the study
+        yield "demos.llm.cache", config.demos.llm.cache
 
 
 def resolve_in(

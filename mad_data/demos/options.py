@@ -2,15 +2,67 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator, model_validator
 
+from mad_data.core.bounded import BoundedModel
 from mad_data.core.options import OptionsModel
 
 
-class DemosSection(OptionsModel):
+class LlmSection(OptionsModel):
+    """``[demos.llm]``: an OpenAI-compatible chat endpoint that may render a chosen demonstration's
+    Situation and Reasoning in the agent's words and propose its Action. Off by default. Every answer
+    is cached (``cache``) so a rebuild is offline and byte-identical; an answer whose Situation states
+    a fact the unit does not, or that is not the JSON asked for, falls back to the rules with the reason
+    (docs/demonstrations.md)."""
+
+    enabled: bool = Field(default=False, description="ask the model; false: the rules alone")
+    base_url: str | None = Field(
+        default=None,
+        description="the endpoint's base URL (``https://api.openai.com/v1``); ``/chat/completions`` is appended",
+    )
+    model: str | None = Field(default=None, description="the model name sent with every request")
+    api_key_env: str | None = Field(
+        default=None,
+        description=(
+            "the environment variable holding the API key (``OPENAI_API_KEY``), sent as a bearer token; "
+            "none: no key (a local server). The key itself never goes into the config"
+        ),
+    )
+    timeout_s: float = Field(default=60.0, gt=0, le=600, description="seconds to wait for an answer")
+    max_tokens: int = Field(default=400, ge=16, le=16384, description="the longest answer asked for, in tokens")
+    temperature: float = Field(default=0.0, ge=0, le=2, description="sampling temperature (0: the most repeatable)")
+    cache: str = Field(
+        default=".mad-data-cache/llm",
+        description=(
+            "folder of the cached answers, relative to the raw folder (one ``<sha256>.json`` per answer, "
+            "keyed by model + prompt + unit); the first build with the model writes it, later builds read it"
+        ),
+    )
+
+    @field_validator("base_url")
+    @classmethod
+    def _url(cls, value: str | None) -> str | None:
+        if value is not None and not value.startswith(("http://", "https://")):
+            raise ValueError(f"{value!r} is not an http:// or https:// URL")
+        return value
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.enabled:
+            missing = [name for name in ("base_url", "model") if not getattr(self, name)]
+            if missing:
+                raise ValueError(f"{' and '.join(missing)} required when enabled = true")
+        return self
+
+
+class DemosSection(OptionsModel, BoundedModel):
     """``[demos]``: how units become demonstrations and which are chosen."""
+
+    #: ``[demos.llm]`` at its defaults (off) stays out of the stage digest: adding the backend
+    #: reruns no earlier build's demonstrations stage
+    limit_fields: ClassVar[tuple[str, ...]] = ("llm",)
 
     k_cautious: int = Field(
         default=4,
@@ -138,6 +190,8 @@ class DemosSection(OptionsModel):
     situation_sentences: int = Field(
         default=1, ge=0, le=5, description="at most this many sentences of circumstances open the Situation"
     )
+
+    llm: LlmSection = Field(default=LlmSection(), description="the optional model backend, see ``[demos.llm]``")
 
     def k(self, style: str) -> int:
         return self.k_cautious if style == "cautious" else self.k_risky

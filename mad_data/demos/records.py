@@ -56,6 +56,18 @@ def prompt_json(unit: MemoryUnit) -> str:
     )
 
 
+class LlmProvenance(BaseModel):
+    """``[demos.llm]``: which model was asked, with which prompt, and whether its answer was used."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    model: str
+    prompt_sha256: str = Field(description="sha256 of the instructions sent (mad_data/demos/llm.py)")
+    answer: str = Field(description="the cache key of the answer: sha256 of model + prompt + unit")
+    fallback: str | None = Field(default=None, description="why the answer was not used (the rules' rendering is)")
+    rules_action: str | None = Field(default=None, description="the rules' Action, where the model proposed another")
+
+
 class DemoProvenance(Provenance):
     """Where a demonstration came from: file, sheet and cell or line, character span, driver,
     condition, and what curation did."""
@@ -70,6 +82,7 @@ class DemoProvenance(Provenance):
     zh_span_start: int | None = None
     zh_span_end: int | None = None
     curation: str | None = Field(default=None, description="pinned / rewritten by the curation file, with its line")
+    llm: LlmProvenance | None = Field(default=None, description="demos.llm: the model that rendered it, or why not")
 
 
 class Demonstration(PromptUnit):

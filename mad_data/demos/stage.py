@@ -151,6 +151,10 @@ def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: t
         resolve_in(raw, demos.curation, _config_file(raw), "demos.curation")
         curation = read_curation(raw / demos.curation, {u.unit_id for u in units}, source=demos.curation)
     selection = select_demonstrations(units, labels, demos, curation)
+    if demos.llm.enabled:  # issue 22.6: a model may render the chosen demonstrations (demos/llm.py)
+        from mad_data.demos.llm import llm_selection
+
+        selection = llm_selection(selection, demos, raw)
     write_outputs(
         selection,
         tmp,
