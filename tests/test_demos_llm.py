@@ -400,3 +400,36 @@ def test_the_agreement_benchmark_runs_against_any_endpoint(server, tmp_path):
     assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
         "error: --base-url: 'ftp://x' is not an http:// or https:// URL"
     ]
+
+
+def test_a_config_error_is_one_line_exit_2(tmp_path):
+    from conftest import cli_runner
+    from mad_data.cli import app
+
+    raw, _ = _study(tmp_path)
+    with open(raw / "mad-data.toml", "a", encoding="utf-8") as file:
+        file.write('\n[demos.llm]\nenabled = true\nmodel = "m"\n')
+    line = len((raw / "mad-data.toml").read_text(encoding="utf-8").splitlines()) - 2
+    result = cli_runner().invoke(app, ["validate", str(raw)])
+    assert result.exit_code == 2
+    assert result.stderr.splitlines() == [
+        f"error: {raw / 'mad-data.toml'}:{line}: demos.llm: base_url required when enabled = true"
+    ]
+
+
+def test_an_unset_key_stops_the_stage_before_any_prompt_file(server, tmp_path, monkeypatch):
+    raw, work = _study(tmp_path)
+    monkeypatch.delenv("MAD_DATA_NO_SUCH_KEY", raising=False)
+    overrides = (
+        ("demos.llm.enabled", True),
+        ("demos.llm.base_url", server.url),
+        ("demos.llm.model", "m"),
+        ("demos.llm.api_key_env", "MAD_DATA_NO_SUCH_KEY"),
+    )
+    with pytest.raises(ConfigError) as error:
+        stage_demonstrations(str(raw), str(work), str(tmp_path / "out"), overrides)
+    assert str(error.value) == (
+        f"{raw / 'mad-data.toml'}: demos.llm.api_key_env: environment variable MAD_DATA_NO_SUCH_KEY is not set"
+        " (it holds the endpoint's API key)"
+    )
+    assert not (tmp_path / "out" / "prompts").exists() and server.requests == []
