@@ -240,9 +240,12 @@ def prompts(
         False, "--extract", help="print the demonstrations already in the file (and what was repaired)"
     ),
     force: bool = typer.Option(False, "--force", help="replace --out if it exists"),
+    allow_fewer: bool = typer.Option(
+        False, "--allow-fewer", help="inject fewer demonstrations than the template holds (never none)"
+    ),
 ) -> None:
     """Inject demonstrations into a framework prompt file, replacing only its demonstration block."""
-    raise typer.Exit(prompts_cli(template, style, demos, out, extract, force=force))
+    raise typer.Exit(prompts_cli(template, style, demos, out, extract, force=force, allow_fewer=allow_fewer))
 
 
 def prompts_cli(
@@ -254,6 +257,7 @@ def prompts_cli(
     processed: Path = Path("processed"),
     *,
     force: bool = False,
+    allow_fewer: bool = False,
 ) -> int:
     """``mad-data prompts``: the injected (or, with ``extract``, the extracted) prompt file to
     ``out`` (default: standard output); warnings on standard error; 0, or 2 on bad input."""
@@ -265,7 +269,7 @@ def prompts_cli(
 
             inputs = {"template": Path(template), "demonstrations file": Path(demos) if demos else None}
             check_out_file(Path(out), inputs, force, "prompt file")
-        data, warnings = prompt_file_bytes(template, style, demos, extract, processed)
+        data, warnings = prompt_file_bytes(template, style, demos, extract, processed, allow_fewer)
         for warning in warnings:
             print(f"warning: {warning}", file=sys.stderr)
         if out is None:

@@ -23,7 +23,6 @@ from mad_data.demos.options import DemosSection
 from mad_data.demos.prompts import extract
 from mad_data.demos.records import Demonstration
 from mad_data.demos.selection import select_demonstrations
-from mad_data.demos.situation import situation_problem
 from mad_data.demos.stage import OUTPUTS, demonstration_inputs, stage_demonstrations, write_outputs
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews, read_xlsx
@@ -269,8 +268,8 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
     assert [(d.rank, d.driver_id, d.condition, d.action.value) for d in risky] == [
         (1, "D17", "turning", "maintain_speed"),
         (2, "D17", "entering_main_road", "speed_up"),
-        (3, "D03", "steady_straight", "maintain_speed"),
-        (4, "D17", "straight_accelerating", "speed_up"),
+        (3, "D17", "steady_straight", "maintain_speed"),
+        (4, "D11", "straight_accelerating", "speed_up"),
     ]
     cautious = first.demonstrations["cautious"]
     assert [d.condition for d in cautious] == [
@@ -281,7 +280,7 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
     ]
     assert all(d.driver_id in ("D08", "D20") and d.style_score < 0 for d in cautious)
     assert all(d.style_score > 0 and d.chosen_by == "automatic" for d in risky)
-    assert risky[0].selection.startswith("k=4; per_condition=round_robin; min_confidence=0.5; style_cue=toward")
+    assert risky[0].selection.startswith("k=4; per_condition=round_robin; min_confidence=0.5; style_cue=not_against")
 
 
 def test_selection_options(sample_units):
@@ -298,7 +297,12 @@ def test_selection_options(sample_units):
     only = select_demonstrations(sample_units, SAMPLE_LABELS, DemosSection(conditions=("u_turn",), k_cautious=2))
     assert {d.condition for d in only.demonstrations["cautious"]} == {"u_turn"}
     none = select_demonstrations(sample_units, SAMPLE_LABELS, DemosSection(k_cautious=50))
-    assert any("only" in w and "cautious" in w for w in none.warnings)
+    assert none.shortfall["cautious"].startswith(
+        "demonstrations: demos.k_cautious = 50 but the cautious drivers' units give 24 [D08: 12 acceptable of 19 "
+        "(4 unmapped, 2 wrong style, 1 facts cannot be stated); D20: 12 acceptable of 19"
+    )
+    assert none.shortfall["cautious"] in none.warnings and "risky" not in none.shortfall
+    assert {d.provenance.shortfall for d in none.demonstrations["cautious"]} == {none.shortfall["cautious"]}
     with pytest.raises(InputError, match="unknown condition"):
         select_demonstrations(sample_units, SAMPLE_LABELS, DemosSection(conditions=("parking",)))
 
@@ -498,20 +502,28 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     book = openpyxl.load_workbook(shared("driving-thinking", "driving-thinking.xlsx"), read_only=True)
     for style in ("cautious", "risky"):
         chosen = selection.demonstrations[style]
-        # only units whose text states a situation are chosen: these drivers' habits give six
-        assert len(chosen) == {"cautious": 3, "risky": 3}[style]
+        # ranked, not filtered: these drivers' habits fill k = 4 per style
+        assert len(chosen) == 4
         assert [d.rank for d in chosen] == list(range(1, len(chosen) + 1))
         for d in chosen:
             p = d.provenance
             assert p.sheet == "Bilingual ver." and labels[d.driver_id] == style
             assert book[p.sheet][p.cell].value[p.span_start : p.span_end] == d.text
             assert (d.style_score > 0) if style == "risky" else (d.style_score < 0)
-            assert situation_problem(d.situation, d.reasoning, d.condition_label) is None
     book.close()
     risky = selection.demonstrations["risky"]
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
         ("D06", "E8", "speed_up"),
         ("D17", "G19", "maintain_speed"),
         ("D17", "K19", "lane_changing_left"),
+        ("D17", "I19", "speed_up"),
     ]
+    cautious = selection.demonstrations["cautious"]
+    assert [(d.driver_id, d.provenance.cell) for d in cautious] == [
+        ("D08", "C10"),
+        ("D14", "E16"),
+        ("D08", "O10"),
+        ("D14", "O16"),
+    ]
+    assert selection.shortfall == {}
     assert risky[0].situation == "Entering the main road: If the following vehicle is fast"

@@ -95,11 +95,18 @@ def spreadsheet_build(tmp_path_factory) -> Path:
     return out
 
 
-def test_the_spreadsheet_build_states_every_situation(spreadsheet_build):
+def test_the_spreadsheet_build_states_situations_first(spreadsheet_build):
+    """Candidates are ranked, not filtered (issue 22): a Situation that states nothing beyond its
+    condition is chosen only once the style's candidates that state one are used up."""
     prompts = sorted((spreadsheet_build / "prompts").glob("*.txt"))
     assert len(prompts) == 6
-    assert _demonstration_count(spreadsheet_build / "prompts") >= 4
-    assert [p for path in prompts for p in _problems(path)] == []
+    assert _demonstration_count(spreadsheet_build / "prompts") == 8
+    units = pd.read_parquet(spreadsheet_build / "demonstrations" / "units.parquet")
+    for style in ("cautious", "risky"):
+        mine = units[(units["driver_label"] == style) & units["candidate_rank"].notna()]
+        stated = int((~mine["flags"].fillna("").str.contains("situation:")).sum())
+        problems = _problems(spreadsheet_build / "prompts" / f"demonstration_{style}.txt")
+        assert len(problems) <= max(0, 4 - stated), (style, problems)
 
 
 def test_the_spreadsheet_s_condition_plus_first_sentence_is_no_longer_a_situation(spreadsheet_build):

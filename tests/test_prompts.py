@@ -11,6 +11,7 @@ from conftest import shared
 from mad_data.cli import prompts_cli
 from mad_data.core.errors import InputError
 from mad_data.core.records import MemoryUnit
+from mad_data.demos.answers import example_answers
 from mad_data.demos.prompts import (
     builtin_template,
     extract,
@@ -187,7 +188,10 @@ def test_render_from_the_project_templates():
             assert headers == [f"[PART {n}]" for n in range(1, 6)]
         bare = render(kind, "not-aligned", UNITS)
         assert extract(bare) == [] and "[PART 5]" not in bare and "[PART 4]" in bare
-        assert bare == inject(render(kind, "cautious", UNITS), [], "not-aligned").replace(
+        aligned = render(kind, "cautious", UNITS)
+        for own, neutral in zip(example_answers("cautious", UNITS), example_answers("not-aligned", UNITS)):
+            aligned = aligned.replace(own, neutral)  # the not-aligned coach's answers are of no style
+        assert bare == inject(aligned, [], "not-aligned").replace(
             "Judge whether the PREVIOUS DRIVING BEHAVIORS agree with the good examples in CRITERIA: 'Good' or 'Bad'.",
             "Judge the PREVIOUS DRIVING BEHAVIORS as 'Good' or 'Bad'.",
         ).replace(

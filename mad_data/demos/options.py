@@ -39,14 +39,28 @@ class DemosSection(OptionsModel):
         default=None, ge=1, description="at most this many demonstrations per driver and style; none: no limit"
     )
     min_confidence: float = Field(
-        default=0.5, ge=0, le=1, description="units whose action confidence is below this are not chosen automatically"
+        default=0.5,
+        ge=0,
+        le=1,
+        description=(
+            "a unit whose action confidence is below this stays a candidate, flagged, ranked after the units"
+            " without a flag"
+        ),
     )
     style_cue: Literal["toward", "not_against", "any"] = Field(
-        default="toward",
+        default="not_against",
         description=(
-            "which style-cue scores may be chosen automatically: ``toward``: only units whose score points "
-            "to the style (> 0 for risky, < 0 for cautious: a risky driver's careful or neutral moment is "
-            "not a risky demonstration); ``not_against``: also neutral ones (score 0); ``any``"
+            "which style-cue scores are of the style (the others are out): ``not_against``: all but those"
+            " pointing to the other style (a neutral one is a candidate flagged ``no style cue``);"
+            " ``toward``: only scores pointing to the style (> 0 for risky, < 0 for cautious); ``any``"
+        ),
+    )
+    allow_fewer: bool = Field(
+        default=False,
+        description=(
+            "when the labelled drivers' units hold fewer acceptable candidates than ``k_<style>``: false: the"
+            " build stops naming the drivers and what is missing; true: it writes the shorter prompts, with"
+            " the warning in each demonstration's ``provenance.shortfall``"
         ),
     )
     sheets: tuple[str, ...] = Field(

@@ -34,6 +34,7 @@ from pathlib import Path
 from mad_data.core.errors import InputError
 from mad_data.core.files import MAX_JSON_DEPTH, json_depth
 from mad_data.core.records import Action, MemoryUnit
+from mad_data.demos.answers import example_answers
 
 STYLES = ("cautious", "risky", "not-aligned")
 KINDS = ("driver", "coach")
@@ -373,14 +374,23 @@ def render(
 ) -> str:
     """A driver or coach prompt for ``style`` from a template (the built-in one by default): the
     template's ``{{demonstrations}}`` / ``{{good_examples}}`` line becomes the demonstration
-    lines; ``{{evaluation_rule}}`` and ``{{guideline_rule}}`` take the aligned or not-aligned
+    lines; a ``{{example_answers}}`` line the coach's two example answers, drawn from the
+    style's demonstrations (:mod:`mad_data.demos.answers`); ``{{evaluation_rule}}`` and ``{{guideline_rule}}`` take the aligned or not-aligned
     wording; for ``not-aligned`` the demonstration section is left out and the sections renumbered."""
     text = builtin_template(kind) if template is None else template
     aligned = "not-aligned" if style == "not-aligned" else "aligned"
     for name, wording in _RULES.items():
         text = text.replace("{{" + name + "}}", wording[aligned])
     placeholder = PLACEHOLDERS[kind]
-    kept = [line for line in text.splitlines(keepends=True) if line.strip() != placeholder]
+    kept = []
+    for line in text.splitlines(keepends=True):
+        if line.strip() == "{{example_answers}}":  # the coach's example answers, of its own style
+            ending = line[len(line.rstrip("\r\n")) :]
+            kept += [answer + (ending or "\n") for answer in example_answers(style, units)]
+            if not ending:
+                kept[-1] = kept[-1].rstrip("\n")
+        elif line.strip() != placeholder:
+            kept.append(line)
     text = "".join(kept)
     left = re.search(r"\{\{[a-z_]+\}\}", text)
     if left:
@@ -425,13 +435,16 @@ def prompt_file_bytes(
     demos: Path | None = None,
     extract: bool = False,
     processed: Path = Path("processed"),
+    allow_fewer: bool = False,
 ) -> tuple[bytes, list[str]]:
     """What ``mad-data prompts`` writes, and its warnings.
 
     Inject the demonstrations of ``demos`` (default ``processed/demonstrations/<style>.jsonl``) into
     the prompt file ``template``; with ``extract``, the demonstrations ``template`` holds, as JSONL
     (``style`` is not needed then), with a warning per repair (``<file>:<line>: repaired: …``).
-    Bad input raises InputError."""
+    A demonstrations file with fewer units than the template holds is refused unless
+    ``allow_fewer``, and an empty one always (it would delete the template's own). Bad input
+    raises InputError."""
     from mad_data.demos.loader import load_demonstrations
 
     template = Path(template)
@@ -444,15 +457,18 @@ def prompt_file_bytes(
         raise InputError(None, f"--style is required to inject; one of {list(STYLES)}", field="--style")
     if style not in STYLES:
         raise InputError(None, f"unknown style {style!r}; expected one of {list(STYLES)}", field="--style")
-    units = (
-        []
-        if style == "not-aligned"
-        else list(
-            load_demonstrations(
-                style, demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"
-            )
+    if style == "not-aligned":
+        return inject(text, [], style, str(template)).encode("utf-8"), []
+    source = demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"
+    units = list(load_demonstrations(style, source))
+    held = len(extract_demonstrations(text, str(template)))
+    if not units and held:
+        raise InputError(source, f"no demonstrations; injecting none would delete the {held} of {template}")
+    if len(units) < held and not allow_fewer:
+        raise InputError(
+            source,
+            f"{len(units)} demonstration(s), fewer than the {held} of {template}; give --allow-fewer to inject them",
         )
-    )
     return inject(text, units, style, str(template)).encode("utf-8"), []
 
 

@@ -70,6 +70,10 @@ class DemoProvenance(Provenance):
     zh_span_start: int | None = None
     zh_span_end: int | None = None
     curation: str | None = Field(default=None, description="pinned / rewritten by the curation file, with its line")
+    shortfall: str | None = Field(
+        default=None,
+        description="demos.allow_fewer: this style got fewer than demos.k_<style>; which drivers, and what was missing",
+    )
 
 
 class Demonstration(PromptUnit):

@@ -13,38 +13,12 @@ from mad_data.demos.curation import Curation, apply_rewrites
 from mad_data.demos.injection import instruction_warnings
 from mad_data.demos.lexicon import STYLES, UNMAPPED
 from mad_data.demos.options import DemosSection
+from mad_data.demos.ranking import Ranked, assess, out_of_scope
 from mad_data.demos.records import Demonstration, DemoProvenance, ScoredUnit
+from mad_data.demos.review import shortfall
 from mad_data.demos.structure import condition_label, structure
 from mad_data.interviews.conditions import KEYS
 from mad_data.interviews.model import InterviewUnit
-
-
-def _eligible(scored: ScoredUnit, style: str, options: DemosSection) -> str | None:
-    """Why a unit of a ``style`` driver cannot be chosen automatically, or None."""
-    unit = scored.unit
-    if unit.sheet is not None and unit.sheet not in options.sheets:
-        return f"sheet {unit.sheet!r} is not in demos.sheets"
-    if unit.condition is None:
-        return "no driving condition"
-    if options.conditions and unit.condition not in options.conditions:
-        return "condition not in demos.conditions"
-    if (unit.text_en if options.language == "en" else unit.text_zh) is None:
-        return f"no {options.language} text"
-    if scored.action == UNMAPPED:
-        return f"unmapped: {scored.unmapped_reason}"
-    if scored.situation_problem:
-        return f"no stated situation: {scored.situation_problem}"
-    if scored.action_confidence < options.min_confidence:
-        return f"confidence {scored.action_confidence:.3f} < demos.min_confidence {options.min_confidence}"
-    toward = scored.style_score if style == "risky" else -scored.style_score
-    if (options.style_cue == "toward" and toward <= 0) or (options.style_cue == "not_against" and toward < 0):
-        return f"style-cue score {scored.style_score:+.3f} does not point to {style} (demos.style_cue = {options.style_cue})"
-    return None
-
-
-def _rank_key(scored: ScoredUnit, style: str):
-    direction = scored.style_score if style == "risky" else -scored.style_score
-    return (-direction, -scored.action_confidence, scored.unit.unit_id)
 
 
 def selection_summary(options: DemosSection, style: str) -> str:
@@ -73,6 +47,8 @@ class Selection:
     scored: list[ScoredUnit]  # every unit, rewrites applied
     notes: dict[str, str]  # unit_id -> why (not) chosen
     warnings: list[str]
+    ranked: dict[str, list[Ranked]] = field(default_factory=dict)  # per style: its drivers' units judged, best first
+    shortfall: dict[str, str] = field(default_factory=dict)  # per style with fewer than k: which drivers, what lacks
 
 
 def _demonstration(
@@ -176,50 +152,58 @@ def _pin(picks: _Picks, by_id: dict[str, ScoredUnit], curation: Curation) -> Non
         picks.add(target, "pinned", note, f"{picks.style}: pinned")
 
 
-def _candidates(picks: _Picks, scored: list[ScoredUnit], curation: Curation | None) -> list[ScoredUnit]:
-    """The units of this style's drivers that may be chosen automatically, best first; why each
-    other one may not goes into the notes."""
+def _candidates(picks: _Picks, scored: list[ScoredUnit], curation: Curation | None) -> list[Ranked]:
+    """Every in-scope unit of this style's drivers, judged as a candidate: the acceptable ones best
+    first, then the ones that are out; why each is out goes into the notes."""
     style = picks.style
-    candidates = []
+    judged = []
     for s in scored:
-        if s.driver_label != style or s.unit.unit_id in picks.taken:
+        if s.driver_label != style:
+            continue
+        scope = out_of_scope(s, picks.options)
+        if scope:
+            picks.notes.setdefault(s.unit.unit_id, scope)
             continue
         if curation is not None and s.unit.unit_id in curation.drops:
-            picks.notes[s.unit.unit_id] = f"dropped ({curation.source}:{curation.drops[s.unit.unit_id][1]})"
+            why = f"dropped ({curation.source}:{curation.drops[s.unit.unit_id][1]})"
+            judged.append(Ranked(s, style, why))
+            picks.notes[s.unit.unit_id] = why
             continue
-        why = _eligible(s, style, picks.options)
-        if why:
-            picks.notes.setdefault(s.unit.unit_id, why)
-            continue
-        candidates.append(s)
-    candidates.sort(key=lambda s: _rank_key(s, style))
-    return candidates
+        ranked = assess(s, style, picks.options)
+        if ranked.out and s.unit.unit_id not in picks.taken:
+            picks.notes.setdefault(s.unit.unit_id, ranked.out)
+        judged.append(ranked)
+    judged.sort(key=lambda r: (r.out is not None, r.key))
+    return judged
 
 
-def _take_best(picks: _Picks, candidates: list[ScoredUnit]) -> None:
-    for s in candidates:
+def _take_best(picks: _Picks, candidates: list[Ranked]) -> None:
+    for r in candidates:
         if picks.full():
             break
-        if picks.allowed(s):
-            picks.take(s)
+        if picks.allowed(r.scored):
+            picks.take(r.scored)
 
 
-def _take_round_robin(picks: _Picks, candidates: list[ScoredUnit]) -> None:
-    """The best allowed unit of each condition in turn, conditions in interview order, so the
-    demonstrations cover different situations."""
+def _take_round_robin(picks: _Picks, candidates: list[Ranked]) -> None:
+    """Tier by tier (:attr:`~mad_data.demos.ranking.Ranked.tier`: style evidence, then fewer
+    flags), the best allowed unit of each condition in turn,
+    conditions in interview order, so the demonstrations cover different situations without a
+    flagged unit going before a clean one."""
     conditions = picks.options.conditions
     order = [c for c in KEYS if not conditions or c in conditions]
-    queues = {c: [s for s in candidates if s.unit.condition == c] for c in order}
-    while not picks.full() and any(queues.values()):
-        for condition in order:
-            if picks.full():
-                break
-            queue = queues[condition]
-            index = next((i for i, s in enumerate(queue) if picks.allowed(s)), None)
-            if index is None:
-                queue.clear()
-            else:
-                picks.take(queue.pop(index))
+    for tier in sorted({r.tier for r in candidates}):
+        queues = {c: [r for r in candidates if r.scored.unit.condition == c and r.tier == tier] for c in order}
+        while not picks.full() and any(queues.values()):
+            for condition in order:
+                if picks.full():
+                    break
+                queue = queues[condition]
+                index = next((i for i, r in enumerate(queue) if picks.allowed(r.scored)), None)
+                if index is None:
+                    queue.clear()
+                else:
+                    picks.take(queue.pop(index).scored)
 
 
 def _choose(
@@ -230,8 +214,9 @@ def _choose(
     curation: Curation | None,
     notes: dict[str, str],
     warnings: list[str],
-) -> list[Demonstration]:
-    """The demonstrations of one style: the pins first, then the automatic choice."""
+) -> tuple[list[Demonstration], list[Ranked]]:
+    """The demonstrations of one style (the pins first, then the best candidates) and every
+    candidate judged, in rank order."""
     k = options.k(style)
     picks = _Picks(style, options, notes)
     if curation is not None:
@@ -240,16 +225,18 @@ def _choose(
         warnings.append(
             f"demonstrations: {len(picks.picked)} {style} units pinned, more than demos.k_{style} = {k}; all pins kept"
         )
-    candidates = _candidates(picks, scored, curation)
+    judged = _candidates(picks, scored, curation)
+    acceptable = [r for r in judged if r.out is None and r.scored.unit.unit_id not in picks.taken]
     if options.per_condition == "best":
-        _take_best(picks, candidates)
+        _take_best(picks, acceptable)
     else:
-        _take_round_robin(picks, candidates)
-    for s in candidates:
-        notes.setdefault(s.unit.unit_id, f"{style}: candidate, not chosen")
-    if len(picks.picked) < k:
-        warnings.append(f"demonstrations: only {len(picks.picked)} {style} unit(s) qualify, demos.k_{style} = {k}")
-    return picks.picked
+        _take_round_robin(picks, acceptable)
+    for r in acceptable:
+        flags = f" ({'; '.join(r.flags)})" if r.flags else ""
+        notes.setdefault(r.scored.unit.unit_id, f"{style}: candidate, not chosen{flags}")
+    seen = {r.scored.unit.unit_id for r in judged}
+    judged += [Ranked(by_id[u], style, None, 0.0, ("pinned",)) for u in picks.taken if u not in seen]
+    return picks.picked, judged
 
 
 def select_demonstrations(
@@ -261,7 +248,9 @@ def select_demonstrations(
     """Structure and score every unit, then choose k demonstrations per style.
 
     ``labels`` maps driver id → ``risky`` / ``cautious`` / ``unlabelled``. Deterministic: the
-    ranking is by style-cue score (towards the style), then confidence, then unit id."""
+    candidates are ranked by :mod:`mad_data.demos.ranking` (flags, quality, unit id). A style
+    that gets fewer than k is in ``shortfall`` (and the warnings), and every demonstration of it
+    carries the line in ``provenance.shortfall``."""
     options = options or DemosSection()
     warnings: list[str] = []
     unknown = [c for c in options.conditions if c not in KEYS]
@@ -274,9 +263,22 @@ def select_demonstrations(
     if len(by_id) != len(scored):
         raise InputError(None, "two interview units share an id; are two files named alike?")
     notes: dict[str, str] = {}
-    chosen = {style: _choose(style, scored, by_id, options, curation, notes, warnings) for style in STYLES}
+    chosen, ranked, short = {}, {}, {}
+    for style in STYLES:
+        chosen[style], ranked[style] = _choose(style, scored, by_id, options, curation, notes, warnings)
+        drivers = [d for d, label in labels.items() if label == style]
+        line = shortfall(style, options.k(style), len(chosen[style]), ranked[style], drivers)
+        if line:
+            short[style] = line
+            warnings.append(line)
+            chosen[style] = [_short(d, line) for d in chosen[style]]
     warnings += instruction_warnings(chosen)  # words an interview carries to the agent as orders
-    return Selection(chosen, scored, notes, warnings)
+    return Selection(chosen, scored, notes, warnings, ranked, short)
+
+
+def _short(demonstration: Demonstration, line: str) -> Demonstration:
+    provenance = demonstration.provenance.model_copy(update={"shortfall": line})
+    return demonstration.model_copy(update={"provenance": provenance})
 
 
 UNIT_COLUMNS = (
@@ -321,14 +323,24 @@ UNIT_COLUMNS = (
     "style_cues",
     "curation",
     "selection",
+    "candidate_rank",
+    "quality",
+    "flags",
 )
 
 
 def units_rows(selection: Selection) -> list[dict]:
     """The rows of units.parquet, in unit order (source, then sheet/cell or line order as read)."""
+    judged: dict[str, tuple[int | None, Ranked]] = {}
+    for style, ranked in selection.ranked.items():
+        acceptable = [r for r in ranked if r.out is None]
+        for r in ranked:
+            rank = acceptable.index(r) + 1 if r.out is None else None
+            judged.setdefault(r.scored.unit.unit_id, (rank, r))
     rows = []
     for s in selection.scored:
         u = s.unit
+        rank, ranked = judged.get(u.unit_id, (None, None))
         rows.append(
             {
                 "unit_id": u.unit_id,
@@ -372,6 +384,9 @@ def units_rows(selection: Selection) -> list[dict]:
                 "style_cues": " | ".join(s.style_cues),
                 "curation": s.curation,
                 "selection": selection.notes.get(u.unit_id, ""),
+                "candidate_rank": rank,
+                "quality": ranked.quality if ranked is not None and ranked.out is None else None,
+                "flags": " | ".join(ranked.flags) if ranked is not None else None,
             }
         )
     return rows

@@ -7,7 +7,11 @@ of ``interviews.folder``; writes, into the stage's temporary folder:
 ``demonstrations/cautious.jsonl``, ``demonstrations/risky.jsonl``
     the chosen demonstrations, one :class:`~mad_data.demos.Demonstration` per line, in prompt order
 ``demonstrations/units.parquet``
-    every unit read, structured and scored, with why it was or was not chosen
+    every unit read, structured and scored, with why it was or was not chosen, its rank among its
+    style's candidates, quality and flags
+``demonstrations/review_{cautious,risky}.csv``
+    per style, its drivers' units as ranked, with flags and the curation lines that would pin,
+    rewrite or exclude each (:mod:`mad_data.demos.review`)
 ``prompts/demonstration_{cautious,risky,not-aligned}.txt``, ``prompts/feedback_{…}.txt``
     driver and coach prompts rendered from the templates with those demonstrations
 """
@@ -22,24 +26,37 @@ from mad_data.core.writers import write_parquet
 from mad_data.demos.curation import read_curation
 from mad_data.demos.options import DemosSection, demos_options
 from mad_data.demos.prompts import render
+from mad_data.demos.review import review_csv, review_rows
 from mad_data.demos.selection import UNIT_COLUMNS, Selection, select_demonstrations, units_rows
 from mad_data.interviews import interview_files, interview_options, read_interviews
 
 __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
 
 PROMPT_STYLES = ("cautious", "risky", "not-aligned")
-#: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly)
-REVISION = "2"
+#: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly;
+#: 3: candidates ranked instead of filtered, k per style or a stop, review files, coach answers of the style)
+REVISION = "3"
 
 OUTPUTS: tuple[str, ...] = (
     "demonstrations/cautious.jsonl",
     "demonstrations/risky.jsonl",
     "demonstrations/units.parquet",
+    "demonstrations/review_cautious.csv",
+    "demonstrations/review_risky.csv",
     *(f"prompts/demonstration_{s}.txt" for s in PROMPT_STYLES),
     *(f"prompts/feedback_{s}.txt" for s in PROMPT_STYLES),
 )
-_INT_COLUMNS = ("line", "span_start", "span_end", "zh_line", "zh_span_start", "zh_span_end", "index")
-_FLOAT_COLUMNS = ("action_confidence", "style_score", "risky_cues", "cautious_cues")
+_INT_COLUMNS = (
+    "line",
+    "span_start",
+    "span_end",
+    "zh_line",
+    "zh_span_start",
+    "zh_span_end",
+    "index",
+    "candidate_rank",
+)
+_FLOAT_COLUMNS = ("action_confidence", "style_score", "risky_cues", "cautious_cues", "quality")
 
 
 def _config_file(raw: Path) -> Path:
@@ -118,6 +135,11 @@ def write_outputs(
     path = out / "demonstrations" / "units.parquet"
     write_parquet(units_frame(selection), path)
     written.append(path)
+    for style in ("cautious", "risky"):
+        path = out / "demonstrations" / f"review_{style}.csv"
+        rows = review_rows(selection.ranked.get(style, []), selection.demonstrations[style])
+        path.write_text(review_csv(rows), encoding="utf-8", newline="")
+        written.append(path)
     (out / "prompts").mkdir(parents=True, exist_ok=True)
     for style in PROMPT_STYLES:
         units = selection.demonstrations.get(style, [])
@@ -151,6 +173,10 @@ def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: t
         resolve_in(raw, demos.curation, _config_file(raw), "demos.curation")
         curation = read_curation(raw / demos.curation, {u.unit_id for u in units}, source=demos.curation)
     selection = select_demonstrations(units, labels, demos, curation)
+    if selection.shortfall and not demos.allow_fewer:  # no prompt file written short
+        lines = [line.removeprefix("demonstrations: ") for line in selection.shortfall.values()]
+        config_file = _config_file(raw)
+        raise InputError(config_file if config_file.is_file() else None, "; and ".join(lines))
     write_outputs(
         selection,
         tmp,
