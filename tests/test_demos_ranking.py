@@ -210,3 +210,10 @@ def test_prompts_refuses_fewer_demonstrations_than_the_template_holds(tmp_path, 
             f"error: {empty}: no demonstrations; injecting none would delete the 4 of {template}\n"
         )
     assert len(extract(template.read_text(encoding="utf-8"))) == 4
+
+
+def test_the_report_shows_the_review(built):
+    index = (built / "report" / "index.md").read_text(encoding="utf-8")
+    for style in ("risky", "cautious"):
+        assert f"Review ({style}): " in index and f"`demonstrations/review_{style}.csv` holds every one" in index
+    assert _review(built, "risky")[0]["exclude"].replace("|", "\\|") in index

@@ -241,6 +241,16 @@ def croissant(
             "demonstrations/units.parquet",
             "every decision unit read from the interviews, structured and scored, with why it was or was not chosen",
         )
+    reviews = [f for f in files if f.startswith("demonstrations/review_") and f.endswith(".csv")]
+    if reviews:
+        distribution.file_set(
+            "review-files",
+            "demonstrations/review_*.csv",
+            "text/csv",
+            "per style, its drivers' units as ranked, with flags and the curation lines that would pin, rewrite or "
+            "exclude each",
+            reviews,
+        )
     prompts = [f for f in files if f.startswith("prompts/") and f.endswith(".txt")]
     if prompts:
         distribution.file_set(

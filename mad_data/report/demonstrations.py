@@ -74,11 +74,59 @@ def _units(processed: Path, inputs: Inputs) -> dict | None:
     return out
 
 
+REVIEW_SHOWN = 12  # rows per style in the report; the CSV holds them all
+
+
+def _review(processed: Path, inputs: Inputs) -> dict[str, list[dict]]:
+    """The review files (``demonstrations/review_<style>.csv``) that exist, row by row."""
+    import csv
+
+    found = {}
+    for path in sorted((processed / "demonstrations").glob("review_*.csv")):
+        with open(path, encoding="utf-8", newline="") as handle:
+            found[path.stem.removeprefix("review_")] = list(csv.DictReader(handle))
+        inputs.note("processed", processed, path)
+    return found
+
+
+def _review_tables(section: Section, review: dict[str, list[dict]]) -> None:
+    for style, rows in review.items():
+        shown = [r for r in rows if r.get("status") != "out"][:REVIEW_SHOWN]
+        section.add(
+            Paragraph(
+                f"Review ({style}): {sum(r.get('status') != 'out' for r in rows)} acceptable candidates, "
+                f"{sum(r.get('status') == 'out' for r in rows)} out; the best {len(shown)} below. "
+                f"`demonstrations/review_{style}.csv` holds every one with the curation line that would pin, "
+                "rewrite or exclude it: copy the line into the curation file (demos.curation) and rebuild."
+            )
+        )
+        section.add(
+            Table(
+                f"demonstrations_review_{style}",
+                f"Ranked {style} candidates: status, quality, flags, and the curation line that would exclude each.",
+                [
+                    Column("rank", "rank", "text"),
+                    Column("status", "status", "text"),
+                    Column("unit_id", "unit", "text"),
+                    Column("action", "action", "text"),
+                    Column("quality", "quality", "text"),
+                    Column("flags", "flags", "text"),
+                    Column("exclude", "curation line (exclude)", "text"),
+                ],
+                [
+                    [r.get(k, "") for k in ("rank", "status", "unit_id", "action", "quality", "flags", "exclude")]
+                    for r in shown
+                ],
+            )
+        )
+
+
 def demonstrations_section(
     processed: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int
 ) -> Section:
     records = read_demonstrations(processed, inputs)
     units = _units(processed, inputs)
+    review = _review(processed, inputs)
     section = Section("demonstrations", "Demonstrations")
     styles = sorted({r["style"] for r in records})
     per_style = {s: sum(r["style"] == s for r in records) for s in styles}
@@ -101,6 +149,10 @@ def demonstrations_section(
         "per_action": counts,
         "per_condition": conditions,
         "units": units,
+        "review": {
+            s: {"acceptable": sum(r.get("status") != "out" for r in rows), "rows": len(rows)}
+            for s, rows in review.items()
+        },
     }
     if records:
         actions = ACTIONS + sorted({r["action"] for r in records} - set(ACTIONS))
@@ -170,4 +222,5 @@ def demonstrations_section(
                 [[a, *[units["by_label_action"][lab].get(a, 0) for lab in labels]] for a in found],
             )
         )
+    _review_tables(section, review)
     return section
