@@ -23,6 +23,10 @@ def hand_labelled(study):
         "driver_id,group,can_log,label\nD01,ordinary,,risky\nD02,ordinary,,cautious\nD03,ordinary,,\n",
         encoding="utf-8",
     )
+    # the labelled D01 and D02 have no interview here: without allow_fewer the build would stop
+    # (issue 22: no prompt file written short); the card is what these tests are about
+    with open(study / "mad-data.toml", "a", encoding="utf-8") as config:
+        config.write("\n[demos]\nallow_fewer = true\n")
     return study
 
 
