@@ -83,6 +83,10 @@ class DemoProvenance(Provenance):
     zh_span_end: int | None = None
     curation: str | None = Field(default=None, description="pinned / rewritten by the curation file, with its line")
     llm: LlmProvenance | None = Field(default=None, description="demos.llm: the model that rendered it, or why not")
+    shortfall: str | None = Field(
+        default=None,
+        description="demos.allow_fewer: this style got fewer than demos.k_<style>; which drivers, and what was missing",
+    )
 
 
 class Demonstration(PromptUnit):
