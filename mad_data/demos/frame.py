@@ -41,7 +41,8 @@ _VERBS = frozenset(
     "stop slow brake look check signal turn wait accelerate go move change merge keep drive let yield pass press "
     "ease release follow observe watch glance proceed continue overtake return start try make take use give stay "
     "pull steer switch decide see lift put cover hold maintain adjust scan assess judge enter leave approach begin "
-    "reduce speed edge coast rely focus pay judge estimate determine confirm ensure glance".split()
+    "reduce speed edge coast rely focus decelerate tend proceed gauge wait return honk inch merge wish prefer keep "
+    " pay judge estimate determine confirm ensure glance".split()
 )
 #: the driver's body is not the car's: "my foot" → "the driver's foot"
 _BODY = frozenset("foot feet hand hands head eyes eye shoulder shoulders body leg legs arm arms neck".split())

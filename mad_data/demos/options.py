@@ -127,12 +127,15 @@ class DemosSection(OptionsModel):
             "lane_changing_left), when the text has any action cue at all"
         ),
     )
-    frame: Literal["driver", "agent"] = Field(
+    frame: Literal["framework", "driver", "agent"] = Field(
         default="driver",
         description=(
-            "``driver``: Situation and Reasoning in the driver's words (first person); ``agent``: English ones "
-            'rewritten by rule into the framework\'s third-person frame ("the agent car slowed down"), the '
-            "driver's words kept as ``situation_as_said`` / ``reasoning_as_said`` (docs/demonstrations.md)"
+            "``framework``: the Situation rendered by rule in the framework's state vocabulary from facts read "
+            "from the unit, each with its source span, within 30 words, and the Reasoning as whole sentences of "
+            "the driver's motive put for the agent, within 40 (docs/demonstrations.md); ``driver``: both in the "
+            "driver's words (first person); ``agent``: English ones rewritten by rule into the framework's "
+            'third-person frame ("the agent car slowed down"); with ``framework`` and ``agent`` the driver\'s '
+            "words are kept as ``situation_as_said`` / ``reasoning_as_said``"
         ),
     )
     situation_sentences: int = Field(

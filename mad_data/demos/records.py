@@ -30,6 +30,14 @@ class ScoredUnit(BaseModel):
     )
     situation_as_said: str | None = Field(default=None, description="demos.frame = agent: the driver's own Situation")
     reasoning_as_said: str | None = Field(default=None, description="demos.frame = agent: the driver's own Reasoning")
+    facts: tuple[dict, ...] = Field(
+        default=(),
+        description="demos.frame = framework: the facts the Situation states, each with its quote and span in the text",
+    )
+    facts_problem: str | None = Field(
+        default=None,
+        description="demos.frame = framework: why the unit's facts or motive cannot be stated (such a unit is out)",
+    )
     action: str = Field(description="an atomic action or 'unmapped'")
     action_confidence: float
     unmapped_reason: str | None = None
@@ -91,6 +99,9 @@ class Demonstration(PromptUnit):
     )
     reasoning_as_said: str | None = Field(
         default=None, description="demos.frame = agent: the Reasoning in the driver's words, before the rewrite"
+    )
+    facts: tuple[dict, ...] = Field(
+        default=(), description="demos.frame = framework: the facts the Situation states, with their source spans"
     )
     provenance: DemoProvenance
 

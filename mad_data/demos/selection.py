@@ -5,6 +5,7 @@ come first; dropped units are never chosen."""
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -114,6 +115,7 @@ def _demonstration(
         text_zh=unit.text_zh,
         situation_as_said=scored.situation_as_said,
         reasoning_as_said=scored.reasoning_as_said,
+        facts=scored.facts,
         provenance=provenance,
     )
 
@@ -311,6 +313,8 @@ UNIT_COLUMNS = (
     "situation_problem",
     "situation_as_said",
     "reasoning_as_said",
+    "facts",
+    "facts_problem",
     "action",
     "action_confidence",
     "unmapped_reason",
@@ -362,6 +366,8 @@ def units_rows(selection: Selection) -> list[dict]:
                 "situation_problem": s.situation_problem,
                 "situation_as_said": s.situation_as_said,
                 "reasoning_as_said": s.reasoning_as_said,
+                "facts": json.dumps(list(s.facts), ensure_ascii=False) if s.facts else None,
+                "facts_problem": s.facts_problem,
                 "action": s.action,
                 "action_confidence": s.action_confidence,
                 "unmapped_reason": s.unmapped_reason,

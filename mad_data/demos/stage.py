@@ -28,8 +28,8 @@ from mad_data.interviews import interview_files, interview_options, read_intervi
 __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
 
 PROMPT_STYLES = ("cautious", "risky", "not-aligned")
-#: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly)
-REVISION = "2"
+#: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly; 3: facts, facts_problem)
+REVISION = "3"
 
 OUTPUTS: tuple[str, ...] = (
     "demonstrations/cautious.jsonl",

@@ -16,6 +16,7 @@ from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.frame import agent_frame, agent_situation
 from mad_data.demos.options import DemosSection
 from mad_data.demos.records import ScoredUnit
+from mad_data.demos.render import render
 from mad_data.demos.situation import situation_from_question, situation_problem, split_situation
 from mad_data.interviews.conditions import BY_KEY
 from mad_data.interviews.model import InterviewUnit
@@ -72,9 +73,19 @@ def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_l
     label = condition_label(unit.condition, language)
     problem = situation_problem(situation, reasoning, label, language)
     said: tuple[str | None, str | None] = (None, None)
+    facts: tuple[dict, ...] = ()
+    facts_problem = None
     if options.frame == "agent" and language == "en":
         said = (situation, reasoning)
         situation, reasoning = agent_situation(situation, label), agent_frame(reasoning)
+    elif options.frame == "framework" and mapping.action != "unmapped":
+        said = (situation, reasoning)
+        rendered = render(text, language, unit.condition, mapping.action, options)
+        situation, reasoning, facts_problem = rendered.situation, rendered.reasoning, rendered.problem
+        facts = tuple(f.as_record() for f in rendered.facts)
+        if facts_problem:  # nothing rendered to show: the row keeps the driver's words, the unit is out
+            situation, reasoning = said[0], said[1]
+        problem = facts_problem  # the rendered Situation states its facts: the split's verdict no longer applies
     return ScoredUnit(
         unit=unit,
         driver_label=driver_label,
@@ -84,6 +95,8 @@ def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_l
         situation_problem=problem,
         situation_as_said=said[0],
         reasoning_as_said=said[1],
+        facts=facts,
+        facts_problem=facts_problem,
         action=mapping.action,
         action_confidence=mapping.confidence,
         unmapped_reason=mapping.reason,

@@ -1,0 +1,328 @@
+"""A unit's Situation and Reasoning put in the framework's words, by rule.
+
+*Reasoning*: the whole sentence of the unit that states its action (the sentence whose own cues
+map to the unit's action), with the sentence next to it that gives the motive when both fit,
+rewritten for the agent (:func:`mad_data.demos.frame.agent_frame`: "I slow down because …" → "The
+agent car slows down because …"). A sentence is taken whole or not at all: over
+:data:`REASONING_WORDS` words, one of its ``;`` parts that is a sentence of its own may stand
+for it; else the unit is flagged.
+
+*Situation*: "The agent car is <manoeuvre>, <road users>, <light>." from the facts
+(:mod:`mad_data.demos.facts`) of the sentences that belong to the chosen Reasoning: its own
+sentences, and the others that are not another branch (a sentence led by ``if`` / ``when`` /
+``如果`` that the Reasoning does not include states another case). Facts are added in text order
+while the Situation stays within :data:`SITUATION_WORDS` words; a unit that states no fact of the
+scene beyond its manoeuvre is flagged ("facts cannot be stated").
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from mad_data.demos.cues import map_action
+from mad_data.demos.facts import MANOEUVRE, Fact, check_facts, extract_facts
+from mad_data.demos.frame import agent_frame
+from mad_data.demos.options import DemosSection
+from mad_data.demos.situation import strip_filler
+
+SITUATION_WORDS = 30
+REASONING_WORDS = 40
+#: Chinese has no spaces: a Han character counts as half a word
+_HAN = re.compile(r"[\u4e00-\u9fff]")
+_SENTENCE_EN = re.compile(r"[^.!?]+(?:[.!?]+[\"”’']?|$)")
+_SENTENCE_ZH = re.compile(r"[^。！？!?]+(?:[。！？!?]+|$)")
+_PART_EN = re.compile(r"[^;]+(?:;|$)")
+_PART_ZH = re.compile(r"[^；;]+(?:[；;]|$)")
+_BRANCH_EN = re.compile(r"\b(?:if|when|whenever|once|in case|otherwise|unless)\b", re.IGNORECASE)
+_BRANCH_ZH = re.compile(r"如果|要是|假如|若|一旦|万一")
+_MOTIVE_EN = re.compile(
+    r"\b(?:because|since|so that|so as|to ensure|to avoid|to prevent|in order|worried|afraid|fear|otherwise|safe|"
+    r"safer|safety|risk|danger\w*|prevent|to keep|to give|as the|as there|as it|as i)\b",
+    re.IGNORECASE,
+)
+_MOTIVE_ZH = re.compile(r"因为|由于|为了|怕|担心|安全|避免|防止|否则|所以")
+_CONNECTIVE_EN = re.compile(r"^(?:so|and|but|then|also|thus|therefore|hence),?\s+", re.IGNORECASE)
+_CONNECTIVE_ZH = re.compile(r"^(?:所以|然后|而且|但是|并且|就)[，,]?")
+_BROKEN_EN = re.compile(r"^(?:in that case|in such (?:a )?(?:case|situations?)|which|who|whereas|or)\b", re.IGNORECASE)
+_SUBJECT_ZH = re.compile(r"我们|我")
+#: a short heading before the sentence ("Speed habit:", "In situations without traffic signals:")
+_HEADING_EN = re.compile(r"^[^:;,.]{1,45}:\s+(?=\S)")
+_MODAL_LEAD = frozenset("will would can should must may might".split())
+_IMPERATIVE = frozenset(
+    "begin start check look monitor observe keep maintain slow brake accelerate signal yield stop wait watch pay "
+    "ensure make stay follow use avoid drive turn merge change give let try focus reduce press ease proceed "
+    "continue approach glance scan edge".split()
+)
+
+
+def words(text: str) -> int:
+    """Words of a Situation or Reasoning: English words, plus half a word per Han character."""
+    return len(re.findall(r"[A-Za-z0-9][\w'’/.-]*", text)) + (len(_HAN.findall(text)) + 1) // 2
+
+
+@dataclass(frozen=True)
+class Rendered:
+    situation: str
+    reasoning: str
+    facts: tuple[Fact, ...]  # the facts the Situation states, the manoeuvre first
+    problem: str | None  # why the unit's facts or motive cannot be stated, or None
+
+
+def _sentences(text: str, language: str) -> list[tuple[int, int]]:
+    pattern = _SENTENCE_EN if language == "en" else _SENTENCE_ZH
+    spans = []
+    for match in pattern.finditer(text):
+        lead = len(match.group(0)) - len(match.group(0).lstrip())
+        start, end = match.start() + lead, match.end() - (len(match.group(0)) - len(match.group(0).rstrip()))
+        if end > start:
+            spans.append((start, end))
+    return spans
+
+
+def whole_sentence(sentence: str, language: str = "en") -> bool:
+    """Whether ``sentence`` is a whole sentence: it opens as one (a capital, not a connective that
+    needs the text it was cut from), ends as one, and has a subject and verb's worth of words."""
+    sentence = sentence.strip()
+    if language != "en":
+        return len(_HAN.findall(sentence)) >= 4 and sentence.endswith(("。", "！", "？", "!", "?"))
+    if not sentence or not (sentence[0].isupper() or sentence[0].isdigit() or sentence[0] in '"“'):
+        return False
+    if _BROKEN_EN.match(sentence) or not sentence.endswith((".", "!", "?", '."', ".”")):
+        return False
+    return words(sentence) >= 3
+
+
+def _finish(sentence: str, language: str, first: bool) -> str:
+    """A chosen sentence as the agent says it: filler and (for the first) a leading connective
+    dropped, first person rewritten, closed with a full stop."""
+    text = strip_filler(" ".join(sentence.split()) if language == "en" else re.sub(r"\s+", "", sentence), language)
+    if first:
+        text = (_CONNECTIVE_EN if language == "en" else _CONNECTIVE_ZH).sub("", text)
+    text = text.rstrip(";；,，:：").rstrip()
+    if language == "en":
+        text = _HEADING_EN.sub("", text, count=1) if first else text
+        text = text[:1].upper() + text[1:]
+        lead = text.split(" ", 1)[0].lower()
+        if lead in _MODAL_LEAD:  # "Will actively yield": the subject was left unsaid
+            text = "The agent car " + text[:1].lower() + text[1:]
+        elif lead in _IMPERATIVE:  # "Begin by decelerating", "Monitor whether …": what the agent should do
+            text = "The agent car should " + text[:1].lower() + text[1:]
+        text = agent_frame(text)
+        text = text[:1].upper() + text[1:]
+        text = re.sub(r"([;:] )The agent car\b", r"\1the agent car", text)
+        return text if text.endswith((".", "!", "?", '."', ".”")) else text + "."
+    text = _SUBJECT_ZH.sub("智能车", text)
+    return text if text.endswith(("。", "！", "？")) else text + "。"
+
+
+def _acts(sentence: str, language: str, action: str, options: DemosSection, condition: str | None) -> float:
+    english, chinese = (sentence, None) if language == "en" else (None, sentence)
+    mapping = map_action(english, chinese, options, condition)
+    return mapping.confidence if mapping.action == action else 0.0
+
+
+def _pieces(text: str, span: tuple[int, int], language: str) -> list[tuple[int, int]]:
+    """The ``;`` parts of a sentence that are sentences of their own."""
+    pattern = _PART_EN if language == "en" else _PART_ZH
+    found = []
+    for match in pattern.finditer(text, span[0], span[1]):
+        part = match.group(0).strip()
+        if not part:
+            continue
+        start = match.start() + len(match.group(0)) - len(match.group(0).lstrip())
+        candidate = _finish(part, language, True)
+        if (
+            whole_sentence(candidate, language)
+            and not _BROKEN_EN.match(part)
+            and (language != "en" or part[0].isupper() or re.match(r"(?:i|if|when|the)\b", part))
+        ):
+            found.append((start, start + len(part)))
+    return found
+
+
+def render_reasoning(
+    text: str, language: str, action: str, options: DemosSection, condition: str | None
+) -> tuple[str, list[tuple[int, int]], str | None]:
+    """The Reasoning, the spans of the sentences it was made from, and why none could be made."""
+    sentences = _sentences(text, language)
+    units = [(s, [s]) for s in sentences]
+    scored = [(_acts(text[s:e], language, action, options, condition), (s, e)) for s, e in sentences]
+    best = max((c for c, _ in scored), default=0.0)
+    if best <= 0:
+        return "", [], f"no whole sentence states the action {action}"
+    chosen: list[tuple[int, int]] | None = None
+    for confidence, span in sorted(scored, key=lambda x: (-x[0], x[1])):
+        if confidence <= 0:
+            break
+        if words(_finish(text[span[0] : span[1]], language, True)) <= REASONING_WORDS:
+            chosen = [span]
+            break
+        for part in _pieces(text, span, language):
+            if _acts(text[part[0] : part[1]], language, action, options, condition) > 0:
+                if words(_finish(text[part[0] : part[1]], language, True)) <= REASONING_WORDS:
+                    chosen = [part]
+                    break
+        if chosen:
+            break
+    del units
+    if not chosen:
+        return "", [], f"no whole sentence stating the action {action} fits in {REASONING_WORDS} words"
+    motive = _MOTIVE_EN if language == "en" else _MOTIVE_ZH
+    main = chosen[0]
+    if not motive.search(text[main[0] : main[1]]):
+        index = next((i for i, s in enumerate(sentences) if s[0] <= main[0] < s[1]), 0)
+        for other in (index - 1, index + 1):
+            if 0 <= other < len(sentences) and motive.search(text[sentences[other][0] : sentences[other][1]]):
+                pair = sorted([main, sentences[other]])
+                joined = _join([_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(pair)], language)
+                if words(joined) <= REASONING_WORDS and all(
+                    whole_sentence(_finish(text[s:e], language, i == 0), language) for i, (s, e) in enumerate(pair)
+                ):
+                    chosen = pair
+                    break
+    parts = [_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(chosen)]
+    if not all(whole_sentence(p, language) for p in parts):
+        return "", [], "the sentence of the action is not a whole sentence: " + repr(parts[0])
+    return _join(parts, language), chosen, None
+
+
+def _join(parts: list[str], language: str) -> str:
+    return (" " if language == "en" else "").join(parts)
+
+
+_USER_EN = {
+    "pedestrian": ("a pedestrian", "pedestrians"),
+    "non_motorised": ("a non-motorised vehicle", "non-motorised vehicles"),
+    "vehicle_oncoming": ("an oncoming vehicle", "oncoming vehicles"),
+    "vehicle_behind": ("a following vehicle behind", "following vehicles behind"),
+    "vehicle_ahead": ("a vehicle ahead", "vehicles ahead"),
+    "vehicle": ("a vehicle", "vehicles"),
+}
+_USER_ZH = {
+    "pedestrian": "行人",
+    "non_motorised": "非机动车",
+    "vehicle_oncoming": "对向来车",
+    "vehicle_behind": "后车",
+    "vehicle_ahead": "前车",
+    "vehicle": "车辆",
+}
+_MANOEUVRE_ZH = {
+    "turning": "准备转弯",
+    "entering_main_road": "准备进入主路",
+    "steady_straight": "稳速直行",
+    "straight_accelerating": "在直道上加速",
+    "lane_change_overtake": "准备变道超车",
+    "u_turn": "准备掉头",
+    "crossing_intersection": "正在通过路口",
+    None: "正在行驶",
+}
+_PLURAL = re.compile(r"(?:s|people|children|kids)$")
+
+
+def phrase(fact: Fact, condition: str | None, language: str = "en") -> str:
+    """A fact in the framework's state vocabulary."""
+    if language != "en":
+        return _phrase_zh(fact, condition)
+    if fact.kind == "manoeuvre":
+        if fact.source == "condition":
+            return MANOEUVRE.get(condition, MANOEUVRE[None])
+        return f"preparing to turn {fact.side}"
+    if fact.kind in _USER_EN:
+        plural = bool(fact.noun and _PLURAL.search(fact.noun) and fact.noun not in ("bus", "traffic"))
+        if fact.noun == "traffic" and fact.kind == "vehicle":
+            return "there is no traffic" if fact.negated else "there is traffic"
+        if fact.negated:
+            return "there are no " + _USER_EN[fact.kind][1]
+        head = ("there are " + _USER_EN[fact.kind][1]) if plural else ("there is " + _USER_EN[fact.kind][0])
+        where = {"left": "on the left", "right": "on the right"}.get(fact.side or "", "")
+        tail = [w for w in ("approaching" if fact.approaching else "", where) if w]
+        if fact.distance:
+            tail.append(f"{fact.distance} away")
+        if fact.speed is not None:
+            tail.append(f"at {fact.speed} km/h")
+        return " ".join([head, *tail])
+    if fact.kind == "light":
+        return f"the traffic light is {fact.colour}" if fact.colour else "there is a traffic light"
+    if fact.kind == "lane_change":
+        if fact.possible:
+            return f"a {fact.side} lane change is possible" if fact.side else "a lane change is possible"
+        return "a lane change is not possible"
+    return f"the speed limit is {fact.speed} km/h"
+
+
+def _phrase_zh(fact: Fact, condition: str | None) -> str:
+    if fact.kind == "manoeuvre":
+        return (
+            _MANOEUVRE_ZH.get(condition, "正在行驶")
+            if fact.source == "condition"
+            else f"准备{'左' if fact.side == 'left' else '右'}转"
+        )
+    if fact.kind in _USER_ZH:
+        if fact.negated:
+            return "没有" + _USER_ZH[fact.kind]
+        where = {"left": "左侧", "right": "右侧"}.get(fact.side or "", "")
+        extra = "".join(
+            x for x in (f"{fact.distance}外" if fact.distance else "", "正在靠近" if fact.approaching else "") if x
+        )
+        return f"{where}有{_USER_ZH[fact.kind]}{extra}"
+    if fact.kind == "light":
+        return {"red": "红灯", "green": "绿灯", "yellow": "黄灯"}.get(fact.colour or "", "前方有红绿灯")
+    if fact.kind == "lane_change":
+        return "可以变道" if fact.possible else "无法变道"
+    return f"限速{fact.speed}公里"
+
+
+def _situation(facts: list[Fact], condition: str | None, language: str) -> str:
+    if language != "en":
+        body = "，".join(phrase(f, condition, "zh") for f in facts[1:])
+        return f"智能车{phrase(facts[0], condition, 'zh')}" + (f"，{body}" if body else "") + "。"
+    head = f"The agent car is {phrase(facts[0], condition)}"
+    rest = [phrase(f, condition) for f in facts[1:]]
+    if not rest:
+        return head + "."
+    if len(rest) == 1:
+        return f"{head}, and {rest[0]}."
+    return f"{head}, {', '.join(rest[:-1])}, and {rest[-1]}."
+
+
+def _scene(facts: list[Fact], condition: str | None, language: str) -> list[Fact]:
+    """The facts the Situation states within its word limit: one per kind, in text order."""
+    kept = [facts[0]]
+    seen: set[tuple] = set()
+    specific = {f.kind for f in facts if f.kind.startswith("vehicle_")}
+    for fact in facts[1:]:
+        key = (fact.kind, fact.negated)
+        if fact.kind == "vehicle" and specific and not fact.negated:
+            continue  # "a vehicle ahead" already says there are vehicles
+        said = phrase(fact, condition, language)
+        if key in seen or said in {phrase(k, condition, language) for k in kept}:
+            continue
+        if words(_situation([*kept, fact], condition, language)) <= SITUATION_WORDS:
+            kept.append(fact)
+            seen.add(key)
+    return kept
+
+
+def render(
+    text: str, language: str, condition: str | None, action: str, options: DemosSection | None = None
+) -> Rendered:
+    """Situation and Reasoning of a unit's ``text`` in the framework's words (see the module doc)."""
+    options = options or DemosSection()
+    reasoning, used, problem = render_reasoning(text, language, action, options, condition)
+    branch = _BRANCH_EN if language == "en" else _BRANCH_ZH
+    allowed = [
+        s
+        for s in _sentences(text, language)
+        if any(s[0] <= u[0] < s[1] for u in used) or not branch.search(text[s[0] : s[1]])
+    ]
+    if used:  # a ';' part chosen alone: the sentence's other parts are other cases
+        allowed = [s for s in allowed if not any(s[0] <= u[0] < s[1] for u in used)] + used
+    facts = _scene(extract_facts(text, language, condition, allowed), condition, language)
+    situation = _situation(facts, condition, language)
+    if problem is None and len(facts) == 1:
+        problem = "facts cannot be stated: the text states no road user, light or lane beyond the manoeuvre"
+    checked = check_facts(facts, text, condition, language)
+    if checked:  # never expected: extraction and check read the same patterns
+        problem = "fact check: " + "; ".join(checked)
+    return Rendered(situation, reasoning, tuple(facts), problem)
