@@ -34,7 +34,8 @@ __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrati
 
 PROMPT_STYLES = ("cautious", "risky", "not-aligned")
 #: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly;
-#: 3: candidates ranked instead of filtered, k per style or a stop, review files, coach answers of the style)
+#: 3: candidates ranked instead of filtered, k per style or a stop, review files, coach answers of the
+#: style, units' facts with their spans, one decisive act per unit, Chinese read as words)
 REVISION = "3"
 
 OUTPUTS: tuple[str, ...] = (
