@@ -268,7 +268,7 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
     risky = first.demonstrations["risky"]
     assert [(d.rank, d.driver_id, d.condition, d.action.value) for d in risky] == [
         (1, "D17", "turning", "maintain_speed"),
-        (2, "D17", "entering_main_road", "speed_up"),
+        (2, "D11", "entering_main_road", "maintain_speed"),
         (3, "D17", "steady_straight", "maintain_speed"),
         (4, "D11", "straight_accelerating", "speed_up"),
     ]
@@ -299,8 +299,8 @@ def test_selection_options(sample_units):
     assert {d.condition for d in only.demonstrations["cautious"]} == {"u_turn"}
     none = select_demonstrations(sample_units, SAMPLE_LABELS, DemosSection(k_cautious=50))
     assert none.shortfall["cautious"].startswith(
-        "demonstrations: demos.k_cautious = 50 but the cautious drivers' units give 24 [D08: 12 acceptable of 19 "
-        "(4 unmapped, 2 wrong style, 1 facts cannot be stated); D20: 12 acceptable of 19"
+        "demonstrations: demos.k_cautious = 50 but the cautious drivers' units give 25 [D08: 12 acceptable of 19 "
+        "(4 unmapped, 2 wrong style, 1 facts cannot be stated); D20: 13 acceptable of 19"
     )
     assert none.shortfall["cautious"] in none.warnings and "risky" not in none.shortfall
     assert {d.provenance.shortfall for d in none.demonstrations["cautious"]} == {none.shortfall["cautious"]}

@@ -166,10 +166,10 @@ def test_too_few_stops_the_build_naming_the_drivers(tmp_path):
         run_build(raw, out, plan)
     message = str(caught.value)
     assert message.startswith(
-        f"{raw / 'mad-data.toml'}: demos.k_cautious = 4 but the cautious drivers' units give 2 [D02: 1 acceptable of"
+        f"{raw / 'mad-data.toml'}: demos.k_cautious = 4 but the cautious drivers' units give 1 [D02: 1 acceptable of"
     )
     assert "; and demos.k_risky = 4 but the risky drivers' units give 1 [D04: 1 acceptable of" in message
-    assert "D22: 1 acceptable of" in message and "set demos.allow_fewer = true" in message
+    assert "D22: 0 acceptable of" in message and "set demos.allow_fewer = true" in message
     assert "\n" not in message
     assert not (out / "prompts").exists()  # no prompt file written short
 

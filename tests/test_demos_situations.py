@@ -77,7 +77,7 @@ def test_no_sample_unit_keeps_a_filler_situation():
     labelled = unstated[
         (unstated["driver_label"] != "unlabelled") & unstated["condition"].notna() & (unstated["action"] != "unmapped")
     ]
-    assert len(labelled) and labelled["selection"].str.contains("no stated situation").all()
+    assert len(labelled) and labelled["flags"].str.contains("situation:").all()  # ranked last, flagged
     assert len(stated) == 295 and len(unstated) == 144
 
 
