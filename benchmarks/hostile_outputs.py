@@ -37,6 +37,19 @@ def snapshot(folder: Path) -> dict[str, str]:
     return out
 
 
+def report_case(name: str, wall: float, peak_mb: float, code: int, lines: list[str], same: bool, root: Path) -> bool:
+    """Print one case's row; whether it held: exit 2, one ``error:`` line, nothing changed, at most
+    60 s and 2 GB."""
+    good = code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and same
+    good = good and wall <= 60 and peak_mb <= 2048
+    outcome = (lines[0] if len(lines) == 1 else f"{len(lines)} lines: {lines[:2]}").replace(str(root) + "/", "")
+    print(
+        f"{name:34} {wall:>7.2f} {peak_mb:>8.0f} {code:>4}  {'unchanged' if same else 'CHANGED  '}  {outcome[:170]}",
+        flush=True,
+    )
+    return good
+
+
 def ingest(log: Path, out: Path) -> list[str]:
     return ["ingest", str(log), "--dbc", str(RAW / "can" / "vehicle.dbc"), *CHANNEL, "--out", str(out), "-q"]
 
@@ -106,15 +119,7 @@ def main() -> None:
             wall = time.perf_counter() - started
             peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # the largest child so far
             lines = done.stderr.strip().splitlines()
-            same = snapshot(root) == before
-            good = done.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: ") and same
-            failures += not good
-            outcome = (lines[0] if len(lines) == 1 else f"{len(lines)} lines: {lines[:2]}").replace(str(root) + "/", "")
-            print(
-                f"{name:34} {wall:>7.2f} {peak:>8.0f} {done.returncode:>4}  "
-                f"{'unchanged' if same else 'CHANGED  '}  {outcome[:160]}",
-                flush=True,
-            )
+            failures += not report_case(name, wall, peak, done.returncode, lines, snapshot(root) == before, root)
     finally:
         shutil.rmtree(root, ignore_errors=True)
     sys.exit(1 if failures else 0)

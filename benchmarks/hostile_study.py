@@ -11,7 +11,6 @@ Every case must print exit 2, one ``error:`` line, ``unchanged``, at most 2 GB a
 from __future__ import annotations
 
 import argparse
-import hashlib
 import os
 import shutil
 import subprocess
@@ -20,19 +19,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from hostile_outputs import report_case, snapshot  # noqa: E402  (benchmarks/ is the script's folder)
+
 REPO = Path(__file__).resolve().parents[1]
 RAW = REPO / "raw"
-
-
-def snapshot(folder: Path) -> dict[str, str]:
-    out = {}
-    for path in sorted(folder.rglob("*")):
-        key = path.relative_to(folder).as_posix()
-        if path.is_symlink():
-            out[key] = "-> " + str(path.readlink())
-        elif path.is_file():
-            out[key] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return out
 
 
 def config_edit(raw: Path, old: str, new: str) -> None:
@@ -134,15 +124,7 @@ def main() -> None:
             *lines, peak_kb = done.stderr.strip().splitlines()
             lines = [line for line in lines if not line.startswith("Command exited with non-zero status")]
             same = before is None or snapshot(raw) == before
-            good = done.returncode == 2 and len(lines) == 1 and lines[0].startswith("error: ") and same
-            good = good and wall <= 60 and int(peak_kb) <= 2 << 20
-            failures += not good
-            outcome = (lines[0] if len(lines) == 1 else f"{len(lines)} lines: {lines[:2]}").replace(str(raw) + "/", "")
-            print(
-                f"{name:32} {wall:>7.2f} {int(peak_kb) / 1024:>8.0f} {done.returncode:>4}  "
-                f"{'unchanged' if same else 'CHANGED  '}  {outcome[:170]}",
-                flush=True,
-            )
+            failures += not report_case(name, wall, int(peak_kb) / 1024, done.returncode, lines, same, raw)
         finally:
             shutil.rmtree(root, ignore_errors=True)
     sys.exit(1 if failures else 0)
