@@ -89,7 +89,7 @@ def test_ingest_writes_the_tidy_telemetry_of_a_small_log(tmp_path):
     assert table["throttle_pct"].tolist()[1:] == pytest.approx([100.0] * 4) and math.isnan(table["throttle_pct"][0])
     assert "SPEED: 5 frame(s) decoded" in result.stdout
     result = cli_runner().invoke(app, args + ["--json", "--bus", "0"])
-    assert result.exit_code == 2 and "exists; the telemetry would replace it. Pass --force" in result.output
+    assert result.exit_code == 2 and "exists; the telemetry would replace it. Pass --force" in result.stderr
     result = cli_runner().invoke(app, args + ["--json", "--bus", "0", "--force"])
     report = json.loads(result.stdout)
     assert report["frames_decoded"] == {"SPEED": 5} and report["bus"] == 0 and report["samples"] == 5
