@@ -17,7 +17,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import RAW, shared
+from conftest import RAW, SHARED_DATA
 from mad_data.core.config import load_config
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.demos.llm import PROMPT_SHA256, Client, llm_render
@@ -376,7 +376,7 @@ def test_the_stage_falls_back_with_a_warning_naming_each_unit(server, tmp_path):
 
 # --- the benchmark -----------------------------------------------------------------------------
 
-XLSX = shared("driving-thinking", "driving-thinking.xlsx")
+XLSX = SHARED_DATA / "driving-thinking" / "driving-thinking.xlsx"  # skipped below where absent
 
 
 @pytest.mark.skipif(not XLSX.is_file(), reason="the interview spreadsheet is not in ../shared/data")
