@@ -445,6 +445,11 @@ def test_stage_records_validate_and_point_at_their_source(stage_out):
             assert p.driver_id == record.driver_id and p.condition == record.condition
             if p.zh_span_start is not None:
                 assert source[p.zh_span_start : p.zh_span_end] == record.text_zh
+            # the style evidence is quoted from the demonstration's own text, in its language
+            texts = {"en": record.text, "zh": record.text_zh}
+            for cue in p.style_evidence:
+                assert texts[cue["language"]][cue["start"] : cue["end"]] == cue["cue"]
+        assert all(json.loads(x)["provenance"]["style_evidence"] for x in lines)  # each quotes its cue
         prompt = (stage_out / "prompts" / f"demonstration_{style}.txt").read_text(encoding="utf-8")
         assert [e.unit.model_dump() for e in extract(prompt)] == [
             {

@@ -91,6 +91,13 @@ class DemoProvenance(Provenance):
     zh_span_end: int | None = None
     curation: str | None = Field(default=None, description="pinned / rewritten by the curation file, with its line")
     llm: LlmProvenance | None = Field(default=None, description="demos.llm: the model that rendered it, or why not")
+    style_evidence: tuple[dict, ...] = Field(
+        default=(),
+        description=(
+            "the cues of the demonstration's style its text states (a negated cue is none), each "
+            "{cue, language, start, end}; empty: chosen on the driver's label alone"
+        ),
+    )
     shortfall: str | None = Field(
         default=None,
         description="demos.allow_fewer: this style got fewer than demos.k_<style>; which drivers, and what was missing",

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from mad_data.core.errors import InputError
 from mad_data.demos.curation import Curation, apply_rewrites
+from mad_data.demos.evidence import style_evidence
 from mad_data.demos.injection import instruction_warnings
 from mad_data.demos.lexicon import STYLES, UNMAPPED
 from mad_data.demos.options import DemosSection
@@ -73,6 +74,7 @@ def _demonstration(
         zh_span_start=unit.zh_span_start,
         zh_span_end=unit.zh_span_end,
         curation=curation,
+        style_evidence=style_evidence(unit, style, options),
     )
     return Demonstration(
         Situation=scored.situation,
