@@ -1,11 +1,17 @@
-"""Issue 22 point 2: 40 demonstrations rendered with ``demos.frame = "framework"``, beside their
-sources and facts, for a reader to check (invented fact? broken sentence?).
+"""Issue 22 point 2: 40 demonstrations rendered with ``demos.frame = "framework"`` (the default),
+beside their sources and facts, for a reader to check (invented fact? broken sentence?).
 
 The set: the published spreadsheet alone (``/work/shared/data/driving-thinking/driving-thinking.xlsx``),
-its ``Bilingual ver.`` units of eight labelled drivers (risky D03 D11 D17 D05, cautious D08 D20 D14
-D02), mapped and renderable; 40 drawn, as near 20 per style as there are, with ``random.Random(22)``. The reader's
-verdicts are in ``benchmarks/data/demos_render_check.jsonl`` (one line per unit); the script
-prints the set and says whether the recorded verdicts still name the same units and renderings.
+its ``Bilingual ver.`` units with English text, mapped and renderable (no ``facts_problem``). First
+the eight labelled drivers' (risky D03 D11 D17 D05, cautious D08 D20 D14 D02), at most 20 per style
+drawn with ``random.Random(22)``; they hold fewer than 40, so the set is topped up to 40 from the
+other drivers' units, drawn with the same generator and marked ``unlabelled`` (a rendering does not
+depend on its style). The unit ids are those of a build of the spreadsheet's own folder
+(``driving-thinking/driving-thinking.xlsx#…``): the sheet is read from a copy in a folder of that
+name, so the ids do not change from run to run. The reader's verdicts are in
+``benchmarks/data/demos_render_check.jsonl`` (one line per unit); the script prints the set and says
+whether the recorded verdicts still name the same units and renderings; ``--write-set`` rewrites the
+file with the current renderings (verdicts kept only where the rendering is unchanged).
 
     PYTHONPATH=$PWD python benchmarks/demos_render_check.py [--write-set]
 """
@@ -14,12 +20,13 @@ from __future__ import annotations
 
 import json
 import random
+import re
 import sys
 from pathlib import Path
 
 from mad_data.demos.facts import check_facts
 from mad_data.demos.options import DemosSection
-from mad_data.demos.render import REASONING_WORDS, SITUATION_WORDS, words
+from mad_data.demos.render import REASONING_WORDS, SITUATION_WORDS, whole_sentence, words
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews
 
@@ -28,28 +35,49 @@ RECORD = Path(__file__).with_name("data") / "demos_render_check.jsonl"
 LABELS = {d: "risky" for d in ("D03", "D11", "D17", "D05")} | {d: "cautious" for d in ("D08", "D20", "D14", "D02")}
 
 
+SET_SIZE = 40
+PER_STYLE = 20
+
+
 def rendered_set():
     import shutil
     import tempfile
 
     options = DemosSection(frame="framework")
     with tempfile.TemporaryDirectory() as tmp:
-        shutil.copy(SHEET, Path(tmp) / SHEET.name)
-        units, _ = read_interviews(Path(tmp))
-    by_style: dict[str, list] = {"risky": [], "cautious": []}
+        folder = Path(tmp) / SHEET.parent.name  # ids "driving-thinking/driving-thinking.xlsx#…", as a build's
+        folder.mkdir()
+        shutil.copy(SHEET, folder / SHEET.name)
+        units, _ = read_interviews(folder)
+    pools: dict[str, list] = {"risky": [], "cautious": [], "unlabelled": []}
     for unit in units:
-        if unit.sheet != "Bilingual ver." or unit.driver_id not in LABELS or not unit.text_en:
+        if unit.sheet != "Bilingual ver." or not unit.text_en:
             continue
-        scored = structure(unit, options, LABELS[unit.driver_id])
+        style = LABELS.get(unit.driver_id, "unlabelled")
+        scored = structure(unit, options, style)
         if scored.action != "unmapped" and not scored.facts_problem:
-            by_style[LABELS[unit.driver_id]].append(scored)
+            pools[style].append(scored)
     rng = random.Random(22)
-    # as even across styles as the renderable units allow, 40 in all
-    small = min(by_style, key=lambda k: len(by_style[k]))
-    take = {small: min(20, len(by_style[small]))}
-    other = next(k for k in by_style if k != small)
-    take[other] = min(40 - take[small], len(by_style[other]))
-    return [s for style in ("risky", "cautious") for s in rng.sample(by_style[style], take[style])]
+    chosen = [s for style in ("risky", "cautious") for s in rng.sample(pools[style], min(PER_STYLE, len(pools[style])))]
+    top_up = min(SET_SIZE - len(chosen), len(pools["unlabelled"]))
+    return chosen + rng.sample(pools["unlabelled"], max(0, top_up))
+
+
+_FIRST_PERSON = re.compile(r"\b(?:I|me|my|mine|myself|we|us|our)\b|\bI'")
+_QUOTED = re.compile(r"\"[^\"]*\"|“[^”]*”")
+
+
+def sentence_problems(reasoning: str) -> list[str]:
+    """What a reader checks of a Reasoning by eye: whole sentences (the first standing alone), the
+    agent's (no first person outside quoted speech)."""
+    problems = []
+    parts = re.findall(r"[^.!?]+[.!?]+[\"”]?", reasoning) or [reasoning]
+    for i, part in enumerate(parts):
+        if not whole_sentence(part.strip(), "en", alone=i == 0):
+            problems.append(f"not a whole sentence: {part.strip()!r}")
+    if _FIRST_PERSON.search(_QUOTED.sub("", reasoning)):
+        problems.append("first person")
+    return problems
 
 
 def main() -> int:
@@ -73,9 +101,11 @@ def main() -> int:
                 f"  fact {fact['kind']}: {fact['quote']!r} @ {fact.get('source', 'text')} {fact['start']}-{fact['end']}"
             )
         print(f"  check_facts: {problems or 'ok'}")
+        print(f"  sentences: {sentence_problems(s.reasoning) or 'ok'}")
         verdict = recorded.get(s.unit.unit_id, {})
         if verdict.get("Situation") != s.situation or verdict.get("Reasoning") != s.reasoning:
             stale += 1
+            verdict = {}  # a verdict on another rendering says nothing of this one
         print(f"  reader: {verdict.get('verdict', '(not read)')}")
         lines.append(
             {

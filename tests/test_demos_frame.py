@@ -61,7 +61,7 @@ def test_first_person_becomes_the_agent_car(said, agent):
 def test_the_situation_keeps_its_condition_label():
     assert agent_situation(
         "Crossing an intersection: Just before the junction my lane had a queue.", "Crossing an intersection"
-    ) == ("Crossing an intersection: Just before the junction its lane had a queue.")
+    ) == ("Crossing an intersection: Just before the junction the agent car's lane had a queue.")
 
 
 def _units() -> dict:

@@ -35,3 +35,97 @@ def test_chinese_facts_carry_their_spans():
     assert [(f.kind, f.side) for f in facts[:2]] == [("manoeuvre", "right"), ("pedestrian", "right")]
     assert text[facts[1].start : facts[1].end] == facts[1].quote
     assert check_facts(facts, text, "turning", "zh") == []
+
+
+def _facts(text, language="en", condition="turning"):
+    return [(f.kind, f.quote, f.negated) for f in extract_facts(text, language, condition)[1:]]
+
+
+def test_a_road_user_looked_for_assumed_or_hypothetical_is_no_fact():
+    # a check or an assumption states neither presence nor absence; a hypothetical light no colour
+    assert _facts("First check the right rearview mirror for pedestrians and vehicles. If clear, I proceed.") == []
+    assert _facts("I merge, assuming no vehicles would come from the right.") == []
+    assert _facts("I check the mirror to ensure no vehicles were behind me.") == []
+    assert _facts("There's a risk that the motorcycle might start moving as the light turns green.") == []
+    # a list the check goes on with after a comma is watched too
+    assert _facts("I look in the mirror, checking the following vehicles, and then the oncoming traffic.") == []
+    # the habit's own condition is a fact of the case it states
+    assert _facts("If there are no vehicles, I merge.") == [("vehicle", "no vehicles", True)]
+
+
+def test_a_fact_quotes_its_noun_phrase_and_places_are_not_road_users():
+    assert _facts("I should stop and give way to non-motorized traffic.") == [
+        ("non_motorised", "non-motorized traffic", False)
+    ]
+    assert _facts("I accelerate after passing the pedestrian crossing, using the non-motorized lane.") == []
+    facts = extract_facts(TEXT, "en", "turning")
+    assert [(f.kind, f.quote) for f in facts[1:]] == [
+        ("pedestrian", "a pedestrian approaching from the right"),
+        ("light", "light was green"),
+    ]
+    text = "I saw two pedestrians 4 meters away on the left, so I stopped."
+    (fact,) = extract_facts(text, "en", "turning")[1:]
+    assert (fact.quote, fact.distance, fact.side) == ("two pedestrians 4 meters away on the left", "4 meters", "left")
+    assert check_facts(facts, TEXT, "turning") == [] and check_facts([fact], text, "turning") == []
+
+
+def test_a_negated_presence_renders_as_absence():
+    text = "There weren't any cars ahead, and the road was clear of pedestrians. I accelerate to pass."
+    out = render(text, "en", "straight_accelerating", "speed_up")
+    assert out.situation == (
+        "The agent car is accelerating on a straight road, there are no vehicles ahead, and there are no pedestrians."
+    )
+    assert [f.negated for f in out.facts[1:]] == [True, True] and check_facts(
+        out.facts, text, "straight_accelerating"
+    ) == []
+    assert _facts("I do not pass the vehicle ahead.") == [
+        ("vehicle_ahead", "the vehicle ahead", False)
+    ]  # a negated action
+    zh = "路口没有任何行人，我确保后方没有车辆。我直接加速通过。"
+    assert _facts(zh, "zh") == [("pedestrian", "没有任何行人", True)]
+    assert render(zh, "zh", "crossing_intersection", "speed_up").situation == "智能车正在通过路口，没有行人。"
+
+
+def test_the_reasoning_drops_a_connective_and_skips_a_sentence_whose_antecedent_was_cut():
+    text = (
+        "I check the mirror. In such cases, I refrain from overtaking. Also, I stop when there is a pedestrian ahead."
+    )
+    out = render(text, "en", "turning", "stop")
+    assert out.reasoning == "The agent car stops when there is a pedestrian ahead."
+    assert not whole_sentence("In such cases, the agent car refrains from overtaking.")
+    assert not whole_sentence("They often rush to beat the light.")
+    assert not whole_sentence("This is because the left side offers a broader view.")
+    assert whole_sentence("This is because the left side offers a broader view.", alone=False)
+    assert whole_sentence("It is important to edge the car out.")
+    assert not whole_sentence("右侧有行人时这时我停下。".replace("右侧有行人时", ""), "zh")
+
+
+def test_the_reasoning_is_the_agent_s_and_carries_the_action_not_an_observation_before_it():
+    text = (
+        "When turning right, I look to the left. However, I glance to the right to prevent a collision with "
+        "bikes. While turning, I slightly engage the brake to prepare for anything, as a pedestrian is near."
+    )
+    out = render(text, "en", "turning", "speed_down")
+    assert (
+        out.reasoning
+        == "While turning, the agent car slightly engages the brake to prepare for anything, as a pedestrian is near."
+    )
+    out = render(
+        "There is a pedestrian on the right. My speed decreases as I believe it is safer.",
+        "en",
+        "turning",
+        "speed_down",
+    )
+    assert out.reasoning == "The agent car's speed decreases as it believes it is safer."
+    out = render(
+        "For turning right, there is a cyclist on the right. If clear, proceed quickly.",
+        "en",
+        "turning",
+        "normal_behavior",
+    )
+    assert (
+        out.situation == "The agent car is preparing to turn right, and there is a non-motorised vehicle on the right."
+    )
+    assert out.reasoning == "If clear, the agent car should proceed quickly."
+    zh = render("右转时右侧有行人。所以我停下等行人过去。", "zh", "turning", "stop")
+    assert (zh.situation, zh.reasoning) == ("智能车准备右转，右侧有行人。", "智能车停下等行人过去。")

@@ -32,8 +32,16 @@ _NUM_ZH = r"(?:\d+(?:\.\d+)?|[一两二三四五六七八九十]+)"
 
 #: road users: (kind, English pattern, Chinese pattern); the first that matches a mention wins
 _USERS_EN = (
-    ("pedestrian", r"pedestrians?|walkers?|people crossing|people walking|kids|children"),
-    ("non_motorised", r"non-?motori[sz]ed(?: vehicles?)?|e-?bikes?|bikes?|bicycles?|cyclists?|scooters?|tricycles?"),
+    # a "pedestrian crossing" or a "non-motorized lane" is a place, not a road user
+    (
+        "pedestrian",
+        r"pedestrians?(?! crossings?| lanes?| paths?| zones?)|walkers?|people crossing|people walking|kids|children",
+    ),
+    (
+        "non_motorised",
+        r"non-?motori[sz]ed(?: vehicles?| traffic)?(?! lanes?| paths?)|e-?bikes?|bikes?(?! lanes?)|bicycles?|cyclists?|"
+        r"scooters?|tricycles?",
+    ),
     (
         "vehicle_oncoming",
         r"oncoming (?:cars?|vehicles?|traffic)|(?:cars?|vehicles?|traffic) (?:coming )?from the opposite"
@@ -51,14 +59,26 @@ _USERS_EN = (
         r"vans?|taxis?|traffic(?! signals?| lights?| rules?| conditions?)",
     ),
 )
-#: a mention the driver looks out for, or only might meet, is not a fact of the scene
+#: a mention the driver looks out for, assumes, only might meet or gives as an example is not a
+#: fact of the scene ("check the mirror for pedestrians", "assuming no vehicles would come",
+#: "the motorcycle might start moving as the light turns green"): neither its presence nor its absence
 _WATCHED_EN = re.compile(
-    r"(?:for|check(?:s|ed|ing)?|look(?:s|ed|ing)? (?:at|for|out)|watch(?:es|ed|ing)?|attention to|wary of|vigilant|"
-    r"concerned|worried|afraid|avoid(?:s|ed|ing)?|prevent\w*|observ\w+|monitor\w*|see if|whether|any|might|could|"
-    r"possible|potential|gauge|judg\w+|assess\w*|estimat\w+|mirror)\b[^,;]*$",
+    r"\b(?:for|check(?:s|ed|ing)?|look(?:s|ed|ing)? (?:at|for|out)|watch(?:es|ed|ing)?|attention to|wary of|vigilant|"
+    r"concern\w*|worried|afraid|avoid(?:s|ed|ing)?|prevent\w*|observ\w+|monitor\w*|see if|whether|(?<!not )(?<!n't )any|might|could|"
+    r"possible|potential|gauge|judg\w+|assess\w*|estimat\w+|mirror|assum\w+|expect\w*|ensur\w+|make sure|"
+    r"in case|suppos\w+|imagin\w+|unless|even if|such as|including|focus\w*|encounter\w*|risk\w*|wait\w* for|"
+    r"alert\w*|notic\w+ (?:if|whether))\b[^,;]*$",
     re.IGNORECASE,
 )
-_WATCHED_ZH = re.compile(r"(?:看|注意|观察|防止|担心|怕|小心|留意|可能|会不会|有没有)[^，,；;]*$")
+_WATCHED_ZH = re.compile(
+    r"(?:看|注意|观察|防止|担心|怕|小心|留意|可能|会不会|有没有|确保|确认|假设|以防|万一|比如|例如)[^，,；;]*$"
+)
+#: a clause that only continues a list ("…, checking the following vehicles, and then the oncoming
+#: traffic") belongs to the clause before it: a mention there is watched if that one's was
+_CONTINUES_EN = re.compile(r"^\s*(?:and|or|nor|as well as|then|and then|or even|plus)\b", re.I)
+_CONTINUES_ZH = re.compile(r"^(?:和|以及|还有|或者|或)")
+#: a clause with a verb of its own says something new ("…, and the road is clear of bikes")
+_OWN_VERB_EN = re.compile(r"\b(?:is|are|was|were|be|has|have|had|i|we|there|it|they|he|she)\b", re.I)
 _USERS_ZH = (
     ("pedestrian", r"行人|路人"),
     ("non_motorised", r"非机动车|电动车|自行车|电瓶车|三轮车"),
@@ -69,8 +89,15 @@ _USERS_ZH = (
 )
 _CLAUSE_EN = re.compile(r"[^,;.!?:]+")
 _CLAUSE_ZH = re.compile(r"[^，,；;。！？!?：:]+")
-_NEGATED_EN = re.compile(r"\b(?:no|without|not any|nobody|none)\s+(?:\w+\s+){0,2}$", re.IGNORECASE)
-_NEGATED_ZH = re.compile(r"(?:没有|没|无)$")
+#: the absence of a road user: "no pedestrians", "there weren't any cars", "the road is clear of bikes";
+#: a negated action ("I don't pass the car ahead") is not one
+_NEGATION_EN = (
+    r"\b(?:no|without|not any|nobody|none|clear of|free of|absence of|"
+    r"there (?:is|are|was|were)(?:n't| not)|there's not|isn't|aren't|wasn't|weren't)"
+)
+_NEGATED_EN = re.compile(_NEGATION_EN + r"\s+(?:\w+\s+){0,2}$", re.IGNORECASE)
+_NEGATION_ZH = r"(?:没有|没|无)(?:任何|什么|其他|别的)?"
+_NEGATED_ZH = re.compile(_NEGATION_ZH + "$")
 _APPROACH_EN = re.compile(r"\b(?:approach(?:es|ing)?|coming|comes|came)\b", re.IGNORECASE)
 _APPROACH_ZH = re.compile(r"过来|驶来|靠近|冒出")
 _SIDE_EN = re.compile(r"\b(?:on|from|to|in) the (left|right)\b|\b(left|right)(?:-hand)? (?:side|lane)\b", re.IGNORECASE)
@@ -170,33 +197,49 @@ def _distance(match: re.Match) -> str | None:
     return f"{shown} meters"
 
 
+_DETERMINER_EN = re.compile(
+    r"\b(?:a|an|the|some|many|several|few|other|two|three|four|five|one|any|no|\d+|a few|a lot of|lots of)\s+$",
+    re.IGNORECASE,
+)
+
+
 def _read_clause(kind: str, clause: str, offset: int, language: str, where: re.Match) -> Fact:
-    """A road user's fact from the clause that names it: side, distance, speed, approaching."""
+    """A road user's fact from the clause that names it: side, distance, speed, approaching. Its
+    quote is the noun phrase with what the fact says of it (the negation, side, distance, speed, the
+    word "approaching"), not the whole clause: every attribute is read from the quote."""
     en = language == "en"
     side = (_SIDE_EN if en else _SIDE_ZH).search(clause)
     distance = (_DISTANCE_EN if en else _DISTANCE_ZH).search(clause)
     speed = (_SPEED_EN if en else _SPEED_ZH).search(clause)
     before = clause[: where.start()]
-    negated = bool((_NEGATED_EN if en else _NEGATED_ZH).search(before))
+    negation = (_NEGATED_EN if en else _NEGATED_ZH).search(before)
+    negated = bool(negation)
+    limit = (_LIMIT_EN if en else _LIMIT_ZH).search(clause)
+    approach = None if negated else (_APPROACH_EN if en else _APPROACH_ZH).search(clause)
+    distance = None if negated or not distance or _distance(distance) is None else distance
+    speed = None if negated or not speed or limit else speed
+    side = None if negated else side
     side_word = None
     if side:
         found = next(g for g in side.groups() if g)
         side_word = found.lower() if en else _SIDES_ZH[found]
-    limit = (_LIMIT_EN if en else _LIMIT_ZH).search(clause)
-    # the quote is the clause trimmed of spaces: every attribute is read from it
-    stripped = clause.strip()
-    lead = len(clause) - len(clause.lstrip())
+    used = [m for m in (negation, side, distance, speed, approach) if m]
+    start = min([where.start(), *(m.start() for m in used)])
+    end = max([where.end(), *(m.end() for m in used)])
+    if en and not negation and (det := _DETERMINER_EN.search(clause[:start])):
+        start = det.start()
+    quote = clause[start:end]
     return Fact(
         kind=kind,
-        quote=stripped,
-        start=offset + lead,
-        end=offset + lead + len(stripped),
-        side=None if negated else side_word,
-        distance=None if negated or not distance else _distance(distance),
-        speed=None if negated or not speed or limit else int(speed.group(1)),
+        quote=quote,
+        start=offset + start,
+        end=offset + end,
+        side=side_word,
+        distance=_distance(distance) if distance else None,
+        speed=int(speed.group(1)) if speed else None,
         negated=negated,
         noun=where.group(0).lower(),
-        approaching=not negated and bool((_APPROACH_EN if en else _APPROACH_ZH).search(clause)),
+        approaching=bool(approach),
     )
 
 
@@ -206,27 +249,38 @@ def _clauses(text: str, language: str):
             yield match.group(0), match.start()
 
 
-def _user_facts(clause: str, offset: int, language: str) -> list[Fact]:
+def _user_facts(clause: str, offset: int, language: str, watched_before: bool = False) -> list[Fact]:
+    """The road users ``clause`` states; ``watched_before``: the clause only continues a list the
+    clause before it watches for ("…, checking the following vehicles, and then the oncoming traffic")."""
     found: list[Fact] = []
     taken: list[tuple[int, int]] = []
     flags = re.IGNORECASE if language == "en" else 0
+    continues = (_CONTINUES_EN if language == "en" else _CONTINUES_ZH).match(clause) and not (
+        language == "en" and _OWN_VERB_EN.search(clause)
+    )
     for kind, pattern in _USERS_EN if language == "en" else _USERS_ZH:
         bounded = rf"\b(?:{pattern})\b" if language == "en" else pattern
         for where in re.finditer(bounded, clause, flags):
             if any(where.start() < e and s < where.end() for s, e in taken):
                 continue
             taken.append((where.start(), where.end()))
-            if (_WATCHED_EN if language == "en" else _WATCHED_ZH).search(clause[: where.start()]):
+            if (watched_before and continues) or (_WATCHED_EN if language == "en" else _WATCHED_ZH).search(
+                clause[: where.start()]
+            ):
                 continue
             if not any(f.kind == kind for f in found):
                 found.append(_read_clause(kind, clause, offset, language, where))
     return found
 
 
-def _clause_fact(kind: str, clause: str, offset: int, **values) -> Fact:
-    stripped = clause.strip()
-    lead = len(clause) - len(clause.lstrip())
-    return Fact(kind=kind, quote=stripped, start=offset + lead, end=offset + lead + len(stripped), **values)
+def _watches(clause: str, language: str) -> bool:
+    """Whether ``clause`` ends watching for something: the next clause may continue its list."""
+    return bool((_WATCHED_EN if language == "en" else _WATCHED_ZH).search(clause))
+
+
+def _clause_fact(kind: str, match: re.Match, offset: int, **values) -> Fact:
+    """A light, lane or limit fact: its quote is the words that state it ("red light")."""
+    return Fact(kind=kind, quote=match.group(0), start=offset + match.start(), end=offset + match.end(), **values)
 
 
 def _scene_facts(clause: str, offset: int, language: str) -> list[Fact]:
@@ -238,17 +292,17 @@ def _scene_facts(clause: str, offset: int, language: str) -> list[Fact]:
     if light and not watched and not several:
         colour = next((g for g in light.groups() if g), None)
         colour = _COLOURS.get(colour.lower() if en and colour else colour, colour.lower() if colour else None)
-        facts.append(_clause_fact("light", clause, offset, colour=colour))
-    if (_NO_LANE_EN if en else _NO_LANE_ZH).search(clause):
-        facts.append(_clause_fact("lane_change", clause, offset, possible=False))
+        facts.append(_clause_fact("light", light, offset, colour=colour))
+    if no_lane := (_NO_LANE_EN if en else _NO_LANE_ZH).search(clause):
+        facts.append(_clause_fact("lane_change", no_lane, offset, possible=False))
     elif en and (gap := _GAP_EN.search(clause)):
         side = gap.group(1).lower()
         facts.append(
-            _clause_fact("lane_change", clause, offset, possible=True, side=side if side in ("left", "right") else None)
+            _clause_fact("lane_change", gap, offset, possible=True, side=side if side in ("left", "right") else None)
         )
     limit = (_LIMIT_EN if en else _LIMIT_ZH).search(clause)
     if limit:
-        facts.append(_clause_fact("speed_limit", clause, offset, speed=int(limit.group(1))))
+        facts.append(_clause_fact("speed_limit", limit, offset, speed=int(limit.group(1))))
     return facts
 
 
@@ -268,10 +322,14 @@ def extract_facts(
     """The facts ``text`` states, in text order, the manoeuvre first. With ``spans``, only facts
     whose clause lies inside one of them (the sentences the Situation may draw on)."""
     facts = [manoeuvre(condition, text, language)]
+    watched, last_end = False, -1
     for clause, offset in _clauses(text, language):
+        # a list goes on past a comma, not past the end of a sentence
+        joined = last_end >= 0 and text[last_end : last_end + 1] in ",，、"
+        watched_before, watched, last_end = watched and joined, _watches(clause, language), offset + len(clause)
         if spans is not None and not any(s <= offset and offset + len(clause) <= e for s, e in spans):
             continue
-        facts.extend(_user_facts(clause, offset, language))
+        facts.extend(_user_facts(clause, offset, language, watched_before))
         facts.extend(_scene_facts(clause, offset, language))
     return facts
 
@@ -282,7 +340,7 @@ def _states_user(fact: Fact, quote: str, en: bool) -> list[str]:
     table = dict(_USERS_EN if en else _USERS_ZH)
     if not re.search(table[fact.kind], quote, re.IGNORECASE):
         missing.append(f"no {fact.kind.replace('_', ' ')} in {quote!r}")
-    negation = r"\b(?:no|without|not any|nobody|none)\b" if en else r"没有|没|无"
+    negation = _NEGATION_EN + r"\b" if en else _NEGATION_ZH
     if fact.negated and not re.search(negation, quote, re.IGNORECASE):
         missing.append(f"no negation in {quote!r}")
     if fact.noun and fact.noun not in quote.lower():

@@ -5,7 +5,8 @@ The alignment framework's own demonstrations speak of the car it drives in the t
 Situation or Reasoning from the driver's first person into that frame by rule:
 
 * the driver as subject (``I``, ``we``) becomes "the agent car" at its first mention in a
-  sentence and "it" after that; ``me`` / ``us`` → "it", ``my`` / ``our`` → "its", ``myself`` →
+  sentence and "it" after that; ``me`` / ``us`` → "it", ``my`` / ``our`` → "its" (at the
+  sentence's first mention "the agent car's": "My speed drops" → "The agent car's speed drops"), ``myself`` →
   "itself", ``mine`` → "its own";
 * contractions are opened: ``I'm`` → "is", ``I've`` → "has", ``I'll`` → "will", ``I'd`` →
   "would" (or "had" before a past participle);
@@ -124,7 +125,12 @@ class _Rewriter:
             return _keep_case(token, _POSSESSIVES[word])
         if word in ("my", "our"):
             following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
-            return _keep_case(token, "the driver's" if following in _BODY else "its")
+            if following in _BODY:
+                return _keep_case(token, "the driver's")
+            if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet
+                self.mentioned = True
+                return AGENT[0].upper() + AGENT[1:] + "'s" if start else AGENT + "'s"
+            return _keep_case(token, "its")
         if self.agree:
             if word in _ADVERBS or (word.endswith("ly") and len(word) > 4):
                 return token

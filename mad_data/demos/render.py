@@ -38,16 +38,31 @@ _BRANCH_EN = re.compile(r"\b(?:if|when|whenever|once|in case|otherwise|unless)\b
 _BRANCH_ZH = re.compile(r"如果|要是|假如|若|一旦|万一")
 _MOTIVE_EN = re.compile(
     r"\b(?:because|since|so that|so as|to ensure|to avoid|to prevent|in order|worried|afraid|fear|otherwise|safe|"
-    r"safer|safety|risk|danger\w*|prevent|to keep|to give|as the|as there|as it|as i)\b",
+    r"safer|safety|risk|danger\w*|prevent|to keep|to give|to prepare|to let|as the|as there|as it|as i)\b",
     re.IGNORECASE,
 )
 _MOTIVE_ZH = re.compile(r"因为|由于|为了|怕|担心|安全|避免|防止|否则|所以")
-_CONNECTIVE_EN = re.compile(r"^(?:so|and|but|then|also|thus|therefore|hence),?\s+", re.IGNORECASE)
-_CONNECTIVE_ZH = re.compile(r"^(?:所以|然后|而且|但是|并且|就)[，,]?")
-_BROKEN_EN = re.compile(r"^(?:in that case|in such (?:a )?(?:case|situations?)|which|who|whereas|or)\b", re.IGNORECASE)
+#: a connective that opens a sentence and can go: the sentence says the same without it
+_CONNECTIVE_EN = re.compile(
+    r"^(?:so|and|but|then|also|thus|therefore|hence|however|besides|moreover|furthermore|additionally|meanwhile|"
+    r"afterwards|after that|in addition|plus|still|anyway|of course|at the same time),?\s+",
+    re.IGNORECASE,
+)
+_CONNECTIVE_ZH = re.compile(r"^(?:所以|然后|而且|但是|并且|就|不过|另外|同时|此外|还有|但)[，,]?")
+#: an opening that needs the text the sentence was cut from: a case, a contrast or a referent said before
+_BROKEN_EN = re.compile(
+    r"^(?:in (?:that|this|such|these|those)(?: a)? (?:case|cases|situations?|circumstances?|conditions?)|"
+    r"under (?:such|these|those|this|that) (?:circumstances?|conditions?)|at (?:this|that) (?:point|time|moment)|"
+    r"which|who|whereas|or|otherwise|instead|likewise|similarly|conversely|on the other hand|the opposite|"
+    r"the same|this|that|these|those|they|them|their|he|she|his|her|such|its|"
+    r"it(?!(?:'s| is| was| would be| can be| may be)? (?:\w+ ){0,3}(?:to|that|for|when|if)\b))\b",
+    re.IGNORECASE,
+)
+_BROKEN_ZH = re.compile(r"^(?:这种情况|这时|此时|这样|那样|否则|同样|他们|它们|它|他|她|这|那)")
 _SUBJECT_ZH = re.compile(r"我们|我")
 #: a short heading before the sentence ("Speed habit:", "In situations without traffic signals:")
 _HEADING_EN = re.compile(r"^[^:;,.]{1,45}:\s+(?=\S)")
+_CASE_EN = re.compile(r"^((?:if|when|once|after|before|while|whenever)\b[^,;]{0,60},\s+)([a-z]+)\b", re.IGNORECASE)
 _MODAL_LEAD = frozenset("will would can should must may might".split())
 _IMPERATIVE = frozenset(
     "begin start check look monitor observe keep maintain slow brake accelerate signal yield stop wait watch pay "
@@ -80,15 +95,19 @@ def _sentences(text: str, language: str) -> list[tuple[int, int]]:
     return spans
 
 
-def whole_sentence(sentence: str, language: str = "en") -> bool:
-    """Whether ``sentence`` is a whole sentence: it opens as one (a capital, not a connective that
-    needs the text it was cut from), ends as one, and has a subject and verb's worth of words."""
+def whole_sentence(sentence: str, language: str = "en", alone: bool = True) -> bool:
+    """Whether ``sentence`` is a whole sentence: it opens as one (a capital, not a connective or a
+    pronoun that needs the text it was cut from; ``alone=False``: it follows the sentence before it
+    in the Reasoning, which may be what it refers to), ends as one, and has a subject and verb's
+    worth of words."""
     sentence = sentence.strip()
     if language != "en":
+        if alone and _BROKEN_ZH.match(sentence):
+            return False
         return len(_HAN.findall(sentence)) >= 4 and sentence.endswith(("。", "！", "？", "!", "?"))
     if not sentence or not (sentence[0].isupper() or sentence[0].isdigit() or sentence[0] in '"“'):
         return False
-    if _BROKEN_EN.match(sentence) or not sentence.endswith((".", "!", "?", '."', ".”")):
+    if (alone and _BROKEN_EN.match(sentence)) or not sentence.endswith((".", "!", "?", '."', ".”")):
         return False
     return words(sentence) >= 3
 
@@ -104,7 +123,10 @@ def _finish(sentence: str, language: str, first: bool) -> str:
         text = _HEADING_EN.sub("", text, count=1) if first else text
         text = text[:1].upper() + text[1:]
         lead = text.split(" ", 1)[0].lower()
-        if lead in _MODAL_LEAD:  # "Will actively yield": the subject was left unsaid
+        if (case := _CASE_EN.match(text)) and case.group(2).lower() in _IMPERATIVE:
+            # "If clear, proceed quickly": the habit's case, then what the agent should do
+            text = case.group(1) + "the agent car should " + text[case.start(2) :]
+        elif lead in _MODAL_LEAD:  # "Will actively yield": the subject was left unsaid
             text = "The agent car " + text[:1].lower() + text[1:]
         elif lead in _IMPERATIVE:  # "Begin by decelerating", "Monitor whether …": what the agent should do
             text = "The agent car should " + text[:1].lower() + text[1:]
@@ -141,49 +163,77 @@ def _pieces(text: str, span: tuple[int, int], language: str) -> list[tuple[int, 
     return found
 
 
+def _with_motive(
+    text: str,
+    sentences: list[tuple[int, int]],
+    chosen: list[tuple[int, int]],
+    language: str,
+    action: str,
+    options: DemosSection,
+    condition: str | None,
+) -> list[tuple[int, int]]:
+    """The chosen sentence with the sentence next to it that gives its motive, when it has none."""
+    motive = _MOTIVE_EN if language == "en" else _MOTIVE_ZH
+    main = chosen[0]
+    if not motive.search(text[main[0] : main[1]]):
+        index = next((i for i, s in enumerate(sentences) if s[0] <= main[0] < s[1]), 0)
+        # the motive said after the action first ("I stop. This is because …"), then one before it
+        # that is about the same action (not an observation habit of its own: "I glance right to
+        # prevent …"); a sentence put first must stand alone, one put second may refer to the first
+        for other in (index + 1, index - 1):
+            if not 0 <= other < len(sentences):
+                continue
+            span = sentences[other]
+            if other < index and _acts(text[span[0] : span[1]], language, action, options, condition) <= 0:
+                continue
+            if motive.search(text[span[0] : span[1]]):
+                pair = sorted([main, sentences[other]])
+                said = [_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(pair)]
+                if words(_join(said, language)) <= REASONING_WORDS and all(
+                    whole_sentence(x, language, alone=i == 0) for i, x in enumerate(said)
+                ):
+                    chosen = pair
+                    break
+    return chosen
+
+
 def render_reasoning(
     text: str, language: str, action: str, options: DemosSection, condition: str | None
 ) -> tuple[str, list[tuple[int, int]], str | None]:
     """The Reasoning, the spans of the sentences it was made from, and why none could be made."""
     sentences = _sentences(text, language)
-    units = [(s, [s]) for s in sentences]
     scored = [(_acts(text[s:e], language, action, options, condition), (s, e)) for s, e in sentences]
     best = max((c for c, _ in scored), default=0.0)
     if best <= 0:
         return "", [], f"no whole sentence states the action {action}"
+
+    def fits(span: tuple[int, int]) -> bool:  # a Reasoning of its own: whole, opening as one, short enough
+        said = _finish(text[span[0] : span[1]], language, True)
+        return whole_sentence(said, language) and words(said) <= REASONING_WORDS
+
+    # the sentence that states the action best, whole; the next best when it needs the text before
+    # it ("In such cases, I refrain …") or is too long and has no ';' part of its own that states it
     chosen: list[tuple[int, int]] | None = None
+    broken = None
     for confidence, span in sorted(scored, key=lambda x: (-x[0], x[1])):
         if confidence <= 0:
             break
-        if words(_finish(text[span[0] : span[1]], language, True)) <= REASONING_WORDS:
+        if fits(span):
             chosen = [span]
             break
+        broken = broken or _finish(text[span[0] : span[1]], language, True)
         for part in _pieces(text, span, language):
-            if _acts(text[part[0] : part[1]], language, action, options, condition) > 0:
-                if words(_finish(text[part[0] : part[1]], language, True)) <= REASONING_WORDS:
-                    chosen = [part]
-                    break
+            if _acts(text[part[0] : part[1]], language, action, options, condition) > 0 and fits(part):
+                chosen = [part]
+                break
         if chosen:
             break
-    del units
     if not chosen:
+        if broken and words(broken) <= REASONING_WORDS:
+            return "", [], "the sentence of the action is not a whole sentence: " + repr(broken)
         return "", [], f"no whole sentence stating the action {action} fits in {REASONING_WORDS} words"
-    motive = _MOTIVE_EN if language == "en" else _MOTIVE_ZH
-    main = chosen[0]
-    if not motive.search(text[main[0] : main[1]]):
-        index = next((i for i, s in enumerate(sentences) if s[0] <= main[0] < s[1]), 0)
-        for other in (index - 1, index + 1):
-            if 0 <= other < len(sentences) and motive.search(text[sentences[other][0] : sentences[other][1]]):
-                pair = sorted([main, sentences[other]])
-                joined = _join([_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(pair)], language)
-                if words(joined) <= REASONING_WORDS and all(
-                    whole_sentence(_finish(text[s:e], language, i == 0), language) for i, (s, e) in enumerate(pair)
-                ):
-                    chosen = pair
-                    break
+    chosen = _with_motive(text, sentences, chosen, language, action, options, condition)
     parts = [_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(chosen)]
-    if not all(whole_sentence(p, language) for p in parts):
-        return "", [], "the sentence of the action is not a whole sentence: " + repr(parts[0])
     return _join(parts, language), chosen, None
 
 
