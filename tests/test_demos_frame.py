@@ -70,7 +70,7 @@ def _units() -> dict:
     return units
 
 
-def test_the_hand_check_is_current_and_keeps_driver_the_default():
+def test_the_hand_check_is_current_and_the_agent_frame_is_not_the_default():
     """50 real units (25 sample, 25 of the spreadsheet) rewritten and checked by hand; a rule change
     that alters any rewrite fails here until the check is redone."""
     rows = [json.loads(line) for line in CHECK.read_text(encoding="utf-8").splitlines()]
@@ -83,7 +83,7 @@ def test_the_hand_check_is_current_and_keeps_driver_the_default():
     right = sum(r["right"] for r in rows)
     assert (right, len(rows)) == (47, 50)  # 94 %; the first pass, before three rule fixes, was 43 / 50
     assert sum(r["first_pass"] == "right" for r in rows) == 43
-    assert right / len(rows) < 0.95 and DemosSection().frame == "driver"
+    assert right / len(rows) < 0.95 and DemosSection().frame == "framework"  # the agent frame is not the default
 
 
 def test_the_agent_frame_keeps_the_driver_s_words_in_the_record():
@@ -100,7 +100,7 @@ def test_the_agent_frame_keeps_the_driver_s_words_in_the_record():
     assert scored.reasoning_as_said.startswith("I'd rather stop early") and scored.reasoning.startswith(
         "The agent car would rather stop early"
     )
-    assert structure(unit).situation_as_said is None
+    assert structure(unit, DemosSection(frame="driver")).situation_as_said is None
     selection = select_demonstrations(units, SAMPLE_LABELS, DemosSection(frame="agent"))
     for demo in selection.demonstrations["cautious"] + selection.demonstrations["risky"]:
         assert demo.situation_as_said and demo.reasoning_as_said

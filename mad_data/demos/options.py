@@ -194,7 +194,7 @@ class DemosSection(OptionsModel, BoundedModel):
         ),
     )
     frame: Literal["framework", "driver", "agent"] = Field(
-        default="driver",
+        default="framework",
         description=(
             "``framework``: the Situation rendered by rule in the framework's state vocabulary from facts read "
             "from the unit, each with its source span, within 30 words, and the Reasoning as whole sentences of "
