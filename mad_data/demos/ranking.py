@@ -22,6 +22,8 @@ MAX_REASONING_WORDS = 40
 MIN_REASONING_WORDS = 8
 #: a Situation stating this many words of scene beyond its condition counts as full
 FULL_SCENE_WORDS = 12
+#: demos.frame = "framework": a Situation stating this many facts beyond the manoeuvre counts as full
+FULL_SCENE_FACTS = 2
 NO_STYLE_CUE = "no style cue"
 SITUATION_FLAG = "situation: "
 #: weights of the quality score (sum 1): the action must be right first, then the style must show
@@ -86,6 +88,16 @@ def _wrong_style(scored: ScoredUnit, style: str, options: DemosSection) -> str |
     return None
 
 
+def _scene(scored: ScoredUnit) -> float:
+    """How much of the scene the Situation states, in [0, 1]: under ``demos.frame = "framework"`` the
+    facts beyond the manoeuvre (two make a full scene), else the words after the condition label."""
+    if scored.situation_problem:
+        return 0.0
+    if scored.facts:
+        return min(1.0, (len(scored.facts) - 1) / FULL_SCENE_FACTS)
+    return min(1.0, _scene_words(scored) / FULL_SCENE_WORDS)
+
+
 def _scene_words(scored: ScoredUnit) -> int:
     """Words of the Situation beyond its condition label (``Turning at a junction: ...``)."""
     situation = scored.situation
@@ -109,6 +121,8 @@ def assess(scored: ScoredUnit, style: str, options: DemosSection) -> Ranked:
         return Ranked(scored, style, f"unmapped: {scored.unmapped_reason}")
     if scored.unit.condition is None or not scored.situation.strip():
         return Ranked(scored, style, "facts cannot be stated: no driving condition")
+    if scored.facts_problem:  # demos.frame = framework: nothing true to render, never the driver's words instead
+        return Ranked(scored, style, scored.facts_problem)
     wrong = _wrong_style(scored, style, options)
     if wrong:
         return Ranked(scored, style, wrong)
@@ -118,7 +132,6 @@ def assess(scored: ScoredUnit, style: str, options: DemosSection) -> Ranked:
     evidence = toward(scored, style)
     if evidence <= 0:
         flags.append(NO_STYLE_CUE)
-    scene = _scene_words(scored)
     if scored.situation_problem:
         flags.append(f"{SITUATION_FLAG}{scored.situation_problem}")
     situation_words, reasoning_words = _words(scored.situation), _words(scored.reasoning)
@@ -131,7 +144,7 @@ def assess(scored: ScoredUnit, style: str, options: DemosSection) -> Ranked:
     parts = {
         "confidence": scored.action_confidence,
         "style": min(1.0, max(0.0, evidence)),
-        "scene": 0.0 if scored.situation_problem else min(1.0, scene / FULL_SCENE_WORDS),
+        "scene": _scene(scored),
         "length": _length_fit(reasoning_words),
     }
     quality = round(sum(WEIGHTS[name] * value for name, value in parts.items()), 4)

@@ -81,7 +81,8 @@ class Rendered:
     situation: str
     reasoning: str
     facts: tuple[Fact, ...]  # the facts the Situation states, the manoeuvre first
-    problem: str | None  # why the unit's facts or motive cannot be stated, or None
+    problem: str | None  # why the unit's facts or motive cannot be stated, or None (the unit is out)
+    thin: str | None = None  # the Situation states nothing beyond the manoeuvre (a flag: ranked after the rest)
 
 
 def _sentences(text: str, language: str) -> list[tuple[int, int]]:
@@ -370,9 +371,11 @@ def render(
         allowed = [s for s in allowed if not any(s[0] <= u[0] < s[1] for u in used)] + used
     facts = _scene(extract_facts(text, language, condition, allowed), condition, language)
     situation = _situation(facts, condition, language)
+    thin = None
     if problem is None and len(facts) == 1:
-        problem = "facts cannot be stated: the text states no road user, light or lane beyond the manoeuvre"
+        # true but bare ("The agent car is preparing to turn right."): kept, ranked after a fuller scene
+        thin = "states only the manoeuvre: the text names no road user, light or lane"
     checked = check_facts(facts, text, condition, language)
     if checked:  # never expected: extraction and check read the same patterns
         problem = "fact check: " + "; ".join(checked)
-    return Rendered(situation, reasoning, tuple(facts), problem)
+    return Rendered(situation, reasoning, tuple(facts), problem, thin)

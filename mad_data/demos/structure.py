@@ -85,7 +85,8 @@ def structure(unit: InterviewUnit, options: DemosSection | None = None, driver_l
         facts = tuple(f.as_record() for f in rendered.facts)
         if facts_problem:  # nothing rendered to show: the row keeps the driver's words, the unit is out
             situation, reasoning = said[0], said[1]
-        problem = facts_problem  # the rendered Situation states its facts: the split's verdict no longer applies
+        # the rendered Situation states its facts: the split's verdict no longer applies, a bare one is flagged
+        problem = facts_problem or rendered.thin
     return ScoredUnit(
         unit=unit,
         driver_label=driver_label,
