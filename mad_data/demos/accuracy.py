@@ -9,6 +9,11 @@ never used to tune it). ``tests/data/labelled_transcript_units.jsonl`` holds the
 related study) that describes a driving decision of the driver's own, located by file, line and
 span; it was labelled after the lexicon was last tuned for issue 16, and issue 22 tuned the
 clause analysis (negation, subject, one decisive act) on it and on ``dev`` only.
+``tests/data/labelled_units_zh.jsonl`` holds the split ``zh``: 150 Chinese-only units of the
+"Original Interview ver." and "Supplementary ver." sheets (all 24 drivers), labelled before the
+mapper was run on them, none of them a blind held-out unit or a near copy of one's text.
+Baseline before the Chinese reading was tuned on it (issue 22): zh 126 / 150 (84.0 %), of the
+zh units mapped at or above ``demos.min_confidence`` 37 / 45 (82.2 %).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from mad_data.demos.cues import map_action
 from mad_data.demos.lexicon import UNMAPPED
 from mad_data.demos.options import DemosSection
 
-SPLITS = ("dev", "test", "fresh", "transcripts")
+SPLITS = ("dev", "test", "fresh", "zh", "transcripts")
 
 
 @dataclass
@@ -33,6 +38,8 @@ class Accuracy:
     misses: list[tuple[str, str, str, str]] = field(default_factory=list)  # split, unit id, gold, got
     #: the units mapped at or above ``demos.min_confidence`` (those chosen automatically): right, total
     confident: list[int] = field(default_factory=lambda: [0, 0])
+    #: the same per split
+    confident_by_split: dict[str, list[int]] = field(default_factory=dict)
 
     def figures(self) -> dict[str, tuple[int, int]]:
         order = [s for s in (*SPLITS, "all") if s in self.total] + [s for s in self.total if s not in (*SPLITS, "all")]
@@ -71,11 +78,13 @@ def labelled(units: dict, labels: str | Path, where: str) -> list[tuple[dict, ob
     return pairs
 
 
-def spreadsheet_labelled(xlsx: str | Path, labels: str | Path) -> list[tuple[dict, object]]:
-    """The spreadsheet's labelled units, each with its label row."""
+def spreadsheet_labelled(xlsx: str | Path, labels: str | Path, *more: str | Path) -> list[tuple[dict, object]]:
+    """The spreadsheet's labelled units, each with its label row (of ``labels`` and then of each
+    further label file: the spreadsheet is read once)."""
     from mad_data.interviews import read_xlsx
 
-    return labelled({u.unit_id: u for u in read_xlsx(xlsx)[0]}, labels, "cell")
+    units = {u.unit_id: u for u in read_xlsx(xlsx)[0]}
+    return [pair for path in (labels, *more) for pair in labelled(units, path, "cell")]
 
 
 def _score(pairs: list[tuple[dict, object]], options: DemosSection | None, result: Accuracy) -> Accuracy:
@@ -86,6 +95,9 @@ def _score(pairs: list[tuple[dict, object]], options: DemosSection | None, resul
         if got != UNMAPPED and mapping.confidence >= (options or DemosSection()).min_confidence:
             result.confident[0] += got == row["action"]
             result.confident[1] += 1
+            by_split = result.confident_by_split.setdefault(row["split"], [0, 0])
+            by_split[0] += got == row["action"]
+            by_split[1] += 1
         for split in (row["split"], "all"):
             result.total[split] = result.total.get(split, 0) + 1
             result.right[split] = result.right.get(split, 0) + (got == row["action"])
@@ -100,10 +112,13 @@ def measure(
     options: DemosSection | None = None,
     transcripts: str | Path | None = None,
     transcript_labels: str | Path | None = None,
+    zh_labels: str | Path | None = None,
 ) -> Accuracy:
     """The hand labels' agreement per split and overall (``all``): the spreadsheet's units
-    (``labels``) and, given a folder of transcripts and their labels, the ``transcripts`` split."""
-    result = _score(spreadsheet_labelled(xlsx, labels), options, Accuracy())
+    (``labels``, and ``zh_labels``: the Chinese-only units of split ``zh``) and, given a folder of
+    transcripts and their labels, the ``transcripts`` split."""
+    more = (zh_labels,) if zh_labels is not None else ()
+    result = _score(spreadsheet_labelled(xlsx, labels, *more), options, Accuracy())
     if transcripts is not None and transcript_labels is not None:
         _score(labelled(transcript_units(transcripts), transcript_labels, "line"), options, result)
     return result
