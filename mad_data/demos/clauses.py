@@ -19,6 +19,7 @@ import warnings
 from functools import cache, lru_cache
 
 from mad_data.demos.lexicon import lexicon
+from mad_data.demos.zh import existential
 
 #: a negation right before a cue (at most two words between) in English; the motive forms
 #: (``don't want to``) are the lexicon's motive pattern, not a negated act
@@ -130,7 +131,10 @@ def negated(text: str, start: int, clause_start: int, language: str, cue_text: s
     if cue_text[:1] in "不没别" or cue_text.startswith("避免"):
         return None
     words = _words_before(text, start, clause_start, 3)
-    for word in reversed(words):
+    for index in range(len(words) - 1, -1, -1):
+        word = words[index]
+        if existential(word, words[index + 1] if index + 1 < len(words) else ""):
+            break  # 没车就走: 没 says the road is empty, it does not negate 走
         if word in _NEGATORS_ZH:
             return "negated"
         if word in "，,；;但然后再就":

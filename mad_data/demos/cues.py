@@ -24,6 +24,9 @@ from dataclasses import dataclass
 from mad_data.demos.clauses import attributive, negated, on_word_boundaries, should_but
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
+from mad_data.demos.zh import confidence as zh_confidence
+from mad_data.demos.zh import modifier as zh_modifier
+from mad_data.demos.zh import subject_clause
 
 #: labels whose cue, in a clause about the steering wheel, is not what the driver did with the pedals
 _SPEED_LABELS = {"speed_down", "speed_up", "maintain_speed", "lane_changing_right", "lane_changing_left"}
@@ -77,6 +80,8 @@ def _object_in_english(clause: str, last: re.Match) -> bool:
 def _other_subject(clause: str, language: str) -> bool:
     """Whether the nearest subject before the cue is another road user (``the car ahead kept
     braking``), not the driver; a road user after a preposition (``check for cars``) is an object."""
+    if language == "zh":
+        clause = subject_clause(clause)
     others = list(_pattern("other", language).finditer(clause))
     if not others:
         return False
@@ -119,6 +124,23 @@ def _style_modifier(
     return 1.0, "", -1.0
 
 
+def _described(
+    text: str, start: int, end: int, language: str, options: DemosSection, label: str, clause: str
+) -> tuple[float, str, float] | None:
+    """An action cue that describes a road user (停下的车) or, in Chinese, names a thing, a lane
+    whose state is given or sits in a question (:func:`mad_data.demos.zh.modifier`): not an act."""
+    if label in STYLES:
+        return None
+    if attributive(text, end, language):
+        return options.other_subject_weight, "describes another road user", -1.0
+    note = (
+        zh_modifier(text, start, end, label, clause, _whole_clause(text, start, language)) if language == "zh" else None
+    )
+    if not note:
+        return None
+    return (options.conditional_weight if note == "conditional" else options.other_subject_weight), note, -1.0
+
+
 def _modifier(
     text: str, start: int, end: int, language: str, options: DemosSection, label: str = ""
 ) -> tuple[float, str, float]:
@@ -129,8 +151,9 @@ def _modifier(
     negation = negated(text, start, clause_start, language, text[start:end])
     if negation == "negated":
         return 0.0, "negated", 0.0
-    if label not in STYLES and attributive(text, end, language):
-        return options.other_subject_weight, "describes another road user", -1.0
+    described = _described(text, start, end, language, options, label, clause)
+    if described:
+        return described
     counterfactual = _counterfactual(text, start, language)
     if label in STYLES:  # a motive or a condition shows a style as much as an act does
         return _style_modifier(clause, start, counterfactual, language, options)
@@ -279,6 +302,8 @@ def map_action(
     top, score = ranked[0]
     total = sum(actions.values())
     confidence = round(score / total * min(1.0, score), 3)
+    if not text_en and text_zh:  # a Chinese-only unit: structurally weak readings count for less
+        confidence = zh_confidence(confidence, habitual, max(weights.get(top, [score])))
     return ActionMapping(top, confidence, actions, cues)
 
 

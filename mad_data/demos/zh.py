@@ -1,0 +1,74 @@
+"""The Chinese side of the clause analysis: what the words around a Chinese cue say about it.
+
+Kept apart from :mod:`mad_data.demos.cues` (shared by both languages) so that each rule here only
+ever sees Chinese text. The rules read jieba's words (:func:`mad_data.demos.clauses.zh_words`)
+and the text right after a cue:
+
+- 没 (有) before a noun says that something is absent (没车就走 "no car: go"), it does not negate the
+  verb after it; 没 right before the verb does (没让 "did not yield").
+- a new clause opened by 所以/因此/于是 has the driver as its subject again (对向车打了右转灯所以没让:
+  the oncoming car signalled, so *I* did not yield).
+- a cue that names a thing (超车条件 "conditions for overtaking", 刹车灯 "brake light") or a lane whose state is given (内侧道没车 "the inner lane is empty") is not an act.
+- a question anywhere in the clause (超车距离是否足够 "whether the distance is enough") asks, it
+  does not state an act.
+- a Chinese-only unit's confidence (:func:`confidence`) is lowered when what it states is
+  structurally weak: only conditional or hedged acts, or a best cue that is only a single weak word.
+"""
+
+from __future__ import annotations
+
+import re
+
+from mad_data.demos.lexicon import lexicon
+
+#: a negator that, before a noun, says the thing is absent rather than negating a verb
+_EXISTENTIAL = frozenset(("没", "没有", "无"))
+#: what may follow an existential 没: a thing, or 就/的话 ("if there is none")
+_ABSENT = re.compile(r"^(?:车|车辆|人|行人|来车|其他车|别的车|东西|障碍物?|空间|信号灯|红绿灯|灯|就|的话|时|的时候)$")
+#: after a cue: the cue names a thing (超车距离, 刹车灯), not an act
+_NOUN_AFTER = re.compile(r"^(?:条件|过程|灯|片|踏板|技巧|时机)")
+#: after a lane cue: the lane's state is given (内侧道没车), it is a place looked at
+_STATE_AFTER = re.compile(r"^(?:没有?车|无车|有车|空|车多|车少|[^，,。；;]{0,2}有没有)")
+_LANE_LABELS = ("lane_changing_left", "lane_changing_right")
+#: a new clause with the driver as its subject
+_NEW_SUBJECT = re.compile(r"所以|因此|于是")
+
+
+def existential(word: str, following: str) -> bool:
+    """Whether the negator ``word``, followed by the word ``following``, states an absence (没车,
+    没有的话) rather than negating the verb after it."""
+    return word in _EXISTENTIAL and bool(_ABSENT.match(following))
+
+
+def subject_clause(clause: str) -> str:
+    """The part of a Chinese clause whose subject the cue shares: after the last 所以/因此/于是."""
+    last = None
+    for match in _NEW_SUBJECT.finditer(clause):
+        last = match
+    return clause[last.end() :] if last else clause
+
+
+def modifier(text: str, start: int, end: int, label: str, clause: str, whole: str) -> str | None:
+    """Why a Chinese cue is not the driver's act (a note), or None: it names a thing, a lane whose
+    state is given, or sits in a question. ``clause`` is the text from the clause's start to the
+    cue, ``whole`` the clause around it."""
+    after = text[end : end + 6]
+    if label in _LANE_LABELS and _STATE_AFTER.match(after):
+        return "a place looked at"
+    if _NOUN_AFTER.match(after):
+        return "names a thing"
+    question = lexicon().patterns["question"]["zh"]
+    if question.search(whole) and not question.search(clause):
+        return "conditional"
+    return None
+
+
+def confidence(value: float, habitual: bool, best_weight: float) -> float:
+    """A Chinese-only unit's confidence, lowered where the mapping is structurally weak: every act
+    conditional or hedged (a habit read from a condition), or a best cue weaker than 0.6 (a single
+    word such as 通过 or 慢)."""
+    if habitual:
+        value *= 0.7
+    if best_weight < 0.6:
+        value *= 0.8
+    return round(value, 3)
