@@ -34,7 +34,7 @@ LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: "dev" units were looked at while writing the lexicon, "test" units (D17-D22) and "fresh" units
 #: (D11-D16, D23, D24) were held out then; since the transcripts split was labelled, all 255 are
 #: development data (docs/demonstrations.md)
-ACCURACY = {"dev": (70, 74), "test": (45, 51), "fresh": (113, 130), "all": (228, 255)}
+ACCURACY = {"dev": (71, 74), "test": (45, 51), "fresh": (113, 130), "all": (229, 255)}
 #: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
 #: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
 LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"

@@ -303,7 +303,8 @@ def map_action(
     total = sum(actions.values())
     confidence = round(score / total * min(1.0, score), 3)
     if not text_en and text_zh:  # a Chinese-only unit: structurally weak readings count for less
-        confidence = zh_confidence(confidence, habitual, max(weights.get(top, [score])))
+        own = weights.get(top, [0.0])
+        confidence = zh_confidence(confidence, habitual, max(own), max(own) + SUPPORT * (sum(own) - max(own)))
     return ActionMapping(top, confidence, actions, cues)
 
 

@@ -63,12 +63,15 @@ def modifier(text: str, start: int, end: int, label: str, clause: str, whole: st
     return None
 
 
-def confidence(value: float, habitual: bool, best_weight: float) -> float:
+def confidence(value: float, habitual: bool, best_weight: float, own_score: float) -> float:
     """A Chinese-only unit's confidence, lowered where the mapping is structurally weak: every act
-    conditional or hedged (a habit read from a condition), or a best cue weaker than 0.6 (a single
-    word such as 通过 or 慢)."""
+    conditional or hedged (a habit read from a condition), a best cue weaker than 0.6 (a single
+    word such as 刹车 or 通过, as often the pedal or the place as the act), or cues that alone, without
+    the condition's prior, score under 0.5."""
     if habitual:
         value *= 0.7
     if best_weight < 0.6:
-        value *= 0.8
+        value *= 0.6
+    if own_score < 0.5:
+        value *= 0.7
     return round(value, 3)
