@@ -13,7 +13,8 @@ clause analysis (negation, subject, one decisive act) on it and on ``dev`` only.
 "Original Interview ver." and "Supplementary ver." sheets (all 24 drivers), labelled before the
 mapper was run on them, none of them a blind held-out unit or a near copy of one's text.
 Baseline before the Chinese reading was tuned on it (issue 22): zh 126 / 150 (84.0 %), of the
-zh units mapped at or above ``demos.min_confidence`` 37 / 45 (82.2 %).
+zh units mapped at or above ``demos.min_confidence`` 37 / 45 (82.2 %); after: 139 / 150 (92.7 %), confident
+42 / 43 (97.7 %).
 """
 
 from __future__ import annotations
