@@ -34,13 +34,13 @@ LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: "dev" units were looked at while writing the lexicon, "test" units (D17-D22) and "fresh" units
 #: (D11-D16, D23, D24) were held out then; since the transcripts split was labelled, all 255 are
 #: development data (docs/demonstrations.md)
-ACCURACY = {"dev": (70, 74), "test": (41, 51), "fresh": (112, 130), "all": (223, 255)}
+ACCURACY = {"dev": (70, 74), "test": (41, 51), "fresh": (114, 130), "all": (225, 255)}
 #: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
 #: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
 LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"
 #: the mapping's score on them (173 with the lexicon as it was when they were labelled, 176 before
 #: issue 22's clause analysis, which was tuned on them and on dev)
-TRANSCRIPT_ACCURACY = (206, 231)
+TRANSCRIPT_ACCURACY = (217, 231)
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 

@@ -39,6 +39,39 @@ def test_the_decisive_action(en, zh, action):
     assert map_action(en, zh).action == action
 
 
+@pytest.mark.parametrize(
+    "en, action",
+    [
+        # the main clause of a sentence that only looks: the condition or time clause sets the scene
+        ("Before making a turn, I always check the side mirrors.", "unmapped"),
+        ("If I brake hard, I check the mirror out of habit.", "unmapped"),
+        ("I watched to see if the cyclist showed any signs of yielding.", "unmapped"),
+        # an infinitive of purpose is what the act is for, not a second act
+        ("I slow down a little to let the scooter pass first.", "speed_down"),
+        ("I steer right to complete the U-turn in one go.", "normal_behavior"),
+        # a complement is the act itself, not its purpose
+        ("I try to slow down before the bend.", "speed_down"),
+        # "but today" states what the driver did against the hypothetical before it
+        ("I would have overtaken it in my own car. But today I let the bus go first.", "stop"),
+        ("On my own I'd pass it. But this time I didn't change lanes.", "normal_behavior"),
+        # a habit adverb opening a hypothetical is not "drive normally"
+        ("Normally, I would have overtaken him directly.", "unmapped"),
+        # alternatives and branches: the first stated is the habit
+        ("I either drive over them or slow down.", "normal_behavior"),
+        ("If they stand still, I would go. If they keep walking, I would stop.", "normal_behavior"),
+        # an irrealis condition is not what the driver does
+        ("If I had passengers I would wait. Today I had to be quicker.", "speed_up"),
+        # a question is not a habit
+        ("How about overtaking? I slow down behind it.", "speed_down"),
+        # lane direction: the lane borrowed names the side
+        ("I borrow the lane on the right to get round the parked van.", "lane_changing_right"),
+        ("Its brake lights came on, so I moved into the left lane.", "lane_changing_left"),
+    ],
+)
+def test_the_english_clause_structure(en, action):
+    assert map_action(en).action == action
+
+
 def test_a_stated_habit_clears_the_confidence_floor():
     mapped = map_action("If the road is empty I may overtake from the right.")
     assert (mapped.action, mapped.confidence) == ("lane_changing_right", 1.0)

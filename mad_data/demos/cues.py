@@ -21,6 +21,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.demos import english
 from mad_data.demos.clauses import attributive, negated, on_word_boundaries, should_but
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
@@ -119,6 +120,23 @@ def _style_modifier(
     return 1.0, "", -1.0
 
 
+def _motive(
+    text: str, start: int, clause_start: int, language: str, options: DemosSection, counterfactual: bool
+) -> tuple[float, str, float] | None:
+    if _pattern("motive", language).search(text[clause_start:start]) or counterfactual:
+        return options.motive_weight, "motive", -1.0
+    if language == "en" and english.purpose(text, start, clause_start):
+        # what the act is for: a second act beside a stated one, the habit when it is the only act
+        # ("I steer right to complete the U-turn in one go")
+        return options.motive_weight, "purpose", 1.0
+    return None
+
+
+def _question(text: str, start: int, clause: str, language: str) -> bool:
+    """A question asked (``whether``, 是否, or an English sentence ending in ``?``), not a habit."""
+    return bool(_pattern("question", language).search(clause)) or (language == "en" and english.question(text, start))
+
+
 def _modifier(
     text: str, start: int, end: int, language: str, options: DemosSection, label: str = ""
 ) -> tuple[float, str, float]:
@@ -136,8 +154,9 @@ def _modifier(
         return _style_modifier(clause, start, counterfactual, language, options)
     if negation or should_but(text, start, end, language):
         return options.motive_weight, negation or "should, but", -1.0
-    if _pattern("motive", language).search(clause) or counterfactual:
-        return options.motive_weight, "motive", -1.0
+    motive = _motive(text, start, clause_start, language, options, bool(counterfactual))
+    if motive:
+        return motive
     if _other_subject(clause, language):
         return options.other_subject_weight, "other road user", -1.0
     if _pattern("state", language).search(clause):
@@ -148,14 +167,15 @@ def _modifier(
         return options.other_subject_weight, "what is looked at", -1.0
     if options.sequel_weight < 1 and _pattern("sequel", language).search(_whole_clause(text, start, language)):
         return options.sequel_weight, "after the manoeuvre", -1.0
-    if _pattern("question", language).search(clause):
+    if _question(text, start, clause, language):
         return options.conditional_weight, "conditional", -1.0
     factor, habit, notes = 1.0, 1.0, []
     if _pattern("conditional", language).search(clause):
         factor, notes = factor * options.conditional_weight, notes + ["conditional"]
     if _pattern("hedge", language).search(clause):
         factor, notes = factor * options.hedge_weight, notes + ["hedged"]
-    if _pattern("conclusion", language).search(clause):
+    if _pattern("conclusion", language).search(clause) or (language == "en" and english.contrast(text, start)):
+        # "so I …", and "… but today I let it pass first": the decision
         factor, habit, notes = factor * options.conclusion_weight, options.conclusion_weight, notes + ["conclusion"]
     return factor, ", ".join(notes), habit if factor != habit else -1.0
 
@@ -251,7 +271,10 @@ def map_action(
     """The atomic action a decision process names, by the bilingual lexicon."""
     options = options or DemosSection()
     table = lexicon().action_table
-    hits = _drop_manner_adverbs(find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options))
+    found_en = find_cues(text_en, "en", table, options)
+    if found_en:
+        found_en = english.reweigh(found_en, text_en.lower().replace("\u2019", "'"), options)
+    hits = _drop_manner_adverbs(found_en + find_cues(text_zh, "zh", table, options))
     # a unit whose every act is conditional or hedged ("if it's clear I might overtake") states
     # that act as the driver's habit: its cues count in full
     habitual = not any(h.label in ACTIONS and h.weight > 0 and h.note in _PLAIN_NOTES for h in hits)
