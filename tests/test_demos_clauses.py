@@ -7,6 +7,7 @@ import pytest
 
 from mad_data.demos.clauses import zh_words
 from mad_data.demos.cues import map_action, style_score
+from mad_data.demos.options import DemosSection
 
 
 @pytest.mark.parametrize(
@@ -74,7 +75,9 @@ def test_the_english_clause_structure(en, action):
 
 def test_a_stated_habit_clears_the_confidence_floor():
     mapped = map_action("If the road is empty I may overtake from the right.")
-    assert (mapped.action, mapped.confidence) == ("lane_changing_right", 1.0)
+    # a habit stated only under a condition is less certain than a plain act, but still chosen
+    assert (mapped.action, mapped.confidence) == ("lane_changing_right", 0.6)
+    assert mapped.confidence >= DemosSection().min_confidence
     before = "If the road is empty I may overtake from the right. Otherwise I stop and wait."
     assert map_action(before).action == "stop"  # a plain act beside it keeps the condition's discount
 
@@ -113,3 +116,22 @@ def test_negated_cues_are_kept_as_notes_but_weigh_nothing():
     mapped = map_action("I didn't shift to the left.")
     assert mapped.action == "unmapped"
     assert "lane_changing_left: shift to the left (negated)" in mapped.cues
+
+
+@pytest.mark.parametrize(
+    "en, zh, action, confidence",
+    [
+        # a plain act, one action: certain
+        ("I slow down before the crossing.", None, "speed_down", 1.0),
+        # the English and the Chinese original point to different actions
+        ("I slow down before the crossing.", "我在路口前加速。", "speed_down", 0.35),
+        # only a weak cue
+        ("I go a bit faster there.", None, "speed_up", 0.4),
+        # the act only under a condition
+        ("If the light is green I accelerate.", None, "speed_up", 0.6),
+    ],
+)
+def test_the_confidence_is_lower_for_ambiguous_mappings(en, zh, action, confidence):
+    mapped = map_action(en, zh)
+    assert (mapped.action, mapped.confidence) == (action, confidence)
+    assert (mapped.confidence >= DemosSection().min_confidence) == (confidence >= 0.5)

@@ -288,10 +288,12 @@ def map_action(
         first.setdefault(hit.label, (0 if hit.language == "en" else 1, hit.start))
     # one decisive act: an action's best cue, the others only supporting it, so that a long
     # unit's many side remarks do not outvote its main clause
-    scores = {label: max(ws) + SUPPORT * (sum(ws) - max(ws)) for label, ws in weights.items()}
+    scores = {label: _combined(ws) for label, ws in weights.items()}
     cues = tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
     prior = lexicon().condition_priors.get(condition or "")
+    added = 0.0
     if prior and options.condition_prior and any(a in ACTIONS for a in scores):
+        added = options.condition_prior
         scores[prior] = scores.get(prior, 0.0) + options.condition_prior
         first.setdefault(prior, (2, 0))
         cues += (f"{prior}: condition prior {options.condition_prior}",)
@@ -301,8 +303,49 @@ def map_action(
     ranked = sorted(actions.items(), key=lambda item: (-item[1], first[item[0]], ACTIONS.index(item[0])))
     top, score = ranked[0]
     total = sum(actions.values())
-    confidence = round(score / total * min(1.0, score), 3)
+    confidence = score / total * min(1.0, score)
+    confidence = round(confidence * _ambiguity(top, ranked, hits, habitual, added if top == prior else 0.0), 3)
     return ActionMapping(top, confidence, actions, cues)
+
+
+def _combined(weights: list[float]) -> float:
+    return max(weights) + SUPPORT * (sum(weights) - max(weights))
+
+
+#: confidence factors for a structurally ambiguous mapping (see _ambiguity)
+AMBIGUITY = {"languages": 0.7, "habit": 0.6, "prior": 0.6, "weak": 0.8}
+
+
+def _language_top(hits: list[Hit], language: str, habitual: bool) -> str | None:
+    weights: dict[str, list[float]] = {}
+    for hit in hits:
+        weight = hit.habit_weight if habitual else hit.weight
+        if hit.language == language and hit.label in ACTIONS and weight > 0:
+            weights.setdefault(hit.label, []).append(weight)
+    return max(weights, key=lambda label: _combined(weights[label])) if weights else None
+
+
+def _ambiguity(top: str, ranked: list[tuple[str, float]], hits: list[Hit], habitual: bool, prior: float) -> float:
+    """The factor on the confidence for what makes a mapping structurally ambiguous: the English
+    text and the Chinese original point to different actions; the act is stated only under a
+    condition or a hedge (the habit read from it); the condition's prior decides against a
+    competing action; or the best cue for the action is a weak one (``faster``, ``overtake``)."""
+    factor = 1.0
+    tops = {
+        _language_top(hits, language, habitual)
+        for language in ("en", "zh")
+        if any(h.language == language for h in hits)
+    }
+    if len(tops) > 1:
+        factor *= AMBIGUITY["languages"]
+    if habitual:
+        factor *= AMBIGUITY["habit"]
+    if prior and len(ranked) > 1 and ranked[0][1] - prior <= ranked[1][1]:
+        factor *= AMBIGUITY["prior"]
+    best = max((h.habit_weight if habitual else h.weight for h in hits if h.label == top), default=0.0)
+    if best < 0.7:
+        factor *= AMBIGUITY["weak"]
+    return factor
 
 
 @dataclass(frozen=True)
