@@ -10,7 +10,10 @@ a short leading heading (``Entering the main road: Normal``) do not count. A neg
 boundaries (:mod:`mad_data.demos.clauses`). An action's score is its best cue's weight plus
 ``SUPPORT`` times its other cues', over the English text and the Chinese original (one decisive
 act, not the sum); when every act is conditional or hedged, those factors are lifted (the habit). The action is the highest score; ``confidence = top / total × min(1, top)``
-(the share of the evidence, damped when the best evidence is a single weak cue). Below
+(the share of the evidence, damped when the best evidence is a single weak cue), times the
+factors of :data:`AMBIGUITY` for a structurally ambiguous mapping (the two languages disagree,
+only a conditional, the condition's prior decides, a weak best cue). The English sentence
+structure (condition of a check, purpose, alternatives) is :mod:`mad_data.demos.english`. Below
 ``min_action_score`` the unit is ``unmapped``, and the reason says whether it only observes
 (mirrors, looking), only positions the car (edging right before a U-turn), only signals or names
 no action.
