@@ -34,13 +34,13 @@ LABELLED = Path(__file__).parent / "data" / "labelled_units.jsonl"
 #: "dev" units were looked at while writing the lexicon, "test" units (D17-D22) and "fresh" units
 #: (D11-D16, D23, D24) were held out then; since the transcripts split was labelled, all 255 are
 #: development data (docs/demonstrations.md)
-ACCURACY = {"dev": (71, 74), "test": (45, 51), "fresh": (113, 130), "all": (229, 255)}
+ACCURACY = {"dev": (71, 74), "test": (45, 51), "fresh": (115, 130), "all": (231, 255)}
 #: every unit of the three real interview transcripts (../shared/data/interview-transcripts) that
 #: describes a driving decision of the driver's own, hand-labelled after the lexicon was last tuned
 LABELLED_TRANSCRIPTS = Path(__file__).parent / "data" / "labelled_transcript_units.jsonl"
 #: the mapping's score on them (173 with the lexicon as it was when they were labelled, 176 before
 #: issue 22's clause analysis, which was tuned on them and on dev)
-TRANSCRIPT_ACCURACY = (206, 231)
+TRANSCRIPT_ACCURACY = (217, 231)
 SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautious", "D20": "cautious"}
 
 
@@ -210,6 +210,9 @@ def test_action_mapping_accuracy_on_real_transcripts_does_not_drop():
     right, total = result.figures()["transcripts"]
     assert total == TRANSCRIPT_ACCURACY[1]
     assert right >= TRANSCRIPT_ACCURACY[0], f"transcripts: {right}/{total}, was {TRANSCRIPT_ACCURACY}"
+    # the units chosen automatically (at or above demos.min_confidence): >= 95 % right (issue 22)
+    right, total = result.confident
+    assert total >= 180 and right / total >= 0.95, f"confident: {right}/{total}"
 
 
 def test_a_moved_transcript_label_is_refused(tmp_path):

@@ -7,6 +7,7 @@ import pytest
 
 from mad_data.demos.clauses import zh_words
 from mad_data.demos.cues import map_action, style_score
+from mad_data.demos.options import DemosSection
 
 
 @pytest.mark.parametrize(
@@ -39,9 +40,44 @@ def test_the_decisive_action(en, zh, action):
     assert map_action(en, zh).action == action
 
 
+@pytest.mark.parametrize(
+    "en, action",
+    [
+        # the main clause of a sentence that only looks: the condition or time clause sets the scene
+        ("Before making a turn, I always check the side mirrors.", "unmapped"),
+        ("If I brake hard, I check the mirror out of habit.", "unmapped"),
+        ("I watched to see if the cyclist showed any signs of yielding.", "unmapped"),
+        # an infinitive of purpose is what the act is for, not a second act
+        ("I slow down a little to let the scooter pass first.", "speed_down"),
+        ("I steer right to complete the U-turn in one go.", "normal_behavior"),
+        # a complement is the act itself, not its purpose
+        ("I try to slow down before the bend.", "speed_down"),
+        # "but today" states what the driver did against the hypothetical before it
+        ("I would have overtaken it in my own car. But today I let the bus go first.", "stop"),
+        ("On my own I'd pass it. But this time I didn't change lanes.", "normal_behavior"),
+        # a habit adverb opening a hypothetical is not "drive normally"
+        ("Normally, I would have overtaken him directly.", "unmapped"),
+        # alternatives and branches: the first stated is the habit
+        ("I either drive over them or slow down.", "normal_behavior"),
+        ("If they stand still, I would go. If they keep walking, I would stop.", "normal_behavior"),
+        # an irrealis condition is not what the driver does
+        ("If I had passengers I would wait. Today I had to be quicker.", "speed_up"),
+        # a question is not a habit
+        ("How about overtaking? I slow down behind it.", "speed_down"),
+        # lane direction: the lane borrowed names the side
+        ("I borrow the lane on the right to get round the parked van.", "lane_changing_right"),
+        ("Its brake lights came on, so I moved into the left lane.", "lane_changing_left"),
+    ],
+)
+def test_the_english_clause_structure(en, action):
+    assert map_action(en).action == action
+
+
 def test_a_stated_habit_clears_the_confidence_floor():
     mapped = map_action("If the road is empty I may overtake from the right.")
-    assert (mapped.action, mapped.confidence) == ("lane_changing_right", 1.0)
+    # a habit stated only under a condition is less certain than a plain act, but still chosen
+    assert (mapped.action, mapped.confidence) == ("lane_changing_right", 0.6)
+    assert mapped.confidence >= DemosSection().min_confidence
     before = "If the road is empty I may overtake from the right. Otherwise I stop and wait."
     assert map_action(before).action == "stop"  # a plain act beside it keeps the condition's discount
 
@@ -80,3 +116,22 @@ def test_negated_cues_are_kept_as_notes_but_weigh_nothing():
     mapped = map_action("I didn't shift to the left.")
     assert mapped.action == "unmapped"
     assert "lane_changing_left: shift to the left (negated)" in mapped.cues
+
+
+@pytest.mark.parametrize(
+    "en, zh, action, confidence",
+    [
+        # a plain act, one action: certain
+        ("I slow down before the crossing.", None, "speed_down", 1.0),
+        # the English and the Chinese original point to different actions
+        ("I slow down before the crossing.", "我在路口前加速。", "speed_down", 0.35),
+        # only a weak cue
+        ("I go a bit faster there.", None, "speed_up", 0.4),
+        # the act only under a condition
+        ("If the light is green I accelerate.", None, "speed_up", 0.6),
+    ],
+)
+def test_the_confidence_is_lower_for_ambiguous_mappings(en, zh, action, confidence):
+    mapped = map_action(en, zh)
+    assert (mapped.action, mapped.confidence) == (action, confidence)
+    assert (mapped.confidence >= DemosSection().min_confidence) == (confidence >= 0.5)

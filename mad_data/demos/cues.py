@@ -10,7 +10,10 @@ a short leading heading (``Entering the main road: Normal``) do not count. A neg
 boundaries (:mod:`mad_data.demos.clauses`). An action's score is its best cue's weight plus
 ``SUPPORT`` times its other cues', over the English text and the Chinese original (one decisive
 act, not the sum); when every act is conditional or hedged, those factors are lifted (the habit). The action is the highest score; ``confidence = top / total × min(1, top)``
-(the share of the evidence, damped when the best evidence is a single weak cue). Below
+(the share of the evidence, damped when the best evidence is a single weak cue), times the
+factors of :data:`AMBIGUITY` for a structurally ambiguous mapping (the two languages disagree,
+only a conditional, the condition's prior decides, a weak best cue). The English sentence
+structure (condition of a check, purpose, alternatives) is :mod:`mad_data.demos.english`. Below
 ``min_action_score`` the unit is ``unmapped``, and the reason says whether it only observes
 (mirrors, looking), only positions the car (edging right before a U-turn), only signals or names
 no action.
@@ -21,6 +24,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.demos import english
 from mad_data.demos.clauses import attributive, negated, on_word_boundaries, should_but
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
@@ -141,6 +145,23 @@ def _described(
     return (options.conditional_weight if note == "conditional" else options.other_subject_weight), note, -1.0
 
 
+def _motive(
+    text: str, start: int, clause_start: int, language: str, options: DemosSection, counterfactual: bool
+) -> tuple[float, str, float] | None:
+    if _pattern("motive", language).search(text[clause_start:start]) or counterfactual:
+        return options.motive_weight, "motive", -1.0
+    if language == "en" and english.purpose(text, start, clause_start):
+        # what the act is for: a second act beside a stated one, the habit when it is the only act
+        # ("I steer right to complete the U-turn in one go")
+        return options.motive_weight, "purpose", 1.0
+    return None
+
+
+def _question(text: str, start: int, clause: str, language: str) -> bool:
+    """A question asked (``whether``, 是否, or an English sentence ending in ``?``), not a habit."""
+    return bool(_pattern("question", language).search(clause)) or (language == "en" and english.question(text, start))
+
+
 def _modifier(
     text: str, start: int, end: int, language: str, options: DemosSection, label: str = ""
 ) -> tuple[float, str, float]:
@@ -159,8 +180,9 @@ def _modifier(
         return _style_modifier(clause, start, counterfactual, language, options)
     if negation or should_but(text, start, end, language):
         return options.motive_weight, negation or "should, but", -1.0
-    if _pattern("motive", language).search(clause) or counterfactual:
-        return options.motive_weight, "motive", -1.0
+    motive = _motive(text, start, clause_start, language, options, bool(counterfactual))
+    if motive:
+        return motive
     if _other_subject(clause, language):
         return options.other_subject_weight, "other road user", -1.0
     if _pattern("state", language).search(clause):
@@ -171,14 +193,15 @@ def _modifier(
         return options.other_subject_weight, "what is looked at", -1.0
     if options.sequel_weight < 1 and _pattern("sequel", language).search(_whole_clause(text, start, language)):
         return options.sequel_weight, "after the manoeuvre", -1.0
-    if _pattern("question", language).search(clause):
+    if _question(text, start, clause, language):
         return options.conditional_weight, "conditional", -1.0
     factor, habit, notes = 1.0, 1.0, []
     if _pattern("conditional", language).search(clause):
         factor, notes = factor * options.conditional_weight, notes + ["conditional"]
     if _pattern("hedge", language).search(clause):
         factor, notes = factor * options.hedge_weight, notes + ["hedged"]
-    if _pattern("conclusion", language).search(clause):
+    if _pattern("conclusion", language).search(clause) or (language == "en" and english.contrast(text, start)):
+        # "so I …", and "… but today I let it pass first": the decision
         factor, habit, notes = factor * options.conclusion_weight, options.conclusion_weight, notes + ["conclusion"]
     return factor, ", ".join(notes), habit if factor != habit else -1.0
 
@@ -274,7 +297,10 @@ def map_action(
     """The atomic action a decision process names, by the bilingual lexicon."""
     options = options or DemosSection()
     table = lexicon().action_table
-    hits = _drop_manner_adverbs(find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options))
+    found_en = find_cues(text_en, "en", table, options)
+    if found_en:
+        found_en = english.reweigh(found_en, text_en.lower().replace("\u2019", "'"), options)
+    hits = _drop_manner_adverbs(found_en + find_cues(text_zh, "zh", table, options))
     # a unit whose every act is conditional or hedged ("if it's clear I might overtake") states
     # that act as the driver's habit: its cues count in full
     habitual = not any(h.label in ACTIONS and h.weight > 0 and h.note in _PLAIN_NOTES for h in hits)
@@ -288,10 +314,12 @@ def map_action(
         first.setdefault(hit.label, (0 if hit.language == "en" else 1, hit.start))
     # one decisive act: an action's best cue, the others only supporting it, so that a long
     # unit's many side remarks do not outvote its main clause
-    scores = {label: max(ws) + SUPPORT * (sum(ws) - max(ws)) for label, ws in weights.items()}
+    scores = {label: _combined(ws) for label, ws in weights.items()}
     cues = tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
     prior = lexicon().condition_priors.get(condition or "")
+    added = 0.0
     if prior and options.condition_prior and any(a in ACTIONS for a in scores):
+        added = options.condition_prior
         scores[prior] = scores.get(prior, 0.0) + options.condition_prior
         first.setdefault(prior, (2, 0))
         cues += (f"{prior}: condition prior {options.condition_prior}",)
@@ -301,11 +329,53 @@ def map_action(
     ranked = sorted(actions.items(), key=lambda item: (-item[1], first[item[0]], ACTIONS.index(item[0])))
     top, score = ranked[0]
     total = sum(actions.values())
-    confidence = round(score / total * min(1.0, score), 3)
-    if not text_en and text_zh:  # a Chinese-only unit: structurally weak readings count for less
+    confidence = score / total * min(1.0, score)
+    if not text_en and text_zh:  # a Chinese-only unit: structurally weak readings count for less (zh.py)
         own = weights.get(top, [0.0])
-        confidence = zh_confidence(confidence, habitual, max(own), max(own) + SUPPORT * (sum(own) - max(own)))
+        confidence = zh_confidence(round(confidence, 3), habitual, max(own), max(own) + SUPPORT * (sum(own) - max(own)))
+    else:  # English, or both languages: ambiguous structures count for less (AMBIGUITY)
+        confidence = round(confidence * _ambiguity(top, ranked, hits, habitual, added if top == prior else 0.0), 3)
     return ActionMapping(top, confidence, actions, cues)
+
+
+def _combined(weights: list[float]) -> float:
+    return max(weights) + SUPPORT * (sum(weights) - max(weights))
+
+
+#: confidence factors for a structurally ambiguous mapping (see _ambiguity)
+AMBIGUITY = {"languages": 0.7, "habit": 0.6, "prior": 0.6, "weak": 0.8}
+
+
+def _language_top(hits: list[Hit], language: str, habitual: bool) -> str | None:
+    weights: dict[str, list[float]] = {}
+    for hit in hits:
+        weight = hit.habit_weight if habitual else hit.weight
+        if hit.language == language and hit.label in ACTIONS and weight > 0:
+            weights.setdefault(hit.label, []).append(weight)
+    return max(weights, key=lambda label: _combined(weights[label])) if weights else None
+
+
+def _ambiguity(top: str, ranked: list[tuple[str, float]], hits: list[Hit], habitual: bool, prior: float) -> float:
+    """The factor on the confidence for what makes a mapping structurally ambiguous: the English
+    text and the Chinese original point to different actions; the act is stated only under a
+    condition or a hedge (the habit read from it); the condition's prior decides against a
+    competing action; or the best cue for the action is a weak one (``faster``, ``overtake``)."""
+    factor = 1.0
+    tops = {
+        _language_top(hits, language, habitual)
+        for language in ("en", "zh")
+        if any(h.language == language for h in hits)
+    }
+    if len(tops) > 1:
+        factor *= AMBIGUITY["languages"]
+    if habitual:
+        factor *= AMBIGUITY["habit"]
+    if prior and len(ranked) > 1 and ranked[0][1] - prior <= ranked[1][1]:
+        factor *= AMBIGUITY["prior"]
+    best = max((h.habit_weight if habitual else h.weight for h in hits if h.label == top), default=0.0)
+    if best < 0.7:
+        factor *= AMBIGUITY["weak"]
+    return factor
 
 
 @dataclass(frozen=True)
