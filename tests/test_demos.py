@@ -138,7 +138,7 @@ def test_style_cues():
 def test_structure_splits_situation_and_reasoning():
     units, _ = read_interviews(RAW / "interviews")
     unit = next(u for u in units if u.unit_id == "interviews/D03.txt#L82.2")
-    scored = structure(unit)
+    scored = structure(unit, DemosSection(frame="driver"))  # the split of the driver's own words
     assert scored.situation == (
         "Crossing an intersection: Just before the junction my lane had a queue of cars waiting to turn."
     )

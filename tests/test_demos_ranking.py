@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -82,11 +83,38 @@ def test_the_spreadsheet_alone_fills_k_per_style_with_acceptable_units(built):
     # the hard filters of old are flags now, kept in units.parquet: units a confidence floor or
     # the stated-situation rule discarded are ranked candidates
     flagged = units[units["flags"].fillna("") != ""]
-    assert flagged["flags"].str.contains("situation: the Situation states no situation").any()
+    assert flagged["flags"].str.contains("situation: states only the manoeuvre").any()
     assert flagged["flags"].str.contains("< demos.min_confidence 0.5").any()
     out = units[units["driver_label"].isin(["risky", "cautious"]) & units["candidate_rank"].isna()]
     in_scope = out[~out["selection"].str.startswith(("sheet ", "no en text"))]  # the study's own choice
-    assert set(in_scope["selection"].str.split(":").str[0]) == {"unmapped", "wrong style"}
+    reasons = set(in_scope["selection"].str.split(":").str[0])
+    assert {"unmapped", "wrong style"} <= reasons
+    # demos.frame = framework: a unit no whole sentence of which states its action renders no Reasoning
+    assert all(r.startswith("no whole sentence stat") for r in reasons - {"unmapped", "wrong style"}), reasons
+
+
+def test_the_spreadsheet_s_prompts_speak_the_framework_s_words(built):
+    """Issue 22 point 2 on the issue's own study: every demonstration's Situation is the agent's
+    state (at most 30 words) from facts quoted from the unit or its condition, its Reasoning whole
+    sentences put for the agent (at most 40 words); the driver's words stay beside them."""
+    first_person = re.compile(r"\b(?:I|I'm|I've|me|my|mine|we|our)\b")
+    for style in ("risky", "cautious"):
+        records = _records(built, style)
+        assert len(records) == 4
+        for d in records:
+            assert d.situation.startswith("The agent car ") and d.situation.endswith("."), d.situation
+            assert len(d.situation.split()) <= 30 and len(d.reasoning.split()) <= 40
+            assert d.reasoning[0].isupper() and d.reasoning.endswith("."), d.reasoning
+            assert not first_person.search(d.reasoning), d.reasoning
+            assert d.situation_as_said and d.reasoning_as_said
+            assert d.facts[0]["kind"] == "manoeuvre"
+            for fact in d.facts:
+                if fact["source"] == "text":
+                    assert d.text[fact["start"] : fact["end"]] == fact["quote"], fact
+                else:
+                    assert fact["quote"] == d.condition
+            prompt = (built / "prompts" / f"demonstration_{style}.txt").read_text(encoding="utf-8")
+            assert d.to_prompt_json() in prompt
 
 
 def test_the_review_files_list_the_ranked_candidates_with_their_curation_lines(built):

@@ -13,6 +13,7 @@ import pytest
 from conftest import PROCESSED, RAW, shared
 from mad_data.build.plan import plan
 from mad_data.build.runner import run_build
+from mad_data.demos.options import DemosSection
 from mad_data.demos.prompts import extract
 from mad_data.demos.situation import situation_from_question, situation_problem, split_situation
 from mad_data.demos.structure import structure
@@ -20,6 +21,8 @@ from mad_data.interviews import read_interviews
 from mad_data.interviews.conditions import CONDITIONS
 from mad_data.interviews.model import InterviewUnit
 
+#: the driver's own words split into Situation and Reasoning (the prompts use demos.frame = "framework")
+DRIVER = DemosSection(frame="driver")
 LABELS = tuple(c.label for c in CONDITIONS) + ("While driving",)
 #: openings the issue found standing in for a situation
 FILLER = re.compile(r"^(?:here|at that point|at this point|after overtaking|i remember|then|so|well|okay)\b", re.I)
@@ -86,7 +89,9 @@ def spreadsheet_build(tmp_path_factory) -> Path:
     raw = tmp_path_factory.mktemp("sheet") / "raw"
     (raw / "interviews").mkdir(parents=True)
     shutil.copy(shared("driving-thinking", "driving-thinking.xlsx"), raw / "interviews" / "driving-thinking.xlsx")
-    (raw / "mad-data.toml").write_text('[study]\nname = "driving-thinking"\n', encoding="utf-8")
+    (raw / "mad-data.toml").write_text(
+        '[study]\nname = "driving-thinking"\n\n[demos]\nframe = "driver"\n', encoding="utf-8"
+    )
     given = {"D03": "risky", "D11": "risky", "D08": "cautious", "D20": "cautious"}
     rows = [f"D{n:02d},ordinary,{given.get(f'D{n:02d}', '')}" for n in range(1, 25)]
     (raw / "drivers.csv").write_text("driver_id,group,label\n" + "\n".join(rows) + "\n", encoding="utf-8")
@@ -202,7 +207,7 @@ def _transcript_unit(text: str, question: str, condition: str | None) -> Intervi
 def test_a_unit_without_a_situation_takes_it_from_its_question():
     question = "And when you merged onto the highway behind the truck, what did you do?"
     assert situation_from_question(question, ("merge onto",)) == "I merged onto the highway behind the truck"
-    scored = structure(_transcript_unit("I just put my foot down.", question, "entering_main_road"))
+    scored = structure(_transcript_unit("I just put my foot down.", question, "entering_main_road"), DRIVER)
     assert scored.situation == "Entering the main road: I merged onto the highway behind the truck"
     assert scored.reasoning == "I just put my foot down."
     assert (scored.situation_source, scored.situation_problem) == ("question", None)
@@ -220,7 +225,7 @@ def test_a_question_that_only_names_the_condition_gives_no_situation():
     question = "The video has reached the part where you were entering the main road. What was going through your mind?"
     names = next(c.names for c in CONDITIONS if c.key == "entering_main_road")
     assert situation_from_question(question, names) == ""
-    scored = structure(_transcript_unit("I just put my foot down.", question, "entering_main_road"))
+    scored = structure(_transcript_unit("I just put my foot down.", question, "entering_main_road"), DRIVER)
     assert scored.situation == "Entering the main road."
     assert scored.situation_problem.startswith("the Situation states no situation")
 
@@ -228,7 +233,7 @@ def test_a_question_that_only_names_the_condition_gives_no_situation():
 def test_every_sample_unit_s_reasoning_is_its_text_less_its_situation():
     units, _ = read_interviews(RAW / "interviews")
     for unit in units:
-        scored = structure(unit)
+        scored = structure(unit, DRIVER)
         if scored.situation_source != "sentences":
             continue
         body = scored.situation.split(": ", 1)[1]
