@@ -24,6 +24,7 @@ from mad_data.demos.cues import map_action
 from mad_data.demos.facts import MANOEUVRE, Fact, check_facts, extract_facts
 from mad_data.demos.frame import agent_frame
 from mad_data.demos.options import DemosSection
+from mad_data.demos.referents import EVALUATIVE, NOUN_EN, referent
 from mad_data.demos.situation import strip_filler
 
 SITUATION_WORDS = 30
@@ -42,6 +43,21 @@ _MOTIVE_EN = re.compile(
     re.IGNORECASE,
 )
 _MOTIVE_ZH = re.compile(r"因为|由于|为了|怕|担心|安全|避免|防止|否则|所以")
+#: a sentence that gives the driver's reason (a judgement, a wish, a risk weighed) for the action
+#: said next to it: "I judged I was ahead of it", "They were far enough away that …", "It wasn't worth the risk"
+_REASON_EN = re.compile(
+    r"\b(?:judg\w*|thought|think|felt|feel|figured|reckon\w*|because|since|so that|enough|worth|wanted|want|wants|"
+    r"wish\w*|in case|to avoid|safe|safer|safely|unsafe|risk\w*|danger\w*|impatient|hurry|no point|pointless|"
+    r"matters?|afraid|worried)\b|\b(?:didn't|did not|don't|do not|doesn't|wasn't|won't)\s+(?:want|need|mind)\b",
+    re.IGNORECASE,
+)
+#: a habit of looking or signalling with its own purpose ("I glance right to prevent a collision"): not
+#: the motive of the action next to it
+_OWN_HABIT_EN = re.compile(
+    r"^(?:\w+,?\s+)?(?:i|we)\s+(?:\w+ly\s+|always\s+|also\s+|then\s+|first\s+)*(?:glanc\w*|look\w*|check\w*|"
+    r"monitor\w*|observ\w*|scan\w*|watch\w*|signal\w*|indicat\w*|turn\w* on|us\w+ (?:the )?(?:mirror|indicator))\b",
+    re.IGNORECASE,
+)
 #: a connective that opens a sentence and can go: the sentence says the same without it
 _CONNECTIVE_EN = re.compile(
     r"^(?:so|and|but|then|also|thus|therefore|hence|however|besides|moreover|furthermore|additionally|meanwhile|"
@@ -55,7 +71,9 @@ _BROKEN_EN = re.compile(
     r"under (?:such|these|those|this|that) (?:circumstances?|conditions?)|at (?:this|that) (?:point|time|moment)|"
     r"which|who|whereas|or|otherwise|instead|likewise|similarly|conversely|on the other hand|the opposite|"
     r"the same|this|that|these|those|they|them|their|he|she|his|her|such|its|"
-    r"it(?!(?:'s| is| was| would be| can be| may be)? (?:\w+ ){0,3}(?:to|that|for|when|if)\b))\b",
+    r"it(?!(?:'s| is| was| would be| can be| may be)? (?:\w+ ){0,3}(?:to|that|for|when|if)\b)(?!"
+    + EVALUATIVE
+    + r"))\b",
     re.IGNORECASE,
 )
 _BROKEN_ZH = re.compile(r"^(?:这种情况|这时|此时|这样|那样|否则|同样|他们|它们|它|他|她|这|那)")
@@ -164,6 +182,20 @@ def _pieces(text: str, span: tuple[int, int], language: str) -> list[tuple[int, 
     return found
 
 
+def _say(text: str, span: tuple[int, int], sentences: list[tuple[int, int]], language: str, first: bool, users) -> str:
+    """A sentence of the Reasoning as the agent says it, its opening pronoun put as its referent."""
+    sentence = referent(text, span, sentences, users)[0] if language == "en" else text[span[0] : span[1]]
+    return _finish(sentence, language, first)
+
+
+def _gives_motive(sentence: str, language: str) -> bool:
+    """Whether a sentence gives a reason for the action next to it, not a habit of its own."""
+    if language != "en":
+        return bool(_MOTIVE_ZH.search(sentence))
+    sentence = _CONNECTIVE_EN.sub("", sentence.strip())
+    return bool(_MOTIVE_EN.search(sentence) or _REASON_EN.search(sentence)) and not _OWN_HABIT_EN.match(sentence)
+
+
 def _with_motive(
     text: str,
     sentences: list[tuple[int, int]],
@@ -172,36 +204,51 @@ def _with_motive(
     action: str,
     options: DemosSection,
     condition: str | None,
+    users: list[Fact] | None = None,
 ) -> list[tuple[int, int]]:
-    """The chosen sentence with the sentence next to it that gives its motive, when it has none."""
+    """The chosen sentence with the sentences right before and after it that give its motive, when
+    it has none, in text order, within :data:`REASONING_WORDS`: both when they fit, else the one
+    after ("I stop. This is because …"), else the one before ("I judged I was ahead. I held my speed.").
+    One before is a reason (a judgement, a wish, a risk weighed), not a habit of looking or
+    signalling with its own purpose ("I glance right to prevent …"), unless it is about the same
+    action; a sentence put first must stand alone, one after it may refer to the one before."""
     motive = _MOTIVE_EN if language == "en" else _MOTIVE_ZH
     main = chosen[0]
-    if not motive.search(text[main[0] : main[1]]):
-        index = next((i for i, s in enumerate(sentences) if s[0] <= main[0] < s[1]), 0)
-        # the motive said after the action first ("I stop. This is because …"), then one before it
-        # that is about the same action (not an observation habit of its own: "I glance right to
-        # prevent …"); a sentence put first must stand alone, one put second may refer to the first
-        for other in (index + 1, index - 1):
-            if not 0 <= other < len(sentences):
-                continue
-            span = sentences[other]
-            if other < index and _acts(text[span[0] : span[1]], language, action, options, condition) <= 0:
-                continue
-            if motive.search(text[span[0] : span[1]]):
-                pair = sorted([main, sentences[other]])
-                said = [_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(pair)]
-                if words(_join(said, language)) <= REASONING_WORDS and all(
-                    whole_sentence(x, language, alone=i == 0) for i, x in enumerate(said)
-                ):
-                    chosen = pair
-                    break
+    if motive.search(text[main[0] : main[1]]):
+        return chosen
+    index = next((i for i, s in enumerate(sentences) if s[0] <= main[0] < s[1]), 0)
+    near = []
+    for other in (index - 1, index + 1):
+        if not 0 <= other < len(sentences):
+            continue
+        said = text[sentences[other][0] : sentences[other][1]]
+        same = _acts(said, language, action, options, condition) > 0 and motive.search(said)
+        if other > index and motive.search(said):
+            near.append(sentences[other])
+        elif same or ((other > index or language == "en") and _gives_motive(said, language)):
+            near.append(sentences[other])
+    after = [s for s in near if s[0] > main[0]]
+    before = [s for s in near if s[0] < main[0]]
+    for extra in [x for x in ([*before, *after] if before and after else [], after, before) if x]:
+        group = sorted([main, *extra])
+        said = [_say(text, s, sentences, language, i == 0, users) for i, s in enumerate(group)]
+        if words(_join(said, language)) <= REASONING_WORDS and all(
+            whole_sentence(x, language, alone=i == 0) for i, x in enumerate(said)
+        ):
+            return group
     return chosen
 
 
 def render_reasoning(
-    text: str, language: str, action: str, options: DemosSection, condition: str | None
+    text: str,
+    language: str,
+    action: str,
+    options: DemosSection,
+    condition: str | None,
+    users: list[Fact] | None = None,
 ) -> tuple[str, list[tuple[int, int]], str | None]:
-    """The Reasoning, the spans of the sentences it was made from, and why none could be made."""
+    """The Reasoning, the spans of the sentences it was made from, and why none could be made.
+    ``users``: the road users the Situation may state, that a sentence's opening pronoun may stand for."""
     sentences = _sentences(text, language)
     scored = [(_acts(text[s:e], language, action, options, condition), (s, e)) for s, e in sentences]
     best = max((c for c, _ in scored), default=0.0)
@@ -209,7 +256,7 @@ def render_reasoning(
         return "", [], f"no whole sentence states the action {action}"
 
     def fits(span: tuple[int, int]) -> bool:  # a Reasoning of its own: whole, opening as one, short enough
-        said = _finish(text[span[0] : span[1]], language, True)
+        said = _say(text, span, sentences, language, True, users)
         return whole_sentence(said, language) and words(said) <= REASONING_WORDS
 
     # the sentence that states the action best, whole; the next best when it needs the text before
@@ -233,8 +280,8 @@ def render_reasoning(
         if broken and words(broken) <= REASONING_WORDS:
             return "", [], "the sentence of the action is not a whole sentence: " + repr(broken)
         return "", [], f"no whole sentence stating the action {action} fits in {REASONING_WORDS} words"
-    chosen = _with_motive(text, sentences, chosen, language, action, options, condition)
-    parts = [_finish(text[s:e], language, i == 0) for i, (s, e) in enumerate(chosen)]
+    chosen = _with_motive(text, sentences, chosen, language, action, options, condition, users)
+    parts = [_say(text, span, sentences, language, i == 0, users) for i, span in enumerate(chosen)]
     return _join(parts, language), chosen, None
 
 
@@ -355,21 +402,36 @@ def _scene(facts: list[Fact], condition: str | None, language: str) -> list[Fact
     return kept
 
 
+def _scene_facts(
+    text: str, language: str, condition: str | None, sentences: list[tuple[int, int]], used: list[tuple[int, int]]
+) -> list[Fact]:
+    """The Situation's facts: of the Reasoning's sentences and the others that state no other case."""
+    branch = _BRANCH_EN if language == "en" else _BRANCH_ZH
+    allowed = [s for s in sentences if any(s[0] <= u[0] < s[1] for u in used) or not branch.search(text[s[0] : s[1]])]
+    if used:  # a ';' part chosen alone: the sentence's other parts are other cases
+        allowed = [s for s in allowed if not any(s[0] <= u[0] < s[1] for u in used)] + used
+    return _scene(extract_facts(text, language, condition, allowed), condition, language)
+
+
 def render(
     text: str, language: str, condition: str | None, action: str, options: DemosSection | None = None
 ) -> Rendered:
     """Situation and Reasoning of a unit's ``text`` in the framework's words (see the module doc)."""
     options = options or DemosSection()
-    reasoning, used, problem = render_reasoning(text, language, action, options, condition)
-    branch = _BRANCH_EN if language == "en" else _BRANCH_ZH
-    allowed = [
-        s
-        for s in _sentences(text, language)
-        if any(s[0] <= u[0] < s[1] for u in used) or not branch.search(text[s[0] : s[1]])
-    ]
-    if used:  # a ';' part chosen alone: the sentence's other parts are other cases
-        allowed = [s for s in allowed if not any(s[0] <= u[0] < s[1] for u in used)] + used
-    facts = _scene(extract_facts(text, language, condition, allowed), condition, language)
+    sentences = _sentences(text, language)
+    # a pronoun of the Reasoning may stand for a road user the Situation states: first any the
+    # unit states, then (should the Situation leave one out) only those the Situation kept
+    users = [f for f in extract_facts(text, language, condition) if f.kind in NOUN_EN]
+    for _ in range(3):
+        reasoning, used, problem = render_reasoning(text, language, action, options, condition, users)
+        facts = _scene_facts(text, language, condition, sentences, used)
+        referents = {referent(text, s, sentences, users)[1] for s in used} - {None}
+        if language != "en" or referents <= set(facts):
+            break
+        users = [f for f in users if f in facts]
+    else:  # never settled: no pronoun stands for anything
+        reasoning, used, problem = render_reasoning(text, language, action, options, condition)
+        facts = _scene_facts(text, language, condition, sentences, used)
     situation = _situation(facts, condition, language)
     thin = None
     if problem is None and len(facts) == 1:
