@@ -129,3 +129,98 @@ def test_the_reasoning_is_the_agent_s_and_carries_the_action_not_an_observation_
     assert out.reasoning == "If clear, the agent car should proceed quickly."
     zh = render("右转时右侧有行人。所以我停下等行人过去。", "zh", "turning", "stop")
     assert (zh.situation, zh.reasoning) == ("智能车准备右转，右侧有行人。", "智能车停下等行人过去。")
+
+
+HELD = "I held the same speed and didn't touch the brake."
+AGENT_HELD = "The agent car held the same speed and didn't touch the brake."
+
+
+def test_the_sample_s_motive_stays_with_its_action():
+    # the bundled sample's units (raw/interviews/D17, D11, D02): the motive before the action was lost
+    text = (
+        "A couple of pedestrians were walking towards the corner, still a few metres away. They were far enough "
+        "away that I could get round before they reached my side. " + HELD
+    )
+    out = render(text, "en", "turning", "maintain_speed")
+    assert out.situation == "The agent car is preparing to turn, and there are pedestrians."
+    assert out.reasoning == (
+        "The pedestrians were far enough away that the agent car could get round before they reached its side. "
+        + AGENT_HELD
+    )
+    text = (
+        "At the end of the slip road a car was coming up in the lane I wanted. I judged I was ahead of it and "
+        "didn't want to stop at the end. " + HELD
+    )
+    assert render(text, "en", "entering_main_road", "maintain_speed").reasoning == (
+        "The agent car judged it was ahead of it and didn't want to stop at the end. " + AGENT_HELD
+    )
+    text = (
+        "Here, I was picking up speed after the junction when the next light turned yellow. It wasn't worth the "
+        "risk; one more minute doesn't matter. I eased off the throttle and rolled up to the line."
+    )
+    assert render(text, "en", "straight_accelerating", "speed_down").reasoning == (
+        "It wasn't worth the risk; one more minute doesn't matter. "
+        "The agent car eased off the throttle and rolled up to the line."
+    )
+
+
+def test_a_reason_right_before_or_after_the_action_is_kept_in_text_order_within_40_words():
+    out = render("I judged the gap was big enough. " + HELD, "en", "turning", "maintain_speed")
+    assert out.reasoning == "The agent car judged the gap was big enough. " + AGENT_HELD
+    out = render(
+        "The light ahead turned yellow. I eased off the throttle. I didn't want to risk running the red.",
+        "en",
+        "straight_accelerating",
+        "speed_down",
+    )
+    assert out.reasoning == "The agent car eased off the throttle. The agent car didn't want to risk running the red."
+    out = render("I thought it was safe. " + HELD + " I wanted to keep moving.", "en", "turning", "maintain_speed")
+    assert out.reasoning == (
+        "The agent car thought it was safe. " + AGENT_HELD + " The agent car wanted to keep moving."
+    )
+    # a habit of looking with its own purpose is not the action's motive; a reason over the limit is left out
+    out = render("I glance to the right to avoid a collision with bikes. " + HELD, "en", "turning", "maintain_speed")
+    assert out.reasoning == AGENT_HELD
+    long = (
+        "I judged, after a long look at the whole junction and at everything that was moving around it on both "
+        "sides, that the gap in front of me was just about big enough for the car. "
+    )
+    out = render(long + HELD, "en", "turning", "maintain_speed")
+    assert out.reasoning == AGENT_HELD and words(out.reasoning) <= 40
+
+
+def test_an_opening_pronoun_is_put_as_the_road_user_the_situation_states():
+    out = render(
+        "The car in front of me in the U-turn lane kept hesitating. It was so slow that I wanted to go round it. "
+        "I gave it plenty of throttle.",
+        "en",
+        "u_turn",
+        "speed_up",
+    )
+    assert out.situation == "The agent car is preparing to make a U-turn, and there is a vehicle ahead."
+    assert out.reasoning == (
+        "The vehicle ahead was so slow that the agent car wanted to go round it. The agent car gave it plenty of "
+        "throttle."
+    )
+    out = render(
+        "A pedestrian was waiting at the corner. So she was far enough away that I could get round. " + HELD,
+        "en",
+        "turning",
+        "maintain_speed",
+    )
+    assert out.reasoning == ("The pedestrian was far enough away that the agent car could get round. " + AGENT_HELD)
+    assert whole_sentence("It wasn't worth the risk; one more minute doesn't matter.")
+
+
+def test_a_pronoun_that_stands_for_no_stated_road_user_is_still_skipped():
+    they = " They were far enough away that I could get round. " + HELD
+    # a road user looked for, absent, of another case (not in the Situation) or of the wrong number
+    for before in (
+        "I checked the mirror for pedestrians.",
+        "There were no pedestrians at the corner.",
+        "When pedestrians are at the corner, I wait.",
+        "A car was coming from the left.",
+    ):
+        out = render(before + they, "en", "turning", "maintain_speed")
+        assert out.reasoning == AGENT_HELD, before
+        assert "I " not in out.reasoning and "my " not in out.reasoning
