@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 from mad_data.demos import english
 from mad_data.demos.clauses import attributive, negated, on_word_boundaries, should_but
+from mad_data.demos.hits import Hit
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
 from mad_data.demos.zh import confidence as zh_confidence
@@ -34,22 +35,6 @@ from mad_data.demos.zh import subject_clause
 
 #: labels whose cue, in a clause about the steering wheel, is not what the driver did with the pedals
 _SPEED_LABELS = {"speed_down", "speed_up", "maintain_speed", "lane_changing_right", "lane_changing_left"}
-
-
-@dataclass(frozen=True)
-class Hit:
-    label: str
-    start: int
-    end: int
-    text: str
-    weight: float  # after clause modifiers
-    language: str
-    note: str = ""  # which modifier applied
-    habit: float = -1.0  # the weight without the conditional and hedge factors (-1: the same)
-
-    @property
-    def habit_weight(self) -> float:
-        return self.weight if self.habit < 0 else self.habit
 
 
 def _pattern(name: str, language: str) -> re.Pattern:

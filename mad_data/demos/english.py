@@ -23,10 +23,10 @@ import re
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from mad_data.demos.hits import Hit
 from mad_data.demos.lexicon import ACTIONS, lexicon
 
 if TYPE_CHECKING:
-    from mad_data.demos.cues import Hit
     from mad_data.demos.options import DemosSection
 
 #: verbs, adjectives and nouns whose ``to`` infinitive is the act itself (``I try to slow down``,
