@@ -13,8 +13,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pandas as pd
-
 from mad_data.build.runner import MANIFEST
 
 
@@ -61,6 +59,15 @@ def _croissant(path: Path) -> dict:
     return data
 
 
+def _same_table(x: Path, y: Path) -> bool:
+    """Same schema and values; Arrow compares nested columns (lists of structs), which pandas'
+    ``equals`` cannot once they hold arrays; the file metadata (writer versions) is not compared."""
+    import pyarrow.parquet as pq
+
+    left, right = pq.read_table(x), pq.read_table(y)
+    return left.schema.equals(right.schema, check_metadata=False) and left.equals(right)
+
+
 def diff_outputs(a: str | Path, b: str | Path) -> list[str]:
     """Human-readable differences between output folders ``a`` and ``b`` (empty: the same)."""
     a, b = Path(a), Path(b)
@@ -72,8 +79,7 @@ def diff_outputs(a: str | Path, b: str | Path) -> list[str]:
             if _manifest_essentials(a / name) != _manifest_essentials(b / name):
                 problems.append(f"{name}: stages, inputs, config or text outputs differ")
         elif name.endswith(".parquet"):
-            x, y = pd.read_parquet(a / name), pd.read_parquet(b / name)
-            if list(x.columns) != list(y.columns) or list(x.dtypes) != list(y.dtypes) or not x.equals(y):
+            if not _same_table(a / name, b / name):
                 problems.append(f"{name}: table content differs")
         elif name.endswith((".png", ".pdf")):
             continue  # drawn by matplotlib: same figure, bytes of its version; report.json holds the numbers
