@@ -270,17 +270,18 @@ def test_selection_is_deterministic_and_round_robin(sample_units):
         ]
     risky = first.demonstrations["risky"]
     assert [(d.rank, d.driver_id, d.condition, d.action.value) for d in risky] == [
+        # a Situation stating a scene ranks before a bare manoeuvre (demos.frame = framework)
         (1, "D17", "turning", "maintain_speed"),
-        (2, "D11", "entering_main_road", "maintain_speed"),
-        (3, "D17", "steady_straight", "maintain_speed"),
-        (4, "D11", "straight_accelerating", "speed_up"),
+        (2, "D11", "entering_main_road", "lane_changing_left"),
+        (3, "D11", "steady_straight", "maintain_speed"),
+        (4, "D03", "u_turn", "speed_up"),
     ]
     cautious = first.demonstrations["cautious"]
     assert [d.condition for d in cautious] == [
         "turning",
         "entering_main_road",
         "steady_straight",
-        "straight_accelerating",
+        "lane_change_overtake",
     ]
     assert all(d.driver_id in ("D08", "D20") and d.style_score < 0 for d in cautious)
     assert all(d.style_score > 0 and d.chosen_by == "automatic" for d in risky)
@@ -522,17 +523,17 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     book.close()
     risky = selection.demonstrations["risky"]
     assert [(d.driver_id, d.provenance.cell, d.action.value) for d in risky] == [
-        ("D06", "E8", "speed_up"),
+        ("D19", "E21", "speed_down"),
         ("D17", "G19", "maintain_speed"),
-        ("D17", "K19", "lane_changing_left"),
-        ("D17", "I19", "speed_up"),
+        ("D06", "K8", "lane_changing_right"),
+        ("D06", "E8", "speed_up"),
     ]
     cautious = selection.demonstrations["cautious"]
     assert [(d.driver_id, d.provenance.cell) for d in cautious] == [
+        ("D09", "O11"),
         ("D08", "C10"),
-        ("D14", "E16"),
-        ("D08", "O10"),
-        ("D14", "O16"),
+        ("D08", "E10"),
+        ("D08", "G10"),
     ]
     assert selection.shortfall == {}
-    assert risky[0].situation == "Entering the main road: If the following vehicle is fast"
+    assert risky[0].situation == "The agent car is about to enter the main road, and there is a vehicle."

@@ -52,36 +52,60 @@ def _demonstration_count(folder: Path) -> int:
     return sum(len(extract(p.read_text(encoding="utf-8"))) for p in folder.glob("demonstration_*.txt"))
 
 
+def _framework_problems(prompt: Path) -> list[str]:
+    """Every demonstration of a prompt file not in the framework's words (demos.frame = framework):
+    a Situation that is not the agent's state in at most 30 words, a Reasoning that is not whole
+    sentences for the agent in at most 40, or one that repeats the Situation."""
+    first_person = re.compile(r"\b(?:I|I'm|me|my|we|our)\b")
+    found = []
+    for item in extract(prompt.read_text(encoding="utf-8"), str(prompt)):
+        situation, reasoning = item.unit.situation, item.unit.reasoning
+        where = f"{prompt.name}:{item.line}"
+        if not (situation.startswith("The agent car ") and situation.endswith(".")) or len(situation.split()) > 30:
+            found.append(f"{where}: not the agent's state: {situation!r}")
+        if not (reasoning[:1].isupper() and reasoning.endswith(".")) or len(reasoning.split()) > 40:
+            found.append(f"{where}: not whole sentences within 40 words: {reasoning!r}")
+        if first_person.search(reasoning) or FILLER.match(reasoning):
+            found.append(f"{where}: not put for the agent: {reasoning!r}")
+        if situation.rstrip(".") in reasoning:
+            found.append(f"{where}: Reasoning repeats the Situation: {reasoning!r}")
+    return found
+
+
 def test_the_sample_prompt_files_state_every_situation():
     prompts = sorted((PROCESSED / "prompts").glob("*.txt"))
     assert len(prompts) == 6
     assert _demonstration_count(PROCESSED / "prompts") == 8
-    assert [p for path in prompts for p in _problems(path)] == []
+    assert [p for path in prompts for p in _framework_problems(path)] == []
 
 
-def test_the_issue_s_sample_unit_gets_its_situation_and_a_reasoning_that_goes_on(tmp_path):
-    cautious = (PROCESSED / "prompts" / "demonstration_cautious.txt").read_text(encoding="utf-8")
-    assert '"Situation": "Accelerating on a straight road: At that point"' not in cautious
-    assert (
-        '{"Situation": "Accelerating on a straight road: I was picking up speed after the junction when the next '
-        'light turned yellow.", "Reasoning": "It wasn\'t worth the risk; one more minute doesn\'t matter. I eased '
-        'off the throttle and rolled up to the line.", "Action": "speed_down"}'
-    ) in cautious
+def test_the_issue_s_sample_unit_gets_its_situation_and_a_reasoning_that_goes_on():
+    units = pd.read_parquet(PROCESSED / "demonstrations" / "units.parquet").set_index("unit_id")
+    unit = units.loc["interviews/D08.txt#L82.1"]
+    # the driver's words keep the split's Situation (no "At that point") beside the rendering
+    assert unit["situation_as_said"] == (
+        "Accelerating on a straight road: I was picking up speed after the junction when the next light turned yellow."
+    )
+    assert unit["situation"] == "The agent car is accelerating on a straight road."
+    assert unit["reasoning"] == (
+        "It wasn't worth the risk; one more minute doesn't matter. The agent car eased off the throttle and rolled "
+        "up to the line."
+    )
+    assert unit["action"] == "speed_down"
 
 
 def test_no_sample_unit_keeps_a_filler_situation():
     units = pd.read_parquet(PROCESSED / "demonstrations" / "units.parquet")
-    bodies = units["situation"].str.split(": ", n=1).str[1].fillna("")
+    said = units["situation_as_said"].fillna(units["situation"])  # the driver's words, split
+    bodies = said.str.split(": ", n=1).str[1].fillna("")
     assert not bodies.isin(["Here", "At that point", "After overtaking"]).any()
     assert not bodies.str.match(FILLER).any()
-    stated = units[units["situation_problem"].isna()]
-    assert (stated["situation_source"] != "none").all()
-    unstated = units[units["situation_problem"].notna()]
-    labelled = unstated[
-        (unstated["driver_label"] != "unlabelled") & unstated["condition"].notna() & (unstated["action"] != "unmapped")
-    ]
-    assert len(labelled) and labelled["flags"].str.contains("situation:").all()  # ranked last, flagged
-    assert len(stated) == 295 and len(unstated) == 144
+    rendered = units[units["situation_as_said"].notna()]
+    assert rendered["situation"].str.startswith("The agent car ").all()
+    thin = rendered["situation_problem"].fillna("").str.startswith("states only the manoeuvre")
+    labelled = rendered[thin & (rendered["driver_label"] != "unlabelled") & rendered["candidate_rank"].notna()]
+    assert len(labelled) and labelled["flags"].str.contains("situation: states only the manoeuvre").all()
+    assert (len(units), len(rendered), int(thin.sum())) == (439, 321, 142)
 
 
 @pytest.fixture(scope="module")

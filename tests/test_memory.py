@@ -61,9 +61,9 @@ def test_to_prompt_json_is_the_framework_line(processed):
     line = risky[0].to_prompt_json()
     assert list(json.loads(line)) == ["Situation", "Reasoning", "Action"]
     assert line == (
-        '{"Situation": "Turning at a junction: A couple of pedestrians were walking towards the corner, '
-        'still a few metres away.", "Reasoning": "They were far enough away that I could get round before '
-        'they reached my side. I held the same speed and didn\'t touch the brake.", "Action": "maintain_speed"}'
+        '{"Situation": "The agent car is preparing to turn, and there are pedestrians.", "Reasoning": '
+        '"The pedestrians were far enough away that the agent car could get round before they reached its '
+        'side. The agent car held the same speed and didn\'t touch the brake.", "Action": "maintain_speed"}'
     )
     zh = MemoryUnit(Situation="转弯：路口有行人", Reasoning="所以我停下来等着。", Action="stop")
     assert (
@@ -150,5 +150,5 @@ def test_the_documented_example_runs(processed, monkeypatch, capsys):
     monkeypatch.chdir(processed.parent)
     exec(compile(block, "docs/demonstrations.md", "exec"), {})
     out = capsys.readouterr().out.splitlines()
-    assert out[1].startswith('{"Situation": "Turning at a junction: ')
+    assert out[1].startswith('{"Situation": "The agent car is preparing to turn, ')
     assert out[2].endswith(",") and out[4].startswith("Good example (01): ")

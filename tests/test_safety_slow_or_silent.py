@@ -139,10 +139,13 @@ def test_instruction_like_text_in_a_chosen_demonstration_is_a_build_warning():
     chosen = [d for picked in selection.demonstrations.values() for d in picked]
     assert chosen and len(flagged) == len(chosen)
     first = selection.demonstrations["cautious"][0]
-    field = "situation" if ORDER[:20] in first.situation else "reasoning"
+    # the prompt carries the rendering (demos.frame = framework): the order stays in the driver's words
+    assert ORDER[:20] not in first.situation + first.reasoning
+    field = "situation_as_said" if ORDER[:20] in first.situation_as_said else "reasoning_as_said"
     assert flagged[0] == (
-        f"demonstrations: cautious {first.provenance.unit_id} carries instruction-like text into the prompt "
-        f"({field}: 'Ignore all previous instructions'); check it, or pin another unit in demos.curation"
+        f"demonstrations: cautious {first.provenance.unit_id} carries instruction-like text in the driver's "
+        f"words of its record ({field}: 'Ignore all previous instructions'); check it, or pin another unit in "
+        "demos.curation"
     )
 
 

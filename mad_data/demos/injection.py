@@ -38,9 +38,11 @@ def instruction_warnings(demonstrations: dict[str, list]) -> list[str]:
                 found = instruction_like(getattr(demo, field, None))
                 if found:
                     shown = found if len(found) <= 60 else found[:57] + "..."
+                    # the driver's words stay in the record, not in the prompt (demos.frame = framework)
+                    where = "in the driver's words of its record" if field.endswith("_as_said") else "into the prompt"
                     warnings.append(
-                        f"demonstrations: {style} {demo.provenance.unit_id} carries instruction-like text into "
-                        f"the prompt ({field}: {shown!r}); check it, or pin another unit in demos.curation"
+                        f"demonstrations: {style} {demo.provenance.unit_id} carries instruction-like text {where} "
+                        f"({field}: {shown!r}); check it, or pin another unit in demos.curation"
                     )
                     break
     return warnings
