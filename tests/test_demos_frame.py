@@ -47,9 +47,20 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
             "The agent car has seen it before, it is careful and it doesn't rush.",
         ),
         ("I'd stopped already when the bus pulled out.", "The agent car had stopped already when the bus pulled out."),
+        ("I look left, keeping my foot on the brake.", "The agent car looks left, keeping the brake covered."),
+        ("I slow down, with my foot resting on the brake.", "The agent car slows down, with the brake covered."),
+        ("I tilt my head to look further.", "The agent car tilts the driver's head to look further."),
+        # a clause of its own suspends the agreement, the comma that closes it gives it back
         (
-            "I look left, keeping my foot on the brake.",
-            "The agent car looks left, keeping the driver's foot on the brake.",
+            "I check the mirror, judge if the following car is far away, and then accelerate.",
+            "The agent car checks the mirror, judges if the following car is far away, and then accelerates.",
+        ),
+        ("I stop, wait for it to pass, then proceed.", "The agent car stops, waits for it to pass, then proceeds."),
+        # an infinitive's second verb stays an infinitive
+        ("I always try to brake and slow down.", "The agent car always tries to brake and slow down."),
+        (
+            "I signal and then stop if they come and wait.",
+            "The agent car signals and then stops if they come and wait.",
         ),
         ("Accelerate slowly", "Accelerate slowly"),
     ],
@@ -81,9 +92,10 @@ def test_the_hand_check_is_current_and_the_agent_frame_is_not_the_default():
         digest = hashlib.sha256(f"{scored.situation}\n{scored.reasoning}".encode()).hexdigest()
         assert digest == row["agent_sha256"], f"{row['unit_id']}: the rewrite changed; check it again by hand"
     right = sum(r["right"] for r in rows)
-    assert (right, len(rows)) == (47, 50)  # 94 %; the first pass, before three rule fixes, was 43 / 50
+    # 96 %; the first pass was 43 / 50, three rule fixes made it 47, the agreement after an if-clause 48
+    assert (right, len(rows)) == (48, 50)
     assert sum(r["first_pass"] == "right" for r in rows) == 43
-    assert right / len(rows) < 0.95 and DemosSection().frame == "framework"  # the agent frame is not the default
+    assert DemosSection().frame == "framework"  # the agent frame rewrites the driver's words; it is not the default
 
 
 def test_the_agent_frame_keeps_the_driver_s_words_in_the_record():

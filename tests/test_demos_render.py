@@ -224,3 +224,47 @@ def test_a_pronoun_that_stands_for_no_stated_road_user_is_still_skipped():
         out = render(before + they, "en", "turning", "maintain_speed")
         assert out.reasoning == AGENT_HELD, before
         assert "I " not in out.reasoning and "my " not in out.reasoning
+
+
+def test_a_part_after_a_semicolon_is_joined_as_english_not_as_a_heading_or_a_fragment():
+    out = render(
+        "I didn't yield because the oncoming vehicle indicated a right turn; for left turns: I first look left, "
+        "then right.",
+        "en",
+        "crossing_intersection",
+        "normal_behavior",
+    )
+    assert out.reasoning == (
+        "The agent car didn't yield because the oncoming vehicle indicated a right turn; for left turns, the agent car "
+        "first looks left, then right."
+    )
+    out = render(
+        "I assess whether a U-turn can be done in one move; if so, I stick closer to the right; aiming to complete "
+        "the U-turn in one action.",
+        "en",
+        "u_turn",
+        "normal_behavior",
+    )
+    assert out.reasoning.endswith("sticks closer to the right, aiming to complete the U-turn in one action.")
+
+
+def test_an_also_that_adds_to_a_sentence_cut_away_goes():
+    out = render(
+        "I watch the mirrors. My speed also decreases as I believe there's little difference between the turns.",
+        "en",
+        "crossing_intersection",
+        "speed_down",
+    )
+    assert out.reasoning == (
+        "The agent car's speed decreases as it believes there's little difference between the turns."
+    )
+
+
+def test_fragments_dangling_participles_and_the_driver_s_body_are_not_sentences_of_the_agent():
+    assert not whole_sentence("Roughly 40/50 km/h.")
+    assert not whole_sentence("Speed is reduced before the turn, accelerating only after the crossing.")
+    assert not whole_sentence("The agent car tilts the driver's head to look further.")
+    assert whole_sentence("The agent car gave it plenty of throttle.")
+    assert whole_sentence("Speed is reduced before the turn, and the agent car accelerates after the crossing.")
+    out = render("Speed habit: roughly 40/50 km/h,", "en", "driving_straight", "maintain_speed")
+    assert out.reasoning == "" and out.problem

@@ -31,14 +31,14 @@ _ADVERBS = frozenset(
     "slightly certainly personally intentionally automatically".split()
 )
 _MODALS = frozenset("can could will would shall should may might must".split())
-_PAST_IRREGULAR = frozenset(
+PAST_IRREGULAR = frozenset(
     "was were had did went saw came took made got kept held let put felt thought knew left drove gave found "
     "told began ran sat stood set cut hit brought bought caught taught fought chose rode spent lost meant met "
     "paid sent built understood became broke spoke woke wrote threw drew grew flew swung stuck led read "
     "heard slowed could would should might".split()
 )
 #: verbs a driver joins to the first with "and" / "then": "I signal and then stop"
-_VERBS = frozenset(
+VERBS = frozenset(
     "stop slow brake look check signal turn wait accelerate go move change merge keep drive let yield pass press "
     "ease release follow observe watch glance proceed continue overtake return start try make take use give stay "
     "pull steer switch decide see lift put cover hold maintain adjust scan assess judge enter leave approach begin "
@@ -75,7 +75,7 @@ def _is_present(word: str) -> bool:
     lowered = word.lower()
     if lowered in _PRESENT_IRREGULAR:
         return True
-    if lowered in _MODALS or lowered in _PAST_IRREGULAR or lowered in _ADVERBS:
+    if lowered in _MODALS or lowered in PAST_IRREGULAR or lowered in _ADVERBS:
         return False
     if lowered.endswith(("ed", "ing", "ly")) or not lowered.isalpha():
         return False
@@ -97,13 +97,21 @@ class _Rewriter:
         self.sentence_start = sentence_start
         self.agree = False  # the next verb agrees with a third-person subject
         self.coordinated = False  # a verb agreed: "… and then stop" agrees too
+        # a clause of its own ("judges if the car is far away", "waits for it to pass") suspends the
+        # agreement; the comma that closes it gives it back: "…, and then accelerate" agrees
+        self.suspended = False
 
     def run(self) -> str:
         for index, token in enumerate(self.tokens):
+            if not token:  # blanked by a phrase rewritten whole (:func:`_covered`)
+                continue
             if not token[0].isalpha():
                 self.out.append(token)
                 if _SENTENCE_END.search(token):
                     self.mentioned, self.sentence_start, self.coordinated = False, True, False
+                    self.suspended = False
+                elif "," in token and self.suspended:
+                    self.coordinated, self.suspended = True, False
                 continue
             start, self.sentence_start = self.sentence_start, False
             word = token.lower().replace("’", "'")
@@ -125,6 +133,8 @@ class _Rewriter:
             return _keep_case(token, _POSSESSIVES[word])
         if word in ("my", "our"):
             following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
+            if following in ("foot", "feet") and (covered := _covered(self.tokens, index)):
+                return covered
             if following in _BODY:
                 return _keep_case(token, "the driver's")
             if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet
@@ -138,10 +148,12 @@ class _Rewriter:
             if _is_present(token):
                 self.coordinated = True
                 return _third_person(token)
-        if self.coordinated and word in _VERBS and self._after_conjunction():
+        if self.coordinated and word in VERBS and self._after_conjunction():
             return _third_person(token)
-        if word in _SUBORDINATORS or word in ("he", "she", "they", "it", "you", "there"):
-            self.coordinated = False  # another clause, with a subject of its own
+        if word in _SUBORDINATORS or word in ("he", "she", "they", "it", "you", "there", "to"):
+            # another clause, with a subject of its own, or an infinitive ("tries to brake and slow down")
+            self.suspended = self.suspended or self.coordinated
+            self.coordinated = False
         return token
 
     def _after_conjunction(self) -> bool:
@@ -149,6 +161,30 @@ class _Rewriter:
         while words and words[-1] in _ADVERBS:
             words.pop()
         return bool(words) and words[-1] in ("and", "or", "then", "but", ",")
+
+
+#: "my foot on the brake": the agent has no foot, it covers the pedal
+_FOOT_ON = re.compile(r"(?:resting |hovering |lightly |gently )?(?:on|over) the (brake|accelerator|gas pedal|gas)\b")
+
+
+def _covered(tokens: list[str], index: int) -> str | None:
+    """``my foot [resting] on the brake`` after ``keeping`` / ``with`` as "the brake covered"; the
+    tokens it replaces are blanked."""
+    before = "".join(tokens[max(0, index - 2) : index]).strip().lower()
+    if before not in ("keep", "keeping", "keeps", "kept", "with"):
+        return None
+    rest = "".join(tokens[index + 3 :])
+    lead = len(rest) - len(rest.lstrip())
+    match = _FOOT_ON.match(rest[lead:])
+    if not match:
+        return None
+    consumed, position = lead + match.end(), index + 3
+    while consumed > 0 and position < len(tokens):  # blank the tokens the phrase covers
+        consumed -= len(tokens[position])
+        tokens[position] = ""
+        position += 1
+    tokens[index + 1] = tokens[index + 2] = ""
+    return f"the {match.group(1)} covered"
 
 
 def _rewrite_plain(text: str, mentioned: bool) -> tuple[str, bool]:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 from mad_data.demos.cues import map_action
 from mad_data.demos.facts import MANOEUVRE, Fact, check_facts, extract_facts
-from mad_data.demos.frame import agent_frame
+from mad_data.demos.frame import PAST_IRREGULAR, VERBS, agent_frame
 from mad_data.demos.options import DemosSection
 from mad_data.demos.referents import EVALUATIVE, NOUN_EN, referent
 from mad_data.demos.situation import strip_filler
@@ -81,6 +81,18 @@ _SUBJECT_ZH = re.compile(r"我们|我")
 #: a short heading before the sentence ("Speed habit:", "In situations without traffic signals:")
 _HEADING_EN = re.compile(r"^[^:;,.]{1,45}:\s+(?=\S)")
 _CASE_EN = re.compile(r"^((?:if|when|once|after|before|while|whenever)\b[^,;]{0,60},\s+)([a-z]+)\b", re.IGNORECASE)
+_AUXILIARY = frozenset(
+    "is are was were be been am has have had do does did can could will would shall should may might must "
+    "go goes went need needs let lets get gets got".split()
+)
+_QUOTED_EN = re.compile(r"\"[^\"]*\"|“[^”]*”")
+#: a passive main clause and a participle with no one to do it: "Speed is reduced …, accelerating …"
+_DANGLING_EN = re.compile(r"^[A-Z]\w*(?: \w+)? (?:is|are|was|were) \w+ed\b[^.;]*, (?!the agent car|it )[a-z]+ing\b")
+#: inside a sentence, after ';': a heading ("; for left turns: …") or a participle ("; aiming to …")
+_PART_HEADING_EN = re.compile(r"; ([^:;,.]{1,45}): ")
+_PART_PARTICIPLE_EN = re.compile(r"; (?=[a-z]+ing\b)")
+#: "My speed also decreases" cut from the sentence it adds to
+_ALSO_EN = re.compile(r"(?<=\w) also\b|,? as well(?=[.,;])")
 _MODAL_LEAD = frozenset("will would can should must may might".split())
 _IMPERATIVE = frozenset(
     "begin start check look monitor observe keep maintain slow brake accelerate signal yield stop wait watch pay "
@@ -128,7 +140,21 @@ def whole_sentence(sentence: str, language: str = "en", alone: bool = True) -> b
         return False
     if (alone and _BROKEN_EN.match(sentence)) or not sentence.endswith((".", "!", "?", '."', ".”")):
         return False
-    return words(sentence) >= 3
+    plain = _QUOTED_EN.sub("", sentence)
+    if "the driver's" in plain or _DANGLING_EN.search(plain):
+        return False  # the agent has no foot; "Speed is reduced …, accelerating …" has no one accelerating
+    return words(sentence) >= 3 and any(_verb_like(w) for w in re.findall(r"[A-Za-z]+(?:['’][a-z]+)?", plain))
+
+
+def _verb_like(word: str) -> bool:
+    """Whether ``word`` can be a sentence's verb: "Roughly 40/50 km/h." has none."""
+    lowered = word.lower().replace("’", "'")
+    if lowered in _AUXILIARY or "'" in lowered:
+        return True
+    stem = re.sub(r"(?:ies|es|s|ed|ing)$", "", lowered)
+    if lowered in PAST_IRREGULAR or {lowered, stem} & (_IMPERATIVE | VERBS):
+        return True
+    return len(lowered) > 3 and lowered.endswith(("s", "ed", "ing"))
 
 
 def _finish(sentence: str, language: str, first: bool) -> str:
@@ -150,8 +176,11 @@ def _finish(sentence: str, language: str, first: bool) -> str:
         elif lead in _IMPERATIVE:  # "Begin by decelerating", "Monitor whether …": what the agent should do
             text = "The agent car should " + text[:1].lower() + text[1:]
         text = agent_frame(text)
+        text = _PART_PARTICIPLE_EN.sub(", ", _PART_HEADING_EN.sub(r"; \1, ", text))
+        if first:  # standing first, an "also" adds to nothing
+            text = _ALSO_EN.sub("", text)
         text = text[:1].upper() + text[1:]
-        text = re.sub(r"([;:] )The agent car\b", r"\1the agent car", text)
+        text = re.sub(r"([;:,] )The agent car\b", r"\1the agent car", text)
         return text if text.endswith((".", "!", "?", '."', ".”")) else text + "."
     text = _SUBJECT_ZH.sub("智能车", text)
     return text if text.endswith(("。", "！", "？")) else text + "。"
