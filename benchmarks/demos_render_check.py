@@ -117,6 +117,7 @@ def main() -> int:
                 "verdict": verdict.get("verdict"),
                 "invented_fact": verdict.get("invented_fact"),
                 "broken_sentence": verdict.get("broken_sentence"),
+                **({"note": verdict["note"]} if verdict.get("note") else {}),
             }
         )
     if "--write-set" in sys.argv:
