@@ -62,6 +62,9 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
             "I signal and then stop if they come and wait.",
             "The agent car signals and then stops if they come and wait.",
         ),
+        ("A slow car makes me impatient, so I pass it.", "A slow car makes the agent car impatient, so it passes it."),
+        ("I keep my car in the middle.", "The agent car keeps itself in the middle."),
+        ("My car is slow, so I keep my vehicle left.", "The agent car is slow, so it keeps itself left."),
         ("Accelerate slowly", "Accelerate slowly"),
     ],
 )

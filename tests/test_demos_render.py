@@ -268,3 +268,58 @@ def test_fragments_dangling_participles_and_the_driver_s_body_are_not_sentences_
     assert whole_sentence("Speed is reduced before the turn, and the agent car accelerates after the crossing.")
     out = render("Speed habit: roughly 40/50 km/h,", "en", "driving_straight", "maintain_speed")
     assert out.reasoning == "" and out.problem
+
+
+def test_a_subject_pronoun_after_the_agent_car_is_put_as_the_road_user_it_stands_for():
+    out = render(
+        "The car in front of me in the U-turn lane kept hesitating. I was getting impatient and wanted to go the "
+        "moment it did. I gave it plenty of throttle.",
+        "en",
+        "u_turn",
+        "speed_up",
+    )
+    assert out.reasoning == (
+        "The agent car was getting impatient and wanted to go the moment the vehicle ahead did. The agent car gave it "
+        "plenty of throttle."
+    )
+    out = render(
+        "A car ahead was going noticeably slower than everyone else. Sitting behind a slow car makes me impatient. "
+        "So I pulled out to the left.",
+        "en",
+        "driving_straight",
+        "lane_changing_left",
+    )
+    assert (
+        out.reasoning
+        == "Sitting behind a slow car makes the agent car impatient. So the agent car pulled out to the left."
+    )
+
+
+def test_what_the_second_reader_found_is_not_rendered_again():
+    # another approach's light is not the agent's own
+    out = render(
+        "Upon noticing a red light to the left while planning a right turn, I stop to let the non-motorized "
+        "vehicles proceed.",
+        "en",
+        "turning",
+        "stop",
+    )
+    assert "red" not in out.situation
+    assert render("When the light is red, I stop behind the line.", "en", "turning", "stop").situation == (
+        "The agent car is preparing to turn, and the traffic light is red."
+    )
+    # the one overtaking is not the clause's subject
+    assert not whole_sentence("When overtaking, hesitation is not an option; it's crucial to press the accelerator.")
+    assert whole_sentence("When approaching an intersection, the agent car always presses the brake.")
+    # the driver's own vehicle is the agent car
+    out = render(
+        "When overtaking from the left, I partially edge out the vehicle to assess whether it has the conditions for "
+        "overtaking.",
+        "en",
+        "lane_change_overtake",
+        "lane_changing_left",
+    )
+    assert out.reasoning == (
+        "When overtaking from the left, the agent car partially edges out to assess whether it has the conditions "
+        "for overtaking."
+    )

@@ -278,6 +278,14 @@ def _watches(clause: str, language: str) -> bool:
     return bool((_WATCHED_EN if language == "en" else _WATCHED_ZH).search(clause))
 
 
+#: a position after a light that makes it another approach's light ("a red light to the left")
+_LIGHT_ASIDE_EN = re.compile(
+    r"\s*(?:(?:to|on|at) (?:the|my|our) (?:left|right)(?:-hand)?(?: side)?|(?:for|of) (?:the )?(?:other|opposite|cross|"
+    r"oncoming|left|right)\b|(?:across|opposite)\b)",
+    re.IGNORECASE,
+)
+
+
 def _clause_fact(kind: str, match: re.Match, offset: int, **values) -> Fact:
     """A light, lane or limit fact: its quote is the words that state it ("red light")."""
     return Fact(kind=kind, quote=match.group(0), start=offset + match.start(), end=offset + match.end(), **values)
@@ -289,7 +297,9 @@ def _scene_facts(clause: str, offset: int, language: str) -> list[Fact]:
     light = (_LIGHT_EN if en else _LIGHT_ZH).search(clause)
     watched = (_WATCHED_EN if en else _WATCHED_ZH).search(clause[: light.start()]) if light else None
     several = len({m.group(0) for m in re.finditer(r"red|green|yellow|amber|红|绿|黄", clause, re.I)}) > 1
-    if light and not watched and not several:
+    # "a red light to the left" while turning right: another road's light, not the agent's own
+    aside = bool(en and light and _LIGHT_ASIDE_EN.match(clause, light.end()))
+    if light and not watched and not several and not aside:
         colour = next((g for g in light.groups() if g), None)
         colour = _COLOURS.get(colour.lower() if en and colour else colour, colour.lower() if colour else None)
         facts.append(_clause_fact("light", light, offset, colour=colour))

@@ -47,6 +47,7 @@ VERBS = frozenset(
 )
 #: the driver's body is not the car's: "my foot" → "the driver's foot"
 _BODY = frozenset("foot feet hand hands head eyes eye shoulder shoulders body leg legs arm arms neck".split())
+_PREPOSITIONS = frozenset("of to in on at behind beside near from with for by past around into onto ahead".split())
 _SUBORDINATORS = frozenset("when if because that which who as while until unless since so whether where".split())
 _PRESENT_IRREGULAR = {"am": "is", "have": "has", "do": "does", "go": "goes", "are": "is", "don't": "doesn't"}
 _PRESENT_IRREGULAR |= {"don’t": "doesn’t"}
@@ -100,6 +101,7 @@ class _Rewriter:
         # a clause of its own ("judges if the car is far away", "waits for it to pass") suspends the
         # agreement; the comma that closes it gives it back: "…, and then accelerate" agrees
         self.suspended = False
+        self.said = mentioned  # the agent car named in this sentence (up to its full stop, past any ';')
 
     def run(self) -> str:
         for index, token in enumerate(self.tokens):
@@ -110,6 +112,7 @@ class _Rewriter:
                 if _SENTENCE_END.search(token):
                     self.mentioned, self.sentence_start, self.coordinated = False, True, False
                     self.suspended = False
+                    self.said = self.said and not re.search(r"[.!?]", token)
                 elif "," in token and self.suspended:
                     self.coordinated, self.suspended = True, False
                 continue
@@ -127,14 +130,25 @@ class _Rewriter:
     def _word(self, index: int, token: str, word: str, start: bool) -> str:
         if word in _SUBJECTS:
             subject = "it" if self.mentioned else AGENT
-            self.mentioned, self.agree = True, word in ("i", "we")
+            self.mentioned, self.said, self.agree = True, True, word in ("i", "we")
             return (subject[0].upper() + subject[1:] if start else subject) + _SUBJECTS[word]
+        if word in ("me", "us") and not self.said:  # "A slow car makes me impatient": "it" has no referent yet
+            self.mentioned = self.said = True
+            return AGENT[0].upper() + AGENT[1:] if start else AGENT
         if word in _POSSESSIVES:
             return _keep_case(token, _POSSESSIVES[word])
         if word in ("my", "our"):
             following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
             if following in ("foot", "feet") and (covered := _covered(self.tokens, index)):
                 return covered
+            if following in ("car", "vehicle") and index + 1 < len(self.tokens) and self.tokens[index + 1] == " ":
+                # "my car" is the agent car itself, not a car it owns
+                self.tokens[index + 1] = self.tokens[index + 2] = ""
+                previous = next((t.strip().lower() for t in reversed(self.out) if t.strip()), "")
+                own = "it" if previous in _PREPOSITIONS or previous in _SUBORDINATORS else "itself"
+                subject = own if self.said else (AGENT[0].upper() + AGENT[1:] if start else AGENT)
+                self.mentioned = self.said = True
+                return subject
             if following in _BODY:
                 return _keep_case(token, "the driver's")
             if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet

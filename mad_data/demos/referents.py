@@ -23,6 +23,11 @@ EVALUATIVE = (
 _PRONOUN_EN = re.compile(
     r"^((?:so|and|but|then|also|still|however|besides),?\s+)?(they|their|it|its|he|she|his|her)\b", re.IGNORECASE
 )
+#: a subject "it" / "they" after the driver's "I" / "we" in the same sentence (group 2, as above)
+_INNER_SUBJECT_EN = re.compile(
+    r"\b(?:I|[Ww]e)\b[^.;]*?\b()(it|they)(?= (?:did|does|do|was|were|is|are|had|has|moved|went|came|stopped|"
+    r"started|slowed|passed|pulled)\b)"
+)
 #: a road user named between a referent and its pronoun makes the pronoun ambiguous
 _ANY_USER_EN = re.compile(
     r"\b(?:pedestrians?|people|walkers?|kids|children|cars?|vehicles?|trucks?|bus|buses|vans?|taxis?|lorry|"
@@ -58,7 +63,13 @@ def referent(
     Reasoning: :func:`mad_data.demos.render.whole_sentence`); an "It" that judges the case ("It wasn't worth the risk") too."""
     sentence = text[span[0] : span[1]]
     found = _PRONOUN_EN.match(sentence)
-    if not found or not users or (not found.group(1) and not sentence[:1].isupper()):
+    inner = False
+    if not found and users:
+        # "I wanted to go the moment it did": once "I" is "the agent car", a subject "it" after it
+        # would read as the agent car too
+        found = _INNER_SUBJECT_EN.search(sentence)
+        inner = found is not None
+    if not found or not users or (not inner and not found.group(1) and not sentence[:1].isupper()):
         return sentence, None
     pronoun = found.group(2).lower()
     if pronoun == "it" and re.match(r"it" + EVALUATIVE, sentence[found.start(2) :], re.IGNORECASE):
@@ -83,5 +94,5 @@ def referent(
     noun = "traffic" if fact.noun == "traffic" else NOUN_EN[fact.kind][plural]
     if pronoun in ("their", "its", "his", "her"):
         noun += "'" if noun.endswith("s") else "'s"
-    lead = "the " if found.group(1) else "The "
+    lead = "the " if found.group(1) or inner else "The "
     return sentence[: found.start(2)] + lead + noun + sentence[found.end(2) :], fact

@@ -88,6 +88,12 @@ _AUXILIARY = frozenset(
 _QUOTED_EN = re.compile(r"\"[^\"]*\"|“[^”]*”")
 #: a passive main clause and a participle with no one to do it: "Speed is reduced …, accelerating …"
 _DANGLING_EN = re.compile(r"^[A-Z]\w*(?: \w+)? (?:is|are|was|were) \w+ed\b[^.;]*, (?!the agent car|it )[a-z]+ing\b")
+#: "When overtaking, hesitation is not an option": the one overtaking is not the clause's subject
+_DANGLING_CASE_EN = re.compile(
+    r"(?:When|While|After|Before|Upon|On|Once) \w+ing\b[^,;]*, (?!the agent car\b|it\b|its\b|[Tt]he agent car should\b)"
+)
+#: "I edge out the vehicle": the driver's own car, which the agent car is
+_OWN_CAR_EN = re.compile(r"\b((?:edge|nose|inch|ease|pull)(?:s|es|d|ed)? out) the (?:vehicle|car)\b")
 #: inside a sentence, after ';': a heading ("; for left turns: …") or a participle ("; aiming to …")
 _PART_HEADING_EN = re.compile(r"; ([^:;,.]{1,45}): ")
 _PART_PARTICIPLE_EN = re.compile(r"; (?=[a-z]+ing\b)")
@@ -141,7 +147,7 @@ def whole_sentence(sentence: str, language: str = "en", alone: bool = True) -> b
     if (alone and _BROKEN_EN.match(sentence)) or not sentence.endswith((".", "!", "?", '."', ".”")):
         return False
     plain = _QUOTED_EN.sub("", sentence)
-    if "the driver's" in plain or _DANGLING_EN.search(plain):
+    if "the driver's" in plain or _DANGLING_EN.search(plain) or _DANGLING_CASE_EN.match(plain):
         return False  # the agent has no foot; "Speed is reduced …, accelerating …" has no one accelerating
     return words(sentence) >= 3 and any(_verb_like(w) for w in re.findall(r"[A-Za-z]+(?:['’][a-z]+)?", plain))
 
@@ -175,7 +181,7 @@ def _finish(sentence: str, language: str, first: bool) -> str:
             text = "The agent car " + text[:1].lower() + text[1:]
         elif lead in _IMPERATIVE:  # "Begin by decelerating", "Monitor whether …": what the agent should do
             text = "The agent car should " + text[:1].lower() + text[1:]
-        text = agent_frame(text)
+        text = _OWN_CAR_EN.sub(r"\1", agent_frame(text))
         text = _PART_PARTICIPLE_EN.sub(", ", _PART_HEADING_EN.sub(r"; \1, ", text))
         if first:  # standing first, an "also" adds to nothing
             text = _ALSO_EN.sub("", text)
