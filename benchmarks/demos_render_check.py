@@ -11,7 +11,10 @@ depend on its style). The unit ids are those of a build of the spreadsheet's own
 name, so the ids do not change from run to run. The reader's verdicts are in
 ``benchmarks/data/demos_render_check.jsonl`` (one line per unit); the script prints the set and says
 whether the recorded verdicts still name the same units and renderings; ``--write-set`` rewrites the
-file with the current renderings (verdicts kept only where the rendering is unchanged).
+file with the current renderings (verdicts kept only where the rendering is unchanged). The set is
+stable: the recorded units stay in it, in their order, while they are renderable; one that a fix
+takes out (a sentence now refused as broken) is printed as having left the set, with why, and the
+set is topped up from the seeded draw.
 
     PYTHONPATH=$PWD python benchmarks/demos_render_check.py [--write-set]
 """
@@ -39,7 +42,9 @@ SET_SIZE = 40
 PER_STYLE = 20
 
 
-def rendered_set():
+def rendered_set(recorded: list[str] | None = None):
+    """The set: the recorded units still renderable, in their order, topped up from the pools (the
+    seeded draw of the module doc); and the recorded units that left the set, with why."""
     import shutil
     import tempfile
 
@@ -50,6 +55,7 @@ def rendered_set():
         shutil.copy(SHEET, folder / SHEET.name)
         units, _ = read_interviews(folder)
     pools: dict[str, list] = {"risky": [], "cautious": [], "unlabelled": []}
+    out: dict[str, str] = {}
     for unit in units:
         if unit.sheet != "Bilingual ver." or not unit.text_en:
             continue
@@ -57,10 +63,19 @@ def rendered_set():
         scored = structure(unit, options, style)
         if scored.action != "unmapped" and not scored.facts_problem:
             pools[style].append(scored)
+        else:
+            out[unit.unit_id] = scored.facts_problem or f"unmapped: {scored.unmapped_reason}"
+    by_id = {s.unit.unit_id: s for pool in pools.values() for s in pool}
+    kept = [by_id[i] for i in recorded or [] if i in by_id]
+    gone = {i: out.get(i, "no longer a unit of the sheet") for i in recorded or [] if i not in by_id}
+    taken = {s.unit.unit_id for s in kept}
     rng = random.Random(22)
-    chosen = [s for style in ("risky", "cautious") for s in rng.sample(pools[style], min(PER_STYLE, len(pools[style])))]
-    top_up = min(SET_SIZE - len(chosen), len(pools["unlabelled"]))
-    return chosen + rng.sample(pools["unlabelled"], max(0, top_up))
+    chosen = list(kept)
+    for style, size in (("risky", PER_STYLE), ("cautious", PER_STYLE), ("unlabelled", SET_SIZE)):
+        have = sum(s.driver_label == style for s in chosen) if style != "unlabelled" else len(chosen)
+        free = [s for s in pools[style] if s.unit.unit_id not in taken]
+        chosen += rng.sample(free, max(0, min(size - have, len(free))))
+    return chosen[:SET_SIZE], gone
 
 
 _FIRST_PERSON = re.compile(r"\b(?:I|me|my|mine|myself|we|us|our)\b|\bI'")
@@ -84,10 +99,12 @@ def main() -> int:
     if not SHEET.is_file():
         print(f"skip: {SHEET} not found")
         return 0
-    chosen = rendered_set()
     recorded = {}
     if RECORD.is_file():
         recorded = {r["unit_id"]: r for r in map(json.loads, RECORD.read_text(encoding="utf-8").splitlines())}
+    chosen, gone = rendered_set(list(recorded))
+    for unit_id, why in gone.items():
+        print(f"left the set: {unit_id} (read {recorded[unit_id].get('verdict')}): now out, {why}")
     lines, stale = [], 0
     for n, s in enumerate(chosen, 1):
         text = s.unit.text_en
@@ -106,7 +123,7 @@ def main() -> int:
         if verdict.get("Situation") != s.situation or verdict.get("Reasoning") != s.reasoning:
             stale += 1
             verdict = {}  # a verdict on another rendering says nothing of this one
-        print(f"  reader: {verdict.get('verdict', '(not read)')}")
+        print(f"  reader: {verdict.get('verdict') or '(not read)'}")
         lines.append(
             {
                 "unit_id": s.unit.unit_id,

@@ -47,7 +47,10 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
             "The agent car has seen it before, it is careful and it doesn't rush.",
         ),
         ("I'd stopped already when the bus pulled out.", "The agent car had stopped already when the bus pulled out."),
-        ("I look left, keeping my foot on the brake.", "The agent car looks left, keeping the brake covered."),
+        (
+            "I look left, keeping my foot on the brake.",
+            "The agent car looks left, keeping light pressure on the brake.",
+        ),
         ("I slow down, with my foot resting on the brake.", "The agent car slows down, with the brake covered."),
         ("I tilt my head to look further.", "The agent car tilts the driver's head to look further."),
         # a clause of its own suspends the agreement, the comma that closes it gives it back

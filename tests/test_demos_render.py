@@ -1,6 +1,8 @@
 """Issue 22 point 2: the Situation from facts with spans, the Reasoning as whole sentences."""
 
+from mad_data.demos.cues import map_action
 from mad_data.demos.facts import Fact, check_facts, extract_facts
+from mad_data.demos.options import DemosSection
 from mad_data.demos.render import render, whole_sentence, words
 
 TEXT = "There was a pedestrian approaching from the right, 4 meters away, and the light was green. I stopped because he was close."
@@ -323,3 +325,11 @@ def test_what_the_second_reader_found_is_not_rendered_again():
         "When overtaking from the left, the agent car partially edges out to assess whether it has the conditions "
         "for overtaking."
     )
+
+
+def test_what_the_third_reader_found_is_not_rendered_again():
+    assert not whole_sentence("During heavy traffic, turns must be made slowly to edge forward and avoid bikes.")
+    assert whole_sentence("During heavy traffic, the agent car is forced to edge forward slowly.")
+    said = "I assess whether a U-turn can be done in one move; if so, I slow down, if not, I don't."
+    out = render(said, "en", "u_turn", map_action(said, None, DemosSection(), "u_turn").action)
+    assert out.reasoning.endswith("if so, the agent car slows down; if not, it doesn't.")

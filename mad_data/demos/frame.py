@@ -182,8 +182,8 @@ _FOOT_ON = re.compile(r"(?:resting |hovering |lightly |gently )?(?:on|over) the 
 
 
 def _covered(tokens: list[str], index: int) -> str | None:
-    """``my foot [resting] on the brake`` after ``keeping`` / ``with`` as "the brake covered"; the
-    tokens it replaces are blanked."""
+    """``my foot on the brake`` after ``keeping`` / ``with`` as "light pressure on the brake" (``my foot
+    resting on the brake``: "the brake covered"); the tokens it replaces are blanked."""
     before = "".join(tokens[max(0, index - 2) : index]).strip().lower()
     if before not in ("keep", "keeping", "keeps", "kept", "with"):
         return None
@@ -198,7 +198,9 @@ def _covered(tokens: list[str], index: int) -> str | None:
         tokens[position] = ""
         position += 1
     tokens[index + 1] = tokens[index + 2] = ""
-    return f"the {match.group(1)} covered"
+    if match.group(0).startswith(("resting", "hovering")):  # a foot at rest on the pedal covers it
+        return f"the {match.group(1)} covered"
+    return f"light pressure on the {match.group(1)}"
 
 
 def _rewrite_plain(text: str, mentioned: bool) -> tuple[str, bool]:

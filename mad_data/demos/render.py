@@ -88,6 +88,12 @@ _AUXILIARY = frozenset(
 _QUOTED_EN = re.compile(r"\"[^\"]*\"|“[^”]*”")
 #: a passive main clause and a participle with no one to do it: "Speed is reduced …, accelerating …"
 _DANGLING_EN = re.compile(r"^[A-Z]\w*(?: \w+)? (?:is|are|was|were) \w+ed\b[^.;]*, (?!the agent car|it )[a-z]+ing\b")
+#: a second case joined with a comma only: "if so, X, if not, Y"
+_SPLICE_EN = re.compile(r", (if not|otherwise|if not so|or else), ")
+#: a passive with a purpose no one in the sentence has: "turns must be made slowly to edge forward"
+_PASSIVE_PURPOSE_EN = re.compile(
+    r"\b(?:is|are|was|were|be|been)\s+(?:\w+ly\s+)?(?:\w+ed|made|done|taken|kept|held|given)\b(?:\s+\w+ly)? to \w+"
+)
 #: "When overtaking, hesitation is not an option": the one overtaking is not the clause's subject
 _DANGLING_CASE_EN = re.compile(
     r"(?:When|While|After|Before|Upon|On|Once) \w+ing\b[^,;]*, (?!the agent car\b|it\b|its\b|[Tt]he agent car should\b)"
@@ -147,8 +153,13 @@ def whole_sentence(sentence: str, language: str = "en", alone: bool = True) -> b
     if (alone and _BROKEN_EN.match(sentence)) or not sentence.endswith((".", "!", "?", '."', ".”")):
         return False
     plain = _QUOTED_EN.sub("", sentence)
+    # the agent has no foot; "Speed is reduced …, accelerating …" and "turns must be made slowly to
+    # edge forward" have no one accelerating or edging forward
+    agentless = not re.search(r"\b(?:[Tt]he agent car|[Ii]ts?)\b", plain)
     if "the driver's" in plain or _DANGLING_EN.search(plain) or _DANGLING_CASE_EN.match(plain):
-        return False  # the agent has no foot; "Speed is reduced …, accelerating …" has no one accelerating
+        return False
+    if agentless and _PASSIVE_PURPOSE_EN.search(plain):
+        return False
     return words(sentence) >= 3 and any(_verb_like(w) for w in re.findall(r"[A-Za-z]+(?:['’][a-z]+)?", plain))
 
 
@@ -183,6 +194,7 @@ def _finish(sentence: str, language: str, first: bool) -> str:
             text = "The agent car should " + text[:1].lower() + text[1:]
         text = _OWN_CAR_EN.sub(r"\1", agent_frame(text))
         text = _PART_PARTICIPLE_EN.sub(", ", _PART_HEADING_EN.sub(r"; \1, ", text))
+        text = _SPLICE_EN.sub(r"; \1, ", text)  # "if so, it keeps right, if not, it doesn't"
         if first:  # standing first, an "also" adds to nothing
             text = _ALSO_EN.sub("", text)
         text = text[:1].upper() + text[1:]
