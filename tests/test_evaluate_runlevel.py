@@ -216,12 +216,16 @@ def test_mixed_model_agrees_with_statsmodels_called_directly():
     names = ["Intercept", "C(condition)[T.DN]", "C(condition)[T.DR]"]
     effects = {e["term"]: e for e in ours["effects"]}
     assert list(effects) == ["Intercept", "condition[T.DN]", "condition[T.DR]"]
-    interval = direct.conf_int(alpha=0.05)
+    # statsmodels tests with z; ours with t on the between-within df, 12 runs − 3 conditions = 9,
+    # so the p and the interval are statsmodels' estimate and se read on t(9)
+    q = stats.t.ppf(0.975, 9)
     for term, name in zip(effects, names):
-        assert effects[term]["estimate"] == pytest.approx(direct.fe_params[name], rel=1e-6)
-        assert effects[term]["se"] == pytest.approx(direct.bse_fe[name], rel=1e-5)
-        assert effects[term]["p_value"] == pytest.approx(direct.pvalues[name], rel=1e-4, abs=1e-12)
-        assert effects[term]["ci_low"] == pytest.approx(interval.loc[name, 0], rel=1e-5)
+        estimate, se = direct.fe_params[name], direct.bse_fe[name]
+        assert effects[term]["estimate"] == pytest.approx(estimate, rel=1e-6)
+        assert effects[term]["se"] == pytest.approx(se, rel=1e-5)
+        assert effects[term]["df"] == 9.0
+        assert effects[term]["p_value"] == pytest.approx(2 * stats.t.sf(abs(estimate / se), 9), rel=1e-3, abs=1e-12)
+        assert effects[term]["ci_low"] == pytest.approx(estimate - q * se, rel=1e-5, abs=1e-5 * se)
     var_run, scale = float(direct.cov_re.iloc[0, 0]), float(direct.scale)
     assert ours["icc"] == pytest.approx(var_run / (var_run + scale), rel=1e-5)
     assert (ours["n_minutes"], ours["n_runs"], ours["reference"]) == (72, 12, "DC")

@@ -7,9 +7,21 @@ over the runs, so a fleet of 100,000 runs fits in a second; the tests compare it
 against the first level present in the study's order: ``condition`` (``condition[T.DN]``: DN − DC)
 or ``method_style``, method × style (``method[T.feedback]``, ``style[T.risky]`` and their products;
 a cell without runs — there is no MN — leaves its product out). The intraclass correlation
-``var_run / (var_run + var_residual)`` says how much of the minute-to-minute variation is between
-runs: near 0 the minutes of a run behave like independent draws; near 1 a run is one observation
-however many minutes it has.
+``var_run / (var_run + var_residual)`` estimates how much of the minute-to-minute variation is
+between runs.
+
+Inference (:func:`contrast_tests`): every fixed effect here is constant within a run (a run has
+one condition), so what the data know about it comes from the runs, not the minutes. Each effect is
+tested with t on the **between-within (containment) degrees of freedom**, n_runs − rank(X), the
+df of the same contrast in a one-way analysis of the run means (23 runs − 8 conditions = 15 on the
+sample); for a balanced design with the run variance inside its range the t equals that ANOVA's t
+exactly (the tests check it with statsmodels). Satterthwaite's df was not chosen: it comes from the
+asymptotic covariance of the variance estimates, which has no meaning when the run variance is
+estimated at its boundary 0 — there it lets the df grow toward the minutes' n − p, the
+pseudo-replication the model exists to avoid — and with 2–5 runs a condition an estimate at or near
+0 is common whatever the true clustering. Holm's step-down adjustment runs over the family of a
+metric's contrasts (every term but the intercept). A fit with the run variance at 0 is flagged
+``boundary``: it cannot say whether the minutes cluster by run.
 """
 
 from __future__ import annotations
@@ -63,16 +75,18 @@ class RandomInterceptFit:
     converged: bool
     on_boundary: bool  # the runs' variance is 0 at the optimum
 
-    def pvalues(self) -> np.ndarray:
+    def pvalues(self, df: float) -> np.ndarray:
+        """Two-sided p of each fixed effect from t with ``df`` degrees of freedom."""
         from scipy import stats
 
-        return 2 * stats.norm.sf(np.abs(self.fe_params / self.bse_fe))
+        return 2 * stats.t.sf(np.abs(self.fe_params / self.bse_fe), df)
 
-    def conf_int(self, confidence: float) -> np.ndarray:
+    def conf_int(self, confidence: float, df: float) -> np.ndarray:
+        """Intervals at ``confidence`` from the t quantile with ``df`` degrees of freedom."""
         from scipy import stats
 
-        z = stats.norm.ppf(0.5 + confidence / 2)
-        return np.column_stack([self.fe_params - z * self.bse_fe, self.fe_params + z * self.bse_fe])
+        q = stats.t.ppf(0.5 + confidence / 2, df)
+        return np.column_stack([self.fe_params - q * self.bse_fe, self.fe_params + q * self.bse_fe])
 
 
 def fit_random_intercept(y: np.ndarray, exog: np.ndarray, groups: np.ndarray) -> RandomInterceptFit:
@@ -122,6 +136,61 @@ def fit_random_intercept(y: np.ndarray, exog: np.ndarray, groups: np.ndarray) ->
     return RandomInterceptFit(beta, se, lam * scale, scale, converged, icc == 0.0)
 
 
+def between_within_df(exog: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """The between-within (containment) degrees of freedom of each column of ``exog``.
+
+    A column constant within every group (a run-level factor such as the condition) gets
+    groups − rank of those columns; one that varies within a group gets
+    rows − groups − the rank the within-group columns add. Here every column is run-level."""
+    _, index, sizes = np.unique(groups, return_inverse=True, return_counts=True)
+    low = np.full((sizes.size, exog.shape[1]), np.inf)
+    high = np.full((sizes.size, exog.shape[1]), -np.inf)
+    np.minimum.at(low, index, exog)
+    np.maximum.at(high, index, exog)
+    between = np.all(low == high, axis=0)
+    rank_between = np.linalg.matrix_rank(exog[:, between]) if between.any() else 0
+    rank_all = np.linalg.matrix_rank(exog)
+    return np.where(
+        between, float(sizes.size - rank_between), float(exog.shape[0] - sizes.size - (rank_all - rank_between))
+    )
+
+
+def contrast_tests(fit: RandomInterceptFit, names: list[str], df: np.ndarray, confidence: float) -> list[dict]:
+    """Each fixed effect with t, its df, the interval and two-sided p from t with that df, and
+    Holm's adjustment over the family of contrasts (every term but the intercept)."""
+    from mad_data.stats import holm
+
+    t = fit.fe_params / fit.bse_fe
+    rows = []
+    for i, name in enumerate(names):
+        interval = fit.conf_int(confidence, df[i])[i]
+        rows.append(
+            {
+                "term": name,
+                "estimate": float(fit.fe_params[i]),
+                "se": float(fit.bse_fe[i]),
+                "t": float(t[i]),
+                "df": float(df[i]),
+                "ci_low": float(interval[0]),
+                "ci_high": float(interval[1]),
+                "p_value": float(fit.pvalues(df[i])[i]),
+            }
+        )
+    adjusted = holm([None if r["term"] == "Intercept" else r["p_value"] for r in rows])
+    for row, p_holm in zip(rows, adjusted):
+        row["p_holm"] = p_holm
+    return rows
+
+
+#: what the records say about the inference
+DF_METHOD = "between-within"
+FAMILY = "Holm over the metric's contrasts (every term but the intercept)"
+BOUNDARY_NOTE = (
+    "the run variance is estimated at its boundary (0): the model cannot say whether the minutes "
+    "cluster by run, and the inference falls back on the between-run df ({df:g})"
+)
+
+
 def _empty(metric: str, fixed: str, n_minutes: int, n_runs: int, note: str) -> dict:
     return {
         "metric": metric,
@@ -134,6 +203,10 @@ def _empty(metric: str, fixed: str, n_minutes: int, n_runs: int, note: str) -> d
         "var_run": None,
         "var_residual": None,
         "icc": None,
+        "boundary": None,
+        "df_method": DF_METHOD,
+        "family": FAMILY,
+        "n_contrasts": 0,
         "effects": [],
         "note": note,
     }
@@ -153,23 +226,16 @@ def mixed_model(minutes: pd.DataFrame, metric: str, fixed: str, confidence: floa
         )
     rows = rows.sort_values(["run_id", "minute"], kind="mergesort").reset_index(drop=True)
     exog, names, reference = design(rows, fixed)
+    groups = rows["run_id"].to_numpy()
+    df = between_within_df(exog, groups)
+    if (df < 1).any():  # unreachable with two runs in a condition; kept so a t with 0 df never runs
+        return _empty(metric, fixed, n_minutes, n_runs, "no between-run degrees of freedom are left")
     try:
-        result = fit_random_intercept(rows[column].to_numpy(dtype=np.float64), exog, rows["run_id"].to_numpy())
+        result = fit_random_intercept(rows[column].to_numpy(dtype=np.float64), exog, groups)
     except (np.linalg.LinAlgError, ValueError) as exc:
         return _empty(metric, fixed, n_minutes, n_runs, f"the model could not be fitted: {exc}")
     var_run, var_residual = result.var_run, result.scale
-    interval, pvalues = result.conf_int(confidence), result.pvalues()
-    effects = [
-        {
-            "term": name,
-            "estimate": float(result.fe_params[i]),
-            "se": float(result.bse_fe[i]),
-            "ci_low": float(interval[i, 0]),
-            "ci_high": float(interval[i, 1]),
-            "p_value": float(pvalues[i]),
-        }
-        for i, name in enumerate(names)
-    ]
+    effects = contrast_tests(result, names, df, confidence)
     total = var_run + var_residual
     return {
         "metric": metric,
@@ -182,12 +248,12 @@ def mixed_model(minutes: pd.DataFrame, metric: str, fixed: str, confidence: floa
         "var_run": var_run,
         "var_residual": var_residual,
         "icc": var_run / total if total > 0 else None,
+        "boundary": result.on_boundary,
+        "df_method": DF_METHOD,
+        "family": FAMILY,
+        "n_contrasts": len(names) - 1,
         "effects": effects,
-        "note": (
-            "the runs' variance is 0 at the optimum (its boundary): the minutes do not cluster by run"
-            if result.on_boundary
-            else None
-        ),
+        "note": BOUNDARY_NOTE.format(df=float(df[1:].min() if len(df) > 1 else df[0])) if result.on_boundary else None,
     }
 
 

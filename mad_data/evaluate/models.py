@@ -266,10 +266,15 @@ class StyleCheck(_Record):
 class MixedEffect(_Record):
     term: str = Field(description="Intercept (the reference level) or a treatment-coded effect, e.g. condition[T.DN]")
     estimate: float
-    se: float
-    ci_low: float
+    se: float = Field(description="standard error from (XᵀV⁻¹X)⁻¹ · var_residual at the REML fit")
+    t: float = Field(description="estimate / se")
+    df: float = Field(description="degrees of freedom of t (df_method): n_runs − rank of the run-level design")
+    ci_low: float = Field(description="estimate − t quantile(df) × se, at confidence")
     ci_high: float
-    p_value: float = Field(description="Wald z test, two-sided")
+    p_value: float = Field(description="two-sided, from t with df (not the normal z); raw, before Holm")
+    p_holm: float | None = Field(
+        description="Holm-adjusted over the model's family of contrasts; none for the Intercept"
+    )
 
 
 class MixedModel(_Record):
@@ -285,8 +290,16 @@ class MixedModel(_Record):
     var_run: float | None = Field(description="variance of the runs' random intercepts")
     var_residual: float | None
     icc: float | None = Field(description="intraclass correlation of runs: var_run / (var_run + var_residual)")
+    boundary: bool | None = Field(
+        description="var_run estimated at its boundary 0 (ICC 0): the fit cannot say whether minutes cluster by run"
+    )
+    df_method: Literal["between-within"] = Field(
+        description="the effects' df: between-within (containment), n_runs − rank of the run-level design"
+    )
+    family: str = Field(description="the multiplicity family p_holm adjusts over")
+    n_contrasts: int = Field(description="size of the family (the terms but the intercept)")
     effects: list[MixedEffect]
-    note: str | None = Field(description="why there is no fit, or the fit's warnings")
+    note: str | None = Field(description="why there is no fit, or the fit's warnings (the boundary)")
 
 
 class Comparisons(_Record):

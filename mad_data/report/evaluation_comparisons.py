@@ -194,7 +194,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
             ],
         )
     )
-    mixed_blocks(section, comparisons)
+    mixed_blocks(section, comparisons, alpha)
 
 
 def _rate_metrics(comparisons) -> list[str]:
@@ -202,46 +202,84 @@ def _rate_metrics(comparisons) -> list[str]:
     return [m for m in dict.fromkeys(seen) if m in METRIC_NOTES]
 
 
-def mixed_blocks(section: Section, comparisons) -> None:
+def mixed_blocks(section: Section, comparisons, alpha: float) -> None:
     models = comparisons.mixed_model
     if not models:
         return
     section.heading("Mixed model of the per-minute means")
     iccs = ", ".join(f"{m.metric} {m.icc:.3f}" for m in models if m.icc is not None)
+    fitted = [m for m in models if m.effects]
+    dfs = sorted({e.df for m in fitted for e in m.effects})
+    df_words = ", ".join(f"{d:g}" for d in dfs) or "none"
+    contrasts = [e for m in fitted for e in m.effects if e.p_holm is not None]
+    below = sum(e.p_holm < alpha for e in contrasts)
     section.add(
         Paragraph(
             "A linear mixed model on the per-minute means with a random intercept per run (REML; "
-            "the estimates agree with statsmodels MixedLM) uses every minute without treating the minutes of a run as independent. Intraclass "
-            f"correlation of runs (share of the variance between runs): {iccs or 'none fitted'}. Near 0, a run's "
-            "minutes vary about as much as minutes of different runs; near 1, a run counts as one observation "
-            "however many minutes it has."
+            "the estimates agree with statsmodels MixedLM) uses every minute without treating the minutes of a run "
+            "as independent. Intraclass correlation of runs (share of the variance between runs): "
+            f"{iccs or 'none fitted'}. Every fixed effect is constant within a run, so its evidence comes from "
+            "the runs: each is tested with t on the between-within degrees of freedom, runs − fixed effects "
+            f"({df_words}), the df of the same contrast in an analysis of the run means — not the normal z, which "
+            "would count the minutes as independent. The p-values are Holm-adjusted over each metric's contrasts "
+            f"(every term but the intercept): {below} of {len(contrasts)} contrasts have Holm p < {alpha:g}."
         )
     )
+    for m in models:
+        if m.boundary:
+            section.add(
+                Paragraph(
+                    f"{m.metric}: the run variance is estimated at its boundary (0, ICC 0), so the model cannot say "
+                    "whether the minutes cluster by run: with few runs a condition an estimate of 0 is common "
+                    "whatever the true clustering. The standard errors are those of the minutes pooled, and the "
+                    f"inference falls back on the between-run df ({min(e.df for e in m.effects):g})."
+                )
+            )
     section.add(
         Table(
             "evaluation_mixed_model",
-            "Fixed effects of the mixed model (treatment-coded against the reference level), with Wald "
-            "intervals and p-values; n: minutes and runs; ICC = var_run / (var_run + var_residual).",
+            "Fixed effects of the mixed model (treatment-coded against the reference level), with t intervals "
+            "on the between-within df; p: two-sided from t with that df; Holm p over the metric's contrasts (none "
+            "for the intercept); n: minutes and runs; ICC = var_run / (var_run + var_residual); boundary: var_run "
+            "estimated at 0.",
             [
                 Column("metric", "metric", "text"),
                 Column("term", "term", "text"),
                 Column("estimate", "estimate", "stat"),
                 Column("ci_low", "CI low", "stat"),
                 Column("ci_high", "CI high", "stat"),
+                Column("t", "t", "stat"),
+                Column("df", "df", "stat", decimals=0),
                 Column("p_value", "p", "p"),
+                Column("p_holm", "Holm p", "p"),
                 Column("n_minutes", "minutes", "int"),
                 Column("n_runs", "runs", "int"),
                 Column("icc", "ICC", "stat"),
+                Column("boundary", "boundary", "bool"),
                 Column("note", "note", "text", latex="p{4cm}"),
             ],
             [
-                [m.metric, e.term, e.estimate, e.ci_low, e.ci_high, e.p_value, m.n_minutes, m.n_runs, m.icc, m.note]
+                [
+                    m.metric,
+                    e.term,
+                    e.estimate,
+                    e.ci_low,
+                    e.ci_high,
+                    e.t,
+                    e.df,
+                    e.p_value,
+                    e.p_holm,
+                    m.n_minutes,
+                    m.n_runs,
+                    m.icc,
+                    m.boundary,
+                    m.note,
+                ]
                 for m in models
-                for e in (m.effects or [None])
-                if e is not None
+                for e in m.effects
             ]
             + [
-                [m.metric, None, None, None, None, None, m.n_minutes, m.n_runs, None, m.note]
+                [m.metric, None, None, None, None, None, None, None, None, m.n_minutes, m.n_runs, None, None, m.note]
                 for m in models
                 if not m.effects
             ],
