@@ -15,12 +15,13 @@ one condition), so what the data know about it comes from the runs, not the minu
 tested with t on the **between-within (containment) degrees of freedom**, n_runs − rank(X), the
 df of the same contrast in a one-way analysis of the run means (23 runs − 8 conditions = 15 on the
 sample); for a balanced design with the run variance inside its range the t equals that ANOVA's t
-exactly (the tests check it with statsmodels). Satterthwaite's df was not chosen: it comes from the
-asymptotic covariance of the variance estimates, which has no meaning when the run variance is
-estimated at its boundary 0 — there it lets the df grow toward the minutes' n − p, the
-pseudo-replication the model exists to avoid — and with 2–5 runs a condition an estimate at or near
-0 is common whatever the true clustering. Holm's step-down adjustment runs over the family of a
-metric's contrasts (every term but the intercept). A fit with the run variance at 0 is flagged
+exactly (the tests check it with statsmodels), and Satterthwaite's df is the same runs − conditions.
+Where the two differ (unbalanced runs, the boundary), containment was chosen: Satterthwaite's df rests on the
+asymptotic covariance of the variance estimates, poorly estimated from 2–5 runs a condition and
+undefined for an estimate at its boundary 0 — held fixed there, the run variance counts as known
+and the df become the minutes' n − p, the pseudo-replication the model exists to avoid; and
+estimates at 0 are common at these run counts whatever the true clustering. Holm's step-down
+adjustment runs over the family of a metric's contrasts (every term but the intercept). A fit with the run variance at 0 is flagged
 ``boundary``: it cannot say whether the minutes cluster by run.
 """
 

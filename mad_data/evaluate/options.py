@@ -209,7 +209,8 @@ class EvaluateSection(OptionsModel, BoundedModel):
             "vectorised over the runs; checked against statsmodels ``MixedLM``): ``condition`` as the fixed "
             "effect, ``method_style``: method × style (the "
             "cells without runs left out), or ``none``; it reports the fixed effects with intervals at "
-            "``confidence`` and p-values, and the intraclass correlation of the runs"
+            "``confidence`` and p-values from t on the between-within df (runs − fixed effects), Holm over each "
+            "metric's contrasts, the intraclass correlation of the runs and a flag when the run variance is at 0"
         ),
     )
     alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (Holm, style check)")
