@@ -90,7 +90,9 @@ def test_the_spreadsheet_alone_fills_k_per_style_with_acceptable_units(built):
     reasons = set(in_scope["selection"].str.split(":").str[0])
     assert {"unmapped", "wrong style"} <= reasons
     # demos.frame = framework: a unit no whole sentence of which states its action renders no Reasoning
-    assert all(r.startswith("no whole sentence stat") for r in reasons - {"unmapped", "wrong style"}), reasons
+    # ("the sentence of the action is not a whole sentence": "The preference is to overtake …" names no agent)
+    whole = ("no whole sentence stat", "the sentence of the action is not a whole sentence")
+    assert all(r.startswith(whole) for r in reasons - {"unmapped", "wrong style"}), reasons
 
 
 def test_the_spreadsheet_s_prompts_speak_the_framework_s_words(built):

@@ -128,7 +128,15 @@ def test_the_reasoning_is_the_agent_s_and_carries_the_action_not_an_observation_
     assert (
         out.situation == "The agent car is preparing to turn right, and there is a non-motorised vehicle on the right."
     )
-    assert out.reasoning == "If clear, the agent car should proceed quickly."
+    # "If clear," needs the sentence that says what must be clear: not a Reasoning of its own
+    assert out.reasoning == "" and out.problem.startswith("the sentence of the action is not a whole sentence")
+    out = render(
+        "For turning right, there is a cyclist on the right. If the lane is clear, proceed quickly.",
+        "en",
+        "turning",
+        "normal_behavior",
+    )
+    assert out.reasoning == "If the lane is clear, the agent car should proceed quickly."
     zh = render("右转时右侧有行人。所以我停下等行人过去。", "zh", "turning", "stop")
     assert (zh.situation, zh.reasoning) == ("智能车准备右转，右侧有行人。", "智能车停下等行人过去。")
 
@@ -247,7 +255,8 @@ def test_a_part_after_a_semicolon_is_joined_as_english_not_as_a_heading_or_a_fra
         "u_turn",
         "normal_behavior",
     )
-    assert out.reasoning.endswith("sticks closer to the right, aiming to complete the U-turn in one action.")
+    # the closing aim of several cases is not hung on the last one
+    assert out.reasoning.endswith("; if so, the agent car sticks closer to the right.")
 
 
 def test_an_also_that_adds_to_a_sentence_cut_away_goes():

@@ -69,7 +69,7 @@ _CONNECTIVE_ZH = re.compile(r"^(?:所以|然后|而且|但是|并且|就|不过|
 _BROKEN_EN = re.compile(
     r"^(?:in (?:that|this|such|these|those)(?: a)? (?:case|cases|situations?|circumstances?|conditions?)|"
     r"under (?:such|these|those|this|that) (?:circumstances?|conditions?)|at (?:this|that) (?:point|time|moment)|"
-    r"which|who|whereas|or|otherwise|instead|likewise|similarly|conversely|on the other hand|the opposite|"
+    r"if (?:so|not|clear|yes|no)\b|which|who|whereas|or|otherwise|instead|likewise|similarly|conversely|on the other hand|the opposite|"
     r"the same|this|that|these|those|they|them|their|he|she|his|her|such|its|"
     r"it(?!(?:'s| is| was| would be| can be| may be)? (?:\w+ ){0,3}(?:to|that|for|when|if)\b)(?!"
     + EVALUATIVE
@@ -88,6 +88,8 @@ _AUXILIARY = frozenset(
 _QUOTED_EN = re.compile(r"\"[^\"]*\"|“[^”]*”")
 #: a passive main clause and a participle with no one to do it: "Speed is reduced …, accelerating …"
 _DANGLING_EN = re.compile(r"^[A-Z]\w*(?: \w+)? (?:is|are|was|were) \w+ed\b[^.;]*, (?!the agent car|it )[a-z]+ing\b")
+_NAMES_AGENT_EN = re.compile(r"\b[Tt]he agent car\b")
+_LAST_PARTICIPLE_EN = re.compile(r"; [a-z]+ing\b[^;]*[.!?]?$")
 #: a second case joined with a comma only: "if so, X, if not, Y"
 _SPLICE_EN = re.compile(r", (if not|otherwise|if not so|or else), ")
 #: a passive with a purpose no one in the sentence has: "turns must be made slowly to edge forward"
@@ -193,6 +195,8 @@ def _finish(sentence: str, language: str, first: bool) -> str:
         elif lead in _IMPERATIVE:  # "Begin by decelerating", "Monitor whether …": what the agent should do
             text = "The agent car should " + text[:1].lower() + text[1:]
         text = _OWN_CAR_EN.sub(r"\1", agent_frame(text))
+        # a participle part closing a sentence of several cases is the aim of them all, not of the last
+        text = _LAST_PARTICIPLE_EN.sub(".", text) if text.count(";") > 1 else text
         text = _PART_PARTICIPLE_EN.sub(", ", _PART_HEADING_EN.sub(r"; \1, ", text))
         text = _SPLICE_EN.sub(r"; \1, ", text)  # "if so, it keeps right, if not, it doesn't"
         if first:  # standing first, an "also" adds to nothing
@@ -304,7 +308,10 @@ def render_reasoning(
 
     def fits(span: tuple[int, int]) -> bool:  # a Reasoning of its own: whole, opening as one, short enough
         said = _say(text, span, sentences, language, True, users)
-        return whole_sentence(said, language) and words(said) <= REASONING_WORDS
+        # put for the agent: the sentence of the action names it ("The preference is to overtake …,
+        # first checking …" names no one who acts)
+        named = language != "en" or _NAMES_AGENT_EN.search(said)
+        return bool(named) and whole_sentence(said, language) and words(said) <= REASONING_WORDS
 
     # the sentence that states the action best, whole; the next best when it needs the text before
     # it ("In such cases, I refrain …") or is too long and has no ';' part of its own that states it
