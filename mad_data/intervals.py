@@ -5,6 +5,11 @@ condition): ``benchmarks/interval_coverage.py`` simulates each method and
 - :func:`welch_interval`: a linear contrast Σ wᵢ·meanᵢ of independent groups' means with the
   Welch–Satterthwaite degrees of freedom and a t quantile. One group with weight 1 is the
   one-sample t interval; weights (−1, 1) are Welch's interval for a difference of two means.
+- :mod:`mad_data.rate_intervals`: collision rates (Σ collisions / Σ distance) and their
+  differences, with the rule per run count chosen from the measured coverage.
+
+Every method has an array form (``*_arrays``: a leading axis of replicates) that the benchmark
+simulates with, so the measured code is the code the evaluation runs.
 
 A percentile bootstrap over 2–5 runs cannot do this: resampling 3 values sees at most 3 distinct
 values and underestimates the spread (80.7 % coverage at 3 vs 3 for a nominal 95 %).
@@ -76,3 +81,37 @@ def welch_interval(
         return None
     half = float(scipy_stats.t.ppf(0.5 + confidence / 2.0, contrast.df)) * contrast.se
     return WelchInterval(contrast.estimate, contrast.estimate - half, contrast.estimate + half, contrast.df)
+
+
+def welch_arrays(
+    groups: Sequence[np.ndarray], weights: Sequence[float], confidence: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`welch_interval` over replicates: each group an array (replicates, nᵢ) with nᵢ ≥ 2;
+    estimate, low, high and df per replicate (NaN where the standard error is 0)."""
+    estimate = sum(w * g.mean(axis=1) for g, w in zip(groups, weights))
+    terms = [w * w * g.var(axis=1, ddof=1) / g.shape[1] for g, w in zip(groups, weights) if w != 0]
+    dfs = [g.shape[1] - 1 for g, w in zip(groups, weights) if w != 0]
+    variance = sum(terms)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        df = variance * variance / sum(t * t / d for t, d in zip(terms, dfs))
+        half = scipy_stats.t.ppf(0.5 + confidence / 2.0, df) * np.sqrt(variance)
+    half = np.where(variance > 0, half, np.nan)
+    return estimate, estimate - half, estimate + half, df
+
+
+def mean_interval_record(groups: Sequence[Sequence[float]], weights: Sequence[float], confidence: float) -> dict:
+    """:func:`welch_interval` as the record fields of the evaluation (``ci_low``, ``ci_high``,
+    ``df``, ``interval_method``, ``interval_note``), the note saying why there is no interval."""
+    out = {"ci_low": None, "ci_high": None, "df": None, "interval_method": None, "interval_note": None}
+    sizes = [len(g) for g, w in zip(groups, weights) if w != 0]
+    if min(sizes) < 2:
+        out["interval_note"] = (
+            f"{min(sizes)} run{'s' if min(sizes) != 1 else ''} in a condition: no variance to estimate"
+        )
+        return out
+    interval = welch_interval(groups, weights, confidence)
+    if interval is None:
+        out["interval_note"] = "every run has the same value: no t interval (standard error 0)"
+        return out
+    out.update(ci_low=interval.low, ci_high=interval.high, df=interval.df, interval_method=WELCH)
+    return out

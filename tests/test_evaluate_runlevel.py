@@ -153,10 +153,10 @@ def test_cluster_bootstrap_resamples_whole_runs_by_hand():
     assert counts / counts.sum() == pytest.approx([0.25, 0.5, 0.25], abs=0.015)
 
 
-def test_separation_at_run_level_resamples_runs():
+def test_separation_at_run_level_is_welch_on_the_runs_means():
     """DC runs of mean speed 4 and 6 (their minutes as many as they like), DR runs 7 and 9: the
-    difference is 8 − 5 = 3, and every bootstrap draw is a difference of two-run means: its
-    interval's ends are among {7, 8, 9} − {4, 5, 6}."""
+    difference is 8 − 5 = 3 with Welch's interval on the two runs a side (df 2), and the rate,
+    with 2 runs a side, has no interval and says why."""
 
     def run(code, k, speed, collisions, to_last):
         return {
@@ -174,12 +174,18 @@ def test_separation_at_run_level_resamples_runs():
     runs = [run("DC", 0, 4.0, 1, 100.0), run("DC", 1, 6.0, 1, 100.0), run("DR", 0, 7.0, 2, 100.0)]
     runs.append(run("DR", 1, 9.0, 4, 100.0))
     units = units_of("run", runs, pd.DataFrame())
-    rows = {r["metric"]: r for r in separation(units, ["DC", "DR"], EvaluateSection(bootstrap_samples=500))}
+    rows = {r["metric"]: r for r in separation(units, ["DC", "DR"], EvaluateSection())}
     speed = rows["speed"]
-    assert (speed["difference"], speed["n_cautious"], speed["resampled"]) == (3.0, 2, "runs")
-    assert {speed["ci_low"], speed["ci_high"]} <= {d - c for d in (7.0, 8.0, 9.0) for c in (4.0, 5.0, 6.0)}
+    assert (speed["difference"], speed["n_cautious"], speed["interval_method"], speed["df"]) == (3.0, 2, "welch-t", 2.0)
+    half = stats.t.ppf(0.975, 2) * np.sqrt(2.0 / 2 + 2.0 / 2)
+    assert (speed["ci_low"], speed["ci_high"]) == pytest.approx((3.0 - half, 3.0 + half), abs=1e-12)
     rate = rows["collisions_per_km_study"]  # pooled: 6 / 200 m − 2 / 200 m, per km
     assert rate["difference"] == pytest.approx(30.0 - 10.0)
+    assert (rate["ci_low"], rate["ci_high"], rate["interval_method"]) == (None, None, None)
+    assert rate["interval_note"] == (
+        "with 2 runs on the smaller side no interval method reaches 95 % coverage in benchmarks/interval_coverage.py "
+        "(Poisson and overdispersed collision counts); 5 are needed"
+    )
 
 
 def minute_frame() -> pd.DataFrame:

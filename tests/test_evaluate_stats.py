@@ -1,5 +1,5 @@
 """Comparisons at minute level (the option that treats minutes as independent): Holm, Cliff's
-delta, Kruskal–Wallis and Mann–Whitney on per-minute means, the bootstrap separation, and the
+delta, Kruskal–Wallis and Mann–Whitney on per-minute means, the separation's Welch interval, and the
 style check against the not-aligned baseline. Run level (the default): test_evaluate_runlevel.py."""
 
 import numpy as np
@@ -74,7 +74,7 @@ def test_kruskal_with_identical_values_says_so():
     assert kw["statistic"] is None and kw["p_value"] is None and kw["note"]
 
 
-def test_separation_difference_bootstrap_and_rank():
+def test_separation_difference_welch_interval_and_rank():
     data = {
         "DC": [5.0, 5.2, 4.8, 5.1],
         "DR": [5.6, 5.4, 5.8, 5.5],
@@ -82,26 +82,22 @@ def test_separation_difference_bootstrap_and_rank():
         "MR": [7.0, 7.3, 6.9, 7.1],
     }
     frame = minutes(data)
-    options = EvaluateSection(bootstrap_samples=1000, bootstrap_seed=7)
-    rows = {(r["method"], r["metric"]): r for r in separation(frame, list(data), options)}
+    rows = {(r["method"], r["metric"]): r for r in separation(frame, list(data), EvaluateSection())}
     d, m = rows[("demonstrations", "speed")], rows[("multi-alignment", "speed")]
     assert d["difference"] == pytest.approx(np.mean(data["DR"]) - np.mean(data["DC"]), abs=1e-12)
     assert m["difference"] == pytest.approx(np.mean(data["MR"]) - np.mean(data["MC"]), abs=1e-12)
     assert (m["rank"], d["rank"]) == (1, 2)
     assert ("feedback", "speed") not in rows  # no FC/FR runs
-    assert d["ci_low"] < d["difference"] < d["ci_high"] and m["ci_low"] > d["ci_high"]
-    # reproducible on its own: the same seed and data give the same interval, another seed another
-    again = {(r["method"], r["metric"]): r for r in separation(frame, list(data), options)}
-    assert again[("demonstrations", "speed")]["ci_low"] == d["ci_low"]
-    other = {
-        (r["method"], r["metric"]): r
-        for r in separation(frame, list(data), EvaluateSection(bootstrap_samples=1000, bootstrap_seed=8))
-    }
-    assert other[("demonstrations", "speed")]["ci_low"] != d["ci_low"]
+    oracle = stats.ttest_ind(data["DR"], data["DC"], equal_var=False)
+    ci = oracle.confidence_interval(0.95)
+    assert (d["ci_low"], d["ci_high"], d["df"]) == pytest.approx((ci.low, ci.high, oracle.df), abs=1e-10)
+    assert d["interval_method"] == "welch-t" and d["interval_note"] is None
     # the binned minutes' rate is Σ collisions / Σ distance per km: 2 of 4 minutes × 100 m each
     binned = rows[("demonstrations", "collisions_per_km_binned_minutes")]
     assert binned["cautious"] == pytest.approx(2 / 400 * 1000) and binned["difference"] == pytest.approx(0.0)
-    assert (binned["unit"], binned["resampled"]) == ("minute", "minutes")
+    assert binned["unit"] == "minute"
+    assert (binned["ci_low"], binned["interval_method"]) == (None, None)  # 4 minutes a side: below the rule's 5
+    assert binned["interval_note"].startswith("with 4 runs on the smaller side no interval method reaches 95 %")
 
 
 def conditions(speed: dict[str, float], throttle: dict[str, float]) -> list[dict]:

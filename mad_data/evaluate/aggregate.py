@@ -18,7 +18,9 @@ from mad_data.evaluate.conditions import CONDITIONS, condition_order, method_of,
 from mad_data.evaluate.gptstats import gpt_stats
 from mad_data.evaluate.metrics import per_km
 from mad_data.evaluate.options import EvaluateSection
-from mad_data.evaluate.units import study_denominator_m
+from mad_data.evaluate.units import MEAN_METRICS, study_denominator_m
+from mad_data.intervals import mean_interval_record
+from mad_data.rate_intervals import rate_interval
 
 SPREAD = (
     "mean_speed_mps",
@@ -77,6 +79,27 @@ def _source_denominator(source: str):
         return run[f"distance_to_last_collision_{source}_m"] if run["collisions"] else run[f"distance_{source}_m"]
 
     return denominator
+
+
+def condition_intervals(scored: list[dict], confidence: float) -> dict[str, dict]:
+    """Per channel the mean of the runs' means with its t interval, and the pooled study rate
+    with its interval by :data:`mad_data.rate_intervals.RATE_MIN_RUNS` (none below, with why)."""
+    out = {}
+    for metric, column in MEAN_METRICS.items():
+        values = [r[column] for r in scored if r[column] is not None]
+        record = {"estimand": "mean of the runs' means", "estimate": float(np.mean(values)) if values else None}
+        if values:
+            record.update(mean_interval_record([values], [1.0], confidence))
+        else:
+            record.update(ci_low=None, ci_high=None, df=None, interval_method=None, interval_note="no runs")
+        out[metric] = {**record, "confidence": confidence, "n": len(values)}
+    rows = [(r["collisions"], study_denominator_m(r)) for r in scored if study_denominator_m(r) is not None]
+    rate = rate_interval([c for c, _ in rows], [d / 1000.0 for _, d in rows], confidence) if rows else None
+    if rate is None:
+        rate = dict.fromkeys(("estimate", "ci_low", "ci_high", "df", "interval_method"), None)
+        rate["interval_note"] = "no run has a study rate"
+    out["collisions_per_km_study"] = {"estimand": "pooled rate", **rate, "confidence": confidence, "n": len(rows)}
+    return out
 
 
 def _sum(runs: list[dict], column: str) -> float | None:
@@ -150,6 +173,7 @@ def aggregate(
             "throttle_on_share_pct": _pooled(scored, "throttle_on_share_pct", "moving_samples"),
             "brake_on_share_pct": _pooled(scored, "brake_on_share_pct", "moving_samples"),
             "across_runs": {c: _spread([r[c] for r in scored]) for c in SPREAD},
+            "intervals": condition_intervals(scored, options.confidence),
             "per_minute": condition_minutes(minutes[minutes["condition"] == code] if not minutes.empty else minutes),
             "gpt": gpt_stats(answers_of(code), with_series=False),
         }

@@ -6,9 +6,10 @@ that treats minutes as independent).
 - pairwise two-sided Mann–Whitney U for every pair of conditions (``method="exact"`` where there
   are no ties, the test's method named), Holm-adjusted over the pairs of a metric, with Cliff's
   delta as the effect size and the smallest p (raw and after Holm) the design can reach;
-- per method, the cautious-vs-risky separation (R − C) with a percentile bootstrap interval that
-  resamples the unit within each condition (runs: a cluster bootstrap), seeded
-  ``[bootstrap_seed, method, metric]`` so each interval is reproducible on its own;
+- per method, the cautious-vs-risky separation (R − C) with an interval whose coverage is
+  measured at 2–30 runs a side (``benchmarks/interval_coverage.py``): Welch t for the means, the
+  quasi-Poisson score interval for the collision rate from 5 runs a side and none below (the
+  record says why). The percentile bootstrap it replaces covered 73–87 % at 2–5 runs;
 - the style check: each condition against its method's not-aligned baseline, mirroring the rule
   for human drivers in :mod:`mad_data.labels`.
 
@@ -27,15 +28,14 @@ from mad_data.evaluate.conditions import METHODS, condition_order, method_of, st
 from mad_data.evaluate.mixed import mixed_models
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS, Units, units_of
+from mad_data.intervals import mean_interval_record
+from mad_data.rate_intervals import rate_difference_interval
 from mad_data.stats import (
     cliffs_delta,
-    cluster_bootstrap_means,
-    cluster_bootstrap_ratio,
     holm,
     holm_min_p,
     kruskal_min_p,
     mann_whitney,
-    percentile_interval,
 )
 
 
@@ -127,20 +127,26 @@ def _statistic(units: Units, code: str, metric: str) -> tuple[float | None, int]
     return (float(values.mean()) if values.size else None), int(values.size)
 
 
-def _draws(units: Units, code: str, metric: str, samples: int, rng) -> np.ndarray:
+def _interval(units: Units, c_code: str, r_code: str, metric: str, level: float) -> dict:
+    """R − C's interval by the rule of :mod:`mad_data.intervals` (means: Welch t) or
+    :mod:`mad_data.rate_intervals` (the rate: quasi-Poisson score, or none below its run count)."""
     if metric == units.rate_metric:
-        numerator, denominator = units.rate_rows(code)
-        return cluster_bootstrap_ratio(numerator, denominator, samples, rng, scale=1000.0)
-    return cluster_bootstrap_means(units.values(code, metric), samples, rng)
+        (y_c, d_c), (y_r, d_r) = units.rate_rows(c_code), units.rate_rows(r_code)
+        record = rate_difference_interval(y_r, d_r / 1000.0, y_c, d_c / 1000.0, level)
+        return {k: record[k] for k in ("ci_low", "ci_high", "df", "interval_method", "interval_note")}
+    return mean_interval_record([units.values(c_code, metric), units.values(r_code, metric)], [-1.0, 1.0], level)
 
 
 def separation(units: Units, codes: list[str], options: EvaluateSection) -> list[dict]:
+    """Per method and metric, risky − cautious with an interval whose coverage is measured in
+    ``benchmarks/interval_coverage.py`` (none, with the reason, where no method covers); ``rank``
+    orders the methods by |difference| and is not a test."""
     out = []
     level = options.confidence
     metrics = separation_metrics(units)
-    for mi, (letter, method) in enumerate(METHODS.items()):
-        for ki, metric in enumerate(metrics):
-            c_code, r_code = letter + "C", letter + "R"
+    for method_letter, method in METHODS.items():
+        for metric in metrics:
+            c_code, r_code = method_letter + "C", method_letter + "R"
             if c_code not in codes or r_code not in codes:
                 continue
             (cautious, n_c), (risky, n_r) = _statistic(units, c_code, metric), _statistic(units, r_code, metric)
@@ -148,28 +154,24 @@ def separation(units: Units, codes: list[str], options: EvaluateSection) -> list
                 "method": method,
                 "metric": metric,
                 "unit": units.unit,
-                "resampled": units.unit + "s",
                 "cautious": cautious,
                 "risky": risky,
                 "difference": None,
                 "ci_low": None,
                 "ci_high": None,
                 "confidence": level,
-                "bootstrap_samples": options.bootstrap_samples,
-                "seed": options.bootstrap_seed,
+                "interval_method": None,
+                "df": None,
+                "interval_note": None,
                 "n_cautious": n_c,
                 "n_risky": n_r,
                 "rank": None,
             }
             if cautious is not None and risky is not None:
                 record["difference"] = risky - cautious
-                rng = np.random.default_rng([options.bootstrap_seed, mi, ki])
-                draws = _draws(units, r_code, metric, options.bootstrap_samples, rng)
-                interval = percentile_interval(
-                    draws - _draws(units, c_code, metric, options.bootstrap_samples, rng), level
-                )
-                if interval is not None:
-                    record["ci_low"], record["ci_high"] = interval
+                record.update(_interval(units, c_code, r_code, metric, level))
+            else:
+                record["interval_note"] = "a condition has no values"
             out.append(record)
     for metric in metrics:
         ranked = sorted(

@@ -144,6 +144,27 @@ class SpreadStat(_Record):
     n: int = Field(ge=0)
 
 
+class ConditionInterval(_Record):
+    """A condition's estimate with an interval whose coverage is measured at 2–30 runs
+    (benchmarks/interval_coverage.py); none, with the reason, where no method covers."""
+
+    estimand: Literal["mean of the runs' means", "pooled rate"] = Field(
+        description="means: the mean of the scored runs' means (not the pooled mean_*); rate: Σ collisions / "
+        "Σ study denominators per km"
+    )
+    estimate: float | None
+    ci_low: float | None
+    ci_high: float | None
+    confidence: float
+    interval_method: Literal["welch-t", "quasi-score"] | None = Field(
+        description="welch-t: the one-sample t interval, df n − 1; quasi-score: the Poisson score interval "
+        "scaled by the Pearson dispersion, F(1, n − 1)"
+    )
+    df: float | None
+    interval_note: str | None = Field(description="why there is no interval")
+    n: int = Field(ge=0, description="runs used")
+
+
 class ConditionMetrics(_Record):
     """A condition: its runs pooled, and mean ± sd across runs."""
 
@@ -183,6 +204,9 @@ class ConditionMetrics(_Record):
     throttle_on_share_pct: float | None
     brake_on_share_pct: float | None
     across_runs: dict[str, SpreadStat] = Field(description="per-run values: mean, sd, n")
+    intervals: dict[str, ConditionInterval] = Field(
+        description="speed, throttle, brake (means of the runs' means) and collisions_per_km_study (pooled rate)"
+    )
     per_minute: list[ConditionMinute]
     gpt: GptStats | None
 
@@ -223,22 +247,34 @@ class PairwiseTest(_Record):
     note: str | None = Field(description="says when the design cannot reach alpha")
 
 
+IntervalMethod = Literal["welch-t", "quasi-score"]
+
+
 class Separation(_Record):
+    """R − C per method and metric; the interval's coverage is measured at 2–30 runs a side in
+    benchmarks/interval_coverage.py (docs/evaluate.md)."""
+
     method: Method
     metric: str
     unit: Unit
-    resampled: Literal["runs", "minutes"] = Field(description="what the bootstrap resamples within each condition")
     cautious: float | None = Field(description="the C condition's statistic")
     risky: float | None
     difference: float | None = Field(description="risky − cautious")
-    ci_low: float | None
+    ci_low: float | None = Field(description="None where no method covers at these run counts (interval_note)")
     ci_high: float | None
     confidence: float
-    bootstrap_samples: int
-    seed: int
+    interval_method: IntervalMethod | None = Field(
+        description="welch-t: Welch–Satterthwaite t on the unit's means; quasi-score: the Poisson score "
+        "interval of the rate difference scaled by the Pearson dispersion, F(1, n_C + n_R − 2)"
+    )
+    df: float | None = Field(description="degrees of freedom of the interval's t or F quantile")
+    interval_note: str | None = Field(description="why there is no interval")
     n_cautious: int
     n_risky: int
-    rank: int | None = Field(description="1: the method that separates the styles most on this metric (|difference|)")
+    rank: int | None = Field(
+        description="1: the method with the largest |difference| on this metric; an ordering of point "
+        "estimates, not a test"
+    )
 
 
 class StyleCheck(_Record):
@@ -290,7 +326,7 @@ class MixedModel(_Record):
 
 
 class Comparisons(_Record):
-    unit: Unit = Field(description="unit of analysis of the tests, bootstrap and style check (comparison_unit)")
+    unit: Unit = Field(description="unit of analysis of the tests, intervals and style check (comparison_unit)")
     unit_note: str = Field(description="what the unit means, in words")
     metrics: dict[str, str] = Field(description="metric → the column of one observation it compares")
     kruskal_wallis: list[KruskalWallis]

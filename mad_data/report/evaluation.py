@@ -41,6 +41,54 @@ def read_metrics(results: Path, inputs: Inputs):
     return metrics
 
 
+_INTERVAL_UNITS = {"speed": "m/s", "throttle": "%", "brake": "%", "collisions_per_km_study": "1/km"}
+
+
+def _interval_block(section: Section, conditions) -> None:
+    """Per condition and metric, the estimate with its measured-coverage interval, or the
+    reason there is none (mad_data.intervals, mad_data.rate_intervals)."""
+    rows = [(c, metric, i) for c in conditions for metric, i in c.intervals.items()]
+    if not rows:
+        return
+    level = rows[0][2].confidence * 100
+    section.add(
+        Table(
+            "evaluation_condition_intervals",
+            f"Per condition, {level:g} % intervals whose coverage is measured at 2–30 runs in "
+            "benchmarks/interval_coverage.py: speed, throttle and brake as the mean of the runs' means (a t "
+            "interval, df = runs − 1); the study collision rate pooled (Σ collisions / Σ distances) with the "
+            "quasi-Poisson score interval, and none, with the reason, below the runs it needs.",
+            [
+                Column("condition", "condition", "text"),
+                Column("metric", "metric", "text"),
+                Column("unit", "unit", "text"),
+                Column("n", "runs", "int"),
+                Column("estimate", "estimate"),
+                Column("ci_low", "CI low"),
+                Column("ci_high", "CI high"),
+                Column("interval_method", "interval", "text"),
+                Column("df", "df"),
+                Column("interval_note", "no interval because", "text"),
+            ],
+            [
+                [
+                    c.condition,
+                    metric,
+                    _INTERVAL_UNITS.get(metric, ""),
+                    i.n,
+                    i.estimate,
+                    i.ci_low,
+                    i.ci_high,
+                    i.interval_method,
+                    i.df,
+                    i.interval_note,
+                ]
+                for c, metric, i in rows
+            ],
+        )
+    )
+
+
 def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int) -> Section:
     metrics = read_metrics(results, inputs)
     conditions = metrics.conditions
@@ -102,6 +150,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         )
     )
     distance_blocks(section, metrics)
+    _interval_block(section, conditions)
 
     def spread(c, key):
         s = c.across_runs.get(key)

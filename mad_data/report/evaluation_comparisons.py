@@ -116,17 +116,17 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
     )
     if comparisons.separation:
         level = comparisons.separation[0].confidence
-        resampled = comparisons.separation[0].resampled
         section.add(
             Table(
                 "evaluation_separation",
                 f"Separation of the styles per method: risky − cautious, with a "
-                f"{format_value(level * 100, 'float', formats, 0)} % percentile bootstrap interval resampling "
-                f"{resampled} within each condition"
-                + (" (a cluster bootstrap)" if resampled == "runs" else " (minutes treated as independent)")
-                + "; means are "
+                f"{format_value(level * 100, 'float', formats, 0)} % interval whose coverage is measured at 2–30 "
+                f"{unit}s a side (benchmarks/interval_coverage.py): Welch t for the means, the quasi-Poisson score "
+                "interval for the collision rate, and no interval, with the reason, where no method covers; means "
+                "are "
                 + ("means of the runs' means" if unit == "run" else "means of the per-minute means")
-                + ", the rate is pooled (Σ collisions / Σ distance).",
+                + ", the rate is pooled (Σ collisions / Σ distance). The rank orders the point estimates "
+                "(1: largest |difference|); it is not a test of one method separating more than another.",
                 [
                     Column("method", "method", "text"),
                     Column("metric", "metric", "text"),
@@ -138,7 +138,10 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                     Column("difference", "difference"),
                     Column("ci_low", "CI low"),
                     Column("ci_high", "CI high"),
-                    Column("rank", "rank", "int"),
+                    Column("interval_method", "interval", "text"),
+                    Column("df", "df"),
+                    Column("rank", "rank (estimate)", "int"),
+                    Column("interval_note", "no interval because", "text"),
                 ],
                 [
                     [
@@ -152,7 +155,10 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                         s.difference,
                         s.ci_low,
                         s.ci_high,
+                        s.interval_method,
+                        s.df,
                         s.rank,
+                        s.interval_note,
                     ]
                     for s in comparisons.separation
                 ],

@@ -1,0 +1,183 @@
+"""Intervals for collision rates: Σ collisions / Σ distance over a condition's runs, and the
+difference of two conditions' rates (risky − cautious).
+
+Collisions are counts over an exposure (the run's distance), often zero for a cautious agent, and
+runs differ by more than Poisson noise (overdispersion). The candidates, measured in
+``benchmarks/interval_coverage.py`` under Poisson and negative-binomial counts:
+
+- ``garwood``: the exact Poisson interval of Σ counts over Σ exposure (chi-square quantiles);
+  assumes no overdispersion.
+- ``ratio-t``: the ratio estimator's linearised standard error
+  √(n/(n−1) Σ (yᵢ − R̂ eᵢ)²) / Σ e with a t(n − 1) quantile; for a difference, the Welch
+  combination of the two. Degenerate when every run has no collision.
+- ``quasi-score``: the Poisson score interval with its critical value scaled by the Pearson
+  dispersion φ̂ = X² / df and taken from F(1, df) (df = runs − 1, or runs − 2 for a
+  difference, pooled): handles zero counts (the score interval does) and overdispersion (φ̂).
+
+:data:`RATE_RULE` / :data:`RATE_DIFFERENCE_RULE` name the method used at each number of runs a
+side; below the smallest count no method reaches the nominal coverage and no interval is given.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats as scipy_stats
+
+WELCH, GARWOOD, RATIO_T, QUASI_SCORE = "welch-t", "garwood", "ratio-t", "quasi-score"
+RATE_METHODS = (GARWOOD, RATIO_T, QUASI_SCORE)
+
+
+def _alpha(confidence: float) -> float:
+    return 1.0 - confidence
+
+
+def garwood_arrays(y: np.ndarray, e: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact Poisson interval of Σy / Σe per replicate (rows of (replicates, n))."""
+    total, exposure = y.sum(axis=1), e.sum(axis=1)
+    a = _alpha(confidence)
+    low = np.where(total > 0, scipy_stats.chi2.ppf(a / 2, 2 * total) / 2, 0.0) / exposure
+    high = scipy_stats.chi2.ppf(1 - a / 2, 2 * total + 2) / 2 / exposure
+    return low, high
+
+
+def _ratio_variance(y: np.ndarray, e: np.ndarray) -> np.ndarray:
+    n = y.shape[1]
+    rate = y.sum(axis=1, keepdims=True) / e.sum(axis=1, keepdims=True)
+    return n / (n - 1) * ((y - rate * e) ** 2).sum(axis=1) / e.sum(axis=1) ** 2
+
+
+def ratio_t_arrays(y: np.ndarray, e: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    rate = y.sum(axis=1) / e.sum(axis=1)
+    half = scipy_stats.t.ppf(0.5 + confidence / 2, y.shape[1] - 1) * np.sqrt(_ratio_variance(y, e))
+    return rate - half, rate + half
+
+
+def _pearson(y: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Pearson's X² of the runs' counts around the pooled rate (0 where there is no count)."""
+    rate = y.sum(axis=1, keepdims=True) / e.sum(axis=1, keepdims=True)
+    expected = rate * e
+    with np.errstate(divide="ignore", invalid="ignore"):
+        terms = np.where(expected > 0, (y - expected) ** 2 / expected, 0.0)
+    return terms.sum(axis=1)
+
+
+def _critical(confidence: float, df: int, dispersion: np.ndarray) -> np.ndarray:
+    """F(1, df; confidence) · φ̂, the quasi-Poisson critical value; φ̂ = 1 where X² is 0 (no
+    collision at all, or counts exactly proportional to distance: no spread to estimate).
+    Clipping φ̂ at 1 was measured too: it over-covers (100 % at 2 runs, 98–100 % at 3)."""
+    return scipy_stats.f.ppf(confidence, 1, df) * np.where(dispersion > 0, dispersion, 1.0)
+
+
+def quasi_score_arrays(y: np.ndarray, e: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
+    """{λ : (Y − λE)² ≤ c·λE}, c = F(1, n − 1; confidence) · X²/(n − 1): the roots of
+    a quadratic in λ, [0, c/E] when Y = 0."""
+    total, exposure = y.sum(axis=1), e.sum(axis=1)
+    df = y.shape[1] - 1
+    c = _critical(confidence, df, _pearson(y, e) / df)
+    root = np.sqrt(c * c + 4 * total * c)
+    return (2 * total + c - root) / (2 * exposure), (2 * total + c + root) / (2 * exposure)
+
+
+def ratio_t_difference_arrays(
+    y1: np.ndarray, e1: np.ndarray, y0: np.ndarray, e0: np.ndarray, confidence: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rate₁ − rate₀ with the Welch–Satterthwaite combination of the linearised variances."""
+    v1, v0 = _ratio_variance(y1, e1), _ratio_variance(y0, e0)
+    d1, d0 = y1.shape[1] - 1, y0.shape[1] - 1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        df = (v1 + v0) ** 2 / (v1 * v1 / d1 + v0 * v0 / d0)
+        half = scipy_stats.t.ppf(0.5 + confidence / 2, df) * np.sqrt(v1 + v0)
+    estimate = y1.sum(axis=1) / e1.sum(axis=1) - y0.sum(axis=1) / e0.sum(axis=1)
+    return estimate - half, estimate + half
+
+
+def _restricted(d: np.ndarray, y1, e1, y0, e0) -> tuple[np.ndarray, np.ndarray]:
+    """The Poisson MLE of (λ₁, λ₀) under λ₁ − λ₀ = d: λ₀ solves
+    (E₁+E₀)λ₀² + ((E₁+E₀)d − Y₁ − Y₀)λ₀ − Y₀d = 0, λ₀ ≥ max(0, −d)."""
+    a = e1 + e0
+    b = a * d - y1 - y0
+    lam0 = (-b + np.sqrt(np.maximum(b * b + 4 * a * y0 * d, 0.0))) / (2 * a)
+    lam0 = np.maximum(lam0, np.maximum(0.0, -d))
+    return lam0 + d, lam0
+
+
+def _score_statistic(d, y1, e1, y0, e0) -> np.ndarray:
+    lam1, lam0 = _restricted(d, y1, e1, y0, e0)
+    variance = lam1 / e1 + lam0 / e0
+    gap = y1 / e1 - y0 / e0 - d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(variance > 0, gap * gap / variance, np.where(gap == 0, 0.0, np.inf))
+
+
+def quasi_score_difference_arrays(
+    y1: np.ndarray, e1: np.ndarray, y0: np.ndarray, e0: np.ndarray, confidence: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rate₁ − rate₀: the d whose Poisson score statistic (R̂₁ − R̂₀ − d)² / (λ̃₁/E₁ + λ̃₀/E₀)
+    (λ̃ restricted to λ₁ − λ₀ = d) is at most c = F(1, n₁ + n₀ − 2) · pooled X²/df;
+    the two ends found by bisection (the statistic grows monotonically away from the estimate)."""
+    df = y1.shape[1] + y0.shape[1] - 2
+    c = _critical(confidence, df, (_pearson(y1, e1) + _pearson(y0, e0)) / df)
+    Y1, E1, Y0, E0 = y1.sum(axis=1), e1.sum(axis=1), y0.sum(axis=1), e0.sum(axis=1)
+    estimate = Y1 / E1 - Y0 / E0
+    # beyond this distance the statistic exceeds any c: (c + √(c·(Y+1)))·(1/E₁ + 1/E₀) bounds it
+    reach = 4 * (c + np.sqrt(c * (Y1 + Y0 + 1))) * (1 / E1 + 1 / E0) + 1.0
+    ends = []
+    for sign in (-1.0, 1.0):
+        inside, outside = estimate.copy(), estimate + sign * reach
+        for _ in range(60):
+            middle = (inside + outside) / 2
+            over = _score_statistic(middle, Y1, E1, Y0, E0) > c
+            outside = np.where(over, middle, outside)
+            inside = np.where(over, inside, middle)
+        ends.append((inside + outside) / 2)
+    return ends[0], ends[1]
+
+
+# -- the rule: the method per number of runs, from benchmarks/interval_coverage.py ---------------
+
+#: the fewest runs (a side, for a difference: the smaller side) at which the quasi-score interval
+#: stays within 2 points below 95 % in every simulated scenario; below it no method does
+RATE_MIN_RUNS = 5
+RATE_DIFFERENCE_MIN_RUNS = 5
+BENCHMARK = "benchmarks/interval_coverage.py"
+
+
+def _no_interval(n: int, need: int, what: str) -> str:
+    return (
+        f"with {n} run{'s' if n != 1 else ''} {what} no interval method reaches 95 % coverage in {BENCHMARK} "
+        f"(Poisson and overdispersed collision counts); {need} are needed"
+    )
+
+
+def rate_interval(collisions, exposure_km, confidence: float) -> dict:
+    """The pooled rate Σ collisions / Σ exposure with its interval, method, df and, where the
+    rule gives none, the reason: keys ``estimate``, ``ci_low``, ``ci_high``, ``df``,
+    ``interval_method``, ``interval_note``."""
+    y = np.asarray(collisions, dtype=np.float64)[None, :]
+    e = np.asarray(exposure_km, dtype=np.float64)[None, :]
+    n = y.shape[1]
+    out = {"estimate": float(y.sum() / e.sum()) if e.sum() > 0 else None, "ci_low": None, "ci_high": None}
+    out.update(df=None, interval_method=None, interval_note=None)
+    if n < RATE_MIN_RUNS:
+        out["interval_note"] = _no_interval(n, RATE_MIN_RUNS, "of a condition")
+        return out
+    low, high = quasi_score_arrays(y, e, confidence)
+    out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=float(n - 1), interval_method=QUASI_SCORE)
+    return out
+
+
+def rate_difference_interval(collisions_1, exposure_1_km, collisions_0, exposure_0_km, confidence: float) -> dict:
+    """Rate₁ − rate₀ with its interval, as :func:`rate_interval` (``estimate`` the difference)."""
+    y1, e1 = (np.asarray(a, dtype=np.float64)[None, :] for a in (collisions_1, exposure_1_km))
+    y0, e0 = (np.asarray(a, dtype=np.float64)[None, :] for a in (collisions_0, exposure_0_km))
+    n = min(y1.shape[1], y0.shape[1])
+    estimate = float(y1.sum() / e1.sum() - y0.sum() / e0.sum()) if e1.sum() > 0 and e0.sum() > 0 else None
+    out = {"estimate": estimate, "ci_low": None, "ci_high": None, "df": None}
+    out.update(interval_method=None, interval_note=None)
+    if n < RATE_DIFFERENCE_MIN_RUNS:
+        out["interval_note"] = _no_interval(n, RATE_DIFFERENCE_MIN_RUNS, "on the smaller side")
+        return out
+    low, high = quasi_score_difference_arrays(y1, e1, y0, e0, confidence)
+    df = float(y1.shape[1] + y0.shape[1] - 2)
+    out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=df, interval_method=QUASI_SCORE)
+    return out
