@@ -14,8 +14,8 @@ runs differ by more than Poisson noise (overdispersion). The candidates, measure
   dispersion φ̂ = X² / df and taken from F(1, df) (df = runs − 1, or runs − 2 for a
   difference, pooled): handles zero counts (the score interval does) and overdispersion (φ̂).
 
-:data:`RATE_RULE` / :data:`RATE_DIFFERENCE_RULE` name the method used at each number of runs a
-side; below the smallest count no method reaches the nominal coverage and no interval is given.
+The rule (measured): one rate, quasi-score from 2 runs; a difference, ratio-t from 2 runs a
+side (:data:`RATE_MIN_RUNS`, :data:`RATE_DIFFERENCE_MIN_RUNS`); below, no interval and the reason.
 """
 
 from __future__ import annotations
@@ -135,18 +135,21 @@ def quasi_score_difference_arrays(
 
 # -- the rule: the method per number of runs, from benchmarks/interval_coverage.py ---------------
 
-#: the fewest runs (a side, for a difference: the smaller side) at which the quasi-score interval
-#: stays within 2 points below 95 % in every simulated scenario; below it no method does
-RATE_MIN_RUNS = 5
-RATE_DIFFERENCE_MIN_RUNS = 5
+#: measured (20,000 replicates, Poisson and negative-binomial counts): the quasi-score interval of
+#: one rate stays at 94–98 % from 2 runs; for a difference ratio-t holds 94–97 % at 2–3 and 10–30
+#: runs a side and 92.7 % at 5 (quasi-score: 90.5 % at 2 vs 2), so ratio-t is the rule, its
+#: shortfall at 5 documented in docs/evaluate.md
+RATE_MIN_RUNS = 2
+RATE_DIFFERENCE_MIN_RUNS = 2
 BENCHMARK = "benchmarks/interval_coverage.py"
 
 
-def _no_interval(n: int, need: int, what: str) -> str:
-    return (
-        f"with {n} run{'s' if n != 1 else ''} {what} no interval method reaches 95 % coverage in {BENCHMARK} "
-        f"(Poisson and overdispersed collision counts); {need} are needed"
-    )
+def _empty() -> dict:
+    return {"ci_low": None, "ci_high": None, "df": None, "interval_method": None, "interval_note": None}
+
+
+def _few(n: int, need: int) -> str:
+    return f"{n} run{'s' if n != 1 else ''} in a condition: {need} are needed for an interval ({BENCHMARK})"
 
 
 def rate_interval(collisions, exposure_km, confidence: float) -> dict:
@@ -156,10 +159,9 @@ def rate_interval(collisions, exposure_km, confidence: float) -> dict:
     y = np.asarray(collisions, dtype=np.float64)[None, :]
     e = np.asarray(exposure_km, dtype=np.float64)[None, :]
     n = y.shape[1]
-    out = {"estimate": float(y.sum() / e.sum()) if e.sum() > 0 else None, "ci_low": None, "ci_high": None}
-    out.update(df=None, interval_method=None, interval_note=None)
-    if n < RATE_MIN_RUNS:
-        out["interval_note"] = _no_interval(n, RATE_MIN_RUNS, "of a condition")
+    out = {"estimate": float(y.sum() / e.sum()) if e.sum() > 0 else None, **_empty()}
+    if n < RATE_MIN_RUNS or out["estimate"] is None:
+        out["interval_note"] = _few(n, RATE_MIN_RUNS) if n < RATE_MIN_RUNS else "no distance"
         return out
     low, high = quasi_score_arrays(y, e, confidence)
     out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=float(n - 1), interval_method=QUASI_SCORE)
@@ -167,17 +169,20 @@ def rate_interval(collisions, exposure_km, confidence: float) -> dict:
 
 
 def rate_difference_interval(collisions_1, exposure_1_km, collisions_0, exposure_0_km, confidence: float) -> dict:
-    """Rate₁ − rate₀ with its interval, as :func:`rate_interval` (``estimate`` the difference)."""
+    """Rate₁ − rate₀ with its interval (ratio-t, Welch–Satterthwaite df), as :func:`rate_interval`."""
     y1, e1 = (np.asarray(a, dtype=np.float64)[None, :] for a in (collisions_1, exposure_1_km))
     y0, e0 = (np.asarray(a, dtype=np.float64)[None, :] for a in (collisions_0, exposure_0_km))
     n = min(y1.shape[1], y0.shape[1])
-    estimate = float(y1.sum() / e1.sum() - y0.sum() / e0.sum()) if e1.sum() > 0 and e0.sum() > 0 else None
-    out = {"estimate": estimate, "ci_low": None, "ci_high": None, "df": None}
-    out.update(interval_method=None, interval_note=None)
-    if n < RATE_DIFFERENCE_MIN_RUNS:
-        out["interval_note"] = _no_interval(n, RATE_DIFFERENCE_MIN_RUNS, "on the smaller side")
+    ok = e1.sum() > 0 and e0.sum() > 0
+    out = {"estimate": float(y1.sum() / e1.sum() - y0.sum() / e0.sum()) if ok else None, **_empty()}
+    if n < RATE_DIFFERENCE_MIN_RUNS or not ok:
+        out["interval_note"] = _few(n, RATE_DIFFERENCE_MIN_RUNS) if ok else "no distance"
         return out
-    low, high = quasi_score_difference_arrays(y1, e1, y0, e0, confidence)
-    df = float(y1.shape[1] + y0.shape[1] - 2)
-    out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=df, interval_method=QUASI_SCORE)
+    v1, v0 = _ratio_variance(y1, e1)[0], _ratio_variance(y0, e0)[0]
+    if v1 + v0 <= 0:
+        out["interval_note"] = "every run's collisions are proportional to its distance (or none): standard error 0"
+        return out
+    low, high = ratio_t_difference_arrays(y1, e1, y0, e0, confidence)
+    df = (v1 + v0) ** 2 / (v1 * v1 / (y1.shape[1] - 1) + v0 * v0 / (y0.shape[1] - 1))
+    out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=float(df), interval_method=RATIO_T)
     return out

@@ -155,8 +155,8 @@ def test_cluster_bootstrap_resamples_whole_runs_by_hand():
 
 def test_separation_at_run_level_is_welch_on_the_runs_means():
     """DC runs of mean speed 4 and 6 (their minutes as many as they like), DR runs 7 and 9: the
-    difference is 8 − 5 = 3 with Welch's interval on the two runs a side (df 2), and the rate,
-    with 2 runs a side, has no interval and says why."""
+    difference is 8 − 5 = 3 with Welch's interval on the two runs a side (df 2); the rate's by
+    ratio-t, by hand."""
 
     def run(code, k, speed, collisions, to_last):
         return {
@@ -181,11 +181,11 @@ def test_separation_at_run_level_is_welch_on_the_runs_means():
     assert (speed["ci_low"], speed["ci_high"]) == pytest.approx((3.0 - half, 3.0 + half), abs=1e-12)
     rate = rows["collisions_per_km_study"]  # pooled: 6 / 200 m − 2 / 200 m, per km
     assert rate["difference"] == pytest.approx(30.0 - 10.0)
-    assert (rate["ci_low"], rate["ci_high"], rate["interval_method"]) == (None, None, None)
-    assert rate["interval_note"] == (
-        "with 2 runs on the smaller side no interval method reaches 95 % coverage in benchmarks/interval_coverage.py "
-        "(Poisson and overdispersed collision counts); 5 are needed"
-    )
+    # per-km rates: DR 20, 40 over 0.1 km each (pooled 30), DC 10, 10 (pooled 10); linearised
+    # variances n/(n−1) Σ (y − R e)² / (Σ e)²: DR 2·(1² + 1²)/0.2² = 100, DC 0
+    assert (rate["interval_method"], rate["df"]) == ("ratio-t", pytest.approx(1.0))
+    half = stats.t.ppf(0.975, 1) * 10.0
+    assert (rate["ci_low"], rate["ci_high"]) == pytest.approx((20.0 - half, 20.0 + half), abs=1e-9)
 
 
 def minute_frame() -> pd.DataFrame:

@@ -96,8 +96,7 @@ def test_separation_difference_welch_interval_and_rank():
     binned = rows[("demonstrations", "collisions_per_km_binned_minutes")]
     assert binned["cautious"] == pytest.approx(2 / 400 * 1000) and binned["difference"] == pytest.approx(0.0)
     assert binned["unit"] == "minute"
-    assert (binned["ci_low"], binned["interval_method"]) == (None, None)  # 4 minutes a side: below the rule's 5
-    assert binned["interval_note"].startswith("with 4 runs on the smaller side no interval method reaches 95 %")
+    assert binned["interval_method"] == "ratio-t" and binned["ci_low"] < 0.0 < binned["ci_high"]
 
 
 def conditions(speed: dict[str, float], throttle: dict[str, float]) -> list[dict]:

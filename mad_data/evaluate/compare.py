@@ -7,9 +7,9 @@ that treats minutes as independent).
   are no ties, the test's method named), Holm-adjusted over the pairs of a metric, with Cliff's
   delta as the effect size and the smallest p (raw and after Holm) the design can reach;
 - per method, the cautious-vs-risky separation (R − C) with an interval whose coverage is
-  measured at 2–30 runs a side (``benchmarks/interval_coverage.py``): Welch t for the means, the
-  quasi-Poisson score interval for the collision rate from 5 runs a side and none below (the
-  record says why). The percentile bootstrap it replaces covered 73–87 % at 2–5 runs;
+  measured at 2–30 runs a side (``benchmarks/interval_coverage.py``): Welch t for the means,
+  ratio-t (linearised ratio variances, Welch df) for the collision rate; none, with the reason,
+  below 2 runs. The percentile bootstrap it replaces covered 73–87 % at 2–5 runs;
 - the style check: each condition against its method's not-aligned baseline, mirroring the rule
   for human drivers in :mod:`mad_data.labels`.
 
@@ -129,7 +129,7 @@ def _statistic(units: Units, code: str, metric: str) -> tuple[float | None, int]
 
 def _interval(units: Units, c_code: str, r_code: str, metric: str, level: float) -> dict:
     """R − C's interval by the rule of :mod:`mad_data.intervals` (means: Welch t) or
-    :mod:`mad_data.rate_intervals` (the rate: quasi-Poisson score, or none below its run count)."""
+    :mod:`mad_data.rate_intervals` (the rate: ratio-t)."""
     if metric == units.rate_metric:
         (y_c, d_c), (y_r, d_r) = units.rate_rows(c_code), units.rate_rows(r_code)
         record = rate_difference_interval(y_r, d_r / 1000.0, y_c, d_c / 1000.0, level)

@@ -247,7 +247,7 @@ class PairwiseTest(_Record):
     note: str | None = Field(description="says when the design cannot reach alpha")
 
 
-IntervalMethod = Literal["welch-t", "quasi-score"]
+IntervalMethod = Literal["welch-t", "quasi-score", "ratio-t"]
 
 
 class Separation(_Record):
@@ -264,8 +264,8 @@ class Separation(_Record):
     ci_high: float | None
     confidence: float
     interval_method: IntervalMethod | None = Field(
-        description="welch-t: Welch–Satterthwaite t on the unit's means; quasi-score: the Poisson score "
-        "interval of the rate difference scaled by the Pearson dispersion, F(1, n_C + n_R − 2)"
+        description="welch-t: Welch–Satterthwaite t on the unit's means; ratio-t: the rate difference with the "
+        "ratio estimators' linearised variances, Welch–Satterthwaite df"
     )
     df: float | None = Field(description="degrees of freedom of the interval's t or F quantile")
     interval_note: str | None = Field(description="why there is no interval")

@@ -57,7 +57,7 @@ def _interval_block(section: Section, conditions) -> None:
             f"Per condition, {level:g} % intervals whose coverage is measured at 2–30 runs in "
             "benchmarks/interval_coverage.py: speed, throttle and brake as the mean of the runs' means (a t "
             "interval, df = runs − 1); the study collision rate pooled (Σ collisions / Σ distances) with the "
-            "quasi-Poisson score interval, and none, with the reason, below the runs it needs.",
+            "quasi-Poisson score interval (df = runs − 1), and none, with the reason, below 2 runs.",
             [
                 Column("condition", "condition", "text"),
                 Column("metric", "metric", "text"),

@@ -121,8 +121,8 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                 "evaluation_separation",
                 f"Separation of the styles per method: risky − cautious, with a "
                 f"{format_value(level * 100, 'float', formats, 0)} % interval whose coverage is measured at 2–30 "
-                f"{unit}s a side (benchmarks/interval_coverage.py): Welch t for the means, the quasi-Poisson score "
-                "interval for the collision rate, and no interval, with the reason, where no method covers; means "
+                f"{unit}s a side (benchmarks/interval_coverage.py): Welch t for the means, ratio-t (linearised ratio "
+                "variances, Welch df) for the collision rate, and no interval, with the reason, where no method covers; means "
                 "are "
                 + ("means of the runs' means" if unit == "run" else "means of the per-minute means")
                 + ", the rate is pooled (Σ collisions / Σ distance). The rank orders the point estimates "
