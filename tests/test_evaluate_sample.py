@@ -117,22 +117,37 @@ def test_conditions_differ_the_way_the_paper_reports(scored):
     for metric in ("speed", "throttle", "brake", "collisions_per_km_study"):
         ranks = {s.method: s.rank for s in separation if s.metric == metric}
         assert ranks == {"multi-alignment": 1, "feedback": 2, "demonstrations": 3}, metric
-    # at run level (3 runs a condition, FC 2) no exact Mann–Whitney can go below p = 0.1: the
-    # style check cannot tell any condition from its baseline, and says why
+    # at run level (3 runs a condition, FC 2) the Welch interval of the difference of run means
+    # decides: the aligned conditions of feedback and multi-alignment differ from their baselines
+    # as intended; demonstrations' DC and DR are within noise of DN but not shown equivalent
+    # either: undetermined (before issue 23 all six read "not-distinguishable, agrees = no",
+    # because no Mann–Whitney p of 3 vs 3 runs can go below 0.1)
     checks = {s.condition: s for s in scored.metrics.comparisons.style_check}
-    assert {k: s.measured for k, s in checks.items()} == {
-        "DC": "not-distinguishable",
-        "DN": "baseline",
-        "DR": "not-distinguishable",
-        "FC": "not-distinguishable",
-        "FN": "baseline",
-        "FR": "not-distinguishable",
-        "MC": "not-distinguishable",
-        "MR": "not-distinguishable",
+    assert {k: (s.measured, s.agrees) for k, s in checks.items()} == {
+        "DC": ("undetermined", None),
+        "DN": ("baseline", None),
+        "DR": ("undetermined", None),
+        "FC": ("cautious", True),
+        "FN": ("baseline", None),
+        "FR": ("risky", True),
+        "MC": ("cautious", True),
+        "MR": ("risky", True),
     }
     assert checks["MR"].baseline == "DN" and checks["FR"].baseline == "FN"
-    assert (checks["MR"].unit, checks["MR"].n, checks["MR"].n_baseline, checks["MR"].p_min) == ("run", 3, 3, 0.1)
-    assert "with 3 and 3 runs no p below 0.1 is possible" in checks["MR"].reason
+    assert (checks["MR"].unit, checks["MR"].n, checks["MR"].n_baseline, checks["MR"].test) == ("run", 3, 3, "welch")
+    dr = checks["DR"]
+    assert dr.speed_ci_low < 0 < dr.speed_ci_high and dr.speed_mde > abs(dr.speed_effect)
+    assert dr.reason.endswith("but the interval reaches beyond ± 5 % of DN: the data cannot decide")
+    # the paper's claim as planned contrasts: speed and throttle support it, brake and the
+    # collision rate cannot decide at 3 runs a condition
+    contrasts = scored.metrics.comparisons.contrasts
+    assert {c.metric: c.verdict for c in contrasts.claims} == {
+        "speed": "supported",
+        "throttle": "supported",
+        "brake": "undetermined",
+        "collisions_per_km_study": "undetermined",
+    }
+    assert contrasts.verdict == "undetermined" and len(contrasts.contrasts) == 24
     kw = {k.metric: k for k in scored.metrics.comparisons.kruskal_wallis}
     assert all(kw[m].p_value < 0.01 for m in ("speed", "throttle", "brake", "collisions_per_km_study"))
     assert kw["speed"].n == {"DC": 3, "DN": 3, "DR": 3, "FC": 2, "FN": 3, "FR": 3, "MC": 3, "MR": 3}
@@ -191,6 +206,8 @@ def test_outputs_are_complete_and_the_same_bytes_every_time(scored, runs, tmp_pa
     assert files_of(out) == [
         ".mad-data-output.json",  # the marker: evaluate wrote this folder, and these files
         "collisions.csv",
+        "comparisons/contrast_claims.csv",
+        "comparisons/contrasts.csv",
         "comparisons/kruskal_wallis.csv",
         "comparisons/mixed_model.csv",
         "comparisons/pairwise.csv",

@@ -122,7 +122,7 @@ def test_style_check_mirrors_the_human_rule():
         throttle={"DN": [5.0] * 6, "DR": [6.0] * 6, "DC": [5.0] * 6, "MR": [4.0] * 6},
     )
     pooled = conditions({"DN": 5.0, "DR": 6.0, "DC": 5.0, "MR": 6.55}, {"DN": 20.0, "DR": 24.0, "DC": 20.0, "MR": 16.0})
-    checks = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection())}
+    checks = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection(style_test="mannwhitney"))}
     assert checks["DN"]["measured"] == "baseline" and checks["DN"]["agrees"] is None
     dr = checks["DR"]
     p = stats.mannwhitneyu(
@@ -134,7 +134,8 @@ def test_style_check_mirrors_the_human_rule():
     assert dr["reason"].startswith(f"speed +20.00 % vs DN (Mann–Whitney p = {p:.3g} < 0.05); throttle +20.00 % vs DN")
     dc = checks["DC"]
     assert (dc["measured"], dc["agrees"]) == ("not-distinguishable", False)
-    assert dc["reason"].endswith(": not significant")
+    # not significant, and the Welch interval of DC − DN lies within ± 5 % of DN's mean: equivalent
+    assert dc["reason"].endswith(": not significant, and the interval lies within ± 5 % of DN")
     mr = checks["MR"]  # multi-alignment has no MN: DN is its baseline; faster but with less throttle
     assert (mr["baseline"], mr["measured"], mr["agrees"]) == ("DN", "not-distinguishable", False)
     tp = stats.mannwhitneyu([16.0] * 6, [20.0] * 6, alternative="two-sided").pvalue

@@ -313,6 +313,18 @@ def condition_minute_table(metrics: EvaluationMetrics) -> pd.DataFrame:
     )
 
 
+def contrast_rows(contrasts: dict) -> list[dict]:
+    """The planned contrasts as flat rows: weights as ``DR:+1 DC:-1``, one ``n_<condition>`` each."""
+    rows = []
+    for record in contrasts["contrasts"]:
+        row = {k: v for k, v in record.items() if k not in ("methods", "weights", "n")}
+        row["methods"] = " ".join(record["methods"])
+        row["weights"] = " ".join(f"{code}:{w:+g}" for code, w in record["weights"].items())
+        row.update({f"n_{code}": n for code, n in record["n"].items()})
+        rows.append(row)
+    return rows
+
+
 def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
     metrics = evaluation.metrics
     folder.mkdir(parents=True, exist_ok=True)
@@ -332,6 +344,8 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
     for name in ("pairwise", "separation", "style_check"):
         write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
+    write_csv(_typed(contrast_rows(comparisons["contrasts"])), folder / "comparisons" / "contrasts.csv")
+    write_csv(_typed(comparisons["contrasts"]["claims"]), folder / "comparisons" / "contrast_claims.csv")
     if comparisons["mixed_model"]:
         rows = [
             {**{k: v for k, v in model.items() if k != "effects"}, **effect}

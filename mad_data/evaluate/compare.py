@@ -24,6 +24,7 @@ import pandas as pd
 from scipy import stats
 
 from mad_data.evaluate.conditions import METHODS, condition_order, method_of, style_of
+from mad_data.evaluate.contrasts import POWER, effect_versus, planned_contrasts
 from mad_data.evaluate.mixed import mixed_models
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS, Units, units_of
@@ -192,9 +193,16 @@ def _dev(value, base) -> float | None:
     return (value / base - 1.0) * 100.0
 
 
+#: the channels of the style check, and the fields each gives it
+STYLE_CHANNELS = ("speed", "throttle")
+_EFFECT_FIELDS = ("effect", "effect_pct", "ci_low", "ci_high", "df", "mde", "mde_pct")
+
+
 def style_check(units: Units, conditions: list[dict], options: EvaluateSection) -> list[dict]:
     """Each condition against its method's not-aligned baseline (see the module docstring), on
-    the values of ``units`` (one per run by default)."""
+    the values of ``units`` (one per run by default). Every aligned condition gets the difference
+    of the unit's means, its (1 − alpha) Welch interval and the design's minimum detectable effect
+    (:func:`mad_data.evaluate.contrasts.effect_versus`), whatever ``style_test`` decides with."""
     by_code = {c["condition"]: c for c in conditions}
     out = []
     for code in sorted(by_code, key=condition_order):
@@ -219,6 +227,10 @@ def style_check(units: Units, conditions: list[dict], options: EvaluateSection) 
             "p_min": None,
             "speed_z": None,
             "throttle_z": None,
+            **{f"{ch}_{f}": None for ch in STYLE_CHANNELS for f in _EFFECT_FIELDS},
+            "confidence": 1.0 - options.alpha,
+            "power": POWER,
+            "margin_pct": options.style_margin_pct,
             "reason": "",
         }
         if code == baseline:
@@ -237,12 +249,25 @@ def style_check(units: Units, conditions: list[dict], options: EvaluateSection) 
             record[f"{channel}_dev_pct"] = _dev(
                 _pooled_of(by_code, code, column), _pooled_of(by_code, baseline, column)
             )
-        decision = {}
-        for channel in ("speed", "throttle"):
+        decision, within = {}, {}
+        for channel in STYLE_CHANNELS:
             x, y = units.values(code, channel), units.values(baseline, channel)
             if channel == "speed":
                 record["n"], record["n_baseline"] = int(x.size), int(y.size)
-            if options.style_test == "mannwhitney":
+            effect = effect_versus(x, y, options.alpha)
+            for name in _EFFECT_FIELDS:
+                record[f"{channel}_{name}"] = effect[name]
+            # equivalence: the interval excludes every effect of the stated meaningful size
+            margin = options.style_margin_pct / 100.0 * abs(float(y.mean())) if y.size else None
+            within[channel] = (
+                effect["ci_low"] is not None
+                and bool(margin)
+                and -margin < effect["ci_low"] <= effect["ci_high"] < margin
+            )
+            if options.style_test == "welch":
+                record[f"{channel}_p"] = effect["p"]
+                decision[channel] = None if effect["p"] is None else effect["p"] < options.alpha
+            elif options.style_test == "mannwhitney":
                 test = mann_whitney(x, y)
                 record[f"{channel}_p"] = test.p_value
                 if channel == "speed":
@@ -257,12 +282,41 @@ def style_check(units: Units, conditions: list[dict], options: EvaluateSection) 
                     z = (value - float(np.mean(y))) / sd
                     record[f"{channel}_z"] = z
                     decision[channel] = abs(z) > options.z_threshold
-        record.update(_judge(record, decision, options))
+        record.update(_judge(record, decision, within, options))
         out.append(record)
     return out
 
 
+def _direction(record: dict, channel: str, options: EvaluateSection) -> float | None:
+    """The sign the verdict reads: the tested difference of the unit's means for the Welch test,
+    the pooled deviation for the others (as the rule for human drivers reads it)."""
+    return record[f"{channel}_effect"] if options.style_test == "welch" else record[f"{channel}_dev_pct"]
+
+
+def _interval_text(record: dict, channel: str) -> str:
+    if record[f"{channel}_ci_low"] is None:
+        return "no Welch interval (fewer than 2 values or no spread)"
+    pct = record[f"{channel}_mde_pct"]
+    return (
+        f"difference {record[f'{channel}_effect']:+.3g} [{record[f'{channel}_ci_low']:.3g}, "
+        f"{record[f'{channel}_ci_high']:.3g}] at {record['confidence'] * 100:.0f} %, smallest effect detectable "
+        f"at {record['power'] * 100:.0f} % power {record[f'{channel}_mde']:.3g}"
+        + (f" ({pct:.1f} %)" if pct is not None else "")
+    )
+
+
 def _describe(record: dict, channel: str, options: EvaluateSection) -> str:
+    if options.style_test == "welch":
+        pct = record[f"{channel}_effect_pct"]
+        text = (
+            f"{channel} {pct:+.2f} % vs {record['baseline']}"
+            if pct is not None
+            else f"{channel} vs {record['baseline']}"
+        )
+        if record[f"{channel}_p"] is not None:
+            p = record[f"{channel}_p"]
+            text += f" (Welch p = {p:.3g} {'<' if p < options.alpha else '≥'} {options.alpha:g}; {_interval_text(record, channel)})"
+        return text
     dev = record[f"{channel}_dev_pct"]
     text = f"{channel} {dev:+.2f} % vs {record['baseline']}"
     if options.style_test == "mannwhitney" and record[f"{channel}_p"] is not None:
@@ -280,30 +334,48 @@ def _describe(record: dict, channel: str, options: EvaluateSection) -> str:
     return text
 
 
-def _judge(record: dict, decision: dict, options: EvaluateSection) -> dict:
+def _judge(record: dict, decision: dict, within: dict, options: EvaluateSection) -> dict:
+    """The verdict. A difference the test cannot show is "not-distinguishable" only where the
+    Welch interval excludes ± ``style_margin_pct`` of the baseline's mean; else "undetermined"
+    (the data cannot decide, e.g. 3 runs against 3), with ``agrees`` None."""
     intended = record["intended"]
-    speed_dev, throttle_dev = record["speed_dev_pct"], record["throttle_dev_pct"]
-    if speed_dev is None or decision.get("speed") is None:
-        return {"measured": "undetermined", "agrees": None, "reason": f"no speed means per {record['unit']} to compare"}
+    speed_dir, throttle_dir = _direction(record, "speed", options), _direction(record, "throttle", options)
+    if speed_dir is None or decision.get("speed") is None:
+        why = f"no speed means per {record['unit']} to compare"
+        if speed_dir is not None:
+            why = f"speed: {_interval_text(record, 'speed')}; the {options.style_test} test has nothing to test"
+        return {"measured": "undetermined", "agrees": None, "reason": why}
     speed = _describe(record, "speed", options)
+    margin = f"± {options.style_margin_pct:g} % of {record['baseline']}"
 
     def verdict(measured: str, reason: str) -> dict:
+        if measured == "undetermined":
+            return {"measured": measured, "agrees": None, "reason": reason}
         expected = {"risky": "risky", "cautious": "cautious", "not-aligned": "not-distinguishable"}[intended]
         return {"measured": measured, "agrees": measured == expected, "reason": reason}
 
-    if not decision["speed"] or speed_dev == 0:
-        return verdict("not-distinguishable", f"{speed}: not significant")
-    side = "risky" if speed_dev > 0 else "cautious"
+    def unshown(channel: str, text: str) -> dict:
+        if within[channel]:
+            return verdict("not-distinguishable", f"{text}: not significant, and the interval lies within {margin}")
+        detail = "" if options.style_test == "welch" else f"; {_interval_text(record, channel)}"
+        return verdict(
+            "undetermined",
+            f"{text}: not significant{detail}, but the interval reaches beyond {margin}: the data cannot decide",
+        )
+
+    if not decision.get("speed") or speed_dir == 0:
+        return unshown("speed", speed)
+    side = "risky" if speed_dir > 0 else "cautious"
     if options.throttle_rule == "ignore":
         return verdict(side, speed)
-    if throttle_dev is None:
+    if throttle_dir is None:
         return verdict("not-distinguishable", f"{speed}; no throttle data")
     throttle = _describe(record, "throttle", options)
-    if (throttle_dev > 0) != (side == "risky") or throttle_dev == 0:
+    if (throttle_dir > 0) != (side == "risky") or throttle_dir == 0:
         where = "above" if side == "risky" else "below"
         return verdict("not-distinguishable", f"{speed}; {throttle}, not {where} the baseline")
     if options.throttle_rule == "significant" and not decision.get("throttle"):
-        return verdict("not-distinguishable", f"{speed}; {throttle}: throttle not significant")
+        return unshown("throttle", f"{speed}; {throttle}: throttle")
     return verdict(side, f"{speed}; {throttle}")
 
 
@@ -320,5 +392,6 @@ def compare(runs: list[dict], minutes: pd.DataFrame, conditions: list[dict], opt
         "pairwise": pairwise(units, codes, options.alpha),
         "separation": separation(units, codes, options),
         "style_check": style_check(units, conditions, options),
+        "contrasts": planned_contrasts(units, codes, options.alpha, options.confidence),
         "mixed_model": mixed_models(minutes, codes, options),
     }

@@ -246,21 +246,106 @@ class StyleCheck(_Record):
     method: Method
     intended: Style
     baseline: str = Field(pattern=CONDITION)
-    measured: Literal["risky", "cautious", "not-distinguishable", "baseline", "undetermined"]
-    agrees: bool | None = Field(description="measured matches intended (not-aligned: not distinguishable)")
-    test: Literal["mannwhitney", "z"]
+    measured: Literal["risky", "cautious", "not-distinguishable", "baseline", "undetermined"] = Field(
+        description=(
+            "undetermined: no difference shown, but the interval reaches beyond ± margin_pct (the data cannot "
+            "decide); not-distinguishable: no difference shown and the interval lies within ± margin_pct"
+        )
+    )
+    agrees: bool | None = Field(
+        description="measured matches intended (not-aligned: not distinguishable); none when baseline or undetermined"
+    )
+    test: Literal["welch", "mannwhitney", "z"]
     unit: Unit
     n: int | None = Field(description="the condition's values (runs at run level)")
     n_baseline: int | None
     speed_dev_pct: float | None = Field(description="(condition / baseline − 1) × 100, pooled means")
     throttle_dev_pct: float | None
     brake_dev_pct: float | None
-    speed_p: float | None = Field(description="Mann–Whitney p of the speed values (test mannwhitney)")
+    speed_p: float | None = Field(description="p of the speed values by the named test (welch or mannwhitney)")
     throttle_p: float | None
-    p_min: float | None = Field(description="the smallest speed p the design can reach")
+    p_min: float | None = Field(description="the smallest Mann–Whitney speed p the design can reach (mannwhitney)")
     speed_z: float | None = Field(description="(condition − baseline mean) / baseline sd of its values")
     throttle_z: float | None
+    speed_effect: float | None = Field(description="mean of the condition's values − mean of the baseline's (m/s)")
+    speed_effect_pct: float | None = Field(description="speed_effect / the baseline's mean × 100")
+    speed_ci_low: float | None = Field(description="Welch–Satterthwaite interval of speed_effect at `confidence`")
+    speed_ci_high: float | None
+    speed_df: float | None = Field(description="Welch–Satterthwaite degrees of freedom")
+    speed_mde: float | None = Field(
+        description="smallest |speed_effect| a two-sided Welch t test at alpha detects with `power` (noncentral t)"
+    )
+    speed_mde_pct: float | None = Field(description="speed_mde / the baseline's mean × 100")
+    throttle_effect: float | None = Field(description="as speed_effect, percentage points of throttle")
+    throttle_effect_pct: float | None
+    throttle_ci_low: float | None
+    throttle_ci_high: float | None
+    throttle_df: float | None
+    throttle_mde: float | None
+    throttle_mde_pct: float | None
+    confidence: float = Field(description="1 − alpha: the interval excludes 0 exactly when Welch p < alpha")
+    power: float = Field(description="the power at which the minimum detectable effect is stated")
+    margin_pct: float = Field(description="style_margin_pct: the smallest difference that counts as a change")
     reason: str
+
+
+class PlannedContrast(_Record):
+    """One linear contrast of the primary family (mad_data.evaluate.contrasts)."""
+
+    metric: str
+    unit: Unit
+    kind: Literal["separation", "interaction"] = Field(
+        description="separation: a method's risky − cautious; interaction: the difference of two separations"
+    )
+    contrast: str = Field(description="e.g. MR − MC, (MR − MC) − (DR − DC); −[…]: signed for a metric risky lowers")
+    methods: list[Method]
+    weights: dict[str, float] = Field(description="condition → weight of its mean, signed by expected_sign")
+    n: dict[str, int] = Field(description="values per condition (runs at run level)")
+    expected_sign: Literal[-1, 1] = Field(description="the direction risky − cautious should have on the metric")
+    estimate: float | None = Field(description="Σ weight × mean: positive = separation in the expected direction")
+    se: float | None
+    df: float | None = Field(description="Welch–Satterthwaite degrees of freedom")
+    t_statistic: float | None
+    p_value: float | None = Field(description="two-sided, t with df")
+    p_holm: float | None = Field(description="Holm-adjusted over the metric's family")
+    ci_low: float | None = Field(description="unadjusted interval at `confidence`")
+    ci_high: float | None
+    confidence: float
+    mde: float | None = Field(description="smallest |estimate| detectable at 80 % power, alpha, unadjusted")
+    significant: bool | None = Field(description="p_holm < alpha")
+    finding: Literal["expected", "opposite", "undetermined"] = Field(
+        description="significant in the expected direction, significant the other way, or not significant"
+    )
+    note: str | None
+
+
+class ContrastClaim(_Record):
+    metric: str
+    unit: Unit
+    statement: str
+    verdict: Literal["supported", "refuted", "undetermined"] = Field(
+        description=(
+            "supported: every interaction significant (Holm) in the claimed order; refuted: one significant "
+            "the other way; undetermined: otherwise"
+        )
+    )
+    reason: str
+
+
+class Contrasts(_Record):
+    """The primary family: the paper's claim as planned contrasts."""
+
+    claim: str
+    test: str
+    family: str
+    alpha: float
+    confidence: float
+    power: float
+    verdict: Literal["supported", "refuted", "undetermined"] = Field(
+        description="over the metrics: refuted if one is, supported if all are, else undetermined"
+    )
+    contrasts: list[PlannedContrast]
+    claims: list[ContrastClaim]
 
 
 class MixedEffect(_Record):
@@ -297,6 +382,7 @@ class Comparisons(_Record):
     pairwise: list[PairwiseTest]
     separation: list[Separation]
     style_check: list[StyleCheck]
+    contrasts: Contrasts = Field(description="the primary family: planned contrasts of the paper's claim")
     mixed_model: list[MixedModel] = Field(description="per metric, on per-minute means; empty with mixed_model none")
 
 

@@ -222,12 +222,26 @@ class EvaluateSection(OptionsModel, BoundedModel):
         default_factory=lambda: {"D": "DN", "F": "FN", "M": "DN"},
         description="the not-aligned baseline of each method for the style check (multi-alignment has no MN)",
     )
-    style_test: Literal["mannwhitney", "z"] = Field(
-        default="mannwhitney",
+    style_test: Literal["welch", "mannwhitney", "z"] = Field(
+        default="welch",
         description=(
-            "``mannwhitney``: the condition's values (per run, or per minute with ``comparison_unit = "
-            "\"minute\"``) differ from the baseline's (two-sided, ``alpha``); ``z``: the condition's mean is more "
-            "than ``z_threshold`` standard deviations of the baseline's values away from the baseline's mean"
+            "``welch``: the (1 − ``alpha``) Welch–Satterthwaite interval of the difference of the condition's "
+            "and the baseline's means of their values (per run, or per minute with ``comparison_unit = "
+            '"minute"``) excludes 0; ``mannwhitney``: the values differ by a two-sided Mann–Whitney test at '
+            "``alpha``; ``z``: the condition's mean is more than ``z_threshold`` standard deviations of the "
+            "baseline's values away from the baseline's mean. Without a difference, the verdict is "
+            "not-distinguishable only where the Welch interval lies within ± ``style_margin_pct``, else "
+            "undetermined"
+        ),
+    )
+    style_margin_pct: float = Field(
+        default=5.0,
+        gt=0,
+        le=100,
+        description=(
+            "the smallest difference from the baseline, % of the baseline's mean, that counts as a change of "
+            "style: a condition is not distinguishable from its baseline only where the interval of the "
+            "difference excludes ± this much"
         ),
     )
     z_threshold: float = Field(default=2.0, gt=0, description='for ``style_test = "z"``: standard deviations')
