@@ -254,3 +254,35 @@ def test_style_check_keeps_the_throttle_rule():
     )
     ignore = run("ignore")
     assert (ignore["MR"]["measured"], ignore["DR"]["measured"]) == ("risky", "risky")
+
+
+def test_the_report_shows_the_claim_and_the_primary_family_before_the_pairs(tmp_path):
+    from mad_data.evaluate import load_options, run_evaluation
+    from mad_data.report.document import Formats, Paragraph, Section, Table
+    from mad_data.report.evaluation_comparisons import comparison_blocks
+    from mad_data.sample.runs import write_runs
+
+    runs = tmp_path / "runs"
+    write_runs(runs)
+    options = load_options(None, runs)[0].model_copy(update={"figures": False, "mixed_model": "none"})
+    comparisons = run_evaluation(runs, tmp_path / "out", options).metrics.comparisons
+    section = Section("evaluation", "Evaluation")
+    comparison_blocks(section, comparisons, Formats(), 0.05)
+    names = [b.name for b in section.blocks if isinstance(b, Table)]
+    assert (
+        names.index("evaluation_contrasts")
+        < names.index("evaluation_kruskal_wallis")
+        < names.index("evaluation_pairwise")
+    )
+    assert ("heading", "Planned contrasts: the paper's claim") in section.blocks
+    texts = [b.text for b in section.blocks if isinstance(b, Paragraph)]
+    claim = next(t for t in texts if t.startswith("The paper claims"))
+    assert (
+        "Overall, the data cannot decide (undetermined); per metric: speed: supported; throttle: supported; " in claim
+    )
+    assert any(t.startswith("brake: undetermined — not every difference of separations reaches alpha") for t in texts)
+    table = next(b for b in section.blocks if isinstance(b, Table) and b.name == "evaluation_contrasts")
+    assert len(table.rows) == 24 and table.rows[0][:2] == ["speed", "MR − MC"]
+    style = next(b for b in section.blocks if isinstance(b, Table) and b.name == "evaluation_style_check")
+    assert "but the interval reaches beyond ± 5 % of the baseline" in style.caption
+    assert {r[0]: r[3] for r in style.rows}["DR"] == "undetermined"

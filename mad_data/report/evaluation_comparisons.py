@@ -1,10 +1,12 @@
 """The evaluation section's comparisons between conditions, at the unit the evaluator used (one
-value per run by default), with what the design can reach; and the mixed model on the per-minute
-means with the intraclass correlation of runs."""
+value per run by default), with what the design can reach — the planned contrasts of the paper's
+claim first (:mod:`mad_data.report.evaluation_contrasts`), the all-pairs tests as secondary; and
+the mixed model on the per-minute means with the intraclass correlation of runs."""
 
 from __future__ import annotations
 
 from mad_data.report.document import Column, Formats, Paragraph, Section, Table, format_value
+from mad_data.report.evaluation_contrasts import contrast_blocks, style_check_block
 
 METRIC_UNITS = {
     "speed": "m/s",
@@ -47,6 +49,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
     if notes:
         text += " Rates: " + "; ".join(notes) + "."
     section.add(Paragraph(text))
+    contrast_blocks(section, comparisons, formats)  # the primary family first
     section.add(
         Table(
             "evaluation_kruskal_wallis",
@@ -158,42 +161,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                 ],
             )
         )
-    section.add(
-        Table(
-            "evaluation_style_check",
-            f"Style check of each condition against its method's not-aligned baseline, on {_unit_words(unit)}; "
-            "the reason names the test and, where it applies, the smallest p the design allows.",
-            [
-                Column("condition", "condition", "text"),
-                Column("intended", "intended", "text"),
-                Column("baseline", "baseline", "text"),
-                Column("measured", "measured", "text"),
-                Column("agrees", "agrees", "bool"),
-                Column("n", "n", "int"),
-                Column("n_baseline", "n baseline", "int"),
-                Column("speed_dev_pct", "speed dev.", unit="%"),
-                Column("throttle_dev_pct", "throttle dev.", unit="%"),
-                Column("speed_p", "speed p", "p"),
-                Column("reason", "reason", "text", latex="p{6cm}"),
-            ],
-            [
-                [
-                    s.condition,
-                    s.intended,
-                    s.baseline,
-                    s.measured,
-                    s.agrees,
-                    s.n,
-                    s.n_baseline,
-                    s.speed_dev_pct,
-                    s.throttle_dev_pct,
-                    s.speed_p,
-                    s.reason,
-                ]
-                for s in comparisons.style_check
-            ],
-        )
-    )
+    style_check_block(section, comparisons, _unit_words(unit))
     mixed_blocks(section, comparisons)
 
 
