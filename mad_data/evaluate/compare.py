@@ -10,7 +10,9 @@ that treats minutes as independent).
   resamples the unit within each condition (runs: a cluster bootstrap), seeded
   ``[bootstrap_seed, method, metric]`` so each interval is reproducible on its own;
 - the style check: each condition against its method's not-aligned baseline, mirroring the rule
-  for human drivers in :mod:`mad_data.labels`.
+  for human drivers in :mod:`mad_data.labels`, with the effect, its Welch interval and the
+  design's minimum detectable effect; "undetermined" where the data cannot decide;
+- the primary family, the planned contrasts of the paper's claim: :mod:`mad_data.evaluate.contrasts`.
 
 The mixed model on per-minute means is :mod:`mad_data.evaluate.mixed`.
 """
