@@ -168,7 +168,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
             )
         )
     style_check_block(section, comparisons, _unit_words(unit))
-    mixed_blocks(section, comparisons)
+    mixed_blocks(section, comparisons, alpha)
 
 
 def _rate_metrics(comparisons) -> list[str]:
