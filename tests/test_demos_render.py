@@ -342,3 +342,15 @@ def test_what_the_third_reader_found_is_not_rendered_again():
     said = "I assess whether a U-turn can be done in one move; if so, I slow down, if not, I don't."
     out = render(said, "en", "u_turn", map_action(said, None, DemosSection(), "u_turn").action)
     assert out.reasoning.endswith("if so, the agent car slows down; if not, it doesn't.")
+
+
+def test_what_the_fifth_reading_found_is_not_rendered_again():
+    assert not whole_sentence("The agent car should keep your foot on the brake, and gently press the gas.")
+    assert whole_sentence('The agent car waves: "You go first."')
+    out = render("If the inner lane is clear, I proceed there.", "en", "u_turn", "normal_behavior")
+    assert out.reasoning in ("", "If the inner lane is clear, the agent car proceeds there.")
+    from mad_data.demos.frame import agent_frame
+
+    assert agent_frame("If the inner lane is clear, I proceed there.") == (
+        "If the inner lane is clear, the agent car proceeds there."
+    )

@@ -51,6 +51,8 @@ _PREPOSITIONS = frozenset("of to in on at behind beside near from with for by pa
 _SUBORDINATORS = frozenset("when if because that which who as while until unless since so whether where".split())
 _PRESENT_IRREGULAR = {"am": "is", "have": "has", "do": "does", "go": "goes", "are": "is", "don't": "doesn't"}
 _PRESENT_IRREGULAR |= {"don’t": "doesn’t"}
+#: present tenses that end like a past one: "I proceed there"
+_PRESENT_IN_ED = frozenset("proceed exceed succeed need speed feed heed bleed breed embed shed".split())
 _PARTICIPLE = re.compile(r"^(?:\w+ed|been|done|gone|seen|taken|made|got|kept|had|felt|left|driven|given)$")
 _TOKEN = re.compile(r"[A-Za-z]+(?:['’][A-Za-z]+)?|[^A-Za-z]+")
 _QUOTED = re.compile(r"\"[^\"]*\"|“[^”]*”")
@@ -78,6 +80,8 @@ def _is_present(word: str) -> bool:
         return True
     if lowered in _MODALS or lowered in PAST_IRREGULAR or lowered in _ADVERBS:
         return False
+    if lowered in _PRESENT_IN_ED:
+        return True
     if lowered.endswith(("ed", "ing", "ly")) or not lowered.isalpha():
         return False
     return True

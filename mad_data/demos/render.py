@@ -88,6 +88,7 @@ _AUXILIARY = frozenset(
 _QUOTED_EN = re.compile(r"\"[^\"]*\"|“[^”]*”")
 #: a passive main clause and a participle with no one to do it: "Speed is reduced …, accelerating …"
 _DANGLING_EN = re.compile(r"^[A-Z]\w*(?: \w+)? (?:is|are|was|were) \w+ed\b[^.;]*, (?!the agent car|it )[a-z]+ing\b")
+_SECOND_PERSON_EN = re.compile(r"\b(?:you|your|yours|yourself)\b", re.IGNORECASE)
 _NAMES_AGENT_EN = re.compile(r"\b[Tt]he agent car\b")
 _LAST_PARTICIPLE_EN = re.compile(r"; [a-z]+ing\b[^;]*[.!?]?$")
 #: a second case joined with a comma only: "if so, X, if not, Y"
@@ -159,6 +160,8 @@ def whole_sentence(sentence: str, language: str = "en", alone: bool = True) -> b
     # edge forward" have no one accelerating or edging forward
     agentless = not re.search(r"\b(?:[Tt]he agent car|[Ii]ts?)\b", plain)
     if "the driver's" in plain or _DANGLING_EN.search(plain) or _DANGLING_CASE_EN.match(plain):
+        return False
+    if _SECOND_PERSON_EN.search(plain):  # "keep your foot on the brake": the agent is not addressed
         return False
     if agentless and _PASSIVE_PURPOSE_EN.search(plain):
         return False
