@@ -254,7 +254,7 @@ def correlation_matrix(folder: Path, pairs: list[dict], names: dict[str, str], d
         axis.set_yticklabels(labels)
         axis.set_xlabel("score (0–10)")
         axis.set_ylabel("score (0–10)")
-        axis.set_title("Upper: Pearson r over ratings; lower: repeated-measures r", fontsize=9)
+        axis.set_title("Lower: repeated-measures r (primary); upper: Pearson r, ratings as independent", fontsize=9)
         bar = figure.colorbar(image, ax=axis, fraction=0.046, pad=0.04)
         bar.set_label("correlation coefficient (dimensionless)")
         figure.subplots_adjust(left=0.25, bottom=0.14, right=0.92)

@@ -229,6 +229,7 @@ def humaneval_section(
                 ],
             )
         )
+        _disagreement_blocks(section, result, options, formats)
         if figures_dir is not None:
             fig.rank_bars(figures_dir, [{**g, "k": len(g["clips"])} for g in groups], dpi)
             section.add(
@@ -270,48 +271,7 @@ def humaneval_section(
                 ],
             )
         )
-        level = format_value(options.confidence * 100, "float", formats, 0)
-        section.add(
-            Table(
-                "humaneval_correlations",
-                f"Correlations between the scores: Pearson over all ratings "
-                f"({correlations['ratings']} ratings of {correlations['participants']} "
-                f"participants) and the repeated-measures correlation (Bakdash & Marusich "
-                f"2017), which accounts for each participant rating several clips; {level} % "
-                f"intervals.",
-                [
-                    Column("a", "a", "text"),
-                    Column("b", "b", "text"),
-                    Column("n", "ratings", "int"),
-                    Column("pearson_r", "r", "stat"),
-                    Column("pearson_ci_low", "CI low", "stat"),
-                    Column("pearson_ci_high", "CI high", "stat"),
-                    Column("pearson_p", "p", "p"),
-                    Column("rmcorr_r", "r_rm", "stat"),
-                    Column("rmcorr_df", "df", "int"),
-                    Column("rmcorr_ci_low", "CI low", "stat"),
-                    Column("rmcorr_ci_high", "CI high", "stat"),
-                    Column("rmcorr_p", "p_rm", "p"),
-                ],
-                [
-                    [
-                        SCORE_NAMES[p["a"]],
-                        SCORE_NAMES[p["b"]],
-                        p["n"],
-                        p["pearson_r"],
-                        p["pearson_ci_low"],
-                        p["pearson_ci_high"],
-                        p["pearson_p"],
-                        p["rmcorr_r"],
-                        p["rmcorr_df"],
-                        p["rmcorr_ci_low"],
-                        p["rmcorr_ci_high"],
-                        p["rmcorr_p"],
-                    ]
-                    for p in correlations["pairs"]
-                ],
-            )
-        )
+        section.add(_correlation_table(correlations, options, formats))
         if figures_dir is not None and correlations["ratings"]:
             fig.correlation_matrix(figures_dir, correlations["pairs"], SCORE_NAMES, dpi, lambda p: _p(p, formats))
             section.add(
@@ -321,6 +281,97 @@ def humaneval_section(
                 )
             )
     return section
+
+
+def _correlation_table(correlations: dict, options: HumanEvalSection, formats: Formats) -> Table:
+    """The repeated-measures correlations first (the participant is the unit that repeats), the
+    one within participant and clip beside them, Pearson last and labelled as what it assumes."""
+    level = format_value(options.confidence * 100, "float", formats, 0)
+    return Table(
+        "humaneval_correlations",
+        f"Correlations between the scores, {correlations['ratings']} ratings of {correlations['participants']} "
+        f"participants ({correlations['clips']} clips each rated by every participant): first the "
+        f"repeated-measures correlation r_rm (Bakdash & Marusich 2017; one intercept per participant), then "
+        f"r_rm with one intercept per participant and per clip (the partial correlation given both), and last "
+        f"Pearson r over all ratings, which treats the {correlations['ratings']} ratings as independent "
+        f"observations (pseudo-replicated: a participant's ratings are not independent); {level} % intervals.",
+        [
+            Column("a", "a", "text"),
+            Column("b", "b", "text"),
+            Column("n", "ratings", "int"),
+            Column("rmcorr_r", "r_rm (participant)", "stat"),
+            Column("rmcorr_df", "df", "int"),
+            Column("rmcorr_ci_low", "CI low", "stat"),
+            Column("rmcorr_ci_high", "CI high", "stat"),
+            Column("rmcorr_p", "p_rm", "p"),
+            Column("rmcorr_clip_r", "r_rm (participant, clip)", "stat"),
+            Column("rmcorr_clip_df", "df", "int"),
+            Column("rmcorr_clip_p", "p", "p"),
+            Column("pearson_r", "Pearson r (ratings independent)", "stat"),
+            Column("pearson_ci_low", "CI low", "stat"),
+            Column("pearson_ci_high", "CI high", "stat"),
+            Column("pearson_p", "Pearson p (ratings independent)", "p"),
+        ],
+        [
+            [
+                SCORE_NAMES[p["a"]],
+                SCORE_NAMES[p["b"]],
+                p["n"],
+                p["rmcorr_r"],
+                p["rmcorr_df"],
+                p["rmcorr_ci_low"],
+                p["rmcorr_ci_high"],
+                p["rmcorr_p"],
+                p["rmcorr_clip_r"],
+                p["rmcorr_clip_df"],
+                p["rmcorr_clip_p"],
+                p["pearson_r"],
+                p["pearson_ci_low"],
+                p["pearson_ci_high"],
+                p["pearson_p"],
+            ]
+            for p in correlations["pairs"]
+        ],
+    )
+
+
+TEST_LABELS = {"wilcoxon": "Wilcoxon (Holm)", "conover": "Conover (Holm)", "nemenyi": "Nemenyi"}
+
+
+def _disagreement_blocks(section: Section, result: dict, options: HumanEvalSection, formats: Formats) -> None:
+    """The pairs whose verdict at alpha depends on the post-hoc test, with all three p."""
+    flips = result.get("posthoc_disagreements") or []
+    if not flips:
+        section.add(Paragraph(f"The three post-hoc tests agree on every pair's verdict at alpha = {options.alpha:g}."))
+        return
+    listed = "; ".join(
+        f"{d['group']} {d['a']} vs {d['b']}: "
+        + ", ".join(f"{TEST_LABELS[t]} p {_p(p, formats)}" for t, p in d["p_adjusted_by_test"].items())
+        for d in flips
+    )
+    section.add(
+        Paragraph(
+            f"The post-hoc tests disagree at alpha = {options.alpha:g} on {len(flips)} pair(s), so the verdict "
+            f"there depends on the choice of test, not only on the data: {listed}."
+        )
+    )
+    section.add(
+        Table(
+            "humaneval_posthoc_disagreements",
+            f"Pairs whose verdict at alpha = {options.alpha:g} differs between the post-hoc tests: the adjusted p "
+            "of each (Wilcoxon and Conover Holm-adjusted as configured, Nemenyi single-step).",
+            [
+                Column("group", "group", "text"),
+                Column("a", "a", "text"),
+                Column("b", "b", "text"),
+                *[Column(f"p_{t}", f"p {TEST_LABELS[t]}", "p") for t in ("wilcoxon", "conover", "nemenyi")],
+            ],
+            [
+                [d["group"], d["a"], d["b"], *[d["p_adjusted_by_test"][t] for t in ("wilcoxon", "conover", "nemenyi")]]
+                for d in flips
+            ],
+        )
+    )
 
 
 def _p(value, formats: Formats) -> str:

@@ -18,8 +18,9 @@ import math
 import numpy as np
 from scipy import stats
 
-from mad_data.stats import holm, kendalls_w, rank_biserial, rmcorr
-from mad_data.survey.options import CLIPS, HumanEvalSection
+from mad_data.stats import holm, kendalls_w, rank_biserial
+from mad_data.survey.correlations import correlations
+from mad_data.survey.options import HumanEvalSection
 from mad_data.survey.posthoc import POSTHOC, POSTHOC_TESTS, friedman_posthoc
 from mad_data.survey.questionnaires import (  # noqa: F401 (read_humaneval: the documented import path)
     SCORES,
@@ -231,60 +232,38 @@ def _finite(value) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _correlations(scores: dict[tuple[str, str], dict[str, float]], valid: set[str], options: HumanEvalSection) -> dict:
-    rows = [(pid, clip, values) for (pid, clip), values in sorted(scores.items()) if pid in valid]
-    subjects = [pid for pid, _, _ in rows]
-    columns = {s: np.array([v[s] for _, _, v in rows], dtype=float) for s in SCORES}
-    order = ("riskiness", "human_likeness", "intelligence")
-    pairs = []
-    for i in range(3):
-        for j in range(i + 1, 3):
-            a, b = order[i], order[j]
-            x, y = columns[a], columns[b]
-            entry = {
-                "a": a,
-                "b": b,
-                "n": len(rows),
-                "pearson_r": None,
-                "pearson_p": None,
-                "pearson_ci_low": None,
-                "pearson_ci_high": None,
-            }
-            if len(rows) >= 3 and np.ptp(x) > 0 and np.ptp(y) > 0:
-                result = stats.pearsonr(x, y)
-                ci = result.confidence_interval(confidence_level=options.confidence)
-                entry.update(
-                    pearson_r=float(result.statistic),
-                    pearson_p=float(result.pvalue),
-                    pearson_ci_low=float(ci.low),
-                    pearson_ci_high=float(ci.high),
-                )
-            rm = rmcorr(subjects, x, y, options.confidence)
-            entry.update(
-                rmcorr_r=rm.r,
-                rmcorr_df=rm.df,
-                rmcorr_p=rm.p_value,
-                rmcorr_ci_low=rm.ci_low,
-                rmcorr_ci_high=rm.ci_high,
-                rmcorr_participants=rm.n_participants,
-            )
-            pairs.append(entry)
-    per_clip = []
-    for clip in CLIPS:
-        members = [v for _, c, v in rows if c == clip]
-        if members:
-            per_clip.append(
-                {
-                    "clip": clip,
-                    "n": len(members),
-                    **{f"{s}_mean": float(np.mean([m[s] for m in members])) for s in SCORES},
-                    **{
-                        f"{s}_sd": float(np.std([m[s] for m in members], ddof=1)) if len(members) > 1 else None
-                        for s in SCORES
-                    },
-                }
-            )
-    return {"ratings": len(rows), "participants": len(set(subjects)), "pairs": pairs, "per_clip": per_clip}
+def _ranked_groups(data: HumanEvalData, valid: set[str], options: HumanEvalSection) -> list[dict]:
+    """Every ranking group analysed with ``options.posthoc``, its p adjusted over ``holm_scope``."""
+    groups = [analyse_group(name, clips, data.rankings, valid, options) for name, clips in options.groups.items()]
+    scopes = (
+        [[p for g in groups for p in g["pairwise"]]] if options.holm_scope == "all" else [g["pairwise"] for g in groups]
+    )
+    for pairs in scopes:
+        holm_adjusted = holm([p["p_value"] for p in pairs])
+        for pair, adjusted in zip(pairs, holm_adjusted):
+            if POSTHOC[options.posthoc]["adjustment"] == "holm":
+                pair["p_holm"] = pair["p_adjusted"] = adjusted
+            else:  # Nemenyi's p holds the family-wise error itself
+                pair["p_adjusted"] = pair["p_value"]
+            p = pair["p_adjusted"]
+            pair["significant"] = None if p is None else p < options.alpha
+    return groups
+
+
+def _compare_posthocs(groups: list[dict], data: HumanEvalData, valid: set[str], options: HumanEvalSection) -> None:
+    """Each pair's adjusted p under every post-hoc choice (``p_adjusted_by_test``) and whether
+    their verdicts at alpha differ (``posthoc_disagree``): with a few dozen participants a verdict
+    can flip with the choice of test, and a reader shown only one p cannot see that."""
+    by_test = {options.posthoc: groups}
+    for test in POSTHOC_TESTS:
+        if test not in by_test:
+            by_test[test] = _ranked_groups(data, valid, options.model_copy(update={"posthoc": test}))
+    for gi, group in enumerate(groups):
+        for pi, pair in enumerate(group["pairwise"]):
+            ps = {t: by_test[t][gi]["pairwise"][pi]["p_adjusted"] for t in POSTHOC_TESTS}
+            pair["p_adjusted_by_test"] = ps
+            verdicts = {p < options.alpha for p in ps.values() if p is not None}
+            pair["posthoc_disagree"] = len(verdicts) > 1
 
 
 def analyse(data: HumanEvalData, options: HumanEvalSection | None = None) -> dict:
@@ -309,22 +288,15 @@ def analyse(data: HumanEvalData, options: HumanEvalSection | None = None) -> dic
         "scores": None,
     }
     if data.rankings:
-        groups = [analyse_group(name, clips, data.rankings, valid, options) for name, clips in options.groups.items()]
-        scopes = (
-            [[p for g in groups for p in g["pairwise"]]]
-            if options.holm_scope == "all"
-            else [g["pairwise"] for g in groups]
-        )
-        for pairs in scopes:
-            holm_adjusted = holm([p["p_value"] for p in pairs])
-            for pair, adjusted in zip(pairs, holm_adjusted):
-                if POSTHOC[options.posthoc]["adjustment"] == "holm":
-                    pair["p_holm"] = pair["p_adjusted"] = adjusted
-                else:  # Nemenyi's p holds the family-wise error itself
-                    pair["p_adjusted"] = pair["p_value"]
-                p = pair["p_adjusted"]
-                pair["significant"] = None if p is None else p < options.alpha
+        groups = _ranked_groups(data, valid, options)
+        _compare_posthocs(groups, data, valid, options)
         result["groups"] = groups
+        result["posthoc_disagreements"] = [
+            {"group": p["group"], "a": p["a"], "b": p["b"], "p_adjusted_by_test": p["p_adjusted_by_test"]}
+            for g in groups
+            for p in g["pairwise"]
+            if p["posthoc_disagree"]
+        ]
     if data.scores:
-        result["scores"] = _correlations(data.scores, valid, options)
+        result["scores"] = correlations(data.scores, valid, options)
     return result
