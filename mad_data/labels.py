@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mad_data.core.records import p_column
 from mad_data.stats import OUTLIER_TEST_NAMES, OUTLIER_TESTS, outlier_test
 
 
@@ -127,7 +128,7 @@ def label_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
                     {
                         f"{channel}_{test}_stat": None,
                         f"{channel}_{test}_crit": None,
-                        f"{channel}_{test}_p": None,
+                        p_column(channel, test): None,
                         f"{channel}_{test}_outlier": None,
                     }
                 )
@@ -147,7 +148,7 @@ def label_cohort(table, mdsi: dict, options) -> tuple[list[dict], dict]:
             for test, result in results.items():
                 r[f"{channel}_{test}_stat"] = _clean(result.statistic[k])
                 r[f"{channel}_{test}_crit"] = _clean(result.critical[k])
-                r[f"{channel}_{test}_p"] = _clean(result.p_value[k])
+                r[p_column(channel, test)] = _clean(result.p_value[k])
                 r[f"{channel}_{test}_outlier"] = bool(result.outlier[k])
         cohort[channel] = {
             "n": int(values.size),

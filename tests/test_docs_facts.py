@@ -146,7 +146,7 @@ def test_outputs_md_names_every_drivers_column_and_every_file_of_processed():
         columns += csv.read_text(encoding="utf-8").splitlines()[0].split(",")
     missing = [c for c in columns if c not in names and not (c.startswith("mdsi_") and "mdsi_<factor>" in names)]
     assert missing == []
-    assert {"label_source", "computed_label", "speed_esd_p", "throttle_iqr_outlier"} <= names
+    assert {"label_source", "computed_label", "speed_esd_step_p", "throttle_iqr_outlier"} <= names
     if not PROCESSED.is_dir():
         pytest.skip("no bundled processed/ folder to list")
     files = [p.name for p in PROCESSED.iterdir() if not p.name.startswith(".")]

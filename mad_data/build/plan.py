@@ -16,7 +16,7 @@ from pathlib import Path
 from mad_data.build.runner import Stage
 from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.core.errors import ConfigError
-from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
+from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats, p_column
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
 
@@ -243,7 +243,7 @@ def driver_stats(driver_id: str, group: str, source: str, telemetry, config: Con
 def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
     """Column order of ``drivers.csv``: the drive, the cohort, the questionnaire, the label."""
     tests = [
-        f"{channel}_{test}_{part}"
+        p_column(channel, test) if part == "p" else f"{channel}_{test}_{part}"
         for channel in ("speed", "throttle")
         for test in ("esd", "z", "iqr")
         for part in ("stat", "crit", "p", "outlier")

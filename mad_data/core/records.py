@@ -103,12 +103,29 @@ class DriverStats(Record):
     source: str = Field(description="the driver's CAN log, relative to the raw folder")
 
 
+def p_column(channel: str, test: str) -> str:
+    """The column of a driver's p under an outlier test. The generalised ESD's p is the Grubbs p of
+    the step that removed the driver, not the p of the decision (which compares every step's
+    statistic with its critical value, up to the last step that exceeds it), so its name says
+    ``step``: ``speed_esd_step_p`` (``speed_esd_p`` until issue 23; no alias is kept)."""
+    return f"{channel}_{test}_step_p" if test == "esd" else f"{channel}_{test}_p"
+
+
+_P_DESCRIPTIONS = {
+    "esd": "generalised ESD: the two-sided Grubbs p (Bonferroni bound) of the step that removed the driver, "
+    "not the p of the outlier decision (formerly speed_esd_p / throttle_esd_p); none for a driver no step removed",
+    "z": "z-score: two-sided normal p of the driver's z",
+    "iqr": "IQR fences: no p-value (none)",
+}
+
+
 def _test_fields(channel: str) -> dict:
     fields = {}
     for test, what in (("esd", "generalised ESD"), ("z", "z-score"), ("iqr", "IQR fences")):
-        fields[f"{channel}_{test}_stat"] = (float | None, Field(description=f"{what}: the driver's statistic"))
-        fields[f"{channel}_{test}_crit"] = (float | None, Field(description=f"{what}: critical value"))
-        fields[f"{channel}_{test}_p"] = (float | None, Field(description=f"{what}: p-value (none for IQR)"))
+        step = " of the step that removed the driver" if test == "esd" else ""
+        fields[f"{channel}_{test}_stat"] = (float | None, Field(description=f"{what}: the driver's statistic{step}"))
+        fields[f"{channel}_{test}_crit"] = (float | None, Field(description=f"{what}: critical value{step}"))
+        fields[p_column(channel, test)] = (float | None, Field(description=_P_DESCRIPTIONS[test]))
         fields[f"{channel}_{test}_outlier"] = (
             bool | None,
             Field(description=f"{what}: outlier at the configured level"),
