@@ -19,6 +19,7 @@ from mad_data.report.document import (
     format_value,
 )
 from mad_data.report.inputs import Inputs, flag, get, number, read_csv, read_json
+from mad_data.stats import OUTLIER_TEST_NAMES
 
 REQUIRED = (
     "driver_id",
@@ -144,6 +145,51 @@ def summary_sentence(drivers: list[dict], speed: float | None, throttle: float |
     return " ".join(parts)
 
 
+def _signed(value: float | None) -> str:
+    return "no throttle" if value is None else f"{value:+.2f} %"
+
+
+def throttle_claim(drivers: list[dict], test: str) -> dict:
+    """The paper says its risky drivers' speeds *and throttle percentages* were "significantly above
+    the average". The speed half is what the label rule tests; the throttle half is tested here,
+    from the data: which drivers the throttle outlier test (the configured one) flags, and whether
+    every driver labelled risky is among those flagged above the mean."""
+    flagged = [d for d in drivers if d["throttle_outlier"]]
+    above = sorted(d["driver_id"] for d in flagged if (d["throttle_dev_pct"] or 0) > 0)
+    below = sorted(d["driver_id"] for d in flagged if (d["throttle_dev_pct"] or 0) < 0)
+    risky = sorted(d["driver_id"] for d in drivers if d["label"] == "risky")
+    missing = [r for r in risky if r not in above]
+    by_id = {d["driver_id"]: d["throttle_dev_pct"] for d in drivers}
+    name = OUTLIER_TEST_NAMES.get(test, test)
+    listed = lambda ids: ", ".join(ids) if ids else "none"
+    text = (
+        f"Throttle, tested: the paper reports its risky drivers' throttle as significantly above the average. "
+        f"The throttle outlier test ({name}) flags {listed(above)} above the cohort mean and {listed(below)} below it."
+    )
+    if not risky:
+        holds, text = None, text + " No driver is labelled risky, so the claim cannot be checked."
+    elif missing:
+        holds = False
+        text += (
+            f" Of the {len(risky)} drivers labelled risky ({', '.join(risky)}), {len(risky) - len(missing)} "
+            f"{'is' if len(risky) - len(missing) == 1 else 'are'} flagged, so the claim does not hold for throttle "
+            f"in these data: {', '.join(f'{d} ({_signed(by_id[d])} against the mean)' for d in missing)} "
+            f"{'is' if len(missing) == 1 else 'are'} not flagged."
+        )
+    else:
+        holds = True
+        text += f" Every driver labelled risky ({', '.join(risky)}) is flagged above the mean: the claim holds."
+    return {
+        "test": test,
+        "above": above,
+        "below": below,
+        "risky": risky,
+        "not_flagged": missing,
+        "holds": holds,
+        "text": text,
+    }
+
+
 def cohort_section(processed: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int) -> Section:
     drivers, cohort, factors = read_drivers(processed, inputs)
     cohort_path = processed / "cohort.json"
@@ -153,6 +199,8 @@ def cohort_section(processed: Path, inputs: Inputs, formats: Formats, figures_di
     section = Section("cohort", "Cohort: driving styles of the human drivers")
     sentence = summary_sentence(drivers, speed, throttle, formats)
     section.add(Paragraph(sentence))
+    claim = throttle_claim(drivers, test)
+    section.add(Paragraph(claim["text"]))
 
     def member(d):
         return {
@@ -188,6 +236,7 @@ def cohort_section(processed: Path, inputs: Inputs, formats: Formats, figures_di
             if d["label"] == "unlabelled" and d["mdsi_style"] in ("risky", "cautious")
         ],
         "sentence": sentence,
+        "throttle_claim": claim,
     }
     summary_rows = []
     for channel, column, unit in (("speed", "mean_speed_mps", "m/s"), ("throttle", "mean_throttle_pct", "%")):
