@@ -22,7 +22,7 @@ from mad_data.evaluate.gptstats import ANSWER_COLUMNS, gpt_stats
 from mad_data.evaluate.layout import RunSpec
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import Problems, RunFailure, gpt, sha256_of
-from mad_data.evaluate.timebase import Collision, RunData, read_framework_run, read_generic_run
+from mad_data.evaluate.timebase import Collision, RunData, distance_disagreement, read_framework_run, read_generic_run
 
 STEP_COLUMNS = [
     "run_id",
@@ -260,6 +260,11 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     out["distance_to_last_collision_m"] = to_last if counted else None
     out.update(m.collision_rates(out["collisions"], to_last, out["distance_m"], options.rate_when_no_collisions))
     _study_rate_by_source(options, t, curves["speed"], counted, out)
+    disagreement = distance_disagreement(
+        spec.run_id, out["distance_speed_m"], out["distance_waypoints_m"], options.time_base, out.get("sim_per_wall")
+    )
+    if disagreement:
+        notes.append(disagreement)
 
     times = np.array([c.t_s for c in counted if c.t_s is not None], dtype=np.float64)
     minutes = []

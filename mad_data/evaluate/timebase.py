@@ -30,6 +30,37 @@ from mad_data.evaluate.readers import Problems, RunFailure, framework, generic
 #: the most ticks or waypoints one run may add up to (they are 64-bit integers in the outputs)
 MAX_TOTAL_COUNT = 2**62
 
+#: a run whose speed-integrated and waypoint distances differ by more than this factor gets a note:
+#: the waypoint distance misses lane changes and the open segment's end (on the sample, at most
+#: 1.35× under the simulator clock), but not a factor of 2 — that is a clock or unit error
+DISTANCE_DISAGREEMENT_FACTOR = 2.0
+
+
+def distance_disagreement(
+    run_id: str, speed_m: float | None, waypoints_m: float | None, time_base: str, sim_per_wall: float | None
+) -> str | None:
+    """A note when the two distance sources disagree by more than
+    :data:`DISTANCE_DISAGREEMENT_FACTOR`, naming the run, both distances and the likely cause: on a
+    wall-clock time base with a slowed simulator (``sim_per_wall`` < 1) the speed is integrated over
+    wall seconds, each only ``sim_per_wall`` simulator seconds long, which inflates the distance by
+    about 1 / ``sim_per_wall``."""
+    if speed_m is None or waypoints_m is None or speed_m <= 0 or waypoints_m <= 0:
+        return None
+    ratio = speed_m / waypoints_m
+    if 1 / DISTANCE_DISAGREEMENT_FACTOR <= ratio <= DISTANCE_DISAGREEMENT_FACTOR:
+        return None
+    text = (
+        f"{run_id}: distance by speed {speed_m:,.0f} m is {ratio:.2f}× the distance by waypoints {waypoints_m:,.0f} m "
+        f"(more than {DISTANCE_DISAGREEMENT_FACTOR:g}× apart)"
+    )
+    if time_base == "wall" and sim_per_wall is not None and sim_per_wall < 1:
+        return text + (
+            f': time_base = "wall" integrates speed over wall-clock seconds while the simulator ran at '
+            f"sim_per_wall {sim_per_wall:.2f} (simulator seconds per wall second), which inflates the speed "
+            f'distance about {1 / sim_per_wall:.1f}×; time_base = "sim" integrates over simulator time'
+        )
+    return text + ": check canbus_speed_unit, waypoint_spacing_m and the simulator clock"
+
 
 @dataclass
 class Collision:
