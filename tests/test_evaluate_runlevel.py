@@ -267,7 +267,7 @@ def test_report_names_every_rate_and_shows_driving_time_and_both_distances(sampl
     driving = {r["condition"]: r for r in tables["evaluation_driving"]["rows"]}
     metrics = json.loads((sample / "metrics.json").read_text())
     dc = next(c for c in metrics["conditions"] if c["condition"] == "DC")
-    assert driving["DC"]["sim_minutes"] == pytest.approx(dc["duration_s"] / 60, abs=1e-12)
+    assert driving["DC"]["time_base_minutes"] == pytest.approx(dc["duration_s"] / 60, abs=1e-12)
     assert driving["DC"]["wall_hours"] == pytest.approx(dc["wall_duration_s"] / 3600, abs=1e-12)
     assert driving["DC"]["distance_waypoints_km"] == pytest.approx(dc["distance_waypoints_m"] / 1000, abs=1e-12)
     assert driving["all"]["n_scored"] == 23

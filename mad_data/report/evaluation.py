@@ -12,6 +12,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.core.errors import InputError
+from mad_data.report import estimands as est
 from mad_data.report.document import (
     Column,
     Figure,
@@ -21,7 +22,13 @@ from mad_data.report.document import (
     Table,
 )
 from mad_data.report.evaluation_comparisons import comparison_blocks
-from mad_data.report.evaluation_distance import STUDY_RATE, WHOLE_RUN_RATE, distance_blocks, driving_blocks
+from mad_data.report.evaluation_distance import (
+    STUDY_RATE,
+    WHOLE_RUN_RATE,
+    clock_words,
+    distance_blocks,
+    driving_blocks,
+)
 from mad_data.report.inputs import Inputs, read_json
 
 
@@ -77,13 +84,15 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
             "evaluation_collisions",
             f"Collisions per condition, pooled over the scored runs (Σ collisions / Σ distances): "
             f"collisions_per_km_study, {STUDY_RATE}; collisions_per_km_whole_run, {WHOLE_RUN_RATE}; "
-            "distance by the chosen source.",
+            "distance by the chosen source; the study rate also per metre, the unit of the paper's figure "
+            "(collisions per meter).",
             [
                 Column("condition", "condition", "text"),
                 Column("n_scored", "runs", "int"),
                 Column("distance_km", "distance", unit="km"),
                 Column("collisions", "collisions", "int"),
                 Column("collisions_per_km_study", "study rate", unit="1/km", decimals=3),
+                Column("collisions_per_m_study", "study rate, paper's unit", unit="1/m", decimals=6),
                 Column("study_rate_denominator_km", "to last collision", unit="km"),
                 Column("collisions_per_km_whole_run", "whole-run rate", unit="1/km", decimals=3),
             ],
@@ -94,6 +103,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
                     c.distance_m / 1000.0,
                     c.collisions,
                     c.collisions_per_km_study,
+                    est.per_m(c.collisions_per_km_study),
                     None if c.study_rate_denominator_m is None else c.study_rate_denominator_m / 1000.0,
                     c.collisions_per_km_whole_run,
                 ]
@@ -111,17 +121,19 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
     section.add(
         Table(
             "evaluation_means",
-            "Throttle, brake and speed per condition over the moving samples (pooled), with the sd "
-            "of the per-run means.",
+            f"Throttle, brake and speed per condition, each {est.POOLED} of the condition's runs (every moving "
+            f"sample weighs the same; the comparisons below use the {est.RUN_MEANS}, where every run weighs the "
+            f"same), with the {est.SD_RUN_MEANS}; speed also in km/h, the paper's unit.",
             [
                 Column("condition", "condition", "text"),
                 Column("moving_samples", "moving samples", "int"),
-                Column("mean_throttle_pct", "throttle", unit="%"),
-                Column("throttle_sd", "sd", unit="%"),
-                Column("mean_brake_pct", "brake", unit="%"),
-                Column("brake_sd", "sd", unit="%"),
-                Column("mean_speed_mps", "speed", unit="m/s"),
-                Column("speed_sd", "sd", unit="m/s"),
+                Column("mean_throttle_pct", est.label("throttle", est.POOLED), unit="%"),
+                Column("throttle_sd", est.SD_RUN_MEANS, unit="%"),
+                Column("mean_brake_pct", est.label("brake", est.POOLED), unit="%"),
+                Column("brake_sd", est.SD_RUN_MEANS, unit="%"),
+                Column("mean_speed_mps", est.label("speed", est.POOLED), unit="m/s"),
+                Column("speed_sd", est.SD_RUN_MEANS, unit="m/s"),
+                Column("mean_speed_kmh", est.label("speed", est.POOLED), unit="km/h"),
             ],
             [
                 [
@@ -133,6 +145,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
                     spread(c, "mean_brake_pct"),
                     c.mean_speed_mps,
                     spread(c, "mean_speed_mps"),
+                    est.kmh(c.mean_speed_mps),
                 ]
                 for c in conditions
             ],
@@ -142,17 +155,27 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
     section.add(
         Table(
             "evaluation_per_minute",
-            "Per-minute means per condition (mean of the runs' per-minute means; moving samples).",
+            f"Per-minute means per condition, in {clock_words(first.time_base if first else None)} of the time base: "
+            f"the {est.MINUTE_RUN_MEANS} (moving samples); speed also in km/h, the paper's unit.",
             [
                 Column("condition", "condition", "text"),
                 Column("minute", "minute", "int"),
                 Column("n_runs", "runs", "int"),
-                Column("mean_speed_mps", "speed", unit="m/s"),
-                Column("mean_throttle_pct", "throttle", unit="%"),
-                Column("mean_brake_pct", "brake", unit="%"),
+                Column("mean_speed_mps", est.label("speed", est.MINUTE_RUN_MEANS), unit="m/s"),
+                Column("mean_speed_kmh", est.label("speed", est.MINUTE_RUN_MEANS), unit="km/h"),
+                Column("mean_throttle_pct", est.label("throttle", est.MINUTE_RUN_MEANS), unit="%"),
+                Column("mean_brake_pct", est.label("brake", est.MINUTE_RUN_MEANS), unit="%"),
             ],
             [
-                [c.condition, m.minute, m.n_runs, m.mean_speed_mps, m.mean_throttle_pct, m.mean_brake_pct]
+                [
+                    c.condition,
+                    m.minute,
+                    m.n_runs,
+                    m.mean_speed_mps,
+                    est.kmh(m.mean_speed_mps),
+                    m.mean_throttle_pct,
+                    m.mean_brake_pct,
+                ]
                 for c in conditions
                 for m in c.per_minute
             ],
@@ -217,16 +240,16 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         section.add(
             Figure(
                 "pedals_speed",
-                "Mean throttle (%), brake (%) and speed (m/s) per condition over moving "
-                "samples; error bars ± sd across runs.",
+                f"Mean throttle (%), brake (%) and speed (m/s) per condition, {est.POOLED}; error bars ± the "
+                f"{est.SD_RUN_MEANS}.",
             )
         )
         for channel, unit in (("speed", "m/s"), ("throttle", "%"), ("brake", "%")):
             section.add(
                 Figure(
                     f"per_minute_{channel}",
-                    f"Per-minute mean {channel} ({unit}) per condition over moving samples, simulator minutes; "
-                    "mean of the runs' per-minute means.",
+                    f"Per-minute mean {channel} ({unit}) per condition over moving samples, "
+                    f"{clock_words(options.time_base)}; the {est.MINUTE_RUN_MEANS}.",
                 )
             )
         section.add(

@@ -5,6 +5,7 @@ means with the intraclass correlation of runs."""
 from __future__ import annotations
 
 from mad_data.report.document import Column, Formats, Paragraph, Section, Table, format_value
+from mad_data.report.estimands import RUN_MEANS
 
 METRIC_UNITS = {
     "speed": "m/s",
@@ -131,6 +132,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                     Column("method", "method", "text"),
                     Column("metric", "metric", "text"),
                     Column("unit", "unit", "text"),
+                    Column("estimand", "estimand", "text"),
                     Column("n_cautious", "n C", "int"),
                     Column("n_risky", "n R", "int"),
                     Column("cautious", "cautious"),
@@ -145,6 +147,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                         s.method,
                         s.metric,
                         METRIC_UNITS.get(s.metric, ""),
+                        _estimand(s.metric, unit),
                         s.n_cautious,
                         s.n_risky,
                         s.cautious,
@@ -162,6 +165,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
         Table(
             "evaluation_style_check",
             f"Style check of each condition against its method's not-aligned baseline, on {_unit_words(unit)}; "
+            "the deviations compare the means pooled over moving samples, the tests the runs' values; "
             "the reason names the test and, where it applies, the smallest p the design allows.",
             [
                 Column("condition", "condition", "text"),
@@ -171,8 +175,8 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                 Column("agrees", "agrees", "bool"),
                 Column("n", "n", "int"),
                 Column("n_baseline", "n baseline", "int"),
-                Column("speed_dev_pct", "speed dev.", unit="%"),
-                Column("throttle_dev_pct", "throttle dev.", unit="%"),
+                Column("speed_dev_pct", "speed dev., pooled", unit="%"),
+                Column("throttle_dev_pct", "throttle dev., pooled", unit="%"),
                 Column("speed_p", "speed p", "p"),
                 Column("reason", "reason", "text", latex="p{6cm}"),
             ],
@@ -195,6 +199,13 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
         )
     )
     mixed_blocks(section, comparisons)
+
+
+def _estimand(metric: str, unit: str) -> str:
+    """What the separation's cautious and risky values are (:mod:`mad_data.report.estimands`)."""
+    if metric.startswith("collisions_per_km"):
+        return "pooled: Σ collisions / Σ distance"
+    return RUN_MEANS if unit == "run" else "mean of per-minute means"
 
 
 def _rate_metrics(comparisons) -> list[str]:

@@ -140,12 +140,15 @@ def humaneval_section(
         section.add(
             Table(
                 "humaneval_rank_frequencies",
-                "How many participants gave each clip each rank (1 = most risky), and the mean rank.",
+                "How many participants gave each clip each rank (1 = most risky), and the mean rank; beside it "
+                "the mean ranking in the paper's direction (k + 1 − mean rank, k clips in the group: higher = "
+                'more risky, as the paper\'s figure reads "higher rankings indicate higher riskiness").',
                 [
                     Column("group", "group", "text"),
                     Column("clip", "clip", "text"),
                     *[Column(f"rank_{r}", f"rank {r}", "int") for r in range(1, widest + 1)],
-                    Column("mean_rank", "mean rank"),
+                    Column("mean_rank", "mean rank (1 = most risky)"),
+                    Column("paper_ranking", "mean ranking, paper's direction (higher = more risky)"),
                 ],
                 [
                     [
@@ -153,6 +156,7 @@ def humaneval_section(
                         row["clip"],
                         *[row["counts"][r] if r < len(row["counts"]) else None for r in range(widest)],
                         row["mean_rank"],
+                        None if row["mean_rank"] is None else len(g["clips"]) + 1 - row["mean_rank"],
                     ]
                     for g in groups
                     for row in g["frequencies"]
