@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from mad_data.report.document import Column, Formats, Paragraph, Section, Table, format_value
 from mad_data.report.evaluation_contrasts import contrast_blocks, style_check_block
+from mad_data.report.estimands import RUN_MEANS
 
 METRIC_UNITS = {
     "speed": "m/s",
@@ -134,6 +135,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                     Column("method", "method", "text"),
                     Column("metric", "metric", "text"),
                     Column("unit", "unit", "text"),
+                    Column("estimand", "estimand", "text"),
                     Column("n_cautious", "n C", "int"),
                     Column("n_risky", "n R", "int"),
                     Column("cautious", "cautious"),
@@ -151,6 +153,7 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
                         s.method,
                         s.metric,
                         METRIC_UNITS.get(s.metric, ""),
+                        _estimand(s.metric, unit),
                         s.n_cautious,
                         s.n_risky,
                         s.cautious,
@@ -169,6 +172,13 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
         )
     style_check_block(section, comparisons, _unit_words(unit))
     mixed_blocks(section, comparisons, alpha)
+
+
+def _estimand(metric: str, unit: str) -> str:
+    """What the separation's cautious and risky values are (:mod:`mad_data.report.estimands`)."""
+    if metric.startswith("collisions_per_km"):
+        return "pooled: Σ collisions / Σ distance"
+    return RUN_MEANS if unit == "run" else "mean of per-minute means"
 
 
 def _rate_metrics(comparisons) -> list[str]:
