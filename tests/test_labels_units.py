@@ -186,7 +186,7 @@ def test_one_label_one_estimand_and_the_papers_units(sim, monkeypatch):
     assert estimand[("demonstrations", "throttle")] == "mean of run means"
     assert estimand[("demonstrations", "collisions_per_km_study")] == "pooled: Σ collisions / Σ distance"
     style = [c.header() for c in tables["evaluation_style_check"].columns]
-    assert "throttle dev., pooled (%)" in style
+    assert "throttle diff., run means (%)" in style and "speed diff., run means (m/s)" in style
     collisions = tables["evaluation_collisions"]
     assert collisions.columns[5].header() == "study rate, paper's unit (1/m)"
     row = collisions.rows[0]
