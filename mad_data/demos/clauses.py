@@ -57,6 +57,11 @@ _NEGATORS_ZH = frozenset(
         "不再",
     )
 )
+#: negators of Chinese read alone (a Chinese-only unit): what the driver prevents is not what they do
+#: (防止停下准备直行的车辆后影响视野), nor what something is not enough for (速度不够超车 "too slow to overtake")
+_NEGATORS_ZH_ALONE = _NEGATORS_ZH | {"防止", "以免", "以防", "免得", "不够", "不足以"}
+#: right after a cue: the act is rare (刹停不多, 停车很少), a negation put after the verb
+_RARELY_AFTER_ZH = re.compile(r"(?:的次数)?(?:不多|很少|较少|极少|不常)")
 _REASON_ZH = frozenset(("因为", "由于", "毕竟"))
 _SHOULD = {
     "en": re.compile(
@@ -118,7 +123,7 @@ def _words_before(text: str, start: int, clause_start: int, count: int) -> list[
     return [w for w, s, _ in zh_words(text)[max(0, index - count) : index] if s >= clause_start]
 
 
-def negated(text: str, start: int, clause_start: int, language: str, cue_text: str) -> str | None:
+def negated(text: str, start: int, clause_start: int, language: str, cue_text: str, alone: bool = False) -> str | None:
     """The negation (or reason) that governs the cue at ``start``, or None. A cue that holds its
     own negation (``don't slow down``, 不减速) is not negated again."""
     before = text[clause_start:start]
@@ -130,12 +135,14 @@ def negated(text: str, start: int, clause_start: int, language: str, cue_text: s
         return "a reason" if _REASON_EN.search(before) else None
     if cue_text[:1] in "不没别" or cue_text.startswith("避免"):
         return None
+    if alone and _RARELY_AFTER_ZH.match(text, start + len(cue_text)):
+        return "negated"  # 刹停不多 "rarely brakes to a stop": the act is said not to happen
     words = _words_before(text, start, clause_start, 3)
     for index in range(len(words) - 1, -1, -1):
         word = words[index]
         if existential(word, words[index + 1] if index + 1 < len(words) else ""):
             break  # 没车就走: 没 says the road is empty, it does not negate 走
-        if word in _NEGATORS_ZH:
+        if word in (_NEGATORS_ZH_ALONE if alone else _NEGATORS_ZH):
             return "negated"
         if word in "，,；;但然后再就":
             break

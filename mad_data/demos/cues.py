@@ -31,6 +31,7 @@ from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
 from mad_data.demos.zh import confidence as zh_confidence
 from mad_data.demos.zh import modifier as zh_modifier
+from mad_data.demos.zh import pedal_act as zh_pedal_act
 from mad_data.demos.zh import subject_clause
 
 #: labels whose cue, in a clause about the steering wheel, is not what the driver did with the pedals
@@ -114,7 +115,7 @@ def _style_modifier(
 
 
 def _described(
-    text: str, start: int, end: int, language: str, options: DemosSection, label: str, clause: str
+    text: str, start: int, end: int, language: str, options: DemosSection, label: str, clause: str, alone: bool
 ) -> tuple[float, str, float] | None:
     """An action cue that describes a road user (停下的车) or, in Chinese, names a thing, a lane
     whose state is given or sits in a question (:func:`mad_data.demos.zh.modifier`): not an act."""
@@ -123,10 +124,14 @@ def _described(
     if attributive(text, end, language):
         return options.other_subject_weight, "describes another road user", -1.0
     note = (
-        zh_modifier(text, start, end, label, clause, _whole_clause(text, start, language)) if language == "zh" else None
+        zh_modifier(text, start, end, label, clause, _whole_clause(text, start, language), alone)
+        if language == "zh"
+        else None
     )
     if not note:
         return None
+    if note.startswith("causative"):  # 让车往右靠 makes the car move: no yield at all
+        return 0.0, note, 0.0
     return (options.conditional_weight if note == "conditional" else options.other_subject_weight), note, -1.0
 
 
@@ -148,16 +153,16 @@ def _question(text: str, start: int, clause: str, language: str) -> bool:
 
 
 def _modifier(
-    text: str, start: int, end: int, language: str, options: DemosSection, label: str = ""
+    text: str, start: int, end: int, language: str, options: DemosSection, label: str = "", alone: bool = False
 ) -> tuple[float, str, float]:
     """The factor on a cue's weight, why, and the factor without the conditional and hedge parts
     (a unit whose every act is conditional or hedged states them as its habit)."""
     clause_start = _clause_start(text, start, language)
     clause = text[clause_start:start]
-    negation = negated(text, start, clause_start, language, text[start:end])
+    negation = negated(text, start, clause_start, language, text[start:end], alone)
     if negation == "negated":
         return 0.0, "negated", 0.0
-    described = _described(text, start, end, language, options, label, clause)
+    described = _described(text, start, end, language, options, label, clause, alone)
     if described:
         return described
     counterfactual = _counterfactual(text, start, language)
@@ -172,7 +177,11 @@ def _modifier(
         return options.other_subject_weight, "other road user", -1.0
     if _pattern("state", language).search(clause):
         return options.other_subject_weight, "the car's state", -1.0
-    if label in _SPEED_LABELS and _pattern("steering", language).search(clause):
+    if (
+        label in _SPEED_LABELS
+        and _pattern("steering", language).search(clause)
+        and not (alone and zh_pedal_act(text[start:end]))
+    ):
         return options.other_subject_weight, "about the steering", -1.0
     if label in ACTIONS and _pattern("observed", language).search(clause):
         return options.other_subject_weight, "what is looked at", -1.0
@@ -191,9 +200,13 @@ def _modifier(
     return factor, ", ".join(notes), habit if factor != habit else -1.0
 
 
-def find_cues(text: str | None, language: str, table: CueTable, options: DemosSection | None = None) -> list[Hit]:
+def find_cues(
+    text: str | None, language: str, table: CueTable, options: DemosSection | None = None, alone: bool = False
+) -> list[Hit]:
     """The cues of ``table`` in ``text``, overlaps resolved (priority, then longer, then earlier),
-    each weighted by its clause."""
+    each weighted by its clause. ``alone``: Chinese read alone (a Chinese-only unit), with the rules
+    and cues of that reading (:mod:`mad_data.demos.zh`); beside an English translation the Chinese
+    keeps the reading the bilingual units were measured with."""
     if not text:
         return []
     options = options or DemosSection()
@@ -203,7 +216,7 @@ def find_cues(text: str | None, language: str, table: CueTable, options: DemosSe
         lowered = text
     found = []
     for cue, pattern in table:
-        if cue.language != language:
+        if cue.language != language or cue.scope == ("beside" if alone else "alone"):
             continue
         for match in pattern.finditer(lowered):
             # Chinese is read as words: a cue that splits a word is not the word (快 of 快到)
@@ -219,7 +232,7 @@ def find_cues(text: str | None, language: str, table: CueTable, options: DemosSe
         if any(start < e and s < end for s, e in taken):
             continue
         taken.append((start, end))
-        factor, note, habit = _modifier(lowered, start, end, language, options, cue.label)
+        factor, note, habit = _modifier(lowered, start, end, language, options, cue.label, alone)
         habit = cue.weight * habit if habit >= 0 else -1.0
         hits.append(Hit(cue.label, start, end, text[start:end], cue.weight * factor, language, note, habit))
     hits.sort(key=lambda h: h.start)
@@ -285,7 +298,8 @@ def map_action(
     found_en = find_cues(text_en, "en", table, options)
     if found_en:
         found_en = english.reweigh(found_en, text_en.lower().replace("\u2019", "'"), options)
-    hits = _drop_manner_adverbs(found_en + find_cues(text_zh, "zh", table, options))
+    alone = not text_en and bool(text_zh)
+    hits = _drop_manner_adverbs(found_en + find_cues(text_zh, "zh", table, options, alone))
     # a unit whose every act is conditional or hedged ("if it's clear I might overtake") states
     # that act as the driver's habit: its cues count in full
     habitual = not any(h.label in ACTIONS and h.weight > 0 and h.note in _PLAIN_NOTES for h in hits)
@@ -375,7 +389,8 @@ def style_score(text_en: str | None, text_zh: str | None = None, options: DemosS
     """Cautious against risky cues: -1 all cautious, +1 all risky, 0 none or balanced."""
     options = options or DemosSection()
     table = lexicon().style_table
-    hits = find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options)
+    alone = not text_en and bool(text_zh)
+    hits = find_cues(text_en, "en", table, options) + find_cues(text_zh, "zh", table, options, alone)
     hits = [h for h in hits if h.weight > 0]  # a negated cue ("don't cut in", 不往里切) is no evidence
     risky = round(sum(h.weight for h in hits if h.label == "risky"), 6)
     cautious = round(sum(h.weight for h in hits if h.label == "cautious"), 6)

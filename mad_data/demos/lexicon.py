@@ -23,6 +23,7 @@ ACTIONS = tuple(a.value for a in Action)
 UNMAPPED = "unmapped"
 LEXICON_FILE = "lexicon.toml"
 _LANGUAGES = ("en", "zh")
+_SCOPES = ("alone", "beside")
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,10 @@ class Cue:
     weight: float
     language: Literal["en", "zh"]
     priority: int = 1  # 0: negated/specific phrases, matched first; 1: phrases; 2: single words
+    #: "alone": the cue counts only in Chinese read alone (a Chinese-only unit), "beside": only in Chinese
+    #: read beside its English translation (the bilingual units, whose English reading is kept as
+    #: measured); "": always
+    scope: str = ""
 
 
 #: a lexicon table: each cue with its compiled pattern, in the file's order
@@ -57,10 +62,12 @@ class Lexicon:
 
 def _cues(rows: list, macros: dict[str, str]) -> tuple[Cue, ...]:
     cues = []
-    for label, language, pattern, weight, priority in rows:
+    for label, language, pattern, weight, priority, *scope in rows:
         for name, piece in macros.items():
             pattern = pattern.replace("{" + name + "}", piece)
-        cues.append(Cue(label, pattern, float(weight), language, priority))
+        if scope and scope[0] not in _SCOPES:
+            raise ValueError(f"cue {pattern!r}: scope {scope[0]!r}, expected one of {', '.join(_SCOPES)}")
+        cues.append(Cue(label, pattern, float(weight), language, priority, scope[0] if scope else ""))
     return tuple(cues)
 
 

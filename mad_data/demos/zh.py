@@ -48,11 +48,30 @@ def subject_clause(clause: str) -> str:
     return clause[last.end() :] if last else clause
 
 
-def modifier(text: str, start: int, end: int, label: str, clause: str, whole: str) -> str | None:
+#: after 让: the driver's own car, body or self, then what it is made to do (让方向盘自己回正 "let the wheel
+#: return by itself", 让车往右靠 "move the car right"): 让 is causative "let, make", not "give way"
+_CAUSATIVE = re.compile(r"^(?:自己|方向盘|车身|车头|车轮|转速|汽车|乘客|[^，,。；;]{0,3}空间|车(?=[往向贴靠保充更一]))")
+
+#: after 让 and a road user: a verb of perceiving (让对向的车看到自己 "let the oncoming car see me"): causative
+_PERCEIVE = re.compile(r"^(?:看到|看见|知道|注意到|意识到|明白|发现)")
+
+
+def causative(text: str, start: int, end: int) -> bool:
+    """Whether the 让 of the cue ``text[start:end]`` makes the driver's own car or self do something
+    (让车充满动力), rather than giving way to a road user."""
+    cue = text[start:end]
+    if "让" not in cue:
+        return False
+    return bool(_CAUSATIVE.match(text[start + cue.rindex("让") + 1 :]) or _PERCEIVE.match(text[end:]))
+
+
+def modifier(text: str, start: int, end: int, label: str, clause: str, whole: str, alone: bool = False) -> str | None:
     """Why a Chinese cue is not the driver's act (a note), or None: it names a thing, a lane whose
     state is given, or sits in a question. ``clause`` is the text from the clause's start to the
     cue, ``whole`` the clause around it."""
     after = text[end : end + 6]
+    if alone and causative(text, start, end):
+        return "causative, not a yield"
     if label in _LANE_LABELS and _STATE_AFTER.match(after):
         return "a place looked at"
     if _NOUN_AFTER.match(after):
@@ -61,6 +80,16 @@ def modifier(text: str, start: int, end: int, label: str, clause: str, whole: st
     if question.search(whole) and not question.search(clause):
         return "conditional"
     return None
+
+
+#: a cue that is an act of the feet or of the speed itself (给油, 补油, 踩刹车, 加速), never a manner of the wheel
+_PEDAL_ACT = re.compile(r"油|刹|加速|减速|降速|提速")
+
+
+def pedal_act(cue: str) -> bool:
+    """Whether a speed cue is what the feet do (回方向开始补油 "adds throttle as the wheel unwinds"): the
+    steering wheel named in its clause only says when; a manner word (较慢 of 回正较慢) describes the wheel."""
+    return bool(_PEDAL_ACT.search(cue))
 
 
 def confidence(value: float, habitual: bool, best_weight: float, own_score: float) -> float:
