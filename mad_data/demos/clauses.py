@@ -123,6 +123,23 @@ def _words_before(text: str, start: int, clause_start: int, count: int) -> list[
     return [w for w, s, _ in zh_words(text)[max(0, index - count) : index] if s >= clause_start]
 
 
+#: modals that open a predicate of their own
+_MODALS_ZH = frozenset(("能", "会", "可以", "要", "可能", "就"))
+#: adverbs that may stand between a negator and its modal (不太会让, 不一定会停)
+_ADVERBS_ZH = frozenset(("太", "怎么", "一定", "大", "都", "也", "再", "常", "经常", "轻易"))
+
+
+def _new_predicate(words: list[str], index: int) -> bool:
+    """Whether ``words[index]`` is a modal with a content word before it (限速 of 不限速能开到100): a
+    negator further back negates that word, not the cue after the modal."""
+    return (
+        words[index] in _MODALS_ZH
+        and index > 0
+        and words[index - 1] not in _NEGATORS_ZH_ALONE
+        and words[index - 1] not in _ADVERBS_ZH
+    )
+
+
 def negated(text: str, start: int, clause_start: int, language: str, cue_text: str, alone: bool = False) -> str | None:
     """The negation (or reason) that governs the cue at ``start``, or None. A cue that holds its
     own negation (``don't slow down``, 不减速) is not negated again."""
@@ -146,6 +163,8 @@ def negated(text: str, start: int, clause_start: int, language: str, cue_text: s
             return "negated"
         if word in "，,；;但然后再就":
             break
+        if alone and _new_predicate(words, index):
+            break  # 不限速能开到100: 不 negates 限速, 能 opens the predicate of the cue
     return "a reason" if any(w in _REASON_ZH for w in _words_before(text, start, clause_start, 12)) else None
 
 

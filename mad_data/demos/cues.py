@@ -30,6 +30,8 @@ from mad_data.demos.hits import Hit
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
 from mad_data.demos.zh import confidence as zh_confidence
+from mad_data.demos.zh import NO_ACT as ZH_NO_ACT
+from mad_data.demos.zh import consequent as zh_consequent
 from mad_data.demos.zh import modifier as zh_modifier
 from mad_data.demos.zh import pedal_act as zh_pedal_act
 from mad_data.demos.zh import subject_clause
@@ -130,7 +132,7 @@ def _described(
     )
     if not note:
         return None
-    if note.startswith("causative"):  # 让车往右靠 makes the car move: no yield at all
+    if note in ZH_NO_ACT:  # 让车往右靠 makes the car move, 跟超车类似 compares: no act at all
         return 0.0, note, 0.0
     return (options.conditional_weight if note == "conditional" else options.other_subject_weight), note, -1.0
 
@@ -190,7 +192,7 @@ def _modifier(
     if _question(text, start, clause, language):
         return options.conditional_weight, "conditional", -1.0
     factor, habit, notes = 1.0, 1.0, []
-    if _pattern("conditional", language).search(clause):
+    if _pattern("conditional", language).search(clause) or (alone and zh_consequent(text, start)):
         factor, notes = factor * options.conditional_weight, notes + ["conditional"]
     if _pattern("hedge", language).search(clause):
         factor, notes = factor * options.hedge_weight, notes + ["hedged"]
@@ -317,7 +319,7 @@ def map_action(
     cues = tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
     prior = lexicon().condition_priors.get(condition or "")
     added = 0.0
-    if prior and options.condition_prior and any(a in ACTIONS for a in scores):
+    if prior and options.condition_prior and any(a in ACTIONS for a in scores) and (not alone or _prior_fits(hits, prior)):
         added = options.condition_prior
         scores[prior] = scores.get(prior, 0.0) + options.condition_prior
         first.setdefault(prior, (2, 0))
@@ -335,6 +337,19 @@ def map_action(
     else:  # English, or both languages: ambiguous structures count for less (AMBIGUITY)
         confidence = round(confidence * _ambiguity(top, ranked, hits, habitual, added if top == prior else 0.0), 3)
     return ActionMapping(top, confidence, actions, cues)
+
+
+def _stated(hit: Hit) -> bool:
+    """Whether a cue is an act the driver states: not asked, not another's, not only under a condition."""
+    return hit.label in ACTIONS and hit.weight > 0 and set(hit.note.split(", ")) <= {"", "hedged", "conclusion"}
+
+
+def _prior_fits(hits: list[Hit], prior: str) -> bool:
+    """Chinese read alone: the condition's prior is added only where the driver states an act, and
+    never against a stated act when its own action is stated by none (绿灯会加油 is not outweighed by a
+    conditional 匀速 and the prior; a unit that only asks 有没有变道 maps by nothing)."""
+    stated = {h.label for h in hits if _stated(h)}
+    return prior in stated or (bool(stated) and stated <= {prior})
 
 
 def _combined(weights: list[float]) -> float:

@@ -65,6 +65,35 @@ def causative(text: str, start: int, end: int) -> bool:
     return bool(_CAUSATIVE.match(text[start + cue.rindex("让") + 1 :]) or _PERCEIVE.match(text[end:]))
 
 
+#: an indirect question before the cue (再决定如何匀速 "then decides how to keep a steady speed"): asked
+_HOW = re.compile(r"如何|怎样|怎么样")
+#: a cue compared with (今天跟超车类似 "today it was like overtaking"): between these, it is not done
+_COMPARED_BEFORE = re.compile(r"(?:跟|和|与|像)$")
+_COMPARED_AFTER = re.compile(r"^(?:类似|一样|差不多|相似|相同)")
+#: the occasion named (今天没有变道超车 "no lane change today"): an act said not to have happened that
+#: time is a report of the occasion, not a habit of not doing it
+_OCCASION = re.compile(r"今天|这次|本次|这回|这一次")
+#: notes of a Chinese cue that is no act at all: its weight is nothing
+NO_ACT = ("causative, not a yield", "compared with", "not done that time")
+
+
+#: a condition opening a sentence (如果前面有读秒的红绿灯，会加速): the clauses after it, up to the
+#: sentence's end, are its consequent
+_IF = frozenset(("如果", "如果说", "要是", "假如", "假设", "万一"))
+_SENTENCE_END = re.compile(r"[。！？；;!?\n]")
+
+
+def consequent(text: str, start: int) -> bool:
+    """Whether the cue at ``start`` is in the consequent of a 如果 clause of its sentence (the act
+    stated under the condition, not the habit in every case). Read as words: 要是 of 主要是 is no "if"."""
+    from mad_data.demos.clauses import zh_words  # clauses reads this module's rules: imported on use
+
+    sentence_start = 0
+    for match in _SENTENCE_END.finditer(text, 0, start):
+        sentence_start = match.end()
+    return any(word in _IF for word, s, _ in zh_words(text) if sentence_start <= s < start)
+
+
 def modifier(text: str, start: int, end: int, label: str, clause: str, whole: str, alone: bool = False) -> str | None:
     """Why a Chinese cue is not the driver's act (a note), or None: it names a thing, a lane whose
     state is given, or sits in a question. ``clause`` is the text from the clause's start to the
@@ -72,6 +101,12 @@ def modifier(text: str, start: int, end: int, label: str, clause: str, whole: st
     after = text[end : end + 6]
     if alone and causative(text, start, end):
         return "causative, not a yield"
+    if alone and _COMPARED_BEFORE.search(clause) and _COMPARED_AFTER.match(text[end:]):
+        return "compared with"
+    if alone and text[start] in "不没" and _OCCASION.search(clause):
+        return "not done that time"
+    if alone and _HOW.search(clause):
+        return "conditional"
     if label in _LANE_LABELS and _STATE_AFTER.match(after):
         return "a place looked at"
     if _NOUN_AFTER.match(after):
