@@ -16,7 +16,9 @@ too, so no split of the English units is held out any more.
 mapper was run on them, none of them a blind held-out unit or a near copy of one's text.
 Baseline before the Chinese reading was tuned on it (issue 22): zh 126 / 150 (84.0 %), of the
 zh units mapped at or above ``demos.min_confidence`` 37 / 45 (82.2 %); after: 139 / 150 (92.7 %), confident
-42 / 43 (97.7 %).
+42 / 43 (97.7 %). Then tuned by linguistic class on it and on the second reader's blind set (157 units, kept
+outside the repository), both now tuning sets: zh 147 / 150 (98.0 %), confident 44 / 44; blind 122 → 141 / 157
+(89.8 %), confident 90 / 103 → 97 / 98; the held-out figure is a third set's.
 """
 
 from __future__ import annotations

@@ -29,10 +29,11 @@ from mad_data.demos.clauses import attributive, negated, on_word_boundaries, sho
 from mad_data.demos.hits import Hit
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
 from mad_data.demos.options import DemosSection
-from mad_data.demos.zh import confidence as zh_confidence
 from mad_data.demos.zh import NO_ACT as ZH_NO_ACT
+from mad_data.demos.zh import confidence as zh_confidence
 from mad_data.demos.zh import consequent as zh_consequent
 from mad_data.demos.zh import modifier as zh_modifier
+from mad_data.demos.zh import negated_act as zh_negated_act
 from mad_data.demos.zh import pedal_act as zh_pedal_act
 from mad_data.demos.zh import subject_clause
 
@@ -319,7 +320,12 @@ def map_action(
     cues = tuple(f"{h.label}: {h.text}" + (f" ({h.note})" if h.note else "") for h in hits)
     prior = lexicon().condition_priors.get(condition or "")
     added = 0.0
-    if prior and options.condition_prior and any(a in ACTIONS for a in scores) and (not alone or _prior_fits(hits, prior)):
+    if (
+        prior
+        and options.condition_prior
+        and any(a in ACTIONS for a in scores)
+        and (not alone or _prior_fits(hits, prior))
+    ):
         added = options.condition_prior
         scores[prior] = scores.get(prior, 0.0) + options.condition_prior
         first.setdefault(prior, (2, 0))
@@ -333,7 +339,12 @@ def map_action(
     confidence = score / total * min(1.0, score)
     if not text_en and text_zh:  # a Chinese-only unit: structurally weak readings count for less (zh.py)
         own = weights.get(top, [0.0])
-        confidence = zh_confidence(round(confidence, 3), habitual, max(own), max(own) + SUPPORT * (sum(own) - max(own)))
+        negation = any(
+            h.label in ACTIONS and (h.note == "negated" or (h.label == top and zh_negated_act(h.text))) for h in hits
+        )
+        confidence = zh_confidence(
+            round(confidence, 3), habitual, max(own), max(own) + SUPPORT * (sum(own) - max(own)), negation
+        )
     else:  # English, or both languages: ambiguous structures count for less (AMBIGUITY)
         confidence = round(confidence * _ambiguity(top, ranked, hits, habitual, added if top == prior else 0.0), 3)
     return ActionMapping(top, confidence, actions, cues)

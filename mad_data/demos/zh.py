@@ -74,7 +74,11 @@ _COMPARED_AFTER = re.compile(r"^(?:类似|一样|差不多|相似|相同)")
 #: time is a report of the occasion, not a habit of not doing it
 _OCCASION = re.compile(r"今天|这次|本次|这回|这一次")
 #: notes of a Chinese cue that is no act at all: its weight is nothing
-NO_ACT = ("causative, not a yield", "compared with", "not done that time")
+NO_ACT = ("causative, not a yield", "compared with", "not done that time", "spoken about")
+#: after a cue: what it leads to or how risky it is (超车、并线很容易发生事故 "overtaking and merging easily
+#: cause accidents"): the cue is the topic of a judgement, not an act
+_COORDINATED = re.compile(r"[^，,。；;、\s]{1,4}、")  # the items before it in a list (超车、并线)
+_JUDGED_AFTER = re.compile(r"^[、，,]?(?:[^，,。；;]{0,4}?)(?:很|比较|非常|最)?(?:容易|会导致|导致|危险|有风险|风险)")
 
 
 #: a condition opening a sentence (如果前面有读秒的红绿灯，会加速): the clauses after it, up to the
@@ -105,6 +109,8 @@ def modifier(text: str, start: int, end: int, label: str, clause: str, whole: st
         return "compared with"
     if alone and text[start] in "不没" and _OCCASION.search(clause):
         return "not done that time"
+    if alone and _JUDGED_AFTER.match(text[end:]) and not _COORDINATED.sub("", clause).strip():
+        return "spoken about"
     if alone and _HOW.search(clause):
         return "conditional"
     if label in _LANE_LABELS and _STATE_AFTER.match(after):
@@ -127,7 +133,18 @@ def pedal_act(cue: str) -> bool:
     return bool(_PEDAL_ACT.search(cue))
 
 
-def confidence(value: float, habitual: bool, best_weight: float, own_score: float) -> float:
+#: the confidence factor where a negation takes part in the reading (see confidence)
+NEGATION_FACTOR = 0.7
+#: a cue that holds its own negation (没有减速, 不会让车, 尽量都不超车): what the driver does is inferred
+_NEGATED_ACT = re.compile(r"^(?:不|没|尽量(?:都)?不|避免|一点都?没|基本没|也没)")
+
+
+def negated_act(cue: str) -> bool:
+    """Whether a cue states an act by what is not done (没有减速 "no slowing down")."""
+    return bool(_NEGATED_ACT.match(cue))
+
+
+def confidence(value: float, habitual: bool, best_weight: float, own_score: float, negation: bool = False) -> float:
     """A Chinese-only unit's confidence, lowered where the mapping is structurally weak: every act
     conditional or hedged (a habit read from a condition), a best cue weaker than 0.6 (a single
     word such as 刹车 or 通过, as often the pedal or the place as the act), or cues that alone, without
@@ -138,4 +155,6 @@ def confidence(value: float, habitual: bool, best_weight: float, own_score: floa
         value *= 0.6
     if own_score < 0.5:
         value *= 0.7
+    if negation:
+        value *= NEGATION_FACTOR
     return round(value, 3)
