@@ -3,13 +3,17 @@
     python benchmarks/demos_accuracy.py [--xlsx ../shared/data/driving-thinking/driving-thinking.xlsx]
                                         [--labels tests/data/labelled_units.jsonl]
                                         [--zh-labels tests/data/labelled_units_zh.jsonl]
+                                        [--heldout-labels tests/data/labelled_units_zh_heldout.jsonl]
                                         [--transcripts ../shared/data/interview-transcripts]
                                         [--transcript-labels tests/data/labelled_transcript_units.jsonl]
                                         [--misses] [--cv]
 
 Prints right / total per split: ``dev`` (drivers read while the lexicon was written), ``test``
 (the first held-out drivers), ``fresh`` (the second held-out drivers), ``zh`` (Chinese-only
-units of the two Chinese sheets, ``--zh-labels``; ``--zh-labels ''`` leaves them out), ``transcripts`` (the three
+units of the two Chinese sheets, ``--zh-labels``; ``--zh-labels ''`` leaves them out), ``zh-heldout`` (the
+last 140 Chinese-only units of the sheet, ``--heldout-labels``: labelled from the text by a reader who
+never ran the mapper, before any rule of the Chinese reading that followed, and never tuned on —
+123 / 140 before those rules, 130 / 140 after; read its misses and it stops being held out), ``transcripts`` (the three
 real interview transcripts, where the folder is there), and ``all``; ``--misses`` also lists every unit the mapping gets wrong with the hand label and the mapped action; ``--cv``
 also prints the leave-one-driver-out estimate over the spreadsheet's labelled units (dev + test +
 fresh), the weights chosen on the other drivers in each fold (``mad_data.demos.crossval``).
@@ -31,6 +35,7 @@ def main() -> None:
     parser.add_argument("--xlsx", type=Path, default=ROOT.parent / "shared/data/driving-thinking/driving-thinking.xlsx")
     parser.add_argument("--labels", type=Path, default=ROOT / "tests/data/labelled_units.jsonl")
     parser.add_argument("--zh-labels", default=str(ROOT / "tests/data/labelled_units_zh.jsonl"))
+    parser.add_argument("--heldout-labels", default=str(ROOT / "tests/data/labelled_units_zh_heldout.jsonl"))
     parser.add_argument("--transcripts", type=Path, default=ROOT.parent / "shared/data/interview-transcripts")
     parser.add_argument("--transcript-labels", type=Path, default=ROOT / "tests/data/labelled_transcript_units.jsonl")
     parser.add_argument("--misses", action="store_true")
@@ -43,6 +48,7 @@ def main() -> None:
         transcripts=folder,
         transcript_labels=args.transcript_labels,
         zh_labels=args.zh_labels or None,
+        heldout_labels=args.heldout_labels or None,
     )
     for split, (right, total) in result.figures().items():
         print(f"{split:11} {right:4d} / {total:<4d} {100 * right / total:5.1f} %")

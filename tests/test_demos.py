@@ -531,9 +531,9 @@ def test_real_spreadsheet_demonstrations(tmp_path):
     cautious = selection.demonstrations["cautious"]
     assert [(d.driver_id, d.provenance.cell) for d in cautious] == [
         ("D09", "O11"),
-        ("D08", "C10"),
         ("D08", "E10"),
         ("D08", "G10"),
+        ("D08", "O10"),  # C10 went: its "it generally means coming to a stop" names no one who stops
     ]
     assert selection.shortfall == {}
     assert risky[0].situation == "The agent car is about to enter the main road, and there is a vehicle."

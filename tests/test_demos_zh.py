@@ -79,6 +79,26 @@ def test_the_zh_labels_are_real_and_apart():
     assert not others & {r["unit_id"] for r in rows}
 
 
+HELDOUT = LABELLED_ZH.with_name("labelled_units_zh_heldout.jsonl")
+
+
+def test_the_held_out_chinese_units_are_apart_and_meet_the_targets():
+    """The sheet's last 140 Chinese-only units, labelled from the text by a reader who never ran the
+    mapper and measured before the rules of the Chinese reading that followed (123 / 140, 87.9 %;
+    confident 51 / 55) and after: never tuned on."""
+    rows = [json.loads(line) for line in HELDOUT.read_text(encoding="utf-8").splitlines()]
+    assert len(rows) == len({r["unit_id"] for r in rows}) == 140 and {r["split"] for r in rows} == {"zh-heldout"}
+    tuned = {
+        json.loads(line)["unit_id"] for path in (LABELLED, LABELLED_ZH) for line in path.read_text("utf-8").splitlines()
+    }
+    assert not tuned & {r["unit_id"] for r in rows}
+    result = measure(shared("driving-thinking", "driving-thinking.xlsx"), LABELLED, heldout_labels=HELDOUT)
+    right, total = result.figures()["zh-heldout"]
+    assert (right, total) == (130, 140) and right / total >= 0.90
+    right, total = result.confident_by_split["zh-heldout"]
+    assert right / total >= 0.95, f"confident held out: {right}/{total}"
+
+
 def test_zh_accuracy_does_not_drop():
     figures = measure(shared("driving-thinking", "driving-thinking.xlsx"), LABELLED, zh_labels=LABELLED_ZH).figures()
     right, total = figures["zh"]

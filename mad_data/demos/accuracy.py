@@ -118,11 +118,13 @@ def measure(
     transcripts: str | Path | None = None,
     transcript_labels: str | Path | None = None,
     zh_labels: str | Path | None = None,
+    heldout_labels: str | Path | None = None,
 ) -> Accuracy:
     """The hand labels' agreement per split and overall (``all``): the spreadsheet's units
-    (``labels``, and ``zh_labels``: the Chinese-only units of split ``zh``) and, given a folder of
-    transcripts and their labels, the ``transcripts`` split."""
-    more = (zh_labels,) if zh_labels is not None else ()
+    (``labels``, and ``zh_labels``: the Chinese-only units of split ``zh``; ``heldout_labels``: the
+    Chinese-only units of split ``zh-heldout``, never tuned on) and, given a folder of transcripts
+    and their labels, the ``transcripts`` split."""
+    more = tuple(path for path in (zh_labels, heldout_labels) if path is not None)
     result = _score(spreadsheet_labelled(xlsx, labels, *more), options, Accuracy())
     if transcripts is not None and transcript_labels is not None:
         _score(labelled(transcript_units(transcripts), transcript_labels, "line"), options, result)

@@ -6,8 +6,8 @@ the mixed model on the per-minute means with the intraclass correlation of runs.
 from __future__ import annotations
 
 from mad_data.report.document import Column, Formats, Paragraph, Section, Table, format_value
-from mad_data.report.evaluation_contrasts import contrast_blocks, style_check_block
 from mad_data.report.estimands import RUN_MEANS
+from mad_data.report.evaluation_contrasts import contrast_blocks, style_check_block
 
 METRIC_UNITS = {
     "speed": "m/s",
