@@ -15,6 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats as scipy_stats
 
+from mad_data.permutation import (
+    DEFAULT_SEED,
+    PERMUTATION_MAX_N,
+    PERMUTATIONS,
+    kruskal_permutation,
+    rank_sum_permutation,
+)
+
 # -- multiple comparisons ----------------------------------------------------------------------
 
 
@@ -247,61 +255,117 @@ def outlier_test(
 
 @dataclass(frozen=True)
 class MannWhitney:
-    """A two-sided Mann–Whitney U test: U of the first sample, p, the method scipy used and the
-    smallest p this design (sample sizes, method) can reach at all."""
+    """A two-sided Mann–Whitney U test: U of the first sample, p, the method used and the
+    smallest p this test (sample sizes, method and, with ties, the pooled values) can reach."""
 
     u: float | None
     p_value: float | None
-    method: str | None  # "exact" or "asymptotic"
+    method: str | None  # "exact", "exact-permutation", "permutation (N, seed S)" or "asymptotic"
     p_min: float | None
+    permutations: int | None = None  # assignments counted: all C(n_a + n_b, n_a), or N random ones
 
 
-def mann_whitney_min_p(n_a: int, n_b: int, method: str) -> float | None:
-    """The smallest two-sided p of a Mann–Whitney test of ``n_a`` against ``n_b`` values: exact,
-    2 / C(n_a + n_b, n_a) (the two complete separations); asymptotic, the normal approximation's p
-    at a complete separation (no ties)."""
+def mann_whitney_min_p(n_a: int, n_b: int, method: str, pooled=None) -> float | None:
+    """The smallest two-sided p of a Mann–Whitney test of ``n_a`` against ``n_b`` values: exact
+    (no ties), 2 / C(n_a + n_b, n_a) (the two complete separations); asymptotic, the normal
+    approximation's p at the more extreme complete separation of ``pooled`` (its ties in the
+    variance; without ``pooled``, of distinct values). The permutation tests' floors come with
+    their p (:mod:`mad_data.permutation`)."""
     if n_a == 0 or n_b == 0:
         return None
     if method == "exact":
         return min(1.0, 2.0 / math.comb(n_a + n_b, n_a))
-    low, high = np.arange(n_a, dtype=np.float64), np.arange(n_a, n_a + n_b, dtype=np.float64)
-    return float(scipy_stats.mannwhitneyu(low, high, alternative="two-sided", method="asymptotic").pvalue)
+    values = np.sort(np.asarray(pooled, dtype=np.float64)) if pooled is not None else np.arange(n_a + n_b, dtype=float)
+    if values[0] == values[-1]:
+        return 1.0
+    low = scipy_stats.mannwhitneyu(values[:n_a], values[n_a:], alternative="two-sided", method="asymptotic").pvalue
+    high = scipy_stats.mannwhitneyu(values[n_b:], values[:n_b], alternative="two-sided", method="asymptotic").pvalue
+    return float(min(low, high))
 
 
-def mann_whitney(x, y, exact_max_n: int = 100) -> MannWhitney:
-    """Two-sided Mann–Whitney U of ``x`` against ``y``: ``method="exact"`` where scipy's exact
-    distribution holds (no ties) and the samples together have at most ``exact_max_n`` values,
-    ``"asymptotic"`` (tie-corrected normal approximation) otherwise."""
+def mann_whitney(
+    x, y, exact_max_n: int = PERMUTATION_MAX_N, seed: int = DEFAULT_SEED, permutations: int = PERMUTATIONS
+) -> MannWhitney:
+    """Two-sided Mann–Whitney U of ``x`` against ``y``. Up to ``exact_max_n`` pooled values:
+    without ties scipy's exact distribution (``"exact"``); with ties the permutation distribution
+    of the mid-rank sum, enumerated when C(n_a + n_b, n_a) ≤
+    :data:`mad_data.permutation.SPLIT_LIMIT`
+    (``"exact-permutation"``), else ``permutations`` seeded random assignments
+    (``"permutation (N, seed S)"``). Beyond ``exact_max_n``: the tie-corrected normal
+    approximation (``"asymptotic"``)."""
     x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
     if x.size == 0 or y.size == 0:
         return MannWhitney(None, None, None, None)
     pooled = np.concatenate([x, y])
+    u = float(scipy_stats.rankdata(pooled)[: x.size].sum() - x.size * (x.size + 1) / 2)
     ties = np.unique(pooled).size < pooled.size
-    method = "exact" if not ties and pooled.size <= exact_max_n else "asymptotic"
-    p_min = mann_whitney_min_p(x.size, y.size, method)
+    if pooled.size <= exact_max_n and ties:
+        test = rank_sum_permutation(x, y, seed=seed, permutations=permutations)
+        return MannWhitney(u, test.p_value, test.method, test.p_min, test.permutations)
+    method = "exact" if pooled.size <= exact_max_n else "asymptotic"
+    p_min = mann_whitney_min_p(x.size, y.size, method, pooled)
     if np.unique(pooled).size == 1:
-        return MannWhitney(float(x.size * y.size / 2), 1.0, method, p_min)
+        return MannWhitney(u, 1.0, method, p_min)
     result = scipy_stats.mannwhitneyu(x, y, alternative="two-sided", method=method)
-    return MannWhitney(float(result.statistic), float(result.pvalue), method, p_min)
+    count = math.comb(pooled.size, x.size) if method == "exact" else None
+    return MannWhitney(float(result.statistic), float(result.pvalue), method, p_min, count)
 
 
-def kruskal_min_p(sizes: list[int]) -> float | None:
+def kruskal_min_p(sizes: list[int], pooled=None) -> float | None:
     """The smallest p of Kruskal–Wallis (χ² approximation, as scipy computes it) for groups of
-    these sizes: the largest H over the complete separations (every order of the groups)."""
+    these sizes: the largest H over the complete separations (every order of the groups) of the
+    sorted ``pooled`` values (mid-ranks and scipy's tie correction; default: distinct values)."""
     sizes = [n for n in sizes if n > 0]
     if len(sizes) < 2:
         return None
     total = sum(sizes)
+    values = np.sort(np.asarray(pooled, dtype=np.float64)) if pooled is not None else np.arange(total, dtype=float)
+    if values[0] == values[-1]:
+        return 1.0
+    ranks = scipy_stats.rankdata(values)
+    cumulative = np.concatenate([[0.0], np.cumsum(ranks)])
+    _, ties = np.unique(values, return_counts=True)
+    correction = 1.0 - float((ties**3 - ties).sum()) / (total**3 - total)
     best = 0.0
     orders = set(itertools.permutations(sizes)) if len(sizes) <= 8 else {tuple(sorted(sizes))}
     for order in orders:
         start, sum_sq = 0, 0.0
-        for n in order:  # ranks start+1 … start+n
-            rank_sum = n * (2 * start + n + 1) / 2
+        for n in order:  # the sorted values start … start + n − 1
+            rank_sum = cumulative[start + n] - cumulative[start]
             sum_sq += rank_sum * rank_sum / n
             start += n
-        best = max(best, 12.0 / (total * (total + 1)) * sum_sq - 3 * (total + 1))
+        best = max(best, (12.0 / (total * (total + 1)) * sum_sq - 3 * (total + 1)) / correction)
     return float(scipy_stats.chi2.sf(best, len(sizes) - 1))
+
+
+@dataclass(frozen=True)
+class KruskalWallis:
+    """Kruskal–Wallis H across groups: p by the method used (see :func:`kruskal_wallis_test`),
+    the χ² approximation's p beside it for reference, and the smallest p of the method used."""
+
+    statistic: float
+    p_value: float
+    method: str  # "exact-permutation", "permutation (N, seed S)" or "asymptotic" (χ²)
+    p_min: float | None
+    p_chi2: float
+    permutations: int | None = None
+
+
+def kruskal_wallis_test(
+    groups, max_n: int = PERMUTATION_MAX_N, seed: int = DEFAULT_SEED, permutations: int = PERMUTATIONS
+) -> KruskalWallis:
+    """Kruskal–Wallis over ``groups`` (at least two, values not all equal). Up to ``max_n`` pooled
+    values the permutation p of H (:func:`mad_data.permutation.kruskal_permutation`: enumerated
+    when the assignments are at most :data:`mad_data.permutation.SPLIT_LIMIT`, else ``permutations`` seeded random
+    ones); beyond, the χ² approximation with its smallest p (:func:`kruskal_min_p`)."""
+    groups = [np.asarray(g, dtype=np.float64) for g in groups]
+    result = scipy_stats.kruskal(*groups)
+    statistic, p_chi2 = float(result.statistic), float(result.pvalue)
+    pooled = np.concatenate(groups)
+    if pooled.size <= max_n:
+        test = kruskal_permutation(groups, seed=seed, permutations=permutations)
+        return KruskalWallis(statistic, test.p_value, test.method, test.p_min, p_chi2, test.permutations)
+    return KruskalWallis(statistic, p_chi2, "asymptotic", kruskal_min_p([g.size for g in groups], pooled), p_chi2)
 
 
 def holm_min_p(p_min: float | None, m: int) -> float | None:

@@ -63,9 +63,19 @@ def assert_pairwise_is_scipy_on_run_means(metrics: dict) -> int:
             values[side] = [r[PER_RUN[row["metric"]]] for r in runs]
         x, y = values["a"], values["b"]
         ties = len(set(x + y)) < len(x + y)
-        expected = stats.mannwhitneyu(x, y, alternative="two-sided", method="asymptotic" if ties else "exact")
-        assert row["test_method"] == ("asymptotic" if ties else "exact")
-        assert row["p_value"] == pytest.approx(float(expected.pvalue), abs=1e-12)
+        expected = stats.mannwhitneyu(x, y, alternative="two-sided", method="exact" if not ties else "asymptotic")
+        if ties:  # issue 23: with ties the exact permutation distribution, not the normal approximation
+            oracle = stats.permutation_test(
+                (x, y),
+                lambda a, b: stats.rankdata(np.concatenate([a, b]))[: len(a)].sum(),
+                permutation_type="independent",
+                n_resamples=np.inf,
+            )
+            assert row["test_method"] == "exact-permutation"
+            assert row["p_value"] == pytest.approx(float(oracle.pvalue), abs=1e-12)
+        else:
+            assert row["test_method"] == "exact"
+            assert row["p_value"] == pytest.approx(float(expected.pvalue), abs=1e-12)
         assert row["u_statistic"] == pytest.approx(float(expected.statistic), abs=1e-12)
         checked += 1
     return checked
@@ -106,9 +116,12 @@ def test_default_pairwise_on_hand_framework_runs_is_scipy_on_per_run_means(tmp_p
 def test_mann_whitney_method_and_the_smallest_reachable_p():
     exact = mann_whitney([1.0, 2.0, 3.0], [4.0, 5.0, 6.5])
     assert (exact.method, exact.p_value, exact.p_min) == ("exact", pytest.approx(0.1), pytest.approx(0.1))
+    # with ties: the exact permutation p of the mid-rank sum (issue 23; was the asymptotic 0.164,
+    # below what any split of these values can give): 1 and two of the three 2s is the most
+    # extreme split, 3 of the 20, two-sided 0.3, and it is also the floor
     tied = mann_whitney([1.0, 2.0, 2.0], [2.0, 5.0, 6.0])
-    expected = stats.mannwhitneyu([1.0, 2.0, 2.0], [2.0, 5.0, 6.0], alternative="two-sided", method="asymptotic")
-    assert tied.method == "asymptotic" and tied.p_value == pytest.approx(expected.pvalue, abs=1e-12)
+    assert tied.method == "exact-permutation" and tied.permutations == 20
+    assert tied.p_value == pytest.approx(0.3, abs=1e-12) and tied.p_min == pytest.approx(0.3, abs=1e-12)
     for n_a, n_b in ((2, 2), (3, 3), (3, 5), (6, 7)):
         low, high = np.arange(n_a), np.arange(n_a, n_a + n_b)
         separated = stats.mannwhitneyu(low, high, alternative="two-sided", method="exact").pvalue

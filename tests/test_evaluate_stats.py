@@ -54,7 +54,18 @@ def test_kruskal_and_pairwise_match_scipy_with_holm():
     kw = {r["metric"]: r for r in kruskal_wallis(frame, list(data))}
     expected = stats.kruskal(*data.values())
     assert kw["speed"]["statistic"] == pytest.approx(expected.statistic, abs=1e-12)
-    assert kw["speed"]["p_value"] == pytest.approx(expected.pvalue, abs=1e-12)
+    # 12 values: the chi-square p stays beside the exact permutation p of H (issue 23: at this n
+    # the chi-square approximation is not the p; was p_value 0.00786, now 6 / 27,720)
+    assert kw["speed"]["p_chi2"] == pytest.approx(expected.pvalue, abs=1e-12)
+    exact = stats.permutation_test(
+        list(data.values()),
+        lambda *g: stats.kruskal(*g).statistic,
+        permutation_type="independent",
+        alternative="greater",
+        n_resamples=np.inf,
+    )
+    assert kw["speed"]["test_method"] == "exact-permutation" and kw["speed"]["permutations"] == 27720
+    assert kw["speed"]["p_value"] == pytest.approx(exact.pvalue, abs=1e-12) == 6 / 27720
     assert kw["speed"]["n"] == {"DC": 4, "DN": 5, "DR": 3}
     rows = [r for r in pairwise(frame, list(data), 0.05) if r["metric"] == "speed"]
     assert [(r["a"], r["b"]) for r in rows] == [("DC", "DN"), ("DC", "DR"), ("DN", "DR")]
@@ -111,6 +122,16 @@ def conditions(speed: dict[str, float], throttle: dict[str, float]) -> list[dict
     ]
 
 
+def exact_rank_sum_p(x, y) -> float:
+    """scipy's exact two-sided permutation p of the mid-rank sum of x (the Mann–Whitney oracle with ties)."""
+    return stats.permutation_test(
+        (x, y),
+        lambda a, b: stats.rankdata(np.concatenate([a, b]))[: len(a)].sum(),
+        permutation_type="independent",
+        n_resamples=np.inf,
+    ).pvalue
+
+
 def test_style_check_mirrors_the_human_rule():
     frame = minutes(
         {
@@ -125,9 +146,8 @@ def test_style_check_mirrors_the_human_rule():
     checks = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection())}
     assert checks["DN"]["measured"] == "baseline" and checks["DN"]["agrees"] is None
     dr = checks["DR"]
-    p = stats.mannwhitneyu(
-        [6.0, 6.1, 5.9, 6.2, 6.0, 5.8], [5.0, 5.1, 4.9, 5.0, 5.2, 4.8], alternative="two-sided"
-    ).pvalue
+    # tied values: the exact permutation p (issue 23; was scipy's asymptotic 0.00492, now 2 / 924)
+    p = exact_rank_sum_p([6.0, 6.1, 5.9, 6.2, 6.0, 5.8], [5.0, 5.1, 4.9, 5.0, 5.2, 4.8])
     assert (dr["measured"], dr["agrees"], dr["baseline"]) == ("risky", True, "DN")
     assert dr["speed_dev_pct"] == pytest.approx(20.0) and dr["throttle_dev_pct"] == pytest.approx(20.0)
     assert dr["speed_p"] == pytest.approx(p, abs=1e-12)
@@ -137,7 +157,7 @@ def test_style_check_mirrors_the_human_rule():
     assert dc["reason"].endswith(": not significant")
     mr = checks["MR"]  # multi-alignment has no MN: DN is its baseline; faster but with less throttle
     assert (mr["baseline"], mr["measured"], mr["agrees"]) == ("DN", "not-distinguishable", False)
-    tp = stats.mannwhitneyu([16.0] * 6, [20.0] * 6, alternative="two-sided").pvalue
+    tp = exact_rank_sum_p([16.0] * 6, [20.0] * 6)  # was the asymptotic 0.00126; now 2 / 924
     assert mr["throttle_p"] == pytest.approx(tp, abs=1e-12)
     assert mr["reason"].endswith(f"throttle -20.00 % vs DN (Mann–Whitney p = {tp:.3g} < 0.05), not above the baseline")
     ignore = {r["condition"]: r for r in style_check(frame, pooled, EvaluateSection(throttle_rule="ignore"))}

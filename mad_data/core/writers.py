@@ -8,6 +8,10 @@ from pathlib import Path
 
 #: fixed decimals for floats in CSV outputs
 CSV_FLOAT_FORMAT = "%.6f"
+#: p-values in CSV keep six significant digits (4.7e-08), never six decimals (0.000000 would read
+#: as an impossible p of zero); a column is a p-value by its name: p, p_*, *_p, *_p_*
+CSV_P_FORMAT = "%.6g"
+P_COLUMN = re.compile(r"(?:^|_)p(?:_|$)")
 
 #: a text cell starting with one of these is taken for a formula by spreadsheets (OWASP's CSV
 #: injection rule: ``=``, ``+``, ``-``, ``@``, tab, carriage return)
@@ -38,11 +42,15 @@ def csv_rows_text(rows) -> str:
 
 
 def csv_safe_frame(frame):
-    """``frame`` with its text cells escaped as :func:`csv_text_cell` does; the frame itself when
-    no cell needs it (numeric columns are never touched: a negative number is not a formula)."""
+    """``frame`` with its text cells escaped as :func:`csv_text_cell` does and its float p-value
+    columns (:data:`P_COLUMN`) written as :data:`CSV_P_FORMAT`; the frame itself when no cell
+    needs it (other numeric columns are never touched: a negative number is not a formula)."""
     changed = {}
     for column in frame.columns:
         series = frame[column]
+        if series.dtype.kind == "f" and P_COLUMN.search(str(column)):
+            changed[column] = series.map(lambda v: "" if v != v else CSV_P_FORMAT % v).astype(object)
+            continue
         if series.dtype.kind not in "OSU" and str(series.dtype) != "string":
             continue
         escaped = series.map(csv_text_cell)

@@ -2,10 +2,14 @@
 (:mod:`mad_data.evaluate.units`: one value per run by default; per-minute means as an option
 that treats minutes as independent).
 
-- Kruskal–Wallis across the conditions, per metric, with the smallest p the group sizes allow;
-- pairwise two-sided Mann–Whitney U for every pair of conditions (``method="exact"`` where there
-  are no ties, the test's method named), Holm-adjusted over the pairs of a metric, with Cliff's
-  delta as the effect size and the smallest p (raw and after Holm) the design can reach;
+- Kruskal–Wallis across the conditions, per metric: at small n (≤ 100 values) a permutation p of H
+  (exact enumeration, or seeded Monte Carlo with the number of permutations stated), the χ² p
+  beside it, and the smallest p of the method used;
+- pairwise two-sided Mann–Whitney U for every pair of conditions (exact without ties; with ties
+  the exact permutation distribution of the mid-rank sum, or seeded Monte Carlo beyond
+  :data:`~mad_data.permutation.SPLIT_LIMIT` assignments; the method named), Holm-adjusted over
+  the pairs of a metric, with Cliff's delta as the effect size and the smallest p (raw and after
+  Holm) the test used can reach;
 - per method, the cautious-vs-risky separation (R − C) with a percentile bootstrap interval that
   resamples the unit within each condition (runs: a cluster bootstrap), seeded
   ``[bootstrap_seed, method, metric]`` so each interval is reproducible on its own;
@@ -21,12 +25,12 @@ import itertools
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from mad_data.evaluate.conditions import METHODS, condition_order, method_of, style_of
 from mad_data.evaluate.mixed import mixed_models
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS, Units, units_of
+from mad_data.permutation import DEFAULT_SEED
 from mad_data.stats import (
     cliffs_delta,
     cluster_bootstrap_means,
@@ -34,12 +38,16 @@ from mad_data.stats import (
     holm,
     holm_min_p,
     kruskal_min_p,
+    kruskal_wallis_test,
     mann_whitney,
     percentile_interval,
 )
 
 
-def kruskal_wallis(units: Units, codes: list[str]) -> list[dict]:
+def kruskal_wallis(units: Units, codes: list[str], seed: int = DEFAULT_SEED) -> list[dict]:
+    """Per metric, Kruskal–Wallis across the conditions with values: a permutation p up to
+    :data:`~mad_data.permutation.PERMUTATION_MAX_N` values (exact or seeded Monte Carlo, the
+    method named), the χ² p beside it, and the smallest p of the method used."""
     out = []
     for metric in units.test_metrics:
         groups = {c: units.values(c, metric) for c in codes}
@@ -50,6 +58,9 @@ def kruskal_wallis(units: Units, codes: list[str]) -> list[dict]:
             "n": {c: int(v.size) for c, v in groups.items()},
             "statistic": None,
             "p_value": None,
+            "test_method": None,
+            "permutations": None,
+            "p_chi2": None,
             "p_min": kruskal_min_p([v.size for v in usable.values()]),
             "note": None,
         }
@@ -58,17 +69,31 @@ def kruskal_wallis(units: Units, codes: list[str]) -> list[dict]:
         elif np.unique(np.concatenate(list(usable.values()))).size == 1:
             record["note"] = "all values are identical"
         else:
-            result = stats.kruskal(*usable.values())
-            record["statistic"], record["p_value"] = float(result.statistic), float(result.pvalue)
+            test = kruskal_wallis_test(list(usable.values()), seed=seed)
+            record.update(
+                statistic=test.statistic,
+                p_value=test.p_value,
+                test_method=test.method,
+                permutations=test.permutations,
+                p_chi2=test.p_chi2,
+                p_min=test.p_min,
+            )
         out.append(record)
     return out
 
 
-def _reach_note(unit: str, n_a: int, n_b: int, p_min, p_holm_min, m: int, alpha: float) -> str | None:
+def _reach_note(
+    unit: str, n_a: int, n_b: int, p_min, p_holm_min, m: int, alpha: float, method: str | None = None
+) -> str | None:
     if p_min is None:
         return None
+    test = ""  # exact and asymptotic: the floor depends on the sizes (and ties) alone, as before
+    if method == "exact-permutation":
+        test = " and these tied values (exact permutation test)"
+    elif method is not None and method.startswith("permutation"):
+        test = f" (Monte Carlo {method})"
     if p_min >= alpha:
-        return f"with {n_a} and {n_b} {unit}s no p below {p_min:.3g} is possible: cannot reach alpha = {alpha:g}"
+        return f"with {n_a} and {n_b} {unit}s{test} no p below {p_min:.3g} is possible: cannot reach alpha = {alpha:g}"
     if p_holm_min >= alpha:
         return (
             f"after Holm over {m} pairs no adjusted p below {p_holm_min:.3g} is possible: cannot reach "
@@ -77,13 +102,13 @@ def _reach_note(unit: str, n_a: int, n_b: int, p_min, p_holm_min, m: int, alpha:
     return None
 
 
-def pairwise(units: Units, codes: list[str], alpha: float) -> list[dict]:
+def pairwise(units: Units, codes: list[str], alpha: float, seed: int = DEFAULT_SEED) -> list[dict]:
     out = []
     for metric in units.test_metrics:
         rows = []
         for a, b in itertools.combinations(codes, 2):
             x, y = units.values(a, metric), units.values(b, metric)
-            test = mann_whitney(x, y)
+            test = mann_whitney(x, y, seed=seed)
             rows.append(
                 {
                     "metric": metric,
@@ -97,6 +122,7 @@ def pairwise(units: Units, codes: list[str], alpha: float) -> list[dict]:
                     "u_statistic": test.u,
                     "p_value": test.p_value,
                     "test_method": test.method,
+                    "permutations": test.permutations,
                     "p_min": test.p_min,
                     "cliffs_delta": cliffs_delta(test.u, x.size, y.size) if test.u is not None else None,
                 }
@@ -107,7 +133,9 @@ def pairwise(units: Units, codes: list[str], alpha: float) -> list[dict]:
             row["p_holm_min"] = holm_min_p(row["p_min"], m) if adjusted is not None else None
             row["significant"] = None if adjusted is None else bool(adjusted < alpha)
             row["reachable"] = None if row["p_holm_min"] is None else bool(row["p_holm_min"] < alpha)
-            row["note"] = _reach_note(units.unit, row["n_a"], row["n_b"], row["p_min"], row["p_holm_min"], m, alpha)
+            row["note"] = _reach_note(
+                units.unit, row["n_a"], row["n_b"], row["p_min"], row["p_holm_min"], m, alpha, row["test_method"]
+            )
         out.extend(rows)
     return out
 
@@ -316,8 +344,8 @@ def compare(runs: list[dict], minutes: pd.DataFrame, conditions: list[dict], opt
         "unit": units.unit,
         "unit_note": units.label,
         "metrics": units.test_metrics,
-        "kruskal_wallis": kruskal_wallis(units, codes),
-        "pairwise": pairwise(units, codes, options.alpha),
+        "kruskal_wallis": kruskal_wallis(units, codes, seed=options.bootstrap_seed),
+        "pairwise": pairwise(units, codes, options.alpha, seed=options.bootstrap_seed),
         "separation": separation(units, codes, options),
         "style_check": style_check(units, conditions, options),
         "mixed_model": mixed_models(minutes, codes, options),

@@ -188,15 +188,29 @@ class ConditionMetrics(_Record):
 
 
 Unit = Literal["run", "minute"]
+#: the rank tests' methods (mad_data.stats.mann_whitney, kruskal_wallis_test)
+TEST_METHOD_PATTERN = r"^(exact|exact-permutation|asymptotic|permutation \(\d+, seed \d+\))$"
 
 
 class KruskalWallis(_Record):
     metric: str
     unit: Unit = Field(description="run: one value per run; minute: minutes treated as independent")
     n: dict[str, int] = Field(description="values per condition (runs, or per-minute means)")
-    statistic: float | None
-    p_value: float | None
-    p_min: float | None = Field(description="the smallest p these group sizes can give (complete separation)")
+    statistic: float | None = Field(description="H, tie-corrected as scipy.stats.kruskal")
+    p_value: float | None = Field(description="p of H by test_method")
+    test_method: str | None = Field(
+        default=None,
+        pattern=TEST_METHOD_PATTERN,
+        description="exact-permutation: every assignment of the pooled values to the groups enumerated (at most "
+        "200,000); permutation (N, seed S): N seeded random assignments, p = (count + 1) / (N + 1); "
+        "asymptotic: the chi-square approximation (more than 100 values)",
+    )
+    permutations: int | None = Field(default=None, description="assignments counted (all, or the random ones)")
+    p_chi2: float | None = Field(default=None, description="the chi-square approximation's p, for reference")
+    p_min: float | None = Field(
+        description="the smallest p test_method can give these values: exact, the largest H's share of the "
+        "assignments; Monte Carlo, 1 / (N + 1); asymptotic, chi-square at the best complete separation"
+    )
     note: str | None
 
 
@@ -211,10 +225,18 @@ class PairwiseTest(_Record):
     median_b: float | None
     u_statistic: float | None = Field(description="Mann–Whitney U of a")
     p_value: float | None = Field(description="two-sided")
-    test_method: Literal["exact", "asymptotic"] | None = Field(
-        description="scipy's method: exact without ties, asymptotic (tie-corrected) otherwise"
+    test_method: str | None = Field(
+        pattern=TEST_METHOD_PATTERN,
+        description="exact: scipy's exact distribution (no ties); exact-permutation: ties, every one of the "
+        "C(n_a + n_b, n_a) ≤ 200,000 splits of the pooled values enumerated (mid-ranks); permutation (N, seed S): "
+        "ties and more splits, N seeded random ones; asymptotic: tie-corrected normal (more than 100 values)",
     )
-    p_min: float | None = Field(description="the smallest p this design can reach; exact: 2 / C(n_a + n_b, n_a)")
+    permutations: int | None = Field(default=None, description="splits counted (all, or the random ones)")
+    p_min: float | None = Field(
+        description="the smallest p test_method can give these values: exact, 2 / C(n_a + n_b, n_a); "
+        "exact-permutation, the smallest over every split of the pooled values (ties raise it); Monte Carlo, "
+        "2 / (N + 1); asymptotic, the normal p at the extreme split"
+    )
     p_holm: float | None = Field(description="Holm-adjusted over the pairs of this metric")
     p_holm_min: float | None = Field(description="the smallest Holm-adjusted p reachable: m × p_min")
     cliffs_delta: float | None = Field(description="P(a > b) − P(a < b) = 2U/(n_a n_b) − 1")

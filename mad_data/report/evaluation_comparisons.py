@@ -50,19 +50,24 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
     section.add(
         Table(
             "evaluation_kruskal_wallis",
-            f"Kruskal–Wallis test across the conditions on {_unit_words(unit)}, with the smallest p the "
-            "group sizes allow (complete separation).",
+            f"Kruskal–Wallis test across the conditions on {_unit_words(unit)}: p by the method named (up to 100 "
+            "values a permutation test of H over the pooled values, ties included: exact-permutation enumerates "
+            "every assignment to the groups, permutation (N, seed S) draws N seeded ones, p = (count + 1) / "
+            "(N + 1); beyond, asymptotic: chi-square), the chi-square p beside it for reference, and the smallest "
+            "p the method can give these values.",
             [
                 Column("metric", "metric", "text"),
                 Column("unit", "unit of analysis", "text"),
                 Column("n", "n", "int"),
                 Column("statistic", "H", "stat"),
+                Column("test_method", "method", "text"),
                 Column("p_value", "p", "p"),
                 Column("p_min", "smallest p", "p"),
+                Column("p_chi2", "p (chi-square)", "p"),
                 Column("note", "note", "text"),
             ],
             [
-                [k.metric, k.unit, sum(k.n.values()), k.statistic, k.p_value, k.p_min, k.note]
+                [k.metric, k.unit, sum(k.n.values()), k.statistic, k.test_method, k.p_value, k.p_min, k.p_chi2, k.note]
                 for k in comparisons.kruskal_wallis
             ],
         )
@@ -70,9 +75,11 @@ def comparison_blocks(section: Section, comparisons, formats: Formats, alpha: fl
     section.add(
         Table(
             "evaluation_pairwise",
-            f"Pairwise two-sided Mann–Whitney U on {_unit_words(unit)} (n: {unit}s per condition; exact "
-            "without ties, else asymptotic), Holm-adjusted per metric; the smallest p the design can reach "
-            "(exact: 2 / C(n_a + n_b, n_a)) raw and after Holm; effect size Cliff's δ = P(a > b) − P(a < b).",
+            f"Pairwise two-sided Mann–Whitney U on {_unit_words(unit)} (n: {unit}s per condition; up to 100 "
+            "values: exact without ties, exact-permutation with ties (every split of the pooled values, mid-ranks), "
+            "permutation (N, seed S) beyond 200,000 splits; asymptotic beyond 100 values), Holm-adjusted per "
+            "metric; the smallest p the test used can reach (exact: 2 / C(n_a + n_b, n_a); with ties the smallest "
+            "over every split of the tied values) raw and after Holm; effect size Cliff's δ = P(a > b) − P(a < b).",
             [
                 Column("metric", "metric", "text"),
                 Column("a", "a", "text"),
