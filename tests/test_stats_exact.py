@@ -230,3 +230,36 @@ def test_the_issues_case_through_evaluate_and_its_csv(tmp_path):
     assert (line["p_value"], line["test_method"], line["permutations"]) == ("0.0571429", "exact-permutation", "35")
     kw = next(k for k in metrics["comparisons"]["kruskal_wallis"] if k["metric"] == "collisions_per_km_study")
     assert kw["test_method"] == "exact-permutation" and kw["p_value"] == pytest.approx(2 / 35, abs=1e-15)
+
+
+def test_the_bundled_sample_kruskal_is_permutation_and_its_csv_has_no_zero_p(tmp_path):
+    """The sample (8 conditions, 23 scored runs): H's permutation p at the Monte Carlo floor where
+    the chi-square said 0.0035; every p in the comparison CSVs written with significant digits.
+    Its MC runs collided 1, 0 and 1 times, so the issue's all-zero case is not in it (built above)."""
+    from conftest import RAW
+    from mad_data.evaluate import load_options
+
+    if not (RAW / "runs").is_dir():
+        pytest.skip("raw/runs (the bundled sample runs) is absent")
+    options, config = load_options(None, RAW / "runs")
+    options = options.model_copy(update={"figures": False, "bootstrap_samples": 200})
+    result = run_evaluation(RAW / "runs", tmp_path / "out", options, config_file=config)
+    kw = {k.metric: k for k in result.metrics.comparisons.kruskal_wallis}
+    floor = 1 / (PERMUTATIONS + 1)
+    assert kw["speed"].test_method == f"permutation ({PERMUTATIONS}, seed {options.bootstrap_seed})"
+    assert kw["speed"].p_value == pytest.approx(floor) and kw["speed"].p_min == pytest.approx(floor)
+    assert round(kw["speed"].p_chi2, 4) == 0.0035 and kw["speed"].statistic == pytest.approx(21.221014, abs=1e-6)
+    mc_dr = next(
+        p
+        for p in result.metrics.comparisons.pairwise
+        if p.metric == "collisions_per_km_study" and (p.a, p.b) == ("DR", "MC")
+    )
+    assert (mc_dr.test_method, mc_dr.p_value, mc_dr.p_min) == ("exact", pytest.approx(0.1), pytest.approx(0.1))
+    text = (result.out_dir / "comparisons" / "kruskal_wallis.csv").read_text()
+    assert "speed,run,21.221014,1e-05," in text and ",0.00345644," in text
+    for name in ("kruskal_wallis", "pairwise", "style_check", "mixed_model"):
+        with (result.out_dir / "comparisons" / f"{name}.csv").open() as handle:
+            for row in csv.DictReader(handle):
+                for column, cell in row.items():
+                    if column == "p" or column.startswith("p_") or column.endswith("_p"):
+                        assert cell != "0.000000" and not (cell and float(cell) > 0 and cell.startswith("0.000000"))
