@@ -195,11 +195,10 @@ class EvaluateSection(OptionsModel, BoundedModel):
     comparison_unit: Literal["run", "minute"] = Field(
         default="run",
         description=(
-            "the unit of the Kruskal–Wallis and Mann–Whitney tests, the bootstrap and the style check: "
-            "``run``: each run contributes one value per metric (its mean over moving samples, its study "
-            "collision rate), the bootstrap resamples runs; ``minute``: every per-minute mean is one value and "
-            "the bootstrap resamples minutes, treating the minutes of a run as independent (pseudo-replication:"
-            " for exploration only, and labelled so in every output)"
+            "the unit of the Kruskal–Wallis and Mann–Whitney tests, the separations, the planned contrasts and "
+            "the style check: ``run``: each run contributes one value per metric (its mean over moving samples, "
+            "its study collision rate); ``minute``: every per-minute mean is one value, treating the minutes of a "
+            "run as independent (pseudo-replication: for exploration only, and labelled so in every output)"
         ),
     )
     mixed_model: Literal["none", "condition", "method_style"] = Field(
@@ -215,10 +214,20 @@ class EvaluateSection(OptionsModel, BoundedModel):
     )
     alpha: float = Field(default=0.05, gt=0, lt=1, description="significance level (Holm, style check)")
     bootstrap_samples: int = Field(
-        default=2000, ge=100, le=100000, description="resamples for the separation intervals"
+        default=2000,
+        ge=100,
+        le=100000,
+        description="unused since the separations take Welch t and ratio-t intervals (kept so older configs load)",
     )
-    bootstrap_seed: int = Field(default=20240624, ge=0, description="seed of the bootstrap")
-    confidence: float = Field(default=0.95, gt=0, lt=1, description="level of the bootstrap and mixed-model intervals")
+    bootstrap_seed: int = Field(
+        default=20240624, ge=0, description="seed of the Monte Carlo permutation tests (and of the bootstrap helpers)"
+    )
+    confidence: float = Field(
+        default=0.95,
+        gt=0,
+        lt=1,
+        description="level of the separation, per-condition, contrast and mixed-model intervals",
+    )
     style_baselines: dict[str, str] = Field(
         default_factory=lambda: {"D": "DN", "F": "FN", "M": "DN"},
         description="the not-aligned baseline of each method for the style check (multi-alignment has no MN)",

@@ -1,12 +1,12 @@
 """The unit of analysis of the comparisons between conditions: what one observation is.
 
 - ``run`` (default): each scored run contributes one value per metric — its mean over its moving
-  samples (speed, throttle, brake) and its study collision rate — and the bootstrap resamples
-  whole runs (a cluster bootstrap). The run is the experimental unit: an agent's minutes within
-  one run share its prompt, its traffic and its seed, so they are not independent.
-- ``minute``: every per-minute mean with moving samples is one value, and the bootstrap resamples
-  minutes. This treats the minutes of one run as independent observations (pseudo-replication):
-  its p-values are too small, and every output of it says so.
+  samples (speed, throttle, brake) and its study collision rate; the tests and intervals count
+  runs. The run is the experimental unit: an agent's minutes within one run share its prompt, its
+  traffic and its seed, so they are not independent.
+- ``minute``: every per-minute mean with moving samples is one value. This treats the minutes of
+  one run as independent observations (pseudo-replication): its p-values are too small and its
+  intervals too narrow, and every output of it says so.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ MEAN_METRICS = {"speed": "mean_speed_mps", "throttle": "mean_throttle_pct", "bra
 #: the collision rate of each unit: a run's study rate; at minute level, the rate of the binned minutes
 RATE_METRIC = {"run": "collisions_per_km_study", "minute": "collisions_per_km_binned_minutes"}
 UNIT_LABELS = {
-    "run": "run level: each run contributes one value per metric; the bootstrap resamples runs",
+    "run": "run level: each run contributes one value per metric; the tests and intervals count runs",
     "minute": (
         "minute level: minutes treated as independent observations (pseudo-replication; the minutes of a run "
         "are not independent, so p-values are too small)"
