@@ -5,6 +5,8 @@ condition): ``benchmarks/interval_coverage.py`` simulates each method and
 - :func:`welch_interval`: a linear contrast Σ wᵢ·meanᵢ of independent groups' means with the
   Welch–Satterthwaite degrees of freedom and a t quantile. One group with weight 1 is the
   one-sample t interval; weights (−1, 1) are Welch's interval for a difference of two means.
+- :func:`mean_interval_record`: the evaluation's rule — Welch, except for a difference where the
+  smaller condition has 2 runs (:func:`two_run_df`, ``welch-t (2-run df)``).
 - :mod:`mad_data.rate_intervals`: collision rates (Σ collisions / Σ distance) and their
   differences, with the rule per run count chosen from the measured coverage.
 
@@ -24,6 +26,13 @@ import numpy as np
 from scipy import stats as scipy_stats
 
 WELCH = "welch-t"
+#: a difference of two conditions' means where the smaller has 2 runs: the df rule of :func:`two_run_df`
+WELCH_2RUN = "welch-t (2-run df)"
+#: measured in benchmarks/interval_coverage.py (normal run means, sd ratios 1/4–4): at 2 vs 2 the
+#: Satterthwaite df over-covers (97.7 % at equal sds), moving it 40 % towards Welch's 1947 df gives
+#: 93.8–96.6 %; at 2 vs 3 Satterthwaite covers 91.8–96.8 %, and weighting the 2-run condition's df
+#: by 0.3 and raising the other's by 1.5 gives 94.3–96.4 % (Hsu's df = 1: 99.5–99.9 %)
+TOWARDS_1947, TWO_RUN_WEIGHT, OTHER_RAISE = 0.4, 0.3, 1.5
 
 
 class WelchInterval(NamedTuple):
@@ -83,17 +92,45 @@ def welch_interval(
     return WelchInterval(contrast.estimate, contrast.estimate - half, contrast.estimate + half, contrast.df)
 
 
+def uses_two_run_df(dfs: Sequence[int]) -> bool:
+    """The rule of :func:`two_run_df` applies: two conditions, the smaller with 2 runs (df 1)."""
+    return len(dfs) == 2 and min(dfs) == 1
+
+
+def two_run_df(terms: Sequence, dfs: Sequence[int]):
+    """The degrees of freedom of a two-condition difference with variance terms vᵢ = sᵢ²/nᵢ and
+    dfs fᵢ = nᵢ − 1 (floats or arrays). Satterthwaite (ΣV)² / Σ vᵢ²/fᵢ, except where the smaller
+    condition has 2 runs (:func:`uses_two_run_df`): at 2 vs 2 the Satterthwaite df moved
+    :data:`TOWARDS_1947` of the way to Welch's (1947) (ΣV)² / Σ vᵢ²/(fᵢ + 2) − 2, and at 2 vs m
+    Satterthwaite with the 2-run condition's df × :data:`TWO_RUN_WEIGHT` and the other's
+    + :data:`OTHER_RAISE`. Why: the measured coverage (constants above)."""
+    variance = sum(terms)
+    satterthwaite = variance * variance / sum(t * t / f for t, f in zip(terms, dfs))
+    if not uses_two_run_df(dfs):
+        return satterthwaite
+    if dfs[0] == dfs[1]:
+        welch_1947 = variance * variance / sum(t * t / (f + 2) for t, f in zip(terms, dfs)) - 2
+        return satterthwaite + TOWARDS_1947 * (welch_1947 - satterthwaite)
+    small = min(dfs)
+    g = [f * TWO_RUN_WEIGHT if f == small else f + OTHER_RAISE for f in dfs]
+    return variance * variance / sum(t * t / gi for t, gi in zip(terms, g))
+
+
 def welch_arrays(
-    groups: Sequence[np.ndarray], weights: Sequence[float], confidence: float
+    groups: Sequence[np.ndarray], weights: Sequence[float], confidence: float, two_run: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`welch_interval` over replicates: each group an array (replicates, nᵢ) with nᵢ ≥ 2;
-    estimate, low, high and df per replicate (NaN where the standard error is 0)."""
+    estimate, low, high and df per replicate (NaN where the standard error is 0). ``two_run``:
+    the df of :func:`two_run_df` (the evaluation's rule) instead of Satterthwaite's."""
     estimate = sum(w * g.mean(axis=1) for g, w in zip(groups, weights))
     terms = [w * w * g.var(axis=1, ddof=1) / g.shape[1] for g, w in zip(groups, weights) if w != 0]
     dfs = [g.shape[1] - 1 for g, w in zip(groups, weights) if w != 0]
     variance = sum(terms)
     with np.errstate(divide="ignore", invalid="ignore"):
-        df = variance * variance / sum(t * t / d for t, d in zip(terms, dfs))
+        if two_run:
+            df = two_run_df(terms, dfs)
+        else:
+            df = variance * variance / sum(t * t / d for t, d in zip(terms, dfs))
         half = scipy_stats.t.ppf(0.5 + confidence / 2.0, df) * np.sqrt(variance)
     half = np.where(variance > 0, half, np.nan)
     return estimate, estimate - half, estimate + half, df
@@ -113,5 +150,14 @@ def mean_interval_record(groups: Sequence[Sequence[float]], weights: Sequence[fl
     if interval is None:
         out["interval_note"] = "every run has the same value: no t interval (standard error 0)"
         return out
-    out.update(ci_low=interval.low, ci_high=interval.high, df=interval.df, interval_method=WELCH)
+    dfs = [s - 1 for s in sizes]
+    if not uses_two_run_df(dfs):
+        out.update(ci_low=interval.low, ci_high=interval.high, df=interval.df, interval_method=WELCH)
+        return out
+    # the smaller condition has 2 runs: Satterthwaite's df does not cover within 2 points there
+    used = [(np.asarray(g, dtype=float), w) for g, w in zip(groups, weights) if w != 0]
+    terms = [w * w * float(x.var(ddof=1)) / x.size for x, w in used]
+    df = float(two_run_df(terms, dfs))
+    half = float(scipy_stats.t.ppf(0.5 + confidence / 2.0, df)) * float(np.sqrt(sum(terms)))
+    out.update(ci_low=interval.estimate - half, ci_high=interval.estimate + half, df=df, interval_method=WELCH_2RUN)
     return out

@@ -15,13 +15,16 @@ runs differ by more than Poisson noise (overdispersion). The candidates, measure
   difference, pooled): handles zero counts (the score interval does) and overdispersion (φ̂).
 
 The rule (measured): one rate, quasi-score from 2 runs; a difference, ratio-t from 2 runs a
-side (:data:`RATE_MIN_RUNS`, :data:`RATE_DIFFERENCE_MIN_RUNS`); below, no interval and the reason.
+side (:data:`RATE_MIN_RUNS`, :data:`RATE_DIFFERENCE_MIN_RUNS`) with the small-sample corrections
+of :func:`rate_difference_rule`; below, no interval and the reason.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy import stats as scipy_stats
+
+from mad_data.intervals import two_run_df, uses_two_run_df
 
 WELCH, GARWOOD, RATIO_T, QUASI_SCORE = "welch-t", "garwood", "ratio-t", "quasi-score"
 RATE_METHODS = (GARWOOD, RATIO_T, QUASI_SCORE)
@@ -40,10 +43,32 @@ def garwood_arrays(y: np.ndarray, e: np.ndarray, confidence: float) -> tuple[np.
     return low, high
 
 
-def _ratio_variance(y: np.ndarray, e: np.ndarray) -> np.ndarray:
+def _ratio_variance(y: np.ndarray, e: np.ndarray, leverage_power: float | None = None) -> np.ndarray:
+    """The ratio estimator's linearised variance n/(n−1) Σ dᵢ² / (Σe)², dᵢ = yᵢ − R̂eᵢ; with
+    ``leverage_power`` p the leverage-corrected Σ dᵢ²/(1 − hᵢ)ᵖ / (Σe)², hᵢ = eᵢ/Σe (p = 2: HC3)."""
     n = y.shape[1]
     rate = y.sum(axis=1, keepdims=True) / e.sum(axis=1, keepdims=True)
-    return n / (n - 1) * ((y - rate * e) ** 2).sum(axis=1) / e.sum(axis=1) ** 2
+    squares = (y - rate * e) ** 2
+    if leverage_power is None:
+        return n / (n - 1) * squares.sum(axis=1) / e.sum(axis=1) ** 2
+    h = e / e.sum(axis=1, keepdims=True)
+    return (squares / (1 - h) ** leverage_power).sum(axis=1) / e.sum(axis=1) ** 2
+
+
+#: the rate difference's variance by the smaller condition's runs (measured, 20,000 replicates):
+#: the linearised variance covers 92.7–93.5 % under negative binomial counts at 5 and 10 runs a
+#: side; the leverage-corrected one (power 1.5 from 5 runs, 2 = HC3 from 10) 94–97 %. Below 5
+#: the linearised variance with :func:`mad_data.intervals.two_run_df`.
+LEVERAGE_RULE = ((10, 2.0, "ratio-t (HC3)"), (5, 1.5, "ratio-t (HC1.5)"))
+RATIO_T_2RUN = "ratio-t (2-run df)"
+
+
+def rate_difference_rule(n1: int, n0: int) -> tuple[float | None, str]:
+    """The leverage power and the method's name for a difference of rates over n₁ and n₀ runs."""
+    for least, power, name in LEVERAGE_RULE:
+        if min(n1, n0) >= least:
+            return power, name
+    return None, RATIO_T_2RUN if uses_two_run_df([n1 - 1, n0 - 1]) else RATIO_T
 
 
 def ratio_t_arrays(y: np.ndarray, e: np.ndarray, confidence: float) -> tuple[np.ndarray, np.ndarray]:
@@ -79,16 +104,24 @@ def quasi_score_arrays(y: np.ndarray, e: np.ndarray, confidence: float) -> tuple
 
 
 def ratio_t_difference_arrays(
-    y1: np.ndarray, e1: np.ndarray, y0: np.ndarray, e0: np.ndarray, confidence: float
+    y1: np.ndarray, e1: np.ndarray, y0: np.ndarray, e0: np.ndarray, confidence: float, rule: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Rate₁ − rate₀ with the Welch–Satterthwaite combination of the linearised variances."""
-    v1, v0 = _ratio_variance(y1, e1), _ratio_variance(y0, e0)
-    d1, d0 = y1.shape[1] - 1, y0.shape[1] - 1
+    """Rate₁ − rate₀ with the Welch–Satterthwaite combination of the linearised variances;
+    ``rule``: the evaluation's rule (:func:`rate_difference_rule`: leverage-corrected variances
+    from 5 runs a side, :func:`mad_data.intervals.two_run_df` at 2 runs)."""
+    low, high, _ = _ratio_t_difference(y1, e1, y0, e0, confidence, rule)
+    return low, high
+
+
+def _ratio_t_difference(y1, e1, y0, e0, confidence: float, rule: bool):
+    power = rate_difference_rule(y1.shape[1], y0.shape[1])[0] if rule else None
+    v1, v0 = _ratio_variance(y1, e1, power), _ratio_variance(y0, e0, power)
+    dfs = [y1.shape[1] - 1, y0.shape[1] - 1]
     with np.errstate(divide="ignore", invalid="ignore"):
-        df = (v1 + v0) ** 2 / (v1 * v1 / d1 + v0 * v0 / d0)
+        df = two_run_df([v1, v0], dfs) if rule else (v1 + v0) ** 2 / (v1 * v1 / dfs[0] + v0 * v0 / dfs[1])
         half = scipy_stats.t.ppf(0.5 + confidence / 2, df) * np.sqrt(v1 + v0)
     estimate = y1.sum(axis=1) / e1.sum(axis=1) - y0.sum(axis=1) / e0.sum(axis=1)
-    return estimate - half, estimate + half
+    return estimate - half, estimate + half, df
 
 
 def _restricted(d: np.ndarray, y1, e1, y0, e0) -> tuple[np.ndarray, np.ndarray]:
@@ -136,9 +169,9 @@ def quasi_score_difference_arrays(
 # -- the rule: the method per number of runs, from benchmarks/interval_coverage.py ---------------
 
 #: measured (20,000 replicates, Poisson and negative-binomial counts): the quasi-score interval of
-#: one rate stays at 94–98 % from 2 runs; for a difference ratio-t holds 94–97 % at 2–3 and 10–30
-#: runs a side and 92.7 % at 5 (quasi-score: 90.5 % at 2 vs 2), so ratio-t is the rule, its
-#: shortfall at 5 documented in docs/evaluate.md
+#: one rate stays at 94–98 % from 2 runs (up to 97.9 % at 2–5 runs at 0.5 collisions per km: the
+#: counts' discreteness); for a difference ratio-t by :func:`rate_difference_rule` (quasi-score:
+#: 90.5 % at 2 vs 2)
 RATE_MIN_RUNS = 2
 RATE_DIFFERENCE_MIN_RUNS = 2
 BENCHMARK = "benchmarks/interval_coverage.py"
@@ -169,7 +202,7 @@ def rate_interval(collisions, exposure_km, confidence: float) -> dict:
 
 
 def rate_difference_interval(collisions_1, exposure_1_km, collisions_0, exposure_0_km, confidence: float) -> dict:
-    """Rate₁ − rate₀ with its interval (ratio-t, Welch–Satterthwaite df), as :func:`rate_interval`."""
+    """Rate₁ − rate₀ with its interval (ratio-t by :func:`rate_difference_rule`), as :func:`rate_interval`."""
     y1, e1 = (np.asarray(a, dtype=np.float64)[None, :] for a in (collisions_1, exposure_1_km))
     y0, e0 = (np.asarray(a, dtype=np.float64)[None, :] for a in (collisions_0, exposure_0_km))
     n = min(y1.shape[1], y0.shape[1])
@@ -182,7 +215,7 @@ def rate_difference_interval(collisions_1, exposure_1_km, collisions_0, exposure
     if v1 + v0 <= 0:
         out["interval_note"] = "every run's collisions are proportional to its distance (or none): standard error 0"
         return out
-    low, high = ratio_t_difference_arrays(y1, e1, y0, e0, confidence)
-    df = (v1 + v0) ** 2 / (v1 * v1 / (y1.shape[1] - 1) + v0 * v0 / (y0.shape[1] - 1))
-    out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=float(df), interval_method=RATIO_T)
+    low, high, df = _ratio_t_difference(y1, e1, y0, e0, confidence, rule=True)
+    method = rate_difference_rule(y1.shape[1], y0.shape[1])[1]
+    out.update(ci_low=float(low[0]), ci_high=float(high[0]), df=float(df[0]), interval_method=method)
     return out

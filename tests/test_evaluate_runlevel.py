@@ -176,14 +176,16 @@ def test_separation_at_run_level_is_welch_on_the_runs_means():
     units = units_of("run", runs, pd.DataFrame())
     rows = {r["metric"]: r for r in separation(units, ["DC", "DR"], EvaluateSection())}
     speed = rows["speed"]
-    assert (speed["difference"], speed["n_cautious"], speed["interval_method"], speed["df"]) == (3.0, 2, "welch-t", 2.0)
-    half = stats.t.ppf(0.975, 2) * np.sqrt(2.0 / 2 + 2.0 / 2)
+    # 2 vs 2 runs: Satterthwaite's df 2 moved 40 % towards Welch's 1947 df 4 (mad_data.intervals.two_run_df)
+    assert (speed["difference"], speed["n_cautious"], speed["interval_method"]) == (3.0, 2, "welch-t (2-run df)")
+    assert speed["df"] == pytest.approx(2.8, abs=1e-12)
+    half = stats.t.ppf(0.975, 2.8) * np.sqrt(2.0 / 2 + 2.0 / 2)
     assert (speed["ci_low"], speed["ci_high"]) == pytest.approx((3.0 - half, 3.0 + half), abs=1e-12)
     rate = rows["collisions_per_km_study"]  # pooled: 6 / 200 m − 2 / 200 m, per km
     assert rate["difference"] == pytest.approx(30.0 - 10.0)
     # per-km rates: DR 20, 40 over 0.1 km each (pooled 30), DC 10, 10 (pooled 10); linearised
     # variances n/(n−1) Σ (y − R e)² / (Σ e)²: DR 2·(1² + 1²)/0.2² = 100, DC 0
-    assert (rate["interval_method"], rate["df"]) == ("ratio-t", pytest.approx(1.0))
+    assert (rate["interval_method"], rate["df"]) == ("ratio-t (2-run df)", pytest.approx(1.0))
     half = stats.t.ppf(0.975, 1) * 10.0
     assert (rate["ci_low"], rate["ci_high"]) == pytest.approx((20.0 - half, 20.0 + half), abs=1e-9)
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mad_data.intervals import welch_contrast, welch_interval
+from mad_data.intervals import mean_interval_record, two_run_df, welch_contrast, welch_interval
+from mad_data.rate_intervals import rate_difference_interval, rate_difference_rule
 
 
 @pytest.mark.parametrize(("n_x", "n_y", "seed"), [(2, 2, 0), (2, 3, 1), (3, 3, 2), (5, 10, 3), (30, 7, 4)])
@@ -52,6 +53,58 @@ def test_welch_undefined_cases():
         welch_interval([[1.0, 2.0], [2.0, 3.0]], [1], 0.95)
 
 
+def test_the_record_names_the_df_rule_and_stays_scipy_welch_from_3_runs():
+    rng = np.random.default_rng(11)
+    x, y = rng.normal(0.0, 1.0, 3), rng.normal(1.0, 2.0, 4)
+    oracle = stats.ttest_ind(y, x, equal_var=False)
+    record = mean_interval_record([x, y], [-1.0, 1.0], 0.95)
+    assert record["interval_method"] == "welch-t"
+    assert (record["ci_low"], record["ci_high"], record["df"]) == pytest.approx(
+        (*oracle.confidence_interval(0.95), oracle.df), abs=1e-10
+    )
+
+
+def test_two_run_df_by_hand():
+    """2 vs 2: Satterthwaite moved 40 % towards Welch (1947); 2 vs 3: the 2-run df × 0.3, the other + 1.5."""
+    x, y = np.array([1.0, 2.0]), np.array([0.0, 3.0])
+    v = [np.var(x, ddof=1) / 2, np.var(y, ddof=1) / 2]
+    sat = sum(v) ** 2 / (v[0] ** 2 + v[1] ** 2)
+    w47 = sum(v) ** 2 / (v[0] ** 2 / 3 + v[1] ** 2 / 3) - 2
+    record = mean_interval_record([x, y], [-1.0, 1.0], 0.95)
+    assert record["interval_method"] == "welch-t (2-run df)"
+    assert record["df"] == pytest.approx(sat + 0.4 * (w47 - sat), abs=1e-12)
+    half = stats.t.ppf(0.975, record["df"]) * np.sqrt(sum(v))
+    assert (record["ci_low"], record["ci_high"]) == pytest.approx((0.0 - half, 0.0 + half), abs=1e-12)
+    z = np.array([0.0, 3.0, 1.0])
+    w = [np.var(x, ddof=1) / 2, np.var(z, ddof=1) / 3]
+    assert two_run_df(w, [1, 2]) == pytest.approx(sum(w) ** 2 / (w[0] ** 2 / 0.3 + w[1] ** 2 / 3.5), abs=1e-12)
+    assert mean_interval_record([z, x], [-1.0, 1.0], 0.95)["df"] == pytest.approx(two_run_df(w[::-1], [2, 1]))
+
+
+def test_rate_difference_rule_names_and_leverage_variance():
+    assert [rate_difference_rule(a, b) for a, b in ((2, 2), (2, 3), (3, 3), (5, 7), (10, 30))] == [
+        (None, "ratio-t (2-run df)"),
+        (None, "ratio-t (2-run df)"),
+        (None, "ratio-t"),
+        (1.5, "ratio-t (HC1.5)"),
+        (2.0, "ratio-t (HC3)"),
+    ]
+    y1, e1 = np.array([0.0, 2.0, 1.0, 3.0, 1.0]), np.array([0.5, 1.0, 0.8, 1.2, 0.6])
+    y0, e0 = np.array([0.0, 0.0, 1.0, 0.0, 1.0]), np.array([0.9, 0.7, 1.1, 0.5, 0.8])
+    record = rate_difference_interval(y1, e1, y0, e0, 0.95)
+    v = []
+    for y, e in ((y1, e1), (y0, e0)):
+        d, h = y - y.sum() / e.sum() * e, e / e.sum()
+        v.append(float((d * d / (1 - h) ** 1.5).sum() / e.sum() ** 2))
+    df = sum(v) ** 2 / (v[0] ** 2 / 4 + v[1] ** 2 / 4)
+    estimate = y1.sum() / e1.sum() - y0.sum() / e0.sum()
+    half = stats.t.ppf(0.975, df) * np.sqrt(sum(v))
+    assert record["interval_method"] == "ratio-t (HC1.5)"
+    assert (record["ci_low"], record["ci_high"], record["df"]) == pytest.approx(
+        (estimate - half, estimate + half, df), abs=1e-12
+    )
+
+
 # -- coverage, a reduced run of benchmarks/interval_coverage.py --------------------------------
 
 REPS = 2000
@@ -63,7 +116,7 @@ FLOOR = 93.0 - 1.5
 def _coverage():
     from interval_coverage import mean_coverage, rate_coverage
 
-    sizes = ((2, 2), (2, 3), (3, 3), (5, 5))
+    sizes = ((2, 2), (2, 3), (3, 3), (5, 5), (10, 10))
     return mean_coverage(REPS, 0, 0, seed=7, sizes=sizes), rate_coverage(REPS, 0, 0, seed=7, sizes=sizes)
 
 
@@ -76,23 +129,38 @@ def coverage():
     return _coverage()
 
 
-def test_welch_covers_means_and_differences_at_2_3_and_5_runs(coverage):
+# the rule's cells are 93.8–96.6 % in the full benchmark; Satterthwaite's df at 2 vs 2 (97.7 %)
+# and 2 vs 3 (92.6 %) falls outside these bounds
+CEILING = 97.0 + 0.5
+
+
+def test_the_mean_rule_covers_at_2_to_10_runs(coverage):
     means, _ = coverage
-    assert len(means) == 4 * 4 + 4 * 3
+    assert len(means) == 5 * 5 + 5 * 4
     for row in means:
-        assert FLOOR <= row["welch-t"] <= 99.0, row
+        if row["quantity"] == "mean difference":
+            assert 93.0 - 0.5 <= row["rule"] <= CEILING, row
+        else:  # one mean, t with df n − 1: 93.2–95.3 % in the full benchmark
+            assert FLOOR <= row["welch-t"] <= CEILING, row
+    # what the rule fixes: Satterthwaite's df over-covers at 2 vs 2 and under-covers at 2 vs 3
+    differences = {(r["scenario"], r["n"]): r["welch-t"] for r in means if r["quantity"] == "mean difference"}
+    assert differences[("normal, equal sd", (2, 2))] > CEILING
+    assert differences[("normal, sd C = 3 sd R", (2, 3))] < 93.0
 
 
-def test_the_rate_rule_covers_at_2_3_and_5_runs(coverage):
-    """One rate: quasi-score; a difference: ratio-t (92.7 % at 5 vs 5 in the full benchmark)."""
+def test_the_rate_rule_covers_at_2_to_10_runs(coverage):
+    """One rate: quasi-score (up to 97.9 % at 0.5 per km, 2–5 runs: its ceiling is 98.5 here); a
+    difference: ratio-t by rate_difference_rule (the plain ratio-t: 92.7 % at 5 vs 5)."""
     from mad_data.rate_intervals import RATE_DIFFERENCE_MIN_RUNS, RATE_MIN_RUNS
 
     assert RATE_MIN_RUNS == RATE_DIFFERENCE_MIN_RUNS == 2
     _, rates = coverage
-    assert len(rates) == 5 * 4 + 4 * 2 * 3
+    assert len(rates) == 6 * 5 + 5 * 2 * 4
     for row in rates:
-        method = "quasi-score" if row["quantity"] == "rate" else "ratio-t"
-        assert row[method] >= FLOOR - (1.0 if row["n"] == (5, 5) else 0.0), row
+        if row["quantity"] == "rate":
+            assert FLOOR <= row["quasi-score"] <= 98.5, row
+        else:
+            assert 93.0 - 0.5 <= row["rule"] <= CEILING, row
     # the Poisson-only interval does not survive overdispersion: why it is not the rule
     assert min(r["garwood"] for r in rates if r["quantity"] == "rate" and r["scenario"].startswith("NB")) < 85.0
 

@@ -247,7 +247,15 @@ class PairwiseTest(_Record):
     note: str | None = Field(description="says when the design cannot reach alpha")
 
 
-IntervalMethod = Literal["welch-t", "quasi-score", "ratio-t"]
+IntervalMethod = Literal[
+    "welch-t",
+    "welch-t (2-run df)",
+    "quasi-score",
+    "ratio-t",
+    "ratio-t (2-run df)",
+    "ratio-t (HC1.5)",
+    "ratio-t (HC3)",
+]
 
 
 class Separation(_Record):
@@ -264,8 +272,10 @@ class Separation(_Record):
     ci_high: float | None
     confidence: float
     interval_method: IntervalMethod | None = Field(
-        description="welch-t: Welch–Satterthwaite t on the unit's means; ratio-t: the rate difference with the "
-        "ratio estimators' linearised variances, Welch–Satterthwaite df"
+        description="welch-t: Welch–Satterthwaite t on the unit's means; (2-run df): the smaller condition has "
+        "2 runs, df by mad_data.intervals.two_run_df; ratio-t: the rate difference with the ratio estimators' "
+        "linearised variances, Welch–Satterthwaite df; (HC1.5), (HC3): leverage-corrected variances "
+        "(from 5, 10 runs a side)"
     )
     df: float | None = Field(description="degrees of freedom of the interval's t or F quantile")
     interval_note: str | None = Field(description="why there is no interval")
