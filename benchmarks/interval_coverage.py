@@ -11,10 +11,12 @@ Generating models like the sample's runs (``mad_data.sample``; docs/evaluate.md)
 For every method, quantity, scenario and run count the share of nominal-95 % intervals that hold
 the true value; beside it the old percentile bootstrap of ``mad_data.stats`` (the issue: 80.7 %
 at 3 vs 3). A replicate without an interval (standard error 0) counts as not covering. The
-rule per run count (``mad_data.rate_intervals.RATE_RULE`` and the mean rule) is checked against
-the measurement: a method is chosen where every scenario is within 2 points of 95 %.
+rule (column ``rule``: ``mad_data.intervals.two_run_df`` for a difference of means,
+``mad_data.rate_intervals.rate_difference_rule`` for a difference of rates) is checked against the
+measurement: a method is chosen where every scenario is within 2 points of 95 %. Scenarios named
+``held out: …`` were not used to choose the rule; their coverage is printed apart.
 
-    python benchmarks/interval_coverage.py                  # 20,000 replicates, ~1 min
+    python benchmarks/interval_coverage.py                  # 20,000 replicates, ~4 min (bootstrap)
     python benchmarks/interval_coverage.py --reps 2000 --bootstrap-reps 500
 """
 
@@ -36,17 +38,24 @@ MEAN_SCENARIOS = {
     "normal, sd R = 3 sd C": (("normal", 5.5, 0.1), ("normal", 7.0, 0.3)),
     "normal, sd C = 3 sd R": (("normal", 5.5, 0.3), ("normal", 7.0, 0.1)),
     "skewed, sd R = 2 sd C": (("gamma", 5.5, 0.15), ("gamma", 7.0, 0.3)),
+    # not used to choose the rule: its coverage is reported apart (``held out``)
+    "held out: normal, sd C = 2 sd R": (("normal", 5.5, 0.4), ("normal", 7.0, 0.2)),
 }
+HELD_OUT = "held out: "
 GAMMA_SHAPE = 4.0
-#: scenario → (kind, cautious rate per km, risky rate per km)
+#: scenario → (kind, cautious rate per km, risky rate per km); kind "nb" has shape NB_SHAPE,
+#: "nb1.5" shape 1.5 (CV 0.82)
 RATE_SCENARIOS = {
     "Poisson 0.5 vs 2/km": ("poisson", 0.5, 2.0),
     "Poisson 2 vs 5/km": ("poisson", 2.0, 5.0),
     "NB 0.5 vs 2/km": ("nb", 0.5, 2.0),
     "NB 2 vs 5/km": ("nb", 2.0, 5.0),
     "NB 2 vs 2/km": ("nb", 2.0, 2.0),
+    "held out: NB(1.5) 1 vs 3/km": ("nb1.5", 1.0, 3.0),
 }
 NB_SHAPE = 3.0
+#: the rule's column: the evaluation's method (mean_interval_record, rate_difference_interval)
+RULE = "rule"
 
 
 def draw_means(kind: str, mean: float, sd: float, shape: tuple[int, int], rng) -> np.ndarray:
@@ -60,8 +69,9 @@ def draw_counts(kind: str, rate: float, shape: tuple[int, int], rng) -> tuple[np
     """Collisions and exposure (km) of ``shape`` runs; the true pooled-rate estimand is ``rate``."""
     exposure = rng.uniform(0.4, 1.3, shape)
     mu = rate * exposure
-    if kind == "nb":
-        mu = mu * rng.gamma(NB_SHAPE, 1.0 / NB_SHAPE, shape)
+    if kind.startswith("nb"):
+        k = float(kind[2:]) if kind[2:] else NB_SHAPE
+        mu = mu * rng.gamma(k, 1.0 / k, shape)
     return rng.poisson(mu).astype(np.float64), exposure
 
 
@@ -99,6 +109,7 @@ def mean_coverage(reps: int, boot_reps: int, boot_samples: int, seed: int, sizes
                 "scenario": name,
                 "n": (n_c, n_r),
                 ri.WELCH: _covered(low, high, truth),
+                RULE: _covered(*welch_arrays([xc, xr], [-1.0, 1.0], CONFIDENCE, two_run=True)[1:3], truth),
             }
             if boot_reps:
                 pairs = [(xc[i], xr[i]) for i in range(boot_reps)]
@@ -125,6 +136,7 @@ def rate_coverage(reps: int, boot_reps: int, boot_samples: int, seed: int, sizes
             truth = lam_r - lam_c
             row = {"quantity": "rate difference", "scenario": name, "n": (n_c, n_r)}
             row[ri.RATIO_T] = _covered(*ri.ratio_t_difference_arrays(yr, er, yc, ec, CONFIDENCE), truth)
+            row[RULE] = _covered(*ri.ratio_t_difference_arrays(yr, er, yc, ec, CONFIDENCE, rule=True), truth)
             row[ri.QUASI_SCORE] = _covered(*ri.quasi_score_difference_arrays(yr, er, yc, ec, CONFIDENCE), truth)
             if boot_reps:
                 pairs = [((yc[i], ec[i]), (yr[i], er[i])) for i in range(boot_reps)]
@@ -143,7 +155,7 @@ def rate_coverage(reps: int, boot_reps: int, boot_samples: int, seed: int, sizes
     return rows
 
 
-METHODS = (ri.WELCH, ri.GARWOOD, ri.RATIO_T, ri.QUASI_SCORE, "bootstrap")
+METHODS = (ri.WELCH, ri.GARWOOD, ri.RATIO_T, ri.QUASI_SCORE, RULE, "bootstrap")
 
 
 def table(rows: list[dict]) -> str:
@@ -155,17 +167,26 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def chosen(rows: list[dict], tolerance: float = 2.0) -> dict:
-    """Per quantity and run counts, method → its (lowest, highest) coverage over the scenarios,
-    for the methods never more than ``tolerance`` points below 95 % (the rule's criterion)."""
+def spans(rows: list[dict], held_out: bool = False) -> dict:
+    """Per (quantity, smaller n, larger n), method → (lowest, highest) coverage over the scenarios
+    used to choose the rule, or (``held_out``) over the held-out ones only."""
     spans: dict = {}
     for row in rows:
+        if row["scenario"].startswith(HELD_OUT) != held_out:
+            continue
         key = (row["quantity"], min(row["n"]), max(row["n"]))
         for m in METHODS:
             if m in row and m != "bootstrap":
                 low, high = spans.setdefault(key, {}).get(m, (101.0, -1.0))
                 spans[key][m] = (min(low, row[m]), max(high, row[m]))
-    return {k: {m: s for m, s in v.items() if s[0] >= 95.0 - tolerance} for k, v in spans.items()}
+    return spans
+
+
+def chosen(rows: list[dict], tolerance: float = 2.0) -> dict:
+    """Per quantity and run counts, method → its (lowest, highest) coverage over the tuning
+    scenarios, for the methods within ``tolerance`` points of 95 % in every one (the criterion)."""
+    ok = 95.0 - tolerance, 95.0 + tolerance
+    return {k: {m: s for m, s in v.items() if ok[0] <= s[0] and s[1] <= ok[1]} for k, v in spans(rows).items()}
 
 
 def main() -> None:
@@ -183,10 +204,14 @@ def main() -> None:
     )
     print(table(rows))
     print()
-    print("never more than 2 points below 95 % in any scenario (coverage range over the scenarios):")
+    print("within 2 points of 95 % in every tuning scenario (coverage range over them):")
     for (quantity, small, large), methods in chosen(rows).items():
-        spans = ", ".join(f"{m} {lo:.1f}–{hi:.1f} %" for m, (lo, hi) in sorted(methods.items())) or "none"
-        print(f"  {quantity:16} {small} vs {large}: {spans}")
+        text = ", ".join(f"{m} {lo:.1f}–{hi:.1f} %" for m, (lo, hi) in sorted(methods.items())) or "none"
+        print(f"  {quantity:16} {small} vs {large}: {text}")
+    print("held-out scenarios (not used to choose the rule):")
+    for (quantity, small, large), methods in spans(rows, held_out=True).items():
+        text = ", ".join(f"{m} {lo:.1f}–{hi:.1f} %" for m, (lo, hi) in sorted(methods.items()))
+        print(f"  {quantity:16} {small} vs {large}: {text}")
 
 
 if __name__ == "__main__":
