@@ -68,6 +68,12 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
         ("A slow car makes me impatient, so I pass it.", "A slow car makes the agent car impatient, so it passes it."),
         ("I keep my car in the middle.", "The agent car keeps itself in the middle."),
         ("My car is slow, so I keep my vehicle left.", "The agent car is slow, so it keeps itself left."),
+        # a possessive in a phrase leading into the driver as subject points forward
+        (
+            "After checking my mirrors twice, I moved over to the right.",
+            "After checking its mirrors twice, the agent car moved over to the right.",
+        ),
+        ("My mirror shows a car, so I wait.", "The agent car's mirror shows a car, so it waits."),
         ("Accelerate slowly", "Accelerate slowly"),
     ],
 )

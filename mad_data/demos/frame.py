@@ -47,6 +47,8 @@ VERBS = frozenset(
 )
 #: the driver's body is not the car's: "my foot" → "the driver's foot"
 _BODY = frozenset("foot feet hand hands head eyes eye shoulder shoulders body leg legs arm arms neck".split())
+#: the first words of a phrase that leads into the sentence's subject ("After checking my mirrors, I …")
+_LEADING_PHRASE = frozenset("after before while when whenever upon on once with without having as".split())
 _PREPOSITIONS = frozenset("of to in on at behind beside near from with for by past around into onto ahead".split())
 _SUBORDINATORS = frozenset("when if because that which who as while until unless since so whether where".split())
 _PRESENT_IRREGULAR = {"am": "is", "have": "has", "do": "does", "go": "goes", "are": "is", "don't": "doesn't"}
@@ -155,6 +157,9 @@ class _Rewriter:
                 return subject
             if following in _BODY:
                 return _keep_case(token, "the driver's")
+            if not self.mentioned and self._subject_follows(index):
+                # "After checking my mirrors, I moved over": "its mirrors, the agent car moved over"
+                return _keep_case(token, "its")
             if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet
                 self.mentioned = True
                 return AGENT[0].upper() + AGENT[1:] + "'s" if start else AGENT + "'s"
@@ -173,6 +178,26 @@ class _Rewriter:
             self.suspended = self.suspended or self.coordinated
             self.coordinated = False
         return token
+
+    def _subject_follows(self, index: int) -> bool:
+        """Whether the driver is the subject later in the same clause, after a comma: the
+        possessive before it can point forward."""
+        opening = ""
+        for token in reversed(self.out):
+            if _SENTENCE_END.search(token):
+                break
+            if token.strip() and token[0].isalpha():
+                opening = token.lower()
+        if not (opening in _LEADING_PHRASE or opening.endswith("ing")):
+            return False  # "My mirror shows a car, so I wait": the possessive is the sentence's own subject
+        comma = False
+        for token in self.tokens[index + 1 :]:
+            if _SENTENCE_END.search(token):
+                return False
+            comma = comma or "," in token
+            if comma and token.lower() in ("i", "we"):
+                return True
+        return False
 
     def _after_conjunction(self) -> bool:
         words = [t.strip().lower() for t in self.out if t.strip()]
