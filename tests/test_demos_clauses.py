@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import pytest
 
-from mad_data.demos.clauses import zh_words
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.options import DemosSection
+from mad_data.demos.segment import zh_words
 
 
 @pytest.mark.parametrize(

@@ -74,6 +74,12 @@ SAMPLE_LABELS = {"D03": "risky", "D11": "risky", "D17": "risky", "D08": "cautiou
             "After checking its mirrors twice, the agent car moved over to the right.",
         ),
         ("My mirror shows a car, so I wait.", "The agent car's mirror shows a car, so it waits."),
+        # the driver's foot put down is the agent car's accelerator, in the tense of its sentence
+        (
+            "I put my foot down and slipped into the gap.",
+            "The agent car pressed hard on the accelerator and slipped into the gap.",
+        ),
+        ("I put my foot down and go.", "The agent car presses hard on the accelerator and goes."),
         ("Accelerate slowly", "Accelerate slowly"),
     ],
 )

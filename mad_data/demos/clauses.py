@@ -13,12 +13,11 @@ that describes another road user (停下的车 "the cars that have stopped", ``t
 from __future__ import annotations
 
 import bisect
-import logging
 import re
-import warnings
-from functools import cache, lru_cache
+from functools import lru_cache
 
 from mad_data.demos.lexicon import lexicon
+from mad_data.demos.segment import zh_words
 from mad_data.demos.zh import existential
 
 #: a negation right before a cue (at most two words between) in English; the motive forms
@@ -75,31 +74,6 @@ _ATTRIBUTIVE = {
     "en": re.compile(r"^(?:ed)? (?:cars?|vehicles?|traffic|bus(?:es)?|trucks?|taxis?|queue)\b"),
     "zh": re.compile(r"^(?:了|下来|住|着)?的(?:[^，,。；;！？\s]{0,3}?)(?:车|车辆|人|行人|司机)"),
 }
-
-
-@cache
-def _tokenizer():
-    # jieba compiles a few regexes with invalid escapes (a compile-time warning on first import)
-    # and logs its dictionary loading at DEBUG: neither is ours to show
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        import jieba
-    logging.getLogger("jieba").setLevel(logging.WARNING)
-    tokenizer = jieba.Tokenizer()
-    for word in lexicon().zh_segmenter:
-        tokenizer.add_word(word, freq=100000)
-    return tokenizer
-
-
-@lru_cache(maxsize=512)
-def zh_words(text: str) -> tuple[tuple[str, int, int], ...]:
-    """The words of a Chinese text as (word, start, end), by jieba's accurate mode (no HMM for
-    unknown words: the same dictionary always gives the same words)."""
-    words, position = [], 0
-    for word in _tokenizer().cut(text, HMM=False):
-        words.append((word, position, position + len(word)))
-        position += len(word)
-    return tuple(words)
 
 
 @lru_cache(maxsize=512)

@@ -147,6 +147,8 @@ class _Rewriter:
             following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
             if following in ("foot", "feet") and (covered := _covered(self.tokens, index)):
                 return covered
+            if following == "foot" and (floored := self._foot_down(index)):
+                return floored
             if following in ("car", "vehicle") and index + 1 < len(self.tokens) and self.tokens[index + 1] == " ":
                 # "my car" is the agent car itself, not a car it owns
                 self.tokens[index + 1] = self.tokens[index + 2] = ""
@@ -178,6 +180,29 @@ class _Rewriter:
             self.suspended = self.suspended or self.coordinated
             self.coordinated = False
         return token
+
+    def _foot_down(self, index: int) -> str | None:
+        """``put my foot down`` (accelerated hard) as "pressed hard on the accelerator", in the
+        tense of the verb it is joined to ("… and slipped into the gap"); the phrase's tokens go."""
+        if "".join(self.tokens[index + 3 : index + 5]) != " down":
+            return None
+        last = next((i for i in range(len(self.out) - 1, -1, -1) if self.out[i].strip()), None)
+        if last is None or self.out[last].lower() not in ("put", "puts", "putting"):
+            return None
+        put = self.out[last].lower()
+        rest = [t.lower() for t in self.tokens[index + 5 :] if t.strip() and t[0].isalpha()]
+        joined = rest[1] if len(rest) > 1 and rest[0] in ("and", "then") else ""
+        if joined:
+            past = joined.endswith("ed") or joined in PAST_IRREGULAR
+        else:  # the tense of the clause's other verbs; said alone, a narrative past
+            past = not any(w in ("is", "are", "am", "do", "does", "have", "has") for w in rest)
+        past = put == "put" and past
+        verb = {"puts": "presses", "putting": "pressing"}.get(put, "pressed" if past else "presses")
+        self.coordinated = self.coordinated or verb == "presses"  # "… and go" agrees too
+        self.out[last] = _keep_case(self.out[last], verb)
+        for position in range(index + 1, index + 5):
+            self.tokens[position] = ""
+        return "hard on the accelerator"
 
     def _subject_follows(self, index: int) -> bool:
         """Whether the driver is the subject later in the same clause, after a comma: the

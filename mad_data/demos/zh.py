@@ -1,7 +1,7 @@
 """The Chinese side of the clause analysis: what the words around a Chinese cue say about it.
 
 Kept apart from :mod:`mad_data.demos.cues` (shared by both languages) so that each rule here only
-ever sees Chinese text. The rules read jieba's words (:func:`mad_data.demos.clauses.zh_words`)
+ever sees Chinese text. The rules read jieba's words (:func:`mad_data.demos.segment.zh_words`)
 and the text right after a cue:
 
 - 没 (有) before a noun says that something is absent (没车就走 "no car: go"), it does not negate the
@@ -20,6 +20,7 @@ from __future__ import annotations
 import re
 
 from mad_data.demos.lexicon import lexicon
+from mad_data.demos.segment import zh_words
 
 #: a negator that, before a noun, says the thing is absent rather than negating a verb
 _EXISTENTIAL = frozenset(("没", "没有", "无"))
@@ -90,8 +91,6 @@ _SENTENCE_END = re.compile(r"[。！？；;!?\n]")
 def consequent(text: str, start: int) -> bool:
     """Whether the cue at ``start`` is in the consequent of a 如果 clause of its sentence (the act
     stated under the condition, not the habit in every case). Read as words: 要是 of 主要是 is no "if"."""
-    from mad_data.demos.clauses import zh_words  # clauses reads this module's rules: imported on use
-
     sentence_start = 0
     for match in _SENTENCE_END.finditer(text, 0, start):
         sentence_start = match.end()
