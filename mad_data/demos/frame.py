@@ -144,28 +144,7 @@ class _Rewriter:
         if word in _POSSESSIVES:
             return _keep_case(token, _POSSESSIVES[word])
         if word in ("my", "our"):
-            following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
-            if following in ("foot", "feet") and (covered := _covered(self.tokens, index)):
-                return covered
-            if following == "foot" and (floored := self._foot_down(index)):
-                return floored
-            if following in ("car", "vehicle") and index + 1 < len(self.tokens) and self.tokens[index + 1] == " ":
-                # "my car" is the agent car itself, not a car it owns
-                self.tokens[index + 1] = self.tokens[index + 2] = ""
-                previous = next((t.strip().lower() for t in reversed(self.out) if t.strip()), "")
-                own = "it" if previous in _PREPOSITIONS or previous in _SUBORDINATORS else "itself"
-                subject = own if self.said else (AGENT[0].upper() + AGENT[1:] if start else AGENT)
-                self.mentioned = self.said = True
-                return subject
-            if following in _BODY:
-                return _keep_case(token, "the driver's")
-            if not self.mentioned and self._subject_follows(index):
-                # "After checking my mirrors, I moved over": "its mirrors, the agent car moved over"
-                return _keep_case(token, "its")
-            if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet
-                self.mentioned = True
-                return AGENT[0].upper() + AGENT[1:] + "'s" if start else AGENT + "'s"
-            return _keep_case(token, "its")
+            return self._possessive(index, token, start)
         if self.agree:
             if word in _ADVERBS or (word.endswith("ly") and len(word) > 4):
                 return token
@@ -180,6 +159,31 @@ class _Rewriter:
             self.suspended = self.suspended or self.coordinated
             self.coordinated = False
         return token
+
+    def _possessive(self, index: int, token: str, start: bool) -> str:
+        """``my`` / ``our``: the agent car's, its, itself, or a phrase rewritten whole."""
+        following = self.tokens[index + 2].lower() if index + 2 < len(self.tokens) else ""
+        if following in ("foot", "feet") and (covered := _covered(self.tokens, index)):
+            return covered
+        if following == "foot" and (floored := self._foot_down(index)):
+            return floored
+        if following in ("car", "vehicle") and index + 1 < len(self.tokens) and self.tokens[index + 1] == " ":
+            # "my car" is the agent car itself, not a car it owns
+            self.tokens[index + 1] = self.tokens[index + 2] = ""
+            previous = next((t.strip().lower() for t in reversed(self.out) if t.strip()), "")
+            own = "it" if previous in _PREPOSITIONS or previous in _SUBORDINATORS else "itself"
+            subject = own if self.said else (AGENT[0].upper() + AGENT[1:] if start else AGENT)
+            self.mentioned = self.said = True
+            return subject
+        if following in _BODY:
+            return _keep_case(token, "the driver's")
+        if not self.mentioned and self._subject_follows(index):
+            # "After checking my mirrors, I moved over": "its mirrors, the agent car moved over"
+            return _keep_case(token, "its")
+        if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet
+            self.mentioned = True
+            return AGENT[0].upper() + AGENT[1:] + "'s" if start else AGENT + "'s"
+        return _keep_case(token, "its")
 
     def _foot_down(self, index: int) -> str | None:
         """``put my foot down`` (accelerated hard) as "pressed hard on the accelerator", in the
