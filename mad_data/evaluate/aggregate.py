@@ -1,7 +1,7 @@
 """Per condition: its runs pooled, and mean ± sd across runs, with counts of every status.
 
-Pooled means weigh every moving sample the same (Σ values / Σ moving samples over the runs);
-the pooled collision rate is Σ collisions / Σ rate denominators over the runs that have a rate;
+A registered metric pools by its rule (:data:`mad_data.evaluate.registry.METRICS`; the means
+weigh every moving sample the same: Σ values / Σ moving samples over the runs); the pooled collision rate is Σ collisions / Σ rate denominators over the runs that have a rate;
 ``across_runs`` gives the mean and the sample sd (n − 1) of the per-run values. Failed runs count
 in ``n_runs`` and ``n_failed`` and contribute nothing else.
 """
@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
+from mad_data.evaluate import registry
 from mad_data.evaluate.conditions import CONDITIONS, condition_order, method_of, style_of
 from mad_data.evaluate.gptstats import gpt_stats
 from mad_data.evaluate.metrics import per_km
@@ -22,10 +23,8 @@ from mad_data.evaluate.units import MEAN_METRICS, study_denominator_m
 from mad_data.intervals import mean_interval_record
 from mad_data.rate_intervals import rate_interval
 
+#: ``across_runs`` of the fields that are not registered metrics (after those of the metrics with ``spread``)
 SPREAD = (
-    "mean_speed_mps",
-    "mean_throttle_pct",
-    "mean_brake_pct",
     "collisions_per_km_study",
     "collisions_per_km_whole_run",
     "distance_m",
@@ -40,15 +39,6 @@ def _spread(values: list[float | None]) -> dict:
         "sd": float(present.std(ddof=1)) if present.size > 1 else None,
         "n": int(present.size),
     }
-
-
-def _pooled(runs: list[dict], column: str, weight: str) -> float | None:
-    total = weight_sum = 0.0
-    for run in runs:
-        if run[column] is not None and run[weight]:
-            total += run[column] * run[weight]
-            weight_sum += run[weight]
-    return total / weight_sum if weight_sum else None
 
 
 def _pooled_rate(runs: list[dict], rate: str, denominator_of) -> tuple[float | None, float | None]:
@@ -167,12 +157,8 @@ def aggregate(
             "collisions_per_km_study_by_speed": per_km(by_speed),
             "collisions_per_km_study_by_waypoints": per_km(by_waypoints),
             "collisions_per_km_whole_run": per_km(whole),
-            "mean_speed_mps": _pooled(scored, "mean_speed_mps", "moving_samples"),
-            "mean_throttle_pct": _pooled(scored, "mean_throttle_pct", "moving_samples"),
-            "mean_brake_pct": _pooled(scored, "mean_brake_pct", "moving_samples"),
-            "throttle_on_share_pct": _pooled(scored, "throttle_on_share_pct", "moving_samples"),
-            "brake_on_share_pct": _pooled(scored, "brake_on_share_pct", "moving_samples"),
-            "across_runs": {c: _spread([r[c] for r in scored]) for c in SPREAD},
+            **registry.pool(scored),
+            "across_runs": {c: _spread([r[c] for r in scored]) for c in (*registry.spread_columns(), *SPREAD)},
             "intervals": condition_intervals(scored, options.confidence),
             "per_minute": condition_minutes(minutes[minutes["condition"] == code] if not minutes.empty else minutes),
             "gpt": gpt_stats(answers_of(code), with_series=False),

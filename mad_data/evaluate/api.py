@@ -48,7 +48,7 @@ from mad_data.evaluate.batches import (
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
-from mad_data.evaluate.models import EvaluationMetrics
+from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import load_toml
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
@@ -219,7 +219,7 @@ def evaluate(
         "config_file_sha256": hashlib.sha256(config_file.read_bytes()).hexdigest() if config_file else None,
         "inputs": dict(sorted(inputs.items())),
     }
-    metrics = EvaluationMetrics.model_validate(
+    metrics = records().evaluation.model_validate(  # the records of the metrics registered now
         {
             "runs": runs,
             "conditions": conditions,

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from mad_data.evaluate import metrics as m
+from mad_data.evaluate import registry
 from mad_data.evaluate.conditions import method_of, style_of
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS, gpt_stats
 from mad_data.evaluate.layout import RunSpec
@@ -124,11 +125,7 @@ def _empty_metrics(spec: RunSpec, options: EvaluateSection) -> dict:
         "collisions_per_km_study_by_waypoints": None,
         "collisions_per_m_whole_run": None,
         "collisions_per_km_whole_run": None,
-        "mean_speed_mps": None,
-        "mean_throttle_pct": None,
-        "mean_brake_pct": None,
-        "throttle_on_share_pct": None,
-        "brake_on_share_pct": None,
+        **dict.fromkeys(metric.name for metric in registry.registered()),
         "per_minute": [],
         "gpt": None,
     }
@@ -243,8 +240,9 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     samples = data.samples
     speed, throttle, brake = (samples[c].to_numpy(dtype=np.float64) for c in ("speed_mps", "throttle_pct", "brake_pct"))
     is_moving = m.moving(speed, options.stationary_speed_mps)
-    _sample_means(options, speed, throttle, brake, is_moving, out)
     t = data.t
+    out["samples"], out["moving_samples"] = int(speed.size), int(is_moving.sum())
+    out.update(registry.score(registry.RunSamples(speed, throttle, brake, is_moving, t, options.pedal_pressed_pct)))
     if t is not None:
         _check_span(spec, options, samples, t)
     collisions = data.collisions
@@ -301,15 +299,6 @@ def _study_rate_by_source(options, t, speed_cum, counted: list[Collision], out) 
             out["collisions"], to_last, out["distance_waypoints_m"], options.rate_when_no_collisions
         )
         out["collisions_per_km_study_by_waypoints"] = rates["collisions_per_km_study"]
-
-
-def _sample_means(options, speed, throttle, brake, is_moving, out) -> None:
-    out["samples"], out["moving_samples"] = int(speed.size), int(is_moving.sum())
-    out["mean_speed_mps"] = m.mean_or_none(speed[is_moving])
-    out["mean_throttle_pct"] = m.mean_or_none(throttle[is_moving])
-    out["mean_brake_pct"] = m.mean_or_none(brake[is_moving])
-    out["throttle_on_share_pct"] = m.share_pct(throttle[is_moving], options.pedal_pressed_pct)
-    out["brake_on_share_pct"] = m.share_pct(brake[is_moving], options.pedal_pressed_pct)
 
 
 def _check_span(spec, options, samples, t: np.ndarray) -> None:

@@ -6,8 +6,11 @@ The paper's own units sit beside the project's (SI inside, ``docs/report.md``)."
 
 from __future__ import annotations
 
-POOLED = "pooled over moving samples"
-RUN_MEANS = "mean of run means"
+from mad_data.evaluate.registry import MEAN_OF_RUN_MEANS, POOLED_OVER_MOVING_SAMPLES
+
+# the pooling rules' own labels (mad_data.evaluate.registry), so a column says how it pooled
+POOLED = POOLED_OVER_MOVING_SAMPLES.label
+RUN_MEANS = MEAN_OF_RUN_MEANS.label
 MINUTE_RUN_MEANS = "mean of runs' per-minute means"
 SD_RUN_MEANS = "sd of run means"
 

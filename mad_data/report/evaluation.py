@@ -12,6 +12,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.core.errors import InputError
+from mad_data.evaluate import registry
 from mad_data.report import estimands as est
 from mad_data.report.document import (
     Column,
@@ -33,12 +34,12 @@ from mad_data.report.inputs import Inputs, read_json
 
 
 def read_metrics(results: Path, inputs: Inputs):
-    from mad_data.evaluate.models import EvaluationMetrics
+    from mad_data.evaluate.models import records
 
     path = results / "metrics.json"
     data = read_json(path)
     try:
-        metrics = EvaluationMetrics.model_validate(data)
+        metrics = records().evaluation.model_validate(data)
     except ValidationError as exc:
         first = exc.errors()[0]
         raise InputError(
@@ -46,6 +47,30 @@ def read_metrics(results: Path, inputs: Inputs):
         ) from None
     inputs.note("results", results, path)
     return metrics
+
+
+def metric_columns(metric: registry.Metric) -> list[Column]:
+    """A registered metric's columns in the means table: its pooled value, the sd of its run
+    values (with ``spread``), and a km/h copy (``shown.kmh``)."""
+    label = est.label(metric.shown.channel, metric.pooling.label)
+    columns = [Column(metric.name, label, unit=metric.unit)]
+    if metric.spread:
+        columns.append(Column(f"{metric.shown.channel}_sd", est.SD_RUN_MEANS, unit=metric.unit))
+    if metric.shown.kmh:
+        columns.append(Column(f"{metric.name.removesuffix('_mps')}_kmh", label, unit="km/h"))
+    return columns
+
+
+def metric_values(condition, metric: registry.Metric) -> list:
+    """A condition's cells under :func:`metric_columns`."""
+    value = getattr(condition, metric.name)
+    values = [value]
+    if metric.spread:
+        spread = condition.across_runs.get(metric.name)
+        values.append(spread.sd if spread else None)
+    if metric.shown.kmh:
+        values.append(est.kmh(value))
+    return values
 
 
 _INTERVAL_UNITS = {"speed": "m/s", "throttle": "%", "brake": "%", "collisions_per_km_study": "1/km"}
@@ -162,9 +187,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
     distance_blocks(section, metrics)
     _interval_block(section, conditions)
 
-    def spread(c, key):
-        s = c.across_runs.get(key)
-        return s.sd if s else None
+    shown = registry.shown()
 
     section.heading("Throttle, brake, speed and the coach loop")
     section.add(
@@ -176,26 +199,10 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
             [
                 Column("condition", "condition", "text"),
                 Column("moving_samples", "moving samples", "int"),
-                Column("mean_throttle_pct", est.label("throttle", est.POOLED), unit="%"),
-                Column("throttle_sd", est.SD_RUN_MEANS, unit="%"),
-                Column("mean_brake_pct", est.label("brake", est.POOLED), unit="%"),
-                Column("brake_sd", est.SD_RUN_MEANS, unit="%"),
-                Column("mean_speed_mps", est.label("speed", est.POOLED), unit="m/s"),
-                Column("speed_sd", est.SD_RUN_MEANS, unit="m/s"),
-                Column("mean_speed_kmh", est.label("speed", est.POOLED), unit="km/h"),
+                *(column for metric in shown for column in metric_columns(metric)),
             ],
             [
-                [
-                    c.condition,
-                    c.moving_samples,
-                    c.mean_throttle_pct,
-                    spread(c, "mean_throttle_pct"),
-                    c.mean_brake_pct,
-                    spread(c, "mean_brake_pct"),
-                    c.mean_speed_mps,
-                    spread(c, "mean_speed_mps"),
-                    est.kmh(c.mean_speed_mps),
-                ]
+                [c.condition, c.moving_samples, *(v for metric in shown for v in metric_values(c, metric))]
                 for c in conditions
             ],
         )
