@@ -222,3 +222,13 @@ def test_without_the_toy_the_records_are_the_shipped_ones():
 
     assert tuple(records()) == (RunMetrics, ConditionMetrics, EvaluationMetrics)
     assert "peak_speed_mps" not in RunMetrics.model_fields
+
+
+def test_the_recipe_in_docs_names_the_registry_and_every_field_of_an_entry():
+    import dataclasses
+
+    text = (REPO / "docs" / "architecture.md").read_text(encoding="utf-8")
+    recipe = text.split("- **A metric**", 1)[1].split("\n- **", 1)[0]
+    assert "`evaluate/registry.py`" in recipe and "one entry and one function" in recipe
+    assert all(field.name in recipe for field in dataclasses.fields(Metric))
+    assert "`evaluate/metrics.py`" not in recipe  # the old recipe named 3 files and not the caller
