@@ -232,3 +232,12 @@ def test_the_recipe_in_docs_names_the_registry_and_every_field_of_an_entry():
     assert "`evaluate/registry.py`" in recipe and "one entry and one function" in recipe
     assert all(field.name in recipe for field in dataclasses.fields(Metric))
     assert "`evaluate/metrics.py`" not in recipe  # the old recipe named 3 files and not the caller
+
+
+def test_the_compared_means_are_registered_metrics_with_a_per_minute_column():
+    from mad_data.evaluate.score import MINUTE_COLUMNS
+    from mad_data.evaluate.units import MEAN_METRICS
+
+    names = {metric.name for metric in METRICS}
+    assert set(MEAN_METRICS.values()) <= names and set(MEAN_METRICS.values()) <= set(MINUTE_COLUMNS)
+    assert list(MEAN_METRICS) == ["speed", "throttle", "brake"]  # the style check's order of its *_dev_pct

@@ -273,11 +273,7 @@ def style_check(units: Units, conditions: list[dict], options: EvaluateSection) 
             record["reason"] = f"baseline {baseline} has no runs"
             out.append(record)
             continue
-        for channel, column in (
-            ("speed", "mean_speed_mps"),
-            ("throttle", "mean_throttle_pct"),
-            ("brake", "mean_brake_pct"),
-        ):
+        for channel, column in MEAN_METRICS.items():
             record[f"{channel}_dev_pct"] = _dev(
                 _pooled_of(by_code, code, column), _pooled_of(by_code, baseline, column)
             )

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-#: the per-sample means compared at either unit: metric → column
+#: the per-sample means compared at either unit: metric → column (registered metrics, which the
+#: per-minute bins also hold: a metric compared at minute level needs a per-minute column)
 MEAN_METRICS = {"speed": "mean_speed_mps", "throttle": "mean_throttle_pct", "brake": "mean_brake_pct"}
 #: the collision rate of each unit: a run's study rate; at minute level, the rate of the binned minutes
 RATE_METRIC = {"run": "collisions_per_km_study", "minute": "collisions_per_km_binned_minutes"}
