@@ -21,13 +21,16 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from mad_data.can.frames import FrameChunk
-from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
-from mad_data.can.readers.formats import READERS, Keep, Reader, disguised, log_format, reader_for, refuse_disguised
+from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits, ReadChunks, Reader
+from mad_data.can.readers.formats import READERS, Format, disguised, log_format, reader_for, refuse_disguised
 from mad_data.can.readers.text import text_lines
 from mad_data.core.errors import InputError
 
 __all__ = [
     "READERS",
+    "Format",
+    "Keep",
+    "ReadChunks",
     "Reader",
     "check_text_log",
     "disguised",
@@ -40,15 +43,16 @@ __all__ = [
 ]
 
 
-def iter_chunks(path: Path, keep: Keep | None = None, limits: Limits = DEFAULT_LIMITS) -> Iterator[FrameChunk]:
-    """Frame chunks of any supported log. ``keep(ids, extended) -> mask``, when given, lets a
-    text reader skip parsing and checking the payloads of other frames (their time, id and
-    length are still read). ``limits``: what one log may cost (:class:`.base.Limits`).
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
+    """Frame chunks of any supported log, with the signature of every format's reader
+    (:class:`.base.ReadChunks`). ``keep(ids, extended) -> mask``, when given, lets a text reader
+    skip parsing and checking the payloads of other frames (their time, id and length are still
+    read). ``limits``: what one log may cost (:class:`.base.Limits`).
 
     A file whose first bytes are another format's signature is refused before it is read."""
     reader = reader_for(path)
     refuse_disguised(path, reader.format)
-    return reader.read(path, limits, keep)
+    return reader.read(path, limits=limits, keep=keep)
 
 
 def reader_name(path: Path) -> str:

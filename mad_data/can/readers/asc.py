@@ -13,6 +13,7 @@ lets an error on the python-can reference path name the line.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -21,7 +22,7 @@ import numpy as np
 
 from mad_data.can.frames import FrameChunk, from_rows, merge
 from mad_data.can.readers.asc_fd import fd_lines
-from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits, open_binary
 from mad_data.can.readers.text import (
     HEX,
     PAIR,
@@ -140,7 +141,7 @@ def _date_of(path: Path, match: re.Match, number: int) -> float:
     return stamp + int(match["ms"] or 0) / 1000.0
 
 
-def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
     """Frame chunks of an ASC log; ``keep(ids, extended)``: see :func:`_by_layout`."""
     start = asc_start(path, limits)
     layouts: list[Layout] = []  # learnt from the first frame lines, kept for the whole file

@@ -1,15 +1,26 @@
-"""What every reader shares: opening (gzip or not, bounded), the chunk size and the limits that
-keep a small hostile file from costing gigabytes."""
+"""What every reader shares: the :class:`Reader` protocol (one signature for every format),
+opening (gzip or not, bounded), the chunk size and the limits that keep a small hostile file from
+costing gigabytes."""
 
 from __future__ import annotations
 
 import gzip
 import io
 import zlib
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from mad_data.core.errors import InputError
+
+if TYPE_CHECKING:  # numpy and the frame record only for the annotations: base stays light
+    import numpy as np
+
+    from mad_data.can.frames import FrameChunk
+
+#: ``keep(ids, extended) -> mask``: the frames whose payloads a caller wants
+Keep = Callable[["np.ndarray", "np.ndarray"], "np.ndarray"]
 
 #: frames per chunk for the binary readers; text readers cut blocks of bytes instead
 CHUNK_FRAMES = 262_144
@@ -132,3 +143,31 @@ def open_binary(path: Path, limits: Limits = DEFAULT_LIMITS):
     if path.suffix.lower() == ".gz":
         return BoundedGzip(path, limits)
     return open(path, "rb")
+
+
+class ReadChunks(Protocol):
+    """The one signature of a format's chunk reader, ``read(path, *, limits, keep)``: the path
+    first, everything else by keyword, so no caller can pass ``limits`` where ``keep`` goes.
+
+    ``limits`` bounds what the log may cost; ``keep(ids, extended) -> mask``, when given, lets a
+    reader skip parsing and checking the payloads of frames nobody wants (the text readers do;
+    the others read every frame and may ignore it). Chunks come in file order; error and remote
+    frames are never in them; a malformed frame is in a chunk's ``bad``; a file that cannot be
+    read at all is an :class:`InputError` naming it."""
+
+    def __call__(
+        self, path: Path, /, *, limits: Limits = ..., keep: Keep | None = None
+    ) -> Iterator[FrameChunk]: ...  # pragma: no cover - a protocol
+
+
+@runtime_checkable
+class Reader(Protocol):
+    """A log format as the dispatcher sees it (:data:`.formats.READERS` holds one per suffix):
+    its name in reports (python-can's for the same suffix), how it is read, the reader's name in
+    the ingest report, and for a text format the check of one line (``None`` otherwise)."""
+
+    format: str
+    read: ReadChunks
+    line_problem: Callable[[str], str | None] | None
+
+    def describe(self, path: Path) -> str: ...  # pragma: no cover - a protocol

@@ -13,6 +13,7 @@ from __future__ import annotations
 import struct
 import zlib
 from collections import deque
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime, timezone
 from pathlib import Path
@@ -25,7 +26,7 @@ except ImportError:  # pragma: no cover
     _inflater = zlib
 
 from mad_data.can.frames import FrameChunk
-from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
+from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits
 from mad_data.can.readers.blf_objects import gather_aligned, gather_bytes, gather_uniform, u32
 from mad_data.core.errors import InputError
 
@@ -87,7 +88,7 @@ def _inflated(pieces: list) -> bytes:
     return b"".join(piece if isinstance(piece, bytes) else piece.result() for piece in pieces)
 
 
-def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
     """Frame chunks of a BLF log (every frame: skipping payloads would not save the inflating).
 
     Containers are read in batches of about :data:`BUFFER_BYTES`; a batch inflates on the pool

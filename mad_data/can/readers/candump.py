@@ -8,13 +8,14 @@ by line.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, from_rows, merge
-from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits, open_binary
 from mad_data.can.readers.text import (
     DIGIT,
     HEX,
@@ -62,7 +63,7 @@ def line_problem(text: str) -> str | None:
     return None
 
 
-def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
     """Frame chunks of a candump log; ``keep(ids, extended)``: only those frames' payloads are
     parsed and checked (the others keep their time, id and length)."""
     layouts: list[Layout] = []

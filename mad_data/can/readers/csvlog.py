@@ -16,16 +16,18 @@ import numpy as np
 
 from mad_data.can.frames import FrameChunk
 from mad_data.can.readers import generic
-from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits, open_binary
 from mad_data.can.readers.candump import FD_LENGTH_OK, FD_TEXT
 from mad_data.can.readers.text import HEX
 from mad_data.core.errors import InputError
 
 PANDA = ("Time", "Bus", "MessageID", "Message", "MessageLength")
 PYTHON_CAN = ("timestamp", "arbitration_id", "extended", "remote", "error", "dlc", "data")
+#: bytes of a panda CSV parsed at a time (pyarrow's block size)
+BLOCK_BYTES = 8 << 20
 
 
-def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None) -> Iterator[FrameChunk]:
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
     """Frame chunks of a CSV log of either layout, told apart by the header (read now, so an
     unknown layout is refused before any chunk is asked for)."""
     layout = sniff(path, limits)
@@ -58,7 +60,7 @@ def sniff(path: Path, limits: Limits = DEFAULT_LIMITS) -> str | None:
     return None
 
 
-def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DEFAULT_LIMITS):
+def iter_panda_chunks(path: Path, block_size: int | None = None, limits: Limits = DEFAULT_LIMITS):
     import pyarrow as pa
     import pyarrow.csv as pacsv
 
@@ -73,7 +75,7 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DE
         try:
             reader = pacsv.open_csv(
                 handle,
-                read_options=pacsv.ReadOptions(block_size=block_size),
+                read_options=pacsv.ReadOptions(block_size=block_size or BLOCK_BYTES),
                 convert_options=pacsv.ConvertOptions(column_types=types, include_columns=list(PANDA)),
             )
         except (pa.ArrowException, ValueError) as exc:
@@ -95,6 +97,9 @@ def iter_panda_chunks(path: Path, block_size: int = 8 << 20, limits: Limits = DE
 def _located(path: Path, exc: Exception, from_line: int, limits: Limits) -> InputError | None:
     """pyarrow says which column and value failed to convert, not where: find the first line at
     or after ``from_line`` holding that value in that column (a second, plain read of the file)."""
+    columns = re.search(r"Expected (\d+) columns, got (\d+): (.*)", str(exc), re.DOTALL)
+    if columns:  # a row of too few or too many fields (a log cut inside its last line, say)
+        return _row_error(path, columns.group(3), int(columns.group(1)), int(columns.group(2)), from_line, limits)
     match = re.search(r"column #(\d+): CSV conversion error to (\w+): invalid value '(.*)'", str(exc))
     if not match:
         return None
@@ -108,6 +113,16 @@ def _located(path: Path, exc: Exception, from_line: int, limits: Limits) -> Inpu
             fields = raw.decode("utf-8", "replace").rstrip("\r\n").split(",")
             if column < len(fields) and fields[column].strip() == value.strip():
                 return InputError(path, f"{value[:40]!r} is not a {kind} value", line=number, field=name)
+    return None
+
+
+def _row_error(path: Path, text: str, expected: int, got: int, from_line: int, limits: Limits) -> InputError | None:
+    """The line at or after ``from_line`` that is ``text`` (pyarrow quotes the row, not its line)."""
+    text = text.strip()
+    with open_binary(path, limits) as handle:
+        for number, raw in enumerate(handle, 1):
+            if number >= from_line and raw.decode("utf-8", "replace").strip() == text:
+                return InputError(path, f"{got} fields, expected {expected} ({','.join(PANDA)})", line=number)
     return None
 
 

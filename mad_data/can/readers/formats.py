@@ -1,36 +1,32 @@
 """Which format a log is: the registry of readers by suffix (python-can's ``MESSAGE_READERS``
 shape), and the check that a file's first bytes do not say it is something else.
 
-Every reader has one signature, ``read(path, limits, keep=None) -> Iterator[FrameChunk]``;
-``keep(ids, extended) -> mask``, when given, lets a reader skip the payloads of frames nobody
-wants (the text readers do; the others read every frame and ignore it).
+Every format's reader has the one signature of :class:`.base.ReadChunks`,
+``read(path, *, limits=DEFAULT_LIMITS, keep=None) -> Iterator[FrameChunk]``; every entry here is a
+:class:`.base.Reader` (``tests/test_reader_battery.py`` runs one battery over each).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from mad_data.can.frames import FrameChunk
 from mad_data.can.readers import asc, blf, candump, csvlog, generic, mf4
-from mad_data.can.readers.base import Limits
+from mad_data.can.readers.base import Keep, ReadChunks, Reader
 from mad_data.core.errors import InputError
 
-Keep = Callable[[np.ndarray, np.ndarray], np.ndarray]
-Read = Callable[[Path, Limits, Keep | None], Iterator[FrameChunk]]
+__all__ = ["MAGIC", "READERS", "Format", "Keep", "Reader", "disguised", "log_format", "reader_for", "refuse_disguised"]
 
 
 @dataclass(frozen=True)
-class Reader:
-    """One log format: its name in reports (python-can's for the same suffix), the function
-    that reads it, the reader's name in the ingest report (or a function of the path giving
-    it), and for text formats the check of one line."""
+class Format:
+    """One log format, a :class:`.base.Reader`: its name in reports (python-can's for the same
+    suffix), the function that reads it, the reader's name in the ingest report (or a function
+    of the path giving it), and for text formats the check of one line."""
 
     format: str
-    read: Read
+    read: ReadChunks
     name: str | Callable[[Path], str]
     line_problem: Callable[[str], str | None] | None = None
 
@@ -40,13 +36,13 @@ class Reader:
 
 #: suffix (without .gz) → reader; adding a format is adding a module and a line here
 READERS: dict[str, Reader] = {
-    ".blf": Reader("blf", blf.iter_chunks, "mad-data blf"),
-    ".asc": Reader("asc", asc.iter_chunks, "mad-data asc", asc.line_problem),
-    ".log": Reader("log", candump.iter_chunks, "mad-data log", candump.line_problem),
-    ".csv": Reader("csv", csvlog.iter_chunks, csvlog.reader_name),
-    ".trc": Reader("trc", generic.iter_chunks, generic.NAME),
-    ".mf4": Reader("mf4", mf4.iter_chunks, "mad-data mf4"),
-    ".db": Reader("db", generic.iter_chunks, generic.NAME),
+    ".blf": Format("blf", blf.iter_chunks, "mad-data blf"),
+    ".asc": Format("asc", asc.iter_chunks, "mad-data asc", asc.line_problem),
+    ".log": Format("log", candump.iter_chunks, "mad-data log", candump.line_problem),
+    ".csv": Format("csv", csvlog.iter_chunks, csvlog.reader_name),
+    ".trc": Format("trc", generic.iter_chunks, generic.NAME),
+    ".mf4": Format("mf4", mf4.iter_chunks, "mad-data mf4"),
+    ".db": Format("db", generic.iter_chunks, generic.NAME),
 }
 
 
@@ -100,6 +96,8 @@ def disguised(path: Path, fmt: str | None = None) -> str | None:
     """Why the file is not what its name says, when its first bytes say so; ``None`` otherwise."""
     fmt = fmt or log_format(path)
     gz = path.suffix.lower() == ".gz"
+    if gz and fmt not in _TEXT:  # the binary readers seek in the file: they read it as it is
+        return f"{_EXPECTED.get(fmt, fmt)} logs are read uncompressed (only text logs may be .gz); gunzip it first"
     found = looks_like(path)
     expected = "gzip" if gz else _EXPECTED.get(fmt)
     if found is None or found == expected:

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import io
 import logging
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, from_messages
-from mad_data.can.readers.base import CHUNK_FRAMES, DEFAULT_LIMITS, Limits, open_binary
+from mad_data.can.readers.base import CHUNK_FRAMES, DEFAULT_LIMITS, Keep, Limits, open_binary
 from mad_data.core.errors import InputError
 
 #: the reader's name in the ingest report
@@ -42,7 +43,7 @@ class _Lines(io.TextIOBase):
         self.header: list[str] = []
         self.replay: list[str] = []
         self._is_header = is_header
-        self._in_header = True
+        self.in_header = True  # every line handed out so far was a header line
 
     def readable(self) -> bool:
         return True
@@ -61,10 +62,10 @@ class _Lines(io.TextIOBase):
                 line=self.number,
             )
         text = raw.decode("utf-8", "replace")
-        if self._in_header and self._is_header(self.number, text):
+        if self.in_header and self._is_header(self.number, text):
             self.header.append(text)
         else:
-            self._in_header = False
+            self.in_header = False
         return text
 
     def __next__(self) -> str:
@@ -114,15 +115,27 @@ class _Captured(logging.Handler):
         unknown_type = str(record.msg).startswith("TRCReader: Unsupported type") and not (
             record.args and str(record.args[0]) in _NOT_FRAMES
         )
+        # python-can's TRC reader parses the last header line (or '' in an empty file) as a frame
+        # when no frame follows: a log without frames, not a bad line
+        if self.lines.in_header:
+            return
         if record.levelno >= logging.WARNING or unknown_type:
             self.found.append((self.lines.number, record.getMessage()))
 
 
-def _bad_payload(message) -> str | None:
-    """Why a python-can message cannot be a CAN frame, or ``None``."""
+#: the payload lengths a CAN FD frame can have
+FD_LENGTHS = frozenset((*range(9), 12, 16, 20, 24, 32, 48, 64))
+#: formats whose records have no CAN FD flag (python-can's CSV and SQLite layouts): python-can
+#: writes an FD frame there as its bytes alone and reads it back with ``is_fd`` false
+_NO_FD_FLAG = {".csv", ".db"}
+
+
+def _bad_payload(message, fd_unflagged: bool = False) -> str | None:
+    """Why a python-can message cannot be a CAN frame, or ``None``. ``fd_unflagged``: the format
+    cannot say a frame is CAN FD, so a payload of a CAN FD length is one."""
     size = len(message.data) if message.data is not None else 0
     limit = FD_BYTES if message.is_fd else CLASSIC_BYTES
-    if size > limit:
+    if size > limit and not (fd_unflagged and size in FD_LENGTHS):
         kind = "CAN FD" if message.is_fd else "classic CAN"
         return f"{size} data bytes; a {kind} frame holds at most {limit}"
     ident = message.arbitration_id
@@ -245,10 +258,11 @@ def _records(can, path: Path):
         reader.stop()
 
 
-def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
     import can  # python-can: only the formats without a reader of their own need it
 
     kind = "line" if _format(path) in _HEADERS else "frame"
+    fd_unflagged = _format(path) in _NO_FD_FLAG
     batch: list = []
     where: list[int] = []
     bad: list[InputError] = []
@@ -256,7 +270,7 @@ def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
         if message is not None and (message.is_error_frame or message.is_remote_frame):
             continue
         if message is not None:
-            problem = _bad_payload(message)
+            problem = _bad_payload(message, fd_unflagged)
         if problem:
             bad.append(InputError(path, f"bad frame: {problem}", **_at(kind, number)))
         else:

@@ -13,13 +13,14 @@ import gc
 import logging
 import re
 import sys
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
 from mad_data.can.frames import FrameChunk
-from mad_data.can.readers.base import DEFAULT_LIMITS, Limits
+from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits
 from mad_data.can.readers.mf4_blocks import check_zipped_blocks
 from mad_data.core.errors import InputError
 
@@ -87,7 +88,7 @@ def _quiet_asammdf():
         logger.propagate = propagate
 
 
-def iter_chunks(path: Path, limits: Limits = DEFAULT_LIMITS, keep=None):
+def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
     try:
         from asammdf import MDF
     except ImportError:  # pragma: no cover - asammdf is a dependency
