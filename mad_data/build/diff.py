@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 from mad_data.build.runner import MANIFEST
+from mad_data.core.catalog import Processed
 
 
 def _files(root: Path) -> set[str]:
@@ -41,7 +42,7 @@ _VERSIONED = (".parquet", ".png", ".pdf")
 
 
 def _versioned(name: str) -> bool:
-    return name.endswith(_VERSIONED) or name in (MANIFEST, "croissant.json", "SHA256SUMS")
+    return name.endswith(_VERSIONED) or name in (MANIFEST, Processed.CROISSANT, Processed.SHA256SUMS)
 
 
 def _checksums(path: Path) -> dict[str, str]:
@@ -83,10 +84,10 @@ def diff_outputs(a: str | Path, b: str | Path) -> list[str]:
                 problems.append(f"{name}: table content differs")
         elif name.endswith((".png", ".pdf")):
             continue  # drawn by matplotlib: same figure, bytes of its version; report.json holds the numbers
-        elif name.endswith("SHA256SUMS"):
+        elif name.endswith(Processed.SHA256SUMS):
             if _checksums(a / name) != _checksums(b / name):
                 problems.append(f"{name}: checksums of the version-independent files differ")
-        elif name.endswith("croissant.json"):
+        elif name.endswith(Processed.CROISSANT):
             if _croissant(a / name) != _croissant(b / name):
                 problems.append(f"{name}: metadata differs")
         elif (a / name).read_bytes() != (b / name).read_bytes():

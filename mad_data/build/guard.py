@@ -24,10 +24,11 @@ import shutil
 from pathlib import Path
 
 from mad_data.build.commit import _files, _relation, resolve_out
+from mad_data.core.catalog import OUTPUT_MARKER, Processed
 from mad_data.core.errors import InputError
 
-MARKER = ".mad-data-output.json"
-BUILD_MANIFEST = "manifest.json"
+MARKER = OUTPUT_MARKER
+BUILD_MANIFEST = Processed.MANIFEST
 
 
 def write_marker(staging: Path, command: str) -> None:

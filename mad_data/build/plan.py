@@ -14,19 +14,15 @@ import os
 from pathlib import Path
 
 from mad_data.build.runner import Stage
+from mad_data.core.catalog import Processed, driver_columns
 from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.core.errors import ConfigError
-from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats, p_column
+from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
 
-
-def telemetry_path(driver_id: str) -> str:
-    return f"telemetry/driver={driver_id}/part-0.parquet"
-
-
-def ingest_report_path(driver_id: str) -> str:
-    return f"ingest/{driver_id}.json"
+telemetry_path = Processed.rel_telemetry
+ingest_report_path = Processed.rel_ingest_report
 
 
 def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
@@ -61,7 +57,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         params=(overrides,),
         inputs=(config.study.drivers, *mdsi),
         upstream=upstream,
-        outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
+        outputs=(Processed.DRIVERS_PARQUET, Processed.DRIVERS_CSV, Processed.COHORT_JSON),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
         revision="2",  # 2: cohort.json carries the label sensitivity and the questionnaire counts
     )
@@ -77,7 +73,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             revision=REVISION,
             params=(overrides,) if overrides else (),
             inputs=demonstration_inputs(raw, config),
-            upstream=("drivers.parquet",),
+            upstream=(Processed.DRIVERS_PARQUET,),
             outputs=OUTPUTS,
             config_sha256=config.section_digest("interviews", "demos"),
         )
@@ -86,8 +82,8 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         name="report",
         function=stage_report,
         params=(overrides,) if overrides else (),
-        upstream=("drivers.csv", "cohort.json", *demos),
-        output_dirs=("report",),
+        upstream=(Processed.DRIVERS_CSV, Processed.COHORT_JSON, *demos),
+        output_dirs=(Processed.REPORT_DIR,),
         config_sha256=config.section_digest("report"),
         revision="3",  # 2: the cohort section shows the label sensitivity and the questionnaire counts; 3: contents
     )
@@ -159,7 +155,7 @@ def stage_report(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = (
     from mad_data.report import build_report
 
     config = load_config(Path(raw_dir), overrides)
-    build_report(Path(work_dir), None, None, Path(tmp_dir) / "report", config.report, guard=False)
+    build_report(Path(work_dir), None, None, Processed(Path(tmp_dir)).report_dir, config.report, guard=False)
     return []
 
 
@@ -238,43 +234,6 @@ def driver_stats(driver_id: str, group: str, source: str, telemetry, config: Con
         stationary=options.stationary,
         source=source,
     )
-
-
-def driver_columns(key_factors: tuple[str, ...]) -> list[str]:
-    """Column order of ``drivers.csv``: the drive, the cohort, the questionnaire, the label."""
-    tests = [
-        p_column(channel, test) if part == "p" else f"{channel}_{test}_{part}"
-        for channel in ("speed", "throttle")
-        for test in ("esd", "z", "iqr")
-        for part in ("stat", "crit", "p", "outlier")
-    ]
-    return [
-        "driver_id",
-        "group",
-        "samples",
-        "samples_used",
-        "duration_s",
-        "mean_speed_mps",
-        "mean_throttle_pct",
-        "mean_brake_pct",
-        "speed_dev_pct",
-        "throttle_dev_pct",
-        "speed_z",
-        "throttle_z",
-        *tests,
-        *[MDSI_COLUMNS[f] for f in key_factors],
-        "mdsi_answered",
-        "mdsi_risky_score",
-        "mdsi_cautious_score",
-        "mdsi_style",
-        "label",
-        "label_reason",
-        "label_source",
-        "computed_label",
-        "outlier_test",
-        "stationary",
-        "source",
-    ]
 
 
 def _drive_row(driver, work: Path, config: Config) -> dict:
@@ -360,8 +319,8 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
     for column in ("samples", "samples_used"):
         if frame[column].dtype == object:
             frame[column] = frame[column].astype("Int64")
-    write_parquet(frame, tmp / "drivers.parquet")
-    write_csv(frame, tmp / "drivers.csv")
+    write_parquet(frame, Processed(tmp).drivers_parquet)
+    write_csv(frame, Processed(tmp).drivers_csv)
     options = config.mdsi
     cohort.update(
         {
@@ -382,10 +341,10 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
             "warnings": warnings,
         }
     )
-    write_json(cohort, tmp / "cohort.json")
+    write_json(cohort, Processed(tmp).cohort_json)
     return warnings
 
 
 #: the files finalize writes (the build counts them as its own when it replaces the folder)
-finalize.outputs = ("demonstrations.parquet", "README.md", "croissant.json", "SHA256SUMS")
+finalize.outputs = (Processed.DEMONSTRATIONS_PARQUET, Processed.CARD, Processed.CROISSANT, Processed.SHA256SUMS)
 plan.finalize = finalize  # run_build calls it after the manifest

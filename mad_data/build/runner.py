@@ -28,12 +28,13 @@ from mad_data import __version__
 from mad_data.build.commit import StagedOutput
 from mad_data.build.executor import Executor, LocalExecutor, run_all
 from mad_data.build.guard import check_build_out
+from mad_data.core.catalog import Processed
 from mad_data.core.config import Config, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
 from mad_data.core.records import Manifest, StageRecord
 
-MANIFEST = "manifest.json"
+MANIFEST = Processed.MANIFEST
 
 
 @dataclass(frozen=True)

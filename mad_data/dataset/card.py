@@ -16,12 +16,13 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
+from mad_data.core.catalog import Processed, members
 from mad_data.core.errors import InputError
 from mad_data.dataset.checksums import SUMS, data_files, write_checksums
 from mad_data.dataset.croissant import CROISSANT, LICENSE_URLS, write_croissant
 from mad_data.dataset.options import DatasetSection
 
-CARD = "README.md"
+CARD = Processed.CARD
 OWN_FILES = (CARD, CROISSANT, SUMS)
 
 
@@ -47,25 +48,23 @@ def _parquet_rows(path: Path) -> int:
 
 def _counts(processed: Path, files: list[str]) -> dict[str, int]:
     counts = {"drivers": 0, "telemetry_rows": 0, "demonstrations": 0, "units": 0}
-    if "drivers.parquet" in files:
-        counts["drivers"] = _parquet_rows(processed / "drivers.parquet")
-    elif "drivers.csv" in files:
-        counts["drivers"] = max(0, len((processed / "drivers.csv").read_text(encoding="utf-8").splitlines()) - 1)
-    counts["telemetry_rows"] = sum(
-        _parquet_rows(processed / f) for f in files if f.startswith("telemetry/") and f.endswith(".parquet")
-    )
+    layout = Processed(processed)
+    if Processed.DRIVERS_PARQUET in files:
+        counts["drivers"] = _parquet_rows(layout.drivers_parquet)
+    elif Processed.DRIVERS_CSV in files:
+        counts["drivers"] = max(0, len(layout.drivers_csv.read_text(encoding="utf-8").splitlines()) - 1)
+    counts["telemetry_rows"] = sum(_parquet_rows(processed / f) for f in members(files, Processed.TELEMETRY_GLOB))
     counts["demonstrations"] = sum(
         sum(1 for line in (processed / f).read_text(encoding="utf-8").splitlines() if line.strip())
-        for f in files
-        if f.startswith("demonstrations/") and f.endswith(".jsonl")
+        for f in members(files, Processed.DEMONSTRATIONS_GLOB)
     )
-    if "demonstrations/units.parquet" in files:
-        counts["units"] = _parquet_rows(processed / "demonstrations/units.parquet")
+    if Processed.UNITS_PARQUET in files:
+        counts["units"] = _parquet_rows(layout.units_parquet)
     return counts
 
 
 def _cohort_facts(processed: Path) -> dict:
-    path = processed / "cohort.json"
+    path = Processed(processed).cohort_json
     if not path.is_file():
         return {}
     try:
@@ -75,25 +74,24 @@ def _cohort_facts(processed: Path) -> dict:
 
 
 def _rate(processed: Path, files: list[str]) -> float | None:
-    for rel in files:
-        if rel.startswith("ingest/") and rel.endswith(".json"):
-            try:
-                return float(json.loads((processed / rel).read_text(encoding="utf-8")).get("rate_hz"))
-            except (json.JSONDecodeError, TypeError, ValueError):
-                return None
+    for rel in members(files, Processed.INGEST_GLOB):  # the first ingest report gives the rate
+        try:
+            return float(json.loads((processed / rel).read_text(encoding="utf-8")).get("rate_hz"))
+        except (json.JSONDecodeError, TypeError, ValueError):
+            return None
     return None
 
 
 def _label_sources(processed: Path, files: list[str]) -> dict[str, int]:
     """Labelled drivers by where the label came from: ``given`` (drivers.csv) or ``computed``."""
     found = {"given": 0, "computed": 0}
-    if "drivers.parquet" in files:
-        table = pq.read_table(processed / "drivers.parquet")
+    if Processed.DRIVERS_PARQUET in files:
+        table = pq.read_table(Processed(processed).drivers_parquet)
         if not {"label", "label_source"} <= set(table.column_names):
             return found
         rows = zip(table.column("label").to_pylist(), table.column("label_source").to_pylist())
-    elif "drivers.csv" in files:
-        with open(processed / "drivers.csv", encoding="utf-8", newline="") as handle:
+    elif Processed.DRIVERS_CSV in files:
+        with open(Processed(processed).drivers_csv, encoding="utf-8", newline="") as handle:
             rows = [(r.get("label"), r.get("label_source")) for r in csv.DictReader(handle)]
     else:
         return found
@@ -114,7 +112,7 @@ def inputs_used(processed: Path, files: list[str], counts: dict[str, int]) -> di
 
 
 NOT_STATED = "not stated"
-DEMONSTRATIONS_TABLE = "demonstrations.parquet"
+DEMONSTRATIONS_TABLE = Processed.DEMONSTRATIONS_PARQUET
 
 
 def generic_description(used: dict[str, bool]) -> str:
@@ -175,9 +173,9 @@ def _header(options: DatasetSection, counts: dict[str, int], used: dict[str, boo
     if options.name:
         header.append(f"pretty_name: {json.dumps(options.name, ensure_ascii=False)}")
     # one format (Parquet) for every config: `datasets` picks one builder for all of them
-    header += ["configs:", "- config_name: drivers", "  data_files: drivers.parquet"]
+    header += ["configs:", "- config_name: drivers", f"  data_files: {Processed.DRIVERS_PARQUET}"]
     if counts["telemetry_rows"]:
-        header += ["- config_name: telemetry", '  data_files: "telemetry/*/part-0.parquet"']
+        header += ["- config_name: telemetry", f'  data_files: "{Processed.TELEMETRY_DIR}/*/part-0.parquet"']
     if counts["demonstrations"]:
         header += ["- config_name: demonstrations", f"  data_files: {DEMONSTRATIONS_TABLE}"]
     return header + ["---"]
@@ -261,17 +259,17 @@ def _files_table(counts: dict[str, int]) -> list[str]:
     lines = [
         "| record set | records | files |",
         "| --- | ---: | --- |",
-        f"| drivers | {counts['drivers']} | `drivers.csv`, `drivers.parquet` |",
+        f"| drivers | {counts['drivers']} | `{Processed.DRIVERS_CSV}`, `{Processed.DRIVERS_PARQUET}` |",
     ]
     if counts["telemetry_rows"]:
-        lines.append(f"| telemetry | {counts['telemetry_rows']} | `telemetry/driver=<id>/part-0.parquet` |")
+        lines.append(f"| telemetry | {counts['telemetry_rows']} | `{Processed.rel_telemetry('<id>')}` |")
     if counts["demonstrations"]:
         lines.append(
-            f"| demonstrations | {counts['demonstrations']} | `demonstrations/<style>.jsonl`, "
+            f"| demonstrations | {counts['demonstrations']} | `{Processed.rel_demonstrations('<style>')}`, "
             f"`{DEMONSTRATIONS_TABLE}` |"
         )
     if counts["units"]:
-        lines.append(f"| decision units | {counts['units']} | `demonstrations/units.parquet` |")
+        lines.append(f"| decision units | {counts['units']} | `{Processed.UNITS_PARQUET}` |")
     return lines
 
 
@@ -386,7 +384,7 @@ def write_demonstrations_table(processed: Path, files: list[str]) -> str | None:
 
     rows = [
         row
-        for rel in sorted(f for f in files if f.startswith("demonstrations/") and f.endswith(".jsonl"))
+        for rel in sorted(members(files, Processed.DEMONSTRATIONS_GLOB))
         for _, row in jsonl_objects(processed / rel, (processed / rel).read_text(encoding="utf-8").splitlines())
     ]
     if not rows:
@@ -395,7 +393,7 @@ def write_demonstrations_table(processed: Path, files: list[str]) -> str | None:
     try:
         table = pa.Table.from_pylist([{k: row.get(k) for k in names} for row in rows])
     except (pa.ArrowInvalid, pa.ArrowTypeError) as exc:
-        raise InputError(processed / "demonstrations", f"records do not make one table: {exc}") from None
+        raise InputError(Processed(processed).demonstrations_dir, f"records do not make one table: {exc}") from None
     pq.write_table(table, processed / DEMONSTRATIONS_TABLE, compression="zstd", use_dictionary=False)
     return DEMONSTRATIONS_TABLE
 
@@ -412,8 +410,10 @@ def write_dataset_card(
         raise InputError(processed, "not a folder")
     (processed / DEMONSTRATIONS_TABLE).unlink(missing_ok=True)
     files = [f for f in data_files(processed) if f not in OWN_FILES and f != DEMONSTRATIONS_TABLE]
-    if "drivers.csv" not in files and "drivers.parquet" not in files:
-        raise InputError(processed / "drivers.csv", "not found: the dataset card describes a built processed/ folder")
+    if Processed.DRIVERS_CSV not in files and Processed.DRIVERS_PARQUET not in files:
+        raise InputError(
+            Processed(processed).drivers_csv, "not found: the dataset card describes a built processed/ folder"
+        )
     counts = _counts(processed, files)
     table = write_demonstrations_table(processed, files)
     files = sorted([*files, table]) if table else files

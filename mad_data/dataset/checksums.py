@@ -5,9 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mad_data.core.catalog import Processed
 from mad_data.core.files import sha256_file
 
-SUMS = "SHA256SUMS"
+SUMS = Processed.SHA256SUMS
 
 
 def data_files(processed: Path) -> list[str]:

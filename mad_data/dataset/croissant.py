@@ -10,12 +10,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from mad_data import __version__
+from mad_data.core.catalog import Processed, members
 from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
 from mad_data.core.records import DriverRow
 from mad_data.dataset.options import DatasetSection
 
-CROISSANT = "croissant.json"
+CROISSANT = Processed.CROISSANT
 CROISSANT_VERSION = "http://mlcommons.org/croissant/1.1"
 LICENSE_URLS = {
     "cc-by-4.0": "https://creativecommons.org/licenses/by/4.0/",
@@ -114,14 +115,14 @@ class _Distribution:
 
 
 def _drivers(processed: Path, files: list[str], distribution: _Distribution) -> list[dict]:
-    table = "drivers.parquet" if "drivers.parquet" in files else None
-    if "drivers.csv" in files:
+    table = Processed.DRIVERS_PARQUET if Processed.DRIVERS_PARQUET in files else None
+    if Processed.DRIVERS_CSV in files:
         distribution.file_object(
-            "drivers.csv", "one row per driver: means, deviations, outlier tests, MDSI scores, label, reason"
+            Processed.DRIVERS_CSV, "one row per driver: means, deviations, outlier tests, MDSI scores, label, reason"
         )
     if not table:
         return []
-    distribution.file_object(table, "the driver table in Parquet (same rows and columns as drivers.csv)")
+    distribution.file_object(table, f"the driver table in Parquet (same rows and columns as {Processed.DRIVERS_CSV})")
     schema = pq.read_schema(processed / table)
     descriptions = _descriptions()
     fields = [
@@ -148,12 +149,12 @@ def _drivers(processed: Path, files: list[str], distribution: _Distribution) -> 
 
 
 def _telemetry(processed: Path, files: list[str], distribution: _Distribution) -> list[dict]:
-    telemetry = [f for f in files if f.startswith("telemetry/") and f.endswith(".parquet")]
+    telemetry = members(files, Processed.TELEMETRY_GLOB)
     if not telemetry:
         return []
     distribution.file_set(
         "telemetry-files",
-        "telemetry/driver=*/part-0.parquet",
+        Processed.TELEMETRY_GLOB,
         "application/x-parquet",
         "tidy telemetry per driver, hive-partitioned by driver",
         telemetry,
@@ -183,12 +184,12 @@ def _telemetry(processed: Path, files: list[str], distribution: _Distribution) -
 
 
 def _demonstrations(processed: Path, files: list[str], distribution: _Distribution) -> list[dict]:
-    demos = [f for f in files if f.startswith("demonstrations/") and f.endswith(".jsonl")]
+    demos = members(files, Processed.DEMONSTRATIONS_GLOB)
     if not demos:
         return []
     distribution.file_set(
         "demonstration-files",
-        "demonstrations/*.jsonl",
+        Processed.DEMONSTRATIONS_GLOB,
         "application/jsonlines",
         "the chosen demonstrations, one memory unit per line, in prompt order",
         demos,
@@ -220,42 +221,42 @@ def croissant(
     distribution = _Distribution(processed)
     record_sets = _drivers(processed, files, distribution)
     for rel, text in (
-        ("cohort.json", "cohort figures behind the driver table: means, sd, every outlier test"),
-        ("manifest.json", "the build: sha256 of every input, option and output; tool versions"),
+        (Processed.COHORT_JSON, "cohort figures behind the driver table: means, sd, every outlier test"),
+        (Processed.MANIFEST, "the build: sha256 of every input, option and output; tool versions"),
     ):
         if rel in files:
             distribution.file_object(rel, text)
     record_sets += _telemetry(processed, files, distribution)
-    ingest = [f for f in files if f.startswith("ingest/") and f.endswith(".json")]
+    ingest = members(files, Processed.INGEST_GLOB)
     if ingest:
         distribution.file_set(
             "ingest-reports",
-            "ingest/*.json",
+            Processed.INGEST_GLOB,
             "application/json",
             "per CAN log: frames read and decoded, unknown ids, gaps, bad frames",
             ingest,
         )
     record_sets += _demonstrations(processed, files, distribution)
-    if "demonstrations/units.parquet" in files:
+    if Processed.UNITS_PARQUET in files:
         distribution.file_object(
-            "demonstrations/units.parquet",
+            Processed.UNITS_PARQUET,
             "every decision unit read from the interviews, structured and scored, with why it was or was not chosen",
         )
-    reviews = [f for f in files if f.startswith("demonstrations/review_") and f.endswith(".csv")]
+    reviews = members(files, Processed.REVIEW_GLOB)
     if reviews:
         distribution.file_set(
             "review-files",
-            "demonstrations/review_*.csv",
+            Processed.REVIEW_GLOB,
             "text/csv",
             "per style, its drivers' units as ranked, with flags and the curation lines that would pin, rewrite or "
             "exclude each",
             reviews,
         )
-    prompts = [f for f in files if f.startswith("prompts/") and f.endswith(".txt")]
+    prompts = members(files, Processed.PROMPTS_GLOB)
     if prompts:
         distribution.file_set(
             "prompt-files",
-            "prompts/*.txt",
+            Processed.PROMPTS_GLOB,
             "text/plain",
             "driver and coach prompt files with the demonstrations",
             prompts,

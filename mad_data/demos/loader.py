@@ -21,6 +21,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+from mad_data.core.catalog import Processed
 from mad_data.core.errors import InputError
 from mad_data.core.files import jsonl_objects
 from mad_data.core.records import MemoryUnit
@@ -64,13 +65,13 @@ class Demonstrations(list):
 
 def _resolve(style: str, path: str | Path | None) -> Path:
     if path is None:
-        return Path("processed") / "demonstrations" / f"{style}.jsonl"
+        return Processed(Path("processed")).demonstrations(style)
     path = Path(path)
-    if path.is_dir():
-        for candidate in (path / "demonstrations" / f"{style}.jsonl", path / f"{style}.jsonl"):
+    if path.is_dir():  # a processed/ folder, or its demonstrations/ folder
+        for candidate in (Processed(path).demonstrations(style), path / Processed(path).demonstrations(style).name):
             if candidate.is_file():
                 return candidate
-        return path / "demonstrations" / f"{style}.jsonl"
+        return Processed(path).demonstrations(style)
     return path
 
 

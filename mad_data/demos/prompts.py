@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from mad_data.core.catalog import Processed
 from mad_data.core.errors import InputError
 from mad_data.core.files import MAX_JSON_DEPTH, json_depth
 from mad_data.core.records import Action, MemoryUnit
@@ -459,7 +460,7 @@ def prompt_file_bytes(
         raise InputError(None, f"unknown style {style!r}; expected one of {list(STYLES)}", field="--style")
     if style == "not-aligned":
         return inject(text, [], style, str(template)).encode("utf-8"), []
-    source = demos if demos is not None else Path(processed) / "demonstrations" / f"{style}.jsonl"
+    source = demos if demos is not None else Processed(Path(processed)).demonstrations(style)
     units = list(load_demonstrations(style, source))
     held = len(extract_demonstrations(text, str(template)))
     if not units and held:

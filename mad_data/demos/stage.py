@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mad_data.core.catalog import Processed
 from mad_data.core.config import load_config, resolve_in
 from mad_data.core.errors import InputError
 from mad_data.core.writers import write_parquet
@@ -32,20 +33,17 @@ from mad_data.interviews import interview_files, interview_options, read_intervi
 
 __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
 
-PROMPT_STYLES = ("cautious", "risky", "not-aligned")
+PROMPT_STYLES = Processed.PROMPT_STYLES
 #: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly;
 #: 3: candidates ranked instead of filtered, k per style or a stop, review files, coach answers of the
 #: style, units' facts with their spans, one decisive act per unit, Chinese read as words)
 REVISION = "3"
 
 OUTPUTS: tuple[str, ...] = (
-    "demonstrations/cautious.jsonl",
-    "demonstrations/risky.jsonl",
-    "demonstrations/units.parquet",
-    "demonstrations/review_cautious.csv",
-    "demonstrations/review_risky.csv",
-    *(f"prompts/demonstration_{s}.txt" for s in PROMPT_STYLES),
-    *(f"prompts/feedback_{s}.txt" for s in PROMPT_STYLES),
+    *(Processed.rel_demonstrations(s) for s in Processed.STYLES),
+    Processed.UNITS_PARQUET,
+    *(Processed.rel_review(s) for s in Processed.STYLES),
+    *(Processed.rel_prompt(s, kind) for kind in Processed.PROMPT_KINDS for s in PROMPT_STYLES),
 )
 _INT_COLUMNS = (
     "line",
@@ -79,7 +77,7 @@ def demonstration_inputs(raw_dir: str | Path, config) -> tuple[str, ...]:
 
 
 def _labels(work: Path) -> dict[str, str]:
-    path = work / "drivers.parquet"
+    path = Processed(work).drivers_parquet
     if not path.is_file():
         raise InputError(path, "driver table not found (the drivers stage writes it)")
     import pandas as pd  # loaded when the stage runs: the plan imports this module for its OUTPUTS
@@ -124,31 +122,31 @@ def write_outputs(
     template_names: tuple[str, str] = ("<driver>", "<coach>"),
 ) -> list[Path]:
     """Write the stage's outputs for a selection into ``out_dir``; return the paths."""
-    out = Path(out_dir)
+    out = Processed(Path(out_dir))
     written = []
-    for style in ("cautious", "risky"):
-        path = out / "demonstrations" / f"{style}.jsonl"
+    for style in Processed.STYLES:
+        path = out.demonstrations(style)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(
             "".join(d.to_jsonl() + "\n" for d in selection.demonstrations[style]), encoding="utf-8", newline="\n"
         )
         written.append(path)
-    path = out / "demonstrations" / "units.parquet"
+    path = out.units_parquet
     write_parquet(units_frame(selection), path)
     written.append(path)
-    for style in ("cautious", "risky"):
-        path = out / "demonstrations" / f"review_{style}.csv"
+    for style in Processed.STYLES:
+        path = out.review(style)
         rows = review_rows(selection.ranked.get(style, []), selection.demonstrations[style])
         path.write_text(review_csv(rows), encoding="utf-8", newline="")
         written.append(path)
-    (out / "prompts").mkdir(parents=True, exist_ok=True)
+    out.prompts_dir.mkdir(parents=True, exist_ok=True)
     for style in PROMPT_STYLES:
         units = selection.demonstrations.get(style, [])
         for kind, stem, template, name in (
             ("driver", "demonstration", driver_template, template_names[0]),
             ("coach", "feedback", coach_template, template_names[1]),
         ):
-            path = out / "prompts" / f"{stem}_{style}.txt"
+            path = out.prompt(style, stem)
             path.write_text(render(kind, style, units, template, name), encoding="utf-8", newline="")
             written.append(path)
     return written

@@ -27,6 +27,7 @@ from mad_data.build.commit import StagedOutput
 from mad_data.build.executor import Executor, run_all
 from mad_data.build.guard import check_out_folder, write_marker
 from mad_data.build.runner import tool_versions
+from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.files import toml_validation_error
 from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
@@ -54,7 +55,7 @@ from mad_data.evaluate.readers import load_toml
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
 
 CONFIG_NAME = "mad-data.toml"
-METRICS_FILE = "metrics.json"
+METRICS_FILE = Results.METRICS_JSON
 
 
 @dataclass
@@ -329,30 +330,31 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     metrics = evaluation.metrics
     folder.mkdir(parents=True, exist_ok=True)
     dumped = metrics.model_dump(mode="json")  # once: for many runs it is the largest thing held here
-    write_json(dumped, folder / METRICS_FILE)
-    write_csv(run_table(metrics, dumped), folder / "runs.csv")
-    write_csv(condition_table(metrics), folder / "conditions.csv")
-    write_csv(_sorted(evaluation.minutes, "run_id", "minute"), folder / "per_minute.csv")
-    write_csv(condition_minute_table(metrics), folder / "condition_minutes.csv")
-    write_csv(_sorted(evaluation.collisions, "run_id", "line"), folder / "collisions.csv")
-    write_csv_parts(evaluation.answer_parts.frames(), folder / "gpt_answers.csv", ANSWER_COLUMNS)
+    out = Results(folder)
+    write_json(dumped, out.metrics_json)
+    write_csv(run_table(metrics, dumped), out.runs_csv)
+    write_csv(condition_table(metrics), out.conditions_csv)
+    write_csv(_sorted(evaluation.minutes, "run_id", "minute"), out.per_minute_csv)
+    write_csv(condition_minute_table(metrics), out.condition_minutes_csv)
+    write_csv(_sorted(evaluation.collisions, "run_id", "line"), out.collisions_csv)
+    write_csv_parts(evaluation.answer_parts.frames(), out.gpt_answers_csv, ANSWER_COLUMNS)
     comparisons = dumped["comparisons"]
     kw = [
         {**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}
         for r in comparisons["kruskal_wallis"]
     ]
-    write_csv(_typed(kw), folder / "comparisons" / "kruskal_wallis.csv")
+    write_csv(_typed(kw), out.comparison("kruskal_wallis"))
     for name in ("pairwise", "separation", "style_check"):
-        write_csv(_typed(comparisons[name]), folder / "comparisons" / f"{name}.csv")
-    write_csv(_typed(contrast_rows(comparisons["contrasts"])), folder / "comparisons" / "contrasts.csv")
-    write_csv(_typed(comparisons["contrasts"]["claims"]), folder / "comparisons" / "contrast_claims.csv")
+        write_csv(_typed(comparisons[name]), out.comparison(name))
+    write_csv(_typed(contrast_rows(comparisons["contrasts"])), out.comparison("contrasts"))
+    write_csv(_typed(comparisons["contrasts"]["claims"]), out.comparison("contrast_claims"))
     if comparisons["mixed_model"]:
         rows = [
             {**{k: v for k, v in model.items() if k != "effects"}, **effect}
             for model in comparisons["mixed_model"]
             for effect in (model["effects"] or [{}])
         ]
-        write_csv(_typed(rows), folder / "comparisons" / "mixed_model.csv")
+        write_csv(_typed(rows), out.comparison("mixed_model"))
     if evaluation.step_dir.resolve() != folder.resolve():
         for rel in evaluation.step_files:
             (folder / rel).parent.mkdir(parents=True, exist_ok=True)
@@ -360,7 +362,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     if options.figures:
         from mad_data.evaluate.figures import write_figures
 
-        write_figures(folder / "figures", dumped["runs"], dumped["conditions"], options)
+        write_figures(out.figures_dir, dumped["runs"], dumped["conditions"], options)
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
 

@@ -16,6 +16,7 @@ from urllib.parse import quote
 import numpy as np
 import pandas as pd
 
+from mad_data.core.catalog import Results
 from mad_data.core.writers import write_table
 from mad_data.evaluate.conditions import condition_order
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
@@ -23,7 +24,7 @@ from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 
 #: the per-step table, a hive-partitioned Parquet dataset: steps/condition=MC/run=run-01/part-0.parquet
-STEPS_DIR = "steps"
+STEPS_DIR = Results.STEPS_DIR
 #: columns of a steps part file (``condition`` is in the path, as hive partitioning has it)
 STEP_PART_COLUMNS = [c for c in STEP_COLUMNS if c != "condition"]
 _STEP_FLOATS = ("wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct", "distance_m")
@@ -67,7 +68,7 @@ def step_partition(condition: str, run_id: str) -> str:
     """The part file of one run in the per-step dataset, relative to the output folder: the run
     id without its ``<condition>/`` prefix, URI-encoded as pyarrow's hive partitioning reads it."""
     run = run_id[len(condition) + 1 :] if run_id.startswith(condition + "/") else run_id
-    return f"{STEPS_DIR}/condition={quote(condition, safe='')}/run={quote(run, safe='')}/part-0.parquet"
+    return Results.rel_step_part(quote(condition, safe=""), quote(run, safe=""))
 
 
 class SpilledTable:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mad_data.core.catalog import DRIVER_REQUIRED, Processed
 from mad_data.core.records import MDSI_COLUMNS
 from mad_data.report import figures as fig
 from mad_data.report.cohort_robustness import questionnaire_blocks, sensitivity_blocks
@@ -21,22 +22,14 @@ from mad_data.report.document import (
 from mad_data.report.inputs import Inputs, flag, get, number, read_csv, read_json
 from mad_data.stats import OUTLIER_TEST_NAMES
 
-REQUIRED = (
-    "driver_id",
-    "mean_speed_mps",
-    "mean_throttle_pct",
-    "speed_dev_pct",
-    "throttle_dev_pct",
-    "label",
-    "label_reason",
-)
+REQUIRED = DRIVER_REQUIRED
 LABELS = ("risky", "cautious", "unlabelled")
 _FACTOR_NAMES = {column: factor for factor, column in MDSI_COLUMNS.items()}
 
 
 def read_drivers(processed: Path, inputs: Inputs) -> tuple[list[dict], dict, list[str]]:
     """The driver rows (typed), the cohort figures, and the MDSI factor columns present."""
-    path = processed / "drivers.csv"
+    path = Processed(processed).drivers_csv
     rows = read_csv(path, REQUIRED)
     drivers = []
     header = set(rows[0][1]) if rows else set()
@@ -75,7 +68,7 @@ def read_drivers(processed: Path, inputs: Inputs) -> tuple[list[dict], dict, lis
     if not drivers:
         raise_input(path, 2, None, "no driver rows")
     inputs.note("processed", processed, path)
-    cohort_path = processed / "cohort.json"
+    cohort_path = Processed(processed).cohort_json
     cohort = read_json(cohort_path)
     if not isinstance(cohort, dict):
         raise_input(cohort_path, None, None, "expected a JSON object")
@@ -192,7 +185,7 @@ def throttle_claim(drivers: list[dict], test: str) -> dict:
 
 def cohort_section(processed: Path, inputs: Inputs, formats: Formats, figures_dir: Path | None, dpi: int) -> Section:
     drivers, cohort, factors = read_drivers(processed, inputs)
-    cohort_path = processed / "cohort.json"
+    cohort_path = Processed(processed).cohort_json
     speed = _mean_of(cohort, cohort_path, "speed", drivers, "mean_speed_mps")
     throttle = _mean_of(cohort, cohort_path, "throttle", drivers, "mean_throttle_pct")
     test = drivers[0]["outlier_test"]

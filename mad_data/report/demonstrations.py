@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mad_data.core.catalog import Processed
 from mad_data.core.errors import InputError
 from mad_data.core.files import jsonl_objects
 from mad_data.core.records import Action
@@ -18,13 +19,15 @@ ACTIONS = [a.value for a in Action]
 
 
 def has_demonstrations(processed: Path) -> bool:
-    folder = processed / "demonstrations"
-    return folder.is_dir() and (any(folder.glob("*.jsonl")) or (folder / "units.parquet").is_file())
+    folder = Processed(processed).demonstrations_dir
+    return folder.is_dir() and (
+        any(processed.glob(Processed.DEMONSTRATIONS_GLOB)) or Processed(processed).units_parquet.is_file()
+    )
 
 
 def read_demonstrations(processed: Path, inputs: Inputs) -> list[dict]:
     records = []
-    for path in sorted((processed / "demonstrations").glob("*.jsonl")):
+    for path in sorted(processed.glob(Processed.DEMONSTRATIONS_GLOB)):
         for number, record in jsonl_objects(path, path.read_text(encoding="utf-8").splitlines()):
             provenance = record.get("provenance") if isinstance(record.get("provenance"), dict) else {}
             action = record.get("Action", record.get("action"))
@@ -52,7 +55,7 @@ def read_demonstrations(processed: Path, inputs: Inputs) -> list[dict]:
 
 
 def _units(processed: Path, inputs: Inputs) -> dict | None:
-    path = processed / "demonstrations" / "units.parquet"
+    path = Processed(processed).units_parquet
     if not path.is_file():
         return None
     import pandas as pd
@@ -82,7 +85,7 @@ def _review(processed: Path, inputs: Inputs) -> dict[str, list[dict]]:
     import csv
 
     found = {}
-    for path in sorted((processed / "demonstrations").glob("review_*.csv")):
+    for path in sorted(processed.glob(Processed.REVIEW_GLOB)):
         with open(path, encoding="utf-8", newline="") as handle:
             found[path.stem.removeprefix("review_")] = list(csv.DictReader(handle))
         inputs.note("processed", processed, path)
@@ -96,7 +99,7 @@ def _review_tables(section: Section, review: dict[str, list[dict]]) -> None:
             Paragraph(
                 f"Review ({style}): {sum(r.get('status') != 'out' for r in rows)} acceptable candidates, "
                 f"{sum(r.get('status') == 'out' for r in rows)} out; the best {len(shown)} below. "
-                f"`demonstrations/review_{style}.csv` holds every one with the curation line that would pin, "
+                f"`{Processed.rel_review(style)}` holds every one with the curation line that would pin, "
                 "rewrite or exclude it: copy the line into the curation file (demos.curation) and rebuild."
             )
         )

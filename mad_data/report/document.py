@@ -14,6 +14,8 @@ import re
 from dataclasses import dataclass, field
 from typing import Literal
 
+from mad_data.core.catalog import Report
+
 Kind = Literal["text", "int", "float", "stat", "p", "bool"]
 MISSING = {"md": "–", "tex": "--", "html": "–"}
 
@@ -197,13 +199,14 @@ def render_markdown(title: str, preamble: list[str], sections: list[Section], fo
             elif isinstance(block, Table):
                 out += [f"**Table {block.name}.** {md_text(block.caption)}", "", table_markdown(block, formats), ""]
                 out += [f"*{md_text(note)}*" for note in block.notes] + ([""] if block.notes else [])
-                out += [f"LaTeX: [`tables/{block.name}.tex`](tables/{block.name}.tex)", ""]
+                tex = Report.rel_table(block.name)
+                out += [f"LaTeX: [`{tex}`]({tex})", ""]
             elif isinstance(block, Figure):
-                png = f"figures/{block.name}.png"
+                png, pdf = Report.rel_figure(block.name, "png"), Report.rel_figure(block.name, "pdf")
                 out += [
                     f"![{md_text(block.caption)}]({png})",
                     "",
-                    f"*Figure {block.name}.* {md_text(block.caption)} ([PNG]({png}), [PDF](figures/{block.name}.pdf))",
+                    f"*Figure {block.name}.* {md_text(block.caption)} ([PNG]({png}), [PDF]({pdf}))",
                     "",
                 ]
     return "\n".join(out).rstrip("\n") + "\n"

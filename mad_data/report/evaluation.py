@@ -11,6 +11,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
+from mad_data.core.catalog import Results
 from mad_data.core.errors import InputError
 from mad_data.report import estimands as est
 from mad_data.report.document import (
@@ -35,7 +36,7 @@ from mad_data.report.inputs import Inputs, read_json
 def read_metrics(results: Path, inputs: Inputs):
     from mad_data.evaluate.models import EvaluationMetrics
 
-    path = results / "metrics.json"
+    path = Results(results).metrics_json
     data = read_json(path)
     try:
         metrics = EvaluationMetrics.model_validate(data)
