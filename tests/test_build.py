@@ -163,7 +163,7 @@ def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
 
 
 def test_second_build_while_one_runs_fails_clearly(tmp_path):
-    from mad_data.build.commit import OutputLock
+    from mad_data.build.lock import OutputLock
     from mad_data.core.errors import BuildLockedError
 
     out = tmp_path / "processed"

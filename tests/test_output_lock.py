@@ -10,8 +10,8 @@ import sys
 import pytest
 
 from conftest import RAW
-from mad_data.build import commit
-from mad_data.build.commit import OutputLock
+from mad_data.build import lock as lock_module
+from mad_data.build.lock import OutputLock
 from mad_data.build.plan import plan
 from mad_data.build.runner import run_build
 from mad_data.core.errors import BuildLockedError
@@ -38,7 +38,7 @@ def test_a_lock_file_replaced_between_open_and_lock_is_taken_again(tmp_path, mon
     """The race of removing lock files: we open the file, the holder removes it and a third writer
     creates a new one; the lock we then get is on a file nobody else finds, so we must retry."""
     lock = tmp_path / ".processed.lock"
-    real = commit._try_lock
+    real = lock_module.try_lock
     opened = []
 
     def racing(handle):
@@ -48,7 +48,7 @@ def test_a_lock_file_replaced_between_open_and_lock_is_taken_again(tmp_path, mon
         opened.append(os.fstat(handle.fileno()).st_ino)
         return real(handle)
 
-    monkeypatch.setattr(commit, "_try_lock", racing)
+    monkeypatch.setattr(lock_module, "try_lock", racing)
     with OutputLock(lock) as held:
         assert len(opened) == 2 and opened[0] != opened[1]
         assert os.fstat(held.handle.fileno()).st_ino == os.stat(lock).st_ino == opened[1]
@@ -93,7 +93,37 @@ def test_a_second_sample_run_on_one_folder_is_refused_and_leaves_nothing(tmp_pat
     assert list(out.iterdir()) == []
 
 
-def test_the_commit_module_imports_without_fcntl():
-    code = "import sys; sys.modules['fcntl'] = None; import mad_data.build.commit; print('ok')"
+def test_every_module_of_the_package_imports_without_fcntl():
+    """Windows has no fcntl: with it made unimportable, every module of mad_data still imports
+    (the lock imports its OS module when a lock is taken, build/lock.py). ``mad_data.__main__`` is
+    left out: importing it runs the CLI."""
+    code = (
+        "import sys, pkgutil, importlib, mad_data\n"
+        "sys.modules['fcntl'] = None\n"
+        "names = [m.name for m in pkgutil.walk_packages(mad_data.__path__, 'mad_data.')]\n"
+        "names = [n for n in names if not n.endswith('__main__')]  # runs the CLI\n"
+        "for name in names:\n"
+        "    importlib.import_module(name)\n"
+        "print(len(names), 'fcntl' in sys.modules and sys.modules['fcntl'] is None)\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ})
-    assert done.stdout.strip() == "ok", done.stderr
+    assert done.returncode == 0, done.stderr
+    count, blocked = done.stdout.split()
+    assert int(count) > 100 and blocked == "True"
+
+
+def test_the_lock_is_refused_with_the_folder_named_while_another_process_holds_it(tmp_path):
+    """Exclusive across processes (not only within one): a second process is refused at once."""
+    lock = tmp_path / ".processed.lock"
+    code = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from mad_data.build.lock import OutputLock\n"
+        "try:\n"
+        "    OutputLock(Path(sys.argv[1])).__enter__()\n"
+        "except Exception as exc:\n"
+        "    print(type(exc).__name__, exc)\n"
+    )
+    with OutputLock(lock):
+        done = subprocess.run([sys.executable, "-c", code, str(lock)], capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == f"BuildLockedError another build is writing {tmp_path}; lock file {lock}", done.stderr

@@ -1,5 +1,5 @@
 """The build: the DAG runner (:mod:`~mad_data.build.runner`), the study's stage plan
-(:mod:`~mad_data.build.plan`), the executor, the output commit and lock, the output diff, and
+(:mod:`~mad_data.build.plan`), the executor, the output commit, the output lock (:mod:`~mad_data.build.lock`), the output diff, and
 ``validate``. The runner, the executor and the commit import no stage.
 
 ``from mad_data.build.plan import plan`` is the study's plan (``plan`` and ``validate`` are also

@@ -7,23 +7,9 @@ file, or is a non-empty folder that holds no earlier build's manifest, and a pre
 whose folder has gained files the build did not write. A symbolic link given as ``--out`` is
 followed on purpose: the build replaces the folder it points to and the link stays.
 
-The lock is an ``flock`` on a file beside the *resolved* output folder (``.<out>.lock``), so two
-spellings of one folder (a symbolic link, ``..``) meet at one lock. Nothing stays beside the output
-when the writer is done: the holder unlinks the file before it unlocks, and a writer that locked a
-file checks that the path still names that very file (same device and inode) and otherwise starts
-again. That check is what makes removal safe: a second writer that opened the file just before the
-first removed it holds a lock on a file no one else can find, sees the path gone or renamed to
-another file, and retries; unlinking while still holding the lock means no one can be between
-"locked" and "checked" on the removed file with the path still naming it. A killed holder's lock
-goes with its process (the kernel drops ``flock`` locks with the last descriptor); its file stays
-until the next writer takes it over and removes it. A lock in a per-user temporary folder would
-leave nothing beside the output either, but it would not keep two users (or two machines sharing
-the folder) apart, and temporary-file cleaners may remove a held lock.
-
-The descriptor is registered here so that a worker process forked while the lock is held closes
-its copy at once (:func:`close_inherited_locks`): a worker left running after its parent was killed
-then holds no lock, and the next build is not blocked. ``fcntl`` is imported when a lock is taken
-(Windows has none: there ``msvcrt`` locks the file's first byte), so this module imports anywhere.
+The lock is :class:`mad_data.build.lock.OutputLock` (portable: ``flock`` on POSIX, ``msvcrt`` on
+Windows), a file beside the *resolved* output folder, so two spellings of one folder meet at one lock
+and nothing stays beside the output when the writer is done (see that module).
 """
 
 from __future__ import annotations
@@ -37,103 +23,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from mad_data.core.errors import BuildLockedError, InputError
-
-#: descriptors of the locks this process holds (a forked child closes its copies)
-_HELD: set[int] = set()
-
-
-def close_inherited_locks() -> None:
-    """In a forked worker: close the copies of the parent's lock descriptors."""
-    for fd in list(_HELD):
-        try:
-            os.close(fd)
-        except OSError:
-            pass
-    _HELD.clear()
-
-
-class OutputLock:
-    """An exclusive, non-blocking lock on the file ``path``, removed when released; ``what`` names
-    the writer in the error (``build``, ``evaluation``, ``report``, ``sample``)."""
-
-    #: attempts at taking a lock whose file another writer keeps removing under us
-    ATTEMPTS = 50
-
-    def __init__(self, path: Path, what: str = "build"):
-        self.path = Path(path)
-        self.what = what
-        self.handle = None
-
-    def __enter__(self) -> OutputLock:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        for _ in range(self.ATTEMPTS):
-            handle = open(self.path, "a+")
-            if not _try_lock(handle):
-                handle.close()
-                raise BuildLockedError(
-                    f"another {self.what} is writing {self.path.parent}; lock file {self.path}"
-                ) from None
-            if _names(self.path, handle):  # else the holder removed it between our open and lock
-                self.handle = handle
-                _HELD.add(handle.fileno())
-                return self
-            handle.close()
-        raise BuildLockedError(f"could not take the lock {self.path}: its file keeps being replaced")
-
-    def __exit__(self, *exc) -> None:
-        _HELD.discard(self.handle.fileno())
-        try:
-            if os.name != "nt":  # Windows cannot remove an open file; it is removed after close
-                self.path.unlink(missing_ok=True)  # before unlocking: see the module's docstring
-        finally:
-            _unlock(self.handle)
-            self.handle.close()
-        if os.name == "nt":
-            try:
-                self.path.unlink(missing_ok=True)
-            except OSError:  # another writer has it open (and will remove it)
-                pass
-
-
-def _names(path: Path, handle) -> bool:
-    """Whether ``path`` still names the open file ``handle``."""
-    try:
-        now = os.stat(path)
-    except FileNotFoundError:
-        return False
-    held = os.fstat(handle.fileno())
-    return (now.st_dev, now.st_ino) == (held.st_dev, held.st_ino)
-
-
-def _try_lock(handle) -> bool:
-    if os.name == "nt":
-        import msvcrt
-
-        try:
-            msvcrt.locking(handle.fileno(), msvcrt.LK_NBLCK, 1)
-        except OSError:
-            return False
-        return True
-    import fcntl
-
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return False
-    return True
-
-
-def _unlock(handle) -> None:
-    if os.name == "nt":
-        import msvcrt
-
-        handle.seek(0)
-        msvcrt.locking(handle.fileno(), msvcrt.LK_UNLCK, 1)
-        return
-    import fcntl
-
-    fcntl.flock(handle, fcntl.LOCK_UN)
+from mad_data.build.lock import OutputLock
+from mad_data.core.errors import InputError
 
 
 def resolve_out(out: Path) -> Path:
