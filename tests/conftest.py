@@ -13,7 +13,9 @@ SHARED_DATA = REPO.parent / "shared" / "data"
 
 @pytest.fixture(scope="session")
 def built(tmp_path_factory) -> Path:
-    """A fresh build of the committed sample study (shared by the tests that only read it)."""
+    """A fresh build of the committed sample study (shared by the tests that only read it, and
+    copied by those that start from an earlier build: the committed processed/ is current only
+    for the code it was built with, since a stage's fingerprint includes its code)."""
     from mad_data.build.plan import plan
     from mad_data.build.runner import run_build
 

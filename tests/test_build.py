@@ -74,18 +74,18 @@ def test_sample_reproduces_the_studys_driver_means(built):
     ]
 
 
-def test_second_build_skips_every_stage_and_touches_no_file(tmp_path):
+def test_second_build_skips_every_stage_and_touches_no_file(tmp_path, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     before = snapshot(out)
     result = run_build(RAW, out, plan, jobs=1)
     assert result.ran == [] and len(result.skipped) == 27 and result.changed is False
     assert snapshot(out) == before
 
 
-def test_changed_log_reruns_only_that_driver(tmp_path, raw_copy):
+def test_changed_log_reruns_only_that_driver(tmp_path, raw_copy, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     # same frames, different bytes: recompress D05's log. Its ingest reruns and writes the same
     # telemetry, so the driver table, whose inputs are unchanged, is not rebuilt.
     import gzip
@@ -99,9 +99,9 @@ def test_changed_log_reruns_only_that_driver(tmp_path, raw_copy):
     assert diff_outputs(PROCESSED, out) == ["manifest.json: stages, inputs, config or text outputs differ"]
 
 
-def test_config_change_reruns_only_dependent_stages(tmp_path, raw_copy):
+def test_config_change_reruns_only_dependent_stages(tmp_path, raw_copy, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     toml = raw_copy / "mad-data.toml"
     toml.write_text(toml.read_text().replace('stationary = "include"', 'stationary = "exclude"'))
     result = run_build(raw_copy, out, plan, jobs=1)
@@ -113,9 +113,9 @@ def test_config_change_reruns_only_dependent_stages(tmp_path, raw_copy):
     assert (table.samples_used < committed.samples_used).all()
 
 
-def test_failed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
+def test_failed_build_leaves_previous_output_untouched(tmp_path, raw_copy, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     before = snapshot(out)
     (raw_copy / "can" / "D04.blf").write_bytes((raw_copy / "can" / "D04.blf").read_bytes()[:5000])
     with pytest.raises(InputError) as caught:
@@ -125,23 +125,23 @@ def test_failed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".processed.building")] == []
 
 
-def test_interrupted_commit_is_put_back(tmp_path):
+def test_interrupted_commit_is_put_back(tmp_path, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     os.rename(out, tmp_path / ".processed.previous")  # killed between the two renames
     result = run_build(RAW, out, plan, jobs=1)
     assert result.ran == [] and diff_outputs(PROCESSED, out) == []
     assert not (tmp_path / ".processed.previous").exists()
 
 
-def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy):
+def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy, built):
     import signal
     import subprocess
     import sys
     import time
 
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     before = snapshot(out)
     toml = raw_copy / "mad-data.toml"
     toml.write_text(toml.read_text().replace("rate_hz = 10.0", "rate_hz = 20.0"))  # every stage reruns
@@ -173,9 +173,9 @@ def test_second_build_while_one_runs_fails_clearly(tmp_path):
     assert not out.exists()
 
 
-def test_per_driver_channel_map_reruns_only_that_driver(tmp_path, raw_copy):
+def test_per_driver_channel_map_reruns_only_that_driver(tmp_path, raw_copy, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     toml = raw_copy / "mad-data.toml"
     toml.write_text(
         toml.read_text() + '\n[can.drivers.D07.channels.speed_mps]\nsignal = "VEHICLE_SPEED.WHEEL_SPEED_FL"\n'

@@ -4,7 +4,7 @@ import gzip
 import subprocess
 import sys
 
-from conftest import PROCESSED, RAW
+from conftest import RAW
 
 
 def run(*args, cwd=None):
@@ -41,11 +41,11 @@ def test_validate_names_file_and_line_of_every_problem(raw_copy):
     assert "Traceback" not in done.stderr
 
 
-def test_build_on_bad_input_exits_2_with_one_line_and_keeps_output(tmp_path, raw_copy):
+def test_build_on_bad_input_exits_2_with_one_line_and_keeps_output(tmp_path, raw_copy, built):
     import shutil
 
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     asc = raw_copy / "can" / "D02.asc.gz"
     lines = gzip.decompress(asc.read_bytes()).decode().splitlines(keepends=True)
     lines[1000] = "   55.123456 1  B4              Rx   d 8 00 11\n"  # DLC 8, two bytes

@@ -70,18 +70,18 @@ def test_build_refuses_a_folder_that_holds_no_earlier_build(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep"]
 
 
-def test_build_refuses_an_earlier_build_that_gained_a_users_file(tmp_path):
+def test_build_refuses_an_earlier_build_that_gained_a_users_file(tmp_path, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     (out / "telemetry" / "my-analysis.ipynb").write_text("{}")
     with pytest.raises(InputError, match=r"holds files the last build did not write \(telemetry/my-analysis.ipynb\)"):
         run_build(RAW, out, plan, jobs=1)
     assert (out / "telemetry" / "my-analysis.ipynb").read_text() == "{}"
 
 
-def test_an_empty_folder_and_an_earlier_build_are_accepted(tmp_path):
+def test_an_empty_folder_and_an_earlier_build_are_accepted(tmp_path, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     assert run_build(RAW, out, plan, jobs=1).ran == []  # the committed build is the build's own
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -89,9 +89,9 @@ def test_an_empty_folder_and_an_earlier_build_are_accepted(tmp_path):
     assert diff_outputs(out, empty) == []
 
 
-def test_a_symlinked_out_is_followed_and_stays_a_link(tmp_path):
+def test_a_symlinked_out_is_followed_and_stays_a_link(tmp_path, built):
     target = tmp_path / "storage" / "processed"
-    shutil.copytree(PROCESSED, target)
+    shutil.copytree(built, target)
     (target / "drivers.csv").unlink()  # the drivers stage must run and the tree be replaced
     link = tmp_path / "processed"
     link.symlink_to(target, target_is_directory=True)
@@ -110,9 +110,9 @@ def test_a_symlink_to_nothing_is_refused(tmp_path):
         run_build(RAW, link, plan, jobs=1)
 
 
-def test_an_old_tree_that_cannot_be_removed_never_blocks_the_next_build(tmp_path, monkeypatch):
+def test_an_old_tree_that_cannot_be_removed_never_blocks_the_next_build(tmp_path, monkeypatch, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     (out / "drivers.csv").unlink()
     real_rmtree = shutil.rmtree
 
@@ -134,9 +134,9 @@ def test_an_old_tree_that_cannot_be_removed_never_blocks_the_next_build(tmp_path
     assert (out / "cohort.json").read_bytes() == (PROCESSED / "cohort.json").read_bytes()
 
 
-def test_a_user_folder_named_like_staging_is_not_removed(tmp_path):
+def test_a_user_folder_named_like_staging_is_not_removed(tmp_path, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     mine = tmp_path / ".processed.building-notes"
     mine.mkdir()
     (mine / "keep.txt").write_text("x")
@@ -144,9 +144,9 @@ def test_a_user_folder_named_like_staging_is_not_removed(tmp_path):
     assert (mine / "keep.txt").read_text() == "x"
 
 
-def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path):
+def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     (out / "cohort.json").unlink()
     before = tree(out)
     script = (
@@ -252,9 +252,9 @@ def wait_gone(pids: set[int], seconds: float = 10) -> set[int]:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 @pytest.mark.parametrize("trial", range(3))
-def test_killed_build_leaves_no_worker_and_no_lock(tmp_path, raw_copy, trial):
+def test_killed_build_leaves_no_worker_and_no_lock(tmp_path, raw_copy, trial, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     before = tree(out)
     process, workers = start_build(raw_copy, out)
     lock = tmp_path / ".processed.lock"
@@ -270,9 +270,9 @@ def test_killed_build_leaves_no_worker_and_no_lock(tmp_path, raw_copy, trial):
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_sigterm_behaves_as_ctrl_c(tmp_path, raw_copy):
+def test_sigterm_behaves_as_ctrl_c(tmp_path, raw_copy, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     before = tree(out)
     process, workers = start_build(raw_copy, out)
     process.send_signal(signal.SIGTERM)

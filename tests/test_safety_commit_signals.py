@@ -74,9 +74,9 @@ def test_a_failure_between_the_renames_puts_the_old_output_back(tmp_path, monkey
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals a process")
 @pytest.mark.parametrize("phase", ["between-renames", "after-renames"])
-def test_sigterm_during_a_builds_commit_is_said_and_the_output_complete(tmp_path, phase):
+def test_sigterm_during_a_builds_commit_is_said_and_the_output_complete(tmp_path, phase, built):
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     (out / "drivers.csv").unlink()  # the drivers stage reruns: the build commits
     script = (
         "import os, signal, sys\n"

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from test_tools import small_log
 
-from conftest import PROCESSED, RAW, shared
+from conftest import RAW, shared
 from mad_data.build.guard import MARKER
 from mad_data.build.runner import sha256_file
 
@@ -222,9 +222,9 @@ def test_evaluate_never_removes_a_users_notes_or_figures(tmp_path, capsys, resul
     assert tree(tmp_path) == before
 
 
-def test_report_never_removes_a_users_file_nor_writes_into_a_build_or_results(tmp_path, capsys, results):
+def test_report_never_removes_a_users_file_nor_writes_into_a_build_or_results(tmp_path, capsys, results, built):
     processed = tmp_path / "processed"
-    shutil.copytree(PROCESSED, processed)
+    shutil.copytree(built, processed)
     built = tree(processed)
     refused(capsys, "is inside", "report", "--results", str(results), "--out", str(processed / "report"), "-q")
     refused(

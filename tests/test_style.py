@@ -179,11 +179,10 @@ def test_answers_from_a_driver_not_in_the_roster_stop_the_build(tmp_path, raw_co
     assert error.message == "driver D99 answered the MDSI but is not in drivers.csv"
 
 
-def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy):
+def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy, built):
     import json
     import shutil
 
-    from conftest import PROCESSED
     from mad_data.build.plan import plan
     from mad_data.build.runner import run_build
 
@@ -192,7 +191,7 @@ def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy
         "".join(line for line in answers.read_text().splitlines(keepends=True) if not line.startswith("D03,"))
     )
     out = tmp_path / "processed"
-    shutil.copytree(PROCESSED, out)
+    shutil.copytree(built, out)
     result = run_build(raw_copy, out, plan, jobs=1)
     assert result.ran == ["drivers", "demonstrations", "report"]
     drivers = pd.read_csv(out / "drivers.csv").set_index("driver_id")

@@ -29,6 +29,18 @@ def ingest_report_path(driver_id: str) -> str:
     return f"ingest/{driver_id}.json"
 
 
+#: the modules each stage runs (mad_data.build.code follows their imports); this module's own
+#: bytes count for every stage whose function lives here
+INGEST_CODE = ("mad_data.can.database", "mad_data.can.ingest", "mad_data.core.writers")
+DRIVERS_CODE = (
+    "mad_data.core.records",
+    "mad_data.core.roster",
+    "mad_data.core.writers",
+    "mad_data.labels",
+    "mad_data.survey.mdsi",
+)
+
+
 def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
     """The build's stages; ``overrides`` (``(dotted key, value)`` pairs from the command line)
     reach every stage, and are part of its fingerprint. A stage whose inputs the study does not
@@ -49,6 +61,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             inputs=(d.can_log, config.can.database),
             outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
             config_sha256=ingest_digest(config, d.driver_id),
+            code=INGEST_CODE,
             revision="3",  # 2: telemetry rows carry their driver_id; 3: the report counts values out of range
         )
         for d in logged
@@ -63,6 +76,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         upstream=upstream,
         outputs=("drivers.parquet", "drivers.csv", "cohort.json"),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
+        code=DRIVERS_CODE,
         revision="2",  # 2: cohort.json carries the label sensitivity and the questionnaire counts
     )
     from mad_data.demos.stage import OUTPUTS, REVISION, demonstration_inputs, stage_demonstrations
@@ -80,6 +94,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             upstream=("drivers.parquet",),
             outputs=OUTPUTS,
             config_sha256=config.section_digest("interviews", "demos"),
+            code=("mad_data.demos.stage",),
         )
         levels.append([demonstrations])
     report = Stage(
@@ -89,6 +104,7 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
         upstream=("drivers.csv", "cohort.json", *demos),
         output_dirs=("report",),
         config_sha256=config.section_digest("report"),
+        code=("mad_data.report.build",),
         revision="3",  # 2: the cohort section shows the label sensitivity and the questionnaire counts; 3: contents
     )
     return [*levels, [report]]

@@ -1,8 +1,9 @@
 """The build: a small DAG of stages with a manifest, committed atomically.
 
 Each stage declares its raw inputs, the outputs of earlier stages it reads, the config sections
-it depends on and the files it writes. Its fingerprint is a sha256 over all of those (and the
-toolkit version); a stage whose fingerprint matches the last build's manifest, and whose outputs
+it depends on, the files it writes and the modules it runs. Its fingerprint is a sha256 over all
+of those: the toolkit version, and the bytes of the stage's code and the packaged data it reads
+(:mod:`mad_data.build.code`), so an edit to the toolkit reruns the stages it changes; a stage whose fingerprint matches the last build's manifest, and whose outputs
 are still there unchanged, is skipped and its outputs carried over.
 
 Commit: the new output tree is assembled in a sibling folder (``.processed.building-<pid>``):
@@ -25,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data import __version__
+from mad_data.build.code import code_digest
 from mad_data.build.commit import StagedOutput
 from mad_data.build.executor import Executor, LocalExecutor, run_all
 from mad_data.build.guard import check_build_out
@@ -48,7 +50,11 @@ class Stage:
     #: input (a report's tables and figures)
     output_dirs: tuple[str, ...] = ()
     config_sha256: str = ""
-    revision: str = "1"  # bump when the stage's code changes what it writes
+    #: the mad_data modules the stage runs (their import closure and the packaged data they name
+    #: count, with the stage function's own module: mad_data.build.code)
+    code: tuple[str, ...] = ()
+    #: bump to rerun a stage for a change its code digest does not see (a dependency's behaviour)
+    revision: str = "1"
 
 
 @dataclass
@@ -80,6 +86,7 @@ def _fingerprint(stage: Stage, inputs: dict[str, str], upstream: dict[str, str])
         "stage": stage.name,
         "revision": stage.revision,
         "toolkit": __version__,
+        "code": code_digest(tuple(sorted(stage.code)), getattr(stage.function, "__module__", "") or ""),
         "config": stage.config_sha256,
         "params": repr(stage.params),
         "inputs": inputs,

@@ -218,7 +218,9 @@ class MemoryUnit(Record):
 class StageRecord(Record):
     """One stage's entry in ``processed/manifest.json``."""
 
-    fingerprint: str = Field(description="sha256 over inputs, upstream outputs, config and code version")
+    fingerprint: str = Field(
+        description="sha256 over inputs, upstream outputs, config, toolkit version and the bytes of the stage's code and packaged data"
+    )
     config_sha256: str
     inputs: dict[str, str] = Field(description="raw input (relative to the raw folder) → sha256")
     upstream: dict[str, str] = Field(description="output of an earlier stage → sha256")
