@@ -7,7 +7,8 @@ adding a limit, or a new release's default for one, reruns no stage of an earlie
 
 from __future__ import annotations
 
-from typing import ClassVar
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 from pydantic import BaseModel, model_serializer
 
@@ -18,7 +19,7 @@ class BoundedModel(BaseModel):
     limit_fields: ClassVar[tuple[str, ...]] = ()
 
     @model_serializer(mode="wrap")
-    def _without_default_limits(self, handler):
+    def _without_default_limits(self, handler: Callable[[Any], Any]) -> Any:
         data = handler(self)
         for name in self.limit_fields:
             if isinstance(data, dict) and getattr(self, name) == type(self).model_fields[name].default:

@@ -9,8 +9,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, Field, ValidationError
 
@@ -161,7 +162,7 @@ class Config(_Section):
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def _dump(section: BaseModel | None):
+def _dump(section: BaseModel | None) -> dict[str, Any] | None:
     return None if section is None else section.model_dump(mode="json")
 
 
@@ -171,7 +172,7 @@ def declared(section: BaseModel | None, field: str) -> bool:
     return section is not None and field in section.model_fields_set
 
 
-def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
+def load_config(raw_dir: str | Path, overrides: dict[str, Any] | tuple[tuple[str, Any], ...] = ()) -> Config:
     """Read and validate ``<raw_dir>/mad-data.toml``; ``overrides`` maps dotted keys
     (``can.on_bad_frame``) to values that replace the file's (the command line's options)."""
     path = Path(raw_dir) / CONFIG_NAME
@@ -193,7 +194,7 @@ def load_config(raw_dir: str | Path, overrides: dict | tuple = ()) -> Config:
     return config
 
 
-def _paths_of(config: Config):
+def _paths_of(config: Config) -> Iterator[tuple[str, Any]]:
     yield "study.drivers", config.study.drivers
     if config.can is not None:
         yield "can.database", config.can.database

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import stat
 from pathlib import Path
+from typing import Any
 
 
 class InputError(Exception):
@@ -44,11 +45,11 @@ class InputError(Exception):
         where = self.location()
         return f"{where}: {self.describe()}" if where else self.describe()
 
-    def __reduce__(self):  # keep path/line/field when crossing a process boundary
+    def __reduce__(self) -> tuple[Any, ...]:  # keep path/line/field when crossing a process boundary
         return (_rebuild, (type(self), self.path, self.message, self.line, self.field))
 
 
-def _rebuild(cls, path, message, line, field):
+def _rebuild(cls: type[InputError], path: str, message: str, line: int | None, field: str | None) -> InputError:
     return cls(path, message, line=line, field=field)
 
 

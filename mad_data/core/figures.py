@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 #: PNG and PDF, each without the metadata that would change its bytes from run to run
 FORMATS = (("png", {"Software": None}), ("pdf", {"CreationDate": None, "Producer": None, "Creator": None}))
@@ -37,7 +38,7 @@ def private_matplotlib_config() -> str:
     return str(folder)
 
 
-def new_figure(width: float, height: float):
+def new_figure(width: float, height: float) -> Any:
     private_matplotlib_config()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -47,7 +48,7 @@ def new_figure(width: float, height: float):
     return figure
 
 
-def save_figure(figure, folder: Path, name: str, dpi: int) -> list[Path]:
+def save_figure(figure: Any, folder: Path, name: str, dpi: int) -> list[Path]:
     """``folder/name.png`` and ``folder/name.pdf``; returns their paths."""
     folder.mkdir(parents=True, exist_ok=True)
     written = []

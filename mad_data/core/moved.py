@@ -9,6 +9,8 @@ import importlib.abc
 import importlib.util
 import sys
 import warnings
+from importlib.machinery import ModuleSpec
+from types import ModuleType
 
 #: old module → its new home
 MOVED = {
@@ -34,18 +36,18 @@ class _Alias(importlib.abc.Loader):
     def __init__(self, new: str):
         self.new = new
 
-    def create_module(self, spec):
+    def create_module(self, spec: ModuleSpec) -> ModuleType:
         warnings.warn(f"{spec.name} moved to {self.new}; import it from there", DeprecationWarning, stacklevel=3)
         return importlib.import_module(self.new)
 
-    def exec_module(self, module) -> None:
+    def exec_module(self, module: ModuleType) -> None:
         return None
 
 
 class MovedFinder(importlib.abc.MetaPathFinder):
     """Finds the old names of moved modules and hands out the new modules under them."""
 
-    def find_spec(self, fullname, path=None, target=None):
+    def find_spec(self, fullname: str, path: object = None, target: object = None) -> ModuleSpec | None:
         new = MOVED.get(fullname)
         if new is None:
             return None

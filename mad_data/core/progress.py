@@ -5,11 +5,12 @@ once per item done (or ``None`` when there is no bar)."""
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 
 @contextmanager
-def progress(quiet: bool):
+def progress(quiet: bool) -> Iterator[Callable[[str, int], Callable[[], None]] | None]:
     if quiet or not sys.stderr.isatty():
         yield None
         return
@@ -19,7 +20,7 @@ def progress(quiet: bool):
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), transient=True
     ) as bar:
 
-        def start(label: str, total: int):
+        def start(label: str, total: int) -> Callable[[], None]:
             task = bar.add_task(label, total=total)
             return lambda: bar.advance(task)
 

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from enum import Enum
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
@@ -119,7 +119,7 @@ _P_DESCRIPTIONS = {
 }
 
 
-def _test_fields(channel: str) -> dict:
+def _test_fields(channel: str) -> dict[str, Any]:
     fields = {}
     for test, what in (("esd", "generalised ESD"), ("z", "z-score"), ("iqr", "IQR fences")):
         step = " of the step that removed the driver" if test == "esd" else ""
@@ -181,7 +181,7 @@ class DriverRow(Record):
     source: str | None = Field(description="the driver's CAN log; none: no CAN log")
 
 
-DriverRow = create_model(  # the outlier-test and MDSI columns, spelled out once
+DriverRow = create_model(  # type: ignore[misc,call-overload]  # the outlier-test and MDSI columns, spelled out once (mypy: a class rebound to its extension)
     "DriverRow",
     __base__=DriverRow,
     **_test_fields("speed"),

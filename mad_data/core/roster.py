@@ -109,7 +109,7 @@ def _read_rows(
             values = {c: (row.get(c) or "").strip() for c in REQUIRED}
             values.update({c: (row.get(c) or "").strip() or None for c in OPTIONAL})
             try:
-                driver = Driver(**values)
+                driver = Driver(**values)  # type: ignore[arg-type]  # the label's Literal is checked by pydantic
             except ValidationError as exc:
                 first = exc.errors()[0]
                 message = GROUP_EXPECTED if first["loc"][0] == "group" else first["msg"]
