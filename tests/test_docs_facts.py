@@ -105,9 +105,9 @@ def test_can_md_states_the_readers_signature():
     from mad_data.can.readers import READERS
 
     text = (DOCS / "can.md").read_text(encoding="utf-8")
-    stated = re.search(r"common signature, `(\w+)\(([^)]*)\)`", text)
+    stated = re.search(r"one signature every format and the\s+dispatcher share, `(\w+)\(([^)]*)\)`", text)
     assert stated is not None
-    name, params = stated.group(1), stated.group(2)
+    name, params = stated.group(1), stated.group(2).replace("/, ", "").replace("*, ", "")
     for reader in READERS.values():
         signature = inspect.signature(reader.read)
         assert reader.read.__name__ == name
