@@ -43,10 +43,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from can_ingest import START, TRAFFIC, benchmark_dbc, frames, write_blf  # noqa: E402
 
-from mad_data.build.diff import diff_outputs  # noqa: E402
-from mad_data.build.executor import DaskExecutor, LocalExecutor, run_all  # noqa: E402
-from mad_data.build.plan import plan, stage_ingest  # noqa: E402
-from mad_data.build.runner import run_build  # noqa: E402
+from mad_data.engine.diff import diff_outputs  # noqa: E402
+from mad_data.engine.executor import DaskExecutor, LocalExecutor, run_all  # noqa: E402
+from mad_data.engine.runner import run_build  # noqa: E402
+from mad_data.study_plan.plan import plan, stage_ingest  # noqa: E402
 
 BASE_RATE = sum(hz for _, hz, _ in TRAFFIC)  # frames/s of can_ingest's traffic
 FILLER_FIRST_ID = 0x600  # free in the benchmark database: the filler is counted as unknown ids
@@ -286,7 +286,9 @@ def main() -> None:
         f"{os.cpu_count()} cores (other work on the machine slows every figure above)"
     )
     same = all(diff_outputs(runs[0]["out"], run["out"]) == [] for run in runs[1:])
-    print(f"outputs of every executor are the same build (mad_data.build.diff.diff_outputs): {'yes' if same else 'NO'}")
+    print(
+        f"outputs of every executor are the same build (mad_data.engine.diff.diff_outputs): {'yes' if same else 'NO'}"
+    )
 
     best = runs[-1]
     per_core_1 = total_frames / single

@@ -425,9 +425,9 @@ CHILD = r"""
 import json, sys, time
 from pathlib import Path
 start = time.perf_counter()
-from mad_data.build.runner import run_build
-from mad_data.build.plan import plan
-from mad_data.build.validate import validate
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import plan
+from mad_data.study_plan.validate import validate
 from mad_data.core.errors import InputError
 raw, out, mode = Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
 try:

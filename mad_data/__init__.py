@@ -9,7 +9,7 @@ _EXPORTS = {
     **dict.fromkeys(("InputError", "ConfigError"), "mad_data.core.errors"),
     "load_demonstrations": "mad_data.demos.loader",
     "load_config": "mad_data.core.config",
-    "run_build": "mad_data.build.runner",
+    "run_build": "mad_data.engine.runner",
     "run_evaluation": "mad_data.evaluate.api",
     "build_report": "mad_data.report.build",
 }

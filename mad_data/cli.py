@@ -44,7 +44,7 @@ def _os_error(exc: OSError) -> str:
 def _guarded(call):
     """``call()``; an InputError, a locked output, an executor error or an OSError becomes one
     ``error:`` line on standard error and exit status 2 (returned); otherwise ``call``'s value."""
-    from mad_data.build.executor import ExecutorError
+    from mad_data.engine.executor import ExecutorError
 
     try:
         return call()
@@ -59,14 +59,14 @@ from mad_data.core.progress import progress as _progress  # noqa: E402
 
 
 def _jobs(jobs: Optional[int]) -> int:
-    from mad_data.build.executor import default_jobs
+    from mad_data.engine.executor import default_jobs
 
     return default_jobs() if jobs is None else max(1, jobs)
 
 
 def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
     """The executor the options ask for, started (a Dask problem is an error before any work)."""
-    from mad_data.build.executor import ExecutorError, make_executor
+    from mad_data.engine.executor import ExecutorError, make_executor
 
     try:
         executor = make_executor(name, _jobs(jobs), scheduler)
@@ -89,8 +89,8 @@ def build(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Regenerate everything in the output folder from the raw folder."""
-    from mad_data.build.plan import plan
-    from mad_data.build.runner import run_build
+    from mad_data.engine.runner import run_build
+    from mad_data.study_plan.plan import plan
 
     overrides = {}
     if on_bad_frame is not None:
@@ -120,7 +120,7 @@ def validate(
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Check every input of a raw folder; list all problems, exit 2 if there are any."""
-    from mad_data.build.validate import validate as run_validate
+    from mad_data.study_plan.validate import validate as run_validate
 
     found: list[str] = []
     with _progress(quiet) as progress:
@@ -133,8 +133,8 @@ def validate(
     if problems:
         raise typer.Exit(2)
     if not quiet:
-        from mad_data.build.validate import notes, unstated_card_fields
         from mad_data.core.config import CONFIG_NAME
+        from mad_data.study_plan.validate import notes, unstated_card_fields
 
         for warning in unstated_card_fields(raw):
             typer.echo(f"warning: {raw / CONFIG_NAME}: {warning}", err=True)
@@ -265,7 +265,7 @@ def prompts_cli(
 
     def run() -> int:
         if out is not None:  # before any work: never the template, the demonstrations or a file not asked for
-            from mad_data.build.guard import check_out_file
+            from mad_data.engine.guard import check_out_file
 
             inputs = {"template": Path(template), "demonstrations file": Path(demos) if demos else None}
             check_out_file(Path(out), inputs, force, "prompt file")
@@ -479,7 +479,7 @@ def main() -> None:
     finally:
         signal.signal(signal.SIGTERM, previous)
     if code == 130 or _TERMINATED:
-        from mad_data.build.commit import COMMITTED_UNDER_SIGNAL
+        from mad_data.engine.commit import COMMITTED_UNDER_SIGNAL
 
         stopped = "terminated" if _TERMINATED else "interrupted"
         if COMMITTED_UNDER_SIGNAL:  # the signal came while the output was being committed: it was

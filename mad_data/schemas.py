@@ -55,8 +55,8 @@ def write_schemas(out: str | Path, force: bool = False) -> list[Path]:
     not an earlier version of that schema is refused unless ``force``; every file is written to a
     temporary name first and all are renamed at the end, so a failure (a full disk, Ctrl-C) leaves
     the folder as it was, and no folder when this call made it."""
-    from mad_data.build.commit import resolve_out
-    from mad_data.build.guard import check_not_inside_output, check_out_file
+    from mad_data.engine.commit import resolve_out
+    from mad_data.engine.guard import check_not_inside_output, check_out_file
 
     folder = Path(out)
     target = resolve_out(folder)

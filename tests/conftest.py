@@ -16,8 +16,8 @@ def built(tmp_path_factory) -> Path:
     """A fresh build of the committed sample study (shared by the tests that only read it, and
     copied by those that start from an earlier build: the committed processed/ is current only
     for the code it was built with, since a stage's fingerprint includes its code)."""
-    from mad_data.build.plan import plan
-    from mad_data.build.runner import run_build
+    from mad_data.engine.runner import run_build
+    from mad_data.study_plan.plan import plan
 
     out = tmp_path_factory.mktemp("build") / "processed"
     run_build(RAW, out, plan, jobs=2)

@@ -131,7 +131,7 @@ def test_old_import_paths_still_work_and_say_where_the_module_went():
         with pytest.warns(DeprecationWarning, match=f"{old} moved to {new}"):
             module = importlib.import_module(old)
         assert module is importlib.import_module(new)
-    from mad_data.build import run_build
-    from mad_data.build.runner import run_build as runner_run_build
+    from mad_data.engine import run_build
+    from mad_data.engine.runner import run_build as runner_run_build
 
     assert run_build is runner_run_build

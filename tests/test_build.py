@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build.diff import diff_outputs
-from mad_data.build.plan import plan
-from mad_data.build.runner import run_build, sha256_file
 from mad_data.core.errors import InputError
+from mad_data.engine.diff import diff_outputs
+from mad_data.engine.runner import run_build, sha256_file
+from mad_data.study_plan.plan import plan
 
 
 def snapshot(folder):
@@ -163,8 +163,8 @@ def test_killed_build_leaves_previous_output_untouched(tmp_path, raw_copy, built
 
 
 def test_second_build_while_one_runs_fails_clearly(tmp_path):
-    from mad_data.build.lock import OutputLock
     from mad_data.core.errors import BuildLockedError
+    from mad_data.engine.lock import OutputLock
 
     out = tmp_path / "processed"
     with OutputLock(tmp_path / ".processed.lock"):

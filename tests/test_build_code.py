@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from conftest import RAW
-from mad_data.build import code
-from mad_data.build.plan import DRIVERS_CODE, INGEST_CODE, plan
-from mad_data.build.runner import run_build
+from mad_data.engine import code
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import DRIVERS_CODE, INGEST_CODE, plan
 
 LEXICON = code.ROOT / "demos" / "lexicon.toml"
 #: a cue weight changed: the confidence of every unit whose action is a plain "stop" changes
@@ -27,10 +27,10 @@ def relative(files) -> set[str]:
 
 
 def test_the_closure_follows_imports_inside_functions_and_the_packages_on_the_way():
-    ingest = relative(code.code_files(INGEST_CODE, "mad_data.build.plan"))
+    ingest = relative(code.code_files(INGEST_CODE, "mad_data.study_plan.plan"))
     # can/ingest.py imports its readers inside functions; every package's __init__ runs
     assert {"can/readers/blf.py", "can/readers/__init__.py", "can/__init__.py", "__init__.py"} <= ingest
-    assert "build/plan.py" in ingest  # the stage function's own module
+    assert "study_plan/plan.py" in ingest  # the stage function's own module
     assert not any(
         p.startswith(("demos/", "report/")) and not p.endswith(("__init__.py", "options.py")) for p in ingest
     )
@@ -39,7 +39,7 @@ def test_the_closure_follows_imports_inside_functions_and_the_packages_on_the_wa
 def test_packaged_data_counts_for_the_stage_whose_modules_name_it():
     demos = relative(code.code_files(("mad_data.demos.stage",)))
     assert {"demos/lexicon.toml", "demos/templates/driver.txt", "demos/templates/coach.txt"} <= demos
-    drivers = relative(code.code_files(DRIVERS_CODE, "mad_data.build.plan"))
+    drivers = relative(code.code_files(DRIVERS_CODE, "mad_data.study_plan.plan"))
     assert "demos/options.py" in drivers  # core/config.py composes every stage's options
     assert not any(p.endswith((".toml", ".txt")) for p in drivers)  # ... but not the demos' data
 

@@ -45,7 +45,7 @@ ALLOWED = {
     ("mad_data/sample/study.py", "drivers.csv"): "the sample raw folder's roster",
     ("mad_data/sample/humaneval.py", "README.md"): "the sample questionnaire folder's README",
     ("mad_data/sample/runs.py", "README.md"): "the sample runs folder's README",
-    ("mad_data/build/plan.py", "ingest/"): "the ingest stages' names (manifest keys, not paths)",
+    ("mad_data/study_plan/plan.py", "ingest/"): "the ingest stages' names (manifest keys, not paths)",
 }
 
 

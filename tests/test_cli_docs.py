@@ -187,7 +187,7 @@ def test_every_mad_data_name_in_the_python_snippets_imports_from_its_current_hom
                     if alias.name.startswith("mad_data"):
                         assert alias.name not in MOVED, f"{name}: {alias.name} is deprecated"
                         importlib.import_module(alias.name)
-    assert "mad_data.build.plan.plan" in imported
+    assert "mad_data.study_plan.plan.plan" in imported
 
 
 #: the order the snippets run in: each page's snippets may read what the earlier ones wrote

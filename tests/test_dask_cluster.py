@@ -16,12 +16,12 @@ import pytest
 pytest.importorskip("distributed")
 
 from conftest import RAW  # noqa: E402
-from mad_data.build.diff import diff_outputs  # noqa: E402
-from mad_data.build.executor import DaskExecutor, run_all  # noqa: E402
-from mad_data.build.plan import plan, stage_ingest  # noqa: E402
-from mad_data.build.runner import run_build  # noqa: E402
 from mad_data.core.errors import InputError  # noqa: E402
+from mad_data.engine.diff import diff_outputs  # noqa: E402
+from mad_data.engine.executor import DaskExecutor, run_all  # noqa: E402
+from mad_data.engine.runner import run_build  # noqa: E402
 from mad_data.evaluate import load_options, run_evaluation  # noqa: E402
+from mad_data.study_plan.plan import plan, stage_ingest  # noqa: E402
 
 RUNS = RAW / "runs"
 

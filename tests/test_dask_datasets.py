@@ -10,7 +10,7 @@ import pyarrow.dataset as ds
 import pytest
 
 from conftest import RAW
-from mad_data.build.executor import DaskExecutor, ExecutorError, LocalExecutor, make_executor
+from mad_data.engine.executor import DaskExecutor, ExecutorError, LocalExecutor, make_executor
 from mad_data.evaluate import load_options, run_evaluation
 from mad_data.evaluate.api import STEP_PART_COLUMNS, step_partition, write_steps
 
@@ -143,10 +143,10 @@ def test_the_local_path_never_imports_dask(tmp_path):
     code = f"""
 import sys
 from mad_data.cli import app
-from mad_data.build.runner import run_build
-from mad_data.build.plan import plan
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import plan
 from mad_data.evaluate.api import run_evaluation
-from mad_data.build.executor import make_executor, run_all
+from mad_data.engine.executor import make_executor, run_all
 run_build({str(RAW)!r}, {str(tmp_path / "processed")!r}, plan, jobs=2)
 assert run_all(abs, [(-1,), (-2,)], executor=make_executor("local", 2)) == [1, 2]
 loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("dask", "distributed"))

@@ -15,8 +15,6 @@ import pandas as pd
 import pytest
 
 from conftest import shared
-from mad_data.build.plan import plan
-from mad_data.build.runner import run_build
 from mad_data.cli import prompts_cli
 from mad_data.core.errors import InputError
 from mad_data.core.records import MemoryUnit
@@ -24,6 +22,8 @@ from mad_data.demos.answers import NEUTRAL, example_answers
 from mad_data.demos.prompts import extract, render
 from mad_data.demos.records import CurationEntry, Demonstration
 from mad_data.demos.review import REVIEW_COLUMNS
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import plan
 
 RISKY = ("D03", "D11", "D17", "D05")
 CAUTIOUS = ("D08", "D20", "D14", "D02")

@@ -9,12 +9,12 @@ import shutil
 import pytest
 
 from conftest import PROCESSED, RAW, cli_runner
-from mad_data.build.plan import plan
-from mad_data.build.runner import run_build
-from mad_data.build.validate import validate
 from mad_data.can.tools import init_study
 from mad_data.cli import app
 from mad_data.core.errors import InputError
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import plan
+from mad_data.study_plan.validate import validate
 
 
 def hand_labelled(study):

@@ -10,11 +10,11 @@ import sys
 import pytest
 
 from conftest import RAW
-from mad_data.build import lock as lock_module
-from mad_data.build.lock import OutputLock
-from mad_data.build.plan import plan
-from mad_data.build.runner import run_build
 from mad_data.core.errors import BuildLockedError
+from mad_data.engine import lock as lock_module
+from mad_data.engine.lock import OutputLock
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import plan
 
 
 def test_the_lock_file_goes_when_the_lock_is_released(tmp_path):
@@ -118,7 +118,7 @@ def test_the_lock_is_refused_with_the_folder_named_while_another_process_holds_i
     code = (
         "import sys\n"
         "from pathlib import Path\n"
-        "from mad_data.build.lock import OutputLock\n"
+        "from mad_data.engine.lock import OutputLock\n"
         "try:\n"
         "    OutputLock(Path(sys.argv[1])).__enter__()\n"
         "except Exception as exc:\n"

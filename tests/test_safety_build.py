@@ -14,10 +14,10 @@ from pathlib import Path
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build.diff import diff_outputs
-from mad_data.build.plan import plan
-from mad_data.build.runner import run_build, sha256_file
 from mad_data.core.errors import InputError
+from mad_data.engine.diff import diff_outputs
+from mad_data.engine.runner import run_build, sha256_file
+from mad_data.study_plan.plan import plan
 
 
 def tree(folder: Path) -> dict[str, str]:
@@ -155,7 +155,7 @@ def test_disk_full_is_one_error_line_and_leaves_the_output(tmp_path, built):
         "def full(data, path):\n"
         "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
         "o.write_json = full\n"
-        "import mad_data.build.plan as p\n"
+        "import mad_data.study_plan.plan as p\n"
         "p.write_json = full\n"
         "from mad_data.cli import main\n"
         f"sys.argv = ['mad-data', 'build', '--raw', {str(RAW)!r}, '--out', {str(out)!r}, '-j', '1', '--quiet']\n"

@@ -323,7 +323,7 @@ def test_limit_defaults_agree_and_stay_out_of_the_digests():
 
 
 def test_validate_lists_a_few_malformed_lines_then_one_summary(tmp_path):
-    from mad_data.build.validate import MAX_PROBLEMS_PER_FILE, _check_log
+    from mad_data.study_plan.validate import MAX_PROBLEMS_PER_FILE, _check_log
 
     raw = hostile.study(tmp_path, hostile._write(tmp_path / "garbage.asc", b"garbage that is no frame\n" * 1500))
     problems = _check_log(str(raw), "D01", "can/garbage.asc")

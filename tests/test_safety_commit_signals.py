@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.build import commit as commit_module
-from mad_data.build.commit import StagedOutput
-from mad_data.build.runner import sha256_file
+from mad_data.engine import commit as commit_module
+from mad_data.engine.commit import StagedOutput
+from mad_data.engine.runner import sha256_file
 
 PHASES = ["before-renames", "between-renames", "after-renames", "after-removal"]
 
@@ -80,7 +80,7 @@ def test_sigterm_during_a_builds_commit_is_said_and_the_output_complete(tmp_path
     (out / "drivers.csv").unlink()  # the drivers stage reruns: the build commits
     script = (
         "import os, signal, sys\n"
-        "import mad_data.build.commit as c\n"
+        "import mad_data.engine.commit as c\n"
         f"c._phase = lambda name: os.kill(os.getpid(), signal.SIGTERM) if name == {phase!r} else None\n"
         "from mad_data.cli import main\n"
         f"sys.argv = ['mad-data', 'build', '--raw', {str(RAW)!r}, '--out', {str(out)!r}, '-j', '1', '--quiet']\n"

@@ -17,8 +17,8 @@ import pytest
 from test_tools import small_log
 
 from conftest import RAW, shared
-from mad_data.build.guard import MARKER
-from mad_data.build.runner import sha256_file
+from mad_data.engine.guard import MARKER
+from mad_data.engine.runner import sha256_file
 
 
 def tree(folder: Path) -> dict[str, str]:

@@ -11,9 +11,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from mad_data.build.plan import plan
-from mad_data.build.runner import run_build
 from mad_data.core.errors import InputError
+from mad_data.engine.runner import run_build
+from mad_data.study_plan.plan import plan
 
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "raw"

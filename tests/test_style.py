@@ -164,9 +164,9 @@ def test_style_options_validate():
 
 
 def test_answers_from_a_driver_not_in_the_roster_stop_the_build(tmp_path, raw_copy):
-    from mad_data.build.plan import plan
-    from mad_data.build.runner import run_build
     from mad_data.core.errors import InputError
+    from mad_data.engine.runner import run_build
+    from mad_data.study_plan.plan import plan
 
     answers = raw_copy / "mdsi" / "answers.csv"
     lines = answers.read_text().splitlines()
@@ -183,8 +183,8 @@ def test_driver_without_answers_is_unlabelled_with_the_reason(tmp_path, raw_copy
     import json
     import shutil
 
-    from mad_data.build.plan import plan
-    from mad_data.build.runner import run_build
+    from mad_data.engine.runner import run_build
+    from mad_data.study_plan.plan import plan
 
     answers = raw_copy / "mdsi" / "answers.csv"
     answers.write_text(

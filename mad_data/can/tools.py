@@ -122,11 +122,11 @@ def ingest_one(
     """Decode ``log`` through :func:`mad_data.can.ingest.ingest_log` (the build's path) and write
     its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, written atomically). ``out`` is
     refused before any work when it is the log or the database, lies inside a command's output
-    folder, has no folder, or exists (unless ``force``): see :func:`mad_data.build.guard.check_out_file`."""
-    from mad_data.build.guard import check_out_file, write_file_atomic
+    folder, has no folder, or exists (unless ``force``): see :func:`mad_data.engine.guard.check_out_file`."""
     from mad_data.can.database import load_database
     from mad_data.can.ingest import ingest_log, map_channels
     from mad_data.core.writers import write_csv, write_parquet
+    from mad_data.engine.guard import check_out_file, write_file_atomic
 
     suffix = Path(out).suffix.lower()
     if suffix not in (".parquet", ".csv"):

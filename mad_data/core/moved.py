@@ -12,6 +12,9 @@ import warnings
 from importlib.machinery import ModuleSpec
 from types import ModuleType
 
+#: the engine's modules (mad_data/build/ until issue 24)
+ENGINE = ("runner", "executor", "commit", "lock", "code", "guard", "diff")
+
 #: old module → its new home
 MOVED = {
     "mad_data.errors": "mad_data.core.errors",
@@ -20,15 +23,21 @@ MOVED = {
     "mad_data.outputs": "mad_data.core.writers",
     "mad_data.progress": "mad_data.core.progress",
     "mad_data.study": "mad_data.core.roster",
-    "mad_data.pipeline": "mad_data.build.plan",
-    "mad_data.executor": "mad_data.build.executor",
-    "mad_data.compare": "mad_data.build.diff",
-    "mad_data.validate": "mad_data.build.validate",
+    "mad_data.pipeline": "mad_data.study_plan.plan",
+    "mad_data.executor": "mad_data.engine.executor",
+    "mad_data.compare": "mad_data.engine.diff",
+    "mad_data.validate": "mad_data.study_plan.validate",
     "mad_data.style": "mad_data.labels",
     "mad_data.memory": "mad_data.demos.loader",
     "mad_data.prompts": "mad_data.demos.prompts",
     "mad_data.demos_stage": "mad_data.demos.stage",
     "mad_data.evaluate.cli": "mad_data.cli",
+    # issue 24: build/ was both the top (the plan knows every stage) and a floor under the stages
+    # (the runner, executor and commit they use); the machinery is the engine, the plan on top
+    "mad_data.build": "mad_data.engine",
+    "mad_data.build.plan": "mad_data.study_plan.plan",
+    "mad_data.build.validate": "mad_data.study_plan.validate",
+    **{f"mad_data.build.{name}": f"mad_data.engine.{name}" for name in ENGINE},
 }
 
 
@@ -56,4 +65,6 @@ class MovedFinder(importlib.abc.MetaPathFinder):
 
 def install() -> None:
     if not any(isinstance(finder, MovedFinder) for finder in sys.meta_path):
-        sys.meta_path.append(MovedFinder())
+        # first: ``mad_data.build`` is the engine package under its old name, and a path finder
+        # would load ``mad_data.build.runner`` from the engine's folder a second time
+        sys.meta_path.insert(0, MovedFinder())

@@ -23,14 +23,14 @@ import pandas as pd
 from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.build.commit import StagedOutput
-from mad_data.build.executor import Executor, run_all
-from mad_data.build.guard import check_out_folder, write_marker
-from mad_data.build.runner import tool_versions
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.files import toml_validation_error
 from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
+from mad_data.engine.commit import StagedOutput
+from mad_data.engine.executor import Executor, run_all
+from mad_data.engine.guard import check_out_folder, write_marker
+from mad_data.engine.runner import tool_versions
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
 from mad_data.evaluate.batches import (
     _STEP_FLOATS,
@@ -395,7 +395,7 @@ def run_evaluation(
 ) -> EvaluationResult:
     """Score ``runs_dir`` and write ``out_dir`` (replacing it whole, atomically); runs are
     scored through ``executor`` (default: ``jobs`` local processes), outputs written here.
-    ``out_dir`` is refused (:func:`mad_data.build.guard.check_out_folder`) when it is or holds
+    ``out_dir`` is refused (:func:`mad_data.engine.guard.check_out_folder`) when it is or holds
     an input, lies inside another command's output, or holds files no earlier evaluation wrote
     (those unless ``force``)."""
     options = options or EvaluateSection()

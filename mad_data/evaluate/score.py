@@ -1,6 +1,6 @@
 """One run: read its files, put samples and collisions on the time base, compute its metrics.
 
-:func:`score_run` is the unit of independent work (``mad_data.build.executor.run_all``); it never
+:func:`score_run` is the unit of independent work (``mad_data.engine.executor.run_all``); it never
 raises for a defect of the run's own files: the run comes back ``failed`` or ``partial`` with
 the reasons. A bad ``run.toml`` (researcher-written config) is an :class:`InputError`. Reading a
 run onto its time base (the simulator clock of a framework run) is

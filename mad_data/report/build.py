@@ -15,12 +15,12 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data import __version__
-from mad_data.build.commit import StagedOutput
-from mad_data.build.guard import check_out_folder, write_marker
 from mad_data.core.catalog import Report
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import load_toml_bounded, toml_validation_error
 from mad_data.core.writers import write_json
+from mad_data.engine.commit import StagedOutput
+from mad_data.engine.guard import check_out_folder, write_marker
 from mad_data.report.document import (
     Section,
     render_html,
@@ -181,7 +181,7 @@ def build_report(
 ) -> ReportResult:
     """Write the report of the inputs given into ``out`` (replacing it whole, atomically).
 
-    ``out`` is refused (:func:`mad_data.build.guard.check_out_folder`) when it is, holds or lies
+    ``out`` is refused (:func:`mad_data.engine.guard.check_out_folder`) when it is, holds or lies
     inside an input, lies inside another command's output (``processed/report`` is the build's),
     or holds files no earlier report wrote (those unless ``force``). ``guard=False`` is for the
     build's own report stage, which writes into its staging tree and lists the files itself."""

@@ -7,10 +7,10 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from mad_data.build.commit import StagedOutput, resolve_out
-from mad_data.build.executor import run_all
-from mad_data.build.guard import check_not_inside_output, foreign_error, foreign_files
 from mad_data.core.errors import InputError
+from mad_data.engine.commit import StagedOutput, resolve_out
+from mad_data.engine.executor import run_all
+from mad_data.engine.guard import check_not_inside_output, foreign_error, foreign_files
 from mad_data.sample import interviews, mdsi
 from mad_data.sample.canlogs import bus_log, write_log
 from mad_data.sample.humaneval import write_humaneval

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mad_data.build.executor import run_all
 from mad_data.can.database import database_alone
 from mad_data.can.ingest import ingest_log, map_channels
 from mad_data.can.readers import disguised, log_format, scan_text_log
@@ -12,6 +11,7 @@ from mad_data.can.readers.base import Limits
 from mad_data.core.config import CONFIG_NAME, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.roster import check_drivers, roster_ids, valid_drivers
+from mad_data.engine.executor import run_all
 from mad_data.interviews import interview_files, read_interview_file
 from mad_data.survey.mdsi import study_mdsi
 
@@ -81,7 +81,7 @@ def _check_channels(raw: Path, config) -> list[InputError]:
 
 def notes(raw_dir: str | Path) -> list[str]:
     """One line per input the study lacks (what the build will skip), for a study without problems."""
-    from mad_data.build.plan import skipped_inputs
+    from mad_data.study_plan.plan import skipped_inputs
 
     raw = Path(raw_dir)
     config = load_config(raw)
@@ -99,7 +99,7 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
         config = load_config(raw)
     except InputError as exc:
         return [exc]
-    from mad_data.build.plan import has_interviews, has_mdsi  # a missing optional input is no problem
+    from mad_data.study_plan.plan import has_interviews, has_mdsi  # a missing optional input is no problem
 
     problems = check_drivers(raw, config)
     drivers = [d for d in valid_drivers(raw, config) if d.can_log]  # fine rows still get their logs checked
@@ -131,8 +131,8 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
 
 def unstated_card_fields(raw_dir: str | Path) -> list[str]:
     """What the study's dataset card will have to call unstated (a licence above all)."""
-    from mad_data.build.plan import stated_study_name
     from mad_data.dataset.card import card_options, unstated
+    from mad_data.study_plan.plan import stated_study_name
 
     config = load_config(Path(raw_dir))
     return unstated(card_options(config.dataset, stated_study_name(config)))

@@ -3,7 +3,7 @@
 Each stage declares its raw inputs, the outputs of earlier stages it reads, the config sections
 it depends on, the files it writes and the modules it runs. Its fingerprint is a sha256 over all
 of those: the toolkit version, and the bytes of the stage's code and the packaged data it reads
-(:mod:`mad_data.build.code`), so an edit to the toolkit reruns the stages it changes; a stage whose fingerprint matches the last build's manifest, and whose outputs
+(:mod:`mad_data.engine.code`), so an edit to the toolkit reruns the stages it changes; a stage whose fingerprint matches the last build's manifest, and whose outputs
 are still there unchanged, is skipped and its outputs carried over.
 
 Commit: the new output tree is assembled in a sibling folder (``.processed.building-<pid>``):
@@ -26,15 +26,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data import __version__
-from mad_data.build.code import code_digest
-from mad_data.build.commit import StagedOutput
-from mad_data.build.executor import Executor, LocalExecutor, run_all
-from mad_data.build.guard import check_build_out
 from mad_data.core.catalog import Processed
 from mad_data.core.config import Config, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
 from mad_data.core.records import Manifest, StageRecord
+from mad_data.engine.code import code_digest
+from mad_data.engine.commit import StagedOutput
+from mad_data.engine.executor import Executor, LocalExecutor, run_all
+from mad_data.engine.guard import check_build_out
 
 MANIFEST = Processed.MANIFEST
 
@@ -52,7 +52,7 @@ class Stage:
     output_dirs: tuple[str, ...] = ()
     config_sha256: str = ""
     #: the mad_data modules the stage runs (their import closure and the packaged data they name
-    #: count, with the stage function's own module: mad_data.build.code)
+    #: count, with the stage function's own module: mad_data.engine.code)
     code: tuple[str, ...] = ()
     #: bump to rerun a stage for a change its code digest does not see (a dependency's behaviour)
     revision: str = "1"
@@ -147,7 +147,7 @@ def run_build(
     """Build ``out_dir`` from ``raw_dir``. ``finalize(staging, config)``, when given, writes
     files about the whole new tree after the manifest (the dataset card and checksums). ``plan`` returns the stages level by level; stages
     within a level are independent and run through ``executor`` (default: ``jobs`` local
-    processes; see :mod:`mad_data.build.executor`). ``overrides``: dotted config keys set from the
+    processes; see :mod:`mad_data.engine.executor`). ``overrides``: dotted config keys set from the
     command line (``{"can.on_bad_frame": "skip"}``). The executor only runs stage functions:
     outputs are moved into place and committed here, in this process."""
     raw = Path(raw_dir)

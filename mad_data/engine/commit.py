@@ -1,13 +1,13 @@
 """What an output folder may be, and the lock that keeps two writers out of it.
 
 A command that replaces a whole folder (``build --out``, ``evaluate --out``, ``report --out``)
-must never remove anything that is not its own earlier output. :func:`mad_data.build.guard.check_build_out` refuses,
+must never remove anything that is not its own earlier output. :func:`mad_data.engine.guard.check_build_out` refuses,
 before any work, an ``--out`` that is the raw folder, lies inside it or above it, is an existing
 file, or is a non-empty folder that holds no earlier build's manifest, and a previous build
 whose folder has gained files the build did not write. A symbolic link given as ``--out`` is
 followed on purpose: the build replaces the folder it points to and the link stays.
 
-The lock is :class:`mad_data.build.lock.OutputLock` (portable: ``flock`` on POSIX, ``msvcrt`` on
+The lock is :class:`mad_data.engine.lock.OutputLock` (portable: ``flock`` on POSIX, ``msvcrt`` on
 Windows), a file beside the *resolved* output folder, so two spellings of one folder meet at one lock
 and nothing stays beside the output when the writer is done (see that module).
 """
@@ -23,8 +23,8 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from mad_data.build.lock import OutputLock
 from mad_data.core.errors import InputError
+from mad_data.engine.lock import OutputLock
 
 
 def resolve_out(out: Path) -> Path:

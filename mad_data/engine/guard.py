@@ -23,9 +23,9 @@ import os
 import shutil
 from pathlib import Path
 
-from mad_data.build.commit import _files, _relation, resolve_out
 from mad_data.core.catalog import OUTPUT_MARKER, Processed
 from mad_data.core.errors import InputError
+from mad_data.engine.commit import _files, _relation, resolve_out
 
 MARKER = OUTPUT_MARKER
 BUILD_MANIFEST = Processed.MANIFEST

@@ -13,8 +13,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mad_data.build.runner import MANIFEST
 from mad_data.core.catalog import Processed
+from mad_data.engine.runner import MANIFEST
 
 
 def _files(root: Path) -> set[str]:

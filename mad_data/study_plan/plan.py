@@ -13,19 +13,19 @@ import json
 import os
 from pathlib import Path
 
-from mad_data.build.runner import Stage
 from mad_data.core.catalog import Processed, driver_columns
 from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.core.errors import ConfigError
 from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
+from mad_data.engine.runner import Stage
 
 telemetry_path = Processed.rel_telemetry
 ingest_report_path = Processed.rel_ingest_report
 
 
-#: the modules each stage runs (mad_data.build.code follows their imports); this module's own
+#: the modules each stage runs (mad_data.engine.code follows their imports); this module's own
 #: bytes count for every stage whose function lives here
 INGEST_CODE = ("mad_data.can.database", "mad_data.can.ingest", "mad_data.core.writers")
 DRIVERS_CODE = (

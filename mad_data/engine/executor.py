@@ -45,7 +45,7 @@ def _die_with_parent(parent: int) -> None:
     workers end when their task queue closes)."""
     import signal
 
-    from mad_data.build.lock import close_inherited_locks
+    from mad_data.engine.lock import close_inherited_locks
 
     close_inherited_locks()
     signal.signal(signal.SIGINT, signal.SIG_IGN)

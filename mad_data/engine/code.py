@@ -2,10 +2,10 @@
 toolkit's source or its packaged data within one version reruns the stages it changes.
 
 Which code counts: the *transitive mad_data imports* of the modules a stage names as its code
-(:attr:`mad_data.build.runner.Stage.code`), found by reading their ``import`` statements (at any
+(:attr:`mad_data.engine.runner.Stage.code`), found by reading their ``import`` statements (at any
 indentation: the stages import their heavy modules inside functions), with the ``__init__`` of
 every package on the way (Python runs them), plus the file of the stage function itself (not
-followed: ``build/plan.py`` holds several stages' functions and imports every stage). The
+followed: ``study_plan/plan.py`` holds several stages' functions and imports every stage). The
 alternative, every module of the stage's own package, misses the shared code a stage calls
 (``core/``, ``stats``) and counts the package's modules the stage never imports; the import
 closure is what Python would load, read without importing anything. An import named only in a
