@@ -27,9 +27,9 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mad_data.core.errors import InputError
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.accuracy import labelled, spreadsheet_labelled, transcript_units
 from mad_data.demos.llm import PROMPT_SHA256, Client, llm_render
-from mad_data.demos.options import DemosSection
 from mad_data.demos.structure import structure
 
 ROOT = Path(__file__).resolve().parents[1]

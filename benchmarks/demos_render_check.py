@@ -27,8 +27,8 @@ import re
 import sys
 from pathlib import Path
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.facts import check_facts
-from mad_data.demos.options import DemosSection
 from mad_data.demos.render import REASONING_WORDS, SITUATION_WORDS, whole_sentence, words
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews

@@ -74,6 +74,75 @@ def test_the_circle_finder_finds_a_circle():
     assert circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
+def floors() -> list[list[str]]:
+    """The floors of pyproject's one ``layers`` contract, top first, each a list of packages."""
+    import re
+
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+
+    contracts = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"][
+        "contracts"
+    ]
+    (layers,) = [c for c in contracts if c["type"] == "layers"]
+    assert (
+        layers["containers"] == ["mad_data"] and not layers.get("ignore_imports") and not layers.get("ignored_imports")
+    )
+    return [[f"mad_data.{name}" for name in re.split(r"\s*[|:]\s*", floor.strip())] for floor in layers["layers"]]
+
+
+def package_of(module: str) -> str:
+    """``mad_data.can.readers.blf`` → ``mad_data.can``; the root ``mad_data`` (``__version__``, lazy names) stands alone."""
+    return ".".join(module.split(".")[:2])
+
+
+def package_graph(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    packages: dict[str, set[str]] = {}
+    for module, imported in graph.items():
+        edges = packages.setdefault(package_of(module), set())
+        edges.update(package_of(other) for other in imported if other in graph)
+    for package, edges in packages.items():
+        edges.discard(package)
+    return packages
+
+
+def arrows_up(packages: dict[str, set[str]], floors: list[list[str]]) -> list[str]:
+    """Imports from a package to one on a higher floor. The root module ``mad_data`` (it imports
+    only core) stands on the ground floor with it."""
+    level = {package: len(floors) - i for i, floor in enumerate(floors) for package in floor}
+    level["mad_data"] = level["mad_data.core"]
+    unplaced = sorted(set(packages) - set(level))
+    assert unplaced == [], f"packages on no floor: {unplaced}"
+    return sorted(f"{a} -> {b}" for a, edges in packages.items() for b in edges if level[b] > level[a])
+
+
+def test_no_circle_between_packages():
+    assert circles(package_graph(import_graph())) == []
+
+
+def test_no_import_runs_back_up_a_floor():
+    assert arrows_up(package_graph(import_graph()), floors()) == []
+
+
+def test_the_engine_imports_only_core():
+    packages = package_graph(import_graph())
+    assert packages["mad_data.engine"] <= {"mad_data.core", "mad_data"}
+    assert packages["mad_data.core"] == set()
+    for user in ("mad_data.evaluate", "mad_data.report", "mad_data.sample"):
+        assert "mad_data.engine" in packages[user] and "mad_data.study_plan" not in packages[user], user
+
+
+def test_the_floor_checker_finds_an_arrow_up_and_a_package_circle():
+    graph = {"mad_data.core.config": {"mad_data.can.options"}, "mad_data.can.options": {"mad_data.core.options"}}
+    graph["mad_data.core.options"] = set()
+    packages = package_graph(graph)
+    assert packages == {"mad_data.core": {"mad_data.can"}, "mad_data.can": {"mad_data.core"}}
+    assert circles(packages) == [["mad_data.can", "mad_data.core"]]
+    assert arrows_up(packages, [["mad_data.can"], ["mad_data.core"]]) == ["mad_data.core -> mad_data.can"]
+
+
 def test_no_module_is_over_500_lines():
     long = {
         str(p.relative_to(REPO)): n
@@ -131,7 +200,11 @@ def test_old_import_paths_still_work_and_say_where_the_module_went():
         with pytest.warns(DeprecationWarning, match=f"{old} moved to {new}"):
             module = importlib.import_module(old)
         assert module is importlib.import_module(new)
-    from mad_data.engine import run_build
     from mad_data.engine.runner import run_build as runner_run_build
 
-    assert run_build is runner_run_build
+    sys.modules.pop("mad_data.build", None)
+    with pytest.warns(DeprecationWarning, match="mad_data.build moved to mad_data.engine"):
+        from mad_data.build import run_build
+    from mad_data.build.runner import run_build as old_path_run_build  # one module, not a second copy
+
+    assert run_build is runner_run_build is old_path_run_build

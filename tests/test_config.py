@@ -2,9 +2,9 @@
 
 import pytest
 
-from mad_data.can.units import converter
 from mad_data.core.config import load_config
 from mad_data.core.errors import ConfigError, InputError
+from mad_data.core.units import converter
 
 
 def write(tmp_path, text):

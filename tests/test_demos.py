@@ -15,11 +15,11 @@ import pytest
 
 from conftest import PROCESSED, RAW, shared
 from mad_data.core.errors import InputError
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.accuracy import measure, spreadsheet_labelled, transcript_units
 from mad_data.demos.crossval import cross_validate
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.curation import read_curation
-from mad_data.demos.options import DemosSection
 from mad_data.demos.prompts import extract
 from mad_data.demos.records import Demonstration
 from mad_data.demos.selection import select_demonstrations

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action, style_score
-from mad_data.demos.options import DemosSection
 from mad_data.demos.segment import zh_words
 
 

@@ -7,9 +7,9 @@ from __future__ import annotations
 import pytest
 from pydantic import ValidationError
 
+from mad_data.core.driving_conditions import CONDITIONS, condition_named, extra_phrases, parse_condition
+from mad_data.core.options.interviews import InterviewOptions
 from mad_data.demos.cues import map_action
-from mad_data.interviews.conditions import CONDITIONS, condition_named, extra_phrases, parse_condition
-from mad_data.interviews.options import InterviewOptions
 from mad_data.interviews.transcript import read_transcript
 
 TRANSCRIPT = """Speaker 1: Next, let's look at crossing the intersection. What did you do?

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from conftest import RAW, shared
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.frame import agent_frame, agent_situation
-from mad_data.demos.options import DemosSection
 from mad_data.demos.selection import select_demonstrations
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews, read_xlsx

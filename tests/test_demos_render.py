@@ -1,8 +1,8 @@
 """Issue 22 point 2: the Situation from facts with spans, the Reasoning as whole sentences."""
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action
 from mad_data.demos.facts import Fact, check_facts, extract_facts
-from mad_data.demos.options import DemosSection
 from mad_data.demos.render import render, whole_sentence, words
 
 TEXT = "There was a pedestrian approaching from the right, 4 meters away, and the light was green. I stopped because he was close."

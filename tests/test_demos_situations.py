@@ -11,13 +11,13 @@ import pandas as pd
 import pytest
 
 from conftest import PROCESSED, RAW, shared
-from mad_data.demos.options import DemosSection
+from mad_data.core.driving_conditions import CONDITIONS
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.prompts import extract
 from mad_data.demos.situation import situation_from_question, situation_problem, split_situation
 from mad_data.demos.structure import structure
 from mad_data.engine.runner import run_build
 from mad_data.interviews import read_interviews
-from mad_data.interviews.conditions import CONDITIONS
 from mad_data.interviews.model import InterviewUnit
 from mad_data.study_plan.plan import plan
 

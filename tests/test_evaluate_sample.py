@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from conftest import RAW
+from mad_data.core.conditions import CONDITIONS
 from mad_data.evaluate import load_options, run_evaluation
-from mad_data.evaluate.conditions import CONDITIONS
 from mad_data.evaluate.models import PUBLIC_RECORDS, EvaluationMetrics
 from mad_data.sample.runs import write_runs
 

@@ -12,10 +12,10 @@ import pytest
 from scipy import stats
 
 from conftest import RAW
+from mad_data.core.options.survey import GROUPS
 from mad_data.report import ReportSection, build_report
 from mad_data.stats import holm
 from mad_data.survey.humaneval import HumanEvalSection, analyse, analyse_group, read_humaneval
-from mad_data.survey.options import GROUPS
 
 sp = pytest.importorskip("scikit_posthocs")
 

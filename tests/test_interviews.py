@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from conftest import RAW, shared
+from mad_data.core.driving_conditions import condition_named, condition_of_header, parse_condition
 from mad_data.core.errors import InputError
 from mad_data.interviews import (
     InterviewOptions,
@@ -22,7 +23,6 @@ from mad_data.interviews import (
     read_xlsx,
     segment,
 )
-from mad_data.interviews.conditions import condition_named, condition_of_header, parse_condition
 from mad_data.interviews.transcript import parse_transcript
 from mad_data.sample import interviews as sample_interviews
 from mad_data.sample.roster import roster
@@ -368,7 +368,7 @@ def test_folder_reader_skips_other_files(tmp_path):
 
 def test_options_from_the_study_config():
     from mad_data.core.config import load_config
-    from mad_data.demos.options import DemosSection, demos_options
+    from mad_data.core.options.demos import DemosSection, demos_options
     from mad_data.interviews import interview_options
 
     config = load_config(RAW)

@@ -12,11 +12,11 @@ from test_real_logs import rav4, rav4_expected
 from conftest import cli_runner
 from mad_data.can.database import load_database
 from mad_data.can.ingest import closest_signals, map_channels
-from mad_data.can.options import CanSection
 from mad_data.can.tools import init_study, inspect_log
 from mad_data.cli import app
 from mad_data.core.config import load_config
 from mad_data.core.errors import InputError
+from mad_data.core.options.can import CanSection
 
 DBC = """VERSION ""
 

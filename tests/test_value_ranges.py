@@ -22,9 +22,9 @@ import pytest
 from conftest import RAW, cli_runner
 from mad_data.can.database import load_database
 from mad_data.can.ingest import ingest_log, map_channels
-from mad_data.can.options import CanSection, ResampleSection
 from mad_data.can.tools import inspect_log
 from mad_data.cli import app
+from mad_data.core.options.can import CanSection, ResampleSection
 
 LOG = RAW / "can" / "D01.blf"
 SPEED_SG = ' SG_ SPEED : 7|16@0+ (0.01,0) [0|250] "km/h" CLUSTER'

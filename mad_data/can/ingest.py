@@ -22,16 +22,16 @@ from mad_data.can.database import j1939_pgn
 from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.frames import FrameChunk
 from mad_data.can.locate import UnitSource, check_fits, check_plan, closest_signals, unknown_signal
-from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.can.ranges import Tallies
 from mad_data.can.readers import iter_chunks, log_format, reader_name
 from mad_data.can.readers.base import Limits
 from mad_data.can.reference import ingest_reference
 from mad_data.can.resample import check_grid
 from mad_data.can.telemetry import telemetry_columns, telemetry_table
-from mad_data.can.units import converter
 from mad_data.core.errors import ConfigError, InputError
+from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.core.records import IngestReport
+from mad_data.core.units import converter
 
 __all__ = ["MappedSignal", "closest_signals", "ingest_log", "map_channels", "telemetry_columns"]
 

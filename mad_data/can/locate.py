@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from difflib import get_close_matches
 from pathlib import Path
 
-from mad_data.can.options import ChannelMap
 from mad_data.core.errors import ConfigError, InputError, read_text
 from mad_data.core.files import toml_line_of
+from mad_data.core.options.can import ChannelMap
 
 
 def closest_signals(database, name: str, count: int = 3) -> list[str]:

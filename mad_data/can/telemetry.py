@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mad_data.can.options import CHANNELS, ResampleSection
 from mad_data.can.resample import hold, make_grid
+from mad_data.core.options.can import CHANNELS, ResampleSection
 
 
 def telemetry_columns() -> list[str]:

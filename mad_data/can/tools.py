@@ -13,8 +13,8 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from mad_data.can.options import CHANNELS, CanSection, ChannelMap, ResampleSection
 from mad_data.core.errors import InputError, input_file
+from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, ResampleSection
 
 __all__ = [
     "IdCount",

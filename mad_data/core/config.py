@@ -15,7 +15,6 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field, ValidationError
 
-from mad_data.can.options import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
 from mad_data.core.errors import ConfigError
 from mad_data.core.files import (  # noqa: F401
     MAX_TOML_DEPTH,
@@ -25,12 +24,13 @@ from mad_data.core.files import (  # noqa: F401
     toml_validation_error,
 )
 from mad_data.core.options import OptionsModel
-from mad_data.dataset.options import DatasetSection
-from mad_data.demos.options import DemosSection
-from mad_data.evaluate.options import EvaluateSection
-from mad_data.interviews.options import InterviewOptions
-from mad_data.report.options import ReportSection
-from mad_data.survey.options import HumanEvalSection
+from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
+from mad_data.core.options.dataset import DatasetSection
+from mad_data.core.options.demos import DemosSection
+from mad_data.core.options.evaluate import EvaluateSection
+from mad_data.core.options.interviews import InterviewOptions
+from mad_data.core.options.report import ReportSection
+from mad_data.core.options.survey import HumanEvalSection
 
 CONFIG_NAME = "mad-data.toml"
 

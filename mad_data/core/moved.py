@@ -15,6 +15,9 @@ from types import ModuleType
 #: the engine's modules (mad_data/build/ until issue 24)
 ENGINE = ("runner", "executor", "commit", "lock", "code", "guard", "diff")
 
+#: the stages whose options modules moved into core/options/ (issue 24)
+OPTIONS = ("can", "demos", "dataset", "evaluate", "interviews", "report", "survey")
+
 #: old module → its new home
 MOVED = {
     "mad_data.errors": "mad_data.core.errors",
@@ -38,6 +41,12 @@ MOVED = {
     "mad_data.build.plan": "mad_data.study_plan.plan",
     "mad_data.build.validate": "mad_data.study_plan.validate",
     **{f"mad_data.build.{name}": f"mad_data.engine.{name}" for name in ENGINE},
+    # issue 24: the ground floor composes the config file, so the schema of its sections (and
+    # the vocabularies they validate against) lives there, not in the stages above it
+    **{f"mad_data.{stage}.options": f"mad_data.core.options.{stage}" for stage in OPTIONS},
+    "mad_data.can.units": "mad_data.core.units",
+    "mad_data.evaluate.conditions": "mad_data.core.conditions",
+    "mad_data.interviews.conditions": "mad_data.core.driving_conditions",
 }
 
 

@@ -18,9 +18,9 @@ import pyarrow.parquet as pq
 
 from mad_data.core.catalog import Processed, members
 from mad_data.core.errors import InputError
+from mad_data.core.options.dataset import DatasetSection
 from mad_data.dataset.checksums import SUMS, data_files, write_checksums
 from mad_data.dataset.croissant import CROISSANT, LICENSE_URLS, write_croissant
-from mad_data.dataset.options import DatasetSection
 
 CARD = Processed.CARD
 OWN_FILES = (CARD, CROISSANT, SUMS)

@@ -13,8 +13,8 @@ from mad_data import __version__
 from mad_data.core.catalog import Processed, members
 from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
+from mad_data.core.options.dataset import DatasetSection
 from mad_data.core.records import DriverRow
-from mad_data.dataset.options import DatasetSection
 
 CROISSANT = Processed.CROISSANT
 CROISSANT_VERSION = "http://mlcommons.org/croissant/1.1"

@@ -4,7 +4,7 @@ curation, selection, the build stage, the framework's prompt files and the loade
 from mad_data.core.lazy import lazy_exports
 
 _EXPORTS = {
-    "DemosSection": "mad_data.demos.options",
+    "DemosSection": "mad_data.core.options.demos",
     **dict.fromkeys(("load_demonstrations", "ShortTermMemory"), "mad_data.demos.loader"),
 }
 __all__ = sorted(_EXPORTS)

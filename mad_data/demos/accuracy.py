@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data.core.errors import InputError
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action
 from mad_data.demos.lexicon import UNMAPPED
-from mad_data.demos.options import DemosSection
 
 SPLITS = ("dev", "test", "fresh", "zh", "transcripts")
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import json
 
+from mad_data.core.driving_conditions import BY_KEY
 from mad_data.core.records import MemoryUnit
-from mad_data.interviews.conditions import BY_KEY
 
 #: the not-aligned coach, and a style without demonstrations: judgement of no style in particular
 NEUTRAL = (

@@ -1,7 +1,7 @@
 """Leave-one-driver-out cross-validation of the action mapping's weights over hand-labelled units.
 
 The lexicon's weights (``min_action_score``, ``condition_prior``, the clause modifiers, all
-:class:`~mad_data.demos.options.DemosSection` fields) are chosen on labelled units. To estimate how
+:class:`~mad_data.core.options.demos.DemosSection` fields) are chosen on labelled units. To estimate how
 a choice made that way does on a driver never seen, each driver is held out in turn: the setting
 of the grid that gets most units right on the other drivers is chosen (ties: the one listed first,
 so the defaults win a tie when they come first) and scored on the held-out driver's units. The sum
@@ -14,8 +14,8 @@ import itertools
 from collections import Counter
 from dataclasses import dataclass
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action
-from mad_data.demos.options import DemosSection
 
 #: the weights searched by default: each around its default (listed first, so a tie keeps it)
 GRID: dict[str, tuple[float, ...]] = {

@@ -24,11 +24,11 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos import english
 from mad_data.demos.clauses import attributive, negated, on_word_boundaries, should_but
 from mad_data.demos.hits import Hit
 from mad_data.demos.lexicon import ACTIONS, STYLES, UNMAPPED, CueTable, lexicon
-from mad_data.demos.options import DemosSection
 from mad_data.demos.zh import NO_ACT as ZH_NO_ACT
 from mad_data.demos.zh import confidence as zh_confidence
 from mad_data.demos.zh import consequent as zh_consequent

@@ -27,7 +27,7 @@ from mad_data.demos.hits import Hit
 from mad_data.demos.lexicon import ACTIONS, lexicon
 
 if TYPE_CHECKING:
-    from mad_data.demos.options import DemosSection
+    from mad_data.core.options.demos import DemosSection
 
 #: verbs, adjectives and nouns whose ``to`` infinitive is the act itself (``I try to slow down``,
 #: ``it is better to wait``, ``my intention to overtake``), not its purpose

@@ -6,9 +6,9 @@ its style is chosen on its driver's label alone, and its evidence list is empty.
 
 from __future__ import annotations
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import find_cues
 from mad_data.demos.lexicon import lexicon
-from mad_data.demos.options import DemosSection
 from mad_data.interviews.model import InterviewUnit
 
 

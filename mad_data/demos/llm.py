@@ -28,10 +28,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mad_data.core.errors import ConfigError
+from mad_data.core.options.demos import DemosSection, LlmSection
 from mad_data.core.records import Action
 from mad_data.demos.lexicon import ACTIONS
 from mad_data.demos.llm_facts import check_facts
-from mad_data.demos.options import DemosSection, LlmSection
 from mad_data.demos.records import Demonstration, LlmProvenance
 from mad_data.demos.structure import condition_label
 from mad_data.interviews.model import InterviewUnit

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 
-from mad_data.interviews.conditions import CONDITIONS
+from mad_data.core.driving_conditions import CONDITIONS
 
 _EN_NUMBERS = {
     "zero": 0,

@@ -11,8 +11,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.lexicon import UNMAPPED
-from mad_data.demos.options import DemosSection
 from mad_data.demos.records import ScoredUnit
 
 #: the framework's prompts ask for Situations of at most 30 words and Reasonings of about 40

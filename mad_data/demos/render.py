@@ -20,10 +20,10 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action
 from mad_data.demos.facts import MANOEUVRE, Fact, check_facts, extract_facts
 from mad_data.demos.frame import PAST_IRREGULAR, VERBS, agent_frame
-from mad_data.demos.options import DemosSection
 from mad_data.demos.referents import EVALUATIVE, NOUN_EN, referent
 from mad_data.demos.situation import strip_filler
 

@@ -1,6 +1,6 @@
 """Choosing the demonstrations: from the units of drivers labelled risky, the most
 risky-sounding, confident ones; from cautious drivers', the most cautious-sounding; per condition
-in turn, k per style (:class:`~mad_data.demos.options.DemosSection`). Pins of the curation file
+in turn, k per style (:class:`~mad_data.core.options.demos.DemosSection`). Pins of the curation file
 come first; dropped units are never chosen."""
 
 from __future__ import annotations
@@ -9,17 +9,17 @@ import json
 from collections import Counter
 from dataclasses import dataclass, field
 
+from mad_data.core.driving_conditions import KEYS
 from mad_data.core.errors import InputError
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.curation import Curation, apply_rewrites
 from mad_data.demos.evidence import style_evidence
 from mad_data.demos.injection import instruction_warnings
 from mad_data.demos.lexicon import STYLES, UNMAPPED
-from mad_data.demos.options import DemosSection
 from mad_data.demos.ranking import Ranked, assess, out_of_scope
 from mad_data.demos.records import Demonstration, DemoProvenance, ScoredUnit
 from mad_data.demos.review import shortfall
 from mad_data.demos.structure import condition_label, structure
-from mad_data.interviews.conditions import KEYS
 from mad_data.interviews.model import InterviewUnit
 
 

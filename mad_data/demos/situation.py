@@ -24,9 +24,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import find_cues
 from mad_data.demos.lexicon import ACTIONS, lexicon
-from mad_data.demos.options import DemosSection
 
 #: a Situation states at least this many words beyond the condition label (characters for Chinese)
 MIN_WORDS = 5

@@ -23,9 +23,9 @@ from pathlib import Path
 from mad_data.core.catalog import Processed
 from mad_data.core.config import load_config, resolve_in
 from mad_data.core.errors import InputError
+from mad_data.core.options.demos import DemosSection, demos_options
 from mad_data.core.writers import write_parquet
 from mad_data.demos.curation import read_curation
-from mad_data.demos.options import DemosSection, demos_options
 from mad_data.demos.prompts import render
 from mad_data.demos.review import review_csv, review_rows
 from mad_data.demos.selection import UNIT_COLUMNS, Selection, select_demonstrations, units_rows

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import re
 
+from mad_data.core.driving_conditions import BY_KEY
+from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action, style_score
 from mad_data.demos.frame import agent_frame, agent_situation
-from mad_data.demos.options import DemosSection
 from mad_data.demos.records import ScoredUnit
 from mad_data.demos.render import render
 from mad_data.demos.situation import situation_from_question, situation_problem, split_situation
-from mad_data.interviews.conditions import BY_KEY
 from mad_data.interviews.model import InterviewUnit
 
 

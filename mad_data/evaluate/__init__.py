@@ -9,13 +9,13 @@ print(result.status_counts, result.metrics.conditions[0].collisions_per_km_study
 ```
 
 Names are imported on first use, so that ``mad_data.core.config`` can import
-:class:`~mad_data.evaluate.options.EvaluateSection` without loading pandas and scipy.
+:class:`~mad_data.core.options.evaluate.EvaluateSection` without loading pandas and scipy.
 """
 
 from __future__ import annotations
 
 _EXPORTS = {
-    "EvaluateSection": "mad_data.evaluate.options",
+    "EvaluateSection": "mad_data.core.options.evaluate",
     "EvaluationResult": "mad_data.evaluate.api",
     "evaluate": "mad_data.evaluate.api",
     "load_options": "mad_data.evaluate.api",

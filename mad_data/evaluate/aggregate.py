@@ -14,11 +14,11 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
+from mad_data.core.conditions import CONDITIONS, condition_order, method_of, style_of
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate import registry
-from mad_data.evaluate.conditions import CONDITIONS, condition_order, method_of, style_of
 from mad_data.evaluate.gptstats import gpt_stats
 from mad_data.evaluate.metrics import per_km
-from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS, study_denominator_m
 from mad_data.intervals import mean_interval_record
 from mad_data.rate_intervals import rate_interval

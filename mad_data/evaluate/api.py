@@ -26,6 +26,7 @@ from mad_data import __version__
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.files import toml_validation_error
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
 from mad_data.engine.commit import StagedOutput
 from mad_data.engine.executor import Executor, run_all
@@ -50,7 +51,6 @@ from mad_data.evaluate.compare import compare
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
 from mad_data.evaluate.models import EvaluationMetrics, records
-from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import load_toml
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
 

@@ -17,10 +17,10 @@ import numpy as np
 import pandas as pd
 
 from mad_data.core.catalog import Results
+from mad_data.core.conditions import condition_order
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.core.writers import write_table
-from mad_data.evaluate.conditions import condition_order
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
-from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 
 #: the per-step table, a hive-partitioned Parquet dataset: steps/condition=MC/run=run-01/part-0.parquet

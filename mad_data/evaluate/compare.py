@@ -29,10 +29,10 @@ import itertools
 import numpy as np
 import pandas as pd
 
-from mad_data.evaluate.conditions import METHODS, condition_order, method_of, style_of
+from mad_data.core.conditions import METHODS, condition_order, method_of, style_of
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate.contrasts import POWER, effect_versus, planned_contrasts
 from mad_data.evaluate.mixed import mixed_models
-from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS, Units, units_of
 from mad_data.intervals import mean_interval_record
 from mad_data.permutation import DEFAULT_SEED

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mad_data.core.conditions import METHODS
 from mad_data.core.figures import new_figure
-from mad_data.evaluate.conditions import METHODS
 from mad_data.evaluate.figure_style import (
     METHOD_HATCH,
     METHOD_LINE,

@@ -23,9 +23,9 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from mad_data.core.conditions import condition_order, expected_names, parse_condition
 from mad_data.core.config import resolve_in
 from mad_data.core.errors import InputError
-from mad_data.evaluate.conditions import condition_order, expected_names, parse_condition
 from mad_data.evaluate.readers import load_toml
 
 RUNS_TOML = "runs.toml"

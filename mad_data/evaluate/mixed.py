@@ -32,8 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from mad_data.evaluate.conditions import METHODS, STYLES, condition_order, method_of, style_of
-from mad_data.evaluate.options import EvaluateSection
+from mad_data.core.conditions import METHODS, STYLES, condition_order, method_of, style_of
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate.units import MEAN_METRICS
 
 

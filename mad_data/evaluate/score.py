@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mad_data.core.conditions import method_of, style_of
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate import metrics as m
 from mad_data.evaluate import registry
-from mad_data.evaluate.conditions import method_of, style_of
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS, gpt_stats
 from mad_data.evaluate.layout import RunSpec
-from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import Problems, RunFailure, gpt, sha256_of
 from mad_data.evaluate.timebase import Collision, RunData, distance_disagreement, read_framework_run, read_generic_run
 

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate.layout import RunSpec
-from mad_data.evaluate.options import EvaluateSection
 from mad_data.evaluate.readers import Problems, RunFailure, framework, generic
 
 #: the most ticks or waypoints one run may add up to (they are 64-bit integers in the outputs)

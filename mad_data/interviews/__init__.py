@@ -15,9 +15,11 @@ source file, sheet and cell or line, and character span, and warnings in words.
 from mad_data.core.lazy import lazy_exports
 
 _EXPORTS = {
-    **dict.fromkeys(("CONDITIONS", "KEYS", "Condition"), "mad_data.interviews.conditions"),
+    **dict.fromkeys(("CONDITIONS", "KEYS", "Condition"), "mad_data.core.driving_conditions"),
     "InterviewUnit": "mad_data.interviews.model",
-    **dict.fromkeys(("InterviewOptions", "SegmentationOptions", "interview_options"), "mad_data.interviews.options"),
+    **dict.fromkeys(
+        ("InterviewOptions", "SegmentationOptions", "interview_options"), "mad_data.core.options.interviews"
+    ),
     "read_jsonl": "mad_data.interviews.jsonl",
     "read_transcript": "mad_data.interviews.transcript",
     "read_xlsx": "mad_data.interviews.xlsx",

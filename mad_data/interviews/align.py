@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from mad_data.interviews.options import InterviewOptions
+from mad_data.core.options.interviews import InterviewOptions
 from mad_data.interviews.segment import LineIndex, Segment, content_bounds, segment
 
 

@@ -6,9 +6,9 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from mad_data.core.errors import InputError, input_file, regular_file
+from mad_data.core.options.interviews import InterviewOptions
 from mad_data.interviews.jsonl import read_jsonl
 from mad_data.interviews.model import InterviewUnit
-from mad_data.interviews.options import InterviewOptions
 from mad_data.interviews.transcript import read_transcript
 from mad_data.interviews.xlsx import read_xlsx
 

@@ -12,11 +12,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from mad_data.core.driving_conditions import KEYS, extra_phrases, parse_condition
 from mad_data.core.errors import InputError
 from mad_data.core.files import jsonl_objects
-from mad_data.interviews.conditions import KEYS, extra_phrases, parse_condition
+from mad_data.core.options.interviews import MAX_STEM_CHARS, InterviewOptions
 from mad_data.interviews.model import InterviewUnit
-from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
 
 _KNOWN = {"driver_id", "text", "condition", "text_zh", "question", "group", "id"}
 _CJK = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff]")

@@ -16,7 +16,9 @@ class InterviewUnit(BaseModel):
     unit_id: str = Field(description="stable id: <source>#<sheet!cell or Lline>.<index>")
     driver_id: str
     group: Literal["ordinary", "professional"] | None = Field(default=None, description="driver type, where stated")
-    condition: str | None = Field(description="driving condition key (mad_data.interviews.conditions), None if unknown")
+    condition: str | None = Field(
+        description="driving condition key (mad_data.core.driving_conditions), None if unknown"
+    )
     language: Literal["en", "zh"] = Field(description="language of `text`")
     text: str = Field(min_length=1, description="exactly source[span_start:span_end]")
     text_en: str | None = None

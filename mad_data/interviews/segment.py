@@ -2,7 +2,7 @@
 
 A passage is one spreadsheet cell or one interviewee turn. Units are delimited by ``//``,
 item numbers at the start of a line (``1.``, ``1)``, ``1）``, ``1、``, ``(1)``, ``-``),
-``【…】`` headings and line breaks (see :class:`~mad_data.interviews.options.SegmentationOptions`).
+``【…】`` headings and line breaks (see :class:`~mad_data.core.options.interviews.SegmentationOptions`).
 A unit's text is exactly ``source[start:end]``: markers and surrounding white space are outside
 the span, nothing inside it is changed.
 """
@@ -13,7 +13,7 @@ import re
 from bisect import bisect_right
 from dataclasses import dataclass
 
-from mad_data.interviews.options import SegmentationOptions
+from mad_data.core.options.interviews import SegmentationOptions
 
 _NUMBER = re.compile(r"(?:[(（]\s*\d{1,2}\s*[)）]|\d{1,2}\s*(?:[.．](?!\d)|、|[)）])|[-•·●▪](?=\s|\S))[ \t\u3000]*")
 _INLINE_NUMBER = re.compile(r"(?<=[\s，,；;。.、])\s*(?:\d{1,2}\s*[)）]|[(（]\s*\d{1,2}\s*[)）])[ \t\u3000]*")

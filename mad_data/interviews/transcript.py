@@ -30,11 +30,11 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mad_data.core.driving_conditions import condition_named, extra_phrases, names_a_new_moment
 from mad_data.core.errors import InputError
+from mad_data.core.options.interviews import MAX_STEM_CHARS, InterviewOptions
 from mad_data.interviews.align import Side, pair
-from mad_data.interviews.conditions import condition_named, extra_phrases, names_a_new_moment
 from mad_data.interviews.model import InterviewUnit
-from mad_data.interviews.options import MAX_STEM_CHARS, InterviewOptions
 from mad_data.interviews.segment import LineIndex, segment
 
 MARKER = re.compile(

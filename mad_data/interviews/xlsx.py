@@ -23,11 +23,11 @@ import re
 import zipfile
 from pathlib import Path
 
+from mad_data.core.driving_conditions import KEYS, Extra, condition_of_header, extra_phrases
 from mad_data.core.errors import InputError
+from mad_data.core.options.interviews import InterviewOptions
 from mad_data.interviews.align import Side, pair
-from mad_data.interviews.conditions import KEYS, Extra, condition_of_header, extra_phrases
 from mad_data.interviews.model import InterviewUnit
-from mad_data.interviews.options import InterviewOptions
 
 _DRIVER = re.compile(r"^\s*([A-Za-z]\d+)")
 _CJK = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff]")

@@ -12,7 +12,7 @@ print(result.sections, result.tables)
 from mad_data.core.lazy import lazy_exports
 
 _EXPORTS = {
-    "ReportSection": "mad_data.report.options",
+    "ReportSection": "mad_data.core.options.report",
     **dict.fromkeys(("ReportResult", "build_report", "load_report_options"), "mad_data.report.build"),
 }
 __all__ = sorted(_EXPORTS)

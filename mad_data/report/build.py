@@ -18,6 +18,8 @@ from mad_data import __version__
 from mad_data.core.catalog import Report
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.files import load_toml_bounded, toml_validation_error
+from mad_data.core.options.report import ReportSection  # noqa: F401 (re-exported)
+from mad_data.core.options.survey import HumanEvalSection
 from mad_data.core.writers import write_json
 from mad_data.engine.commit import StagedOutput
 from mad_data.engine.guard import check_out_folder, write_marker
@@ -28,8 +30,6 @@ from mad_data.report.document import (
     table_latex,
 )
 from mad_data.report.inputs import Inputs
-from mad_data.report.options import ReportSection  # noqa: F401 (re-exported)
-from mad_data.survey.options import HumanEvalSection
 
 REPORT_FILE = Report.REPORT_JSON
 

@@ -15,18 +15,10 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mad_data.core.catalog import Report
+from mad_data.core.options.report import Formats  # with the options it is made from (core: the config file's schema)
 
 Kind = Literal["text", "int", "float", "stat", "p", "bool"]
 MISSING = {"md": "–", "tex": "--", "html": "–"}
-
-
-@dataclass(frozen=True)
-class Formats:
-    """How numbers are shown (from the ``[report]`` options)."""
-
-    decimals: int = 2
-    stat_decimals: int = 3
-    p_decimals: int = 3
 
 
 def format_value(value, kind: Kind, formats: Formats, decimals: int | None = None) -> str | None:

@@ -276,8 +276,8 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
         )
     comparison_blocks(section, metrics.comparisons, formats, metrics.provenance.config.get("alpha", 0.05))
     if figures_dir is not None:
+        from mad_data.core.options.evaluate import EvaluateSection
         from mad_data.evaluate.figures import write_figures
-        from mad_data.evaluate.options import EvaluateSection
 
         try:
             options = EvaluateSection.model_validate(metrics.provenance.config)

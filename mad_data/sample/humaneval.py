@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mad_data.core.options.survey import CLIPS, GROUPS
 from mad_data.core.writers import csv_rows_text
-from mad_data.survey.options import CLIPS, GROUPS
 
 SEED = 20240624
 

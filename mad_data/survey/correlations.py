@@ -18,8 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
+from mad_data.core.options.survey import CLIPS, HumanEvalSection
 from mad_data.stats import rmcorr
-from mad_data.survey.options import CLIPS, HumanEvalSection
 from mad_data.survey.questionnaires import SCORES
 
 ORDER = ("riskiness", "human_likeness", "intelligence")

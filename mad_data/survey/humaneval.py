@@ -18,9 +18,9 @@ import math
 import numpy as np
 from scipy import stats
 
+from mad_data.core.options.survey import HumanEvalSection
 from mad_data.stats import holm, kendalls_w, rank_biserial
 from mad_data.survey.correlations import correlations
-from mad_data.survey.options import HumanEvalSection
 from mad_data.survey.posthoc import POSTHOC, POSTHOC_TESTS, friedman_posthoc
 from mad_data.survey.questionnaires import (  # noqa: F401 (read_humaneval: the documented import path)
     SCORES,

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from mad_data.core.errors import InputError, input_file, read_text
 from mad_data.core.files import csv_reader
-from mad_data.survey.options import CLIPS, HumanEvalSection
+from mad_data.core.options.survey import CLIPS, HumanEvalSection
 
 SCORES = ("intelligence", "riskiness", "human_likeness")
 SCORE_LETTERS = {"riskiness": "R", "human_likeness": "H", "intelligence": "I"}

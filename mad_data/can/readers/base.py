@@ -32,7 +32,7 @@ MIN_INFLATED_BYTES = 64 << 20
 @dataclass(frozen=True)
 class Limits:
     """Bounds on what one log may cost (``can.max_line_bytes``, ``can.max_inflated_bytes``,
-    ``can.max_inflate_ratio``; the defaults are :class:`mad_data.can.options.CanSection`'s)."""
+    ``can.max_inflate_ratio``; the defaults are :class:`mad_data.core.options.can.CanSection`'s)."""
 
     max_line_bytes: int = 64 << 10
     max_inflated_bytes: int = 16 << 30

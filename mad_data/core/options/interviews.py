@@ -8,7 +8,7 @@ default), so it can take that section's place in ``mad-data.toml``; every key ha
 from __future__ import annotations
 
 import re
-from typing import Annotated, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import Field, Strict, field_validator
 
@@ -18,13 +18,13 @@ from mad_data.core.options import OptionsModel
 try:  # Python 3.11+
     import re._parser as _sre_parse
 except ImportError:  # pragma: no cover - 3.10
-    import sre_parse as _sre_parse  # type: ignore[no-redef]
+    import sre_parse as _sre_parse  # type: ignore[no-redef,unused-ignore]
 
 #: a file name stem longer than this is cut before the driver id pattern is searched in it
 MAX_STEM_CHARS = 255
 
 
-def _nested_repeat(items, inside: bool = False) -> str | None:
+def _nested_repeat(items: Any, inside: bool = False) -> str | None:
     """The first repeat (``+``, ``*``, ``{m,n}``) or alternation inside a repeated group, which can
     backtrack exponentially (``(a+)+b``, ``(a*)*``, ``(a|a)*``); None if there is none."""
     for op, arg in items:
@@ -192,7 +192,7 @@ class InterviewOptions(_Options, BoundedModel):
     @field_validator("condition_phrases")
     @classmethod
     def _known_conditions(cls, value: dict[str, tuple[str, ...]]) -> dict[str, tuple[str, ...]]:
-        from mad_data.interviews.conditions import KEYS
+        from mad_data.core.driving_conditions import KEYS
 
         for key, phrases in value.items():
             if key not in KEYS:
@@ -208,7 +208,7 @@ class InterviewOptions(_Options, BoundedModel):
         return check_pattern(value)
 
 
-def interview_options(config) -> InterviewOptions:
+def interview_options(config: Any) -> InterviewOptions:
     """The interview options of a loaded config: ``config.interviews`` if it is already an
     :class:`InterviewOptions`, else one with that section's ``folder`` and defaults."""
     section = getattr(config, "interviews", None)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -49,7 +49,7 @@ class LlmSection(OptionsModel):
         return value
 
     @model_validator(mode="after")
-    def _complete(self):
+    def _complete(self) -> LlmSection:
         if self.enabled:
             missing = [name for name in ("base_url", "model") if not getattr(self, name)]
             if missing:
@@ -214,7 +214,7 @@ class DemosSection(OptionsModel, BoundedModel):
         return self.k_cautious if style == "cautious" else self.k_risky
 
 
-def demos_options(config) -> DemosSection:
+def demos_options(config: Any) -> DemosSection:
     """``config.demos`` if the config has that section, else the defaults."""
     section = getattr(config, "demos", None)
     return section if isinstance(section, DemosSection) else DemosSection()

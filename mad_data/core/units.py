@@ -7,6 +7,8 @@ and ``docs/config.md`` prints them (:func:`units_note`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
+from typing import Any
 
 from mad_data.core.errors import ConfigError
 
@@ -24,7 +26,7 @@ PEDALS = ("throttle_pct", "brake_pct")
 def accepted_units(channel: str, code: bool = False) -> str:
     """The units ``channel`` accepts, as the error message (and, ``code``: the docs) list them."""
 
-    def names(units) -> str:
+    def names(units: Iterable[str]) -> str:
         return ", ".join(f"`{u}`" if code else u for u in units)
 
     if channel == "speed_mps":
@@ -62,7 +64,7 @@ def units_note() -> str:
     )
 
 
-def converter(channel: str, unit: str | None, full_scale: float | None, where: str):
+def converter(channel: str, unit: str | None, full_scale: float | None, where: str) -> Callable[[Any], Any]:
     """A function turning raw signal values in ``unit`` into ``channel``'s unit.
 
     ``where`` names the config field of the unit for the error message (the ``full_scale`` next to
@@ -106,14 +108,14 @@ def converter(channel: str, unit: str | None, full_scale: float | None, where: s
 
 
 # numpy on first use: the options module imports this one to document the units
-def _switch(values):
+def _switch(values: Any) -> Any:
     import numpy as np
 
     return np.where(np.asarray(values, dtype=np.float64) > 0, 100.0, 0.0)
 
 
-def _scale(factor: float):
-    def apply(values):
+def _scale(factor: float) -> Callable[[Any], Any]:
+    def apply(values: Any) -> Any:
         import numpy as np
 
         return np.asarray(values, dtype=np.float64) * factor

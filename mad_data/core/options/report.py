@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from pydantic import Field
 
 from mad_data.core.options import OptionsModel
-from mad_data.report.document import Formats
+
+
+@dataclass(frozen=True)
+class Formats:
+    """How numbers are shown (from the ``[report]`` options)."""
+
+    decimals: int = 2
+    stat_decimals: int = 3
+    p_decimals: int = 3
 
 
 class ReportSection(OptionsModel):

@@ -89,7 +89,7 @@ class HumanEvalSection(OptionsModel):
         return out
 
     @model_validator(mode="after")
-    def _ranges(self):
+    def _ranges(self) -> HumanEvalSection:
         if self.scale_min >= self.scale_max:
             raise ValueError("scale_min must be below scale_max")
         if self.score_min >= self.score_max:

@@ -11,8 +11,8 @@ from typing import ClassVar, Literal
 from pydantic import Field, field_validator, model_validator
 
 from mad_data.core.bounded import BoundedModel
+from mad_data.core.conditions import CONDITIONS, METHODS, expected_names
 from mad_data.core.options import OptionsModel
-from mad_data.evaluate.conditions import CONDITIONS, METHODS, expected_names
 
 
 class EvaluateSection(OptionsModel, BoundedModel):
@@ -288,7 +288,7 @@ class EvaluateSection(OptionsModel, BoundedModel):
         return dict(sorted(value.items()))
 
     @model_validator(mode="after")
-    def _all_methods(self):
+    def _all_methods(self) -> EvaluateSection:
         missing = sorted(set(METHODS) - set(self.style_baselines))
         if missing:
             raise ValueError(f"style_baselines has no baseline for method(s) {missing}")

@@ -4,13 +4,13 @@ limits that refuse a hostile log, and the tidy time base."""
 from __future__ import annotations
 
 import re
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 from pydantic import Field, field_validator
 
-from mad_data.can.units import units_note
 from mad_data.core.bounded import BoundedModel
 from mad_data.core.options import OptionsModel
+from mad_data.core.units import units_note
 
 #: The canonical channels every driver's telemetry has, in this column order.
 CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
@@ -78,7 +78,7 @@ class DriverCan(_Options):
         return _check_channels(value, required=False)
 
 
-def _bound(low: float, high: float, what: str):
+def _bound(low: float, high: float, what: str) -> Any:
     return Field(default=(low, high), strict=False, description=f"[least, greatest] {what}")  # a TOML array
 
 
