@@ -6,7 +6,7 @@ from pathlib import Path
 
 from mad_data.build.executor import run_all
 from mad_data.can.database import database_alone
-from mad_data.can.ingest import ingest_log, map_channels
+from mad_data.can.ingest import ingest_log, map_driver_channels
 from mad_data.can.readers import disguised, log_format, scan_text_log
 from mad_data.can.readers.base import Limits
 from mad_data.core.config import CONFIG_NAME, load_config
@@ -42,7 +42,8 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError | 
         if problems:
             return problems
         database = database_alone(raw / config.can.database)
-        mapped = map_channels(database, config.can, raw / config.can.database, config_file=raw / CONFIG_NAME)
+        database_path = raw / config.can.database
+        mapped = map_driver_channels(database, config.can, driver_id, database_path, config_file=raw / CONFIG_NAME)
         _, report = ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
     except InputError as exc:
         return [exc]
@@ -62,20 +63,23 @@ def _check_interviews(raw: Path, config) -> list[InputError]:
     return found
 
 
-def _check_channels(raw: Path, config) -> list[InputError]:
-    """The signal database, then every mapped channel on its own: three misspelt signals are three
-    problems, each with its line of mad-data.toml and the closest names."""
+def _check_channels(raw: Path, config, drivers) -> list[InputError]:
+    """The signal database, then every mapped channel on its own, as the build maps them: the
+    study's map, and each logged driver's (``[can.drivers.<id>.channels]`` merged over it). Three
+    misspelt signals are three problems, each with its line of mad-data.toml and the closest names."""
     database_path = raw / config.can.database
     try:
         database = database_alone(database_path)
     except InputError as exc:
         return [exc]
-    found = []
-    for channel, spec in config.can.channels.items():
-        try:
-            map_channels(database, {channel: spec}, database_path, config_file=raw / CONFIG_NAME)
-        except InputError as exc:
-            found.append(exc)
+    found: list[InputError] = []
+    for driver_id in (None, *(d.driver_id for d in drivers)):
+        problems: list[InputError] = []
+        map_driver_channels(
+            database, config.can, driver_id, database_path, config_file=raw / CONFIG_NAME, problems=problems
+        )
+        seen = {str(exc) for exc in found}  # a study channel's problem once, not once per driver
+        found.extend(exc for exc in problems if str(exc) not in seen)
     return found
 
 
@@ -104,7 +108,7 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
     problems = check_drivers(raw, config)
     drivers = [d for d in valid_drivers(raw, config) if d.can_log]  # fine rows still get their logs checked
     if config.can is not None:
-        mapping = _check_channels(raw, config)
+        mapping = _check_channels(raw, config, drivers)
         if mapping:
             return problems + mapping
     elif drivers:

@@ -33,7 +33,7 @@ from mad_data.can.units import converter
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.records import IngestReport
 
-__all__ = ["MappedSignal", "closest_signals", "ingest_log", "map_channels", "telemetry_columns"]
+__all__ = ["MappedSignal", "closest_signals", "ingest_log", "map_channels", "map_driver_channels", "telemetry_columns"]
 
 
 @dataclass(frozen=True)
@@ -115,6 +115,39 @@ def map_channels(
                 signal.unit,
             )
         )
+    return mapped
+
+
+def map_driver_channels(
+    database,
+    can: CanSection,
+    driver_id: str | None,
+    database_path: Path,
+    *,
+    config_file: Path | None = None,
+    problems: list[InputError] | None = None,
+) -> list[MappedSignal]:
+    """:func:`map_channels` of one driver's channel map (``can.channels_for(driver_id)``), each
+    channel's error naming the table it comes from: the driver's ``[can.drivers.<id>.channels]``
+    override or the study's ``[can.channels]``. With ``problems`` every channel's error is
+    appended there instead of raised (``mad-data validate`` lists them all); the build and
+    validate both map through here, so they refuse the same channels at the same line."""
+    override = can.drivers.get(driver_id) if driver_id is not None else None  # None: the study's own map
+    own = override.channels if override else {}
+    channels = {**can.channels, **own}  # can.channels_for(driver_id)
+    mapped = []
+    for channel in CHANNELS:
+        if channel not in channels:
+            continue
+        prefix = ("can", "drivers", driver_id, "channels") if channel in own else ("can", "channels")
+        try:
+            mapped += map_channels(
+                database, {channel: channels[channel]}, database_path, config_file=config_file, config_prefix=prefix
+            )
+        except InputError as exc:
+            if problems is None:
+                raise
+            problems.append(exc)
     return mapped
 
 
