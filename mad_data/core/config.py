@@ -9,7 +9,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, Literal
 
@@ -178,7 +178,22 @@ def load_config(raw_dir: str | Path, overrides: dict[str, Any] | tuple[tuple[str
     path = Path(raw_dir) / CONFIG_NAME
     if not os.path.lexists(path):  # anything else by that name is refused by load_toml_bounded
         raise ConfigError(path, f"no {CONFIG_NAME} here; `mad-data sample --out DIR` writes an example")
-    data, text = load_toml_bounded(path)  # a regular file of at most MAX_TOML_BYTES, keys bounded
+    return load_config_file(path, overrides)
+
+
+def load_config_file(
+    path: str | Path,
+    overrides: dict[str, Any] | tuple[tuple[str, Any], ...] = (),
+    *,
+    read: Callable[[Path], tuple[dict[str, Any], str]] = load_toml_bounded,
+) -> Config:
+    """The one loader of a ``mad-data.toml``, wherever it is: the build's and validate's (the
+    study's, :func:`load_config`), the evaluator's (``[evaluate]``) and the report's (``[report]``,
+    ``[humaneval]``) read the same :class:`Config`, so a file one command accepts no other refuses.
+    Paths in it are relative to its folder; ``read`` returns ``(document, text)`` (bounded: a
+    regular file of at most MAX_TOML_BYTES, keys and nesting bounded)."""
+    path = Path(path)
+    data, text = read(path)
     for dotted, value in dict(overrides).items():
         table = data
         *parents, leaf = dotted.split(".")
@@ -190,7 +205,7 @@ def load_config(raw_dir: str | Path, overrides: dict[str, Any] | tuple[tuple[str
     except ValidationError as exc:
         raise toml_validation_error(path, text, exc) from None
     for field, rel in _paths_of(config):
-        resolve_in(raw_dir, rel, path, field)
+        resolve_in(path.parent, rel, path, field)
     return config
 
 

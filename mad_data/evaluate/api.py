@@ -20,7 +20,6 @@ from pathlib import Path
 from urllib.parse import unquote
 
 import pandas as pd
-from pydantic import ValidationError
 
 from mad_data import __version__
 from mad_data.build.commit import StagedOutput
@@ -29,7 +28,6 @@ from mad_data.build.guard import check_out_folder, write_marker
 from mad_data.build.runner import tool_versions
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
-from mad_data.core.files import toml_validation_error
 from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
 from mad_data.evaluate.batches import (
@@ -80,7 +78,8 @@ def load_options(
     config_path: str | Path | None, runs_dir: str | Path | None = None
 ) -> tuple[EvaluateSection, Path | None]:
     """The ``[evaluate]`` table of ``config_path``, or of ``RUNS/mad-data.toml`` when no path is
-    given and that file exists; defaults otherwise. Other tables of the file are not read."""
+    given and that file exists; defaults otherwise. The file is read whole, as every command reads
+    it (:func:`mad_data.core.config.load_config_file`): ``Config.evaluate`` is what is used."""
     path = Path(config_path) if config_path is not None else None
     if path is None and runs_dir is not None and (Path(runs_dir) / CONFIG_NAME).is_file():
         path = Path(runs_dir) / CONFIG_NAME
@@ -88,14 +87,9 @@ def load_options(
         return EvaluateSection(), None
     if not path.is_file():
         raise ConfigError(path, "no such config file")
-    data, text = load_toml(path, ConfigError)
-    section = data.get("evaluate", {})
-    if not isinstance(section, dict):
-        raise ConfigError(path, "[evaluate] must be a table", field="evaluate")
-    try:
-        return EvaluateSection.model_validate(section), path
-    except ValidationError as exc:
-        raise toml_validation_error(path, text, exc, ("evaluate",)) from None
+    from mad_data.core.config import load_config_file  # the one loader: the build's, validate's, the report's
+
+    return load_config_file(path, read=lambda p: load_toml(p, ConfigError)).evaluate, path
 
 
 def options_digest(options: EvaluateSection) -> str:

@@ -12,14 +12,11 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydantic import ValidationError
-
 from mad_data import __version__
 from mad_data.build.commit import StagedOutput
 from mad_data.build.guard import check_out_folder, write_marker
 from mad_data.core.catalog import Report
 from mad_data.core.errors import ConfigError, InputError
-from mad_data.core.files import load_toml_bounded, toml_validation_error
 from mad_data.core.writers import write_json
 from mad_data.report.document import (
     Section,
@@ -45,24 +42,17 @@ class ReportResult:
 
 
 def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, HumanEvalSection]:
-    """The ``[report]`` and ``[humaneval]`` tables of a TOML file (other tables are not read);
-    defaults without a file."""
+    """The ``[report]`` and ``[humaneval]`` tables of a ``mad-data.toml``, read whole as every
+    command reads it (:func:`mad_data.core.config.load_config_file`); defaults without a file."""
     if config_path is None:
         return ReportSection(), HumanEvalSection()
     path = Path(config_path)
     if not os.path.lexists(path):
         raise ConfigError(path, "no such config file")
-    data, text = load_toml_bounded(path)  # a regular file, size and dotted keys bounded
-    out = []
-    for name, model in (("report", ReportSection), ("humaneval", HumanEvalSection)):
-        section = data.get(name, {})
-        if not isinstance(section, dict):
-            raise ConfigError(path, f"[{name}] must be a table", field=name)
-        try:
-            out.append(model.model_validate(section))
-        except ValidationError as exc:
-            raise toml_validation_error(path, text, exc, (name,)) from None
-    return out[0], out[1]
+    from mad_data.core.config import load_config_file  # the one loader: the build's, validate's, the evaluator's
+
+    config = load_config_file(path)
+    return config.report, config.humaneval
 
 
 def _tool_versions() -> dict[str, str]:
