@@ -67,3 +67,67 @@ def test_bad_per_driver_channel_override_is_found_by_validate_at_its_line(study,
     assert f"mad-data.toml:{line}" in error
     assert "can.drivers.D07.channels.speed_mps.signal: message VEHICLE_SPEED has no signal 'SPEDE'" in error
     assert "closest: VEHICLE_SPEED.SPEED," in error
+
+
+@pytest.mark.parametrize(
+    ("stage", "old", "new", "expected"),
+    [
+        # ingest/<driver>: a unit the channel cannot take, in a driver's own channel table
+        (
+            "ingest",
+            None,
+            '[can.drivers.D03.channels.speed_mps]\nsignal = "VEHICLE_SPEED.SPEED"\nunit = "furlong"\n',
+            "can.drivers.D03.channels.speed_mps.unit: ",
+        ),
+        # drivers (labels, survey/mdsi): an MDSI answers file named and missing
+        (
+            "drivers",
+            'answers = "mdsi/answers.csv"',
+            'answers = "mdsi/nope.csv"',
+            "mdsi.answers: 'mdsi/nope.csv' not found",
+        ),
+        (
+            "drivers",
+            'speed_test = "esd"',
+            'speed_test = "median"',
+            "style.speed_test: Input should be 'esd', 'z' or 'iqr'",
+        ),
+        # demonstrations (interviews, demos): a folder or a curation file named and missing
+        (
+            "interviews",
+            'folder = "interviews"',
+            'folder = "nope"',
+            "interviews.folder: interview folder 'nope' not found",
+        ),
+        (
+            "demonstrations",
+            "[interviews]",
+            '[demos]\ncuration = "curation.jsonl"\n\n[interviews]',
+            "curation.jsonl: input of stage demonstrations is missing",
+        ),
+        (
+            "report",
+            "[interviews]",
+            "[report]\ndecimals = -1\n\n[interviews]",
+            "report.decimals: Input should be greater",
+        ),
+        ("dataset", "synthetic = true", 'synthetic = "yes"', "dataset.synthetic: Input should be a valid boolean"),
+    ],
+)
+def test_a_bad_option_of_each_stage_is_the_same_error_in_validate_and_build(study, tmp_path, stage, old, new, expected):
+    first = append(study, new) if old is None else replace(study, old, new)
+    error = both(study, tmp_path)
+    assert expected in error, error
+    if "not found" not in expected and "missing" not in expected:  # an option's own line
+        bad = next(n for n, text in enumerate(new.splitlines()) if expected.split(": ")[0].split(".")[-1] in text)
+        assert f"mad-data.toml:{first + bad}: " in error, error
+
+
+def test_logs_without_a_can_section_are_the_plans_own_error_in_validate_and_build(study, tmp_path):
+    path = study / "mad-data.toml"
+    text = path.read_text(encoding="utf-8")
+    start, end = text.index("[can]"), text.index("[resample]")
+    path.write_text(text[:start] + text[end:], encoding="utf-8")
+    error = both(study, tmp_path)
+    assert "mad-data.toml: can: drivers.csv names CAN logs (can/D01" in error
+    assert "but there is no [can] section" in error

@@ -188,6 +188,11 @@ def _same_tree(a: Path, b: Path) -> bool:
     return a.is_dir() and files(a) == files(b)
 
 
+def missing_input(path: Path, stage: Stage) -> InputError:
+    """What the build says of a raw input of ``stage`` that is not a file (validate says the same)."""
+    return InputError(path, f"input of stage {stage.name} is missing")
+
+
 def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> dict[str, StageRecord]:
     records: dict[str, StageRecord] = {}
     input_cache: dict[str, str] = {}
@@ -200,7 +205,7 @@ def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> d
                 if rel not in input_cache:
                     path = raw / rel
                     if not path.is_file():
-                        raise InputError(path, f"input of stage {stage.name} is missing")
+                        raise missing_input(path, stage)
                     input_cache[rel] = sha256_file(path)
                 inputs[rel] = input_cache[rel]
             upstream = {rel: output_hashes[rel] for rel in stage.upstream}

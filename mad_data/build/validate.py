@@ -83,6 +83,24 @@ def _check_channels(raw: Path, config, drivers) -> list[InputError]:
     return found
 
 
+def _check_plan_inputs(raw: Path, config) -> list[InputError]:
+    """The build's own plan, and every raw input its stages read that is not a file, each named by
+    the first stage that reads it, as the build refuses it."""
+    from mad_data.build.plan import plan
+    from mad_data.build.runner import missing_input
+
+    try:
+        stages = [stage for level in plan(raw, config) for stage in level]
+    except InputError as exc:
+        return [exc]
+    missing: dict = {}
+    for stage in stages:
+        for rel in stage.inputs:
+            if not (raw / rel).is_file():
+                missing.setdefault(rel, stage)
+    return [missing_input(raw / rel, stage) for rel, stage in missing.items()]
+
+
 def notes(raw_dir: str | Path) -> list[str]:
     """One line per input the study lacks (what the build will skip), for a study without problems."""
     from mad_data.build.plan import skipped_inputs
@@ -103,7 +121,7 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
         config = load_config(raw)
     except InputError as exc:
         return [exc]
-    from mad_data.build.plan import has_interviews, has_mdsi  # a missing optional input is no problem
+    from mad_data.build.plan import has_interviews, has_mdsi, plan  # a missing optional input is no problem
 
     problems = check_drivers(raw, config)
     drivers = [d for d in valid_drivers(raw, config) if d.can_log]  # fine rows still get their logs checked
@@ -112,9 +130,10 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
         if mapping:
             return problems + mapping
     elif drivers:
-        return problems + [
-            InputError(raw / "mad-data.toml", "drivers.csv names CAN logs but there is no [can] section")
-        ]
+        try:
+            plan(raw, config)  # the plan's own refusal of logs without a [can] section
+        except InputError as exc:
+            return problems + [exc]
     try:
         if has_mdsi(raw, config):
             study_mdsi(raw, config, roster_ids(raw, config))
@@ -125,6 +144,8 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
             problems.extend(_check_interviews(raw, config))
     except InputError as exc:
         problems.append(exc)
+    if not problems:  # the inputs every stage of the build's own plan reads (a curation file, a template)
+        problems = _check_plan_inputs(raw, config)
     tick = progress("checking CAN logs", len(drivers)) if progress else None
     for found in run_all(_check_log, [(str(raw), d.driver_id, d.can_log) for d in drivers], jobs=jobs, progress=tick):
         problems.extend(f for f in found if isinstance(f, InputError))
