@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mad_data.can.database import database_alone
-from mad_data.can.ingest import ingest_log, map_channels
+from mad_data.can.ingest import ingest_log, map_driver_channels
 from mad_data.can.readers import disguised, log_format, scan_text_log
 from mad_data.can.readers.base import Limits
 from mad_data.core.config import CONFIG_NAME, load_config
@@ -42,7 +42,8 @@ def _check_log(raw_dir: str, driver_id: str, can_log: str) -> list[InputError | 
         if problems:
             return problems
         database = database_alone(raw / config.can.database)
-        mapped = map_channels(database, config.can, raw / config.can.database, config_file=raw / CONFIG_NAME)
+        database_path = raw / config.can.database
+        mapped = map_driver_channels(database, config.can, driver_id, database_path, config_file=raw / CONFIG_NAME)
         _, report = ingest_log(driver_id, path, can_log, database, mapped, config.can, config.resample)
     except InputError as exc:
         return [exc]
@@ -62,21 +63,42 @@ def _check_interviews(raw: Path, config) -> list[InputError]:
     return found
 
 
-def _check_channels(raw: Path, config) -> list[InputError]:
-    """The signal database, then every mapped channel on its own: three misspelt signals are three
-    problems, each with its line of mad-data.toml and the closest names."""
+def _check_channels(raw: Path, config, drivers) -> list[InputError]:
+    """The signal database, then every mapped channel on its own, as the build maps them: the
+    study's map, and each logged driver's (``[can.drivers.<id>.channels]`` merged over it). Three
+    misspelt signals are three problems, each with its line of mad-data.toml and the closest names."""
     database_path = raw / config.can.database
     try:
         database = database_alone(database_path)
     except InputError as exc:
         return [exc]
-    found = []
-    for channel, spec in config.can.channels.items():
-        try:
-            map_channels(database, {channel: spec}, database_path, config_file=raw / CONFIG_NAME)
-        except InputError as exc:
-            found.append(exc)
+    found: list[InputError] = []
+    for driver_id in (None, *(d.driver_id for d in drivers)):
+        problems: list[InputError] = []
+        map_driver_channels(
+            database, config.can, driver_id, database_path, config_file=raw / CONFIG_NAME, problems=problems
+        )
+        seen = {str(exc) for exc in found}  # a study channel's problem once, not once per driver
+        found.extend(exc for exc in problems if str(exc) not in seen)
     return found
+
+
+def _check_plan_inputs(raw: Path, config) -> list[InputError]:
+    """The build's own plan, and every raw input its stages read that is not a file, each named by
+    the first stage that reads it, as the build refuses it."""
+    from mad_data.engine.runner import missing_input
+    from mad_data.study_plan.plan import plan
+
+    try:
+        stages = [stage for level in plan(raw, config) for stage in level]
+    except InputError as exc:
+        return [exc]
+    missing: dict = {}
+    for stage in stages:
+        for rel in stage.inputs:
+            if not (raw / rel).is_file():
+                missing.setdefault(rel, stage)
+    return [missing_input(raw / rel, stage) for rel, stage in missing.items()]
 
 
 def notes(raw_dir: str | Path) -> list[str]:
@@ -99,18 +121,19 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
         config = load_config(raw)
     except InputError as exc:
         return [exc]
-    from mad_data.study_plan.plan import has_interviews, has_mdsi  # a missing optional input is no problem
+    from mad_data.study_plan.plan import has_interviews, has_mdsi, plan  # a missing optional input is no problem
 
     problems = check_drivers(raw, config)
     drivers = [d for d in valid_drivers(raw, config) if d.can_log]  # fine rows still get their logs checked
     if config.can is not None:
-        mapping = _check_channels(raw, config)
+        mapping = _check_channels(raw, config, drivers)
         if mapping:
             return problems + mapping
     elif drivers:
-        return problems + [
-            InputError(raw / "mad-data.toml", "drivers.csv names CAN logs but there is no [can] section")
-        ]
+        try:
+            plan(raw, config)  # the plan's own refusal of logs without a [can] section
+        except InputError as exc:
+            return problems + [exc]
     try:
         if has_mdsi(raw, config):
             study_mdsi(raw, config, roster_ids(raw, config))
@@ -121,6 +144,8 @@ def validate(raw_dir: str | Path, jobs: int = 1, progress=None, warnings: list[s
             problems.extend(_check_interviews(raw, config))
     except InputError as exc:
         problems.append(exc)
+    if not problems:  # the inputs every stage of the build's own plan reads (a curation file, a template)
+        problems = _check_plan_inputs(raw, config)
     tick = progress("checking CAN logs", len(drivers)) if progress else None
     for found in run_all(_check_log, [(str(raw), d.driver_id, d.can_log) for d in drivers], jobs=jobs, progress=tick):
         problems.extend(f for f in found if isinstance(f, InputError))
