@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import base64
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from mad_data import __version__
 from mad_data.core.catalog import Report
 from mad_data.core.errors import ConfigError, InputError
-from mad_data.core.options.report import ReportSection  # noqa: F401 (re-exported)
+from mad_data.core.options.report import Formats, ReportSection  # noqa: F401 (ReportSection re-exported)
 from mad_data.core.options.survey import HumanEvalSection
 from mad_data.core.writers import write_json
 from mad_data.engine.commit import StagedOutput
@@ -76,6 +77,78 @@ def _check_folder(path: Path | None, role: str) -> Path | None:
     return path
 
 
+@dataclass(frozen=True)
+class SectionInputs:
+    """What every section builder is handed: the input folders given (None when not given),
+    the ledger of files read (:class:`Inputs`), and the rendering options."""
+
+    processed: Path | None
+    results: Path | None
+    humaneval: Path | None
+    inputs: Inputs
+    formats: Formats
+    figures_dir: Path | None
+    dpi: int
+    humaneval_options: HumanEvalSection
+
+
+@dataclass(frozen=True)
+class SectionBuilder:
+    """One section of the report: ``has_inputs`` says whether the inputs given hold what it
+    reports on; ``build`` reads them (recording each file in ``inputs``) and returns the section."""
+
+    name: str
+    has_inputs: Callable[[SectionInputs], bool]
+    build: Callable[[SectionInputs], Section]
+
+
+def _given(folder: Path | None) -> Path:
+    """The folder a builder needs (its ``has_inputs`` checked it was given)."""
+    if folder is None:
+        raise ValueError("a report section was built without its input folder")
+    return folder
+
+
+# The builders import their modules when called, so importing this module stays light.
+def _cohort(s: SectionInputs) -> Section:
+    from mad_data.report.cohort import cohort_section
+
+    return cohort_section(_given(s.processed), s.inputs, s.formats, s.figures_dir, s.dpi)
+
+
+def _has_demonstrations(s: SectionInputs) -> bool:
+    from mad_data.report.demonstrations import has_demonstrations
+
+    return s.processed is not None and has_demonstrations(s.processed)
+
+
+def _demonstrations(s: SectionInputs) -> Section:
+    from mad_data.report.demonstrations import demonstrations_section
+
+    return demonstrations_section(_given(s.processed), s.inputs, s.formats, s.figures_dir, s.dpi)
+
+
+def _evaluation(s: SectionInputs) -> Section:
+    from mad_data.report.evaluation import evaluation_section
+
+    return evaluation_section(_given(s.results), s.inputs, s.formats, s.figures_dir, s.dpi)
+
+
+def _humaneval(s: SectionInputs) -> Section:
+    from mad_data.report.humaneval import humaneval_section
+
+    return humaneval_section(_given(s.humaneval), s.inputs, s.formats, s.figures_dir, s.dpi, s.humaneval_options)
+
+
+#: The document's sections, in the order they appear; adding a section is one entry here.
+SECTIONS: list[SectionBuilder] = [
+    SectionBuilder("cohort", lambda s: s.processed is not None, _cohort),
+    SectionBuilder("demonstrations", _has_demonstrations, _demonstrations),
+    SectionBuilder("evaluation", lambda s: s.results is not None, _evaluation),
+    SectionBuilder("humaneval", lambda s: s.humaneval is not None, _humaneval),
+]
+
+
 def assemble(
     processed: Path | None,
     results: Path | None,
@@ -84,27 +157,20 @@ def assemble(
     options: ReportSection,
     humaneval_options: HumanEvalSection,
 ) -> tuple[list[Section], dict]:
-    """Build every section into ``staging`` (figures) and return the sections and report.json."""
-    from mad_data.report.cohort import cohort_section
-    from mad_data.report.demonstrations import (
-        demonstrations_section,
-        has_demonstrations,
-    )
-    from mad_data.report.evaluation import evaluation_section
-    from mad_data.report.humaneval import humaneval_section
-
-    formats = options.formats()
-    figures_dir = Report(staging).figures_dir if options.figures else None
+    """Build every section of :data:`SECTIONS` whose inputs were given, in order, into
+    ``staging`` (figures) and return the sections and report.json."""
     inputs = Inputs()
-    sections: list[Section] = []
-    if processed is not None:
-        sections.append(cohort_section(processed, inputs, formats, figures_dir, options.dpi))
-        if has_demonstrations(processed):
-            sections.append(demonstrations_section(processed, inputs, formats, figures_dir, options.dpi))
-    if results is not None:
-        sections.append(evaluation_section(results, inputs, formats, figures_dir, options.dpi))
-    if humaneval is not None:
-        sections.append(humaneval_section(humaneval, inputs, formats, figures_dir, options.dpi, humaneval_options))
+    given = SectionInputs(
+        processed,
+        results,
+        humaneval,
+        inputs,
+        options.formats(),
+        Report(staging).figures_dir if options.figures else None,
+        options.dpi,
+        humaneval_options,
+    )
+    sections = [builder.build(given) for builder in SECTIONS if builder.has_inputs(given)]
     report = {
         "format": 1,
         "tool_versions": _tool_versions(),
