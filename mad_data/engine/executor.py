@@ -1,7 +1,8 @@
 """The one way independent work is run: per log, per driver, per run.
 
 Stage code hands a module-level function and its argument tuples to :func:`run_all`; which
-executor runs them is the caller's choice, and the stage code never knows:
+executor runs them is the caller's choice, and the stage code never knows. An executor is
+anything that conforms to the :class:`Executor` protocol; two ship here:
 
 - :class:`LocalExecutor` (the default): ``jobs`` local processes, or the calling process itself
   for one job or one call;
@@ -23,7 +24,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 from mad_data.core.errors import InputError
 
@@ -36,6 +37,37 @@ def default_jobs() -> int:
 
 class ExecutorError(Exception):
     """The executor cannot run anything: Dask is not installed, or no scheduler answers."""
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """What the runner, the evaluator and the CLI ask of an executor; a third kind (a batch
+    queue, a thread pool, ...) implements these and is handed to ``run_build(executor=...)``,
+    ``evaluate(executor=...)`` or :func:`run_all`.
+
+    - ``jobs``: how many calls it runs at once (the evaluator sizes its batches by it);
+    - ``start()``: connect or start workers now, raising :class:`ExecutorError` when it cannot
+      (the CLI calls it before any work, so a bad cluster is one error line); may be a no-op;
+    - ``with executor:``: the runner holds it open for a whole build (resources may live that
+      long); nesting must be allowed;
+    - ``map(function, arguments, progress)``: ``[function(*a) for a in arguments]`` in the
+      order of ``arguments``; ``progress()`` once per finished call; the first exception of a
+      call re-raised (an :class:`~mad_data.core.errors.InputError` unchanged: same type, path,
+      line, field); and when it returns or raises, none of its calls is still running.
+      ``function`` is module-level and the arguments picklable, so calls may run in other
+      processes or machines that see the same files at the same paths."""
+
+    jobs: int
+
+    def __enter__(self) -> Executor: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+    def start(self) -> None: ...
+
+    def map(
+        self, function: Callable[..., Any], arguments: Sequence[tuple], progress: Callable[[], None] | None = None
+    ) -> list[Any]: ...
 
 
 def _die_with_parent(parent: int) -> None:
@@ -285,11 +317,9 @@ class DaskExecutor:
                 self.close()
 
 
-Executor = LocalExecutor | DaskExecutor
-
-
 def make_executor(name: str = "local", jobs: int | None = None, scheduler: str | None = None) -> Executor:
-    """The executor called ``name`` (``local`` or ``dask``)."""
+    """The executor called ``name`` (``local`` or ``dask``: the two the command line names; a
+    third kind is built by its caller and passed in as it is)."""
     if name == "local":
         if scheduler:
             raise ExecutorError("--scheduler needs --executor dask")
