@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -58,13 +57,13 @@ def _guarded(call):
 from mad_data.core.progress import progress as _progress  # noqa: E402
 
 
-def _jobs(jobs: Optional[int]) -> int:
+def _jobs(jobs: int | None) -> int:
     from mad_data.engine.executor import default_jobs
 
     return default_jobs() if jobs is None else max(1, jobs)
 
 
-def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
+def _executor(name: str, scheduler: str | None, jobs: int | None):
     """The executor the options ask for, started (a Dask problem is an error before any work)."""
     from mad_data.engine.executor import ExecutorError, make_executor
 
@@ -80,13 +79,13 @@ def _executor(name: str, scheduler: Optional[str], jobs: Optional[int]):
 def build(
     raw: Path = typer.Option(RAW_DEFAULT, "--raw", help="raw study folder (holds mad-data.toml)"),
     out: Path = typer.Option(OUT_DEFAULT, "--out", help="output folder, replaced atomically"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    jobs: int | None = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
-    on_bad_frame: Optional[str] = typer.Option(
+    on_bad_frame: str | None = typer.Option(
         None, "--on-bad-frame", help="error (stop at a malformed frame) or skip (count it); overrides can.on_bad_frame"
     ),
     executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
 ) -> None:
     """Regenerate everything in the output folder from the raw folder."""
     from mad_data.engine.runner import run_build
@@ -116,7 +115,7 @@ def build(
 @app.command(epilog=epilog("validate"))
 def validate(
     raw: Path = typer.Argument(RAW_DEFAULT, help="raw study folder"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    jobs: int | None = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
 ) -> None:
     """Check every input of a raw folder; list all problems, exit 2 if there are any."""
@@ -146,7 +145,7 @@ def validate(
 @app.command(epilog=epilog("sample"))
 def sample(
     out: Path = typer.Option(RAW_DEFAULT, "--out", help="folder to write the sample study into (replaced)"),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    jobs: int | None = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     force: bool = typer.Option(False, "--force", help="replace --out even if it is not a sample study"),
 ) -> None:
@@ -168,13 +167,13 @@ def sample(
 def evaluate(
     runs: Path = typer.Argument(..., help="agent runs: RUNS/<condition>/<run>/ or a folder with runs.toml"),
     out: Path = typer.Option(Path("results"), "--out", help="results folder, replaced atomically"),
-    config: Optional[Path] = typer.Option(
+    config: Path | None = typer.Option(
         None, "--config", help="a mad-data.toml with [evaluate] options (default: RUNS/mad-data.toml if there is one)"
     ),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
+    jobs: int | None = typer.Option(None, "--jobs", "-j", help=JOBS_HELP),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     executor: str = typer.Option("local", "--executor", help=EXECUTOR_HELP),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
+    scheduler: str | None = typer.Option(None, "--scheduler", help=SCHEDULER_HELP),
     force: bool = typer.Option(
         False, "--force", help="replace --out even if it holds files no earlier evaluation wrote"
     ),
@@ -231,11 +230,11 @@ def evaluate_cli(
 @app.command(epilog=epilog("prompts"))
 def prompts(
     template: Path = typer.Option(..., "--template", help="a framework prompt file to inject into or extract from"),
-    style: Optional[str] = typer.Option(None, "--style", help="cautious, risky or not-aligned"),
-    demos: Optional[Path] = typer.Option(
+    style: str | None = typer.Option(None, "--style", help="cautious, risky or not-aligned"),
+    demos: Path | None = typer.Option(
         None, "--demos", help="demonstrations JSONL (default: processed/demonstrations/<style>.jsonl)"
     ),
-    out: Optional[Path] = typer.Option(None, "--out", help="write here instead of standard output"),
+    out: Path | None = typer.Option(None, "--out", help="write here instead of standard output"),
     extract: bool = typer.Option(
         False, "--extract", help="print the demonstrations already in the file (and what was repaired)"
     ),
@@ -284,13 +283,11 @@ def prompts_cli(
 
 @app.command(epilog=epilog("report"))
 def report(
-    processed: Optional[Path] = typer.Option(None, "--processed", help="a build (drivers, cohort, demonstrations)"),
-    results: Optional[Path] = typer.Option(None, "--results", help="an evaluation (mad-data evaluate)"),
-    humaneval: Optional[Path] = typer.Option(None, "--humaneval", help="human-evaluation questionnaires"),
+    processed: Path | None = typer.Option(None, "--processed", help="a build (drivers, cohort, demonstrations)"),
+    results: Path | None = typer.Option(None, "--results", help="an evaluation (mad-data evaluate)"),
+    humaneval: Path | None = typer.Option(None, "--humaneval", help="human-evaluation questionnaires"),
     out: Path = typer.Option(Path("report"), "--out", help="report folder, replaced atomically"),
-    config: Optional[Path] = typer.Option(
-        None, "--config", help="a mad-data.toml with [report] and [humaneval] options"
-    ),
+    config: Path | None = typer.Option(None, "--config", help="a mad-data.toml with [report] and [humaneval] options"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
     force: bool = typer.Option(False, "--force", help="replace --out even if it holds files no earlier report wrote"),
 ) -> None:
@@ -350,7 +347,7 @@ def ingest(
         help="CHANNEL=N: for throttle_pct or brake_pct, the raw value that counts as 100 % (255 for a 0-255 count)",
     ),
     rate: float = typer.Option(10.0, "--rate", help="resampling rate of the tidy telemetry, in Hz"),
-    bus: Optional[int] = typer.Option(None, "--bus", help="keep only frames of this bus, as the log numbers it"),
+    bus: int | None = typer.Option(None, "--bus", help="keep only frames of this bus, as the log numbers it"),
     out: Path = typer.Option(..., "--out", help="the telemetry file to write: FILE.parquet or FILE.csv"),
     json_output: bool = typer.Option(False, "--json", help="print the ingest report as JSON"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help=QUIET_HELP),
@@ -380,7 +377,7 @@ def ingest(
 @app.command(epilog=epilog("inspect"))
 def inspect(
     log: Path = typer.Argument(..., metavar="LOG", help="one CAN log"),
-    dbc: Optional[Path] = typer.Option(None, "--dbc", help="a signal database to name the ids against"),
+    dbc: Path | None = typer.Option(None, "--dbc", help="a signal database to name the ids against"),
     json_output: bool = typer.Option(False, "--json", help="print the inspection as JSON"),
 ) -> None:
     """What a CAN log holds: frames, duration, buses, ids with counts and rates, and which ids the

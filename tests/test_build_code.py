@@ -7,7 +7,7 @@ import hashlib
 import json
 import shutil
 import types
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -84,7 +84,7 @@ def test_an_edit_to_the_lexicon_reruns_the_demonstrations_and_what_reads_them(
     # the fingerprint reads the edited bytes at the lexicon's path; the stage reads the edited lexicon
     real = code.file_sha256
 
-    @lru_cache(maxsize=None)
+    @cache
     def seen(path: Path) -> str:
         return hashlib.sha256((edited / "lexicon.toml").read_bytes()).hexdigest() if path == LEXICON else real(path)
 

@@ -77,7 +77,7 @@ def test_the_spreadsheet_alone_fills_k_per_style_with_acceptable_units(built):
             assert row["action"] != "unmapped" and row["condition"] is not pd.NA
             toward = row["style_score"] if style == "risky" else -row["style_score"]
             assert toward >= 0  # never of the other style
-            assert 1 <= row["candidate_rank"] and row["quality"] > 0
+            assert row["candidate_rank"] >= 1 and row["quality"] > 0
             assert row["selection"].startswith(f"{style}: chosen, rank")
             assert d.provenance.shortfall is None
     # the hard filters of old are flags now, kept in units.parquet: units a confidence floor or

@@ -42,17 +42,16 @@ def test_a_signal_at_any_phase_of_the_commit_finishes_it_then_stops(tmp_path, mo
     monkeypatch.setattr(commit_module, "_phase", send)
     previous = signal.signal(signal.SIGTERM, stop)  # as the CLI maps it
     try:
-        with pytest.raises(KeyboardInterrupt):
-            with StagedOutput(out, "test", "testing") as staged:
-                (staged.staging / "a.txt").write_text("new\n")
-                (staged.staging / "b.txt").write_text("new\n")
+        with pytest.raises(KeyboardInterrupt), StagedOutput(out, "test", "testing") as staged:
+            (staged.staging / "a.txt").write_text("new\n")
+            (staged.staging / "b.txt").write_text("new\n")
     finally:
         signal.signal(signal.SIGTERM, previous)
     assert staged.committed
     assert tree(out) == {"a.txt": sha256_file(staged.out / "a.txt"), "b.txt": sha256_file(staged.out / "b.txt")}
     assert (out / "a.txt").read_text() == "new\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no staging, no .previous, no lock
-    assert commit_module.COMMITTED_UNDER_SIGNAL == [out.resolve()]
+    assert commit_module.COMMITTED_UNDER_SIGNAL == [out.resolve()]  # noqa: SIM300 (a module list, not a constant)
 
 
 def test_a_failure_between_the_renames_puts_the_old_output_back(tmp_path, monkeypatch):
@@ -65,9 +64,8 @@ def test_a_failure_between_the_renames_puts_the_old_output_back(tmp_path, monkey
             raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(commit_module, "_phase", fail)
-    with pytest.raises(OSError):
-        with StagedOutput(out, "test", "testing") as staged:
-            (staged.staging / "a.txt").write_text("new\n")
+    with pytest.raises(OSError), StagedOutput(out, "test", "testing") as staged:
+        (staged.staging / "a.txt").write_text("new\n")
     assert (out / "a.txt").read_text() == "old\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 

@@ -19,7 +19,6 @@ import http.client
 import json
 import os
 import re
-import socket
 import tempfile
 import urllib.error
 import urllib.parse
@@ -168,7 +167,7 @@ class Client:
             if exc.code in (401, 403):  # the same key is refused for every unit
                 self.down = f"HTTP {exc.code} {exc.reason} from {url}"
             raise NoAnswer(f"HTTP {exc.code} {exc.reason} from {url}") from None
-        except (socket.timeout, TimeoutError):
+        except TimeoutError:
             self.down = f"no answer from {url} within {self.options.timeout_s:g} s"
             raise NoAnswer(self.down) from None
         except urllib.error.URLError as exc:

@@ -277,9 +277,11 @@ def _with_motive(
             continue
         said = text[sentences[other][0] : sentences[other][1]]
         same = _acts(said, language, action, options, condition) > 0 and motive.search(said)
-        if other > index and motive.search(said):
-            near.append(sentences[other])
-        elif same or ((other > index or language == "en") and _gives_motive(said, language)):
+        if (
+            (other > index and motive.search(said))
+            or same
+            or ((other > index or language == "en") and _gives_motive(said, language))
+        ):
             near.append(sentences[other])
     after = [s for s in near if s[0] > main[0]]
     before = [s for s in near if s[0] < main[0]]

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import re
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import mad_data
@@ -57,13 +57,13 @@ def module_file(name: str) -> Path | None:
     return None
 
 
-@lru_cache(maxsize=None)
+@cache
 def file_sha256(path: Path) -> str:
     """sha256 of one file's bytes (read once per process)."""
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _source(path: Path) -> str:
     return path.read_text(encoding="utf-8")
 
@@ -87,7 +87,7 @@ def _names(text: str) -> set[str]:
     return found
 
 
-@lru_cache(maxsize=None)
+@cache
 def closure(roots: tuple[str, ...]) -> tuple[str, ...]:
     """The mad_data modules ``roots`` import, directly or not, with their packages (sorted)."""
     seen: set[str] = set()
@@ -107,7 +107,7 @@ def closure(roots: tuple[str, ...]) -> tuple[str, ...]:
     return tuple(sorted(seen))
 
 
-@lru_cache(maxsize=None)
+@cache
 def package_data(package: Path) -> tuple[tuple[str, Path], ...]:
     """The data files of a package folder, each with the name a module uses for it: its file
     name, or the name of its top sub-folder (not a package) beside the modules."""
@@ -145,7 +145,7 @@ def code_files(roots: tuple[str, ...], own: str = "") -> list[Path]:
     return sorted(files)
 
 
-@lru_cache(maxsize=None)
+@cache
 def code_digest(roots: tuple[str, ...], own: str = "") -> str:
     """sha256 over the relative path and sha256 of every file of :func:`code_files`."""
     digest = hashlib.sha256()
