@@ -286,8 +286,10 @@ def main() -> int:
     print(header + ("  same telemetry as the reference" if args.check else ""))
     failures = []
     for fmt, name, path, dbc, channels in entries:
-        base_s, base_cpu, _ = timed(args.repeat, lambda: baseline(path, dbc))
-        ours_s, ours_cpu, (table, report) = timed(args.repeat, lambda: ingest(path, dbc, channels))
+        base_s, base_cpu, _ = timed(args.repeat, lambda path=path, dbc=dbc: baseline(path, dbc))
+        ours_s, ours_cpu, (table, report) = timed(
+            args.repeat, lambda path=path, dbc=dbc, channels=channels: ingest(path, dbc, channels)
+        )
         if fmt == "blf":
             limit, limit_text = blf_limits(path, args.repeat)
         elif fmt == "mf4":

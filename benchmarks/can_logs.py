@@ -116,6 +116,7 @@ def messages(frames: dict, start: float = START, channel_names=None):
         frames["data"],
         frames["kind"].tolist(),
         frames["channel"].tolist(),
+        strict=True,
     ):
         if kind == 2:
             out.append(can.Message(timestamp=t, is_error_frame=True, channel=names(ch)))
@@ -174,7 +175,9 @@ def write_asc_canoe(path: Path, frames: dict) -> Path:
     ]
     kinds, dlcs, data = frames["kind"].tolist(), frames["dlc"].tolist(), frames["data"]
     for row, (t, ident, ext, ch) in enumerate(
-        zip(frames["t"].tolist(), frames["id"].tolist(), frames["ext"].tolist(), frames["channel"].tolist())
+        zip(
+            frames["t"].tolist(), frames["id"].tolist(), frames["ext"].tolist(), frames["channel"].tolist(), strict=True
+        )
     ):
         name = f"{ident:X}x" if ext else f"{ident:X}"
         kind, dlc = kinds[row], dlcs[row]
@@ -210,7 +213,9 @@ def write_asc_narrow(path: Path, frames: dict) -> Path:
     lines = [f"date {ASC_DATE}", "base hex timestamps relative", "no internal events logged"]
     kinds, dlcs, data = frames["kind"].tolist(), frames["dlc"].tolist(), frames["data"]
     for row, (t, ident, ext, ch) in enumerate(
-        zip(frames["t"].tolist(), frames["id"].tolist(), frames["ext"].tolist(), frames["channel"].tolist())
+        zip(
+            frames["t"].tolist(), frames["id"].tolist(), frames["ext"].tolist(), frames["channel"].tolist(), strict=True
+        )
     ):
         name = f"{ident:08x}x" if ext else f"{ident:03x}"
         direction = "Tx" if row % 7 == 0 else "Rx"
@@ -237,7 +242,13 @@ def write_candump_native(path: Path, frames: dict, relative: bool = False) -> Pa
     kinds, dlcs, data = frames["kind"].tolist(), frames["dlc"].tolist(), frames["data"]
     offset = 0.0 if relative else START
     for row, (t, ident, ext, ch) in enumerate(
-        zip((frames["t"] + offset).tolist(), frames["id"].tolist(), frames["ext"].tolist(), frames["channel"].tolist())
+        zip(
+            (frames["t"] + offset).tolist(),
+            frames["id"].tolist(),
+            frames["ext"].tolist(),
+            frames["channel"].tolist(),
+            strict=True,
+        )
     ):
         iface = f"vcan{ch * 5}" if relative else f"can{ch}"
         name = f"{ident:08X}" if ext else f"{ident:03X}"

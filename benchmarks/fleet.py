@@ -111,7 +111,7 @@ def write_driver_log(index: int, path: str, minutes: float, bus_load: float) -> 
     extra = filler(seconds, bus_load - BASE_RATE, index + 1)
     t = np.concatenate([base[0], extra[0]])
     order = np.argsort(t, kind="stable")
-    columns = [t[order]] + [np.concatenate([a, b])[order] for a, b in zip(base[1:], extra[1:])]
+    columns = [t[order]] + [np.concatenate([a, b])[order] for a, b in zip(base[1:], extra[1:], strict=True)]
     write_blf(Path(path), *columns)
     return int(t.size), Path(path).stat().st_size
 

@@ -231,8 +231,9 @@ def dbc_bad_signal(path: Path, kind: str) -> Path:
 def kcd_long_message(path: Path, length: int = 99_999) -> Path:
     path.write_text(
         '<?xml version="1.0"?>\n<NetworkDefinition xmlns="http://kayak.2codeornot2code.org/1.0">'
-        '<Document/><Bus name="b">\n<Message id="0x7D0" name="HUGE" length="%d">'
-        '<Signal name="A" offset="0" length="8"/></Message>\n</Bus></NetworkDefinition>\n' % length
+        '<Document/><Bus name="b">\n<Message id="0x7D0" name="HUGE" '
+        f'length="{length}">'
+        '<Signal name="A" offset="0" length="8"/></Message>\n</Bus></NetworkDefinition>\n'
     )
     return path
 

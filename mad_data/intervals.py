@@ -60,7 +60,7 @@ def welch_contrast(groups: Sequence[Sequence[float]], weights: Sequence[float]) 
     if len(groups) != len(weights):
         raise ValueError(f"{len(groups)} groups but {len(weights)} weights")
     estimate, terms, dfs = 0.0, [], []
-    for values, weight in zip(groups, weights):
+    for values, weight in zip(groups, weights, strict=True):
         if weight == 0:
             continue
         x = np.asarray(values, dtype=float)
@@ -74,7 +74,7 @@ def welch_contrast(groups: Sequence[Sequence[float]], weights: Sequence[float]) 
     variance = sum(terms)
     if variance <= 0:
         return None
-    df = variance * variance / sum(term * term / d for term, d in zip(terms, dfs))
+    df = variance * variance / sum(term * term / d for term, d in zip(terms, dfs, strict=True))
     return WelchContrast(estimate, float(np.sqrt(variance)), float(df))
 
 
@@ -105,15 +105,15 @@ def two_run_df(terms: Sequence, dfs: Sequence[int]):
     Satterthwaite with the 2-run condition's df × :data:`TWO_RUN_WEIGHT` and the other's
     + :data:`OTHER_RAISE`. Why: the measured coverage (constants above)."""
     variance = sum(terms)
-    satterthwaite = variance * variance / sum(t * t / f for t, f in zip(terms, dfs))
+    satterthwaite = variance * variance / sum(t * t / f for t, f in zip(terms, dfs, strict=True))
     if not uses_two_run_df(dfs):
         return satterthwaite
     if dfs[0] == dfs[1]:
-        welch_1947 = variance * variance / sum(t * t / (f + 2) for t, f in zip(terms, dfs)) - 2
+        welch_1947 = variance * variance / sum(t * t / (f + 2) for t, f in zip(terms, dfs, strict=True)) - 2
         return satterthwaite + TOWARDS_1947 * (welch_1947 - satterthwaite)
     small = min(dfs)
     g = [f * TWO_RUN_WEIGHT if f == small else f + OTHER_RAISE for f in dfs]
-    return variance * variance / sum(t * t / gi for t, gi in zip(terms, g))
+    return variance * variance / sum(t * t / gi for t, gi in zip(terms, g, strict=True))
 
 
 def welch_arrays(
@@ -122,15 +122,15 @@ def welch_arrays(
     """:func:`welch_interval` over replicates: each group an array (replicates, nᵢ) with nᵢ ≥ 2;
     estimate, low, high and df per replicate (NaN where the standard error is 0). ``two_run``:
     the df of :func:`two_run_df` (the evaluation's rule) instead of Satterthwaite's."""
-    estimate = sum(w * g.mean(axis=1) for g, w in zip(groups, weights))
-    terms = [w * w * g.var(axis=1, ddof=1) / g.shape[1] for g, w in zip(groups, weights) if w != 0]
-    dfs = [g.shape[1] - 1 for g, w in zip(groups, weights) if w != 0]
+    estimate = sum(w * g.mean(axis=1) for g, w in zip(groups, weights, strict=True))
+    terms = [w * w * g.var(axis=1, ddof=1) / g.shape[1] for g, w in zip(groups, weights, strict=True) if w != 0]
+    dfs = [g.shape[1] - 1 for g, w in zip(groups, weights, strict=True) if w != 0]
     variance = sum(terms)
     with np.errstate(divide="ignore", invalid="ignore"):
         if two_run:
             df = two_run_df(terms, dfs)
         else:
-            df = variance * variance / sum(t * t / d for t, d in zip(terms, dfs))
+            df = variance * variance / sum(t * t / d for t, d in zip(terms, dfs, strict=True))
         half = scipy_stats.t.ppf(0.5 + confidence / 2.0, df) * np.sqrt(variance)
     half = np.where(variance > 0, half, np.nan)
     return estimate, estimate - half, estimate + half, df
@@ -140,7 +140,7 @@ def mean_interval_record(groups: Sequence[Sequence[float]], weights: Sequence[fl
     """:func:`welch_interval` as the record fields of the evaluation (``ci_low``, ``ci_high``,
     ``df``, ``interval_method``, ``interval_note``), the note saying why there is no interval."""
     out = {"ci_low": None, "ci_high": None, "df": None, "interval_method": None, "interval_note": None}
-    sizes = [len(g) for g, w in zip(groups, weights) if w != 0]
+    sizes = [len(g) for g, w in zip(groups, weights, strict=True) if w != 0]
     if min(sizes) < 2:
         out["interval_note"] = (
             f"{min(sizes)} run{'s' if min(sizes) != 1 else ''} in a condition: no variance to estimate"
@@ -155,7 +155,7 @@ def mean_interval_record(groups: Sequence[Sequence[float]], weights: Sequence[fl
         out.update(ci_low=interval.low, ci_high=interval.high, df=interval.df, interval_method=WELCH)
         return out
     # the smaller condition has 2 runs: Satterthwaite's df does not cover within 2 points there
-    used = [(np.asarray(g, dtype=float), w) for g, w in zip(groups, weights) if w != 0]
+    used = [(np.asarray(g, dtype=float), w) for g, w in zip(groups, weights, strict=True) if w != 0]
     terms = [w * w * float(x.var(ddof=1)) / x.size for x, w in used]
     df = float(two_run_df(terms, dfs))
     half = float(scipy_stats.t.ppf(0.5 + confidence / 2.0, df)) * float(np.sqrt(sum(terms)))

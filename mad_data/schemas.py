@@ -76,7 +76,7 @@ def write_schemas(out: str | Path, force: bool = False) -> list[Path]:
             temporary = target / f".{name}.tmp-{os.getpid()}"
             temporaries.append(temporary)
             temporary.write_text(text, encoding="utf-8")
-        for name, temporary in zip(texts, temporaries):
+        for name, temporary in zip(texts, temporaries, strict=True):
             os.replace(temporary, target / name)
     except BaseException:
         for temporary in temporaries:

@@ -167,9 +167,11 @@ def test_second_build_while_one_runs_fails_clearly(tmp_path):
     from mad_data.engine.lock import OutputLock
 
     out = tmp_path / "processed"
-    with OutputLock(tmp_path / ".processed.lock"):
-        with pytest.raises(BuildLockedError, match="another build is writing"):
-            run_build(RAW, out, plan, jobs=1)
+    with (
+        OutputLock(tmp_path / ".processed.lock"),
+        pytest.raises(BuildLockedError, match="another build is writing"),
+    ):
+        run_build(RAW, out, plan, jobs=1)
     assert not out.exists()
 
 

@@ -79,8 +79,11 @@ def test_every_option_of_every_command_is_on_the_page():
 
 
 def test_placeholders_come_from_the_python_types():
-    assert [_kind(t) for t in (Path, Optional[int], list[str], float, Optional[list[Path]])] == [
+    # typing.Optional on purpose: _kind reads both spellings (cli.py writes X | None)
+    kinds = (Path, Optional[int], int | None, list[str], float, Optional[list[Path]])  # noqa: UP045
+    assert [_kind(t) for t in kinds] == [
         "<path>",
+        "<int>",
         "<int>",
         "<str>",
         "<float>",

@@ -410,7 +410,7 @@ def work_dir(tmp_path_factory) -> Path:
     else:
         ids = [f"D{n:02d}" for n in range(1, 25)]
         table = pd.DataFrame({"driver_id": ids, "label": [SAMPLE_LABELS.get(i, "unlabelled") for i in ids]})
-    assert dict(zip(table.driver_id, table.label)) == {
+    assert dict(zip(table.driver_id, table.label, strict=True)) == {
         **{f"D{n:02d}": "unlabelled" for n in range(1, 25)},
         **SAMPLE_LABELS,
     }

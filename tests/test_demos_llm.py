@@ -363,7 +363,7 @@ def test_the_stage_falls_back_with_a_warning_naming_each_unit(server, tmp_path):
     )
     unit_id = json.loads(rules[0])["provenance"]["unit_id"]
     assert f"demonstrations: {unit_id}: the demos.llm answer is not used (the answer is not JSON" in "\n".join(warnings)
-    for before, after in zip(rules, fell_back):
+    for before, after in zip(rules, fell_back, strict=True):
         before, after = json.loads(before), json.loads(after)
         assert after["provenance"].pop("llm")["fallback"].startswith("the answer is not JSON")
         before["provenance"].pop("llm")

@@ -265,7 +265,7 @@ def test_generic_xy_path_and_speed_units(tmp_path):
 
 
 def test_runs_toml_maps_files_to_conditions_and_spelled_out_folders(tmp_path):
-    write(tmp_path, "logs/a.csv", open(hand_run(tmp_path / "src") / "canbus_log_1.csv").read())
+    write(tmp_path, "logs/a.csv", (hand_run(tmp_path / "src") / "canbus_log_1.csv").read_text())
     write(tmp_path, "logs/t.txt", "run_time_number: 0 time ticks: 1500 waypoints: 7\n")
     write(
         tmp_path,

@@ -240,7 +240,7 @@ def test_mixed_model_agrees_with_statsmodels_called_directly():
     # statsmodels tests with z; ours with t on the between-within df, 12 runs − 3 conditions = 9,
     # so the p and the interval are statsmodels' estimate and se read on t(9)
     q = stats.t.ppf(0.975, 9)
-    for term, name in zip(effects, names):
+    for term, name in zip(effects, names, strict=True):
         estimate, se = direct.fe_params[name], direct.bse_fe[name]
         assert effects[term]["estimate"] == pytest.approx(estimate, rel=1e-6)
         assert effects[term]["se"] == pytest.approx(se, rel=1e-5)
@@ -315,7 +315,7 @@ def test_the_vectorised_reml_fit_is_statsmodels_optimum_or_better_on_unbalanced_
     for code, level in (("DC", 5.0), ("DN", 6.0), ("DR", 7.5), ("FC", 5.5)):
         for k in range(7):
             offset = rng.normal(0, 0.4)
-            for minute in range(int(rng.integers(1, 9))):  # runs of 1 to 8 whole minutes
+            for _minute in range(int(rng.integers(1, 9))):  # runs of 1 to 8 whole minutes
                 rows.append({"run_id": f"{code}/r{k}", "condition": code, "y": level + offset + rng.normal(0, 0.5)})
     frame = pd.DataFrame(rows).sort_values("run_id", kind="mergesort").reset_index(drop=True)
     exog, names, _ = design(frame, "condition")

@@ -2,6 +2,7 @@
 The only allowed failure is an InputError (a bad frame counted under "skip" is fine too);
 anything else — an IndexError, a struct.error, a hang — is a bug."""
 
+import contextlib
 import gzip
 from pathlib import Path
 
@@ -92,10 +93,8 @@ def test_corpus_of_nasty_inputs(path, tmp_path):
     """Inputs that once broke a reader, or nearly did; each must give an InputError or a clean
     ingest, with both settings of on_bad_frame."""
     if path.suffix in (".dbc",):
-        try:
+        with contextlib.suppress(InputError):
             load_database(path)
-        except InputError:
-            pass
         return
     for skip in (False, True):
         try_ingest(path, skip)

@@ -45,7 +45,7 @@ def _both(path, monkeypatch, fail=False):
     for rowwise in (False, True):
         real = generic._table.__wrapped__ if hasattr(generic._table, "__wrapped__") else generic._table
         if rowwise:
-            monkeypatch.setattr(generic, "_table", lambda *a: real(*a)[:2] + (False,))
+            monkeypatch.setattr(generic, "_table", lambda *a, real=real: real(*a)[:2] + (False,))
         problems = Problems(fail=fail)
         try:
             frame, info = read_telemetry(path, path.name, problems, max_speed_mps=100)

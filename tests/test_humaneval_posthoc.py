@@ -130,7 +130,7 @@ def test_conover_and_nemenyi_by_hand():
     """Four participants rank three clips: rank sums 5, 8, 11."""
     ranks = [[1, 2, 3], [1, 3, 2], [2, 1, 3], [1, 2, 3]]
     clips = ["DC", "DN", "DR"]
-    rankings = {(f"P{i}", "g"): dict(zip(clips, r)) for i, r in enumerate(ranks)}
+    rankings = {(f"P{i}", "g"): dict(zip(clips, r, strict=True)) for i, r in enumerate(ranks)}
     valid = {pid for pid, _ in rankings}
     # Conover: S² = (56 − 48) / 2 = 4, T² = 18 / 4, df = 12 − 3 − 4 + 1 = 6,
     # A = 4 · 16 / 6, B = 1 − 4.5 / 8; t(DC, DR) = |5 − 11| / √(A B)

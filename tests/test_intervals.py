@@ -36,9 +36,9 @@ def test_welch_single_mean_equals_t_interval(n):
 def test_welch_contrast_of_four_means_by_hand():
     groups = [[1.0, 2.0, 4.0], [3.0, 3.5], [0.0, 1.0, 1.0, 6.0], [2.0, 2.2, 2.1]]
     weights = [1.0, -1.0, -1.0, 1.0]
-    terms = [w * w * np.var(g, ddof=1) / len(g) for g, w in zip(groups, weights)]
-    df = sum(terms) ** 2 / sum(t * t / (len(g) - 1) for t, g in zip(terms, groups))
-    estimate = sum(w * np.mean(g) for g, w in zip(groups, weights))
+    terms = [w * w * np.var(g, ddof=1) / len(g) for g, w in zip(groups, weights, strict=True)]
+    df = sum(terms) ** 2 / sum(t * t / (len(g) - 1) for t, g in zip(terms, groups, strict=True))
+    estimate = sum(w * np.mean(g) for g, w in zip(groups, weights, strict=True))
     contrast = welch_contrast(groups, weights)
     assert contrast == pytest.approx((estimate, np.sqrt(sum(terms)), df), abs=1e-12)
     half = stats.t.ppf(0.975, df) * np.sqrt(sum(terms))

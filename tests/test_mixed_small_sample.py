@@ -26,7 +26,7 @@ def balanced(run_sd: float, minute_sd: float, runs: int = 3, minutes: int = 4, s
     """Equal minutes per run, ``runs`` runs a condition, condition levels 5, 6, 7.5, 5.5."""
     rng = np.random.default_rng(seed)
     rows = []
-    for code, level in zip(CODES, (5.0, 6.0, 7.5, 5.5)):
+    for code, level in zip(CODES, (5.0, 6.0, 7.5, 5.5), strict=True):
         for k in range(runs):
             offset = rng.normal(0, run_sd)
             for minute in range(minutes):

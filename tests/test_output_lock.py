@@ -60,9 +60,11 @@ def test_a_build_through_a_symlink_meets_the_lock_of_its_target(tmp_path):
     target.mkdir()
     link = tmp_path / "link"
     link.symlink_to(target, target_is_directory=True)
-    with OutputLock(tmp_path / ".processed.lock"):
-        with pytest.raises(BuildLockedError, match="another build is writing"):
-            run_build(RAW, link, plan, jobs=1)
+    with (
+        OutputLock(tmp_path / ".processed.lock"),
+        pytest.raises(BuildLockedError, match="another build is writing"),
+    ):
+        run_build(RAW, link, plan, jobs=1)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "processed"]
 
 
@@ -73,9 +75,11 @@ def test_an_evaluation_through_a_symlink_meets_the_lock_of_its_target(tmp_path):
     target.mkdir()
     link = tmp_path / "via"
     link.symlink_to(target, target_is_directory=True)
-    with OutputLock(tmp_path / ".results.lock", "evaluation"):
-        with pytest.raises(BuildLockedError, match="another evaluation is writing"):
-            run_evaluation(RAW / "runs", link)
+    with (
+        OutputLock(tmp_path / ".results.lock", "evaluation"),
+        pytest.raises(BuildLockedError, match="another evaluation is writing"),
+    ):
+        run_evaluation(RAW / "runs", link)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results", "via"]
 
 
@@ -86,9 +90,11 @@ def test_a_second_sample_run_on_one_folder_is_refused_and_leaves_nothing(tmp_pat
     out.mkdir()
     link = tmp_path / "alias"
     link.symlink_to(out, target_is_directory=True)
-    with OutputLock(tmp_path / ".study.lock", "sample"):  # a first sample run, still writing
-        with pytest.raises(BuildLockedError, match="another sample is writing"):
-            write_sample(link)
+    with (
+        OutputLock(tmp_path / ".study.lock", "sample"),  # a first sample run, still writing
+        pytest.raises(BuildLockedError, match="another sample is writing"),
+    ):
+        write_sample(link)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["alias", "study"]
     assert list(out.iterdir()) == []
 

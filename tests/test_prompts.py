@@ -189,7 +189,7 @@ def test_render_from_the_project_templates():
         bare = render(kind, "not-aligned", UNITS)
         assert extract(bare) == [] and "[PART 5]" not in bare and "[PART 4]" in bare
         aligned = render(kind, "cautious", UNITS)
-        for own, neutral in zip(example_answers("cautious", UNITS), example_answers("not-aligned", UNITS)):
+        for own, neutral in zip(example_answers("cautious", UNITS), example_answers("not-aligned", UNITS), strict=True):
             aligned = aligned.replace(own, neutral)  # the not-aligned coach's answers are of no style
         assert bare == inject(aligned, [], "not-aligned").replace(
             "Judge whether the PREVIOUS DRIVING BEHAVIORS agree with the good examples in CRITERIA: 'Good' or 'Bad'.",

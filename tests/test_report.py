@@ -117,7 +117,7 @@ def test_report_json_holds_the_table_numbers(full, inputs):
     metrics = json.loads((inputs["results"] / "metrics.json").read_text(encoding="utf-8"))
     collisions = report["sections"]["evaluation"]["tables"]["evaluation_collisions"]["rows"]
     assert [r["condition"] for r in collisions] == ["DC", "DN", "DR", "FC", "FN", "FR", "MC", "MR"]
-    for row, condition in zip(collisions, metrics["conditions"]):
+    for row, condition in zip(collisions, metrics["conditions"], strict=True):
         assert row["collisions_per_km_study"] == condition["collisions_per_km_study"]
         assert row["distance_km"] == pytest.approx(condition["distance_m"] / 1000, abs=1e-12)
     pairwise = report["sections"]["evaluation"]["tables"]["evaluation_pairwise"]["rows"]

@@ -175,7 +175,7 @@ def test_bilingual_files_pair_every_chinese_line(texts):
             assert text.count("\n" + TRANSLATION_PREFIX) >= 25
             for _, lines, _ in turns:
                 assert len(lines) % 2 == 0
-                for zh, en in zip(lines[::2], lines[1::2]):
+                for zh, en in zip(lines[::2], lines[1::2], strict=True):
                     assert HAN.search(zh) and not zh.startswith(TRANSLATION_PREFIX)
                     assert en.startswith(TRANSLATION_PREFIX) and not HAN.search(en)
                     # same segmentation markers on both sides

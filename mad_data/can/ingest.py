@@ -190,7 +190,7 @@ def _matcher(database, mapped: list[MappedSignal], id_match: str):
     exact_table, pgn_table = table_of(exact_keys, exact_index), table_of(pgn_keys, pgn_index)
     # standard ids straight from a table of all 2048 (the common case), the rest by search
     standard = np.full(2048, -1, np.int64)
-    for key, at in zip(exact_keys, exact_index):
+    for key, at in zip(exact_keys, exact_index, strict=True):
         if key < 2048:
             standard[key] = at
 
@@ -422,10 +422,10 @@ class _Decoder:
             short = ids < 2048
             counts = np.bincount(ids[short], minlength=2048)  # standard ids without a sort
             keys = np.flatnonzero(counts)
-            self.unknown.update(dict(zip(keys.tolist(), counts[keys].tolist())))
+            self.unknown.update(dict(zip(keys.tolist(), counts[keys].tolist(), strict=True)))
             if not short.all():
                 keys, counts = np.unique(ids[~short], return_counts=True)
-                self.unknown.update(dict(zip(keys.tolist(), counts.tolist())))
+                self.unknown.update(dict(zip(keys.tolist(), counts.tolist(), strict=True)))
         for number, message in enumerate(self.messages):
             rows = np.flatnonzero(index == number)
             if rows.size:

@@ -4,6 +4,7 @@ closest names for one it lacks."""
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from difflib import get_close_matches
 from pathlib import Path
@@ -41,10 +42,8 @@ def unknown_signal(database, spec: ChannelMap, database_path: Path, config_file:
     if config_file is None:
         return InputError(database_path, f"{problem} (from {field})")
     line = None
-    try:
+    with contextlib.suppress(OSError, InputError):
         line = toml_line_of(read_text(config_file), loc)
-    except (OSError, InputError):
-        pass
     return InputError(config_file, problem, line=line, field=field)
 
 
@@ -128,8 +127,6 @@ class UnitSource:
             return InputError(self.database_path, f"{problem} (from {field})")
         loc = (*self.config_prefix, channel, key if getattr(spec, key) is not None else "signal")
         line = None
-        try:
+        with contextlib.suppress(OSError, InputError):
             line = toml_line_of(read_text(self.config_file), loc)
-        except (OSError, InputError):
-            pass
         return InputError(self.config_file, problem, line=line, field=field)

@@ -274,7 +274,7 @@ def _names(database, keys: list[tuple[int, bool]]) -> dict[tuple[int, bool], obj
     ids = np.asarray([k[0] for k in keys], np.uint32)
     extended = np.asarray([k[1] for k in keys], bool)
     found = match.ids(ids, extended)
-    return {key: messages[int(index)] for key, index in zip(keys, found) if index >= 0}
+    return {key: messages[int(index)] for key, index in zip(keys, found, strict=True) if index >= 0}
 
 
 class _SignalValues:
@@ -296,7 +296,9 @@ class _SignalValues:
         from mad_data.can.decode import decode, plan_problem, plan_signal
         from mad_data.can.ranges import RangeTally
 
-        keys = sorted({(int(i), bool(e)) for i, e in set(zip(chunk.can_id.tolist(), chunk.extended.tolist()))})
+        keys = sorted(
+            {(int(i), bool(e)) for i, e in set(zip(chunk.can_id.tolist(), chunk.extended.tolist(), strict=True))}
+        )
         fresh = [k for k in keys if k not in self.seen]
         self.names.update(_names(self.database, fresh))
         self.seen.update(fresh)
@@ -369,7 +371,7 @@ def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
         high = float(chunk.t.max()) if high is None else max(high, float(chunk.t.max()))
         keys = chunk.can_id.astype(np.int64) | (chunk.extended.astype(np.int64) << 32)
         pairs = np.unique(np.stack([keys, chunk.channel.astype(np.int64)]), axis=1, return_counts=True)
-        for (key, bus), count in zip(pairs[0].T.tolist(), pairs[1].tolist()):
+        for (key, bus), count in zip(pairs[0].T.tolist(), pairs[1].tolist(), strict=True):
             ident = (key & 0xFFFFFFFF, bool(key >> 32))
             counts[ident] += count
             buses_of.setdefault(ident, set()).add(bus)

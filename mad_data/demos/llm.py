@@ -152,7 +152,8 @@ class Client:
         key = self._key()
         if key:
             headers["Authorization"] = f"Bearer {key}"
-        request = urllib.request.Request(url, json.dumps(body).encode("utf-8"), headers, method="POST")
+        # S310: base_url is validated to be http:// or https:// (core/options/demos.py), never file:
+        request = urllib.request.Request(url, json.dumps(body).encode("utf-8"), headers, method="POST")  # noqa: S310
         host = urllib.parse.urlsplit(url).hostname or ""
         handlers = [urllib.request.ProxyHandler({})] if host in _LOCAL_HOSTS else []  # a local server: no proxy
         opener = urllib.request.build_opener(*handlers)

@@ -338,7 +338,7 @@ UNIT_COLUMNS = (
 def units_rows(selection: Selection) -> list[dict]:
     """The rows of units.parquet, in unit order (source, then sheet/cell or line order as read)."""
     judged: dict[str, tuple[int | None, Ranked]] = {}
-    for style, ranked in selection.ranked.items():
+    for ranked in selection.ranked.values():
         acceptable = [r for r in ranked if r.out is None]
         for r in ranked:
             rank = acceptable.index(r) + 1 if r.out is None else None

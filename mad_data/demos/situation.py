@@ -202,7 +202,7 @@ def _joined(parts: list[str], language: str) -> str:
 def _leading(flat: str, language: str, options: DemosSection) -> Split | None:
     """A heading or a leading clause that names the circumstances, with the rest as Reasoning."""
     patterns = (_HEADING, _LEADING_CLAUSE) if language == "en" else (_HEADING_ZH, _CLAUSE_ZH)
-    for pattern, source in zip(patterns, ("heading", "clause")):
+    for pattern, source in zip(patterns, ("heading", "clause"), strict=True):
         match = pattern.match(flat)
         if not match:
             continue

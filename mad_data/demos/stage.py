@@ -83,7 +83,7 @@ def _labels(work: Path) -> dict[str, str]:
     import pandas as pd  # loaded when the stage runs: the plan imports this module for its OUTPUTS
 
     table = pd.read_parquet(path, columns=["driver_id", "label"])
-    return {str(d): str(label) for d, label in zip(table["driver_id"], table["label"])}
+    return {str(d): str(label) for d, label in zip(table["driver_id"], table["label"], strict=True)}
 
 
 def _template(raw: Path, rel: str | None, field: str) -> str | None:

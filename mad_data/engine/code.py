@@ -135,7 +135,7 @@ def code_files(roots: tuple[str, ...], own: str = "") -> list[Path]:
     files: set[Path] = set()
     for name in closure(tuple(sorted(roots))):
         path = module_file(name)
-        assert path is not None  # closure keeps modules only
+        assert path is not None  # noqa: S101 (closure keeps modules only; narrows the type)
         files.add(path)
         text = _source(path)
         files.update(data for used, data in package_data(path.parent) if _named(used, text))

@@ -53,7 +53,7 @@ def _relation(a: Path, b: Path) -> str | None:
 
 def _files(root: Path) -> list[str]:
     found = []
-    for folder, dirs, names in os.walk(root):
+    for folder, _dirs, names in os.walk(root):
         for name in names:
             found.append(Path(folder, name).relative_to(root).as_posix())
     return found

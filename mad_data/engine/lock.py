@@ -26,6 +26,7 @@ then holds no lock, and the next build is not blocked.
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 from types import TracebackType
@@ -43,10 +44,8 @@ _WINDOWS = os.name == "nt"
 def close_inherited_locks() -> None:
     """In a forked worker: close the copies of the parent's lock descriptors."""
     for fd in list(_HELD):
-        try:
+        with contextlib.suppress(OSError):
             os.close(fd)
-        except OSError:
-            pass
     _HELD.clear()
 
 
@@ -139,7 +138,5 @@ class OutputLock:
             unlock(handle)
             handle.close()
         if _WINDOWS:
-            try:
+            with contextlib.suppress(OSError):  # another writer has it open (and will remove it)
                 self.path.unlink(missing_ok=True)
-            except OSError:  # another writer has it open (and will remove it)
-                pass

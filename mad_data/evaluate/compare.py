@@ -131,7 +131,7 @@ def pairwise(units: Units, codes: list[str], alpha: float, seed: int = DEFAULT_S
                 }
             )
         m = sum(r["p_value"] is not None for r in rows)
-        for row, adjusted in zip(rows, holm([r["p_value"] for r in rows])):
+        for row, adjusted in zip(rows, holm([r["p_value"] for r in rows]), strict=True):
             row["p_holm"] = adjusted
             row["p_holm_min"] = holm_min_p(row["p_min"], m) if adjusted is not None else None
             row["significant"] = None if adjusted is None else bool(adjusted < alpha)

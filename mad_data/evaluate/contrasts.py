@@ -194,7 +194,7 @@ def planned_contrasts(units, codes: list[str], alpha: float, level: float) -> di
                     mde=mde(fit.se, fit.df, alpha),
                 )
             rows.append(record)
-        for row, adjusted in zip(rows, holm([r["p_value"] for r in rows])):
+        for row, adjusted in zip(rows, holm([r["p_value"] for r in rows]), strict=True):
             row["p_holm"] = adjusted
             row["significant"] = None if adjusted is None else bool(adjusted < alpha)
             # signed: "expected" is a positive estimate, whatever the metric's natural direction

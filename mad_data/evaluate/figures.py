@@ -58,7 +58,7 @@ FIGURES = (
 
 def _bars(axis, codes, values, errors=None, runs=None):
     x = positions(codes)
-    for xi, code, value in zip(x, codes, values):
+    for xi, code, value in zip(x, codes, values, strict=True):
         if value is None:
             axis.text(xi, 0, "n/a", ha="center", va="bottom", fontsize=8)
             continue
@@ -72,11 +72,11 @@ def _bars(axis, codes, values, errors=None, runs=None):
             linewidth=0.6,
         )
     if errors is not None:
-        for xi, value, error in zip(x, values, errors):
+        for xi, value, error in zip(x, values, errors, strict=True):
             if value is not None and error is not None:
                 axis.errorbar(xi, value, yerr=error, color="black", capsize=3, linewidth=0.8)
     if runs is not None:
-        for xi, points in zip(x, runs):
+        for xi, points in zip(x, runs, strict=True):
             if points:
                 offsets = np.linspace(-0.2, 0.2, len(points)) if len(points) > 1 else [0.0]
                 axis.scatter([xi + o for o in offsets], points, s=10, color="black", zorder=3)
@@ -96,7 +96,7 @@ def _legend(figure, columns: int = 6):
         for m, name in METHODS.items()
     ]
     if columns == 3:  # legends fill column by column: first row the styles, second the methods
-        handles = [h for pair in zip(handles[:3], handles[3:]) for h in pair]
+        handles = [h for pair in zip(handles[:3], handles[3:], strict=True) for h in pair]
     figure.legend(handles=handles, loc="upper center", ncol=columns, fontsize=8, frameon=False)
 
 

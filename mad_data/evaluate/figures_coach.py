@@ -39,7 +39,7 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
     bad = [gpt[c].get("coach_bad", 0) for c in codes]
     axis.bar(x, good, width=0.8, color="#009E73", edgecolor="black", linewidth=0.6, label="good")
     axis.bar(x, bad, width=0.8, bottom=good, color="#D55E00", edgecolor="black", linewidth=0.6, label="bad")
-    for xi, g, b in zip(x, good, bad):
+    for xi, g, b in zip(x, good, bad, strict=True):
         if g + b:
             axis.text(xi, g + b, f"{g / (g + b) * 100:.0f} %", ha="center", va="bottom", fontsize=7)
     axis.set_xticks(x)
@@ -100,9 +100,11 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
     actions = list(next((g["actions"] for g in gpt.values() if g.get("actions")), {}))
     totals = [sum((gpt[c].get("actions") or {}).values()) for c in codes]
     bottom = np.zeros(len(codes))
-    for colour, action in zip(ACTION_COLOURS, actions):
+    # the palette has more colours than there are actions: only the first len(actions) are used
+    for colour, action in zip(ACTION_COLOURS, actions, strict=False):
         share = np.array(
-            [(gpt[c]["actions"][action] / t * 100.0) if t else 0.0 for c, t in zip(codes, totals)], dtype=np.float64
+            [(gpt[c]["actions"][action] / t * 100.0) if t else 0.0 for c, t in zip(codes, totals, strict=True)],
+            dtype=np.float64,
         )
         axis.bar(x, share, width=0.8, bottom=bottom, color=colour, edgecolor="black", linewidth=0.4, label=action)
         bottom += share

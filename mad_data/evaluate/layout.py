@@ -134,10 +134,9 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
             escapes.append(f"{path.relative_to(root).as_posix()}: {irregular(path)}; a log must be a regular file")
             continue
         role = named if entry.is_file() else None
-        if role or entry.name == RUN_META:
-            if entry.is_symlink() and _outside(root, path):
-                escapes.append(_escape(root, path))
-                continue
+        if (role or entry.name == RUN_META) and entry.is_symlink() and _outside(root, path):
+            escapes.append(_escape(root, path))
+            continue
         if role:
             files.setdefault(role, []).append(f"{source}/{entry.name}" if source != "." else entry.name)
     problem = escapes[0] if escapes else None

@@ -178,7 +178,7 @@ def contrast_tests(fit: RandomInterceptFit, names: list[str], df: np.ndarray, co
             }
         )
     adjusted = holm([None if r["term"] == "Intercept" else r["p_value"] for r in rows])
-    for row, p_holm in zip(rows, adjusted):
+    for row, p_holm in zip(rows, adjusted, strict=True):
         row["p_holm"] = p_holm
     return rows
 

@@ -64,7 +64,7 @@ def _english_headings(zh_units: list[Segment], en_units: list[Segment]) -> list[
     if not zh_headings or sum(marks) != zh_headings or len(en_units) - zh_headings != len(zh_units):
         return None
     out, heading = [], None
-    for unit, is_heading in zip(en_units, marks):
+    for unit, is_heading in zip(en_units, marks, strict=True):
         if is_heading:
             heading = unit.text.strip()
         else:
@@ -81,7 +81,7 @@ def pair(zh: Side | None, en: Side | None, options: InterviewOptions) -> list[Pa
     zh_units, en_units = _cut(zh, options), _cut(en, options)
     if zh_units and en_units:
         if len(zh_units) == len(en_units):
-            return [Pair(e, z, "aligned") for e, z in zip(en_units, zh_units)]
+            return [Pair(e, z, "aligned") for e, z in zip(en_units, zh_units, strict=True)]
         flipped = options.model_copy(
             update={
                 "segmentation": options.segmentation.model_copy(
@@ -92,10 +92,15 @@ def pair(zh: Side | None, en: Side | None, options: InterviewOptions) -> list[Pa
         zh_other, en_other = _cut(zh, flipped), _cut(en, flipped)
         if len(zh_other) == len(en_other):
             how = "without" if options.segmentation.join_continuations else "with"
-            return [Pair(e, z, f"aligned ({how} joining continued lines)") for e, z in zip(en_other, zh_other)]
+            return [
+                Pair(e, z, f"aligned ({how} joining continued lines)") for e, z in zip(en_other, zh_other, strict=True)
+            ]
         headed = _english_headings(zh_units, en_units)
         if headed is not None:
-            return [Pair(e, z, "aligned (English heading lines read as headings)") for e, z in zip(headed, zh_units)]
+            return [
+                Pair(e, z, "aligned (English heading lines read as headings)")
+                for e, z in zip(headed, zh_units, strict=True)
+            ]
         why = f"{len(zh_units)} Chinese unit(s), {len(en_units)} English unit(s)"
         if options.unaligned == "whole_cell":
             return [Pair(_whole(en, options), _whole(zh, options), f"whole_cell: {why}")]

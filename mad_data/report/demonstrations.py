@@ -71,7 +71,7 @@ def _units(processed: Path, inputs: Inputs) -> dict | None:
     if action:
         labels = table[label].fillna("unknown").astype(str) if label else pd.Series(["all"] * len(table))
         actions = table[action].fillna("unmapped").astype(str)
-        for lab, act in zip(labels, actions):
+        for lab, act in zip(labels, actions, strict=True):
             out["by_label_action"].setdefault(lab, {}).setdefault(act, 0)
             out["by_label_action"][lab][act] += 1
     return out

@@ -71,7 +71,7 @@ class Table:
         out = []
         for row in self.rows:
             line = []
-            for column, value in zip(self.columns, row):
+            for column, value in zip(self.columns, row, strict=True):
                 text = format_value(value, column.kind, formats, column.decimals)
                 line.append(MISSING[target] if text is None else text)
             out.append(line)
@@ -81,7 +81,7 @@ class Table:
         return {
             "caption": self.caption,
             "columns": [c.json() for c in self.columns],
-            "rows": [dict(zip((c.name for c in self.columns), row)) for row in self.rows],
+            "rows": [dict(zip((c.name for c in self.columns), row, strict=True)) for row in self.rows],
             "notes": self.notes,
         }
 
@@ -304,7 +304,7 @@ def table_html(table: Table, formats: Formats) -> str:
     for row in table.cells(formats, "html"):
         cells = "".join(
             f'<td class="{k}">{html.escape(v)}</td>' if k else f"<td>{html.escape(v)}</td>"
-            for v, k in zip(row, classes)
+            for v, k in zip(row, classes, strict=True)
         )
         lines.append(f"<tr>{cells}</tr>")
     lines.append("</tbody></table></div>")

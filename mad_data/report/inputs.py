@@ -46,7 +46,7 @@ def read_csv(path: Path, required: tuple[str, ...]) -> list[tuple[int, dict[str,
                 raise InputError(path, f"missing column(s) {', '.join(missing)}", line=1, field=missing[0])
             rows = []
             for line, cells in reader.records(len(header)):
-                rows.append((line, dict(zip(header, (c.strip() for c in cells)))))
+                rows.append((line, dict(zip(header, (c.strip() for c in cells), strict=True))))
     except UnicodeDecodeError:
         raise InputError(path, "not UTF-8 text") from None
     return rows

@@ -271,7 +271,7 @@ def _asc_text(log: BusLog) -> str:
     out.write("   0.000000 Start of measurement\n")
     relative = log.timestamp - start
     for t, frame_id, extended, data in zip(
-        relative.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), _hex_bytes(log.data)
+        relative.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), _hex_bytes(log.data), strict=True
     ):
         ident = f"{frame_id:X}x" if extended else f"{frame_id:X}"
         out.write(f"{t:11.6f} 1  {ident:<15} Rx   d 8 {data}\n")
@@ -282,7 +282,7 @@ def _asc_text(log: BusLog) -> str:
 def _candump_text(log: BusLog) -> str:
     out = io.StringIO()
     for t, frame_id, extended, data in zip(
-        log.timestamp.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), log.data.tolist()
+        log.timestamp.tolist(), log.arbitration_id.tolist(), log.is_extended.tolist(), log.data.tolist(), strict=True
     ):
         ident = f"{frame_id:08X}" if extended else f"{frame_id:03X}"
         out.write(f"({t:.6f}) can0 {ident}#{bytes(data).hex().upper()}\n")

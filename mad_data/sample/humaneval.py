@@ -94,7 +94,7 @@ def _part_one(rng: np.random.Generator, careless: bool, flags: tuple[str, ...]) 
     """Answers to the key's items; a latent style u moves risky items up and cautious ones down."""
     u = rng.normal(0.0, 1.0)
     answers = []
-    for item, kind, negative, expected, _ in KEY:
+    for _item, kind, negative, expected, _ in KEY:
         if kind == "trap":
             wrong = [o for o in range(1, 7) if o != int(expected)]
             answers.append(int(rng.choice(wrong)) if "trap" in flags else int(expected))

@@ -60,7 +60,7 @@ def roster(seed: int = 20240624) -> list[SampleDriver]:
     speeds = _spread(rng, len(others), speed_sum, sd=0.14, decimals=4)
     throttles = _spread(rng, len(others), throttle_sum, sd=0.45, decimals=4)
     table = dict(PUBLISHED)
-    for driver_id, speed, throttle in zip(others, speeds, throttles):
+    for driver_id, speed, throttle in zip(others, speeds, throttles, strict=True):
         table[driver_id] = (speed, throttle, "none")
     drivers = []
     for index, driver_id in enumerate(ids):

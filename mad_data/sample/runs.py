@@ -329,7 +329,7 @@ def _run(code: str, index: int, number: int, seed: int) -> dict:
     ends_at_destination = (code, index) == ("MC", 2)
 
     lines = ["timestamp,speed,throttle,brake"]
-    for w, k in zip(walls, at):
+    for w, k in zip(walls, at, strict=True):
         kmh = drive["v"][k] * 3.6
         lines.append(
             f"{start + w:.6f},{'0.0' if kmh == 0 else f'{kmh:.3f}'},{drive['thr'][k]:.3f},{drive['brk'][k]:.3f}"
@@ -337,7 +337,7 @@ def _run(code: str, index: int, number: int, seed: int) -> dict:
 
     boundaries, reach = _destinations(drive, end_distance, end_sim, ends_at_destination, rng)
     times_lines, prev_t, prev_d = [], 0.0, 0.0
-    for number_, (b, tb) in enumerate(zip(boundaries, reach)):
+    for number_, (b, tb) in enumerate(zip(boundaries, reach, strict=True)):
         times_lines.append(
             f"run_time_number: {number_} time ticks: {round((tb - prev_t) / step)} "
             f"waypoints: {int((b - prev_d) // SPACING_M)}"

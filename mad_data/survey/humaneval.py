@@ -240,7 +240,7 @@ def _ranked_groups(data: HumanEvalData, valid: set[str], options: HumanEvalSecti
     )
     for pairs in scopes:
         holm_adjusted = holm([p["p_value"] for p in pairs])
-        for pair, adjusted in zip(pairs, holm_adjusted):
+        for pair, adjusted in zip(pairs, holm_adjusted, strict=True):
             if POSTHOC[options.posthoc]["adjustment"] == "holm":
                 pair["p_holm"] = pair["p_adjusted"] = adjusted
             else:  # Nemenyi's p holds the family-wise error itself

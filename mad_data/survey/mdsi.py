@@ -169,7 +169,7 @@ def read_answers(path: str | Path, key: MdsiKey) -> Answers:
                     path, f"driver {driver} already answered on line {lines[driver]}", line=line, field="driver_id"
                 )
             row: dict[str, int | None] = {}
-            for item, cell in zip(items, cells[1:]):
+            for item, cell in zip(items, cells[1:], strict=True):
                 text = cell.strip()
                 if text == "":
                     row[item] = None

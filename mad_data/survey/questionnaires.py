@@ -108,7 +108,7 @@ def _rows(path: Path, required: tuple[str, ...], optional: tuple[str, ...] = (),
                 )
         rows = []
         for line, cells in reader.records(len(header)):
-            rows.append((line, {h: c.strip() for h, c in zip(header, cells)}))
+            rows.append((line, {h: c.strip() for h, c in zip(header, cells, strict=True)}))
     return header, rows
 
 

@@ -81,9 +81,9 @@ class BoundedGzip(io.RawIOBase):
         try:  # ISA-L's gzip reader is about twice as fast as the standard library's
             from isal import igzip
 
-            self._inner = igzip.open(self.path, "rb")
+            self._inner = igzip.open(self.path, "rb")  # noqa: SIM115 (closed by close())
         except ImportError:  # pragma: no cover
-            self._inner = gzip.open(self.path, "rb")
+            self._inner = gzip.open(self.path, "rb")  # noqa: SIM115 (closed by close())
         self.inflated = 0
         self.max_line = limits.max_line_bytes
 

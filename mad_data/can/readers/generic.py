@@ -153,7 +153,7 @@ def _chunk(path: Path, batch: list, where: list[int], bad: list[InputError], kin
     try:
         chunk = from_messages(batch, 0)
     except (TypeError, ValueError, OverflowError) as exc:
-        for number, message in zip(where, batch):
+        for number, message in zip(where, batch, strict=True):
             for name in ("timestamp", "arbitration_id"):
                 value = getattr(message, name, None)
                 if isinstance(value, bool) or not isinstance(value, (int, float)):

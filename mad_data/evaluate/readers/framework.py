@@ -162,13 +162,13 @@ class _SampleCheck:
             )
             return None
         values = [_float(fields[i]) for i in index]
-        bad = [c for c, v in zip(CANBUS_COLUMNS, values) if v is None]
+        bad = [c for c, v in zip(CANBUS_COLUMNS, values, strict=True) if v is None]
         if bad:
             problems.add(
                 rel, line, "number", f"{bad[0]} is not a number: {fields[index[CANBUS_COLUMNS.index(bad[0])]][:60]!r}"
             )
             return None
-        nan = [c for c, v in zip(CANBUS_COLUMNS, values) if not math.isfinite(v)]
+        nan = [c for c, v in zip(CANBUS_COLUMNS, values, strict=True) if not math.isfinite(v)]
         if nan:
             problems.add(
                 rel, line, f"nan-{nan[0]}", f"{nan[0]} is {fields[index[CANBUS_COLUMNS.index(nan[0])]].strip()[:60]}"

@@ -60,7 +60,7 @@ def _parquet_rows(handle, rel: str) -> Iterator[tuple[int, list]]:
     line = 0
     try:
         for batch in handle.iter_batches(batch_size=BATCH_ROWS):
-            for values in zip(*(column.to_pylist() for column in batch.columns)):
+            for values in zip(*(column.to_pylist() for column in batch.columns), strict=True):
                 line += 1
                 yield line, list(values)
     except RunFailure:

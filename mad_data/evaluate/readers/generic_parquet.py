@@ -107,15 +107,17 @@ def read_parquet_telemetry(handle, rel, problems, columns, scales, max_speed_mps
         speed = values["speed"] * scales["speed"]
         hit = (speed < 0) & ok
         rejects.add(
-            "negative", lines[hit], lambda i, h=hit: f"negative speed {values['speed'][h][0]:g} ({columns['speed']})"
+            "negative",
+            lines[hit],
+            lambda i, h=hit, v=values: f"negative speed {v['speed'][h][0]:g} ({columns['speed']})",
         )
         ok &= ~hit
         hit = (speed > max_speed_mps) & ok
         rejects.add(
             "too-fast",
             lines[hit],
-            lambda i, h=hit: (
-                f"speed {values['speed'][h][0]:g} ({columns['speed']}) is above "
+            lambda i, h=hit, v=values: (
+                f"speed {v['speed'][h][0]:g} ({columns['speed']}) is above "
                 f"max_speed_mps = {max_speed_mps:g} m/s, not a plausible speed"
             ),
         )
@@ -129,8 +131,8 @@ def read_parquet_telemetry(handle, rel, problems, columns, scales, max_speed_mps
             rejects.add(
                 f"range-{pedal}",
                 lines[hit],
-                lambda i, p=pedal, h=hit: (
-                    f"{columns[p]} {values[p][h][0]:g} outside {'0–100' if scales[p] == 1.0 else '0–1'}"
+                lambda i, p=pedal, h=hit, v=values: (
+                    f"{columns[p]} {v[p][h][0]:g} outside {'0–100' if scales[p] == 1.0 else '0–1'}"
                 ),
             )
             ok &= ~hit
@@ -172,7 +174,7 @@ def _in_order(valid: dict[str, np.ndarray], problems: Problems, rel: str, reject
         odometer = valid["odometer_m"]
         last_t, last_odo, last = -math.inf, -math.inf, -1
         late, low = [], []
-        for index, (time, odo) in enumerate(zip(t.tolist(), odometer.tolist())):
+        for index, (time, odo) in enumerate(zip(t.tolist(), odometer.tolist(), strict=True)):
             if time <= last_t:
                 late.append((index, last))
             elif odo < last_odo:
