@@ -19,7 +19,6 @@ import http.client
 import json
 import os
 import re
-import socket
 import tempfile
 import urllib.error
 import urllib.parse
@@ -153,7 +152,8 @@ class Client:
         key = self._key()
         if key:
             headers["Authorization"] = f"Bearer {key}"
-        request = urllib.request.Request(url, json.dumps(body).encode("utf-8"), headers, method="POST")
+        # S310: base_url is validated to be http:// or https:// (core/options/demos.py), never file:
+        request = urllib.request.Request(url, json.dumps(body).encode("utf-8"), headers, method="POST")  # noqa: S310
         host = urllib.parse.urlsplit(url).hostname or ""
         handlers = [urllib.request.ProxyHandler({})] if host in _LOCAL_HOSTS else []  # a local server: no proxy
         opener = urllib.request.build_opener(*handlers)
@@ -168,7 +168,7 @@ class Client:
             if exc.code in (401, 403):  # the same key is refused for every unit
                 self.down = f"HTTP {exc.code} {exc.reason} from {url}"
             raise NoAnswer(f"HTTP {exc.code} {exc.reason} from {url}") from None
-        except (socket.timeout, TimeoutError):
+        except TimeoutError:
             self.down = f"no answer from {url} within {self.options.timeout_s:g} s"
             raise NoAnswer(self.down) from None
         except urllib.error.URLError as exc:
