@@ -19,6 +19,7 @@ remove the folder the calls write into).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -98,15 +99,11 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     """Kill the pool's worker processes and reap them (on an interrupt: their work is discarded)."""
     processes = list((getattr(pool, "_processes", None) or {}).values())
     for process in processes:
-        try:
+        with contextlib.suppress(OSError, ValueError):
             process.kill()
-        except (OSError, ValueError):
-            pass
     for process in processes:
-        try:
+        with contextlib.suppress(OSError, ValueError, AssertionError):
             process.join(5)
-        except (OSError, ValueError, AssertionError):
-            pass
     pool.shutdown(wait=False, cancel_futures=True)
 
 
