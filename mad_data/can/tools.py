@@ -296,9 +296,8 @@ class _SignalValues:
         from mad_data.can.decode import decode, plan_problem, plan_signal
         from mad_data.can.ranges import RangeTally
 
-        keys = sorted(
-            {(int(i), bool(e)) for i, e in set(zip(chunk.can_id.tolist(), chunk.extended.tolist(), strict=True))}
-        )
+        pairs = zip(chunk.can_id.tolist(), chunk.extended.tolist(), strict=True)
+        keys = sorted({(int(i), bool(e)) for i, e in set(pairs)})
         fresh = [k for k in keys if k not in self.seen]
         self.names.update(_names(self.database, fresh))
         self.seen.update(fresh)

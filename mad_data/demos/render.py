@@ -277,11 +277,8 @@ def _with_motive(
             continue
         said = text[sentences[other][0] : sentences[other][1]]
         same = _acts(said, language, action, options, condition) > 0 and motive.search(said)
-        if (
-            (other > index and motive.search(said))
-            or same
-            or ((other > index or language == "en") and _gives_motive(said, language))
-        ):
+        after_motive = other > index and motive.search(said)
+        if after_motive or same or ((other > index or language == "en") and _gives_motive(said, language)):
             near.append(sentences[other])
     after = [s for s in near if s[0] > main[0]]
     before = [s for s in near if s[0] < main[0]]
