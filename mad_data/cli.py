@@ -13,7 +13,7 @@ from pathlib import Path
 import typer
 
 from mad_data import __version__
-from mad_data.cli_compat import click_exceptions
+from mad_data.cli_compat import click_exceptions, click_like_exit
 from mad_data.cli_help import EXECUTOR_HELP, JOBS_HELP, QUIET_HELP, SCHEDULER_HELP, epilog
 from mad_data.core.errors import BuildLockedError, InputError
 
@@ -473,6 +473,11 @@ def main() -> None:
     except OSError as exc:  # disk full, a read-only folder, a vanished file
         typer.echo(f"error: {_os_error(exc)}", err=True)
         code = 2
+    except Exception as exc:  # a vendored click at a path click_exceptions does not know
+        found = click_like_exit(exc)
+        if found is None:
+            raise
+        code = found
     finally:
         signal.signal(signal.SIGTERM, previous)
     if code == 130 or _TERMINATED:

@@ -26,3 +26,17 @@ def click_exceptions() -> tuple[tuple[type[BaseException], ...], tuple[type[Base
     else:
         abort.append(Abort)
     return tuple(dict.fromkeys(usage)), tuple(dict.fromkeys(abort))
+
+
+def click_like_exit(exc: BaseException) -> int | None:
+    """The exit code of an exception that is a click ``Exit`` or usage error by its class's name,
+    for a typer that vendors click under a path :func:`click_exceptions` does not know (its
+    classes are copies, not click's): an ``Exit`` gives its code, a usage error is shown as click
+    shows it and gives its code (2). None: not one of these, let it propagate."""
+    names = {cls.__name__ for cls in type(exc).__mro__}
+    if "Exit" in names:
+        return int(getattr(exc, "exit_code", 0) or 0)
+    if "ClickException" in names and callable(getattr(exc, "show", None)):
+        exc.show()  # type: ignore[attr-defined]
+        return int(getattr(exc, "exit_code", 2))
+    return None

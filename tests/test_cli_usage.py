@@ -69,3 +69,35 @@ def test_the_usage_error_classes_include_typers_own():
     except ImportError:
         return
     assert vendored.ClickException in usage
+
+
+def test_a_click_copied_under_an_unknown_path_still_ends_in_its_exit_code(monkeypatch, capsys):
+    """A typer that vendors click somewhere click_exceptions does not look: its usage errors and
+    its Exit are still known by their classes' names, never a traceback."""
+    from mad_data import cli
+
+    class ClickException(Exception):
+        exit_code = 2
+
+        def show(self):
+            print("Error: No such option: --ouut", file=sys.stderr)
+
+    class UsageError(ClickException):
+        pass
+
+    class Exit(RuntimeError):
+        exit_code = 2
+
+    for raised, expected in ((UsageError(), 2), (Exit(), 2)):
+
+        def app(standalone_mode, raised=raised):
+            raise raised
+
+        monkeypatch.setattr(cli, "app", app)
+        with pytest.raises(SystemExit) as ended:
+            cli.main()
+        assert ended.value.code == expected
+    assert capsys.readouterr().err == "Error: No such option: --ouut\n"
+    monkeypatch.setattr(cli, "app", lambda standalone_mode: (_ for _ in ()).throw(ValueError("a bug")))
+    with pytest.raises(ValueError):
+        cli.main()
