@@ -29,6 +29,7 @@ from pathlib import Path
 
 from mad_data.core.options.demos import DemosSection
 from mad_data.demos.facts import check_facts
+from mad_data.demos.frame import QUOTED
 from mad_data.demos.render import REASONING_WORDS, SITUATION_WORDS, whole_sentence, words
 from mad_data.demos.structure import structure
 from mad_data.interviews import read_interviews
@@ -79,7 +80,6 @@ def rendered_set(recorded: list[str] | None = None):
 
 
 _FIRST_PERSON = re.compile(r"\b(?:I|me|my|mine|myself|we|us|our)\b|\bI'")
-_QUOTED = re.compile(r"\"[^\"]*\"|“[^”]*”")
 
 
 def sentence_problems(reasoning: str) -> list[str]:
@@ -90,7 +90,7 @@ def sentence_problems(reasoning: str) -> list[str]:
     for i, part in enumerate(parts):
         if not whole_sentence(part.strip(), "en", alone=i == 0):
             problems.append(f"not a whole sentence: {part.strip()!r}")
-    if _FIRST_PERSON.search(_QUOTED.sub("", reasoning)):
+    if _FIRST_PERSON.search(QUOTED.sub("", reasoning)):
         problems.append("first person")
     return problems
 

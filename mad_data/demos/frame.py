@@ -57,7 +57,8 @@ _PRESENT_IRREGULAR |= {"don’t": "doesn’t"}
 _PRESENT_IN_ED = frozenset("proceed exceed succeed need speed feed heed bleed breed embed shed".split())
 _PARTICIPLE = re.compile(r"^(?:\w+ed|been|done|gone|seen|taken|made|got|kept|had|felt|left|driven|given)$")
 _TOKEN = re.compile(r"[A-Za-z]+(?:['’][A-Za-z]+)?|[^A-Za-z]+")
-_QUOTED = re.compile(r"\"[^\"]*\"|“[^”]*”")
+#: quoted speech, left as it was said
+QUOTED = re.compile(r"\"[^\"]*\"|“[^”]*”")
 _SENTENCE_END = re.compile(r"[.!?;:]\s*$")
 
 
@@ -70,6 +71,11 @@ def _third_person(verb: str) -> str:
     if re.search(r"[^aeiou]y$", lowered):
         return verb[:-1] + "ies"
     return verb + "s"
+
+
+def _agent(start: bool) -> str:
+    """The agent car's name, capitalised at a sentence's start."""
+    return AGENT[0].upper() + AGENT[1:] if start else AGENT
 
 
 def _keep_case(original: str, replacement: str) -> str:
@@ -140,7 +146,7 @@ class _Rewriter:
             return (subject[0].upper() + subject[1:] if start else subject) + _SUBJECTS[word]
         if word in ("me", "us") and not self.said:  # "A slow car makes me impatient": "it" has no referent yet
             self.mentioned = self.said = True
-            return AGENT[0].upper() + AGENT[1:] if start else AGENT
+            return _agent(start)
         if word in _POSSESSIVES:
             return _keep_case(token, _POSSESSIVES[word])
         if word in ("my", "our"):
@@ -172,7 +178,7 @@ class _Rewriter:
             self.tokens[index + 1] = self.tokens[index + 2] = ""
             previous = next((t.strip().lower() for t in reversed(self.out) if t.strip()), "")
             own = "it" if previous in _PREPOSITIONS or previous in _SUBORDINATORS else "itself"
-            subject = own if self.said else (AGENT[0].upper() + AGENT[1:] if start else AGENT)
+            subject = own if self.said else _agent(start)
             self.mentioned = self.said = True
             return subject
         if following in _BODY:
@@ -182,7 +188,7 @@ class _Rewriter:
             return _keep_case(token, "its")
         if not self.mentioned:  # "My speed also decreases": "its" would have no referent yet
             self.mentioned = True
-            return AGENT[0].upper() + AGENT[1:] + "'s" if start else AGENT + "'s"
+            return _agent(start) + "'s"
         return _keep_case(token, "its")
 
     def _foot_down(self, index: int) -> str | None:
@@ -273,7 +279,7 @@ def agent_frame(text: str) -> str:
     pieces: list[str] = []
     position = 0
     mentioned = False
-    for quote in _QUOTED.finditer(text):
+    for quote in QUOTED.finditer(text):
         plain, mentioned = _rewrite_plain(text[position : quote.start()], mentioned)
         pieces.extend([plain, quote.group(0)])
         position = quote.end()

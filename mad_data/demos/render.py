@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from mad_data.core.options.demos import DemosSection
 from mad_data.demos.cues import map_action
 from mad_data.demos.facts import MANOEUVRE, Fact, check_facts, extract_facts
-from mad_data.demos.frame import PAST_IRREGULAR, VERBS, agent_frame
+from mad_data.demos.frame import PAST_IRREGULAR, QUOTED, VERBS, agent_frame
 from mad_data.demos.referents import EVALUATIVE, NOUN_EN, referent
 from mad_data.demos.situation import strip_filler
 
@@ -85,7 +85,6 @@ _AUXILIARY = frozenset(
     "is are was were be been am has have had do does did can could will would shall should may might must "
     "go goes went need needs let lets get gets got".split()
 )
-_QUOTED_EN = re.compile(r"\"[^\"]*\"|“[^”]*”")
 #: a passive main clause and a participle with no one to do it: "Speed is reduced …, accelerating …"
 _DANGLING_EN = re.compile(r"^[A-Z]\w*(?: \w+)? (?:is|are|was|were) \w+ed\b[^.;]*, (?!the agent car|it )[a-z]+ing\b")
 _SECOND_PERSON_EN = re.compile(r"\b(?:you|your|yours|yourself)\b", re.IGNORECASE)
@@ -155,7 +154,7 @@ def whole_sentence(sentence: str, language: str = "en", alone: bool = True) -> b
         return False
     if (alone and _BROKEN_EN.match(sentence)) or not sentence.endswith((".", "!", "?", '."', ".”")):
         return False
-    plain = _QUOTED_EN.sub("", sentence)
+    plain = QUOTED.sub("", sentence)
     # the agent has no foot; "Speed is reduced …, accelerating …" and "turns must be made slowly to
     # edge forward" have no one accelerating or edging forward
     agentless = not re.search(r"\b(?:[Tt]he agent car|[Ii]ts?)\b", plain)
