@@ -354,7 +354,7 @@ def ingest(
     force: bool = typer.Option(False, "--force", help="replace --out if it exists"),
 ) -> None:
     """Decode one CAN log into tidy telemetry, as the build does, and print its ingest report."""
-    from mad_data.can.tools import ingest_one, parse_full_scales, parse_pairs, report_lines
+    from mad_data.can.single import ingest_one, parse_full_scales, parse_pairs, report_lines
 
     def run():
         channels, units = parse_pairs(channel, "--channel"), parse_pairs(unit, "--unit")
@@ -371,7 +371,7 @@ def ingest(
     elif not quiet:
         for line in report_lines(outcome.report):
             typer.echo(line)
-        typer.echo(f"{outcome.out}: {len(outcome.table)} row(s)")
+        typer.echo(f"{outcome.out}: {outcome.rows} row(s)")
 
 
 @app.command(epilog=epilog("inspect"))

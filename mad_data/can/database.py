@@ -33,21 +33,8 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
     """``(cantools database, warnings)`` for a DBC, KCD, SYM or ARXML file, loaded once per
     process for a given path and content (the database is shared: do not change it)."""
     path = Path(path)
-    input_file(path, "signal database not found", "a signal database file")
-    try:
-        checks.check_size(path)
-        data = path.read_bytes()
-    except OSError as exc:
-        raise InputError(path, f"cannot read the signal database: {exc.strerror or exc}") from None
+    data = read_database(path)
     digest = hashlib.sha256(data).hexdigest()
-    if path.suffix.lower() == ".dbc":
-        messages = len(_MESSAGE_LINE.findall(data))
-        if messages > MAX_DATABASE_MESSAGES:
-            raise InputError(
-                path,
-                f"defines {messages} messages (BO_ lines), more than the {MAX_DATABASE_MESSAGES} "
-                "a signal database may hold here",
-            )
     key = (str(path.resolve()), digest)
     if key not in _CACHE:
         loaded = _load(path, data)
@@ -56,6 +43,26 @@ def load_database(path: str | Path) -> tuple[object, list[str]]:
         _CACHE[key] = loaded
     database, warnings = _CACHE[key]
     return database, list(warnings)
+
+
+def read_database(path: Path) -> bytes:
+    """The bytes of a database file, after the checks that need no parse: it exists, is not too
+    large, and a DBC defines at most :data:`MAX_DATABASE_MESSAGES` messages."""
+    input_file(path, "signal database not found", "a signal database file")
+    try:
+        checks.check_size(path)
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(path, f"cannot read the signal database: {exc.strerror or exc}") from None
+    if path.suffix.lower() == ".dbc":
+        messages = len(_MESSAGE_LINE.findall(data))
+        if messages > MAX_DATABASE_MESSAGES:
+            raise InputError(
+                path,
+                f"defines {messages} messages (BO_ lines), more than the {MAX_DATABASE_MESSAGES} "
+                "a signal database may hold here",
+            )
+    return data
 
 
 def database_alone(path: str | Path) -> object:

@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,18 +23,32 @@ from mad_data.can.database import j1939_pgn
 from mad_data.can.decode import decode, plan_signal, undecodable
 from mad_data.can.frames import FrameChunk
 from mad_data.can.locate import UnitSource, check_fits, check_plan, closest_signals, unknown_signal
-from mad_data.can.ranges import Tallies
 from mad_data.can.readers import iter_chunks, log_format, reader_name
 from mad_data.can.readers.base import Limits
-from mad_data.can.reference import ingest_reference
 from mad_data.can.resample import check_grid
-from mad_data.can.telemetry import telemetry_columns, telemetry_table
+from mad_data.can.span import _check_jumps, _Span
 from mad_data.core.errors import ConfigError, InputError
-from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, ResampleSection
-from mad_data.core.records import IngestReport
 from mad_data.core.units import converter
 
-__all__ = ["MappedSignal", "closest_signals", "ingest_log", "map_channels", "map_driver_channels", "telemetry_columns"]
+if TYPE_CHECKING:  # pydantic's models: imported where a log is ingested, not with the module
+    from mad_data.core.options.can import CanSection, ChannelMap, ResampleSection
+
+__all__ = [
+    "MappedSignal",
+    "closest_signals",
+    "decode_log",
+    "ingest_log",
+    "map_channels",
+    "map_driver_channels",
+    "telemetry_columns",
+]
+
+
+def telemetry_columns() -> list[str]:
+    """:func:`mad_data.can.telemetry.telemetry_columns`."""
+    from mad_data.can.telemetry import telemetry_columns as columns
+
+    return columns()
 
 
 @dataclass(frozen=True)
@@ -82,7 +97,9 @@ def map_channels(
     the database. A unit that cannot be converted (or a ``full_scale`` where none applies) is an
     :class:`InputError` at the ``unit`` (``full_scale``) key's line listing the accepted units;
     ``flags`` (``{"unit": "--unit", ...}``) names command-line flags instead of config fields."""
-    channels = can.channels if isinstance(can, CanSection) else can
+    from mad_data.core.options.can import CHANNELS
+
+    channels = can if isinstance(can, dict) else can.channels
     mapped = []
     for channel in CHANNELS:
         spec = channels.get(channel)
@@ -132,6 +149,8 @@ def map_driver_channels(
     override or the study's ``[can.channels]``. With ``problems`` every channel's error is
     appended there instead of raised (``mad-data validate`` lists them all); the build and
     validate both map through here, so they refuse the same channels at the same line."""
+    from mad_data.core.options.can import CHANNELS
+
     override = can.drivers.get(driver_id) if driver_id is not None else None  # None: the study's own map
     own = override.channels if override else {}
     channels = {**can.channels, **own}  # can.channels_for(driver_id)
@@ -226,48 +245,12 @@ def _matcher(database, mapped: list[MappedSignal], id_match: str):
     return messages, match
 
 
-def _where(chunk, where: int) -> dict:
-    return {"line": where} if chunk.where_kind == "line" else {"field": f"frame {where}"}
-
-
-def _describe(at: tuple[str, int]) -> str:
-    kind, where = at
-    return f"line {where}" if kind == "line" else f"frame {where}"
-
-
 def _bad_frame(log_path: Path, chunk, row: int, message, reason: str) -> InputError:
     where = int(chunk.where[row])
     frame = f"0x{int(chunk.can_id[row]):X} ({message.name})"
     if chunk.where_kind == "line":
         return InputError(log_path, f"frame {frame} does not decode: {reason}", line=where)
     return InputError(log_path, f"frame {where} of the log, id {frame}, does not decode: {reason}")
-
-
-def _check_jumps(log_path: Path, chunk, previous, max_jump_s: float):
-    """An :class:`InputError` when two frames one after the other in the file are more than
-    ``resample.max_jump_s`` apart in time (one corrupt timestamp stretches the grid by its
-    whole jump); returns the chunk's last frame for the next call."""
-    t = chunk.t
-    steps = np.abs(np.diff(t))
-    far = np.flatnonzero(steps > max_jump_s)
-    before = after = None
-    if previous is not None and abs(float(t[0]) - previous[0]) > max_jump_s:
-        before, after = previous, (float(t[0]), chunk.where_kind, int(chunk.where[0]))
-    elif far.size:
-        row = int(far[0])
-        before = (float(t[row]), chunk.where_kind, int(chunk.where[row]))
-        after = (float(t[row + 1]), chunk.where_kind, int(chunk.where[row + 1]))
-    if before is not None and np.isfinite(before[0]) and np.isfinite(after[0]):
-        jump = after[0] - before[0]
-        where = {"line": after[2]} if after[1] == "line" else {"field": f"frame {after[2]}"}
-        raise InputError(
-            log_path,
-            f"timestamp jumps {jump:+.6g} s from the frame before ({_describe(before[1:])}), "
-            f"more than resample.max_jump_s = {max_jump_s:g}; a corrupt timestamp? (raise the limit "
-            "for a log that really pauses this long)",
-            **where,
-        )
-    return float(t[-1]), chunk.where_kind, int(chunk.where[-1])
 
 
 def ingest_log(
@@ -281,9 +264,40 @@ def ingest_log(
 ):
     """``(telemetry table, IngestReport)``: decode ``log_path`` and resample the mapped
     channels (``log_name``: the log's path relative to the raw folder, for provenance). Samples
-    outside their database range or ``can.bounds`` are counted and warned about in the report."""
+    outside their database range or ``can.bounds`` are counted and warned about in the report.
+    ``database``: a cantools database or a :class:`~mad_data.can.compiled.CompiledDatabase`."""
+    from mad_data.can.telemetry import columns_frame
+
     if can.reader == "python-can":
-        return ingest_reference(driver_id, log_path, log_name, database, mapped, can, resample)
+        return _reference(driver_id, log_path, log_name, database, mapped, can, resample)
+    columns, report = decode_log(driver_id, log_path, log_name, database, mapped, can, resample)
+    return columns_frame(columns), report
+
+
+def _reference(driver_id, log_path, log_name, database, mapped, can, resample):
+    from mad_data.can.compiled import as_cantools
+    from mad_data.can.reference import ingest_reference
+
+    return ingest_reference(driver_id, log_path, log_name, as_cantools(database), mapped, can, resample)
+
+
+def decode_log(
+    driver_id: str,
+    log_path: Path,
+    log_name: str,
+    database,
+    mapped: list[MappedSignal],
+    can: CanSection,
+    resample: ResampleSection,
+) -> tuple[dict[str, np.ndarray], object]:
+    """:func:`ingest_log` with the telemetry as ``{column: array}`` (no pandas)."""
+    from mad_data.can.ranges import Tallies
+    from mad_data.can.telemetry import telemetry_arrays
+    from mad_data.core.records import IngestReport
+
+    if can.reader == "python-can":
+        table, report = _reference(driver_id, log_path, log_name, database, mapped, can, resample)
+        return {name: table[name].to_numpy() for name in table.columns}, report
     bus = can.bus_for(driver_id)
     messages, match = _matcher(database, mapped, can.id_match)
     decoder = _Decoder(
@@ -310,7 +324,7 @@ def ingest_log(
     for channel, found in decoder.samples.items():
         times, values = found.arrays()
         series[channel] = (times - first, values)
-    table, gaps, samples = telemetry_table(duration, series, resample, driver_id)
+    table, gaps, samples = telemetry_arrays(duration, series, resample, driver_id)
     report = IngestReport(
         driver_id=driver_id,
         log=log_name,
@@ -351,37 +365,6 @@ def _with_absent(fields: dict, log_name: str, messages, mapped: list[MappedSigna
 
 
 @dataclass
-class _Span:
-    """The earliest and latest frame time so far, and where in the log each was."""
-
-    first: float | None = None
-    last: float | None = None
-    first_at: tuple[str, int] = ("line", 0)
-    last_at: tuple[str, int] = ("line", 0)
-
-    def add(self, log_path: Path, chunk: FrameChunk, max_duration_s: float) -> None:
-        """Take in a chunk's times: a time that is not a number, or a span past
-        ``resample.max_duration_s``, is an :class:`InputError` naming where."""
-        finite = np.isfinite(chunk.t)
-        if not finite.all():
-            where = int(chunk.where[int(np.argmin(finite))])
-            raise InputError(log_path, "timestamp is not a number", **_where(chunk, where))
-        low_row, high_row = int(np.argmin(chunk.t)), int(np.argmax(chunk.t))
-        low, high = float(chunk.t[low_row]), float(chunk.t[high_row])
-        if self.first is None or low < self.first:
-            self.first, self.first_at = low, (chunk.where_kind, int(chunk.where[low_row]))
-        if self.last is None or high > self.last:
-            self.last, self.last_at = high, (chunk.where_kind, int(chunk.where[high_row]))
-        if self.last - self.first > max_duration_s:
-            raise InputError(
-                log_path,
-                f"frames span {self.last - self.first:.0f} s (earliest at "
-                f"{_describe(self.first_at)}, latest at {_describe(self.last_at)}), more than "
-                f"resample.max_duration_s = {max_duration_s:g}; a corrupt timestamp?",
-            )
-
-
-@dataclass
 class _Decoder:
     """The mapped signals' samples decoded chunk by chunk, and the counts the report gives."""
 
@@ -390,7 +373,7 @@ class _Decoder:
     messages: list
     mapped: list[MappedSignal]
     on_bad_frame: str
-    tallies: Tallies
+    tallies: object  # mad_data.can.ranges.Tallies
     frames_read: int = 0
     bad: int = 0
     decoded: Counter[str] = field(default_factory=Counter)

@@ -8,10 +8,19 @@ import contextlib
 from dataclasses import dataclass
 from difflib import get_close_matches
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mad_data.core.errors import ConfigError, InputError, read_text
-from mad_data.core.files import toml_line_of
-from mad_data.core.options.can import ChannelMap
+
+if TYPE_CHECKING:  # pydantic's model, for the hints only: importing ingest stays light
+    from mad_data.core.options.can import ChannelMap
+
+
+def toml_line_of(text: str, loc) -> int | None:
+    """:func:`mad_data.core.files.toml_line_of`, imported when an error needs a line."""
+    from mad_data.core.files import toml_line_of as line_of
+
+    return line_of(text, loc)
 
 
 def closest_signals(database, name: str, count: int = 3) -> list[str]:

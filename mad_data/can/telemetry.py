@@ -24,9 +24,18 @@ def telemetry_table(
     on the grid, channels without samples all NaN; the gaps longer than ``resample.max_gap_s``
     per channel; the number of grid samples. The caller has checked the grid's size
     (:func:`mad_data.can.resample.check_grid`) where its path wants that error to come."""
-    # pandas only here, where the table is made: importing the ingest modules stays light
-    import pandas as pd
+    columns, gaps, samples = telemetry_arrays(duration_s, series, resample, driver_id)
+    return columns_frame(columns), gaps, samples
 
+
+def telemetry_arrays(
+    duration_s: float,
+    series: dict[str, tuple[np.ndarray, np.ndarray]],
+    resample: ResampleSection,
+    driver_id: str = "",
+) -> tuple[dict[str, np.ndarray], dict[str, int], int]:
+    """:func:`telemetry_table` as ``{column: array}`` in :func:`telemetry_columns` order, without
+    pandas (``mad-data ingest`` writes its Parquet from these with pyarrow alone)."""
     grid = make_grid(duration_s, resample.rate_hz)
     columns: dict[str, np.ndarray] = {"driver_id": np.full(grid.shape, driver_id, dtype=object), "t_s": grid}
     for channel in CHANNELS:
@@ -34,4 +43,12 @@ def telemetry_table(
     gaps: dict[str, int] = {}
     for channel, (times, values) in series.items():
         columns[channel], gaps[channel] = hold(times, values, grid, resample.max_gap_s)
-    return pd.DataFrame(columns, columns=telemetry_columns()), gaps, int(grid.size)
+    return {name: columns[name] for name in telemetry_columns()}, gaps, int(grid.size)
+
+
+def columns_frame(columns: dict[str, np.ndarray]):
+    """The pandas table of :func:`telemetry_arrays`' columns."""
+    # pandas only here, where the table is made: importing the ingest modules stays light
+    import pandas as pd
+
+    return pd.DataFrame(columns, columns=telemetry_columns())

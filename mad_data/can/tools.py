@@ -11,10 +11,17 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydantic import ValidationError
-
+from mad_data.can.single import (  # noqa: F401  (the single-log ingest, named here as before)
+    INGEST_FLAGS,
+    SINGLE_LOG_DRIVER,
+    IngestOutcome,
+    ingest_one,
+    parse_full_scales,
+    parse_pairs,
+    report_lines,
+    single_log_options,
+)
 from mad_data.core.errors import InputError, input_file
-from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, ResampleSection
 
 __all__ = [
     "IdCount",
@@ -26,139 +33,6 @@ __all__ = [
     "parse_pairs",
     "report_lines",
 ]
-
-#: the driver id of a log ingested on its own (the report and telemetry need one)
-SINGLE_LOG_DRIVER = "LOG"
-
-
-def parse_pairs(values: list[str], flag: str) -> dict[str, str]:
-    """``["speed_mps=SPEED.SPEED", ...]`` as a dict; a value without ``=`` or a channel named
-    twice is an :class:`InputError` naming the flag."""
-    pairs: dict[str, str] = {}
-    for value in values:
-        key, sep, rest = value.partition("=")
-        key, rest = key.strip(), rest.strip()
-        if not sep or not key or not rest:
-            raise InputError(None, f"expected CHANNEL=VALUE, got {value!r}", field=flag)
-        if key not in CHANNELS:
-            raise InputError(None, f"unknown channel {key!r}; expected one of {list(CHANNELS)}", field=flag)
-        if key in pairs:
-            raise InputError(None, f"channel {key} given twice", field=flag)
-        pairs[key] = rest
-    return pairs
-
-
-def parse_full_scales(values: list[str]) -> dict[str, float]:
-    """``["brake_pct=255", ...]`` as ``{"brake_pct": 255.0}``; a value that is not a number > 0
-    is an :class:`InputError` naming ``--full-scale``."""
-    scales = {}
-    for channel, text in parse_pairs(values, "--full-scale").items():
-        try:
-            value = float(text)
-        except ValueError:
-            value = float("nan")
-        if not value > 0 or value == float("inf"):
-            raise InputError(None, f"{channel}: expected a number > 0, got {text!r}", field="--full-scale")
-        scales[channel] = value
-    return scales
-
-
-#: the ``ingest`` flags that set what ``[can.channels.<channel>]`` keys set in a study
-INGEST_FLAGS = {"unit": "--unit", "full_scale": "--full-scale", "signal": "--channel"}
-
-
-def single_log_options(
-    database: Path,
-    channels: dict[str, str],
-    units: dict[str, str],
-    rate_hz: float,
-    bus: int | None,
-    full_scales: dict[str, float] | None = None,
-) -> tuple[CanSection, ResampleSection]:
-    """The ``[can]`` and ``[resample]`` sections the build would have for this channel map. Any
-    subset of the channels may be mapped (the rest are NaN columns); at least one must be."""
-    full_scales = full_scales or {}
-    if not channels:
-        raise InputError(None, "map at least one channel, e.g. --channel speed_mps=MESSAGE.SIGNAL", field="--channel")
-    for flag, given in (("--unit", units), ("--full-scale", full_scales)):
-        stray = sorted(set(given) - set(channels))
-        if stray:
-            raise InputError(None, f"{flag[2:].replace('-', ' ')} for unmapped channel(s) {stray}", field=flag)
-    maps = {}
-    for channel, signal in channels.items():
-        try:
-            maps[channel] = ChannelMap(signal=signal, unit=units.get(channel), full_scale=full_scales.get(channel))
-        except ValidationError as exc:
-            message = exc.errors()[0]["msg"].removeprefix("Value error, ")
-            raise InputError(None, f"{channel}: {message}", field="--channel") from None
-    try:
-        resample = ResampleSection(rate_hz=rate_hz)
-    except ValidationError as exc:
-        raise InputError(None, exc.errors()[0]["msg"], field="--rate") from None
-    # model_construct: the study-wide rule that speed and throttle be mapped is not one log's
-    can = CanSection.model_construct(database=str(database), channels=maps, bus=bus)
-    return can, resample
-
-
-@dataclass(frozen=True)
-class IngestOutcome:
-    table: object  # the tidy telemetry (pandas)
-    report: object  # IngestReport
-    out: Path
-
-
-def ingest_one(
-    log: Path,
-    database_path: Path,
-    channels: dict[str, str],
-    out: Path,
-    *,
-    units: dict[str, str] | None = None,
-    rate_hz: float = 10.0,
-    bus: int | None = None,
-    full_scales: dict[str, float] | None = None,
-    force: bool = False,
-) -> IngestOutcome:
-    """Decode ``log`` through :func:`mad_data.can.ingest.ingest_log` (the build's path) and write
-    its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, written atomically). ``out`` is
-    refused before any work when it is the log or the database, lies inside a command's output
-    folder, has no folder, or exists (unless ``force``): see :func:`mad_data.engine.guard.check_out_file`."""
-    from mad_data.can.database import load_database
-    from mad_data.can.ingest import ingest_log, map_channels
-    from mad_data.core.writers import write_csv, write_parquet
-    from mad_data.engine.guard import check_out_file, write_file_atomic
-
-    suffix = Path(out).suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise InputError(out, f"expected a .parquet or .csv output file, got {suffix or 'no suffix'!r}", field="--out")
-    input_file(log, "CAN log not found", "a CAN log file")
-    check_out_file(Path(out), {"CAN log": Path(log), "database": Path(database_path)}, force, "telemetry")
-    can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus, full_scales)
-    database, warnings = load_database(database_path)
-    mapped = map_channels(database, can, database_path, flags=INGEST_FLAGS)
-    table, report = ingest_log(SINGLE_LOG_DRIVER, Path(log), Path(log).name, database, mapped, can, resample)
-    report = report.model_copy(update={"warnings": warnings + report.warnings})
-    out = Path(out)
-    write_file_atomic(out, lambda tmp: (write_parquet if suffix == ".parquet" else write_csv)(table, tmp))
-    return IngestOutcome(table, report, out)
-
-
-def report_lines(report) -> list[str]:
-    """A short human summary of an :class:`~mad_data.core.records.IngestReport`."""
-    lines = [
-        f"{report.log}: {report.log_format} log read by {report.reader}, {report.duration_s:.3f} s, "
-        f"{report.frames_read} frame(s) read" + (f" on bus {report.bus}" if report.bus is not None else ""),
-        f"telemetry: {report.samples} sample(s) at {report.rate_hz:g} Hz (gaps over {report.max_gap_s:g} s left empty)",
-    ]
-    for name, count in report.frames_decoded.items():
-        lines.append(f"  {name}: {count} frame(s) decoded")
-    for channel, gaps in report.gaps.items():
-        if gaps:
-            lines.append(f"  {channel}: {gaps} gap(s) longer than {report.max_gap_s:g} s")
-    if report.bad_frames:
-        lines.append(f"  {report.bad_frames} malformed frame(s) skipped")
-    lines.extend(f"warning: {w}" for w in report.warnings)
-    return lines
 
 
 @dataclass(frozen=True)
@@ -350,9 +224,9 @@ def inspect_log(log: Path, database_path: Path | None = None) -> LogInspection:
     input_file(log, "CAN log not found", "a CAN log file")
     database = None
     if database_path is not None:
-        from mad_data.can.database import load_database
+        from mad_data.can.compiled import load_compiled  # no cantools import once compiled
 
-        database, _ = load_database(database_path)
+        database, _ = load_compiled(database_path)
     values = _SignalValues(database)
     counts: Counter[tuple[int, bool]] = Counter()
     buses_of: dict[tuple[int, bool], set[int]] = {}

@@ -204,13 +204,14 @@ def ingest_digest(config: Config, driver_id: str) -> str:
 def stage_ingest(
     raw_dir: str, work_dir: str, tmp_dir: str, driver_id: str, can_log: str, overrides: tuple = ()
 ) -> list[str]:
-    from mad_data.can.database import load_database
+    from mad_data.can.compiled import load_compiled
     from mad_data.can.ingest import ingest_log, map_driver_channels
 
     raw = Path(raw_dir)
     config = load_config(raw, overrides)
     database_path = raw / config.can.database
-    database, warnings = load_database(database_path)
+    # compiled once for all the build's workers (the others wait for it, then read the cache)
+    database, warnings = load_compiled(database_path)
     warnings = [w.replace(str(raw) + "/", "", 1) for w in warnings]  # paths relative to the raw folder
     mapped = map_driver_channels(database, config.can, driver_id, database_path, config_file=raw / CONFIG_NAME)
     table, report = ingest_log(driver_id, raw / can_log, can_log, database, mapped, config.can, config.resample)
