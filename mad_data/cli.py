@@ -43,14 +43,17 @@ def _os_error(exc: OSError) -> str:
 def _guarded(call):
     """``call()``; an InputError, a locked output, an executor error or an OSError becomes one
     ``error:`` line on standard error and exit status 2 (returned); otherwise ``call``'s value."""
-    from mad_data.engine.executor import ExecutorError
-
     try:
         return call()
-    except (InputError, BuildLockedError, ExecutorError) as exc:
+    except (InputError, BuildLockedError) as exc:
         print(f"error: {exc}", file=sys.stderr)
     except OSError as exc:
         print(f"error: {_os_error(exc)}", file=sys.stderr)
+    except Exception as exc:  # an ExecutorError: only once a command imported the executor (~15 ms)
+        executor = sys.modules.get("mad_data.engine.executor")
+        if executor is None or not isinstance(exc, executor.ExecutorError):
+            raise
+        print(f"error: {exc}", file=sys.stderr)
     return 2
 
 
