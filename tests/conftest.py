@@ -11,6 +11,21 @@ PROCESSED = REPO / "processed"
 SHARED_DATA = REPO.parent / "shared" / "data"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _private_cache(tmp_path_factory):
+    """The compiled-database cache of the whole run in a folder of its own: a test never reads an
+    entry another run (or the user) left in ~/.cache, and never leaves one there."""
+    import os
+
+    old = os.environ.get("XDG_CACHE_HOME")
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg-cache"))
+    yield
+    if old is None:
+        os.environ.pop("XDG_CACHE_HOME", None)
+    else:
+        os.environ["XDG_CACHE_HOME"] = old
+
+
 @pytest.fixture(scope="session")
 def built(tmp_path_factory) -> Path:
     """A fresh build of the committed sample study (shared by the tests that only read it, and
