@@ -31,7 +31,7 @@ from mad_data.demos.review import review_csv, review_rows
 from mad_data.demos.selection import UNIT_COLUMNS, Selection, select_demonstrations, units_rows
 from mad_data.interviews import interview_files, interview_options, read_interviews
 
-__all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
+__all__ = ["DemosSection", "OUTPUTS", "READS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
 
 PROMPT_STYLES = Processed.PROMPT_STYLES
 #: bump when the stage's code changes what it writes (2: stated situations, conditions read honestly;
@@ -39,6 +39,9 @@ PROMPT_STYLES = Processed.PROMPT_STYLES
 #: style, units' facts with their spans, one decisive act per unit, Chinese read as words)
 REVISION = "3"
 
+#: the other stages' outputs it reads (the build orders it after their writer)
+READS: tuple[str, ...] = (Processed.DRIVERS_PARQUET,)
+#: what it writes
 OUTPUTS: tuple[str, ...] = (
     *(Processed.rel_demonstrations(s) for s in Processed.STYLES),
     Processed.UNITS_PARQUET,

@@ -1,4 +1,5 @@
-"""The stages of ``mad-data build`` and the plan that wires them.
+"""The stages of ``mad-data build``, each declaring what it reads and writes; their order is
+derived from those declarations (:mod:`mad_data.study_plan.dag`), not listed here.
 
 ingest/<driver>  CAN log → ``telemetry/driver=<id>/part-0.parquet`` + ``ingest/<id>.json``
 drivers          roster + telemetry + MDSI → ``drivers.parquet``, ``drivers.csv``, ``cohort.json``
@@ -20,6 +21,7 @@ from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
 from mad_data.engine.runner import Stage
+from mad_data.study_plan.dag import derive
 
 telemetry_path = Processed.rel_telemetry
 ingest_report_path = Processed.rel_ingest_report
@@ -38,9 +40,18 @@ DRIVERS_CODE = (
 
 
 def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
-    """The build's stages; ``overrides`` (``(dotted key, value)`` pairs from the command line)
-    reach every stage, and are part of its fingerprint. A stage whose inputs the study does not
-    have is left out (the drivers stage says which, see :func:`skipped_inputs`)."""
+    """The build's stages, level by level, in the order derived from what each declares it reads
+    and writes (:func:`mad_data.study_plan.dag.derive`); ``overrides`` (``(dotted key, value)``
+    pairs from the command line) reach every stage, and are part of its fingerprint. A stage whose
+    inputs the study does not have is left out (the drivers stage says which, see
+    :func:`skipped_inputs`)."""
+    return derive(stages(raw, config, overrides)).levels
+
+
+def stages(raw: Path, config: Config, overrides: tuple = ()) -> list[Stage]:
+    """Every stage of the study, each with its own declaration of what it reads and writes. The
+    list's order is no run order (the DAG follows from the declarations); it only orders the
+    stages within one level, which run side by side."""
     drivers = read_drivers(raw, config)
     logged = [d for d in drivers if d.can_log]
     if logged and config.can is None:
@@ -49,61 +60,77 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             f"{config.study.drivers} names CAN logs ({logged[0].can_log}, ...) but there is no [can] section",
             field="can",
         )
-    ingest = [
-        Stage(
-            name=f"ingest/{d.driver_id}",
-            function=stage_ingest,
-            params=(d.driver_id, d.can_log, overrides),
-            inputs=(d.can_log, config.can.database),
-            outputs=(telemetry_path(d.driver_id), ingest_report_path(d.driver_id)),
-            config_sha256=ingest_digest(config, d.driver_id),
-            code=INGEST_CODE,
-            revision="3",  # 2: telemetry rows carry their driver_id; 3: the report counts values out of range
-        )
-        for d in logged
-    ]
-    upstream = tuple(out for stage in ingest for out in stage.outputs)
+    found = [ingest_stage(config, d.driver_id, d.can_log, overrides) for d in logged]
+    found.append(drivers_stage(raw, config, [d.driver_id for d in logged], overrides))
+    interviews = has_interviews(raw, config)  # after [mdsi]'s paths: the first missing one is named
+    if interviews:
+        found.append(demonstrations_stage(raw, config, overrides))
+    found.append(report_stage(config, interviews, overrides))
+    return found
+
+
+def ingest_stage(config: Config, driver_id: str, can_log: str, overrides: tuple = ()) -> Stage:
+    """One driver's CAN log and the database → the driver's telemetry and ingest report."""
+    return Stage(
+        name=f"ingest/{driver_id}",
+        function=stage_ingest,
+        params=(driver_id, can_log, overrides),
+        inputs=(can_log, config.can.database),
+        outputs=(telemetry_path(driver_id), ingest_report_path(driver_id)),
+        config_sha256=ingest_digest(config, driver_id),
+        code=INGEST_CODE,
+        revision="3",  # 2: telemetry rows carry their driver_id; 3: the report counts values out of range
+    )
+
+
+def drivers_stage(raw: Path, config: Config, logged: list[str], overrides: tuple = ()) -> Stage:
+    """The roster, the MDSI answers and every logged driver's telemetry and ingest report → the
+    driver table and the cohort."""
     mdsi = (config.mdsi.answers, config.mdsi.key) if has_mdsi(raw, config) else ()
-    table = Stage(
+    return Stage(
         name="drivers",
         function=stage_drivers,
         params=(overrides,),
         inputs=(config.study.drivers, *mdsi),
-        upstream=upstream,
+        upstream=tuple(rel for d in logged for rel in (telemetry_path(d), ingest_report_path(d))),
         outputs=(Processed.DRIVERS_PARQUET, Processed.DRIVERS_CSV, Processed.COHORT_JSON),
         config_sha256=config.section_digest("study", "driver_stats", "mdsi", "style"),
         code=DRIVERS_CODE,
         revision="2",  # 2: cohort.json carries the label sensitivity and the questionnaire counts
     )
-    from mad_data.demos.stage import OUTPUTS, REVISION, demonstration_inputs, stage_demonstrations
 
-    levels = [ingest, [table]] if ingest else [[table]]
-    demos: tuple[str, ...] = ()
-    if has_interviews(raw, config):
-        demos = OUTPUTS
-        demonstrations = Stage(
-            name="demonstrations",
-            function=stage_demonstrations,
-            revision=REVISION,
-            params=(overrides,) if overrides else (),
-            inputs=demonstration_inputs(raw, config),
-            upstream=(Processed.DRIVERS_PARQUET,),
-            outputs=OUTPUTS,
-            config_sha256=config.section_digest("interviews", "demos"),
-            code=("mad_data.demos.stage",),
-        )
-        levels.append([demonstrations])
-    report = Stage(
+
+def demonstrations_stage(raw: Path, config: Config, overrides: tuple = ()) -> Stage:
+    """The interviews and the driver labels → the demonstrations and prompts (:mod:`mad_data.demos.stage`)."""
+    from mad_data.demos.stage import OUTPUTS, READS, REVISION, demonstration_inputs, stage_demonstrations
+
+    return Stage(
+        name="demonstrations",
+        function=stage_demonstrations,
+        revision=REVISION,
+        params=(overrides,) if overrides else (),
+        inputs=demonstration_inputs(raw, config),
+        upstream=READS,
+        outputs=OUTPUTS,
+        config_sha256=config.section_digest("interviews", "demos"),
+        code=("mad_data.demos.stage",),
+    )
+
+
+def report_stage(config: Config, interviews: bool, overrides: tuple = ()) -> Stage:
+    """The driver table, the cohort and (with interviews) the demonstrations → ``report/``."""
+    from mad_data.demos.stage import OUTPUTS as DEMONSTRATIONS
+
+    return Stage(
         name="report",
         function=stage_report,
         params=(overrides,) if overrides else (),
-        upstream=(Processed.DRIVERS_CSV, Processed.COHORT_JSON, *demos),
+        upstream=(Processed.DRIVERS_CSV, Processed.COHORT_JSON, *(DEMONSTRATIONS if interviews else ())),
         output_dirs=(Processed.REPORT_DIR,),
         config_sha256=config.section_digest("report"),
         code=("mad_data.report.build",),
         revision="3",  # 2: the cohort section shows the label sensitivity and the questionnaire counts; 3: contents
     )
-    return [*levels, [report]]
 
 
 def has_mdsi(raw: Path, config: Config) -> bool:
