@@ -53,9 +53,9 @@ def _writers(stages: Sequence[Stage]) -> tuple[dict[str, str], dict[str, str]]:
                     raise PlanError(f"{key}/ is written by two stages: {owner} and {stage.name}")
             folders[key] = stage.name
     for rel, owner in files.items():
-        folder = _folder_of(rel, folders)
-        if folder is not None and folders[folder] != owner:
-            raise PlanError(f"{rel} is written by two stages: {folders[folder]} (all of {folder}/) and {owner}")
+        inside = _folder_of(rel, folders)
+        if inside is not None and folders[inside] != owner:
+            raise PlanError(f"{rel} is written by two stages: {folders[inside]} (all of {inside}/) and {owner}")
     return files, folders
 
 
