@@ -232,6 +232,11 @@ class Manifest(Record):
     tool_versions: dict[str, str]
     config_sha256: str
     stages: dict[str, StageRecord]
+    finalize: str | None = Field(
+        default=None,
+        description="sha256 over the code of the build's last step (the dataset card, Croissant file and "
+        "checksums, written after this file); with the rest of this file unchanged, its outputs are current",
+    )
 
 
 #: Records whose JSON Schema is published in ``schemas/``.

@@ -21,9 +21,23 @@ def data_files(processed: Path) -> list[str]:
     return sorted(out)
 
 
+def checksums_text(processed: Path) -> str:
+    """What ``SHA256SUMS`` says of the folder's files now: ``<sha256>  <path>`` for each, sorted."""
+    return "".join(f"{sha256_file(processed / f)}  {f}\n" for f in data_files(processed) if f != SUMS)
+
+
 def write_checksums(processed: Path) -> str:
     """Write ``SHA256SUMS`` listing every file of ``processed`` (hidden ones and itself excepted);
     returns its name. Written last, so that it covers the card and the Croissant file too."""
-    listed = [f for f in data_files(processed) if f != SUMS]
-    (processed / SUMS).write_text("".join(f"{sha256_file(processed / f)}  {f}\n" for f in listed), encoding="utf-8")
+    (processed / SUMS).write_text(checksums_text(processed), encoding="utf-8")
     return SUMS
+
+
+def checksums_hold(processed: Path) -> bool:
+    """Whether ``SHA256SUMS`` lists exactly the folder's files (no more, no fewer) with their
+    sha256 now: the files it lists, the card among them, are as they were when it was written."""
+    path = processed / SUMS
+    try:
+        return path.is_file() and path.read_bytes() == checksums_text(processed).encode()
+    except OSError:  # a file that vanished or cannot be read while hashing
+        return False

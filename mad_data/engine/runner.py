@@ -98,6 +98,27 @@ def _fingerprint(stage: Stage, inputs: dict[str, str], upstream: dict[str, str])
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
+def _finalize_fingerprint(finalize: Callable | None) -> str | None:
+    """sha256 of the last step's code: its own module and the modules it names as
+    ``finalize.code`` (what it reads, the tree and the config, the rest of the manifest holds)."""
+    if finalize is None:
+        return None
+    roots = tuple(sorted(getattr(finalize, "code", ())))
+    payload = {
+        "code": code_digest(roots, getattr(finalize, "__module__", "") or ""),
+        "outputs": list(getattr(finalize, "outputs", ())),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+
+def _kept_finalize(out: Path, finalize: Callable | None) -> list[str] | None:
+    """The last step's outputs in ``out`` that can be kept, when ``finalize.intact(out)`` says
+    they are as it wrote them; None: it runs. Asked only when no stage ran and the manifest, the
+    last step's fingerprint included, is unchanged, so what it describes is unchanged too."""
+    intact = getattr(finalize, "intact", None)
+    return intact(out) if intact is not None else None
+
+
 def _read_manifest(out: Path) -> Manifest | None:
     path = out / MANIFEST
     if not path.is_file():
@@ -145,7 +166,10 @@ def run_build(
     finalize: Callable[[Path, Config], list[str]] | None = None,
 ) -> BuildResult:
     """Build ``out_dir`` from ``raw_dir``. ``finalize(staging, config)``, when given, writes
-    files about the whole new tree after the manifest (the dataset card and checksums). ``plan`` returns the stages level by level; stages
+    files about the whole new tree after the manifest (the dataset card and checksums) and returns
+    their names; its attributes ``outputs`` (every file it may write), ``code`` (the modules it
+    runs: its fingerprint) and ``intact(out)`` (its outputs in ``out`` if they are as it wrote
+    them, else None) let a build that changed nothing keep them instead. ``plan`` returns the stages level by level; stages
     within a level are independent and run through ``executor`` (default: ``jobs`` local
     processes; see :mod:`mad_data.engine.executor`). ``overrides``: dotted config keys set from the
     command line (``{"can.on_bad_frame": "skip"}``). The executor only runs stage functions:
@@ -161,31 +185,46 @@ def run_build(
     with StagedOutput(out, "build", "building") as commit, executor:  # a Dask cluster lives for the whole build
         old = _read_manifest(out)
         staging = commit.staging
-        records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
+        carried: list[str] = []  # outputs of skipped stages, linked into staging only when needed
+        records = _run_levels(raw, out, staging, levels, old, executor, progress, result, carried)
         manifest = Manifest(
             tool_versions=tool_versions(),
             config_sha256=config.section_digest(*type(config).model_fields),
             stages=records,
+            finalize=_finalize_fingerprint(finalize),
         )
         text = manifest.model_dump_json(indent=2) + "\n"
-        (staging / MANIFEST).write_text(text, encoding="utf-8")
-        extra = finalize(staging, config) if finalize else []  # files about the whole tree, written last
         old_text = (out / MANIFEST).read_text(encoding="utf-8") if (out / MANIFEST).is_file() else None
-        same_extra = all(
-            (out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes() for rel in extra
-        )
-        if not result.ran and old_text == text and same_extra and _same_tree(out, staging):
-            commit.discard()
+        unchanged = not result.ran and old_text == text  # every stage skipped, same config and code
+        kept = _kept_finalize(out, finalize) if unchanged else None
+        if kept is not None and _files(out) == {MANIFEST, *carried, *kept}:
+            commit.discard()  # nothing to write: the staging tree stays empty
+        else:
+            _carry(out, staging, carried)
+            (staging / MANIFEST).write_text(text, encoding="utf-8")
+            for rel in kept or ():
+                _link_or_copy(out / rel, staging / rel)
+            extra = kept if kept is not None else (finalize(staging, config) if finalize else [])
+            same_extra = all(
+                (out / rel).is_file() and (out / rel).read_bytes() == (staging / rel).read_bytes() for rel in extra
+            )
+            if unchanged and same_extra and out.is_dir() and _files(out) == _files(staging):
+                commit.discard()
     result.changed = commit.committed
     result.warnings[:0] = commit.warnings  # old trees that would not go: before the stages' warnings
     return result
 
 
-def _same_tree(a: Path, b: Path) -> bool:
-    def files(root: Path) -> set[str]:
-        return {str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()}
+def _files(root: Path) -> set[str]:
+    return {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
 
-    return a.is_dir() and files(a) == files(b)
+
+def _carry(out: Path, staging: Path, carried: list[str]) -> None:
+    """Hard-link the outputs of skipped stages into the staging tree (a stage about to run may
+    read them; a commit needs them), once."""
+    for rel in carried:
+        _link_or_copy(out / rel, staging / rel)
+    carried.clear()
 
 
 def missing_input(path: Path, stage: Stage) -> InputError:
@@ -193,7 +232,7 @@ def missing_input(path: Path, stage: Stage) -> InputError:
     return InputError(path, f"input of stage {stage.name} is missing")
 
 
-def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> dict[str, StageRecord]:
+def _run_levels(raw, out, staging, levels, old, executor, progress, result, carried) -> dict[str, StageRecord]:
     records: dict[str, StageRecord] = {}
     input_cache: dict[str, str] = {}
     output_hashes: dict[str, str] = {}
@@ -212,14 +251,14 @@ def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> d
             fingerprint = _fingerprint(stage, inputs, upstream)
             previous = old.stages.get(stage.name) if old else None
             if previous and previous.fingerprint == fingerprint and _outputs_intact(out, previous):
-                for rel in previous.outputs:
-                    _link_or_copy(out / rel, staging / rel)
+                carried.extend(previous.outputs)
                 records[stage.name] = previous
                 output_hashes.update(previous.outputs)
                 result.skipped.append(stage.name)
             else:
                 to_run.append((stage, fingerprint, inputs, upstream))
         if to_run:
+            _carry(out, staging, carried)  # the stages read earlier outputs from the staging tree
             tick = progress(level[0].name.split("/")[0], len(to_run)) if progress else None
             tmp_root = staging / ".tmp"
             warnings = run_all(

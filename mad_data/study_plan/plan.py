@@ -361,6 +361,16 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
     return warnings
 
 
+def finalize_intact(out: Path) -> list[str] | None:
+    """finalize's outputs in ``out`` when its ``SHA256SUMS`` still holds for every file (the card
+    and the Croissant file included); None: they are written again."""
+    from mad_data.dataset.checksums import checksums_hold
+
+    return [rel for rel in finalize.outputs if (out / rel).is_file()] if checksums_hold(out) else None
+
+
 #: the files finalize writes (the build counts them as its own when it replaces the folder)
 finalize.outputs = (Processed.DEMONSTRATIONS_PARQUET, Processed.CARD, Processed.CROISSANT, Processed.SHA256SUMS)
+finalize.code = ("mad_data.dataset.card",)  # with this module: the manifest's "finalize" fingerprint
+finalize.intact = finalize_intact  # a build that changed nothing keeps the card instead of writing it
 plan.finalize = finalize  # run_build calls it after the manifest
