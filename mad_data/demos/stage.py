@@ -19,17 +19,20 @@ of ``interviews.folder``; writes, into the stage's temporary folder:
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mad_data.core.catalog import Processed
 from mad_data.core.config import load_config, resolve_in
 from mad_data.core.errors import InputError
 from mad_data.core.options.demos import DemosSection, demos_options
-from mad_data.core.writers import write_parquet
-from mad_data.demos.curation import read_curation
-from mad_data.demos.prompts import render
-from mad_data.demos.review import review_csv, review_rows
-from mad_data.demos.selection import UNIT_COLUMNS, Selection, select_demonstrations, units_rows
 from mad_data.interviews import interview_files, interview_options, read_interviews
+
+if TYPE_CHECKING:
+    from mad_data.demos.selection import Selection
+
+# The plan imports this module for OUTPUTS and demonstration_inputs in every build, a no-op one
+# included: the modules that score, select and render (the lexicons, their regular expressions)
+# load when the stage runs. Their imports below still count for the stage's code digest.
 
 __all__ = ["DemosSection", "OUTPUTS", "demonstration_inputs", "stage_demonstrations", "write_outputs"]
 
@@ -103,6 +106,8 @@ def units_frame(selection: Selection):
     """The units table (``units.parquet``) of a selection, one row per interview unit read."""
     import pandas as pd
 
+    from mad_data.demos.selection import UNIT_COLUMNS, units_rows
+
     frame = pd.DataFrame(units_rows(selection), columns=list(UNIT_COLUMNS))
     for column in _INT_COLUMNS:
         frame[column] = frame[column].astype("Int64")
@@ -122,6 +127,10 @@ def write_outputs(
     template_names: tuple[str, str] = ("<driver>", "<coach>"),
 ) -> list[Path]:
     """Write the stage's outputs for a selection into ``out_dir``; return the paths."""
+    from mad_data.core.writers import write_parquet
+    from mad_data.demos.prompts import render
+    from mad_data.demos.review import review_csv, review_rows
+
     out = Processed(Path(out_dir))
     written = []
     for style in Processed.STYLES:
@@ -154,6 +163,9 @@ def write_outputs(
 
 def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
     """Build stage: see the module docstring. Returns the warnings."""
+    from mad_data.demos.curation import read_curation
+    from mad_data.demos.selection import select_demonstrations
+
     raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
     config = load_config(raw, overrides)
     options = interview_options(config)

@@ -45,6 +45,7 @@ _IMPORT = re.compile(
 )
 
 
+@cache
 def module_file(name: str) -> Path | None:
     """The source file of the mad_data module ``name`` (a package's ``__init__.py``), or None."""
     parts = name.split(".")
@@ -88,6 +89,13 @@ def _names(text: str) -> set[str]:
 
 
 @cache
+def _imported(path: Path) -> frozenset[str]:
+    """The mad_data names one module's import statements may name (read once per process: the
+    stages' closures share most of their modules)."""
+    return frozenset(_names(_source(path)))
+
+
+@cache
 def closure(roots: tuple[str, ...]) -> tuple[str, ...]:
     """The mad_data modules ``roots`` import, directly or not, with their packages (sorted)."""
     seen: set[str] = set()
@@ -103,7 +111,7 @@ def closure(roots: tuple[str, ...]) -> tuple[str, ...]:
             if path is None:  # a name imported from a module (a function, a class), not a module
                 continue
             seen.add(module)
-            todo.extend(_names(_source(path)))
+            todo.extend(_imported(path))
     return tuple(sorted(seen))
 
 
@@ -126,7 +134,8 @@ def package_data(package: Path) -> tuple[tuple[str, Path], ...]:
 
 
 def _named(name: str, text: str) -> bool:
-    return re.search(rf"(?<![\w.]){re.escape(name)}(?![\w])", text) is not None
+    # the substring test first: most modules name no data file, and the pattern is compiled per name
+    return name in text and re.search(rf"(?<![\w.]){re.escape(name)}(?![\w])", text) is not None
 
 
 def code_files(roots: tuple[str, ...], own: str = "") -> list[Path]:
@@ -158,6 +167,8 @@ def clear_cache() -> None:
     """Forget the files read (a long-lived process whose toolkit changed under it; tests)."""
     file_sha256.cache_clear()
     _source.cache_clear()
+    module_file.cache_clear()
+    _imported.cache_clear()
     closure.cache_clear()
     package_data.cache_clear()
     code_digest.cache_clear()
