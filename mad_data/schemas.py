@@ -7,7 +7,11 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from functools import partial
 from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel
 
 from mad_data.core.config import Config
 from mad_data.core.errors import InputError
@@ -17,9 +21,9 @@ from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
 from mad_data.interviews.model import InterviewUnit
 
 
-def json_schemas() -> dict[str, dict]:
+def json_schemas() -> dict[str, dict[str, Any]]:
     """The JSON Schema of every public record, keyed by file stem."""
-    records = {
+    records: dict[str, type[BaseModel]] = {
         **PUBLIC_RECORDS,
         **EVALUATE_RECORDS,
         "demonstration": Demonstration,
@@ -67,7 +71,7 @@ def write_schemas(out: str | Path, force: bool = False) -> list[Path]:
     check_not_inside_output(folder, target, "schemas")
     texts = schema_texts()
     for name, text in texts.items() if target.is_dir() else ():
-        check_out_file(folder / name, {}, force, "schema", replaceable=lambda path, t=text: _earlier_schema(path, t))
+        check_out_file(folder / name, {}, force, "schema", replaceable=partial(_earlier_schema, text=text))
     created = not target.exists()
     temporaries: list[Path] = []
     try:

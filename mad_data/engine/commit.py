@@ -20,8 +20,11 @@ import shutil
 import signal
 import threading
 import time
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType, TracebackType
+from typing import Any
 
 from mad_data.core.errors import InputError
 from mad_data.engine.lock import OutputLock
@@ -75,7 +78,7 @@ def _phase(name: str) -> None:
 
 
 @contextmanager
-def deferred_signals():
+def deferred_signals() -> Iterator[list[int]]:
     """Hold Ctrl-C and SIGTERM until the block is done, then deliver them.
 
     The commit (two renames, then removing the old tree) must run to its end once it starts: a
@@ -88,20 +91,24 @@ def deferred_signals():
         yield []
         return
     caught: list[int] = []
-    previous = {}
+    previous: dict[int, Any] = {}  # signal.signal's handlers: a callable, SIG_DFL, SIG_IGN or None
+
+    def hold(signum: int, frame: FrameType | None) -> None:
+        caught.append(signum)
+
     for number in (signal.SIGINT, signal.SIGTERM):
-        previous[number] = signal.signal(number, lambda signum, frame: caught.append(signum))
+        previous[number] = signal.signal(number, hold)
     try:
         yield caught
     finally:
-        for number, handler in previous.items():
-            signal.signal(number, handler)
-        for number in dict.fromkeys(caught):
-            handler = previous[number]
+        for held, handler in previous.items():
+            signal.signal(held, handler)
+        for signum in dict.fromkeys(caught):
+            handler = previous[signum]
             if callable(handler):
-                handler(number, None)
+                handler(signum, None)
             elif handler == signal.SIG_DFL:
-                os.kill(os.getpid(), number)  # the default action, now that the handler is back
+                os.kill(os.getpid(), signum)  # the default action, now that the handler is back
 
 
 def restore_interrupted(out: Path, backup: Path) -> list[str]:
@@ -129,7 +136,7 @@ def replace_folder(staging: Path, out: Path, backup: Path) -> list[str]:
     return warnings
 
 
-def remove_stale(paths) -> list[str]:
+def remove_stale(paths: Iterable[Path]) -> list[str]:
     """Remove old trees of this writer; one that will not go is moved aside and named in a warning."""
     warnings = []
     for path in paths:
@@ -192,7 +199,9 @@ class StagedOutput:
         """Leave ``out`` as it is (nothing changed) and remove the staging folder."""
         self._discarded = True
 
-    def __exit__(self, exc_type, exc, traceback) -> None:
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, traceback: TracebackType | None
+    ) -> None:
         # the commit, or the removal of the staging tree, and the release of the lock run to their
         # end: a signal meanwhile is delivered after them (see deferred_signals)
         with deferred_signals() as caught:

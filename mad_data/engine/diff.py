@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 from mad_data.core.catalog import Processed
 from mad_data.engine.runner import MANIFEST
@@ -21,7 +22,7 @@ def _files(root: Path) -> set[str]:
     return {p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file()}
 
 
-def _manifest_essentials(path: Path) -> dict:
+def _manifest_essentials(path: Path) -> dict[str, Any]:
     data = json.loads(path.read_text(encoding="utf-8"))
     return {
         "config_sha256": data["config_sha256"],
@@ -51,9 +52,9 @@ def _checksums(path: Path) -> dict[str, str]:
     return {name.strip(): digest for digest, name in lines if not _versioned(name.strip())}
 
 
-def _croissant(path: Path) -> dict:
+def _croissant(path: Path) -> dict[str, Any]:
     """croissant.json without the sha256 of version-dependent files."""
-    data = json.loads(path.read_text(encoding="utf-8"))
+    data: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
     for item in data.get("distribution", []):
         if _versioned(str(item.get("contentUrl", ""))):
             item.pop("sha256", None)
@@ -66,7 +67,7 @@ def _same_table(x: Path, y: Path) -> bool:
     import pyarrow.parquet as pq
 
     left, right = pq.read_table(x), pq.read_table(y)
-    return left.schema.equals(right.schema, check_metadata=False) and left.equals(right)
+    return bool(left.schema.equals(right.schema, check_metadata=False) and left.equals(right))
 
 
 def diff_outputs(a: str | Path, b: str | Path) -> list[str]:

@@ -24,10 +24,16 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Any, Protocol, runtime_checkable
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 from mad_data.core.errors import InputError
+
+if TYPE_CHECKING:  # Dask is an optional extra, imported only when a DaskExecutor starts
+    from distributed import Client, LocalCluster
+
+#: one call's positional arguments
+Arguments = tuple[Any, ...]
 
 EXECUTORS = ("local", "dask")
 
@@ -67,7 +73,7 @@ class Executor(Protocol):
     def start(self) -> None: ...
 
     def map(
-        self, function: Callable[..., Any], arguments: Sequence[tuple], progress: Callable[[], None] | None = None
+        self, function: Callable[..., Any], arguments: Sequence[Arguments], progress: Callable[[], None] | None = None
     ) -> list[Any]: ...
 
 
@@ -118,7 +124,7 @@ class LocalExecutor:
     def __enter__(self) -> LocalExecutor:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         return None
 
     def start(self) -> None:
@@ -128,20 +134,20 @@ class LocalExecutor:
         return f"local, {self.jobs} process(es)"
 
     def map(
-        self, function: Callable[..., Any], arguments: Sequence[tuple], progress: Callable[[], None] | None = None
+        self, function: Callable[..., Any], arguments: Sequence[Arguments], progress: Callable[[], None] | None = None
     ) -> list[Any]:
+        results: list[Any] = []
         if self.jobs <= 1 or len(arguments) <= 1:
-            results = []
             for args in arguments:
                 results.append(function(*args))
                 if progress:
                     progress()
             return results
-        results: list[Any] = [None] * len(arguments)
+        results = [None] * len(arguments)
         pool = ProcessPoolExecutor(
             max_workers=min(self.jobs, len(arguments)), initializer=_die_with_parent, initargs=(os.getpid(),)
         )
-        futures: dict = {}
+        futures: dict[Future[Any], int] = {}
         try:
             futures = {pool.submit(function, *args): index for index, args in enumerate(arguments)}
             for future in as_completed(futures):
@@ -167,12 +173,12 @@ class _Raised:
         self.error = error
 
 
-def _executing_keys(dask_worker=None) -> list[str]:
+def _executing_keys(dask_worker: Any = None) -> list[str]:
     """The keys a Dask worker is executing right now (run on every worker by ``client.run``)."""
     return [str(task.key) for task in dask_worker.state.executing]
 
 
-def _call(function: Callable[..., Any], args: tuple) -> Any:
+def _call(function: Callable[..., Any], args: Arguments) -> Any:
     try:
         return function(*args)
     except InputError as error:  # deterministic: retrying would only read the bad file again
@@ -197,8 +203,8 @@ class DaskExecutor:
         self.scheduler = scheduler
         self.jobs = max(1, int(jobs)) if jobs else default_jobs()
         self.retries = retries
-        self._client = None
-        self._cluster = None
+        self._client: Client | None = None
+        self._cluster: LocalCluster | None = None
         self._depth = 0
 
     def describe(self) -> str:
@@ -210,16 +216,18 @@ class DaskExecutor:
         self._depth += 1
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self._depth -= 1
         if self._depth <= 0:
             self._depth = 0
             self.close()
 
     @property
-    def client(self):
+    def client(self) -> Client:
         """The ``distributed.Client`` (started on first use)."""
         self.start()
+        if self._client is None:  # start() raises first when it cannot connect
+            raise ExecutorError("the Dask client did not start")
         return self._client
 
     def start(self) -> None:
@@ -268,7 +276,7 @@ class DaskExecutor:
             cluster.close()
 
     @staticmethod
-    def _wait_stopped(client, keys: set[str]) -> None:
+    def _wait_stopped(client: Client, keys: set[str]) -> None:
         """Wait until no worker executes any of ``keys`` any more: a cancelled task that is
         already running runs to its end (Dask cannot interrupt it), and may still be writing."""
         while True:
@@ -281,14 +289,14 @@ class DaskExecutor:
             time.sleep(0.1)
 
     def map(
-        self, function: Callable[..., Any], arguments: Sequence[tuple], progress: Callable[[], None] | None = None
+        self, function: Callable[..., Any], arguments: Sequence[Arguments], progress: Callable[[], None] | None = None
     ) -> list[Any]:
         if not arguments:
             return []
         from distributed import as_completed as completed
 
         client = self.client
-        futures = []
+        futures: list[Any] = []  # distributed.Future
         try:
             futures = [
                 client.submit(_call, function, tuple(args), pure=False, retries=self.retries) for args in arguments
@@ -328,7 +336,7 @@ def make_executor(name: str = "local", jobs: int | None = None, scheduler: str |
 
 def run_all(
     function: Callable[..., Any],
-    arguments: Sequence[tuple],
+    arguments: Sequence[Arguments],
     jobs: int = 1,
     progress: Callable[[], None] | None = None,
     executor: Executor | None = None,

@@ -21,7 +21,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from mad_data.core.catalog import OUTPUT_MARKER, Processed
 from mad_data.core.errors import InputError
@@ -38,7 +40,7 @@ def write_marker(staging: Path, command: str) -> None:
     (staging / MARKER).write_text(text, encoding="utf-8")
 
 
-def _json(path: Path):
+def _json(path: Path) -> Any:
     try:
         if path.is_file() and path.stat().st_size < 64 << 20:
             return json.loads(path.read_text(encoding="utf-8"))
@@ -149,7 +151,13 @@ def foreign_files(target: Path, written: Path) -> list[str]:
     return sorted(rel for rel in _files(target) if rel not in ours)
 
 
-def check_out_file(out: Path, inputs: dict[str, Path | None], force: bool, what: str, replaceable=None) -> Path:
+def check_out_file(
+    out: Path,
+    inputs: dict[str, Path | None],
+    force: bool,
+    what: str,
+    replaceable: Callable[[Path], bool] | None = None,
+) -> Path:
     """Refuse an ``out`` file: an input, inside a command's output folder, a folder, a missing
     parent folder, an existing file unless ``force`` (or ``replaceable(path)`` says it is the
     command's own). A symbolic link is refused too: writing would replace the link, not its target."""
@@ -171,7 +179,7 @@ def check_out_file(out: Path, inputs: dict[str, Path | None], force: bool, what:
     return target
 
 
-def write_file_atomic(path: Path, write) -> None:
+def write_file_atomic(path: Path, write: Callable[[Path], object]) -> None:
     """``write(temporary)`` then rename it to ``path``; the temporary file goes on any failure
     (a full disk, Ctrl-C), so nothing half-written stays."""
     path = Path(path)
@@ -204,7 +212,7 @@ def foreign_error(
     )
 
 
-def check_build_out(raw: Path, out: Path, manifest_name: str, known_files) -> Path:
+def check_build_out(raw: Path, out: Path, manifest_name: str, known_files: Callable[[Path], set[str] | None]) -> Path:
     """Refuse an ``out`` the build must not replace; return the folder it will write.
 
     ``known_files(out)`` returns the set of files (relative paths) an earlier build wrote into

@@ -24,6 +24,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from mad_data import __version__
 from mad_data.core.catalog import Processed
@@ -42,8 +43,10 @@ MANIFEST = Processed.MANIFEST
 @dataclass(frozen=True)
 class Stage:
     name: str
-    function: Callable  # module-level: function(raw_dir, work_dir, tmp_dir, *params) -> warnings or None
-    params: tuple = ()
+    function: Callable[
+        ..., list[str] | None
+    ]  # module-level: function(raw_dir, work_dir, tmp_dir, *params) -> warnings or None
+    params: tuple[Any, ...] = ()
     inputs: tuple[str, ...] = ()  # raw files, relative to the raw folder
     upstream: tuple[str, ...] = ()  # outputs of earlier stages, relative to the output folder
     outputs: tuple[str, ...] = ()
@@ -121,7 +124,7 @@ def _run_stage(stage: Stage, raw_dir: str, work_dir: str, tmp_dir: str) -> list[
     return list(stage.function(raw_dir, work_dir, tmp_dir, *stage.params) or [])
 
 
-def _known_files(finalize) -> Callable[[Path], set[str] | None]:
+def _known_files(finalize: object) -> Callable[[Path], set[str] | None]:
     """The files an earlier build wrote into a folder, by its manifest (None: no manifest)."""
     extra = set(getattr(finalize, "outputs", ()))
 
@@ -137,10 +140,10 @@ def _known_files(finalize) -> Callable[[Path], set[str] | None]:
 def run_build(
     raw_dir: str | Path,
     out_dir: str | Path,
-    plan: Callable[[Path, Config], list[list[Stage]]],
+    plan: Callable[..., list[list[Stage]]],  # plan(raw, config), and plan(raw, config, overrides) when given
     jobs: int = 1,
     progress: Callable[[str, int], Callable[[], None]] | None = None,
-    overrides: dict | None = None,
+    overrides: dict[str, Any] | None = None,
     executor: Executor | None = None,
     finalize: Callable[[Path, Config], list[str]] | None = None,
 ) -> BuildResult:
@@ -193,12 +196,21 @@ def missing_input(path: Path, stage: Stage) -> InputError:
     return InputError(path, f"input of stage {stage.name} is missing")
 
 
-def _run_levels(raw, out, staging, levels, old, executor, progress, result) -> dict[str, StageRecord]:
+def _run_levels(
+    raw: Path,
+    out: Path,
+    staging: Path,
+    levels: list[list[Stage]],
+    old: Manifest | None,
+    executor: Executor,
+    progress: Callable[[str, int], Callable[[], None]] | None,
+    result: BuildResult,
+) -> dict[str, StageRecord]:
     records: dict[str, StageRecord] = {}
     input_cache: dict[str, str] = {}
     output_hashes: dict[str, str] = {}
     for level in levels:
-        to_run: list[tuple[Stage, str, dict, dict]] = []
+        to_run: list[tuple[Stage, str, dict[str, str], dict[str, str]]] = []
         for stage in level:
             inputs = {}
             for rel in stage.inputs:
