@@ -79,31 +79,11 @@ def test_bad_per_driver_channel_override_is_found_by_validate_at_its_line(study,
             '[can.drivers.D03.channels.speed_mps]\nsignal = "VEHICLE_SPEED.SPEED"\nunit = "furlong"\n',
             "can.drivers.D03.channels.speed_mps.unit: ",
         ),
-        # drivers (labels, survey/mdsi): an MDSI answers file named and missing
-        (
-            "drivers",
-            'answers = "mdsi/answers.csv"',
-            'answers = "mdsi/nope.csv"',
-            "mdsi.answers: 'mdsi/nope.csv' not found",
-        ),
         (
             "drivers",
             'speed_test = "esd"',
             'speed_test = "median"',
             "style.speed_test: Input should be 'esd', 'z' or 'iqr'",
-        ),
-        # demonstrations (interviews, demos): a folder or a curation file named and missing
-        (
-            "interviews",
-            'folder = "interviews"',
-            'folder = "nope"',
-            "interviews.folder: interview folder 'nope' not found",
-        ),
-        (
-            "demonstrations",
-            "[interviews]",
-            '[demos]\ncuration = "curation.jsonl"\n\n[interviews]',
-            "curation.jsonl: input of stage demonstrations is missing",
         ),
         (
             "report",
@@ -118,9 +98,9 @@ def test_a_bad_option_of_each_stage_is_the_same_error_in_validate_and_build(stud
     first = append(study, new) if old is None else replace(study, old, new)
     error = both(study, tmp_path)
     assert expected in error, error
-    if "not found" not in expected and "missing" not in expected:  # an option's own line
-        bad = next(n for n, text in enumerate(new.splitlines()) if expected.split(": ")[0].split(".")[-1] in text)
-        assert f"mad-data.toml:{first + bad}: " in error, error
+    # an option's own line (a named file that is missing: the test below)
+    bad = next(n for n, text in enumerate(new.splitlines()) if expected.split(": ")[0].split(".")[-1] in text)
+    assert f"mad-data.toml:{first + bad}: " in error, error
 
 
 def test_logs_without_a_can_section_are_the_plans_own_error_in_validate_and_build(study, tmp_path):
@@ -131,3 +111,49 @@ def test_logs_without_a_can_section_are_the_plans_own_error_in_validate_and_buil
     error = both(study, tmp_path)
     assert "mad-data.toml: can: drivers.csv names CAN logs (can/D01" in error
     assert "but there is no [can] section" in error
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field", "message"),
+    [
+        # the roster (every stage), the signal database (ingest), the MDSI files (drivers), the
+        # interview folder and the [demos] files (demonstrations): each named and missing
+        ('drivers = "drivers.csv"', 'drivers = "nope.csv"', "study.drivers", "roster 'nope.csv' not found"),
+        (
+            'database = "can/vehicle.dbc"',
+            'database = "can/nope.dbc"',
+            "can.database",
+            "signal database 'can/nope.dbc' not found",
+        ),
+        ('answers = "mdsi/answers.csv"', 'answers = "mdsi/nope.csv"', "mdsi.answers", "'mdsi/nope.csv' not found"),
+        ('key = "mdsi/key.csv"', 'key = "mdsi/nope.csv"', "mdsi.key", "'mdsi/nope.csv' not found"),
+        ('folder = "interviews"', 'folder = "nope"', "interviews.folder", "interview folder 'nope' not found"),
+        (
+            "[interviews]",
+            '[demos]\ncuration = "curation.jsonl"\n\n[interviews]',
+            "demos.curation",
+            "'curation.jsonl' not found",
+        ),
+        (
+            "[interviews]",
+            '[demos]\ndriver_template = "mine/driver.txt"\n\n[interviews]',
+            "demos.driver_template",
+            "'mine/driver.txt' not found",
+        ),
+        (
+            "[interviews]",
+            '[demos]\ncoach_template = "coach.txt"\n\n[interviews]',
+            "demos.coach_template",
+            "'coach.txt' not found",
+        ),
+    ],
+)
+def test_a_named_path_that_is_missing_is_refused_at_its_line_by_validate_and_build(
+    study, tmp_path, old, new, field, message
+):
+    # before: the same error from both, but naming mad-data.toml (or the missing file) with no line;
+    # the signal database was even two errors (validate: "signal database not found", the build:
+    # "input of stage ingest/D01 is missing")
+    first = replace(study, old, new)
+    line = first + next(n for n, text in enumerate(new.splitlines()) if field.split(".")[-1] in text)
+    assert both(study, tmp_path) == f"error: {study / 'mad-data.toml'}:{line}: {field}: {message}"

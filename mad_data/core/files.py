@@ -7,6 +7,7 @@ where there is one, the field; nothing here imports a stage.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
@@ -245,6 +246,17 @@ def toml_validation_error(path: str | Path, text: str, exc, prefix: tuple = ()) 
         line=toml_line_of(text, loc),
         field=".".join(str(part) for part in loc),
     )
+
+
+def config_key_error(config_file: str | Path, field: str, message: str) -> ConfigError:
+    """``config_file:LINE: field: message``: a problem with the value of the dotted key ``field`` of
+    a TOML config (a file it names that is missing), at the key's line as :func:`toml_line_of`
+    finds it (the line of its table when the key is not written, a default; no line when the file
+    cannot be read again)."""
+    line = None
+    with contextlib.suppress(OSError, InputError):
+        line = toml_line_of(read_text(config_file), tuple(field.split(".")))
+    return ConfigError(config_file, message, line=line, field=field)
 
 
 # -- JSON / JSONL ---------------------------------------------------------------------------------

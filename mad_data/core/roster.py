@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from mad_data.core.config import Config, resolve_in
 from mad_data.core.errors import InputError, input_file, read_text
-from mad_data.core.files import csv_reader
+from mad_data.core.files import config_key_error, csv_reader
 from mad_data.core.records import Driver
 
 REQUIRED = ("driver_id", "group")
@@ -61,6 +61,9 @@ def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
 def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]]:
     path = resolve_in(raw_dir, config.study.drivers, Path(raw_dir) / "mad-data.toml", "study.drivers")
     rel = Path(raw_dir) / config.study.drivers  # as the user would open it
+    if not path.exists() and not path.is_symlink():  # named in mad-data.toml: at its line there
+        config_file = Path(raw_dir) / "mad-data.toml"
+        return [], [config_key_error(config_file, "study.drivers", f"roster {config.study.drivers!r} not found")]
     try:
         input_file(path, "roster not found (study.drivers in mad-data.toml)", "a CSV file")
     except InputError as exc:

@@ -23,6 +23,7 @@ from pathlib import Path
 from mad_data.core.catalog import Processed
 from mad_data.core.config import load_config, resolve_in
 from mad_data.core.errors import InputError
+from mad_data.core.files import config_key_error
 from mad_data.core.options.demos import DemosSection, demos_options
 from mad_data.core.writers import write_parquet
 from mad_data.demos.curation import read_curation
@@ -69,8 +70,12 @@ def demonstration_inputs(raw_dir: str | Path, config) -> tuple[str, ...]:
     options = interview_options(config)
     demos = demos_options(config)
     folder = resolve_in(raw, options.folder, _config_file(raw), "interviews.folder")
-    extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
+    named = {f"demos.{name}": getattr(demos, name) for name in ("curation", "driver_template", "coach_template")}
+    extra = [rel for rel in named.values() if rel]
     skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
+    for field, rel in named.items():  # named in [demos] and missing: at its line (a FIFO is refused when read)
+        if rel and not (raw / rel).exists() and not (raw / rel).is_symlink():
+            raise config_key_error(_config_file(raw), field, f"{rel!r} not found")
     files, _ = interview_files(folder, skip, raw) if folder.is_dir() else ([], [])
     found = [str(Path(options.folder) / f.name).replace("\\", "/") for f in files]
     return tuple(sorted(found) + extra)
@@ -161,8 +166,12 @@ def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: t
     labels = _labels(work)
     resolve_in(raw, options.folder, _config_file(raw), "interviews.folder")
     folder = raw / options.folder  # as the user would open it: errors name this path
-    extra = [rel for rel in (demos.curation, demos.driver_template, demos.coach_template) if rel]
+    named = {f"demos.{name}": getattr(demos, name) for name in ("curation", "driver_template", "coach_template")}
+    extra = [rel for rel in named.values() if rel]
     skip = [resolve_in(raw, rel, _config_file(raw)) for rel in extra]
+    for field, rel in named.items():  # named in [demos] and missing: at its line (a FIFO is refused when read)
+        if rel and not (raw / rel).exists() and not (raw / rel).is_symlink():
+            raise config_key_error(_config_file(raw), field, f"{rel!r} not found")
     units, warnings = read_interviews(folder, options, prefix=options.folder.rstrip("/"), skip=skip, root=raw)
     unknown = sorted({u.driver_id for u in units} - set(labels))
     if unknown:

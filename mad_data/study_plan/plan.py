@@ -16,6 +16,7 @@ from pathlib import Path
 from mad_data.core.catalog import Processed, driver_columns
 from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.core.errors import ConfigError
+from mad_data.core.files import config_key_error
 from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
@@ -49,6 +50,8 @@ def plan(raw: Path, config: Config, overrides: tuple = ()) -> list[list[Stage]]:
             f"{config.study.drivers} names CAN logs ({logged[0].can_log}, ...) but there is no [can] section",
             field="can",
         )
+    if logged:
+        check_database(raw, config)
     ingest = [
         Stage(
             name=f"ingest/{d.driver_id}",
@@ -113,9 +116,16 @@ def has_mdsi(raw: Path, config: Config) -> bool:
         rel = getattr(config.mdsi, field)
         if not os.path.lexists(raw / rel):  # present but a FIFO or a folder: refused when read
             if declared(config.mdsi, field):
-                raise ConfigError(raw / CONFIG_NAME, f"{rel!r} not found", field=f"mdsi.{field}")
+                raise config_key_error(raw / CONFIG_NAME, f"mdsi.{field}", f"{rel!r} not found")
             return False
     return True
+
+
+def check_database(raw: Path, config: Config) -> None:
+    """Refuse a signal database that is missing at its line of mad-data.toml (the build's ingest
+    stages read it; validate checks it first)."""
+    if config.can is not None and not os.path.lexists(raw / config.can.database):  # a FIFO: refused when read
+        raise config_key_error(raw / CONFIG_NAME, "can.database", f"signal database {config.can.database!r} not found")
 
 
 def has_interviews(raw: Path, config: Config) -> bool:
@@ -131,8 +141,8 @@ def _interview_folder(raw: Path, config: Config) -> str:
     if folder.is_dir():
         return "present" if any(not p.name.startswith(".") for p in folder.iterdir()) else "empty"
     if declared(config.interviews, "folder"):
-        raise ConfigError(
-            raw / CONFIG_NAME, f"interview folder {config.interviews.folder!r} not found", field="interviews.folder"
+        raise config_key_error(
+            raw / CONFIG_NAME, "interviews.folder", f"interview folder {config.interviews.folder!r} not found"
         )
     return "missing"
 

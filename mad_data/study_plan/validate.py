@@ -67,8 +67,11 @@ def _check_channels(raw: Path, config, drivers) -> list[InputError]:
     """The signal database, then every mapped channel on its own, as the build maps them: the
     study's map, and each logged driver's (``[can.drivers.<id>.channels]`` merged over it). Three
     misspelt signals are three problems, each with its line of mad-data.toml and the closest names."""
+    from mad_data.study_plan.plan import check_database
+
     database_path = raw / config.can.database
     try:
+        check_database(raw, config)
         database = database_alone(database_path)
     except InputError as exc:
         return [exc]
