@@ -18,6 +18,7 @@ import typing
 from pathlib import Path
 
 import typer
+import typer.core
 import typer.main
 
 from mad_data.cli import app
@@ -47,7 +48,10 @@ README_END = "<!-- end of commands -->"
 
 def commands() -> dict:
     """The app's commands by name, in the order they are defined."""
-    return dict(typer.main.get_command(app).commands)
+    group = typer.main.get_command(app)
+    if not isinstance(group, typer.core.TyperGroup):  # an app of one command has no subcommands to list
+        raise TypeError("the mad-data app is not a command group")
+    return dict(group.commands)
 
 
 def context(name: str, command):

@@ -8,6 +8,7 @@ are stable identifiers; ``label`` is how a Situation names the condition.
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -100,14 +101,14 @@ KEYS: tuple[str, ...] = tuple(BY_KEY)
 Extra = tuple[tuple[str, tuple[str, ...]], ...]  # (key, phrases) pairs from interviews.condition_phrases
 
 
-def extra_phrases(mapping: dict[str, list[str]] | None) -> Extra:
+def extra_phrases(mapping: Mapping[str, Sequence[str]] | None) -> Extra:
     """``interviews.condition_phrases`` as a hashable table (keys in interview order)."""
     mapping = mapping or {}
     return tuple((key, tuple(mapping[key])) for key in KEYS if mapping.get(key))
 
 
 @lru_cache(maxsize=16)
-def _matcher(extra: Extra = ()) -> tuple[re.Pattern, list[str]]:
+def _matcher(extra: Extra = ()) -> tuple[re.Pattern[str], list[str]]:
     alternatives = []
     added = dict(extra)
     for condition in CONDITIONS:
@@ -131,7 +132,8 @@ def find_conditions(text: str, extra: Extra = ()) -> list[tuple[int, str]]:
     pattern, keys = _matcher(extra)
     found = []
     for match in pattern.finditer(text or ""):
-        found.append((match.start(), keys[int(match.lastgroup[1:])]))
+        if match.lastgroup is not None:  # always: every alternative is a named group c<i>
+            found.append((match.start(), keys[int(match.lastgroup[1:])]))
     return found
 
 

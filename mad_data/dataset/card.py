@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 
@@ -89,7 +91,9 @@ def _label_sources(processed: Path, files: list[str]) -> dict[str, int]:
         table = pq.read_table(Processed(processed).drivers_parquet)
         if not {"label", "label_source"} <= set(table.column_names):
             return found
-        rows = zip(table.column("label").to_pylist(), table.column("label_source").to_pylist(), strict=True)
+        rows: Iterable[tuple[Any, Any]] = zip(
+            table.column("label").to_pylist(), table.column("label_source").to_pylist(), strict=True
+        )
     elif Processed.DRIVERS_CSV in files:
         with open(Processed(processed).drivers_csv, encoding="utf-8", newline="") as handle:
             rows = [(r.get("label"), r.get("label_source")) for r in csv.DictReader(handle)]

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -84,7 +85,9 @@ class _Distribution:
     """The ``distribution`` of the document: file objects and file sets, and which files they cover."""
 
     def __init__(self, processed: Path) -> None:
-        self.processed, self.items, self.described = processed, [], set()
+        self.processed = processed
+        self.items: list[dict[str, Any]] = []
+        self.described: set[str] = set()
 
     def file_object(self, rel: str, description: str) -> None:
         self.items.append(

@@ -192,7 +192,8 @@ def _modifier(
         return options.sequel_weight, "after the manoeuvre", -1.0
     if _question(text, start, clause, language):
         return options.conditional_weight, "conditional", -1.0
-    factor, habit, notes = 1.0, 1.0, []
+    factor, habit = 1.0, 1.0
+    notes: list[str] = []
     if _pattern("conditional", language).search(clause) or (alone and zh_consequent(text, start)):
         factor, notes = factor * options.conditional_weight, notes + ["conditional"]
     if _pattern("hedge", language).search(clause):
@@ -299,7 +300,7 @@ def map_action(
     options = options or DemosSection()
     table = lexicon().action_table
     found_en = find_cues(text_en, "en", table, options)
-    if found_en:
+    if found_en and text_en:  # cues found: there is English text
         found_en = english.reweigh(found_en, text_en.lower().replace("\u2019", "'"), options)
     alone = not text_en and bool(text_zh)
     hits = _drop_manner_adverbs(found_en + find_cues(text_zh, "zh", table, options, alone))

@@ -19,6 +19,8 @@ def style_evidence(unit: InterviewUnit, style: str, options: DemosSection | None
     table = lexicon().style_table
     found = []
     for language, text in (("en", unit.text_en), ("zh", unit.text_zh)):
+        if text is None:  # no such translation: no cue in it
+            continue
         for hit in find_cues(text, language, table, options, alone=language == "zh" and not unit.text_en):
             if hit.label == style and hit.weight > 0:
                 found.append(

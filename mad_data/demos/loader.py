@@ -114,13 +114,14 @@ class ShortTermMemory:
     def __init__(self, capacity: int = MEMORY_CAPACITY, units: Iterable[MemoryUnit | dict] = ()) -> None:
         if capacity < 1:
             raise ValueError("capacity must be at least 1")
+        self._capacity = capacity
         self._units: deque[MemoryUnit] = deque(maxlen=capacity)
         for unit in units:
             self.add(unit)
 
     @property
     def capacity(self) -> int:
-        return self._units.maxlen
+        return self._capacity
 
     def add(self, unit: MemoryUnit | dict) -> MemoryUnit | None:
         """Remember ``unit`` (a record, or a dict such as the driver's parsed answer); return the

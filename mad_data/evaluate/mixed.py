@@ -28,6 +28,7 @@ adjustment runs over the family of a metric's contrasts (every term but the inte
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -162,7 +163,7 @@ def contrast_tests(fit: RandomInterceptFit, names: list[str], df: np.ndarray, co
     from mad_data.stats import holm
 
     t = fit.fe_params / fit.bse_fe
-    rows = []
+    rows: list[dict[str, Any]] = []
     for i, name in enumerate(names):
         interval = fit.conf_int(confidence, df[i])[i]
         rows.append(

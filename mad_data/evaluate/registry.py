@@ -199,4 +199,7 @@ def spread_columns() -> tuple[str, ...]:
 
 def shown() -> list[Metric]:
     """The metrics of the report's means table, in its column order."""
-    return sorted((metric for metric in registered() if metric.shown), key=lambda metric: metric.shown.position)
+    return sorted(
+        (metric for metric in registered() if metric.shown),
+        key=lambda metric: metric.shown.position if metric.shown else 0,
+    )

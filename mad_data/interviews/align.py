@@ -63,7 +63,8 @@ def _english_headings(zh_units: list[Segment], en_units: list[Segment]) -> list[
     marks = [_heading_like(u) for u in en_units]
     if not zh_headings or sum(marks) != zh_headings or len(en_units) - zh_headings != len(zh_units):
         return None
-    out, heading = [], None
+    out: list[Segment] = []
+    heading = None
     for unit, is_heading in zip(en_units, marks, strict=True):
         if is_heading:
             heading = unit.text.strip()
@@ -79,7 +80,7 @@ def pair(zh: Side | None, en: Side | None, options: InterviewOptions) -> list[Pa
     sides wrap lines differently); English lines that look like headings taken as the Chinese
     side's 【headings】. The first that gives both sides the same number of units pairs them."""
     zh_units, en_units = _cut(zh, options), _cut(en, options)
-    if zh_units and en_units:
+    if zh is not None and en is not None and zh_units and en_units:  # units: both sides given
         if len(zh_units) == len(en_units):
             return [Pair(e, z, "aligned") for e, z in zip(en_units, zh_units, strict=True)]
         flipped = options.model_copy(

@@ -38,7 +38,8 @@ def key(seed: int) -> list[tuple[str, str, bool]]:
     rng = random.Random(f"{seed}:mdsi-key")
     items = list(ITEMS)
     rng.shuffle(items)
-    rows, position = [], 0
+    rows: list[tuple[str, str, bool]] = []
+    position = 0
     for factor, count in FACTORS.items():
         chosen = items[position : position + count]
         position += count

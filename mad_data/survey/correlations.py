@@ -37,7 +37,7 @@ class CrossedCorr:
     clips: int
 
 
-def _dummies(labels: np.ndarray) -> np.ndarray:
+def _dummies(labels: np.ndarray) -> np.ndarray | None:
     """One column per level but the first (the intercept carries it)."""
     levels = np.unique(labels)
     return np.column_stack([labels == level for level in levels[1:]]).astype(float) if levels.size > 1 else None

@@ -28,6 +28,7 @@ import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from mad_data.core.errors import InputError, input_file, read_text
 from mad_data.core.files import csv_reader
@@ -369,7 +370,7 @@ def validity(data: HumanEvalData, options: HumanEvalSection) -> tuple[set[str], 
             reasons[pid] = why
         else:
             valid.add(pid)
-    counts = {}
+    counts: dict[str, dict[str, Any]] = {}
     for q in (1, 2):
         members = [pid for pid, p in data.participants.items() if p.questionnaire == q]
         counts[f"questionnaire_{q}"] = {

@@ -11,6 +11,7 @@ CAN_MESSAGE, CAN_MESSAGE2, CAN_FD_MESSAGE and CAN_FD_MESSAGE_64 objects are gath
 from __future__ import annotations
 
 import struct
+import types
 import zlib
 from collections import deque
 from collections.abc import Iterator
@@ -20,15 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
-try:  # Intel ISA-L inflates about 1.7x faster than zlib, to the same bytes
-    from isal import isal_zlib as _inflater
-except ImportError:  # pragma: no cover
-    _inflater = zlib
-
 from mad_data.can.frames import FrameChunk
 from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits
 from mad_data.can.readers.blf_objects import gather_aligned, gather_bytes, gather_uniform, u32
 from mad_data.core.errors import InputError
+
+_inflater: types.ModuleType
+try:  # Intel ISA-L inflates about 1.7x faster than zlib, to the same bytes
+    from isal import isal_zlib as _inflater
+except ImportError:  # pragma: no cover
+    _inflater = zlib
 
 FILE_HEADER = struct.Struct("<4sLBBBBBBBBQQLL8H8H")
 OBJECT_BASE = struct.Struct("<4sHHLL")
