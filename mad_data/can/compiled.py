@@ -23,6 +23,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 #: the entry's layout; bump it when a field is added or changes meaning
 FORMAT = 1
@@ -52,6 +53,20 @@ class CompiledSignal:
     """The attributes of a cantools ``Signal`` the decoder's plans are compiled from."""
 
     __slots__ = _SIGNAL_FIELDS
+    name: str
+    start: int
+    length: int
+    byte_order: str
+    is_signed: bool
+    is_float: bool
+    scale: float
+    offset: float
+    minimum: float | None
+    maximum: float | None
+    unit: str | None
+    is_multiplexer: bool
+    multiplexer_ids: list[int] | None
+    multiplexer_signal: str | None
 
     def __init__(self, values: list) -> None:
         if len(values) != len(_SIGNAL_FIELDS):
@@ -157,8 +172,9 @@ def compile_entry(path: Path, digest: str) -> dict:
     """The cache entry of ``path`` (content ``digest``), parsed by cantools."""
     from mad_data.can.database import load_database
 
+    database: Any
     database, warnings = load_database(path)
-    messages = []
+    messages: list[dict] = []
     for message in database.messages:
         signals = []
         for signal in message.signals:

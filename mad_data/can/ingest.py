@@ -32,6 +32,7 @@ from mad_data.core.units import converter
 
 if TYPE_CHECKING:  # pydantic's models: imported where a log is ingested, not with the module
     from mad_data.core.options.can import CanSection, ChannelMap, ResampleSection
+    from mad_data.core.records import IngestReport
 
 __all__ = [
     "MappedSignal",
@@ -289,7 +290,7 @@ def decode_log(
     mapped: list[MappedSignal],
     can: CanSection,
     resample: ResampleSection,
-) -> tuple[dict[str, np.ndarray], object]:
+) -> tuple[dict[str, np.ndarray], IngestReport]:
     """:func:`ingest_log` with the telemetry as ``{column: array}`` (no pandas)."""
     from mad_data.can.ranges import Tallies
     from mad_data.can.telemetry import telemetry_arrays

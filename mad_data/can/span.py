@@ -28,14 +28,15 @@ def _check_jumps(log_path: Path, chunk, previous, max_jump_s: float):
     t = chunk.t
     steps = np.abs(np.diff(t))
     far = np.flatnonzero(steps > max_jump_s)
-    before = after = None
+    before: tuple | None = None
+    after: tuple | None = None
     if previous is not None and abs(float(t[0]) - previous[0]) > max_jump_s:
         before, after = previous, (float(t[0]), chunk.where_kind, int(chunk.where[0]))
     elif far.size:
         row = int(far[0])
         before = (float(t[row]), chunk.where_kind, int(chunk.where[row]))
         after = (float(t[row + 1]), chunk.where_kind, int(chunk.where[row + 1]))
-    if before is not None and np.isfinite(before[0]) and np.isfinite(after[0]):
+    if before is not None and after is not None and np.isfinite(before[0]) and np.isfinite(after[0]):
         jump = after[0] - before[0]
         where = {"line": after[2]} if after[1] == "line" else {"field": f"frame {after[2]}"}
         raise InputError(

@@ -101,7 +101,7 @@ def _fingerprint(stage: Stage, inputs: dict[str, str], upstream: dict[str, str])
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
-def _finalize_fingerprint(finalize: Callable | None) -> str | None:
+def _finalize_fingerprint(finalize: Callable[..., object] | None) -> str | None:
     """sha256 of the last step's code: its own module and the modules it names as
     ``finalize.code`` (what it reads, the tree and the config, the rest of the manifest holds)."""
     if finalize is None:
@@ -114,7 +114,7 @@ def _finalize_fingerprint(finalize: Callable | None) -> str | None:
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
-def _kept_finalize(out: Path, finalize: Callable | None) -> list[str] | None:
+def _kept_finalize(out: Path, finalize: Callable[..., object] | None) -> list[str] | None:
     """The last step's outputs in ``out`` that can be kept, when ``finalize.intact(out)`` says
     they are as it wrote them; None: it runs. Asked only when no stage ran and the manifest, the
     last step's fingerprint included, is unchanged, so what it describes is unchanged too."""
