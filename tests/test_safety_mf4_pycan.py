@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import resource
 import subprocess
 import sys
@@ -170,7 +171,8 @@ def test_mf4_bit_flips_from_the_command_line(tmp_path):
 def test_asammdf_log_records_are_not_printed(tmp_path):
     path = hostile.mf4_bit_flips(tmp_path / "meta.mf4", 0, metadata_only=True)
     line = one_error_line(cli("inspect", path))  # asammdf's log records are not printed beside it
-    assert line.startswith(f"error: {path}: offset 0: cannot open as MDF: ")  # then asammdf's own words, once
+    # then the block's offset and what is wrong with it (the direct reader's words, or asammdf's once)
+    assert re.match(rf"error: {re.escape(str(path))}: offset \d+: cannot open as MDF: ", line), line
 
 
 def test_mf4_records_that_cannot_be_frames_are_counted(tmp_path, messages):

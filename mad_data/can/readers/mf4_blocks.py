@@ -16,6 +16,8 @@ import struct
 import zlib
 from pathlib import Path
 
+import numpy as np
+
 from mad_data.can.readers.base import Limits
 from mad_data.core.errors import InputError
 
@@ -41,18 +43,24 @@ def check_zipped_blocks(path: Path, limits: Limits) -> int:
         for offset in zipped:
             total += _DZ.unpack_from(data, offset)[8]
             if total > cap:
-                raise InputError(
-                    path,
-                    f"its compressed (DZ) blocks state {total} inflated bytes up to this one, more "
-                    f"than {limits.describe_cap(size)}; a decompression bomb? (raise the limit in the [can] "
-                    "section if the log is real)",
-                    field=f"offset {offset}",
-                )
+                raise bomb(path, offset, total, limits, size)
         for offset in zipped:
             problem = _check(data, offset, size)
             if problem:
                 raise InputError(path, f"compressed (DZ) block: {problem}", field=f"offset {offset}")
     return total
+
+
+def bomb(path: Path, offset: int, total: int, limits: Limits, size: int) -> InputError:
+    """The error of DZ blocks stating more inflated bytes (``total`` up to the one at ``offset``)
+    than a file of ``size`` bytes may inflate to."""
+    return InputError(
+        path,
+        f"its compressed (DZ) blocks state {total} inflated bytes up to this one, more "
+        f"than {limits.describe_cap(size)}; a decompression bomb? (raise the limit in the [can] "
+        "section if the log is real)",
+        field=f"offset {offset}",
+    )
 
 
 def _zipped_blocks(data, size: int) -> list[int]:
@@ -124,3 +132,38 @@ def _inflate(zip_type: int, stream: bytes, original: int) -> int | None:
             raise RuntimeError("the stream ends before its end marker")
         return out
     return None
+
+
+def inflate_block(data, offset: int, size: int) -> bytes:
+    """The records a DZ block holds: its stream inflated (never more than the size it states)
+    and, for a transposed block, put back in record order. A :class:`ValueError` says why the
+    block is not what it says (the same words as :func:`check_zipped_blocks`)."""
+    if offset + _DZ.size > size:
+        raise ValueError("cut off by the end of the file")
+    _, _, length, _, _, zip_type, _, param, original, compressed = _DZ.unpack_from(data, offset)
+    if zip_type not in (0, 1):
+        raise ValueError(f"compression {zip_type} ({_ZIP.get(zip_type, 'unknown')}) is not read here")
+    if _DZ.size + compressed > length or offset + _DZ.size + compressed > size:
+        raise ValueError(f"states {compressed} compressed bytes, more than its block length {length} holds")
+    if zip_type == 1 and param == 0:
+        raise ValueError("a transposed block with 0 columns")
+    name = _ZIP[zip_type]
+    inflater = zlib.decompressobj()
+    try:
+        out = inflater.decompress(data[offset + _DZ.size : offset + _DZ.size + compressed], original + 1)
+        if len(out) <= original and not inflater.eof:
+            out += inflater.flush()
+            if not inflater.eof:
+                raise zlib.error("the stream ends before its end marker")
+    except zlib.error as exc:
+        raise ValueError(f"corrupt {name} stream ({type(exc).__name__}: {exc})") from None
+    if len(out) > original:
+        raise ValueError(f"inflates to more than the {original} bytes it states")
+    if len(out) < original:
+        raise ValueError(f"inflates to {len(out)} bytes, not the {original} it states")
+    if zip_type == 1:  # stored column by column: ``param`` columns of ``lines`` bytes, then a tail
+        lines = original // param
+        square = lines * param
+        matrix = np.frombuffer(out, np.uint8, square).reshape(param, lines)
+        out = matrix.T.tobytes() + out[square:]
+    return out
