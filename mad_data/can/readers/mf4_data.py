@@ -8,9 +8,8 @@ record cut at its end) are in memory at a time.
 
 A sorted data group holds one channel group's records back to back. An unsorted one prefixes
 each record with its channel group's record id; records of different sizes interleave, so finding
-them is a sequential scan: asammdf's compiled splitter (``cutils.sort_data_block``) does it when
-present, a Python loop otherwise. Either way every byte of a block must be accounted for, or the
-block is corrupt.
+them is a sequential scan, done with numpy by :mod:`.mf4_split`, a few megabytes of a block at a
+time. Every record on the way must have a known id, or the block is corrupt.
 """
 
 from __future__ import annotations
@@ -20,19 +19,17 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from mad_data.can.readers import mf4_split
 from mad_data.can.readers.mf4_blocks import _DZ, inflate_block
 from mad_data.can.readers.mf4_layout import Blocks, Corrupt, DataGroup, Field, Unsupported
 
 _DL_DATA = struct.Struct("<B3xI")  # flags, reserved, count
 _HL_DATA = struct.Struct("<HB")  # flags, zip type
-_ID_FORMATS = {1: "<B", 2: "<H", 4: "<I", 8: "<Q"}
 #: records handed on at once from one (large, uncompressed) DT block
 PIECE_RECORDS = 262_144
 
-try:  # asammdf's C splitter of unsorted records (asammdf is a dependency; its helpers may move)
-    from asammdf.blocks.cutils import sort_data_block as _c_split
-except ImportError:  # pragma: no cover
-    _c_split = None
+#: bytes of an unsorted block split at once (bounds the splitter's own arrays)
+SPLIT_BYTES = 1 << 22
 
 
 def leaves(blocks: Blocks, offset: int) -> list[tuple[int, bytes]]:
@@ -103,68 +100,78 @@ def block_bytes(blocks: Blocks, offset: int, ident: bytes, length_to: int | None
 def records(group: DataGroup, pieces: Iterator[tuple[int, object]]) -> Iterator[dict[int, np.ndarray]]:
     """Per piece of data: ``{record id: (n, size) uint8 records}`` of the CAN groups (the record
     ids stripped), records cut by a block's end completed by the next block."""
-    wanted = {g.record_id: g.record_bytes for g in group.groups}
+    if group.id_size:
+        yield from _unsorted(group, pieces)
+        return
     carry = b""
     for offset, piece in pieces:
-        if group.id_size == 0:
-            size = group.groups[0].record_bytes
-            if not size:
-                raise Corrupt(offset, "records of 0 bytes")
-            start = 0
-            if carry:
-                need = size - len(carry)
-                head = carry + bytes(piece[:need])
-                if len(head) < size:
-                    carry = head
-                    continue
-                yield {group.groups[0].record_id: np.frombuffer(head, np.uint8).reshape(1, size)}
-                start = need
-            whole = (len(piece) - start) // size
-            for first in range(0, whole, PIECE_RECORDS):
-                n = min(PIECE_RECORDS, whole - first)
-                at = start + first * size
-                yield {group.groups[0].record_id: np.frombuffer(piece, np.uint8, n * size, at).reshape(n, size)}
-            carry = bytes(piece[start + whole * size :])
-            continue
-        buffer = carry + bytes(piece) if carry else bytes(piece)
-        split, carry = _split(buffer, group, offset)
-        yield {
-            rid: np.frombuffer(b"".join(parts), np.uint8).reshape(len(parts), wanted[rid])
-            for rid, parts in split.items()
-            if rid in wanted and parts
-        }
+        size = group.groups[0].record_bytes
+        if not size:
+            raise Corrupt(offset, "records of 0 bytes")
+        start = 0
+        if carry:
+            need = size - len(carry)
+            head = carry + bytes(piece[:need])
+            if len(head) < size:
+                carry = head
+                continue
+            yield {group.groups[0].record_id: np.frombuffer(head, np.uint8).reshape(1, size)}
+            start = need
+        whole = (len(piece) - start) // size
+        for first in range(0, whole, PIECE_RECORDS):
+            n = min(PIECE_RECORDS, whole - first)
+            at = start + first * size
+            yield {group.groups[0].record_id: np.frombuffer(piece, np.uint8, n * size, at).reshape(n, size)}
+        carry = bytes(piece[start + whole * size :])
 
 
-def _split(buffer: bytes, group: DataGroup, offset: int) -> tuple[dict[int, list[bytes]], bytes]:
-    """``({record id: [record bytes…]}, the cut record at the end)`` of an unsorted buffer."""
-    sizes = group.sizes
-    id_size = group.id_size
-    parts: dict[int, list[bytes]] = {rid: [] for rid in sizes}
-    if _c_split is not None:
-        rest = _c_split(buffer, parts, sizes, id_size, struct.Struct(_ID_FORMATS[id_size]).unpack_from)
-        used = sum(len(p) * (sizes[rid] + id_size) for rid, p in parts.items() if sizes[rid])
-        used += sum(sum(map(len, p)) + len(p) * id_size for rid, p in parts.items() if not sizes[rid])
-        if used + len(rest) != len(buffer):
-            at = used  # the C splitter stops at a record id it does not know
-            rid = int.from_bytes(buffer[at : at + id_size], "little")
-            raise Corrupt(offset, f"record id {rid} at byte {at} of the block's records: no channel group has it")
-        return parts, bytes(rest)
-    at, end = 0, len(buffer)
-    while at + id_size <= end:
-        rid = int.from_bytes(buffer[at : at + id_size], "little")
-        size = sizes.get(rid)
-        if size is None:
-            raise Corrupt(offset, f"record id {rid} at byte {at} of the block's records: no channel group has it")
-        body = at + id_size
-        if size == 0:
-            if body + 4 > end:
+def _unsorted(group: DataGroup, pieces: Iterator[tuple[int, object]]) -> Iterator[dict[int, np.ndarray]]:
+    """The records of an unsorted data group, :data:`SPLIT_BYTES` of a block at a time; a record
+    cut by a block's end is completed from the next block."""
+    wanted = {g.record_id: g.record_bytes for g in group.groups}
+    sizes, id_size = group.sizes, group.id_size
+    carry = b""
+    for offset, piece in pieces:
+        data = np.frombuffer(piece, np.uint8)
+        start = 0
+        if carry:
+            whole = _record_length(carry + bytes(data[: id_size + 4]), sizes, id_size, offset)
+            if whole is None or len(carry) + data.size < whole:
+                carry += bytes(data)
+                continue
+            start = whole - len(carry)
+            head = np.frombuffer(carry + bytes(data[:start]), np.uint8)
+            found, _ = mf4_split.split(head, id_size, sizes, wanted, offset)
+            if found:
+                yield found
+            carry = b""
+        span = SPLIT_BYTES
+        while start < data.size:
+            part = data[start : start + span]
+            found, tail = mf4_split.split(part, id_size, sizes, wanted, offset)
+            if found:
+                yield found
+            if start + span >= data.size:
+                carry = bytes(part[tail:])
                 break
-            size = 4 + int.from_bytes(buffer[body : body + 4], "little")
-        if body + size > end:
-            break
-        parts[rid].append(buffer[body : body + size])
-        at = body + size
-    return parts, buffer[at:]
+            if not tail:  # one record longer than the span (a long VLSD record): a wider one
+                span *= 2
+            start += tail
+
+
+def _record_length(head: bytes, sizes: dict[int, int], id_size: int, offset: int) -> int | None:
+    """The length of the record ``head`` begins (``None``: too few of its bytes to tell)."""
+    if len(head) < id_size:
+        return None
+    rid = int.from_bytes(head[:id_size], "little")
+    size = sizes.get(rid)
+    if size is None:
+        raise Corrupt(offset, f"record id {rid} at byte 0 of the block's records: no channel group has it")
+    if size:
+        return id_size + size
+    if len(head) < id_size + 4:
+        return None
+    return id_size + 4 + int.from_bytes(head[id_size : id_size + 4], "little")
 
 
 def values(field: Field, rows: np.ndarray, first: int) -> np.ndarray:
