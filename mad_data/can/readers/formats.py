@@ -41,7 +41,7 @@ READERS: dict[str, Reader] = {
     ".log": Format("log", candump.iter_chunks, "mad-data log", candump.line_problem),
     ".csv": Format("csv", csvlog.iter_chunks, csvlog.reader_name),
     ".trc": Format("trc", generic.iter_chunks, generic.NAME),
-    ".mf4": Format("mf4", mf4.iter_chunks, "mad-data mf4"),
+    ".mf4": Format("mf4", mf4.iter_chunks, mf4.reader_name),
     ".db": Format("db", generic.iter_chunks, generic.NAME),
 }
 

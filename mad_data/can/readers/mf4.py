@@ -131,12 +131,23 @@ def why_asammdf(path: Path) -> str | None:
             return "an empty file"
         with mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) as data:
             try:
-                bus_layout(data, size)
+                layout = bus_layout(data, size)
             except Unsupported as exc:
                 return str(exc)
             except Corrupt:
                 return None
+    if layout.vlsd_payloads:
+        return "CAN_DataFrame payloads in VLSD records"
     return None
+
+
+def reader_name(path: Path) -> str:
+    """The reader's name in the ingest report: the direct reader, or asammdf and why."""
+    try:
+        why = why_asammdf(path)
+    except OSError:
+        why = None
+    return "mad-data mf4" if why is None else f"asammdf ({why})"
 
 
 def _plan(path: Path, data, size: int, limits: Limits):
