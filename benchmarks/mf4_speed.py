@@ -77,7 +77,7 @@ def ours(path: Path, dbc: Path, signals):
     return {name: np.concatenate(parts) for name, parts in found.items()}
 
 
-def write_sorted(path: Path, seed: int, frames: int, compression: int, mix: dict) -> Path:
+def write_sorted(path: Path, seed: int, frames: int, compression: int, mix: dict, fragment: int | None = None) -> Path:
     """``frames`` frames on two CAN_DataFrame groups (CAN1: classic 8-byte payloads; CAN2:
     ``mix["fd"]``-byte payload slots), written by asammdf (one data group each: sorted)."""
     from asammdf import MDF, Signal
@@ -95,6 +95,8 @@ def write_sorted(path: Path, seed: int, frames: int, compression: int, mix: dict
     standard = (kind >= mix["eec1"] + mix["ccvs1"]) & (rng.random(frames) < 0.3)
     ident[standard] &= 0x7FF
     mdf = MDF(version="4.11")
+    if fragment:  # data blocks of at most this many bytes (asammdf's default: 4 MB), in a DL list
+        mdf.configure(write_fragment_size=fragment)
     mdf.header.start_time = datetime(2024, 5, 1, tzinfo=timezone.utc)
     for number, width in ((1, 8), (2, mix["fd"])):
         rows = bus == number
@@ -144,11 +146,11 @@ def _mark_bus_events(path: Path) -> Path:
     return path
 
 
-def write_unsorted(path: Path, seed: int, frames: int, compression: int, mix: dict) -> Path:
+def write_unsorted(path: Path, seed: int, frames: int, compression: int, mix: dict, leaf: int = 4 << 20) -> Path:
     """The same frames in one unsorted data group: asammdf's sorted file (uncompressed) with its
     two channel groups moved into the first data group (record ids 1 and 2) and the records
-    interleaved in time order into new DT (or, ``compression``, deflate DZ) blocks of at most
-    4 MB listed by a DL block, written by hand at the file's end."""
+    interleaved in time order into new DT (or, ``compression``, deflate DZ) blocks of ``leaf``
+    bytes (records cut across them) listed by a DL block, written by hand at the file's end."""
     from mad_data.can.readers import mf4_data
     from mad_data.can.readers.mf4_layout import Blocks, bus_layout
 
@@ -180,8 +182,8 @@ def write_unsorted(path: Path, seed: int, frames: int, compression: int, mix: di
         stream[where[:, None] + np.arange(p.shape[1])] = p
         first += p.shape[0]
     leaves, offsets = [], []
-    for start in range(0, stream.size, 4 << 20):
-        piece = stream[start : start + (4 << 20)].tobytes()
+    for start in range(0, stream.size, leaf):
+        piece = stream[start : start + leaf].tobytes()
         data += bytes(-len(data) % 8)
         offsets.append(start)
         leaves.append(len(data))

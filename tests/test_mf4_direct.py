@@ -89,3 +89,30 @@ def test_a_corrupt_data_list_link_names_the_file_and_offset(tmp_path, messages):
         f"{path}: offset 72: cannot open as MDF: expected a ##DT or ##DZ or ##DL or ##HL or ##DV or ##DI block, "
         "found 'h\\x00\\x00\\x00'"
     )
+
+
+def test_the_reader_name_says_when_asammdf_reads_the_file(tmp_path, messages, monkeypatch):
+    from mad_data.can.readers import reader_name
+
+    path = hostile.mf4_can_log(tmp_path / "s.mf4", messages)
+    assert reader_name(path) == "mad-data mf4"
+    monkeypatch.setattr(mf4, "bus_layout", lambda data, size: (_ for _ in ()).throw(mf4.Unsupported("DV blocks")))
+    assert reader_name(path) == "asammdf (DV blocks)"
+
+
+@pytest.mark.parametrize(("layout", "compression"), [("sorted", 0), ("sorted", 2), ("unsorted", 0), ("unsorted", 1)])
+def test_two_can_groups_sorted_and_unsorted_read_directly_as_asammdf_reads_them(tmp_path, layout, compression):
+    import mf4_speed
+
+    size = 1 << 18  # data blocks of 256 KB: several, in DL lists (records cut across them)
+    if layout == "sorted":
+        path = mf4_speed.write_sorted(tmp_path / "two.mf4", 7, 60_000, compression, mf4_speed.MIXES[2], fragment=size)
+    else:
+        path = mf4_speed.write_unsorted(tmp_path / "two.mf4", 7, 60_000, compression, mf4_speed.MIXES[2], leaf=size)
+    data = path.read_bytes()
+    assert data.count(b"##DL") >= 1 and data.count(b"##DZ" if compression else b"##DT") >= 4
+    assert mf4.why_asammdf(path) is None
+    direct, oracle = both(path)
+    assert len(direct) == 60_000
+    assert set(np.unique(direct.channel).tolist()) == {1, 2}
+    assert_same(direct, oracle)

@@ -136,7 +136,9 @@ def why_asammdf(path: Path) -> str | None:
                 return str(exc)
             except Corrupt:
                 return None
-    if layout.vlsd_payloads:
+    # groups whose payloads are VLSD records go to asammdf once they hold records (a logger's
+    # unfinished file may state 0 records for a group that has some: told only when read)
+    if any(g.fields["DataBytes"].kind == "vlsd" and g.cycles for dg in layout.data_groups for g in dg.groups):
         return "CAN_DataFrame payloads in VLSD records"
     return None
 

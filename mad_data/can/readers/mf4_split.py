@@ -113,12 +113,11 @@ def split(buf: np.ndarray, id_size: int, sizes: dict[int, int], wanted: dict[int
     order = np.argsort(small, kind="stable")
     bounds = np.searchsorted(small[order], np.array(sorted(wanted), small.dtype), side="left")
     ends = np.searchsorted(small[order], np.array(sorted(wanted), small.dtype), side="right")
-    rows_of = {
-        size: np.lib.stride_tricks.as_strided(buf, (n - size + 1, size), (1, 1)) for size in set(wanted.values())
-    }
     for rid, lo, hi in zip(sorted(wanted), bounds.tolist(), ends.tolist(), strict=True):
         if hi > lo:
-            out[rid] = rows_of[wanted[rid]][starts[order[lo:hi]] + id_size]
+            size = wanted[rid]  # a record found fits in the block: n >= size
+            rows = np.lib.stride_tricks.as_strided(buf, (n - size + 1, size), (1, 1))
+            out[rid] = rows[starts[order[lo:hi]] + id_size]
     return out, tail
 
 
