@@ -97,7 +97,7 @@ def block_bytes(blocks: Blocks, offset: int, ident: bytes, length_to: int | None
         raise Corrupt(offset, f"compressed (DZ) block: {exc}") from None
 
 
-def records(group: DataGroup, pieces: Iterator[tuple[int, object]]) -> Iterator[dict[int, np.ndarray]]:
+def records(group: DataGroup, pieces: Iterator[tuple[int, bytes | memoryview]]) -> Iterator[dict[int, np.ndarray]]:
     """Per piece of data: ``{record id: (n, size) uint8 records}`` of the CAN groups (the record
     ids stripped), records cut by a block's end completed by the next block."""
     if group.id_size:
@@ -125,7 +125,7 @@ def records(group: DataGroup, pieces: Iterator[tuple[int, object]]) -> Iterator[
         carry = bytes(piece[start + whole * size :])
 
 
-def _unsorted(group: DataGroup, pieces: Iterator[tuple[int, object]]) -> Iterator[dict[int, np.ndarray]]:
+def _unsorted(group: DataGroup, pieces: Iterator[tuple[int, bytes | memoryview]]) -> Iterator[dict[int, np.ndarray]]:
     """The records of an unsorted data group, :data:`SPLIT_BYTES` of a block at a time; a record
     cut by a block's end is completed from the next block."""
     wanted = {g.record_id: g.record_bytes for g in group.groups}

@@ -79,7 +79,7 @@ class _Stream:
 
     def jumps(self, pos: np.ndarray) -> np.ndarray:
         j = self.jump[self.ids(pos)]
-        if self.vlsd:
+        if self.len_view is not None:  # a VLSD group: its records' lengths are read from the block
             v = j < 0
             if v.any():
                 j[v] = self.id_size + 4 + self.read(self.len_view, pos[v] + self.id_size).astype(np.int64)
@@ -216,7 +216,7 @@ def _scan(stream: _Stream, at: int) -> np.ndarray:
     """Record starts from ``at`` to the end, one record at a time (small or unsyncable blocks)."""
     buf, n, size = stream.buf, stream.n, stream.id_size
     jump, top = stream.jump.tolist(), stream.top
-    data = buf.tobytes() if n < SMALL * 4 else memoryview(buf).cast("B")
+    data = buf.tobytes() if n < SMALL * 4 else memoryview(buf.data).cast("B")
     out = []
     while at + size <= n:
         rid = int.from_bytes(data[at : at + size], "little")
