@@ -94,12 +94,17 @@ def test_same_values_with_and_without_the_cache_as_cantools(cache, tmp_path, whi
                 assert getattr(other, name) == getattr(signal, name), (signal.name, name)
 
 
+#: what a warm ingest of a BLF log loads none of: the parser, python-can, pandas, and the other
+#: formats' readers (the MF4 one brings asammdf's machinery)
+HEAVY = ("cantools", "can", "pandas", "asammdf", "mad_data.can.readers.mf4", "mad_data.can.readers.asc")
+
+
 def _ingest(log: Path, dbc: Path, out: Path, env: dict, check: str = "") -> subprocess.CompletedProcess:
     code = (
         "import sys, runpy; sys.argv = ['mad-data', 'ingest', *sys.argv[1:]]\n"
         "try:\n    runpy.run_module('mad_data.cli', run_name='__main__')\n"
         "except SystemExit as exc:\n"
-        f"    print('MODULES', {check!r} and ','.join(m for m in ('cantools', 'can', 'pandas') if m in sys.modules))\n"
+        f"    print('MODULES', {check!r} and ','.join(m for m in {HEAVY!r} if m in sys.modules))\n"
         "    raise\n"
     )
     command = [sys.executable, "-c", code, str(log), "--dbc", str(dbc), *CHANNELS, "--out", str(out), "-q"]
@@ -116,7 +121,7 @@ def test_warm_cache_ingest_imports_no_cantools_and_writes_the_same_bytes(tmp_pat
     assert "cantools" in cold.stdout.split("MODULES")[1]  # the first run parses with cantools
     warm = _ingest(log, dbc, tmp_path / "warm.parquet", env, "yes")
     assert warm.returncode == 0, warm.stderr
-    assert warm.stdout.split("MODULES")[1].strip() == ""  # neither cantools, python-can nor pandas
+    assert warm.stdout.split("MODULES")[1].strip() == ""  # none of HEAVY
     assert (tmp_path / "warm.parquet").read_bytes() == (tmp_path / "cold.parquet").read_bytes()
     # and the same bytes as the build's writer (pandas, write_parquet) of the in-process table
     from mad_data.can.tools import ingest_one

@@ -8,13 +8,18 @@ Every format's reader has the one signature of :class:`.base.ReadChunks`,
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from mad_data.can.readers import asc, blf, candump, csvlog, generic, mf4
 from mad_data.can.readers.base import Keep, ReadChunks, Reader
 from mad_data.core.errors import InputError
+
+if TYPE_CHECKING:  # not run: the readers load when a log of theirs is read (Format._module); named
+    # here for the type checker, the import graph and the stages' code digest (engine/code.py)
+    from mad_data.can.readers import asc, blf, candump, csvlog, generic, mf4  # noqa: F401
 
 __all__ = ["MAGIC", "READERS", "Format", "Keep", "Reader", "disguised", "log_format", "reader_for", "refuse_disguised"]
 
@@ -22,27 +27,49 @@ __all__ = ["MAGIC", "READERS", "Format", "Keep", "Reader", "disguised", "log_for
 @dataclass(frozen=True)
 class Format:
     """One log format, a :class:`.base.Reader`: its name in reports (python-can's for the same
-    suffix), the function that reads it, the reader's name in the ingest report (or a function
-    of the path giving it), and for text formats the check of one line."""
+    suffix), the module of ``mad_data.can.readers`` that reads it, the reader's name in the ingest
+    report (a string, or the name of the module's attribute giving it: a string, or a function of
+    the path), and for text
+    formats the name of the module's check of one line.
+
+    The module is imported when the format is first read, not with the registry: a command that
+    reads one log pays for one reader (the MF4 one brings asammdf's machinery, the generic one
+    python-can)."""
 
     format: str
-    read: ReadChunks
-    name: str | Callable[[Path], str]
-    line_problem: Callable[[str], str | None] | None = None
+    module: str
+    name: str = ""
+    name_of: str | None = None
+    line_check: str | None = None
+
+    def _module(self):
+        return importlib.import_module(f"mad_data.can.readers.{self.module}")
+
+    @property
+    def read(self) -> ReadChunks:
+        reader: ReadChunks = self._module().iter_chunks
+        return reader
+
+    @property
+    def line_problem(self) -> Callable[[str], str | None] | None:
+        return None if self.line_check is None else getattr(self._module(), self.line_check)
 
     def describe(self, path: Path) -> str:
-        return self.name(path) if callable(self.name) else self.name
+        if self.name_of is None:
+            return self.name
+        name = getattr(self._module(), self.name_of)
+        return str(name(path) if callable(name) else name)
 
 
 #: suffix (without .gz) → reader; adding a format is adding a module and a line here
 READERS: dict[str, Reader] = {
-    ".blf": Format("blf", blf.iter_chunks, "mad-data blf"),
-    ".asc": Format("asc", asc.iter_chunks, "mad-data asc", asc.line_problem),
-    ".log": Format("log", candump.iter_chunks, "mad-data log", candump.line_problem),
-    ".csv": Format("csv", csvlog.iter_chunks, csvlog.reader_name),
-    ".trc": Format("trc", generic.iter_chunks, generic.NAME),
-    ".mf4": Format("mf4", mf4.iter_chunks, mf4.reader_name),
-    ".db": Format("db", generic.iter_chunks, generic.NAME),
+    ".blf": Format("blf", "blf", "mad-data blf"),
+    ".asc": Format("asc", "asc", "mad-data asc", line_check="line_problem"),
+    ".log": Format("log", "candump", "mad-data log", line_check="line_problem"),
+    ".csv": Format("csv", "csvlog", name_of="reader_name"),
+    ".trc": Format("trc", "generic", name_of="NAME"),
+    ".mf4": Format("mf4", "mf4", name_of="reader_name"),
+    ".db": Format("db", "generic", name_of="NAME"),
 }
 
 
