@@ -22,6 +22,7 @@ import gzip
 import struct
 import time
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -41,12 +42,42 @@ OTHER = [(i, 4.0 if k % 5 else 3.0) for k, i in enumerate(range(0x100, 0x100 + 3
 ]
 
 
-def bus(frames: int, seed: int = 1, mixed: bool = False) -> dict[str, np.ndarray]:
+@dataclass(frozen=True)
+class Mix:
+    """What a mixed log holds besides the defined messages' 8-byte frames on channel 0: shares of
+    the *other* traffic's frames (drawn per frame) and the buses it spreads over."""
+
+    channels: int = 3  # the other traffic on channels 0 .. channels-1
+    remote: float = 0.03
+    error: float = 0.01
+    fd: float = 0.04
+    short: float = 0.20  # classic frames of 0-7 bytes
+    fd_lengths: tuple[int, ...] = (12, 16, 20, 24, 32, 48, 64)
+    extended: float = 0.0  # frames moved to extended ids (a pool of 29-bit ids) besides OTHER's five
+
+
+#: the mix the readers are tuned on (issue 25's log: seed 2) and the held-out ones, each with its
+#: seed, measured beside it and never tuned on (other channel counts, FD and error shares, FD
+#: frames of every length, more extended ids)
+MIXES = {
+    "tune": (2, Mix()),
+    "h1": (
+        11,
+        Mix(
+            channels=2, remote=0.05, error=0.03, fd=0.12, short=0.30, fd_lengths=(*range(9), 12, 16, 20, 24, 32, 48, 64)
+        ),
+    ),
+    "h2": (23, Mix(channels=4, remote=0.01, error=0.005, fd=0.25, short=0.10, extended=0.15)),
+}
+
+
+def bus(frames: int, seed: int = 1, mixed: bool | Mix = False) -> dict[str, np.ndarray]:
     """``frames`` frames, time-sorted: ``t`` (s from the start), ``id``, ``ext``, ``dlc``,
     ``data`` (n, 64), ``kind`` (0 data, 1 remote, 2 error, 3 CAN FD), ``channel`` (0-based).
 
-    ``mixed``: 3 % of the other traffic remote, 1 % error frames, 4 % CAN FD (12-64 bytes), 20 %
-    shorter than 8 bytes, on channels 0-2 (the defined messages stay on channel 0)."""
+    ``mixed`` (``True``: the default :class:`Mix`, 3 % of the other traffic remote, 1 % error
+    frames, 4 % CAN FD of 12-64 bytes, 20 % shorter than 8 bytes, on channels 0-2): what else the
+    other traffic holds; the defined messages stay 8-byte frames on channel 0."""
     rng = np.random.default_rng(seed)
     table = DEFINED + OTHER
     rate = sum(hz for _, hz in table)
@@ -79,20 +110,26 @@ def bus(frames: int, seed: int = 1, mixed: bool = False) -> dict[str, np.ndarray
     data[rows, 4] = (data[rows, 4] & 0xFE) | (brake > 0)
     rows = np.flatnonzero(ident == 0x3E1)
     data[rows, 0] = (data[rows, 0] & 0xFC) | (np.arange(rows.size) % 3)  # the pages the DBC defines
-    ext = ident > 0x7FF
     if mixed:
+        mix = Mix() if mixed is True else mixed
         other = ~np.isin(ident, [i for i, _ in DEFINED])
         draw = rng.random(n)
-        kind[other & (draw < 0.03)] = 1
-        kind[other & (draw >= 0.03) & (draw < 0.04)] = 2
-        fd = other & (draw >= 0.04) & (draw < 0.08)
+        edges = np.cumsum([mix.remote, mix.error, mix.fd, mix.short])
+        kind[other & (draw < edges[0])] = 1
+        kind[other & (draw >= edges[0]) & (draw < edges[1])] = 2
+        fd = other & (draw >= edges[1]) & (draw < edges[2])
         kind[fd] = 3
-        dlc[fd] = rng.choice([12, 16, 20, 24, 32, 48, 64], int(fd.sum()))
+        dlc[fd] = rng.choice(list(mix.fd_lengths), int(fd.sum()))
         data[fd] = rng.integers(0, 256, (int(fd.sum()), 64), dtype=np.uint8)
-        short = other & (draw >= 0.08) & (draw < 0.28)
+        short = other & (draw >= edges[2]) & (draw < edges[3])
         dlc[short] = rng.integers(0, 8, int(short.sum()))
         dlc[kind == 1] = rng.integers(0, 9, int((kind == 1).sum()))
-        channel[other] = rng.integers(0, 3, int(other.sum()))
+        channel[other] = rng.integers(0, mix.channels, int(other.sum()))
+        if mix.extended:
+            moved = other & (rng.random(n) < mix.extended)
+            pool = rng.integers(0x800, 0x1FFFFFFF, 40)
+            ident[moved] = pool[rng.integers(0, pool.size, int(moved.sum()))]
+    ext = ident > 0x7FF
     data[np.arange(64)[None, :] >= dlc[:, None]] = 0
     data[(kind == 1) | (kind == 2)] = 0
     return {"t": t, "id": ident, "ext": ext, "dlc": dlc, "data": data, "kind": kind, "channel": channel}
@@ -187,7 +224,7 @@ def write_asc_canoe(path: Path, frames: dict) -> Path:
             lines.append(f"{t:11.6f} {ch + 1}  {name:<15} Rx   r {dlc:x}")
         elif kind == 3:
             payload = " ".join(f"{b:02X}" for b in data[row, :dlc])
-            code = {12: 9, 16: 10, 20: 11, 24: 12, 32: 13, 48: 14, 64: 15}[dlc]
+            code = {12: 9, 16: 10, 20: 11, 24: 12, 32: 13, 48: 14, 64: 15}.get(dlc, dlc)
             lines.append(
                 f"{t:11.6f} CANFD {ch + 1:3d} Rx {name:>8}  {'':>32} 1 0 {code:x} {dlc:2d} {payload}"
                 "   102203  130   303000 b0000a80 46500250 460a0250 20011736 20010205"
@@ -374,40 +411,57 @@ def write_blf_stream(path: Path, stream: bytes, objects: int, end_t: float, step
     return path
 
 
-#: every generated layout: name → (file name, writer, mixed traffic?)
+#: every generated layout: name → (file name, writer, traffic: ``None`` plain, else a key of
+#: :data:`MIXES`); the ``-h1``/``-h2`` layouts are the held-out mixes
 LAYOUTS = {
     "asc": {
-        "pycan": ("pycan.asc", write_pycan, False),
-        "pycan-mixed": ("pycan-mixed.asc", write_pycan, True),
-        "canoe": ("canoe.asc", write_asc_canoe, True),
-        "narrow": ("narrow.asc", write_asc_narrow, True),
+        "pycan": ("pycan.asc", write_pycan, None),
+        "pycan-mixed": ("pycan-mixed.asc", write_pycan, "tune"),
+        "canoe": ("canoe.asc", write_asc_canoe, "tune"),
+        "narrow": ("narrow.asc", write_asc_narrow, "tune"),
+        "canoe-h1": ("canoe-h1.asc", write_asc_canoe, "h1"),
+        "pycan-h2": ("pycan-h2.asc", write_pycan, "h2"),
     },
     "candump": {
-        "pycan": ("pycan.log", write_pycan, False),
-        "pycan-mixed": ("pycan-mixed.log", write_pycan, True),
-        "native": ("native.log", write_candump_native, True),
-        "relative-gz": ("relative.log.gz", lambda p, f: write_candump_native(p, f, relative=True), True),
+        "pycan": ("pycan.log", write_pycan, None),
+        "pycan-mixed": ("pycan-mixed.log", write_pycan, "tune"),
+        "native": ("native.log", write_candump_native, "tune"),
+        "relative-gz": ("relative.log.gz", lambda p, f: write_candump_native(p, f, relative=True), "tune"),
+        "native-h1": ("native-h1.log", write_candump_native, "h1"),
+        "pycan-h2": ("pycan-h2.log", write_pycan, "h2"),
     },
     "blf": {
-        "pycan": ("pycan.blf", write_pycan, False),
-        "pycan-mixed": ("pycan-mixed.blf", write_pycan, True),
-        "plain": ("plain.blf", write_blf_plain, True),
+        "pycan": ("pycan.blf", write_pycan, None),
+        "pycan-mixed": ("pycan-mixed.blf", write_pycan, "tune"),
+        "plain": ("plain.blf", write_blf_plain, "tune"),
+        "pycan-h1": ("pycan-h1.blf", write_pycan, "h1"),
+        "pycan-h2": ("pycan-h2.blf", write_pycan, "h2"),
     },
 }
+
+
+def traffic(frames: int, mix: str | None) -> dict[str, np.ndarray]:
+    """The frames of a layout's traffic: plain (seed 1) or the mix ``mix`` of :data:`MIXES`."""
+    if mix is None:
+        return bus(frames)
+    seed, chosen = MIXES[mix]
+    return bus(frames, seed=seed, mixed=chosen)
 
 
 def write_all(folder: Path, frames: int, formats=None, layouts=None) -> dict[tuple[str, str], Path]:
     """Every layout (or those named) of every format (or those named) in ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
-    plain, mixed = bus(frames), bus(frames, seed=2, mixed=True)
+    made: dict[str | None, dict] = {}  # each traffic generated once
     out = {}
     for fmt, entries in LAYOUTS.items():
         if formats and fmt not in formats:
             continue
-        for name, (file_name, writer, is_mixed) in entries.items():
+        for name, (file_name, writer, mix) in entries.items():
             if layouts and name not in layouts:
                 continue
-            out[fmt, name] = writer(folder / file_name, mixed if is_mixed else plain)
+            if mix not in made:
+                made[mix] = traffic(frames, mix)
+            out[fmt, name] = writer(folder / file_name, made[mix])
     return out
 
 
