@@ -89,12 +89,14 @@ def _inflated(pieces: list) -> bytes:
 
 
 def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | None = None) -> Iterator[FrameChunk]:
-    """Frame chunks of a BLF log (every frame: skipping payloads would not save the inflating).
+    """Frame chunks of a BLF log, every frame; ``keep(ids, extended)``: the CAN FD frames whose
+    payloads are wanted (the others keep their length, their payload is zero), so that a log
+    with FD traffic nobody decodes does not widen every chunk to 64 bytes.
 
     Containers are read in batches of about :data:`BUFFER_BYTES`; a batch inflates on the pool
     while the one before is parsed."""
     with open(path, "rb") as handle, ThreadPoolExecutor(max_workers=THREADS) if THREADS > 1 else _NoPool() as pool:
-        stream = _Stream(path, _read_header(path, handle))
+        stream = _Stream(path, _read_header(path, handle), keep)
         inflating: deque = deque()  # (batch handed to the pool, offset of its last container), oldest first
         for batch, offset in _container_batches(path, handle, limits):
             inflating.append((_start_inflating(path, batch, pool), offset))
@@ -174,15 +176,17 @@ class _Stream:
     """The inflated object stream, parsed as it comes: what is left of an object cut by a
     batch's end waits for the next batch."""
 
-    def __init__(self, path: Path, start: float):
-        self.path, self.start = path, start
+    def __init__(self, path: Path, start: float, keep: Keep | None = None):
+        self.path, self.start, self.keep = path, start, keep
         self.pending = b""  # inflated stream not parsed yet
         self.consumed = 0  # stream offset of pending[0]
         self.frames = 0  # frames parsed so far
 
     def parse(self, data: bytes, offset: int, final: bool) -> FrameChunk:
         self.pending = self.pending + data if self.pending else data
-        chunk, used = _parse_stream(self.path, self.pending, self.start, self.consumed, self.frames, final=final)
+        chunk, used = _parse_stream(
+            self.path, self.pending, self.start, self.consumed, self.frames, final=final, keep=self.keep
+        )
         self.pending = self.pending[used:]
         self.consumed += used
         if len(self.pending) > MAX_PENDING_BYTES:
@@ -317,7 +321,7 @@ def _aligned_positions(words: np.ndarray, n: int) -> np.ndarray | None:
 
 
 def _parse_stream(
-    path: Path, stream: bytes, start: float, base: int, frames: int, final: bool
+    path: Path, stream: bytes, start: float, base: int, frames: int, final: bool, keep: Keep | None = None
 ) -> tuple[FrameChunk, int]:
     n = len(stream)
     padded = stream if n % 4 == 0 else stream + b"\0" * (-n % 4)
@@ -330,7 +334,7 @@ def _parse_stream(
             if used < n and np.any(np.frombuffer(stream[used:], np.uint8) != 0):
                 raise InputError(path, f"truncated BLF: an object at stream offset {base + used} is cut off")
             used = n
-        return gather_uniform(path, words, padded, at, table.shape[1], start, frames), used
+        return gather_uniform(path, words, padded, at, table.shape[1], start, frames, keep), used
     at = _aligned_positions(words, n)
     if at is None:
         buf = np.frombuffer(stream, np.uint8)
@@ -348,7 +352,7 @@ def _parse_stream(
         stride = int(at[1] - at[0])
         # one kind of object throughout (the last one's size too: it may be another kind's)
         if stride % 4 == 0 and np.all(np.diff(at) == stride) and -(-int(words[at[-1] // 4 + 2]) // 4) * 4 == stride:
-            return gather_uniform(path, words, padded, at, stride // 4, start, frames), used
+            return gather_uniform(path, words, padded, at, stride // 4, start, frames, keep), used
     if at.size and np.all(at % 4 == 0):
-        return gather_aligned(path, words, padded, at, start, frames), used
+        return gather_aligned(path, words, padded, at, start, frames, keep), used
     return gather_bytes(path, np.frombuffer(padded, np.uint8), at, start, frames), used
