@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, from_rows, merge
-from mad_data.can.readers.asc_fd import fd_lines
+from mad_data.can.readers.asc_fd import fd_layout_lines, fd_lines
 from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits, open_binary
 from mad_data.can.readers.text import (
     HEX,
@@ -145,13 +145,22 @@ def iter_chunks(path: Path, /, *, limits: Limits = DEFAULT_LIMITS, keep: Keep | 
     """Frame chunks of an ASC log; ``keep(ids, extended)``: see :func:`_by_layout`."""
     start = asc_start(path, limits)
     layouts: list[Layout] = []  # learnt from the first frame lines, kept for the whole file
+    fd_layouts: list = []  # the same for CAN FD lines
     with open_binary(path, limits) as handle:
         blocks = read_blocks(handle, BLOCK_BYTES, limits.max_line_bytes, path)
         item = next(blocks, None)
         while item is not None:
             block, first_line = item
             chunk, lines = _parse_block(
-                path, block, first_line, start, layouts, keep, count_lines=True, max_line_bytes=limits.max_line_bytes
+                path,
+                block,
+                first_line,
+                start,
+                layouts,
+                keep,
+                count_lines=True,
+                max_line_bytes=limits.max_line_bytes,
+                fd_layouts=fd_layouts,
             )
             yield chunk
             try:
@@ -296,22 +305,29 @@ def _parse_block(
     keep=None,
     count_lines: bool = False,
     max_line_bytes: int | None = None,
+    fd_layouts: list | None = None,
 ):
     """The frames of a block of lines (and, with ``count_lines``, the number of lines)."""
     layouts = [] if layouts is None else layouts
+    fd_layouts = [] if fd_layouts is None else fd_layouts
     buf, line_start, line_end, numbers, chunk, rest = block_by_layouts(
         path, block, first_line, max_line_bytes, layouts, _layout_of, _by_layout, keep, origin
     )
     if rest.size == 0:
         return (chunk, line_start.size) if count_lines else chunk
-    fd, rest = fd_lines(buf, line_start, line_end, rest, numbers, origin)  # CAN FD lines, in bulk
+    # CAN FD lines: those in padded columns by column, then any others tokenized, in bulk
+    fd, rest = fd_layout_lines(buf, line_start, line_end, rest, numbers, origin, fd_layouts, keep)
+    if rest.size:
+        tokenized, rest = fd_lines(buf, line_start, line_end, rest, numbers, origin, keep)
+        if tokenized is not None:
+            fd = tokenized if len(fd) == 0 else merge(fd, tokenized)
     if rest.size:
         if rest.size <= ONE_BY_ONE:  # headers, events, odd CAN FD lines, the odd line: one by one
             general = _lines_one_by_one(path, block, line_start, line_end, rest, numbers, origin)
         else:
             general = _parse_general(path, block, first_line, origin, rest)
         fd = general if fd is None else merge(fd, general)  # the few lines left first, then the block's
-    if fd is not None:
+    if fd is not None and (len(fd) or fd.bad):
         chunk = merge(chunk, fd)
     return (chunk, line_start.size) if count_lines else chunk
 

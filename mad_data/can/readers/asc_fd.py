@@ -2,17 +2,23 @@
 <length> <bytes…> …`` (the layout python-can and CANoe write when a frame has no symbolic
 name).
 
-The first tokens of each candidate line are found in a fixed window, the payload read as
-two-digit hex pairs three columns apart, as wide as the longest payload. Only lines in that
-strict form are taken; any other (a symbolic name, odd spacing, a payload that is not pairs of
-hex digits) is left to the line-by-line parser, which reports what is wrong.
+Lines whose writer pads the fields to fixed widths (python-can and CANoe do) are read by
+column arithmetic first, as the classic lines are: a :class:`FdLayout` learnt from one line
+(an extended id one column wider gives a second), checked column by column on every line. The
+others are tokenized: the first tokens of each candidate line are found in a fixed window, the
+payload read as two-digit hex pairs three columns apart, as wide as the longest payload. Only
+lines in that strict form are taken; any other (a symbolic name, odd spacing, a payload that is
+not pairs of hex digits) is left to the line-by-line parser, which reports what is wrong.
 """
 
 from __future__ import annotations
 
+import re
+from dataclasses import dataclass
+
 import numpy as np
 
-from mad_data.can.readers.text import HEX, PAIR, frames_of, gather, parse_floats
+from mad_data.can.readers.text import HEX, PAIR, digits_value, frames_of, gather, layout_frames, parse_floats
 
 #: DLC → payload length of CAN FD
 FD_LENGTH = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64], np.int64)
@@ -22,9 +28,13 @@ TOKENS = 10  # time, CANFD, channel, direction, id, brs, esi, dlc, length, first
 _CANFD = np.frombuffer(b"CANFD", np.uint8)
 
 
-def fd_lines(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, rows: np.ndarray, numbers, origin: float):
+def fd_lines(
+    buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, rows: np.ndarray, numbers, origin: float, keep=None
+):
     """``(chunk, leftover rows)``: the CAN FD lines among ``rows`` in the strict form, parsed
-    (those without data dropped, as python-can reads them as remote frames)."""
+    (those without data dropped, as python-can reads them as remote frames). ``keep(ids,
+    extended)``: the frames whose payloads are wanted; the others keep their time, id and length
+    and a zero payload that was not read (so FD traffic nobody decodes leaves the chunk 8 wide)."""
     if rows.size == 0:
         return None, rows
     head = gather(buf, line_start[rows], 32)
@@ -32,7 +42,7 @@ def fd_lines(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, rows
     candidate = np.any(candidate & (head[:, 3:-1] == 70) & (head[:, 4:] == 68), axis=1)
     if not candidate.all():
         chunk, left = (
-            fd_lines(buf, line_start, line_end, rows[candidate], numbers, origin)
+            fd_lines(buf, line_start, line_end, rows[candidate], numbers, origin, keep)
             if candidate.any()
             else (None, rows[:0])
         )
@@ -93,27 +103,173 @@ def fd_lines(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, rows
     t, ok_t = parse_floats(buf, starts + np.maximum(token_start[0], 0), starts + token_end[0])
     ok &= ok_t
     remote = ok & (length == 0)  # python-can reads a CAN FD line without data as a remote frame: dropped
-    take = np.flatnonzero(ok & ~remote)
+    frame = ok & ~remote
+    unread = np.zeros(rows.size, bool)  # frames whose payloads nobody wants: taken unread
+    if keep is not None and frame.any():
+        unread = frame & ~keep(ident, extended)
+    take = np.flatnonzero(frame & ~unread)
     # the payload: ``HH HH …`` from the token after the length, one space apart, then the end or a space
-    width = int(length[take].max()) if take.size else 0
-    data = np.zeros((take.size, max(width, 8)), np.uint8)
-    if take.size and width:
-        first = starts[take] + np.where(token_start[9][take] >= 0, token_start[9][take], WINDOW)
-        part = np.ascontiguousarray(gather(buf, first, 3 * width))
-        pairs = PAIR[np.ndarray((take.size, width), "<u2", part, strides=(3 * width, 3))]
-        n_bytes = length[take]
-        byte = np.arange(width)[None, :]
-        used = byte < n_bytes[:, None]
-        separators = part[:, 2::3][:, : width - 1] if width > 1 else np.zeros((take.size, 0), np.uint8)
-        fine = np.all(~used | (pairs < 256), axis=1) & (token_start[9][take] >= 0)
-        fine &= np.all((byte[:, : width - 1] >= (n_bytes - 1)[:, None]) | (separators == 32), axis=1)
-        end = first + 3 * n_bytes - 1
-        fine &= (n_bytes == 0) | (end == ends[take]) | ((end < ends[take]) & (buf[np.minimum(end, buf.size - 1)] <= 32))
-        data[:, :width] = np.where(used, pairs, 0).astype(np.uint8)
-        take, data = take[fine], data[fine]
-    taken = remote.copy()
+    first = starts[take] + np.where(token_start[9][take] >= 0, token_start[9][take], WINDOW)
+    data, fine = fd_payloads(buf, first, ends[take], length[take])
+    fine &= token_start[9][take] >= 0
+    take, data = take[fine], data[fine]
+    taken = remote | unread
     taken[take] = True
-    full = np.zeros((rows.size, data.shape[1]), np.uint8)
-    full[take] = data
+    full = np.zeros((rows.size, data.shape[1] if take.size else 8), np.uint8)
+    if take.size:
+        full[take] = data
+    take = np.flatnonzero(taken & ~remote)
     chunk = frames_of((t, channel, ident, extended, length, full, None), take, numbers[rows[take]], origin)
     return chunk, rows[~taken]
+
+
+def fd_payloads(buf: np.ndarray, first: np.ndarray, ends: np.ndarray, n_bytes: np.ndarray):
+    """``(data, fine)``: payloads of ``n_bytes`` bytes written ``HH HH …`` from ``first``, one
+    space apart, then the line's end (``ends``) or a space; ``data`` as wide as the longest (at
+    least 8), ``fine`` where the text is in that form."""
+    width = int(n_bytes.max()) if n_bytes.size else 0
+    data = np.zeros((n_bytes.size, max(width, 8)), np.uint8)
+    fine = np.ones(n_bytes.size, bool)
+    if n_bytes.size and width:
+        part = np.ascontiguousarray(gather(buf, first, 3 * width))
+        pairs = PAIR[np.ndarray((n_bytes.size, width), "<u2", part, strides=(3 * width, 3))]
+        byte = np.arange(width)[None, :]
+        used = byte < n_bytes[:, None]
+        separators = part[:, 2::3][:, : width - 1] if width > 1 else np.zeros((n_bytes.size, 0), np.uint8)
+        fine = np.all(~used | (pairs < 256), axis=1)
+        fine &= np.all((byte[:, : width - 1] >= (n_bytes - 1)[:, None]) | (separators == 32), axis=1)
+        end = first + 3 * n_bytes - 1
+        fine &= (n_bytes == 0) | (end == ends) | ((end < ends) & (buf[np.minimum(end, buf.size - 1)] <= 32))
+        data[:, :width] = np.where(used, pairs, 0).astype(np.uint8)
+    return data, fine
+
+
+@dataclass(frozen=True)
+class FdLayout:
+    """Columns of a CAN FD line written with padded fields and no symbolic name:
+    ``<time> CANFD <ch> Rx|Tx <id>[x] <brs> <esi> <dlc> <length> <bytes…>``, the channel, id and
+    length right-aligned in their fields, only spaces between the id and ``brs``."""
+
+    first: int  # first column of the time
+    dot: int
+    decimals: int
+    canfd: int
+    channel_end: int
+    direction: int
+    id_end: int
+    brs: int  # esi at brs + 2, the dlc at brs + 4, the length in brs + 6 .. brs + 8
+
+    @property
+    def head(self) -> int:
+        return self.brs + 9  # up to the space after the length
+
+
+_FD_LINE = re.compile(
+    rb"^( *)(\d+)\.(\d+) (CANFD) +(\d+) (?:Rx|Tx) +[0-9A-Fa-f]{1,8}[xX]? +([01]) [01] [0-9A-Fa-f] +\d{1,2}\b"
+)
+
+
+def learn_fd(text: bytes) -> FdLayout | None:
+    """The layout of one CAN FD line, if its fields sit where padding puts them."""
+    match = _FD_LINE.match(text)
+    if not match or len(match.group(3)) > 9:
+        return None
+    direction = match.end(5) + len(text[match.end(5) :]) - len(text[match.end(5) :].lstrip(b" "))
+    at = direction + 3
+    while text[at : at + 1] == b" ":
+        at += 1
+    id_end = text.index(b" ", at)
+    if text[direction + 2 : direction + 3] != b" " or match.end(5) > id_end:
+        return None
+    return FdLayout(
+        match.start(2),
+        match.end(2),
+        len(match.group(3)),
+        match.start(4),
+        match.end(5),
+        direction,
+        id_end,
+        match.start(6),
+    )
+
+
+def _right_aligned(col: np.ndarray, digit_table: np.ndarray, base: int):
+    """``(value, ok)`` of fields of digits right-aligned in columns (rows of ``col``): leading
+    spaces, then at least one digit, none of them a space."""
+    value = np.take(digit_table, col)
+    is_digit = value < base
+    space = col == 32
+    ok = np.all(is_digit | space, axis=0) & is_digit[-1]
+    if col.shape[0] > 1:
+        ok &= ~np.any(is_digit[:-1] & space[1:], axis=0)
+    out = np.zeros(col.shape[1], np.uint64)
+    for row in np.where(is_digit, value, 0).astype(np.uint64):
+        out = out * np.uint64(base) + row
+    return out, ok
+
+
+_DECIMAL = np.full(256, 255, np.uint8)
+_DECIMAL[48:58] = np.arange(10)
+_CANFD_COLUMN = np.frombuffer(b"CANFD ", np.uint8)[:, None]
+
+
+def by_fd_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, layout: FdLayout, keep=None):
+    """``(ok, (time, channel, id, extended, length, data, frame))`` of CAN FD lines in ``layout``;
+    ``frame`` false for lines without data (python-can reads them as remote frames: dropped).
+    ``keep(ids, extended)``: the frames whose payloads are read; the others' are zero."""
+    col = np.ascontiguousarray(gather(buf, line_start, layout.head).T)
+    length_of = line_end - line_start
+    space = np.uint8(32)
+    ok = (length_of >= layout.brs + 8) & (col[layout.dot] == 46)
+    whole, fine = _right_aligned(col[: layout.dot], _DECIMAL, 10)
+    ok &= fine & (col[layout.first : layout.dot] != space).all(axis=0)
+    value = col[layout.dot + 1 : layout.dot + 1 + layout.decimals] - np.uint8(48)
+    ok &= (value < 10).all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
+    ok &= np.all(col[layout.canfd : layout.canfd + 6] == _CANFD_COLUMN, axis=0)
+    channel, fine = _right_aligned(col[layout.canfd + 6 : layout.channel_end], _DECIMAL, 10)
+    ok &= fine & (col[layout.channel_end] == space)
+    d = layout.direction
+    ok &= ((col[d] == 82) | (col[d] == 84)) & (col[d + 1] == 120) & (col[d + 2] == space)
+    field = col[d + 3 : layout.id_end]
+    extended = (field[-1] | np.uint8(0x20)) == 120
+    digits = field.copy()  # an extended id's digits moved one column right, over its x
+    if extended.any() and field.shape[0] > 1:
+        digits[1:, extended] = field[:-1, extended]
+        digits[0, extended] = space
+    ident, fine = _right_aligned(digits, HEX, 16)
+    ok &= fine & (np.count_nonzero(digits != space, axis=0) <= 8) & (col[layout.id_end] == space)
+    ok &= np.all(col[layout.id_end : layout.brs] == space, axis=0)
+    b = layout.brs
+    for flag in (col[b], col[b + 2]):
+        ok &= (flag == 48) | (flag == 49)
+    ok &= (col[b + 1] == space) & (col[b + 3] == space) & (col[b + 5] == space)
+    dlc = np.take(HEX, col[b + 4]).astype(np.int64)
+    ok &= dlc < 16
+    length, fine = _right_aligned(col[b + 6 : b + 8], _DECIMAL, 10)
+    length = length.astype(np.int64)
+    ok &= fine & (col[b + 8] <= space) & (FD_LENGTH[np.minimum(dlc, 15)] == length)
+    frame = ok & (length > 0)  # python-can reads a CAN FD line without data as a remote frame
+    wanted = np.flatnonzero(frame if keep is None else frame & keep(ident, extended))
+    data, fine = fd_payloads(buf, line_start[wanted] + b + 9, line_end[wanted], length[wanted])
+    ok[wanted] &= fine
+    full = np.zeros((ok.size, data.shape[1]), np.uint8)
+    full[wanted] = data
+    seconds = whole.astype(np.float64) + digits_value(value) / (10.0**layout.decimals)
+    return ok, (seconds, channel.astype(np.int64), ident, extended, length, full, frame)
+
+
+def fd_layout_lines(buf, line_start, line_end, rows, numbers, origin: float, layouts: list, keep=None):
+    """``(chunk, leftover rows)``: the CAN FD lines among ``rows`` that the layouts in
+    ``layouts`` (learnt here as needed, kept for the next block) fit."""
+    return layout_frames(
+        buf,
+        buf,
+        line_start,
+        line_end,
+        rows,
+        numbers,
+        layouts,
+        lambda text: learn_fd(text.tobytes()),
+        lambda layout, chosen: by_fd_layout(buf, line_start[chosen], line_end[chosen], layout, keep),
+        origin,
+    )
