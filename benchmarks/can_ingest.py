@@ -14,10 +14,14 @@ process, best of ``--repeat`` (imports and the DBC load excluded on both sides):
 - beside the wall times, the CPU time of mad-data and the ratio of CPU times (a shared machine's
   load slows the numpy passes, bound by memory, more than the baseline's interpreter loop).
 
+The mixed layouts come in two kinds: those of the mix the readers were tuned on (seed 2) and
+the held-out ones (``-h1``, ``-h2``: other seeds, channel counts, FD and error shares); the run
+ends with the smallest ratio of each kind per format, wall and CPU.
+
 ``--check`` also ingests each log through the reference path (``can.reader = "python-can"``),
-compares telemetry and report counts, and exits 1 if they differ or a target is missed: on the
-``pycan`` layouts (issue 17's logs) ASC and candump >= 20x, BLF >= 25x and within 1.5x of zlib's
-inflate time.
+compares telemetry and report counts, and exits 1 if they differ or a target is missed (issue
+25): the plain ``pycan`` layouts >= 30x, every mixed layout >= 20x, BLF's plain layout within
+1.5x of zlib's inflate time.
 
     python benchmarks/can_ingest.py [--frames 1000000] [--logs DIR] [--only asc,blf] [--check]
 """
@@ -76,8 +80,10 @@ REAL = [
         },
     ),
 ]
-#: issue 17's targets, on the pycan layouts: minimum ratio over LogReader + cantools
-TARGETS = {"asc": 20.0, "candump": 20.0, "blf": 25.0}
+#: issue 25's targets: minimum ratio over LogReader + cantools on the plain pycan layouts, and
+#: on every mixed layout (tuning and held-out mixes alike)
+TARGETS = {"asc": 30.0, "candump": 30.0, "blf": 30.0}
+MIXED_TARGET = 20.0
 #: BLF ingest within this factor of inflating its containers
 BLF_LIMIT_FACTOR = 1.5
 
@@ -242,6 +248,13 @@ def same_as_reference(path: Path, dbc: Path, channels: dict, table, report) -> s
     return f"NO ({', '.join(differ)} differ)" if differ else "yes"
 
 
+def mix_of(fmt: str, name: str) -> str | None:
+    """The traffic of a generated layout (``None``: plain, ``"tune"``, ``"h1"``, …); ``"real"``
+    for the recordings."""
+    entry = can_logs.LAYOUTS.get(fmt, {}).get(name)
+    return entry[2] if entry else "real"
+
+
 def logs(
     folder: Path, count: int, only: set[str] | None, layouts: set[str] | None = None
 ) -> list[tuple[str, str, Path, Path, dict]]:
@@ -285,6 +298,7 @@ def main() -> int:
     )
     print(header + ("  same telemetry as the reference" if args.check else ""))
     failures = []
+    ratios: dict[tuple[str, str], list[tuple[float, float]]] = {}  # (format, kind) → (wall, CPU) ratios
     for fmt, name, path, dbc, channels in entries:
         base_s, base_cpu, _ = timed(args.repeat, lambda path=path, dbc=dbc: baseline(path, dbc))
         ours_s, ours_cpu, (table, report) = timed(
@@ -312,9 +326,16 @@ def main() -> int:
                 failures.append(f"{fmt} {name}: {same}")
             if name == "pycan" and ratio < TARGETS[fmt]:
                 failures.append(f"{fmt} {name}: {ratio:.1f}x, target {TARGETS[fmt]:g}x")
+            if mix_of(fmt, name) in can_logs.MIXES and ratio < MIXED_TARGET:
+                failures.append(f"{fmt} {name}: {ratio:.1f}x, target {MIXED_TARGET:g}x")
             if name == "pycan" and fmt == "blf" and ours_s > BLF_LIMIT_FACTOR * limit:
                 failures.append(f"blf {name}: {ours_s / limit:.2f}x zlib's inflate time, target {BLF_LIMIT_FACTOR}x")
         print(line + f"   [limit: {limit_text}]", flush=True)
+        kind = {None: "plain", "tune": "tuning mix", "real": "real"}.get(mix_of(fmt, name), "held-out mixes")
+        ratios.setdefault((fmt, kind), []).append((ratio, base_cpu / ours_cpu))
+    for (fmt, kind), found in sorted(ratios.items()):
+        wall, cpu = min(r[0] for r in found), min(r[1] for r in found)
+        print(f"smallest ratio, {fmt} {kind} ({len(found)} logs): wall {wall:.1f}x, CPU {cpu:.1f}x")
     if args.check:
         print("check: " + ("all targets met, telemetry equal" if not failures else "; ".join(failures)))
     return 1 if failures else 0
