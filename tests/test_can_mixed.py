@@ -151,3 +151,33 @@ def test_asc_fd_lines_in_padded_columns_are_read_by_column_and_odd_ones_left(tmp
     ours, reference = concat(list(iter_chunks(path))), read_frames(path)
     assert ours.can_id.tolist() == reference.can_id.tolist() == [0x2C1, 0x18FEF100, 0x1A0, 0x1A0]
     assert np.array_equal(ours.data, reference.data)
+
+
+def test_eight_byte_payload_rows_move_as_one_word_and_stay_the_same_bytes():
+    """The uint64 shortcuts of ``payload_rows``, ``merge`` and the BLF chunk give the bytes a
+    row-by-row copy gives."""
+    from mad_data.can.frames import FrameChunk, merge
+    from mad_data.can.readers.text import payload_rows
+
+    rng = np.random.default_rng(5)
+    data = rng.integers(0, 256, (1000, 8), dtype=np.uint8)
+    rows = np.flatnonzero(rng.random(1000) < 0.7)
+    assert np.array_equal(payload_rows(data, rows), data[rows])
+    assert np.array_equal(payload_rows(data, rows > 0), data[rows > 0])
+
+    def chunk(where):
+        n = where.size
+        return FrameChunk(
+            where * 0.1,
+            where.astype(np.uint32),
+            where % 2 == 0,
+            np.zeros(n, np.int32),
+            np.full(n, 8, np.int32),
+            data[where],
+            where,
+        )
+
+    a, b = chunk(np.arange(0, 1000, 3)), chunk(np.arange(1, 1000, 3))
+    both = merge(a, b)
+    order = np.sort(np.concatenate((a.where, b.where)))
+    assert both.where.tolist() == order.tolist() and np.array_equal(both.data, data[order])

@@ -144,6 +144,9 @@ def merge(a: FrameChunk, b: FrameChunk) -> FrameChunk:
     width = max(a.data.shape[1], b.data.shape[1])
 
     def slotted(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        if x.ndim == 2 and width == 8 and x.shape[1] == y.shape[1] == 8 and x.dtype == y.dtype == np.uint8:
+            # 8-byte payloads slotted as one uint64 each: several times faster than rows of bytes
+            return slotted(_as_u64(x), _as_u64(y)).view(np.uint8).reshape(n, 8)
         out = np.zeros((n, width) if x.ndim == 2 else n, np.result_type(x, y))
         if x.ndim == 2:
             out[from_a, : x.shape[1]] = x
@@ -163,3 +166,8 @@ def merge(a: FrameChunk, b: FrameChunk) -> FrameChunk:
         slotted(a.where, b.where),
         a.bad + b.bad,
     )
+
+
+def _as_u64(data: np.ndarray) -> np.ndarray:
+    """An ``(n, 8)`` uint8 payload matrix as ``n`` little-endian uint64s."""
+    return np.ascontiguousarray(data).view("<u8").reshape(-1)

@@ -86,16 +86,26 @@ def _data_end(size: np.ndarray, ext_offset: np.ndarray) -> np.ndarray:
 
 
 def _frames(t, raw_id, channel, length, data, remote, frames: int) -> FrameChunk:
-    keep = ~remote
-    if keep.all():
+    """The chunk of the objects not ``remote`` (nor otherwise dropped): one index array taken
+    from every field, an 8-byte payload row as one uint64."""
+    if not remote.any():
+        keep = slice(None)
+    else:
+        keep = np.flatnonzero(~remote)
+        raw_id = raw_id[keep]
+        t, channel, length = t[keep], channel[keep], length[keep]
+        if data.shape[1] == 8 and data.flags.c_contiguous:
+            data = data.view("<u8").reshape(-1)[keep].view(np.uint8).reshape(-1, 8)
+        else:
+            data = data[keep]
         keep = slice(None)
     chunk = FrameChunk(
-        t[keep],
-        (raw_id & 0x1FFFFFFF)[keep].astype(np.uint32),
-        ((raw_id & 0x80000000) != 0)[keep],
-        channel[keep].astype(np.int32),
-        length[keep].astype(np.int32),
-        data[keep],
+        t,
+        (raw_id & 0x1FFFFFFF).astype(np.uint32),
+        (raw_id & 0x80000000) != 0,
+        channel.astype(np.int32),
+        length.astype(np.int32),
+        data,
         np.zeros(0, np.int64),
         where_kind="frame",
     )

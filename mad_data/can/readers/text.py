@@ -85,7 +85,11 @@ class Assembly:
             data = np.pad(data, ((0, 0), (0, self.data.shape[1] - data.shape[1])))
         self.found[rows] = True
         self.t[rows], self.can_id[rows], self.extended[rows] = t, can_id, extended
-        self.channel[rows], self.length[rows], self.data[rows] = channel, length, data
+        self.channel[rows], self.length[rows] = channel, length
+        if self.data.shape[1] == 8 and data.flags.c_contiguous:  # as uint64s: see payload_rows
+            self.data.view("<u8").reshape(-1)[rows] = data.view("<u8").reshape(-1)
+        else:
+            self.data[rows] = data
 
     def chunk(self, numbers: np.ndarray) -> FrameChunk:
         rows = np.flatnonzero(self.found)
@@ -95,7 +99,7 @@ class Assembly:
             self.extended[rows],
             self.channel[rows],
             self.length[rows],
-            self.data[rows],
+            payload_rows(self.data, rows),
             numbers[rows],
         )
 
@@ -178,9 +182,17 @@ def frames_of(fields, keep, where: np.ndarray, origin: float) -> FrameChunk:
         extended[keep],
         channel[keep].astype(np.int32),
         length[keep].astype(np.int32),
-        data[keep],
+        payload_rows(data, keep),
         where,
     )
+
+
+def payload_rows(data: np.ndarray, keep) -> np.ndarray:
+    """``data[keep]``, an 8-byte row taken as one uint64 (several times faster than a row of
+    bytes) when ``keep`` is an index array."""
+    if isinstance(keep, np.ndarray) and keep.dtype != bool and data.shape[1] == 8 and data.flags.c_contiguous:
+        return data.view("<u8").reshape(-1)[keep].view(np.uint8).reshape(-1, 8)
+    return data[keep]
 
 
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
