@@ -163,7 +163,8 @@ def test_eight_byte_payload_rows_move_as_one_word_and_stay_the_same_bytes():
     data = rng.integers(0, 256, (1000, 8), dtype=np.uint8)
     rows = np.flatnonzero(rng.random(1000) < 0.7)
     assert np.array_equal(payload_rows(data, rows), data[rows])
-    assert np.array_equal(payload_rows(data, rows > 0), data[rows > 0])
+    mask = rng.random(1000) < 0.5
+    assert np.array_equal(payload_rows(data, mask), data[mask])
 
     def chunk(where):
         n = where.size
