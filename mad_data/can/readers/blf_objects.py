@@ -88,6 +88,7 @@ def _data_end(size: np.ndarray, ext_offset: np.ndarray) -> np.ndarray:
 def _frames(t, raw_id, channel, length, data, remote, frames: int) -> FrameChunk:
     """The chunk of the objects not ``remote`` (nor otherwise dropped): one index array taken
     from every field, an 8-byte payload row as one uint64."""
+    keep: slice | np.ndarray
     if not remote.any():
         keep = slice(None)
     else:
