@@ -30,7 +30,7 @@ try:
         units, _ = read_xlsx(arg)
         outcome = f"read {len(units)} units"
     else:
-        from mad_data.core.config import load_config
+        from mad_data.study_plan.config import load_config
         load_config(arg)
         outcome = "loaded"
 except Exception as exc:

@@ -8,7 +8,7 @@ from mad_data.core.lazy import lazy_exports  # noqa: E402
 _EXPORTS = {
     **dict.fromkeys(("InputError", "ConfigError"), "mad_data.core.errors"),
     "load_demonstrations": "mad_data.demos.loader",
-    "load_config": "mad_data.core.config",
+    **dict.fromkeys(("Config", "load_config"), "mad_data.study_plan.config"),
     "run_build": "mad_data.engine.runner",
     "run_evaluation": "mad_data.evaluate.api",
     "build_report": "mad_data.report.build",

@@ -191,10 +191,11 @@ def evaluate_cli(
     """``mad-data evaluate``: score ``runs`` into ``out`` and print a summary. Exit status 0 when at
     least one run was scored (failed runs are reported, not fatal); 1 when nothing could be scored
     (the results are still written, with every run's reason); 2 on bad input, nothing written."""
-    from mad_data.evaluate.api import load_options, run_evaluation
+    from mad_data.evaluate.api import run_evaluation
+    from mad_data.study_plan.config import evaluate_options  # the file whole, as the build reads it
 
     def score():
-        options, config_file = load_options(config_path, runs)
+        options, config_file = evaluate_options(config_path, runs)
         with _progress(quiet) as progress:
             return run_evaluation(
                 runs,
@@ -307,10 +308,11 @@ def report_cli(
 ) -> int:
     """``mad-data report``: 0 when written; 2 on bad input or when another report holds the output
     folder (one ``error:`` line, nothing written)."""
-    from mad_data.report.build import build_report, load_report_options
+    from mad_data.report.build import build_report
+    from mad_data.study_plan.config import report_options  # the file whole, as the build reads it
 
     def run():
-        options, humaneval_options = load_report_options(config)
+        options, humaneval_options = report_options(config)
         return build_report(processed, results, humaneval, out, options, humaneval_options, force=force)
 
     result = _guarded(run)

@@ -9,12 +9,12 @@ import os
 import shutil
 from pathlib import Path
 
-from mad_data.core.config import Config
 from mad_data.core.errors import InputError
 from mad_data.core.records import PUBLIC_RECORDS
 from mad_data.demos.records import CurationEntry, Demonstration
 from mad_data.evaluate.models import PUBLIC_RECORDS as EVALUATE_RECORDS
 from mad_data.interviews.model import InterviewUnit
+from mad_data.study_plan.config import Config
 
 
 def json_schemas() -> dict[str, dict]:

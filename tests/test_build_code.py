@@ -40,7 +40,9 @@ def test_packaged_data_counts_for_the_stage_whose_modules_name_it():
     demos = relative(code.code_files(("mad_data.demos.stage",)))
     assert {"demos/lexicon.toml", "demos/templates/driver.txt", "demos/templates/coach.txt"} <= demos
     drivers = relative(code.code_files(DRIVERS_CODE, "mad_data.study_plan.plan"))
-    assert "core/options/demos.py" in drivers  # core/config.py composes every stage's options
+    # the roster's [study] table, not every stage's options: the composed config is the study
+    # floor's, and the stages below it import the tables they read
+    assert "core/options/study.py" in drivers and "core/options/demos.py" not in drivers
     assert not any(p.endswith((".toml", ".txt")) for p in drivers)  # ... but not the demos' data
 
 

@@ -38,7 +38,7 @@ for _layout in (Processed, Results, Report):
 
 #: literals that name a path of another folder, not of an output the catalog owns
 ALLOWED = {
-    ("mad_data/core/config.py", "drivers.csv"): "the study's roster in the raw folder ([study] drivers)",
+    ("mad_data/core/options/study.py", "drivers.csv"): "the study's roster in the raw folder ([study] drivers)",
     ("mad_data/can/tools.py", "drivers.csv"): "mad-data init writes the raw folder's roster",
     ("mad_data/cli_docs.py", "README.md"): "the repository's README",
     ("mad_data/sample/study.py", "README.md"): "the sample raw folder's README",

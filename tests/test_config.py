@@ -2,9 +2,9 @@
 
 import pytest
 
-from mad_data.core.config import load_config
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.units import converter
+from mad_data.study_plan.config import load_config
 
 
 def write(tmp_path, text):

@@ -8,11 +8,11 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from mad_data.core.config import Config
-from mad_data.core.config_docs import _tables, _without_none, default_text, render, type_name
+from mad_data.study_plan.config import Config
+from mad_data.study_plan.config_docs import _tables, _without_none, default_text, render, type_name
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "config.md"
-REGENERATE = "python -m mad_data.core.config_docs > docs/config.md"
+REGENERATE = "python -m mad_data.study_plan.config_docs > docs/config.md"
 
 
 def _all_tables():
@@ -31,7 +31,7 @@ def test_config_md_is_what_the_generator_writes():
 
 def test_the_module_writes_the_page_to_stdout():
     done = subprocess.run(
-        [sys.executable, "-m", "mad_data.core.config_docs"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "mad_data.study_plan.config_docs"], capture_output=True, text=True, check=True
     )
     assert done.stdout == render()
 

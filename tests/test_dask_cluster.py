@@ -140,6 +140,8 @@ def test_a_worker_killed_mid_task_is_retried_and_the_build_commits(cluster, buil
         return levels
 
     dying_plan.finalize = plan.finalize
+
+    dying_plan.load_config = plan.load_config  # the plan brings its config's loader
     out = tmp_path / "processed"
     result = run_build(RAW, out, dying_plan, executor=cluster)
     assert marker.exists()  # a worker did die

@@ -18,13 +18,13 @@ import pandas as pd
 import pytest
 
 from conftest import RAW, SHARED_DATA
-from mad_data.core.config import load_config
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.options.demos import DemosSection
 from mad_data.demos.llm import PROMPT_SHA256, Client, llm_render
 from mad_data.demos.llm_facts import check_facts
 from mad_data.demos.stage import demonstration_inputs, stage_demonstrations
 from mad_data.interviews.model import InterviewUnit
+from mad_data.study_plan.config import load_config
 
 REPO = Path(__file__).resolve().parents[1]
 GOOD = {

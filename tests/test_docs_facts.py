@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from mad_data.core.config import Config
-from mad_data.core.config_docs import _toml, _without_none
+from mad_data.study_plan.config import Config
+from mad_data.study_plan.config_docs import _toml, _without_none
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"

@@ -28,7 +28,7 @@ def only_input_errors(call, *args, **kwargs):
 @FUZZ
 @given(data=st.data())
 def test_config(tmp_path, data):
-    from mad_data.core.config import load_config
+    from mad_data.study_plan.config import load_config
 
     (tmp_path / "mad-data.toml").write_bytes(mutate((RAW / "mad-data.toml").read_bytes(), data.draw))
     only_input_errors(load_config, tmp_path)
@@ -37,8 +37,8 @@ def test_config(tmp_path, data):
 @FUZZ
 @given(data=st.data())
 def test_roster(tmp_path, data):
-    from mad_data.core.config import load_config
     from mad_data.core.roster import check_drivers
+    from mad_data.study_plan.config import load_config
 
     for name in ("mad-data.toml", "drivers.csv"):
         shutil.copy(RAW / name, tmp_path / name)

@@ -12,9 +12,9 @@ import sys
 import pytest
 
 from conftest import RAW
-from mad_data.core.config import load_config
 from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.options import MAX_OPTION_CHARS
+from mad_data.study_plan.config import load_config
 from mad_data.survey.humaneval import read_humaneval
 
 

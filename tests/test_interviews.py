@@ -367,9 +367,9 @@ def test_folder_reader_skips_other_files(tmp_path):
 
 
 def test_options_from_the_study_config():
-    from mad_data.core.config import load_config
     from mad_data.core.options.demos import DemosSection, demos_options
     from mad_data.interviews import interview_options
+    from mad_data.study_plan.config import load_config
 
     config = load_config(RAW)
     options = interview_options(config)

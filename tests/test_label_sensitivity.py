@@ -8,8 +8,8 @@ import json
 import pytest
 
 from conftest import PROCESSED, RAW
-from mad_data.core.config import StyleSection, load_config
 from mad_data.labels import assess_cohort, label_sensitivity, sensitivity_grid
+from mad_data.study_plan.config import StyleSection, load_config
 from mad_data.survey.mdsi import DriverScores, study_mdsi
 
 FIVE = {"risky": ["D03", "D11", "D17"], "cautious": ["D08", "D20"]}

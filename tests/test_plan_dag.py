@@ -10,8 +10,8 @@ import pytest
 
 from conftest import RAW
 from mad_data.core.catalog import Processed
-from mad_data.core.config import load_config
 from mad_data.engine.runner import Stage, run_build
+from mad_data.study_plan.config import load_config
 from mad_data.study_plan.dag import PlanError, derive
 from mad_data.study_plan.plan import plan, stages
 
@@ -95,6 +95,8 @@ def test_a_new_stage_reading_an_existing_output_runs_after_its_writer(built, tmp
         return derive([summary, *stages(raw, config)]).levels  # listed first, and no order list edited
 
     with_summary.finalize = plan.finalize
+
+    with_summary.load_config = plan.load_config  # the plan brings its config's loader
     levels = with_summary(RAW, load_config(RAW))
     order = [s.name for level in levels for s in level]
     assert order.index("summary") > order.index("drivers")

@@ -10,12 +10,12 @@ import zipfile
 import pytest
 
 from conftest import RAW
-from mad_data.core.config import load_config
 from mad_data.core.errors import InputError
 from mad_data.core.roster import read_drivers
 from mad_data.demos.prompts import inject, parse_unit
 from mad_data.interviews import InterviewOptions, read_interviews, read_xlsx
 from mad_data.interviews.segment import segment
+from mad_data.study_plan.config import load_config
 from mad_data.survey.humaneval import HumanEvalSection, read_humaneval
 from mad_data.survey.mdsi import read_answers, read_key
 

@@ -14,9 +14,9 @@ from mad_data.can.database import load_database
 from mad_data.can.ingest import closest_signals, map_channels
 from mad_data.can.tools import init_study, inspect_log
 from mad_data.cli import app
-from mad_data.core.config import load_config
 from mad_data.core.errors import InputError
 from mad_data.core.options.can import CanSection
+from mad_data.study_plan.config import load_config
 
 DBC = """VERSION ""
 

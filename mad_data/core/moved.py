@@ -21,7 +21,7 @@ OPTIONS = ("can", "demos", "dataset", "evaluate", "interviews", "report", "surve
 #: old module → its new home
 MOVED = {
     "mad_data.errors": "mad_data.core.errors",
-    "mad_data.config": "mad_data.core.config",
+    "mad_data.config": "mad_data.study_plan.config",
     "mad_data.models": "mad_data.core.records",
     "mad_data.outputs": "mad_data.core.writers",
     "mad_data.progress": "mad_data.core.progress",
@@ -47,6 +47,9 @@ MOVED = {
     "mad_data.can.units": "mad_data.core.units",
     "mad_data.evaluate.conditions": "mad_data.core.conditions",
     "mad_data.interviews.conditions": "mad_data.core.driving_conditions",
+    # issue 24: the composed config is the study's (on the study floor, above the stages that
+    # read one table each); its docs page with it
+    "mad_data.core.config_docs": "mad_data.study_plan.config_docs",
 }
 
 

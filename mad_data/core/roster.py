@@ -11,12 +11,14 @@ from __future__ import annotations
 import csv
 import io
 from pathlib import Path
+from typing import Protocol
 
 from pydantic import ValidationError
 
-from mad_data.core.config import Config, resolve_in
+from mad_data.core.config import resolve_in
 from mad_data.core.errors import InputError, input_file, read_text
 from mad_data.core.files import csv_reader
+from mad_data.core.options.study import StudySection
 from mad_data.core.records import Driver
 
 REQUIRED = ("driver_id", "group")
@@ -27,7 +29,15 @@ GROUP_EXPECTED = (
 OPTIONAL = ("can_log", "label")
 
 
-def read_drivers(raw_dir: Path, config: Config) -> list[Driver]:
+class Study(Protocol):
+    """What the roster reads of a study's config: its ``[study]`` table (the study floor's
+    :class:`mad_data.study_plan.config.Config` has it)."""
+
+    @property
+    def study(self) -> StudySection: ...
+
+
+def read_drivers(raw_dir: Path, config: Study) -> list[Driver]:
     """Read and check the roster; every problem names its line and column."""
     problems = check_drivers(raw_dir, config)
     if problems:
@@ -35,11 +45,11 @@ def read_drivers(raw_dir: Path, config: Config) -> list[Driver]:
     return _rows(raw_dir, config)[0]
 
 
-def check_drivers(raw_dir: Path, config: Config) -> list[InputError]:
+def check_drivers(raw_dir: Path, config: Study) -> list[InputError]:
     return _rows(raw_dir, config)[1]
 
 
-def roster_ids(raw_dir: Path, config: Config) -> set[str] | None:
+def roster_ids(raw_dir: Path, config: Study) -> set[str] | None:
     """Every driver id the roster names, on valid rows or not (so one bad row is one problem);
     None when the roster cannot be read at all (that is its own problem)."""
     path = Path(raw_dir) / config.study.drivers
@@ -53,12 +63,12 @@ def roster_ids(raw_dir: Path, config: Config) -> set[str] | None:
         return set()
 
 
-def valid_drivers(raw_dir: Path, config: Config) -> list[Driver]:
+def valid_drivers(raw_dir: Path, config: Study) -> list[Driver]:
     """The roster rows that pass their checks (for reporting on everything else)."""
     return _rows(raw_dir, config)[0]
 
 
-def _rows(raw_dir: Path, config: Config) -> tuple[list[Driver], list[InputError]]:
+def _rows(raw_dir: Path, config: Study) -> tuple[list[Driver], list[InputError]]:
     path = resolve_in(raw_dir, config.study.drivers, Path(raw_dir) / "mad-data.toml", "study.drivers")
     rel = Path(raw_dir) / config.study.drivers  # as the user would open it
     try:

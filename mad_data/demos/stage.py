@@ -19,11 +19,13 @@ of ``interviews.folder``; writes, into the stage's temporary folder:
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 from mad_data.core.catalog import Processed
-from mad_data.core.config import load_config, resolve_in
+from mad_data.core.config import CONFIG_NAME, load_tables, resolve_in
 from mad_data.core.errors import InputError
 from mad_data.core.options.demos import DemosSection, demos_options
+from mad_data.core.options.interviews import InterviewOptions
 from mad_data.core.writers import write_parquet
 from mad_data.demos.curation import read_curation
 from mad_data.demos.prompts import render
@@ -62,7 +64,7 @@ _FLOAT_COLUMNS = ("action_confidence", "style_score", "risky_cues", "cautious_cu
 
 
 def _config_file(raw: Path) -> Path:
-    return raw / "mad-data.toml"
+    return raw / CONFIG_NAME
 
 
 def demonstration_inputs(raw_dir: str | Path, config) -> tuple[str, ...]:
@@ -77,6 +79,14 @@ def demonstration_inputs(raw_dir: str | Path, config) -> tuple[str, ...]:
     files, _ = interview_files(folder, skip, raw) if folder.is_dir() else ([], [])
     found = [str(Path(options.folder) / f.name).replace("\\", "/") for f in files]
     return tuple(sorted(found) + extra)
+
+
+def stage_options(raw: Path, overrides: tuple = ()) -> tuple[InterviewOptions, DemosSection]:
+    """The stage's own tables of ``mad-data.toml``, ``[interviews]`` and ``[demos]``, read in the
+    worker through core's loader of tables: the plan has validated the file whole (it composes the
+    study's config; this stage sits below it and sees only its tables)."""
+    tables = load_tables(raw / CONFIG_NAME, {"interviews": InterviewOptions, "demos": DemosSection}, overrides)
+    return cast(InterviewOptions, tables["interviews"]), cast(DemosSection, tables["demos"])
 
 
 def _labels(work: Path) -> dict[str, str]:
@@ -158,9 +168,7 @@ def write_outputs(
 def stage_demonstrations(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = ()) -> list[str]:
     """Build stage: see the module docstring. Returns the warnings."""
     raw, work, tmp = Path(raw_dir), Path(work_dir), Path(tmp_dir)
-    config = load_config(raw, overrides)
-    options = interview_options(config)
-    demos = demos_options(config)
+    options, demos = stage_options(raw, overrides)
     labels = _labels(work)
     resolve_in(raw, options.folder, _config_file(raw), "interviews.folder")
     folder = raw / options.folder  # as the user would open it: errors name this path

@@ -16,7 +16,7 @@ Packaged data: a file that is not Python, in a package's folder or in a sub-fold
 not a package, counts for a stage when a module of that package in the stage's closure names it
 (its file name, or the name of the sub-folder it lies in): ``demos/lexicon.py`` names
 ``lexicon.toml``, ``demos/prompts.py`` the ``templates`` folder. Every package's ``__init__`` is in
-the closure of anything that imports one of its modules (``core/config.py`` imports every stage's
+the closure of anything that imports one of its modules (``study_plan/config.py`` imports every stage's
 options), so counting a package's data for its mere presence would rerun the driver table when the
 lexicon changes. A test checks that every packaged data file is named by a module of its package.
 

@@ -24,10 +24,10 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Protocol
 
 from mad_data import __version__
 from mad_data.core.catalog import Processed
-from mad_data.core.config import Config, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.files import sha256_file
 from mad_data.core.records import Manifest, StageRecord
@@ -37,6 +37,14 @@ from mad_data.engine.executor import Executor, LocalExecutor, run_all
 from mad_data.engine.guard import check_build_out
 
 MANIFEST = Processed.MANIFEST
+
+
+class StudyConfig(Protocol):
+    """What the runner needs of a study's config: the digest of all of it, for the manifest. The
+    config is composed and loaded on the study floor, above the stages the runner runs
+    (:class:`mad_data.study_plan.config.Config`); the runner hands it on to the plan unread."""
+
+    def digest(self) -> str: ...
 
 
 @dataclass(frozen=True)
@@ -137,14 +145,16 @@ def _known_files(finalize) -> Callable[[Path], set[str] | None]:
 def run_build(
     raw_dir: str | Path,
     out_dir: str | Path,
-    plan: Callable[[Path, Config], list[list[Stage]]],
+    plan: Callable[..., list[list[Stage]]],
     jobs: int = 1,
     progress: Callable[[str, int], Callable[[], None]] | None = None,
     overrides: dict | None = None,
     executor: Executor | None = None,
-    finalize: Callable[[Path, Config], list[str]] | None = None,
+    finalize: Callable[[Path, Any], list[str]] | None = None,
 ) -> BuildResult:
-    """Build ``out_dir`` from ``raw_dir``. ``finalize(staging, config)``, when given, writes
+    """Build ``out_dir`` from ``raw_dir``. ``plan(raw, config[, overrides])`` returns the stages;
+    ``plan.load_config(raw, overrides)`` (the study plan's loader) the :class:`StudyConfig` it is
+    given. ``finalize(staging, config)``, when given, writes
     files about the whole new tree after the manifest (the dataset card and checksums). ``plan`` returns the stages level by level; stages
     within a level are independent and run through ``executor`` (default: ``jobs`` local
     processes; see :mod:`mad_data.engine.executor`). ``overrides``: dotted config keys set from the
@@ -154,7 +164,10 @@ def run_build(
     finalize = finalize or getattr(plan, "finalize", None)  # a plan may bring its own last step
     out = check_build_out(raw, Path(out_dir), MANIFEST, _known_files(finalize))
     pairs = tuple(sorted((overrides or {}).items()))
-    config = load_config(raw, pairs)
+    load: Callable[[Path, tuple], StudyConfig] | None = getattr(plan, "load_config", None)
+    if load is None:  # the engine knows no study config: the plan brings its loader, as its finalize
+        raise TypeError("a plan brings its config's loader as plan.load_config (mad_data.study_plan.plan.plan does)")
+    config = load(raw, pairs)
     levels = plan(raw, config, pairs) if pairs else plan(raw, config)
     result = BuildResult(Path(out_dir))
     executor = executor or LocalExecutor(jobs)
@@ -164,7 +177,7 @@ def run_build(
         records = _run_levels(raw, out, staging, levels, old, executor, progress, result)
         manifest = Manifest(
             tool_versions=tool_versions(),
-            config_sha256=config.section_digest(*type(config).model_fields),
+            config_sha256=config.digest(),
             stages=records,
         )
         text = manifest.model_dump_json(indent=2) + "\n"

@@ -8,7 +8,7 @@ result = run_evaluation("raw/runs", "results", EvaluateSection(time_base="sim"),
 print(result.status_counts, result.metrics.conditions[0].collisions_per_km_study)
 ```
 
-Names are imported on first use, so that ``mad_data.core.config`` can import
+Names are imported on first use, so that the study's config (``mad_data.study_plan.config``) can import
 :class:`~mad_data.core.options.evaluate.EvaluateSection` without loading pandas and scipy.
 """
 

@@ -74,22 +74,30 @@ class EvaluationResult:
 # -- options ---------------------------------------------------------------------------------------
 
 
-def load_options(
-    config_path: str | Path | None, runs_dir: str | Path | None = None
-) -> tuple[EvaluateSection, Path | None]:
-    """The ``[evaluate]`` table of ``config_path``, or of ``RUNS/mad-data.toml`` when no path is
-    given and that file exists; defaults otherwise. The file is read whole, as every command reads
-    it (:func:`mad_data.core.config.load_config_file`): ``Config.evaluate`` is what is used."""
+def options_file(config_path: str | Path | None, runs_dir: str | Path | None = None) -> Path | None:
+    """The evaluator's config file: ``config_path``, or ``RUNS/mad-data.toml`` when no path is
+    given and that file exists; None without one."""
     path = Path(config_path) if config_path is not None else None
     if path is None and runs_dir is not None and (Path(runs_dir) / CONFIG_NAME).is_file():
         path = Path(runs_dir) / CONFIG_NAME
+    if path is not None and not path.is_file():
+        raise ConfigError(path, "no such config file")
+    return path
+
+
+def load_options(
+    config_path: str | Path | None, runs_dir: str | Path | None = None
+) -> tuple[EvaluateSection, Path | None]:
+    """The ``[evaluate]`` table of :func:`options_file`'s file; defaults without one. The table is
+    validated by core's loader of one table (:func:`mad_data.core.config.load_section`), which
+    also refuses a file that is no TOML and a table no ``mad-data.toml`` has; the other tables are
+    the study's (``mad-data evaluate --config`` reads the file whole, through the study floor)."""
+    path = options_file(config_path, runs_dir)
     if path is None:
         return EvaluateSection(), None
-    if not path.is_file():
-        raise ConfigError(path, "no such config file")
-    from mad_data.core.config import load_config_file  # the one loader: the build's, validate's, the report's
+    from mad_data.core.config import load_section
 
-    return load_config_file(path, read=lambda p: load_toml(p, ConfigError)).evaluate, path
+    return load_section(path, "evaluate", EvaluateSection, read=lambda p: load_toml(p, ConfigError)), path
 
 
 def options_digest(options: EvaluateSection) -> str:

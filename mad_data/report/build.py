@@ -12,6 +12,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 from mad_data import __version__
 from mad_data.core.catalog import Report
@@ -42,18 +43,28 @@ class ReportResult:
     report: dict = field(default_factory=dict)
 
 
-def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, HumanEvalSection]:
-    """The ``[report]`` and ``[humaneval]`` tables of a ``mad-data.toml``, read whole as every
-    command reads it (:func:`mad_data.core.config.load_config_file`); defaults without a file."""
+def report_options_file(config_path: str | Path | None) -> Path | None:
+    """The report's config file, refused when it does not exist; None without one."""
     if config_path is None:
-        return ReportSection(), HumanEvalSection()
+        return None
     path = Path(config_path)
     if not os.path.lexists(path):
         raise ConfigError(path, "no such config file")
-    from mad_data.core.config import load_config_file  # the one loader: the build's, validate's, the evaluator's
+    return path
 
-    config = load_config_file(path)
-    return config.report, config.humaneval
+
+def load_report_options(config_path: str | Path | None) -> tuple[ReportSection, HumanEvalSection]:
+    """The ``[report]`` and ``[humaneval]`` tables of a ``mad-data.toml``, validated by core's
+    loader of tables (:func:`mad_data.core.config.load_tables`, which also refuses a file that is
+    no TOML and a table no ``mad-data.toml`` has); defaults without a file. ``mad-data report
+    --config`` reads the file whole, through the study floor."""
+    path = report_options_file(config_path)
+    if path is None:
+        return ReportSection(), HumanEvalSection()
+    from mad_data.core.config import load_tables
+
+    tables = load_tables(path, {"report": ReportSection, "humaneval": HumanEvalSection})
+    return cast(ReportSection, tables["report"]), cast(HumanEvalSection, tables["humaneval"])
 
 
 def _tool_versions() -> dict[str, str]:

@@ -15,12 +15,12 @@ import os
 from pathlib import Path
 
 from mad_data.core.catalog import Processed, driver_columns
-from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.core.errors import ConfigError
 from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
 from mad_data.engine.runner import Stage
+from mad_data.study_plan.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.study_plan.dag import derive
 
 telemetry_path = Processed.rel_telemetry
@@ -391,3 +391,4 @@ def stage_drivers(raw_dir: str, work_dir: str, tmp_dir: str, overrides: tuple = 
 #: the files finalize writes (the build counts them as its own when it replaces the folder)
 finalize.outputs = (Processed.DEMONSTRATIONS_PARQUET, Processed.CARD, Processed.CROISSANT, Processed.SHA256SUMS)
 plan.finalize = finalize  # run_build calls it after the manifest
+plan.load_config = load_config  # and this before the plan: the engine below knows no study config

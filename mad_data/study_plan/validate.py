@@ -8,11 +8,11 @@ from mad_data.can.database import database_alone
 from mad_data.can.ingest import ingest_log, map_driver_channels
 from mad_data.can.readers import disguised, log_format, scan_text_log
 from mad_data.can.readers.base import Limits
-from mad_data.core.config import CONFIG_NAME, load_config
 from mad_data.core.errors import InputError
 from mad_data.core.roster import check_drivers, roster_ids, valid_drivers
 from mad_data.engine.executor import run_all
 from mad_data.interviews import interview_files, read_interview_file
+from mad_data.study_plan.config import CONFIG_NAME, load_config
 from mad_data.survey.mdsi import study_mdsi
 
 #: malformed lines listed per log; past that, one line says how many more there are

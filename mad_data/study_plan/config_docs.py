@@ -1,11 +1,11 @@
 """``docs/config.md`` from the option models: per section a table of key, type, default and
 description, nested tables (channel maps, per-driver exceptions, segmentation) included.
 
-Pure: the models of :class:`mad_data.core.config.Config` in, Markdown out. The page's prose (its
+Pure: the models of :class:`mad_data.study_plan.config.Config` in, Markdown out. The page's prose (its
 introduction and the notes under some tables) lives here as text; everything else comes from the
 fields and their ``Field(description=...)``. Regenerate the page with::
 
-    python -m mad_data.core.config_docs > docs/config.md
+    python -m mad_data.study_plan.config_docs > docs/config.md
 
 ``tests/test_config_docs.py`` fails when the page and the models drift apart.
 """
@@ -20,13 +20,13 @@ from typing import Annotated, Literal, Union, get_args, get_origin
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from mad_data.core.config import Config
 from mad_data.core.options import MAX_OPTION_CHARS
+from mad_data.study_plan.config import Config
 
 HEADER = """# `mad-data.toml`
 
-<!-- Generated from the option models by `python -m mad_data.core.config_docs > docs/config.md`;
-edit the fields' descriptions (or the prose in mad_data/core/config_docs.py), not this page. -->
+<!-- Generated from the option models by `python -m mad_data.study_plan.config_docs > docs/config.md`;
+edit the fields' descriptions (or the prose in mad_data/study_plan/config_docs.py), not this page. -->
 """
 
 INTRO = """The file sits in the raw folder. Every path in it is relative to that folder and may not leave it
