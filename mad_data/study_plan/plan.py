@@ -15,13 +15,13 @@ import os
 from pathlib import Path
 
 from mad_data.core.catalog import Processed, driver_columns
-from mad_data.core.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.core.errors import ConfigError
 from mad_data.core.files import config_key_error
 from mad_data.core.records import MDSI_COLUMNS, DriverRow, DriverStats
 from mad_data.core.roster import read_drivers
 from mad_data.core.writers import write_csv, write_json, write_parquet
 from mad_data.engine.runner import Stage
+from mad_data.study_plan.config import CONFIG_NAME, Config, declared, load_config
 from mad_data.study_plan.dag import derive
 
 telemetry_path = Processed.rel_telemetry
@@ -412,3 +412,4 @@ finalize.outputs = (Processed.DEMONSTRATIONS_PARQUET, Processed.CARD, Processed.
 finalize.code = ("mad_data.dataset.card",)  # with this module: the manifest's "finalize" fingerprint
 finalize.intact = finalize_intact  # a build that changed nothing keeps the card instead of writing it
 plan.finalize = finalize  # run_build calls it after the manifest
+plan.load_config = load_config  # and this before the plan: the engine below knows no study config
