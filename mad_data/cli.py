@@ -45,13 +45,11 @@ def _guarded(call):
     ``error:`` line on standard error and exit status 2 (returned); otherwise ``call``'s value."""
     try:
         return call()
-    except (InputError, BuildLockedError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
     except OSError as exc:
         print(f"error: {_os_error(exc)}", file=sys.stderr)
-    except Exception as exc:  # an ExecutorError: only once a command imported the executor (~15 ms)
-        executor = sys.modules.get("mad_data.engine.executor")
-        if executor is None or not isinstance(exc, executor.ExecutorError):
+    except Exception as exc:  # an ExecutorError only once a command imported the executor (~15 ms)
+        executor_error = getattr(sys.modules.get("mad_data.engine.executor"), "ExecutorError", ())
+        if not isinstance(exc, (InputError, BuildLockedError, executor_error)):
             raise
         print(f"error: {exc}", file=sys.stderr)
     return 2
