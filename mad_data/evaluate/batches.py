@@ -113,30 +113,79 @@ def _spill_steps(result: RunResult, folder: Path) -> str | None:
     return _write_steps(steps, folder)
 
 
-def _write_steps(steps: pd.DataFrame | None, folder: Path) -> str | None:
-    if steps is None or steps.empty:
+def _write_steps(steps: dict | None, folder: Path) -> str | None:
+    """Write one run's per-step columns (:func:`mad_data.evaluate.score._steps_columns`) as its
+    part file; its path relative to ``folder`` (None: no samples)."""
+    if steps is None:
         return None
-    rel = step_partition(str(steps["condition"].iat[0]), str(steps["run_id"].iat[0]))
+    rel = step_partition(str(steps["condition"]), str(steps["run_id"]))
     write_table(_step_table(steps), folder / rel)
     return rel
 
 
-def _step_table(steps: pd.DataFrame):
+def _step_table(steps: dict):
     """A run's per-step part as an Arrow table, column by column (the table ``write_parquet``
     would make of it, without pandas' per-frame conversion cost, which dominates at a thousand
     rows): floats as float64 with NaN as null, ``run_id`` as large_string."""
     import pyarrow as pa
 
+    n = len(steps["line"])
     columns = {}
     for name in STEP_PART_COLUMNS:
         values = steps[name]
         if name in _STEP_FLOATS:
-            columns[name] = pa.array(values.to_numpy(dtype=np.float64, na_value=np.nan), from_pandas=True)
+            columns[name] = pa.array(np.asarray(values, dtype=np.float64), from_pandas=True)
         elif name == "run_id":
-            columns[name] = pa.array(values.to_numpy(dtype=object), type=pa.large_string())
+            columns[name] = pa.repeat(pa.scalar(values, pa.large_string()), n)
         else:
-            columns[name] = pa.array(values.to_numpy())
+            columns[name] = pa.array(np.asarray(values))
     return pa.table(columns)
+
+
+def _merged(parts: list[dict], columns: list[str]) -> dict[str, list]:
+    merged: dict[str, list] = {c: [] for c in columns}
+    for part in parts:
+        for c in columns:
+            merged[c].extend(part[c])
+    return merged
+
+
+def collision_frame(parts: list[dict]) -> pd.DataFrame:
+    """The collision rows of a batch of runs (each run's columns from the scorer), one frame,
+    typed as the table is everywhere: counts Int64 (a count may be unknown), floats with NaN."""
+    parts = [p for p in parts if p]
+    if not parts:
+        return pd.DataFrame(columns=COLLISION_COLUMNS)
+    c = _merged(parts, COLLISION_COLUMNS)
+    typed = {
+        "line": np.array(c["line"], dtype=np.int64),
+        "segment": pd.array(c["segment"], dtype="Int64"),
+        "ticks": pd.array(c["ticks"], dtype="Int64"),
+        "waypoints": pd.array(c["waypoints"], dtype="Int64"),
+        "t_s": np.array(c["t_s"], dtype=np.float64),
+        "distance_m": np.array(c["distance_m"], dtype=np.float64),
+        "counted": np.array(c["counted"], dtype=bool),
+        "ticks_from_waypoints": np.array(c["ticks_from_waypoints"], dtype=bool),
+    }
+    return pd.DataFrame({name: typed.get(name, c[name]) for name in COLLISION_COLUMNS})
+
+
+def answer_frame(parts: list[dict]) -> pd.DataFrame:
+    """The gpt answer rows of a batch of runs, one frame (``guideline_chars`` Int64)."""
+    parts = [p for p in parts if p]
+    if not parts:
+        return pd.DataFrame(columns=ANSWER_COLUMNS)
+    c = _merged(parts, ANSWER_COLUMNS)
+    typed = {
+        "line": np.array(c["line"], dtype=np.int64),
+        "guideline_chars": pd.array(c["guideline_chars"], dtype="Int64"),
+        "latency_s": np.array(c["latency_s"], dtype=np.float64),
+    }
+    return pd.DataFrame({name: typed.get(name, c[name]) for name in ANSWER_COLUMNS})
+
+
+def minute_frame(rows: list[dict]) -> pd.DataFrame:
+    return pd.DataFrame(rows, columns=MINUTE_COLUMNS) if rows else pd.DataFrame(columns=MINUTE_COLUMNS)
 
 
 @dataclass
@@ -147,7 +196,7 @@ class _Batch:
 
     metrics: list[dict] = field(default_factory=list)
     step_files: list[str] = field(default_factory=list)
-    steps: list[pd.DataFrame] = field(default_factory=list)
+    steps: list[dict] = field(default_factory=list)
     minutes: pd.DataFrame | None = None
     collisions: pd.DataFrame | None = None
     answers: pd.DataFrame | None = None
@@ -160,11 +209,12 @@ def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir:
     ``step_dir`` where it is scored (the output's staging folder, which workers see at the same
     path), or back to the caller when ``step_dir`` is None."""
     batch = _Batch()
-    tables: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": [], "answers": []}
+    tables: dict[str, list] = {"minutes": [], "collisions": [], "answers": []}
     for spec in specs:
         result = score_run(runs_dir, spec, options)
         if step_dir is None:
-            batch.steps.append(result.steps)
+            if result.steps is not None:
+                batch.steps.append(result.steps)
             result.steps = None
         else:
             rel = _spill_steps(result, Path(step_dir))
@@ -172,11 +222,12 @@ def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir:
                 batch.step_files.append(rel)
         batch.metrics.append(_clean(result.metrics))
         batch.inputs.update(result.inputs)
-        for name, frames in tables.items():
-            frames.append(getattr(result, name))
-    batch.minutes = _concat(tables["minutes"], MINUTE_COLUMNS)
-    batch.collisions = _concat(tables["collisions"], COLLISION_COLUMNS)
-    batch.answers = _concat(tables["answers"], ANSWER_COLUMNS)
+        tables["minutes"].extend(result.minutes)
+        tables["collisions"].append(result.collisions)
+        tables["answers"].append(result.answers)
+    batch.minutes = minute_frame(tables["minutes"])
+    batch.collisions = collision_frame(tables["collisions"])
+    batch.answers = answer_frame(tables["answers"])
     return batch
 
 

@@ -27,23 +27,48 @@ def gpt_stats(answers: pd.DataFrame, with_series: bool = True) -> dict | None:
     """``GptStats`` of these answer rows (in log order), or None when there are none."""
     if answers is None or answers.empty:
         return None
+    return _stats(
+        answers["role"].to_numpy(dtype=object),
+        answers["parse"].to_numpy(dtype=object),
+        answers["action"].to_numpy(dtype=object),
+        answers["evaluation"].to_numpy(dtype=object),
+        answers["latency_s"].to_numpy(dtype=np.float64, na_value=np.nan),
+        answers["guideline_chars"].to_numpy(dtype=object, na_value=None),
+        with_series,
+    )
+
+
+def gpt_stats_of(columns: dict, with_series: bool = True) -> dict | None:
+    """:func:`gpt_stats` of one run's answer columns as the scorer makes them (plain lists of
+    ANSWER_COLUMNS; empty: no answer), without a frame."""
+    if not columns or not columns["role"]:
+        return None
+    return _stats(
+        np.array(columns["role"], dtype=object),
+        np.array(columns["parse"], dtype=object),
+        np.array(columns["action"], dtype=object),
+        np.array(columns["evaluation"], dtype=object),
+        np.array(columns["latency_s"], dtype=np.float64),
+        np.array(columns["guideline_chars"], dtype=object),
+        with_series,
+    )
+
+
+def _stats(role, parse, action, evaluation, latency, guideline, with_series: bool) -> dict:
     # plain arrays: a run has tens of rows, and pandas' per-operation cost would dominate
-    role = answers["role"].to_numpy(dtype=object)
-    parse = answers["parse"].to_numpy(dtype=object)
     is_driver, is_coach = role == "driver", role == "coach"
-    driver = answers["action"].to_numpy(dtype=object)[is_driver]
-    evaluation = answers["evaluation"].to_numpy(dtype=object)[is_coach]
+    driver = action[is_driver]
+    evaluation = evaluation[is_coach]
     actions = {a: 0 for a in ACTIONS}
     actions["other"] = 0
-    for action in driver:
-        actions[action if action in actions and action != "other" else "other"] += 1
-    latency = answers["latency_s"].to_numpy(dtype=np.float64, na_value=np.nan)
+    for a in driver:
+        actions[a if a in actions and a != "other" else "other"] += 1
     latency = latency[~np.isnan(latency)]
     good, bad = int((evaluation == "good").sum()), int((evaluation == "bad").sum())
-    lengths = [int(v) for v in answers["guideline_chars"][is_coach].dropna()]
+    lengths = [int(v) for v in guideline[is_coach] if v is not None and v == v]
     failed = int((parse == "failed").sum())
     return {
-        "answers": int(len(answers)),
+        "answers": int(role.size),
         "driver_answers": int(is_driver.sum()),
         "coach_answers": int(is_coach.sum()),
         "unknown_role": int((role == "unknown").sum() - failed),

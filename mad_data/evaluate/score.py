@@ -14,13 +14,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from mad_data.core.conditions import method_of, style_of
 from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate import metrics as m
 from mad_data.evaluate import registry
-from mad_data.evaluate.gptstats import ANSWER_COLUMNS, gpt_stats
+from mad_data.evaluate.gptstats import gpt_stats_of
 from mad_data.evaluate.layout import RunSpec
 from mad_data.evaluate.readers import Problems, RunFailure, gpt, sha256_of
 from mad_data.evaluate.timebase import Collision, RunData, distance_disagreement, read_framework_run, read_generic_run
@@ -73,11 +72,16 @@ MAX_MINUTE_BINS = 100_000
 
 @dataclass
 class RunResult:
+    """One run's record and its rows. The tables are plain columns (``{name: list or array}``;
+    ``minutes`` a list of row dicts), made into frames once per batch of runs
+    (:mod:`mad_data.evaluate.batches`): a pandas frame per run and table cost more than the run's
+    scoring."""
+
     metrics: dict
-    steps: pd.DataFrame
-    minutes: pd.DataFrame
-    collisions: pd.DataFrame
-    answers: pd.DataFrame
+    steps: dict | None
+    minutes: list[dict]
+    collisions: dict
+    answers: dict
     inputs: dict[str, str] = field(default_factory=dict)
 
 
@@ -131,10 +135,6 @@ def _empty_metrics(spec: RunSpec, options: EvaluateSection) -> dict:
     }
 
 
-def _frame(rows: list[dict], columns: list[str]) -> pd.DataFrame:
-    return pd.DataFrame(rows, columns=columns)
-
-
 def _input_digests(root: Path, spec: RunSpec) -> dict[str, str]:
     """sha256 of each input file of the run; one that cannot be read (permissions) is left out
     here, and its reader fails this run with the reason (the other runs are scored)."""
@@ -156,7 +156,7 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
     problems = Problems(fail=options.on_bad_input == "fail")
     notes: list[str] = []
     inputs = _input_digests(root, spec)
-    answers = _frame([], ANSWER_COLUMNS)
+    answers: dict = {}
     try:
         if spec.problem:
             raise RunFailure(None, spec.problem)
@@ -169,20 +169,18 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
     except RunFailure as failure:
         out["reasons"] = problems.texts() + [failure.text()]
         out["notes"] = notes
-        out["gpt"] = gpt_stats(answers)
-        return RunResult(
-            out, _frame([], STEP_COLUMNS), _frame([], MINUTE_COLUMNS), _frame([], COLLISION_COLUMNS), answers, inputs
-        )
+        out["gpt"] = gpt_stats_of(answers)
+        return RunResult(out, None, [], {}, answers, inputs)
     result.answers = answers
     result.inputs = inputs
-    out["gpt"] = gpt_stats(answers)
+    out["gpt"] = gpt_stats_of(answers)
     out["reasons"] = problems.texts()
     out["notes"] = notes
     out["status"] = "partial" if out["reasons"] else "ok"
     return result
 
 
-def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems) -> pd.DataFrame:
+def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems: Problems) -> dict:
     read: list[tuple[str, list]] = []
     for rel in spec.files.get("gpt", ()):
         if not (root / rel).is_file():
@@ -196,20 +194,21 @@ def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems:
             problems.add(rel, failure.line, "gpt-file", failure.message)
     answers = [a for _, found in read for a in found]
     files = [rel for rel, found in read for _ in found]
-    columns = {
+    if not answers:
+        return {}
+    return {  # the columns of ANSWER_COLUMNS, typed in batches.answer_frame
         "run_id": [spec.run_id] * len(answers),
         "condition": [spec.condition] * len(answers),
         "file": files,
-        "line": np.array([a.line for a in answers], dtype=np.int64),
+        "line": [a.line for a in answers],
         "role": [a.role for a in answers],
         "parse": [a.parse for a in answers],
         "action": [a.action for a in answers],
         "evaluation": [a.evaluation for a in answers],
-        "guideline_chars": pd.array([a.guideline_chars for a in answers], dtype="Int64"),
-        "latency_s": np.array([np.nan if a.latency_s is None else a.latency_s for a in answers], dtype=np.float64),
+        "guideline_chars": [a.guideline_chars for a in answers],
+        "latency_s": [np.nan if a.latency_s is None else a.latency_s for a in answers],
         "error": [a.error for a in answers],
     }
-    return pd.DataFrame({c: columns[c] for c in ANSWER_COLUMNS})
 
 
 def _dedup(collisions: list[Collision], options: EvaluateSection, generic_run: bool, notes: list[str]) -> None:
@@ -271,12 +270,10 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
             t, speed, throttle, brake, is_moving, cumulative, times, options.minute_s, options.partial_minutes
         )
     out["per_minute"] = minutes
-    steps = _steps_frame(spec, options, data, speed, throttle, brake, is_moving, cumulative)
-    minute_frame = _frame(
-        [{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes], MINUTE_COLUMNS
-    )
-    collision_frame = _collision_frame(spec, options, collisions, t, cumulative)
-    return RunResult(out, steps, minute_frame, collision_frame, pd.DataFrame())
+    steps = _steps_columns(spec, options, data, speed, throttle, brake, is_moving, cumulative)
+    minute_rows = [{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes]
+    collision_columns = _collision_columns(spec, options, collisions, t, cumulative)
+    return RunResult(out, steps, minute_rows, collision_columns, {})
 
 
 def _study_rate_by_source(options, t, speed_cum, counted: list[Collision], out) -> None:
@@ -384,30 +381,30 @@ def _chosen_distance(spec, options, t, curves: dict, counted: list[Collision], p
     return cumulative, to_last
 
 
-def _steps_frame(spec, options, data: RunData, speed, throttle, brake, is_moving, cumulative) -> pd.DataFrame:
+def _steps_columns(spec, options, data: RunData, speed, throttle, brake, is_moving, cumulative) -> dict | None:
+    """The run's per-step columns (STEP_COLUMNS; ``run_id`` and ``condition`` once, not per
+    sample), None when it has no sample."""
     n, t = speed.size, data.t
-    return pd.DataFrame(
-        {
-            "run_id": [spec.run_id] * n,
-            "condition": [spec.condition] * n,
-            "line": data.samples["line"].to_numpy(dtype=np.int64),
-            "wall_s": data.wall if data.wall is not None else np.full(n, np.nan),
-            "t_s": t if t is not None else np.full(n, np.nan),
-            "speed_mps": speed,
-            "throttle_pct": throttle,
-            "brake_pct": brake,
-            "moving": is_moving,
-            "distance_m": cumulative if cumulative is not None and t is not None else np.full(n, np.nan),
-            "minute": (
-                np.floor(t / options.minute_s).astype(np.int64) if t is not None else np.full(n, -1, dtype=np.int64)
-            ),
-        },
-        columns=STEP_COLUMNS,
-        copy=False,
-    )  # the arrays as they are: no second copy of a long run's samples
+    if n == 0:
+        return None
+    return {
+        "run_id": spec.run_id,
+        "condition": spec.condition,
+        "line": data.samples["line"].to_numpy(dtype=np.int64),
+        "wall_s": data.wall if data.wall is not None else np.full(n, np.nan),
+        "t_s": t if t is not None else np.full(n, np.nan),
+        "speed_mps": speed,
+        "throttle_pct": throttle,
+        "brake_pct": brake,
+        "moving": is_moving,
+        "distance_m": cumulative if cumulative is not None and t is not None else np.full(n, np.nan),
+        "minute": (
+            np.floor(t / options.minute_s).astype(np.int64) if t is not None else np.full(n, -1, dtype=np.int64)
+        ),
+    }  # the arrays as they are: no second copy of a long run's samples
 
 
-def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumulative) -> pd.DataFrame:
+def _collision_columns(spec, options, collisions: list[Collision] | None, t, cumulative) -> dict:
     collisions = collisions or []
     distances = []
     for c in collisions:
@@ -418,22 +415,20 @@ def _collision_frame(spec, options, collisions: list[Collision] | None, t, cumul
             distance = float(m.distance_at([c.t_s], t, cumulative)[0])
         distances.append(distance)
 
-    def floats(values) -> np.ndarray:
-        return np.array([np.nan if v is None else v for v in values], dtype=np.float64)
-
+    if not collisions:
+        return {}
     n = len(collisions)
-    columns = {  # column by column, typed as they are built (a run has a handful of collisions)
+    return {  # plain lists (a run has a handful of collisions), typed in batches.collision_frame
         "run_id": [spec.run_id] * n,
         "condition": [spec.condition] * n,
         "file": [c.file for c in collisions],
-        "line": np.array([c.line for c in collisions], dtype=np.int64),
-        "segment": pd.array([c.segment for c in collisions], dtype="Int64"),
-        "ticks": pd.array([c.ticks for c in collisions], dtype="Int64"),
-        "waypoints": pd.array([c.waypoints for c in collisions], dtype="Int64"),
-        "t_s": floats(c.t_s for c in collisions),
-        "distance_m": floats(distances),
-        "counted": np.array([bool(c.counted) for c in collisions], dtype=bool),
-        "ticks_from_waypoints": np.array([bool(c.ticks_from_waypoints) for c in collisions], dtype=bool),
+        "line": [c.line for c in collisions],
+        "segment": [c.segment for c in collisions],
+        "ticks": [c.ticks for c in collisions],
+        "waypoints": [c.waypoints for c in collisions],
+        "t_s": [np.nan if c.t_s is None else c.t_s for c in collisions],
+        "distance_m": [np.nan if d is None else d for d in distances],
+        "counted": [bool(c.counted) for c in collisions],
+        "ticks_from_waypoints": [bool(c.ticks_from_waypoints) for c in collisions],
         "detail": [c.detail for c in collisions],
     }
-    return pd.DataFrame({c: columns[c] for c in COLLISION_COLUMNS})
