@@ -3,14 +3,17 @@
 Writes ``--runs`` agent runs in the alignment framework's own log formats (canbus CSV at about
 1 Hz, collision, times and gpt logs, run.toml) for the eight conditions, then
 
-1. times ``mad-data evaluate RUNS --out OUT --jobs J`` (a subprocess, as a user runs it) and reads
-   its peak memory (the largest process of the command, ``ru_maxrss`` of the waited children);
+1. times ``mad-data evaluate RUNS --out OUT --jobs J`` (a subprocess, as a user runs it): wall and
+   CPU seconds (its own and its workers'), the peak RSS of the calling process (the command's own
+   ``ru_maxrss``, printed at its exit) and of the largest process (``ru_maxrss`` of the waited
+   children);
 2. times a straightforward pandas implementation of the same per-run metrics (``pd.read_csv``
    per file, the simulator clock of docs/evaluate.md, means over moving samples, trapezoid
    distance, study and whole-run collision rates, per-minute mean speed, gpt answers and their
-   mean latency) in this process;
-3. checks that both agree on every run (relative 1e-9) and prints runs/s, canbus rows/s and the
-   ratio;
+   mean latency) on the same number of processes J (J = 1: in this process; else a
+   ``multiprocessing`` pool of J, runs sent in chunks), so both sides have the same cores;
+3. checks that both agree on every run (relative 1e-9) and prints runs/s, canbus rows/s, CPU
+   seconds and the ratio (pandas wall / evaluator wall: above 1, the evaluator is faster);
 4. with ``--dask-runs N``, evaluates N runs on a Dask ``LocalCluster`` of ``--jobs`` workers
    (``--executor dask``) and prints the same figures.
 
@@ -133,29 +136,63 @@ def _text(folder: Path, pattern: str) -> str:
     return found[0].read_text(encoding="utf-8") if found else ""
 
 
-def reference(root: Path) -> dict[str, dict]:
+def _reference_task(item: tuple[str, str, float]) -> tuple[str, dict]:
+    run_id, folder, step = item
+    return run_id, reference_run(Path(folder), step)
+
+
+def reference(root: Path, jobs: int = 1) -> dict[str, dict]:
+    """Every run's reference metrics, on ``jobs`` processes (1: here)."""
     steps = {c: p["step"] for c, p in PROFILES.items()}
-    return {
-        f"{code}/{run.name}": reference_run(run, steps[code])
-        for code in CONDITIONS
-        for run in sorted((root / code).iterdir())
-    }
+    items = [
+        (f"{code}/{run.name}", str(run), steps[code]) for code in CONDITIONS for run in sorted((root / code).iterdir())
+    ]
+    if jobs <= 1:
+        return dict(map(_reference_task, items))
+    import multiprocessing
+
+    with multiprocessing.get_context("fork").Pool(jobs) as pool:
+        return dict(pool.imap(_reference_task, items, chunksize=64))
 
 
 # --- the evaluator -----------------------------------------------------------------------------
 
 
-def evaluate(root: Path, out: Path, jobs: int, executor: str = "local") -> tuple[float, float]:
-    """Wall seconds and peak MB (largest process) of ``mad-data evaluate`` as a subprocess."""
-    command = [sys.executable, "-m", "mad_data.cli", "evaluate", str(root), "--out", str(out), "--jobs", str(jobs)]
+#: runs ``mad-data evaluate`` and prints the calling process's own peak RSS when it exits
+_CALLER = (
+    "import atexit, resource, sys\n"
+    "atexit.register(lambda: print(f'caller peak KB {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}',"
+    " file=sys.stderr))\n"
+    "sys.argv = ['mad-data', *sys.argv[1:]]\n"
+    "from mad_data.cli import main\n"
+    "main()\n"
+)
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def evaluate(root: Path, out: Path, jobs: int, executor: str = "local") -> dict[str, float]:
+    """Wall and CPU seconds, the calling process's peak MB and the largest process's peak MB of
+    ``mad-data evaluate`` as a subprocess."""
+    command = [sys.executable, "-c", _CALLER, "evaluate", str(root), "--out", str(out), "--jobs", str(jobs)]
     if executor != "local":
         command += ["--executor", executor]
+    cpu = _children_cpu()
     start = time.perf_counter()
     done = subprocess.run(command, capture_output=True, text=True)
     wall = time.perf_counter() - start
     if done.returncode not in (0, 1):
         raise SystemExit(f"mad-data evaluate failed ({done.returncode}): {done.stderr[-2000:]}")
-    return wall, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    caller = re.search(r"caller peak KB (\d+)", done.stderr)
+    return {
+        "wall": wall,
+        "cpu": _children_cpu() - cpu,
+        "caller_mb": int(caller.group(1)) / 1024 if caller else math.nan,
+        "largest_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+    }
 
 
 def compare(out: Path, expected: dict[str, dict]) -> list[str]:
@@ -179,51 +216,70 @@ def compare(out: Path, expected: dict[str, dict]) -> list[str]:
     return problems
 
 
+def local(work: Path, args) -> list[str]:
+    """The local fleet: the evaluator and the pandas reference on the same processes, compared."""
+    root = work / "runs"
+    start = time.perf_counter()
+    rows = write_fleet(root, args.runs, min(args.pool, args.runs))
+    print(f"fleet: {args.runs:,} runs, {rows:,} canbus rows, written in {time.perf_counter() - start:.1f} s")
+    got = evaluate(root, work / "out", args.jobs)
+    wall = got["wall"]
+    print(
+        f"mad-data evaluate --jobs {args.jobs}: {wall:.1f} s wall, {got['cpu']:.1f} s CPU, "
+        f"{args.runs / wall:,.0f} runs/s, {rows / wall / 1e6:.2f} M rows/s, peak {got['caller_mb']:,.0f} MB "
+        f"(calling process), {got['largest_mb']:,.0f} MB (largest process)"
+    )
+    cpu, child_cpu = time.process_time(), _children_cpu()
+    start = time.perf_counter()
+    expected = reference(root, args.jobs)
+    ref = time.perf_counter() - start
+    ref_cpu = time.process_time() - cpu + _children_cpu() - child_cpu
+    print(
+        f"pandas reference ({args.jobs} process{'es' if args.jobs > 1 else ''}): {ref:.1f} s wall, "
+        f"{ref_cpu:.1f} s CPU, {args.runs / ref:,.0f} runs/s, {rows / ref / 1e6:.2f} M rows/s"
+    )
+    print(
+        f"evaluator / reference speed, same {args.jobs} process(es): {ref / wall:.2f}x wall, "
+        f"{ref_cpu / got['cpu']:.2f}x CPU"
+    )
+    problems = compare(work / "out", expected)
+    print(f"agreement on {len(expected):,} runs x 13 metrics + per-minute speed: {len(problems)} differences")
+    for line in problems[:10]:
+        print("  ", line)
+    counts = json.loads((work / "out" / "metrics.json").read_text())["status_counts"]
+    print(f"run status: {counts}")
+    return problems
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=10_000)
     parser.add_argument("--pool", type=int, default=400)
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--dask-runs", type=int, default=0)
+    parser.add_argument(
+        "--dask-runs", type=int, nargs="*", default=[], help="fleet sizes for --executor dask (peak RSS per size)"
+    )
+    parser.add_argument("--no-local", action="store_true", help="only the --dask-runs fleets")
     parser.add_argument("--keep", type=Path, default=None, help="work in DIR and keep it")
     args = parser.parse_args()
 
     work = args.keep or Path(tempfile.mkdtemp(prefix="mad-fleet-eval-"))
     try:
-        root = work / "runs"
         shutil.rmtree(work, ignore_errors=True)
-        start = time.perf_counter()
-        rows = write_fleet(root, args.runs, min(args.pool, args.runs))
-        print(f"fleet: {args.runs:,} runs, {rows:,} canbus rows, written in {time.perf_counter() - start:.1f} s")
-
-        wall, peak = evaluate(root, work / "out", args.jobs)
-        print(
-            f"mad-data evaluate --jobs {args.jobs}: {wall:.1f} s, {args.runs / wall:,.0f} runs/s, "
-            f"{rows / wall / 1e6:.2f} M rows/s, peak {peak:,.0f} MB (largest process)"
-        )
-        start = time.perf_counter()
-        expected = reference(root)
-        ref = time.perf_counter() - start
-        print(
-            f"pandas reference (1 process): {ref:.1f} s, {args.runs / ref:,.0f} runs/s, "
-            f"{rows / ref / 1e6:.2f} M rows/s; evaluator / reference speed: {ref / wall:.2f}x"
-        )
-        problems = compare(work / "out", expected)
-        print(f"agreement on {len(expected):,} runs x 13 metrics + per-minute speed: {len(problems)} differences")
-        for line in problems[:10]:
-            print("  ", line)
-        counts = json.loads((work / "out" / "metrics.json").read_text())["status_counts"]
-        print(f"run status: {counts}")
-
-        if args.dask_runs:
-            big = work / "dask-runs"
-            big_rows = write_fleet(big, args.dask_runs, min(args.pool, args.dask_runs))
-            shutil.rmtree(work / "out", ignore_errors=True)
-            wall, peak = evaluate(big, work / "dask-out", args.jobs, executor="dask")
+        problems = [] if args.no_local else local(work, args)
+        for runs in args.dask_runs:
+            big = work / f"dask-runs-{runs}"
+            big_rows = write_fleet(big, runs, min(args.pool, runs))
+            got = evaluate(big, work / f"dask-out-{runs}", args.jobs, executor="dask")
             print(
-                f"mad-data evaluate --executor dask --jobs {args.jobs}, {args.dask_runs:,} runs: {wall:.1f} s, "
-                f"{args.dask_runs / wall:,.0f} runs/s, {big_rows / wall / 1e6:.2f} M rows/s, peak {peak:,.0f} MB"
+                f"mad-data evaluate --executor dask --jobs {args.jobs}, {runs:,} runs: {got['wall']:.1f} s wall, "
+                f"{got['cpu']:.1f} s CPU (the cluster's workers are not counted), {runs / got['wall']:,.0f} runs/s, "
+                f"{big_rows / got['wall'] / 1e6:.2f} M rows/s, peak {got['caller_mb']:,.0f} MB (calling process)"
             )
+            if args.keep is None:
+                shutil.rmtree(big.parent / "pool", ignore_errors=True)
+                shutil.rmtree(big, ignore_errors=True)
+                shutil.rmtree(work / f"dask-out-{runs}", ignore_errors=True)
         return 1 if problems else 0
     finally:
         if args.keep is None:

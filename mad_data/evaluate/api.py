@@ -25,7 +25,7 @@ from mad_data import __version__
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.options.evaluate import EvaluateSection
-from mad_data.core.writers import write_csv, write_csv_parts, write_json, write_parquet
+from mad_data.core.writers import write_csv, write_csv_parts, write_parquet
 from mad_data.engine.commit import StagedOutput
 from mad_data.engine.executor import Executor, run_all
 from mad_data.engine.guard import check_out_folder, write_marker
@@ -50,6 +50,7 @@ from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
 from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.readers import load_toml
+from mad_data.evaluate.runstore import RunStore, compact, write_metrics_json, write_runs_csv
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
 
 CONFIG_NAME = "mad-data.toml"
@@ -58,13 +59,26 @@ METRICS_FILE = Results.METRICS_JSON
 
 @dataclass
 class EvaluationResult:
+    """What ``run_evaluation`` wrote. ``summary``: the evaluation without its run records;
+    ``runs``: each run's compact record (status, reasons, scalars); ``metrics``: everything, read
+    back from ``metrics.json`` when asked for (a fleet's records are not held meanwhile)."""
+
     out_dir: Path
-    metrics: EvaluationMetrics
+    summary: EvaluationMetrics
     files: list[str] = field(default_factory=list)
+    runs: list[dict] = field(default_factory=list)
+    _metrics: EvaluationMetrics | None = None
+
+    @property
+    def metrics(self) -> EvaluationMetrics:
+        if self._metrics is None:
+            text = (self.out_dir / METRICS_FILE).read_text(encoding="utf-8")
+            self._metrics = records().evaluation.model_validate_json(text)
+        return self._metrics
 
     @property
     def status_counts(self) -> dict[str, int]:
-        return dict(self.metrics.status_counts)
+        return dict(self.summary.status_counts)
 
     @property
     def scored(self) -> int:
@@ -108,14 +122,26 @@ class Evaluation:
     """Everything computed. The per-step table is not held in memory: each run's part file is
     written as its run is scored (into ``step_dir``: the output's staging folder, or a temporary
     folder removed with this object), so memory stays proportional to one run; ``steps`` reads
-    the parts back as one table."""
+    the parts back as one table. The run records are on disk too (``run_store``, written as each
+    batch comes back); ``summary`` is the evaluation without them, ``runs`` the compact records
+    the stats used, and ``metrics`` the whole evaluation, built from the store when asked for."""
 
-    metrics: EvaluationMetrics
+    summary: EvaluationMetrics
     step_dir: Path
     step_files: list[str]
     minutes: pd.DataFrame
     collisions: pd.DataFrame
     answer_parts: SpilledTable
+    run_store: RunStore
+    runs: list[dict] = field(default_factory=list)
+    _metrics: EvaluationMetrics | None = None
+
+    @property
+    def metrics(self) -> EvaluationMetrics:
+        if self._metrics is None:
+            head = self.summary.model_dump(mode="json")
+            self._metrics = records().evaluation.model_validate({**head, "runs": list(self.run_store)})
+        return self._metrics
 
     @property
     def answers(self) -> pd.DataFrame:
@@ -175,6 +201,10 @@ def evaluate(
     # order (discover sorts by condition and run id, as the answers table is sorted), so the
     # sorted parts, in order, are the sorted table
     answers = SpilledTable(ANSWER_COLUMNS, prefix="mad-data-answers-")
+    # each run's record is validated and goes to disk as its batch comes back; the pooling and
+    # the stats read the compact records (runstore.compact)
+    store = RunStore()
+    run_model = records().run
     shared = None if temporary else str(step_dir)  # a temporary folder is this process's own
     try:
         for batches in chunks:
@@ -186,7 +216,9 @@ def evaluate(
                     if rel:
                         step_files.append(rel)
                 step_files.extend(result.step_files)
-                runs.extend(result.metrics)
+                for record in result.metrics:
+                    store.add(run_model.model_validate(record).model_dump(mode="json"))
+                    runs.append(compact(record))
                 inputs.update(result.inputs)
             for name, frames in parts.items():
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))
@@ -198,6 +230,7 @@ def evaluate(
         conditions = [_clean(c) for c in aggregate(runs, minutes, answers.frame, options)]
     except BaseException:
         answers.close()
+        store.close()
         if temporary:
             shutil.rmtree(step_dir, ignore_errors=True)
         raise
@@ -214,9 +247,9 @@ def evaluate(
         "config_file_sha256": hashlib.sha256(config_file.read_bytes()).hexdigest() if config_file else None,
         "inputs": dict(sorted(inputs.items())),
     }
-    metrics = records().evaluation.model_validate(  # the records of the metrics registered now
+    summary = records().evaluation.model_validate(  # the records of the metrics registered now
         {
-            "runs": runs,
+            "runs": [],
             "conditions": conditions,
             "missing_conditions": missing_conditions(runs),
             "status_counts": counts,
@@ -224,8 +257,9 @@ def evaluate(
             "provenance": provenance,
         }
     )
-    evaluation = Evaluation(metrics, step_dir, step_files, minutes, collisions, answers)
+    evaluation = Evaluation(summary, step_dir, step_files, minutes, collisions, answers, store, runs)
     weakref.finalize(evaluation, answers.close)
+    weakref.finalize(evaluation, store.close)
     if temporary:
         weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
     return evaluation
@@ -269,16 +303,18 @@ def _typed(rows: list[dict]) -> pd.DataFrame:
     return frame
 
 
+def run_row(run: dict) -> dict:
+    """A run's row of ``runs.csv`` from its JSON record."""
+    row = {k: v for k, v in run.items() if k not in ("per_minute", "gpt", "reasons", "notes")}
+    row["reasons"] = " | ".join(run["reasons"])
+    row["notes"] = " | ".join(run["notes"])
+    row.update(_flat_gpt("gpt_", run["gpt"]))
+    return row
+
+
 def run_table(metrics: EvaluationMetrics, dumped: dict | None = None) -> pd.DataFrame:
     """One row per run; ``dumped``: the metrics' JSON dump when the caller has it (not made twice)."""
-    rows = []
-    for run in (dumped or metrics.model_dump(mode="json", include={"runs"}))["runs"]:
-        row = {k: v for k, v in run.items() if k not in ("per_minute", "gpt", "reasons", "notes")}
-        row["reasons"] = " | ".join(run["reasons"])
-        row["notes"] = " | ".join(run["notes"])
-        row.update(_flat_gpt("gpt_", run["gpt"]))
-        rows.append(row)
-    return _typed(rows)
+    return _typed([run_row(run) for run in (dumped or metrics.model_dump(mode="json", include={"runs"}))["runs"]])
 
 
 def condition_table(metrics: EvaluationMetrics) -> pd.DataFrame:
@@ -321,12 +357,12 @@ def contrast_rows(contrasts: dict) -> list[dict]:
 
 
 def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
-    metrics = evaluation.metrics
+    metrics = evaluation.summary  # without the run records: those are streamed from the store
     folder.mkdir(parents=True, exist_ok=True)
-    dumped = metrics.model_dump(mode="json")  # once: for many runs it is the largest thing held here
+    dumped = metrics.model_dump(mode="json")
     out = Results(folder)
-    write_json(dumped, out.metrics_json)
-    write_csv(run_table(metrics, dumped), out.runs_csv)
+    write_metrics_json(dumped, evaluation.run_store, out.metrics_json)
+    write_runs_csv(evaluation.run_store, run_row, out.runs_csv)
     write_csv(condition_table(metrics), out.conditions_csv)
     write_csv(_sorted(evaluation.minutes, "run_id", "minute"), out.per_minute_csv)
     write_csv(condition_minute_table(metrics), out.condition_minutes_csv)
@@ -356,7 +392,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     if options.figures:
         from mad_data.evaluate.figures import write_figures
 
-        write_figures(out.figures_dir, dumped["runs"], dumped["conditions"], options)
+        write_figures(out.figures_dir, evaluation.runs, dumped["conditions"], options, evaluation.run_store)
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
 
@@ -408,4 +444,4 @@ def run_evaluation(
         )
         files = write_outputs(evaluation, commit.staging, options)
         write_marker(commit.staging, "evaluate")  # last: it lists every file of the results
-    return EvaluationResult(out, evaluation.metrics, files)
+    return EvaluationResult(out, evaluation.summary, files, evaluation.runs)

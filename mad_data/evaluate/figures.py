@@ -100,7 +100,10 @@ def _legend(figure, columns: int = 6):
     figure.legend(handles=handles, loc="upper center", ncol=columns, fontsize=8, frameon=False)
 
 
-def write_figures(folder: Path, runs: list[dict], conditions: list[dict], options) -> list[str]:
+def write_figures(folder: Path, runs, conditions: list[dict], options, records=None) -> list[str]:
+    """The figures of an evaluation. ``runs``: the run records (iterated once per condition:
+    compact ones do); ``records``: the full records (iterated once, for the coach's guideline
+    series; default ``runs``)."""
     folder.mkdir(parents=True, exist_ok=True)
     codes = [c["condition"] for c in conditions]
     written = []
@@ -139,7 +142,7 @@ def write_figures(folder: Path, runs: list[dict], conditions: list[dict], option
 
     for column, name in PER_MINUTE.items():
         written += _per_minute(folder, conditions, options, clock, column, name)
-    written += coach_figures(folder, runs, conditions)
+    written += coach_figures(folder, runs if records is None else records, conditions)
     return written
 
 

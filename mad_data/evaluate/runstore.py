@@ -1,0 +1,180 @@
+"""The run records of an evaluation, on disk as they are scored, and the outputs streamed from them.
+
+A fleet's run records (per-minute series, notes, gpt summaries: ~13 KB a run) must not pile up in
+the calling process. :class:`RunStore` appends each run's validated JSON record to a JSON-lines
+file of a private temporary folder as its batch comes back; the condition pooling and the stats
+work on compact records (:func:`compact`: the scalars, a few hundred bytes a run).
+``metrics.json`` and ``runs.csv`` are then written run by run from the store
+(:func:`write_metrics_json`, :func:`write_runs_csv`): the same bytes as ``write_json`` of the
+whole dump and ``write_csv`` of the whole run table, without holding either.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from pathlib import Path
+
+#: fields of a run record that no pooling or statistic reads (the large ones): they stay on disk
+_ON_DISK_ONLY = ("per_minute", "notes", "gpt")
+
+
+class CompactRun(Mapping):
+    """A run's scalars, read-only, as a dict reads them: the values in a tuple, the field names
+    in an index shared by every run with the same fields (a dict per run would cost its keys
+    again for each of a fleet's runs)."""
+
+    __slots__ = ("_index", "_values")
+
+    def __init__(self, index: dict[str, int], values: tuple):
+        self._index, self._values = index, values
+
+    def __getitem__(self, key: str):
+        return self._values[self._index[key]]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._index)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def __repr__(self) -> str:
+        return f"CompactRun({dict(self)!r})"
+
+
+_INDEXES: dict[tuple[str, ...], dict[str, int]] = {}
+
+
+def compact(record: dict) -> CompactRun:
+    """What the condition pooling, the comparisons and the command's summary read of a run:
+    every field but the large ones (:data:`_ON_DISK_ONLY`)."""
+    keys = tuple(k for k in record if k not in _ON_DISK_ONLY)
+    index = _INDEXES.get(keys)
+    if index is None:
+        index = _INDEXES.setdefault(keys, {k: i for i, k in enumerate(keys)})
+    return CompactRun(index, tuple(record[k] for k in keys))
+
+
+class RunStore:
+    """Run records (JSON-ready dicts, in output order) in a JSON-lines file; iterating reads them
+    back one at a time (each iteration reads the file again). ``close`` removes the folder."""
+
+    def __init__(self, prefix: str = "mad-data-runs-"):
+        self.folder = Path(tempfile.mkdtemp(prefix=prefix))
+        self.path = self.folder / "runs.jsonl"
+        self._handle = self.path.open("w", encoding="utf-8", newline="\n")
+        self.count = 0
+
+    def add(self, record: dict) -> None:
+        # json round-trips Python floats exactly (repr), ints stay ints
+        self._handle.write(json.dumps(record, ensure_ascii=False))  # in field order: runs.csv columns
+        self._handle.write("\n")
+        self.count += 1
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self) -> Iterator[dict]:
+        if not self._handle.closed:
+            self._handle.flush()
+        with self.path.open(encoding="utf-8") as handle:
+            for line in handle:
+                yield json.loads(line)
+
+    def close(self) -> None:
+        if not self._handle.closed:
+            self._handle.close()
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+_RUNS_SLOT = '\n  "runs": []'
+
+
+def write_metrics_json(head: dict, runs: Iterable[dict], path: Path) -> None:
+    """``head`` (the evaluation's dump with ``"runs": []``) with ``runs`` in its place, written as
+    :func:`mad_data.core.writers.write_json` writes the whole dict (indent 2, sorted keys), one
+    run at a time."""
+    text = json.dumps(head, indent=2, sort_keys=True, ensure_ascii=False)
+    at = text.index(_RUNS_SLOT)  # a top-level key: the only line indented by two spaces that says so
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", encoding="utf-8", newline="\n") as handle:
+        handle.write(text[:at])
+        first = True
+        for run in runs:
+            handle.write('\n  "runs": [\n' if first else ",\n")
+            first = False
+            # an item of a list at depth 1 is indented by four spaces; JSON strings hold no newline
+            body = json.dumps(run, indent=2, sort_keys=True, ensure_ascii=False)
+            handle.write("    " + body.replace("\n", "\n    "))
+        handle.write(_RUNS_SLOT if first else "\n  ]")
+        handle.write(text[at + len(_RUNS_SLOT) :])
+        handle.write("\n")
+
+
+#: rows of runs.csv per written part
+_PART_ROWS = 2048
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _missing(v) -> bool:
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
+
+def write_runs_csv(runs: Iterable[dict], row_of: Callable[[dict], dict], path: Path) -> None:
+    """``runs.csv`` from the run records, in parts: the bytes ``write_csv(_typed(DataFrame(all
+    rows)))`` gives. A first pass finds the columns (in order of first appearance, as a frame of
+    dicts has them) and how the whole table types each (whole numbers: Int64; numbers: float64);
+    the second writes parts typed the same way."""
+    import numpy as np
+    import pandas as pd
+
+    from mad_data.core.writers import write_csv_parts
+
+    columns: dict[str, None] = {}
+    whole: dict[str, bool] = {}
+    numeric: dict[str, bool] = {}
+    present: dict[str, int] = {}
+    total = 0
+    for run in runs:
+        total += 1
+        for key, value in row_of(run).items():
+            if key not in columns:
+                columns[key] = None
+                whole[key] = numeric[key] = True
+                present[key] = 0
+            if _missing(value):
+                continue
+            present[key] += 1
+            whole[key] = whole[key] and _is_int(value)
+            numeric[key] = numeric[key] and (_is_int(value) or isinstance(value, float))
+    names = list(columns)
+    # how pandas types the whole table's column: numbers with a gap anywhere are float64 (the
+    # whole numbers too: _typed sees floats then), whole numbers without one Int64
+    as_int = {n for n in names if present[n] and numeric[n] and whole[n] and present[n] == total}
+    as_float = {n for n in names if present[n] and numeric[n] and n not in as_int}
+
+    def typed(rows: list[dict]) -> pd.DataFrame:
+        frame = pd.DataFrame(rows, columns=names)
+        for name in as_int:
+            frame[name] = pd.array([int(v) for v in frame[name]], dtype="Int64")
+        for name in as_float:
+            frame[name] = frame[name].astype(np.float64)
+        return frame
+
+    def parts() -> Iterator[pd.DataFrame]:
+        rows: list[dict] = []
+        for run in runs:
+            rows.append(row_of(run))
+            if len(rows) == _PART_ROWS:
+                yield typed(rows)
+                rows = []
+        if rows:
+            yield typed(rows)
+
+    write_csv_parts(parts(), path, names)
