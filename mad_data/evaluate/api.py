@@ -46,7 +46,7 @@ from mad_data.evaluate.batches import (
     step_partition,
 )
 from mad_data.evaluate.compare import compare
-from mad_data.evaluate.gptstats import ANSWER_COLUMNS
+from mad_data.evaluate.gptstats import ANSWER_COLUMNS, GPT_STAT_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
 from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.readers import load_toml
@@ -162,6 +162,11 @@ class Evaluation:
 CHUNK_RUNS = 256
 
 
+def _answers_of(answers: SpilledTable):
+    """A condition's answer rows, only the columns its gpt summary reads."""
+    return lambda code: answers.frame(code, columns=GPT_STAT_COLUMNS)
+
+
 def _partition_condition(rel: str) -> str:
     return unquote(rel.split("/")[1].removeprefix("condition="))
 
@@ -227,7 +232,7 @@ def evaluate(
             release_freed_memory()
         minutes, collisions = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions"))
         del parts
-        conditions = [_clean(c) for c in aggregate(runs, minutes, answers.frame, options)]
+        conditions = [_clean(c) for c in aggregate(runs, minutes, _answers_of(answers), options)]
     except BaseException:
         answers.close()
         store.close()

@@ -91,16 +91,21 @@ class SpilledTable:
         feather.write_feather(frame.reset_index(drop=True), path, compression="uncompressed")
         self.parts.append((path, frozenset(frame["condition"].unique())))
 
-    def frames(self, condition: str | None = None):
+    def frames(self, condition: str | None = None, columns: list[str] | None = None):
+        """The parts in order, whole or the rows of one ``condition``; ``columns``: only those
+        read from disk (a condition's gpt summary reads six of eleven)."""
         from pyarrow import feather
 
+        read = None if columns is None else list(dict.fromkeys(["condition", *columns]))
         for path, conditions in self.parts:
             if condition is None or condition in conditions:
-                frame = feather.read_feather(path)
-                yield frame if condition is None else frame[frame["condition"] == condition]
+                frame = feather.read_feather(path, columns=read)
+                if condition is not None:
+                    frame = frame[frame["condition"] == condition]
+                yield frame if columns is None else frame[columns]
 
-    def frame(self, condition: str | None = None) -> pd.DataFrame:
-        return _concat(list(self.frames(condition)), self.columns).reset_index(drop=True)
+    def frame(self, condition: str | None = None, columns: list[str] | None = None) -> pd.DataFrame:
+        return _concat(list(self.frames(condition, columns)), columns or self.columns).reset_index(drop=True)
 
     def close(self) -> None:
         shutil.rmtree(self.folder, ignore_errors=True)

@@ -22,6 +22,9 @@ ANSWER_COLUMNS = [
     "error",
 ]
 
+#: the columns :func:`gpt_stats` reads
+GPT_STAT_COLUMNS = ["role", "parse", "action", "evaluation", "latency_s", "guideline_chars"]
+
 
 def gpt_stats(answers: pd.DataFrame, with_series: bool = True) -> dict | None:
     """``GptStats`` of these answer rows (in log order), or None when there are none."""
