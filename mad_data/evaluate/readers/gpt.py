@@ -20,7 +20,7 @@ from pathlib import Path
 
 from mad_data.core.files import MAX_JSON_DEPTH, json_depth
 from mad_data.core.records import Action
-from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, iter_lines, read_text
+from mad_data.evaluate.readers import Problems, RunFailure, csv_limit_message, read_text, text_stream
 
 GPT_COLUMNS = ("time_s", "time_r", "message", "response")
 ACTIONS = tuple(a.value for a in Action)
@@ -151,7 +151,9 @@ def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: 
     text = read_text(path, rel, limit)
     if not text.strip():
         raise RunFailure(rel, "empty gpt log")
-    reader = csv.reader(iter_lines(text))
+    # a gpt log is small (bounded by max_inflated_bytes): a StringIO's C line splitting (the same
+    # line ends as iter_lines) takes 0.2 ms where the regex generator takes 0.54 (a 106-line log)
+    reader = csv.reader(text_stream(text))
     try:
         header = [h.strip().lower() for h in next(reader)]
     except csv.Error as exc:
