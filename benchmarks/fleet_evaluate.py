@@ -273,7 +273,7 @@ def main() -> int:
             got = evaluate(big, work / f"dask-out-{runs}", args.jobs, executor="dask")
             print(
                 f"mad-data evaluate --executor dask --jobs {args.jobs}, {runs:,} runs: {got['wall']:.1f} s wall, "
-                f"{got['cpu']:.1f} s CPU (the cluster's workers are not counted), {runs / got['wall']:,.0f} runs/s, "
+                f"{got['cpu']:.1f} s CPU (the command and the workers it waited for), {runs / got['wall']:,.0f} runs/s, "
                 f"{big_rows / got['wall'] / 1e6:.2f} M rows/s, peak {got['caller_mb']:,.0f} MB (calling process)"
             )
             if args.keep is None:
