@@ -215,11 +215,8 @@ def evaluate_cli(
     result, config_file = outcome
     counts = result.status_counts
     if not quiet:
-        for run in result.runs:  # compact records: the full ones stay in metrics.json
-            if run["status"] != "ok":
-                print(
-                    f"{run['status']}: {run['run_id']}: {run['reasons'][0] if run['reasons'] else ''}", file=sys.stderr
-                )
+        for run in (r for r in result.runs if r["status"] != "ok"):  # compact records, not metrics.json's
+            print(f"{run['status']}: {run['run_id']}: {(run['reasons'] or [''])[0]}", file=sys.stderr)
         print(
             f"{out}: {len(result.runs)} run(s) in {len(result.summary.conditions)} condition(s): "
             f"{counts['ok']} ok, {counts['partial']} partial, {counts['failed']} failed"

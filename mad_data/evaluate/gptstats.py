@@ -36,7 +36,7 @@ def gpt_stats(answers: pd.DataFrame, with_series: bool = True) -> dict | None:
         answers["action"].to_numpy(dtype=object),
         answers["evaluation"].to_numpy(dtype=object),
         answers["latency_s"].to_numpy(dtype=np.float64, na_value=np.nan),
-        answers["guideline_chars"].to_numpy(dtype=object, na_value=None),
+        answers["guideline_chars"].to_numpy(dtype=object, na_value=None),  # type: ignore[call-overload]  # stubs: na_value None
         with_series,
     )
 
