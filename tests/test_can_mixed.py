@@ -166,6 +166,13 @@ def test_eight_byte_payload_rows_move_as_one_word_and_stay_the_same_bytes():
     mask = rng.random(1000) < 0.5
     assert np.array_equal(payload_rows(data, mask), data[mask])
 
+    for width in (12, 64):  # CAN FD rows: taken with np.take, a row at a time
+        wide = rng.integers(0, 256, (1000, width), dtype=np.uint8)
+        assert np.array_equal(payload_rows(wide, rows), wide[rows])
+        assert np.array_equal(payload_rows(wide[:, :width], rows[::-1]), wide[rows[::-1]])
+    assert payload_rows(data, rows[:0]).shape == (0, 8)
+    assert payload_rows(data[::2], rows // 2).tolist() == data[::2][rows // 2].tolist()  # not contiguous
+
     def chunk(where):
         n = where.size
         return FrameChunk(

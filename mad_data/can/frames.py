@@ -16,6 +16,17 @@ import numpy as np
 from mad_data.core.errors import InputError
 
 
+def payload_rows(data: np.ndarray, keep) -> np.ndarray:
+    """``data[keep]``. Rows picked by an index array are taken with ``np.take``, an 8-byte row
+    as one uint64: several times faster than numpy's fancy indexing of byte rows (about 8x for
+    8-byte rows, 5x for 64-byte CAN FD rows)."""
+    if isinstance(keep, np.ndarray) and keep.dtype != bool and data.ndim == 2:
+        if data.shape[1] == 8 and data.flags.c_contiguous:
+            return np.take(data.view("<u8").reshape(-1), keep).view(np.uint8).reshape(-1, 8)
+        return np.take(data, keep, axis=0)
+    return data[keep]
+
+
 @dataclass
 class FrameChunk:
     """Frames of (part of) one log as parallel arrays; error and remote frames are never in it."""

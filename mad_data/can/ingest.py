@@ -21,7 +21,7 @@ import numpy as np
 
 from mad_data.can.database import j1939_pgn
 from mad_data.can.decode import decode, plan_signal, undecodable
-from mad_data.can.frames import FrameChunk
+from mad_data.can.frames import FrameChunk, payload_rows
 from mad_data.can.locate import UnitSource, check_fits, check_plan, closest_signals, unknown_signal
 from mad_data.can.readers import iter_chunks, log_format, reader_name
 from mad_data.can.readers.base import Limits
@@ -416,7 +416,7 @@ class _Decoder:
                 self._decode(chunk, rows, message)
 
     def _decode(self, chunk: FrameChunk, rows: np.ndarray, message) -> None:
-        data, length = chunk.data[rows], chunk.length[rows]
+        data, length = payload_rows(chunk.data, rows), chunk.length[rows]
         refused = undecodable(data, length, message)
         if refused.any():
             if self.on_bad_frame == "error":

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mad_data.can.frames import FrameChunk
+from mad_data.can.frames import FrameChunk, payload_rows
 from mad_data.can.readers.base import DEFAULT_LIMITS, Limits, open_binary
 from mad_data.core.errors import InputError
 
@@ -185,14 +185,6 @@ def frames_of(fields, keep, where: np.ndarray, origin: float) -> FrameChunk:
         payload_rows(data, keep),
         where,
     )
-
-
-def payload_rows(data: np.ndarray, keep) -> np.ndarray:
-    """``data[keep]``, an 8-byte row taken as one uint64 (several times faster than a row of
-    bytes) when ``keep`` is an index array."""
-    if isinstance(keep, np.ndarray) and keep.dtype != bool and data.shape[1] == 8 and data.flags.c_contiguous:
-        return data.view("<u8").reshape(-1)[keep].view(np.uint8).reshape(-1, 8)
-    return data[keep]
 
 
 def decimal_digits(chars: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
