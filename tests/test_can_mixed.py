@@ -189,3 +189,24 @@ def test_eight_byte_payload_rows_move_as_one_word_and_stay_the_same_bytes():
     both = merge(a, b)
     order = np.sort(np.concatenate((a.where, b.where)))
     assert both.where.tolist() == order.tolist() and np.array_equal(both.data, data[order])
+
+
+def test_classic_eight_byte_lines_with_a_bad_byte_or_separator_are_refused_row_by_row():
+    """The classic column pass checks a block of 8-byte payloads in two flat passes and falls
+    back to row by row only when one of them is malformed: the bad lines, and only they, fail."""
+    from mad_data.can.readers.text import block_lines
+
+    good = "   0.%06d 1  2C1             Rx   d 8 05 00 07 00 01 00 00 AA  Length = 222000"
+    lines = [good % k for k in range(6)]
+    lines[2] = lines[2].replace("07 00", "07 0G")  # not a hex byte
+    lines[4] = lines[4].replace("00 01 00", "00 0100 ")  # a missing separator
+    block = ("\n".join(lines) + "\n").encode()
+    buf, start, end = block_lines(block)
+    layout = asc._layout_of(block[: block.index(b"\n")])
+    ok, (seconds, channel, ident, extended, dlc, data, frame) = asc._by_layout(buf, start, end, layout)
+    assert ok.tolist() == [True, True, False, True, False, True]
+    assert ident[ok].tolist() == [0x2C1] * 4 and dlc[ok].tolist() == [8] * 4
+    assert data[0].tobytes() == bytes.fromhex("05000700010000AA") and seconds[3] == pytest.approx(0.000003)
+    clean = ("\n".join(lines[:2]) + "\n").encode()
+    ok, _ = asc._by_layout(*block_lines(clean), layout)
+    assert ok.tolist() == [True, True]

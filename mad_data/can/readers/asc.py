@@ -277,7 +277,10 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     full = bool(np.all(part_dlc == 8))
     if full:  # every wanted frame 8 bytes long (the usual case)
         unused = None
-        fine = np.all(payload < 256, axis=1) & np.all(separators, axis=1)
+        if payload.max(initial=0) < 256 and separators.all():  # all well formed: two flat passes
+            fine = np.ones(part.shape[0], bool)
+        else:  # (row-wise reductions over 8 columns cost several times more)
+            fine = np.all(payload < 256, axis=1) & np.all(separators, axis=1)
     else:
         byte = np.arange(8)[None, :]
         unused = byte >= part_dlc[:, None]
