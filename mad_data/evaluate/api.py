@@ -303,12 +303,21 @@ def _flat_gpt(prefix: str, stats: dict | None) -> dict:
     return out
 
 
+_INT64 = (-(2**63), 2**63 - 1)
+
+
 def _typed(rows: list[dict]) -> pd.DataFrame:
-    """A table whose whole-number columns stay whole numbers where some values are missing."""
+    """A table whose whole-number columns stay whole numbers where some values are missing.
+
+    A column with a whole number beyond int64 (the splits of scipy's exact Mann–Whitney at 40
+    against 40 runs: C(80, 40) ≈ 1.1 × 10²³) keeps its Python ints, written digit for digit as
+    metrics.json has them; Int64 cannot hold it."""
     frame = pd.DataFrame(rows)
     for column in frame.columns:
         values = [v for v in frame[column] if v is not None and not (isinstance(v, float) and math.isnan(v))]
         if values and all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            if not all(_INT64[0] <= v <= _INT64[1] for v in values):
+                continue  # pandas made it an object column of the Python ints: to_csv writes their digits
             frame[column] = pd.array(
                 [None if v is None or (isinstance(v, float) and math.isnan(v)) else int(v) for v in frame[column]],
                 dtype="Int64",
