@@ -17,7 +17,7 @@ import pytest
 from mad_data.can.database import load_database
 from mad_data.can.frames import concat
 from mad_data.can.ingest import ingest_log, map_channels
-from mad_data.can.readers import asc, blf, candump, iter_chunks
+from mad_data.can.readers import asc, blf, candump, iter_chunks, text
 from mad_data.can.reference import read_frames
 from mad_data.core.config import CanSection, ResampleSection
 from mad_data.core.errors import InputError
@@ -343,4 +343,34 @@ def test_candump_interfaces_of_varying_width_in_one_layout_pass(tmp_path, monkey
     frames = concat(list(iter_chunks(path)))
     assert len(frames) == 3000
     assert frames.channel[:6].tolist() == [0, 5, 10, 123, -1, 2]
+    assert_same_as_reference(path)
+
+
+def test_candump_varying_interfaces_cost_one_more_gather_and_any_names_keep_their_channels(tmp_path, monkeypatch):
+    """Interfaces of varying width are read from one wider gather (the layout's columns and the
+    slack past them: 3 gathers a pass with the payload's, not 4), and their channels are right
+    for a few names (by name), more than ``MAX_NAMES`` names and names over 8 characters (digit
+    by digit)."""
+    lines = [
+        f"({k * 0.01:.6f}) {('vcan0', 'vcan5', 'vcan10')[k % 3]} 0B4#{k % 256:02x}00000000000000" for k in range(60)
+    ]
+    block = "\n".join(lines).encode() + b"\n"
+    buf, line_start, line_end = text.block_lines(block)
+    layout = candump._layout_of(block[line_start[0] : line_end[0]])
+    calls = []
+    real_gather = candump.gather
+    monkeypatch.setattr(candump, "gather", lambda *a: calls.append(a[2]) or real_gather(*a))
+    ok, fields = candump._by_layout(buf, line_start, line_end, layout, None)
+    assert ok.all() and len(calls) == 3
+    assert fields[1][:4].tolist() == [0, 5, 10, 0]
+    monkeypatch.undo()
+    ifaces = [f"vcan{k}" for k in range(20)] + ["can1", "longname12", "x"]
+    lines = [
+        f"({k * 0.05:.6f}) {ifaces[k % len(ifaces)]} {('0B4', '2C1')[k % 2]}#{k % 256:02x}00000000000000"
+        for k in range(2 * len(ifaces))
+    ]
+    path = write(tmp_path, "names.log", lines)
+    frames = concat(list(iter_chunks(path)))
+    expected = [*range(20), 1, 12, -1]
+    assert frames.channel.tolist() == expected * 2
     assert_same_as_reference(path)

@@ -117,13 +117,21 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
     if np.all(col[fixed] == 32) and np.all(col[first:fixed] > 32):  # the layout's width throughout
         end, rest = fixed, col[fixed : fixed + 10]
         channel = _channels_of(col[first:fixed])
-    else:  # widths that differ from line to line (``vcan5``, ``vcan10``)
-        iface = np.ascontiguousarray(gather(buf, line_start + first, fixed - first + IFACE_SLACK + 1).T)
+    else:  # widths that differ from line to line (``vcan5``, ``vcan10``): the columns past the
+        # layout's read by one more gather, the id's columns taken per width from the two
+        wide = np.concatenate((col, gather(buf, line_start + fixed + 10, IFACE_SLACK).T))
+        iface = wide[first : fixed + IFACE_SLACK + 1]
         blank = iface <= 32
         width = np.argmax(blank, axis=0)
         ok &= blank.any(axis=0) & (width >= 1) & (iface[width, np.arange(n)] == 32)
         end = first + width
-        rest = np.ascontiguousarray(gather(buf, line_start + end, 10).T)
+        counts = np.bincount(width)
+        common = int(np.argmax(counts))
+        rest = wide[first + common : first + common + 10].copy()
+        for size in np.flatnonzero(counts).tolist():
+            if size != common:
+                rows = np.flatnonzero(width == size)
+                rest[:, rows] = wide[first + size : first + size + 10, rows]
         channel = _channels_varying(iface, width)
     # id: 3 or 8 hex digits, then ``#``
     value = np.take(HEX, rest[1:9])
@@ -187,13 +195,40 @@ def _by_layout(buf, line_start, line_end, layout: Layout, keep):
 
 def _channels_varying(iface: np.ndarray, width: np.ndarray) -> np.ndarray:
     """:func:`_channels_of` for interface columns of ``width`` characters each (the rest of a
-    column is not the interface's), one width at a time."""
-    channel = np.full(iface.shape[1], -1, np.int64)
+    column is not the interface's)."""
+    n = iface.shape[1]
+    if n and int(width.max()) <= 8:  # names of up to 8 characters: by name, a handful of passes
+        key = np.zeros(n, np.uint64)
+        for row in range(int(width.max())):
+            key |= np.where(row < width, iface[row], np.uint8(0)).astype(np.uint64) << np.uint64(8 * row)
+        channel = _channels_by_name(key)
+        if channel is not None:
+            return channel
+    channel = np.full(n, -1, np.int64)
     for size in np.unique(width).tolist():
         if size:
             rows = np.flatnonzero(width == size)
             channel[rows] = _channels_of(iface[:size, rows])
     return channel
+
+
+#: distinct interface names a block is read by name for (more: digit by digit)
+MAX_NAMES = 16
+
+
+def _channels_by_name(key: np.ndarray) -> np.ndarray | None:
+    """The channel of each line from its interface name packed little-endian into ``key``
+    (``b"can1"`` → 1): one comparison pass per distinct name, ``None`` past :data:`MAX_NAMES`."""
+    channel = np.empty(key.size, np.int64)
+    left = np.ones(key.size, bool)
+    for _ in range(MAX_NAMES):
+        at = int(np.argmax(left))
+        if not left[at]:
+            return channel
+        same = key == key[at]
+        channel[same] = _channel_of(int(key[at]).to_bytes(8, "little").rstrip(b"\0").decode("latin-1"))
+        left &= ~same
+    return None if left.any() else channel
 
 
 def _channels_of(iface: np.ndarray) -> np.ndarray:
@@ -203,6 +238,13 @@ def _channels_of(iface: np.ndarray) -> np.ndarray:
     if n and np.all(iface == iface[:, :1]):
         name = iface[:, 0].tobytes().decode("latin-1")
         return np.full(n, _channel_of(name), np.int64)
+    if iface.shape[0] <= 8:  # a few names (``can0``–``can2``): by name
+        key = np.zeros(n, np.uint64)
+        for row in range(iface.shape[0]):
+            key |= iface[row].astype(np.uint64) << np.uint64(8 * row)
+        channel = _channels_by_name(key)
+        if channel is not None:
+            return channel
     digits = np.take(DIGIT, iface)
     channel = np.zeros(n, np.int64)
     scale = np.ones(n, np.int64)
