@@ -374,3 +374,30 @@ def test_candump_varying_interfaces_cost_one_more_gather_and_any_names_keep_thei
     expected = [*range(20), 1, 12, -1]
     assert frames.channel.tolist() == expected * 2
     assert_same_as_reference(path)
+
+
+def test_asc_classic_layouts_are_not_learnt_from_fd_lines_and_fd_passes_assemble_only_their_rows(
+    tmp_path, monkeypatch, small_blocks
+):
+    """A classic block's CAN FD leftovers are not tried as classic layouts (each try failed), and
+    the FD passes (one layout per id width) assemble only the rows they were given, not the whole
+    block; the frames are python-can's."""
+    lines = ASC_HEAD + ["Begin Triggerblock Mon Jun 03 09:00:00.250 am 2024"]
+    rng = np.random.default_rng(5)
+    for k in range(600):
+        lines += asc_frames(1, k * 0.1, 0.01, 15, 11)
+        line = asc_fd_line(k * 0.1 + 0.05, ("2C1", "18FEF100x")[k % 2], 9, bytes(rng.integers(0, 256, 12, np.uint8)))
+        lines.append(line if k % 2 else line.replace("CANFD   2", "CANFD    2"))  # two FD layouts
+    path = write(tmp_path, "fd-leftovers.asc", lines)
+    learnt, sizes = [], []
+    original, assembly = asc._layout_of, text.Assembly
+    monkeypatch.setattr(asc, "_layout_of", lambda line: learnt.append(line) or original(line))
+    monkeypatch.setattr(text, "Assembly", lambda n: sizes.append(n) or assembly(n))
+    frames = concat(list(iter_chunks(path)))
+    reference = read_frames(path)
+    assert len(frames) == len(reference) == 1800
+    for name in ("t", "can_id", "extended", "length"):
+        assert np.array_equal(getattr(frames, name), getattr(reference, name)), name
+    assert np.array_equal(frames.data, reference.data)
+    assert not [line for line in learnt if b"CANFD" in line]
+    assert sizes and max(sizes) <= 80  # an 8 KiB block holds ~ 160 lines, a third of them CAN FD

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from mad_data.can.frames import FrameChunk, from_rows, merge
-from mad_data.can.readers.asc_fd import fd_layout_lines, fd_lines
+from mad_data.can.readers.asc_fd import fd_layout_lines, fd_lines, says_canfd
 from mad_data.can.readers.base import DEFAULT_LIMITS, Keep, Limits, open_binary
 from mad_data.can.readers.text import (
     HEX,
@@ -314,7 +314,7 @@ def _parse_block(
     layouts = [] if layouts is None else layouts
     fd_layouts = [] if fd_layouts is None else fd_layouts
     buf, line_start, line_end, numbers, chunk, rest = block_by_layouts(
-        path, block, first_line, max_line_bytes, layouts, _layout_of, _by_layout, keep, origin
+        path, block, first_line, max_line_bytes, layouts, _layout_of, _by_layout, keep, origin, _learnable
     )
     if rest.size == 0:
         return (chunk, line_start.size) if count_lines else chunk
@@ -333,6 +333,12 @@ def _parse_block(
     if fd is not None and (len(fd) or fd.bad):
         chunk = merge(chunk, fd)
     return (chunk, line_start.size) if count_lines else chunk
+
+
+def _learnable(buf: np.ndarray, line_start: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The rows a classic layout may be learnt from: not the CAN FD lines, which a classic
+    block leaves and whose failing tries cost more than finding them."""
+    return rows[~says_canfd(buf, line_start[rows])]
 
 
 _CLASSIC = re.compile(

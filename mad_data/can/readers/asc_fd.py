@@ -37,9 +37,7 @@ def fd_lines(
     and a zero payload that was not read (so FD traffic nobody decodes leaves the chunk 8 wide)."""
     if rows.size == 0:
         return None, rows
-    head = gather(buf, line_start[rows], 32)
-    candidate = (head[:, :-4] == 67) & (head[:, 1:-3] == 65) & (head[:, 2:-2] == 78)  # "CANFD" anywhere
-    candidate = np.any(candidate & (head[:, 3:-1] == 70) & (head[:, 4:] == 68), axis=1)
+    candidate = says_canfd(buf, line_start[rows])
     if not candidate.all():
         chunk, left = (
             fd_lines(buf, line_start, line_end, rows[candidate], numbers, origin, keep)
@@ -121,6 +119,13 @@ def fd_lines(
     take = np.flatnonzero(taken & ~remote)
     chunk = frames_of((t, channel, ident, extended, length, full, None), take, numbers[rows[take]], origin)
     return chunk, rows[~taken]
+
+
+def says_canfd(buf: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Where the lines starting at ``starts`` have ``CANFD`` in their first 32 characters."""
+    head = gather(buf, starts, 32)
+    candidate = (head[:, :-4] == 67) & (head[:, 1:-3] == 65) & (head[:, 2:-2] == 78)
+    return np.any(candidate & (head[:, 3:-1] == 70) & (head[:, 4:] == 68), axis=1)
 
 
 def fd_payloads(buf: np.ndarray, first: np.ndarray, ends: np.ndarray, n_bytes: np.ndarray):

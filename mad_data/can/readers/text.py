@@ -109,9 +109,11 @@ MAX_LAYOUTS = 8
 MAX_ATTEMPTS = 6
 
 
-def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: list, learn, apply):
+def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: list, learn, apply, learnable=None):
     """Fit the lines ``rest`` of a block to column layouts: ``apply(layout, rows)`` returns
-    ``(ok, fields)`` for those rows; ``learn(text)`` a layout from one line, or ``None``.
+    ``(ok, fields)`` for those rows; ``learn(text)`` a layout from one line, or ``None``;
+    ``learnable(rows)``, when given, the rows worth learning from (lines of another kind that
+    the layout's passes leave, such as ASC's CAN FD lines, cost a failing ``learn`` each).
 
     The layout that fitted last is tried first (the usual case: one pass per block); then,
     while lines are left, a layout learnt from the first of them that gives a new one (a log's
@@ -122,7 +124,8 @@ def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: li
         layout = layouts[0] if layouts and not tried else None
         if layout is None:
             # the first lines left, and lines spread over the rest (the first may all be events)
-            for row in np.concatenate((rest[:50], rest[50 :: max(1, rest.size // 50)])).tolist():
+            pool = rest if learnable is None else learnable(rest)
+            for row in np.concatenate((pool[:50], pool[50 :: max(1, pool.size // 50)])).tolist():
                 layout = learn(block[line_start[row] : line_end[row]])
                 if layout is not None and layout not in tried:
                     break
@@ -141,13 +144,13 @@ def by_layouts(block: bytes, line_start, line_end, rest: np.ndarray, layouts: li
     return rest
 
 
-def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, learn, apply, origin=0.0):
+def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, learn, apply, origin=0.0, learnable=None):
     """``(chunk, leftover rows)``: the frames of the lines ``rest`` that column layouts fit
     (see :func:`by_layouts`; ``apply`` returns ``(ok, (t, channel, id, extended, length, data,
     frame))``, ``frame`` false for lines it recognised as no frame to keep: remote and error
     frames), in line order, times plus ``origin``. When the first layout fits every line (the
     usual case) its arrays are the chunk as they are."""
-    passes = by_layouts(block, line_start, line_end, rest, layouts, learn, apply)
+    passes = by_layouts(block, line_start, line_end, rest, layouts, learn, apply, learnable)
     fitted = []  # (rows, ok, fields) of the passes that fitted lines
     while True:
         try:
@@ -165,11 +168,13 @@ def layout_frames(block, buf, line_start, line_end, rest, numbers, layouts, lear
         rows, ok, fields = fitted[0]
         keep = np.flatnonzero(ok & fields[6])
         return frames_of(fields, keep, numbers[rows[keep]], origin), left
-    out = Assembly(line_start.size)
+    # assembled over the rows tried, not the block's lines (the CAN FD passes see a few of them)
+    out = Assembly(rest.size)
     for rows, ok, (t, channel, ident, extended, length, data, frame) in fitted:
         take = ok & frame
-        out.put(rows[take], t[take] + origin, ident[take], extended[take], channel[take], length[take], data[take])
-    return out.chunk(numbers), left
+        at = np.searchsorted(rest, rows[take])  # rows of a pass: sorted, a subset of ``rest``
+        out.put(at, t[take] + origin, ident[take], extended[take], channel[take], length[take], data[take])
+    return out.chunk(numbers[rest]), left
 
 
 def frames_of(fields, keep, where: np.ndarray, origin: float) -> FrameChunk:
@@ -376,11 +381,14 @@ def not_blank(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray) -> 
     return np.flatnonzero((length > 1) | ((length == 1) & (buf[line_start] != 13)))
 
 
-def block_by_layouts(path, block, first_line, max_line_bytes, layouts, learn, apply, keep=None, origin=0.0):
+def block_by_layouts(
+    path, block, first_line, max_line_bytes, layouts, learn, apply, keep=None, origin=0.0, learnable=None
+):
     """A block's lines and what column layouts make of them, the common start of the text
     readers: ``(buf, line_start, line_end, numbers, chunk, leftover rows)``. Lines over
     ``max_line_bytes`` are refused first; ``apply(buf, starts, ends, layout, keep)`` reads the
-    rows a layout fits (see :func:`layout_frames`)."""
+    rows a layout fits (see :func:`layout_frames`); ``learnable(buf, starts, rows)`` the rows
+    a layout may be learnt from (see :func:`by_layouts`)."""
     buf, line_start, line_end = block_lines(block)
     check_line_lengths(path, line_start, line_end, first_line, max_line_bytes)
     numbers = np.arange(first_line, first_line + line_start.size, dtype=np.int64)
@@ -395,6 +403,7 @@ def block_by_layouts(path, block, first_line, max_line_bytes, layouts, learn, ap
         learn,
         lambda layout, rows: apply(buf, line_start[rows], line_end[rows], layout, keep),
         origin,
+        None if learnable is None else lambda rows: learnable(buf, line_start, rows),
     )
     return buf, line_start, line_end, numbers, chunk, rest
 
