@@ -97,30 +97,32 @@ def _folded(name: str) -> str:
     return _SEPARATORS.sub("", name).lower()
 
 
-def _key(obj: dict, *names: str):
-    wanted = {_folded(n) for n in names}
-    for key, value in obj.items():
-        if _folded(str(key)) in wanted:
-            return value
-    return None
-
-
 def normalise_action(value) -> str:
     return re.sub(r"[\s-]+", "_", str(value).strip().strip("\"'").lower())
 
 
+#: the keys ``classify`` reads, as compared (``_folded``)
+_ROLE_KEYS = ("action", "evaluation", "integratedguideline", "suggestion")
+
+
 def classify(obj: dict) -> tuple[str, str | None, str | None, int | None]:
-    """(role, action, evaluation, guideline length) of a parsed answer."""
-    action = _key(obj, "Action")
-    evaluation = _key(obj, "Evaluation")
+    """(role, action, evaluation, guideline length) of a parsed answer; each key is the first of
+    the object that matches (compared as :func:`_folded` folds it), found in one pass over the object."""
+    found: dict[str, object] = {}
+    for key, value in obj.items():
+        folded = _folded(key if isinstance(key, str) else str(key))
+        if folded in _ROLE_KEYS and folded not in found:
+            found[folded] = value
+    action = found.get("action")
+    evaluation = found.get("evaluation")
     if action is not None:
         return "driver", normalise_action(action), None, None
     if evaluation is not None:
         word = str(evaluation).strip().lower()
         verdict = "good" if word.startswith("good") else "bad" if word.startswith("bad") else "other"
-        guideline = _key(obj, "Integrated Guideline")
+        guideline = found.get("integratedguideline")
         if guideline is None:
-            guideline = _key(obj, "Suggestion")
+            guideline = found.get("suggestion")
         length = None if guideline is None else len(str(guideline).strip())
         return "coach", None, verdict, length
     return "unknown", None, None, None
@@ -134,10 +136,11 @@ def _time(text: str) -> float | int | None:
     exact whole number of microseconds (naive ones from 1970-01-01: only differences are used),
     so that a latency between two datetimes carries no rounding of the epoch's magnitude."""
     value = text.strip()
-    try:
-        return float(value) * 1e6
-    except ValueError:
-        pass
+    if ":" not in value:  # a datetime has one, a number never: no ValueError raised per datetime
+        try:
+            return float(value) * 1e6
+        except ValueError:
+            pass
     try:
         moment = datetime.fromisoformat(value)
     except ValueError:
