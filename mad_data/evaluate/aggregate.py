@@ -9,7 +9,7 @@ in ``n_runs`` and ``n_failed`` and contribute nothing else.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -41,7 +41,7 @@ def _spread(values: list[float | None]) -> dict:
     }
 
 
-def _pooled_rate(runs: list[dict], rate: str, denominator_of) -> tuple[float | None, float | None]:
+def _pooled_rate(runs: Sequence[Mapping], rate: str, denominator_of) -> tuple[float | None, float | None]:
     n = d = 0.0
     have = False
     for run in runs:
@@ -71,7 +71,7 @@ def _source_denominator(source: str):
     return denominator
 
 
-def condition_intervals(scored: list[dict], confidence: float) -> dict[str, dict]:
+def condition_intervals(scored: Sequence[Mapping], confidence: float) -> dict[str, dict]:
     """Per channel the mean of the runs' means with its t interval, and the pooled study rate
     with its interval by :data:`mad_data.rate_intervals.RATE_MIN_RUNS` (none below, with why)."""
     out = {}
@@ -92,7 +92,7 @@ def condition_intervals(scored: list[dict], confidence: float) -> dict[str, dict
     return out
 
 
-def _sum(runs: list[dict], column: str) -> float | None:
+def _sum(runs: Sequence[Mapping], column: str) -> float | None:
     values = [r[column] for r in runs if r[column] is not None]
     return float(sum(values)) if values else None
 
@@ -117,7 +117,7 @@ def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
 
 
 def aggregate(
-    runs: list[dict], minutes: pd.DataFrame, answers_of: Callable[[str], pd.DataFrame], options: EvaluateSection
+    runs: Sequence[Mapping], minutes: pd.DataFrame, answers_of: Callable[[str], pd.DataFrame], options: EvaluateSection
 ) -> list[dict]:
     """One record per condition that has runs, in the study's order; ``answers_of(code)`` gives a
     condition's gpt answer rows (read one condition at a time)."""
@@ -167,7 +167,7 @@ def aggregate(
     return out
 
 
-def missing_conditions(runs: list[dict]) -> list[str]:
+def missing_conditions(runs: Sequence[Mapping]) -> list[str]:
     present = {r["condition"] for r in runs}
     return [c for c in CONDITIONS if c not in present]
 

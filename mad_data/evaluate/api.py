@@ -14,7 +14,7 @@ import math
 import shutil
 import tempfile
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote
@@ -50,7 +50,7 @@ from mad_data.evaluate.gptstats import ANSWER_COLUMNS, GPT_STAT_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
 from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.readers import load_toml
-from mad_data.evaluate.runstore import RunStore, compact, write_metrics_json, write_runs_csv
+from mad_data.evaluate.runstore import CompactRuns, RunStore, write_metrics_json, write_runs_csv
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
 
 CONFIG_NAME = "mad-data.toml"
@@ -66,7 +66,7 @@ class EvaluationResult:
     out_dir: Path
     summary: EvaluationMetrics
     files: list[str] = field(default_factory=list)
-    runs: list[dict] = field(default_factory=list)
+    runs: Sequence[Mapping] = field(default_factory=list)
     _metrics: EvaluationMetrics | None = None
 
     @property
@@ -141,7 +141,7 @@ class Evaluation:
     collisions: pd.DataFrame
     answer_parts: SpilledTable
     run_store: RunStore
-    runs: list[dict] = field(default_factory=list)
+    runs: Sequence[Mapping] = field(default_factory=list)
     _metrics: EvaluationMetrics | None = None
 
     @property
@@ -205,7 +205,7 @@ def evaluate(
         size = _batch_size(len(chunk), workers)
         chunks.append([chunk[i : i + size] for i in range(0, len(chunk), size)])
     tick = progress("scoring runs (in batches)", sum(map(len, chunks))) if progress else None
-    runs: list[dict] = []
+    runs = CompactRuns()  # by column: a few hundred bytes a run (runstore.compact's fields)
     step_files: list[str] = []
     inputs: dict[str, str] = {}
     parts: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": []}
@@ -215,7 +215,7 @@ def evaluate(
     # sorted parts, in order, are the sorted table
     answers = SpilledTable(ANSWER_COLUMNS, prefix="mad-data-answers-")
     # each run's record is validated and goes to disk as its batch comes back; the pooling and
-    # the stats read the compact records (runstore.compact)
+    # the stats read the compact records (runstore.CompactRuns)
     store = RunStore()
     run_model = records().run
     shared = None if temporary else str(step_dir)  # a temporary folder is this process's own
@@ -231,7 +231,7 @@ def evaluate(
                 step_files.extend(result.step_files)
                 for record in result.metrics:
                     store.add(run_model.model_validate(record).model_dump(mode="json"))
-                    runs.append(compact(record))
+                    runs.append(record)
                 inputs.update(result.inputs)
             for name, frames in parts.items():
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))

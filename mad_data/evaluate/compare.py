@@ -25,6 +25,7 @@ The mixed model on per-minute means is :mod:`mad_data.evaluate.mixed`.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -407,7 +408,7 @@ def _judge(record: dict, decision: dict, within: dict, options: EvaluateSection)
     return verdict(side, f"{speed}; {throttle}")
 
 
-def compare(runs: list[dict], minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSection) -> dict:
+def compare(runs: Sequence[Mapping], minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSection) -> dict:
     """Every comparison at ``options.comparison_unit``, and the mixed model on the per-minute
     means (``options.mixed_model``)."""
     codes = [c["condition"] for c in conditions]

@@ -8,6 +8,8 @@ Okabe–Ito palette, line style per method, stamp-free PNG and PDF.
 
 from __future__ import annotations
 
+import sys
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +56,13 @@ def coach_figures(folder: Path, runs: list[dict], conditions: list[dict]) -> lis
 
     figure = new_figure(7.2, 4.2)
     axis = figure.add_subplot(1, 1, 1)
-    series_of = [(run["condition"], s) for run in runs if (s := (run.get("gpt") or {}).get("guideline_chars") or [])]
+    # each run's series as 4-byte lengths (a fleet's records are read one at a time from the
+    # store: the lists of Python ints would cost ~30 bytes a value in the calling process)
+    series_of = [
+        (sys.intern(run["condition"]), array("i", s))
+        for run in runs
+        if (s := (run.get("gpt") or {}).get("guideline_chars") or [])
+    ]
     drawn = len(series_of)
     if drawn <= MAX_RUN_LINES:
         labelled: set[str] = set()

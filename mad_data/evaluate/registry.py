@@ -15,7 +15,7 @@ fields at once (:mod:`mad_data.evaluate.score`), and their pooling divides sums 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,10 +46,10 @@ class Pooling:
     name: str
     label: str
     description: str
-    pool: Callable[[list[dict], str], float | None]
+    pool: Callable[[Sequence[Mapping], str], float | None]
 
 
-def _weighted_by_moving_samples(runs: list[dict], column: str) -> float | None:
+def _weighted_by_moving_samples(runs: Sequence[Mapping], column: str) -> float | None:
     # Σ value × moving samples / Σ moving samples: the mean over every moving sample of the runs
     total = weight_sum = 0.0
     for run in runs:
@@ -59,12 +59,12 @@ def _weighted_by_moving_samples(runs: list[dict], column: str) -> float | None:
     return total / weight_sum if weight_sum else None
 
 
-def _mean_of_runs(runs: list[dict], column: str) -> float | None:
+def _mean_of_runs(runs: Sequence[Mapping], column: str) -> float | None:
     values = [run[column] for run in runs if run[column] is not None]
     return float(np.mean(values)) if values else None
 
 
-def _sum_of_runs(runs: list[dict], column: str) -> float | None:
+def _sum_of_runs(runs: Sequence[Mapping], column: str) -> float | None:
     values = [run[column] for run in runs if run[column] is not None]
     return float(sum(values)) if values else None
 
@@ -187,7 +187,7 @@ def score(samples: RunSamples) -> dict[str, float | None]:
     return {metric.name: metric.function(samples) for metric in registered()}
 
 
-def pool(runs: list[dict]) -> dict[str, float | None]:
+def pool(runs: Sequence[Mapping]) -> dict[str, float | None]:
     """Every registered metric of a condition, from its scored runs' records."""
     return {metric.name: metric.pooling.pool(runs, metric.name) for metric in registered()}
 

@@ -14,9 +14,12 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import sys
 import tempfile
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from array import array
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 #: fields of a run record that no pooling or statistic reads (the large ones): they stay on disk
 _ON_DISK_ONLY = ("per_minute", "notes", "gpt")
@@ -29,11 +32,13 @@ class CompactRun(Mapping):
 
     __slots__ = ("_index", "_values")
 
-    def __init__(self, index: dict[str, int], values: tuple):
+    def __init__(self, index: dict[str, int], values: tuple | _RunValues):
         self._index, self._values = index, values
 
     def __getitem__(self, key: str):
-        return self._values[self._index[key]]
+        index = self._index[key]  # KeyError for a field the run has not
+        values = self._values
+        return values.get(key) if isinstance(values, _RunValues) else values[index]
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._index)
@@ -56,6 +61,130 @@ def compact(record: dict) -> CompactRun:
     if index is None:
         index = _INDEXES.setdefault(keys, {k: i for i, k in enumerate(keys)})
     return CompactRun(index, tuple(record[k] for k in keys))
+
+
+_NO_INT = -(2**63)  # an int column's None (the one int64 a run's count never is)
+_NAN = math.nan
+
+
+class _Column:
+    """One field of every run: floats in an ``array('d')`` (None as NaN: the records are
+    cleaned, they hold no NaN), whole numbers in an ``array('q')`` (None as ``_NO_INT``), anything
+    else (strings, lists, bools, a column mixing ints and floats) in a list, so that each run
+    reads back the value it gave, of the same type."""
+
+    __slots__ = ("kind", "data")
+
+    def __init__(self) -> None:
+        self.kind = "none"  # until the first value: ``data`` counts the Nones
+        self.data: Any = 0
+
+    def __len__(self) -> int:
+        return self.data if self.kind == "none" else len(self.data)
+
+    def append(self, value) -> None:
+        kind = self.kind
+        if value is None:
+            if kind == "none":
+                self.data += 1
+            else:
+                self.data.append(_NAN if kind == "float" else _NO_INT if kind == "int" else None)
+            return
+        if type(value) is float:
+            wanted = "float"
+        elif type(value) is int and _NO_INT < value < 2**63:
+            wanted = "int"
+        else:
+            wanted = "obj"
+            if type(value) is str:
+                value = sys.intern(value)  # conditions, statuses: one string for the fleet
+        if kind == "none":
+            count = self.data
+            if wanted == "float":
+                self.data = array("d", [_NAN]) * count
+            elif wanted == "int":
+                self.data = array("q", [_NO_INT]) * count
+            else:
+                self.data = [None] * count
+            self.kind = kind = wanted
+        elif kind != wanted and kind != "obj":
+            self.data = [self.get(i) for i in range(len(self.data))]
+            self.kind = kind = "obj"
+        self.data.append(value)
+
+    def get(self, i: int):
+        kind = self.kind
+        if kind == "none":
+            return None
+        value = self.data[i]
+        if kind == "float":
+            return None if value != value else value
+        if kind == "int":
+            return None if value == _NO_INT else value
+        return value
+
+
+class CompactRuns(Sequence):
+    """The compact records of a fleet's runs (:func:`compact`'s fields) stored by column: a run
+    costs its values in typed arrays, not a dict or tuple of Python objects. Indexing and
+    iterating give :class:`CompactRun` views, read-only mappings as a dict reads them."""
+
+    def __init__(self, records: Iterable[dict] = ()) -> None:
+        self._columns: dict[str, _Column] = {}
+        self._fields: list[dict[str, int]] = []  # the field sets seen, each run's in _field_of
+        self._field_of = array("H")
+        for record in records:
+            self.append(record)
+
+    def append(self, record: Mapping) -> None:
+        keys = tuple(k for k in record if k not in _ON_DISK_ONLY)
+        index = _INDEXES.get(keys)
+        if index is None:
+            index = _INDEXES.setdefault(keys, {k: i for i, k in enumerate(keys)})
+        at = next((k for k, known in enumerate(self._fields) if known is index), None)
+        if at is None:
+            at = len(self._fields)
+            self._fields.append(index)
+        n = len(self._field_of)
+        for key in keys:
+            column = self._columns.get(key)
+            if column is None:
+                column = self._columns[key] = _Column()
+                for _ in range(n):
+                    column.append(None)
+            column.append(record[key])
+        self._field_of.append(at)
+        for column in self._columns.values():  # fields this run lacks: a gap in the column
+            if len(column) == n:
+                column.append(None)
+
+    def __len__(self) -> int:
+        return len(self._field_of)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        return CompactRun(self._fields[self._field_of[i]], _RunValues(self._columns, i))
+
+    def __iter__(self) -> Iterator[CompactRun]:
+        for i in range(len(self)):
+            yield self[i]
+
+
+class _RunValues:
+    """A run's values read from the columns, by field position in its index."""
+
+    __slots__ = ("_columns", "_i")
+
+    def __init__(self, columns: dict[str, _Column], i: int):
+        self._columns, self._i = columns, i
+
+    def get(self, key: str):
+        return self._columns[key].get(self._i)
 
 
 class RunStore:

@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ UNIT_LABELS = {
 }
 
 
-def study_denominator_m(run: dict) -> float | None:
+def study_denominator_m(run: Mapping) -> float | None:
     """The distance the study rate of a run divides by: up to its last collision, or its whole
     distance when it had none (``rate_when_no_collisions = "zero"``); None without a study rate."""
     if run.get("collisions_per_m_study") is None:
@@ -43,7 +44,7 @@ class Units:
     """The observations of one unit of analysis, per condition."""
 
     unit: str
-    runs: list[dict]
+    runs: Sequence[Mapping]
     minutes: pd.DataFrame
 
     @property
@@ -93,7 +94,7 @@ class Units:
         return rows["collisions"].to_numpy(dtype=np.float64), rows["distance_m"].to_numpy(dtype=np.float64)
 
 
-def units_of(unit: str, runs: list[dict], minutes: pd.DataFrame) -> Units:
+def units_of(unit: str, runs: Sequence[Mapping], minutes: pd.DataFrame) -> Units:
     """The observations at ``unit`` (``run`` or ``minute``), from the run records (scored runs
     only) and the per-minute table."""
     return Units(unit, [r for r in runs if r["status"] != "failed"], minutes)
