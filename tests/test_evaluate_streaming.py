@@ -24,18 +24,18 @@ def runs(tmp_path_factory):
 def test_run_records_are_on_disk_before_the_next_chunk_is_scored(runs, tmp_path, monkeypatch):
     stored_at_call: list[int] = []
     stores: list[RunStore] = []
-    original_add, original_run_all = RunStore.add, api.run_all
+    original_add, original_run_all = RunStore.add_texts, api.run_all
 
-    def add(self, record):
+    def add(self, line, body):  # the records come as the texts the workers made of them
         if self not in stores:
             stores.append(self)
-        original_add(self, record)
+        original_add(self, line, body)
 
     def run_all(*args, **kwargs):  # what the store holds each time a chunk is sent off
         stored_at_call.append(len(stores[0]) if stores else 0)
         return original_run_all(*args, **kwargs)
 
-    monkeypatch.setattr(RunStore, "add", add)
+    monkeypatch.setattr(RunStore, "add_texts", add)
     monkeypatch.setattr(api, "run_all", run_all)
     monkeypatch.setattr(api, "CHUNK_RUNS", 5)
     options, config = load_options(None, runs)

@@ -25,7 +25,7 @@ from mad_data import __version__
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.options.evaluate import EvaluateSection
-from mad_data.core.writers import write_csv, write_csv_parts, write_parquet
+from mad_data.core.writers import write_csv, write_parquet
 from mad_data.engine.commit import StagedOutput
 from mad_data.engine.executor import Executor, run_all
 from mad_data.engine.guard import check_out_folder, write_marker
@@ -214,10 +214,9 @@ def evaluate(
     # order (discover sorts by condition and run id, as the answers table is sorted), so the
     # sorted parts, in order, are the sorted table
     answers = SpilledTable(ANSWER_COLUMNS, prefix="mad-data-answers-")
-    # each run's record is validated and goes to disk as its batch comes back; the pooling and
-    # the stats read the compact records (runstore.CompactRuns)
+    # each run's record is validated and made text on the worker that scored it, and goes to disk as
+    # its batch comes back; the pooling and the stats read the compact records (runstore.CompactRuns)
     store = RunStore()
-    run_model = records().run
     shared = None if temporary else str(step_dir)  # a temporary folder is this process's own
     try:
         for batches in chunks:
@@ -229,13 +228,16 @@ def evaluate(
                     if rel:
                         step_files.append(rel)
                 step_files.extend(result.step_files)
-                for record in result.metrics:
-                    store.add(run_model.model_validate(record).model_dump(mode="json"))
+                for record, texts in zip(result.metrics, result.texts, strict=True):
+                    store.add_texts(*texts)
                     runs.append(record)
                 inputs.update(result.inputs)
             for name, frames in parts.items():
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))
-            answers.add(_sorted(_concat([r.answers for r in results], ANSWER_COLUMNS), "run_id", "file", "line"))
+            # each batch's answers come sorted (and as CSV rows): in order, they are the chunk's
+            answers.add(_concat([r.answers for r in results], ANSWER_COLUMNS))
+            for result in results:
+                answers.add_text(result.answers_csv)
             del results
             release_freed_memory()
         minutes, collisions = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions"))
@@ -374,13 +376,13 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     folder.mkdir(parents=True, exist_ok=True)
     dumped = metrics.model_dump(mode="json")
     out = Results(folder)
-    write_metrics_json(dumped, evaluation.run_store, out.metrics_json)
+    write_metrics_json(dumped, evaluation.run_store.bodies(), out.metrics_json)
     write_runs_csv(evaluation.run_store, run_row, out.runs_csv)
     write_csv(condition_table(metrics), out.conditions_csv)
     write_csv(_sorted(evaluation.minutes, "run_id", "minute"), out.per_minute_csv)
     write_csv(condition_minute_table(metrics), out.condition_minutes_csv)
     write_csv(_sorted(evaluation.collisions, "run_id", "line"), out.collisions_csv)
-    write_csv_parts(evaluation.answer_parts.frames(), out.gpt_answers_csv, ANSWER_COLUMNS)
+    evaluation.answer_parts.write_csv(out.gpt_answers_csv)  # rows formatted by the workers
     comparisons = dumped["comparisons"]
     kw = [
         {**{k: v for k, v in r.items() if k != "n"}, **{f"n_{c}": n for c, n in r["n"].items()}}

@@ -19,8 +19,10 @@ import pandas as pd
 from mad_data.core.catalog import Results
 from mad_data.core.conditions import condition_order
 from mad_data.core.options.evaluate import EvaluateSection
-from mad_data.core.writers import write_table
+from mad_data.core.writers import CSV_FLOAT_FORMAT, csv_safe_frame, write_csv_parts, write_table
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
+from mad_data.evaluate.models import records
+from mad_data.evaluate.runstore import record_texts
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 
 #: the per-step table, a hive-partitioned Parquet dataset: steps/condition=MC/run=run-01/part-0.parquet
@@ -106,6 +108,23 @@ class SpilledTable:
 
     def frame(self, condition: str | None = None, columns: list[str] | None = None) -> pd.DataFrame:
         return _concat(list(self.frames(condition, columns)), columns or self.columns).reset_index(drop=True)
+
+    def add_text(self, text: str) -> None:
+        """Rows of the table's CSV output (without header), appended to the folder's CSV body."""
+        if text:
+            with (self.folder / "body.csv").open("a", encoding="utf-8", newline="") as handle:
+                handle.write(text)
+
+    def write_csv(self, path: Path) -> None:
+        """The table's CSV output: the header, then the rows given to :meth:`add_text`, copied."""
+        body = self.folder / "body.csv"
+        if not body.is_file():
+            write_csv_parts([], path, self.columns)  # the header alone, as of an empty table
+            return
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", encoding="utf-8", newline="") as out, body.open(encoding="utf-8", newline="") as rows:
+            out.write(",".join(self.columns) + "\n")
+            shutil.copyfileobj(rows, out, 1 << 20)
 
     def close(self) -> None:
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -200,11 +219,15 @@ class _Batch:
     folder to write them into)."""
 
     metrics: list[dict] = field(default_factory=list)
+    #: each run's validated record as the run store keeps it (runstore.record_texts)
+    texts: list[tuple[str, str]] = field(default_factory=list)
     step_files: list[str] = field(default_factory=list)
     steps: list[dict] = field(default_factory=list)
     minutes: pd.DataFrame | None = None
     collisions: pd.DataFrame | None = None
     answers: pd.DataFrame | None = None
+    #: the answer rows as gpt_answers.csv writes them (no header), formatted here on the worker
+    answers_csv: str = ""
     inputs: dict[str, str] = field(default_factory=dict)
 
 
@@ -215,6 +238,7 @@ def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir:
     path), or back to the caller when ``step_dir`` is None."""
     batch = _Batch()
     tables: dict[str, list] = {"minutes": [], "collisions": [], "answers": []}
+    run_model = records().run  # the metrics registered here, where the runs are scored
     for spec in specs:
         result = score_run(runs_dir, spec, options)
         if step_dir is None:
@@ -225,15 +249,26 @@ def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir:
             rel = _spill_steps(result, Path(step_dir))
             if rel:
                 batch.step_files.append(rel)
-        batch.metrics.append(_clean(result.metrics))
+        metrics = _clean(result.metrics)
+        batch.metrics.append(metrics)
+        # validated and made text here, on the workers: the calling process only appends them
+        batch.texts.append(record_texts(run_model.model_validate(metrics).model_dump(mode="json")))
         batch.inputs.update(result.inputs)
         tables["minutes"].extend(result.minutes)
         tables["collisions"].append(result.collisions)
         tables["answers"].append(result.answers)
     batch.minutes = minute_frame(tables["minutes"])
     batch.collisions = collision_frame(tables["collisions"])
-    batch.answers = answer_frame(tables["answers"])
+    batch.answers = _sorted(answer_frame(tables["answers"]), "run_id", "file", "line")
+    batch.answers_csv = csv_body(batch.answers)
     return batch
+
+
+def csv_body(frame: pd.DataFrame) -> str:
+    """A part of a CSV output without its header: the rows ``write_csv_parts`` writes for it."""
+    if frame.empty:
+        return ""
+    return csv_safe_frame(frame).to_csv(index=False, header=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n")
 
 
 def _batch_size(runs: int, workers: int) -> int:

@@ -195,13 +195,30 @@ class RunStore:
         self.folder = Path(tempfile.mkdtemp(prefix=prefix))
         self.path = self.folder / "runs.jsonl"
         self._handle = self.path.open("w", encoding="utf-8", newline="\n")
+        # each record as metrics.json indents it (record_texts), length-prefixed: made where the
+        # run was scored, so the calling process only copies it
+        self.bodies_path = self.folder / "bodies.txt"
+        self._bodies = self.bodies_path.open("w", encoding="utf-8", newline="\n")
         self.count = 0
 
     def add(self, record: dict) -> None:
-        # json round-trips Python floats exactly (repr), ints stay ints
-        self._handle.write(json.dumps(record, ensure_ascii=False))  # in field order: runs.csv columns
+        self.add_texts(*record_texts(record))
+
+    def add_texts(self, line: str, body: str) -> None:
+        """A record given as :func:`record_texts` made it."""
+        self._handle.write(line)
         self._handle.write("\n")
+        self._bodies.write(f"{len(body)}\n")
+        self._bodies.write(body)
         self.count += 1
+
+    def bodies(self) -> Iterator[str]:
+        """Each record's text in ``metrics.json`` (``write_metrics_json`` takes them as runs)."""
+        if not self._bodies.closed:
+            self._bodies.flush()
+        with self.bodies_path.open(encoding="utf-8", newline="\n") as handle:
+            while size := handle.readline():
+                yield handle.read(int(size))
 
     def __len__(self) -> int:
         return self.count
@@ -214,18 +231,28 @@ class RunStore:
                 yield json.loads(line)
 
     def close(self) -> None:
-        if not self._handle.closed:
-            self._handle.close()
+        for handle in (self._handle, self._bodies):
+            if not handle.closed:
+                handle.close()
         shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def record_texts(record: dict) -> tuple[str, str]:
+    """A JSON-ready run record as the store keeps it: one JSON line (in field order, the order of
+    runs.csv's columns; json round-trips Python floats exactly and keeps ints ints), and its text
+    as an item of ``metrics.json``'s ``runs`` (indent 2, sorted keys, indented four spaces: JSON
+    strings hold no newline). Both are made where the run is scored."""
+    body = json.dumps(record, indent=2, sort_keys=True, ensure_ascii=False)
+    return json.dumps(record, ensure_ascii=False), "    " + body.replace("\n", "\n    ")
 
 
 _RUNS_SLOT = '\n  "runs": []'
 
 
-def write_metrics_json(head: dict, runs: Iterable[dict], path: Path) -> None:
+def write_metrics_json(head: dict, runs: Iterable[dict | str], path: Path) -> None:
     """``head`` (the evaluation's dump with ``"runs": []``) with ``runs`` in its place, written as
     :func:`mad_data.core.writers.write_json` writes the whole dict (indent 2, sorted keys), one
-    run at a time."""
+    run at a time; a run given as text is its :func:`record_texts` body."""
     text = json.dumps(head, indent=2, sort_keys=True, ensure_ascii=False)
     at = text.index(_RUNS_SLOT)  # a top-level key: the only line indented by two spaces that says so
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -235,9 +262,7 @@ def write_metrics_json(head: dict, runs: Iterable[dict], path: Path) -> None:
         for run in runs:
             handle.write('\n  "runs": [\n' if first else ",\n")
             first = False
-            # an item of a list at depth 1 is indented by four spaces; JSON strings hold no newline
-            body = json.dumps(run, indent=2, sort_keys=True, ensure_ascii=False)
-            handle.write("    " + body.replace("\n", "\n    "))
+            handle.write(run if isinstance(run, str) else record_texts(run)[1])
         handle.write(_RUNS_SLOT if first else "\n  ]")
         handle.write(text[at + len(_RUNS_SLOT) :])
         handle.write("\n")
