@@ -50,7 +50,7 @@ from mad_data.evaluate.gptstats import ANSWER_COLUMNS, GPT_STAT_COLUMNS
 from mad_data.evaluate.layout import RUNS_TOML, discover
 from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.readers import load_toml
-from mad_data.evaluate.runstore import CompactRuns, RunStore, write_metrics_json, write_runs_csv
+from mad_data.evaluate.runstore import CompactRuns, InputDigests, RunStore, write_metrics_json, write_runs_csv
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
 
 CONFIG_NAME = "mad-data.toml"
@@ -59,7 +59,8 @@ METRICS_FILE = Results.METRICS_JSON
 
 @dataclass
 class EvaluationResult:
-    """What ``run_evaluation`` wrote. ``summary``: the evaluation without its run records;
+    """What ``run_evaluation`` wrote. ``summary``: the evaluation without its run records (nor
+    its provenance's input digests: ``provenance.inputs`` is empty there);
     ``runs``: each run's compact record (status, reasons, scalars); ``metrics``: everything, read
     back from ``metrics.json`` when asked for (a fleet's records are not held meanwhile)."""
 
@@ -131,8 +132,10 @@ class Evaluation:
     written as its run is scored (into ``step_dir``: the output's staging folder, or a temporary
     folder removed with this object), so memory stays proportional to one run; ``steps`` reads
     the parts back as one table. The run records are on disk too (``run_store``, written as each
-    batch comes back); ``summary`` is the evaluation without them, ``runs`` the compact records
-    the stats used, and ``metrics`` the whole evaluation, built from the store when asked for."""
+    batch comes back), and so are the provenance's input digests (``input_digests``, one sha256
+    per input file); ``summary`` is the evaluation without either (its ``provenance.inputs``
+    empty), ``runs`` the compact records the stats used, and ``metrics`` the whole evaluation,
+    built from the stores when asked for."""
 
     summary: EvaluationMetrics
     step_dir: Path
@@ -141,6 +144,7 @@ class Evaluation:
     collisions: pd.DataFrame
     answer_parts: SpilledTable
     run_store: RunStore
+    input_digests: InputDigests
     runs: Sequence[Mapping] = field(default_factory=list)
     _metrics: EvaluationMetrics | None = None
 
@@ -148,6 +152,7 @@ class Evaluation:
     def metrics(self) -> EvaluationMetrics:
         if self._metrics is None:
             head = self.summary.model_dump(mode="json")
+            head["provenance"]["inputs"] = dict(self.input_digests.items())
             self._metrics = records().evaluation.model_validate({**head, "runs": list(self.run_store)})
         return self._metrics
 
@@ -207,7 +212,7 @@ def evaluate(
     tick = progress("scoring runs (in batches)", sum(map(len, chunks))) if progress else None
     runs = CompactRuns()  # by column: a few hundred bytes a run (runstore.compact's fields)
     step_files: list[str] = []
-    inputs: dict[str, str] = {}
+    inputs = InputDigests()  # the provenance's digests: on disk, merged in path order when written
     parts: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": []}
     columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS}
     # the answers (tens of rows per run) go to disk chunk by chunk: runs are scored in output
@@ -231,7 +236,7 @@ def evaluate(
                 for record, texts in zip(result.metrics, result.texts, strict=True):
                     store.add_texts(*texts)
                     runs.append(record)
-                inputs.update(result.inputs)
+            inputs.add({k: v for r in results for k, v in r.inputs.items()})
             for name, frames in parts.items():
                 frames.append(_concat([getattr(r, name) for r in results], columns[name]))
             # each batch's answers come sorted (and as CSV rows): in order, they are the chunk's
@@ -246,12 +251,13 @@ def evaluate(
     except BaseException:
         answers.close()
         store.close()
+        inputs.close()
         if temporary:
             shutil.rmtree(step_dir, ignore_errors=True)
         raise
     comparisons = _clean(compare(runs, minutes, conditions, options))
     if (root / RUNS_TOML).is_file():
-        inputs[RUNS_TOML] = hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()
+        inputs.add({RUNS_TOML: hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()})
     counts = {s: sum(r["status"] == s for r in runs) for s in ("ok", "partial", "failed")}
     provenance = {
         "version": __version__,
@@ -260,7 +266,7 @@ def evaluate(
         "config_sha256": options_digest(options),
         "config_file": config_file.name if config_file else None,
         "config_file_sha256": hashlib.sha256(config_file.read_bytes()).hexdigest() if config_file else None,
-        "inputs": dict(sorted(inputs.items())),
+        "inputs": {},  # streamed from ``inputs`` into metrics.json (Evaluation.input_digests)
     }
     summary = records().evaluation.model_validate(  # the records of the metrics registered now
         {
@@ -272,9 +278,10 @@ def evaluate(
             "provenance": provenance,
         }
     )
-    evaluation = Evaluation(summary, step_dir, step_files, minutes, collisions, answers, store, runs)
+    evaluation = Evaluation(summary, step_dir, step_files, minutes, collisions, answers, store, inputs, runs)
     weakref.finalize(evaluation, answers.close)
     weakref.finalize(evaluation, store.close)
+    weakref.finalize(evaluation, inputs.close)
     if temporary:
         weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
     return evaluation
@@ -376,7 +383,7 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     folder.mkdir(parents=True, exist_ok=True)
     dumped = metrics.model_dump(mode="json")
     out = Results(folder)
-    write_metrics_json(dumped, evaluation.run_store.bodies(), out.metrics_json)
+    write_metrics_json(dumped, evaluation.run_store.bodies(), out.metrics_json, evaluation.input_digests.items())
     write_runs_csv(evaluation.run_store, run_row, out.runs_csv)
     write_csv(condition_table(metrics), out.conditions_csv)
     write_csv(_sorted(evaluation.minutes, "run_id", "minute"), out.per_minute_csv)

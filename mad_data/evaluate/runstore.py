@@ -237,6 +237,45 @@ class RunStore:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
+class InputDigests:
+    """The sha256 of every input file (path relative to RUNS → digest), on disk as batches come
+    back: each added part is written sorted to a file of a private temporary folder, and
+    :meth:`items` merges the parts in path order (a path met twice, e.g. a file two runs share,
+    once). ``close`` removes the folder."""
+
+    def __init__(self, prefix: str = "mad-data-inputs-"):
+        self.folder = Path(tempfile.mkdtemp(prefix=prefix))
+        self.parts: list[Path] = []
+
+    def add(self, digests: Mapping[str, str]) -> None:
+        if not digests:
+            return
+        path = self.folder / f"part-{len(self.parts):06d}.jsonl"
+        with path.open("w", encoding="utf-8", newline="\n") as handle:
+            for item in sorted(digests.items()):
+                handle.write(json.dumps(item, ensure_ascii=False))
+                handle.write("\n")
+        self.parts.append(path)
+
+    def items(self) -> Iterator[tuple[str, str]]:
+        import contextlib
+        import heapq
+
+        with contextlib.ExitStack() as stack:
+            streams = [
+                (tuple(json.loads(line)) for line in stack.enter_context(path.open(encoding="utf-8")))
+                for path in self.parts
+            ]
+            last = None
+            for path, digest in heapq.merge(*streams):
+                if path != last:
+                    yield path, digest
+                last = path
+
+    def close(self) -> None:
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
 def record_texts(record: dict) -> tuple[str, str]:
     """A JSON-ready run record as the store keeps it: one JSON line (in field order, the order of
     runs.csv's columns; json round-trips Python floats exactly and keeps ints ints), and its text
@@ -249,15 +288,40 @@ def record_texts(record: dict) -> tuple[str, str]:
 _RUNS_SLOT = '\n  "runs": []'
 
 
-def write_metrics_json(head: dict, runs: Iterable[dict | str], path: Path) -> None:
+_PROVENANCE = '\n  "provenance": {'
+_INPUTS_SLOT = '\n    "inputs": {}'
+
+
+def _write_inputs(text: str, inputs: Iterable[tuple[str, str]] | None, handle) -> None:
+    """``text`` (the head's JSON before its runs) with ``provenance.inputs`` streamed from
+    ``inputs`` into its empty dict, as ``json.dumps(indent=2)`` lays out a dict at depth 2."""
+    if inputs is None:
+        handle.write(text)
+        return
+    at = text.index(_INPUTS_SLOT, text.index(_PROVENANCE))  # provenance's own key, indented by 4
+    handle.write(text[:at])
+    first = True
+    for key, digest in inputs:
+        handle.write('\n    "inputs": {\n      ' if first else ",\n      ")
+        first = False
+        handle.write(f"{json.dumps(key, ensure_ascii=False)}: {json.dumps(digest, ensure_ascii=False)}")
+    handle.write(_INPUTS_SLOT if first else "\n    }")
+    handle.write(text[at + len(_INPUTS_SLOT) :])
+
+
+def write_metrics_json(
+    head: dict, runs: Iterable[dict | str], path: Path, inputs: Iterable[tuple[str, str]] | None = None
+) -> None:
     """``head`` (the evaluation's dump with ``"runs": []``) with ``runs`` in its place, written as
     :func:`mad_data.core.writers.write_json` writes the whole dict (indent 2, sorted keys), one
-    run at a time; a run given as text is its :func:`record_texts` body."""
+    run at a time; a run given as text is its :func:`record_texts` body. ``inputs``: the
+    provenance's input digests in path order, written into the head's empty
+    ``provenance.inputs`` (None: the head's as they are)."""
     text = json.dumps(head, indent=2, sort_keys=True, ensure_ascii=False)
     at = text.index(_RUNS_SLOT)  # a top-level key: the only line indented by two spaces that says so
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", encoding="utf-8", newline="\n") as handle:
-        handle.write(text[:at])
+        _write_inputs(text[:at], inputs, handle)
         first = True
         for run in runs:
             handle.write('\n  "runs": [\n' if first else ",\n")

@@ -1,0 +1,111 @@
+"""What the calling process holds after scoring a fleet grows by a few hundred bytes a run, not by
+run records (issue 25: flat memory), and the stores that keep the rest on disk give back what they
+were given."""
+
+from __future__ import annotations
+
+import gc
+import json
+import os
+import tracemalloc
+from pathlib import Path
+
+import pytest
+
+from mad_data.evaluate import api
+from mad_data.evaluate.api import load_options
+from mad_data.evaluate.runstore import CompactRuns, InputDigests, write_metrics_json
+from mad_data.sample.runs import CONFIG, PROFILES, _run
+
+CODES = list(PROFILES)
+
+
+def _fleet(root: Path, runs: int, pool: list[tuple[str, Path]]) -> Path:
+    """``runs`` run folders hard-linked round-robin from the ``pool`` of generated ones."""
+    for i in range(runs):
+        code, source = pool[i % len(pool)]
+        dest = root / code / f"run-{i:05d}"
+        dest.mkdir(parents=True)
+        for f in source.iterdir():
+            os.link(f, dest / f.name)
+    steps = "\n".join(f"{c} = {p['step']}" for c, p in PROFILES.items())
+    (root / "mad-data.toml").write_text(CONFIG.format(steps=steps), encoding="utf-8")
+    return root
+
+
+@pytest.fixture(scope="module")
+def pool(tmp_path_factory):
+    base = tmp_path_factory.mktemp("pool")
+    sources = []
+    for i, code in enumerate(CODES):
+        folder = base / code / f"p{i}"
+        folder.mkdir(parents=True)
+        for name, text in _run(code, 100 + i, 1000 + i, 17).items():
+            (folder / name).write_text(text, encoding="utf-8")
+        sources.append((code, folder))
+    return sources
+
+
+def _held_after_scoring(root: Path) -> int:
+    """Bytes still allocated (tracemalloc) while the evaluation of ``root`` is held, after it."""
+    options, config = load_options(None, root)
+    gc.collect()
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        evaluation = api.evaluate(root, options, jobs=1, config_file=config)
+        gc.collect()
+        held = tracemalloc.get_traced_memory()[0] - before
+    finally:
+        tracemalloc.stop()
+    assert evaluation.summary.status_counts["ok"] == len(evaluation.runs)
+    del evaluation
+    return held
+
+
+def test_the_calling_process_holds_no_per_run_records_after_scoring(pool, tmp_path):
+    small_fleet = _fleet(tmp_path / "small", 32, pool)
+    _held_after_scoring(small_fleet)  # warm: the first evaluation fills import-time caches
+    small = _held_after_scoring(small_fleet)
+    large = _held_after_scoring(_fleet(tmp_path / "large", 160, pool))
+    per_run = (large - small) / (160 - 32)
+    # a run record is ~3 KB as JSON (~13 KB as Python objects) and its input digests ~1 KB: what
+    # stays is the columns of its scalars, its part file's path and its minute and collision rows
+    assert per_run < 2000, f"{per_run:.0f} bytes held per run"
+
+
+def test_compact_runs_give_back_each_value_with_its_type():
+    records = [
+        {"run_id": "DC/a", "status": "ok", "samples": 10, "mean": 1.5, "rate": None, "moved": True, "r": []},
+        {"run_id": "DC/b", "status": "failed", "samples": None, "mean": None, "rate": 2, "moved": False, "r": ["x"]},
+        {"run_id": "DN/c", "status": "ok", "samples": 2**70, "mean": 0.25, "rate": 0.5, "moved": None, "r": []},
+        {"run_id": "DN/d", "status": "ok", "per_minute": [1], "notes": ["n"], "extra": 3},
+    ]
+    runs = CompactRuns(records)
+    assert len(runs) == 4
+    for got, want in zip(runs, records, strict=True):
+        kept = {k: v for k, v in want.items() if k not in ("per_minute", "notes", "gpt")}
+        assert dict(got) == kept
+        assert [type(v) for v in got.values()] == [type(v) for v in kept.values()]
+    assert runs[-1]["extra"] == 3 and "samples" not in runs[-1]
+    with pytest.raises(KeyError):
+        runs[0]["extra"]
+    assert runs[1]["rate"] == 2 and type(runs[1]["rate"]) is int  # a column of ints and floats
+    assert type(runs[0]["samples"]) is int and runs[2]["samples"] == 2**70
+
+
+def test_input_digests_are_merged_in_path_order_into_metrics_json(tmp_path):
+    digests = InputDigests()
+    digests.add({"b/x.csv": "2", "a/z.csv": "1"})
+    digests.add({"a/y.csv": "3", "b/x.csv": "2"})  # a file two runs share counts once
+    digests.add({})
+    assert list(digests.items()) == [("a/y.csv", "3"), ("a/z.csv", "1"), ("b/x.csv", "2")]
+    head = {"runs": [], "provenance": {"config": {"inputs": {}}, "inputs": {}, "version": "1"}, "z": 1}
+    runs = [{"run_id": "a", "v": 1.5}]
+    write_metrics_json(head, runs, tmp_path / "m.json", digests.items())
+    whole = {**head, "runs": runs, "provenance": {**head["provenance"], "inputs": dict(digests.items())}}
+    assert (tmp_path / "m.json").read_text() == json.dumps(whole, indent=2, sort_keys=True) + "\n"
+    write_metrics_json(head, runs, tmp_path / "e.json", iter(()))  # no inputs: the empty dict
+    assert json.loads((tmp_path / "e.json").read_text())["provenance"]["inputs"] == {}
+    digests.close()
+    assert not digests.folder.exists()
