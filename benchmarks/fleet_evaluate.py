@@ -14,8 +14,9 @@ Writes ``--runs`` agent runs in the alignment framework's own log formats (canbu
    ``multiprocessing`` pool of J, runs sent in chunks), so both sides have the same cores;
 3. checks that both agree on every run (relative 1e-9) and prints runs/s, canbus rows/s, CPU
    seconds and the ratio (pandas wall / evaluator wall: above 1, the evaluator is faster);
-4. with ``--dask-runs N``, evaluates N runs on a Dask ``LocalCluster`` of ``--jobs`` workers
-   (``--executor dask``) and prints the same figures.
+4. with ``--dask-runs N [N ...]``, evaluates N runs on a Dask ``LocalCluster`` of ``--jobs`` workers
+   (``--executor dask``; ``--sizes-executor local``: local processes) and prints the same figures,
+   and over several sizes the least-squares slope of the calling process's peak RSS (KB a run).
 
 Distinct content is generated for ``--pool`` runs (each its own seed, through the sample
 generator's run writer with indices the sample never uses, so no defect is planted); the fleet
@@ -242,6 +243,11 @@ def local(work: Path, args) -> list[str]:
         f"evaluator / reference speed, same {args.jobs} process(es): {ref / wall:.2f}x wall, "
         f"{ref_cpu / got['cpu']:.2f}x CPU"
     )
+    print(
+        "  (the evaluator's side is the whole command: its imports, and beyond the reference's metrics it "
+        "checks every sample and line, parses every gpt answer's JSON, hashes every input file (sha256), "
+        "writes a Parquet part per run, per-minute and collision tables, the comparisons and 16 figure files)"
+    )
     problems = compare(work / "out", expected)
     print(f"agreement on {len(expected):,} runs x 13 metrics + per-minute speed: {len(problems)} differences")
     for line in problems[:10]:
@@ -259,6 +265,9 @@ def main() -> int:
     parser.add_argument(
         "--dask-runs", type=int, nargs="*", default=[], help="fleet sizes for --executor dask (peak RSS per size)"
     )
+    parser.add_argument(
+        "--sizes-executor", choices=("dask", "local"), default="dask", help="the executor of the --dask-runs fleets"
+    )
     parser.add_argument("--no-local", action="store_true", help="only the --dask-runs fleets")
     parser.add_argument("--keep", type=Path, default=None, help="work in DIR and keep it")
     args = parser.parse_args()
@@ -267,19 +276,25 @@ def main() -> int:
     try:
         shutil.rmtree(work, ignore_errors=True)
         problems = [] if args.no_local else local(work, args)
+        peaks: list[tuple[int, float]] = []
         for runs in args.dask_runs:
             big = work / f"dask-runs-{runs}"
             big_rows = write_fleet(big, runs, min(args.pool, runs))
-            got = evaluate(big, work / f"dask-out-{runs}", args.jobs, executor="dask")
+            got = evaluate(big, work / f"dask-out-{runs}", args.jobs, executor=args.sizes_executor)
             print(
-                f"mad-data evaluate --executor dask --jobs {args.jobs}, {runs:,} runs: {got['wall']:.1f} s wall, "
+                f"mad-data evaluate --executor {args.sizes_executor} --jobs {args.jobs}, {runs:,} runs: {got['wall']:.1f} s wall, "
                 f"{got['cpu']:.1f} s CPU (the command and the workers it waited for), {runs / got['wall']:,.0f} runs/s, "
                 f"{big_rows / got['wall'] / 1e6:.2f} M rows/s, peak {got['caller_mb']:,.0f} MB (calling process)"
             )
+            peaks.append((runs, got["caller_mb"]))
             if args.keep is None:
                 shutil.rmtree(big.parent / "pool", ignore_errors=True)
                 shutil.rmtree(big, ignore_errors=True)
                 shutil.rmtree(work / f"dask-out-{runs}", ignore_errors=True)
+        if len(peaks) > 1:  # flat memory: the least-squares slope of the caller's peak over the sizes
+            sizes, mbs = np.array(peaks).T
+            slope = np.polyfit(sizes, mbs, 1)[0] * 1024  # KB a run
+            print(f"calling process peak over {len(peaks)} sizes: slope {slope:.2f} KB a run (least squares)")
         return 1 if problems else 0
     finally:
         if args.keep is None:
