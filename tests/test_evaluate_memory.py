@@ -109,3 +109,23 @@ def test_input_digests_are_merged_in_path_order_into_metrics_json(tmp_path):
     assert json.loads((tmp_path / "e.json").read_text())["provenance"]["inputs"] == {}
     digests.close()
     assert not digests.folder.exists()
+
+
+def test_fleet_tables_written_in_slices_are_the_bytes_of_the_whole(tmp_path, monkeypatch):
+    import pandas as pd
+
+    from mad_data.core.writers import write_csv, write_csv_parts
+
+    frame = pd.DataFrame(
+        {
+            "run_id": [f"DC/r{i}" for i in range(10)],
+            "minute": pd.array([i if i % 3 else None for i in range(10)], dtype="Int64"),
+            "mean_speed_mps": [i / 7 if i % 4 else float("nan") for i in range(10)],
+            "detail": ["=x" if i == 5 else None for i in range(10)],
+        }
+    )
+    monkeypatch.setattr(api, "_SLICE_ROWS", 3)
+    assert len(list(api._slices(frame))) == 4
+    write_csv(frame, tmp_path / "whole.csv")
+    write_csv_parts(api._slices(frame), tmp_path / "parts.csv", list(frame.columns))
+    assert (tmp_path / "parts.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()

@@ -25,7 +25,7 @@ from mad_data import __version__
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.options.evaluate import EvaluateSection
-from mad_data.core.writers import write_csv, write_parquet
+from mad_data.core.writers import write_csv, write_csv_parts, write_parquet
 from mad_data.engine.commit import StagedOutput
 from mad_data.engine.executor import Executor, run_all
 from mad_data.engine.guard import check_out_folder, write_marker
@@ -378,6 +378,16 @@ def contrast_rows(contrasts: dict) -> list[dict]:
     return rows
 
 
+#: rows of a fleet-sized table per CSV part written
+_SLICE_ROWS = 65536
+
+
+def _slices(frame: pd.DataFrame):
+    """``frame`` in slices of :data:`_SLICE_ROWS` rows (typed as the whole: the same CSV bytes)."""
+    for start in range(0, len(frame), _SLICE_ROWS):
+        yield frame.iloc[start : start + _SLICE_ROWS]
+
+
 def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
     metrics = evaluation.summary  # without the run records: those are streamed from the store
     folder.mkdir(parents=True, exist_ok=True)
@@ -386,9 +396,10 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_metrics_json(dumped, evaluation.run_store.bodies(), out.metrics_json, evaluation.input_digests.items())
     write_runs_csv(evaluation.run_store, run_row, out.runs_csv)
     write_csv(condition_table(metrics), out.conditions_csv)
-    write_csv(_sorted(evaluation.minutes, "run_id", "minute"), out.per_minute_csv)
+    # the fleet-sized tables are written in slices: never the whole CSV text at once
+    write_csv_parts(_slices(_sorted(evaluation.minutes, "run_id", "minute")), out.per_minute_csv, MINUTE_COLUMNS)
     write_csv(condition_minute_table(metrics), out.condition_minutes_csv)
-    write_csv(_sorted(evaluation.collisions, "run_id", "line"), out.collisions_csv)
+    write_csv_parts(_slices(_sorted(evaluation.collisions, "run_id", "line")), out.collisions_csv, COLLISION_COLUMNS)
     evaluation.answer_parts.write_csv(out.gpt_answers_csv)  # rows formatted by the workers
     comparisons = dumped["comparisons"]
     kw = [
