@@ -49,20 +49,14 @@ def leaves(blocks: Blocks, offset: int) -> list[tuple[int, bytes]]:
             return []
     if ident != b"##DL":
         return [(offset, _leaf(blocks, offset, ident))]
-    seen = set()
-    while offset:
-        if offset in seen:
-            raise Corrupt(offset, "the data list chain loops")
-        seen.add(offset)
-        _, _, links, start = blocks.header(offset, (b"##DL",))
+    for at, links, start in blocks.chain(offset, b"##DL", "data list"):
         _, count = _DL_DATA.unpack_from(blocks.data, start)
         if count != len(links) - 1:
-            raise Corrupt(offset, f"a data list of {count} blocks with {len(links) - 1} links to them")
+            raise Corrupt(at, f"a data list of {count} blocks with {len(links) - 1} links to them")
         for link in links[1:]:
             if link:
                 ident = blocks.header(link, (b"##DT", b"##DZ", b"##DV", b"##DI"))[0]
                 out.append((link, _leaf(blocks, link, ident)))
-        offset = links[0]
     return out
 
 

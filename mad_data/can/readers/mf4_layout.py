@@ -17,6 +17,7 @@ caller reads the file with asammdf instead.
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 HEADER = struct.Struct("<4sIQQ")  # id, reserved, block length, link count
@@ -126,6 +127,21 @@ class Blocks:
         links = struct.unpack_from(f"<{count}Q", self.data, offset + HEADER.size)
         return ident, length, links, offset + HEADER.size + 8 * count
 
+    def chain(
+        self, offset: int, ident: bytes, what: str, visited: set[int] | None = None
+    ) -> Iterator[tuple[int, tuple[int, ...], int]]:
+        """``(offset, links, data offset)`` of each block of a chain of ``ident`` blocks linked by
+        their first link, from ``offset``; :class:`Corrupt` naming the ``what`` chain when it
+        comes back to a block of ``visited`` (those of the chain itself when not given)."""
+        visited = set() if visited is None else visited
+        while offset:
+            if offset in visited:
+                raise Corrupt(offset, f"the {what} chain loops")
+            visited.add(offset)
+            _, _, links, start = self.header(offset, (ident,))
+            yield offset, links, start
+            offset = links[0]
+
     def text(self, offset: int) -> str:
         if not offset:
             return ""
@@ -147,12 +163,9 @@ def bus_layout(data, size: int) -> Layout:
     out: list[DataGroup] = []
     any_bus = False
     counter = [0]  # asammdf numbers the channel groups that are not VLSD
-    dg, seen = links[0], set()
-    while dg:
-        if dg in seen:
-            raise Corrupt(dg, "the data group chain loops")
-        seen.add(dg)
-        group_data, has_bus, dg = _data_group(blocks, dg, seen, unfinished, counter)
+    seen: set[int] = set()  # the data and channel groups read: one loop check over both chains
+    for dg, dg_links, dg_start in blocks.chain(links[0], b"##DG", "data group", seen):
+        group_data, has_bus = _data_group(blocks, dg, dg_links, dg_start, seen, unfinished, counter)
         any_bus |= has_bus
         if group_data.groups:
             out.append(group_data)
@@ -178,20 +191,15 @@ def _identification(data, size: int) -> int:
     return unfinished
 
 
-def _data_group(blocks: Blocks, dg: int, seen: set, unfinished: int, counter: list[int]):
-    """``(DataGroup, holds a CAN_DataFrame group, the next data group's address)``."""
-    _, _, dg_links, dg_start = blocks.header(dg, (b"##DG",))
+def _data_group(blocks: Blocks, dg: int, dg_links, dg_start: int, seen: set, unfinished: int, counter: list[int]):
+    """``(DataGroup, holds a CAN_DataFrame group)`` of the data group block at ``dg``."""
     id_size = _DG_DATA.unpack_from(blocks.data, dg_start)[0]
     if id_size not in (0, 1, 2, 4, 8):
         raise Corrupt(dg, f"record id size {id_size} (expected 0, 1, 2, 4 or 8)")
     group_data = DataGroup(id_size, {}, dg_links[2])
     any_bus = False
-    cg = dg_links[1]
-    while cg:
-        if cg in seen:
-            raise Corrupt(cg, "the channel group chain loops")
-        seen.add(cg)
-        cg_links, record_id, cycles, flags, data_bytes, inval_bytes = _channel_group(blocks, cg)
+    for cg, cg_links, cg_start in blocks.chain(dg_links[1], b"##CG", "channel group", seen):
+        record_id, cycles, flags, data_bytes, inval_bytes = _channel_group(blocks, cg, cg_links, cg_start)
         vlsd = bool(flags & 1)
         group_data.sizes[record_id] = 0 if vlsd else data_bytes + inval_bytes
         if not vlsd:
@@ -203,18 +211,16 @@ def _data_group(blocks: Blocks, dg: int, seen: set, unfinished: int, counter: li
             counter[0] += 1
         elif cycles or unfinished & 1:
             group_data.vlsd = True
-        cg = cg_links[0]
     if group_data.groups and id_size == 0 and len(group_data.sizes) > 1:
         raise Corrupt(dg, "an unsorted data group without record ids")
-    return group_data, any_bus, dg_links[0]
+    return group_data, any_bus
 
 
-def _channel_group(blocks: Blocks, offset: int):
-    _, _, links, start = blocks.header(offset, (b"##CG",))
+def _channel_group(blocks: Blocks, offset: int, links, start: int):
     if len(links) < 6:
         raise Corrupt(offset, f"a channel group block with {len(links)} links (expected at least 6)")
     record_id, cycles, flags, _, data_bytes, inval_bytes = _CG_DATA.unpack_from(blocks.data, start)
-    return links, record_id, cycles, flags, data_bytes, inval_bytes
+    return record_id, cycles, flags, data_bytes, inval_bytes
 
 
 def _can_group(blocks: Blocks, first_cn: int, index: int, record_id: int, cycles: int, data_bytes: int, inval: int):
@@ -254,14 +260,9 @@ def _can_group(blocks: Blocks, first_cn: int, index: int, record_id: int, cycles
     return Group(index, record_id, cycles, data_bytes + inval, master, found)
 
 
-def _channels(blocks: Blocks, offset: int, depth: int):
+def _channels(blocks: Blocks, first: int, depth: int):
     """``(name, (Field, type, sync))`` of a channel chain and the members of its structures."""
-    seen = set()
-    while offset:
-        if offset in seen:
-            raise Corrupt(offset, "the channel chain loops")
-        seen.add(offset)
-        _, _, links, start = blocks.header(offset, (b"##CN",))
+    for offset, links, start in blocks.chain(first, b"##CN", "channel"):
         if len(links) < 8:
             raise Corrupt(offset, f"a channel block with {len(links)} links (expected at least 8)")
         cn_type, sync, data_type, bit_offset, byte_offset, bit_count, flags, _, _, _, _ = _CN_DATA.unpack_from(
@@ -285,7 +286,6 @@ def _channels(blocks: Blocks, offset: int, depth: int):
                     sync,
                 ),
             )
-        offset = links[0]
 
 
 def _field(blocks: Blocks, links, cn_type, data_type, bit_offset, byte_offset, bit_count, flags, name) -> Field:
