@@ -15,7 +15,18 @@ from test_evaluate_support import generic_run, hand_run
 
 from mad_data.evaluate import metrics as m
 from mad_data.evaluate import registry
-from mad_data.evaluate.registry import METRICS, POOLINGS, Metric, RunSamples, Shown
+from mad_data.evaluate.registry import (
+    METRICS,
+    POOLINGS,
+    DenominatorOf,
+    Metric,
+    MetricField,
+    MultiMetric,
+    RatioOfSums,
+    RunPass,
+    RunSamples,
+    Shown,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 BY_NAME = pytest.mark.parametrize("metric", METRICS, ids=[metric.name for metric in METRICS])
@@ -241,3 +252,223 @@ def test_the_compared_means_are_registered_metrics_with_a_per_minute_column():
     names = {metric.name for metric in METRICS}
     assert set(MEAN_METRICS.values()) <= names and set(MEAN_METRICS.values()) <= set(MINUTE_COLUMNS)
     assert list(MEAN_METRICS) == ["speed", "throttle", "brake"]  # the style check's order of its *_dev_pct
+
+
+# --- the multi-field entries (distances, collisions, their rates): the same checks per field ---
+
+FIELDS = registry.fields()
+BY_FIELD = pytest.mark.parametrize("field", FIELDS, ids=[f.name for f in FIELDS])
+NAMES = {*(f.name for f in FIELDS), *(metric.name for metric in METRICS)}
+
+
+def _toy_runs(field: MetricField) -> tuple[list[dict], float | None]:
+    """Three runs for ``field``'s pooling and the value pooled by hand: a ratio of sums is
+    Σ numerators / Σ denominators over the runs with a rate (2 + 1) / (400 + 100) m, the third
+    run (no rate) left out; a total counts a missing value 0; a sum skips it."""
+    pooling = field.pooling
+    if isinstance(pooling, RatioOfSums | DenominatorOf):
+        ratio = pooling if isinstance(pooling, RatioOfSums) else pooling.ratio
+        rate = field.name if isinstance(pooling, RatioOfSums) else pooling.rate
+        rows = [(2, 400.0, 1.0), (1, 100.0, 1.0), (5, 50.0, None)]
+        runs = [
+            {field.name: 0.0, ratio.numerator: n, ratio.denominator: d, ratio.fallback: 1e9, rate: r}
+            for n, d, r in rows
+        ]
+        if isinstance(pooling, DenominatorOf):
+            return runs, 500.0
+        return runs, 3 / 500.0 * ratio.scale
+    runs = [{field.name: 4.0}, {field.name: None}, {field.name: 6.0}]
+    return runs, 10.0
+
+
+@BY_FIELD
+def test_a_field_has_a_unit_a_description_and_a_unique_name(field: MetricField):
+    assert field.unit.strip() and field.description.strip() and field.kind in (int, float)
+    assert field.name.isidentifier() and [f.name for f in FIELDS].count(field.name) == 1
+    assert field.name not in {metric.name for metric in METRICS}
+    if field.pooling is not None:
+        assert field.condition_description.strip() and field.pooling.label.strip()
+        assert field.pooling in POOLINGS or isinstance(field.pooling, RatioOfSums | DenominatorOf)
+    if isinstance(field.pooling, RatioOfSums):  # a ratio divides two fields of the run record
+        assert {field.pooling.numerator, field.pooling.denominator} <= NAMES
+        assert field.pooling.fallback is None or field.pooling.fallback in NAMES
+
+
+@BY_FIELD
+def test_a_field_pools_as_declared(field: MetricField):
+    if field.pooling is None:
+        pytest.skip("the run record's only")
+    runs, by_hand = _toy_runs(field)
+    assert field.pooling.pool(runs, field.name) == by_hand
+    empty = [{**run, field.name: None} for run in runs[:1]]
+    assert field.pooling.pool(empty, field.name) == (0.0 if field.pooling.total else None)
+
+
+def test_a_ratio_of_sums_is_not_the_mean_of_the_rates():
+    """Two runs, 2 collisions in 400 m (5 /km) and 1 in 100 m (10 /km): 3 / 0.5 km = 6 /km, not
+    7.5; a run without collision counts its whole distance (the fallback), 1 / (0.1 + 0.3) km."""
+    study = registry.STUDY_RATE_POOLING
+    runs = [
+        {"collisions": 2, "study_rate_denominator_m": 400.0, "collisions_per_km_study": 5.0},
+        {"collisions": 1, "study_rate_denominator_m": 100.0, "collisions_per_km_study": 10.0},
+    ]
+    assert study.pool(runs, "collisions_per_km_study") == 6.0
+    by_speed = next(f.pooling for f in FIELDS if f.name == "collisions_per_km_study_by_speed")
+    runs = [
+        {"collisions": 1, "distance_to_last_collision_speed_m": 100.0, "distance_speed_m": 250.0, "r": 10.0},
+        {"collisions": 0, "distance_to_last_collision_speed_m": None, "distance_speed_m": 300.0, "r": 0.0},
+    ]
+    assert by_speed.pool(runs, "r") == 1 / 400.0 * 1000.0 == 2.5
+    assert by_speed.pool([{**runs[0], "r": None}], "r") is None
+
+
+@BY_FIELD
+def test_a_field_is_in_the_records_and_the_committed_schemas(field: MetricField):
+    from mad_data.evaluate.models import ConditionMetrics, RunMetrics
+
+    run = json.loads((REPO / "schemas" / "run_metrics.schema.json").read_text(encoding="utf-8"))
+    condition = json.loads((REPO / "schemas" / "condition_metrics.schema.json").read_text(encoding="utf-8"))
+    kind = {int: "integer", float: "number"}[field.kind]
+    assert run["properties"][field.name]["description"] == field.description
+    assert run["properties"][field.name]["anyOf"] == [{"type": kind}, {"type": "null"}]
+    assert field.name in run["required"] and field.name in RunMetrics.model_fields
+    if field.pooling is None:
+        assert field.name not in condition["properties"] and field.name not in ConditionMetrics.model_fields
+        return
+    pooled = condition["properties"][field.name]
+    assert pooled["description"] == field.condition_description and field.name in condition["required"]
+    if field.pooling.total:
+        assert (pooled["type"], pooled["minimum"]) == (kind, 0)
+    else:
+        assert pooled["anyOf"] == [{"type": kind}, {"type": "null"}]
+
+
+def test_the_fields_keep_the_records_order():
+    from mad_data.evaluate.models import ConditionMetrics, RunMetrics
+
+    run, condition = list(RunMetrics.model_fields), list(ConditionMetrics.model_fields)
+    names = [f.name for f in FIELDS]
+    start = run.index("moving_time_s") + 1
+    assert run[start : start + len(names)] == names and run[start + len(names)] == METRICS[0].name
+    pooled = [f.name for f in registry.pooled_fields()]
+    start = condition.index("moving_time_s") + 1
+    assert condition[start : start + len(pooled)] == pooled
+    assert registry.spread_columns()[3:] == ("collisions_per_km_study", "collisions_per_km_whole_run", "distance_m")
+
+
+def _check_fields(fields, evaluation, monkeypatch):
+    """Each field's run values are its entry's function's, its condition value its pooling of the
+    scored runs, its columns in runs.csv / conditions.csv and the report's table."""
+    from mad_data.evaluate.api import condition_table, run_table
+
+    (condition,) = evaluation.metrics.conditions
+    dumped = [r.model_dump() for r in evaluation.metrics.runs if r.status != "failed"]
+    runs, conditions = run_table(evaluation.metrics).columns, condition_table(evaluation.metrics).columns
+    tables = {}
+    for field in fields:
+        assert field.name in runs and all(field.name in r for r in dumped)
+        if field.pooling is None:
+            assert field.name not in conditions
+            continue
+        assert field.name in conditions
+        expected = field.pooling.pool(dumped, field.name)
+        assert getattr(condition, field.name) == (expected if expected is None else field.kind(expected))
+        for column in field.reported:
+            if column.table not in tables:
+                tables[column.table] = _report_table(evaluation.metrics, column.table, monkeypatch)
+            table = tables[column.table]
+            index = [c.name for c in table.columns].index(column.key)
+            assert table.columns[index].header() == (
+                f"{column.header} ({column.unit})" if column.unit else column.header
+            )
+            assert table.rows[0][index] == column.cell(getattr(condition, field.name))
+    return tables
+
+
+def _report_table(metrics, name: str, monkeypatch):
+    from mad_data.report import evaluation as ev
+    from mad_data.report.document import Formats, Table
+
+    monkeypatch.setattr(ev, "read_metrics", lambda results, inputs: metrics)
+    section = ev.evaluation_section(Path("."), None, Formats(), None, 100)
+    return next(b for b in section.blocks if isinstance(b, Table) and b.name == name)
+
+
+def test_every_field_scored_pooled_and_reported_from_the_registry(two_runs, monkeypatch):
+    evaluation = _evaluate(two_runs)
+    tables = _check_fields(FIELDS, evaluation, monkeypatch)
+    # the collisions table: the hand run's 2 counted collisions (logger dedup) and the generic run's 1
+    (condition,) = evaluation.metrics.conditions
+    assert condition.collisions == 3 and [c.name for c in tables["evaluation_collisions"].columns][2:] == [
+        "distance_km",
+        "collisions",
+        "collisions_per_km_study",
+        "collisions_per_m_study",
+        "study_rate_denominator_km",
+        "collisions_per_km_whole_run",
+    ]
+
+
+def hard_brakes(run: RunPass) -> dict:
+    """The toy multi-field entry of the recipe: moving samples braking at 15 % or more, the
+    moving samples looked at, and their share."""
+    brake = run.samples.brake_pct[run.samples.moving]
+    hits, looked = int((brake >= 15.0).sum()), int(brake.size)
+    return {
+        "hard_brakes": hits,
+        "hard_brake_window": looked,
+        "hard_brake_pct": 100.0 * hits / looked if looked else None,
+    }
+
+
+TOY_MULTI = MultiMetric(
+    "hard_brakes",
+    hard_brakes,
+    (
+        MetricField("hard_brakes", "samples", "moving samples with brake ≥ 15 %", registry.TOTAL_OF_RUNS, int),
+        MetricField("hard_brake_window", "samples", "moving samples looked at", registry.TOTAL_OF_RUNS, int),
+        MetricField(
+            "hard_brake_pct",
+            "%",
+            "hard_brakes / hard_brake_window × 100",
+            RatioOfSums(
+                "hard_brakes", "hard_brake_window", "pooled: Σ hard brakes / Σ samples looked at, %", scale=100.0
+            ),
+            reported=(registry.Reported("evaluation_collisions", "hard_brake_pct", "hard brakes", "%", decimals=1),),
+        ),
+    ),
+)
+
+
+def test_the_recipe_for_a_multi_field_entry(two_runs, monkeypatch):
+    """docs/architecture.md, "A metric", second kind: one MultiMetric in MULTI_METRICS and its
+    function; nothing else edited."""
+    from mad_data.evaluate.models import RunMetrics, records
+
+    monkeypatch.setattr(registry, "MULTI_METRICS", (*registry.MULTI_METRICS, TOY_MULTI))
+    recs = records()
+    fields = list(recs.run.model_fields)
+    assert "hard_brake_pct" not in RunMetrics.model_fields
+    assert fields.index("hard_brakes") == fields.index("collisions_per_km_whole_run") + 1
+    assert (
+        recs.run.model_json_schema()["properties"]["hard_brakes"]["description"] == "moving samples with brake ≥ 15 %"
+    )
+    pooled = recs.condition.model_json_schema()["properties"]["hard_brake_pct"]
+    assert pooled["description"] == "pooled: Σ hard brakes / Σ samples looked at, %"
+    assert recs.condition.model_json_schema()["properties"]["hard_brakes"]["type"] == "integer"
+
+    evaluation = _evaluate(two_runs)
+    by_id = {r.run_id: r for r in evaluation.metrics.runs}
+    # the hand run's moving brakes 0, 10, 0, 40 %: 1 of 4; the generic run's 0, 20 %: 1 of 2
+    assert (by_id["DC/hand"].hard_brakes, by_id["DC/hand"].hard_brake_window, by_id["DC/hand"].hard_brake_pct) == (
+        1,
+        4,
+        25.0,
+    )
+    assert by_id["DC/generic"].hard_brake_pct == 50.0
+    (condition,) = evaluation.metrics.conditions
+    assert (condition.hard_brakes, condition.hard_brake_window) == (2, 6)
+    assert condition.hard_brake_pct == 2 / 6 * 100.0  # the ratio of the sums, not (25 + 50) / 2
+    tables = _check_fields(TOY_MULTI.fields, evaluation, monkeypatch)
+    assert tables["evaluation_collisions"].columns[-1].header() == "hard brakes (%)"
+    assert evaluation.metrics.model_dump()["conditions"][0]["hard_brake_pct"] == 2 / 6 * 100.0

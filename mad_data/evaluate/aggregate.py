@@ -1,7 +1,8 @@
 """Per condition: its runs pooled, and mean ± sd across runs, with counts of every status.
 
-A registered metric pools by its rule (:data:`mad_data.evaluate.registry.METRICS`; the means
-weigh every moving sample the same: Σ values / Σ moving samples over the runs); the pooled collision rate is Σ collisions / Σ rate denominators over the runs that have a rate;
+A registered metric or field pools by its rule (:mod:`mad_data.evaluate.registry`; the means
+weigh every moving sample the same: Σ values / Σ moving samples over the runs; a collision rate
+is a ratio of sums, Σ collisions / Σ rate denominators over the runs that have a rate);
 ``across_runs`` gives the mean and the sample sd (n − 1) of the per-run values. Failed runs count
 in ``n_runs`` and ``n_failed`` and contribute nothing else.
 """
@@ -18,18 +19,12 @@ from mad_data.core.conditions import CONDITIONS, condition_order, method_of, sty
 from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate import registry
 from mad_data.evaluate.gptstats import gpt_stats
-from mad_data.evaluate.metrics import per_km
 from mad_data.evaluate.units import MEAN_METRICS, study_denominator_m
 from mad_data.intervals import mean_interval_record
 from mad_data.rate_intervals import rate_interval
 
-#: ``across_runs`` of the fields that are not registered metrics (after those of the metrics with ``spread``)
-SPREAD = (
-    "collisions_per_km_study",
-    "collisions_per_km_whole_run",
-    "distance_m",
-    "duration_s",
-)
+#: ``across_runs`` of the fields that are not in the registry (after the registry's, :func:`registry.spread_columns`)
+SPREAD = ("duration_s",)
 
 
 def _spread(values: list[float | None]) -> dict:
@@ -39,36 +34,6 @@ def _spread(values: list[float | None]) -> dict:
         "sd": float(present.std(ddof=1)) if present.size > 1 else None,
         "n": int(present.size),
     }
-
-
-def _pooled_rate(runs: Sequence[Mapping], rate: str, denominator_of) -> tuple[float | None, float | None]:
-    n = d = 0.0
-    have = False
-    for run in runs:
-        denominator = denominator_of(run)
-        if run[rate] is None or denominator is None:
-            continue
-        have = True
-        n += run["collisions"]
-        d += denominator
-    if not have or d <= 0:
-        return None, None
-    return n / d, d
-
-
-def _whole_denominator(run: dict) -> float | None:
-    return run["distance_m"] if run["collisions_per_m_whole_run"] is not None else None
-
-
-def _source_denominator(source: str):
-    """The study denominator of a run under one distance source (``speed`` or ``waypoints``)."""
-
-    def denominator(run: dict) -> float | None:
-        if run[f"collisions_per_km_study_by_{source}"] is None:
-            return None
-        return run[f"distance_to_last_collision_{source}_m"] if run["collisions"] else run[f"distance_{source}_m"]
-
-    return denominator
 
 
 def condition_intervals(scored: Sequence[Mapping], confidence: float) -> dict[str, dict]:
@@ -83,18 +48,14 @@ def condition_intervals(scored: Sequence[Mapping], confidence: float) -> dict[st
         else:
             record.update(ci_low=None, ci_high=None, df=None, interval_method=None, interval_note="no runs")
         out[metric] = {**record, "confidence": confidence, "n": len(values)}
-    rows = [(r["collisions"], study_denominator_m(r)) for r in scored if study_denominator_m(r) is not None]
+    numerator = registry.STUDY_RATE_POOLING.numerator
+    rows = [(r[numerator], study_denominator_m(r)) for r in scored if study_denominator_m(r) is not None]
     rate = rate_interval([c for c, _ in rows], [d / 1000.0 for _, d in rows], confidence) if rows else None
     if rate is None:
         rate = dict.fromkeys(("estimate", "ci_low", "ci_high", "df", "interval_method"), None)
         rate["interval_note"] = "no run has a study rate"
-    out["collisions_per_km_study"] = {"estimand": "pooled rate", **rate, "confidence": confidence, "n": len(rows)}
+    out[registry.STUDY_RATE.name] = {"estimand": "pooled rate", **rate, "confidence": confidence, "n": len(rows)}
     return out
-
-
-def _sum(runs: Sequence[Mapping], column: str) -> float | None:
-    values = [r[column] for r in runs if r[column] is not None]
-    return float(sum(values)) if values else None
 
 
 def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
@@ -126,10 +87,6 @@ def aggregate(
     for code in codes:
         mine = [r for r in runs if r["condition"] == code]
         scored = [r for r in mine if r["status"] != "failed"]
-        study, study_d = _pooled_rate(scored, "collisions_per_m_study", study_denominator_m)
-        whole, _ = _pooled_rate(scored, "collisions_per_m_whole_run", _whole_denominator)
-        by_speed, _ = _pooled_rate(scored, "collisions_per_km_study_by_speed", _source_denominator("speed"))
-        by_waypoints, _ = _pooled_rate(scored, "collisions_per_km_study_by_waypoints", _source_denominator("waypoints"))
         record = {
             "condition": code,
             "method": method_of(code),
@@ -148,15 +105,6 @@ def aggregate(
             "duration_s": float(sum(r["duration_s"] or 0.0 for r in scored)),
             "wall_duration_s": float(sum(r["wall_duration_s"] or 0.0 for r in scored)),
             "moving_time_s": float(sum(r["moving_time_s"] or 0.0 for r in scored)),
-            "distance_m": float(sum(r["distance_m"] or 0.0 for r in scored)),
-            "distance_speed_m": float(sum(r["distance_speed_m"] or 0.0 for r in scored)),
-            "distance_waypoints_m": _sum(scored, "distance_waypoints_m"),
-            "collisions": int(sum(r["collisions"] or 0 for r in scored)),
-            "collisions_per_km_study": per_km(study),
-            "study_rate_denominator_m": study_d,
-            "collisions_per_km_study_by_speed": per_km(by_speed),
-            "collisions_per_km_study_by_waypoints": per_km(by_waypoints),
-            "collisions_per_km_whole_run": per_km(whole),
             **registry.pool(scored),
             "across_runs": {c: _spread([r[c] for r in scored]) for c in (*registry.spread_columns(), *SPREAD)},
             "intervals": condition_intervals(scored, options.confidence),

@@ -3,7 +3,8 @@ is the whole file); the definitions of every field are in ``docs/evaluate.md``.
 
 The run and condition records take one field per registered metric
 (:data:`mad_data.evaluate.registry.METRICS`: its description, and for the condition its pooling
-rule's), made by :func:`records`; ``RunMetrics``, ``ConditionMetrics`` and ``EvaluationMetrics``
+rule's) and per field of a multi-field entry (``MULTI_METRICS``: distances, collisions and their
+rates), made by :func:`records`; ``RunMetrics``, ``ConditionMetrics`` and ``EvaluationMetrics``
 are the records of the registry as shipped. Code that builds or reads a ``metrics.json`` asks
 :func:`records` for them, so a metric registered at run time is in the records it gets.
 """
@@ -124,33 +125,6 @@ class _RunHead(_Record):
     wall_duration_s: float | None = Field(description="last − first timestamp of the canbus log")
     duration_s: float | None = Field(description="last − first sample on the time base")
     moving_time_s: float | None = Field(description="intervals that start at a moving sample, summed")
-    # distance
-    distance_m: float | None = Field(description="whole run, by distance_source")
-    distance_speed_m: float | None
-    distance_waypoints_m: float | None
-    distance_odometer_m: float | None
-    distance_xy_m: float | None
-    distance_to_last_collision_m: float | None = Field(description="by distance_source")
-    distance_to_last_collision_speed_m: float | None = Field(description="speed integrated up to the last collision")
-    distance_to_last_collision_waypoints_m: float | None = Field(
-        description="waypoints × waypoint_spacing_m up to the last collision (framework runs)"
-    )
-    # collisions
-    collisions_logged: int | None = Field(description="collision lines or events read")
-    collisions: int | None = Field(description="after collision_dedup")
-    collisions_per_m_study: float | None = Field(description="collisions / distance up to the last collision")
-    collisions_per_km_study: float | None = Field(description="collisions_per_m_study × 1000")
-    study_rate_denominator_m: float | None = Field(
-        description="what the study rate divides by: distance to the last collision (whole run without one)"
-    )
-    collisions_per_km_study_by_speed: float | None = Field(
-        description="the study rate with the speed-based distance, whatever distance_source is"
-    )
-    collisions_per_km_study_by_waypoints: float | None = Field(
-        description="the study rate with the waypoint-based distance (framework runs)"
-    )
-    collisions_per_m_whole_run: float | None = Field(description="collisions / the whole run's distance")
-    collisions_per_km_whole_run: float | None
 
 
 class SpreadStat(_Record):
@@ -200,19 +174,6 @@ class _ConditionHead(_Record):
     duration_s: float = Field(ge=0, description="sum over scored runs, on the time base (simulator time)")
     wall_duration_s: float = Field(ge=0, description="sum over scored runs of the canbus log's wall-clock span")
     moving_time_s: float = Field(ge=0)
-    distance_m: float = Field(ge=0, description="sum over runs with a distance, by distance_source")
-    distance_speed_m: float = Field(ge=0, description="sum of the speed-based distances")
-    distance_waypoints_m: float | None = Field(description="sum of the waypoint-based distances (framework runs)")
-    collisions: int = Field(ge=0)
-    collisions_per_km_study: float | None = Field(
-        description="pooled: Σ collisions / Σ study denominators of the runs with a study rate, × 1000"
-    )
-    study_rate_denominator_m: float | None = Field(description="Σ study denominators")
-    collisions_per_km_study_by_speed: float | None = Field(description="pooled study rate, speed-based distances")
-    collisions_per_km_study_by_waypoints: float | None = Field(
-        description="pooled study rate, waypoint-based distances"
-    )
-    collisions_per_km_whole_run: float | None = Field(description="pooled: Σ collisions / Σ whole-run distances")
 
 
 class EvaluationProvenance(_Record):
@@ -235,18 +196,27 @@ class Records(NamedTuple):
 
 def records() -> Records:
     """The records for the metrics registered now (one set of classes per registry)."""
-    return _records(registry.registered())
+    return _records(registry.registered(), registry.registered_multi())
+
+
+def _condition_field(f: registry.MetricField, pooling: registry.AnyPooling):
+    if pooling.total:  # a total is a number for every condition, 0 without values
+        return (f.kind, Field(ge=0, description=f.condition_description))
+    return (f.kind | None, Field(description=f.condition_description))
 
 
 @functools.cache
-def _records(metrics: tuple[registry.Metric, ...]) -> Records:
-    # a metric's field sits after the head's fields and before the nested tables, as the
-    # hand-written records had it: the JSON's keys and the CSVs' columns keep their order
+def _records(metrics: tuple[registry.Metric, ...], multi: tuple[registry.MultiMetric, ...]) -> Records:
+    # the fields of the multi-field entries (distances, collisions) and then the metrics' sit
+    # after the head's fields and before the nested tables, as the hand-written records had
+    # them: the JSON's keys and the CSVs' columns keep their order
+    fields = [f for entry in multi for f in entry.fields]
     run = create_model(
         "RunMetrics",
         __base__=_RunHead,
         __doc__="One run, scored. Failed runs keep their place here, with every metric none.",
         __module__=__name__,
+        **{f.name: (f.kind | None, Field(description=f.description)) for f in fields},
         **{m.name: (float | None, Field(description=m.description)) for m in metrics},
         per_minute=(list[MinuteMeans], ...),
         gpt=(GptStats | None, ...),
@@ -256,6 +226,7 @@ def _records(metrics: tuple[registry.Metric, ...]) -> Records:
         __base__=_ConditionHead,
         __doc__="A condition: its runs pooled, and mean ± sd across runs.",
         __module__=__name__,
+        **{f.name: _condition_field(f, f.pooling) for f in fields if f.pooling is not None},
         **{m.name: (float | None, Field(description=m.pooling.description)) for m in metrics},
         across_runs=(dict[str, SpreadStat], Field(description="per-run values: mean, sd, n")),
         intervals=(

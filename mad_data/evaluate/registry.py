@@ -1,26 +1,49 @@
 """The study's per-run metrics, one entry each: what a run's value is, its unit, how runs pool
 into a condition, and what it means.
 
-Everything that names a metric is made from :data:`METRICS`: the run and condition records
+Everything that names a metric is made from :data:`METRICS` and :data:`MULTI_METRICS`: the run and condition records
 (:mod:`mad_data.evaluate.models`, and so ``schemas/``), the scoring of a run
 (:mod:`mad_data.evaluate.score`), the pooling of a condition (:mod:`mad_data.evaluate.aggregate`),
-``runs.csv`` / ``conditions.csv`` and the report's means table. Adding a metric is one
-:class:`Metric` here and the one function it names (``docs/architecture.md``);
+``runs.csv`` / ``conditions.csv`` and the report's means and collisions tables. Adding a metric
+is one entry here and the one function it names (``docs/architecture.md``);
 ``tests/test_metric_registry.py`` runs the same checks over every entry.
 
-The metrics here are those computed from a run's samples alone. Distances, collision counts and
-collision rates are not: one pass over the collisions and the distance curves gives several
-fields at once (:mod:`mad_data.evaluate.score`), and their pooling divides sums of two fields.
+Two kinds of entry. A :class:`Metric` is one value of a run's samples (:class:`RunSamples`). A
+:class:`MultiMetric` is several named fields (:class:`MetricField`, each with its unit and
+description) from one pass over the run as read (:class:`RunPass`): the distances, collision
+counts and collision rates (the entry of :data:`MULTI_METRICS`, its function in
+:mod:`mad_data.evaluate.distances`), whose rates pool as a ratio of sums
+(:class:`~mad_data.evaluate.pooling.RatioOfSums`: Σ collisions / Σ km, not the mean of the
+runs' rates).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from mad_data.evaluate import metrics as m
+from mad_data.evaluate.distances import collisions_and_distances
+from mad_data.evaluate.pooling import (  # noqa: F401  (re-exported: an entry's pooling is one of these)
+    MEAN_OF_RUN_MEANS,
+    POOLED_OVER_MOVING_SAMPLES,
+    POOLINGS,
+    SUM_OF_RUNS,
+    TOTAL_OF_RUNS,
+    AnyPooling,
+    DenominatorOf,
+    Pooling,
+    RatioOfSums,
+)
+
+if TYPE_CHECKING:  # the run as read: only a MultiMetric's function looks at it
+    from mad_data.core.options.evaluate import EvaluateSection
+    from mad_data.evaluate.layout import RunSpec
+    from mad_data.evaluate.readers import Problems
+    from mad_data.evaluate.timebase import Collision, RunData
 
 
 @dataclass(frozen=True)
@@ -34,52 +57,6 @@ class RunSamples:
     moving: np.ndarray
     t: np.ndarray | None
     pedal_pressed_pct: float
-
-
-@dataclass(frozen=True)
-class Pooling:
-    """How the scored runs' values of a metric make the condition's value.
-
-    ``label`` heads the report's column (``docs/report.md``: no table says just "throttle");
-    ``description`` is the condition record field's description."""
-
-    name: str
-    label: str
-    description: str
-    pool: Callable[[Sequence[Mapping], str], float | None]
-
-
-def _weighted_by_moving_samples(runs: Sequence[Mapping], column: str) -> float | None:
-    # Σ value × moving samples / Σ moving samples: the mean over every moving sample of the runs
-    total = weight_sum = 0.0
-    for run in runs:
-        if run[column] is not None and run["moving_samples"]:
-            total += run[column] * run["moving_samples"]
-            weight_sum += run["moving_samples"]
-    return total / weight_sum if weight_sum else None
-
-
-def _mean_of_runs(runs: Sequence[Mapping], column: str) -> float | None:
-    values = [run[column] for run in runs if run[column] is not None]
-    return float(np.mean(values)) if values else None
-
-
-def _sum_of_runs(runs: Sequence[Mapping], column: str) -> float | None:
-    values = [run[column] for run in runs if run[column] is not None]
-    return float(sum(values)) if values else None
-
-
-POOLED_OVER_MOVING_SAMPLES = Pooling(
-    "moving-samples",
-    "pooled over moving samples",
-    "pooled over the moving samples of all runs",
-    _weighted_by_moving_samples,
-)
-MEAN_OF_RUN_MEANS = Pooling(
-    "run-means", "mean of run means", "mean of the scored runs' values (each run weighs the same)", _mean_of_runs
-)
-SUM_OF_RUNS = Pooling("sum", "sum over runs", "sum over the scored runs with a value", _sum_of_runs)
-POOLINGS = (POOLED_OVER_MOVING_SAMPLES, MEAN_OF_RUN_MEANS, SUM_OF_RUNS)
 
 
 @dataclass(frozen=True)
@@ -109,6 +86,75 @@ class Metric:
     description: str
     spread: bool = False
     shown: Shown | None = None
+
+
+@dataclass(frozen=True)
+class Reported:
+    """A column of a field in a report table: ``key`` and ``header`` name it, the cell is the
+    condition's value / ``divisor`` (``1000``: metres as km, a rate per km per metre)."""
+
+    table: str
+    key: str
+    header: str
+    unit: str | None = None
+    kind: Literal["int", "float"] = "float"
+    decimals: int | None = None
+    divisor: float = 1.0
+
+    def cell(self, value):
+        if value is None or self.divisor == 1.0:
+            return value
+        return value / self.divisor
+
+
+@dataclass(frozen=True)
+class MetricField:
+    """One field of a :class:`MultiMetric`: ``name`` is its field in the run record (and, with a
+    ``pooling``, in the condition record; None: the run's only), ``kind`` its type (``float``
+    or ``int``); ``pooled_description`` the condition field's description when it says more
+    than the pooling's; ``spread``: its place in the condition's ``across_runs`` after the
+    per-sample metrics' (None: not there); ``reported``: its columns in the report's tables."""
+
+    name: str
+    unit: str
+    description: str
+    pooling: AnyPooling | None = None
+    kind: type = float
+    pooled_description: str | None = None
+    spread: int | None = None
+    reported: tuple[Reported, ...] = ()
+
+    @property
+    def condition_description(self) -> str:
+        return self.pooled_description or (self.pooling.description if self.pooling else "")
+
+
+@dataclass
+class RunPass:
+    """What a :class:`MultiMetric`'s function sees: the run as read (``record``: its record so
+    far, read only) and its samples. The distance pass leaves here what the run's own tables
+    (steps, minutes, collisions) take from it: the cumulative distance along the samples by
+    ``distance_source`` and the counted collisions."""
+
+    spec: RunSpec
+    options: EvaluateSection
+    data: RunData
+    samples: RunSamples
+    problems: Problems
+    notes: list[str]
+    record: Mapping
+    cumulative: np.ndarray | None = None
+    counted: list[Collision] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class MultiMetric:
+    """Several fields of one run from one pass: ``function`` returns a value (or None) for each
+    of ``fields``, under its name; ``fields`` are in the records' order."""
+
+    name: str
+    function: Callable[[RunPass], Mapping[str, float | int | None]]
+    fields: tuple[MetricField, ...]
 
 
 def mean_speed(s: RunSamples) -> float | None:
@@ -177,9 +223,136 @@ METRICS: tuple[Metric, ...] = (
 )
 
 
+#: how the collision rates pool: Σ collisions / Σ the distances they are counted over, per km
+STUDY_RATE_POOLING = RatioOfSums(
+    "collisions",
+    "study_rate_denominator_m",
+    "pooled: Σ collisions / Σ study denominators of the runs with a study rate, × 1000",
+    scale=1000.0,
+)
+_COLLISIONS = "evaluation_collisions"  # the report's collisions table
+STUDY_RATE = MetricField(
+    "collisions_per_km_study",
+    "1/km",
+    "collisions_per_m_study × 1000",
+    STUDY_RATE_POOLING,
+    spread=1,
+    reported=(
+        Reported(_COLLISIONS, "collisions_per_km_study", "study rate", "1/km", decimals=3),
+        Reported(_COLLISIONS, "collisions_per_m_study", "study rate, paper's unit", "1/m", decimals=6, divisor=1000.0),
+    ),
+)
+
+
+def _by_source(source: str, description: str) -> RatioOfSums:
+    # a run without collision counts its whole distance by that source (rate_when_no_collisions = "zero")
+    return RatioOfSums(
+        "collisions", f"distance_to_last_collision_{source}_m", description, f"distance_{source}_m", 1000.0
+    )
+
+
+#: the multi-field entries, in the records' field order (after the head's, before the metrics')
+MULTI_METRICS: tuple[MultiMetric, ...] = (
+    MultiMetric(
+        "collisions_and_distances",
+        collisions_and_distances,
+        (
+            MetricField(
+                "distance_m",
+                "m",
+                "whole run, by distance_source",
+                TOTAL_OF_RUNS,
+                pooled_description="sum over runs with a distance, by distance_source",
+                spread=3,
+                reported=(Reported(_COLLISIONS, "distance_km", "distance", "km", divisor=1000.0),),
+            ),
+            MetricField(
+                "distance_speed_m",
+                "m",
+                "speed integrated over the time base (integration)",
+                TOTAL_OF_RUNS,
+                pooled_description="sum of the speed-based distances",
+            ),
+            MetricField(
+                "distance_waypoints_m",
+                "m",
+                "waypoints × waypoint_spacing_m (framework runs)",
+                SUM_OF_RUNS,
+                pooled_description="sum of the waypoint-based distances (framework runs)",
+            ),
+            MetricField("distance_odometer_m", "m", "odometer_m, last − first sample (runs with an odometer)"),
+            MetricField("distance_xy_m", "m", "path length of x_m, y_m (runs with positions)"),
+            MetricField("distance_to_last_collision_m", "m", "by distance_source"),
+            MetricField("distance_to_last_collision_speed_m", "m", "speed integrated up to the last collision"),
+            MetricField(
+                "distance_to_last_collision_waypoints_m",
+                "m",
+                "waypoints × waypoint_spacing_m up to the last collision (framework runs)",
+            ),
+            MetricField("collisions_logged", "collisions", "collision lines or events read", kind=int),
+            MetricField(
+                "collisions",
+                "collisions",
+                "after collision_dedup",
+                TOTAL_OF_RUNS,
+                kind=int,
+                reported=(Reported(_COLLISIONS, "collisions", "collisions", kind="int"),),
+            ),
+            MetricField("collisions_per_m_study", "1/m", "collisions / distance up to the last collision"),
+            STUDY_RATE,
+            MetricField(
+                "study_rate_denominator_m",
+                "m",
+                "what the study rate divides by: distance to the last collision (whole run without one)",
+                DenominatorOf(STUDY_RATE_POOLING, STUDY_RATE.name, "Σ study denominators"),
+                reported=(
+                    Reported(_COLLISIONS, "study_rate_denominator_km", "to last collision", "km", divisor=1000.0),
+                ),
+            ),
+            MetricField(
+                "collisions_per_km_study_by_speed",
+                "1/km",
+                "the study rate with the speed-based distance, whatever distance_source is",
+                _by_source("speed", "pooled study rate, speed-based distances"),
+            ),
+            MetricField(
+                "collisions_per_km_study_by_waypoints",
+                "1/km",
+                "the study rate with the waypoint-based distance (framework runs)",
+                _by_source("waypoints", "pooled study rate, waypoint-based distances"),
+            ),
+            MetricField("collisions_per_m_whole_run", "1/m", "collisions / the whole run's distance"),
+            MetricField(
+                "collisions_per_km_whole_run",
+                "1/km",
+                "collisions_per_m_whole_run × 1000",
+                RatioOfSums("collisions", "distance_m", "pooled: Σ collisions / Σ whole-run distances", scale=1000.0),
+                spread=2,
+                reported=(Reported(_COLLISIONS, "collisions_per_km_whole_run", "whole-run rate", "1/km", decimals=3),),
+            ),
+        ),
+    ),
+)
+
+
 def registered() -> tuple[Metric, ...]:
     """The metrics as registered now (read at call time, so a test can register one)."""
     return METRICS
+
+
+def registered_multi() -> tuple[MultiMetric, ...]:
+    """The multi-field entries as registered now (read at call time, as :func:`registered`)."""
+    return MULTI_METRICS
+
+
+def fields() -> tuple[MetricField, ...]:
+    """Every field of the multi-field entries, in the records' order."""
+    return tuple(f for metric in registered_multi() for f in metric.fields)
+
+
+def pooled_fields() -> tuple[MetricField, ...]:
+    """The fields of the multi-field entries that the condition record has."""
+    return tuple(f for f in fields() if f.pooling is not None)
 
 
 def score(samples: RunSamples) -> dict[str, float | None]:
@@ -187,14 +360,40 @@ def score(samples: RunSamples) -> dict[str, float | None]:
     return {metric.name: metric.function(samples) for metric in registered()}
 
 
-def pool(runs: Sequence[Mapping]) -> dict[str, float | None]:
-    """Every registered metric of a condition, from its scored runs' records."""
-    return {metric.name: metric.pooling.pool(runs, metric.name) for metric in registered()}
+def score_pass(run: RunPass) -> dict[str, float | int | None]:
+    """Every multi-field entry's fields of one run, each entry's function run once."""
+    out: dict[str, float | int | None] = {}
+    for metric in registered_multi():
+        values = metric.function(run)
+        names = [f.name for f in metric.fields]
+        if sorted(values) != sorted(names):  # a function and its entry disagree: the registry's bug
+            raise ValueError(f"{metric.name} gave {sorted(values)}, its entry declares {sorted(names)}")
+        out.update(values)
+    return out
+
+
+def pool(runs: Sequence[Mapping]) -> dict[str, float | int | None]:
+    """Every registered metric and pooled field of a condition, from its scored runs' records."""
+    out: dict[str, float | int | None] = {}
+    for f in fields():
+        if f.pooling is None:
+            continue
+        value = f.pooling.pool(runs, f.name)
+        out[f.name] = value if value is None else f.kind(value)
+    out.update({metric.name: metric.pooling.pool(runs, metric.name) for metric in registered()})
+    return out
 
 
 def spread_columns() -> tuple[str, ...]:
-    """The metrics whose run values the condition's ``across_runs`` summarises."""
-    return tuple(metric.name for metric in registered() if metric.spread)
+    """The fields whose run values the condition's ``across_runs`` summarises: the metrics with
+    ``spread``, then the multi-field entries' fields by their ``spread`` place."""
+    ranked = sorted((f for f in fields() if f.spread is not None), key=lambda f: f.spread or 0)
+    return (*(metric.name for metric in registered() if metric.spread), *(f.name for f in ranked))
+
+
+def reported(table: str) -> list[tuple[MetricField, Reported]]:
+    """The columns of the report table ``table`` that fields of the registry make, in field order."""
+    return [(f, column) for f in fields() for column in f.reported if column.table == table]
 
 
 def shown() -> list[Metric]:

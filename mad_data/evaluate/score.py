@@ -9,7 +9,6 @@ run onto its time base (the simulator clock of a framework run) is
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from mad_data.evaluate import registry
 from mad_data.evaluate.gptstats import gpt_stats_of
 from mad_data.evaluate.layout import RunSpec
 from mad_data.evaluate.readers import Problems, RunFailure, gpt, sha256_of
-from mad_data.evaluate.timebase import Collision, RunData, distance_disagreement, read_framework_run, read_generic_run
+from mad_data.evaluate.timebase import Collision, RunData, read_framework_run, read_generic_run
 
 STEP_COLUMNS = [
     "run_id",
@@ -65,7 +64,6 @@ MINUTE_COLUMNS = [
     "distance_m",
     "collisions",
 ]
-TIME_TOLERANCE_S = 1e-6
 #: the most per-minute bins one run may have (``max_run_duration_s`` / ``minute_s``)
 MAX_MINUTE_BINS = 100_000
 
@@ -112,23 +110,7 @@ def _empty_metrics(spec: RunSpec, options: EvaluateSection) -> dict:
         "wall_duration_s": None,
         "duration_s": None,
         "moving_time_s": None,
-        "distance_m": None,
-        "distance_speed_m": None,
-        "distance_waypoints_m": None,
-        "distance_odometer_m": None,
-        "distance_xy_m": None,
-        "distance_to_last_collision_m": None,
-        "collisions_logged": None,
-        "collisions": None,
-        "collisions_per_m_study": None,
-        "collisions_per_km_study": None,
-        "study_rate_denominator_m": None,
-        "distance_to_last_collision_speed_m": None,
-        "distance_to_last_collision_waypoints_m": None,
-        "collisions_per_km_study_by_speed": None,
-        "collisions_per_km_study_by_waypoints": None,
-        "collisions_per_m_whole_run": None,
-        "collisions_per_km_whole_run": None,
+        **dict.fromkeys(f.name for f in registry.fields()),
         **dict.fromkeys(metric.name for metric in registry.registered()),
         "per_minute": [],
         "gpt": None,
@@ -211,57 +193,21 @@ def _read_answers(root: Path, spec: RunSpec, options: EvaluateSection, problems:
     }
 
 
-def _dedup(collisions: list[Collision], options: EvaluateSection, generic_run: bool, notes: list[str]) -> None:
-    if options.collision_dedup == "logger":
-        if generic_run:
-            if collisions:
-                notes.append(
-                    'collision_dedup = "logger" needs run numbers and waypoints; generic events are all counted'
-                )
-            return
-        previous = None
-        for c in collisions:  # the logger compares with the line written before, counted or not
-            key = (c.segment, c.segment_waypoints)
-            c.counted = key != previous
-            previous = key
-    elif options.collision_dedup == "window":
-        last = None
-        for c in sorted(collisions, key=lambda c: (math.inf if c.t_s is None else c.t_s, c.line)):
-            if c.t_s is None:
-                continue
-            if last is not None and c.t_s - last <= options.collision_window_s:
-                c.counted = False
-            else:
-                last = c.t_s
-
-
 def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     samples = data.samples
     speed, throttle, brake = (samples[c].to_numpy(dtype=np.float64) for c in ("speed_mps", "throttle_pct", "brake_pct"))
     is_moving = m.moving(speed, options.stationary_speed_mps)
     t = data.t
     out["samples"], out["moving_samples"] = int(speed.size), int(is_moving.sum())
-    out.update(registry.score(registry.RunSamples(speed, throttle, brake, is_moving, t, options.pedal_pressed_pct)))
+    run_samples = registry.RunSamples(speed, throttle, brake, is_moving, t, options.pedal_pressed_pct)
+    out.update(registry.score(run_samples))
     if t is not None:
         _check_span(spec, options, samples, t)
-    collisions = data.collisions
-    if collisions is not None:
-        _dedup(collisions, options, spec.kind == "generic", notes)
-        out["collisions_logged"] = len(collisions)
-        out["collisions"] = sum(c.counted for c in collisions)
-    curves = _distance_curves(options, data, speed, is_moving, problems, out)
-    counted = [c for c in collisions or [] if c.counted]
-    cumulative, to_last = _chosen_distance(spec, options, t, curves, counted, problems, notes, out)
-    if collisions is not None and counted and to_last is None and out["distance_m"] is not None:
-        problems.add(spec.source, None, "collision-position", "the last collision has no position on the time base")
-    out["distance_to_last_collision_m"] = to_last if counted else None
-    out.update(m.collision_rates(out["collisions"], to_last, out["distance_m"], options.rate_when_no_collisions))
-    _study_rate_by_source(options, t, curves["speed"], counted, out)
-    disagreement = distance_disagreement(
-        spec.run_id, out["distance_speed_m"], out["distance_waypoints_m"], options.time_base, out.get("sim_per_wall")
-    )
-    if disagreement:
-        notes.append(disagreement)
+        out["duration_s"] = float(t[-1])
+        out["moving_time_s"] = m.moving_time(t, is_moving)
+    run = registry.RunPass(spec, options, data, run_samples, problems, notes, out)
+    out.update(registry.score_pass(run))  # distances, collisions and their rates
+    cumulative, counted, collisions = run.cumulative, run.counted, data.collisions
 
     times = np.array([c.t_s for c in counted if c.t_s is not None], dtype=np.float64)
     minutes = []
@@ -274,28 +220,6 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
     minute_rows = [{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes]
     collision_columns = _collision_columns(spec, options, collisions, t, cumulative)
     return RunResult(out, steps, minute_rows, collision_columns, {})
-
-
-def _study_rate_by_source(options, t, speed_cum, counted: list[Collision], out) -> None:
-    """The study rate under each distance source the run has, whatever ``distance_source`` is:
-    speed integrated up to the last collision's time, and waypoints × spacing up to its waypoint
-    count (framework runs), so a reader sees how much the choice matters."""
-    if out["collisions"] is None:
-        return
-    by_time = [c for c in counted if c.t_s is not None]
-    if speed_cum is not None and t is not None and len(by_time) == len(counted):
-        last_t = max(c.t_s for c in by_time) if by_time else None
-        to_last = float(m.distance_at([last_t], t, speed_cum)[0]) if last_t is not None else None
-        out["distance_to_last_collision_speed_m"] = to_last
-        rates = m.collision_rates(out["collisions"], to_last, out["distance_speed_m"], options.rate_when_no_collisions)
-        out["collisions_per_km_study_by_speed"] = rates["collisions_per_km_study"]
-    if out["distance_waypoints_m"] is not None:
-        to_last = max(c.waypoints for c in counted) * options.waypoint_spacing_m if counted else None
-        out["distance_to_last_collision_waypoints_m"] = to_last
-        rates = m.collision_rates(
-            out["collisions"], to_last, out["distance_waypoints_m"], options.rate_when_no_collisions
-        )
-        out["collisions_per_km_study_by_waypoints"] = rates["collisions_per_km_study"]
 
 
 def _check_span(spec, options, samples, t: np.ndarray) -> None:
@@ -316,69 +240,6 @@ def _check_span(spec, options, samples, t: np.ndarray) -> None:
             f"{float(t[-1]):.6g} s in bins of minute_s = {options.minute_s:g} s would be "
             f"more than {MAX_MINUTE_BINS} per-minute bins",
         )
-
-
-def _distance_curves(options, data: RunData, speed, is_moving, problems, out) -> dict:
-    """The cumulative distance along the samples by each source the run has (``speed``,
-    ``odometer``, ``xy``; None where it has not), and every distance into ``out``."""
-    t, speed_cum = data.t, None
-    if t is not None:
-        out["duration_s"] = float(t[-1])
-        out["moving_time_s"] = m.moving_time(t, is_moving)
-        speed_cum = m.cumulative_distance(t, speed, options.integration)
-        out["distance_speed_m"] = float(speed_cum[-1])
-        for c in data.collisions or []:
-            if c.counted and c.t_s is not None and c.t_s > t[-1] + TIME_TOLERANCE_S:
-                problems.add(
-                    c.file,
-                    c.line,
-                    "after-end",
-                    f"collision at t = {c.t_s:.3f} s, after the last sample "
-                    f"(t = {t[-1]:.3f} s): its distance is the run's last",
-                )
-    odo_cum = xy_cum = None
-    samples = data.samples
-    if data.has_odometer:
-        odo = samples["odometer_m"].to_numpy(dtype=np.float64)
-        odo_cum = odo - odo[0]
-        out["distance_odometer_m"] = float(odo_cum[-1])
-    if data.has_xy:
-        xy_cum = m.path_length(samples["x_m"].to_numpy(dtype=np.float64), samples["y_m"].to_numpy(dtype=np.float64))
-        out["distance_xy_m"] = float(xy_cum[-1])
-    if data.waypoints_whole is not None:
-        out["distance_waypoints_m"] = data.waypoints_whole * options.waypoint_spacing_m
-    return {"speed": speed_cum, "odometer": odo_cum, "xy": xy_cum}
-
-
-def _chosen_distance(spec, options, t, curves: dict, counted: list[Collision], problems, notes, out):
-    """``(cumulative distance along the samples, distance to the last counted collision)`` by
-    ``distance_source``; the run's distance into ``out``."""
-    source = options.distance_source
-    last = max(counted, key=lambda c: (math.inf if c.t_s is None else c.t_s, c.waypoints or 0)) if counted else None
-    to_last = None
-    if source == "waypoints":
-        if spec.kind != "framework":
-            problems.add(
-                spec.source, None, "distance-source", 'distance_source = "waypoints" needs the framework\'s logs'
-            )
-            return curves["speed"], None
-        out["distance_m"] = out["distance_waypoints_m"]
-        if out["distance_m"] is not None and t is not None:
-            notes.append("waypoint distance counts the segment open at the end up to its last collision")
-        if last is not None:
-            to_last = last.waypoints * options.waypoint_spacing_m
-        return curves["speed"], to_last
-    cumulative = curves[source]
-    if source != "speed" and cumulative is None:
-        column = "odometer_m" if source == "odometer" else "x_m/y_m"
-        problems.add(
-            spec.source, None, "distance-source", f'distance_source = "{source}": the run has no {column} column'
-        )
-    if cumulative is not None and t is not None:
-        out["distance_m"] = float(cumulative[-1])
-        if last is not None and last.t_s is not None:
-            to_last = float(m.distance_at([last.t_s], t, cumulative)[0])
-    return cumulative, to_last
 
 
 def _steps_columns(spec, options, data: RunData, speed, throttle, brake, is_moving, cumulative) -> dict | None:

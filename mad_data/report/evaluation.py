@@ -74,6 +74,11 @@ def metric_values(condition, metric: registry.Metric) -> list:
     return values
 
 
+def field_column(column: registry.Reported) -> Column:
+    """A report column a registry field declares (:class:`mad_data.evaluate.registry.Reported`)."""
+    return Column(column.key, column.header, column.kind, unit=column.unit, decimals=column.decimals)
+
+
 _INTERVAL_UNITS = {"speed": "m/s", "throttle": "%", "brake": "%", "collisions_per_km_study": "1/km"}
 
 
@@ -152,6 +157,7 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
     }
 
     driving_blocks(section, metrics)
+    collision_columns = registry.reported("evaluation_collisions")
     section.heading("Collisions")
     section.add(
         Table(
@@ -163,24 +169,10 @@ def evaluation_section(results: Path, inputs: Inputs, formats: Formats, figures_
             [
                 Column("condition", "condition", "text"),
                 Column("n_scored", "runs", "int"),
-                Column("distance_km", "distance", unit="km"),
-                Column("collisions", "collisions", "int"),
-                Column("collisions_per_km_study", "study rate", unit="1/km", decimals=3),
-                Column("collisions_per_m_study", "study rate, paper's unit", unit="1/m", decimals=6),
-                Column("study_rate_denominator_km", "to last collision", unit="km"),
-                Column("collisions_per_km_whole_run", "whole-run rate", unit="1/km", decimals=3),
+                *(field_column(column) for _, column in collision_columns),
             ],
             [
-                [
-                    c.condition,
-                    c.n_scored,
-                    c.distance_m / 1000.0,
-                    c.collisions,
-                    c.collisions_per_km_study,
-                    est.per_m(c.collisions_per_km_study),
-                    None if c.study_rate_denominator_m is None else c.study_rate_denominator_m / 1000.0,
-                    c.collisions_per_km_whole_run,
-                ]
+                [c.condition, c.n_scored, *(column.cell(getattr(c, f.name)) for f, column in collision_columns)]
                 for c in conditions
             ],
         )
