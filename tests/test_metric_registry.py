@@ -242,6 +242,10 @@ def test_the_recipe_in_docs_names_the_registry_and_every_field_of_an_entry():
     recipe = text.split("- **A metric**", 1)[1].split("\n- **", 1)[0]
     assert "`evaluate/registry.py`" in recipe and "one entry and one function" in recipe
     assert all(field.name in recipe for field in dataclasses.fields(Metric))
+    assert "`evaluate/registry.py`" in recipe and "MULTI_METRICS" in recipe and "RatioOfSums(" in recipe
+    for kind in (MultiMetric, MetricField, RatioOfSums):  # the second kind's entry, field by field
+        assert all(field.name in recipe for field in dataclasses.fields(kind)), kind
+    assert "test_the_recipe_for_a_multi_field_entry" in recipe
     assert "`evaluate/metrics.py`" not in recipe  # the old recipe named 3 files and not the caller
 
 

@@ -15,7 +15,7 @@ from mad_data.evaluate import metrics as m
 
 if TYPE_CHECKING:
     from mad_data.core.options.evaluate import EvaluateSection
-    from mad_data.evaluate.registry import RunPass
+    from mad_data.evaluate.runpass import RunPass
     from mad_data.evaluate.timebase import Collision, RunData
 
 TIME_TOLERANCE_S = 1e-6

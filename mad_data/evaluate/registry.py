@@ -20,10 +20,8 @@ runs' rates).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
-
-import numpy as np
+from dataclasses import dataclass
+from typing import Literal
 
 from mad_data.evaluate import metrics as m
 from mad_data.evaluate.distances import collisions_and_distances
@@ -38,25 +36,7 @@ from mad_data.evaluate.pooling import (  # noqa: F401  (re-exported: an entry's 
     Pooling,
     RatioOfSums,
 )
-
-if TYPE_CHECKING:  # the run as read: only a MultiMetric's function looks at it
-    from mad_data.core.options.evaluate import EvaluateSection
-    from mad_data.evaluate.layout import RunSpec
-    from mad_data.evaluate.readers import Problems
-    from mad_data.evaluate.timebase import Collision, RunData
-
-
-@dataclass(frozen=True)
-class RunSamples:
-    """One run's valid samples, as the metric functions see them: speeds m/s, pedals 0–100 %,
-    ``moving`` by ``stationary_speed_mps``; ``t`` the time base (None when the run has none)."""
-
-    speed_mps: np.ndarray
-    throttle_pct: np.ndarray
-    brake_pct: np.ndarray
-    moving: np.ndarray
-    t: np.ndarray | None
-    pedal_pressed_pct: float
+from mad_data.evaluate.runpass import RunPass, RunSamples  # noqa: F401  (re-exported: what a function sees)
 
 
 @dataclass(frozen=True)
@@ -127,24 +107,6 @@ class MetricField:
     @property
     def condition_description(self) -> str:
         return self.pooled_description or (self.pooling.description if self.pooling else "")
-
-
-@dataclass
-class RunPass:
-    """What a :class:`MultiMetric`'s function sees: the run as read (``record``: its record so
-    far, read only) and its samples. The distance pass leaves here what the run's own tables
-    (steps, minutes, collisions) take from it: the cumulative distance along the samples by
-    ``distance_source`` and the counted collisions."""
-
-    spec: RunSpec
-    options: EvaluateSection
-    data: RunData
-    samples: RunSamples
-    problems: Problems
-    notes: list[str]
-    record: Mapping
-    cumulative: np.ndarray | None = None
-    counted: list[Collision] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
