@@ -30,7 +30,7 @@ def test_chunked_answers_give_the_same_bytes_and_the_spill_goes_with_the_evaluat
     options, config = load_options(None, runs)
     options = options.model_copy(update={"figures": False})
     whole = run_evaluation(runs, tmp_path / "whole", options, config_file=config)
-    monkeypatch.setattr(api, "CHUNK_RUNS", 5)  # 24 runs: five parts, conditions split across them
+    monkeypatch.setattr(api, "CHUNK_RUNS", 5)  # 24 runs in batches of 6: a part a batch, conditions split across them
     chunked = run_evaluation(runs, tmp_path / "chunked", options, jobs=2, config_file=config)
     assert whole.files == chunked.files
     for rel in whole.files:
@@ -40,7 +40,7 @@ def test_chunked_answers_give_the_same_bytes_and_the_spill_goes_with_the_evaluat
 
     evaluation = api.evaluate(runs, options)
     spill = evaluation.answer_parts.folder
-    assert len(evaluation.answer_parts.parts) == 5 and spill.is_dir()
+    assert len(evaluation.answer_parts.parts) == 4 and spill.is_dir()
     assert evaluation.answers["run_id"].tolist() == answers["run_id"].tolist()
     fc = evaluation.answer_parts.frame("FC")
     assert set(fc["condition"]) == {"FC"} and len(fc) == (answers["condition"] == "FC").sum()

@@ -21,27 +21,26 @@ def runs(tmp_path_factory):
     return folder
 
 
-def test_run_records_are_on_disk_before_the_next_chunk_is_scored(runs, tmp_path, monkeypatch):
+def test_run_records_are_on_disk_before_the_next_batch_is_scored(runs, tmp_path, monkeypatch):
     stored_at_call: list[int] = []
     stores: list[RunStore] = []
-    original_add, original_run_all = RunStore.add_texts, api.run_all
+    original_add, original_score = RunStore.add_texts, api._score_batch
 
     def add(self, line, body):  # the records come as the texts the workers made of them
         if self not in stores:
             stores.append(self)
         original_add(self, line, body)
 
-    def run_all(*args, **kwargs):  # what the store holds each time a chunk is sent off
+    def score(*args, **kwargs):  # what the store holds each time a batch is scored
         stored_at_call.append(len(stores[0]) if stores else 0)
-        return original_run_all(*args, **kwargs)
+        return original_score(*args, **kwargs)
 
     monkeypatch.setattr(RunStore, "add_texts", add)
-    monkeypatch.setattr(api, "run_all", run_all)
-    monkeypatch.setattr(api, "CHUNK_RUNS", 5)
+    monkeypatch.setattr(api, "_score_batch", score)
     options, config = load_options(None, runs)
     result = run_evaluation(runs, tmp_path / "out", options, jobs=1, config_file=config)
-    # 24 runs in chunks of 5: each chunk's records were written before the next was scored
-    assert stored_at_call == [0, 5, 10, 15, 20]
+    # 24 runs in batches of 6 (four a worker): each batch's records were written before the next was scored
+    assert stored_at_call == [0, 6, 12, 18]
     # what stays in memory is the compact record: no per-minute series, notes or gpt summary
     assert len(result.runs) == 24 and all(isinstance(r, CompactRun) for r in result.runs)
     assert not {"per_minute", "notes", "gpt"} & set(result.runs[0])

@@ -23,7 +23,8 @@ import contextlib
 import os
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -164,6 +165,53 @@ class LocalExecutor:
             raise
         pool.shutdown(wait=True)
         return results
+
+    def stream(
+        self,
+        function: Callable[..., Any],
+        arguments: Iterable[Arguments],
+        progress: Callable[[], None] | None = None,
+        window: int | None = None,
+    ) -> Iterator[Any]:
+        """``function(*a)`` for each of ``arguments``, yielded in their order as they finish, on
+        one pool for the whole stream (a pool per batch of calls costs each new worker its fork
+        and its first call's imports and caches: ~0.3 s a worker). At most ``window`` calls
+        (default: four per worker) are submitted and not yet taken, so the workers stay busy
+        while the caller handles a result, and memory holds a window of results. Closing the
+        generator (or an error) cancels what has not started and waits for what runs."""
+        if self.jobs <= 1:
+            for args in arguments:
+                result = function(*args)
+                if progress:
+                    progress()
+                yield result
+            return
+        window = max(1, window or 4 * self.jobs)
+        pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=_die_with_parent, initargs=(os.getpid(),))
+        pending: deque[Future[Any]] = deque()
+        items = iter(arguments)
+        try:
+            for args in items:
+                pending.append(pool.submit(function, *args))
+                if len(pending) >= window:
+                    break
+            while pending:
+                result = pending.popleft().result()
+                if progress:
+                    progress()
+                for args in items:  # the next call goes in before this result is handed over
+                    pending.append(pool.submit(function, *args))
+                    break
+                yield result
+        except (Exception, GeneratorExit):  # a call failed, or the caller stopped: let the running ones finish
+            for future in pending:
+                future.cancel()
+            pool.shutdown(wait=True)
+            raise
+        except BaseException:  # interrupted (Ctrl-C, SIGTERM): stop the workers now
+            _stop_workers(pool)
+            raise
+        pool.shutdown(wait=True)
 
 
 class _Raised:
@@ -346,3 +394,33 @@ def run_all(
 
     The first exception raised by any call is re-raised here (the rest are cancelled)."""
     return (executor or LocalExecutor(jobs)).map(function, arguments, progress)
+
+
+def stream_all(
+    function: Callable[..., Any],
+    arguments: Iterable[Arguments],
+    jobs: int = 1,
+    progress: Callable[[], None] | None = None,
+    executor: Executor | None = None,
+    window: int | None = None,
+) -> Iterator[Any]:
+    """:func:`run_all` as a stream: the results in the order of ``arguments``, each as soon as it
+    and those before it are done, with at most ``window`` calls given out ahead (default: four
+    per job). An executor with a ``stream`` method (:meth:`LocalExecutor.stream`: one pool for
+    the whole stream) runs it; any other gets the arguments ``window`` at a time through its
+    ``map``. Use it in a ``with contextlib.closing(...)`` block: when the block ends, none of
+    the calls is still running."""
+    executor = executor or LocalExecutor(jobs)
+    window = max(1, window or 4 * max(1, executor.jobs))
+    stream = getattr(executor, "stream", None)
+    if stream is not None:
+        yield from stream(function, arguments, progress, window)
+        return
+    batch: list[Arguments] = []
+    for args in arguments:
+        batch.append(args)
+        if len(batch) == window:
+            yield from executor.map(function, batch, progress)
+            batch = []
+    if batch:
+        yield from executor.map(function, batch, progress)

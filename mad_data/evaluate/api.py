@@ -8,6 +8,7 @@ replaced.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -27,7 +28,7 @@ from mad_data.core.errors import ConfigError
 from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.core.writers import write_csv, write_csv_parts, write_parquet
 from mad_data.engine.commit import StagedOutput
-from mad_data.engine.executor import Executor, run_all
+from mad_data.engine.executor import Executor, stream_all
 from mad_data.engine.guard import check_out_folder, write_marker
 from mad_data.engine.runner import tool_versions
 from mad_data.evaluate.aggregate import aggregate, missing_conditions
@@ -171,7 +172,8 @@ class Evaluation:
         return _concat(frames, STEP_COLUMNS)
 
 
-#: runs scored per call of the executor: results are reduced to compact records between calls
+#: runs whose small tables (per-minute, collision, answer rows, input digests) are merged and
+#: spilled together; each batch's records go to the run store as it comes back
 CHUNK_RUNS = 256
 
 
@@ -204,12 +206,9 @@ def evaluate(
     if temporary:
         step_dir = Path(tempfile.mkdtemp(prefix="mad-data-steps-"))
     workers = getattr(executor, "jobs", None) or jobs
-    chunks = []
-    for start in range(0, len(specs), CHUNK_RUNS):
-        chunk = specs[start : start + CHUNK_RUNS]
-        size = _batch_size(len(chunk), workers)
-        chunks.append([chunk[i : i + size] for i in range(0, len(chunk), size)])
-    tick = progress("scoring runs (in batches)", sum(map(len, chunks))) if progress else None
+    size = _batch_size(len(specs), workers)
+    batches = [specs[i : i + size] for i in range(0, len(specs), size)]
+    tick = progress("scoring runs (in batches)", len(batches)) if progress else None
     runs = CompactRuns()  # by column: a few hundred bytes a run (runstore.compact's fields)
     step_files: list[str] = []
     inputs = InputDigests()  # the provenance's digests: on disk, merged in path order when written
@@ -223,11 +222,28 @@ def evaluate(
     # its batch comes back; the pooling and the stats read the compact records (runstore.CompactRuns)
     store = RunStore()
     shared = None if temporary else str(step_dir)  # a temporary folder is this process's own
+    chunk: list[_Batch] = []  # batches back since the last flush: their small tables, merged per chunk
+
+    def flush() -> None:
+        inputs.add({k: v for r in chunk for k, v in r.inputs.items()})
+        for name, frames in parts.items():
+            frames.append(_concat([getattr(r, name) for r in chunk], columns[name]))
+        # each batch's answers come sorted (and as CSV rows): in order, they are the chunk's
+        answers.add(_concat([r.answers for r in chunk], ANSWER_COLUMNS))
+        for result in chunk:
+            answers.add_text(result.answers_csv)
+        chunk.clear()
+        release_freed_memory()
+
     try:
-        for batches in chunks:
-            arguments = [(str(root), batch, options, shared) for batch in batches]
-            results: list[_Batch] = run_all(_score_batch, arguments, jobs=jobs, progress=tick, executor=executor)
-            for result in results:  # reduced to compact records before the next chunk is scored
+        # one stream of batches on one pool, in output order, a window of batches ahead: the
+        # workers score the next batches while this process stores the last one
+        arguments = ((str(root), batch, options, shared) for batch in batches)
+        window = max(4 * max(1, workers), CHUNK_RUNS // size)
+        held = executor if executor is not None else contextlib.nullcontext()
+        with held, contextlib.closing(stream_all(_score_batch, arguments, jobs, tick, executor, window)) as scored:
+            in_chunk = 0
+            for result in scored:
                 for steps in result.steps:
                     rel = _write_steps(steps, step_dir)
                     if rel:
@@ -236,17 +252,16 @@ def evaluate(
                 for record, texts in zip(result.metrics, result.texts, strict=True):
                     store.add_texts(*texts)
                     runs.append(record)
-            inputs.add({k: v for r in results for k, v in r.inputs.items()})
-            for name, frames in parts.items():
-                frames.append(_concat([getattr(r, name) for r in results], columns[name]))
-            # each batch's answers come sorted (and as CSV rows): in order, they are the chunk's
-            answers.add(_concat([r.answers for r in results], ANSWER_COLUMNS))
-            for result in results:
-                answers.add_text(result.answers_csv)
-            del results
-            release_freed_memory()
+                in_chunk += len(result.metrics)
+                result.metrics, result.texts, result.steps = [], [], []  # stored: not held till the flush
+                chunk.append(result)
+                if in_chunk >= CHUNK_RUNS:
+                    flush()
+                    in_chunk = 0
+        if chunk:
+            flush()
         minutes, collisions = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions"))
-        del parts
+        parts.clear()  # the merged tables replace the parts
         conditions = [_clean(c) for c in aggregate(runs, minutes, _answers_of(answers), options)]
     except BaseException:
         answers.close()

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import errno
 import fnmatch
+import functools
 import os
 import re
 import stat
@@ -105,8 +106,15 @@ def _outside(root: Path, path: Path) -> Path | None:
     """Where ``path`` really is when that is outside ``root`` (a symbolic link out of the runs
     folder, at any level), else None."""
     real = path.resolve()
-    base = root.resolve()
+    base = _real(root)
     return None if real == base or base in real.parents else real
+
+
+@functools.lru_cache(maxsize=8)
+def _real(root: Path) -> Path:
+    """``root`` resolved, once per discovery rather than twice per run folder (the links in a
+    runs folder's own path do not change while it is listed)."""
+    return root.resolve()
 
 
 def _escape(root: Path, path: Path) -> str:
@@ -154,7 +162,8 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
     elif not files.get("canbus") and not files.get("telemetry"):
         problem = f"{source}: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"
     meta = folder / RUN_META
-    keep_meta = meta.is_file() and not _outside(root, meta)
+    # the folder is inside the runs folder (checked above): its run.toml leaves it only as a link
+    keep_meta = meta.is_file() and not (meta.is_symlink() and _outside(root, meta))
     return RunSpec(
         run_id,
         code,
@@ -186,6 +195,7 @@ def discover(runs_dir: str | Path) -> list[RunSpec]:
     root = Path(runs_dir)
     if not root.is_dir():
         raise InputError(root, "not a folder of runs")
+    _real.cache_clear()  # resolved afresh for each discovery
     if (root / RUNS_TOML).is_file():
         specs = _from_toml(root, root / RUNS_TOML)
     else:

@@ -63,13 +63,28 @@ class Units:
             return {**MEAN_METRICS, "collisions_per_km_study": "collisions_per_km_study"}
         return dict(MEAN_METRICS)
 
+    def _of(self, code: str) -> list[Mapping]:
+        """The runs of ``code``, found in one pass over the fleet for every condition (the tests ask
+        for a condition's values hundreds of times: a pass each was the comparisons' whole cost)."""
+        groups = self.__dict__.get("_groups")
+        if groups is None:
+            groups = {}
+            for run in self.runs:
+                groups.setdefault(run["condition"], []).append(run)
+            object.__setattr__(self, "_groups", groups)  # a cache of a frozen dataclass
+        return groups.get(code, [])
+
     def values(self, code: str, metric: str) -> np.ndarray:
         """One value per observation of ``code`` for ``metric`` (a key of :attr:`test_metrics`)."""
         column = self.test_metrics[metric]
         if self.unit == "run":
-            return np.array(
-                [r[column] for r in self.runs if r["condition"] == code and r[column] is not None], dtype=np.float64
-            )
+            cache = self.__dict__.setdefault("_values", {})
+            found = cache.get((code, column))
+            if found is None:
+                found = cache[(code, column)] = np.array(
+                    [v for v in (r[column] for r in self._of(code)) if v is not None], dtype=np.float64
+                )
+            return found.copy()  # the callers' own array, as before
         if self.minutes.empty:
             return np.zeros(0)
         rows = self.minutes[(self.minutes["condition"] == code) & (self.minutes["moving_samples"] > 0)]
@@ -79,11 +94,8 @@ class Units:
         """Per observation, collisions and the distance they are counted over (metres): a run's
         study numerator and denominator, or a minute's collisions and distance."""
         if self.unit == "run":
-            pairs = [
-                (r["collisions"], study_denominator_m(r))
-                for r in self.runs
-                if r["condition"] == code and study_denominator_m(r) is not None
-            ]
+            pairs = [(r["collisions"], study_denominator_m(r)) for r in self._of(code)]
+            pairs = [(c, d) for c, d in pairs if d is not None]
             return (
                 np.array([c for c, _ in pairs], dtype=np.float64),
                 np.array([d for _, d in pairs], dtype=np.float64),
