@@ -74,6 +74,33 @@ def test_the_calling_process_holds_no_per_run_records_after_scoring(pool, tmp_pa
     assert per_run < 2000, f"{per_run:.0f} bytes held per run"
 
 
+def _peak_while_evaluating(root: Path, out: Path) -> int:
+    """The peak of what is allocated (tracemalloc) while ``root`` is scored and its outputs written."""
+    options, config = load_options(None, root)
+    options = options.model_copy(update={"figures": False})
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        api.write_outputs(api.evaluate(root, options, jobs=1, config_file=config), out, options)
+        return tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+
+
+def test_the_calling_process_peak_does_not_grow_with_the_runs(pool, tmp_path):
+    # 64 and 192 runs: batches of 16 both (scored here, jobs=1: a batch's own scoring is in the peak)
+    small_fleet = _fleet(tmp_path / "small", 64, pool)
+    _peak_while_evaluating(small_fleet, tmp_path / "warm")  # the first evaluation fills import-time caches
+    small = _peak_while_evaluating(small_fleet, tmp_path / "out-small")
+    large = _peak_while_evaluating(_fleet(tmp_path / "large", 192, pool), tmp_path / "out-large")
+    per_run = (large - small) / (192 - 64)
+    # batches stream through: a batch's results (~13 KB a run) are stored before the next comes, the
+    # run specs leave as their runs are given out and the tables in output order are not copied to be
+    # sorted (holding a 256-run chunk's results at once, this was ~17 KB a run)
+    assert per_run < 2000, f"{per_run:.0f} bytes a run more at the peak"
+
+
 def test_compact_runs_give_back_each_value_with_its_type():
     records = [
         {"run_id": "DC/a", "status": "ok", "samples": 10, "mean": 1.5, "rate": None, "moved": True, "r": []},

@@ -207,7 +207,10 @@ def evaluate(
         step_dir = Path(tempfile.mkdtemp(prefix="mad-data-steps-"))
     workers = getattr(executor, "jobs", None) or jobs
     size = _batch_size(len(specs), workers)
-    batches = [specs[i : i + size] for i in range(0, len(specs), size)]
+    # the batches, last first: each is popped as it is given out, so a fleet's run specs (~1 KB a
+    # run) leave this process as their runs are scored instead of staying to the end
+    batches = [specs[i : i + size] for i in range(0, len(specs), size)][::-1]
+    del specs
     tick = progress("scoring runs (in batches)", len(batches)) if progress else None
     runs = CompactRuns()  # by column: a few hundred bytes a run (runstore.compact's fields)
     step_files: list[str] = []
@@ -238,7 +241,7 @@ def evaluate(
     try:
         # one stream of batches on one pool, in output order, a window of batches ahead: the
         # workers score the next batches while this process stores the last one
-        arguments = ((str(root), batch, options, shared) for batch in batches)
+        arguments = ((str(root), batches.pop(), options, shared) for _ in range(len(batches)))
         window = max(4 * max(1, workers), CHUNK_RUNS // size)
         held = executor if executor is not None else contextlib.nullcontext()
         with held, contextlib.closing(stream_all(_score_batch, arguments, jobs, tick, executor, window)) as scored:

@@ -58,6 +58,10 @@ def _sorted(frame: pd.DataFrame, *keys: str) -> pd.DataFrame:
     if frame.empty:
         return frame
     order = frame["condition"].map({c: condition_order(c) for c in frame["condition"].unique()})
+    # a fleet's tables come in output order (the runs are scored in it): no sorted copy of them
+    plain = isinstance(frame.index, pd.RangeIndex) and frame.index.start == 0 and frame.index.step == 1
+    if plain and pd.MultiIndex.from_arrays([order, *(frame[k] for k in keys)]).is_monotonic_increasing:
+        return frame
     return (
         frame.assign(_order=order)
         .sort_values(["_order", *keys], kind="mergesort")
