@@ -206,6 +206,28 @@ def _layout_of(text: bytes) -> Layout | None:
     )
 
 
+def _leading_hex(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(value, count)`` of the hex digits that start each column of ``rows`` (up to 8 rows of
+    characters, one column per line): the value as uint64, how many digits (uint8).
+
+    Every row's nibble is packed in (a character that is no hex digit as 15), and the nibbles
+    past the leading digits are shifted out again: row-wise passes over ``n`` bytes, no
+    ``argmin`` or ``where`` over the whole window (which cost twice as much)."""
+    value = np.take(HEX, rows)
+    is_hex = value < 16
+    run = is_hex[0].copy()
+    count = run.view(np.uint8).copy()
+    for k in range(1, rows.shape[0]):
+        run &= is_hex[k]
+        count += run.view(np.uint8)
+    nibble = np.minimum(value, np.uint8(15))
+    packed = nibble[0].astype(np.uint32)
+    for k in range(1, rows.shape[0]):
+        packed <<= np.uint32(4)
+        packed |= nibble[k]
+    return (packed >> (np.uint32(4) * (np.uint32(rows.shape[0]) - count))).astype(np.uint64), count
+
+
 def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, layout: Layout, keep=None):
     """``(ok, (time, channel, id, extended, dlc, data))`` for every line, ok where the line fits.
 
@@ -242,18 +264,12 @@ def _by_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, la
     # id: 1-8 hex digits, an optional x, then spaces up to the direction
     field = col[layout.id_start : layout.direction]
     width = field.shape[0]
-    value = np.take(HEX, field[:8])
-    is_hex = value < 16
-    count = np.where(is_hex.all(axis=0), min(8, width), np.argmin(is_hex, axis=0))
-    value = np.where(is_hex, value, np.uint8(0)).astype(np.uint32)  # past the id: 0, shifted out below
-    ident = np.zeros(n, np.uint32)
-    for k in range(value.shape[0]):
-        ident |= value[k] << np.uint32(4 * (7 - k))
-    ident = (ident >> (4 * (8 - count)).astype(np.uint32)).astype(np.uint64)
+    ident, count = _leading_hex(field[:8])
     after_id = field[np.minimum(count, width - 1), np.arange(n)]
-    extended = (count < width) & ((after_id == 120) | (after_id == 88))
+    extended = (count < width) & ((after_id | np.uint8(0x20)) == 120)
     # the hex digits and the x are the field's only non-spaces: nothing but spaces follows them
-    ok &= (count >= 1) & (np.count_nonzero(field != space, axis=0) == count + extended)
+    # (a uint8 sum: count_nonzero along the columns costs five times more)
+    ok &= (count >= 1) & (np.add.reduce(field != space, axis=0, dtype=np.uint8) == count + extended)
     ok &= ((col[layout.direction] == 82) | (col[layout.direction] == 84)) & (col[layout.direction + 1] == 120)
     # a remote frame, ``r`` where data frames have ``d``: recognised, dropped
     remote = ok & ((col[layout.d] | np.uint8(0x20)) == 114) & (col[layout.d - 1] == space)

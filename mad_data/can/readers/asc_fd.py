@@ -13,6 +13,7 @@ not pairs of hex digits) is left to the line-by-line parser, which reports what 
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 
@@ -207,15 +208,28 @@ def _right_aligned(col: np.ndarray, digit_table: np.ndarray, base: int):
     ok = np.all(is_digit | space, axis=0) & is_digit[-1]
     if col.shape[0] > 1:
         ok &= ~np.any(is_digit[:-1] & space[1:], axis=0)
-    out = np.zeros(col.shape[1], np.uint64)
-    for row in np.where(is_digit, value, 0).astype(np.uint64):
-        out = out * np.uint64(base) + row
-    return out, ok
+    # one matrix product, not a multiply-add per column (the few hundred CAN FD lines of a block
+    # make this a fixed cost per call); exact in float64: at most 9 hex digits, below 2**53
+    weights = float(base) ** np.arange(col.shape[0] - 1, -1, -1)
+    return (weights @ np.where(is_digit, value, np.uint8(0))).astype(np.uint64), ok
 
 
 _DECIMAL = np.full(256, 255, np.uint8)
 _DECIMAL[48:58] = np.arange(10)
-_CANFD_COLUMN = np.frombuffer(b"CANFD ", np.uint8)[:, None]
+
+
+@functools.lru_cache(maxsize=64)
+def _fixed_columns(layout: FdLayout) -> tuple[np.ndarray, np.ndarray]:
+    """``(columns, characters)`` of a layout's columns that hold one fixed character, the
+    characters as a column vector."""
+    d, b = layout.direction, layout.brs
+    fixed = {layout.dot: b".", layout.dot + 1 + layout.decimals: b" ", layout.channel_end: b" "}
+    fixed.update({layout.canfd + k: b"CANFD "[k : k + 1] for k in range(6)})
+    fixed.update({d + 1: b"x", d + 2: b" ", b + 1: b" ", b + 3: b" ", b + 5: b" "})
+    fixed.update({column: b" " for column in range(layout.id_end, b)})
+    columns = np.array(sorted(fixed), np.intp)
+    chars = np.frombuffer(b"".join(fixed[c] for c in sorted(fixed)), np.uint8)[:, None]
+    return columns, chars
 
 
 def by_fd_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, layout: FdLayout, keep=None):
@@ -225,16 +239,18 @@ def by_fd_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, 
     col = np.ascontiguousarray(gather(buf, line_start, layout.head).T)
     length_of = line_end - line_start
     space = np.uint8(32)
-    ok = (length_of >= layout.brs + 8) & (col[layout.dot] == 46)
+    # the columns that hold one fixed character (the dot, ``CANFD``, the spaces between fields,
+    # the x of Rx/Tx) checked in one comparison: a fixed cost per call saved, not per line
+    fixed, chars = _fixed_columns(layout)
+    ok = (length_of >= layout.brs + 8) & np.all(col[fixed] == chars, axis=0)
     whole, fine = _right_aligned(col[: layout.dot], _DECIMAL, 10)
     ok &= fine & (col[layout.first : layout.dot] != space).all(axis=0)
     value = col[layout.dot + 1 : layout.dot + 1 + layout.decimals] - np.uint8(48)
-    ok &= (value < 10).all(axis=0) & (col[layout.dot + 1 + layout.decimals] == space)
-    ok &= np.all(col[layout.canfd : layout.canfd + 6] == _CANFD_COLUMN, axis=0)
+    ok &= (value < 10).all(axis=0)
     channel, fine = _right_aligned(col[layout.canfd + 6 : layout.channel_end], _DECIMAL, 10)
-    ok &= fine & (col[layout.channel_end] == space)
+    ok &= fine
     d = layout.direction
-    ok &= ((col[d] == 82) | (col[d] == 84)) & (col[d + 1] == 120) & (col[d + 2] == space)
+    ok &= (col[d] == 82) | (col[d] == 84)
     field = col[d + 3 : layout.id_end]
     extended = (field[-1] | np.uint8(0x20)) == 120
     digits = field.copy()  # an extended id's digits moved one column right, over its x
@@ -242,12 +258,10 @@ def by_fd_layout(buf: np.ndarray, line_start: np.ndarray, line_end: np.ndarray, 
         digits[1:, extended] = field[:-1, extended]
         digits[0, extended] = space
     ident, fine = _right_aligned(digits, HEX, 16)
-    ok &= fine & (np.count_nonzero(digits != space, axis=0) <= 8) & (col[layout.id_end] == space)
-    ok &= np.all(col[layout.id_end : layout.brs] == space, axis=0)
+    ok &= fine & (np.add.reduce(digits != space, axis=0, dtype=np.uint8) <= 8)
     b = layout.brs
     for flag in (col[b], col[b + 2]):
         ok &= (flag == 48) | (flag == 49)
-    ok &= (col[b + 1] == space) & (col[b + 3] == space) & (col[b + 5] == space)
     dlc = np.take(HEX, col[b + 4]).astype(np.int64)
     ok &= dlc < 16
     length, fine = _right_aligned(col[b + 6 : b + 8], _DECIMAL, 10)
