@@ -22,6 +22,7 @@ from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.core.writers import CSV_FLOAT_FORMAT, csv_safe_frame, write_csv_parts, write_table
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS
 from mad_data.evaluate.models import records
+from mad_data.evaluate.rowtext import csv_rows, sorted_order
 from mad_data.evaluate.runstore import record_texts
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS, RunResult, score_run
 
@@ -263,9 +264,24 @@ def _score_batch(runs_dir: str, specs: list, options: EvaluateSection, step_dir:
         tables["answers"].append(result.answers)
     batch.minutes = minute_frame(tables["minutes"])
     batch.collisions = collision_frame(tables["collisions"])
-    batch.answers = _sorted(answer_frame(tables["answers"]), "run_id", "file", "line")
-    batch.answers_csv = csv_body(batch.answers)
+    batch.answers, batch.answers_csv = _answers(tables["answers"])
     return batch
+
+
+def _answers(parts: list[dict]) -> tuple[pd.DataFrame, str]:
+    """A batch's answer rows sorted as gpt_answers.csv has them (runs come in that order: a check
+    only), as a frame and as the CSV rows, formatted from the columns (rowtext.csv_rows: pandas'
+    CSV writer cost ~1 ms a run); pandas writes them when a cell is of a type not handled there."""
+    parts = [p for p in parts if p]
+    if not parts:
+        return answer_frame([]), ""
+    merged = _merged(parts, ANSWER_COLUMNS)
+    order = sorted_order(merged, "run_id", "file", "line")
+    if order is not None:
+        merged = {name: [values[i] for i in order] for name, values in merged.items()}
+    frame = answer_frame([merged])
+    text = csv_rows(merged, ANSWER_COLUMNS)
+    return frame, csv_body(frame) if text is None else text
 
 
 def csv_body(frame: pd.DataFrame) -> str:

@@ -21,6 +21,8 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from mad_data.evaluate.rowtext import indented_json
+
 #: fields of a run record that no pooling or statistic reads (the large ones): they stay on disk
 _ON_DISK_ONLY = ("per_minute", "notes", "gpt")
 
@@ -281,8 +283,8 @@ def record_texts(record: dict) -> tuple[str, str]:
     runs.csv's columns; json round-trips Python floats exactly and keeps ints ints), and its text
     as an item of ``metrics.json``'s ``runs`` (indent 2, sorted keys, indented four spaces: JSON
     strings hold no newline). Both are made where the run is scored."""
-    body = json.dumps(record, indent=2, sort_keys=True, ensure_ascii=False)
-    return json.dumps(record, ensure_ascii=False), "    " + body.replace("\n", "\n    ")
+    # the indented text without json's pure-Python indenting encoder (~0.4 ms a run): the same bytes
+    return json.dumps(record, ensure_ascii=False), "    " + indented_json(record, "    ")
 
 
 _RUNS_SLOT = '\n  "runs": []'

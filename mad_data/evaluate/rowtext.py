@@ -1,0 +1,140 @@
+"""Text of a batch's rows made from its plain columns, without a pandas frame or the pure-Python
+JSON encoder: the bytes ``csv_safe_frame(frame).to_csv(...)`` and ``json.dumps(indent=2)`` write
+for them (``tests/test_evaluate_rowtext.py`` holds both side by side on tricky values). At a
+fleet's scale pandas' CSV writer and json's indented encoder cost more per run than scoring it."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+
+from mad_data.core.conditions import condition_order
+from mad_data.core.writers import CSV_FLOAT_FORMAT, csv_text_cell
+
+#: columns of the answers table by how pandas writes them
+_ANSWER_INTS = ("line", "guideline_chars")
+_ANSWER_FLOATS = ("latency_s",)
+
+
+def sorted_order(columns: dict[str, list], *keys: str) -> list[int] | None:
+    """The row order that sorts the rows by condition order then ``keys`` (a stable sort, as
+    ``batches._sorted`` sorts a frame), None when they are sorted already (the usual case)."""
+    conditions = columns["condition"]
+    if not conditions:
+        return None
+    orders = {c: condition_order(c) for c in set(conditions)}
+    rows = list(zip([orders[c] for c in conditions], *(columns[k] for k in keys), strict=True))
+    if all(a <= b for a, b in zip(rows, rows[1:], strict=False)):
+        return None
+    return sorted(range(len(rows)), key=rows.__getitem__)
+
+
+def _text_cell(value) -> str | None:
+    if value is None:
+        return ""
+    if isinstance(value, str):
+        return csv_text_cell(value)
+    return None  # not a value this formatter knows: the caller writes the frame with pandas
+
+
+def _int_cell(value) -> str | None:
+    if value is None:
+        return ""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return str(value)
+    return None
+
+
+def _float_cell(value) -> str | None:
+    if value is None or value != value:
+        return ""
+    if isinstance(value, float):
+        return CSV_FLOAT_FORMAT % value
+    return None
+
+
+def csv_rows(columns: dict[str, list], names: list[str], ints=_ANSWER_INTS, floats=_ANSWER_FLOATS) -> str | None:
+    """The rows of ``columns`` (in ``names`` order) as ``write_csv_parts`` writes them without
+    the header: text cells escaped (``csv_text_cell``), None and NaN empty, floats as
+    ``CSV_FLOAT_FORMAT``, through the csv module with pandas' dialect; None when a cell is of a
+    type not handled here (the caller falls back to pandas)."""
+    cells = []
+    for name in names:
+        cell = _int_cell if name in ints else _float_cell if name in floats else _text_cell
+        column = [cell(v) for v in columns[name]]
+        if None in column:
+            return None
+        cells.append(column)
+    if not cells or not cells[0]:
+        return ""
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerows(zip(*cells, strict=True))
+    return buffer.getvalue()
+
+
+# -- JSON, indented as json.dumps(indent=2, sort_keys=True, ensure_ascii=False) ---------------------
+
+_string = json.encoder.encode_basestring  # the C encoder when present: ensure_ascii=False's
+
+
+def _scalar(value) -> str:
+    if isinstance(value, str):
+        return _string(value)
+    if value is None:
+        return "null"
+    if value is True:
+        return "true"
+    if value is False:
+        return "false"
+    if isinstance(value, int):
+        return int.__repr__(value)
+    if isinstance(value, float):
+        if value != value:
+            return "NaN"
+        if math.isinf(value):
+            return "Infinity" if value > 0 else "-Infinity"
+        return float.__repr__(value)
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
+
+
+def _indented(value, pad: str, out: list[str]) -> None:
+    """Append ``value``'s text at indentation ``pad`` (its first line is already placed)."""
+    if isinstance(value, dict):
+        if not value:
+            out.append("{}")
+            return
+        inner = pad + "  "
+        out.append("{")
+        first = True
+        for key in sorted(value):
+            out.append("\n" + inner if first else ",\n" + inner)
+            first = False
+            if not isinstance(key, str):
+                raise TypeError("keys must be str here")  # json's own key coercion is not mirrored
+            out.append(_string(key) + ": ")
+            _indented(value[key], inner, out)
+        out.append("\n" + pad + "}")
+    elif isinstance(value, (list, tuple)):
+        if not value:
+            out.append("[]")
+            return
+        inner = pad + "  "
+        out.append("[")
+        first = True
+        for item in value:
+            out.append("\n" + inner if first else ",\n" + inner)
+            first = False
+            _indented(item, inner, out)
+        out.append("\n" + pad + "]")
+    else:
+        out.append(_scalar(value))
+
+
+def indented_json(value, pad: str = "") -> str:
+    """``json.dumps(value, indent=2, sort_keys=True, ensure_ascii=False)`` with every line after
+    the first indented by ``pad`` more (a run record as an item of metrics.json's ``runs``)."""
+    out: list[str] = []
+    _indented(value, pad, out)
+    return "".join(out)

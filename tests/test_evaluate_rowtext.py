@@ -1,0 +1,110 @@
+"""The batch's row texts made without pandas or json's indenting encoder are the bytes those write."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pandas as pd
+
+from mad_data.evaluate.batches import _answers, answer_frame, csv_body
+from mad_data.evaluate.gptstats import ANSWER_COLUMNS
+from mad_data.evaluate.rowtext import csv_rows, indented_json, sorted_order
+from mad_data.evaluate.runstore import record_texts
+
+TRICKY_TEXT = [
+    "plain",
+    "comma, inside",
+    'a "quoted" word',
+    "two\nlines",
+    "carriage\rreturn",
+    "=SUM(A1)",
+    "-1.5",
+    "+cmd",
+    "@at",
+    "\ttab",
+    "ünïcødé ✓ 日本",
+    "",
+    " spaced ",
+    None,
+]
+
+
+def _columns(n: int) -> dict[str, list]:
+    texts = [TRICKY_TEXT[i % len(TRICKY_TEXT)] for i in range(n)]
+    floats = [0.1 + 0.2, 1e-7, float("nan"), 123456789.123456789, -0.0, 5e-7, 0.0000005, 1e20, float("inf"), 2.5]
+    return {
+        "run_id": ["MC/run-1"] * n,
+        "condition": ["MC"] * n,
+        "file": [f"MC/run-1/gpt, log {t}.csv" if t else "MC/run-1/g.csv" for t in texts],
+        "line": list(range(2, 2 + n)),
+        "role": ["driver" if i % 3 else "coach" for i in range(n)],
+        "parse": ["json", "repaired", "failed"] * (n // 3) + ["json"] * (n % 3),
+        "action": texts,
+        "evaluation": [None if i % 2 else "good" for i in range(n)],
+        "guideline_chars": [None if i % 4 == 0 else 2**62 + i if i % 5 == 0 else 17 * i for i in range(n)],
+        "latency_s": [floats[i % len(floats)] for i in range(n)],
+        "error": list(reversed(texts)),
+    }
+
+
+def test_answer_rows_are_the_bytes_pandas_writes_for_tricky_values():
+    columns = _columns(40)
+    expected = csv_body(answer_frame([columns]))
+    text = csv_rows(columns, ANSWER_COLUMNS)
+    assert text == expected
+    assert '"MC/run-1/gpt, log comma, inside.csv"' in text and "'=SUM(A1)" in text and ",0.300000," in text
+    assert ",0.000000," in text and ",100000000000000000000.000000," in text and ",inf," in text
+
+
+def test_an_unhandled_cell_falls_back_to_pandas():
+    columns = _columns(3)
+    columns["action"][1] = 7  # not a str: csv_rows does not guess how pandas writes it
+    assert csv_rows(columns, ANSWER_COLUMNS) is None
+    frame, text = _answers([columns])
+    assert text == csv_body(frame)
+
+
+def test_unsorted_answer_rows_are_sorted_as_the_frame_was():
+    a, b = _columns(5), _columns(4)
+    b["run_id"] = ["MC/run-0"] * 4
+    c = _columns(3)
+    c["condition"], c["run_id"] = ["DC"] * 3, ["DC/run-9"] * 3  # DC comes before MC
+    frame, text = _answers([a, b, c])
+    reference = pd.concat([answer_frame([p]) for p in (a, b, c)], ignore_index=True)
+    from mad_data.evaluate.batches import _sorted
+
+    reference = _sorted(reference, "run_id", "file", "line")
+    pd.testing.assert_frame_equal(frame, reference)
+    assert text == csv_body(reference)
+    assert frame["run_id"].tolist()[:3] == ["DC/run-9"] * 3
+
+
+def test_sorted_rows_need_no_order():
+    assert sorted_order(_columns(1) | {"file": ["a"], "line": [3]}, "run_id", "file", "line") is None
+    two = {"condition": ["MC", "MC"], "run_id": ["r", "r"], "line": [5, 4]}
+    assert sorted_order(two, "run_id", "line") == [1, 0]
+
+
+RECORD = {
+    "run_id": "MC/run-ü",
+    "b": [1, 2.5, None, True, False, 'x\ny"z', [], {}],
+    "a": {"z": 0.1 + 0.2, "y": 1e-7, "x": 10**30, "w": -0.0, "nested": [{"k": 1e16, "j": 123456789.0}]},
+    "nan": math.nan,
+    "inf": [math.inf, -math.inf],
+    "emoji": "✓ \u2028 \x00 \\",
+    "empty": "",
+}
+
+
+def test_indented_json_is_json_dumps_indent_2_sorted():
+    assert indented_json(RECORD) == json.dumps(RECORD, indent=2, sort_keys=True, ensure_ascii=False)
+    for value in ([], {}, None, 1.0, "s", [[]], {"a": {}}):
+        assert indented_json(value) == json.dumps(value, indent=2, sort_keys=True, ensure_ascii=False)
+
+
+def test_record_texts_are_the_two_dumps():
+    line, item = record_texts(RECORD)
+    assert line == json.dumps(RECORD, ensure_ascii=False)
+    body = json.dumps(RECORD, indent=2, sort_keys=True, ensure_ascii=False)
+    assert item == "    " + body.replace("\n", "\n    ")
