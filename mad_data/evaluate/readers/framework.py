@@ -221,7 +221,9 @@ def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: 
     try:
         table = pacsv.read_csv(
             pa.py_buffer(data),
-            read_options=pacsv.ReadOptions(skip_rows=1, column_names=names),
+            # one thread: a log of a thousand rows costs pyarrow's thread pool more than its parse
+            # (0.44 ms against 0.19 a log), and the workers are one per core already
+            read_options=pacsv.ReadOptions(skip_rows=1, column_names=names, use_threads=False),
             parse_options=pacsv.ParseOptions(quote_char=False),
             convert_options=pacsv.ConvertOptions(
                 column_types={n: pa.float64() for n in wanted}, include_columns=wanted

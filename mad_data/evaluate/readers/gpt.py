@@ -14,9 +14,9 @@ import csv
 import functools
 import json
 import re
-from dataclasses import dataclass
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
+from typing import NamedTuple
 
 from mad_data.core.files import MAX_JSON_DEPTH, json_depth
 from mad_data.core.records import Action
@@ -43,8 +43,7 @@ _FENCE = re.compile(r"```(?:json)?", re.IGNORECASE)
 _TRAILING_COMMA = re.compile(r",\s*([}\]])")
 
 
-@dataclass(frozen=True)
-class Answer:
+class Answer(NamedTuple):  # a tuple: a frozen dataclass's __init__ cost ~2 µs an answer
     line: int
     latency_s: float | None
     parse: str  # json, repaired, failed
@@ -60,6 +59,12 @@ def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str 
     stripped = text.strip()
     if json_depth(stripped) > MAX_JSON_DEPTH:  # json recurses per level: 1,000 was a RecursionError
         return "failed", None, f"JSON nested more than {MAX_JSON_DEPTH} deep"
+    try:
+        value, end = _scan(stripped, 0)  # json.loads without its Python wrappers: the same value
+        if end == len(stripped) and isinstance(value, dict):
+            return "json", value, None
+    except (StopIteration, json.JSONDecodeError):
+        pass  # json.loads says what is wrong
     try:
         value = json.loads(stripped)
         if isinstance(value, dict):
@@ -87,6 +92,9 @@ def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str 
     return "repaired", value, None
 
 
+#: json.loads's own scanner (a stripped text is decoded from 0 to its end, as json.loads does)
+_scan = json.scanner.make_scanner(json.JSONDecoder())
+
 _SEPARATORS = re.compile(r"[\s_-]+")
 
 
@@ -105,14 +113,24 @@ def normalise_action(value) -> str:
 _ROLE_KEYS = ("action", "evaluation", "integratedguideline", "suggestion")
 
 
+@functools.lru_cache(maxsize=1024)
+def _role_keys(keys: tuple) -> tuple[tuple[str, object], ...]:
+    """(folded name, key) of the first key of each role key among ``keys`` (cached by the
+    object's keys: the answers of a log repeat the same few sets)."""
+    found: dict[str, object] = {}
+    for key in keys:
+        folded = _folded(key if isinstance(key, str) else str(key))
+        if folded in _ROLE_KEYS and folded not in found:
+            found[folded] = key
+    return tuple(found.items())
+
+
 def classify(obj: dict) -> tuple[str, str | None, str | None, int | None]:
     """(role, action, evaluation, guideline length) of a parsed answer; each key is the first of
     the object that matches (compared as :func:`_folded` folds it), found in one pass over the object."""
-    found: dict[str, object] = {}
-    for key, value in obj.items():
-        folded = _folded(key if isinstance(key, str) else str(key))
-        if folded in _ROLE_KEYS and folded not in found:
-            found[folded] = value
+    keys = tuple(obj)
+    roles = _role_keys(keys) if len(keys) <= 16 else _role_keys.__wrapped__(keys)
+    found = {folded: obj[key] for folded, key in roles}
     action = found.get("action")
     evaluation = found.get("evaluation")
     if action is not None:
@@ -129,6 +147,7 @@ def classify(obj: dict) -> tuple[str, str | None, str | None, int | None]:
 
 
 _EPOCH = datetime(1970, 1, 1)
+_MICROSECOND = timedelta(microseconds=1)
 
 
 def _time(text: str) -> float | int | None:
@@ -147,7 +166,7 @@ def _time(text: str) -> float | int | None:
         return None
     if moment.tzinfo is not None:
         moment = moment.astimezone(timezone.utc).replace(tzinfo=None)
-    return (moment - _EPOCH) // timedelta(microseconds=1)
+    return (moment - _EPOCH) // _MICROSECOND
 
 
 def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: int | None = None) -> list[Answer]:
@@ -165,18 +184,19 @@ def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: 
     if missing:
         raise RunFailure(rel, f"header must name {','.join(GPT_COLUMNS)}; missing {','.join(missing)}", 1)
     index = {c: header.index(c) for c in GPT_COLUMNS}
+    at_sent, at_received, at_response, width = index["time_s"], index["time_r"], index["response"], len(header)
     answers, previous = [], 1
     try:
         for fields in reader:
             line, previous = previous + 1, reader.line_num
             if not fields or all(not f.strip() for f in fields):
                 continue
-            if len(fields) != len(header):
+            if len(fields) != width:
                 problems.add(
                     rel, line, "gpt-fields", f"expected {len(header)} fields ({','.join(header)}), got {len(fields)}"
                 )
                 continue
-            sent, received = _time(fields[index["time_s"]]), _time(fields[index["time_r"]])
+            sent, received = _time(fields[at_sent]), _time(fields[at_received])
             latency = None
             if sent is None or received is None:
                 problems.add(
@@ -191,7 +211,7 @@ def read_gpt_log(path: Path, rel: str, repair: bool, problems: Problems, limit: 
                 )
             else:
                 latency = (received - sent) / 1e6
-            outcome, obj, error = parse_answer(fields[index["response"]], repair)
+            outcome, obj, error = parse_answer(fields[at_response], repair)
             role, action, evaluation, guideline = classify(obj) if obj is not None else ("unknown", None, None, None)
             answers.append(Answer(line, latency, outcome, role, action, evaluation, guideline, error))
     except csv.Error as exc:
