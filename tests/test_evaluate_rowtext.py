@@ -108,3 +108,26 @@ def test_record_texts_are_the_two_dumps():
     assert line == json.dumps(RECORD, ensure_ascii=False)
     body = json.dumps(RECORD, indent=2, sort_keys=True, ensure_ascii=False)
     assert item == "    " + body.replace("\n", "\n    ")
+
+
+def test_runs_csv_in_one_pass_is_the_whole_table_written_by_pandas(tmp_path):
+    from mad_data.core.writers import write_csv
+    from mad_data.evaluate.api import _typed
+    from mad_data.evaluate.runstore import RunStore, write_runs_csv
+
+    rows = [
+        {"run_id": "MC/a", "n": 3, "gap": 1, "f": 0.1 + 0.2, "flag": True, "mixed": 1, "text": 'q"uo,te\nx'},
+        {"run_id": "MC/b", "n": 4, "gap": None, "f": math.nan, "flag": False, "mixed": "one", "text": "=1+1"},
+        {"run_id": "MC/c", "n": 2**40, "gap": 7, "f": 1e-7, "flag": None, "mixed": 2.5, "text": "ü", "late": 5},
+    ]
+    store = RunStore()
+    try:
+        for row in rows:
+            store.add(row)
+        write_runs_csv(store, dict, tmp_path / "runs.csv")
+    finally:
+        store.close()
+    write_csv(_typed(list(rows)), tmp_path / "expected.csv")
+    text = (tmp_path / "runs.csv").read_text(encoding="utf-8")
+    assert text == (tmp_path / "expected.csv").read_text(encoding="utf-8")
+    assert text.splitlines()[1].startswith("MC/a,3,1.000000,0.300000,True,1,")

@@ -338,63 +338,71 @@ def write_metrics_json(
 _PART_ROWS = 2048
 
 
-def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
-
-
-def _missing(v) -> bool:
-    return v is None or (isinstance(v, float) and math.isnan(v))
-
-
 def write_runs_csv(runs: Iterable[dict], row_of: Callable[[dict], dict], path: Path) -> None:
     """``runs.csv`` from the run records, in parts: the bytes ``write_csv(_typed(DataFrame(all
-    rows)))`` gives. A first pass finds the columns (in order of first appearance, as a frame of
-    dicts has them) and how the whole table types each (whole numbers: Int64; numbers: float64);
-    the second writes parts typed the same way."""
+    rows)))`` gives. One pass over the records makes each row (``row_of``), keeps it as a JSON line
+    in a temporary file (a row is a tenth of its record: the records are read and decoded once)
+    and finds the columns (in order of first appearance, as a frame of dicts has them) and how
+    the whole table types each (whole numbers: Int64; numbers: float64); the rows are then read
+    back and written in parts typed the same way (JSON gives back the same values: floats, NaN
+    included, round-trip exactly, ints stay ints)."""
     import numpy as np
     import pandas as pd
 
     from mad_data.core.writers import write_csv_parts
 
-    columns: dict[str, None] = {}
-    whole: dict[str, bool] = {}
-    numeric: dict[str, bool] = {}
-    present: dict[str, int] = {}
+    # per column: [present, whole, numeric]
+    state: dict[str, list] = {}
     total = 0
-    for run in runs:
-        total += 1
-        for key, value in row_of(run).items():
-            if key not in columns:
-                columns[key] = None
-                whole[key] = numeric[key] = True
-                present[key] = 0
-            if _missing(value):
-                continue
-            present[key] += 1
-            whole[key] = whole[key] and _is_int(value)
-            numeric[key] = numeric[key] and (_is_int(value) or isinstance(value, float))
-    names = list(columns)
-    # how pandas types the whole table's column: numbers with a gap anywhere are float64 (the
-    # whole numbers too: _typed sees floats then), whole numbers without one Int64
-    as_int = {n for n in names if present[n] and numeric[n] and whole[n] and present[n] == total}
-    as_float = {n for n in names if present[n] and numeric[n] and n not in as_int}
+    folder = Path(tempfile.mkdtemp(prefix="mad-data-rows-"))
+    try:
+        rows_path = folder / "rows.jsonl"
+        with rows_path.open("w", encoding="utf-8", newline="\n") as handle:
+            for run in runs:
+                total += 1
+                row = row_of(run)
+                handle.write(json.dumps(row, ensure_ascii=False))
+                handle.write("\n")
+                for key, value in row.items():
+                    seen = state.get(key)
+                    if seen is None:
+                        seen = state[key] = [0, True, True]
+                    kind = type(value)
+                    if value is None or (isinstance(value, float) and value != value):
+                        continue  # missing: None or NaN
+                    seen[0] += 1
+                    if kind is int or (isinstance(value, int) and not isinstance(value, bool)):
+                        continue  # whole and numeric
+                    seen[1] = False
+                    if not (kind is float or isinstance(value, float)):
+                        seen[2] = False
+        names = list(state)
+        # how pandas types the whole table's column: numbers with a gap anywhere are float64 (the
+        # whole numbers too: _typed sees floats then), whole numbers without one Int64
+        as_int = {
+            n for n, (present, whole, numeric) in state.items() if present and numeric and whole and present == total
+        }
+        as_float = {n for n, (present, _, numeric) in state.items() if present and numeric and n not in as_int}
 
-    def typed(rows: list[dict]) -> pd.DataFrame:
-        frame = pd.DataFrame(rows, columns=names)
-        for name in as_int:
-            frame[name] = pd.array([int(v) for v in frame[name]], dtype="Int64")
-        for name in as_float:
-            frame[name] = frame[name].astype(np.float64)
-        return frame
+        def typed(rows: list[dict]) -> pd.DataFrame:
+            frame = pd.DataFrame(rows, columns=names)
+            for name in as_int:
+                frame[name] = pd.array([int(v) for v in frame[name]], dtype="Int64")
+            for name in as_float:
+                frame[name] = frame[name].astype(np.float64)
+            return frame
 
-    def parts() -> Iterator[pd.DataFrame]:
-        rows: list[dict] = []
-        for run in runs:
-            rows.append(row_of(run))
-            if len(rows) == _PART_ROWS:
+        def parts() -> Iterator[pd.DataFrame]:
+            rows: list[dict] = []
+            with rows_path.open(encoding="utf-8") as handle:
+                for line in handle:
+                    rows.append(json.loads(line))
+                    if len(rows) == _PART_ROWS:
+                        yield typed(rows)
+                        rows = []
+            if rows:
                 yield typed(rows)
-                rows = []
-        if rows:
-            yield typed(rows)
 
-    write_csv_parts(parts(), path, names)
+        write_csv_parts(parts(), path, names)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
