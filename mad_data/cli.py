@@ -10,12 +10,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import typer
+if __name__ == "__main__":  # python -m mad_data.cli: a single-log command runs (and exits) without typer
+    from mad_data.cli_single import run_argv
 
-from mad_data import __version__
-from mad_data.cli_compat import click_exceptions, click_like_exit
-from mad_data.cli_help import EXECUTOR_HELP, JOBS_HELP, QUIET_HELP, SCHEDULER_HELP, epilog
-from mad_data.core.errors import BuildLockedError, InputError
+    run_argv()
+
+import typer  # noqa: E402
+
+from mad_data import __version__  # noqa: E402
+from mad_data.cli_compat import click_exceptions, click_like_exit  # noqa: E402
+from mad_data.cli_help import EXECUTOR_HELP, JOBS_HELP, QUIET_HELP, SCHEDULER_HELP, epilog  # noqa: E402
+from mad_data.cli_single import _guarded, ingest_cli, inspect_cli, run_argv, with_signals  # noqa: E402
 
 app = typer.Typer(
     add_completion=True,
@@ -33,26 +38,6 @@ OUT_DEFAULT = Path("processed")
 def _fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(2)
-
-
-def _os_error(exc: OSError) -> str:
-    where = exc.filename if exc.filename is not None else "<output>"
-    return f"{where}: {exc.strerror or exc}"
-
-
-def _guarded(call):
-    """``call()``; an InputError, a locked output, an executor error or an OSError becomes one
-    ``error:`` line on standard error and exit status 2 (returned); otherwise ``call``'s value."""
-    try:
-        return call()
-    except OSError as exc:
-        print(f"error: {_os_error(exc)}", file=sys.stderr)
-    except Exception as exc:  # an ExecutorError only once a command imported the executor (~15 ms)
-        executor_error = getattr(sys.modules.get("mad_data.engine.executor"), "ExecutorError", ())
-        if not isinstance(exc, (InputError, BuildLockedError, executor_error)):
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-    return 2
 
 
 from mad_data.core.progress import progress as _progress  # noqa: E402
@@ -356,24 +341,8 @@ def ingest(
     force: bool = typer.Option(False, "--force", help="replace --out if it exists"),
 ) -> None:
     """Decode one CAN log into tidy telemetry, as the build does, and print its ingest report."""
-    from mad_data.can.single import ingest_one, parse_full_scales, parse_pairs, report_lines
-
-    def run():
-        channels, units = parse_pairs(channel, "--channel"), parse_pairs(unit, "--unit")
-        scales = parse_full_scales(full_scale)
-        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus, full_scales=scales, force=force)
-
-    outcome = _guarded(run)
-    if outcome == 2:
-        raise typer.Exit(2)
-    if json_output:
-        import json
-
-        typer.echo(json.dumps(outcome.report.model_dump(mode="json"), indent=2, sort_keys=True))
-    elif not quiet:
-        for line in report_lines(outcome.report):
-            typer.echo(line)
-        typer.echo(f"{outcome.out}: {outcome.rows} row(s)")
+    options = {"unit": unit, "full_scale": full_scale, "rate": rate, "bus": bus, "force": force}
+    raise typer.Exit(ingest_cli(log, dbc, channel, out, json_output=json_output, quiet=quiet, **options))
 
 
 @app.command(epilog=epilog("inspect"))
@@ -384,18 +353,7 @@ def inspect(
 ) -> None:
     """What a CAN log holds: frames, duration, buses, ids with counts and rates, and which ids the
     database defines: the way to find what to put in the channel map."""
-    from mad_data.can.tools import inspect_log, inspection_lines
-
-    found = _guarded(lambda: inspect_log(log, dbc))
-    if found == 2:
-        raise typer.Exit(2)
-    if json_output:
-        import json
-
-        typer.echo(json.dumps(found.as_dict(), indent=2))
-    else:
-        for line in inspection_lines(found):
-            typer.echo(line)
+    raise typer.Exit(inspect_cli(log, dbc, json_output))
 
 
 @app.command(epilog=epilog("init"))
@@ -445,54 +403,15 @@ def _main(
     pass
 
 
-_TERMINATED: list[int] = []  # set by the handler: typer turns every KeyboardInterrupt into exit 130
-
-
-def _on_sigterm(signum, frame) -> None:
-    """SIGTERM is handled as Ctrl-C is: the work stops, nothing half-written stays."""
-    _TERMINATED.append(signum)
-    raise KeyboardInterrupt
-
-
 def main() -> None:
-    """The console script: every failure ends in one ``error:`` line and an exit code
+    """The console script: a plain ``ingest`` or ``inspect`` runs without typer
+    (:mod:`mad_data.cli_single`); every failure ends in one ``error:`` line and an exit code
     (2 for bad input, a usage error, a locked or unwritable output; 130 after Ctrl-C, 143 after
     SIGTERM). A usage error prints the usage hint and one ``Error:`` line, as click does."""
-    import signal
-
+    run_argv()
     usage_errors, aborts = click_exceptions()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        code = app(standalone_mode=False)
-    except KeyboardInterrupt:
-        code = 130
-    except aborts as exc:  # an EOFError inside a command (a truncated input)
-        typer.echo(f"error: unexpected end of input ({exc.__cause__ or 'EOF'})", err=True)
-        code = 2
-    except usage_errors as exc:  # a misspelt command or option, a missing or ill-typed value
-        exc.show()  # type: ignore[attr-defined]
-        code = getattr(exc, "exit_code", 2)
-    except OSError as exc:  # disk full, a read-only folder, a vanished file
-        typer.echo(f"error: {_os_error(exc)}", err=True)
-        code = 2
-    except Exception as exc:  # a vendored click at a path click_exceptions does not know
-        found = click_like_exit(exc)
-        if found is None:
-            raise
-        code = found
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    if code == 130 or _TERMINATED:
-        from mad_data.engine.commit import COMMITTED_UNDER_SIGNAL
-
-        stopped = "terminated" if _TERMINATED else "interrupted"
-        if COMMITTED_UNDER_SIGNAL:  # the signal came while the output was being committed: it was
-            done = ", ".join(str(p) for p in COMMITTED_UNDER_SIGNAL)
-            typer.echo(f"{stopped} after the commit: {done} holds the new output, complete", err=True)
-        else:
-            typer.echo(stopped, err=True)
-        code = 143 if _TERMINATED else 130
-    sys.exit(code if isinstance(code, int) else 0)
+    code = with_signals(lambda: app(standalone_mode=False), usage_errors, aborts, click_like_exit)
+    sys.exit(code)
 
 
 if __name__ == "__main__":
