@@ -95,8 +95,17 @@ def test_same_values_with_and_without_the_cache_as_cantools(cache, tmp_path, whi
 
 
 #: what a warm ingest of a BLF log loads none of: the parser, python-can, pandas, and the other
-#: formats' readers (the MF4 one brings asammdf's machinery)
-HEAVY = ("cantools", "can", "pandas", "asammdf", "mad_data.can.readers.mf4", "mad_data.can.readers.asc")
+#: formats' readers (the MF4 one brings asammdf's machinery), typer and click (cli_single parses it)
+HEAVY = (
+    "cantools",
+    "can",
+    "pandas",
+    "asammdf",
+    "mad_data.can.readers.mf4",
+    "mad_data.can.readers.asc",
+    "typer",
+    "click",
+)
 
 
 def _ingest(log: Path, dbc: Path, out: Path, env: dict, check: str = "") -> subprocess.CompletedProcess:
