@@ -63,7 +63,8 @@ def ingest_cli(
     def run():
         channels, units = parse_pairs(list(channel), "--channel"), parse_pairs(list(unit), "--unit")
         scales = parse_full_scales(list(full_scale))
-        return ingest_one(log, dbc, channels, out, units=units, rate_hz=rate, bus=bus, full_scales=scales, force=force)
+        options = {"units": units, "rate_hz": rate, "bus": bus, "full_scales": scales, "force": force}
+        return ingest_one(log, dbc, channels, out, plain=True, **options)
 
     outcome = _guarded(run)
     if outcome == 2:

@@ -18,13 +18,15 @@ LOG = REPO / "raw" / "can" / "D01.blf"
 DBC = REPO / "raw" / "can" / "vehicle.dbc"
 CHANNELS = ["--channel", "speed_mps=VEHICLE_SPEED.SPEED", "--channel", "throttle_pct=PEDALS.THROTTLE"]
 
+#: what a plain ingest or inspect run as a process imports none of
+HEAVY = ("typer", "click", "pandas", "pydantic")
 #: the same arguments through typer's app (what every process ran before the fast path)
 TYPER = "import sys\nfrom mad_data.cli import app\napp(sys.argv[1:], prog_name='mad-data')\n"
 #: through the fast path, reporting what it imported
 FAST = (
-    "import sys\nfrom mad_data.cli_single import run_argv\n"
+    f"import sys\nHEAVY = {HEAVY!r}\nfrom mad_data.cli_single import run_argv\n"
     "try:\n    run_argv(sys.argv[1:])\n"
-    "finally:\n    print('MODULES', *(m for m in ('typer', 'click', 'pandas') if m in sys.modules), file=sys.stderr)\n"
+    "finally:\n    print('MODULES', *(m for m in HEAVY if m in sys.modules), file=sys.stderr)\n"
 )
 
 
@@ -47,14 +49,17 @@ def both(args: list, tmp_path: Path) -> tuple[subprocess.CompletedProcess, subpr
 @pytest.mark.parametrize("extra", [[], ["--json"], ["--rate", "5", "--unit", "speed_mps=kph"]])
 def test_ingest_writes_the_same_bytes_and_report_as_the_typer_command(tmp_path, extra):
     args = ["ingest", LOG, "--dbc", DBC, *CHANNELS, *extra]
-    slow, fast, modules = both([*args, "--out", tmp_path / "slow.parquet"], tmp_path)
+    slow = run(TYPER, [*args, "--out", tmp_path / "slow.parquet"], tmp_path)  # and the database cached
     assert slow.returncode == 0, slow.stderr
-    fast2 = run(FAST, [*args, "--out", tmp_path / "fast.parquet"], tmp_path)
-    assert fast2.returncode == 0, fast2.stderr
+    fast = run(FAST, [*args, "--out", tmp_path / "fast.parquet"], tmp_path)  # a warm run
+    assert fast.returncode == 0, fast.stderr
+    stderr, _, modules = fast.stderr.rpartition("MODULES")
     assert (tmp_path / "fast.parquet").read_bytes() == (tmp_path / "slow.parquet").read_bytes()
-    assert fast2.stdout.replace("fast.parquet", "slow.parquet") == slow.stdout
-    assert "D01.blf: blf log read by" in slow.stdout.splitlines()[0] or extra == ["--json"]
-    assert modules == ""  # neither typer nor click nor pandas
+    assert fast.stdout.replace("fast.parquet", "slow.parquet") == slow.stdout
+    assert stderr == slow.stderr
+    assert extra == ["--json"] or slow.stdout.startswith("D01.blf: blf log read by")
+    # neither typer nor click nor pandas nor pydantic; --json validates the report to dump it
+    assert modules.split() == (["pydantic"] if extra == ["--json"] else [])
 
 
 @pytest.mark.skipif(not LOG.exists(), reason="the bundled sample log is not there")
@@ -189,3 +194,82 @@ def test_the_console_script_is_the_entry_that_skips_typer():
 
     scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts["mad-data"] == "mad_data.__main__:main"
+
+
+def test_the_plain_options_are_the_models_defaults():
+    from mad_data.can.single import BOUNDS_DEFAULTS, CAN_DEFAULTS, RESAMPLE_DEFAULTS
+    from mad_data.core.options.can import CanSection, ChannelBounds, ResampleSection
+
+    for model, defaults in ((CanSection, CAN_DEFAULTS), (ChannelBounds, BOUNDS_DEFAULTS)):
+        assert {k: model.model_fields[k].default for k in defaults} == defaults
+    assert {k: ResampleSection.model_fields[k].default for k in RESAMPLE_DEFAULTS} == RESAMPLE_DEFAULTS
+    # every field the decoding path could read has its plain value
+    assert set(CAN_DEFAULTS) | {"database", "channels", "bus", "bounds", "drivers"} == set(CanSection.model_fields)
+    assert set(RESAMPLE_DEFAULTS) | {"rate_hz"} == set(ResampleSection.model_fields)
+
+
+GOOD = ({"speed_mps": "A.B", "brake_pct": "_x.y9"}, {"speed_mps": "kph"}, 2.5, 1, {"brake_pct": 255.0})
+
+
+def test_plain_options_hold_the_values_the_models_hold():
+    from mad_data.can.single import _plain_options, single_log_options
+
+    plain = _plain_options(Path("x.dbc"), *GOOD)
+    models = single_log_options(Path("x.dbc"), *GOOD)
+    for got, want in zip(plain, models, strict=True):
+        for name in type(want).model_fields:
+            if name not in ("channels", "bounds"):
+                assert getattr(got, name) == getattr(want, name), name
+    assert vars(plain[0].bounds) == dict(models[0].bounds)
+    for channel, spec in models[0].channels.items():
+        mine = plain[0].channels[channel]
+        assert (mine.signal, mine.message, mine.signal_name, mine.unit, mine.full_scale) == (
+            spec.signal,
+            spec.message,
+            spec.signal_name,
+            spec.unit,
+            spec.full_scale,
+        )
+    assert plain[0].bus_for("LOG") == models[0].bus_for("LOG") == 1
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"channels": {"speed_mps": "SPEED"}},
+        {"channels": {"speed_mps": "A.B.C"}},
+        {"channels": {"speed_mps": "A." + "b" * 10_000}},
+        {"channels": {}},
+        {"units": {"steering_deg": "deg"}},
+        {"rate_hz": 0.0},
+        {"rate_hz": 1000.5},
+        {"rate_hz": float("nan")},
+        {"full_scales": {"brake_pct": float("inf")}},
+    ],
+)
+def test_a_value_the_models_might_refuse_is_left_to_them(change):
+    """Never a plain section for a value the models refuse: they word the error."""
+    from mad_data.can.single import _plain_options, single_log_options
+    from mad_data.core.errors import InputError
+
+    args = dict(zip(("channels", "units", "rate_hz", "bus", "full_scales"), GOOD, strict=True)) | change
+    assert _plain_options(Path("x.dbc"), **args) is None
+    with pytest.raises(InputError):
+        single_log_options(Path("x.dbc"), **args)
+
+
+@pytest.mark.skipif(not LOG.exists(), reason="the bundled sample log is not there")
+def test_the_plain_report_is_the_record(tmp_path, monkeypatch):
+    from mad_data.can.single import ingest_one, report_lines
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    channels = {"speed_mps": "VEHICLE_SPEED.SPEED", "brake_pct": "PEDALS.BRAKE"}
+    kwargs = {"units": {"speed_mps": "kph"}, "full_scales": {"brake_pct": 50.0}}
+    record = ingest_one(LOG, DBC, channels, tmp_path / "a.parquet", **kwargs)
+    plain = ingest_one(LOG, DBC, channels, tmp_path / "b.parquet", plain=True, **kwargs)
+    assert type(record.report).__name__ == "IngestReport" and type(plain.report).__name__ == "PlainIngestReport"
+    assert plain.report.model_dump(mode="json") == record.report.model_dump(mode="json")
+    assert plain.report.record() == record.report
+    assert report_lines(plain.report) == report_lines(record.report)
+    assert record.report.channel_ranges and record.report.warnings  # ranges and warnings compared, not empty
+    assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()

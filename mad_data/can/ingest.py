@@ -98,7 +98,7 @@ def map_channels(
     the database. A unit that cannot be converted (or a ``full_scale`` where none applies) is an
     :class:`InputError` at the ``unit`` (``full_scale``) key's line listing the accepted units;
     ``flags`` (``{"unit": "--unit", ...}``) names command-line flags instead of config fields."""
-    from mad_data.core.options.can import CHANNELS
+    from mad_data.core.channels import CHANNELS
 
     channels = can if isinstance(can, dict) else can.channels
     mapped = []
@@ -290,11 +290,19 @@ def decode_log(
     mapped: list[MappedSignal],
     can: CanSection,
     resample: ResampleSection,
+    *,
+    plain: bool = False,
 ) -> tuple[dict[str, np.ndarray], IngestReport]:
-    """:func:`ingest_log` with the telemetry as ``{column: array}`` (no pandas)."""
+    """:func:`ingest_log` with the telemetry as ``{column: array}`` (no pandas). ``plain``: the
+    report as :mod:`mad_data.can.plain` records, the same values without importing pydantic."""
     from mad_data.can.ranges import Tallies
     from mad_data.can.telemetry import telemetry_arrays
-    from mad_data.core.records import IngestReport
+
+    if plain:
+        from mad_data.can.plain import PlainIngestReport as IngestReport
+        from mad_data.can.plain import PlainValueRange as ValueRange
+    else:
+        from mad_data.core.records import IngestReport, ValueRange
 
     if can.reader == "python-can":
         table, report = _reference(driver_id, log_path, log_name, database, mapped, can, resample)
@@ -344,7 +352,9 @@ def decode_log(
         max_gap_s=resample.max_gap_s,
         bus=bus,
         id_match=can.id_match,
-        **_with_absent(decoder.tallies.report_fields(log_name), log_name, messages, mapped, decoder.decoded),
+        **_with_absent(
+            decoder.tallies.report_fields(log_name, ValueRange), log_name, messages, mapped, decoder.decoded
+        ),
     )
     return table, report
 

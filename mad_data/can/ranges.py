@@ -10,10 +10,12 @@ outside is what tells. The tallies take the samples chunk by chunk (the fast pat
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mad_data.core.records import ValueRange
+if TYPE_CHECKING:  # pydantic's record: imported where one is made (a single log's ingest makes none)
+    from mad_data.core.records import ValueRange
 
 #: channel units, for the warning and the report
 CHANNEL_UNITS = {"speed_mps": "m/s", "throttle_pct": "%", "brake_pct": "%", "steering_deg": "deg"}
@@ -48,8 +50,11 @@ class RangeTally:
             self.low = lo if self.low is None else min(self.low, lo)
             self.high = hi if self.high is None else max(self.high, hi)
 
-    def record(self) -> ValueRange:
-        return ValueRange(
+    def record(self, kind=None) -> ValueRange:
+        """The tally as a :class:`ValueRange` (``kind``: another type taking its fields)."""
+        if kind is None:
+            from mad_data.core.records import ValueRange as kind
+        return kind(
             minimum=self.minimum,
             maximum=self.maximum,
             unit=self.unit,
@@ -83,10 +88,11 @@ class Tallies:
         self.signals[f"{signal.message}.{signal.signal}"].add(raw)
         self.channels[signal.channel].add(converted)
 
-    def report_fields(self, log_name: str) -> dict:
-        """The ingest report's ``signal_ranges``, ``channel_ranges`` and range warnings."""
-        signals = {k: v.record() for k, v in sorted(self.signals.items())}
-        channels = {k: v.record() for k, v in sorted(self.channels.items())}
+    def report_fields(self, log_name: str, kind=None) -> dict:
+        """The ingest report's ``signal_ranges``, ``channel_ranges`` (of ``kind``, default
+        :class:`ValueRange`) and range warnings."""
+        signals = {k: v.record(kind) for k, v in sorted(self.signals.items())}
+        channels = {k: v.record(kind) for k, v in sorted(self.channels.items())}
         return {
             "signal_ranges": signals,
             "channel_ranges": channels,

@@ -6,12 +6,16 @@ Kept apart from :mod:`mad_data.can.tools` so the command loads only what it runs
 
 from __future__ import annotations
 
+import math
+import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from pydantic import ValidationError
-
+from mad_data.core.channels import CHANNELS
 from mad_data.core.errors import InputError, input_file
-from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, ResampleSection
+
+if TYPE_CHECKING:  # pydantic's models: a plain ingest (the command) imports none, see _plain_options
+    from mad_data.core.options.can import CanSection, ResampleSection
 
 #: the driver id of a log ingested on its own (the report and telemetry need one)
 SINGLE_LOG_DRIVER = "LOG"
@@ -63,6 +67,10 @@ def single_log_options(
 ) -> tuple[CanSection, ResampleSection]:
     """The ``[can]`` and ``[resample]`` sections the build would have for this channel map. Any
     subset of the channels may be mapped (the rest are NaN columns); at least one must be."""
+    from pydantic import ValidationError
+
+    from mad_data.core.options.can import CanSection, ChannelMap, ResampleSection
+
     full_scales = full_scales or {}
     if not channels:
         raise InputError(None, "map at least one channel, e.g. --channel speed_mps=MESSAGE.SIGNAL", field="--channel")
@@ -84,6 +92,80 @@ def single_log_options(
     # model_construct: the study-wide rule that speed and throttle be mapped is not one log's
     can = CanSection.model_construct(database=str(database), channels=maps, bus=bus)
     return can, resample
+
+
+#: what :class:`~mad_data.core.options.can.ChannelMap` and the options' string limit accept (a
+#: test holds these to the models: tests/test_cli_single.py)
+_SIGNAL = re.compile(r"[A-Za-z_]\w*\.[A-Za-z_]\w*")
+_MAX_CHARS = 10_000
+#: the defaults of the ``[can]`` and ``[resample]`` fields a single log's decoding reads
+CAN_DEFAULTS = {
+    "on_bad_frame": "error",
+    "reader": "fast",
+    "id_match": "auto",
+    "max_line_bytes": 64 << 10,
+    "max_inflate_ratio": 100.0,
+    "max_inflated_bytes": 16 << 30,
+}
+BOUNDS_DEFAULTS = {
+    "speed_mps": (0.0, 100.0),
+    "throttle_pct": (0.0, 100.0),
+    "brake_pct": (0.0, 100.0),
+    "steering_deg": (-1000.0, 1000.0),
+}
+RESAMPLE_DEFAULTS = {"max_gap_s": 1.0, "max_duration_s": 86400.0, "max_samples": 10_000_000, "max_jump_s": 3600.0}
+
+
+class _Plain:
+    """Validated options as plain attributes (the fields the decoding path reads)."""
+
+    def __init__(self, **values) -> None:
+        self.__dict__.update(values)
+
+
+class _PlainCan(_Plain):
+    drivers: dict = {}
+
+    def bus_for(self, driver_id: str) -> int | None:
+        return self.bus
+
+    def channels_for(self, driver_id: str) -> dict:
+        return dict(self.channels)
+
+
+class _PlainChannel(_Plain):
+    @property
+    def message(self) -> str:
+        return self.signal.split(".", 1)[0]
+
+    @property
+    def signal_name(self) -> str:
+        return self.signal.split(".", 1)[1]
+
+
+def _plain_options(database, channels, units, rate_hz, bus, full_scales):
+    """:func:`single_log_options`' sections without pydantic (~0.1 s of a command's start) when
+    every value is one the models certainly accept; None otherwise, for the models to validate
+    (and word the error)."""
+    full_scales = full_scales or {}
+    if not channels or set(units) - set(channels) or set(full_scales) - set(channels):
+        return None
+    if not (type(rate_hz) in (int, float) and 0 < rate_hz <= 1000) or not (bus is None or type(bus) is int):
+        return None
+    texts = [str(database), *channels.values(), *units.values()]
+    if any(not isinstance(t, str) or len(t) > _MAX_CHARS for t in texts):
+        return None
+    if any(not _SIGNAL.fullmatch(signal) for signal in channels.values()):
+        return None
+    if any(not (type(v) is float and math.isfinite(v) and v > 0) for v in full_scales.values()):
+        return None
+    maps = {
+        channel: _PlainChannel(signal=signal, unit=units.get(channel), full_scale=full_scales.get(channel))
+        for channel, signal in channels.items()
+    }
+    bounds = _Plain(**BOUNDS_DEFAULTS)
+    can = _PlainCan(database=str(database), channels=maps, bus=bus, bounds=bounds, **CAN_DEFAULTS)
+    return can, _Plain(rate_hz=float(rate_hz), **RESAMPLE_DEFAULTS)
 
 
 class IngestOutcome:
@@ -117,13 +199,16 @@ def ingest_one(
     bus: int | None = None,
     full_scales: dict[str, float] | None = None,
     force: bool = False,
+    plain: bool = False,
 ) -> IngestOutcome:
     """Decode ``log`` through :func:`mad_data.can.ingest.ingest_log` (the build's path) and write
     its tidy telemetry to ``out`` (``.parquet`` or ``.csv``, written atomically). ``out`` is
     refused before any work when it is the log or the database, lies inside a command's output
     folder, has no folder, or exists (unless ``force``): see :func:`mad_data.engine.guard.check_out_file`.
     The database comes compiled from the cache when it holds the file (:mod:`mad_data.can.compiled`:
-    no cantools import), and a Parquet output is written with pyarrow alone (no pandas)."""
+    no cantools import), and a Parquet output is written with pyarrow alone (no pandas). ``plain``
+    (the command): the options and the report as plain attributes when the values allow
+    (:func:`_plain_options`, :mod:`mad_data.can.plain`): the same values, no pydantic import."""
     from mad_data.can.compiled import load_compiled
     from mad_data.can.ingest import decode_log, map_channels
     from mad_data.engine.guard import check_out_file, write_file_atomic
@@ -133,10 +218,13 @@ def ingest_one(
         raise InputError(out, f"expected a .parquet or .csv output file, got {suffix or 'no suffix'!r}", field="--out")
     input_file(log, "CAN log not found", "a CAN log file")
     check_out_file(Path(out), {"CAN log": Path(log), "database": Path(database_path)}, force, "telemetry")
-    can, resample = single_log_options(database_path, channels, units or {}, rate_hz, bus, full_scales)
+    options = (database_path, channels, units or {}, rate_hz, bus, full_scales)
+    sections = _plain_options(*options) if plain else None
+    can, resample = sections or single_log_options(*options)
     database, warnings = load_compiled(database_path)
     mapped = map_channels(database, can, database_path, flags=INGEST_FLAGS)
-    columns, report = decode_log(SINGLE_LOG_DRIVER, Path(log), Path(log).name, database, mapped, can, resample)
+    log_name = Path(log).name
+    columns, report = decode_log(SINGLE_LOG_DRIVER, Path(log), log_name, database, mapped, can, resample, plain=plain)
     report = report.model_copy(update={"warnings": warnings + report.warnings})
     out = Path(out)
     write_file_atomic(out, lambda tmp: write_telemetry(columns, tmp, parquet=suffix == ".parquet"))

@@ -3,10 +3,15 @@ table whichever path (fast readers or the python-can reference) decoded the samp
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from mad_data.can.resample import hold, make_grid
-from mad_data.core.options.can import CHANNELS, ResampleSection
+from mad_data.core.channels import CHANNELS
+
+if TYPE_CHECKING:  # pydantic's model: a single log's ingest imports none (mad_data.can.single)
+    from mad_data.core.options.can import ResampleSection
 
 
 def telemetry_columns() -> list[str]:

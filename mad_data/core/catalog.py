@@ -23,8 +23,6 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import ClassVar
 
-from mad_data.core.records import MDSI_COLUMNS, p_column
-
 #: written last into results/ and report/ (processed/ has its manifest instead): which command
 #: wrote the folder and every file it holds, so a later run replaces only its own output
 OUTPUT_MARKER = ".mad-data-output.json"
@@ -314,6 +312,10 @@ def driver_columns(key_factors: Iterable[str]) -> list[str]:
     """Column order of ``drivers.csv`` / ``drivers.parquet``: the drive, the cohort, the
     questionnaire, the label (the types and descriptions: :class:`~mad_data.core.records.DriverRow`).
     ``key_factors``: the MDSI key's factors, in its order (the other factors have no column)."""
+    # the records (pydantic) where a column is named, not with the catalog: checking an output
+    # path (mad_data.engine.guard) for a single log's ingest needs neither
+    from mad_data.core.records import MDSI_COLUMNS, p_column
+
     tests = [
         p_column(channel, test) if part == "p" else f"{channel}_{test}_{part}"
         for channel in DRIVER_CHANNELS

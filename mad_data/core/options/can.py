@@ -9,11 +9,9 @@ from typing import Any, ClassVar, Literal
 from pydantic import Field, field_validator
 
 from mad_data.core.bounded import BoundedModel
+from mad_data.core.channels import CHANNELS  # noqa: F401  (its home until the single-log path needed it light)
 from mad_data.core.options import OptionsModel
 from mad_data.core.units import units_note
-
-#: The canonical channels every driver's telemetry has, in this column order.
-CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
 
 
 class _Options(OptionsModel):

@@ -1,0 +1,5 @@
+"""The canonical channels, apart from the options that map them: the decoding path of a single
+log needs their names without importing pydantic (the ``[can]`` options models, ~0.1 s)."""
+
+#: The canonical channels every driver's telemetry has, in this column order.
+CHANNELS = ("speed_mps", "throttle_pct", "brake_pct", "steering_deg")
