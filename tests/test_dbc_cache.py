@@ -227,3 +227,20 @@ def test_importing_ingest_loads_no_pydantic_cantools_or_pandas():
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == ""
+
+
+def test_the_cache_stamps_cantools_version_as_importlib_metadata_reads_it(monkeypatch):
+    """Read from the dist-info without importing importlib.metadata (~0.03 s of a warm ingest);
+    importlib.metadata's answer when the package is not beside one dist-info."""
+    from importlib.metadata import version
+
+    assert compiled._cantools_version() == version("cantools")
+    code = "import sys\nfrom mad_data.can.compiled import _stamp\n_stamp()\nprint('importlib.metadata' in sys.modules)"
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(REPO)}
+    )
+    assert done.stdout.strip() == "False", done.stderr
+    import importlib.util
+
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)
+    assert compiled._cantools_version() == version("cantools")

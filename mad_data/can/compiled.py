@@ -204,15 +204,34 @@ def compile_entry(path: Path, digest: str) -> dict:
 
 
 def _stamp() -> dict:
-    from importlib.metadata import PackageNotFoundError, version
-
     from mad_data import __version__
 
+    return {"format": FORMAT, "mad_data": __version__, "cantools": _cantools_version()}
+
+
+def _cantools_version() -> str | None:
+    """``importlib.metadata.version("cantools")``, read from the one ``cantools-*.dist-info``
+    beside the installed package when there is one: importing importlib.metadata (email, zipfile,
+    csv, ...) cost ~0.03 s of a warm ingest that only checks this stamp."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("cantools")  # finds, does not import
+    if spec is not None and spec.submodule_search_locations:
+        site = Path(next(iter(spec.submodule_search_locations))).parent
+        found = list(site.glob("cantools-*.dist-info"))
+        if len(found) == 1:
+            with contextlib.suppress(OSError, UnicodeDecodeError), open(found[0] / "METADATA", encoding="utf-8") as f:
+                for line in f:
+                    if line.startswith("Version:"):
+                        return line.split(":", 1)[1].strip()
+                    if not line.strip():  # the end of the headers
+                        break
+    from importlib.metadata import PackageNotFoundError, version
+
     try:
-        cantools_version = version("cantools")
+        return version("cantools")
     except PackageNotFoundError:  # pragma: no cover - cantools is a dependency
-        cantools_version = None
-    return {"format": FORMAT, "mad_data": __version__, "cantools": cantools_version}
+        return None
 
 
 def _entry_path(digest: str) -> Path:
