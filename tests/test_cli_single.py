@@ -19,7 +19,7 @@ DBC = REPO / "raw" / "can" / "vehicle.dbc"
 CHANNELS = ["--channel", "speed_mps=VEHICLE_SPEED.SPEED", "--channel", "throttle_pct=PEDALS.THROTTLE"]
 
 #: what a plain ingest or inspect run as a process imports none of
-HEAVY = ("typer", "click", "pandas", "pydantic")
+HEAVY = ("typer", "click", "pandas", "pydantic", "importlib.metadata", "importlib.resources")
 #: the same arguments through typer's app (what every process ran before the fast path)
 TYPER = "import sys\nfrom mad_data.cli import app\napp(sys.argv[1:], prog_name='mad-data')\n"
 #: through the fast path, reporting what it imported
@@ -59,7 +59,11 @@ def test_ingest_writes_the_same_bytes_and_report_as_the_typer_command(tmp_path, 
     assert stderr == slow.stderr
     assert extra == ["--json"] or slow.stdout.startswith("D01.blf: blf log read by")
     # neither typer nor click nor pandas nor pydantic; --json validates the report to dump it
-    assert modules.split() == (["pydantic"] if extra == ["--json"] else [])
+    # (pydantic itself then imports importlib.metadata and importlib.resources)
+    if extra == ["--json"]:
+        assert "pydantic" in modules.split() and not {"typer", "click", "pandas"} & set(modules.split())
+    else:
+        assert modules.split() == []
 
 
 @pytest.mark.skipif(not LOG.exists(), reason="the bundled sample log is not there")

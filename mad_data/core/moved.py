@@ -5,7 +5,6 @@ release still run."""
 from __future__ import annotations
 
 import importlib
-import importlib.abc
 import importlib.util
 import sys
 import warnings
@@ -53,7 +52,9 @@ MOVED = {
 }
 
 
-class _Alias(importlib.abc.Loader):
+# the import protocols by their methods, not importlib.abc's classes: importing importlib.abc
+# loads importlib.resources (~0.01-0.02 s of every command's start, the package imports this)
+class _Alias:
     def __init__(self, new: str):
         self.new = new
 
@@ -65,7 +66,7 @@ class _Alias(importlib.abc.Loader):
         return None
 
 
-class MovedFinder(importlib.abc.MetaPathFinder):
+class MovedFinder:
     """Finds the old names of moved modules and hands out the new modules under them."""
 
     def find_spec(self, fullname: str, path: object = None, target: object = None) -> ModuleSpec | None:
