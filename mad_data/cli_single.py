@@ -14,6 +14,7 @@ Also the one place of the error and signal handling both paths share (cli.py imp
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -173,6 +174,10 @@ def with_signals(call, usage_errors: tuple = (), aborts: tuple = (), click_like=
     except usage_errors as exc:  # a misspelt command or option, a missing or ill-typed value
         exc.show()  # type: ignore[attr-defined]
         code = getattr(exc, "exit_code", 2)
+    except BrokenPipeError:  # standard output closed early (| head): quietly 1, as click does
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nothing more to flush there
+        code = 1
     except OSError as exc:  # disk full, a read-only folder, a vanished file
         print(f"error: {_os_error(exc)}", file=sys.stderr)
         code = 2

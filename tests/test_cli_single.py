@@ -277,3 +277,14 @@ def test_the_plain_report_is_the_record(tmp_path, monkeypatch):
     assert report_lines(plain.report) == report_lines(record.report)
     assert record.report.channel_ranges and record.report.warnings  # ranges and warnings compared, not empty
     assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
+
+
+def test_a_closed_standard_output_ends_quietly_in_1_as_clicks_does(capsys):
+    """``mad-data inspect LOG | head -1`` of a long listing: typer's path exits 1 without a word."""
+    from mad_data.cli_single import with_signals
+
+    def call():
+        raise BrokenPipeError(32, "Broken pipe")
+
+    assert with_signals(call) == 1
+    assert capsys.readouterr().err == ""
