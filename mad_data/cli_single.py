@@ -1,7 +1,8 @@
 """The single-log commands (``ingest``, ``inspect``) run as a process without typer.
 
-Building typer's app (its import, then a pydantic and click adapter for every parameter of every
-command) cost about 0.35 s of a warm ``mad-data ingest`` that decodes a 1 M-frame log in 0.2 s.
+Typer (its import, click's, and a pydantic adapter built for every parameter of the command run)
+cost 0.04-0.08 s of CPU of a warm ``mad-data ingest`` that decodes a 1 M-frame log in 0.2 s, and
+kept pydantic in a process that otherwise needs none (:mod:`mad_data.can.plain`).
 So every process entry point (``mad-data``, ``python -m mad_data``, ``python -m mad_data.cli``)
 first offers its arguments to :func:`run_argv`: a plain ``ingest`` or ``inspect`` call is parsed
 here (argparse, the same options as cli.py's commands) and run by the same functions the typer
