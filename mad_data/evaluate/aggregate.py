@@ -78,10 +78,16 @@ def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
 
 
 def aggregate(
-    runs: Sequence[Mapping], minutes: pd.DataFrame, answers_of: Callable[[str], pd.DataFrame], options: EvaluateSection
+    runs: Sequence[Mapping],
+    minutes_of: Callable[[str], pd.DataFrame] | pd.DataFrame,
+    answers_of: Callable[[str], pd.DataFrame],
+    options: EvaluateSection,
 ) -> list[dict]:
-    """One record per condition that has runs, in the study's order; ``answers_of(code)`` gives a
-    condition's gpt answer rows (read one condition at a time)."""
+    """One record per condition that has runs, in the study's order; ``minutes_of(code)`` and
+    ``answers_of(code)`` give a condition's per-minute and gpt answer rows (read one condition at
+    a time: a fleet's tables are on disk); ``minutes_of`` may be the whole per-minute table."""
+    if isinstance(minutes_of, pd.DataFrame):
+        minutes_of = _rows_of(minutes_of)
     out = []
     codes = sorted({r["condition"] for r in runs}, key=condition_order)
     for code in codes:
@@ -108,11 +114,16 @@ def aggregate(
             **registry.pool(scored),
             "across_runs": {c: _spread([r[c] for r in scored]) for c in (*registry.spread_columns(), *SPREAD)},
             "intervals": condition_intervals(scored, options.confidence),
-            "per_minute": condition_minutes(minutes[minutes["condition"] == code] if not minutes.empty else minutes),
+            "per_minute": condition_minutes(minutes_of(code)),
             "gpt": gpt_stats(answers_of(code), with_series=False),
         }
         out.append(record)
     return out
+
+
+def _rows_of(table: pd.DataFrame) -> Callable[[str], pd.DataFrame]:
+    """A condition's rows of a table held whole."""
+    return lambda code: table[table["condition"] == code] if not table.empty else table
 
 
 def missing_conditions(runs: Sequence[Mapping]) -> list[str]:

@@ -26,7 +26,7 @@ from mad_data import __version__
 from mad_data.core.catalog import Results
 from mad_data.core.errors import ConfigError
 from mad_data.core.options.evaluate import EvaluateSection
-from mad_data.core.writers import write_csv, write_csv_parts, write_parquet
+from mad_data.core.writers import write_csv, write_parquet
 from mad_data.engine.commit import StagedOutput
 from mad_data.engine.executor import Executor, stream_all
 from mad_data.engine.guard import check_out_folder, write_marker
@@ -41,7 +41,6 @@ from mad_data.evaluate.batches import (
     _clean,
     _concat,
     _score_batch,
-    _sorted,
     _write_steps,
     release_freed_memory,
     step_partition,
@@ -53,6 +52,7 @@ from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.readers import load_toml
 from mad_data.evaluate.runstore import CompactRuns, InputDigests, RunStore, write_metrics_json, write_runs_csv
 from mad_data.evaluate.score import COLLISION_COLUMNS, MINUTE_COLUMNS, STEP_COLUMNS
+from mad_data.evaluate.spill import FleetTable, StepIndex
 
 CONFIG_NAME = "mad-data.toml"
 METRICS_FILE = Results.METRICS_JSON
@@ -140,9 +140,9 @@ class Evaluation:
 
     summary: EvaluationMetrics
     step_dir: Path
-    step_files: list[str]
-    minutes: pd.DataFrame
-    collisions: pd.DataFrame
+    step_files: StepIndex
+    minute_parts: FleetTable
+    collision_parts: FleetTable
     answer_parts: SpilledTable
     run_store: RunStore
     input_digests: InputDigests
@@ -156,6 +156,16 @@ class Evaluation:
             head["provenance"]["inputs"] = dict(self.input_digests.items())
             self._metrics = records().evaluation.model_validate({**head, "runs": list(self.run_store)})
         return self._metrics
+
+    @property
+    def minutes(self) -> pd.DataFrame:
+        """Every per-minute row, in output order (read back from the spilled parts)."""
+        return self.minute_parts.frame()
+
+    @property
+    def collisions(self) -> pd.DataFrame:
+        """Every collision row, in output order (read back from the spilled parts)."""
+        return self.collision_parts.frame()
 
     @property
     def answers(self) -> pd.DataFrame:
@@ -180,6 +190,31 @@ CHUNK_RUNS = 256
 def _answers_of(answers: SpilledTable):
     """A condition's answer rows, only the columns its gpt summary reads."""
     return lambda code: answers.frame(code, columns=GPT_STAT_COLUMNS)
+
+
+def _store(result: _Batch, step_dir: Path, step_files: StepIndex, store: RunStore, runs: CompactRuns) -> int:
+    """Store a batch's per-step parts (those it carried back), record texts and compact records
+    as it comes back, and drop them from it (not held till its chunk is flushed); its run count."""
+    for steps in result.steps:
+        step_files.append(_write_steps(steps, step_dir))
+    step_files.extend(result.step_files)
+    for record, texts in zip(result.metrics, result.texts, strict=True):
+        store.add_texts(*texts)
+        runs.append(record)
+    count = len(result.metrics)
+    result.metrics, result.texts, result.steps = [], [], []
+    return count
+
+
+#: the per-minute columns that are floats (or missing) in every part
+MINUTE_FLOATS = ("t_start_s", "span_s", "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct", "distance_m")
+#: what a condition's per-minute summary reads of its rows
+_MINUTE_SUMMARY = ["run_id", "minute", "moving_samples", "mean_speed_mps", "mean_throttle_pct", "mean_brake_pct"]
+
+
+def _minutes_of(minutes: FleetTable):
+    """A condition's per-minute rows, only the columns its summary reads."""
+    return lambda code: minutes.of(code, _MINUTE_SUMMARY)
 
 
 def _partition_condition(rel: str) -> str:
@@ -213,9 +248,14 @@ def evaluate(
     del specs
     tick = progress("scoring runs (in batches)", len(batches)) if progress else None
     runs = CompactRuns()  # by column: a few hundred bytes a run (runstore.compact's fields)
-    step_files: list[str] = []
+    step_files = StepIndex()  # the part files' paths: lines of a file, not a string a run here
     inputs = InputDigests()  # the provenance's digests: on disk, merged in path order when written
-    parts: dict[str, list[pd.DataFrame]] = {"minutes": [], "collisions": []}
+    # the per-minute and collision rows go to disk chunk by chunk too (Arrow IPC parts), in output
+    # order; the aggregate and the comparisons read them a condition (or a few columns) at a time
+    tables = {
+        "minutes": FleetTable(MINUTE_COLUMNS, ("run_id", "minute"), MINUTE_FLOATS, "mad-data-minutes-"),
+        "collisions": FleetTable(COLLISION_COLUMNS, ("run_id", "line"), prefix="mad-data-collisions-"),
+    }
     columns = {"minutes": MINUTE_COLUMNS, "collisions": COLLISION_COLUMNS}
     # the answers (tens of rows per run) go to disk chunk by chunk: runs are scored in output
     # order (discover sorts by condition and run id, as the answers table is sorted), so the
@@ -229,8 +269,8 @@ def evaluate(
 
     def flush() -> None:
         inputs.add({k: v for r in chunk for k, v in r.inputs.items()})
-        for name, frames in parts.items():
-            frames.append(_concat([getattr(r, name) for r in chunk], columns[name]))
+        for name, table in tables.items():
+            table.add(_concat([getattr(r, name) for r in chunk], columns[name]))
         # each batch's answers come sorted (and as CSV rows): in order, they are the chunk's
         answers.add(_concat([r.answers for r in chunk], ANSWER_COLUMNS))
         for result in chunk:
@@ -247,33 +287,23 @@ def evaluate(
         with held, contextlib.closing(stream_all(_score_batch, arguments, jobs, tick, executor, window)) as scored:
             in_chunk = 0
             for result in scored:
-                for steps in result.steps:
-                    rel = _write_steps(steps, step_dir)
-                    if rel:
-                        step_files.append(rel)
-                step_files.extend(result.step_files)
-                for record, texts in zip(result.metrics, result.texts, strict=True):
-                    store.add_texts(*texts)
-                    runs.append(record)
-                in_chunk += len(result.metrics)
-                result.metrics, result.texts, result.steps = [], [], []  # stored: not held till the flush
+                in_chunk += _store(result, step_dir, step_files, store, runs)
                 chunk.append(result)
                 if in_chunk >= CHUNK_RUNS:
                     flush()
                     in_chunk = 0
         if chunk:
             flush()
-        minutes, collisions = (_concat(parts[name], columns[name]) for name in ("minutes", "collisions"))
-        parts.clear()  # the merged tables replace the parts
-        conditions = [_clean(c) for c in aggregate(runs, minutes, _answers_of(answers), options)]
+        minutes = tables["minutes"]
+        conditions = [_clean(c) for c in aggregate(runs, _minutes_of(minutes), _answers_of(answers), options)]
+        comparisons = _clean(compare(runs, minutes, conditions, options))
+        release_freed_memory()
     except BaseException:
-        answers.close()
-        store.close()
-        inputs.close()
+        for closing in (answers, store, inputs, step_files, *tables.values()):
+            closing.close()
         if temporary:
             shutil.rmtree(step_dir, ignore_errors=True)
         raise
-    comparisons = _clean(compare(runs, minutes, conditions, options))
     if (root / RUNS_TOML).is_file():
         inputs.add({RUNS_TOML: hashlib.sha256((root / RUNS_TOML).read_bytes()).hexdigest()})
     counts = {s: sum(r["status"] == s for r in runs) for s in ("ok", "partial", "failed")}
@@ -296,10 +326,11 @@ def evaluate(
             "provenance": provenance,
         }
     )
-    evaluation = Evaluation(summary, step_dir, step_files, minutes, collisions, answers, store, inputs, runs)
-    weakref.finalize(evaluation, answers.close)
-    weakref.finalize(evaluation, store.close)
-    weakref.finalize(evaluation, inputs.close)
+    evaluation = Evaluation(
+        summary, step_dir, step_files, tables["minutes"], tables["collisions"], answers, store, inputs, runs
+    )
+    for closing in (answers, store, inputs, step_files, *tables.values()):
+        weakref.finalize(evaluation, closing.close)
     if temporary:
         weakref.finalize(evaluation, shutil.rmtree, step_dir, True)
     return evaluation
@@ -424,9 +455,9 @@ def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection
     write_runs_csv(evaluation.run_store, run_row, out.runs_csv)
     write_csv(condition_table(metrics), out.conditions_csv)
     # the fleet-sized tables are written in slices: never the whole CSV text at once
-    write_csv_parts(_slices(_sorted(evaluation.minutes, "run_id", "minute")), out.per_minute_csv, MINUTE_COLUMNS)
+    evaluation.minute_parts.write_csv(out.per_minute_csv)  # part by part: the rows come in output order
     write_csv(condition_minute_table(metrics), out.condition_minutes_csv)
-    write_csv_parts(_slices(_sorted(evaluation.collisions, "run_id", "line")), out.collisions_csv, COLLISION_COLUMNS)
+    evaluation.collision_parts.write_csv(out.collisions_csv)
     evaluation.answer_parts.write_csv(out.gpt_answers_csv)  # rows formatted by the workers
     comparisons = dumped["comparisons"]
     kw = [

@@ -408,9 +408,23 @@ def _judge(record: dict, decision: dict, within: dict, options: EvaluateSection)
     return verdict(side, f"{speed}; {throttle}")
 
 
-def compare(runs: Sequence[Mapping], minutes: pd.DataFrame, conditions: list[dict], options: EvaluateSection) -> dict:
+#: what the mixed models read of the per-minute table
+_MIXED_COLUMNS = ["run_id", "condition", "minute", "moving_samples", *MEAN_METRICS.values()]
+
+
+def _mixed_rows(minutes) -> pd.DataFrame:
+    """The per-minute rows the mixed models fit: a table held whole as it is; of a fleet's
+    spilled table (:class:`mad_data.evaluate.spill.FleetTable`) only the minutes with moving
+    samples and the columns the models read, so the rest of a fleet's rows are never held."""
+    if isinstance(minutes, pd.DataFrame):
+        return minutes
+    return minutes.frame(_MIXED_COLUMNS, where=lambda part: part["moving_samples"] > 0)
+
+
+def compare(runs: Sequence[Mapping], minutes, conditions: list[dict], options: EvaluateSection) -> dict:
     """Every comparison at ``options.comparison_unit``, and the mixed model on the per-minute
-    means (``options.mixed_model``)."""
+    means (``options.mixed_model``). ``minutes``: the per-minute table, held whole or a fleet's
+    spilled table (read a condition, or a few columns, at a time)."""
     codes = [c["condition"] for c in conditions]
     units = units_of(options.comparison_unit, runs, minutes)
     return {
@@ -422,5 +436,7 @@ def compare(runs: Sequence[Mapping], minutes: pd.DataFrame, conditions: list[dic
         "separation": separation(units, codes, options),
         "style_check": style_check(units, conditions, options),
         "contrasts": planned_contrasts(units, codes, options.alpha, options.confidence),
-        "mixed_model": mixed_models(minutes, codes, options),
+        "mixed_model": mixed_models(
+            _mixed_rows(minutes) if options.mixed_model != "none" else pd.DataFrame(), codes, options
+        ),
     }

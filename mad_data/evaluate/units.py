@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -45,7 +46,7 @@ class Units:
 
     unit: str
     runs: Sequence[Mapping]
-    minutes: pd.DataFrame
+    minutes: pd.DataFrame | Any  # the table held whole, or a fleet's FleetTable (read per condition)
 
     @property
     def label(self) -> str:
@@ -85,10 +86,7 @@ class Units:
                     [v for v in (r[column] for r in self._of(code)) if v is not None], dtype=np.float64
                 )
             return found.copy()  # the callers' own array, as before
-        if self.minutes.empty:
-            return np.zeros(0)
-        rows = self.minutes[(self.minutes["condition"] == code) & (self.minutes["moving_samples"] > 0)]
-        return rows[column].dropna().to_numpy(dtype=np.float64)
+        return self._minute_arrays(code, ("moving_samples", column))[0].copy()
 
     def rate_rows(self, code: str) -> tuple[np.ndarray, np.ndarray]:
         """Per observation, collisions and the distance they are counted over (metres): a run's
@@ -100,13 +98,36 @@ class Units:
                 np.array([c for c, _ in pairs], dtype=np.float64),
                 np.array([d for _, d in pairs], dtype=np.float64),
             )
+        collisions, distance = self._minute_arrays(code, ("collisions", "distance_m"))
+        return collisions.copy(), distance.copy()
+
+    def _minute_arrays(self, code: str, columns: tuple[str, str]) -> tuple[np.ndarray, ...]:
+        """A condition's per-minute observations of ``columns``: (``moving_samples``, a mean) gives
+        the mean of each minute with moving samples; (``collisions``, ``distance_m``) each minute's
+        collisions and distance where it has one. Read once per condition and pair of columns,
+        from a table held whole or only those columns from a fleet's spilled table
+        (:class:`mad_data.evaluate.spill.FleetTable`)."""
+        cache = self.__dict__.setdefault("_minute_values", {})
+        found = cache.get((code, columns))
+        if found is not None:
+            return found
         if self.minutes.empty:
-            return np.zeros(0), np.zeros(0)
-        rows = self.minutes[(self.minutes["condition"] == code) & self.minutes["distance_m"].notna()]
-        return rows["collisions"].to_numpy(dtype=np.float64), rows["distance_m"].to_numpy(dtype=np.float64)
+            found = (np.zeros(0), np.zeros(0)) if columns[0] == "collisions" else (np.zeros(0),)
+        else:
+            if isinstance(self.minutes, pd.DataFrame):
+                rows = self.minutes[self.minutes["condition"] == code]
+            else:
+                rows = self.minutes.of(code, list(columns))
+            if columns[0] == "collisions":
+                rows = rows[rows["distance_m"].notna()]
+                found = (rows["collisions"].to_numpy(dtype=np.float64), rows["distance_m"].to_numpy(dtype=np.float64))
+            else:
+                found = (rows[rows["moving_samples"] > 0][columns[1]].dropna().to_numpy(dtype=np.float64),)
+        cache[(code, columns)] = found
+        return found
 
 
-def units_of(unit: str, runs: Sequence[Mapping], minutes: pd.DataFrame) -> Units:
+def units_of(unit: str, runs: Sequence[Mapping], minutes) -> Units:
     """The observations at ``unit`` (``run`` or ``minute``), from the run records (scored runs
     only) and the per-minute table."""
     return Units(unit, [r for r in runs if r["status"] != "failed"], minutes)
