@@ -156,3 +156,74 @@ def test_fleet_tables_written_in_slices_are_the_bytes_of_the_whole(tmp_path, mon
     write_csv(frame, tmp_path / "whole.csv")
     write_csv_parts(api._slices(frame), tmp_path / "parts.csv", list(frame.columns))
     assert (tmp_path / "parts.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()
+
+
+def test_the_fleet_tables_are_not_held_while_the_evaluation_is(pool, tmp_path):
+    # the per-minute and collision rows (~0.8 KB a run as frames) and the part files' paths (~0.1 KB)
+    # are on disk (evaluate/spill.py); what stays per run is its compact record (~0.4 KB), its id
+    # in the condition's record and the allocator's rounding: the starting code held ~1.7 KB a run
+    small_fleet = _fleet(tmp_path / "small", 64, pool)
+    _held_after_scoring(small_fleet)  # warm
+    small = _held_after_scoring(small_fleet)
+    large = _held_after_scoring(_fleet(tmp_path / "large", 320, pool))
+    per_run = (large - small) / (320 - 64)
+    assert per_run < 1300, f"{per_run:.0f} bytes held per run"
+
+
+def test_a_fleet_table_out_of_order_is_written_sorted_with_the_bytes_of_the_whole(tmp_path):
+    import pandas as pd
+
+    from mad_data.core.writers import write_csv
+    from mad_data.evaluate.batches import _sorted
+    from mad_data.evaluate.spill import FleetTable
+
+    columns = ["run_id", "condition", "minute", "mean_speed_mps"]
+    rows = [("DN/b", "DN", 0, 1.0), ("DC/a", "DC", 1, None), ("DC/a", "DC", 0, 2.5)]
+    table = FleetTable(columns, ("run_id", "minute"), ("mean_speed_mps",))
+    for row in rows:  # a chunk each; the second starts before the first in output order
+        table.add(pd.DataFrame([row], columns=columns))
+    assert not table.in_order and table.rows == 3
+    table.write_csv(tmp_path / "parts.csv")
+    write_csv(_sorted(pd.DataFrame(rows, columns=columns), "run_id", "minute"), tmp_path / "whole.csv")
+    assert (tmp_path / "parts.csv").read_text() == (tmp_path / "whole.csv").read_text()
+    assert (tmp_path / "parts.csv").read_text().splitlines()[1:] == [
+        "DC/a,DC,0,2.500000",
+        "DC/a,DC,1,",
+        "DN/b,DN,0,1.000000",
+    ]
+    assert table.of("DC", ["minute"])["minute"].tolist() == [1, 0]
+    table.close()
+    assert not table.parts.folder.exists()
+
+
+def test_run_specs_are_held_packed_and_given_back_equal(tmp_path):
+    from mad_data.evaluate.layout import RunSpec, pack, unpack
+
+    specs = [
+        RunSpec(
+            "DC/r1",
+            "DC",
+            "DC/r1",
+            {"canbus": ("DC/r1/canbus_log.csv",), "gpt": ("DC/r1/a.csv", "x/b.csv")},
+            "DC/r1/run.toml",
+        ),
+        RunSpec("a.b", "MR", "runs.toml#a.b", {"telemetry": ("t/x.parquet",)}, None, 0.05, 7, "why"),
+        RunSpec("FN", "FN", "FN", {}, None, problem="FN: no telemetry"),
+    ]
+    for spec in specs:
+        assert unpack(pack(spec)) == spec
+    assert sorted(pack(s) for s in specs) == [pack(specs[0]), pack(specs[2]), pack(specs[1])]  # DC, FN, MR
+
+
+def test_a_run_id_twice_is_refused_naming_both(pool, tmp_path):
+    from mad_data.core.errors import InputError
+    from mad_data.evaluate.layout import discover
+
+    root = tmp_path / "runs"
+    for folder in ("DC", "demonstrations-cautious"):
+        (root / folder / "r1").mkdir(parents=True)
+        (root / folder / "r1" / "canbus_log.csv").write_text("x\n")
+    with pytest.raises(InputError) as info:
+        discover(root)
+    assert str(info.value).endswith("run id DC/r1 twice (also DC/r1)")
+    assert "demonstrations-cautious/r1" in str(info.value)

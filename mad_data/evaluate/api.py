@@ -8,6 +8,7 @@ replaced.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import hashlib
 import json
@@ -47,7 +48,7 @@ from mad_data.evaluate.batches import (
 )
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS, GPT_STAT_COLUMNS
-from mad_data.evaluate.layout import RUNS_TOML, discover
+from mad_data.evaluate.layout import RUNS_TOML, discover, unpack
 from mad_data.evaluate.models import EvaluationMetrics, records
 from mad_data.evaluate.readers import load_toml
 from mad_data.evaluate.runstore import CompactRuns, InputDigests, RunStore, write_metrics_json, write_runs_csv
@@ -242,11 +243,16 @@ def evaluate(
         step_dir = Path(tempfile.mkdtemp(prefix="mad-data-steps-"))
     workers = getattr(executor, "jobs", None) or jobs
     size = _batch_size(len(specs), workers)
-    # the batches, last first: each is popped as it is given out, so a fleet's run specs (~1 KB a
-    # run) leave this process as their runs are scored instead of staying to the end
-    batches = [specs[i : i + size] for i in range(0, len(specs), size)][::-1]
+    count = math.ceil(len(specs) / size)
+    # the specs, packed (~0.2 KB a run), are unpacked a batch at a time as it is given out and
+    # leave this process with it instead of staying to the end
+    pending = collections.deque(specs.packed)
     del specs
-    tick = progress("scoring runs (in batches)", len(batches)) if progress else None
+
+    def batch() -> list:
+        return [unpack(pending.popleft()) for _ in range(min(size, len(pending)))]
+
+    tick = progress("scoring runs (in batches)", count) if progress else None
     runs = CompactRuns()  # by column: a few hundred bytes a run (runstore.compact's fields)
     step_files = StepIndex()  # the part files' paths: lines of a file, not a string a run here
     inputs = InputDigests()  # the provenance's digests: on disk, merged in path order when written
@@ -281,7 +287,7 @@ def evaluate(
     try:
         # one stream of batches on one pool, in output order, a window of batches ahead: the
         # workers score the next batches while this process stores the last one
-        arguments = ((str(root), batches.pop(), options, shared) for _ in range(len(batches)))
+        arguments = ((str(root), batch(), options, shared) for _ in range(count))
         window = max(4 * max(1, workers), CHUNK_RUNS // size)
         held = executor if executor is not None else contextlib.nullcontext()
         with held, contextlib.closing(stream_all(_score_batch, arguments, jobs, tick, executor, window)) as scored:

@@ -19,12 +19,13 @@ import functools
 import os
 import re
 import stat
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from mad_data.core.conditions import condition_order, expected_names, parse_condition
+from mad_data.core.conditions import CONDITIONS, condition_order, expected_names, parse_condition
 from mad_data.core.config import resolve_in
 from mad_data.core.errors import InputError
 from mad_data.evaluate.readers import load_toml
@@ -174,32 +175,109 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
     )
 
 
-def _condition_runs(root: Path, entry: Path, code: str) -> list[RunSpec]:
-    """The runs of one condition folder: itself when it holds logs, and each run folder in it."""
-    specs = [_folder_run(root, entry, code, code)] if _has_logs(entry) else []
-    for run in sorted(entry.iterdir(), key=lambda p: p.name):
-        if run.name.startswith("."):
+def _condition_runs(root: Path, entry: Path, code: str):
+    """The runs of one condition folder: itself when it holds logs, and each run folder in it
+    (one at a time: a fleet's condition folder holds thousands)."""
+    if _has_logs(entry):
+        yield _folder_run(root, entry, code, code)
+    for name in sorted(os.listdir(entry)):
+        if name.startswith("."):
             continue
+        run = entry / name
         if run.is_symlink() and irregular(run) in (LOOPS, NOWHERE):
             # a run folder that cannot be opened is a run that fails, not one left out
             rel = run.relative_to(root).as_posix()
             problem = f"{rel}: {irregular(run)}; a run folder must be a folder"
-            specs.append(RunSpec(f"{code}/{run.name}", code, rel, {}, None, problem=problem))
+            yield RunSpec(f"{code}/{name}", code, rel, {}, None, problem=problem)
         elif run.is_dir():
-            specs.append(_folder_run(root, run, f"{code}/{run.name}", code))
-    return specs
+            yield _folder_run(root, run, f"{code}/{name}", code)
 
 
-def discover(runs_dir: str | Path) -> list[RunSpec]:
-    """The runs of ``runs_dir``, sorted by condition (study order) and run id."""
+# -- the specs of a fleet, packed ----------------------------------------------------------------
+# A RunSpec costs ~1.1 KB of Python objects; a fleet's are held, between discovery and their
+# batches, as one string each (~0.2 KB): its fields joined by NUL (no file name holds one), the
+# condition's study order first so that the strings sort as (condition order, run id) do, and the
+# files of its run folder named relative to it.
+_SEP, _ROLE, _HERE = "\0", "\1", "\2"
+
+
+def pack(spec: RunSpec) -> str:
+    """``spec`` as one string (:func:`unpack` gives it back, equal)."""
+    head = chr(0x21 + condition_order(spec.condition)) + spec.run_id
+    fields = [
+        head,
+        spec.source,
+        spec.meta or "",
+        "" if spec.fixed_step_s is None else repr(spec.fixed_step_s),
+        "" if spec.final_ticks is None else str(spec.final_ticks),
+        spec.problem or "",
+    ]
+    inside = spec.source + "/"
+    for role, paths in spec.files.items():
+        for path in paths:
+            fields.append(role + _ROLE + (_HERE + path[len(inside) :] if path.startswith(inside) else path))
+    return _SEP.join(fields)
+
+
+def unpack(text: str) -> RunSpec:
+    head, source, meta, step, ticks, problem, *named = text.split(_SEP)
+    files: dict[str, list[str]] = {}
+    for item in named:
+        role, path = item.split(_ROLE, 1)
+        files.setdefault(role, []).append(f"{source}/{path[1:]}" if path.startswith(_HERE) else path)
+    return RunSpec(
+        head[1:],
+        CONDITIONS[ord(head[0]) - 0x21],
+        source,
+        {k: tuple(v) for k, v in files.items()},
+        meta or None,
+        float(step) if step else None,
+        int(ticks) if ticks else None,
+        problem or None,
+    )
+
+
+def run_id_of(text: str) -> str:
+    return text[1 : text.index(_SEP)]
+
+
+class RunSpecs(Sequence):
+    """A fleet's run specs, packed (:func:`pack`), in output order; indexing unpacks."""
+
+    def __init__(self, packed: list[str]):
+        self.packed = packed
+
+    def __len__(self) -> int:
+        return len(self.packed)
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [unpack(t) for t in self.packed[index]]
+        return unpack(self.packed[index])
+
+
+def discover(runs_dir: str | Path) -> RunSpecs:
+    """The runs of ``runs_dir``, sorted by condition (study order) and run id; held packed
+    (:class:`RunSpecs`) from the moment each is found."""
     root = Path(runs_dir)
     if not root.is_dir():
         raise InputError(root, "not a folder of runs")
     _real.cache_clear()  # resolved afresh for each discovery
+    packed: list[str] = []
+    seen: set[str] = set()
+    doubled: tuple[RunSpec, int] | None = None  # the first run whose id an earlier run has, and where
+
+    def found(spec: RunSpec) -> None:
+        nonlocal doubled
+        if spec.run_id in seen:
+            doubled = doubled or (spec, len(packed))
+        seen.add(spec.run_id)
+        packed.append(pack(spec))
+
     if (root / RUNS_TOML).is_file():
-        specs = _from_toml(root, root / RUNS_TOML)
+        for spec in _from_toml(root, root / RUNS_TOML):
+            found(spec)
     else:
-        specs = []
         for entry in sorted(root.iterdir(), key=lambda p: p.name):
             if entry.name.startswith("."):
                 continue
@@ -216,17 +294,19 @@ def discover(runs_dir: str | Path) -> list[RunSpec]:
                     f"a symbolic link to {_outside(root, entry)}, outside the runs folder; "
                     "a condition folder must be inside it",
                 )
-            specs += _condition_runs(root, entry, code)
-    if not specs:
+            for spec in _condition_runs(root, entry, code):
+                found(spec)
+    seen.clear()  # ~0.1 KB a run, not kept past the listing
+    if not packed:
         raise InputError(
             root, f"no runs here: expected <condition>/<run>/ folders ({expected_names()}) or a {RUNS_TOML}"
         )
-    seen: dict[str, str] = {}
-    for spec in specs:
-        if spec.run_id in seen:
-            raise InputError(root / spec.source, f"run id {spec.run_id} twice (also {seen[spec.run_id]})")
-        seen[spec.run_id] = spec.source
-    return sorted(specs, key=lambda s: (condition_order(s.condition), s.run_id))
+    if doubled is not None:
+        spec, at = doubled
+        first = next(unpack(t) for t in packed[:at] if run_id_of(t) == spec.run_id)
+        raise InputError(root / spec.source, f"run id {spec.run_id} twice (also {first.source})")
+    packed.sort()  # as (condition order, run id): see pack
+    return RunSpecs(packed)
 
 
 class _Entry(BaseModel):
@@ -265,7 +345,7 @@ def _key_line(text: str, start: int, key: str) -> int:
     return start
 
 
-def _from_toml(root: Path, path: Path) -> list[RunSpec]:
+def _from_toml(root: Path, path: Path):
     data, text = load_toml(path)
     extra = sorted(set(data) - {"run"})
     if extra:
@@ -274,7 +354,6 @@ def _from_toml(root: Path, path: Path) -> list[RunSpec]:
     if not isinstance(entries, list):
         raise InputError(path, "runs are [[run]] tables", field="run")
     lines = _entry_lines(text)
-    specs = []
     for number, raw in enumerate(entries):
         start = lines[number] if number < len(lines) else None
         try:
@@ -301,7 +380,7 @@ def _from_toml(root: Path, path: Path) -> list[RunSpec]:
             problem = f"{RUNS_TOML} run {entry.id}: both canbus and telemetry; a run has one kind of telemetry"
         elif not entry.canbus and not entry.telemetry:
             problem = f"{RUNS_TOML} run {entry.id}: no telemetry: give canbus (framework) or telemetry (generic)"
-        specs.append(
+        yield (
             RunSpec(
                 entry.id,
                 entry.condition,
@@ -313,4 +392,3 @@ def _from_toml(root: Path, path: Path) -> list[RunSpec]:
                 problem,
             )
         )
-    return specs
