@@ -151,7 +151,9 @@ def test_fleet_tables_written_in_slices_are_the_bytes_of_the_whole(tmp_path, mon
             "detail": ["=x" if i == 5 else None for i in range(10)],
         }
     )
-    monkeypatch.setattr(api, "_SLICE_ROWS", 3)
+    from mad_data.evaluate import tables
+
+    monkeypatch.setattr(tables, "_SLICE_ROWS", 3)
     assert len(list(api._slices(frame))) == 4
     write_csv(frame, tmp_path / "whole.csv")
     write_csv_parts(api._slices(frame), tmp_path / "parts.csv", list(frame.columns))
