@@ -341,8 +341,21 @@ def ingest(
     force: bool = typer.Option(False, "--force", help="replace --out if it exists"),
 ) -> None:
     """Decode one CAN log into tidy telemetry, as the build does, and print its ingest report."""
-    options = {"unit": unit, "full_scale": full_scale, "rate": rate, "bus": bus, "force": force}
-    raise typer.Exit(ingest_cli(log, dbc, channel, out, json_output=json_output, quiet=quiet, **options))
+    raise typer.Exit(
+        ingest_cli(
+            log,
+            dbc,
+            channel,
+            out,
+            unit=unit,
+            full_scale=full_scale,
+            rate=rate,
+            bus=bus,
+            json_output=json_output,
+            quiet=quiet,
+            force=force,
+        )
+    )
 
 
 @app.command(epilog=epilog("inspect"))

@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from mad_data.core.errors import BuildLockedError, InputError
@@ -51,8 +52,8 @@ def ingest_cli(
     channel: list[str],
     out: Path,
     *,
-    unit: list[str] = (),
-    full_scale: list[str] = (),
+    unit: Sequence[str] = (),
+    full_scale: Sequence[str] = (),
     rate: float = 10.0,
     bus: int | None = None,
     json_output: bool = False,

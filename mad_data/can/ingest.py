@@ -31,6 +31,7 @@ from mad_data.core.errors import ConfigError, InputError
 from mad_data.core.units import converter
 
 if TYPE_CHECKING:  # pydantic's models: imported where a log is ingested, not with the module
+    from mad_data.can.plain import PlainIngestReport
     from mad_data.core.options.can import CanSection, ChannelMap, ResampleSection
     from mad_data.core.records import IngestReport
 
@@ -150,7 +151,7 @@ def map_driver_channels(
     override or the study's ``[can.channels]``. With ``problems`` every channel's error is
     appended there instead of raised (``mad-data validate`` lists them all); the build and
     validate both map through here, so they refuse the same channels at the same line."""
-    from mad_data.core.options.can import CHANNELS
+    from mad_data.core.channels import CHANNELS
 
     override = can.drivers.get(driver_id) if driver_id is not None else None  # None: the study's own map
     own = override.channels if override else {}
@@ -292,17 +293,22 @@ def decode_log(
     resample: ResampleSection,
     *,
     plain: bool = False,
-) -> tuple[dict[str, np.ndarray], IngestReport]:
+) -> tuple[dict[str, np.ndarray], IngestReport | PlainIngestReport]:
     """:func:`ingest_log` with the telemetry as ``{column: array}`` (no pandas). ``plain``: the
     report as :mod:`mad_data.can.plain` records, the same values without importing pydantic."""
     from mad_data.can.ranges import Tallies
     from mad_data.can.telemetry import telemetry_arrays
 
+    report_type: type
+    range_type: type
     if plain:
-        from mad_data.can.plain import PlainIngestReport as IngestReport
-        from mad_data.can.plain import PlainValueRange as ValueRange
+        from mad_data.can.plain import PlainIngestReport, PlainValueRange
+
+        report_type, range_type = PlainIngestReport, PlainValueRange
     else:
         from mad_data.core.records import IngestReport, ValueRange
+
+        report_type, range_type = IngestReport, ValueRange
 
     if can.reader == "python-can":
         table, report = _reference(driver_id, log_path, log_name, database, mapped, can, resample)
@@ -334,7 +340,7 @@ def decode_log(
         times, values = found.arrays()
         series[channel] = (times - first, values)
     table, gaps, samples = telemetry_arrays(duration, series, resample, driver_id)
-    report = IngestReport(
+    report = report_type(
         driver_id=driver_id,
         log=log_name,
         log_format=log_format(log_path),
@@ -353,7 +359,7 @@ def decode_log(
         bus=bus,
         id_match=can.id_match,
         **_with_absent(
-            decoder.tallies.report_fields(log_name, ValueRange), log_name, messages, mapped, decoder.decoded
+            decoder.tallies.report_fields(log_name, range_type), log_name, messages, mapped, decoder.decoded
         ),
     )
     return table, report

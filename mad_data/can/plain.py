@@ -5,7 +5,9 @@ record (validated) is made when asked for (:meth:`PlainRecord.record`, ``model_d
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
+
+_R = TypeVar("_R", bound="PlainRecord")
 
 
 class PlainRecord:
@@ -25,7 +27,7 @@ class PlainRecord:
     def model_dump(self, **options) -> dict:
         return self.record().model_dump(**options)
 
-    def model_copy(self, *, update: dict) -> PlainRecord:
+    def model_copy(self: _R, *, update: dict) -> _R:
         return type(self)(**{**vars(self), **update})
 
 
@@ -43,3 +45,4 @@ class PlainValueRange(PlainRecord):
 
 class PlainIngestReport(PlainRecord):
     record_name = "IngestReport"
+    warnings: list[str]

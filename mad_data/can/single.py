@@ -125,6 +125,8 @@ class _Plain:
 
 class _PlainCan(_Plain):
     drivers: dict = {}
+    bus: int | None
+    channels: dict
 
     def bus_for(self, driver_id: str) -> int | None:
         return self.bus
@@ -134,6 +136,8 @@ class _PlainCan(_Plain):
 
 
 class _PlainChannel(_Plain):
+    signal: str
+
     @property
     def message(self) -> str:
         return self.signal.split(".", 1)[0]

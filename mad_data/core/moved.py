@@ -10,6 +10,10 @@ import sys
 import warnings
 from importlib.machinery import ModuleSpec
 from types import ModuleType
+from typing import TYPE_CHECKING, cast
+
+if TYPE_CHECKING:
+    from importlib.abc import Loader
 
 #: the engine's modules (mad_data/build/ until issue 24)
 ENGINE = ("runner", "executor", "commit", "lock", "code", "guard", "diff")
@@ -73,7 +77,7 @@ class MovedFinder:
         new = MOVED.get(fullname)
         if new is None:
             return None
-        return importlib.util.spec_from_loader(fullname, _Alias(new))
+        return importlib.util.spec_from_loader(fullname, cast("Loader", _Alias(new)))
 
 
 def install() -> None:

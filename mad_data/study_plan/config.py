@@ -21,6 +21,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field, ValidationError
 
+from mad_data.core.channels import CHANNELS  # noqa: F401
 from mad_data.core.config import (  # noqa: F401  (CONFIG_NAME, declared, resolve_in: the old names, here too)
     CONFIG_NAME,
     Overrides,
@@ -33,7 +34,7 @@ from mad_data.core.config import (  # noqa: F401  (CONFIG_NAME, declared, resolv
 from mad_data.core.errors import ConfigError
 from mad_data.core.files import load_toml_bounded, toml_validation_error
 from mad_data.core.options import OptionsModel
-from mad_data.core.options.can import CHANNELS, CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
+from mad_data.core.options.can import CanSection, ChannelMap, DriverCan, ResampleSection  # noqa: F401
 from mad_data.core.options.dataset import DatasetSection
 from mad_data.core.options.demos import DemosSection
 from mad_data.core.options.evaluate import EvaluateSection

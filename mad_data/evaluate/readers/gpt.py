@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import functools
 import json
+import json.scanner
 import re
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
@@ -93,7 +94,7 @@ def parse_answer(text: str, repair: bool = True) -> tuple[str, dict | None, str 
 
 
 #: json.loads's own scanner (a stripped text is decoded from 0 to its end, as json.loads does)
-_scan = json.scanner.make_scanner(json.JSONDecoder())
+_scan = json.scanner.make_scanner(json.JSONDecoder())  # type: ignore[arg-type]  # typeshed types the context as the scanner
 
 _SEPARATORS = re.compile(r"[\s_-]+")
 
