@@ -9,6 +9,7 @@ run onto its time base (the simulator clock of a framework run) is
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from mad_data.evaluate import metrics as m
 from mad_data.evaluate import registry
 from mad_data.evaluate.gptstats import gpt_stats_of
 from mad_data.evaluate.layout import RunSpec
-from mad_data.evaluate.readers import Problems, RunFailure, gpt, sha256_of
+from mad_data.evaluate.readers import Problems, RunFailure, gpt, hashing_reads, sha256_of
 from mad_data.evaluate.timebase import Collision, RunData, read_framework_run, read_generic_run
 
 STEP_COLUMNS = [
@@ -117,13 +118,18 @@ def _empty_metrics(spec: RunSpec, options: EvaluateSection) -> dict:
     }
 
 
-def _input_digests(root: Path, spec: RunSpec) -> dict[str, str]:
+def _input_digests(root: Path, spec: RunSpec, read: dict[str, str]) -> dict[str, str]:
     """sha256 of each input file of the run; one that cannot be read (permissions) is left out
-    here, and its reader fails this run with the reason (the other runs are scored)."""
+    here, and its reader fails this run with the reason (the other runs are scored). ``read``:
+    the digests of the files the readers read whole (:func:`hashing_reads`), taken from the
+    bytes they parsed; the others are read here."""
     inputs = {}
     names = [name for group in spec.files.values() for name in group] + ([spec.meta] if spec.meta else [])
     for name in names:
-        if (root / name).is_file():
+        digest = read.get(os.fspath(root / name))
+        if digest is not None:  # read_bytes read it: a regular file
+            inputs[name] = digest
+        elif (root / name).is_file():
             try:
                 inputs[name] = sha256_of(root / name)
             except OSError:
@@ -137,19 +143,24 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
     out = _empty_metrics(spec, options)
     problems = Problems(fail=options.on_bad_input == "fail")
     notes: list[str] = []
-    inputs = _input_digests(root, spec)
     answers: dict = {}
-    try:
-        if spec.problem:
-            raise RunFailure(None, spec.problem)
-        answers = _read_answers(root, spec, options, problems)
-        if spec.kind == "framework":
-            data = read_framework_run(root, spec, options, problems, notes, out)
+    with hashing_reads() as read:
+        try:
+            if spec.problem:
+                raise RunFailure(None, spec.problem)
+            answers = _read_answers(root, spec, options, problems)
+            if spec.kind == "framework":
+                data = read_framework_run(root, spec, options, problems, notes, out)
+            else:
+                data = read_generic_run(root, spec, options, problems, notes, out)
+            result = _score(spec, options, data, problems, notes, out)
+        except RunFailure as failure:
+            failed = failure
         else:
-            data = read_generic_run(root, spec, options, problems, notes, out)
-        result = _score(spec, options, data, problems, notes, out)
-    except RunFailure as failure:
-        out["reasons"] = problems.texts() + [failure.text()]
+            failed = None
+    inputs = _input_digests(root, spec, read)
+    if failed is not None:
+        out["reasons"] = problems.texts() + [failed.text()]
         out["notes"] = notes
         out["gpt"] = gpt_stats_of(answers)
         return RunResult(out, None, [], {}, answers, inputs)

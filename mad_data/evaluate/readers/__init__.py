@@ -9,14 +9,17 @@ than dropped; with ``on_bad_input = "fail"`` the first defect raises :class:`Run
 
 from __future__ import annotations
 
+import contextvars
 import csv
 import gzip
+import hashlib
 import io
 import os
 import re
 import stat
 import zlib
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -90,6 +93,23 @@ class Problems:
 DEFAULT_INFLATED_BYTES = 512 * 1024 * 1024
 
 
+#: while a run is scored (:func:`hashing_reads`): the sha256 of each plain file read_bytes read
+#: whole, by path, so that the run's input digests need not read the file a second time
+_READ_DIGESTS: contextvars.ContextVar[dict[str, str] | None] = contextvars.ContextVar("read_digests", default=None)
+
+
+@contextmanager
+def hashing_reads() -> Iterator[dict[str, str]]:
+    """Collect the sha256 (hex) of every file :func:`read_bytes` reads in this context (not a
+    ``.gz``: its digest is of the compressed bytes, which are not kept), keyed by its path."""
+    seen: dict[str, str] = {}
+    token = _READ_DIGESTS.set(seen)
+    try:
+        yield seen
+    finally:
+        _READ_DIGESTS.reset(token)
+
+
 def read_bytes(path: Path, rel: str, limit: int | None = None) -> bytes:
     """The file's bytes, gunzipped when it ends in ``.gz`` (at most ``limit`` bytes inflated:
     a larger one is refused, never inflated whole). Only a regular file is read: a link to
@@ -111,9 +131,13 @@ def read_bytes(path: Path, rel: str, limit: int | None = None) -> bytes:
             raise RunFailure(rel, f"inflates to more than {limit} bytes (max_inflated_bytes)")
         return data
     try:
-        return path.read_bytes()
+        data = path.read_bytes()
     except OSError as exc:  # unreadable (permissions): this run fails, the others are scored
         raise RunFailure(rel, f"cannot be read ({exc.strerror or exc})") from None
+    seen = _READ_DIGESTS.get()
+    if seen is not None:
+        seen[os.fspath(path)] = hashlib.sha256(data).hexdigest()
+    return data
 
 
 def read_text(path: Path, rel: str, limit: int | None = None) -> str:
