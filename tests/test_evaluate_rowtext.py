@@ -131,3 +131,20 @@ def test_runs_csv_in_one_pass_is_the_whole_table_written_by_pandas(tmp_path):
     text = (tmp_path / "runs.csv").read_text(encoding="utf-8")
     assert text == (tmp_path / "expected.csv").read_text(encoding="utf-8")
     assert text.splitlines()[1].startswith("MC/a,3,1.000000,0.300000,True,1,")
+
+
+def test_a_text_column_without_gaps_is_escaped_and_a_bool_or_subclass_falls_back():
+    columns = _columns(6)
+    columns["role"] = ["=1+1", "driver", "-x", "-2", "coach", "@me"]  # all str: the scan without None
+    expected = csv_body(answer_frame([columns]))
+    assert csv_rows(columns, ANSWER_COLUMNS) == expected
+    assert "'=1+1" in expected and ",'-x," in expected and ",-2," in expected
+    columns["guideline_chars"][1] = True  # pandas writes a bool its own way: not guessed here
+    assert csv_rows(columns, ANSWER_COLUMNS) is None
+    columns = _columns(6)
+
+    class Text(str):
+        pass
+
+    columns["role"][0] = Text("driver")
+    assert csv_rows(columns, ANSWER_COLUMNS) is None

@@ -9,9 +9,10 @@ import csv
 import io
 import json
 import math
+from itertools import repeat
 
 from mad_data.core.conditions import condition_order
-from mad_data.core.writers import CSV_FLOAT_FORMAT, csv_text_cell
+from mad_data.core.writers import CSV_FLOAT_FORMAT, FORMULA_STARTS, csv_text_cell
 
 #: columns of the answers table by how pandas writes them
 _ANSWER_INTS = ("line", "guideline_chars")
@@ -31,20 +32,26 @@ def sorted_order(columns: dict[str, list], *keys: str) -> list[int] | None:
     return sorted(range(len(rows)), key=rows.__getitem__)
 
 
-def _text_cell(value) -> str | None:
-    if value is None:
-        return ""
-    if isinstance(value, str):
-        return csv_text_cell(value)
-    return None  # not a value this formatter knows: the caller writes the frame with pandas
+def _text_column(values: list) -> list | None:
+    """A text column as the csv module should write it: strings and None (the csv module writes
+    None empty, as pandas does) pass as they are, a formula start is escaped (csv_text_cell);
+    None when a cell is of another type. The type check and the formula scan run in C (set,
+    map): a call per cell was most of the rows' cost."""
+    kinds = set(map(type, values))
+    if not kinds <= _TEXT_KINDS:
+        return None
+    if NoneType in kinds:
+        starts = [v is not None and v.startswith(FORMULA_STARTS) for v in values]
+    else:
+        starts = list(map(str.startswith, values, repeat(FORMULA_STARTS, len(values))))
+    if not any(starts):
+        return values
+    return [csv_text_cell(v) if start else v for v, start in zip(values, starts, strict=True)]
 
 
-def _int_cell(value) -> str | None:
-    if value is None:
-        return ""
-    if isinstance(value, int) and not isinstance(value, bool):
-        return str(value)
-    return None
+def _int_column(values: list) -> list | None:
+    """An int column: ints as ``str`` writes them (the csv module's own), None empty; not a bool."""
+    return values if set(map(type, values)) <= _INT_KINDS else None
 
 
 def _float_cell(value) -> str | None:
@@ -55,6 +62,16 @@ def _float_cell(value) -> str | None:
     return None
 
 
+def _float_column(values: list) -> list | None:
+    column = [_float_cell(v) for v in values]
+    return None if None in column else column
+
+
+NoneType = type(None)
+_TEXT_KINDS = frozenset((str, NoneType))
+_INT_KINDS = frozenset((int, NoneType))
+
+
 def csv_rows(columns: dict[str, list], names: list[str], ints=_ANSWER_INTS, floats=_ANSWER_FLOATS) -> str | None:
     """The rows of ``columns`` (in ``names`` order) as ``write_csv_parts`` writes them without
     the header: text cells escaped (``csv_text_cell``), None and NaN empty, floats as
@@ -62,9 +79,9 @@ def csv_rows(columns: dict[str, list], names: list[str], ints=_ANSWER_INTS, floa
     type not handled here (the caller falls back to pandas)."""
     cells = []
     for name in names:
-        cell = _int_cell if name in ints else _float_cell if name in floats else _text_cell
-        column = [cell(v) for v in columns[name]]
-        if None in column:
+        kind = _int_column if name in ints else _float_column if name in floats else _text_column
+        column = kind(columns[name])
+        if column is None:
             return None
         cells.append(column)
     if not cells or not cells[0]:
