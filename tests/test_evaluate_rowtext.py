@@ -148,3 +148,26 @@ def test_a_text_column_without_gaps_is_escaped_and_a_bool_or_subclass_falls_back
 
     columns["role"][0] = Text("driver")
     assert csv_rows(columns, ANSWER_COLUMNS) is None
+
+
+def test_clean_keeps_plain_values_and_cleans_numpy_and_non_finite_ones():
+    import numpy as np
+
+    from mad_data.evaluate.batches import _clean
+
+    class Code(str):
+        pass
+
+    record = {
+        "a": [1, True, None, "x", Code("y"), 2.5, float("nan"), -math.inf],
+        "b": (np.float64(1.5), np.float64("nan"), np.int64(3), np.bool_(True), {"c": np.float32(0.5)}),
+        "n": 2**70,
+    }
+    cleaned = _clean(record)
+    assert cleaned == {
+        "a": [1, True, None, "x", "y", 2.5, None, None],
+        "b": [1.5, None, 3, True, {"c": 0.5}],
+        "n": 2**70,
+    }
+    assert [type(v) for v in cleaned["b"][:4]] == [float, type(None), int, bool]
+    assert type(cleaned["a"][4]) is Code and type(cleaned["a"][1]) is bool

@@ -35,8 +35,18 @@ _STEP_FLOATS = ("wall_s", "t_s", "speed_mps", "throttle_pct", "brake_pct", "dist
 BATCH_RUNS = 16
 
 
+#: values _clean returns as they are, by exact type (a subclass, numpy's float64 among them, takes
+#: the general path): most of a record's ~120 values, each checked once instead of four times
+_PLAIN = frozenset((str, int, bool, type(None)))
+
+
 def _clean(value):
     """NaN and infinities become None (JSON has neither); numpy scalars become Python numbers."""
+    kind = type(value)
+    if kind in _PLAIN:
+        return value
+    if kind is float:
+        return value if math.isfinite(value) else None
     if isinstance(value, dict):
         return {k: _clean(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
