@@ -1,5 +1,6 @@
-"""A run's input digests come from the bytes its readers parsed: each log is read once, and the
-digests are the files' sha256 (the files the readers do not read whole are hashed by a read)."""
+"""A run's input digests come from the bytes its readers parsed (each log is read once, and the
+digests are the files' sha256: the files the readers do not read whole are hashed by a read);
+the clean canbus reader's frame has the sample columns in order."""
 
 from __future__ import annotations
 
@@ -53,3 +54,13 @@ def test_a_gz_log_is_hashed_from_its_compressed_bytes(tmp_path):
     assert read == {str(plain): sha256_file(plain)}
     read_bytes(plain, "log.csv")  # outside the context: nothing is collected
     assert len(read) == 1
+
+
+def test_a_clean_canbus_log_gives_the_sample_columns_in_order():
+    from mad_data.evaluate.readers.framework import SAMPLE_COLUMNS, _canbus_fast
+
+    frame = _canbus_fast(b"timestamp,speed,throttle,brake\n10.0,36.0,0.5,0\n11.0,72.0,0.25,0.1\n", "km/h", 100.0, 5.0)
+    assert list(frame.columns) == SAMPLE_COLUMNS
+    assert [str(t) for t in frame.dtypes] == ["int64", "float64", "float64", "float64", "float64"]
+    assert frame["line"].tolist() == [2, 3] and frame["speed_mps"].tolist() == [10.0, 20.0]
+    assert frame["throttle_pct"].tolist() == [50.0, 25.0] and frame["brake_pct"].tolist() == [0.0, 0.1 * 100.0]

@@ -252,6 +252,7 @@ def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: 
         and (gaps <= max_gap_s).all()
     ):
         return None
+    # the keys in SAMPLE_COLUMNS' order: no columns= (its reindex was half the frame's cost)
     return pd.DataFrame(
         {
             "line": np.arange(2, stamp.size + 2, dtype=np.int64),
@@ -260,7 +261,6 @@ def _canbus_fast(data: bytes, speed_unit: str, max_speed_mps: float, max_gap_s: 
             "throttle_pct": throttle * 100.0,
             "brake_pct": brake * 100.0,
         },
-        columns=SAMPLE_COLUMNS,
         copy=False,
     )
 
