@@ -144,6 +144,7 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
     problems = Problems(fail=options.on_bad_input == "fail")
     notes: list[str] = []
     answers: dict = {}
+    failed: RunFailure | None = None
     with hashing_reads() as read:
         try:
             if spec.problem:
@@ -156,8 +157,6 @@ def score_run(runs_dir: str, spec: RunSpec, options: EvaluateSection) -> RunResu
             result = _score(spec, options, data, problems, notes, out)
         except RunFailure as failure:
             failed = failure
-        else:
-            failed = None
     inputs = _input_digests(root, spec, read)
     if failed is not None:
         out["reasons"] = problems.texts() + [failed.text()]
