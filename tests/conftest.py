@@ -1,9 +1,16 @@
 from __future__ import annotations
 
 import shutil
+import signal
 from pathlib import Path
 
 import pytest
+
+# A shell script that starts the tests in the background (`.ci/run &`) has SIGINT ignored, and
+# every process started from it inherits that, so Ctrl-C never reaches them. The signal tests
+# need SIGINT delivered as a terminal delivers it, here and in the commands they start.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 REPO = Path(__file__).resolve().parents[1]
 RAW = REPO / "raw"
