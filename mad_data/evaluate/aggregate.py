@@ -10,7 +10,7 @@ in ``n_runs`` and ``n_failed`` and contribute nothing else.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -18,7 +18,7 @@ import pandas as pd
 from mad_data.core.conditions import CONDITIONS, condition_order, method_of, style_of
 from mad_data.core.options.evaluate import EvaluateSection
 from mad_data.evaluate import registry
-from mad_data.evaluate.gptstats import gpt_stats
+from mad_data.evaluate.gptstats import gpt_stats_parts
 from mad_data.evaluate.units import MEAN_METRICS, study_denominator_m
 from mad_data.intervals import mean_interval_record
 from mad_data.rate_intervals import rate_interval
@@ -80,12 +80,14 @@ def condition_minutes(minutes: pd.DataFrame) -> list[dict]:
 def aggregate(
     runs: Sequence[Mapping],
     minutes_of: Callable[[str], pd.DataFrame] | pd.DataFrame,
-    answers_of: Callable[[str], pd.DataFrame],
+    answers_of: Callable[[str], pd.DataFrame | Iterable[pd.DataFrame]],
     options: EvaluateSection,
 ) -> list[dict]:
     """One record per condition that has runs, in the study's order; ``minutes_of(code)`` and
     ``answers_of(code)`` give a condition's per-minute and gpt answer rows (read one condition at
-    a time: a fleet's tables are on disk); ``minutes_of`` may be the whole per-minute table."""
+    a time: a fleet's tables are on disk); ``minutes_of`` may be the whole per-minute table.
+    ``answers_of`` may give a condition's answers in parts (the spilled table's, in order): the gpt
+    summary adds them up a part at a time, so that a condition's answers are never held whole."""
     if isinstance(minutes_of, pd.DataFrame):
         minutes_of = _rows_of(minutes_of)
     out = []
@@ -115,10 +117,14 @@ def aggregate(
             "across_runs": {c: _spread([r[c] for r in scored]) for c in (*registry.spread_columns(), *SPREAD)},
             "intervals": condition_intervals(scored, options.confidence),
             "per_minute": condition_minutes(minutes_of(code)),
-            "gpt": gpt_stats(answers_of(code), with_series=False),
+            "gpt": gpt_stats_parts(_parts(answers_of(code)), with_series=False),
         }
         out.append(record)
     return out
+
+
+def _parts(answers: pd.DataFrame | Iterable[pd.DataFrame]) -> Iterable[pd.DataFrame]:
+    return [answers] if isinstance(answers, pd.DataFrame) else answers
 
 
 def _rows_of(table: pd.DataFrame) -> Callable[[str], pd.DataFrame]:

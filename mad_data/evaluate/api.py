@@ -45,6 +45,7 @@ from mad_data.evaluate.batches import (
     _write_steps,
     release_freed_memory,
     step_partition,
+    system_arrow_pool,
 )
 from mad_data.evaluate.compare import compare
 from mad_data.evaluate.gptstats import ANSWER_COLUMNS, GPT_STAT_COLUMNS
@@ -198,8 +199,9 @@ CHUNK_RUNS = 256
 
 
 def _answers_of(answers: SpilledTable):
-    """A condition's answer rows, only the columns its gpt summary reads."""
-    return lambda code: answers.frame(code, columns=GPT_STAT_COLUMNS)
+    """A condition's answer rows, only the columns its gpt summary reads, a spilled part at a time
+    (read whole, a condition's answers were ~56 KB a run of it: the calling process's peak)."""
+    return lambda code: answers.frames(code, columns=GPT_STAT_COLUMNS)
 
 
 def _store(result: _Batch, step_dir: Path, step_files: StepIndex, store: RunStore, runs: CompactRuns) -> int:
@@ -231,6 +233,7 @@ def _partition_condition(rel: str) -> str:
     return unquote(rel.split("/")[1].removeprefix("condition="))
 
 
+@system_arrow_pool()  # the spilled tables' buffers on the C heap, which is trimmed (batches.py)
 def evaluate(
     runs_dir: str | Path,
     options: EvaluateSection | None = None,
@@ -351,6 +354,7 @@ def evaluate(
     return evaluation
 
 
+@system_arrow_pool()
 def write_outputs(evaluation: Evaluation, folder: Path, options: EvaluateSection) -> list[str]:
     metrics = evaluation.summary  # without the run records: those are streamed from the store
     folder.mkdir(parents=True, exist_ok=True)
