@@ -229,3 +229,54 @@ def test_a_run_id_twice_is_refused_naming_both(pool, tmp_path):
         discover(root)
     assert str(info.value).endswith("run id DC/r1 twice (also DC/r1)")
     assert "demonstrations-cautious/r1" in str(info.value)
+
+
+def test_the_spilled_tables_are_read_back_on_the_c_heap(pool, tmp_path, monkeypatch):
+    # Arrow's default pool (mimalloc/jemalloc) keeps what it frees: reading the spilled answers back
+    # a condition at a time grew the calling process's peak by ~8 KB a run of the fleet (3,000 runs:
+    # 274 MB; 235 MB on the system pool, docs/fleet.md); evaluate and write_outputs take the system pool
+    import pyarrow as pa
+
+    from mad_data.evaluate import aggregate as aggregate_module
+
+    root = _fleet(tmp_path / "runs", 16, pool)
+    options, config = load_options(None, root)
+    options = options.model_copy(update={"figures": False})
+    retaining = pa.default_memory_pool()
+    seen = []
+    summary = aggregate_module.gpt_stats_parts
+
+    def recording(parts, with_series=True):
+        seen.append(pa.default_memory_pool().backend_name)
+        return summary(parts, with_series)
+
+    monkeypatch.setattr(aggregate_module, "gpt_stats_parts", recording)
+    evaluation = api.evaluate(root, options, jobs=1, config_file=config)
+    assert evaluation.summary.status_counts["ok"] == 16
+    assert seen and set(seen) == {"system"}
+    assert pa.default_memory_pool().backend_name == retaining.backend_name  # the pool before again
+
+
+def test_a_conditions_gpt_summary_added_up_in_parts_is_the_summary_of_the_whole():
+    import numpy as np
+    import pandas as pd
+
+    from mad_data.evaluate.gptstats import gpt_stats, gpt_stats_parts
+
+    rng = np.random.default_rng(5)
+    n = 500
+    whole = pd.DataFrame(
+        {
+            "role": rng.choice(["driver", "coach", "unknown"], n),
+            "parse": rng.choice(["json", "repaired", "failed"], n),
+            "action": rng.choice(["accelerate", "brake", "keep", "other", "jump"], n),
+            "evaluation": rng.choice(["good", "bad", None], n),
+            "latency_s": np.where(rng.random(n) < 0.1, np.nan, rng.gamma(2.0, 0.7, n)),
+            "guideline_chars": pd.array(np.where(rng.random(n) < 0.2, None, rng.integers(0, 4000, n)), dtype="Int64"),
+        }
+    )
+    cuts = [0, 1, 1, 77, 260, 261, n]  # an empty part and parts of one row among them
+    parts = [whole.iloc[a:b] for a, b in zip(cuts, cuts[1:], strict=False)]
+    for series in (False, True):
+        assert gpt_stats_parts(iter(parts), with_series=series) == gpt_stats(whole, with_series=series)
+    assert gpt_stats_parts([whole.iloc[:0]]) is None
