@@ -201,7 +201,12 @@ CHUNK_RUNS = 256
 def _answers_of(answers: SpilledTable):
     """A condition's answer rows, only the columns its gpt summary reads, a spilled part at a time
     (read whole, a condition's answers were ~56 KB a run of it: the calling process's peak)."""
-    return lambda code: answers.frames(code, columns=GPT_STAT_COLUMNS)
+
+    def parts(code: str):
+        yield from answers.frames(code, columns=GPT_STAT_COLUMNS)
+        release_freed_memory()  # what the condition's parts took, before the next condition's
+
+    return parts
 
 
 def _store(result: _Batch, step_dir: Path, step_files: StepIndex, store: RunStore, runs: CompactRuns) -> int:

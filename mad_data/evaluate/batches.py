@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import math
 import shutil
+import sys
 import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -322,11 +323,18 @@ def release_freed_memory() -> None:
             _TRIM = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
         except (OSError, AttributeError):
             _TRIM = False
+    pa = sys.modules.get("pyarrow")
+    if pa is not None:  # Arrow's own pool (mimalloc or jemalloc) keeps what it freed otherwise
+        for pool in {id(p): p for p in (*_RETAINING, pa.default_memory_pool())}.values():
+            pool.release_unused()
     if _TRIM:
         _TRIM(0)
 
 
 _TRIM = None
+#: Arrow's pools set aside by :func:`system_arrow_pool` (the C++ code that takes no pool, e.g.
+#: pandas' Arrow-backed strings' operations, still allocates from it)
+_RETAINING: list = []
 
 
 @contextlib.contextmanager
@@ -340,7 +348,9 @@ def system_arrow_pool() -> Iterator[None]:
 
     before = pa.default_memory_pool()
     pa.set_memory_pool(pa.system_memory_pool())
+    _RETAINING.append(before)
     try:
         yield
     finally:
+        _RETAINING.pop()
         pa.set_memory_pool(before)

@@ -334,8 +334,8 @@ def write_metrics_json(
         handle.write("\n")
 
 
-#: rows of runs.csv per written part
-_PART_ROWS = 2048
+#: rows of runs.csv per written part (a part of 2,048 rows was ~20 MB of the calling process's peak)
+_PART_ROWS = 512
 
 
 def write_runs_csv(runs: Iterable[dict], row_of: Callable[[dict], dict], path: Path) -> None:
