@@ -6,9 +6,12 @@ per run, are kept on disk as they come (:class:`SpilledTable`)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import shutil
+import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
@@ -320,8 +323,34 @@ def release_freed_memory() -> None:
             _TRIM = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
         except (OSError, AttributeError):
             _TRIM = False
+    pa = sys.modules.get("pyarrow")
+    if pa is not None:  # Arrow's own pool (mimalloc or jemalloc) keeps what it freed otherwise
+        for pool in {id(p): p for p in (*_RETAINING, pa.default_memory_pool())}.values():
+            pool.release_unused()
     if _TRIM:
         _TRIM(0)
 
 
 _TRIM = None
+#: Arrow's pools set aside by :func:`system_arrow_pool` (the C++ code that takes no pool, e.g.
+#: pandas' Arrow-backed strings' operations, still allocates from it)
+_RETAINING: list = []
+
+
+@contextlib.contextmanager
+def system_arrow_pool() -> Iterator[None]:
+    """Arrow's buffers from the C library's heap while the block runs (then the pool before it
+    again). Arrow's default pool (mimalloc or jemalloc) keeps what it frees: reading the spilled
+    parts back, a condition at a time, grew the calling process by ~8 KB a run of the fleet
+    (3,000 runs: 274 MB peak, 221 MB on the system pool), which ``release_freed_memory`` cannot
+    reach; the C heap's is handed back by it."""
+    import pyarrow as pa
+
+    before = pa.default_memory_pool()
+    pa.set_memory_pool(pa.system_memory_pool())
+    _RETAINING.append(before)
+    try:
+        yield
+    finally:
+        _RETAINING.pop()
+        pa.set_memory_pool(before)
