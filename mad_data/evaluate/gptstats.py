@@ -66,7 +66,9 @@ def gpt_stats_parts(parts: Iterable[pd.DataFrame], with_series: bool = True) -> 
     return None if total is None else total.finish(with_series)
 
 
-def _frame_columns(answers: pd.DataFrame) -> tuple:
+def _frame_columns(
+    answers: pd.DataFrame,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return (
         answers["role"].to_numpy(dtype=object),
         answers["parse"].to_numpy(dtype=object),
