@@ -11,7 +11,7 @@ import re
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mad_data.core.channels import CHANNELS
+from mad_data.core.channels import CHANNELS, MessageSignal
 from mad_data.core.errors import InputError, input_file
 
 if TYPE_CHECKING:  # pydantic's models: a plain ingest (the command) imports none, see _plain_options
@@ -135,16 +135,8 @@ class _PlainCan(_Plain):
         return dict(self.channels)
 
 
-class _PlainChannel(_Plain):
-    signal: str
-
-    @property
-    def message(self) -> str:
-        return self.signal.split(".", 1)[0]
-
-    @property
-    def signal_name(self) -> str:
-        return self.signal.split(".", 1)[1]
+class _PlainChannel(_Plain, MessageSignal):
+    pass
 
 
 def _plain_options(database, channels, units, rate_hz, bus, full_scales):

@@ -9,7 +9,7 @@ from typing import Any, ClassVar, Literal
 from pydantic import Field, field_validator
 
 from mad_data.core.bounded import BoundedModel
-from mad_data.core.channels import CHANNELS  # noqa: F401  (its home until the single-log path needed it light)
+from mad_data.core.channels import CHANNELS, MessageSignal  # CHANNELS also re-exported from here
 from mad_data.core.options import OptionsModel
 from mad_data.core.units import units_note
 
@@ -18,7 +18,7 @@ class _Options(OptionsModel):
     pass
 
 
-class ChannelMap(_Options):
+class ChannelMap(_Options, MessageSignal):
     """Where one canonical channel comes from: ``MESSAGE.SIGNAL`` in the database."""
 
     #: printed under the table in docs/config.md: the units the converter accepts
@@ -41,14 +41,6 @@ class ChannelMap(_Options):
         if not re.fullmatch(r"[A-Za-z_]\w*\.[A-Za-z_]\w*", value):
             raise ValueError(f"expected MESSAGE.SIGNAL as the database names them, got {value!r}")
         return value
-
-    @property
-    def message(self) -> str:
-        return self.signal.split(".", 1)[0]
-
-    @property
-    def signal_name(self) -> str:
-        return self.signal.split(".", 1)[1]
 
 
 def _check_channels(value: dict[str, ChannelMap], required: bool) -> dict[str, ChannelMap]:
