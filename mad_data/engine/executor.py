@@ -114,6 +114,24 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
+@contextlib.contextmanager
+def _pool_closed(pool: ProcessPoolExecutor, futures: Iterable[Future[Any]]) -> Iterator[None]:
+    """Shut ``pool`` down as the block ends. After a call's error, or when the caller stops a
+    stream, the calls of ``futures`` not started are cancelled and the running ones finish (they
+    may be writing); interrupted (Ctrl-C, SIGTERM), the workers are stopped at once."""
+    try:
+        yield
+    except (Exception, GeneratorExit):
+        for future in futures:
+            future.cancel()
+        pool.shutdown(wait=True)
+        raise
+    except BaseException:
+        _stop_workers(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
 class LocalExecutor:
     """``jobs`` local processes (``concurrent.futures``); one job runs in the calling process."""
 
@@ -149,21 +167,12 @@ class LocalExecutor:
             max_workers=min(self.jobs, len(arguments)), initializer=_die_with_parent, initargs=(os.getpid(),)
         )
         futures: dict[Future[Any], int] = {}
-        try:
-            futures = {pool.submit(function, *args): index for index, args in enumerate(arguments)}
+        with _pool_closed(pool, futures):
+            futures.update((pool.submit(function, *args), index) for index, args in enumerate(arguments))
             for future in as_completed(futures):
                 results[futures[future]] = future.result()
                 if progress:
                     progress()
-        except Exception:  # a call failed: let the running ones finish (they may be writing)
-            for future in futures:
-                future.cancel()
-            pool.shutdown(wait=True)
-            raise
-        except BaseException:  # interrupted (Ctrl-C, SIGTERM): stop the workers now
-            _stop_workers(pool)
-            raise
-        pool.shutdown(wait=True)
         return results
 
     def stream(
@@ -190,7 +199,7 @@ class LocalExecutor:
         pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=_die_with_parent, initargs=(os.getpid(),))
         pending: deque[Future[Any]] = deque()
         items = iter(arguments)
-        try:
+        with _pool_closed(pool, pending):
             for args in items:
                 pending.append(pool.submit(function, *args))
                 if len(pending) >= window:
@@ -203,15 +212,6 @@ class LocalExecutor:
                     pending.append(pool.submit(function, *args))
                     break
                 yield result
-        except (Exception, GeneratorExit):  # a call failed, or the caller stopped: let the running ones finish
-            for future in pending:
-                future.cancel()
-            pool.shutdown(wait=True)
-            raise
-        except BaseException:  # interrupted (Ctrl-C, SIGTERM): stop the workers now
-            _stop_workers(pool)
-            raise
-        pool.shutdown(wait=True)
 
 
 class _Raised:
