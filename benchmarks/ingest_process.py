@@ -5,7 +5,7 @@ The job: read a 1,000,000-frame BLF (python-can's writer layout of :mod:`can_tra
 Motorola, Intel, signed and multiplexed messages and unrelated traffic), decode the mapped signals,
 hold them on a 10 Hz grid, write the same Parquet table. mad-data runs twice: with an empty
 database cache (``cold``: cantools parses the DBC and the entry is written) and with the entry
-there (``warm``: no cantools import). Best of ``--repeat``, wall time and the child's CPU time
+there (``warm``: no cantools import). Best of ``--repeat`` (and the median wall), wall time and the child's CPU time
 (user + system, from ``os.wait4``) with the ratios of both.
 
     python benchmarks/ingest_process.py [--frames 1000000] [--repeat 3] [--seed 7] [--logs DIR]
@@ -87,8 +87,10 @@ def run(command: list[str], env: dict) -> tuple[float, float]:
     return wall, usage.ru_utime + usage.ru_stime
 
 
-def best(repeat: int, once) -> tuple[float, float]:
-    return min((once() for _ in range(repeat)), key=lambda r: r[0])
+def best(repeat: int, once) -> tuple[float, float, float]:
+    """(wall, CPU) of the fastest of ``repeat`` runs, and the median wall of all of them."""
+    runs = sorted((once() for _ in range(repeat)), key=lambda r: r[0])
+    return runs[0][0], runs[0][1], runs[len(runs) // 2][0]
 
 
 def main() -> int:
@@ -106,6 +108,11 @@ def main() -> int:
         write_blf(log, *frames(args.frames, seed=args.seed))
     out = folder / "out.parquet"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+    # as installed: pip byte-compiles a package it installs, and a default interpreter caches what
+    # it compiles; with PYTHONDONTWRITEBYTECODE set and the tree run from source, every run would
+    # compile mad_data's modules again (~0.07 s), a cost no installed copy pays
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(REPO / "mad_data")], check=True, env=env)
     ours = [sys.executable, "-m", "mad_data.cli", "ingest", str(log), "--dbc", str(dbc), "--out", str(out)]
     ours += [part for channel, name in MAPPED.items() for part in ("--channel", f"{channel}={name}")]
     ours += ["--force", "-q"]
@@ -123,13 +130,16 @@ def main() -> int:
     floor = best(args.repeat, lambda: run([sys.executable, "-c", "pass"], env))
     print(
         f"python {sys.version.split()[0]}; {args.frames:,} frames ({log.stat().st_size / 2**20:.1f} MiB BLF), "
-        f"seed {args.seed}; fresh process each run, best of {args.repeat}"
+        f"seed {args.seed}; fresh process each run, best of {args.repeat} (median: the middle run), bytecode cached as installed"
     )
-    print(f"{'side':<34} {'wall s':>7} {'CPU s':>7} {'ratio':>7} {'CPU ratio':>9}")
-    print(f"{'python-can + cantools script':<34} {base[0]:7.3f} {base[1]:7.3f}")
-    for name, (wall, cpu) in (("mad-data ingest, cold cache", first), ("mad-data ingest, warm cache", again)):
-        print(f"{name:<34} {wall:7.3f} {cpu:7.3f} {base[0] / wall:6.1f}x {base[1] / cpu:8.1f}x")
-    print(f"{'interpreter start alone':<34} {floor[0]:7.3f} {floor[1]:7.3f}")
+    print(f"{'side':<34} {'wall s':>7} {'CPU s':>7} {'ratio':>7} {'CPU ratio':>9} {'median':>7} {'ratio':>7}")
+    print(f"{'python-can + cantools script':<34} {base[0]:7.3f} {base[1]:7.3f} {'':>7} {'':>9} {base[2]:7.3f}")
+    for name, (wall, cpu, median) in (("mad-data ingest, cold cache", first), ("mad-data ingest, warm cache", again)):
+        print(
+            f"{name:<34} {wall:7.3f} {cpu:7.3f} {base[0] / wall:6.1f}x {base[1] / cpu:8.1f}x "
+            f"{median:7.3f} {base[2] / median:6.1f}x"
+        )
+    print(f"{'interpreter start alone':<34} {floor[0]:7.3f} {floor[1]:7.3f} {'':>7} {'':>9} {floor[2]:7.3f}")
     return 0
 
 
