@@ -242,6 +242,70 @@ def test_a_roster_row_of_the_wrong_width_is_refused(study, tmp_path, row, messag
     assert digest(study) == before
 
 
+@pytest.mark.parametrize(
+    "blank_lines, row, message",
+    [
+        # the quote is never closed: the rest of the file is one cell, the record ends at the last line
+        (
+            0,
+            'D02,"professional,can/D02.asc.gz',
+            "drivers.csv:3: 2 cells, expected 3: driver_id,group,can_log; "
+            "this record runs from line 3 to line {last}: the quote opened on line 3 runs to line {last}",
+        ),
+        # blank lines before the record are not its first line
+        (
+            2,
+            'D02,"professional,can/D02.asc.gz',
+            "drivers.csv:5: 2 cells, expected 3: driver_id,group,can_log; this record runs from line 5 to line {last}",
+        ),
+        # three cells, the last one taking in the rest of the file: no cell of the roster holds a line break
+        (
+            0,
+            'D02,professional,"can/D02.asc.gz',
+            "drivers.csv:3: a cell holds a line break; this record runs from line 3 to line {last}",
+        ),
+    ],
+)
+def test_an_unclosed_quote_in_the_roster_names_the_line_where_it_opens(study, tmp_path, blank_lines, row, message):
+    path = study / "drivers.csv"
+    text = path.read_text(encoding="utf-8")
+    text = text.replace("D02,professional,can/D02.asc.gz", "\n" * blank_lines + row, 1)
+    path.write_text(text, encoding="utf-8")
+    last = len(text.splitlines())
+    for result in (
+        run("validate", study, "-q", "-j", "1"),
+        run("build", "--raw", study, "--out", tmp_path / "out", "--quiet"),
+    ):
+        # the first error is the roster's; the drivers it swallowed then answer the MDSI unlisted
+        assert result.returncode == 2, result.stderr
+        first = result.stderr.splitlines()[0]
+        assert first.startswith("error: ") and message.format(last=last) in first, first
+        assert "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_quoted_cell_over_two_lines_is_read_from_its_first_line():
+    """CheckedReader.first_line: the record's first line, past blank lines and for a cell that
+    runs over lines; line_num stays the csv module's (its last line)."""
+    import io
+
+    from mad_data.core.files import csv_reader
+
+    text = 'a,b\n1,2\n\n\n3,"x\ny"\n4,5\n'
+    reader = csv_reader(io.StringIO(text, newline=""), "t.csv")
+    seen = [(reader.first_line, reader.line_num, cells) for cells in reader]
+    assert seen == [
+        (1, 1, ["a", "b"]),
+        (2, 2, ["1", "2"]),
+        (3, 3, []),
+        (4, 4, []),
+        (5, 6, ["3", "x\ny"]),
+        (7, 7, ["4", "5"]),
+    ]
+    reader = csv_reader(io.StringIO(text, newline=""), "t.csv", dict_rows=True)
+    assert [(reader.first_line, reader.line_num, row["a"]) for row in reader] == [(2, 2, "1"), (5, 6, "3"), (7, 7, "4")]
+
+
 # --- encodings and permissions -----------------------------------------------------------------
 
 

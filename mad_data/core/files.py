@@ -38,12 +38,32 @@ def sha256_file(path: str | Path) -> str:
 # -- CSV ------------------------------------------------------------------------------------------
 
 
+class _Lines:
+    """The lines of a handle as the csv module reads them, noting for each line read since the
+    last record whether it was blank (a blank line is no record: ``csv.DictReader`` skips it)."""
+
+    def __init__(self, handle) -> None:
+        self._handle = iter(handle)
+        self.blank: list[bool] = []
+
+    def __iter__(self):
+        return self
+
+    def __next__(self) -> str:
+        line = next(self._handle)
+        self.blank.append(not line.strip("\r\n"))
+        return line
+
+
 class CheckedReader:
     """A ``csv.reader`` / ``csv.DictReader`` whose ``csv.Error`` (a field over the csv module's
-    limit of 131,072 characters, a NUL byte) is an InputError naming the file and line."""
+    limit of 131,072 characters, a NUL byte) is an InputError naming the file and line, and which
+    knows the first line of each record (``first_line``): a quoted cell may run over several
+    lines, and an unclosed quote runs to the end of the file, where ``line_num`` stands."""
 
-    def __init__(self, reader, path: str | Path) -> None:
-        self._reader, self._path = reader, path
+    def __init__(self, reader, path: str | Path, lines: _Lines | None = None) -> None:
+        self._reader, self._path, self._lines = reader, path, lines
+        self._first = 0
 
     def _refuse(self, exc: csv.Error, start: int) -> InputError:
         return InputError(self._path, f"not readable as CSV: {exc}", line=start)  # the record's first line
@@ -52,25 +72,57 @@ class CheckedReader:
         return self
 
     def __next__(self):
-        start = self._reader.line_num + 1
+        if isinstance(self._reader, csv.DictReader):
+            _ = self.fieldnames  # the header first (DictReader reads it lazily), so it is not this record's
+        before = self._reader.line_num
+        if self._lines is not None:
+            self._lines.blank.clear()
         try:
-            return next(self._reader)
+            row = next(self._reader)
         except csv.Error as exc:
-            raise self._refuse(exc, start) from None
+            raise self._refuse(exc, before + 1 + self._leading_blanks()) from None
+        self._first = before + 1 + self._leading_blanks()
+        return row
+
+    def _leading_blanks(self) -> int:
+        """Blank lines read before the record's first line (skipped by ``csv.DictReader``)."""
+        if self._lines is None:
+            return 0
+        blank = self._lines.blank
+        return next((i for i, b in enumerate(blank) if not b), max(len(blank) - 1, 0))
 
     @property
     def line_num(self) -> int:
+        """The last line of the record read last (the csv module's count)."""
         return self._reader.line_num
+
+    @property
+    def first_line(self) -> int:
+        """The first line of the record read last."""
+        return self._first or self._reader.line_num
+
+    def span_note(self) -> str:
+        """For a record over several lines, what that means (a quote opened on its first line and
+        closed lines later, or never: the rest of the file was read as one cell); else ""."""
+        first, last = self.first_line, self.line_num
+        if last <= first:
+            return ""
+        return (
+            f"; this record runs from line {first} to line {last}: the quote opened on line {first} "
+            f"runs to line {last} (a quote never closed takes in the rest of the file)"
+        )
 
     def records(self, width: int):
         """``(line, cells)`` of each remaining row that is not blank; a row of other than
-        ``width`` cells is refused, naming its line."""
+        ``width`` cells is refused, naming its first line."""
         for cells in self:
             if not any(c.strip() for c in cells):
                 continue
             if len(cells) != width:
-                raise InputError(self._path, f"{len(cells)} cells, expected {width}", line=self.line_num)
-            yield self.line_num, cells
+                raise InputError(
+                    self._path, f"{len(cells)} cells, expected {width}{self.span_note()}", line=self.first_line
+                )
+            yield self.first_line, cells
 
     @property
     def fieldnames(self):
@@ -86,7 +138,8 @@ class CheckedReader:
 
 def csv_reader(handle, path: str | Path, *, dict_rows: bool = False) -> CheckedReader:
     """``csv.reader(handle)`` (or ``csv.DictReader``) with errors that name ``path`` and the line."""
-    return CheckedReader(csv.DictReader(handle) if dict_rows else csv.reader(handle), path)
+    lines = _Lines(handle)
+    return CheckedReader(csv.DictReader(lines) if dict_rows else csv.reader(lines), path, lines)
 
 
 # -- TOML -----------------------------------------------------------------------------------------

@@ -112,12 +112,19 @@ def _read_rows(
             return
         header = list(reader.fieldnames or [])
         for row in reader:
-            line = reader.line_num
+            line = reader.first_line
             width = len(header) + len(row.get(None) or []) - sum(1 for c in header if row.get(c) is None)
             if width != len(header):  # a short row would silently lose its can_log, a long one shift
                 problems.append(
-                    InputError(rel, f"{width} cells, expected {len(header)}: {','.join(header)}", line=line)
+                    InputError(
+                        rel,
+                        f"{width} cells, expected {len(header)}: {','.join(header)}{reader.span_note()}",
+                        line=line,
+                    )
                 )
+                continue
+            if reader.line_num > line:  # no id, group or path holds a line break
+                problems.append(InputError(rel, f"a cell holds a line break{reader.span_note()}", line=line))
                 continue
             values = {c: (row.get(c) or "").strip() for c in REQUIRED}
             values.update({c: (row.get(c) or "").strip() or None for c in OPTIONAL})

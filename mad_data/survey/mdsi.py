@@ -88,7 +88,7 @@ def read_key(path: str | Path) -> MdsiKey:
             )
         reader.fieldnames = header
         for row in reader:
-            line = reader.line_num
+            line = reader.first_line
             item = (row.get("item") or "").strip()
             if not item:
                 raise InputError(path, "empty item id", line=line, field="item")
