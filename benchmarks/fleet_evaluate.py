@@ -27,6 +27,7 @@ favours both sides equally.
     python benchmarks/fleet_evaluate.py                     # 10,000 runs, --jobs 2
     python benchmarks/fleet_evaluate.py --runs 1000         # a quick run
     python benchmarks/fleet_evaluate.py --runs 10000 --dask-runs 100000
+    python benchmarks/fleet_evaluate.py --runs 10000 --steps-off   # also with [evaluate] steps = false
 """
 
 from __future__ import annotations
@@ -175,15 +176,23 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def evaluate(root: Path, out: Path, jobs: int, executor: str = "local") -> dict[str, float]:
+def evaluate(root: Path, out: Path, jobs: int, executor: str = "local", config: Path | None = None) -> dict[str, float]:
     """Wall and CPU seconds, the calling process's peak MB and the largest process's peak MB of
     ``mad-data evaluate`` as a subprocess."""
     command = [sys.executable, "-c", _CALLER, "evaluate", str(root), "--out", str(out), "--jobs", str(jobs)]
+    if config is not None:
+        command += ["--config", str(config)]
     if executor != "local":
         command += ["--executor", executor]
+    # as installed: pip byte-compiles a package it installs, and a default interpreter caches what
+    # it compiles; with PYTHONDONTWRITEBYTECODE set, a run from the source tree would compile the
+    # ~150 mad_data modules evaluate imports on every start, a cost no installed copy pays
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    package = Path(__file__).resolve().parents[1] / "mad_data"
+    subprocess.run([sys.executable, "-m", "compileall", "-q", str(package)], check=True, env=env, capture_output=True)
     cpu = _children_cpu()
     start = time.perf_counter()
-    done = subprocess.run(command, capture_output=True, text=True)
+    done = subprocess.run(command, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - start
     if done.returncode not in (0, 1):
         raise SystemExit(f"mad-data evaluate failed ({done.returncode}): {done.stderr[-2000:]}")
@@ -248,6 +257,21 @@ def local(work: Path, args) -> list[str]:
         "checks every sample and line, parses every gpt answer's JSON, hashes every input file (sha256), "
         "writes a Parquet part per run, per-minute and collision tables, the comparisons and 16 figure files)"
     )
+    if args.steps_off:  # the same fleet with [evaluate] steps = false: no Parquet part per run
+        lean_config = work / "steps-off.toml"
+        lean_config.write_text(
+            (root / "mad-data.toml")
+            .read_text(encoding="utf-8")
+            .replace("[evaluate]\n", "[evaluate]\nsteps = false\n", 1),
+            encoding="utf-8",
+        )
+        lean = evaluate(root, work / "out-steps-off", args.jobs, config=lean_config)
+        print(
+            f"mad-data evaluate --jobs {args.jobs}, steps = false: {lean['wall']:.1f} s wall, {lean['cpu']:.1f} s CPU, "
+            f"{args.runs / lean['wall']:,.0f} runs/s; evaluator / reference {ref / lean['wall']:.2f}x wall, "
+            f"{ref_cpu / lean['cpu']:.2f}x CPU"
+        )
+        shutil.rmtree(work / "out-steps-off", ignore_errors=True)
     problems = compare(work / "out", expected)
     print(f"agreement on {len(expected):,} runs x 13 metrics + per-minute speed: {len(problems)} differences")
     for line in problems[:10]:
@@ -269,6 +293,9 @@ def main() -> int:
         "--sizes-executor", choices=("dask", "local"), default="dask", help="the executor of the --dask-runs fleets"
     )
     parser.add_argument("--no-local", action="store_true", help="only the --dask-runs fleets")
+    parser.add_argument(
+        "--steps-off", action="store_true", help="also time the local fleet with [evaluate] steps = false"
+    )
     parser.add_argument("--keep", type=Path, default=None, help="work in DIR and keep it")
     args = parser.parse_args()
 

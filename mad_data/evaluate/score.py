@@ -226,7 +226,9 @@ def _score(spec, options, data: RunData, problems, notes, out) -> RunResult:
             t, speed, throttle, brake, is_moving, cumulative, times, options.minute_s, options.partial_minutes
         )
     out["per_minute"] = minutes
-    steps = _steps_columns(spec, options, data, speed, throttle, brake, is_moving, cumulative)
+    steps = (
+        _steps_columns(spec, options, data, speed, throttle, brake, is_moving, cumulative) if options.steps else None
+    )
     minute_rows = [{"run_id": spec.run_id, "condition": spec.condition, **row} for row in minutes]
     collision_columns = _collision_columns(spec, options, collisions, t, cumulative)
     return RunResult(out, steps, minute_rows, collision_columns, {})

@@ -266,6 +266,14 @@ class EvaluateSection(OptionsModel, BoundedModel):
 
     # -- outputs -------------------------------------------------------------------------------
     figures: bool = Field(default=True, description="draw the figures")
+    steps: bool = Field(
+        default=True,
+        description=(
+            "write the per-step dataset (``steps/``, a Parquet part per run that has samples); false "
+            "for a fleet whose run, per-minute and condition tables are enough: every other output "
+            "is the same"
+        ),
+    )
 
     @field_validator("fixed_step_s_by_condition")
     @classmethod
