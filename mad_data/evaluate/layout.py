@@ -125,29 +125,38 @@ def _escape(root: Path, path: Path) -> str:
     )
 
 
-def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
+def _folder_run(root: Path, folder: Path, run_id: str, code: str, inside: bool = False) -> RunSpec:
+    """The run of ``folder``; ``inside``: the caller knows it is inside ``root`` (a folder, not a
+    link, listed in a condition folder that is), so it is not resolved."""
     files: dict[str, list[str]] = {}
     escapes: list[str] = []
     source = folder.relative_to(root).as_posix()
-    if _outside(root, folder):
+    if not inside and _outside(root, folder):
         return RunSpec(run_id, code, source, {}, None, problem=_escape(root, folder))
     # the folder is inside the runs folder, so an entry of it can only leave by being a link
     # itself: resolving is needed for links alone (os.scandir knows which, without a call)
     with os.scandir(folder) as entries:
         listed = sorted(entries, key=lambda e: e.name)
+    meta_entry = None
     for entry in listed:
-        path = folder / entry.name
         named = _role(entry.name)
-        if (named or entry.name == RUN_META) and irregular(path):
-            # a log name on something that is no file must not be passed over in silence
-            escapes.append(f"{path.relative_to(root).as_posix()}: {irregular(path)}; a log must be a regular file")
+        if not named and entry.name != RUN_META:
             continue
-        role = named if entry.is_file() else None
-        if (role or entry.name == RUN_META) and entry.is_symlink() and _outside(root, path):
+        path = folder / entry.name
+        # a regular file, not a link (the listing's own type: no call): nothing irregular about it
+        plain = entry.is_file(follow_symlinks=False)
+        what = None if plain else irregular(path)
+        if what:
+            # a log name on something that is no file must not be passed over in silence
+            escapes.append(f"{path.relative_to(root).as_posix()}: {what}; a log must be a regular file")
+            continue
+        if not plain and entry.is_symlink() and _outside(root, path):
             escapes.append(_escape(root, path))
             continue
-        if role:
-            files.setdefault(role, []).append(f"{source}/{entry.name}" if source != "." else entry.name)
+        if entry.name == RUN_META:
+            meta_entry = entry
+        if named and (plain or entry.is_file()):
+            files.setdefault(named, []).append(f"{source}/{entry.name}" if source != "." else entry.name)
     problem = escapes[0] if escapes else None
     doubled = [(role, names) for role, names in files.items() if role in SINGLE and len(names) > 1]
     if problem:
@@ -162,15 +171,15 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str) -> RunSpec:
         problem = f"{source}: both framework logs (canbus_log*.csv) and generic telemetry; a run folder holds one kind"
     elif not files.get("canbus") and not files.get("telemetry"):
         problem = f"{source}: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"
-    meta = folder / RUN_META
-    # the folder is inside the runs folder (checked above): its run.toml leaves it only as a link
-    keep_meta = meta.is_file() and not (meta.is_symlink() and _outside(root, meta))
+    # the folder is inside the runs folder (checked above): its run.toml leaves it only as a link,
+    # refused above; a run.toml kept is a regular file or a link to one inside
+    keep_meta = meta_entry is not None and meta_entry.is_file()
     return RunSpec(
         run_id,
         code,
         source,
         {k: tuple(v) for k, v in files.items()},
-        meta.relative_to(root).as_posix() if keep_meta else None,
+        f"{source}/{RUN_META}" if keep_meta and source != "." else RUN_META if keep_meta else None,
         problem=problem,
     )
 
@@ -180,17 +189,19 @@ def _condition_runs(root: Path, entry: Path, code: str):
     (one at a time: a fleet's condition folder holds thousands)."""
     if _has_logs(entry):
         yield _folder_run(root, entry, code, code)
-    for name in sorted(os.listdir(entry)):
-        if name.startswith("."):
-            continue
+    with os.scandir(entry) as listing:  # each entry's type from the listing, not a call per run
+        found = sorted(((e.name, e) for e in listing if not e.name.startswith(".")), key=lambda pair: pair[0])
+    for name, item in found:
         run = entry / name
-        if run.is_symlink() and irregular(run) in (LOOPS, NOWHERE):
+        link = item.is_symlink()
+        if link and irregular(run) in (LOOPS, NOWHERE):
             # a run folder that cannot be opened is a run that fails, not one left out
             rel = run.relative_to(root).as_posix()
             problem = f"{rel}: {irregular(run)}; a run folder must be a folder"
             yield RunSpec(f"{code}/{name}", code, rel, {}, None, problem=problem)
-        elif run.is_dir():
-            yield _folder_run(root, run, f"{code}/{name}", code)
+        elif item.is_dir():
+            # a folder (not a link) in a condition folder inside the runs folder is inside it too
+            yield _folder_run(root, run, f"{code}/{name}", code, inside=not link)
 
 
 # -- the specs of a fleet, packed ----------------------------------------------------------------
