@@ -133,6 +133,52 @@ def test_runs_csv_in_one_pass_is_the_whole_table_written_by_pandas(tmp_path):
     assert text.splitlines()[1].startswith("MC/a,3,1.000000,0.300000,True,1,")
 
 
+def test_runs_csv_rows_made_from_their_cells_are_the_bytes_pandas_writes(tmp_path, monkeypatch):
+    """Over several parts (512 rows each) of handled cells, the rows are made without pandas and
+    are still the whole table as pandas writes it: Int64 columns, float64 ones with whole numbers
+    and gaps, a p-value column in six significant digits, flags, escaped texts, a late column."""
+    from mad_data.core.writers import write_csv
+    from mad_data.evaluate import runstore
+    from mad_data.evaluate.api import _typed
+    from mad_data.evaluate.rowtext import typed_rows
+
+    floats = [0.1 + 0.2, 1e-7, math.nan, 123456789.123456789, -0.0, 5e-7, 1e20, math.inf, -math.inf, 2.5, 3]
+    rows = []
+    for i in range(1200):
+        row = {
+            "run_id": f"MC/run-{i:04d}",
+            "samples": i * 7,
+            "gap": None if i % 5 == 0 else i,  # whole numbers with gaps: float64
+            "value": floats[i % len(floats)],
+            "p_holm": [4.7e-08, 0.05, None, 1.0][i % 4],
+            "flag": [True, False, None][i % 3],
+            "text": TRICKY_TEXT[i % len(TRICKY_TEXT)],
+        }
+        if i >= 700:
+            row["late"] = i / 3
+        rows.append(row)
+    fallbacks = []
+    original = runstore.csv_safe_frame
+    monkeypatch.setattr(runstore, "csv_safe_frame", lambda f: fallbacks.append(len(f)) or original(f), raising=False)
+    store = runstore.RunStore()
+    try:
+        for row in rows:
+            store.add(row)
+        runstore.write_runs_csv(store, dict, tmp_path / "runs.csv")
+    finally:
+        store.close()
+    write_csv(_typed(list(rows)), tmp_path / "expected.csv")
+    assert (tmp_path / "runs.csv").read_bytes() == (tmp_path / "expected.csv").read_bytes()
+    assert fallbacks == []  # every part made from its cells
+    names = list(rows[0]) + ["late"]
+    assert typed_rows(rows[:3], names, {"samples"}, {"gap", "value", "p_holm", "late"}) == (
+        "MC/run-0000,0,,0.300000,4.7e-08,True,plain,\n"
+        'MC/run-0001,7,1.000000,0.000000,0.05,False,"comma, inside",\n'
+        'MC/run-0002,14,2.000000,,,,"a ""quoted"" word",\n'
+    )
+    assert typed_rows([{"x": [1]}], ["x"], set(), set()) is None  # a list: pandas' to write
+
+
 def test_a_text_column_without_gaps_is_escaped_and_a_bool_or_subclass_falls_back():
     columns = _columns(6)
     columns["role"] = ["=1+1", "driver", "-x", "-2", "coach", "@me"]  # all str: the scan without None

@@ -12,7 +12,7 @@ import math
 from itertools import repeat
 
 from mad_data.core.conditions import condition_order
-from mad_data.core.writers import CSV_FLOAT_FORMAT, FORMULA_STARTS, csv_text_cell
+from mad_data.core.writers import CSV_FLOAT_FORMAT, CSV_P_FORMAT, FORMULA_STARTS, P_COLUMN, csv_text_cell
 
 #: columns of the answers table by how pandas writes them
 _ANSWER_INTS = ("line", "guideline_chars")
@@ -89,6 +89,46 @@ def csv_rows(columns: dict[str, list], names: list[str], ints=_ANSWER_INTS, floa
     buffer = io.StringIO()
     csv.writer(buffer, lineterminator="\n").writerows(zip(*cells, strict=True))
     return buffer.getvalue()
+
+
+def typed_rows(rows: list[dict], names: list[str], as_int: set[str], as_float: set[str]) -> str | None:
+    """Rows (dicts, ``names`` their columns in order) as ``write_csv_parts`` writes the frame
+    ``runstore.write_runs_csv`` types of them, without the header: ``as_int`` columns (whole
+    numbers, none missing: Int64) as ``str`` writes them, ``as_float`` columns as float64 (whole
+    numbers too) in ``CSV_FLOAT_FORMAT`` (p-value columns, :data:`P_COLUMN`, in ``CSV_P_FORMAT``),
+    None and NaN empty; the other columns text (escaped), booleans or None. None when a cell is
+    of a type not handled here (the caller falls back to pandas)."""
+    cells = []
+    for name in names:
+        values = [row.get(name) for row in rows]
+        if name in as_int:
+            column = _int_column(values)
+        elif name in as_float:
+            form = CSV_P_FORMAT if P_COLUMN.search(name) else CSV_FLOAT_FORMAT
+            column = _number_column(values, form)
+        else:
+            kinds = set(map(type, values))
+            column = values if kinds <= _FLAG_KINDS else _text_column(values)
+        if column is None:
+            return None
+        cells.append(column)
+    if not cells or not cells[0]:
+        return ""
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerows(zip(*cells, strict=True))
+    return buffer.getvalue()
+
+
+def _number_column(values: list, form: str) -> list | None:
+    """A float64 column's cells: numbers (ints as the floats pandas makes of them) in ``form``,
+    None and NaN empty; None for any other cell."""
+    if not set(map(type, values)) <= _NUMBER_KINDS:
+        return None
+    return ["" if v is None or v != v else form % float(v) for v in values]
+
+
+_FLAG_KINDS = frozenset((bool, NoneType))
+_NUMBER_KINDS = frozenset((int, float, NoneType))
 
 
 # -- JSON, indented as json.dumps(indent=2, sort_keys=True, ensure_ascii=False) ---------------------

@@ -11,6 +11,8 @@ whole dump and ``write_csv`` of the whole run table, without holding either.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import shutil
@@ -21,7 +23,8 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mad_data.evaluate.rowtext import indented_json
+from mad_data.core.writers import CSV_FLOAT_FORMAT, csv_safe_frame, write_csv_parts
+from mad_data.evaluate.rowtext import indented_json, typed_rows
 
 #: fields of a run record that no pooling or statistic reads (the large ones): they stay on disk
 _ON_DISK_ONLY = ("per_minute", "notes", "gpt")
@@ -338,6 +341,32 @@ def write_metrics_json(
 _PART_ROWS = 512
 
 
+def _kept_rows(runs: Iterable[dict], row_of: Callable[[dict], dict], handle) -> tuple[dict[str, list], int]:
+    """Write each run's row (``row_of``) to ``handle`` as a JSON line; per column (in order of
+    first appearance) ``[present, whole, numeric]`` over the rows, and the number of rows."""
+    state: dict[str, list] = {}
+    total = 0
+    for run in runs:
+        total += 1
+        row = row_of(run)
+        handle.write(json.dumps(row, ensure_ascii=False))
+        handle.write("\n")
+        for key, value in row.items():
+            seen = state.get(key)
+            if seen is None:
+                seen = state[key] = [0, True, True]
+            kind = type(value)
+            if value is None or (isinstance(value, float) and value != value):
+                continue  # missing: None or NaN
+            seen[0] += 1
+            if kind is int or (isinstance(value, int) and not isinstance(value, bool)):
+                continue  # whole and numeric
+            seen[1] = False
+            if not (kind is float or isinstance(value, float)):
+                seen[2] = False
+    return state, total
+
+
 def write_runs_csv(runs: Iterable[dict], row_of: Callable[[dict], dict], path: Path) -> None:
     """``runs.csv`` from the run records, in parts: the bytes ``write_csv(_typed(DataFrame(all
     rows)))`` gives. One pass over the records makes each row (``row_of``), keeps it as a JSON line
@@ -349,33 +378,11 @@ def write_runs_csv(runs: Iterable[dict], row_of: Callable[[dict], dict], path: P
     import numpy as np
     import pandas as pd
 
-    from mad_data.core.writers import write_csv_parts
-
-    # per column: [present, whole, numeric]
-    state: dict[str, list] = {}
-    total = 0
     folder = Path(tempfile.mkdtemp(prefix="mad-data-rows-"))
     try:
         rows_path = folder / "rows.jsonl"
         with rows_path.open("w", encoding="utf-8", newline="\n") as handle:
-            for run in runs:
-                total += 1
-                row = row_of(run)
-                handle.write(json.dumps(row, ensure_ascii=False))
-                handle.write("\n")
-                for key, value in row.items():
-                    seen = state.get(key)
-                    if seen is None:
-                        seen = state[key] = [0, True, True]
-                    kind = type(value)
-                    if value is None or (isinstance(value, float) and value != value):
-                        continue  # missing: None or NaN
-                    seen[0] += 1
-                    if kind is int or (isinstance(value, int) and not isinstance(value, bool)):
-                        continue  # whole and numeric
-                    seen[1] = False
-                    if not (kind is float or isinstance(value, float)):
-                        seen[2] = False
+            state, total = _kept_rows(runs, row_of, handle)
         names = list(state)
         # how pandas types the whole table's column: numbers with a gap anywhere are float64 (the
         # whole numbers too: _typed sees floats then), whole numbers without one Int64
@@ -392,17 +399,33 @@ def write_runs_csv(runs: Iterable[dict], row_of: Callable[[dict], dict], path: P
                 frame[name] = frame[name].astype(np.float64)
             return frame
 
-        def parts() -> Iterator[pd.DataFrame]:
+        def parts() -> Iterator[list[dict]]:
             rows: list[dict] = []
             with rows_path.open(encoding="utf-8") as handle:
                 for line in handle:
                     rows.append(json.loads(line))
                     if len(rows) == _PART_ROWS:
-                        yield typed(rows)
+                        yield rows
                         rows = []
             if rows:
-                yield typed(rows)
+                yield rows
 
-        write_csv_parts(parts(), path, names)
+        if not total:
+            write_csv_parts([], path, names)
+            return
+        # each part's text made from its cells (rowtext.typed_rows: the bytes pandas' writer gives
+        # the typed frame, at a fraction of its cost), through pandas when a cell is of another type
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("w", encoding="utf-8", newline="") as out:
+            header = io.StringIO()
+            csv.writer(header, lineterminator="\n").writerow(names)
+            out.write(header.getvalue())
+            for rows in parts():
+                text = typed_rows(rows, names, as_int, as_float)
+                if text is None:
+                    text = csv_safe_frame(typed(rows)).to_csv(
+                        index=False, header=False, float_format=CSV_FLOAT_FORMAT, lineterminator="\n"
+                    )
+                out.write(text)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
