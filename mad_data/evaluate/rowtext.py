@@ -80,10 +80,15 @@ def csv_rows(columns: dict[str, list], names: list[str], ints=_ANSWER_INTS, floa
     cells = []
     for name in names:
         kind = _int_column if name in ints else _float_column if name in floats else _text_column
-        column = kind(columns[name])
-        if column is None:
-            return None
-        cells.append(column)
+        cells.append(kind(columns[name]))
+    return _written(cells)
+
+
+def _written(cells: list[list | None]) -> str | None:
+    """The rows of the columns ``cells`` through the csv module with pandas' dialect; None when a
+    column could not be made (None in its place)."""
+    if any(column is None for column in cells):
+        return None
     if not cells or not cells[0]:
         return ""
     buffer = io.StringIO()
@@ -112,11 +117,7 @@ def typed_rows(rows: list[dict], names: list[str], as_int: set[str], as_float: s
         if column is None:
             return None
         cells.append(column)
-    if not cells or not cells[0]:
-        return ""
-    buffer = io.StringIO()
-    csv.writer(buffer, lineterminator="\n").writerows(zip(*cells, strict=True))
-    return buffer.getvalue()
+    return _written(cells)
 
 
 def _number_column(values: list, form: str) -> list | None:
