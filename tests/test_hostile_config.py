@@ -250,7 +250,7 @@ def test_a_roster_row_of_the_wrong_width_is_refused(study, tmp_path, row, messag
             0,
             'D02,"professional,can/D02.asc.gz',
             "drivers.csv:3: 2 cells, expected 3: driver_id,group,can_log; "
-            "this record runs from line 3 to line {last}: the quote opened on line 3 runs to line {last}",
+            "this record runs from line 3 to line {last}: a quoted cell holds line breaks, or a quote is never closed",
         ),
         # blank lines before the record are not its first line
         (
@@ -262,7 +262,7 @@ def test_a_roster_row_of_the_wrong_width_is_refused(study, tmp_path, row, messag
         (
             0,
             'D02,professional,"can/D02.asc.gz',
-            "drivers.csv:3: a cell holds a line break; this record runs from line 3 to line {last}",
+            "drivers.csv:3: can_log: can_log holds a line break; this record runs from line 3 to line {last}",
         ),
     ],
 )
@@ -282,6 +282,23 @@ def test_an_unclosed_quote_in_the_roster_names_the_line_where_it_opens(study, tm
         assert first.startswith("error: ") and message.format(last=last) in first, first
         assert "Traceback" not in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_line_break_in_a_column_the_roster_does_not_read_is_kept(study, tmp_path):
+    """A quoted cell over two lines in a column of the researcher's own is no defect: the drivers
+    of that record and the next are read, and the next record's line is its own."""
+    from mad_data.core.roster import read_drivers
+
+    path = study / "drivers.csv"
+    lines = path.read_text(encoding="utf-8").splitlines()
+    lines[0] += ",notes"
+    lines[1] += ',"first line\nsecond line"'
+    lines[2:] = [line + "," for line in lines[2:]]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    drivers = read_drivers(study, load_config(study))
+    assert [d.driver_id for d in drivers[:3]] == ["D01", "D02", "D03"]
+    result = run("validate", study, "-q", "-j", "1")
+    assert result.returncode == 0, result.stderr
 
 
 def test_a_quoted_cell_over_two_lines_is_read_from_its_first_line():

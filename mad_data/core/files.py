@@ -102,14 +102,14 @@ class CheckedReader:
         return self._first or self._reader.line_num
 
     def span_note(self) -> str:
-        """For a record over several lines, what that means (a quote opened on its first line and
-        closed lines later, or never: the rest of the file was read as one cell); else ""."""
+        """For a record over several lines, what that means (a quoted cell with line breaks, or a
+        quote never closed: the rest of the file read as one cell); else ""."""
         first, last = self.first_line, self.line_num
         if last <= first:
             return ""
         return (
-            f"; this record runs from line {first} to line {last}: the quote opened on line {first} "
-            f"runs to line {last} (a quote never closed takes in the rest of the file)"
+            f"; this record runs from line {first} to line {last}: a quoted cell holds line breaks, "
+            "or a quote is never closed and takes in the rest of the file"
         )
 
     def records(self, width: int):

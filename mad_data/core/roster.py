@@ -123,8 +123,11 @@ def _read_rows(
                     )
                 )
                 continue
-            if reader.line_num > line:  # no id, group or path holds a line break
-                problems.append(InputError(rel, f"a cell holds a line break{reader.span_note()}", line=line))
+            broken = [c for c in (*REQUIRED, "can_log") if any(e in (row.get(c) or "") for e in "\r\n")]
+            if broken:  # no id, group or path holds a line break (another column may)
+                problems.append(
+                    InputError(rel, f"{broken[0]} holds a line break{reader.span_note()}", line=line, field=broken[0])
+                )
                 continue
             values = {c: (row.get(c) or "").strip() for c in REQUIRED}
             values.update({c: (row.get(c) or "").strip() or None for c in OPTIONAL})

@@ -172,8 +172,13 @@ def _folder_run(root: Path, folder: Path, run_id: str, code: str, inside: bool =
     elif not files.get("canbus") and not files.get("telemetry"):
         problem = f"{source}: no telemetry: expected canbus_log*.csv (framework) or telemetry*.csv|.parquet (generic)"
     # the folder is inside the runs folder (checked above): its run.toml leaves it only as a link,
-    # refused above; a run.toml kept is a regular file or a link to one inside
-    keep_meta = meta_entry is not None and meta_entry.is_file()
+    # refused above; a run.toml kept is a regular file or a link to one inside. Not listed under
+    # that very name, it may still be there by another case (a case-insensitive file system)
+    if meta_entry is not None:
+        keep_meta = meta_entry.is_file()
+    else:
+        meta = folder / RUN_META
+        keep_meta = meta.is_file() and not (meta.is_symlink() and _outside(root, meta))
     return RunSpec(
         run_id,
         code,

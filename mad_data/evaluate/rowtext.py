@@ -80,15 +80,15 @@ def csv_rows(columns: dict[str, list], names: list[str], ints=_ANSWER_INTS, floa
     cells = []
     for name in names:
         kind = _int_column if name in ints else _float_column if name in floats else _text_column
-        cells.append(kind(columns[name]))
+        column = kind(columns[name])
+        if column is None:
+            return None  # the later columns are not made: pandas writes the rows
+        cells.append(column)
     return _written(cells)
 
 
-def _written(cells: list[list | None]) -> str | None:
-    """The rows of the columns ``cells`` through the csv module with pandas' dialect; None when a
-    column could not be made (None in its place)."""
-    if any(column is None for column in cells):
-        return None
+def _written(cells: list[list]) -> str:
+    """The rows of the columns ``cells`` through the csv module with pandas' dialect."""
     if not cells or not cells[0]:
         return ""
     buffer = io.StringIO()
@@ -109,7 +109,7 @@ def typed_rows(rows: list[dict], names: list[str], as_int: set[str], as_float: s
         if name in as_int:
             column = _int_column(values)
         elif name in as_float:
-            form = CSV_P_FORMAT if P_COLUMN.search(name) else CSV_FLOAT_FORMAT
+            form = CSV_P_FORMAT if P_COLUMN.search(str(name)) else CSV_FLOAT_FORMAT
             column = _number_column(values, form)
         else:
             kinds = set(map(type, values))
