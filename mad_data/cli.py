@@ -420,7 +420,7 @@ def main() -> None:
     """The console script: a plain ``ingest`` or ``inspect`` runs without typer
     (:mod:`mad_data.cli_single`); every failure ends in one ``error:`` line and an exit code
     (2 for bad input, a usage error, a locked or unwritable output; 130 after Ctrl-C, 143 after
-    SIGTERM). A usage error prints the usage hint and one ``Error:`` line, as click does."""
+    SIGTERM). A usage error is one ``error:`` line too: what click says, and where the help is."""
     run_argv()
     usage_errors, aborts = click_exceptions()
     code = with_signals(lambda: app(standalone_mode=False), usage_errors, aborts, click_like_exit)

@@ -174,7 +174,9 @@ def with_signals(call, usage_errors: tuple = (), aborts: tuple = (), click_like=
         print(f"error: unexpected end of input ({exc.__cause__ or 'EOF'})", file=sys.stderr)
         code = 2
     except usage_errors as exc:  # a misspelt command or option, a missing or ill-typed value
-        exc.show()  # type: ignore[attr-defined]
+        from mad_data.cli_compat import usage_line
+
+        print(usage_line(exc), file=sys.stderr)
         code = getattr(exc, "exit_code", 2)
     except BrokenPipeError:  # standard output closed early (| head): quietly 1, as click does
         with contextlib.suppress(OSError, ValueError):

@@ -122,7 +122,8 @@ def test_bad_input_is_the_same_one_error_line_and_exit_2(tmp_path, name):
     ],
 )
 def test_a_usage_error_is_clicks_through_every_entry_point(tmp_path, args, says):
-    """argparse never reports: a call it cannot read goes to typer, whose click says what is wrong."""
+    """argparse never reports: a call it cannot read goes to typer, whose click says what is wrong
+    (in one ``error:`` line)."""
     assert parse_single(args) is None
     for entry in (["-m", "mad_data"], ["-m", "mad_data.cli"]):
         done = subprocess.run(
@@ -134,9 +135,9 @@ def test_a_usage_error_is_clicks_through_every_entry_point(tmp_path, args, says)
             env={**os.environ, "PYTHONPATH": str(REPO)},
         )
         assert done.returncode == 2, done.stderr
-        errors = [line for line in done.stderr.splitlines() if line.startswith("Error: ")]
-        assert len(errors) == 1 and says in errors[0], done.stderr
-        assert done.stderr.startswith("Usage: ") and "Traceback" not in done.stderr
+        lines = done.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], done.stderr
+        assert "Traceback" not in done.stderr
 
 
 def test_help_is_typers():

@@ -1,6 +1,6 @@
-"""Command-line mistakes as a newcomer makes them: the usage hint and one ``Error:`` line, exit 2,
-never a traceback, with whichever typer/click the bounds allow (typer >= 0.22 vendors its own click
-and raises its own exception classes)."""
+"""Command-line mistakes as a newcomer makes them: one ``error:`` line (what click says, and where
+the help is), exit 2, never a traceback, with whichever typer/click the bounds allow (typer >= 0.22
+vendors its own click and raises its own exception classes, and needs no click installed)."""
 
 import subprocess
 import sys
@@ -37,16 +37,36 @@ def run(*args):
 
 
 @pytest.mark.parametrize("args,says", MISTAKES, ids=[" ".join(a) for a, _ in MISTAKES])
-def test_a_usage_error_is_the_usage_hint_and_one_error_line(args, says, tmp_path):
+def test_a_usage_error_is_one_error_line(args, says, tmp_path):
     done = run(*args)
     assert done.returncode == 2, done.stderr
     assert "Traceback" not in done.stderr and "Traceback" not in done.stdout
-    lines = [line for line in done.stderr.splitlines() if line.strip()]
-    assert lines[0].startswith(("Usage: ", "Error: ")), done.stderr  # click omits the usage for a few
-    errors = [line for line in lines if line.startswith("Error: ")]
-    assert len(errors) == 1, done.stderr
-    assert says.lower() in errors[0].lower(), errors[0]
-    assert len(lines) <= 4, done.stderr  # usage, the help hint, the error
+    lines = done.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), done.stderr
+    assert says.lower() in lines[0].lower(), lines[0]
+
+
+def test_a_misspelt_option_names_the_options_and_the_help():
+    done = run("build", "--ouut", "x")
+    assert done.returncode == 2
+    assert done.stderr == (
+        "error: No such option: --ouut (Possible options: --out, --quiet) (see 'python -m mad_data build --help')\n"
+    )
+
+
+def test_without_click_installed_a_usage_error_is_still_one_line():
+    """typer >= 0.22 vendors click and does not install it; a fresh install may have none (asammdf's
+    canmatrix brings it along only in some releases): the CLI must not need it."""
+    pytest.importorskip("typer._click")
+    code = (
+        "import sys; sys.modules['click'] = None\n"  # import click raises ImportError
+        "sys.argv = ['mad-data', 'build', '--ouut', 'x']\n"
+        "from mad_data.__main__ import main\n"
+        "main()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("error: No such option: --ouut") and len(done.stderr.splitlines()) == 1
 
 
 def test_bare_command_prints_the_commands_without_a_traceback():
@@ -61,7 +81,7 @@ def test_the_usage_error_classes_include_typers_own():
     from mad_data.cli_compat import click_exceptions
 
     usage, aborts = click_exceptions()
-    import click
+    click = pytest.importorskip("click")
 
     assert click.ClickException in usage and click.exceptions.Abort in aborts
     try:
@@ -78,9 +98,10 @@ def test_a_click_copied_under_an_unknown_path_still_ends_in_its_exit_code(monkey
 
     class ClickException(Exception):
         exit_code = 2
+        ctx = None
 
-        def show(self):
-            print("Error: No such option: --ouut", file=sys.stderr)
+        def format_message(self):
+            return "No such option: --ouut"
 
     class UsageError(ClickException):
         pass
@@ -97,7 +118,7 @@ def test_a_click_copied_under_an_unknown_path_still_ends_in_its_exit_code(monkey
         with pytest.raises(SystemExit) as ended:
             cli.main()
         assert ended.value.code == expected
-    assert capsys.readouterr().err == "Error: No such option: --ouut\n"
+    assert capsys.readouterr().err == "error: No such option: --ouut\n"
     monkeypatch.setattr(cli, "app", lambda standalone_mode: (_ for _ in ()).throw(ValueError("a bug")))
     with pytest.raises(ValueError):
         cli.main()
