@@ -61,7 +61,7 @@ class CheckedReader:
     knows the first line of each record (``first_line``): a quoted cell may run over several
     lines, and an unclosed quote runs to the end of the file, where ``line_num`` stands."""
 
-    def __init__(self, reader, path: str | Path, lines: _Lines | None = None) -> None:
+    def __init__(self, reader, path: str | Path, lines: _Lines) -> None:
         self._reader, self._path, self._lines = reader, path, lines
         self._first = 0
 
@@ -75,8 +75,7 @@ class CheckedReader:
         if isinstance(self._reader, csv.DictReader):
             _ = self.fieldnames  # the header first (DictReader reads it lazily), so it is not this record's
         before = self._reader.line_num
-        if self._lines is not None:
-            self._lines.blank.clear()
+        self._lines.blank.clear()
         try:
             row = next(self._reader)
         except csv.Error as exc:
@@ -86,8 +85,6 @@ class CheckedReader:
 
     def _leading_blanks(self) -> int:
         """Blank lines read before the record's first line (skipped by ``csv.DictReader``)."""
-        if self._lines is None:
-            return 0
         blank = self._lines.blank
         return next((i for i, b in enumerate(blank) if not b), max(len(blank) - 1, 0))
 
